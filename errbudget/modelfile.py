@@ -1,0 +1,374 @@
+"""Model files (TOML) → validated SI :class:`~errbudget.parameters.Model`.
+
+This is the only module that reads units from model files. Every key, its
+expected dimension and its default is in :data:`SCHEMA` (and documented in
+``docs/model-file.md``, which a test keeps in step with it). Any problem — a
+missing key, an unknown key, a wrong unit, a negative mass, an unknown source
+kind, an unstable loop — raises :class:`~errbudget.errors.InputError` whose
+one-line message names the file, the key and what was expected.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import pathlib
+import re
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+from . import units
+from .errors import InputError, ModelError
+from .mechanisation import ACTS_ON_UNITS, acts_on_axes, check_mechanisation
+from .parameters import SOURCE_KINDS, Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a model-file section.
+
+    Attributes
+    ----------
+    units : tuple of str
+        SI units the value may have (``""`` = plain number); empty for strings.
+    doc : str
+        What it means (one line).
+    positive : bool
+        Whether the value must be > 0 (``nonnegative`` allows 0).
+    choices : tuple of str
+        Allowed values of a string key.
+    """
+
+    units: tuple[str, ...]
+    doc: str
+    positive: bool = False
+    nonnegative: bool = False
+    choices: tuple[str, ...] = ()
+
+
+#: Every key of every fixed section: section -> key -> Key. Defaults live in
+#: the dataclasses of :mod:`errbudget.parameters`.
+SCHEMA: dict[str, dict[str, Key]] = {
+    "earth": {
+        "radius": Key(("m",), "distance r from the Earth's centre to the pivot", positive=True),
+        "gravity": Key(("m/s**2",), "acceleration of gravity g", positive=True),
+        "rotation_rate": Key(("rad/s",), "Earth rotation rate omega_IE", nonnegative=True),
+        "latitude": Key(("rad",), "latitude L"),
+        "ellipticity": Key(("",), "ellipticity e of the Earth (three-axis models, report 5.4)", nonnegative=True),
+    },
+    "pendulum": {
+        "unbalance": Key(("kg*m",), "unbalance m h (or give mass and displacement)", positive=True),
+        "mass": Key(("kg",), "pendulum mass m", positive=True),
+        "displacement": Key(("m",), "distance h from pivot to centre of mass", positive=True),
+        "moment_of_inertia": Key(("kg*m**2",), "J_P about the pivot (or give radius_of_gyration and mass)",
+                                 nonnegative=True),
+        "radius_of_gyration": Key(("m",), "radius of gyration about the pivot, J_P = m K^2", nonnegative=True),
+    },
+    "tuning": {
+        "mistuning": Key(("",), "delta: A = (m r h - J_P)(1 - delta) (report 4.21, Example 1)"),
+        "lag": Key(("s",), "T: A = (m r h - J_P)/(1 + p T) (report 4.21, Example 2)", nonnegative=True),
+    },
+    "gyro": {
+        "angular_momentum": Key(("kg*m**2/s",), "rotor angular momentum H", positive=True),
+        "float_inertia": Key(("kg*m**2",), "float inertia aJ about the output axis", positive=True),
+        "float_damping": Key(("N*m*s/rad", "N*m*s"), "viscous damping c of the float", nonnegative=True),
+        "float_spring": Key(("N*m/rad", "N*m"), "float spring k (type 2 scheme i; default H^2/(m r h - J_P))",
+                            positive=True),
+        "coupling": Key((), "type 2 tuning scheme of report 3.33", choices=("i", "ii", "iii")),
+    },
+    "platform": {
+        "bandwidth": Key(("rad/s",), "beta of the space-reference loop (type 1)", positive=True),
+        "damping": Key(("",), "zeta of the space-reference loop (type 1)", positive=True),
+        "gimbal_inertia": Key(("kg*m**2",), "gimbal inertia bJ (type 1)", positive=True),
+    },
+}
+
+#: Keys of one ``[[sources]]`` entry.
+SOURCE_KEYS: dict[str, Key] = {
+    "name": Key((), "unique name of the source"),
+    "acts_on": Key((), "input channel", choices=tuple(ACTS_ON_UNITS)),
+    "kind": Key((), "statistical kind", choices=SOURCE_KINDS),
+    "value": Key(("*",), "magnitude: sigma, root PSD, or the value (see docs/model-file.md)"),
+    "correlation_time": Key(("s",), "tau of a gauss_markov source", positive=True),
+    "axis": Key((), "axis of a three-axis source", choices=("x", "y", "z")),
+}
+
+#: Optional sections owned by other modules: name -> "module:function". The
+#: function takes the raw TOML value and ``field_prefix`` and returns an object
+#: stored in ``Model.extra[name]``.
+SECTION_PARSERS: dict[str, str] = {}
+
+TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)
+
+_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
+
+
+def _check_keys(table: dict, allowed, where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise ModelError(f"unknown key; expected one of {', '.join(allowed)}", field=f"{where}.{key}"
+                             if where else key)
+
+
+def _value(key: Key, raw, field: str) -> float | str:
+    if not key.units:
+        if not isinstance(raw, str):
+            raise ModelError(f"expected a string, found {raw!r}", field=field)
+        if key.choices and raw not in key.choices:
+            raise ModelError(f"expected one of {', '.join(repr(c) for c in key.choices)}, found {raw!r}",
+                             field=field)
+        return raw
+    value, _ = units.parse(raw, key.units, field=field)
+    if key.positive and not value > 0:
+        raise ModelError(f"expected a positive value, found {raw!r}", field=field)
+    if key.nonnegative and value < 0:
+        raise ModelError(f"expected a value >= 0, found {raw!r}", field=field)
+    return value
+
+
+def _section(raw: dict, name: str) -> dict[str, Any]:
+    table = raw.get(name, {})
+    if not isinstance(table, dict):
+        raise ModelError("expected a table", field=name)
+    _check_keys(table, SCHEMA[name], name)
+    return {k: _value(SCHEMA[name][k], v, f"{name}.{k}") for k, v in table.items()}
+
+
+def _pendulum(values: dict[str, Any]) -> Pendulum:
+    out = {}
+    if "unbalance" in values:
+        if "mass" in values and "displacement" in values:
+            raise ModelError("give either unbalance or mass and displacement, not both", field="pendulum.unbalance")
+        out["unbalance"] = values["unbalance"]
+    elif "displacement" in values:
+        if "mass" not in values:
+            raise ModelError("displacement needs mass (or give unbalance = m h)", field="pendulum.mass")
+        out["unbalance"] = values["mass"] * values["displacement"]
+    if "moment_of_inertia" in values and "radius_of_gyration" in values:
+        raise ModelError("give either moment_of_inertia or radius_of_gyration, not both",
+                         field="pendulum.radius_of_gyration")
+    if "radius_of_gyration" in values:
+        if "mass" not in values:
+            raise ModelError("radius_of_gyration needs mass", field="pendulum.mass")
+        out["moment_of_inertia"] = values["mass"] * values["radius_of_gyration"] ** 2
+    elif "moment_of_inertia" in values:
+        out["moment_of_inertia"] = values["moment_of_inertia"]
+    return Pendulum(**out)
+
+
+def source_units(acts_on: str, kind: str) -> tuple[str, ...]:
+    """SI units a source's ``value`` may have, given its channel and kind.
+
+    A float torque may be a drift rate (rad/s) or a torque (N m, divided by H).
+    White sources are root PSDs (channel unit · s^0.5), random walks channel
+    unit / s^0.5.
+    """
+    base = [ACTS_ON_UNITS[acts_on]] + (["N*m"] if acts_on == "float_torque" else [])
+    if kind == "white":
+        return tuple(f"({u})*s**0.5" for u in base)
+    if kind == "random_walk":
+        return tuple(f"({u})/s**0.5" for u in base)
+    return tuple(base)
+
+
+def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
+    where = f"sources[{index}]"
+    if not isinstance(raw, dict):
+        raise ModelError("expected a table [[sources]]", field=where)
+    _check_keys(raw, SOURCE_KEYS, where)
+    for required in ("name", "acts_on", "kind", "value"):
+        if required not in raw:
+            raise ModelError(f"missing key {required!r}; expected name, acts_on, kind and value", field=f"{where}.{required}")
+    name = _value(SOURCE_KEYS["name"], raw["name"], f"{where}.name")
+    where = f"sources.{name}"
+    if name in seen:
+        raise ModelError("duplicate source name; expected every name once", field=f"{where}.name")
+    seen.add(name)
+    kind = _value(SOURCE_KEYS["kind"], raw["kind"], f"{where}.kind")
+    acts_on = raw["acts_on"]
+    axes = acts_on_axes(model.mechanisation)
+    if acts_on not in axes:
+        raise ModelError(f"expected one of {', '.join(repr(a) for a in axes)} for a {model.mechanisation} system, "
+                         f"found {acts_on!r}", field=f"{where}.acts_on")
+    axis = raw.get("axis")
+    if axes[acts_on]:
+        if axis not in axes[acts_on]:
+            raise ModelError(f"expected axis {' | '.join(repr(a) for a in axes[acts_on])}, found {axis!r}",
+                             field=f"{where}.axis")
+    elif axis is not None:
+        raise ModelError(f"a {model.mechanisation} source takes no axis, found {axis!r}", field=f"{where}.axis")
+    if acts_on in ("velocity_step", "initial_tilt") and kind not in ("deterministic", "random_constant"):
+        raise ModelError(f"a {acts_on} is a step: expected kind 'deterministic' or 'random_constant', found {kind!r}",
+                         field=f"{where}.kind")
+    field = f"{where}.value"
+    value, matched = units.parse(raw["value"], source_units(acts_on, kind), field=field)
+    unit_text = ""
+    if isinstance(raw["value"], str):
+        m = _NUMBER.match(raw["value"])
+        unit_text = m.group(2) if m else ""
+    scale = units.parse(f"1 {unit_text}", matched, field=field)[0] if unit_text else 1.0
+    if acts_on == "float_torque" and "N*m" in matched:
+        value /= model.gyro.angular_momentum          # drift rate = m / H
+        scale /= model.gyro.angular_momentum
+    if kind != "deterministic" and value < 0:
+        raise ModelError(f"expected a magnitude >= 0 (sigma or root PSD), found {raw['value']!r}", field=field)
+    tau = None
+    if kind == "gauss_markov":
+        if "correlation_time" not in raw:
+            raise ModelError("missing key; a gauss_markov source needs correlation_time (e.g. '1 h')",
+                             field=f"{where}.correlation_time")
+        tau = _value(SOURCE_KEYS["correlation_time"], raw["correlation_time"], f"{where}.correlation_time")
+    elif "correlation_time" in raw:
+        raise ModelError(f"correlation_time applies to gauss_markov sources only, this one is {kind!r}",
+                         field=f"{where}.correlation_time")
+    return Source(name=name, acts_on=acts_on, kind=kind, value=value, correlation_time=tau, axis=axis,
+                  unit=unit_text, unit_scale=scale)
+
+
+def _extra_section(name: str, raw) -> Any:
+    module, func = SECTION_PARSERS[name].split(":")
+    parser = getattr(importlib.import_module(module), func)
+    return parser(raw, field_prefix=name)
+
+
+def from_dict(raw: dict, *, source: str = "<model>") -> Model:
+    """Build and validate a :class:`Model` from a parsed TOML document.
+
+    Raises
+    ------
+    InputError
+        With ``source`` as the file name in its message.
+    """
+    try:
+        return _from_dict(raw, source)
+    except InputError as exc:
+        raise exc.with_source(source) from None
+
+
+def _from_dict(raw: dict, source: str) -> Model:
+    _check_keys(raw, TOP_LEVEL + tuple(SECTION_PARSERS), "")
+    for required in ("name", "mechanisation", "sources"):
+        if required not in raw:
+            raise ModelError("missing key; every model file needs name, mechanisation and [[sources]]",
+                             field=required)
+    name = raw["name"]
+    if not isinstance(name, str) or not name:
+        raise ModelError(f"expected a non-empty string, found {name!r}", field="name")
+    mech = raw["mechanisation"]
+    if not isinstance(mech, str):
+        raise ModelError(f"expected a string, found {mech!r}", field="mechanisation")
+    check_mechanisation(mech)
+    sections = {s: _section(raw, s) for s in SCHEMA}
+    gyro = Gyro(**sections["gyro"])
+    model = Model(
+        name=name,
+        mechanisation=mech,
+        description=str(raw.get("description", "")),
+        earth=Earth(**sections["earth"]),
+        pendulum=_pendulum(sections["pendulum"]),
+        tuning=Tuning(**sections["tuning"]),
+        gyro=gyro,
+        platform=Platform(**sections["platform"]),
+        path=source,
+    )
+    if not model.kmr > 0:
+        raise ModelError(f"expected m r h > J_P (a pendulum that can be Schuler-tuned), found m r h = "
+                         f"{model.pendulum.unbalance * model.earth.radius:.6g} kg m^2 and J_P = "
+                         f"{model.pendulum.moment_of_inertia:.6g} kg m^2", field="pendulum.moment_of_inertia")
+    raw_sources = raw["sources"]
+    if not isinstance(raw_sources, list):
+        raise ModelError("expected an array of tables [[sources]]", field="sources")
+    seen: set[str] = set()
+    model = replace(model, sources=tuple(_source(s, i, model, seen) for i, s in enumerate(raw_sources)))
+    extra = {k: _extra_section(k, raw[k]) for k in SECTION_PARSERS if k in raw}
+    model = replace(model, extra=extra)
+    check_model(model)
+    return model
+
+
+def check_model(model: Model) -> None:
+    """Check that the model runs: stable loops, every source realisable.
+
+    Raises
+    ------
+    ModelError
+        For an unstable loop or a source that cannot act on its channel.
+    """
+    from .mechanisation import build_plant
+    from .sources import augment
+
+    plant = build_plant(model)
+    for s in model.sources:
+        try:
+            augment(plant, s)
+        except ModelError as exc:
+            raise ModelError(exc.message, field=f"sources.{s.name}.kind") from None
+
+
+def loads(text: str, *, source: str = "<string>") -> Model:
+    """Parse a model from TOML text (``source`` names it in error messages)."""
+    import tomllib
+
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"not valid TOML ({exc})", source=source) from None
+    return from_dict(raw, source=source)
+
+
+def load(path) -> Model:
+    """Read and validate a model file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A ``.toml`` model file.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read or is not a valid model.
+    """
+    p = pathlib.Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read the model file ({exc.strerror})", source=str(path)) from None
+    return loads(text, source=str(path))
+
+
+#: The built-in default model: the report's type-1 example system.
+DEFAULT_MODEL = "type1-paper"
+
+
+def shipped_models() -> dict[str, pathlib.Path]:
+    """The model files inside the package, by name (file stem)."""
+    here = pathlib.Path(__file__).parent / "models"
+    return {p.stem: p for p in sorted(here.glob("*.toml"))}
+
+
+def load_default() -> Model:
+    """The built-in default model (:data:`DEFAULT_MODEL`)."""
+    return load(shipped_models()[DEFAULT_MODEL])
+
+
+def resolve(name_or_path: str | None) -> Model:
+    """Load a model given a path, the name of a shipped model, or None (the default)."""
+    if name_or_path is None:
+        return load_default()
+    p = pathlib.Path(name_or_path)
+    if not p.exists() and name_or_path in shipped_models():
+        return load(shipped_models()[name_or_path])
+    return load(p)
+
+
+def defaults() -> dict[str, dict[str, float | str | None]]:
+    """The default of every :data:`SCHEMA` key, SI (for the documentation)."""
+    classes = {"earth": Earth, "pendulum": Pendulum, "tuning": Tuning, "gyro": Gyro, "platform": Platform}
+    out: dict[str, dict[str, float | str | None]] = {}
+    for sec, cls in classes.items():
+        inst = cls()
+        names = {f.name for f in fields(cls)}
+        out[sec] = {k: getattr(inst, k) if k in names else None for k in SCHEMA[sec]}
+    out["earth"]["latitude"] = math.degrees(Earth().latitude)
+    return out

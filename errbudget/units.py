@@ -1,0 +1,177 @@
+"""Units at the edges: the one pint registry and every alias errbudget accepts.
+
+Inside errbudget every number is an SI float (radians for angles). Strings with
+units, such as ``"0.01 deg/h"``, ``"0.001 deg/sqrt(h)"``, ``"1 dyn*cm"`` or
+``"5 arcsec"``, are turned into SI floats here and nowhere else; display units are
+turned back here too (:func:`convert`).
+
+Angles are a dimension
+----------------------
+pint treats the radian as dimensionless, so ``"1 Hz"`` would pass as a drift
+rate. errbudget loads pint's own definitions with one change — ``radian`` becomes
+the base unit of a dimension ``[angle]`` — so degrees, arc seconds and
+revolutions carry ``[angle]`` and hertz does not.
+
+Aliases
+-------
+``sqrt(X)`` and ``√X`` are rewritten as ``(X)**0.5`` before parsing (pint does not
+parse ``sqrt``), ``^`` is a power, ``h`` is the hour, ``nmi`` the nautical mile,
+``dyn`` the dyne, ``g0`` the standard gravity (9.80665 m/s²), ``ppm`` 1e-6, and
+``meru`` the milli-Earth-rate unit (7.2921e-8 rad/s). Note pint's ``mg`` and
+``ug`` are milli- and micro-*grams*; write ``milli_g0`` or ``micro_g0`` for
+fractions of gravity.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import pathlib
+import re
+from typing import Iterable
+
+from .errors import UnitError
+
+_EXTRA_DEFINITIONS = [
+    "g0 = 9.80665 * meter / second ** 2",
+    "meru = 7.2921e-8 * radian / second",
+]
+
+_SQRT_CALL = re.compile(r"(?:sqrt|√)\s*\(")
+_SQRT_SYMBOL = re.compile(r"√\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
+
+
+@functools.lru_cache(maxsize=1)
+def registry():
+    """The errbudget pint registry (built once, on first use).
+
+    Returns
+    -------
+    pint.UnitRegistry
+        pint's default definitions with ``radian`` as the base unit of ``[angle]``.
+    """
+    import pint
+
+    here = pathlib.Path(pint.__file__).parent
+    text = (here / "default_en.txt").read_text(encoding="utf-8")
+    if "radian = [] = rad" not in text or "@import constants_en.txt" not in text:  # pragma: no cover
+        raise RuntimeError("unsupported pint definitions file; cannot make angle a dimension")
+    text = text.replace("radian = [] = rad", "radian = [angle] = rad")
+    text = text.replace("@import constants_en.txt", (here / "constants_en.txt").read_text(encoding="utf-8"))
+    ureg = pint.UnitRegistry(None, cache_folder=None)
+    ureg.load_definitions(text.splitlines() + _EXTRA_DEFINITIONS)
+    return ureg
+
+
+def _rewrite_sqrt(text: str) -> str:
+    """Rewrite ``sqrt(X)``/``√(X)`` as ``(X)**0.5`` and ``√X`` as ``(X)**0.5``."""
+    out = text
+    while True:
+        m = _SQRT_CALL.search(out)
+        if not m:
+            break
+        depth, i = 1, m.end()
+        while i < len(out) and depth:
+            depth += {"(": 1, ")": -1}.get(out[i], 0)
+            i += 1
+        if depth:
+            raise UnitError(f"unbalanced parenthesis in {text!r}")
+        out = out[: m.start()] + "(" + out[m.end() : i - 1] + ")**0.5" + out[i:]
+    return _SQRT_SYMBOL.sub(r"(\1)**0.5", out).replace("^", "**")
+
+
+def quantity(text: str):
+    """Parse ``text`` into a pint Quantity of the errbudget registry.
+
+    Raises
+    ------
+    UnitError
+        If the text is not a number followed by a known unit expression.
+    """
+    ureg = registry()
+    try:
+        q = ureg.Quantity(_rewrite_sqrt(text.strip()))
+    except UnitError:
+        raise
+    except Exception as exc:  # pint raises several unrelated types
+        raise UnitError(f"cannot read {text!r} as a quantity ({type(exc).__name__}: {exc})") from None
+    if not hasattr(q, "magnitude"):
+        q = ureg.Quantity(float(q))
+    return q
+
+
+def _describe(units: Iterable[str]) -> str:
+    units = list(units)
+    return " or ".join(f"'{u}'" if u else "a plain number" for u in units)
+
+
+def parse(value, expected: str | tuple[str, ...], *, field: str | None = None) -> tuple[float, str]:
+    """Turn a value from a model file or an option into an SI float.
+
+    Parameters
+    ----------
+    value : str or float or int
+        A quantity string such as ``"0.01 deg/h"``; a bare number is accepted only
+        when one of the expected units is dimensionless (``""``).
+    expected : str or tuple of str
+        SI units the value may have, e.g. ``("rad/s", "N*m")``; the first whose
+        dimension matches is used. ``""`` means dimensionless.
+    field : str, optional
+        Dotted name of the field, used in error messages.
+
+    Returns
+    -------
+    si_value : float
+        The magnitude in the matched SI unit.
+    unit : str
+        The matched SI unit (an element of ``expected``).
+
+    Raises
+    ------
+    UnitError
+        If the value has no unit, an unknown unit or the wrong dimension.
+
+    Examples
+    --------
+    >>> parse("0.01 deg/h", "rad/s")[0]  # doctest: +ELLIPSIS
+    4.848...e-08
+    """
+    if isinstance(expected, str):
+        expected = (expected,)
+    if isinstance(value, bool):
+        raise UnitError(f"expected {_describe(expected)}, found {value!r}", field=field)
+    if isinstance(value, (int, float)):
+        if "" in expected:
+            return float(value), ""
+        raise UnitError(f"expected a quantity with a unit ({_describe(expected)}), found the bare number {value!r}",
+                        field=field)
+    if not isinstance(value, str):
+        raise UnitError(f"expected a quantity string ({_describe(expected)}), found {value!r}", field=field)
+    try:
+        q = quantity(value)
+    except UnitError as exc:
+        raise UnitError(exc.message, field=field) from None
+    ureg = registry()
+    for unit in expected:
+        target = ureg.Quantity(1.0, unit) if unit else ureg.Quantity(1.0)
+        if q.dimensionality == target.dimensionality:
+            si = float(q.to(target.units).magnitude)
+            if not math.isfinite(si):
+                raise UnitError(f"expected a finite value, found {value!r}", field=field)
+            return si, unit
+    if len(expected) == 1 and expected[0] and q.dimensionless:
+        hint = "a unit is missing"
+    else:
+        hint = f"its dimension is {q.dimensionality}"
+    raise UnitError(f"expected {_describe(expected)}, found {value!r} ({hint})", field=field)
+
+
+def convert(value: float, from_unit: str, to_unit: str) -> float:
+    """Convert an SI float to a display unit, e.g. ``convert(x, "rad", "arcsec")``."""
+    ureg = registry()
+    return float(ureg.Quantity(value, from_unit or "").to(to_unit or "").magnitude)
+
+
+def format_quantity(value: float, unit: str) -> str:
+    """A quantity string that :func:`parse` reads back exactly (``repr`` precision)."""
+    return f"{value!r} {unit}".strip()

@@ -129,7 +129,18 @@ def from_transfer_function(num, den, *, input_name: str, output_name: str, state
     den = np.trim_zeros(den, "f")
     if len(num) > len(den):
         raise ValueError(f"transfer function to {output_name} from {input_name} is improper")
-    a, b, c, d = tf2ss(num, den)
+    if not np.any(num):  # an identically zero path (e.g. a perfectly tuned manoeuvre error)
+        return LinearPlant(a=np.zeros((0, 0)), b=np.zeros((0, 1)), c=np.zeros((1, 0)), d=np.zeros((1, 1)),
+                           inputs=(input_name,), outputs=(output_name,), states=(), input_units=(input_unit,))
+    import warnings
+
+    from scipy.signal import BadCoefficients
+
+    with warnings.catch_warnings():
+        # scipy flags small leading numerator coefficients; ours are exact (leading zeros trimmed above),
+        # merely small in SI (e.g. gamma = J_P/(m r h) ~ 1e-8), and are kept on purpose.
+        warnings.simplefilter("ignore", BadCoefficients)
+        a, b, c, d = tf2ss(num / den[0], den / den[0])
     n = a.shape[0]
     if n:
         _, (_, scale) = matrix_balance(a, permute=False, separate=True)

@@ -1,0 +1,206 @@
+"""The single-axis loops against closed forms derived from the report.
+
+Constants: r = 6.4e6 m, g = 9.8 m/s^2 (report 1.12), m h = 0.2 kg m, J_P = 1e-2 kg m^2,
+so omega_s^2 = g/r and gamma = J_P/(m r h) = 7.8e-9. Each test names the ODE or
+transfer function behind its expected value and its tolerance.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate, signal
+
+from errbudget.budget import run_budget
+from errbudget.singleaxis import loop_polynomials, schuler_poles
+
+from modelhelpers import make
+
+R, G, MH, JP = 6.4e6, 9.8, 0.2, 1e-2
+WS = math.sqrt(G / R)
+MRH = MH * R
+K = MRH - JP
+GAMMA = JP / MRH
+MGH = MH * G
+TIMES = np.array([60.0, 600.0, 1250.0, 3600.0, 5027.0, 14400.0, 86400.0])
+BASE = dict(earth={"radius": "6.4e6 m", "gravity": "9.8 m/s^2"},
+            pendulum={"unbalance": "0.2 kg*m", "moment_of_inertia": "1e-2 kg*m^2"})
+
+
+def contribution(mech, source, times=TIMES, **sections):
+    model = make(mech, [source], **{**BASE, **sections})
+    return run_budget(model, times).contributions[0]
+
+
+def drift(kind="deterministic", value="0.01 deg/h", **extra):
+    return {"name": "d", "acts_on": "float_torque", "kind": kind, "value": value, **extra}
+
+
+D = 0.01 * math.pi / 180 / 3600  # 0.01 deg/h in rad/s
+
+
+def test_constant_drift_type2_exact():
+    # eps(p) = d/p^2 (gamma p^2 + ws^2)/(p^2 + ws^2)   (eq. 3.38, A = m r h - J_P)
+    # => eps(t) = d [t - (1 - gamma) sin(ws t)/ws]     (exact; tolerance 1e-10 relative)
+    c = contribution("type2", drift())
+    expected = D * (TIMES - (1 - GAMMA) * np.sin(WS * TIMES) / WS)
+    assert np.allclose(c.response[:, 0], expected, rtol=1e-10, atol=0)
+    assert np.allclose(c.rms[:, 0], np.abs(expected), rtol=1e-10)
+
+
+def test_constant_drift_type1_stiff_platform():
+    # Perfect tuning, stiff platform (beta = 1e4 rad/s): eps(t) = d (t - sin(ws t)/ws)
+    # (the issue's closed form). The platform lag 2 zeta/beta = 1.4e-4 s and gamma
+    # give relative deviations below 1e-6.
+    c = contribution("type1", drift(), platform={"bandwidth": "1e4 rad/s"})
+    expected = D * (TIMES - np.sin(WS * TIMES) / WS)
+    assert np.allclose(c.response[:, 0], expected, rtol=1e-6)
+
+
+def test_type1_platform_lag_at_default_bandwidth():
+    # With beta = 100 rad/s, zeta = 0.7: T_p(p) = 1 - p^2/(p^2 + 2 zeta beta p + beta^2), so at
+    # low frequency chi lags the drift by 2 zeta/beta: eps ~ d (t - 2 zeta/beta - sin(ws t)/ws)
+    # to O(1/beta^2) (tolerance 1e-9 relative at t >= 60 s)
+    c = contribution("type1", drift())
+    expected = D * (TIMES - 2 * 0.7 / 100 - (1 - GAMMA) * np.sin(WS * TIMES) / WS)
+    assert np.allclose(c.response[:, 0], expected, rtol=1e-9)
+
+
+def test_random_constant_is_abs_response():
+    det = contribution("type2", drift())
+    rc = contribution("type2", drift("random_constant"))
+    assert rc.response is None
+    assert np.allclose(rc.rms, np.abs(det.response), rtol=1e-12)
+
+
+def test_white_float_torque_closed_form():
+    # White drift of root PSD Q: var eps(t) = Q^2 int_0^t g(s)^2 ds with the impulse response
+    # g(s) = 1 - c cos(ws s), c = 1 - gamma:
+    #   int = t - 2c sin(ws t)/ws + c^2 (t/2 + sin(2 ws t)/(4 ws))     (tolerance 1e-9)
+    q = 0.001 * math.pi / 180 / 60
+    c = contribution("type2", drift("white", "0.001 deg/sqrt(h)"))
+    cc = 1 - GAMMA
+    t = TIMES
+    var = q**2 * (t - 2 * cc * np.sin(WS * t) / WS + cc**2 * (t / 2 + np.sin(2 * WS * t) / (4 * WS)))
+    assert np.allclose(c.rms[:, 0], np.sqrt(var), rtol=1e-9)
+
+
+def test_white_float_torque_type1_quality_figure_long_run():
+    # Report 4.31: rms -> Q sqrt(t) as a random walk of the platform, modulated by the
+    # Schuler loop: var/(Q^2 t) -> 1 + c^2/2 for ws t >> 1 (time average of (1 - c cos)^2)
+    c = contribution("type1", drift("white", "0.001 deg/sqrt(h)"), times=[10 * 86400.0])
+    q = 0.001 * math.pi / 180 / 60
+    assert c.rms[0, 0] ** 2 / (q**2 * 864000) == pytest.approx(1.5, rel=2e-3)
+
+
+def test_gauss_markov_drift_against_double_integral():
+    # Stationary GM drift (sigma, tau) through g(s) = 1 - c cos(ws s):
+    # var eps(t) = sigma^2 int_0^t int_0^t g(t-u) g(t-v) exp(-|u-v|/tau) du dv   (dblquad, 1e-7)
+    sigma, tau = 0.005 * math.pi / 180 / 3600, 3600.0
+    times = np.array([900.0, 3600.0, 10800.0])
+    c = contribution("type2", drift("gauss_markov", "0.005 deg/h", correlation_time="1 h"), times=times)
+    cc = 1 - GAMMA
+
+    def var(t):
+        f = lambda v, u: (1 - cc * np.cos(WS * (t - u))) * (1 - cc * np.cos(WS * (t - v))) * np.exp(-abs(u - v) / tau)
+        # split at u = v for accuracy
+        lo = integrate.dblquad(f, 0, t, 0, lambda u: u, epsabs=0, epsrel=1e-11)[0]
+        return 2 * sigma**2 * lo
+
+    assert np.allclose(c.rms[:, 0], [math.sqrt(var(t)) for t in times], rtol=1e-7)
+
+
+def test_constant_pendulum_torque_exact():
+    # eps(p) = M0/(p D), D = (m r h - delta K) p^2 + m g h   (eq. 4.24 with A = K(1 - delta))
+    # => eps(t) = M0/(m g h) (1 - cos(w1 t)), w1^2 = m g h/(m r h - delta K)   (exact, 1e-10)
+    for mech, delta in (("type1", 0.0), ("type2", 1e-3)):
+        c = contribution(mech, {"name": "M", "acts_on": "pendulum_torque", "kind": "deterministic",
+                                "value": "50 dyn*cm"}, tuning={"mistuning": delta})
+        w1 = math.sqrt(MGH / (MRH - delta * K))
+        expected = 5e-6 / MGH * (1 - np.cos(w1 * TIMES))
+        assert np.allclose(c.response[:, 0], expected, rtol=1e-10), mech
+
+
+def test_example1_mistuning_velocity_step_exact_and_report():
+    # Report 4.21 Example 1, exact: eps(p) = delta K v0/(r D), D = (m r h - delta K) p^2 + m g h
+    #   => eps(t) = delta K v0/(r (m r h - delta K) w1) sin(w1 t)       (tolerance 1e-10)
+    # report's approximation: delta v0 ws/g sin(ws t), within O(delta) (tolerance 2 delta)
+    delta, v0 = 1e-3, 400.0
+    c = contribution("type1", {"name": "v", "acts_on": "velocity_step", "kind": "deterministic",
+                               "value": "400 m/s"}, tuning={"mistuning": delta})
+    w1 = math.sqrt(MGH / (MRH - delta * K))
+    exact = delta * K * v0 / (R * (MRH - delta * K) * w1) * np.sin(w1 * TIMES)
+    assert np.allclose(c.response[:, 0], exact, rtol=1e-10, atol=1e-18)
+    approx = delta * v0 * WS / G * np.sin(WS * TIMES[:4])
+    assert np.allclose(c.response[:4, 0], approx, rtol=2 * delta)
+
+
+def test_example2_lag_velocity_step_against_residues():
+    # Report 4.21 Example 2, exact: eps(p) = K T p v0/(r (J_P T p^3 + m r h p^2 + m g h T p + m g h)),
+    # an impulse response; expected from scipy.signal.residue (independent of our discretiser),
+    # tolerance 1e-8. The report's approximation
+    #   v0 T/r [exp(-ws^2 T t/2) cos(ws t) - exp(-t/(gamma T))]
+    # holds to O(ws T) = 1e-3 (tolerance 3e-3 of the peak).
+    T, v0 = 0.8, 400.0
+    c = contribution("type2", {"name": "v", "acts_on": "velocity_step", "kind": "deterministic",
+                               "value": "400 m/s"}, tuning={"lag": "0.8 s"})
+    r, p, _ = signal.residue([K * T * v0 / R, 0.0], [JP * T, MRH, MGH * T, MGH])
+    exact = np.real(sum(ri * np.exp(pi * TIMES) for ri, pi in zip(r, p) if pi.real > -1e3))
+    assert np.allclose(c.response[:, 0], exact, rtol=1e-8, atol=1e-14)
+    report = v0 * T / R * (np.exp(-WS**2 * T * TIMES / 2) * np.cos(WS * TIMES))
+    assert np.max(np.abs(c.response[:, 0] - report)) < 3e-3 * v0 * T / R
+
+
+def test_resolver_constant_error_type1():
+    # eps(p) = (J_P p^2 + m g h)/D * delta0/p = delta0 (gamma p^2 + ws^2)/(p (p^2 + ws^2))
+    # => eps(t) = delta0 [1 - (1 - gamma) cos(ws t)]     (exact, 1e-10; note eps(0+) = gamma delta0)
+    c = contribution("type1", {"name": "r", "acts_on": "resolver", "kind": "deterministic", "value": "5 arcsec"})
+    d0 = 5 * math.pi / 180 / 3600
+    assert np.allclose(c.response[:, 0], d0 * (1 - (1 - GAMMA) * np.cos(WS * TIMES)), rtol=1e-10)
+
+
+def test_gimbal_torque_type1():
+    # chi = M1/(bJ (p^2 + 2 zeta beta p + beta^2)) -> M1/(bJ beta^2) static; eps = ws^2/(p^2+ws^2) chi
+    # => eps(t) ~ M1/(bJ beta^2) (1 - cos ws t)   (tolerance 1e-4: platform transient, gamma)
+    c = contribution("type1", {"name": "g", "acts_on": "gimbal_torque", "kind": "deterministic", "value": "10 dyn*cm"})
+    chi = 1e-6 / (1e-2 * 100**2)
+    assert np.allclose(c.response[:, 0], chi * (1 - np.cos(WS * TIMES)), rtol=1e-4)
+
+
+def test_white_resolver_is_refused():
+    from errbudget.errors import ModelError
+
+    with pytest.raises(ModelError, match="infinite variance"):
+        contribution("type1", {"name": "r", "acts_on": "resolver", "kind": "white", "value": "1 arcsec*s^0.5"})
+
+
+def test_scheme_i_with_fast_float_matches_ideal_tuning():
+    # Scheme (i): A(p) = H^2/(aJ p^2 + c p + k), k = H^2/K. A float much faster than Schuler
+    # (tiny aJ and c) is an ideal tuning: the velocity-step error vanishes to O(c/k * ws).
+    v = {"name": "v", "acts_on": "velocity_step", "kind": "deterministic", "value": "400 m/s"}
+    fast = contribution("type2", v, gyro={"coupling": "i", "float_inertia": "1e-20 kg*m^2",
+                                          "float_damping": "1e-18 N*m*s/rad", "angular_momentum": "1 kg*m^2/s"})
+    assert np.max(np.abs(fast.rms)) < 1e-9
+    # with a 1960 float (aJ = 1e-4 kg m^2, c = 0.1 N m s/rad, H = 0.01) the float is slower
+    # than Schuler: the system is far from tuned, the report's point about the Anschuetz scheme.
+    slow = contribution("type2", v, gyro={"coupling": "i"})
+    assert np.max(slow.rms) > 1e-4
+
+
+def test_loop_poles_are_schuler_and_lag():
+    # D(p)(1 + pT) with T: roots ~ -1/(gamma T) and ws^2 T/2 damping of the Schuler pair (report 4.21)
+    model = make("type1", [], **BASE, tuning={"lag": "0.8 s"})
+    poles = schuler_poles(model)
+    fast = poles[np.argmin(poles.real)]
+    assert fast.real == pytest.approx(-1 / (GAMMA * 0.8), rel=1e-6)
+    slow = poles[np.abs(poles) < 1]
+    assert np.allclose(np.abs(slow.imag), WS, rtol=1e-6)
+    assert np.allclose(slow.real, -WS**2 * 0.8 / 2, rtol=1e-3)
+    assert loop_polynomials(model)["dn"][0] == pytest.approx(JP * 0.8)
+
+
+def test_unstable_loop_is_an_input_error():
+    from errbudget.errors import ModelError
+
+    with pytest.raises(ModelError, match=r"test.toml: tuning: the Schuler loop is unstable"):
+        make("type1", [], **BASE, tuning={"mistuning": 2.0})

@@ -1,0 +1,101 @@
+"""Budget properties: superposition, scaling, grid independence, RSS total, shipped models."""
+
+import filecmp
+import math
+import pathlib
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from errbudget.budget import DEFAULT_TIMES, run_budget
+from errbudget.modelfile import load, load_default, shipped_models
+
+from modelhelpers import make
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+MODELS = sorted((ROOT / "models").glob("*.toml"))
+
+
+def white(name, q, acts_on="float_torque"):
+    return {"name": name, "acts_on": acts_on, "kind": "white", "value": f"{q} deg/sqrt(h)"}
+
+
+@settings(max_examples=15, deadline=None)
+@given(a=st.floats(1e-4, 1e-1), b=st.floats(1e-4, 1e-1), mech=st.sampled_from(["type1", "type2"]))
+def test_superposition_of_independent_sources(a, b, mech):
+    # two independent white drifts of root PSD a and b on one channel = one of sqrt(a^2 + b^2)
+    times = [600.0, 3600.0]
+    two = run_budget(make(mech, [white("a", a), white("b", b)]), times)
+    one = run_budget(make(mech, [white("ab", math.hypot(a, b))]), times)
+    assert np.allclose(two.total_rms, one.total_rms, rtol=1e-9)
+
+
+@settings(max_examples=15, deadline=None)
+@given(scale=st.floats(1e-3, 1e3), kind=st.sampled_from(["white", "random_walk", "gauss_markov", "random_constant"]))
+def test_variance_scales_with_magnitude_squared(scale, kind):
+    values = {"white": "0.001 deg/sqrt(h)", "random_walk": "0.001 deg/h/sqrt(h)",
+              "gauss_markov": "0.01 deg/h", "random_constant": "0.01 deg/h"}
+    base = {"name": "s", "acts_on": "float_torque", "kind": kind, "value": values[kind]}
+    if kind == "gauss_markov":
+        base["correlation_time"] = "30 min"
+    model = make("type1", [base])
+    times = [1800.0, 7200.0]
+    r1 = run_budget(model, times).total_rms
+    r2 = run_budget(model.with_sources([model.sources[0].scaled(scale)]), times).total_rms
+    assert np.allclose(r2**2, scale**2 * r1**2, rtol=1e-9)
+
+
+@settings(max_examples=15, deadline=None)
+@given(extra=st.lists(st.floats(1.0, 20000.0), min_size=1, max_size=6))
+def test_grid_independence(extra):
+    # the value at a time does not depend on which other times are requested
+    model = load_default()
+    coarse = run_budget(model, [3600.0, 14400.0])
+    grid = sorted(set(extra) | {3600.0, 14400.0})
+    fine = run_budget(model, grid)
+    idx = [grid.index(3600.0), grid.index(14400.0)]
+    for c, f in zip(coarse.contributions, fine.contributions):
+        assert np.allclose(f.rms[idx], c.rms, rtol=1e-8, atol=1e-15), c.name
+
+
+def test_total_is_root_sum_square():
+    r = run_budget(load_default())
+    rss = np.sqrt(sum(c.rms**2 for c in r.contributions))
+    assert np.array_equal(r.total_rms, rss)
+    assert list(r.times) == list(DEFAULT_TIMES)
+
+
+def test_time_zero_is_zero_error():
+    # every error state starts at zero; only the stationary Gauss-Markov resolver error reaches
+    # the output at t = 0, through the feedthrough gamma = J_P/(m r h) of (J_P p^2 + mgh)/D
+    m = load_default()
+    r = run_budget(m, [0.0, 60.0])
+    gamma = m.pendulum.moment_of_inertia / (m.pendulum.unbalance * m.earth.radius)
+    for c in r.contributions:
+        expected = gamma * m.source(c.name).value if c.kind == "gauss_markov" else 0.0
+        assert c.rms[0, 0] == pytest.approx(expected, rel=1e-6, abs=0), c.name
+
+
+def test_bad_time_grid():
+    from errbudget.errors import InputError
+
+    with pytest.raises(InputError, match="strictly increasing"):
+        run_budget(load_default(), [10.0, 5.0])
+
+
+@pytest.mark.parametrize("path", MODELS, ids=[p.stem for p in MODELS])
+def test_every_shipped_model_loads_and_runs(path):
+    model = load(path)
+    result = run_budget(model, [600.0, 3600.0])
+    assert np.all(np.isfinite(result.total_rms)) and np.all(result.total_rms[-1] > 0)
+    packaged = shipped_models().get(path.stem)
+    assert packaged is not None, f"{path.name} is not shipped inside the package"
+    assert filecmp.cmp(path, packaged, shallow=False), f"{path.name} differs from errbudget/models/{path.name}"
+
+
+def test_default_model_is_the_report_type1_system():
+    m = load_default()
+    assert (m.name, m.mechanisation) == ("type1-paper", "type1")
+    assert m.earth.radius == 6.4e6 and m.earth.gravity == 9.8

@@ -69,10 +69,11 @@ def test_total_is_root_sum_square():
 
 def test_time_zero_is_zero_error():
     # every error state starts at zero; only the stationary Gauss-Markov resolver error reaches
-    # the output at t = 0, through the feedthrough gamma = J_P/(m r h) of (J_P p^2 + mgh)/D
+    # the output at t = 0, through the feedthrough J_P/(J_P + K(1 - delta)) of (J_P p^2 + mgh)/D
     m = load_default()
     r = run_budget(m, [0.0, 60.0])
-    gamma = m.pendulum.moment_of_inertia / (m.pendulum.unbalance * m.earth.radius)
+    jp = m.pendulum.moment_of_inertia
+    gamma = jp / (jp + m.kmr * (1 - m.tuning.mistuning))
     for c in r.contributions:
         expected = gamma * m.source(c.name).value if c.kind == "gauss_markov" else 0.0
         assert c.rms[0, 0] == pytest.approx(expected, rel=1e-6, abs=0), c.name

@@ -1,0 +1,5 @@
+"""``python -m errbudget``: the command line."""
+
+from .cli import main
+
+main()

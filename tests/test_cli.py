@@ -1,0 +1,99 @@
+"""The command line through a real subprocess: exit codes, stdout and stderr separately."""
+
+import csv
+import io
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+ERRBUDGET = shutil.which("errbudget")
+
+
+def run(*args, cwd=None, env=None):
+    cmd = [ERRBUDGET] if ERRBUDGET else [sys.executable, "-m", "errbudget"]
+    return subprocess.run([*cmd, *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=120)
+
+
+def test_console_script_is_installed():
+    assert ERRBUDGET, "the errbudget console script is not on PATH: pip install -e ."
+
+
+def test_help_and_version():
+    r = run("--help")
+    assert r.returncode == 0 and "budget" in r.stdout and r.stderr == ""
+    v = run("--version")
+    assert v.returncode == 0 and v.stdout.startswith("errbudget, version ")
+
+
+def test_budget_default_markdown():
+    r = run("budget")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == ""
+    assert "# Error budget: type1-paper (type1)" in r.stdout
+    assert "| gyro random drift |" in r.stdout and "[arcsec]" in r.stdout and "[m]" in r.stdout
+
+
+def test_budget_json_shape():
+    r = run("budget", "--at", "600s", "--at", "1 h", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert data["model"] == "type1-paper" and data["mechanisation"] == "type1"
+    assert data["times_s"] == [600.0, 3600.0] and data["outputs"] == ["nav_error"]
+    src = data["sources"][0]
+    assert set(src) >= {"name", "acts_on", "kind", "rms_rad"} and len(src["rms_rad"]["nav_error"]) == 2
+    assert len(data["total_rms_rad"]["nav_error"]) == 2
+
+
+def test_budget_csv_full_precision_units_in_headers(tmp_path):
+    out = tmp_path / "b.csv"
+    r = run("budget", "type2-paper", "--format", "csv", "--at", "1h", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == ""
+    rows = list(csv.DictReader(io.StringIO(out.read_text())))
+    assert {"time [s]", "rms [rad]", "rms [arcsec]", "position [m]"} <= set(rows[0])
+    total = [row for row in rows if row["source"] == "total"][0]
+    rad = float(total["rms [rad]"])
+    assert float(total["position [m]"]) == pytest.approx(rad * 6.4e6, rel=1e-15)
+    assert len(total["rms [rad]"].replace("e-", "").replace(".", "")) >= 12  # full precision
+
+
+@pytest.mark.parametrize("content, message", [
+    ('name = "x"\nmechanisation = "type1"\nsources = []\n[pendulum]\nmass = "-1 kg"\ndisplacement = "1 cm"\n', "pendulum.mass: expected a positive value"),
+    ('name = "x"\nmechanisation = "type1"\nsources = [{name = "a", acts_on = "float_torque", kind = "brown", value = "1 deg/h"}]\n', "sources.a.kind: expected one of"),
+    ('name = "x"\nmechanisation = "type1"\n', "sources: missing key"),
+])
+def test_bad_model_exit_2_one_line_no_output_file(tmp_path, content, message):
+    model = tmp_path / "bad.toml"
+    model.write_text(content)
+    out = tmp_path / "out.csv"
+    r = run("budget", str(model), "-o", str(out))
+    assert r.returncode == 2
+    assert r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(model) in lines[0] and message in lines[0], r.stderr
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == [model]  # no temporary file left either
+
+
+def test_existing_output_file_untouched_on_error(tmp_path):
+    out = tmp_path / "out.md"
+    out.write_text("previous")
+    r = run("budget", "--at", "1 kg", "-o", str(out))
+    assert r.returncode == 2 and "--at" in r.stderr
+    assert out.read_text() == "previous"
+
+
+def test_validate():
+    ok = run("validate", "models/type1-paper.toml", cwd=os.path.dirname(os.path.dirname(__file__)))
+    assert ok.returncode == 0 and "valid type1 model" in ok.stderr and ok.stdout == ""
+    missing = run("validate", "no/such.toml")
+    assert missing.returncode == 2 and "no/such.toml: cannot read the model file" in missing.stderr
+
+
+def test_usage_error_is_exit_2():
+    r = run("budget", "--format", "xml")
+    assert r.returncode == 2 and "Invalid value" in r.stderr

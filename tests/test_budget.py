@@ -29,7 +29,7 @@ def test_superposition_of_independent_sources(a, b, mech):
     times = [600.0, 3600.0]
     two = run_budget(make(mech, [white("a", a), white("b", b)]), times)
     one = run_budget(make(mech, [white("ab", math.hypot(a, b))]), times)
-    assert np.allclose(two.total_rms, one.total_rms, rtol=1e-9)
+    assert np.allclose(two.total_rms, one.total_rms, rtol=1e-9, atol=0)
 
 
 @settings(max_examples=15, deadline=None)
@@ -44,7 +44,7 @@ def test_variance_scales_with_magnitude_squared(scale, kind):
     times = [1800.0, 7200.0]
     r1 = run_budget(model, times).total_rms
     r2 = run_budget(model.with_sources([model.sources[0].scaled(scale)]), times).total_rms
-    assert np.allclose(r2**2, scale**2 * r1**2, rtol=1e-9)
+    assert np.allclose(r2**2, scale**2 * r1**2, rtol=1e-9, atol=0)
 
 
 @settings(max_examples=15, deadline=None)

@@ -14,7 +14,7 @@ def test_double_integrator_closed_form():
     q, dt = 2.5, 7.0
     phi, qd = discretize([[0, 1], [0, 0]], [[0, 0], [0, q]], dt)
     assert np.allclose(phi, [[1, dt], [0, 1]], rtol=0, atol=1e-14)
-    assert np.allclose(qd, q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]), rtol=1e-13)
+    assert np.allclose(qd, q * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]), rtol=1e-13, atol=0)
 
 
 def test_first_order_lag_closed_form():

@@ -45,32 +45,50 @@ def test_constant_drift_type2_exact():
     c = contribution("type2", drift())
     expected = D * (TIMES - (1 - GAMMA) * np.sin(WS * TIMES) / WS)
     assert np.allclose(c.response[:, 0], expected, rtol=1e-10, atol=0)
-    assert np.allclose(c.rms[:, 0], np.abs(expected), rtol=1e-10)
+    assert np.allclose(c.rms[:, 0], np.abs(expected), rtol=1e-10, atol=0)
+
+
+def inverse_laplace(num, den, t):
+    """f(t) for F(p) = num/den by partial fractions (scipy.signal.residue), repeated poles included:
+    F = sum r_i/(p - p_i)^m  =>  f = sum r_i t^(m-1)/(m-1)! exp(p_i t). Independent of errbudget."""
+    r, p, _ = signal.residue(num, den)
+    out = np.zeros(np.shape(t), dtype=complex)
+    i = 0
+    while i < len(p):
+        j = i
+        while j + 1 < len(p) and abs(p[j + 1] - p[i]) <= 1e-9 * max(1.0, abs(p[i])):
+            j += 1
+        for m, ri in enumerate(r[i:j + 1]):
+            out += ri * np.asarray(t) ** m / math.factorial(m) * np.exp(p[i] * np.asarray(t))
+        i = j + 1
+    return out.real
 
 
 def test_constant_drift_type1_stiff_platform():
-    # Perfect tuning, stiff platform (beta = 1e4 rad/s): eps(t) = d (t - sin(ws t)/ws)
-    # (the issue's closed form). The platform lag 2 zeta/beta = 1.4e-4 s and gamma
-    # give relative deviations below 1e-6.
+    # Perfect tuning, stiff platform (beta = 1e4 rad/s): the issue's closed form
+    # eps(t) = d (t - sin(ws t)/ws), here with the J_P correction (1 - gamma) on the sine;
+    # the platform transient adds ~ d/beta^2 (tolerance 1e-9 relative).
     c = contribution("type1", drift(), platform={"bandwidth": "1e4 rad/s"})
-    expected = D * (TIMES - np.sin(WS * TIMES) / WS)
-    assert np.allclose(c.response[:, 0], expected, rtol=1e-6)
+    expected = D * (TIMES - (1 - GAMMA) * np.sin(WS * TIMES) / WS)
+    assert np.allclose(c.response[:, 0], expected, rtol=1e-9, atol=0)
 
 
-def test_type1_platform_lag_at_default_bandwidth():
-    # With beta = 100 rad/s, zeta = 0.7: T_p(p) = 1 - p^2/(p^2 + 2 zeta beta p + beta^2), so at
-    # low frequency chi lags the drift by 2 zeta/beta: eps ~ d (t - 2 zeta/beta - sin(ws t)/ws)
-    # to O(1/beta^2) (tolerance 1e-9 relative at t >= 60 s)
+def test_constant_drift_type1_default_platform_exact():
+    # eq. 3.27 with A = m r h - J_P and the platform loop T_p = (2 zeta beta p + beta^2)/(p^2 + 2 zeta beta p + beta^2):
+    # eps(p) = d (J_P p^2 + mgh)(2 zeta beta p + beta^2) / (p^2 (m r h p^2 + mgh)(p^2 + 2 zeta beta p + beta^2)),
+    # inverted by partial fractions (tolerance 1e-10)
     c = contribution("type1", drift())
-    expected = D * (TIMES - 2 * 0.7 / 100 - (1 - GAMMA) * np.sin(WS * TIMES) / WS)
-    assert np.allclose(c.response[:, 0], expected, rtol=1e-9)
+    b, z = 100.0, 0.7
+    num = np.polymul([JP, 0, MGH], [2 * z * b, b * b]) * D
+    den = np.polymul(np.polymul([1, 0, 0], [MRH, 0, MGH]), [1, 2 * z * b, b * b])
+    assert np.allclose(c.response[:, 0], inverse_laplace(num, den, TIMES), rtol=1e-10, atol=0)
 
 
 def test_random_constant_is_abs_response():
     det = contribution("type2", drift())
     rc = contribution("type2", drift("random_constant"))
     assert rc.response is None
-    assert np.allclose(rc.rms, np.abs(det.response), rtol=1e-12)
+    assert np.allclose(rc.rms, np.abs(det.response), rtol=1e-12, atol=0)
 
 
 def test_white_float_torque_closed_form():
@@ -82,7 +100,7 @@ def test_white_float_torque_closed_form():
     cc = 1 - GAMMA
     t = TIMES
     var = q**2 * (t - 2 * cc * np.sin(WS * t) / WS + cc**2 * (t / 2 + np.sin(2 * WS * t) / (4 * WS)))
-    assert np.allclose(c.rms[:, 0], np.sqrt(var), rtol=1e-9)
+    assert np.allclose(c.rms[:, 0], np.sqrt(var), rtol=1e-9, atol=0)
 
 
 def test_white_float_torque_type1_quality_figure_long_run():
@@ -107,7 +125,7 @@ def test_gauss_markov_drift_against_double_integral():
         lo = integrate.dblquad(f, 0, t, 0, lambda u: u, epsabs=0, epsrel=1e-11)[0]
         return 2 * sigma**2 * lo
 
-    assert np.allclose(c.rms[:, 0], [math.sqrt(var(t)) for t in times], rtol=1e-7)
+    assert np.allclose(c.rms[:, 0], [math.sqrt(var(t)) for t in times], rtol=1e-7, atol=0)
 
 
 def test_constant_pendulum_torque_exact():
@@ -118,7 +136,7 @@ def test_constant_pendulum_torque_exact():
                                 "value": "50 dyn*cm"}, tuning={"mistuning": delta})
         w1 = math.sqrt(MGH / (MRH - delta * K))
         expected = 5e-6 / MGH * (1 - np.cos(w1 * TIMES))
-        assert np.allclose(c.response[:, 0], expected, rtol=1e-10), mech
+        assert np.allclose(c.response[:, 0], expected, rtol=1e-10, atol=0), mech
 
 
 def test_example1_mistuning_velocity_step_exact_and_report():
@@ -132,7 +150,7 @@ def test_example1_mistuning_velocity_step_exact_and_report():
     exact = delta * K * v0 / (R * (MRH - delta * K) * w1) * np.sin(w1 * TIMES)
     assert np.allclose(c.response[:, 0], exact, rtol=1e-10, atol=1e-18)
     approx = delta * v0 * WS / G * np.sin(WS * TIMES[:4])
-    assert np.allclose(c.response[:4, 0], approx, rtol=2 * delta)
+    assert np.allclose(c.response[:4, 0], approx, rtol=2 * delta, atol=0)
 
 
 def test_example2_lag_velocity_step_against_residues():
@@ -156,15 +174,19 @@ def test_resolver_constant_error_type1():
     # => eps(t) = delta0 [1 - (1 - gamma) cos(ws t)]     (exact, 1e-10; note eps(0+) = gamma delta0)
     c = contribution("type1", {"name": "r", "acts_on": "resolver", "kind": "deterministic", "value": "5 arcsec"})
     d0 = 5 * math.pi / 180 / 3600
-    assert np.allclose(c.response[:, 0], d0 * (1 - (1 - GAMMA) * np.cos(WS * TIMES)), rtol=1e-10)
+    assert np.allclose(c.response[:, 0], d0 * (1 - (1 - GAMMA) * np.cos(WS * TIMES)), rtol=1e-10, atol=0)
 
 
 def test_gimbal_torque_type1():
-    # chi = M1/(bJ (p^2 + 2 zeta beta p + beta^2)) -> M1/(bJ beta^2) static; eps = ws^2/(p^2+ws^2) chi
-    # => eps(t) ~ M1/(bJ beta^2) (1 - cos ws t)   (tolerance 1e-4: platform transient, gamma)
+    # eqs. 3.24, 3.27: chi = M1/(bJ (p^2 + 2 zeta beta p + beta^2)), eps = (J_P p^2 + mgh)/D chi, so for a constant M1
+    # eps(p) = M1 (J_P p^2 + mgh) / (bJ p (m r h p^2 + mgh)(p^2 + 2 zeta beta p + beta^2))   (partial fractions, 1e-9)
+    # ~ M1/(bJ beta^2) (1 - cos ws t): the report's "negligible by design" (4.32)
     c = contribution("type1", {"name": "g", "acts_on": "gimbal_torque", "kind": "deterministic", "value": "10 dyn*cm"})
-    chi = 1e-6 / (1e-2 * 100**2)
-    assert np.allclose(c.response[:, 0], chi * (1 - np.cos(WS * TIMES)), rtol=1e-4)
+    b, z, m1, ig = 100.0, 0.7, 1e-6, 1e-2
+    num = np.array([JP, 0, MGH]) * m1 / ig
+    den = np.polymul(np.polymul([1, 0], [MRH, 0, MGH]), [1, 2 * z * b, b * b])
+    assert np.allclose(c.response[:, 0], inverse_laplace(num, den, TIMES), rtol=1e-9, atol=0)
+    assert np.max(c.rms) < 2.1 * m1 / (ig * b * b)
 
 
 def test_white_resolver_is_refused():
@@ -194,8 +216,8 @@ def test_loop_poles_are_schuler_and_lag():
     fast = poles[np.argmin(poles.real)]
     assert fast.real == pytest.approx(-1 / (GAMMA * 0.8), rel=1e-6)
     slow = poles[np.abs(poles) < 1]
-    assert np.allclose(np.abs(slow.imag), WS, rtol=1e-6)
-    assert np.allclose(slow.real, -WS**2 * 0.8 / 2, rtol=1e-3)
+    assert np.allclose(np.abs(slow.imag), WS, rtol=1e-6, atol=0)
+    assert np.allclose(slow.real, -WS**2 * 0.8 / 2, rtol=1e-3, atol=0)
     assert loop_polynomials(model)["dn"][0] == pytest.approx(JP * 0.8)
 
 

@@ -1,5 +1,6 @@
-"""``python -m errbudget``: the command line."""
+"""``python -m errbudget``: the command line (:func:`errbudget.cli.main`)."""
 
 from .cli import main
 
-main()
+if __name__ == "__main__":
+    main()

@@ -125,8 +125,10 @@ def main(argv=None) -> int:
     from .errors import ErrbudgetError
 
     try:
-        cli.main(args=argv, prog_name="errbudget", standalone_mode=False)
-        code = 0
+        # standalone_mode=False: click *returns* the code of a click.exceptions.Exit
+        # (how a command reports "check failed", exit 1) instead of raising it
+        returned = cli.main(args=argv, prog_name="errbudget", standalone_mode=False)
+        code = returned if isinstance(returned, int) and not isinstance(returned, bool) else 0
     except click.exceptions.Exit as exc:
         code = exc.exit_code
     except click.exceptions.ClickException as exc:  # usage errors: exit 2
@@ -151,3 +153,134 @@ def main(argv=None) -> int:
         click.echo("errbudget: internal error (please report it)", err=True)
         code = 3
     sys.exit(code)
+
+
+@cli.command()
+@MODEL_ARG
+@click.option("--duration", default=None, metavar="TIME",
+              help="Alignment duration with unit, e.g. 15min or '900 s' (default: the model's [alignment]).")
+@click.option("--method", type=click.Choice(["kalman", "classical", "coarse", "all"]), default="all",
+              show_default=True, help="Which alignment to report (the JSON always has the Kalman SD and the "
+                                      "classical poles).")
+@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
+@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+def align(model, duration, method, fmt, output):
+    """Initial alignment: the report's gyrocompass loop, Kalman fine alignment, gtsam coarse alignment.
+
+    MODEL is a model file or the name of a shipped model (default: type1-paper);
+    its [alignment] section sets S_z, the damping time constant and the initial SDs.
+
+    \b
+    Example:
+      errbudget align models/type2-paper.toml --duration 15min --method all --format json -o align.json
+    """
+    from .alignment import run_alignment
+    from .alignment.render import render_alignment
+
+    seconds = None
+    if duration is not None:
+        times = parse_times([duration], option="--duration")
+        seconds = times[0] if times else None
+    m = load_model(model)
+    result = run_alignment(m, method=method, duration=seconds)
+    emit(render_alignment(result, fmt), output)
+
+
+#: Monte Carlo work (runs × output times) above which a progress bar is shown on stderr.
+PROGRESS_THRESHOLD = 2_000_000
+
+
+@cli.command()
+@MODEL_ARG
+@click.option("-n", "--runs", type=click.IntRange(min=2), default=1000, show_default=True,
+              help="Number of realisations N.")
+@click.option("--seed", type=click.IntRange(min=0), default=1, show_default=True,
+              help="Root seed; the same seed gives byte-identical output.")
+@click.option("--at", "at", multiple=True, metavar="TIME",
+              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
+                   "Default 10 min, 30 min, 1 h, 2 h, 4 h.")
+@click.option("--confidence", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=0.99,
+              show_default=True, help="Family-wise confidence of the chi-square bands (Bonferroni over every "
+                                      "source, output and time).")
+@click.option("--batch-size", type=click.IntRange(min=1), default=None, metavar="RUNS",
+              help="Runs held in memory at once (memory only: the result does not depend on it).")
+@click.option("--progress/--no-progress", default=None,
+              help="Progress bar on stderr (default: only for long runs).")
+@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
+@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+def montecarlo(model, runs, seed, at, confidence, batch_size, progress, fmt, output):
+    """Monte Carlo check of the budget: sample RMS of N simulated runs of every
+    source beside the covariance prediction and its chi-square band.
+
+    Exits 1 when a sample RMS is outside its band (the covariance analysis and
+    the simulation disagree).
+
+    \b
+    Example:
+      errbudget montecarlo models/type2-paper.toml --runs 10000 --seed 7 --at 1h --at 4h --format json
+    """
+    from .budget import DEFAULT_TIMES
+    from .checkreport import montecarlo_verdict, render_montecarlo
+    from .montecarlo import DEFAULT_BATCH_RUNS, simulate
+
+    times = parse_times(at) or list(DEFAULT_TIMES)
+    m = load_model(model)
+    show = progress if progress is not None else runs * len(times) >= PROGRESS_THRESHOLD
+    bar_state = {}
+
+    def on_progress(done, total):
+        bar = bar_state.get("bar")
+        if bar is None:
+            bar = bar_state["bar"] = click.progressbar(length=total, label="simulating", file=sys.stderr)
+            bar.__enter__()
+            bar_state["done"] = 0
+        bar.update(done - bar_state["done"])
+        bar_state["done"] = done
+
+    try:
+        result = simulate(m, times, runs=runs, seed=seed, confidence=confidence,
+                          batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=on_progress if show else None)
+    finally:
+        if "bar" in bar_state:
+            bar_state["bar"].__exit__(None, None, None)
+    emit(render_montecarlo(result, fmt), output)
+    if not result.consistent:
+        click.echo(f"errbudget: {montecarlo_verdict(result)}", err=True)
+        raise click.exceptions.Exit(1)
+
+
+@cli.command()
+@MODEL_ARG
+@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]', e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable. "
+                   "Added to the model file's [[requirements]].")
+@click.option("--junit", metavar="FILE", default=None,
+              help="Also write JUnit XML to FILE: one test case per requirement.")
+def gate(model, require, junit):
+    """Accuracy gate for CI: exit 0 when every requirement holds, 1 when any
+    fails, 2 for bad input (bad requirement, unknown output, unit that does not fit).
+
+    Prints a verdict line and a Markdown table (predicted value = k x total RMS,
+    margin, largest contributing source); appends the table to
+    $GITHUB_STEP_SUMMARY when that is set.
+
+    \b
+    Example:
+      errbudget gate models/type1-paper.toml --require "nav_error <= 1 nmi @ 1 h" \\
+          --require "nav_error <= 3 nmi @ 4 h, 1 sigma" --junit gate.xml
+    """
+    import os
+
+    from .checkreport import render_gate, step_summary
+    from .gate import append_step_summary, collect_requirements, evaluate, write_junit
+
+    m = load_model(model)
+    result = evaluate(m, collect_requirements(m, require))
+    emit(render_gate(result), None)
+    if junit:
+        write_junit(result, junit)
+    summary = os.environ.get("GITHUB_STEP_SUMMARY")
+    if summary:
+        append_step_summary(step_summary(result), summary)
+    if not result.passed:
+        raise click.exceptions.Exit(1)

@@ -96,7 +96,10 @@ SOURCE_KEYS: dict[str, Key] = {
 #: Optional sections owned by other modules: name -> "module:function". The
 #: function takes the raw TOML value and ``field_prefix`` and returns an object
 #: stored in ``Model.extra[name]``.
-SECTION_PARSERS: dict[str, str] = {}
+SECTION_PARSERS: dict[str, str] = {
+    "alignment": "errbudget.alignment:parse_alignment",
+    "requirements": "errbudget.gate:parse_requirements_section",
+}
 
 TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)
 

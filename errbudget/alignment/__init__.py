@@ -1,0 +1,206 @@
+"""Initial alignment (report section 5.5): three methods side by side.
+
+* :mod:`.classical` — the report's gyrocompass loop (pendulum levelling, S_z
+  north-seeking coupling, damping filter F(D)): polynomial, poles, steady-state
+  errors, SD against time.
+* :mod:`.kalman` — Kalman fine alignment with filterpy (misalignments plus the
+  bias states that limit them), Riccati history and simulated runs.
+* :mod:`.coarse` — nonlinear coarse alignment with gtsam from the gravity and
+  Earth-rate directions, for any azimuth; hands its covariance to the fine filter.
+
+:func:`run_alignment` runs them for a model; :func:`alignment_json` gives the
+JSON shape of ``errbudget align --format json``;
+:func:`initial_misalignment_covariance` is what ``budget --aligned`` starts from.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .model import AlignmentConfig, config_of, parse_alignment
+
+__all__ = ["AlignmentConfig", "AlignmentResult", "parse_alignment", "run_alignment", "alignment_json",
+           "initial_misalignment_covariance", "budget_initial_condition", "plot_alignment", "METHODS"]
+
+METHODS = ("kalman", "classical", "coarse", "all")
+STATE_NAMES = ("tilt_x", "tilt_y", "azimuth")
+
+
+@dataclass(frozen=True)
+class AlignmentResult:
+    """All alignment results of one model.
+
+    Attributes
+    ----------
+    method : str
+        What was asked for (``kalman | classical | coarse | all``).
+    config : AlignmentConfig
+    kalman : KalmanResult
+        Always computed (its SD history is the JSON ``std_rad``).
+    classical : ClassicalResult
+        Always computed (its poles are the JSON ``gyrocompass``).
+    coarse : CoarseResult or None
+        The predicted coarse alignment at the nominal attitude (``coarse``/``all``).
+    kalman_time_to_classical_limit_s : float
+        First time the Kalman azimuth SD is within 10 % of the classical loop's
+        bias-limited steady azimuth SD, s (nan if not within ``duration``).
+    speedup : float
+        ``classical.settling_time_s / kalman_time_to_classical_limit_s`` (nan if either is undefined).
+    """
+
+    method: str
+    config: AlignmentConfig
+    kalman: object
+    classical: object
+    coarse: object | None
+    kalman_time_to_classical_limit_s: float
+    speedup: float
+
+
+def run_alignment(model, *, method: str = "all", duration: float | None = None) -> AlignmentResult:
+    """Run the alignment methods of ``model`` (its ``[alignment]`` section, or the defaults).
+
+    Parameters
+    ----------
+    model : errbudget.parameters.Model
+    method : {"kalman", "classical", "coarse", "all"}
+    duration : float, optional
+        Overrides ``[alignment] duration``, s.
+
+    Raises
+    ------
+    ModelError
+        For an unknown method or a bad duration.
+    """
+    from ..errors import ModelError
+    from .classical import classical_loop
+    from .coarse import CoarseMeasurements, coarse_alignment, earth_rate_direction, measurement_sds
+    from .kalman import kalman_alignment
+
+    if method not in METHODS:
+        raise ModelError(f"expected method one of {', '.join(METHODS)}, found {method!r}", field="method")
+    cfg = config_of(model)
+    if duration is not None:
+        if not (math.isfinite(duration) and duration >= cfg.measurement_interval):
+            raise ModelError(f"expected a duration >= the measurement interval ({cfg.measurement_interval:g} s), "
+                             f"found {duration!r} s", field="duration")
+        cfg = replace(cfg, duration=float(duration))
+    kal = kalman_alignment(model, cfg)
+    cla = classical_loop(model, cfg, times=kal.times_s if len(kal.times_s) <= 2001 else None)
+    coarse = None
+    if method in ("coarse", "all"):
+        g_sd, w_sd = measurement_sds(model, cfg)
+        meas = CoarseMeasurements(np.array([0.0, 0.0, 1.0]),
+                                  earth_rate_direction(model.earth.latitude) * model.earth.rotation_rate, g_sd, w_sd)
+        coarse = coarse_alignment(meas, latitude=model.earth.latitude)
+    t_k = math.nan
+    if cla.stable and math.isfinite(cla.steady_sd_rad[2]):
+        ok = np.nonzero(kal.std_rad[:, 2] <= 1.1 * cla.steady_sd_rad[2])[0]
+        if ok.size:
+            t_k = float(kal.times_s[ok[0]])
+    speed = cla.settling_time_s / t_k if (math.isfinite(t_k) and t_k > 0 and math.isfinite(cla.settling_time_s)) \
+        else math.nan
+    return AlignmentResult(method, cfg, kal, cla, coarse, t_k, speed)
+
+
+def _num(x: float):
+    return None if not math.isfinite(x) else float(x)
+
+
+def alignment_json(result: AlignmentResult) -> dict:
+    """The JSON document of ``errbudget align --format json``.
+
+    Keys: ``times_s``, ``std_rad`` {tilt_x, tilt_y, azimuth} (Kalman SD at each
+    time), ``gyrocompass`` {poles_per_s [[re, im] …], stable, …}, and more.
+    """
+    k, c = result.kalman, result.classical
+    doc = {
+        "times_s": [float(t) for t in k.times_s],
+        "std_rad": {name: [float(v) for v in k.std_rad[:, i]] for i, name in enumerate(STATE_NAMES)},
+        "gyrocompass": {
+            "poles_per_s": [[float(p.real), float(p.imag)] for p in c.poles],
+            "stable": bool(c.stable),
+            "stability": c.stability,
+            "couplings": c.couplings,
+            "report_poles_per_s": [[float(p.real), float(p.imag)] for p in c.report_poles],
+            "steady_sd_rad": {n: _num(v) for n, v in zip(STATE_NAMES, c.steady_sd_rad)},
+            "settling_time_s": _num(c.settling_time_s),
+            "azimuth_per_north_velocity_rad_per_m_s": _num(c.azimuth_per_north_velocity),
+            "std_rad": {n: [float(v) for v in c.std_rad[:, i]] for i, n in enumerate(STATE_NAMES)},
+            "times_s": [float(t) for t in c.times_s],
+            "sources": [{"name": r.name, "channel": r.channel,
+                         "steady_rad": dict(zip(STATE_NAMES, map(float, r.steady_rad)))} for r in c.responses],
+        },
+        "kalman": {
+            "final_covariance_rad2": k.final_covariance.tolist(),
+            "bias_limit_sd_rad": dict(zip(STATE_NAMES, map(float, k.limit_sd_rad))),
+            "states": list(k.states),
+            "time_to_classical_limit_s": _num(result.kalman_time_to_classical_limit_s),
+            "speedup_vs_classical": _num(result.speedup),
+        },
+    }
+    if result.coarse is not None:
+        doc["coarse"] = {"covariance_rad2": result.coarse.covariance.tolist(),
+                         "std_rad": dict(zip(STATE_NAMES, map(float, np.sqrt(np.diag(result.coarse.covariance)))))}
+    return doc
+
+
+def initial_misalignment_covariance(model) -> tuple[tuple[str, ...], np.ndarray]:
+    """The final Kalman fine-alignment covariance of ``model``, with its correlations.
+
+    Returns
+    -------
+    state_names : tuple of str
+        ``("tilt_x", "tilt_y", "azimuth")``.
+    p : numpy.ndarray, shape (3, 3)
+        rad^2.
+    """
+    from .kalman import kalman_alignment
+
+    res = kalman_alignment(model, config_of(model))
+    return STATE_NAMES, res.final_covariance.copy()
+
+
+def budget_initial_condition(model):
+    """``(model, (name, states, cov))`` for ``run_budget(..., initial_condition=...)``.
+
+    The covariance is :func:`initial_misalignment_covariance`; mapping the three
+    misalignments onto the budget plant's states is the budget's business (the
+    lead wires ``--aligned``).
+    """
+    names, p = initial_misalignment_covariance(model)
+    return model, ("initial misalignment", names, p)
+
+
+def plot_alignment(result: AlignmentResult, path) -> None:
+    """Azimuth and tilt SD against time, classical loop and Kalman filter (PNG/SVG/PDF by suffix).
+
+    matplotlib is imported here, with the Agg backend.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    arcsec = math.degrees(1.0) * 3600.0
+    k, c = result.kalman, result.classical
+    fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    for ax, idx, label in ((axes[0], [2], "azimuth"), (axes[1], [0, 1], "tilt")):
+        for i in idx:
+            ax.semilogy(k.times_s / 60, k.std_rad[:, i] * arcsec, label=f"Kalman {STATE_NAMES[i]}")
+            ax.semilogy(c.times_s / 60, np.maximum(c.std_rad[:, i], 1e-30) * arcsec, "--",
+                        label=f"classical {STATE_NAMES[i]}")
+        lim = [k.limit_sd_rad[i] for i in idx]
+        ax.axhline(max(lim) * arcsec, color="k", lw=0.8, ls=":", label="bias limit")
+        ax.set_ylabel(f"{label} SD [arcsec]")
+        ax.legend(fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].set_xlabel("time [min]")
+    axes[0].set_title(f"Alignment: S_z = {result.config.gyrocompass_coupling:g}, "
+                      f"tau = {result.config.damping_time_constant:g} s")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

@@ -1,0 +1,370 @@
+"""The report's gyrocompass loop (section 5.5): levelling by the pendulum, north by S_z.
+
+Equations (report 5.41-5.43, 5.51-5.54, type 2, stationary or moving along the
+meridian at constant height with latitude rate :math:`\\dot L`; x north, y east,
+z down; :math:`\\Omega_H = \\Omega\\cos L`, :math:`\\Omega_V = \\Omega\\sin L`,
+:math:`\\omega_s^2 = g/r`). The instrumented frame rotates at (5.41)
+
+.. math::
+
+    W_x &= \\Omega_H + c_z\\dot L - c_y\\Omega_V - \\dot c_x \\\\
+    W_y &= c_z\\Omega_H - \\dot L + c_x\\Omega_V - \\dot c_y \\\\
+    W_z &= -c_y\\Omega_H - c_x\\dot L - \\Omega_V - \\dot c_z
+
+and the gyros read :math:`\\varphi = W + \\varepsilon` (drift :math:`\\varepsilon`, rad/s).
+With the rate errors :math:`e_i = \\varphi_i - \\omega_{Ii}` and their filtered
+values :math:`s_i = F(D) e_i`, :math:`F(D) = 1/(1 + \\tau D)`, the levelling loops
+(5.42, 5.53) and the azimuth drive (5.51, 5.54) are
+
+.. math::
+
+    \\dot s_x &= \\omega_s^2 (c_x - b_x) - \\tan L\\,(\\Omega_H e_y - \\dot L e_x) \\\\
+    \\dot s_y &= \\omega_s^2 (c_y - b_y) - 2\\Omega_V e_x \\\\
+    \\dot c_z &= -\\Omega_H c_y - c_x\\dot L + e_x\\tan L - S_z e_y + S_z\\dot L + \\varepsilon_z
+
+where :math:`b_i = M_i/(m g h)` is a pendulum torque bias as a tilt (eq. 1.18).
+States ``(c_x, s_x, c_y, s_y, c_z)``; the equations are implicit in
+:math:`\\dot c` and are solved for the state derivative (:func:`loop_matrices`).
+
+``couplings="report"`` keeps only what the report's determinant keeps: c_x
+decoupled, no centripetal terms and no :math:`e_x` in the azimuth drive except
+the drift. Its characteristic polynomial is then the report's determinant
+
+.. math::
+
+    \\det\\begin{pmatrix} D^2F + g/R & -DF\\Omega_H \\\\ -S_zD + \\Omega_H & D + S_z\\Omega_H \\end{pmatrix}
+    (1 + \\tau D) = D^3 + \\tau\\omega_s^2 D^2 + (\\omega_s^2 + \\Omega_H^2 + \\tau\\omega_s^2 S_z\\Omega_H) D
+    + \\omega_s^2 S_z \\Omega_H
+
+times the x loop's :math:`D^2 + \\tau\\omega_s^2 D + \\omega_s^2`. With F = 1 (tau = 0)
+the cubic has no :math:`D^2` term: the loop is unstable for every S_z > 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ModelError, NumericalError
+from .model import CHANNELS, AlignmentConfig, alignment_sources, config_of
+
+#: Loop state names.
+LOOP_STATES = ("c_x", "s_x", "c_y", "s_y", "c_z")
+#: Loop inputs: drifts (rad/s), tilt biases (rad), latitude rate (rad/s).
+LOOP_INPUTS = ("drift_x", "drift_y", "drift_z", "tilt_bias_x", "tilt_bias_y", "latitude_rate")
+#: Outputs (rad).
+OUTPUTS = ("tilt_x", "tilt_y", "azimuth")
+_OUT_IDX = (0, 2, 4)
+
+
+def loop_matrices(*, latitude: float, rotation_rate: float, gravity: float, radius: float,
+                  coupling: float, tau: float, couplings: str = "exact", north_velocity: float = 0.0,
+                  damp_x: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """State and input matrices of the gyrocompass loop.
+
+    Parameters
+    ----------
+    latitude : float
+        L, rad.
+    rotation_rate : float
+        Omega, rad/s.
+    gravity, radius : float
+        g, m/s^2, and r, m.
+    coupling : float
+        S_z, dimensionless.
+    tau : float
+        Damping time constant of F(D) = 1/(1 + tau D), s (0: F = 1).
+    couplings : {"exact", "report"}
+        Every first-order term, or only those of the report's determinant.
+    north_velocity : float
+        Constant northward velocity v, m/s (L' = v / r); enters products c L'.
+    damp_x : bool
+        Put F(D) in the x loop as well (the report damps only the y loop; its
+        example has c_x = 0). Without it the x loop is an undamped Schuler loop.
+
+    Returns
+    -------
+    a : numpy.ndarray, shape (5, 5)
+        1/s, states :data:`LOOP_STATES`.
+    b : numpy.ndarray, shape (5, 6)
+        Inputs :data:`LOOP_INPUTS`.
+    """
+    if couplings not in ("exact", "report"):
+        raise ModelError(f"expected couplings 'exact' or 'report', found {couplings!r}", field="alignment.couplings")
+    X = 1.0 if couplings == "exact" else 0.0
+    wh, wv = rotation_rate * math.cos(latitude), rotation_rate * math.sin(latitude)
+    ws2 = gravity / radius
+    tl = math.tan(latitude)
+    ld = north_velocity / radius
+    tx = tau if damp_x else 0.0
+    n, m = 5, 6
+    cx, sx, cy, sy, cz = range(5)
+    ex_, ey_, ez_, bx_, by_, ld_ = range(6)
+
+    def lin():
+        return [np.zeros(n), np.zeros(n), np.zeros(m)]  # coefficients of xdot, x, u
+
+    # e_x = c_z L' - c_y Omega_V - cdot_x + eps_x      (rate error of the x gyro, 5.41)
+    ex = lin(); ex[0][cx] = -1; ex[1][cz] = X * ld; ex[1][cy] = -X * wv; ex[2][ex_] = 1
+    # e_y = c_z Omega_H + c_x Omega_V - cdot_y + eps_y
+    ey = lin(); ey[0][cy] = -1; ey[1][cz] = wh; ey[1][cx] = X * wv; ey[2][ey_] = 1
+    M = np.zeros((n, n)); P = np.zeros((n, n)); Q = np.zeros((n, m))
+
+    def add(row, expr, k):
+        M[row] += k * expr[0]; P[row] += k * expr[1]; Q[row] += k * expr[2]
+
+    # row 0:  tau sdot_x + s_x - e_x = 0                 (s_x = F(D) e_x)
+    M[0, sx] = tx; P[0, sx] = 1; add(0, ex, -1)
+    # row 1:  sdot_x - ws2 c_x + X tanL (Omega_H e_y - L' e_x) + ws2 b_x = 0     (5.42, first row)
+    M[1, sx] = 1; P[1, cx] = -ws2; Q[1, bx_] = ws2; add(1, ey, X * tl * wh); add(1, ex, -X * tl * ld)
+    # row 2:  tau sdot_y + s_y - e_y = 0
+    M[2, sy] = tau; P[2, sy] = 1; add(2, ey, -1)
+    # row 3:  sdot_y - ws2 c_y + X 2 Omega_V e_x + ws2 b_y = 0                  (5.42 second row, 5.53)
+    M[3, sy] = 1; P[3, cy] = -ws2; Q[3, by_] = ws2; add(3, ex, 2 * X * wv)
+    # row 4:  cdot_z + Omega_H c_y + X c_x L' - tanL e_x + S_z e_y - S_z L' - eps_z = 0   (5.51, 5.54)
+    M[4, cz] = 1; P[4, cy] = wh; P[4, cx] = X * ld; add(4, ex, -X * tl); Q[4, ex_] += -(1 - X) * tl
+    add(4, ey, coupling); Q[4, ld_] = -coupling; Q[4, ez_] = -1
+    a = -np.linalg.solve(M, P)
+    b = -np.linalg.solve(M, Q)
+    return a, b
+
+
+def report_polynomial(*, latitude: float, rotation_rate: float, gravity: float, radius: float,
+                      coupling: float, tau: float) -> np.ndarray:
+    """The report's determinant (section 5.5) times (1 + tau D), highest power first, 1/s^k.
+
+    .. math:: D^3 + \\tau\\omega_s^2 D^2 + (\\omega_s^2 + \\Omega_H^2 + \\tau\\omega_s^2 S_z\\Omega_H) D
+              + \\omega_s^2 S_z\\Omega_H
+    """
+    wh = rotation_rate * math.cos(latitude)
+    ws2 = gravity / radius
+    return np.array([1.0, tau * ws2, ws2 + wh**2 + tau * ws2 * coupling * wh, ws2 * coupling * wh])
+
+
+def _model_args(model, cfg: AlignmentConfig) -> dict:
+    e = model.earth
+    return dict(latitude=e.latitude, rotation_rate=e.rotation_rate, gravity=e.gravity, radius=e.radius,
+                coupling=cfg.gyrocompass_coupling, tau=cfg.damping_time_constant)
+
+
+@dataclass(frozen=True)
+class SourceResponse:
+    """Steady-state misalignment caused by one bias at its SD.
+
+    Attributes
+    ----------
+    name, channel : str
+        Source name and alignment channel (``drift_y`` …).
+    steady_rad : tuple of float
+        (tilt_x, tilt_y, azimuth) at rest, rad, for the bias at +1 SD.
+    """
+
+    name: str
+    channel: str
+    steady_rad: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class ClassicalResult:
+    """The classical gyrocompass loop of one model.
+
+    Attributes
+    ----------
+    couplings : str
+        ``"exact"`` or ``"report"``.
+    polynomial : numpy.ndarray
+        Characteristic polynomial of the loop (degree 5), highest power first.
+    report_polynomial : numpy.ndarray
+        The report's determinant cubic (y-z loop), highest power first.
+    poles : numpy.ndarray
+        Complex poles, 1/s, sorted by real part.
+    report_poles : numpy.ndarray
+        Roots of ``report_polynomial``, 1/s.
+    stable : bool
+        Every pole strictly in the left half-plane.
+    stability : str
+        One-line verdict (stable / marginal / unstable, and why).
+    time_constants : numpy.ndarray
+        1/|Re p| of each pole, s (inf for a pole on the imaginary axis).
+    responses : tuple of SourceResponse
+        Steady-state effect of each bias at rest (empty when not stable).
+    steady_sd_rad : tuple of float
+        Bias-limited steady-state SD of (tilt_x, tilt_y, azimuth), rad (nan if unstable).
+    azimuth_per_north_velocity : float
+        Steady azimuth error per m/s of constant northward velocity, rad/(m/s)
+        (about 1/(r Omega cos L), the gyrocompass speed error).
+    times_s : numpy.ndarray
+        Times of ``std_rad``, s.
+    std_rad : numpy.ndarray, shape (len(times_s), 3)
+        SD of (tilt_x, tilt_y, azimuth) against time, from the initial SDs and all sources.
+    settling_time_s : float
+        First time the azimuth SD is within 10 % of ``steady_sd_rad[2]`` for good (nan if never).
+    """
+
+    couplings: str
+    polynomial: np.ndarray
+    report_polynomial: np.ndarray
+    poles: np.ndarray
+    report_poles: np.ndarray
+    stable: bool
+    stability: str
+    time_constants: np.ndarray
+    responses: tuple[SourceResponse, ...]
+    steady_sd_rad: tuple[float, float, float]
+    azimuth_per_north_velocity: float
+    times_s: np.ndarray
+    std_rad: np.ndarray
+    settling_time_s: float
+
+
+def _sorted(ev: np.ndarray) -> np.ndarray:
+    return ev[np.lexsort((ev.imag, ev.real))]
+
+
+def stability_verdict(poles: np.ndarray) -> tuple[bool, str]:
+    """``(stable, text)`` for a set of poles (1/s)."""
+    scale = max(float(np.max(np.abs(poles))), 1e-30)
+    worst = poles[np.argmax(poles.real)]
+    if worst.real < -1e-9 * scale:
+        return True, f"stable: slowest pole {worst.real:+.4g}{worst.imag:+.4g}j 1/s (time constant {-1/worst.real:.4g} s)"
+    if worst.real <= 1e-9 * scale:
+        return False, f"marginal: pole {worst.real:+.3g}{worst.imag:+.3g}j 1/s on the imaginary axis"
+    return False, (f"unstable: pole {worst.real:+.4g}{worst.imag:+.4g}j 1/s in the right half-plane "
+                   f"(growth time {1/worst.real:.4g} s)")
+
+
+def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: str | None = None):
+    """Loop plus bias states: ``(a, w, p0, bias_names)`` of the classical alignment.
+
+    The initial loop state has the initial misalignment SDs of ``cfg`` and the
+    filtered rate errors ``s`` that a loop at rest with that misalignment shows
+    (``s = e`` with ``cdot = 0``).
+    """
+    cfg = cfg or config_of(model)
+    couplings = couplings or cfg.couplings
+    src = alignment_sources(model)
+    a, b = loop_matrices(**_model_args(model, cfg), couplings=couplings)
+    nb = len(src.biases)
+    n = 5 + nb
+    A = np.zeros((n, n)); W = np.zeros((n, n))
+    A[:5, :5] = a
+    for k, bias in enumerate(src.biases):
+        A[:5, 5 + k] = b[:, CHANNELS.index(bias.channel)]
+        if math.isfinite(bias.correlation_time):
+            A[5 + k, 5 + k] = -1.0 / bias.correlation_time
+            W[5 + k, 5 + k] = 2 * bias.sd**2 / bias.correlation_time
+        W[5 + k, 5 + k] += bias.walk_root_psd**2
+    for k, psd in enumerate(src.drift_root_psd):
+        W[:5, :5] += psd**2 * np.outer(b[:, k], b[:, k])
+    for k, psd in enumerate(src.tilt_root_psd):
+        W[:5, :5] += psd**2 * np.outer(b[:, 3 + k], b[:, 3 + k])
+    # initial state: (c, biases) -> (c_x, s_x, c_y, s_y, c_z, biases)
+    e = model.earth
+    wh, wv = e.rotation_rate * math.cos(e.latitude), e.rotation_rate * math.sin(e.latitude)
+    X = 1.0 if couplings == "exact" else 0.0
+    J = np.zeros((n, 3 + nb))
+    J[0, 0] = J[2, 1] = J[4, 2] = 1.0
+    J[1, 1] = -X * wv                    # s_x = e_x = -c_y Omega_V + eps_x
+    J[3, 2] = wh; J[3, 0] = X * wv       # s_y = e_y = c_z Omega_H + c_x Omega_V + eps_y
+    for k, bias in enumerate(src.biases):
+        J[5 + k, 3 + k] = 1.0
+        if bias.channel == "drift_x":
+            J[1, 3 + k] = 1.0
+        elif bias.channel == "drift_y":
+            J[3, 3 + k] = 1.0
+    p0c = np.diag([cfg.initial_tilt_sd**2, cfg.initial_tilt_sd**2, cfg.initial_azimuth_sd**2]
+                  + [bb.sd**2 for bb in src.biases])
+    return A, W, J @ p0c @ J.T, tuple(bb.name for bb in src.biases), src
+
+
+def propagate_sd(a, w, p0, times, out_idx=_OUT_IDX) -> np.ndarray:
+    """SD of the states ``out_idx`` at ``times`` (uniform or not), by exact discretisation."""
+    from ..discretize import Discretizer
+
+    disc = Discretizer(a, w)
+    p = p0.copy()
+    t_prev = 0.0
+    out = np.empty((len(times), len(out_idx)))
+    for i, t in enumerate(times):
+        phi, qd = disc(round(float(t) - t_prev, 9))
+        p = phi @ p @ phi.T + qd          # P = Phi P Phi' + Qd
+        p = 0.5 * (p + p.T)
+        t_prev = float(t)
+        d = np.diag(p)[list(out_idx)]
+        if np.any(d < -1e-12 * max(1.0, float(np.max(np.abs(np.diag(p)))))) or not np.all(np.isfinite(d)):
+            raise NumericalError(f"classical loop covariance lost positive semi-definiteness at t = {t:g} s")
+        out[i] = np.sqrt(np.clip(d, 0.0, None))
+    return out
+
+
+def classical_loop(model, cfg: AlignmentConfig | None = None, *, times=None, couplings: str | None = None,
+                   horizon: float | None = None) -> ClassicalResult:
+    """Poles, steady-state errors and SD history of the report's gyrocompass loop.
+
+    Parameters
+    ----------
+    model : errbudget.parameters.Model
+        Earth, pendulum and sources; the ``[alignment]`` section (or defaults).
+    cfg : AlignmentConfig, optional
+        Overrides ``model.extra["alignment"]``.
+    times : array_like, optional
+        Times of the SD history, s; default ``cfg.duration`` split in ``measurement_interval`` steps
+        (at most 1000 points).
+    couplings : {"exact", "report"}, optional
+        Overrides ``cfg.couplings``.
+    horizon : float, optional
+        How far to look for the settling time, s; default 10 slowest time constants (at least duration).
+
+    Returns
+    -------
+    ClassicalResult
+    """
+    cfg = cfg or config_of(model)
+    couplings = couplings or cfg.couplings
+    args = _model_args(model, cfg)
+    a, b = loop_matrices(**args, couplings=couplings)
+    poles = _sorted(np.linalg.eigvals(a))
+    rep = report_polynomial(**args)
+    rep_poles = _sorted(np.roots(rep))
+    stable, verdict = stability_verdict(poles)
+    with np.errstate(divide="ignore"):
+        tcs = 1.0 / np.abs(poles.real)
+    A, W, P0, names, src = augmented_system(model, cfg, couplings=couplings)
+    if times is None:
+        steps = min(cfg.steps, 1000)
+        times = np.linspace(0.0, cfg.duration, steps + 1)
+    times = np.asarray(times, dtype=float)
+    std = propagate_sd(A, W, P0, times)
+    responses: list[SourceResponse] = []
+    steady = (math.nan,) * 3
+    az_per_v = math.nan
+    settle = math.nan
+    if stable:
+        gain = -np.linalg.solve(a, b)[list(_OUT_IDX)]       # x_ss = -A^-1 B u
+        var = np.zeros(3)
+        for bias in src.biases:
+            col = gain[:, CHANNELS.index(bias.channel)] * bias.sd
+            responses.append(SourceResponse(bias.name, bias.channel, tuple(float(v) for v in col)))
+            var += col**2
+        steady = tuple(float(v) for v in np.sqrt(var))
+        v_probe = 1.0
+        av, bv = loop_matrices(**args, couplings=couplings, north_velocity=v_probe)
+        u = np.zeros(6); u[5] = v_probe / model.earth.radius
+        az_per_v = float(-np.linalg.solve(av, bv @ u)[4] / v_probe)
+        slow = float(np.max(tcs[np.isfinite(tcs)])) if np.any(np.isfinite(tcs)) else cfg.duration
+        hor = horizon or max(cfg.duration, 10.0 * slow)
+        grid = np.linspace(0.0, hor, 2001)
+        sd_long = propagate_sd(A, W, P0, grid)[:, 2]
+        target = 1.1 * steady[2]
+        outside = np.nonzero(sd_long > target)[0]
+        if outside.size == 0:
+            settle = 0.0
+        elif outside[-1] < len(grid) - 1:
+            settle = float(grid[outside[-1] + 1])
+    return ClassicalResult(couplings=couplings, polynomial=np.real(np.poly(a)), report_polynomial=rep,
+                           poles=poles, report_poles=rep_poles, stable=stable, stability=verdict,
+                           time_constants=tcs, responses=tuple(responses), steady_sd_rad=steady,
+                           azimuth_per_north_velocity=az_per_v, times_s=times, std_rad=std,
+                           settling_time_s=settle)

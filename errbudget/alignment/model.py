@@ -1,0 +1,290 @@
+"""The ``[alignment]`` section of a model file and the alignment error sources.
+
+Model-file keys (all optional; defaults in :data:`DEFAULTS`)::
+
+    [alignment]
+    duration = "15 min"              # length of the alignment, s
+    measurement_interval = "1 s"     # pendulum pick-off sampling interval, s
+    initial_tilt_sd = "1 deg"        # SD of c_x, c_y at the start, rad
+    initial_azimuth_sd = "5 deg"     # SD of c_z at the start, rad
+    gyrocompass_coupling = 30        # S_z of report eq. 5.51, dimensionless
+    damping_time_constant = "1500 s" # tau of F(D) = 1/(1 + tau D); "0 s" means F = 1
+    pickoff_noise_sd = "1 arcsec"    # white noise of one pendulum tilt sample, rad
+    coarse_window = "2 min"          # averaging window of the coarse alignment, s
+    couplings = "exact"              # "exact" | "report": which linearisation of 5.41-5.54
+
+Everything here is SI (rad, s). :func:`alignment_sources` turns the model's
+``[[sources]]`` into per-axis gyro drifts (rad/s) and pendulum tilt biases
+(rad, ``M / (m g h)``, report eqs. 1.18 and 4.25).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from ..errors import ModelError
+
+#: Default values of the ``[alignment]`` keys, as a model file would write them.
+DEFAULTS: dict[str, object] = {
+    "duration": "15 min",
+    "measurement_interval": "1 s",
+    "initial_tilt_sd": "1 deg",
+    "initial_azimuth_sd": "5 deg",
+    "gyrocompass_coupling": 30.0,
+    "damping_time_constant": "1500 s",
+    "pickoff_noise_sd": "1 arcsec",
+    "coarse_window": "2 min",
+    "couplings": "exact",
+}
+
+#: Expected SI unit of each key ("" dimensionless, None a string choice).
+_UNITS: dict[str, str | None] = {
+    "duration": "s",
+    "measurement_interval": "s",
+    "initial_tilt_sd": "rad",
+    "initial_azimuth_sd": "rad",
+    "gyrocompass_coupling": "",
+    "damping_time_constant": "s",
+    "pickoff_noise_sd": "rad",
+    "coarse_window": "s",
+    "couplings": None,
+}
+
+COUPLINGS = ("exact", "report")
+
+
+@dataclass(frozen=True)
+class AlignmentConfig:
+    """The validated ``[alignment]`` section, SI units.
+
+    Attributes
+    ----------
+    duration : float
+        Length of the alignment, s (> 0).
+    measurement_interval : float
+        Sampling interval of the pendulum pick-off, s (> 0, <= duration).
+    initial_tilt_sd, initial_azimuth_sd : float
+        SD of the initial misalignments c_x, c_y and c_z, rad (> 0).
+    gyrocompass_coupling : float
+        S_z, the sensitivity from the y-gyro output to the z-axis drive (eq. 5.51), dimensionless (>= 0).
+    damping_time_constant : float
+        tau of the damping filter F(D) = 1/(1 + tau D) in the levelling loops, s (>= 0; 0 is F = 1).
+    pickoff_noise_sd : float
+        SD of the white noise on one pendulum tilt sample, rad (> 0).
+    coarse_window : float
+        Averaging window of the gtsam coarse alignment, s (> 0).
+    couplings : str
+        ``"exact"`` (every first-order term of eqs. 5.41-5.54) or ``"report"``
+        (the report's determinant: c_x = 0, Earth-rate products dropped).
+    """
+
+    duration: float = 900.0
+    measurement_interval: float = 1.0
+    initial_tilt_sd: float = math.radians(1.0)
+    initial_azimuth_sd: float = math.radians(5.0)
+    gyrocompass_coupling: float = 30.0
+    damping_time_constant: float = 1500.0
+    pickoff_noise_sd: float = math.radians(1.0 / 3600.0)
+    coarse_window: float = 120.0
+    couplings: str = "exact"
+
+    def __post_init__(self):
+        for name in ("duration", "measurement_interval", "initial_tilt_sd", "initial_azimuth_sd",
+                     "pickoff_noise_sd", "coarse_window"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ModelError(f"expected a positive value, found {value!r}", field=f"alignment.{name}")
+        for name in ("gyrocompass_coupling", "damping_time_constant"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ModelError(f"expected a value >= 0, found {value!r}", field=f"alignment.{name}")
+        if self.measurement_interval > self.duration:
+            raise ModelError(f"expected measurement_interval <= duration ({self.duration:g} s), found "
+                             f"{self.measurement_interval:g} s", field="alignment.measurement_interval")
+        if self.couplings not in COUPLINGS:
+            raise ModelError(f"expected one of {', '.join(map(repr, COUPLINGS))}, found {self.couplings!r}",
+                             field="alignment.couplings")
+
+    @property
+    def steps(self) -> int:
+        """Number of pick-off samples in ``duration``."""
+        return max(1, int(round(self.duration / self.measurement_interval)))
+
+
+def parse_alignment(table: dict, *, field_prefix: str = "alignment") -> AlignmentConfig:
+    """Parse the ``[alignment]`` table of a model file.
+
+    Parameters
+    ----------
+    table : dict
+        The raw TOML table: quantity strings such as ``"15 min"``; bare numbers
+        only for ``gyrocompass_coupling``.
+    field_prefix : str
+        Dotted prefix of the field names in error messages.
+
+    Returns
+    -------
+    AlignmentConfig
+
+    Raises
+    ------
+    ModelError
+        For an unknown key, a wrong unit or an out-of-range value, naming the
+        field, e.g. ``alignment.duration``.
+
+    Examples
+    --------
+    >>> cfg = parse_alignment({"duration": "10 min", "damping_time_constant": "0 s"})
+    >>> cfg.duration, cfg.damping_time_constant
+    (600.0, 0.0)
+    """
+    from .. import units
+    from ..errors import InputError
+
+    if not isinstance(table, dict):
+        raise ModelError(f"expected a table, found {table!r}", field=field_prefix)
+    unknown = [k for k in table if k not in _UNITS]
+    if unknown:
+        raise ModelError(f"unknown key; expected one of {', '.join(_UNITS)}",
+                         field=f"{field_prefix}.{unknown[0]}")
+    values: dict[str, object] = {}
+    for key, raw in {**DEFAULTS, **table}.items():
+        field = f"{field_prefix}.{key}"
+        unit = _UNITS[key]
+        if unit is None:
+            if not isinstance(raw, str):
+                raise ModelError(f"expected a string, found {raw!r}", field=field)
+            values[key] = raw
+            continue
+        if isinstance(raw, bool):
+            raise ModelError(f"expected a quantity, found {raw!r}", field=field)
+        if unit == "" and isinstance(raw, (int, float)):
+            values[key] = float(raw)
+            continue
+        try:
+            values[key] = units.parse(raw, unit, field=field)[0]
+        except InputError as exc:
+            raise ModelError(exc.message, field=field) from None
+    try:
+        return AlignmentConfig(**values)
+    except ModelError as exc:
+        raise ModelError(exc.message, field=exc.field.replace("alignment", field_prefix, 1)) from None
+
+
+def config_of(model) -> AlignmentConfig:
+    """The model's ``[alignment]`` section, or the defaults when it has none."""
+    cfg = getattr(model, "extra", {}).get("alignment")
+    if cfg is None:
+        return AlignmentConfig()
+    if not isinstance(cfg, AlignmentConfig):
+        raise ModelError(f"expected an AlignmentConfig in model.extra['alignment'], found {type(cfg).__name__}",
+                         field="alignment")
+    return cfg
+
+
+@dataclass(frozen=True)
+class BiasState:
+    """One bias that the alignment has to live with.
+
+    Attributes
+    ----------
+    name : str
+        Source name (suffixed with the axis when a single-axis source is applied to every axis).
+    channel : str
+        ``"drift_x" | "drift_y" | "drift_z"`` (rad/s) or ``"tilt_bias_x" | "tilt_bias_y"`` (rad).
+    sd : float
+        SD of the constant (or the stationary SD of a Gauss-Markov bias), channel unit.
+    correlation_time : float
+        s; ``math.inf`` for a random constant.
+    walk_root_psd : float
+        Root PSD of a random walk on the bias, channel unit per sqrt(s) (0 if none).
+    """
+
+    name: str
+    channel: str
+    sd: float
+    correlation_time: float = math.inf
+    walk_root_psd: float = 0.0
+
+
+@dataclass(frozen=True)
+class AlignmentSources:
+    """The model's error sources as the alignment sees them.
+
+    Attributes
+    ----------
+    biases : tuple of BiasState
+        Random constants, random walks and Gauss-Markov biases.
+    drift_root_psd : tuple of float
+        White gyro drift (angle random walk) per axis x, y, z, rad/sqrt(s).
+    tilt_root_psd : tuple of float
+        White pendulum torque as a tilt, per axis x, y, rad*sqrt(s).
+    ignored : tuple of str
+        Names of sources that do not act during a stationary alignment.
+    """
+
+    biases: tuple[BiasState, ...]
+    drift_root_psd: tuple[float, float, float]
+    tilt_root_psd: tuple[float, float]
+    ignored: tuple[str, ...] = ()
+
+
+CHANNELS = ("drift_x", "drift_y", "drift_z", "tilt_bias_x", "tilt_bias_y")
+
+
+def alignment_sources(model) -> AlignmentSources:
+    """Gyro drifts and pendulum torques of ``model`` as alignment biases and noises.
+
+    ``float_torque`` sources are drift rates (rad/s) of the gyro on ``axis``;
+    ``pendulum_torque`` sources (N*m) become tilts ``M / (m g h)`` (report eq.
+    1.18) on ``axis`` x or y. A source without an axis (a single-axis model file)
+    is applied to every axis, independently. ``deterministic`` values are treated
+    as biases of unknown sign with SD ``|value|``. Other channels
+    (``velocity_step``, ``gimbal_torque``, ``resolver``) do not act on a
+    stationary alignment and are listed in ``ignored``.
+
+    Raises
+    ------
+    ModelError
+        For a ``pendulum_torque`` on axis z.
+    """
+    mgh = model.pendulum.unbalance * model.earth.gravity
+    biases: list[BiasState] = []
+    drift_psd = [0.0, 0.0, 0.0]
+    tilt_psd = [0.0, 0.0]
+    ignored: list[str] = []
+    for s in model.sources:
+        if s.acts_on == "float_torque":
+            axes, prefix, scale = (s.axis,) if s.axis else ("x", "y", "z"), "drift", 1.0
+        elif s.acts_on == "pendulum_torque":
+            if s.axis == "z":
+                raise ModelError("expected axis 'x' or 'y' for a pendulum torque (the pendulum has no z "
+                                 "pick-off), found 'z'", field=f"sources.{s.name}.axis")
+            axes, prefix, scale = (s.axis,) if s.axis else ("x", "y"), "tilt_bias", 1.0 / mgh
+        else:
+            ignored.append(s.name)
+            continue
+        for ax in axes:
+            name = s.name if s.axis else f"{s.name} ({ax})"
+            value = abs(s.value) * scale
+            k = "xyz".index(ax)
+            if s.kind == "white":
+                if prefix == "drift":
+                    drift_psd[k] += value**2
+                else:
+                    tilt_psd[k] += value**2
+            elif s.kind in ("random_constant", "deterministic"):
+                biases.append(BiasState(name, f"{prefix}_{ax}", value))
+            elif s.kind == "gauss_markov":
+                biases.append(BiasState(name, f"{prefix}_{ax}", value, float(s.correlation_time)))
+            elif s.kind == "random_walk":
+                biases.append(BiasState(name, f"{prefix}_{ax}", 0.0, math.inf, value))
+            else:  # pragma: no cover - modelfile validates kinds
+                raise ModelError(f"unsupported kind {s.kind!r}", field=f"sources.{s.name}.kind")
+    return AlignmentSources(tuple(biases), tuple(math.sqrt(v) for v in drift_psd),
+                            tuple(math.sqrt(v) for v in tilt_psd), tuple(ignored))
+
+
+def _field_names() -> tuple[str, ...]:
+    return tuple(f.name for f in fields(AlignmentConfig))

@@ -1,0 +1,24 @@
+"""Shared models for the alignment tests (not a test module)."""
+
+from __future__ import annotations
+
+import math
+
+from errbudget.alignment.model import AlignmentConfig
+from errbudget.parameters import Model, Source
+
+DEG_H = math.radians(1.0) / 3600.0          # 1 deg/h in rad/s
+DEG_RT_H = math.radians(1.0) / 60.0         # 1 deg/sqrt(h) in rad/sqrt(s)
+DYN_CM = 1e-7                               # N m
+
+
+def three_axis_model(*, coupling=30.0, tau=1500.0, duration=600.0, couplings="exact", white=True) -> Model:
+    """Per-axis gyro drifts and pendulum torques, like a three-axis model file."""
+    sources = [Source(f"{ax} gyro drift", "float_torque", "random_constant", 0.01 * DEG_H, axis=ax) for ax in "xyz"]
+    sources += [Source(f"{ax} pendulum torque", "pendulum_torque", "random_constant", 50 * DYN_CM, axis=ax)
+                for ax in "xy"]
+    if white:
+        sources += [Source(f"{ax} gyro noise", "float_torque", "white", 0.001 * DEG_RT_H, axis=ax) for ax in "xyz"]
+    cfg = AlignmentConfig(duration=duration, gyrocompass_coupling=coupling, damping_time_constant=tau,
+                          couplings=couplings)
+    return Model(name="three-axis test", mechanisation="type2", sources=tuple(sources), extra={"alignment": cfg})

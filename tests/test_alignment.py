@@ -1,0 +1,156 @@
+"""The [alignment] section and the report's classical gyrocompass loop (section 5.5)."""
+
+from __future__ import annotations
+
+import math
+import sys
+import pathlib
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from alignment_fixtures import DEG_H, three_axis_model  # noqa: E402
+
+from errbudget.alignment import alignment_json, initial_misalignment_covariance, run_alignment
+from errbudget.alignment.classical import classical_loop, loop_matrices, report_polynomial
+from errbudget.alignment.model import AlignmentConfig, parse_alignment
+from errbudget.errors import ModelError
+
+EARTH = dict(latitude=math.radians(59.35), rotation_rate=7.292115e-5, gravity=9.8, radius=6.4e6)
+WH = EARTH["rotation_rate"] * math.cos(EARTH["latitude"])
+WS2 = EARTH["gravity"] / EARTH["radius"]
+
+
+# ---------------------------------------------------------------- parsing
+def test_parse_alignment_units_and_defaults():
+    cfg = parse_alignment({"duration": "10 min", "damping_time_constant": "0 s", "gyrocompass_coupling": 12,
+                           "initial_azimuth_sd": "2 deg"})
+    assert cfg.duration == 600.0 and cfg.damping_time_constant == 0.0 and cfg.gyrocompass_coupling == 12.0
+    assert cfg.initial_azimuth_sd == pytest.approx(math.radians(2))
+    assert cfg.measurement_interval == 1.0
+
+
+@pytest.mark.parametrize("table, field, text", [
+    ({"duration": "1 Hz"}, "alignment.duration", "expected"),
+    ({"duration": "-5 s"}, "alignment.duration", "positive"),
+    ({"gyrocompass_coupling": "3 s"}, "alignment.gyrocompass_coupling", "expected"),
+    ({"initial_tilt_sd": "1 m"}, "alignment.initial_tilt_sd", "expected"),
+    ({"durration": "1 s"}, "alignment.durration", "unknown key"),
+    ({"couplings": "approx"}, "alignment.couplings", "expected one of"),
+])
+def test_parse_alignment_errors_name_the_field(table, field, text):
+    with pytest.raises(ModelError) as info:
+        parse_alignment(table)
+    assert info.value.field == field
+    assert text in info.value.message
+
+
+# ---------------------------------------------------------------- classical loop
+@pytest.mark.parametrize("sz", [1.0, 10.0, 30.0, 100.0])
+@pytest.mark.parametrize("tau", [0.0, 300.0, 1500.0, 5000.0])
+def test_report_mode_polynomial_is_the_reports_determinant(sz, tau):
+    # det [[D^2 F + g/R, -D F W_H], [-S_z D + W_H, D + S_z W_H]] (1 + tau D)
+    #   = D^3 + tau ws^2 D^2 + (ws^2 + W_H^2 + tau ws^2 S_z W_H) D + ws^2 S_z W_H
+    # times the (decoupled, equally damped) x loop D^2 + tau ws^2 D + ws^2.
+    a, _ = loop_matrices(**EARTH, coupling=sz, tau=tau, couplings="report")
+    cubic = np.array([1.0, tau * WS2, WS2 + WH**2 + tau * WS2 * sz * WH, WS2 * sz * WH])
+    np.testing.assert_allclose(report_polynomial(**EARTH, coupling=sz, tau=tau), cubic, rtol=1e-15)
+    expected = np.polymul(cubic, [1.0, tau * WS2, WS2])
+    got = np.real(np.poly(a))
+    scale = math.sqrt(WS2) ** np.arange(6)          # coefficient of D^(5-k) has unit 1/s^k
+    np.testing.assert_allclose(got / scale, expected / scale, rtol=1e-7, atol=1e-9)
+    poles = np.sort_complex(np.linalg.eigvals(a))
+    want = np.sort_complex(np.concatenate([np.roots(cubic), np.roots([1.0, tau * WS2, WS2])]))
+    np.testing.assert_allclose(poles, want, atol=1e-9 * math.sqrt(WS2))
+
+
+def test_f_equal_one_is_unstable_and_reported_honestly():
+    # tau = 0: the cubic D^3 + (ws^2 + W_H^2) D + ws^2 S_z W_H has no D^2 term; roots sum to 0,
+    # so with a real negative root the complex pair has positive real part.
+    m = three_axis_model(tau=0.0)
+    res = classical_loop(m)
+    assert not res.stable and res.stability.startswith("unstable")
+    assert np.max(res.report_poles.real) > 0
+    assert np.sum(res.report_poles).real == pytest.approx(0.0, abs=1e-12)
+    assert res.responses == () and math.isnan(res.steady_sd_rad[2])
+
+
+def test_hurwitz_boundary_of_the_reports_cubic():
+    # a2 a1 > a0  <=>  tau (ws^2 + W_H^2 + tau ws^2 S_z W_H) > S_z W_H
+    sz = 100.0
+    for tau in (200.0, 600.0, 2000.0):
+        p = report_polynomial(**EARTH, coupling=sz, tau=tau)
+        hurwitz = p[1] * p[2] > p[3]
+        assert hurwitz == bool(np.all(np.roots(p).real < 0))
+
+
+def test_steady_state_errors_closed_forms():
+    # At rest (D = 0): c_y = b_y, and from the azimuth drive
+    #   S_z W_H c_z = eps_x tanL - S_z eps_y + eps_z - W_H' c_y ,
+    # W_H' = W_H (report) or W_H + W_V tanL = Omega / cos L (exact: x-gyro term of 5.51).
+    L = EARTH["latitude"]
+    for couplings, whp in (("report", WH), ("exact", EARTH["rotation_rate"] / math.cos(L))):
+        sz = 30.0
+        a, b = loop_matrices(**EARTH, coupling=sz, tau=1500.0, couplings=couplings)
+        gain = -np.linalg.solve(a, b)
+        cz = gain[4]
+        # the exact model adds Omega^2/ws^2 ~ 0.3 % terms (centripetal compensation, c_x coupling)
+        rel = 1e-9 if couplings == "report" else 1e-2
+        assert cz[1] == pytest.approx(-1.0 / WH, rel=1e-9)                  # east gyro: eps_E / (Omega cos L)
+        assert cz[2] == pytest.approx(1.0 / (sz * WH), rel=rel)
+        assert cz[0] == pytest.approx(math.tan(L) / (sz * WH), rel=rel)
+        assert gain[2, 4] == pytest.approx(1.0, rel=rel)                    # tilt_y = M_y/(m g h)
+        assert cz[4] == pytest.approx(-whp / (sz * WH), rel=rel)
+        assert gain[0, 3] == pytest.approx(1.0, rel=1e-9)                  # tilt_x = M_x/(m g h)
+
+
+def test_northward_velocity_error_is_v_over_r_omega_cos_l():
+    # c_z = L'/W_H = v / (R Omega cos L): the classical gyrocompass speed error (report RHS S_z D L)
+    m = three_axis_model(couplings="report")
+    res = classical_loop(m, times=[0.0, 10.0])
+    assert res.azimuth_per_north_velocity == pytest.approx(1.0 / (6.4e6 * WH), rel=1e-9)
+    res = classical_loop(three_axis_model(), times=[0.0, 10.0])
+    assert res.azimuth_per_north_velocity == pytest.approx(1.0 / (6.4e6 * WH), rel=2e-2)
+
+
+def test_classical_steady_sd_is_bias_limited_and_grid_independent():
+    m = three_axis_model(white=False)
+    r1 = classical_loop(m, times=np.linspace(0, 600, 61))
+    r2 = classical_loop(m, times=np.linspace(0, 600, 601))
+    np.testing.assert_allclose(r1.std_rad[-1], r2.std_rad[-1], rtol=1e-9)
+    lim = math.hypot(0.01 * DEG_H / WH, 0.0)
+    assert r1.steady_sd_rad[2] == pytest.approx(lim, rel=0.05)
+    assert r1.settling_time_s > 3600
+
+
+# ---------------------------------------------------------------- results
+def test_json_shape_and_budget_covariance():
+    m = three_axis_model(duration=120.0)
+    res = run_alignment(m, method="all")
+    doc = alignment_json(res)
+    assert set(doc["std_rad"]) == {"tilt_x", "tilt_y", "azimuth"}
+    assert len(doc["times_s"]) == len(doc["std_rad"]["azimuth"]) == 121
+    assert all(len(p) == 2 for p in doc["gyrocompass"]["poles_per_s"])
+    assert doc["gyrocompass"]["stable"] is True
+    names, p = initial_misalignment_covariance(m)
+    assert names == ("tilt_x", "tilt_y", "azimuth")
+    assert p.shape == (3, 3) and np.allclose(p, p.T) and np.all(np.linalg.eigvalsh(p) > 0)
+    assert math.sqrt(p[2, 2]) == pytest.approx(doc["std_rad"]["azimuth"][-1], rel=1e-12)
+
+
+def test_plot_writes_png(tmp_path):
+    from errbudget.alignment import plot_alignment
+
+    res = run_alignment(three_axis_model(duration=60.0), method="kalman")
+    out = tmp_path / "align.png"
+    plot_alignment(res, out)
+    assert out.stat().st_size > 1000
+
+
+def test_shipped_models_have_alignment_sections():
+    from errbudget.modelfile import load, shipped_models
+
+    for name, path in shipped_models().items():
+        cfg = load(path).extra["alignment"]
+        assert isinstance(cfg, AlignmentConfig), name

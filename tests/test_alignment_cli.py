@@ -1,0 +1,49 @@
+"""``errbudget align`` through the real console script."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import subprocess
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def run(*args):
+    return subprocess.run(["errbudget", *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_align_json_shape():
+    p = run("align", str(ROOT / "models" / "type2-paper.toml"), "--duration", "3min", "--format", "json")
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    assert len(doc["times_s"]) == 181 and doc["times_s"][-1] == 180.0
+    assert set(doc["std_rad"]) == {"tilt_x", "tilt_y", "azimuth"}
+    assert doc["gyrocompass"]["stable"] is True
+    assert all(len(pole) == 2 and pole[0] < 0 for pole in doc["gyrocompass"]["poles_per_s"])
+    assert p.stderr == ""
+
+
+def test_align_markdown_to_file_atomically(tmp_path):
+    out = tmp_path / "align.md"
+    p = run("align", "--method", "all", "--duration", "2min", "-o", str(out))
+    assert p.returncode == 0, p.stderr
+    assert p.stdout == ""
+    text = out.read_text()
+    assert "Classical gyrocompass loop" in text and "Coarse alignment (gtsam)" in text
+
+
+@pytest.mark.parametrize("args, code, text", [
+    (("align", "--duration", "1 Hz"), 2, "--duration"),
+    (("align", "--method", "magic"), 2, "magic"),
+    (("align", "--duration", "0.1 s"), 2, "duration"),
+])
+def test_align_usage_errors_exit_2(args, code, text, tmp_path):
+    out = tmp_path / "x.json"
+    p = run(*args, "-o", str(out))
+    assert p.returncode == code
+    assert text in p.stderr
+    assert not out.exists()

@@ -1,0 +1,270 @@
+"""The accuracy gate: do the model's predicted errors meet its requirements?
+
+A requirement ``OUTPUT <= LIMIT @ TIME[, k sigma]``
+(:mod:`errbudget.requirements`) holds when the predicted value — k times the
+total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.budget.run_budget` —
+does not exceed ``LIMIT``. The gate evaluates every requirement on one budget
+run, with the margin (limit − predicted) and the source that contributes the
+largest share of the variance, so that a failing build says what to fix.
+
+Requirements come from ``--require`` options and from the model file::
+
+    [[requirements]]
+    output = "nav_error"
+    limit = "1 nmi"        # an angle, or a length (divided by the Earth radius)
+    time = "1 h"
+    sigma = 1              # optional multiplier k of the RMS, default 1
+
+:func:`parse_requirements_section` reads that array (registered in
+:data:`errbudget.modelfile.SECTION_PARSERS`); :func:`write_junit` and
+:func:`append_step_summary` report the result to CI systems.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Sequence
+
+from . import units
+from .errors import RequirementError
+from .parameters import Model
+from .requirements import Requirement, parse_requirement
+
+#: Keys of one ``[[requirements]]`` entry.
+REQUIREMENT_KEYS = ("output", "limit", "time", "sigma")
+#: Outputs whose error times the Earth radius is a position error, so that a
+#: length limit fits (``azimuth`` is a heading error: it takes angles only).
+POSITION_OUTPUTS = ("nav_error", "north", "east")
+
+
+def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tuple[Requirement, ...]:
+    """Requirements from the ``[[requirements]]`` array of a model file.
+
+    Raises
+    ------
+    RequirementError
+        For a missing or unknown key, or a limit or time with a unit that does
+        not fit; the message names the entry, e.g. ``requirements[1].limit``.
+
+    Examples
+    --------
+    >>> (r,) = parse_requirements_section([{"output": "nav_error", "limit": "1 nmi", "time": "1 h"}])
+    >>> r.text, r.limit, r.time
+    ('nav_error <= 1 nmi @ 1 h', 1852.0, 3600.0)
+    """
+    if not isinstance(raw, list) or not all(isinstance(e, dict) for e in raw):
+        raise RequirementError("expected an array of tables [[requirements]]", field=field_prefix)
+    out = []
+    for i, entry in enumerate(raw):
+        where = f"{field_prefix}[{i}]"
+        for key in entry:
+            if key not in REQUIREMENT_KEYS:
+                raise RequirementError(f"unknown key; expected one of {', '.join(REQUIREMENT_KEYS)}",
+                                       field=f"{where}.{key}")
+        for key in ("output", "limit", "time"):
+            if key not in entry:
+                raise RequirementError(f"missing key {key!r}; expected output, limit, time and optionally sigma",
+                                       field=f"{where}.{key}")
+        output = entry["output"]
+        if not isinstance(output, str) or not output.isidentifier():
+            raise RequirementError(f"expected an output name such as 'nav_error', found {output!r}",
+                                   field=f"{where}.output")
+        limit, unit = units.parse(entry["limit"], ("rad", "m"), field=f"{where}.limit")
+        time, _ = units.parse(entry["time"], "s", field=f"{where}.time")
+        sigma = entry.get("sigma", 1.0)
+        if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not sigma > 0 or not math.isfinite(sigma):
+            raise RequirementError(f"expected a positive number, found {sigma!r}", field=f"{where}.sigma")
+        if not limit > 0:
+            raise RequirementError(f"expected a positive limit, found {entry['limit']!r}", field=f"{where}.limit")
+        if time < 0:
+            raise RequirementError(f"expected a time >= 0, found {entry['time']!r}", field=f"{where}.time")
+        text = f"{output} <= {entry['limit']} @ {entry['time']}" + (f", {sigma:g} sigma" if "sigma" in entry else "")
+        out.append(Requirement(output=output, limit=limit, limit_is_length=(unit == "m"), time=time,
+                               sigma=float(sigma), text=" ".join(text.split())))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class RequirementCheck:
+    """One requirement evaluated against the budget.
+
+    Attributes
+    ----------
+    requirement : Requirement
+    total_rms : float
+        Predicted total RMS of the output at the requirement's time, rad.
+    predicted : float
+        ``sigma * total_rms``, rad: the value compared with the limit.
+    limit : float
+        The limit as an angle, rad.
+    largest_source : str
+        The source with the largest contribution at that time.
+    largest_share : float
+        Its share of the total variance, 0…1.
+    """
+
+    requirement: Requirement
+    total_rms: float
+    predicted: float
+    limit: float
+    largest_source: str
+    largest_share: float
+
+    @property
+    def passed(self) -> bool:
+        """True when the predicted value does not exceed the limit."""
+        return self.predicted <= self.limit
+
+    @property
+    def margin(self) -> float:
+        """Limit − predicted, rad (negative when the requirement fails)."""
+        return self.limit - self.predicted
+
+    @property
+    def margin_fraction(self) -> float:
+        """Margin as a fraction of the limit."""
+        return self.margin / self.limit
+
+
+@dataclass(frozen=True)
+class GateResult:
+    """Every requirement of one model, evaluated.
+
+    Attributes
+    ----------
+    model, mechanisation : str
+    radius : float
+        Earth radius, m (a length limit is an angle times the radius).
+    checks : tuple of RequirementCheck
+    """
+
+    model: str
+    mechanisation: str
+    radius: float
+    checks: tuple[RequirementCheck, ...]
+
+    @property
+    def passed(self) -> bool:
+        """True when every requirement holds."""
+        return all(c.passed for c in self.checks)
+
+    @property
+    def failures(self) -> tuple[RequirementCheck, ...]:
+        """The requirements that fail."""
+        return tuple(c for c in self.checks if not c.passed)
+
+
+def model_requirements(model: Model) -> tuple[Requirement, ...]:
+    """The requirements in the model file's ``[[requirements]]`` array (empty if none)."""
+    return tuple(model.extra.get("requirements", ()))
+
+
+def collect_requirements(model: Model, texts: Sequence[str] = ()) -> tuple[Requirement, ...]:
+    """The model file's requirements followed by those given as text (``--require``).
+
+    Raises
+    ------
+    RequirementError
+        For a text that does not parse, or when there is no requirement at all.
+    """
+    reqs = model_requirements(model) + tuple(parse_requirement(t, field="--require") for t in texts)
+    if not reqs:
+        raise RequirementError("no requirements: give --require 'OUTPUT <= VALUE @ TIME' or a [[requirements]] "
+                               "array in the model file", field="requirements")
+    return reqs
+
+
+def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
+    """Evaluate ``requirements`` against the budget of ``model``.
+
+    Parameters
+    ----------
+    model : Model
+        A validated model.
+    requirements : sequence of Requirement
+        At least one.
+
+    Returns
+    -------
+    GateResult
+
+    Raises
+    ------
+    RequirementError
+        For an empty list, a requirement on an output the model does not have,
+        or a length limit on an output that is not a position (``azimuth``).
+
+    Examples
+    --------
+    >>> from errbudget.modelfile import load_default
+    >>> result = evaluate(load_default(), [parse_requirement("nav_error <= 1 nmi @ 1 h")])
+    >>> result.passed, result.checks[0].largest_source
+    (True, 'gyro unbalance')
+    """
+    from .budget import run_budget
+    from .mechanisation import outputs
+
+    reqs = tuple(requirements)
+    if not reqs:
+        raise RequirementError("expected at least one requirement", field="requirements")
+    names = outputs(model.mechanisation)
+    for r in reqs:
+        r.check_outputs(names)
+        if r.limit_is_length and r.output not in POSITION_OUTPUTS:
+            raise RequirementError(f"{r.output} is not a position: expected an angle limit (e.g. '10 arcmin'), "
+                                   f"found a length in {r.text!r}", field="requirement")
+    times = sorted({r.time for r in reqs})
+    budget = run_budget(model, times)
+    total = budget.total_rms
+    checks = []
+    for r in reqs:
+        k, o = times.index(r.time), budget.output_index(r.output)
+        rms = float(total[k, o])
+        shares = [(float(c.rms[k, o]), c.name) for c in budget.contributions]
+        top_rms, top_name = max(shares, key=lambda s: s[0]) if shares else (0.0, "")
+        checks.append(RequirementCheck(requirement=r, total_rms=rms, predicted=r.sigma * rms,
+                                       limit=r.limit_rad(budget.radius), largest_source=top_name,
+                                       largest_share=(top_rms / rms) ** 2 if rms > 0 else 0.0))
+    return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
+                      checks=tuple(checks))
+
+
+def write_junit(result: GateResult, path) -> None:
+    """Write ``result`` as JUnit XML to ``path`` (atomically): one test case per requirement.
+
+    A failing requirement has a ``<failure>`` element whose message gives the
+    predicted value, the limit and the largest source; a passing one reports the
+    same in ``<system-out>``.
+    """
+    import xml.etree.ElementTree as ET
+
+    from .checkreport import check_summary
+    from .outputfile import write_bytes
+
+    def describe(c):
+        return check_summary(c, result.radius)
+
+    suite = ET.Element("testsuite", name=f"errbudget gate: {result.model}", tests=str(len(result.checks)),
+                       failures=str(len(result.failures)), errors="0", skipped="0", time="0")
+    for c in result.checks:
+        case = ET.SubElement(suite, "testcase", classname=f"errbudget.gate.{result.model}",
+                             name=c.requirement.text, time="0")
+        if not c.passed:
+            failure = ET.SubElement(case, "failure", message=describe(c), type="RequirementNotMet")
+            failure.text = describe(c)
+        else:
+            ET.SubElement(case, "system-out").text = describe(c)
+    root = ET.Element("testsuites", name="errbudget gate", tests=str(len(result.checks)),
+                      failures=str(len(result.failures)), errors="0", time="0")
+    root.append(suite)
+    ET.indent(root)
+    write_bytes(path, ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n")
+
+
+def append_step_summary(text: str, path: str | os.PathLike) -> None:
+    """Append ``text`` (Markdown) to a CI job summary file such as ``$GITHUB_STEP_SUMMARY``."""
+    with open(path, "a", encoding="utf-8") as fh:
+        fh.write(text if text.endswith("\n") else text + "\n")
+

@@ -50,7 +50,7 @@ Which gyro is which
 What the model contains
 -----------------------
 States ``c_x, c_y, c_z`` (rad), ``s_x, s_y`` (rad/s: pendulum angular-rate
-error about x and y), ``lat``, ``lon`` (rad), with ``lag_x, lag_y`` (rad/s)
+error about x and y), ``lat`` and ``east = lon cos L`` (rad), with ``lag_x, lag_y`` (rad/s)
 when the differentiator lag T > 0, and ``rot_1, rot_2`` (rad/s) for the
 inertial channels of type 1. The Schuler pair, its Foucault splitting, the
 24-hour (Earth-rate) mode and the longitude integrator are not put in: they
@@ -334,6 +334,7 @@ def build_plant(model: Model) -> LinearPlant:
         c'    = -(e + d) - omega x c                                  (5.41)
         e_z   = -tan L e_x - (Omega + l') lat / cos L                 (5.43 / 5.22)
         lat'  = -e_y,   lon' = (e_x + (Omega + l') sin L lat) / cos L (5.12)
+        east  = lon cos L:  east' = e_x + (Omega + l') sin L lat - L' tan L east
         J_P s_k' = -K_k (1 - delta) (e_k - lag_k)/T + m h r_k X_k + M_k,
         lag_k' = (e_k - lag_k)/T,                  s_k = e_k + d_k    (T > 0)
         (J_P + K_k (1 - delta)) s_k' = m h r_k X_k + M_k,
@@ -375,7 +376,7 @@ def build_plant(model: Model) -> LinearPlant:
             raise ModelError(f"apparent inertia J_P + A about {k} is {jp + a0!r} kg m^2; expected > 0",
                              field="tuning.mistuning")
 
-    states = ["c_x", "c_y", "c_z", "s_x", "s_y", "lat", "lon"]
+    states = ["c_x", "c_y", "c_z", "s_x", "s_y", "lat", "east"]
     if lag > 0:
         states += ["lag_x", "lag_y"]
     inputs = ["float_torque_x", "float_torque_y", "float_torque_z", "pendulum_torque_x", "pendulum_torque_y"]
@@ -420,12 +421,14 @@ def build_plant(model: Model) -> LinearPlant:
     a[np.ix_(c_idx, range(n))] -= ex + dx
     b[c_idx] -= eu + du
     a[np.ix_(c_idx, c_idx)] -= _skew(geo.omega)
-    # lat' = -e_y;  lon' = (e_x + (Omega + l') sin L lat) / cos L  (5.12)
+    # lat' = -e_y;  lon' = (e_x + (Omega + l') sin L lat) / cos L  (5.12), kept as east = lon cos L
     a[ix["lat"]] = -ex[1]
     b[ix["lat"]] = -eu[1]
-    a[ix["lon"]] = ex[0] / cl
-    b[ix["lon"]] = eu[0] / cl
-    a[ix["lon"], ix["lat"]] += big * sl / cl
+    # east = lon cos L:  east' = e_x + (Omega + l') sin L lat - L' tan L east
+    a[ix["east"]] = ex[0]
+    b[ix["east"]] = eu[0]
+    a[ix["east"], ix["lat"]] += big * sl
+    a[ix["east"], ix["east"]] -= geo.lat_rate * tl
 
     # X_k = Xx x + Xu u (rad/s^2)                                 (5.42, rederived)
     xx = np.zeros((2, n))
@@ -474,7 +477,7 @@ def build_plant(model: Model) -> LinearPlant:
 
     cmat = np.zeros((3, n))
     cmat[0, ix["lat"]] = 1.0                                  # north = lat
-    cmat[1, ix["lon"]] = cl                                   # east = lon cos L
+    cmat[1, ix["east"]] = 1.0                                 # east = lon cos L
     cmat[2, ix["c_z"]] = 1.0                                  # azimuth = c_z
     return LinearPlant(a=a, b=b, c=cmat, d=np.zeros((3, m)), inputs=tuple(inputs), outputs=OUTPUTS,
                        states=tuple(states), input_units=tuple(input_units))

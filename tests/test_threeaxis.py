@@ -248,6 +248,30 @@ def test_constant_drift_position_error_vs_classical(lat_deg, axis):
                                    err_msg=f"{axis} gyro, {h} h, azimuth")
 
 
+@pytest.mark.parametrize("mech", MECHS)
+def test_secular_longitude_error_from_the_polar_drift_component(mech):
+    """External, textbook value: the one unbounded error of a stationary system is the
+    longitude error from the drift component along the Earth's axis, eps_par = eps . k
+    (k = (cos L, 0, -sin L) in G): it turns the computed frame about the polar axis, and a
+    turn about that axis is a change of longitude, so lon = -eps_par t, east = -eps_par t cos L,
+    while the north error stays
+    bounded (Britting 1971, ch. 11; Titterton & Weston 2004, sec. 12.3: north and vertical
+    gyro biases give a longitude error growing linearly with time). At one sidereal day
+    the 24-hour terms vanish; tolerance 2 |eps|/omega_s (the Schuler remainder) + 1 %.
+    Type 1: its polar gyro (z) is eps_par itself, its equatorial (Π) channels give none."""
+    earth = Earth()
+    lat, ws = earth.latitude, earth.schuler_rate
+    day = 2 * math.pi / earth.rotation_rate
+    eps = 0.01 * DEG_H
+    k = np.array([math.cos(lat), 0.0, -math.sin(lat)])
+    plant = build_plant(model(mech))
+    for j, axis in enumerate("xyz"):
+        par = k[j] * eps if mech == "type2-3axis" else (eps if axis == "z" else 0.0)
+        east = step_response(plant, f"float_torque_{axis}", eps, [day])[0, 1]
+        expected = -par * day * math.cos(lat)
+        assert east == pytest.approx(expected, abs=2 * eps / ws + 1e-2 * abs(expected)), axis
+
+
 def test_drift_error_numbers_at_stockholm():
     """The numbers the report's reader would quote: 0.01 deg/h on each gyro, L = 59.35 deg,
     at 1/4/12/24 h (rad; x R = 6.4e6 m gives metres). Regression values of the model,

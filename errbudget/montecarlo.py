@@ -60,7 +60,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .budget import DEFAULT_TIMES, run_budget
+from .budget import DEFAULT_TIMES, initial_condition_system, run_budget
 from .covariance import check_times
 from .discretize import Discretizer
 from .errors import InputError, NumericalError
@@ -362,7 +362,7 @@ class MonteCarloResult:
     comparisons : int
         Number m of random comparisons the Bonferroni correction is over.
     rows : tuple of MonteCarloRow
-        One per source, in model order.
+        One per source, in model order (then the initial condition, if any).
     total : MonteCarloRow
         The total.
     """
@@ -410,7 +410,7 @@ def _within(sample_rms, low_rms, high_rms, predicted_rms) -> np.ndarray:
 
 def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
              confidence: float = DEFAULT_CONFIDENCE, batch_size: int = DEFAULT_BATCH_RUNS,
-             progress: ProgressCallback | None = None) -> MonteCarloResult:
+             progress: ProgressCallback | None = None, initial_condition=None) -> MonteCarloResult:
     """Monte Carlo validation of ``model``'s budget: sample RMS against prediction.
 
     Parameters
@@ -429,6 +429,10 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
         Runs in memory at once (see :func:`sample_mean_squares`).
     progress : callable, optional
         ``progress(done, total)`` in run-steps; the library never prints.
+    initial_condition : tuple, optional
+        ``(name, states, cov)`` as in :func:`errbudget.budget.run_budget`: a
+        random initial state (e.g. the alignment covariance), simulated and
+        checked as its own row.
 
     Returns
     -------
@@ -452,10 +456,20 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
     _check_count(runs, "runs", minimum=2)
     if not 0.0 < float(confidence) < 1.0:
         raise InputError(f"expected a confidence in (0, 1), found {confidence!r}", field="confidence")
-    budget = run_budget(model, t)
+    budget = run_budget(model, t) if initial_condition is None else \
+        run_budget(model, t, initial_condition=initial_condition)
     plant = build_plant(model)
     systems = {s.name: augment(plant, s) for s in model.sources}
-    random_names = [s.name for s in model.sources if not systems[s.name].deterministic]
+    kinds = {s.name: s.kind for s in model.sources}
+    if initial_condition is not None:
+        name, states, cov = initial_condition
+        if name in systems:
+            raise InputError(f"initial condition {name!r} has the name of a source; expected a new name",
+                             field="initial_condition")
+        systems[name] = initial_condition_system(plant, tuple(states), cov)
+        kinds[name] = "initial_condition"
+    order = list(systems)
+    random_names = [n for n in order if not systems[n].deterministic]
     if random_names:
         per_source, summed = sample_mean_squares([systems[n] for n in random_names], random_names, t, runs=runs,
                                                  seed=seed, batch_size=batch_size, progress=progress)
@@ -463,8 +477,7 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
         per_source, summed = np.zeros((t.size, 0, len(budget.outputs))), np.zeros((t.size, len(budget.outputs)))
     predicted = {c.name: c.rms**2 for c in budget.contributions}
     random_var = sum((predicted[n] for n in random_names), np.zeros_like(budget.total_rms))
-    det_ms = sum((predicted[s.name] for s in model.sources if systems[s.name].deterministic),
-                 np.zeros_like(budget.total_rms))
+    det_ms = sum((predicted[n] for n in order if systems[n].deterministic), np.zeros_like(budget.total_rms))
     comparisons = int(sum(np.count_nonzero(predicted[n] > 0) for n in random_names)
                       + np.count_nonzero(random_var > 0))
     level = 1.0 - (1.0 - float(confidence)) / max(1, comparisons)
@@ -476,13 +489,12 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
         return MonteCarloRow(name=name, kind=kind, sample_rms=sample, predicted_rms=pred, band_low=low,
                              band_high=high, within=_within(sample, low, high, pred))
 
-    kinds = {s.name: s.kind for s in model.sources}
     rows, index = [], {n: i for i, n in enumerate(random_names)}
-    for s in model.sources:
-        if s.name in index:
-            rows.append(row(s.name, kinds[s.name], per_source[:, index[s.name], :], predicted[s.name], 0.0))
+    for n in order:
+        if n in index:
+            rows.append(row(n, kinds[n], per_source[:, index[n], :], predicted[n], 0.0))
         else:  # deterministic: the response is the sample, exactly
-            rows.append(row(s.name, kinds[s.name], predicted[s.name], np.zeros_like(det_ms), predicted[s.name]))
+            rows.append(row(n, kinds[n], predicted[n], np.zeros_like(det_ms), predicted[n]))
     total = row("total", "rss", summed + det_ms, random_var, det_ms)
     return MonteCarloResult(model=model.name, mechanisation=model.mechanisation, times=t,
                             outputs=budget.outputs, radius=budget.radius, runs=int(runs), seed=int(seed),

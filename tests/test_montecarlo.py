@@ -240,3 +240,18 @@ def test_cli_inconsistent_exits_1(monkeypatch, capsys):
     out, err = capsys.readouterr()
     assert out.startswith("output,source,kind,time [s],predicted_rms [rad],sample_rms [rad]")
     assert "INCONSISTENT" in err
+
+
+def test_initial_condition_row():
+    """A random initial state (as ``budget --aligned`` adds) is simulated and checked as its own row."""
+    model = resolve("type1-paper")
+    cov = np.diag([1e-8, 1e-14])                       # (1e-4 rad)^2, (1e-7 rad/s)^2
+    initial = ("initial state", ("ini_pend0", "ini_pend1"), cov)
+    result = mc.simulate(model, [600.0, 3600.0], runs=1000, seed=8, initial_condition=initial)
+    row = result.rows[-1]
+    assert (row.name, row.kind) == ("initial state", "initial_condition") and result.consistent
+    budget = run_budget(model, [600.0, 3600.0], initial_condition=initial)
+    np.testing.assert_array_equal(row.predicted_rms, budget.contribution("initial state").rms)
+    np.testing.assert_allclose(result.total.predicted_rms, budget.total_rms, rtol=1e-12)
+    with pytest.raises(InputError, match="name of a source"):
+        mc.simulate(model, [600.0], runs=10, seed=1, initial_condition=("gyro unbalance",) + initial[1:])

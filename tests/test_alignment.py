@@ -154,3 +154,76 @@ def test_shipped_models_have_alignment_sections():
     for name, path in shipped_models().items():
         cfg = load(path).extra["alignment"]
         assert isinstance(cfg, AlignmentConfig), name
+
+
+# ---------------------------------------------------------------- type-1 analogue (polar-axis drive)
+@pytest.mark.parametrize("sp, tau", [(10.0, 1500.0), (60.0, 800.0), (30.0, 0.0)])
+def test_polar_drive_is_the_reports_determinant_with_sz_equal_sp_sin_l(sp, tau):
+    # type 1: the polar drive turns at Omega - S_p phi_y; its down component is -S_p sinL phi_y,
+    # so the report's determinant holds with S_z = S_p sin L.
+    a, _ = loop_matrices(**EARTH, coupling=sp, tau=tau, couplings="report", drive="polar")
+    cubic = report_polynomial(**EARTH, coupling=sp * math.sin(EARTH["latitude"]), tau=tau)
+    expected = np.polymul(cubic, [1.0, tau * WS2, WS2])
+    scale = math.sqrt(WS2) ** np.arange(6)
+    np.testing.assert_allclose(np.real(np.poly(a)) / scale, expected / scale, rtol=1e-7, atol=1e-9)
+
+
+def test_polar_drive_has_no_x_gyro_erratum():
+    # no x-gyro signal in the type-1 azimuth drive: a y tilt gives -b_y / S_z,eff even in the exact model
+    sp = 40.0
+    szeff = sp * math.sin(EARTH["latitude"])
+    a, b = loop_matrices(**EARTH, coupling=sp, tau=1500.0, couplings="exact", drive="polar")
+    gain = -np.linalg.solve(a, b)
+    assert gain[4, 4] == pytest.approx(-1.0 / szeff, rel=1e-2)
+    assert gain[4, 1] == pytest.approx(-1.0 / WH, rel=1e-9)
+    assert gain[4, 0] == pytest.approx(0.0, abs=1e-3 / WH)
+
+
+def test_type1_models_use_the_polar_drive_and_polar_frame_gyros():
+    from dataclasses import replace
+
+    from errbudget.alignment.model import alignment_sources
+    from errbudget.modelfile import resolve
+
+    m = resolve("type1-3axis")
+    res = classical_loop(m, times=[0.0, 60.0])
+    assert res.drive == "polar"
+    assert res.effective_coupling == pytest.approx(m.extra["alignment"].gyrocompass_coupling * math.sin(m.earth.latitude))
+    src = alignment_sources(m)
+    vecs = {b.channel: np.array(b.vector) for b in src.biases if b.is_drift}
+    L = m.earth.latitude
+    np.testing.assert_allclose(vecs["drift_y"], [0, 1, 0], atol=1e-15)
+    np.testing.assert_allclose(vecs["drift_z"], [math.cos(L), 0, -math.sin(L)], atol=1e-15)   # the polar axis
+    assert classical_loop(replace(m, mechanisation="type2-3axis"), times=[0.0, 60.0]).drive == "z"
+
+
+# ---------------------------------------------------------------- properties
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=25, deadline=None)
+@given(sz=st.floats(1.0, 200.0), tau=st.floats(100.0, 5000.0), k=st.floats(0.1, 10.0))
+def test_steady_state_scales_with_the_bias(sz, tau, k):
+    # linear loop: x_ss(k u) = k x_ss(u)
+    a, b = loop_matrices(**EARTH, coupling=sz, tau=tau)
+    u = np.array([1e-8, -2e-8, 3e-8, 1e-6, -1e-6, 0.0])
+    x1 = np.linalg.solve(a, b @ u)
+    xk = np.linalg.solve(a, b @ (k * u))
+    np.testing.assert_allclose(xk, k * x1, rtol=1e-9, atol=1e-300)
+
+
+@settings(max_examples=10, deadline=None)
+@given(tilt=st.floats(1e-4, 0.05), az=st.floats(1e-3, 0.2), dt=st.sampled_from([0.5, 1.0, 2.0, 5.0]))
+def test_kalman_covariance_symmetric_and_positive_definite(tilt, az, dt):
+    from dataclasses import replace
+
+    from errbudget.alignment.kalman import kalman_alignment
+
+    m = three_axis_model(duration=60.0)
+    cfg = replace(m.extra["alignment"], initial_tilt_sd=tilt, initial_azimuth_sd=az, measurement_interval=dt)
+    res = kalman_alignment(m, cfg)
+    p = res.final_covariance
+    np.testing.assert_allclose(p, p.T, rtol=0, atol=0)
+    assert np.linalg.eigvalsh(p)[0] > 0
+    # the tilts are measured: their SD falls below the initial one and the pick-off noise
+    assert np.all(res.std_rad[-1, :2] < min(tilt, 5e-6))

@@ -125,6 +125,8 @@ def alignment_json(result: AlignmentResult) -> dict:
             "stable": bool(c.stable),
             "stability": c.stability,
             "couplings": c.couplings,
+            "drive": c.drive,
+            "effective_coupling": float(c.effective_coupling),
             "report_poles_per_s": [[float(p.real), float(p.imag)] for p in c.report_poles],
             "steady_sd_rad": {n: _num(v) for n, v in zip(STATE_NAMES, c.steady_sd_rad)},
             "settling_time_s": _num(c.settling_time_s),
@@ -167,18 +169,33 @@ def initial_misalignment_covariance(model) -> tuple[tuple[str, ...], np.ndarray]
 def budget_initial_condition(model):
     """``(model, (name, states, cov))`` for ``run_budget(..., initial_condition=...)``.
 
-    The covariance is :func:`initial_misalignment_covariance`; mapping the three
-    misalignments onto the budget plant's states is the budget's business (the
-    lead wires ``--aligned``).
+    The covariance is :func:`initial_misalignment_covariance`, placed on the
+    plant states ``c_x, c_y, c_z`` of a three-axis mechanisation (the same
+    misalignment angles of report 5.41).
+
+    Raises
+    ------
+    ModelError
+        If the model's plant has no misalignment states (a single-axis model).
     """
-    names, p = initial_misalignment_covariance(model)
-    return model, ("initial misalignment", names, p)
+    from ..errors import ModelError
+    from ..mechanisation import build_plant
+
+    plant_states = build_plant(model).states
+    targets = ("c_x", "c_y", "c_z")
+    if not all(s in plant_states for s in targets):
+        raise ModelError(f"--aligned needs a three-axis mechanisation (type1-3axis or type2-3axis) whose "
+                         f"states include c_x, c_y, c_z; found {model.mechanisation!r}", field="mechanisation")
+    _, p = initial_misalignment_covariance(model)
+    return model, ("initial misalignment", targets, p)
 
 
 def plot_alignment(result: AlignmentResult, path) -> None:
     """Azimuth and tilt SD against time, classical loop and Kalman filter (PNG/SVG/PDF by suffix).
 
-    matplotlib is imported here, with the Agg backend.
+    Logarithmic time axis: the Kalman filter over ``duration``, the classical
+    loop over ten of its slowest time constants (or ``duration`` if it is not
+    stable). matplotlib is imported here, with the Agg backend.
     """
     import matplotlib
 
@@ -187,20 +204,21 @@ def plot_alignment(result: AlignmentResult, path) -> None:
 
     arcsec = math.degrees(1.0) * 3600.0
     k, c = result.kalman, result.classical
+    ct, cs = (c.long_times_s, c.long_std_rad) if len(c.long_times_s) else (c.times_s, c.std_rad)
     fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
     for ax, idx, label in ((axes[0], [2], "azimuth"), (axes[1], [0, 1], "tilt")):
         for i in idx:
-            ax.semilogy(k.times_s / 60, k.std_rad[:, i] * arcsec, label=f"Kalman {STATE_NAMES[i]}")
-            ax.semilogy(c.times_s / 60, np.maximum(c.std_rad[:, i], 1e-30) * arcsec, "--",
-                        label=f"classical {STATE_NAMES[i]}")
+            ax.loglog(k.times_s[1:], k.std_rad[1:, i] * arcsec, label=f"Kalman {STATE_NAMES[i]}")
+            ax.loglog(ct[1:], np.maximum(cs[1:, i], 1e-30) * arcsec, "--", label=f"classical {STATE_NAMES[i]}")
         lim = [k.limit_sd_rad[i] for i in idx]
         ax.axhline(max(lim) * arcsec, color="k", lw=0.8, ls=":", label="bias limit")
         ax.set_ylabel(f"{label} SD [arcsec]")
         ax.legend(fontsize=8)
         ax.grid(True, which="both", alpha=0.3)
-    axes[1].set_xlabel("time [min]")
-    axes[0].set_title(f"Alignment: S_z = {result.config.gyrocompass_coupling:g}, "
-                      f"tau = {result.config.damping_time_constant:g} s")
+    axes[1].set_xlabel("time [s]")
+    coupling = "S_z" if c.drive == "z" else "S_p"
+    axes[0].set_title(f"Alignment: {coupling} = {result.config.gyrocompass_coupling:g}, "
+                      f"tau = {result.config.damping_time_constant:g} s ({c.stability.split(':')[0]})")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

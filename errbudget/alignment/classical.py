@@ -43,7 +43,7 @@ the cubic has no :math:`D^2` term: the loop is unstable for every S_z > 0.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -61,7 +61,7 @@ _OUT_IDX = (0, 2, 4)
 
 def loop_matrices(*, latitude: float, rotation_rate: float, gravity: float, radius: float,
                   coupling: float, tau: float, couplings: str = "exact", north_velocity: float = 0.0,
-                  damp_x: bool = True) -> tuple[np.ndarray, np.ndarray]:
+                  damp_x: bool = True, drive: str = "z") -> tuple[np.ndarray, np.ndarray]:
     """State and input matrices of the gyrocompass loop.
 
     Parameters
@@ -83,6 +83,13 @@ def loop_matrices(*, latitude: float, rotation_rate: float, gravity: float, radi
     damp_x : bool
         Put F(D) in the x loop as well (the report damps only the y loop; its
         example has c_x = 0). Without it the x loop is an undamped Schuler loop.
+    drive : {"z", "polar"}
+        ``"z"``: type 2, the z-axis integrating drive is commanded with
+        :math:`-\\varphi_x \\tan L + S_z \\varphi_y` (5.51). ``"polar"``: the type-1
+        analogue, the polar-axis drive turns at :math:`\\Omega - S_p \\varphi_y`
+        (``coupling`` is S_p; the sign makes S_p > 0 north-seeking). Its down
+        component gives :math:`\\dot c_z = -\\Omega_H c_y - c_x \\dot L - S_p \\sin L\\,(e_y - \\dot L) + \\varepsilon_z`:
+        the type-2 loop with :math:`S_z = S_p \\sin L` and no x-gyro term.
 
     Returns
     -------
@@ -91,6 +98,8 @@ def loop_matrices(*, latitude: float, rotation_rate: float, gravity: float, radi
     b : numpy.ndarray, shape (5, 6)
         Inputs :data:`LOOP_INPUTS`.
     """
+    if drive not in ("z", "polar"):
+        raise ModelError(f"expected drive 'z' or 'polar', found {drive!r}", field="drive")
     if couplings not in ("exact", "report"):
         raise ModelError(f"expected couplings 'exact' or 'report', found {couplings!r}", field="alignment.couplings")
     X = 1.0 if couplings == "exact" else 0.0
@@ -124,8 +133,14 @@ def loop_matrices(*, latitude: float, rotation_rate: float, gravity: float, radi
     # row 3:  sdot_y - ws2 c_y + X 2 Omega_V e_x + ws2 b_y = 0                  (5.42 second row, 5.53)
     M[3, sy] = 1; P[3, cy] = -ws2; Q[3, by_] = ws2; add(3, ex, 2 * X * wv)
     # row 4:  cdot_z + Omega_H c_y + X c_x L' - tanL e_x + S_z e_y - S_z L' - eps_z = 0   (5.51, 5.54)
-    M[4, cz] = 1; P[4, cy] = wh; P[4, cx] = X * ld; add(4, ex, -X * tl); Q[4, ex_] += -(1 - X) * tl
-    add(4, ey, coupling); Q[4, ld_] = -coupling; Q[4, ez_] = -1
+    if drive == "z":
+        M[4, cz] = 1; P[4, cy] = wh; P[4, cx] = X * ld; add(4, ex, -X * tl); Q[4, ex_] += -(1 - X) * tl
+        add(4, ey, coupling); Q[4, ld_] = -coupling; Q[4, ez_] = -1
+    else:
+        # type 1: cdot_z + Omega_H c_y + X c_x L' + S_p sinL (e_y - L') - eps_z = 0   (polar-axis drive)
+        sp = coupling * math.sin(latitude)
+        M[4, cz] = 1; P[4, cy] = wh; P[4, cx] = X * ld
+        add(4, ey, sp); Q[4, ld_] = -sp; Q[4, ez_] = -1
     a = -np.linalg.solve(M, P)
     b = -np.linalg.solve(M, Q)
     return a, b
@@ -141,6 +156,18 @@ def report_polynomial(*, latitude: float, rotation_rate: float, gravity: float, 
     wh = rotation_rate * math.cos(latitude)
     ws2 = gravity / radius
     return np.array([1.0, tau * ws2, ws2 + wh**2 + tau * ws2 * coupling * wh, ws2 * coupling * wh])
+
+
+def drive_of(model) -> str:
+    """``"polar"`` for type-1 mechanisations (polar-axis drive), ``"z"`` for type 2."""
+    return "polar" if str(model.mechanisation).startswith("type1") else "z"
+
+
+def effective_coupling(model, cfg: AlignmentConfig) -> float:
+    """S_z of the report's determinant: S_z itself (type 2) or S_p sin L (type 1)."""
+    if drive_of(model) == "polar":
+        return cfg.gyrocompass_coupling * math.sin(model.earth.latitude)
+    return cfg.gyrocompass_coupling
 
 
 def _model_args(model, cfg: AlignmentConfig) -> dict:
@@ -174,6 +201,10 @@ class ClassicalResult:
     ----------
     couplings : str
         ``"exact"`` or ``"report"``.
+    drive : str
+        ``"z"`` (type 2, eq. 5.51) or ``"polar"`` (type-1 analogue).
+    effective_coupling : float
+        S_z of the report's determinant (S_p sin L for the polar drive), dimensionless.
     polynomial : numpy.ndarray
         Characteristic polynomial of the loop (degree 5), highest power first.
     report_polynomial : numpy.ndarray
@@ -201,9 +232,14 @@ class ClassicalResult:
         SD of (tilt_x, tilt_y, azimuth) against time, from the initial SDs and all sources.
     settling_time_s : float
         First time the azimuth SD is within 10 % of ``steady_sd_rad[2]`` for good (nan if never).
+    long_times_s, long_std_rad : numpy.ndarray
+        The SD history on the longer grid used for the settling time (10 slowest
+        time constants; empty when the loop is not stable).
     """
 
     couplings: str
+    drive: str
+    effective_coupling: float
     polynomial: np.ndarray
     report_polynomial: np.ndarray
     poles: np.ndarray
@@ -217,6 +253,8 @@ class ClassicalResult:
     times_s: np.ndarray
     std_rad: np.ndarray
     settling_time_s: float
+    long_times_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    long_std_rad: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
 def _sorted(ev: np.ndarray) -> np.ndarray:
@@ -235,6 +273,13 @@ def stability_verdict(poles: np.ndarray) -> tuple[bool, str]:
                    f"(growth time {1/worst.real:.4g} s)")
 
 
+def _input_column(b: np.ndarray, bias) -> np.ndarray:
+    """The column of ``b`` (inputs :data:`LOOP_INPUTS`) through which ``bias`` acts."""
+    if bias.is_drift:
+        return b[:, :3] @ np.asarray(bias.vector)
+    return b[:, CHANNELS.index(bias.channel)]
+
+
 def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: str | None = None):
     """Loop plus bias states: ``(a, w, p0, bias_names)`` of the classical alignment.
 
@@ -245,19 +290,18 @@ def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: st
     cfg = cfg or config_of(model)
     couplings = couplings or cfg.couplings
     src = alignment_sources(model)
-    a, b = loop_matrices(**_model_args(model, cfg), couplings=couplings)
+    a, b = loop_matrices(**_model_args(model, cfg), couplings=couplings, drive=drive_of(model))
     nb = len(src.biases)
     n = 5 + nb
     A = np.zeros((n, n)); W = np.zeros((n, n))
     A[:5, :5] = a
     for k, bias in enumerate(src.biases):
-        A[:5, 5 + k] = b[:, CHANNELS.index(bias.channel)]
+        A[:5, 5 + k] = _input_column(b, bias)
         if math.isfinite(bias.correlation_time):
             A[5 + k, 5 + k] = -1.0 / bias.correlation_time
             W[5 + k, 5 + k] = 2 * bias.sd**2 / bias.correlation_time
         W[5 + k, 5 + k] += bias.walk_root_psd**2
-    for k, psd in enumerate(src.drift_root_psd):
-        W[:5, :5] += psd**2 * np.outer(b[:, k], b[:, k])
+    W[:5, :5] += b[:, :3] @ src.drift_psd @ b[:, :3].T
     for k, psd in enumerate(src.tilt_root_psd):
         W[:5, :5] += psd**2 * np.outer(b[:, 3 + k], b[:, 3 + k])
     # initial state: (c, biases) -> (c_x, s_x, c_y, s_y, c_z, biases)
@@ -270,10 +314,9 @@ def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: st
     J[3, 2] = wh; J[3, 0] = X * wv       # s_y = e_y = c_z Omega_H + c_x Omega_V + eps_y
     for k, bias in enumerate(src.biases):
         J[5 + k, 3 + k] = 1.0
-        if bias.channel == "drift_x":
-            J[1, 3 + k] = 1.0
-        elif bias.channel == "drift_y":
-            J[3, 3 + k] = 1.0
+        if bias.is_drift:
+            J[1, 3 + k] = bias.vector[0]
+            J[3, 3 + k] = bias.vector[1]
     p0c = np.diag([cfg.initial_tilt_sd**2, cfg.initial_tilt_sd**2, cfg.initial_azimuth_sd**2]
                   + [bb.sd**2 for bb in src.biases])
     return A, W, J @ p0c @ J.T, tuple(bb.name for bb in src.biases), src
@@ -324,9 +367,9 @@ def classical_loop(model, cfg: AlignmentConfig | None = None, *, times=None, cou
     cfg = cfg or config_of(model)
     couplings = couplings or cfg.couplings
     args = _model_args(model, cfg)
-    a, b = loop_matrices(**args, couplings=couplings)
+    a, b = loop_matrices(**args, couplings=couplings, drive=drive_of(model))
     poles = _sorted(np.linalg.eigvals(a))
-    rep = report_polynomial(**args)
+    rep = report_polynomial(**{**args, "coupling": effective_coupling(model, cfg)})
     rep_poles = _sorted(np.roots(rep))
     stable, verdict = stability_verdict(poles)
     with np.errstate(divide="ignore"):
@@ -341,30 +384,33 @@ def classical_loop(model, cfg: AlignmentConfig | None = None, *, times=None, cou
     steady = (math.nan,) * 3
     az_per_v = math.nan
     settle = math.nan
+    grid, long_std = np.zeros(0), np.zeros((0, 3))
     if stable:
         gain = -np.linalg.solve(a, b)[list(_OUT_IDX)]       # x_ss = -A^-1 B u
         var = np.zeros(3)
         for bias in src.biases:
-            col = gain[:, CHANNELS.index(bias.channel)] * bias.sd
+            col = _input_column(gain, bias) * bias.sd
             responses.append(SourceResponse(bias.name, bias.channel, tuple(float(v) for v in col)))
             var += col**2
         steady = tuple(float(v) for v in np.sqrt(var))
         v_probe = 1.0
-        av, bv = loop_matrices(**args, couplings=couplings, north_velocity=v_probe)
+        av, bv = loop_matrices(**args, couplings=couplings, north_velocity=v_probe, drive=drive_of(model))
         u = np.zeros(6); u[5] = v_probe / model.earth.radius
         az_per_v = float(-np.linalg.solve(av, bv @ u)[4] / v_probe)
         slow = float(np.max(tcs[np.isfinite(tcs)])) if np.any(np.isfinite(tcs)) else cfg.duration
         hor = horizon or max(cfg.duration, 10.0 * slow)
         grid = np.linspace(0.0, hor, 2001)
-        sd_long = propagate_sd(A, W, P0, grid)[:, 2]
+        long_std = propagate_sd(A, W, P0, grid)
+        sd_long = long_std[:, 2]
         target = 1.1 * steady[2]
         outside = np.nonzero(sd_long > target)[0]
         if outside.size == 0:
             settle = 0.0
         elif outside[-1] < len(grid) - 1:
             settle = float(grid[outside[-1] + 1])
-    return ClassicalResult(couplings=couplings, polynomial=np.real(np.poly(a)), report_polynomial=rep,
+    return ClassicalResult(couplings=couplings, drive=drive_of(model),
+                           effective_coupling=effective_coupling(model, cfg), polynomial=np.real(np.poly(a)), report_polynomial=rep,
                            poles=poles, report_poles=rep_poles, stable=stable, stability=verdict,
                            time_constants=tcs, responses=tuple(responses), steady_sd_rad=steady,
                            azimuth_per_north_velocity=az_per_v, times_s=times, std_rad=std,
-                           settling_time_s=settle)
+                           settling_time_s=settle, long_times_s=grid, long_std_rad=long_std)

@@ -97,18 +97,27 @@ class CoarseResult:
 
 
 def measurement_sds(model, cfg: AlignmentConfig | None = None) -> tuple[float, float]:
-    """(gravity_sd, earth_rate_sd) of the window averages, rad (see module docstring)."""
+    """(gravity_sd, earth_rate_sd) of the window averages, rad (see module docstring).
+
+    The factors take isotropic noise: the largest tilt-bias variance and the
+    largest eigenvalue of the drift covariance are used (conservative when the
+    axes differ).
+    """
     cfg = cfg or config_of(model)
     src = alignment_sources(model)
     n = max(1, int(cfg.coarse_window / cfg.measurement_interval))
     var_b = {"x": 0.0, "y": 0.0}
-    var_e = {"x": 0.0, "y": 0.0, "z": 0.0}
+    drift_cov = src.drift_psd / cfg.coarse_window          # white drift averaged over the window
     for b in src.biases:
-        (var_b if b.channel.startswith("tilt") else var_e)[b.channel[-1]] += b.sd**2
+        if b.is_drift:
+            drift_cov = drift_cov + b.sd**2 * np.outer(b.vector, b.vector)
+        else:
+            var_b[b.channel[-1]] += b.sd**2
     dt = cfg.measurement_interval
     tilt_white = max(src.tilt_root_psd) ** 2 / dt
     g_sd = math.sqrt((cfg.pickoff_noise_sd**2 + tilt_white) / n + max(var_b.values()))
-    w_sd = math.sqrt(max(var_e.values()) + max(src.drift_root_psd) ** 2 / cfg.coarse_window)
+    # isotropic 2-D noise model: the largest drift variance (conservative)
+    w_sd = math.sqrt(float(np.linalg.eigvalsh(drift_cov)[-1]))
     return g_sd, w_sd / model.earth.rotation_rate
 
 

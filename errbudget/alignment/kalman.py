@@ -103,15 +103,13 @@ def filter_model(model, cfg: AlignmentConfig | None = None, *, p0_misalignment=N
     a = np.zeros((n, n)); w = np.zeros((n, n)); h = np.zeros((2, n))
     a[:3, :3] = earth_rate_matrix(model.earth.latitude, model.earth.rotation_rate)
     h[0, 0] = h[1, 1] = 1.0
-    for k, psd in enumerate(src.drift_root_psd):
-        w[k, k] = psd**2
+    w[:3, :3] = src.drift_psd
     for k, bias in enumerate(src.biases):
         i = 3 + k
-        axis = "xyz".index(bias.channel[-1])
-        if bias.channel.startswith("drift"):
-            a[axis, i] = 1.0
+        if bias.is_drift:
+            a[:3, i] = bias.vector            # cdot = c x omega + eps (geographic axes)
         else:
-            h[axis, i] = 1.0
+            h["xyz".index(bias.channel[-1]), i] = 1.0
         if math.isfinite(bias.correlation_time):
             a[i, i] = -1.0 / bias.correlation_time
             w[i, i] = 2 * bias.sd**2 / bias.correlation_time
@@ -280,7 +278,9 @@ def bias_limits(model, fm: AlignmentFilterModel) -> tuple[float, float, float]:
     p0 = np.diag(fm.p0)
     src = alignment_sources(model)
     for k, bias in enumerate(src.biases):
-        if bias.channel in var:
+        if bias.is_drift:
+            var["drift_y"] += p0[3 + k] * bias.vector[1] ** 2     # the east component
+        else:
             var[bias.channel] += p0[3 + k]
     az = math.sqrt(var["drift_y"] / wh**2 + var["tilt_bias_x"] * math.tan(e.latitude) ** 2)
     return (math.sqrt(var["tilt_bias_x"]), math.sqrt(var["tilt_bias_y"]), az)

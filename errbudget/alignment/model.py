@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+import numpy as np
+
 from ..errors import ModelError
 
 #: Default values of the ``[alignment]`` keys, as a model file would write them.
@@ -199,6 +201,9 @@ class BiasState:
         s; ``math.inf`` for a random constant.
     walk_root_psd : float
         Root PSD of a random walk on the bias, channel unit per sqrt(s) (0 if none).
+    vector : tuple of float
+        Geographic direction (x north, y east, z down) of the gyro's input axis
+        for a drift; the unit vector of the axis for a tilt bias.
     """
 
     name: str
@@ -206,6 +211,12 @@ class BiasState:
     sd: float
     correlation_time: float = math.inf
     walk_root_psd: float = 0.0
+    vector: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def is_drift(self) -> bool:
+        """True for a gyro drift (rad/s), False for a pendulum tilt bias (rad)."""
+        return self.channel.startswith("drift")
 
 
 @dataclass(frozen=True)
@@ -216,8 +227,9 @@ class AlignmentSources:
     ----------
     biases : tuple of BiasState
         Random constants, random walks and Gauss-Markov biases.
-    drift_root_psd : tuple of float
-        White gyro drift (angle random walk) per axis x, y, z, rad/sqrt(s).
+    drift_psd : numpy.ndarray, shape (3, 3)
+        Intensity of the white gyro drift (angle random walk) in geographic
+        axes, rad^2/s.
     tilt_root_psd : tuple of float
         White pendulum torque as a tilt, per axis x, y, rad*sqrt(s).
     ignored : tuple of str
@@ -225,7 +237,7 @@ class AlignmentSources:
     """
 
     biases: tuple[BiasState, ...]
-    drift_root_psd: tuple[float, float, float]
+    drift_psd: np.ndarray
     tilt_root_psd: tuple[float, float]
     ignored: tuple[str, ...] = ()
 
@@ -242,7 +254,12 @@ def alignment_sources(model) -> AlignmentSources:
     is applied to every axis, independently. ``deterministic`` values are treated
     as biases of unknown sign with SD ``|value|``. Other channels
     (``velocity_step``, ``gimbal_torque``, ``resolver``) do not act on a
-    stationary alignment and are listed in ``ignored``.
+    stationary alignment and are listed in ``ignored``. For ``type1-3axis``
+    models the gyro axes are those of the polar frame of
+    :mod:`errbudget.threeaxis` (x equatorial, y east, z polar), resolved here
+    in geographic axes; otherwise x, y, z are north, east, down.
+    ``float_torque_inertial`` (type-1 equatorial gyros fixed in inertial space)
+    is taken in its start-of-window direction: the Earth turns 3.75 deg in 15 min.
 
     Raises
     ------
@@ -250,12 +267,13 @@ def alignment_sources(model) -> AlignmentSources:
         For a ``pendulum_torque`` on axis z.
     """
     mgh = model.pendulum.unbalance * model.earth.gravity
+    axes_g = gyro_axes(model)
     biases: list[BiasState] = []
-    drift_psd = [0.0, 0.0, 0.0]
+    drift_psd = np.zeros((3, 3))
     tilt_psd = [0.0, 0.0]
     ignored: list[str] = []
     for s in model.sources:
-        if s.acts_on == "float_torque":
+        if s.acts_on in ("float_torque", "float_torque_inertial"):
             axes, prefix, scale = (s.axis,) if s.axis else ("x", "y", "z"), "drift", 1.0
         elif s.acts_on == "pendulum_torque":
             if s.axis == "z":
@@ -269,21 +287,33 @@ def alignment_sources(model) -> AlignmentSources:
             name = s.name if s.axis else f"{s.name} ({ax})"
             value = abs(s.value) * scale
             k = "xyz".index(ax)
+            vec = tuple(float(v) for v in (axes_g[:, k] if prefix == "drift" else np.eye(3)[:, k]))
             if s.kind == "white":
                 if prefix == "drift":
-                    drift_psd[k] += value**2
+                    drift_psd += value**2 * np.outer(vec, vec)
                 else:
                     tilt_psd[k] += value**2
             elif s.kind in ("random_constant", "deterministic"):
-                biases.append(BiasState(name, f"{prefix}_{ax}", value))
+                biases.append(BiasState(name, f"{prefix}_{ax}", value, vector=vec))
             elif s.kind == "gauss_markov":
-                biases.append(BiasState(name, f"{prefix}_{ax}", value, float(s.correlation_time)))
+                biases.append(BiasState(name, f"{prefix}_{ax}", value, float(s.correlation_time), vector=vec))
             elif s.kind == "random_walk":
-                biases.append(BiasState(name, f"{prefix}_{ax}", 0.0, math.inf, value))
+                biases.append(BiasState(name, f"{prefix}_{ax}", 0.0, math.inf, value, vector=vec))
             else:  # pragma: no cover - modelfile validates kinds
                 raise ModelError(f"unsupported kind {s.kind!r}", field=f"sources.{s.name}.kind")
-    return AlignmentSources(tuple(biases), tuple(math.sqrt(v) for v in drift_psd),
-                            tuple(math.sqrt(v) for v in tilt_psd), tuple(ignored))
+    return AlignmentSources(tuple(biases), drift_psd, tuple(math.sqrt(v) for v in tilt_psd), tuple(ignored))
+
+
+def gyro_axes(model) -> np.ndarray:
+    """Columns: the geographic directions of the gyro input axes x, y, z of ``model``.
+
+    ``type1-3axis``: the polar frame (x_P = (-sin L, 0, -cos L), y_P = east,
+    z_P = (cos L, 0, -sin L), the Earth's axis); otherwise the identity.
+    """
+    if model.mechanisation == "type1-3axis":
+        s, c = math.sin(model.earth.latitude), math.cos(model.earth.latitude)
+        return np.array([[-s, 0.0, c], [0.0, 1.0, 0.0], [-c, 0.0, -s]])
+    return np.eye(3)
 
 
 def _field_names() -> tuple[str, ...]:

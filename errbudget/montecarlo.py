@@ -236,11 +236,9 @@ def sample_mean_squares(systems: Sequence[SourceSystem], names: Sequence[str], t
     acc = np.zeros((t.size, len(sims) + 1, p))
     total_work, done = runs * t.size, 0
     for first, count, size in _batches(runs, batch_size):
-        block_sums = _simulate_batch(sims, keys, steps, seed, first, count, size, p,
-                                     progress=None if progress is None else
-                                     (lambda k, base=done, c=count * size: progress(base + k * c, total_work)))
-        for b in range(count):                      # add block sums in block order
-            acc += block_sums[b]
+        _simulate_batch(acc, sims, keys, steps, seed, first, count, size,
+                        progress=None if progress is None else
+                        (lambda k, base=done, c=count * size: progress(base + k * c, total_work)))
         done += count * size * t.size
         if progress is not None:
             progress(done, total_work)
@@ -248,9 +246,10 @@ def sample_mean_squares(systems: Sequence[SourceSystem], names: Sequence[str], t
     return acc[:, :-1, :], acc[:, -1, :]
 
 
-def _simulate_batch(sims, keys, steps, seed, first, count, size, p, *, progress=None) -> np.ndarray:
-    """Sums of squares per block, shape (count, T, S + 1, p), for blocks first … first + count - 1."""
-    out = np.zeros((count, steps.size, len(sims) + 1, p))
+def _simulate_batch(acc, sims, keys, steps, seed, first, count, size, *, progress=None) -> None:
+    """Add the sums of squares of blocks first … first + count - 1 to ``acc`` (T, S + 1, p), block by block."""
+    p = acc.shape[2]
+    squares = np.empty((count, len(sims) + 1, p))
     states, gens = [], []
     for sim, key in zip(sims, keys):
         g = [block_generator(seed, key, first + b) for b in range(count)]
@@ -279,11 +278,12 @@ def _simulate_batch(sims, keys, steps, seed, first, count, size, p, *, progress=
                 states[s] = x
             y = sim.h @ x                             # y = H x, (count, p, size)
             total += y
-            out[:, k, s, :] = np.sum(y * y, axis=-1)
-        out[:, k, -1, :] = np.sum(total * total, axis=-1)
+            squares[:, s, :] = np.sum(y * y, axis=-1)
+        squares[:, -1, :] = np.sum(total * total, axis=-1)
+        for b in range(count):                        # block by block, in block order
+            acc[k] += squares[b]
         if progress is not None and (k + 1) % report_every == 0 and k + 1 < steps.size:
             progress(k + 1)
-    return out
 
 
 def _check_count(value, name: str, *, minimum: int = 1) -> None:

@@ -133,17 +133,21 @@ def test_memory_is_bounded_by_the_batch():
     model = small_model("type2", "gauss_markov")
     times = np.arange(1, 61) * 60.0
 
-    def peak(runs):
+    def peak(runs, times):
         tracemalloc.start()
         try:
-            mc.simulate(model, times, runs=runs, seed=1, batch_size=mc.BLOCK_RUNS)
+            mc.sample_mean_squares([augment(build_plant(model), model.sources[0])], ["gm"], times, runs=runs,
+                                   seed=1, batch_size=mc.BLOCK_RUNS)
             return tracemalloc.get_traced_memory()[1]
         finally:
             tracemalloc.stop()
 
-    small, large = peak(2 * mc.BLOCK_RUNS), peak(16 * mc.BLOCK_RUNS)
-    assert large < 1.5 * small + 1e6, (small, large)     # 8x the runs, not 8x the memory
-    assert large < 20e6
+    small = peak(2 * mc.BLOCK_RUNS, times)
+    more_runs = peak(16 * mc.BLOCK_RUNS, times)
+    more_times = peak(2 * mc.BLOCK_RUNS, np.arange(1, 601) * 60.0)
+    assert more_runs < 1.5 * small + 1e6, (small, more_runs)       # 8x the runs, not 8x the memory
+    assert more_times < 1.5 * small + 1e6, (small, more_times)     # 10x the times: only the (T, 2, 1) sums grow
+    assert more_runs < 20e6
 
 
 def test_progress_callback_and_silence(capsys):

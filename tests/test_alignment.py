@@ -133,6 +133,10 @@ def test_json_shape_and_budget_covariance():
     assert len(doc["times_s"]) == len(doc["std_rad"]["azimuth"]) == 121
     assert all(len(p) == 2 for p in doc["gyrocompass"]["poles_per_s"])
     assert doc["gyrocompass"]["stable"] is True
+    sim = doc["simulation"]                       # seeded run: estimates against truth
+    assert len(sim["estimate_rad"]["azimuth"]) == 121
+    assert all(abs(v) < 4 for v in sim["final_error_over_sd"].values())
+    assert alignment_json(run_alignment(m, method="all")) == doc          # deterministic (SeedSequence(0))
     names, p = initial_misalignment_covariance(m)
     assert names == ("tilt_x", "tilt_y", "azimuth")
     assert p.shape == (3, 3) and np.allclose(p, p.T) and np.all(np.linalg.eigvalsh(p) > 0)

@@ -77,3 +77,20 @@ def test_at_the_pole_azimuth_is_unobservable():
     meas = CoarseMeasurements(np.array([0, 0, 1.0]), np.array([0, 0, -7.29e-5]), 1e-5, 1e-3)
     with pytest.raises(NumericalError, match="not observable"):
         coarse_alignment(meas, latitude=math.pi / 2)
+
+
+def test_gtsam_marginal_covariance_is_consistent_at_180_degrees():
+    # NEES of the coarse attitude over seeded runs: mean of chi2(3) -> 3; 99.9 % band of chi2(3 N)/N.
+    # The pair of directions carries only 4 independent numbers, but the 3-D covariance is full rank.
+    from scipy.stats import chi2
+
+    truth = gtsam.Rot3.Ypr(math.pi, 0.01, 0.02)
+    n_runs = 150
+    rng = np.random.default_rng(np.random.SeedSequence(2024))
+    nees = []
+    for _ in range(n_runs):
+        res = coarse_alignment(simulate_measurements(MODEL, truth.matrix(), rng), latitude=LAT)
+        d = gtsam.Rot3.Logmap(gtsam.Rot3(res.rotation).between(truth))     # R_true = R_hat Exp(d)
+        nees.append(d @ np.linalg.solve(res.tangent_covariance, d))
+    lo, hi = chi2.ppf([0.0005, 0.9995], 3 * n_runs) / n_runs
+    assert lo < np.mean(nees) < hi

@@ -49,6 +49,8 @@ class AlignmentResult:
         bias-limited steady azimuth SD, s (nan if not within ``duration``).
     speedup : float
         ``classical.settling_time_s / kalman_time_to_classical_limit_s`` (nan if either is undefined).
+    simulation : SimulatedRun or None
+        One seeded simulated fine alignment on noisy pick-off data (estimates against truth).
     """
 
     method: str
@@ -58,9 +60,11 @@ class AlignmentResult:
     coarse: object | None
     kalman_time_to_classical_limit_s: float
     speedup: float
+    simulation: object | None = None
 
 
-def run_alignment(model, *, method: str = "all", duration: float | None = None) -> AlignmentResult:
+def run_alignment(model, *, method: str = "all", duration: float | None = None,
+                  seed: int | None = 0) -> AlignmentResult:
     """Run the alignment methods of ``model`` (its ``[alignment]`` section, or the defaults).
 
     Parameters
@@ -69,6 +73,9 @@ def run_alignment(model, *, method: str = "all", duration: float | None = None) 
     method : {"kalman", "classical", "coarse", "all"}
     duration : float, optional
         Overrides ``[alignment] duration``, s.
+    seed : int or None
+        Seed (through ``numpy.random.SeedSequence``) of the simulated run for
+        ``kalman``/``all``; None skips the simulation.
 
     Raises
     ------
@@ -96,6 +103,12 @@ def run_alignment(model, *, method: str = "all", duration: float | None = None) 
         meas = CoarseMeasurements(np.array([0.0, 0.0, 1.0]),
                                   earth_rate_direction(model.earth.latitude) * model.earth.rotation_rate, g_sd, w_sd)
         coarse = coarse_alignment(meas, latitude=model.earth.latitude)
+    sim = None
+    if seed is not None and method in ("kalman", "all"):
+        from .kalman import filter_model, simulate
+
+        rng = np.random.default_rng(np.random.SeedSequence(seed))
+        sim = simulate(filter_model(model, cfg), cfg.steps, rng)
     t_k = math.nan
     if cla.stable and math.isfinite(cla.steady_sd_rad[2]):
         ok = np.nonzero(kal.std_rad[:, 2] <= 1.1 * cla.steady_sd_rad[2])[0]
@@ -103,7 +116,7 @@ def run_alignment(model, *, method: str = "all", duration: float | None = None) 
             t_k = float(kal.times_s[ok[0]])
     speed = cla.settling_time_s / t_k if (math.isfinite(t_k) and t_k > 0 and math.isfinite(cla.settling_time_s)) \
         else math.nan
-    return AlignmentResult(method, cfg, kal, cla, coarse, t_k, speed)
+    return AlignmentResult(method, cfg, kal, cla, coarse, t_k, speed, sim)
 
 
 def _num(x: float):
@@ -144,6 +157,15 @@ def alignment_json(result: AlignmentResult) -> dict:
             "speedup_vs_classical": _num(result.speedup),
         },
     }
+    if result.simulation is not None:
+        s = result.simulation
+        doc["simulation"] = {
+            "times_s": [float(t) for t in s.times_s],
+            "truth_rad": {n: [float(v) for v in s.truth[:, i]] for i, n in enumerate(STATE_NAMES)},
+            "estimate_rad": {n: [float(v) for v in s.estimate[:, i]] for i, n in enumerate(STATE_NAMES)},
+            "final_error_over_sd": {n: float((s.truth[-1, i] - s.estimate[-1, i]) / math.sqrt(s.covariance[-1, i, i]))
+                                    for i, n in enumerate(STATE_NAMES)},
+        }
     if result.coarse is not None:
         doc["coarse"] = {"covariance_rad2": result.coarse.covariance.tolist(),
                          "std_rad": dict(zip(STATE_NAMES, map(float, np.sqrt(np.diag(result.coarse.covariance)))))}

@@ -59,6 +59,15 @@ def render_alignment(result, fmt: str) -> str:
             "| classical steady [arcsec] | " + " | ".join(_f(v) for v in c.steady_sd_rad) + " |", "",
             f"- Kalman reaches the classical azimuth limit (+10 %) at {_f(result.kalman_time_to_classical_limit_s, 1.0)} s; "
             f"speed-up over the classical loop: {_f(result.speedup, 1.0)}x"]
+    if result.simulation is not None:
+        s = result.simulation
+        err = s.truth[-1, :3] - s.estimate[-1, :3]
+        sd = [math.sqrt(s.covariance[-1, i, i]) for i in range(3)]
+        out += ["", "### Simulated run (seeded, noisy pick-off samples)", "",
+                "| | tilt_x | tilt_y | azimuth |", "|---|---|---|---|",
+                "| truth [arcsec] | " + " | ".join(_f(v) for v in s.truth[-1, :3]) + " |",
+                "| estimate [arcsec] | " + " | ".join(_f(v) for v in s.estimate[-1, :3]) + " |",
+                "| error / SD | " + " | ".join(f"{e / d:+.3g}" for e, d in zip(err, sd)) + " |"]
     if result.coarse is not None:
         sd = [math.sqrt(result.coarse.covariance[i, i]) for i in range(3)]
         out += ["", "## Coarse alignment (gtsam)", "",

@@ -115,3 +115,23 @@ def test_simulated_run_estimates_track_truth():
     sd = np.sqrt(np.diag(run.covariance[-1])[:3])
     assert np.all(np.abs(err) < 4 * sd)
     assert np.abs(run.truth[0, 2]) > 10 * sd[2] or sd[2] < np.sqrt(fm.p0[2, 2]) / 10
+
+
+def test_alignment_leaves_the_system_at_the_pendulum_equilibrium():
+    # Regression of the residual misalignment on the true biases, Cov(e, b)/Var(b) (= P_eb / P0_bb):
+    # tilt error ~ +b (the pendulum's own equilibrium, eq. 1.18) and azimuth error ~ -eps_y/(Omega cos L),
+    # i.e. the classical loop's steady state: no transient when navigation starts.
+    from errbudget.alignment import initial_state_covariance
+
+    m = three_axis_model(duration=900.0, white=False)
+    fm = filter_model(m)
+    p = covariance_history(fm, 900)[-1]
+    idx = {s: i for i, s in enumerate(fm.states)}
+    bx, ey = idx["x pendulum torque"], idx["y gyro drift"]
+    assert p[0, bx] / fm.p0[bx, bx] == pytest.approx(1.0, rel=0.25)
+    assert p[2, ey] / fm.p0[ey, ey] == pytest.approx(-1.0 / WH, rel=0.05)
+    names, channels, q = initial_state_covariance(m)
+    assert names == fm.states and channels[bx] == "tilt_bias_x"
+    np.testing.assert_allclose(q[3:, 3:], fm.p0[3:, 3:], rtol=0, atol=0)          # biases at their prior
+    np.testing.assert_allclose(q[:3, 3:], -p[:3, 3:], rtol=0, atol=0)             # threeaxis sign convention
+    assert np.linalg.eigvalsh(q)[0] > -1e-12 * np.max(np.diag(q))

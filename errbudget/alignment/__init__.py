@@ -23,7 +23,7 @@ import numpy as np
 from .model import AlignmentConfig, config_of, parse_alignment
 
 __all__ = ["AlignmentConfig", "AlignmentResult", "parse_alignment", "run_alignment", "alignment_json",
-           "initial_misalignment_covariance", "budget_initial_condition", "plot_alignment", "METHODS"]
+           "initial_misalignment_covariance", "initial_state_covariance", "budget_initial_condition", "plot_alignment", "METHODS"]
 
 METHODS = ("kalman", "classical", "coarse", "all")
 STATE_NAMES = ("tilt_x", "tilt_y", "azimuth")
@@ -186,6 +186,48 @@ def initial_misalignment_covariance(model) -> tuple[tuple[str, ...], np.ndarray]
 
     res = kalman_alignment(model, config_of(model))
     return STATE_NAMES, res.final_covariance.copy()
+
+
+def initial_state_covariance(model) -> tuple[tuple[str, ...], tuple[str, ...], np.ndarray]:
+    """The final fine-alignment covariance of the misalignments *and* the bias states.
+
+    After a stationary alignment the misalignment errors are strongly
+    correlated with the biases that limit them (tilt error = -b, azimuth error
+    ~ eps_y / (Omega cos L)); a navigation budget that starts from the 3x3
+    misalignment covariance alone treats them as independent and overstates
+    the error. This gives the covariance of (residual misalignment, true
+    biases) for a budget that can use it: the misalignment block and the cross
+    terms are the filter's, the bias block is the biases' prior (the budget's
+    sources are the biases themselves, not their estimation errors).
+
+    Signs follow :mod:`errbudget.threeaxis` (a positive drift turns the member
+    positively, a positive pendulum torque gives c = -M/(m g h)): the bias rows
+    and columns of the filter's covariance are negated.
+
+    Returns
+    -------
+    state_names : tuple of str
+        ``tilt_x, tilt_y, azimuth`` then one name per bias (the source name,
+        with `` (x)`` etc. for a source applied to every axis).
+    channels : tuple of str
+        ``""`` for the misalignments, then ``drift_x`` … / ``tilt_bias_x`` … per bias.
+    p : numpy.ndarray
+        rad^2, rad^2/s, (rad/s)^2 as the states' units.
+    """
+    from .kalman import covariance_history, filter_model
+
+    cfg = config_of(model)
+    fm = filter_model(model, cfg)
+    p = covariance_history(fm, cfg.steps)[-1].copy()
+    # Cov(c - c_hat, bias) = P (the error is orthogonal to the estimate), but the budget's
+    # sources are the true biases, not their residuals: their block is the prior.
+    p[3:, 3:] = fm.p0[3:, 3:]
+    sign = np.ones(len(fm.states))
+    sign[3:] = -1.0
+    from .model import alignment_sources
+
+    channels = ("", "", "") + tuple(b.channel for b in alignment_sources(model).biases)
+    return fm.states, channels, p * np.outer(sign, sign)
 
 
 def budget_initial_condition(model):

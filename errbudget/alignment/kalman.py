@@ -18,9 +18,10 @@ With :math:`W = \\omega - \\varepsilon` in eq. 5.41 the misalignment obeys
 
 and the measurement every ``measurement_interval`` is
 
-.. math:: z = (c_x + b_x,\\; c_y + b_y) + v, \\qquad b_i = M_i/(m g h)
+.. math:: z = (c_x - b_x,\\; c_y - b_y) + v, \\qquad b_i = M_i/(m g h)
 
-(pick-off white noise v; white pendulum torque adds PSD/Δt). States: the three
+(the holding torque over m g h: zero when the frame sits at the pendulum's own
+equilibrium c = b; pick-off white noise v; white pendulum torque adds PSD/Δt). States: the three
 misalignments plus one state per bias source (drifts, tilt biases). Stationary,
 :math:`b` cannot be told from :math:`c_{x,y}` and :math:`\\varepsilon_y` not from
 :math:`\\Omega_H c_z`: the filter converges to the classical limits
@@ -109,7 +110,9 @@ def filter_model(model, cfg: AlignmentConfig | None = None, *, p0_misalignment=N
         if bias.is_drift:
             a[:3, i] = bias.vector            # cdot = c x omega + eps (geographic axes)
         else:
-            h["xyz".index(bias.channel[-1]), i] = 1.0
+            # the pick-off reads the holding torque / (m g h) = c - M/(m g h): zero at the
+            # pendulum's own equilibrium c = b (eq. 1.18), where the classical loop settles
+            h["xyz".index(bias.channel[-1]), i] = -1.0
         if math.isfinite(bias.correlation_time):
             a[i, i] = -1.0 / bias.correlation_time
             w[i, i] = 2 * bias.sd**2 / bias.correlation_time

@@ -79,7 +79,7 @@ from .parameters import Model
 MECHANISATIONS = ("type1-3axis", "type2-3axis")
 #: ``acts_on`` -> axes accepted in model files (read by :mod:`errbudget.mechanisation`).
 ACTS_ON_AXES = {"float_torque": ("x", "y", "z"), "pendulum_torque": ("x", "y"),
-                "float_torque_inertial": ("x", "y")}
+                "float_torque_inertial": ("x", "y"), "initial_tilt": ("x", "y", "z")}
 #: Source kinds each type-1 equatorial channel represents exactly (see :func:`check_sources`).
 TYPE1_EQUATORIAL_KINDS = {"float_torque": ("white", "gauss_markov"),
                           "float_torque_inertial": ("deterministic", "random_constant")}
@@ -270,7 +270,9 @@ def check_sources(model: Model, geo: Geometry | None = None) -> None:
       from t = 0);
     * ``float_torque`` on ``z`` (the polar gyro): any kind.
 
-    ``float_torque_inertial`` does not exist for ``type2-3axis``.
+    ``float_torque_inertial`` does not exist for ``type2-3axis``. ``initial_tilt``
+    (the initial misalignment, a step) takes ``deterministic`` or
+    ``random_constant``.
 
     Raises
     ------
@@ -281,6 +283,9 @@ def check_sources(model: Model, geo: Geometry | None = None) -> None:
     type1 = model.mechanisation == "type1-3axis"
     for src in model.sources:
         where = f"sources.{src.name}"
+        if src.acts_on == "initial_tilt" and src.kind not in ("deterministic", "random_constant"):
+            raise ModelError(f"an initial misalignment is a step: expected kind 'deterministic' or "
+                             f"'random_constant', found {src.kind!r}", field=f"{where}.kind")
         if src.acts_on == "float_torque_inertial" and not type1:
             raise ModelError("float_torque_inertial exists for type1-3axis only (the gyros of type 2 sit on "
                              "the pendulum); use acts_on = 'float_torque'", field=f"{where}.acts_on")
@@ -313,9 +318,11 @@ def build_plant(model: Model) -> LinearPlant:
     Returns
     -------
     LinearPlant
-        Inputs ``float_torque_x/y/z`` (rad/s), ``pendulum_torque_x/y`` (N m)
-        and, for type 1, ``float_torque_inertial_x/y`` (rad/s); outputs
-        ``north, east, azimuth`` (rad).
+        Inputs ``float_torque_x/y/z`` (rad/s), ``pendulum_torque_x/y`` (N m),
+        ``initial_tilt_x/y/z`` (rad: the pendulum starts at rest in G with
+        ``c(0)`` = the input, no position error; realised as a step with
+        ``B = A x0``, ``D = C x0``) and, for type 1, ``float_torque_inertial_x/y``
+        (rad/s); outputs ``north, east, azimuth`` (rad).
 
     Raises
     ------
@@ -379,8 +386,9 @@ def build_plant(model: Model) -> LinearPlant:
     states = ["c_x", "c_y", "c_z", "s_x", "s_y", "lat", "east"]
     if lag > 0:
         states += ["lag_x", "lag_y"]
-    inputs = ["float_torque_x", "float_torque_y", "float_torque_z", "pendulum_torque_x", "pendulum_torque_y"]
-    input_units = ["rad/s", "rad/s", "rad/s", "N*m", "N*m"]
+    inputs = ["float_torque_x", "float_torque_y", "float_torque_z", "pendulum_torque_x", "pendulum_torque_y",
+              "initial_tilt_x", "initial_tilt_y", "initial_tilt_z"]
+    input_units = ["rad/s", "rad/s", "rad/s", "N*m", "N*m", "rad", "rad", "rad"]
     if type1:
         states += ["rot_1", "rot_2"]
         inputs += ["float_torque_inertial_x", "float_torque_inertial_y"]
@@ -479,5 +487,21 @@ def build_plant(model: Model) -> LinearPlant:
     cmat[0, ix["lat"]] = 1.0                                  # north = lat
     cmat[1, ix["east"]] = 1.0                                 # east = lon cos L
     cmat[2, ix["c_z"]] = 1.0                                  # azimuth = c_z
-    return LinearPlant(a=a, b=b, c=cmat, d=np.zeros((3, m)), inputs=tuple(inputs), outputs=OUTPUTS,
+    dmat = np.zeros((3, m))
+    # initial misalignment as a step input: the pendulum starts at rest in G with c(0) = c0 and
+    # no position error, x0 = (c0, (c0 x omega)_xy, 0, ...); with x = x~ + x0 u (u = 1 from t = 0,
+    # x~(0) = 0):  x~' = A x~ + (A x0) u,  y = C x~ + (C x0) u  reproduces e^{At} x0 exactly.
+    for k, axis in enumerate("xyz"):
+        x0 = np.zeros(n)
+        unit = np.zeros(3)
+        unit[k] = 1.0
+        x0[c_idx] = unit
+        rate = np.cross(unit, geo.omega)                      # W - omega = c x omega (5.41, c' = 0)
+        x0[ix["s_x"]], x0[ix["s_y"]] = rate[0], rate[1]
+        if lag > 0:                                           # the lag filters at rest on the same rate
+            x0[ix["lag_x"]], x0[ix["lag_y"]] = rate[0], rate[1]
+        col = iu[f"initial_tilt_{axis}"]
+        b[:, col] = a @ x0
+        dmat[:, col] = cmat @ x0
+    return LinearPlant(a=a, b=b, c=cmat, d=dmat, inputs=tuple(inputs), outputs=OUTPUTS,
                        states=tuple(states), input_units=tuple(input_units))

@@ -141,7 +141,8 @@ def simulate(model: Model, times, *, drift=(0.0, 0.0, 0.0), pendulum_torque=(0.0
     pendulum_torque : sequence of 2 float
         Constant disturbing torques on the pendulum about x and y, N m.
     initial_misalignment : sequence of 3 float
-        ``c(0)``, rad (report 5.41 convention).
+        ``c(0)``, rad (report 5.41 convention), the pendulum at rest in G. For
+        type 1 with no position error this is a misaligned platform.
     initial_position : sequence of 2 float
         Initial latitude and longitude errors, rad.
     rtol, atol : float
@@ -215,8 +216,14 @@ def simulate(model: Model, times, *, drift=(0.0, 0.0, 0.0), pendulum_torque=(0.0
                       -gtsam.Rot3.Logmap(gtsam.Rot3.Expmap(xi))[2]]
         return SimResult(times=times, errors=out)
 
+    lat0, lam0, omega0, _ = traj.state(0.0)
+    r_ig0 = _r_geo(lat0, lam0)
+    # an initial misalignment with no position error is a misaligned platform: R_GB(0) = Exp(-c0)
+    # with B = P R_geo(L, Lambda) gives R_IP(0) = R_IG Exp(-c0) R_GI (= I when c0 = 0)
+    r_ip0 = r_ig0 @ gtsam.Rot3.Expmap(-c0).matrix() @ r_ig0.T
+
     def platform(t: float) -> np.ndarray:
-        return gtsam.Rot3.Expmap(d * t).matrix()                # R_IP, R_IP(0) = I
+        return r_ip0 @ gtsam.Rot3.Expmap(d * t).matrix()        # R_IP = R_IP(0) Exp(d_P t)
 
     def attitude(t, lat_m, lam_m):
         lat, lam, omega, accel = traj.state(t)
@@ -239,15 +246,11 @@ def simulate(model: Model, times, *, drift=(0.0, 0.0, 0.0), pendulum_torque=(0.0
         lat_mdd = -omy_dot                                       # omega_my = -L'
         return [lat_md, lam_md, lat_mdd, lam_mdd]
 
-    # initial measured position: the pendulum attitude R_GB(0) = Exp(-c0) expressed through the gimbals
-    lat0, lam0, omega0, _ = traj.state(0.0)
-    if np.any(c0 != 0):
-        raise ModelError("type 1: the gimbals tie the misalignment to the position errors "
-                         "(c = -(psi + dtheta)); give initial_position instead of initial_misalignment",
-                         field="initial_misalignment")
     lat_m0, lam_m0 = lat0 + initial_position[0], lam0 + initial_position[1]
-    # zero initial rate error: W(0) = R_BG omega  ->  measured rates equal the true ones (d small, t = 0)
-    y0 = [lat_m0, lam_m0, traj.lat_rate, omega0[0] / math.cos(lat0)]
+    # the pendulum at rest in G: its x, y rates W = R_BG omega = omega + c0 x omega are the measured
+    # rates (W = omega_m + d_B, d_B small at t = 0); its z rate is slaved to them by the gimbals
+    rate = np.cross(c0, omega0)
+    y0 = [lat_m0, lam_m0, traj.lat_rate - rate[1], (omega0[0] + rate[0]) / math.cos(lat0)]
     sol = solve_ivp(rhs1, (0.0, float(times[-1])), y0, method="DOP853", t_eval=times, rtol=rtol, atol=atol)
     if not sol.success:  # pragma: no cover
         raise ModelError(f"nonlinear simulation failed: {sol.message}")

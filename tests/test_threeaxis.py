@@ -38,7 +38,7 @@ def step_response(plant, channel: str, value: float, times) -> np.ndarray:
     out = []
     for t in times:
         phi, _ = discretize(aug, np.zeros_like(aug), float(t))
-        out.append(plant.c @ (phi[:n, n:] @ u))
+        out.append(plant.c @ (phi[:n, n:] @ u) + plant.d @ u)     # y = C x + D u
     return np.array(out)
 
 
@@ -359,13 +359,13 @@ def test_superposition_and_scaling_seeded():
     plant = build_plant(model("type1-3axis", motion=Motion(speed=100.0, course=0.3)))
     times = [7200.0]
     weights = rng.normal(size=len(plant.inputs)) * np.array(
-        [1e-8 if u == "rad/s" else 1e-6 for u in plant.input_units])
+        [{"rad/s": 1e-8, "N*m": 1e-6, "rad": 1e-5}[u] for u in plant.input_units])
     n, m = plant.a.shape[0], plant.b.shape[1]
     aug = np.zeros((n + m, n + m))
     aug[:n, :n] = plant.a
     aug[:n, n:] = plant.b
     phi, _ = discretize(aug, np.zeros_like(aug), times[0])
-    together = plant.c @ phi[:n, n:] @ weights
+    together = plant.c @ phi[:n, n:] @ weights + plant.d @ weights
     apart = sum(step_response(plant, ch, w, times)[0] for ch, w in zip(plant.inputs, weights))
     np.testing.assert_allclose(together, apart, rtol=1e-9, atol=1e-20)
 
@@ -437,3 +437,36 @@ def test_shipped_three_axis_models_load_and_build(name):
     assert plant.outputs == ("north", "east", "azimuth")
     for src in m.sources:
         plant.channel(src.channel)
+
+
+# ---------------------------------------------------------------- initial misalignment
+
+def test_initial_tilt_about_north_at_the_equator_closed_form():
+    """At the equator at rest, Ω lies along x, so psi_x = -c0 stays constant and the east
+    channel is a pure Schuler oscillation:  east'' + ω_E² east = ω_E² c0  (ω_E² = g'/r,
+    g' = g - r Ω²), east(t) = c0 (1 - cos ω_E t); north and azimuth stay 0."""
+    earth = Earth(latitude=0.0)
+    c0 = 1e-5
+    w_e = math.sqrt((earth.gravity - earth.radius * earth.rotation_rate**2) / earth.radius)
+    times = [0.0, 600.0, 2500.0, 3 * 3600.0, 24 * 3600.0]
+    got = step_response(build_plant(model(earth=earth)), "initial_tilt_x", c0, times)
+    np.testing.assert_allclose(got[:, 1], [c0 * (1 - math.cos(w_e * t)) for t in times], rtol=0, atol=1e-9 * c0)
+    np.testing.assert_allclose(got[:, [0, 2]], 0.0, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("mech", MECHS)
+def test_initial_tilt_channel_is_the_free_response(mech):
+    """The step realisation (B = A x0, D = C x0) equals e^{At} x0 exactly (identity)."""
+    plant = build_plant(model(mech, tuning=Tuning(lag=0.05)))
+    earth = Earth()
+    omega = earth.rotation_rate * np.array([math.cos(earth.latitude), 0.0, -math.sin(earth.latitude)])
+    times = [0.0, 1800.0, 7 * 3600.0]
+    for k, axis in enumerate("xyz"):
+        x0 = np.zeros(plant.a.shape[0])
+        x0[k] = 1e-4
+        rate = np.cross(x0[:3], omega)
+        for name, value in (("s_x", rate[0]), ("s_y", rate[1]), ("lag_x", rate[0]), ("lag_y", rate[1])):
+            x0[plant.states.index(name)] = value
+        free = np.array([plant.c @ discretize(plant.a, np.zeros_like(plant.a), t)[0] @ x0 for t in times])
+        np.testing.assert_allclose(step_response(plant, f"initial_tilt_{axis}", 1e-4, times), free,
+                                   rtol=1e-9, atol=1e-18)

@@ -46,7 +46,7 @@ def linear(plant, inputs: dict, times, x0=None) -> np.ndarray:
     phi, _ = discretize(aug, np.zeros_like(aug), step)
     out = []
     for _ in times:
-        out.append(plant.c @ z[:n])
+        out.append(plant.c @ z[:n] + plant.d @ z[n:])      # y = C x + D u
         z = phi @ z
     return np.array(out)
 
@@ -71,7 +71,8 @@ def linear_frozen_along_track(mdl, inputs: dict, times, dt=60.0) -> np.ndarray:
             phi, _ = discretize(aug, np.zeros_like(aug), dt)
             x = (phi @ np.concatenate([x, u]))[:n]
             t += dt
-        out.append(at(t).c @ x)
+        p = at(t)
+        out.append(p.c @ x + p.d @ u)
     return np.array(out)
 
 
@@ -156,12 +157,13 @@ def test_moving_north_matches_nonlinear_with_coefficients_along_track(mech):
     assert rel_max(sim, linear(build_plant(mdl), inputs, times)) > 1e-2
 
 
-def test_initial_misalignment_type2_matches_nonlinear():
-    """Type 2 released with c(0) = (0.2, -0.1, 3) arcsec at rest: the free Schuler, Foucault
+@pytest.mark.parametrize("mech", ["type1-3axis", "type2-3axis"])
+def test_initial_misalignment_matches_nonlinear(mech):
+    """Released with c(0) = (0.2, -0.1, 3) arcsec at rest: the free Schuler, Foucault
     and 24-hour motion. Linear initial state: c = c0 and the pendulum at rest in G, so
     its rate error is s = W - omega = c0 x omega (eq. 5.41 with c' = 0). 1e-4 of peak
-    (observed 1.2e-5; 1.2e-4 at ten times c0: second order)."""
-    mdl = model("type2-3axis")
+    (observed 1.2e-5 for both types; 1.2e-4 at ten times c0: second order)."""
+    mdl = model(mech)
     plant = build_plant(mdl)
     c0 = np.radians(np.array([0.2, -0.1, 3.0]) / 3600.0)
     omega = np.array([math.cos(mdl.earth.latitude), 0.0, -math.sin(mdl.earth.latitude)]) * mdl.earth.rotation_rate
@@ -171,6 +173,9 @@ def test_initial_misalignment_type2_matches_nonlinear():
     times = np.arange(0.0, 24 * 3600.0 + 1, 1800.0)
     sim = simulate(mdl, times, initial_misalignment=c0).errors
     assert rel_max(sim, linear(plant, {}, times, x0=x0)) < 1e-4
+    # the same through the initial_tilt_x/y/z step channels
+    channels = {f"initial_tilt_{axis}": value for axis, value in zip("xyz", c0)}
+    assert rel_max(sim, linear(plant, channels, times)) < 1e-4
 
 
 def test_discrepancy_is_second_order_in_the_error():

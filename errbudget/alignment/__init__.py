@@ -147,7 +147,9 @@ def alignment_json(result: AlignmentResult) -> dict:
             "std_rad": {n: [float(v) for v in c.std_rad[:, i]] for i, n in enumerate(STATE_NAMES)},
             "times_s": [float(t) for t in c.times_s],
             "sources": [{"name": r.name, "channel": r.channel,
-                         "steady_rad": dict(zip(STATE_NAMES, map(float, r.steady_rad)))} for r in c.responses],
+                         "steady_rad": dict(zip(STATE_NAMES, map(float, r.steady_rad))),
+                         "sd_at_duration_rad": dict(zip(STATE_NAMES, map(_num, r.sd_at_duration_rad)))}
+                        for r in c.responses],
         },
         "kalman": {
             "final_covariance_rad2": k.final_covariance.tolist(),

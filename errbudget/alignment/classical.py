@@ -186,11 +186,15 @@ class SourceResponse:
         Source name and alignment channel (``drift_y`` …).
     steady_rad : tuple of float
         (tilt_x, tilt_y, azimuth) at rest, rad, for the bias at +1 SD.
+    sd_at_duration_rad : tuple of float
+        SD of (tilt_x, tilt_y, azimuth) at the end of the alignment from this
+        source alone (no initial misalignment), rad.
     """
 
     name: str
     channel: str
     steady_rad: tuple[float, float, float]
+    sd_at_duration_rad: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
 
 @dataclass(frozen=True)
@@ -280,12 +284,15 @@ def _input_column(b: np.ndarray, bias) -> np.ndarray:
     return b[:, CHANNELS.index(bias.channel)]
 
 
-def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: str | None = None):
-    """Loop plus bias states: ``(a, w, p0, bias_names)`` of the classical alignment.
+def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: str | None = None,
+                     only: str | None = None):
+    """Loop plus bias states: ``(a, w, p0, bias_names, sources)`` of the classical alignment.
 
     The initial loop state has the initial misalignment SDs of ``cfg`` and the
     filtered rate errors ``s`` that a loop at rest with that misalignment shows
-    (``s = e`` with ``cdot = 0``).
+    (``s = e`` with ``cdot = 0``). With ``only`` (a bias name, ``"initial"``,
+    ``"drift noise"`` or ``"tilt noise"``) every other contribution is zeroed,
+    for the response to one source.
     """
     cfg = cfg or config_of(model)
     couplings = couplings or cfg.couplings
@@ -301,9 +308,15 @@ def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: st
             A[5 + k, 5 + k] = -1.0 / bias.correlation_time
             W[5 + k, 5 + k] = 2 * bias.sd**2 / bias.correlation_time
         W[5 + k, 5 + k] += bias.walk_root_psd**2
-    W[:5, :5] += b[:, :3] @ src.drift_psd @ b[:, :3].T
-    for k, psd in enumerate(src.tilt_root_psd):
-        W[:5, :5] += psd**2 * np.outer(b[:, 3 + k], b[:, 3 + k])
+    if only is None or only == "drift noise":
+        W[:5, :5] += b[:, :3] @ src.drift_psd @ b[:, :3].T
+    if only is None or only == "tilt noise":
+        for k, psd in enumerate(src.tilt_root_psd):
+            W[:5, :5] += psd**2 * np.outer(b[:, 3 + k], b[:, 3 + k])
+    if only is not None:
+        for k, bias in enumerate(src.biases):
+            if bias.name != only:
+                W[5 + k, 5 + k] = 0.0
     # initial state: (c, biases) -> (c_x, s_x, c_y, s_y, c_z, biases)
     e = model.earth
     wh, wv = e.rotation_rate * math.cos(e.latitude), e.rotation_rate * math.sin(e.latitude)
@@ -317,8 +330,9 @@ def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: st
         if bias.is_drift:
             J[1, 3 + k] = bias.vector[0]
             J[3, 3 + k] = bias.vector[1]
-    p0c = np.diag([cfg.initial_tilt_sd**2, cfg.initial_tilt_sd**2, cfg.initial_azimuth_sd**2]
-                  + [bb.sd**2 for bb in src.biases])
+    init = 1.0 if only in (None, "initial") else 0.0
+    p0c = np.diag([init * cfg.initial_tilt_sd**2, init * cfg.initial_tilt_sd**2, init * cfg.initial_azimuth_sd**2]
+                  + [bb.sd**2 if only in (None, bb.name) else 0.0 for bb in src.biases])
     return A, W, J @ p0c @ J.T, tuple(bb.name for bb in src.biases), src
 
 
@@ -388,10 +402,20 @@ def classical_loop(model, cfg: AlignmentConfig | None = None, *, times=None, cou
     if stable:
         gain = -np.linalg.solve(a, b)[list(_OUT_IDX)]       # x_ss = -A^-1 B u
         var = np.zeros(3)
+        end = [0.0, cfg.duration]
         for bias in src.biases:
             col = _input_column(gain, bias) * bias.sd
-            responses.append(SourceResponse(bias.name, bias.channel, tuple(float(v) for v in col)))
+            Ak, Wk, P0k, _, _ = augmented_system(model, cfg, couplings=couplings, only=bias.name)
+            at_end = propagate_sd(Ak, Wk, P0k, end)[-1]
+            responses.append(SourceResponse(bias.name, bias.channel, tuple(float(v) for v in col),
+                                            tuple(float(v) for v in at_end)))
             var += col**2
+        for label, present in (("drift noise", np.any(src.drift_psd)), ("tilt noise", any(src.tilt_root_psd))):
+            if present:    # white noise: no steady state of its own in the bias-limited sense
+                Ak, Wk, P0k, _, _ = augmented_system(model, cfg, couplings=couplings, only=label)
+                at_end = propagate_sd(Ak, Wk, P0k, end)[-1]
+                responses.append(SourceResponse(f"white {label}", label.replace(" ", "_"), (0.0, 0.0, 0.0),
+                                                tuple(float(v) for v in at_end)))
         steady = tuple(float(v) for v in np.sqrt(var))
         v_probe = 1.0
         av, bv = loop_matrices(**args, couplings=couplings, north_velocity=v_probe, drive=drive_of(model))

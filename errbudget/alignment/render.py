@@ -43,10 +43,11 @@ def render_alignment(result, fmt: str) -> str:
     out += ["", "Report's determinant (cubic) poles: "
             + ", ".join(f"{p.real:+.4g}{p.imag:+.4g}j" for p in c.report_poles), ""]
     if c.responses:
-        out += ["| source | tilt_x [arcsec] | tilt_y [arcsec] | azimuth [arcsec] |", "|---|---|---|---|"]
+        out += [f"| source | steady tilt_x [arcsec] | steady tilt_y [arcsec] | steady azimuth [arcsec] | "
+                f"SD at {cfg.duration:g} s: tilt_x | tilt_y | azimuth [arcsec] |", "|---|---|---|---|---|---|---|"]
         for r in c.responses:
-            out.append(f"| {r.name} | " + " | ".join(_f(v) for v in r.steady_rad) + " |")
-        out.append("| **bias-limited SD** | " + " | ".join(_f(v) for v in c.steady_sd_rad) + " |")
+            out.append(f"| {r.name} | " + " | ".join(_f(v) for v in r.steady_rad + r.sd_at_duration_rad) + " |")
+        out.append("| **bias-limited SD** | " + " | ".join(_f(v) for v in c.steady_sd_rad) + " | | | |")
         out += ["", f"- azimuth error per m/s northward: {_f(c.azimuth_per_north_velocity)} arcsec/(m/s)",
                 f"- settling (azimuth SD within 10 % of its limit): {_f(c.settling_time_s, 1.0)} s"]
     out += ["", "## Kalman fine alignment", "", "| time [s] | tilt_x SD [arcsec] | tilt_y SD [arcsec] | "

@@ -470,3 +470,61 @@ def test_initial_tilt_channel_is_the_free_response(mech):
         free = np.array([plant.c @ discretize(plant.a, np.zeros_like(plant.a), t)[0] @ x0 for t in times])
         np.testing.assert_allclose(step_response(plant, f"initial_tilt_{axis}", 1e-4, times), free,
                                    rtol=1e-9, atol=1e-18)
+
+
+# ---------------------------------------------------------------- properties
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(lat=st.floats(-85.0, 85.0), speed=st.floats(0.0, 300.0), west=st.booleans(),
+       delta=st.floats(-0.05, 0.05), mech=st.sampled_from(MECHS))
+def test_tuned_loop_is_undamped_and_keeps_its_modes(lat, speed, west, delta, mech):
+    """Without the lag the loop has no damping (report §3.4 item 3: 'errors obtained will
+    never fade out'): every pole on the imaginary axis, for any latitude, mistuning and
+    speed along a parallel, and exactly one zero pole (the longitude integrator)."""
+    motion = Motion(speed=speed, course=-math.pi / 2 if west else math.pi / 2)
+    ev = build_plant(model(mech, earth=Earth(latitude=math.radians(lat)), motion=motion,
+                           tuning=Tuning(mistuning=delta))).poles()
+    assert np.max(np.abs(ev.real)) <= 1e-9 * np.max(np.abs(ev))
+    assert np.sum(np.abs(ev) < 1e-12) == 1
+
+
+@settings(max_examples=30, deadline=None)
+@given(lat=st.floats(-80.0, 80.0), lag=st.floats(0.01, 5.0), speed=st.floats(0.0, 300.0))
+def test_lag_damps_the_schuler_pair(lat, lag, speed):
+    """A(p) = K/(1 + pT) (report 4.21 Example 2: 'damping is introduced in the system in
+    this way'): the Schuler pair decays at about ω_s² T / 2, and no pole is unstable.
+
+    The plant has the fast pole 1/(γT) ~ 1e8 rad/s beside the 1e-5 rad/s modes, where
+    numpy.linalg.eigvals loses ~1e-3 of the slow eigenvalues (ε‖A‖/|λ|); the slow poles
+    are taken instead as log(eig Φ)/Δt of the exact transition over Δt = 60 s, in which
+    the fast modes have decayed to 0."""
+    earth = Earth(latitude=math.radians(lat))
+    plant = build_plant(model(earth=earth, motion=Motion(speed=speed, course=math.pi / 2),
+                              tuning=Tuning(lag=lag)))
+    step = 60.0
+    mu = np.linalg.eigvals(discretize(plant.a, np.zeros_like(plant.a), step)[0])
+    ev = np.log(mu[np.abs(mu) > 1e-6].astype(complex)) / step
+    assert len(ev) == 7
+    assert np.max(ev.real) <= 1e-12
+    schuler = ev[np.argsort(np.abs(ev.imag))[-4:]]         # the 24-hour pair is below 4e-4 rad/s here
+    assert len(schuler) == 4
+    np.testing.assert_allclose(-schuler.real.mean(), earth.schuler_rate**2 * lag / 2, rtol=0.25)
+
+
+def test_motion_section_through_the_model_file():
+    """[motion] is read by parse_motion via modelfile.SECTION_PARSERS; its errors name the key."""
+    from errbudget import modelfile
+    from errbudget.errors import InputError
+
+    text = ('name = "m"\nmechanisation = "type2-3axis"\n[motion]\nspeed = "100 m/s"\ncourse = "90 deg"\n'
+            '[[sources]]\nname = "b"\nacts_on = "float_torque"\naxis = "x"\nkind = "random_constant"\n'
+            'value = "0.01 deg/h"\n')
+    m = modelfile.loads(text)
+    assert m.extra["motion"] == Motion(speed=100.0, course=math.pi / 2)
+    with pytest.raises(InputError) as err:
+        modelfile.loads(text.replace('"100 m/s"', '"100 deg"'))
+    assert "motion.speed" in str(err.value)

@@ -231,3 +231,19 @@ def test_kalman_covariance_symmetric_and_positive_definite(tilt, az, dt):
     assert np.linalg.eigvalsh(p)[0] > 0
     # the tilts are measured: their SD falls below the initial one and the pick-off noise
     assert np.all(res.std_rad[-1, :2] < min(tilt, 5e-6))
+
+
+def test_no_coupling_is_marginal_not_stable():
+    # S_z = 0: the azimuth is not driven (a pole at 0): no north seeking
+    res = classical_loop(three_axis_model(coupling=0.0), times=[0.0, 10.0])
+    assert not res.stable and res.stability.startswith("marginal")
+    assert np.min(np.abs(res.poles)) < 1e-12
+
+
+def test_long_alignment_csv_has_both_methods():
+    from errbudget.alignment.render import render_alignment
+
+    res = run_alignment(three_axis_model(duration=2400.0), method="kalman", seed=None)
+    lines = render_alignment(res, "csv").splitlines()
+    assert len(lines) == 2402 and lines[0].startswith("time [s],kalman_tilt_x_sd [rad]")
+    assert all(len(line.split(",")) == 7 and "" not in line.split(",") for line in lines[1:])

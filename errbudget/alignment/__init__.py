@@ -96,7 +96,7 @@ def run_alignment(model, *, method: str = "all", duration: float | None = None,
                              f"found {duration!r} s", field="duration")
         cfg = replace(cfg, duration=float(duration))
     kal = kalman_alignment(model, cfg)
-    cla = classical_loop(model, cfg, times=kal.times_s if len(kal.times_s) <= 2001 else None)
+    cla = classical_loop(model, cfg, times=kal.times_s)
     coarse = None
     if method in ("coarse", "all"):
         g_sd, w_sd = measurement_sds(model, cfg)

@@ -23,9 +23,8 @@ def render_alignment(result, fmt: str) -> str:
     if fmt == "csv":
         lines = ["time [s],kalman_tilt_x_sd [rad],kalman_tilt_y_sd [rad],kalman_azimuth_sd [rad],"
                  "classical_tilt_x_sd [rad],classical_tilt_y_sd [rad],classical_azimuth_sd [rad]"]
-        same = len(c.times_s) == len(k.times_s)
         for i, t in enumerate(k.times_s):
-            cl = [repr(float(v)) for v in c.std_rad[i]] if same else ["", "", ""]
+            cl = [repr(float(v)) for v in c.std_rad[i]]
             lines.append(",".join([repr(float(t))] + [repr(float(v)) for v in k.std_rad[i]] + cl))
         return "\n".join(lines) + "\n"
     if fmt != "md":

@@ -413,7 +413,6 @@ def build_plant(model: Model) -> LinearPlant:
     ex = np.zeros((3, n))
     eu = np.zeros((3, m))
     for k, row in (("x", 0), ("y", 1)):
-        r = radii[k]
         kappa = 1.0 if lag > 0 else jp / (jp + synth[k])      # s_k = e_k + kappa d_k
         ex[row, ix[f"s_{k}"]] = 1.0
         ex[row] -= kappa * dx[row]
@@ -456,7 +455,6 @@ def build_plant(model: Model) -> LinearPlant:
         r = radii[k]
         torque_x = mh * r * xx[row]                       # N m per state
         torque_u = mh * r * xu[row]
-        torque_u = torque_u.copy()
         torque_u[iu[f"pendulum_torque_{k}"]] += 1.0       # + M_k
         s = ix[f"s_{k}"]
         if lag > 0:

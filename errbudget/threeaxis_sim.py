@@ -155,7 +155,19 @@ def simulate(model: Model, times, *, drift=(0.0, 0.0, 0.0), pendulum_torque=(0.0
     Raises
     ------
     ModelError
-        For a model outside the simulated class (see above).
+        For a model outside the simulated class (see above), or a trajectory that
+        would come within 1 deg of a pole.
+    ValueError
+        If ``times`` is not increasing from >= 0.
+
+    Examples
+    --------
+    >>> import math
+    >>> from errbudget.parameters import Model
+    >>> res = simulate(Model(name="m", mechanisation="type2-3axis"), [0.0, 3600.0],
+    ...                drift=(0.0, math.radians(0.01) / 3600, 0.0))
+    >>> res.outputs, res.errors.shape
+    (('north', 'east', 'azimuth'), (2, 3))
     """
     import gtsam
     from scipy.integrate import solve_ivp
@@ -185,7 +197,7 @@ def simulate(model: Model, times, *, drift=(0.0, 0.0, 0.0), pendulum_torque=(0.0
     if not type1:
         def rhs(t, y):
             xi, w_h, lat_c = y[:3], y[3:5], y[5]
-            lat, _, omega, accel = traj.state(t)
+            _, _, omega, accel = traj.state(t)
             rgb = gtsam.Rot3.Expmap(xi).matrix()
             phi_x, phi_y = w_h[0] - d[0], w_h[1] - d[1]          # gyro outputs
             tl = math.tan(lat_c)

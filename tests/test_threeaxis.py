@@ -528,3 +528,14 @@ def test_motion_section_through_the_model_file():
     with pytest.raises(InputError) as err:
         modelfile.loads(text.replace('"100 m/s"', '"100 deg"'))
     assert "motion.speed" in str(err.value)
+
+
+def test_docstring_examples_run():
+    import doctest
+
+    import errbudget.threeaxis
+    import errbudget.threeaxis_sim
+
+    for module in (errbudget.threeaxis, errbudget.threeaxis_sim):
+        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+        assert result.failed == 0 and result.attempted > 0, module.__name__

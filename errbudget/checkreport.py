@@ -3,7 +3,8 @@
 The companion of :mod:`errbudget.report` for the two commands that end in a
 verdict (``montecarlo``, ``gate``): Markdown, CSV (ASCII ``snake_case [unit]``
 headers, full precision) and JSON (SI radians). Display units appear only here
-and in :mod:`errbudget.report`.
+and in :mod:`errbudget.report`. The text is ASCII, so that no console encoding
+can turn a verdict into an encoding error.
 """
 
 from __future__ import annotations
@@ -102,7 +103,7 @@ def montecarlo_markdown(result) -> str:
                     "source": row.name, "time": time_label(t),
                     "predicted [arcsec]": pred * _ARCSEC, "sample [arcsec]": sample * _ARCSEC,
                     "sample/predicted": sample / pred if pred > 0 else float("nan"),
-                    "band [arcsec]": f"{_number(row.band_low[k, o] * _ARCSEC)} … {_number(row.band_high[k, o] * _ARCSEC)}",
+                    "band [arcsec]": f"[{_number(row.band_low[k, o] * _ARCSEC)}, {_number(row.band_high[k, o] * _ARCSEC)}]",
                     "inside": "yes" if row.within[k, o] else "**NO**",
                 })
         frame = pd.DataFrame(records)
@@ -161,7 +162,7 @@ def gate_markdown(result) -> str:
              "|:--|--:|--:|--:|:--|:--|"]
     for c in result.checks:
         r = c.requirement
-        sigma = f"{r.sigma:g}σ: " if r.sigma != 1 else ""
+        sigma = f"{r.sigma:g} sigma: " if r.sigma != 1 else ""
         lines.append(f"| `{r.text}` | {sigma}{_display(c.predicted, c, result.radius)} | "
                      f"{_display(c.limit, c, result.radius)} | {_display(c.margin, c, result.radius)} "
                      f"({100 * c.margin_fraction:+.1f}%) | {c.largest_source} ({100 * c.largest_share:.0f}%) | "

@@ -93,7 +93,7 @@ def _runs(seed, n_runs, steps):
 def test_nees_and_nis_inside_their_95_percent_bands():
     # Averages over N runs: N * mean NEES ~ chi2(N n), N * mean NIS ~ chi2(2 N) at every epoch.
     # A consistent filter is inside a 95 % band on 95 % of epochs *on average*; this seed gives
-    # NEES 1.00 and NIS 0.963 (seeds 0-5 gave NEES 0.89-1.00, NIS 0.94-0.98; see docs/alignment.md).
+    # NEES 1.00 and NIS 0.963 (seeds 0-7 gave NEES 0.89-1.00, NIS 0.94-0.98; see docs/alignment.md).
     n_runs, steps = 40, 300
     fm, runs = _runs(4, n_runs, steps)
     n = len(fm.states)
@@ -103,9 +103,12 @@ def test_nees_and_nis_inside_their_95_percent_bands():
     lo2, hi2 = chi2.ppf([0.025, 0.975], n_runs * 2) / n_runs
     assert np.mean((nees > lo) & (nees < hi)) >= 0.95
     assert np.mean((nis > lo2) & (nis < hi2)) >= 0.95
-    # seed-robust: the grand mean NIS over all runs and epochs, 99.9 % band of chi2(2 N steps)
+    # seed-robust: the grand mean NIS over all runs and epochs, 99.9 % band of chi2(2 N steps),
+    # and the final-epoch NEES, 99.9 % band of chi2(N n)
     lo3, hi3 = chi2.ppf([0.0005, 0.9995], 2 * n_runs * steps) / (n_runs * steps)
     assert lo3 < nis.mean() < hi3
+    lo4, hi4 = chi2.ppf([0.0005, 0.9995], n_runs * n) / n_runs
+    assert lo4 < nees[-1] < hi4
 
 
 def test_simulated_run_estimates_track_truth():

@@ -16,6 +16,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.stats import chi2
 
 from errbudget import montecarlo as mc
@@ -259,3 +261,18 @@ def test_initial_condition_row():
     np.testing.assert_allclose(result.total.predicted_rms, budget.total_rms, rtol=1e-12)
     with pytest.raises(InputError, match="name of a source"):
         mc.simulate(model, [600.0], runs=10, seed=1, initial_condition=("gyro unbalance",) + initial[1:])
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(n=st.integers(1, 6), data=st.data())
+def test_noise_factor_property(n, data):
+    """L Lᵀ = Q to 1e-9 of sqrt(Q_ii Q_jj), and L has the rank of Q, for any scaling of the states."""
+    rank = data.draw(st.integers(0, n))
+    seed = data.draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    scales = 10.0 ** rng.uniform(-15, 0, size=n)
+    a = rng.standard_normal((n, rank))
+    q = (scales[:, None] * a) @ (scales[:, None] * a).T
+    factor = mc.noise_factor(q)
+    assert factor.shape == (n, rank)
+    assert np.all(np.abs(factor @ factor.T - q) <= 1e-9 * np.sqrt(np.outer(np.diag(q), np.diag(q))) + 1e-300)

@@ -208,6 +208,17 @@ def geometry(model: Model, motion: Motion | None = None) -> Geometry:
     ``R_M = a(1-e2)/(1-e2 sin^2 L)^1.5`` and ``R_N = a/(1-e2 sin^2 L)^0.5``,
     ``e2 = 2e - e^2``; ``e = 0`` gives the sphere of radius ``earth.radius``.
 
+    Parameters
+    ----------
+    model : Model
+        Uses ``earth`` (radius, gravity, rotation rate, latitude, ellipticity).
+    motion : Motion, optional
+        The vehicle motion; default ``model.extra["motion"]`` (at rest if absent).
+
+    Returns
+    -------
+    Geometry
+
     Raises
     ------
     ModelError
@@ -243,7 +254,18 @@ def geometry(model: Model, motion: Motion | None = None) -> Geometry:
 
 
 def polar_axes(latitude: float) -> np.ndarray:
-    """Columns ``x_Π, y_Π, z_Π`` of the type-1 polar frame in G (x north, y east, z down)."""
+    """Columns ``x_Π, y_Π, z_Π`` of the type-1 polar frame in G (x north, y east, z down).
+
+    Parameters
+    ----------
+    latitude : float
+        L, rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        ``[[-sin L, 0, cos L], [0, 1, 0], [-cos L, 0, -sin L]]``.
+    """
     sl, cl = math.sin(latitude), math.cos(latitude)
     return np.array([[-sl, 0.0, cl], [0.0, 1.0, 0.0], [-cl, 0.0, -sl]])
 
@@ -273,6 +295,13 @@ def check_sources(model: Model, geo: Geometry | None = None) -> None:
     ``float_torque_inertial`` does not exist for ``type2-3axis``. ``initial_tilt``
     (the initial misalignment, a step) takes ``deterministic`` or
     ``random_constant``.
+
+    Parameters
+    ----------
+    model : Model
+        Its ``mechanisation`` and ``sources`` are checked.
+    geo : Geometry, optional
+        :func:`geometry` of the model (computed if not given).
 
     Raises
     ------

@@ -539,3 +539,31 @@ def test_docstring_examples_run():
     for module in (errbudget.threeaxis, errbudget.threeaxis_sim):
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
         assert result.failed == 0 and result.attempted > 0, module.__name__
+
+
+def test_docstrings_document_exactly_the_parameters():
+    """Every public function's numpydoc Parameters section lists its real parameters
+    (python-control's check: a documented parameter that does not exist fails)."""
+    import inspect
+    import re
+
+    import errbudget.threeaxis
+    import errbudget.threeaxis_sim
+
+    for module in (errbudget.threeaxis, errbudget.threeaxis_sim):
+        for name, func in inspect.getmembers(module, inspect.isfunction):
+            if name.startswith("_") or func.__module__ != module.__name__:
+                continue
+            doc = inspect.getdoc(func) or ""
+            if "Parameters\n----------" not in doc:
+                assert not inspect.signature(func).parameters, f"{module.__name__}.{name}: no Parameters section"
+                continue
+            section = doc.split("Parameters\n----------", 1)[1].split("\n\n")[0]
+            section = re.split(r"\n[A-Z][a-z]+\n-+", section)[0]
+            documented = set()
+            for line in section.splitlines():
+                m = re.match(r"^([A-Za-z_][\w, ]*?) :", line)
+                if m:
+                    documented |= {p.strip() for p in m.group(1).split(",")}
+            real = set(inspect.signature(func).parameters)
+            assert documented == real, f"{module.__name__}.{name}: documents {documented}, has {real}"

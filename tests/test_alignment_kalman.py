@@ -46,6 +46,24 @@ def test_filterpy_covariance_matches_independent_joseph_recursion():
         np.testing.assert_allclose(hist[k] / np.outer(d, d), ref[k] / np.outer(d, d), atol=1e-8)
 
 
+def test_riccati_with_independently_discretised_model():
+    # Van Loan in one exponential (accurate here: |A| dt ~ 7e-5): expm([[-A, W], [0, A']] dt) = [[., F12], [0, F22]],
+    # Phi = F22', Qd = F22' F12; then the Joseph recursion above, against filterpy on errbudget.discretize.
+    fm = filter_model(three_axis_model())
+    n = fm.a.shape[0]
+    vl = np.zeros((2 * n, 2 * n))
+    vl[:n, :n] = -fm.a * fm.dt
+    vl[:n, n:] = fm.w * fm.dt
+    vl[n:, n:] = fm.a.T * fm.dt
+    f = expm(vl)
+    phi = f[n:, n:].T
+    qd = phi @ f[:n, n:]
+    ref = joseph_riccati(phi, 0.5 * (qd + qd.T), fm.h, fm.r, fm.p0, 300)
+    hist = covariance_history(fm, 300)
+    d = np.sqrt(np.diag(ref[-1]))
+    np.testing.assert_allclose(hist[-1] / np.outer(d, d), ref[-1] / np.outer(d, d), atol=1e-7)
+
+
 def test_transition_matrix_is_the_matrix_exponential():
     # Phi = e^{A dt}; for the noise-free part the constant-coefficient A is small, so expm is exact here
     fm = filter_model(three_axis_model())

@@ -1,0 +1,167 @@
+"""The component-accuracy commands (tables, allocate, sweep, plot) on the command line.
+
+Exit codes, stdout and stderr separately; bad input exits 2 with a one-line message and no output file.
+Each command runs at least once through the real console script (``run``); the other cases call the
+same entry point in-process (``invoke``) to keep the suite fast. ``errbudget report`` runs as a
+subprocess in test_publish.py.
+"""
+
+import csv
+import io
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+ERRBUDGET = shutil.which("errbudget")
+#: One BLAS thread: the matrices are tiny, and more threads only contend for the two cores.
+SUBPROCESS_ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+
+def run(*args, cwd=None):
+    cmd = [ERRBUDGET] if ERRBUDGET else [sys.executable, "-m", "errbudget"]
+    return subprocess.run([*cmd, *args], capture_output=True, text=True, cwd=cwd, timeout=300, env=SUBPROCESS_ENV)
+
+
+class Result:
+    def __init__(self, returncode, stdout, stderr):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+@pytest.fixture
+def invoke(capsys, monkeypatch):
+    """Run ``errbudget ARGS`` in-process through cli.main (the console entry point)."""
+    from errbudget.cli import main
+
+    def _invoke(*args, cwd=None):
+        if cwd is not None:
+            monkeypatch.chdir(cwd)
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as exc:
+            main(list(args))
+        out = capsys.readouterr()
+        return Result(exc.value.code, out.out, out.err)
+
+    return _invoke
+
+
+def test_tables_csv_stdout():
+    r = run("tables", "--table", "1.2", "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == ""
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert len(rows) == 7 and float(rows[0]["h [m]"]) == pytest.approx(1e-4 / 6.4e6, rel=1e-15)
+
+
+def test_tables_out_dir(tmp_path, invoke):
+    r = invoke("tables", "--table", "1.1", "--table", "1.2", "--out-dir", str(tmp_path), "--format", "md")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == "" and "wrote 2 files" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table_1_1.md", "table_1_2.md"]
+    assert "| " in (tmp_path / "table_1_2.md").read_text()
+
+
+@pytest.mark.parametrize("args, message", [
+    (("tables", "--format", "csv"), "CSV on stdout holds one table"),
+    (("tables", "--table", "9.9"), "unknown table '9.9'"),
+])
+def test_tables_usage_errors(args, message, invoke):
+    r = invoke(*args)
+    assert r.returncode == 2 and r.stdout == ""
+    assert message in r.stderr
+
+
+def test_allocate_json(tmp_path):
+    out = tmp_path / "a.json"
+    r = run("allocate", "type1-paper", "--require", "nav_error <= 1 nmi @ 1 h", "--param", "tuning.mistuning",
+            "--weights", "gyro unbalance=2", "--format", "json", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == "" and r.stderr == ""
+    data = json.loads(out.read_text())
+    assert data["requirement"] == "nav_error <= 1 nmi @ 1 h"
+    assert [p["name"] for p in data["params"]] == ["tuning.mistuning"]
+    assert data["params"][0]["max"] > data["params"][0]["value"] == 0.001
+    assert data["predicted_allocated_rad"] == pytest.approx(data["limit_rad"], rel=1e-6)
+
+
+def test_allocate_markdown_stdout(invoke):
+    r = invoke("allocate", "--require", "nav_error <= 30 arcsec @ 30 min")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("# Component accuracy: type1-paper") and r.stderr == ""
+
+
+@pytest.mark.parametrize("args, message", [
+    (("allocate", "--require", "nav_error < 1 nmi"), "--require: expected 'OUTPUT <= VALUE @ TIME"),
+    (("allocate", "--require", "north <= 1 nmi @ 1 h"), "unknown output 'north'"),
+    (("allocate", "--require", "nav_error <= 1 nmi @ 1 h", "--weights", "nobody=1"), "weights: no source 'nobody'"),
+    (("allocate", "--require", "nav_error <= 1 nmi @ 1 h", "--param", "tuning.nothing"), "tuning.nothing: unknown"),
+    (("allocate",), "Missing option"),
+])
+def test_allocate_bad_input_exit_2_no_file(tmp_path, args, message, invoke):
+    out = tmp_path / "out.md"
+    r = invoke(*args, "-o", str(out))
+    assert r.returncode == 2, r.stderr
+    assert r.stdout == ""
+    assert message in r.stderr, r.stderr
+    if "Missing" not in message:
+        assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sweep_csv():
+    r = run("sweep", "type2-paper", "--vary", "tuning.lag=0.8 s,8 s", "--metric", "nav_error @ 1 h", "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == ""
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert [float(x["tuning_lag [s]"]) for x in rows] == [0.8, 8.0]
+    assert all(float(x["nav_error_at_1_h [rad]"]) > 0 for x in rows)
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--vary", "tuning.lag=8", "--metric", "nav_error @ 1 h"), "tuning.lag: expected 's'"),
+    (("--vary", "tuning.lag=8 s", "--metric", "nav_error at 1 h"), "metric: expected 'OUTPUT @ TIME'"),
+])
+def test_sweep_bad_input(tmp_path, args, message, invoke):
+    out = tmp_path / "s.csv"
+    r = invoke("sweep", *args, "-o", str(out))
+    assert r.returncode == 2 and r.stdout == ""
+    assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_plot_svg(tmp_path):
+    out = tmp_path / "b.svg"
+    r = run("plot", "type1-paper", "-o", str(out), "--until", "2h", "--log", "--require", "nav_error <= 1 nmi @ 1 h")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == "" and r.stderr == ""
+    assert out.read_text().lstrip().startswith("<?xml")
+
+
+@pytest.mark.parametrize("args, message", [
+    (("-o", "x.pdf"), "expected a file ending in .png or .svg"),
+    (("-o", "x.png", "--until", "2 kg"), "--until"),
+    (("-o", "x.png", "--require", "nav_error <= 1 kg @ 1 h"), "--require"),
+])
+def test_plot_bad_input(tmp_path, args, message, invoke):
+    r = invoke("plot", *args, cwd=tmp_path)
+    assert r.returncode == 2 and r.stdout == ""
+    assert message in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_requirement_subprocess(tmp_path):
+    out = tmp_path / "out.json"
+    r = run("allocate", "--require", "nav_error <= 1 kg @ 1 h", "--format", "json", "-o", str(out))
+    assert r.returncode == 2 and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("errbudget: --require: expected 'rad' or 'm'"), r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_help_has_examples(invoke):
+    for cmd in ("tables", "allocate", "sweep", "plot", "report"):
+        r = invoke(cmd, "--help")
+        assert r.returncode == 0 and "Example" in r.stdout and f"errbudget {cmd}" in r.stdout, cmd

@@ -1,0 +1,133 @@
+"""Sweeps and metrics: parsing, the grid, peaks against closed forms, serial = parallel.
+
+Oracles: the closed form of the mistuned velocity-step peak (Table 4.21); grid independence of the
+refined peak (5 s and 7 s first-pass grids agree); identity of the serial and the parallel sweep.
+"""
+
+import math
+
+import pytest
+
+from errbudget.errors import InputError
+from errbudget.metrics import evaluate, parse_metric, peak
+from errbudget.modelfile import resolve
+from errbudget.render import render_sweep
+from errbudget.sweep import default_workers, grid, parse_vary, run_sweep
+
+
+@pytest.fixture(scope="module")
+def type1():
+    return resolve("type1-paper")
+
+
+@pytest.fixture
+def step_model(make_model):
+    # eps(t) = delta K v0 / (r (m r h - delta K) w) sin(w t): peak delta K v0 / (r sqrt(m g h (m r h - delta K)))
+    return make_model(earth={"gravity": "10 m/s^2"}, tuning={"mistuning": 1e-3},
+                      sources=[{"name": "velocity step", "acts_on": "velocity_step", "kind": "deterministic",
+                                "value": "400 m/s"}])
+
+
+def _exact(delta, v0, g=10.0, mh=0.2, jp=1e-2, r=6.4e6):
+    k = mh * r - jp
+    return delta * k * v0 / (r * math.sqrt(mh * g * (mh * r - delta * k)))
+
+
+def test_parse_metric():
+    m = parse_metric("peak nav_error over 0..2 h")
+    assert (m.output, m.kind, m.start, m.stop, m.name) == ("nav_error", "peak", 0.0, 7200.0, "peak_nav_error")
+    m = parse_metric("peak north over 10 min..4 h")
+    assert (m.start, m.stop) == (600.0, 14400.0)
+    m = parse_metric("nav_error @ 30 min")
+    assert (m.kind, m.start, m.name) == ("at", 1800.0, "nav_error_at_30_min")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("nav_error", "expected 'OUTPUT @ TIME'"),
+    ("peak nav_error over 2 h..1 h", "expected a window"),
+    ("nav_error @ 1 kg", "expected 's'"),
+])
+def test_parse_metric_errors(text, message):
+    with pytest.raises(InputError, match=message):
+        parse_metric(text)
+
+
+def test_parse_vary(type1):
+    v = parse_vary(type1, "sources.velocity step.value=20 m/s, 400 m/s")
+    assert v.values == (20.0, 400.0) and v.column == "sources_velocity_step_value [m/s]"
+    v = parse_vary(type1, "tuning.mistuning=1e-2,1e-3")
+    assert v.values == (1e-2, 1e-3) and v.column == "tuning_mistuning [1]"
+    v = parse_vary(type1, "sources.gyro unbalance.value=0.01 deg/h")
+    assert v.key.unit == "deg/h" and v.values[0] == pytest.approx(0.01 * math.pi / 180 / 3600, rel=1e-12)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("tuning.mistuning", "expected KEY=V1,V2"),
+    ("tuning.lag=8", "expected 's'"),
+    ("tuning.nothing=1", "unknown parameter"),
+    ("sources.nobody.value=1 m/s", "no source 'nobody'"),
+    ("pendulum.mass=1 kg", "vary those"),
+    ("gyro.coupling=i", "not a numeric parameter"),
+    ("tuning.mistuning=", "at least one value"),
+])
+def test_parse_vary_errors(type1, text, message):
+    with pytest.raises(InputError, match=message):
+        parse_vary(type1, text)
+
+
+def test_grid_order(type1):
+    a = parse_vary(type1, "tuning.mistuning=1,2")
+    b = parse_vary(type1, "tuning.lag=1 s,2 s,3 s")
+    assert grid([a, b]) == [(1, 1), (1, 2), (1, 3), (2, 1), (2, 2), (2, 3)]
+
+
+def test_peak_closed_form_and_grid_independence(step_model):
+    p5 = peak(step_model, "nav_error", 0.0, 7200.0, step=5.0)
+    p7 = peak(step_model, "nav_error", 0.0, 7200.0, step=7.0)
+    assert p5.value == pytest.approx(_exact(1e-3, 400.0), rel=1e-9)
+    assert p7.value == pytest.approx(p5.value, rel=1e-10)
+    assert p5.time == pytest.approx(p7.time, abs=1e-2)
+    at = evaluate(step_model, parse_metric("nav_error @ 1 h"))
+    assert at.time == 3600.0 and 0 < at.value < p5.value
+
+
+def test_sweep_reproduces_table_4_21(step_model):
+    result = run_sweep(step_model, ["tuning.mistuning=1e-2,1e-4", "sources.velocity step.value=20 m/s,400 m/s"],
+                       ["peak nav_error over 0..2 h"], workers=1)
+    frame = result.frame()
+    assert list(frame.columns[:2]) == ["tuning_mistuning [1]", "sources_velocity_step_value [m/s]"]
+    for _, row in frame.iterrows():
+        assert row["peak_nav_error [rad]"] == pytest.approx(
+            _exact(row["tuning_mistuning [1]"], row["sources_velocity_step_value [m/s]"]), rel=1e-9)
+        assert row["peak_nav_error_position [m]"] == pytest.approx(row["peak_nav_error [rad]"] * 6.4e6, rel=1e-15)
+
+
+def test_serial_equals_parallel(step_model):
+    args = (step_model, ["tuning.mistuning=1e-2,3e-3,1e-3,1e-4"], ["peak nav_error over 0..2 h", "nav_error @ 1 h"])
+    serial = run_sweep(*args, workers=1)
+    parallel = run_sweep(*args, workers=2)
+    assert serial.values == parallel.values
+
+
+def test_default_workers():
+    assert default_workers(3) == 1
+    assert default_workers(1000) >= 1
+
+
+def test_sweep_errors(type1):
+    with pytest.raises(InputError, match="unknown output 'north'"):
+        run_sweep(type1, ["tuning.mistuning=1e-3"], ["north @ 1 h"])
+    with pytest.raises(InputError, match="varied once"):
+        run_sweep(type1, ["tuning.mistuning=1e-3", "tuning.mistuning=1e-2"], ["nav_error @ 1 h"])
+    with pytest.raises(InputError, match="unstable"):  # mistuning 2: negative synthesised inertia
+        run_sweep(type1, ["tuning.mistuning=2"], ["nav_error @ 1 h"])
+
+
+def test_render(step_model):
+    result = run_sweep(step_model, ["tuning.mistuning=1e-3"], ["nav_error @ 1 h"], workers=1)
+    md = render_sweep(result, "md")
+    assert "tuning_mistuning [1] |" in md and md.count("\n|") == 3
+    csv_text = render_sweep(result, "csv")
+    assert csv_text.splitlines()[0] == ("tuning_mistuning [1],nav_error_at_1_h [rad],nav_error_at_1_h [arcsec],"
+                                        "nav_error_at_1_h_position [m]")
+    assert '"rows"' in render_sweep(result, "json")

@@ -132,7 +132,7 @@ def noise_factor(cov, *, what: str = "covariance") -> np.ndarray:
     lam, vec = np.linalg.eigh(c)
     top = float(lam[-1])
     tol = nz.size * np.finfo(float).eps * top
-    if lam[0] < -1e3 * tol - 1e-12:
+    if lam[0] < -FACTOR_TOLERANCE * top:          # clipping it would break L L' = cov below
         raise NumericalError(f"{what}: not positive semi-definite (scaled eigenvalue {lam[0]:.3g})")
     keep = lam > tol
     factor = np.zeros((n, int(keep.sum())))

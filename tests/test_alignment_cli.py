@@ -47,3 +47,20 @@ def test_align_usage_errors_exit_2(args, code, text, tmp_path):
     assert p.returncode == code
     assert text in p.stderr
     assert not out.exists()
+
+
+def test_bad_alignment_section_is_an_input_error(tmp_path):
+    text = (ROOT / "models" / "type2-3axis.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace('duration = "15 min"', 'duration = "15 Hz"', 1))
+    p = run("align", str(bad))
+    assert p.returncode == 2
+    assert "alignment.duration" in p.stderr and p.stdout == ""
+
+
+def test_coarse_json_to_stdout_dash():
+    p = run("align", "type2-3axis", "--method", "coarse", "--duration", "1min", "--format", "json", "-o", "-")
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    assert "coarse" in doc and "simulation" not in doc
+    assert doc["coarse"]["std_rad"]["azimuth"] > doc["coarse"]["std_rad"]["tilt_x"]

@@ -41,7 +41,8 @@ Reproducibility
 ---------------
 Runs are grouped in fixed blocks of :data:`BLOCK_RUNS`. Block *b* of the source
 called *name* draws from ``SeedSequence(seed, spawn_key=(key(name), b))`` (the
-same as a child of ``SeedSequence(seed).spawn``), the sums of squares are
+node (key, b) of the tree that ``SeedSequence(seed).spawn`` grows, with
+``key`` = :func:`source_key`), the sums of squares are
 formed per block and added in block order, and blocks are computed as stacked
 arrays of one shape. So the result is bit-for-bit the same whatever the batch
 size (memory) and whatever order the sources are listed in.

@@ -247,3 +247,16 @@ def test_long_alignment_csv_has_both_methods():
     lines = render_alignment(res, "csv").splitlines()
     assert len(lines) == 2402 and lines[0].startswith("time [s],kalman_tilt_x_sd [rad]")
     assert all(len(line.split(",")) == 7 and "" not in line.split(",") for line in lines[1:])
+
+
+@pytest.mark.parametrize("tau, sz", [(0.0, 30.0), (1500.0, 0.0)])
+def test_unstable_or_marginal_loop_still_renders(tau, sz):
+    import json
+
+    from errbudget.alignment.render import render_alignment
+
+    res = run_alignment(three_axis_model(tau=tau, coupling=sz, duration=60.0), seed=None)
+    doc = json.loads(render_alignment(res, "json"))           # allow_nan=False inside: no NaN leaks
+    assert doc["gyrocompass"]["stable"] is False
+    assert doc["gyrocompass"]["settling_time_s"] is None and doc["kalman"]["speedup_vs_classical"] is None
+    assert "n/a" in render_alignment(res, "md")

@@ -276,3 +276,16 @@ def test_noise_factor_property(n, data):
     factor = mc.noise_factor(q)
     assert factor.shape == (n, rank)
     assert np.all(np.abs(factor @ factor.T - q) <= 1e-9 * np.sqrt(np.outer(np.diag(q), np.diag(q))) + 1e-300)
+
+
+def test_cli_output_does_not_depend_on_batch_size(capsys):
+    from errbudget import cli
+
+    outputs = []
+    for extra in ([], ["--batch-size", "1024"], ["--batch-size", "3000"]):
+        with pytest.raises(SystemExit) as exc:
+            cli.main(["montecarlo", "type2-paper", "--runs", "2500", "--seed", "9", "--at", "1h", "--format", "json",
+                      *extra])
+        assert exc.value.code == 0
+        outputs.append(capsys.readouterr().out)
+    assert outputs[0] == outputs[1] == outputs[2]

@@ -1,8 +1,8 @@
 """Plots of a budget against time, like the report's Figure 4.31.
 
 Each source's contribution and the total (root-sum-square) against time, one
-panel per output, with a legend, the angle in arc seconds on the left axis and
-the position error ε·r in metres on the right; optionally the requirement
+panel per output, with a legend below, the angle in arc seconds on the left axis
+and, for position outputs, the position error ε·r in metres on the right; optionally the requirement
 (a horizontal line at limit / k and a marker at its time) and log–log axes
 (on which a constant float torque grows with slope 1 and a random one with
 slope 1/2, the two curves of Fig. 4.31).
@@ -27,6 +27,8 @@ FORMATS = {".png": "png", ".svg": "svg"}
 _METADATA = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
 #: Points of the default time grid.
 DEFAULT_POINTS = 480
+#: Outputs that are positions (an angle at the Earth's centre; ε·r metres). Azimuth is not.
+POSITION_OUTPUTS = ("nav_error", "north", "east")
 
 
 def plot_format(path) -> str:
@@ -59,7 +61,10 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
     arcsec = units.convert(1.0, "rad", "arcsec")
     hours = result.times / 3600.0
     n_out = len(result.outputs)
-    fig = Figure(figsize=(8.0, 3.2 + 2.6 * n_out), dpi=100)
+    n_entries = len(result.contributions) + 1 + (requirement is not None)
+    legend_rows = (n_entries + 1) // 2
+    height = 1.2 + 2.8 * n_out + 0.2 * legend_rows
+    fig = Figure(figsize=(8.0, height), dpi=100)
     axes = [fig.add_subplot(n_out, 1, i + 1) for i in range(n_out)]
     for o, (ax, output) in enumerate(zip(axes, result.outputs)):
         for c in result.contributions:
@@ -81,13 +86,16 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
             ax.set_ylim(bottom=0.0)
         ax.set_xlabel("time [h]")
         ax.set_ylabel(f"{output} RMS [arcsec]")
-        scale = result.radius / arcsec
-        right = ax.secondary_yaxis("right", functions=(lambda x, s=scale: x * s, lambda m, s=scale: m / s))
-        right.set_ylabel("position error [m]")
+        if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
+            scale = result.radius / arcsec
+            right = ax.secondary_yaxis("right", functions=(lambda x, s=scale: x * s, lambda m, s=scale: m / s))
+            right.set_ylabel("position error [m]")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, loc="upper left")
+    handles, labels = axes[0].get_legend_handles_labels()
+    bottom = (0.25 + 0.2 * legend_rows) / height
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
     fig.suptitle(title or f"Error budget: {result.model} ({result.mechanisation})")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, bottom, 1.0, 1.0))
     return fig
 
 

@@ -10,7 +10,8 @@ Layout of the output folder::
 Every file is written atomically and deterministically (same inputs, same
 bytes for the text files; the PNGs carry no date or version). The committed
 ``reports/`` is what this produces; ``tests/test_publish.py`` regenerates it and
-compares the numbers of every CSV to :data:`COMPARE_RTOL`.
+compares the numbers of every CSV to :data:`COMPARE_RTOL` (times of peaks to
+:data:`TIME_RTOL`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,9 @@ from dataclasses import dataclass
 
 #: Relative tolerance to which a regenerated CSV must match the committed one.
 COMPARE_RTOL = 1e-6
+#: The same for the time of a peak (columns ``t_peak [s]``, ``*_time [s]``): the location of a flat
+#: maximum is ill-conditioned (its error grows like the square root of the value's), so 1e-3.
+TIME_RTOL = 1e-3
 #: Plot horizon of the published budgets, s.
 PLOT_UNTIL = 86400.0
 
@@ -158,14 +162,13 @@ def _index(tables, budgets, *, plots: bool) -> str:
     lines += ["## Budgets of the model files", ""]
     rows = []
     for m, stem, result in budgets:
-        row = {"model": f"[{m.name}](budgets/{stem}.md) ([csv](budgets/{stem}.csv))",
-               "mechanisation": m.mechanisation, "sources": len(m.sources)}
         for o, output in enumerate(result.outputs):
+            row = {"model": f"[{m.name}](budgets/{stem}.md) ([csv](budgets/{stem}.csv))",
+                   "mechanisation": m.mechanisation, "sources": len(m.sources), "output": output}
             for k, t in enumerate(result.times):
-                if k in (2, len(result.times) - 1):
-                    row[f"{output} total @ {time_label(t)} [arcsec]"] = f"{result.total_rms[k, o] * arcsec:.4g}"
-        rows.append(row)
-    lines += [pd.DataFrame(rows).fillna("").to_markdown(index=False), ""]
+                row[f"total @ {time_label(t)} [arcsec]"] = result.total_rms[k, o] * arcsec
+            rows.append(row)
+    lines += [pd.DataFrame(rows).to_markdown(index=False, floatfmt=".4g"), ""]
     if plots:
         lines += ["## Plots (each source's RMS contribution and the total, to 24 h)", ""]
         for m, stem, _ in budgets:

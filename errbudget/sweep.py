@@ -20,8 +20,9 @@ from .metrics import Metric, MetricValue, evaluate, parse_metric
 from .modelkeys import ParamKey, display, parse_value, resolve_key, with_values
 from .parameters import Model
 
-#: Fewest points worth starting worker processes for (each costs about a second to start).
-PARALLEL_MIN_POINTS = 16
+#: Fewest points worth starting worker processes for (each costs one to two seconds to start): a peak
+#: search costs about a second per point, a value at one time some 50 ms.
+PARALLEL_MIN_POINTS = {"peak": 6, "at": 48}
 
 
 @dataclass(frozen=True)
@@ -124,10 +125,12 @@ def _evaluate_point(args) -> tuple[MetricValue, ...]:
     return tuple(evaluate(m, metric, step=step) for metric in metrics)
 
 
-def default_workers(n_points: int) -> int:
-    """How many processes to use for ``n_points`` points: 1 (serial) below :data:`PARALLEL_MIN_POINTS`."""
+def default_workers(n_points: int, metrics=()) -> int:
+    """How many processes to use: 1 (serial) below :data:`PARALLEL_MIN_POINTS` for the costliest metric."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if n_points < PARALLEL_MIN_POINTS or cores < 2:
+    kinds = {getattr(m, "kind", "at") for m in metrics} or {"at"}
+    threshold = min(PARALLEL_MIN_POINTS[k] for k in kinds)
+    if n_points < threshold or cores < 2:
         return 1
     return min(cores, n_points)
 
@@ -174,7 +177,7 @@ def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step
     for p in points:  # fail early, before any work, on an invalid grid point
         point_model(model, varies, p)
     tasks = [(model, varies, p, metrics, step) for p in points]
-    n = default_workers(len(points)) if workers is None else max(1, int(workers))
+    n = default_workers(len(points), metrics) if workers is None else max(1, int(workers))
     if n == 1:
         values = [_evaluate_point(t) for t in tasks]
     else:

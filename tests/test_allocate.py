@@ -10,6 +10,8 @@ import math
 from dataclasses import replace
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from errbudget.allocate import allocate, allocate_param, parse_weights
 from errbudget.budget import run_budget
@@ -186,3 +188,16 @@ def test_param_discontinuity_and_validity(type1, monkeypatch):
     monkeypatch.setattr(alloc_mod, "_predicted", unstable)
     p = allocate_param(type1, req, "tuning.mistuning")
     assert p.limited_by == "validity" and p.max == pytest.approx(0.7, rel=1e-9) and p.max < 0.7
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(weights=st.lists(st.floats(0.01, 100.0), min_size=6, max_size=6), sigma=st.sampled_from([1.0, 2.0, 3.0]),
+       arcsec=st.floats(5.0, 500.0))
+def test_property_weighted_round_trip(type1, weights, sigma, arcsec):
+    req = parse_requirement(f"nav_error <= {arcsec!r} arcsec @ 2 h, {sigma:g} sigma")
+    names = [s.name for s in type1.sources]
+    a = allocate(type1, req, weights=dict(zip(names, weights)))
+    got, parts = _total(_with(type1, {s.name: s.allocated for s in a.sources}), req)
+    assert got == pytest.approx(a.limit, rel=1e-6)
+    for name, w in zip(names, weights):   # each takes its share w / sum w of the variance budget
+        assert (sigma * parts[name]) ** 2 == pytest.approx(a.limit**2 * w / sum(weights), rel=1e-6)

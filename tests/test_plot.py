@@ -34,6 +34,7 @@ def test_figure_content(result):
     fig = budget_figure(result, log=True, requirement=parse_requirement("nav_error <= 2 nmi @ 2 h, 3 sigma"))
     ax = fig.axes[0]
     labels = [line.get_label() for line in ax.get_lines()]
+    assert [t.get_text() for t in fig.legends[0].get_texts()][-2] == "total (rss)"
     assert "total (rss)" in labels and any(lab.startswith("gyro unbalance") for lab in labels)
     assert any("requirement" in lab and "limit / k" in lab for lab in labels)
     assert ax.get_xscale() == "log" and ax.get_yscale() == "log"

@@ -110,8 +110,9 @@ def test_serial_equals_parallel(step_model):
 
 
 def test_default_workers():
-    assert default_workers(3) == 1
-    assert default_workers(1000) >= 1
+    peak_metric, at_metric = parse_metric("peak nav_error over 0..1 h"), parse_metric("nav_error @ 1 h")
+    assert default_workers(3, [peak_metric]) == 1 and default_workers(20, [at_metric]) == 1
+    assert 1 <= default_workers(1000, [at_metric]) <= 1000
 
 
 def test_sweep_errors(type1):

@@ -103,14 +103,91 @@ def _row(system: SourceSystem, name, acts_on, kind, axis, times) -> Contribution
                         response=prop.mean.copy() if system.deterministic else None)
 
 
-def initial_condition_system(plant, states: tuple[str, ...], cov) -> SourceSystem:
-    """The plant released from a random initial state with covariance ``cov`` on ``states``."""
+def initial_condition_system(plant, states: tuple[str, ...], cov, *, sources=(), scales=()) -> SourceSystem:
+    """The plant released from a random initial state, jointly with correlated constant sources.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+    states : tuple of str
+        Plant states the initial covariance applies to (e.g. ``c_x, c_y, c_z``).
+    cov : array_like, shape (k + m, k + m)
+        Covariance of the ``k`` states and then of the ``m`` correlated sources'
+        values (each in its ``scales``-multiplied unit, see below).
+    sources : sequence of Source
+        ``random_constant`` or ``gauss_markov`` sources correlated with the initial
+        state (the biases an alignment could not separate from the misalignment).
+        Each gets its shaping state here, with the joint covariance as its prior.
+    scales : sequence of float
+        Multiplies the ``cov`` rows/columns of each source to give the source's
+        channel unit (e.g. ``-m g h`` turns a tilt bias into a pendulum torque).
+    """
     n = plant.a.shape[0]
     idx = [plant.states.index(s) for s in states]
-    p0 = np.zeros((n, n))
-    p0[np.ix_(idx, idx)] = np.asarray(cov, dtype=float)
-    return SourceSystem(f=plant.a, w=np.zeros((n, n)), h=plant.c, x0=np.zeros(n), p0=p0,
-                        states=plant.states, deterministic=False)
+    k, m = len(idx), len(sources)
+    f = np.zeros((n + m, n + m))
+    f[:n, :n] = plant.a
+    w = np.zeros((n + m, n + m))
+    h = np.zeros((plant.c.shape[0], n + m))
+    h[:, :n] = plant.c
+    for j, src in enumerate(sources):
+        col = plant.channel(src.channel)
+        f[:n, n + j] = plant.b[:, col]            # u_j drives its channel
+        h[:, n + j] = plant.d[:, col]
+        if src.kind == "gauss_markov":
+            f[n + j, n + j] = -1.0 / src.correlation_time
+            w[n + j, n + j] = 2.0 * src.value**2 / src.correlation_time
+        elif src.kind != "random_constant":
+            raise ValueError(f"initial_condition_system: source {src.name!r} of kind {src.kind!r} cannot be "
+                             "correlated with an initial state; expected random_constant or gauss_markov")
+    cov = np.asarray(cov, dtype=float)
+    if cov.shape != (k + m, k + m):
+        raise ValueError(f"initial_condition_system: expected cov of shape {(k + m, k + m)} but found {cov.shape}")
+    scale = np.concatenate([np.ones(k), np.asarray(scales, dtype=float) if m else np.zeros(0)])
+    where = idx + list(range(n, n + m))
+    p0 = np.zeros((n + m, n + m))
+    p0[np.ix_(where, where)] = cov * np.outer(scale, scale)
+    return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + m), p0=0.5 * (p0 + p0.T),
+                        states=plant.states + tuple(f"{s.name}:u" for s in sources), deterministic=False)
+
+
+@dataclass(frozen=True)
+class InitialCondition:
+    """A random initial state for :func:`run_budget`, optionally correlated with sources.
+
+    Attributes
+    ----------
+    name : str
+        Row name in the budget (e.g. ``"initial misalignment"``).
+    states : tuple of str
+        Plant states it applies to.
+    cov : numpy.ndarray
+        Joint covariance of those states and of the correlated sources' values.
+    correlated : tuple of str
+        Names of model sources whose values are correlated with the initial state;
+        they leave their own rows and join this one (propagated jointly).
+    scales : tuple of float
+        Per correlated source: multiplier from ``cov``'s unit to the source's channel unit.
+    """
+
+    name: str
+    states: tuple[str, ...]
+    cov: np.ndarray
+    correlated: tuple[str, ...] = ()
+    scales: tuple[float, ...] = ()
+
+    @classmethod
+    def coerce(cls, value) -> "InitialCondition":
+        """Accept an :class:`InitialCondition` or a ``(name, states, cov)`` tuple."""
+        if isinstance(value, cls):
+            return value
+        name, states, cov = value
+        return cls(name=name, states=tuple(states), cov=np.asarray(cov, dtype=float))
+
+    def row_name(self) -> str:
+        """The budget row: the name, plus the correlated sources it absorbed."""
+        n = len(self.correlated)
+        return self.name if not n else f"{self.name} (joint with {n} correlated bias{'es' if n > 1 else ''})"
 
 
 def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> BudgetResult:
@@ -122,10 +199,12 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> 
         A validated model (:func:`errbudget.modelfile.load`).
     times : array_like
         Output times, s, strictly increasing and >= 0.
-    initial_condition : tuple, optional
-        ``(name, states, cov)``: an extra row for a random initial state with
-        covariance ``cov`` (rad²) on the plant states named ``states`` (e.g. the
-        alignment covariance), listed as its own source.
+    initial_condition : InitialCondition or tuple, optional
+        An extra row for a random initial state (e.g. the alignment covariance),
+        listed as its own source. Sources it names as correlated are propagated
+        jointly with it in that row instead of in rows of their own, so that the
+        total counts their correlation (an aligned system's tilt error cancels
+        the pendulum torque bias it was aligned against).
 
     Returns
     -------
@@ -140,10 +219,12 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> 
     """
     t = check_times(times)
     plant = build_plant(model)
-    rows = [source_contribution(plant, s, t) for s in model.sources]
-    if initial_condition is not None:
-        name, states, cov = initial_condition
-        system = initial_condition_system(plant, tuple(states), cov)
-        rows.append(_row(system, name, "initial_condition", "initial_condition", None, t))
+    ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
+    joined = set(ic.correlated) if ic else set()
+    rows = [source_contribution(plant, s, t) for s in model.sources if s.name not in joined]
+    if ic is not None:
+        system = initial_condition_system(plant, ic.states, ic.cov,
+                                          sources=[model.source(n) for n in ic.correlated], scales=ic.scales)
+        rows.append(_row(system, ic.row_name(), "initial_condition", "initial_condition", None, t))
     return BudgetResult(model=model.name, mechanisation=model.mechanisation, times=t,
                         outputs=plant.outputs, radius=model.earth.radius, contributions=tuple(rows))

@@ -252,8 +252,26 @@ def budget_initial_condition(model):
     if not all(s in plant_states for s in targets):
         raise ModelError(f"--aligned needs a three-axis mechanisation (type1-3axis or type2-3axis) whose "
                          f"states include c_x, c_y, c_z; found {model.mechanisation!r}", field="mechanisation")
-    _, p = initial_misalignment_covariance(model)
-    return model, ("initial misalignment", targets, p)
+    from ..budget import InitialCondition
+
+    names, channels, p = initial_state_covariance(model)
+    # The biases the alignment was limited by are correlated with its residual misalignment
+    # (tilt error = tilt bias, azimuth error ~ east drift/(Omega cos L)): those that are model
+    # sources of kind random_constant or gauss_markov are propagated jointly with it.
+    mgh = model.pendulum.unbalance * model.earth.gravity
+    kinds = {s.name: s.kind for s in model.sources}
+    keep, correlated, scales = [0, 1, 2], [], []
+    for i in range(3, len(names)):
+        if kinds.get(names[i]) in ("random_constant", "gauss_markov"):
+            keep.append(i)
+            correlated.append(names[i])
+            # drift rows are already in the plant's drift convention; a tilt bias becomes the torque
+            # M = m g h * bias (the sign that leaves an aligned pendulum at rest in its equilibrium tilt:
+            # tests/test_aligned_budget.py checks that the joint row cancels where physics says it must)
+            scales.append(mgh if channels[i].startswith("tilt_bias") else 1.0)
+    cov = p[np.ix_(keep, keep)]
+    return model, InitialCondition(name="initial misalignment", states=targets, cov=cov,
+                                   correlated=tuple(correlated), scales=tuple(scales))
 
 
 def plot_alignment(result: AlignmentResult, path) -> None:

@@ -1,0 +1,68 @@
+"""budget --aligned: the alignment residual is propagated jointly with the biases that limit it.
+
+After a stationary gyrocompass alignment the azimuth error is ~ -eps_E/(Omega cos L) and the
+tilt error sits at the pendulum-torque equilibrium, so the navigation errors they cause partly
+cancel those of the same biases. Treating the 3x3 misalignment covariance as an independent row
+double-counts them; the joint row must come out smaller where the correlation is strong.
+"""
+
+import numpy as np
+import pytest
+
+from errbudget.alignment import budget_initial_condition
+from errbudget.budget import InitialCondition, initial_condition_system, run_budget
+from errbudget.mechanisation import build_plant
+from errbudget.modelfile import resolve
+
+TIMES = [600.0, 3600.0, 14400.0]
+NORTH, EAST = 0, 1
+
+
+def one_source(name):
+    m = resolve("type2-3axis")
+    return m.with_sources([s for s in m.sources if s.name == name])
+
+
+def joint_and_independent(model):
+    _, ic = budget_initial_condition(model)
+    joint = run_budget(model, TIMES, initial_condition=ic)
+    indep = run_budget(model, TIMES, initial_condition=InitialCondition(ic.name, ic.states, ic.cov[:3, :3]))
+    return ic, joint, indep
+
+
+def test_east_drift_and_gyrocompass_azimuth_cancel():
+    ic, joint, indep = joint_and_independent(one_source("gyro bias y (east)"))
+    assert ic.correlated == ("gyro bias y (east)",)
+    # the azimuth residual is ~ fully correlated with the east drift (|rho| > 0.99)
+    rho = ic.cov[2, 3] / np.sqrt(ic.cov[2, 2] * ic.cov[3, 3])
+    assert abs(rho) > 0.99
+    assert len(joint.contributions) == 1 and "joint with 1 correlated bias" in joint.contributions[0].name
+    assert joint.total_rms[1, NORTH] < 0.6 * indep.total_rms[1, NORTH]
+
+
+def test_pendulum_torque_equilibrium_tilt_cancels():
+    _, joint, indep = joint_and_independent(one_source("pendulum friction x"))
+    # tilt about north moves the east channel: the aligned pendulum starts at its equilibrium
+    assert joint.total_rms[0, EAST] < 0.2 * indep.total_rms[0, EAST]
+    assert joint.total_rms[1, EAST] < 0.5 * indep.total_rms[1, EAST]
+
+
+def test_joint_system_reduces_to_independent_rows_without_correlation():
+    # zero cross-covariance: joint variance = initial-state row + source row (superposition)
+    model = one_source("gyro bias y (east)")
+    plant = build_plant(model)
+    src = model.sources[0]
+    cov = np.diag([1e-10, 2e-10, 3e-8, src.value**2])
+    system = initial_condition_system(plant, ("c_x", "c_y", "c_z"), cov, sources=[src], scales=[1.0])
+    from errbudget.covariance import propagate
+
+    joint = propagate(system.f, system.w, system.h, system.x0, system.p0, TIMES).rms
+    alone = run_budget(model, TIMES, initial_condition=("ic", ("c_x", "c_y", "c_z"), cov[:3, :3])).total_rms
+    assert np.allclose(joint, alone, rtol=1e-9, atol=0)
+
+
+def test_single_axis_model_is_refused():
+    from errbudget.errors import ModelError
+
+    with pytest.raises(ModelError, match="three-axis"):
+        budget_initial_condition(resolve("type1-paper"))

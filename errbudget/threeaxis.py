@@ -57,10 +57,13 @@ inertial channels of type 1. The Schuler pair, its Foucault splitting, the
 are eigenvalues of ``a`` that come out of the Coriolis, transport-rate and
 gravity terms. The synthesised inertia is the single-axis one,
 ``A(p) = (m r h - J_P)(1 - delta)/(1 + pT)``, applied about x and y, with
-``J_P`` kept (see ``docs/three-axis.md``). The type-1 space-reference servo
-loops are taken as ideal (bandwidth ``beta`` ~ 100 rad/s is far above every
-pole here; the single-axis model keeps them). Coefficients are frozen at the
-initial latitude (see ``docs/three-axis.md`` for when that is valid).
+``J_P`` kept (see ``docs/three-axis.md``). Type 1's gimbal torques
+(``gimbal_torque_x/y/z``) pass through its space-reference loops,
+``chi = M1/(bJ (p^2 + 2 zeta beta p + beta^2))`` (eq. 3.24, ``model.platform``,
+states ``gimbal_angle_*``, ``gimbal_rate_*``); its gyro drifts bypass them (the
+closed loop is 1 at every frequency that matters here: beta ~ 100 rad/s).
+Coefficients are frozen at the initial latitude (see ``docs/three-axis.md``
+for when that is valid).
 """
 
 from __future__ import annotations
@@ -79,7 +82,8 @@ from .parameters import Model
 MECHANISATIONS = ("type1-3axis", "type2-3axis")
 #: ``acts_on`` -> axes accepted in model files (read by :mod:`errbudget.mechanisation`).
 ACTS_ON_AXES = {"float_torque": ("x", "y", "z"), "pendulum_torque": ("x", "y"),
-                "float_torque_inertial": ("x", "y"), "initial_tilt": ("x", "y", "z")}
+                "float_torque_inertial": ("x", "y"), "initial_tilt": ("x", "y", "z"),
+                "gimbal_torque": ("x", "y", "z")}
 #: Source kinds each type-1 equatorial channel represents exactly (see :func:`check_sources`).
 TYPE1_EQUATORIAL_KINDS = {"float_torque": ("white", "gauss_markov"),
                           "float_torque_inertial": ("deterministic", "random_constant")}
@@ -318,6 +322,10 @@ def check_sources(model: Model, geo: Geometry | None = None) -> None:
         if src.acts_on == "float_torque_inertial" and not type1:
             raise ModelError("float_torque_inertial exists for type1-3axis only (the gyros of type 2 sit on "
                              "the pendulum); use acts_on = 'float_torque'", field=f"{where}.acts_on")
+        if src.acts_on == "gimbal_torque" and not type1:
+            raise ModelError("gimbal_torque exists for type1-3axis only (type 2 has no separate space reference; "
+                             "a torque on its gimbals acts on the pendulum: use 'pendulum_torque')",
+                             field=f"{where}.acts_on")
         if not type1 or src.acts_on not in TYPE1_EQUATORIAL_KINDS or src.axis not in ("x", "y"):
             continue
         allowed = TYPE1_EQUATORIAL_KINDS[src.acts_on]
@@ -351,7 +359,9 @@ def build_plant(model: Model) -> LinearPlant:
         ``initial_tilt_x/y/z`` (rad: the pendulum starts at rest in G with
         ``c(0)`` = the input, no position error; realised as a step with
         ``B = A x0``, ``D = C x0``) and, for type 1, ``float_torque_inertial_x/y``
-        (rad/s); outputs ``north, east, azimuth`` (rad).
+        (rad/s) and ``gimbal_torque_x/y/z`` (N m, on the platform gimbals about the
+        polar-frame axes; uses ``model.platform``); outputs ``north, east,
+        azimuth`` (rad).
 
     Raises
     ------
@@ -419,9 +429,10 @@ def build_plant(model: Model) -> LinearPlant:
               "initial_tilt_x", "initial_tilt_y", "initial_tilt_z"]
     input_units = ["rad/s", "rad/s", "rad/s", "N*m", "N*m", "rad", "rad", "rad"]
     if type1:
-        states += ["rot_1", "rot_2"]
-        inputs += ["float_torque_inertial_x", "float_torque_inertial_y"]
-        input_units += ["rad/s", "rad/s"]
+        states += ["rot_1", "rot_2"] + [f"gimbal_{q}_{k}" for k in "xyz" for q in ("angle", "rate")]
+        inputs += ["float_torque_inertial_x", "float_torque_inertial_y",
+                   "gimbal_torque_x", "gimbal_torque_y", "gimbal_torque_z"]
+        input_units += ["rad/s", "rad/s", "N*m", "N*m", "N*m"]
     n, m = len(states), len(inputs)
     ix = {s: i for i, s in enumerate(states)}
     iu = {s: i for i, s in enumerate(inputs)}
@@ -435,6 +446,10 @@ def build_plant(model: Model) -> LinearPlant:
         # inertially fixed equatorial gyros: d_Π = p = u + rot, rot' = -w J (u + rot), J = [[0,-1],[1,0]]
         du[:, [iu["float_torque_inertial_x"], iu["float_torque_inertial_y"]]] = pi[:, :2]
         dx[:, [ix["rot_1"], ix["rot_2"]]] = pi[:, :2]
+        # gimbal torques: platform angle chi = M1 / (bJ (p^2 + 2 zeta beta p + beta^2)) (eq. 3.24), its rate
+        # chi' is a drift of the space reference; a constant M1 gives a constant, inertially fixed offset
+        # M1/(bJ beta^2), which the psi dynamics keep fixed in inertial space (the transient lasts ~1/beta)
+        dx[:, [ix[f"gimbal_rate_{k}"] for k in "xyz"]] = pi
     else:
         du[:, :3] = np.eye(3)
 
@@ -501,6 +516,14 @@ def build_plant(model: Model) -> LinearPlant:
             b[s] = torque_u / (jp + synth[k])
 
     if type1:
+        plat = model.platform
+        beta, zeta, bj = plat.bandwidth, plat.damping, plat.gimbal_inertia
+        for k in "xyz":
+            ga, gr = ix[f"gimbal_angle_{k}"], ix[f"gimbal_rate_{k}"]
+            a[ga, gr] = 1.0                                   # chi' = rate
+            a[gr, ga] = -beta**2                              # rate' = -beta^2 chi - 2 zeta beta rate + M1/bJ
+            a[gr, gr] = -2.0 * zeta * beta
+            b[gr, iu[f"gimbal_torque_{k}"]] = 1.0 / bj
         # rot' = -w J (u + rot): the inertially fixed gyros seen from the polar frame
         w = big
         r1, r2 = ix["rot_1"], ix["rot_2"]

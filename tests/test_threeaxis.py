@@ -122,6 +122,15 @@ def test_stationary_eigenvalues(mech, lat_deg):
     """
     earth = Earth(latitude=math.radians(lat_deg))
     ev = build_plant(model(mech, earth=earth)).poles()
+    if mech == "type1-3axis":
+        # the three space-reference loops p^2 + 2 zeta beta p + beta^2 (gimbal-torque channels)
+        plat = Model(name="p", mechanisation=mech).platform
+        fast = ev[np.abs(ev) > 1.0]
+        beta, zeta = plat.bandwidth, plat.damping
+        np.testing.assert_allclose(np.sort_complex(fast), np.sort_complex(np.repeat(
+            [beta * complex(-zeta, -math.sqrt(1 - zeta**2)), beta * complex(-zeta, math.sqrt(1 - zeta**2))], 3)),
+            rtol=1e-9)
+        ev = ev[np.abs(ev) <= 1.0]
     om, ws, oz = earth.rotation_rate, earth.schuler_rate, earth.rotation_rate * abs(math.sin(earth.latitude))
     assert np.max(np.abs(ev.real)) < 1e-12
     freqs = np.sort(ev.imag[ev.imag > 1e-7])
@@ -488,6 +497,7 @@ def test_tuned_loop_is_undamped_and_keeps_its_modes(lat, speed, west, delta, mec
     motion = Motion(speed=speed, course=-math.pi / 2 if west else math.pi / 2)
     ev = build_plant(model(mech, earth=Earth(latitude=math.radians(lat)), motion=motion,
                            tuning=Tuning(mistuning=delta))).poles()
+    ev = ev[np.abs(ev) < 1.0]                                  # without type 1's platform loops
     assert np.max(np.abs(ev.real)) <= 1e-9 * np.max(np.abs(ev))
     assert np.sum(np.abs(ev) < 1e-12) == 1
 
@@ -567,3 +577,34 @@ def test_docstrings_document_exactly_the_parameters():
                     documented |= {p.strip() for p in m.group(1).split(",")}
             real = set(inspect.signature(func).parameters)
             assert documented == real, f"{module.__name__}.{name}: documents {documented}, has {real}"
+
+
+# ---------------------------------------------------------------- type-1 gimbal torques
+
+@pytest.mark.parametrize("axis", ["x", "y", "z"])
+def test_constant_gimbal_torque_is_a_platform_step(axis):
+    """A constant torque M on a platform gimbal turns the space reference by M/(bJ β²)
+    (the static gain of eq. 3.24) within ~1/β = 0.01 s; the pendulum follows the
+    reference at once (its apparent inertia is synthesised from the measured angles),
+    so after the transient the state is c = -(M/(bJ β²)) e_Π, e = 0, no position error.
+    The gimbal channel must equal the free response from that state, to 1e-4 of the
+    offset: the transient delays the step by ~2ζ/β = 0.014 s, which times the Schuler
+    rate is 2e-5 (observed)."""
+    m = model("type1-3axis")
+    plant = build_plant(m)
+    torque = 1e-6
+    plat = m.platform
+    offset = torque / (plat.gimbal_inertia * plat.bandwidth**2)
+    x0 = np.zeros(plant.a.shape[0])
+    x0[:3] = -offset * polar_axes(m.earth.latitude)[:, "xyz".index(axis)]
+    times = [1800.0, 6 * 3600.0, 24 * 3600.0]
+    free = np.array([plant.c @ discretize(plant.a, np.zeros_like(plant.a), t)[0] @ x0 for t in times])
+    got = step_response(plant, f"gimbal_torque_{axis}", torque, times)
+    np.testing.assert_allclose(got, free, rtol=0, atol=1e-4 * offset)
+    assert np.max(np.abs(got)) > 0.3 * offset
+
+
+def test_gimbal_torque_only_for_type1():
+    with pytest.raises(ModelError) as err:
+        build_plant(model("type2-3axis", sources=(_src("gimbal_torque", "x", "random_constant"),)))
+    assert err.value.field == "sources.s.acts_on"

@@ -257,6 +257,59 @@ def geometry(model: Model, motion: Motion | None = None) -> Geometry:
                     inertial_lon_rate=big, omega=omega, accel=accel, g_eff=earth.gravity - accel[2])
 
 
+def model_at(model: Model, t: float) -> Model:
+    """``model`` re-frozen at time ``t`` along its track (constant speed and course).
+
+    The plant is time-invariant with its coefficients frozen at the latitude of the
+    model; for a track with a north component, ``build_plant(model_at(model, t))``
+    piecewise in t is the time-varying model (``tests/test_threeaxis_sim.py`` shows
+    it matches the nonlinear simulation to 1e-5 where one frozen plant is off by
+    ~10 % after 2 h at 100 m/s). The states keep their meaning between segments.
+
+    Parameters
+    ----------
+    model : Model
+        A three-axis model; ``model.extra["motion"]`` gives speed, course, height.
+    t : float
+        Time from the start, s (>= 0).
+
+    Returns
+    -------
+    Model
+        The same model with ``earth.latitude`` = L(t), from L' = v_N/(R_M(L) + h)
+        (a loxodrome; exact on a sphere, RK4 in 64 steps on an ellipsoid).
+
+    Raises
+    ------
+    ModelError
+        If the track reaches a pole before ``t``.
+    """
+    from dataclasses import replace
+
+    motion = _motion(model)
+    earth = model.earth
+    v_n = motion.speed * math.cos(motion.course)
+    e2 = 2.0 * earth.ellipticity - earth.ellipticity**2
+
+    def rate(lat: float) -> float:
+        return v_n / (earth.radius * (1.0 - e2) / (1.0 - e2 * math.sin(lat) ** 2) ** 1.5 + motion.height)
+
+    lat = earth.latitude
+    if e2 == 0.0:
+        lat += rate(lat) * t
+    else:
+        h = t / 64
+        for _ in range(64):
+            k1 = rate(lat)
+            k2 = rate(lat + h * k1 / 2)
+            k3 = rate(lat + h * k2 / 2)
+            k4 = rate(lat + h * k3)
+            lat += h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
+    if abs(lat) >= math.pi / 2 - 1e-6:
+        raise ModelError(f"the track reaches a pole before t = {t!r} s", field="motion")
+    return replace(model, earth=replace(earth, latitude=lat))
+
+
 def polar_axes(latitude: float) -> np.ndarray:
     """Columns ``x_Π, y_Π, z_Π`` of the type-1 polar frame in G (x north, y east, z down).
 

@@ -608,3 +608,21 @@ def test_gimbal_torque_only_for_type1():
     with pytest.raises(ModelError) as err:
         build_plant(model("type2-3axis", sources=(_src("gimbal_torque", "x", "random_constant"),)))
     assert err.value.field == "sources.s.acts_on"
+
+
+def test_model_at_follows_the_track():
+    """model_at: L(t) = L0 + v cos(course) t / r on a sphere; on an ellipsoid the RK4
+    track agrees with the sphere of radius R_M to first order; the pole is refused."""
+    from errbudget.threeaxis import model_at
+
+    m = model(motion=Motion(speed=100.0, course=math.radians(60.0)))
+    t = 7200.0
+    assert model_at(m, t).earth.latitude == pytest.approx(
+        m.earth.latitude + 100.0 * 0.5 * t / m.earth.radius, rel=1e-12)
+    assert model_at(model(motion=Motion(speed=100.0, course=math.pi / 2)), t).earth.latitude == m.earth.latitude
+    ell = model(earth=Earth(radius=6.378e6, ellipticity=1 / 298.3), motion=Motion(speed=100.0))
+    r_m = geometry(ell).r_north
+    assert model_at(ell, 600.0).earth.latitude == pytest.approx(ell.earth.latitude + 100.0 * 600.0 / r_m, rel=1e-6)
+    with pytest.raises(ModelError) as err:
+        model_at(model(motion=Motion(speed=1000.0)), 86400.0)
+    assert err.value.field == "motion"

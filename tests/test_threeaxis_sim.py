@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,7 +10,7 @@ import pytest
 from errbudget.discretize import discretize
 from errbudget.errors import ModelError
 from errbudget.parameters import Earth, Model, Tuning
-from errbudget.threeaxis import Motion, build_plant
+from errbudget.threeaxis import Motion, build_plant, model_at
 from errbudget.threeaxis_sim import _Trajectory, simulate
 
 DEG_H = math.radians(1.0) / 3600.0
@@ -54,14 +53,13 @@ def linear(plant, inputs: dict, times, x0=None) -> np.ndarray:
 def linear_frozen_along_track(mdl, inputs: dict, times, dt=60.0) -> np.ndarray:
     """The same linear model with its coefficients re-frozen at the current latitude every
     dt (piecewise-constant coefficients), for runs that change latitude."""
-    traj = _Trajectory(mdl)
     plant = build_plant(mdl)
     n, m = plant.a.shape[0], plant.b.shape[1]
     u = np.zeros(m)
     for name, value in inputs.items():
         u[plant.channel(name)] = value
     x, t, out = np.zeros(n), 0.0, []
-    at = lambda tt: build_plant(replace(mdl, earth=replace(mdl.earth, latitude=traj.lat(tt))))  # noqa: E731
+    at = lambda tt: build_plant(model_at(mdl, tt))  # noqa: E731
     for target in times:
         while t < target - 1e-9:
             p = at(t + dt / 2)

@@ -7,7 +7,9 @@ Layout of the output folder::
     budgets/<model>.csv|.md    the budget of every model file, at the default times
     plots/<model>.png          each budget against time up to 24 h (:mod:`errbudget.plot`)
 
-Every file is written atomically and deterministically (same inputs, same
+Files of an earlier run that this one does not write (those of a removed model)
+are deleted; nothing else in the folder is touched. Every file is written
+atomically and deterministically (same inputs, same
 bytes for the text files; the PNGs carry no date or version). The committed
 ``reports/`` is what this produces; ``tests/test_publish.py`` regenerates it and
 compares the numbers of every CSV to :data:`COMPARE_RTOL` (times of peaks to
@@ -128,7 +130,20 @@ def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
         budgets.append((m, stem, result))
 
     put("README.md", _index(tables, budgets, plots=plots))
+    _remove_stale(out, set(written))
     return Published(out, tuple(written))
+
+
+#: Generated files (relative glob patterns) that :func:`publish` owns in its output folder.
+OWNED = ("tables/table_*.csv", "tables/table_*.md", "budgets/*.csv", "budgets/*.md", "plots/*.png")
+
+
+def _remove_stale(out: pathlib.Path, written: set[str]) -> None:
+    """Delete generated files of an earlier run that this run did not write (e.g. of a removed model)."""
+    for pattern in OWNED:
+        for path in out.glob(pattern):
+            if path.relative_to(out).as_posix() not in written:
+                path.unlink()
 
 
 def _stem(model) -> str:

@@ -378,7 +378,10 @@ def table_example_2(base: Model | None = None, *, v0: float = 20.0) -> ReportTab
         b.compare(row, label, "f_o", "Hz", omega_o / (2 * math.pi), p_hz)
         b.compare(row, label, "delta_equivalent", "1", delta_equiv, p_delta)
         row["delta_omega_s_t [1]"] = omega_s * lag                     # delta = omega_s T   (4.23)
+        row["eps10 [rad]"] = pk.value                                   # eps10 ~ v0 T / r   (4.23)
+        row["eps10_v0_t_over_r [rad]"] = v0 * lag / R_EARTH
         row["t_peak [s]"] = pk.time
+    b.csv_only.append("eps10_v0_t_over_r [rad]")
     rows, comps, meta = b.finish()
     notes = [
         f"Engine: model type1-paper with tuning.lag = T, mistuning 0, g = {g:g} m/s^2 (omega_s = 1/800 s^-1 "

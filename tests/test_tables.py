@@ -97,6 +97,7 @@ def test_table_example_2(all_tables):
         # delta = omega_s T (4.23), good to O(gamma) and O(omega_s^2 T t_peak)
         assert row["delta_equivalent [1]"] == pytest.approx(omega_s * row["lag [s]"], rel=1e-6)
         assert row["t_peak [s]"] < 1e-3  # the peak follows the step within microseconds
+        assert row["eps10 [rad]"] == pytest.approx(20.0 * row["lag [s]"] / R_EARTH, rel=1e-6)  # v0 T / r (4.23)
 
 
 def test_table_4_22(all_tables):

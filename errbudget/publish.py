@@ -5,6 +5,8 @@ Layout of the output folder::
     README.md                  index: every table and budget, links, plots
     tables/table_<id>.csv|.md  the report's tables (:mod:`errbudget.tables`)
     budgets/<model>.csv|.md    the budget of every model file, at the default times
+    allocations/<model>.csv|.md  the component-accuracy table of every model file for each
+                               of its ``[[requirements]]`` (:mod:`errbudget.allocate`)
     plots/<model>.png          each budget against time up to 24 h (:mod:`errbudget.plot`)
 
 Files of an earlier run that this one does not write (those of a removed model)
@@ -103,7 +105,7 @@ def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
 
     out = pathlib.Path(out_dir)
     models = [load(p) for p in model_files(models_dir)]   # fail on a bad model before writing anything
-    for sub in ("tables", "budgets", "plots"):
+    for sub in ("tables", "budgets", "allocations", "plots"):
         (out / sub).mkdir(parents=True, exist_ok=True)
     written: list[str] = []
 
@@ -127,7 +129,15 @@ def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
 
             plot_model(m, out / f"plots/{stem}.png", until=PLOT_UNTIL)
             written.append(f"plots/{stem}.png")
-        budgets.append((m, stem, result))
+        requirements = tuple(m.extra.get("requirements", ()))
+        if requirements and m.sources:
+            from .allocate import allocate
+            from .render import allocations_csv, allocations_markdown
+
+            allocations = [allocate(m, req) for req in requirements]
+            put(f"allocations/{stem}.csv", allocations_csv(allocations))
+            put(f"allocations/{stem}.md", allocations_markdown(allocations))
+        budgets.append((m, stem, result, len(requirements) if m.sources else 0))
 
     put("README.md", _index(tables, budgets, plots=plots))
     _remove_stale(out, set(written))
@@ -135,7 +145,8 @@ def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
 
 
 #: Generated files (relative glob patterns) that :func:`publish` owns in its output folder.
-OWNED = ("tables/table_*.csv", "tables/table_*.md", "budgets/*.csv", "budgets/*.md", "plots/*.png")
+OWNED = ("tables/table_*.csv", "tables/table_*.md", "budgets/*.csv", "budgets/*.md", "allocations/*.csv",
+         "allocations/*.md", "plots/*.png")
 
 
 def _remove_stale(out: pathlib.Path, written: set[str]) -> None:
@@ -176,7 +187,7 @@ def _index(tables, budgets, *, plots: bool) -> str:
     lines += [pd.DataFrame(rows).to_markdown(index=False), ""]
     lines += ["## Budgets of the model files", ""]
     rows = []
-    for m, stem, result in budgets:
+    for m, stem, result, _ in budgets:
         for o, output in enumerate(result.outputs):
             row = {"model": f"[{m.name}](budgets/{stem}.md) ([csv](budgets/{stem}.csv))",
                    "mechanisation": m.mechanisation, "sources": len(m.sources), "output": output}
@@ -184,8 +195,17 @@ def _index(tables, budgets, *, plots: bool) -> str:
                 row[f"total @ {time_label(t)} [arcsec]"] = result.total_rms[k, o] * arcsec
             rows.append(row)
     lines += [pd.DataFrame(rows).to_markdown(index=False, floatfmt=".4g"), ""]
+    with_reqs = [(m, stem, n) for m, stem, _, n in budgets if n]
+    if with_reqs:
+        lines += ["## Component accuracy for the model files' requirements", "",
+                  "For each `[[requirements]]` entry (the ones `errbudget gate` checks): per source the largest "
+                  "magnitude that alone meets it and an equal-share RSS allocation that meets it with equality "
+                  "(`errbudget allocate`).", ""]
+        lines += [f"- [{m.name}](allocations/{stem}.md) ([csv](allocations/{stem}.csv)): {n} requirement"
+                  f"{'s' if n != 1 else ''}" for m, stem, n in with_reqs]
+        lines.append("")
     if plots:
         lines += ["## Plots (each source's RMS contribution and the total, to 24 h)", ""]
-        for m, stem, _ in budgets:
+        for m, stem, _, _ in budgets:
             lines += [f"### {m.name}", "", f"![{m.name}](plots/{stem}.png)", ""]
     return "\n".join(lines)

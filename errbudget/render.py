@@ -156,6 +156,28 @@ def allocation_markdown(a) -> str:
     return "\n".join(lines)
 
 
+def allocations_markdown(allocations) -> str:
+    """Several allocations of one model (one per requirement) as one Markdown document."""
+    parts = []
+    for a in allocations:
+        text = allocation_markdown(a)
+        parts.append(text.replace(f"# Component accuracy: {a.model}", f"# Component accuracy: {a.model}: "
+                                  f"`{a.requirement.text}`", 1))
+    return "\n".join(parts)
+
+
+def allocations_csv(allocations) -> str:
+    """Several allocations as one CSV, a ``requirement`` column first."""
+    import pandas as pd
+
+    frames = []
+    for a in allocations:
+        frame = allocation_frame(a)
+        frame.insert(0, "requirement", a.requirement.text)
+        frames.append(frame)
+    return to_csv(pd.concat(frames, ignore_index=True))
+
+
 def render_allocation(a, fmt: str) -> str:
     """The allocation as ``md``, ``csv`` or ``json``."""
     if fmt == "json":

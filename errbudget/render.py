@@ -74,9 +74,10 @@ def allocation_json(a) -> dict:
         "met": a.met,
         "predicted_allocated_rad": a.predicted_allocated,
         "sources": [
-            {"name": s.name, "unit": s.unit, "value": s.shown(s.value), "alone_max": _shown(s.alone_max, s.unit_scale),
-             "allocated": _shown(s.allocated, s.unit_scale), "kind": s.kind, "acts_on": s.acts_on,
-             "weight": s.weight, "contribution_rad": s.contribution, "sensitivity_rad_per_unit": s.sensitivity * s.unit_scale}
+            {"name": s.name, "unit": s.unit, "value": s.shown(s.value),
+             "alone_max": _shown(s.alone_max, s.unit_scale), "allocated": _shown(s.allocated, s.unit_scale),
+             "kind": s.kind, "acts_on": s.acts_on, "weight": s.weight, "contribution_rad": s.contribution,
+             "sensitivity_rad_per_unit": s.sensitivity * s.unit_scale}
             for s in a.sources
         ],
         "params": [
@@ -149,7 +150,8 @@ def allocation_markdown(a) -> str:
               f"(ratio {a.predicted_allocated / a.limit if a.limit else float('nan'):.9f}).", ""]
     if a.params:
         pframe = pd.DataFrame([{"parameter": p.name, "unit": p.unit or "-", "value": p.value / p.unit_scale,
-                                "max": show(p.max / p.unit_scale, ".6g"), "limited by": p.limited_by} for p in a.params])
+                                "max": show(p.max / p.unit_scale, ".6g"), "limited by": p.limited_by}
+                               for p in a.params])
         lines += ["## Parameters", "",
                   "The largest value of each parameter, every source at its magnitude, that meets the requirement.",
                   "", pframe.to_markdown(index=False, floatfmt=".6g"), ""]

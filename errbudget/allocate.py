@@ -104,7 +104,9 @@ class ParamAllocation:
     limited_by : str
         ``"requirement"`` (met with equality), ``"validity"`` (the model stops being valid, e.g. an unstable
         loop, before the requirement binds), ``"discontinuity"`` (the error jumps past the limit there, so
-        ``max`` is the largest value found that meets it, without equality) or ``"unbounded"``.
+        ``max`` is the largest value found that meets it, without equality), ``"unbounded"`` (``max`` is
+        ``inf``) or ``"infeasible"`` (no value down to 1e-12 of the start meets it: the other sources
+        alone exceed the limit; ``max`` is ``nan``).
     predicted_at_max : float
         k times the total RMS at ``max``, rad.
     """
@@ -314,7 +316,7 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     Raises
     ------
     InputError
-        For an unknown key, or a requirement that no value reachable by halving meets.
+        For an unknown key, or a model that is not valid at the starting value.
     """
     from scipy.optimize import brentq
 
@@ -358,9 +360,9 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
             if f_lo <= 0:
                 break
             hi, f_hi = lo, f_lo
-        if f_lo is None or f_lo > 0:
-            raise InputError(f"no value of {pk.key} down to {lo:.3g} {pk.unit} meets {req.text!r}".replace("  ", " "),
-                             field=pk.key)
+        if f_lo is None or f_lo > 0:   # the other sources alone exceed the limit
+            return ParamAllocation(pk.key, pk.unit, pk.unit_scale, current, math.nan, "infeasible",
+                                   (f_hi if f_lo is None else f_lo) + limit)
     else:           # holds: double until it fails or the model stops being valid
         hi, f_hi = None, None
         for _ in range(steps):

@@ -140,6 +140,8 @@ def allocation_markdown(a) -> str:
              "weight / sum of weights of the variance budget. Both were checked by running the budget again.", ""]
 
     def show(x, fmt=MD_FLOAT):
+        if math.isnan(x):
+            return "none"
         return "unlimited" if not math.isfinite(x) else format(x, fmt)
 
     frame = pd.DataFrame([{"source": s.name, "kind": s.kind, "unit": s.unit or "-", "value": s.shown(s.value),

@@ -118,6 +118,14 @@ def test_param_lag_and_unbounded(type1):
     assert unb.limited_by == "unbounded" and math.isinf(unb.max)
 
 
+def test_param_infeasible(type1):
+    req = parse_requirement("nav_error <= 30 arcsec @ 2 h")   # the gyro unbalance alone gives 68 arcsec
+    p = allocate_param(type1, req, "tuning.mistuning")
+    assert p.limited_by == "infeasible" and math.isnan(p.max) and p.predicted_at_max > req.limit_rad(6.4e6)
+    data = json.loads(render_allocation(allocate(type1, req, params=["tuning.mistuning"]), "json"))
+    assert data["params"][0]["max"] is None and data["params"][0]["limited_by"] == "infeasible"
+
+
 def test_param_current_value_fails_searches_down(type1):
     req = parse_requirement("nav_error <= 45 arcsec @ 1 h")   # the model gives 45.78 arcsec
     p = allocate_param(type1, req, "sources.gyro unbalance.value")

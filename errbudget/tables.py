@@ -344,8 +344,9 @@ def table_4_21(base: Model | None = None) -> ReportTable:
         f"delta v0 / sqrt(R g) times (1 - gamma)/sqrt(1 - delta (1 - gamma)), gamma = J_P/(m r h) = {gamma:.3g}: "
         f"at most {worst:.5f} (delta = 1e-2), within the printed digits.",
         "The arcsec column uses 1\" ~ 5e-6 rad (exact 4.848e-6 rad): 2.5e-5 rad is 5.16\", printed 5\".",
-        "The engine's response is delta v0/sqrt(R g) sin(omega t): its first maximum is at pi/(2 omega) ~ 1257 s "
-        "(the report: ~1250 s); a later maximum of the same height may be the one found on the grid.",
+        "The response is undamped, ~ delta v0/sqrt(R g) sin(omega t): |eps| reaches the same maximum every half "
+        "period; t_peak is the first, pi/(2 omega) = 1250 s for delta = 1e-2 and 1257 s for small delta (the "
+        "report: ~1250 s).",
         *_disagreement_notes(comps),
     ]
     return ReportTable("4.21", "Maximum navigation error eps10 from mistuning delta and a velocity step v0",

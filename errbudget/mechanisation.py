@@ -22,6 +22,7 @@ _THREE_AXIS_ACTS_ON = {"float_torque": ("x", "y", "z"), "pendulum_torque": ("x",
 #: SI unit of each ``acts_on`` (shared by every mechanisation).
 ACTS_ON_UNITS = {
     "float_torque": "rad/s",
+    "float_torque_inertial": "rad/s",   # type1-3axis: inertially fixed equatorial gyros (errbudget.threeaxis)
     "pendulum_torque": "N*m",
     "gimbal_torque": "N*m",
     "resolver": "rad",

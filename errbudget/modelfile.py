@@ -99,6 +99,7 @@ SOURCE_KEYS: dict[str, Key] = {
 SECTION_PARSERS: dict[str, str] = {
     "alignment": "errbudget.alignment:parse_alignment",
     "requirements": "errbudget.gate:parse_requirements_section",
+    "motion": "errbudget.threeaxis:parse_motion",
 }
 
 TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)
@@ -166,7 +167,7 @@ def source_units(acts_on: str, kind: str) -> tuple[str, ...]:
     White sources are root PSDs (channel unit · s^0.5), random walks channel
     unit / s^0.5.
     """
-    base = [ACTS_ON_UNITS[acts_on]] + (["N*m"] if acts_on == "float_torque" else [])
+    base = [ACTS_ON_UNITS[acts_on]] + (["N*m"] if acts_on in ("float_torque", "float_torque_inertial") else [])
     if kind == "white":
         return tuple(f"({u})*s**0.5" for u in base)
     if kind == "random_walk":
@@ -210,7 +211,7 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
         m = _NUMBER.match(raw["value"])
         unit_text = m.group(2) if m else ""
     scale = units.parse(f"1 {unit_text}", matched, field=field)[0] if unit_text else 1.0
-    if acts_on == "float_torque" and "N*m" in matched:
+    if acts_on in ("float_torque", "float_torque_inertial") and "N*m" in matched:
         value /= model.gyro.angular_momentum          # drift rate = m / H
         scale /= model.gyro.angular_momentum
     if kind != "deterministic" and value < 0:

@@ -206,9 +206,11 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Runs held in memory at once (memory only: the result does not depend on it).")
 @click.option("--progress/--no-progress", default=None,
               help="Progress bar on stderr (default: only for long runs).")
+@click.option("--aligned", is_flag=True, default=False,
+              help="Also start from the alignment covariance, as 'budget --aligned' (three-axis models).")
 @click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
 @click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
-def montecarlo(model, runs, seed, at, confidence, batch_size, progress, fmt, output):
+def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, fmt, output):
     """Monte Carlo check of the budget: sample RMS of N simulated runs of every
     source beside the covariance prediction and its chi-square band.
 
@@ -225,24 +227,35 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, fmt, out
 
     times = parse_times(at) or list(DEFAULT_TIMES)
     m = load_model(model)
+    initial = None
+    if aligned:
+        from .alignment import budget_initial_condition
+
+        m, initial = budget_initial_condition(m)
     show = progress if progress is not None else runs * len(times) >= PROGRESS_THRESHOLD
-    bar_state = {}
+    state = {"bar": None, "done": 0, "tenth": 0}
 
     def on_progress(done, total):
-        bar = bar_state.get("bar")
-        if bar is None:
-            bar = bar_state["bar"] = click.progressbar(length=total, label="simulating", file=sys.stderr)
-            bar.__enter__()
-            bar_state["done"] = 0
-        bar.update(done - bar_state["done"])
-        bar_state["done"] = done
+        # a bar on a terminal; otherwise (CI logs) a plain line every 10 %
+        if sys.stderr.isatty():
+            if state["bar"] is None:
+                state["bar"] = click.progressbar(length=total, label="simulating", file=sys.stderr)
+                state["bar"].__enter__()
+            state["bar"].update(done - state["done"])
+        else:
+            tenth = (10 * done) // total
+            if tenth > state["tenth"]:
+                click.echo(f"errbudget: simulating {runs} runs: {10 * tenth}%", err=True)
+                state["tenth"] = tenth
+        state["done"] = done
 
     try:
         result = simulate(m, times, runs=runs, seed=seed, confidence=confidence,
-                          batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=on_progress if show else None)
+                          batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=on_progress if show else None,
+                          initial_condition=initial)
     finally:
-        if "bar" in bar_state:
-            bar_state["bar"].__exit__(None, None, None)
+        if state["bar"] is not None:
+            state["bar"].__exit__(None, None, None)
     emit(render_montecarlo(result, fmt), output)
     if not result.consistent:
         click.echo(f"errbudget: {montecarlo_verdict(result)}", err=True)
@@ -284,3 +297,151 @@ def gate(model, require, junit):
         append_step_summary(step_summary(result), summary)
     if not result.passed:
         raise click.exceptions.Exit(1)
+
+
+# --------------------------------------------------------------------------- component accuracy (issue 3)
+
+TABLE_FORMATS = click.Choice(["csv", "md"])
+
+
+@cli.command()
+@click.option("--out-dir", metavar="DIR", default=None,
+              help="Write table_<id>.csv and .md (or only --format) into DIR instead of printing.")
+@click.option("--format", "fmt", type=TABLE_FORMATS, default=None,
+              help="Output format (default: md on stdout; both csv and md with --out-dir).")
+@click.option("--table", "table_ids", multiple=True, metavar="ID",
+              help="Only this table: 1.1, 1.2, 4.21, example-2, 4.22; repeatable (CSV on stdout needs exactly one).")
+def tables(out_dir, fmt, table_ids):
+    """The report's numeric tables (1.1, 1.2, 4.21, Example 2, 4.22) regenerated
+    from the engine, each computed value beside the printed one and their ratio.
+
+    \b
+    Examples:
+      errbudget tables --table 4.21
+      errbudget tables --table 4.22 --format csv > table_4_22.csv
+      errbudget tables --out-dir reports/tables
+    """
+    from .tables import TABLES, report_tables
+
+    for i in table_ids:
+        if i not in TABLES:
+            raise click.BadParameter(f"unknown table {i!r}; expected one of {', '.join(TABLES)}", param_hint="--table")
+    if out_dir is None and fmt == "csv" and len(table_ids) != 1:
+        raise click.UsageError("CSV on stdout holds one table: choose it with --table ID, or use --out-dir DIR")
+    result = report_tables(table_ids)
+    if out_dir is not None:
+        from .publish import write_tables
+
+        paths = write_tables(out_dir, result, (fmt,) if fmt else ("csv", "md"))
+        click.echo(f"errbudget: wrote {len(paths)} files to {out_dir}", err=True)
+        return
+    from .render import table_csv, tables_markdown
+
+    emit(table_csv(result[0]) if fmt == "csv" else tables_markdown(result), None)
+
+
+@cli.command()
+@MODEL_ARG
+@click.option("-r", "--require", "require", required=True, metavar="REQUIREMENT",
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]', e.g. 'nav_error <= 1 nmi @ 1 h'.")
+@click.option("--weights", default=None, metavar="NAME=W,...",
+              help="Shares of the joint allocation (of the variance budget); unlisted sources weigh 1.")
+@click.option("--param", "params", multiple=True, metavar="KEY",
+              help="Also find the largest value of a model parameter that meets the requirement, e.g. "
+                   "tuning.mistuning, tuning.lag, pendulum.unbalance, 'sources.velocity step.value'; repeatable.")
+@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
+@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+def allocate(model, require, weights, params, fmt, output):
+    """Component accuracy for a system accuracy: per source the largest magnitude
+    that alone meets the requirement, and a root-sum-square allocation that meets
+    it with every source together, in each source's own unit.
+
+    MODEL is a model file or the name of a shipped model (default: type1-paper).
+
+    \b
+    Examples:
+      errbudget allocate models/type1-paper.toml --require "nav_error <= 1 nmi @ 1 h"
+      errbudget allocate --require "nav_error <= 2 arcmin @ 2 h, 1 sigma" \\
+          --weights "gyro unbalance=3,velocity step=1" --param tuning.mistuning --format json -o alloc.json
+    """
+    from .allocate import allocate as run_allocation
+    from .allocate import parse_weights
+    from .render import render_allocation
+    from .requirements import parse_requirement
+
+    req = parse_requirement(require, field="--require")
+    m = load_model(model)
+    result = run_allocation(m, req, weights=parse_weights(weights, [s.name for s in m.sources]), params=params)
+    emit(render_allocation(result, fmt), output)
+
+
+@cli.command()
+@MODEL_ARG
+@click.option("--vary", "varies", multiple=True, required=True, metavar="KEY=V1,V2,...",
+              help="A model parameter and its values, with units where it has one: tuning.mistuning=1e-3,1e-2, "
+                   "'tuning.lag=0.8 s,8 s', 'sources.velocity step.value=20 m/s,400 m/s'; repeat for a grid.")
+@click.option("--metric", "metrics", multiple=True, required=True, metavar="METRIC",
+              help="'peak OUTPUT over T0..T1' or 'OUTPUT @ TIME' (total RMS); repeatable.")
+@click.option("--jobs", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Worker processes (default: all cores for large grids, 1 for small ones).")
+@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
+@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+def sweep(model, varies, metrics, jobs, fmt, output):
+    """A metric over a grid of parameter values (the report's tables are such sweeps).
+
+    \b
+    Example (Table 4.21 with the whole type-1 budget):
+      errbudget sweep models/type1-paper.toml --vary tuning.mistuning=1e-2,1e-3,1e-4 \\
+          --vary "sources.velocity step.value=20 m/s,400 m/s" \\
+          --metric "peak nav_error over 0..2 h" --metric "nav_error @ 1 h" --format csv
+    """
+    from .render import render_sweep
+    from .sweep import run_sweep
+
+    m = load_model(model)
+    result = run_sweep(m, varies, metrics, workers=jobs)
+    emit(render_sweep(result, fmt), output)
+
+
+@cli.command()
+@MODEL_ARG
+@click.option("-o", "--output", required=True, metavar="FILE.png|svg", help="Output file; the suffix sets the format.")
+@click.option("--until", default="24h", show_default=True, metavar="TIME", help="End of the time axis, with unit.")
+@click.option("--log", is_flag=True, default=False, help="Log-log axes (slope 1: constant drift; 1/2: white drift).")
+@click.option("-r", "--require", "require", default=None, metavar="REQUIREMENT",
+              help="Draw this requirement, e.g. 'nav_error <= 1 nmi @ 1 h'.")
+def plot(model, output, until, log, require):
+    """Each source's contribution and the total against time (like the report's Fig. 4.31).
+
+    \b
+    Example:
+      errbudget plot models/type1-paper.toml -o budget.png --until 24h --log --require "nav_error <= 1 nmi @ 1 h"
+    """
+    from .plot import plot_format, plot_model
+    from .requirements import parse_requirement
+
+    plot_format(output)
+    until_s = parse_times([until], option="--until")
+    if not until_s or not until_s[0] > 0:
+        raise click.BadParameter(f"expected a positive time, found {until!r}", param_hint="--until")
+    req = parse_requirement(require, field="--require") if require else None
+    m = load_model(model)
+    plot_model(m, output, until=until_s[0], log=log, requirement=req)
+
+
+@cli.command()
+@click.option("--out-dir", metavar="DIR", default="reports", show_default=True, help="Output folder.")
+@click.option("--models", "models_dir", metavar="DIR", default=None,
+              help="Folder of model files (default: ./models, else the shipped models).")
+def report(out_dir, models_dir):
+    """Regenerate everything published: the report's tables, the budget of every
+    model file and its plot, and an index README.md.
+
+    \b
+    Example:
+      errbudget report --out-dir reports/
+    """
+    from .publish import publish
+
+    result = publish(out_dir, models_dir=models_dir)
+    click.echo(f"errbudget: wrote {len(result.files)} files to {out_dir}", err=True)

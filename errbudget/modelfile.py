@@ -302,6 +302,10 @@ def check_model(model: Model) -> None:
     from .sources import augment
 
     plant = build_plant(model)
+    for i, req in enumerate(model.extra.get("requirements", ())):
+        if req.output not in plant.outputs:
+            raise ModelError(f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}), "
+                             f"found {req.output!r}", field=f"requirements[{i}].output")
     for s in model.sources:
         try:
             augment(plant, s)

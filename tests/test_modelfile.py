@@ -106,3 +106,10 @@ def test_documented_keys_exist():
 def test_model_text_round_trip():
     text = model_text("type2", [DRIFT], tuning={"lag": "0.8 s"})
     assert loads(text).tuning.lag == 0.8
+
+
+def test_requirement_output_must_exist_in_the_mechanisation():
+    text = model_text("type1", [DRIFT]) + '[[requirements]]\noutput = "north"\nlimit = "1 nmi"\ntime = "1 h"\n'
+    with pytest.raises(InputError, match=r"^r.toml: requirements\[0\].output: expected an output of a type1 model "
+                                         r"\(nav_error\), found 'north'$"):
+        loads(text, source="r.toml")

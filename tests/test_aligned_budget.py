@@ -61,8 +61,17 @@ def test_joint_system_reduces_to_independent_rows_without_correlation():
     assert np.allclose(joint, alone, rtol=1e-9, atol=0)
 
 
-def test_single_axis_model_is_refused():
-    from errbudget.errors import ModelError
+def test_single_axis_aligned_adds_an_initial_tilt_row():
+    # the single axis is the north channel: the fine-alignment SD of tilt_y as a random-constant initial tilt,
+    # whose response (J_P + A)p^2/D to a step is ~ sigma cos(ws t): eps(0+) = sigma exactly
+    from errbudget.alignment import initial_misalignment_covariance
 
-    with pytest.raises(ModelError, match="three-axis"):
-        budget_initial_condition(resolve("type1-paper"))
+    model = resolve("type1-paper")
+    aligned, ic = budget_initial_condition(model)
+    assert ic is None
+    row = aligned.source("initial misalignment")
+    _, p = initial_misalignment_covariance(model)
+    assert row.acts_on == "initial_tilt" and row.value == pytest.approx(np.sqrt(p[1, 1]), rel=1e-12)
+    r = run_budget(aligned, [1e-3, 3600.0])
+    assert r.contribution("initial misalignment").rms[0, 0] == pytest.approx(row.value, rel=1e-6)
+    assert len(r.contributions) == len(model.sources) + 1

@@ -232,8 +232,35 @@ def initial_state_covariance(model) -> tuple[tuple[str, ...], tuple[str, ...], n
     return fm.states, channels, p * np.outer(sign, sign)
 
 
+def _single_axis_initial_condition(model):
+    """A single-axis model plus an ``initial misalignment`` row on its ``initial_tilt`` channel.
+
+    The single axis is the north channel (tilt about east, ``tilt_y``): the
+    fine-alignment SD of ``tilt_y`` becomes a ``random_constant`` initial tilt.
+    It is an independent row — conservative, since it ignores the correlation
+    of the residual tilt with a random pendulum-torque bias (the three-axis
+    models propagate that jointly).
+    """
+    from dataclasses import replace as _replace
+
+    from .. import units
+    from ..parameters import Source
+
+    if "initial misalignment" in {s.name for s in model.sources}:
+        raise ModelError("a source is already called 'initial misalignment'; rename it to use --aligned",
+                         field="sources")
+    _, p = initial_misalignment_covariance(model)
+    sd = float(math.sqrt(p[1, 1]))
+    row = Source(name="initial misalignment", acts_on="initial_tilt", kind="random_constant", value=sd,
+                 unit="arcsec", unit_scale=units.parse("1 arcsec", "rad")[0])
+    return _replace(model, sources=model.sources + (row,))
+
+
 def budget_initial_condition(model):
-    """``(model, (name, states, cov))`` for ``run_budget(..., initial_condition=...)``.
+    """``(model, initial_condition)`` for ``run_budget(..., initial_condition=...)``.
+
+    Single-axis models get an ``initial misalignment`` source on their
+    ``initial_tilt`` channel instead (and ``initial_condition`` None).
 
     The covariance is :func:`initial_misalignment_covariance`, placed on the
     plant states ``c_x, c_y, c_z`` of a three-axis mechanisation (the same
@@ -247,11 +274,15 @@ def budget_initial_condition(model):
     from ..errors import ModelError
     from ..mechanisation import build_plant
 
+    from ..mechanisation import SINGLE_AXIS
+
+    if model.mechanisation in SINGLE_AXIS:
+        return _single_axis_initial_condition(model), None
     plant_states = build_plant(model).states
     targets = ("c_x", "c_y", "c_z")
     if not all(s in plant_states for s in targets):
-        raise ModelError(f"--aligned needs a three-axis mechanisation (type1-3axis or type2-3axis) whose "
-                         f"states include c_x, c_y, c_z; found {model.mechanisation!r}", field="mechanisation")
+        raise ModelError(f"--aligned needs misalignment states c_x, c_y, c_z in the {model.mechanisation!r} plant",
+                         field="mechanisation")
     from ..budget import InitialCondition
 
     names, channels, p = initial_state_covariance(model)

@@ -334,7 +334,7 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
             m = with_value(model, pk, v, check=False)   # the budget below rejects an unstable loop
             if not m.kmr > 0:
                 return None
-            return _predicted(m, req)[0] - limit
+            return _predicted(m, req)[0] - req.limit_rad(m.earth.radius)   # a length limit follows r
         except InputError:
             return None
 

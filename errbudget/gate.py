@@ -28,15 +28,12 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from . import units
-from .errors import RequirementError
+from .errors import InputError, RequirementError
 from .parameters import Model
 from .requirements import Requirement, parse_requirement
 
 #: Keys of one ``[[requirements]]`` entry.
 REQUIREMENT_KEYS = ("output", "limit", "time", "sigma")
-#: Outputs whose error times the Earth radius is a position error, so that a
-#: length limit fits (``azimuth`` is a heading error: it takes angles only).
-POSITION_OUTPUTS = ("nav_error", "north", "east")
 
 
 def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tuple[Requirement, ...]:
@@ -212,9 +209,6 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
-        if r.limit_is_length and r.output not in POSITION_OUTPUTS:
-            raise RequirementError(f"{r.output} is not a position: expected an angle limit (e.g. '10 arcmin'), "
-                                   f"found a length in {r.text!r}", field="requirement")
     times = sorted({r.time for r in reqs})
     budget = run_budget(model, times)
     total = budget.total_rms
@@ -264,7 +258,16 @@ def write_junit(result: GateResult, path) -> None:
 
 
 def append_step_summary(text: str, path: str | os.PathLike) -> None:
-    """Append ``text`` (Markdown) to a CI job summary file such as ``$GITHUB_STEP_SUMMARY``."""
-    with open(path, "a", encoding="utf-8") as fh:
-        fh.write(text if text.endswith("\n") else text + "\n")
+    """Append ``text`` (Markdown) to a CI job summary file such as ``$GITHUB_STEP_SUMMARY``.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be opened for appending.
+    """
+    try:
+        with open(path, "a", encoding="utf-8") as fh:
+            fh.write(text if text.endswith("\n") else text + "\n")
+    except OSError as exc:
+        raise InputError(f"cannot append to {str(path)!r} ({exc.strerror})", field="GITHUB_STEP_SUMMARY") from None
 

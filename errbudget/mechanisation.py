@@ -16,6 +16,8 @@ from .errors import ModelError
 from .parameters import MECHANISATIONS, Model
 
 SINGLE_AXIS = ("type1", "type2")
+#: Outputs whose error times the Earth radius is a position error (ε·r, m); ``azimuth`` is not one.
+POSITION_OUTPUTS = ("nav_error", "north", "east")
 THREE_AXIS = ("type1-3axis", "type2-3axis")
 #: Channels every mechanisation offers, by ``acts_on``; three-axis channels need an axis.
 _THREE_AXIS_ACTS_ON = {"float_torque": ("x", "y", "z"), "pendulum_torque": ("x", "y")}

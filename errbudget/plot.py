@@ -20,6 +20,7 @@ import pathlib
 import numpy as np
 
 from .errors import InputError
+from .mechanisation import POSITION_OUTPUTS
 
 #: Output formats by file suffix.
 FORMATS = {".png": "png", ".svg": "svg"}
@@ -27,8 +28,6 @@ FORMATS = {".png": "png", ".svg": "svg"}
 _METADATA = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
 #: Points of the default time grid.
 DEFAULT_POINTS = 480
-#: Outputs that are positions (an angle at the Earth's centre; ε·r metres). Azimuth is not.
-POSITION_OUTPUTS = ("nav_error", "north", "east")
 
 
 def plot_format(path) -> str:

@@ -29,9 +29,15 @@ def time_label(seconds: float) -> str:
 
 
 def budget_rows(result) -> list[dict]:
-    """Long-format rows of a budget: one per output, source (and total) and time."""
+    """Long-format rows of a budget: one per output, source (and total) and time.
+
+    ``position [m]`` is ε·r for the position outputs and empty (NaN) for ``azimuth``.
+    """
+    from .mechanisation import POSITION_OUTPUTS
+
     rows = []
     for o, output in enumerate(result.outputs):
+        to_m = result.radius if output in POSITION_OUTPUTS else float("nan")
         entries = [(c.name, c.acts_on, c.kind, c.axis or "", c.rms[:, o]) for c in result.contributions]
         entries.append(("total", "", "rss", "", result.total_rms[:, o]))
         for name, acts_on, kind, axis, rms in entries:
@@ -41,7 +47,7 @@ def budget_rows(result) -> list[dict]:
                     "time [s]": float(t), "time [h]": float(t) / 3600.0,
                     "rms [rad]": float(value),
                     "rms [arcsec]": units.convert(float(value), "rad", "arcsec"),
-                    "position [m]": float(value) * result.radius,
+                    "position [m]": float(value) * to_m,
                 })
     return rows
 
@@ -79,13 +85,18 @@ def budget_markdown(result) -> str:
     """Readable Markdown: per output, sources × times in arcsec, in metres and in rad."""
     import pandas as pd
 
+    from .mechanisation import POSITION_OUTPUTS
+
     parts = [f"# Error budget: {result.model} ({result.mechanisation})", ""]
     labels = [time_label(t) for t in result.times]
     for o, output in enumerate(result.outputs):
         names = [c.name for c in result.contributions] + ["total (rss)"]
         values = np.vstack([c.rms[:, o] for c in result.contributions] + [result.total_rms[:, o]]) \
             if result.contributions else result.total_rms[:, o][None, :]
-        for unit, scale in (("arcsec", units.convert(1.0, "rad", "arcsec")), ("m", result.radius), ("rad", 1.0)):
+        shown = [("arcsec", units.convert(1.0, "rad", "arcsec")), ("m", result.radius), ("rad", 1.0)]
+        if output not in POSITION_OUTPUTS:  # an azimuth error is no position
+            shown = [s for s in shown if s[0] != "m"]
+        for unit, scale in shown:
             frame = pd.DataFrame(values * scale, columns=[f"{lab} [{unit}]" for lab in labels])
             frame.insert(0, "source", names)
             parts += [f"## {output} [{unit}]", "", frame.to_markdown(index=False, floatfmt=".4g"), ""]

@@ -55,10 +55,15 @@ class Requirement:
         return self.limit / radius if self.limit_is_length else self.limit
 
     def check_outputs(self, outputs) -> None:
-        """Raise :class:`RequirementError` if the model has no such output."""
+        """Raise :class:`RequirementError` if the model has no such output, or a length limits an angle-only output."""
+        from .mechanisation import POSITION_OUTPUTS
+
         if self.output not in outputs:
             raise RequirementError(f"unknown output {self.output!r} in {self.text!r}; expected one of "
                                    f"{', '.join(outputs)}", field="requirement")
+        if self.limit_is_length and self.output not in POSITION_OUTPUTS:
+            raise RequirementError(f"{self.output} is not a position: expected an angle limit (e.g. '10 arcmin'), "
+                                   f"found a length in {self.text!r}", field="requirement")
 
 
 def parse_requirement(text: str, *, field: str = "requirement") -> Requirement:

@@ -16,6 +16,7 @@ import os
 from dataclasses import dataclass
 
 from .errors import InputError
+from .mechanisation import POSITION_OUTPUTS
 from .metrics import Metric, MetricValue, evaluate, parse_metric
 from .modelkeys import ParamKey, display, parse_value, resolve_key, with_values
 from .parameters import Model
@@ -62,6 +63,13 @@ class SweepResult:
     values: tuple[tuple[MetricValue, ...], ...]
     radius: float
 
+    def _radius(self, point) -> float:
+        """The Earth radius at a grid point (``earth.radius`` may be one of the varied keys), m."""
+        for v, x in zip(self.varies, point):
+            if v.key.key == "earth.radius":
+                return float(x)
+        return self.radius
+
     def rows(self) -> list[dict]:
         """Rows with ``snake_case [unit]`` headers; parameters in their display units."""
         from . import units
@@ -72,7 +80,8 @@ class SweepResult:
             for m, mv in zip(self.metrics, vals):
                 row[f"{m.name} [rad]"] = mv.value
                 row[f"{m.name} [arcsec]"] = units.convert(mv.value, "rad", "arcsec")
-                row[f"{m.name}_position [m]"] = mv.value * self.radius
+                if m.output in POSITION_OUTPUTS:
+                    row[f"{m.name}_position [m]"] = mv.value * self._radius(point)
                 if m.kind == "peak":
                     row[f"{m.name}_time [s]"] = mv.time
             out.append(row)

@@ -58,7 +58,7 @@ def test_parse_vary(type1):
     v = parse_vary(type1, "tuning.mistuning=1e-2,1e-3")
     assert v.values == (1e-2, 1e-3) and v.column == "tuning_mistuning [1]"
     v = parse_vary(type1, "sources.gyro unbalance.value=0.01 deg/h")
-    assert v.key.unit == "deg/h" and v.values[0] == pytest.approx(0.01 * math.pi / 180 / 3600, rel=1e-12)
+    assert v.key.unit == "deg/h" and v.values[0] == pytest.approx(0.01 * math.pi / 180 / 3600, rel=1e-12, abs=0)
 
 
 @pytest.mark.parametrize("text, message", [
@@ -84,8 +84,8 @@ def test_grid_order(type1):
 def test_peak_closed_form_and_grid_independence(step_model):
     p5 = peak(step_model, "nav_error", 0.0, 7200.0, step=5.0)
     p7 = peak(step_model, "nav_error", 0.0, 7200.0, step=7.0)
-    assert p5.value == pytest.approx(_exact(1e-3, 400.0), rel=1e-9)
-    assert p7.value == pytest.approx(p5.value, rel=1e-10)
+    assert p5.value == pytest.approx(_exact(1e-3, 400.0), rel=1e-9, abs=0)
+    assert p7.value == pytest.approx(p5.value, rel=1e-10, abs=0)
     assert p5.time == pytest.approx(p7.time, abs=1e-2)
     at = evaluate(step_model, parse_metric("nav_error @ 1 h"))
     assert at.time == 3600.0 and 0 < at.value < p5.value
@@ -99,7 +99,7 @@ def test_sweep_reproduces_table_4_21(step_model):
     for _, row in frame.iterrows():
         assert row["peak_nav_error [rad]"] == pytest.approx(
             _exact(row["tuning_mistuning [1]"], row["sources_velocity_step_value [m/s]"]), rel=1e-9)
-        assert row["peak_nav_error_position [m]"] == pytest.approx(row["peak_nav_error [rad]"] * 6.4e6, rel=1e-15)
+        assert row["peak_nav_error_position [m]"] == pytest.approx(row["peak_nav_error [rad]"] * 6.4e6, rel=1e-15, abs=0)
 
 
 def test_serial_equals_parallel(step_model):
@@ -132,3 +132,14 @@ def test_render(step_model):
     assert csv_text.splitlines()[0] == ("tuning_mistuning [1],nav_error_at_1_h [rad],nav_error_at_1_h [arcsec],"
                                         "nav_error_at_1_h_position [m]")
     assert '"rows"' in render_sweep(result, "json")
+
+
+def test_position_uses_each_points_earth_radius():
+    # the position of a point is eps * r with that point's own r (earth.radius may be swept)
+    from errbudget.modelfile import resolve
+    from errbudget.sweep import run_sweep
+
+    res = run_sweep(resolve("type1-paper"), ["earth.radius=6.4e6 m,1.28e7 m"], ["nav_error @ 1 h"], workers=1)
+    rows = res.rows()
+    for row, r in zip(rows, (6.4e6, 1.28e7)):
+        assert row["nav_error_at_1_h_position [m]"] == pytest.approx(row["nav_error_at_1_h [rad]"] * r, rel=1e-15, abs=0)

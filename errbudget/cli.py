@@ -289,9 +289,9 @@ def gate(model, require, junit):
 
     m = load_model(model)
     result = evaluate(m, collect_requirements(m, require))
-    emit(render_gate(result), None)
-    if junit:
+    if junit:  # first, so that an unwritable path is an input error before any verdict is printed
         write_junit(result, junit)
+    emit(render_gate(result), None)
     summary = os.environ.get("GITHUB_STEP_SUMMARY")
     if summary:
         append_step_summary(step_summary(result), summary)

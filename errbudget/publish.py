@@ -61,11 +61,11 @@ def model_files(models_dir=None) -> list[pathlib.Path]:
 
 def write_tables(out_dir, tables, formats=("csv", "md")) -> list[pathlib.Path]:
     """Write each report table as ``<out_dir>/table_<id>.<fmt>``; returns the paths written."""
-    from .outputfile import write_text
+    from .outputfile import make_dir, write_text
     from .render import table_csv, table_markdown
 
     out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    make_dir(out)
     paths = []
     for t in tables:
         for fmt in formats:
@@ -98,7 +98,7 @@ def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
     """
     from .budget import DEFAULT_TIMES, run_budget
     from .modelfile import load
-    from .outputfile import write_text
+    from .outputfile import make_dir, write_text
     from .render import table_csv, table_markdown
     from .report import render_budget
     from .tables import report_tables
@@ -106,7 +106,7 @@ def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
     out = pathlib.Path(out_dir)
     models = [load(p) for p in model_files(models_dir)]   # fail on a bad model before writing anything
     for sub in ("tables", "budgets", "allocations", "plots"):
-        (out / sub).mkdir(parents=True, exist_ok=True)
+        make_dir(out / sub)
     written: list[str] = []
 
     def put(rel: str, text: str) -> None:

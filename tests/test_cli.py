@@ -57,7 +57,7 @@ def test_budget_csv_full_precision_units_in_headers(tmp_path):
     assert {"time [s]", "rms [rad]", "rms [arcsec]", "position [m]"} <= set(rows[0])
     total = [row for row in rows if row["source"] == "total"][0]
     rad = float(total["rms [rad]"])
-    assert float(total["position [m]"]) == pytest.approx(rad * 6.4e6, rel=1e-15)
+    assert float(total["position [m]"]) == pytest.approx(rad * 6.4e6, rel=1e-15, abs=0)
     assert len(total["rms [rad]"].replace("e-", "").replace(".", "")) >= 12  # full precision
 
 
@@ -97,3 +97,37 @@ def test_validate():
 def test_usage_error_is_exit_2():
     r = run("budget", "--format", "xml")
     assert r.returncode == 2 and "Invalid value" in r.stderr
+
+
+def test_unwritable_output_is_an_input_error(tmp_path):
+    r = run("budget", "-o", str(tmp_path / "no" / "such" / "x.csv"))
+    assert r.returncode == 2 and r.stdout == ""
+    assert "output: cannot write" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    j = run("gate", "--junit", str(tmp_path / "no" / "g.xml"))
+    assert j.returncode == 2 and j.stdout == "" and "cannot write" in j.stderr  # no verdict before the error
+    (tmp_path / "afile").write_text("x")
+    d = run("report", "--out-dir", str(tmp_path / "afile" / "x"))
+    assert d.returncode == 2 and "cannot create the folder" in d.stderr
+
+
+def test_output_file_gets_ordinary_permissions(tmp_path):
+    out = tmp_path / "b.md"
+    old = os.umask(0o022)
+    try:
+        r = run("budget", "--at", "1h", "-o", str(out))
+    finally:
+        os.umask(old)
+    assert r.returncode == 0, r.stderr
+    assert out.stat().st_mode & 0o777 == 0o644
+
+
+def test_azimuth_is_not_a_position():
+    r = run("budget", "type2-3axis", "--at", "1h", "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert all(row["position [m]"] == "" for row in rows if row["output"] == "azimuth")
+    assert all(float(row["position [m]"]) >= 0 for row in rows if row["output"] == "north")
+    md = run("budget", "type2-3axis", "--at", "1h")
+    assert "## azimuth [m]" not in md.stdout and "## north [m]" in md.stdout
+    a = run("allocate", "type2-3axis", "--require", "azimuth <= 1 nmi @ 1 h")
+    assert a.returncode == 2 and "azimuth is not a position" in a.stderr

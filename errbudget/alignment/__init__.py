@@ -335,5 +335,12 @@ def plot_alignment(result: AlignmentResult, path) -> None:
     axes[0].set_title(f"Alignment: {coupling} = {result.config.gyrocompass_coupling:g}, "
                       f"tau = {result.config.damping_time_constant:g} s ({c.stability.split(':')[0]})")
     fig.tight_layout()
-    fig.savefig(path)
+    import io
+    import pathlib
+
+    from ..outputfile import write_bytes
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format=pathlib.Path(path).suffix.lstrip(".").lower() or "png")
     plt.close(fig)
+    write_bytes(path, buf.getvalue())   # atomic, like every other output

@@ -63,15 +63,23 @@ def check_psd(p: np.ndarray, *, what: str) -> None:
     """Raise :class:`NumericalError` unless ``p`` is symmetric positive semi-definite."""
     if not np.all(np.isfinite(p)):
         raise NumericalError(f"{what}: covariance is not finite")
-    scale = float(np.max(np.abs(np.diag(p)))) if p.size else 0.0
+    diag = np.diag(p).copy() if p.size else np.zeros(0)
+    scale = float(np.max(np.abs(diag))) if diag.size else 0.0
     if scale == 0.0:
         return
-    if np.max(np.abs(p - p.T)) > 1e-9 * scale:
+    if np.any(diag < -1e-12 * scale):
+        raise NumericalError(f"{what}: a variance is negative ({diag.min():.3g} against a scale of {scale:.3g})")
+    # judge definiteness on the correlation matrix: states differ by many orders of magnitude in SI
+    d = np.sqrt(np.clip(diag, 0.0, None))
+    live = d > 1e-150
+    dl = d[live]
+    corr = p[np.ix_(live, live)] / np.outer(dl, dl)
+    if np.max(np.abs(corr - corr.T), initial=0.0) > 1e-9:
         raise NumericalError(f"{what}: covariance lost symmetry")
-    lowest = float(np.linalg.eigvalsh(p).min())
-    if lowest < -1e-9 * scale:
+    lowest = float(np.linalg.eigvalsh(corr).min()) if corr.size else 0.0
+    if lowest < -1e-7:
         raise NumericalError(f"{what}: covariance lost positive semi-definiteness "
-                             f"(eigenvalue {lowest:.3g} against a scale of {scale:.3g})")
+                             f"(correlation-matrix eigenvalue {lowest:.3g})")
 
 
 def propagate(f, w, h, x0, p0, times, *, what: str = "propagation") -> Propagation:
@@ -117,5 +125,7 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation") -> Propagati
             last = tk
         means[k] = h @ x
         covs[k] = h @ p @ h.T
+        if np.any(np.diag(covs[k]) < -1e-12 * max(1e-300, float(np.max(np.abs(covs[k]))))):
+            raise NumericalError(f"{what}: negative output variance at t = {tk:g} s")
     check_psd(p, what=what)
     return Propagation(times=t, mean=means, cov=covs, final_state_cov=p)

@@ -18,7 +18,7 @@ Aliases
 parse ``sqrt``), ``^`` is a power, ``h`` is the hour, ``nmi`` the nautical mile,
 ``dyn`` the dyne, ``g0`` the standard gravity (9.80665 m/s²), ``ppm`` 1e-6, and
 ``meru`` the milli-Earth-rate unit (7.2921e-8 rad/s). Note pint's ``mg`` and
-``ug`` are milli- and micro-*grams*; write ``milli_g0`` or ``micro_g0`` for
+``ug`` are milli- and micro-*grams*; write ``mg0`` or ``ug0`` (``microg0``) for
 fractions of gravity.
 """
 

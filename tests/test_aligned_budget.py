@@ -71,7 +71,7 @@ def test_single_axis_aligned_adds_an_initial_tilt_row():
     assert ic is None
     row = aligned.source("initial misalignment")
     _, p = initial_misalignment_covariance(model)
-    assert row.acts_on == "initial_tilt" and row.value == pytest.approx(np.sqrt(p[1, 1]), rel=1e-12)
+    assert row.acts_on == "initial_tilt" and row.value == pytest.approx(np.sqrt(p[1, 1]), rel=1e-12, abs=0)
     r = run_budget(aligned, [1e-3, 3600.0])
-    assert r.contribution("initial misalignment").rms[0, 0] == pytest.approx(row.value, rel=1e-6)
+    assert r.contribution("initial misalignment").rms[0, 0] == pytest.approx(row.value, rel=1e-6, abs=0)
     assert len(r.contributions) == len(model.sources) + 1

@@ -97,21 +97,21 @@ def test_steady_state_errors_closed_forms():
         cz = gain[4]
         # the exact model adds Omega^2/ws^2 ~ 0.3 % terms (centripetal compensation, c_x coupling)
         rel = 1e-9 if couplings == "report" else 1e-2
-        assert cz[1] == pytest.approx(-1.0 / WH, rel=1e-9)                  # east gyro: eps_E / (Omega cos L)
-        assert cz[2] == pytest.approx(1.0 / (sz * WH), rel=rel)
-        assert cz[0] == pytest.approx(math.tan(L) / (sz * WH), rel=rel)
-        assert gain[2, 4] == pytest.approx(1.0, rel=rel)                    # tilt_y = M_y/(m g h)
-        assert cz[4] == pytest.approx(-whp / (sz * WH), rel=rel)
-        assert gain[0, 3] == pytest.approx(1.0, rel=1e-9)                  # tilt_x = M_x/(m g h)
+        assert cz[1] == pytest.approx(-1.0 / WH, rel=1e-9, abs=0)                  # east gyro: eps_E / (Omega cos L)
+        assert cz[2] == pytest.approx(1.0 / (sz * WH), rel=rel, abs=0)
+        assert cz[0] == pytest.approx(math.tan(L) / (sz * WH), rel=rel, abs=0)
+        assert gain[2, 4] == pytest.approx(1.0, rel=rel, abs=0)                    # tilt_y = M_y/(m g h)
+        assert cz[4] == pytest.approx(-whp / (sz * WH), rel=rel, abs=0)
+        assert gain[0, 3] == pytest.approx(1.0, rel=1e-9, abs=0)                  # tilt_x = M_x/(m g h)
 
 
 def test_northward_velocity_error_is_v_over_r_omega_cos_l():
     # c_z = L'/W_H = v / (R Omega cos L): the classical gyrocompass speed error (report RHS S_z D L)
     m = three_axis_model(couplings="report")
     res = classical_loop(m, times=[0.0, 10.0])
-    assert res.azimuth_per_north_velocity == pytest.approx(1.0 / (6.4e6 * WH), rel=1e-9)
+    assert res.azimuth_per_north_velocity == pytest.approx(1.0 / (6.4e6 * WH), rel=1e-9, abs=0)
     res = classical_loop(three_axis_model(), times=[0.0, 10.0])
-    assert res.azimuth_per_north_velocity == pytest.approx(1.0 / (6.4e6 * WH), rel=2e-2)
+    assert res.azimuth_per_north_velocity == pytest.approx(1.0 / (6.4e6 * WH), rel=2e-2, abs=0)
 
 
 def test_classical_steady_sd_is_bias_limited_and_grid_independent():
@@ -120,7 +120,7 @@ def test_classical_steady_sd_is_bias_limited_and_grid_independent():
     r2 = classical_loop(m, times=np.linspace(0, 600, 601))
     np.testing.assert_allclose(r1.std_rad[-1], r2.std_rad[-1], rtol=1e-9)
     lim = math.hypot(0.01 * DEG_H / WH, 0.0)
-    assert r1.steady_sd_rad[2] == pytest.approx(lim, rel=0.05)
+    assert r1.steady_sd_rad[2] == pytest.approx(lim, rel=0.05, abs=0)
     assert r1.settling_time_s > 3600
 
 
@@ -139,8 +139,8 @@ def test_json_shape_and_budget_covariance():
     assert alignment_json(run_alignment(m, method="all")) == doc          # deterministic (SeedSequence(0))
     names, p = initial_misalignment_covariance(m)
     assert names == ("tilt_x", "tilt_y", "azimuth")
-    assert p.shape == (3, 3) and np.allclose(p, p.T) and np.all(np.linalg.eigvalsh(p) > 0)
-    assert math.sqrt(p[2, 2]) == pytest.approx(doc["std_rad"]["azimuth"][-1], rel=1e-12)
+    assert p.shape == (3, 3) and np.allclose(p, p.T, rtol=1e-12, atol=0) and np.all(np.linalg.eigvalsh(p) > 0)
+    assert math.sqrt(p[2, 2]) == pytest.approx(doc["std_rad"]["azimuth"][-1], rel=1e-12, abs=0)
 
 
 def test_plot_writes_png(tmp_path):
@@ -178,8 +178,8 @@ def test_polar_drive_has_no_x_gyro_erratum():
     szeff = sp * math.sin(EARTH["latitude"])
     a, b = loop_matrices(**EARTH, coupling=sp, tau=1500.0, couplings="exact", drive="polar")
     gain = -np.linalg.solve(a, b)
-    assert gain[4, 4] == pytest.approx(-1.0 / szeff, rel=1e-2)
-    assert gain[4, 1] == pytest.approx(-1.0 / WH, rel=1e-9)
+    assert gain[4, 4] == pytest.approx(-1.0 / szeff, rel=1e-2, abs=0)
+    assert gain[4, 1] == pytest.approx(-1.0 / WH, rel=1e-9, abs=0)
     assert gain[4, 0] == pytest.approx(0.0, abs=1e-3 / WH)
 
 

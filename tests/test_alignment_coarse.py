@@ -63,7 +63,7 @@ def test_azimuth_sd_is_the_earth_rate_limit():
     res = coarse_alignment(meas, latitude=LAT)
     assert math.sqrt(res.covariance[2, 2]) == pytest.approx(math.hypot(w_sd / math.cos(LAT), g_sd * math.tan(LAT)),
                                                            rel=1e-3)
-    assert math.sqrt(res.covariance[0, 0]) == pytest.approx(g_sd, rel=1e-3)
+    assert math.sqrt(res.covariance[0, 0]) == pytest.approx(g_sd, rel=1e-3, abs=0)
 
 
 def test_hand_over_to_the_fine_filter_from_180():

@@ -88,11 +88,11 @@ def test_final_accuracy_reaches_the_classical_bias_limits():
     res = kalman_alignment(m)
     tilt_lim, _, az_lim = res.limit_sd_rad
     # tilt limited by the pendulum torque: M/(m g h) = 50 dyn cm / (0.2 kg m * 9.8 m/s^2)
-    assert tilt_lim == pytest.approx(50e-7 / (0.2 * 9.8), rel=1e-12)
+    assert tilt_lim == pytest.approx(50e-7 / (0.2 * 9.8), rel=1e-12, abs=0)
     # azimuth by the east gyro drift: eps_E/(Omega cos L) (and the x tilt bias through tan L)
-    assert az_lim == pytest.approx(math.hypot(0.01 * DEG_H / WH, tilt_lim * math.tan(math.radians(59.35))), rel=1e-12)
-    assert res.std_rad[-1, 0] == pytest.approx(tilt_lim, rel=0.12)
-    assert res.std_rad[-1, 2] == pytest.approx(az_lim, rel=0.03)      # 2 % above after 15 min
+    assert az_lim == pytest.approx(math.hypot(0.01 * DEG_H / WH, tilt_lim * math.tan(math.radians(59.35))), rel=1e-12, abs=0)
+    assert res.std_rad[-1, 0] == pytest.approx(tilt_lim, rel=0.12, abs=0)
+    assert res.std_rad[-1, 2] == pytest.approx(az_lim, rel=0.03, abs=0)      # 2 % above after 15 min
     assert np.all(res.std_rad[-1] >= np.array(res.limit_sd_rad) * 0.999)
 
 
@@ -149,8 +149,8 @@ def test_alignment_leaves_the_system_at_the_pendulum_equilibrium():
     p = covariance_history(fm, 900)[-1]
     idx = {s: i for i, s in enumerate(fm.states)}
     bx, ey = idx["x pendulum torque"], idx["y gyro drift"]
-    assert p[0, bx] / fm.p0[bx, bx] == pytest.approx(1.0, rel=0.25)
-    assert p[2, ey] / fm.p0[ey, ey] == pytest.approx(-1.0 / WH, rel=0.05)
+    assert p[0, bx] / fm.p0[bx, bx] == pytest.approx(1.0, rel=0.25, abs=0)
+    assert p[2, ey] / fm.p0[ey, ey] == pytest.approx(-1.0 / WH, rel=0.05, abs=0)
     names, channels, q = initial_state_covariance(m)
     assert names == fm.states and channels[bx] == "tilt_bias_x"
     np.testing.assert_allclose(q[3:, 3:], fm.p0[3:, 3:], rtol=0, atol=0)          # biases at their prior

@@ -46,20 +46,20 @@ def _with(model, values):
 def test_single_source_limits_round_trip(type1, alloc):
     req = alloc.requirement
     limit = req.limit_rad(type1.earth.radius)
-    assert limit == pytest.approx(1852.0 / 6.4e6, rel=1e-15)
+    assert limit == pytest.approx(1852.0 / 6.4e6, rel=1e-15, abs=0)
     for row in alloc.sources:
         alone = type1.with_sources([replace(type1.source(row.name), value=row.alone_max)])
         got, _ = _total(alone, req)
-        assert got == pytest.approx(limit, rel=1e-6), row.name
+        assert got == pytest.approx(limit, rel=1e-6, abs=0), row.name
 
 
 def test_rss_allocation_round_trip(type1, alloc):
     values = {s.name: s.allocated for s in alloc.sources}
     got, parts = _total(_with(type1, values), alloc.requirement)
-    assert got == pytest.approx(alloc.limit, rel=1e-6)
+    assert got == pytest.approx(alloc.limit, rel=1e-6, abs=0)
     share = alloc.limit / math.sqrt(len(values))
     for name, c in parts.items():  # equal shares of the variance budget
-        assert c == pytest.approx(share, rel=1e-6), name
+        assert c == pytest.approx(share, rel=1e-6, abs=0), name
 
 
 def test_weighted_allocation_with_sigma(type1):
@@ -68,7 +68,7 @@ def test_weighted_allocation_with_sigma(type1):
     a = allocate(type1, req, weights=weights)
     values = {s.name: s.allocated for s in a.sources}
     got, parts = _total(_with(type1, values), req)
-    assert got == pytest.approx(a.limit, rel=1e-6)
+    assert got == pytest.approx(a.limit, rel=1e-6, abs=0)
     w_total = sum(weights.values())
     for name, c in parts.items():   # (k c_i)^2 = L^2 w_i / sum w
         assert (3 * c) ** 2 == pytest.approx(a.limit**2 * weights[name] / w_total, rel=1e-6, abs=1e-30), name
@@ -77,7 +77,7 @@ def test_weighted_allocation_with_sigma(type1):
 
 def test_linear_scaling(type1, alloc):
     for row in alloc.sources:   # alone_max / value = limit / contribution  (c proportional to |v|)
-        assert row.alone_max / row.value == pytest.approx(alloc.limit / row.contribution, rel=1e-9)
+        assert row.alone_max / row.value == pytest.approx(alloc.limit / row.contribution, rel=1e-9, abs=0)
 
 
 def test_zero_magnitude_source_is_probed(type1):
@@ -87,7 +87,7 @@ def test_zero_magnitude_source_is_probed(type1):
     assert row.value == 0.0 and row.contribution == 0.0 and math.isfinite(row.alone_max)
     ref = allocate(type1, parse_requirement(REQ))
     ref_row = next(s for s in ref.sources if s.name == "gyro unbalance")
-    assert row.alone_max == pytest.approx(ref_row.alone_max, rel=1e-9)
+    assert row.alone_max == pytest.approx(ref_row.alone_max, rel=1e-9, abs=0)
 
 
 def test_param_mistuning_is_table_4_21_backwards(make_model):
@@ -102,10 +102,10 @@ def test_param_mistuning_is_table_4_21_backwards(make_model):
     k = m * r - jp
     d = p.max
     w = math.sqrt(m * g / (m * r - d * k))
-    assert d * k * 400 / (r * (m * r - d * k) * w) * math.sin(w * 1250.0) == pytest.approx(limit, rel=1e-6)
-    assert d == pytest.approx(1e-3 * limit / (5e-5 * math.sin(1250 / 800)), rel=2e-2)  # the printed table: ~1e-3
+    assert d * k * 400 / (r * (m * r - d * k) * w) * math.sin(w * 1250.0) == pytest.approx(limit, rel=1e-6, abs=0)
+    assert d == pytest.approx(1e-3 * limit / (5e-5 * math.sin(1250 / 800)), rel=2e-2, abs=0)  # the printed table: ~1e-3
     got, _ = _total(replace(model, tuning=replace(model.tuning, mistuning=d)), req)
-    assert got == pytest.approx(limit, rel=1e-6)
+    assert got == pytest.approx(limit, rel=1e-6, abs=0)
 
 
 def test_param_lag_and_unbounded(type1):
@@ -113,7 +113,7 @@ def test_param_lag_and_unbounded(type1):
     lag = allocate_param(type1, req, "tuning.lag")
     assert lag.value == 0.0 and lag.limited_by == "requirement" and lag.max > 0
     got, _ = _total(replace(type1, tuning=replace(type1.tuning, lag=lag.max)), req)
-    assert got == pytest.approx(req.limit_rad(6.4e6), rel=1e-6)
+    assert got == pytest.approx(req.limit_rad(6.4e6), rel=1e-6, abs=0)
     unb = allocate_param(type1, req, "pendulum.unbalance")   # more unbalance only lowers the error here
     assert unb.limited_by == "unbounded" and math.isinf(unb.max)
 
@@ -139,7 +139,7 @@ def test_json_shape(alloc):
     assert {"name", "unit", "value", "alone_max", "allocated"} <= set(src)
     assert src["name"] == "velocity step" and src["unit"] == "m/s" and src["value"] == 400.0
     gyro = next(s for s in data["sources"] if s["name"] == "gyro unbalance")
-    assert gyro["unit"] == "deg/h" and gyro["value"] == pytest.approx(0.01, rel=1e-12)
+    assert gyro["unit"] == "deg/h" and gyro["value"] == pytest.approx(0.01, rel=1e-12, abs=0)
 
 
 def test_markdown_and_csv(alloc):
@@ -186,7 +186,7 @@ def test_param_discontinuity_and_validity(type1, monkeypatch):
 
     monkeypatch.setattr(alloc_mod, "_predicted", jump)
     p = allocate_param(type1, req, "tuning.mistuning")
-    assert p.limited_by == "discontinuity" and p.max == pytest.approx(0.3, rel=1e-9) and p.max < 0.3
+    assert p.limited_by == "discontinuity" and p.max == pytest.approx(0.3, rel=1e-9, abs=0) and p.max < 0.3
 
     def unstable(model, requirement):  # met until the model stops being valid at delta = 0.7
         if model.tuning.mistuning >= 0.7:
@@ -195,7 +195,7 @@ def test_param_discontinuity_and_validity(type1, monkeypatch):
 
     monkeypatch.setattr(alloc_mod, "_predicted", unstable)
     p = allocate_param(type1, req, "tuning.mistuning")
-    assert p.limited_by == "validity" and p.max == pytest.approx(0.7, rel=1e-9) and p.max < 0.7
+    assert p.limited_by == "validity" and p.max == pytest.approx(0.7, rel=1e-9, abs=0) and p.max < 0.7
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -206,6 +206,6 @@ def test_property_weighted_round_trip(type1, weights, sigma, arcsec):
     names = [s.name for s in type1.sources]
     a = allocate(type1, req, weights=dict(zip(names, weights)))
     got, parts = _total(_with(type1, {s.name: s.allocated for s in a.sources}), req)
-    assert got == pytest.approx(a.limit, rel=1e-6)
+    assert got == pytest.approx(a.limit, rel=1e-6, abs=0)
     for name, w in zip(names, weights):   # each takes its share w / sum w of the variance budget
-        assert (sigma * parts[name]) ** 2 == pytest.approx(a.limit**2 * w / sum(weights), rel=1e-6)
+        assert (sigma * parts[name]) ** 2 == pytest.approx(a.limit**2 * w / sum(weights), rel=1e-6, abs=0)

@@ -53,7 +53,7 @@ def test_tables_csv_stdout():
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""
     rows = list(csv.DictReader(io.StringIO(r.stdout)))
-    assert len(rows) == 7 and float(rows[0]["h [m]"]) == pytest.approx(1e-4 / 6.4e6, rel=1e-15)
+    assert len(rows) == 7 and float(rows[0]["h [m]"]) == pytest.approx(1e-4 / 6.4e6, rel=1e-15, abs=0)
 
 
 def test_tables_out_dir(tmp_path, invoke):
@@ -84,7 +84,7 @@ def test_allocate_json(tmp_path):
     assert data["requirement"] == "nav_error <= 1 nmi @ 1 h"
     assert [p["name"] for p in data["params"]] == ["tuning.mistuning"]
     assert data["params"][0]["max"] > data["params"][0]["value"] == 0.001
-    assert data["predicted_allocated_rad"] == pytest.approx(data["limit_rad"], rel=1e-6)
+    assert data["predicted_allocated_rad"] == pytest.approx(data["limit_rad"], rel=1e-6, abs=0)
 
 
 def test_allocate_markdown_stdout(invoke):

@@ -21,8 +21,8 @@ def test_first_order_lag_closed_form():
     # x' = -x/tau + w:  Qd = q tau/2 (1 - exp(-2 dt/tau))
     tau, q, dt = 30.0, 0.7, 45.0
     phi, qd = discretize([[-1 / tau]], [[q]], dt)
-    assert phi[0, 0] == pytest.approx(np.exp(-dt / tau), rel=1e-14)
-    assert qd[0, 0] == pytest.approx(q * tau / 2 * (1 - np.exp(-2 * dt / tau)), rel=1e-13)
+    assert phi[0, 0] == pytest.approx(np.exp(-dt / tau), rel=1e-14, abs=0)
+    assert qd[0, 0] == pytest.approx(q * tau / 2 * (1 - np.exp(-2 * dt / tau)), rel=1e-13, abs=0)
 
 
 def test_schuler_oscillator_beside_a_1e8_pole():

@@ -108,7 +108,7 @@ def test_white_float_torque_type1_quality_figure_long_run():
     # Schuler loop: var/(Q^2 t) -> 1 + c^2/2 for ws t >> 1 (time average of (1 - c cos)^2)
     c = contribution("type1", drift("white", "0.001 deg/sqrt(h)"), times=[10 * 86400.0])
     q = 0.001 * math.pi / 180 / 60
-    assert c.rms[0, 0] ** 2 / (q**2 * 864000) == pytest.approx(1.5, rel=2e-3)
+    assert c.rms[0, 0] ** 2 / (q**2 * 864000) == pytest.approx(1.5, rel=2e-3, abs=0)
 
 
 def test_gauss_markov_drift_against_double_integral():
@@ -214,7 +214,7 @@ def test_loop_poles_are_schuler_and_lag():
     model = make("type1", [], **BASE, tuning={"lag": "0.8 s"})
     poles = schuler_poles(model)
     fast = poles[np.argmin(poles.real)]
-    assert fast.real == pytest.approx(-1 / (GAMMA * 0.8), rel=1e-6)
+    assert fast.real == pytest.approx(-1 / (GAMMA * 0.8), rel=1e-6, abs=0)
     slow = poles[np.abs(poles) < 1]
     assert np.allclose(np.abs(slow.imag), WS, rtol=1e-6, atol=0)
     assert np.allclose(slow.real, -WS**2 * 0.8 / 2, rtol=1e-3, atol=0)

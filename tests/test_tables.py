@@ -41,14 +41,14 @@ def _check_cells(table):
                                         ("16", 0.5), ("0.16", 5e-3), ("50000", 5000.0), ("1e-2", 5e-3),
                                         ("1.6", 0.05), ("5e-4", 5e-5)])
 def test_printed_precision(text, half):
-    assert printed_precision(text) == pytest.approx(half, rel=1e-12)
+    assert printed_precision(text) == pytest.approx(half, rel=1e-12, abs=0)
 
 
 def test_conversion_constants():
     from errbudget import units
 
-    assert units.convert(1.0, "N*m", "dyn*cm") == pytest.approx(tables.NM_TO_DYNCM, rel=1e-15)
-    assert units.convert(ARCSEC, "rad", "arcsec") == pytest.approx(1.0, rel=1e-15)
+    assert units.convert(1.0, "N*m", "dyn*cm") == pytest.approx(tables.NM_TO_DYNCM, rel=1e-15, abs=0)
+    assert units.convert(ARCSEC, "rad", "arcsec") == pytest.approx(1.0, rel=1e-15, abs=0)
 
 
 def test_table_1_1(all_tables):
@@ -57,7 +57,7 @@ def test_table_1_1(all_tables):
     assert len(t.rows) == 10 and t.constants[0] == ("g", 9.8, "m/s^2")
     # |psi| < 3 (dr/r) v / sqrt(r g): dr = 10 m, v = 20 m/s
     first = t.rows[0]
-    assert first["psi_bound [rad]"] == pytest.approx(3 * 10 / R_EARTH * 20 / math.sqrt(R_EARTH * 9.8), rel=1e-15)
+    assert first["psi_bound [rad]"] == pytest.approx(3 * 10 / R_EARTH * 20 / math.sqrt(R_EARTH * 9.8), rel=1e-15, abs=0)
     assert "not the engine" in t.method and any("cannot compute" in n for n in t.notes)
 
 
@@ -65,7 +65,7 @@ def test_table_1_2(all_tables):
     t = all_tables["1.2"]
     _check_cells(t)
     for row in t.rows:  # h = K^2 / r  (J_P = m K^2 = m r h, eq. 1.16)
-        assert row["h [m]"] == pytest.approx(row["radius_of_gyration [m]"] ** 2 / R_EARTH, rel=1e-15)
+        assert row["h [m]"] == pytest.approx(row["radius_of_gyration [m]"] ** 2 / R_EARTH, rel=1e-15, abs=0)
 
 
 def _exact_eps10(delta, v0, g=10.0, mh=0.2, jp=1e-2, r=R_EARTH):
@@ -80,13 +80,13 @@ def test_table_4_21(all_tables):
     assert ("g", 10.0, "m/s^2") in t.constants
     for row in t.rows:
         delta, v0 = row["mistuning [1]"], row["v0 [m/s]"]
-        assert row["eps10 [rad]"] == pytest.approx(_exact_eps10(delta, v0), rel=1e-8)
+        assert row["eps10 [rad]"] == pytest.approx(_exact_eps10(delta, v0), rel=1e-8, abs=0)
         # the first maximum, at pi / (2 w)
         w = math.sqrt(0.2 * 10.0 / (0.2 * R_EARTH - delta * (0.2 * R_EARTH - 1e-2)))
         assert row["t_peak [s]"] == pytest.approx(math.pi / (2 * w), abs=0.05)
     by = {(r["mistuning [1]"], r["v0 [m/s]"]): r["eps10 [rad]"] for r in t.rows}
     for delta in (1e-2, 1e-3, 1e-4, 1e-5):  # linear in v0
-        assert by[(delta, 400.0)] / by[(delta, 20.0)] == pytest.approx(20.0, rel=1e-9)
+        assert by[(delta, 400.0)] / by[(delta, 20.0)] == pytest.approx(20.0, rel=1e-9, abs=0)
 
 
 def test_table_example_2(all_tables):
@@ -95,9 +95,9 @@ def test_table_example_2(all_tables):
     omega_s = math.sqrt(10.0 / R_EARTH)
     for row in t.rows:
         # delta = omega_s T (4.23), good to O(gamma) and O(omega_s^2 T t_peak)
-        assert row["delta_equivalent [1]"] == pytest.approx(omega_s * row["lag [s]"], rel=1e-6)
+        assert row["delta_equivalent [1]"] == pytest.approx(omega_s * row["lag [s]"], rel=1e-6, abs=0)
         assert row["t_peak [s]"] < 1e-3  # the peak follows the step within microseconds
-        assert row["eps10 [rad]"] == pytest.approx(20.0 * row["lag [s]"] / R_EARTH, rel=1e-6)  # v0 T / r (4.23)
+        assert row["eps10 [rad]"] == pytest.approx(20.0 * row["lag [s]"] / R_EARTH, rel=1e-6, abs=0)  # v0 T / r (4.23)
 
 
 def test_table_4_22(all_tables):
@@ -107,11 +107,11 @@ def test_table_4_22(all_tables):
         mh = row["unbalance [kg*m]"]
         mgh = mh * 10.0
         # eps(t) = (M0/mgh)(1 - cos w t): time average M0/mgh, peak 2 M0/mgh
-        assert row["response_mean_per_torque [rad/(N*m)]"] == pytest.approx(1 / mgh, rel=1e-9)
-        assert row["response_peak_per_torque [rad/(N*m)]"] == pytest.approx(2 / mgh, rel=1e-9)
-        assert row["friction_1arcsec [dyn*cm]"] == pytest.approx(ARCSEC * mgh * 1e7, rel=1e-9)
-        assert row["friction_1arcsec_peak [dyn*cm]"] == pytest.approx(row["friction_1arcsec [dyn*cm]"] / 2, rel=1e-9)
-        assert row["torque_capacity_a50 [N*m]"] == pytest.approx(50 * mh, rel=1e-15)
+        assert row["response_mean_per_torque [rad/(N*m)]"] == pytest.approx(1 / mgh, rel=1e-9, abs=0)
+        assert row["response_peak_per_torque [rad/(N*m)]"] == pytest.approx(2 / mgh, rel=1e-9, abs=0)
+        assert row["friction_1arcsec [dyn*cm]"] == pytest.approx(ARCSEC * mgh * 1e7, rel=1e-9, abs=0)
+        assert row["friction_1arcsec_peak [dyn*cm]"] == pytest.approx(row["friction_1arcsec [dyn*cm]"] / 2, rel=1e-9, abs=0)
+        assert row["torque_capacity_a50 [N*m]"] == pytest.approx(50 * mh, rel=1e-15, abs=0)
     assert any("less than 50 dyn cm" in n for n in t.notes)
 
 

@@ -139,7 +139,7 @@ def test_stationary_eigenvalues(mech, lat_deg):
     assert np.sum(np.abs(ev) < 1e-12) == 1                                     # longitude integrator
     np.testing.assert_allclose(freqs[:n_earth], om, rtol=1e-9)                 # 24-hour mode
     np.testing.assert_allclose(freqs[n_earth:], [ws - oz, ws + oz], rtol=(om / ws) ** 2)  # Schuler ± Foucault
-    assert (freqs[-1] - freqs[-2]) / 2 == pytest.approx(oz, rel=2e-3)
+    assert (freqs[-1] - freqs[-2]) / 2 == pytest.approx(oz, rel=2e-3, abs=0)
     product = freqs[-1] * freqs[-2]
     assert product == pytest.approx(ws**2 - om**2 * (math.sin(earth.latitude) ** 2
                                                      + 0.5 * math.cos(earth.latitude) ** 2), rel=2e-5)
@@ -154,8 +154,8 @@ def test_moving_east_eigenvalues_use_inertial_longitude_rate():
     big = earth.rotation_rate + v / (earth.radius * math.cos(earth.latitude))
     freqs = np.sort(p.poles().imag)
     freqs = freqs[freqs > 1e-7]
-    assert freqs[0] == pytest.approx(big, rel=1e-9)
-    assert (freqs[2] - freqs[1]) / 2 == pytest.approx(big * math.sin(earth.latitude), rel=2e-3)
+    assert freqs[0] == pytest.approx(big, rel=1e-9, abs=0)
+    assert (freqs[2] - freqs[1]) / 2 == pytest.approx(big * math.sin(earth.latitude), rel=2e-3, abs=0)
 
 
 def test_elliptic_earth_schuler_frequencies():
@@ -318,7 +318,7 @@ def test_pendulum_torque_tilt_mean_is_eq_4_25():
         cx.append(z[plant.states.index("c_x")])
         z = phi @ z
     expected = -torque / (m.pendulum.unbalance * m.earth.gravity)
-    assert np.mean(cx) == pytest.approx(expected, rel=2e-2)
+    assert np.mean(cx) == pytest.approx(expected, rel=2e-2, abs=0)
 
 
 # ---------------------------------------------------------------- tuning
@@ -334,7 +334,7 @@ def test_small_lag_converges_to_the_tuned_model():
         got = step_response(build_plant(model(tuning=Tuning(lag=lag))), "float_torque_y", 1e-8, times)
         diffs.append(np.max(np.abs(got - base)))
     assert diffs[0] < 5e-3 * np.max(np.abs(base))
-    assert diffs[1] == pytest.approx(diffs[0] / 2, rel=0.2)
+    assert diffs[1] == pytest.approx(diffs[0] / 2, rel=0.2, abs=0)
 
 
 def test_mistuning_shifts_the_schuler_frequency():
@@ -622,7 +622,7 @@ def test_model_at_follows_the_track():
     assert model_at(model(motion=Motion(speed=100.0, course=math.pi / 2)), t).earth.latitude == m.earth.latitude
     ell = model(earth=Earth(radius=6.378e6, ellipticity=1 / 298.3), motion=Motion(speed=100.0))
     r_m = geometry(ell).r_north
-    assert model_at(ell, 600.0).earth.latitude == pytest.approx(ell.earth.latitude + 100.0 * 600.0 / r_m, rel=1e-6)
+    assert model_at(ell, 600.0).earth.latitude == pytest.approx(ell.earth.latitude + 100.0 * 600.0 / r_m, rel=1e-6, abs=0)
     with pytest.raises(ModelError) as err:
         model_at(model(motion=Motion(speed=1000.0)), 86400.0)
     assert err.value.field == "motion"

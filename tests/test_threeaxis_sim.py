@@ -187,7 +187,7 @@ def test_discrepancy_is_second_order_in_the_error():
         eps = 0.05 * DEG_H * scale
         sim = simulate(mdl, times, drift=(eps, 0.0, 0.0)).errors
         gaps.append(np.max(np.abs(sim - linear(plant, {"float_torque_x": eps}, times))))
-    assert gaps[1] / gaps[0] == pytest.approx(4.0, rel=0.1)
+    assert gaps[1] / gaps[0] == pytest.approx(4.0, rel=0.1, abs=0)
 
 
 def test_simulation_refuses_what_it_does_not_model():

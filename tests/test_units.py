@@ -29,6 +29,9 @@ H = 3600.0
     ("600s", "s", 600.0),
     ("9.8 m/s^2", "m/s**2", 9.8),
     ("1 g0", "m/s**2", 9.80665),
+    ("10 ug0", "m/s**2", 9.80665e-5),
+    ("10 microg0", "m/s**2", 9.80665e-5),
+    ("2 mg0", "m/s**2", 2 * 9.80665e-3),
     ("1 meru", "rad/s", 7.2921e-8),
     ("1e5 g*cm^2/s", "kg*m**2/s", 1e-2),
     ("3 ppm", "", 3e-6),
@@ -38,7 +41,7 @@ H = 3600.0
 def test_aliases(text, expected, si):
     value, unit = units.parse(text, expected)
     assert unit == expected
-    assert value == pytest.approx(si, rel=1e-12)
+    assert value == pytest.approx(si, rel=1e-12, abs=0)
 
 
 def test_hertz_is_not_a_drift_rate():
@@ -72,4 +75,4 @@ def test_first_matching_alternative_wins():
 
 
 def test_convert_round_trip():
-    assert units.convert(units.parse("7 arcsec", "rad")[0], "rad", "arcsec") == pytest.approx(7.0, rel=1e-14)
+    assert units.convert(units.parse("7 arcsec", "rad")[0], "rad", "arcsec") == pytest.approx(7.0, rel=1e-14, abs=0)

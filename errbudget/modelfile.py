@@ -275,6 +275,9 @@ def _from_dict(raw: dict, source: str) -> Model:
         platform=Platform(**sections["platform"]),
         path=source,
     )
+    if not abs(model.tuning.mistuning) < 1:
+        raise ModelError(f"expected |mistuning| < 1 (a departure from Schuler tuning, A = K(1 - delta)), "
+                         f"found {model.tuning.mistuning!r}", field="tuning.mistuning")
     if not model.kmr > 0:
         raise ModelError(f"expected m r h > J_P (a pendulum that can be Schuler-tuned), found m r h = "
                          f"{model.pendulum.unbalance * model.earth.radius:.6g} kg m^2 and J_P = "

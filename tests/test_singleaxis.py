@@ -222,7 +222,14 @@ def test_loop_poles_are_schuler_and_lag():
 
 
 def test_unstable_loop_is_an_input_error():
-    from errbudget.errors import ModelError
+    # model files refuse |delta| >= 1 first; the loop check guards the library path: with delta = 2,
+    # J_P + K(1 - delta) < 0 and D(p) has a real root in the right half-plane
+    from dataclasses import replace
 
-    with pytest.raises(ModelError, match=r"test.toml: tuning: the Schuler loop is unstable"):
-        make("type1", [], **BASE, tuning={"mistuning": 2.0})
+    from errbudget.errors import ModelError
+    from errbudget.parameters import Tuning
+    from errbudget.singleaxis import build_plant
+
+    model = replace(make("type1", [], **BASE), tuning=Tuning(mistuning=2.0))
+    with pytest.raises(ModelError, match=r"^tuning: the Schuler loop is unstable: pole at \+"):
+        build_plant(model)

@@ -170,8 +170,3 @@ def convert(value: float, from_unit: str, to_unit: str) -> float:
     """Convert an SI float to a display unit, e.g. ``convert(x, "rad", "arcsec")``."""
     ureg = registry()
     return float(ureg.Quantity(value, from_unit or "").to(to_unit or "").magnitude)
-
-
-def format_quantity(value: float, unit: str) -> str:
-    """A quantity string that :func:`parse` reads back exactly (``repr`` precision)."""
-    return f"{value!r} {unit}".strip()

@@ -314,7 +314,3 @@ def gyro_axes(model) -> np.ndarray:
         s, c = math.sin(model.earth.latitude), math.cos(model.earth.latitude)
         return np.array([[-s, 0.0, c], [0.0, 1.0, 0.0], [-c, 0.0, -s]])
     return np.eye(3)
-
-
-def _field_names() -> tuple[str, ...]:
-    return tuple(f.name for f in fields(AlignmentConfig))

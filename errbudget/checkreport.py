@@ -104,7 +104,8 @@ def montecarlo_markdown(result) -> str:
                     "predicted [arcsec]": pred * _ARCSEC, "sample [arcsec]": sample * _ARCSEC,
                     "sample/predicted": sample / pred if pred > 0 else float("nan"),
                     "band [arcsec]": f"[{_number(row.band_low[k, o] * _ARCSEC)}, {_number(row.band_high[k, o] * _ARCSEC)}]",
-                    "inside": "yes" if row.within[k, o] else "**NO**",
+                    "inside": ("exact (not simulated)" if row.kind == "deterministic"
+                               else "yes" if row.within[k, o] else "**NO**"),
                 })
         frame = pd.DataFrame(records)
         table = frame.to_markdown(index=False, floatfmt=("", "", ".5g", ".5g", ".4f", "", ""),

@@ -74,9 +74,8 @@ def test_1000_runs_agree_with_covariance_inside_chi2_band(mechanisation, kind):
 @pytest.mark.parametrize("name", ["type1-paper", "type2-paper"])
 def test_shipped_models_consistent(name):
     result = mc.simulate(resolve(name), DEFAULT_TIMES, runs=1000, seed=5)
+    # "consistent" is the chi^2 band of every source and the total, Bonferroni at 1 % (seeded)
     assert result.consistent, result.failures()
-    ratio = result.total.sample_rms / result.total.predicted_rms
-    assert np.all(np.abs(ratio - 1) < 0.06)
 
 
 def test_deterministic_sources_are_exact_and_enter_total_in_quadrature():

@@ -317,7 +317,9 @@ def plot_alignment(result: AlignmentResult, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    arcsec = math.degrees(1.0) * 3600.0
+    from ..units import convert
+
+    arcsec = convert(1.0, "rad", "arcsec")
     k, c = result.kalman, result.classical
     ct, cs = (c.long_times_s, c.long_std_rad) if len(c.long_times_s) else (c.times_s, c.std_rad)
     fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)

@@ -5,7 +5,9 @@ from __future__ import annotations
 import json
 import math
 
-ARCSEC = math.degrees(1.0) * 3600.0
+from ..units import convert
+
+ARCSEC = convert(1.0, "rad", "arcsec")   # display unit, from the one units module
 NAMES = ("tilt_x", "tilt_y", "azimuth")
 
 

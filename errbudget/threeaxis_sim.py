@@ -170,7 +170,6 @@ def simulate(model: Model, times, *, drift=(0.0, 0.0, 0.0), pendulum_torque=(0.0
     (('north', 'east', 'azimuth'), (2, 3))
     """
     import gtsam
-    from scipy.integrate import solve_ivp
 
     _check(model)
     times = np.asarray(times, dtype=float)
@@ -217,9 +216,7 @@ def simulate(model: Model, times, *, drift=(0.0, 0.0, 0.0), pendulum_torque=(0.0
         gamma = jp / (mh * r)
         w0 = rgb0.matrix().T @ omega0 + (1.0 - gamma) * d
         y0 = np.concatenate([-c0, w0[:2], [lat0 + initial_position[0], lam0 + initial_position[1]]])
-        sol = solve_ivp(rhs, (0.0, float(times[-1])), y0, method="DOP853", t_eval=times, rtol=rtol, atol=atol)
-        if not sol.success:  # pragma: no cover
-            raise ModelError(f"nonlinear simulation failed: {sol.message}")
+        sol = _integrate(rhs, y0, times, rtol, atol)
         out = np.zeros((len(times), 3))
         for i, t in enumerate(times):
             lat, lam, _, _ = traj.state(t)
@@ -263,12 +260,20 @@ def simulate(model: Model, times, *, drift=(0.0, 0.0, 0.0), pendulum_torque=(0.0
     # rates (W = omega_m + d_B, d_B small at t = 0); its z rate is slaved to them by the gimbals
     rate = np.cross(c0, omega0)
     y0 = [lat_m0, lam_m0, traj.lat_rate - rate[1], (omega0[0] + rate[0]) / math.cos(lat0)]
-    sol = solve_ivp(rhs1, (0.0, float(times[-1])), y0, method="DOP853", t_eval=times, rtol=rtol, atol=atol)
-    if not sol.success:  # pragma: no cover
-        raise ModelError(f"nonlinear simulation failed: {sol.message}")
+    sol = _integrate(rhs1, y0, times, rtol, atol)
     out = np.zeros((len(times), 3))
     for i, t in enumerate(times):
         lat, lam, _, _ = traj.state(t)
         rgb, _, _ = attitude(t, sol.y[0, i], sol.y[1, i])
         out[i] = [sol.y[0, i] - lat, (sol.y[1, i] - lam) * math.cos(lat), -gtsam.Rot3.Logmap(rgb)[2]]
     return SimResult(times=times, errors=out)
+
+
+def _integrate(rhs, y0, times, rtol: float, atol: float):
+    """DOP853 from t = 0 to ``times[-1]``, sampled at ``times`` (s); a failed solve is a ModelError."""
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(rhs, (0.0, float(times[-1])), y0, method="DOP853", t_eval=times, rtol=rtol, atol=atol)
+    if not sol.success:  # pragma: no cover
+        raise ModelError(f"nonlinear simulation failed: {sol.message}")
+    return sol

@@ -167,7 +167,8 @@ def build_plant(model: Model, channels: tuple[str, ...] | None = None) -> Linear
     Raises
     ------
     ModelError
-        If the pendulum loop or the platform loop is unstable.
+        If the pendulum loop or the platform loop is unstable, or (``field="gyro.coupling"``) if a
+        scheme (i) float is too slow to Schuler-tune the pendulum (:func:`check_scheme_i`).
     """
     mech = model.mechanisation
     channels = CHANNELS[mech] if channels is None else channels
@@ -185,11 +186,77 @@ def _check_loop(model: Model) -> None:
         raise ModelError(f"the Schuler loop is unstable: pole at {worst.real:+.6g}{worst.imag:+.6g}j rad/s; "
                          "expected every pole in the closed left half-plane (check [tuning], [pendulum], [gyro])",
                          field="tuning")
+    if model.mechanisation == "type2" and model.gyro.coupling == "i":
+        check_scheme_i(model)
     if model.mechanisation == "type1":
         plat = model.platform
         if plat.bandwidth <= 0 or plat.damping <= 0:
             raise ModelError("the platform loop is unstable; expected bandwidth > 0 and damping > 0",
                              field="platform")
+
+
+#: Largest |1 - S(j omega_s)| accepted for the spring-restrained float of scheme (i): the float must supply
+#: the synthesised inertia in the Schuler band as a small departure from the tuning condition 3.34, not a
+#: different loop. Any float that is fast and stiff compared with omega_s gives |1 - S| << 1.
+SCHEME_I_MAX_TUNING_ERROR = 0.5
+
+
+def float_factor(model: Model, p: complex) -> complex:
+    """S(p) = (H^2/K)/(aJ p^2 + c p + k) of scheme (i): the fraction of the tuned inertia K the float delivers.
+
+    ``k`` is ``gyro.float_spring`` (N m/rad), by default the tuned H^2/K of eq. 3.35 (see docs/errata.md, 4),
+    so that S(0) = 1. The report's scheme (i) asks for S = 1 at every frequency (its sigma(p) = k - p^2
+    cancels the float inertia); a real spring-restrained float gives S = 1 only for
+    |aJ p^2 + c p| << k.
+    """
+    g = model.gyro
+    tuned = g.angular_momentum**2 / model.kmr
+    spring = g.float_spring if g.float_spring is not None else tuned
+    return tuned / (g.float_inertia * p * p + g.float_damping * p + spring)
+
+
+def scheme_i_tuning_error(model: Model) -> complex:
+    """1 - S(j omega_s): the departure of a scheme (i) float from the tuning condition at the Schuler frequency.
+
+    Dimensionless, complex: the real part is a mistuning (like ``tuning.mistuning``), the imaginary part a
+    lag (like ``tuning.lag``, ~ j omega_s c/k). For the report's 1960 float (H = 0.01 kg m^2/s,
+    aJ = 1e-4 kg m^2, c = 0.1 N m s/rad, k = H^2/K = 7.8e-11 N m/rad) it is 1 - 6.3e-7j: the float
+    delivers almost none of K and there is no Schuler loop.
+    """
+    return 1.0 - float_factor(model, 1j * model.earth.schuler_rate)
+
+
+def check_scheme_i(model: Model) -> None:
+    """Refuse a scheme (i) gyro whose spring-restrained float cannot Schuler-tune the pendulum.
+
+    Raises
+    ------
+    ModelError
+        ``field="gyro.coupling"`` if ``|1 - S(j omega_s)| >= SCHEME_I_MAX_TUNING_ERROR``; the message
+        gives the float's corner k/c and natural frequency sqrt(k/aJ) against omega_s and names the
+        schemes that tune this pendulum.
+
+    Notes
+    -----
+    The loop such a float gives is stable (every pole in the left half-plane), so the stability check
+    cannot see it: it is the bare pendulum, sqrt(m g h/J_P) = 14 rad/s for the report's pendulum,
+    and a 400 m/s velocity step swings it by m h v/sqrt(J_P m g h) = 571 rad in the linear model.
+    """
+    err = scheme_i_tuning_error(model)
+    if abs(err) < SCHEME_I_MAX_TUNING_ERROR:
+        return
+    g = model.gyro
+    ws = model.earth.schuler_rate
+    spring = g.float_spring if g.float_spring is not None else g.angular_momentum**2 / model.kmr
+    corner = spring / g.float_damping if g.float_damping > 0 else float("inf")
+    natural = float(np.sqrt(spring / g.float_inertia))
+    raise ModelError(
+        f"scheme 'i' (spring-restrained float) does not Schuler-tune this pendulum: at omega_s = {ws:.4g} rad/s "
+        f"the float delivers |S| = {abs(1 - err):.2g} of the tuned inertia K (|1 - S| = {abs(err):.3g}, expected "
+        f"< {SCHEME_I_MAX_TUNING_ERROR:g}) because its corner k/c = {corner:.3g} rad/s and natural frequency "
+        f"sqrt(k/aJ) = {natural:.3g} rad/s (k = {spring:.3g} N*m/rad) are not far above omega_s; use "
+        f"gyro.coupling = 'ii' or 'iii' (or, for 'i', a float with k/c and sqrt(k/aJ) >> omega_s)",
+        field="gyro.coupling")
 
 
 def schuler_poles(model: Model) -> np.ndarray:

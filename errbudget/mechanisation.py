@@ -60,9 +60,37 @@ def outputs(mechanisation: str) -> tuple[str, ...]:
     return ("nav_error",) if mechanisation in SINGLE_AXIS else ("north", "east", "azimuth")
 
 
+def check_coupling(model: Model) -> None:
+    """Refuse a ``gyro.coupling`` the mechanisation's error model does not implement.
+
+    The three-axis type-2 model has no gyro float: its synthesised inertia is K (1 - delta)/(1 + pT),
+    the tuning condition 3.34 met identically up to ``[tuning]`` (schemes ii and iii of report
+    3.33); the spring-restrained float of scheme (i) exists only in the single-axis model
+    (:func:`errbudget.singleaxis.check_scheme_i`). Without this check ``coupling = "i"`` in a
+    ``type2-3axis`` file would be ignored and the budget of scheme (iii) printed under its name.
+
+    Raises
+    ------
+    ModelError
+        ``field="gyro.coupling"``.
+    """
+    if model.mechanisation == "type2-3axis" and model.gyro.coupling == "i":
+        raise ModelError("scheme 'i' (spring-restrained float) is modelled only in the single-axis type2 model; "
+                         "the type2-3axis model has no float dynamics (A = K(1 - delta)/(1 + pT), schemes 'ii'/'iii'): "
+                         "expected gyro.coupling = 'ii' or 'iii', found 'i'", field="gyro.coupling")
+
+
 def build_plant(model: Model):
-    """The :class:`~errbudget.lti.LinearPlant` of ``model``'s mechanisation."""
+    """The :class:`~errbudget.lti.LinearPlant` of ``model``'s mechanisation.
+
+    Raises
+    ------
+    ModelError
+        For an unknown mechanisation, a coupling it does not implement (:func:`check_coupling`), or a
+        loop its builder refuses (unstable, or not Schuler-tuned).
+    """
     check_mechanisation(model.mechanisation)
+    check_coupling(model)
     if model.mechanisation in SINGLE_AXIS:
         from .singleaxis import build_plant as build
     else:

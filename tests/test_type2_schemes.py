@@ -217,3 +217,16 @@ def test_cli_runner_scheme_iii_unchanged():
     result = CliRunner().invoke(cli, ["budget", "type2-paper", "--format", "csv"])
     assert result.exit_code == 0, result.output
     assert "velocity" in result.stdout
+
+
+def test_type2_3axis_refuses_scheme_i_instead_of_ignoring_it(tmp_path):
+    text = shipped_models()["type2-3axis"].read_text(encoding="utf-8")
+    assert text.count('coupling = "iii"') == 1
+    path = tmp_path / "t23i.toml"
+    path.write_text(text.replace('coupling = "iii"', 'coupling = "i"'), encoding="utf-8")
+    with pytest.raises(ModelError) as info:
+        load(path)
+    assert info.value.field == "gyro.coupling"
+    assert info.value.one_line().endswith("expected gyro.coupling = 'ii' or 'iii', found 'i'")
+    path.write_text(text.replace('coupling = "iii"', 'coupling = "ii"'), encoding="utf-8")
+    assert load(path).gyro.coupling == "ii"

@@ -27,9 +27,16 @@ from click.testing import CliRunner
 from errbudget.cli import cli, main
 from errbudget.errors import ModelError
 from errbudget.modelfile import load, shipped_models
-from errbudget.parameters import Gyro, Tuning
-from errbudget.singleaxis import (CHANNELS, SCHEME_I_MAX_TUNING_ERROR, build_plant, channel_plant,
-                                  check_scheme_i, schuler_poles, scheme_i_tuning_error)
+from errbudget.parameters import Tuning
+from errbudget.singleaxis import (
+    CHANNELS,
+    SCHEME_I_MAX_TUNING_ERROR,
+    build_plant,
+    channel_plant,
+    check_scheme_i,
+    scheme_i_tuning_error,
+    schuler_poles,
+)
 
 R, G, MH, JP, T = 6.4e6, 9.8, 0.2, 1e-2, 0.8
 H, AJ, C = 0.01, 1e-4, 0.1

@@ -204,9 +204,12 @@ def test_scheme_i_with_fast_float_matches_ideal_tuning():
                                           "float_damping": "1e-18 N*m*s/rad", "angular_momentum": "1 kg*m^2/s"})
     assert np.max(np.abs(fast.rms)) < 1e-9
     # with a 1960 float (aJ = 1e-4 kg m^2, c = 0.1 N m s/rad, H = 0.01) the float is slower
-    # than Schuler: the system is far from tuned, the report's point about the Anschuetz scheme.
-    slow = contribution("type2", v, gyro={"coupling": "i"})
-    assert np.max(slow.rms) > 1e-4
+    # than Schuler: no Schuler loop at all (the report's point about the Anschuetz scheme), so the
+    # model is refused at build time instead of printing a 571 rad swing (docs/errata.md, 18).
+    from errbudget.errors import ModelError
+
+    with pytest.raises(ModelError, match=r"gyro\.coupling: scheme 'i' .* does not Schuler-tune"):
+        contribution("type2", v, gyro={"coupling": "i"})
 
 
 def test_loop_poles_are_schuler_and_lag():

@@ -3,8 +3,10 @@
 The sources are independent, so each is propagated alone through the error
 model (:func:`errbudget.sources.augment`, :func:`errbudget.covariance.propagate`)
 and the total is the root-sum-square of the contributions. A deterministic
-source's contribution is the absolute value of its response; a random source's
-is the RMS of its output. The budget is the answer to the report's question,
+source's contribution is the absolute value of its response; a random
+constant's is the absolute value of its response to σ (a response vector,
+never a covariance matrix); a random source's is the RMS of its output,
+propagated in square-root form so that it cannot lose definiteness. The budget is the answer to the report's question,
 read forwards: given the component accuracies, what is the navigation error?
 """
 
@@ -14,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .covariance import check_times, propagate
+from .covariance import check_times, propagate, psd_factor
 from .mechanisation import build_plant
 from .parameters import Model, Source
 from .sources import SourceSystem, augment
@@ -98,7 +100,9 @@ def source_contribution(plant, source: Source, times) -> Contribution:
 
 
 def _row(system: SourceSystem, name, acts_on, kind, axis, times) -> Contribution:
-    prop = propagate(system.f, system.w, system.h, system.x0, system.p0, times, what=f"source {name!r}")
+    what = f"source {name!r}"
+    prop = propagate(system.f, system.w, system.h, system.x0, None, times, what=what,
+                     p0_factor=system.initial_factor(what=f"{what}: initial covariance"))
     return Contribution(name=name, acts_on=acts_on, kind=kind, axis=axis, rms=prop.rms,
                         response=prop.mean.copy() if system.deterministic else None)
 
@@ -147,8 +151,15 @@ def initial_condition_system(plant, states: tuple[str, ...], cov, *, sources=(),
     where = idx + list(range(n, n + m))
     p0 = np.zeros((n + m, n + m))
     p0[np.ix_(where, where)] = cov * np.outer(scale, scale)
+    # the initial covariance as response columns: P0 = S0 S0' (NumericalError if it is indefinite beyond rounding)
+    s0 = np.zeros((n + m, 0))
+    if cov.size:
+        factor = psd_factor(cov, what="initial condition covariance") * scale[:, None]
+        s0 = np.zeros((n + m, factor.shape[1]))
+        s0[where] = factor
     return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + m), p0=0.5 * (p0 + p0.T),
-                        states=plant.states + tuple(f"{s.name}:u" for s in sources), deterministic=False)
+                        states=plant.states + tuple(f"{s.name}:u" for s in sources), deterministic=False,
+                        p0_factor=s0)
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,11 @@ class SourceSystem:
         State names (plant states kept, then the shaping state if any).
     deterministic : bool
         True when the source is a known signal (mean only, no covariance).
+    p0_factor : numpy.ndarray, shape (n, r), optional
+        A factor S0 of ``p0`` (P0 = S0 S0ᵀ), the initial response columns that
+        :func:`errbudget.covariance.propagate` carries: σ e_u for a random
+        constant or a Gauss–Markov input, none for white noise or a random walk.
+        None: factorise ``p0`` (:func:`errbudget.covariance.psd_factor`).
     """
 
     f: np.ndarray
@@ -59,6 +64,20 @@ class SourceSystem:
     p0: np.ndarray
     states: tuple[str, ...]
     deterministic: bool
+    p0_factor: np.ndarray | None = None
+
+    def initial_factor(self, *, what: str = "initial covariance") -> np.ndarray:
+        """S0 with S0 S0ᵀ = ``p0``, shape (n, r): ``p0_factor``, or a factor of ``p0``."""
+        if self.p0_factor is not None:
+            return self.p0_factor
+        from .covariance import psd_factor
+
+        return psd_factor(self.p0, what=what)
+
+    @property
+    def noise_free(self) -> bool:
+        """True when no white noise drives the system (a response, no process noise)."""
+        return not np.any(self.w)
 
 
 def reachable_states(a: np.ndarray, b_column: np.ndarray) -> np.ndarray:
@@ -103,7 +122,8 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
                              "and would have infinite variance; expected kind gauss_markov, random_walk or "
                              "random_constant", field="sources.kind")
         w = np.outer(b, b) * value**2
-        return SourceSystem(f=a, w=w, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names, deterministic=False)
+        return SourceSystem(f=a, w=w, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names, deterministic=False,
+                            p0_factor=np.zeros((n, 0)))
     if kind not in ("deterministic", "random_constant", "random_walk", "gauss_markov"):
         raise ModelError(f"source {source.name!r}: unknown kind {kind!r}", field="sources.kind")
     f = np.zeros((n + 1, n + 1))
@@ -113,10 +133,14 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     x0 = np.zeros(n + 1)
     p0 = np.zeros((n + 1, n + 1))
     w = np.zeros((n + 1, n + 1))
+    s0 = np.zeros((n + 1, 0))
+    unit = np.zeros((n + 1, 1))
+    unit[n, 0] = 1.0
     if kind == "deterministic":
         x0[n] = value
     elif kind == "random_constant":
         p0[n, n] = value**2
+        s0 = value * unit                    # a response: x(t) = Phi(t) sigma e_u, P = x x'
     elif kind == "random_walk":
         w[n, n] = value**2
     else:  # gauss_markov: stationary from t = 0
@@ -124,5 +148,6 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
         f[n, n] = -1.0 / tau
         w[n, n] = 2.0 * value**2 / tau
         p0[n, n] = value**2
+        s0 = value * unit
     return SourceSystem(f=f, w=w, h=h, x0=x0, p0=p0, states=names + (f"{source.name}:u",),
-                        deterministic=(kind == "deterministic"))
+                        deterministic=(kind == "deterministic"), p0_factor=s0)

@@ -16,8 +16,9 @@ The maximum over ``[t0, t1]`` is found in two steps, both with the engine:
 2. :func:`scipy.optimize.minimize_scalar` (bounded) between the grid neighbours
    of each local grid maximum within 0.1 % of the largest, each evaluation
    propagating every source exactly from its state at the left neighbour
-   (:func:`errbudget.covariance.propagate`), so that a refinement costs one
-   short discretisation per source.
+   (mean and covariance factor, :func:`errbudget.covariance.propagate`), so
+   that a refinement costs one short discretisation per source and no
+   covariance is ever judged for definiteness.
 
 The result is never below the grid maximum; of maxima equal to 1e-9 (every
 half period of an undamped oscillation) the earliest time is reported.
@@ -152,7 +153,8 @@ def peak_grid(start: float, stop: float, step: float = DEFAULT_STEP) -> np.ndarr
 
 
 class _Local:
-    """Every source's exact state at ``t_lo``, to evaluate the total RMS at ``t_lo + dt`` cheaply."""
+    """Every source's exact state at ``t_lo`` (mean and covariance factor), to evaluate the total RMS at
+    ``t_lo + dt`` cheaply."""
 
     def __init__(self, systems, t_lo: float, index: int):
         from .covariance import propagate
@@ -162,19 +164,18 @@ class _Local:
         self.index = index
         self.states = []
         for name, sys in systems:
-            n = sys.f.shape[0]
+            what = f"source {name!r}"
+            x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
             if t_lo > 0:
-                pr = propagate(sys.f, sys.w, np.eye(n), sys.x0, sys.p0, [t_lo], what=f"source {name!r}")
-                x, p = pr.mean[0], pr.cov[0]
-            else:
-                x, p = sys.x0, sys.p0
-            self.states.append((sys, x, p))
+                pr = propagate(sys.f, sys.w, sys.h, x, None, [t_lo], what=what, p0_factor=s)
+                x, s = pr.final_mean, pr.final_factor
+            self.states.append((sys, x, s, what))
 
     def __call__(self, t: float) -> float:
         dt = max(0.0, float(t) - self.t_lo)
         total = 0.0
-        for sys, x, p in self.states:
-            pr = self._propagate(sys.f, sys.w, sys.h, x, p, [dt])
+        for sys, x, s, what in self.states:
+            pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s)
             total += float(pr.rms[0, self.index]) ** 2   # total^2 = sum of contributions^2
         return math.sqrt(total)
 

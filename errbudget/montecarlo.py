@@ -62,7 +62,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .budget import DEFAULT_TIMES, initial_condition_system, run_budget
-from .covariance import check_times
+from .covariance import check_times, psd_factor
 from .discretize import Discretizer
 from .errors import InputError, NumericalError
 from .mechanisation import build_plant
@@ -75,8 +75,6 @@ BLOCK_RUNS = 1024
 DEFAULT_BATCH_RUNS = 16 * BLOCK_RUNS
 #: Default family-wise confidence of the χ² band.
 DEFAULT_CONFIDENCE = 0.99
-#: Relative accuracy demanded of a noise factor: |L Lᵀ - Q|_ij <= tol · sqrt(Q_ii Q_jj).
-FACTOR_TOLERANCE = 1e-9
 
 ProgressCallback = Callable[[int, int], None]
 
@@ -87,10 +85,12 @@ ProgressCallback = Callable[[int, int], None]
 def noise_factor(cov, *, what: str = "covariance") -> np.ndarray:
     """A square root L (n, r) of a symmetric PSD matrix, L Lᵀ = cov, r = numerical rank.
 
-    The matrix is first scaled to unit diagonal (the states of one error model
-    differ by twenty orders of magnitude), then factorised by an eigen-
-    decomposition; eigenvalues below ``n·eps`` of the largest are dropped (they
-    are rounding noise), negative ones are rounding too and must be tiny.
+    The package's one "PSD up to rounding" factorisation,
+    :func:`errbudget.covariance.psd_factor`: scaled to unit diagonal for
+    accuracy (the states of one error model differ by twenty orders of
+    magnitude), eigen-factorised, eigenvalues below ``n·eps`` of the largest
+    dropped, and definiteness judged on the matrix's own scale (a negative part
+    of norm up to τ = 1024·n·eps·‖cov‖₂ is rounding and dropped).
 
     Parameters
     ----------
@@ -107,8 +107,7 @@ def noise_factor(cov, *, what: str = "covariance") -> np.ndarray:
     Raises
     ------
     NumericalError
-        If ``cov`` is not finite, has a negative diagonal or is not PSD
-        within rounding.
+        If ``cov`` is not finite, not symmetric or not PSD within rounding.
 
     Examples
     --------
@@ -116,34 +115,7 @@ def noise_factor(cov, *, what: str = "covariance") -> np.ndarray:
     >>> l.shape, bool(np.allclose(l @ l.T, [[4, 2], [2, 1]]))
     ((2, 1), True)
     """
-    q = np.asarray(cov, dtype=float)
-    n = q.shape[0]
-    if not np.all(np.isfinite(q)):
-        raise NumericalError(f"{what}: not finite")
-    diag = np.diag(q).copy()
-    if np.any(diag < 0):
-        raise NumericalError(f"{what}: negative variance {diag.min():.3g} on the diagonal")
-    nz = np.flatnonzero(diag > 0)
-    out = np.zeros((n, 0))
-    if nz.size == 0:
-        return out
-    d = np.sqrt(diag[nz])
-    c = q[np.ix_(nz, nz)] / np.outer(d, d)       # correlation matrix, unit diagonal
-    c = 0.5 * (c + c.T)
-    lam, vec = np.linalg.eigh(c)
-    top = float(lam[-1])
-    tol = nz.size * np.finfo(float).eps * top
-    if lam[0] < -FACTOR_TOLERANCE * top:          # clipping it would break L L' = cov below
-        raise NumericalError(f"{what}: not positive semi-definite (scaled eigenvalue {lam[0]:.3g})")
-    keep = lam > tol
-    factor = np.zeros((n, int(keep.sum())))
-    factor[nz] = d[:, None] * vec[:, keep] * np.sqrt(lam[keep])
-    err = np.abs(factor @ factor.T - q)
-    scale = np.sqrt(np.outer(diag, diag))
-    if np.any(err > FACTOR_TOLERANCE * scale + 1e-300):
-        raise NumericalError(f"{what}: square root lost precision (worst relative error "
-                             f"{float(np.max(err / np.where(scale > 0, scale, 1.0))):.3g})")
-    return factor
+    return psd_factor(cov, what=what)
 
 
 def source_key(name: str) -> int:
@@ -169,7 +141,7 @@ class _Simulated:
         self.name = name
         self.n = system.f.shape[0]
         self.h = np.asarray(system.h, dtype=float)
-        self.l0 = noise_factor(system.p0, what=f"source {name!r}: initial covariance")
+        self.l0 = system.initial_factor(what=f"source {name!r}: initial covariance")
         self._disc = Discretizer(system.f, system.w)
         self._steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 

@@ -337,22 +337,27 @@ def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: st
 
 
 def propagate_sd(a, w, p0, times, out_idx=_OUT_IDX) -> np.ndarray:
-    """SD of the states ``out_idx`` at ``times`` (uniform or not), by exact discretisation."""
-    from ..discretize import Discretizer
+    """SD of the states ``out_idx`` at ``times`` (uniform or not), by exact discretisation.
 
-    disc = Discretizer(a, w)
-    p = p0.copy()
+    The covariance is carried as a factor, P = S Sᵀ (:func:`errbudget.covariance.factor_step`),
+    so an SD is a root of a sum of squares and cannot go negative by rounding.
+    """
+    from ..covariance import discrete_step, factor_step, psd_factor
+
+    what = "classical loop covariance"
+    s = psd_factor(p0, what=f"{what}: initial covariance")   # an unstable loop is reported, not refused
     t_prev = 0.0
+    sel = list(out_idx)
     out = np.empty((len(times), len(out_idx)))
     for i, t in enumerate(times):
-        phi, qd = disc(round(float(t) - t_prev, 9))
-        p = phi @ p @ phi.T + qd          # P = Phi P Phi' + Qd
-        p = 0.5 * (p + p.T)
+        dt = round(float(t) - t_prev, 9)
+        if dt > 0:
+            step = discrete_step(a, w, dt, what=what)
+            s = factor_step(step.phi, s, step.qd_factor)     # S S' = Phi P Phi' + Qd
         t_prev = float(t)
-        d = np.diag(p)[list(out_idx)]
-        if np.any(d < -1e-12 * max(1.0, float(np.max(np.abs(np.diag(p)))))) or not np.all(np.isfinite(d)):
-            raise NumericalError(f"classical loop covariance lost positive semi-definiteness at t = {t:g} s")
-        out[i] = np.sqrt(np.clip(d, 0.0, None))
+        if not np.all(np.isfinite(s)):
+            raise NumericalError(f"{what} overflowed at t = {t:g} s; expected a stable loop")
+        out[i] = np.sqrt(np.sum(s[sel] ** 2, axis=1))       # sd_i = ||row i of S||
     return out
 
 

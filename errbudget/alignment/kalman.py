@@ -146,12 +146,10 @@ def make_filter(fm: AlignmentFilterModel):
 
 
 def _check_psd(p: np.ndarray, t: float) -> None:
-    if not np.all(np.isfinite(p)):
-        raise NumericalError(f"alignment covariance is not finite at t = {t:g} s")
-    ev = np.linalg.eigvalsh(p)
-    if ev[0] < -1e-9 * max(ev[-1], 1e-300):
-        raise NumericalError(f"alignment covariance lost positive semi-definiteness at t = {t:g} s "
-                             f"(smallest eigenvalue {ev[0]:.3g})")
+    """PSD up to rounding, judged on the matrix's own scale (:func:`errbudget.covariance.psd_factor`)."""
+    from ..covariance import psd_factor
+
+    psd_factor(p, what=f"alignment covariance at t = {t:g} s")
 
 
 def covariance_history(fm: AlignmentFilterModel, steps: int) -> np.ndarray:

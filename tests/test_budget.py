@@ -100,3 +100,21 @@ def test_default_model_is_the_report_type1_system():
     m = load_default()
     assert (m.name, m.mechanisation) == ("type1-paper", "type1")
     assert m.earth.radius == 6.4e6 and m.earth.gravity == 9.8
+
+
+def test_schuler_multiples_grid_independent_and_non_negative():
+    """Issue 9: 1 s either side of a Schuler-period multiple, every kind runs, and a time's value does not
+    depend on its neighbours (exact discretisation, square-root covariance)."""
+    sources = [{"name": "rc", "acts_on": "float_torque", "kind": "random_constant", "value": "0.02 deg/h"},
+               {"name": "gm", "acts_on": "float_torque", "kind": "gauss_markov", "value": "0.01 deg/h",
+                "correlation_time": "1 h"},
+               {"name": "rw", "acts_on": "pendulum_torque", "kind": "random_walk", "value": "0.01 dyn*cm/sqrt(s)"},
+               white("w", 1e-3)]
+    model = make("type1", sources)
+    pairs = [5077.0, 5078.0, 10154.0, 10155.0]
+    together = run_budget(model, pairs)
+    for i, t in enumerate(pairs):
+        alone = run_budget(model, [t])
+        for a, b in zip(alone.contributions, together.contributions):
+            assert np.all(b.rms >= 0)
+            np.testing.assert_allclose(b.rms[i], a.rms[0], rtol=1e-9, atol=0)

@@ -1,0 +1,324 @@
+"""The engine never fails on a legitimate model (issue 9): propagation against independent references.
+
+Property test
+-------------
+:func:`test_budget_matches_independent_reference` draws models (mechanisations
+``type1``, ``type2``, ``type1-3axis``, ``type2-3axis``; every source kind;
+magnitudes, mistuning and correlation times across their valid ranges) and
+output grids (random times up to 30 days, plus a pair 1 s apart straddling a
+multiple of the Schuler period 2π/ω_s ≈ 5064 s), and asserts that the budget
+runs and agrees with a reference to 1e-6 of the peak.
+
+The reference is computed fresh at each time, never by stepping across the
+output grid, in 40-digit arithmetic (mpmath), from the definitions
+
+    x(t) = e^{F t} x0,      P(t) = e^{F t} P0 e^{Fᵀ t} + ∫_0^t e^{F s} W e^{Fᵀ s} ds,
+
+evaluated as: a Taylor series on the short step h = t / 2^K (‖F‖₁ h <= 1e-3,
+so 14 terms are exact to 40 digits), then K exact doublings
+Φ(2h) = Φ(h)², Q(2h) = Q(h) + Φ(h) Q(h) Φ(h)ᵀ. A Van Loan block exponential or
+scipy's expm cannot serve at any precision: the blocks contain e^{+|λ| t} with
+|λ| up to 1e8 rad/s and t up to 2.6e6 s, and a float64 expm of the stiff F
+perturbs the slow Schuler mode by ε·‖F‖·t ≈ 0.05 rad of phase. In 40 digits
+the ~60 doublings lose at most ~18 digits, leaving > 20, so the reference is
+exact for a 1e-6 test. It shares no code with errbudget (no scipy, no
+errbudget.discretize); only the model's F, W, H, x0, S0 are read from
+:func:`errbudget.sources.augment`.
+
+The number of examples is small by default (this file runs in about 15 s);
+raise it with the environment variable ``ERRBUDGET_HYPOTHESIS_EXAMPLES``, e.g.
+``ERRBUDGET_HYPOTHESIS_EXAMPLES=500 pytest tests/test_propagation_robust.py``.
+Examples are derandomised, so CI cannot flake.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import mpmath as mp
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from errbudget.budget import initial_condition_system, run_budget
+from errbudget.covariance import PSD_ROUNDING_FACTOR, propagate, psd_factor, psd_tolerance
+from errbudget.errors import NumericalError
+from errbudget.mechanisation import build_plant
+from errbudget.modelfile import load_default
+from errbudget.sources import augment
+
+from modelhelpers import make
+
+EXAMPLES = int(os.environ.get("ERRBUDGET_HYPOTHESIS_EXAMPLES", "8"))
+REPO = Path(__file__).resolve().parents[1]
+DAY = 86400.0
+
+# ----------------------------------------------------------------------------- the independent reference
+
+
+def _mp(a) -> mp.matrix:
+    return mp.matrix(np.asarray(a, dtype=float).tolist())
+
+
+def reference(f, w, h, x0, s0, t: float, dps: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """Output mean H x(t) and variances diag(H P(t) Hᵀ) by Taylor short step + exact doubling in mpmath."""
+    with mp.workdps(dps):
+        n = f.shape[0]
+        F, W, H = _mp(f), _mp(w), _mp(h)
+        X0, S0 = _mp(np.reshape(x0, (n, 1))), _mp(s0) if np.size(s0) else mp.zeros(n, 1)
+        norm = float(np.abs(f).sum(axis=0).max())
+        k = max(0, math.ceil(math.log2(max(norm * t, 1e-300) / 1e-3))) if norm * t > 1e-3 else 0
+        hh = mp.mpf(t) / mp.mpf(2) ** k
+        # Phi(h) = sum (F h)^j / j!;  Q(h) = sum h^(j+1)/(j+1)! L^j(W),  L(X) = F X + X F'
+        phi, term = mp.eye(n), mp.eye(n)
+        q, lw = mp.zeros(n, n), W
+        for j in range(1, 16):
+            term = term * F * hh / j
+            phi += term
+        fact = hh
+        for j in range(16):
+            q += lw * fact
+            lw = F * lw + lw * F.T
+            fact = fact * hh / (j + 2)
+        for _ in range(k):
+            q = q + phi * q * phi.T          # Q(2h) = Q(h) + Phi(h) Q(h) Phi(h)'
+            phi = phi * phi                  # Phi(2h) = Phi(h)^2
+        x = phi * X0
+        ps = phi * S0
+        p = ps * ps.T + q
+        mean = H * x
+        cov = H * p * H.T
+        return (np.array([float(mean[i]) for i in range(H.rows)]),
+                np.array([float(cov[i, i]) for i in range(H.rows)]))
+
+
+# ----------------------------------------------------------------------------- strategies
+
+KINDS = ("deterministic", "random_constant", "white", "random_walk", "gauss_markov")
+MECHS = ("type1", "type2", "type1-3axis", "type2-3axis")
+# magnitude of each kind per channel, as (unit, log10 range)
+UNITS = {("float_torque", "deterministic"): "deg/h", ("float_torque", "random_constant"): "deg/h",
+         ("float_torque", "white"): "deg/sqrt(h)", ("float_torque", "random_walk"): "deg/h/sqrt(h)",
+         ("float_torque", "gauss_markov"): "deg/h",
+         ("pendulum_torque", "deterministic"): "dyn*cm", ("pendulum_torque", "random_constant"): "dyn*cm",
+         ("pendulum_torque", "white"): "dyn*cm*sqrt(s)", ("pendulum_torque", "random_walk"): "dyn*cm/sqrt(s)",
+         ("pendulum_torque", "gauss_markov"): "dyn*cm"}
+SCHULER = 2 * math.pi * math.sqrt(6.4e6 / 9.8)    # 2 pi / omega_s of the test models, s
+
+
+@st.composite
+def models(draw):
+    mech = draw(st.sampled_from(MECHS))
+    kind = draw(st.sampled_from(KINDS))
+    channel = draw(st.sampled_from(("float_torque", "pendulum_torque")))
+    magnitude = 10.0 ** draw(st.floats(-4, 1))
+    sign = -1.0 if kind == "deterministic" and draw(st.booleans()) else 1.0
+    src = {"name": "s", "acts_on": channel, "kind": kind, "value": f"{sign * magnitude!r} {UNITS[channel, kind]}"}
+    if kind == "gauss_markov":
+        src["correlation_time"] = f"{10.0 ** draw(st.floats(1, 6))!r} s"
+    if "3axis" in mech:
+        src["axis"] = "z" if channel == "float_torque" else draw(st.sampled_from(("x", "y")))
+    sections = {"earth": {"radius": "6.4e6 m", "gravity": "9.8 m/s^2"}}
+    if draw(st.booleans()):
+        sections["tuning"] = {"mistuning": draw(st.floats(-0.5, 0.5))}
+    return make(mech, [src], **sections)
+
+
+@st.composite
+def grids(draw):
+    raw = draw(st.lists(st.floats(1.0, 30 * DAY), min_size=1, max_size=3))
+    k = draw(st.integers(1, int(30 * DAY / SCHULER) - 1))
+    pair = [math.floor(k * SCHULER), math.floor(k * SCHULER) + 1.0]   # 1 s apart, straddling k periods
+    return np.unique(np.round(np.array(raw + pair), 3))
+
+
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(model=models(), times=grids())
+def test_budget_matches_independent_reference(model, times):
+    result = run_budget(model, times)              # must not raise
+    row = result.contributions[0]
+    system = augment(build_plant(model), model.sources[0])
+    s0 = system.initial_factor()
+    ref = np.empty_like(row.rms)
+    for i, t in enumerate(times):
+        mean, var = reference(system.f, system.w, system.h, system.x0, s0, float(t))
+        ref[i] = np.sqrt(mean**2 + np.clip(var, 0.0, None))
+    peak = float(np.max(ref))
+    assert np.all(np.isfinite(row.rms)) and np.all(row.rms >= 0)
+    assert np.max(np.abs(row.rms - ref)) <= 1e-6 * peak, (model.mechanisation, model.sources[0], times)
+    if row.response is not None:
+        assert np.max(np.abs(np.abs(row.response) - ref)) <= 1e-6 * peak
+
+
+# ----------------------------------------------------------------------------- closed form, dense grid
+
+
+def test_constant_drift_default_model_closed_form_to_30_days():
+    """eps(t) = d [t - (1 - gamma) sin(ws t)/ws] for a constant drift d (report eq. 3.38; test_singleaxis.py).
+
+    The default type-1 model, r = 6.4e6 m, g = 9.8 m/s², gamma = J_P/(m r h); the platform loop is
+    fast (poles near 100 rad/s) and settles within a second, after which the closed form holds to
+    rounding. Dense grid to 30 days plus the pairs 1 s apart around every Schuler multiple.
+    """
+    base = load_default()
+    d = 0.01 * math.pi / 180 / 3600
+    model = make("type1", [{"name": "d", "acts_on": "float_torque", "kind": "deterministic", "value": "0.01 deg/h"}],
+                 earth={"radius": f"{base.earth.radius!r} m", "gravity": f"{base.earth.gravity!r} m/s^2"},
+                 pendulum={"unbalance": f"{base.pendulum.unbalance!r} kg*m",
+                           "moment_of_inertia": f"{base.pendulum.moment_of_inertia!r} kg*m^2"})
+    ws = math.sqrt(base.earth.gravity / base.earth.radius)
+    gamma = base.pendulum.moment_of_inertia / (base.pendulum.unbalance * base.earth.radius)
+    period = 2 * math.pi / ws
+    awkward = np.concatenate([[math.floor(k * period), math.floor(k * period) + 1.0]
+                              for k in range(1, int(30 * DAY / period))])
+    t = np.unique(np.concatenate([np.arange(60.0, 30 * DAY + 1, 60.0), awkward]))
+    row = run_budget(model, t).contributions[0]
+    expected = d * (t - (1 - gamma) * np.sin(ws * t) / ws)
+    peak = float(np.max(np.abs(expected)))
+    assert np.max(np.abs(row.response[:, 0] - expected)) <= 1e-10 * peak
+    assert np.max(np.abs(row.rms[:, 0] - np.abs(expected))) <= 1e-10 * peak
+
+
+def test_random_constant_is_a_response_not_a_covariance():
+    """sigma |h x(t)| exactly: the random constant's rms equals the deterministic response with value sigma."""
+    t = np.array([5077.0, 5078.0, 10154.0, 10155.0, 30 * DAY])
+    rows = []
+    for kind in ("deterministic", "random_constant"):
+        model = make("type1", [{"name": "g", "acts_on": "float_torque", "kind": kind, "value": "0.02 deg/h"}])
+        rows.append(run_budget(model, t).contributions[0])
+    # sqrt(x^2) and |x| differ by at most one rounding
+    np.testing.assert_allclose(rows[1].rms, np.abs(rows[0].response), rtol=4e-16, atol=0)
+
+
+# ----------------------------------------------------------------------------- tolerance
+
+
+def test_rounding_sized_negative_variance_is_zero():
+    # an initial state whose variance is -1e-30 against a scale of 1: rounding, so zero
+    p0 = np.diag([1.0, -1e-30])
+    factor = psd_factor(p0)
+    assert factor.shape == (2, 1)
+    np.testing.assert_allclose(factor @ factor.T, np.diag([1.0, 0.0]), rtol=0, atol=1e-300)
+    pr = propagate(np.zeros((2, 2)), np.zeros((2, 2)), np.eye(2), np.zeros(2), p0, [1.0, 2.0])
+    assert np.all(pr.var[:, 1] == 0.0) and np.all(pr.var[:, 0] == 1.0)
+    # a correlation that overshoots by rounding: [[1, 1+e], [1+e, 1]] is rank one up to tau
+    e = 10 * np.finfo(float).eps
+    assert psd_factor([[1.0, 1.0 + e], [1.0 + e, 1.0]]).shape == (2, 1)
+
+
+def test_tolerance_is_the_documented_one():
+    m = np.diag([4.0, 1.0, 0.0])
+    assert psd_tolerance(m) == pytest.approx(PSD_ROUNDING_FACTOR * 3 * np.finfo(float).eps * 4.0, rel=1e-12, abs=0)
+    tau = psd_tolerance(m)
+    assert psd_factor(np.diag([4.0, 1.0, -0.5 * tau])).shape == (3, 2)
+    with pytest.raises(NumericalError, match="not positive semi-definite"):
+        psd_factor(np.diag([4.0, 1.0, -2 * tau]))
+
+
+def test_indefinite_initial_covariance_is_a_numerical_error():
+    model = load_default()
+    plant = build_plant(model)
+    with pytest.raises(NumericalError, match="not positive semi-definite"):
+        initial_condition_system(plant, plant.states[:2], [[1e-8, 2e-8], [2e-8, 1e-8]])
+    with pytest.raises(NumericalError, match="not positive semi-definite"):
+        propagate(np.zeros((2, 2)), np.zeros((2, 2)), np.eye(2), np.zeros(2), [[1.0, 2.0], [2.0, 1.0]], [1.0])
+
+
+def test_non_finite_and_asymmetric_are_numerical_errors():
+    with pytest.raises(NumericalError, match="not finite"):
+        psd_factor([[np.nan, 0.0], [0.0, 1.0]])
+    with pytest.raises(NumericalError, match="not symmetric"):
+        psd_factor([[1.0, 0.5], [0.0, 1.0]])
+
+
+def test_unstable_loop_with_random_source_names_what_to_change():
+    f = np.array([[0.0, 1.0], [1e-4, 0.0]])     # poles +-1e-2 rad/s
+    w = np.diag([0.0, 1.0])
+    with pytest.raises(NumericalError, match=r"unstable \(pole at \+0\.01.*make the loop stable.*mistuning"):
+        propagate(f, w, np.eye(2), np.zeros(2), np.zeros((2, 2)), [10.0])
+    # a deterministic input through the same loop is a response: no error
+    pr = propagate(f, np.zeros((2, 2)), np.eye(2), [1.0, 0.0], None, [10.0])
+    assert np.all(np.isfinite(pr.mean))
+
+
+def test_overflow_is_a_numerical_error():
+    f = np.array([[1.0]])
+    with np.errstate(over="ignore", invalid="ignore"), pytest.raises(NumericalError, match="overflow"):
+        propagate(f, np.zeros((1, 1)), np.eye(1), [1.0], None, [1e3, 2e3])
+
+
+# ----------------------------------------------------------------------------- the failing commands of issue 9
+
+MU = """name = "mu"
+mechanisation = "type1"
+[[sources]]
+name = "gyro"
+acts_on = "float_torque"
+kind = "random_constant"
+value = "0.02 deg/h"
+"""
+
+
+def _cli(args, tmp_path=None):
+    from click.testing import CliRunner
+
+    from errbudget.cli import cli
+
+    return CliRunner().invoke(cli, args, catch_exceptions=False)
+
+
+def _minutes(step: float, stop: float) -> str:
+    return ",".join(f"{t:g}s" for t in np.arange(step, stop + 1, step))
+
+
+@pytest.mark.parametrize("at", ["5077s,5078s", "10154s,10155s"])
+def test_mu_at_schuler_multiples_exits_0(tmp_path, at):
+    path = tmp_path / "mu.toml"
+    path.write_text(MU)
+    res = _cli(["budget", str(path), "--at", at])
+    assert res.exit_code == 0, res.output
+
+
+def test_default_model_every_minute_to_24_h_exits_0():
+    res = _cli(["budget", "type1-paper", "--at", _minutes(60.0, DAY), "--format", "csv"])
+    assert res.exit_code == 0, res.output
+
+
+@pytest.mark.slow
+def test_type1_3axis_every_minute_to_3_days_exits_0():
+    from errbudget.modelfile import resolve
+
+    t = np.arange(60.0, 3 * DAY + 1, 60.0)
+    result = run_budget(resolve("type1-3axis"), t)
+    assert np.all(np.isfinite(result.total_rms))
+    res = _cli(["budget", "type1-3axis", "--at", _minutes(60.0, DAY), "--format", "csv"])
+    assert res.exit_code == 0, res.output
+
+
+def test_sweep_peak_over_24_h_exits_0():
+    res = _cli(["sweep", "type1-paper", "--vary", "tuning.mistuning=1e-3,2e-3",
+                "--metric", "peak nav_error over 0..24 h"])
+    assert res.exit_code == 0, res.output
+
+
+def test_plot_30_days_exits_0(tmp_path):
+    res = _cli(["plot", "type1-paper", "--until", "30d", "-o", str(tmp_path / "p.png")])
+    assert res.exit_code == 0, res.output
+
+
+def test_montecarlo_10_minute_grid_to_24_h_exits_0():
+    res = _cli(["montecarlo", "type1-paper", "--runs", "200", "--seed", "1", "--at", _minutes(600.0, DAY)])
+    assert res.exit_code in (0, 1), res.output   # 1 would be a chi-square verdict, never a numerical failure
+
+
+def test_bench_budget_runs():
+    res = subprocess.run([sys.executable, str(REPO / "benchmarks" / "bench_budget.py"), "--hours", "0.5",
+                          "--step", "0.5"], capture_output=True, text=True, cwd=REPO, timeout=120,
+                         env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert res.returncode == 0, res.stderr

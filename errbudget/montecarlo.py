@@ -64,7 +64,7 @@ import numpy as np
 from .budget import DEFAULT_TIMES, initial_condition_system, run_budget
 from .covariance import check_times, psd_factor
 from .discretize import Discretizer
-from .errors import InputError, NumericalError
+from .errors import InputError
 from .mechanisation import build_plant
 from .parameters import Model
 from .sources import SourceSystem, augment

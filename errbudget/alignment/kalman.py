@@ -38,7 +38,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import NumericalError
 from .model import AlignmentConfig, alignment_sources, config_of
 
 MISALIGNMENTS = ("tilt_x", "tilt_y", "azimuth")

@@ -256,6 +256,7 @@ class DiscreteStep:
 
 
 _CACHE: "OrderedDict[tuple, DiscreteStep]" = OrderedDict()
+_STABLE: dict[tuple, bool] = {}
 
 
 def discrete_step(f, w, dt: float, *, what: str = "propagation") -> DiscreteStep:
@@ -295,14 +296,22 @@ def factor_step(phi: np.ndarray, s: np.ndarray, lq: np.ndarray, *, keep: int = 0
     m = np.hstack([tail, lq])                    # [Phi S, L]
     n = m.shape[0]
     if m.shape[1] > n:
-        m = np.linalg.qr(m.T, mode="r").T        # [Phi S, L]' = Q R  =>  P = R' R
+        from scipy.linalg.lapack import dgeqrf    # Householder QR, without numpy.linalg.qr's overhead
+
+        qr, _, _, info = dgeqrf(m.T)             # [Phi S, L]' = Q R  =>  P = R' R
+        if info != 0:  # pragma: no cover - only for invalid arguments
+            raise NumericalError(f"square-root covariance update failed (LAPACK dgeqrf info {info})")
+        m = np.triu(qr[:n]).T
     return np.hstack([head, m]) if keep else m
 
 
 def check_stable_for_noise(f, *, what: str) -> None:
     """Raise :class:`NumericalError` if ``f`` has a right-half-plane pole (for a system with a random source)."""
-    f = np.asarray(f, dtype=float)
+    f = np.ascontiguousarray(f, dtype=float)
     if f.size == 0:
+        return
+    key = (f.shape, f.tobytes())
+    if key in _STABLE:
         return
     ev = np.linalg.eigvals(f)
     limit = max(UNSTABLE_POLE_TOL * float(np.max(np.abs(ev))), 1e-12)
@@ -313,6 +322,9 @@ def check_stable_for_noise(f, *, what: str) -> None:
                              "and driven by a random source, whose variance then grows without bound; make the "
                              "loop stable (check [tuning] mistuning, [pendulum], [gyro], [platform]) or remove "
                              "the source")
+    if len(_STABLE) >= CACHE_SIZE:
+        _STABLE.clear()
+    _STABLE[key] = True
 
 
 def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=None) -> Propagation:

@@ -25,6 +25,8 @@ exact for a 1e-6 test. It shares no code with errbudget (no scipy, no
 errbudget.discretize); only the model's F, W, H, x0, S0 are read from
 :func:`errbudget.sources.augment`.
 
+The commands that failed in issue 9 are run in ``tests/test_cli_robust.py``.
+
 The number of examples is small by default (this file runs in about 15 s);
 raise it with the environment variable ``ERRBUDGET_HYPOTHESIS_EXAMPLES``, e.g.
 ``ERRBUDGET_HYPOTHESIS_EXAMPLES=500 pytest tests/test_propagation_robust.py``.
@@ -35,9 +37,6 @@ from __future__ import annotations
 
 import math
 import os
-import subprocess
-import sys
-from pathlib import Path
 
 import mpmath as mp
 import numpy as np
@@ -55,7 +54,6 @@ from errbudget.sources import augment
 from modelhelpers import make
 
 EXAMPLES = int(os.environ.get("ERRBUDGET_HYPOTHESIS_EXAMPLES", "8"))
-REPO = Path(__file__).resolve().parents[1]
 DAY = 86400.0
 
 # ----------------------------------------------------------------------------- the independent reference
@@ -251,74 +249,3 @@ def test_overflow_is_a_numerical_error():
     f = np.array([[1.0]])
     with np.errstate(over="ignore", invalid="ignore"), pytest.raises(NumericalError, match="overflow"):
         propagate(f, np.zeros((1, 1)), np.eye(1), [1.0], None, [1e3, 2e3])
-
-
-# ----------------------------------------------------------------------------- the failing commands of issue 9
-
-MU = """name = "mu"
-mechanisation = "type1"
-[[sources]]
-name = "gyro"
-acts_on = "float_torque"
-kind = "random_constant"
-value = "0.02 deg/h"
-"""
-
-
-def _cli(args, tmp_path=None):
-    from click.testing import CliRunner
-
-    from errbudget.cli import cli
-
-    return CliRunner().invoke(cli, args, catch_exceptions=False)
-
-
-def _minutes(step: float, stop: float) -> str:
-    return ",".join(f"{t:g}s" for t in np.arange(step, stop + 1, step))
-
-
-@pytest.mark.parametrize("at", ["5077s,5078s", "10154s,10155s"])
-def test_mu_at_schuler_multiples_exits_0(tmp_path, at):
-    path = tmp_path / "mu.toml"
-    path.write_text(MU)
-    res = _cli(["budget", str(path), "--at", at])
-    assert res.exit_code == 0, res.output
-
-
-def test_default_model_every_minute_to_24_h_exits_0():
-    res = _cli(["budget", "type1-paper", "--at", _minutes(60.0, DAY), "--format", "csv"])
-    assert res.exit_code == 0, res.output
-
-
-@pytest.mark.slow
-def test_type1_3axis_every_minute_to_3_days_exits_0():
-    from errbudget.modelfile import resolve
-
-    t = np.arange(60.0, 3 * DAY + 1, 60.0)
-    result = run_budget(resolve("type1-3axis"), t)
-    assert np.all(np.isfinite(result.total_rms))
-    res = _cli(["budget", "type1-3axis", "--at", _minutes(60.0, DAY), "--format", "csv"])
-    assert res.exit_code == 0, res.output
-
-
-def test_sweep_peak_over_24_h_exits_0():
-    res = _cli(["sweep", "type1-paper", "--vary", "tuning.mistuning=1e-3,2e-3",
-                "--metric", "peak nav_error over 0..24 h"])
-    assert res.exit_code == 0, res.output
-
-
-def test_plot_30_days_exits_0(tmp_path):
-    res = _cli(["plot", "type1-paper", "--until", "30d", "-o", str(tmp_path / "p.png")])
-    assert res.exit_code == 0, res.output
-
-
-def test_montecarlo_10_minute_grid_to_24_h_exits_0():
-    res = _cli(["montecarlo", "type1-paper", "--runs", "200", "--seed", "1", "--at", _minutes(600.0, DAY)])
-    assert res.exit_code in (0, 1), res.output   # 1 would be a chi-square verdict, never a numerical failure
-
-
-def test_bench_budget_runs():
-    res = subprocess.run([sys.executable, str(REPO / "benchmarks" / "bench_budget.py"), "--hours", "0.5",
-                          "--step", "0.5"], capture_output=True, text=True, cwd=REPO, timeout=120,
-                         env={**os.environ, "PYTHONPATH": str(REPO)})
-    assert res.returncode == 0, res.stderr

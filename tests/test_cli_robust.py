@@ -1,0 +1,88 @@
+"""Issue 9: every command that used to exit 3 near Schuler-period multiples now exits 0.
+
+Each failing command of the issue, run through the click CLI (``errbudget.cli.cli``)
+or, for the benchmark, as a subprocess. The engine behind them is tested against
+independent references in ``tests/test_propagation_robust.py``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+DAY = 86400.0
+
+# ----------------------------------------------------------------------------- the failing commands of issue 9
+
+MU = """name = "mu"
+mechanisation = "type1"
+[[sources]]
+name = "gyro"
+acts_on = "float_torque"
+kind = "random_constant"
+value = "0.02 deg/h"
+"""
+
+
+def _cli(args):
+    from click.testing import CliRunner
+
+    from errbudget.cli import cli
+
+    return CliRunner().invoke(cli, args, catch_exceptions=False)
+
+
+def _minutes(step: float, stop: float) -> str:
+    return ",".join(f"{t:g}s" for t in np.arange(step, stop + 1, step))
+
+
+@pytest.mark.parametrize("at", ["5077s,5078s", "10154s,10155s"])
+def test_mu_at_schuler_multiples_exits_0(tmp_path, at):
+    path = tmp_path / "mu.toml"
+    path.write_text(MU)
+    res = _cli(["budget", str(path), "--at", at])
+    assert res.exit_code == 0, res.output
+
+
+def test_default_model_every_minute_to_24_h_exits_0():
+    res = _cli(["budget", "type1-paper", "--at", _minutes(60.0, DAY), "--format", "csv"])
+    assert res.exit_code == 0, res.output
+
+
+@pytest.mark.slow
+def test_type1_3axis_every_minute_to_3_days_exits_0():
+    res = _cli(["budget", "type1-3axis", "--at", _minutes(60.0, 3 * DAY), "--format", "csv"])
+    assert res.exit_code == 0, res.output
+    assert len(res.output.splitlines()) > 8
+
+
+@pytest.mark.slow
+def test_sweep_peak_over_24_h_exits_0():
+    res = _cli(["sweep", "type1-paper", "--vary", "tuning.mistuning=1e-3,2e-3",
+                "--metric", "peak nav_error over 0..24 h"])
+    assert res.exit_code == 0, res.output
+
+
+def test_plot_30_days_exits_0(tmp_path):
+    res = _cli(["plot", "type1-paper", "--until", "30d", "-o", str(tmp_path / "p.png")])
+    assert res.exit_code == 0, res.output
+
+
+def test_montecarlo_10_minute_grid_to_24_h_exits_0():
+    res = _cli(["montecarlo", "type1-paper", "--runs", "200", "--seed", "1", "--at", _minutes(600.0, DAY)])
+    assert res.exit_code in (0, 1), res.output   # 1 would be a chi-square verdict, never a numerical failure
+
+
+def test_bench_budget_runs():
+    """The benchmark script runs end to end (short, for its filterpy peer is slow); its engine half at
+    24 h is the 1-minute budget above."""
+    res = subprocess.run([sys.executable, str(REPO / "benchmarks" / "bench_budget.py"), "--hours", "0.5",
+                          "--step", "0.5"], capture_output=True, text=True, cwd=REPO, timeout=120,
+                         env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert res.returncode == 0, res.stderr

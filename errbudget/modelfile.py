@@ -37,6 +37,16 @@ class Key:
         Whether the value must be > 0 (``nonnegative`` allows 0).
     choices : tuple of str
         Allowed values of a string key.
+    minimum, maximum : float or None
+        The valid range, SI (inclusive unless ``exclusive``): outside it the
+        model is not meaningful (the error model is linear, the Schuler loop
+        must stay a Schuler loop) or the numerics are not well posed.
+    zero_ok : bool
+        Whether 0 is valid besides ``[minimum, maximum]`` (``tuning.lag = 0`` is no lag).
+    exclusive : bool
+        Whether the bounds themselves are invalid (``-1 < mistuning < 1``).
+    display : tuple of (str, float)
+        Unit and SI value of one unit used to state the range in messages (default the SI unit).
     """
 
     units: tuple[str, ...]
@@ -44,54 +54,124 @@ class Key:
     positive: bool = False
     nonnegative: bool = False
     choices: tuple[str, ...] = ()
+    minimum: float | None = None
+    maximum: float | None = None
+    zero_ok: bool = False
+    exclusive: bool = False
+    display: tuple[str, float] | None = None
 
+    def range_text(self) -> str:
+        """The valid range in words, e.g. ``"1e+05 m .. 1e+08 m"``."""
+        unit, scale = self.display or ((self.units[0] if self.units else ""), 1.0)
+        unit = f" {unit}" if unit else ""
+        lo, hi = self.minimum / scale, self.maximum / scale
+        text = f"{lo:g} < value < {hi:g}{unit}" if self.exclusive else f"{lo:g}{unit} .. {hi:g}{unit}"
+        return f"0 or {text}" if self.zero_ok else text
+
+    def check_range(self, value: float, field: str, found=None) -> None:
+        """Raise :class:`ModelError` unless ``value`` (SI) is finite and in the key's range."""
+        shown = value if found is None else found
+        if not math.isfinite(value):
+            raise ModelError(f"expected a finite value, found {shown!r}", field=field)
+        if self.minimum is None or (self.zero_ok and value == 0):
+            return
+        if self.exclusive:
+            ok = self.minimum < value < self.maximum
+        else:
+            ok = self.minimum <= value <= self.maximum
+        if not ok:
+            raise ModelError(f"expected {self.range_text()}, found {shown!r}", field=field)
+
+
+_DEG = math.pi / 180.0
+#: Largest |latitude|, rad (89 deg). The three-axis equations carry tan L (the
+#: azimuth loop, the east velocity's transport rate v tan L / r): at 89 deg
+#: tan L = 57 and the linear error model still holds for the small errors it
+#: describes; closer to the pole the azimuth error grows without bound.
+MAX_LATITUDE = math.radians(89.0)
 
 #: Every key of every fixed section: section -> key -> Key. Defaults live in
 #: the dataclasses of :mod:`errbudget.parameters`.
 SCHEMA: dict[str, dict[str, Key]] = {
     "earth": {
-        "radius": Key(("m",), "distance r from the Earth's centre to the pivot", positive=True),
-        "gravity": Key(("m/s**2",), "acceleration of gravity g", positive=True),
-        "rotation_rate": Key(("rad/s",), "Earth rotation rate omega_IE", nonnegative=True),
-        "latitude": Key(("rad",), "latitude L"),
-        "ellipticity": Key(("",), "ellipticity e of the Earth (three-axis models, report 5.4)", nonnegative=True),
+        "radius": Key(("m",), "distance r from the Earth's centre to the pivot", positive=True,
+                      minimum=1e5, maximum=1e8),
+        "gravity": Key(("m/s**2",), "acceleration of gravity g", positive=True, minimum=0.1, maximum=100.0),
+        "rotation_rate": Key(("rad/s",), "Earth rotation rate omega_IE", nonnegative=True, minimum=0.0,
+                             maximum=1e-3),
+        "latitude": Key(("rad",), "latitude L (three-axis models; single-axis models do not use it)",
+                        minimum=-MAX_LATITUDE, maximum=MAX_LATITUDE, display=("deg", _DEG)),
+        "ellipticity": Key(("",), "ellipticity e of the Earth (three-axis models, report 5.4)", nonnegative=True,
+                           minimum=0.0, maximum=0.1),
     },
     "pendulum": {
-        "unbalance": Key(("kg*m",), "unbalance m h (or give mass and displacement)", positive=True),
-        "mass": Key(("kg",), "pendulum mass m", positive=True),
-        "displacement": Key(("m",), "distance h from pivot to centre of mass", positive=True),
+        "unbalance": Key(("kg*m",), "unbalance m h (or give mass and displacement)", positive=True,
+                         minimum=1e-6, maximum=1e3),
+        "mass": Key(("kg",), "pendulum mass m", positive=True, minimum=1e-3, maximum=1e4),
+        "displacement": Key(("m",), "distance h from pivot to centre of mass", positive=True,
+                            minimum=1e-9, maximum=10.0),
         "moment_of_inertia": Key(("kg*m**2",), "J_P about the pivot (or give radius_of_gyration and mass)",
-                                 nonnegative=True),
-        "radius_of_gyration": Key(("m",), "radius of gyration about the pivot, J_P = m K^2", nonnegative=True),
+                                 nonnegative=True, minimum=0.0, maximum=1e4),
+        "radius_of_gyration": Key(("m",), "radius of gyration about the pivot, J_P = m K^2", nonnegative=True,
+                                  minimum=0.0, maximum=10.0),
     },
     "tuning": {
-        "mistuning": Key(("",), "delta: A = (m r h - J_P)(1 - delta) (report 4.21, Example 1)"),
-        "lag": Key(("s",), "T: A = (m r h - J_P)/(1 + p T) (report 4.21, Example 2)", nonnegative=True),
+        "mistuning": Key(("",), "delta: A = (m r h - J_P)(1 - delta) (report 4.21, Example 1)",
+                         minimum=-1.0, maximum=1.0, exclusive=True),
+        "lag": Key(("s",), "T: A = (m r h - J_P)/(1 + p T) (report 4.21, Example 2)", nonnegative=True,
+                   minimum=1e-3, maximum=1e3, zero_ok=True),
     },
     "gyro": {
-        "angular_momentum": Key(("kg*m**2/s",), "rotor angular momentum H", positive=True),
-        "float_inertia": Key(("kg*m**2",), "float inertia aJ about the output axis", positive=True),
-        "float_damping": Key(("N*m*s/rad", "N*m*s"), "viscous damping c of the float", nonnegative=True),
+        "angular_momentum": Key(("kg*m**2/s",), "rotor angular momentum H", positive=True,
+                                minimum=1e-5, maximum=10.0),
+        "float_inertia": Key(("kg*m**2",), "float inertia aJ about the output axis", positive=True,
+                             minimum=1e-8, maximum=1.0),
+        "float_damping": Key(("N*m*s/rad", "N*m*s"), "viscous damping c of the float", nonnegative=True,
+                             minimum=0.0, maximum=1e2),
         "float_spring": Key(("N*m/rad", "N*m"), "float spring k (type 2 scheme i; default H^2/(m r h - J_P))",
-                            positive=True),
+                            positive=True, minimum=1e-20, maximum=1e3),
         "coupling": Key((), "type 2 tuning scheme of report 3.33", choices=("i", "ii", "iii")),
     },
     "platform": {
-        "bandwidth": Key(("rad/s",), "beta of the space-reference loop (type 1)", positive=True),
-        "damping": Key(("",), "zeta of the space-reference loop (type 1)", positive=True),
-        "gimbal_inertia": Key(("kg*m**2",), "gimbal inertia bJ (type 1)", positive=True),
+        "bandwidth": Key(("rad/s",), "beta of the space-reference loop (type 1)", positive=True,
+                         minimum=0.1, maximum=1e4),
+        "damping": Key(("",), "zeta of the space-reference loop (type 1)", positive=True, minimum=0.05, maximum=10.0),
+        "gimbal_inertia": Key(("kg*m**2",), "gimbal inertia bJ (type 1)", positive=True, minimum=1e-6, maximum=1e3),
     },
 }
 
-#: Keys of one ``[[sources]]`` entry.
+#: Keys of one ``[[sources]]`` entry (the range of ``value`` depends on the channel: :data:`SOURCE_LIMITS`).
 SOURCE_KEYS: dict[str, Key] = {
     "name": Key((), "unique name of the source"),
     "acts_on": Key((), "input channel", choices=tuple(ACTS_ON_UNITS)),
     "kind": Key((), "statistical kind", choices=SOURCE_KINDS),
     "value": Key(("*",), "magnitude: sigma, root PSD, or the value (see docs/model-file.md)"),
-    "correlation_time": Key(("s",), "tau of a gauss_markov source", positive=True),
+    "correlation_time": Key(("s",), "tau of a gauss_markov source", positive=True,
+                            minimum=1e-2, maximum=units.MAX_TIME),
     "axis": Key((), "axis of a three-axis source", choices=("x", "y", "z")),
 }
+
+#: Largest magnitude of a source, SI, by channel unit (the error model is
+#: linearised: beyond these the small-angle equations mean nothing). For a
+#: ``white`` source the limit is this times sqrt(SOURCE_REFERENCE_TIME), for a
+#: ``random_walk`` this divided by it; a float torque in N m is first divided
+#: by H and then limited as a drift. ``m/s`` (a velocity step) is limited
+#: relative to sqrt(r g) by :data:`MAX_SPEED_FRACTION`.
+SOURCE_LIMITS: dict[str, tuple[float, str, float]] = {
+    # channel SI unit: (limit SI, display unit, SI value of one display unit)
+    "rad/s": (1e-4, "deg/h", _DEG / 3600.0),      # 20.6 deg/h: Schuler tilt drift/omega_s <= 0.08 rad
+    "N*m": (1.0, "dyn*cm", 1e-7),                 # 1e7 dyn cm
+    "rad": (0.1, "deg", _DEG),                    # 5.7 deg: small angles
+}
+#: Reference time of the white and random-walk limits, s (1 h: a white source
+#: at its limit gives the channel limit's effect after an hour).
+SOURCE_REFERENCE_TIME = 3600.0
+#: Largest speed (a velocity step or ``[motion] speed``) as a fraction of
+#: sqrt(r g) (7900 m/s for the default Earth): the report's equations assume
+#: v << sqrt(r g); 0.2 sqrt(r g) is 1580 m/s for the default Earth.
+MAX_SPEED_FRACTION = 0.2
+#: Largest ``[motion] height``, m (the pivot stays near the reference radius).
+MAX_HEIGHT = 1e5
 
 #: Optional sections owned by other modules: name -> "module:function". The
 #: function takes the raw TOML value and ``field_prefix`` and returns an object
@@ -123,11 +203,23 @@ def _value(key: Key, raw, field: str) -> float | str:
                              field=field)
         return raw
     value, _ = units.parse(raw, key.units, field=field)
-    if key.positive and not value > 0:
-        raise ModelError(f"expected a positive value, found {raw!r}", field=field)
-    if key.nonnegative and value < 0:
-        raise ModelError(f"expected a value >= 0, found {raw!r}", field=field)
+    check_value(key, value, field, found=raw)
     return value
+
+
+def check_value(key: Key, value: float, field: str, *, found=None) -> None:
+    """Raise :class:`ModelError` unless ``value`` (SI) is finite, of the right sign and in ``key``'s range.
+
+    Model files and sweeps (:mod:`errbudget.modelkeys`) both check through here.
+    """
+    shown = value if found is None else found
+    if not math.isfinite(value):
+        raise ModelError(f"expected a finite value, found {shown!r}", field=field)
+    if key.positive and not value > 0:
+        raise ModelError(f"expected a positive value, found {shown!r}", field=field)
+    if key.nonnegative and value < 0:
+        raise ModelError(f"expected a value >= 0, found {shown!r}", field=field)
+    key.check_range(value, field, found=shown)
 
 
 def _section(raw: dict, name: str) -> dict[str, Any]:
@@ -175,6 +267,61 @@ def source_units(acts_on: str, kind: str) -> tuple[str, ...]:
     return tuple(base)
 
 
+def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> tuple[float, str, float]:
+    """A source's ``value`` as written (``"50 dyn*cm"``) → SI, its unit as written, and the SI value of one unit.
+
+    The one path by which a source magnitude is read, from a model file or a
+    sweep: a float torque in N m is divided by the gyro's H (the drift m/H),
+    and the magnitude is checked by :func:`check_source_value`.
+
+    Raises
+    ------
+    InputError
+        For a wrong unit, a negative sigma or root PSD, or a magnitude out of range.
+    """
+    value, matched = units.parse(raw.strip() if isinstance(raw, str) else raw, source_units(acts_on, kind),
+                                 field=field)
+    unit_text = ""
+    if isinstance(raw, str):
+        m = _NUMBER.match(raw)
+        unit_text = m.group(2) if m else ""
+    scale = units.parse(f"1 {unit_text}", matched, field=field)[0] if unit_text else 1.0
+    if acts_on in ("float_torque", "float_torque_inertial") and "N*m" in matched:
+        value /= model.gyro.angular_momentum          # drift rate = m / H
+        scale /= model.gyro.angular_momentum
+    check_source_value(model, acts_on, kind, value, field=field, found=raw)
+    return value, unit_text, scale
+
+
+def source_limit(model: Model, acts_on: str, kind: str) -> tuple[float, str, float]:
+    """Largest |value| of a source, SI, with a display unit and its SI scale (see :data:`SOURCE_LIMITS`)."""
+    channel = ACTS_ON_UNITS[acts_on]
+    if channel == "m/s":
+        limit, unit, scale = MAX_SPEED_FRACTION * math.sqrt(model.earth.radius * model.earth.gravity), "m/s", 1.0
+    else:
+        limit, unit, scale = SOURCE_LIMITS[channel]
+    root = math.sqrt(SOURCE_REFERENCE_TIME)
+    if kind == "white":
+        return limit * root, f"{unit}*sqrt(h)", scale * 60.0
+    if kind == "random_walk":
+        return limit / root, f"{unit}/sqrt(h)", scale / 60.0
+    return limit, unit, scale
+
+
+def check_source_value(model: Model, acts_on: str, kind: str, value: float, *, field: str, found=None) -> None:
+    """Raise :class:`ModelError` unless a source magnitude (SI) is finite, >= 0 (but for deterministic) and in range."""
+    shown = value if found is None else found
+    if not math.isfinite(value):
+        raise ModelError(f"expected a finite value, found {shown!r}", field=field)
+    if kind != "deterministic" and value < 0:
+        raise ModelError(f"expected a magnitude >= 0 (sigma or root PSD), found {shown!r}", field=field)
+    limit, unit, scale = source_limit(model, acts_on, kind)
+    if abs(value) > limit:
+        what = " as a drift (a float torque m is m/H)" if acts_on.startswith("float_torque") else ""
+        raise ModelError(f"expected |value| <= {limit / scale:.3g} {unit}{what} (the error model is linear), "
+                         f"found {shown!r}", field=field)
+
+
 def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
     where = f"sources[{index}]"
     if not isinstance(raw, dict):
@@ -204,18 +351,7 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
     if acts_on in ("velocity_step", "initial_tilt") and kind not in ("deterministic", "random_constant"):
         raise ModelError(f"a {acts_on} is a step: expected kind 'deterministic' or 'random_constant', found {kind!r}",
                          field=f"{where}.kind")
-    field = f"{where}.value"
-    value, matched = units.parse(raw["value"], source_units(acts_on, kind), field=field)
-    unit_text = ""
-    if isinstance(raw["value"], str):
-        m = _NUMBER.match(raw["value"])
-        unit_text = m.group(2) if m else ""
-    scale = units.parse(f"1 {unit_text}", matched, field=field)[0] if unit_text else 1.0
-    if acts_on in ("float_torque", "float_torque_inertial") and "N*m" in matched:
-        value /= model.gyro.angular_momentum          # drift rate = m / H
-        scale /= model.gyro.angular_momentum
-    if kind != "deterministic" and value < 0:
-        raise ModelError(f"expected a magnitude >= 0 (sigma or root PSD), found {raw['value']!r}", field=field)
+    value, unit_text, scale = source_value(model, acts_on, kind, raw["value"], field=f"{where}.value")
     tau = None
     if kind == "gauss_markov":
         if "correlation_time" not in raw:
@@ -285,6 +421,8 @@ def _from_dict(raw: dict, source: str) -> Model:
     raw_sources = raw["sources"]
     if not isinstance(raw_sources, list):
         raise ModelError("expected an array of tables [[sources]]", field="sources")
+    if not raw_sources:
+        raise ModelError("expected at least one [[sources]] entry (a budget of no sources is empty)", field="sources")
     seen: set[str] = set()
     model = replace(model, sources=tuple(_source(s, i, model, seen) for i, s in enumerate(raw_sources)))
     extra = {k: _extra_section(k, raw[k]) for k in SECTION_PARSERS if k in raw}
@@ -304,6 +442,9 @@ def check_model(model: Model) -> None:
     from .mechanisation import build_plant
     from .sources import augment
 
+    if not model.sources:
+        raise ModelError("expected at least one source (a budget of no sources is empty)", field="sources")
+    check_ranges(model)
     plant = build_plant(model)
     for i, req in enumerate(model.extra.get("requirements", ())):
         if req.output not in plant.outputs:
@@ -314,6 +455,50 @@ def check_model(model: Model) -> None:
             augment(plant, s)
         except ModelError as exc:
             raise ModelError(exc.message, field=f"sources.{s.name}.kind") from None
+
+
+def check_ranges(model: Model) -> None:
+    """Check every stored number of ``model`` against its range (what a sweep may have changed).
+
+    Raises
+    ------
+    ModelError
+        Naming the key, the range and the value.
+    """
+    for sec in ("earth", "tuning", "gyro", "platform"):
+        obj = getattr(model, sec)
+        for name, key in SCHEMA[sec].items():
+            value = getattr(obj, name, None)
+            if key.units and value is not None:
+                check_value(key, float(value), f"{sec}.{name}")
+    for name in ("unbalance", "moment_of_inertia"):
+        check_value(SCHEMA["pendulum"][name], model.pendulum.__dict__[name], f"pendulum.{name}")
+    for s in model.sources:
+        check_source_value(model, s.acts_on, s.kind, s.value, field=f"sources.{s.name}.value")
+        if s.correlation_time is not None:
+            check_value(SOURCE_KEYS["correlation_time"], s.correlation_time, f"sources.{s.name}.correlation_time")
+    motion = model.extra.get("motion")
+    if motion is not None:
+        vmax = MAX_SPEED_FRACTION * math.sqrt(model.earth.radius * model.earth.gravity)
+        speed = getattr(motion, "speed", 0.0)
+        if not (math.isfinite(speed) and 0 <= speed <= vmax):
+            raise ModelError(f"expected 0 .. {vmax:.4g} m/s ({MAX_SPEED_FRACTION:g} sqrt(r g): the equations "
+                             f"assume v << sqrt(r g)), found {speed!r} m/s", field="motion.speed")
+        height = getattr(motion, "height", 0.0)
+        if not (math.isfinite(height) and abs(height) <= MAX_HEIGHT):
+            raise ModelError(f"expected |height| <= {MAX_HEIGHT:g} m, found {height!r} m", field="motion.height")
+        course = getattr(motion, "course", 0.0)
+        if not (math.isfinite(course) and abs(course) <= 4 * math.pi):
+            raise ModelError(f"expected |course| <= 720 deg, found {math.degrees(course)!r} deg",
+                             field="motion.course")
+
+
+def notes(model: Model) -> tuple[str, ...]:
+    """Things a user may not expect of a valid model (``errbudget validate`` prints them on stderr)."""
+    if model.mechanisation in ("type1", "type2"):
+        return ("single-axis model: the budget does not use earth.latitude, earth.rotation_rate or "
+                "earth.ellipticity (only 'errbudget align' uses latitude and rotation rate)",)
+    return ()
 
 
 def loads(text: str, *, source: str = "<string>") -> Model:

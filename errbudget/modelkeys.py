@@ -153,14 +153,27 @@ def get_value(model: Model, pk: ParamKey) -> float:
 def parse_value(model: Model, pk: ParamKey, text) -> float:
     """A value for ``pk`` (a quantity string, or a plain number if dimensionless) → SI float.
 
+    A value means exactly what the same text means in a model file: a source
+    magnitude goes through :func:`errbudget.modelfile.source_value` (a float
+    torque in N m is divided by H), and every value is checked against the
+    range of its key.
+
     Raises
     ------
-    UnitError
-        If the unit does not fit the parameter.
+    InputError
+        If the unit does not fit the parameter or the value is out of its range.
     """
-    value, matched = units.parse(text.strip() if isinstance(text, str) else text, pk.si_units, field=pk.key)
-    if pk.section == "sources" and pk.field == "value" and "N*m" in matched:
-        value /= model.gyro.angular_momentum       # a float torque m becomes a drift rate m / H
+    from .modelfile import SCHEMA, SOURCE_KEYS, check_value, source_value
+
+    raw = text.strip() if isinstance(text, str) else text
+    if pk.section == "sources" and pk.field == "value":
+        source = model.source(pk.name)
+        return source_value(model, source.acts_on, source.kind, raw, field=pk.key)[0]
+    value, _ = units.parse(raw, pk.si_units, field=pk.key)
+    if pk.section == "sources":
+        check_value(SOURCE_KEYS[pk.field], value, pk.key, found=raw)
+    else:
+        check_value(SCHEMA[pk.section][pk.name], value, pk.key, found=raw)
     return value
 
 
@@ -195,20 +208,18 @@ def with_values(model: Model, changes, *, check: bool = True) -> Model:
 def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
     if not math.isfinite(value):
         raise InputError(f"expected a finite value, found {value!r}", field=pk.key)
+    from .modelfile import SOURCE_KEYS, check_source_value, check_value
+
     if pk.section == "sources":
         source = model.source(pk.name)
-        if check and (pk.field == "correlation_time" and not value > 0):
-            raise InputError(f"expected a positive correlation time, found {value!r} s", field=pk.key)
-        if check and pk.field == "value" and source.kind != "deterministic" and value < 0:
-            raise InputError(f"expected a magnitude >= 0, found {value!r}", field=pk.key)
+        if check and pk.field == "correlation_time":
+            check_value(SOURCE_KEYS["correlation_time"], value, pk.key)
+        if check and pk.field == "value":
+            check_source_value(model, source.acts_on, source.kind, value, field=pk.key)
         new = replace(source, **{pk.field: value})
         return model.with_sources(new if s.name == pk.name else s for s in model.sources)
     if check:
-        spec = _schema()[pk.section][pk.name]
-        if spec.positive and not value > 0:
-            raise InputError(f"expected a positive value, found {value!r} {pk.si_units[0]}".strip(), field=pk.key)
-        if spec.nonnegative and value < 0:
-            raise InputError(f"expected a value >= 0, found {value!r} {pk.si_units[0]}".strip(), field=pk.key)
+        check_value(_schema()[pk.section][pk.name], value, pk.key)
     section = replace(getattr(model, pk.section), **{pk.field: value})
     return replace(model, **{pk.section: section})
 

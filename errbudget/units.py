@@ -142,6 +142,8 @@ def parse(value, expected: str | tuple[str, ...], *, field: str | None = None) -
         raise UnitError(f"expected {_describe(expected)}, found {value!r}", field=field)
     if isinstance(value, (int, float)):
         if "" in expected:
+            if not math.isfinite(float(value)):
+                raise UnitError(f"expected a finite value, found {value!r}", field=field)
             return float(value), ""
         raise UnitError(f"expected a quantity with a unit ({_describe(expected)}), found the bare number {value!r}",
                         field=field)
@@ -164,6 +166,41 @@ def parse(value, expected: str | tuple[str, ...], *, field: str | None = None) -
     else:
         hint = f"its dimension is {q.dimensionality}"
     raise UnitError(f"expected {_describe(expected)}, found {value!r} ({hint})", field=field)
+
+
+#: Longest time errbudget accepts anywhere (output times, metric windows,
+#: correlation times, alignment durations), s: 1e7 s, about 116 days, so that
+#: 30-day budgets work and a typo such as "1e300 s" is refused before any
+#: array is allocated.
+MAX_TIME = 1e7
+
+
+def parse_time(value, *, field: str | None = None, allow_zero: bool = True) -> float:
+    """A time with a unit (``"1 h"``, ``"600s"``) → seconds, checked to be in ``[0, MAX_TIME]``.
+
+    Raises
+    ------
+    UnitError
+        If the value is not a time, is negative (or zero when ``allow_zero`` is
+        False), or is longer than :data:`MAX_TIME`.
+
+    Examples
+    --------
+    >>> parse_time("2 h")
+    7200.0
+    """
+    seconds, _ = parse(value.strip() if isinstance(value, str) else value, "s", field=field)
+    check_time(seconds, field=field, found=value, allow_zero=allow_zero)
+    return seconds
+
+
+def check_time(seconds: float, *, field: str | None = None, found=None, allow_zero: bool = True) -> None:
+    """Raise :class:`UnitError` unless ``seconds`` is finite and in ``[0, MAX_TIME]`` (``(0, MAX_TIME]``)."""
+    shown = f"{seconds!r} s" if found is None else repr(found)
+    low_ok = seconds >= 0 if allow_zero else seconds > 0
+    if not (math.isfinite(seconds) and low_ok and seconds <= MAX_TIME):
+        low = "0 s" if allow_zero else "more than 0 s"
+        raise UnitError(f"expected a time from {low} to {MAX_TIME:g} s (about 116 days), found {shown}", field=field)
 
 
 def convert(value: float, from_unit: str, to_unit: str) -> float:

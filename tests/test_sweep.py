@@ -76,9 +76,9 @@ def test_parse_vary_errors(type1, text, message):
 
 
 def test_grid_order(type1):
-    a = parse_vary(type1, "tuning.mistuning=1,2")
+    a = parse_vary(type1, "tuning.mistuning=0.1,0.2")   # |mistuning| < 1, as in a model file
     b = parse_vary(type1, "tuning.lag=1 s,2 s,3 s")
-    assert grid([a, b]) == [(1, 1), (1, 2), (1, 3), (2, 1), (2, 2), (2, 3)]
+    assert grid([a, b]) == [(0.1, 1), (0.1, 2), (0.1, 3), (0.2, 1), (0.2, 2), (0.2, 3)]
 
 
 def test_peak_closed_form_and_grid_independence(step_model):
@@ -120,8 +120,10 @@ def test_sweep_errors(type1):
         run_sweep(type1, ["tuning.mistuning=1e-3"], ["north @ 1 h"])
     with pytest.raises(InputError, match="varied once"):
         run_sweep(type1, ["tuning.mistuning=1e-3", "tuning.mistuning=1e-2"], ["nav_error @ 1 h"])
-    with pytest.raises(InputError, match="unstable"):  # mistuning 2: negative synthesised inertia
-        run_sweep(type1, ["tuning.mistuning=2"], ["nav_error @ 1 h"])
+    # mistuning 1 and 2 are refused as they are in a model file (|delta| < 1), before any work
+    for value in ("1", "2"):
+        with pytest.raises(InputError, match=r"^tuning.mistuning: expected -1 < value < 1, found '%s'$" % value):
+            run_sweep(type1, [f"tuning.mistuning={value}"], ["nav_error @ 1 h"])
 
 
 def test_render(step_model):

@@ -119,7 +119,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "mistuning": Key(("",), "delta: A = (m r h - J_P)(1 - delta) (report 4.21, Example 1)",
                          minimum=-1.0, maximum=1.0, exclusive=True),
         "lag": Key(("s",), "T: A = (m r h - J_P)/(1 + p T) (report 4.21, Example 2)", nonnegative=True,
-                   minimum=1e-3, maximum=1e3, zero_ok=True),
+                   minimum=1e-3, maximum=100.0, zero_ok=True),
     },
     "gyro": {
         "angular_momentum": Key(("kg*m**2/s",), "rotor angular momentum H", positive=True,
@@ -317,9 +317,12 @@ def check_source_value(model: Model, acts_on: str, kind: str, value: float, *, f
         raise ModelError(f"expected a magnitude >= 0 (sigma or root PSD), found {shown!r}", field=field)
     limit, unit, scale = source_limit(model, acts_on, kind)
     if abs(value) > limit:
-        what = " as a drift (a float torque m is m/H)" if acts_on.startswith("float_torque") else ""
-        raise ModelError(f"expected |value| <= {limit / scale:.3g} {unit}{what} (the error model is linear), "
-                         f"found {shown!r}", field=field)
+        if ACTS_ON_UNITS[acts_on] == "m/s":
+            why = f"{MAX_SPEED_FRACTION:g} sqrt(r g): the equations assume v << sqrt(r g)"
+        else:
+            why = "the error model is linear" + (": a float torque m is the drift m/H"
+                                                 if acts_on.startswith("float_torque") else "")
+        raise ModelError(f"expected |value| <= {limit / scale:.3g} {unit} ({why}), found {shown!r}", field=field)
 
 
 def _source(raw, index: int, model: Model, seen: set[str]) -> Source:

@@ -29,7 +29,11 @@ def _version() -> str:
 
 
 def parse_times(values, *, option: str = "--at") -> list[float] | None:
-    """Times with units (``600s``, ``"1 h"``) → sorted unique seconds, or None if none given."""
+    """Times with units (``600s``, ``"1 h"``) → sorted unique seconds, or None if none given.
+
+    Each time must lie in ``[0, errbudget.units.MAX_TIME]``; an option given
+    with no time in it (``--at ""``) is a usage error, not the default times.
+    """
     if not values:
         return None
     from . import units
@@ -40,9 +44,12 @@ def parse_times(values, *, option: str = "--at") -> list[float] | None:
         for part in str(v).split(","):
             if part.strip():
                 try:
-                    out.append(units.parse(part.strip(), "s", field=option)[0])
+                    out.append(units.parse_time(part.strip(), field=option))
                 except InputError as exc:
                     raise click.BadParameter(exc.message, param_hint=option) from None
+    if not out:
+        raise click.BadParameter(f"expected at least one time with a unit (e.g. '1 h'), found {values[0]!r}",
+                                 param_hint=option)
     return sorted(set(out))
 
 
@@ -116,8 +123,12 @@ def validate(model):
     Example:
       errbudget validate models/type1-paper.toml
     """
+    from .modelfile import notes
+
     m = load_model(model)
     click.echo(f"{model}: valid {m.mechanisation} model {m.name!r} with {len(m.sources)} sources", err=True)
+    for note in notes(m):
+        click.echo(f"{model}: note: {note}", err=True)
 
 
 def main(argv=None) -> int:

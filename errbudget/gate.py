@@ -22,65 +22,20 @@ Requirements come from ``--require`` options and from the model file::
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 from typing import Sequence
 
-from . import units
 from .errors import InputError, RequirementError
 from .parameters import Model
-from .requirements import Requirement, parse_requirement
 
-#: Keys of one ``[[requirements]]`` entry.
-REQUIREMENT_KEYS = ("output", "limit", "time", "sigma")
-
-
-def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tuple[Requirement, ...]:
-    """Requirements from the ``[[requirements]]`` array of a model file.
-
-    Raises
-    ------
-    RequirementError
-        For a missing or unknown key, or a limit or time with a unit that does
-        not fit; the message names the entry, e.g. ``requirements[1].limit``.
-
-    Examples
-    --------
-    >>> (r,) = parse_requirements_section([{"output": "nav_error", "limit": "1 nmi", "time": "1 h"}])
-    >>> r.text, r.limit, r.time
-    ('nav_error <= 1 nmi @ 1 h', 1852.0, 3600.0)
-    """
-    if not isinstance(raw, list) or not all(isinstance(e, dict) for e in raw):
-        raise RequirementError("expected an array of tables [[requirements]]", field=field_prefix)
-    out = []
-    for i, entry in enumerate(raw):
-        where = f"{field_prefix}[{i}]"
-        for key in entry:
-            if key not in REQUIREMENT_KEYS:
-                raise RequirementError(f"unknown key; expected one of {', '.join(REQUIREMENT_KEYS)}",
-                                       field=f"{where}.{key}")
-        for key in ("output", "limit", "time"):
-            if key not in entry:
-                raise RequirementError(f"missing key {key!r}; expected output, limit, time and optionally sigma",
-                                       field=f"{where}.{key}")
-        output = entry["output"]
-        if not isinstance(output, str) or not output.isidentifier():
-            raise RequirementError(f"expected an output name such as 'nav_error', found {output!r}",
-                                   field=f"{where}.output")
-        limit, unit = units.parse(entry["limit"], ("rad", "m"), field=f"{where}.limit")
-        time, _ = units.parse(entry["time"], "s", field=f"{where}.time")
-        sigma = entry.get("sigma", 1.0)
-        if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not sigma > 0 or not math.isfinite(sigma):
-            raise RequirementError(f"expected a positive number, found {sigma!r}", field=f"{where}.sigma")
-        if not limit > 0:
-            raise RequirementError(f"expected a positive limit, found {entry['limit']!r}", field=f"{where}.limit")
-        if time < 0:
-            raise RequirementError(f"expected a time >= 0, found {entry['time']!r}", field=f"{where}.time")
-        text = f"{output} <= {entry['limit']} @ {entry['time']}" + (f", {sigma:g} sigma" if "sigma" in entry else "")
-        out.append(Requirement(output=output, limit=limit, limit_is_length=(unit == "m"), time=time,
-                               sigma=float(sigma), text=" ".join(text.split())))
-    return tuple(out)
+# the [[requirements]] table and --require strings share one parser, in errbudget.requirements
+from .requirements import (  # noqa: F401
+    REQUIREMENT_KEYS,
+    Requirement,
+    parse_requirement,
+    parse_requirements_section,
+)
 
 
 @dataclass(frozen=True)

@@ -116,14 +116,14 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
             a = f"{a} {unit['unit']}" if unit else a
         except ValueError:
             pass
-        t0 = units.parse(a, "s", field=field)[0]
-        t1 = units.parse(b, "s", field=field)[0]
+        t0 = units.parse_time(a, field=field)   # [0, MAX_TIME]: a window of 1e12 s is refused before any grid
+        t1 = units.parse_time(b, field=field)
         if not 0 <= t0 < t1:
             raise InputError(f"expected a window 0 <= T0 < T1, found {text!r}", field=field)
         return Metric(m["output"], "peak", t0, t1, " ".join(text.split()))
     m = _AT.match(text or "")
     if m:
-        t = units.parse(m["t"], "s", field=field)[0]
+        t = units.parse_time(m["t"], field=field)
         if t < 0:
             raise InputError(f"expected a time >= 0, found {text!r}", field=field)
         return Metric(m["output"], "at", t, t, " ".join(text.split()))

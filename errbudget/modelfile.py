@@ -178,7 +178,7 @@ MAX_HEIGHT = 1e5
 #: stored in ``Model.extra[name]``.
 SECTION_PARSERS: dict[str, str] = {
     "alignment": "errbudget.alignment:parse_alignment",
-    "requirements": "errbudget.gate:parse_requirements_section",
+    "requirements": "errbudget.requirements:parse_requirements_section",
     "motion": "errbudget.threeaxis:parse_motion",
 }
 
@@ -504,15 +504,69 @@ def notes(model: Model) -> tuple[str, ...]:
     return ()
 
 
+#: Largest model file errbudget reads, bytes (the shipped ones are a few kB).
+MAX_FILE_SIZE = 1 << 20
+
+
 def loads(text: str, *, source: str = "<string>") -> Model:
-    """Parse a model from TOML text (``source`` names it in error messages)."""
+    """Parse a model from TOML text (``source`` names it in error messages).
+
+    A leading byte-order mark (as some Windows editors write) is ignored.
+    """
     import tomllib
 
+    text = text.removeprefix("\ufeff")
+    if "\x00" in text:
+        raise ModelError("not a text file (it contains NUL characters); expected a TOML model file", source=source)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"not valid TOML ({exc})", source=source) from None
+    except RecursionError:
+        raise ModelError("not a model file: arrays or tables nested too deeply", source=source) from None
     return from_dict(raw, source=source)
+
+
+def read_text(path, *, what: str = "model file") -> str:
+    """The text of a regular file of at most :data:`MAX_FILE_SIZE` bytes, UTF-8 (a BOM is dropped).
+
+    Checks the file before reading it, so a FIFO, a device such as /dev/zero or
+    a huge file is refused instead of hanging or filling memory.
+
+    Raises
+    ------
+    InputError
+        Naming the file and what was expected.
+    """
+    import os
+    import stat
+
+    name = str(path)
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise InputError(f"cannot read the {what} ({exc.strerror})", source=name) from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "a special file")
+        raise InputError(f"expected a regular file, found {kind}", source=name)
+    if st.st_size > MAX_FILE_SIZE:
+        raise InputError(f"expected a {what} of at most {MAX_FILE_SIZE} bytes, found {st.st_size} bytes",
+                         source=name)
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_FILE_SIZE + 1)
+    except OSError as exc:
+        raise InputError(f"cannot read the {what} ({exc.strerror})", source=name) from None
+    if len(data) > MAX_FILE_SIZE:
+        raise InputError(f"expected a {what} of at most {MAX_FILE_SIZE} bytes", source=name)
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise InputError("expected UTF-8 text, found UTF-16 (save the file as UTF-8)", source=name)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"expected UTF-8 text, found the byte 0x{data[exc.start]:02x} at offset {exc.start}",
+                         source=name) from None
 
 
 def load(path) -> Model:
@@ -521,19 +575,15 @@ def load(path) -> Model:
     Parameters
     ----------
     path : str or pathlib.Path
-        A ``.toml`` model file.
+        A ``.toml`` model file: a regular file of at most :data:`MAX_FILE_SIZE`
+        bytes, UTF-8 (a leading byte-order mark is ignored).
 
     Raises
     ------
     InputError
         If the file cannot be read or is not a valid model.
     """
-    p = pathlib.Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read the model file ({exc.strerror})", source=str(path)) from None
-    return loads(text, source=str(path))
+    return loads(read_text(path), source=str(path))
 
 
 #: The built-in default model: the report's type-1 example system.

@@ -55,7 +55,7 @@ def test_parse_requirements_section():
     ({"output": "nav_error", "limit": "1 nmi", "time": "1 h", "when": 1}, "requirements[0].when", "unknown key"),
     ({"output": "nav_error", "limit": "1 h", "time": "1 h"}, "requirements[0].limit", "expected 'rad' or 'm'"),
     ({"output": "nav_error", "limit": "1 nmi", "time": "1 m"}, "requirements[0].time", "expected 's'"),
-    ({"output": "nav_error", "limit": "1 nmi", "time": "1 h", "sigma": -1}, "requirements[0].sigma", "positive"),
+    ({"output": "nav_error", "limit": "1 nmi", "time": "1 h", "sigma": -1}, "requirements[0].sigma", "k from 0.1 to 10"),
 ])
 def test_parse_requirements_section_errors(entry, field, message):
     with pytest.raises(InputError, match=message) as exc:

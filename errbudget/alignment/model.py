@@ -26,6 +26,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..errors import ModelError
+from ..units import MAX_TIME
 
 #: Default values of the ``[alignment]`` keys, as a model file would write them.
 DEFAULTS: dict[str, object] = {
@@ -54,6 +55,12 @@ _UNITS: dict[str, str | None] = {
 }
 
 COUPLINGS = ("exact", "report")
+#: Largest initial SD or pick-off noise, rad (20 deg: the alignment equations are linear in small angles).
+MAX_ANGLE_SD = math.radians(20.0)
+#: Largest S_z of eq. 5.51 (the report uses 30).
+MAX_GYROCOMPASS_COUPLING = 1e4
+#: Most pick-off samples in one alignment (duration / measurement_interval); 1e6 is 11.6 days at 1 s.
+MAX_STEPS = 1e6
 
 
 @dataclass(frozen=True)
@@ -101,9 +108,26 @@ class AlignmentConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ModelError(f"expected a value >= 0, found {value!r}", field=f"alignment.{name}")
+        for name in ("duration", "measurement_interval", "damping_time_constant", "coarse_window"):
+            value = getattr(self, name)
+            if value > MAX_TIME:
+                raise ModelError(f"expected at most {MAX_TIME:g} s (errbudget.units.MAX_TIME), found {value!r} s",
+                                 field=f"alignment.{name}")
+        for name in ("initial_tilt_sd", "initial_azimuth_sd", "pickoff_noise_sd"):
+            value = getattr(self, name)
+            if value > MAX_ANGLE_SD:
+                raise ModelError(f"expected at most {math.degrees(MAX_ANGLE_SD):g} deg (the alignment equations are "
+                                 f"linear in small angles), found {math.degrees(value)!r} deg",
+                                 field=f"alignment.{name}")
+        if self.gyrocompass_coupling > MAX_GYROCOMPASS_COUPLING:
+            raise ModelError(f"expected at most {MAX_GYROCOMPASS_COUPLING:g}, found {self.gyrocompass_coupling!r}",
+                             field="alignment.gyrocompass_coupling")
         if self.measurement_interval > self.duration:
             raise ModelError(f"expected measurement_interval <= duration ({self.duration:g} s), found "
                              f"{self.measurement_interval:g} s", field="alignment.measurement_interval")
+        if self.duration / self.measurement_interval > MAX_STEPS:
+            raise ModelError(f"expected at most {MAX_STEPS:g} pick-off samples (duration / measurement_interval), "
+                             f"found {self.duration / self.measurement_interval:.3g}", field="alignment.duration")
         if self.couplings not in COUPLINGS:
             raise ModelError(f"expected one of {', '.join(map(repr, COUPLINGS))}, found {self.couplings!r}",
                              field="alignment.couplings")

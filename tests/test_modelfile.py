@@ -96,6 +96,27 @@ def test_every_key_is_documented():
         assert f"`sources.{key}`" in doc, f"sources.{key} missing from docs/model-file.md"
 
 
+def test_every_range_is_documented():
+    # each row of the keys table states the range the schema checks, in the schema's own words
+    doc = (ROOT / "docs" / "model-file.md").read_text(encoding="utf-8")
+    rows = {m[0]: m[1] for m in re.findall(r"^\| `([a-z_]+\.[a-z_]+)` \| [^|]* \| ([^|]*) \|", doc, re.M)}
+    for section, keys in SCHEMA.items():
+        for key, spec in keys.items():
+            if spec.units:
+                assert spec.minimum is not None and spec.maximum is not None, f"{section}.{key} has no range"
+                assert rows.get(f"{section}.{key}", "").strip() == spec.range_text(), (
+                    f"{section}.{key}: docs say {rows.get(f'{section}.{key}')!r}, schema {spec.range_text()!r}")
+    tau = SOURCE_KEYS["correlation_time"]
+    assert f"`sources.correlation_time`: {tau.minimum:g} s to {tau.maximum:g} s" in doc
+    from errbudget.modelfile import MAX_FILE_SIZE, MAX_SPEED_FRACTION, SOURCE_LIMITS
+    from errbudget.units import MAX_TIME
+
+    assert f"{MAX_TIME:g} s" in doc and MAX_FILE_SIZE == 1 << 20 and "1 MiB" in doc
+    assert f"{MAX_SPEED_FRACTION:g} √(r g)" in doc
+    for unit, (limit, _, _) in SOURCE_LIMITS.items():
+        assert f"{limit:g} {unit.replace('*', '·')}" in doc, unit
+
+
 def test_documented_keys_exist():
     # a key documented but not implemented is a defect too
     doc = (ROOT / "docs" / "model-file.md").read_text(encoding="utf-8")

@@ -340,6 +340,8 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
     seen.add(name)
     kind = _value(SOURCE_KEYS["kind"], raw["kind"], f"{where}.kind")
     acts_on = raw["acts_on"]
+    if not isinstance(acts_on, str):
+        raise ModelError(f"expected a string naming the channel, found {acts_on!r}", field=f"{where}.acts_on")
     axes = acts_on_axes(model.mechanisation)
     if acts_on not in axes:
         raise ModelError(f"expected one of {', '.join(repr(a) for a in axes)} for a {model.mechanisation} system, "
@@ -499,8 +501,8 @@ def check_ranges(model: Model) -> None:
 def notes(model: Model) -> tuple[str, ...]:
     """Things a user may not expect of a valid model (``errbudget validate`` prints them on stderr)."""
     if model.mechanisation in ("type1", "type2"):
-        return ("single-axis model: the budget does not use earth.latitude, earth.rotation_rate or "
-                "earth.ellipticity (only 'errbudget align' uses latitude and rotation rate)",)
+        return (("single-axis model: the budget does not use earth.latitude, earth.rotation_rate or "
+                 "earth.ellipticity (only 'errbudget align' uses latitude and rotation rate)"),)
     return ()
 
 

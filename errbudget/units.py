@@ -83,11 +83,20 @@ def _rewrite_sqrt(text: str) -> str:
 def quantity(text: str):
     """Parse ``text`` into a pint Quantity of the errbudget registry.
 
+    Parsed texts are cached (pint's parser costs about a millisecond per
+    quantity and model files repeat the same strings); treat the result as
+    read-only.
+
     Raises
     ------
     UnitError
         If the text is not a number followed by a known unit expression.
     """
+    return _quantity(text)
+
+
+@functools.lru_cache(maxsize=4096)
+def _quantity(text: str):
     ureg = registry()
     try:
         q = ureg.Quantity(_rewrite_sqrt(text.strip()))
@@ -98,6 +107,13 @@ def quantity(text: str):
     if not hasattr(q, "magnitude"):
         q = ureg.Quantity(float(q))
     return q
+
+
+@functools.lru_cache(maxsize=256)
+def _unit_quantity(unit: str):
+    """One ``unit`` (``""`` = dimensionless) as a Quantity, cached."""
+    ureg = registry()
+    return ureg.Quantity(1.0, unit) if unit else ureg.Quantity(1.0)
 
 
 def _describe(units: Iterable[str]) -> str:
@@ -153,9 +169,8 @@ def parse(value, expected: str | tuple[str, ...], *, field: str | None = None) -
         q = quantity(value)
     except UnitError as exc:
         raise UnitError(exc.message, field=field) from None
-    ureg = registry()
     for unit in expected:
-        target = ureg.Quantity(1.0, unit) if unit else ureg.Quantity(1.0)
+        target = _unit_quantity(unit)
         if q.dimensionality == target.dimensionality:
             si = float(q.to(target.units).magnitude)
             if not math.isfinite(si):

@@ -1,13 +1,12 @@
 """Swept values (--vary, --param) mean exactly what the same text means in a model file, and obey the same ranges."""
 
 import pytest
+from modelhelpers import make
 
 from errbudget.errors import InputError
 from errbudget.mechanisation import acts_on_axes
 from errbudget.modelkeys import parse_value, resolve_key, with_value
 from errbudget.parameters import MECHANISATIONS, SOURCE_KINDS
-
-from modelhelpers import make
 
 #: A value as a model file would write it, per channel SI unit, for a constant (and the white and random-walk forms).
 TEXT = {

@@ -125,7 +125,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "angular_momentum": Key(("kg*m**2/s",), "rotor angular momentum H", positive=True,
                                 minimum=1e-5, maximum=10.0),
         "float_inertia": Key(("kg*m**2",), "float inertia aJ about the output axis", positive=True,
-                             minimum=1e-8, maximum=1.0),
+                             minimum=1e-20, maximum=1.0),   # down to the idealised fast float of scheme (i)
         "float_damping": Key(("N*m*s/rad", "N*m*s"), "viscous damping c of the float", nonnegative=True,
                              minimum=0.0, maximum=1e2),
         "float_spring": Key(("N*m/rad", "N*m"), "float spring k (type 2 scheme i; default H^2/(m r h - J_P))",

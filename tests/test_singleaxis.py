@@ -23,6 +23,8 @@ K = MRH - JP
 GAMMA = JP / MRH
 MGH = MH * G
 TIMES = np.array([60.0, 600.0, 1250.0, 3600.0, 5027.0, 14400.0, 86400.0])
+#: One source: a model file needs at least one (the loop tests do not depend on which).
+STEP = {"name": "v", "acts_on": "velocity_step", "kind": "deterministic", "value": "1 m/s"}
 BASE = dict(earth={"radius": "6.4e6 m", "gravity": "9.8 m/s^2"},
             pendulum={"unbalance": "0.2 kg*m", "moment_of_inertia": "1e-2 kg*m^2"})
 
@@ -211,7 +213,7 @@ def test_scheme_i_with_fast_float_matches_ideal_tuning():
 
 def test_loop_poles_are_schuler_and_lag():
     # D(p)(1 + pT) with T: roots ~ -1/(gamma T) and ws^2 T/2 damping of the Schuler pair (report 4.21)
-    model = make("type1", [], **BASE, tuning={"lag": "0.8 s"})
+    model = make("type1", [STEP], **BASE, tuning={"lag": "0.8 s"})
     poles = schuler_poles(model)
     fast = poles[np.argmin(poles.real)]
     assert fast.real == pytest.approx(-1 / (GAMMA * 0.8), rel=1e-6, abs=0)
@@ -230,6 +232,6 @@ def test_unstable_loop_is_an_input_error():
     from errbudget.parameters import Tuning
     from errbudget.singleaxis import build_plant
 
-    model = replace(make("type1", [], **BASE), tuning=Tuning(mistuning=2.0))
+    model = replace(make("type1", [STEP], **BASE), tuning=Tuning(mistuning=2.0))
     with pytest.raises(ModelError, match=r"^tuning: the Schuler loop is unstable: pole at \+"):
         build_plant(model)

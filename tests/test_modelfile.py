@@ -56,10 +56,10 @@ def test_quality_figure_spelling():
     ({}, [{**DRIFT, "kind": "gauss_markov"}], r"^test.toml: sources.d.correlation_time: missing key"),
     ({}, [{k: v for k, v in DRIFT.items() if k != "value"}], r"^test.toml: sources\[0\].value: missing key 'value'"),
     ({}, [DRIFT, DRIFT], r"^test.toml: sources.d.name: duplicate source name"),
-    ({"tuning": {"mistuning": 3.0}}, [DRIFT], r"^test.toml: tuning.mistuning: expected \|mistuning\| < 1"),
-    ({"tuning": {"mistuning": -1.0}}, [DRIFT], r"^test.toml: tuning.mistuning: expected \|mistuning\| < 1"),
+    ({"tuning": {"mistuning": 3.0}}, [DRIFT], r"^test.toml: tuning.mistuning: expected -1 < value < 1, found"),
+    ({"tuning": {"mistuning": -1.0}}, [DRIFT], r"^test.toml: tuning.mistuning: expected -1 < value < 1, found"),
     ({"gyro": {"coupling": "iv"}}, [DRIFT], r"^test.toml: gyro.coupling: expected one of 'i', 'ii', 'iii', found 'iv'$"),
-    ({"pendulum": {"moment_of_inertia": "1e7 kg*m^2"}}, [DRIFT], r"^test.toml: pendulum.moment_of_inertia: expected m r h > J_P"),
+    ({"pendulum": {"unbalance": "1e-3 kg*m", "moment_of_inertia": "9e3 kg*m^2"}}, [DRIFT], r"^test.toml: pendulum.moment_of_inertia: expected m r h > J_P"),
     ({}, [{**DRIFT, "axis": "x"}], r"^test.toml: sources.d.axis: a type1 source takes no axis"),
     ({}, [{"name": "v", "acts_on": "velocity_step", "kind": "white", "value": "1 m/s*s^0.5"}],
      r"^test.toml: sources.v.kind: a velocity_step is a step"),
@@ -94,6 +94,27 @@ def test_every_key_is_documented():
             assert f"`{section}.{key}`" in doc, f"{section}.{key} missing from docs/model-file.md"
     for key in SOURCE_KEYS:
         assert f"`sources.{key}`" in doc, f"sources.{key} missing from docs/model-file.md"
+
+
+def test_every_range_is_documented():
+    # each row of the keys table states the range the schema checks, in the schema's own words
+    doc = (ROOT / "docs" / "model-file.md").read_text(encoding="utf-8")
+    rows = {m[0]: m[1] for m in re.findall(r"^\| `([a-z_]+\.[a-z_]+)` \| [^|]* \| ([^|]*) \|", doc, re.M)}
+    for section, keys in SCHEMA.items():
+        for key, spec in keys.items():
+            if spec.units:
+                assert spec.minimum is not None and spec.maximum is not None, f"{section}.{key} has no range"
+                assert rows.get(f"{section}.{key}", "").strip() == spec.range_text(), (
+                    f"{section}.{key}: docs say {rows.get(f'{section}.{key}')!r}, schema {spec.range_text()!r}")
+    tau = SOURCE_KEYS["correlation_time"]
+    assert f"`sources.correlation_time`: {tau.minimum:g} s to {tau.maximum:g} s" in doc
+    from errbudget.modelfile import MAX_FILE_SIZE, MAX_SPEED_FRACTION, SOURCE_LIMITS
+    from errbudget.units import MAX_TIME
+
+    assert f"{MAX_TIME:g} s" in doc and MAX_FILE_SIZE == 1 << 20 and "1 MiB" in doc
+    assert f"{MAX_SPEED_FRACTION:g} √(r g)" in doc
+    for unit, (limit, _, _) in SOURCE_LIMITS.items():
+        assert f"{limit:g} {unit.replace('*', '·')}" in doc, unit
 
 
 def test_documented_keys_exist():

@@ -61,7 +61,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .budget import DEFAULT_TIMES, initial_condition_system, run_budget
+from .budget import DEFAULT_TIMES, InitialCondition, initial_condition_system, run_budget
 from .covariance import check_times
 from .discretize import Discretizer
 from .errors import InputError, NumericalError
@@ -430,10 +430,11 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
         Runs in memory at once (see :func:`sample_mean_squares`).
     progress : callable, optional
         ``progress(done, total)`` in run-steps; the library never prints.
-    initial_condition : tuple, optional
-        ``(name, states, cov)`` as in :func:`errbudget.budget.run_budget`: a
-        random initial state (e.g. the alignment covariance), simulated and
-        checked as its own row.
+    initial_condition : InitialCondition or tuple, optional
+        As in :func:`errbudget.budget.run_budget` (an :class:`~errbudget.budget.InitialCondition`
+        or ``(name, states, cov)``): a random initial state (e.g. the alignment
+        covariance), simulated and checked as its own row, jointly with the
+        sources it names as correlated (which leave their own rows).
 
     Returns
     -------
@@ -457,17 +458,21 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
     _check_count(runs, "runs", minimum=2)
     if not 0.0 < float(confidence) < 1.0:
         raise InputError(f"expected a confidence in (0, 1), found {confidence!r}", field="confidence")
-    budget = run_budget(model, t) if initial_condition is None else \
-        run_budget(model, t, initial_condition=initial_condition)
+    ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
+    budget = run_budget(model, t, initial_condition=ic)
     plant = build_plant(model)
-    systems = {s.name: augment(plant, s) for s in model.sources}
-    kinds = {s.name: s.kind for s in model.sources}
-    if initial_condition is not None:
-        name, states, cov = initial_condition
+    # sources correlated with the initial state are simulated jointly with it, as run_budget propagates them
+    joined = set(ic.correlated) if ic is not None else set()
+    systems = {s.name: augment(plant, s) for s in model.sources if s.name not in joined}
+    kinds = {s.name: s.kind for s in model.sources if s.name not in joined}
+    if ic is not None:
+        name = ic.row_name()
         if name in systems:
             raise InputError(f"initial condition {name!r} has the name of a source; expected a new name",
                              field="initial_condition")
-        systems[name] = initial_condition_system(plant, tuple(states), cov)
+        systems[name] = initial_condition_system(plant, ic.states, ic.cov,
+                                                 sources=[model.source(n) for n in ic.correlated],
+                                                 scales=ic.scales)
         kinds[name] = "initial_condition"
     order = list(systems)
     random_names = [n for n in order if not systems[n].deterministic]

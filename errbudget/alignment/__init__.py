@@ -244,6 +244,7 @@ def _single_axis_initial_condition(model):
     from dataclasses import replace as _replace
 
     from .. import units
+    from ..errors import ModelError
     from ..parameters import Source
 
     if "initial misalignment" in {s.name for s in model.sources}:

@@ -138,6 +138,11 @@ class Allocation:
     params : tuple of ParamAllocation
     radius : float
         Earth radius, m (for positions).
+    checks : tuple of RequirementCheck
+        With several requirements (:func:`allocate_all`): every requirement with
+        its prediction now and with the allocation; ``requirement`` and the
+        fields above are then those of the binding one (the smallest margin with
+        the allocation). Empty for a single requirement.
     """
 
     model: str
@@ -148,11 +153,34 @@ class Allocation:
     sources: tuple[SourceAllocation, ...]
     params: tuple[ParamAllocation, ...] = ()
     radius: float = 6.4e6
+    checks: tuple["RequirementCheck", ...] = ()
 
     @property
     def met(self) -> bool:
-        """Whether the model as it is meets the requirement."""
+        """Whether the model as it is meets the requirement (every requirement, with several)."""
+        if self.checks:
+            return all(c.predicted <= c.limit for c in self.checks)
         return self.predicted <= self.limit
+
+
+@dataclass(frozen=True)
+class RequirementCheck:
+    """One of several requirements of a joint allocation (:func:`allocate_all`).
+
+    Attributes
+    ----------
+    requirement : Requirement
+    limit : float
+        The limit as an angle, rad.
+    predicted, predicted_allocated : float
+        k times the total RMS now and with the joint allocation, rad
+        (``predicted_allocated <= limit``; equality for the binding requirement).
+    """
+
+    requirement: Requirement
+    limit: float
+    predicted: float
+    predicted_allocated: float
 
 
 def parse_weights(text: str | None, names) -> dict[str, float]:
@@ -301,6 +329,78 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     return Allocation(model=model.name, requirement=req, limit=limit, predicted=predicted,
                       predicted_allocated=predicted_allocated, sources=rows, params=param_rows,
                       radius=model.earth.radius)
+
+
+def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None = None,
+                 params=()) -> Allocation:
+    """The component-accuracy table of ``model`` meeting *every* one of ``requirements``.
+
+    Each requirement j alone gives magnitudes :math:`v_i^j` (:func:`allocate`).
+    The allocation that meets them all takes, per source, the smallest:
+    :math:`v_i = \\min_j v_i^j` for both ``alone_max`` and ``allocated``, and per
+    parameter the smallest ``max``. Since a contribution grows with its source's
+    magnitude, requirement j then sees at most its own allocation:
+    :math:`k_j \\sqrt{\\sum_i (s_{ij} v_i)^2} \\le k_j \\sqrt{\\sum_i (s_{ij} v_i^j)^2} = L_j`.
+    The result is verified by running the budget once per requirement.
+
+    Returns
+    -------
+    Allocation
+        ``requirement``, ``limit``, ``predicted`` and ``predicted_allocated``
+        are those of the binding requirement (largest ``predicted_allocated /
+        limit``); ``checks`` lists every requirement. One requirement gives
+        exactly :func:`allocate`'s result.
+
+    Raises
+    ------
+    InputError
+        For an empty list of requirements.
+    NumericalError
+        If a verification run exceeds a limit.
+
+    Examples
+    --------
+    >>> from errbudget.modelfile import load_default
+    >>> from errbudget.requirements import parse_requirement
+    >>> a = allocate_all(load_default(), [parse_requirement("nav_error <= 1 nmi @ 1 h"),
+    ...                                   parse_requirement("nav_error <= 2 nmi @ 4 h")])
+    >>> all(c.predicted_allocated <= c.limit * (1 + VERIFY_RTOL) for c in a.checks)
+    True
+    """
+    reqs = tuple(requirements)
+    if not reqs:
+        raise InputError("expected at least one requirement", field="requirements")
+    singles = [allocate(model, r, weights=weights, params=params) for r in reqs]
+    if len(singles) == 1:
+        return singles[0]
+    alone = {s.name: min(a.sources[i].alone_max for a in singles) for i, s in enumerate(singles[0].sources)}
+    allocated = {s.name: min(a.sources[i].allocated for a in singles) for i, s in enumerate(singles[0].sources)}
+    checks = []
+    finite_alone = {n: v for n, v in alone.items() if math.isfinite(v)}
+    finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
+    for a in singles:
+        req = a.requirement
+        if finite_alone:
+            _, check_c = _predicted(_with_values(model, finite_alone), req)
+            for s, c in zip(model.sources, check_c):
+                if s.name in finite_alone and req.sigma * c > a.limit * (1 + VERIFY_RTOL):
+                    raise NumericalError(f"source {s.name!r} alone at {finite_alone[s.name]:.9g}: the budget gives "
+                                         f"{req.sigma * c:.9g} rad against the limit {a.limit:.9g} rad of {req.text!r}")
+        joint = _predicted(_with_values(model, finite), req)[0] if finite else 0.0
+        if joint > a.limit * (1 + VERIFY_RTOL):
+            raise NumericalError(f"the joint allocation gives {joint:.9g} rad against the limit {a.limit:.9g} rad "
+                                 f"of {req.text!r} (relative tolerance {VERIFY_RTOL:g})")
+        checks.append(RequirementCheck(requirement=req, limit=a.limit, predicted=a.predicted,
+                                       predicted_allocated=joint))
+    b = max(range(len(checks)), key=lambda j: checks[j].predicted_allocated / checks[j].limit)
+    rows = tuple(replace(s, alone_max=alone[s.name], allocated=allocated[s.name]) for s in singles[b].sources)
+    param_rows = []
+    for i in range(len(params)):
+        options = [a.params[i] for a in singles]
+        infeasible = [p for p in options if math.isnan(p.max)]
+        param_rows.append(infeasible[0] if infeasible else min(options, key=lambda p: p.max))
+    return replace(singles[b], predicted_allocated=checks[b].predicted_allocated, sources=rows,
+                   params=tuple(param_rows), checks=tuple(checks))
 
 
 def allocate_param(model: Model, requirement: Requirement, key: str, *, start: float | None = None) -> ParamAllocation:

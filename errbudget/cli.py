@@ -47,10 +47,53 @@ def parse_times(values, *, option: str = "--at") -> list[float] | None:
 
 
 def load_model(model: str | None):
-    """The model named on the command line (a path, a shipped name, or the default)."""
-    from .modelfile import resolve
+    """The model named on the command line (a path, a shipped name, or the default).
 
+    A model file is registered as an input of the command, so that ``-o`` (or
+    ``--junit``) naming it is refused instead of overwriting it.
+    """
+    import os
+
+    from .modelfile import resolve
+    from .outputfile import protect
+
+    if model is not None and os.path.exists(model):
+        protect(model)
     return resolve(model)
+
+
+def error_line(exc: BaseException) -> str:
+    """The one-line message of an errbudget error (as printed after ``errbudget: ``)."""
+    return exc.one_line() if hasattr(exc, "one_line") else " ".join(str(exc).split())
+
+
+class ErrbudgetGroup(click.Group):
+    """The command group; maps errors to exit codes, so that ``main`` and click's
+    ``CliRunner`` see the same: an :class:`~errbudget.errors.ErrbudgetError` is one
+    line on stderr and its exit code (2 input, 3 numerical); any other exception
+    is a traceback and exit 3 (never 1, which means "requirement failed")."""
+
+    def invoke(self, ctx):
+        from .errors import ErrbudgetError
+        from .outputfile import reset_protected, restore_protected
+
+        token = reset_protected()
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.Exit, click.exceptions.ClickException, click.exceptions.Abort,
+                KeyboardInterrupt):
+            raise
+        except ErrbudgetError as exc:
+            click.echo(f"errbudget: {error_line(exc)}", err=True)
+            raise click.exceptions.Exit(exc.exit_code) from None
+        except Exception:
+            import traceback
+
+            traceback.print_exc()
+            click.echo("errbudget: internal error (please report it)", err=True)
+            raise click.exceptions.Exit(3) from None
+        finally:
+            restore_protected(token)
 
 
 def emit(text: str, output: str | None) -> None:
@@ -60,7 +103,7 @@ def emit(text: str, output: str | None) -> None:
     write_text(output, text)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=ErrbudgetGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(version=_version(), prog_name="errbudget")
 def cli():
     """Stochastic error budgets for Schuler-tuned physical-pendulum inertial
@@ -140,12 +183,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         click.echo("interrupted", err=True)
         code = 130
-    except ErrbudgetError as exc:
-        msg = exc.one_line() if hasattr(exc, "one_line") else " ".join(str(exc).split())
-        click.echo(f"errbudget: {msg}", err=True)
+    except ErrbudgetError as exc:  # raised outside a command (the group's invoke maps those inside)
+        click.echo(f"errbudget: {error_line(exc)}", err=True)
         code = exc.exit_code
-    except BrokenPipeError:  # pragma: no cover - e.g. piped into head
-        code = 0
     except Exception:  # an internal error must not look like a failed requirement (exit 1)
         import traceback
 
@@ -342,8 +382,9 @@ def tables(out_dir, fmt, table_ids):
 
 @cli.command()
 @MODEL_ARG
-@click.option("-r", "--require", "require", required=True, metavar="REQUIREMENT",
-              help="'OUTPUT <= VALUE @ TIME[, k sigma]', e.g. 'nav_error <= 1 nmi @ 1 h'.")
+@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]', e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable: the "
+                   "allocation meets every one. Default: the model file's [[requirements]].")
 @click.option("--weights", default=None, metavar="NAME=W,...",
               help="Shares of the joint allocation (of the variance budget); unlisted sources weigh 1.")
 @click.option("--param", "params", multiple=True, metavar="KEY",
@@ -356,6 +397,10 @@ def allocate(model, require, weights, params, fmt, output):
     that alone meets the requirement, and a root-sum-square allocation that meets
     it with every source together, in each source's own unit.
 
+    With several requirements (repeated --require, or the model file's
+    [[requirements]] when no --require is given) both columns meet every one
+    of them: per source the smallest magnitude over the requirements.
+
     MODEL is a model file or the name of a shipped model (default: type1-paper).
 
     \b
@@ -364,14 +409,19 @@ def allocate(model, require, weights, params, fmt, output):
       errbudget allocate --require "nav_error <= 2 arcmin @ 2 h, 1 sigma" \\
           --weights "gyro unbalance=3,velocity step=1" --param tuning.mistuning --format json -o alloc.json
     """
-    from .allocate import allocate as run_allocation
-    from .allocate import parse_weights
+    from .allocate import allocate_all, parse_weights
+    from .gate import model_requirements
     from .render import render_allocation
     from .requirements import parse_requirement
 
-    req = parse_requirement(require, field="--require")
+    reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
-    result = run_allocation(m, req, weights=parse_weights(weights, [s.name for s in m.sources]), params=params)
+    if not reqs:
+        reqs = model_requirements(m)
+        if not reqs:
+            raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a "
+                                   f"[[requirements]] array in the model file ({m.name!r} has none)")
+    result = allocate_all(m, reqs, weights=parse_weights(weights, [s.name for s in m.sources]), params=params)
     emit(render_allocation(result, fmt), output)
 
 

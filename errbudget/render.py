@@ -85,6 +85,8 @@ def allocation_json(a) -> dict:
              "limited_by": p.limited_by, "predicted_at_max_rad": p.predicted_at_max}
             for p in a.params
         ],
+        "requirements": [{"requirement": c.requirement.text, "limit_rad": c.limit, "predicted_rad": c.predicted,
+                          "predicted_allocated_rad": c.predicted_allocated} for c in a.checks],
     }
 
 
@@ -138,6 +140,11 @@ def allocation_markdown(a) -> str:
              "`alone max` is the largest magnitude that meets the requirement with every other source at zero; "
              "`allocated` is a joint allocation that meets it with equality, each source taking the share "
              "weight / sum of weights of the variance budget. Both were checked by running the budget again.", ""]
+    if a.checks:  # several requirements: the binding one above, every one here
+        lines += [f"Every one of {len(a.checks)} requirements holds with both columns (the smallest magnitude "
+                  "over the requirements):", ""]
+        lines += [f"- `{c.requirement.text}`: now {c.predicted / c.limit:.4f} of the limit, allocated "
+                  f"{c.predicted_allocated / c.limit:.6f}" for c in a.checks] + [""]
 
     def show(x, fmt=MD_FLOAT):
         if math.isnan(x):

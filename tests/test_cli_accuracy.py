@@ -98,7 +98,6 @@ def test_allocate_markdown_stdout(invoke):
     (("allocate", "--require", "north <= 1 nmi @ 1 h"), "unknown output 'north'"),
     (("allocate", "--require", "nav_error <= 1 nmi @ 1 h", "--weights", "nobody=1"), "weights: no source 'nobody'"),
     (("allocate", "--require", "nav_error <= 1 nmi @ 1 h", "--param", "tuning.nothing"), "tuning.nothing: unknown"),
-    (("allocate",), "Missing option"),
 ])
 def test_allocate_bad_input_exit_2_no_file(tmp_path, args, message, invoke):
     out = tmp_path / "out.md"

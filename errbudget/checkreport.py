@@ -180,3 +180,9 @@ def step_summary(result) -> str:
     """The Markdown appended to ``$GITHUB_STEP_SUMMARY``: a heading, the verdict, the table."""
     return (f"### errbudget gate: {result.model} ({result.mechanisation})\n\n{gate_verdict(result)}\n\n"
             f"{gate_markdown(result)}\n")
+
+
+def error_summary(model: str, message: str, exit_code: int) -> str:
+    """The Markdown appended to ``$GITHUB_STEP_SUMMARY`` when the gate could not evaluate (exit 2 or 3)."""
+    what = "bad input" if exit_code == 2 else "numerical failure or internal error"
+    return f"### errbudget gate: {model}\n\nERROR (exit {exit_code}, {what}): {message}\n\n"

@@ -311,11 +311,14 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
               help="Also write JUnit XML to FILE: one test case per requirement.")
 def gate(model, require, junit):
     """Accuracy gate for CI: exit 0 when every requirement holds, 1 when any
-    fails, 2 for bad input (bad requirement, unknown output, unit that does not fit).
+    fails, 2 for bad input (bad requirement, unknown output, unit that does not
+    fit), 3 for a numerical failure — including a predicted value that is not
+    finite, or exactly 0 where the model cannot give 0 (the gate fails closed).
 
     Prints a verdict line and a Markdown table (predicted value = k x total RMS,
     margin, largest contributing source); appends the table to
-    $GITHUB_STEP_SUMMARY when that is set.
+    $GITHUB_STEP_SUMMARY when that is set. On exit 2 or 3 the JUnit file gets
+    an <error> test case and the summary an ERROR line, so CI shows the error.
 
     \b
     Example:
@@ -325,18 +328,50 @@ def gate(model, require, junit):
     import os
 
     from .checkreport import render_gate, step_summary
+    from .errors import ErrbudgetError
     from .gate import append_step_summary, collect_requirements, evaluate, write_junit
 
-    m = load_model(model)
-    result = evaluate(m, collect_requirements(m, require))
-    if junit:  # first, so that an unwritable path is an input error before any verdict is printed
-        write_junit(result, junit)
-    emit(render_gate(result), None)
     summary = os.environ.get("GITHUB_STEP_SUMMARY")
+    name = model or "type1-paper"
+    try:
+        m = load_model(model)
+        name = m.name
+        result = evaluate(m, collect_requirements(m, require))
+    except Exception as exc:
+        # CI must show the error, not "no results": JUnit <error> and a summary line, then exit 2/3
+        code = exc.exit_code if isinstance(exc, ErrbudgetError) else 3
+        line = error_line(exc) if isinstance(exc, ErrbudgetError) else f"internal error: {type(exc).__name__}: {exc}"
+        _report_gate_error(name, " ".join(line.split()), code, junit, summary)
+        raise
+    if junit:  # first, so that an unwritable path is an input error before any verdict is printed
+        try:
+            write_junit(result, junit)
+        except ErrbudgetError as exc:
+            _report_gate_error(name, error_line(exc), exc.exit_code, None, summary)
+            raise
+    emit(render_gate(result), None)
     if summary:
         append_step_summary(step_summary(result), summary)
     if not result.passed:
         raise click.exceptions.Exit(1)
+
+
+def _report_gate_error(model: str, message: str, code: int, junit, summary) -> None:
+    """Write the JUnit error case and the summary line of a gate that ends in exit 2 or 3.
+
+    A failure to write them is said on stderr; the gate's own error still decides the exit status.
+    """
+    from .checkreport import error_summary
+    from .errors import ErrbudgetError
+    from .gate import append_step_summary, write_junit_error
+
+    for write, target in ((lambda: write_junit_error(model, message, junit, exit_code=code), junit),
+                          (lambda: append_step_summary(error_summary(model, message, code), summary), summary)):
+        if target:
+            try:
+                write()
+            except ErrbudgetError as exc:
+                click.echo(f"errbudget: {error_line(exc)}", err=True)
 
 
 # --------------------------------------------------------------------------- component accuracy (issue 3)

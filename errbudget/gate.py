@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from . import units
-from .errors import InputError, RequirementError
+from .errors import InputError, NumericalError, RequirementError
 from .parameters import Model
 from .requirements import Requirement, parse_requirement
 
@@ -111,8 +111,8 @@ class RequirementCheck:
 
     @property
     def passed(self) -> bool:
-        """True when the predicted value does not exceed the limit."""
-        return self.predicted <= self.limit
+        """True when the predicted value is finite and does not exceed the limit (fails closed)."""
+        return math.isfinite(self.predicted) and math.isfinite(self.limit) and self.predicted <= self.limit
 
     @property
     def margin(self) -> float:
@@ -191,7 +191,12 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     ------
     RequirementError
         For an empty list, a requirement on an output the model does not have,
-        or a length limit on an output that is not a position (``azimuth``).
+        a length limit on an output that is not a position (``azimuth``), or a
+        limit that is not a finite positive number.
+    NumericalError
+        The gate fails closed (:func:`check_prediction`): a predicted value
+        that is not finite, or exactly zero at t > 0 from a model whose sources
+        are all nonzero, is never a pass.
 
     Examples
     --------
@@ -206,6 +211,10 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     reqs = tuple(requirements)
     if not reqs:
         raise RequirementError("expected at least one requirement", field="requirements")
+    for r in reqs:
+        if not (math.isfinite(r.limit) and r.limit > 0 and math.isfinite(r.time) and math.isfinite(r.sigma)):
+            raise RequirementError(f"expected a finite positive limit, a finite time and a finite sigma in "
+                                   f"{r.text!r}", field="requirements")
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
@@ -216,6 +225,7 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     for r in reqs:
         k, o = times.index(r.time), budget.output_index(r.output)
         rms = float(total[k, o])
+        check_prediction(model, r, r.sigma * rms)
         shares = [(float(c.rms[k, o]), c.name) for c in budget.contributions]
         top_rms, top_name = max(shares, key=lambda s: s[0]) if shares else (0.0, "")
         checks.append(RequirementCheck(requirement=r, total_rms=rms, predicted=r.sigma * rms,
@@ -223,6 +233,56 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
                                        largest_share=(top_rms / rms) ** 2 if rms > 0 else 0.0))
     return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
                       checks=tuple(checks))
+
+
+def check_prediction(model: Model, requirement: Requirement, predicted: float) -> None:
+    """Fail closed: refuse a predicted value (rad) that cannot be a real prediction of ``model``.
+
+    The second line of defence behind the model file's validation: a value that
+    is not finite (nan or inf from an absurd input or an overflow), or exactly
+    zero at t > 0 when every source of the model has a nonzero magnitude (such a
+    model cannot predict an exact zero: its contributions add in quadrature), is
+    a numerical failure (exit 3), never a pass.
+
+    Raises
+    ------
+    NumericalError
+        With the requirement, the value found and what to check.
+    """
+    r = requirement
+    if not math.isfinite(predicted):
+        raise NumericalError(f"gate: the predicted value of {r.text!r} is {predicted!r}, not a finite number; check "
+                             "the model's source magnitudes and parameters for nan, inf or absurd values "
+                             "(a gate never passes on it)")
+    if predicted == 0 and r.time > 0 and model.sources and all(s.value != 0 for s in model.sources):
+        raise NumericalError(f"gate: the predicted value of {r.text!r} is exactly 0, which a model whose "
+                             f"{len(model.sources)} sources are all nonzero cannot give at t > 0; check the "
+                             "model's parameters and that its sources act on channels that reach "
+                             f"{r.output!r} (a gate never passes on it)")
+
+
+def write_junit_error(model: str, message: str, path, *, exit_code: int = 2) -> None:
+    """JUnit XML for a gate that could not evaluate its requirements (exit 2 or 3).
+
+    One test case, ``errbudget gate: MODEL``, with an ``<error>`` element
+    holding the one-line message, so that CI shows an error rather than "no
+    test results". Written atomically, like :func:`write_junit`.
+    """
+    import xml.etree.ElementTree as ET
+
+    from .outputfile import write_bytes
+
+    kind = "InputError" if exit_code == 2 else "NumericalError"
+    suite = ET.Element("testsuite", name=f"errbudget gate: {model}", tests="1", failures="0", errors="1",
+                       skipped="0", time="0")
+    case = ET.SubElement(suite, "testcase", classname=f"errbudget.gate.{model}", name=f"errbudget gate: {model}",
+                         time="0")
+    error = ET.SubElement(case, "error", message=message, type=kind)
+    error.text = f"{message} (exit {exit_code})"
+    root = ET.Element("testsuites", name="errbudget gate", tests="1", failures="0", errors="1", time="0")
+    root.append(suite)
+    ET.indent(root)
+    write_bytes(path, ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n")
 
 
 def write_junit(result: GateResult, path) -> None:

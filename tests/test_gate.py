@@ -167,7 +167,9 @@ def test_gate_bad_input_exits_2(tmp_path, requirement, message):
     assert proc.returncode == 2
     assert proc.stdout == ""
     assert proc.stderr.startswith("errbudget: ") and message in proc.stderr
-    assert not junit.exists()
+    # CI shows the error instead of "no results": one JUnit test case with an <error>
+    (case,) = ET.parse(junit).getroot().findall("./testsuite/testcase")
+    assert message in case.find("error").get("message")
 
 
 @pytest.mark.parametrize("error, code", [(NumericalError("covariance lost positive semi-definiteness"), 3),

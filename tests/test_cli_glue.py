@@ -1,0 +1,306 @@
+"""Issue 9, the glue: each command-line defect with the test that would have caught it.
+
+Click's ``CliRunner`` on ``errbudget.cli.cli`` (the group maps errors to exit codes itself, so
+in-process runs see what the console script does); a real subprocess where the process matters
+(a full device or a closed file descriptor 1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import stat
+import subprocess
+import sys
+import threading
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from errbudget.cli import cli
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+       "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+
+
+def invoke(*args, env=None):
+    return CliRunner().invoke(cli, list(args), env=env, catch_exceptions=False)
+
+
+def run(*args, **kwargs):
+    """The real program in a subprocess (``python -m errbudget``, this checkout's package)."""
+    if "stdout" not in kwargs and "stderr" not in kwargs:
+        kwargs["capture_output"] = True
+    return subprocess.run([sys.executable, "-m", "errbudget", *args], text=True, env=ENV, timeout=300,
+                          cwd=ROOT, **kwargs)
+
+
+def model_without_requirements(tmp_path, extra: str = "") -> pathlib.Path:
+    text = (ROOT / "models" / "type1-paper.toml").read_text().split("# Accuracy requirements")[0]
+    assert "[[requirements]]" not in text
+    path = tmp_path / "noreq.toml"
+    path.write_text(text + extra)
+    return path
+
+
+# ----------------------------------------------------------------------------- montecarlo --aligned
+
+@pytest.mark.parametrize("model", ["type1-3axis", "type2-3axis"])
+def test_montecarlo_aligned_three_axis(model):
+    """Was: TypeError 'cannot unpack non-iterable InitialCondition object', exit 3."""
+    r = invoke("montecarlo", model, "--aligned", "--runs", "200", "--at", "1h", "--format", "json")
+    assert r.exit_code == 0, r.stderr
+    data = json.loads(r.stdout)
+    names = [row["name"] for row in data["sources"]]
+    assert data["consistent"] is True
+    joint = [n for n in names if n.startswith("initial misalignment (joint with")]
+    assert len(joint) == 1, names
+    # the correlated biases are simulated in the joint row, not twice
+    from errbudget.alignment import budget_initial_condition
+    from errbudget.modelfile import resolve
+
+    _, ic = budget_initial_condition(resolve(model))
+    assert ic.correlated and not set(ic.correlated) & set(names)
+
+
+def test_budget_aligned_single_axis_name_clash(tmp_path):
+    """Was: NameError (ModelError not imported), exit 3."""
+    path = model_without_requirements(tmp_path, '\n[[sources]]\nname = "initial misalignment"\n'
+                                                'acts_on = "initial_tilt"\nkind = "random_constant"\nvalue = "1 arcsec"\n')
+    r = invoke("budget", str(path), "--aligned")
+    assert r.exit_code == 2
+    assert r.stdout == ""
+    assert r.stderr == ("errbudget: sources: a source is already called 'initial misalignment'; "
+                        "rename it to use --aligned\n")
+
+
+# ----------------------------------------------------------------------------- allocate, several requirements
+
+def _alloc(*args):
+    r = invoke("allocate", *args, "--format", "json")
+    assert r.exit_code == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def test_allocate_meets_every_requirement():
+    """Was: only the last --require was used."""
+    a, b = "nav_error <= 1 nmi @ 1 h", "nav_error <= 0.5 nmi @ 4 h"
+    one, two, both = _alloc("-r", a), _alloc("-r", b), _alloc("-r", a, "-r", b)
+    assert [c["requirement"] for c in both["requirements"]] == [a, b]
+    for s1, s2, s in zip(one["sources"], two["sources"], both["sources"]):
+        for key in ("alone_max", "allocated"):
+            assert s[key] == pytest.approx(min(s1[key], s2[key]), rel=1e-12)
+    for c in both["requirements"]:      # the joint allocation holds for each, equality for the binding one
+        assert c["predicted_allocated_rad"] <= c["limit_rad"] * (1 + 1e-6)
+    assert max(c["predicted_allocated_rad"] / c["limit_rad"] for c in both["requirements"]) <= 1 + 1e-6
+    assert both["requirement"] in (a, b)
+    assert both["met"] is False       # b fails with the magnitudes as they are
+    # the order of the options does not matter
+    swapped = _alloc("-r", b, "-r", a)
+    assert [s["allocated"] for s in swapped["sources"]] == [s["allocated"] for s in both["sources"]]
+
+
+def test_allocate_defaults_to_the_model_requirements():
+    data = _alloc("type1-paper")
+    assert [c["requirement"] for c in data["requirements"]] == [
+        "nav_error <= 1 nmi @ 1 h", "nav_error <= 4 nmi @ 4 h", "nav_error <= 3 arcmin @ 1 h, 3 sigma"]
+
+
+def test_allocate_without_any_requirement_exit_2(tmp_path):
+    path = model_without_requirements(tmp_path)
+    out = tmp_path / "out.md"
+    r = invoke("allocate", str(path), "-o", str(out))
+    assert r.exit_code == 2
+    assert r.stdout == "" and not out.exists()
+    assert "no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a [[requirements]] array in the model " \
+           "file ('type1-paper' has none)" in r.stderr
+
+
+# ----------------------------------------------------------------------------- gate: errors reach CI
+
+def _gate_error_files(tmp_path, *args, expect):
+    junit, summary = tmp_path / "gate.xml", tmp_path / "summary.md"
+    summary.write_text("earlier step\n")
+    r = invoke("gate", *args, "--junit", str(junit), env={"GITHUB_STEP_SUMMARY": str(summary)})
+    assert r.exit_code == expect, r.stderr
+    assert r.stdout == ""
+    message = r.stderr.removeprefix("errbudget: ").strip()
+    root = ET.parse(junit).getroot()
+    assert root.get("errors") == "1" and root.get("failures") == "0"
+    (case,) = root.findall("./testsuite/testcase")
+    error = case.find("error")
+    assert error.get("message") == message
+    text = summary.read_text()
+    assert text.startswith("earlier step\n### errbudget gate: ")
+    assert f"ERROR (exit {expect}" in text and message in text
+    return case, message
+
+
+def test_gate_input_error_writes_junit_and_summary(tmp_path):
+    case, message = _gate_error_files(tmp_path, "type1-paper", "-r", "north <= 1 nmi @ 1 h", expect=2)
+    assert case.get("name") == "errbudget gate: type1-paper"
+    assert message == "requirement: unknown output 'north' in 'north <= 1 nmi @ 1 h'; expected one of nav_error"
+
+
+def test_gate_bad_model_file_writes_junit(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("this is not toml [")
+    case, message = _gate_error_files(tmp_path, str(bad), expect=2)
+    assert case.get("name") == f"errbudget gate: {bad}" and str(bad) in message
+
+
+def _patched_budget(monkeypatch, fill):
+    import errbudget.budget as budget
+
+    real = budget.run_budget
+
+    def fake(model, times, **kwargs):
+        result = real(model, times, **kwargs)
+        rows = tuple(dataclasses.replace(c, rms=np.full_like(c.rms, fill)) for c in result.contributions)
+        return dataclasses.replace(result, contributions=rows)
+
+    monkeypatch.setattr(budget, "run_budget", fake)
+
+
+@pytest.mark.parametrize("fill, words", [(np.nan, "is nan, not a finite number"),
+                                         (np.inf, "is inf, not a finite number"),
+                                         (0.0, "is exactly 0, which a model whose 6 sources are all nonzero")])
+def test_gate_fails_closed(tmp_path, monkeypatch, fill, words):
+    """A non-finite or impossible zero prediction is a numerical failure (exit 3), never a pass."""
+    _patched_budget(monkeypatch, fill)
+    case, message = _gate_error_files(tmp_path, "type1-paper", expect=3)
+    assert words in message and "check the model's" in message and "a gate never passes on it" in message
+    assert case.find("error").get("type") == "NumericalError"
+
+
+def test_gate_zero_is_fine_when_the_model_can_give_zero(make_model):
+    """A model with a zero-magnitude source may predict exactly 0: not an error."""
+    from errbudget.gate import evaluate
+    from errbudget.requirements import parse_requirement
+
+    m = make_model(sources=[{"name": "gyro", "acts_on": "float_torque", "kind": "random_constant",
+                             "value": "0 deg/h"}])
+    result = evaluate(m, [parse_requirement("nav_error <= 1 nmi @ 1 h")])
+    assert result.passed and result.checks[0].predicted == 0
+
+
+def test_gate_internal_error_writes_junit(tmp_path, monkeypatch):
+    from errbudget import gate
+
+    def boom(model, reqs):
+        raise RuntimeError("bug")
+
+    monkeypatch.setattr(gate, "evaluate", boom)
+    junit = tmp_path / "gate.xml"
+    r = invoke("gate", "type1-paper", "--junit", str(junit))
+    assert r.exit_code == 3
+    assert "errbudget: internal error (please report it)" in r.stderr
+    error = ET.parse(junit).getroot().find("./testsuite/testcase/error")
+    assert error.get("message") == "internal error: RuntimeError: bug"
+
+
+# ----------------------------------------------------------------------------- output files
+
+def test_output_onto_a_fifo_is_written_in_place(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    r = invoke("budget", "-o", str(fifo))
+    reader.join(timeout=60)
+    assert r.exit_code == 0, r.stderr
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)          # still a FIFO, not a regular file
+    assert got and got[0].decode().startswith("# Error budget: type1-paper")
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="mknod needs root")
+def test_output_onto_a_device_as_root_keeps_the_device(tmp_path):
+    """As root the rename would replace the device node: a private copy of /dev/null (1, 3)."""
+    dev = tmp_path / "null"
+    os.mknod(dev, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+    r = invoke("budget", "-o", str(dev))
+    assert r.exit_code == 0, r.stderr
+    st = os.lstat(dev)
+    assert stat.S_ISCHR(st.st_mode) and st.st_rdev == os.makedev(1, 3)
+    full = tmp_path / "full"
+    os.mknod(full, stat.S_IFCHR | 0o666, os.makedev(1, 7))
+    r = invoke("budget", "-o", str(full))
+    assert r.exit_code == 2
+    assert r.stderr == f"errbudget: output: cannot write {str(full)!r} (No space left on device)\n"
+    assert stat.S_ISCHR(os.lstat(full).st_mode)
+
+
+def test_output_through_a_symlink(tmp_path):
+    target = tmp_path / "real" / "budget.md"
+    target.parent.mkdir()
+    target.write_text("old\n")
+    os.chmod(target, 0o640)
+    link = tmp_path / "link.md"
+    link.symlink_to(target)
+    r = invoke("budget", "-o", str(link))
+    assert r.exit_code == 0, r.stderr
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert target.read_text().startswith("# Error budget: type1-paper")
+    assert stat.S_IMODE(os.stat(target).st_mode) == 0o640
+    assert sorted(p.name for p in target.parent.iterdir()) == ["budget.md"]   # no temporary left
+
+
+@pytest.mark.parametrize("via", ["same", "symlink", "hardlink"])
+def test_output_onto_the_model_file_is_refused(tmp_path, via):
+    model = tmp_path / "m.toml"
+    model.write_text((ROOT / "models" / "type1-paper.toml").read_text())
+    before = model.read_bytes()
+    out = {"same": model, "symlink": tmp_path / "s.toml", "hardlink": tmp_path / "h.toml"}[via]
+    if via == "symlink":
+        out.symlink_to(model)
+    elif via == "hardlink":
+        os.link(model, out)
+    r = invoke("budget", str(model), "-o", str(out))
+    assert r.exit_code == 2
+    assert r.stderr == (f"errbudget: output: cannot write {str(out)!r}: it is an input of this command "
+                        "(the model file); choose another output file\n")
+    assert model.read_bytes() == before
+
+
+def test_output_name_too_long(tmp_path):
+    out = tmp_path / ("x" * 300 + ".md")
+    r = invoke("budget", "-o", str(out))
+    assert r.exit_code == 2
+    assert r.stderr == f"errbudget: output: cannot write {str(out)!r} (File name too long)\n"
+
+
+def test_output_name_at_the_length_limit(tmp_path):
+    """A name that fits must not fail because the temporary file's name is longer."""
+    out = tmp_path / ("x" * 252 + ".md")
+    r = invoke("budget", "-o", str(out))
+    assert r.exit_code == 0, r.stderr
+    assert [p.name for p in tmp_path.iterdir()] == [out.name]
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_stdout_on_a_full_device():
+    with open("/dev/full", "w") as full:
+        proc = run("budget", stdout=full, stderr=subprocess.PIPE)
+    assert proc.returncode == 2
+    assert proc.stderr == "errbudget: output: cannot write to stdout (No space left on device)\n"
+
+
+def test_stdout_closed():
+    proc = subprocess.run([sys.executable, "-m", "errbudget", "budget"], stderr=subprocess.PIPE, text=True,
+                          env=ENV, cwd=ROOT, timeout=300, preexec_fn=lambda: os.close(1))
+    assert proc.returncode == 2
+    assert proc.stderr == "errbudget: output: cannot write to stdout: it is closed\n"
+
+
+def test_gate_on_a_full_stdout_is_not_a_pass():
+    """The verdict that cannot be printed must not end in exit 0."""
+    with open("/dev/full", "w") as full:
+        proc = run("gate", "type1-paper", stdout=full, stderr=subprocess.PIPE)
+    assert proc.returncode == 2
+    assert proc.stderr == "errbudget: output: cannot write to stdout (No space left on device)\n"

@@ -459,7 +459,7 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
     if not 0.0 < float(confidence) < 1.0:
         raise InputError(f"expected a confidence in (0, 1), found {confidence!r}", field="confidence")
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
-    budget = run_budget(model, t, initial_condition=ic)
+    budget = run_budget(model, t) if ic is None else run_budget(model, t, initial_condition=ic)
     plant = build_plant(model)
     # sources correlated with the initial state are simulated jointly with it, as run_budget propagates them
     joined = set(ic.correlated) if ic is not None else set()

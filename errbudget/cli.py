@@ -248,14 +248,17 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Progress bar on stderr (default: only for long runs).")
 @click.option("--aligned", is_flag=True, default=False,
               help="Also start from the alignment covariance, as 'budget --aligned' (three-axis models).")
+@click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_STEPS",
+              help="Refuse more work than this, runs x times x states (default 1e9, about ten minutes).")
 @click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
 @click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
-def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, fmt, output):
+def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output):
     """Monte Carlo check of the budget: sample RMS of N simulated runs of every
     source beside the covariance prediction and its chi-square band.
 
     Exits 1 when a sample RMS is outside its band (the covariance analysis and
-    the simulation disagree).
+    the simulation disagree). Refuses (exit 2) work above runs x times x states
+    = 1e9 state-steps, about ten minutes, unless --max-work raises the limit.
 
     \b
     Example:
@@ -272,6 +275,11 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
         from .alignment import budget_initial_condition
 
         m, initial = budget_initial_condition(m)
+    from .cost import MAX_MONTECARLO_WORK, check_work, montecarlo_work
+
+    work, how = montecarlo_work(m, times, runs, initial_condition=initial)
+    check_work(work, how, limit=max_work or MAX_MONTECARLO_WORK, option="--runs", unit="state-steps",
+               doc="docs/montecarlo.md")
     show = progress if progress is not None else runs * len(times) >= PROGRESS_THRESHOLD
     state = {"bar": None, "done": 0, "tenth": 0}
 
@@ -469,10 +477,17 @@ def allocate(model, require, weights, params, fmt, output):
               help="'peak OUTPUT over T0..T1' or 'OUTPUT @ TIME' (total RMS); repeatable.")
 @click.option("--jobs", type=click.IntRange(min=1), default=None, metavar="N",
               help="Worker processes (default: all cores for large grids, 1 for small ones).")
+@click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_TIMES",
+              help="Refuse more work than this, grid points x metric times x states (default 1e7, about ten "
+                   "minutes on one core).")
 @click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
 @click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
-def sweep(model, varies, metrics, jobs, fmt, output):
+def sweep(model, varies, metrics, jobs, max_work, fmt, output):
     """A metric over a grid of parameter values (the report's tables are such sweeps).
+
+    A peak metric evaluates the budget every 5 s over its window; work above
+    grid points x metric times x states = 1e7 (about ten minutes) is refused
+    (exit 2) unless --max-work raises the limit.
 
     \b
     Example (Table 4.21 with the whole type-1 budget):
@@ -480,10 +495,14 @@ def sweep(model, varies, metrics, jobs, fmt, output):
           --vary "sources.velocity step.value=20 m/s,400 m/s" \\
           --metric "peak nav_error over 0..2 h" --metric "nav_error @ 1 h" --format csv
     """
+    from .cost import MAX_SWEEP_WORK, check_work, sweep_work
     from .render import render_sweep
     from .sweep import run_sweep
 
     m = load_model(model)
+    work, how, option = sweep_work(m, varies, metrics)
+    check_work(work, how, limit=max_work or MAX_SWEEP_WORK, option=option, unit="state-times",
+               doc="docs/component-accuracy.md")
     result = run_sweep(m, varies, metrics, workers=jobs)
     emit(render_sweep(result, fmt), output)
 

@@ -304,3 +304,118 @@ def test_gate_on_a_full_stdout_is_not_a_pass():
         proc = run("gate", "type1-paper", stdout=full, stderr=subprocess.PIPE)
     assert proc.returncode == 2
     assert proc.stderr == "errbudget: output: cannot write to stdout (No space left on device)\n"
+
+
+# ----------------------------------------------------------------------------- cost limits
+
+def test_montecarlo_refuses_hours_of_work():
+    r = invoke("montecarlo", "--runs", "1000000000")
+    assert r.exit_code == 2 and r.stdout == ""
+    assert r.stderr == ("errbudget: --runs: 1000000000 runs x 5 times x 25 states = 1.25e+11 state-steps, above "
+                        "the limit of 1e+09 (about ten minutes on one core, see docs/montecarlo.md); reduce --runs "
+                        "or raise the limit with --max-work\n")
+
+
+def test_montecarlo_max_work_is_the_limit():
+    r = invoke("montecarlo", "--runs", "100", "--at", "1h", "--max-work", "2499")   # 100 x 1 x 25 = 2500
+    assert r.exit_code == 2 and "above the limit of 2.5e+03" in r.stderr
+    r = invoke("montecarlo", "--runs", "100", "--at", "1h", "--max-work", "2500", "--format", "json")
+    assert r.exit_code == 0, r.stderr
+
+
+def test_sweep_refuses_a_peak_over_1000_hours():
+    r = invoke("sweep", "--vary", "tuning.mistuning=1e-3", "--metric", "peak nav_error over 0..1000 h")
+    assert r.exit_code == 2 and r.stdout == ""
+    assert r.stderr.startswith("errbudget: --metric: 1 grid points x 720010 metric times x 25 states = 1.8e+07 "
+                               "state-times, above the limit of 1e+07 (about ten minutes on one core, see "
+                               "docs/component-accuracy.md)")
+
+
+def test_sweep_refuses_a_large_grid_naming_vary():
+    values = ",".join(f"{v:g}" for v in np.geomspace(1e-4, 1e-2, 500))
+    r = invoke("sweep", "--vary", f"tuning.mistuning={values}", "--vary", "tuning.lag=0 s,1 s",
+               "--metric", "nav_error @ 1 h", "--max-work", "1000")
+    assert r.exit_code == 2
+    assert r.stderr.startswith("errbudget: --vary: 1000 grid points x 1 metric times x 25 states = 2.5e+04")
+
+
+# ----------------------------------------------------------------------------- report: one complete run
+
+@pytest.fixture
+def small_publish(tmp_path, monkeypatch):
+    """publish() with one model, no tables and no plots (fast)."""
+    import errbudget.publish as pub
+    import errbudget.tables
+
+    monkeypatch.setattr(errbudget.tables, "report_tables", lambda ids=None: ())
+    models = tmp_path / "models"
+    models.mkdir()
+    (models / "type2-paper.toml").write_text((ROOT / "models" / "type2-paper.toml").read_text())
+    return lambda out: pub.publish(out, models_dir=models, plots=False)
+
+
+def _snapshot(folder: pathlib.Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_report_crash_half_way_leaves_the_old_report(tmp_path, monkeypatch, small_publish):
+    out = tmp_path / "out"
+    small_publish(out)
+    (out / "notes.txt").write_text("mine")
+    before = _snapshot(out)
+    import errbudget.render as render
+
+    real = render.allocations_markdown
+
+    def crash(*args, **kwargs):   # after the budgets and the allocation CSV of the new run are written
+        real(*args, **kwargs)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(render, "allocations_markdown", crash)
+    with pytest.raises(KeyboardInterrupt):
+        small_publish(out)
+    assert _snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["models", "out"]   # no staging folder left
+
+
+def test_report_crash_in_the_swap_restores_the_old_report(tmp_path, monkeypatch, small_publish):
+    out = tmp_path / "out"
+    small_publish(out)
+    before = _snapshot(out)
+    real_rename, calls = os.rename, []
+
+    def rename(src, dst):
+        calls.append((src, dst))
+        if len(calls) == 2:       # the new folder into place
+            raise OSError(28, "No space left on device")
+        real_rename(src, dst)
+
+    monkeypatch.setattr(os, "rename", rename)
+    with pytest.raises(OSError):
+        small_publish(out)
+    assert _snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["models", "out"]
+
+
+def test_report_replaces_the_whole_folder(tmp_path, small_publish):
+    out = tmp_path / "out"
+    small_publish(out)
+    (out / "budgets" / "removed-model.csv").write_text("x\n")
+    (out / "budgets" / "type2-paper.md").write_text("half-written\n")
+    (out / "notes.txt").write_text("mine")
+    os.chmod(out, 0o750)
+    old_inode = os.stat(out).st_ino
+    result = small_publish(out)
+    assert os.stat(out).st_ino != old_inode                 # a new folder was swapped in
+    assert stat.S_IMODE(os.stat(out).st_mode) == 0o750
+    files = _snapshot(out)
+    assert sorted(files) == sorted([*result.files, "notes.txt"])
+    assert files["notes.txt"] == b"mine" and files["budgets/type2-paper.md"] != b"half-written\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["models", "out"]
+
+
+def test_report_refuses_the_current_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r = invoke("report", "--out-dir", ".")
+    assert r.exit_code == 2
+    assert r.stderr.startswith("errbudget: out-dir: expected a folder of its own for the report, found '.'")

@@ -9,10 +9,17 @@ Layout of the output folder::
                                of its ``[[requirements]]`` (:mod:`errbudget.allocate`)
     plots/<model>.png          each budget against time up to 24 h (:mod:`errbudget.plot`)
 
-Files of an earlier run that this one does not write (those of a removed model)
-are deleted; nothing else in the folder is touched. Every file is written
-atomically and deterministically (same inputs, same
-bytes for the text files; the PNGs carry no date or version). The committed
+The folder is always one complete run's output: the run is written into a
+sibling temporary folder (``.<name>.new-*``) and swapped in only when it is
+complete — the old folder is renamed away (``.<name>.old-*``), the new one
+renamed in, the old one deleted (:func:`swap_in`). An interrupted run (an
+error, Ctrl-C, even SIGKILL) leaves the previous report as it was; only a kill
+between the two renames, a window of two system calls, leaves the folder
+missing, with the previous report intact in ``.<name>.old-*``. Files of an
+earlier run that this one does not write (those of a removed model) are gone;
+files the report does not own (not matching :data:`OWNED`) are copied into the
+new folder, so they survive. Every file is written deterministically (same
+inputs, same bytes for the text files; the PNGs carry no date or version). The committed
 ``reports/`` is what this produces; ``tests/test_publish.py`` regenerates it and
 compares the numbers of every CSV to :data:`COMPARE_RTOL` (times of peaks to
 :data:`TIME_RTOL`).
@@ -20,7 +27,10 @@ compares the numbers of every CSV to :data:`COMPARE_RTOL` (times of peaks to
 
 from __future__ import annotations
 
+import os
 import pathlib
+import shutil
+import tempfile
 from dataclasses import dataclass
 
 #: Relative tolerance to which a regenerated CSV must match the committed one.
@@ -96,17 +106,99 @@ def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
     InputError
         If a model file is invalid.
     """
-    from .budget import DEFAULT_TIMES, run_budget
+    from .errors import InputError
     from .modelfile import load
-    from .outputfile import make_dir, write_text
+    from .outputfile import make_dir
+
+    final = _target_dir(out_dir)
+    models = [load(p) for p in model_files(models_dir)]   # fail on a bad model before writing anything
+    make_dir(final.parent)
+    try:
+        out = pathlib.Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.new-"))
+    except OSError as exc:
+        raise InputError(f"cannot create a folder next to {str(out_dir)!r} ({exc.strerror})",
+                         field="out-dir") from None
+    try:
+        _carry_over(final, out)
+        for sub in ("tables", "budgets", "allocations", "plots"):
+            make_dir(out / sub)
+        written = _generate(out, models, plots=plots)
+        swap_in(out, final)
+    except BaseException:
+        shutil.rmtree(out, ignore_errors=True)
+        raise
+    return Published(final, tuple(written))
+
+
+def _target_dir(out_dir) -> pathlib.Path:
+    """The real output folder (through a symbolic link); refuses a file, the current folder or one above it."""
+    from .errors import InputError
+
+    final = pathlib.Path(os.path.realpath(out_dir))
+    if final.exists() and not final.is_dir():
+        raise InputError(f"expected a folder, found the file {str(out_dir)!r}", field="out-dir")
+    cwd = pathlib.Path.cwd().resolve()
+    if final == cwd or final in cwd.parents or final.parent == final:
+        raise InputError(f"expected a folder of its own for the report, found {str(out_dir)!r} (the current folder "
+                         "or one above it: the report replaces the whole folder)", field="out-dir")
+    return final
+
+
+def _owned(rel: str) -> bool:
+    from fnmatch import fnmatchcase
+
+    return rel == "README.md" or any(fnmatchcase(rel, pattern) for pattern in OWNED)
+
+
+def _carry_over(old: pathlib.Path, new: pathlib.Path) -> None:
+    """Copy the files of ``old`` that the report does not own into ``new`` (same relative paths)."""
+    if not old.is_dir():
+        return
+    for path in sorted(old.rglob("*")):
+        rel = path.relative_to(old).as_posix()
+        if path.is_dir() and not path.is_symlink():
+            continue
+        if not _owned(rel):
+            (new / rel).parent.mkdir(parents=True, exist_ok=True)
+            if path.is_symlink():
+                os.symlink(os.readlink(path), new / rel)
+            else:
+                shutil.copy2(path, new / rel)
+
+
+def swap_in(new: pathlib.Path, final: pathlib.Path) -> None:
+    """Replace folder ``final`` by the complete folder ``new`` (a sibling): rename the old one away,
+    rename the new one in, delete the old one. The new folder gets the old one's permissions
+    (else 0o777 less the umask)."""
+    try:
+        mode = final.stat().st_mode & 0o7777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o777 & ~umask
+    os.chmod(new, mode)
+    if not final.exists():
+        os.rename(new, final)
+        return
+    old = pathlib.Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.old-"))
+    os.rmdir(old)                     # only the unique name is wanted
+    os.rename(final, old)
+    try:
+        os.rename(new, final)
+    except BaseException:
+        os.rename(old, final)         # put the previous report back
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _generate(out: pathlib.Path, models, *, plots: bool) -> list[str]:
+    """Write every published file into ``out``; returns their relative paths."""
+    from .budget import DEFAULT_TIMES, run_budget
+    from .outputfile import write_text
     from .render import table_csv, table_markdown
     from .report import render_budget
     from .tables import report_tables
 
-    out = pathlib.Path(out_dir)
-    models = [load(p) for p in model_files(models_dir)]   # fail on a bad model before writing anything
-    for sub in ("tables", "budgets", "allocations", "plots"):
-        make_dir(out / sub)
     written: list[str] = []
 
     def put(rel: str, text: str) -> None:
@@ -140,21 +232,12 @@ def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
         budgets.append((m, stem, result, len(requirements) if m.sources else 0))
 
     put("README.md", _index(tables, budgets, plots=plots))
-    _remove_stale(out, set(written))
-    return Published(out, tuple(written))
+    return written
 
 
 #: Generated files (relative glob patterns) that :func:`publish` owns in its output folder.
 OWNED = ("tables/table_*.csv", "tables/table_*.md", "budgets/*.csv", "budgets/*.md", "allocations/*.csv",
          "allocations/*.md", "plots/*.png")
-
-
-def _remove_stale(out: pathlib.Path, written: set[str]) -> None:
-    """Delete generated files of an earlier run that this run did not write (e.g. of a removed model)."""
-    for pattern in OWNED:
-        for path in out.glob(pattern):
-            if path.relative_to(out).as_posix() not in written:
-                path.unlink()
 
 
 def _stem(model) -> str:

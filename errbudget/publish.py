@@ -11,11 +11,12 @@ Layout of the output folder::
 
 The folder is always one complete run's output: the run is written into a
 sibling temporary folder (``.<name>.new-*``) and swapped in only when it is
-complete — the old folder is renamed away (``.<name>.old-*``), the new one
-renamed in, the old one deleted (:func:`swap_in`). An interrupted run (an
-error, Ctrl-C, even SIGKILL) leaves the previous report as it was; only a kill
-between the two renames, a window of two system calls, leaves the folder
-missing, with the previous report intact in ``.<name>.old-*``. Files of an
+complete (:func:`swap_in`): on Linux the two folders are exchanged in one
+system call (``renameat2(RENAME_EXCHANGE)``), elsewhere the old folder is
+renamed away (``.<name>.old-*``) and the new one renamed in; then the old one
+is deleted. An interrupted run (an error, Ctrl-C, even SIGKILL) leaves the
+previous report as it was (with two renames, a kill between them leaves the
+folder missing and the previous report intact in ``.<name>.old-*``). Files of an
 earlier run that this one does not write (those of a removed model) are gone;
 files the report does not own (not matching :data:`OWNED`) are copied into the
 new folder, so they survive. Every file is written deterministically (same
@@ -166,10 +167,37 @@ def _carry_over(old: pathlib.Path, new: pathlib.Path) -> None:
                 shutil.copy2(path, new / rel)
 
 
+def _exchange(a: pathlib.Path, b: pathlib.Path) -> bool:
+    """Swap two paths in one system call (Linux ``renameat2(RENAME_EXCHANGE)``); False where unsupported."""
+    import ctypes
+    import ctypes.util
+    import errno
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.EOPNOTSUPP):
+        return False       # ENOSYS, EINVAL, EOPNOTSUPP: the file system cannot; use two renames
+    raise OSError(err, os.strerror(err), str(b))
+
+
 def swap_in(new: pathlib.Path, final: pathlib.Path) -> None:
-    """Replace folder ``final`` by the complete folder ``new`` (a sibling): rename the old one away,
-    rename the new one in, delete the old one. The new folder gets the old one's permissions
-    (else 0o777 less the umask)."""
+    """Replace folder ``final`` by the complete folder ``new`` (a sibling).
+
+    On Linux the two folders are exchanged in one system call, so ``final`` is
+    never missing; elsewhere (or on a file system that cannot) the old one is
+    renamed away and the new one renamed in. The old one is then deleted. The
+    new folder gets the old one's permissions (else 0o777 less the umask).
+    """
     try:
         mode = final.stat().st_mode & 0o7777
     except OSError:
@@ -179,6 +207,9 @@ def swap_in(new: pathlib.Path, final: pathlib.Path) -> None:
     os.chmod(new, mode)
     if not final.exists():
         os.rename(new, final)
+        return
+    if _exchange(new, final):          # ``new`` now holds the previous report
+        shutil.rmtree(new, ignore_errors=True)
         return
     old = pathlib.Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.old-"))
     os.rmdir(old)                     # only the unique name is wanted

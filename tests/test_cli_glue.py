@@ -379,9 +379,13 @@ def test_report_crash_half_way_leaves_the_old_report(tmp_path, monkeypatch, smal
 
 
 def test_report_crash_in_the_swap_restores_the_old_report(tmp_path, monkeypatch, small_publish):
+    """Where the folders cannot be exchanged in one call: a failed second rename puts the old one back."""
+    import errbudget.publish as pub
+
     out = tmp_path / "out"
     small_publish(out)
     before = _snapshot(out)
+    monkeypatch.setattr(pub, "_exchange", lambda a, b: False)
     real_rename, calls = os.rename, []
 
     def rename(src, dst):
@@ -397,7 +401,12 @@ def test_report_crash_in_the_swap_restores_the_old_report(tmp_path, monkeypatch,
     assert sorted(p.name for p in tmp_path.iterdir()) == ["models", "out"]
 
 
-def test_report_replaces_the_whole_folder(tmp_path, small_publish):
+@pytest.mark.parametrize("exchange", [True, False], ids=["exchange", "two-renames"])
+def test_report_replaces_the_whole_folder(tmp_path, monkeypatch, small_publish, exchange):
+    import errbudget.publish as pub
+
+    if not exchange:
+        monkeypatch.setattr(pub, "_exchange", lambda a, b: False)
     out = tmp_path / "out"
     small_publish(out)
     (out / "budgets" / "removed-model.csv").write_text("x\n")
@@ -412,6 +421,21 @@ def test_report_replaces_the_whole_folder(tmp_path, small_publish):
     assert sorted(files) == sorted([*result.files, "notes.txt"])
     assert files["notes.txt"] == b"mine" and files["budgets/type2-paper.md"] != b"half-written\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["models", "out"]
+
+
+def test_report_swap_exchanges_in_one_call_on_linux(tmp_path):
+    import errbudget.publish as pub
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("renameat2 is Linux-only")
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    (a / "x").write_text("a")
+    (b / "x").write_text("b")
+    if not pub._exchange(a, b):
+        pytest.skip("this file system cannot exchange")
+    assert (a / "x").read_text() == "b" and (b / "x").read_text() == "a"
 
 
 def test_report_refuses_the_current_folder(tmp_path, monkeypatch):

@@ -54,10 +54,53 @@ def parse_times(values, *, option: str = "--at") -> list[float] | None:
 
 
 def load_model(model: str | None):
-    """The model named on the command line (a path, a shipped name, or the default)."""
-    from .modelfile import resolve
+    """The model named on the command line (a path, a shipped name, or the default).
 
+    A model file is registered as an input of the command, so that ``-o`` (or
+    ``--junit``) naming it is refused instead of overwriting it.
+    """
+    import os
+
+    from .modelfile import resolve
+    from .outputfile import protect
+
+    if model is not None and os.path.exists(model):
+        protect(model)
     return resolve(model)
+
+
+def error_line(exc: BaseException) -> str:
+    """The one-line message of an errbudget error (as printed after ``errbudget: ``)."""
+    return exc.one_line() if hasattr(exc, "one_line") else " ".join(str(exc).split())
+
+
+class ErrbudgetGroup(click.Group):
+    """The command group; maps errors to exit codes, so that ``main`` and click's
+    ``CliRunner`` see the same: an :class:`~errbudget.errors.ErrbudgetError` is one
+    line on stderr and its exit code (2 input, 3 numerical); any other exception
+    is a traceback and exit 3 (never 1, which means "requirement failed")."""
+
+    def invoke(self, ctx):
+        from .errors import ErrbudgetError
+        from .outputfile import reset_protected, restore_protected
+
+        token = reset_protected()
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.Exit, click.exceptions.ClickException, click.exceptions.Abort,
+                KeyboardInterrupt):
+            raise
+        except ErrbudgetError as exc:
+            click.echo(f"errbudget: {error_line(exc)}", err=True)
+            raise click.exceptions.Exit(exc.exit_code) from None
+        except Exception:
+            import traceback
+
+            traceback.print_exc()
+            click.echo("errbudget: internal error (please report it)", err=True)
+            raise click.exceptions.Exit(3) from None
+        finally:
+            restore_protected(token)
 
 
 def emit(text: str, output: str | None) -> None:
@@ -67,7 +110,7 @@ def emit(text: str, output: str | None) -> None:
     write_text(output, text)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=ErrbudgetGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(version=_version(), prog_name="errbudget")
 def cli():
     """Stochastic error budgets for Schuler-tuned physical-pendulum inertial
@@ -151,12 +194,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         click.echo("interrupted", err=True)
         code = 130
-    except ErrbudgetError as exc:
-        msg = exc.one_line() if hasattr(exc, "one_line") else " ".join(str(exc).split())
-        click.echo(f"errbudget: {msg}", err=True)
+    except ErrbudgetError as exc:  # raised outside a command (the group's invoke maps those inside)
+        click.echo(f"errbudget: {error_line(exc)}", err=True)
         code = exc.exit_code
-    except BrokenPipeError:  # pragma: no cover - e.g. piped into head
-        code = 0
     except Exception:  # an internal error must not look like a failed requirement (exit 1)
         import traceback
 
@@ -219,14 +259,17 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Progress bar on stderr (default: only for long runs).")
 @click.option("--aligned", is_flag=True, default=False,
               help="Also start from the alignment covariance, as 'budget --aligned' (three-axis models).")
+@click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_STEPS",
+              help="Refuse more work than this, runs x times x states (default 1e9, about ten minutes).")
 @click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
 @click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
-def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, fmt, output):
+def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output):
     """Monte Carlo check of the budget: sample RMS of N simulated runs of every
     source beside the covariance prediction and its chi-square band.
 
     Exits 1 when a sample RMS is outside its band (the covariance analysis and
-    the simulation disagree).
+    the simulation disagree). Refuses (exit 2) work above runs x times x states
+    = 1e9 state-steps, about ten minutes, unless --max-work raises the limit.
 
     \b
     Example:
@@ -243,6 +286,11 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
         from .alignment import budget_initial_condition
 
         m, initial = budget_initial_condition(m)
+    from .cost import MAX_MONTECARLO_WORK, check_work, montecarlo_work
+
+    work, how = montecarlo_work(m, times, runs, initial_condition=initial)
+    check_work(work, how, limit=max_work or MAX_MONTECARLO_WORK, option="--runs", unit="state-steps",
+               doc="docs/montecarlo.md")
     show = progress if progress is not None else runs * len(times) >= PROGRESS_THRESHOLD
     state = {"bar": None, "done": 0, "tenth": 0}
 
@@ -282,11 +330,14 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
               help="Also write JUnit XML to FILE: one test case per requirement.")
 def gate(model, require, junit):
     """Accuracy gate for CI: exit 0 when every requirement holds, 1 when any
-    fails, 2 for bad input (bad requirement, unknown output, unit that does not fit).
+    fails, 2 for bad input (bad requirement, unknown output, unit that does not
+    fit), 3 for a numerical failure — including a predicted value that is not
+    finite, or exactly 0 where the model cannot give 0 (the gate fails closed).
 
     Prints a verdict line and a Markdown table (predicted value = k x total RMS,
     margin, largest contributing source); appends the table to
-    $GITHUB_STEP_SUMMARY when that is set.
+    $GITHUB_STEP_SUMMARY when that is set. On exit 2 or 3 the JUnit file gets
+    an <error> test case and the summary an ERROR line, so CI shows the error.
 
     \b
     Example:
@@ -296,18 +347,50 @@ def gate(model, require, junit):
     import os
 
     from .checkreport import render_gate, step_summary
+    from .errors import ErrbudgetError
     from .gate import append_step_summary, collect_requirements, evaluate, write_junit
 
-    m = load_model(model)
-    result = evaluate(m, collect_requirements(m, require))
-    if junit:  # first, so that an unwritable path is an input error before any verdict is printed
-        write_junit(result, junit)
-    emit(render_gate(result), None)
     summary = os.environ.get("GITHUB_STEP_SUMMARY")
+    name = model or "type1-paper"
+    try:
+        m = load_model(model)
+        name = m.name
+        result = evaluate(m, collect_requirements(m, require))
+    except Exception as exc:
+        # CI must show the error, not "no results": JUnit <error> and a summary line, then exit 2/3
+        code = exc.exit_code if isinstance(exc, ErrbudgetError) else 3
+        line = error_line(exc) if isinstance(exc, ErrbudgetError) else f"internal error: {type(exc).__name__}: {exc}"
+        _report_gate_error(name, " ".join(line.split()), code, junit, summary)
+        raise
+    if junit:  # first, so that an unwritable path is an input error before any verdict is printed
+        try:
+            write_junit(result, junit)
+        except ErrbudgetError as exc:
+            _report_gate_error(name, error_line(exc), exc.exit_code, None, summary)
+            raise
+    emit(render_gate(result), None)
     if summary:
         append_step_summary(step_summary(result), summary)
     if not result.passed:
         raise click.exceptions.Exit(1)
+
+
+def _report_gate_error(model: str, message: str, code: int, junit, summary) -> None:
+    """Write the JUnit error case and the summary line of a gate that ends in exit 2 or 3.
+
+    A failure to write them is said on stderr; the gate's own error still decides the exit status.
+    """
+    from .checkreport import error_summary
+    from .errors import ErrbudgetError
+    from .gate import append_step_summary, write_junit_error
+
+    for write, target in ((lambda: write_junit_error(model, message, junit, exit_code=code), junit),
+                          (lambda: append_step_summary(error_summary(model, message, code), summary), summary)):
+        if target:
+            try:
+                write()
+            except ErrbudgetError as exc:
+                click.echo(f"errbudget: {error_line(exc)}", err=True)
 
 
 # --------------------------------------------------------------------------- component accuracy (issue 3)
@@ -353,8 +436,9 @@ def tables(out_dir, fmt, table_ids):
 
 @cli.command()
 @MODEL_ARG
-@click.option("-r", "--require", "require", required=True, metavar="REQUIREMENT",
-              help="'OUTPUT <= VALUE @ TIME[, k sigma]', e.g. 'nav_error <= 1 nmi @ 1 h'.")
+@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]', e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable: the "
+                   "allocation meets every one. Default: the model file's [[requirements]].")
 @click.option("--weights", default=None, metavar="NAME=W,...",
               help="Shares of the joint allocation (of the variance budget); unlisted sources weigh 1.")
 @click.option("--param", "params", multiple=True, metavar="KEY",
@@ -367,6 +451,10 @@ def allocate(model, require, weights, params, fmt, output):
     that alone meets the requirement, and a root-sum-square allocation that meets
     it with every source together, in each source's own unit.
 
+    With several requirements (repeated --require, or the model file's
+    [[requirements]] when no --require is given) both columns meet every one
+    of them: per source the smallest magnitude over the requirements.
+
     MODEL is a model file or the name of a shipped model (default: type1-paper).
 
     \b
@@ -375,14 +463,19 @@ def allocate(model, require, weights, params, fmt, output):
       errbudget allocate --require "nav_error <= 2 arcmin @ 2 h, 1 sigma" \\
           --weights "gyro unbalance=3,velocity step=1" --param tuning.mistuning --format json -o alloc.json
     """
-    from .allocate import allocate as run_allocation
-    from .allocate import parse_weights
+    from .allocate import allocate_all, parse_weights
+    from .gate import model_requirements
     from .render import render_allocation
     from .requirements import parse_requirement
 
-    req = parse_requirement(require, field="--require")
+    reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
-    result = run_allocation(m, req, weights=parse_weights(weights, [s.name for s in m.sources]), params=params)
+    if not reqs:
+        reqs = model_requirements(m)
+        if not reqs:
+            raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a "
+                                   f"[[requirements]] array in the model file ({m.name!r} has none)")
+    result = allocate_all(m, reqs, weights=parse_weights(weights, [s.name for s in m.sources]), params=params)
     emit(render_allocation(result, fmt), output)
 
 
@@ -395,10 +488,17 @@ def allocate(model, require, weights, params, fmt, output):
               help="'peak OUTPUT over T0..T1' or 'OUTPUT @ TIME' (total RMS); repeatable.")
 @click.option("--jobs", type=click.IntRange(min=1), default=None, metavar="N",
               help="Worker processes (default: all cores for large grids, 1 for small ones).")
+@click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_TIMES",
+              help="Refuse more work than this, grid points x metric times x states (default 1e7, about ten "
+                   "minutes on one core).")
 @click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
 @click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
-def sweep(model, varies, metrics, jobs, fmt, output):
+def sweep(model, varies, metrics, jobs, max_work, fmt, output):
     """A metric over a grid of parameter values (the report's tables are such sweeps).
+
+    A peak metric evaluates the budget every 5 s over its window; work above
+    grid points x metric times x states = 1e7 (about ten minutes) is refused
+    (exit 2) unless --max-work raises the limit.
 
     \b
     Example (Table 4.21 with the whole type-1 budget):
@@ -406,10 +506,14 @@ def sweep(model, varies, metrics, jobs, fmt, output):
           --vary "sources.velocity step.value=20 m/s,400 m/s" \\
           --metric "peak nav_error over 0..2 h" --metric "nav_error @ 1 h" --format csv
     """
+    from .cost import MAX_SWEEP_WORK, check_work, sweep_work
     from .render import render_sweep
     from .sweep import run_sweep
 
     m = load_model(model)
+    work, how, option = sweep_work(m, varies, metrics)
+    check_work(work, how, limit=max_work or MAX_SWEEP_WORK, option=option, unit="state-times",
+               doc="docs/component-accuracy.md")
     result = run_sweep(m, varies, metrics, workers=jobs)
     emit(render_sweep(result, fmt), output)
 

@@ -202,13 +202,11 @@ def scheme_i_file(tmp_path) -> pathlib.Path:
 
 def test_cli_runner_scheme_i_refused(scheme_i_file):
     result = CliRunner().invoke(cli, ["budget", str(scheme_i_file)])
-    # cli() leaves ErrbudgetError to the console entry point main(), which maps it to its exit code
-    assert isinstance(result.exception, ModelError), result.output
-    assert result.exception.exit_code == 2
-    assert result.exception.field == "gyro.coupling"
-    assert "\n" not in result.exception.one_line()
+    # the click group maps an ErrbudgetError to its exit status and one line on stderr
+    assert result.exit_code == 2, result.output
     assert result.stdout == ""
-    assert REASON.match("errbudget: " + result.exception.one_line())
+    assert result.stderr.count("\n") == 1
+    assert REASON.match(result.stderr.rstrip("\n")), result.stderr
 
 
 def test_main_scheme_i_exit_2_one_line(scheme_i_file, capsys):

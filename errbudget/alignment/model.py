@@ -21,7 +21,7 @@ Everything here is SI (rad, s). :func:`alignment_sources` turns the model's
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 

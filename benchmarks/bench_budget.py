@@ -27,8 +27,8 @@ def filterpy_budget(model, times, step):
     from filterpy.common import van_loan_discretization
     from filterpy.kalman import KalmanFilter
 
-    from errbudget.mechanisation import build_plant
-    from errbudget.sources import augment
+    from errbudget.plant.mechanisation import build_plant
+    from errbudget.stochastic.sources import augment
 
     plant = build_plant(model)
     out = []
@@ -61,8 +61,8 @@ def main() -> None:
     parser.add_argument("--model", default="type1-paper")
     args = parser.parse_args()
 
-    from errbudget.budget import run_budget
-    from errbudget.modelfile import resolve
+    from errbudget.analysis.budget import run_budget
+    from errbudget.model.modelfile import resolve
 
     model = resolve(args.model)
     times = np.arange(60.0, args.hours * 3600.0 + 1.0, 60.0)

@@ -5,7 +5,7 @@ a generator, the initial state ``x = L0 z0``, then ``x = Φ x + L z`` and
 ``y = H x`` through the day, accumulating the sums of squares — with the same
 exact Φ and the same noise factors L as errbudget (computed once, outside the
 timing), so only the simulation loop is compared. errbudget runs
-:func:`errbudget.montecarlo.sample_mean_squares`: the same recursion on
+:func:`errbudget.analysis.montecarlo.sample_mean_squares`: the same recursion on
 ``(blocks, n, 1024)`` state arrays, one matrix product per source and step.
 Both run in this process; the script prints runs per second of each and the
 ratio (target >= 50x), then the peak memory of a 10^5-run simulation
@@ -29,10 +29,10 @@ import numpy as np
 
 def prepared(model, times):
     """(name, Φ, L, L0, H) of each random source on a uniform grid."""
-    from errbudget.discretize import discretize
-    from errbudget.mechanisation import build_plant
-    from errbudget.montecarlo import noise_factor
-    from errbudget.sources import augment
+    from errbudget.stochastic.discretize import discretize
+    from errbudget.plant.mechanisation import build_plant
+    from errbudget.analysis.montecarlo import noise_factor
+    from errbudget.stochastic.sources import augment
 
     plant = build_plant(model)
     dt = float(times[1] - times[0])
@@ -73,10 +73,10 @@ def main() -> None:
     parser.add_argument("--memory-runs", type=int, default=100_000, help="runs of the memory measurement (0: skip)")
     args = parser.parse_args()
 
-    from errbudget.mechanisation import build_plant
-    from errbudget.modelfile import resolve
-    from errbudget.montecarlo import BLOCK_RUNS, DEFAULT_BATCH_RUNS, sample_mean_squares, simulate
-    from errbudget.sources import augment
+    from errbudget.plant.mechanisation import build_plant
+    from errbudget.model.modelfile import resolve
+    from errbudget.analysis.montecarlo import BLOCK_RUNS, DEFAULT_BATCH_RUNS, sample_mean_squares, simulate
+    from errbudget.stochastic.sources import augment
 
     model = resolve(args.model)
     times = np.arange(1, int(round(args.hours * 60)) + 1) * 60.0

@@ -27,8 +27,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=None, help="default: the sweep's own choice")
     args = parser.parse_args()
 
-    from errbudget.modelfile import resolve
-    from errbudget.sweep import run_sweep
+    from errbudget.model.modelfile import resolve
+    from errbudget.analysis.sweep import run_sweep
 
     n = args.points_per_axis
     mistuning = ",".join(f"{v:g}" for v in np.logspace(-4, -2, n))

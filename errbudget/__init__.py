@@ -10,7 +10,7 @@ Conventions (package-wide)
 --------------------------
 * SI units inside, with no exception for angles: rad, rad/s, s, m, kg, N·m.
   Units appear only at the edges — model files and CLI options are parsed by
-  :mod:`errbudget.units`; display units appear only in :mod:`errbudget.report`.
+  :mod:`errbudget.units`; display units appear only in :mod:`errbudget.render.budget`.
 * White noise is given by its root power spectral density (two-sided): a
   white drift rate of root PSD Q (rad/√s) gives an angle error of RMS Q·√t —
   the report's quality figure (section 4.31).
@@ -24,10 +24,10 @@ Conventions (package-wide)
 
 Where to look
 -------------
-:mod:`errbudget.singleaxis` the Schuler loops of both types ·
-:mod:`errbudget.sources` shaping filters · :mod:`errbudget.discretize` exact
-discretisation · :mod:`errbudget.covariance` propagation ·
-:mod:`errbudget.budget` the budget · :mod:`errbudget.modelfile` model files ·
+:mod:`errbudget.plant.singleaxis` the Schuler loops of both types ·
+:mod:`errbudget.stochastic.sources` shaping filters · :mod:`errbudget.stochastic.discretize` exact
+discretisation · :mod:`errbudget.stochastic.propagation` propagation ·
+:mod:`errbudget.analysis.budget` the budget · :mod:`errbudget.model.modelfile` model files ·
 :mod:`errbudget.cli` the command line.
 """
 

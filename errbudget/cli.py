@@ -61,8 +61,8 @@ def load_model(model: str | None):
     """
     import os
 
-    from .modelfile import resolve
-    from .outputfile import protect
+    from .model.modelfile import resolve
+    from .render.output import protect
 
     if model is not None and os.path.exists(model):
         protect(model)
@@ -82,7 +82,7 @@ class ErrbudgetGroup(click.Group):
 
     def invoke(self, ctx):
         from .errors import ErrbudgetError
-        from .outputfile import reset_protected, restore_protected
+        from .render.output import reset_protected, restore_protected
 
         token = reset_protected()
         try:
@@ -105,7 +105,7 @@ class ErrbudgetGroup(click.Group):
 
 def emit(text: str, output: str | None) -> None:
     """Write command output to ``-o FILE`` (atomically) or stdout."""
-    from .outputfile import write_text
+    from .render.output import write_text
 
     write_text(output, text)
 
@@ -143,8 +143,8 @@ def budget(model, at, fmt, output, aligned):
     Example:
       errbudget budget models/type1-paper.toml --at 1h --at 4h --format csv -o budget.csv
     """
-    from .budget import DEFAULT_TIMES, run_budget
-    from .report import render_budget
+    from .analysis.budget import DEFAULT_TIMES, run_budget
+    from .render.budget import render_budget
 
     times = parse_times(at) or list(DEFAULT_TIMES)
     m = load_model(model)
@@ -166,7 +166,7 @@ def validate(model):
     Example:
       errbudget validate models/type1-paper.toml
     """
-    from .modelfile import notes
+    from .model.modelfile import notes
 
     m = load_model(model)
     click.echo(f"{model}: valid {m.mechanisation} model {m.name!r} with {len(m.sources)} sources", err=True)
@@ -226,7 +226,7 @@ def align(model, duration, method, fmt, output):
       errbudget align models/type2-paper.toml --duration 15min --method all --format json -o align.json
     """
     from .alignment import run_alignment
-    from .alignment.render import render_alignment
+    from .render.alignment import render_alignment
 
     seconds = None
     if duration is not None:
@@ -275,9 +275,9 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
     Example:
       errbudget montecarlo models/type2-paper.toml --runs 10000 --seed 7 --at 1h --at 4h --format json
     """
-    from .budget import DEFAULT_TIMES
-    from .checkreport import montecarlo_verdict, render_montecarlo
-    from .montecarlo import DEFAULT_BATCH_RUNS, simulate
+    from .analysis.budget import DEFAULT_TIMES
+    from .render.checks import montecarlo_verdict, render_montecarlo
+    from .analysis.montecarlo import DEFAULT_BATCH_RUNS, simulate
 
     times = parse_times(at) or list(DEFAULT_TIMES)
     m = load_model(model)
@@ -286,7 +286,7 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
         from .alignment import budget_initial_condition
 
         m, initial = budget_initial_condition(m)
-    from .cost import MAX_MONTECARLO_WORK, check_work, montecarlo_work
+    from .analysis.cost import MAX_MONTECARLO_WORK, check_work, montecarlo_work
 
     work, how = montecarlo_work(m, times, runs, initial_condition=initial)
     check_work(work, how, limit=max_work or MAX_MONTECARLO_WORK, option="--runs", unit="state-steps",
@@ -346,9 +346,9 @@ def gate(model, require, junit):
     """
     import os
 
-    from .checkreport import render_gate, step_summary
+    from .render.checks import render_gate, step_summary
     from .errors import ErrbudgetError
-    from .gate import append_step_summary, collect_requirements, evaluate, write_junit
+    from .analysis.gate import append_step_summary, collect_requirements, evaluate, write_junit
 
     summary = os.environ.get("GITHUB_STEP_SUMMARY")
     name = model or "type1-paper"
@@ -380,9 +380,9 @@ def _report_gate_error(model: str, message: str, code: int, junit, summary) -> N
 
     A failure to write them is said on stderr; the gate's own error still decides the exit status.
     """
-    from .checkreport import error_summary
+    from .render.checks import error_summary
     from .errors import ErrbudgetError
-    from .gate import append_step_summary, write_junit_error
+    from .analysis.gate import append_step_summary, write_junit_error
 
     for write, target in ((lambda: write_junit_error(model, message, junit, exit_code=code), junit),
                           (lambda: append_step_summary(error_summary(model, message, code), summary), summary)):
@@ -415,7 +415,7 @@ def tables(out_dir, fmt, table_ids):
       errbudget tables --table 4.22 --format csv > table_4_22.csv
       errbudget tables --out-dir reports/tables
     """
-    from .tables import TABLES, report_tables
+    from .analysis.paper_tables import TABLES, report_tables
 
     for i in table_ids:
         if i not in TABLES:
@@ -424,12 +424,12 @@ def tables(out_dir, fmt, table_ids):
         raise click.UsageError("CSV on stdout holds one table: choose it with --table ID, or use --out-dir DIR")
     result = report_tables(table_ids)
     if out_dir is not None:
-        from .publish import write_tables
+        from .render.publish import write_tables
 
         paths = write_tables(out_dir, result, (fmt,) if fmt else ("csv", "md"))
         click.echo(f"errbudget: wrote {len(paths)} files to {out_dir}", err=True)
         return
-    from .render import table_csv, tables_markdown
+    from .render.tables import table_csv, tables_markdown
 
     emit(table_csv(result[0]) if fmt == "csv" else tables_markdown(result), None)
 
@@ -463,10 +463,10 @@ def allocate(model, require, weights, params, fmt, output):
       errbudget allocate --require "nav_error <= 2 arcmin @ 2 h, 1 sigma" \\
           --weights "gyro unbalance=3,velocity step=1" --param tuning.mistuning --format json -o alloc.json
     """
-    from .allocate import allocate_all, parse_weights
-    from .gate import model_requirements
-    from .render import render_allocation
-    from .requirements import parse_requirement
+    from .analysis.allocate import allocate_all, parse_weights
+    from .analysis.gate import model_requirements
+    from .render.tables import render_allocation
+    from .model.requirements import parse_requirement
 
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
@@ -506,9 +506,9 @@ def sweep(model, varies, metrics, jobs, max_work, fmt, output):
           --vary "sources.velocity step.value=20 m/s,400 m/s" \\
           --metric "peak nav_error over 0..2 h" --metric "nav_error @ 1 h" --format csv
     """
-    from .cost import MAX_SWEEP_WORK, check_work, sweep_work
-    from .render import render_sweep
-    from .sweep import run_sweep
+    from .analysis.cost import MAX_SWEEP_WORK, check_work, sweep_work
+    from .render.tables import render_sweep
+    from .analysis.sweep import run_sweep
 
     m = load_model(model)
     work, how, option = sweep_work(m, varies, metrics)
@@ -532,8 +532,8 @@ def plot(model, output, until, log, require):
     Example:
       errbudget plot models/type1-paper.toml -o budget.png --until 24h --log --require "nav_error <= 1 nmi @ 1 h"
     """
-    from .plot import plot_format, plot_model
-    from .requirements import parse_requirement
+    from .render.plot import plot_format, plot_model
+    from .model.requirements import parse_requirement
 
     plot_format(output)
     until_s = parse_times([until], option="--until")
@@ -556,7 +556,7 @@ def report(out_dir, models_dir):
     Example:
       errbudget report --out-dir reports/
     """
-    from .publish import publish
+    from .render.publish import publish
 
     result = publish(out_dir, models_dir=models_dir)
     click.echo(f"errbudget: wrote {len(result.files)} files to {out_dir}", err=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from errbudget.alignment.model import AlignmentConfig
-from errbudget.parameters import Model, Source
+from errbudget.model.parameters import Model, Source
 
 DEG_H = math.radians(1.0) / 3600.0          # 1 deg/h in rad/s
 DEG_RT_H = math.radians(1.0) / 60.0         # 1 deg/sqrt(h) in rad/sqrt(s)

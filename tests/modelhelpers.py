@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from errbudget.modelfile import loads
+from errbudget.model.modelfile import loads
 
 
 def toml_value(v):

@@ -6,8 +6,8 @@ import re
 
 import pytest
 
-MODULES = ["errbudget.allocate", "errbudget.metrics", "errbudget.modelkeys", "errbudget.plot", "errbudget.publish",
-           "errbudget.render", "errbudget.sweep", "errbudget.tables"]
+MODULES = ["errbudget.analysis.allocate", "errbudget.analysis.metrics", "errbudget.model.keys", "errbudget.render.plot", "errbudget.render.publish",
+           "errbudget.render.tables", "errbudget.analysis.sweep", "errbudget.analysis.paper_tables"]
 _ENTRY = re.compile(r"^(?P<names>[A-Za-z_]\w*(?:\s*,\s*[A-Za-z_]\w*)*)\s*:(?:\s|$)")
 
 
@@ -47,7 +47,7 @@ def test_documented_parameters_exist(qualname, func):
 
 
 def test_the_check_finds_parameters():
-    from errbudget.allocate import allocate
+    from errbudget.analysis.allocate import allocate
 
     assert {"model", "requirement", "weights", "params"} <= _documented(inspect.getdoc(allocate))
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from errbudget.alignment import budget_initial_condition
-from errbudget.budget import InitialCondition, initial_condition_system, run_budget
-from errbudget.mechanisation import build_plant
-from errbudget.modelfile import resolve
+from errbudget.analysis.budget import InitialCondition, initial_condition_system, run_budget
+from errbudget.plant.mechanisation import build_plant
+from errbudget.model.modelfile import resolve
 
 TIMES = [600.0, 3600.0, 14400.0]
 NORTH, EAST = 0, 1
@@ -54,7 +54,7 @@ def test_joint_system_reduces_to_independent_rows_without_correlation():
     src = model.sources[0]
     cov = np.diag([1e-10, 2e-10, 3e-8, src.value**2])
     system = initial_condition_system(plant, ("c_x", "c_y", "c_z"), cov, sources=[src], scales=[1.0])
-    from errbudget.covariance import propagate
+    from errbudget.stochastic.propagation import propagate
 
     joint = propagate(system.f, system.w, system.h, system.x0, system.p0, TIMES).rms
     alone = run_budget(model, TIMES, initial_condition=("ic", ("c_x", "c_y", "c_z"), cov[:3, :3])).total_rms

@@ -153,7 +153,7 @@ def test_plot_writes_png(tmp_path):
 
 
 def test_shipped_models_have_alignment_sections():
-    from errbudget.modelfile import load, shipped_models
+    from errbudget.model.modelfile import load, shipped_models
 
     for name, path in shipped_models().items():
         cfg = load(path).extra["alignment"]
@@ -187,7 +187,7 @@ def test_type1_models_use_the_polar_drive_and_polar_frame_gyros():
     from dataclasses import replace
 
     from errbudget.alignment.model import alignment_sources
-    from errbudget.modelfile import resolve
+    from errbudget.model.modelfile import resolve
 
     m = resolve("type1-3axis")
     res = classical_loop(m, times=[0.0, 60.0])
@@ -241,7 +241,7 @@ def test_no_coupling_is_marginal_not_stable():
 
 
 def test_long_alignment_csv_has_both_methods():
-    from errbudget.alignment.render import render_alignment
+    from errbudget.render.alignment import render_alignment
 
     res = run_alignment(three_axis_model(duration=2400.0), method="kalman", seed=None)
     lines = render_alignment(res, "csv").splitlines()
@@ -253,7 +253,7 @@ def test_long_alignment_csv_has_both_methods():
 def test_unstable_or_marginal_loop_still_renders(tau, sz):
     import json
 
-    from errbudget.alignment.render import render_alignment
+    from errbudget.render.alignment import render_alignment
 
     res = run_alignment(three_axis_model(tau=tau, coupling=sz, duration=60.0), seed=None)
     doc = json.loads(render_alignment(res, "json"))           # allow_nan=False inside: no NaN leaks

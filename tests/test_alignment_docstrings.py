@@ -9,7 +9,7 @@ import re
 import pytest
 
 MODULES = ["errbudget.alignment", "errbudget.alignment.model", "errbudget.alignment.classical",
-           "errbudget.alignment.kalman", "errbudget.alignment.coarse", "errbudget.alignment.render"]
+           "errbudget.alignment.kalman", "errbudget.alignment.coarse", "errbudget.render.alignment"]
 
 
 def _documented(doc: str) -> set[str]:

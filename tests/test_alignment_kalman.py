@@ -48,7 +48,7 @@ def test_filterpy_covariance_matches_independent_joseph_recursion():
 
 def test_riccati_with_independently_discretised_model():
     # Van Loan in one exponential (accurate here: |A| dt ~ 7e-5): expm([[-A, W], [0, A']] dt) = [[., F12], [0, F22]],
-    # Phi = F22', Qd = F22' F12; then the Joseph recursion above, against filterpy on errbudget.discretize.
+    # Phi = F22', Qd = F22' F12; then the Joseph recursion above, against filterpy on errbudget.stochastic.discretize.
     fm = filter_model(three_axis_model())
     n = fm.a.shape[0]
     vl = np.zeros((2 * n, 2 * n))

@@ -13,12 +13,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from errbudget.allocate import allocate, allocate_param, parse_weights
-from errbudget.budget import run_budget
+from errbudget.analysis.allocate import allocate, allocate_param, parse_weights
+from errbudget.analysis.budget import run_budget
 from errbudget.errors import InputError, RequirementError
-from errbudget.modelfile import resolve
-from errbudget.render import render_allocation
-from errbudget.requirements import parse_requirement
+from errbudget.model.modelfile import resolve
+from errbudget.render.tables import render_allocation
+from errbudget.model.requirements import parse_requirement
 
 REQ = "nav_error <= 1 nmi @ 1 h"
 
@@ -175,7 +175,7 @@ def test_unknown_output_and_param(type1):
 
 
 def test_param_discontinuity_and_validity(type1, monkeypatch):
-    import errbudget.allocate as alloc_mod
+    import errbudget.analysis.allocate as alloc_mod
     from errbudget.errors import ModelError
 
     req = parse_requirement(REQ)

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from errbudget.budget import DEFAULT_TIMES, run_budget
-from errbudget.modelfile import load, load_default, shipped_models
+from errbudget.analysis.budget import DEFAULT_TIMES, run_budget
+from errbudget.model.modelfile import load, load_default, shipped_models
 
 from modelhelpers import make
 

@@ -62,7 +62,7 @@ def test_montecarlo_aligned_three_axis(model):
     assert len(joint) == 1, names
     # the correlated biases are simulated in the joint row, not twice
     from errbudget.alignment import budget_initial_condition
-    from errbudget.modelfile import resolve
+    from errbudget.model.modelfile import resolve
 
     _, ic = budget_initial_condition(resolve(model))
     assert ic.correlated and not set(ic.correlated) & set(names)
@@ -155,7 +155,7 @@ def test_gate_bad_model_file_writes_junit(tmp_path):
 
 
 def _patched_budget(monkeypatch, fill):
-    import errbudget.budget as budget
+    import errbudget.analysis.budget as budget
 
     real = budget.run_budget
 
@@ -180,8 +180,8 @@ def test_gate_fails_closed(tmp_path, monkeypatch, fill, words):
 
 def test_gate_zero_is_fine_when_the_model_can_give_zero(make_model):
     """A model with a zero-magnitude source may predict exactly 0: not an error."""
-    from errbudget.gate import evaluate
-    from errbudget.requirements import parse_requirement
+    from errbudget.analysis.gate import evaluate
+    from errbudget.model.requirements import parse_requirement
 
     m = make_model(sources=[{"name": "gyro", "acts_on": "float_torque", "kind": "random_constant",
                              "value": "0 deg/h"}])
@@ -190,7 +190,7 @@ def test_gate_zero_is_fine_when_the_model_can_give_zero(make_model):
 
 
 def test_gate_internal_error_writes_junit(tmp_path, monkeypatch):
-    from errbudget import gate
+    from errbudget.analysis import gate
 
     def boom(model, reqs):
         raise RuntimeError("bug")
@@ -344,10 +344,10 @@ def test_sweep_refuses_a_large_grid_naming_vary():
 @pytest.fixture
 def small_publish(tmp_path, monkeypatch):
     """publish() with one model, no tables and no plots (fast)."""
-    import errbudget.publish as pub
-    import errbudget.tables
+    import errbudget.render.publish as pub
+    import errbudget.analysis.paper_tables
 
-    monkeypatch.setattr(errbudget.tables, "report_tables", lambda ids=None: ())
+    monkeypatch.setattr(errbudget.analysis.paper_tables, "report_tables", lambda ids=None: ())
     models = tmp_path / "models"
     models.mkdir()
     (models / "type2-paper.toml").write_text((ROOT / "models" / "type2-paper.toml").read_text())
@@ -363,7 +363,7 @@ def test_report_crash_half_way_leaves_the_old_report(tmp_path, monkeypatch, smal
     small_publish(out)
     (out / "notes.txt").write_text("mine")
     before = _snapshot(out)
-    import errbudget.render as render
+    import errbudget.render.tables as render
 
     real = render.allocations_markdown
 
@@ -380,7 +380,7 @@ def test_report_crash_half_way_leaves_the_old_report(tmp_path, monkeypatch, smal
 
 def test_report_crash_in_the_swap_restores_the_old_report(tmp_path, monkeypatch, small_publish):
     """Where the folders cannot be exchanged in one call: a failed second rename puts the old one back."""
-    import errbudget.publish as pub
+    import errbudget.render.publish as pub
 
     out = tmp_path / "out"
     small_publish(out)
@@ -403,7 +403,7 @@ def test_report_crash_in_the_swap_restores_the_old_report(tmp_path, monkeypatch,
 
 @pytest.mark.parametrize("exchange", [True, False], ids=["exchange", "two-renames"])
 def test_report_replaces_the_whole_folder(tmp_path, monkeypatch, small_publish, exchange):
-    import errbudget.publish as pub
+    import errbudget.render.publish as pub
 
     if not exchange:
         monkeypatch.setattr(pub, "_exchange", lambda a, b: False)
@@ -424,7 +424,7 @@ def test_report_replaces_the_whole_folder(tmp_path, monkeypatch, small_publish, 
 
 
 def test_report_swap_exchanges_in_one_call_on_linux(tmp_path):
-    import errbudget.publish as pub
+    import errbudget.render.publish as pub
 
     if not sys.platform.startswith("linux"):
         pytest.skip("renameat2 is Linux-only")

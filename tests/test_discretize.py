@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import expm
 
-from errbudget.discretize import Discretizer, discretize
+from errbudget.stochastic.discretize import Discretizer, discretize
 
 
 def test_double_integrator_closed_form():

@@ -1,4 +1,4 @@
-"""The accuracy gate (errbudget.gate, ``errbudget gate``): requirements against the budget."""
+"""The accuracy gate (errbudget.analysis.gate, ``errbudget gate``): requirements against the budget."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from errbudget import gate
-from errbudget.budget import run_budget
+from errbudget.analysis import gate
+from errbudget.analysis.budget import run_budget
 from errbudget.errors import InputError, NumericalError, RequirementError
-from errbudget.modelfile import loads, resolve, shipped_models
-from errbudget.requirements import parse_requirement
+from errbudget.model.modelfile import loads, resolve, shipped_models
+from errbudget.model.requirements import parse_requirement
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

@@ -7,8 +7,8 @@ import re
 import pytest
 
 from errbudget.errors import InputError
-from errbudget.modelfile import SCHEMA, SOURCE_KEYS, load, loads
-from errbudget.parameters import Earth, Gyro, Pendulum, Platform, Tuning
+from errbudget.model.modelfile import SCHEMA, SOURCE_KEYS, load, loads
+from errbudget.model.parameters import Earth, Gyro, Pendulum, Platform, Tuning
 
 from modelhelpers import make, model_text
 
@@ -108,7 +108,7 @@ def test_every_range_is_documented():
                     f"{section}.{key}: docs say {rows.get(f'{section}.{key}')!r}, schema {spec.range_text()!r}")
     tau = SOURCE_KEYS["correlation_time"]
     assert f"`sources.correlation_time`: {tau.minimum:g} s to {tau.maximum:g} s" in doc
-    from errbudget.modelfile import MAX_FILE_SIZE, MAX_SPEED_FRACTION, SOURCE_LIMITS
+    from errbudget.model.modelfile import MAX_FILE_SIZE, MAX_SPEED_FRACTION, SOURCE_LIMITS
     from errbudget.units import MAX_TIME
 
     assert f"{MAX_TIME:g} s" in doc and MAX_FILE_SIZE == 1 << 20 and "1 MiB" in doc

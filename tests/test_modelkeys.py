@@ -4,9 +4,9 @@ import pytest
 from modelhelpers import make
 
 from errbudget.errors import InputError
-from errbudget.mechanisation import acts_on_axes
-from errbudget.modelkeys import parse_value, resolve_key, with_value
-from errbudget.parameters import MECHANISATIONS, SOURCE_KINDS
+from errbudget.plant.mechanisation import acts_on_axes
+from errbudget.model.keys import parse_value, resolve_key, with_value
+from errbudget.model.parameters import MECHANISATIONS, SOURCE_KINDS
 
 #: A value as a model file would write it, per channel SI unit, for a constant (and the white and random-walk forms).
 TEXT = {
@@ -24,7 +24,7 @@ def _text(channel_unit: str, kind: str, *, torque: bool = False) -> str:
 
 
 def _cases():
-    from errbudget.mechanisation import ACTS_ON_UNITS
+    from errbudget.plant.mechanisation import ACTS_ON_UNITS
 
     for mech in MECHANISATIONS:
         for acts_on, axes in acts_on_axes(mech).items():
@@ -83,7 +83,7 @@ def test_swept_pendulum_torque_is_not_divided_by_H():
     ("sources.velocity step.value", "3e8 m/s", r"^sources.velocity step.value: expected \|value\| <= 1.58e\+03 m/s"),
 ])
 def test_swept_values_have_the_model_files_ranges(key, text, message):
-    from errbudget.modelfile import load_default
+    from errbudget.model.modelfile import load_default
 
     m = load_default()
     with pytest.raises(InputError, match=message):

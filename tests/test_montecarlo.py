@@ -1,4 +1,4 @@
-"""Monte Carlo validation (errbudget.montecarlo): the simulation agrees with the covariance.
+"""Monte Carlo validation (errbudget.analysis.montecarlo): the simulation agrees with the covariance.
 
 Every stochastic assertion is seeded and made against a chi-square band, so it
 cannot flake: N s^2 / sigma^2 ~ chi2(N) for the sample mean square s^2 of N
@@ -20,13 +20,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import chi2
 
-from errbudget import montecarlo as mc
-from errbudget.budget import DEFAULT_TIMES, run_budget
-from errbudget.discretize import discretize
+from errbudget.analysis import montecarlo as mc
+from errbudget.analysis.budget import DEFAULT_TIMES, run_budget
+from errbudget.stochastic.discretize import discretize
 from errbudget.errors import InputError, NumericalError
-from errbudget.mechanisation import build_plant
-from errbudget.modelfile import loads, resolve
-from errbudget.sources import augment
+from errbudget.plant.mechanisation import build_plant
+from errbudget.model.modelfile import loads, resolve
+from errbudget.stochastic.sources import augment
 
 TIMES = (0.0,) + DEFAULT_TIMES          # 0, 10 min, 30 min, 1 h, 2 h, 4 h
 

@@ -5,11 +5,11 @@ import sys
 import numpy as np
 import pytest
 
-from errbudget.budget import run_budget
+from errbudget.analysis.budget import run_budget
 from errbudget.errors import InputError
-from errbudget.modelfile import resolve
-from errbudget.plot import budget_figure, plot_budget, plot_format, plot_model, plot_times
-from errbudget.requirements import parse_requirement
+from errbudget.model.modelfile import resolve
+from errbudget.render.plot import budget_figure, plot_budget, plot_format, plot_model, plot_times
+from errbudget.model.requirements import parse_requirement
 
 
 @pytest.fixture(scope="module")
@@ -66,6 +66,6 @@ def test_matplotlib_not_imported_by_budget():
     # the library imports matplotlib only when plotting
     import subprocess
 
-    code = "import errbudget.budget, errbudget.plot, sys; print('matplotlib' in sys.modules)"
+    code = "import errbudget.analysis.budget, errbudget.render.plot, sys; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

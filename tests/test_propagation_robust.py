@@ -22,8 +22,8 @@ scipy's expm cannot serve at any precision: the blocks contain e^{+|λ| t} with
 perturbs the slow Schuler mode by ε·‖F‖·t ≈ 0.05 rad of phase. In 40 digits
 the ~60 doublings lose at most ~18 digits, leaving > 20, so the reference is
 exact for a 1e-6 test. It shares no code with errbudget (no scipy, no
-errbudget.discretize); only the model's F, W, H, x0, S0 are read from
-:func:`errbudget.sources.augment`.
+errbudget.stochastic.discretize); only the model's F, W, H, x0, S0 are read from
+:func:`errbudget.stochastic.sources.augment`.
 
 The commands that failed in issue 9 are run in ``tests/test_cli_robust.py``.
 
@@ -44,12 +44,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from errbudget.budget import initial_condition_system, run_budget
-from errbudget.covariance import PSD_ROUNDING_FACTOR, propagate, psd_factor, psd_tolerance
+from errbudget.analysis.budget import initial_condition_system, run_budget
+from errbudget.stochastic.propagation import PSD_ROUNDING_FACTOR, propagate, psd_factor, psd_tolerance
 from errbudget.errors import NumericalError
-from errbudget.mechanisation import build_plant
-from errbudget.modelfile import load_default
-from errbudget.sources import augment
+from errbudget.plant.mechanisation import build_plant
+from errbudget.model.modelfile import load_default
+from errbudget.stochastic.sources import augment
 
 from modelhelpers import make
 

@@ -17,7 +17,7 @@ import sys
 
 import pytest
 
-from errbudget.publish import COMPARE_RTOL, TIME_RTOL
+from errbudget.render.publish import COMPARE_RTOL, TIME_RTOL
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "reports"
@@ -85,11 +85,11 @@ def test_committed_reports_match(regenerated):
 
 
 def test_stale_files_removed(tmp_path, monkeypatch):
-    import errbudget.publish as pub
+    import errbudget.render.publish as pub
 
-    import errbudget.tables
+    import errbudget.analysis.paper_tables
 
-    monkeypatch.setattr(errbudget.tables, "report_tables", lambda ids=None: ())
+    monkeypatch.setattr(errbudget.analysis.paper_tables, "report_tables", lambda ids=None: ())
     models = tmp_path / "models"
     models.mkdir()
     shutil.copy(ROOT / "models" / "type2-paper.toml", models)
@@ -105,8 +105,8 @@ def test_stale_files_removed(tmp_path, monkeypatch):
 
 def test_deterministic_text(regenerated, tmp_path):
     # the tables alone, again: byte-identical CSV
-    from errbudget.publish import write_tables
-    from errbudget.tables import report_tables
+    from errbudget.render.publish import write_tables
+    from errbudget.analysis.paper_tables import report_tables
 
     paths = write_tables(tmp_path, report_tables(["1.1", "1.2"]), ("csv", "md"))
     for p in paths:

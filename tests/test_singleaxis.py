@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from errbudget.budget import run_budget
-from errbudget.singleaxis import loop_polynomials, schuler_poles
+from errbudget.analysis.budget import run_budget
+from errbudget.plant.singleaxis import loop_polynomials, schuler_poles
 
 from modelhelpers import make
 
@@ -232,8 +232,8 @@ def test_unstable_loop_is_an_input_error():
     from dataclasses import replace
 
     from errbudget.errors import ModelError
-    from errbudget.parameters import Tuning
-    from errbudget.singleaxis import build_plant
+    from errbudget.model.parameters import Tuning
+    from errbudget.plant.singleaxis import build_plant
 
     model = replace(make("type1", [STEP], **BASE), tuning=Tuning(mistuning=2.0))
     with pytest.raises(ModelError, match=r"^tuning: the Schuler loop is unstable: pole at \+"):

@@ -9,10 +9,10 @@ import math
 import pytest
 
 from errbudget.errors import InputError
-from errbudget.metrics import evaluate, parse_metric, peak
-from errbudget.modelfile import resolve
-from errbudget.render import render_sweep
-from errbudget.sweep import default_workers, grid, parse_vary, run_sweep
+from errbudget.analysis.metrics import evaluate, parse_metric, peak
+from errbudget.model.modelfile import resolve
+from errbudget.render.tables import render_sweep
+from errbudget.analysis.sweep import default_workers, grid, parse_vary, run_sweep
 
 
 @pytest.fixture(scope="module")
@@ -138,8 +138,8 @@ def test_render(step_model):
 
 def test_position_uses_each_points_earth_radius():
     # the position of a point is eps * r with that point's own r (earth.radius may be swept)
-    from errbudget.modelfile import resolve
-    from errbudget.sweep import run_sweep
+    from errbudget.model.modelfile import resolve
+    from errbudget.analysis.sweep import run_sweep
 
     res = run_sweep(resolve("type1-paper"), ["earth.radius=6.4e6 m,1.28e7 m"], ["nav_error @ 1 h"], workers=1)
     rows = res.rows()

@@ -1,4 +1,4 @@
-"""Tests of errbudget.threeaxis: the linear three-axis model of report section 5."""
+"""Tests of errbudget.plant.threeaxis: the linear three-axis model of report section 5."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from errbudget.discretize import discretize
+from errbudget.stochastic.discretize import discretize
 from errbudget.errors import ModelError
-from errbudget.parameters import Earth, Model, Pendulum, Tuning
-from errbudget.threeaxis import Motion, build_plant, geometry, parse_motion, polar_axes
+from errbudget.model.parameters import Earth, Model, Pendulum, Tuning
+from errbudget.plant.threeaxis import Motion, build_plant, geometry, parse_motion, polar_axes
 
 MECHS = ("type1-3axis", "type2-3axis")
 DEG_H = math.radians(1.0) / 3600.0     # 1 deg/h in rad/s
@@ -382,7 +382,7 @@ def test_superposition_and_scaling_seeded():
 # ---------------------------------------------------------------- sources the plant can represent
 
 def _src(acts_on, axis, kind, tau=None):
-    from errbudget.parameters import Source
+    from errbudget.model.parameters import Source
 
     return Source(name="s", acts_on=acts_on, kind=kind, value=1e-8, axis=axis, correlation_time=tau)
 
@@ -435,7 +435,8 @@ def test_inertial_constant_resonates_where_an_earth_fixed_one_does_not():
 def test_shipped_three_axis_models_load_and_build(name):
     import pathlib
 
-    from errbudget import mechanisation, modelfile
+    from errbudget.plant import mechanisation
+    from errbudget.model import modelfile
 
     root = pathlib.Path(__file__).resolve().parents[1]
     assert (root / "models" / f"{name}.toml").read_text() == (root / "errbudget" / "models" / f"{name}.toml").read_text()
@@ -527,7 +528,7 @@ def test_lag_damps_the_schuler_pair(lat, lag, speed):
 
 def test_motion_section_through_the_model_file():
     """[motion] is read by parse_motion via modelfile.SECTION_PARSERS; its errors name the key."""
-    from errbudget import modelfile
+    from errbudget.model import modelfile
     from errbudget.errors import InputError
 
     text = ('name = "m"\nmechanisation = "type2-3axis"\n[motion]\nspeed = "100 m/s"\ncourse = "90 deg"\n'
@@ -543,10 +544,10 @@ def test_motion_section_through_the_model_file():
 def test_docstring_examples_run():
     import doctest
 
-    import errbudget.threeaxis
-    import errbudget.threeaxis_sim
+    import errbudget.plant.threeaxis
+    import threeaxis_sim
 
-    for module in (errbudget.threeaxis, errbudget.threeaxis_sim):
+    for module in (errbudget.plant.threeaxis, threeaxis_sim):
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
         assert result.failed == 0 and result.attempted > 0, module.__name__
 
@@ -557,10 +558,10 @@ def test_docstrings_document_exactly_the_parameters():
     import inspect
     import re
 
-    import errbudget.threeaxis
-    import errbudget.threeaxis_sim
+    import errbudget.plant.threeaxis
+    import threeaxis_sim
 
-    for module in (errbudget.threeaxis, errbudget.threeaxis_sim):
+    for module in (errbudget.plant.threeaxis, threeaxis_sim):
         for name, func in inspect.getmembers(module, inspect.isfunction):
             if name.startswith("_") or func.__module__ != module.__name__:
                 continue
@@ -613,7 +614,7 @@ def test_gimbal_torque_only_for_type1():
 def test_model_at_follows_the_track():
     """model_at: L(t) = L0 + v cos(course) t / r on a sphere; on an ellipsoid the RK4
     track agrees with the sphere of radius R_M to first order; the pole is refused."""
-    from errbudget.threeaxis import model_at
+    from errbudget.plant.threeaxis import model_at
 
     m = model(motion=Motion(speed=100.0, course=math.radians(60.0)))
     t = 7200.0

@@ -1,4 +1,4 @@
-"""The linear three-axis model against the nonlinear simulation (errbudget.threeaxis_sim)."""
+"""The linear three-axis model against the nonlinear simulation (threeaxis_sim)."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from errbudget.discretize import discretize
+from errbudget.stochastic.discretize import discretize
 from errbudget.errors import ModelError
-from errbudget.parameters import Earth, Model, Tuning
-from errbudget.threeaxis import Motion, build_plant, model_at
-from errbudget.threeaxis_sim import _Trajectory, simulate
+from errbudget.model.parameters import Earth, Model, Tuning
+from errbudget.plant.threeaxis import Motion, build_plant, model_at
+from threeaxis_sim import _Trajectory, simulate
 
 DEG_H = math.radians(1.0) / 3600.0
 #: a small drift (1e-4 deg/h): errors ~1e-5 rad, so second-order terms are ~1e-5 relative
@@ -91,7 +91,7 @@ def test_eq_5_11_accelerations_against_finite_differences():
         lat, lam, _, _ = traj.state(t)
         return traj.r * np.array([math.cos(lat) * math.cos(lam), math.cos(lat) * math.sin(lam), math.sin(lat)])
 
-    from errbudget.threeaxis_sim import _r_geo
+    from threeaxis_sim import _r_geo
 
     for t in (0.0, 1800.0, 5000.0):
         h = 2.0

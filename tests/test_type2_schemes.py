@@ -26,9 +26,9 @@ from click.testing import CliRunner
 
 from errbudget.cli import cli, main
 from errbudget.errors import ModelError
-from errbudget.modelfile import load, shipped_models
-from errbudget.parameters import Tuning
-from errbudget.singleaxis import (
+from errbudget.model.modelfile import load, shipped_models
+from errbudget.model.parameters import Tuning
+from errbudget.plant.singleaxis import (
     CHANNELS,
     SCHEME_I_MAX_TUNING_ERROR,
     build_plant,

@@ -69,7 +69,7 @@ def run_alignment(model, *, method: str = "all", duration: float | None = None,
 
     Parameters
     ----------
-    model : errbudget.parameters.Model
+    model : errbudget.model.parameters.Model
     method : {"kalman", "classical", "coarse", "all"}
     duration : float, optional
         Overrides ``[alignment] duration``, s.
@@ -202,7 +202,7 @@ def initial_state_covariance(model) -> tuple[tuple[str, ...], tuple[str, ...], n
     terms are the filter's, the bias block is the biases' prior (the budget's
     sources are the biases themselves, not their estimation errors).
 
-    Signs follow :mod:`errbudget.threeaxis` (a positive drift turns the member
+    Signs follow :mod:`errbudget.plant.threeaxis` (a positive drift turns the member
     positively, a positive pendulum torque gives c = -M/(m g h)): the bias rows
     and columns of the filter's covariance are negated.
 
@@ -245,7 +245,7 @@ def _single_axis_initial_condition(model):
 
     from .. import units
     from ..errors import ModelError
-    from ..parameters import Source
+    from ..model.parameters import Source
 
     if "initial misalignment" in {s.name for s in model.sources}:
         raise ModelError("a source is already called 'initial misalignment'; rename it to use --aligned",
@@ -273,9 +273,9 @@ def budget_initial_condition(model):
         If the model's plant has no misalignment states (a single-axis model).
     """
     from ..errors import ModelError
-    from ..mechanisation import build_plant
+    from ..plant.mechanisation import build_plant
 
-    from ..mechanisation import SINGLE_AXIS
+    from ..plant.mechanisation import SINGLE_AXIS
 
     if model.mechanisation in SINGLE_AXIS:
         return _single_axis_initial_condition(model), None
@@ -284,7 +284,7 @@ def budget_initial_condition(model):
     if not all(s in plant_states for s in targets):
         raise ModelError(f"--aligned needs misalignment states c_x, c_y, c_z in the {model.mechanisation!r} plant",
                          field="mechanisation")
-    from ..budget import InitialCondition
+    from ..analysis.budget import InitialCondition
 
     names, channels, p = initial_state_covariance(model)
     # The biases the alignment was limited by are correlated with its residual misalignment
@@ -341,7 +341,7 @@ def plot_alignment(result: AlignmentResult, path) -> None:
     import io
     import pathlib
 
-    from ..outputfile import write_bytes
+    from ..render.output import write_bytes
 
     buf = io.BytesIO()
     fig.savefig(buf, format=pathlib.Path(path).suffix.lstrip(".").lower() or "png")

@@ -339,10 +339,10 @@ def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: st
 def propagate_sd(a, w, p0, times, out_idx=_OUT_IDX) -> np.ndarray:
     """SD of the states ``out_idx`` at ``times`` (uniform or not), by exact discretisation.
 
-    The covariance is carried as a factor, P = S Sᵀ (:func:`errbudget.covariance.factor_step`),
+    The covariance is carried as a factor, P = S Sᵀ (:func:`errbudget.stochastic.propagation.factor_step`),
     so an SD is a root of a sum of squares and cannot go negative by rounding.
     """
-    from ..covariance import discrete_step, factor_step, psd_factor
+    from ..stochastic.propagation import discrete_step, factor_step, psd_factor
 
     what = "classical loop covariance"
     s = psd_factor(p0, what=f"{what}: initial covariance")   # an unstable loop is reported, not refused
@@ -367,7 +367,7 @@ def classical_loop(model, cfg: AlignmentConfig | None = None, *, times=None, cou
 
     Parameters
     ----------
-    model : errbudget.parameters.Model
+    model : errbudget.model.parameters.Model
         Earth, pendulum and sources; the ``[alignment]`` section (or defaults).
     cfg : AlignmentConfig, optional
         Overrides ``model.extra["alignment"]``.

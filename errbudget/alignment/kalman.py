@@ -27,7 +27,7 @@ misalignments plus one state per bias source (drifts, tilt biases). Stationary,
 :math:`\\Omega_H c_z`: the filter converges to the classical limits
 :math:`\\sigma_{b}` (tilt) and :math:`\\sigma_{\\varepsilon_y}/(\\Omega\\cos L)` (azimuth).
 
-Discretisation is exact (:func:`errbudget.discretize.discretize`); updates are
+Discretisation is exact (:func:`errbudget.stochastic.discretize.discretize`); updates are
 filterpy's Joseph form.
 """
 
@@ -87,14 +87,14 @@ def filter_model(model, cfg: AlignmentConfig | None = None, *, p0_misalignment=N
 
     Parameters
     ----------
-    model : errbudget.parameters.Model
+    model : errbudget.model.parameters.Model
     cfg : AlignmentConfig, optional
         Overrides ``model.extra["alignment"]``.
     p0_misalignment : array_like, shape (3, 3), optional
         Initial covariance of (tilt_x, tilt_y, azimuth), rad^2 (e.g. from the
         coarse alignment); default diagonal from the initial SDs.
     """
-    from ..discretize import discretize
+    from ..stochastic.discretize import discretize
 
     cfg = cfg or config_of(model)
     src = alignment_sources(model)
@@ -145,8 +145,8 @@ def make_filter(fm: AlignmentFilterModel):
 
 
 def _check_psd(p: np.ndarray, t: float) -> None:
-    """PSD up to rounding, judged on the matrix's own scale (:func:`errbudget.covariance.psd_factor`)."""
-    from ..covariance import psd_factor
+    """PSD up to rounding, judged on the matrix's own scale (:func:`errbudget.stochastic.propagation.psd_factor`)."""
+    from ..stochastic.propagation import psd_factor
 
     psd_factor(p, what=f"alignment covariance at t = {t:g} s")
 
@@ -291,7 +291,7 @@ def kalman_alignment(model, cfg: AlignmentConfig | None = None, *, p0_misalignme
 
     Examples
     --------
-    >>> from errbudget.parameters import Model
+    >>> from errbudget.model.parameters import Model
     >>> r = kalman_alignment(Model(name="m", mechanisation="type2"))
     >>> r.std_rad.shape[1]
     3

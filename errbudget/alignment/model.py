@@ -280,7 +280,7 @@ def alignment_sources(model) -> AlignmentSources:
     (``velocity_step``, ``gimbal_torque``, ``resolver``) do not act on a
     stationary alignment and are listed in ``ignored``. For ``type1-3axis``
     models the gyro axes are those of the polar frame of
-    :mod:`errbudget.threeaxis` (x equatorial, y east, z polar), resolved here
+    :mod:`errbudget.plant.threeaxis` (x equatorial, y east, z polar), resolved here
     in geographic axes; otherwise x, y, z are north, east, down.
     ``float_torque_inertial`` (type-1 equatorial gyros fixed in inertial space)
     is taken in its start-of-window direction: the Earth turns 3.75 deg in 15 min.

@@ -1,0 +1,525 @@
+"""Allocation: the component accuracy a requirement allows (the report's question, read backwards).
+
+Given a requirement ``OUTPUT <= L @ t, k sigma`` (:mod:`errbudget.model.requirements`)
+the predicted error is k times the total RMS of the output at t,
+
+.. math::  k\\,\\sqrt{\\textstyle\\sum_i c_i(t)^2} \\le L ,
+
+where :math:`c_i` is source i's contribution. The error model is linear, so a
+contribution is proportional to its source's magnitude, :math:`c_i = s_i\\,|v_i|`
+(mean propagation for a deterministic source, covariance for a random one), and
+the inverse problem is solved exactly:
+
+* **alone** — the largest magnitude that alone meets the requirement:
+  :math:`|v_i|_{max} = L / (k s_i)`;
+* **allocated** — magnitudes that together meet it with equality, each source
+  taking the share :math:`w_i/\\sum w` of the variance budget :math:`(L/k)^2`
+  (equal shares by default): :math:`v_i = (L/k)\\sqrt{w_i/\\sum w}/s_i`.
+
+Both are verified by putting the magnitudes back into the model and running
+the budget again; a relative mismatch above :data:`VERIFY_RTOL` raises
+:class:`~errbudget.errors.NumericalError`.
+
+A model *parameter* (``--param tuning.mistuning``, ``tuning.lag``,
+``pendulum.unbalance`` …, see :mod:`errbudget.model.keys`) does not enter
+linearly; :func:`allocate_param` brackets the value where the requirement
+becomes active, moving up from the current value by factors of two, and solves
+with :func:`scipy.optimize.brentq` (Table 4.21 read backwards). It assumes the
+error grows with the parameter from its current value: the answer is the upper
+end of the interval of values around the current one that meet the requirement.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from ..errors import InputError, NumericalError
+from ..model.parameters import Model
+from ..model.requirements import Requirement
+
+#: Relative tolerance of the verification runs.
+VERIFY_RTOL = 1e-6
+#: Largest factor over the starting value searched before a parameter is declared unbounded.
+MAX_GROWTH = 1e12
+#: Growth per step from the current value; from a default start (current value 0) it is 10.
+GROWTH = 2.0
+#: Starting values for a parameter whose current value is 0 (SI).
+DEFAULT_START = {"tuning.mistuning": 1e-9, "tuning.lag": 1e-9, "gyro.float_damping": 1e-9,
+                 "earth.ellipticity": 1e-9, "earth.rotation_rate": 1e-12, "earth.latitude": 1e-6}
+
+
+@dataclass(frozen=True)
+class SourceAllocation:
+    """One source's row of the component-accuracy table (SI unless the attribute says display).
+
+    Attributes
+    ----------
+    name, kind, acts_on : str
+    unit : str
+        Display unit (the model file's), ``unit_scale`` SI per display unit.
+    value : float
+        Current magnitude, SI.
+    sensitivity : float
+        Contribution per unit magnitude at the requirement time, rad per SI unit.
+    contribution : float
+        Current contribution, rad.
+    alone_max : float
+        Largest magnitude that alone meets the requirement, SI (``inf`` if the source cannot reach the output).
+    weight : float
+        Share weight of the joint allocation.
+    allocated : float
+        Magnitude in the joint allocation, SI (``inf`` if unlimited).
+    """
+
+    name: str
+    kind: str
+    acts_on: str
+    unit: str
+    unit_scale: float
+    value: float
+    sensitivity: float
+    contribution: float
+    alone_max: float
+    weight: float
+    allocated: float
+
+    def shown(self, si: float) -> float:
+        """``si`` in the display unit (15 significant digits)."""
+        from ..model.keys import shown
+
+        return shown(si, self.unit_scale)
+
+
+@dataclass(frozen=True)
+class ParamAllocation:
+    """The largest value of a model parameter that meets the requirement.
+
+    Attributes
+    ----------
+    name, unit : str
+        Dotted key and display unit (``unit_scale`` SI per display unit).
+    value, max : float
+        Current and largest value, SI (``max`` is ``inf`` when unbounded).
+    limited_by : str
+        ``"requirement"`` (met with equality), ``"validity"`` (the model stops being valid, e.g. an unstable
+        loop, before the requirement binds), ``"discontinuity"`` (the error jumps past the limit there, so
+        ``max`` is the largest value found that meets it, without equality), ``"unbounded"`` (``max`` is
+        ``inf``) or ``"infeasible"`` (no value down to 1e-12 of the start meets it: the other sources
+        alone exceed the limit; ``max`` is ``nan``).
+    predicted_at_max : float
+        k times the total RMS at ``max``, rad.
+    """
+
+    name: str
+    unit: str
+    unit_scale: float
+    value: float
+    max: float
+    limited_by: str
+    predicted_at_max: float
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """A component-accuracy table.
+
+    Attributes
+    ----------
+    model : str
+    requirement : Requirement
+    limit : float
+        The limit as an angle, rad.
+    predicted : float
+        k times the current total RMS at the requirement time, rad.
+    predicted_allocated : float
+        The same with the joint allocation (equals ``limit`` to :data:`VERIFY_RTOL`).
+    sources : tuple of SourceAllocation
+    params : tuple of ParamAllocation
+    radius : float
+        Earth radius, m (for positions).
+    checks : tuple of RequirementCheck
+        With several requirements (:func:`allocate_all`): every requirement with
+        its prediction now and with the allocation; ``requirement`` and the
+        fields above are then those of the binding one (the smallest margin with
+        the allocation). Empty for a single requirement.
+    """
+
+    model: str
+    requirement: Requirement
+    limit: float
+    predicted: float
+    predicted_allocated: float
+    sources: tuple[SourceAllocation, ...]
+    params: tuple[ParamAllocation, ...] = ()
+    radius: float = 6.4e6
+    checks: tuple["RequirementCheck", ...] = ()
+
+    @property
+    def met(self) -> bool:
+        """Whether the model as it is meets the requirement (every requirement, with several)."""
+        if self.checks:
+            return all(c.predicted <= c.limit for c in self.checks)
+        return self.predicted <= self.limit
+
+
+@dataclass(frozen=True)
+class RequirementCheck:
+    """One of several requirements of a joint allocation (:func:`allocate_all`).
+
+    Attributes
+    ----------
+    requirement : Requirement
+    limit : float
+        The limit as an angle, rad.
+    predicted, predicted_allocated : float
+        k times the total RMS now and with the joint allocation, rad
+        (``predicted_allocated <= limit``; equality for the binding requirement).
+    """
+
+    requirement: Requirement
+    limit: float
+    predicted: float
+    predicted_allocated: float
+
+
+def parse_weights(text: str | None, names) -> dict[str, float]:
+    """``"name=w,name2=w2"`` → weights for every source (unlisted sources weigh 1).
+
+    Raises
+    ------
+    InputError
+        For an unknown source, a weight that is not a number >= 0, or all weights zero.
+    """
+    names = list(names)
+    weights = {n: 1.0 for n in names}
+    if not text:
+        return weights
+    for part in str(text).split(","):
+        if not part.strip():
+            continue
+        name, eq, w = part.rpartition("=")
+        name = " ".join(name.split())
+        if not eq or not name:
+            raise InputError(f"expected name=weight, found {part.strip()!r}", field="weights")
+        if name not in weights:
+            raise InputError(f"no source {name!r}; expected one of {', '.join(repr(n) for n in names)}",
+                             field="weights")
+        try:
+            value = float(w)
+        except ValueError:
+            raise InputError(f"expected a number >= 0 as the weight of {name!r}, found {w.strip()!r}",
+                             field="weights") from None
+        if not (math.isfinite(value) and value >= 0):
+            raise InputError(f"expected a number >= 0 as the weight of {name!r}, found {w.strip()!r}",
+                             field="weights")
+        weights[name] = value
+    if names and not any(weights.values()):
+        raise InputError("expected at least one positive weight", field="weights")
+    return weights
+
+
+def _predicted(model: Model, req: Requirement) -> tuple[float, list[float]]:
+    """k times the total RMS at the requirement time, and each contribution (rad)."""
+    from .budget import run_budget
+
+    result = run_budget(model, [req.time])
+    o = result.output_index(req.output)
+    contributions = [float(c.rms[0, o]) for c in result.contributions]
+    return req.sigma * float(result.total_rms[0, o]), contributions
+
+
+def _with_values(model: Model, values: dict[str, float]) -> Model:
+    return model.with_sources(replace(s, value=values[s.name]) if s.name in values else s for s in model.sources)
+
+
+def _verify(what: str, got: float, want: float) -> None:
+    if not math.isclose(got, want, rel_tol=VERIFY_RTOL, abs_tol=0.0):
+        raise NumericalError(f"{what}: the budget with the allocated magnitudes gives {got:.9g} rad against the "
+                             f"limit {want:.9g} rad (relative tolerance {VERIFY_RTOL:g})")
+
+
+def _check(model: Model, req: Requirement) -> None:
+    from ..plant.mechanisation import outputs
+
+    req.check_outputs(outputs(model.mechanisation))
+    if not model.sources:
+        raise InputError("the model has no sources to allocate", field="sources")
+
+
+def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float] | None = None,
+             params=()) -> Allocation:
+    """The component-accuracy table of ``model`` for ``requirement``.
+
+    Parameters
+    ----------
+    model : Model
+    requirement : Requirement
+        From :func:`errbudget.model.requirements.parse_requirement`.
+    weights : dict, optional
+        Source name -> share weight of the joint allocation (default: all 1).
+    params : sequence of str
+        Dotted parameter keys to allocate as well (:func:`allocate_param`).
+
+    Returns
+    -------
+    Allocation
+
+    Raises
+    ------
+    RequirementError
+        If the model has no such output.
+    NumericalError
+        If a verification run does not meet the requirement with equality.
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> from errbudget.model.requirements import parse_requirement
+    >>> a = allocate(load_default(), parse_requirement("nav_error <= 1 nmi @ 1 h"))
+    >>> round(a.predicted_allocated / a.limit, 6)
+    1.0
+    """
+    _check(model, requirement)
+    req = requirement
+    limit = req.limit_rad(model.earth.radius)
+    budget = limit / req.sigma            # the total RMS allowed, rad
+    weights = parse_weights(None, [s.name for s in model.sources]) if weights is None else dict(weights)
+    predicted, contributions = _predicted(model, req)
+
+    # sensitivities s_i = c_i / |v_i|; a source of magnitude 0 is run at one display unit
+    zero = {s.name: s.unit_scale for s in model.sources if s.value == 0}
+    probe = dict(zip([s.name for s in model.sources], contributions))
+    if zero:
+        _, probe_c = _predicted(_with_values(model, zero), req)
+        probe.update({s.name: c for s, c in zip(model.sources, probe_c) if s.name in zero})
+    sens = {s.name: probe[s.name] / (abs(s.value) if s.value != 0 else s.unit_scale) for s in model.sources}
+
+    alone = {n: (budget / s if s > 0 else math.inf) for n, s in sens.items()}       # |v|max = L / (k s)
+    active = [n for n in sens if sens[n] > 0]
+    w_total = sum(weights.get(n, 1.0) for n in active)
+    allocated = {}
+    for n in sens:
+        if sens[n] == 0:
+            allocated[n] = math.inf
+        elif w_total == 0:
+            allocated[n] = 0.0
+        else:                                                   # v_i = (L/k) sqrt(w_i / sum w) / s_i
+            allocated[n] = budget * math.sqrt(weights.get(n, 1.0) / w_total) / sens[n]
+
+    # verification: each alone_max alone gives the limit; the allocation together gives the limit
+    finite_alone = {n: v for n, v in alone.items() if math.isfinite(v)}
+    if finite_alone:
+        _, check_c = _predicted(_with_values(model, finite_alone), req)
+        for s, c in zip(model.sources, check_c):
+            if s.name in finite_alone:
+                _verify(f"source {s.name!r} alone", req.sigma * c, limit)
+    finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
+    if active and w_total > 0:
+        predicted_allocated, _ = _predicted(_with_values(model, finite), req)
+        _verify("the joint allocation", predicted_allocated, limit)
+    else:
+        predicted_allocated = 0.0
+
+    rows = tuple(SourceAllocation(
+        name=s.name, kind=s.kind, acts_on=s.acts_on, unit=s.unit, unit_scale=s.unit_scale, value=s.value,
+        sensitivity=sens[s.name], contribution=contributions[i], alone_max=alone[s.name],
+        weight=weights.get(s.name, 1.0), allocated=allocated[s.name]) for i, s in enumerate(model.sources))
+    param_rows = tuple(allocate_param(model, req, key) for key in params)
+    return Allocation(model=model.name, requirement=req, limit=limit, predicted=predicted,
+                      predicted_allocated=predicted_allocated, sources=rows, params=param_rows,
+                      radius=model.earth.radius)
+
+
+def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None = None,
+                 params=()) -> Allocation:
+    """The component-accuracy table of ``model`` meeting *every* one of ``requirements``.
+
+    Each requirement j alone gives magnitudes :math:`v_i^j` (:func:`allocate`).
+    The allocation that meets them all takes, per source, the smallest:
+    :math:`v_i = \\min_j v_i^j` for both ``alone_max`` and ``allocated``, and per
+    parameter the smallest ``max``. Since a contribution grows with its source's
+    magnitude, requirement j then sees at most its own allocation:
+    :math:`k_j \\sqrt{\\sum_i (s_{ij} v_i)^2} \\le k_j \\sqrt{\\sum_i (s_{ij} v_i^j)^2} = L_j`.
+    The result is verified by running the budget once per requirement.
+
+    Returns
+    -------
+    Allocation
+        ``requirement``, ``limit``, ``predicted`` and ``predicted_allocated``
+        are those of the binding requirement (largest ``predicted_allocated /
+        limit``); ``checks`` lists every requirement. One requirement gives
+        exactly :func:`allocate`'s result.
+
+    Raises
+    ------
+    InputError
+        For an empty list of requirements.
+    NumericalError
+        If a verification run exceeds a limit.
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> from errbudget.model.requirements import parse_requirement
+    >>> a = allocate_all(load_default(), [parse_requirement("nav_error <= 1 nmi @ 1 h"),
+    ...                                   parse_requirement("nav_error <= 2 nmi @ 4 h")])
+    >>> all(c.predicted_allocated <= c.limit * (1 + VERIFY_RTOL) for c in a.checks)
+    True
+    """
+    reqs = tuple(requirements)
+    if not reqs:
+        raise InputError("expected at least one requirement", field="requirements")
+    singles = [allocate(model, r, weights=weights, params=params) for r in reqs]
+    if len(singles) == 1:
+        return singles[0]
+    alone = {s.name: min(a.sources[i].alone_max for a in singles) for i, s in enumerate(singles[0].sources)}
+    allocated = {s.name: min(a.sources[i].allocated for a in singles) for i, s in enumerate(singles[0].sources)}
+    checks = []
+    finite_alone = {n: v for n, v in alone.items() if math.isfinite(v)}
+    finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
+    for a in singles:
+        req = a.requirement
+        if finite_alone:
+            _, check_c = _predicted(_with_values(model, finite_alone), req)
+            for s, c in zip(model.sources, check_c):
+                if s.name in finite_alone and req.sigma * c > a.limit * (1 + VERIFY_RTOL):
+                    raise NumericalError(f"source {s.name!r} alone at {finite_alone[s.name]:.9g}: the budget gives "
+                                         f"{req.sigma * c:.9g} rad against the limit {a.limit:.9g} rad of {req.text!r}")
+        joint = _predicted(_with_values(model, finite), req)[0] if finite else 0.0
+        if joint > a.limit * (1 + VERIFY_RTOL):
+            raise NumericalError(f"the joint allocation gives {joint:.9g} rad against the limit {a.limit:.9g} rad "
+                                 f"of {req.text!r} (relative tolerance {VERIFY_RTOL:g})")
+        checks.append(RequirementCheck(requirement=req, limit=a.limit, predicted=a.predicted,
+                                       predicted_allocated=joint))
+    b = max(range(len(checks)), key=lambda j: checks[j].predicted_allocated / checks[j].limit)
+    rows = tuple(replace(s, alone_max=alone[s.name], allocated=allocated[s.name]) for s in singles[b].sources)
+    param_rows = []
+    for i in range(len(params)):
+        options = [a.params[i] for a in singles]
+        infeasible = [p for p in options if math.isnan(p.max)]
+        param_rows.append(infeasible[0] if infeasible else min(options, key=lambda p: p.max))
+    return replace(singles[b], predicted_allocated=checks[b].predicted_allocated, sources=rows,
+                   params=tuple(param_rows), checks=tuple(checks))
+
+
+def allocate_param(model: Model, requirement: Requirement, key: str, *, start: float | None = None) -> ParamAllocation:
+    """The largest value of parameter ``key`` at which ``model`` meets ``requirement``.
+
+    Every source keeps its magnitude. From the current value (or ``start``) the
+    value is doubled until the requirement fails (or halved until it holds, if it
+    fails at the current value); from :data:`DEFAULT_START` (current value 0) it
+    grows tenfold per step. The crossing is solved with
+    :func:`scipy.optimize.brentq` and verified; a factor :data:`MAX_GROWTH` without
+    failure is reported as unbounded.
+
+    Raises
+    ------
+    InputError
+        For an unknown key, or a model that is not valid at the starting value.
+    """
+    from scipy.optimize import brentq
+
+    from ..model.keys import get_value, resolve_key, with_value
+
+    _check(model, requirement)
+    req = requirement
+    pk = resolve_key(model, key)
+    limit = req.limit_rad(model.earth.radius)
+    current = get_value(model, pk)
+
+    def excess(v: float) -> float | None:
+        """k * total(v) - L, or None if the model is not valid at v (e.g. an unstable loop)."""
+        try:
+            m = with_value(model, pk, v, check=False)   # the budget below rejects an unstable loop
+            if not m.kmr > 0:
+                return None
+            return _predicted(m, req)[0] - req.limit_rad(m.earth.radius)   # a length limit follows r
+        except InputError:
+            return None
+
+    growth = GROWTH
+    if start is None:
+        if math.isfinite(current) and current > 0:
+            start = current
+        else:
+            start = DEFAULT_START.get(pk.key, 1e-9 * pk.unit_scale)
+            growth = 10.0
+    steps = math.ceil(math.log(MAX_GROWTH) / math.log(growth)) + (9 if growth == 10.0 else 0)
+    f0 = excess(start)
+    if f0 is None:
+        raise InputError(f"the model is not valid at the starting value {start!r} {pk.unit}".strip(), field=pk.key)
+    lo, f_lo = start, f0
+    if f0 > 0:      # fails already: halve until it holds
+        hi, f_hi = start, f0
+        for _ in range(steps):
+            lo = lo / growth
+            f_lo = excess(lo)
+            if f_lo is None:
+                break
+            if f_lo <= 0:
+                break
+            hi, f_hi = lo, f_lo
+        if f_lo is None or f_lo > 0:   # the other sources alone exceed the limit
+            return ParamAllocation(pk.key, pk.unit, pk.unit_scale, current, math.nan, "infeasible",
+                                   (f_hi if f_lo is None else f_lo) + limit)
+    else:           # holds: double until it fails or the model stops being valid
+        hi, f_hi = None, None
+        for _ in range(steps):
+            trial = lo * growth
+            f_t = excess(trial)
+            if f_t is None:
+                hi, f_hi = trial, None
+                break
+            if f_t > 0:
+                hi, f_hi = trial, f_t
+                break
+            lo, f_lo = trial, f_t
+        if hi is None:
+            return ParamAllocation(pk.key, pk.unit, pk.unit_scale, current, math.inf, "unbounded", f_lo + limit)
+        if f_hi is None:   # the model becomes invalid between lo and hi: find that edge first
+            a, b = lo, hi
+            for _ in range(200):
+                mid = 0.5 * (a + b)
+                f_mid = excess(mid)
+                if f_mid is None:
+                    b = mid
+                elif f_mid > 0:
+                    hi, f_hi = mid, f_mid
+                    break
+                else:
+                    a, lo, f_lo = mid, mid, f_mid
+                if b - a <= 1e-12 * b:
+                    break
+            if f_hi is None:
+                return ParamAllocation(pk.key, pk.unit, pk.unit_scale, current, lo, "validity", f_lo + limit)
+    if f_lo == 0:
+        root = lo
+    else:
+        root = brentq(_finite(excess, limit), lo, hi, xtol=1e-15 * hi, rtol=1e-13, maxiter=200)
+    f_root = excess(root)
+    got = math.inf if f_root is None else f_root + limit
+    if not math.isclose(got, limit, rel_tol=VERIFY_RTOL, abs_tol=0.0):
+        # no crossing with equality: the error jumps past the limit (e.g. a loop losing its stiffness);
+        # report the largest value found that still meets the requirement
+        a, b = lo, hi
+        for _ in range(200):
+            mid = 0.5 * (a + b)
+            f_mid = excess(mid)
+            if f_mid is not None and f_mid <= 0:
+                a = mid
+            else:
+                b = mid
+            if b - a <= 1e-13 * b:
+                break
+        return ParamAllocation(pk.key, pk.unit, pk.unit_scale, current, a, "discontinuity", excess(a) + limit)
+    return ParamAllocation(pk.key, pk.unit, pk.unit_scale, current, root, "requirement", got)
+
+
+def _finite(excess, limit: float):
+    """``excess`` with an invalid model counted as failing the requirement (for the root finder)."""
+    def f(v: float) -> float:
+        value = excess(v)
+        return limit if value is None else value
+
+    return f

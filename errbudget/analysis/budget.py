@@ -1,0 +1,241 @@
+"""The error budget: each source's contribution to each output, and the total.
+
+The sources are independent, so each is propagated alone through the error
+model (:func:`errbudget.stochastic.sources.augment`, :func:`errbudget.stochastic.propagation.propagate`)
+and the total is the root-sum-square of the contributions. A deterministic
+source's contribution is the absolute value of its response; a random
+constant's is the absolute value of its response to σ (a response vector,
+never a covariance matrix); a random source's is the RMS of its output,
+propagated in square-root form so that it cannot lose definiteness. The budget is the answer to the report's question,
+read forwards: given the component accuracies, what is the navigation error?
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..stochastic.propagation import check_times, propagate, psd_factor
+from ..plant.mechanisation import build_plant
+from ..model.parameters import Model, Source
+from ..stochastic.sources import SourceSystem, augment
+
+#: The default output grid, s: 10 min, 30 min, 1 h, 2 h, 4 h.
+DEFAULT_TIMES = (600.0, 1800.0, 3600.0, 7200.0, 14400.0)
+
+
+@dataclass(frozen=True)
+class Contribution:
+    """One row of the budget.
+
+    Attributes
+    ----------
+    name, acts_on, kind : str
+        As in the model file (``kind`` is ``"initial_condition"`` for an
+        initial covariance row).
+    axis : str or None
+        Axis of a three-axis source.
+    rms : numpy.ndarray, shape (T, p)
+        Contribution to each output at each time, rad (>= 0).
+    response : numpy.ndarray or None, shape (T, p)
+        Signed response of a deterministic source, rad; None for random sources.
+    """
+
+    name: str
+    acts_on: str
+    kind: str
+    axis: str | None
+    rms: np.ndarray
+    response: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class BudgetResult:
+    """The budget of one model on one time grid.
+
+    Attributes
+    ----------
+    model, mechanisation : str
+        Model name and mechanisation.
+    times : numpy.ndarray, shape (T,)
+        Output times, s.
+    outputs : tuple of str
+        Output names (``nav_error``; or ``north``, ``east``, ``azimuth``).
+    radius : float
+        Earth radius r, m: an angular error ε is a position error ε·r.
+    contributions : tuple of Contribution
+    """
+
+    model: str
+    mechanisation: str
+    times: np.ndarray
+    outputs: tuple[str, ...]
+    radius: float
+    contributions: tuple[Contribution, ...] = field(default=())
+
+    @property
+    def total_rms(self) -> np.ndarray:
+        """Root-sum-square of the contributions, shape (T, p), rad."""
+        if not self.contributions:
+            return np.zeros((self.times.size, len(self.outputs)))
+        return np.sqrt(sum(c.rms**2 for c in self.contributions))
+
+    def contribution(self, name: str) -> Contribution:
+        """The row called ``name``."""
+        for c in self.contributions:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def output_index(self, output: str) -> int:
+        """Column index of ``output``."""
+        return self.outputs.index(output)
+
+
+def source_contribution(plant, source: Source, times) -> Contribution:
+    """Propagate one source alone through ``plant``."""
+    system = augment(plant, source)
+    return _row(system, source.name, source.acts_on, source.kind, source.axis, times)
+
+
+def _row(system: SourceSystem, name, acts_on, kind, axis, times) -> Contribution:
+    what = f"source {name!r}"
+    prop = propagate(system.f, system.w, system.h, system.x0, None, times, what=what,
+                     p0_factor=system.initial_factor(what=f"{what}: initial covariance"))
+    return Contribution(name=name, acts_on=acts_on, kind=kind, axis=axis, rms=prop.rms,
+                        response=prop.mean.copy() if system.deterministic else None)
+
+
+def initial_condition_system(plant, states: tuple[str, ...], cov, *, sources=(), scales=()) -> SourceSystem:
+    """The plant released from a random initial state, jointly with correlated constant sources.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+    states : tuple of str
+        Plant states the initial covariance applies to (e.g. ``c_x, c_y, c_z``).
+    cov : array_like, shape (k + m, k + m)
+        Covariance of the ``k`` states and then of the ``m`` correlated sources'
+        values (each in its ``scales``-multiplied unit, see below).
+    sources : sequence of Source
+        ``random_constant`` or ``gauss_markov`` sources correlated with the initial
+        state (the biases an alignment could not separate from the misalignment).
+        Each gets its shaping state here, with the joint covariance as its prior.
+    scales : sequence of float
+        Multiplies the ``cov`` rows/columns of each source to give the source's
+        channel unit (e.g. ``-m g h`` turns a tilt bias into a pendulum torque).
+    """
+    n = plant.a.shape[0]
+    idx = [plant.states.index(s) for s in states]
+    k, m = len(idx), len(sources)
+    f = np.zeros((n + m, n + m))
+    f[:n, :n] = plant.a
+    w = np.zeros((n + m, n + m))
+    h = np.zeros((plant.c.shape[0], n + m))
+    h[:, :n] = plant.c
+    for j, src in enumerate(sources):
+        col = plant.channel(src.channel)
+        f[:n, n + j] = plant.b[:, col]            # u_j drives its channel
+        h[:, n + j] = plant.d[:, col]
+        if src.kind == "gauss_markov":
+            f[n + j, n + j] = -1.0 / src.correlation_time
+            w[n + j, n + j] = 2.0 * src.value**2 / src.correlation_time
+        elif src.kind != "random_constant":
+            raise ValueError(f"initial_condition_system: source {src.name!r} of kind {src.kind!r} cannot be "
+                             "correlated with an initial state; expected random_constant or gauss_markov")
+    cov = np.asarray(cov, dtype=float)
+    if cov.shape != (k + m, k + m):
+        raise ValueError(f"initial_condition_system: expected cov of shape {(k + m, k + m)} but found {cov.shape}")
+    scale = np.concatenate([np.ones(k), np.asarray(scales, dtype=float) if m else np.zeros(0)])
+    where = idx + list(range(n, n + m))
+    p0 = np.zeros((n + m, n + m))
+    p0[np.ix_(where, where)] = cov * np.outer(scale, scale)
+    # the initial covariance as response columns: P0 = S0 S0' (NumericalError if it is indefinite beyond rounding)
+    s0 = np.zeros((n + m, 0))
+    if cov.size:
+        factor = psd_factor(cov, what="initial condition covariance") * scale[:, None]
+        s0 = np.zeros((n + m, factor.shape[1]))
+        s0[where] = factor
+    return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + m), p0=0.5 * (p0 + p0.T),
+                        states=plant.states + tuple(f"{s.name}:u" for s in sources), deterministic=False,
+                        p0_factor=s0)
+
+
+@dataclass(frozen=True)
+class InitialCondition:
+    """A random initial state for :func:`run_budget`, optionally correlated with sources.
+
+    Attributes
+    ----------
+    name : str
+        Row name in the budget (e.g. ``"initial misalignment"``).
+    states : tuple of str
+        Plant states it applies to.
+    cov : numpy.ndarray
+        Joint covariance of those states and of the correlated sources' values.
+    correlated : tuple of str
+        Names of model sources whose values are correlated with the initial state;
+        they leave their own rows and join this one (propagated jointly).
+    scales : tuple of float
+        Per correlated source: multiplier from ``cov``'s unit to the source's channel unit.
+    """
+
+    name: str
+    states: tuple[str, ...]
+    cov: np.ndarray
+    correlated: tuple[str, ...] = ()
+    scales: tuple[float, ...] = ()
+
+    @classmethod
+    def coerce(cls, value) -> "InitialCondition":
+        """Accept an :class:`InitialCondition` or a ``(name, states, cov)`` tuple."""
+        if isinstance(value, cls):
+            return value
+        name, states, cov = value
+        return cls(name=name, states=tuple(states), cov=np.asarray(cov, dtype=float))
+
+    def row_name(self) -> str:
+        """The budget row: the name, plus the correlated sources it absorbed."""
+        n = len(self.correlated)
+        return self.name if not n else f"{self.name} (joint with {n} correlated bias{'es' if n > 1 else ''})"
+
+
+def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> BudgetResult:
+    """Compute the error budget of ``model``.
+
+    Parameters
+    ----------
+    model : Model
+        A validated model (:func:`errbudget.model.modelfile.load`).
+    times : array_like
+        Output times, s, strictly increasing and >= 0.
+    initial_condition : InitialCondition or tuple, optional
+        An extra row for a random initial state (e.g. the alignment covariance),
+        listed as its own source. Sources it names as correlated are propagated
+        jointly with it in that row instead of in rows of their own, so that the
+        total counts their correlation (an aligned system's tilt error cancels
+        the pendulum torque bias it was aligned against).
+
+    Returns
+    -------
+    BudgetResult
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> result = run_budget(load_default(), [3600.0])
+    >>> result.outputs
+    ('nav_error',)
+    """
+    t = check_times(times)
+    plant = build_plant(model)
+    ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
+    joined = set(ic.correlated) if ic else set()
+    rows = [source_contribution(plant, s, t) for s in model.sources if s.name not in joined]
+    if ic is not None:
+        system = initial_condition_system(plant, ic.states, ic.cov,
+                                          sources=[model.source(n) for n in ic.correlated], scales=ic.scales)
+        rows.append(_row(system, ic.row_name(), "initial_condition", "initial_condition", None, t))
+    return BudgetResult(model=model.name, mechanisation=model.mechanisation, times=t,
+                        outputs=plant.outputs, radius=model.earth.radius, contributions=tuple(rows))

@@ -1,0 +1,76 @@
+"""What a long command costs, estimated before it starts, and the limits above which it is refused.
+
+``montecarlo --runs 1000000000`` or a sweep of ``peak nav_error over 0..1000 h`` would
+otherwise run silently for hours. The work is counted in *state-steps*: one state of
+one source's error model advanced over one output time, in one run.
+
+* Monte Carlo: ``runs × output times × states`` (states summed over the sources,
+  shaping states included). About 1–2 × 10⁶ state-steps per second on one core, so
+  :data:`MAX_MONTECARLO_WORK` is about ten minutes.
+* Sweep: ``grid points × (time points of every metric) × states``, where a
+  ``peak`` metric evaluates the budget on its search grid (every 5 s over its
+  window, :func:`errbudget.analysis.metrics.peak_grid`) and an ``@`` metric at one time.
+  About 2 × 10⁴ state-times per second on one core (each is a covariance
+  propagation), so :data:`MAX_SWEEP_WORK` is also about ten minutes.
+
+Above its limit a command exits 2 with a message naming the option, the estimate
+and the limit; ``--max-work`` raises the limit for one run.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import InputError
+
+#: Largest Monte Carlo work (runs × times × states) run without ``--max-work``: about ten minutes.
+MAX_MONTECARLO_WORK = 1e9
+#: Largest sweep work (grid points × metric time points × states) run without ``--max-work``: about ten minutes.
+MAX_SWEEP_WORK = 1e7
+
+
+def state_count(model, *, initial_condition=None) -> int:
+    """States of all sources' error models (plant plus shaping states, summed over the sources)."""
+    from ..plant.mechanisation import build_plant
+    from ..stochastic.sources import augment
+
+    plant = build_plant(model)
+    joined = set(getattr(initial_condition, "correlated", ()) or ())
+    n = sum(augment(plant, s).f.shape[0] for s in model.sources if s.name not in joined)
+    if initial_condition is not None:
+        n += plant.a.shape[0] + len(joined)
+    return n
+
+
+def montecarlo_work(model, times, runs: int, *, initial_condition=None) -> tuple[float, str]:
+    """The Monte Carlo work in state-steps and how it was counted."""
+    states = state_count(model, initial_condition=initial_condition)
+    n_times = len(times)
+    return float(runs) * n_times * states, f"{runs} runs x {n_times} times x {states} states"
+
+
+def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
+    """The sweep work in state-times, how it was counted, and the option that dominates it."""
+    from .metrics import parse_metric, peak_grid
+    from .sweep import grid, parse_vary
+
+    varies = tuple(parse_vary(model, v) if isinstance(v, str) else v for v in varies)
+    metrics = tuple(parse_metric(m) if isinstance(m, str) else m for m in metrics)
+    points = len(grid(varies)) if varies else 1
+    times = sum(len(peak_grid(m.start, m.stop)) if m.kind == "peak" else 1 for m in metrics)
+    states = state_count(model)
+    option = "--metric" if times > points else "--vary"
+    return float(points) * times * states, f"{points} grid points x {times} metric times x {states} states", option
+
+
+def check_work(work: float, how: str, *, limit: float, option: str, unit: str, doc: str) -> None:
+    """Refuse ``work`` above ``limit`` with a message that names ``option`` and the limit.
+
+    Raises
+    ------
+    InputError
+        Exit status 2.
+    """
+    if not math.isfinite(work) or work > limit:
+        raise InputError(f"{how} = {work:.3g} {unit}, above the limit of {limit:.3g} (about ten minutes on one "
+                         f"core, see {doc}); reduce {option} or raise the limit with --max-work", field=option)

@@ -1,0 +1,289 @@
+"""The accuracy gate: do the model's predicted errors meet its requirements?
+
+A requirement ``OUTPUT <= LIMIT @ TIME[, k sigma]``
+(:mod:`errbudget.model.requirements`) holds when the predicted value — k times the
+total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.analysis.budget.run_budget` —
+does not exceed ``LIMIT``. The gate evaluates every requirement on one budget
+run, with the margin (limit − predicted) and the source that contributes the
+largest share of the variance, so that a failing build says what to fix.
+
+Requirements come from ``--require`` options and from the model file::
+
+    [[requirements]]
+    output = "nav_error"
+    limit = "1 nmi"        # an angle, or a length (divided by the Earth radius)
+    time = "1 h"
+    sigma = 1              # optional multiplier k of the RMS, default 1
+
+:func:`parse_requirements_section` reads that array (registered in
+:data:`errbudget.model.modelfile.SECTION_PARSERS`); :func:`write_junit` and
+:func:`append_step_summary` report the result to CI systems.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Sequence
+
+from ..errors import InputError, NumericalError, RequirementError
+from ..model.parameters import Model
+
+# the [[requirements]] table and --require strings share one parser, in errbudget.model.requirements
+from ..model.requirements import (  # noqa: F401
+    REQUIREMENT_KEYS,
+    Requirement,
+    parse_requirement,
+    parse_requirements_section,
+)
+
+
+@dataclass(frozen=True)
+class RequirementCheck:
+    """One requirement evaluated against the budget.
+
+    Attributes
+    ----------
+    requirement : Requirement
+    total_rms : float
+        Predicted total RMS of the output at the requirement's time, rad.
+    predicted : float
+        ``sigma * total_rms``, rad: the value compared with the limit.
+    limit : float
+        The limit as an angle, rad.
+    largest_source : str
+        The source with the largest contribution at that time.
+    largest_share : float
+        Its share of the total variance, 0…1.
+    """
+
+    requirement: Requirement
+    total_rms: float
+    predicted: float
+    limit: float
+    largest_source: str
+    largest_share: float
+
+    @property
+    def passed(self) -> bool:
+        """True when the predicted value is finite and does not exceed the limit (fails closed)."""
+        return math.isfinite(self.predicted) and math.isfinite(self.limit) and self.predicted <= self.limit
+
+    @property
+    def margin(self) -> float:
+        """Limit − predicted, rad (negative when the requirement fails)."""
+        return self.limit - self.predicted
+
+    @property
+    def margin_fraction(self) -> float:
+        """Margin as a fraction of the limit."""
+        return self.margin / self.limit
+
+
+@dataclass(frozen=True)
+class GateResult:
+    """Every requirement of one model, evaluated.
+
+    Attributes
+    ----------
+    model, mechanisation : str
+    radius : float
+        Earth radius, m (a length limit is an angle times the radius).
+    checks : tuple of RequirementCheck
+    """
+
+    model: str
+    mechanisation: str
+    radius: float
+    checks: tuple[RequirementCheck, ...]
+
+    @property
+    def passed(self) -> bool:
+        """True when every requirement holds."""
+        return all(c.passed for c in self.checks)
+
+    @property
+    def failures(self) -> tuple[RequirementCheck, ...]:
+        """The requirements that fail."""
+        return tuple(c for c in self.checks if not c.passed)
+
+
+def model_requirements(model: Model) -> tuple[Requirement, ...]:
+    """The requirements in the model file's ``[[requirements]]`` array (empty if none)."""
+    return tuple(model.extra.get("requirements", ()))
+
+
+def collect_requirements(model: Model, texts: Sequence[str] = ()) -> tuple[Requirement, ...]:
+    """The model file's requirements followed by those given as text (``--require``).
+
+    Raises
+    ------
+    RequirementError
+        For a text that does not parse, or when there is no requirement at all.
+    """
+    reqs = model_requirements(model) + tuple(parse_requirement(t, field="--require") for t in texts)
+    if not reqs:
+        raise RequirementError("no requirements: give --require 'OUTPUT <= VALUE @ TIME' or a [[requirements]] "
+                               "array in the model file", field="requirements")
+    return reqs
+
+
+def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
+    """Evaluate ``requirements`` against the budget of ``model``.
+
+    Parameters
+    ----------
+    model : Model
+        A validated model.
+    requirements : sequence of Requirement
+        At least one.
+
+    Returns
+    -------
+    GateResult
+
+    Raises
+    ------
+    RequirementError
+        For an empty list, a requirement on an output the model does not have,
+        a length limit on an output that is not a position (``azimuth``), or a
+        limit that is not a finite positive number.
+    NumericalError
+        The gate fails closed (:func:`check_prediction`): a predicted value
+        that is not finite, or exactly zero at t > 0 from a model whose sources
+        are all nonzero, is never a pass.
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> result = evaluate(load_default(), [parse_requirement("nav_error <= 1 nmi @ 1 h")])
+    >>> result.passed, result.checks[0].largest_source
+    (True, 'gyro unbalance')
+    """
+    from .budget import run_budget
+    from ..plant.mechanisation import outputs
+
+    reqs = tuple(requirements)
+    if not reqs:
+        raise RequirementError("expected at least one requirement", field="requirements")
+    for r in reqs:
+        if not (math.isfinite(r.limit) and r.limit > 0 and math.isfinite(r.time) and math.isfinite(r.sigma)):
+            raise RequirementError(f"expected a finite positive limit, a finite time and a finite sigma in "
+                                   f"{r.text!r}", field="requirements")
+    names = outputs(model.mechanisation)
+    for r in reqs:
+        r.check_outputs(names)
+    times = sorted({r.time for r in reqs})
+    budget = run_budget(model, times)
+    total = budget.total_rms
+    checks = []
+    for r in reqs:
+        k, o = times.index(r.time), budget.output_index(r.output)
+        rms = float(total[k, o])
+        check_prediction(model, r, r.sigma * rms)
+        shares = [(float(c.rms[k, o]), c.name) for c in budget.contributions]
+        top_rms, top_name = max(shares, key=lambda s: s[0]) if shares else (0.0, "")
+        checks.append(RequirementCheck(requirement=r, total_rms=rms, predicted=r.sigma * rms,
+                                       limit=r.limit_rad(budget.radius), largest_source=top_name,
+                                       largest_share=(top_rms / rms) ** 2 if rms > 0 else 0.0))
+    return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
+                      checks=tuple(checks))
+
+
+def check_prediction(model: Model, requirement: Requirement, predicted: float) -> None:
+    """Fail closed: refuse a predicted value (rad) that cannot be a real prediction of ``model``.
+
+    The second line of defence behind the model file's validation: a value that
+    is not finite (nan or inf from an absurd input or an overflow), or exactly
+    zero at t > 0 when every source of the model has a nonzero magnitude (such a
+    model cannot predict an exact zero: its contributions add in quadrature), is
+    a numerical failure (exit 3), never a pass.
+
+    Raises
+    ------
+    NumericalError
+        With the requirement, the value found and what to check.
+    """
+    r = requirement
+    if not math.isfinite(predicted):
+        raise NumericalError(f"gate: the predicted value of {r.text!r} is {predicted!r}, not a finite number; check "
+                             "the model's source magnitudes and parameters for nan, inf or absurd values "
+                             "(a gate never passes on it)")
+    if predicted == 0 and r.time > 0 and model.sources and all(s.value != 0 for s in model.sources):
+        raise NumericalError(f"gate: the predicted value of {r.text!r} is exactly 0, which a model whose "
+                             f"{len(model.sources)} sources are all nonzero cannot give at t > 0; check the "
+                             "model's parameters and that its sources act on channels that reach "
+                             f"{r.output!r} (a gate never passes on it)")
+
+
+def write_junit_error(model: str, message: str, path, *, exit_code: int = 2) -> None:
+    """JUnit XML for a gate that could not evaluate its requirements (exit 2 or 3).
+
+    One test case, ``errbudget gate: MODEL``, with an ``<error>`` element
+    holding the one-line message, so that CI shows an error rather than "no
+    test results". Written atomically, like :func:`write_junit`.
+    """
+    import xml.etree.ElementTree as ET
+
+    from ..render.output import write_bytes
+
+    kind = "InputError" if exit_code == 2 else "NumericalError"
+    suite = ET.Element("testsuite", name=f"errbudget gate: {model}", tests="1", failures="0", errors="1",
+                       skipped="0", time="0")
+    case = ET.SubElement(suite, "testcase", classname=f"errbudget.analysis.gate.{model}", name=f"errbudget gate: {model}",
+                         time="0")
+    error = ET.SubElement(case, "error", message=message, type=kind)
+    error.text = f"{message} (exit {exit_code})"
+    root = ET.Element("testsuites", name="errbudget gate", tests="1", failures="0", errors="1", time="0")
+    root.append(suite)
+    ET.indent(root)
+    write_bytes(path, ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n")
+
+
+def write_junit(result: GateResult, path) -> None:
+    """Write ``result`` as JUnit XML to ``path`` (atomically): one test case per requirement.
+
+    A failing requirement has a ``<failure>`` element whose message gives the
+    predicted value, the limit and the largest source; a passing one reports the
+    same in ``<system-out>``.
+    """
+    import xml.etree.ElementTree as ET
+
+    from ..render.checks import check_summary
+    from ..render.output import write_bytes
+
+    def describe(c):
+        return check_summary(c, result.radius)
+
+    suite = ET.Element("testsuite", name=f"errbudget gate: {result.model}", tests=str(len(result.checks)),
+                       failures=str(len(result.failures)), errors="0", skipped="0", time="0")
+    for c in result.checks:
+        case = ET.SubElement(suite, "testcase", classname=f"errbudget.analysis.gate.{result.model}",
+                             name=c.requirement.text, time="0")
+        if not c.passed:
+            failure = ET.SubElement(case, "failure", message=describe(c), type="RequirementNotMet")
+            failure.text = describe(c)
+        else:
+            ET.SubElement(case, "system-out").text = describe(c)
+    root = ET.Element("testsuites", name="errbudget gate", tests=str(len(result.checks)),
+                      failures=str(len(result.failures)), errors="0", time="0")
+    root.append(suite)
+    ET.indent(root)
+    write_bytes(path, ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n")
+
+
+def append_step_summary(text: str, path: str | os.PathLike) -> None:
+    """Append ``text`` (Markdown) to a CI job summary file such as ``$GITHUB_STEP_SUMMARY``.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be opened for appending.
+    """
+    try:
+        with open(path, "a", encoding="utf-8") as fh:
+            fh.write(text if text.endswith("\n") else text + "\n")
+    except OSError as exc:
+        raise InputError(f"cannot append to {str(path)!r} ({exc.strerror})", field="GITHUB_STEP_SUMMARY") from None
+

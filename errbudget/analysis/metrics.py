@@ -1,0 +1,263 @@
+"""Scalar figures of merit of a budget: ``nav_error @ 1 h`` and ``peak nav_error over 0..2 h``.
+
+A metric reduces a model to one number, the total RMS (root-sum-square over
+the sources, as in :attr:`errbudget.analysis.budget.BudgetResult.total_rms`) of one
+output, rad, either at one time or at its maximum over a window. Sweeps and the
+report's tables are built from them.
+
+Peaks
+-----
+The maximum over ``[t0, t1]`` is found in two steps, both with the engine:
+
+1. the budget on a grid of ``step`` seconds (5 s by default) over the window,
+   plus a few geometrically spaced points just after ``t0`` (fast transients,
+   such as the 1/(γT) pole of Example 2 in report 4.21, peak within
+   microseconds);
+2. :func:`scipy.optimize.minimize_scalar` (bounded) between the grid neighbours
+   of each local grid maximum within 0.1 % of the largest, each evaluation
+   propagating every source exactly from its state at the left neighbour
+   (mean and covariance factor, :func:`errbudget.stochastic.propagation.propagate`), so
+   that a refinement costs one short discretisation per source and no
+   covariance is ever judged for definiteness.
+
+The result is never below the grid maximum; of maxima equal to 1e-9 (every
+half period of an undamped oscillation) the earliest time is reported.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import units
+from ..errors import InputError
+
+#: Default grid step of peak searches, s.
+DEFAULT_STEP = 5.0
+#: Local grid maxima within this relative distance of the largest are refined.
+CANDIDATE_BAND = 1e-3
+#: At most this many (the largest) local maxima are refined.
+MAX_CANDIDATES = 12
+#: Refined maxima within this relative distance count as equal; the earliest is reported.
+TIE = 1e-9
+
+_PEAK = re.compile(r"^\s*peak\s+(?P<output>[A-Za-z_]\w*)\s+over\s+(?P<a>.+?)\s*\.\.\s*(?P<b>.+?)\s*$", re.I)
+_AT = re.compile(r"^\s*(?P<output>[A-Za-z_]\w*)\s*@\s*(?P<t>.+?)\s*$")
+_NUMBER_UNIT = re.compile(r"^\s*[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?\s*(?P<unit>.*?)\s*$")
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A figure of merit.
+
+    Attributes
+    ----------
+    output : str
+        Output name (``nav_error``; ``north``, ``east``, ``azimuth`` for three-axis models).
+    kind : str
+        ``"at"`` (value at ``start``) or ``"peak"`` (maximum over ``[start, stop]``).
+    start, stop : float
+        Times, s (equal for ``"at"``).
+    text : str
+        The metric as written.
+    """
+
+    output: str
+    kind: str
+    start: float
+    stop: float
+    text: str = ""
+
+    @property
+    def name(self) -> str:
+        """A snake_case column name: ``peak_nav_error`` or ``nav_error_at_1_h``."""
+        from ..render.budget import time_label
+
+        if self.kind == "peak":
+            return f"peak_{self.output}"
+        label = time_label(self.start).replace(" ", "_")
+        return f"{self.output}_at_{label}".replace(".", "p")
+
+
+@dataclass(frozen=True)
+class MetricValue:
+    """A metric evaluated: ``value`` rad at ``time`` s (the time of the peak for a peak metric)."""
+
+    value: float
+    time: float
+
+
+def parse_metric(text: str, *, field: str = "metric") -> Metric:
+    """Parse ``"OUTPUT @ TIME"`` or ``"peak OUTPUT over T0..T1"``.
+
+    A bare number as ``T0`` takes the unit of ``T1`` (``0..2 h``).
+
+    Raises
+    ------
+    InputError
+        If the text has neither form or a time is not a time.
+
+    Examples
+    --------
+    >>> parse_metric("peak nav_error over 0..2 h").stop
+    7200.0
+    >>> parse_metric("nav_error @ 1 h").name
+    'nav_error_at_1_h'
+    """
+    m = _PEAK.match(text or "")
+    if m:
+        b = m["b"]
+        a = m["a"]
+        try:
+            float(a)
+            unit = _NUMBER_UNIT.match(b)
+            a = f"{a} {unit['unit']}" if unit else a
+        except ValueError:
+            pass
+        t0 = units.parse_time(a, field=field)   # [0, MAX_TIME]: a window of 1e12 s is refused before any grid
+        t1 = units.parse_time(b, field=field)
+        if not 0 <= t0 < t1:
+            raise InputError(f"expected a window 0 <= T0 < T1, found {text!r}", field=field)
+        return Metric(m["output"], "peak", t0, t1, " ".join(text.split()))
+    m = _AT.match(text or "")
+    if m:
+        t = units.parse_time(m["t"], field=field)
+        if t < 0:
+            raise InputError(f"expected a time >= 0, found {text!r}", field=field)
+        return Metric(m["output"], "at", t, t, " ".join(text.split()))
+    raise InputError(f"expected 'OUTPUT @ TIME' or 'peak OUTPUT over T0..T1' (e.g. 'peak nav_error over 0..2 h'), "
+                     f"found {text!r}", field=field)
+
+
+def _output_index(model, output: str) -> int:
+    from ..plant.mechanisation import outputs
+
+    names = outputs(model.mechanisation)
+    if output not in names:
+        raise InputError(f"unknown output {output!r}; expected one of {', '.join(names)}", field="metric")
+    return names.index(output)
+
+
+def peak_grid(start: float, stop: float, step: float = DEFAULT_STEP) -> np.ndarray:
+    """The search grid: ``start``, geometric points inside the first step, then every ``step`` s to ``stop``."""
+    if not step > 0:
+        raise InputError(f"expected a positive step, found {step!r} s", field="step")
+    uniform = np.arange(start, stop, step)
+    first = min(step, stop - start)
+    early = start + first * np.logspace(-9, -1, 9)
+    grid = np.unique(np.concatenate([uniform, early, [stop]]))
+    return grid
+
+
+class _Local:
+    """Every source's exact state at ``t_lo`` (mean and covariance factor), to evaluate the total RMS at
+    ``t_lo + dt`` cheaply."""
+
+    def __init__(self, systems, t_lo: float, index: int):
+        from ..stochastic.propagation import propagate
+
+        self._propagate = propagate
+        self.t_lo = t_lo
+        self.index = index
+        self.states = []
+        for name, sys in systems:
+            what = f"source {name!r}"
+            x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
+            if t_lo > 0:
+                pr = propagate(sys.f, sys.w, sys.h, x, None, [t_lo], what=what, p0_factor=s)
+                x, s = pr.final_mean, pr.final_factor
+            self.states.append((sys, x, s, what))
+
+    def __call__(self, t: float) -> float:
+        dt = max(0.0, float(t) - self.t_lo)
+        total = 0.0
+        for sys, x, s, what in self.states:
+            pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s)
+            total += float(pr.rms[0, self.index]) ** 2   # total^2 = sum of contributions^2
+        return math.sqrt(total)
+
+
+def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP) -> MetricValue:
+    """Maximum over ``[start, stop]`` of the total RMS of ``output``, rad, and when it occurs, s.
+
+    Parameters
+    ----------
+    model : Model
+        Any model :func:`errbudget.analysis.budget.run_budget` accepts.
+    output : str
+        Output name.
+    start, stop : float
+        Window, s.
+    step : float
+        Grid step of the first pass, s.
+
+    Returns
+    -------
+    MetricValue
+    """
+    from scipy.optimize import minimize_scalar
+
+    from .budget import run_budget
+
+    o = _output_index(model, output)
+    grid = peak_grid(start, stop, step)
+    values = run_budget(model, grid).total_rms[:, o]
+    top = float(values.max())
+    i_top = int(np.argmax(values))
+    best = MetricValue(top, float(grid[i_top]))
+    if not model.sources or grid.size < 2 or top == 0.0:
+        return best
+    # candidates: local maxima of the grid within CANDIDATE_BAND of the largest, earliest first
+    left = np.r_[-np.inf, values[:-1]]
+    right = np.r_[values[1:], -np.inf]
+    cand = np.flatnonzero((values >= left) & (values >= right) & (values >= (1 - CANDIDATE_BAND) * top))
+    if cand.size > MAX_CANDIDATES:
+        cand = np.sort(cand[np.argsort(values[cand])[::-1][:MAX_CANDIDATES]])
+    from ..plant.mechanisation import build_plant
+    from ..stochastic.sources import augment
+
+    plant = build_plant(model)
+    systems = [(source.name, augment(plant, source)) for source in model.sources]
+    refined = []
+    for i in cand:
+        lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, grid.size - 1)])
+        local = _Local(systems, lo, o)
+        res = minimize_scalar(lambda t: -local(t), bounds=(lo, hi), method="bounded",
+                              options={"xatol": max(1e-12, 1e-9 * (hi - lo))})
+        value, time = float(values[i]), float(grid[i])
+        if res.success and -res.fun > value:
+            value, time = float(-res.fun), float(res.x)
+        refined.append(MetricValue(value, time))
+    best_value = max(r.value for r in refined)
+    if best_value < top:  # pragma: no cover - refinement never lowers a value
+        return best
+    for r in refined:  # the earliest of equal maxima (e.g. every half Schuler period of |sin|)
+        if r.value >= best_value * (1 - TIE):
+            return MetricValue(best_value, r.time)
+    return best  # pragma: no cover
+
+
+def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValue:
+    """The value of ``metric`` for ``model`` (total RMS, rad)."""
+    from .budget import run_budget
+
+    o = _output_index(model, metric.output)
+    if metric.kind == "peak":
+        return peak(model, metric.output, metric.start, metric.stop, step=step)
+    value = run_budget(model, [metric.start]).total_rms[0, o]
+    return MetricValue(float(value), metric.start)
+
+
+def window_mean(model, output: str, start: float, stop: float, *, points: int = 4001) -> float:
+    """Time average of the total RMS of ``output`` over ``[start, stop]``, rad (Simpson's rule on the engine grid)."""
+    from scipy.integrate import simpson
+
+    from .budget import run_budget
+
+    o = _output_index(model, output)
+    t = np.linspace(start, stop, points)
+    y = run_budget(model, t).total_rms[:, o]
+    return float(simpson(y, x=t) / (stop - start))

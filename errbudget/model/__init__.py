@@ -1,0 +1,1 @@
+"""The model file: its schema, loading, parameter keys and requirements."""

@@ -1,0 +1,251 @@
+"""Model parameters addressed by dotted keys: ``tuning.mistuning``, ``sources.<name>.value`` …
+
+Sweeps (``--vary``) and allocation (``--param``) change one number of a model
+at a time. This module names those numbers, reads them in SI and in a display
+unit, parses a value with units for them, and returns a validated copy of a
+model with one of them changed.
+
+Keys
+----
+``<section>.<field>``
+    A numeric field of a fixed model-file section (:data:`errbudget.model.modelfile.SCHEMA`)
+    that the model stores: ``earth.gravity``, ``pendulum.unbalance``,
+    ``pendulum.moment_of_inertia``, ``tuning.mistuning``, ``tuning.lag``,
+    ``gyro.angular_momentum``, ``platform.bandwidth`` … The display unit is the
+    SI unit of the schema (degrees for ``earth.latitude``).
+``sources.<name>.value`` / ``sources.<name>.correlation_time``
+    A source's magnitude, displayed in the unit the model file used for it
+    (:attr:`~errbudget.model.parameters.Source.unit`), or its correlation time (s).
+
+A changed float-torque magnitude given as a torque (N m) is divided by the
+gyro's angular momentum H, as the model file does; changing ``gyro.angular_momentum``
+afterwards does not convert sources already loaded.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from .. import units
+from ..errors import InputError
+from .parameters import Model
+
+#: Display units that differ from the schema's SI unit.
+_DISPLAY = {"earth.latitude": ("deg", math.pi / 180.0)}
+#: Pendulum keys the model file accepts but the model does not store.
+_DERIVED = {"pendulum.mass", "pendulum.displacement", "pendulum.radius_of_gyration"}
+
+
+@dataclass(frozen=True)
+class ParamKey:
+    """One addressable model parameter.
+
+    Attributes
+    ----------
+    key : str
+        The dotted key, normalised (``"tuning.mistuning"``, ``"sources.velocity step.value"``).
+    section : str
+        ``"earth"``, ``"pendulum"``, ``"tuning"``, ``"gyro"``, ``"platform"`` or ``"sources"``.
+    name : str
+        The field name, or the source name for ``sources`` keys.
+    field : str
+        The field name (``"value"`` or ``"correlation_time"`` for sources).
+    si_units : tuple of str
+        SI units a value may be given in (``""`` = plain number).
+    unit : str
+        Display unit (``""`` for a plain number).
+    unit_scale : float
+        SI value of one display unit.
+    """
+
+    key: str
+    section: str
+    name: str
+    field: str
+    si_units: tuple[str, ...]
+    unit: str
+    unit_scale: float
+
+    @property
+    def snake(self) -> str:
+        """The key as a snake_case column name: ``sources.velocity step.value`` -> ``sources_velocity_step_value``."""
+        out = "".join(ch if ch.isalnum() else "_" for ch in self.key.lower())
+        while "__" in out:
+            out = out.replace("__", "_")
+        return out.strip("_")
+
+
+def _schema():
+    from .modelfile import SCHEMA
+
+    return SCHEMA
+
+
+def parameter_keys(model: Model) -> tuple[str, ...]:
+    """Every key :func:`resolve_key` accepts for ``model``."""
+    keys = [f"{sec}.{k}" for sec, table in _schema().items() for k, spec in table.items()
+            if spec.units and f"{sec}.{k}" not in _DERIVED]
+    for s in model.sources:
+        keys.append(f"sources.{s.name}.value")
+        if s.kind == "gauss_markov":
+            keys.append(f"sources.{s.name}.correlation_time")
+    return tuple(keys)
+
+
+def resolve_key(model: Model, key: str) -> ParamKey:
+    """The :class:`ParamKey` for a dotted key.
+
+    Raises
+    ------
+    InputError
+        If ``model`` has no such numeric parameter.
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> resolve_key(load_default(), "tuning.lag").unit
+    's'
+    """
+    text = " ".join(str(key).split())
+    if text.startswith("sources."):
+        for fld in ("value", "correlation_time"):
+            if text.endswith("." + fld):
+                name = text[len("sources."):-len(fld) - 1]
+                try:
+                    source = model.source(name)
+                except KeyError:
+                    raise InputError(f"no source {name!r} in model {model.name!r}; expected one of "
+                                     f"{', '.join(repr(s.name) for s in model.sources)}", field=text) from None
+                if fld == "value":
+                    from .modelfile import source_units
+
+                    return ParamKey(text, "sources", name, fld, source_units(source.acts_on, source.kind),
+                                    source.unit, source.unit_scale)
+                if source.kind != "gauss_markov":
+                    raise InputError(f"source {name!r} is {source.kind}; only gauss_markov sources have a "
+                                     "correlation_time", field=text)
+                return ParamKey(text, "sources", name, fld, ("s",), "s", 1.0)
+        raise InputError("expected sources.<name>.value or sources.<name>.correlation_time", field=text)
+    section, _, name = text.partition(".")
+    schema = _schema()
+    if section not in schema or name not in schema[section]:
+        raise InputError(f"unknown parameter; expected one of {', '.join(parameter_keys(model))}", field=text)
+    if text in _DERIVED:
+        raise InputError("the model stores pendulum.unbalance and pendulum.moment_of_inertia; vary those",
+                         field=text)
+    spec = schema[section][name]
+    if not spec.units:
+        raise InputError("not a numeric parameter (it takes a string)", field=text)
+    unit, scale = _DISPLAY.get(text, (spec.units[0], 1.0))
+    return ParamKey(text, section, name, name, tuple(spec.units), unit, scale)
+
+
+def get_value(model: Model, pk: ParamKey) -> float:
+    """The parameter's current value, SI (``nan`` for an unset optional field such as ``gyro.float_spring``)."""
+    if pk.section == "sources":
+        value = getattr(model.source(pk.name), pk.field)
+    else:
+        value = getattr(getattr(model, pk.section), pk.field)
+    return float("nan") if value is None else float(value)
+
+
+def parse_value(model: Model, pk: ParamKey, text) -> float:
+    """A value for ``pk`` (a quantity string, or a plain number if dimensionless) → SI float.
+
+    A value means exactly what the same text means in a model file: a source
+    magnitude goes through :func:`errbudget.model.modelfile.source_value` (a float
+    torque in N m is divided by H), and every value is checked against the
+    range of its key.
+
+    Raises
+    ------
+    InputError
+        If the unit does not fit the parameter or the value is out of its range.
+    """
+    from .modelfile import SCHEMA, SOURCE_KEYS, check_value, source_value
+
+    raw = text.strip() if isinstance(text, str) else text
+    if pk.section == "sources" and pk.field == "value":
+        source = model.source(pk.name)
+        return source_value(model, source.acts_on, source.kind, raw, field=pk.key)[0]
+    value, _ = units.parse(raw, pk.si_units, field=pk.key)
+    if pk.section == "sources":
+        check_value(SOURCE_KEYS[pk.field], value, pk.key, found=raw)
+    else:
+        check_value(SCHEMA[pk.section][pk.name], value, pk.key, found=raw)
+    return value
+
+
+def with_value(model: Model, pk: ParamKey, value: float, *, check: bool = True) -> Model:
+    """A copy of ``model`` with parameter ``pk`` set to ``value`` (SI).
+
+    Parameters
+    ----------
+    check : bool
+        Validate the changed model (sign constraints of the schema, m r h > J_P,
+        stable loops) as the model file would.
+
+    Raises
+    ------
+    InputError
+        If the value is out of range or the changed model is invalid (e.g. an unstable loop).
+    """
+    return with_values(model, [(pk, value)], check=check)
+
+
+def with_values(model: Model, changes, *, check: bool = True) -> Model:
+    """A copy of ``model`` with every ``(ParamKey, SI value)`` of ``changes`` applied, validated once at the end."""
+    out = model
+    changes = list(changes)
+    for pk, value in changes:
+        out = _set(out, pk, float(value), check=check)
+    if check and changes:
+        _check(out, [pk for pk, _ in changes])
+    return out
+
+
+def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
+    if not math.isfinite(value):
+        raise InputError(f"expected a finite value, found {value!r}", field=pk.key)
+    from .modelfile import SOURCE_KEYS, check_source_value, check_value
+
+    if pk.section == "sources":
+        source = model.source(pk.name)
+        if check and pk.field == "correlation_time":
+            check_value(SOURCE_KEYS["correlation_time"], value, pk.key)
+        if check and pk.field == "value":
+            check_source_value(model, source.acts_on, source.kind, value, field=pk.key)
+        new = replace(source, **{pk.field: value})
+        return model.with_sources(new if s.name == pk.name else s for s in model.sources)
+    if check:
+        check_value(_schema()[pk.section][pk.name], value, pk.key)
+    section = replace(getattr(model, pk.section), **{pk.field: value})
+    return replace(model, **{pk.section: section})
+
+
+def _check(model: Model, keys) -> None:
+    from ..errors import ModelError
+    from .modelfile import check_model
+
+    field = ", ".join(pk.key for pk in keys)
+
+    if not model.kmr > 0:
+        raise ModelError(f"expected m r h > J_P (a pendulum that can be Schuler-tuned), found m r h = "
+                         f"{model.pendulum.unbalance * model.earth.radius:.6g} kg m^2 and J_P = "
+                         f"{model.pendulum.moment_of_inertia:.6g} kg m^2", field=field)
+    try:
+        check_model(model)
+    except ModelError as exc:
+        raise ModelError(f"{exc.message} (with {field} changed)", field=field) from None
+
+
+def display(pk: ParamKey, value_si: float) -> float:
+    """``value_si`` in the display unit of ``pk`` (to 15 significant digits, so 30 deg shows as 30)."""
+    return shown(value_si, pk.unit_scale)
+
+
+def shown(value_si: float, unit_scale: float) -> float:
+    """``value_si / unit_scale`` rounded to 15 significant digits (undoes the round trip of a unit conversion)."""
+    x = value_si / unit_scale
+    return float(f"{x:.15g}") if math.isfinite(x) else x

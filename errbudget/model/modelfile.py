@@ -1,0 +1,625 @@
+"""Model files (TOML) → validated SI :class:`~errbudget.model.parameters.Model`.
+
+This is the only module that reads units from model files. Every key, its
+expected dimension and its default is in :data:`SCHEMA` (and documented in
+``docs/model-file.md``, which a test keeps in step with it). Any problem — a
+missing key, an unknown key, a wrong unit, a negative mass, an unknown source
+kind, an unstable loop — raises :class:`~errbudget.errors.InputError` whose
+one-line message names the file, the key and what was expected.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import pathlib
+import re
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+from .. import units
+from ..errors import InputError, ModelError
+from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, check_mechanisation
+from .parameters import SOURCE_KINDS, Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a model-file section.
+
+    Attributes
+    ----------
+    units : tuple of str
+        SI units the value may have (``""`` = plain number); empty for strings.
+    doc : str
+        What it means (one line).
+    positive : bool
+        Whether the value must be > 0 (``nonnegative`` allows 0).
+    choices : tuple of str
+        Allowed values of a string key.
+    minimum, maximum : float or None
+        The valid range, SI (inclusive unless ``exclusive``): outside it the
+        model is not meaningful (the error model is linear, the Schuler loop
+        must stay a Schuler loop) or the numerics are not well posed.
+    zero_ok : bool
+        Whether 0 is valid besides ``[minimum, maximum]`` (``tuning.lag = 0`` is no lag).
+    exclusive : bool
+        Whether the bounds themselves are invalid (``-1 < mistuning < 1``).
+    display : tuple of (str, float)
+        Unit and SI value of one unit used to state the range in messages (default the SI unit).
+    """
+
+    units: tuple[str, ...]
+    doc: str
+    positive: bool = False
+    nonnegative: bool = False
+    choices: tuple[str, ...] = ()
+    minimum: float | None = None
+    maximum: float | None = None
+    zero_ok: bool = False
+    exclusive: bool = False
+    display: tuple[str, float] | None = None
+
+    def range_text(self) -> str:
+        """The valid range in words, e.g. ``"1e+05 m .. 1e+08 m"``."""
+        unit, scale = self.display or ((self.units[0] if self.units else ""), 1.0)
+        unit = f" {unit}" if unit else ""
+        lo, hi = self.minimum / scale, self.maximum / scale
+        text = f"{lo:g} < value < {hi:g}{unit}" if self.exclusive else f"{lo:g}{unit} .. {hi:g}{unit}"
+        return f"0 or {text}" if self.zero_ok else text
+
+    def check_range(self, value: float, field: str, found=None) -> None:
+        """Raise :class:`ModelError` unless ``value`` (SI) is finite and in the key's range."""
+        shown = value if found is None else found
+        if not math.isfinite(value):
+            raise ModelError(f"expected a finite value, found {shown!r}", field=field)
+        if self.minimum is None or (self.zero_ok and value == 0):
+            return
+        if self.exclusive:
+            ok = self.minimum < value < self.maximum
+        else:
+            ok = self.minimum <= value <= self.maximum
+        if not ok:
+            raise ModelError(f"expected {self.range_text()}, found {shown!r}", field=field)
+
+
+_DEG = math.pi / 180.0
+#: Largest |latitude|, rad (89 deg). The three-axis equations carry tan L (the
+#: azimuth loop, the east velocity's transport rate v tan L / r): at 89 deg
+#: tan L = 57 and the linear error model still holds for the small errors it
+#: describes; closer to the pole the azimuth error grows without bound.
+MAX_LATITUDE = math.radians(89.0)
+
+#: Every key of every fixed section: section -> key -> Key. Defaults live in
+#: the dataclasses of :mod:`errbudget.model.parameters`.
+SCHEMA: dict[str, dict[str, Key]] = {
+    "earth": {
+        "radius": Key(("m",), "distance r from the Earth's centre to the pivot", positive=True,
+                      minimum=1e5, maximum=1e8),
+        "gravity": Key(("m/s**2",), "acceleration of gravity g", positive=True, minimum=0.1, maximum=100.0),
+        "rotation_rate": Key(("rad/s",), "Earth rotation rate omega_IE", nonnegative=True, minimum=0.0,
+                             maximum=1e-3),
+        "latitude": Key(("rad",), "latitude L (three-axis models; single-axis models do not use it)",
+                        minimum=-MAX_LATITUDE, maximum=MAX_LATITUDE, display=("deg", _DEG)),
+        "ellipticity": Key(("",), "ellipticity e of the Earth (three-axis models, report 5.4)", nonnegative=True,
+                           minimum=0.0, maximum=0.1),
+    },
+    "pendulum": {
+        "unbalance": Key(("kg*m",), "unbalance m h (or give mass and displacement)", positive=True,
+                         minimum=1e-6, maximum=1e3),
+        "mass": Key(("kg",), "pendulum mass m", positive=True, minimum=1e-3, maximum=1e4),
+        "displacement": Key(("m",), "distance h from pivot to centre of mass", positive=True,
+                            minimum=1e-9, maximum=10.0),
+        "moment_of_inertia": Key(("kg*m**2",), "J_P about the pivot (or give radius_of_gyration and mass)",
+                                 nonnegative=True, minimum=0.0, maximum=1e4),
+        "radius_of_gyration": Key(("m",), "radius of gyration about the pivot, J_P = m K^2", nonnegative=True,
+                                  minimum=0.0, maximum=10.0),
+    },
+    "tuning": {
+        "mistuning": Key(("",), "delta: A = (m r h - J_P)(1 - delta) (report 4.21, Example 1)",
+                         minimum=-1.0, maximum=1.0, exclusive=True),
+        "lag": Key(("s",), "T: A = (m r h - J_P)/(1 + p T) (report 4.21, Example 2)", nonnegative=True,
+                   minimum=1e-3, maximum=100.0, zero_ok=True),
+    },
+    "gyro": {
+        "angular_momentum": Key(("kg*m**2/s",), "rotor angular momentum H", positive=True,
+                                minimum=1e-5, maximum=10.0),
+        "float_inertia": Key(("kg*m**2",), "float inertia aJ about the output axis", positive=True,
+                             minimum=1e-20, maximum=1.0),   # down to the idealised fast float of scheme (i)
+        "float_damping": Key(("N*m*s/rad", "N*m*s"), "viscous damping c of the float", nonnegative=True,
+                             minimum=0.0, maximum=1e2),
+        "float_spring": Key(("N*m/rad", "N*m"), "float spring k (type 2 scheme i; default H^2/(m r h - J_P))",
+                            positive=True, minimum=1e-20, maximum=1e3),
+        "coupling": Key((), "type 2 tuning scheme of report 3.33", choices=("i", "ii", "iii")),
+    },
+    "platform": {
+        "bandwidth": Key(("rad/s",), "beta of the space-reference loop (type 1)", positive=True,
+                         minimum=0.1, maximum=1e4),
+        "damping": Key(("",), "zeta of the space-reference loop (type 1)", positive=True, minimum=0.05, maximum=10.0),
+        "gimbal_inertia": Key(("kg*m**2",), "gimbal inertia bJ (type 1)", positive=True, minimum=1e-6, maximum=1e3),
+    },
+}
+
+#: Keys of one ``[[sources]]`` entry (the range of ``value`` depends on the channel: :data:`SOURCE_LIMITS`).
+SOURCE_KEYS: dict[str, Key] = {
+    "name": Key((), "unique name of the source"),
+    "acts_on": Key((), "input channel", choices=tuple(ACTS_ON_UNITS)),
+    "kind": Key((), "statistical kind", choices=SOURCE_KINDS),
+    "value": Key(("*",), "magnitude: sigma, root PSD, or the value (see docs/model-file.md)"),
+    "correlation_time": Key(("s",), "tau of a gauss_markov source", positive=True,
+                            minimum=1e-2, maximum=units.MAX_TIME),
+    "axis": Key((), "axis of a three-axis source", choices=("x", "y", "z")),
+}
+
+#: Largest magnitude of a source, SI, by channel unit (the error model is
+#: linearised: beyond these the small-angle equations mean nothing). For a
+#: ``white`` source the limit is this times sqrt(SOURCE_REFERENCE_TIME), for a
+#: ``random_walk`` this divided by it; a float torque in N m is first divided
+#: by H and then limited as a drift. ``m/s`` (a velocity step) is limited
+#: relative to sqrt(r g) by :data:`MAX_SPEED_FRACTION`.
+SOURCE_LIMITS: dict[str, tuple[float, str, float]] = {
+    # channel SI unit: (limit SI, display unit, SI value of one display unit)
+    "rad/s": (1e-4, "deg/h", _DEG / 3600.0),      # 20.6 deg/h: Schuler tilt drift/omega_s <= 0.08 rad
+    "N*m": (1.0, "dyn*cm", 1e-7),                 # 1e7 dyn cm
+    "rad": (0.1, "deg", _DEG),                    # 5.7 deg: small angles
+}
+#: Reference time of the white and random-walk limits, s (1 h: a white source
+#: at its limit gives the channel limit's effect after an hour).
+SOURCE_REFERENCE_TIME = 3600.0
+#: Largest speed (a velocity step or ``[motion] speed``) as a fraction of
+#: sqrt(r g) (7900 m/s for the default Earth): the report's equations assume
+#: v << sqrt(r g); 0.2 sqrt(r g) is 1580 m/s for the default Earth.
+MAX_SPEED_FRACTION = 0.2
+#: Largest ``[motion] height``, m (the pivot stays near the reference radius).
+MAX_HEIGHT = 1e5
+
+#: Optional sections owned by other modules: name -> "module:function". The
+#: function takes the raw TOML value and ``field_prefix`` and returns an object
+#: stored in ``Model.extra[name]``.
+SECTION_PARSERS: dict[str, str] = {
+    "alignment": "errbudget.alignment:parse_alignment",
+    "requirements": "errbudget.model.requirements:parse_requirements_section",
+    "motion": "errbudget.plant.threeaxis:parse_motion",
+}
+
+TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)
+
+_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
+
+
+def _check_keys(table: dict, allowed, where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise ModelError(f"unknown key; expected one of {', '.join(allowed)}", field=f"{where}.{key}"
+                             if where else key)
+
+
+def _value(key: Key, raw, field: str) -> float | str:
+    if not key.units:
+        if not isinstance(raw, str):
+            raise ModelError(f"expected a string, found {raw!r}", field=field)
+        if key.choices and raw not in key.choices:
+            raise ModelError(f"expected one of {', '.join(repr(c) for c in key.choices)}, found {raw!r}",
+                             field=field)
+        return raw
+    value, _ = units.parse(raw, key.units, field=field)
+    check_value(key, value, field, found=raw)
+    return value
+
+
+def check_value(key: Key, value: float, field: str, *, found=None) -> None:
+    """Raise :class:`ModelError` unless ``value`` (SI) is finite, of the right sign and in ``key``'s range.
+
+    Model files and sweeps (:mod:`errbudget.model.keys`) both check through here.
+    """
+    shown = value if found is None else found
+    if not math.isfinite(value):
+        raise ModelError(f"expected a finite value, found {shown!r}", field=field)
+    if key.positive and not value > 0:
+        raise ModelError(f"expected a positive value, found {shown!r}", field=field)
+    if key.nonnegative and value < 0:
+        raise ModelError(f"expected a value >= 0, found {shown!r}", field=field)
+    key.check_range(value, field, found=shown)
+
+
+def _section(raw: dict, name: str) -> dict[str, Any]:
+    table = raw.get(name, {})
+    if not isinstance(table, dict):
+        raise ModelError("expected a table", field=name)
+    _check_keys(table, SCHEMA[name], name)
+    return {k: _value(SCHEMA[name][k], v, f"{name}.{k}") for k, v in table.items()}
+
+
+def _pendulum(values: dict[str, Any]) -> Pendulum:
+    out = {}
+    if "unbalance" in values:
+        if "mass" in values and "displacement" in values:
+            raise ModelError("give either unbalance or mass and displacement, not both", field="pendulum.unbalance")
+        out["unbalance"] = values["unbalance"]
+    elif "displacement" in values:
+        if "mass" not in values:
+            raise ModelError("displacement needs mass (or give unbalance = m h)", field="pendulum.mass")
+        out["unbalance"] = values["mass"] * values["displacement"]
+    if "moment_of_inertia" in values and "radius_of_gyration" in values:
+        raise ModelError("give either moment_of_inertia or radius_of_gyration, not both",
+                         field="pendulum.radius_of_gyration")
+    if "radius_of_gyration" in values:
+        if "mass" not in values:
+            raise ModelError("radius_of_gyration needs mass", field="pendulum.mass")
+        out["moment_of_inertia"] = values["mass"] * values["radius_of_gyration"] ** 2
+    elif "moment_of_inertia" in values:
+        out["moment_of_inertia"] = values["moment_of_inertia"]
+    return Pendulum(**out)
+
+
+def source_units(acts_on: str, kind: str) -> tuple[str, ...]:
+    """SI units a source's ``value`` may have, given its channel and kind.
+
+    A float torque may be a drift rate (rad/s) or a torque (N m, divided by H).
+    White sources are root PSDs (channel unit · s^0.5), random walks channel
+    unit / s^0.5.
+    """
+    base = [ACTS_ON_UNITS[acts_on]] + (["N*m"] if acts_on in ("float_torque", "float_torque_inertial") else [])
+    if kind == "white":
+        return tuple(f"({u})*s**0.5" for u in base)
+    if kind == "random_walk":
+        return tuple(f"({u})/s**0.5" for u in base)
+    return tuple(base)
+
+
+def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> tuple[float, str, float]:
+    """A source's ``value`` as written (``"50 dyn*cm"``) → SI, its unit as written, and the SI value of one unit.
+
+    The one path by which a source magnitude is read, from a model file or a
+    sweep: a float torque in N m is divided by the gyro's H (the drift m/H),
+    and the magnitude is checked by :func:`check_source_value`.
+
+    Raises
+    ------
+    InputError
+        For a wrong unit, a negative sigma or root PSD, or a magnitude out of range.
+    """
+    value, matched = units.parse(raw.strip() if isinstance(raw, str) else raw, source_units(acts_on, kind),
+                                 field=field)
+    unit_text = ""
+    if isinstance(raw, str):
+        m = _NUMBER.match(raw)
+        unit_text = m.group(2) if m else ""
+    scale = units.parse(f"1 {unit_text}", matched, field=field)[0] if unit_text else 1.0
+    if acts_on in ("float_torque", "float_torque_inertial") and "N*m" in matched:
+        value /= model.gyro.angular_momentum          # drift rate = m / H
+        scale /= model.gyro.angular_momentum
+    check_source_value(model, acts_on, kind, value, field=field, found=raw)
+    return value, unit_text, scale
+
+
+def source_limit(model: Model, acts_on: str, kind: str) -> tuple[float, str, float]:
+    """Largest |value| of a source, SI, with a display unit and its SI scale (see :data:`SOURCE_LIMITS`)."""
+    channel = ACTS_ON_UNITS[acts_on]
+    if channel == "m/s":
+        limit, unit, scale = MAX_SPEED_FRACTION * math.sqrt(model.earth.radius * model.earth.gravity), "m/s", 1.0
+    else:
+        limit, unit, scale = SOURCE_LIMITS[channel]
+    root = math.sqrt(SOURCE_REFERENCE_TIME)
+    if kind == "white":
+        return limit * root, f"{unit}*sqrt(h)", scale * 60.0
+    if kind == "random_walk":
+        return limit / root, f"{unit}/sqrt(h)", scale / 60.0
+    return limit, unit, scale
+
+
+def check_source_value(model: Model, acts_on: str, kind: str, value: float, *, field: str, found=None) -> None:
+    """Raise :class:`ModelError` unless a source magnitude (SI) is finite, >= 0 (but for deterministic) and in range."""
+    shown = value if found is None else found
+    if not math.isfinite(value):
+        raise ModelError(f"expected a finite value, found {shown!r}", field=field)
+    if kind != "deterministic" and value < 0:
+        raise ModelError(f"expected a magnitude >= 0 (sigma or root PSD), found {shown!r}", field=field)
+    limit, unit, scale = source_limit(model, acts_on, kind)
+    if abs(value) > limit:
+        if ACTS_ON_UNITS[acts_on] == "m/s":
+            why = f"{MAX_SPEED_FRACTION:g} sqrt(r g): the equations assume v << sqrt(r g)"
+        else:
+            why = "the error model is linear" + (": a float torque m is the drift m/H"
+                                                 if acts_on.startswith("float_torque") else "")
+        raise ModelError(f"expected |value| <= {limit / scale:.3g} {unit} ({why}), found {shown!r}", field=field)
+
+
+def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
+    where = f"sources[{index}]"
+    if not isinstance(raw, dict):
+        raise ModelError("expected a table [[sources]]", field=where)
+    _check_keys(raw, SOURCE_KEYS, where)
+    for required in ("name", "acts_on", "kind", "value"):
+        if required not in raw:
+            raise ModelError(f"missing key {required!r}; expected name, acts_on, kind and value", field=f"{where}.{required}")
+    name = _value(SOURCE_KEYS["name"], raw["name"], f"{where}.name")
+    where = f"sources.{name}"
+    if name in seen:
+        raise ModelError("duplicate source name; expected every name once", field=f"{where}.name")
+    seen.add(name)
+    kind = _value(SOURCE_KEYS["kind"], raw["kind"], f"{where}.kind")
+    acts_on = raw["acts_on"]
+    if not isinstance(acts_on, str):
+        raise ModelError(f"expected a string naming the channel, found {acts_on!r}", field=f"{where}.acts_on")
+    axes = acts_on_axes(model.mechanisation)
+    if acts_on not in axes:
+        raise ModelError(f"expected one of {', '.join(repr(a) for a in axes)} for a {model.mechanisation} system, "
+                         f"found {acts_on!r}", field=f"{where}.acts_on")
+    axis = raw.get("axis")
+    if axes[acts_on]:
+        if axis not in axes[acts_on]:
+            raise ModelError(f"expected axis {' | '.join(repr(a) for a in axes[acts_on])}, found {axis!r}",
+                             field=f"{where}.axis")
+    elif axis is not None:
+        raise ModelError(f"a {model.mechanisation} source takes no axis, found {axis!r}", field=f"{where}.axis")
+    if acts_on in ("velocity_step", "initial_tilt") and kind not in ("deterministic", "random_constant"):
+        raise ModelError(f"a {acts_on} is a step: expected kind 'deterministic' or 'random_constant', found {kind!r}",
+                         field=f"{where}.kind")
+    value, unit_text, scale = source_value(model, acts_on, kind, raw["value"], field=f"{where}.value")
+    tau = None
+    if kind == "gauss_markov":
+        if "correlation_time" not in raw:
+            raise ModelError("missing key; a gauss_markov source needs correlation_time (e.g. '1 h')",
+                             field=f"{where}.correlation_time")
+        tau = _value(SOURCE_KEYS["correlation_time"], raw["correlation_time"], f"{where}.correlation_time")
+    elif "correlation_time" in raw:
+        raise ModelError(f"correlation_time applies to gauss_markov sources only, this one is {kind!r}",
+                         field=f"{where}.correlation_time")
+    return Source(name=name, acts_on=acts_on, kind=kind, value=value, correlation_time=tau, axis=axis,
+                  unit=unit_text, unit_scale=scale)
+
+
+def _extra_section(name: str, raw) -> Any:
+    module, func = SECTION_PARSERS[name].split(":")
+    parser = getattr(importlib.import_module(module), func)
+    return parser(raw, field_prefix=name)
+
+
+def from_dict(raw: dict, *, source: str = "<model>") -> Model:
+    """Build and validate a :class:`Model` from a parsed TOML document.
+
+    Raises
+    ------
+    InputError
+        With ``source`` as the file name in its message.
+    """
+    try:
+        return _from_dict(raw, source)
+    except InputError as exc:
+        raise exc.with_source(source) from None
+
+
+def _from_dict(raw: dict, source: str) -> Model:
+    _check_keys(raw, TOP_LEVEL + tuple(SECTION_PARSERS), "")
+    for required in ("name", "mechanisation", "sources"):
+        if required not in raw:
+            raise ModelError("missing key; every model file needs name, mechanisation and [[sources]]",
+                             field=required)
+    name = raw["name"]
+    if not isinstance(name, str) or not name:
+        raise ModelError(f"expected a non-empty string, found {name!r}", field="name")
+    mech = raw["mechanisation"]
+    if not isinstance(mech, str):
+        raise ModelError(f"expected a string, found {mech!r}", field="mechanisation")
+    check_mechanisation(mech)
+    sections = {s: _section(raw, s) for s in SCHEMA}
+    gyro = Gyro(**sections["gyro"])
+    model = Model(
+        name=name,
+        mechanisation=mech,
+        description=str(raw.get("description", "")),
+        earth=Earth(**sections["earth"]),
+        pendulum=_pendulum(sections["pendulum"]),
+        tuning=Tuning(**sections["tuning"]),
+        gyro=gyro,
+        platform=Platform(**sections["platform"]),
+        path=source,
+    )
+    if not abs(model.tuning.mistuning) < 1:
+        raise ModelError(f"expected |mistuning| < 1 (a departure from Schuler tuning, A = K(1 - delta)), "
+                         f"found {model.tuning.mistuning!r}", field="tuning.mistuning")
+    if not model.kmr > 0:
+        raise ModelError(f"expected m r h > J_P (a pendulum that can be Schuler-tuned), found m r h = "
+                         f"{model.pendulum.unbalance * model.earth.radius:.6g} kg m^2 and J_P = "
+                         f"{model.pendulum.moment_of_inertia:.6g} kg m^2", field="pendulum.moment_of_inertia")
+    raw_sources = raw["sources"]
+    if not isinstance(raw_sources, list):
+        raise ModelError("expected an array of tables [[sources]]", field="sources")
+    if not raw_sources:
+        raise ModelError("expected at least one [[sources]] entry (a budget of no sources is empty)", field="sources")
+    seen: set[str] = set()
+    model = replace(model, sources=tuple(_source(s, i, model, seen) for i, s in enumerate(raw_sources)))
+    extra = {k: _extra_section(k, raw[k]) for k in SECTION_PARSERS if k in raw}
+    model = replace(model, extra=extra)
+    check_model(model)
+    return model
+
+
+def check_model(model: Model) -> None:
+    """Check that the model runs: stable loops, every source realisable.
+
+    Raises
+    ------
+    ModelError
+        For an unstable loop or a source that cannot act on its channel.
+    """
+    from ..plant.mechanisation import build_plant
+    from ..stochastic.sources import augment
+
+    if not model.sources:
+        raise ModelError("expected at least one source (a budget of no sources is empty)", field="sources")
+    check_ranges(model)
+    plant = build_plant(model)
+    for i, req in enumerate(model.extra.get("requirements", ())):
+        if req.output not in plant.outputs:
+            raise ModelError(f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}), "
+                             f"found {req.output!r}", field=f"requirements[{i}].output")
+    for s in model.sources:
+        try:
+            augment(plant, s)
+        except ModelError as exc:
+            raise ModelError(exc.message, field=f"sources.{s.name}.kind") from None
+
+
+def check_ranges(model: Model) -> None:
+    """Check every stored number of ``model`` against its range (what a sweep may have changed).
+
+    Raises
+    ------
+    ModelError
+        Naming the key, the range and the value.
+    """
+    for sec in ("earth", "tuning", "gyro", "platform"):
+        obj = getattr(model, sec)
+        for name, key in SCHEMA[sec].items():
+            value = getattr(obj, name, None)
+            if key.units and value is not None:
+                check_value(key, float(value), f"{sec}.{name}")
+    for name in ("unbalance", "moment_of_inertia"):
+        check_value(SCHEMA["pendulum"][name], model.pendulum.__dict__[name], f"pendulum.{name}")
+    for s in model.sources:
+        check_source_value(model, s.acts_on, s.kind, s.value, field=f"sources.{s.name}.value")
+        if s.correlation_time is not None:
+            check_value(SOURCE_KEYS["correlation_time"], s.correlation_time, f"sources.{s.name}.correlation_time")
+    motion = model.extra.get("motion")
+    if motion is not None:
+        vmax = MAX_SPEED_FRACTION * math.sqrt(model.earth.radius * model.earth.gravity)
+        speed = getattr(motion, "speed", 0.0)
+        if not (math.isfinite(speed) and 0 <= speed <= vmax):
+            raise ModelError(f"expected 0 .. {vmax:.4g} m/s ({MAX_SPEED_FRACTION:g} sqrt(r g): the equations "
+                             f"assume v << sqrt(r g)), found {speed!r} m/s", field="motion.speed")
+        height = getattr(motion, "height", 0.0)
+        if not (math.isfinite(height) and abs(height) <= MAX_HEIGHT):
+            raise ModelError(f"expected |height| <= {MAX_HEIGHT:g} m, found {height!r} m", field="motion.height")
+        course = getattr(motion, "course", 0.0)
+        if not (math.isfinite(course) and abs(course) <= 4 * math.pi):
+            raise ModelError(f"expected |course| <= 720 deg, found {math.degrees(course)!r} deg",
+                             field="motion.course")
+
+
+def notes(model: Model) -> tuple[str, ...]:
+    """Things a user may not expect of a valid model (``errbudget validate`` prints them on stderr)."""
+    if model.mechanisation in ("type1", "type2"):
+        return (("single-axis model: the budget does not use earth.latitude, earth.rotation_rate or "
+                 "earth.ellipticity (only 'errbudget align' uses latitude and rotation rate)"),)
+    return ()
+
+
+#: Largest model file errbudget reads, bytes (the shipped ones are a few kB).
+MAX_FILE_SIZE = 1 << 20
+
+
+def loads(text: str, *, source: str = "<string>") -> Model:
+    """Parse a model from TOML text (``source`` names it in error messages).
+
+    A leading byte-order mark (as some Windows editors write) is ignored.
+    """
+    import tomllib
+
+    text = text.removeprefix("\ufeff")
+    if "\x00" in text:
+        raise ModelError("not a text file (it contains NUL characters); expected a TOML model file", source=source)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"not valid TOML ({exc})", source=source) from None
+    except RecursionError:
+        raise ModelError("not a model file: arrays or tables nested too deeply", source=source) from None
+    return from_dict(raw, source=source)
+
+
+def read_text(path, *, what: str = "model file") -> str:
+    """The text of a regular file of at most :data:`MAX_FILE_SIZE` bytes, UTF-8 (a BOM is dropped).
+
+    Checks the file before reading it, so a FIFO, a device such as /dev/zero or
+    a huge file is refused instead of hanging or filling memory.
+
+    Raises
+    ------
+    InputError
+        Naming the file and what was expected.
+    """
+    import os
+    import stat
+
+    name = str(path)
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise InputError(f"cannot read the {what} ({exc.strerror})", source=name) from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "a special file")
+        raise InputError(f"expected a regular file, found {kind}", source=name)
+    if st.st_size > MAX_FILE_SIZE:
+        raise InputError(f"expected a {what} of at most {MAX_FILE_SIZE} bytes, found {st.st_size} bytes",
+                         source=name)
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_FILE_SIZE + 1)
+    except OSError as exc:
+        raise InputError(f"cannot read the {what} ({exc.strerror})", source=name) from None
+    if len(data) > MAX_FILE_SIZE:
+        raise InputError(f"expected a {what} of at most {MAX_FILE_SIZE} bytes", source=name)
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise InputError("expected UTF-8 text, found UTF-16 (save the file as UTF-8)", source=name)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"expected UTF-8 text, found the byte 0x{data[exc.start]:02x} at offset {exc.start}",
+                         source=name) from None
+
+
+def load(path) -> Model:
+    """Read and validate a model file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A ``.toml`` model file: a regular file of at most :data:`MAX_FILE_SIZE`
+        bytes, UTF-8 (a leading byte-order mark is ignored).
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read or is not a valid model.
+    """
+    return loads(read_text(path), source=str(path))
+
+
+#: The built-in default model: the report's type-1 example system.
+DEFAULT_MODEL = "type1-paper"
+
+
+def shipped_models() -> dict[str, pathlib.Path]:
+    """The model files inside the package, by name (file stem)."""
+    here = pathlib.Path(__file__).parent.parent / "models"
+    return {p.stem: p for p in sorted(here.glob("*.toml"))}
+
+
+def load_default() -> Model:
+    """The built-in default model (:data:`DEFAULT_MODEL`)."""
+    return load(shipped_models()[DEFAULT_MODEL])
+
+
+def resolve(name_or_path: str | None) -> Model:
+    """Load a model given a path, the name of a shipped model, or None (the default)."""
+    if name_or_path is None:
+        return load_default()
+    p = pathlib.Path(name_or_path)
+    if not p.exists() and name_or_path in shipped_models():
+        return load(shipped_models()[name_or_path])
+    return load(p)
+
+
+def defaults() -> dict[str, dict[str, float | str | None]]:
+    """The default of every :data:`SCHEMA` key, SI (for the documentation)."""
+    classes = {"earth": Earth, "pendulum": Pendulum, "tuning": Tuning, "gyro": Gyro, "platform": Platform}
+    out: dict[str, dict[str, float | str | None]] = {}
+    for sec, cls in classes.items():
+        inst = cls()
+        names = {f.name for f in fields(cls)}
+        out[sec] = {k: getattr(inst, k) if k in names else None for k in SCHEMA[sec]}
+    out["earth"]["latitude"] = math.degrees(Earth().latitude)
+    return out

@@ -1,0 +1,154 @@
+"""The validated, SI-valued description of a system: what a model file says.
+
+These frozen dataclasses are what :mod:`errbudget.model.modelfile` produces and what
+every physics module takes. No units here: every field is an SI float (angles
+in rad, times in s), with the unit stated in the field's comment.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+#: Source channels of the single-axis mechanisations (``acts_on``).
+SINGLE_AXIS_CHANNELS = ("float_torque", "pendulum_torque", "gimbal_torque", "resolver", "velocity_step")
+#: Statistical kinds a source may have.
+SOURCE_KINDS = ("deterministic", "random_constant", "white", "random_walk", "gauss_markov")
+#: Mechanisations.
+MECHANISATIONS = ("type1", "type2", "type1-3axis", "type2-3axis")
+
+
+@dataclass(frozen=True)
+class Earth:
+    """Earth and gravity model."""
+
+    radius: float = 6.4e6              # r, m (report 1.12)
+    gravity: float = 9.8               # g, m/s^2 (report 1.12)
+    rotation_rate: float = 7.292115e-5  # omega_IE, rad/s
+    latitude: float = math.radians(59.35)  # L, rad (Stockholm, where the report was written)
+    ellipticity: float = 0.0           # e, dimensionless; 0 = spherical Earth (report 5.4 uses e ~ 1/298)
+
+    @property
+    def schuler_rate(self) -> float:
+        """omega_s = sqrt(g/r), rad/s."""
+        return math.sqrt(self.gravity / self.radius)
+
+
+@dataclass(frozen=True)
+class Pendulum:
+    """The physical pendulum."""
+
+    unbalance: float = 0.2             # m h, kg*m (report 4.22: 0.2 kg m for 1 N m and 5 m/s^2)
+    moment_of_inertia: float = 1e-2    # J_P about the pivot, kg*m^2 (report 5.2)
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """How the synthesised inertia A(p) departs from the Schuler condition A = m r h - J_P."""
+
+    mistuning: float = 0.0             # delta, dimensionless: A = (m r h - J_P)(1 - delta)
+    lag: float = 0.0                   # T, s: A = (m r h - J_P)/(1 + p T)
+
+
+@dataclass(frozen=True)
+class Gyro:
+    """A single-degree-of-freedom floated gyro."""
+
+    angular_momentum: float = 0.01     # H, kg*m^2/s (1e5 g cm^2/s)
+    float_inertia: float = 1e-4        # aJ about the output axis, kg*m^2
+    float_damping: float = 0.1         # c, N*m*s/rad (viscous fluid)
+    float_spring: float | None = None  # k, N*m/rad; None = the tuned H^2/(m r h - J_P) (scheme i)
+    coupling: str = "iii"              # type 2 scheme of report 3.33: "i" | "ii" | "iii"
+
+
+@dataclass(frozen=True)
+class Platform:
+    """The type-1 single-axis inertially stabilised platform (space reference)."""
+
+    bandwidth: float = 100.0           # beta, rad/s (report 4.31)
+    damping: float = 0.7               # zeta, dimensionless (report 4.31)
+    gimbal_inertia: float = 1e-2       # bJ, kg*m^2
+
+
+@dataclass(frozen=True)
+class Source:
+    """One independent error source.
+
+    Attributes
+    ----------
+    name : str
+        Unique within a model.
+    acts_on : str
+        Input channel of the mechanisation (see :data:`SINGLE_AXIS_CHANNELS`).
+    kind : str
+        One of :data:`SOURCE_KINDS`.
+    value : float
+        SI magnitude in the channel's unit: sigma for ``random_constant`` and
+        ``gauss_markov``, the root PSD for ``white`` (channel unit * sqrt(s)) and
+        ``random_walk`` (channel unit / sqrt(s)), the value itself for
+        ``deterministic``.
+    correlation_time : float or None
+        tau, s (``gauss_markov`` only).
+    axis : str or None
+        ``"x" | "y" | "z"`` for three-axis models and alignment.
+    unit : str
+        The display unit the model file used for ``value`` (e.g. ``"deg/h"``).
+    unit_scale : float
+        SI value of one ``unit``: ``value / unit_scale`` is the magnitude as written.
+    """
+
+    name: str
+    acts_on: str
+    kind: str
+    value: float
+    correlation_time: float | None = None
+    axis: str | None = None
+    unit: str = ""
+    unit_scale: float = 1.0
+
+    @property
+    def channel(self) -> str:
+        """The plant input channel: ``acts_on``, suffixed ``_x``/``_y``/``_z`` when an axis is given."""
+        return f"{self.acts_on}_{self.axis}" if self.axis else self.acts_on
+
+    def scaled(self, factor: float) -> "Source":
+        """The same source with its magnitude multiplied by ``factor``."""
+        return replace(self, value=self.value * factor)
+
+
+@dataclass(frozen=True)
+class Model:
+    """A whole model file, validated, in SI units.
+
+    ``extra`` holds sections owned by other modules (``alignment``,
+    ``requirements``, ``course`` …) as already-parsed objects.
+    """
+
+    name: str
+    mechanisation: str
+    earth: Earth = field(default_factory=Earth)
+    pendulum: Pendulum = field(default_factory=Pendulum)
+    tuning: Tuning = field(default_factory=Tuning)
+    gyro: Gyro = field(default_factory=Gyro)
+    platform: Platform = field(default_factory=Platform)
+    sources: tuple[Source, ...] = ()
+    description: str = ""
+    path: str = "<model>"
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def kmr(self) -> float:
+        """K = m r h - J_P, the synthesised inertia of perfect tuning, kg*m^2 (eq. 1.25)."""
+        return self.pendulum.unbalance * self.earth.radius - self.pendulum.moment_of_inertia
+
+    def source(self, name: str) -> Source:
+        """The source called ``name``."""
+        for s in self.sources:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+    def with_sources(self, sources) -> "Model":
+        """A copy with another tuple of sources."""
+        return replace(self, sources=tuple(sources))

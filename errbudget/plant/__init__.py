@@ -1,0 +1,1 @@
+"""The error models of the report: linear plants of both mechanisations, single- and three-axis."""

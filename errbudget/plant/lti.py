@@ -1,0 +1,196 @@
+"""Continuous-time linear plants: the error model of a mechanisation.
+
+A :class:`LinearPlant` is the linearised error-state model of one mechanisation,
+
+.. math::  \\dot x = A x + B u, \\qquad y = C x + D u,
+
+with named input channels (where error sources act: ``"float_torque"``,
+``"pendulum_torque"``, ``"drift_x"`` …), named outputs (``"nav_error"``, or
+``"north"``, ``"east"``, ``"azimuth"``) and named states. All in SI units; each
+input's unit is recorded in :attr:`LinearPlant.input_units`.
+
+Single-axis paths are written in the report as transfer functions (eqs. 3.27,
+3.38); :func:`from_transfer_function` realises one in state space and
+:func:`stack` puts one realisation per input channel side by side (a
+block-diagonal, non-minimal realisation whose every block is well conditioned).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ModelError
+
+
+@dataclass(frozen=True)
+class LinearPlant:
+    """A continuous-time linear error model with labelled axes.
+
+    Attributes
+    ----------
+    a, b, c, d : numpy.ndarray
+        State matrix (n, n), input matrix (n, m), output matrix (p, n) and
+        feedthrough (p, m), SI units.
+    inputs : tuple of str
+        Input channel names, length m.
+    outputs : tuple of str
+        Output names, length p. Outputs are angles in rad.
+    states : tuple of str
+        State names, length n.
+    input_units : tuple of str
+        SI unit of each input channel, e.g. ``"rad/s"`` for a drift rate.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    states: tuple[str, ...]
+    input_units: tuple[str, ...] = field(default=())
+
+    def __post_init__(self):
+        n = self.a.shape[0]
+        m, p = len(self.inputs), len(self.outputs)
+        shapes = {"a": (n, n), "b": (n, m), "c": (p, n), "d": (p, m)}
+        for name, shape in shapes.items():
+            found = getattr(self, name).shape
+            if found != shape:
+                raise ValueError(f"LinearPlant.{name}: expected shape {shape} but found {found}")
+        if len(self.states) != n:
+            raise ValueError(f"LinearPlant.states: expected {n} names but found {len(self.states)}")
+        if self.input_units and len(self.input_units) != m:
+            raise ValueError(f"LinearPlant.input_units: expected {m} units but found {len(self.input_units)}")
+
+    def channel(self, name: str) -> int:
+        """Index of input channel ``name``."""
+        try:
+            return self.inputs.index(name)
+        except ValueError:
+            raise ModelError(f"unknown input channel {name!r}; expected one of {', '.join(self.inputs)}") from None
+
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of ``a`` (rad/s), sorted by real part."""
+        ev = np.linalg.eigvals(self.a)
+        return ev[np.argsort(ev.real)]
+
+    def check_stable(self, *, tol: float = 1e-9, what: str = "the loop") -> None:
+        """Raise :class:`ModelError` if any pole lies in the open right half-plane.
+
+        Marginal poles (integrators, the undamped Schuler pair) are allowed: a pole
+        is unstable when its real part exceeds ``tol`` times the largest pole
+        magnitude (and at least 1e-12 rad/s).
+        """
+        ev = self.poles()
+        if ev.size == 0:
+            return
+        limit = max(tol * float(np.max(np.abs(ev))), 1e-12)
+        bad = ev[ev.real > limit]
+        if bad.size:
+            worst = bad[np.argmax(bad.real)]
+            raise ModelError(
+                f"{what} is unstable: pole at {worst.real:+.6g}{worst.imag:+.6g}j rad/s; "
+                "expected every pole in the closed left half-plane"
+            )
+
+
+def from_transfer_function(num, den, *, input_name: str, output_name: str, state_prefix: str,
+                           input_unit: str = "") -> LinearPlant:
+    """Realise a SISO transfer function ``num(p)/den(p)`` in state space.
+
+    Parameters
+    ----------
+    num, den : array_like
+        Polynomial coefficients, highest power first (the convention of
+        :func:`scipy.signal.tf2ss`). ``den`` must not be of lower degree than ``num``.
+    input_name, output_name : str
+        Channel and output names.
+    state_prefix : str
+        States are named ``f"{state_prefix}{k}"``.
+    input_unit : str
+        SI unit of the input.
+
+    Returns
+    -------
+    LinearPlant
+        Controllable canonical form (scipy), diagonally balanced with
+        :func:`scipy.linalg.matrix_balance` so that widely spread poles do not
+        give badly scaled matrices.
+    """
+    from scipy.linalg import matrix_balance
+    from scipy.signal import tf2ss
+
+    num = np.atleast_1d(np.asarray(num, dtype=float))
+    den = np.atleast_1d(np.asarray(den, dtype=float))
+    num = np.trim_zeros(num, "f") if np.any(num) else np.zeros(1)
+    den = np.trim_zeros(den, "f")
+    if len(num) > len(den):
+        raise ValueError(f"transfer function to {output_name} from {input_name} is improper")
+    if not np.any(num):  # an identically zero path (e.g. a perfectly tuned manoeuvre error)
+        return LinearPlant(a=np.zeros((0, 0)), b=np.zeros((0, 1)), c=np.zeros((1, 0)), d=np.zeros((1, 1)),
+                           inputs=(input_name,), outputs=(output_name,), states=(), input_units=(input_unit,))
+    import warnings
+
+    from scipy.signal import BadCoefficients
+
+    with warnings.catch_warnings():
+        # scipy flags small leading numerator coefficients; ours are exact (leading zeros trimmed above),
+        # merely small in SI (e.g. gamma = J_P/(m r h) ~ 1e-8), and are kept on purpose.
+        warnings.simplefilter("ignore", BadCoefficients)
+        a, b, c, d = tf2ss(num / den[0], den / den[0])
+    n = a.shape[0]
+    if n:
+        _, (_, scale) = matrix_balance(a, permute=False, separate=True)
+        if np.all(np.isfinite(scale)) and np.all(scale > 0):
+            a = a * scale[None, :] / scale[:, None]
+            b = b / scale[:, None]
+            c = c * scale[None, :]
+    return LinearPlant(a=a, b=b.reshape(n, 1), c=c.reshape(1, n), d=np.atleast_2d(d).reshape(1, 1),
+                       inputs=(input_name,), outputs=(output_name,),
+                       states=tuple(f"{state_prefix}{k}" for k in range(n)), input_units=(input_unit,))
+
+
+def stack(plants: list[LinearPlant]) -> LinearPlant:
+    """Put plants with the same outputs and distinct inputs side by side.
+
+    The states are concatenated (block-diagonal ``a``), the inputs concatenated
+    and the outputs summed: ``y = sum_k (C_k x_k + D_k u_k)``.
+    """
+    from scipy.linalg import block_diag
+
+    outputs = plants[0].outputs
+    for p in plants:
+        if p.outputs != outputs:
+            raise ValueError(f"stack: expected outputs {outputs} but found {p.outputs}")
+    a = block_diag(*[p.a for p in plants]) if plants else np.zeros((0, 0))
+    b = block_diag(*[p.b for p in plants])
+    c = np.hstack([p.c for p in plants])
+    d = np.hstack([p.d for p in plants])
+    return LinearPlant(a=np.atleast_2d(a), b=np.atleast_2d(b), c=c, d=d,
+                       inputs=tuple(i for p in plants for i in p.inputs),
+                       outputs=outputs,
+                       states=tuple(s for p in plants for s in p.states),
+                       input_units=tuple(u for p in plants for u in (p.input_units or ("",) * len(p.inputs))))
+
+
+def series(first: LinearPlant, second: LinearPlant) -> LinearPlant:
+    """``second`` driven by the output of ``first`` (both SISO): ``y = G2(p) G1(p) u``.
+
+    .. math::
+        A = \\begin{pmatrix} A_1 & 0 \\\\ B_2 C_1 & A_2 \\end{pmatrix},\\;
+        B = \\begin{pmatrix} B_1 \\\\ B_2 D_1 \\end{pmatrix},\\;
+        C = (D_2 C_1 \\;\\; C_2),\\; D = D_2 D_1
+    """
+    n1, n2 = first.a.shape[0], second.a.shape[0]
+    a = np.zeros((n1 + n2, n1 + n2))
+    a[:n1, :n1] = first.a
+    a[n1:, :n1] = second.b @ first.c
+    a[n1:, n1:] = second.a
+    b = np.vstack([first.b, second.b @ first.d])
+    c = np.hstack([second.d @ first.c, second.c])
+    d = second.d @ first.d
+    return LinearPlant(a=a, b=b, c=c, d=d, inputs=first.inputs, outputs=second.outputs,
+                       states=first.states + second.states, input_units=first.input_units)

@@ -1,0 +1,102 @@
+"""Which error model a model file's ``mechanisation`` selects.
+
+=================  ==========================================  ======================
+mechanisation      model                                       outputs
+=================  ==========================================  ======================
+``type1``          single axis, platform + resolver (3.2)      ``nav_error``
+``type2``          single axis, gyros on the pendulum (3.3)    ``nav_error``
+``type1-3axis``    three axes over the rotating Earth (5.2)    ``north, east, azimuth``
+``type2-3axis``    three axes over the rotating Earth (5.3)    ``north, east, azimuth``
+=================  ==========================================  ======================
+"""
+
+from __future__ import annotations
+
+from ..errors import ModelError
+from ..model.parameters import MECHANISATIONS, Model
+
+SINGLE_AXIS = ("type1", "type2")
+#: Outputs whose error times the Earth radius is a position error (ε·r, m); ``azimuth`` is not one.
+POSITION_OUTPUTS = ("nav_error", "north", "east")
+THREE_AXIS = ("type1-3axis", "type2-3axis")
+#: Channels every mechanisation offers, by ``acts_on``; three-axis channels need an axis.
+_THREE_AXIS_ACTS_ON = {"float_torque": ("x", "y", "z"), "pendulum_torque": ("x", "y")}
+#: SI unit of each ``acts_on`` (shared by every mechanisation).
+ACTS_ON_UNITS = {
+    "float_torque": "rad/s",
+    "float_torque_inertial": "rad/s",   # type1-3axis: inertially fixed equatorial gyros (errbudget.plant.threeaxis)
+    "pendulum_torque": "N*m",
+    "gimbal_torque": "N*m",
+    "resolver": "rad",
+    "velocity_step": "m/s",
+    "initial_tilt": "rad",
+}
+
+
+def check_mechanisation(name: str) -> str:
+    """Return ``name`` if it is a known mechanisation, else raise :class:`ModelError`."""
+    if name not in MECHANISATIONS:
+        raise ModelError(f"expected one of {', '.join(repr(m) for m in MECHANISATIONS)}, found {name!r}",
+                         field="mechanisation")
+    return name
+
+
+def acts_on_axes(mechanisation: str) -> dict[str, tuple[str, ...]]:
+    """For each ``acts_on`` the axes it takes (empty tuple: no axis)."""
+    if mechanisation in SINGLE_AXIS:
+        from .singleaxis import CHANNELS
+
+        return {ch: () for ch in CHANNELS[mechanisation]}
+    try:
+        from . import threeaxis
+
+        return dict(getattr(threeaxis, "ACTS_ON_AXES", _THREE_AXIS_ACTS_ON))
+    except ImportError:  # pragma: no cover - the three-axis module ships with the package
+        return dict(_THREE_AXIS_ACTS_ON)
+
+
+def outputs(mechanisation: str) -> tuple[str, ...]:
+    """Output names of the mechanisation's error model."""
+    return ("nav_error",) if mechanisation in SINGLE_AXIS else ("north", "east", "azimuth")
+
+
+def check_coupling(model: Model) -> None:
+    """Refuse a ``gyro.coupling`` the mechanisation's error model does not implement.
+
+    The three-axis type-2 model has no gyro float: its synthesised inertia is K (1 - delta)/(1 + pT),
+    the tuning condition 3.34 met identically up to ``[tuning]`` (schemes ii and iii of report
+    3.33); the spring-restrained float of scheme (i) exists only in the single-axis model
+    (:func:`errbudget.plant.singleaxis.check_scheme_i`). Without this check ``coupling = "i"`` in a
+    ``type2-3axis`` file would be ignored and the budget of scheme (iii) printed under its name.
+
+    Raises
+    ------
+    ModelError
+        ``field="gyro.coupling"``.
+    """
+    if model.mechanisation == "type2-3axis" and model.gyro.coupling == "i":
+        raise ModelError("scheme 'i' (spring-restrained float) is modelled only in the single-axis type2 model; "
+                         "the type2-3axis model has no float dynamics (A = K(1 - delta)/(1 + pT), schemes 'ii'/'iii'): "
+                         "expected gyro.coupling = 'ii' or 'iii', found 'i'", field="gyro.coupling")
+
+
+def build_plant(model: Model):
+    """The :class:`~errbudget.plant.lti.LinearPlant` of ``model``'s mechanisation.
+
+    Raises
+    ------
+    ModelError
+        For an unknown mechanisation, a coupling it does not implement (:func:`check_coupling`), or a
+        loop its builder refuses (unstable, or not Schuler-tuned).
+    """
+    check_mechanisation(model.mechanisation)
+    check_coupling(model)
+    if model.mechanisation in SINGLE_AXIS:
+        from .singleaxis import build_plant as build
+    else:
+        try:
+            from .threeaxis import build_plant as build
+        except ImportError:  # pragma: no cover
+            raise ModelError(f"mechanisation {model.mechanisation!r} is not available in this build",
+                             field="mechanisation") from None
+    return build(model)

@@ -1,0 +1,77 @@
+"""Alignment results as Markdown, CSV or JSON text (display units live here)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+from ..units import convert
+
+ARCSEC = convert(1.0, "rad", "arcsec")   # display unit, from the one units module
+NAMES = ("tilt_x", "tilt_y", "azimuth")
+
+
+def _f(x: float, unit: float = ARCSEC) -> str:
+    return "n/a" if not math.isfinite(x) else f"{x * unit:.4g}"
+
+
+def render_alignment(result, fmt: str) -> str:
+    """``fmt`` is ``md``, ``csv`` or ``json``; see :func:`errbudget.alignment.alignment_json`."""
+    from ..alignment import alignment_json
+
+    if fmt == "json":
+        return json.dumps(alignment_json(result), indent=1, allow_nan=False) + "\n"
+    k, c = result.kalman, result.classical
+    if fmt == "csv":
+        lines = ["time [s],kalman_tilt_x_sd [rad],kalman_tilt_y_sd [rad],kalman_azimuth_sd [rad],"
+                 "classical_tilt_x_sd [rad],classical_tilt_y_sd [rad],classical_azimuth_sd [rad]"]
+        for i, t in enumerate(k.times_s):
+            cl = [repr(float(v)) for v in c.std_rad[i]]
+            lines.append(",".join([repr(float(t))] + [repr(float(v)) for v in k.std_rad[i]] + cl))
+        return "\n".join(lines) + "\n"
+    if fmt != "md":
+        raise ValueError(f"render_alignment: expected fmt md, csv or json, found {fmt!r}")
+    cfg = result.config
+    out = [f"# Alignment ({result.method})", "",
+           f"duration {cfg.duration:g} s, pick-off every {cfg.measurement_interval:g} s, "
+           + (f"S_z = {cfg.gyrocompass_coupling:g} (z drive, type 2)" if c.drive == "z" else
+            f"S_p = {cfg.gyrocompass_coupling:g} (polar-axis drive, type 1; S_z = S_p sin L = {c.effective_coupling:.4g})")
+           + f", tau = {cfg.damping_time_constant:g} s, couplings {c.couplings}", "",
+           "## Classical gyrocompass loop (report 5.5)", "", f"- {c.stability}",
+           "", "| pole [1/s] | time constant [s] |", "|---|---|"]
+    for p, tc in zip(c.poles, c.time_constants):
+        out.append(f"| {p.real:+.6g} {p.imag:+.6g}j | {tc:.6g} |")
+    out += ["", "Report's determinant (cubic) poles: "
+            + ", ".join(f"{p.real:+.4g}{p.imag:+.4g}j" for p in c.report_poles), ""]
+    if c.responses:
+        out += [f"| source | steady tilt_x [arcsec] | steady tilt_y [arcsec] | steady azimuth [arcsec] | "
+                f"SD at {cfg.duration:g} s: tilt_x | tilt_y | azimuth [arcsec] |", "|---|---|---|---|---|---|---|"]
+        for r in c.responses:
+            out.append(f"| {r.name} | " + " | ".join(_f(v) for v in r.steady_rad + r.sd_at_duration_rad) + " |")
+        out.append("| **bias-limited SD** | " + " | ".join(_f(v) for v in c.steady_sd_rad) + " | | | |")
+        out += ["", f"- azimuth error per m/s northward: {_f(c.azimuth_per_north_velocity)} arcsec/(m/s)",
+                f"- settling (azimuth SD within 10 % of its limit): {_f(c.settling_time_s, 1.0)} s"]
+    out += ["", "## Kalman fine alignment", "", "| time [s] | tilt_x SD [arcsec] | tilt_y SD [arcsec] | "
+            "azimuth SD [arcsec] |", "|---|---|---|---|"]
+    n = len(k.times_s)
+    for i in sorted({0, n // 8, n // 4, n // 2, n - 1}):
+        out.append(f"| {k.times_s[i]:g} | " + " | ".join(_f(v) for v in k.std_rad[i]) + " |")
+    out += ["", "| | tilt_x | tilt_y | azimuth |", "|---|---|---|---|",
+            "| bias limit [arcsec] | " + " | ".join(_f(v) for v in k.limit_sd_rad) + " |",
+            "| classical steady [arcsec] | " + " | ".join(_f(v) for v in c.steady_sd_rad) + " |", "",
+            f"- Kalman reaches the classical azimuth limit (+10 %) at {_f(result.kalman_time_to_classical_limit_s, 1.0)} s; "
+            f"speed-up over the classical loop: {_f(result.speedup, 1.0)}x"]
+    if result.simulation is not None:
+        s = result.simulation
+        err = s.truth[-1, :3] - s.estimate[-1, :3]
+        sd = [math.sqrt(s.covariance[-1, i, i]) for i in range(3)]
+        out += ["", "### Simulated run (seeded, noisy pick-off samples)", "",
+                "| | tilt_x | tilt_y | azimuth |", "|---|---|---|---|",
+                "| truth [arcsec] | " + " | ".join(_f(v) for v in s.truth[-1, :3]) + " |",
+                "| estimate [arcsec] | " + " | ".join(_f(v) for v in s.estimate[-1, :3]) + " |",
+                "| error / SD | " + " | ".join(f"{e / d:+.3g}" for e, d in zip(err, sd)) + " |"]
+    if result.coarse is not None:
+        sd = [math.sqrt(result.coarse.covariance[i, i]) for i in range(3)]
+        out += ["", "## Coarse alignment (gtsam)", "",
+                "predicted SD [arcsec]: " + ", ".join(f"{nm} {_f(v)}" for nm, v in zip(NAMES, sd))]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,188 @@
+"""Check results → text: the Monte Carlo validation and the accuracy gate.
+
+The companion of :mod:`errbudget.render.budget` for the two commands that end in a
+verdict (``montecarlo``, ``gate``): Markdown, CSV (ASCII ``snake_case [unit]``
+headers, full precision) and JSON (SI radians). Display units appear only here
+and in :mod:`errbudget.render.budget`. The text is ASCII, so that no console encoding
+can turn a verdict into an encoding error.
+"""
+
+from __future__ import annotations
+
+from .. import units
+from .budget import time_label, to_csv, to_json
+
+_ARCSEC = units.convert(1.0, "rad", "arcsec")
+
+
+def _number(value: float) -> str:
+    """Four significant digits, without exponent for ordinary magnitudes."""
+    v = float(value)
+    if v != 0 and (abs(v) >= 1e4 and abs(v) < 1e9):
+        return f"{v:.0f}"
+    return f"{v:.4g}"
+
+
+# ----------------------------------------------------------------------------- Monte Carlo
+
+
+def montecarlo_verdict(result) -> str:
+    """One line: consistent or not, with runs, seed and the band's confidence."""
+    basis = (f"{result.runs} runs, seed {result.seed}; {100 * result.confidence:g}% family-wise chi-square band, "
+             f"Bonferroni over {result.comparisons} comparisons ({100 * result.level:.4g}% each)")
+    if result.consistent:
+        return f"consistent: every sample RMS is inside its band; {basis}"
+    fails = result.failures()
+    where = "; ".join(f"{name} {output} at {time_label(t)}" for name, output, t in fails[:5])
+    more = f" and {len(fails) - 5} more" if len(fails) > 5 else ""
+    return f"INCONSISTENT: {len(fails)} sample RMS outside the band: {where}{more}; {basis}"
+
+
+def montecarlo_rows(result) -> list[dict]:
+    """Long-format rows: one per output, source (and total) and time, SI."""
+    rows = []
+    for o, output in enumerate(result.outputs):
+        for row in (*result.rows, result.total):
+            for k, t in enumerate(result.times):
+                pred = float(row.predicted_rms[k, o])
+                sample = float(row.sample_rms[k, o])
+                rows.append({
+                    "output": output, "source": row.name, "kind": row.kind, "time [s]": float(t),
+                    "predicted_rms [rad]": pred, "sample_rms [rad]": sample,
+                    "sample_over_predicted [1]": sample / pred if pred > 0 else (1.0 if sample == 0 else float("inf")),
+                    "band_low_rms [rad]": float(row.band_low[k, o]), "band_high_rms [rad]": float(row.band_high[k, o]),
+                    "inside_band": bool(row.within[k, o]),
+                })
+    return rows
+
+
+def montecarlo_json(result) -> dict:
+    """The documented JSON shape (total first), followed by the bands and the per-source rows."""
+    def per_output(array):
+        return {o: [float(v) for v in array[:, i]] for i, o in enumerate(result.outputs)}
+
+    def band(row):
+        return {o: {"low": [float(v) for v in row.band_low[:, i]], "high": [float(v) for v in row.band_high[:, i]]}
+                for i, o in enumerate(result.outputs)}
+
+    return {
+        "times_s": [float(t) for t in result.times],
+        "runs": result.runs,
+        "seed": result.seed,
+        "sample_rms_rad": per_output(result.total.sample_rms),
+        "predicted_rms_rad": per_output(result.total.predicted_rms),
+        "consistent": result.consistent,
+        "model": result.model,
+        "mechanisation": result.mechanisation,
+        "outputs": list(result.outputs),
+        "radius_m": result.radius,
+        "confidence": result.confidence,
+        "comparisons": result.comparisons,
+        "band_level": result.level,
+        "band_rms_rad": band(result.total),
+        "sources": [
+            {"name": r.name, "kind": r.kind, "sample_rms_rad": per_output(r.sample_rms),
+             "predicted_rms_rad": per_output(r.predicted_rms), "band_rms_rad": band(r), "consistent": r.consistent}
+            for r in result.rows
+        ],
+    }
+
+
+def montecarlo_markdown(result) -> str:
+    """Verdict, then per output a table of prediction, sample and band (arcsec)."""
+    import pandas as pd
+
+    parts = [f"# Monte Carlo validation: {result.model} ({result.mechanisation})", "",
+             montecarlo_verdict(result), ""]
+    for o, output in enumerate(result.outputs):
+        records = []
+        for row in (*result.rows, result.total):
+            for k, t in enumerate(result.times):
+                pred, sample = row.predicted_rms[k, o], row.sample_rms[k, o]
+                records.append({
+                    "source": row.name, "time": time_label(t),
+                    "predicted [arcsec]": pred * _ARCSEC, "sample [arcsec]": sample * _ARCSEC,
+                    "sample/predicted": sample / pred if pred > 0 else float("nan"),
+                    "band [arcsec]": f"[{_number(row.band_low[k, o] * _ARCSEC)}, {_number(row.band_high[k, o] * _ARCSEC)}]",
+                    "inside": ("exact (not simulated)" if row.kind == "deterministic"
+                               else "yes" if row.within[k, o] else "**NO**"),
+                })
+        frame = pd.DataFrame(records)
+        table = frame.to_markdown(index=False, floatfmt=("", "", ".5g", ".5g", ".4f", "", ""),
+                                  colalign=("left", "left", "right", "right", "right", "right", "left"),
+                                  missingval="-")
+        parts += [f"## {output}", "", table, ""]
+    return "\n".join(parts)
+
+
+def render_montecarlo(result, fmt: str) -> str:
+    """The Monte Carlo result as ``md``, ``csv`` or ``json`` text."""
+    if fmt == "json":
+        return to_json(montecarlo_json(result))
+    if fmt == "csv":
+        import pandas as pd
+
+        return to_csv(pd.DataFrame(montecarlo_rows(result)))
+    return montecarlo_markdown(result)
+
+
+# ----------------------------------------------------------------------------- gate
+
+
+def _display(value_rad: float, check, radius: float) -> str:
+    """An angle in the requirement's own kind of unit: metres for a length limit, else arcsec."""
+    if check.requirement.limit_is_length:
+        return f"{_number(value_rad * radius)} m"
+    return f"{_number(value_rad * _ARCSEC)} arcsec"
+
+
+def check_summary(check, radius: float) -> str:
+    """One line about one requirement: predicted vs limit, margin, largest source."""
+    r = check.requirement
+    sigma = f"{r.sigma:g} sigma = " if r.sigma != 1 else ""
+    relation = "<=" if check.passed else ">"
+    return (f"{r.text}: predicted {sigma}{_display(check.predicted, check, radius)} {relation} limit "
+            f"{_display(check.limit, check, radius)}, margin {_display(check.margin, check, radius)} "
+            f"({100 * check.margin_fraction:+.1f}%); largest source {check.largest_source} "
+            f"({100 * check.largest_share:.0f}% of the variance)")
+
+
+def gate_verdict(result) -> str:
+    """One line: PASS or FAIL, how many requirements hold."""
+    n, bad = len(result.checks), result.failures
+    if not bad:
+        return f"PASS: all {n} requirement{'s' if n != 1 else ''} hold for {result.model}"
+    worst = min(bad, key=lambda c: c.margin_fraction)
+    return (f"FAIL: {len(bad)} of {n} requirement{'s' if n != 1 else ''} fail for {result.model}; worst: "
+            f"{check_summary(worst, result.radius)}")
+
+
+def gate_markdown(result) -> str:
+    """The requirements table: requirement, predicted value, limit, margin, largest source, result."""
+    lines = ["| requirement | predicted | limit | margin | largest source | result |",
+             "|:--|--:|--:|--:|:--|:--|"]
+    for c in result.checks:
+        r = c.requirement
+        sigma = f"{r.sigma:g} sigma: " if r.sigma != 1 else ""
+        lines.append(f"| `{r.text}` | {sigma}{_display(c.predicted, c, result.radius)} | "
+                     f"{_display(c.limit, c, result.radius)} | {_display(c.margin, c, result.radius)} "
+                     f"({100 * c.margin_fraction:+.1f}%) | {c.largest_source} ({100 * c.largest_share:.0f}%) | "
+                     f"{'pass' if c.passed else '**FAIL**'} |")
+    return "\n".join(lines) + "\n"
+
+
+def render_gate(result) -> str:
+    """Verdict line, blank line, Markdown table."""
+    return f"{gate_verdict(result)}\n\n{gate_markdown(result)}"
+
+
+def step_summary(result) -> str:
+    """The Markdown appended to ``$GITHUB_STEP_SUMMARY``: a heading, the verdict, the table."""
+    return (f"### errbudget gate: {result.model} ({result.mechanisation})\n\n{gate_verdict(result)}\n\n"
+            f"{gate_markdown(result)}\n")
+
+
+def error_summary(model: str, message: str, exit_code: int) -> str:
+    """The Markdown appended to ``$GITHUB_STEP_SUMMARY`` when the gate could not evaluate (exit 2 or 3)."""
+    what = "bad input" if exit_code == 2 else "numerical failure or internal error"
+    return f"### errbudget gate: {model}\n\nERROR (exit {exit_code}, {what}): {message}\n\n"

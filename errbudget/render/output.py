@@ -1,0 +1,190 @@
+"""Writing results: to stdout, or atomically to a file.
+
+A regular file is written to a temporary file in the same folder and renamed
+over the target only when the whole text exists, so a failing command leaves no
+partial (or truncated) output file behind. Three cases are not a plain rename:
+
+* a **symbolic link** is written *through*: the temporary file goes next to the
+  link's final target and replaces that, so the link stays a link;
+* a **special file** — a character or block device (``/dev/null``, a
+  terminal), a FIFO — is opened and written directly: renaming over it would
+  replace the device node with a regular file (which root is allowed to do);
+  ``/dev/stdout`` is a link to whatever stdout is and is handled by these two rules;
+* a file the command **reads** (the model file, registered with :func:`protect`)
+  is refused, so ``-o model.toml`` cannot overwrite its own input.
+
+Every failure to write — a missing folder, no permission, a name too long for
+the file system, a full device, a closed or broken stdout — is an
+:class:`~errbudget.errors.InputError` (exit status 2) with one line naming the
+file, never a traceback.
+"""
+
+from __future__ import annotations
+
+import contextvars
+import os
+import pathlib
+import stat
+import sys
+import tempfile
+
+#: Real paths of the files the running command reads (see :func:`protect`).
+_PROTECTED: contextvars.ContextVar[tuple[str, ...]] = contextvars.ContextVar("errbudget_protected", default=())
+
+#: Characters of the target's name kept in the temporary file's name (a long name must not
+#: make the temporary name too long for the file system when the target's own name fits).
+_TMP_NAME_CHARS = 40
+
+
+def protect(path: str | os.PathLike) -> None:
+    """Register ``path`` as an input of the running command: writing output onto it is refused."""
+    _PROTECTED.set(_PROTECTED.get() + (os.path.realpath(path),))
+
+
+def reset_protected() -> contextvars.Token:
+    """Start a command with no protected inputs; returns the token to restore the previous state."""
+    return _PROTECTED.set(())
+
+
+def restore_protected(token: contextvars.Token) -> None:
+    """Undo :func:`reset_protected` at the end of a command."""
+    _PROTECTED.reset(token)
+
+
+def _reason(exc: BaseException) -> str:
+    return getattr(exc, "strerror", None) or " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _silence_stdout() -> None:
+    """Point file descriptor 1 at /dev/null, so that the interpreter's final flush of the text
+    that could not be written does not fail again (with a second message and exit status 120)."""
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(fd, sys.stdout.fileno())
+        finally:
+            os.close(fd)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def write_text(path: str | os.PathLike | None, text: str) -> None:
+    """Write ``text`` to ``path`` atomically; ``None`` or ``"-"`` means stdout.
+
+    Raises
+    ------
+    InputError
+        If it cannot be written; for stdout: closed, on a full device, or a
+        pipe whose reader has gone (a gate's verdict must not be lost silently).
+    """
+    from ..errors import InputError
+
+    if path is None or str(path) == "-":
+        stream = sys.stdout
+        if stream is None:   # the process was started with file descriptor 1 closed
+            raise InputError("cannot write to stdout: it is closed", field="output")
+        try:
+            stream.write(text)
+            stream.flush()
+        except (OSError, ValueError) as exc:   # ValueError: I/O operation on a closed file
+            _silence_stdout()
+            raise InputError(f"cannot write to stdout ({_reason(exc)})", field="output") from None
+        return
+    write_bytes(path, text.encode("utf-8"))
+
+
+def _mode(target: pathlib.Path) -> int:
+    """The permission bits the file gets: an existing file's, else 0o666 less the umask."""
+    try:
+        return target.stat().st_mode & 0o7777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
+def _is_input(real: str) -> bool:
+    for p in _PROTECTED.get():
+        if p == real:
+            return True
+        try:
+            if os.path.samefile(p, real):   # a hard link to the input
+                return True
+        except OSError:
+            pass
+    return False
+
+
+def write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path``: atomically (temporary file + rename) for a regular file,
+    through a symbolic link to its target, directly to a device or FIFO.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be written (missing folder, no permission, name too
+        long, full device …) or is an input of the command: exit status 2.
+    """
+    from ..errors import InputError
+
+    def fail(reason: str) -> InputError:
+        return InputError(f"cannot write {str(path)!r} ({reason})", field="output")
+
+    if not str(path):
+        raise InputError("cannot write '': expected a file name", field="output")
+    try:
+        st = os.stat(path)   # follows symbolic links, including /proc's (/dev/stdout -> a pipe)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:   # ENAMETOOLONG, ELOOP, EACCES …
+        raise fail(_reason(exc)) from None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise InputError(f"cannot write {str(path)!r}: expected a file name", field="output")
+    real = pathlib.Path(os.path.realpath(path))   # the final target of every symbolic link
+    if _is_input(str(real)):
+        raise InputError(f"cannot write {str(path)!r}: it is an input of this command (the model file); "
+                         "choose another output file", field="output")
+    if st is not None and not stat.S_ISREG(st.st_mode):   # device, FIFO, socket: write in place
+        try:
+            with open(path, "wb") as fh:
+                fh.write(data)
+        except OSError as exc:
+            raise fail(_reason(exc)) from None
+        return
+    folder = real.parent
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{real.name[:_TMP_NAME_CHARS]}.", suffix=".tmp")
+    except OSError as exc:
+        raise fail(_reason(exc)) from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, _mode(real))   # mkstemp makes 0600; give the file ordinary permissions
+        os.replace(tmp, real)
+    except BaseException as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(exc, OSError):
+            raise fail(_reason(exc)) from None
+        raise
+
+
+def make_dir(path: str | os.PathLike) -> pathlib.Path:
+    """Create folder ``path`` (and parents) if needed.
+
+    Raises
+    ------
+    InputError
+        If it cannot be created (a file of that name exists, no permission …).
+    """
+    from ..errors import InputError
+
+    p = pathlib.Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the folder {str(path)!r} ({_reason(exc)})", field="out-dir") from None
+    return p
+

@@ -1,0 +1,151 @@
+"""Plots of a budget against time, like the report's Figure 4.31.
+
+Each source's contribution and the total (root-sum-square) against time, one
+panel per output, with a legend below, the angle in arc seconds on the left axis
+and, for position outputs, the position error ε·r in metres on the right; optionally the requirement
+(a horizontal line at limit / k and a marker at its time) and log–log axes
+(on which a constant float torque grows with slope 1 and a random one with
+slope 1/2, the two curves of Fig. 4.31).
+
+matplotlib is imported inside the functions, with the Agg canvas and no pyplot
+state. PNG and SVG output is deterministic: no date or software version in the
+metadata, and a fixed SVG id salt.
+"""
+
+from __future__ import annotations
+
+import io
+import pathlib
+
+import numpy as np
+
+from ..errors import InputError
+from ..plant.mechanisation import POSITION_OUTPUTS
+
+#: Output formats by file suffix.
+FORMATS = {".png": "png", ".svg": "svg"}
+#: Metadata that keeps the files byte-stable (no date, no software version).
+_METADATA = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
+#: Points of the default time grid.
+DEFAULT_POINTS = 480
+
+
+def plot_format(path) -> str:
+    """``"png"`` or ``"svg"`` from the file suffix.
+
+    Raises
+    ------
+    InputError
+        For any other suffix.
+    """
+    suffix = pathlib.Path(str(path)).suffix.lower()
+    if suffix not in FORMATS:
+        raise InputError(f"expected a file ending in .png or .svg, found {str(path)!r}", field="output")
+    return FORMATS[suffix]
+
+
+def plot_times(until: float, points: int = DEFAULT_POINTS) -> np.ndarray:
+    """A uniform grid of ``points`` times in (0, until], s (t = 0 is left out for log axes)."""
+    if not until > 0:
+        raise InputError(f"expected a positive end time, found {until!r} s", field="until")
+    return np.linspace(until / points, until, points)
+
+
+def budget_figure(result, *, log: bool = False, requirement=None, title: str | None = None):
+    """A :class:`matplotlib.figure.Figure` of ``result`` (a :class:`~errbudget.analysis.budget.BudgetResult`)."""
+    from matplotlib.figure import Figure
+
+    from .. import units
+
+    arcsec = units.convert(1.0, "rad", "arcsec")
+    hours = result.times / 3600.0
+    n_out = len(result.outputs)
+    n_entries = len(result.contributions) + 1 + (requirement is not None)
+    legend_rows = (n_entries + 1) // 2
+    height = 1.2 + 2.8 * n_out + 0.2 * legend_rows
+    fig = Figure(figsize=(8.0, height), dpi=100)
+    axes = [fig.add_subplot(n_out, 1, i + 1) for i in range(n_out)]
+    for o, (ax, output) in enumerate(zip(axes, result.outputs)):
+        for c in result.contributions:
+            y = c.rms[:, o] * arcsec
+            label = f"{c.name} ({c.kind.replace('_', ' ')})"
+            ax.plot(hours, _positive(y) if log else y, linewidth=1.2, label=label)
+        total = result.total_rms[:, o] * arcsec
+        ax.plot(hours, _positive(total) if log else total, color="black", linewidth=2.0, label="total (rss)")
+        if requirement is not None and requirement.output == output:
+            limit = requirement.limit_rad(result.radius) / requirement.sigma * arcsec
+            label = f"requirement {requirement.text}" + (" (limit / k)" if requirement.sigma != 1 else "")
+            ax.axhline(limit, color="red", linestyle="--", linewidth=1.2, label=label)
+            ax.plot([requirement.time / 3600.0], [limit], marker="v", color="red", markersize=8, linestyle="none")
+        if log:
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+        else:
+            ax.set_xlim(0.0, float(hours[-1]))
+            ax.set_ylim(bottom=0.0)
+        ax.set_xlabel("time [h]")
+        ax.set_ylabel(f"{output} RMS [arcsec]")
+        if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
+            scale = result.radius / arcsec
+            right = ax.secondary_yaxis("right", functions=(lambda x, s=scale: x * s, lambda m, s=scale: m / s))
+            right.set_ylabel("position error [m]")
+        ax.grid(True, which="both", alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    bottom = (0.25 + 0.2 * legend_rows) / height
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    fig.suptitle(title or f"Error budget: {result.model} ({result.mechanisation})")
+    fig.tight_layout(rect=(0.0, bottom, 1.0, 1.0))
+    return fig
+
+
+def _positive(y: np.ndarray) -> np.ndarray:
+    """Zeros (and negatives) become NaN so that log axes leave gaps instead of failing."""
+    out = np.asarray(y, dtype=float).copy()
+    out[out <= 0] = np.nan
+    return out
+
+
+def render_figure(fig, fmt: str) -> bytes:
+    """The figure as PNG or SVG bytes, deterministic."""
+    import matplotlib
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    buf = io.BytesIO()
+    with matplotlib.rc_context({"svg.hashsalt": "errbudget", "svg.fonttype": "path"}):
+        fig.savefig(buf, format=fmt, metadata=_METADATA[fmt])
+    return buf.getvalue()
+
+
+def plot_budget(result, path, *, log: bool = False, requirement=None, title: str | None = None) -> None:
+    """Draw ``result`` to ``path`` (.png or .svg), written atomically."""
+    from .output import write_bytes
+
+    fmt = plot_format(path)
+    fig = budget_figure(result, log=log, requirement=requirement, title=title)
+    write_bytes(path, render_figure(fig, fmt))
+
+
+def plot_model(model, path, *, until: float = 86400.0, log: bool = False, requirement=None,
+               points: int = DEFAULT_POINTS) -> None:
+    """Run the budget of ``model`` on ``points`` times up to ``until`` s and draw it to ``path``.
+
+    Raises
+    ------
+    InputError
+        For an unknown file suffix, a bad end time, or a requirement on an output the model lacks.
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> plot_model(load_default(), "budget.png", until=4 * 3600.0)  # doctest: +SKIP
+    """
+    from ..analysis.budget import run_budget
+    from ..plant.mechanisation import outputs
+
+    plot_format(path)  # fail before computing
+    if requirement is not None:
+        requirement.check_outputs(outputs(model.mechanisation))
+    result = run_budget(model, plot_times(until, points))
+    plot_budget(result, path, log=log, requirement=requirement)

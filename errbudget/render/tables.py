@@ -1,0 +1,229 @@
+"""Rendering of report tables, allocations and sweeps as Markdown, CSV and JSON.
+
+Companion of :mod:`errbudget.render.budget` (which renders budgets). CSV: one header
+row of ``snake_case [unit]`` names, full float precision, numbers as numbers.
+Markdown: :meth:`pandas.DataFrame.to_markdown`, with notes under the table.
+JSON: SI values plus display values; ``null`` for an unlimited magnitude.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .budget import time_label, to_csv, to_json
+
+#: Float format of Markdown tables.
+MD_FLOAT = ".4g"
+
+
+def _md(frame) -> str:
+    return frame.to_markdown(index=False, floatfmt=MD_FLOAT)
+
+
+# --------------------------------------------------------------------------- report tables
+
+def table_markdown(table, *, level: int = 2) -> str:
+    """One report table as Markdown: heading, constants and method, the table, notes."""
+    head = "#" * level
+    consts = ", ".join(f"{name} = {value:g} {unit}" for name, value, unit in table.constants)
+    n = len(table.comparisons)
+    bad = len(table.disagreements)
+    status = (f"all {n} compared cells round to the printed values" if not bad
+              else f"{bad} of {n} compared cells differ from the printed values beyond rounding")
+    label = "Example 2 (4.21)" if table.id == "example-2" else f"Table {table.id}"
+    parts = [f"{head} {label}: {table.title}", "",
+             f"Method: {table.method}. Constants: {consts}. Columns *_printed are the report's values, *_ratio "
+             f"= computed / printed; {status}.", "",
+             _md(table.frame(with_meta=False)), ""]
+    if table.notes:
+        parts += ["Notes:", ""] + [f"- {note}" for note in table.notes] + [""]
+    return "\n".join(parts)
+
+
+def table_csv(table) -> str:
+    """One report table as CSV (with its constants and method as columns)."""
+    return to_csv(table.frame(with_meta=True))
+
+
+def tables_markdown(tables) -> str:
+    """Several report tables as one Markdown document."""
+    parts = ["# The report's tables, regenerated", ""]
+    parts += [table_markdown(t) for t in tables]
+    return "\n".join(parts)
+
+
+# --------------------------------------------------------------------------- allocation
+
+def _shown(x: float, scale: float) -> float | None:
+    from ..model.keys import shown
+
+    return shown(x, scale) if math.isfinite(x) else None
+
+
+def allocation_json(a) -> dict:
+    """The allocation in the documented JSON shape (display units; SI beside them)."""
+    req = a.requirement
+    return {
+        "requirement": req.text,
+        "model": a.model,
+        "output": req.output,
+        "time_s": req.time,
+        "sigma": req.sigma,
+        "limit_rad": a.limit,
+        "predicted_rad": a.predicted,
+        "met": a.met,
+        "predicted_allocated_rad": a.predicted_allocated,
+        "sources": [
+            {"name": s.name, "unit": s.unit, "value": s.shown(s.value),
+             "alone_max": _shown(s.alone_max, s.unit_scale), "allocated": _shown(s.allocated, s.unit_scale),
+             "kind": s.kind, "acts_on": s.acts_on, "weight": s.weight, "contribution_rad": s.contribution,
+             "sensitivity_rad_per_unit": s.sensitivity * s.unit_scale}
+            for s in a.sources
+        ],
+        "params": [
+            {"name": p.name, "unit": p.unit, "value": _shown(p.value, p.unit_scale), "max": _shown(p.max, p.unit_scale),
+             "limited_by": p.limited_by, "predicted_at_max_rad": p.predicted_at_max}
+            for p in a.params
+        ],
+        "requirements": [{"requirement": c.requirement.text, "limit_rad": c.limit, "predicted_rad": c.predicted,
+                          "predicted_allocated_rad": c.predicted_allocated} for c in a.checks],
+    }
+
+
+def allocation_frame(a):
+    """One row per source, then one per parameter (``row_type``), display units in column ``unit``."""
+    import pandas as pd
+
+    rows = []
+    for s in a.sources:
+        rows.append({"row_type": "source", "name": s.name, "kind": s.kind, "unit": s.unit,
+                     "value": s.shown(s.value), "alone_max": _nan(s.alone_max / s.unit_scale),
+                     "allocated": _nan(s.allocated / s.unit_scale), "weight": s.weight,
+                     "contribution [rad]": s.contribution, "contribution [arcsec]": s.contribution * _arcsec(),
+                     "limited_by": "" if s.sensitivity > 0 else "no effect"})
+    for p in a.params:
+        rows.append({"row_type": "param", "name": p.name, "kind": "", "unit": p.unit, "value": p.value / p.unit_scale,
+                     "alone_max": _nan(p.max / p.unit_scale), "allocated": float("nan"), "weight": float("nan"),
+                     "contribution [rad]": float("nan"), "contribution [arcsec]": float("nan"),
+                     "limited_by": p.limited_by})
+    return pd.DataFrame(rows)
+
+
+def _nan(x: float) -> float:
+    """An unlimited value is an empty CSV cell (a spreadsheet reads no number as 'inf')."""
+    return x if math.isfinite(x) else float("nan")
+
+
+def _arcsec() -> float:
+    from .. import units
+
+    return units.convert(1.0, "rad", "arcsec")
+
+
+def allocation_csv(a) -> str:
+    """CSV: one header row; ``alone_max`` holds a parameter's ``max``; an empty cell is unlimited."""
+    return to_csv(allocation_frame(a))
+
+
+def allocation_markdown(a) -> str:
+    """The component-accuracy table as Markdown."""
+    import pandas as pd
+
+    req = a.requirement
+    arcsec = _arcsec()
+    lines = [f"# Component accuracy: {a.model}", "",
+             f"Requirement `{req.text}`: limit {a.limit:.6g} rad = {a.limit * arcsec:.4g} arcsec = "
+             f"{a.limit * a.radius:.4g} m at {time_label(req.time)}"
+             + (f", on {req.sigma:g} sigma" if req.sigma != 1 else "") + ".",
+             f"The model as it is predicts {a.predicted:.6g} rad ({a.predicted * arcsec:.4g} arcsec): "
+             f"{'met' if a.met else 'NOT met'} (ratio {a.predicted / a.limit:.4f}).", "",
+             "`alone max` is the largest magnitude that meets the requirement with every other source at zero; "
+             "`allocated` is a joint allocation that meets it with equality, each source taking the share "
+             "weight / sum of weights of the variance budget. Both were checked by running the budget again.", ""]
+    if a.checks:  # several requirements: the binding one above, every one here
+        lines += [f"Every one of {len(a.checks)} requirements holds with both columns (the smallest magnitude "
+                  "over the requirements):", ""]
+        lines += [f"- `{c.requirement.text}`: now {c.predicted / c.limit:.4f} of the limit, allocated "
+                  f"{c.predicted_allocated / c.limit:.6f}" for c in a.checks] + [""]
+
+    def show(x, fmt=MD_FLOAT):
+        if math.isnan(x):
+            return "none"
+        return "unlimited" if not math.isfinite(x) else format(x, fmt)
+
+    frame = pd.DataFrame([{"source": s.name, "kind": s.kind, "unit": s.unit or "-", "value": s.shown(s.value),
+                           "alone max": show(s.shown(s.alone_max)), "allocated": show(s.shown(s.allocated)),
+                           "weight": s.weight, "now [arcsec]": s.contribution * arcsec} for s in a.sources])
+    lines += [frame.to_markdown(index=False, floatfmt=MD_FLOAT), "",
+              f"With the allocated magnitudes: {a.predicted_allocated:.9g} rad against {a.limit:.9g} rad "
+              f"(ratio {a.predicted_allocated / a.limit if a.limit else float('nan'):.9f}).", ""]
+    if a.params:
+        pframe = pd.DataFrame([{"parameter": p.name, "unit": p.unit or "-", "value": p.value / p.unit_scale,
+                                "max": show(p.max / p.unit_scale, ".6g"), "limited by": p.limited_by}
+                               for p in a.params])
+        lines += ["## Parameters", "",
+                  "The largest value of each parameter, every source at its magnitude, that meets the requirement.",
+                  "", pframe.to_markdown(index=False, floatfmt=".6g"), ""]
+    return "\n".join(lines)
+
+
+def allocations_markdown(allocations) -> str:
+    """Several allocations of one model (one per requirement) as one Markdown document."""
+    parts = []
+    for a in allocations:
+        text = allocation_markdown(a)
+        parts.append(text.replace(f"# Component accuracy: {a.model}", f"# Component accuracy: {a.model}: "
+                                  f"`{a.requirement.text}`", 1))
+    return "\n".join(parts)
+
+
+def allocations_csv(allocations) -> str:
+    """Several allocations as one CSV, a ``requirement`` column first."""
+    import pandas as pd
+
+    frames = []
+    for a in allocations:
+        frame = allocation_frame(a)
+        frame.insert(0, "requirement", a.requirement.text)
+        frames.append(frame)
+    return to_csv(pd.concat(frames, ignore_index=True))
+
+
+def render_allocation(a, fmt: str) -> str:
+    """The allocation as ``md``, ``csv`` or ``json``."""
+    if fmt == "json":
+        return to_json(allocation_json(a))
+    if fmt == "csv":
+        return allocation_csv(a)
+    return allocation_markdown(a)
+
+
+# --------------------------------------------------------------------------- sweeps
+
+def sweep_json(result) -> dict:
+    """The sweep: its parameters and metrics, then one record per grid point."""
+    from ..model.keys import display
+
+    return {
+        "model": result.model,
+        "vary": [{"name": v.key.key, "unit": v.key.unit, "values": [display(v.key, x) for x in v.values]}
+                 for v in result.varies],
+        "metrics": [{"name": m.name, "text": m.text} for m in result.metrics],
+        "rows": result.rows(),
+    }
+
+
+def sweep_markdown(result) -> str:
+    """The sweep grid as Markdown."""
+    metrics = "; ".join(f"`{m.text}`" for m in result.metrics)
+    return "\n".join([f"# Sweep: {result.model}", "", f"Metrics: {metrics} (total RMS of all sources).", "",
+                      _md(result.frame()), ""])
+
+
+def render_sweep(result, fmt: str) -> str:
+    """The sweep as ``md``, ``csv`` or ``json``."""
+    if fmt == "json":
+        return to_json(sweep_json(result))
+    if fmt == "csv":
+        return to_csv(result.frame())
+    return sweep_markdown(result)

@@ -1,0 +1,1 @@
+"""Error sources as shaping filters, exact discretisation and the one propagation engine."""

@@ -1,0 +1,143 @@
+"""Exact discretisation of a linear system driven by white noise.
+
+For :math:`\\dot x = A x + G w`, with :math:`w` white of power spectral density
+matrix :math:`Q` (so :math:`W = G Q G^T`), the exact transition over a step
+:math:`\\Delta t` is
+
+.. math::
+
+    \\Phi = e^{A \\Delta t}, \\qquad
+    Q_d = \\int_0^{\\Delta t} e^{A s}\\, W\\, e^{A^T s}\\, ds .
+
+Why not one matrix exponential
+------------------------------
+The error models here are stiff: platform and gyro loop poles near 100 rad/s
+(and up to 1e8 rad/s for the differentiator-lag pole :math:`1/(\\gamma T)` of a
+pendulum that keeps its own inertia :math:`J_P`) sit beside the Schuler pole
+(1/800 rad/s) and the Earth rate (7.3e-5 rad/s). Van Loan's block exponential
+contains :math:`e^{-A\\Delta t}`, which grows like :math:`e^{|\\lambda|\\Delta t}` and
+destroys every digit; squaring :math:`\\Phi` from a tiny step loses the slow modes,
+because :math:`e^{Ah} = I + O(10^{-12})` keeps only four digits of the increment.
+
+What this module does
+---------------------
+1. Split :math:`\\Delta t = 2^k h` with :math:`\\|A\\|_1 h \\le 1/2`.
+2. On the short step compute the *increment* :math:`E_h = e^{Ah} - I = A\\,\\int_0^h e^{As}ds`
+   (from the exponential of :math:`[[A, I], [0, 0]]h`, no cancellation) and
+   :math:`Q_h` by Van Loan's method (accurate because :math:`\\|A h\\|` is small).
+3. Double *k* times:  :math:`Q_{2h} = Q_h + \\Phi_h Q_h \\Phi_h^T`,
+   :math:`E_{2h} = E_h (2I + E_h)` — both exact identities.
+4. Return :math:`\\Phi = I + E`, and :math:`Q_d` symmetrised.
+
+Every step keeps relative precision in the slow modes, whatever the ratio of
+fast to slow poles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import NumericalError
+
+#: Largest ||A h||_1 of the short step.
+SHORT_STEP_NORM = 0.5
+
+
+def _short_step(a: np.ndarray, w: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    from scipy.linalg import expm
+
+    n = a.shape[0]
+    # [[A, I], [0, 0]] h  ->  [[e^{Ah}, S], [0, I]],  S = int_0^h e^{As} ds,  E = A S
+    aug = np.zeros((2 * n, 2 * n))
+    aug[:n, :n] = a * h
+    aug[:n, n:] = np.eye(n) * h
+    s = expm(aug)[:n, n:]
+    e = a @ s
+    # Van Loan: expm([[-A, W], [0, A^T]] h) = [[., F12], [0, F22]],  Q = F22^T F12
+    vl = np.zeros((2 * n, 2 * n))
+    vl[:n, :n] = -a * h
+    vl[:n, n:] = w * h
+    vl[n:, n:] = a.T * h
+    f = expm(vl)
+    q = f[n:, n:].T @ f[:n, n:]
+    return e, 0.5 * (q + q.T)
+
+
+def discretize(a, w, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact transition matrix and process-noise covariance over one step.
+
+    Parameters
+    ----------
+    a : array_like, shape (n, n)
+        Continuous-time state matrix, 1/s.
+    w : array_like, shape (n, n)
+        Noise intensity :math:`W = G Q G^T` (state units squared per second),
+        symmetric positive semi-definite; zeros for a noise-free system.
+    dt : float
+        Step, s (>= 0).
+
+    Returns
+    -------
+    phi : numpy.ndarray, shape (n, n)
+        :math:`e^{A\\,dt}`.
+    qd : numpy.ndarray, shape (n, n)
+        :math:`\\int_0^{dt} e^{As} W e^{A^Ts} ds`, symmetric.
+
+    Raises
+    ------
+    NumericalError
+        If the result is not finite.
+
+    Examples
+    --------
+    A double integrator driven by white acceleration of PSD q has
+    :math:`Q_d = q [[dt^3/3, dt^2/2], [dt^2/2, dt]]`:
+
+    >>> import numpy as np
+    >>> phi, qd = discretize([[0, 1], [0, 0]], [[0, 0], [0, 2.0]], 3.0)
+    >>> np.allclose(qd, 2.0 * np.array([[9.0, 4.5], [4.5, 3.0]]))
+    True
+    """
+    a = np.asarray(a, dtype=float)
+    w = np.asarray(w, dtype=float)
+    n = a.shape[0]
+    if dt < 0:
+        raise ValueError(f"discretize: expected dt >= 0, found {dt}")
+    if dt == 0 or n == 0:
+        return np.eye(n), np.zeros((n, n))
+    norm = float(np.abs(a).sum(axis=0).max()) if n else 0.0
+    k = max(0, math.ceil(math.log2(norm * dt / SHORT_STEP_NORM))) if norm > 0 else 0
+    h = dt / 2.0**k
+    e, q = _short_step(a, w, h)
+    eye = np.eye(n)
+    for _ in range(k):
+        phi = eye + e
+        q = q + phi @ q @ phi.T          # Q_2h = Q_h + Phi_h Q_h Phi_h^T
+        q = 0.5 * (q + q.T)
+        e = e @ (2.0 * eye + e)          # E_2h = e^{2Ah} - I = E_h (2I + E_h)
+    phi = eye + e
+    if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(q))):
+        raise NumericalError(f"discretisation over {dt} s overflowed (largest |A| column sum {norm:.3g} 1/s)")
+    return phi, q
+
+
+class Discretizer:
+    """Caches :func:`discretize` results of one system by step length.
+
+    Output grids are mostly uniform, so a 24-hour budget at 1-minute outputs
+    discretises once and propagates 1440 times.
+    """
+
+    def __init__(self, a, w):
+        self.a = np.asarray(a, dtype=float)
+        self.w = np.asarray(w, dtype=float)
+        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+    def __call__(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        key = float(dt)
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = self._cache[key] = discretize(self.a, self.w, key)
+        return hit

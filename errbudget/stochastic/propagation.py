@@ -1,0 +1,490 @@
+"""Mean and covariance propagation on an output time grid, exactly discretised.
+
+For ``ẋ = F x + G w`` the mean and covariance at the output times satisfy
+
+.. math::  \\bar x_{k+1} = \\Phi_k \\bar x_k, \\qquad P_{k+1} = \\Phi_k P_k \\Phi_k^T + Q_k,
+
+with :math:`\\Phi_k, Q_k` the exact discretisation over :math:`t_{k+1} - t_k`
+(:mod:`errbudget.stochastic.discretize`). Because the discretisation is exact, the values
+at a time do not depend on which other times were requested.
+
+Responses, not covariances
+--------------------------
+The covariance is never formed. It is carried as a factor :math:`P = S S^T`
+(:math:`S` of shape (n, r)), propagated together with the mean as the columns
+of one matrix :math:`Z = [\\bar x, S]`, one product per step:
+
+.. math::  Z_{k+1} = \\Phi_k Z_k, \\qquad
+           S_{k+1} = \\operatorname{qr\\text{-}compress}[\\Phi_k S_k,\\ L_k],
+           \\quad L_k L_k^T = Q_k .
+
+* A deterministic source is a mean (``x0``), a random constant a response
+  column :math:`\\sigma e_u` (its covariance is rank one); with no process noise
+  (:math:`L_k` has no columns) the update is just :math:`Z_{k+1} = \\Phi_k Z_k`
+  and an output's variance is :math:`\\|h S\\|^2` — a sum of squares, never
+  negative, with no definiteness question at all.
+* With process noise the columns of :math:`[\\Phi S, L]` are compressed back to
+  at most ``n`` by a Householder QR of the transpose
+  (:math:`[\\Phi S, L]^T = Q R \\Rightarrow P = R^T R`). Householder QR is
+  backward stable column by column, i.e. state by state, so states twenty
+  orders of magnitude apart keep their relative precision, and
+  :math:`P = S S^T` stays positive semi-definite by construction.
+
+"PSD up to rounding" and its tolerance
+--------------------------------------
+Factors :math:`L` of :math:`P_0` and :math:`Q_k` come from :func:`psd_factor`,
+the one place the package judges definiteness. A symmetric matrix :math:`M`
+computed in floating point is :math:`M + E` with
+:math:`\\|E\\|_2 \\le c_k\\, n\\, \\varepsilon \\|M\\|_2` (ε = 2.2e-16): each of the
+``k`` doublings of :func:`~errbudget.stochastic.discretize.discretize` adds a product and
+a sum of size :math:`\\|M\\|` (about :math:`n\\varepsilon\\|M\\|` each), and
+``k`` is at most about 50 (a 1e8 rad/s pole over 30 days); the symmetric
+eigen-solver adds its own :math:`O(n\\varepsilon\\|M\\|)`. So, with a safety
+factor of 16 over 64 doublings,
+
+.. math::  \\tau(M) = 1024\\, n\\, \\varepsilon\\, \\|M\\|_2
+           \\quad (\\approx 2.3 \\times 10^{-13}\\, n \\|M\\|_2)
+
+(:data:`PSD_ROUNDING_FACTOR`). The matrix is eigen-factorised after a
+diagonal (Jacobi) scaling for accuracy, but judged on its own scale: the
+negative part that the factorisation drops, :math:`N = \\sum_{\\lambda_i<0}
+(D v_i) \\lambda_i (D v_i)^T`, must satisfy :math:`\\|N\\|_2 \\le \\tau(M)`, else
+:class:`~errbudget.errors.NumericalError` (exit 3). A rounding-sized negative
+is zero; a real one is an error. (Judging on the correlation matrix instead
+fails near every Schuler-period multiple, where a constant error passes
+through zero and its diagonal is rounding noise.)
+
+Exit 3 is kept for the genuinely ill-posed: non-finite numbers, overflow, a
+covariance that is indefinite beyond :math:`\\tau`, and a loop with a pole in
+the right half-plane driven by a random source (its variance grows without
+bound).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from .discretize import Discretizer, discretize
+from ..errors import InputError, NumericalError
+
+#: c in the rounding tolerance tau(M) = c n eps ||M||_2 of :func:`psd_factor` (see the module docstring).
+PSD_ROUNDING_FACTOR = 1024.0
+#: Cached discretisations (system, dt) kept at most.
+CACHE_SIZE = 512
+#: A pole is unstable when its real part exceeds this times the largest pole magnitude (and 1e-12 rad/s).
+UNSTABLE_POLE_TOL = 1e-9
+
+_EPS = float(np.finfo(float).eps)
+
+
+@dataclass(frozen=True)
+class Propagation:
+    """Output statistics of one linear system on a time grid.
+
+    Attributes
+    ----------
+    times : numpy.ndarray, shape (T,)
+        s.
+    mean : numpy.ndarray, shape (T, p)
+        Output mean, rad.
+    cov : numpy.ndarray, shape (T, p, p)
+        Output covariance, rad², positive semi-definite by construction.
+    final_state_cov : numpy.ndarray, shape (n, n)
+        State covariance at the last time (``final_factor @ final_factor.T``).
+    final_mean : numpy.ndarray, shape (n,)
+        State mean at the last time.
+    final_factor : numpy.ndarray, shape (n, r)
+        Factor S of the state covariance at the last time, P = S Sᵀ.
+    """
+
+    times: np.ndarray
+    mean: np.ndarray
+    cov: np.ndarray
+    final_state_cov: np.ndarray
+    final_mean: np.ndarray | None = None
+    final_factor: np.ndarray | None = None
+
+    @property
+    def var(self) -> np.ndarray:
+        """Output variances, shape (T, p), rad² (>= 0)."""
+        return np.clip(np.einsum("tii->ti", self.cov), 0.0, None)
+
+    @property
+    def rms(self) -> np.ndarray:
+        """Root mean square of each output, sqrt(mean² + variance), shape (T, p), rad."""
+        return np.sqrt(self.mean**2 + self.var)
+
+
+def check_times(times) -> np.ndarray:
+    """Validate an output grid: finite, >= 0, strictly increasing (s)."""
+    t = np.asarray(times, dtype=float).reshape(-1)
+    if t.size == 0:
+        raise InputError("expected at least one output time", field="times")
+    if not np.all(np.isfinite(t)) or np.any(t < 0):
+        raise InputError(f"expected finite times >= 0 s, found {t.tolist()}", field="times")
+    if np.any(np.diff(t) <= 0):
+        raise InputError(f"expected strictly increasing times, found {t.tolist()}", field="times")
+    return t
+
+
+# ----------------------------------------------------------------------------- PSD up to rounding
+
+
+def psd_tolerance(m) -> float:
+    """The rounding tolerance τ(M) = c·n·ε·‖M‖₂ of a symmetric matrix (same unit as ``m``).
+
+    ``c`` is :data:`PSD_ROUNDING_FACTOR`; the derivation is in the module docstring.
+    """
+    m = np.asarray(m, dtype=float)
+    if m.size == 0:
+        return 0.0
+    return PSD_ROUNDING_FACTOR * m.shape[0] * _EPS * float(np.linalg.norm(m, 2))
+
+
+def psd_factor(m, *, what: str = "covariance") -> np.ndarray:
+    """A factor L (n, r) with L Lᵀ = M, for M symmetric positive semi-definite up to rounding.
+
+    M is scaled to unit diagonal, ``C = D⁻¹ M D⁻¹`` (for accuracy: the states of
+    one error model differ by twenty orders of magnitude), eigen-factorised, and
+    ``L = D V √Λ`` over the eigenvalues above ``n·ε·λ_max(C)`` (smaller ones are
+    rounding and dropped, so ``r`` is the numerical rank). Definiteness is judged
+    on M's own scale: the dropped negative part N must have ‖N‖₂ <= τ(M)
+    (:func:`psd_tolerance`); so must the asymmetry, and the rows of states with
+    zero or negative variance.
+
+    Parameters
+    ----------
+    m : array_like, shape (n, n)
+        Symmetric positive semi-definite up to rounding, any unit u.
+    what : str
+        Label for error messages.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, r)
+        Unit √u; ``r`` is 0 for a zero matrix.
+
+    Raises
+    ------
+    NumericalError
+        If ``m`` is not finite, not symmetric, or indefinite beyond τ(M).
+
+    Examples
+    --------
+    >>> l = psd_factor([[4.0, 2.0], [2.0, 1.0]])   # rank one
+    >>> l.shape, bool(np.allclose(l @ l.T, [[4, 2], [2, 1]]))
+    ((2, 1), True)
+    >>> psd_factor([[1.0, 0.0], [0.0, -1e-30]]).shape   # a rounding-sized negative is zero
+    (2, 1)
+    """
+    q = np.asarray(m, dtype=float)
+    if q.ndim != 2 or q.shape[0] != q.shape[1]:
+        raise InputError(f"{what}: expected a square matrix but found shape {q.shape}")
+    n = q.shape[0]
+    if not np.all(np.isfinite(q)):
+        raise NumericalError(f"{what}: not finite (an overflow or an unstable loop)")
+    if n == 0 or not np.any(q):
+        return np.zeros((n, 0))
+    tau = psd_tolerance(q)
+    asym = float(np.max(np.abs(q - q.T)))
+    if asym > tau:
+        raise NumericalError(f"{what}: not symmetric (largest |M - Mᵀ| {asym:.3g} against a rounding "
+                             f"tolerance of {tau:.3g})")
+    q = 0.5 * (q + q.T)
+    diag = np.diag(q).copy()
+    live = diag > 0
+    dead = ~live
+    if np.any(dead):
+        # a state with zero (or rounding-negative) variance must have a rounding-sized row
+        worst = float(np.max(np.abs(q[dead]))) if np.any(dead) else 0.0
+        if worst > tau:
+            raise NumericalError(f"{what}: not positive semi-definite (a state with variance "
+                                 f"{float(diag[dead].min()):.3g} has entries up to {worst:.3g}, against a "
+                                 f"rounding tolerance of {tau:.3g})")
+    nz = np.flatnonzero(live)
+    out = np.zeros((n, 0))
+    if nz.size == 0:
+        return out
+    d = np.sqrt(diag[nz])
+    c = q[np.ix_(nz, nz)] / np.outer(d, d)       # unit diagonal, for accuracy only
+    c = 0.5 * (c + c.T)
+    lam, vec = np.linalg.eigh(c)
+    dv = d[:, None] * vec                        # columns D v_i; M = sum (D v_i) lam_i (D v_i)'
+    neg = lam < 0
+    if np.any(neg):
+        # ||N||_2 of the dropped negative part, N = sum_{lam<0} (D v) lam (D v)'
+        part = (dv[:, neg] * lam[neg]) @ dv[:, neg].T
+        defect = float(np.linalg.norm(part, 2))
+        if defect > tau:
+            raise NumericalError(f"{what}: not positive semi-definite (negative part of norm {defect:.3g} "
+                                 f"against a rounding tolerance of {tau:.3g} = {PSD_ROUNDING_FACTOR:g}·n·eps·"
+                                 f"||M||)")
+    keep = lam > nz.size * _EPS * float(lam[-1])
+    factor = np.zeros((n, int(keep.sum())))
+    factor[nz] = dv[:, keep] * np.sqrt(lam[keep])
+    return factor
+
+
+def check_psd(p: np.ndarray, *, what: str) -> None:
+    """Raise :class:`NumericalError` unless ``p`` is symmetric PSD up to rounding (:func:`psd_factor`)."""
+    psd_factor(p, what=what)
+
+
+# ----------------------------------------------------------------------------- discretisation cache
+
+
+@dataclass(frozen=True)
+class DiscreteStep:
+    """The exact discretisation of one system over one step, with a factor of its noise.
+
+    Attributes
+    ----------
+    phi : numpy.ndarray, shape (n, n)
+        Transition matrix e^{F dt}.
+    qd : numpy.ndarray, shape (n, n)
+        Process-noise covariance (state unit²).
+    qd_factor : numpy.ndarray, shape (n, r)
+        L with L Lᵀ = qd (:func:`psd_factor`); r = 0 for a noise-free system.
+    """
+
+    phi: np.ndarray
+    qd: np.ndarray
+    qd_factor: np.ndarray
+
+
+_CACHE: "OrderedDict[tuple, DiscreteStep]" = OrderedDict()
+_STABLE: dict[tuple, bool] = {}
+
+
+def discrete_step(f, w, dt: float, *, what: str = "propagation") -> DiscreteStep:
+    """:func:`errbudget.stochastic.discretize.discretize` of ``(f, w)`` over ``dt`` s, cached by (system, dt).
+
+    Identical systems (the same source in every point of a sweep, every output
+    step of a uniform grid) are discretised and factorised once; the cache keeps
+    the :data:`CACHE_SIZE` most recent.
+    """
+    f = np.ascontiguousarray(f, dtype=float)
+    w = np.ascontiguousarray(w, dtype=float)
+    key = (f.shape, f.tobytes(), w.tobytes(), float(dt))
+    hit = _CACHE.get(key)
+    if hit is not None:
+        _CACHE.move_to_end(key)
+        return hit
+    phi, qd = discretize(f, w, float(dt))
+    lq = psd_factor(qd, what=f"{what}: process noise over {float(dt):g} s") if np.any(w) else \
+        np.zeros((f.shape[0], 0))
+    hit = DiscreteStep(phi=phi, qd=qd, qd_factor=lq)
+    _CACHE[key] = hit
+    if len(_CACHE) > CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return hit
+
+
+def factor_step(phi: np.ndarray, s: np.ndarray, lq: np.ndarray, *, keep: int = 0) -> np.ndarray:
+    """One square-root covariance step: S⁺ with S⁺S⁺ᵀ = Φ S Sᵀ Φᵀ + L Lᵀ, at most n (+ keep) columns.
+
+    The first ``keep`` columns of ``s`` (e.g. the mean) are propagated as plain
+    vectors, Φ s_j, and not compressed.
+    """
+    ps = phi @ s
+    if not lq.shape[1]:
+        return ps
+    head, tail = ps[:, :keep], ps[:, keep:]
+    m = np.hstack([tail, lq])                    # [Phi S, L]
+    n = m.shape[0]
+    if m.shape[1] > n:
+        from scipy.linalg.lapack import dgeqrf    # Householder QR, without numpy.linalg.qr's overhead
+
+        qr, _, _, info = dgeqrf(m.T)             # [Phi S, L]' = Q R  =>  P = R' R
+        if info != 0:  # pragma: no cover - only for invalid arguments
+            raise NumericalError(f"square-root covariance update failed (LAPACK dgeqrf info {info})")
+        m = np.triu(qr[:n]).T
+    return np.hstack([head, m]) if keep else m
+
+
+def check_stable_for_noise(f, *, what: str) -> None:
+    """Raise :class:`NumericalError` if ``f`` has a right-half-plane pole (for a system with a random source)."""
+    f = np.ascontiguousarray(f, dtype=float)
+    if f.size == 0:
+        return
+    key = (f.shape, f.tobytes())
+    if key in _STABLE:
+        return
+    ev = np.linalg.eigvals(f)
+    limit = max(UNSTABLE_POLE_TOL * float(np.max(np.abs(ev))), 1e-12)
+    bad = ev[ev.real > limit]
+    if bad.size:
+        worst = bad[np.argmax(bad.real)]
+        raise NumericalError(f"{what}: the loop is unstable (pole at {worst.real:+.6g}{worst.imag:+.6g}j rad/s) "
+                             "and driven by a random source, whose variance then grows without bound; make the "
+                             "loop stable (check [tuning] mistuning, [pendulum], [gyro], [platform]) or remove "
+                             "the source")
+    if len(_STABLE) >= CACHE_SIZE:
+        _STABLE.clear()
+    _STABLE[key] = True
+
+
+def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=None) -> Propagation:
+    """Propagate mean and covariance of ``ẋ = F x + G w, y = H x`` from t = 0.
+
+    The covariance is carried as a factor (see the module docstring), so a
+    reported variance is a sum of squares and never negative.
+
+    Parameters
+    ----------
+    f, w : array_like, shape (n, n)
+        State matrix (1/s) and noise intensity G q Gᵀ.
+    h : array_like, shape (p, n)
+        Output matrix.
+    x0 : array_like, shape (n,)
+        Mean at t = 0.
+    p0 : array_like, shape (n, n) or None
+        Covariance at t = 0 (ignored when ``p0_factor`` is given).
+    times : array_like
+        Output times, s, strictly increasing, >= 0.
+    what : str
+        Label for error messages.
+    p0_factor : array_like, shape (n, r), optional
+        A factor S0 of the initial covariance, P0 = S0 S0ᵀ (e.g. σ e_u for a
+        random constant); default :func:`psd_factor` of ``p0``.
+
+    Returns
+    -------
+    Propagation
+
+    Raises
+    ------
+    NumericalError
+        If ``p0`` is indefinite beyond rounding, the propagation overflows, or
+        an unstable system carries a random part.
+    """
+    t = check_times(times)
+    f = np.asarray(f, dtype=float)
+    w = np.asarray(w, dtype=float)
+    h = np.asarray(h, dtype=float)
+    n = f.shape[0]
+    x = np.asarray(x0, dtype=float).reshape(n)
+    if p0_factor is not None:
+        s = np.asarray(p0_factor, dtype=float).reshape(n, -1)
+        if not np.all(np.isfinite(s)):
+            raise NumericalError(f"{what}: initial covariance factor is not finite")
+    else:
+        s = psd_factor(np.zeros((n, n)) if p0 is None else p0, what=f"{what}: initial covariance")
+    noisy = bool(np.any(w))
+    if noisy or s.shape[1]:
+        check_stable_for_noise(f, what=what)
+    z = np.hstack([x.reshape(n, 1), s])          # Z = [mean, S]: one product per step
+    p = h.shape[0]
+    means = np.empty((t.size, p))
+    covs = np.empty((t.size, p, p))
+    steps: dict[float, DiscreteStep] = {}
+    last = 0.0
+    with _single_thread(t.size):
+        for k, tk in enumerate(t):
+            if tk > last:
+                dt = tk - last
+                step = steps.get(dt)
+                if step is None:
+                    step = steps[dt] = discrete_step(f, w, dt, what=what)
+                if noisy:
+                    z = factor_step(step.phi, z, step.qd_factor, keep=1)
+                else:
+                    z = step.phi @ z                 # x_{k+1} = Phi x_k,  S_{k+1} = Phi S_k
+                last = tk
+            hz = h @ z
+            means[k] = hz[:, 0]
+            hs = hz[:, 1:]
+            covs[k] = hs @ hs.T                      # H P H' = (H S)(H S)'
+    _check_finite(means, covs, z, t, what)
+    s = z[:, 1:]
+    return Propagation(times=t, mean=means, cov=covs, final_state_cov=s @ s.T, final_mean=z[:, 0].copy(),
+                       final_factor=s.copy())
+
+
+def _check_finite(means, covs, z, t, what: str) -> None:
+    """Non-finite numbers stay non-finite, so one check after the loop finds the first bad time."""
+    if np.all(np.isfinite(z)) and np.all(np.isfinite(means)) and np.all(np.isfinite(covs)):
+        return
+    bad = ~(np.isfinite(means).all(axis=1) & np.isfinite(covs).reshape(len(t), -1).all(axis=1))
+    when = float(t[np.argmax(bad)]) if bad.any() else float(t[-1])
+    raise NumericalError(f"{what}: propagation overflowed at t = {when:g} s; expected a stable loop "
+                         "(check [tuning], [pendulum], [gyro], [platform])")
+
+
+class _single_thread:
+    """Limit BLAS to one thread for a long grid: tiny matrices under threaded OpenBLAS are many times slower.
+
+    Setting the limit costs about a millisecond, so short grids (a peak refinement) skip it.
+    """
+
+    def __init__(self, steps: int):
+        self.steps = steps
+        self._limit = None
+
+    def __enter__(self):
+        if self.steps < 32:
+            return self
+        try:
+            from threadpoolctl import threadpool_limits
+        except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn/scipy stacks
+            self._limit = None
+            return self
+        self._limit = threadpool_limits(1, user_api="blas")
+        return self
+
+    def __exit__(self, *exc):
+        if self._limit is not None:
+            self._limit.restore_original_limits()
+        return False
+
+
+def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarray:
+    """Responses ``y = H x(t)`` of the noise-free ``ẋ = F x`` from several initial states at once.
+
+    Parameters
+    ----------
+    f : array_like, shape (n, n)
+        State matrix, 1/s.
+    h : array_like, shape (p, n)
+        Output matrix.
+    x0 : array_like, shape (n,) or (n, m)
+        Initial state(s), the columns propagated together (one product per step).
+    times : array_like
+        Output times, s, strictly increasing, >= 0.
+
+    Returns
+    -------
+    numpy.ndarray, shape (T, p) or (T, p, m)
+        Signed responses.
+
+    Raises
+    ------
+    NumericalError
+        If the propagation overflows.
+    """
+    t = check_times(times)
+    f = np.asarray(f, dtype=float)
+    h = np.asarray(h, dtype=float)
+    n = f.shape[0]
+    x = np.asarray(x0, dtype=float)
+    single = x.ndim == 1
+    z = x.reshape(n, -1)
+    zero = np.zeros((n, n))
+    out = np.empty((t.size, h.shape[0], z.shape[1]))
+    last = 0.0
+    with _single_thread(t.size):
+        for k, tk in enumerate(t):
+            if tk > last:
+                z = discrete_step(f, zero, tk - last, what=what).phi @ z    # x_{k+1} = Phi x_k
+                last = tk
+            out[k] = h @ z
+    if not np.all(np.isfinite(out)):
+        raise NumericalError(f"{what}: propagation overflowed; expected a stable loop")
+    return out[:, :, 0] if single else out
+
+
+__all__ = ["Propagation", "DiscreteStep", "Discretizer", "check_times", "check_psd", "psd_factor", "psd_tolerance",
+           "discrete_step", "factor_step", "propagate", "propagate_responses", "PSD_ROUNDING_FACTOR"]

@@ -1,0 +1,153 @@
+"""Error sources as shaping filters that augment the error model.
+
+Each source drives one input channel ``u`` of a :class:`~errbudget.plant.lti.LinearPlant`.
+Its kind fixes how ``u`` is generated (all from t = 0, every error state zero at
+t = 0 — the report's convention):
+
+===============  ==============================  =========================================
+kind             shaping                         magnitude ``value``
+===============  ==============================  =========================================
+deterministic    u = c, c constant               the value of c (signed)
+random_constant  u = c, c ~ N(0, σ²)             σ
+white            u = w, E[w(t)w(s)] = q δ(t-s)   √q, channel unit · √s (the report's Q)
+random_walk      u̇ = w                           √q, channel unit / √s
+gauss_markov     u̇ = -u/τ + w, q = 2σ²/τ         σ (stationary from t = 0), τ given
+===============  ==============================  =========================================
+
+:func:`augment` returns the augmented linear system ``ẋ = F x + G w``,
+``y = H x`` with its initial mean and covariance. Only the plant states reachable
+from the source's channel are kept, so a source never pays for the others.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ModelError
+from ..plant.lti import LinearPlant
+from ..model.parameters import Source
+
+
+@dataclass(frozen=True)
+class SourceSystem:
+    """A plant augmented with one source's shaping filter.
+
+    Attributes
+    ----------
+    f : numpy.ndarray, shape (n, n)
+        State matrix, 1/s.
+    w : numpy.ndarray, shape (n, n)
+        White-noise intensity G q Gᵀ.
+    h : numpy.ndarray, shape (p, n)
+        Output matrix to the plant outputs (rad per state unit).
+    x0 : numpy.ndarray, shape (n,)
+        Initial mean (non-zero only for deterministic sources).
+    p0 : numpy.ndarray, shape (n, n)
+        Initial covariance.
+    states : tuple of str
+        State names (plant states kept, then the shaping state if any).
+    deterministic : bool
+        True when the source is a known signal (mean only, no covariance).
+    p0_factor : numpy.ndarray, shape (n, r), optional
+        A factor S0 of ``p0`` (P0 = S0 S0ᵀ), the initial response columns that
+        :func:`errbudget.stochastic.propagation.propagate` carries: σ e_u for a random
+        constant or a Gauss–Markov input, none for white noise or a random walk.
+        None: factorise ``p0`` (:func:`errbudget.stochastic.propagation.psd_factor`).
+    """
+
+    f: np.ndarray
+    w: np.ndarray
+    h: np.ndarray
+    x0: np.ndarray
+    p0: np.ndarray
+    states: tuple[str, ...]
+    deterministic: bool
+    p0_factor: np.ndarray | None = None
+
+    def initial_factor(self, *, what: str = "initial covariance") -> np.ndarray:
+        """S0 with S0 S0ᵀ = ``p0``, shape (n, r): ``p0_factor``, or a factor of ``p0``."""
+        if self.p0_factor is not None:
+            return self.p0_factor
+        from .propagation import psd_factor
+
+        return psd_factor(self.p0, what=what)
+
+    @property
+    def noise_free(self) -> bool:
+        """True when no white noise drives the system (a response, no process noise)."""
+        return not np.any(self.w)
+
+
+def reachable_states(a: np.ndarray, b_column: np.ndarray) -> np.ndarray:
+    """Indices of states structurally reachable from one input column.
+
+    A state is kept when the input drives it directly or through a chain of
+    non-zero entries of ``a``; for the block-diagonal plants of
+    :func:`errbudget.plant.lti.stack` this is exactly the channel's own block.
+    """
+    n = a.shape[0]
+    reached = np.abs(b_column) > 0
+    frontier = reached.copy()
+    adjacency = np.abs(a) > 0
+    while frontier.any():
+        new = adjacency[:, frontier].any(axis=1) & ~reached
+        reached |= new
+        frontier = new
+    return np.flatnonzero(reached) if n else np.zeros(0, dtype=int)
+
+
+def augment(plant: LinearPlant, source: Source) -> SourceSystem:
+    """The plant driven by ``source`` (see the module table for each kind).
+
+    Raises
+    ------
+    ModelError
+        For a white source on a channel with direct feedthrough (its output
+        variance would be infinite), or an unknown kind.
+    """
+    j = plant.channel(source.channel)
+    keep = reachable_states(plant.a, plant.b[:, j])
+    a = plant.a[np.ix_(keep, keep)]
+    b = plant.b[keep, j]
+    c = plant.c[:, keep]
+    d = plant.d[:, j]
+    names = tuple(plant.states[i] for i in keep)
+    n = len(keep)
+    kind, value = source.kind, source.value
+    if kind == "white":
+        if np.any(d != 0):
+            raise ModelError(f"source {source.name!r}: white noise on {source.channel} reaches the output directly "
+                             "and would have infinite variance; expected kind gauss_markov, random_walk or "
+                             "random_constant", field="sources.kind")
+        w = np.outer(b, b) * value**2
+        return SourceSystem(f=a, w=w, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names, deterministic=False,
+                            p0_factor=np.zeros((n, 0)))
+    if kind not in ("deterministic", "random_constant", "random_walk", "gauss_markov"):
+        raise ModelError(f"source {source.name!r}: unknown kind {kind!r}", field="sources.kind")
+    f = np.zeros((n + 1, n + 1))
+    f[:n, :n] = a
+    f[:n, n] = b
+    h = np.hstack([c, d.reshape(-1, 1)])
+    x0 = np.zeros(n + 1)
+    p0 = np.zeros((n + 1, n + 1))
+    w = np.zeros((n + 1, n + 1))
+    s0 = np.zeros((n + 1, 0))
+    unit = np.zeros((n + 1, 1))
+    unit[n, 0] = 1.0
+    if kind == "deterministic":
+        x0[n] = value
+    elif kind == "random_constant":
+        p0[n, n] = value**2
+        s0 = value * unit                    # a response: x(t) = Phi(t) sigma e_u, P = x x'
+    elif kind == "random_walk":
+        w[n, n] = value**2
+    else:  # gauss_markov: stationary from t = 0
+        tau = source.correlation_time
+        f[n, n] = -1.0 / tau
+        w[n, n] = 2.0 * value**2 / tau
+        p0[n, n] = value**2
+        s0 = value * unit
+    return SourceSystem(f=f, w=w, h=h, x0=x0, p0=p0, states=names + (f"{source.name}:u",),
+                        deterministic=(kind == "deterministic"), p0_factor=s0)

@@ -222,3 +222,37 @@ def convert(value: float, from_unit: str, to_unit: str) -> float:
     """Convert an SI float to a display unit, e.g. ``convert(x, "rad", "arcsec")``."""
     ureg = registry()
     return float(ureg.Quantity(value, from_unit or "").to(to_unit or "").magnitude)
+
+
+@functools.lru_cache(maxsize=256)
+def factor(from_unit: str, to_unit: str) -> float:
+    """The number that turns a value in ``from_unit`` into ``to_unit``.
+
+    The one place a conversion factor is made: ``factor("rad", "arcsec")`` is
+    206264.806..., ``factor("deg/h", "rad/s")`` is π/648000. Cached, so a
+    vectorised caller multiplies an array by it instead of converting each
+    value through pint.
+
+    Parameters
+    ----------
+    from_unit, to_unit : str
+        Units pint understands after errbudget's aliases (``""`` is a plain number).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    UnitError
+        If the units are unknown or of different dimensions.
+
+    Examples
+    --------
+    >>> round(factor("rad", "arcsec"), 3)
+    206264.806
+    """
+    try:
+        return float(_unit_quantity(_rewrite_sqrt(from_unit)).to(_unit_quantity(_rewrite_sqrt(to_unit))).magnitude)
+    except Exception as exc:  # pint raises several unrelated types
+        raise UnitError(f"cannot convert {from_unit!r} to {to_unit!r}: {exc}") from None

@@ -1,0 +1,227 @@
+"""Horizontal statistics of a zero-mean 2-D Gaussian error: CEP and 2DRMS.
+
+For a horizontal error e ~ N(0, C) with a 2×2 covariance C (north/east, m², or two
+tilt angles, rad²), with eigenvalues λ1 ≥ λ2 ≥ 0, the probability of falling
+inside a circle of radius r is exactly
+
+    P(r) = (1/π) ∫₀^π (1 − exp(−r² / (2 ρ(φ)))) dφ,   ρ(φ) = λ1 cos²φ + λ2 sin²φ.
+
+Derivation: in principal axes and polar coordinates (ρ_e, θ) the density is
+exp(−ρ_e² g(θ)/2) ρ_e / (2π √(λ1 λ2)) with g = cos²θ/λ1 + sin²θ/λ2; the radial
+integral to r gives (1 − exp(−r² g/2))/g, and the substitution
+tan θ = √(λ2/λ1) tan φ turns dθ/(g √(λ1λ2)) into dφ and g into 1/ρ(φ). The form
+has no 1/λ2, so it holds unchanged for a rank-one covariance (λ2 = 0, perfectly
+correlated north and east), where it reduces to P(r) = erf(r/√(2 λ1)).
+
+The integrand is symmetric about φ = π/2, where it has its one feature: with
+ψ = π/2 − φ it is 1 − exp(−r²/(2(λ1 sin²ψ + λ2 cos²ψ))), which changes on the
+scale ψ ~ √((r² + λ2)/λ1), arbitrarily small for a thin ellipse or a small p. It
+is therefore integrated by 10-point Gauss–Legendre on the geometrically graded
+intervals [2^{−k−1}, 2^{−k}]·π/2, k = 0 … 59, plus [0, 2^{−60}·π/2] (relative
+error about 1e-14 for every shape and p ≥ 1e-12). The radius for a probability p is then found by
+:func:`scipy.optimize.brentq` between the rank-one radius √λ1·√(χ²₁⁻¹(p)) and
+the circular one √(−2 λ1 ln(1 − p)), which bracket it.
+
+The integrator will move this module into an ``analysis`` package.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import InputError
+
+
+def _graded_rule(levels: int = 60, order: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss–Legendre nodes and weights on [0, π/2], graded geometrically towards 0."""
+    x, w = np.polynomial.legendre.leggauss(order)
+    edges = 0.5 * math.pi * 2.0 ** -np.arange(levels + 1.0)
+    edges = np.append(edges, 0.0)[::-1]           # 0, 2^-60 π/2, …, π/4, π/2
+    lo, hi = edges[:-1, None], edges[1:, None]
+    nodes = 0.5 * (hi + lo) + 0.5 * (hi - lo) * x
+    weights = 0.5 * (hi - lo) * w
+    return nodes.ravel(), weights.ravel()
+
+
+_PSI, _WEIGHTS = _graded_rule()
+_SIN2 = np.sin(_PSI) ** 2        # ψ = π/2 − φ: cos²φ = sin²ψ, to full relative precision near φ = π/2
+_COS2 = np.cos(_PSI) ** 2
+_WEIGHTS = _WEIGHTS * (2.0 / math.pi)    # P = (2/π) ∫₀^{π/2} … dψ
+
+
+def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
+    """λ1 ≥ λ2 ≥ 0 of one (2, 2) or of (T, 2, 2) covariances, and whether it was one."""
+    try:
+        c = np.asarray(cov2, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"expected a (2, 2) or (T, 2, 2) array of numbers, found {cov2!r}", field="cov2") from None
+    single = c.ndim == 2
+    if c.shape[-2:] != (2, 2) or c.ndim not in (2, 3):
+        raise InputError(f"expected shape (2, 2) or (T, 2, 2), found {c.shape}", field="cov2")
+    c = c.reshape(-1, 2, 2)
+    if not np.all(np.isfinite(c)):
+        raise InputError("expected finite variances, found NaN or inf", field="cov2")
+    a, d = c[:, 0, 0], c[:, 1, 1]
+    scale = np.maximum(np.abs(a), np.abs(d))
+    tol = 64 * np.finfo(float).eps * scale      # rounding-sized, judged on the matrix's own scale
+    asym = np.abs(c[:, 0, 1] - c[:, 1, 0])
+    if np.any(asym > tol):
+        i = int(np.argmax(asym - tol))
+        raise InputError(f"expected a symmetric covariance, found off-diagonal terms {c[i, 0, 1]!r} and "
+                         f"{c[i, 1, 0]!r}" + (f" at index {i}" if not single else ""), field="cov2")
+    b = 0.5 * (c[:, 0, 1] + c[:, 1, 0])
+    mean = 0.5 * (a + d)
+    rad = np.hypot(0.5 * (a - d), b)
+    lam1 = mean + rad                           # λ = (a + d)/2 ± √(((a − d)/2)² + b²)
+    det = a * d - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam2 = np.where(lam1 > 0, det / lam1, mean - rad)   # λ2 = det/λ1: no cancellation
+    bad = (lam2 < -tol) | (lam1 < -tol)
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise InputError(f"expected a positive semi-definite covariance, found eigenvalues {lam1[i]!r} and "
+                         f"{lam2[i]!r}" + (f" at index {i}" if not single else ""), field="cov2")
+    lam1 = np.maximum(lam1, 0.0)
+    lam2 = np.clip(lam2, 0.0, lam1)
+    return lam1, lam2, single
+
+
+def _p_normalised(s2: float, kappa: float) -> float:
+    """P(|e| ≤ r) for λ1 = 1, λ2 = κ and s2 = r²/λ1 (graded Gauss–Legendre, see the module docstring)."""
+    # P = (2/π) ∫₀^{π/2} (1 − exp(−s² / (2 (sin²ψ + κ cos²ψ)))) dψ
+    with np.errstate(divide="ignore"):
+        x = s2 / (2.0 * (_SIN2 + kappa * _COS2))
+    return float(np.dot(_WEIGHTS, -np.expm1(-x)))
+
+
+def _check_p(p) -> float:
+    if isinstance(p, bool) or not isinstance(p, (int, float, np.floating)) or not 0.0 < float(p) < 1.0:
+        raise InputError(f"expected a probability strictly between 0 and 1, found {p!r}", field="p")
+    return float(p)
+
+
+def probability_within(cov2, radius) -> float | np.ndarray:
+    """P(|e| ≤ radius) for e ~ N(0, cov2), exactly (see the module docstring).
+
+    Parameters
+    ----------
+    cov2 : array_like, shape (2, 2) or (T, 2, 2)
+        Symmetric positive semi-definite covariance(s), m² (or rad²).
+    radius : float or array_like, shape (T,)
+        Circle radius, m (or rad), ≥ 0.
+
+    Returns
+    -------
+    float or numpy.ndarray, shape (T,)
+        The probability, dimensionless.
+
+    Raises
+    ------
+    InputError
+        For a covariance of the wrong shape, not finite, not symmetric or not
+        positive semi-definite (beyond rounding), or a negative radius.
+    """
+    lam1, lam2, single = _eigenvalues(cov2)
+    r = np.broadcast_to(np.asarray(radius, dtype=float), lam1.shape)
+    if not np.all(np.isfinite(r)) or np.any(r < 0):
+        raise InputError(f"expected finite radii >= 0, found {radius!r}", field="radius")
+    out = np.empty(lam1.shape)
+    for i, (l1, l2, ri) in enumerate(zip(lam1, lam2, r)):
+        out[i] = (1.0 if ri > 0 else 0.0) if l1 == 0 else _p_normalised(ri * ri / l1, l2 / l1)
+    return float(out[0]) if single else out
+
+
+def cep(cov2, p: float = 0.5) -> float | np.ndarray:
+    """Radius of the circle that holds a zero-mean 2-D Gaussian error with probability p.
+
+    Exact (not the 0.59 (σ1 + σ2) approximation): the root of P(r) = p, with P(r)
+    the integral in the module docstring, by :func:`scipy.optimize.brentq` to a
+    relative 1e-12. Closed forms it reproduces: for λ1 = λ2 = σ²,
+    r = σ √(−2 ln(1 − p)) (1.1774 σ for p = 0.5); for rank one (λ2 = 0, perfectly
+    correlated north and east), r = √λ1 √(χ²₁⁻¹(p)) = 0.67449 √(σ_N² + σ_E²) for
+    p = 0.5; for a zero covariance, r = 0.
+
+    Parameters
+    ----------
+    cov2 : array_like, shape (2, 2) or (T, 2, 2)
+        Symmetric positive semi-definite covariance(s) of the horizontal error,
+        m² (or rad²); a leading time axis gives one radius per time.
+    p : float
+        Probability, 0 < p < 1.
+
+    Returns
+    -------
+    float or numpy.ndarray, shape (T,)
+        The radius, m (or rad).
+
+    Raises
+    ------
+    InputError
+        For a bad covariance (see :func:`probability_within`) or p outside (0, 1).
+
+    Examples
+    --------
+    >>> round(cep([[4.0, 0.0], [0.0, 4.0]]), 6)   # 2 √(2 ln 2)
+    2.35482
+    >>> round(cep([[1.0, 1.0], [1.0, 1.0]]), 6)   # 0.67449 √2
+    0.953873
+    """
+    p = _check_p(p)
+    lam1, lam2, single = _eigenvalues(cov2)
+    from scipy.optimize import brentq
+    from scipy.special import erfinv
+
+    s_lo = math.sqrt(2.0) * float(erfinv(p))        # rank one: P = erf(s/√2), s = r/√λ1
+    s_hi = math.sqrt(-2.0 * math.log1p(-p))         # circular: P = 1 − exp(−s²/2)
+    out = np.zeros(lam1.shape)
+    for i, (l1, l2) in enumerate(zip(lam1, lam2)):
+        if l1 == 0:
+            continue                                # zero covariance: the error is 0
+        kappa = l2 / l1
+
+        def excess(s, kappa=kappa):
+            return _p_normalised(s * s, kappa) - p
+
+        if excess(s_lo) >= 0:
+            s = s_lo
+        elif excess(s_hi) <= 0:
+            s = s_hi
+        else:
+            s = brentq(excess, s_lo, s_hi, xtol=1e-14, rtol=1e-12)
+        out[i] = s * math.sqrt(l1)
+    return float(out[0]) if single else out
+
+
+def cep50(cov2) -> float | np.ndarray:
+    """CEP for p = 0.5 (the circular error probable), m (or rad); see :func:`cep`."""
+    return cep(cov2, 0.5)
+
+
+def cep95(cov2) -> float | np.ndarray:
+    """Radius holding 95 % of the error, m (or rad); see :func:`cep`."""
+    return cep(cov2, 0.95)
+
+
+def drms2(cov2) -> float | np.ndarray:
+    """Twice the distance RMS, 2 √(trace C) = 2 √(σ_N² + σ_E²), m (or rad).
+
+    Parameters
+    ----------
+    cov2 : array_like, shape (2, 2) or (T, 2, 2)
+        Symmetric positive semi-definite covariance(s), m² (or rad²).
+
+    Returns
+    -------
+    float or numpy.ndarray, shape (T,)
+        2DRMS; its probability depends on the ellipse (0.954 to 0.982).
+
+    Raises
+    ------
+    InputError
+        For a bad covariance (see :func:`probability_within`).
+    """
+    lam1, lam2, single = _eigenvalues(cov2)
+    out = 2.0 * np.sqrt(lam1 + lam2)            # trace = λ1 + λ2
+    return float(out[0]) if single else out

@@ -306,6 +306,8 @@ def _wnnls(design, var, rel_sd, absolute):
         norms = np.linalg.norm(aw, axis=0)
         y, _ = nnls(aw / norms, bw)
         coef = y / norms
+        # a term below 1e-10 of the data at every τ is rounding, not a finding
+        coef[np.max(design * coef / var[:, None], axis=0) < 1e-10] = 0.0
         model = design @ coef
         # later passes: the SD from the fitted curve, which does not favour low points
         scale = np.maximum(model, 1e-300)

@@ -1,0 +1,160 @@
+"""analysis_horizontal: CEP and 2DRMS of a zero-mean 2-D Gaussian error."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import stats
+from scipy.integrate import quad
+from scipy.special import erf
+
+from errbudget.analysis_horizontal import cep, cep50, cep95, drms2, probability_within
+from errbudget.errors import InputError
+
+
+def rotation(theta):
+    return np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
+
+
+def covariance(sd1, ratio, theta):
+    # C = R diag(σ1², (ratio σ1)²) Rᵀ
+    r = rotation(theta)
+    return r @ np.diag([sd1**2, (ratio * sd1) ** 2]) @ r.T
+
+
+covariances = st.builds(covariance, sd1=st.floats(1e-3, 1e4), ratio=st.floats(0.0, 1.0),
+                        theta=st.floats(0.0, math.pi))
+
+
+# ---------------------------------------------------------------------------------------------
+# closed forms
+
+@pytest.mark.parametrize("sd_n, sd_e, sign", [(1.0, 1.0, 1), (3.0, 0.5, 1), (2.0, 7.0, -1), (1e-6, 2e-6, 1)])
+def test_rank_one(sd_n, sd_e, sign):
+    # perfectly correlated north/east: e = z (σ_N, ±σ_E), |e| = |z| √(σ_N² + σ_E²), z ~ N(0, 1),
+    # so CEP_p = √(χ²₁ quantile(p)) √(σ_N² + σ_E²): 0.674490 √(σ_N² + σ_E²) for p = 0.5
+    c = np.array([[sd_n**2, sign * sd_n * sd_e], [sign * sd_n * sd_e, sd_e**2]])
+    total = math.hypot(sd_n, sd_e)
+    assert cep50(c) == pytest.approx(0.6744897501960817 * total, rel=1e-12, abs=0)
+    for p in (0.01, 0.5, 0.9, 0.95, 0.999):
+        assert cep(c, p) == pytest.approx(math.sqrt(stats.chi2.ppf(p, 1)) * total, rel=1e-10, abs=0)
+
+
+@pytest.mark.parametrize("sd", [1e-7, 1.0, 250.0])
+def test_equal_uncorrelated_variances(sd):
+    # |e|²/σ² ~ χ²₂: P(r) = 1 − exp(−r²/(2σ²)), r_p = σ √(−2 ln(1 − p))
+    c = np.diag([sd**2, sd**2])
+    assert cep50(c) == pytest.approx(sd * math.sqrt(2 * math.log(2)), rel=1e-12, abs=0)
+    assert cep50(c) == pytest.approx(1.17741 * sd, rel=1e-5, abs=0)
+    assert cep95(c) == pytest.approx(sd * math.sqrt(-2 * math.log(0.05)), rel=1e-12, abs=0)
+    for p in (1e-6, 0.3, 0.99):
+        assert cep(c, p) == pytest.approx(sd * math.sqrt(-2 * math.log1p(-p)), rel=1e-10, abs=0)
+
+
+def test_zero_covariance_and_drms():
+    assert cep(np.zeros((2, 2)), 0.9) == 0.0
+    assert drms2(np.zeros((2, 2))) == 0.0
+    # 2DRMS = 2 √(σ_N² + σ_E²), whatever the correlation
+    assert drms2([[9.0, 2.0], [2.0, 16.0]]) == pytest.approx(10.0, rel=1e-15, abs=0)
+
+
+def test_rounding_sized_negative_eigenvalue_is_zero():
+    v = np.array([0.1, 0.3])
+    c = np.outer(v, v) * (1 + 1e-16)          # rank one in exact arithmetic
+    c[0, 1] = c[1, 0] = c[0, 1] * (1 + 2e-16)  # det slightly negative in floating point
+    assert cep50(c) == pytest.approx(0.6744897501960817 * math.hypot(*v), rel=1e-9, abs=0)
+
+
+# ---------------------------------------------------------------------------------------------
+# an independent form of the probability
+
+def p_by_strips(lam1, lam2, r):
+    # slices along the major axis: P = ∫_{−a}^{a} φ(z) P(λ2 Z2² ≤ r² − λ1 z²) dz, a = r/√λ1,
+    # and P(λ2 Z2² ≤ u) = erf(√(u/(2λ2)))
+    a = r / math.sqrt(lam1)
+    f = lambda z: math.exp(-z * z / 2) / math.sqrt(2 * math.pi) * erf(math.sqrt(max(r * r - lam1 * z * z, 0)
+                                                                             / (2 * lam2)))
+    return 2 * quad(f, 0, a, epsabs=0, epsrel=1e-12, limit=200)[0]
+
+
+@settings(derandomize=True, max_examples=40, deadline=None)
+@given(sd1=st.floats(1e-3, 1e3), ratio=st.floats(0.05, 1.0), theta=st.floats(0, math.pi),
+       p=st.sampled_from([0.1, 0.5, 0.9, 0.95, 0.99]))
+def test_cep_against_strip_integral(sd1, ratio, theta, p):
+    c = covariance(sd1, ratio, theta)
+    r = cep(c, p)
+    assert p_by_strips(sd1**2, (ratio * sd1) ** 2, r) == pytest.approx(p, rel=1e-9, abs=0)
+    assert probability_within(c, r) == pytest.approx(p, rel=1e-11, abs=0)
+
+
+# ---------------------------------------------------------------------------------------------
+# Monte Carlo
+
+@settings(derandomize=True, max_examples=25, deadline=None)
+@given(c=covariances)
+def test_cep_by_monte_carlo(c):
+    # the count inside CEP_p of n draws is Binomial(n, p): a 5-sigma band
+    rng = np.random.default_rng(np.random.SeedSequence(2024))
+    n = 20000
+    e = rng.multivariate_normal(np.zeros(2), c, size=n, method="eigh")
+    radius = np.hypot(e[:, 0], e[:, 1])
+    for p in (0.5, 0.95):
+        k = int(np.sum(radius <= cep(c, p)))
+        assert abs(k - n * p) <= 5 * math.sqrt(n * p * (1 - p))
+
+
+# ---------------------------------------------------------------------------------------------
+# invariances and vectorisation
+
+@settings(derandomize=True, max_examples=30, deadline=None)
+@given(c=covariances, theta=st.floats(0, 2 * math.pi), scale=st.floats(1e-3, 1e3))
+def test_rotation_and_scale(c, theta, scale):
+    r = rotation(theta)
+    base = cep50(c)
+    # |R e| = |e|: the CEP of R C Rᵀ is that of C; and CEP(a² C) = a CEP(C)
+    assert cep50(r @ c @ r.T) == pytest.approx(base, rel=1e-10, abs=1e-300)
+    assert cep50(scale**2 * c) == pytest.approx(scale * base, rel=1e-10, abs=1e-300)
+    # between the rank-one and the circular radius of the larger eigenvalue
+    lam1 = np.linalg.eigvalsh(c)[-1]
+    assert 0.6744897501960817 * math.sqrt(lam1) * (1 - 1e-12) <= base <= 1.1774100225154747 * math.sqrt(lam1) * (1 + 1e-12)
+
+
+def test_time_axis_matches_one_at_a_time():
+    rng = np.random.default_rng(np.random.SeedSequence(5))
+    a = rng.standard_normal((12, 2, 2))
+    cs = a @ a.transpose(0, 2, 1)
+    cs[3] = 0.0
+    out = cep95(cs)
+    assert out.shape == (12,)
+    np.testing.assert_allclose(out, [cep95(c) for c in cs], rtol=1e-15)
+    np.testing.assert_allclose(drms2(cs), 2 * np.sqrt(np.trace(cs, axis1=1, axis2=2)), rtol=1e-15)
+    assert np.all(np.diff([cep(cs[0], p) for p in (0.1, 0.5, 0.9, 0.99)]) > 0)
+
+
+# ---------------------------------------------------------------------------------------------
+# validation
+
+@pytest.mark.parametrize("cov2, p, field", [
+    (np.eye(3), 0.5, "cov2"),
+    (np.zeros((2, 2, 2, 2)), 0.5, "cov2"),
+    ([[1.0, 0.5], [0.4, 1.0]], 0.5, "cov2"),
+    ([[1.0, 2.0], [2.0, 1.0]], 0.5, "cov2"),
+    ([[-1.0, 0.0], [0.0, 1.0]], 0.5, "cov2"),
+    ([[np.nan, 0.0], [0.0, 1.0]], 0.5, "cov2"),
+    ("abc", 0.5, "cov2"),
+    (np.eye(2), 0.0, "p"),
+    (np.eye(2), 1.0, "p"),
+    (np.eye(2), float("nan"), "p"),
+])
+def test_rejects(cov2, p, field):
+    with pytest.raises(InputError) as err:
+        cep(cov2, p)
+    assert err.value.field == field
+
+
+def test_rejects_negative_radius():
+    with pytest.raises(InputError) as err:
+        probability_within(np.eye(2), -1.0)
+    assert err.value.field == "radius"

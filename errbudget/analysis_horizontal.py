@@ -18,7 +18,7 @@ The integrand is symmetric about φ = π/2, where it has its one feature: with
 scale ψ ~ √((r² + λ2)/λ1), arbitrarily small for a thin ellipse or a small p. It
 is therefore integrated by 10-point Gauss–Legendre on the geometrically graded
 intervals [2^{−k−1}, 2^{−k}]·π/2, k = 0 … 59, plus [0, 2^{−60}·π/2] (relative
-error about 1e-14 for every shape and p ≥ 1e-12). The radius for a probability p is then found by
+error below 1e-14 for every shape and p ≥ 1e-10). The radius for a probability p is then found by
 :func:`scipy.optimize.brentq` between the rank-one radius √λ1·√(χ²₁⁻¹(p)) and
 the circular one √(−2 λ1 ln(1 − p)), which bracket it.
 

@@ -1,7 +1,9 @@
 """instruments.allan: Allan deviation, IEEE 952 fit, Gauss–Markov matching, model-file entries."""
 
+import inspect
 import math
 import pathlib
+import re
 import tomllib
 
 import numpy as np
@@ -326,3 +328,15 @@ def test_allantools_is_imported_lazily():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=pathlib.Path(allan.__file__).parents[2])
     assert out.stdout.strip() == "False"
+
+
+def documented_parameters(doc):
+    # names of the numpydoc "Parameters" section: lines "name : type" up to the next underlined header
+    section = re.search(r"^Parameters\n-+\n(.*?)(?=^\S[^\n]*\n-+\n|\Z)", doc, flags=re.MULTILINE | re.DOTALL)
+    return set() if section is None else set(re.findall(r"^(\w+) :", section.group(1), flags=re.MULTILINE))
+
+
+@pytest.mark.parametrize("func", [allan_deviation, fit_noise_terms, gauss_markov_allan_variance,
+                                  sources_from_terms, render_toml])
+def test_docstrings_document_exactly_the_parameters(func):
+    assert documented_parameters(inspect.getdoc(func)) == set(inspect.signature(func).parameters)

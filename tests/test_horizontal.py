@@ -1,6 +1,8 @@
 """analysis_horizontal: CEP and 2DRMS of a zero-mean 2-D Gaussian error."""
 
+import inspect
 import math
+import re
 
 import numpy as np
 import pytest
@@ -158,3 +160,14 @@ def test_rejects_negative_radius():
     with pytest.raises(InputError) as err:
         probability_within(np.eye(2), -1.0)
     assert err.value.field == "radius"
+
+
+def documented_parameters(doc):
+    # names of the numpydoc "Parameters" section: lines "name : type" up to the next underlined header
+    section = re.search(r"^Parameters\n-+\n(.*?)(?=^\S[^\n]*\n-+\n|\Z)", doc, flags=re.MULTILINE | re.DOTALL)
+    return set() if section is None else set(re.findall(r"^(\w+) :", section.group(1), flags=re.MULTILINE))
+
+
+@pytest.mark.parametrize("func", [cep, drms2, probability_within])
+def test_docstrings_document_exactly_the_parameters(func):
+    assert documented_parameters(inspect.getdoc(func)) == set(inspect.signature(func).parameters)

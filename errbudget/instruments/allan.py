@@ -30,7 +30,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -362,8 +362,9 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
     -------
     NoiseTerms
         N (rad/√s), B (rad/s), K (rad/s/√s), R (rad/s² or None), each with its
-        SD from the linearised fit covariance (delta method on the square roots),
-        and the τ of the curve's flat minimum. The overlapping estimates at
+        SD from the linearised fit covariance (delta method on the square roots;
+        for a term fitted to zero, the value whose square is one SD of its
+        coefficient), and the τ of the curve's flat minimum. The overlapping estimates at
         neighbouring τ are correlated; the SDs ignore that, and M counts
         non-overlapping clusters, so they are conservative for white noise.
 
@@ -415,8 +416,7 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
                        bias_instability_sd=b_sd, rate_random_walk=k, rate_random_walk_sd=k_sd, rate_ramp=r,
                        rate_ramp_sd=r_sd, tau_flat=tau_flat, adev_flat=math.nan,
                        tau_range=(float(t[0]), float(t[-1])))
-    adev_flat = float(np.sqrt(terms.allan_variance(tau_flat)))
-    return NoiseTerms(**{**terms.__dict__, "adev_flat": adev_flat})
+    return replace(terms, adev_flat=float(np.sqrt(terms.allan_variance(tau_flat))))
 
 
 def _flat_minimum(coef: np.ndarray, lo: float, hi: float) -> float:

@@ -560,3 +560,39 @@ def report(out_dir, models_dir):
 
     result = publish(out_dir, models_dir=models_dir)
     click.echo(f"errbudget: wrote {len(result.files)} files to {out_dir}", err=True)
+
+
+@cli.command()
+@click.argument("record", metavar="FILE")
+@click.option("--sample-rate", type=float, default=None, metavar="HZ",
+              help="Sample rate of raw 'rate [UNIT]' samples (or give a 'time [s]' column).")
+@click.option("--acts-on", type=click.Choice(["float_torque", "float_torque_inertial"]), default="float_torque",
+              show_default=True, help="Channel of the ready-to-paste sources.")
+@click.option("--name", "name_prefix", default="gyro", show_default=True, help="Start of each source name.")
+@click.option("--format", "fmt", type=click.Choice(["toml", "md", "json"]), default="md", show_default=True,
+              help="Output format: toml (just the [[sources]]), md or json (SI).")
+@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@click.option("--plot", "plot_path", metavar="FILE", default=None,
+              help="Also draw the data, the fit and each term, log-log (.png or .svg).")
+def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
+    """Gyro noise terms (IEEE Std 952) from an Allan deviation or raw rate samples,
+    and ready-to-paste [[sources]] for a model file.
+
+    FILE is a CSV with either 'tau [s]' and 'adev [UNIT]' columns (UNIT any angular
+    rate, e.g. deg/h), or raw samples 'rate [UNIT]' with --sample-rate or a
+    'time [s]' column (the overlapping Allan deviation is computed with allantools).
+
+    \b
+    Example:
+      errbudget allan gyro-adev.csv --format toml >> models/my-ins.toml
+      errbudget allan gyro-rate.csv --sample-rate 100 --plot adev.png
+    """
+    from .instruments.records import analyse_record
+    from .render.allan import allan_json, allan_markdown, allan_plot, render_toml
+
+    result = analyse_record(record, sample_rate=sample_rate, acts_on=acts_on, name_prefix=name_prefix)
+    text = {"toml": lambda: render_toml(result.sources), "md": lambda: allan_markdown(result),
+            "json": lambda: allan_json(result)}[fmt]()
+    if plot_path:
+        allan_plot(result, plot_path)
+    emit(text, output)

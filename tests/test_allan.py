@@ -23,9 +23,9 @@ from errbudget.instruments.allan import (
     allan_deviation,
     fit_noise_terms,
     gauss_markov_allan_variance,
-    render_toml,
-    sources_from_terms,
 )
+from errbudget.instruments.datasheet import sources_from_terms
+from errbudget.render.allan import render_toml
 
 DEG = math.pi / 180
 H = 3600.0

@@ -2,8 +2,9 @@
 
 The chain is: raw rate samples → :func:`allan_deviation` (overlapping Allan
 deviation, computed by ``allantools``) → :func:`fit_noise_terms` (weighted,
-non-negative least squares on the Allan variance) → :func:`sources_from_terms`
-(model-file ``[[sources]]`` entries) → :func:`render_toml` (their TOML text).
+non-negative least squares on the Allan variance) → ``sources_from_terms``
+(model-file ``[[sources]]`` entries, :mod:`errbudget.instruments.datasheet`) →
+:func:`errbudget.render.allan.render_toml` (their TOML text).
 
 Everything is SI: rates in rad/s, times in s, angle random walk in rad/√s, rate
 random walk in rad/s/√s, rate ramp in rad/s². Display units (deg/√h, deg/h,
@@ -27,9 +28,7 @@ References
 
 from __future__ import annotations
 
-import json
 import math
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -51,17 +50,7 @@ GM_PEAK_ADEV_RATIO = 0.6173642831444415
 #: Allan deviation FLICKER_ADEV_FACTOR·B of a bias instability B (≈ 1.0760).
 GM_SIGMA_PER_B = FLICKER_ADEV_FACTOR / GM_PEAK_ADEV_RATIO
 
-#: Channels whose unit is a rate (rad/s); the display units below assume one.
-RATE_CHANNELS = ("float_torque", "float_torque_inertial")
-
-# Display-unit conversion constants (SI value × constant = display value).
-RAD_TO_DEG = 180.0 / math.pi
-RS_TO_DH = RAD_TO_DEG * 3600.0                  # rad/s      → deg/h
-RSQS_TO_DSQH = RAD_TO_DEG * 60.0                # rad/√s     → deg/√h  (√3600 s = 60 √s per √h)
-RSSQS_TO_DHSQH = RAD_TO_DEG * 3600.0 * 60.0     # rad/s/√s   → deg/h/√h
-
 _TAU_KEYWORDS = ("octave", "decade", "all")
-_SOURCE_KEYS = ("name", "acts_on", "axis", "kind", "value", "correlation_time")
 
 
 @dataclass(frozen=True)
@@ -436,145 +425,3 @@ def _flat_minimum(coef: np.ndarray, lo: float, hi: float) -> float:
     from scipy.optimize import brentq
 
     return float(brentq(slope, lo, hi, xtol=1e-12 * lo, rtol=1e-12))
-
-
-def _fmt(x: float, digits: int) -> str:
-    return f"{x:.{digits}g}"
-
-
-def sources_from_terms(terms: NoiseTerms, *, acts_on: str = "float_torque", name_prefix: str = "gyro",
-                       axis: str | None = None, significant_digits: int = 4) -> list[dict]:
-    """Model-file ``[[sources]]`` entries for fitted noise terms.
-
-    =====================  ============  =====================================================
-    term                   kind          value (display unit)
-    =====================  ============  =====================================================
-    angle random walk N    white         N, deg/√h: the root PSD (the report's quality figure Q)
-    bias instability B     gauss_markov  σ = 1.0760 B, deg/h, and correlation_time τ_c, s
-    rate random walk K     random_walk   K, deg/h/√h
-    =====================  ============  =====================================================
-
-    A flicker (1/f) bias instability has no finite-state model; it is replaced by
-    the first-order Gauss–Markov process whose Allan-deviation peak sits on the
-    flat minimum of the fitted curve, at τ_flat (:attr:`NoiseTerms.tau_flat`) with
-    the height √(2 ln2/π) B = 0.66428 B. The Gauss–Markov Allan deviation (see
-    :func:`gauss_markov_allan_variance`) peaks at τ = 1.89262 τ_c with 0.617364 σ,
-    hence
-
-        τ_c = τ_flat / 1.89262,   σ = (0.664282 / 0.617364) B = 1.07600 B.
-
-    Terms that fitted to zero give no entry; a rate ramp has no model-file kind
-    and gives none either (it is deterministic: add it by hand if needed).
-
-    Parameters
-    ----------
-    terms : NoiseTerms
-        The fit from :func:`fit_noise_terms`.
-    acts_on : {"float_torque", "float_torque_inertial"}
-        The rate channel the gyro drifts act on.
-    name_prefix : str
-        Start of each source name, e.g. ``"gyro"`` → ``"gyro angle random walk"``.
-    axis : {"x", "y", "z"}, optional
-        The axis key for three-axis models.
-    significant_digits : int
-        Digits written in the value strings (1–17).
-
-    Returns
-    -------
-    list of dict
-        One dict per source with the model-file keys (``name``, ``acts_on``,
-        [``axis``], ``kind``, ``value`` [, ``correlation_time``]) as strings, and
-        ``si``: a dict of the SI numbers (``value``, ``unit``, and
-        ``correlation_time`` in s for the Gauss–Markov entry).
-
-    Raises
-    ------
-    InputError
-        For a channel that is not a rate, a bad axis or digit count.
-    """
-    if not isinstance(terms, NoiseTerms):
-        raise InputError(f"expected NoiseTerms, found {type(terms).__name__}", field="terms")
-    if acts_on not in RATE_CHANNELS:
-        raise InputError(f"expected a rate channel ({', '.join(RATE_CHANNELS)}), found {acts_on!r}",
-                         field="acts_on")
-    if axis is not None and axis not in ("x", "y", "z"):
-        raise InputError(f"expected 'x', 'y' or 'z', found {axis!r}", field="axis")
-    if not isinstance(significant_digits, int) or not 1 <= significant_digits <= 17:
-        raise InputError(f"expected an integer from 1 to 17, found {significant_digits!r}",
-                         field="significant_digits")
-    if not isinstance(name_prefix, str):
-        raise InputError(f"expected a string, found {name_prefix!r}", field="name_prefix")
-    d = significant_digits
-    head = {"acts_on": acts_on} | ({"axis": axis} if axis is not None else {})
-
-    def entry(term, kind, value_text, si, **extra):
-        name = f"{name_prefix} {term}".strip()
-        return {"name": name, **head, "kind": kind, "value": value_text, **extra, "si": si}
-
-    out = []
-    n = terms.angle_random_walk
-    if n > 0:
-        out.append(entry("angle random walk", "white", f"{_fmt(n * RSQS_TO_DSQH, d)} deg/sqrt(h)",
-                         {"value": n, "unit": "rad/s**0.5"}))
-    b = terms.bias_instability
-    if b > 0:
-        sigma = GM_SIGMA_PER_B * b                      # σ_GM · 0.617364 = 0.664282 · B
-        tau_c = terms.tau_flat / GM_PEAK_TAU_RATIO      # the GM peak at τ_flat
-        out.append(entry("bias instability", "gauss_markov", f"{_fmt(sigma * RS_TO_DH, d)} deg/h",
-                         {"value": sigma, "unit": "rad/s", "correlation_time": tau_c},
-                         correlation_time=f"{_fmt(tau_c, d)} s"))
-    k = terms.rate_random_walk
-    if k > 0:
-        out.append(entry("rate random walk", "random_walk", f"{_fmt(k * RSSQS_TO_DHSQH, d)} deg/h/sqrt(h)",
-                         {"value": k, "unit": "rad/s**1.5"}))
-    return out
-
-
-def render_toml(sources: Sequence[Mapping]) -> str:
-    """The ``[[sources]]`` TOML text of entries from :func:`sources_from_terms`.
-
-    Keys are written in the model file's order; the SI numbers (``si``) become
-    a trailing comment on the ``value`` line.
-
-    Parameters
-    ----------
-    sources : sequence of mapping
-        Entries with string values for ``name``, ``acts_on``, ``kind``, ``value``
-        and optionally ``axis``, ``correlation_time``, plus an optional ``si`` dict.
-
-    Returns
-    -------
-    str
-        TOML text, one ``[[sources]]`` table per entry, separated by blank lines.
-
-    Raises
-    ------
-    InputError
-        For a missing or unknown key or a non-string value.
-    """
-    if isinstance(sources, Mapping) or not isinstance(sources, Sequence):
-        raise InputError(f"expected a list of source dicts, found {type(sources).__name__}", field="sources")
-    blocks = []
-    for i, src in enumerate(sources):
-        where = f"sources[{i}]"
-        if not isinstance(src, Mapping):
-            raise InputError(f"expected a dict, found {type(src).__name__}", field=where)
-        for key in src:
-            if key not in (*_SOURCE_KEYS, "si"):
-                raise InputError(f"unknown key; expected one of {', '.join(_SOURCE_KEYS)} or si",
-                                 field=f"{where}.{key}")
-        lines = ["[[sources]]"]
-        for key in _SOURCE_KEYS:
-            if key not in src:
-                if key in ("name", "acts_on", "kind", "value"):
-                    raise InputError("missing key; expected name, acts_on, kind and value", field=f"{where}.{key}")
-                continue
-            if not isinstance(src[key], str):
-                raise InputError(f"expected a string, found {src[key]!r}", field=f"{where}.{key}")
-            line = f"{key} = {json.dumps(src[key], ensure_ascii=False)}"   # a JSON string is a TOML basic string
-            si = src.get("si")
-            if key == "value" and isinstance(si, Mapping) and "value" in si:
-                line += f"  # {float(si['value']):.6g} {si.get('unit', '')}".rstrip()
-            lines.append(line)
-        blocks.append("\n".join(lines) + "\n")
-    return "\n".join(blocks)

@@ -529,8 +529,8 @@ def loads(text: str, *, source: str = "<string>") -> Model:
     return from_dict(raw, source=source)
 
 
-def read_text(path, *, what: str = "model file") -> str:
-    """The text of a regular file of at most :data:`MAX_FILE_SIZE` bytes, UTF-8 (a BOM is dropped).
+def read_text(path, *, what: str = "model file", max_size: int = MAX_FILE_SIZE) -> str:
+    """The text of a regular file of at most ``max_size`` bytes (default :data:`MAX_FILE_SIZE`), UTF-8 (a BOM is dropped).
 
     Checks the file before reading it, so a FIFO, a device such as /dev/zero or
     a huge file is refused instead of hanging or filling memory.
@@ -552,16 +552,16 @@ def read_text(path, *, what: str = "model file") -> str:
         kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
                 else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "a special file")
         raise InputError(f"expected a regular file, found {kind}", source=name)
-    if st.st_size > MAX_FILE_SIZE:
-        raise InputError(f"expected a {what} of at most {MAX_FILE_SIZE} bytes, found {st.st_size} bytes",
+    if st.st_size > max_size:
+        raise InputError(f"expected a {what} of at most {max_size} bytes, found {st.st_size} bytes",
                          source=name)
     try:
         with open(path, "rb") as fh:
-            data = fh.read(MAX_FILE_SIZE + 1)
+            data = fh.read(max_size + 1)
     except OSError as exc:
         raise InputError(f"cannot read the {what} ({exc.strerror})", source=name) from None
-    if len(data) > MAX_FILE_SIZE:
-        raise InputError(f"expected a {what} of at most {MAX_FILE_SIZE} bytes", source=name)
+    if len(data) > max_size:
+        raise InputError(f"expected a {what} of at most {max_size} bytes", source=name)
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
         raise InputError("expected UTF-8 text, found UTF-16 (save the file as UTF-8)", source=name)
     try:

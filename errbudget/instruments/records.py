@@ -1,0 +1,217 @@
+"""Gyro test records from CSV: an Allan-deviation table or raw rate samples, and their fit.
+
+A record is a CSV file with one header row whose column names carry their unit
+in brackets, ``name [unit]`` (the form errbudget writes), in one of two shapes:
+
+* an Allan deviation: ``tau [s]`` and ``adev [UNIT]`` with UNIT any angular rate
+  (``deg/h``, ``rad/s``, ``dph`` …), optionally ``clusters`` (the number of
+  clusters behind each point, which weights the fit);
+* raw rate samples: ``rate [UNIT]``, evenly spaced, with the sample rate given
+  by the caller or by a ``time [s]`` column.
+
+:func:`analyse_record` reads either, computes the overlapping Allan deviation of
+raw samples (:func:`errbudget.instruments.allan.allan_deviation`), fits the IEEE
+Std 952 terms and makes the model-file sources. Everything returned is SI.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import units
+from ..errors import InputError
+from ..model.modelfile import read_text
+from .allan import NoiseTerms, allan_deviation, fit_noise_terms
+from .datasheet import sources_from_terms
+
+#: Largest record read, bytes (about 10 million samples).
+MAX_RECORD_SIZE = 256 << 20
+
+_HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z_ ]*?)\s*(?:\[([^\]]*)\])?\s*$")
+
+
+@dataclass(frozen=True)
+class AllanAnalysis:
+    """An Allan-deviation curve, its IEEE Std 952 fit and the model-file sources.
+
+    Attributes
+    ----------
+    source : str
+        The file read.
+    tau : numpy.ndarray
+        Averaging times, s.
+    adev : numpy.ndarray
+        Allan deviation, rad/s.
+    n_clusters : numpy.ndarray or None
+        Clusters behind each point (None when the table did not give them).
+    sample_rate : float or None
+        Hz, for raw samples; None for a table.
+    terms : NoiseTerms
+        The fit.
+    sources : list of dict
+        Ready-to-paste ``[[sources]]`` entries
+        (:func:`errbudget.instruments.datasheet.sources_from_terms`).
+    """
+
+    source: str
+    tau: np.ndarray
+    adev: np.ndarray
+    n_clusters: np.ndarray | None
+    sample_rate: float | None
+    terms: NoiseTerms
+    sources: list
+
+
+def _columns(text: str, name: str) -> dict[str, tuple[str, list[str]]]:
+    rows = list(csv.reader(io.StringIO(text)))
+    rows = [r for r in rows if any(c.strip() for c in r)]
+    if len(rows) < 2:
+        raise InputError("expected a header row and data rows", source=name)
+    cols: dict[str, tuple[str, list[str]]] = {}
+    for i, head in enumerate(rows[0]):
+        m = _HEADER.match(head)
+        if not m:
+            raise InputError(f"expected column names of the form 'name [unit]', found {head!r}", source=name,
+                             field=f"column {i + 1}")
+        key = m.group(1).strip().lower()
+        if key in cols:
+            raise InputError(f"column {key!r} appears twice", source=name, field=key)
+        values = []
+        for j, row in enumerate(rows[1:], start=2):
+            if len(row) != len(rows[0]):
+                raise InputError(f"expected {len(rows[0])} fields, found {len(row)}", source=name,
+                                 field=f"line {j}")
+            values.append(row[i])
+        cols[key] = ((m.group(2) or "").strip(), values)
+    return cols
+
+
+def _numbers(values: list[str], name: str, field: str) -> np.ndarray:
+    try:
+        out = np.array([float(v) for v in values])
+    except ValueError:
+        bad = next(v for v in values if not _is_float(v))
+        raise InputError(f"expected numbers, found {bad!r}", source=name, field=field) from None
+    if not np.all(np.isfinite(out)):
+        raise InputError("expected finite numbers, found nan or inf", source=name, field=field)
+    return out
+
+
+def _is_float(v: str) -> bool:
+    try:
+        float(v)
+    except ValueError:
+        return False
+    return True
+
+
+def _rate_factor(unit: str, name: str, field: str) -> float:
+    if not unit:
+        raise InputError("expected an angular-rate unit in the header, e.g. 'adev [deg/h]'", source=name,
+                         field=field)
+    try:
+        return units.parse(f"1 {unit}", "rad/s", field=field)[0]
+    except InputError as exc:
+        raise exc.with_source(name) from None
+
+
+def analyse_record(path, *, sample_rate: float | None = None, acts_on: str = "float_torque",
+                   name_prefix: str = "gyro") -> AllanAnalysis:
+    """Read a gyro record (Allan-deviation table or raw rate samples) and fit its noise terms.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The CSV file (see the module docstring for its columns).
+    sample_rate : float, optional
+        Hz, for raw samples without a ``time [s]`` column.
+    acts_on : str
+        The rate channel the sources act on (``float_torque`` or ``float_torque_inertial``).
+    name_prefix : str
+        Start of each source name.
+
+    Returns
+    -------
+    AllanAnalysis
+
+    Raises
+    ------
+    InputError
+        For a file that is not a readable CSV record of one of the two shapes, a
+        unit that is not an angular rate, or a missing or inconsistent sample rate.
+
+    Examples
+    --------
+    >>> import math, tempfile, os
+    >>> n = 1e-3 * math.pi / 180 / 60                    # 0.001 deg/sqrt(h) in rad/sqrt(s)
+    >>> rows = "".join(f"{t},{n / math.sqrt(t)!r}\\n" for t in (1, 2, 4, 8, 16, 32))
+    >>> with tempfile.NamedTemporaryFile("w", suffix=".csv", delete=False) as fh:
+    ...     _ = fh.write("tau [s],adev [rad/s]\\n" + rows)
+    >>> result = analyse_record(fh.name)
+    >>> round(result.terms.angle_random_walk / n, 3)
+    1.0
+    >>> os.unlink(fh.name)
+    """
+    name = str(path)
+    text = read_text(path, what="record", max_size=MAX_RECORD_SIZE)
+    cols = _columns(text, name)
+    if "tau" in cols and "adev" in cols:
+        tau_unit, tau_text = cols["tau"]
+        tau = _numbers(tau_text, name, "tau") * (units.parse(f"1 {tau_unit or 's'}", "s", field="tau")[0])
+        adev_unit, adev_text = cols["adev"]
+        adev = _numbers(adev_text, name, "adev") * _rate_factor(adev_unit, name, "adev")
+        clusters = _numbers(cols["clusters"][1], name, "clusters") if "clusters" in cols else None
+        if sample_rate is not None:
+            raise InputError("--sample-rate applies to raw rate samples, not to an Allan-deviation table",
+                             source=name, field="sample_rate")
+        try:
+            terms = fit_noise_terms(tau, adev, n_clusters=clusters)
+        except InputError as exc:
+            raise exc.with_source(name) from None
+        rate_hz = None
+    elif "rate" in cols:
+        rate_unit, rate_text = cols["rate"]
+        rate = _numbers(rate_text, name, "rate") * _rate_factor(rate_unit, name, "rate")
+        rate_hz = _sample_rate(cols, sample_rate, name)
+        try:
+            dev = allan_deviation(rate, rate_hz)
+            terms = fit_noise_terms(dev.tau, dev.adev, n_clusters=dev.n_clusters)
+        except InputError as exc:
+            raise exc.with_source(name) from None
+        tau, adev, clusters = dev.tau, dev.adev, dev.n_clusters
+    else:
+        raise InputError(f"expected columns 'tau [s]' and 'adev [UNIT]', or 'rate [UNIT]'; found "
+                         f"{', '.join(cols)}", source=name)
+    sources = sources_from_terms(terms, acts_on=acts_on, name_prefix=name_prefix)
+    return AllanAnalysis(source=name, tau=tau, adev=adev, n_clusters=clusters, sample_rate=rate_hz,
+                         terms=terms, sources=sources)
+
+
+def _sample_rate(cols, given: float | None, name: str) -> float:
+    if "time" in cols:
+        if given is not None:
+            raise InputError("give the sample rate by --sample-rate or by a 'time [s]' column, not both",
+                             source=name, field="sample_rate")
+        t_unit, t_text = cols["time"]
+        t = _numbers(t_text, name, "time") * units.parse(f"1 {t_unit or 's'}", "s", field="time")[0]
+        step = np.diff(t)
+        if t.size < 2 or not np.all(step > 0):
+            raise InputError("expected strictly increasing times", source=name, field="time")
+        dt = float(np.median(step))
+        if np.max(np.abs(step - dt)) > 1e-6 * dt:
+            raise InputError(f"expected evenly spaced samples, found steps from {step.min():g} to {step.max():g} s",
+                             source=name, field="time")
+        return 1.0 / dt
+    if given is None:
+        raise InputError("raw rate samples need --sample-rate or a 'time [s]' column", source=name,
+                         field="sample_rate")
+    if not (math.isfinite(given) and 0 < given <= 1e6):
+        raise InputError(f"expected a sample rate from more than 0 to 1e6 Hz, found {given!r}", source=name,
+                         field="sample_rate")
+    return float(given)

@@ -231,7 +231,7 @@ def write_junit_error(model: str, message: str, path, *, exit_code: int = 2) -> 
     kind = "InputError" if exit_code == 2 else "NumericalError"
     suite = ET.Element("testsuite", name=f"errbudget gate: {model}", tests="1", failures="0", errors="1",
                        skipped="0", time="0")
-    case = ET.SubElement(suite, "testcase", classname=f"errbudget.analysis.gate.{model}", name=f"errbudget gate: {model}",
+    case = ET.SubElement(suite, "testcase", classname=f"errbudget.gate.{model}", name=f"errbudget gate: {model}",
                          time="0")
     error = ET.SubElement(case, "error", message=message, type=kind)
     error.text = f"{message} (exit {exit_code})"
@@ -259,7 +259,7 @@ def write_junit(result: GateResult, path) -> None:
     suite = ET.Element("testsuite", name=f"errbudget gate: {result.model}", tests=str(len(result.checks)),
                        failures=str(len(result.failures)), errors="0", skipped="0", time="0")
     for c in result.checks:
-        case = ET.SubElement(suite, "testcase", classname=f"errbudget.analysis.gate.{result.model}",
+        case = ET.SubElement(suite, "testcase", classname=f"errbudget.gate.{result.model}",
                              name=c.requirement.text, time="0")
         if not c.passed:
             failure = ET.SubElement(case, "failure", message=describe(c), type="RequirementNotMet")

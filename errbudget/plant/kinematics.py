@@ -1,0 +1,253 @@
+"""Vehicle motion, frozen kinematics and frames of the three-axis model (report 5.1).
+
+The ``[motion]`` section (constant speed, course and height), the frozen
+coefficients of the geographic frame G (x north, y east, z down) at the
+model's latitude (:func:`geometry`, eqs. 5.11-5.12), the track's latitude over
+time (:func:`model_at`) and the type-1 polar frame (:func:`polar_axes`). The
+error model built on them is :mod:`errbudget.plant.threeaxis`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .. import units
+from ..errors import InputError, ModelError
+from ..model.parameters import Model
+
+
+#: Keys of the ``[motion]`` section: key -> (SI unit, meaning).
+MOTION_KEYS = {
+    "speed": ("m/s", "ground speed v, constant"),
+    "course": ("rad", "course from north towards east, constant"),
+    "height": ("m", "height above the reference radius, constant"),
+}
+
+
+@dataclass(frozen=True)
+class Motion:
+    """The vehicle's motion: constant speed, course and height.
+
+    Attributes
+    ----------
+    speed : float
+        Ground speed v, m/s (>= 0); 0 = at rest.
+    course : float
+        Course psi from north towards east, rad.
+    height : float
+        Height above ``earth.radius`` (sphere) or the ellipsoid, m.
+    """
+
+    speed: float = 0.0
+    course: float = 0.0
+    height: float = 0.0
+
+
+def parse_motion(table: dict, *, field_prefix: str = "motion") -> Motion:
+    """Read a ``[motion]`` model-file section.
+
+    Parameters
+    ----------
+    table : dict
+        The raw TOML table, e.g. ``{"speed": "200 m/s", "course": "45 deg"}``;
+        every key optional (defaults: at rest, course 0, height 0).
+    field_prefix : str
+        Dotted prefix used in error messages.
+
+    Returns
+    -------
+    Motion
+
+    Raises
+    ------
+    ModelError
+        For an unknown key, a wrong unit or a negative speed, with
+        ``field="motion.speed"`` etc.
+
+    Examples
+    --------
+    >>> parse_motion({"speed": "100 m/s", "course": "90 deg"}).course  # doctest: +ELLIPSIS
+    1.5707...
+    """
+    if not isinstance(table, dict):
+        raise ModelError(f"expected a table [{field_prefix}], found {table!r}", field=field_prefix)
+    out = {}
+    for key, raw in table.items():
+        field = f"{field_prefix}.{key}"
+        if key not in MOTION_KEYS:
+            raise ModelError(f"unknown key; expected one of {', '.join(MOTION_KEYS)}", field=field)
+        try:
+            out[key] = units.parse(raw, MOTION_KEYS[key][0], field=field)[0]
+        except InputError as exc:
+            raise ModelError(exc.message, field=field) from None
+    if out.get("speed", 0.0) < 0:
+        raise ModelError(f"expected a speed >= 0, found {table['speed']!r}", field=f"{field_prefix}.speed")
+    return Motion(**out)
+
+
+def _motion(model: Model) -> Motion:
+    motion = model.extra.get("motion", Motion())
+    if isinstance(motion, dict):
+        motion = parse_motion(motion)
+    if not isinstance(motion, Motion):
+        raise ModelError(f"expected a Motion in model.extra['motion'], found {type(motion).__name__}",
+                         field="motion")
+    return motion
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Frozen kinematic coefficients of the three-axis model (all SI).
+
+    Attributes
+    ----------
+    latitude : float
+        L, rad.
+    r_north, r_east : float
+        Radius of the north channel (meridian, ``R_M + h``) and of the east
+        channel (prime vertical, ``R_N + h``), m; equal on a sphere.
+    lat_rate, lon_rate : float
+        L' and l' (relative to the Earth), rad/s.
+    inertial_lon_rate : float
+        Omega + l', rad/s.
+    omega : numpy.ndarray
+        Inertial rate of G in G (eq. 5.12), rad/s.
+    accel : numpy.ndarray
+        Inertial acceleration of the pivot in G (eq. 5.11), m/s^2.
+    g_eff : float
+        g - a_z, the vertical specific force the pendulum feels, m/s^2.
+    """
+
+    latitude: float
+    r_north: float
+    r_east: float
+    lat_rate: float
+    lon_rate: float
+    inertial_lon_rate: float
+    omega: np.ndarray
+    accel: np.ndarray
+    g_eff: float
+
+
+def geometry(model: Model, motion: Motion | None = None) -> Geometry:
+    """The frozen coefficients of ``model`` at its latitude and motion.
+
+    On an ellipsoid of flattening ``e = earth.ellipticity`` and equatorial
+    radius ``earth.radius`` the channel radii are the radii of curvature
+    ``R_M = a(1-e2)/(1-e2 sin^2 L)^1.5`` and ``R_N = a/(1-e2 sin^2 L)^0.5``,
+    ``e2 = 2e - e^2``; ``e = 0`` gives the sphere of radius ``earth.radius``.
+
+    Parameters
+    ----------
+    model : Model
+        Uses ``earth`` (radius, gravity, rotation rate, latitude, ellipticity).
+    motion : Motion, optional
+        The vehicle motion; default ``model.extra["motion"]`` (at rest if absent).
+
+    Returns
+    -------
+    Geometry
+
+    Raises
+    ------
+    ModelError
+        At a pole (|L| within 1e-6 rad of 90 deg), where north and east and
+        the longitude error are undefined.
+    """
+    earth = model.earth
+    motion = motion or _motion(model)
+    lat = earth.latitude
+    if abs(math.cos(lat)) < 1e-6:
+        raise ModelError(f"expected |latitude| < 90 deg, found {math.degrees(lat)!r} deg", field="earth.latitude")
+    f = earth.ellipticity
+    e2 = 2.0 * f - f * f
+    w = 1.0 - e2 * math.sin(lat) ** 2
+    r_n = earth.radius * (1.0 - e2) / w**1.5 + motion.height    # meridian: north channel
+    r_e = earth.radius / math.sqrt(w) + motion.height           # prime vertical: east channel
+    v_n = motion.speed * math.cos(motion.course)
+    v_e = motion.speed * math.sin(motion.course)
+    lat_rate = v_n / r_n                                        # L'
+    lon_rate = v_e / (r_e * math.cos(lat))                      # l'
+    big = earth.rotation_rate + lon_rate                        # Omega + l'
+    sl, cl = math.sin(lat), math.cos(lat)
+    omega = np.array([big * cl, -lat_rate, -big * sl])          # eq. 5.12
+    lon_acc = lon_rate * math.tan(lat) * lat_rate               # l'' on a rhumb line
+    # eq. 5.11 with r' = r'' = 0, L'' = 0 (each channel with its own radius)
+    accel = np.array([
+        r_n * big**2 * sl * cl,
+        r_e * lon_acc * cl - 2.0 * big * r_e * lat_rate * sl,
+        r_n * lat_rate**2 + r_e * big**2 * cl**2,
+    ])
+    return Geometry(latitude=lat, r_north=r_n, r_east=r_e, lat_rate=lat_rate, lon_rate=lon_rate,
+                    inertial_lon_rate=big, omega=omega, accel=accel, g_eff=earth.gravity - accel[2])
+
+
+def model_at(model: Model, t: float) -> Model:
+    """``model`` re-frozen at time ``t`` along its track (constant speed and course).
+
+    The plant is time-invariant with its coefficients frozen at the latitude of the
+    model; for a track with a north component, ``build_plant(model_at(model, t))``
+    piecewise in t is the time-varying model (``tests/test_threeaxis_sim.py`` shows
+    it matches the nonlinear simulation to 1e-5 where one frozen plant is off by
+    ~10 % after 2 h at 100 m/s). The states keep their meaning between segments.
+
+    Parameters
+    ----------
+    model : Model
+        A three-axis model; ``model.extra["motion"]`` gives speed, course, height.
+    t : float
+        Time from the start, s (>= 0).
+
+    Returns
+    -------
+    Model
+        The same model with ``earth.latitude`` = L(t), from L' = v_N/(R_M(L) + h)
+        (a loxodrome; exact on a sphere, RK4 in 64 steps on an ellipsoid).
+
+    Raises
+    ------
+    ModelError
+        If the track reaches a pole before ``t``.
+    """
+    motion = _motion(model)
+    earth = model.earth
+    v_n = motion.speed * math.cos(motion.course)
+    e2 = 2.0 * earth.ellipticity - earth.ellipticity**2
+
+    def rate(lat: float) -> float:
+        return v_n / (earth.radius * (1.0 - e2) / (1.0 - e2 * math.sin(lat) ** 2) ** 1.5 + motion.height)
+
+    lat = earth.latitude
+    if e2 == 0.0:
+        lat += rate(lat) * t
+    else:
+        h = t / 64
+        for _ in range(64):
+            k1 = rate(lat)
+            k2 = rate(lat + h * k1 / 2)
+            k3 = rate(lat + h * k2 / 2)
+            k4 = rate(lat + h * k3)
+            lat += h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
+    if abs(lat) >= math.pi / 2 - 1e-6:
+        raise ModelError(f"the track reaches a pole before t = {t!r} s", field="motion")
+    return replace(model, earth=replace(earth, latitude=lat))
+
+
+def polar_axes(latitude: float) -> np.ndarray:
+    """Columns ``x_Π, y_Π, z_Π`` of the type-1 polar frame in G (x north, y east, z down).
+
+    Parameters
+    ----------
+    latitude : float
+        L, rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        ``[[-sin L, 0, cos L], [0, 1, 0], [-cos L, 0, -sin L]]``.
+    """
+    sl, cl = math.sin(latitude), math.cos(latitude)
+    return np.array([[-sl, 0.0, cl], [0.0, 1.0, 0.0], [-cl, 0.0, -sl]])

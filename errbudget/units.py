@@ -37,6 +37,10 @@ _EXTRA_DEFINITIONS = [
     "meru = 7.2921e-8 * radian / second",
 ]
 
+#: A number and the unit text after it, the one pattern for splitting ``"30 arcsec"``:
+#: groups ``number`` (``"30"``) and ``unit`` (``"arcsec"``, ``""`` for a plain number).
+NUMBER_UNIT = re.compile(r"^\s*(?P<number>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(?P<unit>.*?)\s*$")
+
 _SQRT_CALL = re.compile(r"(?:sqrt|√)\s*\(")
 _SQRT_SYMBOL = re.compile(r"√\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
 

@@ -46,7 +46,6 @@ TIE = 1e-9
 
 _PEAK = re.compile(r"^\s*peak\s+(?P<output>[A-Za-z_]\w*)\s+over\s+(?P<a>.+?)\s*\.\.\s*(?P<b>.+?)\s*$", re.I)
 _AT = re.compile(r"^\s*(?P<output>[A-Za-z_]\w*)\s*@\s*(?P<t>.+?)\s*$")
-_NUMBER_UNIT = re.compile(r"^\s*[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?\s*(?P<unit>.*?)\s*$")
 
 
 @dataclass(frozen=True)
@@ -113,7 +112,7 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
         a = m["a"]
         try:
             float(a)
-            unit = _NUMBER_UNIT.match(b)
+            unit = units.NUMBER_UNIT.match(b)
             a = f"{a} {unit['unit']}" if unit else a
         except ValueError:
             pass

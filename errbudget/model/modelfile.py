@@ -13,165 +13,23 @@ from __future__ import annotations
 import importlib
 import math
 import pathlib
-import re
-from dataclasses import dataclass, fields, replace
+from dataclasses import replace
 from typing import Any
 
 from .. import units
 from ..errors import InputError, ModelError
 from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, check_mechanisation
-from .parameters import SOURCE_KINDS, Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
+from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, shipped_models
+from .parameters import Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
+from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
+                     SOURCE_REFERENCE_TIME, Key, check_value, defaults)
 
+__all__ = ["DEFAULT_MODEL", "MAX_FILE_SIZE", "MAX_HEIGHT", "MAX_LATITUDE", "MAX_SPEED_FRACTION", "SCHEMA",
+           "SOURCE_KEYS", "SOURCE_LIMITS", "SOURCE_REFERENCE_TIME", "SECTION_PARSERS", "Key", "check_model",
+           "check_ranges", "check_source_value", "check_value", "defaults", "from_dict", "load", "load_default",
+           "loads", "notes", "read_text", "resolve", "shipped_models", "source_limit", "source_units",
+           "source_value"]
 
-@dataclass(frozen=True)
-class Key:
-    """One key of a model-file section.
-
-    Attributes
-    ----------
-    units : tuple of str
-        SI units the value may have (``""`` = plain number); empty for strings.
-    doc : str
-        What it means (one line).
-    positive : bool
-        Whether the value must be > 0 (``nonnegative`` allows 0).
-    choices : tuple of str
-        Allowed values of a string key.
-    minimum, maximum : float or None
-        The valid range, SI (inclusive unless ``exclusive``): outside it the
-        model is not meaningful (the error model is linear, the Schuler loop
-        must stay a Schuler loop) or the numerics are not well posed.
-    zero_ok : bool
-        Whether 0 is valid besides ``[minimum, maximum]`` (``tuning.lag = 0`` is no lag).
-    exclusive : bool
-        Whether the bounds themselves are invalid (``-1 < mistuning < 1``).
-    display : tuple of (str, float)
-        Unit and SI value of one unit used to state the range in messages (default the SI unit).
-    """
-
-    units: tuple[str, ...]
-    doc: str
-    positive: bool = False
-    nonnegative: bool = False
-    choices: tuple[str, ...] = ()
-    minimum: float | None = None
-    maximum: float | None = None
-    zero_ok: bool = False
-    exclusive: bool = False
-    display: tuple[str, float] | None = None
-
-    def range_text(self) -> str:
-        """The valid range in words, e.g. ``"1e+05 m .. 1e+08 m"``."""
-        unit, scale = self.display or ((self.units[0] if self.units else ""), 1.0)
-        unit = f" {unit}" if unit else ""
-        lo, hi = self.minimum / scale, self.maximum / scale
-        text = f"{lo:g} < value < {hi:g}{unit}" if self.exclusive else f"{lo:g}{unit} .. {hi:g}{unit}"
-        return f"0 or {text}" if self.zero_ok else text
-
-    def check_range(self, value: float, field: str, found=None) -> None:
-        """Raise :class:`ModelError` unless ``value`` (SI) is finite and in the key's range."""
-        shown = value if found is None else found
-        if not math.isfinite(value):
-            raise ModelError(f"expected a finite value, found {shown!r}", field=field)
-        if self.minimum is None or (self.zero_ok and value == 0):
-            return
-        if self.exclusive:
-            ok = self.minimum < value < self.maximum
-        else:
-            ok = self.minimum <= value <= self.maximum
-        if not ok:
-            raise ModelError(f"expected {self.range_text()}, found {shown!r}", field=field)
-
-
-_DEG = math.pi / 180.0
-#: Largest |latitude|, rad (89 deg). The three-axis equations carry tan L (the
-#: azimuth loop, the east velocity's transport rate v tan L / r): at 89 deg
-#: tan L = 57 and the linear error model still holds for the small errors it
-#: describes; closer to the pole the azimuth error grows without bound.
-MAX_LATITUDE = math.radians(89.0)
-
-#: Every key of every fixed section: section -> key -> Key. Defaults live in
-#: the dataclasses of :mod:`errbudget.model.parameters`.
-SCHEMA: dict[str, dict[str, Key]] = {
-    "earth": {
-        "radius": Key(("m",), "distance r from the Earth's centre to the pivot", positive=True,
-                      minimum=1e5, maximum=1e8),
-        "gravity": Key(("m/s**2",), "acceleration of gravity g", positive=True, minimum=0.1, maximum=100.0),
-        "rotation_rate": Key(("rad/s",), "Earth rotation rate omega_IE", nonnegative=True, minimum=0.0,
-                             maximum=1e-3),
-        "latitude": Key(("rad",), "latitude L (three-axis models; single-axis models do not use it)",
-                        minimum=-MAX_LATITUDE, maximum=MAX_LATITUDE, display=("deg", _DEG)),
-        "ellipticity": Key(("",), "ellipticity e of the Earth (three-axis models, report 5.4)", nonnegative=True,
-                           minimum=0.0, maximum=0.1),
-    },
-    "pendulum": {
-        "unbalance": Key(("kg*m",), "unbalance m h (or give mass and displacement)", positive=True,
-                         minimum=1e-6, maximum=1e3),
-        "mass": Key(("kg",), "pendulum mass m", positive=True, minimum=1e-3, maximum=1e4),
-        "displacement": Key(("m",), "distance h from pivot to centre of mass", positive=True,
-                            minimum=1e-9, maximum=10.0),
-        "moment_of_inertia": Key(("kg*m**2",), "J_P about the pivot (or give radius_of_gyration and mass)",
-                                 nonnegative=True, minimum=0.0, maximum=1e4),
-        "radius_of_gyration": Key(("m",), "radius of gyration about the pivot, J_P = m K^2", nonnegative=True,
-                                  minimum=0.0, maximum=10.0),
-    },
-    "tuning": {
-        "mistuning": Key(("",), "delta: A = (m r h - J_P)(1 - delta) (report 4.21, Example 1)",
-                         minimum=-1.0, maximum=1.0, exclusive=True),
-        "lag": Key(("s",), "T: A = (m r h - J_P)/(1 + p T) (report 4.21, Example 2)", nonnegative=True,
-                   minimum=1e-3, maximum=100.0, zero_ok=True),
-    },
-    "gyro": {
-        "angular_momentum": Key(("kg*m**2/s",), "rotor angular momentum H", positive=True,
-                                minimum=1e-5, maximum=10.0),
-        "float_inertia": Key(("kg*m**2",), "float inertia aJ about the output axis", positive=True,
-                             minimum=1e-20, maximum=1.0),   # down to the idealised fast float of scheme (i)
-        "float_damping": Key(("N*m*s/rad", "N*m*s"), "viscous damping c of the float", nonnegative=True,
-                             minimum=0.0, maximum=1e2),
-        "float_spring": Key(("N*m/rad", "N*m"), "float spring k (type 2 scheme i; default H^2/(m r h - J_P))",
-                            positive=True, minimum=1e-20, maximum=1e3),
-        "coupling": Key((), "type 2 tuning scheme of report 3.33", choices=("i", "ii", "iii")),
-    },
-    "platform": {
-        "bandwidth": Key(("rad/s",), "beta of the space-reference loop (type 1)", positive=True,
-                         minimum=0.1, maximum=1e4),
-        "damping": Key(("",), "zeta of the space-reference loop (type 1)", positive=True, minimum=0.05, maximum=10.0),
-        "gimbal_inertia": Key(("kg*m**2",), "gimbal inertia bJ (type 1)", positive=True, minimum=1e-6, maximum=1e3),
-    },
-}
-
-#: Keys of one ``[[sources]]`` entry (the range of ``value`` depends on the channel: :data:`SOURCE_LIMITS`).
-SOURCE_KEYS: dict[str, Key] = {
-    "name": Key((), "unique name of the source"),
-    "acts_on": Key((), "input channel", choices=tuple(ACTS_ON_UNITS)),
-    "kind": Key((), "statistical kind", choices=SOURCE_KINDS),
-    "value": Key(("*",), "magnitude: sigma, root PSD, or the value (see docs/model-file.md)"),
-    "correlation_time": Key(("s",), "tau of a gauss_markov source", positive=True,
-                            minimum=1e-2, maximum=units.MAX_TIME),
-    "axis": Key((), "axis of a three-axis source", choices=("x", "y", "z")),
-}
-
-#: Largest magnitude of a source, SI, by channel unit (the error model is
-#: linearised: beyond these the small-angle equations mean nothing). For a
-#: ``white`` source the limit is this times sqrt(SOURCE_REFERENCE_TIME), for a
-#: ``random_walk`` this divided by it; a float torque in N m is first divided
-#: by H and then limited as a drift. ``m/s`` (a velocity step) is limited
-#: relative to sqrt(r g) by :data:`MAX_SPEED_FRACTION`.
-SOURCE_LIMITS: dict[str, tuple[float, str, float]] = {
-    # channel SI unit: (limit SI, display unit, SI value of one display unit)
-    "rad/s": (1e-4, "deg/h", _DEG / 3600.0),      # 20.6 deg/h: Schuler tilt drift/omega_s <= 0.08 rad
-    "N*m": (1.0, "dyn*cm", 1e-7),                 # 1e7 dyn cm
-    "rad": (0.1, "deg", _DEG),                    # 5.7 deg: small angles
-}
-#: Reference time of the white and random-walk limits, s (1 h: a white source
-#: at its limit gives the channel limit's effect after an hour).
-SOURCE_REFERENCE_TIME = 3600.0
-#: Largest speed (a velocity step or ``[motion] speed``) as a fraction of
-#: sqrt(r g) (7900 m/s for the default Earth): the report's equations assume
-#: v << sqrt(r g); 0.2 sqrt(r g) is 1580 m/s for the default Earth.
-MAX_SPEED_FRACTION = 0.2
-#: Largest ``[motion] height``, m (the pivot stays near the reference radius).
-MAX_HEIGHT = 1e5
 
 #: Optional sections owned by other modules: name -> "module:function". The
 #: function takes the raw TOML value and ``field_prefix`` and returns an object
@@ -183,9 +41,6 @@ SECTION_PARSERS: dict[str, str] = {
 }
 
 TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)
-
-_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
-
 
 def _check_keys(table: dict, allowed, where: str) -> None:
     for key in table:
@@ -205,21 +60,6 @@ def _value(key: Key, raw, field: str) -> float | str:
     value, _ = units.parse(raw, key.units, field=field)
     check_value(key, value, field, found=raw)
     return value
-
-
-def check_value(key: Key, value: float, field: str, *, found=None) -> None:
-    """Raise :class:`ModelError` unless ``value`` (SI) is finite, of the right sign and in ``key``'s range.
-
-    Model files and sweeps (:mod:`errbudget.model.keys`) both check through here.
-    """
-    shown = value if found is None else found
-    if not math.isfinite(value):
-        raise ModelError(f"expected a finite value, found {shown!r}", field=field)
-    if key.positive and not value > 0:
-        raise ModelError(f"expected a positive value, found {shown!r}", field=field)
-    if key.nonnegative and value < 0:
-        raise ModelError(f"expected a value >= 0, found {shown!r}", field=field)
-    key.check_range(value, field, found=shown)
 
 
 def _section(raw: dict, name: str) -> dict[str, Any]:
@@ -283,8 +123,8 @@ def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> t
                                  field=field)
     unit_text = ""
     if isinstance(raw, str):
-        m = _NUMBER.match(raw)
-        unit_text = m.group(2) if m else ""
+        m = units.NUMBER_UNIT.match(raw)
+        unit_text = m["unit"] if m else ""
     scale = units.parse(f"1 {unit_text}", matched, field=field)[0] if unit_text else 1.0
     if acts_on in ("float_torque", "float_torque_inertial") and "N*m" in matched:
         value /= model.gyro.angular_momentum          # drift rate = m / H
@@ -506,10 +346,6 @@ def notes(model: Model) -> tuple[str, ...]:
     return ()
 
 
-#: Largest model file errbudget reads, bytes (the shipped ones are a few kB).
-MAX_FILE_SIZE = 1 << 20
-
-
 def loads(text: str, *, source: str = "<string>") -> Model:
     """Parse a model from TOML text (``source`` names it in error messages).
 
@@ -529,48 +365,6 @@ def loads(text: str, *, source: str = "<string>") -> Model:
     return from_dict(raw, source=source)
 
 
-def read_text(path, *, what: str = "model file") -> str:
-    """The text of a regular file of at most :data:`MAX_FILE_SIZE` bytes, UTF-8 (a BOM is dropped).
-
-    Checks the file before reading it, so a FIFO, a device such as /dev/zero or
-    a huge file is refused instead of hanging or filling memory.
-
-    Raises
-    ------
-    InputError
-        Naming the file and what was expected.
-    """
-    import os
-    import stat
-
-    name = str(path)
-    try:
-        st = os.stat(path)
-    except OSError as exc:
-        raise InputError(f"cannot read the {what} ({exc.strerror})", source=name) from None
-    if not stat.S_ISREG(st.st_mode):
-        kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
-                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "a special file")
-        raise InputError(f"expected a regular file, found {kind}", source=name)
-    if st.st_size > MAX_FILE_SIZE:
-        raise InputError(f"expected a {what} of at most {MAX_FILE_SIZE} bytes, found {st.st_size} bytes",
-                         source=name)
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read(MAX_FILE_SIZE + 1)
-    except OSError as exc:
-        raise InputError(f"cannot read the {what} ({exc.strerror})", source=name) from None
-    if len(data) > MAX_FILE_SIZE:
-        raise InputError(f"expected a {what} of at most {MAX_FILE_SIZE} bytes", source=name)
-    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
-        raise InputError("expected UTF-8 text, found UTF-16 (save the file as UTF-8)", source=name)
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"expected UTF-8 text, found the byte 0x{data[exc.start]:02x} at offset {exc.start}",
-                         source=name) from None
-
-
 def load(path) -> Model:
     """Read and validate a model file.
 
@@ -588,16 +382,6 @@ def load(path) -> Model:
     return loads(read_text(path), source=str(path))
 
 
-#: The built-in default model: the report's type-1 example system.
-DEFAULT_MODEL = "type1-paper"
-
-
-def shipped_models() -> dict[str, pathlib.Path]:
-    """The model files inside the package, by name (file stem)."""
-    here = pathlib.Path(__file__).parent.parent / "models"
-    return {p.stem: p for p in sorted(here.glob("*.toml"))}
-
-
 def load_default() -> Model:
     """The built-in default model (:data:`DEFAULT_MODEL`)."""
     return load(shipped_models()[DEFAULT_MODEL])
@@ -611,15 +395,3 @@ def resolve(name_or_path: str | None) -> Model:
     if not p.exists() and name_or_path in shipped_models():
         return load(shipped_models()[name_or_path])
     return load(p)
-
-
-def defaults() -> dict[str, dict[str, float | str | None]]:
-    """The default of every :data:`SCHEMA` key, SI (for the documentation)."""
-    classes = {"earth": Earth, "pendulum": Pendulum, "tuning": Tuning, "gyro": Gyro, "platform": Platform}
-    out: dict[str, dict[str, float | str | None]] = {}
-    for sec, cls in classes.items():
-        inst = cls()
-        names = {f.name for f in fields(cls)}
-        out[sec] = {k: getattr(inst, k) if k in names else None for k in SCHEMA[sec]}
-    out["earth"]["latitude"] = math.degrees(Earth().latitude)
-    return out

@@ -1,0 +1,62 @@
+"""Reading model files safely, and the model files shipped with the package."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import stat
+
+from ..errors import InputError
+
+#: Largest model file errbudget reads, bytes (the shipped ones are a few kB).
+MAX_FILE_SIZE = 1 << 20
+
+
+def read_text(path, *, what: str = "model file") -> str:
+    """The text of a regular file of at most :data:`MAX_FILE_SIZE` bytes, UTF-8 (a BOM is dropped).
+
+    Checks the file before reading it, so a FIFO, a device such as /dev/zero or
+    a huge file is refused instead of hanging or filling memory.
+
+    Raises
+    ------
+    InputError
+        Naming the file and what was expected.
+    """
+    name = str(path)
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise InputError(f"cannot read the {what} ({exc.strerror})", source=name) from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "a special file")
+        raise InputError(f"expected a regular file, found {kind}", source=name)
+    if st.st_size > MAX_FILE_SIZE:
+        raise InputError(f"expected a {what} of at most {MAX_FILE_SIZE} bytes, found {st.st_size} bytes",
+                         source=name)
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_FILE_SIZE + 1)
+    except OSError as exc:
+        raise InputError(f"cannot read the {what} ({exc.strerror})", source=name) from None
+    if len(data) > MAX_FILE_SIZE:
+        raise InputError(f"expected a {what} of at most {MAX_FILE_SIZE} bytes", source=name)
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise InputError("expected UTF-8 text, found UTF-16 (save the file as UTF-8)", source=name)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"expected UTF-8 text, found the byte 0x{data[exc.start]:02x} at offset {exc.start}",
+                         source=name) from None
+
+
+#: The built-in default model: the report's type-1 example system.
+DEFAULT_MODEL = "type1-paper"
+
+
+def shipped_models() -> dict[str, pathlib.Path]:
+    """The model files inside the package, by name (file stem)."""
+    here = pathlib.Path(__file__).parent.parent / "models"
+    return {p.stem: p for p in sorted(here.glob("*.toml"))}
+

@@ -1,0 +1,143 @@
+"""The results of an allocation: component-accuracy rows, parameter limits, the table.
+
+Frozen dataclasses filled by :mod:`errbudget.analysis.allocate` and read by the
+renderers; SI unless an attribute says display.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..model.keys import shown as _shown
+from ..model.requirements import Requirement
+
+@dataclass(frozen=True)
+class SourceAllocation:
+    """One source's row of the component-accuracy table (SI unless the attribute says display).
+
+    Attributes
+    ----------
+    name, kind, acts_on : str
+    unit : str
+        Display unit (the model file's), ``unit_scale`` SI per display unit.
+    value : float
+        Current magnitude, SI.
+    sensitivity : float
+        Contribution per unit magnitude at the requirement time, rad per SI unit.
+    contribution : float
+        Current contribution, rad.
+    alone_max : float
+        Largest magnitude that alone meets the requirement, SI (``inf`` if the source cannot reach the output).
+    weight : float
+        Share weight of the joint allocation.
+    allocated : float
+        Magnitude in the joint allocation, SI (``inf`` if unlimited).
+    """
+
+    name: str
+    kind: str
+    acts_on: str
+    unit: str
+    unit_scale: float
+    value: float
+    sensitivity: float
+    contribution: float
+    alone_max: float
+    weight: float
+    allocated: float
+
+    def shown(self, si: float) -> float:
+        """``si`` in the display unit (15 significant digits)."""
+        return _shown(si, self.unit_scale)
+
+
+@dataclass(frozen=True)
+class ParamAllocation:
+    """The largest value of a model parameter that meets the requirement.
+
+    Attributes
+    ----------
+    name, unit : str
+        Dotted key and display unit (``unit_scale`` SI per display unit).
+    value, max : float
+        Current and largest value, SI (``max`` is ``inf`` when unbounded).
+    limited_by : str
+        ``"requirement"`` (met with equality), ``"validity"`` (the model stops being valid, e.g. an unstable
+        loop, before the requirement binds), ``"discontinuity"`` (the error jumps past the limit there, so
+        ``max`` is the largest value found that meets it, without equality), ``"unbounded"`` (``max`` is
+        ``inf``) or ``"infeasible"`` (no value down to 1e-12 of the start meets it: the other sources
+        alone exceed the limit; ``max`` is ``nan``).
+    predicted_at_max : float
+        k times the total RMS at ``max``, rad.
+    """
+
+    name: str
+    unit: str
+    unit_scale: float
+    value: float
+    max: float
+    limited_by: str
+    predicted_at_max: float
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """A component-accuracy table.
+
+    Attributes
+    ----------
+    model : str
+    requirement : Requirement
+    limit : float
+        The limit as an angle, rad.
+    predicted : float
+        k times the current total RMS at the requirement time, rad.
+    predicted_allocated : float
+        The same with the joint allocation (equals ``limit`` to :data:`VERIFY_RTOL`).
+    sources : tuple of SourceAllocation
+    params : tuple of ParamAllocation
+    radius : float
+        Earth radius, m (for positions).
+    checks : tuple of RequirementCheck
+        With several requirements (:func:`allocate_all`): every requirement with
+        its prediction now and with the allocation; ``requirement`` and the
+        fields above are then those of the binding one (the smallest margin with
+        the allocation). Empty for a single requirement.
+    """
+
+    model: str
+    requirement: Requirement
+    limit: float
+    predicted: float
+    predicted_allocated: float
+    sources: tuple[SourceAllocation, ...]
+    params: tuple[ParamAllocation, ...] = ()
+    radius: float = 6.4e6
+    checks: tuple["RequirementCheck", ...] = ()
+
+    @property
+    def met(self) -> bool:
+        """Whether the model as it is meets the requirement (every requirement, with several)."""
+        if self.checks:
+            return all(c.predicted <= c.limit for c in self.checks)
+        return self.predicted <= self.limit
+
+
+@dataclass(frozen=True)
+class RequirementCheck:
+    """One of several requirements of a joint allocation (:func:`allocate_all`).
+
+    Attributes
+    ----------
+    requirement : Requirement
+    limit : float
+        The limit as an angle, rad.
+    predicted, predicted_allocated : float
+        k times the total RMS now and with the joint allocation, rad
+        (``predicted_allocated <= limit``; equality for the binding requirement).
+    """
+
+    requirement: Requirement
+    limit: float
+    predicted: float
+    predicted_allocated: float

@@ -348,7 +348,8 @@ def gate(model, require, junit):
 
     from .render.checks import render_gate, step_summary
     from .errors import ErrbudgetError
-    from .analysis.gate import append_step_summary, collect_requirements, evaluate, write_junit
+    from .analysis.gate import collect_requirements, evaluate
+    from .render.junit import append_step_summary, write_junit
 
     summary = os.environ.get("GITHUB_STEP_SUMMARY")
     name = model or "type1-paper"
@@ -382,7 +383,7 @@ def _report_gate_error(model: str, message: str, code: int, junit, summary) -> N
     """
     from .render.checks import error_summary
     from .errors import ErrbudgetError
-    from .analysis.gate import append_step_summary, write_junit_error
+    from .render.junit import append_step_summary, write_junit_error
 
     for write, target in ((lambda: write_junit_error(model, message, junit, exit_code=code), junit),
                           (lambda: append_step_summary(error_summary(model, message, code), summary), summary)):

@@ -16,18 +16,17 @@ Requirements come from ``--require`` options and from the model file::
     sigma = 1              # optional multiplier k of the RMS, default 1
 
 :func:`parse_requirements_section` reads that array (registered in
-:data:`errbudget.model.modelfile.SECTION_PARSERS`); :func:`write_junit` and
-:func:`append_step_summary` report the result to CI systems.
+:data:`errbudget.model.modelfile.SECTION_PARSERS`). This module only computes;
+:mod:`errbudget.render.junit` writes the result for CI systems.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from typing import Sequence
 
-from ..errors import InputError, NumericalError, RequirementError
+from ..errors import NumericalError, RequirementError
 from ..model.parameters import Model
 
 # the [[requirements]] table and --require strings share one parser, in errbudget.model.requirements
@@ -215,75 +214,3 @@ def check_prediction(model: Model, requirement: Requirement, predicted: float) -
                              f"{len(model.sources)} sources are all nonzero cannot give at t > 0; check the "
                              "model's parameters and that its sources act on channels that reach "
                              f"{r.output!r} (a gate never passes on it)")
-
-
-def write_junit_error(model: str, message: str, path, *, exit_code: int = 2) -> None:
-    """JUnit XML for a gate that could not evaluate its requirements (exit 2 or 3).
-
-    One test case, ``errbudget gate: MODEL``, with an ``<error>`` element
-    holding the one-line message, so that CI shows an error rather than "no
-    test results". Written atomically, like :func:`write_junit`.
-    """
-    import xml.etree.ElementTree as ET
-
-    from ..render.output import write_bytes
-
-    kind = "InputError" if exit_code == 2 else "NumericalError"
-    suite = ET.Element("testsuite", name=f"errbudget gate: {model}", tests="1", failures="0", errors="1",
-                       skipped="0", time="0")
-    case = ET.SubElement(suite, "testcase", classname=f"errbudget.analysis.gate.{model}", name=f"errbudget gate: {model}",
-                         time="0")
-    error = ET.SubElement(case, "error", message=message, type=kind)
-    error.text = f"{message} (exit {exit_code})"
-    root = ET.Element("testsuites", name="errbudget gate", tests="1", failures="0", errors="1", time="0")
-    root.append(suite)
-    ET.indent(root)
-    write_bytes(path, ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n")
-
-
-def write_junit(result: GateResult, path) -> None:
-    """Write ``result`` as JUnit XML to ``path`` (atomically): one test case per requirement.
-
-    A failing requirement has a ``<failure>`` element whose message gives the
-    predicted value, the limit and the largest source; a passing one reports the
-    same in ``<system-out>``.
-    """
-    import xml.etree.ElementTree as ET
-
-    from ..render.checks import check_summary
-    from ..render.output import write_bytes
-
-    def describe(c):
-        return check_summary(c, result.radius)
-
-    suite = ET.Element("testsuite", name=f"errbudget gate: {result.model}", tests=str(len(result.checks)),
-                       failures=str(len(result.failures)), errors="0", skipped="0", time="0")
-    for c in result.checks:
-        case = ET.SubElement(suite, "testcase", classname=f"errbudget.analysis.gate.{result.model}",
-                             name=c.requirement.text, time="0")
-        if not c.passed:
-            failure = ET.SubElement(case, "failure", message=describe(c), type="RequirementNotMet")
-            failure.text = describe(c)
-        else:
-            ET.SubElement(case, "system-out").text = describe(c)
-    root = ET.Element("testsuites", name="errbudget gate", tests=str(len(result.checks)),
-                      failures=str(len(result.failures)), errors="0", time="0")
-    root.append(suite)
-    ET.indent(root)
-    write_bytes(path, ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n")
-
-
-def append_step_summary(text: str, path: str | os.PathLike) -> None:
-    """Append ``text`` (Markdown) to a CI job summary file such as ``$GITHUB_STEP_SUMMARY``.
-
-    Raises
-    ------
-    InputError
-        If the file cannot be opened for appending.
-    """
-    try:
-        with open(path, "a", encoding="utf-8") as fh:
-            fh.write(text if text.endswith("\n") else text + "\n")
-    except OSError as exc:
-        raise InputError(f"cannot append to {str(path)!r} ({exc.strerror})", field="GITHUB_STEP_SUMMARY") from None
-

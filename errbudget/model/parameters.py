@@ -11,8 +11,6 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-#: Source channels of the single-axis mechanisations (``acts_on``).
-SINGLE_AXIS_CHANNELS = ("float_torque", "pendulum_torque", "gimbal_torque", "resolver", "velocity_step")
 #: Statistical kinds a source may have.
 SOURCE_KINDS = ("deterministic", "random_constant", "white", "random_walk", "gauss_markov")
 #: Mechanisations.
@@ -80,7 +78,7 @@ class Source:
     name : str
         Unique within a model.
     acts_on : str
-        Input channel of the mechanisation (see :data:`SINGLE_AXIS_CHANNELS`).
+        Input channel of the mechanisation (see :mod:`errbudget.plant.channels`).
     kind : str
         One of :data:`SOURCE_KINDS`.
     value : float

@@ -14,45 +14,19 @@ from __future__ import annotations
 
 from ..errors import ModelError
 from ..model.parameters import MECHANISATIONS, Model
+# the channel registry, re-exported where callers have always found it
+from .channels import ACTS_ON_UNITS, acts_on_axes  # noqa: F401
 
 SINGLE_AXIS = ("type1", "type2")
 #: Outputs whose error times the Earth radius is a position error (ε·r, m); ``azimuth`` is not one.
 POSITION_OUTPUTS = ("nav_error", "north", "east")
 THREE_AXIS = ("type1-3axis", "type2-3axis")
-#: Channels every mechanisation offers, by ``acts_on``; three-axis channels need an axis.
-_THREE_AXIS_ACTS_ON = {"float_torque": ("x", "y", "z"), "pendulum_torque": ("x", "y")}
-#: SI unit of each ``acts_on`` (shared by every mechanisation).
-ACTS_ON_UNITS = {
-    "float_torque": "rad/s",
-    "float_torque_inertial": "rad/s",   # type1-3axis: inertially fixed equatorial gyros (errbudget.plant.threeaxis)
-    "pendulum_torque": "N*m",
-    "gimbal_torque": "N*m",
-    "resolver": "rad",
-    "velocity_step": "m/s",
-    "initial_tilt": "rad",
-}
-
-
 def check_mechanisation(name: str) -> str:
     """Return ``name`` if it is a known mechanisation, else raise :class:`ModelError`."""
     if name not in MECHANISATIONS:
         raise ModelError(f"expected one of {', '.join(repr(m) for m in MECHANISATIONS)}, found {name!r}",
                          field="mechanisation")
     return name
-
-
-def acts_on_axes(mechanisation: str) -> dict[str, tuple[str, ...]]:
-    """For each ``acts_on`` the axes it takes (empty tuple: no axis)."""
-    if mechanisation in SINGLE_AXIS:
-        from .singleaxis import CHANNELS
-
-        return {ch: () for ch in CHANNELS[mechanisation]}
-    try:
-        from . import threeaxis
-
-        return dict(getattr(threeaxis, "ACTS_ON_AXES", _THREE_AXIS_ACTS_ON))
-    except ImportError:  # pragma: no cover - the three-axis module ships with the package
-        return dict(_THREE_AXIS_ACTS_ON)
 
 
 def outputs(mechanisation: str) -> tuple[str, ...]:

@@ -44,23 +44,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ModelError
+from .channels import ACTS_ON_UNITS, SINGLE_AXIS_CHANNELS
 from .lti import LinearPlant, from_transfer_function, series, stack
 from ..model.parameters import Model
 
-#: SI unit of each single-axis input channel.
-CHANNEL_UNITS = {
-    "float_torque": "rad/s",
-    "pendulum_torque": "N*m",
-    "gimbal_torque": "N*m",
-    "resolver": "rad",
-    "velocity_step": "m/s",
-    "initial_tilt": "rad",
-}
-#: Channels each single-axis mechanisation has.
-CHANNELS = {
-    "type1": ("velocity_step", "pendulum_torque", "float_torque", "gimbal_torque", "resolver", "initial_tilt"),
-    "type2": ("velocity_step", "pendulum_torque", "float_torque", "initial_tilt"),
-}
+#: Channels each single-axis mechanisation has (from the one registry).
+CHANNELS = SINGLE_AXIS_CHANNELS
 OUTPUTS = ("nav_error",)
 
 
@@ -109,7 +98,7 @@ def loop_polynomials(model: Model) -> dict[str, np.ndarray]:
 
 def _tf(num, den, channel: str, prefix: str) -> LinearPlant:
     return from_transfer_function(num, den, input_name=channel, output_name="nav_error", state_prefix=prefix,
-                                  input_unit=CHANNEL_UNITS.get(channel, ""))
+                                  input_unit=ACTS_ON_UNITS.get(channel, ""))
 
 
 def channel_plant(model: Model, channel: str) -> LinearPlant:
@@ -125,7 +114,7 @@ def channel_plant(model: Model, channel: str) -> LinearPlant:
     Returns
     -------
     LinearPlant
-        SISO, input in :data:`CHANNEL_UNITS`, output ε in rad.
+        SISO, input in :data:`~errbudget.plant.channels.ACTS_ON_UNITS`, output ε in rad.
     """
     mech = model.mechanisation
     if channel not in CHANNELS[mech]:

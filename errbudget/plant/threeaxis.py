@@ -76,15 +76,14 @@ from ..errors import ModelError
 # The kinematics live in their own module; re-exported here, where callers have always found them.
 from .kinematics import (  # noqa: F401
     MOTION_KEYS, Geometry, Motion, _motion, geometry, model_at, parse_motion, polar_axes)
+from .channels import THREE_AXIS_AXES
 from .lti import LinearPlant
 from ..model.parameters import Model
 
 #: Mechanisations this module builds.
 MECHANISATIONS = ("type1-3axis", "type2-3axis")
-#: ``acts_on`` -> axes accepted in model files (read by :mod:`errbudget.plant.mechanisation`).
-ACTS_ON_AXES = {"float_torque": ("x", "y", "z"), "pendulum_torque": ("x", "y"),
-                "float_torque_inertial": ("x", "y"), "initial_tilt": ("x", "y", "z"),
-                "gimbal_torque": ("x", "y", "z")}
+#: ``acts_on`` -> axes accepted in model files (the registry in :mod:`errbudget.plant.channels`).
+ACTS_ON_AXES = THREE_AXIS_AXES
 #: Source kinds each type-1 equatorial channel represents exactly (see :func:`check_sources`).
 TYPE1_EQUATORIAL_KINDS = {"float_torque": ("white", "gauss_markov"),
                           "float_torque_inertial": ("deterministic", "random_constant")}

@@ -226,14 +226,10 @@ def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
 
 def _check(model: Model, keys) -> None:
     from ..errors import ModelError
-    from .modelfile import check_model
+    from .modelfile import check_model, check_tunable
 
     field = ", ".join(pk.key for pk in keys)
-
-    if not model.kmr > 0:
-        raise ModelError(f"expected m r h > J_P (a pendulum that can be Schuler-tuned), found m r h = "
-                         f"{model.pendulum.unbalance * model.earth.radius:.6g} kg m^2 and J_P = "
-                         f"{model.pendulum.moment_of_inertia:.6g} kg m^2", field=field)
+    check_tunable(model, field=field)
     try:
         check_model(model)
     except ModelError as exc:

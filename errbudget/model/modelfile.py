@@ -26,7 +26,7 @@ from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURC
 
 __all__ = ["DEFAULT_MODEL", "MAX_FILE_SIZE", "MAX_HEIGHT", "MAX_LATITUDE", "MAX_SPEED_FRACTION", "SCHEMA",
            "SOURCE_KEYS", "SOURCE_LIMITS", "SOURCE_REFERENCE_TIME", "SECTION_PARSERS", "Key", "check_model",
-           "check_ranges", "check_source_value", "check_value", "defaults", "from_dict", "load", "load_default",
+           "check_ranges", "check_source_value", "check_tunable", "check_value", "defaults", "from_dict", "load", "load_default",
            "loads", "notes", "read_text", "resolve", "shipped_models", "source_limit", "source_units",
            "source_value"]
 
@@ -259,10 +259,7 @@ def _from_dict(raw: dict, source: str) -> Model:
     if not abs(model.tuning.mistuning) < 1:
         raise ModelError(f"expected |mistuning| < 1 (a departure from Schuler tuning, A = K(1 - delta)), "
                          f"found {model.tuning.mistuning!r}", field="tuning.mistuning")
-    if not model.kmr > 0:
-        raise ModelError(f"expected m r h > J_P (a pendulum that can be Schuler-tuned), found m r h = "
-                         f"{model.pendulum.unbalance * model.earth.radius:.6g} kg m^2 and J_P = "
-                         f"{model.pendulum.moment_of_inertia:.6g} kg m^2", field="pendulum.moment_of_inertia")
+    check_tunable(model)
     raw_sources = raw["sources"]
     if not isinstance(raw_sources, list):
         raise ModelError("expected an array of tables [[sources]]", field="sources")
@@ -274,6 +271,17 @@ def _from_dict(raw: dict, source: str) -> Model:
     model = replace(model, extra=extra)
     check_model(model)
     return model
+
+
+def check_tunable(model: Model, *, field: str = "pendulum.moment_of_inertia") -> None:
+    """Raise :class:`ModelError` unless m r h > J_P, i.e. the pendulum can be Schuler-tuned (eq. 1.25).
+
+    ``field`` names the key the message blames (a sweep names the keys it changed).
+    """
+    if not model.kmr > 0:
+        raise ModelError(f"expected m r h > J_P (a pendulum that can be Schuler-tuned), found m r h = "
+                         f"{model.pendulum.unbalance * model.earth.radius:.6g} kg m^2 and J_P = "
+                         f"{model.pendulum.moment_of_inertia:.6g} kg m^2", field=field)
 
 
 def check_model(model: Model) -> None:

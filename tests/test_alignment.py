@@ -31,6 +31,38 @@ def test_parse_alignment_units_and_defaults():
     assert cfg.measurement_interval == 1.0
 
 
+def test_alignment_docs_table_matches_the_schema():
+    # docs/alignment.md's [alignment] table: one row per key of ALIGNMENT_KEYS, with its unit kind, default and
+    # meaning as the schema states them; and the dataclass defaults are the schema's defaults parsed
+    import re
+    from dataclasses import fields
+
+    from errbudget import units
+    from errbudget.alignment.model import ALIGNMENT_KEYS, DEFAULTS
+
+    doc = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "alignment.md").read_text(encoding="utf-8")
+    section = doc[doc.index("## The `[alignment]` section"):]
+    section = section[:section.index("\n## ", 3)]
+    rows = {m[0]: (m[1].strip(), m[2].strip(), m[3].strip())
+            for m in re.findall(r"^\| `([a-z_]+)` \| ([^|]*) \| ([^|]*) \| ([^|]*) \|$", section, re.M)}
+    assert set(rows) == set(ALIGNMENT_KEYS)
+    kinds = {"s": "time", "rad": "angle", "": "–"}
+    for name, key in ALIGNMENT_KEYS.items():
+        unit, default, meaning = rows[name]
+        assert unit == (kinds[key.units[0]] if key.units else "/".join(f'`"{c}"`' for c in key.choices)), name
+        assert default == f"{key.default:g}" if isinstance(key.default, float) else default == key.default, name
+        assert meaning == key.doc, name
+    assert DEFAULTS == {k: key.default for k, key in ALIGNMENT_KEYS.items()}
+    cfg = AlignmentConfig()
+    for f in fields(AlignmentConfig):
+        key = ALIGNMENT_KEYS[f.name]
+        if key.units and isinstance(key.default, str):
+            assert getattr(cfg, f.name) == units.parse(key.default, key.units[0])[0], f.name
+        else:
+            assert getattr(cfg, f.name) == key.default, f.name
+    assert parse_alignment({}) == cfg
+
+
 @pytest.mark.parametrize("table, field, text", [
     ({"duration": "1 Hz"}, "alignment.duration", "expected"),
     ({"duration": "-5 s"}, "alignment.duration", "positive"),

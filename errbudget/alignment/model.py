@@ -1,17 +1,9 @@
 """The ``[alignment]`` section of a model file and the alignment error sources.
 
-Model-file keys (all optional; defaults in :data:`DEFAULTS`)::
-
-    [alignment]
-    duration = "15 min"              # length of the alignment, s
-    measurement_interval = "1 s"     # pendulum pick-off sampling interval, s
-    initial_tilt_sd = "1 deg"        # SD of c_x, c_y at the start, rad
-    initial_azimuth_sd = "5 deg"     # SD of c_z at the start, rad
-    gyrocompass_coupling = 30        # S_z of report eq. 5.51, dimensionless
-    damping_time_constant = "1500 s" # tau of F(D) = 1/(1 + tau D); "0 s" means F = 1
-    pickoff_noise_sd = "1 arcsec"    # white noise of one pendulum tilt sample, rad
-    coarse_window = "2 min"          # averaging window of the coarse alignment, s
-    couplings = "exact"              # "exact" | "report": which linearisation of 5.41-5.54
+Every key of ``[alignment]`` is optional; its unit, meaning and default (as a
+model file would write it, e.g. ``duration = "15 min"``) are stated once, in
+:data:`ALIGNMENT_KEYS`, which ``docs/alignment.md`` documents (a test keeps the
+two in step). :class:`AlignmentConfig` takes its SI defaults from there.
 
 Everything here is SI (rad, s). :func:`alignment_sources` turns the model's
 ``[[sources]]`` into per-axis gyro drifts (rad/s) and pendulum tilt biases
@@ -25,38 +17,57 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ModelError
+from .. import units
+from ..errors import InputError, ModelError
+from ..model.schema import Key
 from ..units import MAX_TIME
 
-#: Default values of the ``[alignment]`` keys, as a model file would write them.
-DEFAULTS: dict[str, object] = {
-    "duration": "15 min",
-    "measurement_interval": "1 s",
-    "initial_tilt_sd": "1 deg",
-    "initial_azimuth_sd": "5 deg",
-    "gyrocompass_coupling": 30.0,
-    "damping_time_constant": "1500 s",
-    "pickoff_noise_sd": "1 arcsec",
-    "coarse_window": "2 min",
-    "couplings": "exact",
-}
-
-#: Expected SI unit of each key ("" dimensionless, None a string choice).
-_UNITS: dict[str, str | None] = {
-    "duration": "s",
-    "measurement_interval": "s",
-    "initial_tilt_sd": "rad",
-    "initial_azimuth_sd": "rad",
-    "gyrocompass_coupling": "",
-    "damping_time_constant": "s",
-    "pickoff_noise_sd": "rad",
-    "coarse_window": "s",
-    "couplings": None,
-}
-
 COUPLINGS = ("exact", "report")
+
+#: Every key of the ``[alignment]`` section: unit, meaning and default (the one place they are stated).
+ALIGNMENT_KEYS: dict[str, Key] = {
+    "duration": Key(("s",), "length of the fine alignment", positive=True, default="15 min"),
+    "measurement_interval": Key(("s",), "pendulum pick-off sampling interval", positive=True, default="1 s"),
+    "initial_tilt_sd": Key(("rad",), "SD of c_x, c_y at the start", positive=True, default="1 deg"),
+    "initial_azimuth_sd": Key(("rad",), "SD of c_z at the start", positive=True, default="5 deg"),
+    "gyrocompass_coupling": Key(("",), "S_z of eq. 5.51 (dimensionless)", nonnegative=True, default=30.0),
+    "damping_time_constant": Key(("s",), 'tau of F(D) = 1/(1 + tau D); "0 s" is F = 1', nonnegative=True,
+                                 default="1500 s"),
+    "pickoff_noise_sd": Key(("rad",), "white noise of one pick-off sample (extension)", positive=True,
+                            default="1 arcsec"),
+    "coarse_window": Key(("s",), "averaging window of the coarse alignment (extension)", positive=True,
+                         default="2 min"),
+    "couplings": Key((), "which linearisation of 5.41-5.54 the classical loop uses", choices=COUPLINGS,
+                     default="exact"),
+}
+#: Default values of the ``[alignment]`` keys, as a model file would write them (from :data:`ALIGNMENT_KEYS`).
+DEFAULTS: dict[str, object] = {k: key.default for k, key in ALIGNMENT_KEYS.items()}
+
+
+def _parse_key(name: str, raw, field: str):
+    """One ``[alignment]`` value in SI (a string choice unchanged)."""
+    key = ALIGNMENT_KEYS[name]
+    if not key.units:
+        if not isinstance(raw, str):
+            raise ModelError(f"expected a string, found {raw!r}", field=field)
+        return raw
+    if isinstance(raw, bool):
+        raise ModelError(f"expected a quantity, found {raw!r}", field=field)
+    if key.units == ("",) and isinstance(raw, (int, float)):
+        return float(raw)
+    try:
+        return units.parse(raw, key.units[0], field=field)[0]
+    except InputError as exc:
+        raise ModelError(exc.message, field=field) from None
+
+
+def _default(name: str):
+    """The SI default of ``name``, parsed from :data:`ALIGNMENT_KEYS`."""
+    return _parse_key(name, ALIGNMENT_KEYS[name].default, f"alignment.{name}")
+
+
 #: Largest initial SD or pick-off noise, rad (20 deg: the alignment equations are linear in small angles).
-MAX_ANGLE_SD = math.radians(20.0)
+MAX_ANGLE_SD = 20.0 * units.factor("deg", "rad")
 #: Largest S_z of eq. 5.51 (the report uses 30).
 MAX_GYROCOMPASS_COUPLING = 1e4
 #: Most pick-off samples in one alignment (duration / measurement_interval); 1e6 is 11.6 days at 1 s.
@@ -88,15 +99,16 @@ class AlignmentConfig:
         (the report's determinant: c_x = 0, Earth-rate products dropped).
     """
 
-    duration: float = 900.0
-    measurement_interval: float = 1.0
-    initial_tilt_sd: float = math.radians(1.0)
-    initial_azimuth_sd: float = math.radians(5.0)
-    gyrocompass_coupling: float = 30.0
-    damping_time_constant: float = 1500.0
-    pickoff_noise_sd: float = math.radians(1.0 / 3600.0)
-    coarse_window: float = 120.0
-    couplings: str = "exact"
+    # defaults: ALIGNMENT_KEYS, parsed once
+    duration: float = _default("duration")
+    measurement_interval: float = _default("measurement_interval")
+    initial_tilt_sd: float = _default("initial_tilt_sd")
+    initial_azimuth_sd: float = _default("initial_azimuth_sd")
+    gyrocompass_coupling: float = _default("gyrocompass_coupling")
+    damping_time_constant: float = _default("damping_time_constant")
+    pickoff_noise_sd: float = _default("pickoff_noise_sd")
+    coarse_window: float = _default("coarse_window")
+    couplings: str = _default("couplings")
 
     def __post_init__(self):
         for name in ("duration", "measurement_interval", "initial_tilt_sd", "initial_azimuth_sd",
@@ -116,8 +128,9 @@ class AlignmentConfig:
         for name in ("initial_tilt_sd", "initial_azimuth_sd", "pickoff_noise_sd"):
             value = getattr(self, name)
             if value > MAX_ANGLE_SD:
-                raise ModelError(f"expected at most {math.degrees(MAX_ANGLE_SD):g} deg (the alignment equations are "
-                                 f"linear in small angles), found {math.degrees(value)!r} deg",
+                deg = units.factor("rad", "deg")
+                raise ModelError(f"expected at most {MAX_ANGLE_SD * deg:g} deg (the alignment equations are "
+                                 f"linear in small angles), found {value * deg!r} deg",
                                  field=f"alignment.{name}")
         if self.gyrocompass_coupling > MAX_GYROCOMPASS_COUPLING:
             raise ModelError(f"expected at most {MAX_GYROCOMPASS_COUPLING:g}, found {self.gyrocompass_coupling!r}",
@@ -165,33 +178,13 @@ def parse_alignment(table: dict, *, field_prefix: str = "alignment") -> Alignmen
     >>> cfg.duration, cfg.damping_time_constant
     (600.0, 0.0)
     """
-    from .. import units
-    from ..errors import InputError
-
     if not isinstance(table, dict):
         raise ModelError(f"expected a table, found {table!r}", field=field_prefix)
-    unknown = [k for k in table if k not in _UNITS]
+    unknown = [k for k in table if k not in ALIGNMENT_KEYS]
     if unknown:
-        raise ModelError(f"unknown key; expected one of {', '.join(_UNITS)}",
+        raise ModelError(f"unknown key; expected one of {', '.join(ALIGNMENT_KEYS)}",
                          field=f"{field_prefix}.{unknown[0]}")
-    values: dict[str, object] = {}
-    for key, raw in {**DEFAULTS, **table}.items():
-        field = f"{field_prefix}.{key}"
-        unit = _UNITS[key]
-        if unit is None:
-            if not isinstance(raw, str):
-                raise ModelError(f"expected a string, found {raw!r}", field=field)
-            values[key] = raw
-            continue
-        if isinstance(raw, bool):
-            raise ModelError(f"expected a quantity, found {raw!r}", field=field)
-        if unit == "" and isinstance(raw, (int, float)):
-            values[key] = float(raw)
-            continue
-        try:
-            values[key] = units.parse(raw, unit, field=field)[0]
-        except InputError as exc:
-            raise ModelError(exc.message, field=field) from None
+    values = {key: _parse_key(key, raw, f"{field_prefix}.{key}") for key, raw in table.items()}
     try:
         return AlignmentConfig(**values)
     except ModelError as exc:

@@ -41,6 +41,10 @@ class Key:
         Whether the bounds themselves are invalid (``-1 < mistuning < 1``).
     display : tuple of (str, float)
         Unit and SI value of one unit used to state the range in messages (default the SI unit).
+    default : str, float or None
+        The default as a model file would write it (``"15 min"``), for sections
+        whose defaults live in their schema (``[alignment]``); None elsewhere,
+        where the dataclasses of :mod:`errbudget.model.parameters` hold them.
     """
 
     units: tuple[str, ...]
@@ -53,6 +57,7 @@ class Key:
     zero_ok: bool = False
     exclusive: bool = False
     display: tuple[str, float] | None = None
+    default: str | float | None = None
 
     def range_text(self) -> str:
         """The valid range in words, e.g. ``"1e+05 m .. 1e+08 m"``."""

@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .. import units
 from .model import AlignmentConfig, config_of, parse_alignment
 
 __all__ = ["AlignmentConfig", "AlignmentResult", "parse_alignment", "run_alignment", "alignment_json",
@@ -243,7 +244,6 @@ def _single_axis_initial_condition(model):
     """
     from dataclasses import replace as _replace
 
-    from .. import units
     from ..errors import ModelError
     from ..model.parameters import Source
 
@@ -253,7 +253,7 @@ def _single_axis_initial_condition(model):
     _, p = initial_misalignment_covariance(model)
     sd = float(math.sqrt(p[1, 1]))
     row = Source(name="initial misalignment", acts_on="initial_tilt", kind="random_constant", value=sd,
-                 unit="arcsec", unit_scale=units.parse("1 arcsec", "rad")[0])
+                 unit="arcsec", unit_scale=units.factor("arcsec", "rad"))
     return _replace(model, sources=model.sources + (row,))
 
 
@@ -318,9 +318,7 @@ def plot_alignment(result: AlignmentResult, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..units import convert
-
-    arcsec = convert(1.0, "rad", "arcsec")
+    arcsec = units.factor("rad", "arcsec")
     k, c = result.kalman, result.classical
     ct, cs = (c.long_times_s, c.long_std_rad) if len(c.long_times_s) else (c.times_s, c.std_rad)
     fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)

@@ -35,14 +35,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NumericalError
+from ..plant.kinematics import polar_axes
 from .model import AlignmentConfig, alignment_sources, config_of
 
 DOWN = np.array([0.0, 0.0, 1.0])
 
 
 def earth_rate_direction(latitude: float) -> np.ndarray:
-    """Unit Earth-rate vector in geographic axes (x north, y east, z down)."""
-    return np.array([math.cos(latitude), 0.0, -math.sin(latitude)])
+    """Unit Earth-rate vector in geographic axes (x north, y east, z down): ``(cos L, 0, -sin L)``.
+
+    The polar axis z_Π of the plant's polar frame (:func:`errbudget.plant.kinematics.polar_axes`).
+    """
+    return polar_axes(latitude)[:, 2]
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ import numpy as np
 from .. import units
 from ..errors import InputError, ModelError
 from ..model.schema import Key
+from ..plant.kinematics import polar_axes
 from ..units import MAX_TIME
 
 COUPLINGS = ("exact", "report")
@@ -328,6 +329,5 @@ def gyro_axes(model) -> np.ndarray:
     z_P = (cos L, 0, -sin L), the Earth's axis); otherwise the identity.
     """
     if model.mechanisation == "type1-3axis":
-        s, c = math.sin(model.earth.latitude), math.cos(model.earth.latitude)
-        return np.array([[-s, 0.0, c], [0.0, 1.0, 0.0], [-c, 0.0, -s]])
+        return polar_axes(model.earth.latitude)     # the plant's polar frame
     return np.eye(3)

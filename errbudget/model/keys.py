@@ -32,7 +32,7 @@ from ..errors import InputError
 from .parameters import Model
 
 #: Display units that differ from the schema's SI unit.
-_DISPLAY = {"earth.latitude": ("deg", math.pi / 180.0)}
+_DISPLAY = {"earth.latitude": ("deg", units.factor("deg", "rad"))}
 #: Pendulum keys the model file accepts but the model does not store.
 _DERIVED = {"pendulum.mass", "pendulum.displacement", "pendulum.radius_of_gyration"}
 

@@ -342,7 +342,7 @@ def check_ranges(model: Model) -> None:
             raise ModelError(f"expected |height| <= {MAX_HEIGHT:g} m, found {height!r} m", field="motion.height")
         course = getattr(motion, "course", 0.0)
         if not (math.isfinite(course) and abs(course) <= 4 * math.pi):
-            raise ModelError(f"expected |course| <= 720 deg, found {math.degrees(course)!r} deg",
+            raise ModelError(f"expected |course| <= 720 deg, found {course * units.factor('rad', 'deg')!r} deg",
                              field="motion.course")
 
 

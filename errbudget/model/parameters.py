@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from .. import units
+
 #: Statistical kinds a source may have.
 SOURCE_KINDS = ("deterministic", "random_constant", "white", "random_walk", "gauss_markov")
 #: Mechanisations.
@@ -24,7 +26,8 @@ class Earth:
     radius: float = 6.4e6              # r, m (report 1.12)
     gravity: float = 9.8               # g, m/s^2 (report 1.12)
     rotation_rate: float = 7.292115e-5  # omega_IE, rad/s
-    latitude: float = math.radians(59.35)  # L, rad (Stockholm, where the report was written)
+    # L, rad (Stockholm, where the report was written): 59.35 deg through the one conversion helper
+    latitude: float = field(default_factory=lambda: 59.35 * units.factor("deg", "rad"))
     ellipticity: float = 0.0           # e, dimensionless; 0 = spherical Earth (report 5.4 uses e ~ 1/298)
 
     @property

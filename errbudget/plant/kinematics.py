@@ -161,7 +161,7 @@ def geometry(model: Model, motion: Motion | None = None) -> Geometry:
     motion = motion or _motion(model)
     lat = earth.latitude
     if abs(math.cos(lat)) < 1e-6:
-        raise ModelError(f"expected |latitude| < 90 deg, found {math.degrees(lat)!r} deg", field="earth.latitude")
+        raise ModelError(f"expected |latitude| < 90 deg, found {lat * units.factor('rad', 'deg')!r} deg", field="earth.latitude")
     f = earth.ellipticity
     e2 = 2.0 * f - f * f
     w = 1.0 - e2 * math.sin(lat) ** 2

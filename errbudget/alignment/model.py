@@ -194,13 +194,9 @@ def parse_alignment(table: dict, *, field_prefix: str = "alignment") -> Alignmen
 
 def config_of(model) -> AlignmentConfig:
     """The model's ``[alignment]`` section, or the defaults when it has none."""
-    cfg = getattr(model, "extra", {}).get("alignment")
-    if cfg is None:
+    if getattr(model, "extra", {}).get("alignment") is None:
         return AlignmentConfig()
-    if not isinstance(cfg, AlignmentConfig):
-        raise ModelError(f"expected an AlignmentConfig in model.extra['alignment'], found {type(cfg).__name__}",
-                         field="alignment")
-    return cfg
+    return model.section("alignment", AlignmentConfig, None)
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from .. import units
+from ..errors import ModelError
 
 #: Statistical kinds a source may have.
 SOURCE_KINDS = ("deterministic", "random_constant", "white", "random_walk", "gauss_markov")
@@ -142,6 +143,21 @@ class Model:
     def kmr(self) -> float:
         """K = m r h - J_P, the synthesised inertia of perfect tuning, kg*m^2 (eq. 1.25)."""
         return self.pendulum.unbalance * self.earth.radius - self.pendulum.moment_of_inertia
+
+    def section(self, name: str, cls: type, default):
+        """The parsed optional section ``name`` of :attr:`extra` (``default`` when absent).
+
+        Raises
+        ------
+        ModelError
+            If it is there but not a ``cls`` (``field=name``).
+        """
+        value = self.extra.get(name, default)
+        if not isinstance(value, cls):
+            article = "an" if cls.__name__[0] in "AEIOU" else "a"
+            raise ModelError(f"expected {article} {cls.__name__} in model.extra[{name!r}], found "
+                             f"{type(value).__name__}", field=name)
+        return value
 
     def source(self, name: str) -> Source:
         """The source called ``name``."""

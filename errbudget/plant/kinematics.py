@@ -89,13 +89,10 @@ def parse_motion(table: dict, *, field_prefix: str = "motion") -> Motion:
 
 
 def _motion(model: Model) -> Motion:
-    motion = model.extra.get("motion", Motion())
+    motion = model.extra.get("motion")
     if isinstance(motion, dict):
-        motion = parse_motion(motion)
-    if not isinstance(motion, Motion):
-        raise ModelError(f"expected a Motion in model.extra['motion'], found {type(motion).__name__}",
-                         field="motion")
-    return motion
+        return parse_motion(motion)
+    return model.section("motion", Motion, Motion())
 
 
 @dataclass(frozen=True)

@@ -377,21 +377,11 @@ def gate(model, require, junit):
 
 
 def _report_gate_error(model: str, message: str, code: int, junit, summary) -> None:
-    """Write the JUnit error case and the summary line of a gate that ends in exit 2 or 3.
+    """The JUnit error case and summary line of a gate ending in exit 2 or 3; a failure to write them is a warning."""
+    from .render.junit import write_gate_error
 
-    A failure to write them is said on stderr; the gate's own error still decides the exit status.
-    """
-    from .render.checks import error_summary
-    from .errors import ErrbudgetError
-    from .render.junit import append_step_summary, write_junit_error
-
-    for write, target in ((lambda: write_junit_error(model, message, junit, exit_code=code), junit),
-                          (lambda: append_step_summary(error_summary(model, message, code), summary), summary)):
-        if target:
-            try:
-                write()
-            except ErrbudgetError as exc:
-                click.echo(f"errbudget: {error_line(exc)}", err=True)
+    for problem in write_gate_error(model, message, code, junit=junit, summary=summary):
+        click.echo(f"errbudget: {problem}", err=True)
 
 
 # --------------------------------------------------------------------------- component accuracy (issue 3)

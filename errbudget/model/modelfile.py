@@ -1,8 +1,9 @@
 """Model files (TOML) → validated SI :class:`~errbudget.model.parameters.Model`.
 
 This is the only module that reads units from model files. Every key, its
-expected dimension and its default is in :data:`SCHEMA` (and documented in
-``docs/model-file.md``, which a test keeps in step with it). Any problem — a
+expected dimension and its range is in :data:`errbudget.model.schema.SCHEMA`
+(documented in ``docs/model-file.md``, which a test keeps in step with it);
+reading a file safely and the shipped models are in :mod:`errbudget.model.files`. Any problem — a
 missing key, an unknown key, a wrong unit, a negative mass, an unknown source
 kind, an unstable loop — raises :class:`~errbudget.errors.InputError` whose
 one-line message names the file, the key and what was expected.

@@ -12,8 +12,8 @@ from __future__ import annotations
 import os
 import xml.etree.ElementTree as ET
 
-from ..errors import InputError
-from .checks import check_summary
+from ..errors import ErrbudgetError, InputError
+from .checks import check_summary, error_summary
 from .output import write_bytes
 
 
@@ -94,3 +94,34 @@ def append_step_summary(text: str, path: str | os.PathLike) -> None:
             fh.write(text if text.endswith("\n") else text + "\n")
     except OSError as exc:
         raise InputError(f"cannot append to {str(path)!r} ({exc.strerror})", field="GITHUB_STEP_SUMMARY") from None
+
+
+def write_gate_error(model: str, message: str, code: int, *, junit=None, summary=None) -> list[str]:
+    """Record a gate that ends in exit 2 or 3: the JUnit ``<error>`` case and the summary's ERROR line.
+
+    Parameters
+    ----------
+    model : str
+        The model's name.
+    message : str
+        The gate's one-line error message.
+    code : int
+        Its exit status (2 or 3).
+    junit, summary : str or os.PathLike, optional
+        The JUnit file and the step-summary file; each skipped when None.
+
+    Returns
+    -------
+    list of str
+        One-line messages of the writes that failed (the gate's own error still
+        decides the exit status, so these are only warnings).
+    """
+    problems = []
+    for write, target in ((lambda: write_junit_error(model, message, junit, exit_code=code), junit),
+                          (lambda: append_step_summary(error_summary(model, message, code), summary), summary)):
+        if target:
+            try:
+                write()
+            except ErrbudgetError as exc:
+                problems.append(exc.one_line())
+    return problems

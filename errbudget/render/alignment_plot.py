@@ -1,0 +1,56 @@
+"""The alignment plot: azimuth and tilt SD against time, classical loop beside the Kalman filter."""
+
+from __future__ import annotations
+
+import io
+import pathlib
+
+import numpy as np
+
+from .. import units
+from .output import write_bytes
+
+
+def plot_alignment(result, path) -> None:
+    """Azimuth and tilt SD against time, classical loop and Kalman filter (PNG/SVG/PDF by suffix).
+
+    Logarithmic time axis: the Kalman filter over ``duration``, the classical
+    loop over ten of its slowest time constants (or ``duration`` if it is not
+    stable). matplotlib is imported here, with the Agg backend.
+
+    Parameters
+    ----------
+    result : errbudget.alignment.AlignmentResult
+        From :func:`errbudget.alignment.run_alignment`.
+    path : str or os.PathLike
+        The image file; its suffix sets the format. Written atomically.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..alignment import STATE_NAMES
+
+    arcsec = units.factor("rad", "arcsec")
+    k, c = result.kalman, result.classical
+    ct, cs = (c.long_times_s, c.long_std_rad) if len(c.long_times_s) else (c.times_s, c.std_rad)
+    fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    for ax, idx, label in ((axes[0], [2], "azimuth"), (axes[1], [0, 1], "tilt")):
+        for i in idx:
+            ax.loglog(k.times_s[1:], k.std_rad[1:, i] * arcsec, label=f"Kalman {STATE_NAMES[i]}")
+            ax.loglog(ct[1:], np.maximum(cs[1:, i], 1e-30) * arcsec, "--", label=f"classical {STATE_NAMES[i]}")
+        lim = [k.limit_sd_rad[i] for i in idx]
+        ax.axhline(max(lim) * arcsec, color="k", lw=0.8, ls=":", label="bias limit")
+        ax.set_ylabel(f"{label} SD [arcsec]")
+        ax.legend(fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].set_xlabel("time [s]")
+    coupling = "S_z" if c.drive == "z" else "S_p"
+    axes[0].set_title(f"Alignment: {coupling} = {result.config.gyrocompass_coupling:g}, "
+                      f"tau = {result.config.damping_time_constant:g} s ({c.stability.split(':')[0]})")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format=pathlib.Path(path).suffix.lstrip(".").lower() or "png")
+    plt.close(fig)
+    write_bytes(path, buf.getvalue())   # atomic, like every other output

@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import units
 from ..errors import InputError
-from ..model.modelfile import read_text
+from ..model.files import read_text
 from .allan import NoiseTerms, allan_deviation, fit_noise_terms
 from .datasheet import sources_from_terms
 

@@ -32,7 +32,7 @@ from ..errors import InputError
 from .parameters import Model
 
 #: Display units that differ from the schema's SI unit.
-_DISPLAY = {"earth.latitude": ("deg", math.pi / 180.0)}
+_DISPLAY = {"earth.latitude": ("deg", units.factor("deg", "rad"))}
 #: Pendulum keys the model file accepts but the model does not store.
 _DERIVED = {"pendulum.mass", "pendulum.displacement", "pendulum.radius_of_gyration"}
 
@@ -226,14 +226,10 @@ def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
 
 def _check(model: Model, keys) -> None:
     from ..errors import ModelError
-    from .modelfile import check_model
+    from .modelfile import check_model, check_tunable
 
     field = ", ".join(pk.key for pk in keys)
-
-    if not model.kmr > 0:
-        raise ModelError(f"expected m r h > J_P (a pendulum that can be Schuler-tuned), found m r h = "
-                         f"{model.pendulum.unbalance * model.earth.radius:.6g} kg m^2 and J_P = "
-                         f"{model.pendulum.moment_of_inertia:.6g} kg m^2", field=field)
+    check_tunable(model, field=field)
     try:
         check_model(model)
     except ModelError as exc:

@@ -11,8 +11,9 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-#: Source channels of the single-axis mechanisations (``acts_on``).
-SINGLE_AXIS_CHANNELS = ("float_torque", "pendulum_torque", "gimbal_torque", "resolver", "velocity_step")
+from .. import units
+from ..errors import ModelError
+
 #: Statistical kinds a source may have.
 SOURCE_KINDS = ("deterministic", "random_constant", "white", "random_walk", "gauss_markov")
 #: Mechanisations.
@@ -26,7 +27,8 @@ class Earth:
     radius: float = 6.4e6              # r, m (report 1.12)
     gravity: float = 9.8               # g, m/s^2 (report 1.12)
     rotation_rate: float = 7.292115e-5  # omega_IE, rad/s
-    latitude: float = math.radians(59.35)  # L, rad (Stockholm, where the report was written)
+    # L, rad (Stockholm, where the report was written): 59.35 deg through the one conversion helper
+    latitude: float = field(default_factory=lambda: 59.35 * units.factor("deg", "rad"))
     ellipticity: float = 0.0           # e, dimensionless; 0 = spherical Earth (report 5.4 uses e ~ 1/298)
 
     @property
@@ -80,7 +82,7 @@ class Source:
     name : str
         Unique within a model.
     acts_on : str
-        Input channel of the mechanisation (see :data:`SINGLE_AXIS_CHANNELS`).
+        Input channel of the mechanisation (see :mod:`errbudget.plant.channels`).
     kind : str
         One of :data:`SOURCE_KINDS`.
     value : float
@@ -141,6 +143,21 @@ class Model:
     def kmr(self) -> float:
         """K = m r h - J_P, the synthesised inertia of perfect tuning, kg*m^2 (eq. 1.25)."""
         return self.pendulum.unbalance * self.earth.radius - self.pendulum.moment_of_inertia
+
+    def section(self, name: str, cls: type, default):
+        """The parsed optional section ``name`` of :attr:`extra` (``default`` when absent).
+
+        Raises
+        ------
+        ModelError
+            If it is there but not a ``cls`` (``field=name``).
+        """
+        value = self.extra.get(name, default)
+        if not isinstance(value, cls):
+            article = "an" if cls.__name__[0] in "AEIOU" else "a"
+            raise ModelError(f"expected {article} {cls.__name__} in model.extra[{name!r}], found "
+                             f"{type(value).__name__}", field=name)
+        return value
 
     def source(self, name: str) -> Source:
         """The source called ``name``."""

@@ -53,6 +53,43 @@ def parse_times(values, *, option: str = "--at") -> list[float] | None:
     return sorted(set(out))
 
 
+def grid_options(command):
+    """``--every STEP --until END``: a uniform output grid instead of many ``--at`` values."""
+    command = click.option("--until", "until", default=None, metavar="TIME",
+                           help="Last output time of the --every grid, with unit, e.g. 24h.")(command)
+    return click.option("--every", "every", default=None, metavar="TIME",
+                        help="Output every TIME up to --until (inclusive), e.g. --every 1min --until 24h; "
+                             "instead of --at.")(command)
+
+
+def output_times(at, every, until) -> list[float] | None:
+    """The output times of ``--at`` or of ``--every/--until`` (None: neither given, use the default).
+
+    ``--at`` together with ``--every``/``--until`` is a usage error (exit 2), and so
+    is one of ``--every``/``--until`` without the other.
+    """
+    if every is None and until is None:
+        return parse_times(at)
+    if at:
+        raise click.UsageError("--at and --every/--until exclude each other; give output times one way")
+    if every is None or until is None:
+        raise click.UsageError("--every and --until go together, e.g. --every 1min --until 24h")
+    from . import units
+    from .analysis.budget import uniform_grid
+    from .errors import InputError
+
+    seconds = {}
+    for option, value in (("--every", every), ("--until", until)):
+        try:
+            seconds[option] = units.parse_time(value, field=option)
+        except InputError as exc:
+            raise click.BadParameter(exc.message, param_hint=option) from None
+    try:
+        return uniform_grid(seconds["--every"], seconds["--until"]).tolist()
+    except InputError as exc:
+        raise click.BadParameter(exc.message, param_hint=f"--{exc.field}" if exc.field else "--every") from None
+
+
 def load_model(model: str | None):
     """The model named on the command line (a path, a shipped name, or the default).
 
@@ -134,19 +171,21 @@ def cli():
 @click.option("--aligned", is_flag=True, default=False,
               help="Start from the alignment covariance (needs an [alignment] section); "
                    "lists the initial misalignment as its own source.")
-def budget(model, at, fmt, output, aligned):
+@grid_options
+def budget(model, at, fmt, output, aligned, every, until):
     """Each error source's contribution to the navigation error, and the total.
 
     MODEL is a model file or the name of a shipped model (default: type1-paper).
 
     \b
-    Example:
+    Examples:
       errbudget budget models/type1-paper.toml --at 1h --at 4h --format csv -o budget.csv
+      errbudget budget --every 1min --until 24h --format csv -o day.csv
     """
     from .analysis.budget import DEFAULT_TIMES, run_budget
     from .render.budget import render_budget
 
-    times = parse_times(at) or list(DEFAULT_TIMES)
+    times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
     initial = None
     if aligned:
@@ -263,7 +302,9 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Refuse more work than this, runs x times x states (default 1e9, about ten minutes).")
 @click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
 @click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
-def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output):
+@grid_options
+def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output, every,
+               until):
     """Monte Carlo check of the budget: sample RMS of N simulated runs of every
     source beside the covariance prediction and its chi-square band.
 
@@ -274,12 +315,13 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
     \b
     Example:
       errbudget montecarlo models/type2-paper.toml --runs 10000 --seed 7 --at 1h --at 4h --format json
+      errbudget montecarlo --runs 200 --every 10min --until 4h
     """
     from .analysis.budget import DEFAULT_TIMES
     from .render.checks import montecarlo_verdict, render_montecarlo
     from .analysis.montecarlo import DEFAULT_BATCH_RUNS, simulate
 
-    times = parse_times(at) or list(DEFAULT_TIMES)
+    times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
     initial = None
     if aligned:

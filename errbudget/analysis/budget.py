@@ -1,7 +1,8 @@
 """The error budget: each source's contribution to each output, and the total.
 
-The sources are independent, so each is propagated alone through the error
-model (:func:`errbudget.stochastic.sources.augment`, :func:`errbudget.stochastic.propagation.propagate`)
+The sources are independent, so each is propagated as if alone through the error
+model (:func:`errbudget.stochastic.sources.augment`, :func:`errbudget.stochastic.propagation.propagate`;
+the noise-free ones together, as columns of one response matrix, :func:`response_rows`)
 and the total is the root-sum-square of the contributions. A deterministic
 source's contribution is the absolute value of its response; a random
 constant's is the absolute value of its response to σ (a response vector,
@@ -12,17 +13,79 @@ read forwards: given the component accuracies, what is the navigation error?
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..stochastic.propagation import check_times, propagate, psd_factor
+from ..errors import InputError, NumericalError
+from ..units import check_time
+from ..stochastic.propagation import (check_stable_for_noise, check_times, propagate, propagate_responses,
+                                      psd_factor, single_thread)
 from ..plant.mechanisation import build_plant
 from ..model.parameters import Model, Source
-from ..stochastic.sources import SourceSystem, augment
+from ..stochastic.sources import SourceSystem, augment, reachable_states
+
+#: Most output times :func:`uniform_grid` makes (a 1-minute grid over 100 days is 144 000).
+MAX_GRID_POINTS = 1_000_000
+
+#: Source kinds without process noise: a response vector each, propagated together (:func:`response_rows`).
+NOISE_FREE_KINDS = ("deterministic", "random_constant")
 
 #: The default output grid, s: 10 min, 30 min, 1 h, 2 h, 4 h.
 DEFAULT_TIMES = (600.0, 1800.0, 3600.0, 7200.0, 14400.0)
+
+
+def uniform_grid(every: float, until: float) -> np.ndarray:
+    """The output times ``every, 2·every, …`` up to and including ``until``, s.
+
+    ``until`` is the last time: when it is not a whole number of steps (to
+    rounding) it is appended after the last multiple of ``every`` below it.
+    Each time is ``k·every`` (exact for whole seconds), so ``uniform_grid(60,
+    86400)`` equals the 1440 times ``60 s, 120 s, …, 86400 s`` given one by one.
+
+    Parameters
+    ----------
+    every : float
+        Step, s, in ``(0, MAX_TIME]``.
+    until : float
+        Last time, s, in ``[every, MAX_TIME]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (T,)
+        Strictly increasing times, s.
+
+    Raises
+    ------
+    InputError
+        If a time is out of range, ``until < every``, or the grid would have more
+        than :data:`MAX_GRID_POINTS` times.
+
+    Examples
+    --------
+    >>> uniform_grid(60.0, 300.0).tolist()
+    [60.0, 120.0, 180.0, 240.0, 300.0]
+    >>> uniform_grid(600.0, 1000.0).tolist()
+    [600.0, 1000.0]
+    """
+    check_time(float(every), field="every", allow_zero=False)
+    check_time(float(until), field="until", allow_zero=False)
+    every, until = float(every), float(until)
+    if until < every:
+        raise InputError(f"expected the last time (until) >= the step (every, {every:g} s), found {until:g} s",
+                         field="until")
+    ratio = until / every
+    count = math.floor(ratio * (1.0 + 4.0 * np.finfo(float).eps))     # whole steps, to rounding
+    if count + 1 > MAX_GRID_POINTS:
+        raise InputError(f"expected at most {MAX_GRID_POINTS} output times, found {count} steps of {every:g} s "
+                         f"up to {until:g} s; take a longer step", field="every")
+    grid = every * np.arange(1, count + 1, dtype=float)
+    if grid[-1] > until:                                    # a whole number of steps, to rounding
+        grid[-1] = until
+    elif until - grid[-1] > 4.0 * np.finfo(float).eps * until:
+        grid = np.append(grid, until)
+    return grid
 
 
 @dataclass(frozen=True)
@@ -97,6 +160,61 @@ def source_contribution(plant, source: Source, times) -> Contribution:
     """Propagate one source alone through ``plant``."""
     system = augment(plant, source)
     return _row(system, source.name, source.acts_on, source.kind, source.axis, times)
+
+
+def response_rows(plant, sources, times) -> list[Contribution]:
+    """The rows of the noise-free sources (deterministic, random constant) of one plant, propagated together.
+
+    Each such source is a constant input ``u_j = c`` on its channel, i.e. one
+    response column of the plant augmented once with every channel used as a
+    constant-input state,
+
+    .. math::  \\dot z = \\begin{bmatrix} A & B \\\\ 0 & 0 \\end{bmatrix} z, \\qquad
+               y = [C \\; D]\\, z, \\qquad z_0 = c\\, e_{u_j},
+
+    so all of them advance with one product per step, ``Z_{k+1} = Φ Z_k``, by one
+    shared discretisation. A deterministic source's row is ``|y|`` (its signed
+    response kept), a random constant's the response to σ, ``|y|`` as well
+    (its covariance is rank one). Only states reachable from the channels used
+    are kept. The result equals :func:`source_contribution` of each source to
+    rounding; if the joint propagation overflows (an unstable loop beside a
+    stable one), the sources are propagated one by one, so that the error
+    names the source.
+    """
+    sources = list(sources)
+    if not sources:
+        return []
+    t = check_times(times)
+    for src in sources:
+        if src.kind not in NOISE_FREE_KINDS:
+            raise ValueError(f"response_rows: source {src.name!r} of kind {src.kind!r} has process noise; expected "
+                             f"one of {NOISE_FREE_KINDS}")
+        if src.kind == "random_constant":
+            check_stable_for_noise(augment(plant, src).f, what=f"source {src.name!r}")
+    channels = sorted({plant.channel(src.channel) for src in sources})
+    reached = np.zeros(plant.a.shape[0], dtype=bool)
+    for j in channels:
+        reached[reachable_states(plant.a, plant.b[:, j])] = True
+    keep = np.flatnonzero(reached)
+    n, m = keep.size, len(channels)
+    f = np.zeros((n + m, n + m))
+    f[:n, :n] = plant.a[np.ix_(keep, keep)]
+    f[:n, n:] = plant.b[np.ix_(keep, channels)]           # u_j drives its channel, u_j' = 0
+    h = np.hstack([plant.c[:, keep], plant.d[:, channels]])
+    z0 = np.zeros((n + m, len(sources)))
+    for k, src in enumerate(sources):
+        z0[n + channels.index(plant.channel(src.channel)), k] = src.value    # c e_u (c = sigma: a response)
+    try:
+        y = propagate_responses(f, h, z0, t, what="noise-free sources")      # (T, p, sources)
+    except NumericalError:
+        return [source_contribution(plant, src, t) for src in sources]
+    rows = []
+    for k, src in enumerate(sources):
+        response = y[:, :, k]
+        rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
+                                 rms=np.abs(response),
+                                 response=response.copy() if src.kind == "deterministic" else None))
+    return rows
 
 
 def _row(system: SourceSystem, name, acts_on, kind, axis, times) -> Contribution:
@@ -232,10 +350,13 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> 
     plant = build_plant(model)
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
     joined = set(ic.correlated) if ic else set()
-    rows = [source_contribution(plant, s, t) for s in model.sources if s.name not in joined]
-    if ic is not None:
-        system = initial_condition_system(plant, ic.states, ic.cov,
-                                          sources=[model.source(n) for n in ic.correlated], scales=ic.scales)
-        rows.append(_row(system, ic.row_name(), "initial_condition", "initial_condition", None, t))
+    own = [s for s in model.sources if s.name not in joined]
+    with single_thread(t.size):                           # set once for the whole budget, not per source
+        free = iter(response_rows(plant, [s for s in own if s.kind in NOISE_FREE_KINDS], t))
+        rows = [next(free) if s.kind in NOISE_FREE_KINDS else source_contribution(plant, s, t) for s in own]
+        if ic is not None:
+            system = initial_condition_system(plant, ic.states, ic.cov,
+                                              sources=[model.source(n) for n in ic.correlated], scales=ic.scales)
+            rows.append(_row(system, ic.row_name(), "initial_condition", "initial_condition", None, t))
     return BudgetResult(model=model.name, mechanisation=model.mechanisation, times=t,
                         outputs=plant.outputs, radius=model.earth.radius, contributions=tuple(rows))

@@ -292,17 +292,47 @@ def factor_step(phi: np.ndarray, s: np.ndarray, lq: np.ndarray, *, keep: int = 0
     ps = phi @ s
     if not lq.shape[1]:
         return ps
-    head, tail = ps[:, :keep], ps[:, keep:]
-    m = np.hstack([tail, lq])                    # [Phi S, L]
-    n = m.shape[0]
-    if m.shape[1] > n:
-        from scipy.linalg.lapack import dgeqrf    # Householder QR, without numpy.linalg.qr's overhead
-
-        qr, _, _, info = dgeqrf(m.T)             # [Phi S, L]' = Q R  =>  P = R' R
+    n = ps.shape[0]
+    r = ps.shape[1] - keep
+    # [Phi S, L]' built in one Fortran-ordered buffer: dgeqrf works on it in place, no copies
+    mt = np.empty((r + lq.shape[1], n), order="F")
+    mt[:r] = ps[:, keep:].T
+    mt[r:] = lq.T
+    if mt.shape[0] > n:
+        qr, _, _, info = _dgeqrf()(mt, overwrite_a=1)   # [Phi S, L]' = Q R  =>  P = R' R
         if info != 0:  # pragma: no cover - only for invalid arguments
             raise NumericalError(f"square-root covariance update failed (LAPACK dgeqrf info {info})")
-        m = np.triu(qr[:n]).T
-    return np.hstack([head, m]) if keep else m
+        m = qr[:n].T * _lower_mask(n)                   # R' (the strict lower part of qr' is Householder data)
+    else:
+        m = mt.T
+    if not keep:
+        return m
+    out = np.empty((n, keep + m.shape[1]))
+    out[:, :keep] = ps[:, :keep]
+    out[:, keep:] = m
+    return out
+
+
+def _dgeqrf():
+    """LAPACK's Householder QR, without numpy.linalg.qr's overhead."""
+    global _DGEQRF
+    if _DGEQRF is None:
+        from scipy.linalg.lapack import dgeqrf
+
+        _DGEQRF = dgeqrf
+    return _DGEQRF
+
+
+_DGEQRF = None
+_MASKS: dict[int, np.ndarray] = {}
+
+
+def _lower_mask(n: int) -> np.ndarray:
+    """1.0 on and below the diagonal of an n x n matrix, 0.0 above (R' = triu(qr)' without np.tril's cost)."""
+    mask = _MASKS.get(n)
+    if mask is None:
+        mask = _MASKS[n] = np.tril(np.ones((n, n)))
+    return mask
 
 
 def check_stable_for_noise(f, *, what: str) -> None:
@@ -414,31 +444,45 @@ def _check_finite(means, covs, z, t, what: str) -> None:
                          "(check [tuning], [pendulum], [gyro], [platform])")
 
 
-class _single_thread:
-    """Limit BLAS to one thread for a long grid: tiny matrices under threaded OpenBLAS are many times slower.
+class single_thread:
+    """Limit BLAS to one thread while a long grid is propagated: tiny matrices under threaded OpenBLAS are many
+    times slower.
 
-    Setting the limit costs about a millisecond, so short grids (a peak refinement) skip it.
+    Setting the limit costs milliseconds (threadpoolctl scans the loaded libraries), so short grids (a peak
+    refinement) skip it, and nested uses (a whole budget around each source's propagation) set it once:
+    only the outermost context with ``steps`` >= 32 acts.
+
+    Examples
+    --------
+    >>> with single_thread(1440):
+    ...     pass
     """
 
-    def __init__(self, steps: int):
+    _depth = 0
+
+    def __init__(self, steps: int = 1 << 30):
         self.steps = steps
         self._limit = None
 
     def __enter__(self):
-        if self.steps < 32:
+        if self.steps < 32 or single_thread._depth:
             return self
         try:
             from threadpoolctl import threadpool_limits
         except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn/scipy stacks
-            self._limit = None
             return self
         self._limit = threadpool_limits(1, user_api="blas")
+        single_thread._depth += 1
         return self
 
     def __exit__(self, *exc):
         if self._limit is not None:
+            single_thread._depth -= 1
             self._limit.restore_original_limits()
         return False
+
+
+_single_thread = single_thread
 
 
 def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarray:
@@ -473,18 +517,19 @@ def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarra
     single = x.ndim == 1
     z = x.reshape(n, -1)
     zero = np.zeros((n, n))
-    out = np.empty((t.size, h.shape[0], z.shape[1]))
-    last = 0.0
+    dts = np.diff(t, prepend=0.0)
+    phis = {dt: discrete_step(f, zero, dt, what=what).phi for dt in np.unique(dts[dts > 0]).tolist()}
+    states = np.empty((t.size, n, z.shape[1]))
     with _single_thread(t.size):
-        for k, tk in enumerate(t):
-            if tk > last:
-                z = discrete_step(f, zero, tk - last, what=what).phi @ z    # x_{k+1} = Phi x_k
-                last = tk
-            out[k] = h @ z
+        for k, dt in enumerate(dts.tolist()):
+            if dt > 0:
+                z = phis[dt] @ z                  # x_{k+1} = Phi x_k
+            states[k] = z
+    out = np.matmul(h, states)                    # y_k = H x_k, all times in one product
     if not np.all(np.isfinite(out)):
         raise NumericalError(f"{what}: propagation overflowed; expected a stable loop")
     return out[:, :, 0] if single else out
 
 
 __all__ = ["Propagation", "DiscreteStep", "Discretizer", "check_times", "check_psd", "psd_factor", "psd_tolerance",
-           "discrete_step", "factor_step", "propagate", "propagate_responses", "PSD_ROUNDING_FACTOR"]
+           "discrete_step", "factor_step", "propagate", "propagate_responses", "single_thread", "PSD_ROUNDING_FACTOR"]

@@ -408,6 +408,9 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
         check_stable_for_noise(f, what=what)
     z = np.hstack([x.reshape(n, 1), s])          # Z = [mean, S]: one product per step
     p = h.shape[0]
+    dts = np.diff(t, prepend=0.0)
+    if noisy and t.size >= 32 and np.unique(dts[dts > 0]).size == 1 and t.size * n * (n + z.shape[1]) <= 2e7:
+        return _propagate_uniform(f, w, h, z, t, dts, what)
     means = np.empty((t.size, p))
     covs = np.empty((t.size, p, p))
     steps: dict[float, DiscreteStep] = {}
@@ -432,6 +435,54 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
     s = z[:, 1:]
     return Propagation(times=t, mean=means, cov=covs, final_state_cov=s @ s.T, final_mean=z[:, 0].copy(),
                        final_factor=s.copy())
+
+
+def _propagate_uniform(f, w, h, z, t, dts, what: str) -> Propagation:
+    """:func:`propagate` on a uniform grid: the output covariance as a sum of squared responses, no QR per step.
+
+    With one step Φ, L (L Lᵀ = Q) for every interval, the factor of P_k is
+    ``[Φ^k S0, Φ^{k-1} L, …, Φ L, L]``, so the output covariance is
+
+    .. math::  H P_k H^T = (H Φ^k S_0)(H Φ^k S_0)^T + \\sum_{i<k} (H Φ^i L)(H Φ^i L)^T ,
+
+    the responses ``H Φ^i [x0, S0, L]`` advancing by one product per step. Each
+    term is a square, so the sum is positive semi-definite by construction; the
+    final state factor is the QR compression of all the columns at once.
+    """
+    step = discrete_step(f, w, float(dts[dts > 0][0]), what=what)
+    phi, lq = step.phi, step.qd_factor
+    n, c = z.shape[0], z.shape[1]
+    live = dts > 0
+    r = lq.shape[1]
+    states = np.zeros((t.size, n, c + r))
+    y = None
+    with _single_thread(t.size):
+        for k, moving in enumerate(live.tolist()):
+            if not moving:                       # t = 0: [x0, S0], no noise yet
+                states[k, :, :c] = z
+                continue
+            # after m steps: [Phi^m x0, Phi^m S0, Phi^{m-1} L] (the noise enters at the end of step 1)
+            y = np.hstack([phi @ z, lq]) if y is None else phi @ y
+            states[k] = y
+    hy = np.matmul(h, states)                    # (T, p, columns)
+    means = hy[:, :, 0]
+    hs = hy[:, :, 1:c]
+    covs = np.einsum("tpr,tqr->tpq", hs, hs)     # (H Phi^k S0)(H Phi^k S0)'
+    # after m steps, sum_{i<m} (H Phi^i L)(H Phi^i L)': a running sum of the L columns' squares
+    hl = hy[:, :, c:]
+    terms = np.einsum("tpr,tqr->tpq", hl, hl)
+    covs = covs + np.cumsum(terms, axis=0)
+    zf = states[-1][:, :c]
+    if not (np.all(np.isfinite(means)) and np.all(np.isfinite(covs)) and np.all(np.isfinite(states[-1]))):
+        _check_finite(means, covs, np.full((n, 1), np.nan), t, what)
+    # final factor: [Phi^K S0, Phi^{K-1} L, ..., L] compressed by one QR
+    allcols = np.hstack([zf[:, 1:], states[live][:, :, c:].transpose(1, 0, 2).reshape(n, -1)])
+    if allcols.shape[1] > n:
+        sf = np.linalg.qr(allcols.T, mode="r")[:n].T    # [..]' = Q R  =>  P = R' R
+    else:
+        sf = allcols
+    return Propagation(times=t, mean=means.copy(), cov=covs, final_state_cov=sf @ sf.T, final_mean=zf[:, 0].copy(),
+                       final_factor=sf)
 
 
 def _check_finite(means, covs, z, t, what: str) -> None:
@@ -467,11 +518,10 @@ class single_thread:
     def __enter__(self):
         if self.steps < 32 or single_thread._depth:
             return self
-        try:
-            from threadpoolctl import threadpool_limits
-        except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn/scipy stacks
+        controller = _controller()
+        if controller is None:  # pragma: no cover - threadpoolctl ships with scikit-learn/scipy stacks
             return self
-        self._limit = threadpool_limits(1, user_api="blas")
+        self._limit = controller.limit(limits=1, user_api="blas")
         single_thread._depth += 1
         return self
 
@@ -483,6 +533,19 @@ class single_thread:
 
 
 _single_thread = single_thread
+_CONTROLLER: list = []
+
+
+def _controller():
+    """One threadpoolctl controller per process (finding the loaded BLAS libraries costs ~0.1 s)."""
+    if not _CONTROLLER:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # pragma: no cover
+            _CONTROLLER.append(None)
+        else:
+            _CONTROLLER.append(ThreadpoolController())
+    return _CONTROLLER[0]
 
 
 def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarray:

@@ -150,13 +150,13 @@ def main() -> None:
     parser.add_argument("--step", type=float, default=0.05, help="step of the naive filterpy loop (c), s")
     parser.add_argument("--naive-limit", type=float, default=2e5,
                         help="run the naive loop (c) only below this many predict() calls in all")
-    parser.add_argument("--subprocess", type=int, default=None, help="fresh subprocess runs (default: --repeat)")
+    parser.add_argument("--subprocess", type=int, default=3, help="fresh subprocess runs (median reported)")
     parser.add_argument("--quick", action="store_true", help="4 h horizon, 3 runs, one subprocess run")
     args = parser.parse_args()
     if args.quick:
         args.hours, args.repeat = min(args.hours, 4.0), min(args.repeat, 3)
-        args.subprocess = 1 if args.subprocess is None else args.subprocess
-    subruns = args.repeat if args.subprocess is None else args.subprocess
+        args.subprocess = min(args.subprocess, 1)
+    subruns = args.subprocess
 
     from errbudget.model.modelfile import resolve
 

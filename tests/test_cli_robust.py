@@ -83,6 +83,6 @@ def test_bench_budget_runs():
     """The benchmark script runs end to end (short, for its filterpy peer is slow); its engine half at
     24 h is the 1-minute budget above."""
     res = subprocess.run([sys.executable, str(REPO / "benchmarks" / "bench_budget.py"), "--hours", "0.5",
-                          "--step", "0.5"], capture_output=True, text=True, cwd=REPO, timeout=120,
+                          "--step", "0.5", "--quick"], capture_output=True, text=True, cwd=REPO, timeout=120,
                          env={**os.environ, "PYTHONPATH": str(REPO)})
     assert res.returncode == 0, res.stderr

@@ -30,6 +30,16 @@ of one matrix :math:`Z = [\\bar x, S]`, one product per step:
   orders of magnitude apart keep their relative precision, and
   :math:`P = S S^T` stays positive semi-definite by construction.
 
+On a uniform grid (one Φ, L for every step) the compression is not needed at
+all: the factor of :math:`P_k` is :math:`[\\Phi^k S_0, \\Phi^{k-1}L, \\dots, L]`, so
+the output covariance is a running sum of squared responses,
+:math:`H P_k H^T = (H\\Phi^k S_0)(\\cdot)^T + \\sum_{i<k} (H\\Phi^i L)(\\cdot)^T`, with
+the responses :math:`\\Phi^i [\\bar x_0, S_0, L]` advancing by one product per
+step (``_propagate_uniform``). Noise-free sources of one plant are columns of
+one response matrix (:func:`propagate_responses`,
+:func:`errbudget.analysis.budget.response_rows`). BLAS is limited to one thread
+once around a whole budget (:class:`single_thread`).
+
 "PSD up to rounding" and its tolerance
 --------------------------------------
 Factors :math:`L` of :math:`P_0` and :math:`Q_k` come from :func:`psd_factor`,

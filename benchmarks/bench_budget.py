@@ -150,7 +150,7 @@ def main() -> None:
     parser.add_argument("--step", type=float, default=0.05, help="step of the naive filterpy loop (c), s")
     parser.add_argument("--naive-limit", type=float, default=2e5,
                         help="run the naive loop (c) only below this many predict() calls in all")
-    parser.add_argument("--subprocess", type=int, default=3, help="fresh subprocess runs (median reported)")
+    parser.add_argument("--subprocess", type=int, default=1, help="fresh subprocess runs (median reported)")
     parser.add_argument("--quick", action="store_true", help="4 h horizon, 3 runs, one subprocess run")
     args = parser.parse_args()
     if args.quick:

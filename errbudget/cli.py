@@ -36,21 +36,50 @@ def parse_times(values, *, option: str = "--at") -> list[float] | None:
     """
     if not values:
         return None
-    from . import units
     from .errors import InputError
 
     out = []
+    per_unit: dict[str, float] = {}
     for v in values:
         for part in str(v).split(","):
             if part.strip():
                 try:
-                    out.append(units.parse_time(part.strip(), field=option))
+                    out.append(_one_time(part.strip(), option, per_unit))
                 except InputError as exc:
                     raise click.BadParameter(exc.message, param_hint=option) from None
     if not out:
         raise click.BadParameter(f"expected at least one time with a unit (e.g. '1 h'), found {values[0]!r}",
                                  param_hint=option)
     return sorted(set(out))
+
+
+_PLAIN_TIME = None
+
+
+def _one_time(text: str, option: str, per_unit: dict) -> float:
+    """One ``--at`` time in seconds: ``<number><unit>`` as number × (1 unit in s), the unit parsed once.
+
+    A long grid (``--at 60s,120s,…``) repeats a few units; pint's parser costs
+    about a millisecond per string, so each unit is parsed once
+    (``units.parse_time("1 unit")``) and the number multiplied by it, as pint
+    does. Anything else goes through ``units.parse_time`` whole.
+    """
+    import re
+
+    from . import units
+
+    global _PLAIN_TIME
+    if _PLAIN_TIME is None:
+        _PLAIN_TIME = re.compile(r"([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]+)")
+    m = _PLAIN_TIME.fullmatch(text)
+    if m is None:
+        return units.parse_time(text, field=option)
+    unit = m.group(2)
+    if unit not in per_unit:
+        per_unit[unit] = units.parse_time(f"1 {unit}", field=option)
+    seconds = float(m.group(1)) * per_unit[unit]
+    units.check_time(seconds, field=option, found=text)
+    return seconds
 
 
 def grid_options(command):

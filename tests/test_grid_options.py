@@ -95,3 +95,24 @@ def test_help_shows_the_grid_options():
         res = _run([command, "--help"])
         assert "--every" in res.output and "--until" in res.output
     assert "--every 1min --until 24h" in _run(["budget", "--help"]).output
+
+
+@pytest.mark.parametrize("text", ["600s", "600 s", "1h", "1.5 h", "0.25h", "90min", "1e3s", "2.5e-1 h", "3 day",
+                                  "10 minutes", "7 hours", "1. h", "86400s", "0s", "1e7 s"])
+def test_at_fast_path_equals_pint(text):
+    from errbudget import units
+    from errbudget.cli import parse_times
+
+    assert parse_times([text]) == [units.parse_time(text)]
+
+
+def test_at_fast_path_on_a_grid_and_its_errors():
+    from errbudget import units
+    from errbudget.cli import parse_times
+
+    rng = np.random.default_rng(3)
+    texts = [f"{v:.6g} {u}" for v, u in zip(rng.uniform(0, 100, 300), rng.choice(["s", "min", "h", "ms"], 300))]
+    assert parse_times([",".join(texts)]) == sorted(set(units.parse_time(t) for t in texts))
+    for bad, message in [("1e8 s", "expected a time"), ("5 m", "expected"), ("5 parsecs", "")]:
+        res = _run(["budget", "--at", bad])
+        assert res.exit_code == 2 and message in res.output

@@ -30,6 +30,16 @@ of one matrix :math:`Z = [\\bar x, S]`, one product per step:
   orders of magnitude apart keep their relative precision, and
   :math:`P = S S^T` stays positive semi-definite by construction.
 
+On a uniform grid (one Φ, L for every step) the compression is not needed at
+all: the factor of :math:`P_k` is :math:`[\\Phi^k S_0, \\Phi^{k-1}L, \\dots, L]`, so
+the output covariance is a running sum of squared responses,
+:math:`H P_k H^T = (H\\Phi^k S_0)(\\cdot)^T + \\sum_{i<k} (H\\Phi^i L)(\\cdot)^T`, with
+the responses :math:`\\Phi^i [\\bar x_0, S_0, L]` advancing by one product per
+step (``_propagate_uniform``). Noise-free sources of one plant are columns of
+one response matrix (:func:`propagate_responses`,
+:func:`errbudget.analysis.budget.response_rows`). BLAS is limited to one thread
+once around a whole budget (:class:`single_thread`).
+
 "PSD up to rounding" and its tolerance
 --------------------------------------
 Factors :math:`L` of :math:`P_0` and :math:`Q_k` come from :func:`psd_factor`,
@@ -292,17 +302,47 @@ def factor_step(phi: np.ndarray, s: np.ndarray, lq: np.ndarray, *, keep: int = 0
     ps = phi @ s
     if not lq.shape[1]:
         return ps
-    head, tail = ps[:, :keep], ps[:, keep:]
-    m = np.hstack([tail, lq])                    # [Phi S, L]
-    n = m.shape[0]
-    if m.shape[1] > n:
-        from scipy.linalg.lapack import dgeqrf    # Householder QR, without numpy.linalg.qr's overhead
-
-        qr, _, _, info = dgeqrf(m.T)             # [Phi S, L]' = Q R  =>  P = R' R
+    n = ps.shape[0]
+    r = ps.shape[1] - keep
+    # [Phi S, L]' built in one Fortran-ordered buffer: dgeqrf works on it in place, no copies
+    mt = np.empty((r + lq.shape[1], n), order="F")
+    mt[:r] = ps[:, keep:].T
+    mt[r:] = lq.T
+    if mt.shape[0] > n:
+        qr, _, _, info = _dgeqrf()(mt, overwrite_a=1)   # [Phi S, L]' = Q R  =>  P = R' R
         if info != 0:  # pragma: no cover - only for invalid arguments
             raise NumericalError(f"square-root covariance update failed (LAPACK dgeqrf info {info})")
-        m = np.triu(qr[:n]).T
-    return np.hstack([head, m]) if keep else m
+        m = qr[:n].T * _lower_mask(n)                   # R' (the strict lower part of qr' is Householder data)
+    else:
+        m = mt.T
+    if not keep:
+        return m
+    out = np.empty((n, keep + m.shape[1]))
+    out[:, :keep] = ps[:, :keep]
+    out[:, keep:] = m
+    return out
+
+
+def _dgeqrf():
+    """LAPACK's Householder QR, without numpy.linalg.qr's overhead."""
+    global _DGEQRF
+    if _DGEQRF is None:
+        from scipy.linalg.lapack import dgeqrf
+
+        _DGEQRF = dgeqrf
+    return _DGEQRF
+
+
+_DGEQRF = None
+_MASKS: dict[int, np.ndarray] = {}
+
+
+def _lower_mask(n: int) -> np.ndarray:
+    """1.0 on and below the diagonal of an n x n matrix, 0.0 above (R' = triu(qr)' without np.tril's cost)."""
+    mask = _MASKS.get(n)
+    if mask is None:
+        mask = _MASKS[n] = np.tril(np.ones((n, n)))
+    return mask
 
 
 def check_stable_for_noise(f, *, what: str) -> None:
@@ -378,6 +418,9 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
         check_stable_for_noise(f, what=what)
     z = np.hstack([x.reshape(n, 1), s])          # Z = [mean, S]: one product per step
     p = h.shape[0]
+    dts = np.diff(t, prepend=0.0)
+    if noisy and t.size >= 32 and np.unique(dts[dts > 0]).size == 1 and t.size * n * (n + z.shape[1]) <= 2e7:
+        return _propagate_uniform(f, w, h, z, t, dts, what)
     means = np.empty((t.size, p))
     covs = np.empty((t.size, p, p))
     steps: dict[float, DiscreteStep] = {}
@@ -404,6 +447,54 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
                        final_factor=s.copy())
 
 
+def _propagate_uniform(f, w, h, z, t, dts, what: str) -> Propagation:
+    """:func:`propagate` on a uniform grid: the output covariance as a sum of squared responses, no QR per step.
+
+    With one step Φ, L (L Lᵀ = Q) for every interval, the factor of P_k is
+    ``[Φ^k S0, Φ^{k-1} L, …, Φ L, L]``, so the output covariance is
+
+    .. math::  H P_k H^T = (H Φ^k S_0)(H Φ^k S_0)^T + \\sum_{i<k} (H Φ^i L)(H Φ^i L)^T ,
+
+    the responses ``H Φ^i [x0, S0, L]`` advancing by one product per step. Each
+    term is a square, so the sum is positive semi-definite by construction; the
+    final state factor is the QR compression of all the columns at once.
+    """
+    step = discrete_step(f, w, float(dts[dts > 0][0]), what=what)
+    phi, lq = step.phi, step.qd_factor
+    n, c = z.shape[0], z.shape[1]
+    live = dts > 0
+    r = lq.shape[1]
+    states = np.zeros((t.size, n, c + r))
+    y = None
+    with _single_thread(t.size):
+        for k, moving in enumerate(live.tolist()):
+            if not moving:                       # t = 0: [x0, S0], no noise yet
+                states[k, :, :c] = z
+                continue
+            # after m steps: [Phi^m x0, Phi^m S0, Phi^{m-1} L] (the noise enters at the end of step 1)
+            y = np.hstack([phi @ z, lq]) if y is None else phi @ y
+            states[k] = y
+    hy = np.matmul(h, states)                    # (T, p, columns)
+    means = hy[:, :, 0]
+    hs = hy[:, :, 1:c]
+    covs = np.einsum("tpr,tqr->tpq", hs, hs)     # (H Phi^k S0)(H Phi^k S0)'
+    # after m steps, sum_{i<m} (H Phi^i L)(H Phi^i L)': a running sum of the L columns' squares
+    hl = hy[:, :, c:]
+    terms = np.einsum("tpr,tqr->tpq", hl, hl)
+    covs = covs + np.cumsum(terms, axis=0)
+    zf = states[-1][:, :c]
+    if not (np.all(np.isfinite(means)) and np.all(np.isfinite(covs)) and np.all(np.isfinite(states[-1]))):
+        _check_finite(means, covs, np.full((n, 1), np.nan), t, what)
+    # final factor: [Phi^K S0, Phi^{K-1} L, ..., L] compressed by one QR
+    allcols = np.hstack([zf[:, 1:], states[live][:, :, c:].transpose(1, 0, 2).reshape(n, -1)])
+    if allcols.shape[1] > n:
+        sf = np.linalg.qr(allcols.T, mode="r")[:n].T    # [..]' = Q R  =>  P = R' R
+    else:
+        sf = allcols
+    return Propagation(times=t, mean=means.copy(), cov=covs, final_state_cov=sf @ sf.T, final_mean=zf[:, 0].copy(),
+                       final_factor=sf)
+
+
 def _check_finite(means, covs, z, t, what: str) -> None:
     """Non-finite numbers stay non-finite, so one check after the loop finds the first bad time."""
     if np.all(np.isfinite(z)) and np.all(np.isfinite(means)) and np.all(np.isfinite(covs)):
@@ -414,31 +505,57 @@ def _check_finite(means, covs, z, t, what: str) -> None:
                          "(check [tuning], [pendulum], [gyro], [platform])")
 
 
-class _single_thread:
-    """Limit BLAS to one thread for a long grid: tiny matrices under threaded OpenBLAS are many times slower.
+class single_thread:
+    """Limit BLAS to one thread while a long grid is propagated: tiny matrices under threaded OpenBLAS are many
+    times slower.
 
-    Setting the limit costs about a millisecond, so short grids (a peak refinement) skip it.
+    Setting the limit costs milliseconds (threadpoolctl scans the loaded libraries), so short grids (a peak
+    refinement) skip it, and nested uses (a whole budget around each source's propagation) set it once:
+    only the outermost context with ``steps`` >= 32 acts.
+
+    Examples
+    --------
+    >>> with single_thread(1440):
+    ...     pass
     """
 
-    def __init__(self, steps: int):
+    _depth = 0
+
+    def __init__(self, steps: int = 1 << 30):
         self.steps = steps
         self._limit = None
 
     def __enter__(self):
-        if self.steps < 32:
+        if self.steps < 32 or single_thread._depth:
             return self
-        try:
-            from threadpoolctl import threadpool_limits
-        except ImportError:  # pragma: no cover - threadpoolctl ships with scikit-learn/scipy stacks
-            self._limit = None
+        controller = _controller()
+        if controller is None:  # pragma: no cover - threadpoolctl ships with scikit-learn/scipy stacks
             return self
-        self._limit = threadpool_limits(1, user_api="blas")
+        self._limit = controller.limit(limits=1, user_api="blas")
+        single_thread._depth += 1
         return self
 
     def __exit__(self, *exc):
         if self._limit is not None:
+            single_thread._depth -= 1
             self._limit.restore_original_limits()
         return False
+
+
+_single_thread = single_thread
+_CONTROLLER: list = []
+
+
+def _controller():
+    """One threadpoolctl controller per process (finding the loaded BLAS libraries costs ~0.1 s)."""
+    if not _CONTROLLER:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # pragma: no cover
+            _CONTROLLER.append(None)
+        else:
+            _CONTROLLER.append(ThreadpoolController())
+    return _CONTROLLER[0]
 
 
 def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarray:
@@ -473,18 +590,19 @@ def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarra
     single = x.ndim == 1
     z = x.reshape(n, -1)
     zero = np.zeros((n, n))
-    out = np.empty((t.size, h.shape[0], z.shape[1]))
-    last = 0.0
+    dts = np.diff(t, prepend=0.0)
+    phis = {dt: discrete_step(f, zero, dt, what=what).phi for dt in np.unique(dts[dts > 0]).tolist()}
+    states = np.empty((t.size, n, z.shape[1]))
     with _single_thread(t.size):
-        for k, tk in enumerate(t):
-            if tk > last:
-                z = discrete_step(f, zero, tk - last, what=what).phi @ z    # x_{k+1} = Phi x_k
-                last = tk
-            out[k] = h @ z
+        for k, dt in enumerate(dts.tolist()):
+            if dt > 0:
+                z = phis[dt] @ z                  # x_{k+1} = Phi x_k
+            states[k] = z
+    out = np.matmul(h, states)                    # y_k = H x_k, all times in one product
     if not np.all(np.isfinite(out)):
         raise NumericalError(f"{what}: propagation overflowed; expected a stable loop")
     return out[:, :, 0] if single else out
 
 
 __all__ = ["Propagation", "DiscreteStep", "Discretizer", "check_times", "check_psd", "psd_factor", "psd_tolerance",
-           "discrete_step", "factor_step", "propagate", "propagate_responses", "PSD_ROUNDING_FACTOR"]
+           "discrete_step", "factor_step", "propagate", "propagate_responses", "single_thread", "PSD_ROUNDING_FACTOR"]

@@ -1,8 +1,12 @@
-"""pytest configuration: see modelhelpers.py for model-building helpers."""
+"""pytest configuration: see modelhelpers.py for model-building helpers and hypothesis_profiles.py for
+the hypothesis profiles (``ci`` by default; ``ERRBUDGET_HYPOTHESIS_PROFILE=long`` for long property runs)."""
 
 import pytest
 
+import hypothesis_profiles
 from modelhelpers import make
+
+hypothesis_profiles.load()
 
 
 @pytest.fixture

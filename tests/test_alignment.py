@@ -203,9 +203,10 @@ def test_type1_models_use_the_polar_drive_and_polar_frame_gyros():
 
 # ---------------------------------------------------------------- properties
 from hypothesis import given, settings, strategies as st  # noqa: E402
+from hypothesis_profiles import examples  # noqa: E402
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25))
 @given(sz=st.floats(1.0, 200.0), tau=st.floats(100.0, 5000.0), k=st.floats(0.1, 10.0))
 def test_steady_state_scales_with_the_bias(sz, tau, k):
     # linear loop: x_ss(k u) = k x_ss(u)
@@ -216,7 +217,7 @@ def test_steady_state_scales_with_the_bias(sz, tau, k):
     np.testing.assert_allclose(xk, k * x1, rtol=1e-9, atol=1e-300)
 
 
-@settings(max_examples=10, deadline=None)
+@settings(max_examples=examples(10))
 @given(tilt=st.floats(1e-4, 0.05), az=st.floats(1e-3, 0.2), dt=st.sampled_from([0.5, 1.0, 2.0, 5.0]))
 def test_kalman_covariance_symmetric_and_positive_definite(tilt, az, dt):
     from dataclasses import replace

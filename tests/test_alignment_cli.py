@@ -1,19 +1,14 @@
-"""``errbudget align`` through the real console script."""
+"""``errbudget align`` on the command line, in-process (clihelpers.run); the real script in test_script_smoke.py."""
 
 from __future__ import annotations
 
 import json
 import pathlib
-import subprocess
-
 import pytest
 
+from clihelpers import run
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-
-
-def run(*args):
-    return subprocess.run(["errbudget", *args],
-                          capture_output=True, text=True, timeout=120)
 
 
 def test_align_json_shape():

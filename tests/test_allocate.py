@@ -12,6 +12,7 @@ from dataclasses import replace
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from errbudget.analysis.allocate import allocate, allocate_param, parse_weights
 from errbudget.analysis.budget import run_budget
@@ -198,7 +199,7 @@ def test_param_discontinuity_and_validity(type1, monkeypatch):
     assert p.limited_by == "validity" and p.max == pytest.approx(0.7, rel=1e-9, abs=0) and p.max < 0.7
 
 
-@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(6), suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(weights=st.lists(st.floats(0.01, 100.0), min_size=6, max_size=6), sigma=st.sampled_from([1.0, 2.0, 3.0]),
        arcsec=st.floats(5.0, 500.0))
 def test_property_weighted_round_trip(type1, weights, sigma, arcsec):

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from errbudget.analysis.budget import DEFAULT_TIMES, run_budget
 from errbudget.model.modelfile import load, load_default, shipped_models
@@ -22,7 +23,7 @@ def white(name, q, acts_on="float_torque"):
     return {"name": name, "acts_on": acts_on, "kind": "white", "value": f"{q} deg/sqrt(h)"}
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=examples(15))
 @given(a=st.floats(1e-4, 1e-1), b=st.floats(1e-4, 1e-1), mech=st.sampled_from(["type1", "type2"]))
 def test_superposition_of_independent_sources(a, b, mech):
     # two independent white drifts of root PSD a and b on one channel = one of sqrt(a^2 + b^2)
@@ -32,7 +33,7 @@ def test_superposition_of_independent_sources(a, b, mech):
     assert np.allclose(two.total_rms, one.total_rms, rtol=1e-9, atol=0)
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=examples(15))
 @given(scale=st.floats(1e-3, 1e3), kind=st.sampled_from(["white", "random_walk", "gauss_markov", "random_constant"]))
 def test_variance_scales_with_magnitude_squared(scale, kind):
     values = {"white": "0.001 deg/sqrt(h)", "random_walk": "0.001 deg/h/sqrt(h)",
@@ -47,7 +48,7 @@ def test_variance_scales_with_magnitude_squared(scale, kind):
     assert np.allclose(r2**2, scale**2 * r1**2, rtol=1e-9, atol=0)
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=examples(15))
 @given(extra=st.lists(st.floats(1.0, 20000.0), min_size=1, max_size=6))
 def test_grid_independence(extra):
     # the value at a time does not depend on which other times are requested

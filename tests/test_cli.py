@@ -1,25 +1,15 @@
-"""The command line through a real subprocess: exit codes, stdout and stderr separately."""
+"""The command line in-process (clihelpers.run, click's CliRunner): exit codes, stdout and stderr separately.
+
+The installed script itself runs in test_script_smoke.py."""
 
 import csv
 import io
 import json
 import os
-import shutil
-import subprocess
-import sys
 
 import pytest
 
-ERRBUDGET = shutil.which("errbudget")
-
-
-def run(*args, cwd=None, env=None):
-    cmd = [ERRBUDGET] if ERRBUDGET else [sys.executable, "-m", "errbudget"]
-    return subprocess.run([*cmd, *args], capture_output=True, text=True, cwd=cwd, env=env, timeout=120)
-
-
-def test_console_script_is_installed():
-    assert ERRBUDGET, "the errbudget console script is not on PATH: pip install -e ."
+from clihelpers import run
 
 
 def test_help_and_version():

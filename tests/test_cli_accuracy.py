@@ -1,29 +1,18 @@
 """The component-accuracy commands (tables, allocate, sweep, plot) on the command line.
 
 Exit codes, stdout and stderr separately; bad input exits 2 with a one-line message and no output file.
-Each command runs at least once through the real console script (``run``); the other cases call the
-same entry point in-process (``invoke``) to keep the suite fast. ``errbudget report`` runs as a
-subprocess in test_publish.py.
+Cases run in-process: through click's ``CliRunner`` on the command group (``run``, clihelpers.py) or
+through the console entry point ``cli.main`` (``invoke``). The installed script runs each command
+once in test_script_smoke.py; ``errbudget report`` runs as a subprocess in test_publish.py.
 """
 
 import csv
 import io
 import json
-import os
-import shutil
-import subprocess
-import sys
 
 import pytest
 
-ERRBUDGET = shutil.which("errbudget")
-#: One BLAS thread: the matrices are tiny, and more threads only contend for the two cores.
-SUBPROCESS_ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-
-
-def run(*args, cwd=None):
-    cmd = [ERRBUDGET] if ERRBUDGET else [sys.executable, "-m", "errbudget"]
-    return subprocess.run([*cmd, *args], capture_output=True, text=True, cwd=cwd, timeout=300, env=SUBPROCESS_ENV)
+from clihelpers import run
 
 
 class Result:
@@ -151,7 +140,7 @@ def test_plot_bad_input(tmp_path, args, message, invoke):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_bad_requirement_subprocess(tmp_path):
+def test_bad_requirement_one_line(tmp_path):
     out = tmp_path / "out.json"
     r = run("allocate", "--require", "nav_error <= 1 kg @ 1 h", "--format", "json", "-o", str(out))
     assert r.returncode == 2 and r.stdout == ""

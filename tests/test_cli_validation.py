@@ -5,8 +5,6 @@ from __future__ import annotations
 import os
 import pathlib
 import re
-import subprocess
-import sys
 
 import pytest
 from click.testing import CliRunner
@@ -72,13 +70,13 @@ def test_gate_on_a_bad_model_never_exits_0(tmp_path, name):
         assert re.search(rf"^errbudget: {re.escape(str(path))}: {message}", err), err
 
 
-def test_gate_on_a_nan_model_through_the_console_script(tmp_path):
+def test_gate_on_a_nan_model_through_the_console_entry_point(tmp_path):
+    """In-process through ``cli.main``; the installed script runs ``gate`` in test_script_smoke.py."""
     path = tmp_path / "nan.toml"
     path.write_text(BAD_MODELS["nan ellipticity"][0], encoding="utf-8")
-    proc = subprocess.run([sys.executable, "-m", "errbudget", "gate", str(path)], capture_output=True, text=True,
-                          timeout=120, check=False)
-    assert proc.returncode == 2 and proc.stdout == ""
-    assert proc.stderr.strip() == f"errbudget: {path}: earth.ellipticity: expected a finite value, found nan"
+    returncode, stdout, stderr = run_main("gate", str(path))
+    assert returncode == 2 and stdout == ""
+    assert stderr.strip() == f"errbudget: {path}: earth.ellipticity: expected a finite value, found nan"
 
 
 def test_tiny_ellipticity_is_valid_and_runs(tmp_path):

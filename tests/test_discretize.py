@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 from scipy.linalg import expm
 
 from errbudget.stochastic.discretize import Discretizer, discretize
@@ -45,7 +46,7 @@ def stable_systems(draw):
     return a, g @ g.T, draw(st.floats(0.01, 5.0))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40))
 @given(stable_systems())
 def test_two_half_steps_equal_one_step(system):
     # Phi(2h) = Phi(h)^2 and Q(2h) = Q(h) + Phi(h) Q(h) Phi(h)^T  (semigroup identity)
@@ -56,7 +57,7 @@ def test_two_half_steps_equal_one_step(system):
     assert np.allclose(q2, q1 + p1 @ q1 @ p1.T, rtol=1e-10, atol=1e-12 * np.abs(q2).max())
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=examples(30))
 @given(stable_systems())
 def test_van_loan_identity_on_well_conditioned_steps(system):
     # For small ||A dt|| a single Van Loan exponential is accurate: the two must agree.

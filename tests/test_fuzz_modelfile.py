@@ -4,8 +4,8 @@ Mutations are drawn deterministically (``numpy.random.default_rng`` from a
 ``SeedSequence``): deleted keys, wrong types and units, NaN, inf, huge and tiny
 values, invalid TOML, bytes that are not UTF-8, UTF-16, a BOM, deep nesting.
 Each is run in-process through the console entry point ``errbudget.cli.main``
-inside click's ``CliRunner`` isolation (fast), a few through a real
-subprocess. Never a traceback, never exit 3 (a numerical failure is not what
+inside click's ``CliRunner`` isolation (fast; the installed script runs in
+test_script_smoke.py). Never a traceback, never exit 3 (a numerical failure is not what
 bad input should produce), and an output file given with ``-o`` is untouched
 when the command fails.
 """
@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import pathlib
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -172,16 +170,16 @@ def test_fuzz_shipped_models(tmp_path):
     ("nan ellipticity", MODELS["type1-3axis"].replace("ellipticity = 0.0", "ellipticity = nan").encode()),
     ("utf-16", MODELS["type1-paper"].encode("utf-16")),
 ])
-def test_fuzz_cases_through_a_real_subprocess(tmp_path, what, data):
+def test_fuzz_cases_through_the_console_entry_point(tmp_path, what, data):
+    """In-process through ``cli.main`` (the installed script runs in test_script_smoke.py)."""
     path = tmp_path / "m.toml"
     path.write_bytes(data)
     out = tmp_path / "out.md"
     out.write_text(SENTINEL)
-    proc = subprocess.run([sys.executable, "-m", "errbudget", "budget", str(path), "--at", "1 h", "-o", str(out)],
-                          capture_output=True, text=True, cwd=ROOT, timeout=120, check=False)
-    assert proc.returncode == 2, proc.stderr
-    assert proc.stdout == ""
-    assert len(proc.stderr.strip().splitlines()) == 1 and str(path) in proc.stderr, proc.stderr
+    returncode, stdout, stderr = run_main(["budget", str(path), "--at", "1 h", "-o", str(out)])
+    assert returncode == 2, stderr
+    assert stdout == ""
+    assert len(stderr.strip().splitlines()) == 1 and str(path) in stderr, stderr
     assert out.read_text() == SENTINEL
 
 

@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import os
 import pathlib
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -15,6 +12,8 @@ from errbudget.analysis.budget import run_budget
 from errbudget.errors import InputError, NumericalError, RequirementError
 from errbudget.model.modelfile import loads, resolve, shipped_models
 from errbudget.model.requirements import parse_requirement
+
+from clihelpers import run
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -33,8 +32,8 @@ time = "1 h"
 
 
 def run_cli(*args, env=None, cwd=None):
-    return subprocess.run([sys.executable, "-m", "errbudget", *args], capture_output=True, text=True,
-                          env={**os.environ, **(env or {})}, cwd=cwd, timeout=120)
+    """``errbudget ARGS`` in-process (click's CliRunner; the real script: test_script_smoke.py)."""
+    return run(*args, env=env, cwd=cwd)
 
 
 # ----------------------------------------------------------------------------- library
@@ -110,7 +109,7 @@ def test_evaluate_errors():
         gate.collect_requirements(loads(FAILING_MODEL.split("[[requirements]]")[0]), ())
 
 
-# ----------------------------------------------------------------------------- CLI, real subprocess
+# ----------------------------------------------------------------------------- CLI, in-process
 
 
 def test_gate_pass(tmp_path):

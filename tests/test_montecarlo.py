@@ -8,9 +8,6 @@ zero-mean Gaussian outputs of variance sigma^2.
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 import tracemalloc
 from dataclasses import replace
 
@@ -18,6 +15,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 from scipy.stats import chi2
 
 from errbudget.analysis import montecarlo as mc
@@ -27,6 +25,8 @@ from errbudget.errors import InputError, NumericalError
 from errbudget.plant.mechanisation import build_plant
 from errbudget.model.modelfile import loads, resolve
 from errbudget.stochastic.sources import augment
+
+from clihelpers import run
 
 TIMES = (0.0,) + DEFAULT_TIMES          # 0, 10 min, 30 min, 1 h, 2 h, 4 h
 
@@ -211,12 +211,12 @@ def test_chi2_band_closed_form():
     np.testing.assert_allclose([low, high], 4.0 * (1 + np.array([-1.96, 1.96]) * np.sqrt(2 / 100_000)), rtol=2e-4)
 
 
-# ----------------------------------------------------------------------------- CLI, real subprocess
+# ----------------------------------------------------------------------------- CLI, in-process
 
 
-def run_cli(*args, env=None):
-    return subprocess.run([sys.executable, "-m", "errbudget", *args], capture_output=True, text=True,
-                          env={**os.environ, **(env or {})}, timeout=120)
+def run_cli(*args, env=None, cwd=None):
+    """``errbudget ARGS`` in-process (click's CliRunner; the real script: test_script_smoke.py)."""
+    return run(*args, env=env, cwd=cwd)
 
 
 def test_cli_json_is_byte_identical_and_has_the_documented_shape(tmp_path):
@@ -262,7 +262,7 @@ def test_initial_condition_row():
         mc.simulate(model, [600.0], runs=10, seed=1, initial_condition=("gyro unbalance",) + initial[1:])
 
 
-@settings(max_examples=60, deadline=None, derandomize=True)
+@settings(max_examples=examples(60))
 @given(n=st.integers(1, 6), data=st.data())
 def test_noise_factor_property(n, data):
     """L Lᵀ = Q to 1e-9 of sqrt(Q_ii Q_jj), and L has the rank of Q, for any scaling of the states."""

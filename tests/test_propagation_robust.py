@@ -29,20 +29,20 @@ The commands that failed in issue 9 are run in ``tests/test_cli_robust.py``.
 
 The number of examples is small by default (this file runs in about 15 s);
 raise it with the environment variable ``ERRBUDGET_HYPOTHESIS_EXAMPLES``, e.g.
-``ERRBUDGET_HYPOTHESIS_EXAMPLES=500 pytest tests/test_propagation_robust.py``.
-Examples are derandomised, so CI cannot flake.
+``ERRBUDGET_HYPOTHESIS_EXAMPLES=500 pytest tests/test_propagation_robust.py`` (the ``long``
+profile of hypothesis_profiles.py). By default examples are derandomised, so CI cannot flake.
 """
 
 from __future__ import annotations
 
 import math
-import os
 
 import mpmath as mp
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from errbudget.analysis.budget import initial_condition_system, run_budget
 from errbudget.stochastic.propagation import PSD_ROUNDING_FACTOR, propagate, psd_factor, psd_tolerance
@@ -53,7 +53,7 @@ from errbudget.stochastic.sources import augment
 
 from modelhelpers import make
 
-EXAMPLES = int(os.environ.get("ERRBUDGET_HYPOTHESIS_EXAMPLES", "8"))
+EXAMPLES = examples(8)
 DAY = 86400.0
 
 # ----------------------------------------------------------------------------- the independent reference
@@ -135,7 +135,7 @@ def grids(draw):
     return np.unique(np.round(np.array(raw + pair), 3))
 
 
-@settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
+@settings(max_examples=EXAMPLES,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(model=models(), times=grids())
 def test_budget_matches_independent_reference(model, times):

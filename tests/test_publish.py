@@ -8,32 +8,26 @@ If this fails after a change to the engine or to a model file, regenerate and co
 import csv
 import io
 import math
-import os
 import pathlib
 import re
 import shutil
-import subprocess
-import sys
 
 import pytest
 
 from errbudget.render.publish import COMPARE_RTOL, TIME_RTOL
 
+from clihelpers import run
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "reports"
 ABS_TOL = 1e-18   # rad; every published value is either 0 or far above this
 HINT = "regenerate with: errbudget report --out-dir reports/"
-#: One BLAS thread: the matrices are tiny, and more threads only contend for the two cores.
-SUBPROCESS_ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
 
 
 @pytest.fixture(scope="module")
 def regenerated(tmp_path_factory):
     out = tmp_path_factory.mktemp("reports")
-    exe = shutil.which("errbudget")
-    cmd = [exe] if exe else [sys.executable, "-m", "errbudget"]
-    r = subprocess.run([*cmd, "report", "--out-dir", str(out), "--models", str(ROOT / "models")],
-                       capture_output=True, text=True, timeout=300, cwd=ROOT, env=SUBPROCESS_ENV)
+    r = run("report", "--out-dir", str(out), "--models", str(ROOT / "models"), cwd=ROOT)  # in-process
     assert r.returncode == 0, r.stderr
     assert r.stdout == ""
     assert re.fullmatch(r"errbudget: wrote \d+ files to .*\n", r.stderr), r.stderr

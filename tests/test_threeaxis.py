@@ -486,9 +486,10 @@ def test_initial_tilt_channel_is_the_free_response(mech):
 
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
+from hypothesis_profiles import examples  # noqa: E402
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40))
 @given(lat=st.floats(-85.0, 85.0), speed=st.floats(0.0, 300.0), west=st.booleans(),
        delta=st.floats(-0.05, 0.05), mech=st.sampled_from(MECHS))
 def test_tuned_loop_is_undamped_and_keeps_its_modes(lat, speed, west, delta, mech):
@@ -503,7 +504,7 @@ def test_tuned_loop_is_undamped_and_keeps_its_modes(lat, speed, west, delta, mec
     assert np.sum(np.abs(ev) < 1e-12) == 1
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=examples(30))
 @given(lat=st.floats(-80.0, 80.0), lag=st.floats(0.01, 5.0), speed=st.floats(0.0, 300.0))
 def test_lag_damps_the_schuler_pair(lat, lag, speed):
     """A(p) = K/(1 + pT) (report 4.21 Example 2: 'damping is introduced in the system in

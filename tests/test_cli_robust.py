@@ -17,6 +17,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 DAY = 86400.0
+SCHULER = 2 * np.pi * np.sqrt(6.4e6 / 9.8)    # s, the shipped models' Schuler period (R = 6.4e6 m, g = 9.8 m/s^2)
 
 # ----------------------------------------------------------------------------- the failing commands of issue 9
 
@@ -55,9 +56,18 @@ def test_default_model_every_minute_to_24_h_exits_0():
     assert res.exit_code == 0, res.output
 
 
+def _minutes_near_schuler_multiples(stop: float, window: float = 300.0) -> str:
+    """The 1-minute grid to ``stop``, kept within ``window`` of each Schuler-period multiple (where a
+    constant error passes through zero and issue 9's exit 3 happened) and at ``stop``."""
+    t = np.arange(60.0, stop + 1, 60.0)
+    k = np.round(t / SCHULER)
+    keep = (np.abs(t - k * SCHULER) <= window) | (t == t[-1])
+    return ",".join(f"{x:g}s" for x in t[keep])
+
+
 @pytest.mark.slow
-def test_type1_3axis_every_minute_to_3_days_exits_0():
-    res = _cli(["budget", "type1-3axis", "--at", _minutes(60.0, 3 * DAY), "--format", "csv"])
+def test_type1_3axis_minutes_near_every_schuler_multiple_to_3_days_exits_0():
+    res = _cli(["budget", "type1-3axis", "--at", _minutes_near_schuler_multiples(3 * DAY), "--format", "csv"])
     assert res.exit_code == 0, res.output
     assert len(res.output.splitlines()) > 8
 

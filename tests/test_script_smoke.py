@@ -1,19 +1,20 @@
-"""Smoke tests of the real program: ``python -m errbudget`` in a fresh process, one run per command.
+"""Smoke tests of the real program: ``python -m errbudget`` in a fresh process, a few commands.
 
 Everything else about the command line runs in-process (clihelpers.run, click's ``CliRunner``); these
 check that the script itself starts, maps exit codes through ``sys.exit`` and keeps stdout and stderr
 apart. Never through PATH: ``sys.executable -m errbudget`` with this checkout first on PYTHONPATH.
-The processes are started together when the module begins (each mostly pays interpreter start-up,
-so on two cores they overlap) and each test waits for its own. ``errbudget report`` runs in-process
-in test_publish.py (it is the slowest command; here it would only repeat that). Other real-process
-checks live where the process is the point: test_cli_glue.py (a full device, a closed stdout),
-test_plot.py (a fresh interpreter's imports), test_cli_robust.py (the benchmark script).
+
+One success on stdout (budget), one input error through ``sys.exit`` (gate), progress on stderr beside
+data on stdout (montecarlo) and matplotlib's backend in a fresh process (plot). Each fresh process costs
+seconds of start-up, so the other commands run in-process only (test_cli*.py, test_alignment_cli.py,
+test_publish.py for ``report``). The processes are started together when the module begins (on two
+cores they overlap) and each test waits for its own. Other real-process checks live where the process
+is the point: test_cli_glue.py (a full device, a closed stdout), test_plot.py (a fresh interpreter's
+imports), test_cli_robust.py (the benchmark script).
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
 import pathlib
@@ -34,18 +35,9 @@ def commands(tmp: pathlib.Path) -> dict[str, list[str]]:
     """The argument lists, by test name (files they read or write are under ``tmp``)."""
     (tmp / "nan.toml").write_text(NAN_MODEL, encoding="utf-8")
     return {
-        "version": ["--version"],
         "budget": ["budget"],
-        "validate": ["validate", "models/type1-paper.toml"],
         "gate": ["gate", str(tmp / "nan.toml")],
-        "tables": ["tables", "--table", "1.2", "--format", "csv"],
-        "allocate": ["allocate", "type1-paper", "--require", "nav_error <= 1 nmi @ 1 h", "--param",
-                     "tuning.mistuning", "--format", "json", "-o", str(tmp / "a.json")],
-        "sweep": ["sweep", "type2-paper", "--vary", "tuning.lag=0.8 s,8 s", "--metric", "nav_error @ 1 h",
-                  "--format", "csv"],
         "plot": ["plot", "type1-paper", "-o", str(tmp / "b.svg"), "--until", "2h"],
-        "align": ["align", "type2-3axis", "--method", "coarse", "--duration", "1min", "--format", "json",
-                  "-o", "-"],
         "montecarlo": ["montecarlo", "type2-paper", "--runs", "100", "--seed", "1", "--at", "1h",
                        "--format", "json", "--progress"],
     }
@@ -88,23 +80,11 @@ def test_console_script_entry_point_is_main():
     assert getattr(__import__(module, fromlist=[name]), name) is main
 
 
-def test_version(script):
-    r = script("version")
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith("errbudget, version ") and r.stderr == ""
-
-
 def test_budget(script):
     r = script("budget")
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""
     assert "# Error budget: type1-paper (type1)" in r.stdout and "| gyro random drift |" in r.stdout
-
-
-def test_validate(script):
-    r = script("validate")
-    assert r.returncode == 0, r.stderr
-    assert r.stdout == "" and "valid type1 model" in r.stderr
 
 
 def test_gate_bad_model_exit_2_one_line(script):
@@ -113,38 +93,11 @@ def test_gate_bad_model_exit_2_one_line(script):
     assert r.stderr.strip() == f"errbudget: {script.tmp / 'nan.toml'}: earth.ellipticity: expected a finite value, found nan"
 
 
-def test_tables(script):
-    r = script("tables")
-    assert r.returncode == 0, r.stderr
-    assert r.stderr == ""
-    assert len(list(csv.DictReader(io.StringIO(r.stdout)))) == 7
-
-
-def test_allocate_to_file(script):
-    r = script("allocate")
-    assert r.returncode == 0, r.stderr
-    assert r.stdout == "" and r.stderr == ""
-    assert [p["name"] for p in json.loads((script.tmp / "a.json").read_text())["params"]] == ["tuning.mistuning"]
-
-
-def test_sweep(script):
-    r = script("sweep")
-    assert r.returncode == 0, r.stderr
-    assert r.stderr == ""
-    assert [float(x["tuning_lag [s]"]) for x in csv.DictReader(io.StringIO(r.stdout))] == [0.8, 8.0]
-
-
 def test_plot(script):
     r = script("plot")
     assert r.returncode == 0, r.stderr
     assert r.stdout == "" and r.stderr == ""
     assert (script.tmp / "b.svg").read_text().lstrip().startswith("<?xml")
-
-
-def test_align(script):
-    r = script("align")
-    assert r.returncode == 0, r.stderr
-    assert "coarse" in json.loads(r.stdout)
 
 
 def test_montecarlo_progress_on_stderr(script):

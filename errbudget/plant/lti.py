@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg import block_diag, matrix_balance
 
 from ..errors import ModelError
 
@@ -116,13 +117,35 @@ def from_transfer_function(num, den, *, input_name: str, output_name: str, state
     Returns
     -------
     LinearPlant
-        Controllable canonical form (scipy), diagonally balanced with
+        Controllable canonical form (the realisation of
+        :func:`scipy.signal.tf2ss`), diagonally balanced with
         :func:`scipy.linalg.matrix_balance` so that widely spread poles do not
         give badly scaled matrices.
-    """
-    from scipy.linalg import matrix_balance
-    from scipy.signal import tf2ss
 
+    Raises
+    ------
+    ValueError
+        If ``num`` is of higher degree than ``den`` (an improper transfer function).
+
+    Notes
+    -----
+    With ``den`` normalised to ``p^n + a_1 p^{n-1} + ... + a_n`` and ``num``
+    padded with leading zeros to ``b_0 p^n + ... + b_n``, the direct feedthrough
+    is ``d = b_0`` and the strictly proper rest is realised as
+
+    .. math::
+        A = \\begin{pmatrix} -a_1 & \\cdots & -a_{n-1} & -a_n \\\\
+                              1 & & & 0 \\\\ & \\ddots & & \\vdots \\\\ & & 1 & 0 \\end{pmatrix},\\;
+        B = e_1,\\; C_k = b_k - b_0 a_k .
+
+    Examples
+    --------
+    >>> g = from_transfer_function([1.0, 3.0], [1.0, 2.0], input_name="u", output_name="y", state_prefix="x")
+    >>> g.d  # (p + 3)/(p + 2) = 1 + 1/(p + 2)
+    array([[1.]])
+    >>> g.poles()
+    array([-2.])
+    """
     num = np.atleast_1d(np.asarray(num, dtype=float))
     den = np.atleast_1d(np.asarray(den, dtype=float))
     num = np.trim_zeros(num, "f") if np.any(num) else np.zeros(1)
@@ -132,15 +155,7 @@ def from_transfer_function(num, den, *, input_name: str, output_name: str, state
     if not np.any(num):  # an identically zero path (e.g. a perfectly tuned manoeuvre error)
         return LinearPlant(a=np.zeros((0, 0)), b=np.zeros((0, 1)), c=np.zeros((1, 0)), d=np.zeros((1, 1)),
                            inputs=(input_name,), outputs=(output_name,), states=(), input_units=(input_unit,))
-    import warnings
-
-    from scipy.signal import BadCoefficients
-
-    with warnings.catch_warnings():
-        # scipy flags small leading numerator coefficients; ours are exact (leading zeros trimmed above),
-        # merely small in SI (e.g. gamma = J_P/(m r h) ~ 1e-8), and are kept on purpose.
-        warnings.simplefilter("ignore", BadCoefficients)
-        a, b, c, d = tf2ss(num / den[0], den / den[0])
+    a, b, c, d = _controllable_canonical(num / den[0], den / den[0])
     n = a.shape[0]
     if n:
         _, (_, scale) = matrix_balance(a, permute=False, separate=True)
@@ -153,14 +168,32 @@ def from_transfer_function(num, den, *, input_name: str, output_name: str, state
                        states=tuple(f"{state_prefix}{k}" for k in range(n)), input_units=(input_unit,))
 
 
+def _controllable_canonical(num: np.ndarray, den: np.ndarray):
+    """``(A, B, C, D)`` of ``num(p)/den(p)``, ``den`` monic, ``len(num) <= len(den)``.
+
+    The realisation (and the shapes) of :func:`scipy.signal.tf2ss`, including its
+    one dummy state (``A = B = C = 0``) for a constant ``den``.
+    """
+    k = len(den)
+    num = np.concatenate([np.zeros(k - len(num)), num])  # b_0 p^n + ... + b_n, b_0 = 0 when strictly proper
+    d = np.array([[num[0]]])                             # y = d u + ...: the direct feedthrough
+    if k == 1:
+        return np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), d
+    a = np.zeros((k - 1, k - 1))
+    a[0, :] = -den[1:]                                   # first row: -a_1 ... -a_n
+    a[1:, :-1] = np.eye(k - 2)                           # x_{i+1}' = x_i: the chain of integrators
+    b = np.zeros((k - 1, 1))
+    b[0, 0] = 1.0
+    c = (num[1:] - num[0] * den[1:])[None, :]            # C_k = b_k - b_0 a_k
+    return a, b, c, d
+
+
 def stack(plants: list[LinearPlant]) -> LinearPlant:
     """Put plants with the same outputs and distinct inputs side by side.
 
     The states are concatenated (block-diagonal ``a``), the inputs concatenated
     and the outputs summed: ``y = sum_k (C_k x_k + D_k u_k)``.
     """
-    from scipy.linalg import block_diag
-
     outputs = plants[0].outputs
     for p in plants:
         if p.outputs != outputs:

@@ -41,26 +41,141 @@ _SQRT_CALL = re.compile(r"(?:sqrt|√)\s*\(")
 _SQRT_SYMBOL = re.compile(r"√\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
 
 
-@functools.lru_cache(maxsize=1)
-def registry():
-    """The errbudget pint registry (built once, on first use).
+#: Environment variable naming the folder of the parsed-definitions cache; empty disables the cache.
+CACHE_ENV = "ERRBUDGET_CACHE_DIR"
 
-    Returns
-    -------
-    pint.UnitRegistry
-        pint's default definitions with ``radian`` as the base unit of ``[angle]``.
+
+def _import_pint():
+    """Import pint without its eager import of dask.
+
+    pint imports ``dask.base`` at import time whenever dask is installed (to
+    recognise dask arrays), about a third of its import time; errbudget never
+    puts a dask array in a quantity. If dask is not imported yet, it is hidden
+    for the duration of pint's import (``sys.modules[name] = None`` makes
+    ``find_spec`` and ``import`` see no such module) and unhidden afterwards, so
+    a later ``import dask`` works as usual.
     """
-    import pint
+    import sys
 
+    if "pint" in sys.modules or "dask" in sys.modules:
+        import pint
+
+        return pint
+    sys.modules["dask"] = None
+    try:
+        import pint
+    finally:
+        if sys.modules.get("dask", 0) is None:
+            del sys.modules["dask"]
+    return pint
+
+
+def _definitions(pint) -> str:
+    """pint's own definitions, ``radian`` the base unit of ``[angle]``, constants inlined, our extras appended."""
     here = pathlib.Path(pint.__file__).parent
     text = (here / "default_en.txt").read_text(encoding="utf-8")
     if "radian = [] = rad" not in text or "@import constants_en.txt" not in text:  # pragma: no cover
         raise RuntimeError("unsupported pint definitions file; cannot make angle a dimension")
     text = text.replace("radian = [] = rad", "radian = [angle] = rad")
     text = text.replace("@import constants_en.txt", (here / "constants_en.txt").read_text(encoding="utf-8"))
+    return text + "\n" + "\n".join(_EXTRA_DEFINITIONS) + "\n"
+
+
+def _default_cache_dir() -> pathlib.Path | None:
+    """``$ERRBUDGET_CACHE_DIR`` if set (empty: no cache), else the user cache folder of errbudget."""
+    import os
+
+    if CACHE_ENV in os.environ:
+        return pathlib.Path(os.environ[CACHE_ENV]) if os.environ[CACHE_ENV] else None
+    try:
+        import platformdirs  # a dependency of pint
+
+        return platformdirs.user_cache_path("errbudget", appauthor=False)
+    except Exception:  # pragma: no cover - no home folder, or no platformdirs
+        return None
+
+
+def build_registry(cache_dir: pathlib.Path | str | None = None):
+    """Build the errbudget registry, through pint's disk cache in ``cache_dir`` when given.
+
+    Parsing pint's definitions costs about 0.1 s; pint can keep the parsed
+    definitions as pickles in a folder (``cache_folder``). The cache is
+    filled in a private temporary folder and its files are renamed into
+    ``cache_dir/pint-<version>-<hash>/`` one by one (a rename is atomic), the
+    manifest last, so that concurrent first runs never read a partial file.
+    A cache is used only when its manifest lists files that all exist. Any
+    failure — an unwritable or read-only folder, a corrupt file — falls back
+    to parsing without a cache; the result is the same registry either way.
+
+    Parameters
+    ----------
+    cache_dir : path, optional
+        Folder of the cache; None builds without one.
+
+    Returns
+    -------
+    pint.UnitRegistry
+    """
+    pint = _import_pint()
+    text = _definitions(pint)
+    if cache_dir is not None:
+        try:
+            return _cached_registry(pint, text, pathlib.Path(cache_dir))
+        except Exception:  # the cache is an optimisation only
+            pass
     ureg = pint.UnitRegistry(None, cache_folder=None)
-    ureg.load_definitions(text.splitlines() + _EXTRA_DEFINITIONS)
+    ureg.load_definitions(text.splitlines())
     return ureg
+
+
+_MANIFEST = "manifest.txt"
+_DEFINITIONS_FILE = "errbudget_units.txt"
+
+
+def _cached_registry(pint, text: str, cache_dir: pathlib.Path):
+    """The registry through pint's disk cache in a folder named by pint's version and our definitions."""
+    import hashlib
+    import os
+    import shutil
+    import tempfile
+
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+    folder = cache_dir / f"pint-{pint.__version__}-{digest}"
+    manifest = folder / _MANIFEST
+    try:
+        names = manifest.read_text(encoding="ascii").split()
+    except OSError:
+        names = []
+    if names and all((folder / n).is_file() for n in names):
+        return pint.UnitRegistry(folder / _DEFINITIONS_FILE, cache_folder=folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix=".tmp-", dir=folder))
+    try:
+        (tmp / _DEFINITIONS_FILE).write_text(text, encoding="utf-8")
+        ureg = pint.UnitRegistry(tmp / _DEFINITIONS_FILE, cache_folder=tmp)  # parses and fills the cache
+        names = sorted(p.name for p in tmp.iterdir() if p.is_file())
+        for name in names:
+            os.replace(tmp / name, folder / name)
+        (tmp / _MANIFEST).write_text("\n".join(names) + "\n", encoding="ascii")
+        os.replace(tmp / _MANIFEST, manifest)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return ureg
+
+
+@functools.lru_cache(maxsize=1)
+def registry():
+    """The errbudget pint registry (built once per process, its parse cached across processes).
+
+    Returns
+    -------
+    pint.UnitRegistry
+        pint's default definitions with ``radian`` as the base unit of ``[angle]``.
+        The parsed definitions are cached in the user cache folder (or
+        ``$ERRBUDGET_CACHE_DIR``; set it empty for no cache), see
+        :func:`build_registry`.
+    """
+    return build_registry(_default_cache_dir())
 
 
 def _rewrite_sqrt(text: str) -> str:

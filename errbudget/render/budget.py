@@ -1,8 +1,10 @@
-"""Results → tables (pandas) → CSV, Markdown and JSON.
+"""Results → tables → CSV, Markdown and JSON.
 
 The only place display units appear: every column name carries its unit
 (``rms [arcsec]``, ``position [m]``), CSV keeps full float precision, and the
-JSON keeps SI radians in the shape documented in the README.
+JSON keeps SI radians in the shape documented in the README. Tables are
+written by :mod:`errbudget.render.writers` (no pandas on this path); each
+display unit is one :func:`errbudget.units.factor` times a column.
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import math
 import numpy as np
 
 from .. import units
+from ..plant.mechanisation import POSITION_OUTPUTS
+from .writers import Column, columns_of, csv_text, markdown_table
 
 #: Display units of angles in tables.
 ANGLE_UNITS = (("rad", "rad"), ("arcsec", "arcsec"))
@@ -28,38 +32,44 @@ def time_label(seconds: float) -> str:
     return f"{s:g} s"
 
 
-def budget_rows(result) -> list[dict]:
-    """Long-format rows of a budget: one per output, source (and total) and time.
+def budget_columns(result) -> list[Column]:
+    """The budget in long format, as columns: one row per output, source (and total) and time.
 
-    ``position [m]`` is ε·r for the position outputs and empty (NaN) for ``azimuth``.
+    ``position [m]`` is ε·r for the position outputs and empty (NaN) for
+    ``azimuth``; the ``axis`` column is left out when no source has an axis.
     """
-    from ..plant.mechanisation import POSITION_OUTPUTS
-
-    rows = []
+    arcsec = units.factor("rad", "arcsec")
+    n = len(result.times)
+    times = np.asarray(result.times, dtype=float)
+    text = {"output": [], "source": [], "acts_on": [], "kind": [], "axis": []}
+    rms, to_m = [], []
     for o, output in enumerate(result.outputs):
-        to_m = result.radius if output in POSITION_OUTPUTS else float("nan")
         entries = [(c.name, c.acts_on, c.kind, c.axis or "", c.rms[:, o]) for c in result.contributions]
         entries.append(("total", "", "rss", "", result.total_rms[:, o]))
-        for name, acts_on, kind, axis, rms in entries:
-            for t, value in zip(result.times, rms):
-                rows.append({
-                    "output": output, "source": name, "acts_on": acts_on, "kind": kind, "axis": axis,
-                    "time [s]": float(t), "time [h]": float(t) / 3600.0,
-                    "rms [rad]": float(value),
-                    "rms [arcsec]": units.convert(float(value), "rad", "arcsec"),
-                    "position [m]": float(value) * to_m,
-                })
-    return rows
+        for entry in entries:
+            for key, value in zip(text, (output, *entry[:4])):
+                text[key] += [value] * n
+            rms.append(np.asarray(entry[4], dtype=float))
+        to_m += [result.radius if output in POSITION_OUTPUTS else float("nan")] * (len(entries) * n)
+    rms_rad = np.concatenate(rms) if rms else np.zeros(0)
+    t = np.tile(times, len(rms))
+    columns = [(key, values) for key, values in text.items() if key != "axis" or any(values)]
+    return columns + [("time [s]", t.tolist()), ("time [h]", (t / 3600.0).tolist()), ("rms [rad]", rms_rad.tolist()),
+                      ("rms [arcsec]", (rms_rad * arcsec).tolist()),
+                      ("position [m]", (rms_rad * np.asarray(to_m, dtype=float)).tolist())]
+
+
+def budget_rows(result) -> list[dict]:
+    """Long-format rows of a budget (:func:`budget_columns` as one dict per row)."""
+    columns = budget_columns(result)
+    return [dict(zip([h for h, _ in columns], row)) for row in zip(*[v for _, v in columns])]
 
 
 def budget_frame(result):
     """The budget as a long-format :class:`pandas.DataFrame` (units in column names)."""
     import pandas as pd
 
-    frame = pd.DataFrame(budget_rows(result))
-    if all(not a for a in frame["axis"]):
-        frame = frame.drop(columns="axis")
-    return frame
+    return pd.DataFrame(dict(budget_columns(result)))
 
 
 def budget_json(result) -> dict:
@@ -83,29 +93,29 @@ def budget_json(result) -> dict:
 
 def budget_markdown(result) -> str:
     """Readable Markdown: per output, sources × times in arcsec, in metres and in rad."""
-    import pandas as pd
-
-    from ..plant.mechanisation import POSITION_OUTPUTS
-
     parts = [f"# Error budget: {result.model} ({result.mechanisation})", ""]
     labels = [time_label(t) for t in result.times]
+    names = [c.name for c in result.contributions] + ["total (rss)"]
     for o, output in enumerate(result.outputs):
-        names = [c.name for c in result.contributions] + ["total (rss)"]
         values = np.vstack([c.rms[:, o] for c in result.contributions] + [result.total_rms[:, o]]) \
             if result.contributions else result.total_rms[:, o][None, :]
-        shown = [("arcsec", units.convert(1.0, "rad", "arcsec")), ("m", result.radius), ("rad", 1.0)]
+        shown = [("arcsec", units.factor("rad", "arcsec")), ("m", result.radius), ("rad", 1.0)]
         if output not in POSITION_OUTPUTS:  # an azimuth error is no position
             shown = [s for s in shown if s[0] != "m"]
         for unit, scale in shown:
-            frame = pd.DataFrame(values * scale, columns=[f"{lab} [{unit}]" for lab in labels])
-            frame.insert(0, "source", names)
-            parts += [f"## {output} [{unit}]", "", frame.to_markdown(index=False, floatfmt=".4g"), ""]
+            scaled = values * scale
+            columns = [("source", names)] + [(f"{lab} [{unit}]", scaled[:, k].tolist()) for k, lab in enumerate(labels)]
+            parts += [f"## {output} [{unit}]", "", markdown_table(columns, floatfmt=".4g"), ""]
     return "\n".join(parts)
 
 
-def to_csv(frame) -> str:
-    """CSV with one header row and full float precision."""
-    return frame.to_csv(index=False, lineterminator="\n")
+def to_csv(table) -> str:
+    """CSV with one header row and full float precision, of columns, records or a DataFrame."""
+    if hasattr(table, "to_csv"):
+        return table.to_csv(index=False, lineterminator="\n")
+    if table and isinstance(table[0], dict):
+        table = columns_of(table)
+    return csv_text(table)
 
 
 def to_json(data: dict) -> str:
@@ -118,5 +128,5 @@ def render_budget(result, fmt: str) -> str:
     if fmt == "json":
         return to_json(budget_json(result))
     if fmt == "csv":
-        return to_csv(budget_frame(result))
+        return csv_text(budget_columns(result))
     return budget_markdown(result)

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from .. import units
 from .budget import time_label, to_csv, to_json
+from .writers import columns_of, markdown_table
 
-_ARCSEC = units.convert(1.0, "rad", "arcsec")
+_ARCSEC = units.factor("rad", "arcsec")
 
 
 def _number(value: float) -> str:
@@ -90,8 +91,6 @@ def montecarlo_json(result) -> dict:
 
 def montecarlo_markdown(result) -> str:
     """Verdict, then per output a table of prediction, sample and band (arcsec)."""
-    import pandas as pd
-
     parts = [f"# Monte Carlo validation: {result.model} ({result.mechanisation})", "",
              montecarlo_verdict(result), ""]
     for o, output in enumerate(result.outputs):
@@ -107,10 +106,9 @@ def montecarlo_markdown(result) -> str:
                     "inside": ("exact (not simulated)" if row.kind == "deterministic"
                                else "yes" if row.within[k, o] else "**NO**"),
                 })
-        frame = pd.DataFrame(records)
-        table = frame.to_markdown(index=False, floatfmt=("", "", ".5g", ".5g", ".4f", "", ""),
-                                  colalign=("left", "left", "right", "right", "right", "right", "left"),
-                                  missingval="-")
+        table = markdown_table(columns_of(records), floatfmt=("", "", ".5g", ".5g", ".4f", "", ""),
+                               colalign=("left", "left", "right", "right", "right", "right", "left"),
+                               missingval="-")
         parts += [f"## {output}", "", table, ""]
     return "\n".join(parts)
 
@@ -120,9 +118,7 @@ def render_montecarlo(result, fmt: str) -> str:
     if fmt == "json":
         return to_json(montecarlo_json(result))
     if fmt == "csv":
-        import pandas as pd
-
-        return to_csv(pd.DataFrame(montecarlo_rows(result)))
+        return to_csv(montecarlo_rows(result))
     return montecarlo_markdown(result)
 
 

@@ -2,7 +2,8 @@
 
 Companion of :mod:`errbudget.render.budget` (which renders budgets). CSV: one header
 row of ``snake_case [unit]`` names, full float precision, numbers as numbers.
-Markdown: :meth:`pandas.DataFrame.to_markdown`, with notes under the table.
+Markdown: pipe tables (:mod:`errbudget.render.writers`; a DataFrame's own
+``to_markdown`` for the report tables and sweeps, which are DataFrames), with notes under the table.
 JSON: SI values plus display values; ``null`` for an unlimited magnitude.
 """
 
@@ -10,7 +11,9 @@ from __future__ import annotations
 
 import math
 
+from .. import units
 from .budget import time_label, to_csv, to_json
+from .writers import columns_of, markdown_table
 
 #: Float format of Markdown tables.
 MD_FLOAT = ".4g"
@@ -90,10 +93,8 @@ def allocation_json(a) -> dict:
     }
 
 
-def allocation_frame(a):
+def allocation_rows(a) -> list[dict]:
     """One row per source, then one per parameter (``row_type``), display units in column ``unit``."""
-    import pandas as pd
-
     rows = []
     for s in a.sources:
         rows.append({"row_type": "source", "name": s.name, "kind": s.kind, "unit": s.unit,
@@ -106,7 +107,14 @@ def allocation_frame(a):
                      "alone_max": _nan(p.max / p.unit_scale), "allocated": float("nan"), "weight": float("nan"),
                      "contribution [rad]": float("nan"), "contribution [arcsec]": float("nan"),
                      "limited_by": p.limited_by})
-    return pd.DataFrame(rows)
+    return rows
+
+
+def allocation_frame(a):
+    """:func:`allocation_rows` as a :class:`pandas.DataFrame`."""
+    import pandas as pd
+
+    return pd.DataFrame(allocation_rows(a))
 
 
 def _nan(x: float) -> float:
@@ -115,20 +123,16 @@ def _nan(x: float) -> float:
 
 
 def _arcsec() -> float:
-    from .. import units
-
-    return units.convert(1.0, "rad", "arcsec")
+    return units.factor("rad", "arcsec")
 
 
 def allocation_csv(a) -> str:
     """CSV: one header row; ``alone_max`` holds a parameter's ``max``; an empty cell is unlimited."""
-    return to_csv(allocation_frame(a))
+    return to_csv(allocation_rows(a))
 
 
 def allocation_markdown(a) -> str:
     """The component-accuracy table as Markdown."""
-    import pandas as pd
-
     req = a.requirement
     arcsec = _arcsec()
     lines = [f"# Component accuracy: {a.model}", "",
@@ -151,19 +155,19 @@ def allocation_markdown(a) -> str:
             return "none"
         return "unlimited" if not math.isfinite(x) else format(x, fmt)
 
-    frame = pd.DataFrame([{"source": s.name, "kind": s.kind, "unit": s.unit or "-", "value": s.shown(s.value),
+    table = columns_of([{"source": s.name, "kind": s.kind, "unit": s.unit or "-", "value": s.shown(s.value),
                            "alone max": show(s.shown(s.alone_max)), "allocated": show(s.shown(s.allocated)),
                            "weight": s.weight, "now [arcsec]": s.contribution * arcsec} for s in a.sources])
-    lines += [frame.to_markdown(index=False, floatfmt=MD_FLOAT), "",
+    lines += [markdown_table(table, floatfmt=MD_FLOAT), "",
               f"With the allocated magnitudes: {a.predicted_allocated:.9g} rad against {a.limit:.9g} rad "
               f"(ratio {a.predicted_allocated / a.limit if a.limit else float('nan'):.9f}).", ""]
     if a.params:
-        pframe = pd.DataFrame([{"parameter": p.name, "unit": p.unit or "-", "value": p.value / p.unit_scale,
+        ptable = columns_of([{"parameter": p.name, "unit": p.unit or "-", "value": p.value / p.unit_scale,
                                 "max": show(p.max / p.unit_scale, ".6g"), "limited by": p.limited_by}
                                for p in a.params])
         lines += ["## Parameters", "",
                   "The largest value of each parameter, every source at its magnitude, that meets the requirement.",
-                  "", pframe.to_markdown(index=False, floatfmt=".6g"), ""]
+                  "", markdown_table(ptable, floatfmt=".6g"), ""]
     return "\n".join(lines)
 
 
@@ -179,14 +183,8 @@ def allocations_markdown(allocations) -> str:
 
 def allocations_csv(allocations) -> str:
     """Several allocations as one CSV, a ``requirement`` column first."""
-    import pandas as pd
-
-    frames = []
-    for a in allocations:
-        frame = allocation_frame(a)
-        frame.insert(0, "requirement", a.requirement.text)
-        frames.append(frame)
-    return to_csv(pd.concat(frames, ignore_index=True))
+    rows = [{"requirement": a.requirement.text, **row} for a in allocations for row in allocation_rows(a)]
+    return to_csv(rows)
 
 
 def render_allocation(a, fmt: str) -> str:

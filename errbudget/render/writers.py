@@ -1,0 +1,225 @@
+"""Small table writers: Markdown pipe tables and CSV, without pandas.
+
+A table is a list of ``(header, values)`` columns. :func:`markdown_table`
+lays it out as ``DataFrame.to_markdown`` (tabulate's ``pipe`` format) did,
+byte for byte: a column whose every value reads as a number is formatted with
+its ``floatfmt`` and aligned on the decimal point, any other column is left
+aligned, every column at least two characters wider than its header. Tables
+with non-ASCII, control or multi-line text are handed to tabulate itself (the
+same layout, wide characters measured by their display width).
+:func:`csv_text` writes what ``DataFrame.to_csv(index=False)`` wrote: one
+header row, ``repr`` (full precision) of every float, an empty cell for NaN
+or None.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import numbers
+import re
+from typing import Sequence
+
+Column = tuple[str, Sequence]
+
+# tabulate's reading of a number with thousands separators ("1,000.5"), kept so that the layout is the same
+_THOUSANDS = re.compile(r"^(([+-]?[0-9]{1,3})(?:,([0-9]{3}))*)?(?(1)\.[0-9]*|\.[0-9]+)?$")
+_PLAIN = re.compile(r"^[\x20-\x7e]*$")  # printable ASCII: one character, one column
+_RANK = {type(None): 0, bool: 1, int: 2, float: 3, str: 5}
+
+
+def _converts(conv, value) -> bool:
+    try:
+        conv(value)
+        return True
+    except (ValueError, TypeError):
+        return False
+
+
+def _is_number(value) -> bool:
+    if type(value) in (float, int):
+        return True
+    if not _converts(float, value):
+        return False
+    if not isinstance(value, str):
+        return True
+    x = float(value)
+    return not (math.isinf(x) or math.isnan(x)) or value.lower() in ("inf", "-inf", "nan")
+
+
+def _is_int(value) -> bool:
+    return (type(value) is int
+            or ((hasattr(value, "is_integer") or hasattr(value, "__array__"))
+                and str(type(value)).startswith("<class 'numpy.int"))
+            or (isinstance(value, str) and _converts(int, value)))
+
+
+def _value_type(value):
+    """The least generic type a cell reads as: None (missing), bool, int, float or str."""
+    if value is None or (isinstance(value, str) and not value):
+        return type(None)
+    if type(value) is bool or (isinstance(value, str) and value in ("True", "False")):
+        return bool
+    thousands = isinstance(value, str) and bool(_THOUSANDS.match(value))
+    if _is_int(value) or (thousands and "." not in value):
+        return int
+    if _is_number(value) or thousands:
+        return float
+    return str
+
+
+def _column_type(values):
+    """The most generic of the cells' types, starting from bool (as tabulate does)."""
+    rank = max([1] + [_RANK.get(_value_type(v), 5) for v in values])
+    return {1: bool, 2: int, 3: float, 5: str}[rank]
+
+
+def _format(value, kind, floatfmt: str, missingval: str) -> str:
+    if value is None:
+        return missingval
+    if isinstance(value, str) and not value:
+        return ""
+    if kind is int:
+        return format(value, "") if not isinstance(value, str) else value
+    if kind is float:
+        try:
+            return format(float(value.replace(",", "") if isinstance(value, str) else value), floatfmt)
+        except (ValueError, TypeError):
+            return f"{value}"
+    return f"{value}"
+
+
+def _after_point(text: str) -> int:
+    """Characters after the decimal point (or the exponent's ``e``), -1 for none."""
+    if not (_is_number(text) or _THOUSANDS.match(text)) or _is_int(text):
+        return -1
+    pos = text.rfind(".")
+    pos = text.lower().rfind("e") if pos < 0 else pos
+    return len(text) - pos - 1 if pos >= 0 else -1
+
+
+def _align(cells: list[str], align: str, width: int) -> list[str]:
+    if align == "decimal":
+        points = [_after_point(c) for c in cells]
+        most = max(points)
+        cells = [c + (most - p) * " " for c, p in zip(cells, points)]
+    elif align:
+        cells = [c.strip() for c in cells]
+    width = max([width] + [len(c) for c in cells])
+    if align in ("decimal", "right"):
+        return [c.rjust(width) for c in cells]
+    if align == "center":
+        return [f"{c:^{width}s}" for c in cells]
+    return [c.ljust(width) for c in cells] if align else cells
+
+
+def _plain(columns: Sequence[Column]) -> bool:
+    return all(_PLAIN.match(str(h)) for h, _ in columns) and all(
+        v is None or not isinstance(v, str) or _PLAIN.match(v) for _, values in columns for v in values)
+
+
+def markdown_table(columns: Sequence[Column], *, floatfmt: str | Sequence[str] = "g",
+                   colalign: Sequence[str] | None = None, missingval: str = "") -> str:
+    """A Markdown pipe table, laid out as ``DataFrame.to_markdown(index=False, ...)``.
+
+    Parameters
+    ----------
+    columns : sequence of (str, sequence)
+        Header and values of each column, all of the same length.
+    floatfmt : str or sequence of str
+        Format of the numbers, one for all columns or one per column.
+    colalign : sequence of str, optional
+        ``"left"``, ``"right"``, ``"center"`` or ``"decimal"`` per column,
+        instead of decimal for number columns and left for text.
+    missingval : str
+        Shown for None.
+
+    Returns
+    -------
+    str
+        The table, without a final newline.
+
+    Examples
+    --------
+    >>> print(markdown_table([("source", ["a", "bb"]), ("rms [m]", [1.5, 12.25])], floatfmt=".4g"))
+    | source   |   rms [m] |
+    |:---------|----------:|
+    | a        |      1.5  |
+    | bb       |     12.25 |
+    """
+    columns = [(str(h), list(v)) for h, v in columns]
+    floatfmts = [floatfmt] * len(columns) if isinstance(floatfmt, str) else list(floatfmt)
+    if not _plain(columns) or len(floatfmts) != len(columns):
+        from tabulate import tabulate  # wide characters, control codes: tabulate's own measure
+
+        rows = list(zip(*[v for _, v in columns]))
+        return tabulate(rows, headers=[h for h, _ in columns], tablefmt="pipe", floatfmt=floatfmt,
+                        colalign=colalign, missingval=missingval, showindex=False)
+    kinds = [_column_type(v) for _, v in columns]
+    aligns = ["decimal" if k in (int, float) else "left" for k in kinds]
+    for i, a in enumerate(colalign or ()):
+        if i < len(aligns) and a != "global":
+            aligns[i] = a
+    cells, headers, widths = [], [], []
+    for (header, values), kind, fmt, align in zip(columns, kinds, floatfmts, aligns):
+        col = _align([_format(v, kind, fmt, missingval) for v in values], align, len(header) + 2)
+        width = max([len(header) + 2] + [len(c) for c in col])
+        header = header.ljust(width) if align == "left" else (
+            f"{header:^{width}s}" if align == "center" else header.rjust(width) if align else header)
+        cells.append(col)
+        headers.append(header)
+        widths.append(width)
+
+    def segment(align, w):
+        w += 2
+        if align in ("right", "decimal"):
+            return "-" * (w - 1) + ":"
+        if align == "center":
+            return ":" + "-" * (w - 2) + ":"
+        return ":" + "-" * (w - 1) if align == "left" else "-" * w
+
+    lines = ["|" + "|".join(f" {h} " for h in headers) + "|",
+             "|" + "|".join(segment(a, w) for a, w in zip(aligns, widths)) + "|"]
+    lines += ["|" + "|".join(f" {c} " for c in row) + "|" for row in zip(*cells)]
+    return "\n".join(line.rstrip() for line in lines)
+
+
+def _missing(value) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
+def _csv_column(values: list) -> list[str]:
+    """The cells of one column as ``DataFrame.to_csv`` wrote its dtype: bool, int, float (repr) or object."""
+    present = [v for v in values if not _missing(v)]
+    if present and len(present) == len(values) and all(type(v) is bool for v in values):
+        return [str(v) for v in values]
+    if present and all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in present):
+        if len(present) == len(values) and all(isinstance(v, numbers.Integral) for v in values):
+            return [str(int(v)) for v in values]
+        return ["" if _missing(v) else repr(float(v)) for v in values]
+    return ["" if _missing(v) else str(v) for v in values]
+
+
+def csv_text(columns: Sequence[Column]) -> str:
+    """CSV as ``DataFrame.to_csv(index=False, lineterminator="\\n")`` wrote it.
+
+    Examples
+    --------
+    >>> print(csv_text([("time [s]", [600.0, 3600.0]), ("rms [rad]", [1 / 3, float("nan")])]), end="")
+    time [s],rms [rad]
+    600.0,0.3333333333333333
+    3600.0,
+    """
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n", quoting=csv.QUOTE_MINIMAL)
+    writer.writerow([h for h, _ in columns])
+    writer.writerows(zip(*[_csv_column(list(v)) for _, v in columns]))
+    return out.getvalue()
+
+
+def columns_of(rows: Sequence[dict]) -> list[Column]:
+    """Records (dicts with the same keys, in order) as columns."""
+    if not rows:
+        return []
+    return [(k, [r[k] for r in rows]) for k in rows[0]]

@@ -1,0 +1,88 @@
+"""The Markdown and CSV writers against their oracles: tabulate's pipe format and pandas' to_csv."""
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from errbudget.render.writers import csv_text, markdown_table
+
+ascii_text = st.text(alphabet=st.characters(min_codepoint=0x20, max_codepoint=0x7E), max_size=12)
+numeric_text = st.sampled_from(["12", "1e5", "0.5", "-3.25", "1,000", "1,000.5", "nan", "inf", "unlimited", "none",
+                                "", " 7 ", "True", "-", "2.31e+05"])
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+number = st.one_of(finite, st.floats(min_value=1e-12, max_value=1e12), st.just(float("nan")), st.just(float("inf")))
+cell = st.one_of(number, st.integers(-10**6, 10**6), ascii_text, numeric_text, st.none(), st.booleans())
+column_kind = st.sampled_from(["float", "int", "text", "numeric_text", "mixed"])
+FORMATS = [".4g", ".5g", ".6g", ".4f", "", "g"]
+
+
+@st.composite
+def table(draw, *, mixed_cells):
+    n_rows = draw(st.integers(min_value=1, max_value=6))
+    n_cols = draw(st.integers(min_value=1, max_value=5))
+    columns = []
+    for k in range(n_cols):
+        kind = draw(column_kind)
+        strategy = {"float": st.one_of(number, st.none()) if mixed_cells else number,
+                    "int": st.integers(-10**6, 10**6), "text": ascii_text,
+                    "numeric_text": numeric_text, "mixed": cell if mixed_cells else st.one_of(finite, ascii_text)}[kind]
+        header = draw(ascii_text.filter(lambda h: h.strip() == h)) or f"c{k}"
+        columns.append((f"{header}{k}", draw(st.lists(strategy, min_size=n_rows, max_size=n_rows))))
+    return columns
+
+
+@settings(max_examples=150, deadline=None)
+@given(columns=table(mixed_cells=True), fmt=st.sampled_from(FORMATS),
+       per_column=st.booleans(), align=st.lists(st.sampled_from(["left", "right", "center", "decimal"]), max_size=5),
+       missing=st.sampled_from(["", "-"]), data=st.data())
+def test_markdown_is_tabulates_pipe_table(columns, fmt, per_column, align, missing, data):
+    from tabulate import tabulate
+
+    floatfmt = tuple(data.draw(st.sampled_from(FORMATS)) for _ in columns) if per_column else fmt
+    colalign = tuple(align) or None
+    rows = list(zip(*[v for _, v in columns]))
+    expected = tabulate(rows, headers=[h for h, _ in columns], tablefmt="pipe", floatfmt=floatfmt, colalign=colalign,
+                        missingval=missing, showindex=False)
+    assert markdown_table(columns, floatfmt=floatfmt, colalign=colalign, missingval=missing) == expected
+
+
+def test_markdown_wide_characters_go_to_tabulate():
+    from tabulate import tabulate
+
+    columns = [("source", ["θ drift", "陀螺"]), ("rms [arcsec]", [1.5, 22.25])]
+    assert markdown_table(columns, floatfmt=".4g") == tabulate(
+        list(zip(*[v for _, v in columns])), headers=["source", "rms [arcsec]"], tablefmt="pipe", floatfmt=".4g")
+
+
+def _pandas_csv(columns):
+    import pandas as pd
+
+    return pd.DataFrame({h: v for h, v in columns}).to_csv(index=False, lineterminator="\n")
+
+
+@st.composite
+def csv_table(draw):
+    n_rows = draw(st.integers(min_value=1, max_value=6))
+    kinds = {"float": number, "float_or_none": st.one_of(number, st.none()), "int": st.integers(-10**9, 10**9),
+             "int_and_float": st.one_of(st.integers(-100, 100), finite), "bool": st.booleans(),
+             "text": st.one_of(ascii_text, st.sampled_from(['a,b', 'say "x"', "line\nbreak"])),
+             "text_or_none": st.one_of(ascii_text, st.none(), st.just(float("nan"))),
+             "text_and_float": st.one_of(ascii_text, finite)}
+    columns = []
+    for k in range(draw(st.integers(min_value=1, max_value=5))):
+        kind = draw(st.sampled_from(sorted(kinds)))
+        columns.append((f"col {k} [{kind}]", draw(st.lists(kinds[kind], min_size=n_rows, max_size=n_rows))))
+    return columns
+
+
+@settings(max_examples=150, deadline=None)
+@given(columns=csv_table())
+def test_csv_is_pandas_to_csv(columns):
+    assert csv_text(columns) == _pandas_csv(columns)
+
+
+def test_csv_full_precision():
+    x = math.pi / 648000
+    assert csv_text([("x [rad]", [x])]) == f"x [rad]\n{x!r}\n"
+    assert float(csv_text([("x", [x])]).splitlines()[1]) == x

@@ -9,9 +9,16 @@ messages go to stderr.
 
 from __future__ import annotations
 
+import os
 import sys
+import traceback
 
 import click
+
+from . import units
+from .errors import ErrbudgetError, InputError
+from .model.requirements import parse_requirement
+from .render.output import protect, reset_protected, restore_protected, write_text
 
 FORMATS = click.Choice(["md", "csv", "json"])
 MODEL_ARG = click.argument("model", required=False, metavar="[MODEL]")
@@ -28,6 +35,13 @@ def _version() -> str:
         return __version__
 
 
+def _print_version(ctx, value) -> None:
+    """``--version``: read from the package metadata only when asked (importlib.metadata costs start-up)."""
+    if value and not ctx.resilient_parsing:
+        click.echo(f"errbudget, version {_version()}")
+        ctx.exit()
+
+
 def parse_times(values, *, option: str = "--at") -> list[float] | None:
     """Times with units (``600s``, ``"1 h"``) → sorted unique seconds, or None if none given.
 
@@ -36,8 +50,6 @@ def parse_times(values, *, option: str = "--at") -> list[float] | None:
     """
     if not values:
         return None
-    from . import units
-    from .errors import InputError
 
     out = []
     for v in values:
@@ -59,10 +71,8 @@ def load_model(model: str | None):
     A model file is registered as an input of the command, so that ``-o`` (or
     ``--junit``) naming it is refused instead of overwriting it.
     """
-    import os
 
     from .model.modelfile import resolve
-    from .render.output import protect
 
     if model is not None and os.path.exists(model):
         protect(model)
@@ -81,8 +91,6 @@ class ErrbudgetGroup(click.Group):
     is a traceback and exit 3 (never 1, which means "requirement failed")."""
 
     def invoke(self, ctx):
-        from .errors import ErrbudgetError
-        from .render.output import reset_protected, restore_protected
 
         token = reset_protected()
         try:
@@ -94,8 +102,7 @@ class ErrbudgetGroup(click.Group):
             click.echo(f"errbudget: {error_line(exc)}", err=True)
             raise click.exceptions.Exit(exc.exit_code) from None
         except Exception:
-            import traceback
-
+    
             traceback.print_exc()
             click.echo("errbudget: internal error (please report it)", err=True)
             raise click.exceptions.Exit(3) from None
@@ -105,13 +112,13 @@ class ErrbudgetGroup(click.Group):
 
 def emit(text: str, output: str | None) -> None:
     """Write command output to ``-o FILE`` (atomically) or stdout."""
-    from .render.output import write_text
 
     write_text(output, text)
 
 
 @click.group(cls=ErrbudgetGroup, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(version=_version(), prog_name="errbudget")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True, help="Show the version and exit.",
+              callback=lambda ctx, param, value: _print_version(ctx, value))
 def cli():
     """Stochastic error budgets for Schuler-tuned physical-pendulum inertial
     navigation systems (K. J. Åström, 1960).
@@ -176,7 +183,6 @@ def validate(model):
 
 def main(argv=None) -> int:
     """Console entry point; returns (and exits with) the exit status."""
-    from .errors import ErrbudgetError
 
     try:
         # standalone_mode=False: click *returns* the code of a click.exceptions.Exit
@@ -198,7 +204,6 @@ def main(argv=None) -> int:
         click.echo(f"errbudget: {error_line(exc)}", err=True)
         code = exc.exit_code
     except Exception:  # an internal error must not look like a failed requirement (exit 1)
-        import traceback
 
         traceback.print_exc()
         click.echo("errbudget: internal error (please report it)", err=True)
@@ -344,10 +349,8 @@ def gate(model, require, junit):
       errbudget gate models/type1-paper.toml --require "nav_error <= 1 nmi @ 1 h" \\
           --require "nav_error <= 3 nmi @ 4 h, 1 sigma" --junit gate.xml
     """
-    import os
 
     from .render.checks import render_gate, step_summary
-    from .errors import ErrbudgetError
     from .analysis.gate import append_step_summary, collect_requirements, evaluate, write_junit
 
     summary = os.environ.get("GITHUB_STEP_SUMMARY")
@@ -381,7 +384,6 @@ def _report_gate_error(model: str, message: str, code: int, junit, summary) -> N
     A failure to write them is said on stderr; the gate's own error still decides the exit status.
     """
     from .render.checks import error_summary
-    from .errors import ErrbudgetError
     from .analysis.gate import append_step_summary, write_junit_error
 
     for write, target in ((lambda: write_junit_error(model, message, junit, exit_code=code), junit),
@@ -466,7 +468,6 @@ def allocate(model, require, weights, params, fmt, output):
     from .analysis.allocate import allocate_all, parse_weights
     from .analysis.gate import model_requirements
     from .render.tables import render_allocation
-    from .model.requirements import parse_requirement
 
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
@@ -533,7 +534,6 @@ def plot(model, output, until, log, require):
       errbudget plot models/type1-paper.toml -o budget.png --until 24h --log --require "nav_error <= 1 nmi @ 1 h"
     """
     from .render.plot import plot_format, plot_model
-    from .model.requirements import parse_requirement
 
     plot_format(output)
     until_s = parse_times([until], option="--until")

@@ -26,8 +26,12 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import pathlib
 import re
+import shutil
+import sys
+import tempfile
 from typing import Iterable
 
 from .errors import UnitError
@@ -55,8 +59,6 @@ def _import_pint():
     ``find_spec`` and ``import`` see no such module) and unhidden afterwards, so
     a later ``import dask`` works as usual.
     """
-    import sys
-
     if "pint" in sys.modules or "dask" in sys.modules:
         import pint
 
@@ -83,8 +85,6 @@ def _definitions(pint) -> str:
 
 def _default_cache_dir() -> pathlib.Path | None:
     """``$ERRBUDGET_CACHE_DIR`` if set (empty: no cache), else the user cache folder of errbudget."""
-    import os
-
     if CACHE_ENV in os.environ:
         return pathlib.Path(os.environ[CACHE_ENV]) if os.environ[CACHE_ENV] else None
     try:
@@ -134,10 +134,7 @@ _DEFINITIONS_FILE = "errbudget_units.txt"
 
 def _cached_registry(pint, text: str, cache_dir: pathlib.Path):
     """The registry through pint's disk cache in a folder named by pint's version and our definitions."""
-    import hashlib
-    import os
-    import shutil
-    import tempfile
+    import hashlib  # with pint: only when the registry is built
 
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
     folder = cache_dir / f"pint-{pint.__version__}-{digest}"

@@ -1,51 +1,60 @@
-"""Benchmark: how fast ``errbudget --help`` answers (target under 0.3 s).
+"""Benchmark: start-up of ``errbudget --help`` and of ``errbudget budget`` end to end.
 
-The peer is the floor any click program pays — a bare interpreter that
-imports click — run side by side in the same way (fresh subprocesses, best
-of N). The ratio shows what errbudget adds on top; heavy modules (numpy,
-scipy, pandas, pint, gtsam, matplotlib) must be imported lazily, so the
-script also lists any of them that ``errbudget.cli`` imports at start-up.
+Each command runs in fresh subprocesses (``python -m errbudget`` from this
+source tree), the median of ``--repeat`` runs (5 by default) is printed with
+the target beside it: both under 0.5 s on the development machine (stated,
+not asserted). The floor any click program pays, ``python -c 'import
+click'``, is timed the same way for comparison, and the script lists the heavy
+modules that ``errbudget.cli`` imports at start-up (there should be none).
 
 Usage::
 
-    python benchmarks/bench_startup.py [--repeat 10]
+    python benchmarks/bench_startup.py [--repeat 5]
 """
 
 from __future__ import annotations
 
 import argparse
-import shutil
+import os
+import pathlib
+import statistics
 import subprocess
 import sys
 import time
 
-HEAVY = ("numpy", "scipy", "pandas", "pint", "gtsam", "matplotlib", "filterpy")
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+HEAVY = ("numpy", "scipy", "pandas", "pint", "gtsam", "matplotlib", "filterpy", "tabulate")
+TARGET_S = 0.5
 
 
-def best_of(cmd, repeat):
-    best = float("inf")
+def median_of(cmd, repeat: int, env) -> float:
+    """Median wall time of ``repeat`` fresh runs of ``cmd`` (after one untimed warm-up run)."""
+    subprocess.run(cmd, check=True, capture_output=True, env=env)  # warms the file cache and the units cache
+    times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True)
-        best = min(best, time.perf_counter() - t0)
-    return best
+        subprocess.run(cmd, check=True, capture_output=True, env=env)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeat", type=int, default=10)
+    parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
-    exe = shutil.which("errbudget")
-    ours_cmd = [exe, "--help"] if exe else [sys.executable, "-m", "errbudget", "--help"]
-    peer_cmd = [sys.executable, "-c", "import click"]
-    ours = best_of(ours_cmd, args.repeat)
-    peer = best_of(peer_cmd, args.repeat)
-    probe = ("import sys, errbudget.cli; "
-             f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
-    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.strip()
-    print(f"errbudget --help        {ours * 1000:8.1f} ms (best of {args.repeat}; target < 300 ms)")
-    print(f"python -c 'import click'{peer * 1000:8.1f} ms")
-    print(f"ratio                   {ours / peer:8.2f}x")
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    ours = [sys.executable, "-m", "errbudget"]
+    rows = [("errbudget --help", ours + ["--help"], f"target < {TARGET_S:g} s"),
+            ("errbudget budget", ours + ["budget"], f"target < {TARGET_S:g} s"),
+            ("python -c 'import click'", [sys.executable, "-c", "import click"], "floor of a click program")]
+    print(f"median of {args.repeat} fresh processes each; {os.cpu_count()} cores, load average "
+          f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    for label, cmd, note in rows:
+        t = median_of(cmd, args.repeat, env)
+        print(f"{label:26s} {t * 1000:8.1f} ms   ({note})")
+    probe = f"import sys, errbudget.cli; print(','.join(m for m in {HEAVY!r} if m in sys.modules))"
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
+                            env=env).stdout.strip()
     print(f"heavy modules imported by errbudget.cli: {loaded or 'none'}")
 
 

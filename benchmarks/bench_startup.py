@@ -29,11 +29,11 @@ TARGET_S = 0.5
 
 def median_of(cmd, repeat: int, env) -> float:
     """Median wall time of ``repeat`` fresh runs of ``cmd`` (after one untimed warm-up run)."""
-    subprocess.run(cmd, check=True, capture_output=True, env=env)  # warms the file cache and the units cache
+    subprocess.run(cmd, check=True, capture_output=True, env=env, cwd=ROOT)  # warms the file cache and the units cache
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True, env=env)
+        subprocess.run(cmd, check=True, capture_output=True, env=env, cwd=ROOT)
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
 
@@ -53,7 +53,7 @@ def main() -> None:
         t = median_of(cmd, args.repeat, env)
         print(f"{label:26s} {t * 1000:8.1f} ms   ({note})")
     probe = f"import sys, errbudget.cli; print(','.join(m for m in {HEAVY!r} if m in sys.modules))"
-    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=ROOT,
                             env=env).stdout.strip()
     print(f"heavy modules imported by errbudget.cli: {loaded or 'none'}")
 

@@ -9,9 +9,17 @@ messages go to stderr.
 
 from __future__ import annotations
 
+import os
+import re
 import sys
+import traceback
 
 import click
+
+from . import units
+from .errors import ErrbudgetError, InputError
+from .model.requirements import parse_requirement
+from .render.output import protect, reset_protected, restore_protected, write_text
 
 FORMATS = click.Choice(["md", "csv", "json"])
 MODEL_ARG = click.argument("model", required=False, metavar="[MODEL]")
@@ -28,6 +36,13 @@ def _version() -> str:
         return __version__
 
 
+def _print_version(ctx, value) -> None:
+    """``--version``: read from the package metadata only when asked (importlib.metadata costs start-up)."""
+    if value and not ctx.resilient_parsing:
+        click.echo(f"errbudget, version {_version()}")
+        ctx.exit()
+
+
 def parse_times(values, *, option: str = "--at") -> list[float] | None:
     """Times with units (``600s``, ``"1 h"``) → sorted unique seconds, or None if none given.
 
@@ -36,7 +51,6 @@ def parse_times(values, *, option: str = "--at") -> list[float] | None:
     """
     if not values:
         return None
-    from .errors import InputError
 
     out = []
     per_unit: dict[str, float] = {}
@@ -64,10 +78,6 @@ def _one_time(text: str, option: str, per_unit: dict) -> float:
     (``units.parse_time("1 unit")``) and the number multiplied by it, as pint
     does. Anything else goes through ``units.parse_time`` whole.
     """
-    import re
-
-    from . import units
-
     global _PLAIN_TIME
     if _PLAIN_TIME is None:
         _PLAIN_TIME = re.compile(r"([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]+)")
@@ -103,9 +113,7 @@ def output_times(at, every, until) -> list[float] | None:
         raise click.UsageError("--at and --every/--until exclude each other; give output times one way")
     if every is None or until is None:
         raise click.UsageError("--every and --until go together, e.g. --every 1min --until 24h")
-    from . import units
     from .analysis.budget import uniform_grid
-    from .errors import InputError
 
     seconds = {}
     for option, value in (("--every", every), ("--until", until)):
@@ -125,10 +133,8 @@ def load_model(model: str | None):
     A model file is registered as an input of the command, so that ``-o`` (or
     ``--junit``) naming it is refused instead of overwriting it.
     """
-    import os
 
     from .model.modelfile import resolve
-    from .render.output import protect
 
     if model is not None and os.path.exists(model):
         protect(model)
@@ -147,8 +153,6 @@ class ErrbudgetGroup(click.Group):
     is a traceback and exit 3 (never 1, which means "requirement failed")."""
 
     def invoke(self, ctx):
-        from .errors import ErrbudgetError
-        from .render.output import reset_protected, restore_protected
 
         token = reset_protected()
         try:
@@ -160,8 +164,7 @@ class ErrbudgetGroup(click.Group):
             click.echo(f"errbudget: {error_line(exc)}", err=True)
             raise click.exceptions.Exit(exc.exit_code) from None
         except Exception:
-            import traceback
-
+    
             traceback.print_exc()
             click.echo("errbudget: internal error (please report it)", err=True)
             raise click.exceptions.Exit(3) from None
@@ -171,13 +174,13 @@ class ErrbudgetGroup(click.Group):
 
 def emit(text: str, output: str | None) -> None:
     """Write command output to ``-o FILE`` (atomically) or stdout."""
-    from .render.output import write_text
 
     write_text(output, text)
 
 
 @click.group(cls=ErrbudgetGroup, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(version=_version(), prog_name="errbudget")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True, help="Show the version and exit.",
+              callback=lambda ctx, param, value: _print_version(ctx, value))
 def cli():
     """Stochastic error budgets for Schuler-tuned physical-pendulum inertial
     navigation systems (K. J. Åström, 1960).
@@ -244,7 +247,6 @@ def validate(model):
 
 def main(argv=None) -> int:
     """Console entry point; returns (and exits with) the exit status."""
-    from .errors import ErrbudgetError
 
     try:
         # standalone_mode=False: click *returns* the code of a click.exceptions.Exit
@@ -266,7 +268,6 @@ def main(argv=None) -> int:
         click.echo(f"errbudget: {error_line(exc)}", err=True)
         code = exc.exit_code
     except Exception:  # an internal error must not look like a failed requirement (exit 1)
-        import traceback
 
         traceback.print_exc()
         click.echo("errbudget: internal error (please report it)", err=True)
@@ -415,7 +416,6 @@ def gate(model, require, junit):
       errbudget gate models/type1-paper.toml --require "nav_error <= 1 nmi @ 1 h" \\
           --require "nav_error <= 3 nmi @ 4 h, 1 sigma" --junit gate.xml
     """
-    import os
 
     from .render.checks import render_gate, step_summary
     from .errors import ErrbudgetError
@@ -528,7 +528,6 @@ def allocate(model, require, weights, params, fmt, output):
     from .analysis.allocate import allocate_all, parse_weights
     from .analysis.gate import model_requirements
     from .render.tables import render_allocation
-    from .model.requirements import parse_requirement
 
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
@@ -595,7 +594,6 @@ def plot(model, output, until, log, require):
       errbudget plot models/type1-paper.toml -o budget.png --until 24h --log --require "nav_error <= 1 nmi @ 1 h"
     """
     from .render.plot import plot_format, plot_model
-    from .model.requirements import parse_requirement
 
     plot_format(output)
     until_s = parse_times([until], option="--until")

@@ -10,7 +10,6 @@ messages go to stderr.
 from __future__ import annotations
 
 import os
-import re
 import sys
 import traceback
 
@@ -18,7 +17,8 @@ import click
 
 from . import units
 from .errors import ErrbudgetError, InputError
-from .model.requirements import parse_requirement
+from .model.times import parse_time_list
+from .render.progress import Progress
 from .render.output import protect, reset_protected, restore_protected, write_text
 
 FORMATS = click.Choice(["md", "csv", "json"])
@@ -44,52 +44,11 @@ def _print_version(ctx, value) -> None:
 
 
 def parse_times(values, *, option: str = "--at") -> list[float] | None:
-    """Times with units (``600s``, ``"1 h"``) → sorted unique seconds, or None if none given.
-
-    Each time must lie in ``[0, errbudget.units.MAX_TIME]``; an option given
-    with no time in it (``--at ""``) is a usage error, not the default times.
-    """
-    if not values:
-        return None
-
-    out = []
-    per_unit: dict[str, float] = {}
-    for v in values:
-        for part in str(v).split(","):
-            if part.strip():
-                try:
-                    out.append(_one_time(part.strip(), option, per_unit))
-                except InputError as exc:
-                    raise click.BadParameter(exc.message, param_hint=option) from None
-    if not out:
-        raise click.BadParameter(f"expected at least one time with a unit (e.g. '1 h'), found {values[0]!r}",
-                                 param_hint=option)
-    return sorted(set(out))
-
-
-_PLAIN_TIME = None
-
-
-def _one_time(text: str, option: str, per_unit: dict) -> float:
-    """One ``--at`` time in seconds: ``<number><unit>`` as number × (1 unit in s), the unit parsed once.
-
-    A long grid (``--at 60s,120s,…``) repeats a few units; pint's parser costs
-    about a millisecond per string, so each unit is parsed once
-    (``units.parse_time("1 unit")``) and the number multiplied by it, as pint
-    does. Anything else goes through ``units.parse_time`` whole.
-    """
-    global _PLAIN_TIME
-    if _PLAIN_TIME is None:
-        _PLAIN_TIME = re.compile(r"([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]+)")
-    m = _PLAIN_TIME.fullmatch(text)
-    if m is None:
-        return units.parse_time(text, field=option)
-    unit = m.group(2)
-    if unit not in per_unit:
-        per_unit[unit] = units.parse_time(f"1 {unit}", field=option)
-    seconds = float(m.group(1)) * per_unit[unit]
-    units.check_time(seconds, field=option, found=text)
-    return seconds
+    """``--at`` values → sorted unique seconds, or None if none given (:func:`errbudget.model.times.parse_time_list`)."""
+    try:
+        return parse_time_list(values, field=option)
+    except InputError as exc:
+        raise click.BadParameter(exc.message, param_hint=option) from None
 
 
 def grid_options(command):
@@ -364,29 +323,10 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
     check_work(work, how, limit=max_work or MAX_MONTECARLO_WORK, option="--runs", unit="state-steps",
                doc="docs/montecarlo.md")
     show = progress if progress is not None else runs * len(times) >= PROGRESS_THRESHOLD
-    state = {"bar": None, "done": 0, "tenth": 0}
-
-    def on_progress(done, total):
-        # a bar on a terminal; otherwise (CI logs) a plain line every 10 %
-        if sys.stderr.isatty():
-            if state["bar"] is None:
-                state["bar"] = click.progressbar(length=total, label="simulating", file=sys.stderr)
-                state["bar"].__enter__()
-            state["bar"].update(done - state["done"])
-        else:
-            tenth = (10 * done) // total
-            if tenth > state["tenth"]:
-                click.echo(f"errbudget: simulating {runs} runs: {10 * tenth}%", err=True)
-                state["tenth"] = tenth
-        state["done"] = done
-
-    try:
+    with Progress(f"simulating {runs} runs") as bar:
         result = simulate(m, times, runs=runs, seed=seed, confidence=confidence,
-                          batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=on_progress if show else None,
+                          batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=bar if show else None,
                           initial_condition=initial)
-    finally:
-        if state["bar"] is not None:
-            state["bar"].__exit__(None, None, None)
     emit(render_montecarlo(result, fmt), output)
     if not result.consistent:
         click.echo(f"errbudget: {montecarlo_verdict(result)}", err=True)
@@ -455,173 +395,6 @@ def _report_gate_error(model: str, message: str, code: int, junit, summary) -> N
         click.echo(f"errbudget: {problem}", err=True)
 
 
-# --------------------------------------------------------------------------- component accuracy (issue 3)
-
-TABLE_FORMATS = click.Choice(["csv", "md"])
-
-
-@cli.command()
-@click.option("--out-dir", metavar="DIR", default=None,
-              help="Write table_<id>.csv and .md (or only --format) into DIR instead of printing.")
-@click.option("--format", "fmt", type=TABLE_FORMATS, default=None,
-              help="Output format (default: md on stdout; both csv and md with --out-dir).")
-@click.option("--table", "table_ids", multiple=True, metavar="ID",
-              help="Only this table: 1.1, 1.2, 4.21, example-2, 4.22; repeatable (CSV on stdout needs exactly one).")
-def tables(out_dir, fmt, table_ids):
-    """The report's numeric tables (1.1, 1.2, 4.21, Example 2, 4.22) regenerated
-    from the engine, each computed value beside the printed one and their ratio.
-
-    \b
-    Examples:
-      errbudget tables --table 4.21
-      errbudget tables --table 4.22 --format csv > table_4_22.csv
-      errbudget tables --out-dir reports/tables
-    """
-    from .analysis.paper_tables import TABLES, report_tables
-
-    for i in table_ids:
-        if i not in TABLES:
-            raise click.BadParameter(f"unknown table {i!r}; expected one of {', '.join(TABLES)}", param_hint="--table")
-    if out_dir is None and fmt == "csv" and len(table_ids) != 1:
-        raise click.UsageError("CSV on stdout holds one table: choose it with --table ID, or use --out-dir DIR")
-    result = report_tables(table_ids)
-    if out_dir is not None:
-        from .render.publish import write_tables
-
-        paths = write_tables(out_dir, result, (fmt,) if fmt else ("csv", "md"))
-        click.echo(f"errbudget: wrote {len(paths)} files to {out_dir}", err=True)
-        return
-    from .render.tables import table_csv, tables_markdown
-
-    emit(table_csv(result[0]) if fmt == "csv" else tables_markdown(result), None)
-
-
-@cli.command()
-@MODEL_ARG
-@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
-              help="'OUTPUT <= VALUE @ TIME[, k sigma]', e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable: the "
-                   "allocation meets every one. Default: the model file's [[requirements]].")
-@click.option("--weights", default=None, metavar="NAME=W,...",
-              help="Shares of the joint allocation (of the variance budget); unlisted sources weigh 1.")
-@click.option("--param", "params", multiple=True, metavar="KEY",
-              help="Also find the largest value of a model parameter that meets the requirement, e.g. "
-                   "tuning.mistuning, tuning.lag, pendulum.unbalance, 'sources.velocity step.value'; repeatable.")
-@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
-@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
-def allocate(model, require, weights, params, fmt, output):
-    """Component accuracy for a system accuracy: per source the largest magnitude
-    that alone meets the requirement, and a root-sum-square allocation that meets
-    it with every source together, in each source's own unit.
-
-    With several requirements (repeated --require, or the model file's
-    [[requirements]] when no --require is given) both columns meet every one
-    of them: per source the smallest magnitude over the requirements.
-
-    MODEL is a model file or the name of a shipped model (default: type1-paper).
-
-    \b
-    Examples:
-      errbudget allocate models/type1-paper.toml --require "nav_error <= 1 nmi @ 1 h"
-      errbudget allocate --require "nav_error <= 2 arcmin @ 2 h, 1 sigma" \\
-          --weights "gyro unbalance=3,velocity step=1" --param tuning.mistuning --format json -o alloc.json
-    """
-    from .analysis.allocate import allocate_all, parse_weights
-    from .analysis.gate import model_requirements
-    from .render.tables import render_allocation
-
-    reqs = tuple(parse_requirement(r, field="--require") for r in require)
-    m = load_model(model)
-    if not reqs:
-        reqs = model_requirements(m)
-        if not reqs:
-            raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a "
-                                   f"[[requirements]] array in the model file ({m.name!r} has none)")
-    result = allocate_all(m, reqs, weights=parse_weights(weights, [s.name for s in m.sources]), params=params)
-    emit(render_allocation(result, fmt), output)
-
-
-@cli.command()
-@MODEL_ARG
-@click.option("--vary", "varies", multiple=True, required=True, metavar="KEY=V1,V2,...",
-              help="A model parameter and its values, with units where it has one: tuning.mistuning=1e-3,1e-2, "
-                   "'tuning.lag=0.8 s,8 s', 'sources.velocity step.value=20 m/s,400 m/s'; repeat for a grid.")
-@click.option("--metric", "metrics", multiple=True, required=True, metavar="METRIC",
-              help="'peak OUTPUT over T0..T1' or 'OUTPUT @ TIME' (total RMS); repeatable.")
-@click.option("--jobs", type=click.IntRange(min=1), default=None, metavar="N",
-              help="Worker processes (default: all cores for large grids, 1 for small ones).")
-@click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_TIMES",
-              help="Refuse more work than this, grid points x metric times x states (default 1e7, about ten "
-                   "minutes on one core).")
-@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
-@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
-def sweep(model, varies, metrics, jobs, max_work, fmt, output):
-    """A metric over a grid of parameter values (the report's tables are such sweeps).
-
-    A peak metric evaluates the budget every 5 s over its window; work above
-    grid points x metric times x states = 1e7 (about ten minutes) is refused
-    (exit 2) unless --max-work raises the limit.
-
-    \b
-    Example (Table 4.21 with the whole type-1 budget):
-      errbudget sweep models/type1-paper.toml --vary tuning.mistuning=1e-2,1e-3,1e-4 \\
-          --vary "sources.velocity step.value=20 m/s,400 m/s" \\
-          --metric "peak nav_error over 0..2 h" --metric "nav_error @ 1 h" --format csv
-    """
-    from .analysis.cost import MAX_SWEEP_WORK, check_work, sweep_work
-    from .render.tables import render_sweep
-    from .analysis.sweep import run_sweep
-
-    m = load_model(model)
-    work, how, option = sweep_work(m, varies, metrics)
-    check_work(work, how, limit=max_work or MAX_SWEEP_WORK, option=option, unit="state-times",
-               doc="docs/component-accuracy.md")
-    result = run_sweep(m, varies, metrics, workers=jobs)
-    emit(render_sweep(result, fmt), output)
-
-
-@cli.command()
-@MODEL_ARG
-@click.option("-o", "--output", required=True, metavar="FILE.png|svg", help="Output file; the suffix sets the format.")
-@click.option("--until", default="24h", show_default=True, metavar="TIME", help="End of the time axis, with unit.")
-@click.option("--log", is_flag=True, default=False, help="Log-log axes (slope 1: constant drift; 1/2: white drift).")
-@click.option("-r", "--require", "require", default=None, metavar="REQUIREMENT",
-              help="Draw this requirement, e.g. 'nav_error <= 1 nmi @ 1 h'.")
-def plot(model, output, until, log, require):
-    """Each source's contribution and the total against time (like the report's Fig. 4.31).
-
-    \b
-    Example:
-      errbudget plot models/type1-paper.toml -o budget.png --until 24h --log --require "nav_error <= 1 nmi @ 1 h"
-    """
-    from .render.plot import plot_format, plot_model
-
-    plot_format(output)
-    until_s = parse_times([until], option="--until")
-    if not until_s or not until_s[0] > 0:
-        raise click.BadParameter(f"expected a positive time, found {until!r}", param_hint="--until")
-    req = parse_requirement(require, field="--require") if require else None
-    m = load_model(model)
-    plot_model(m, output, until=until_s[0], log=log, requirement=req)
-
-
-@cli.command()
-@click.option("--out-dir", metavar="DIR", default="reports", show_default=True, help="Output folder.")
-@click.option("--models", "models_dir", metavar="DIR", default=None,
-              help="Folder of model files (default: ./models, else the shipped models).")
-def report(out_dir, models_dir):
-    """Regenerate everything published: the report's tables, the budget of every
-    model file and its plot, and an index README.md.
-
-    \b
-    Example:
-      errbudget report --out-dir reports/
-    """
-    from .render.publish import publish
-
-    result = publish(out_dir, models_dir=models_dir)
-    click.echo(f"errbudget: wrote {len(result.files)} files to {out_dir}", err=True)
-
-
 @cli.command()
 @click.argument("record", metavar="FILE")
 @click.option("--sample-rate", type=float, default=None, metavar="HZ",
@@ -656,3 +429,10 @@ def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
     if plot_path:
         allan_plot(result, plot_path)
     emit(text, output)
+
+
+# the component-accuracy commands live beside this module; registered here, once cli is defined
+from .cli_accuracy import allocate, plot, report, sweep, tables  # noqa: E402
+
+for _command in (tables, allocate, sweep, plot, report):
+    cli.add_command(_command)

@@ -1,0 +1,70 @@
+"""Output times from strings: the ``--at`` lists of the command line.
+
+``"600s,1 h"`` → sorted unique seconds. Each time lies in ``[0, units.MAX_TIME]``
+(:func:`errbudget.units.check_time`).
+"""
+
+from __future__ import annotations
+
+import re
+
+from .. import units
+from ..errors import InputError
+
+#: ``<number><unit>``: the common spelling of a grid time, parsed without pint per value.
+_PLAIN_TIME = re.compile(r"([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]+)")
+
+
+def parse_time_list(values, *, field: str = "--at") -> list[float] | None:
+    """Times with units (``600s``, ``"1 h"``, comma-separated or repeated) → sorted unique seconds.
+
+    A long grid (``60s,120s,…``) repeats a few units; pint's parser costs about a
+    millisecond per string, so each unit is parsed once (``units.parse_time("1 unit")``)
+    and the number multiplied by it, as pint does. Anything else goes through
+    :func:`errbudget.units.parse_time` whole.
+
+    Parameters
+    ----------
+    values : sequence of str
+        The option's values; empty or None means "not given".
+    field : str
+        Named in error messages.
+
+    Returns
+    -------
+    list of float or None
+        Seconds, sorted and unique; None when no value was given.
+
+    Raises
+    ------
+    InputError
+        For a time without a unit, outside the allowed range, or a value with no
+        time in it (``--at ""`` is an error, not the default times).
+
+    Examples
+    --------
+    >>> parse_time_list(["600s,1 h", "10 min"])
+    [600.0, 3600.0]
+    """
+    if not values:
+        return None
+    out = []
+    per_unit: dict[str, float] = {}
+    for v in values:
+        for part in str(v).split(","):
+            text = part.strip()
+            if not text:
+                continue
+            m = _PLAIN_TIME.fullmatch(text)
+            if m is None:
+                out.append(units.parse_time(text, field=field))
+                continue
+            unit = m.group(2)
+            if unit not in per_unit:
+                per_unit[unit] = units.parse_time(f"1 {unit}", field=field)
+            seconds = float(m.group(1)) * per_unit[unit]
+            units.check_time(seconds, field=field, found=text)
+            out.append(seconds)
+    if not out:
+        raise InputError(f"expected at least one time with a unit (e.g. '1 h'), found {values[0]!r}", field=field)
+    return sorted(set(out))

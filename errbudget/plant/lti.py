@@ -17,10 +17,10 @@ block-diagonal, non-minimal realisation whose every block is well conditioned).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import block_diag, matrix_balance
 
 from ..errors import ModelError
 
@@ -158,7 +158,7 @@ def from_transfer_function(num, den, *, input_name: str, output_name: str, state
     a, b, c, d = _controllable_canonical(num / den[0], den / den[0])
     n = a.shape[0]
     if n:
-        _, (_, scale) = matrix_balance(a, permute=False, separate=True)
+        _, scale = matrix_balance(a)
         if np.all(np.isfinite(scale)) and np.all(scale > 0):
             a = a * scale[None, :] / scale[:, None]
             b = b / scale[:, None]
@@ -227,3 +227,87 @@ def series(first: LinearPlant, second: LinearPlant) -> LinearPlant:
     d = second.d @ first.d
     return LinearPlant(a=a, b=b, c=c, d=d, inputs=first.inputs, outputs=second.outputs,
                        states=first.states + second.states, input_units=first.input_units)
+
+
+def block_diag(*arrays) -> np.ndarray:
+    """Block-diagonal matrix of 2-D blocks (as :func:`scipy.linalg.block_diag` for 2-D inputs).
+
+    >>> block_diag(np.ones((1, 2)), 2 * np.ones((2, 1))).tolist()
+    [[1.0, 1.0, 0.0], [0.0, 0.0, 2.0], [0.0, 0.0, 2.0]]
+    """
+    blocks = [np.atleast_2d(np.asarray(x, dtype=float)) for x in arrays]
+    if not blocks:
+        return np.zeros((1, 0))
+    out = np.zeros((sum(x.shape[0] for x in blocks), sum(x.shape[1] for x in blocks)))
+    r = c = 0
+    for x in blocks:
+        out[r:r + x.shape[0], c:c + x.shape[1]] = x
+        r += x.shape[0]
+        c += x.shape[1]
+    return out
+
+
+_RADIX = 2.0
+_SFMIN1 = np.finfo(float).tiny / np.finfo(float).eps
+_SFMAX1 = 1.0 / _SFMIN1
+_SFMIN2 = _SFMIN1 * _RADIX
+_SFMAX2 = 1.0 / _SFMIN2
+
+
+def matrix_balance(a) -> tuple[np.ndarray, np.ndarray]:
+    """Diagonal balancing by powers of 2, without permutations: ``(D^-1 A D, d)`` with ``D = diag(d)``.
+
+    The scaling of LAPACK's xGEBAL with job 'S' (Parlett and Reinsch, 1969, in
+    the form of LAPACK 3.5 and later: 2-norms of whole rows and columns), i.e.
+    what :func:`scipy.linalg.matrix_balance` returns with ``permute=False``:
+    each column i is multiplied by, and row i divided by, the power of 2 that
+    brings their norms closest, until no step reduces ``c + r`` by 5 %.
+
+    >>> b, d = matrix_balance(np.array([[1.0, 1024.0], [1.0 / 1024, 1.0]]))
+    >>> d.tolist(), b.tolist()
+    ([1024.0, 1.0], [[1.0, 1.0], [1.0, 1.0]])
+    """
+    b = np.array(a, dtype=float)
+    n = b.shape[0]
+    scale = np.ones(n)
+    noconv = True
+    while noconv:
+        noconv = False
+        for i in range(n):
+            c = float(np.linalg.norm(b[:, i]))
+            r = float(np.linalg.norm(b[i, :]))
+            ca = float(np.max(np.abs(b[:, i])))
+            ra = float(np.max(np.abs(b[i, :])))
+            if c == 0.0 or r == 0.0:
+                continue
+            if not math.isfinite(c + ca + r + ra):
+                raise ValueError("matrix_balance: the matrix has non-finite entries")
+            g = r / _RADIX
+            f = 1.0
+            s = c + r
+            while not (c >= g or max(f, c, ca) >= _SFMAX2 or min(r, g, ra) <= _SFMIN2):
+                f *= _RADIX
+                c *= _RADIX
+                ca *= _RADIX
+                r /= _RADIX
+                g /= _RADIX
+                ra /= _RADIX
+            g = c / _RADIX
+            while not (g < r or max(r, ra) >= _SFMAX2 or min(f, c, g, ca) <= _SFMIN2):
+                f /= _RADIX
+                c /= _RADIX
+                g /= _RADIX
+                ca /= _RADIX
+                r *= _RADIX
+                ra *= _RADIX
+            if c + r >= 0.95 * s:
+                continue
+            if f < 1.0 and scale[i] < 1.0 and f * scale[i] <= _SFMIN1:
+                continue
+            if f > 1.0 and scale[i] > 1.0 and scale[i] >= _SFMAX1 / f:
+                continue
+            scale[i] *= f
+            noconv = True
+            b[i, :] /= f
+            b[:, i] *= f
+    return b, scale

@@ -40,14 +40,13 @@ import math
 import numpy as np
 
 from ..errors import NumericalError
+from .expm import expm
 
 #: Largest ||A h||_1 of the short step.
 SHORT_STEP_NORM = 0.5
 
 
 def _short_step(a: np.ndarray, w: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    from scipy.linalg import expm
-
     n = a.shape[0]
     # [[A, I], [0, 0]] h  ->  [[e^{Ah}, S], [0, I]],  S = int_0^h e^{As} ds,  E = A S
     aug = np.zeros((2 * n, 2 * n))

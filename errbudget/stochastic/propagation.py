@@ -304,15 +304,13 @@ def factor_step(phi: np.ndarray, s: np.ndarray, lq: np.ndarray, *, keep: int = 0
         return ps
     n = ps.shape[0]
     r = ps.shape[1] - keep
-    # [Phi S, L]' built in one Fortran-ordered buffer: dgeqrf works on it in place, no copies
-    mt = np.empty((r + lq.shape[1], n), order="F")
+    # [Phi S, L]' = Q R  =>  P = R' R: R' is the new factor (the row signs of R, i.e. the column signs
+    # of S, are arbitrary and do not matter, as only S S' is ever used)
+    mt = np.empty((r + lq.shape[1], n))
     mt[:r] = ps[:, keep:].T
     mt[r:] = lq.T
     if mt.shape[0] > n:
-        qr, _, _, info = _dgeqrf()(mt, overwrite_a=1)   # [Phi S, L]' = Q R  =>  P = R' R
-        if info != 0:  # pragma: no cover - only for invalid arguments
-            raise NumericalError(f"square-root covariance update failed (LAPACK dgeqrf info {info})")
-        m = qr[:n].T * _lower_mask(n)                   # R' (the strict lower part of qr' is Householder data)
+        m = np.linalg.qr(mt, mode="r").T
     else:
         m = mt.T
     if not keep:
@@ -321,28 +319,6 @@ def factor_step(phi: np.ndarray, s: np.ndarray, lq: np.ndarray, *, keep: int = 0
     out[:, :keep] = ps[:, :keep]
     out[:, keep:] = m
     return out
-
-
-def _dgeqrf():
-    """LAPACK's Householder QR, without numpy.linalg.qr's overhead."""
-    global _DGEQRF
-    if _DGEQRF is None:
-        from scipy.linalg.lapack import dgeqrf
-
-        _DGEQRF = dgeqrf
-    return _DGEQRF
-
-
-_DGEQRF = None
-_MASKS: dict[int, np.ndarray] = {}
-
-
-def _lower_mask(n: int) -> np.ndarray:
-    """1.0 on and below the diagonal of an n x n matrix, 0.0 above (R' = triu(qr)' without np.tril's cost)."""
-    mask = _MASKS.get(n)
-    if mask is None:
-        mask = _MASKS[n] = np.tril(np.ones((n, n)))
-    return mask
 
 
 def check_stable_for_noise(f, *, what: str) -> None:

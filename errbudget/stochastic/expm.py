@@ -57,6 +57,14 @@ def _pade_uv(a: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
     return u, v
 
 
+def _rational(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """r_m = (V - U)^-1 (V + U), formed as I + 2 (V - U)^-1 U: small entries keep their relative accuracy."""
+    r = np.linalg.solve(v - u, u)
+    r *= 2.0
+    r[np.diag_indices_from(r)] += 1.0
+    return r
+
+
 def expm(a) -> np.ndarray:
     """e^A of a real square matrix (Higham 2005 scaling and squaring).
 
@@ -89,11 +97,10 @@ def expm(a) -> np.ndarray:
     norm = float(np.max(np.sum(np.abs(a), axis=0)))
     for m in (3, 5, 7, 9):
         if norm <= _THETA[m]:
-            u, v = _pade_uv(a, m)
-            return np.linalg.solve(v - u, v + u)
+            return _rational(*_pade_uv(a, m))
     s = max(0, math.ceil(math.log2(norm / _THETA[13]))) if norm > 0 else 0
     u, v = _pade_uv(a * 2.0 ** -s, 13)
-    r = np.linalg.solve(v - u, v + u)
+    r = _rational(u, v)
     for _ in range(s):
         r = r @ r
     return r

@@ -179,6 +179,151 @@ def registry():
     return build_registry(_default_cache_dir())
 
 
+#: Most entries the parsed-quantity cache keeps (the most recently added; about 100 bytes each).
+PARSED_CACHE_SIZE = 4096
+_PARSED_FORMAT = 1
+
+
+class _ParsedCache:
+    """A disk cache of finished conversions, so that a repeat run need not import pint (0.2 s).
+
+    Maps ``("parse", text, expected)`` to what :func:`parse` returns for that
+    string and tuple of expected units, ``(si_value, unit)``, and ``("factor",
+    from_unit, (to_unit,))`` to :func:`factor`'s number. Only successes are
+    stored (an error is raised afresh, by pint, every time), and only finite
+    values; the result of a conversion depends on nothing but its arguments,
+    the definitions and the code, so the file is named by a digest of
+    errbudget's version, this module's source (the definitions and the
+    aliases), pint's version and the identity of pint's files; a change of any
+    of them starts a new file. The file records that header and is used only
+    when the header matches and every entry is well formed; otherwise it is
+    ignored as a whole.
+
+    New entries are written once, at exit: the file is re-read, merged (the
+    newest entries last, at most :data:`PARSED_CACHE_SIZE` kept), written to
+    a temporary file in the same folder and renamed over the old one (atomic),
+    so a concurrent reader sees the old or the new file, never a partial one;
+    concurrent writers may lose each other's new entries, which are then
+    simply parsed again. Any failure (no cache folder, read-only, corrupt,
+    unreadable) falls back to parsing with pint; the results are the same
+    either way.
+    """
+
+    def __init__(self):
+        self.entries = None       # key -> (value, unit); None until loaded
+        self.new = {}
+        self.path = None
+        self.header = None
+
+    def get(self, key):
+        if self.entries is None:
+            self._load()
+        return self.entries.get(key)
+
+    def put(self, key, value: float, unit: str) -> None:
+        if self.entries is None or not isinstance(value, float) or not math.isfinite(value):
+            return
+        if not self.new and self.path is not None:
+            import atexit
+
+            atexit.register(self.save)
+        self.entries[key] = self.new[key] = (value, unit)
+
+    def _load(self) -> None:
+        self.entries = {}
+        try:
+            folder = _default_cache_dir()
+            if folder is None:
+                return
+            self.header = _parsed_header()
+            if self.header is None:
+                return
+            import hashlib
+            import json
+
+            digest = hashlib.sha256(json.dumps(self.header, sort_keys=True).encode()).hexdigest()[:16]
+            self.path = pathlib.Path(folder) / f"parsed-{digest}.json"
+            self.entries = self._read()
+        except Exception:  # the cache is an optimisation only
+            self.entries = {}
+
+    def _read(self) -> dict:
+        import json
+
+        try:
+            data = json.loads(self.path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return {}
+        if not isinstance(data, dict) or data.get("header") != self.header:
+            return {}
+        out = {}
+        rows = data.get("entries")
+        if not isinstance(rows, list):
+            return {}
+        for row in rows:
+            if not (isinstance(row, list) and len(row) == 5):
+                return {}
+            kind, text, expected, value, unit = row
+            if not (kind in ("parse", "factor") and isinstance(text, str) and isinstance(expected, list)
+                    and all(isinstance(u, str) for u in expected) and isinstance(value, float)
+                    and math.isfinite(value) and isinstance(unit, str)
+                    and (unit in expected if kind == "parse" else unit == "" and len(expected) == 1)):
+                return {}
+            out[(kind, text, tuple(expected))] = (value, unit)
+        return out
+
+    def save(self) -> None:
+        """Merge the new entries into the file (atomic rename); errors are ignored."""
+        if not self.new or self.path is None:
+            return
+        try:
+            import json
+
+            merged = self._read()
+            for key in self.new:
+                merged.pop(key, None)
+            merged.update(self.new)
+            rows = [[k[0], k[1], list(k[2]), v[0], v[1]] for k, v in merged.items()][-PARSED_CACHE_SIZE:]
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=".tmp-parsed-", suffix=".json", dir=self.path.parent)
+            try:
+                with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                    json.dump({"header": self.header, "entries": rows}, fh, separators=(",", ":"))
+                os.replace(tmp, self.path)
+            except BaseException:
+                os.unlink(tmp)
+                raise
+            self.new = {}
+        except Exception:
+            pass
+
+
+def _parsed_header() -> dict | None:
+    """What a parse result depends on besides its arguments, found without importing pint (None: unknown)."""
+    import hashlib
+    import importlib.util
+
+    spec = importlib.util.find_spec("pint")
+    if spec is None or not spec.origin:
+        return None
+    here = pathlib.Path(spec.origin).parent
+    versions = sorted(p.name[5:-10] for p in here.parent.glob("pint-*.dist-info"))
+    if len(versions) != 1:
+        return None
+    files = []
+    for name in ("__init__.py", "default_en.txt", "constants_en.txt"):
+        st = (here / name).stat()
+        files.append([name, st.st_size, st.st_mtime_ns])
+    from . import __version__
+
+    return {"format": _PARSED_FORMAT, "errbudget": __version__, "pint": versions[0], "pint_path": str(here),
+            "pint_files": files, "units_source": hashlib.sha256(pathlib.Path(__file__).read_bytes()).hexdigest(),
+            "python": list(sys.version_info[:2])}
+
+
+_PARSED = _ParsedCache()
+
+
 def _rewrite_sqrt(text: str) -> str:
     """Rewrite ``sqrt(X)``/``√(X)`` as ``(X)**0.5`` and ``√X`` as ``(X)**0.5``."""
     out = text
@@ -268,8 +413,7 @@ def parse(value, expected: str | tuple[str, ...], *, field: str | None = None) -
     >>> parse("0.01 deg/h", "rad/s")[0]  # doctest: +ELLIPSIS
     4.848...e-08
     """
-    if isinstance(expected, str):
-        expected = (expected,)
+    expected = (expected,) if isinstance(expected, str) else tuple(expected)
     if isinstance(value, bool):
         raise UnitError(f"expected {_describe(expected)}, found {value!r}", field=field)
     if isinstance(value, (int, float)):
@@ -281,6 +425,17 @@ def parse(value, expected: str | tuple[str, ...], *, field: str | None = None) -
                         field=field)
     if not isinstance(value, str):
         raise UnitError(f"expected a quantity string ({_describe(expected)}), found {value!r}", field=field)
+    key = ("parse", value, tuple(expected))
+    hit = _PARSED.get(key)
+    if hit is not None:
+        return hit
+    si, unit = _parse_text(value, expected, field)
+    _PARSED.put(key, si, unit)
+    return si, unit
+
+
+def _parse_text(value: str, expected: tuple[str, ...], field: str | None) -> tuple[float, str]:
+    """:func:`parse` of a string through pint (no disk cache)."""
     try:
         q = quantity(value)
     except UnitError as exc:
@@ -368,7 +523,13 @@ def factor(from_unit: str, to_unit: str) -> float:
     >>> round(factor("rad", "arcsec"), 3)
     206264.806
     """
+    key = ("factor", from_unit, (to_unit,))
+    hit = _PARSED.get(key)
+    if hit is not None:
+        return hit[0]
     try:
-        return float(_unit_quantity(_rewrite_sqrt(from_unit)).to(_unit_quantity(_rewrite_sqrt(to_unit))).magnitude)
+        value = float(_unit_quantity(_rewrite_sqrt(from_unit)).to(_unit_quantity(_rewrite_sqrt(to_unit))).magnitude)
     except Exception as exc:  # pint raises several unrelated types
         raise UnitError(f"cannot convert {from_unit!r} to {to_unit!r}: {exc}") from None
+    _PARSED.put(key, value, "")
+    return value

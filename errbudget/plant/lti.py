@@ -254,6 +254,14 @@ _SFMIN2 = _SFMIN1 * _RADIX
 _SFMAX2 = 1.0 / _SFMIN2
 
 
+def _norm2(x: np.ndarray, biggest: float) -> float:
+    """Euclidean norm without underflow or overflow of the squares (as LAPACK's dnrm2)."""
+    norm = float(np.linalg.norm(x))
+    if (norm == 0.0 or not math.isfinite(norm)) and biggest > 0.0 and math.isfinite(biggest):
+        norm = biggest * float(np.linalg.norm(x / biggest))
+    return norm
+
+
 def matrix_balance(a) -> tuple[np.ndarray, np.ndarray]:
     """Diagonal balancing by powers of 2, without permutations: ``(D^-1 A D, d)`` with ``D = diag(d)``.
 
@@ -274,10 +282,10 @@ def matrix_balance(a) -> tuple[np.ndarray, np.ndarray]:
     while noconv:
         noconv = False
         for i in range(n):
-            c = float(np.linalg.norm(b[:, i]))
-            r = float(np.linalg.norm(b[i, :]))
             ca = float(np.max(np.abs(b[:, i])))
             ra = float(np.max(np.abs(b[i, :])))
+            c = _norm2(b[:, i], ca)
+            r = _norm2(b[i, :], ra)
             if c == 0.0 or r == 0.0:
                 continue
             if not math.isfinite(c + ca + r + ra):

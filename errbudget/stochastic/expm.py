@@ -3,9 +3,11 @@
 The algorithm of Higham (2005), "The scaling and squaring method for the
 matrix exponential revisited", SIAM J. Matrix Anal. Appl. 26(4), 1179-1193
 (Algorithm 2.3): the smallest Padé degree m in {3, 5, 7, 9, 13} whose bound
-theta_m covers ||A||_1 is used directly; above theta_13 the matrix is scaled
-by 2^-s so that ||A 2^-s||_1 <= theta_13, the [13/13] approximant is formed
-and squared s times. Backward error is at the unit roundoff in exact
+theta_m covers the matrix is used directly; above theta_13 the matrix is
+scaled by 2^-s to within theta_13, the [13/13] approximant is formed and
+squared s times; with the choice of m and s of Al-Mohy and Higham (2009), "A
+new scaling and squaring algorithm for the matrix exponential", SIAM J.
+Matrix Anal. Appl. 31(3), 970-989, which avoids over-scaling. Backward error is at the unit roundoff in exact
 arithmetic. It replaces :func:`scipy.linalg.expm` on the budget path, so that
 ``errbudget budget`` need not import scipy (0.4 s of start-up).
 
@@ -20,6 +22,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+_UNIT_ROUNDOFF = 2.0 ** -53
 
 #: theta_m of Higham (2005), Table 2.3: largest ||A||_1 for which the [m/m] approximant is accurate.
 _THETA = {3: 1.495585217958292e-2, 5: 2.539398330063230e-1, 7: 9.504178996162932e-1,
@@ -65,8 +69,30 @@ def _rational(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return r
 
 
+def _abs_power_norm(absa: np.ndarray, k: int) -> float:
+    """||abs(A)^k||_1 by k row-vector products (1^T abs(A)^k, its largest entry)."""
+    w = np.ones(absa.shape[0])
+    for _ in range(k):
+        w = w @ absa
+    return float(np.max(w))
+
+
+def _ell(absa: np.ndarray, norm1: float, m: int) -> int:
+    """Al-Mohy and Higham's (2009) extra squarings l_m: 0 unless |c_{2m+1}| ||abs(A)^{2m+1}||_1 / ||A||_1
+    exceeds the unit roundoff, where rounding in the Padé evaluation would dominate."""
+    c = math.factorial(m) ** 2 / (math.factorial(2 * m) * math.factorial(2 * m + 1))
+    alpha = c * _abs_power_norm(absa, 2 * m + 1) / norm1
+    if not alpha > 0.0:
+        return 0
+    return max(0, math.ceil(math.log2(alpha / _UNIT_ROUNDOFF) / (2 * m)))
+
+
+def _norm1(x: np.ndarray) -> float:
+    return float(np.max(np.sum(np.abs(x), axis=0)))
+
+
 def expm(a) -> np.ndarray:
-    """e^A of a real square matrix (Higham 2005 scaling and squaring).
+    """e^A of a real square matrix (Padé scaling and squaring, Higham 2005 / Al-Mohy and Higham 2009).
 
     Parameters
     ----------
@@ -77,12 +103,22 @@ def expm(a) -> np.ndarray:
     -------
     numpy.ndarray, shape (n, n)
         The matrix exponential, agreeing with :func:`scipy.linalg.expm` to a
-        few units of roundoff relative to its norm.
+        few units of roundoff relative to its norm (for well-conditioned e^A).
 
     Raises
     ------
     ValueError
         If ``a`` is not square, or not finite.
+
+    Notes
+    -----
+    The degree m and the number of squarings s are chosen, as in Al-Mohy and
+    Higham (2009, Algorithm 5.1; the choice :func:`scipy.linalg.expm` makes),
+    from d_k = ||A^k||_1^(1/k) instead of ||A||_1 (the bounds theta_m of
+    Higham 2005 hold for these too), so that a non-normal matrix, whose
+    powers shrink much faster than its norm, is not over-scaled (squaring
+    an over-scaled result loses accuracy), and with the extra squarings l_m
+    where the Padé evaluation itself would round badly.
     """
     a = np.asarray(a, dtype=float)
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
@@ -92,15 +128,27 @@ def expm(a) -> np.ndarray:
         return np.zeros((0, 0))
     if not np.all(np.isfinite(a)):
         raise ValueError("expm: the matrix has non-finite entries")
-    if n == 1:
-        return np.exp(a)
-    norm = float(np.max(np.sum(np.abs(a), axis=0)))
-    for m in (3, 5, 7, 9):
-        if norm <= _THETA[m]:
+    if not np.any(a - np.diag(np.diagonal(a))):
+        return np.diag(np.exp(np.diagonal(a)))
+    absa = np.abs(a)
+    norm1 = float(np.max(np.sum(absa, axis=0)))
+    a2 = a @ a
+    a4 = a2 @ a2
+    a6 = a4 @ a2
+    d6 = _norm1(a6) ** (1 / 6)
+    eta1 = max(_norm1(a4) ** 0.25, d6)
+    for m in (3, 5):
+        if eta1 <= _THETA[m] and _ell(absa, norm1, m) == 0:
             return _rational(*_pade_uv(a, m))
-    s = max(0, math.ceil(math.log2(norm / _THETA[13]))) if norm > 0 else 0
-    u, v = _pade_uv(a * 2.0 ** -s, 13)
-    r = _rational(u, v)
+    d8 = _norm1(a4 @ a4) ** 0.125
+    eta3 = max(d6, d8)
+    for m in (7, 9):
+        if eta3 <= _THETA[m] and _ell(absa, norm1, m) == 0:
+            return _rational(*_pade_uv(a, m))
+    eta5 = min(eta3, max(d8, _norm1(a4 @ a6) ** 0.1))
+    s = max(0, math.ceil(math.log2(eta5 / _THETA[13]))) if eta5 > 0 else 0
+    s += _ell(absa * 2.0 ** -s, norm1 * 2.0 ** -s, 13)
+    r = _rational(*_pade_uv(a * 2.0 ** -s, 13))
     for _ in range(s):
         r = r @ r
     return r

@@ -221,9 +221,11 @@ class _ParsedCache:
         return self.entries.get(key)
 
     def put(self, key, value: float, unit: str) -> None:
-        if self.entries is None or not isinstance(value, float) or not math.isfinite(value):
+        if self.entries is None or self.path is None or not isinstance(value, float) or not math.isfinite(value):
+            return   # (no cache folder: nothing is kept, so that memory stays bounded in a long process)
+        if len(self.new) >= PARSED_CACHE_SIZE:
             return
-        if not self.new and self.path is not None:
+        if not self.new:
             import atexit
 
             atexit.register(self.save)

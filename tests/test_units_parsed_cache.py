@@ -75,9 +75,10 @@ def test_corrupt_or_foreign_files_are_ignored(fresh, monkeypatch):
 
 def test_size_is_bounded(fresh, monkeypatch):
     monkeypatch.setattr(units, "PARSED_CACHE_SIZE", 5)
-    for k in range(12):
+    for k in range(12):   # at most 5 new entries per process, the file keeps the 5 newest
         units.parse(f"{k} m", "m")
-    units._PARSED.save()
+        if k % 5 == 4 or k == 11:
+            units._PARSED.save()
     (path,) = fresh.glob("parsed-*.json")
     rows = json.loads(path.read_text())["entries"]
     assert [r[1] for r in rows] == [f"{k} m" for k in range(7, 12)]

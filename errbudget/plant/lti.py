@@ -271,9 +271,9 @@ def matrix_balance(a) -> tuple[np.ndarray, np.ndarray]:
     each column i is multiplied by, and row i divided by, the power of 2 that
     brings their norms closest, until no step reduces ``c + r`` by 5 %.
 
-    >>> b, d = matrix_balance(np.array([[1.0, 1024.0], [1.0 / 1024, 1.0]]))
+    >>> b, d = matrix_balance(np.array([[1.0, 4096.0], [1.0, 1.0]]))
     >>> d.tolist(), b.tolist()
-    ([1024.0, 1.0], [[1.0, 1.0], [1.0, 1.0]])
+    ([64.0, 1.0], [[1.0, 64.0], [64.0, 1.0]])
     """
     b = np.array(a, dtype=float)
     n = b.shape[0]

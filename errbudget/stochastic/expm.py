@@ -63,7 +63,7 @@ def _pade_uv(a: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _rational(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """r_m = (V - U)^-1 (V + U), formed as I + 2 (V - U)^-1 U: small entries keep their relative accuracy."""
-    r = np.linalg.solve(v - u, u)
+    r = np.linalg.solve((v - u).T, u.T).T   # U and V - U commute: LU of (V - U)^T pivots on columns
     r *= 2.0
     r[np.diag_indices_from(r)] += 1.0
     return r

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from errbudget import units
+from errbudget import units, units_cache
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = [("0.01 deg/h", "rad/s"), (" 0.001 deg/sqrt(h)", ("rad/s**0.5",)), ("1 dyn*cm", ("rad/s", "N*m")),
@@ -74,7 +74,7 @@ def test_corrupt_or_foreign_files_are_ignored(fresh, monkeypatch):
 
 
 def test_size_is_bounded(fresh, monkeypatch):
-    monkeypatch.setattr(units, "PARSED_CACHE_SIZE", 5)
+    monkeypatch.setattr(units_cache, "PARSED_CACHE_SIZE", 5)
     for k in range(12):   # at most 5 new entries per process, the file keeps the 5 newest
         units.parse(f"{k} m", "m")
         if k % 5 == 4 or k == 11:

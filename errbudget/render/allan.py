@@ -12,6 +12,7 @@ import numpy as np
 from .. import units
 from ..errors import InputError
 from ..instruments.allan import FLICKER_ADEV_FACTOR
+from .budget import to_json
 from .output import write_bytes
 from .plot import plot_format
 
@@ -89,7 +90,7 @@ def allan_json(analysis) -> str:
            "tau_flat_s": float(analysis.terms.tau_flat),
            "sources": [{k: v for k, v in s.items()} for s in analysis.sources],
            "curve": {"tau_s": [float(t) for t in analysis.tau], "adev_rad_per_s": [float(a) for a in analysis.adev]}}
-    return json.dumps(doc, indent=1) + "\n"
+    return to_json(doc)
 
 
 def allan_markdown(analysis) -> str:

@@ -9,6 +9,7 @@ messages go to stderr.
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 import traceback
@@ -110,6 +111,27 @@ class ErrbudgetGroup(click.Group):
     ``CliRunner`` see the same: an :class:`~errbudget.errors.ErrbudgetError` is one
     line on stderr and its exit code (2 input, 3 numerical); any other exception
     is a traceback and exit 3 (never 1, which means "requirement failed")."""
+
+    #: Commands defined in other modules, ``name -> "module:attribute"``: imported only when
+    #: invoked or listed (``--help``), so that ``errbudget budget`` does not pay for them.
+    lazy_commands = {
+        "tables": "errbudget.cli_accuracy:tables",
+        "allocate": "errbudget.cli_accuracy:allocate",
+        "sweep": "errbudget.cli_accuracy:sweep",
+        "plot": "errbudget.cli_accuracy:plot",
+        "report": "errbudget.cli_accuracy:report",
+    }
+
+    def list_commands(self, ctx):
+        return sorted({*super().list_commands(ctx), *self.lazy_commands})
+
+    def get_command(self, ctx, name):
+        command = super().get_command(ctx, name)
+        if command is None and name in self.lazy_commands:
+            module, attribute = self.lazy_commands[name].split(":")
+            command = getattr(importlib.import_module(module), attribute)
+            self.add_command(command, name)
+        return command
 
     def invoke(self, ctx):
 
@@ -429,10 +451,3 @@ def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
     if plot_path:
         allan_plot(result, plot_path)
     emit(text, output)
-
-
-# the component-accuracy commands live beside this module; registered here, once cli is defined
-from .cli_accuracy import allocate, plot, report, sweep, tables  # noqa: E402
-
-for _command in (tables, allocate, sweep, plot, report):
-    cli.add_command(_command)

@@ -66,7 +66,7 @@ def _cached_registry(pint, text: str, cache_dir: pathlib.Path):
 
 
 #: Most entries the parsed-quantity cache keeps (the most recently added; about 100 bytes each).
-PARSED_CACHE_SIZE = 4096
+PARSED_CACHE_SIZE = 512
 _PARSED_FORMAT = 1
 
 
@@ -148,7 +148,7 @@ class _ParsedCache:
         rows = data.get("entries")
         if not isinstance(rows, list):
             return {}
-        for row in rows:
+        for row in rows[-PARSED_CACHE_SIZE:]:   # (a file written with a larger limit reads as its newest rows)
             if not (isinstance(row, list) and len(row) == 5):
                 return {}
             kind, text, expected, value, unit = row

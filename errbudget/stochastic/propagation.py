@@ -292,7 +292,7 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
     z = np.hstack([x.reshape(n, 1), s])          # Z = [mean, S]: one product per step
     p = h.shape[0]
     dts = np.diff(t, prepend=0.0)
-    if noisy and t.size >= 32 and np.unique(dts[dts > 0]).size == 1 and t.size * n * (n + z.shape[1]) <= 2e7:
+    if noisy and t.size >= 32 and len(set(dts[dts > 0].tolist())) == 1 and t.size * n * (n + z.shape[1]) <= 2e7:
         return _propagate_uniform(f, w, h, z, t, dts, what)
     means = np.empty((t.size, p))
     covs = np.empty((t.size, p, p))
@@ -411,7 +411,7 @@ def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarra
     z = x.reshape(n, -1)
     zero = np.zeros((n, n))
     dts = np.diff(t, prepend=0.0)
-    phis = {dt: discrete_step(f, zero, dt, what=what).phi for dt in np.unique(dts[dts > 0]).tolist()}
+    phis = {dt: discrete_step(f, zero, dt, what=what).phi for dt in sorted(set(dts[dts > 0].tolist()))}
     states = np.empty((t.size, n, z.shape[1]))
     with _single_thread(t.size):
         for k, dt in enumerate(dts.tolist()):

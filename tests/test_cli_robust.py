@@ -79,6 +79,14 @@ def test_sweep_peak_over_24_h_exits_0():
     assert res.exit_code == 0, res.output
 
 
+def test_three_axis_peak_search_with_nanosecond_first_steps_exits_0():
+    """The peak search's grid starts with nanosecond steps; over them the white gyro drift's Q_d has
+    variances below its own rounding level (this was exit 3, "not positive semi-definite")."""
+    res = _cli(["sweep", "type1-3axis", "--vary", "tuning.mistuning=1e-3", "--metric", "peak north over 0..4 h"])
+    assert res.exit_code == 0, res.output
+    assert "1.44e+04" in res.output   # the peak of the north error is at the end of the window
+
+
 def test_plot_30_days_exits_0(tmp_path):
     res = _cli(["plot", "type1-paper", "--until", "30d", "-o", str(tmp_path / "p.png")])
     assert res.exit_code == 0, res.output

@@ -132,7 +132,23 @@ def grids(draw):
     raw = draw(st.lists(st.floats(1.0, 30 * DAY), min_size=1, max_size=3))
     k = draw(st.integers(1, int(30 * DAY / SCHULER) - 1))
     pair = [math.floor(k * SCHULER), math.floor(k * SCHULER) + 1.0]   # 1 s apart, straddling k periods
-    return np.unique(np.round(np.array(raw + pair), 3))
+    grid = np.unique(np.round(np.array(raw + pair), 3))
+    if draw(st.booleans()):   # nanosecond-to-millisecond first steps (as the peak search's grid has)
+        first = 10.0 ** draw(st.floats(-9, -3))
+        grid = np.concatenate([[first, first * draw(st.floats(1.5, 20))], grid])
+    return grid
+
+
+@st.composite
+def run_grids(draw):
+    """A long run of equal steps (propagated as sums of squared responses) between irregular points."""
+    step = draw(st.floats(1.0, 2000.0))
+    start = draw(st.floats(0.0, 3 * DAY))
+    count = draw(st.integers(40, 400))
+    head = [10.0 ** draw(st.floats(-9, 0))] if draw(st.booleans()) else []
+    run = start + step * np.arange(1, count + 1)
+    tail = [run[-1] + draw(st.floats(0.001, 5000.0))]
+    return np.unique(np.concatenate([head, [start] if start > 0 else [], run, tail]))
 
 
 @settings(max_examples=EXAMPLES,
@@ -152,6 +168,25 @@ def test_budget_matches_independent_reference(model, times):
     assert np.max(np.abs(row.rms - ref)) <= 1e-6 * peak, (model.mechanisation, model.sources[0], times)
     if row.response is not None:
         assert np.max(np.abs(np.abs(row.response) - ref)) <= 1e-6 * peak
+
+
+@settings(max_examples=EXAMPLES,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(model=models(), times=run_grids(), pick=st.lists(st.floats(0, 1), min_size=2, max_size=3))
+def test_long_uniform_runs_match_independent_reference(model, times, pick):
+    """The piecewise path (runs of equal steps as sums of squares, the rest step by step), checked at the
+    end and at drawn points of the grid against the reference evaluated at those times alone."""
+    row = run_budget(model, times).contributions[0]
+    system = augment(build_plant(model), model.sources[0])
+    s0 = system.initial_factor()
+    idx = sorted({times.size - 1, *(int(u * (times.size - 1)) for u in pick)})
+    ref = np.empty((len(idx), row.rms.shape[1]))
+    for j, i in enumerate(idx):
+        mean, var = reference(system.f, system.w, system.h, system.x0, s0, float(times[i]))
+        ref[j] = np.sqrt(mean**2 + np.clip(var, 0.0, None))
+    peak = float(np.max(row.rms))
+    assert np.all(np.isfinite(row.rms)) and np.all(row.rms >= 0)
+    assert np.max(np.abs(row.rms[idx] - ref)) <= 1e-6 * max(peak, float(np.max(ref))), (model.sources[0], idx)
 
 
 # ----------------------------------------------------------------------------- closed form, dense grid
@@ -208,6 +243,35 @@ def test_rounding_sized_negative_variance_is_zero():
     # a correlation that overshoots by rounding: [[1, 1+e], [1+e, 1]] is rank one up to tau
     e = 10 * np.finfo(float).eps
     assert psd_factor([[1.0, 1.0 + e], [1.0 + e, 1.0]]).shape == (2, 1)
+
+
+@settings(max_examples=examples(40), deadline=None)
+@given(exponents=st.lists(st.floats(-30, 0), min_size=3, max_size=8), seed=st.integers(0, 2**32 - 1),
+       noise=st.floats(0, 4))
+def test_rank_one_with_rounding_noise_below_the_small_variances_is_psd(exponents, seed, noise):
+    """Q_d over a nanosecond step is g gᵀ up to rounding: states whose variances lie below the rounding
+    level of M get noise entries whose "correlations" exceed 1. M is PSD up to rounding: factored, not
+    refused, and the factor reproduces M to its own rounding level (the 1e-23 failure of a peak search
+    over 0..24 h on the three-axis models)."""
+    g = np.array([10.0 ** e for e in exponents])
+    m = np.outer(g, g)
+    rng = np.random.default_rng(seed)
+    e = rng.standard_normal(m.shape)
+    m = m + noise * np.finfo(float).eps * np.linalg.norm(m, 2) * 0.5 * (e + e.T) / m.shape[0]
+    lf = psd_factor(m)
+    assert np.linalg.norm(lf @ lf.T - m, 2) <= 2 * psd_tolerance(m)
+
+
+def test_indefinite_beyond_rounding_is_refused_on_its_own_scale():
+    g = np.array([1.0, 1e-20, 1e-30])
+    for u in ([0.0, 1.0, 0.0], [0.0, 0.6, 0.8]):   # negative variance 1e-9, beyond tau = 7e-13
+        m = np.outer(g, g) - 1e-9 * np.outer(u, u)
+        with pytest.raises(NumericalError, match="not positive semi-definite"):
+            psd_factor(m)
+    m = np.outer(g, g) + 1e-9 * np.outer([0.0, 1.0, 0.0], [0.0, 1.0, 0.0])
+    m[1, 2] = m[2, 1] = 1e-3   # |correlation| far above 1, and an eigenvalue of -1e-3
+    with pytest.raises(NumericalError, match="not positive semi-definite"):
+        psd_factor(m)
 
 
 def test_tolerance_is_the_documented_one():

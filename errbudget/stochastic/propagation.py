@@ -292,16 +292,23 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
     z = np.hstack([x.reshape(n, 1), s])          # Z = [mean, S]: one product per step
     p = h.shape[0]
     dts = np.diff(t, prepend=0.0)
-    if noisy and t.size >= 32 and len(set(dts[dts > 0].tolist())) == 1 and t.size * n * (n + z.shape[1]) <= 2e7:
-        return _propagate_uniform(f, w, h, z, t, dts, what)
     means = np.empty((t.size, p))
     covs = np.empty((t.size, p, p))
     steps: dict[float, DiscreteStep] = {}
-    last = 0.0
+    runs = _uniform_runs(dts, n) if noisy else {}
+    k = 0
     with _single_thread(t.size):
-        for k, tk in enumerate(t):
-            if tk > last:
-                dt = tk - last
+        while k < t.size:
+            dt = float(dts[k])
+            if k in runs:                            # a long run of equal steps: sums of squared responses
+                m = runs[k]
+                pr = _propagate_uniform(f, w, h, z, t[k:k + m], dts[k:k + m], what)
+                means[k:k + m] = pr.mean
+                covs[k:k + m] = pr.cov
+                z = np.hstack([pr.final_mean.reshape(n, 1), pr.final_factor])
+                k += m
+                continue
+            if dt > 0:
                 step = steps.get(dt)
                 if step is None:
                     step = steps[dt] = discrete_step(f, w, dt, what=what)
@@ -309,15 +316,43 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
                     z = factor_step(step.phi, z, step.qd_factor, keep=1)
                 else:
                     z = step.phi @ z                 # x_{k+1} = Phi x_k,  S_{k+1} = Phi S_k
-                last = tk
             hz = h @ z
             means[k] = hz[:, 0]
             hs = hz[:, 1:]
             covs[k] = hs @ hs.T                      # H P H' = (H S)(H S)'
+            k += 1
     _check_finite(means, covs, z, t, what)
     s = z[:, 1:]
     return Propagation(times=t, mean=means, cov=covs, final_state_cov=s @ s.T, final_mean=z[:, 0].copy(),
                        final_factor=s.copy())
+
+
+#: Shortest run of equal steps propagated as sums of squared responses (below it, step by step).
+MIN_UNIFORM_RUN = 32
+#: Most numbers (8 bytes each) one run holds at once: longer runs are cut into pieces of this size.
+MAX_RUN_NUMBERS = 4_000_000
+
+
+def _uniform_runs(dts: np.ndarray, n: int) -> dict[int, int]:
+    """Where the grid has long runs of equal positive steps: ``{first index: length}``.
+
+    Any grid qualifies piecewise (a uniform grid after a few awkward first points,
+    an ``--every`` grid with its end point), so that only the irregular points
+    pay a QR step each. A run holds at most :data:`MAX_RUN_NUMBERS` numbers.
+    """
+    runs: dict[int, int] = {}
+    if dts.size < MIN_UNIFORM_RUN:
+        return runs
+    cut = np.flatnonzero(dts[1:] != dts[:-1]) + 1
+    starts = np.concatenate([[0], cut])
+    ends = np.concatenate([cut, [dts.size]])
+    piece = max(MIN_UNIFORM_RUN, MAX_RUN_NUMBERS // (n * (3 * n + 1)))
+    for a, b in zip(starts.tolist(), ends.tolist()):
+        if b - a >= MIN_UNIFORM_RUN and dts[a] > 0:
+            for c in range(a, b, piece):
+                if min(b, c + piece) - c >= MIN_UNIFORM_RUN:
+                    runs[c] = min(b, c + piece) - c
+    return runs
 
 
 def _propagate_uniform(f, w, h, z, t, dts, what: str) -> Propagation:

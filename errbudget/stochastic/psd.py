@@ -38,7 +38,9 @@ def psd_factor(m, *, what: str = "covariance") -> np.ndarray:
     rounding and dropped, so ``r`` is the numerical rank). Definiteness is judged
     on M's own scale: the dropped negative part N must have ‖N‖₂ <= τ(M)
     (:func:`psd_tolerance`); so must the asymmetry, and the rows of states with
-    zero or negative variance.
+    zero or negative variance. When the scaling itself is ill-posed (variances
+    below M's rounding level, whose correlations are noise and can exceed 1),
+    the eigen-decomposition of M itself judges and factors.
 
     Parameters
     ----------
@@ -84,11 +86,10 @@ def psd_factor(m, *, what: str = "covariance") -> np.ndarray:
     dead = ~live
     if np.any(dead):
         # a state with zero (or rounding-negative) variance must have a rounding-sized row
+        # (or a variance that rounding made negative: then M's own eigen-decomposition decides)
         worst = float(np.max(np.abs(q[dead]))) if np.any(dead) else 0.0
         if worst > tau:
-            raise NumericalError(f"{what}: not positive semi-definite (a state with variance "
-                                 f"{float(diag[dead].min()):.3g} has entries up to {worst:.3g}, against a "
-                                 f"rounding tolerance of {tau:.3g})")
+            return _unscaled_factor(q, tau, what)
     nz = np.flatnonzero(live)
     out = np.zeros((n, 0))
     if nz.size == 0:
@@ -104,13 +105,25 @@ def psd_factor(m, *, what: str = "covariance") -> np.ndarray:
         part = (dv[:, neg] * lam[neg]) @ dv[:, neg].T
         defect = float(np.linalg.norm(part, 2))
         if defect > tau:
-            raise NumericalError(f"{what}: not positive semi-definite (negative part of norm {defect:.3g} "
-                                 f"against a rounding tolerance of {tau:.3g} = {PSD_ROUNDING_FACTOR:g}·n·eps·"
-                                 f"||M||)")
+            # The unit-diagonal scaling is itself ill-posed when some variances lie below M's own rounding
+            # level (Q_d over a nanosecond step: the slow states' entries are rounding noise, and their
+            # "correlations" exceed 1). M's own eigen-decomposition then decides, and gives the factor.
+            return _unscaled_factor(q, tau, what)
     keep = lam > nz.size * _EPS * float(lam[-1])
     factor = np.zeros((n, int(keep.sum())))
     factor[nz] = dv[:, keep] * np.sqrt(lam[keep])
     return factor
+
+
+def _unscaled_factor(q: np.ndarray, tau: float, what: str) -> np.ndarray:
+    """:func:`psd_factor` on M's own scale: ``V √Λ`` over the eigenvalues above ``n·ε·λ_max``."""
+    lam, vec = np.linalg.eigh(q)
+    defect = float(-lam[0]) if lam[0] < 0 else 0.0      # ||N||_2 of the negative part
+    if defect > tau:
+        raise NumericalError(f"{what}: not positive semi-definite (negative part of norm {defect:.3g} "
+                             f"against a rounding tolerance of {tau:.3g} = {PSD_ROUNDING_FACTOR:g}·n·eps·||M||)")
+    keep = lam > q.shape[0] * _EPS * float(lam[-1])
+    return vec[:, keep] * np.sqrt(lam[keep])
 
 
 def check_psd(p: np.ndarray, *, what: str) -> None:

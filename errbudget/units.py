@@ -17,9 +17,20 @@ Aliases
 ``sqrt(X)`` and ``√X`` are rewritten as ``(X)**0.5`` before parsing (pint does not
 parse ``sqrt``), ``^`` is a power, ``h`` is the hour, ``nmi`` the nautical mile,
 ``dyn`` the dyne, ``g0`` the standard gravity (9.80665 m/s²), ``ppm`` 1e-6, and
-``meru`` the milli-Earth-rate unit (7.2921e-8 rad/s). Note pint's ``mg`` and
-``ug`` are milli- and micro-*grams*; write ``mg0`` or ``ug0`` (``microg0``) for
-fractions of gravity.
+``meru`` the milli-Earth-rate unit (7.2921e-8 rad/s), ``dph`` the degree per
+hour.
+
+Datasheet spellings
+-------------------
+``rt-X``, ``rtX`` and ``rt X`` (``deg/rt-hr``, ``deg/hr/rtHz``) mean ``(X)**0.5``
+like ``√X``; ``hr`` is the hour. pint's ``g``, ``mg``, ``ug``, ``µg`` and ``μg``
+are the gram and its fractions; where the field expects an acceleration (its
+expected unit has the length in the numerator: ``m/s**2``, a root PSD
+``(m/s**2)*s**0.5`` …) and the text read with grams does not fit, they are read
+as the standard gravity and its fractions (``"20 ug"`` = 20 ``ug0``). Anywhere
+else a gram where a ``g0`` would fit is refused with a hint: a drift coefficient
+``"0.01 deg/h/g"`` is refused and the message says to write
+``"0.01 deg/h/g0"`` (:func:`parse`). ``docs/model-file.md`` lists every spelling.
 """
 
 from __future__ import annotations
@@ -43,6 +54,7 @@ from .units_cache import (  # noqa: F401  (re-exported: the cache policy lives i
 _EXTRA_DEFINITIONS = [
     "g0 = 9.80665 * meter / second ** 2",
     "meru = 7.2921e-8 * radian / second",
+    "dph = degree / hour",
 ]
 
 #: A number and the unit text after it, the one pattern for splitting ``"30 arcsec"``:
@@ -51,6 +63,10 @@ NUMBER_UNIT = re.compile(r"^\s*(?P<number>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d
 
 _SQRT_CALL = re.compile(r"(?:sqrt|√)\s*\(")
 _SQRT_SYMBOL = re.compile(r"√\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
+#: The datasheet root ``rt-hr``, ``rtHz``, ``rt h``: ``rt`` not inside a word, then a unit name.
+_RT_SYMBOL = re.compile(r"(?<![A-Za-z_0-9µμ])rt[-\s]?\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
+#: A gram or a gram fraction as a whole unit word (``g``, ``mg``, ``ug``, ``µg``, ``μg``, ``microg``, ``millig``).
+_GRAM_WORD = re.compile(r"(?<![A-Za-z_0-9µμ])(micro|milli|µ|μ|u|m)?g(?![A-Za-z_0-9µμ])")
 
 
 def _import_pint():
@@ -152,7 +168,24 @@ def _rewrite_sqrt(text: str) -> str:
         if depth:
             raise UnitError(f"unbalanced parenthesis in {text!r}")
         out = out[: m.start()] + "(" + out[m.end() : i - 1] + ")**0.5" + out[i:]
+    out = _RT_SYMBOL.sub(r"(\1)**0.5", out)
     return _SQRT_SYMBOL.sub(r"(\1)**0.5", out).replace("^", "**")
+
+
+def gravity_spelling(text: str) -> str | None:
+    """``text`` with every gram word (``g``, ``mg``, ``ug``, ``µg`` …) made a fraction of ``g0``; None if it has none.
+
+    Examples
+    --------
+    >>> gravity_spelling("20 ug")
+    '20 ug0'
+    >>> gravity_spelling("0.01 deg/h/g")
+    '0.01 deg/h/g0'
+    >>> gravity_spelling("1 kg") is None
+    True
+    """
+    out, count = _GRAM_WORD.subn(lambda m: f"{m.group(1) or ''}g0", text)
+    return out if count else None
 
 
 def quantity(text: str):
@@ -254,6 +287,32 @@ def _parse_text(value: str, expected: tuple[str, ...], field: str | None) -> tup
         q = quantity(value)
     except UnitError as exc:
         raise UnitError(exc.message, field=field) from None
+    hit = _match(q, expected, value, field)
+    if hit is not None:
+        return hit
+    gravity = gravity_spelling(value)
+    if gravity is not None:
+        try:
+            qg = quantity(gravity)
+        except UnitError:
+            qg = None
+        if qg is not None:
+            for unit in expected:
+                if qg.dimensionality != _unit_quantity(unit).dimensionality:
+                    continue
+                if _is_acceleration_like(unit):   # "20 ug" where an acceleration is expected: micro-g0
+                    return _match(qg, (unit,), value, field)
+                raise UnitError(f"expected {_describe(expected)}, found {value!r}: pint's 'g' is the gram; write "
+                                f"{gravity!r} (g0 is the standard gravity, 9.80665 m/s^2)", field=field)
+    if len(expected) == 1 and expected[0] and q.dimensionless:
+        hint = "a unit is missing"
+    else:
+        hint = f"its dimension is {q.dimensionality}"
+    raise UnitError(f"expected {_describe(expected)}, found {value!r} ({hint})", field=field)
+
+
+def _match(q, expected: tuple[str, ...], value: str, field: str | None) -> tuple[float, str] | None:
+    """``q`` in the first expected unit of its dimension (None if none fits)."""
     for unit in expected:
         target = _unit_quantity(unit)
         if q.dimensionality == target.dimensionality:
@@ -261,11 +320,18 @@ def _parse_text(value: str, expected: tuple[str, ...], field: str | None) -> tup
             if not math.isfinite(si):
                 raise UnitError(f"expected a finite value, found {value!r}", field=field)
             return si, unit
-    if len(expected) == 1 and expected[0] and q.dimensionless:
-        hint = "a unit is missing"
-    else:
-        hint = f"its dimension is {q.dimensionality}"
-    raise UnitError(f"expected {_describe(expected)}, found {value!r} ({hint})", field=field)
+    return None
+
+
+def _is_acceleration_like(unit: str) -> bool:
+    """Whether ``unit`` has the length in the numerator and no mass or angle (m/s**2, (m/s**2)*s**0.5 …).
+
+    There a gram word (``"20 ug"``) is read as a fraction of ``g0``; elsewhere
+    (a drift coefficient ``rad/s/(m/s**2)`` has the length in the denominator)
+    it is refused with a hint.
+    """
+    dim = _unit_quantity(unit).dimensionality
+    return dim.get("[length]", 0) > 0 and not dim.get("[mass]", 0) and not dim.get("[angle]", 0)
 
 
 #: Longest time errbudget accepts anywhere (output times, metric windows,

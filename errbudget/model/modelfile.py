@@ -93,14 +93,19 @@ def _pendulum(values: dict[str, Any]) -> Pendulum:
     return Pendulum(**out)
 
 
+#: Units a channel's ``value`` may have besides its own (converted in :func:`source_value`).
+ALTERNATIVE_UNITS = {"float_torque": ["N*m"], "float_torque_inertial": ["N*m"], "pendulum_torque": ["m/s**2"]}
+
+
 def source_units(acts_on: str, kind: str) -> tuple[str, ...]:
     """SI units a source's ``value`` may have, given its channel and kind.
 
-    A float torque may be a drift rate (rad/s) or a torque (N m, divided by H).
-    White sources are root PSDs (channel unit · s^0.5), random walks channel
-    unit / s^0.5.
+    A float torque may be a drift rate (rad/s) or a torque (N m, divided by H);
+    a pendulum torque a torque (N m) or an accelerometer-equivalent bias (m/s²,
+    multiplied by the pendulum's unbalance m h). White sources are root PSDs
+    (channel unit · s^0.5), random walks channel unit / s^0.5.
     """
-    base = [ACTS_ON_UNITS[acts_on]] + (["N*m"] if acts_on in ("float_torque", "float_torque_inertial") else [])
+    base = [ACTS_ON_UNITS[acts_on]] + ALTERNATIVE_UNITS.get(acts_on, [])
     if kind == "white":
         return tuple(f"({u})*s**0.5" for u in base)
     if kind == "random_walk":
@@ -112,8 +117,9 @@ def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> t
     """A source's ``value`` as written (``"50 dyn*cm"``) → SI, its unit as written, and the SI value of one unit.
 
     The one path by which a source magnitude is read, from a model file or a
-    sweep: a float torque in N m is divided by the gyro's H (the drift m/H),
-    and the magnitude is checked by :func:`check_source_value`.
+    sweep: a float torque in N m is divided by the gyro's H (the drift m/H), a
+    pendulum torque given as an acceleration b (m/s², ``"20 ug"``) is multiplied
+    by the pendulum's unbalance m h (M = b m h), and the magnitude is checked by :func:`check_source_value`.
 
     Raises
     ------
@@ -130,6 +136,9 @@ def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> t
     if acts_on in ("float_torque", "float_torque_inertial") and "N*m" in matched:
         value /= model.gyro.angular_momentum          # drift rate = m / H
         scale /= model.gyro.angular_momentum
+    if acts_on == "pendulum_torque" and "m/s**2" in matched:
+        value *= model.pendulum.unbalance             # M = b m h: the torque an acceleration b puts on the pendulum
+        scale *= model.pendulum.unbalance
     check_source_value(model, acts_on, kind, value, field=field, found=raw)
     return value, unit_text, scale
 
@@ -197,6 +206,15 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
     if acts_on in ("velocity_step", "initial_tilt") and kind not in ("deterministic", "random_constant"):
         raise ModelError(f"a {acts_on} is a step: expected kind 'deterministic' or 'random_constant', found {kind!r}",
                          field=f"{where}.kind")
+    force_axis = None
+    if acts_on == "gyro_g_drift":
+        if kind not in ("deterministic", "random_constant"):
+            raise ModelError(f"a g-sensitive drift coefficient is a constant of the gyro: expected kind "
+                             f"'deterministic' or 'random_constant', found {kind!r}", field=f"{where}.kind")
+        if axes[acts_on]:
+            force_axis = _value(SOURCE_KEYS["force_axis"], raw.get("force_axis", "z"), f"{where}.force_axis")
+    if "force_axis" in raw and force_axis is None:
+        raise ModelError("force_axis applies to three-axis gyro_g_drift sources only", field=f"{where}.force_axis")
     value, unit_text, scale = source_value(model, acts_on, kind, raw["value"], field=f"{where}.value")
     tau = None
     if kind == "gauss_markov":
@@ -208,7 +226,7 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
         raise ModelError(f"correlation_time applies to gauss_markov sources only, this one is {kind!r}",
                          field=f"{where}.correlation_time")
     return Source(name=name, acts_on=acts_on, kind=kind, value=value, correlation_time=tau, axis=axis,
-                  unit=unit_text, unit_scale=scale)
+                  unit=unit_text, unit_scale=scale, force_axis=force_axis)
 
 
 def _extra_section(name: str, raw) -> Any:

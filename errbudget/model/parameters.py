@@ -98,6 +98,10 @@ class Source:
         The display unit the model file used for ``value`` (e.g. ``"deg/h"``).
     unit_scale : float
         SI value of one ``unit``: ``value / unit_scale`` is the magnitude as written.
+    force_axis : str or None
+        ``"x" | "y" | "z"``: the specific-force component a three-axis g-sensitive
+        drift (``acts_on = "gyro_g_drift"``) multiplies (None: ``"z"``; see
+        :mod:`errbudget.plant.gsensitive`).
     """
 
     name: str
@@ -108,10 +112,17 @@ class Source:
     axis: str | None = None
     unit: str = ""
     unit_scale: float = 1.0
+    force_axis: str | None = None
 
     @property
     def channel(self) -> str:
-        """The plant input channel: ``acts_on``, suffixed ``_x``/``_y``/``_z`` when an axis is given."""
+        """The plant input channel: ``acts_on``, suffixed ``_x``/``_y``/``_z`` when an axis is given.
+
+        A three-axis g-sensitive drift is suffixed with its gyro axis and its force
+        axis: ``gyro_g_drift_x_z``.
+        """
+        if self.acts_on == "gyro_g_drift" and self.axis:
+            return f"{self.acts_on}_{self.axis}_{self.force_axis or 'z'}"
         return f"{self.acts_on}_{self.axis}" if self.axis else self.acts_on
 
     def scaled(self, factor: float) -> "Source":

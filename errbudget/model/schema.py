@@ -148,6 +148,7 @@ SOURCE_KEYS: dict[str, Key] = {
     "correlation_time": Key(("s",), "tau of a gauss_markov source", positive=True,
                             minimum=1e-2, maximum=units.MAX_TIME),
     "axis": Key((), "axis of a three-axis source", choices=("x", "y", "z")),
+    "force_axis": Key((), "specific-force axis of a three-axis gyro_g_drift (default z)", choices=("x", "y", "z")),
 }
 
 #: Largest magnitude of a source, SI, by channel unit (the error model is
@@ -161,6 +162,8 @@ SOURCE_LIMITS: dict[str, tuple[float, str, float]] = {
     "rad/s": (1e-4, "deg/h", units.factor("deg/h", "rad/s")),      # 20.6 deg/h: Schuler tilt drift/omega_s <= 0.08 rad
     "N*m": (1.0, "dyn*cm", units.factor("dyn*cm", "N*m")),                # 1e7 dyn cm
     "rad": (0.1, "deg", _DEG),                    # 5.7 deg: small angles
+    # g-sensitive drift: the drift limit per standard gravity (20.6 deg/h/g0)
+    "rad*s/m": (1e-4 / units.factor("g0", "m/s**2"), "deg/h/g0", units.factor("deg/h/g0", "rad*s/m")),
 }
 #: Reference time of the white and random-walk limits, s (1 h: a white source
 #: at its limit gives the channel limit's effect after an hour).

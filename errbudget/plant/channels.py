@@ -13,6 +13,8 @@ gimbal_torque      torque on a platform gimbal (type 1), N m
 resolver           resolver error (single-axis type 1), rad
 velocity_step      velocity step (single axis), m/s
 initial_tilt       initial misalignment, rad
+gyro_g_drift       g-sensitive gyro drift coefficient, rad/s per m/s^2 (rad s/m):
+                   the drift k f_j (:mod:`errbudget.plant.gsensitive`)
 =================  ==============================================================
 """
 
@@ -27,19 +29,21 @@ ACTS_ON_UNITS = {
     "resolver": "rad",
     "velocity_step": "m/s",
     "initial_tilt": "rad",
+    "gyro_g_drift": "rad*s/m",          # drift per specific force (errbudget.plant.gsensitive)
 }
 
 #: Channels of each single-axis mechanisation, in the order the plant stacks them.
 SINGLE_AXIS_CHANNELS = {
-    "type1": ("velocity_step", "pendulum_torque", "float_torque", "gimbal_torque", "resolver", "initial_tilt"),
-    "type2": ("velocity_step", "pendulum_torque", "float_torque", "initial_tilt"),
+    "type1": ("velocity_step", "pendulum_torque", "float_torque", "gimbal_torque", "resolver", "initial_tilt",
+              "gyro_g_drift"),
+    "type2": ("velocity_step", "pendulum_torque", "float_torque", "initial_tilt", "gyro_g_drift"),
 }
 
 #: ``acts_on`` -> axes accepted by the three-axis mechanisations (both types;
 #: :func:`errbudget.plant.threeaxis.check_sources` refuses what a type cannot represent).
 THREE_AXIS_AXES = {"float_torque": ("x", "y", "z"), "pendulum_torque": ("x", "y"),
                    "float_torque_inertial": ("x", "y"), "initial_tilt": ("x", "y", "z"),
-                   "gimbal_torque": ("x", "y", "z")}
+                   "gimbal_torque": ("x", "y", "z"), "gyro_g_drift": ("x", "y", "z")}
 
 
 def acts_on_axes(mechanisation: str) -> dict[str, tuple[str, ...]]:

@@ -73,4 +73,10 @@ def build_plant(model: Model):
         except ImportError:  # pragma: no cover
             raise ModelError(f"mechanisation {model.mechanisation!r} is not available in this build",
                              field="mechanisation") from None
-    return build(model)
+    from . import gsensitive
+
+    if not gsensitive.uses_g_drift(model):
+        return build(model)
+    gsensitive.check_sources(model)
+    plant = build(model)
+    return plant if model.mechanisation in SINGLE_AXIS else gsensitive.add_three_axis_channels(model, plant)

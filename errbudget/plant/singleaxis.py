@@ -24,6 +24,8 @@ gimbal_torque (1)  :math:`\\frac{J_P p^2 + mgh}{D}\\,\\frac{1}{bJ (p^2+2\\zeta\\
 resolver (1)       :math:`(J_P p^2 + mgh)/D` (from 3.23 and 3.26)                rad
 float_torque (2)   :math:`\\frac{J_P p^2 + mgh}{D}\\,\\frac1p` (eq. 3.38)          rad/s
 initial_tilt       :math:`(J_P + A) p^2 / D` (loop at rest on a tilt ψ₀)         rad
+gyro_g_drift       :math:`v\,p\,G_{ft}(p)`: the float-torque path times p, times  rad s/m
+                   the velocity step v of the manoeuvre (drift k v δ(t))
 =================  ===========================================================  ========
 
 ``T_p(p) = (2ζβp + β²)/(p² + 2ζβp + β²)`` is the closed space-reference loop
@@ -132,6 +134,18 @@ def channel_plant(model: Model, channel: str) -> LinearPlant:
         return _tf(da, dn, channel, f"{tag}_pend")
     if channel == "initial_tilt":
         return _tf(np.polymul(poly["inertia"], [1.0, 0.0, 0.0]), dn, channel, f"{tag}_pend")
+    if channel == "gyro_g_drift":
+        # drift k a(t) = k v delta(t): the float-torque path G_ft without its integrator 1/p, times v
+        from .gsensitive import manoeuvre_velocity
+
+        v = manoeuvre_velocity(model)
+        pendulum = _tf(v * poly["gyro_num"], dn, channel, f"{tag}_pend")
+        if mech == "type2":
+            return pendulum
+        plat = model.platform
+        bw, zeta = plat.bandwidth, plat.damping
+        platform = _tf([2 * zeta * bw, bw**2], [1.0, 2 * zeta * bw, bw**2], channel, f"{tag}_plat")
+        return series(platform, pendulum)
     pendulum = _tf(poly["gyro_num"], dn, channel, f"{tag}_pend")
     if channel == "resolver":
         return pendulum
@@ -160,7 +174,9 @@ def build_plant(model: Model, channels: tuple[str, ...] | None = None) -> Linear
         scheme (i) float is too slow to Schuler-tune the pendulum (:func:`check_scheme_i`).
     """
     mech = model.mechanisation
-    channels = CHANNELS[mech] if channels is None else channels
+    if channels is None:   # the g-sensitive channel only when a source uses it (it needs the manoeuvre)
+        used = any(s.acts_on == "gyro_g_drift" for s in model.sources)
+        channels = tuple(ch for ch in CHANNELS[mech] if ch != "gyro_g_drift" or used)
     _check_loop(model)
     return stack([channel_plant(model, ch) for ch in channels])
 

@@ -24,7 +24,7 @@ gimbal_torque (1)  :math:`\\frac{J_P p^2 + mgh}{D}\\,\\frac{1}{bJ (p^2+2\\zeta\\
 resolver (1)       :math:`(J_P p^2 + mgh)/D` (from 3.23 and 3.26)                rad
 float_torque (2)   :math:`\\frac{J_P p^2 + mgh}{D}\\,\\frac1p` (eq. 3.38)          rad/s
 initial_tilt       :math:`(J_P + A) p^2 / D` (loop at rest on a tilt ψ₀)         rad
-gyro_g_drift       :math:`v\,p\,G_{ft}(p)`: the float-torque path times p, times  rad s/m
+gyro_g_drift       :math:`v\\,p\\,G_{ft}(p)`: the float-torque path times p, times  rad s/m
                    the velocity step v of the manoeuvre (drift k v δ(t))
 =================  ===========================================================  ========
 

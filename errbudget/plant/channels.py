@@ -42,7 +42,7 @@ SINGLE_AXIS_CHANNELS = {
 #: ``acts_on`` -> axes accepted by the three-axis mechanisations (both types;
 #: :func:`errbudget.plant.threeaxis.check_sources` refuses what a type cannot represent).
 THREE_AXIS_AXES = {"float_torque": ("x", "y", "z"), "pendulum_torque": ("x", "y"),
-                   "float_torque_inertial": ("x", "y"), "initial_tilt": ("x", "y", "z"),
+                   "float_torque_inertial": ("x", "y", "xy"), "initial_tilt": ("x", "y", "z"),
                    "gimbal_torque": ("x", "y", "z"), "gyro_g_drift": ("x", "y", "z")}
 
 

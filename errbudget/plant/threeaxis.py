@@ -158,7 +158,10 @@ def check_sources(model: Model, geo: Geometry | None = None) -> None:
         if src.kind == "gauss_markov" and geo.inertial_lon_rate * (src.correlation_time or 0.0) > TYPE1_MAX_GM_PHASE:
             raise ModelError(
                 f"a gauss_markov drift on a type-1 equatorial gyro needs (Omega + l') tau <= {TYPE1_MAX_GM_PHASE} "
-                f"(tau <= {TYPE1_MAX_GM_PHASE / geo.inertial_lon_rate:.0f} s), found tau = {src.correlation_time!r} s",
+                f"(tau <= {TYPE1_MAX_GM_PHASE / geo.inertial_lon_rate:.0f} s), found tau = {src.correlation_time!r} s: "
+                "the gyro is fixed in inertial space, so one gyro's correlated drift seen from the Earth turns "
+                "once a day and is no time-invariant process; for the same drift on both equatorial gyros use "
+                "acts_on = 'float_torque_inertial', axis = 'xy' (exact for any tau)",
                 field=f"{where}.correlation_time")
 
 

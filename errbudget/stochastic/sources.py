@@ -17,6 +17,26 @@ gauss_markov     u̇ = -u/τ + w, q = 2σ²/τ         σ (stationary from t = 0
 :func:`augment` returns the augmented linear system ``ẋ = F x + G w``,
 ``y = H x`` with its initial mean and covariance. Only the plant states reachable
 from the source's channel are kept, so a source never pays for the others.
+
+Both equatorial gyros of a type-1 three-axis platform (``acts_on =
+"float_torque_inertial"``, ``axis = "xy"``: the same kind and magnitude on each,
+independent) are one source with a two-state shaping filter ``z`` in the polar
+frame Π. The gyros are fixed in inertial space and Π turns at ``w = Omega + l'``,
+so an inertially fixed drift obeys ``z' = -w J z`` in Π (``J = [[0, -1], [1, 0]]``,
+as the plant's ``rot`` states); rotated isotropic white noise is the same white
+noise, hence, exactly and for any τ,
+
+=============  ===============================================  ==============
+kind           shaping in Π                                     z(0)
+=============  ===============================================  ==============
+white          z = ξ, E[ξ ξᵀ] = q I δ                           —
+random_walk    z' = -w J z + ξ                                  0
+gauss_markov   z' = -(I/τ + w J) z + ξ, q = 2σ²/τ               N(0, σ² I)
+=============  ===============================================  ==============
+
+One gyro alone is not such a process: its drift seen in Π has the covariance
+σ² R(t) e eᵀ R(t)ᵀ, which turns with the Earth, and no time-invariant model has it
+(:func:`errbudget.plant.threeaxis.check_sources` says so).
 """
 
 from __future__ import annotations
@@ -107,6 +127,8 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
         For a white source on a channel with direct feedthrough (its output
         variance would be infinite), or an unknown kind.
     """
+    if source.acts_on == "float_torque_inertial" and source.axis == "xy":
+        return _equatorial_pair(plant, source)
     j = plant.channel(source.channel)
     keep = reachable_states(plant.a, plant.b[:, j])
     a = plant.a[np.ix_(keep, keep)]
@@ -151,3 +173,64 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
         s0 = value * unit
     return SourceSystem(f=f, w=w, h=h, x0=x0, p0=p0, states=names + (f"{source.name}:u",),
                         deterministic=(kind == "deterministic"), p0_factor=s0)
+
+
+#: Kinds the equatorial pair (``float_torque_inertial`` on ``axis = "xy"``) takes; its constants are the
+#: per-gyro ``float_torque_inertial`` x and y sources.
+PAIR_KINDS = ("white", "random_walk", "gauss_markov")
+
+
+def equatorial_rate(plant: LinearPlant) -> float:
+    """w = Omega + l', rad/s, of a type-1 three-axis plant, read from its ``rot`` states (``rot_1' = w rot_2 + …``)."""
+    try:
+        r1, r2 = plant.states.index("rot_1"), plant.states.index("rot_2")
+    except ValueError:
+        raise ModelError("float_torque_inertial exists for type1-3axis only", field="sources.acts_on") from None
+    return float(plant.a[r1, r2])
+
+
+def _equatorial_pair(plant: LinearPlant, source: Source) -> SourceSystem:
+    """Both equatorial gyros of type 1 with the same independent drift: the shaping filter in Π (module table)."""
+    kind, value = source.kind, source.value
+    if kind not in PAIR_KINDS:
+        raise ModelError(f"source {source.name!r}: axis 'xy' (both equatorial gyros) takes kind "
+                         f"{', '.join(repr(k) for k in PAIR_KINDS)}, found {kind!r}; for constants give one "
+                         "float_torque_inertial source per axis", field="sources.kind")
+    w_rate = equatorial_rate(plant)
+    cols = [plant.channel("float_torque_x"), plant.channel("float_torque_y")]
+    reached = np.zeros(plant.a.shape[0], dtype=bool)
+    for j in cols:
+        reached[reachable_states(plant.a, plant.b[:, j])] = True
+    keep = np.flatnonzero(reached)
+    a = plant.a[np.ix_(keep, keep)]
+    b = plant.b[np.ix_(keep, cols)]
+    c = plant.c[:, keep]
+    d = plant.d[:, cols]
+    names = tuple(plant.states[i] for i in keep)
+    n = len(keep)
+    if kind == "white":
+        if np.any(d != 0):  # pragma: no cover - the drift channels have no feedthrough
+            raise ModelError(f"source {source.name!r}: white drift reaches the output directly", field="sources.kind")
+        return SourceSystem(f=a, w=b @ b.T * value**2, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names,
+                            deterministic=False, p0_factor=np.zeros((n, 0)))
+    rot = -w_rate * np.array([[0.0, -1.0], [1.0, 0.0]])        # z' = -w J z: fixed in inertial space
+    f = np.zeros((n + 2, n + 2))
+    f[:n, :n] = a
+    f[:n, n:] = b
+    f[n:, n:] = rot
+    w = np.zeros((n + 2, n + 2))
+    s0 = np.zeros((n + 2, 0))
+    p0 = np.zeros((n + 2, n + 2))
+    if kind == "random_walk":
+        w[n:, n:] = value**2 * np.eye(2)
+    else:  # gauss_markov, stationary from t = 0
+        tau = source.correlation_time
+        f[n:, n:] -= np.eye(2) / tau
+        w[n:, n:] = 2.0 * value**2 / tau * np.eye(2)
+        p0[n:, n:] = value**2 * np.eye(2)
+        s0 = np.zeros((n + 2, 2))
+        s0[n:, :] = value * np.eye(2)
+    h = np.hstack([c, d])
+    return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + 2), p0=p0,
+                        states=names + (f"{source.name}:u_x", f"{source.name}:u_y"), deterministic=False,
+                        p0_factor=s0)

@@ -289,6 +289,8 @@ def alignment_sources(model) -> AlignmentSources:
     for s in model.sources:
         if s.acts_on in ("float_torque", "float_torque_inertial"):
             axes, prefix, scale = (s.axis,) if s.axis else ("x", "y", "z"), "drift", 1.0
+            if s.axis == "xy":   # both equatorial gyros of type 1, each with its own independent drift
+                axes = ("x", "y")
         elif s.acts_on == "pendulum_torque":
             if s.axis == "z":
                 raise ModelError("expected axis 'x' or 'y' for a pendulum torque (the pendulum has no z "
@@ -298,7 +300,7 @@ def alignment_sources(model) -> AlignmentSources:
             ignored.append(s.name)
             continue
         for ax in axes:
-            name = s.name if s.axis else f"{s.name} ({ax})"
+            name = s.name if s.axis in ("x", "y", "z") else f"{s.name} ({ax})"
             value = abs(s.value) * scale
             k = "xyz".index(ax)
             vec = tuple(float(v) for v in (axes_g[:, k] if prefix == "drift" else np.eye(3)[:, k]))

@@ -49,11 +49,16 @@ def sources_from_terms(terms: NoiseTerms, *, acts_on: str = "float_torque", name
     terms : NoiseTerms
         The fit from :func:`fit_noise_terms`.
     acts_on : {"float_torque", "float_torque_inertial"}
-        The rate channel the gyro drifts act on.
+        The rate channel the gyro drifts act on. ``"float_torque_inertial"``
+        (type 1's two equatorial gyros, fixed in inertial space) writes
+        ``axis = "xy"``: the same noise on both gyros, the only form in which a
+        time-invariant model carries their white, random-walk and Gauss–Markov
+        drift exactly for any correlation time (see docs/model-file.md).
     name_prefix : str
         Start of each source name, e.g. ``"gyro"`` → ``"gyro angle random walk"``.
-    axis : {"x", "y", "z"}, optional
-        The axis key for three-axis models.
+    axis : {"x", "y", "z"} or "xy", optional
+        The axis key for three-axis models; ``"xy"`` (the default) and only it
+        with ``"float_torque_inertial"``.
     significant_digits : int
         Digits written in the value strings (1–17).
 
@@ -75,7 +80,12 @@ def sources_from_terms(terms: NoiseTerms, *, acts_on: str = "float_torque", name
     if acts_on not in RATE_CHANNELS:
         raise InputError(f"expected a rate channel ({', '.join(RATE_CHANNELS)}), found {acts_on!r}",
                          field="acts_on")
-    if axis is not None and axis not in ("x", "y", "z"):
+    if acts_on == "float_torque_inertial":
+        if axis not in (None, "xy"):
+            raise InputError(f"expected 'xy' for float_torque_inertial (both equatorial gyros: the noise kinds of an "
+                             f"inertially fixed gyro are exact only as the pair), found {axis!r}", field="axis")
+        axis = "xy"
+    elif axis is not None and axis not in ("x", "y", "z"):
         raise InputError(f"expected 'x', 'y' or 'z', found {axis!r}", field="axis")
     if not isinstance(significant_digits, int) or not 1 <= significant_digits <= 17:
         raise InputError(f"expected an integer from 1 to 17, found {significant_digits!r}",

@@ -39,3 +39,20 @@ def test_inertial_entries_are_the_pair_and_load_into_a_type1_model():
 def test_inertial_entries_refuse_a_single_gyro_axis():
     with pytest.raises(InputError, match=r"axis: expected 'xy' for float_torque_inertial"):
         sources_from_terms(_terms(), acts_on="float_torque_inertial", axis="x")
+
+
+def test_cli_allan_inertial_writes_pair_entries(tmp_path):
+    from clihelpers import run
+
+    # analytic Allan deviation of N, B, K (IEEE Std 952): s^2 = N^2/t + (2 ln2/pi) B^2 + K^2 t/3, in deg/h
+    n, b, k = 0.002 / 60.0, 0.01, 0.0005 / 60.0          # deg/h*sqrt(s), deg/h, deg/h/sqrt(s)
+    tau = np.logspace(-1, 5, 61)
+    adev = np.sqrt(n**2 * 3600.0 / tau + 2 * math.log(2) / math.pi * b**2 + k**2 * tau / 3600.0 / 3.0)
+    path = tmp_path / "adev.csv"
+    path.write_text("tau [s],adev [deg/h]\n" + "".join(f"{float(t)!r},{float(a)!r}\n" for t, a in zip(tau, adev)),
+                    encoding="utf-8")
+    out = run("allan", str(path), "--acts-on", "float_torque_inertial", "--format", "toml")
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.count('axis = "xy"') == out.stdout.count("[[sources]]") >= 2
+    model = loads(model_text("type1-3axis").replace("sources = []\n", "") + out.stdout, source="pasted.toml")
+    assert all(s.axis == "xy" for s in model.sources)

@@ -219,3 +219,18 @@ def test_cli_budget_with_a_g_drift(tmp_path):
     out = run("budget", str(bad))
     assert out.returncode == 2 and out.stdout == ""
     assert "write '0.01 deg/h/g0'" in out.stderr and out.stderr.count("\n") == 1
+
+
+def test_cli_sweep_of_the_velocity_step_rescales_the_g_drift(tmp_path):
+    # perfect tuning: the step itself gives no error, the g drift k v [1 - (1 - gamma) cos wt] is linear in v
+    path = tmp_path / "g.toml"
+    path.write_text(model_text("type2", [_src("step", "velocity_step", "400 m/s"),
+                                         _src("g", "gyro_g_drift", "0.5 deg/h/g0", kind="random_constant")],
+                               tuning={"mistuning": 0.0, "lag": "0 s"}), encoding="utf-8")
+    out = run("sweep", str(path), "--vary", "sources.step.value=200 m/s,400 m/s", "--metric", "nav_error @ 30 min",
+              "--format", "csv")
+    assert out.returncode == 0, out.stderr
+    lines = [ln.split(",") for ln in out.stdout.strip().splitlines()]
+    col = next(i for i, h in enumerate(lines[0]) if h == "nav_error_at_30_min [rad]")
+    low, high = float(lines[1][col]), float(lines[2][col])
+    assert high == pytest.approx(2.0 * low, rel=1e-9)

@@ -14,6 +14,7 @@ TEXT = {
     "N*m": ("5 dyn*cm", "5 dyn*cm*sqrt(s)", "5 dyn*cm/sqrt(s)"),
     "rad": ("5 arcsec", "5 arcsec*sqrt(s)", "5 arcsec/sqrt(s)"),
     "m/s": ("20 m/s", "20 m/s*sqrt(s)", "20 m/s/sqrt(s)"),
+    "rad*s/m": ("0.01 deg/h/g0", "0.001 deg/h/g0*sqrt(s)", "0.001 deg/h/g0/sqrt(s)"),   # gyro_g_drift
 }
 FLOAT_TORQUE_AS_TORQUE = ("5 dyn*cm", "5 dyn*cm*sqrt(s)", "5 dyn*cm/sqrt(s)")
 

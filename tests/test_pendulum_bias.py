@@ -54,3 +54,13 @@ def test_torque_and_equivalent_acceleration_give_identical_budgets(mechanisation
 def test_other_channels_do_not_take_an_acceleration():
     with pytest.raises(InputError, match=r"sources\.g\.value: expected 'rad/s' or 'N\*m', found '20 ug'"):
         make("type1", sources=[{"name": "g", "acts_on": "float_torque", "kind": "random_constant", "value": "20 ug"}])
+
+
+@pytest.mark.parametrize("text", ["30 ug", "0.03 mg", "30 µg"])
+def test_swept_acceleration_equals_the_model_files(text):
+    from errbudget.model.keys import parse_value, resolve_key
+
+    base = make("type1", pendulum=PENDULUM, sources=[_src("bias", "20 ug")])
+    file_value = make("type1", pendulum=PENDULUM, sources=[_src("bias", text)]).source("bias").value
+    pk = resolve_key(base, "sources.bias.value")
+    assert parse_value(base, pk, text) == file_value == pytest.approx(30e-6 * 9.80665 * 0.2, rel=1e-12)

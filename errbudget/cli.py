@@ -16,9 +16,9 @@ import traceback
 import click
 
 from . import units
+from .cli_ci import emit_document, note, output_options, progress_bar, set_verbosity, step
 from .errors import ErrbudgetError, InputError
 from .model.times import parse_time_list
-from .render.progress import Progress
 from .render.output import protect, reset_protected, restore_protected, write_text
 
 FORMATS = click.Choice(["md", "csv", "json"])
@@ -97,7 +97,9 @@ def load_model(model: str | None):
 
     if model is not None and os.path.exists(model):
         protect(model)
-    return resolve(model)
+    m = resolve(model)
+    step(f"loaded model {m.name!r} from {m.path} (sha256 {m.sha256[:12]})")
+    return m
 
 
 def error_line(exc: BaseException) -> str:
@@ -140,7 +142,9 @@ def emit(text: str, output: str | None) -> None:
 @click.group(cls=ErrbudgetGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.option("--version", is_flag=True, expose_value=False, is_eager=True, help="Show the version and exit.",
               callback=lambda ctx, param, value: _print_version(ctx, value))
-def cli():
+@click.option("-q", "--quiet", is_flag=True, default=False, help="No progress bars and no notes on stderr.")
+@click.option("-v", "--verbose", is_flag=True, default=False, help="Steps and their timing on stderr.")
+def cli(quiet, verbose):
     """Stochastic error budgets for Schuler-tuned physical-pendulum inertial
     navigation systems (K. J. Åström, 1960).
 
@@ -149,7 +153,10 @@ def cli():
       errbudget budget
     Check a model file:
       errbudget validate models/type2-paper.toml
+    Shell completion (bash; zsh and fish alike):
+      eval "$(_ERRBUDGET_COMPLETE=bash_source errbudget)"
     """
+    set_verbosity(quiet, verbose)
 
 
 @cli.command()
@@ -157,8 +164,7 @@ def cli():
 @click.option("--at", "at", multiple=True, metavar="TIME",
               help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
                    "Default 10 min, 30 min, 1 h, 2 h, 4 h.")
-@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
-@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@output_options()
 @click.option("--aligned", is_flag=True, default=False,
               help="Start from the alignment covariance (needs an [alignment] section); "
                    "lists the initial misalignment as its own source.")
@@ -172,19 +178,29 @@ def budget(model, at, fmt, output, aligned, every, until):
     Examples:
       errbudget budget models/type1-paper.toml --at 1h --at 4h --format csv -o budget.csv
       errbudget budget --every 1min --until 24h --format csv -o day.csv
+      errbudget budget --format xlsx -o budget.xlsx
     """
     from .analysis.budget import DEFAULT_TIMES, run_budget
-    from .render.budget import render_budget
+    from .render.budget import budget_columns, budget_json, render_budget
 
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
-    m = load_model(model)
+    m = source_model = load_model(model)
     initial = None
     if aligned:
         from .alignment import budget_initial_condition
 
         m, initial = budget_initial_condition(m)
     result = run_budget(m, times, initial_condition=initial)
-    emit(render_budget(result, fmt), output)
+    step(f"budget of {len(result.contributions)} sources at {len(times)} times")
+    emit_document(fmt, output, source_model, render=lambda f: render_budget(result, f),
+                  json_doc=lambda: budget_json(result), sheets=lambda: _split(budget_columns(result)))
+
+
+def _split(columns):
+    """Long-format columns as one workbook sheet per output."""
+    from .render.xlsx import split_by
+
+    return split_by(columns, "output")
 
 
 @cli.command()
@@ -200,8 +216,8 @@ def validate(model):
 
     m = load_model(model)
     click.echo(f"{model}: valid {m.mechanisation} model {m.name!r} with {len(m.sources)} sources", err=True)
-    for note in notes(m):
-        click.echo(f"{model}: note: {note}", err=True)
+    for text in notes(m):
+        note(f"{model}: note: {text}")
 
 
 def main(argv=None) -> int:
@@ -253,7 +269,7 @@ def align(model, duration, method, fmt, output):
     Example:
       errbudget align models/type2-paper.toml --duration 15min --method all --format json -o align.json
     """
-    from .alignment import run_alignment
+    from .alignment import alignment_json, run_alignment
     from .render.alignment import render_alignment
 
     seconds = None
@@ -262,7 +278,7 @@ def align(model, duration, method, fmt, output):
         seconds = times[0] if times else None
     m = load_model(model)
     result = run_alignment(m, method=method, duration=seconds)
-    emit(render_alignment(result, fmt), output)
+    emit_document(fmt, output, m, render=lambda f: render_alignment(result, f), json_doc=lambda: alignment_json(result))
 
 
 #: Monte Carlo work (runs × output times) above which a progress bar is shown on stderr.
@@ -289,8 +305,7 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Also start from the alignment covariance, as 'budget --aligned' (three-axis models).")
 @click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_STEPS",
               help="Refuse more work than this, runs x times x states (default 1e9, about ten minutes).")
-@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
-@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@output_options()
 @grid_options
 def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output, every,
                until):
@@ -307,11 +322,12 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
       errbudget montecarlo --runs 200 --every 10min --until 4h
     """
     from .analysis.budget import DEFAULT_TIMES
-    from .render.checks import montecarlo_verdict, render_montecarlo
+    from .render.checks import montecarlo_json, montecarlo_rows, montecarlo_verdict, render_montecarlo
+    from .render.writers import columns_of
     from .analysis.montecarlo import DEFAULT_BATCH_RUNS, simulate
 
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
-    m = load_model(model)
+    m = source_model = load_model(model)
     initial = None
     if aligned:
         from .alignment import budget_initial_condition
@@ -323,11 +339,12 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
     check_work(work, how, limit=max_work or MAX_MONTECARLO_WORK, option="--runs", unit="state-steps",
                doc="docs/montecarlo.md")
     show = progress if progress is not None else runs * len(times) >= PROGRESS_THRESHOLD
-    with Progress(f"simulating {runs} runs") as bar:
+    with progress_bar(f"simulating {runs} runs", show=show) as bar:
         result = simulate(m, times, runs=runs, seed=seed, confidence=confidence,
-                          batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=bar if show else None,
+                          batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=bar,
                           initial_condition=initial)
-    emit(render_montecarlo(result, fmt), output)
+    emit_document(fmt, output, source_model, render=lambda f: render_montecarlo(result, f),
+                  json_doc=lambda: montecarlo_json(result), sheets=lambda: _split(columns_of(montecarlo_rows(result))))
     if not result.consistent:
         click.echo(f"errbudget: {montecarlo_verdict(result)}", err=True)
         raise click.exceptions.Exit(1)
@@ -433,6 +450,7 @@ def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
 
 # the component-accuracy commands live beside this module; registered here, once cli is defined
 from .cli_accuracy import allocate, plot, report, sweep, tables  # noqa: E402
+from .cli_ci import diff  # noqa: E402
 
-for _command in (tables, allocate, sweep, plot, report):
+for _command in (tables, allocate, sweep, plot, report, diff):
     cli.add_command(_command)

@@ -8,21 +8,25 @@ from __future__ import annotations
 
 import click
 
-from .cli import FORMATS, MODEL_ARG, emit, load_model, parse_times
+from .cli import MODEL_ARG, emit, load_model, parse_times
+from .cli_ci import emit_document, note, output_options, progress_bar, step
 from .model.requirements import parse_requirement
 
 
-TABLE_FORMATS = click.Choice(["csv", "md"])
+TABLE_FORMATS = click.Choice(["csv", "md", "xlsx"])
 
 
 @click.command()
 @click.option("--out-dir", metavar="DIR", default=None,
               help="Write table_<id>.csv and .md (or only --format) into DIR instead of printing.")
 @click.option("--format", "fmt", type=TABLE_FORMATS, default=None,
-              help="Output format (default: md on stdout; both csv and md with --out-dir).")
+              help="Output format (default: md on stdout; both csv and md with --out-dir); xlsx: one sheet per "
+                   "table, to -o FILE.")
+@click.option("-o", "--output", metavar="FILE", default=None,
+              help="Write to FILE instead of stdout (needed for xlsx).")
 @click.option("--table", "table_ids", multiple=True, metavar="ID",
               help="Only this table: 1.1, 1.2, 4.21, example-2, 4.22; repeatable (CSV on stdout needs exactly one).")
-def tables(out_dir, fmt, table_ids):
+def tables(out_dir, fmt, table_ids, output):
     """The report's numeric tables (1.1, 1.2, 4.21, Example 2, 4.22) regenerated
     from the engine, each computed value beside the printed one and their ratio.
 
@@ -31,24 +35,36 @@ def tables(out_dir, fmt, table_ids):
       errbudget tables --table 4.21
       errbudget tables --table 4.22 --format csv > table_4_22.csv
       errbudget tables --out-dir reports/tables
+      errbudget tables --format xlsx -o tables.xlsx
     """
     from .analysis.paper_tables import TABLES, report_tables
 
     for i in table_ids:
         if i not in TABLES:
             raise click.BadParameter(f"unknown table {i!r}; expected one of {', '.join(TABLES)}", param_hint="--table")
+    if fmt == "xlsx" and (output in (None, "-") or out_dir is not None):
+        raise click.UsageError("--format xlsx writes one workbook: give the file with -o FILE.xlsx (not --out-dir)")
+    if out_dir is not None and output is not None:
+        raise click.UsageError("--out-dir and -o exclude each other")
     if out_dir is None and fmt == "csv" and len(table_ids) != 1:
-        raise click.UsageError("CSV on stdout holds one table: choose it with --table ID, or use --out-dir DIR")
+        raise click.UsageError(f"CSV {'on stdout ' if output is None else ''}holds one table: choose it with "
+                               "--table ID, or use --out-dir DIR")
     result = report_tables(table_ids)
+    if fmt == "xlsx":
+        from .render.xlsx import frame_columns
+
+        emit_document("xlsx", output, None, sheets=lambda: {t.slug: frame_columns(t.frame(with_meta=True))
+                                                             for t in result})
+        return
     if out_dir is not None:
         from .render.publish import write_tables
 
         paths = write_tables(out_dir, result, (fmt,) if fmt else ("csv", "md"))
-        click.echo(f"errbudget: wrote {len(paths)} files to {out_dir}", err=True)
+        note(f"wrote {len(paths)} files to {out_dir}")
         return
     from .render.tables import table_csv, tables_markdown
 
-    emit(table_csv(result[0]) if fmt == "csv" else tables_markdown(result), None)
+    emit(table_csv(result[0]) if fmt == "csv" else tables_markdown(result), output)
 
 
 @click.command()
@@ -61,8 +77,7 @@ def tables(out_dir, fmt, table_ids):
 @click.option("--param", "params", multiple=True, metavar="KEY",
               help="Also find the largest value of a model parameter that meets the requirement, e.g. "
                    "tuning.mistuning, tuning.lag, pendulum.unbalance, 'sources.velocity step.value'; repeatable.")
-@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
-@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@output_options()
 def allocate(model, require, weights, params, fmt, output):
     """Component accuracy for a system accuracy: per source the largest magnitude
     that alone meets the requirement, and a root-sum-square allocation that meets
@@ -82,7 +97,8 @@ def allocate(model, require, weights, params, fmt, output):
     """
     from .analysis.allocate import allocate_all, parse_weights
     from .analysis.gate import model_requirements
-    from .render.tables import render_allocation
+    from .render.tables import allocation_json, allocation_rows, render_allocation
+    from .render.writers import columns_of
 
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
@@ -91,8 +107,11 @@ def allocate(model, require, weights, params, fmt, output):
         if not reqs:
             raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a "
                                    f"[[requirements]] array in the model file ({m.name!r} has none)")
-    result = allocate_all(m, reqs, weights=parse_weights(weights, [s.name for s in m.sources]), params=params)
-    emit(render_allocation(result, fmt), output)
+    with progress_bar(f"allocating {len(params)} parameters for {len(reqs)} requirements", show=bool(params)) as bar:
+        result = allocate_all(m, reqs, weights=parse_weights(weights, [s.name for s in m.sources]), params=params,
+                              progress=bar)
+    emit_document(fmt, output, m, render=lambda f: render_allocation(result, f),
+                  json_doc=lambda: allocation_json(result), sheets=lambda: {"allocation": columns_of(allocation_rows(result))})
 
 
 @click.command()
@@ -107,8 +126,7 @@ def allocate(model, require, weights, params, fmt, output):
 @click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_TIMES",
               help="Refuse more work than this, grid points x metric times x states (default 1e7, about ten "
                    "minutes on one core).")
-@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
-@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@output_options()
 def sweep(model, varies, metrics, jobs, max_work, fmt, output):
     """A metric over a grid of parameter values (the report's tables are such sweeps).
 
@@ -123,15 +141,19 @@ def sweep(model, varies, metrics, jobs, max_work, fmt, output):
           --metric "peak nav_error over 0..2 h" --metric "nav_error @ 1 h" --format csv
     """
     from .analysis.cost import MAX_SWEEP_WORK, check_work, sweep_work
-    from .render.tables import render_sweep
+    from .render.tables import render_sweep, sweep_json
+    from .render.writers import columns_of
     from .analysis.sweep import run_sweep
 
     m = load_model(model)
     work, how, option = sweep_work(m, varies, metrics)
     check_work(work, how, limit=max_work or MAX_SWEEP_WORK, option=option, unit="state-times",
                doc="docs/component-accuracy.md")
-    result = run_sweep(m, varies, metrics, workers=jobs)
-    emit(render_sweep(result, fmt), output)
+    with progress_bar("sweeping") as bar:
+        result = run_sweep(m, varies, metrics, workers=jobs, progress=bar)
+    step(f"swept {len(result.points)} grid points")
+    emit_document(fmt, output, m, render=lambda f: render_sweep(result, f), json_doc=lambda: sweep_json(result),
+                  sheets=lambda: {"sweep": columns_of(result.rows())})
 
 
 @click.command()
@@ -173,5 +195,6 @@ def report(out_dir, models_dir):
     """
     from .render.publish import publish
 
-    result = publish(out_dir, models_dir=models_dir)
-    click.echo(f"errbudget: wrote {len(result.files)} files to {out_dir}", err=True)
+    with progress_bar("writing the report") as bar:
+        result = publish(out_dir, models_dir=models_dir, progress=bar)
+    note(f"wrote {len(result.files)} files to {out_dir}")

@@ -116,7 +116,7 @@ def _check(model: Model, req: Requirement) -> None:
 
 
 def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float] | None = None,
-             params=()) -> Allocation:
+             params=(), progress=None) -> Allocation:
     """The component-accuracy table of ``model`` for ``requirement``.
 
     Parameters
@@ -128,6 +128,8 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
         Source name -> share weight of the joint allocation (default: all 1).
     params : sequence of str
         Dotted parameter keys to allocate as well (:func:`allocate_param`).
+    progress : callable, optional
+        ``progress(done, len(params))`` after each parameter's search.
 
     Returns
     -------
@@ -193,15 +195,23 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
         name=s.name, kind=s.kind, acts_on=s.acts_on, unit=s.unit, unit_scale=s.unit_scale, value=s.value,
         sensitivity=sens[s.name], contribution=contributions[i], alone_max=alone[s.name],
         weight=weights.get(s.name, 1.0), allocated=allocated[s.name]) for i, s in enumerate(model.sources))
-    param_rows = tuple(allocate_param(model, req, key) for key in params)
+    param_rows = []
+    for key in params:   # the costly part: a root search per parameter
+        param_rows.append(allocate_param(model, req, key))
+        if progress is not None:
+            progress(len(param_rows), len(params))
+    param_rows = tuple(param_rows)
     return Allocation(model=model.name, requirement=req, limit=limit, predicted=predicted,
                       predicted_allocated=predicted_allocated, sources=rows, params=param_rows,
                       radius=model.earth.radius)
 
 
 def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None = None,
-                 params=()) -> Allocation:
+                 params=(), progress=None) -> Allocation:
     """The component-accuracy table of ``model`` meeting *every* one of ``requirements``.
+
+    ``progress(done, total)``, if given, is called after each parameter's search
+    (``total`` = requirements x ``params``), as by :func:`allocate`.
 
     Each requirement j alone gives magnitudes :math:`v_i^j` (:func:`allocate`).
     The allocation that meets them all takes, per source, the smallest:
@@ -238,7 +248,10 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
     reqs = tuple(requirements)
     if not reqs:
         raise InputError("expected at least one requirement", field="requirements")
-    singles = [allocate(model, r, weights=weights, params=params) for r in reqs]
+    def tick(j):
+        return None if progress is None else (lambda done, _: progress(j * len(params) + done, len(reqs) * len(params)))
+
+    singles = [allocate(model, r, weights=weights, params=params, progress=tick(j)) for j, r in enumerate(reqs)]
     if len(singles) == 1:
         return singles[0]
     alone = {s.name: min(a.sources[i].alone_max for a in singles) for i, s in enumerate(singles[0].sources)}

@@ -144,7 +144,8 @@ def default_workers(n_points: int, metrics=()) -> int:
     return min(cores, n_points)
 
 
-def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step: float | None = None) -> SweepResult:
+def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step: float | None = None,
+              progress=None) -> SweepResult:
     """Evaluate ``metrics`` at every point of the grid of ``varies``.
 
     Parameters
@@ -158,6 +159,8 @@ def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step
         Processes; default :func:`default_workers`. 1 is serial.
     step : float, optional
         Grid step of peak searches, s (default :data:`errbudget.analysis.metrics.DEFAULT_STEP`).
+    progress : callable, optional
+        ``progress(done, total)`` after each grid point (e.g. :class:`errbudget.render.progress.Progress`).
 
     Returns
     -------
@@ -187,15 +190,19 @@ def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step
         point_model(model, varies, p)
     tasks = [(model, varies, p, metrics, step) for p in points]
     n = default_workers(len(points), metrics) if workers is None else max(1, int(workers))
+    report = progress or (lambda done, total: None)
     if n == 1:
-        values = [_evaluate_point(t) for t in tasks]
+        values = []
+        for t in tasks:
+            values.append(_evaluate_point(t))
+            report(len(values), len(tasks))
     else:
-        values = _parallel(tasks, n)
+        values = _parallel(tasks, n, report)
     return SweepResult(model=model.name, varies=varies, metrics=metrics, points=tuple(points),
                        values=tuple(values), radius=model.earth.radius)
 
 
-def _parallel(tasks, workers: int):
+def _parallel(tasks, workers: int, report=lambda done, total: None):
     """Evaluate ``tasks`` in ``workers`` spawned processes, in order.
 
     Worker processes are started with one BLAS thread each (the matrices are
@@ -211,7 +218,11 @@ def _parallel(tasks, workers: int):
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
             chunk = max(1, len(tasks) // (4 * workers))
-            return list(pool.map(_evaluate_point, tasks, chunksize=chunk))
+            values = []
+            for value in pool.map(_evaluate_point, tasks, chunksize=chunk):
+                values.append(value)
+                report(len(values), len(tasks))
+            return values
     finally:
         for k, v in saved.items():
             if v is None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import pathlib
 import stat
@@ -13,7 +14,19 @@ MAX_FILE_SIZE = 1 << 20
 
 
 def read_text(path, *, what: str = "model file", max_size: int = MAX_FILE_SIZE) -> str:
-    """The text of a regular file of at most ``max_size`` bytes (default :data:`MAX_FILE_SIZE`), UTF-8 (a BOM is dropped).
+    """The text of a regular file (:func:`read_text_hashed` without the hash)."""
+    return read_text_hashed(path, what=what, max_size=max_size)[0]
+
+
+def sha256_hex(data: bytes) -> str:
+    """The SHA-256 of ``data`` as 64 lower-case hexadecimal digits."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def read_text_hashed(path, *, what: str = "model file", max_size: int = MAX_FILE_SIZE) -> tuple[str, str]:
+    """The text of a regular file and the SHA-256 (hex) of its bytes as read (before decoding).
+
+    The text is that of at most ``max_size`` bytes (default :data:`MAX_FILE_SIZE`), UTF-8 (a BOM is dropped).
 
     Checks the file before reading it, so a FIFO, a device such as /dev/zero or
     a huge file is refused instead of hanging or filling memory.
@@ -45,7 +58,7 @@ def read_text(path, *, what: str = "model file", max_size: int = MAX_FILE_SIZE) 
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
         raise InputError("expected UTF-8 text, found UTF-16 (save the file as UTF-8)", source=name)
     try:
-        return data.decode("utf-8-sig")
+        return data.decode("utf-8-sig"), sha256_hex(data)
     except UnicodeDecodeError as exc:
         raise InputError(f"expected UTF-8 text, found the byte 0x{data[exc.start]:02x} at offset {exc.start}",
                          source=name) from None

@@ -20,7 +20,7 @@ from typing import Any
 from .. import units
 from ..errors import InputError, ModelError
 from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, check_mechanisation
-from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, shipped_models
+from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
 from .parameters import Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
 from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
                      SOURCE_REFERENCE_TIME, Key, check_value, defaults)
@@ -355,13 +355,16 @@ def notes(model: Model) -> tuple[str, ...]:
     return ()
 
 
-def loads(text: str, *, source: str = "<string>") -> Model:
+def loads(text: str, *, source: str = "<string>", sha256: str | None = None) -> Model:
     """Parse a model from TOML text (``source`` names it in error messages).
 
     A leading byte-order mark (as some Windows editors write) is ignored.
+    ``sha256`` is kept on the model (:attr:`Model.sha256`); by default the
+    SHA-256 of ``text`` encoded as UTF-8.
     """
     import tomllib
 
+    digest = sha256 if sha256 is not None else sha256_hex(text.encode("utf-8"))
     text = text.removeprefix("\ufeff")
     if "\x00" in text:
         raise ModelError("not a text file (it contains NUL characters); expected a TOML model file", source=source)
@@ -371,7 +374,7 @@ def loads(text: str, *, source: str = "<string>") -> Model:
         raise ModelError(f"not valid TOML ({exc})", source=source) from None
     except RecursionError:
         raise ModelError("not a model file: arrays or tables nested too deeply", source=source) from None
-    return from_dict(raw, source=source)
+    return replace(from_dict(raw, source=source), sha256=digest)
 
 
 def load(path) -> Model:
@@ -388,7 +391,8 @@ def load(path) -> Model:
     InputError
         If the file cannot be read or is not a valid model.
     """
-    return loads(read_text(path), source=str(path))
+    text, digest = read_text_hashed(path)
+    return loads(text, source=str(path), sha256=digest)
 
 
 def load_default() -> Model:

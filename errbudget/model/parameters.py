@@ -124,7 +124,8 @@ class Model:
     """A whole model file, validated, in SI units.
 
     ``extra`` holds sections owned by other modules (``alignment``,
-    ``requirements``, ``course`` …) as already-parsed objects.
+    ``requirements``, ``course`` …) as already-parsed objects. ``sha256`` is the
+    SHA-256 (hex) of the model file's bytes as read ("" for a model built in code).
     """
 
     name: str
@@ -138,6 +139,7 @@ class Model:
     description: str = ""
     path: str = "<model>"
     extra: dict[str, Any] = field(default_factory=dict)
+    sha256: str = ""
 
     @property
     def kmr(self) -> float:

@@ -4,7 +4,9 @@ Layout of the output folder::
 
     README.md                  index: every table and budget, links, plots
     tables/table_<id>.csv|.md  the report's tables (:mod:`errbudget.analysis.paper_tables`)
-    budgets/<model>.csv|.md    the budget of every model file, at the default times
+    tables/tables.xlsx         every table in one workbook, a sheet each (:mod:`errbudget.render.xlsx`)
+    budgets/<model>.csv|.md|.xlsx  the budget of every model file, at the default times (xlsx:
+                               a sheet per output and the model's provenance)
     allocations/<model>.csv|.md  the component-accuracy table of every model file for each
                                of its ``[[requirements]]`` (:mod:`errbudget.analysis.allocate`)
     plots/<model>.png          each budget against time up to 24 h (:mod:`errbudget.render.plot`)
@@ -86,7 +88,7 @@ def write_tables(out_dir, tables, formats=("csv", "md")) -> list[pathlib.Path]:
     return paths
 
 
-def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
+def publish(out_dir, *, models_dir=None, plots: bool = True, progress=None) -> Published:
     """Regenerate the published reports into ``out_dir``.
 
     Parameters
@@ -97,6 +99,8 @@ def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
         Folder of model files (see :func:`model_files`).
     plots : bool
         Draw the PNG plots.
+    progress : callable, optional
+        ``progress(done, total)`` after the tables and after each model.
 
     Returns
     -------
@@ -123,7 +127,7 @@ def publish(out_dir, *, models_dir=None, plots: bool = True) -> Published:
         _carry_over(final, out)
         for sub in ("tables", "budgets", "allocations", "plots"):
             make_dir(out / sub)
-        written = _generate(out, models, plots=plots)
+        written = _generate(out, models, plots=plots, progress=progress or (lambda done, total: None))
         swap_in(out, final)
     except BaseException:
         shutil.rmtree(out, ignore_errors=True)
@@ -222,12 +226,14 @@ def swap_in(new: pathlib.Path, final: pathlib.Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
-def _generate(out: pathlib.Path, models, *, plots: bool) -> list[str]:
+def _generate(out: pathlib.Path, models, *, plots: bool, progress) -> list[str]:
     """Write every published file into ``out``; returns their relative paths."""
     from ..analysis.budget import DEFAULT_TIMES, run_budget
-    from .output import write_text
+    from ..provenance import provenance
+    from .output import write_bytes, write_text
     from .tables import table_csv, table_markdown
-    from .budget import render_budget
+    from .budget import budget_columns, render_budget
+    from .xlsx import frame_columns, split_by, xlsx_bytes
     from ..analysis.paper_tables import report_tables
 
     written: list[str] = []
@@ -236,10 +242,16 @@ def _generate(out: pathlib.Path, models, *, plots: bool) -> list[str]:
         write_text(out / rel, text)
         written.append(rel)
 
+    def put_bytes(rel: str, data: bytes) -> None:
+        write_bytes(out / rel, data)
+        written.append(rel)
+
     tables = report_tables()
     for t in tables:
         put(f"tables/{t.slug}.csv", table_csv(t))
         put(f"tables/{t.slug}.md", table_markdown(t, level=1))
+    put_bytes("tables/tables.xlsx", xlsx_bytes({t.slug: frame_columns(t.frame(with_meta=True)) for t in tables}, None))
+    progress(1, len(models) + 1)
 
     budgets = []
     for m in models:
@@ -247,6 +259,7 @@ def _generate(out: pathlib.Path, models, *, plots: bool) -> list[str]:
         result = run_budget(m, DEFAULT_TIMES)
         put(f"budgets/{stem}.csv", render_budget(result, "csv"))
         put(f"budgets/{stem}.md", render_budget(result, "md"))
+        put_bytes(f"budgets/{stem}.xlsx", xlsx_bytes(split_by(budget_columns(result), "output"), provenance(m)))
         if plots:
             from .plot import plot_model
 
@@ -261,14 +274,15 @@ def _generate(out: pathlib.Path, models, *, plots: bool) -> list[str]:
             put(f"allocations/{stem}.csv", allocations_csv(allocations))
             put(f"allocations/{stem}.md", allocations_markdown(allocations))
         budgets.append((m, stem, result, len(requirements) if m.sources else 0))
+        progress(len(budgets) + 1, len(models) + 1)
 
     put("README.md", _index(tables, budgets, plots=plots))
     return written
 
 
 #: Generated files (relative glob patterns) that :func:`publish` owns in its output folder.
-OWNED = ("tables/table_*.csv", "tables/table_*.md", "budgets/*.csv", "budgets/*.md", "allocations/*.csv",
-         "allocations/*.md", "plots/*.png")
+OWNED = ("tables/table_*.csv", "tables/table_*.md", "tables/tables.xlsx", "budgets/*.csv", "budgets/*.md",
+         "budgets/*.xlsx", "allocations/*.csv", "allocations/*.md", "plots/*.png")
 
 
 def _stem(model) -> str:

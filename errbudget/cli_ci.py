@@ -1,0 +1,165 @@
+"""Command-line support for CI and spreadsheets: ``errbudget diff``, ``--format xlsx``, ``--quiet``/``--verbose``.
+
+Part of the command line (:mod:`errbudget.cli` imports it and registers
+``diff``). :func:`emit_document` is the one way a command writes its result:
+Markdown or CSV text, JSON with its provenance (:mod:`errbudget.provenance`), or
+an xlsx workbook (:mod:`errbudget.render.xlsx`, only to ``-o FILE``).
+"""
+
+from __future__ import annotations
+
+import contextvars
+import functools
+import time
+
+import click
+
+#: Output formats of a command that writes a table (``xlsx`` needs ``-o FILE``).
+TABLE_FORMATS = ("md", "csv", "json", "xlsx")
+
+#: ``--quiet`` / ``--verbose`` of the running command: -1, 0 or 1.
+_VERBOSITY: contextvars.ContextVar[int] = contextvars.ContextVar("errbudget_verbosity", default=0)
+_START: contextvars.ContextVar[float] = contextvars.ContextVar("errbudget_start", default=0.0)
+
+
+def set_verbosity(quiet: bool, verbose: bool) -> None:
+    """Set by the command group: quiet (no progress, no notes), verbose (steps and timing on stderr)."""
+    if quiet and verbose:
+        raise click.UsageError("--quiet and --verbose exclude each other")
+    _VERBOSITY.set(-1 if quiet else 1 if verbose else 0)
+    _START.set(time.perf_counter())
+
+
+def quiet() -> bool:
+    """Whether ``--quiet`` was given."""
+    return _VERBOSITY.get() < 0
+
+
+def note(message: str) -> None:
+    """An informational line on stderr (``errbudget: ...``), suppressed by ``--quiet``."""
+    if not quiet():
+        click.echo(f"errbudget: {message}", err=True)
+
+
+def step(message: str) -> None:
+    """A step with the time since the command started, on stderr with ``--verbose`` only."""
+    if _VERBOSITY.get() > 0:
+        click.echo(f"errbudget: [{time.perf_counter() - _START.get():7.3f} s] {message}", err=True)
+
+
+def progress(label: str, *, show: bool = True):
+    """A :class:`~errbudget.render.progress.Progress` on stderr, or None when ``--quiet`` (or not ``show``).
+
+    The caller closes it (``with`` or ``close()``) when it is not None.
+    """
+    from .render.progress import Progress
+
+    return Progress(label) if show and not quiet() else None
+
+
+class _NoProgress:
+    def __call__(self, done: int, total: int) -> None:
+        pass
+
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+
+def progress_bar(label: str, *, show: bool = True):
+    """``with progress_bar(label) as bar:`` -- ``bar`` is a Progress callback or None (``--quiet``)."""
+    bar = progress(label, show=show)
+    return bar if bar is not None else _NoProgress()
+
+
+def output_options(formats=TABLE_FORMATS, default: str = "md"):
+    """``--format`` and ``-o/--output`` of a command; ``--format xlsx`` without ``-o FILE`` is a usage error (exit 2),
+    refused before any work is done."""
+
+    def decorate(command):
+        @functools.wraps(command)
+        def wrapped(*args, **kwargs):
+            if kwargs.get("fmt") == "xlsx" and kwargs.get("output") in (None, "-"):
+                raise click.UsageError("--format xlsx writes a workbook: give the file with -o FILE.xlsx")
+            return command(*args, **kwargs)
+
+        wrapped = click.option("-o", "--output", metavar="FILE", default=None,
+                               help="Write to FILE instead of stdout ('-' = stdout; xlsx needs a FILE).")(wrapped)
+        return click.option("--format", "fmt", type=click.Choice(list(formats)), default=default,
+                            show_default=default is not None, help="Output format.")(wrapped)
+
+    return decorate
+
+
+def emit_document(fmt: str, output, model, *, render=None, json_doc=None, sheets=None) -> None:
+    """Write a command's result: the one helper behind every table and JSON output.
+
+    Parameters
+    ----------
+    fmt : str
+        ``md`` / ``csv`` (``render(fmt)`` gives the text), ``json`` (``json_doc()`` gives the
+        document; a top-level ``provenance`` of ``model`` is added) or ``xlsx`` (``sheets()`` gives
+        ``{name: columns}``; written with a provenance sheet to ``output``, which must be a file).
+    output : str or None
+        ``-o FILE``; None or ``-`` is stdout.
+    model : Model or None
+        The model the result was computed from (None: no model, e.g. the report's tables).
+    """
+    from .provenance import provenance, with_provenance
+    from .render.output import write_bytes, write_text
+
+    step(f"rendering {fmt}")
+    if fmt == "xlsx":
+        from .render.xlsx import xlsx_bytes
+
+        if output in (None, "-"):
+            raise click.UsageError("--format xlsx writes a workbook: give the file with -o FILE.xlsx")
+        write_bytes(output, xlsx_bytes(sheets(), provenance(model)))
+    elif fmt == "json":
+        from .render.budget import to_json
+
+        write_text(output, to_json(with_provenance(json_doc(), model)))
+    else:
+        write_text(output, render(fmt))
+    step(f"wrote {fmt} to {output or 'stdout'}")
+
+
+@click.command()
+@click.argument("old", metavar="OLD.json")
+@click.argument("new", metavar="NEW.json")
+@click.option("--tolerance", default="5%", show_default=True, metavar="PERCENT",
+              help="Allowed growth of a total RMS, e.g. 5% or 0.05.")
+@output_options()
+def diff(old, new, tolerance, fmt, output):
+    """Compare two budgets (``budget --format json``): per output, source and time
+    the old and new RMS, the change and the ratio, and the model parameters that
+    changed (from the provenance).
+
+    Exit 0 when no total grows by more than the tolerance, 1 when one does (the
+    row is named on stderr and marked in the table), 2 when the files are not
+    errbudget budgets or not comparable (different outputs or times: the message
+    says which).
+
+    \b
+    Example:
+      errbudget budget models/type1-paper.toml --format json -o old.json
+      errbudget budget my-change.toml --format json -o new.json
+      errbudget diff old.json new.json --tolerance 5% --format md
+    """
+    from .analysis.diff import diff_budgets, load_document, parse_tolerance
+    from .render.diff import diff_json, diff_sheets, diff_verdict, render_diff
+    from .render.output import protect
+
+    tol = parse_tolerance(tolerance, field="--tolerance")
+    for path in (old, new):
+        protect(path)
+    result = diff_budgets(load_document(old), load_document(new), tolerance=tol, old_name=old, new_name=new)
+    step(f"compared {len(result.rows)} rows, {len(result.params)} changed parameters")
+    emit_document(fmt, output, None, render=lambda f: render_diff(result, f), json_doc=lambda: diff_json(result),
+                  sheets=lambda: diff_sheets(result))
+    if not result.passed:
+        click.echo(f"errbudget: diff: {diff_verdict(result)}", err=True)
+        raise click.exceptions.Exit(1)
+    note(f"diff: {diff_verdict(result)}")

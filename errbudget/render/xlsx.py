@@ -1,0 +1,163 @@
+"""Excel workbooks (``--format xlsx``): numbers stored as numbers, whatever the spreadsheet's locale.
+
+A CSV opened with a German locale turns ``6.155685445200834e-05`` into text;
+an xlsx cell holds an IEEE double. One sheet per output or table (the same
+columns as the CSV, the unit in each header), and a ``provenance`` sheet
+(:mod:`errbudget.provenance`: version, model file, its SHA-256 and every
+resolved parameter with its SI unit). openpyxl is imported inside
+:func:`xlsx_bytes`, so commands that do not write a workbook do not pay for it.
+
+The bytes are deterministic: the workbook's creation and modification times are
+fixed and the zip entries carry a fixed date, so the same result gives the same file.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import numbers
+import re
+import zipfile
+from typing import Mapping, Sequence
+
+from .writers import Column
+
+#: Name of the provenance sheet.
+PROVENANCE_SHEET = "provenance"
+#: Longest sheet name Excel accepts.
+MAX_SHEET_NAME = 31
+#: Date written into the workbook's properties and zip entries (the zip format's earliest).
+FIXED_DATE = (1980, 1, 1, 0, 0, 0)
+
+_BAD_SHEET_CHARS = re.compile(r"[\[\]:*?/\\]")
+
+
+def sheet_name(name: str, taken: set[str]) -> str:
+    """A valid, unique Excel sheet name for ``name`` (at most 31 characters, no ``[]:*?/\\``).
+
+    Examples
+    --------
+    >>> sheet_name("nav_error [rad]", set())
+    'nav_error (rad)'
+    """
+    text = _BAD_SHEET_CHARS.sub(lambda m: {"[": "(", "]": ")"}.get(m.group(), "_"), str(name)).strip("'") or "sheet"
+    text = text[:MAX_SHEET_NAME]
+    candidate, k = text, 2
+    while candidate.lower() in {t.lower() for t in taken}:
+        suffix = f" ({k})"
+        candidate = text[:MAX_SHEET_NAME - len(suffix)] + suffix
+        k += 1
+    taken.add(candidate)
+    return candidate
+
+
+def cell(value):
+    """A value as stored in a cell: finite numbers as numbers, NaN/inf/None as an empty cell, text as text."""
+    if value is None or isinstance(value, bool):
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        x = float(value)
+        return x if math.isfinite(x) else None
+    return str(value)
+
+
+def split_by(columns: Sequence[Column], key: str = "output") -> dict[str, list[Column]]:
+    """Long-format columns as one table per value of column ``key`` (that column dropped), in order of appearance."""
+    columns = [(h, list(v)) for h, v in columns]
+    index = [h for h, _ in columns].index(key)
+    groups: dict[str, list[int]] = {}
+    for i, value in enumerate(columns[index][1]):
+        groups.setdefault(str(value), []).append(i)
+    return {g: [(h, [v[i] for i in rows]) for j, (h, v) in enumerate(columns) if j != index]
+            for g, rows in groups.items()}
+
+
+def frame_columns(frame) -> list[Column]:
+    """A :class:`pandas.DataFrame` as columns (plain Python values)."""
+    return [(str(c), frame[c].tolist()) for c in frame.columns]
+
+
+def provenance_rows(provenance: Mapping | None) -> list[Column]:
+    """The provenance as three columns ``key``, ``value``, ``unit``: one row per scalar, dotted keys."""
+    keys, values, unit_col = [], [], []
+    if provenance:
+        resolved = provenance.get("resolved_model") or {}
+        si_units = resolved.get("units", {}) if isinstance(resolved, dict) else {}
+        for k in ("errbudget_version", "model_path", "model_sha256"):
+            keys.append(k)
+            values.append(provenance.get(k))
+            unit_col.append("")
+
+        def walk(prefix: str, node, unit: str = "") -> None:
+            if isinstance(node, dict):
+                for k, v in node.items():
+                    if k == "units" and prefix == "resolved_model" or k.endswith("_unit"):
+                        continue
+                    own = node.get(f"{k}_unit", si_units.get(f"{prefix.removeprefix('resolved_model.')}.{k}", ""))
+                    walk(f"{prefix}.{k}", v, own)
+            elif isinstance(node, list):
+                for i, v in enumerate(node):
+                    walk(f"{prefix}[{i}]", v)
+            else:
+                keys.append(prefix)
+                values.append(node)
+                unit_col.append(unit)
+
+        walk("resolved_model", resolved)
+    return [("key", keys), ("value", values), ("unit", unit_col)]
+
+
+def xlsx_bytes(sheets: Mapping[str, Sequence[Column]], provenance: Mapping | None) -> bytes:
+    """A workbook with one sheet per entry of ``sheets`` and a ``provenance`` sheet.
+
+    Parameters
+    ----------
+    sheets : mapping of str to list of Column
+        Sheet name -> columns (``(header, values)``, as :mod:`errbudget.render.writers`);
+        the header row first, numbers stored as numbers (NaN and None as empty cells).
+    provenance : dict or None
+        :func:`errbudget.provenance.provenance` of the result (None: a sheet without a model).
+
+    Returns
+    -------
+    bytes
+        The ``.xlsx`` file.
+    """
+    from openpyxl import Workbook
+    from openpyxl.styles import Font
+
+    import datetime
+
+    wb = Workbook()
+    wb.remove(wb.active)
+    taken: set[str] = {PROVENANCE_SHEET}
+    bold = Font(bold=True)
+    named = [(sheet_name(name, taken), columns) for name, columns in sheets.items()]
+    for name, columns in [*named, (PROVENANCE_SHEET, provenance_rows(provenance))]:
+        ws = wb.create_sheet(name)
+        columns = [(h, list(v)) for h, v in columns]
+        ws.append([str(h) for h, _ in columns])
+        for c in ws[1]:
+            c.font = bold
+        for row in zip(*[v for _, v in columns]):
+            ws.append([cell(v) for v in row])
+        ws.freeze_panes = "A2"
+    when = datetime.datetime(*FIXED_DATE)
+    wb.properties.created = when
+    wb.properties.modified = when
+    wb.properties.creator = "errbudget"
+    buf = io.BytesIO()
+    wb.save(buf)
+    return _fixed_dates(buf.getvalue())
+
+
+def _fixed_dates(data: bytes) -> bytes:
+    """The same zip with every entry dated :data:`FIXED_DATE` (openpyxl stamps the current time)."""
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(data)) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+        for info in src.infolist():
+            dst.writestr(zipfile.ZipInfo(info.filename, date_time=FIXED_DATE), src.read(info.filename),
+                         compress_type=zipfile.ZIP_DEFLATED)
+    return out.getvalue()

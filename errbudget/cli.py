@@ -339,7 +339,7 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
     check_work(work, how, limit=max_work or MAX_MONTECARLO_WORK, option="--runs", unit="state-steps",
                doc="docs/montecarlo.md")
     show = progress if progress is not None else runs * len(times) >= PROGRESS_THRESHOLD
-    with progress_bar(f"simulating {runs} runs", show=show) as bar:
+    with progress_bar(f"simulating {runs} runs", show=show, delay=0.0) as bar:
         result = simulate(m, times, runs=runs, seed=seed, confidence=confidence,
                           batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=bar,
                           initial_condition=initial)

@@ -47,20 +47,36 @@ def step(message: str) -> None:
         click.echo(f"errbudget: [{time.perf_counter() - _START.get():7.3f} s] {message}", err=True)
 
 
-def progress(label: str, *, show: bool = True):
-    """A :class:`~errbudget.render.progress.Progress` on stderr, or None when ``--quiet`` (or not ``show``).
+#: Seconds a job runs before its progress is shown (so that quick runs print nothing); 0 with ``--verbose``.
+PROGRESS_DELAY = 2.0
 
-    The caller closes it (``with`` or ``close()``) when it is not None.
+
+class DelayedProgress:
+    """A :class:`~errbudget.render.progress.Progress` that starts drawing only after ``delay`` seconds.
+
+    A run that ends sooner prints nothing; a longer one shows its bar (terminal)
+    or a line per 10 % (CI logs) from then on, on stderr.
     """
-    from .render.progress import Progress
 
-    return Progress(label) if show and not quiet() else None
+    def __init__(self, label: str, *, delay: float):
+        from .render.progress import Progress
+
+        self.bar = Progress(label)
+        self.delay = delay
+        self.start = time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        if time.perf_counter() - self.start >= self.delay:
+            self.bar(done, total)
+
+    def __enter__(self) -> "DelayedProgress":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.bar.close()
 
 
 class _NoProgress:
-    def __call__(self, done: int, total: int) -> None:
-        pass
-
     def __enter__(self):
         return None
 
@@ -68,10 +84,15 @@ class _NoProgress:
         pass
 
 
-def progress_bar(label: str, *, show: bool = True):
-    """``with progress_bar(label) as bar:`` -- ``bar`` is a Progress callback or None (``--quiet``)."""
-    bar = progress(label, show=show)
-    return bar if bar is not None else _NoProgress()
+def progress_bar(label: str, *, show: bool = True, delay: float | None = None):
+    """``with progress_bar(label) as bar:`` -- ``bar`` is a progress callback ``bar(done, total)`` on stderr, or
+    None (``--quiet``, or not ``show``). It draws after ``delay`` seconds (default :data:`PROGRESS_DELAY`, 0 with
+    ``--verbose``)."""
+    if not show or quiet():
+        return _NoProgress()
+    if delay is None:
+        delay = 0.0 if _VERBOSITY.get() > 0 else PROGRESS_DELAY
+    return DelayedProgress(label, delay=delay)
 
 
 def output_options(formats=TABLE_FORMATS, default: str = "md"):

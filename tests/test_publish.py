@@ -30,7 +30,9 @@ def regenerated(tmp_path_factory):
     r = run("report", "--out-dir", str(out), "--models", str(ROOT / "models"), cwd=ROOT)  # in-process
     assert r.returncode == 0, r.stderr
     assert r.stdout == ""
-    assert re.fullmatch(r"errbudget: wrote \d+ files to .*\n", r.stderr), r.stderr
+    # progress lines (the run takes more than PROGRESS_DELAY), then the note
+    assert re.fullmatch(r"(errbudget: writing the report: \d+%\n)*errbudget: wrote \d+ files to .*\n", r.stderr), \
+        r.stderr
     return out
 
 
@@ -92,7 +94,7 @@ def test_stale_files_removed(tmp_path, monkeypatch):
     (tmp_path / "out" / "notes.txt").write_text("mine")
     result = pub.publish(tmp_path / "out", models_dir=models, plots=False)
     assert sorted(result.files) == ["README.md", "allocations/type2-paper.csv", "allocations/type2-paper.md",
-                                    "budgets/type2-paper.csv", "budgets/type2-paper.md"]
+                                    "budgets/type2-paper.csv", "budgets/type2-paper.md", "budgets/type2-paper.xlsx"]
     assert not (tmp_path / "out" / "budgets" / "removed-model.csv").exists()
     assert (tmp_path / "out" / "notes.txt").read_text() == "mine"
 
@@ -105,3 +107,30 @@ def test_deterministic_text(regenerated, tmp_path):
     paths = write_tables(tmp_path, report_tables(["1.1", "1.2"]), ("csv", "md"))
     for p in paths:
         assert p.read_bytes() == (regenerated / "tables" / p.name).read_bytes()
+
+
+def test_xlsx_beside_every_budget_csv(regenerated):
+    """The workbook written beside each budget CSV holds the same cells: a sheet per output, numbers as numbers."""
+    import openpyxl
+
+    for path in sorted((regenerated / "budgets").glob("*.csv")):
+        rows = list(csv.DictReader(io.StringIO(path.read_text())))
+        wb = openpyxl.load_workbook(path.with_suffix(".xlsx"))
+        outputs = list(dict.fromkeys(r["output"] for r in rows))
+        assert wb.sheetnames == [*outputs, "provenance"]
+        for o in outputs:
+            expected = [r for r in rows if r["output"] == o]
+            got = list(wb[o].iter_rows(values_only=True))
+            assert list(got[0]) == [h for h in expected[0] if h != "output"]
+            assert len(got) - 1 == len(expected)
+            for g, e in zip(got[1:], expected):
+                for h, value in zip(got[0], g):
+                    if e[h] == "":
+                        assert value is None, (path.name, h)
+                    elif isinstance(value, (int, float)):
+                        assert value == float(e[h]), (path.name, h)   # CSV holds repr: the same double
+                    else:
+                        assert value == e[h], (path.name, h)
+    tables = openpyxl.load_workbook(regenerated / "tables" / "tables.xlsx")
+    assert sorted(tables.sheetnames[:-1]) == sorted(p.stem for p in (regenerated / "tables").glob("table_*.csv"))
+    assert tables.sheetnames[-1] == "provenance"

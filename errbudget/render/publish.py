@@ -250,7 +250,9 @@ def _generate(out: pathlib.Path, models, *, plots: bool, progress) -> list[str]:
     for t in tables:
         put(f"tables/{t.slug}.csv", table_csv(t))
         put(f"tables/{t.slug}.md", table_markdown(t, level=1))
-    put_bytes("tables/tables.xlsx", xlsx_bytes({t.slug: frame_columns(t.frame(with_meta=True)) for t in tables}, None))
+    if tables:
+        sheets = {t.slug: frame_columns(t.frame(with_meta=True)) for t in tables}
+        put_bytes("tables/tables.xlsx", xlsx_bytes(sheets, None))
     progress(1, len(models) + 1)
 
     budgets = []

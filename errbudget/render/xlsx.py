@@ -7,8 +7,11 @@ columns as the CSV, the unit in each header), and a ``provenance`` sheet
 resolved parameter with its SI unit). openpyxl is imported inside
 :func:`xlsx_bytes`, so commands that do not write a workbook do not pay for it.
 
-The bytes are deterministic: the workbook's creation and modification times are
-fixed and the zip entries carry a fixed date, so the same result gives the same file.
+Every number is written with all 17 significant digits (``repr``): openpyxl
+writes ``%.16g``, which can change the last bit, so those cells' text is put
+right after openpyxl has written the file (:func:`_exact_numbers`). The bytes are
+deterministic: the workbook's creation and modification times are fixed and the
+zip entries carry a fixed date, so the same result gives the same file.
 """
 
 from __future__ import annotations
@@ -135,29 +138,54 @@ def xlsx_bytes(sheets: Mapping[str, Sequence[Column]], provenance: Mapping | Non
     taken: set[str] = {PROVENANCE_SHEET}
     bold = Font(bold=True)
     named = [(sheet_name(name, taken), columns) for name, columns in sheets.items()]
+    exact: list[dict[str, str]] = []     # per sheet: coordinate -> repr of a float that %.16g would round
     for name, columns in [*named, (PROVENANCE_SHEET, provenance_rows(provenance))]:
         ws = wb.create_sheet(name)
         columns = [(h, list(v)) for h, v in columns]
         ws.append([str(h) for h, _ in columns])
         for c in ws[1]:
             c.font = bold
+        fix = {}
         for row in zip(*[v for _, v in columns]):
             ws.append([cell(v) for v in row])
+            for c in ws[ws.max_row]:
+                if type(c.value) is float and float("%.16g" % c.value) != c.value:
+                    fix[c.coordinate] = repr(c.value)
         ws.freeze_panes = "A2"
+        exact.append(fix)
     when = datetime.datetime(*FIXED_DATE)
     wb.properties.created = when
-    wb.properties.modified = when
     wb.properties.creator = "errbudget"
     buf = io.BytesIO()
     wb.save(buf)
-    return _fixed_dates(buf.getvalue())
+    return _rezip(buf.getvalue(), {f"xl/worksheets/sheet{i + 1}.xml": fix for i, fix in enumerate(exact) if fix})
 
 
-def _fixed_dates(data: bytes) -> bytes:
-    """The same zip with every entry dated :data:`FIXED_DATE` (openpyxl stamps the current time)."""
+_MODIFIED = re.compile(rb"(<dcterms:modified[^>]*>)[^<]*(</dcterms:modified>)")
+_FIXED_W3CDTF = b"%04d-%02d-%02dT%02d:%02d:%02dZ" % FIXED_DATE
+_NUMBER_CELL = re.compile(rb'(<c r="([A-Z]+[0-9]+)"[^>]*><v>)([^<]*)(</v>)')
+
+
+def _exact_numbers(xml: bytes, fix: dict[str, str]) -> bytes:
+    """Sheet XML with the text of the cells in ``fix`` (coordinate -> ``repr``) replaced."""
+    def sub(m):
+        text = fix.get(m.group(2).decode())
+        return m.group(0) if text is None else m.group(1) + text.encode() + m.group(4)
+
+    return _NUMBER_CELL.sub(sub, xml)
+
+
+def _rezip(data: bytes, fixes: dict[str, dict[str, str]]) -> bytes:
+    """The same zip with every entry dated :data:`FIXED_DATE` (openpyxl stamps the current time) and the
+    numbers of ``fixes`` (sheet file -> coordinate -> text) written exactly."""
     out = io.BytesIO()
     with zipfile.ZipFile(io.BytesIO(data)) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
         for info in src.infolist():
-            dst.writestr(zipfile.ZipInfo(info.filename, date_time=FIXED_DATE), src.read(info.filename),
+            content = src.read(info.filename)
+            if info.filename in fixes:
+                content = _exact_numbers(content, fixes[info.filename])
+            elif info.filename == "docProps/core.xml":   # openpyxl sets "modified" to the time of saving
+                content = _MODIFIED.sub(rb"\g<1>" + _FIXED_W3CDTF + rb"\g<2>", content)
+            dst.writestr(zipfile.ZipInfo(info.filename, date_time=FIXED_DATE), content,
                          compress_type=zipfile.ZIP_DEFLATED)
     return out.getvalue()

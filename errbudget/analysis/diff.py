@@ -103,6 +103,8 @@ class BudgetDiff:
         Changed model parameters (empty when the provenances agree or one is missing).
     notes : tuple of str
         E.g. that a budget has no provenance.
+    files : tuple of (str or None, str or None)
+        ``(model_path, model_sha256)`` of the old and the new budget's provenance.
     """
 
     old_name: str
@@ -113,6 +115,7 @@ class BudgetDiff:
     rows: tuple[DiffRow, ...]
     params: tuple[ParamChange, ...]
     notes: tuple[str, ...] = ()
+    files: tuple[tuple[str | None, str | None], ...] = ()
 
     def exceeds(self, row: DiffRow) -> bool:
         """Whether ``row`` is a total that grew by more than the tolerance."""
@@ -265,6 +268,8 @@ def diff_budgets(old: dict, new: dict, *, tolerance: float = DEFAULT_TOLERANCE, 
         if p is None:
             notes.append(f"{name} has no provenance: the changed parameters are not known")
     params = changed_parameters(*prov) if all(p is not None for p in prov) else ()
+    files = tuple(((d.get("provenance") or {}).get("model_path"), (d.get("provenance") or {}).get("model_sha256"))
+                  for d in (old, new))
     return BudgetDiff(old_name=old_name, new_name=new_name, model_old=str(old.get("model", "")),
                       model_new=str(new.get("model", "")), tolerance=float(tolerance), rows=tuple(rows),
-                      params=params, notes=tuple(notes))
+                      params=params, notes=tuple(notes), files=files)

@@ -59,6 +59,7 @@ def diff_json(d) -> dict:
                   "ratio": r.ratio if r.ratio is None or math.isfinite(r.ratio) else None,
                   "exceeds": d.exceeds(r)} for r in d.rows],
         "parameters": [{"key": p.key, "unit": p.unit, "old": p.old, "new": p.new} for p in d.params],
+        "model_files": [{"model_path": path, "model_sha256": sha} for path, sha in d.files],
         "notes": list(d.notes),
     }
 
@@ -69,6 +70,10 @@ def diff_markdown(d) -> str:
     lines = [f"# Budget diff: {d.old_name} -> {d.new_name}", "", f"{'PASS' if d.passed else 'FAIL'}: "
              f"{diff_verdict(d)}.", ""]
     lines += [f"Note: {n}." for n in d.notes] + ([""] if d.notes else [])
+    shown = [f"`{path}` (sha256 {sha[:12]})" for path, sha in d.files if path and sha]
+    if len(shown) == 2:
+        lines += [f"Models: {d.model_old} {shown[0]} -> {d.model_new} {shown[1]}"
+                  + (" (the same file contents)." if d.files[0][1] == d.files[1][1] else "."), ""]
     if d.params:
         lines += ["## Changed model parameters (SI)", "", markdown_table(param_columns(d), floatfmt=".9g"), ""]
     elif not d.notes:

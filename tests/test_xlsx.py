@@ -229,3 +229,16 @@ def test_a_double_that_16_digits_would_round():
     assert float("%.16g" % x) != x
     wb = openpyxl.load_workbook(io.BytesIO(xlsx_bytes({"v": [("x [rad]", [x, None, "text"])]}, None)))
     assert [r[0] for r in wb["v"].iter_rows(min_row=2, values_only=True)] == [x, None, "text"]
+
+
+def test_tables_to_a_file(tmp_path):
+    out = tmp_path / "t.csv"
+    r = run("tables", "--table", "1.1", "--format", "csv", "-o", out)
+    assert r.returncode == 0 and r.stdout == ""
+    assert out.read_text() == run("tables", "--table", "1.1", "--format", "csv").stdout
+    r = run("tables", "--format", "xlsx", "-o", tmp_path / "t.xlsx", "--out-dir", tmp_path / "d")
+    assert r.returncode == 2 and "not --out-dir" in r.stderr
+    r = run("tables", "--table", "1.1", "-o", tmp_path / "t.md", "--out-dir", tmp_path / "d")
+    assert r.returncode == 2 and "exclude each other" in r.stderr
+    r = run("tables", "--format", "csv", "-o", tmp_path / "all.csv")
+    assert r.returncode == 2 and "CSV holds one table" in r.stderr

@@ -319,7 +319,8 @@ def _index(tables, budgets, *, plots: bool) -> str:
     rows = []
     for m, stem, result, _ in budgets:
         for o, output in enumerate(result.outputs):
-            row = {"model": f"[{m.name}](budgets/{stem}.md) ([csv](budgets/{stem}.csv))",
+            row = {"model": f"[{m.name}](budgets/{stem}.md) ([csv](budgets/{stem}.csv), "
+                            f"[xlsx](budgets/{stem}.xlsx))",
                    "mechanisation": m.mechanisation, "sources": len(m.sources), "output": output}
             for k, t in enumerate(result.times):
                 row[f"total @ {time_label(t)} [arcsec]"] = result.total_rms[k, o] * arcsec

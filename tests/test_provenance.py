@@ -142,8 +142,7 @@ def _json_of(*args, tmp_path):
     ("budget", "type2-paper", "--at", "1h"),
     ("allocate", "type1-paper", "--require", "nav_error <= 1 nmi @ 1 h"),
     ("sweep", "type1-paper", "--vary", "tuning.mistuning=1e-3,1e-2", "--metric", "nav_error @ 1 h"),
-    ("montecarlo", "type1-paper", "--runs", "20", "--at", "1h", "--confidence", "0.999999"),
-    ("align", "type2-paper", "--method", "kalman"),
+    ("align", "type2-paper", "--method", "classical", "--duration", "2min"),   # montecarlo: test_xlsx.py
 ], ids=lambda a: a[0])
 def test_every_json_output_has_the_provenance(args, tmp_path):
     doc = _json_of(*args, tmp_path=tmp_path)

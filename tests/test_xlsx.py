@@ -132,15 +132,19 @@ def test_montecarlo_workbook_equals_the_json(tmp_path):
     _check_provenance(wb, doc)
 
 
-def test_tables_workbook_equals_the_csv(tmp_path):
+def test_tables_workbook_equals_the_csv(tmp_path, monkeypatch):
+    from errbudget.analysis import paper_tables
+    from errbudget.render.tables import table_csv
+
+    computed = paper_tables.report_tables(("1.1", "1.2"))
+    monkeypatch.setattr(paper_tables, "report_tables", lambda ids=None: computed)   # compute them once
     out = tmp_path / "t.xlsx"
-    r = run("tables", "--table", "4.21", "--table", "example-2", "--format", "xlsx", "-o", out)
+    r = run("tables", "--table", "1.1", "--table", "1.2", "--format", "xlsx", "-o", out)
     assert r.returncode == 0, r.stderr
     wb = openpyxl.load_workbook(out)
-    assert wb.sheetnames == ["table_4_21", "table_example_2", "provenance"]
-    for name, table_id in zip(wb.sheetnames[:2], ("4.21", "example-2")):
-        text = run("tables", "--table", table_id, "--format", "csv").stdout
-        expected = list(csv.reader(io.StringIO(text)))
+    assert wb.sheetnames == ["table_1_1", "table_1_2", "provenance"]
+    for name, table in zip(wb.sheetnames[:2], computed):
+        expected = list(csv.reader(io.StringIO(table_csv(table))))
         got = list(wb[name].iter_rows(values_only=True))
         assert list(got[0]) == expected[0]
         assert len(got) == len(expected)

@@ -25,10 +25,11 @@ ANGLE_UNITS = (("rad", "rad"), ("arcsec", "arcsec"))
 def time_label(seconds: float) -> str:
     """A short human label for a time: ``600 s`` -> ``10 min``, ``3600`` -> ``1 h``."""
     s = float(seconds)
-    if s >= 3600 and math.isclose(s / 3600, round(s / 3600, 3)):
-        return f"{s / 3600:g} h"
-    if s >= 60 and math.isclose(s / 60, round(s / 60, 3)):
-        return f"{s / 60:g} min"
+    hour, minute = units.factor("h", "s"), units.factor("min", "s")
+    if s >= hour and math.isclose(s / hour, round(s / hour, 3)):
+        return f"{s / hour:g} h"
+    if s >= minute and math.isclose(s / minute, round(s / minute, 3)):
+        return f"{s / minute:g} min"
     return f"{s:g} s"
 
 
@@ -54,7 +55,7 @@ def budget_columns(result) -> list[Column]:
     rms_rad = np.concatenate(rms) if rms else np.zeros(0)
     t = np.tile(times, len(rms))
     columns = [(key, values) for key, values in text.items() if key != "axis" or any(values)]
-    return columns + [("time [s]", t.tolist()), ("time [h]", (t / 3600.0).tolist()), ("rms [rad]", rms_rad.tolist()),
+    return columns + [("time [s]", t.tolist()), ("time [h]", (t / units.factor("h", "s")).tolist()), ("rms [rad]", rms_rad.tolist()),
                       ("rms [arcsec]", (rms_rad * arcsec).tolist()),
                       ("position [m]", (rms_rad * np.asarray(to_m, dtype=float)).tolist())]
 

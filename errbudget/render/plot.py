@@ -19,6 +19,7 @@ import pathlib
 
 import numpy as np
 
+from .. import units
 from ..errors import InputError
 from ..plant.mechanisation import POSITION_OUTPUTS
 
@@ -58,7 +59,7 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
     from .. import units
 
     arcsec = units.convert(1.0, "rad", "arcsec")
-    hours = result.times / 3600.0
+    hours = result.times / units.factor("h", "s")
     n_out = len(result.outputs)
     n_entries = len(result.contributions) + 1 + (requirement is not None)
     legend_rows = (n_entries + 1) // 2
@@ -76,7 +77,7 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
             limit = requirement.limit_rad(result.radius) / requirement.sigma * arcsec
             label = f"requirement {requirement.text}" + (" (limit / k)" if requirement.sigma != 1 else "")
             ax.axhline(limit, color="red", linestyle="--", linewidth=1.2, label=label)
-            ax.plot([requirement.time / 3600.0], [limit], marker="v", color="red", markersize=8, linestyle="none")
+            ax.plot([requirement.time / units.factor("h", "s")], [limit], marker="v", color="red", markersize=8, linestyle="none")
         if log:
             ax.set_xscale("log")
             ax.set_yscale("log")

@@ -56,9 +56,7 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
     """A :class:`matplotlib.figure.Figure` of ``result`` (a :class:`~errbudget.analysis.budget.BudgetResult`)."""
     from matplotlib.figure import Figure
 
-    from .. import units
-
-    arcsec = units.convert(1.0, "rad", "arcsec")
+    arcsec = units.factor("rad", "arcsec")
     hours = result.times / units.factor("h", "s")
     n_out = len(result.outputs)
     n_entries = len(result.contributions) + 1 + (requirement is not None)

@@ -334,68 +334,6 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
 
 
 @cli.command()
-@MODEL_ARG
-@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
-              help="'OUTPUT <= VALUE @ TIME[, k sigma]', e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable. "
-                   "Added to the model file's [[requirements]].")
-@click.option("--junit", metavar="FILE", default=None,
-              help="Also write JUnit XML to FILE: one test case per requirement.")
-def gate(model, require, junit):
-    """Accuracy gate for CI: exit 0 when every requirement holds, 1 when any
-    fails, 2 for bad input (bad requirement, unknown output, unit that does not
-    fit), 3 for a numerical failure — including a predicted value that is not
-    finite, or exactly 0 where the model cannot give 0 (the gate fails closed).
-
-    Prints a verdict line and a Markdown table (predicted value = k x total RMS,
-    margin, largest contributing source); appends the table to
-    $GITHUB_STEP_SUMMARY when that is set. On exit 2 or 3 the JUnit file gets
-    an <error> test case and the summary an ERROR line, so CI shows the error.
-
-    \b
-    Example:
-      errbudget gate models/type1-paper.toml --require "nav_error <= 1 nmi @ 1 h" \\
-          --require "nav_error <= 3 nmi @ 4 h, 1 sigma" --junit gate.xml
-    """
-
-    from .render.checks import render_gate, step_summary
-    from .errors import ErrbudgetError
-    from .analysis.gate import collect_requirements, evaluate
-    from .render.junit import append_step_summary, write_junit
-
-    summary = os.environ.get("GITHUB_STEP_SUMMARY")
-    name = model or "type1-paper"
-    try:
-        m = load_model(model)
-        name = m.name
-        result = evaluate(m, collect_requirements(m, require))
-    except Exception as exc:
-        # CI must show the error, not "no results": JUnit <error> and a summary line, then exit 2/3
-        code = exc.exit_code if isinstance(exc, ErrbudgetError) else 3
-        line = error_line(exc) if isinstance(exc, ErrbudgetError) else f"internal error: {type(exc).__name__}: {exc}"
-        _report_gate_error(name, " ".join(line.split()), code, junit, summary)
-        raise
-    if junit:  # first, so that an unwritable path is an input error before any verdict is printed
-        try:
-            write_junit(result, junit)
-        except ErrbudgetError as exc:
-            _report_gate_error(name, error_line(exc), exc.exit_code, None, summary)
-            raise
-    emit(render_gate(result), None)
-    if summary:
-        append_step_summary(step_summary(result), summary)
-    if not result.passed:
-        raise click.exceptions.Exit(1)
-
-
-def _report_gate_error(model: str, message: str, code: int, junit, summary) -> None:
-    """The JUnit error case and summary line of a gate ending in exit 2 or 3; a failure to write them is a warning."""
-    from .render.junit import write_gate_error
-
-    for problem in write_gate_error(model, message, code, junit=junit, summary=summary):
-        click.echo(f"errbudget: {problem}", err=True)
-
-
-@cli.command()
 @click.argument("record", metavar="FILE")
 @click.option("--sample-rate", type=float, default=None, metavar="HZ",
               help="Sample rate of raw 'rate [UNIT]' samples (or give a 'time [s]' column).")
@@ -433,6 +371,7 @@ def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
 
 # the component-accuracy commands live beside this module; registered here, once cli is defined
 from .cli_accuracy import allocate, plot, report, sweep, tables  # noqa: E402
+from .cli_gate import gate  # noqa: E402
 
-for _command in (tables, allocate, sweep, plot, report):
+for _command in (gate, tables, allocate, sweep, plot, report):
     cli.add_command(_command)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pathlib
+import re
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -75,9 +76,11 @@ def test_evaluate_predicted_is_sigma_times_total_rms():
     result = gate.evaluate(model, reqs)
     budget = run_budget(model, [3600.0, 14400.0])
     first, second = result.checks
-    assert first.total_rms == budget.total_rms[0, 0] and first.predicted == first.total_rms
+    # a length limit: predicted in m, the RMS angle times the radius; an angle limit: rad
+    assert first.total_rms == budget.total_rms[0, 0] and first.predicted == first.total_rms * 6.4e6
+    assert first.unit == "m" and second.unit == "rad"
     assert second.predicted == 2 * budget.total_rms[1, 0]
-    assert first.limit == 1852.0 / 6.4e6 and first.passed and first.margin == first.limit - first.predicted
+    assert first.limit == 1852.0 and first.passed and first.margin == first.limit - first.predicted
     assert not second.passed and second.margin < 0 and not result.passed and result.failures == (second,)
     # largest source: the constant gyro unbalance, with its share of the total variance
     unbalance = budget.contribution("gyro unbalance").rms[0, 0]
@@ -122,11 +125,13 @@ def test_gate_pass(tmp_path):
     assert proc.stderr == ""
     lines = proc.stdout.splitlines()
     assert lines[0] == "PASS: all 3 requirements hold for type1-paper"
-    assert lines[2].startswith("| requirement | predicted | limit | margin | largest source | result |")
-    assert "| `nav_error <= 1 nmi @ 1 h` | 1420 m | 1852 m |" in proc.stdout
+    assert re.sub(r" +", " ", lines[2]) == "| requirement | predicted | limit | margin | largest source | result |"
+    # in the unit the requirement was written in (nmi stays nmi), beside SI
+    assert re.sub(r" +", " ", lines[4]).startswith("| `nav_error <= 1 nmi @ 1 h` | 0.767 nmi (1420 m) | "
+                                                    "1 nmi (1852 m) | 0.233 nmi (431.5 m) (+23.3%) |")
     text = summary.read_text()
     assert text.startswith("earlier step\n### errbudget gate: type1-paper (type1)\n")   # appended, not replaced
-    assert "| `nav_error <= 4 nmi @ 4 h` |" in text
+    assert "| `nav_error <= 4 nmi @ 4 h`  " in text
     root = ET.parse(junit).getroot()
     cases = root.findall("./testsuite/testcase")
     assert root.get("tests") == "3" and root.get("failures") == "0" and len(cases) == 3
@@ -144,8 +149,9 @@ def test_gate_fail(tmp_path):
     assert proc.stderr == ""
     verdict = proc.stdout.splitlines()[0]
     assert verdict.startswith("FAIL: 1 of 3 requirements fail for type1-paper; worst: nav_error <= 1000 m @ 1 h: "
-                              "predicted 1420 m > limit 1000 m, margin -420.5 m (-42.0%); largest source gyro unbalance")
-    assert proc.stdout.count("**FAIL**") == 1 and proc.stdout.count("| pass |") == 2
+                              "predicted 1420 m > limit 1000 m, margin -420.5 m (-42.0%); largest source gyro unbalance "
+                              "(92% of the variance)")
+    assert proc.stdout.count("**FAIL**") == 1 and proc.stdout.count("| pass     |") == 2
     assert "FAIL: 1 of 3" in summary.read_text()
     root = ET.parse(junit).getroot()
     suite = root.find("testsuite")
@@ -158,7 +164,7 @@ def test_gate_fail(tmp_path):
 @pytest.mark.parametrize("requirement, message", [
     ("nav_error < 1 nmi @ 1 h", "expected 'OUTPUT <= VALUE @ TIME[, k sigma]'"),
     ("north <= 1 nmi @ 1 h", "unknown output 'north' in 'north <= 1 nmi @ 1 h'; expected one of nav_error"),
-    ("nav_error <= 1 h @ 1 h", "expected 'rad' or 'm', found '1 h' (its dimension is [time])"),
+    ("nav_error <= 1 h @ 1 h", "expected 'rad' or 'm' or 'rad/s' or 'm/s', found '1 h' (its dimension is [time])"),
 ])
 def test_gate_bad_input_exits_2(tmp_path, requirement, message):
     junit = tmp_path / "gate.xml"

@@ -103,6 +103,10 @@ class Contribution:
         Contribution to each output at each time, rad (>= 0).
     response : numpy.ndarray or None, shape (T, p)
         Signed response of a deterministic source, rad; None for random sources.
+    mean_square : numpy.ndarray or None, shape (T, p, p)
+        The output mean-square matrix E[y yᵀ] = mean meanᵀ + covariance, rad²,
+        cross terms between outputs included (north/east for a horizontal
+        statistic); its diagonal is ``rms**2``. None when not computed.
     """
 
     name: str
@@ -111,6 +115,7 @@ class Contribution:
     axis: str | None
     rms: np.ndarray
     response: np.ndarray | None = None
+    mean_square: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -143,6 +148,27 @@ class BudgetResult:
         if not self.contributions:
             return np.zeros((self.times.size, len(self.outputs)))
         return np.sqrt(sum(c.rms**2 for c in self.contributions))
+
+    @property
+    def total_mean_square(self) -> np.ndarray:
+        """Sum over the sources of their output mean-square matrices, shape (T, p, p), rad².
+
+        The sources are independent, so the matrices add (its diagonal is
+        ``total_rms**2``); the off-diagonal terms are each source's own
+        correlation between outputs, e.g. north and east moved by one gyro bias.
+
+        Raises
+        ------
+        ValueError
+            If a row has no ``mean_square`` (made outside :func:`run_budget`).
+        """
+        p = len(self.outputs)
+        total = np.zeros((self.times.size, p, p))
+        for c in self.contributions:
+            if c.mean_square is None:
+                raise ValueError(f"budget row {c.name!r} carries no output mean-square matrix")
+            total += c.mean_square
+        return total
 
     def contribution(self, name: str) -> Contribution:
         """The row called ``name``."""
@@ -213,7 +239,8 @@ def response_rows(plant, sources, times) -> list[Contribution]:
         response = y[:, :, k]
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
                                  rms=np.abs(response),
-                                 response=response.copy() if src.kind == "deterministic" else None))
+                                 response=response.copy() if src.kind == "deterministic" else None,
+                                 mean_square=np.einsum("tp,tq->tpq", response, response)))   # y yᵀ
     return rows
 
 
@@ -221,8 +248,11 @@ def _row(system: SourceSystem, name, acts_on, kind, axis, times) -> Contribution
     what = f"source {name!r}"
     prop = propagate(system.f, system.w, system.h, system.x0, None, times, what=what,
                      p0_factor=system.initial_factor(what=f"{what}: initial covariance"))
+    # E[y yᵀ] = mean meanᵀ + covariance (the covariance with its cross terms, from the factor)
+    mean_square = np.einsum("tp,tq->tpq", prop.mean, prop.mean) + prop.cov
     return Contribution(name=name, acts_on=acts_on, kind=kind, axis=axis, rms=prop.rms,
-                        response=prop.mean.copy() if system.deterministic else None)
+                        response=prop.mean.copy() if system.deterministic else None,
+                        mean_square=0.5 * (mean_square + np.swapaxes(mean_square, 1, 2)))
 
 
 def initial_condition_system(plant, states: tuple[str, ...], cov, *, sources=(), scales=()) -> SourceSystem:

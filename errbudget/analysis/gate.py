@@ -2,10 +2,17 @@
 
 A requirement ``OUTPUT <= LIMIT @ TIME[, k sigma]``
 (:mod:`errbudget.model.requirements`) holds when the predicted value — k times the
-total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.analysis.budget.run_budget` —
-does not exceed ``LIMIT``. The gate evaluates every requirement on one budget
-run, with the margin (limit − predicted) and the source that contributes the
-largest share of the variance, so that a failing build says what to fix.
+total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.analysis.budget.run_budget`,
+times the output's radius for a length limit, divided by ``TIME`` for a rate —
+does not exceed ``LIMIT``. A ``horizontal CEP50|CEP95|2DRMS`` requirement is the
+statistic of the joint north/east position error, exact from the 2×2 covariance
+summed over the sources with their cross terms
+(:func:`errbudget.analysis.horizontal.horizontal_covariance`). The gate
+evaluates every requirement on one budget run, with the margin (limit −
+predicted) and the source that contributes the largest share of the variance
+(of the horizontal mean square, σ_N² + σ_E², for a horizontal statistic), so
+that a failing build says what to fix. Every value is in the requirement's SI
+unit (:attr:`~errbudget.model.requirements.Requirement.si_unit`).
 
 Requirements come from ``--require`` options and from the model file::
 
@@ -14,6 +21,12 @@ Requirements come from ``--require`` options and from the model file::
     limit = "1 nmi"        # an angle, or a length (divided by the Earth radius)
     time = "1 h"
     sigma = 1              # optional multiplier k of the RMS, default 1
+
+    [[requirements]]
+    output = "horizontal"  # three-axis models: the joint north/east error
+    statistic = "CEP50"    # or CEP95, 2DRMS
+    limit = "1 nmi/h"      # a length, or a length per time (the value at t divided by t)
+    time = "8 h"
 
 :func:`parse_requirements_section` reads that array (registered in
 :data:`errbudget.model.modelfile.SECTION_PARSERS`). This module only computes;
@@ -25,6 +38,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from typing import Sequence
+
+import numpy as np
 
 from ..errors import NumericalError, RequirementError
 from ..model.parameters import Model
@@ -46,15 +61,18 @@ class RequirementCheck:
     ----------
     requirement : Requirement
     total_rms : float
-        Predicted total RMS of the output at the requirement's time, rad.
+        Total RMS of the output at the requirement's time, rad; for a
+        horizontal statistic the distance RMS √(σ_N² + σ_E²), m.
     predicted : float
-        ``sigma * total_rms``, rad: the value compared with the limit.
+        The value compared with the limit, in ``requirement.si_unit`` (m, rad,
+        m/s, rad/s): k times the total RMS (times the output's radius for a
+        length, divided by the time for a rate), or the horizontal statistic.
     limit : float
-        The limit as an angle, rad.
+        The limit, in ``requirement.si_unit``.
     largest_source : str
         The source with the largest contribution at that time.
     largest_share : float
-        Its share of the total variance, 0…1.
+        Its share of the total variance (horizontal: of σ_N² + σ_E²), 0…1.
     """
 
     requirement: Requirement
@@ -65,13 +83,18 @@ class RequirementCheck:
     largest_share: float
 
     @property
+    def unit(self) -> str:
+        """The SI unit of ``predicted``, ``limit`` and ``margin``."""
+        return self.requirement.si_unit
+
+    @property
     def passed(self) -> bool:
         """True when the predicted value is finite and does not exceed the limit (fails closed)."""
         return math.isfinite(self.predicted) and math.isfinite(self.limit) and self.predicted <= self.limit
 
     @property
     def margin(self) -> float:
-        """Limit − predicted, rad (negative when the requirement fails)."""
+        """Limit − predicted, in :attr:`unit` (negative when the requirement fails)."""
         return self.limit - self.predicted
 
     @property
@@ -88,14 +111,27 @@ class GateResult:
     ----------
     model, mechanisation : str
     radius : float
-        Earth radius, m (a length limit is an angle times the radius).
+        Earth radius, m.
     checks : tuple of RequirementCheck
+    times : tuple of float
+        The requirement times, s (sorted, unique).
+    outputs : tuple of str
+        The model's outputs.
+    total_rms : numpy.ndarray or None, shape (len(times), len(outputs))
+        Total RMS of every output at every requirement time, rad (what a
+        baseline comparison checks beside the requirements).
+    model_path : str or None
+        The model file, when loaded from one.
     """
 
     model: str
     mechanisation: str
     radius: float
     checks: tuple[RequirementCheck, ...]
+    times: tuple[float, ...] = ()
+    outputs: tuple[str, ...] = ()
+    total_rms: object = None
+    model_path: str | None = None
 
     @property
     def passed(self) -> bool:
@@ -145,9 +181,10 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     Raises
     ------
     RequirementError
-        For an empty list, a requirement on an output the model does not have,
-        a length limit on an output that is not a position (``azimuth``), or a
-        limit that is not a finite positive number.
+        For an empty list, a requirement on an output the model does not have
+        (``horizontal`` on a single-axis model), a length limit on an output
+        that is not a position (``azimuth``), or a limit that is not a finite
+        positive number.
     NumericalError
         The gate fails closed (:func:`check_prediction`): a predicted value
         that is not finite, or exactly zero at t > 0 from a model whose sources
@@ -157,8 +194,8 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     --------
     >>> from errbudget.model.modelfile import load_default
     >>> result = evaluate(load_default(), [parse_requirement("nav_error <= 1 nmi @ 1 h")])
-    >>> result.passed, result.checks[0].largest_source
-    (True, 'gyro unbalance')
+    >>> result.passed, result.checks[0].largest_source, result.checks[0].unit
+    (True, 'gyro unbalance', 'm')
     """
     from .budget import run_budget
     from ..plant.mechanisation import outputs
@@ -175,23 +212,62 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
         r.check_outputs(names)
     times = sorted({r.time for r in reqs})
     budget = run_budget(model, times)
-    total = budget.total_rms
     checks = []
     for r in reqs:
-        k, o = times.index(r.time), budget.output_index(r.output)
-        rms = float(total[k, o])
-        check_prediction(model, r, r.sigma * rms)
-        shares = [(float(c.rms[k, o]), c.name) for c in budget.contributions]
-        top_rms, top_name = max(shares, key=lambda s: s[0]) if shares else (0.0, "")
-        checks.append(RequirementCheck(requirement=r, total_rms=rms, predicted=r.sigma * rms,
-                                       limit=r.limit_rad(budget.radius), largest_source=top_name,
-                                       largest_share=(top_rms / rms) ** 2 if rms > 0 else 0.0))
+        k = times.index(r.time)
+        predicted, rms, shares = predict(budget, model, r, k)
+        check_prediction(model, r, predicted)
+        top_share, top_name = max(zip(shares, (c.name for c in budget.contributions)), key=lambda s: s[0]) \
+            if shares else (0.0, "")
+        checks.append(RequirementCheck(requirement=r, total_rms=rms, predicted=predicted, limit=r.limit,
+                                       largest_source=top_name, largest_share=top_share))
     return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
-                      checks=tuple(checks))
+                      checks=tuple(checks), times=tuple(times), outputs=tuple(budget.outputs),
+                      total_rms=budget.total_rms, model_path=getattr(model, "path", None))
+
+
+def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple[float, float, list[float]]:
+    """The value of ``requirement`` on ``budget`` at time ``budget.times[index]``.
+
+    Parameters
+    ----------
+    budget : BudgetResult
+        A budget of ``model`` whose times include the requirement's.
+    model : Model
+    requirement : Requirement
+    index : int
+        Index of the requirement's time in ``budget.times``.
+
+    Returns
+    -------
+    predicted : float
+        In ``requirement.si_unit``: k · total RMS (× the output's radius for a
+        length; ÷ t for a rate), or the horizontal statistic of the summed 2×2
+        covariance (÷ t for a rate).
+    total_rms : float
+        Total RMS of the output, rad (horizontal: distance RMS, m).
+    shares : list of float
+        Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
+    """
+    from .horizontal import horizontal_covariance, output_radius, source_covariances, statistic
+
+    r, k = requirement, index
+    per_time = r.time if r.rate else 1.0
+    if r.horizontal:
+        cov = horizontal_covariance(budget, model)[k]          # Σ_i diag(r) M_i diag(r), m²
+        traces = [float(np.trace(c[k])) for c in source_covariances(budget, model)]
+        trace = float(np.trace(cov))
+        shares = [t / trace if trace > 0 else 0.0 for t in traces]
+        return float(statistic(r.statistic, cov)) / per_time, math.sqrt(max(trace, 0.0)), shares
+    o = budget.output_index(r.output)
+    rms = float(budget.total_rms[k, o])
+    scale = output_radius(model, r.output) if r.limit_is_length else 1.0
+    shares = [(float(c.rms[k, o]) / rms) ** 2 if rms > 0 else 0.0 for c in budget.contributions]
+    return r.sigma * rms * scale / per_time, rms, shares
 
 
 def check_prediction(model: Model, requirement: Requirement, predicted: float) -> None:
-    """Fail closed: refuse a predicted value (rad) that cannot be a real prediction of ``model``.
+    """Fail closed: refuse a predicted value (in the requirement's SI unit) that cannot be a real prediction of ``model``.
 
     The second line of defence behind the model file's validation: a value that
     is not finite (nan or inf from an absurd input or an overflow), or exactly

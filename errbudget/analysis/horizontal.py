@@ -22,7 +22,11 @@ error below 1e-14 for every shape and p ≥ 1e-10). The radius for a probability
 :func:`scipy.optimize.brentq` between the rank-one radius √λ1·√(χ²₁⁻¹(p)) and
 the circular one √(−2 λ1 ln(1 − p)), which bracket it.
 
-The integrator will move this module into an ``analysis`` package.
+Applied to a budget (:func:`horizontal_covariance`): the 2×2 covariance of the
+north/east position error in m² is the sum over the independent sources of each
+source's north/east mean-square matrix (cross terms included,
+:attr:`errbudget.analysis.budget.BudgetResult.total_mean_square`), scaled by the
+radii of :func:`position_radii`.
 """
 
 from __future__ import annotations
@@ -32,6 +36,83 @@ import math
 import numpy as np
 
 from ..errors import InputError
+
+
+#: Horizontal statistics by their requirement spelling (:mod:`errbudget.model.requirements`).
+STATISTICS = ("CEP50", "CEP95", "2DRMS")
+
+
+def position_radii(model) -> tuple[float, float]:
+    """The radii that turn the north and east angular errors into metres, (r_north, r_east), m.
+
+    The one place that choice is made: a north error ε_N is ε_N·r_north and an
+    east error ε_E·r_east. For the report's spherical Earth both are the radius
+    (``model.earth.radius``); an ellipsoidal Earth gives the meridian radius R_M
+    (north) and the prime-vertical radius R_N (east).
+
+    Parameters
+    ----------
+    model : errbudget.model.parameters.Model
+
+    Returns
+    -------
+    tuple of float
+        (r_north, r_east), m.
+    """
+    r = float(model.earth.radius)
+    return r, r
+
+
+def output_radius(model, output: str) -> float:
+    """The radius of one position output, m: r_north for ``north``, r_east for ``east``, else the Earth radius."""
+    r_north, r_east = position_radii(model)
+    return {"north": r_north, "east": r_east}.get(output, float(model.earth.radius))
+
+
+def horizontal_covariance(budget, model) -> np.ndarray:
+    """The north/east position-error covariance of a budget, shape (T, 2, 2), m².
+
+    ``C = diag(r) M_NE diag(r)`` with ``M_NE`` the north/east block of the sum
+    over sources of their output mean-square matrices, rad², and r the radii of
+    :func:`position_radii`.
+
+    Raises
+    ------
+    InputError
+        If the budget has no north and east outputs.
+    """
+    if "north" not in budget.outputs or "east" not in budget.outputs:
+        raise InputError(f"expected a budget with north and east outputs, found {', '.join(budget.outputs)}",
+                         field="output")
+    idx = [budget.output_index("north"), budget.output_index("east")]
+    m = budget.total_mean_square[:, idx][:, :, idx]
+    r = np.asarray(position_radii(model))
+    return m * np.outer(r, r)
+
+
+def source_covariances(budget, model) -> np.ndarray:
+    """Each row's north/east mean-square matrix in m², shape (rows, T, 2, 2) (their sum: :func:`horizontal_covariance`)."""
+    if "north" not in budget.outputs or "east" not in budget.outputs:
+        raise InputError(f"expected a budget with north and east outputs, found {', '.join(budget.outputs)}",
+                         field="output")
+    idx = [budget.output_index("north"), budget.output_index("east")]
+    r = np.asarray(position_radii(model))
+    rows = [c.mean_square[:, idx][:, :, idx] * np.outer(r, r) for c in budget.contributions]
+    return np.asarray(rows).reshape(len(rows), budget.times.size, 2, 2)
+
+
+def statistic(name: str, cov2) -> float | np.ndarray:
+    """The horizontal statistic ``name`` (``"CEP50"``, ``"CEP95"``, ``"2DRMS"``) of ``cov2``, m (or rad).
+
+    Raises
+    ------
+    InputError
+        For an unknown statistic or a bad covariance.
+    """
+    funcs = {"CEP50": cep50, "CEP95": cep95, "2DRMS": drms2}
+    if name not in funcs:
+        raise InputError(f"expected one of {', '.join(STATISTICS)}, found {name!r}", field="statistic")
+    return funcs[name](cov2)
 
 
 def _graded_rule(levels: int = 60, order: int = 10) -> tuple[np.ndarray, np.ndarray]:

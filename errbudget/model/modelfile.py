@@ -301,9 +301,10 @@ def check_model(model: Model) -> None:
     check_ranges(model)
     plant = build_plant(model)
     for i, req in enumerate(model.extra.get("requirements", ())):
-        if req.output not in plant.outputs:
-            raise ModelError(f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}), "
-                             f"found {req.output!r}", field=f"requirements[{i}].output")
+        if not req.known_output(plant.outputs):
+            raise ModelError(f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}"
+                             f"{', horizontal' if 'north' in plant.outputs else ''}), found {req.output!r}",
+                             field=f"requirements[{i}].output")
     for s in model.sources:
         try:
             augment(plant, s)

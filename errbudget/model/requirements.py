@@ -1,19 +1,40 @@
-"""Accuracy requirements: ``OUTPUT <= VALUE @ TIME[, k sigma]``.
+"""Accuracy requirements: ``OUTPUT [STATISTIC] <= VALUE @ TIME[, k sigma]``.
 
-Shared by ``errbudget allocate`` and ``errbudget gate``. ``VALUE`` is an angle
-(``"30 arcsec"``) or a length (``"1 nmi"``, ``"160 m"``: divided by the Earth
-radius r, since a position error is ε·r); ``TIME`` is a time (``"1 h"``); the
-optional ``k sigma`` multiplies the predicted RMS (default 1). Examples::
+Shared by ``errbudget allocate``, ``errbudget gate``, ``errbudget plot`` and the
+model file's ``[[requirements]]``: this module is the one parser. Forms::
 
-    nav_error <= 1 nmi @ 1 h
+    nav_error <= 1 nmi @ 1 h                 # k times the total RMS of one output
     north <= 160 m @ 4 h, 3 sigma
+    azimuth <= 10 arcmin @ 4 h
+    nav_error <= 1 nmi/h @ 8 h               # rate form: the value at t divided by t
+    horizontal CEP50 <= 1 nmi @ 1 h          # three-axis models: the joint north/east error
+    horizontal CEP95 <= 2.5 nmi @ 4 h
+    horizontal 2DRMS <= 3 nmi @ 4 h
+    horizontal CEP50 <= 1 nmi/h @ 8 h
+
+``VALUE`` is an angle (``"30 arcsec"``), a length (``"1 nmi"``, ``"160 m"``), or
+either per time (``"1 nmi/h"``, ``"1 arcmin/h"``: the rate form, the value at
+``TIME`` divided by ``TIME``). A length on a single output is the angle times
+that output's radius (:func:`errbudget.analysis.horizontal.position_radii`).
+``TIME`` is a time (``"1 h"``); the optional ``k sigma`` multiplies the
+predicted RMS (default 1).
+
+``horizontal`` with a statistic ``CEP50``, ``CEP95`` or ``2DRMS`` (any case)
+is the joint north/east position error of a three-axis model, computed exactly
+from its 2×2 covariance (:mod:`errbudget.analysis.horizontal`); its limit is a
+length (or a length per time), and it takes no ``k sigma`` (a CEP is already a
+probability).
+
+The unit the user wrote is kept (:attr:`Requirement.unit`), so that results are
+reported in it beside SI (:meth:`Requirement.to_user`).
 
 The same requirement as a ``[[requirements]]`` table of a model file
-(:func:`parse_requirements_section`) goes through the same checks
-(:func:`make_requirement`). Valid ranges: ``k`` from :data:`MIN_SIGMA` to
-:data:`MAX_SIGMA`; an angle limit from :data:`MIN_ANGLE_LIMIT` to
-:data:`MAX_ANGLE_LIMIT`; a length limit from :data:`MIN_LENGTH_LIMIT` to
-:data:`MAX_LENGTH_LIMIT`; a time from 0 to :data:`errbudget.units.MAX_TIME`.
+(:func:`parse_requirements_section`; keys ``output``, ``statistic``, ``limit``,
+``time``, ``sigma``) goes through the same checks (:func:`make_requirement`).
+Valid ranges: ``k`` from :data:`MIN_SIGMA` to :data:`MAX_SIGMA`; an angle limit
+(at ``TIME``, for a rate) from :data:`MIN_ANGLE_LIMIT` to :data:`MAX_ANGLE_LIMIT`;
+a length limit from :data:`MIN_LENGTH_LIMIT` to :data:`MAX_LENGTH_LIMIT`; a time
+from 0 to :data:`errbudget.units.MAX_TIME` (more than 0 for a rate).
 """
 
 from __future__ import annotations
@@ -26,8 +47,8 @@ from .. import units
 from ..errors import RequirementError
 
 _PATTERN = re.compile(
-    r"^\s*(?P<output>[A-Za-z_][A-Za-z_0-9]*)\s*<=\s*(?P<value>[^@]+?)\s*@\s*(?P<time>[^,]+?)\s*"
-    r"(?:,\s*(?P<sigma>\S+?)\s*sigma\s*)?$"
+    r"^\s*(?P<output>[A-Za-z_][A-Za-z_0-9]*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*<=\s*(?P<value>[^@]+?)\s*@\s*"
+    r"(?P<time>[^,]+?)\s*(?:,\s*(?P<sigma>\S+?)\s*sigma\s*)?$"
 )
 _SIGMA = re.compile(r"^[+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$")
 
@@ -38,8 +59,15 @@ MIN_ANGLE_LIMIT, MAX_ANGLE_LIMIT = 1e-9, math.pi
 #: Range of a length limit, m: 1 mm to 2e7 m (half the Earth's circumference).
 MIN_LENGTH_LIMIT, MAX_LENGTH_LIMIT = 1e-3, 2e7
 
+#: The joint north/east output of a three-axis model (needs a statistic).
+HORIZONTAL = "horizontal"
+#: Statistics of a horizontal requirement, canonical spelling (matched in any case).
+HORIZONTAL_STATISTICS = ("CEP50", "CEP95", "2DRMS")
+#: The statistic of a single-output requirement: k times the total RMS.
+RMS = "rms"
+
 #: Keys of one ``[[requirements]]`` entry.
-REQUIREMENT_KEYS = ("output", "limit", "time", "sigma")
+REQUIREMENT_KEYS = ("output", "statistic", "limit", "time", "sigma")
 
 
 @dataclass(frozen=True)
@@ -49,17 +77,25 @@ class Requirement:
     Attributes
     ----------
     output : str
-        Output name (``nav_error``, ``north``, ``east``, ``azimuth``).
+        Output name (``nav_error``, ``north``, ``east``, ``azimuth``) or ``horizontal``.
     limit : float
-        The limit in SI: rad if ``limit_is_length`` is False, else m.
+        The limit in SI, :attr:`si_unit`: rad, m, rad/s or m/s.
     limit_is_length : bool
-        Whether the limit was given as a position (m) rather than an angle.
+        Whether the limit is a position (m, or m/s for a rate) rather than an angle.
     time : float
         When it applies, s.
     sigma : float
-        Multiplier k of the predicted RMS.
+        Multiplier k of the predicted RMS (1 for a horizontal statistic).
     text : str
         The requirement as written.
+    statistic : str
+        ``"rms"`` for one output; ``"CEP50"``, ``"CEP95"`` or ``"2DRMS"`` for ``horizontal``.
+    rate : bool
+        Rate form: the limit is per time, compared with the value at ``time`` divided by ``time``.
+    unit : str
+        The limit's unit as the user wrote it (``"nmi"``, ``"nmi/h"``, ``"arcmin"``).
+    limit_as_written : float
+        The limit's number as the user wrote it, in :attr:`unit` (None if unknown).
     """
 
     output: str
@@ -68,35 +104,91 @@ class Requirement:
     time: float
     sigma: float = 1.0
     text: str = ""
+    statistic: str = RMS
+    rate: bool = False
+    unit: str = ""
+    limit_as_written: float | None = None
+
+    @property
+    def horizontal(self) -> bool:
+        """Whether this is a horizontal (joint north/east) statistic."""
+        return self.output == HORIZONTAL
+
+    @property
+    def si_unit(self) -> str:
+        """The SI unit of :attr:`limit` and of predicted values: ``m``, ``rad``, ``m/s`` or ``rad/s``."""
+        return ("m" if self.limit_is_length else "rad") + ("/s" if self.rate else "")
+
+    @property
+    def limit_at_time(self) -> float:
+        """The limit on the value at :attr:`time` (a rate times the time), m or rad."""
+        return self.limit * self.time if self.rate else self.limit
 
     def limit_rad(self, radius: float) -> float:
-        """The limit as an angle, rad (a length is divided by ``radius``, m)."""
-        return self.limit / radius if self.limit_is_length else self.limit
+        """The limit at :attr:`time` as an angle, rad (a length is divided by ``radius``, m)."""
+        return self.limit_at_time / radius if self.limit_is_length else self.limit_at_time
+
+    def to_user(self, value_si: float) -> float:
+        """A value in :attr:`si_unit` converted to the user's :attr:`unit` (unchanged if there is none)."""
+        if not self.unit:
+            return float(value_si)
+        return float(value_si) * units.factor(self.si_unit, self.unit)
+
+    def known_output(self, outputs) -> bool:
+        """Whether a model with ``outputs`` has this requirement's output (``horizontal``: north and east)."""
+        if self.horizontal:
+            return "north" in outputs and "east" in outputs
+        return self.output in outputs
 
     def check_outputs(self, outputs) -> None:
         """Raise :class:`RequirementError` if the model has no such output, or a length limits an angle-only output."""
         from ..plant.mechanisation import POSITION_OUTPUTS
 
-        if self.output not in outputs:
+        outputs = tuple(outputs)
+        if self.horizontal and not self.known_output(outputs):
+            raise RequirementError(f"{self.text!r} needs a three-axis model (north and east outputs); this model "
+                                   f"has {', '.join(outputs)}", field="requirement")
+        if not self.known_output(outputs):
             raise RequirementError(f"unknown output {self.output!r} in {self.text!r}; expected one of "
                                    f"{', '.join(outputs)}", field="requirement")
-        if self.limit_is_length and self.output not in POSITION_OUTPUTS:
+        if self.limit_is_length and not self.horizontal and self.output not in POSITION_OUTPUTS:
             raise RequirementError(f"{self.output} is not a position: expected an angle limit (e.g. '10 arcmin'), "
                                    f"found a length in {self.text!r}", field="requirement")
 
 
-def make_requirement(output, limit, time, sigma=1.0, *, text: str | None = None,
+def _statistic(output: str, statistic, quote: str, field: str) -> str:
+    """The canonical statistic for ``output``; :class:`RequirementError` for one that does not fit."""
+    if output == HORIZONTAL:
+        if statistic is None:
+            raise RequirementError(f"expected a statistic after 'horizontal' ({', '.join(HORIZONTAL_STATISTICS)}, "
+                                   f"e.g. 'horizontal CEP50 <= 1 nmi @ 1 h'){quote}", field=field)
+        for name in HORIZONTAL_STATISTICS:
+            if isinstance(statistic, str) and statistic.strip().upper() == name:
+                return name
+        raise RequirementError(f"expected a horizontal statistic {', '.join(HORIZONTAL_STATISTICS)}, found "
+                               f"{statistic!r}{quote}", field=field)
+    if statistic is None or (isinstance(statistic, str) and statistic.strip().lower() == RMS):
+        return RMS
+    raise RequirementError(f"a statistic such as {statistic!r} applies to 'horizontal' only (the joint north/east "
+                           f"error of a three-axis model); {output!r} takes 'OUTPUT <= VALUE @ TIME'{quote}",
+                           field=field)
+
+
+def make_requirement(output, limit, time, sigma=1.0, *, statistic=None, text: str | None = None,
                      field: str = "requirement", fields: dict[str, str] | None = None) -> Requirement:
     """A checked :class:`Requirement` from its parts (quantity strings for ``limit`` and ``time``).
 
     Parameters
     ----------
     output : str
-        An output name such as ``"nav_error"``.
+        An output name such as ``"nav_error"``, or ``"horizontal"``.
     limit, time : str
-        Quantities, e.g. ``"1 nmi"``, ``"1 h"``.
+        Quantities, e.g. ``"1 nmi"``, ``"1 nmi/h"``, ``"1 h"``.
     sigma : float or str
         The multiplier k (a number; a string must be a plain decimal number).
+    statistic : str, optional
+        ``"CEP50"``, ``"CEP95"`` or ``"2DRMS"`` (any case) for ``horizontal``;
+        none (or ``"rms"``) for a single output.
     text : str, optional
         The requirement as written (default: built from the parts).
     field : str
@@ -107,19 +199,26 @@ def make_requirement(output, limit, time, sigma=1.0, *, text: str | None = None,
     Raises
     ------
     RequirementError
-        For a bad output name, unit, or a value outside its range.
+        For a bad output name or statistic, a unit that does not fit, a value
+        outside its range, ``k sigma`` on a horizontal statistic, or a rate at
+        time 0.
     """
     names = {k: (fields or {}).get(k, field) for k in REQUIREMENT_KEYS}
     quote = "" if fields else f" in {text!r}"
     if not isinstance(output, str) or not output.isidentifier():
         raise RequirementError(f"expected an output name such as 'nav_error', found {output!r}{quote}",
                                field=names["output"])
+    stat = _statistic(output, statistic, quote, names["statistic"])
+    horizontal = output == HORIZONTAL
+    expected = ("m", "m/s") if horizontal else ("rad", "m", "rad/s", "m/s")
     try:
-        value, unit = units.parse(limit, ("rad", "m"), field=names["limit"])
+        value, unit = units.parse(limit, expected, field=names["limit"])
         seconds = units.parse_time(time, field=names["time"])
     except Exception as exc:  # UnitError -> RequirementError with the same message
-        raise RequirementError(getattr(exc, "message", str(exc)) + quote,
-                               field=getattr(exc, "field", None) or field) from None
+        message = getattr(exc, "message", str(exc))
+        if horizontal and "expected" in message:
+            message += " (a horizontal statistic is a length, or a length per time)"
+        raise RequirementError(message + quote, field=getattr(exc, "field", None) or field) from None
     if isinstance(sigma, str):
         if not _SIGMA.match(sigma):
             raise RequirementError(f"expected a number before 'sigma' (e.g. '3 sigma'), found {sigma!r}{quote}",
@@ -128,19 +227,33 @@ def make_requirement(output, limit, time, sigma=1.0, *, text: str | None = None,
     if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not MIN_SIGMA <= sigma <= MAX_SIGMA:
         raise RequirementError(f"expected k sigma with k from {MIN_SIGMA:g} to {MAX_SIGMA:g}, found {sigma!r}{quote}",
                                field=names["sigma"])
-    lo, hi, u = ((MIN_LENGTH_LIMIT, MAX_LENGTH_LIMIT, "m") if unit == "m"
+    if horizontal and sigma != 1.0:
+        raise RequirementError(f"'k sigma' applies to RMS requirements; a horizontal {stat} is already a "
+                               f"probability statement (use CEP95 or 2DRMS for a wider bound){quote}",
+                               field=names["sigma"])
+    rate = unit.endswith("/s")
+    if rate and seconds <= 0:
+        raise RequirementError(f"a rate limit ({limit!r}) is the value at TIME divided by TIME: expected a time "
+                               f"more than 0 s, found {time!r}{quote}", field=names["time"])
+    lo, hi, u = ((MIN_LENGTH_LIMIT, MAX_LENGTH_LIMIT, "m") if unit.startswith("m")
                  else (MIN_ANGLE_LIMIT, MAX_ANGLE_LIMIT, "rad"))
-    if not lo <= value <= hi:
-        raise RequirementError(f"expected a limit from {lo:g} {u} to {hi:g} {u}, found {limit!r}{quote}",
-                               field=names["limit"])
+    at_time = value * seconds if rate else value
+    if not lo <= at_time <= hi:
+        at = f" (at {time}: {at_time:g} {u})" if rate else ""
+        raise RequirementError(f"expected a limit from {lo:g} {u} to {hi:g} {u}{' at TIME' if rate else ''}, "
+                               f"found {limit!r}{at}{quote}", field=names["limit"])
+    written = units.NUMBER_UNIT.match(limit) if isinstance(limit, str) else None
     if text is None:
-        text = f"{output} <= {limit} @ {time}" + (f", {sigma:g} sigma" if sigma != 1.0 else "")
-    return Requirement(output=output, limit=value, limit_is_length=(unit == "m"), time=seconds,
-                       sigma=float(sigma), text=" ".join(text.split()))
+        head = output if stat == RMS else f"{output} {stat}"
+        text = f"{head} <= {limit} @ {time}" + (f", {sigma:g} sigma" if sigma != 1.0 else "")
+    return Requirement(output=output, limit=value, limit_is_length=unit.startswith("m"), time=seconds,
+                       sigma=float(sigma), text=" ".join(text.split()), statistic=stat, rate=rate,
+                       unit=" ".join(written["unit"].split()) if written else "",
+                       limit_as_written=float(written["number"]) if written else None)
 
 
 def parse_requirement(text: str, *, field: str = "requirement") -> Requirement:
-    """Parse ``"OUTPUT <= VALUE @ TIME[, k sigma]"``.
+    """Parse ``"OUTPUT [STATISTIC] <= VALUE @ TIME[, k sigma]"``.
 
     Raises
     ------
@@ -150,15 +263,18 @@ def parse_requirement(text: str, *, field: str = "requirement") -> Requirement:
     Examples
     --------
     >>> r = parse_requirement("nav_error <= 1 nmi @ 1 h")
-    >>> (r.output, r.limit, r.limit_is_length, r.time, r.sigma)
-    ('nav_error', 1852.0, True, 3600.0, 1.0)
+    >>> (r.output, r.limit, r.limit_is_length, r.time, r.sigma, r.unit)
+    ('nav_error', 1852.0, True, 3600.0, 1.0, 'nmi')
+    >>> r = parse_requirement("horizontal cep50 <= 1 nmi/h @ 8 h")
+    >>> (r.output, r.statistic, r.rate, r.si_unit, round(r.limit_at_time, 6), r.limit_as_written)
+    ('horizontal', 'CEP50', True, 'm/s', 14816.0, 1.0)
     """
     m = _PATTERN.match(text or "") if isinstance(text, str) else None
     if not m:
-        raise RequirementError(f"expected 'OUTPUT <= VALUE @ TIME[, k sigma]' (e.g. 'nav_error <= 1 nmi @ 1 h'), "
-                               f"found {text!r}", field=field)
+        raise RequirementError(f"expected 'OUTPUT <= VALUE @ TIME[, k sigma]' (e.g. 'nav_error <= 1 nmi @ 1 h', "
+                               f"'horizontal CEP50 <= 1 nmi @ 1 h'), found {text!r}", field=field)
     return make_requirement(m["output"], m["value"], m["time"], m["sigma"] if m["sigma"] else 1.0,
-                            text=text, field=field)
+                            statistic=m["statistic"], text=text, field=field)
 
 
 def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tuple[Requirement, ...]:
@@ -167,14 +283,18 @@ def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tu
     Raises
     ------
     RequirementError
-        For a missing or unknown key, or a limit, time or sigma that does not
-        fit; the message names the entry, e.g. ``requirements[1].limit``.
+        For a missing or unknown key, or a statistic, limit, time or sigma that
+        does not fit; the message names the entry, e.g. ``requirements[1].limit``.
 
     Examples
     --------
     >>> (r,) = parse_requirements_section([{"output": "nav_error", "limit": "1 nmi", "time": "1 h"}])
     >>> r.text, r.limit, r.time
     ('nav_error <= 1 nmi @ 1 h', 1852.0, 3600.0)
+    >>> (r,) = parse_requirements_section([{"output": "horizontal", "statistic": "CEP95", "limit": "2 nmi",
+    ...                                     "time": "4 h"}])
+    >>> r.text
+    'horizontal CEP95 <= 2 nmi @ 4 h'
     """
     if not isinstance(raw, list) or not all(isinstance(e, dict) for e in raw):
         raise RequirementError("expected an array of tables [[requirements]]", field=field_prefix)
@@ -187,16 +307,21 @@ def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tu
                                        field=f"{where}.{key}")
         for key in ("output", "limit", "time"):
             if key not in entry:
-                raise RequirementError(f"missing key {key!r}; expected output, limit, time and optionally sigma",
-                                       field=f"{where}.{key}")
+                raise RequirementError(f"missing key {key!r}; expected output, limit, time and optionally "
+                                       "statistic (horizontal) and sigma", field=f"{where}.{key}")
         sigma = entry.get("sigma", 1.0)
         if isinstance(sigma, str):  # a table gives a number, not a string
             raise RequirementError(f"expected a number, found {sigma!r}", field=f"{where}.sigma")
+        statistic = entry.get("statistic")
+        if statistic is not None and not isinstance(statistic, str):
+            raise RequirementError(f"expected a string such as 'CEP50', found {statistic!r}",
+                                   field=f"{where}.statistic")
         text = None
         if all(isinstance(entry[k], str) for k in ("output", "limit", "time")):
-            text = f"{entry['output']} <= {entry['limit']} @ {entry['time']}"
+            head = entry["output"] if statistic is None else f"{entry['output']} {statistic.strip().upper()}"
+            text = f"{head} <= {entry['limit']} @ {entry['time']}"
             if "sigma" in entry and isinstance(sigma, (int, float)) and not isinstance(sigma, bool):
                 text += f", {sigma:g} sigma"
-        out.append(make_requirement(entry["output"], entry["limit"], entry["time"], sigma, text=text,
-                                    fields={k: f"{where}.{k}" for k in REQUIREMENT_KEYS}))
+        out.append(make_requirement(entry["output"], entry["limit"], entry["time"], sigma, statistic=statistic,
+                                    text=text, fields={k: f"{where}.{k}" for k in REQUIREMENT_KEYS}))
     return tuple(out)

@@ -1,7 +1,7 @@
-"""Check results → text: the Monte Carlo validation and the accuracy gate.
+"""Check results → text: the Monte Carlo validation (and, re-exported, the accuracy gate).
 
 The companion of :mod:`errbudget.render.budget` for the two commands that end in a
-verdict (``montecarlo``, ``gate``): Markdown, CSV (ASCII ``snake_case [unit]``
+verdict (``montecarlo``; ``gate``, whose text is in :mod:`errbudget.render.gate`): Markdown, CSV (ASCII ``snake_case [unit]``
 headers, full precision) and JSON (SI radians). Display units appear only here
 and in :mod:`errbudget.render.budget`. The text is ASCII, so that no console encoding
 can turn a verdict into an encoding error.
@@ -124,61 +124,14 @@ def render_montecarlo(result, fmt: str) -> str:
 
 # ----------------------------------------------------------------------------- gate
 
-
-def _display(value_rad: float, check, radius: float) -> str:
-    """An angle in the requirement's own kind of unit: metres for a length limit, else arcsec."""
-    if check.requirement.limit_is_length:
-        return f"{_number(value_rad * radius)} m"
-    return f"{_number(value_rad * _ARCSEC)} arcsec"
-
-
-def check_summary(check, radius: float) -> str:
-    """One line about one requirement: predicted vs limit, margin, largest source."""
-    r = check.requirement
-    sigma = f"{r.sigma:g} sigma = " if r.sigma != 1 else ""
-    relation = "<=" if check.passed else ">"
-    return (f"{r.text}: predicted {sigma}{_display(check.predicted, check, radius)} {relation} limit "
-            f"{_display(check.limit, check, radius)}, margin {_display(check.margin, check, radius)} "
-            f"({100 * check.margin_fraction:+.1f}%); largest source {check.largest_source} "
-            f"({100 * check.largest_share:.0f}% of the variance)")
-
-
-def gate_verdict(result) -> str:
-    """One line: PASS or FAIL, how many requirements hold."""
-    n, bad = len(result.checks), result.failures
-    if not bad:
-        return f"PASS: all {n} requirement{'s' if n != 1 else ''} hold for {result.model}"
-    worst = min(bad, key=lambda c: c.margin_fraction)
-    return (f"FAIL: {len(bad)} of {n} requirement{'s' if n != 1 else ''} fail for {result.model}; worst: "
-            f"{check_summary(worst, result.radius)}")
-
-
-def gate_markdown(result) -> str:
-    """The requirements table: requirement, predicted value, limit, margin, largest source, result."""
-    lines = ["| requirement | predicted | limit | margin | largest source | result |",
-             "|:--|--:|--:|--:|:--|:--|"]
-    for c in result.checks:
-        r = c.requirement
-        sigma = f"{r.sigma:g} sigma: " if r.sigma != 1 else ""
-        lines.append(f"| `{r.text}` | {sigma}{_display(c.predicted, c, result.radius)} | "
-                     f"{_display(c.limit, c, result.radius)} | {_display(c.margin, c, result.radius)} "
-                     f"({100 * c.margin_fraction:+.1f}%) | {c.largest_source} ({100 * c.largest_share:.0f}%) | "
-                     f"{'pass' if c.passed else '**FAIL**'} |")
-    return "\n".join(lines) + "\n"
-
-
-def render_gate(result) -> str:
-    """Verdict line, blank line, Markdown table."""
-    return f"{gate_verdict(result)}\n\n{gate_markdown(result)}"
-
-
-def step_summary(result) -> str:
-    """The Markdown appended to ``$GITHUB_STEP_SUMMARY``: a heading, the verdict, the table."""
-    return (f"### errbudget gate: {result.model} ({result.mechanisation})\n\n{gate_verdict(result)}\n\n"
-            f"{gate_markdown(result)}\n")
-
-
-def error_summary(model: str, message: str, exit_code: int) -> str:
-    """The Markdown appended to ``$GITHUB_STEP_SUMMARY`` when the gate could not evaluate (exit 2 or 3)."""
-    what = "bad input" if exit_code == 2 else "numerical failure or internal error"
-    return f"### errbudget gate: {model}\n\nERROR (exit {exit_code}, {what}): {message}\n\n"
+# the gate's text (one or several models, a baseline, JSON) lives in errbudget.render.gate
+from .gate import (  # noqa: E402,F401
+    check_summary,
+    error_summary,
+    gate_json,
+    gate_markdown,
+    gate_verdict,
+    render_gate,
+    render_gate_json,
+    step_summary,
+)

@@ -13,45 +13,92 @@ import os
 import xml.etree.ElementTree as ET
 
 from ..errors import ErrbudgetError, InputError
-from .checks import check_summary, error_summary
+from .gate import check_summary, error_summary
 from .output import write_bytes
 
 
-def _write(path, model: str, build_cases, *, tests: int, failures: int, errors: int) -> None:
-    """One ``<testsuites>`` with one suite for ``model``; ``build_cases(suite, classname)`` adds the cases."""
+def _suite(model: str, build_cases, *, tests: int, failures: int, errors: int, skipped: int = 0) -> ET.Element:
+    """One ``<testsuite>`` for ``model``; ``build_cases(suite, classname)`` adds the cases."""
     suite = ET.Element("testsuite", name=f"errbudget gate: {model}", tests=str(tests), failures=str(failures),
-                       errors=str(errors), skipped="0", time="0")
+                       errors=str(errors), skipped=str(skipped), time="0")
     build_cases(suite, f"errbudget.gate.{model}")
-    root = ET.Element("testsuites", name="errbudget gate", tests=str(tests), failures=str(failures),
-                      errors=str(errors), time="0")
-    root.append(suite)
+    return suite
+
+
+def _write_suites(path, suites) -> None:
+    """One ``<testsuites>`` holding ``suites``, written atomically."""
+    totals = {k: sum(int(s.get(k)) for s in suites) for k in ("tests", "failures", "errors", "skipped")}
+    root = ET.Element("testsuites", name="errbudget gate", tests=str(totals["tests"]),
+                      failures=str(totals["failures"]), errors=str(totals["errors"]), time="0")
+    if totals["skipped"]:
+        root.set("skipped", str(totals["skipped"]))
+    root.extend(suites)
     ET.indent(root)
     write_bytes(path, ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n")
 
 
-def write_junit(result, path) -> None:
-    """Write ``result`` as JUnit XML to ``path`` (atomically): one test case per requirement.
+def _write(path, model: str, build_cases, *, tests: int, failures: int, errors: int) -> None:
+    """One ``<testsuites>`` with one suite for ``model``."""
+    _write_suites(path, [_suite(model, build_cases, tests=tests, failures=failures, errors=errors)])
+
+
+def write_junit(results, path, *, comparison=None, skipped=()) -> None:
+    """Write gate results as JUnit XML to ``path`` (atomically): one test suite per model, one case per requirement.
 
     A failing requirement has a ``<failure>`` element whose message gives the
     predicted value, the limit and the largest source; a passing one reports the
-    same in ``<system-out>``.
+    same in ``<system-out>``. Against a baseline each model gets one more case,
+    ``baseline (tolerance T)``, failing when one of its values grew by more
+    than the tolerance. A skipped model (no requirements) is a suite with one
+    ``<skipped>`` case.
 
     Parameters
     ----------
-    result : errbudget.analysis.gate.GateResult
+    results : GateResult or sequence of errbudget.analysis.gate.GateResult
     path : str or os.PathLike
         The XML file to write.
+    comparison : errbudget.analysis.baseline.BaselineComparison, optional
+    skipped : sequence of str
+        Names of models without requirements.
     """
-    def cases(suite, classname):
-        for c in result.checks:
-            case = ET.SubElement(suite, "testcase", classname=classname, name=c.requirement.text, time="0")
-            text = check_summary(c, result.radius)
-            if not c.passed:
-                ET.SubElement(case, "failure", message=text, type="RequirementNotMet").text = text
-            else:
-                ET.SubElement(case, "system-out").text = text
+    if not isinstance(results, (list, tuple)):
+        results = [results]
+    suites = []
+    for result in results:
+        changes = comparison.for_model(result.model) if comparison is not None else ()
+        worse = [c for c in changes if c.regressed(comparison.tolerance)] if comparison is not None else []
 
-    _write(path, result.model, cases, tests=len(result.checks), failures=len(result.failures), errors=0)
+        def cases(suite, classname, result=result, worse=worse):
+            for c in result.checks:
+                case = ET.SubElement(suite, "testcase", classname=classname, name=c.requirement.text, time="0")
+                text = check_summary(c)
+                if not c.passed:
+                    ET.SubElement(case, "failure", message=text, type="RequirementNotMet").text = text
+                else:
+                    ET.SubElement(case, "system-out").text = text
+            if comparison is not None:
+                name = f"baseline (tolerance {100 * comparison.tolerance:g}%)"
+                case = ET.SubElement(suite, "testcase", classname=classname, name=name, time="0")
+                lines = [f"{c.name}: {c.baseline:.6g} -> {c.new:.6g} {c.unit} "
+                         f"({'+inf' if c.change == float('inf') else f'{100 * c.change:+.1f}'}%)" for c in worse]
+                if worse:
+                    message = f"{len(worse)} value(s) grew by more than {100 * comparison.tolerance:g}% against " \
+                              f"{comparison.path}: " + "; ".join(lines)
+                    ET.SubElement(case, "failure", message=message, type="BaselineRegression").text = message
+                else:
+                    ET.SubElement(case, "system-out").text = f"no value grew by more than " \
+                                                             f"{100 * comparison.tolerance:g}% against {comparison.path}"
+
+        extra = 1 if comparison is not None else 0
+        suites.append(_suite(result.model, cases, tests=len(result.checks) + extra,
+                             failures=len(result.failures) + (1 if worse else 0), errors=0))
+    for name in skipped:
+        def skip(suite, classname, name=name):
+            case = ET.SubElement(suite, "testcase", classname=classname, name=f"errbudget gate: {name}", time="0")
+            ET.SubElement(case, "skipped", message="no [[requirements]] in the model file and no --require")
+
+        suites.append(_suite(name, skip, tests=1, failures=0, errors=0, skipped=1))
+    _write_suites(path, suites)
 
 
 def write_junit_error(model: str, message: str, path, *, exit_code: int = 2) -> None:

@@ -1,0 +1,246 @@
+"""The gate against a baseline: did a change make the budget worse?
+
+``errbudget gate --baseline OLD.json --tolerance 5%`` compares this run with a
+previous ``errbudget gate --format json`` output: every requirement's predicted
+value (by model and requirement text) and every output's total RMS at the
+requirement times (the JSON's ``models[].totals``). A value that grows by more
+than the tolerance,
+
+.. math::  \\frac{x_{new} - x_{old}}{x_{old}} > \\text{tol}
+
+(any growth from an old value of exactly 0), is a regression: the gate exits 1
+even when every requirement still holds. A decrease is never a regression.
+
+The baseline must be comparable: the same models, and per model the same
+requirements (texts) at the same times with the same outputs; otherwise
+:func:`compare` raises :class:`~errbudget.errors.InputError` (exit 2) saying
+what differs. This module only computes; the text is in
+:mod:`errbudget.render.gate`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass
+from typing import Sequence
+
+from ..errors import InputError
+
+#: Default tolerance of ``--tolerance``: 5 %.
+DEFAULT_TOLERANCE = 0.05
+
+_TOLERANCE = re.compile(r"^\s*(?P<number>[+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(?P<percent>%?)\s*$")
+
+
+def parse_tolerance(text, *, field: str = "--tolerance") -> float:
+    """``"5%"`` → 0.05, ``"0.05"`` → 0.05: a relative growth allowed, >= 0.
+
+    Raises
+    ------
+    InputError
+        If the text is not a non-negative number, optionally followed by ``%``.
+
+    Examples
+    --------
+    >>> parse_tolerance("5%"), parse_tolerance("0.1")
+    (0.05, 0.1)
+    """
+    if isinstance(text, (int, float)) and not isinstance(text, bool):
+        value = float(text)
+    else:
+        m = _TOLERANCE.match(text) if isinstance(text, str) else None
+        if not m:
+            raise InputError(f"expected a relative tolerance such as '5%' or '0.05', found {text!r}", field=field)
+        value = float(m["number"]) / (100.0 if m["percent"] else 1.0)
+    if not (math.isfinite(value) and value >= 0):
+        raise InputError(f"expected a tolerance >= 0, found {text!r}", field=field)
+    return value
+
+
+@dataclass(frozen=True)
+class Change:
+    """One value against the baseline.
+
+    Attributes
+    ----------
+    model : str
+    kind : str
+        ``"requirement"`` (a predicted value) or ``"total"`` (a total RMS).
+    name : str
+        The requirement text, or ``"OUTPUT @ TIME"`` for a total.
+    unit : str
+        SI unit of both values (``m``, ``rad``, ``m/s``, ``rad/s``).
+    baseline, new : float
+        The old and the new value.
+    """
+
+    model: str
+    kind: str
+    name: str
+    unit: str
+    baseline: float
+    new: float
+
+    @property
+    def change(self) -> float:
+        """Relative change (new − old)/old; 0 for 0 → 0, inf for growth from 0."""
+        if self.baseline == 0:
+            return 0.0 if self.new == 0 else math.inf
+        return (self.new - self.baseline) / self.baseline
+
+    def regressed(self, tolerance: float) -> bool:
+        """Whether the value grew by more than ``tolerance`` (or is not finite)."""
+        return not math.isfinite(self.new) or self.change > tolerance
+
+
+@dataclass(frozen=True)
+class BaselineComparison:
+    """This run against a baseline.
+
+    Attributes
+    ----------
+    path : str
+        The baseline file.
+    tolerance : float
+        Relative growth allowed.
+    changes : tuple of Change
+        Requirements first, then totals, in the order of this run.
+    """
+
+    path: str
+    tolerance: float
+    changes: tuple[Change, ...]
+
+    @property
+    def regressions(self) -> tuple[Change, ...]:
+        """The values that grew by more than the tolerance."""
+        return tuple(c for c in self.changes if c.regressed(self.tolerance))
+
+    @property
+    def passed(self) -> bool:
+        """True when nothing grew by more than the tolerance."""
+        return not self.regressions
+
+    def for_model(self, model: str) -> tuple[Change, ...]:
+        """The changes of one model."""
+        return tuple(c for c in self.changes if c.model == model)
+
+
+def load_baseline(path) -> dict:
+    """Read a previous ``errbudget gate --format json`` output.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not JSON, or is not a gate document.
+    """
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = json.load(fh)
+    except OSError as exc:
+        raise InputError(f"cannot read the baseline {str(path)!r} ({exc.strerror})", field="--baseline") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"the baseline {str(path)!r} is not JSON ({exc}); expected the output of "
+                         "'errbudget gate --format json'", field="--baseline") from None
+    if not (isinstance(doc, dict) and isinstance(doc.get("models"), list) and isinstance(doc.get("requirements"), list)
+            and all(isinstance(m, dict) and "model" in m for m in doc["models"])):
+        raise InputError(f"the baseline {str(path)!r} is not a gate result: expected the output of "
+                         "'errbudget gate --format json' (keys 'holds', 'requirements', 'models')", field="--baseline")
+    return doc
+
+
+def _listing(names) -> str:
+    return ", ".join(repr(n) for n in names) or "none"
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"expected a number at {where}, found {value!r}", field="--baseline")
+    return float(value)
+
+
+def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = "baseline") -> BaselineComparison:
+    """Compare gate results with a baseline document.
+
+    Parameters
+    ----------
+    results : sequence of errbudget.analysis.gate.GateResult
+        This run, one per model.
+    baseline : dict
+        A previous gate JSON document (:func:`load_baseline`).
+    tolerance : float
+        Relative growth allowed (:func:`parse_tolerance`).
+    path : str
+        The baseline's name, for messages.
+
+    Returns
+    -------
+    BaselineComparison
+
+    Raises
+    ------
+    InputError
+        When the baseline is not comparable: other models, other requirements
+        of a model, or totals at other times or of other outputs.
+    """
+    old_models = {m["model"]: m for m in baseline["models"] if not m.get("skipped")}
+    new_models = [r.model for r in results]
+    if set(old_models) != set(new_models):
+        raise InputError(f"the baseline {path!r} is not comparable: models only in the baseline: "
+                         f"{_listing(sorted(set(old_models) - set(new_models)))}; only in this run: "
+                         f"{_listing([m for m in new_models if m not in old_models])}", field="--baseline")
+    old_reqs: dict[tuple[str, str], dict] = {}
+    for i, entry in enumerate(baseline["requirements"]):
+        if not (isinstance(entry, dict) and "text" in entry and "model" in entry):
+            raise InputError(f"the baseline {path!r} is not a gate result: requirements[{i}] has no model or text",
+                             field="--baseline")
+        old_reqs[(entry["model"], entry["text"])] = entry
+    changes, totals = [], []
+    for result in results:
+        texts = [c.requirement.text for c in result.checks]
+        before = [t for (m, t) in old_reqs if m == result.model]
+        if set(texts) != set(before):
+            raise InputError(f"the baseline {path!r} is not comparable: the requirements of {result.model!r} differ; "
+                             f"only in the baseline: {_listing([t for t in before if t not in texts])}; only in this "
+                             f"run: {_listing([t for t in texts if t not in before])}", field="--baseline")
+        for c in result.checks:
+            entry = old_reqs[(result.model, c.requirement.text)]
+            if entry.get("limit_si_unit") != c.unit:
+                raise InputError(f"the baseline {path!r} is not comparable: {c.requirement.text!r} of "
+                                 f"{result.model!r} is in {entry.get('limit_si_unit')!r} there, {c.unit!r} here",
+                                 field="--baseline")
+            old = _number(entry.get("predicted_si"), f"{result.model}: {c.requirement.text}: predicted_si")
+            changes.append(Change(result.model, "requirement", c.requirement.text, c.unit, old, c.predicted))
+        totals += _total_changes(result, old_models[result.model], path)
+    return BaselineComparison(path=path, tolerance=tolerance, changes=tuple(changes + totals))
+
+
+def _total_changes(result, old: dict, path: str) -> list[Change]:
+    """The total RMS of every output at every requirement time, against the baseline's ``totals``."""
+    from ..render.budget import time_label
+
+    tot = old.get("totals")
+    if not isinstance(tot, dict) or not isinstance(tot.get("total_rms_rad"), dict):
+        raise InputError(f"the baseline {path!r} is not a gate result: model {result.model!r} has no totals",
+                         field="--baseline")
+    times = [float(t) for t in tot.get("times_s", [])]
+    if times != [float(t) for t in result.times]:
+        raise InputError(f"the baseline {path!r} is not comparable: the totals of {result.model!r} are at "
+                         f"{times} s there, {list(result.times)} s here", field="--baseline")
+    outputs = list(tot["total_rms_rad"])
+    if outputs != list(result.outputs):
+        raise InputError(f"the baseline {path!r} is not comparable: the outputs of {result.model!r} are "
+                         f"{_listing(outputs)} there, {_listing(result.outputs)} here", field="--baseline")
+    out = []
+    for o, output in enumerate(result.outputs):
+        values = tot["total_rms_rad"][output]
+        if not isinstance(values, list) or len(values) != len(times):
+            raise InputError(f"the baseline {path!r} is not a gate result: totals of {output!r} of "
+                             f"{result.model!r} are not one number per time", field="--baseline")
+        for k, t in enumerate(result.times):
+            old_value = _number(values[k], f"{result.model}: totals.{output}[{k}]")
+            out.append(Change(result.model, "total", f"{output} @ {time_label(t)}", "rad", old_value,
+                              float(result.total_rms[k, o])))
+    return out

@@ -1,0 +1,124 @@
+"""The ``gate`` command: the accuracy gate for CI, on one or several models, optionally against a baseline.
+
+Part of the command line (:mod:`errbudget.cli` registers it): parse, make the
+library calls (:mod:`errbudget.analysis.gate`, :mod:`errbudget.analysis.baseline`),
+render (:mod:`errbudget.render.gate`, :mod:`errbudget.render.junit`). No physics here.
+"""
+
+from __future__ import annotations
+
+import os
+
+import click
+
+from .cli import emit, error_line, load_model
+from .errors import ErrbudgetError, InputError, RequirementError
+from .render.output import protect
+
+
+@click.command()
+@click.argument("models", nargs=-1, metavar="[MODEL]...")
+@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]' or 'horizontal CEP50|CEP95|2DRMS <= VALUE @ TIME', e.g. "
+                   "'nav_error <= 1 nmi @ 1 h'; repeatable. Added to every model's [[requirements]].")
+@click.option("--junit", metavar="FILE", default=None,
+              help="Also write JUnit XML to FILE: one test suite per model, one test case per requirement.")
+@click.option("--format", "fmt", type=click.Choice(["md", "json"]), default="md", show_default=True,
+              help="Output format: md (verdict and tables) or json (every requirement in SI and in its own unit).")
+@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@click.option("--baseline", metavar="OLD.json", default=None,
+              help="Also fail (exit 1) when a predicted value or a total grew by more than --tolerance against "
+                   "OLD.json, a previous 'gate --format json' output.")
+@click.option("--tolerance", metavar="TOL", default=None,
+              help="Relative growth allowed against --baseline, e.g. 5% or 0.05 (default 5%).")
+def gate(models, require, junit, fmt, output, baseline, tolerance):
+    """Accuracy gate for CI: exit 0 when every requirement of every MODEL holds,
+    1 when any fails (or, with --baseline, a value grew by more than the
+    tolerance), 2 for bad input (bad requirement, unknown output, unit that does
+    not fit, a baseline that is not comparable), 3 for a numerical failure —
+    including a predicted value that is not finite, or exactly 0 where the
+    model cannot give 0 (the gate fails closed).
+
+    MODEL is a model file or a shipped model's name (default: type1-paper);
+    several make one run with one summary table. With several models, one
+    without requirements (no [[requirements]], no --require) is skipped and
+    listed; none at all is exit 2. Prints a verdict line and a Markdown table
+    (predicted value in the requirement's own unit and in SI, margin, largest
+    contributing source) or, with --format json, a document for scripts;
+    appends the table to $GITHUB_STEP_SUMMARY when that is set. On exit 2 or 3
+    the JUnit file gets an <error> test case and the summary an ERROR line.
+
+    \b
+    Examples:
+      errbudget gate models/type1-paper.toml --require "nav_error <= 1 nmi @ 1 h" --junit gate.xml
+      errbudget gate models/*.toml --junit gate.xml
+      errbudget gate type1-3axis --require "horizontal CEP50 <= 1 nmi/h @ 8 h"
+      errbudget gate models/*.toml --format json -o baseline.json
+      errbudget gate models/*.toml --baseline baseline.json --tolerance 5%
+    """
+    from .analysis import gate as gating
+    from .analysis.baseline import DEFAULT_TOLERANCE, compare, load_baseline, parse_tolerance
+    from .model.requirements import parse_requirement
+    from .render.gate import render_gate, render_gate_json, step_summary
+    from .render.junit import append_step_summary, write_junit
+
+    summary = os.environ.get("GITHUB_STEP_SUMMARY")
+    if tolerance is not None and baseline is None:
+        raise click.UsageError("--tolerance goes with --baseline OLD.json")
+    names = list(models) or [None]
+    name = names[0] or "type1-paper"
+    results, skipped, comparison = [], [], None
+    try:
+        tol = parse_tolerance(tolerance) if tolerance is not None else DEFAULT_TOLERANCE
+        extra = tuple(parse_requirement(t, field="--require") for t in require)
+        seen = {}
+        for arg in names:
+            name = arg or "type1-paper"
+            m = load_model(arg)
+            name = m.name
+            if m.name in seen:
+                raise InputError(f"model {m.name!r} is given twice ({seen[m.name]} and {arg}); each model once",
+                                 field="MODEL")
+            seen[m.name] = arg
+            reqs = gating.model_requirements(m) + extra
+            if not reqs and len(names) > 1:
+                skipped.append(m.name)
+                continue
+            if not reqs:
+                gating.collect_requirements(m, ())          # the "no requirements" error
+            results.append(gating.evaluate(m, reqs))
+        if not results:
+            name = ", ".join(skipped)
+            raise RequirementError(f"none of the {len(skipped)} models states requirements: give --require "
+                                   "'OUTPUT <= VALUE @ TIME' or a [[requirements]] array in a model file",
+                                   field="requirements")
+        if baseline is not None:
+            name = ", ".join(r.model for r in results)
+            protect(baseline)
+            comparison = compare(results, load_baseline(baseline), tol, path=baseline)
+    except Exception as exc:
+        # CI must show the error, not "no results": JUnit <error> and a summary line, then exit 2/3
+        code = exc.exit_code if isinstance(exc, ErrbudgetError) else 3
+        line = error_line(exc) if isinstance(exc, ErrbudgetError) else f"internal error: {type(exc).__name__}: {exc}"
+        _report_gate_error(name, " ".join(line.split()), code, junit, summary)
+        raise
+    if junit:  # first, so that an unwritable path is an input error before any verdict is printed
+        try:
+            write_junit(results, junit, comparison=comparison, skipped=skipped)
+        except ErrbudgetError as exc:
+            _report_gate_error(name, error_line(exc), exc.exit_code, None, summary)
+            raise
+    text = (render_gate_json if fmt == "json" else render_gate)(results, comparison, skipped)
+    emit(text, output)
+    if summary:
+        append_step_summary(step_summary(results, comparison, skipped), summary)
+    if not all(r.passed for r in results) or (comparison is not None and not comparison.passed):
+        raise click.exceptions.Exit(1)
+
+
+def _report_gate_error(model: str, message: str, code: int, junit, summary) -> None:
+    """The JUnit error case and summary line of a gate ending in exit 2 or 3; a failure to write them is a warning."""
+    from .render.junit import write_gate_error
+
+    for problem in write_gate_error(model, message, code, junit=junit, summary=summary):
+        click.echo(f"errbudget: {problem}", err=True)

@@ -27,6 +27,17 @@ becomes active, moving up from the current value by factors of two, and solves
 with :func:`scipy.optimize.brentq` (Table 4.21 read backwards). It assumes the
 error grows with the parameter from its current value: the answer is the upper
 end of the interval of values around the current one that meet the requirement.
+
+A **horizontal** requirement (``horizontal CEP50 <= 1 nmi @ 1 h``,
+:mod:`errbudget.model.requirements`) is a statistic g of the summed north/east
+covariance, :math:`g(\sum_i M_i)`, not a root-sum-square; but every such g is
+homogeneous, :math:`g(a^2 M) = a\,g(M)`, so the same exact inversion holds:
+source i's contribution is :math:`c_i = g(M_i) = s_i |v_i|` (alone), and the
+allocation :math:`v_i = L \sqrt{w_i/\sum w}/(s_i\,\kappa)` meets the limit with
+equality for :math:`\kappa = g(\sum_i (w_i/\sum w)\, M_i / c_i^2)` (κ = 1 for a
+root-sum-square). Its figures are reported as angles: metres divided by the
+Earth radius (``Allocation.radius``), so that a table's metres are the statistic's.
+A rate limit (``1 nmi/h @ 8 h``) is the limit at its time (``Requirement.limit_at_time``).
 """
 
 from __future__ import annotations
@@ -87,14 +98,47 @@ def parse_weights(text: str | None, names) -> dict[str, float]:
     return weights
 
 
-def _predicted(model: Model, req: Requirement) -> tuple[float, list[float]]:
-    """k times the total RMS at the requirement time, and each contribution (rad)."""
+def _evaluate(model: Model, req: Requirement):
+    """k times the total at the requirement time, each contribution (rad), and (horizontal) each source's
+    north/east mean-square matrix (m², else None)."""
     from .budget import run_budget
 
     result = run_budget(model, [req.time])
+    if req.horizontal:
+        from .horizontal import horizontal_covariance, source_covariances, statistic
+
+        radius = model.earth.radius           # horizontal figures as angles: m / radius
+        matrices = source_covariances(result, model)[:, 0]
+        contributions = [float(statistic(req.statistic, m)) / radius for m in matrices]
+        total = float(statistic(req.statistic, horizontal_covariance(result, model)[0])) / radius
+        return total, contributions, matrices
     o = result.output_index(req.output)
     contributions = [float(c.rms[0, o]) for c in result.contributions]
-    return req.sigma * float(result.total_rms[0, o]), contributions
+    return req.sigma * float(result.total_rms[0, o]), contributions, None
+
+
+def _predicted(model: Model, req: Requirement) -> tuple[float, list[float]]:
+    """k times the total at the requirement time, and each contribution (rad; horizontal: m / radius)."""
+    total, contributions, _ = _evaluate(model, req)
+    return total, contributions
+
+
+def _limit(model: Model, req: Requirement) -> float:
+    """The limit at the requirement time as an angle, rad (a length over its output's radius)."""
+    from .horizontal import output_radius
+
+    return req.limit_rad(output_radius(model, req.output))
+
+
+def _kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, shares: dict) -> float:
+    """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square)."""
+    if not req.horizontal or not shares:
+        return 1.0
+    from .horizontal import statistic
+
+    radius = model.earth.radius
+    total = sum(shares[n] * matrices[n] / (contributions[n] * radius) ** 2 for n in shares)
+    return float(statistic(req.statistic, total))
 
 
 def _with_values(model: Model, values: dict[str, float]) -> Model:
@@ -150,30 +194,36 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     """
     _check(model, requirement)
     req = requirement
-    limit = req.limit_rad(model.earth.radius)
+    limit = _limit(model, req)
     budget = limit / req.sigma            # the total RMS allowed, rad
     weights = parse_weights(None, [s.name for s in model.sources]) if weights is None else dict(weights)
-    predicted, contributions = _predicted(model, req)
+    predicted, contributions, mats = _evaluate(model, req)
 
     # sensitivities s_i = c_i / |v_i|; a source of magnitude 0 is run at one display unit
     zero = {s.name: s.unit_scale for s in model.sources if s.value == 0}
-    probe = dict(zip([s.name for s in model.sources], contributions))
+    names = [s.name for s in model.sources]
+    probe = dict(zip(names, contributions))
+    matrices = dict(zip(names, mats)) if mats is not None else {}
     if zero:
-        _, probe_c = _predicted(_with_values(model, zero), req)
+        _, probe_c, probe_m = _evaluate(_with_values(model, zero), req)
         probe.update({s.name: c for s, c in zip(model.sources, probe_c) if s.name in zero})
+        if probe_m is not None:
+            matrices.update({s.name: m for s, m in zip(model.sources, probe_m) if s.name in zero})
     sens = {s.name: probe[s.name] / (abs(s.value) if s.value != 0 else s.unit_scale) for s in model.sources}
 
     alone = {n: (budget / s if s > 0 else math.inf) for n, s in sens.items()}       # |v|max = L / (k s)
     active = [n for n in sens if sens[n] > 0]
     w_total = sum(weights.get(n, 1.0) for n in active)
+    kappa = _kappa(req, model, matrices, probe, {n: weights.get(n, 1.0) / w_total for n in active}) \
+        if w_total > 0 else 1.0
     allocated = {}
     for n in sens:
         if sens[n] == 0:
             allocated[n] = math.inf
         elif w_total == 0:
             allocated[n] = 0.0
-        else:                                                   # v_i = (L/k) sqrt(w_i / sum w) / s_i
-            allocated[n] = budget * math.sqrt(weights.get(n, 1.0) / w_total) / sens[n]
+        else:                                                   # v_i = (L/k) sqrt(w_i / sum w) / (s_i kappa)
+            allocated[n] = budget * math.sqrt(weights.get(n, 1.0) / w_total) / sens[n] / kappa
 
     # verification: each alone_max alone gives the limit; the allocation together gives the limit
     finite_alone = {n: v for n, v in alone.items() if math.isfinite(v)}
@@ -293,7 +343,7 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     _check(model, requirement)
     req = requirement
     pk = resolve_key(model, key)
-    limit = req.limit_rad(model.earth.radius)
+    limit = _limit(model, req)
     current = get_value(model, pk)
 
     def excess(v: float) -> float | None:
@@ -302,7 +352,7 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
             m = with_value(model, pk, v, check=False)   # the budget below rejects an unstable loop
             if not m.kmr > 0:
                 return None
-            return _predicted(m, req)[0] - req.limit_rad(m.earth.radius)   # a length limit follows r
+            return _predicted(m, req)[0] - _limit(m, req)   # a length limit follows r
         except InputError:
             return None
 

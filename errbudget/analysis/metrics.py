@@ -5,6 +5,13 @@ the sources, as in :attr:`errbudget.analysis.budget.BudgetResult.total_rms`) of 
 output, rad, either at one time or at its maximum over a window. Sweeps and the
 report's tables are built from them.
 
+For a three-axis model, ``horizontal CEP50 @ 1 h``, ``horizontal CEP95 @ 4 h``,
+``horizontal 2DRMS @ 4 h`` and ``peak horizontal CEP50 over 0..8 h`` are the
+statistic of the joint north/east position error, m, exact from the 2×2
+covariance summed over the sources (:mod:`errbudget.analysis.horizontal`), the
+same value as the requirement ``horizontal CEP50 <= … @ …``
+(:mod:`errbudget.model.requirements`). :attr:`Metric.unit` says which.
+
 Peaks
 -----
 The maximum over ``[t0, t1]`` is found in two steps, both with the engine:
@@ -44,8 +51,9 @@ MAX_CANDIDATES = 12
 #: Refined maxima within this relative distance count as equal; the earliest is reported.
 TIE = 1e-9
 
-_PEAK = re.compile(r"^\s*peak\s+(?P<output>[A-Za-z_]\w*)\s+over\s+(?P<a>.+?)\s*\.\.\s*(?P<b>.+?)\s*$", re.I)
-_AT = re.compile(r"^\s*(?P<output>[A-Za-z_]\w*)\s*@\s*(?P<t>.+?)\s*$")
+_PEAK = re.compile(r"^\s*peak\s+(?P<output>[A-Za-z_]\w*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s+over\s+"
+                   r"(?P<a>.+?)\s*\.\.\s*(?P<b>.+?)\s*$", re.I)
+_AT = re.compile(r"^\s*(?P<output>[A-Za-z_]\w*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*@\s*(?P<t>.+?)\s*$")
 
 
 @dataclass(frozen=True)
@@ -62,6 +70,8 @@ class Metric:
         Times, s (equal for ``"at"``).
     text : str
         The metric as written.
+    statistic : str
+        ``"rms"``, or ``"CEP50"``, ``"CEP95"``, ``"2DRMS"`` for ``horizontal``.
     """
 
     output: str
@@ -69,16 +79,23 @@ class Metric:
     start: float
     stop: float
     text: str = ""
+    statistic: str = "rms"
+
+    @property
+    def unit(self) -> str:
+        """The SI unit of the value: ``m`` for a horizontal statistic, else ``rad``."""
+        return "m" if self.output == "horizontal" else "rad"
 
     @property
     def name(self) -> str:
-        """A snake_case column name: ``peak_nav_error`` or ``nav_error_at_1_h``."""
+        """A snake_case column name: ``peak_nav_error``, ``nav_error_at_1_h``, ``horizontal_cep50_at_1_h``."""
         from ..render.budget import time_label
 
+        head = self.output if self.statistic == "rms" else f"{self.output}_{self.statistic.lower()}"
         if self.kind == "peak":
-            return f"peak_{self.output}"
+            return f"peak_{head}"
         label = time_label(self.start).replace(" ", "_")
-        return f"{self.output}_at_{label}".replace(".", "p")
+        return f"{head}_at_{label}".replace(".", "p")
 
 
 @dataclass(frozen=True)
@@ -94,10 +111,12 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
 
     A bare number as ``T0`` takes the unit of ``T1`` (``0..2 h``).
 
+    ``OUTPUT`` may be ``horizontal`` followed by ``CEP50``, ``CEP95`` or ``2DRMS``.
+
     Raises
     ------
     InputError
-        If the text has neither form or a time is not a time.
+        If the text has neither form, a time is not a time, or a statistic does not fit its output.
 
     Examples
     --------
@@ -105,6 +124,9 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
     7200.0
     >>> parse_metric("nav_error @ 1 h").name
     'nav_error_at_1_h'
+    >>> m = parse_metric("horizontal CEP50 @ 1 h")
+    >>> m.name, m.unit
+    ('horizontal_cep50_at_1_h', 'm')
     """
     m = _PEAK.match(text or "")
     if m:
@@ -120,21 +142,38 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
         t1 = units.parse_time(b, field=field)
         if not 0 <= t0 < t1:
             raise InputError(f"expected a window 0 <= T0 < T1, found {text!r}", field=field)
-        return Metric(m["output"], "peak", t0, t1, " ".join(text.split()))
+        return Metric(m["output"], "peak", t0, t1, " ".join(text.split()),
+                      _statistic(m["output"], m["statistic"], text, field))
     m = _AT.match(text or "")
     if m:
         t = units.parse_time(m["t"], field=field)
         if t < 0:
             raise InputError(f"expected a time >= 0, found {text!r}", field=field)
-        return Metric(m["output"], "at", t, t, " ".join(text.split()))
+        return Metric(m["output"], "at", t, t, " ".join(text.split()), _statistic(m["output"], m["statistic"], text,
+                                                                                  field))
     raise InputError(f"expected 'OUTPUT @ TIME' or 'peak OUTPUT over T0..T1' (e.g. 'peak nav_error over 0..2 h'), "
                      f"found {text!r}", field=field)
+
+
+def _statistic(output: str, statistic, text: str, field: str) -> str:
+    """The canonical statistic of a metric (the requirements' rules, :mod:`errbudget.model.requirements`)."""
+    from ..model.requirements import _statistic as requirement_statistic
+
+    try:
+        return requirement_statistic(output, statistic, f" in {text!r}", field)
+    except InputError as exc:
+        raise InputError(exc.message.replace("'OUTPUT <= VALUE @ TIME'", "'OUTPUT @ TIME'"), field=field) from None
 
 
 def _output_index(model, output: str) -> int:
     from ..plant.mechanisation import outputs
 
     names = outputs(model.mechanisation)
+    if output == "horizontal":
+        if "north" not in names or "east" not in names:
+            raise InputError(f"a horizontal statistic needs a three-axis model (north and east outputs); this "
+                             f"model has {', '.join(names)}", field="metric")
+        return -1
     if output not in names:
         raise InputError(f"unknown output {output!r}; expected one of {', '.join(names)}", field="metric")
     return names.index(output)
@@ -153,14 +192,16 @@ def peak_grid(start: float, stop: float, step: float = DEFAULT_STEP) -> np.ndarr
 
 class _Local:
     """Every source's exact state at ``t_lo`` (mean and covariance factor), to evaluate the total RMS at
-    ``t_lo + dt`` cheaply."""
+    ``t_lo + dt`` cheaply (or, with ``horizontal = (statistic, [i_north, i_east], radii)``, the horizontal
+    statistic of the summed north/east mean-square matrix, m)."""
 
-    def __init__(self, systems, t_lo: float, index: int):
+    def __init__(self, systems, t_lo: float, index: int, horizontal=None):
         from ..stochastic.propagation import propagate
 
         self._propagate = propagate
         self.t_lo = t_lo
         self.index = index
+        self.horizontal = horizontal
         self.states = []
         for name, sys in systems:
             what = f"source {name!r}"
@@ -172,6 +213,17 @@ class _Local:
 
     def __call__(self, t: float) -> float:
         dt = max(0.0, float(t) - self.t_lo)
+        if self.horizontal is not None:
+            from .horizontal import statistic
+
+            name, idx, radii = self.horizontal
+            moment = np.zeros((2, 2))
+            for sys, x, s, what in self.states:
+                pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s)
+                mean = pr.mean[0, idx]
+                moment += np.outer(mean, mean) + pr.cov[0][np.ix_(idx, idx)]    # E[y y'] = m m' + P
+            moment = 0.5 * (moment + moment.T) * np.outer(radii, radii)
+            return float(statistic(name, moment))
         total = 0.0
         for sys, x, s, what in self.states:
             pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s)
@@ -179,8 +231,19 @@ class _Local:
         return math.sqrt(total)
 
 
-def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP) -> MetricValue:
+def _horizontal_values(model, budget, statistic: str) -> np.ndarray:
+    """The horizontal statistic of a budget at each of its times, m."""
+    from .horizontal import horizontal_covariance, statistic as horizontal_statistic
+
+    return np.atleast_1d(horizontal_statistic(statistic, horizontal_covariance(budget, model)))
+
+
+def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
+         statistic: str = "rms") -> MetricValue:
     """Maximum over ``[start, stop]`` of the total RMS of ``output``, rad, and when it occurs, s.
+
+    With ``output="horizontal"`` and ``statistic`` ``"CEP50"``, ``"CEP95"`` or
+    ``"2DRMS"``: the maximum of that horizontal statistic, m.
 
     Parameters
     ----------
@@ -203,7 +266,17 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
 
     o = _output_index(model, output)
     grid = peak_grid(start, stop, step)
-    values = run_budget(model, grid).total_rms[:, o]
+    horizontal = None
+    if output == "horizontal":
+        from ..plant.mechanisation import outputs
+        from .horizontal import position_radii
+
+        budget = run_budget(model, grid)
+        values = _horizontal_values(model, budget, statistic)
+        names = outputs(model.mechanisation)
+        horizontal = (statistic, [names.index("north"), names.index("east")], np.asarray(position_radii(model)))
+    else:
+        values = run_budget(model, grid).total_rms[:, o]
     top = float(values.max())
     i_top = int(np.argmax(values))
     best = MetricValue(top, float(grid[i_top]))
@@ -223,7 +296,7 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
     refined = []
     for i in cand:
         lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, grid.size - 1)])
-        local = _Local(systems, lo, o)
+        local = _Local(systems, lo, o, horizontal)
         res = minimize_scalar(lambda t: -local(t), bounds=(lo, hi), method="bounded",
                               options={"xatol": max(1e-12, 1e-9 * (hi - lo))})
         value, time = float(values[i]), float(grid[i])
@@ -240,12 +313,15 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
 
 
 def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValue:
-    """The value of ``metric`` for ``model`` (total RMS, rad)."""
+    """The value of ``metric`` for ``model`` (total RMS, rad; a horizontal statistic, m)."""
     from .budget import run_budget
 
     o = _output_index(model, metric.output)
     if metric.kind == "peak":
-        return peak(model, metric.output, metric.start, metric.stop, step=step)
+        return peak(model, metric.output, metric.start, metric.stop, step=step, statistic=metric.statistic)
+    if metric.output == "horizontal":
+        budget = run_budget(model, [metric.start])
+        return MetricValue(float(_horizontal_values(model, budget, metric.statistic)[0]), metric.start)
     value = run_budget(model, [metric.start]).total_rms[0, o]
     return MetricValue(float(value), metric.start)
 
@@ -256,6 +332,8 @@ def window_mean(model, output: str, start: float, stop: float, *, points: int = 
 
     from .budget import run_budget
 
+    if output == "horizontal":
+        raise InputError("expected a single output for a window mean, found 'horizontal'", field="metric")
     o = _output_index(model, output)
     t = np.linspace(start, stop, points)
     y = run_budget(model, t).total_rms[:, o]

@@ -78,6 +78,11 @@ class SweepResult:
         for point, vals in zip(self.points, self.values):
             row = {v.column: display(v.key, x) for v, x in zip(self.varies, point)}
             for m, mv in zip(self.metrics, vals):
+                if m.unit == "m":       # a horizontal statistic (CEP50, CEP95, 2DRMS) is a length already
+                    row[f"{m.name} [m]"] = mv.value
+                    if m.kind == "peak":
+                        row[f"{m.name}_time [s]"] = mv.time
+                    continue
                 row[f"{m.name} [rad]"] = mv.value
                 row[f"{m.name} [arcsec]"] = units.convert(mv.value, "rad", "arcsec")
                 if m.output in POSITION_OUTPUTS:

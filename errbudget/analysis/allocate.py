@@ -30,11 +30,11 @@ end of the interval of values around the current one that meet the requirement.
 
 A **horizontal** requirement (``horizontal CEP50 <= 1 nmi @ 1 h``,
 :mod:`errbudget.model.requirements`) is a statistic g of the summed north/east
-covariance, :math:`g(\sum_i M_i)`, not a root-sum-square; but every such g is
-homogeneous, :math:`g(a^2 M) = a\,g(M)`, so the same exact inversion holds:
+covariance, :math:`g(\\sum_i M_i)`, not a root-sum-square; but every such g is
+homogeneous, :math:`g(a^2 M) = a\\,g(M)`, so the same exact inversion holds:
 source i's contribution is :math:`c_i = g(M_i) = s_i |v_i|` (alone), and the
-allocation :math:`v_i = L \sqrt{w_i/\sum w}/(s_i\,\kappa)` meets the limit with
-equality for :math:`\kappa = g(\sum_i (w_i/\sum w)\, M_i / c_i^2)` (κ = 1 for a
+allocation :math:`v_i = L \\sqrt{w_i/\\sum w}/(s_i\\,\\kappa)` meets the limit with
+equality for :math:`\\kappa = g(\\sum_i (w_i/\\sum w)\\, M_i / c_i^2)` (κ = 1 for a
 root-sum-square). Its figures are reported as angles: metres divided by the
 Earth radius (``Allocation.radius``), so that a table's metres are the statistic's.
 A rate limit (``1 nmi/h @ 8 h``) is the limit at its time (``Requirement.limit_at_time``).

@@ -255,10 +255,13 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
         Window, s.
     step : float
         Grid step of the first pass, s.
+    statistic : str
+        ``"rms"``; or ``"CEP50"``, ``"CEP95"``, ``"2DRMS"`` with ``output="horizontal"``.
 
     Returns
     -------
     MetricValue
+        rad (a horizontal statistic: m) and s.
     """
     from scipy.optimize import minimize_scalar
 

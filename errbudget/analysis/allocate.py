@@ -130,6 +130,13 @@ def _limit(model: Model, req: Requirement) -> float:
     return req.limit_rad(output_radius(model, req.output))
 
 
+def _radius(model: Model, req: Requirement) -> float:
+    """The radius that turns the allocation's angles back into metres: the output's (the Earth's for horizontal)."""
+    from .horizontal import output_radius
+
+    return output_radius(model, req.output)
+
+
 def _kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, shares: dict) -> float:
     """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square)."""
     if not req.horizontal or not shares:
@@ -246,7 +253,7 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     param_rows = tuple(allocate_param(model, req, key) for key in params)
     return Allocation(model=model.name, requirement=req, limit=limit, predicted=predicted,
                       predicted_allocated=predicted_allocated, sources=rows, params=param_rows,
-                      radius=model.earth.radius)
+                      radius=_radius(model, req))
 
 
 def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None = None,

@@ -128,6 +128,12 @@ class Requirement:
         """The limit at :attr:`time` as an angle, rad (a length is divided by ``radius``, m)."""
         return self.limit_at_time / radius if self.limit_is_length else self.limit_at_time
 
+    def from_angle(self, value_rad: float, radius: float) -> float:
+        """A value at :attr:`time` given as an angle (rad) in :attr:`si_unit`: × ``radius`` (m) for a length, ÷ time
+        for a rate."""
+        value = value_rad * radius if self.limit_is_length else value_rad
+        return value / self.time if self.rate else value
+
     def to_user(self, value_si: float) -> float:
         """A value in :attr:`si_unit` converted to the user's :attr:`unit` (unchanged if there is none)."""
         if not self.unit:

@@ -72,6 +72,11 @@ def allocation_json(a) -> dict:
         "output": req.output,
         "time_s": req.time,
         "sigma": req.sigma,
+        "statistic": req.statistic,
+        "unit": req.unit,       # the requirement's own unit (nmi stays nmi), for limit and predicted
+        "limit": req.limit_as_written if req.limit_as_written is not None else req.to_user(req.from_angle(a.limit,
+                                                                                                          a.radius)),
+        "predicted": req.to_user(req.from_angle(a.predicted, a.radius)),
         "limit_rad": a.limit,
         "predicted_rad": a.predicted,
         "met": a.met,
@@ -138,7 +143,10 @@ def allocation_markdown(a) -> str:
     lines = [f"# Component accuracy: {a.model}", "",
              f"Requirement `{req.text}`: limit {a.limit:.6g} rad = {a.limit * arcsec:.4g} arcsec = "
              f"{a.limit * a.radius:.4g} m at {time_label(req.time)}"
-             + (f", on {req.sigma:g} sigma" if req.sigma != 1 else "") + ".",
+             + (f", on {req.sigma:g} sigma" if req.sigma != 1 else "")
+             + (f" (as written: {req.to_user(req.from_angle(a.limit, a.radius)):.6g} {req.unit}; the model predicts "
+                f"{req.to_user(req.from_angle(a.predicted, a.radius)):.6g} {req.unit})"
+                if req.unit not in ("", "rad", "m") else "") + ".",
              f"The model as it is predicts {a.predicted:.6g} rad ({a.predicted * arcsec:.4g} arcsec): "
              f"{'met' if a.met else 'NOT met'} (ratio {a.predicted / a.limit:.4f}).", "",
              "`alone max` is the largest magnitude that meets the requirement with every other source at zero; "

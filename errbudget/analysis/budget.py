@@ -240,7 +240,7 @@ def response_rows(plant, sources, times) -> list[Contribution]:
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
                                  rms=np.abs(response),
                                  response=response.copy() if src.kind == "deterministic" else None,
-                                 mean_square=np.einsum("tp,tq->tpq", response, response)))   # y yᵀ
+                                 mean_square=response[:, :, None] * response[:, None, :]))   # y yᵀ
     return rows
 
 
@@ -248,11 +248,11 @@ def _row(system: SourceSystem, name, acts_on, kind, axis, times) -> Contribution
     what = f"source {name!r}"
     prop = propagate(system.f, system.w, system.h, system.x0, None, times, what=what,
                      p0_factor=system.initial_factor(what=f"{what}: initial covariance"))
-    # E[y yᵀ] = mean meanᵀ + covariance (the covariance with its cross terms, from the factor)
-    mean_square = np.einsum("tp,tq->tpq", prop.mean, prop.mean) + prop.cov
+    # E[y yᵀ] = mean meanᵀ + covariance (the covariance with its cross terms, (H S)(H S)ᵀ from the factor,
+    # symmetric as computed)
+    mean_square = prop.mean[:, :, None] * prop.mean[:, None, :] + prop.cov
     return Contribution(name=name, acts_on=acts_on, kind=kind, axis=axis, rms=prop.rms,
-                        response=prop.mean.copy() if system.deterministic else None,
-                        mean_square=0.5 * (mean_square + np.swapaxes(mean_square, 1, 2)))
+                        response=prop.mean.copy() if system.deterministic else None, mean_square=mean_square)
 
 
 def initial_condition_system(plant, states: tuple[str, ...], cov, *, sources=(), scales=()) -> SourceSystem:

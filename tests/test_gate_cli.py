@@ -210,6 +210,12 @@ def test_baseline_ten_percent_worse_gyro_exits_1(baseline, tmp_path):
                                "type1-paper: ")
     assert "**WORSE**" in r.stdout
     assert re.search(r"\| type1-paper \| `nav_error <= 4 nmi @ 4 h` \|.*\| \+9\.\d% \*\*WORSE\*\* \|", squeeze(r.stdout))
+    junit = tmp_path / "gate.xml"
+    assert run("gate", str(worse), THREE, "--baseline", str(baseline), "--junit", str(junit)).returncode == 1
+    suites = ET.parse(junit).getroot().findall("testsuite")
+    assert [s.get("failures") for s in suites] == ["1", "0"]
+    failure = suites[0].find("testcase[@name='baseline (tolerance 5%)']/failure")
+    assert failure.get("type") == "BaselineRegression" and "nav_error <= 1 nmi @ 1 h: " in failure.get("message")
     # a looser tolerance lets the same change through
     assert run("gate", str(worse), THREE, "--baseline", str(baseline), "--tolerance", "0.15").returncode == 0
     doc = json.loads(run("gate", str(worse), THREE, "--baseline", str(baseline), "--format", "json").stdout)

@@ -71,7 +71,7 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
     try:
         tol = parse_tolerance(tolerance) if tolerance is not None else DEFAULT_TOLERANCE
         extra = tuple(parse_requirement(t, field="--require") for t in require)
-        seen = {}
+        seen, used = {}, {}
         for arg in names:
             name = arg or "type1-paper"
             m = load_model(arg)
@@ -87,6 +87,7 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
             if not reqs:
                 gating.collect_requirements(m, ())          # the "no requirements" error
             results.append(gating.evaluate(m, reqs))
+            used[m.name] = m
         if not results:
             name = ", ".join(skipped)
             raise RequirementError(f"none of the {len(skipped)} models states requirements: give --require "
@@ -108,7 +109,8 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
         except ErrbudgetError as exc:
             _report_gate_error(name, error_line(exc), exc.exit_code, None, summary)
             raise
-    text = (render_gate_json if fmt == "json" else render_gate)(results, comparison, skipped)
+    text = (render_gate_json(results, comparison, skipped, used) if fmt == "json"
+            else render_gate(results, comparison, skipped))
     emit(text, output)
     if summary:
         append_step_summary(step_summary(results, comparison, skipped), summary)

@@ -44,7 +44,7 @@ def test_json_document():
     model = doc["models"][0]
     assert model["holds"] is True and model["requirements"] == 3 and model["failures"] == 0
     assert model["totals"]["times_s"] == [3600.0, 14400.0] and list(model["totals"]["total_rms_rad"]) == ["nav_error"]
-    assert "provenance" not in doc          # added where errbudget/provenance.py lands
+    assert doc["provenance"]["model_sha256"] and doc["models"][0]["provenance"]["resolved_model"]["tuning"]
 
 
 def test_json_to_file_and_failing_exit_1(tmp_path):

@@ -155,3 +155,23 @@ def test_every_json_output_has_the_provenance(args, tmp_path):
 def test_aligned_budget_records_the_input_model():
     doc = _budget_json("type1-paper", "--aligned", "--at", "1h")
     assert doc["provenance"]["resolved_model"] == resolved_model(load_default())
+
+
+def test_gate_json_has_each_models_provenance_and_it_reproduces_the_verdict(tmp_path):
+    paths = [p for name, p in sorted(shipped_models().items()) if "3axis" in name]
+    res = run("gate", *map(str, paths), "--format", "json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert doc["provenance"]["model_path"] is None and doc["provenance"]["errbudget_version"] == version()
+    for path, entry in zip(paths, doc["models"]):
+        prov = entry["provenance"]
+        assert prov["model_sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+        again = tmp_path / f"{entry['model']}.toml"
+        again.write_text(resolved_toml(prov["resolved_model"]), encoding="utf-8")
+        one = json.loads(run("gate", str(again), "--format", "json").stdout)
+        def numbers(resolved):   # a requirement's text comes back in SI words ("1852.0 m" for "1 nmi")
+            return {**resolved, "requirements": [{k: v for k, v in r.items() if k != "text"}
+                                                 for r in resolved.get("requirements", [])]}
+        assert numbers(one["provenance"]["resolved_model"]) == numbers(prov["resolved_model"])
+        mine = [r for r in doc["requirements"] if r["model"] == entry["model"]]
+        assert [r["predicted_si"] for r in one["requirements"]] == [r["predicted_si"] for r in mine]

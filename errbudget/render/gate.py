@@ -220,7 +220,7 @@ def check_json(check, model: str, change=None, tolerance: float | None = None) -
     return entry
 
 
-def gate_json(results, comparison=None, skipped=()) -> dict:
+def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
     """The gate as a JSON document.
 
     ``{"holds", "requirements": [...], "models": [...]}``: ``holds`` is the
@@ -231,7 +231,13 @@ def gate_json(results, comparison=None, skipped=()) -> dict:
     every output at the requirement times (``totals``, what ``--baseline``
     compares), and skipped models with ``"skipped": true``. With a baseline, a
     ``baseline`` object gives the file, the tolerance and the regressions.
+    ``models_used`` (the :class:`~errbudget.model.parameters.Model` objects by
+    name) adds each model's ``provenance``; the document's own ``provenance``
+    is that of the model when there is one, else the version alone.
     """
+    from ..provenance import provenance
+
+    models_used = models_used or {}
     if not isinstance(results, (list, tuple)):
         results = [results]
     changes = {(c.model, c.kind, c.name): c for c in comparison.changes} if comparison is not None else {}
@@ -245,7 +251,6 @@ def gate_json(results, comparison=None, skipped=()) -> dict:
             "model": result.model,
             "mechanisation": result.mechanisation,
             "model_path": result.model_path,
-            # "provenance": provenance(model) belongs here (errbudget/provenance.py, issue 13)
             "holds": result.passed,
             "requirements": len(result.checks),
             "failures": len(result.failures),
@@ -254,6 +259,8 @@ def gate_json(results, comparison=None, skipped=()) -> dict:
                 "total_rms_rad": {o: [float(v) for v in result.total_rms[:, i]] for i, o in enumerate(result.outputs)},
             },
         }
+        if result.model in models_used:
+            entry["provenance"] = provenance(models_used[result.model])
         if comparison is not None:
             entry["baseline_holds"] = not any(c.regressed(tol) for c in comparison.for_model(result.model))
         models.append(entry)
@@ -267,12 +274,14 @@ def gate_json(results, comparison=None, skipped=()) -> dict:
                              "baseline": c.baseline, "new": c.new, "change": _finite_or_none(c.change)}
                             for c in comparison.regressions],
         }
+    only = list(models_used.values()) if len(results) == 1 and not skipped else []
+    doc["provenance"] = provenance(only[0] if len(only) == 1 else None)
     return doc
 
 
-def render_gate_json(results, comparison=None, skipped=()) -> str:
+def render_gate_json(results, comparison=None, skipped=(), models_used=None) -> str:
     """:func:`gate_json` as text (:func:`errbudget.render.budget.to_json`)."""
-    return to_json(gate_json(results, comparison, skipped))
+    return to_json(gate_json(results, comparison, skipped, models_used))
 
 
 __all__ = ["check_summary", "gate_verdict", "overall_verdict", "baseline_verdict", "gate_markdown", "render_gate",

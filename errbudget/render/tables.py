@@ -152,6 +152,13 @@ def allocation_markdown(a) -> str:
              "`alone max` is the largest magnitude that meets the requirement with every other source at zero; "
              "`allocated` is a joint allocation that meets it with equality, each source taking the share "
              "weight / sum of weights of the variance budget. Both were checked by running the budget again.", ""]
+    if a.checks:   # the columns are the smallest over the requirements: only the binding one is met with equality
+        lines[-2] = ("With several requirements each column is, per source, the smallest over the requirements: "
+                     "`alone max` of the largest magnitude that meets that requirement with every other source at "
+                     "zero, `allocated` of the joint allocation (each source taking the share weight / sum of "
+                     "weights of the variance budget) that meets that requirement with equality. So every "
+                     "requirement holds, with margin where another requirement binds a source harder. Both were "
+                     "checked by running the budget again.")
     if a.checks:  # several requirements: the binding one above, every one here
         lines += [f"Every one of {len(a.checks)} requirements holds with both columns (the smallest magnitude "
                   "over the requirements):", ""]

@@ -9,6 +9,8 @@ can turn a verdict into an encoding error.
 
 from __future__ import annotations
 
+import math
+
 from .. import units
 from .budget import time_label, to_csv, to_json
 from .writers import columns_of, markdown_table
@@ -27,10 +29,21 @@ def _number(value: float) -> str:
 # ----------------------------------------------------------------------------- Monte Carlo
 
 
+def percent(level: float) -> str:
+    """A confidence level as a percentage with the digits that show its distance from 100 %.
+
+    >>> percent(0.99), percent(1 - 0.01 / 648)
+    ('99%', '99.9985%')
+    """
+    miss = 100.0 * (1.0 - level)
+    digits = max(0, math.ceil(-math.log10(miss)) + 1) if 0 < miss < 1 else 0
+    return f"{100.0 * level:.{digits}f}%" if digits else f"{100.0 * level:g}%"
+
+
 def montecarlo_verdict(result) -> str:
     """One line: consistent or not, with runs, seed and the band's confidence."""
-    basis = (f"{result.runs} runs, seed {result.seed}; {100 * result.confidence:g}% family-wise chi-square band, "
-             f"Bonferroni over {result.comparisons} comparisons ({100 * result.level:.4g}% each)")
+    basis = (f"{result.runs} runs, seed {result.seed}; {percent(result.confidence)} family-wise chi-square band, "
+             f"Bonferroni over {result.comparisons} comparisons ({percent(result.level)} each)")
     if result.consistent:
         return f"consistent: every sample RMS is inside its band; {basis}"
     fails = result.failures()

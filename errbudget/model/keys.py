@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 
 from .. import units
 from ..errors import InputError
+from .earth import WGS84_DERIVED
 from .parameters import Model
 
 #: Display units that differ from the schema's SI unit.
@@ -82,10 +83,15 @@ def _schema():
     return SCHEMA
 
 
+def _earth_derived(model: Model, section: str, name: str) -> bool:
+    """Whether ``section.name`` is a value the model's Earth model derives (wgs84: radius, gravity, ellipticity)."""
+    return section == "earth" and name in WGS84_DERIVED and model.earth.model == "wgs84"
+
+
 def parameter_keys(model: Model) -> tuple[str, ...]:
     """Every key :func:`resolve_key` accepts for ``model``."""
     keys = [f"{sec}.{k}" for sec, table in _schema().items() for k, spec in table.items()
-            if spec.units and f"{sec}.{k}" not in _DERIVED]
+            if spec.units and f"{sec}.{k}" not in _DERIVED and not _earth_derived(model, sec, k)]
     for s in model.sources:
         keys.append(f"sources.{s.name}.value")
         if s.kind == "gauss_markov":
@@ -135,6 +141,10 @@ def resolve_key(model: Model, key: str) -> ParamKey:
         raise InputError("the model stores pendulum.unbalance and pendulum.moment_of_inertia; vary those",
                          field=text)
     spec = schema[section][name]
+    if _earth_derived(model, section, name):
+        raise InputError(f"model {model.name!r} has earth.model = 'wgs84', which derives earth.radius, "
+                         "earth.gravity and earth.ellipticity; vary earth.latitude, or use earth.model = 'sphere'",
+                         field=text)
     if not spec.units:
         raise InputError("not a numeric parameter (it takes a string)", field=text)
     unit, scale = _DISPLAY.get(text, (spec.units[0], 1.0))

@@ -20,6 +20,7 @@ from typing import Any
 from .. import units
 from ..errors import InputError, ModelError
 from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, check_mechanisation
+from .earth import check_earth_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, shipped_models
 from .parameters import Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
 from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
@@ -245,6 +246,7 @@ def _from_dict(raw: dict, source: str) -> Model:
         raise ModelError(f"expected a string, found {mech!r}", field="mechanisation")
     check_mechanisation(mech)
     sections = {s: _section(raw, s) for s in SCHEMA}
+    check_earth_section(sections["earth"])           # model = "wgs84" derives radius, gravity, ellipticity
     gyro = Gyro(**sections["gyro"])
     model = Model(
         name=name,

@@ -13,6 +13,7 @@ from typing import Any
 
 from .. import units
 from ..errors import ModelError
+from .earth import EARTH_MODELS, wgs84_values
 
 #: Statistical kinds a source may have.
 SOURCE_KINDS = ("deterministic", "random_constant", "white", "random_walk", "gauss_markov")
@@ -22,14 +23,32 @@ MECHANISATIONS = ("type1", "type2", "type1-3axis", "type2-3axis")
 
 @dataclass(frozen=True)
 class Earth:
-    """Earth and gravity model."""
+    """Earth and gravity model (:mod:`errbudget.model.earth`).
 
-    radius: float = 6.4e6              # r, m (report 1.12)
-    gravity: float = 9.8               # g, m/s^2 (report 1.12)
+    With ``model = "sphere"`` (the report's) ``gravity`` is the gravitation of
+    a sphere of ``radius``, pointing to its centre; the centripetal
+    acceleration of the rotation is a separate term. With ``model = "wgs84"``
+    ``radius`` (a), ``gravity`` (the Somigliana normal gravity at
+    ``latitude``, perpendicular to the ellipsoid) and ``ellipticity`` (f) are
+    derived whenever the object is made (so ``replace(earth, latitude=...)``
+    re-derives the gravity); values passed for them are overwritten.
+    """
+
+    radius: float = 6.4e6              # r, m (report 1.12); wgs84: a = 6378137 m
+    gravity: float = 9.8               # g, m/s^2 (report 1.12); wgs84: gamma(L), m/s^2
     rotation_rate: float = 7.292115e-5  # omega_IE, rad/s
     # L, rad (Stockholm, where the report was written): 59.35 deg through the one conversion helper
     latitude: float = field(default_factory=lambda: 59.35 * units.factor("deg", "rad"))
     ellipticity: float = 0.0           # e, dimensionless; 0 = spherical Earth (report 5.4 uses e ~ 1/298)
+    model: str = "sphere"              # "sphere" | "wgs84"
+
+    def __post_init__(self) -> None:
+        if self.model not in EARTH_MODELS:
+            raise ModelError(f"expected one of {', '.join(repr(m) for m in EARTH_MODELS)}, found {self.model!r}",
+                             field="earth.model")
+        if self.model == "wgs84":
+            for key, value in wgs84_values(self.latitude).items():
+                object.__setattr__(self, key, value)
 
     @property
     def schuler_rate(self) -> float:

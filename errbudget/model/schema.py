@@ -15,6 +15,7 @@ from dataclasses import dataclass, fields
 from .. import units
 from ..errors import ModelError
 from ..plant.mechanisation import ACTS_ON_UNITS
+from .earth import EARTH_MODELS
 from .parameters import SOURCE_KINDS, Earth, Gyro, Pendulum, Platform, Tuning
 
 @dataclass(frozen=True)
@@ -102,6 +103,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                         minimum=-MAX_LATITUDE, maximum=MAX_LATITUDE, display=("deg", _DEG)),
         "ellipticity": Key(("",), "ellipticity e of the Earth (three-axis models, report 5.4)", nonnegative=True,
                            minimum=0.0, maximum=0.1),
+        "model": Key((), "Earth model: 'sphere' (the report's: radius, gravity, ellipticity as given) or 'wgs84' "
+                     "(the ellipsoid and its Somigliana normal gravity; radius, gravity, ellipticity derived)",
+                     choices=EARTH_MODELS),
     },
     "pendulum": {
         "unbalance": Key(("kg*m",), "unbalance m h (or give mass and displacement)", positive=True,

@@ -16,7 +16,9 @@ import numpy as np
 
 from .. import units
 from ..errors import InputError, ModelError
+from ..model.earth import meridian_radius, normal_gravity, prime_vertical_radius
 from ..model.parameters import Model
+from .mechanisation import SINGLE_AXIS
 
 
 #: Keys of the ``[motion]`` section: key -> (SI unit, meaning).
@@ -115,7 +117,15 @@ class Geometry:
     accel : numpy.ndarray
         Inertial acceleration of the pivot in G (eq. 5.11), m/s^2.
     g_eff : float
-        g - a_z, the vertical specific force the pendulum feels, m/s^2.
+        The vertical specific force the pendulum feels, m/s^2: ``g - a_z``
+        (sphere), ``gamma(L, h) - (a_z - a_cz)`` (wgs84).
+    normal_gravity : bool
+        True for ``earth.model = "wgs84"``: gravity is the normal gravity
+        (gravitation plus the centripetal acceleration ``a_c`` of the Earth's
+        rotation, perpendicular to the ellipsoid), so ``accel`` excludes
+        ``a_c`` and the control computer does not compensate it. False (the
+        sphere): ``accel`` is the whole inertial acceleration, the
+        centripetal part included.
     """
 
     latitude: float
@@ -127,6 +137,7 @@ class Geometry:
     omega: np.ndarray
     accel: np.ndarray
     g_eff: float
+    normal_gravity: bool = False
 
 
 def geometry(model: Model, motion: Motion | None = None) -> Geometry:
@@ -136,6 +147,10 @@ def geometry(model: Model, motion: Motion | None = None) -> Geometry:
     radius ``earth.radius`` the channel radii are the radii of curvature
     ``R_M = a(1-e2)/(1-e2 sin^2 L)^1.5`` and ``R_N = a/(1-e2 sin^2 L)^0.5``,
     ``e2 = 2e - e^2``; ``e = 0`` gives the sphere of radius ``earth.radius``.
+    With ``earth.model = "wgs84"`` (a, f of WGS84) the gravity is the
+    Somigliana normal gravity at the latitude and height, and the
+    centripetal acceleration of the Earth's rotation, which it contains, is
+    left out of ``accel`` (see :class:`Geometry`).
 
     Parameters
     ----------
@@ -178,8 +193,40 @@ def geometry(model: Model, motion: Motion | None = None) -> Geometry:
         r_e * lon_acc * cl - 2.0 * big * r_e * lat_rate * sl,
         r_n * lat_rate**2 + r_e * big**2 * cl**2,
     ])
+    if earth.model != "wgs84":
+        return Geometry(latitude=lat, r_north=r_n, r_east=r_e, lat_rate=lat_rate, lon_rate=lon_rate,
+                        inertial_lon_rate=big, omega=omega, accel=accel, g_eff=earth.gravity - accel[2])
+    # WGS84: normal gravity already contains the Earth-rate centripetal a_c = Omega^2 (...) of the
+    # same terms, so the pendulum feels gamma n - (a - a_c); at rest there is no horizontal specific force
+    wie = earth.rotation_rate
+    accel = accel - np.array([r_n * wie**2 * sl * cl, 0.0, r_e * wie**2 * cl**2])
+    gamma = normal_gravity(lat, motion.height)
     return Geometry(latitude=lat, r_north=r_n, r_east=r_e, lat_rate=lat_rate, lon_rate=lon_rate,
-                    inertial_lon_rate=big, omega=omega, accel=accel, g_eff=earth.gravity - accel[2])
+                    inertial_lon_rate=big, omega=omega, accel=accel, g_eff=gamma - accel[2],
+                    normal_gravity=True)
+
+
+def position_radii(model: Model) -> dict[str, float]:
+    """Metres per radian of each position output: ``{output: radius}``, m.
+
+    Three-axis models with ``earth.model = "wgs84"``: ``north`` uses the
+    meridian radius R_M and ``east`` the prime-vertical radius R_N at the
+    model's latitude (on the ellipsoid, h = 0). The sphere (and every
+    single-axis model): ``earth.radius`` for each, as the report does.
+
+    Examples
+    --------
+    >>> from errbudget.model.parameters import Model
+    >>> position_radii(Model(name="m", mechanisation="type2-3axis"))
+    {'north': 6400000.0, 'east': 6400000.0}
+    """
+    earth = model.earth
+    if model.mechanisation in SINGLE_AXIS:
+        return {"nav_error": earth.radius}
+    if earth.model != "wgs84":
+        return {"north": earth.radius, "east": earth.radius}
+    return {"north": meridian_radius(earth.latitude, earth.radius, earth.ellipticity),
+            "east": prime_vertical_radius(earth.latitude, earth.radius, earth.ellipticity)}
 
 
 def model_at(model: Model, t: float) -> Model:

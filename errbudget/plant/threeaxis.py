@@ -209,7 +209,11 @@ def build_plant(model: Model) -> LinearPlant:
         X_y =  2 w_x tan L e_x + w_x^2 lat / cos^2 L + (g'/r_y) c_y + (a_y/r_y) c_z   (5.42)
 
     with ``K_k = m h r_k - J_P``, ``gamma_k = J_P/(J_P + K_k(1-delta))``,
-    ``r_x = R_N + h`` and ``r_y = R_M + h``.
+    ``r_x = R_N + h`` and ``r_y = R_M + h``. With ``earth.model = "wgs84"``
+    gravity is the normal gravity, which contains the Earth-rate centripetal
+    acceleration: ``a`` and ``g'`` exclude it (:func:`geometry`), the control
+    computer does not compensate it, and ``X_y`` loses its latitude derivative
+    ``Omega^2 cos 2L lat``.
 
     Examples
     --------
@@ -312,6 +316,8 @@ def build_plant(model: Model) -> LinearPlant:
     xx[1] = 2.0 * wx * tl * ex[0]
     xu[1] = 2.0 * wx * tl * eu[0]
     xx[1, ix["lat"]] += wx**2 / cl**2
+    if geo.normal_gravity:   # wgs84: the computer leaves out the Earth-rate centripetal, d(Omega^2 sin L cos L)/dL
+        xx[1, ix["lat"]] -= model.earth.rotation_rate**2 * math.cos(2.0 * lat)
     xx[1, ix["c_y"]] += geo.g_eff / radii["y"]
     xx[1, ix["c_z"]] += geo.accel[1] / radii["y"]
 

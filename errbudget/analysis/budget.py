@@ -22,6 +22,7 @@ from ..errors import InputError, NumericalError
 from ..units import check_time
 from ..stochastic.propagation import (check_stable_for_noise, check_times, propagate, propagate_responses,
                                       psd_factor, single_thread)
+from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
 from ..model.parameters import Model, Source
 from ..stochastic.sources import SourceSystem, augment, reachable_states
@@ -128,6 +129,11 @@ class BudgetResult:
     radius : float
         Earth radius r, m: an angular error ε is a position error ε·r.
     contributions : tuple of Contribution
+    radii : dict of str to float, optional
+        Metres per radian of each position output (``north``: R_M, ``east``: R_N
+        for a WGS84 Earth; ``radius`` for the sphere), from
+        :func:`errbudget.plant.kinematics.position_radii`; None means ``radius``
+        for every position output.
     """
 
     model: str
@@ -136,6 +142,7 @@ class BudgetResult:
     outputs: tuple[str, ...]
     radius: float
     contributions: tuple[Contribution, ...] = field(default=())
+    radii: dict[str, float] | None = None
 
     @property
     def total_rms(self) -> np.ndarray:
@@ -359,4 +366,5 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> 
                                               sources=[model.source(n) for n in ic.correlated], scales=ic.scales)
             rows.append(_row(system, ic.row_name(), "initial_condition", "initial_condition", None, t))
     return BudgetResult(model=model.name, mechanisation=model.mechanisation, times=t,
-                        outputs=plant.outputs, radius=model.earth.radius, contributions=tuple(rows))
+                        outputs=plant.outputs, radius=model.earth.radius, contributions=tuple(rows),
+                        radii=position_radii(model))

@@ -32,10 +32,23 @@ def time_label(seconds: float) -> str:
     return f"{s:g} s"
 
 
+def position_radius(result, output: str) -> float:
+    """Metres per radian of ``output`` (NaN for a non-position output such as ``azimuth``).
+
+    ``result.radii`` (north R_M, east R_N for a WGS84 Earth) when the result
+    carries it, else ``result.radius``.
+    """
+    if output not in POSITION_OUTPUTS:
+        return float("nan")
+    radii = getattr(result, "radii", None) or {}
+    return float(radii.get(output, result.radius))
+
+
 def budget_columns(result) -> list[Column]:
     """The budget in long format, as columns: one row per output, source (and total) and time.
 
-    ``position [m]`` is ε·r for the position outputs and empty (NaN) for
+    ``position [m]`` is ε·r for the position outputs (r = :func:`position_radius`:
+    R_M for north and R_N for east on a WGS84 Earth) and empty (NaN) for
     ``azimuth``; the ``axis`` column is left out when no source has an axis.
     """
     arcsec = units.factor("rad", "arcsec")
@@ -50,7 +63,7 @@ def budget_columns(result) -> list[Column]:
             for key, value in zip(text, (output, *entry[:4])):
                 text[key] += [value] * n
             rms.append(np.asarray(entry[4], dtype=float))
-        to_m += [result.radius if output in POSITION_OUTPUTS else float("nan")] * (len(entries) * n)
+        to_m += [position_radius(result, output)] * (len(entries) * n)
     rms_rad = np.concatenate(rms) if rms else np.zeros(0)
     t = np.tile(times, len(rms))
     columns = [(key, values) for key, values in text.items() if key != "axis" or any(values)]
@@ -73,7 +86,13 @@ def budget_frame(result):
 
 
 def budget_json(result) -> dict:
-    """The budget in the documented JSON shape (SI radians)."""
+    """The budget in the documented JSON shape (SI radians; ``rms_m`` in metres for the position outputs).
+
+    ``rms_m`` and ``total_rms_m`` hold the position outputs only, each the
+    radians times :func:`position_radius` (``radii_m``).
+    """
+    positions = [(i, o, position_radius(result, o)) for i, o in enumerate(result.outputs) if o in POSITION_OUTPUTS]
+    total = result.total_rms
     return {
         "model": result.model,
         "mechanisation": result.mechanisation,
@@ -83,11 +102,14 @@ def budget_json(result) -> dict:
         "sources": [
             {"name": c.name, "acts_on": c.acts_on, "kind": c.kind, **({"axis": c.axis} if c.axis else {}),
              "rms_rad": {o: [float(v) for v in c.rms[:, i]] for i, o in enumerate(result.outputs)},
+             "rms_m": {o: [float(v * r) for v in c.rms[:, i]] for i, o, r in positions},
              **({"response_rad": {o: [float(v) for v in c.response[:, i]] for i, o in enumerate(result.outputs)}}
                 if c.response is not None else {})}
             for c in result.contributions
         ],
-        "total_rms_rad": {o: [float(v) for v in result.total_rms[:, i]] for i, o in enumerate(result.outputs)},
+        "total_rms_rad": {o: [float(v) for v in total[:, i]] for i, o in enumerate(result.outputs)},
+        "radii_m": {o: r for _, o, r in positions},
+        "total_rms_m": {o: [float(v * r) for v in total[:, i]] for i, o, r in positions},
     }
 
 
@@ -99,7 +121,7 @@ def budget_markdown(result) -> str:
     for o, output in enumerate(result.outputs):
         values = np.vstack([c.rms[:, o] for c in result.contributions] + [result.total_rms[:, o]]) \
             if result.contributions else result.total_rms[:, o][None, :]
-        shown = [("arcsec", units.factor("rad", "arcsec")), ("m", result.radius), ("rad", 1.0)]
+        shown = [("arcsec", units.factor("rad", "arcsec")), ("m", position_radius(result, output)), ("rad", 1.0)]
         if output not in POSITION_OUTPUTS:  # an azimuth error is no position
             shown = [s for s in shown if s[0] != "m"]
         for unit, scale in shown:

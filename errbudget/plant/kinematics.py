@@ -196,14 +196,75 @@ def geometry(model: Model, motion: Motion | None = None) -> Geometry:
     if earth.model != "wgs84":
         return Geometry(latitude=lat, r_north=r_n, r_east=r_e, lat_rate=lat_rate, lon_rate=lon_rate,
                         inertial_lon_rate=big, omega=omega, accel=accel, g_eff=earth.gravity - accel[2])
-    # WGS84: normal gravity already contains the Earth-rate centripetal a_c = Omega^2 (...) of the
-    # same terms, so the pendulum feels gamma n - (a - a_c); at rest there is no horizontal specific force
-    wie = earth.rotation_rate
-    accel = accel - np.array([r_n * wie**2 * sl * cl, 0.0, r_e * wie**2 * cl**2])
+    # WGS84: normal gravity already contains the Earth-rate centripetal, so the pendulum feels
+    # gamma n - (a - a_c): the NED mechanisation's f = v' + (2 Omega + l') x v terms, each velocity with
+    # its own radius (v_N = R_M L', v_E = R_N l' cos L); at rest there is no horizontal specific force
+    w2 = 2.0 * earth.rotation_rate + lon_rate                   # 2 Omega + l'
+    accel = np.array([
+        r_e * w2 * lon_rate * sl * cl,                          # (2 Omega + l') sin L v_E
+        r_e * lon_acc * cl - r_e * lon_rate * sl * lat_rate - w2 * r_n * lat_rate * sl,
+        r_n * lat_rate**2 + r_e * w2 * lon_rate * cl**2,        # v_N^2/R_M + (2 Omega + l') cos L v_E
+    ])
     gamma = normal_gravity(lat, motion.height)
     return Geometry(latitude=lat, r_north=r_n, r_east=r_e, lat_rate=lat_rate, lon_rate=lon_rate,
                     inertial_lon_rate=big, omega=omega, accel=accel, g_eff=gamma - accel[2],
                     normal_gravity=True)
+
+
+def wgs84_corrections(geo: Geometry, ex: np.ndarray, eu: np.ndarray, lat_index: int):
+    """Changes to the three-axis X rows (``X = Xx x + Xu u``, rad/s^2) for ``earth.model = "wgs84"``.
+
+    The sphere's control law compensates every north and east acceleration with
+    one radius per channel (r_y = R_M north, r_x = R_N east) and includes the
+    Earth-rate centripetal. On the ellipsoid with normal gravity the computer
+    compensates the NED mechanisation's terms, each velocity with its own
+    radius and no Omega^2 term::
+
+        f_N = R_M L'' + (2 Omega + l') sin L v_E,          v_E = R_N l' cos L
+        f_E = v_E' - (2 Omega + l') sin L v_N,             v_N = R_M L'
+
+    Linearised (``delta L' = -e_y``, ``delta l' cos L = e_x + (Omega + l') sin L lat``):
+
+    * ``X_y``: the compensation term ``d[(omega_x^2 - Omega^2 cos^2 L) tan L]``
+      (so ``2 w_x tan L e_x + (w_x^2/cos^2 L - Omega^2 cos 2L) lat``) times
+      ``R_N/R_M``, in place of ``d[omega_x^2 tan L]``;
+    * ``X_x``: ``-(R_N - R_M)/R_N d[(2 Omega + l') sin L L']`` added.
+
+    dR/dL terms are neglected (order e Omega^2 v/R; zero at rest).
+
+    Parameters
+    ----------
+    geo : Geometry
+        With ``normal_gravity`` True.
+    ex, eu : numpy.ndarray, shape (3, n), (3, m)
+        ``e = ex x + eu u`` (rad/s).
+    lat_index : int
+        Index of the state ``lat``.
+
+    Returns
+    -------
+    dxx, dxu : numpy.ndarray, shape (2, n), (2, m)
+        To add to the X rows (x, y).
+    """
+    lat = geo.latitude
+    sl, cl, tl = math.sin(lat), math.cos(lat), math.tan(lat)
+    big = geo.inertial_lon_rate
+    wie = big - geo.lon_rate
+    wx = geo.omega[0]
+    w2 = 2.0 * wie + geo.lon_rate
+    ratio = geo.r_east / geo.r_north
+    k = (geo.r_east - geo.r_north) / geo.r_east
+    dxx = np.zeros((2, ex.shape[1]))
+    dxu = np.zeros((2, eu.shape[1]))
+    # X_y: (R_N/R_M) d[(w_x^2 - Omega^2 cos^2 L) tan L] - d[w_x^2 tan L]
+    dxx[1] = (ratio - 1.0) * 2.0 * wx * tl * ex[0]
+    dxu[1] = (ratio - 1.0) * 2.0 * wx * tl * eu[0]
+    dxx[1, lat_index] += (ratio - 1.0) * wx**2 / cl**2 - ratio * wie**2 * math.cos(2.0 * lat)
+    # X_x: -k d[(2 Omega + l') sin L L'],  d = (2 Omega + l') sin L (-e_y) + L' cos L (2 Omega + l') lat + L' sin L dl'
+    dxx[0] = -k * (-w2 * sl * ex[1] + geo.lat_rate * tl * ex[0])
+    dxu[0] = -k * (-w2 * sl * eu[1] + geo.lat_rate * tl * eu[0])
+    dxx[0, lat_index] += -k * geo.lat_rate * (w2 * cl + tl * big * sl)
+    return dxx, dxu
 
 
 def position_radii(model: Model) -> dict[str, float]:

@@ -75,7 +75,7 @@ import numpy as np
 from ..errors import ModelError
 # The kinematics live in their own module; re-exported here, where callers have always found them.
 from .kinematics import (  # noqa: F401
-    MOTION_KEYS, Geometry, Motion, _motion, geometry, model_at, parse_motion, polar_axes)
+    MOTION_KEYS, Geometry, Motion, _motion, geometry, model_at, parse_motion, polar_axes, wgs84_corrections)
 from .channels import THREE_AXIS_AXES
 from .lti import LinearPlant
 from ..model.parameters import Model
@@ -211,9 +211,10 @@ def build_plant(model: Model) -> LinearPlant:
     with ``K_k = m h r_k - J_P``, ``gamma_k = J_P/(J_P + K_k(1-delta))``,
     ``r_x = R_N + h`` and ``r_y = R_M + h``. With ``earth.model = "wgs84"``
     gravity is the normal gravity, which contains the Earth-rate centripetal
-    acceleration: ``a`` and ``g'`` exclude it (:func:`geometry`), the control
-    computer does not compensate it, and ``X_y`` loses its latitude derivative
-    ``Omega^2 cos 2L lat``.
+    acceleration: ``a`` and ``g'`` exclude it (:func:`geometry`), and the
+    control computer compensates the NED mechanisation's Coriolis and
+    transport terms, each velocity with its own radius
+    (:func:`wgs84_corrections` changes ``X_x``, ``X_y``).
 
     Examples
     --------
@@ -316,8 +317,10 @@ def build_plant(model: Model) -> LinearPlant:
     xx[1] = 2.0 * wx * tl * ex[0]
     xu[1] = 2.0 * wx * tl * eu[0]
     xx[1, ix["lat"]] += wx**2 / cl**2
-    if geo.normal_gravity:   # wgs84: the computer leaves out the Earth-rate centripetal, d(Omega^2 sin L cos L)/dL
-        xx[1, ix["lat"]] -= model.earth.rotation_rate**2 * math.cos(2.0 * lat)
+    if geo.normal_gravity:   # wgs84: the NED mechanisation's compensation (each velocity its radius, no Omega^2)
+        dxx, dxu = wgs84_corrections(geo, ex, eu, ix["lat"])
+        xx += dxx
+        xu += dxu
     xx[1, ix["c_y"]] += geo.g_eff / radii["y"]
     xx[1, ix["c_z"]] += geo.accel[1] / radii["y"]
 

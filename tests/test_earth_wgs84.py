@@ -374,3 +374,29 @@ def test_sweep_refuses_to_vary_a_derived_key():
     assert "earth.gravity" not in parameter_keys(model) and "earth.latitude" in parameter_keys(model)
     with pytest.raises(InputError, match=r"earth\.gravity: .*wgs84.*vary earth\.latitude"):
         resolve_key(model, "earth.gravity")
+
+
+def test_single_axis_model_on_wgs84_uses_a_and_normal_gravity(tmp_path):
+    from clihelpers import run
+
+    text = f"""name = "s"
+mechanisation = "type1"
+[earth]
+model = "wgs84"
+latitude = "30 deg"
+[[sources]]
+name = "drift"
+acts_on = "float_torque"
+kind = "white"
+value = "0.001 deg/sqrt(h)"
+"""
+    model = loads(text)
+    assert model.earth.radius == A_REF and model.earth.gravity == pytest.approx(somigliana_ref(30 * DEG), rel=1e-10)
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    r = run("validate", str(path))
+    assert r.returncode == 0 and "normal gravity at earth.latitude" in r.stderr
+    import json
+
+    doc = json.loads(run("budget", str(path), "--at", "1h", "--format", "json").stdout)
+    assert doc["radii_m"] == {"nav_error": A_REF}

@@ -351,6 +351,10 @@ def check_ranges(model: Model) -> None:
 
 def notes(model: Model) -> tuple[str, ...]:
     """Things a user may not expect of a valid model (``errbudget validate`` prints them on stderr)."""
+    if model.mechanisation in ("type1", "type2") and model.earth.model == "wgs84":
+        return (("single-axis model on the WGS84 Earth: the budget uses the radius a and the normal gravity "
+                 "at earth.latitude, not earth.rotation_rate or the ellipticity (only 'errbudget align' uses "
+                 "the rotation rate)"),)
     if model.mechanisation in ("type1", "type2"):
         return (("single-axis model: the budget does not use earth.latitude, earth.rotation_rate or "
                  "earth.ellipticity (only 'errbudget align' uses latitude and rotation rate)"),)

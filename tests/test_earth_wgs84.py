@@ -268,7 +268,7 @@ mechanisation = "{mech}"
 [[sources]]
 name = "bias"
 acts_on = "float_torque"
-axis = "x"
+axis = "z"
 kind = "deterministic"
 value = "0.01 deg/h"
 """)

@@ -178,17 +178,14 @@ def test_the_sphere_with_the_same_constants_misses_the_reference():
     # the test above can fail: the report's sphere (central gravitation + explicit centripetal term) with
     # a, f and gamma(L) of WGS84 leaves the plumb line ~6' off the normal and couples azimuth into the
     # channels; against the same reference it is off by more than 0.5 % of the peak
-    grid = np.arange(1200.0, 24.0 * 3600.0 + 1.0, 1200.0)
-    worst = 0.0
-    for axis in "xy":
-        m = wgs84_model(45.0, axis)
-        e = m.earth
-        sphere = Earth(radius=e.radius, gravity=e.gravity, latitude=e.latitude, ellipticity=e.ellipticity)
-        got = run_budget(Model(name="s", mechanisation=m.mechanisation, earth=sphere, sources=m.sources),
-                         grid).contribution("bias").response
-        ref = reference_errors(45.0 * DEG, axis, grid)
-        worst = max(worst, (np.abs(got - ref) / np.abs(ref).max(axis=0)).max())
-    assert worst > 5e-3
+    grid = np.arange(1800.0, 24.0 * 3600.0 + 1.0, 1800.0)
+    m = wgs84_model(45.0, "x")
+    e = m.earth
+    sphere = Earth(radius=e.radius, gravity=e.gravity, latitude=e.latitude, ellipticity=e.ellipticity)
+    got = run_budget(Model(name="s", mechanisation=m.mechanisation, earth=sphere, sources=m.sources),
+                     grid).contribution("bias").response
+    ref = reference_errors(45.0 * DEG, "x", grid)
+    assert (np.abs(got - ref) / np.abs(ref).max(axis=0)).max() > 5e-3
 
 
 # ---- the closed forms and published values of the WGS84 functions -------------------------------

@@ -13,7 +13,7 @@ from typing import Any
 
 from .. import units
 from ..errors import ModelError
-from .earth import EARTH_MODELS, wgs84_values
+from .earth import EARTH_MODELS, WGS84_OMEGA, wgs84_values
 
 #: Statistical kinds a source may have.
 SOURCE_KINDS = ("deterministic", "random_constant", "white", "random_walk", "gauss_markov")
@@ -36,7 +36,7 @@ class Earth:
 
     radius: float = 6.4e6              # r, m (report 1.12); wgs84: a = 6378137 m
     gravity: float = 9.8               # g, m/s^2 (report 1.12); wgs84: gamma(L), m/s^2
-    rotation_rate: float = 7.292115e-5  # omega_IE, rad/s
+    rotation_rate: float = WGS84_OMEGA  # omega_IE, rad/s (7.292115e-5, WGS84's)
     # L, rad (Stockholm, where the report was written): 59.35 deg through the one conversion helper
     latitude: float = field(default_factory=lambda: 59.35 * units.factor("deg", "rad"))
     ellipticity: float = 0.0           # e, dimensionless; 0 = spherical Earth (report 5.4 uses e ~ 1/298)

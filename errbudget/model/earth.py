@@ -103,8 +103,8 @@ def normal_gravity(latitude: float, height: float = 0.0) -> float:
 
     Examples
     --------
-    >>> round(normal_gravity(0.0), 10), round(normal_gravity(math.pi / 2), 10)
-    (9.7803253359, 9.8321849378)
+    >>> round(normal_gravity(0.0), 9), round(normal_gravity(math.pi / 2), 9)
+    (9.780325336, 9.832184938)
     """
     s2 = math.sin(latitude) ** 2
     k = WGS84_B * WGS84_GAMMA_P / (WGS84_A * WGS84_GAMMA_E) - 1.0

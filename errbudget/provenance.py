@@ -24,6 +24,8 @@ import json
 import math
 from dataclasses import fields
 
+from .model.earth import WGS84_DERIVED
+
 #: Sections of :class:`~errbudget.model.parameters.Model` written as ``[section]`` tables, in file order.
 SECTIONS = ("earth", "pendulum", "tuning", "gyro", "platform")
 
@@ -92,6 +94,8 @@ def resolved_model(model) -> dict:
         entry = {"name": s.name, "acts_on": s.acts_on, "kind": s.kind}
         if s.axis:
             entry["axis"] = s.axis
+        if getattr(s, "force_axis", None):
+            entry["force_axis"] = s.force_axis
         entry["value"] = float(s.value)
         entry["value_unit"] = source_units(s.acts_on, s.kind)[0]
         if s.correlation_time is not None:
@@ -134,7 +138,7 @@ def _extra_sections(model) -> dict[str, tuple[dict, dict]]:
 
 
 def _requirement(r) -> dict:
-    entry = {"output": r.output, "limit": float(r.limit), "limit_unit": "m" if r.limit_is_length else "rad",
+    entry = {"output": r.output, "statistic": r.statistic, "limit": float(r.limit), "limit_unit": r.si_unit,
              "time": float(r.time), "time_unit": "s", "sigma": float(r.sigma)}
     if r.text:
         entry["text"] = r.text
@@ -222,18 +226,26 @@ def _resolved_toml(resolved: dict) -> str:
         if sec not in resolved:
             continue
         lines += ["", f"[{sec}]"]
-        lines += [f"{k} = {_value(v, unit_of.get(f'{sec}.{k}'))}" for k, v in resolved[sec].items()]
+        table = resolved[sec]
+        if sec == "earth" and table.get("model") == "wgs84":    # derived from the ellipsoid: not given again
+            table = {k: v for k, v in table.items() if k not in WGS84_DERIVED}
+        lines += [f"{k} = {_value(v, unit_of.get(f'{sec}.{k}'))}" for k, v in table.items()]
     for s in resolved["sources"]:
         lines += ["", "[[sources]]", f"name = {_toml_string(s['name'])}", f"acts_on = {_toml_string(s['acts_on'])}",
                   f"kind = {_toml_string(s['kind'])}"]
         if s.get("axis"):
             lines.append(f"axis = {_toml_string(s['axis'])}")
+        if s.get("force_axis"):
+            lines.append(f"force_axis = {_toml_string(s['force_axis'])}")
         value = f"{float(s['value'])!r} {s['value_unit']}"
         lines.append(f"value = {_toml_string(value)}")
         if s.get("correlation_time") is not None:
             lines.append(f"correlation_time = {_quantity(s['correlation_time'], 's')}")
     for r in resolved.get("requirements", ()):
-        lines += ["", "[[requirements]]", f"output = {_toml_string(r['output'])}",
+        lines += ["", "[[requirements]]", f"output = {_toml_string(r['output'])}"]
+        if r.get("statistic", "rms") not in ("rms", "RMS"):
+            lines.append(f"statistic = {_toml_string(r['statistic'])}")
+        lines += [
                   f"limit = {_quantity(r['limit'], r['limit_unit'])}", f"time = {_quantity(r['time'], r['time_unit'])}",
                   f"sigma = {float(r['sigma'])!r}"]
     return "\n".join(lines) + "\n"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import pathlib
 import re
+import tomllib
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -111,14 +112,17 @@ def test_several_models_one_table_one_suite_each(tmp_path):
     summary = tmp_path / "summary.md"
     r = run("gate", *MODELS, "--junit", str(junit), env={"GITHUB_STEP_SUMMARY": str(summary)})
     assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith("PASS: all 14 requirements of 4 models hold\n")
+    # what the files state, read here with tomllib (each model's requirements plus its baseline-free suite)
+    stated = {tomllib.loads(pathlib.Path(m).read_text())["name"]: len(tomllib.loads(pathlib.Path(m).read_text())
+                                                                       .get("requirements", [])) for m in MODELS}
+    total = sum(stated.values())
+    assert r.stdout.startswith(f"PASS: all {total} requirements of {len(stated)} models hold\n")
     assert squeeze(r.stdout.splitlines()[2]).startswith("| model | requirement | predicted |")
     suites = ET.parse(junit).getroot().findall("testsuite")
-    assert [s.get("name") for s in suites] == [f"errbudget gate: {n}" for n in
-                                               ("type1-3axis", "type1-paper", "type2-3axis", "type2-paper")]
-    assert [s.get("tests") for s in suites] == ["4", "3", "4", "3"]
-    assert ET.parse(junit).getroot().get("tests") == "14"
-    assert summary.read_text().startswith("### errbudget gate: 4 models\n")
+    assert [s.get("name") for s in suites] == [f"errbudget gate: {n}" for n in stated]
+    assert [s.get("tests") for s in suites] == [str(n) for n in stated.values()]
+    assert ET.parse(junit).getroot().get("tests") == str(total)
+    assert summary.read_text().startswith(f"### errbudget gate: {len(stated)} models\n")
 
 
 def test_several_models_one_fails_and_a_skipped_one(tmp_path):

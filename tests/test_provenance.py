@@ -175,3 +175,49 @@ def test_gate_json_has_each_models_provenance_and_it_reproduces_the_verdict(tmp_
         assert numbers(one["provenance"]["resolved_model"]) == numbers(prov["resolved_model"])
         mine = [r for r in doc["requirements"] if r["model"] == entry["model"]]
         assert [r["predicted_si"] for r in one["requirements"]] == [r["predicted_si"] for r in mine]
+
+
+def test_round_trip_keeps_force_axis_statistics_rates_and_the_wgs84_earth(tmp_path):
+    """What this session added to the model file comes back from the provenance: the ellipsoid (its derived
+    keys not given again), a g-sensitive drift's force axis, a horizontal rate requirement."""
+    path = tmp_path / "mine.toml"
+    path.write_text('''name = "mine"
+mechanisation = "type2-3axis"
+[earth]
+model = "wgs84"
+latitude = "48.1 deg"
+[gyro]
+angular_momentum = "1e5 g*cm^2/s"
+float_inertia = "1000 g*cm^2"
+coupling = "iii"
+[[sources]]
+name = "g drift"
+acts_on = "gyro_g_drift"
+axis = "x"
+force_axis = "z"
+kind = "random_constant"
+value = "0.002 deg/h/g0"
+[[sources]]
+name = "bias y"
+acts_on = "float_torque"
+axis = "y"
+kind = "random_constant"
+value = "0.005 dph"
+[[requirements]]
+output = "horizontal"
+statistic = "CEP95"
+limit = "1 nmi/h"
+time = "8 h"
+''', encoding="utf-8")
+    first = run("gate", str(path), "--format", "json")
+    assert first.returncode in (0, 1), first.stderr
+    doc = json.loads(first.stdout)
+    again = tmp_path / "again.toml"
+    again.write_text(resolved_toml(doc["provenance"]["resolved_model"]), encoding="utf-8")
+    second = json.loads(run("gate", str(again), "--format", "json").stdout)
+    assert [(r["statistic"], r["limit_si"], r["predicted_si"]) for r in second["requirements"]] == \
+        [(r["statistic"], r["limit_si"], r["predicted_si"]) for r in doc["requirements"]]
+    assert doc["requirements"][0]["limit_si_unit"] == "m/s"
+    a = json.loads(run("budget", str(path), "--format", "json").stdout)
+    b = json.loads(run("budget", str(again), "--format", "json").stdout)
+    assert a["total_rms_m"] == b["total_rms_m"] and a["sources"] == b["sources"]

@@ -59,8 +59,11 @@ def position_radii(model) -> tuple[float, float]:
     tuple of float
         (r_north, r_east), m.
     """
+    from ..plant.kinematics import position_radii as radii_of
+
+    radii = radii_of(model)
     r = float(model.earth.radius)
-    return r, r
+    return float(radii.get("north", r)), float(radii.get("east", r))
 
 
 def output_radius(model, output: str) -> float:

@@ -20,6 +20,7 @@ from typing import Any
 from .. import units
 from ..errors import InputError, ModelError
 from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, check_mechanisation
+from .earth import check_earth_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
 from .parameters import Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
 from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
@@ -263,6 +264,7 @@ def _from_dict(raw: dict, source: str) -> Model:
         raise ModelError(f"expected a string, found {mech!r}", field="mechanisation")
     check_mechanisation(mech)
     sections = {s: _section(raw, s) for s in SCHEMA}
+    check_earth_section(sections["earth"])           # model = "wgs84" derives radius, gravity, ellipticity
     gyro = Gyro(**sections["gyro"])
     model = Model(
         name=name,
@@ -368,6 +370,10 @@ def check_ranges(model: Model) -> None:
 
 def notes(model: Model) -> tuple[str, ...]:
     """Things a user may not expect of a valid model (``errbudget validate`` prints them on stderr)."""
+    if model.mechanisation in ("type1", "type2") and model.earth.model == "wgs84":
+        return (("single-axis model on the WGS84 Earth: the budget uses the radius a and the normal gravity "
+                 "at earth.latitude, not earth.rotation_rate or the ellipticity (only 'errbudget align' uses "
+                 "the rotation rate)"),)
     if model.mechanisation in ("type1", "type2"):
         return (("single-axis model: the budget does not use earth.latitude, earth.rotation_rate or "
                  "earth.ellipticity (only 'errbudget align' uses latitude and rotation rate)"),)

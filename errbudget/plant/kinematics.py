@@ -16,7 +16,9 @@ import numpy as np
 
 from .. import units
 from ..errors import InputError, ModelError
+from ..model.earth import meridian_radius, normal_gravity, prime_vertical_radius
 from ..model.parameters import Model
+from .mechanisation import SINGLE_AXIS
 
 
 #: Keys of the ``[motion]`` section: key -> (SI unit, meaning).
@@ -115,7 +117,15 @@ class Geometry:
     accel : numpy.ndarray
         Inertial acceleration of the pivot in G (eq. 5.11), m/s^2.
     g_eff : float
-        g - a_z, the vertical specific force the pendulum feels, m/s^2.
+        The vertical specific force the pendulum feels, m/s^2: ``g - a_z``
+        (sphere), ``gamma(L, h) - (a_z - a_cz)`` (wgs84).
+    normal_gravity : bool
+        True for ``earth.model = "wgs84"``: gravity is the normal gravity
+        (gravitation plus the centripetal acceleration ``a_c`` of the Earth's
+        rotation, perpendicular to the ellipsoid), so ``accel`` excludes
+        ``a_c`` and the control computer does not compensate it. False (the
+        sphere): ``accel`` is the whole inertial acceleration, the
+        centripetal part included.
     """
 
     latitude: float
@@ -127,6 +137,7 @@ class Geometry:
     omega: np.ndarray
     accel: np.ndarray
     g_eff: float
+    normal_gravity: bool = False
 
 
 def geometry(model: Model, motion: Motion | None = None) -> Geometry:
@@ -136,6 +147,10 @@ def geometry(model: Model, motion: Motion | None = None) -> Geometry:
     radius ``earth.radius`` the channel radii are the radii of curvature
     ``R_M = a(1-e2)/(1-e2 sin^2 L)^1.5`` and ``R_N = a/(1-e2 sin^2 L)^0.5``,
     ``e2 = 2e - e^2``; ``e = 0`` gives the sphere of radius ``earth.radius``.
+    With ``earth.model = "wgs84"`` (a, f of WGS84) the gravity is the
+    Somigliana normal gravity at the latitude and height, and the
+    centripetal acceleration of the Earth's rotation, which it contains, is
+    left out of ``accel`` (see :class:`Geometry`).
 
     Parameters
     ----------
@@ -178,8 +193,101 @@ def geometry(model: Model, motion: Motion | None = None) -> Geometry:
         r_e * lon_acc * cl - 2.0 * big * r_e * lat_rate * sl,
         r_n * lat_rate**2 + r_e * big**2 * cl**2,
     ])
+    if earth.model != "wgs84":
+        return Geometry(latitude=lat, r_north=r_n, r_east=r_e, lat_rate=lat_rate, lon_rate=lon_rate,
+                        inertial_lon_rate=big, omega=omega, accel=accel, g_eff=earth.gravity - accel[2])
+    # WGS84: normal gravity already contains the Earth-rate centripetal, so the pendulum feels
+    # gamma n - (a - a_c): the NED mechanisation's f = v' + (2 Omega + l') x v terms, each velocity with
+    # its own radius (v_N = R_M L', v_E = R_N l' cos L); at rest there is no horizontal specific force
+    w2 = 2.0 * earth.rotation_rate + lon_rate                   # 2 Omega + l'
+    accel = np.array([
+        r_e * w2 * lon_rate * sl * cl,                          # (2 Omega + l') sin L v_E
+        r_e * lon_acc * cl - r_e * lon_rate * sl * lat_rate - w2 * r_n * lat_rate * sl,
+        r_n * lat_rate**2 + r_e * w2 * lon_rate * cl**2,        # v_N^2/R_M + (2 Omega + l') cos L v_E
+    ])
+    gamma = normal_gravity(lat, motion.height)
     return Geometry(latitude=lat, r_north=r_n, r_east=r_e, lat_rate=lat_rate, lon_rate=lon_rate,
-                    inertial_lon_rate=big, omega=omega, accel=accel, g_eff=earth.gravity - accel[2])
+                    inertial_lon_rate=big, omega=omega, accel=accel, g_eff=gamma - accel[2],
+                    normal_gravity=True)
+
+
+def wgs84_corrections(geo: Geometry, ex: np.ndarray, eu: np.ndarray, lat_index: int):
+    """Changes to the three-axis X rows (``X = Xx x + Xu u``, rad/s^2) for ``earth.model = "wgs84"``.
+
+    The sphere's control law compensates every north and east acceleration with
+    one radius per channel (r_y = R_M north, r_x = R_N east) and includes the
+    Earth-rate centripetal. On the ellipsoid with normal gravity the computer
+    compensates the NED mechanisation's terms, each velocity with its own
+    radius and no Omega^2 term::
+
+        f_N = R_M L'' + (2 Omega + l') sin L v_E,          v_E = R_N l' cos L
+        f_E = v_E' - (2 Omega + l') sin L v_N,             v_N = R_M L'
+
+    Linearised (``delta L' = -e_y``, ``delta l' cos L = e_x + (Omega + l') sin L lat``):
+
+    * ``X_y``: the compensation term ``d[(omega_x^2 - Omega^2 cos^2 L) tan L]``
+      (so ``2 w_x tan L e_x + (w_x^2/cos^2 L - Omega^2 cos 2L) lat``) times
+      ``R_N/R_M``, in place of ``d[omega_x^2 tan L]``;
+    * ``X_x``: ``-(R_N - R_M)/R_N d[(2 Omega + l') sin L L']`` added.
+
+    dR/dL terms are neglected (order e Omega^2 v/R; zero at rest).
+
+    Parameters
+    ----------
+    geo : Geometry
+        With ``normal_gravity`` True.
+    ex, eu : numpy.ndarray, shape (3, n), (3, m)
+        ``e = ex x + eu u`` (rad/s).
+    lat_index : int
+        Index of the state ``lat``.
+
+    Returns
+    -------
+    dxx, dxu : numpy.ndarray, shape (2, n), (2, m)
+        To add to the X rows (x, y).
+    """
+    lat = geo.latitude
+    sl, cl, tl = math.sin(lat), math.cos(lat), math.tan(lat)
+    big = geo.inertial_lon_rate
+    wie = big - geo.lon_rate
+    wx = geo.omega[0]
+    w2 = 2.0 * wie + geo.lon_rate
+    ratio = geo.r_east / geo.r_north
+    k = (geo.r_east - geo.r_north) / geo.r_east
+    dxx = np.zeros((2, ex.shape[1]))
+    dxu = np.zeros((2, eu.shape[1]))
+    # X_y: (R_N/R_M) d[(w_x^2 - Omega^2 cos^2 L) tan L] - d[w_x^2 tan L]
+    dxx[1] = (ratio - 1.0) * 2.0 * wx * tl * ex[0]
+    dxu[1] = (ratio - 1.0) * 2.0 * wx * tl * eu[0]
+    dxx[1, lat_index] += (ratio - 1.0) * wx**2 / cl**2 - ratio * wie**2 * math.cos(2.0 * lat)
+    # X_x: -k d[(2 Omega + l') sin L L'],  d = (2 Omega + l') sin L (-e_y) + L' cos L (2 Omega + l') lat + L' sin L dl'
+    dxx[0] = -k * (-w2 * sl * ex[1] + geo.lat_rate * tl * ex[0])
+    dxu[0] = -k * (-w2 * sl * eu[1] + geo.lat_rate * tl * eu[0])
+    dxx[0, lat_index] += -k * geo.lat_rate * (w2 * cl + tl * big * sl)
+    return dxx, dxu
+
+
+def position_radii(model: Model) -> dict[str, float]:
+    """Metres per radian of each position output: ``{output: radius}``, m.
+
+    Three-axis models with ``earth.model = "wgs84"``: ``north`` uses the
+    meridian radius R_M and ``east`` the prime-vertical radius R_N at the
+    model's latitude (on the ellipsoid, h = 0). The sphere (and every
+    single-axis model): ``earth.radius`` for each, as the report does.
+
+    Examples
+    --------
+    >>> from errbudget.model.parameters import Model
+    >>> position_radii(Model(name="m", mechanisation="type2-3axis"))
+    {'north': 6400000.0, 'east': 6400000.0}
+    """
+    earth = model.earth
+    if model.mechanisation in SINGLE_AXIS:
+        return {"nav_error": earth.radius}
+    if earth.model != "wgs84":
+        return {"north": earth.radius, "east": earth.radius}
+    return {"north": meridian_radius(earth.latitude, earth.radius, earth.ellipticity),
+            "east": prime_vertical_radius(earth.latitude, earth.radius, earth.ellipticity)}
 
 
 def model_at(model: Model, t: float) -> Model:

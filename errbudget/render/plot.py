@@ -22,6 +22,7 @@ import numpy as np
 from .. import units
 from ..errors import InputError
 from ..plant.mechanisation import POSITION_OUTPUTS
+from .budget import position_radius
 
 #: Output formats by file suffix.
 FORMATS = {".png": "png", ".svg": "svg"}
@@ -72,7 +73,7 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
         total = result.total_rms[:, o] * arcsec
         ax.plot(hours, _positive(total) if log else total, color="black", linewidth=2.0, label="total (rss)")
         if requirement is not None and requirement.output == output:
-            limit = requirement.limit_rad(result.radius) / requirement.sigma * arcsec
+            limit = requirement.limit_rad(position_radius(result, output)) / requirement.sigma * arcsec
             label = f"requirement {requirement.text}" + (" (limit / k)" if requirement.sigma != 1 else "")
             ax.axhline(limit, color="red", linestyle="--", linewidth=1.2, label=label)
             ax.plot([requirement.time / units.factor("h", "s")], [limit], marker="v", color="red", markersize=8, linestyle="none")
@@ -85,7 +86,7 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
         ax.set_xlabel("time [h]")
         ax.set_ylabel(f"{output} RMS [arcsec]")
         if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
-            scale = result.radius / arcsec
+            scale = position_radius(result, output) / arcsec
             right = ax.secondary_yaxis("right", functions=(lambda x, s=scale: x * s, lambda m, s=scale: m / s))
             right.set_ylabel("position error [m]")
         ax.grid(True, which="both", alpha=0.3)

@@ -39,6 +39,7 @@ SECTION_PARSERS: dict[str, str] = {
     "alignment": "errbudget.alignment:parse_alignment",
     "requirements": "errbudget.model.requirements:parse_requirements_section",
     "motion": "errbudget.plant.threeaxis:parse_motion",
+    "fixes": "errbudget.filtering.fixes:parse_fixes_section",
 }
 
 TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)
@@ -304,6 +305,8 @@ def check_model(model: Model) -> None:
         if req.output not in plant.outputs:
             raise ModelError(f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}), "
                              f"found {req.output!r}", field=f"requirements[{i}].output")
+    for i, fix in enumerate(model.extra.get("fixes", ())):
+        fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
     for s in model.sources:
         try:
             augment(plant, s)

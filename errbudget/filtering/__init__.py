@@ -1,0 +1,17 @@
+"""Kalman analysis beyond alignment: position and heading fixes, optimal and suboptimal filters, and the
+filter's own error budget (Gelb, *Applied Optimal Estimation*, ch. 7; Maybeck vol. 1, ch. 6).
+
+=================  ======================================================================
+module             concept
+=================  ======================================================================
+``fixes``          the ``[[fixes]]`` model-file section and the ``--fix`` text form
+``system``         the filter's state: plant error states + shaping states of the sources
+``timeline``       output times, fix times, and the before/after records of each fix
+``design``         the design (onboard) filter: Riccati recursion, Joseph form, gains
+``closedloop``     the truth model through the fixed gains: actual covariance, per-source rows
+``run``            :func:`run_filter`, the one call the command line makes
+=================  ======================================================================
+
+SI inside: angles in rad, times in s; a fix on a position output measures ε·r, m
+(:func:`errbudget.filtering.fixes.measurement_radius`). filterpy is imported only here.
+"""

@@ -1,0 +1,172 @@
+"""``run_filter``: a model, its fixes and a design → the filter's error budget.
+
+The result has the shape of :class:`errbudget.analysis.budget.BudgetResult`
+(model, mechanisation, times, outputs, radius, contributions, total_rms), so
+:mod:`errbudget.render.budget` prints it as it prints a budget, plus what the
+filter believes and the phase of each record (before/after a fix).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..analysis.budget import Contribution
+from ..errors import InputError
+from ..model.parameters import Model
+from ..plant.mechanisation import build_plant
+from ..stochastic.propagation import check_stable_for_noise, single_thread
+from .closedloop import ClosedLoop, closed_loop
+from .design import run_design
+from .fixes import Fix, model_fixes
+from .system import build_system, state_map
+from .timeline import build_timeline
+
+
+@dataclass(frozen=True)
+class FilterResult:
+    """The filtered error of one model: the filter's own error budget.
+
+    Attributes
+    ----------
+    model, mechanisation : str
+    times : numpy.ndarray, shape (R,)
+        Record times, s; a fix time appears twice (``phases``: before, after).
+    phases : tuple of str
+        Per record: ``""``, ``"before"`` or ``"after"`` (the fixes at that time).
+    outputs : tuple of str
+    radius : float
+        Earth radius r, m (an angular error ε is a position error ε·r).
+    contributions : tuple of Contribution
+        One row per truth source, then one per fix series (``kind = "fix_noise"``): the
+        RMS of each output's actual estimation error from it alone, rad.
+    actual_rms : numpy.ndarray, shape (R, p)
+        RMS of the actual estimation error from everything together, rad (the RSS of the rows).
+    believed_rms : numpy.ndarray, shape (R, p)
+        RMS the design filter believes, rad (equal to ``actual_rms`` for the optimal filter).
+    fixes : tuple of Fix
+    omitted : tuple of str
+        Truth sources the design filter does not model.
+    design_model : str or None
+        The design model's path when it came from its own file.
+    """
+
+    model: str
+    mechanisation: str
+    times: np.ndarray
+    phases: tuple[str, ...]
+    outputs: tuple[str, ...]
+    radius: float
+    contributions: tuple[Contribution, ...]
+    actual_rms: np.ndarray
+    believed_rms: np.ndarray
+    fixes: tuple[Fix, ...] = ()
+    omitted: tuple[str, ...] = ()
+    design_model: str | None = None
+    loop: ClosedLoop | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def total_rms(self) -> np.ndarray:
+        """The actual estimation-error RMS, shape (R, p), rad."""
+        return self.actual_rms
+
+    @property
+    def optimal(self) -> bool:
+        """Whether the design model is the truth model (no omission, no design file)."""
+        return not self.omitted and self.design_model is None
+
+    def output_index(self, output: str) -> int:
+        """Column index of ``output``."""
+        return self.outputs.index(output)
+
+    def contribution(self, name: str) -> Contribution:
+        """The row called ``name``."""
+        for c in self.contributions:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+
+def _same_plant(a, b) -> bool:
+    return all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("a", "b", "c", "d")) and a.states == b.states
+
+
+def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=()) -> FilterResult:
+    """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
+
+    Parameters
+    ----------
+    model : Model
+        The truth model.
+    times : array_like
+        Output times, s, strictly increasing, >= 0; the records also hold each fix time
+        up to the last one, before and after the update.
+    fixes : sequence of Fix, optional
+        Default: the model's ``[[fixes]]``. None at all gives the free-inertial budget.
+    design : Model, optional
+        The onboard filter's own model (same mechanisation); default the truth model.
+    omit : sequence of str
+        Sources of the design model the onboard filter does not model.
+
+    Returns
+    -------
+    FilterResult
+
+    Raises
+    ------
+    InputError
+        For an omitted source the model does not have, a design of another mechanisation, a fix
+        of an output the model lacks, or a design that models no source.
+    NumericalError
+        For an unstable truth loop driven by a random source, or a covariance that is not finite.
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> from errbudget.filtering.fixes import parse_fix
+    >>> r = run_filter(load_default(), [3600.0], fixes=[parse_fix("nav_error 100 m every 30 min")])
+    >>> r.phases
+    ('before', 'after', 'before', 'after')
+    """
+    fixes = tuple(model_fixes(model) if fixes is None else fixes)
+    design_model = design
+    design = model if design is None else design
+    if design.mechanisation != model.mechanisation:
+        raise InputError(f"expected a design model of the truth's mechanisation {model.mechanisation!r}, found "
+                         f"{design.mechanisation!r}", field="--design")
+    names = [s.name for s in design.sources]
+    for name in omit:
+        if name not in names:
+            raise InputError(f"expected a source of the design model ({', '.join(names)}), found {name!r}",
+                             field="--design-omit")
+    plant = build_plant(model)
+    for i, fix in enumerate(fixes):
+        fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
+    modelled = [s for s in design.sources if s.name not in set(omit)]
+    if not modelled:
+        raise InputError("expected the design filter to model at least one source, found all omitted",
+                         field="--design-omit")
+    design_plant = plant if design_model is None else build_plant(design)
+    truth_sys = build_system(plant, model.sources)
+    design_sys = build_system(design_plant, modelled, as_design=True)
+    if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
+        check_stable_for_noise(truth_sys.f, what="truth model")
+    timeline = build_timeline(times, fixes)
+    t_map = state_map(truth_sys, design_sys, same_plant=_same_plant(plant, design_plant))
+    with single_thread(len(timeline.events)):
+        run = run_design(design_sys, timeline, fixes, design.earth.radius)
+        loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes)
+    rows = []
+    for src, row in zip(model.sources, loop.rows):
+        rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
+                                 rms=np.sqrt(row.mean_square),
+                                 response=row.mean.copy() if row.mean is not None else None))
+    for fix, row in zip(fixes, loop.rows[len(model.sources):]):
+        rows.append(Contribution(name=fix.label, acts_on="fix", kind="fix_noise", axis=None,
+                                 rms=np.sqrt(row.var)))
+    return FilterResult(model=model.name, mechanisation=model.mechanisation, times=timeline.times,
+                        phases=timeline.phases, outputs=plant.outputs, radius=model.earth.radius,
+                        contributions=tuple(rows), actual_rms=np.sqrt(loop.total_var),
+                        believed_rms=np.sqrt(run.believed_var), fixes=fixes, omitted=tuple(omit),
+                        design_model=None if design_model is None else design_model.path, loop=loop)

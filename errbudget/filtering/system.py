@@ -1,0 +1,162 @@
+"""The filter's state: the plant's error states plus the shaping states of the sources it models.
+
+For a set of sources acting on one :class:`~errbudget.plant.lti.LinearPlant`,
+
+.. math::  \\dot x = F x + w, \\qquad E[w(t) w(s)^T] = W \\delta(t - s), \\qquad y = H x,
+
+with ``x`` the plant states reachable from the sources' channels, then one
+shaping state per random constant, Gauss–Markov, random-walk (or, in the truth
+model, deterministic) source, and white sources as process noise only. Each
+source's shaping filter is the one of :func:`errbudget.stochastic.sources.augment`
+(the table of kinds is stated there once); this module only places the
+per-source systems side by side on the shared plant states:
+``W = Σ_j W_j``, ``P_0 = Σ_j S_j S_jᵀ``, the mean ``x̄_0`` of the deterministic ones.
+
+A deterministic source is a known error signal of the truth; the onboard
+filter does not know its value, so in a *design* model (``as_design=True``) it
+is a random constant of σ = |value|.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import InputError
+from ..model.parameters import Source
+from ..plant.lti import LinearPlant
+from ..stochastic.sources import augment
+
+
+@dataclass(frozen=True)
+class FilterSystem:
+    """A plant with the shaping filters of several sources, each source's share kept apart.
+
+    Attributes
+    ----------
+    f : numpy.ndarray, shape (n, n)
+        State matrix, 1/s.
+    h : numpy.ndarray, shape (p, n)
+        Output matrix (rad per state unit), rows in ``outputs`` order.
+    states : tuple of str
+        State names: plant states, then ``"<source>:u"`` shaping states.
+    outputs : tuple of str
+        Output names.
+    sources : tuple of Source
+        The sources, in model order.
+    w : tuple of numpy.ndarray, shape (n, n) each
+        Per source, its white-noise intensity W_j.
+    factor : tuple of numpy.ndarray, shape (n, r_j) each
+        Per source, a factor S_j of its initial covariance (P_0 = Σ S_j S_jᵀ).
+    mean : tuple of numpy.ndarray, shape (n,) each
+        Per source, its initial mean (non-zero for a deterministic source of a truth model).
+    """
+
+    f: np.ndarray
+    h: np.ndarray
+    states: tuple[str, ...]
+    outputs: tuple[str, ...]
+    sources: tuple[Source, ...]
+    w: tuple[np.ndarray, ...]
+    factor: tuple[np.ndarray, ...]
+    mean: tuple[np.ndarray, ...]
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.f.shape[0]
+
+    @property
+    def w_total(self) -> np.ndarray:
+        """W = Σ_j W_j."""
+        return sum(self.w, np.zeros((self.n, self.n)))
+
+    @property
+    def p0(self) -> np.ndarray:
+        """P_0 = Σ_j S_j S_jᵀ (the means are not in it)."""
+        return sum((s @ s.T for s in self.factor), np.zeros((self.n, self.n)))
+
+    def output_rows(self, outputs) -> np.ndarray:
+        """The rows of ``h`` of ``outputs``, shape (len(outputs), n)."""
+        return self.h[[self.outputs.index(o) for o in outputs]]
+
+
+def design_source(source: Source) -> Source:
+    """How the onboard filter models ``source``: a deterministic signal becomes a random constant of σ = |value|."""
+    if source.kind == "deterministic":
+        return replace(source, kind="random_constant", value=abs(source.value))
+    return source
+
+
+def build_system(plant: LinearPlant, sources, *, as_design: bool = False) -> FilterSystem:
+    """The joint state of ``plant`` driven by ``sources`` (see the module docstring).
+
+    Parameters
+    ----------
+    plant : LinearPlant
+    sources : sequence of Source
+        At least one.
+    as_design : bool
+        Model deterministic sources as random constants (:func:`design_source`).
+
+    Raises
+    ------
+    InputError
+        For no sources; :class:`~errbudget.errors.ModelError` from
+        :func:`~errbudget.stochastic.sources.augment` for a source its channel cannot take.
+    """
+    sources = tuple(design_source(s) if as_design else s for s in sources)
+    if not sources:
+        raise InputError("expected at least one source for the filter's state", field="sources")
+    parts = [augment(plant, s) for s in sources]
+    plant_names = [name for name in plant.states if any(name in p.states for p in parts)]
+    names = list(plant_names)
+    where = []                                       # per source: the joint index of each of its states
+    for src, part in zip(sources, parts):
+        idx = []
+        for name in part.states:
+            if name in plant.states:
+                idx.append(plant_names.index(name))
+            else:                                    # its shaping state
+                idx.append(len(names))
+                names.append(name)
+        where.append(np.array(idx, dtype=int))
+    n = len(names)
+    f = np.zeros((n, n))
+    h = np.zeros((plant.c.shape[0], n))
+    keep = [plant.states.index(name) for name in plant_names]
+    f[:len(keep), :len(keep)] = plant.a[np.ix_(keep, keep)]
+    h[:, :len(keep)] = plant.c[:, keep]
+    ws, factors, means = [], [], []
+    for part, idx in zip(parts, where):
+        f[np.ix_(idx, idx)] = part.f                 # the plant block again (identical) and the shaping column
+        h[:, idx] = part.h
+        w = np.zeros((n, n))
+        w[np.ix_(idx, idx)] = part.w
+        s = part.initial_factor()
+        factor = np.zeros((n, s.shape[1]))
+        factor[idx] = s
+        mean = np.zeros(n)
+        mean[idx] = part.x0
+        ws.append(w)
+        factors.append(factor)
+        means.append(mean)
+    return FilterSystem(f=f, h=h, states=tuple(names), outputs=plant.outputs, sources=sources, w=tuple(ws),
+                        factor=tuple(factors), mean=tuple(means))
+
+
+def state_map(truth: FilterSystem, design: FilterSystem, *, same_plant: bool) -> np.ndarray:
+    """T, shape (n_design, n_truth): the design state that estimates each truth state, by name.
+
+    The closed loop is carried in the coordinates ``[x_t, x̂ - T x_t]``, exact for
+    any T; with T matching equal states the second block is the estimation
+    error itself, so nothing large cancels. Plant states are matched only when
+    both systems have the same plant (``same_plant``), shaping states by source name.
+    """
+    t = np.zeros((design.n, truth.n))
+    shaping = {name for name in design.states if name.endswith(":u")}
+    for i, name in enumerate(design.states):
+        if name in truth.states and (same_plant or name in shaping):
+            t[i, truth.states.index(name)] = 1.0
+    return t

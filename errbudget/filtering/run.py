@@ -92,7 +92,8 @@ def _same_plant(a, b) -> bool:
     return all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("a", "b", "c", "d")) and a.states == b.states
 
 
-def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=()) -> FilterResult:
+def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=(),
+               initial_sd=None) -> FilterResult:
     """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
 
     Parameters
@@ -108,6 +109,9 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
         The onboard filter's own model (same mechanisation); default the truth model.
     omit : sequence of str
         Sources of the design model the onboard filter does not model.
+    initial_sd : dict of str to float, optional
+        SD of plant states at t = 0, known to the truth and the design
+        (:func:`errbudget.filtering.system.build_system`); one more row, ``"initial state"``.
 
     Returns
     -------
@@ -148,8 +152,8 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
         raise InputError("expected the design filter to model at least one source, found all omitted",
                          field="--design-omit")
     design_plant = plant if design_model is None else build_plant(design)
-    truth_sys = build_system(plant, model.sources)
-    design_sys = build_system(design_plant, modelled, as_design=True)
+    truth_sys = build_system(plant, model.sources, initial_sd=initial_sd)
+    design_sys = build_system(design_plant, modelled, as_design=True, initial_sd=initial_sd)
     if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
         check_stable_for_noise(truth_sys.f, what="truth model")
     timeline = build_timeline(times, fixes)
@@ -158,11 +162,11 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
         run = run_design(design_sys, timeline, fixes, design.earth.radius)
         loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes)
     rows = []
-    for src, row in zip(model.sources, loop.rows):
+    for src, row in zip(truth_sys.sources, loop.rows):
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
                                  rms=np.sqrt(row.mean_square),
                                  response=row.mean.copy() if row.mean is not None else None))
-    for fix, row in zip(fixes, loop.rows[len(model.sources):]):
+    for fix, row in zip(fixes, loop.rows[len(truth_sys.sources):]):
         rows.append(Contribution(name=fix.label, acts_on="fix", kind="fix_noise", axis=None,
                                  rms=np.sqrt(row.var)))
     return FilterResult(model=model.name, mechanisation=model.mechanisation, times=timeline.times,

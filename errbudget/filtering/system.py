@@ -89,7 +89,11 @@ def design_source(source: Source) -> Source:
     return source
 
 
-def build_system(plant: LinearPlant, sources, *, as_design: bool = False) -> FilterSystem:
+#: Name of the row of a random initial plant state (``initial_sd`` of :func:`build_system`).
+INITIAL_STATE = "initial state"
+
+
+def build_system(plant: LinearPlant, sources, *, as_design: bool = False, initial_sd=None) -> FilterSystem:
     """The joint state of ``plant`` driven by ``sources`` (see the module docstring).
 
     Parameters
@@ -99,6 +103,11 @@ def build_system(plant: LinearPlant, sources, *, as_design: bool = False) -> Fil
         At least one.
     as_design : bool
         Model deterministic sources as random constants (:func:`design_source`).
+    initial_sd : dict of str to float, optional
+        SD of plant states at t = 0 (state unit, e.g. ``{"s_x": v / r}`` rad/s for an initial
+        velocity error v), independent of each other; one more component, the last, named
+        :data:`INITIAL_STATE` (kind ``"initial_condition"``). The states must be reachable
+        from the sources' channels.
 
     Raises
     ------
@@ -142,6 +151,19 @@ def build_system(plant: LinearPlant, sources, *, as_design: bool = False) -> Fil
         ws.append(w)
         factors.append(factor)
         means.append(mean)
+    if initial_sd:
+        factor = np.zeros((n, len(initial_sd)))
+        for k, (state, sd) in enumerate(initial_sd.items()):
+            if state not in plant_names:
+                raise InputError(f"expected a plant state the sources reach ({', '.join(plant_names)}), found "
+                                 f"{state!r}", field="initial_sd")
+            if not (np.isfinite(sd) and sd >= 0):
+                raise InputError(f"expected an SD >= 0, found {sd!r}", field=f"initial_sd.{state}")
+            factor[plant_names.index(state), k] = sd
+        sources += (Source(name=INITIAL_STATE, acts_on="initial_condition", kind="initial_condition", value=0.0),)
+        ws.append(np.zeros((n, n)))
+        factors.append(factor)
+        means.append(np.zeros(n))
     return FilterSystem(f=f, h=h, states=tuple(names), outputs=plant.outputs, sources=sources, w=tuple(ws),
                         factor=tuple(factors), mean=tuple(means))
 

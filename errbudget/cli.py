@@ -436,3 +436,8 @@ from .cli_accuracy import allocate, plot, report, sweep, tables  # noqa: E402
 
 for _command in (tables, allocate, sweep, plot, report):
     cli.add_command(_command)
+
+# the filter command lives beside this module too
+from .cli_filter import filter_command  # noqa: E402
+
+cli.add_command(filter_command)

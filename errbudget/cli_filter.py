@@ -1,0 +1,69 @@
+"""The ``errbudget filter`` command: the error of a navigation filter aided by fixes, and its budget.
+
+Part of the command line (:mod:`errbudget.cli` registers it): parse, make one
+library call (:func:`errbudget.filtering.run.run_filter`), render. No physics here;
+filterpy is imported only when the command runs.
+"""
+
+from __future__ import annotations
+
+import click
+
+from .cli import FORMATS, MODEL_ARG, emit, grid_options, load_model, output_times
+
+
+@click.command("filter")
+@MODEL_ARG
+@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
+              help="'OUTPUTS SD every INTERVAL [from START]', e.g. 'nav_error 100 m every 30 min', "
+                   "'north,east 50 m every 1 h', 'azimuth 1 arcmin every 1 h'; repeatable. "
+                   "Default: the model file's [[fixes]].")
+@click.option("--design", "design_path", metavar="MODEL2", default=None,
+              help="The onboard filter's own model file (its sources and parameters give the gains).")
+@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
+              help="A truth source the onboard filter does not model (repeatable).")
+@click.option("--at", "at", multiple=True, metavar="TIME",
+              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
+                   "Default 10 min, 30 min, 1 h, 2 h, 4 h; every fix up to the last time is shown before and after.")
+@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
+@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@click.option("--plot", "plot_path", metavar="FILE", default=None,
+              help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg).")
+@grid_options
+def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_path, every, until):
+    """The estimation error of a Kalman filter aided by position or heading fixes:
+    each error source's share through the closed loop, the actual total, and what
+    the filter believes.
+
+    MODEL is a model file or the name of a shipped model (default: type1-paper).
+    With --design or --design-omit the filter is suboptimal: its gains come from
+    the design model, its actual error from the truth model with those gains.
+
+    \b
+    Examples:
+      errbudget filter --fix "nav_error 100 m every 30 min" --every 10min --until 24h
+      errbudget filter type1-3axis --fix "north,east 50 m every 1 h" --design-omit "gyro bias z (polar)"
+      errbudget filter --fix "nav_error 100 m every 30 min" --format json -o filter.json --plot sawtooth.png
+    """
+    from .analysis.budget import DEFAULT_TIMES
+    from .filtering.fixes import model_fixes, parse_fix
+    from .filtering.run import run_filter
+    from .render.filter import plot_filter, render_filter
+
+    if design_path is not None and omit:
+        raise click.UsageError("--design and --design-omit exclude each other; give the design model one way")
+    if plot_path is not None:
+        from .render.plot import plot_format
+
+        plot_format(plot_path)                     # a bad suffix fails before any computing
+    times = output_times(at, every, until) or list(DEFAULT_TIMES)
+    m = load_model(model)
+    fixes = [parse_fix(text) for text in fix_texts] or list(model_fixes(m))
+    if not fixes:
+        raise click.UsageError("no fixes: give --fix, e.g. --fix 'nav_error 100 m every 30 min', or a [[fixes]] "
+                               "section in the model file")
+    design = load_model(design_path) if design_path is not None else None
+    result = run_filter(m, times, fixes=fixes, design=design, omit=omit)
+    if plot_path is not None:
+        plot_filter(result, plot_path)
+    emit(render_filter(result, fmt), output)

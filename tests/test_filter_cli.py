@@ -1,0 +1,139 @@
+"""``errbudget filter`` on the command line: every documented path, exit codes, stdout and stderr apart."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+
+import pytest
+
+from clihelpers import run
+from modelhelpers import model_text
+
+FIX = "nav_error 100 m every 30 min"
+SOURCES = [
+    {"name": "gyro unbalance", "acts_on": "float_torque", "kind": "random_constant", "value": "0.01 deg/h"},
+    {"name": "gyro random drift", "acts_on": "float_torque", "kind": "white", "value": "0.001 deg/sqrt(h)"},
+]
+FIXES_SECTION = '[[fixes]]\noutputs = ["nav_error"]\nsd = "100 m"\ninterval = "30 min"\n'
+
+
+def _model(tmp_path, sources=SOURCES, extra="", name="m.toml"):
+    path = tmp_path / name
+    text = model_text("type1", sources)
+    path.write_text(extra + text if extra.startswith("fixes =") else text + extra)    # a bare key goes on top
+    return str(path)
+
+
+def test_markdown_default_shows_each_fix_before_and_after():
+    r = run("filter", "--fix", FIX, "--at", "1h")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == ""
+    assert "# Filter error budget: type1-paper (type1)" in r.stdout
+    assert "30 min before fix [m]" in r.stdout and "1 h after fix [m]" in r.stdout
+    assert "| total (actual)" in r.stdout and "| believed by the filter" in r.stdout
+    assert "optimal (design = truth)" in r.stdout
+
+
+def test_json_shape_and_rss_total(tmp_path):
+    out = tmp_path / "f.json"
+    r = run("filter", _model(tmp_path), "--fix", FIX, "--at", "1h", "--design-omit", "gyro unbalance",
+            "--format", "json", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == ""
+    doc = json.loads(out.read_text())
+    assert list(doc) == ["model", "times_s", "phases", "outputs", "fixes", "design", "sources", "total_rms_rad",
+                         "believed_rms_rad"]
+    assert doc["times_s"] == [1800.0, 1800.0, 3600.0, 3600.0]
+    assert doc["phases"] == ["before", "after", "before", "after"]
+    assert doc["fixes"] == [{"outputs": ["nav_error"], "sd": 100.0, "sd_unit": "m", "interval_s": 1800.0,
+                             "start_s": 1800.0}]
+    assert doc["design"] == {"omitted": ["gyro unbalance"], "model": None}
+    assert [s["name"] for s in doc["sources"]] == ["gyro unbalance", "gyro random drift", "fix noise (nav_error)"]
+    for k, total in enumerate(doc["total_rms_rad"]["nav_error"]):
+        rss = math.sqrt(sum(s["rms_rad"]["nav_error"][k] ** 2 for s in doc["sources"]))
+        assert math.isclose(rss, total, rel_tol=1e-9)
+        assert total > doc["believed_rms_rad"]["nav_error"][k]
+
+
+def test_csv_long_format_with_phase_on_an_every_grid():
+    r = run("filter", "--fix", FIX, "--every", "10min", "--until", "1h", "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert list(rows[0]) == ["output", "source", "kind", "time [s]", "time [h]", "phase", "rms [rad]",
+                             "rms [arcsec]", "position [m]"]
+    totals = [row for row in rows if row["source"] == "total (actual)"]
+    assert [(row["time [s]"], row["phase"]) for row in totals] == [
+        ("600.0", ""), ("1200.0", ""), ("1800.0", "before"), ("1800.0", "after"), ("2400.0", ""), ("3000.0", ""),
+        ("3600.0", "before"), ("3600.0", "after")]
+
+
+def test_model_file_fixes_and_a_design_file(tmp_path):
+    truth = _model(tmp_path, extra=FIXES_SECTION)
+    design = _model(tmp_path, sources=SOURCES[1:], name="design.toml")
+    by_file = run("filter", truth, "--design", design, "--at", "1h", "--format", "json")
+    by_omit = run("filter", truth, "--design-omit", "gyro unbalance", "--at", "1h", "--format", "json")
+    assert by_file.returncode == 0 and by_omit.returncode == 0, by_file.stderr + by_omit.stderr
+    a, b = json.loads(by_file.stdout), json.loads(by_omit.stdout)
+    assert a["design"] == {"omitted": [], "model": design}
+    for x, y in zip(a["total_rms_rad"]["nav_error"], b["total_rms_rad"]["nav_error"]):
+        assert math.isclose(x, y, rel_tol=1e-9)
+
+
+def test_three_axis_heading_and_position_fixes():
+    r = run("filter", "type1-3axis", "--fix", "north,east 50 m every 1 h", "--fix", "azimuth 1 arcmin every 1 h",
+            "--at", "2h", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["outputs"] == ["north", "east", "azimuth"]
+    assert doc["sources"][-1]["name"] == "fix noise (azimuth)"
+    assert doc["fixes"][1]["sd_unit"] == "arcmin"
+
+
+def test_plot_writes_the_sawtooth(tmp_path):
+    png = tmp_path / "saw.png"
+    r = run("filter", "--fix", FIX, "--every", "10min", "--until", "2h", "--plot", str(png))
+    assert r.returncode == 0, r.stderr
+    assert png.read_bytes().startswith(b"\x89PNG")
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--fix", "nav 100 m every"), "errbudget: --fix: expected 'OUTPUTS SD every INTERVAL [from START]'"),
+    (("--fix", "azimuth 100 m every 1 h", "type1-3axis"), "errbudget: --fix: the azimuth is no position"),
+    (("--fix", "north 100 m every 1 h"), "errbudget: fixes[0].outputs: expected an output of the model"),
+    (("--fix", "nav_error 100 kg every 1 h"), "errbudget: --fix:"),
+    (("--fix", FIX, "--design-omit", "nope"), "errbudget: --design-omit: expected a source of the design model"),
+    (("--fix", FIX, "--design", "type2-paper"), "errbudget: --design: expected a design model of the truth's"),
+    ((), "no fixes: give --fix"),
+    (("--fix", FIX, "--design", "type1-paper", "--design-omit", "gyro unbalance"), "exclude each other"),
+    (("--fix", FIX, "--plot", "x.pdf"), "expected a file ending in .png or .svg"),
+])
+def test_bad_input_exits_2_with_one_line(args, message, tmp_path):
+    r = run("filter", *args, cwd=tmp_path)
+    assert r.returncode == 2
+    assert r.stdout == ""
+    assert message in r.stderr
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("section, message", [
+    ('[[fixes]]\noutputs = ["nav_error"]\nsd = "100 m"\n', "m.toml: fixes[0].interval: missing key 'interval'"),
+    ('[[fixes]]\noutputs = ["nav_error"]\nsd = "100 m"\ninterval = "1 h"\ncolour = 1\n',
+     "m.toml: fixes[0].colour: unknown key"),
+    ('[[fixes]]\noutputs = ["nav_error"]\nsd = "-1 m"\ninterval = "1 h"\n', "m.toml: fixes[0].sd:"),
+    ('[[fixes]]\noutputs = ["nav_error"]\nsd = "100 m"\ninterval = "0.1 s"\n', "m.toml: fixes[0].interval: expected"),
+    ('[[fixes]]\noutputs = ["north"]\nsd = "100 m"\ninterval = "1 h"\n', "m.toml: fixes[0].outputs: expected an output"),
+    ('fixes = 3\n', "m.toml: fixes: expected an array of tables"),
+])
+def test_bad_fixes_section_exits_2_naming_file_and_field(tmp_path, section, message):
+    r = run("filter", _model(tmp_path, extra=section))
+    assert r.returncode == 2
+    assert r.stdout == ""
+    assert message in r.stderr, r.stderr
+
+
+def test_validate_accepts_a_fixes_section(tmp_path):
+    r = run("validate", _model(tmp_path, extra=FIXES_SECTION))
+    assert r.returncode == 0, r.stderr

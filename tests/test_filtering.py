@@ -224,3 +224,21 @@ def test_model_fixes_are_the_default():
     a = run_filter(with_fixes, [3600.0])
     b = run_filter(model, [3600.0], fixes=[parse_fix(FIX)])
     np.testing.assert_array_equal(a.total_rms, b.total_rms)
+
+
+def test_longest_fix_interval_brackets_the_limit():
+    from dataclasses import replace
+
+    from errbudget.filtering.interval import longest_interval, peak_error
+
+    model = make(sources=SOURCES[:2])
+    fix = parse_fix("nav_error 100 m every 1 h")
+    limit = 300.0 / model.earth.radius
+    until = 2 * 3600.0
+    best = longest_interval(model, fix, limit, outputs=["nav_error"], until=until, lo=600.0, tol=0.02)
+    assert 600.0 < best < until
+
+    def peak(interval):
+        return peak_error(model, replace(fix, interval=interval, start=interval), ["nav_error"], until=until)
+
+    assert peak(best) <= limit < peak(best * 1.05)

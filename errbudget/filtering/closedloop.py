@@ -26,7 +26,7 @@ alone, gives one row of the filter's budget, and the rows' variances add up to
 the variance of everything together; :func:`closed_loop` computes both. As in
 :func:`errbudget.analysis.budget.run_budget`, a deterministic source's mean
 square adds to the total like a variance. Covariances are carried as factors
-(:func:`errbudget.stochastic.propagation.factor_step`): a sum of squares,
+(QR-compressed response columns, as :func:`errbudget.stochastic.propagation.factor_step`): a sum of squares,
 never negative.
 """
 
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NumericalError
-from ..stochastic.propagation import discrete_step, factor_step
+from ..stochastic.propagation import discrete_step
 from .design import DesignRun, Update
 from .system import FilterSystem
 from .timeline import Timeline
@@ -83,6 +83,11 @@ class ClosedLoop:
     total_var: np.ndarray
 
 
+#: The factor is QR-compressed back to ``n`` columns once it is wider than this many times ``n``
+#: (the noise of each step adds columns; compressing at every step would cost a QR per step).
+COMPRESS_WIDTH = 4
+
+
 class _Loop:
     """The closed-loop matrices of one truth/design pair."""
 
@@ -94,6 +99,7 @@ class _Loop:
         self.h_truth = {o: truth.output_rows([o])[0] for o in truth.outputs}
         self._m: dict[float, np.ndarray] = {}
         self._a: dict[int, np.ndarray] = {}
+        self._noise: dict[tuple, tuple] = {}
 
     def transition(self, dt: float) -> np.ndarray:
         m = self._m.get(dt)
@@ -110,10 +116,17 @@ class _Loop:
 
     def noise(self, w: np.ndarray, dt: float) -> np.ndarray:
         """[L; -T L], L Lᵀ the truth process noise of intensity ``w`` over ``dt``."""
-        if not np.any(w):
-            return np.zeros((self.n, 0))
-        lq = discrete_step(self.truth.f, w, dt, what="truth model").qd_factor
-        return np.vstack([lq, -self.t @ lq])
+        key = (id(w), dt)
+        hit = self._noise.get(key)
+        if hit is None:
+            if not np.any(w):
+                hit = np.zeros((self.n, 0))
+            else:
+                lq = discrete_step(self.truth.f, w, dt, what="truth model").qd_factor
+                hit = np.vstack([lq, -self.t @ lq])
+            self._noise[key] = (hit, w)       # w kept alive: its id stays unique
+            return hit
+        return hit[0]
 
     def update(self, u: Update) -> np.ndarray:
         a = self._a.get(id(u))
@@ -131,43 +144,64 @@ class _Loop:
 
 
 def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, w: np.ndarray | None,
-               fix_noise, what: str) -> tuple[np.ndarray, np.ndarray]:
-    """Mean (first ``keep`` columns) and variance of the output error at every record."""
+               fix_noise, what: str) -> np.ndarray:
+    """The output-error columns E Z at every record, shape (R, p, columns).
+
+    The first ``keep`` columns are propagated as plain vectors (means, responses); the rest
+    are a covariance factor: each step's noise factor is appended as columns, and the factor is
+    QR-compressed (as :func:`~errbudget.stochastic.propagation.factor_step` does) when it grows wider than
+    :data:`COMPRESS_WIDTH` ``n``. Only products of squares: the variances stay sums of squares.
+    """
     z = z0
     fix_noise = set(fix_noise)
-    means, vars_ = [], []
-
-    def record():
-        ez = loop.e @ z
-        means.append(ez[:, :keep].sum(axis=1) if keep else np.zeros(ez.shape[0]))
-        vars_.append(np.einsum("pr,pr->p", ez[:, keep:], ez[:, keep:]))
-
+    records = []
     last = 0.0
+    limit = keep + COMPRESS_WIDTH * loop.n
     for event, updates in zip(timeline.events, loop.run.updates):
         if event.time > last:
             dt = event.time - last
-            lq = loop.noise(w, dt) if w is not None else np.zeros((loop.n, 0))
-            z = factor_step(loop.transition(dt), z, lq, keep=keep)
+            lq = loop.noise(w, dt) if w is not None else None
+            z = loop.transition(dt) @ z                     # X+ = M X
+            if lq is not None and lq.shape[1]:
+                z = np.hstack([z, lq])                      # + the step's noise, [L; -T L]
             last = event.time
         if event.fixes:
-            record()
+            records.append(loop.e @ z)
         for u in updates:
-            a = loop.update(u)
+            z = loop.update(u) @ z                          # X+ = A X
             if u.fix in fix_noise:
                 col = np.zeros((loop.n, 1))
-                col[loop.nt:, 0] = u.gain * np.sqrt(u.r)
-                z = factor_step(a, z, col, keep=keep)
-            else:
-                z = a @ z
-        record()
-        if not np.all(np.isfinite(z)):
-            raise NumericalError(f"{what}: the closed-loop covariance is not finite at {event.time:g} s")
-    return np.array(means), np.array(vars_)
+                col[loop.nt:, 0] = u.gain * np.sqrt(u.r)    # + [0; K] v
+                z = np.hstack([z, col])
+        if z.shape[1] > limit:
+            z = _compress(z, keep)
+        records.append(loop.e @ z)
+    if not np.all(np.isfinite(z)):
+        raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
+    width = max(r.shape[1] for r in records) if records else 0
+    out = np.zeros((len(records), loop.e.shape[0], width))
+    for k, r in enumerate(records):                 # the factor's width changes as noise enters
+        out[k, :, :r.shape[1]] = r
+    return out
+
+
+def _compress(z: np.ndarray, keep: int) -> np.ndarray:
+    """The factor columns after ``keep`` compressed to ``n`` by Householder QR: [S]ᵀ = Q R ⇒ S Sᵀ = Rᵀ R."""
+    r = np.linalg.qr(z[:, keep:].T, mode="r").T
+    return np.hstack([z[:, :keep], r])
+
+
+def _var(ez: np.ndarray) -> np.ndarray:
+    return np.einsum("tpr,tpr->tp", ez, ez)
 
 
 def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, timeline: Timeline,
                 fixes) -> ClosedLoop:
     """Each truth source and each fix series alone through the closed loop, and everything together.
+
+    Noise-free sources (random constants, deterministic signals, initial states) are response
+    columns of one propagation, each with its own columns; a source with process noise, and each
+    fix series' noise, is a propagation of its own.
 
     Parameters
     ----------
@@ -184,18 +218,34 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
     ClosedLoop
     """
     loop = _Loop(truth, design, t, run)
-    rows = []
+    rows: list[Row | None] = [None] * len(truth.sources)
+    free = [j for j in range(len(truth.sources)) if not np.any(truth.w[j])]
+    if free:
+        blocks, slices, start = [], [], 0
+        for j in free:
+            det = truth.sources[j].kind == "deterministic"
+            cols = np.hstack([truth.mean[j].reshape(-1, 1), truth.factor[j]]) if det else truth.factor[j]
+            blocks.append(cols)
+            slices.append((start, start + cols.shape[1], det))
+            start += cols.shape[1]
+        ez = _propagate(loop, timeline, loop.initial(np.hstack(blocks)), start, None, (), "noise-free sources")
+        for j, (a, b, det) in zip(free, slices):
+            part = ez[:, :, a:b]
+            if det:
+                rows[j] = Row(name=truth.sources[j].name, var=_var(part[:, :, 1:]), mean=part[:, :, 0].copy())
+            else:
+                rows[j] = Row(name=truth.sources[j].name, var=_var(part))
     for j, src in enumerate(truth.sources):
-        det = src.kind == "deterministic"
-        cols = np.hstack([truth.mean[j].reshape(-1, 1), truth.factor[j]]) if det else truth.factor[j]
-        mean, var = _propagate(loop, timeline, loop.initial(cols), 1 if det else 0,
-                               truth.w[j] if np.any(truth.w[j]) else None, (), f"source {src.name!r}")
-        rows.append(Row(name=src.name, var=np.clip(var, 0.0, None), mean=mean if det else None))
+        if rows[j] is None:
+            ez = _propagate(loop, timeline, loop.initial(truth.factor[j]), 0, truth.w[j], (), f"source {src.name!r}")
+            rows[j] = Row(name=src.name, var=_var(ez))
+    out = list(rows)
     for k, fix in enumerate(fixes):
-        _, var = _propagate(loop, timeline, np.zeros((loop.n, 0)), 0, None, (k,), fix.label)
-        rows.append(Row(name=fix.label, var=np.clip(var, 0.0, None)))
+        ez = _propagate(loop, timeline, np.zeros((loop.n, 0)), 0, None, (k,), fix.label)
+        out.append(Row(name=fix.label, var=_var(ez)))
     # everything together: a deterministic mean is one more column, so its square adds like a variance
-    cols = np.hstack([np.hstack([m.reshape(-1, 1) for m, s in zip(truth.mean, truth.sources)
-                                 if s.kind == "deterministic"] or [np.zeros((truth.n, 0))])] + list(truth.factor))
-    _, total = _propagate(loop, timeline, loop.initial(cols), 0, truth.w_total, range(len(fixes)), "filter total")
-    return ClosedLoop(rows=tuple(rows), total_var=np.clip(total, 0.0, None))
+    cols = np.hstack([m.reshape(-1, 1) for m, s in zip(truth.mean, truth.sources) if s.kind == "deterministic"]
+                     + list(truth.factor) + [np.zeros((truth.n, 0))])
+    total = _var(_propagate(loop, timeline, loop.initial(cols), 0, truth.w_total, range(len(fixes)),
+                            "filter total"))
+    return ClosedLoop(rows=tuple(out), total_var=total)

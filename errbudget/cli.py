@@ -291,9 +291,17 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Refuse more work than this, runs x times x states (default 1e9, about ten minutes).")
 @click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
 @click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@click.option("--filter", "filter_", is_flag=True, default=False,
+              help="Simulate the aided filter instead (docs/kalman.md): truth runs and fixes, filterpy's gains, "
+                   "the actual estimation error against the closed-loop covariance.")
+@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
+              help="With --filter: a fix, as in 'errbudget filter' (default: the model's [[fixes]]).")
+@click.option("--design", "design_path", metavar="MODEL2", default=None, help="With --filter: the design model.")
+@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
+              help="With --filter: a source the onboard filter does not model (repeatable).")
 @grid_options
-def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output, every,
-               until):
+def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output, filter_,
+               fix_texts, design_path, omit, every, until):
     """Monte Carlo check of the budget: sample RMS of N simulated runs of every
     source beside the covariance prediction and its chi-square band.
 
@@ -305,6 +313,7 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
     Example:
       errbudget montecarlo models/type2-paper.toml --runs 10000 --seed 7 --at 1h --at 4h --format json
       errbudget montecarlo --runs 200 --every 10min --until 4h
+      errbudget montecarlo --filter --fix "nav_error 100 m every 30 min" --design-omit "gyro unbalance" --at 2h
     """
     from .analysis.budget import DEFAULT_TIMES
     from .render.checks import montecarlo_verdict, render_montecarlo
@@ -312,6 +321,16 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
 
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
+    if filter_ or fix_texts or design_path or omit:
+        from .cli_filter import filter_montecarlo
+
+        result = filter_montecarlo(m, times, filter_=filter_, aligned=aligned, fix_texts=fix_texts,
+                                   design_path=design_path, omit=omit, runs=runs, seed=seed, confidence=confidence)
+        emit(render_montecarlo(result, fmt), output)
+        if not result.consistent:
+            click.echo(f"errbudget: {montecarlo_verdict(result)}", err=True)
+            raise click.exceptions.Exit(1)
+        return
     initial = None
     if aligned:
         from .alignment import budget_initial_condition

@@ -46,24 +46,43 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
       errbudget filter --fix "nav_error 100 m every 30 min" --format json -o filter.json --plot sawtooth.png
     """
     from .analysis.budget import DEFAULT_TIMES
-    from .filtering.fixes import model_fixes, parse_fix
     from .filtering.run import run_filter
     from .render.filter import plot_filter, render_filter
 
-    if design_path is not None and omit:
-        raise click.UsageError("--design and --design-omit exclude each other; give the design model one way")
     if plot_path is not None:
         from .render.plot import plot_format
 
         plot_format(plot_path)                     # a bad suffix fails before any computing
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
+    fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
+    result = run_filter(m, times, fixes=fixes, design=design, omit=omit)
+    if plot_path is not None:
+        plot_filter(result, plot_path)
+    emit(render_filter(result, fmt), output)
+
+
+def _fixes_and_design(m, fix_texts, design_path, omit):
+    from .filtering.fixes import model_fixes, parse_fix
+
+    if design_path is not None and omit:
+        raise click.UsageError("--design and --design-omit exclude each other; give the design model one way")
     fixes = [parse_fix(text) for text in fix_texts] or list(model_fixes(m))
     if not fixes:
         raise click.UsageError("no fixes: give --fix, e.g. --fix 'nav_error 100 m every 30 min', or a [[fixes]] "
                                "section in the model file")
     design = load_model(design_path) if design_path is not None else None
-    result = run_filter(m, times, fixes=fixes, design=design, omit=omit)
-    if plot_path is not None:
-        plot_filter(result, plot_path)
-    emit(render_filter(result, fmt), output)
+    return fixes, design
+
+
+def filter_montecarlo(m, times, *, filter_, aligned, fix_texts, design_path, omit, runs, seed, confidence):
+    """``montecarlo --filter``: parse the filter options and run :func:`errbudget.filtering.montecarlo.simulate_filter`."""
+    if not filter_:
+        raise click.UsageError("--fix, --design and --design-omit belong to --filter")
+    if aligned:
+        raise click.UsageError("--aligned and --filter exclude each other")
+    from .filtering.montecarlo import simulate_filter
+
+    fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
+    return simulate_filter(m, times, runs=runs, seed=seed, fixes=fixes, design=design, omit=omit,
+                           confidence=confidence)

@@ -137,3 +137,47 @@ def test_bad_fixes_section_exits_2_naming_file_and_field(tmp_path, section, mess
 def test_validate_accepts_a_fixes_section(tmp_path):
     r = run("validate", _model(tmp_path, extra=FIXES_SECTION))
     assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize("omit", [(), ("--design-omit", "gyro unbalance")], ids=["optimal", "suboptimal"])
+def test_montecarlo_filter_is_inside_its_band(tmp_path, omit):
+    r = run("montecarlo", _model(tmp_path, SOURCES + [{"name": "resolver error", "acts_on": "resolver",
+                                                         "kind": "gauss_markov", "value": "5 arcsec",
+                                                         "correlation_time": "10 min"}]),
+            "--filter", "--fix", FIX, *omit, "--at", "2h", "--runs", "2000", "--seed", "3", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["consistent"] is True
+    assert doc["times_s"] == [1800.0, 1800.0, 3600.0, 3600.0, 5400.0, 5400.0, 7200.0, 7200.0]
+    assert doc["runs"] == 2000 and doc["comparisons"] == 8
+
+
+def test_montecarlo_filter_against_the_belief_of_a_suboptimal_filter_fails():
+    """The band has power: the suboptimal filter's *believed* RMS is not what the runs show."""
+    import numpy as np
+
+    from errbudget.filtering.fixes import parse_fix
+    from errbudget.filtering.montecarlo import simulate_filter
+    from errbudget.filtering.run import run_filter
+    from errbudget.model.modelfile import resolve
+
+    model = resolve("type1-paper")
+    kw = dict(fixes=[parse_fix(FIX)], omit=["gyro unbalance"])
+    mc = simulate_filter(model, [3600.0, 7200.0], runs=2000, seed=5, **kw)
+    believed = run_filter(model, [3600.0, 7200.0], **kw).believed_rms
+    assert mc.consistent
+    later = mc.times > 1800.0
+    assert np.all(mc.total.sample_rms[later] > mc.total.band_high[later] * believed[later] / mc.total.predicted_rms[later])
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--fix", FIX), "--fix, --design and --design-omit belong to --filter"),
+    (("--filter",), "no fixes: give --fix"),
+    (("--filter", "--fix", FIX, "--aligned"), "--aligned and --filter exclude each other"),
+    (("--filter", "--fix", FIX, "--design", "type1-paper", "--design-omit", "x"), "exclude each other"),
+])
+def test_montecarlo_filter_usage_errors(args, message):
+    r = run("montecarlo", *args, "--runs", "10")
+    assert r.returncode == 2
+    assert r.stdout == ""
+    assert message in r.stderr

@@ -181,3 +181,40 @@ def test_montecarlo_filter_usage_errors(args, message):
     assert r.returncode == 2
     assert r.stdout == ""
     assert message in r.stderr
+
+
+def test_sweep_over_the_fix_interval_with_a_filtered_metric(tmp_path):
+    r = run("sweep", _model(tmp_path, extra=FIXES_SECTION), "--vary", "fixes.interval=30 min,1 h",
+            "--vary", "fixes.sd=10 m,100 m", "--metric", "filtered nav_error @ 1 h", "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert [(row["fixes_interval [s]"], row["fixes_sd [m]"]) for row in rows] == [
+        ("1800.0", "10.0"), ("1800.0", "100.0"), ("3600.0", "10.0"), ("3600.0", "100.0")]
+    # against the filter command itself: at a fix time the metric is the value just before the fix
+    for row in rows:
+        interval, sd = float(row["fixes_interval [s]"]), float(row["fixes_sd [m]"])
+        doc = json.loads(run("filter", _model(tmp_path, name="plain.toml"), "--fix",
+                             f"nav_error {sd} m every {interval} s", "--at", "1h", "--format", "json").stdout)
+        want = max(v for t, v in zip(doc["times_s"], doc["total_rms_rad"]["nav_error"]) if t == 3600.0)
+        assert math.isclose(float(row["filtered_nav_error_at_1_h [rad]"]), want, rel_tol=1e-12)
+    a, b = (float(rows[k]["filtered_nav_error_at_1_h [rad]"]) for k in (0, 1))
+    assert a < b                                       # better fixes, smaller error
+
+
+@pytest.mark.parametrize("extra, key, message", [
+    ("", "fixes.interval=1 h", "has no [[fixes]]"),
+    (FIXES_SECTION + FIXES_SECTION, "fixes.sd=1 m", "name one, e.g. fixes[0].sd"),
+    (FIXES_SECTION, "fixes[3].sd=1 m", "expected an index below 1"),
+    (FIXES_SECTION, "fixes.interval=0.1 s", "fixes.interval: expected"),
+    (FIXES_SECTION, "fixes.sd=1 arcsec", "fixes.sd:"),
+])
+def test_fix_keys_refuse_bad_input(tmp_path, extra, key, message):
+    r = run("sweep", _model(tmp_path, extra=extra), "--vary", key, "--metric", "filtered nav_error @ 1 h")
+    assert r.returncode == 2
+    assert message in r.stderr, r.stderr
+
+
+def test_filtered_metric_needs_fixes(tmp_path):
+    r = run("sweep", _model(tmp_path), "--vary", "tuning.mistuning=1e-3", "--metric", "filtered nav_error @ 1 h")
+    assert r.returncode == 2
+    assert "a filtered metric needs [[fixes]]" in r.stderr

@@ -62,6 +62,9 @@ class Metric:
         Times, s (equal for ``"at"``).
     text : str
         The metric as written.
+    filtered : bool
+        ``"filtered …"``: the actual error of the filter with the model's ``[[fixes]]``
+        (:func:`errbudget.filtering.params.evaluate_filtered`) instead of the free-inertial budget.
     """
 
     output: str
@@ -69,16 +72,18 @@ class Metric:
     start: float
     stop: float
     text: str = ""
+    filtered: bool = False
 
     @property
     def name(self) -> str:
         """A snake_case column name: ``peak_nav_error`` or ``nav_error_at_1_h``."""
         from ..render.budget import time_label
 
+        prefix = "filtered_" if self.filtered else ""
         if self.kind == "peak":
-            return f"peak_{self.output}"
+            return f"{prefix}peak_{self.output}"
         label = time_label(self.start).replace(" ", "_")
-        return f"{self.output}_at_{label}".replace(".", "p")
+        return f"{prefix}{self.output}_at_{label}".replace(".", "p")
 
 
 @dataclass(frozen=True)
@@ -105,7 +110,14 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
     7200.0
     >>> parse_metric("nav_error @ 1 h").name
     'nav_error_at_1_h'
+    >>> parse_metric("filtered peak nav_error over 0..24 h").name
+    'filtered_peak_nav_error'
     """
+    head = (text or "").lstrip()
+    if head[:9].lower() == "filtered ":
+        from dataclasses import replace
+
+        return replace(parse_metric(head[9:], field=field), filtered=True, text=" ".join(text.split()))
     m = _PEAK.match(text or "")
     if m:
         b = m["b"]
@@ -244,6 +256,10 @@ def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValu
     from .budget import run_budget
 
     o = _output_index(model, metric.output)
+    if metric.filtered:
+        from ..filtering.params import evaluate_filtered
+
+        return evaluate_filtered(model, metric, step=step)
     if metric.kind == "peak":
         return peak(model, metric.output, metric.start, metric.stop, step=step)
     value = run_budget(model, [metric.start]).total_rms[0, o]

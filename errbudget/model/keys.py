@@ -16,6 +16,9 @@ Keys
 ``sources.<name>.value`` / ``sources.<name>.correlation_time``
     A source's magnitude, displayed in the unit the model file used for it
     (:attr:`~errbudget.model.parameters.Source.unit`), or its correlation time (s).
+``fixes.interval`` / ``fixes.sd`` (or ``fixes[i].…``)
+    A ``[[fixes]]`` entry's interval (s) or noise SD (its unit as written); handled by
+    :mod:`errbudget.filtering.params`.
 
 A changed float-torque magnitude given as a torque (N m) is divided by the
 gyro's angular momentum H, as the model file does; changing ``gyro.angular_momentum``
@@ -90,6 +93,10 @@ def parameter_keys(model: Model) -> tuple[str, ...]:
         keys.append(f"sources.{s.name}.value")
         if s.kind == "gauss_markov":
             keys.append(f"sources.{s.name}.correlation_time")
+    if model.extra.get("fixes"):
+        from ..filtering.params import fix_keys
+
+        keys += fix_keys(model)
     return tuple(keys)
 
 
@@ -108,6 +115,10 @@ def resolve_key(model: Model, key: str) -> ParamKey:
     's'
     """
     text = " ".join(str(key).split())
+    if text.startswith("fixes"):
+        from ..filtering.params import fix_key
+
+        return fix_key(model, text)
     if text.startswith("sources."):
         for fld in ("value", "correlation_time"):
             if text.endswith("." + fld):
@@ -143,6 +154,10 @@ def resolve_key(model: Model, key: str) -> ParamKey:
 
 def get_value(model: Model, pk: ParamKey) -> float:
     """The parameter's current value, SI (``nan`` for an unset optional field such as ``gyro.float_spring``)."""
+    if pk.section == "fixes":
+        from ..filtering.params import fix_value
+
+        return fix_value(model, pk)
     if pk.section == "sources":
         value = getattr(model.source(pk.name), pk.field)
     else:
@@ -166,6 +181,10 @@ def parse_value(model: Model, pk: ParamKey, text) -> float:
     from .modelfile import SCHEMA, SOURCE_KEYS, check_value, source_value
 
     raw = text.strip() if isinstance(text, str) else text
+    if pk.section == "fixes":
+        from ..filtering.params import parse_fix_value
+
+        return parse_fix_value(model, pk, raw)
     if pk.section == "sources" and pk.field == "value":
         source = model.source(pk.name)
         return source_value(model, source.acts_on, source.kind, raw, field=pk.key)[0]
@@ -210,6 +229,10 @@ def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
         raise InputError(f"expected a finite value, found {value!r}", field=pk.key)
     from .modelfile import SOURCE_KEYS, check_source_value, check_value
 
+    if pk.section == "fixes":
+        from ..filtering.params import with_fix_value
+
+        return with_fix_value(model, pk, value, check=check)
     if pk.section == "sources":
         source = model.source(pk.name)
         if check and pk.field == "correlation_time":

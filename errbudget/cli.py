@@ -299,9 +299,11 @@ PROGRESS_THRESHOLD = 2_000_000
 @click.option("--design", "design_path", metavar="MODEL2", default=None, help="With --filter: the design model.")
 @click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
               help="With --filter: a source the onboard filter does not model (repeatable).")
+@click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
+              help="With --filter, three-axis models: SD of an initial velocity error, e.g. '1 m/s'.")
 @grid_options
 def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output, filter_,
-               fix_texts, design_path, omit, every, until):
+               fix_texts, design_path, omit, velocity_sd, every, until):
     """Monte Carlo check of the budget: sample RMS of N simulated runs of every
     source beside the covariance prediction and its chi-square band.
 
@@ -321,11 +323,12 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
 
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
-    if filter_ or fix_texts or design_path or omit:
+    if filter_ or fix_texts or design_path or omit or velocity_sd:
         from .cli_filter import filter_montecarlo
 
         result = filter_montecarlo(m, times, filter_=filter_, aligned=aligned, fix_texts=fix_texts,
-                                   design_path=design_path, omit=omit, runs=runs, seed=seed, confidence=confidence)
+                                   design_path=design_path, omit=omit, runs=runs, seed=seed, confidence=confidence,
+                                   velocity_sd=velocity_sd)
         emit(render_montecarlo(result, fmt), output)
         if not result.consistent:
             click.echo(f"errbudget: {montecarlo_verdict(result)}", err=True)

@@ -29,8 +29,11 @@ from .cli import FORMATS, MODEL_ARG, emit, grid_options, load_model, output_time
 @click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg).")
+@click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
+              help="Three-axis models: SD of an initial velocity error on each horizontal axis, e.g. '1 m/s' "
+                   "(known to the truth and the filter; see docs/kalman.md on the azimuth).")
 @grid_options
-def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_path, every, until):
+def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_path, velocity_sd, every, until):
     """The estimation error of a Kalman filter aided by position or heading fixes:
     each error source's share through the closed loop, the actual total, and what
     the filter believes.
@@ -56,10 +59,19 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
-    result = run_filter(m, times, fixes=fixes, design=design, omit=omit)
+    result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd))
     if plot_path is not None:
         plot_filter(result, plot_path)
     emit(render_filter(result, fmt), output)
+
+
+def _initial(m, velocity_sd):
+    if velocity_sd is None:
+        return None
+    from . import units
+    from .filtering.system import initial_velocity_sd
+
+    return initial_velocity_sd(m, units.parse(velocity_sd, "m/s", field="--initial-velocity-sd")[0])
 
 
 def _fixes_and_design(m, fix_texts, design_path, omit):
@@ -75,14 +87,15 @@ def _fixes_and_design(m, fix_texts, design_path, omit):
     return fixes, design
 
 
-def filter_montecarlo(m, times, *, filter_, aligned, fix_texts, design_path, omit, runs, seed, confidence):
+def filter_montecarlo(m, times, *, filter_, aligned, fix_texts, design_path, omit, runs, seed, confidence,
+                      velocity_sd=None):
     """``montecarlo --filter``: parse the filter options and run :func:`errbudget.filtering.montecarlo.simulate_filter`."""
     if not filter_:
-        raise click.UsageError("--fix, --design and --design-omit belong to --filter")
+        raise click.UsageError("--fix, --design, --design-omit and --initial-velocity-sd belong to --filter")
     if aligned:
         raise click.UsageError("--aligned and --filter exclude each other")
     from .filtering.montecarlo import simulate_filter
 
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
     return simulate_filter(m, times, runs=runs, seed=seed, fixes=fixes, design=design, omit=omit,
-                           confidence=confidence)
+                           confidence=confidence, initial_sd=_initial(m, velocity_sd))

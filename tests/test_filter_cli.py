@@ -171,7 +171,7 @@ def test_montecarlo_filter_against_the_belief_of_a_suboptimal_filter_fails():
 
 
 @pytest.mark.parametrize("args, message", [
-    (("--fix", FIX), "--fix, --design and --design-omit belong to --filter"),
+    (("--fix", FIX), "--fix, --design, --design-omit and --initial-velocity-sd belong to --filter"),
     (("--filter",), "no fixes: give --fix"),
     (("--filter", "--fix", FIX, "--aligned"), "--aligned and --filter exclude each other"),
     (("--filter", "--fix", FIX, "--design", "type1-paper", "--design-omit", "x"), "exclude each other"),
@@ -218,3 +218,15 @@ def test_filtered_metric_needs_fixes(tmp_path):
     r = run("sweep", _model(tmp_path), "--vary", "tuning.mistuning=1e-3", "--metric", "filtered nav_error @ 1 h")
     assert r.returncode == 2
     assert "a filtered metric needs [[fixes]]" in r.stderr
+
+
+def test_initial_velocity_sd_adds_its_row_on_three_axis_models():
+    r = run("filter", "type2-3axis", "--fix", "north,east 10 m every 10 min", "--initial-velocity-sd", "10 m/s",
+            "--at", "1h", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    names = [s["name"] for s in json.loads(r.stdout)["sources"]]
+    assert names[-2:] == ["initial state", "fix noise (north,east)"]
+    bad = run("filter", "--fix", FIX, "--initial-velocity-sd", "10 m/s")
+    assert bad.returncode == 2 and "needs a three-axis model" in bad.stderr
+    unit = run("filter", "type2-3axis", "--fix", "north 10 m every 10 min", "--initial-velocity-sd", "10 m")
+    assert unit.returncode == 2 and "--initial-velocity-sd" in unit.stderr

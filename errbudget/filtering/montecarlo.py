@@ -32,7 +32,7 @@ MAX_WORK = 2e9
 
 
 def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=None, omit=(),
-                    confidence: float = 0.99) -> MonteCarloResult:
+                    confidence: float = 0.99, initial_sd=None) -> MonteCarloResult:
     """Sample RMS of the actual estimation error over ``runs`` simulated runs, beside its prediction.
 
     Parameters
@@ -43,7 +43,7 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
         Output times, s (the records also hold each fix before and after).
     runs, seed : int
         Number of runs (>= 2) and the root seed (:class:`numpy.random.SeedSequence`).
-    fixes, design, omit
+    fixes, design, omit, initial_sd
         As :func:`errbudget.filtering.run.run_filter`.
     confidence : float
         Family-wise confidence of the χ² bands.
@@ -61,12 +61,14 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
     if runs < 2:
         raise InputError(f"expected at least 2 runs, found {runs}", field="runs")
     fixes = tuple(model_fixes(model) if fixes is None else fixes)
-    predicted = run_filter(model, times, fixes=fixes, design=design, omit=omit)
+    predicted = run_filter(model, times, fixes=fixes, design=design, omit=omit, initial_sd=initial_sd)
     design_model = model if design is None else design
     plant = build_plant(model)
-    truth = build_system(plant, model.sources, as_design=True)    # deterministic: random constant of |value|
+    truth = build_system(plant, model.sources, as_design=True,    # deterministic: random constant of |value|
+                         initial_sd=initial_sd)
     modelled = [s for s in design_model.sources if s.name not in set(omit)]
-    des = build_system(plant if design is None else build_plant(design_model), modelled, as_design=True)
+    des = build_system(plant if design is None else build_plant(design_model), modelled, as_design=True,
+                       initial_sd=initial_sd)
     timeline = build_timeline(times, fixes)
     work = float(runs) * len(timeline.events) * (truth.n + des.n)
     if work > MAX_WORK:

@@ -168,6 +168,31 @@ def build_system(plant: LinearPlant, sources, *, as_design: bool = False, initia
                         factor=tuple(factors), mean=tuple(means))
 
 
+#: Plant states of the pendulum's angular-rate error about north and east (three-axis models), rad/s.
+RATE_STATES = ("s_x", "s_y")
+
+
+def initial_velocity_sd(model, speed_sd: float) -> dict[str, float]:
+    """``initial_sd`` for an initial velocity error of SD ``speed_sd`` m/s on each horizontal axis.
+
+    The three-axis models' states ``s_x, s_y`` are the pendulum's angular-rate errors, rad/s: a
+    velocity error v is the rate error v / r (:mod:`errbudget.plant.threeaxis`).
+
+    Raises
+    ------
+    InputError
+        For a single-axis model (its realisation has no velocity state) or a negative speed.
+    """
+    from ..plant.mechanisation import THREE_AXIS
+
+    if model.mechanisation not in THREE_AXIS:
+        raise InputError(f"an initial velocity error needs a three-axis model, found {model.mechanisation!r}",
+                         field="--initial-velocity-sd")
+    if not (np.isfinite(speed_sd) and speed_sd >= 0):
+        raise InputError(f"expected a speed >= 0, found {speed_sd!r} m/s", field="--initial-velocity-sd")
+    return {state: float(speed_sd) / model.earth.radius for state in RATE_STATES}
+
+
 def state_map(truth: FilterSystem, design: FilterSystem, *, same_plant: bool) -> np.ndarray:
     """T, shape (n_design, n_truth): the design state that estimates each truth state, by name.
 

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 import scipy.stats
+from hypothesis import given, settings, strategies as st
 
 from errbudget import units
 from errbudget.analysis.budget import run_budget
@@ -15,6 +16,7 @@ from errbudget.filtering.run import run_filter
 from errbudget.model.modelfile import resolve
 from errbudget.plant.mechanisation import build_plant
 from filter_oracle import augmented, discretise, riccati, oracle_system
+from hypothesis_profiles import examples
 from modelhelpers import make
 
 DEG_H = units.factor("deg/h", "rad/s")
@@ -242,3 +244,21 @@ def test_longest_fix_interval_brackets_the_limit():
         return peak_error(model, replace(fix, interval=interval, start=interval), ["nav_error"], until=until)
 
     assert peak(best) <= limit < peak(best * 1.05)
+
+
+@settings(max_examples=examples(6))
+@given(sd=st.floats(1.0, 1e4), interval=st.floats(120.0, 7200.0), start=st.floats(0.0, 3600.0),
+       scale=st.floats(0.1, 10.0))
+def test_property_rows_add_up_and_the_optimal_filter_knows_its_error(sd, interval, start, scale):
+    model = make(sources=SOURCES)
+    fix = parse_fix(f"nav_error {sd!r} m every {interval!r} s from {start!r} s")
+    times = [1800.0, 5400.0, 10800.0]
+    result = run_filter(model, times, fixes=[fix])
+    rss = np.sqrt(sum(c.rms**2 for c in result.contributions))
+    np.testing.assert_allclose(rss, result.total_rms, rtol=1e-9)
+    np.testing.assert_allclose(result.total_rms, result.believed_rms, rtol=1e-7)
+    # scaling every source and the fix noise by s scales the optimal error by s (the gains do not change)
+    scaled = model.with_sources([s.scaled(scale) for s in model.sources])
+    big = run_filter(scaled, times, fixes=[parse_fix(f"nav_error {sd * scale!r} m every {interval!r} s from "
+                                                     f"{start!r} s")])
+    np.testing.assert_allclose(big.total_rms, scale * result.total_rms, rtol=1e-7)

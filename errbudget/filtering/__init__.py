@@ -10,8 +10,12 @@ module             concept
 ``design``         the design (onboard) filter: Riccati recursion, Joseph form, gains
 ``closedloop``     the truth model through the fixed gains: actual covariance, per-source rows
 ``run``            :func:`run_filter`, the one call the command line makes
+``interval``       the peak of the sawtooth and the longest fix interval inside a limit
+``params``         ``fixes.interval`` / ``fixes.sd`` sweep keys and ``filtered …`` metrics (hooks)
+``montecarlo``     simulated truth and fixes through filterpy's gains, against the prediction
 =================  ======================================================================
 
 SI inside: angles in rad, times in s; a fix on a position output measures ε·r, m
-(:func:`errbudget.filtering.fixes.measurement_radius`). filterpy is imported only here.
+(:func:`errbudget.filtering.fixes.measurement_radius`). filterpy is imported only inside
+:func:`errbudget.filtering.design.run_design`. Equations: ``docs/kalman.md``.
 """

@@ -230,3 +230,18 @@ def test_initial_velocity_sd_adds_its_row_on_three_axis_models():
     assert bad.returncode == 2 and "needs a three-axis model" in bad.stderr
     unit = run("filter", "type2-3axis", "--fix", "north 10 m every 10 min", "--initial-velocity-sd", "10 m")
     assert unit.returncode == 2 and "--initial-velocity-sd" in unit.stderr
+
+
+def test_a_design_that_models_nothing_is_refused(tmp_path):
+    r = run("filter", _model(tmp_path), "--fix", FIX, "--design-omit", "gyro unbalance",
+            "--design-omit", "gyro random drift")
+    assert r.returncode == 2
+    assert "expected the design filter to model at least one source" in r.stderr
+
+
+def test_fix_at_time_zero_and_an_output_at_zero():
+    r = run("filter", "--fix", "nav_error 100 m every 1 h from 0 s", "--at", "0s,1h", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["times_s"] == [0.0, 0.0, 3600.0, 3600.0]
+    assert doc["fixes"][0]["start_s"] == 0.0

@@ -262,3 +262,18 @@ def test_property_rows_add_up_and_the_optimal_filter_knows_its_error(sd, interva
     big = run_filter(scaled, times, fixes=[parse_fix(f"nav_error {sd * scale!r} m every {interval!r} s from "
                                                      f"{start!r} s")])
     np.testing.assert_allclose(big.total_rms, scale * result.total_rms, rtol=1e-7)
+
+
+def test_a_design_with_another_earth_radius_reads_the_fix_in_its_own_metres():
+    # the fix measures r_t eps + v metres; the design filter models r_d eps_d: the oracle works in metres
+    model = make(sources=SOURCES[:2])
+    design = make(sources=SOURCES[:2], earth={"radius": "6.378e6 m"})
+    result = _run(model, design=design)
+    truth = oracle_system(build_plant(model), model.sources)
+    des = oracle_system(build_plant(design), design.sources)
+    before, after, bel_b, _, _ = augmented(truth, des, truth[2] * model.earth.radius, des[2] * design.earth.radius,
+                                           np.array([[100.0**2]]), DT, COUNT)
+    ib, ia = _fix_records(result)
+    np.testing.assert_allclose(result.total_rms[ib, 0], np.sqrt([x.item() for x in before]), rtol=1e-6)
+    np.testing.assert_allclose(result.total_rms[ia, 0], np.sqrt([x.item() for x in after]), rtol=1e-6)
+    np.testing.assert_allclose(result.believed_rms[ib, 0], np.sqrt([x.item() for x in bel_b]), rtol=1e-6)

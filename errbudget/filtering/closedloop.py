@@ -13,7 +13,8 @@ one keeps the second block small). Between events
 .. math::  X^+ = \\begin{bmatrix} \\Phi_t & 0 \\\\ \\Phi_d T - T \\Phi_t & \\Phi_d \\end{bmatrix} X
            + \\begin{bmatrix} I \\\\ -T \\end{bmatrix} w_k ,
 
-and at a scalar fix ``z = h_t x + v`` (:math:`E v^2 = r`), with the filter's update
+and at a scalar fix ``z = h_t x + v`` (``h_t`` times r_t/r_d for a length fix when the design
+has another Earth radius: :func:`reading_scales`) (:math:`E v^2 = r`), with the filter's update
 :math:`\\hat x^+ = \\hat x^- + K (z - h_d \\hat x^-)`,
 
 .. math::  X^+ = \\begin{bmatrix} I & 0 \\\\ K (h_t - h_d T) & I - K h_d \\end{bmatrix} X
@@ -91,8 +92,8 @@ COMPRESS_WIDTH = 4
 class _Loop:
     """The closed-loop matrices of one truth/design pair."""
 
-    def __init__(self, truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun):
-        self.truth, self.design, self.t, self.run = truth, design, t, run
+    def __init__(self, truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, scales):
+        self.truth, self.design, self.t, self.run, self.scales = truth, design, t, run, scales
         nt, nd = truth.n, design.n
         self.nt, self.n = nt, nt + nd
         self.e = np.hstack([truth.h - design.h @ t, -design.h])        # y - y_hat = E X
@@ -133,7 +134,8 @@ class _Loop:
         if a is None:
             nt = self.nt
             a = np.eye(self.n)
-            a[nt:, :nt] = np.outer(u.gain, self.h_truth[u.output] - u.h @ self.t)
+            h_t = self.h_truth[u.output] * self.scales[u.fix]           # the truth's output as the filter reads it
+            a[nt:, :nt] = np.outer(u.gain, h_t - u.h @ self.t)
             a[nt:, nt:] -= np.outer(u.gain, u.h)
             self._a[id(u)] = a
         return a
@@ -195,8 +197,17 @@ def _var(ez: np.ndarray) -> np.ndarray:
     return np.einsum("tpr,tpr->tp", ez, ez)
 
 
+def reading_scales(fixes, truth_radius: float, design_radius: float) -> list[float]:
+    """Per fix series, the factor by which the filter reads the truth's output: r_t / r_d for a length fix.
+
+    A position fix measures ε·r_t metres; the filter turns metres into its angle with its own
+    radius r_d. An angle fix (heading, or a position fix stated as an angle) is read as it is.
+    """
+    return [truth_radius / design_radius if f.sd_is_length else 1.0 for f in fixes]
+
+
 def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, timeline: Timeline,
-                fixes) -> ClosedLoop:
+                fixes, *, scales=None) -> ClosedLoop:
     """Each truth source and each fix series alone through the closed loop, and everything together.
 
     Noise-free sources (random constants, deterministic signals, initial states) are response
@@ -212,12 +223,14 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         The design filter's gains (:func:`errbudget.filtering.design.run_design`).
     timeline : Timeline
     fixes : sequence of Fix
+    scales : sequence of float, optional
+        :func:`reading_scales` (default 1: truth and design share the Earth radius).
 
     Returns
     -------
     ClosedLoop
     """
-    loop = _Loop(truth, design, t, run)
+    loop = _Loop(truth, design, t, run, list(scales) if scales is not None else [1.0] * len(fixes))
     rows: list[Row | None] = [None] * len(truth.sources)
     free = [j for j in range(len(truth.sources)) if not np.any(truth.w[j])]
     if free:

@@ -21,6 +21,7 @@ from ..analysis.montecarlo import MonteCarloResult, MonteCarloRow, chi2_band, _w
 from ..errors import InputError
 from ..plant.mechanisation import build_plant
 from ..stochastic.propagation import discrete_step, psd_factor
+from .closedloop import reading_scales
 from .design import run_design
 from .fixes import model_fixes
 from .run import run_filter
@@ -81,6 +82,7 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
     xh = np.zeros((des.n, runs))
     w = truth.w_total
     h_truth = {o: truth.output_rows([o])[0] for o in truth.outputs}
+    scales = reading_scales(fixes, model.earth.radius, design_model.earth.radius)
     square = []
     last = 0.0
     for event, updates in zip(timeline.events, gains.updates):
@@ -95,7 +97,7 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
         if event.fixes:
             square.append(np.mean((truth.h @ x - des.h @ xh) ** 2, axis=1))
         for u in updates:
-            z = h_truth[u.output] @ x + np.sqrt(u.r) * rng.standard_normal(runs)
+            z = scales[u.fix] * (h_truth[u.output] @ x) + np.sqrt(u.r) * rng.standard_normal(runs)
             xh = xh + np.outer(u.gain, z - u.h @ xh)                 # x_hat += K (z - h x_hat)
         square.append(np.mean((truth.h @ x - des.h @ xh) ** 2, axis=1))
     sample = np.sqrt(np.array(square))

@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..model.parameters import Model
 from ..plant.mechanisation import build_plant
 from ..stochastic.propagation import check_stable_for_noise, single_thread
-from .closedloop import ClosedLoop, closed_loop
+from .closedloop import ClosedLoop, closed_loop, reading_scales
 from .design import run_design
 from .fixes import Fix, model_fixes
 from .system import build_system, state_map
@@ -160,7 +160,8 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     t_map = state_map(truth_sys, design_sys, same_plant=_same_plant(plant, design_plant))
     with single_thread(len(timeline.events)):
         run = run_design(design_sys, timeline, fixes, design.earth.radius)
-        loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes)
+        loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes,
+                           scales=reading_scales(fixes, model.earth.radius, design.earth.radius))
     rows = []
     for src, row in zip(truth_sys.sources, loop.rows):
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,

@@ -124,6 +124,7 @@ class ErrbudgetGroup(click.Group):
         "report": "errbudget.cli_accuracy:report",
         "diff": "errbudget.cli_ci:diff",
         "gate": "errbudget.cli_gate:gate",
+        "filter": "errbudget.cli_filter:filter_command",
     }
 
     def list_commands(self, ctx):
@@ -330,9 +331,19 @@ PROGRESS_THRESHOLD = 2_000_000
 @click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_STEPS",
               help="Refuse more work than this, runs x times x states (default 1e9, about ten minutes).")
 @output_options()
+@click.option("--filter", "filter_", is_flag=True, default=False,
+              help="Simulate the aided filter instead (docs/kalman.md): truth runs and fixes, filterpy's gains, "
+                   "the actual estimation error against the closed-loop covariance.")
+@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
+              help="With --filter: a fix, as in 'errbudget filter' (default: the model's [[fixes]]).")
+@click.option("--design", "design_path", metavar="MODEL2", default=None, help="With --filter: the design model.")
+@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
+              help="With --filter: a source the onboard filter does not model (repeatable).")
+@click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
+              help="With --filter, three-axis models: SD of an initial velocity error, e.g. '1 m/s'.")
 @grid_options
-def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output, every,
-               until):
+def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output, filter_,
+               fix_texts, design_path, omit, velocity_sd, every, until):
     """Monte Carlo check of the budget: sample RMS of N simulated runs of every
     source beside the covariance prediction and its chi-square band.
 
@@ -344,6 +355,7 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
     Example:
       errbudget montecarlo models/type2-paper.toml --runs 10000 --seed 7 --at 1h --at 4h --format json
       errbudget montecarlo --runs 200 --every 10min --until 4h
+      errbudget montecarlo --filter --fix "nav_error 100 m every 30 min" --design-omit "gyro unbalance" --at 2h
     """
     from .analysis.budget import DEFAULT_TIMES
     from .render.checks import montecarlo_json, montecarlo_rows, montecarlo_verdict, render_montecarlo
@@ -352,6 +364,19 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
 
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = source_model = load_model(model)
+    if filter_ or fix_texts or design_path or omit or velocity_sd:
+        from .cli_filter import filter_montecarlo
+
+        result = filter_montecarlo(m, times, filter_=filter_, aligned=aligned, fix_texts=fix_texts,
+                                   design_path=design_path, omit=omit, runs=runs, seed=seed, confidence=confidence,
+                                   velocity_sd=velocity_sd)
+        emit_document(fmt, output, source_model, render=lambda f: render_montecarlo(result, f),
+                      json_doc=lambda: montecarlo_json(result),
+                      sheets=lambda: _split(columns_of(montecarlo_rows(result))))
+        if not result.consistent:
+            click.echo(f"errbudget: {montecarlo_verdict(result)}", err=True)
+            raise click.exceptions.Exit(1)
+        return
     initial = None
     if aligned:
         from .alignment import budget_initial_condition

@@ -246,3 +246,22 @@ def test_tables_to_a_file(tmp_path):
     assert r.returncode == 2 and "exclude each other" in r.stderr
     r = run("tables", "--format", "csv", "-o", tmp_path / "all.csv")
     assert r.returncode == 2 and "CSV holds one table" in r.stderr
+
+
+def test_filter_workbook_equals_the_json(tmp_path):
+    doc, wb, _ = _both(tmp_path, "filter", "models/type2-3axis.toml", "--fix", "north,east 100 m every 1 h",
+                       "--every", "30min", "--until", "3h")
+    assert wb.sheetnames == [*doc["outputs"], "provenance"]
+    series = {s["name"]: s["rms_rad"] for s in doc["sources"]}
+    series["total (actual)"] = doc["total_rms_rad"]
+    series["believed by the filter"] = doc["believed_rms_rad"]
+    for o in doc["outputs"]:
+        header, rows = _rows(wb[o])
+        assert header[:2] == ["source", "kind"]
+        assert len(rows) == len(series) * len(doc["times_s"])
+        for j, row in enumerate(rows):
+            k = j % len(doc["times_s"])                   # each series over every record (a fix time twice)
+            assert row["time [s]"] == doc["times_s"][k] and (row["phase"] or "") == (doc["phases"][k] or "")
+            assert row["rms [rad]"] == series[row["source"]][o][k]
+            assert row["rms [arcsec]"] == pytest.approx(row["rms [rad]"] * ARCSEC, rel=1e-15, abs=0)
+    _check_provenance(wb, doc)

@@ -72,6 +72,9 @@ class Metric:
         The metric as written.
     statistic : str
         ``"rms"``, or ``"CEP50"``, ``"CEP95"``, ``"2DRMS"`` for ``horizontal``.
+    filtered : bool
+        ``"filtered …"``: the actual error of the filter with the model's ``[[fixes]]``
+        (:func:`errbudget.filtering.params.evaluate_filtered`) instead of the free-inertial budget.
     """
 
     output: str
@@ -80,6 +83,7 @@ class Metric:
     stop: float
     text: str = ""
     statistic: str = "rms"
+    filtered: bool = False
 
     @property
     def unit(self) -> str:
@@ -91,11 +95,12 @@ class Metric:
         """A snake_case column name: ``peak_nav_error``, ``nav_error_at_1_h``, ``horizontal_cep50_at_1_h``."""
         from ..render.budget import time_label
 
+        prefix = "filtered_" if self.filtered else ""
         head = self.output if self.statistic == "rms" else f"{self.output}_{self.statistic.lower()}"
         if self.kind == "peak":
-            return f"peak_{head}"
+            return f"{prefix}peak_{head}"
         label = time_label(self.start).replace(" ", "_")
-        return f"{head}_at_{label}".replace(".", "p")
+        return f"{prefix}{head}_at_{label}".replace(".", "p")
 
 
 @dataclass(frozen=True)
@@ -127,7 +132,14 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
     >>> m = parse_metric("horizontal CEP50 @ 1 h")
     >>> m.name, m.unit
     ('horizontal_cep50_at_1_h', 'm')
+    >>> parse_metric("filtered peak nav_error over 0..24 h").name
+    'filtered_peak_nav_error'
     """
+    head = (text or "").lstrip()
+    if head[:9].lower() == "filtered ":
+        from dataclasses import replace
+
+        return replace(parse_metric(head[9:], field=field), filtered=True, text=" ".join(text.split()))
     m = _PEAK.match(text or "")
     if m:
         b = m["b"]
@@ -320,6 +332,10 @@ def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValu
     from .budget import run_budget
 
     o = _output_index(model, metric.output)
+    if metric.filtered:
+        from ..filtering.params import evaluate_filtered
+
+        return evaluate_filtered(model, metric, step=step)
     if metric.kind == "peak":
         return peak(model, metric.output, metric.start, metric.stop, step=step, statistic=metric.statistic)
     if metric.output == "horizontal":

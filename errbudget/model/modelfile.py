@@ -40,6 +40,7 @@ SECTION_PARSERS: dict[str, str] = {
     "alignment": "errbudget.alignment:parse_alignment",
     "requirements": "errbudget.model.requirements:parse_requirements_section",
     "motion": "errbudget.plant.threeaxis:parse_motion",
+    "fixes": "errbudget.filtering.fixes:parse_fixes_section",
 }
 
 TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)
@@ -325,6 +326,8 @@ def check_model(model: Model) -> None:
             raise ModelError(f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}"
                              f"{', horizontal' if 'north' in plant.outputs else ''}), found {req.output!r}",
                              field=f"requirements[{i}].output")
+    for i, fix in enumerate(model.extra.get("fixes", ())):
+        fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
     for s in model.sources:
         try:
             augment(plant, s)

@@ -1,0 +1,264 @@
+"""The truth model through the design filter's fixed gains: the actual error and its budget.
+
+The truth state ``x`` (model :math:`\\dot x = F_t x + w`) and the onboard
+estimate ``x̂`` (design model :math:`F_d`, gains ``K`` from
+:mod:`errbudget.filtering.design`) are carried together in the coordinates
+
+.. math::  X = \\begin{bmatrix} x \\\\ \\tilde e \\end{bmatrix}, \\qquad \\tilde e = \\hat x - T x ,
+
+with ``T`` the design state that estimates each truth state
+(:func:`errbudget.filtering.system.state_map`; any ``T`` is exact, a matching
+one keeps the second block small). Between events
+
+.. math::  X^+ = \\begin{bmatrix} \\Phi_t & 0 \\\\ \\Phi_d T - T \\Phi_t & \\Phi_d \\end{bmatrix} X
+           + \\begin{bmatrix} I \\\\ -T \\end{bmatrix} w_k ,
+
+and at a scalar fix ``z = h_t x + v`` (``h_t`` times r_t/r_d for a length fix when the design
+has another Earth radius: :func:`reading_scales`) (:math:`E v^2 = r`), with the filter's update
+:math:`\\hat x^+ = \\hat x^- + K (z - h_d \\hat x^-)`,
+
+.. math::  X^+ = \\begin{bmatrix} I & 0 \\\\ K (h_t - h_d T) & I - K h_d \\end{bmatrix} X
+           + \\begin{bmatrix} 0 \\\\ K \\end{bmatrix} v .
+
+The estimation error of the outputs is :math:`y - \\hat y = [C_t - C_d T,\\; -C_d]\\, X`.
+The map is linear and the sources independent, so each truth source alone
+(its initial covariance and its process noise), and each fix series' noise
+alone, gives one row of the filter's budget, and the rows' variances add up to
+the variance of everything together; :func:`closed_loop` computes both. As in
+:func:`errbudget.analysis.budget.run_budget`, a deterministic source's mean
+square adds to the total like a variance. Covariances are carried as factors
+(QR-compressed response columns, as :func:`errbudget.stochastic.propagation.factor_step`): a sum of squares,
+never negative.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import NumericalError
+from ..stochastic.propagation import discrete_step
+from .design import DesignRun, Update
+from .system import FilterSystem
+from .timeline import Timeline
+
+
+@dataclass(frozen=True)
+class Row:
+    """One component of the actual error.
+
+    Attributes
+    ----------
+    name : str
+        Source name, or a fix series' label.
+    var : numpy.ndarray, shape (R, p)
+        Variance of each output's estimation error at each record, rad² (without the mean).
+    mean : numpy.ndarray or None, shape (R, p)
+        Signed mean error of a deterministic source, rad; None otherwise.
+    """
+
+    name: str
+    var: np.ndarray
+    mean: np.ndarray | None = None
+
+    @property
+    def mean_square(self) -> np.ndarray:
+        """mean² + variance, rad²."""
+        return self.var + (self.mean**2 if self.mean is not None else 0.0)
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """The actual estimation error of a filter run.
+
+    Attributes
+    ----------
+    rows : tuple of Row
+        One per truth source (model order), then one per fix series.
+    total_var : numpy.ndarray, shape (R, p)
+        Mean square of each output's error from everything propagated together, rad².
+    """
+
+    rows: tuple[Row, ...]
+    total_var: np.ndarray
+
+
+#: The factor is QR-compressed back to ``n`` columns once it is wider than this many times ``n``
+#: (the noise of each step adds columns; compressing at every step would cost a QR per step).
+COMPRESS_WIDTH = 4
+
+
+class _Loop:
+    """The closed-loop matrices of one truth/design pair."""
+
+    def __init__(self, truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, scales):
+        self.truth, self.design, self.t, self.run, self.scales = truth, design, t, run, scales
+        nt, nd = truth.n, design.n
+        self.nt, self.n = nt, nt + nd
+        self.e = np.hstack([truth.h - design.h @ t, -design.h])        # y - y_hat = E X
+        self.h_truth = {o: truth.output_rows([o])[0] for o in truth.outputs}
+        self._m: dict[float, np.ndarray] = {}
+        self._a: dict[int, np.ndarray] = {}
+        self._noise: dict[tuple, tuple] = {}
+
+    def transition(self, dt: float) -> np.ndarray:
+        m = self._m.get(dt)
+        if m is None:
+            pt = discrete_step(self.truth.f, self.truth.w_total, dt, what="truth model").phi
+            pd = discrete_step(self.design.f, self.design.w_total, dt, what="design filter").phi
+            m = np.zeros((self.n, self.n))
+            nt = self.nt
+            m[:nt, :nt] = pt
+            m[nt:, :nt] = pd @ self.t - self.t @ pt
+            m[nt:, nt:] = pd
+            self._m[dt] = m
+        return m
+
+    def noise(self, w: np.ndarray, dt: float) -> np.ndarray:
+        """[L; -T L], L Lᵀ the truth process noise of intensity ``w`` over ``dt``."""
+        key = (id(w), dt)
+        hit = self._noise.get(key)
+        if hit is None:
+            if not np.any(w):
+                hit = np.zeros((self.n, 0))
+            else:
+                lq = discrete_step(self.truth.f, w, dt, what="truth model").qd_factor
+                hit = np.vstack([lq, -self.t @ lq])
+            self._noise[key] = (hit, w)       # w kept alive: its id stays unique
+            return hit
+        return hit[0]
+
+    def update(self, u: Update) -> np.ndarray:
+        a = self._a.get(id(u))
+        if a is None:
+            nt = self.nt
+            a = np.eye(self.n)
+            h_t = self.h_truth[u.output] * self.scales[u.fix]           # the truth's output as the filter reads it
+            a[nt:, :nt] = np.outer(u.gain, h_t - u.h @ self.t)
+            a[nt:, nt:] -= np.outer(u.gain, u.h)
+            self._a[id(u)] = a
+        return a
+
+    def initial(self, columns: np.ndarray) -> np.ndarray:
+        """Truth columns -> closed-loop columns (the estimate starts at 0: ẽ0 = -T x0)."""
+        return np.vstack([columns, -self.t @ columns])
+
+
+def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, w: np.ndarray | None,
+               fix_noise, what: str) -> np.ndarray:
+    """The output-error columns E Z at every record, shape (R, p, columns).
+
+    The first ``keep`` columns are propagated as plain vectors (means, responses); the rest
+    are a covariance factor: each step's noise factor is appended as columns, and the factor is
+    QR-compressed (as :func:`~errbudget.stochastic.propagation.factor_step` does) when it grows wider than
+    :data:`COMPRESS_WIDTH` ``n``. Only products of squares: the variances stay sums of squares.
+    """
+    z = z0
+    fix_noise = set(fix_noise)
+    records = []
+    last = 0.0
+    limit = keep + COMPRESS_WIDTH * loop.n
+    for event, updates in zip(timeline.events, loop.run.updates):
+        if event.time > last:
+            dt = event.time - last
+            lq = loop.noise(w, dt) if w is not None else None
+            z = loop.transition(dt) @ z                     # X+ = M X
+            if lq is not None and lq.shape[1]:
+                z = np.hstack([z, lq])                      # + the step's noise, [L; -T L]
+            last = event.time
+        if event.fixes:
+            records.append(loop.e @ z)
+        for u in updates:
+            z = loop.update(u) @ z                          # X+ = A X
+            if u.fix in fix_noise:
+                col = np.zeros((loop.n, 1))
+                col[loop.nt:, 0] = u.gain * np.sqrt(u.r)    # + [0; K] v
+                z = np.hstack([z, col])
+        if z.shape[1] > limit:
+            z = _compress(z, keep)
+        records.append(loop.e @ z)
+    if not np.all(np.isfinite(z)):
+        raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
+    width = max(r.shape[1] for r in records) if records else 0
+    out = np.zeros((len(records), loop.e.shape[0], width))
+    for k, r in enumerate(records):                 # the factor's width changes as noise enters
+        out[k, :, :r.shape[1]] = r
+    return out
+
+
+def _compress(z: np.ndarray, keep: int) -> np.ndarray:
+    """The factor columns after ``keep`` compressed to ``n`` by Householder QR: [S]ᵀ = Q R ⇒ S Sᵀ = Rᵀ R."""
+    r = np.linalg.qr(z[:, keep:].T, mode="r").T
+    return np.hstack([z[:, :keep], r])
+
+
+def _var(ez: np.ndarray) -> np.ndarray:
+    return np.einsum("tpr,tpr->tp", ez, ez)
+
+
+def reading_scales(fixes, truth_radius: float, design_radius: float) -> list[float]:
+    """Per fix series, the factor by which the filter reads the truth's output: r_t / r_d for a length fix.
+
+    A position fix measures ε·r_t metres; the filter turns metres into its angle with its own
+    radius r_d. An angle fix (heading, or a position fix stated as an angle) is read as it is.
+    """
+    return [truth_radius / design_radius if f.sd_is_length else 1.0 for f in fixes]
+
+
+def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, timeline: Timeline,
+                fixes, *, scales=None) -> ClosedLoop:
+    """Each truth source and each fix series alone through the closed loop, and everything together.
+
+    Noise-free sources (random constants, deterministic signals, initial states) are response
+    columns of one propagation, each with its own columns; a source with process noise, and each
+    fix series' noise, is a propagation of its own.
+
+    Parameters
+    ----------
+    truth, design : FilterSystem
+    t : numpy.ndarray, shape (n_design, n_truth)
+        :func:`errbudget.filtering.system.state_map`.
+    run : DesignRun
+        The design filter's gains (:func:`errbudget.filtering.design.run_design`).
+    timeline : Timeline
+    fixes : sequence of Fix
+    scales : sequence of float, optional
+        :func:`reading_scales` (default 1: truth and design share the Earth radius).
+
+    Returns
+    -------
+    ClosedLoop
+    """
+    loop = _Loop(truth, design, t, run, list(scales) if scales is not None else [1.0] * len(fixes))
+    rows: list[Row | None] = [None] * len(truth.sources)
+    free = [j for j in range(len(truth.sources)) if not np.any(truth.w[j])]
+    if free:
+        blocks, slices, start = [], [], 0
+        for j in free:
+            det = truth.sources[j].kind == "deterministic"
+            cols = np.hstack([truth.mean[j].reshape(-1, 1), truth.factor[j]]) if det else truth.factor[j]
+            blocks.append(cols)
+            slices.append((start, start + cols.shape[1], det))
+            start += cols.shape[1]
+        ez = _propagate(loop, timeline, loop.initial(np.hstack(blocks)), start, None, (), "noise-free sources")
+        for j, (a, b, det) in zip(free, slices):
+            part = ez[:, :, a:b]
+            if det:
+                rows[j] = Row(name=truth.sources[j].name, var=_var(part[:, :, 1:]), mean=part[:, :, 0].copy())
+            else:
+                rows[j] = Row(name=truth.sources[j].name, var=_var(part))
+    for j, src in enumerate(truth.sources):
+        if rows[j] is None:
+            ez = _propagate(loop, timeline, loop.initial(truth.factor[j]), 0, truth.w[j], (), f"source {src.name!r}")
+            rows[j] = Row(name=src.name, var=_var(ez))
+    out = list(rows)
+    for k, fix in enumerate(fixes):
+        ez = _propagate(loop, timeline, np.zeros((loop.n, 0)), 0, None, (k,), fix.label)
+        out.append(Row(name=fix.label, var=_var(ez)))
+    # everything together: a deterministic mean is one more column, so its square adds like a variance
+    cols = np.hstack([m.reshape(-1, 1) for m, s in zip(truth.mean, truth.sources) if s.kind == "deterministic"]
+                     + list(truth.factor) + [np.zeros((truth.n, 0))])
+    total = _var(_propagate(loop, timeline, loop.initial(cols), 0, truth.w_total, range(len(fixes)),
+                            "filter total"))
+    return ClosedLoop(rows=tuple(out), total_var=total)

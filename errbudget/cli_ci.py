@@ -128,17 +128,18 @@ def emit_document(fmt: str, output, model, *, render=None, json_doc=None, sheets
     model : Model or None
         The model the result was computed from (None: no model, e.g. the report's tables).
     """
-    from .provenance import provenance, with_provenance
     from .render.output import write_bytes, write_text
 
     step(f"rendering {fmt}")
     if fmt == "xlsx":
+        from .provenance import provenance
         from .render.xlsx import xlsx_bytes
 
         if output in (None, "-"):
             raise click.UsageError("--format xlsx writes a workbook: give the file with -o FILE.xlsx")
         write_bytes(output, xlsx_bytes(sheets(), provenance(model)))
     elif fmt == "json":
+        from .provenance import with_provenance
         from .render.budget import to_json
 
         write_text(output, to_json(with_provenance(json_doc(), model)))

@@ -127,6 +127,12 @@ def emit_document(fmt: str, output, model, *, render=None, json_doc=None, sheets
         ``-o FILE``; None or ``-`` is stdout.
     model : Model or None
         The model the result was computed from (None: no model, e.g. the report's tables).
+    render : callable, optional
+        ``render(fmt) -> str`` for ``md`` and ``csv``.
+    json_doc : callable, optional
+        ``json_doc() -> dict`` for ``json`` (called only then).
+    sheets : callable, optional
+        ``sheets() -> {name: columns}`` for ``xlsx`` (called only then).
     """
     from .render.output import write_bytes, write_text
 

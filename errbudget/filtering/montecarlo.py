@@ -44,8 +44,8 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
         Output times, s (the records also hold each fix before and after).
     runs, seed : int
         Number of runs (>= 2) and the root seed (:class:`numpy.random.SeedSequence`).
-    fixes, design, omit, initial_sd
-        As :func:`errbudget.filtering.run.run_filter`.
+    fixes, design, omit, initial_sd : see :func:`errbudget.filtering.run.run_filter`
+        The fixes, the design model, the omitted sources and the initial SDs, as there.
     confidence : float
         Family-wise confidence of the χ² bands.
 

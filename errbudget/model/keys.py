@@ -211,6 +211,12 @@ def with_value(model: Model, pk: ParamKey, value: float, *, check: bool = True) 
 
     Parameters
     ----------
+    model : Model
+        The model to change (not modified).
+    pk : ParamKey
+        The parameter (:func:`parse_key`).
+    value : float
+        Its new value, SI.
     check : bool
         Validate the changed model (sign constraints of the schema, m r h > J_P,
         stable loops) as the model file would.

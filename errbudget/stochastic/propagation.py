@@ -426,6 +426,8 @@ def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarra
         Initial state(s), the columns propagated together (one product per step).
     times : array_like
         Output times, s, strictly increasing, >= 0.
+    what : str
+        Label for error messages.
 
     Returns
     -------

@@ -9,6 +9,7 @@ from __future__ import annotations
 import click
 
 from .cli import FORMATS, MODEL_ARG, emit, load_model, parse_times
+from .render.progress import Progress
 from .model.requirements import parse_requirement
 
 
@@ -102,36 +103,91 @@ def allocate(model, require, weights, params, fmt, output):
                    "'tuning.lag=0.8 s,8 s', 'sources.velocity step.value=20 m/s,400 m/s'; repeat for a grid.")
 @click.option("--metric", "metrics", multiple=True, required=True, metavar="METRIC",
               help="'peak OUTPUT over T0..T1' or 'OUTPUT @ TIME' (total RMS); repeatable.")
-@click.option("--jobs", type=click.IntRange(min=1), default=None, metavar="N",
-              help="Worker processes (default: all cores for large grids, 1 for small ones).")
+@click.option("--workers", "--jobs", "workers", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Worker processes of the embedded local Dask cluster; 1 runs in this process (default: all "
+                   "cores for large grids, in this process for small ones).")
+@click.option("--scheduler", default=None, metavar="ADDRESS", envvar="DASK_SCHEDULER_ADDRESS",
+              help="Run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: $DASK_SCHEDULER_ADDRESS); "
+                   "the output is the same bytes.")
+@click.option("--resume", is_flag=True, default=False,
+              help="Continue an interrupted CSV sweep from FILE.part (same model, --vary and --metric), "
+                   "computing only the points it lacks.")
 @click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_TIMES",
-              help="Refuse more work than this, grid points x metric times x states (default 1e7, about ten "
+              help="Refuse more work than this, plant points x metric times x states (default 1e7, about ten "
                    "minutes on one core).")
 @click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
 @click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
-def sweep(model, varies, metrics, jobs, max_work, fmt, output):
+def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, output):
     """A metric over a grid of parameter values (the report's tables are such sweeps).
 
     A peak metric evaluates the budget every 5 s over its window; work above
-    grid points x metric times x states = 1e7 (about ten minutes) is refused
-    (exit 2) unless --max-work raises the limit.
+    plant points x metric times x states = 1e7 (about ten minutes) is refused
+    (exit 2) unless --max-work raises the limit. Points that differ only in
+    source magnitudes (sources.NAME.value) are scalings of one propagation.
+
+    Large grids run on an embedded local Dask cluster, or with --scheduler on
+    an existing one; the output is the same bytes either way. With
+    --format csv -o FILE the rows stream to FILE.part in grid order as they
+    finish (renamed to FILE when complete); after an interrupt (exit 130),
+    --resume computes only the missing points.
 
     \b
     Example (Table 4.21 with the whole type-1 budget):
       errbudget sweep models/type1-paper.toml --vary tuning.mistuning=1e-2,1e-3,1e-4 \\
           --vary "sources.velocity step.value=20 m/s,400 m/s" \\
           --metric "peak nav_error over 0..2 h" --metric "nav_error @ 1 h" --format csv
+    Example (on a cluster, resumable):
+      errbudget sweep --vary tuning.mistuning=1e-4,1e-3,1e-2 --vary "tuning.lag=0 s,1 s,2 s" \\
+          --metric "nav_error @ 1 h" --scheduler tcp://127.0.0.1:8786 --format csv -o grid.csv [--resume]
     """
     from .analysis.cost import MAX_SWEEP_WORK, check_work, sweep_work
+    from .analysis.sweep import plan_for, prepare
     from .render.tables import render_sweep
-    from .analysis.sweep import run_sweep
 
+    stream = fmt == "csv" and output not in (None, "-") and _regular_or_new(output)
+    if resume and not stream:
+        raise click.UsageError("--resume continues a CSV file: give --format csv -o FILE")
     m = load_model(model)
     work, how, option = sweep_work(m, varies, metrics)
     check_work(work, how, limit=max_work or MAX_SWEEP_WORK, option=option, unit="state-times",
                doc="docs/component-accuracy.md")
-    result = run_sweep(m, varies, metrics, workers=jobs)
+    job = prepare(m, varies, metrics)
+    plan = plan_for(job, workers=workers, scheduler=scheduler)
+    if stream:
+        _stream_sweep(job, output, plan, resume)
+        return
+    from .analysis.sweep import run_sweep
+
+    with Progress(f"sweeping {job.size} grid points") as bar:
+        result = run_sweep(m, job.varies, job.metrics, plan=plan, progress=bar if plan.parallel else None)
     emit(render_sweep(result, fmt), output)
+
+
+def _regular_or_new(path: str) -> bool:
+    """True for a path that is a regular file or does not exist (streamed); False for a device or FIFO."""
+    import os
+    import stat
+
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:
+        return True
+
+
+def _stream_sweep(job, output, plan, resume) -> None:
+    from .analysis.sweep_file import CsvStream
+
+    stream = CsvStream(output, job, resume=resume)
+    if stream.resumed:
+        click.echo(f"errbudget: resuming {output}: {stream.resumed} of {stream.total} grid points already done",
+                   err=True)
+    try:
+        with Progress(f"sweeping {stream.total} grid points") as bar:
+            stream.run(plan=plan, progress=bar if plan.parallel else None)
+    except KeyboardInterrupt:
+        click.echo(f"errbudget: interrupted; {stream.done} of {stream.total} grid points are in {stream.part}: "
+                   "rerun with --resume to finish", err=True)
+        raise click.exceptions.Exit(130) from None
 
 
 @click.command()

@@ -12,7 +12,8 @@ from errbudget.errors import InputError
 from errbudget.analysis.metrics import evaluate, parse_metric, peak
 from errbudget.model.modelfile import resolve
 from errbudget.render.tables import render_sweep
-from errbudget.analysis.sweep import default_workers, grid, parse_vary, run_sweep
+from errbudget.analysis.execution import plan
+from errbudget.analysis.sweep import grid, parse_vary, run_sweep
 
 
 @pytest.fixture(scope="module")
@@ -102,17 +103,20 @@ def test_sweep_reproduces_table_4_21(step_model):
         assert row["peak_nav_error_position [m]"] == pytest.approx(row["peak_nav_error [rad]"] * 6.4e6, rel=1e-15, abs=0)
 
 
-def test_serial_equals_parallel(step_model):
-    args = (step_model, ["tuning.mistuning=1e-2,3e-3,1e-3,1e-4"], ["peak nav_error over 0..2 h", "nav_error @ 1 h"])
-    serial = run_sweep(*args, workers=1)
-    parallel = run_sweep(*args, workers=2)
-    assert serial.values == parallel.values
+def test_default_plan():
+    # small jobs in this process, large ones on a local cluster of the machine's cores, a scheduler wins
+    assert plan(seconds=1.0, scheduler="").mode == "serial"
+    big = plan(seconds=1e4, scheduler="")
+    assert big.mode in ("local", "serial") and (big.mode == "serial") == (big.workers == 1)
+    assert plan(seconds=1e4, scheduler="", workers=1).mode == "serial"
+    assert plan(seconds=0.0, scheduler="", workers=2) == plan(workers=2, scheduler="")
+    assert plan(scheduler="tcp://127.0.0.1:1").address == "tcp://127.0.0.1:1"
 
 
-def test_default_workers():
-    peak_metric, at_metric = parse_metric("peak nav_error over 0..1 h"), parse_metric("nav_error @ 1 h")
-    assert default_workers(3, [peak_metric]) == 1 and default_workers(20, [at_metric]) == 1
-    assert 1 <= default_workers(1000, [at_metric]) <= 1000
+def test_scheduler_from_the_environment(monkeypatch):
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "tcp://10.0.0.5:8786")
+    assert plan(seconds=0.0).address == "tcp://10.0.0.5:8786"
+    assert plan(seconds=0.0, scheduler="tcp://127.0.0.1:9").address == "tcp://127.0.0.1:9"
 
 
 def test_sweep_errors(type1):

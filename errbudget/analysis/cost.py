@@ -7,11 +7,18 @@ one source's error model advanced over one output time, in one run.
 * Monte Carlo: ``runs × output times × states`` (states summed over the sources,
   shaping states included). About 1–2 × 10⁶ state-steps per second on one core, so
   :data:`MAX_MONTECARLO_WORK` is about ten minutes.
-* Sweep: ``grid points × (time points of every metric) × states``, where a
+* Sweep: ``plant points × (time points of every metric) × states``, where a
   ``peak`` metric evaluates the budget on its search grid (every 5 s over its
   window, :func:`errbudget.analysis.metrics.peak_grid`) and an ``@`` metric at one time.
   About 2 × 10⁴ state-times per second on one core (each is a covariance
-  propagation), so :data:`MAX_SWEEP_WORK` is also about ten minutes.
+  propagation), so :data:`MAX_SWEEP_WORK` is also about ten minutes. A plant
+  point is a grid point up to source magnitudes: points that differ only in
+  ``sources.<name>.value`` are scalings of one propagation and add only their
+  peak refinements (:data:`PEAK_REFINE_TIMES` per state and peak metric).
+
+The same estimates, divided by the one-core rates (:data:`SWEEP_RATE`,
+:data:`MONTECARLO_RATE`), decide whether a job is worth an embedded local Dask
+cluster (:mod:`errbudget.analysis.execution`).
 
 Above its limit a command exits 2 with a message naming the option, the estimate
 and the limit; ``--max-work`` raises the limit for one run.
@@ -27,6 +34,13 @@ from ..errors import InputError
 MAX_MONTECARLO_WORK = 1e9
 #: Largest sweep work (grid points × metric time points × states) run without ``--max-work``: about ten minutes.
 MAX_SWEEP_WORK = 1e7
+#: One-core sweep rate, state-times per second.
+SWEEP_RATE = 2e4
+#: One-core Monte Carlo rate, state-steps per second.
+MONTECARLO_RATE = 1.5e6
+#: State-times (per state) of refining one peak at one scaled grid point (some thirty bounded-search
+#: steps per bracket, each a short propagation of every source; measured about 0.1 s on the type-1 model).
+PEAK_REFINE_TIMES = 100
 
 
 def state_count(model, *, initial_condition=None) -> int:
@@ -50,17 +64,44 @@ def montecarlo_work(model, times, runs: int, *, initial_condition=None) -> tuple
 
 
 def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
-    """The sweep work in state-times, how it was counted, and the option that dominates it."""
+    """The sweep work in state-times, how it was counted, and the option that dominates it.
+
+    Each *plant point* (the values of the swept keys other than source magnitudes) is
+    propagated once on every metric time; grid points that differ from it only in source
+    magnitudes are scalings (:mod:`errbudget.analysis.sweep_points`) and cost a peak
+    refinement each, counted as :data:`PEAK_REFINE_TIMES` state-times per state and peak metric.
+    """
     from .metrics import parse_metric, peak_grid
-    from .sweep import grid, parse_vary
+    from .sweep import parse_vary
+    from .sweep_points import is_magnitude
 
     varies = tuple(parse_vary(model, v) if isinstance(v, str) else v for v in varies)
     metrics = tuple(parse_metric(m) if isinstance(m, str) else m for m in metrics)
-    points = len(grid(varies)) if varies else 1
+    points = math.prod(len(v.values) for v in varies)
+    plants = math.prod(len(v.values) for v in varies if not is_magnitude(v))
     times = sum(len(peak_grid(m.start, m.stop)) if m.kind == "peak" else 1 for m in metrics)
+    peaks = sum(m.kind == "peak" for m in metrics)
     states = state_count(model)
     option = "--metric" if times > points else "--vary"
-    return float(points) * times * states, f"{points} grid points x {times} metric times x {states} states", option
+    work = float(plants) * times * states
+    if plants == points:
+        how = f"{points} grid points x {times} metric times x {states} states"
+    else:
+        how = f"{plants} plant points (of {points} grid points) x {times} metric times x {states} states"
+    if peaks and points > plants:
+        work += float(points - plants) * peaks * PEAK_REFINE_TIMES * states
+        how += f" + {points - plants} scaled points x {peaks} peaks x {PEAK_REFINE_TIMES} refinement times x {states} states"
+    return work, how, option
+
+
+def sweep_seconds(job) -> float:
+    """Estimated one-core seconds of a prepared sweep (:func:`errbudget.analysis.sweep.prepare`)."""
+    return sweep_work(job.model, job.varies, job.metrics)[0] / SWEEP_RATE
+
+
+def montecarlo_seconds(work: float) -> float:
+    """Estimated one-core seconds of ``work`` Monte Carlo state-steps."""
+    return float(work) / MONTECARLO_RATE
 
 
 def check_work(work: float, how: str, *, limit: float, option: str, unit: str, doc: str) -> None:

@@ -2,28 +2,30 @@
 
 ``--vary tuning.mistuning=1e-2,1e-3 --vary "sources.velocity step.value=20 m/s,400 m/s"
 --metric "peak nav_error over 0..2 h"`` evaluates the metric (:mod:`errbudget.analysis.metrics`)
-at every point of the Cartesian product of the values. Points are independent;
-many of them are evaluated in parallel on the local cores
-(:class:`concurrent.futures.ProcessPoolExecutor`), few of them serially, with
-identical results either way (every point is the same deterministic
-computation; the order of the rows is the order of the grid, last key fastest).
+at every point of the Cartesian product of the values (row order: last key fastest).
+
+Points that differ only in source magnitudes (``sources.<name>.value``) are
+scalings of one propagation, and every plant point is propagated once
+(:mod:`errbudget.analysis.sweep_points`). The grid is cut into chunks of
+contiguous points (:func:`chunk_bounds`) that run in this process, on an embedded
+Dask ``LocalCluster`` or on an existing Dask cluster
+(:mod:`errbudget.analysis.execution`) and come back in grid order, the same
+bytes wherever they ran; :mod:`errbudget.analysis.sweep_file` streams them to a
+CSV file and resumes an interrupted one.
 """
 
 from __future__ import annotations
 
 import itertools
-import os
 from dataclasses import dataclass
 
 from ..errors import InputError
 from ..plant.mechanisation import POSITION_OUTPUTS
-from .metrics import Metric, MetricValue, evaluate, parse_metric
+from .metrics import Metric, MetricValue, parse_metric
 from ..model.keys import ParamKey, display, parse_value, resolve_key, with_values
 from ..model.parameters import Model
-
-#: Fewest points worth starting worker processes for (each costs one to two seconds to start): a peak
-#: search costs about a second per point, a value at one time some 50 ms.
-PARALLEL_MIN_POINTS = {"peak": 6, "at": 48}
+from .execution import Plan
+from .sweep_points import SweepJob, evaluate_chunk, is_magnitude
 
 
 @dataclass(frozen=True)
@@ -128,46 +130,42 @@ def point_model(model: Model, varies, point) -> Model:
     return with_values(model, [(v.key, x) for v, x in zip(varies, point)])
 
 
-def _evaluate_point(args) -> tuple[MetricValue, ...]:
-    model, varies, point, metrics, step = args
-    m = point_model(model, varies, point)
-    return tuple(evaluate(m, metric, step=step) for metric in metrics)
+#: Grid points per piece of work: about this many pieces per sweep (progress and streaming granularity),
+#: between 1 and :data:`MAX_CHUNK_POINTS` points each. A function of the grid only, never of the workers.
+TARGET_CHUNKS = 128
+MAX_CHUNK_POINTS = 2048
 
 
-def default_workers(n_points: int, metrics=()) -> int:
-    """How many processes to use: 1 (serial) below :data:`PARALLEL_MIN_POINTS` for the costliest metric."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    kinds = {getattr(m, "kind", "at") for m in metrics} or {"at"}
-    threshold = min(PARALLEL_MIN_POINTS[k] for k in kinds)
-    if n_points < threshold or cores < 2:
-        return 1
-    return min(cores, n_points)
+def chunk_bounds(size: int, start: int = 0) -> list[tuple[int, int]]:
+    """The pieces ``[a, b)`` of grid indices ``start … size - 1`` (boundaries depend on ``size`` only).
+
+    Examples
+    --------
+    >>> chunk_bounds(300)[:2], len(chunk_bounds(300))
+    ([(0, 3), (3, 6)], 100)
+    >>> chunk_bounds(300, start=4)[:2]
+    [(4, 6), (6, 9)]
+    """
+    per = max(1, min(MAX_CHUNK_POINTS, -(-size // TARGET_CHUNKS)))
+    edges = range(0, size, per)
+    return [(max(a, start), min(a + per, size)) for a in edges if a + per > start]
 
 
-def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step: float | None = None) -> SweepResult:
-    """Evaluate ``metrics`` at every point of the grid of ``varies``.
+def prepare(model: Model, varies, metrics, *, step: float | None = None) -> SweepJob:
+    """Parse and check a sweep before any work, and return the job its chunks share.
 
-    Parameters
-    ----------
-    model : Model
-    varies : sequence of Vary or str
-        Swept parameters (strings are parsed with :func:`parse_vary`).
-    metrics : sequence of Metric or str
-        Metrics (strings are parsed with :func:`errbudget.analysis.metrics.parse_metric`).
-    workers : int, optional
-        Processes; default :func:`default_workers`. 1 is serial.
-    step : float, optional
-        Grid step of peak searches, s (default :data:`errbudget.analysis.metrics.DEFAULT_STEP`).
-
-    Returns
-    -------
-    SweepResult
+    Every plant point (the values of the swept keys other than source
+    magnitudes) and every swept magnitude is validated here, so a grid
+    that contains an invalid point fails before any output is written.
 
     Raises
     ------
     InputError
         For a bad key, value or metric, or a grid point where the model is invalid.
     """
+    import hashlib
+    import pickle
+
     from .metrics import DEFAULT_STEP, _output_index
 
     varies = tuple(parse_vary(model, v) if isinstance(v, str) else v for v in varies)
@@ -182,39 +180,84 @@ def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step
     for m in metrics:
         _output_index(model, m.output)
     step = DEFAULT_STEP if step is None else float(step)
-    points = grid(varies)
-    for p in points:  # fail early, before any work, on an invalid grid point
-        point_model(model, varies, p)
-    tasks = [(model, varies, p, metrics, step) for p in points]
-    n = default_workers(len(points), metrics) if workers is None else max(1, int(workers))
-    if n == 1:
-        values = [_evaluate_point(t) for t in tasks]
-    else:
-        values = _parallel(tasks, n)
-    return SweepResult(model=model.name, varies=varies, metrics=metrics, points=tuple(points),
-                       values=tuple(values), radius=model.earth.radius)
+    plant = [v for v in varies if not is_magnitude(v)]
+    magnitudes = [v for v in varies if is_magnitude(v)]
+    for p in itertools.product(*(v.values for v in plant)):  # fail early, before any work
+        point_model(model, plant, p)
+    for v in magnitudes:
+        for x in v.values:
+            point_model(model, (v,), (x,))
+    token = hashlib.sha256(pickle.dumps((model, varies, metrics, step))).hexdigest()
+    return SweepJob(model=model, varies=varies, metrics=metrics, step=step, token=token)
 
 
-def _parallel(tasks, workers: int):
-    """Evaluate ``tasks`` in ``workers`` spawned processes, in order.
+def sweep_chunks(job: SweepJob, *, plan: Plan | None = None, start: int = 0):
+    """Yield ``((a, b), values)`` for the chunks of grid indices ``[start, size)``, in grid order.
 
-    Worker processes are started with one BLAS thread each (the matrices are
-    small; several BLAS threads per process only contend for the cores).
+    ``values[i]`` holds the metric values of grid point ``a + i``. The chunks
+    run where ``plan`` says (:func:`errbudget.analysis.execution.plan`; default serial).
     """
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from .execution import ordered_map
 
-    saved = {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
-    try:
-        for k in saved:
-            os.environ[k] = "1"
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            chunk = max(1, len(tasks) // (4 * workers))
-            return list(pool.map(_evaluate_point, tasks, chunksize=chunk))
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+    bounds = chunk_bounds(job.size, start)
+    yield from zip(bounds, ordered_map(evaluate_chunk, job, bounds, plan=plan or Plan()))
+
+
+def result_of(job: SweepJob, first: int, values) -> SweepResult:
+    """The points ``first … first + len(values) - 1`` of ``job`` as a :class:`SweepResult`."""
+    points = tuple(job.point(i) for i in range(first, first + len(values)))
+    return SweepResult(model=job.model.name, varies=job.varies, metrics=job.metrics, points=points,
+                       values=tuple(values), radius=job.model.earth.radius)
+
+
+def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step: float | None = None,
+              scheduler: str | None = None, plan: Plan | None = None, progress=None) -> SweepResult:
+    """Evaluate ``metrics`` at every point of the grid of ``varies``.
+
+    Parameters
+    ----------
+    model : Model
+    varies : sequence of Vary or str
+        Swept parameters (strings are parsed with :func:`parse_vary`).
+    metrics : sequence of Metric or str
+        Metrics (strings are parsed with :func:`errbudget.analysis.metrics.parse_metric`).
+    workers : int, optional
+        Worker processes of a local Dask cluster; 1 runs in this process. Default:
+        the machine's cores when the work estimate (:func:`errbudget.analysis.cost.sweep_work`)
+        is above :data:`errbudget.analysis.execution.LOCAL_CLUSTER_MIN_SECONDS`, else 1.
+    step : float, optional
+        Grid step of peak searches, s (default :data:`errbudget.analysis.metrics.DEFAULT_STEP`).
+    scheduler : str, optional
+        Address of an existing Dask scheduler (default: ``DASK_SCHEDULER_ADDRESS`` if set).
+    plan : Plan, optional
+        Where to run, overriding ``workers`` and ``scheduler``.
+    progress : callable, optional
+        ``progress(done, total)`` in grid points.
+
+    Returns
+    -------
+    SweepResult
+        The same values, bit for bit, wherever it ran.
+
+    Raises
+    ------
+    InputError
+        For a bad key, value or metric, or a grid point where the model is invalid.
+    """
+    job = prepare(model, varies, metrics, step=step)
+    if plan is None:
+        plan = plan_for(job, workers=workers, scheduler=scheduler)
+    values = []
+    for (a, b), chunk in sweep_chunks(job, plan=plan):
+        values.extend(chunk)
+        if progress is not None:
+            progress(b, job.size)
+    return result_of(job, 0, values)
+
+
+def plan_for(job: SweepJob, *, workers: int | None = None, scheduler: str | None = None) -> Plan:
+    """Where ``job`` runs by default: from its work estimate (:func:`errbudget.analysis.cost.sweep_seconds`)."""
+    from .cost import sweep_seconds
+    from .execution import plan
+
+    return plan(seconds=sweep_seconds(job), scheduler=scheduler, workers=workers)

@@ -1,0 +1,267 @@
+"""Where independent pieces of work run: in this process, on an embedded local Dask cluster, or on a cluster.
+
+Sweeps (chunks of grid points) and Monte Carlo runs (seed blocks) are lists of
+independent pieces: pure functions of one shared job (the model and what is
+asked of it) and one piece. :func:`ordered_map` runs them and hands the results
+back **in piece order**, whatever order they finish in, so the assembled
+result is the same bytes in every case:
+
+* ``serial``: in this process, one piece after the other (small jobs: starting
+  worker processes costs seconds);
+* ``local``: an embedded :class:`distributed.LocalCluster` of worker processes
+  with one thread each, sized to the machine (``--workers N`` to choose), started
+  and shut down by the command, so nothing has to be started by hand;
+* ``cluster``: an existing Dask scheduler, named by ``--scheduler ADDRESS`` or the
+  ``DASK_SCHEDULER_ADDRESS`` environment variable (``dask scheduler`` and
+  ``dask worker ADDRESS`` start one).
+
+Every piece runs with single-threaded BLAS (:func:`single_threaded`) wherever
+it runs, so that no result depends on how many BLAS threads a process has.
+
+Dask is imported only here, inside the functions that start a client, so that
+commands that never scale out (``errbudget budget``) do not pay for it.
+
+Interrupts
+----------
+Worker processes of the local cluster are started with SIGINT ignored (a
+signal disposition that ``SIG_IGN`` passes on to child processes), so Ctrl-C
+at a terminal, which signals the whole process group, reaches only the
+command: it stops, cancels what is running and shuts the cluster down (with
+further SIGINTs ignored meanwhile), and the command line prints one line and
+exits 130. A killed parent takes its workers with it: they watch the nanny
+that started them, which lives in the parent.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import threading
+from dataclasses import dataclass
+from typing import Any, Callable, Iterator, Sequence
+
+from ..errors import InputError
+
+#: The environment variable naming an existing Dask scheduler (Dask's own name for it).
+SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+#: Estimated one-core seconds above which a job is spread over a local cluster (starting
+#: one costs about 3 s on the 2-core development machine, shutting it down 0.5 s).
+LOCAL_CLUSTER_MIN_SECONDS = 10.0
+#: Pieces in flight per worker (the rest wait in this process, so memory stays bounded).
+IN_FLIGHT_PER_WORKER = 4
+#: Seconds to wait for an existing scheduler to answer.
+CONNECT_TIMEOUT = 10.0
+
+
+def machine_cores() -> int:
+    """Cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Where a job runs.
+
+    Attributes
+    ----------
+    mode : str
+        ``"serial"``, ``"local"`` (embedded LocalCluster) or ``"cluster"`` (existing scheduler).
+    workers : int
+        Worker processes of a local cluster (1 for serial; 0 = whatever the cluster has).
+    address : str or None
+        Scheduler address of ``"cluster"``.
+    """
+
+    mode: str = "serial"
+    workers: int = 1
+    address: str | None = None
+
+    @property
+    def parallel(self) -> bool:
+        """True when pieces run in other processes."""
+        return self.mode != "serial"
+
+
+def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | None = None) -> Plan:
+    """Choose where a job of ``seconds`` estimated one-core seconds runs.
+
+    Parameters
+    ----------
+    seconds : float
+        Estimated serial run time (from the work estimates of :mod:`errbudget.analysis.cost`), s.
+    scheduler : str, optional
+        Address of an existing Dask scheduler; default the ``DASK_SCHEDULER_ADDRESS``
+        environment variable. When set, the job runs there.
+    workers : int, optional
+        Worker processes of the local cluster: 1 runs in this process, N >= 2
+        starts N; default the machine's cores for jobs above
+        :data:`LOCAL_CLUSTER_MIN_SECONDS`, else serial.
+
+    Raises
+    ------
+    InputError
+        For ``workers`` < 1.
+
+    Examples
+    --------
+    >>> plan(seconds=1.0, scheduler="").mode
+    'serial'
+    >>> plan(scheduler="tcp://127.0.0.1:8786").mode
+    'cluster'
+    >>> plan(workers=3, scheduler="").workers
+    3
+    """
+    if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
+        raise InputError(f"expected a number of workers >= 1, found {workers!r}", field="workers")
+    address = scheduler if scheduler is not None else os.environ.get(SCHEDULER_ENV)
+    address = (address or "").strip()
+    if address:
+        return Plan("cluster", 0, address)
+    if workers is not None:
+        return Plan("serial") if int(workers) == 1 else Plan("local", int(workers))
+    cores = machine_cores()
+    if cores < 2 or not seconds >= LOCAL_CLUSTER_MIN_SECONDS:
+        return Plan("serial")
+    return Plan("local", cores)
+
+
+# ----------------------------------------------------------------------------- running
+
+
+def single_threaded():
+    """A context with BLAS limited to one thread (the same arithmetic in every process)."""
+    from ..stochastic.threads import single_thread
+
+    return single_thread()
+
+
+def ordered_map(fn: Callable[[Any, Any], Any], shared: Any, pieces: Sequence[Any], *,
+                plan: Plan = Plan()) -> Iterator[Any]:
+    """Yield ``fn(shared, piece)`` for every piece, in the order of ``pieces``.
+
+    ``fn`` must be a module-level function (it is pickled to the workers) and
+    pure: its result may depend only on its arguments. ``shared`` is sent to
+    each worker once. Results are yielded as soon as every earlier piece is
+    done; at most :data:`IN_FLIGHT_PER_WORKER` pieces per worker are pending.
+
+    Raises
+    ------
+    InputError
+        If the scheduler at ``plan.address`` cannot be reached (exit 2).
+    Exception
+        Whatever a piece raised (an errbudget error keeps its class and message).
+    """
+    pieces = list(pieces)
+    if not pieces:
+        return
+    if not plan.parallel:
+        with single_threaded():
+            for piece in pieces:
+                yield fn(shared, piece)
+        return
+    yield from _dask_map(fn, shared, pieces, plan)
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """Ignore SIGINT for the duration (main thread only): children started meanwhile inherit SIG_IGN,
+    and shutting down cannot be broken off half-way by a second Ctrl-C."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _quiet_logs(level) -> None:
+    import logging
+
+    for name in ("distributed", "distributed.client", "distributed.scheduler", "distributed.worker",
+                 "distributed.nanny", "distributed.core", "distributed.comm"):
+        logging.getLogger(name).setLevel(level)
+
+
+def _start(plan: Plan):
+    """(client, cluster or None) for ``plan``."""
+    import logging
+
+    from distributed import Client
+
+    if plan.mode == "cluster":
+        _quiet_logs(logging.ERROR)
+        try:
+            return Client(plan.address, timeout=CONNECT_TIMEOUT, set_as_default=False), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            reason = " ".join(str(exc).split()) or type(exc).__name__
+            raise InputError(f"cannot reach the Dask scheduler at {plan.address!r} ({reason}); expected the "
+                             f"address 'dask scheduler' printed, e.g. tcp://127.0.0.1:8786", field="scheduler") from None
+    from distributed import LocalCluster
+
+    _quiet_logs(logging.CRITICAL)
+    cluster = LocalCluster(n_workers=plan.workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.CRITICAL, host="127.0.0.1")
+    try:
+        return Client(cluster, set_as_default=False), cluster
+    except BaseException:
+        cluster.close()
+        raise
+
+
+def _dask_map(fn, shared, pieces, plan: Plan) -> Iterator[Any]:
+    import logging
+    import uuid
+
+    from distributed import as_completed
+
+    with _sigint_ignored():     # worker processes start with SIGINT ignored
+        client, cluster = _start(plan)
+    futures: dict = {}
+    try:
+        run = uuid.uuid4().hex
+        shared_future = client.scatter(shared, broadcast=True, hash=False)
+        workers = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})) or plan.workers or 1)
+        window = IN_FLIGHT_PER_WORKER * workers
+        done: dict[int, Any] = {}
+        queue = as_completed(loop=client.loop)
+        submitted = 0
+
+        def submit():
+            nonlocal submitted
+            i = submitted
+            fut = client.submit(_run_piece, fn, shared_future, pieces[i], key=f"errbudget-{run}-{i}", pure=False)
+            futures[fut] = i
+            queue.add(fut)
+            submitted += 1
+
+        while submitted < len(pieces) and submitted < window:
+            submit()
+        wanted = 0
+        for fut in queue:
+            i = futures.pop(fut)
+            done[i] = fut.result()
+            fut.release()
+            if submitted < len(pieces):
+                submit()
+            while wanted in done:
+                yield done.pop(wanted)
+                wanted += 1
+    finally:
+        with _sigint_ignored():
+            _quiet_logs(logging.CRITICAL)
+            try:
+                for fut in list(futures):
+                    fut.cancel()
+                client.close(timeout=CONNECT_TIMEOUT)
+            finally:
+                if cluster is not None:
+                    cluster.close(timeout=CONNECT_TIMEOUT)
+
+
+def _run_piece(fn, shared, piece):
+    """One piece on a worker, with single-threaded BLAS."""
+    with single_threaded():
+        return fn(shared, piece)

@@ -1,0 +1,147 @@
+"""A sweep streamed to a CSV file as its chunks finish, and an interrupted one resumed.
+
+The rows go to ``FILE.part`` beside the output file, chunk by chunk in grid
+order (a chunk is written once every chunk before it is done), and the part
+file is renamed to ``FILE`` when the last row is in: so ``FILE`` only ever
+appears complete, while a study that does not fit in memory still runs, and an
+interrupted one leaves every finished row in ``FILE.part``. With ``resume`` the
+part file (or a complete ``FILE``) is read back: its header must be this
+sweep's header and every row's parameter values the grid's values at that row
+(else :class:`~errbudget.errors.InputError`, exit 2), a torn last line is
+dropped, and only the points after the last complete row are computed.
+
+The bytes are those of :func:`errbudget.render.tables.render_sweep` with
+``"csv"`` for the whole grid, whether the file was written in one run or resumed.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import pathlib
+
+from ..errors import InputError
+from ..render.writers import columns_of, csv_text
+from .execution import Plan
+from .metrics import MetricValue
+from .sweep import result_of, sweep_chunks
+from .sweep_points import SweepJob
+
+#: Suffix of the file an unfinished sweep streams into.
+PART_SUFFIX = ".part"
+
+
+def csv_rows(job: SweepJob, first: int, values) -> str:
+    """The CSV lines (no header) of grid points ``first …`` with metric ``values``."""
+    text = csv_text(columns_of(result_of(job, first, values).rows()))
+    return text.split("\n", 1)[1]
+
+
+def csv_header(job: SweepJob) -> str:
+    """The sweep's CSV header line, with its newline."""
+    dummy = [tuple(MetricValue(0.0, 0.0) for _ in job.metrics)]
+    return csv_text(columns_of(result_of(job, 0, dummy).rows())).split("\n", 1)[0] + "\n"
+
+
+class CsvStream:
+    """Stream ``job`` to the CSV file ``path``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output file (a regular file or a new name).
+    job : SweepJob
+        From :func:`errbudget.analysis.sweep.prepare`.
+    resume : bool
+        Continue from ``path + ".part"`` (or a complete ``path``) instead of starting afresh.
+
+    Attributes
+    ----------
+    part : pathlib.Path
+        The file rows are streamed into.
+    done, total : int
+        Grid points written so far, and in all.
+    resumed : int
+        Points that were already in the file when the run started.
+    """
+
+    def __init__(self, path, job: SweepJob, *, resume: bool = False):
+        from ..render.output import _is_input
+
+        self.path = str(path)
+        self.target = pathlib.Path(os.path.realpath(path))
+        if _is_input(str(self.target)):
+            raise InputError(f"cannot write {self.path!r}: it is an input of this command (the model file); "
+                             "choose another output file", field="output")
+        self.part = self.target.with_name(self.target.name + PART_SUFFIX)
+        self.job = job
+        self.total = job.size
+        self.header = csv_header(job)
+        self.resumed = self._existing() if resume else 0
+        self.done = self.resumed
+
+    def _existing(self) -> int:
+        """Rows already finished (checked against the grid); the part file truncated to them."""
+        source = self.part if self.part.exists() else self.target if self.target.exists() else None
+        if source is None:
+            return 0
+        try:
+            data = source.read_bytes().decode("utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"cannot read {str(source)!r} to resume ({exc})", field="resume") from None
+        complete = data[:data.rfind("\n") + 1]           # a torn last line (killed mid-write) is dropped
+        if not complete.startswith(self.header):
+            found = complete.split("\n", 1)[0]
+            raise InputError(f"{str(source)!r} does not hold this sweep: expected the header "
+                             f"{self.header.strip()!r}, found {found!r}; remove it or run without --resume",
+                             field="resume")
+        rows = list(csv.reader(io.StringIO(complete[len(self.header):])))
+        if len(rows) > self.total:
+            raise InputError(f"{str(source)!r} has {len(rows)} rows, more than this sweep's {self.total} grid "
+                             "points; remove it or run without --resume", field="resume")
+        from ..model.keys import display
+
+        width = len(self.header.rstrip("\n").split(","))
+        for i, row in enumerate(rows):
+            point = [display(v.key, x) for v, x in zip(self.job.varies, self.job.point(i))]
+            try:
+                same = len(row) == width and all(float(c) == x for c, x in zip(row, point))
+            except ValueError:
+                same = False
+            if not same:
+                raise InputError(f"{str(source)!r} row {i + 2}: expected the grid point "
+                                 f"{', '.join(repr(x) for x in point)} of this sweep, found {','.join(row)!r}; "
+                                 "remove it or run without --resume", field="resume")
+        text = complete.encode("utf-8")
+        try:
+            if source == self.part:
+                with open(self.part, "r+b") as fh:
+                    fh.truncate(len(text))
+            else:
+                self.part.write_bytes(text)
+        except OSError as exc:
+            raise InputError(f"cannot write {str(self.part)!r} ({exc.strerror or exc})", field="output") from None
+        return len(rows)
+
+    def run(self, *, plan: Plan | None = None, progress=None) -> None:
+        """Compute the missing points and stream them; rename the part file to the output when complete.
+
+        ``progress(done, total)`` is called after every chunk. An interrupt (or any
+        exception) leaves the part file with every row finished before it.
+        """
+        from ..render.output import write_bytes
+
+        if not self.resumed:
+            write_bytes(self.part, self.header.encode("utf-8"))
+        try:
+            with open(self.part, "a", encoding="utf-8", newline="") as fh:
+                for (a, b), values in sweep_chunks(self.job, plan=plan, start=self.done):
+                    fh.write(csv_rows(self.job, a, values))
+                    fh.flush()
+                    self.done = b
+                    if progress is not None:
+                        progress(b, self.total)
+            os.replace(self.part, self.target)
+        except OSError as exc:
+            raise InputError(f"cannot write {str(self.part)!r} ({exc.strerror or exc})", field="output") from None

@@ -1,0 +1,253 @@
+"""Evaluating a chunk of sweep grid points cheaply: one propagation per plant, magnitudes by scaling.
+
+A grid point is a *plant point* (the values of the swept keys that change the
+error model: ``tuning.*``, ``pendulum.*``, ``sources.<name>.correlation_time`` …)
+and the *magnitudes* of the sources (``sources.<name>.value``, swept or not).
+Every source's contribution is linear in its magnitude — a deterministic
+source's response and a random constant's response to σ are proportional to
+it, and a noise-driven source's RMS to its root-PSD (the process noise is
+``value²``) — so with :math:`u_s(t)` the contribution of source *s* at unit
+magnitude,
+
+.. math::  \\text{total}(t) = \\sqrt{\\textstyle\\sum_s \\left(|v_s|\\, u_s(t)\\right)^2}.
+
+So :class:`PlantResponse` propagates each plant point once, at unit magnitudes,
+on every time any metric needs (an ``@`` time, a peak search grid), and every
+grid point that shares the plant point is a weighted root-sum-square of those
+rows. A peak is then refined per point exactly as
+:func:`errbudget.analysis.metrics.peak` does, with the unit-magnitude states at
+the bracket's left end propagated once per plant and each refinement step
+costing one short propagation per source.
+
+Plant responses are kept in a small per-process cache (:data:`CACHE_PLANTS`),
+so chunks that a worker evaluates one after the other reuse them. Every value
+is a function of the plant point and the magnitudes only (sums over sources in
+a fixed order, no reductions whose rounding depends on array lengths), so it
+does not depend on chunking, caching or on which process computes it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .metrics import CANDIDATE_BAND, MAX_CANDIDATES, TIE, Metric, MetricValue, _output_index, peak_grid
+from ..model.keys import with_values
+from ..model.parameters import Model
+
+#: Plant responses kept per process.
+CACHE_PLANTS = 64
+
+
+def is_magnitude(vary) -> bool:
+    """True for a ``sources.<name>.value`` key (a scaling, not a new plant)."""
+    return vary.key.section == "sources" and vary.key.field == "value"
+
+
+@dataclass(frozen=True)
+class SweepJob:
+    """What every chunk of one sweep shares (sent to each worker once).
+
+    Attributes
+    ----------
+    model : Model
+    varies : tuple of Vary
+    metrics : tuple of Metric
+    step : float
+        Peak search grid step, s.
+    token : str
+        Identifies the job in the per-process cache.
+    """
+
+    model: Model
+    varies: tuple
+    metrics: tuple[Metric, ...]
+    step: float
+    token: str
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Values per swept key, in ``varies`` order."""
+        return tuple(len(v.values) for v in self.varies)
+
+    @property
+    def size(self) -> int:
+        """Number of grid points."""
+        return math.prod(self.shape)
+
+    def point(self, index: int) -> tuple[float, ...]:
+        """The SI values of grid point ``index`` (row order: last key fastest)."""
+        out = []
+        for v, n in zip(reversed(self.varies), reversed(self.shape)):
+            index, k = divmod(index, n)
+            out.append(v.values[k])
+        return tuple(reversed(out))
+
+
+def evaluate_chunk(job: SweepJob, bounds: tuple[int, int]) -> tuple[tuple[MetricValue, ...], ...]:
+    """The metric values of grid points ``bounds[0] … bounds[1] - 1`` of ``job``."""
+    plant_at = [i for i, v in enumerate(job.varies) if not is_magnitude(v)]
+    out = []
+    for index in range(*bounds):
+        point = job.point(index)
+        response = plant_response(job, tuple(point[i] for i in plant_at))
+        magnitudes = dict(response.magnitudes)
+        for v, x in zip(job.varies, point):
+            if is_magnitude(v):
+                magnitudes[v.key.name] = x
+        weights = [abs(magnitudes[name]) for name in response.names]
+        out.append(tuple(response.value(k, weights) for k in range(len(job.metrics))))
+    return tuple(out)
+
+
+_CACHE: OrderedDict = OrderedDict()
+
+
+def plant_response(job: SweepJob, plant_values: tuple[float, ...]) -> "PlantResponse":
+    """The unit-magnitude response of one plant point (cached per process)."""
+    key = (job.token, plant_values)
+    hit = _CACHE.get(key)
+    if hit is not None:
+        _CACHE.move_to_end(key)
+        return hit
+    plant_varies = [v for v in job.varies if not is_magnitude(v)]
+    model = with_values(job.model, [(v.key, x) for v, x in zip(plant_varies, plant_values)], check=False)
+    hit = _CACHE[key] = PlantResponse(model, job.metrics, job.step)
+    while len(_CACHE) > CACHE_PLANTS:
+        _CACHE.popitem(last=False)
+    return hit
+
+
+class PlantResponse:
+    """Every source's contribution at unit magnitude, on the times the metrics need, for one plant point.
+
+    Parameters
+    ----------
+    model : Model
+        The model at the plant point (its sources' values are the defaults of unswept magnitudes).
+    metrics : sequence of Metric
+    step : float
+        Peak search grid step, s.
+    """
+
+    def __init__(self, model: Model, metrics, step: float):
+        from .budget import run_budget
+
+        self.names = tuple(s.name for s in model.sources)
+        self.magnitudes = tuple((s.name, s.value) for s in model.sources)
+        self.unit_model = model.with_sources(replace(s, value=1.0) for s in model.sources)
+        self.metrics = tuple(metrics)
+        self._outputs = [_output_index(model, m.output) for m in self.metrics]
+        grids = [peak_grid(m.start, m.stop, step) if m.kind == "peak" else np.array([m.start]) for m in self.metrics]
+        times = np.unique(np.concatenate(grids))
+        budget = run_budget(self.unit_model, times)
+        self._rows = []   # per metric: (G, S) unit contributions on its grid
+        for grid, o in zip(grids, self._outputs):
+            at = np.searchsorted(times, grid)
+            self._rows.append(np.stack([c.rms[at, o] for c in budget.contributions], axis=1)
+                              if budget.contributions else np.zeros((grid.size, 0)))
+        self._grids = grids
+        self._systems = None
+        self._locals: dict[tuple[int, float], "_UnitLocal"] = {}
+
+    def value(self, k: int, weights) -> MetricValue:
+        """Metric ``k`` at source magnitudes ``weights`` (absolute values, in source order)."""
+        m, grid, rows = self.metrics[k], self._grids[k], self._rows[k]
+        values = _rss(rows, weights)
+        if m.kind != "peak":
+            return MetricValue(float(values[0]), m.start)
+        return self._peak(k, grid, values, weights)
+
+    def _peak(self, k, grid, values, weights) -> MetricValue:
+        """As :func:`errbudget.analysis.metrics.peak`, on unit responses scaled by ``weights``."""
+        from scipy.optimize import minimize_scalar
+
+        top = float(values.max())
+        i_top = int(np.argmax(values))
+        best = MetricValue(top, float(grid[i_top]))
+        if not self.names or grid.size < 2 or top == 0.0:
+            return best
+        left = np.r_[-np.inf, values[:-1]]
+        right = np.r_[values[1:], -np.inf]
+        cand = np.flatnonzero((values >= left) & (values >= right) & (values >= (1 - CANDIDATE_BAND) * top))
+        if cand.size > MAX_CANDIDATES:
+            cand = np.sort(cand[np.argsort(values[cand])[::-1][:MAX_CANDIDATES]])
+        refined = []
+        for i in cand:
+            lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, grid.size - 1)])
+            local = self._local(k, lo)
+            res = minimize_scalar(lambda t: -local(t, weights), bounds=(lo, hi), method="bounded",
+                                  options={"xatol": max(1e-12, 1e-9 * (hi - lo))})
+            value, time = float(values[i]), float(grid[i])
+            if res.success and -res.fun > value:
+                value, time = float(-res.fun), float(res.x)
+            refined.append(MetricValue(value, time))
+        best_value = max(r.value for r in refined)
+        if best_value < top:  # pragma: no cover - refinement never lowers a value
+            return best
+        for r in refined:
+            if r.value >= best_value * (1 - TIE):
+                return MetricValue(best_value, r.time)
+        return best  # pragma: no cover
+
+    def _local(self, k: int, lo: float) -> "_UnitLocal":
+        if self._systems is None:
+            from ..plant.mechanisation import build_plant
+            from ..stochastic.sources import augment
+
+            plant = build_plant(self.unit_model)
+            self._systems = [(s.name, augment(plant, s)) for s in self.unit_model.sources]
+        key = (self._outputs[k], lo)
+        hit = self._locals.get(key)
+        if hit is None:
+            hit = self._locals[key] = _UnitLocal(self._systems, lo, self._outputs[k])
+        return hit
+
+
+def _rss(rows: np.ndarray, weights) -> np.ndarray:
+    """sqrt(sum_s (w_s rows[:, s])^2), summed over s in order (elementwise: no length-dependent rounding)."""
+    total = np.zeros(rows.shape[0])
+    for s, w in enumerate(weights):
+        term = w * rows[:, s]
+        total += term * term
+    return np.sqrt(total)
+
+
+class _UnitLocal:
+    """Every source's exact unit-magnitude state at ``t_lo``; per-source contributions at ``t_lo + dt``
+    (memoised), combined with the magnitudes of a grid point."""
+
+    def __init__(self, systems, t_lo: float, index: int):
+        from ..stochastic.propagation import propagate
+
+        self._propagate = propagate
+        self.t_lo = t_lo
+        self.index = index
+        self.states = []
+        self._memo: dict[float, np.ndarray] = {}
+        for name, sys in systems:
+            what = f"source {name!r}"
+            x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
+            if t_lo > 0:
+                pr = propagate(sys.f, sys.w, sys.h, x, None, [t_lo], what=what, p0_factor=s)
+                x, s = pr.final_mean, pr.final_factor
+            self.states.append((sys, x, s, what))
+
+    def rows(self, t: float) -> np.ndarray:
+        """Unit contributions of every source at ``t``, shape (1, S)."""
+        dt = max(0.0, float(t) - self.t_lo)
+        hit = self._memo.get(dt)
+        if hit is None:
+            hit = np.empty((1, len(self.states)))
+            for j, (sys, x, s, what) in enumerate(self.states):
+                pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s)
+                hit[0, j] = float(pr.rms[0, self.index])
+            if len(self._memo) < 4096:
+                self._memo[dt] = hit
+        return hit
+
+    def __call__(self, t: float, weights) -> float:
+        return float(_rss(self.rows(t), weights)[0])

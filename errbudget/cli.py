@@ -289,22 +289,31 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Also start from the alignment covariance, as 'budget --aligned' (three-axis models).")
 @click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_STEPS",
               help="Refuse more work than this, runs x times x states (default 1e9, about ten minutes).")
+@click.option("--workers", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Worker processes of the embedded local Dask cluster; 1 runs in this process (default: all "
+                   "cores for long runs, in this process for short ones).")
+@click.option("--scheduler", default=None, metavar="ADDRESS", envvar="DASK_SCHEDULER_ADDRESS",
+              help="Run the seed blocks on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: "
+                   "$DASK_SCHEDULER_ADDRESS); the output is the same bytes.")
 @click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
 @click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
 @grid_options
-def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output, every,
-               until):
+def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, workers, scheduler, fmt,
+               output, every, until):
     """Monte Carlo check of the budget: sample RMS of N simulated runs of every
     source beside the covariance prediction and its chi-square band.
 
     Exits 1 when a sample RMS is outside its band (the covariance analysis and
     the simulation disagree). Refuses (exit 2) work above runs x times x states
     = 1e9 state-steps, about ten minutes, unless --max-work raises the limit.
+    Long runs spread their seed blocks over an embedded local Dask cluster (or
+    --scheduler's); the output is the same bytes wherever they ran.
 
     \b
     Example:
       errbudget montecarlo models/type2-paper.toml --runs 10000 --seed 7 --at 1h --at 4h --format json
       errbudget montecarlo --runs 200 --every 10min --until 4h
+      errbudget montecarlo --runs 100000 --scheduler tcp://127.0.0.1:8786
     """
     from .analysis.budget import DEFAULT_TIMES
     from .render.checks import montecarlo_verdict, render_montecarlo
@@ -317,16 +326,18 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
         from .alignment import budget_initial_condition
 
         m, initial = budget_initial_condition(m)
-    from .analysis.cost import MAX_MONTECARLO_WORK, check_work, montecarlo_work
+    from .analysis.cost import MAX_MONTECARLO_WORK, check_work, montecarlo_seconds, montecarlo_work
+    from .analysis.execution import plan
 
     work, how = montecarlo_work(m, times, runs, initial_condition=initial)
     check_work(work, how, limit=max_work or MAX_MONTECARLO_WORK, option="--runs", unit="state-steps",
                doc="docs/montecarlo.md")
-    show = progress if progress is not None else runs * len(times) >= PROGRESS_THRESHOLD
+    where = plan(seconds=montecarlo_seconds(work), scheduler=scheduler, workers=workers)
+    show = progress if progress is not None else (runs * len(times) >= PROGRESS_THRESHOLD or where.parallel)
     with Progress(f"simulating {runs} runs") as bar:
         result = simulate(m, times, runs=runs, seed=seed, confidence=confidence,
                           batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=bar if show else None,
-                          initial_condition=initial)
+                          initial_condition=initial, plan=where)
     emit(render_montecarlo(result, fmt), output)
     if not result.consistent:
         click.echo(f"errbudget: {montecarlo_verdict(result)}", err=True)

@@ -39,13 +39,15 @@ response, computed once, and equals the prediction exactly.
 
 Reproducibility
 ---------------
-Runs are grouped in fixed blocks of :data:`BLOCK_RUNS`. Block *b* of the source
+Runs are grouped in fixed blocks of :data:`BLOCK_RUNS`; blocks are the pieces
+that run in parallel (on Dask, :mod:`errbudget.analysis.execution`). Block *b* of the source
 called *name* draws from ``SeedSequence(seed, spawn_key=(key(name), b))`` (the
 node (key, b) of the tree that ``SeedSequence(seed).spawn`` grows, with
 ``key`` = :func:`source_key`), the sums of squares are
 formed per block and added in block order, and blocks are computed as stacked
 arrays of one shape. So the result is bit-for-bit the same whatever the batch
-size (memory) and whatever order the sources are listed in.
+size (memory), whatever order the sources are listed in, and wherever the blocks
+ran (this process, a local cluster, a remote one; any number of workers).
 
 Memory is bounded by the batch: about ``8 * batch_size * (3 Σn + 2 Σr)``
 bytes for the states and noise, plus ``(T, sources, p)`` accumulators; no
@@ -163,8 +165,8 @@ def _batches(runs: int, batch_runs: int) -> list[tuple[int, int, int]]:
 
 
 def sample_mean_squares(systems: Sequence[SourceSystem], names: Sequence[str], times, *, runs: int, seed: int,
-                        batch_size: int = DEFAULT_BATCH_RUNS,
-                        progress: ProgressCallback | None = None) -> tuple[np.ndarray, np.ndarray]:
+                        batch_size: int = DEFAULT_BATCH_RUNS, progress: ProgressCallback | None = None,
+                        plan=None) -> tuple[np.ndarray, np.ndarray]:
     """Simulate random sources and return the sample mean squares of their outputs.
 
     Parameters
@@ -184,6 +186,8 @@ def sample_mean_squares(systems: Sequence[SourceSystem], names: Sequence[str], t
         only memory and speed depend on it, not the result.
     progress : callable, optional
         Called as ``progress(done, total)`` in run-steps (runs × times).
+    plan : errbudget.analysis.execution.Plan, optional
+        Where the seed blocks run (default here); summed in block order: the same bits anywhere.
 
     Returns
     -------
@@ -201,26 +205,43 @@ def sample_mean_squares(systems: Sequence[SourceSystem], names: Sequence[str], t
                          field="names")
     if not systems:
         raise InputError("expected at least one random source", field="systems")
-    sims = [_Simulated(s, n) for s, n in zip(systems, names)]
-    p = sims[0].h.shape[0]
-    keys = [source_key(n) for n in names]
     steps = np.diff(np.concatenate([[0.0], t]))
-    acc = np.zeros((t.size, len(sims) + 1, p))
-    total_work, done = runs * t.size, 0
-    for first, count, size in _batches(runs, batch_size):
-        _simulate_batch(acc, sims, keys, steps, seed, first, count, size,
-                        progress=None if progress is None else
-                        (lambda k, base=done, c=count * size: progress(base + k * c, total_work)))
-        done += count * size * t.size
-        if progress is not None:
-            progress(done, total_work)
-    acc /= runs
-    return acc[:, :-1, :], acc[:, -1, :]
+    sims = [_Simulated(s, n) for s, n in zip(systems, names)]     # input errors here, before any worker
+    if plan is not None and plan.parallel:
+        from .montecarlo_blocks import distributed_squares
+
+        acc = distributed_squares(systems, names, steps, seed, runs, plan, progress)
+    else:
+        acc = _serial_squares(sims, names, steps, seed, runs, batch_size, progress)
+    return acc[:, :-1, :] / runs, acc[:, -1, :] / runs
 
 
-def _simulate_batch(acc, sims, keys, steps, seed, first, count, size, *, progress=None) -> None:
-    """Add the sums of squares of blocks first … first + count - 1 to ``acc`` (T, S + 1, p), block by block."""
-    p = acc.shape[2]
+def _serial_squares(sims, names, steps, seed, runs, batch_size, progress):
+    """Sums of squares (T, S + 1, p), block by block in block order, in this process (one BLAS thread)."""
+    from .execution import single_threaded
+
+    acc = np.zeros((steps.size, len(sims) + 1, sims[0].h.shape[0]))
+    total_work, done = runs * steps.size, 0
+
+    def add(k, squares):
+        for b in range(squares.shape[0]):
+            acc[k] += squares[b]
+
+    with single_threaded():
+        for first, count, size in _batches(runs, batch_size):
+            _simulate_batch(add, sims, [source_key(n) for n in names], steps, seed, first, count, size,
+                            progress=None if progress is None else
+                            (lambda k, base=done, c=count * size: progress(base + k * c, total_work)))
+            done += count * size * steps.size
+            if progress is not None:
+                progress(done, total_work)
+    return acc
+
+
+def _simulate_batch(sink, sims, keys, steps, seed, first, count, size, *, progress=None) -> None:
+    """Simulate blocks first … first + count - 1; ``sink(k, squares)`` gets each time's block sums of squares
+    (count, S + 1, p), the last of the S + 1 being the run-by-run sum of the sources."""
+    p = sims[0].h.shape[0]
     squares = np.empty((count, len(sims) + 1, p))
     states, gens = [], []
     for sim, key in zip(sims, keys):
@@ -252,8 +273,7 @@ def _simulate_batch(acc, sims, keys, steps, seed, first, count, size, *, progres
             total += y
             squares[:, s, :] = np.sum(y * y, axis=-1)
         squares[:, -1, :] = np.sum(total * total, axis=-1)
-        for b in range(count):                        # block by block, in block order
-            acc[k] += squares[b]
+        sink(k, squares)
         if progress is not None and (k + 1) % report_every == 0 and k + 1 < steps.size:
             progress(k + 1)
 
@@ -382,7 +402,7 @@ def _within(sample_rms, low_rms, high_rms, predicted_rms) -> np.ndarray:
 
 def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
              confidence: float = DEFAULT_CONFIDENCE, batch_size: int = DEFAULT_BATCH_RUNS,
-             progress: ProgressCallback | None = None, initial_condition=None) -> MonteCarloResult:
+             progress: ProgressCallback | None = None, initial_condition=None, plan=None) -> MonteCarloResult:
     """Monte Carlo validation of ``model``'s budget: sample RMS against prediction.
 
     Parameters
@@ -406,6 +426,8 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
         or ``(name, states, cov)``): a random initial state (e.g. the alignment
         covariance), simulated and checked as its own row, jointly with the
         sources it names as correlated (which leave their own rows).
+    plan : errbudget.analysis.execution.Plan, optional
+        Where the seed blocks run (:func:`errbudget.analysis.execution.plan`); the same bits anywhere.
 
     Returns
     -------
@@ -449,7 +471,7 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
     random_names = [n for n in order if not systems[n].deterministic]
     if random_names:
         per_source, summed = sample_mean_squares([systems[n] for n in random_names], random_names, t, runs=runs,
-                                                 seed=seed, batch_size=batch_size, progress=progress)
+                                                 seed=seed, batch_size=batch_size, progress=progress, plan=plan)
     else:
         per_source, summed = np.zeros((t.size, 0, len(budget.outputs))), np.zeros((t.size, len(budget.outputs)))
     predicted = {c.name: c.rms**2 for c in budget.contributions}

@@ -334,7 +334,7 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
                doc="docs/montecarlo.md")
     where = plan(seconds=montecarlo_seconds(work), scheduler=scheduler, workers=workers)
     show = progress if progress is not None else (runs * len(times) >= PROGRESS_THRESHOLD or where.parallel)
-    with Progress(f"simulating {runs} runs") as bar:
+    with Progress(f"simulating {runs} runs{where.where()}") as bar:
         result = simulate(m, times, runs=runs, seed=seed, confidence=confidence,
                           batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=bar if show else None,
                           initial_condition=initial, plan=where)

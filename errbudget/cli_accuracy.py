@@ -158,7 +158,7 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
         return
     from .analysis.sweep import run_sweep
 
-    with Progress(f"sweeping {job.size} grid points") as bar:
+    with Progress(f"sweeping {job.size} grid points{plan.where()}") as bar:
         result = run_sweep(m, job.varies, job.metrics, plan=plan, progress=bar if plan.parallel else None)
     emit(render_sweep(result, fmt), output)
 
@@ -182,7 +182,7 @@ def _stream_sweep(job, output, plan, resume) -> None:
         click.echo(f"errbudget: resuming {output}: {stream.resumed} of {stream.total} grid points already done",
                    err=True)
     try:
-        with Progress(f"sweeping {stream.total} grid points") as bar:
+        with Progress(f"sweeping {stream.total} grid points{plan.where()}") as bar:
             stream.run(plan=plan, progress=bar if plan.parallel else None)
     except KeyboardInterrupt:
         click.echo(f"errbudget: interrupted; {stream.done} of {stream.total} grid points are in {stream.part}: "

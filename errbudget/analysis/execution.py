@@ -24,7 +24,8 @@ commands that never scale out (``errbudget budget``) do not pay for it.
 Interrupts
 ----------
 Worker processes of the local cluster are started with SIGINT ignored (a
-signal disposition that ``SIG_IGN`` passes on to child processes), so Ctrl-C
+disposition that child processes inherit; one that arrives meanwhile is kept
+pending for the command), so Ctrl-C
 at a terminal, which signals the whole process group, reaches only the
 command: it stops, cancels what is running and shuts the cluster down (with
 further SIGINTs ignored meanwhile), and the command line prints one line and
@@ -50,8 +51,8 @@ SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 LOCAL_CLUSTER_MIN_SECONDS = 10.0
 #: Pieces in flight per worker (the rest wait in this process, so memory stays bounded).
 IN_FLIGHT_PER_WORKER = 4
-#: Seconds to wait for an existing scheduler to answer.
-CONNECT_TIMEOUT = 10.0
+#: Seconds to wait for a local cluster to close.
+CLOSE_TIMEOUT = 10.0
 
 
 def machine_cores() -> int:
@@ -81,6 +82,12 @@ class Plan:
     def parallel(self) -> bool:
         """True when pieces run in other processes."""
         return self.mode != "serial"
+
+    def where(self) -> str:
+        """Where, for a progress line: ``""``, ``" on 2 local workers"``, ``" on tcp://…"``."""
+        if self.mode == "cluster":
+            return f" on {self.address}"
+        return f" on {self.workers} local workers" if self.mode == "local" else ""
 
 
 def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | None = None) -> Plan:
@@ -164,17 +171,25 @@ def ordered_map(fn: Callable[[Any, Any], Any], shared: Any, pieces: Sequence[Any
 
 
 @contextlib.contextmanager
-def _sigint_ignored():
+def _sigint_ignored(*, defer: bool = False):
     """Ignore SIGINT for the duration (main thread only): children started meanwhile inherit SIG_IGN,
-    and shutting down cannot be broken off half-way by a second Ctrl-C."""
+    and shutting down cannot be broken off half-way by a second Ctrl-C.
+
+    With ``defer`` the signal is also blocked, so that one arriving meanwhile stays pending (Linux keeps
+    blocked signals even when ignored) and interrupts the command as soon as the handler is back.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    if defer and hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+        if defer and hasattr(signal, "pthread_sigmask"):
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def _quiet_logs(level) -> None:
@@ -194,16 +209,24 @@ def _start(plan: Plan):
     if plan.mode == "cluster":
         _quiet_logs(logging.ERROR)
         try:
-            return Client(plan.address, timeout=CONNECT_TIMEOUT, set_as_default=False), None
+            # how long to wait is Dask's own setting (distributed.comm.timeouts.connect, 30 s;
+            # DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=5s in the environment)
+            return Client(plan.address, set_as_default=False), None
         except (OSError, TimeoutError, ValueError) as exc:
             reason = " ".join(str(exc).split()) or type(exc).__name__
             raise InputError(f"cannot reach the Dask scheduler at {plan.address!r} ({reason}); expected the "
                              f"address 'dask scheduler' printed, e.g. tcp://127.0.0.1:8786", field="scheduler") from None
+    import warnings
+
     from distributed import LocalCluster
 
     _quiet_logs(logging.CRITICAL)
-    cluster = LocalCluster(n_workers=plan.workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.CRITICAL, host="127.0.0.1")
+    # no dashboard; the scheduler's plain HTTP routes on a free port (not 8787: another cluster may hold it)
+    with warnings.catch_warnings():      # a cluster of our own: its start-up notes are not the user's concern
+        warnings.simplefilter("ignore")
+        cluster = LocalCluster(n_workers=plan.workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                               silence_logs=logging.CRITICAL, host="127.0.0.1")
     try:
         return Client(cluster, set_as_default=False), cluster
     except BaseException:
@@ -217,10 +240,12 @@ def _dask_map(fn, shared, pieces, plan: Plan) -> Iterator[Any]:
 
     from distributed import as_completed
 
-    with _sigint_ignored():     # worker processes start with SIGINT ignored
-        client, cluster = _start(plan)
     futures: dict = {}
+    finished = False
+    client = cluster = None
     try:
+        with _sigint_ignored(defer=True):     # worker processes start with SIGINT ignored; ours waits
+            client, cluster = _start(plan)
         run = uuid.uuid4().hex
         shared_future = client.scatter(shared, broadcast=True, hash=False)
         workers = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})) or plan.workers or 1)
@@ -249,16 +274,32 @@ def _dask_map(fn, shared, pieces, plan: Plan) -> Iterator[Any]:
             while wanted in done:
                 yield done.pop(wanted)
                 wanted += 1
+        finished = True
     finally:
         with _sigint_ignored():
             _quiet_logs(logging.CRITICAL)
             try:
                 for fut in list(futures):
                     fut.cancel()
-                client.close(timeout=CONNECT_TIMEOUT)
+                if client is not None:
+                    client.close(timeout=CLOSE_TIMEOUT)
             finally:
                 if cluster is not None:
-                    cluster.close(timeout=CONNECT_TIMEOUT)
+                    if not finished:    # interrupted or failed: do not wait for the pieces still running
+                        _kill_workers(cluster)
+                    cluster.close(timeout=CLOSE_TIMEOUT)
+
+
+def _kill_workers(cluster) -> None:
+    """SIGKILL the local cluster's worker processes (their nannies, in this process, then close at once)."""
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        try:
+            pid = nanny.process.process.pid
+        except AttributeError:
+            continue
+        if pid:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def _run_piece(fn, shared, piece):

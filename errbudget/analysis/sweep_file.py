@@ -127,8 +127,9 @@ class CsvStream:
     def run(self, *, plan: Plan | None = None, progress=None) -> None:
         """Compute the missing points and stream them; rename the part file to the output when complete.
 
-        ``progress(done, total)`` is called after every chunk. An interrupt (or any
-        exception) leaves the part file with every row finished before it.
+        ``progress(done, total)`` is called after every chunk. An interrupt (or an
+        exception after the first row) leaves the part file with every row finished
+        before it; a failure before any row (an unreachable scheduler) leaves no file.
         """
         from ..render.output import write_bytes
 
@@ -143,5 +144,9 @@ class CsvStream:
                     if progress is not None:
                         progress(b, self.total)
             os.replace(self.part, self.target)
-        except OSError as exc:
-            raise InputError(f"cannot write {str(self.part)!r} ({exc.strerror or exc})", field="output") from None
+        except BaseException as exc:
+            if not isinstance(exc, KeyboardInterrupt) and not self.resumed and self.done == 0:
+                self.part.unlink(missing_ok=True)        # failed before any row (e.g. no scheduler): no output
+            if isinstance(exc, OSError):
+                raise InputError(f"cannot write {str(self.part)!r} ({exc.strerror or exc})", field="output") from None
+            raise

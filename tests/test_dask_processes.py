@@ -1,0 +1,190 @@
+"""Sweeps and Monte Carlo on real Dask processes: a scheduler and two workers on localhost, and interrupts.
+
+These start real processes (that is the point: a cluster, signals, orphans), so the commands under
+test run as subprocesses; the in-process oracles use clihelpers.run. Marked ``dask_processes``: ``-m "not dask_processes"`` deselects them; they
+run by default. Oracle: the bytes of the same command run in one process (``--workers 1``).
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+from clihelpers import run
+
+pytestmark = pytest.mark.dask_processes
+
+ROOT = Path(__file__).resolve().parents[1]
+SWEEP = ["sweep", "--vary", "tuning.mistuning=1e-3,1e-2", "--vary", "tuning.lag=0 s,1 s",
+         "--vary", "sources.velocity step.value=20 m/s,400 m/s", "--metric", "nav_error @ 1 h",
+         "--metric", "nav_error @ 4 h", "--format", "csv"]
+MONTECARLO = ["montecarlo", "--runs", "3000", "--at", "1h", "--format", "json"]
+
+
+def _env(**extra) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.pop("DASK_SCHEDULER_ADDRESS", None)
+    env.update(extra)
+    return env
+
+
+def _errbudget(*args, env=None, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "errbudget", *map(str, args)], capture_output=True, text=True,
+                          env=env or _env(), timeout=120, **kwargs)
+
+
+def _wait_for(path: Path, text: str, proc, timeout: float = 60.0) -> str:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        content = path.read_text() if path.exists() else ""
+        if text in content:
+            return content
+        if proc.poll() is not None:
+            raise AssertionError(f"{proc.args} exited {proc.returncode}: {content}")
+        time.sleep(0.1)
+    raise AssertionError(f"no {text!r} in {path} after {timeout} s: {path.read_text() if path.exists() else ''}")
+
+
+@pytest.fixture(scope="module")
+def scheduler(tmp_path_factory):
+    """A real ``dask scheduler`` and two ``dask worker`` processes on localhost; yields the address."""
+    folder = tmp_path_factory.mktemp("dask")
+    logs, procs = [], []
+
+    def start(name, *args):
+        log = folder / f"{name}.log"
+        fh = open(log, "w")
+        procs.append(subprocess.Popen([sys.executable, "-m", *args], stdout=fh, stderr=subprocess.STDOUT,
+                                      env=_env(), cwd=folder, start_new_session=True))
+        logs.append(fh)
+        return log, procs[-1]
+
+    try:
+        file = folder / "scheduler.json"
+        log, proc = start("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
+                          "--no-dashboard", "--scheduler-file", str(file))
+        _wait_for(log, "Scheduler at:", proc)
+        address = json.loads(file.read_text())["address"]
+        workers = [start(f"worker{k}", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                         "--no-nanny", "--no-dashboard", "--host", "127.0.0.1") for k in range(2)]
+        for log, proc in workers:
+            _wait_for(log, "Registered to:", proc)
+        yield address
+    finally:
+        for p in procs[::-1]:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+        for fh in logs:
+            fh.close()
+
+
+def test_sweep_and_montecarlo_on_a_cluster_are_the_local_bytes(scheduler, tmp_path):
+    local = run(*SWEEP, "--workers", "1", "-o", tmp_path / "local.csv")     # in this process
+    assert local.returncode == 0 and local.stderr == "", local.stderr
+    remote = _errbudget(*SWEEP, "--scheduler", scheduler, "-o", tmp_path / "remote.csv")
+    assert remote.returncode == 0, remote.stderr
+    assert f"on {scheduler}" in remote.stderr           # it ran there (the progress line names the cluster)
+    assert (tmp_path / "remote.csv").read_bytes() == (tmp_path / "local.csv").read_bytes()
+    # the environment variable is the same as --scheduler; Monte Carlo seed blocks too
+    mc_local = run(*MONTECARLO, "--workers", "1")
+    mc_remote = _errbudget(*MONTECARLO, env=_env(DASK_SCHEDULER_ADDRESS=scheduler))
+    assert mc_local.returncode == 0 and mc_remote.returncode == 0, mc_remote.stderr
+    assert f"on {scheduler}" in mc_remote.stderr
+    assert mc_remote.stdout == mc_local.stdout and json.loads(mc_local.stdout)["runs"] == 3000
+
+
+def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):
+    r = _errbudget(*SWEEP, "--scheduler", "tcp://127.0.0.1:9", "-o", tmp_path / "x.csv",
+                   env=_env(DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="2s"))
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.startswith("errbudget: scheduler: cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'")
+    assert len(r.stderr.splitlines()) == 1 and list(tmp_path.iterdir()) == []
+
+
+def _tagged(tag: str) -> list[int]:
+    """Processes whose environment carries ``tag`` (the command and everything it started)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                environ = (entry / "environ").read_bytes()
+            except OSError:
+                continue
+            if f"ERRBUDGET_TEST_TAG={tag}".encode() in environ.split(b"\0"):
+                found.append(int(entry.name))
+    return found
+
+
+def _gone(tag: str, timeout: float = 15.0) -> list[int]:
+    end = time.monotonic() + timeout
+    while (left := _tagged(tag)) and time.monotonic() < end:
+        time.sleep(0.2)
+    return left
+
+
+VALUES = ",".join(f"{1e-4 * (1 + k):g}" for k in range(40))
+PEAK = "peak nav_error over 0..20 min"
+
+
+def _start_long_sweep(out: Path, tag: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "errbudget", "sweep", "--vary", f"tuning.mistuning={VALUES}",
+                             "--metric", PEAK, "--workers", "2", "--format", "csv",
+                             "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=_env(ERRBUDGET_TEST_TAG=tag), start_new_session=True)
+
+
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs /proc to find the children")
+def test_ctrl_c_is_one_line_exit_130_no_orphans_and_resumable(tmp_path):
+    tag = uuid.uuid4().hex
+    out = tmp_path / "grid.csv"
+    proc = _start_long_sweep(out, tag)
+    first = proc.stderr.readline()                      # the first progress line: workers are computing
+    assert first.startswith("errbudget: sweeping 40 grid points"), first
+    assert len(_tagged(tag)) >= 3                       # the command, two workers (and the resource tracker)
+    os.killpg(proc.pid, signal.SIGINT)                  # what Ctrl-C at a terminal does: the whole group
+    stdout, rest = proc.communicate(timeout=60)
+    lines = (first + rest).splitlines()
+    assert proc.returncode == 130, rest
+    assert stdout == "" and "Traceback" not in rest
+    assert [x for x in lines if not x.startswith("errbudget: sweeping")] == [lines[-1]]
+    assert lines[-1].startswith("errbudget: interrupted; ") and lines[-1].endswith("rerun with --resume to finish")
+    assert _gone(tag) == []                             # no worker, no resource_tracker survives
+    part = tmp_path / "grid.csv.part"
+    assert part.exists() and not out.exists()
+    # the part file is resumable: this sweep's header, then the first rows of the grid, each the bytes of
+    # the same points computed here (--resume itself is tested in test_sweep_scale.py)
+    from errbudget.analysis.sweep import prepare
+    from errbudget.analysis.sweep_file import CsvStream
+    from errbudget.model.modelfile import resolve
+
+    job = prepare(resolve("type1-paper"), [f"tuning.mistuning={VALUES}"], [PEAK])
+    done = CsvStream(out, job, resume=True).resumed
+    assert 1 <= done < 40 and f"{done} of 40 grid points" in lines[-1]
+    head = ",".join(VALUES.split(",")[:done])
+    first_rows = run("sweep", "--vary", f"tuning.mistuning={head}", "--metric", PEAK, "--workers", "1", "--format", "csv")
+    assert part.read_text() == first_rows.stdout
+
+
+@pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs /proc to find the children")
+def test_killed_parent_leaves_no_process_behind(tmp_path):
+    tag = uuid.uuid4().hex
+    proc = _start_long_sweep(tmp_path / "grid.csv", tag)
+    end = time.monotonic() + 60
+    while len(_tagged(tag)) < 3 and time.monotonic() < end:   # the command and its two workers
+        time.sleep(0.1)
+    time.sleep(0.5)
+    os.kill(proc.pid, signal.SIGKILL)                   # only the parent: nothing can clean up
+    proc.communicate(timeout=30)
+    assert _gone(tag) == []

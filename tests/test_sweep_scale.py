@@ -1,0 +1,159 @@
+"""Sweeps at scale, in this process: magnitudes as scalings, chunk independence, streaming and --resume.
+
+Oracles: the budget of every grid point's own model (run_budget / metrics.peak on point_model, an
+independent per-point computation) for the scaled values; the whole-grid CSV of render_sweep for the
+streamed and resumed files; the serial Monte Carlo for the block-piece path (bit for bit).
+"""
+
+import numpy as np
+import pytest
+
+from clihelpers import run
+from errbudget.analysis import sweep_points
+from errbudget.analysis.budget import run_budget
+from errbudget.analysis.execution import Plan
+from errbudget.analysis.metrics import peak
+from errbudget.analysis.sweep import chunk_bounds, point_model, prepare, run_sweep
+from errbudget.analysis.sweep_file import PART_SUFFIX, CsvStream
+from errbudget.errors import InputError
+from errbudget.model.modelfile import resolve
+from errbudget.render.tables import render_sweep
+
+VARIES = ["tuning.mistuning=1e-3,1e-2", "sources.velocity step.value=20 m/s,400 m/s",
+          "sources.gyro unbalance.value=0 deg/h,0.01 deg/h,0.1 deg/h"]
+AT = ["nav_error @ 1 h", "nav_error @ 4 h"]
+
+
+@pytest.fixture(scope="module")
+def type1():
+    return resolve("type1-paper")
+
+
+def test_magnitudes_are_scalings_of_one_propagation(type1):
+    result = run_sweep(type1, VARIES, AT, workers=1)
+    assert len(result.points) == 12
+    for point, values in zip(result.points, result.values):
+        own = run_budget(point_model(type1, result.varies, point), [3600.0, 14400.0]).total_rms[:, 0]
+        assert [v.value for v in values] == pytest.approx(own, rel=1e-12, abs=0)
+
+
+def test_scaled_peak_equals_the_peak_of_the_point_model(make_model):
+    model = make_model(tuning={"mistuning": 1e-2}, sources=[
+        {"name": "velocity step", "acts_on": "velocity_step", "kind": "deterministic", "value": "400 m/s"},
+        {"name": "drift", "acts_on": "float_torque", "kind": "random_constant", "value": "0.01 deg/h"}])
+    varies = ["sources.velocity step.value=20 m/s,400 m/s", "sources.drift.value=0.01 deg/h,1 deg/h"]
+    result = run_sweep(model, varies, ["peak nav_error over 0..20 min"], workers=1)
+    for point, (value,) in zip(result.points, result.values):
+        own = peak(point_model(model, result.varies, point), "nav_error", 0.0, 1200.0)
+        assert value.value == pytest.approx(own.value, rel=1e-12, abs=0)
+        assert value.time == pytest.approx(own.time, abs=1e-3)
+
+
+def test_one_propagation_per_plant_point(type1, monkeypatch):
+    built = []
+    original = sweep_points.PlantResponse.__init__
+
+    def counting(self, model, *args, **kwargs):
+        built.append(model.tuning.mistuning)
+        original(self, model, *args, **kwargs)
+
+    monkeypatch.setattr(sweep_points.PlantResponse, "__init__", counting)
+    sweep_points._CACHE.clear()
+    run_sweep(type1, VARIES, AT, workers=1)
+    assert built == [1e-3, 1e-2]          # 12 grid points, 2 plant points
+
+
+def test_values_do_not_depend_on_chunks_or_caches(type1):
+    job = prepare(type1, VARIES, AT)
+    sweep_points._CACHE.clear()
+    whole = sweep_points.evaluate_chunk(job, (0, job.size))
+    pieces = []
+    for a in range(job.size):           # one point at a time, each with an empty cache
+        sweep_points._CACHE.clear()
+        pieces.extend(sweep_points.evaluate_chunk(job, (a, a + 1)))
+    assert whole == tuple(pieces)
+
+
+def test_chunk_bounds_cover_the_grid_once():
+    for size in (1, 7, 128, 129, 10_000, 1_000_000):
+        b = chunk_bounds(size)
+        assert b[0][0] == 0 and b[-1][1] == size and all(x[1] == y[0] for x, y in zip(b, b[1:]))
+        assert chunk_bounds(size, start=size // 2)[0][0] == size // 2
+
+
+def test_stream_equals_the_whole_grid_csv_and_resumes(type1, tmp_path, monkeypatch):
+    job = prepare(type1, VARIES, AT)
+    expected = render_sweep(run_sweep(type1, VARIES, AT, workers=1), "csv")
+    out = tmp_path / "grid.csv"
+    CsvStream(out, job).run()
+    assert out.read_text() == expected and not (tmp_path / ("grid.csv" + PART_SUFFIX)).exists()
+    # interrupted after 5 rows and half of the 6th (a torn line): resume computes only the 7 missing points
+    lines = expected.splitlines(keepends=True)
+    part = tmp_path / ("again.csv" + PART_SUFFIX)
+    part.write_text("".join(lines[:6]) + lines[6][:9])
+    evaluated = []
+    original = sweep_points.evaluate_chunk
+
+    def counting(job, bounds):
+        evaluated.extend(range(*bounds))
+        return original(job, bounds)
+
+    monkeypatch.setattr("errbudget.analysis.sweep.evaluate_chunk", counting)
+    stream = CsvStream(tmp_path / "again.csv", job, resume=True)
+    assert stream.resumed == 5
+    stream.run()
+    assert evaluated == list(range(5, 12))
+    assert (tmp_path / "again.csv").read_text() == expected and not part.exists()
+
+
+@pytest.mark.parametrize("content, message", [
+    ("a [1],b [1]\n", "does not hold this sweep: expected the header"),
+    (None, "row 2: expected the grid point 0.001, 20.0, 0.0 of this sweep"),
+])
+def test_resume_refuses_another_study(type1, tmp_path, content, message):
+    job = prepare(type1, VARIES, AT)
+    expected = render_sweep(run_sweep(type1, VARIES, AT, workers=1), "csv")
+    if content is None:     # same header, another grid
+        header, first, rest = expected.split("\n", 2)
+        content = "\n".join([header, first.replace("0.001,", "0.002,", 1), rest])
+    (tmp_path / ("grid.csv" + PART_SUFFIX)).write_text(content)
+    with pytest.raises(InputError, match=message):
+        CsvStream(tmp_path / "grid.csv", job, resume=True)
+
+
+def test_cli_resume(tmp_path):
+    args = ["sweep", "--vary", "tuning.mistuning=1e-3,1e-2", "--vary", "sources.velocity step.value=20 m/s,400 m/s",
+            "--metric", "nav_error @ 1 h", "--format", "csv"]
+    whole = run(*args)
+    assert whole.returncode == 0 and whole.stderr == ""
+    out = tmp_path / "g.csv"
+    (tmp_path / "g.csv.part").write_text("".join(whole.stdout.splitlines(keepends=True)[:3]))
+    r = run(*args, "-o", out, "--resume", "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == f"errbudget: resuming {out}: 2 of 4 grid points already done\n"
+    assert out.read_text() == whole.stdout
+    # another grid against the same file: exit 2, one line, the file untouched
+    r = run(*args[:2], "tuning.mistuning=1e-3,2e-2", *args[3:], "-o", out, "--resume")
+    assert r.returncode == 2 and len(r.stderr.splitlines()) == 1 and "row 4: expected the grid point" in r.stderr
+    assert out.read_text() == whole.stdout
+
+
+@pytest.mark.parametrize("extra", [(), ("--format", "md", "-o", "x.md")])
+def test_cli_resume_needs_a_csv_file(extra):
+    r = run("sweep", "--vary", "tuning.mistuning=1e-3", "--metric", "nav_error @ 1 h", "--resume", *extra)
+    assert r.returncode == 2 and "--resume continues a CSV file" in r.stderr
+
+
+def test_montecarlo_block_pieces_equal_the_serial_sums(type1, monkeypatch):
+    # the Dask path's pieces and block-order sums, run here (serial ordered_map): the same bits
+    from errbudget.analysis import montecarlo_blocks
+    from errbudget.analysis.execution import ordered_map
+    from errbudget.analysis.montecarlo import simulate
+
+    monkeypatch.setattr(montecarlo_blocks, "ordered_map", lambda fn, shared, pieces, plan: ordered_map(
+        fn, shared, pieces, plan=Plan()))
+    monkeypatch.setattr(montecarlo_blocks, "TARGET_PIECES", 3)
+    serial = simulate(type1, [600.0, 1800.0], runs=3 * 1024 + 100, seed=3)
+    pieces = simulate(type1, [600.0, 1800.0], runs=3 * 1024 + 100, seed=3, plan=Plan("local", 2))
+    for a, b in zip((*serial.rows, serial.total), (*pieces.rows, pieces.total)):
+        assert np.array_equal(a.sample_rms, b.sample_rms)

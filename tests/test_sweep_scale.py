@@ -37,6 +37,24 @@ def test_magnitudes_are_scalings_of_one_propagation(type1):
         assert [v.value for v in values] == pytest.approx(own, rel=1e-12, abs=0)
 
 
+@pytest.mark.parametrize("name, varies, outputs", [
+    # white and Gauss-Markov magnitudes (RMS proportional to the root PSD / the sigma)
+    ("type1-paper", ["sources.gyro random drift.value=1e-4 deg/sqrt(h),1e-3 deg/sqrt(h)",
+                     "sources.resolver error.value=1 arcsec,10 arcsec"], ("nav_error",)),
+    # three axes, a plant key between two magnitudes (grid order mixes them)
+    ("type2-3axis", ["sources.gyro bias x (north).value=0.001 deg/h,0.01 deg/h", "tuning.lag=0 s,1 s",
+                     "sources.gyro random drift z.value=1e-4 deg/sqrt(h),1e-3 deg/sqrt(h)"], ("north", "azimuth")),
+])
+def test_every_kind_of_magnitude_scales(name, varies, outputs):
+    model = resolve(name)
+    metrics = [f"{o} @ 1 h" for o in outputs]
+    result = run_sweep(model, varies, metrics, workers=1)
+    for point, values in zip(result.points, result.values):
+        budget = run_budget(point_model(model, result.varies, point), [3600.0])
+        own = [budget.total_rms[0, budget.output_index(o)] for o in outputs]
+        assert [v.value for v in values] == pytest.approx(own, rel=1e-12, abs=0)
+
+
 def test_scaled_peak_equals_the_peak_of_the_point_model(make_model):
     model = make_model(tuning={"mistuning": 1e-2}, sources=[
         {"name": "velocity step", "acts_on": "velocity_step", "kind": "deterministic", "value": "400 m/s"},

@@ -14,7 +14,10 @@ ratio (target >= 50x), then the peak memory of a 10^5-run simulation
 Usage::
 
     python benchmarks/bench_montecarlo.py [--model type1-paper] [--hours 24] [--runs 10000]
-                                          [--loop-runs 40] [--memory-runs 100000]
+                                          [--loop-runs 40] [--memory-runs 100000] [--cluster]
+
+With ``--cluster`` the same simulation also runs on an embedded Dask LocalCluster of one
+and of two worker processes (seed blocks as pieces), checked identical bit for bit.
 """
 
 from __future__ import annotations
@@ -71,6 +74,8 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=10_000, help="runs of the vectorised simulation")
     parser.add_argument("--loop-runs", type=int, default=40, help="runs of the per-run loop")
     parser.add_argument("--memory-runs", type=int, default=100_000, help="runs of the memory measurement (0: skip)")
+    parser.add_argument("--cluster", action="store_true",
+                        help="also run the vectorised simulation on a local Dask cluster of 1 and of 2 workers")
     args = parser.parse_args()
 
     from errbudget.plant.mechanisation import build_plant
@@ -90,7 +95,7 @@ def main() -> None:
 
     sample_mean_squares(systems, names, times[:10], runs=BLOCK_RUNS, seed=0)      # warm-up (caches, BLAS)
     t0 = time.perf_counter()
-    sample_mean_squares(systems, names, times, runs=args.runs, seed=1)
+    serial = sample_mean_squares(systems, names, times, runs=args.runs, seed=1)
     vec_seconds = time.perf_counter() - t0
     vec_rate = args.runs / vec_seconds
 
@@ -110,6 +115,17 @@ def main() -> None:
           f"{result.total.sample_rms[-1, 0] / result.total.predicted_rms[-1, 0]:.4f} "
           f"(band {result.total.band_low[-1, 0] / result.total.predicted_rms[-1, 0]:.4f} … "
           f"{result.total.band_high[-1, 0] / result.total.predicted_rms[-1, 0]:.4f})")
+
+    if args.cluster:
+        from errbudget.analysis.execution import Plan
+
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            on = sample_mean_squares(systems, names, times, runs=args.runs, seed=1, plan=Plan("local", workers))
+            seconds = time.perf_counter() - t0
+            same = all(np.array_equal(a, b) for a, b in zip(serial, on))
+            print(f"local Dask cluster, {workers} worker{'s' if workers > 1 else ' '}: {args.runs} runs in {seconds:7.2f} s "
+                  f"= {args.runs / seconds:9.1f} runs/s (start-up included); identical to in-process: {same}")
 
     if args.memory_runs:
         tracemalloc.start()

@@ -217,9 +217,8 @@ def sample_mean_squares(systems: Sequence[SourceSystem], names: Sequence[str], t
 
 
 def _serial_squares(sims, names, steps, seed, runs, batch_size, progress):
-    """Sums of squares (T, S + 1, p), block by block in block order, in this process (one BLAS thread)."""
-    from .execution import single_threaded
-
+    """Sums of squares (T, S + 1, p), block by block in block order, in this process (BLAS threads allowed:
+    the (n, n) x (n, 1024) products split over outputs, not over sums, so the bits are a worker's)."""
     acc = np.zeros((steps.size, len(sims) + 1, sims[0].h.shape[0]))
     total_work, done = runs * steps.size, 0
 
@@ -227,14 +226,13 @@ def _serial_squares(sims, names, steps, seed, runs, batch_size, progress):
         for b in range(squares.shape[0]):
             acc[k] += squares[b]
 
-    with single_threaded():
-        for first, count, size in _batches(runs, batch_size):
-            _simulate_batch(add, sims, [source_key(n) for n in names], steps, seed, first, count, size,
-                            progress=None if progress is None else
-                            (lambda k, base=done, c=count * size: progress(base + k * c, total_work)))
-            done += count * size * steps.size
-            if progress is not None:
-                progress(done, total_work)
+    for first, count, size in _batches(runs, batch_size):
+        _simulate_batch(add, sims, [source_key(n) for n in names], steps, seed, first, count, size,
+                        progress=None if progress is None else
+                        (lambda k, base=done, c=count * size: progress(base + k * c, total_work)))
+        done += count * size * steps.size
+        if progress is not None:
+            progress(done, total_work)
     return acc
 
 

@@ -140,7 +140,7 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
       errbudget sweep --vary tuning.mistuning=1e-4,1e-3,1e-2 --vary "tuning.lag=0 s,1 s,2 s" \\
           --metric "nav_error @ 1 h" --scheduler tcp://127.0.0.1:8786 --format csv -o grid.csv [--resume]
     """
-    from .analysis.cost import MAX_SWEEP_WORK, check_work, sweep_work
+    from .analysis.cost import MAX_SWEEP_WORK, SWEEP_RATE, check_work, sweep_work
     from .analysis.sweep import plan_for, prepare
     from .render.tables import render_sweep
 
@@ -153,14 +153,19 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
                doc="docs/component-accuracy.md")
     job = prepare(m, varies, metrics)
     plan = plan_for(job, workers=workers, scheduler=scheduler)
+    show = plan.parallel or work / SWEEP_RATE >= PROGRESS_SECONDS
     if stream:
-        _stream_sweep(job, output, plan, resume)
+        _stream_sweep(job, output, plan, resume, show)
         return
     from .analysis.sweep import run_sweep
 
     with Progress(f"sweeping {job.size} grid points{plan.where()}") as bar:
-        result = run_sweep(m, job.varies, job.metrics, plan=plan, progress=bar if plan.parallel else None)
+        result = run_sweep(m, job.varies, job.metrics, plan=plan, progress=bar if show else None)
     emit(render_sweep(result, fmt), output)
+
+
+#: Estimated seconds above which a sweep in this process shows progress (one on workers always does).
+PROGRESS_SECONDS = 5.0
 
 
 def _regular_or_new(path: str) -> bool:
@@ -174,7 +179,7 @@ def _regular_or_new(path: str) -> bool:
         return True
 
 
-def _stream_sweep(job, output, plan, resume) -> None:
+def _stream_sweep(job, output, plan, resume, show) -> None:
     from .analysis.sweep_file import CsvStream
 
     stream = CsvStream(output, job, resume=resume)
@@ -183,7 +188,7 @@ def _stream_sweep(job, output, plan, resume) -> None:
                    err=True)
     try:
         with Progress(f"sweeping {stream.total} grid points{plan.where()}") as bar:
-            stream.run(plan=plan, progress=bar if plan.parallel else None)
+            stream.run(plan=plan, progress=bar if show else None)
     except KeyboardInterrupt:
         click.echo(f"errbudget: interrupted; {stream.done} of {stream.total} grid points are in {stream.part}: "
                    "rerun with --resume to finish", err=True)

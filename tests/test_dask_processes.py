@@ -103,6 +103,10 @@ def test_sweep_and_montecarlo_on_a_cluster_are_the_local_bytes(scheduler, tmp_pa
     assert mc_local.returncode == 0 and mc_remote.returncode == 0, mc_remote.stderr
     assert f"on {scheduler}" in mc_remote.stderr
     assert mc_remote.stdout == mc_local.stdout and json.loads(mc_local.stdout)["runs"] == 3000
+    # and on an embedded local cluster of two worker processes
+    mc_two = _errbudget(*MONTECARLO, "--workers", "2")
+    assert mc_two.returncode == 0 and "on 2 local workers" in mc_two.stderr, mc_two.stderr
+    assert mc_two.stdout == mc_local.stdout
 
 
 def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):

@@ -156,6 +156,11 @@ def test_cli_resume(tmp_path):
     assert out.read_text() == whole.stdout
 
 
+def test_cli_jobs_is_workers():
+    args = ["sweep", "--vary", "tuning.mistuning=1e-3,1e-2", "--metric", "nav_error @ 1 h", "--format", "csv"]
+    assert run(*args, "--jobs", "1").stdout == run(*args, "--workers", "1").stdout == run(*args).stdout
+
+
 @pytest.mark.parametrize("extra", [(), ("--format", "md", "-o", "x.md")])
 def test_cli_resume_needs_a_csv_file(extra):
     r = run("sweep", "--vary", "tuning.mistuning=1e-3", "--metric", "nav_error @ 1 h", "--resume", *extra)

@@ -36,6 +36,10 @@ MAX_MONTECARLO_WORK = 1e9
 MAX_SWEEP_WORK = 1e7
 #: One-core sweep rate, state-times per second.
 SWEEP_RATE = 2e4
+#: One-core seconds of building and discretising one plant point beside its propagation (measured: 20-50 ms).
+PLANT_SECONDS = 0.02
+#: One-core seconds of combining the unit responses at one grid point (measured: 0.1-0.15 ms).
+POINT_SECONDS = 1e-4
 #: One-core Monte Carlo rate, state-steps per second.
 MONTECARLO_RATE = 1.5e6
 #: State-times (per state) of refining one peak at one scaled grid point (some thirty bounded-search
@@ -95,8 +99,14 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
 
 
 def sweep_seconds(job) -> float:
-    """Estimated one-core seconds of a prepared sweep (:func:`errbudget.analysis.sweep.prepare`)."""
-    return sweep_work(job.model, job.varies, job.metrics)[0] / SWEEP_RATE
+    """Estimated one-core seconds of a prepared sweep (:func:`errbudget.analysis.sweep.prepare`): the work
+    at :data:`SWEEP_RATE`, plus building each plant point (:data:`PLANT_SECONDS`) and combining each grid
+    point (:data:`POINT_SECONDS`)."""
+    from .sweep_points import is_magnitude
+
+    plants = math.prod(len(v.values) for v in job.varies if not is_magnitude(v))
+    work = sweep_work(job.model, job.varies, job.metrics)[0]
+    return work / SWEEP_RATE + plants * PLANT_SECONDS + job.size * POINT_SECONDS
 
 
 def montecarlo_seconds(work: float) -> float:

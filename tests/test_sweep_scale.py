@@ -180,3 +180,19 @@ def test_montecarlo_block_pieces_equal_the_serial_sums(type1, monkeypatch):
     pieces = simulate(type1, [600.0, 1800.0], runs=3 * 1024 + 100, seed=3, plan=Plan("local", 2))
     for a, b in zip((*serial.rows, serial.total), (*pieces.rows, pieces.total)):
         assert np.array_equal(a.sample_rms, b.sample_rms)
+
+
+def test_budget_does_not_import_dask():
+    # a fresh interpreter (the point is start-up): dask is imported only when a job leaves the process
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = ("import sys; from errbudget.cli import main\n"
+            "try:\n    main(['budget', '--at', '1h'])\nexcept SystemExit:\n    pass\n"
+            "from errbudget.analysis import sweep, montecarlo\n"
+            "print(sorted(m for m in ('dask', 'distributed') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       cwd=Path(__file__).resolve().parents[1])
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines()[-1] == "[]"

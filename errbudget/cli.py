@@ -116,9 +116,11 @@ class ErrbudgetGroup(click.Group):
         token = reset_protected()
         try:
             return super().invoke(ctx)
-        except (click.exceptions.Exit, click.exceptions.ClickException, click.exceptions.Abort,
-                KeyboardInterrupt):
+        except (click.exceptions.Exit, click.exceptions.ClickException, click.exceptions.Abort):
             raise
+        except KeyboardInterrupt:   # here, before click's own handler adds an empty line: one line, 130
+            click.echo("errbudget: interrupted", err=True)
+            raise click.exceptions.Exit(130) from None
         except ErrbudgetError as exc:
             click.echo(f"errbudget: {error_line(exc)}", err=True)
             raise click.exceptions.Exit(exc.exit_code) from None

@@ -24,13 +24,16 @@ commands that never scale out (``errbudget budget``) do not pay for it.
 Interrupts
 ----------
 Worker processes of the local cluster are started with SIGINT ignored (a
-disposition that child processes inherit; one that arrives meanwhile is kept
-pending for the command), so Ctrl-C
+disposition that child processes inherit), so Ctrl-C
 at a terminal, which signals the whole process group, reaches only the
 command: it stops, cancels what is running and shuts the cluster down (with
 further SIGINTs ignored meanwhile), and the command line prints one line and
 exits 130. A killed parent takes its workers with it: they watch the nanny
-that started them, which lives in the parent.
+that started them, which lives in the parent. One gap remains: while the
+cluster is being created (a few seconds) the command ignores SIGINT too, and a
+Ctrl-C then is kept for it only when the kernel hands it to the main thread
+(Linux may give a process-wide signal to a BLAS thread, where it is ignored);
+a second Ctrl-C after start-up stops the command.
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ import threading
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence
 
-from ..errors import InputError
+from ..errors import ErrbudgetError, InputError
 
 #: The environment variable naming an existing Dask scheduler (Dask's own name for it).
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
@@ -200,11 +203,18 @@ def _quiet_logs(level) -> None:
         logging.getLogger(name).setLevel(level)
 
 
+class ClusterError(ErrbudgetError):
+    """The embedded local Dask cluster could not be started (exit status 3, one line)."""
+
+    exit_code = 3
+
+
 def _start(plan: Plan):
     """(client, cluster or None) for ``plan``."""
     import logging
+    import warnings
 
-    from distributed import Client
+    from distributed import Client, LocalCluster
 
     if plan.mode == "cluster":
         _quiet_logs(logging.ERROR)
@@ -216,26 +226,47 @@ def _start(plan: Plan):
             reason = " ".join(str(exc).split()) or type(exc).__name__
             raise InputError(f"cannot reach the Dask scheduler at {plan.address!r} ({reason}); expected the "
                              f"address 'dask scheduler' printed, e.g. tcp://127.0.0.1:8786", field="scheduler") from None
-    import warnings
-
-    from distributed import LocalCluster
-
     _quiet_logs(logging.CRITICAL)
-    # no dashboard; the scheduler's plain HTTP routes on a free port (not 8787: another cluster may hold it)
-    with warnings.catch_warnings():      # a cluster of our own: its start-up notes are not the user's concern
-        warnings.simplefilter("ignore")
-        cluster = LocalCluster(n_workers=plan.workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                               silence_logs=logging.CRITICAL, host="127.0.0.1")
+    try:
+        # worker processes start with SIGINT ignored (inherited); a Ctrl-C meanwhile is kept pending for
+        # the main thread where the kernel delivers it there (see the module notes)
+        with _sigint_ignored(defer=True), warnings.catch_warnings():
+            warnings.simplefilter("ignore")      # a cluster of our own: its start-up notes are not the user's
+            # no dashboard; the scheduler's plain HTTP routes on a free port (another cluster may hold 8787)
+            cluster = LocalCluster(n_workers=plan.workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                   silence_logs=logging.CRITICAL, host="127.0.0.1")
+    except (OSError, TimeoutError, RuntimeError) as exc:
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ClusterError(f"could not start a local Dask cluster of {plan.workers} workers ({reason}); "
+                           "retry, or run in this process with --workers 1") from None
     try:
         return Client(cluster, set_as_default=False), cluster
     except BaseException:
-        cluster.close()
+        _close(None, cluster, kill=True)
         raise
 
 
-def _dask_map(fn, shared, pieces, plan: Plan) -> Iterator[Any]:
+def _close(client, cluster, *, kill: bool) -> None:
+    """Close the client and the local cluster; ``kill``: without waiting for running pieces. Never raises
+    (a failure to shut down must not hide the result or the interrupt)."""
     import logging
+
+    with _sigint_ignored():
+        _quiet_logs(logging.CRITICAL)
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.close(timeout=CLOSE_TIMEOUT)
+        if cluster is not None:
+            if kill:
+                _kill_workers(cluster)
+            try:
+                cluster.close(timeout=CLOSE_TIMEOUT)
+            except Exception:
+                _kill_workers(cluster)
+
+
+def _dask_map(fn, shared, pieces, plan: Plan) -> Iterator[Any]:
     import uuid
 
     from distributed import as_completed
@@ -244,8 +275,7 @@ def _dask_map(fn, shared, pieces, plan: Plan) -> Iterator[Any]:
     finished = False
     client = cluster = None
     try:
-        with _sigint_ignored(defer=True):     # worker processes start with SIGINT ignored; ours waits
-            client, cluster = _start(plan)
+        client, cluster = _start(plan)
         run = uuid.uuid4().hex
         shared_future = client.scatter(shared, broadcast=True, hash=False)
         workers = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})) or plan.workers or 1)
@@ -276,18 +306,11 @@ def _dask_map(fn, shared, pieces, plan: Plan) -> Iterator[Any]:
                 wanted += 1
         finished = True
     finally:
-        with _sigint_ignored():
-            _quiet_logs(logging.CRITICAL)
-            try:
-                for fut in list(futures):
-                    fut.cancel()
-                if client is not None:
-                    client.close(timeout=CLOSE_TIMEOUT)
-            finally:
-                if cluster is not None:
-                    if not finished:    # interrupted or failed: do not wait for the pieces still running
-                        _kill_workers(cluster)
-                    cluster.close(timeout=CLOSE_TIMEOUT)
+        for fut in list(futures):
+            with contextlib.suppress(Exception):
+                fut.cancel()
+        # interrupted or failed: do not wait for the pieces still running
+        _close(client, cluster, kill=not finished)
 
 
 def _kill_workers(cluster) -> None:

@@ -136,17 +136,31 @@ class CsvStream:
         if not self.resumed:
             write_bytes(self.part, self.header.encode("utf-8"))
         try:
-            with open(self.part, "a", encoding="utf-8", newline="") as fh:
+            with self._file() as fh:
                 for (a, b), values in sweep_chunks(self.job, plan=plan, start=self.done):
-                    fh.write(csv_rows(self.job, a, values))
-                    fh.flush()
+                    self._write(fh, csv_rows(self.job, a, values))
                     self.done = b
                     if progress is not None:
                         progress(b, self.total)
-            os.replace(self.part, self.target)
+            self._io(os.replace, self.part, self.target)
         except BaseException as exc:
             if not isinstance(exc, KeyboardInterrupt) and not self.resumed and self.done == 0:
                 self.part.unlink(missing_ok=True)        # failed before any row (e.g. no scheduler): no output
-            if isinstance(exc, OSError):
-                raise InputError(f"cannot write {str(self.part)!r} ({exc.strerror or exc})", field="output") from None
             raise
+
+    def _io(self, op, *args):
+        """A file operation on the part file; OSError -> InputError naming it (exit 2)."""
+        try:
+            return op(*args)
+        except OSError as exc:
+            raise InputError(f"cannot write {str(self.part)!r} ({exc.strerror or exc})", field="output") from None
+
+    def _file(self):
+        return self._io(open, self.part, "a", -1, "utf-8", None, "")
+
+    def _write(self, fh, text: str) -> None:
+        def write():
+            fh.write(text)
+            fh.flush()
+
+        self._io(write)

@@ -146,7 +146,14 @@ def _start_long_sweep(out: Path, tag: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "errbudget", "sweep", "--vary", f"tuning.mistuning={VALUES}",
                              "--metric", PEAK, "--workers", "2", "--format", "csv",
                              "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=_env(ERRBUDGET_TEST_TAG=tag), start_new_session=True)
+                            env=_env(ERRBUDGET_TEST_TAG=tag), start_new_session=True,
+                            preexec_fn=_default_sigint)
+
+
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT to its default, so that Python installs its handler even when
+    this test runs with SIGINT ignored (a background job of a shell without job control, as in some CI)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 @pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs /proc to find the children")

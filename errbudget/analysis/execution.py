@@ -29,11 +29,11 @@ at a terminal, which signals the whole process group, reaches only the
 command: it stops, cancels what is running and shuts the cluster down (with
 further SIGINTs ignored meanwhile), and the command line prints one line and
 exits 130. A killed parent takes its workers with it: they watch the nanny
-that started them, which lives in the parent. One gap remains: while the
-cluster is being created (a few seconds) the command ignores SIGINT too, and a
-Ctrl-C then is kept for it only when the kernel hands it to the main thread
-(Linux may give a process-wide signal to a BLAS thread, where it is ignored);
-a second Ctrl-C after start-up stops the command.
+that started them, which lives in the parent. The command itself ignores
+SIGINT only until the worker processes have been forked (milliseconds after the
+cluster's scheduler is up, :func:`_local_cluster`); a Ctrl-C in that instant is
+kept for it only if the kernel hands it to the main thread, so a second one may
+be needed.
 """
 
 from __future__ import annotations
@@ -228,14 +228,9 @@ def _start(plan: Plan):
                              f"address 'dask scheduler' printed, e.g. tcp://127.0.0.1:8786", field="scheduler") from None
     _quiet_logs(logging.CRITICAL)
     try:
-        # worker processes start with SIGINT ignored (inherited); a Ctrl-C meanwhile is kept pending for
-        # the main thread where the kernel delivers it there (see the module notes)
-        with _sigint_ignored(defer=True), warnings.catch_warnings():
+        with warnings.catch_warnings():
             warnings.simplefilter("ignore")      # a cluster of our own: its start-up notes are not the user's
-            # no dashboard; the scheduler's plain HTTP routes on a free port (another cluster may hold 8787)
-            cluster = LocalCluster(n_workers=plan.workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                                   silence_logs=logging.CRITICAL, host="127.0.0.1")
+            cluster = _local_cluster(plan.workers, LocalCluster, logging.CRITICAL)
     except (OSError, TimeoutError, RuntimeError) as exc:
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise ClusterError(f"could not start a local Dask cluster of {plan.workers} workers ({reason}); "
@@ -245,6 +240,43 @@ def _start(plan: Plan):
     except BaseException:
         _close(None, cluster, kill=True)
         raise
+
+
+def _local_cluster(workers: int, cls, log_level):
+    """A LocalCluster of ``workers`` processes, built in a helper thread while this (main) thread ignores
+    SIGINT only until every worker process has been forked (a disposition the fork copies): the workers
+    never react to a Ctrl-C, and one after the forks interrupts the command even while the workers start."""
+    import multiprocessing
+
+    box: dict = {}
+
+    def build():
+        try:
+            # no dashboard; the scheduler's plain HTTP routes on a free port (another cluster may hold 8787)
+            box["cluster"] = cls(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                                 scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, silence_logs=log_level,
+                                 host="127.0.0.1")
+        except BaseException as exc:   # handed to the main thread
+            box["error"] = exc
+
+    before = set(multiprocessing.active_children())
+    thread = threading.Thread(target=build, name="errbudget-cluster-start", daemon=True)
+    try:
+        with _sigint_ignored(defer=True):
+            thread.start()
+            while thread.is_alive() and len(set(multiprocessing.active_children()) - before) < workers:
+                thread.join(0.01)
+        while thread.is_alive():
+            thread.join(0.1)               # a Ctrl-C now interrupts here
+    except KeyboardInterrupt:
+        with _sigint_ignored():
+            thread.join()
+        if "cluster" in box:
+            _close(None, box["cluster"], kill=True)
+        raise
+    if "error" in box:
+        raise box["error"]
+    return box["cluster"]
 
 
 def _close(client, cluster, *, kill: bool) -> None:

@@ -15,7 +15,7 @@ the same values bit for bit.
 
 Usage::
 
-    python benchmarks/bench_sweep.py [--per-axis 10] [--loop-points 200] [--no-cluster]
+    python benchmarks/bench_sweep.py [--per-axis 10] [--loop-points 200] [--no-cluster] [--plant-grid 8]
 """
 
 from __future__ import annotations
@@ -32,6 +32,9 @@ def main() -> None:
     parser.add_argument("--per-axis", type=int, default=10, help="values per swept key (grid: per-axis^4)")
     parser.add_argument("--loop-points", type=int, default=200, help="grid points the per-point loop is timed on")
     parser.add_argument("--no-cluster", action="store_true", help="skip the 1- and 2-worker cluster runs")
+    parser.add_argument("--plant-grid", type=int, default=0, metavar="K",
+                        help="also: 1 against 2 workers on a K x K plant grid (mistuning x lag) with a peak "
+                             "metric, where the work is propagation, not scaling")
     args = parser.parse_args()
 
     from errbudget.analysis.budget import run_budget
@@ -81,6 +84,17 @@ def main() -> None:
               f"({elapsed:.2f} s, cluster start-up and shut-down included)")
     same = all(r.values == serial.values for r in runs.values())
     print(f"identical values (in-process, 1 worker, 2 workers): {same}")
+    if args.plant_grid:
+        k = args.plant_grid
+        heavy = [varies[0].split("=")[0] + "=" + ",".join(f"{v:g}" for v in np.geomspace(1e-4, 1e-2, k)),
+                 "tuning.lag=" + ",".join(f"{v:g} s" for v in np.linspace(0.0, 2.0, k))]
+        seconds = {}
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            runs[workers] = run_sweep(model, heavy, ["peak nav_error over 0..1 h"], plan=Plan("local", workers))
+            seconds[workers] = time.perf_counter() - t0
+            print(f"plant grid {k}x{k}, peak metric, {workers} worker{'s' if workers > 1 else ' '}: {seconds[workers]:.2f} s")
+        print(f"2 workers against 1: {seconds[1] / seconds[2]:.2f}x; identical: {runs[1].values == runs[2].values}")
 
 
 if __name__ == "__main__":

@@ -143,9 +143,11 @@ class ErrbudgetGroup(click.Group):
         token = reset_protected()
         try:
             return super().invoke(ctx)
-        except (click.exceptions.Exit, click.exceptions.ClickException, click.exceptions.Abort,
-                KeyboardInterrupt):
+        except (click.exceptions.Exit, click.exceptions.ClickException, click.exceptions.Abort):
             raise
+        except KeyboardInterrupt:   # here, before click's own handler adds an empty line: one line, 130
+            click.echo("errbudget: interrupted", err=True)
+            raise click.exceptions.Exit(130) from None
         except ErrbudgetError as exc:
             click.echo(f"errbudget: {error_line(exc)}", err=True)
             raise click.exceptions.Exit(exc.exit_code) from None
@@ -330,6 +332,12 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Also start from the alignment covariance, as 'budget --aligned' (three-axis models).")
 @click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_STEPS",
               help="Refuse more work than this, runs x times x states (default 1e9, about ten minutes).")
+@click.option("--workers", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Worker processes of the embedded local Dask cluster; 1 runs in this process (default: all "
+                   "cores for long runs, in this process for short ones).")
+@click.option("--scheduler", default=None, metavar="ADDRESS", envvar="DASK_SCHEDULER_ADDRESS",
+              help="Run the seed blocks on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: "
+                   "$DASK_SCHEDULER_ADDRESS); the output is the same bytes.")
 @output_options()
 @click.option("--filter", "filter_", is_flag=True, default=False,
               help="Simulate the aided filter instead (docs/kalman.md): truth runs and fixes, filterpy's gains, "
@@ -342,20 +350,23 @@ PROGRESS_THRESHOLD = 2_000_000
 @click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
               help="With --filter, three-axis models: SD of an initial velocity error, e.g. '1 m/s'.")
 @grid_options
-def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, fmt, output, filter_,
-               fix_texts, design_path, omit, velocity_sd, every, until):
+def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, workers, scheduler, fmt,
+               output, filter_, fix_texts, design_path, omit, velocity_sd, every, until):
     """Monte Carlo check of the budget: sample RMS of N simulated runs of every
     source beside the covariance prediction and its chi-square band.
 
     Exits 1 when a sample RMS is outside its band (the covariance analysis and
     the simulation disagree). Refuses (exit 2) work above runs x times x states
     = 1e9 state-steps, about ten minutes, unless --max-work raises the limit.
+    Long runs spread their seed blocks over an embedded local Dask cluster (or
+    --scheduler's); the output is the same bytes wherever they ran.
 
     \b
     Example:
       errbudget montecarlo models/type2-paper.toml --runs 10000 --seed 7 --at 1h --at 4h --format json
       errbudget montecarlo --runs 200 --every 10min --until 4h
       errbudget montecarlo --filter --fix "nav_error 100 m every 30 min" --design-omit "gyro unbalance" --at 2h
+      errbudget montecarlo --runs 100000 --scheduler tcp://127.0.0.1:8786
     """
     from .analysis.budget import DEFAULT_TIMES
     from .render.checks import montecarlo_json, montecarlo_rows, montecarlo_verdict, render_montecarlo
@@ -382,16 +393,18 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
         from .alignment import budget_initial_condition
 
         m, initial = budget_initial_condition(m)
-    from .analysis.cost import MAX_MONTECARLO_WORK, check_work, montecarlo_work
+    from .analysis.cost import MAX_MONTECARLO_WORK, check_work, montecarlo_seconds, montecarlo_work
+    from .analysis.execution import plan
 
     work, how = montecarlo_work(m, times, runs, initial_condition=initial)
     check_work(work, how, limit=max_work or MAX_MONTECARLO_WORK, option="--runs", unit="state-steps",
                doc="docs/montecarlo.md")
-    show = progress if progress is not None else runs * len(times) >= PROGRESS_THRESHOLD
-    with progress_bar(f"simulating {runs} runs", show=show, delay=0.0) as bar:
+    where = plan(seconds=montecarlo_seconds(work), scheduler=scheduler, workers=workers)
+    show = progress if progress is not None else (runs * len(times) >= PROGRESS_THRESHOLD or where.parallel)
+    with progress_bar(f"simulating {runs} runs{where.where()}", show=show, delay=0.0) as bar:
         result = simulate(m, times, runs=runs, seed=seed, confidence=confidence,
                           batch_size=batch_size or DEFAULT_BATCH_RUNS, progress=bar,
-                          initial_condition=initial)
+                          initial_condition=initial, plan=where)
     emit_document(fmt, output, source_model, render=lambda f: render_montecarlo(result, f),
                   json_doc=lambda: montecarlo_json(result), sheets=lambda: _split(columns_of(montecarlo_rows(result))))
     if not result.consistent:

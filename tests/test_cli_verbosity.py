@@ -44,7 +44,7 @@ def test_sweep_progress_on_stderr(monkeypatch):
     monkeypatch.setattr(cli_ci, "PROGRESS_DELAY", 0.0)
     plain = run(*SWEEP)
     assert plain.returncode == 0
-    assert plain.stderr.splitlines() == [f"errbudget: sweeping: {p}%" for p in (20, 50, 70, 100)]
+    assert plain.stderr.splitlines() == [f"errbudget: sweeping 4 grid points: {p}%" for p in (20, 50, 70, 100)]
     quiet = run("--quiet", *SWEEP)
     assert quiet.stderr == "" and quiet.stdout == plain.stdout
 

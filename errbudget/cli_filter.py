@@ -10,7 +10,7 @@ from __future__ import annotations
 import click
 
 from .cli import MODEL_ARG, grid_options, load_model, output_times
-from .cli_ci import emit_document, output_options
+from .cli_ci import emit_document, output_options, progress_bar
 
 
 @click.command("filter")
@@ -59,7 +59,9 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
-    result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd))
+    with progress_bar("filtering") as bar:
+        result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd),
+                            progress=bar)
     if plot_path is not None:
         plot_filter(result, plot_path)
     emit_document(fmt, output, m, render=lambda f: render_filter(result, f), json_doc=lambda: filter_json(result),

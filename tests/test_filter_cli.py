@@ -155,6 +155,14 @@ def test_montecarlo_filter_is_inside_its_band(tmp_path, omit):
     assert doc["runs"] == 2000 and doc["comparisons"] == 8
 
 
+def test_montecarlo_filter_markdown_labels_each_fix_before_and_after(tmp_path):
+    r = run("montecarlo", _model(tmp_path), "--filter", "--fix", FIX, "--at", "1h", "--runs", "50", "--seed", "1")
+    assert r.returncode == 0, r.stderr
+    rows = [line for line in r.stdout.splitlines() if line.startswith("| filter error (actual)")]
+    assert [row.split("|")[2].strip() for row in rows] == ["30 min before fix", "30 min after fix",
+                                                           "1 h before fix", "1 h after fix"]
+
+
 def test_montecarlo_filter_against_the_belief_of_a_suboptimal_filter_fails():
     """The band has power: the suboptimal filter's *believed* RMS is not what the runs show."""
     import numpy as np
@@ -248,3 +256,15 @@ def test_fix_at_time_zero_and_an_output_at_zero():
     doc = json.loads(r.stdout)
     assert doc["times_s"] == [0.0, 0.0, 3600.0, 3600.0]
     assert doc["fixes"][0]["start_s"] == 0.0
+
+
+def test_filter_progress_on_stderr(monkeypatch, tmp_path):
+    from errbudget import cli_ci
+
+    monkeypatch.setattr(cli_ci, "PROGRESS_DELAY", 0.0)
+    plain = run("filter", _model(tmp_path), "--fix", FIX, "--at", "1h", "--format", "csv")
+    assert plain.returncode == 0, plain.stderr
+    # the design run, the noise-free sources, the white drift, the fix noise, the total
+    assert plain.stderr.splitlines() == [f"errbudget: filtering: {p}%" for p in (20, 40, 60, 80, 100)]
+    quiet = run("--quiet", "filter", _model(tmp_path), "--fix", FIX, "--at", "1h", "--format", "csv")
+    assert quiet.stderr == "" and quiet.stdout == plain.stdout

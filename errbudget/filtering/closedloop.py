@@ -207,7 +207,7 @@ def reading_scales(fixes, truth_radius: float, design_radius: float) -> list[flo
 
 
 def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, timeline: Timeline,
-                fixes, *, scales=None) -> ClosedLoop:
+                fixes, *, scales=None, progress=None) -> ClosedLoop:
     """Each truth source and each fix series alone through the closed loop, and everything together.
 
     Noise-free sources (random constants, deterministic signals, initial states) are response
@@ -225,6 +225,8 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
     fixes : sequence of Fix
     scales : sequence of float, optional
         :func:`reading_scales` (default 1: truth and design share the Earth radius).
+    progress : callable, optional
+        ``progress(done, total)`` after each propagation (:func:`propagations` of them).
 
     Returns
     -------
@@ -233,6 +235,13 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
     loop = _Loop(truth, design, t, run, list(scales) if scales is not None else [1.0] * len(fixes))
     rows: list[Row | None] = [None] * len(truth.sources)
     free = [j for j in range(len(truth.sources)) if not np.any(truth.w[j])]
+    count = propagations(truth, fixes)
+    done = [0]
+
+    def tick():
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], count)
     if free:
         blocks, slices, start = [], [], 0
         for j in free:
@@ -248,17 +257,28 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
                 rows[j] = Row(name=truth.sources[j].name, var=_var(part[:, :, 1:]), mean=part[:, :, 0].copy())
             else:
                 rows[j] = Row(name=truth.sources[j].name, var=_var(part))
+        tick()
     for j, src in enumerate(truth.sources):
         if rows[j] is None:
             ez = _propagate(loop, timeline, loop.initial(truth.factor[j]), 0, truth.w[j], (), f"source {src.name!r}")
             rows[j] = Row(name=src.name, var=_var(ez))
+            tick()
     out = list(rows)
     for k, fix in enumerate(fixes):
         ez = _propagate(loop, timeline, np.zeros((loop.n, 0)), 0, None, (k,), fix.label)
         out.append(Row(name=fix.label, var=_var(ez)))
+        tick()
     # everything together: a deterministic mean is one more column, so its square adds like a variance
     cols = np.hstack([m.reshape(-1, 1) for m, s in zip(truth.mean, truth.sources) if s.kind == "deterministic"]
                      + list(truth.factor) + [np.zeros((truth.n, 0))])
     total = _var(_propagate(loop, timeline, loop.initial(cols), 0, truth.w_total, range(len(fixes)),
                             "filter total"))
+    tick()
     return ClosedLoop(rows=tuple(out), total_var=total)
+
+
+def propagations(truth: FilterSystem, fixes) -> int:
+    """How many closed-loop propagations :func:`closed_loop` makes: one for the noise-free sources together,
+    one per source with process noise, one per fix series, one for the total."""
+    noisy = sum(1 for w in truth.w if np.any(w))
+    return (1 if noisy < len(truth.sources) else 0) + noisy + len(fixes) + 1

@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..model.parameters import Model
 from ..plant.mechanisation import build_plant
 from ..stochastic.propagation import check_stable_for_noise, single_thread
-from .closedloop import ClosedLoop, closed_loop, reading_scales
+from .closedloop import ClosedLoop, closed_loop, propagations, reading_scales
 from .design import run_design
 from .fixes import Fix, model_fixes
 from .system import build_system, state_map
@@ -93,7 +93,7 @@ def _same_plant(a, b) -> bool:
 
 
 def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=(),
-               initial_sd=None) -> FilterResult:
+               initial_sd=None, progress=None) -> FilterResult:
     """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
 
     Parameters
@@ -112,6 +112,8 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     initial_sd : dict of str to float, optional
         SD of plant states at t = 0, known to the truth and the design
         (:func:`errbudget.filtering.system.build_system`); one more row, ``"initial state"``.
+    progress : callable, optional
+        ``progress(done, total)`` after the design filter's run and after each closed-loop propagation.
 
     Returns
     -------
@@ -158,10 +160,14 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
         check_stable_for_noise(truth_sys.f, what="truth model")
     timeline = build_timeline(times, fixes)
     t_map = state_map(truth_sys, design_sys, same_plant=_same_plant(plant, design_plant))
+    total = 1 + propagations(truth_sys, fixes)
     with single_thread(len(timeline.events)):
         run = run_design(design_sys, timeline, fixes, design.earth.radius)
+        if progress is not None:
+            progress(1, total)
         loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes,
-                           scales=reading_scales(fixes, model.earth.radius, design.earth.radius))
+                           scales=reading_scales(fixes, model.earth.radius, design.earth.radius),
+                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)))
     rows = []
     for src, row in zip(truth_sys.sources, loop.rows):
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,

@@ -102,17 +102,34 @@ def montecarlo_json(result) -> dict:
     }
 
 
+def record_labels(times) -> list[str]:
+    """A time label per record; a time that appears twice in a row (``montecarlo --filter``: a fix, its
+    records before and after the update) is labelled ``"… before fix"`` / ``"… after fix"``, as
+    :func:`errbudget.render.filter.record_labels` labels them."""
+    times = [float(t) for t in times]
+    labels = []
+    for k, t in enumerate(times):
+        if k + 1 < len(times) and times[k + 1] == t:
+            labels.append(f"{time_label(t)} before fix")
+        elif k > 0 and times[k - 1] == t:
+            labels.append(f"{time_label(t)} after fix")
+        else:
+            labels.append(time_label(t))
+    return labels
+
+
 def montecarlo_markdown(result) -> str:
     """Verdict, then per output a table of prediction, sample and band (arcsec)."""
     parts = [f"# Monte Carlo validation: {result.model} ({result.mechanisation})", "",
              montecarlo_verdict(result), ""]
+    labels = record_labels(result.times)
     for o, output in enumerate(result.outputs):
         records = []
         for row in (*result.rows, result.total):
             for k, t in enumerate(result.times):
                 pred, sample = row.predicted_rms[k, o], row.sample_rms[k, o]
                 records.append({
-                    "source": row.name, "time": time_label(t),
+                    "source": row.name, "time": labels[k],
                     "predicted [arcsec]": pred * _ARCSEC, "sample [arcsec]": sample * _ARCSEC,
                     "sample/predicted": sample / pred if pred > 0 else float("nan"),
                     "band [arcsec]": f"[{_number(row.band_low[k, o] * _ARCSEC)}, {_number(row.band_high[k, o] * _ARCSEC)}]",

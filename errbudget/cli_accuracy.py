@@ -76,9 +76,20 @@ def tables(out_dir, fmt, table_ids, output):
               help="Shares of the joint allocation (of the variance budget); unlisted sources weigh 1.")
 @click.option("--param", "params", multiple=True, metavar="KEY",
               help="Also find the largest value of a model parameter that meets the requirement, e.g. "
-                   "tuning.mistuning, tuning.lag, pendulum.unbalance, 'sources.velocity step.value'; repeatable.")
+                   "tuning.mistuning, tuning.lag, pendulum.unbalance, 'sources.velocity step.value'; repeatable. "
+                   "With the filter also fixes.interval and fixes.sd.")
+@click.option("--filter", "filter_", is_flag=True, default=False,
+              help="Check the requirement against the actual estimation error of the fix-aided filter (the "
+                   "model's [[fixes]], or --fix) instead of the free-inertial budget; see docs/kalman.md.")
+@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
+              help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; repeatable.")
+@click.option("--design", "design_path", metavar="MODEL2", default=None,
+              help="The onboard filter's own model file (implies --filter); it stays as given while the "
+                   "allocation scales the truth's sources.")
+@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
+              help="A truth source the onboard filter does not model (implies --filter; repeatable).")
 @output_options()
-def allocate(model, require, weights, params, fmt, output):
+def allocate(model, require, weights, params, filter_, fix_texts, design_path, omit, fmt, output):
     """Component accuracy for a system accuracy: per source the largest magnitude
     that alone meets the requirement, and a root-sum-square allocation that meets
     it with every source together, in each source's own unit.
@@ -87,6 +98,11 @@ def allocate(model, require, weights, params, fmt, output):
     [[requirements]] when no --require is given) both columns meet every one
     of them: per source the smallest magnitude over the requirements.
 
+    With --filter (or --fix, --design, --design-omit) the requirement is checked
+    against the actual estimation error of the onboard filter aided by fixes,
+    its gains those of the design as given: "how good must the gyro be with
+    hourly fixes". The fix noise is a floor no source changes.
+
     MODEL is a model file or the name of a shipped model (default: type1-paper).
 
     \b
@@ -94,6 +110,8 @@ def allocate(model, require, weights, params, fmt, output):
       errbudget allocate models/type1-paper.toml --require "nav_error <= 1 nmi @ 1 h"
       errbudget allocate --require "nav_error <= 2 arcmin @ 2 h, 1 sigma" \\
           --weights "gyro unbalance=3,velocity step=1" --param tuning.mistuning --format json -o alloc.json
+      errbudget allocate --require "nav_error <= 0.5 nmi @ 4 h" --fix "nav_error 100 m every 1 h" \\
+          --param fixes.interval --param fixes.sd
     """
     from .analysis.allocate import allocate_all, parse_weights
     from .analysis.gate import model_requirements
@@ -107,9 +125,16 @@ def allocate(model, require, weights, params, fmt, output):
         if not reqs:
             raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a "
                                    f"[[requirements]] array in the model file ({m.name!r} has none)")
+    predict = None
+    if filter_ or fix_texts or design_path is not None or omit:
+        from .cli_filter import filtered_model
+        from .filtering.allocation import filter_prediction
+
+        m, design = filtered_model(m, fix_texts, design_path, omit)
+        predict = filter_prediction(m, design=design, omit=omit)
     with progress_bar(f"allocating {len(params)} parameters for {len(reqs)} requirements", show=bool(params)) as bar:
         result = allocate_all(m, reqs, weights=parse_weights(weights, [s.name for s in m.sources]), params=params,
-                              progress=bar)
+                              progress=bar, predict=predict)
     emit_document(fmt, output, m, render=lambda f: render_allocation(result, f),
                   json_doc=lambda: allocation_json(result), sheets=lambda: {"allocation": columns_of(allocation_rows(result))})
 

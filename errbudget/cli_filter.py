@@ -90,6 +90,15 @@ def _fixes_and_design(m, fix_texts, design_path, omit):
     return fixes, design
 
 
+def filtered_model(m, fix_texts, design_path, omit):
+    """``allocate --filter``: the model with its fixes (``--fix`` replaces the model's ``[[fixes]]``, so that
+    ``fixes.interval`` / ``fixes.sd`` name them) and the design model (None: the truth as given)."""
+    from dataclasses import replace
+
+    fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
+    return replace(m, extra={**m.extra, "fixes": tuple(fixes)}), design
+
+
 def filter_montecarlo(m, times, *, filter_, aligned, fix_texts, design_path, omit, runs, seed, confidence,
                       velocity_sd=None):
     """``montecarlo --filter``: parse the filter options and run :func:`errbudget.filtering.montecarlo.simulate_filter`."""

@@ -175,7 +175,7 @@ def test_unknown_output_and_param(type1):
         allocate_param(type1, parse_requirement(REQ), "tuning.nothing")
 
 
-def test_param_discontinuity_and_validity(type1, monkeypatch):
+def test_param_discontinuity_and_validity(type1):
     import errbudget.analysis.allocate as alloc_mod
     from errbudget.errors import ModelError
 
@@ -183,19 +183,17 @@ def test_param_discontinuity_and_validity(type1, monkeypatch):
     limit = req.limit_rad(type1.earth.radius)
 
     def jump(model, requirement):  # the error jumps from L/2 to 2 L at delta = 0.3
-        return (0.5 * limit if model.tuning.mistuning < 0.3 else 2.0 * limit), []
+        return alloc_mod.Prediction((0.5 * limit if model.tuning.mistuning < 0.3 else 2.0 * limit), [])
 
-    monkeypatch.setattr(alloc_mod, "_predicted", jump)
-    p = allocate_param(type1, req, "tuning.mistuning")
+    p = allocate_param(type1, req, "tuning.mistuning", predict=jump)
     assert p.limited_by == "discontinuity" and p.max == pytest.approx(0.3, rel=1e-9, abs=0) and p.max < 0.3
 
     def unstable(model, requirement):  # met until the model stops being valid at delta = 0.7
         if model.tuning.mistuning >= 0.7:
             raise ModelError("the Schuler loop is unstable")
-        return 0.5 * limit, []
+        return alloc_mod.Prediction(0.5 * limit, [])
 
-    monkeypatch.setattr(alloc_mod, "_predicted", unstable)
-    p = allocate_param(type1, req, "tuning.mistuning")
+    p = allocate_param(type1, req, "tuning.mistuning", predict=unstable)
     assert p.limited_by == "validity" and p.max == pytest.approx(0.7, rel=1e-9, abs=0) and p.max < 0.7
 
 

@@ -38,6 +38,12 @@ equality for :math:`\\kappa = g(\\sum_i (w_i/\\sum w)\\, M_i / c_i^2)` (κ = 1 f
 root-sum-square). Its figures are reported as angles: metres divided by the
 Earth radius (``Allocation.radius``), so that a table's metres are the statistic's.
 A rate limit (``1 nmi/h @ 8 h``) is the limit at its time (``Requirement.limit_at_time``).
+
+The prediction is a function ``predict(model, requirement) -> Prediction`` (:class:`Prediction`), by
+default :func:`budget_prediction`, the free-inertial budget. A prediction may carry a *floor* f that
+no source magnitude changes (the fix noise of a filtered error,
+:class:`errbudget.filtering.allocation.FilterPrediction`): the sources then share the variance
+:math:`(L/k)^2 - f^2` instead of :math:`(L/k)^2`; the verification runs count it.
 """
 
 from __future__ import annotations
@@ -45,11 +51,11 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from ..errors import InputError, NumericalError
+from ..errors import InputError, NumericalError, RequirementError
 from ..model.parameters import Model
 from ..model.requirements import Requirement
 # The result types, re-exported here where callers have always found them.
-from .allocation import Allocation, ParamAllocation, RequirementCheck, SourceAllocation  # noqa: F401
+from .allocation import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
 
 #: Relative tolerance of the verification runs.
 VERIFY_RTOL = 1e-6
@@ -98,9 +104,9 @@ def parse_weights(text: str | None, names) -> dict[str, float]:
     return weights
 
 
-def _evaluate(model: Model, req: Requirement):
-    """k times the total at the requirement time, each contribution (rad), and (horizontal) each source's
-    north/east mean-square matrix (m², else None)."""
+def budget_prediction(model: Model, req: Requirement) -> Prediction:
+    """The free-inertial budget's prediction: k times the total at the requirement time, each contribution
+    (rad), and (horizontal) each source's north/east mean-square matrix (m², else None)."""
     from .budget import run_budget
 
     result = run_budget(model, [req.time])
@@ -111,16 +117,15 @@ def _evaluate(model: Model, req: Requirement):
         matrices = source_covariances(result, model)[:, 0]
         contributions = [float(statistic(req.statistic, m)) / radius for m in matrices]
         total = float(statistic(req.statistic, horizontal_covariance(result, model)[0])) / radius
-        return total, contributions, matrices
+        return Prediction(total, contributions, matrices)
     o = result.output_index(req.output)
     contributions = [float(c.rms[0, o]) for c in result.contributions]
-    return req.sigma * float(result.total_rms[0, o]), contributions, None
+    return Prediction(req.sigma * float(result.total_rms[0, o]), contributions)
 
 
-def _predicted(model: Model, req: Requirement) -> tuple[float, list[float]]:
-    """k times the total at the requirement time, and each contribution (rad; horizontal: m / radius)."""
-    total, contributions, _ = _evaluate(model, req)
-    return total, contributions
+def _alone(req: Requirement, c: float, floor: float) -> float:
+    """k times the total with one source's contribution ``c`` and the floor, rad."""
+    return req.sigma * math.hypot(c, floor)
 
 
 def _limit(model: Model, req: Requirement) -> float:
@@ -167,7 +172,7 @@ def _check(model: Model, req: Requirement) -> None:
 
 
 def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float] | None = None,
-             params=(), progress=None) -> Allocation:
+             params=(), progress=None, predict=None) -> Allocation:
     """The component-accuracy table of ``model`` for ``requirement``.
 
     Parameters
@@ -181,6 +186,8 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
         Dotted parameter keys to allocate as well (:func:`allocate_param`).
     progress : callable, optional
         ``progress(done, len(params))`` after each parameter's search.
+    predict : callable, optional
+        ``predict(model, requirement) -> Prediction``; default :func:`budget_prediction`.
 
     Returns
     -------
@@ -189,7 +196,7 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     Raises
     ------
     RequirementError
-        If the model has no such output.
+        If the model has no such output, or the prediction's floor alone exceeds the limit.
     NumericalError
         If a verification run does not meet the requirement with equality.
 
@@ -203,10 +210,15 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     """
     _check(model, requirement)
     req = requirement
+    predict = budget_prediction if predict is None else predict
     limit = _limit(model, req)
-    budget = limit / req.sigma            # the total RMS allowed, rad
     weights = parse_weights(None, [s.name for s in model.sources]) if weights is None else dict(weights)
-    predicted, contributions, mats = _evaluate(model, req)
+    now = predict(model, req)
+    predicted, contributions, mats, floor = now.total, now.contributions, now.matrices, now.floor
+    if req.sigma * floor >= limit:
+        raise RequirementError(f"{floor * req.sigma:.6g} rad ({now.basis or 'the floor'}: what no source changes) "
+                               f"already reaches the limit {limit:.6g} rad", field=req.text)
+    budget = math.sqrt((limit / req.sigma) ** 2 - floor ** 2)     # the sources' RMS allowed, rad
 
     # sensitivities s_i = c_i / |v_i|; a source of magnitude 0 is run at one display unit
     zero = {s.name: s.unit_scale for s in model.sources if s.value == 0}
@@ -214,7 +226,8 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     probe = dict(zip(names, contributions))
     matrices = dict(zip(names, mats)) if mats is not None else {}
     if zero:
-        _, probe_c, probe_m = _evaluate(_with_values(model, zero), req)
+        zp = predict(_with_values(model, zero), req)
+        probe_c, probe_m = zp.contributions, zp.matrices
         probe.update({s.name: c for s, c in zip(model.sources, probe_c) if s.name in zero})
         if probe_m is not None:
             matrices.update({s.name: m for s, m in zip(model.sources, probe_m) if s.name in zero})
@@ -237,13 +250,13 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     # verification: each alone_max alone gives the limit; the allocation together gives the limit
     finite_alone = {n: v for n, v in alone.items() if math.isfinite(v)}
     if finite_alone:
-        _, check_c = _predicted(_with_values(model, finite_alone), req)
-        for s, c in zip(model.sources, check_c):
+        check = predict(_with_values(model, finite_alone), req)
+        for s, c in zip(model.sources, check.contributions):
             if s.name in finite_alone:
-                _verify(f"source {s.name!r} alone", req.sigma * c, limit)
+                _verify(f"source {s.name!r} alone", _alone(req, c, check.floor), limit)
     finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
     if active and w_total > 0:
-        predicted_allocated, _ = _predicted(_with_values(model, finite), req)
+        predicted_allocated = predict(_with_values(model, finite), req).total
         _verify("the joint allocation", predicted_allocated, limit)
     else:
         predicted_allocated = 0.0
@@ -254,21 +267,21 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
         weight=weights.get(s.name, 1.0), allocated=allocated[s.name]) for i, s in enumerate(model.sources))
     param_rows = []
     for key in params:   # the costly part: a root search per parameter
-        param_rows.append(allocate_param(model, req, key))
+        param_rows.append(allocate_param(model, req, key, predict=predict))
         if progress is not None:
             progress(len(param_rows), len(params))
     param_rows = tuple(param_rows)
     return Allocation(model=model.name, requirement=req, limit=limit, predicted=predicted,
                       predicted_allocated=predicted_allocated, sources=rows, params=param_rows,
-                      radius=_radius(model, req))
+                      radius=_radius(model, req), floor=floor, basis=now.basis)
 
 
 def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None = None,
-                 params=(), progress=None) -> Allocation:
+                 params=(), progress=None, predict=None) -> Allocation:
     """The component-accuracy table of ``model`` meeting *every* one of ``requirements``.
 
     ``progress(done, total)``, if given, is called after each parameter's search
-    (``total`` = requirements x ``params``), as by :func:`allocate`.
+    (``total`` = requirements x ``params``), as by :func:`allocate`; ``predict`` as there.
 
     Each requirement j alone gives magnitudes :math:`v_i^j` (:func:`allocate`).
     The allocation that meets them all takes, per source, the smallest:
@@ -308,7 +321,9 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
     def tick(j):
         return None if progress is None else (lambda done, _: progress(j * len(params) + done, len(reqs) * len(params)))
 
-    singles = [allocate(model, r, weights=weights, params=params, progress=tick(j)) for j, r in enumerate(reqs)]
+    predict = budget_prediction if predict is None else predict
+    singles = [allocate(model, r, weights=weights, params=params, progress=tick(j), predict=predict)
+               for j, r in enumerate(reqs)]
     if len(singles) == 1:
         return singles[0]
     alone = {s.name: min(a.sources[i].alone_max for a in singles) for i, s in enumerate(singles[0].sources)}
@@ -319,12 +334,13 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
     for a in singles:
         req = a.requirement
         if finite_alone:
-            _, check_c = _predicted(_with_values(model, finite_alone), req)
-            for s, c in zip(model.sources, check_c):
-                if s.name in finite_alone and req.sigma * c > a.limit * (1 + VERIFY_RTOL):
+            check = predict(_with_values(model, finite_alone), req)
+            for s, c in zip(model.sources, check.contributions):
+                got = _alone(req, c, check.floor)
+                if s.name in finite_alone and got > a.limit * (1 + VERIFY_RTOL):
                     raise NumericalError(f"source {s.name!r} alone at {finite_alone[s.name]:.9g}: the budget gives "
-                                         f"{req.sigma * c:.9g} rad against the limit {a.limit:.9g} rad of {req.text!r}")
-        joint = _predicted(_with_values(model, finite), req)[0] if finite else 0.0
+                                         f"{got:.9g} rad against the limit {a.limit:.9g} rad of {req.text!r}")
+        joint = predict(_with_values(model, finite), req).total if finite else _alone(req, 0.0, a.floor)
         if joint > a.limit * (1 + VERIFY_RTOL):
             raise NumericalError(f"the joint allocation gives {joint:.9g} rad against the limit {a.limit:.9g} rad "
                                  f"of {req.text!r} (relative tolerance {VERIFY_RTOL:g})")
@@ -341,7 +357,8 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
                    params=tuple(param_rows), checks=tuple(checks))
 
 
-def allocate_param(model: Model, requirement: Requirement, key: str, *, start: float | None = None) -> ParamAllocation:
+def allocate_param(model: Model, requirement: Requirement, key: str, *, start: float | None = None,
+                   predict=None) -> ParamAllocation:
     """The largest value of parameter ``key`` at which ``model`` meets ``requirement``.
 
     Every source keeps its magnitude. From the current value (or ``start``) the
@@ -349,7 +366,8 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     fails at the current value); from :data:`DEFAULT_START` (current value 0) it
     grows tenfold per step. The crossing is solved with
     :func:`scipy.optimize.brentq` and verified; a factor :data:`MAX_GROWTH` without
-    failure is reported as unbounded.
+    failure is reported as unbounded. ``predict`` as in :func:`allocate`; one with a method
+    ``allocate_param(model, requirement, key)`` answers the keys it knows itself (a fix interval).
 
     Raises
     ------
@@ -363,6 +381,13 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     _check(model, requirement)
     req = requirement
     pk = resolve_key(model, key)
+    own = getattr(predict, "allocate_param", None)
+    answer = own(model, req, pk) if own is not None else None
+    if answer is not None:
+        return answer
+    if pk.section == "fixes" and predict in (None, budget_prediction):
+        raise InputError("a fix parameter needs the filtered error: add --filter (or --fix)", field=pk.key)
+    predict = budget_prediction if predict is None else predict
     limit = _limit(model, req)
     current = get_value(model, pk)
 
@@ -372,7 +397,7 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
             m = with_value(model, pk, v, check=False)   # the budget below rejects an unstable loop
             if not m.kmr > 0:
                 return None
-            return _predicted(m, req)[0] - _limit(m, req)   # a length limit follows r
+            return predict(m, req).total - _limit(m, req)   # a length limit follows r
         except InputError:
             return None
 

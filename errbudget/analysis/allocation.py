@@ -11,6 +11,35 @@ from dataclasses import dataclass
 from ..model.keys import shown as _shown
 from ..model.requirements import Requirement
 
+
+@dataclass(frozen=True)
+class Prediction:
+    """What an allocation's prediction function returns for one model and requirement.
+
+    The default is the free-inertial budget (:mod:`errbudget.analysis.allocate`); the filtered
+    error (:class:`errbudget.filtering.allocation.FilterPrediction`) is the other.
+
+    Attributes
+    ----------
+    total : float
+        k times the total RMS (or the horizontal statistic) at the requirement time, rad.
+    contributions : list of float
+        Each source's contribution, in ``model.sources`` order, rad; proportional to the source's magnitude.
+    matrices : list or None
+        Horizontal requirements: each source's north/east mean-square matrix, m² (else None).
+    floor : float
+        RMS of what no source magnitude changes (the noise of fixes), rad: the total is
+        ``k * sqrt(sum c_i**2 + floor**2)``; 0 for the budget.
+    basis : str
+        One sentence naming the error the requirement is checked against (empty: the budget's total).
+    """
+
+    total: float
+    contributions: list
+    matrices: list | None = None
+    floor: float = 0.0
+    basis: str = ""
+
 @dataclass(frozen=True)
 class SourceAllocation:
     """One source's row of the component-accuracy table (SI unless the attribute says display).
@@ -114,6 +143,8 @@ class Allocation:
     params: tuple[ParamAllocation, ...] = ()
     radius: float = 6.4e6
     checks: tuple["RequirementCheck", ...] = ()
+    floor: float = 0.0
+    basis: str = ""
 
     @property
     def met(self) -> bool:

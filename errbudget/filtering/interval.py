@@ -24,7 +24,8 @@ PEAK_POINTS = 16
 
 
 def peak_error(model, fix: Fix, outputs, *, until: float, design=None, omit=(), fixes=()) -> float:
-    """Largest actual RMS of ``outputs`` (their RSS), rad, over ``(0, until]`` s with ``fix`` (plus ``fixes``)."""
+    """Largest actual RMS of ``outputs`` (their RSS), rad, over ``(0, until]`` s with ``fix`` (plus the other
+    fix series ``fixes``, unchanged)."""
     step = min(fix.interval, until) / PEAK_POINTS
     times = step * np.arange(1, int(np.ceil(until / step)) + 1)
     times[-1] = min(times[-1], until)
@@ -35,27 +36,35 @@ def peak_error(model, fix: Fix, outputs, *, until: float, design=None, omit=(), 
 
 
 def longest_interval(model, fix: Fix, limit: float, *, outputs, until: float = 86400.0, lo: float = 60.0,
-                     tol: float = 0.01, design=None, omit=()) -> float:
+                     tol: float = 0.01, design=None, omit=(), fixes=(), exact: bool = False) -> float:
     """The longest fix interval (fixes from one interval on) whose peak error stays <= ``limit`` rad.
 
     Bisection on the interval between ``lo`` and ``until`` s to a relative ``tol``, assuming the
-    peak grows with the interval (it does for the shipped models; the result is checked).
+    peak grows with the interval (it does for the shipped models; the result is checked). With
+    ``exact`` the last bracket is solved for equality, peak = ``limit``, by
+    :func:`scipy.optimize.brentq` (the peak is continuous in the interval). ``fixes`` are other
+    fix series, kept as they are. ``until`` itself means no fix is needed before ``until``.
 
     Raises
     ------
     InputError
         If even fixes every ``lo`` s exceed the limit (the limit is below the fix noise's floor).
     """
-    def ok(interval: float) -> bool:
+    def excess(interval: float) -> float:
         trial = replace(fix, interval=interval, start=interval)
-        return peak_error(model, trial, outputs, until=until, design=design, omit=omit) <= limit
+        return peak_error(model, trial, outputs, until=until, design=design, omit=omit, fixes=fixes) - limit
 
-    if ok(until):
+    if excess(until) <= 0:
         return float(until)
     a, b = lo, until                              # ok(a) is checked last: short intervals are the costly runs
     while b - a > tol * a:
         mid = np.sqrt(a * b)
-        a, b = (mid, b) if ok(mid) else (a, mid)
-    if a == lo and not ok(lo):
+        a, b = (mid, b) if excess(mid) <= 0 else (a, mid)
+    f_a = excess(a) if exact or a == lo else -1.0
+    if a == lo and f_a > 0:
         raise InputError(f"even a fix every {lo:g} s exceeds the limit {limit:.4g} rad", field="limit")
+    if exact and f_a < 0:
+        from scipy.optimize import brentq
+
+        a = brentq(excess, a, b, xtol=1e-12 * b, rtol=1e-12, maxiter=100)
     return float(a)

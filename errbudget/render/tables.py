@@ -81,6 +81,7 @@ def allocation_json(a) -> dict:
         "predicted_rad": a.predicted,
         "met": a.met,
         "predicted_allocated_rad": a.predicted_allocated,
+        **({"basis": a.basis, "floor_rad": a.floor} if a.basis else {}),
         "sources": [
             {"name": s.name, "unit": s.unit, "value": s.shown(s.value),
              "alone_max": _shown(s.alone_max, s.unit_scale), "allocated": _shown(s.allocated, s.unit_scale),
@@ -149,6 +150,9 @@ def allocation_markdown(a) -> str:
                 if req.unit not in ("", "rad", "m") else "") + ".",
              f"The model as it is predicts {a.predicted:.6g} rad ({a.predicted * arcsec:.4g} arcsec): "
              f"{'met' if a.met else 'NOT met'} (ratio {a.predicted / a.limit:.4f}).", "",
+             *([f"Checked against {a.basis}. The fix noise, {a.floor * arcsec:.4g} arcsec RMS, is a floor no source "
+                "magnitude changes: the sources share the rest of the variance budget, and `alone max` keeps it.", ""]
+               if a.basis else []),
              "`alone max` is the largest magnitude that meets the requirement with every other source at zero; "
              "`allocated` is a joint allocation that meets it with equality, each source taking the share "
              "weight / sum of weights of the variance budget. Both were checked by running the budget again.", ""]
@@ -159,6 +163,8 @@ def allocation_markdown(a) -> str:
                      "weights of the variance budget) that meets that requirement with equality. So every "
                      "requirement holds, with margin where another requirement binds a source harder. Both were "
                      "checked by running the budget again.")
+    if a.basis:    # the verification runs were runs of the filter
+        lines[-2] = lines[-2].replace("running the budget again", "running the filter again")
     if a.checks:  # several requirements: the binding one above, every one here
         lines += [f"Every one of {len(a.checks)} requirements holds with both columns (the smallest magnitude "
                   "over the requirements):", ""]

@@ -1,0 +1,105 @@
+"""The filtered error as an allocation target: the prediction function ``allocate`` uses with fixes.
+
+:func:`errbudget.analysis.allocate.allocate` takes a prediction function; :class:`FilterPrediction`
+is the one that checks a requirement against the *actual* (closed-loop) estimation-error RMS of the
+onboard filter at the requirement time, instead of the free-inertial budget.
+
+The onboard filter is the filter **as designed**: its gains come from the design model given when
+the prediction is made (the truth model as it was, less ``omit``, or ``--design MODEL2``), and that
+design stays fixed while the allocation scales the truth's source magnitudes (and while a parameter
+search moves a truth parameter). With the design fixed the closed loop is linear in each truth
+source, so each row of the filter's error budget is proportional to its source's magnitude — the
+property the allocation's exact inversion needs. The fix-noise rows do not scale: they are the
+prediction's *floor*, which the sources' variance budget leaves out. The fixes themselves (their
+interval and SD) belong to the aiding sensor: the filter knows them, so ``fixes.interval`` and
+``fixes.sd`` change truth and design together.
+
+At a fix time the requirement is checked just before the fix (the top of the sawtooth). A fix
+interval is allocated against the peak of the sawtooth over ``(0, t]`` for the requirement time t
+(:func:`errbudget.filtering.interval.longest_interval`): at t alone, a longer interval could win
+by putting a fix just before t.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from ..analysis.allocation import ParamAllocation, Prediction
+from ..errors import InputError, RequirementError
+from ..model.parameters import Model
+from .fixes import model_fixes
+from .run import run_filter
+
+
+@dataclass(frozen=True)
+class FilterPrediction:
+    """``predict(model, requirement)`` on the filtered error (see the module docstring).
+
+    Attributes
+    ----------
+    design : Model
+        The onboard filter's model, fixed.
+    omit : tuple of str
+        Sources of ``design`` the filter does not model.
+    label : str
+        How the design was given, for the allocation's ``basis`` sentence.
+    """
+
+    design: Model
+    omit: tuple[str, ...] = ()
+    label: str = ""
+
+    def __call__(self, model: Model, req) -> Prediction:
+        """The actual RMS of ``req.output`` at ``req.time`` (just before a fix there) with ``model``'s fixes."""
+        if req.horizontal:
+            raise RequirementError("expected an output requirement (OUTPUT <= VALUE @ TIME) with the filtered "
+                                   f"error; a horizontal statistic is not allocated on it, found {req.text!r}",
+                                   field="--require")
+        fixes = model_fixes(model)
+        result = run_filter(model, [req.time], fixes=fixes, design=self.design, omit=self.omit)
+        k = [j for j, t in enumerate(result.times) if t == req.time][0]     # the first: before a fix there
+        o = result.output_index(req.output)
+        by_name = {c.name: float(c.rms[k, o]) for c in result.contributions}
+        contributions = [by_name[s.name] for s in model.sources]
+        names = {s.name for s in model.sources}
+        floor = math.sqrt(sum(v**2 for n, v in by_name.items() if n not in names))
+        fixes_text = "; ".join(f.text or f.label for f in fixes)
+        basis = (f"the actual estimation error of the onboard filter ({self.label}; fixes: {fixes_text}), "
+                 "its design fixed as given while the truth's magnitudes change")
+        return Prediction(req.sigma * float(result.total_rms[k, o]), contributions, floor=floor, basis=basis)
+
+    def allocate_param(self, model: Model, req, pk) -> ParamAllocation | None:
+        """A fix interval's allocation (the longest interval whose sawtooth stays inside the limit up to the
+        requirement time); None for every other key (the allocator's own search)."""
+        if pk.section != "fixes" or pk.field != "interval":
+            return None
+        from ..analysis.horizontal import output_radius
+        from .interval import longest_interval, peak_error
+
+        fixes = list(model_fixes(model))
+        fix = fixes.pop(int(pk.name))
+        limit = req.limit_rad(output_radius(model, req.output)) / req.sigma
+        common = dict(outputs=[req.output], until=req.time, design=self.design, omit=self.omit, fixes=fixes)
+        try:
+            best = longest_interval(model, fix, limit, tol=1e-3, exact=True, **common)
+        except InputError:
+            peak = peak_error(model, replace(fix, interval=60.0, start=60.0), **common)
+            return ParamAllocation(pk.key, pk.unit, pk.unit_scale, fix.interval, math.nan, "infeasible",
+                                   req.sigma * peak)
+        if best >= req.time:     # no fix is needed before the requirement time
+            peak = peak_error(model, replace(fix, interval=req.time, start=req.time), **common)
+            return ParamAllocation(pk.key, pk.unit, pk.unit_scale, fix.interval, math.inf, "unbounded",
+                                   req.sigma * peak)
+        peak = peak_error(model, replace(fix, interval=best, start=best), **common)
+        return ParamAllocation(pk.key, pk.unit, pk.unit_scale, fix.interval, best, "requirement", req.sigma * peak)
+
+
+def filter_prediction(model: Model, *, design: Model | None = None, omit=()) -> FilterPrediction:
+    """The prediction of ``model``'s onboard filter: ``design`` (default the truth model as it is now) less
+    ``omit``, fixed from now on."""
+    if design is None:
+        label = "design = truth" if not omit else f"design = truth without {', '.join(omit)}"
+    else:
+        label = f"design model {design.path or design.name}" + (f" without {', '.join(omit)}" if omit else "")
+    return FilterPrediction(design=model if design is None else design, omit=tuple(omit), label=label)

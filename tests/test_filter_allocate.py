@@ -1,0 +1,176 @@
+"""Allocation on the filtered error: the closed loop is linear in each truth source (design fixed), and the
+allocated magnitudes, put back into the model, give a filter result meeting the requirement with equality."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from clihelpers import run
+from errbudget.analysis.allocate import allocate
+from errbudget.filtering.allocation import filter_prediction
+from errbudget.filtering.fixes import parse_fix
+from errbudget.filtering.run import run_filter
+from errbudget.model.requirements import parse_requirement
+from modelhelpers import make, model_text
+
+SOURCES = [
+    {"name": "gyro unbalance", "acts_on": "float_torque", "kind": "random_constant", "value": "0.01 deg/h"},
+    {"name": "gyro random drift", "acts_on": "float_torque", "kind": "white", "value": "0.001 deg/sqrt(h)"},
+    {"name": "resolver error", "acts_on": "resolver", "kind": "gauss_markov", "value": "5 arcsec",
+     "correlation_time": "10 min"},
+]
+FIX = "nav_error 100 m every 30 min"
+REQ = "nav_error <= 0.3 nmi @ 2 h"     # 2 h is a fix time: checked just before the fix
+
+
+def _with_fixes(model, text=FIX):
+    return replace(model, extra={**model.extra, "fixes": (parse_fix(text),)})
+
+
+def _values(model, values):
+    return model.with_sources(replace(s, value=values[s.name]) if s.name in values else s for s in model.sources)
+
+
+def _actual(truth, design, req, omit=()):
+    """k times the actual RMS at the requirement time, just before a fix there (the first record at t)."""
+    r = run_filter(truth, [req.time], design=design, omit=omit)
+    k = list(r.times).index(req.time)
+    return req.sigma * float(r.total_rms[k, r.output_index(req.output)])
+
+
+@pytest.fixture(scope="module")
+def model():
+    return _with_fixes(make("type1", SOURCES))
+
+
+@pytest.mark.parametrize("omit", [(), ("gyro unbalance",)], ids=["optimal", "suboptimal"])
+def test_rows_scale_with_their_source_when_the_design_stays(model, omit):
+    """Truth magnitudes scaled by a_i, the design as given: row i is a_i times what it was, every row's
+    square adds up to the total's, and the fix-noise row does not change."""
+    times = [600.0, 3000.0, 7200.0]
+    base = run_filter(model, times, design=model, omit=omit)
+    scale = {"gyro unbalance": 3.0, "gyro random drift": 0.25, "resolver error": 7.0}
+    scaled = _values(model, {s.name: s.value * scale[s.name] for s in model.sources})
+    got = run_filter(scaled, times, design=model, omit=omit)
+    for row in base.contributions:
+        a = scale.get(row.name, 1.0)
+        np.testing.assert_allclose(got.contribution(row.name).rms, a * row.rms, rtol=1e-9, atol=1e-18)
+    rss = np.sqrt(sum(c.rms**2 for c in got.contributions))
+    np.testing.assert_allclose(rss, got.total_rms, rtol=1e-9)
+    # the design follows the truth only when asked: then the gains change, and the rows do not scale
+    follow = run_filter(scaled, times, omit=omit)
+    assert not np.allclose(follow.contribution("gyro unbalance").rms, got.contribution("gyro unbalance").rms,
+                           rtol=1e-6)
+
+
+@pytest.mark.parametrize("omit", [(), ("resolver error",)], ids=["optimal", "suboptimal"])
+@pytest.mark.parametrize("sigma", [1.0, 2.0])
+def test_alone_and_allocated_put_back_meet_the_requirement_with_equality(model, omit, sigma):
+    req = parse_requirement(REQ + (f", {sigma:g} sigma" if sigma != 1 else ""))
+    a = allocate(model, req, predict=filter_prediction(model, omit=omit))
+    limit = req.limit_rad(model.earth.radius)
+    assert a.limit == pytest.approx(limit, rel=1e-12)
+    assert a.floor > 0
+    for s in a.sources:       # each alone (every other source at zero), the fix noise as always
+        assert math.isfinite(s.alone_max)
+        alone = _values(model, {t.name: (s.alone_max if t.name == s.name else 0.0) for t in model.sources})
+        assert _actual(alone, model, req, omit) == pytest.approx(limit, rel=1e-6, abs=0)
+    together = _values(model, {s.name: s.allocated for s in a.sources})
+    assert _actual(together, model, req, omit) == pytest.approx(limit, rel=1e-6, abs=0)
+    assert a.predicted == pytest.approx(_actual(model, model, req, omit), rel=1e-12)
+
+
+def test_fix_sd_and_interval_parameters(model):
+    req = parse_requirement(REQ)
+    limit = req.limit_rad(model.earth.radius)
+    a = allocate(model, req, predict=filter_prediction(model), params=["fixes.sd", "fixes.interval"])
+    sd, interval = a.params
+    assert sd.limited_by == "requirement" and interval.limited_by == "requirement"
+    fix = parse_fix(FIX)
+    trial = _with_fixes(model, FIX)
+    trial = replace(trial, extra={**trial.extra, "fixes": (replace(fix, sd=sd.max),)})
+    assert _actual(trial, model, req) == pytest.approx(limit, rel=1e-6, abs=0)
+    # the interval: the sawtooth's peak over (0, 2 h], on a grid of its own, reaches the limit and no more
+    def peak(dt):
+        f = replace(fix, interval=dt, start=dt)
+        times = np.union1d(np.linspace(1.0, req.time, 2001), dt * np.arange(1, int(req.time // dt) + 1))
+        r = run_filter(model, times[times <= req.time], fixes=[f], design=model)
+        return float(np.max(r.total_rms[:, r.output_index("nav_error")]))
+    assert peak(interval.max) == pytest.approx(limit, rel=2e-3)
+    assert peak(interval.max) <= limit * (1 + 1e-6) < peak(1.05 * interval.max)
+
+
+def _file(tmp_path, extra=""):
+    path = tmp_path / "m.toml"
+    path.write_text(model_text("type1", SOURCES) + extra)
+    return str(path)
+
+
+FIXES = '[[fixes]]\noutputs = ["nav_error"]\nsd = "100 m"\ninterval = "30 min"\n'
+
+
+def test_cli_filter_switch_uses_the_model_fixes_and_equals_fix(tmp_path):
+    switch = run("allocate", _file(tmp_path, FIXES), "--require", REQ, "--filter", "--format", "json")
+    assert switch.returncode == 0, switch.stderr
+    given = run("allocate", _file(tmp_path), "--require", REQ, "--fix", FIX, "--format", "json")
+    assert given.returncode == 0, given.stderr
+    a, b = json.loads(switch.stdout), json.loads(given.stdout)
+    assert a["sources"] == b["sources"] and a["floor_rad"] == b["floor_rad"] > 0
+    assert "onboard filter (design = truth" in a["basis"]
+    assert a["predicted_allocated_rad"] == pytest.approx(a["limit_rad"], rel=1e-6)
+    free = json.loads(run("allocate", _file(tmp_path), "--require", REQ, "--format", "json").stdout)
+    assert "basis" not in free and free["sources"][0]["alone_max"] < a["sources"][0]["alone_max"]
+
+
+def test_cli_design_omit_and_design_file(tmp_path):
+    omit = run("allocate", _file(tmp_path), "--require", REQ, "--fix", FIX, "--design-omit", "resolver error",
+               "--format", "json")
+    assert omit.returncode == 0, omit.stderr
+    assert "without resolver error" in json.loads(omit.stdout)["basis"]
+    design = tmp_path / "design.toml"
+    design.write_text(model_text("type1", SOURCES[:2]))
+    r = run("allocate", _file(tmp_path), "--require", REQ, "--fix", FIX, "--design", str(design))
+    assert r.returncode == 0, r.stderr
+    assert "design model" in r.stdout and "running the filter again" in r.stdout
+    assert "The fix noise," in r.stdout
+
+
+def test_cli_fix_parameters(tmp_path):
+    r = run("allocate", _file(tmp_path), "--require", REQ, "--fix", FIX, "--param", "fixes.interval",
+            "--param", "fixes.sd", "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.splitlines() if line.startswith("param,")]
+    assert [row[1] for row in rows] == ["fixes.interval", "fixes.sd"]
+    assert all(row[-1] == "requirement" for row in rows)
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--require", REQ, "--param", "fixes.interval"), "has no [[fixes]]"),
+    (("--require", "nav_error <= 1 m @ 2 h", "--fix", FIX), "already reaches the limit"),
+])
+def test_cli_errors_exit_2(tmp_path, args, message):
+    r = run("allocate", _file(tmp_path), *args)
+    assert r.returncode == 2 and r.stdout == ""
+    assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_cli_filter_without_fixes_is_a_usage_error(tmp_path):
+    r = run("allocate", _file(tmp_path), "--require", REQ, "--filter")
+    assert r.returncode == 2 and r.stdout == "" and "no fixes" in r.stderr
+
+
+def test_cli_horizontal_with_the_filter_exit_2():
+    r = run("allocate", "type1-3axis", "--require", "horizontal CEP50 <= 1 nmi @ 1 h", "--fix",
+            "north,east 50 m every 1 h")
+    assert r.returncode == 2 and r.stdout == ""
+    assert "horizontal statistic is not allocated" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_cli_fix_parameter_without_the_filter_exit_2(tmp_path):
+    r = run("allocate", _file(tmp_path, FIXES), "--require", REQ, "--param", "fixes.sd")
+    assert r.returncode == 2 and "needs the filtered error" in r.stderr

@@ -5,7 +5,8 @@ check that the script itself starts, maps exit codes through ``sys.exit`` and ke
 apart. Never through PATH: ``sys.executable -m errbudget`` with this checkout first on PYTHONPATH.
 
 One success on stdout (budget), one input error through ``sys.exit`` (gate), progress on stderr beside
-data on stdout (montecarlo) and matplotlib's backend in a fresh process (plot). Each fresh process costs
+data on stdout (montecarlo, filter: filterpy imported in a fresh process) and matplotlib's backend in a
+fresh process (plot). Each fresh process costs
 seconds of start-up, so the other commands run in-process only (test_cli*.py, test_alignment_cli.py,
 test_publish.py for ``report``). The processes are started together when the module begins (on two
 cores they overlap) and each test waits for its own. Other real-process checks live where the process
@@ -40,6 +41,7 @@ def commands(tmp: pathlib.Path) -> dict[str, list[str]]:
         "plot": ["plot", "type1-paper", "-o", str(tmp / "b.svg"), "--until", "2h"],
         "montecarlo": ["montecarlo", "type2-paper", "--runs", "100", "--seed", "1", "--at", "1h",
                        "--format", "json", "--progress"],
+        "filter": ["--verbose", "filter", "--fix", "nav_error 100 m every 30 min", "--at", "1h", "--format", "json"],
     }
 
 
@@ -105,3 +107,11 @@ def test_montecarlo_progress_on_stderr(script):
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["runs"] == 100
     assert "errbudget: simulating 100 runs: 100%" in r.stderr
+
+
+def test_filter_json_on_stdout_progress_on_stderr(script):
+    r = script("filter")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["phases"] == ["before", "after", "before", "after"] and doc["outputs"] == ["nav_error"]
+    assert "errbudget: filtering: 100%" in r.stderr

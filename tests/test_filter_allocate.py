@@ -174,3 +174,32 @@ def test_cli_horizontal_with_the_filter_exit_2():
 def test_cli_fix_parameter_without_the_filter_exit_2(tmp_path):
     r = run("allocate", _file(tmp_path, FIXES), "--require", REQ, "--param", "fixes.sd")
     assert r.returncode == 2 and "needs the filtered error" in r.stderr
+
+
+def test_a_truth_parameter_with_the_design_as_given():
+    """tuning.mistuning moves the truth's loop; the onboard filter keeps the design's: its plant differs."""
+    from errbudget.model.keys import resolve_key, with_value
+
+    model = _with_fixes(make("type1", SOURCES, tuning={"mistuning": 0.01}))
+    req = parse_requirement(REQ)
+    a = allocate(model, req, predict=filter_prediction(model), params=["tuning.mistuning"])
+    (p,) = a.params
+    assert p.limited_by == "requirement" and p.max > model.tuning.mistuning
+    truth = with_value(model, resolve_key(model, "tuning.mistuning"), p.max)
+    assert _actual(truth, model, req) == pytest.approx(req.limit_rad(model.earth.radius), rel=1e-6, abs=0)
+
+
+def test_no_fix_needed_before_the_requirement_time_is_unbounded(model):
+    req = parse_requirement("nav_error <= 20 nmi @ 2 h")
+    (p,) = allocate(model, req, predict=filter_prediction(model), params=["fixes.interval"]).params
+    assert p.limited_by == "unbounded" and p.max == math.inf
+
+
+def test_cli_several_requirements_with_the_filter(tmp_path):
+    r = run("allocate", _file(tmp_path), "--require", REQ, "--require", "nav_error <= 0.4 nmi @ 3 h",
+            "--fix", FIX, "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    checks = doc["requirements"]
+    assert len(checks) == 2 and all(c["predicted_allocated_rad"] <= c["limit_rad"] * (1 + 1e-6) for c in checks)
+    assert max(c["predicted_allocated_rad"] / c["limit_rad"] for c in checks) == pytest.approx(1.0, rel=1e-6)

@@ -10,6 +10,7 @@ from test_accuracy_docstrings import _documented
 MODULES = ["errbudget.filtering.fixes", "errbudget.filtering.system", "errbudget.filtering.timeline",
            "errbudget.filtering.design", "errbudget.filtering.closedloop", "errbudget.filtering.run",
            "errbudget.filtering.interval", "errbudget.filtering.params", "errbudget.filtering.montecarlo",
+           "errbudget.filtering.allocation",
            "errbudget.render.filter"]
 
 
@@ -31,4 +32,5 @@ def test_documented_parameters_exist(qualname, func):
 def test_the_check_sees_the_filter_parameters():
     from errbudget.filtering.run import run_filter
 
-    assert {"model", "times", "fixes", "design", "omit", "initial_sd"} <= _documented(inspect.getdoc(run_filter))
+    assert {"model", "times", "fixes", "design", "omit", "initial_sd", "progress"} <= \
+        _documented(inspect.getdoc(run_filter))

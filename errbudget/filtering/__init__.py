@@ -12,6 +12,7 @@ module             concept
 ``run``            :func:`run_filter`, the one call the command line makes
 ``interval``       the peak of the sawtooth and the longest fix interval inside a limit
 ``params``         ``fixes.interval`` / ``fixes.sd`` sweep keys and ``filtered …`` metrics (hooks)
+``allocation``     the filtered error as ``allocate``'s prediction (design fixed as given)
 ``montecarlo``     simulated truth and fixes through filterpy's gains, against the prediction
 =================  ======================================================================
 

@@ -163,6 +163,23 @@ def test_montecarlo_filter_markdown_labels_each_fix_before_and_after(tmp_path):
                                                            "1 h before fix", "1 h after fix"]
 
 
+def test_montecarlo_filter_verdict_names_the_record_of_a_fix():
+    from dataclasses import replace
+
+    import numpy as np
+
+    from errbudget.filtering.fixes import parse_fix
+    from errbudget.filtering.montecarlo import simulate_filter
+    from errbudget.model.modelfile import resolve
+    from errbudget.render.checks import montecarlo_verdict
+
+    mc = simulate_filter(resolve("type1-paper"), [3600.0], runs=20, seed=1, fixes=[parse_fix(FIX)])
+    within = np.ones_like(mc.total.within)
+    within[1, 0] = False                                  # the record just after the fix at 30 min
+    verdict = montecarlo_verdict(replace(mc, total=replace(mc.total, within=within)))
+    assert "filter error (actual) nav_error at 30 min after fix" in verdict
+
+
 def test_montecarlo_filter_against_the_belief_of_a_suboptimal_filter_fails():
     """The band has power: the suboptimal filter's *believed* RMS is not what the runs show."""
     import numpy as np

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .. import units
 from .budget import time_label, to_csv, to_json
 from .writers import columns_of, markdown_table
@@ -46,8 +48,10 @@ def montecarlo_verdict(result) -> str:
              f"Bonferroni over {result.comparisons} comparisons ({percent(result.level)} each)")
     if result.consistent:
         return f"consistent: every sample RMS is inside its band; {basis}"
-    fails = result.failures()
-    where = "; ".join(f"{name} {output} at {time_label(t)}" for name, output, t in fails[:5])
+    labels = record_labels(result.times)          # a fix's two records told apart
+    fails = [(row.name, result.outputs[o], labels[k]) for row in (*result.rows, result.total)
+             for k, o in zip(*np.nonzero(~row.within))]
+    where = "; ".join(f"{name} {output} at {label}" for name, output, label in fails[:5])
     more = f" and {len(fails) - 5} more" if len(fails) > 5 else ""
     return f"INCONSISTENT: {len(fails)} sample RMS outside the band: {where}{more}; {basis}"
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import click
 
 from .cli import MODEL_ARG, grid_options, load_model, output_times
-from .cli_ci import emit_document, output_options
+from .cli_ci import emit_document, output_options, progress_bar
 
 
 @click.command("filter")
@@ -59,7 +59,9 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
-    result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd))
+    with progress_bar("filtering") as bar:
+        result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd),
+                            progress=bar)
     if plot_path is not None:
         plot_filter(result, plot_path)
     emit_document(fmt, output, m, render=lambda f: render_filter(result, f), json_doc=lambda: filter_json(result),
@@ -86,6 +88,15 @@ def _fixes_and_design(m, fix_texts, design_path, omit):
                                "section in the model file")
     design = load_model(design_path) if design_path is not None else None
     return fixes, design
+
+
+def filtered_model(m, fix_texts, design_path, omit):
+    """``allocate --filter``: the model with its fixes (``--fix`` replaces the model's ``[[fixes]]``, so that
+    ``fixes.interval`` / ``fixes.sd`` name them) and the design model (None: the truth as given)."""
+    from dataclasses import replace
+
+    fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
+    return replace(m, extra={**m.extra, "fixes": tuple(fixes)}), design
 
 
 def filter_montecarlo(m, times, *, filter_, aligned, fix_texts, design_path, omit, runs, seed, confidence,

@@ -196,3 +196,21 @@ def test_budget_does_not_import_dask():
                        cwd=Path(__file__).resolve().parents[1])
     assert r.returncode == 0, r.stderr
     assert r.stdout.splitlines()[-1] == "[]"
+
+
+def test_horizontal_metrics_are_not_scaled_but_evaluated_on_each_point():
+    """A CEP of the summed 2x2 covariance is not a root-sum-square of per-source RMS values: each grid point
+    (also one that differs only in a magnitude) gives what the gate predicts for that point's own model."""
+    from errbudget.analysis.gate import evaluate
+    from errbudget.model.requirements import parse_requirement
+
+    model = resolve("type1-3axis")
+    varies = ["tuning.mistuning=0,1e-3", "sources.gyro bias z (polar).value=0.005 deg/h,0.02 deg/h"]
+    result = run_sweep(model, varies, ["horizontal CEP50 @ 1 h", "horizontal 2DRMS @ 4 h", "north @ 1 h"],
+                       plan=Plan())
+    req = [parse_requirement("horizontal CEP50 <= 1 nmi @ 1 h"), parse_requirement("horizontal 2DRMS <= 9 nmi @ 4 h")]
+    for point, values in zip(result.points, result.values):
+        own = point_model(model, result.varies, point)
+        gate = evaluate(own, req)
+        assert [c.predicted for c in gate.checks] == pytest.approx([values[0].value, values[1].value], rel=1e-9)
+        assert values[2].value == pytest.approx(float(run_budget(own, [3600.0]).total_rms[0, 0]), rel=1e-12)

@@ -87,19 +87,41 @@ class SweepJob:
         return tuple(reversed(out))
 
 
+def scales(metric) -> bool:
+    """Whether a metric is a root-sum-square of per-source RMS values, so a scaling of unit responses.
+
+    A horizontal statistic (CEP of the summed 2x2 covariance) and a filtered
+    metric (the closed loop with the onboard filter's gains) are not: they are
+    evaluated on each grid point's own model (:func:`errbudget.analysis.metrics.evaluate`).
+    """
+    return not getattr(metric, "filtered", False) and metric.output != "horizontal"
+
+
 def evaluate_chunk(job: SweepJob, bounds: tuple[int, int]) -> tuple[tuple[MetricValue, ...], ...]:
     """The metric values of grid points ``bounds[0] … bounds[1] - 1`` of ``job``."""
+    from .metrics import evaluate
+
     plant_at = [i for i, v in enumerate(job.varies) if not is_magnitude(v)]
+    scaled = [k for k, m in enumerate(job.metrics) if scales(m)]
     out = []
     for index in range(*bounds):
         point = job.point(index)
-        response = plant_response(job, tuple(point[i] for i in plant_at))
-        magnitudes = dict(response.magnitudes)
-        for v, x in zip(job.varies, point):
-            if is_magnitude(v):
-                magnitudes[v.key.name] = x
-        weights = [abs(magnitudes[name]) for name in response.names]
-        out.append(tuple(response.value(k, weights) for k in range(len(job.metrics))))
+        values: list = [None] * len(job.metrics)
+        if scaled:
+            response = plant_response(job, tuple(point[i] for i in plant_at))
+            magnitudes = dict(response.magnitudes)
+            for v, x in zip(job.varies, point):
+                if is_magnitude(v):
+                    magnitudes[v.key.name] = x
+            weights = [abs(magnitudes[name]) for name in response.names]
+            for j, k in enumerate(scaled):
+                values[k] = response.value(j, weights)
+        if len(scaled) < len(job.metrics):
+            model = with_values(job.model, [(v.key, x) for v, x in zip(job.varies, point)], check=False)
+            for k, m in enumerate(job.metrics):
+                if values[k] is None:
+                    values[k] = evaluate(model, m, step=job.step)
+        out.append(tuple(values))
     return tuple(out)
 
 
@@ -115,7 +137,7 @@ def plant_response(job: SweepJob, plant_values: tuple[float, ...]) -> "PlantResp
         return hit
     plant_varies = [v for v in job.varies if not is_magnitude(v)]
     model = with_values(job.model, [(v.key, x) for v, x in zip(plant_varies, plant_values)], check=False)
-    hit = _CACHE[key] = PlantResponse(model, job.metrics, job.step)
+    hit = _CACHE[key] = PlantResponse(model, [m for m in job.metrics if scales(m)], job.step)
     while len(_CACHE) > CACHE_PLANTS:
         _CACHE.popitem(last=False)
     return hit

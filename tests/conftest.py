@@ -1,10 +1,36 @@
 """pytest configuration: see modelhelpers.py for model-building helpers and hypothesis_profiles.py for
-the hypothesis profiles (``ci`` by default; ``ERRBUDGET_HYPOTHESIS_PROFILE=long`` for long property runs)."""
+the hypothesis profiles (``ci`` by default; ``ERRBUDGET_HYPOTHESIS_PROFILE=long`` for long property runs).
+
+The suite runs on parallel workers (pytest-xdist; ``-n auto --maxprocesses 4 --dist loadgroup`` in
+pyproject.toml, ``-n 0`` for one process, e.g. under ``--pdb``). It is kept safe for that by construction:
+
+* every process (the controller and each worker) has a unit cache folder of its own, so no two
+  workers write the same cache file, and hypothesis has a storage folder per worker (its example
+  database, used only by the ``long`` profile, stays shared: see hypothesis_profiles.py);
+* tests write only under ``tmp_path`` (unique per worker), never into the checkout;
+* a test that uses a fixture computed once per module (``scope="module"`` or ``"class"``: the
+  report build of test_publish.py, the tables of test_tables.py, the figures of test_plot.py ...) is
+  put in one xdist group per module (:func:`pytest_collection_modifyitems`), so ``--dist loadgroup``
+  sends those tests to one worker and the fixture is computed once, not once per worker; every
+  other test is scheduled freely.
+"""
 
 import atexit
 import os
 import shutil
 import tempfile
+
+# The tests parse thousands of made-up unit strings: keep them out of the user's unit caches (and the
+# user's cache out of the tests) with a cache folder of the session's own, inherited by subprocesses.
+# The folder is made once, by the first pytest process (the xdist controller, whose environment the
+# workers inherit), and removed when it exits; each process uses its own subfolder of it.
+_TEST_CACHE_ROOT = "ERRBUDGET_TEST_CACHE_ROOT"
+if _TEST_CACHE_ROOT not in os.environ and "ERRBUDGET_CACHE_DIR" not in os.environ:
+    os.environ[_TEST_CACHE_ROOT] = tempfile.mkdtemp(prefix="errbudget-test-cache-")
+    atexit.register(shutil.rmtree, os.environ[_TEST_CACHE_ROOT], True)
+if _TEST_CACHE_ROOT in os.environ:
+    os.environ["ERRBUDGET_CACHE_DIR"] = os.path.join(os.environ[_TEST_CACHE_ROOT],
+                                                     os.environ.get("PYTEST_XDIST_WORKER", "main"))
 
 import pytest
 
@@ -13,12 +39,21 @@ from modelhelpers import make
 
 hypothesis_profiles.load()
 
-# The tests parse thousands of made-up unit strings: keep them out of the user's unit caches (and the
-# user's cache out of the tests) with a cache folder of the session's own, inherited by subprocesses.
-if "ERRBUDGET_CACHE_DIR" not in os.environ:
-    _cache = tempfile.mkdtemp(prefix="errbudget-test-cache-")
-    os.environ["ERRBUDGET_CACHE_DIR"] = _cache
-    atexit.register(shutil.rmtree, _cache, True)
+# fixtures computed once per module (or class); session-scoped ones are per worker anyway
+_SHARED_SCOPES = ("module", "class", "package")
+
+
+@pytest.hookimpl(tryfirst=True)  # before any plugin reads the marks
+def pytest_collection_modifyitems(config, items):
+    """Put the tests that share a module- or class-scoped fixture of the suite in one xdist group per module."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None:
+            continue
+        shared = any(defs and defs[-1].scope in _SHARED_SCOPES and defs[-1].baseid
+                     for defs in info.name2fixturedefs.values())
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
 
 
 @pytest.fixture

@@ -4,6 +4,7 @@ the hypothesis profiles (``ci`` by default; ``ERRBUDGET_HYPOTHESIS_PROFILE=long`
 The suite runs on parallel workers (pytest-xdist; ``-n auto --maxprocesses 4 --dist loadgroup`` in
 pyproject.toml, ``-n 0`` for one process, e.g. under ``--pdb``). It is kept safe for that by construction:
 
+* BLAS runs single-threaded in every worker (see below), so two workers fit two cores;
 * every process (the controller and each worker) has a unit cache folder of its own, so no two
   workers write the same cache file, and hypothesis has a storage folder per worker (its example
   database, used only by the ``long`` profile, stays shared: see hypothesis_profiles.py);
@@ -19,6 +20,13 @@ import atexit
 import os
 import shutil
 import tempfile
+
+# One BLAS thread per worker (before numpy is imported; inherited by the tests' subprocesses): the suite's
+# matrices are tiny, where threaded OpenBLAS only spins (measured: a quarter more CPU time for the same
+# tests), and parallel workers on two cores would oversubscribe them. A test that needs more threads
+# sets them with threadpoolctl (test_budget_speed.py). An explicit setting in the environment is kept.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 # The tests parse thousands of made-up unit strings: keep them out of the user's unit caches (and the
 # user's cache out of the tests) with a cache folder of the session's own, inherited by subprocesses.

@@ -78,15 +78,17 @@ def test_uniform_grid_from_zero():
 
 
 def test_single_thread_is_set_once_and_restored():
-    from threadpoolctl import threadpool_info
+    from threadpoolctl import threadpool_info, threadpool_limits
 
     def blas():
         return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
 
-    before = blas()
-    with propagation.single_thread(1000):
-        assert all(n == 1 for n in blas())
+    with threadpool_limits(2, user_api="blas"):   # the suite runs BLAS single-threaded (conftest.py)
+        before = blas()
+        assert before and all(n == 2 for n in before)
         with propagation.single_thread(1000):
             assert all(n == 1 for n in blas())
-        assert all(n == 1 for n in blas())
-    assert blas() == before
+            with propagation.single_thread(1000):
+                assert all(n == 1 for n in blas())
+            assert all(n == 1 for n in blas())
+        assert blas() == before

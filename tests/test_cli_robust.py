@@ -1,14 +1,12 @@
 """Issue 9: every command that used to exit 3 near Schuler-period multiples now exits 0.
 
 Each failing command of the issue, run through the click CLI (``errbudget.cli.cli``)
-or, for the benchmark, as a subprocess. The engine behind them is tested against
+or, for the benchmark, as the script run in-process. The engine behind them is tested against
 independent references in ``tests/test_propagation_robust.py``.
 """
 
 from __future__ import annotations
 
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -97,10 +95,21 @@ def test_montecarlo_10_minute_grid_to_24_h_exits_0():
     assert res.exit_code in (0, 1), res.output   # 1 would be a chi-square verdict, never a numerical failure
 
 
-def test_bench_budget_runs():
-    """The benchmark script runs end to end (short, for its filterpy peer is slow); its engine half at
-    24 h is the 1-minute budget above."""
-    res = subprocess.run([sys.executable, str(REPO / "benchmarks" / "bench_budget.py"), "--hours", "0.5",
-                          "--step", "0.5", "--quick"], capture_output=True, text=True, cwd=REPO, timeout=120,
-                         env={**os.environ, "PYTHONPATH": str(REPO)})
-    assert res.returncode == 0, res.stderr
+def test_bench_budget_runs(monkeypatch, capsys):
+    """The benchmark script runs end to end, as ``__main__`` in this process (its own fresh
+    ``python -m errbudget`` subprocess included), on the smallest grid that takes every path: three
+    1-minute outputs, one run of each side, the naive loop (c) too; its engine half at 24 h is the
+    1-minute budget above. The peer agrees with errbudget (the script prints the agreement)."""
+    import runpy
+
+    monkeypatch.setattr(sys, "argv", ["bench_budget.py", "--hours", "0.05", "--repeat", "1", "--subprocess", "1",
+                                      "--step", "0.5"])
+    monkeypatch.chdir(REPO)
+    runpy.run_path(str(REPO / "benchmarks" / "bench_budget.py"), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "model type1-paper: 3 outputs every 1 min to 0.05 h; median of 1" in out
+    agreement = [float(line.split()[1]) for line in out.splitlines() if line.startswith("agreement")]
+    assert len(agreement) == 2 and all(a < 1e-5 for a in agreement), out
+    assert "naive loop" in out and "skipped" not in out
+    for label in ("errbudget CLI, md", "errbudget subprocess", "filterpy peer", "ratio md", "ratio library"):
+        assert label in out, label

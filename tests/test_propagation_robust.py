@@ -25,9 +25,13 @@ exact for a 1e-6 test. It shares no code with errbudget (no scipy, no
 errbudget.stochastic.discretize); only the model's F, W, H, x0, S0 are read from
 :func:`errbudget.stochastic.sources.augment`.
 
+The property tests evaluate the same definitions, with the same K, in exact integer arithmetic
+(:func:`reference_block`: 640-bit block floating point, ~8 times cheaper than mpmath's matrices);
+:func:`test_block_reference_equals_mpmath_reference` holds the two references together to 1e-15.
+
 The commands that failed in issue 9 are run in ``tests/test_cli_robust.py``.
 
-The number of examples is small by default (this file runs in about 15 s);
+The number of examples is small by default (this file runs in a few seconds);
 raise it with the environment variable ``ERRBUDGET_HYPOTHESIS_EXAMPLES``, e.g.
 ``ERRBUDGET_HYPOTHESIS_EXAMPLES=500 pytest tests/test_propagation_robust.py`` (the ``long``
 profile of hypothesis_profiles.py). By default examples are derandomised, so CI cannot flake.
@@ -93,6 +97,93 @@ def reference(f, w, h, x0, s0, t: float, dps: int = 40) -> tuple[np.ndarray, np.
         cov = H * p * H.T
         return (np.array([float(mean[i]) for i in range(H.rows)]),
                 np.array([float(cov[i, i]) for i in range(H.rows)]))
+
+
+# The same definitions (Taylor short step, then K exact doublings) in exact integer arithmetic: each matrix
+# is A·2^e with A a matrix of Python integers whose largest entry has BITS bits (block floating point),
+# so every operation is exact but for the truncation of bits below 2^e, i.e. 2^-BITS of the matrix's
+# largest entry: 640 bits are 190 digits, of which the ~60 doublings and the range of the entries of a
+# matrix (< 1e40 here) leave > 100. The property tests use it (integer products in numpy object arrays
+# cost ~1/8 of mpmath's); test_block_reference_equals_mpmath_reference checks it against reference().
+BITS = 640
+
+
+def _bf(a):
+    """A float array as (integer matrix, exponent), exactly (every double is an integer times 2^e)."""
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    parts = [math.frexp(float(x)) for x in a.flat]
+    ints = [int(m * 2.0**53) for m, _ in parts]
+    exps = [e - 53 for (_, e), i in zip(parts, ints) if i]
+    e0 = min(exps) if exps else 0
+    out = np.array([i << (e - 53 - e0) if i else 0 for i, (_, e) in zip(ints, parts)], dtype=object)
+    return _norm(out.reshape(a.shape), e0)
+
+
+def _norm(a, e):
+    """Shift so that the largest entry has exactly BITS bits (bits below 2^e are cut: floor)."""
+    top = max(abs(int(x)).bit_length() for x in a.flat)
+    if top == 0:
+        return a, 0
+    shift = top - BITS
+    return (a >> shift if shift > 0 else a << -shift), e + shift
+
+
+def _mul(x, y):
+    return _norm(x[0].dot(y[0]), x[1] + y[1])
+
+
+def _add(x, y):
+    if not any(x[0].flat):
+        return y
+    if not any(y[0].flat):
+        return x
+    e = max(x[1], y[1])   # keep the larger matrix's precision: the smaller one loses bits below 2^e
+    return _norm((x[0] >> (e - x[1])) + (y[0] >> (e - y[1])), e)
+
+
+def _scale(x, num: int, den: int, exp: int):
+    """x * num / den * 2^exp (num, den positive integers)."""
+    return _norm((x[0] * num) // den, x[1] + exp)
+
+
+def _t(x):
+    return x[0].T.copy(), x[1]
+
+
+def _float(x, i, j) -> float:
+    return math.ldexp(float(int(x[0][i, j])), x[1])
+
+
+def reference_block(f, w, h, x0, s0, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`reference` in block floating point of BITS bits (see above); same step count K."""
+    n = f.shape[0]
+    F, W, H = _bf(f), _bf(w), _bf(h)
+    X0 = _bf(np.reshape(x0, (n, 1)))
+    S0 = _bf(s0) if np.size(s0) else (np.zeros((n, 1), dtype=object), 0)
+    norm = float(np.abs(f).sum(axis=0).max())
+    k = max(0, math.ceil(math.log2(max(norm * t, 1e-300) / 1e-3))) if norm * t > 1e-3 else 0
+    tm, te = math.frexp(float(t))
+    hm, he = int(tm * 2.0**53), te - 53 - k          # h = t / 2^K = hm 2^he exactly
+    eye = _norm(np.identity(n, dtype=int).astype(object), 0)
+    # Phi(h) = sum (F h)^j / j!;  Q(h) = sum h^(j+1)/(j+1)! L^j(W),  L(X) = F X + X F'
+    phi, term = eye, eye
+    for j in range(1, 16):
+        term = _scale(_mul(term, F), hm, j, he)
+        phi = _add(phi, term)
+    q, lw, Ft = (np.zeros((n, n), dtype=object), 0), W, _t(F)
+    for j in range(16):
+        q = _add(q, _scale(lw, hm ** (j + 1), math.factorial(j + 1), he * (j + 1)))
+        lw = _add(_mul(F, lw), _mul(lw, Ft))
+    for _ in range(k):
+        q = _add(q, _mul(_mul(phi, q), _t(phi)))   # Q(2h) = Q(h) + Phi(h) Q(h) Phi(h)'
+        phi = _mul(phi, phi)                       # Phi(2h) = Phi(h)^2
+    x = _mul(phi, X0)
+    ps = _mul(phi, S0)
+    p = _add(_mul(ps, _t(ps)), q)
+    mean = _mul(H, x)
+    cov = _mul(_mul(H, p), _t(H))
+    return (np.array([_float(mean, i, 0) for i in range(h.shape[0])]),
+            np.array([_float(cov, i, i) for i in range(h.shape[0])]))
 
 
 # ----------------------------------------------------------------------------- strategies
@@ -161,7 +252,7 @@ def test_budget_matches_independent_reference(model, times):
     s0 = system.initial_factor()
     ref = np.empty_like(row.rms)
     for i, t in enumerate(times):
-        mean, var = reference(system.f, system.w, system.h, system.x0, s0, float(t))
+        mean, var = reference_block(system.f, system.w, system.h, system.x0, s0, float(t))
         ref[i] = np.sqrt(mean**2 + np.clip(var, 0.0, None))
     peak = float(np.max(ref))
     assert np.all(np.isfinite(row.rms)) and np.all(row.rms >= 0)
@@ -182,11 +273,34 @@ def test_long_uniform_runs_match_independent_reference(model, times, pick):
     idx = sorted({times.size - 1, *(int(u * (times.size - 1)) for u in pick)})
     ref = np.empty((len(idx), row.rms.shape[1]))
     for j, i in enumerate(idx):
-        mean, var = reference(system.f, system.w, system.h, system.x0, s0, float(times[i]))
+        mean, var = reference_block(system.f, system.w, system.h, system.x0, s0, float(times[i]))
         ref[j] = np.sqrt(mean**2 + np.clip(var, 0.0, None))
     peak = float(np.max(row.rms))
     assert np.all(np.isfinite(row.rms)) and np.all(row.rms >= 0)
     assert np.max(np.abs(row.rms[idx] - ref)) <= 1e-6 * max(peak, float(np.max(ref))), (model.sources[0], idx)
+
+
+@pytest.mark.parametrize("mech, kind, channel, t", [
+    ("type1", "deterministic", "float_torque", 30 * DAY),
+    ("type1", "random_constant", "pendulum_torque", math.floor(3 * SCHULER) + 1.0),
+    ("type2", "white", "float_torque", 2.5e-7),
+    ("type1-3axis", "random_walk", "float_torque", 7 * DAY + 0.5),
+    ("type2-3axis", "gauss_markov", "pendulum_torque", 20 * DAY),
+])
+def test_block_reference_equals_mpmath_reference(mech, kind, channel, t):
+    """The two references (40-digit mpmath; 640-bit block floating point) agree to 1e-15 of the peak."""
+    src = {"name": "s", "acts_on": channel, "kind": kind, "value": f"0.3 {UNITS[channel, kind]}"}
+    if kind == "gauss_markov":
+        src["correlation_time"] = "3000 s"
+    if "3axis" in mech:
+        src["axis"] = "z" if channel == "float_torque" else "x"
+    model = make(mech, [src], earth={"radius": "6.4e6 m", "gravity": "9.8 m/s^2"}, tuning={"mistuning": 0.1})
+    system = augment(build_plant(model), model.sources[0])
+    args = (system.f, system.w, system.h, system.x0, system.initial_factor(), float(t))
+    (m1, v1), (m2, v2) = reference(*args), reference_block(*args)
+    rms = np.sqrt(m1**2 + v1)
+    assert np.all(rms > 0)
+    assert np.max(np.abs(m1 - m2)) <= 1e-15 * np.max(rms) and np.max(np.abs(v1 - v2)) <= 1e-15 * np.max(rms) ** 2
 
 
 # ----------------------------------------------------------------------------- closed form, dense grid

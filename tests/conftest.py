@@ -31,21 +31,32 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 # The tests parse thousands of made-up unit strings: keep them out of the user's unit caches (and the
 # user's cache out of the tests) with a cache folder of the session's own, inherited by subprocesses.
 # The folder is made once, by the first pytest process (the xdist controller, whose environment the
-# workers inherit), and removed when it exits; each process uses its own subfolder of it.
+# workers inherit), and removed when it exits; each process uses its own subfolder of it, so no cache
+# file is written by two processes.
 _TEST_CACHE_ROOT = "ERRBUDGET_TEST_CACHE_ROOT"
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER")
 if _TEST_CACHE_ROOT not in os.environ and "ERRBUDGET_CACHE_DIR" not in os.environ:
     os.environ[_TEST_CACHE_ROOT] = tempfile.mkdtemp(prefix="errbudget-test-cache-")
     atexit.register(shutil.rmtree, os.environ[_TEST_CACHE_ROOT], True)
 if _TEST_CACHE_ROOT in os.environ:
-    os.environ["ERRBUDGET_CACHE_DIR"] = os.path.join(os.environ[_TEST_CACHE_ROOT],
-                                                     os.environ.get("PYTEST_XDIST_WORKER", "main"))
+    os.environ["ERRBUDGET_CACHE_DIR"] = os.path.join(os.environ[_TEST_CACHE_ROOT], _WORKER or "main")
 
 import pytest
 
-import hypothesis_profiles
-from modelhelpers import make
 
-hypothesis_profiles.load()
+def _controller(config) -> bool:
+    """True in the xdist controller: it only hands out tests and collects reports, and imports no test
+    module, so it skips hypothesis and errbudget (seconds of CPU before the workers start)."""
+    return (not _WORKER and not config.getvalue("collectonly") and bool(getattr(config.option, "tx", None))
+            and config.getoption("dist", "no") != "no")
+
+
+def pytest_configure(config):
+    if not _controller(config):
+        import hypothesis_profiles
+
+        hypothesis_profiles.load()   # before the test modules are imported (their @settings)
+
 
 # fixtures computed once per module (or class); session-scoped ones are per worker anyway
 _SHARED_SCOPES = ("module", "class", "package")
@@ -67,4 +78,6 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture
 def make_model():
     """Build a validated model from keyword sections (see modelhelpers.make)."""
+    from modelhelpers import make
+
     return make

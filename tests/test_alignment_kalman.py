@@ -9,7 +9,6 @@ import sys
 import numpy as np
 import pytest
 from scipy.linalg import expm
-from scipy.stats import chi2
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from alignment_fixtures import DEG_H, three_axis_model  # noqa: E402
@@ -112,6 +111,8 @@ def test_nees_and_nis_inside_their_95_percent_bands():
     # Averages over N runs: N * mean NEES ~ chi2(N n), N * mean NIS ~ chi2(2 N) at every epoch.
     # A consistent filter is inside a 95 % band on 95 % of epochs *on average*; this seed gives
     # NEES 1.00 and NIS 0.963 (seeds 0-7 gave NEES 0.89-1.00, NIS 0.94-0.98; see docs/alignment.md).
+    from scipy.stats import chi2   # here, not at the top: collecting the suite need not import scipy.stats
+
     n_runs, steps = 40, 300
     fm, runs = _runs(4, n_runs, steps)
     n = len(fm.states)

@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy import integrate, signal
 
 from errbudget.analysis.budget import run_budget
 from errbudget.plant.singleaxis import loop_polynomials, schuler_poles
@@ -53,6 +52,8 @@ def test_constant_drift_type2_exact():
 def inverse_laplace(num, den, t):
     """f(t) for F(p) = num/den by partial fractions (scipy.signal.residue), repeated poles included:
     F = sum r_i/(p - p_i)^m  =>  f = sum r_i t^(m-1)/(m-1)! exp(p_i t). Independent of errbudget."""
+    from scipy import signal   # here, not at the top: collecting the suite need not import scipy.signal
+
     r, p, _ = signal.residue(num, den)
     out = np.zeros(np.shape(t), dtype=complex)
     i = 0
@@ -120,6 +121,7 @@ def test_gauss_markov_drift_against_double_integral():
     times = np.array([900.0, 3600.0, 10800.0])
     c = contribution("type2", drift("gauss_markov", "0.005 deg/h", correlation_time="1 h"), times=times)
     cc = 1 - GAMMA
+    from scipy import integrate
 
     def var(t):
         f = lambda v, u: (1 - cc * np.cos(WS * (t - u))) * (1 - cc * np.cos(WS * (t - v))) * np.exp(-abs(u - v) / tau)
@@ -164,6 +166,8 @@ def test_example2_lag_velocity_step_against_residues():
     T, v0 = 0.8, 400.0
     c = contribution("type2", {"name": "v", "acts_on": "velocity_step", "kind": "deterministic",
                                "value": "400 m/s"}, tuning={"lag": "0.8 s"})
+    from scipy import signal
+
     r, p, _ = signal.residue([K * T * v0 / R, 0.0], [JP * T, MRH, MGH * T, MGH])
     exact = np.real(sum(ri * np.exp(pi * TIMES) for ri, pi in zip(r, p) if pi.real > -1e3))
     assert np.allclose(c.response[:, 0], exact, rtol=1e-8, atol=1e-14)

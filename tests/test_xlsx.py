@@ -7,7 +7,6 @@ import json
 import math
 import pathlib
 
-import openpyxl
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -22,6 +21,12 @@ ARCSEC = 180 * 3600 / math.pi          # rad -> arcsec, written out here (indepe
 UNIT_HEADER = r"\[[^\]]+\]$"
 
 
+def _load_workbook(source):
+    import openpyxl   # here, not at the top: collecting the suite need not import openpyxl
+
+    return openpyxl.load_workbook(source)
+
+
 def _both(tmp_path, *args):
     """Run a command twice: JSON (parsed) and xlsx (the workbook, opened)."""
     js, wb = tmp_path / "out.json", tmp_path / "out.xlsx"
@@ -30,7 +35,7 @@ def _both(tmp_path, *args):
     r = run(*args, "--format", "xlsx", "-o", wb)
     assert r.returncode in (0, 1), r.stderr
     assert r.stdout == ""
-    return json.loads(js.read_text()), openpyxl.load_workbook(wb), wb
+    return json.loads(js.read_text()), _load_workbook(wb), wb
 
 
 def _rows(ws):
@@ -141,7 +146,7 @@ def test_tables_workbook_equals_the_csv(tmp_path, monkeypatch):
     out = tmp_path / "t.xlsx"
     r = run("tables", "--table", "1.1", "--table", "1.2", "--format", "xlsx", "-o", out)
     assert r.returncode == 0, r.stderr
-    wb = openpyxl.load_workbook(out)
+    wb = _load_workbook(out)
     assert wb.sheetnames == ["table_1_1", "table_1_2", "provenance"]
     for name, table in zip(wb.sheetnames[:2], computed):
         expected = list(csv.reader(io.StringIO(table_csv(table))))
@@ -166,7 +171,7 @@ def test_diff_workbook(tmp_path):
     out = tmp_path / "d.xlsx"
     r = run("diff", js, js, "--format", "xlsx", "-o", out)
     assert r.returncode == 0, r.stderr
-    wb = openpyxl.load_workbook(out)
+    wb = _load_workbook(out)
     assert wb.sheetnames == ["diff", "parameters", "provenance"]
     header, rows = _rows(wb["diff"])
     assert "ratio [1]" in header and all(r["ratio [1]"] == 1.0 for r in rows)
@@ -215,7 +220,7 @@ def test_helpers():
     split = split_by([("output", ["a", "b", "a"]), ("v [m]", [1, 2, 3])])
     assert split == {"a": [("v [m]", [1, 3])], "b": [("v [m]", [2])]}
     assert provenance_rows(None) == [("key", []), ("value", []), ("unit", [])]
-    wb = openpyxl.load_workbook(io.BytesIO(xlsx_bytes({"provenance": [("x [1]", [1.0])]}, None)))
+    wb = _load_workbook(io.BytesIO(xlsx_bytes({"provenance": [("x [1]", [1.0])]}, None)))
     assert wb.sheetnames == ["provenance (2)", "provenance"]
 
 
@@ -223,7 +228,7 @@ def test_helpers():
 @given(st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=1, max_size=30))
 def test_every_double_comes_back_exactly(values):
     # openpyxl alone writes %.16g, which loses the last bit of some doubles
-    wb = openpyxl.load_workbook(io.BytesIO(xlsx_bytes({"v": [("x [1]", values)]}, None)))
+    wb = _load_workbook(io.BytesIO(xlsx_bytes({"v": [("x [1]", values)]}, None)))
     got = [row[0] for row in wb["v"].iter_rows(min_row=2, values_only=True)]
     assert [float(g) for g in got] == [float(v) for v in values]
 
@@ -231,7 +236,7 @@ def test_every_double_comes_back_exactly(values):
 def test_a_double_that_16_digits_would_round():
     x = 5.1112322355555905e-05
     assert float("%.16g" % x) != x
-    wb = openpyxl.load_workbook(io.BytesIO(xlsx_bytes({"v": [("x [rad]", [x, None, "text"])]}, None)))
+    wb = _load_workbook(io.BytesIO(xlsx_bytes({"v": [("x [rad]", [x, None, "text"])]}, None)))
     assert [r[0] for r in wb["v"].iter_rows(min_row=2, values_only=True)] == [x, None, "text"]
 
 

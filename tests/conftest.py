@@ -1,27 +1,83 @@
 """pytest configuration: see modelhelpers.py for model-building helpers and hypothesis_profiles.py for
-the hypothesis profiles (``ci`` by default; ``ERRBUDGET_HYPOTHESIS_PROFILE=long`` for long property runs)."""
+the hypothesis profiles (``ci`` by default; ``ERRBUDGET_HYPOTHESIS_PROFILE=long`` for long property runs).
+
+The suite runs on parallel workers (pytest-xdist; ``-n auto --maxprocesses 4 --dist loadgroup`` in
+pyproject.toml, ``-n 0`` for one process, e.g. under ``--pdb``). It is kept safe for that by construction:
+
+* BLAS runs single-threaded in every worker (see below), so two workers fit two cores;
+* every process (the controller and each worker) has a unit cache folder of its own, so no two
+  workers write the same cache file, and hypothesis has a storage folder per worker (its example
+  database, used only by the ``long`` profile, stays shared: see hypothesis_profiles.py);
+* tests write only under ``tmp_path`` (unique per worker), never into the checkout;
+* a test that uses a fixture computed once per module (``scope="module"`` or ``"class"``: the
+  report build of test_publish.py, the tables of test_tables.py, the figures of test_plot.py ...) is
+  put in one xdist group per module (:func:`pytest_collection_modifyitems`), so ``--dist loadgroup``
+  sends those tests to one worker and the fixture is computed once, not once per worker; every
+  other test is scheduled freely.
+"""
 
 import atexit
 import os
 import shutil
 import tempfile
 
-import pytest
-
-import hypothesis_profiles
-from modelhelpers import make
-
-hypothesis_profiles.load()
+# One BLAS thread per worker (before numpy is imported; inherited by the tests' subprocesses): the suite's
+# matrices are tiny, where threaded OpenBLAS only spins (measured: a quarter more CPU time for the same
+# tests), and parallel workers on two cores would oversubscribe them. A test that needs more threads
+# sets them with threadpoolctl (test_budget_speed.py). An explicit setting in the environment is kept.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 # The tests parse thousands of made-up unit strings: keep them out of the user's unit caches (and the
 # user's cache out of the tests) with a cache folder of the session's own, inherited by subprocesses.
-if "ERRBUDGET_CACHE_DIR" not in os.environ:
-    _cache = tempfile.mkdtemp(prefix="errbudget-test-cache-")
-    os.environ["ERRBUDGET_CACHE_DIR"] = _cache
-    atexit.register(shutil.rmtree, _cache, True)
+# The folder is made once, by the first pytest process (the xdist controller, whose environment the
+# workers inherit), and removed when it exits; each process uses its own subfolder of it, so no cache
+# file is written by two processes.
+_TEST_CACHE_ROOT = "ERRBUDGET_TEST_CACHE_ROOT"
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER")
+if _TEST_CACHE_ROOT not in os.environ and "ERRBUDGET_CACHE_DIR" not in os.environ:
+    os.environ[_TEST_CACHE_ROOT] = tempfile.mkdtemp(prefix="errbudget-test-cache-")
+    atexit.register(shutil.rmtree, os.environ[_TEST_CACHE_ROOT], True)
+if _TEST_CACHE_ROOT in os.environ:
+    os.environ["ERRBUDGET_CACHE_DIR"] = os.path.join(os.environ[_TEST_CACHE_ROOT], _WORKER or "main")
+
+import pytest
+
+
+def _controller(config) -> bool:
+    """True in the xdist controller: it only hands out tests and collects reports, and imports no test
+    module, so it skips hypothesis and errbudget (seconds of CPU before the workers start)."""
+    return (not _WORKER and not config.getvalue("collectonly") and bool(getattr(config.option, "tx", None))
+            and config.getoption("dist", "no") != "no")
+
+
+def pytest_configure(config):
+    if not _controller(config):
+        import hypothesis_profiles
+
+        hypothesis_profiles.load()   # before the test modules are imported (their @settings)
+
+
+# fixtures computed once per module (or class); session-scoped ones are per worker anyway
+_SHARED_SCOPES = ("module", "class", "package")
+
+
+@pytest.hookimpl(tryfirst=True)  # before any plugin reads the marks
+def pytest_collection_modifyitems(config, items):
+    """Put the tests that share a module- or class-scoped fixture of the suite in one xdist group per module."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None:
+            continue
+        shared = any(defs and defs[-1].scope in _SHARED_SCOPES and defs[-1].baseid
+                     for defs in info.name2fixturedefs.values())
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
 
 
 @pytest.fixture
 def make_model():
     """Build a validated model from keyword sections (see modelhelpers.make)."""
+    from modelhelpers import make
+
     return make

@@ -196,13 +196,14 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
                doc="docs/component-accuracy.md")
     job = prepare(m, varies, metrics)
     plan = plan_for(job, workers=workers, scheduler=scheduler)
-    show = True   # drawn once the run has taken PROGRESS_DELAY (cli_ci), so quick sweeps stay silent
+    # at once when the work leaves this process (the line says where), else once it has taken PROGRESS_DELAY
+    delay = 0.0 if plan.parallel else None
     if stream:
-        _stream_sweep(job, output, plan, resume, show)
+        _stream_sweep(job, output, plan, resume, delay)
         return
     from .analysis.sweep import run_sweep
 
-    with progress_bar(f"sweeping {job.size} grid points{plan.where()}", show=show) as bar:
+    with progress_bar(f"sweeping {job.size} grid points{plan.where()}", delay=delay) as bar:
         result = run_sweep(m, job.varies, job.metrics, plan=plan, progress=bar)
     step(f"swept {len(result.points)} grid points")
     emit_document(fmt, output, m, render=lambda f: render_sweep(result, f), json_doc=lambda: sweep_json(result),
@@ -220,7 +221,7 @@ def _regular_or_new(path: str) -> bool:
         return True
 
 
-def _stream_sweep(job, output, plan, resume, show) -> None:
+def _stream_sweep(job, output, plan, resume, delay) -> None:
     from .analysis.sweep_file import CsvStream
 
     stream = CsvStream(output, job, resume=resume)
@@ -228,7 +229,7 @@ def _stream_sweep(job, output, plan, resume, show) -> None:
         click.echo(f"errbudget: resuming {output}: {stream.resumed} of {stream.total} grid points already done",
                    err=True)
     try:
-        with progress_bar(f"sweeping {stream.total} grid points{plan.where()}", show=show) as bar:
+        with progress_bar(f"sweeping {stream.total} grid points{plan.where()}", delay=delay) as bar:
             stream.run(plan=plan, progress=bar)
     except KeyboardInterrupt:
         click.echo(f"errbudget: interrupted; {stream.done} of {stream.total} grid points are in {stream.part}: "

@@ -214,3 +214,22 @@ def test_horizontal_metrics_are_not_scaled_but_evaluated_on_each_point():
         gate = evaluate(own, req)
         assert [c.predicted for c in gate.checks] == pytest.approx([values[0].value, values[1].value], rel=1e-9)
         assert values[2].value == pytest.approx(float(run_budget(own, [3600.0]).total_rms[0, 0]), rel=1e-12)
+
+
+@pytest.mark.parametrize("varies", [
+    ["tuning.mistuning=0,1e-3"],
+    ["sources.g.value=0.2 deg/h/g0,0.5 deg/h/g0", "tuning.mistuning=0,1e-3"],
+    ["sources.step.value=-100 m/s,200 m/s,400 m/s"],
+])
+def test_g_sensitive_drift_sees_the_velocity_step_at_every_point(make_model, varies):
+    """The g-sensitive drift multiplies the velocity step's acceleration: the step's value is part of the
+    plant, not a scaling of its own row; every point equals its own model's budget."""
+    model = make_model("type2", sources=[
+        {"name": "step", "acts_on": "velocity_step", "kind": "deterministic", "value": "400 m/s"},
+        {"name": "g", "acts_on": "gyro_g_drift", "kind": "random_constant", "value": "0.5 deg/h/g0"}],
+        tuning={"mistuning": 0.0, "lag": "0 s"})
+    result = run_sweep(model, varies, ["nav_error @ 30 min", "peak nav_error over 0..2 h"], plan=Plan())
+    for point, values in zip(result.points, result.values):
+        own = point_model(model, result.varies, point)
+        assert values[0].value == pytest.approx(float(run_budget(own, [1800.0]).total_rms[0, 0]), rel=1e-12)
+        assert values[1].value == pytest.approx(peak(own, "nav_error", 0.0, 7200.0).value, rel=1e-9)

@@ -82,7 +82,7 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     varies = tuple(parse_vary(model, v) if isinstance(v, str) else v for v in varies)
     metrics = tuple(parse_metric(m) if isinstance(m, str) else m for m in metrics)
     points = math.prod(len(v.values) for v in varies)
-    plants = math.prod(len(v.values) for v in varies if not is_magnitude(v))
+    plants = math.prod(len(v.values) for v in varies if not is_magnitude(v, model))
     times = sum(len(peak_grid(m.start, m.stop)) if m.kind == "peak" else 1 for m in metrics)
     peaks = sum(m.kind == "peak" for m in metrics)
     states = state_count(model)
@@ -104,7 +104,7 @@ def sweep_seconds(job) -> float:
     point (:data:`POINT_SECONDS`)."""
     from .sweep_points import is_magnitude
 
-    plants = math.prod(len(v.values) for v in job.varies if not is_magnitude(v))
+    plants = math.prod(len(v.values) for v in job.varies if not is_magnitude(v, job.model))
     work = sweep_work(job.model, job.varies, job.metrics)[0]
     return work / SWEEP_RATE + plants * PLANT_SECONDS + job.size * POINT_SECONDS
 

@@ -190,8 +190,8 @@ def prepare(model: Model, varies, metrics, *, step: float | None = None) -> Swee
     for m in metrics:
         _output_index(model, m.output)
     step = DEFAULT_STEP if step is None else float(step)
-    plant = [v for v in varies if not is_magnitude(v)]
-    magnitudes = [v for v in varies if is_magnitude(v)]
+    plant = [v for v in varies if not is_magnitude(v, model)]
+    magnitudes = [v for v in varies if is_magnitude(v, model)]
     for p in itertools.product(*(v.values for v in plant)):  # fail early, before any work
         point_model(model, plant, p)
     for v in magnitudes:

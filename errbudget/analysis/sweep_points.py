@@ -42,9 +42,23 @@ from ..model.parameters import Model
 CACHE_PLANTS = 64
 
 
-def is_magnitude(vary) -> bool:
-    """True for a ``sources.<name>.value`` key (a scaling, not a new plant)."""
-    return vary.key.section == "sources" and vary.key.field == "value"
+def is_magnitude_of(source, model: Model) -> bool:
+    """Whether ``source``'s value only scales its own row of ``model``'s budget.
+
+    The one exception: in a model with a g-sensitive drift, a velocity step's
+    magnitude is also the acceleration that drift multiplies, so it changes
+    another row too (it is part of the plant).
+    """
+    return not (source.acts_on == "velocity_step" and any(s.acts_on == "gyro_g_drift" for s in model.sources))
+
+
+def is_magnitude(vary, model: Model) -> bool:
+    """True for a ``sources.<name>.value`` key that only scales its own row (not a new plant;
+    :func:`is_magnitude_of`)."""
+    if not (vary.key.section == "sources" and vary.key.field == "value"):
+        return False
+    source = next((s for s in model.sources if s.name == vary.key.name), None)
+    return source is None or is_magnitude_of(source, model)
 
 
 @dataclass(frozen=True)
@@ -101,7 +115,7 @@ def evaluate_chunk(job: SweepJob, bounds: tuple[int, int]) -> tuple[tuple[Metric
     """The metric values of grid points ``bounds[0] … bounds[1] - 1`` of ``job``."""
     from .metrics import evaluate
 
-    plant_at = [i for i, v in enumerate(job.varies) if not is_magnitude(v)]
+    plant_at = [i for i, v in enumerate(job.varies) if not is_magnitude(v, job.model)]
     scaled = [k for k, m in enumerate(job.metrics) if scales(m)]
     out = []
     for index in range(*bounds):
@@ -111,9 +125,9 @@ def evaluate_chunk(job: SweepJob, bounds: tuple[int, int]) -> tuple[tuple[Metric
             response = plant_response(job, tuple(point[i] for i in plant_at))
             magnitudes = dict(response.magnitudes)
             for v, x in zip(job.varies, point):
-                if is_magnitude(v):
+                if is_magnitude(v, job.model):
                     magnitudes[v.key.name] = x
-            weights = [abs(magnitudes[name]) for name in response.names]
+            weights = [abs(magnitudes[name]) / unit for name, unit in zip(response.names, response.unit_values)]
             for j, k in enumerate(scaled):
                 values[k] = response.value(j, weights)
         if len(scaled) < len(job.metrics):
@@ -135,7 +149,7 @@ def plant_response(job: SweepJob, plant_values: tuple[float, ...]) -> "PlantResp
     if hit is not None:
         _CACHE.move_to_end(key)
         return hit
-    plant_varies = [v for v in job.varies if not is_magnitude(v)]
+    plant_varies = [v for v in job.varies if not is_magnitude(v, job.model)]
     model = with_values(job.model, [(v.key, x) for v, x in zip(plant_varies, plant_values)], check=False)
     hit = _CACHE[key] = PlantResponse(model, [m for m in job.metrics if scales(m)], job.step)
     while len(_CACHE) > CACHE_PLANTS:
@@ -160,7 +174,12 @@ class PlantResponse:
 
         self.names = tuple(s.name for s in model.sources)
         self.magnitudes = tuple((s.name, s.value) for s in model.sources)
-        self.unit_model = model.with_sources(replace(s, value=1.0) for s in model.sources)
+        # unit magnitudes, except a value the plant itself depends on (the velocity step a g-sensitive
+        # drift multiplies): it keeps its value, and a row's weight is its magnitude over this one
+        coupled = {s.name for s in model.sources if not is_magnitude_of(s, model)}
+        self.unit_values = tuple((abs(s.value) or 1.0) if s.name in coupled else 1.0 for s in model.sources)
+        self.unit_model = model.with_sources(s if s.name in coupled else replace(s, value=1.0)
+                                             for s in model.sources)
         self.metrics = tuple(metrics)
         self._outputs = [_output_index(model, m.output) for m in self.metrics]
         grids = [peak_grid(m.start, m.stop, step) if m.kind == "peak" else np.array([m.start]) for m in self.metrics]

@@ -14,7 +14,7 @@ finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 number = st.one_of(finite, st.floats(min_value=1e-12, max_value=1e12), st.just(float("nan")), st.just(float("inf")))
 cell = st.one_of(number, st.integers(-10**6, 10**6), ascii_text, numeric_text, st.none(), st.booleans())
 column_kind = st.sampled_from(["float", "int", "text", "numeric_text", "mixed"])
-FORMATS = [".4g", ".5g", ".6g", ".4f", "", "g"]
+FORMATS = [".4g", ".5g", ".6g", ".4f", "", "g", ".3e", ".2E", "G"]
 
 
 @st.composite

@@ -27,6 +27,8 @@ Column = tuple[str, Sequence]
 _THOUSANDS = re.compile(r"^(([+-]?[0-9]{1,3})(?:,([0-9]{3}))*)?(?(1)\.[0-9]*|\.[0-9]+)?$")
 _PLAIN = re.compile(r"^[\x20-\x7e]*$")  # printable ASCII: one character, one column
 _RANK = {type(None): 0, bool: 1, int: 2, float: 3, str: 5}
+#: A plain decimal number as ``format`` writes one (the fast path of :func:`_after_point`).
+_DECIMAL = re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$")
 
 
 def _converts(conv, value) -> bool:
@@ -57,6 +59,9 @@ def _is_int(value) -> bool:
 
 def _value_type(value):
     """The least generic type a cell reads as: None (missing), bool, int, float or str."""
+    kind = type(value)
+    if kind is float or kind is int or kind is bool:   # the common cells, without string parsing
+        return kind
     if value is None or (isinstance(value, str) and not value):
         return type(None)
     if type(value) is bool or (isinstance(value, str) and value in ("True", "False")):
@@ -92,6 +97,12 @@ def _format(value, kind, floatfmt: str, missingval: str) -> str:
 
 def _after_point(text: str) -> int:
     """Characters after the decimal point (or the exponent's ``e``), -1 for none."""
+    if _DECIMAL.match(text):                    # (what the slow path below decides for such a text)
+        if "." not in text and "e" not in text and "E" not in text:
+            return -1                           # an integer
+        pos = text.rfind(".")
+        pos = text.lower().rfind("e") if pos < 0 else pos
+        return len(text) - pos - 1
     if not (_is_number(text) or _THOUSANDS.match(text)) or _is_int(text):
         return -1
     pos = text.rfind(".")
@@ -99,9 +110,17 @@ def _after_point(text: str) -> int:
     return len(text) - pos - 1 if pos >= 0 else -1
 
 
-def _align(cells: list[str], align: str, width: int) -> list[str]:
+def _formatted_point(text: str) -> int:
+    """:func:`_after_point` of ``format(x, fmt)`` for a float x (also inf and nan): no parsing needed."""
+    pos = text.rfind(".")
+    if pos < 0:
+        pos = max(text.rfind("e"), text.rfind("E"))
+    return len(text) - pos - 1 if pos >= 0 else -1
+
+
+def _align(cells: list[str], align: str, width: int, *, formatted: bool = False) -> list[str]:
     if align == "decimal":
-        points = [_after_point(c) for c in cells]
+        points = [(_formatted_point if formatted else _after_point)(c) for c in cells]
         most = max(points)
         cells = [c + (most - p) * " " for c, p in zip(cells, points)]
     elif align:
@@ -163,7 +182,10 @@ def markdown_table(columns: Sequence[Column], *, floatfmt: str | Sequence[str] =
             aligns[i] = a
     cells, headers, widths = [], [], []
     for (header, values), kind, fmt, align in zip(columns, kinds, floatfmts, aligns):
-        col = _align([_format(v, kind, fmt, missingval) for v in values], align, len(header) + 2)
+        if kind is float and all(type(v) is float for v in values):   # the common case: format each
+            col = _align([format(v, fmt) for v in values], align, len(header) + 2, formatted=True)
+        else:
+            col = _align([_format(v, kind, fmt, missingval) for v in values], align, len(header) + 2)
         width = max([len(header) + 2] + [len(c) for c in col])
         header = header.ljust(width) if align == "left" else (
             f"{header:^{width}s}" if align == "center" else header.rjust(width) if align else header)

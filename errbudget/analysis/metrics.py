@@ -275,8 +275,6 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
     MetricValue
         rad (a horizontal statistic: m) and s.
     """
-    from scipy.optimize import minimize_scalar
-
     from .budget import run_budget
 
     o = _output_index(model, output)
@@ -292,10 +290,46 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
         horizontal = (statistic, [names.index("north"), names.index("east")], np.asarray(position_radii(model)))
     else:
         values = run_budget(model, grid).total_rms[:, o]
+    from ..plant.mechanisation import build_plant
+    from ..stochastic.sources import augment
+
+    systems: list = []
+
+    def local_at(lo: float) -> "_Local":
+        if not systems:   # built only when a candidate needs refining
+            plant = build_plant(model)
+            systems.extend((source.name, augment(plant, source)) for source in model.sources)
+        return _Local(systems, lo, o, horizontal)
+
+    return refine_peak(grid, values, local_at)
+
+
+def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
+    """The maximum of a function known on ``grid`` (``values``), refined between grid points, and when it occurs.
+
+    Candidates are the grid's local maxima within :data:`CANDIDATE_BAND` of the largest (at most
+    :data:`MAX_CANDIDATES`); each is refined by a bounded scalar search between its neighbours, and
+    the earliest of equal maxima (within :data:`TIE`) is returned.
+
+    Parameters
+    ----------
+    grid : numpy.ndarray
+        Times, s, increasing.
+    values : numpy.ndarray
+        The function on ``grid``.
+    local_at : callable
+        ``local_at(lo)`` gives the function ``f(t)`` for ``t`` from ``lo`` to two grid steps on.
+
+    Returns
+    -------
+    MetricValue
+    """
+    from scipy.optimize import minimize_scalar
+
     top = float(values.max())
     i_top = int(np.argmax(values))
     best = MetricValue(top, float(grid[i_top]))
-    if not model.sources or grid.size < 2 or top == 0.0:
+    if grid.size < 2 or top == 0.0:
         return best
     # candidates: local maxima of the grid within CANDIDATE_BAND of the largest, earliest first
     left = np.r_[-np.inf, values[:-1]]
@@ -303,15 +337,10 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
     cand = np.flatnonzero((values >= left) & (values >= right) & (values >= (1 - CANDIDATE_BAND) * top))
     if cand.size > MAX_CANDIDATES:
         cand = np.sort(cand[np.argsort(values[cand])[::-1][:MAX_CANDIDATES]])
-    from ..plant.mechanisation import build_plant
-    from ..stochastic.sources import augment
-
-    plant = build_plant(model)
-    systems = [(source.name, augment(plant, source)) for source in model.sources]
     refined = []
     for i in cand:
         lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, grid.size - 1)])
-        local = _Local(systems, lo, o, horizontal)
+        local = local_at(lo)
         res = minimize_scalar(lambda t: -local(t), bounds=(lo, hi), method="bounded",
                               options={"xatol": max(1e-12, 1e-9 * (hi - lo))})
         value, time = float(values[i]), float(grid[i])

@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .metrics import CANDIDATE_BAND, MAX_CANDIDATES, TIE, Metric, MetricValue, _output_index, peak_grid
+from .metrics import Metric, MetricValue, _output_index, peak_grid, refine_peak
 from ..model.keys import with_values
 from ..model.parameters import Model
 
@@ -204,35 +204,14 @@ class PlantResponse:
 
     def _peak(self, k, grid, values, weights) -> MetricValue:
         """As :func:`errbudget.analysis.metrics.peak`, on unit responses scaled by ``weights``."""
-        from scipy.optimize import minimize_scalar
+        if not self.names:
+            return MetricValue(float(values.max()), float(grid[int(np.argmax(values))]))
 
-        top = float(values.max())
-        i_top = int(np.argmax(values))
-        best = MetricValue(top, float(grid[i_top]))
-        if not self.names or grid.size < 2 or top == 0.0:
-            return best
-        left = np.r_[-np.inf, values[:-1]]
-        right = np.r_[values[1:], -np.inf]
-        cand = np.flatnonzero((values >= left) & (values >= right) & (values >= (1 - CANDIDATE_BAND) * top))
-        if cand.size > MAX_CANDIDATES:
-            cand = np.sort(cand[np.argsort(values[cand])[::-1][:MAX_CANDIDATES]])
-        refined = []
-        for i in cand:
-            lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, grid.size - 1)])
+        def local_at(lo: float):
             local = self._local(k, lo)
-            res = minimize_scalar(lambda t: -local(t, weights), bounds=(lo, hi), method="bounded",
-                                  options={"xatol": max(1e-12, 1e-9 * (hi - lo))})
-            value, time = float(values[i]), float(grid[i])
-            if res.success and -res.fun > value:
-                value, time = float(-res.fun), float(res.x)
-            refined.append(MetricValue(value, time))
-        best_value = max(r.value for r in refined)
-        if best_value < top:  # pragma: no cover - refinement never lowers a value
-            return best
-        for r in refined:
-            if r.value >= best_value * (1 - TIE):
-                return MetricValue(best_value, r.time)
-        return best  # pragma: no cover
+            return lambda t: local(t, weights)
+
+        return refine_peak(grid, values, local_at)
 
     def _local(self, k: int, lo: float) -> "_UnitLocal":
         if self._systems is None:

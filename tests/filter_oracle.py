@@ -12,6 +12,16 @@ import numpy as np
 import scipy.integrate
 import scipy.linalg
 
+#: The filter tests' single-axis type-1 sources: a random-constant and a white gyro drift, a Gauss-Markov
+#: resolver error; and their fix.
+SOURCES = [
+    {"name": "gyro unbalance", "acts_on": "float_torque", "kind": "random_constant", "value": "0.01 deg/h"},
+    {"name": "gyro random drift", "acts_on": "float_torque", "kind": "white", "value": "0.001 deg/sqrt(h)"},
+    {"name": "resolver error", "acts_on": "resolver", "kind": "gauss_markov", "value": "5 arcsec",
+     "correlation_time": "10 min"},
+]
+FIX = "nav_error 100 m every 30 min"
+
 
 def _driven(a, columns):
     """Plant states some input column drives, directly or through a chain of non-zero entries of ``a``."""

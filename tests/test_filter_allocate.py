@@ -16,15 +16,9 @@ from errbudget.filtering.allocation import filter_prediction
 from errbudget.filtering.fixes import parse_fix
 from errbudget.filtering.run import run_filter
 from errbudget.model.requirements import parse_requirement
+from filter_oracle import FIX, SOURCES
 from modelhelpers import make, model_text
 
-SOURCES = [
-    {"name": "gyro unbalance", "acts_on": "float_torque", "kind": "random_constant", "value": "0.01 deg/h"},
-    {"name": "gyro random drift", "acts_on": "float_torque", "kind": "white", "value": "0.001 deg/sqrt(h)"},
-    {"name": "resolver error", "acts_on": "resolver", "kind": "gauss_markov", "value": "5 arcsec",
-     "correlation_time": "10 min"},
-]
-FIX = "nav_error 100 m every 30 min"
 REQ = "nav_error <= 0.3 nmi @ 2 h"     # 2 h is a fix time: checked just before the fix
 
 

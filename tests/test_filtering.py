@@ -15,20 +15,12 @@ from errbudget.filtering.fixes import parse_fix
 from errbudget.filtering.run import run_filter
 from errbudget.model.modelfile import resolve
 from errbudget.plant.mechanisation import build_plant
-from filter_oracle import augmented, discretise, riccati, oracle_system
+from filter_oracle import FIX, SOURCES, augmented, discretise, oracle_system, riccati
 from hypothesis_profiles import examples
 from modelhelpers import make
 
 DEG_H = units.factor("deg/h", "rad/s")
 
-#: Single axis, type 1: a random-constant and a white gyro drift, a Gauss-Markov resolver error.
-SOURCES = [
-    {"name": "gyro unbalance", "acts_on": "float_torque", "kind": "random_constant", "value": "0.01 deg/h"},
-    {"name": "gyro random drift", "acts_on": "float_torque", "kind": "white", "value": "0.001 deg/sqrt(h)"},
-    {"name": "resolver error", "acts_on": "resolver", "kind": "gauss_markov", "value": "5 arcsec",
-     "correlation_time": "10 min"},
-]
-FIX = "nav_error 100 m every 30 min"
 DT, COUNT = 1800.0, 8
 
 

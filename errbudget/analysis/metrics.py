@@ -202,6 +202,29 @@ def peak_grid(start: float, stop: float, step: float = DEFAULT_STEP) -> np.ndarr
     return grid
 
 
+def states_at(systems, t_lo: float) -> list:
+    """Each source system's exact state at ``t_lo``: ``[(system, mean, covariance factor, label)]``.
+
+    Parameters
+    ----------
+    systems : sequence of (str, SourceSystem)
+        Source names and their augmented systems.
+    t_lo : float
+        Time, s (>= 0).
+    """
+    from ..stochastic.propagation import propagate
+
+    out = []
+    for name, sys in systems:
+        what = f"source {name!r}"
+        x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
+        if t_lo > 0:
+            pr = propagate(sys.f, sys.w, sys.h, x, None, [t_lo], what=what, p0_factor=s)
+            x, s = pr.final_mean, pr.final_factor
+        out.append((sys, x, s, what))
+    return out
+
+
 class _Local:
     """Every source's exact state at ``t_lo`` (mean and covariance factor), to evaluate the total RMS at
     ``t_lo + dt`` cheaply (or, with ``horizontal = (statistic, [i_north, i_east], radii)``, the horizontal
@@ -214,14 +237,7 @@ class _Local:
         self.t_lo = t_lo
         self.index = index
         self.horizontal = horizontal
-        self.states = []
-        for name, sys in systems:
-            what = f"source {name!r}"
-            x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
-            if t_lo > 0:
-                pr = propagate(sys.f, sys.w, sys.h, x, None, [t_lo], what=what, p0_factor=s)
-                x, s = pr.final_mean, pr.final_factor
-            self.states.append((sys, x, s, what))
+        self.states = states_at(systems, t_lo)
 
     def __call__(self, t: float) -> float:
         dt = max(0.0, float(t) - self.t_lo)

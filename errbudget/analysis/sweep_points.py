@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .metrics import Metric, MetricValue, _output_index, peak_grid, refine_peak
+from .metrics import Metric, MetricValue, _output_index, peak_grid, refine_peak, states_at
 from ..model.keys import with_values
 from ..model.parameters import Model
 
@@ -246,15 +246,8 @@ class _UnitLocal:
         self._propagate = propagate
         self.t_lo = t_lo
         self.index = index
-        self.states = []
+        self.states = states_at(systems, t_lo)
         self._memo: dict[float, np.ndarray] = {}
-        for name, sys in systems:
-            what = f"source {name!r}"
-            x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
-            if t_lo > 0:
-                pr = propagate(sys.f, sys.w, sys.h, x, None, [t_lo], what=what, p0_factor=s)
-                x, s = pr.final_mean, pr.final_factor
-            self.states.append((sys, x, s, what))
 
     def rows(self, t: float) -> np.ndarray:
         """Unit contributions of every source at ``t``, shape (1, S)."""

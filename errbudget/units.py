@@ -66,6 +66,8 @@ _SQRT_SYMBOL = re.compile(r"√\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
 #: The datasheet root ``rt-hr``, ``rtHz``, ``rt h``: ``rt`` not inside a word, then a unit name.
 _RT_SYMBOL = re.compile(r"(?<![A-Za-z_0-9µμ])rt[-\s]?\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
 #: A gram or a gram fraction as a whole unit word (``g``, ``mg``, ``ug``, ``µg``, ``μg``, ``microg``, ``millig``).
+#: ``<number> <unit>``: a plain decimal number, white space, then the unit expression (see :func:`parse`).
+_NUMBER_UNIT = re.compile(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s+(\S.*?)\s*")
 _GRAM_WORD = re.compile(r"(?<![A-Za-z_0-9µμ])(micro|milli|µ|μ|u|m)?g(?![A-Za-z_0-9µμ])")
 
 
@@ -276,9 +278,40 @@ def parse(value, expected: str | tuple[str, ...], *, field: str | None = None) -
     hit = _PARSED.get(key)
     if hit is not None:
         return hit
+    scaled = _parse_scaled(value, expected)
+    if scaled is not None:
+        return scaled
     si, unit = _parse_text(value, expected, field)
     _PARSED.put(key, si, unit)
     return si, unit
+
+
+def _parse_scaled(value: str, expected: tuple[str, ...]) -> tuple[float, str] | None:
+    """``<number> <unit>`` as the number times the SI value of ``1 <unit>``, the unit parsed once.
+
+    A sweep of a thousand values (``"1 m/s,2 m/s,…"``) would otherwise pay pint's
+    parser a thousand times and evict the parsed-value cache. Only for a
+    multiplicative unit (pint converts ``x <unit>`` as ``x`` times the same factor,
+    so the float is the one pint gives, as the tests check); ``None`` for anything
+    else, which :func:`_parse_text` then reads (and words its errors).
+    """
+    m = _NUMBER_UNIT.fullmatch(value)
+    if m is None:
+        return None
+    unit_text = m.group(2)
+    key = ("scale", unit_text, expected)   # the SI value of 1 unit_text, a multiplicative unit
+    hit = _PARSED.get(key)
+    if hit is None:
+        one = f"1 {unit_text}"
+        try:
+            hit = _parse_text(one, expected, None)
+        except UnitError:
+            return None
+        if not getattr(quantity(gravity_spelling(one) or one), "_is_multiplicative", False):
+            return None
+        _PARSED.put(key, *hit)
+    si = float(m.group(1)) * hit[0]
+    return (si, hit[1]) if math.isfinite(si) else None
 
 
 def _parse_text(value: str, expected: tuple[str, ...], field: str | None) -> tuple[float, str]:

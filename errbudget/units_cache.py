@@ -74,8 +74,10 @@ class _ParsedCache:
     """A disk cache of finished conversions, so that a repeat run need not import pint (0.2 s).
 
     Maps ``("parse", text, expected)`` to what :func:`parse` returns for that
-    string and tuple of expected units, ``(si_value, unit)``, and ``("factor",
-    from_unit, (to_unit,))`` to :func:`factor`'s number. Only successes are
+    string and tuple of expected units, ``(si_value, unit)``, ``("scale", unit,
+    expected)`` to the SI value of one ``unit`` of a multiplicative unit (so that
+    ``"<number> <unit>"`` is the number times it, however many numbers), and
+    ``("factor", from_unit, (to_unit,))`` to :func:`factor`'s number. Only successes are
     stored (an error is raised afresh, by pint, every time), and only finite
     values; the result of a conversion depends on nothing but its arguments,
     the definitions and the code, so the file is named by a digest of
@@ -152,10 +154,10 @@ class _ParsedCache:
             if not (isinstance(row, list) and len(row) == 5):
                 return {}
             kind, text, expected, value, unit = row
-            if not (kind in ("parse", "factor") and isinstance(text, str) and isinstance(expected, list)
+            if not (kind in ("parse", "scale", "factor") and isinstance(text, str) and isinstance(expected, list)
                     and all(isinstance(u, str) for u in expected) and isinstance(value, float)
                     and math.isfinite(value) and isinstance(unit, str)
-                    and (unit in expected if kind == "parse" else unit == "" and len(expected) == 1)):
+                    and (unit == "" and len(expected) == 1 if kind == "factor" else unit in expected)):
                 return {}
             out[(kind, text, tuple(expected))] = (value, unit)
         return out

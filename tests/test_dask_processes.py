@@ -77,12 +77,14 @@ def scheduler(tmp_path_factory):
             _wait_for(log, "Registered to:", proc)
         yield address
     finally:
+        # workers first, each gone before the scheduler is stopped (a worker whose scheduler has gone
+        # waits on its reconnect timeouts before it exits); the cluster is only the fixture, so a process
+        # that does not stop within seconds is killed
         for p in procs[::-1]:
             if p.poll() is None:
                 os.killpg(p.pid, signal.SIGTERM)
-        for p in procs:
             try:
-                p.wait(timeout=10)
+                p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
                 p.wait()

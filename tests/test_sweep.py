@@ -113,6 +113,27 @@ def test_default_plan():
     assert plan(scheduler="tcp://127.0.0.1:1").address == "tcp://127.0.0.1:1"
 
 
+def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
+    """A two-point 24-h peak sweep takes about 2 s in one process (its search grid is uniform); a cluster
+    costs about 3 s to start, so it runs here. Sixty-four plant points of a 1-h peak (some 30 s) go to one."""
+    from errbudget.analysis import cost, execution
+    from errbudget.analysis.sweep import plan_for, prepare
+
+    monkeypatch.setattr(execution, "machine_cores", lambda: 2)
+    day = prepare(type1, ["tuning.mistuning=1e-3,2e-3"], ["peak nav_error over 0..24 h"])
+    assert 1.0 < cost.sweep_seconds(day) < 4.0 and plan_for(day, scheduler="").mode == "serial"
+    values = ",".join(f"{1e-4 * (k + 1):g}" for k in range(8))
+    lags = ",".join(f"{k} s" for k in range(8))
+    grid = prepare(type1, [f"tuning.mistuning={values}", f"tuning.lag={lags}"], ["peak nav_error over 0..1 h"])
+    assert cost.sweep_seconds(grid) > execution.LOCAL_CLUSTER_MIN_SECONDS
+    assert plan_for(grid, scheduler="") == execution.Plan("local", 2)
+    # magnitudes only: the scalings of one plant point stay cheap however many there are
+    steps = ",".join(f"{k + 1} m/s" for k in range(1000))
+    scaled = prepare(type1, ["tuning.mistuning=1e-3", f"sources.velocity step.value={steps}"],
+                     ["peak nav_error over 0..2 h"])
+    assert cost.sweep_seconds(scaled) < execution.LOCAL_CLUSTER_MIN_SECONDS
+
+
 def test_scheduler_from_the_environment(monkeypatch):
     monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "tcp://10.0.0.5:8786")
     assert plan(seconds=0.0).address == "tcp://10.0.0.5:8786"

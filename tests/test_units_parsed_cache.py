@@ -8,6 +8,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hypothesis_profiles import examples
 
 from errbudget import units, units_cache
 
@@ -40,6 +44,41 @@ def test_cached_results_are_exactly_pints(fresh, monkeypatch):
     again = [units.parse(t, e) for t, e in CASES]
     assert again == first and all(type(v) is float and type(u) is str for v, u in again)
     assert str(again[-1][0]) == "-0.0"
+
+
+UNITS = [("deg/h", "rad/s"), ("dph", "rad/s"), ("deg/rt-hr", "rad/s**0.5"), ("deg/h/√Hz", "rad/s**0.5"),
+         ("dyn*cm", ("rad/s", "N*m")), ("arcsec", "rad"), ("ug", "m/s**2"), ("mg", "m/s**2"), ("ppm", ""),
+         ("nmi", "m"), ("min", "s"), ("m/s", "m/s"), ("kg*m**2", "kg*m**2")]
+
+
+@settings(max_examples=examples(150))
+@given(st.sampled_from(UNITS),
+       st.floats(-1e12, 1e12, allow_nan=False).filter(lambda x: x == 0 or abs(x) > 1e-12),
+       st.sampled_from(["{!r}", "{:g}", "{:.3e}", "{:.17g}", "  {!r}  "]), st.sampled_from([" ", "  ", "\t"]))
+def test_number_times_the_unit_is_pints_reading_of_the_whole_string(case, x, form, space):
+    """``"<x> <unit>"`` is read as x times the SI value of one unit; the float is pint's own for the string."""
+    unit, expected = case
+    number = form.format(x)
+    text = f"{number}{space}{unit}" + ("  " if number.startswith(" ") else "")
+    assert units.parse(text, expected) == _reference(text, expected)
+
+
+def test_a_thousand_values_of_one_unit_parse_the_unit_once(fresh, monkeypatch):
+    calls = []
+    real = units._parse_text
+    monkeypatch.setattr(units, "_parse_text", lambda *a: calls.append(a[0]) or real(*a))
+    values = [units.parse(f"{k} m/s", "m/s") for k in range(1, 1001)]
+    assert values == [(float(k), "m/s") for k in range(1, 1001)] and calls == ["1 m/s"]
+    units._PARSED.save()
+    (path,) = fresh.glob("parsed-*.json")
+    assert len(json.loads(path.read_text())["entries"]) == 1    # the cache is not filled with the values
+    # a unit that is not multiplicative is never a scale: pint reads (and here refuses) the whole string
+    for text in ("20 degC", "30 degC"):
+        with pytest.raises(units.UnitError) as fast:
+            units.parse(text, "K")
+        with pytest.raises(units.UnitError) as slow:
+            _reference(text, "K")
+        assert str(fast.value) == str(slow.value) and "degree_Celsius" in str(fast.value)
 
 
 def test_errors_are_not_cached_and_raise_the_same(fresh):
@@ -76,12 +115,12 @@ def test_corrupt_or_foreign_files_are_ignored(fresh, monkeypatch):
 def test_size_is_bounded(fresh, monkeypatch):
     monkeypatch.setattr(units_cache, "PARSED_CACHE_SIZE", 5)
     for k in range(12):   # at most 5 new entries per process, the file keeps the 5 newest
-        units.parse(f"{k} m", "m")
+        units.parse(f"{k}m", "m")   # (no space: "<number> <unit>" would store one scale of "m")
         if k % 5 == 4 or k == 11:
             units._PARSED.save()
     (path,) = fresh.glob("parsed-*.json")
     rows = json.loads(path.read_text())["entries"]
-    assert [r[1] for r in rows] == [f"{k} m" for k in range(7, 12)]
+    assert [r[1] for r in rows] == [f"{k}m" for k in range(7, 12)]
 
 
 def test_unwritable_folder_falls_back(tmp_path, monkeypatch):

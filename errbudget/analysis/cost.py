@@ -16,9 +16,14 @@ one source's error model advanced over one output time, in one run.
   ``sources.<name>.value`` are scalings of one propagation and add only their
   peak refinements (:data:`PEAK_REFINE_TIMES` per state and peak metric).
 
-The same estimates, divided by the one-core rates (:data:`SWEEP_RATE`,
-:data:`MONTECARLO_RATE`), decide whether a job is worth an embedded local Dask
-cluster (:mod:`errbudget.analysis.execution`).
+The refusal limit counts every metric time alike, at the rate of a general output
+time; that is conservative for a ``peak`` metric, whose uniform 5-s search grid
+propagates as sums of squared responses at about 10⁶ state-times a second, and it
+also bounds the memory of a long window (about 0.5 GB for ``0..1000 h``). Where a
+job runs is decided on a closer estimate of its one-core seconds,
+:func:`sweep_seconds` and :func:`montecarlo_seconds`, measured term by term
+(:mod:`errbudget.analysis.execution`: an embedded local Dask cluster only above
+about 10 s, since starting one costs about 3 s).
 
 Above its limit a command exits 2 with a message naming the option, the estimate
 and the limit; ``--max-work`` raises the limit for one run.
@@ -42,9 +47,16 @@ PLANT_SECONDS = 0.02
 POINT_SECONDS = 1e-4
 #: One-core Monte Carlo rate, state-steps per second.
 MONTECARLO_RATE = 1.5e6
-#: State-times (per state) of refining one peak at one scaled grid point (some thirty bounded-search
-#: steps per bracket, each a short propagation of every source; measured about 0.1 s on the type-1 model).
+#: State-times (per state) charged to the limit for refining one peak at one scaled grid point.
 PEAK_REFINE_TIMES = 100
+#: One-core rate on a peak metric's uniform search grid, state-times per second (measured 1.3-1.9e6 on the
+#: four shipped kinds of model for windows of 24-1000 h; 0.2-1e6 for 1-4 h, where the refinement dominates).
+PEAK_GRID_RATE = 1e6
+#: One-core seconds of finding and refining one peak at one plant point beside its grid (measured 0.25-0.5 s).
+PEAK_SECONDS = 0.5
+#: One-core seconds of refining one peak at one scaled grid point (measured about 2 ms: the sources' states
+#: at the window are shared by every scaling).
+SCALED_PEAK_SECONDS = 0.005
 
 
 def state_count(model, *, initial_condition=None) -> int:
@@ -99,14 +111,24 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
 
 
 def sweep_seconds(job) -> float:
-    """Estimated one-core seconds of a prepared sweep (:func:`errbudget.analysis.sweep.prepare`): the work
-    at :data:`SWEEP_RATE`, plus building each plant point (:data:`PLANT_SECONDS`) and combining each grid
-    point (:data:`POINT_SECONDS`)."""
+    """Estimated one-core seconds of a prepared sweep (:func:`errbudget.analysis.sweep.prepare`).
+
+    With P plant points, N grid points and S states: each plant point costs
+    :data:`PLANT_SECONDS`, its ``@`` times at :data:`SWEEP_RATE` and its peak search grids at
+    :data:`PEAK_GRID_RATE` (state-times), and :data:`PEAK_SECONDS` per peak metric; each scaled
+    point :data:`SCALED_PEAK_SECONDS` per peak metric; each grid point :data:`POINT_SECONDS`.
+    """
+    from .metrics import peak_grid
     from .sweep_points import is_magnitude
 
     plants = math.prod(len(v.values) for v in job.varies if not is_magnitude(v, job.model))
-    work = sweep_work(job.model, job.varies, job.metrics)[0]
-    return work / SWEEP_RATE + plants * PLANT_SECONDS + job.size * POINT_SECONDS
+    states = state_count(job.model)
+    peaks = [m for m in job.metrics if m.kind == "peak"]
+    at_times = len(job.metrics) - len(peaks)
+    grid_times = sum(len(peak_grid(m.start, m.stop, job.step)) for m in peaks)
+    per_plant = (PLANT_SECONDS + at_times * states / SWEEP_RATE + grid_times * states / PEAK_GRID_RATE
+                 + len(peaks) * PEAK_SECONDS)
+    return plants * per_plant + (job.size - plants) * len(peaks) * SCALED_PEAK_SECONDS + job.size * POINT_SECONDS
 
 
 def montecarlo_seconds(work: float) -> float:

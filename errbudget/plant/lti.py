@@ -148,8 +148,8 @@ def from_transfer_function(num, den, *, input_name: str, output_name: str, state
     """
     num = np.atleast_1d(np.asarray(num, dtype=float))
     den = np.atleast_1d(np.asarray(den, dtype=float))
-    num = np.trim_zeros(num, "f") if np.any(num) else np.zeros(1)
-    den = np.trim_zeros(den, "f")
+    num = trim_leading_zeros(num) if np.any(num) else np.zeros(1)
+    den = trim_leading_zeros(den)
     if len(num) > len(den):
         raise ValueError(f"transfer function to {output_name} from {input_name} is improper")
     if not np.any(num):  # an identically zero path (e.g. a perfectly tuned manoeuvre error)
@@ -166,6 +166,16 @@ def from_transfer_function(num, den, *, input_name: str, output_name: str, state
     return LinearPlant(a=a, b=b.reshape(n, 1), c=c.reshape(1, n), d=np.atleast_2d(d).reshape(1, 1),
                        inputs=(input_name,), outputs=(output_name,),
                        states=tuple(f"{state_prefix}{k}" for k in range(n)), input_units=(input_unit,))
+
+
+def trim_leading_zeros(poly: np.ndarray) -> np.ndarray:
+    """``poly`` without its leading zero coefficients (:func:`numpy.trim_zeros` with ``"f"``, for 1-D arrays).
+
+    >>> trim_leading_zeros(np.array([0.0, 0.0, 1.0, 0.0])).tolist()
+    [1.0, 0.0]
+    """
+    nonzero = np.flatnonzero(poly)
+    return poly[nonzero[0]:] if nonzero.size else poly[:0]
 
 
 def _controllable_canonical(num: np.ndarray, den: np.ndarray):
@@ -254,14 +264,6 @@ _SFMIN2 = _SFMIN1 * _RADIX
 _SFMAX2 = 1.0 / _SFMIN2
 
 
-def _norm2(x: np.ndarray, biggest: float) -> float:
-    """Euclidean norm without underflow or overflow of the squares (as LAPACK's dnrm2)."""
-    norm = float(np.linalg.norm(x))
-    if (norm == 0.0 or not math.isfinite(norm)) and biggest > 0.0 and math.isfinite(biggest):
-        norm = biggest * float(np.linalg.norm(x / biggest))
-    return norm
-
-
 def matrix_balance(a) -> tuple[np.ndarray, np.ndarray]:
     """Diagonal balancing by powers of 2, without permutations: ``(D^-1 A D, d)`` with ``D = diag(d)``.
 
@@ -271,21 +273,28 @@ def matrix_balance(a) -> tuple[np.ndarray, np.ndarray]:
     each column i is multiplied by, and row i divided by, the power of 2 that
     brings their norms closest, until no step reduces ``c + r`` by 5 %.
 
+    Written on Python floats: the matrices balanced here are a few states wide,
+    where one numpy call per row and column costs more than the arithmetic.
+    :func:`math.hypot` is the 2-norm without overflow or underflow of the squares
+    (as LAPACK's dnrm2).
+
     >>> b, d = matrix_balance(np.array([[1.0, 4096.0], [1.0, 1.0]]))
     >>> d.tolist(), b.tolist()
     ([64.0, 1.0], [[1.0, 64.0], [64.0, 1.0]])
     """
     b = np.array(a, dtype=float)
     n = b.shape[0]
-    scale = np.ones(n)
+    rows = b.tolist()
+    scale = [1.0] * n
     noconv = True
     while noconv:
         noconv = False
         for i in range(n):
-            ca = float(np.max(np.abs(b[:, i])))
-            ra = float(np.max(np.abs(b[i, :])))
-            c = _norm2(b[:, i], ca)
-            r = _norm2(b[i, :], ra)
+            col = [row[i] for row in rows]
+            ca = max(map(abs, col))
+            ra = max(map(abs, rows[i]))
+            c = math.hypot(*col)
+            r = math.hypot(*rows[i])
             if c == 0.0 or r == 0.0:
                 continue
             if not math.isfinite(c + ca + r + ra):
@@ -316,6 +325,7 @@ def matrix_balance(a) -> tuple[np.ndarray, np.ndarray]:
                 continue
             scale[i] *= f
             noconv = True
-            b[i, :] /= f
-            b[:, i] *= f
-    return b, scale
+            rows[i] = [x / f for x in rows[i]]
+            for row in rows:
+                row[i] *= f
+    return np.array(rows, dtype=float).reshape(n, n), np.array(scale)

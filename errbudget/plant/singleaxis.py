@@ -43,11 +43,13 @@ companion matrix.
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 
 from ..errors import ModelError
 from .channels import ACTS_ON_UNITS, SINGLE_AXIS_CHANNELS
-from .lti import LinearPlant, from_transfer_function, series, stack
+from .lti import LinearPlant, from_transfer_function, series, stack, trim_leading_zeros
 from ..model.parameters import Model
 
 #: Channels each single-axis mechanisation has (from the one registry).
@@ -71,7 +73,7 @@ def tuning_polynomials(model: Model) -> tuple[np.ndarray, np.ndarray]:
         spring = g.float_spring if g.float_spring is not None else g.angular_momentum**2 / k_perfect
         # A = H^2 / (aJ p^2 + c p + k)   (eqs. 3.31-3.33' with tau = 0, J sigma(p) = c p + k)
         num = np.array([(1.0 - tun.mistuning) * g.angular_momentum**2])
-        den = np.polymul(np.array([g.float_inertia, g.float_damping, spring]), lag)
+        den = np.convolve(np.array([g.float_inertia, g.float_damping, spring]), lag)
     else:
         num = np.array([(1.0 - tun.mistuning) * k_perfect])
         den = lag
@@ -93,8 +95,8 @@ def loop_polynomials(model: Model) -> dict[str, np.ndarray]:
     p2 = np.array([1.0, 0.0, 0.0])
     # D(p) D_A(p) = (J_P D_A + N_A) p^2 + m g h D_A
     inertia = np.polyadd(jp * da, na)
-    dn = np.polyadd(np.polymul(inertia, p2), mgh * da)
-    gyro_num = np.polymul(np.array([jp, 0.0, mgh]), da)
+    dn = np.polyadd(np.convolve(inertia, p2), mgh * da)
+    gyro_num = np.convolve(np.array([jp, 0.0, mgh]), da)
     return {"dn": dn, "na": na, "da": da, "inertia": inertia, "gyro_num": gyro_num}
 
 
@@ -128,12 +130,12 @@ def channel_plant(model: Model, channel: str) -> LinearPlant:
     tag = channel[:3]
     if channel == "velocity_step":
         # p (K - A)/(r D) = p (K D_A - N_A) / (r D D_A)
-        num = np.polymul(np.polyadd(model.kmr * da, -na), np.array([1.0, 0.0])) / r
+        num = np.convolve(np.polyadd(model.kmr * da, -na), np.array([1.0, 0.0])) / r
         return _tf(num, dn, channel, f"{tag}_pend")
     if channel == "pendulum_torque":
         return _tf(da, dn, channel, f"{tag}_pend")
     if channel == "initial_tilt":
-        return _tf(np.polymul(poly["inertia"], [1.0, 0.0, 0.0]), dn, channel, f"{tag}_pend")
+        return _tf(np.convolve(poly["inertia"], [1.0, 0.0, 0.0]), dn, channel, f"{tag}_pend")
     if channel == "gyro_g_drift":
         # drift k a(t) = k v delta(t): the float-torque path G_ft without its integrator 1/p, times v
         from .gsensitive import manoeuvre_velocity
@@ -164,8 +166,19 @@ def channel_plant(model: Model, channel: str) -> LinearPlant:
     raise ModelError(f"unknown channel {channel!r}")  # pragma: no cover - guarded above
 
 
+#: Plants built lately, by what they depend on (:func:`build_plant`); sweeps of source magnitudes and the
+#: checks of every grid point ask for the same plant again and again.
+PLANT_CACHE_SIZE = 64
+_PLANTS: OrderedDict = OrderedDict()
+
+
 def build_plant(model: Model, channels: tuple[str, ...] | None = None) -> LinearPlant:
     """The single-axis error model with every channel of the mechanisation.
+
+    The plant depends on the mechanisation, ``[earth]``, ``[pendulum]``, ``[tuning]``, ``[gyro]``,
+    ``[platform]`` and the channels, and on the sources only through the manoeuvre's velocity
+    step when the g-sensitive channel is built; the last :data:`PLANT_CACHE_SIZE` plants are kept by
+    those values, their arrays read-only.
 
     Raises
     ------
@@ -177,13 +190,29 @@ def build_plant(model: Model, channels: tuple[str, ...] | None = None) -> Linear
     if channels is None:   # the g-sensitive channel only when a source uses it (it needs the manoeuvre)
         used = any(s.acts_on == "gyro_g_drift" for s in model.sources)
         channels = tuple(ch for ch in CHANNELS[mech] if ch != "gyro_g_drift" or used)
+    velocity = None
+    if "gyro_g_drift" in channels:
+        from .gsensitive import manoeuvre_velocity
+
+        velocity = manoeuvre_velocity(model)
+    key = (mech, model.earth, model.pendulum, model.tuning, model.gyro, model.platform, tuple(channels), velocity)
+    plant = _PLANTS.get(key)
+    if plant is not None:
+        _PLANTS.move_to_end(key)
+        return plant
     _check_loop(model)
-    return stack([channel_plant(model, ch) for ch in channels])
+    plant = stack([channel_plant(model, ch) for ch in channels])
+    for array in (plant.a, plant.b, plant.c, plant.d):
+        array.setflags(write=False)
+    _PLANTS[key] = plant
+    if len(_PLANTS) > PLANT_CACHE_SIZE:
+        _PLANTS.popitem(last=False)
+    return plant
 
 
 def _check_loop(model: Model) -> None:
     dn = loop_polynomials(model)["dn"]
-    roots = np.roots(np.trim_zeros(dn, "f"))
+    roots = np.roots(trim_leading_zeros(dn))
     scale = max(1e-12, 1e-9 * float(np.max(np.abs(roots)))) if roots.size else 1e-12
     bad = roots[roots.real > scale]
     if bad.size:
@@ -266,4 +295,4 @@ def check_scheme_i(model: Model) -> None:
 
 def schuler_poles(model: Model) -> np.ndarray:
     """Poles of the pendulum loop D(p)·D_A(p) = 0, rad/s."""
-    return np.roots(np.trim_zeros(loop_polynomials(model)["dn"], "f"))
+    return np.roots(trim_leading_zeros(loop_polynomials(model)["dn"]))

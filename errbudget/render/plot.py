@@ -91,11 +91,27 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
             right.set_ylabel("position error [m]")
         ax.grid(True, which="both", alpha=0.3)
     handles, labels = axes[0].get_legend_handles_labels()
-    bottom = (0.25 + 0.2 * legend_rows) / height
     fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
     fig.suptitle(title or f"Error budget: {result.model} ({result.mechanisation})")
-    fig.tight_layout(rect=(0.0, bottom, 1.0, 1.0))
+    _layout(fig, n_out, height, legend_rows)
     return fig
+
+
+#: Fixed margins of a budget figure, inches: room for the tick labels and axis labels on either side, the
+#: title above, the x labels under each panel. (``tight_layout`` found the same by drawing every text
+#: once more: a third of the time of a plot.)
+_MARGINS = {"left": 0.95, "right": 0.95, "top": 0.55, "gap": 0.75, "legend": 0.55}
+
+
+def _layout(fig, panels: int, height: float, legend_rows: int) -> None:
+    """Place the ``panels`` axes of a figure ``height`` inches tall above a legend of ``legend_rows`` rows."""
+    width = fig.get_figwidth()
+    bottom = _MARGINS["legend"] + 0.2 * legend_rows
+    top = height - _MARGINS["top"]
+    gap = _MARGINS["gap"]
+    panel = (top - bottom - (panels - 1) * gap) / panels
+    fig.subplots_adjust(left=_MARGINS["left"] / width, right=1.0 - _MARGINS["right"] / width,
+                        bottom=bottom / height, top=top / height, hspace=gap / panel)
 
 
 def _positive(y: np.ndarray) -> np.ndarray:

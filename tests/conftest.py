@@ -41,6 +41,35 @@ if _TEST_CACHE_ROOT not in os.environ and "ERRBUDGET_CACHE_DIR" not in os.enviro
 if _TEST_CACHE_ROOT in os.environ:
     os.environ["ERRBUDGET_CACHE_DIR"] = os.path.join(os.environ[_TEST_CACHE_ROOT], _WORKER or "main")
 
+
+def _seed_unit_registry() -> None:
+    """Start this process's cache folder with a copy of the user's built pint registries, if any.
+
+    A registry folder (``pint-<version>-<digest of the definitions>``, complete once its manifest is
+    written) is what any process would build from the same definitions, about a second of CPU per
+    worker; the parsed-value files are not copied, so the tests' own strings stay out of the user's cache
+    and the user's out of the tests. Without a user cache, each process builds its own as before."""
+    import pathlib
+
+    from errbudget.units_cache import _MANIFEST, _default_cache_dir
+
+    target = pathlib.Path(os.environ["ERRBUDGET_CACHE_DIR"])
+    saved = os.environ.pop("ERRBUDGET_CACHE_DIR")
+    try:
+        user = _default_cache_dir()
+    finally:
+        os.environ["ERRBUDGET_CACHE_DIR"] = saved
+    try:
+        for folder in user.glob("pint-*") if user is not None else ():
+            if (folder / _MANIFEST).is_file() and not (target / folder.name).exists():
+                shutil.copytree(folder, target / folder.name)
+    except OSError:
+        pass   # an optimisation only
+
+
+if _TEST_CACHE_ROOT in os.environ and _WORKER:
+    _seed_unit_registry()
+
 import pytest
 
 

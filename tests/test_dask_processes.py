@@ -92,28 +92,39 @@ def scheduler(tmp_path_factory):
             fh.close()
 
 
+def _start(*args, env=None) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "errbudget", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env or _env())
+
+
+def _finish(proc: subprocess.Popen) -> subprocess.CompletedProcess:
+    stdout, stderr = proc.communicate(timeout=120)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
+
+
 def test_sweep_and_montecarlo_on_a_cluster_are_the_local_bytes(scheduler, tmp_path):
+    # the three commands at once (each mostly waits for its processes to start), the references meanwhile
+    remote = _start(*SWEEP, "--scheduler", scheduler, "-o", tmp_path / "remote.csv")
+    mc_remote = _start(*MONTECARLO, env=_env(DASK_SCHEDULER_ADDRESS=scheduler))   # the variable is --scheduler
+    mc_two = _start(*MONTECARLO, "--workers", "2")               # an embedded local cluster of two processes
     local = run(*SWEEP, "--workers", "1", "-o", tmp_path / "local.csv")     # in this process
+    mc_local = run(*MONTECARLO, "--workers", "1")
+    remote, mc_remote, mc_two = map(_finish, (remote, mc_remote, mc_two))
     assert local.returncode == 0 and local.stderr == "", local.stderr
-    remote = _errbudget(*SWEEP, "--scheduler", scheduler, "-o", tmp_path / "remote.csv")
     assert remote.returncode == 0, remote.stderr
     assert f"on {scheduler}" in remote.stderr           # it ran there (the progress line names the cluster)
     assert (tmp_path / "remote.csv").read_bytes() == (tmp_path / "local.csv").read_bytes()
-    # the environment variable is the same as --scheduler; Monte Carlo seed blocks too
-    mc_local = run(*MONTECARLO, "--workers", "1")
-    mc_remote = _errbudget(*MONTECARLO, env=_env(DASK_SCHEDULER_ADDRESS=scheduler))
+    # Monte Carlo seed blocks too
     assert mc_local.returncode == 0 and mc_remote.returncode == 0, mc_remote.stderr
     assert f"on {scheduler}" in mc_remote.stderr
     assert mc_remote.stdout == mc_local.stdout and json.loads(mc_local.stdout)["runs"] == 3000
-    # and on an embedded local cluster of two worker processes
-    mc_two = _errbudget(*MONTECARLO, "--workers", "2")
     assert mc_two.returncode == 0 and "on 2 local workers" in mc_two.stderr, mc_two.stderr
     assert mc_two.stdout == mc_local.stdout
 
 
 def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):
     r = _errbudget(*SWEEP, "--scheduler", "tcp://127.0.0.1:9", "-o", tmp_path / "x.csv",
-                   env=_env(DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="2s"))
+                   env=_env(DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="1s"))
     assert r.returncode == 2 and r.stdout == ""
     assert r.stderr.startswith("errbudget: scheduler: cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'")
     assert len(r.stderr.splitlines()) == 1 and list(tmp_path.iterdir()) == []

@@ -27,6 +27,8 @@ from errbudget.instruments.allan import (
 from errbudget.instruments.datasheet import sources_from_terms
 from errbudget.render.allan import render_toml
 
+from hypothesis_profiles import examples
+
 DEG = math.pi / 180
 H = 3600.0
 C_B = 2 * math.log(2) / math.pi          # flicker plateau: σ² = (2 ln2/π) B²
@@ -340,3 +342,45 @@ def documented_parameters(doc):
                                   sources_from_terms, render_toml])
 def test_docstrings_document_exactly_the_parameters(func):
     assert documented_parameters(inspect.getdoc(func)) == set(inspect.signature(func).parameters)
+
+
+@settings(max_examples=examples(60))
+@given(st.lists(st.lists(st.floats(allow_nan=False, allow_infinity=False, width=64), min_size=2, max_size=2),
+                min_size=1, max_size=40),
+       st.sampled_from(["{!r}", "{:.6g}", " {!r} ", "{:e}"]), st.sampled_from(["\n", "\r\n"]),
+       st.booleans())
+def test_plain_number_tables_read_as_the_csv_module_reads_them(rows, form, newline, blank):
+    """The fast reader (numpy.loadtxt) gives the floats of the careful one (csv module, float()),
+    whatever the number format, line ending or blank lines."""
+    from errbudget.instruments import records
+
+    lines = ["time [s],rate [deg/h]"] + [",".join(form.format(x) for x in row) for row in rows]
+    if blank:
+        lines.insert(2, "")
+    text = newline.join(lines) + newline
+    fast = records._columns(text, "t.csv")
+    assert all(isinstance(v, np.ndarray) for _, v in fast.values())
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(records, "_plain_numbers", lambda text: None)
+        slow = records._columns(text, "t.csv")
+    assert fast.keys() == slow.keys() == {"time", "rate"}
+    for key in fast:
+        assert fast[key][0] == slow[key][0]
+        a = records._numbers(fast[key][1], "t.csv", key)
+        b = records._numbers(slow[key][1], "t.csv", key)
+        assert a.tolist() == b.tolist()
+
+
+def test_malformed_tables_keep_their_line_by_line_errors(tmp_path):
+    from errbudget.instruments import records
+
+    for text, field in [("rate [rad/s]\n1\n2,3\n", "line 3"), ("rate [rad/s]\n1\nx\n", "rate"),
+                        ("rate [rad/s],rate [deg/h]\n1,2\n", "rate"), ("rate\n1\n2\n", None)]:
+        cols = None
+        try:
+            cols = records._columns(text, "r.csv")
+            records._numbers(cols["rate"][1], "r.csv", "rate")
+        except InputError as exc:
+            assert field is None or exc.field == field, (text, exc.field)
+        else:
+            assert field is None and cols["rate"][0] == "", text

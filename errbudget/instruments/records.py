@@ -68,7 +68,26 @@ class AllanAnalysis:
     sources: list
 
 
-def _columns(text: str, name: str) -> dict[str, tuple[str, list[str]]]:
+def _columns(text: str, name: str) -> dict[str, tuple[str, list[str] | np.ndarray]]:
+    """The columns of a record by lower-case name: ``(unit, values)``.
+
+    A table of plain numbers (the usual raw log, up to millions of rows) is read by
+    :func:`numpy.loadtxt` into float arrays (the floats Python's ``float`` gives);
+    anything else, and every malformed table, by the :mod:`csv` module, line by
+    line, whose checks name the line or the field at fault.
+    """
+    fast = _plain_numbers(text)
+    if fast is not None:
+        heads, data = fast
+        cols = {}
+        for i, head in enumerate(heads):
+            m = _HEADER.match(head)
+            key = m.group(1).strip().lower() if m else None
+            if key is None or key in cols:
+                break                                       # the careful reader words the error
+            cols[key] = ((m.group(2) or "").strip(), data[:, i])
+        else:
+            return cols
     rows = list(csv.reader(io.StringIO(text)))
     rows = [r for r in rows if any(c.strip() for c in r)]
     if len(rows) < 2:
@@ -92,7 +111,32 @@ def _columns(text: str, name: str) -> dict[str, tuple[str, list[str]]]:
     return cols
 
 
-def _numbers(values: list[str], name: str, field: str) -> np.ndarray:
+def _plain_numbers(text: str) -> tuple[list[str], np.ndarray] | None:
+    """``(header names, data)`` when every line after the first non-blank one is comma-separated floats
+    (blank lines skipped), as many as the header has names; else None."""
+    start = 0
+    while start < len(text) and text[start] in "\r\n":
+        start += 1
+    end = text.find("\n", start)
+    header = text[start:] if end < 0 else text[start:end]
+    if '"' in header or end < 0:
+        return None
+    heads = header.rstrip("\r").split(",")
+    try:
+        data = np.loadtxt(io.StringIO(text[end + 1:]), delimiter=",", ndmin=2, comments=None, dtype=float,
+                          encoding=None)
+    except ValueError:
+        return None
+    if data.shape[0] == 0 or data.shape[1] != len(heads):
+        return None
+    return heads, data
+
+
+def _numbers(values: list[str] | np.ndarray, name: str, field: str) -> np.ndarray:
+    if isinstance(values, np.ndarray):
+        if not np.all(np.isfinite(values)):
+            raise InputError("expected finite numbers, found nan or inf", source=name, field=field)
+        return values
     try:
         out = np.array([float(v) for v in values])
     except ValueError:

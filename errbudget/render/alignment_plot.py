@@ -16,7 +16,8 @@ def plot_alignment(result, path) -> None:
 
     Logarithmic time axis: the Kalman filter over ``duration``, the classical
     loop over ten of its slowest time constants (or ``duration`` if it is not
-    stable). matplotlib is imported here, with the Agg backend.
+    stable). matplotlib is imported here; the figure is drawn on an Agg canvas of its own (no
+    pyplot state, no change of the user's backend).
 
     Parameters
     ----------
@@ -25,17 +26,18 @@ def plot_alignment(result, path) -> None:
     path : str or os.PathLike
         The image file; its suffix sets the format. Written atomically.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     from ..alignment import STATE_NAMES
+    from .plot import fixed_layout
 
     arcsec = units.factor("rad", "arcsec")
     k, c = result.kalman, result.classical
     ct, cs = (c.long_times_s, c.long_std_rad) if len(c.long_times_s) else (c.times_s, c.std_rad)
-    fig, axes = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    fig = Figure(figsize=(7, 7))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 1, sharex=True)
     for ax, idx, label in ((axes[0], [2], "azimuth"), (axes[1], [0, 1], "tilt")):
         for i in idx:
             ax.loglog(k.times_s[1:], k.std_rad[1:, i] * arcsec, label=f"Kalman {STATE_NAMES[i]}")
@@ -49,8 +51,7 @@ def plot_alignment(result, path) -> None:
     coupling = "S_z" if c.drive == "z" else "S_p"
     axes[0].set_title(f"Alignment: {coupling} = {result.config.gyrocompass_coupling:g}, "
                       f"tau = {result.config.damping_time_constant:g} s ({c.stability.split(':')[0]})")
-    fig.tight_layout()
+    fixed_layout(fig, 2, bottom=0.6, top=0.4, left=0.9, right=0.25, gap=0.15)
     buf = io.BytesIO()
     fig.savefig(buf, format=pathlib.Path(path).suffix.lstrip(".").lower() or "png")
-    plt.close(fig)
     write_bytes(path, buf.getvalue())   # atomic, like every other output

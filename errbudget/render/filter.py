@@ -14,7 +14,7 @@ import numpy as np
 from .. import units
 from ..plant.mechanisation import POSITION_OUTPUTS
 from .budget import time_label, to_json
-from .plot import plot_format, render_figure
+from .plot import fixed_layout, plot_format, render_figure
 from .writers import csv_text, markdown_table
 
 
@@ -145,7 +145,7 @@ def filter_figure(result):
         if o == 0:
             ax.legend(fontsize=7, ncol=2)
     fig.suptitle(f"Filtered error: {result.model} ({'; '.join(f.text for f in result.fixes) or 'no fixes'})")
-    fig.tight_layout()
+    fixed_layout(fig, n_out, right=0.3)
     return fig
 
 

@@ -93,25 +93,23 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
     fig.suptitle(title or f"Error budget: {result.model} ({result.mechanisation})")
-    _layout(fig, n_out, height, legend_rows)
+    fixed_layout(fig, n_out, bottom=0.55 + 0.2 * legend_rows)
     return fig
 
 
-#: Fixed margins of a budget figure, inches: room for the tick labels and axis labels on either side, the
-#: title above, the x labels under each panel. (``tight_layout`` found the same by drawing every text
-#: once more: a third of the time of a plot.)
-_MARGINS = {"left": 0.95, "right": 0.95, "top": 0.55, "gap": 0.75, "legend": 0.55}
+def fixed_layout(fig, panels: int, *, bottom: float = 0.55, top: float = 0.55, left: float = 0.95,
+                 right: float = 0.95, gap: float = 0.75) -> None:
+    """Place the ``panels`` stacked axes of ``fig`` with fixed margins, in inches.
 
-
-def _layout(fig, panels: int, height: float, legend_rows: int) -> None:
-    """Place the ``panels`` axes of a figure ``height`` inches tall above a legend of ``legend_rows`` rows."""
-    width = fig.get_figwidth()
-    bottom = _MARGINS["legend"] + 0.2 * legend_rows
-    top = height - _MARGINS["top"]
-    gap = _MARGINS["gap"]
-    panel = (top - bottom - (panels - 1) * gap) / panels
-    fig.subplots_adjust(left=_MARGINS["left"] / width, right=1.0 - _MARGINS["right"] / width,
-                        bottom=bottom / height, top=top / height, hspace=gap / panel)
+    ``left``/``right`` leave room for the tick and axis labels on either side (a secondary axis
+    on the right), ``top`` for the title, ``bottom`` for the last x labels and anything below,
+    ``gap`` between panels for their x labels. ``tight_layout`` finds much the same by drawing
+    every text once more to measure it: a third of the time of a plot.
+    """
+    width, height = fig.get_figwidth(), fig.get_figheight()
+    panel = (height - top - bottom - (panels - 1) * gap) / panels
+    fig.subplots_adjust(left=left / width, right=1.0 - right / width, bottom=bottom / height,
+                        top=1.0 - top / height, hspace=gap / panel if panels > 1 else 0.0)
 
 
 def _positive(y: np.ndarray) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Sweeps and Monte Carlo on real Dask processes: a scheduler and two workers on localhost, and interrupts.
 
-These start real processes (that is the point: a cluster, signals, orphans), so the commands under
-test run as subprocesses; the in-process oracles use clihelpers.run. Marked ``dask_processes``: ``-m "not dask_processes"`` deselects them; they
+These start real processes (that is the point: a cluster, signals, orphans): a scheduler and two
+worker processes, whose client is this process (clihelpers.run, in-process, as are the oracles), and
+the commands that start a local cluster of their own or are signalled, as subprocesses. Marked ``dask_processes``: ``-m "not dask_processes"`` deselects them; they
 run by default. Oracle: the bytes of the same command run in one process (``--workers 1``).
 """
 
@@ -102,22 +103,25 @@ def _finish(proc: subprocess.Popen) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
 
 
-def test_sweep_and_montecarlo_on_a_cluster_are_the_local_bytes(scheduler, tmp_path):
-    # the three commands at once (each mostly waits for its processes to start), the references meanwhile
-    remote = _start(*SWEEP, "--scheduler", scheduler, "-o", tmp_path / "remote.csv")
-    mc_remote = _start(*MONTECARLO, env=_env(DASK_SCHEDULER_ADDRESS=scheduler))   # the variable is --scheduler
-    mc_two = _start(*MONTECARLO, "--workers", "2")               # an embedded local cluster of two processes
-    local = run(*SWEEP, "--workers", "1", "-o", tmp_path / "local.csv")     # in this process
-    mc_local = run(*MONTECARLO, "--workers", "1")
-    remote, mc_remote, mc_two = map(_finish, (remote, mc_remote, mc_two))
-    assert local.returncode == 0 and local.stderr == "", local.stderr
+def test_sweep_and_montecarlo_on_a_cluster_are_the_local_bytes(scheduler, tmp_path, monkeypatch):
+    # the embedded local cluster is a command of its own (its workers are its children); meanwhile this
+    # process is the client of the scheduler's two worker processes, then computes the references alone
+    mc_two = _start(*MONTECARLO, "--workers", "2")
+    remote = run(*SWEEP, "--scheduler", scheduler, "-o", tmp_path / "remote.csv")
     assert remote.returncode == 0, remote.stderr
     assert f"on {scheduler}" in remote.stderr           # it ran there (the progress line names the cluster)
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", scheduler)   # the variable is the same as --scheduler
+    mc_remote = run(*MONTECARLO)
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS")
+    assert mc_remote.returncode == 0 and f"on {scheduler}" in mc_remote.stderr, mc_remote.stderr
+    local = run(*SWEEP, "--workers", "1", "-o", tmp_path / "local.csv")
+    assert local.returncode == 0 and local.stderr == "", local.stderr
     assert (tmp_path / "remote.csv").read_bytes() == (tmp_path / "local.csv").read_bytes()
     # Monte Carlo seed blocks too
-    assert mc_local.returncode == 0 and mc_remote.returncode == 0, mc_remote.stderr
-    assert f"on {scheduler}" in mc_remote.stderr
+    mc_local = run(*MONTECARLO, "--workers", "1")
+    assert mc_local.returncode == 0 and mc_local.stderr == "", mc_local.stderr
     assert mc_remote.stdout == mc_local.stdout and json.loads(mc_local.stdout)["runs"] == 3000
+    mc_two = _finish(mc_two)
     assert mc_two.returncode == 0 and "on 2 local workers" in mc_two.stderr, mc_two.stderr
     assert mc_two.stdout == mc_local.stdout
 

@@ -76,6 +76,8 @@ def _value_type(value):
 
 def _column_type(values):
     """The most generic of the cells' types, starting from bool (as tabulate does)."""
+    if values and all(type(v) is float for v in values):   # the common column, without a look at each cell
+        return float
     rank = max([1] + [_RANK.get(_value_type(v), 5) for v in values])
     return {1: bool, 2: int, 3: float, 5: str}[rank]
 
@@ -110,17 +112,22 @@ def _after_point(text: str) -> int:
     return len(text) - pos - 1 if pos >= 0 else -1
 
 
-def _formatted_point(text: str) -> int:
-    """:func:`_after_point` of ``format(x, fmt)`` for a float x (also inf and nan): no parsing needed."""
-    pos = text.rfind(".")
-    if pos < 0:
-        pos = max(text.rfind("e"), text.rfind("E"))
-    return len(text) - pos - 1 if pos >= 0 else -1
+def _formatted_points(cells: list[str]) -> list[int]:
+    """Characters after the decimal point (or the exponent's ``e``), -1 for none, of each ``format(x, fmt)``
+    of a float x (also inf and nan): :func:`_after_point` without parsing, in one loop (a long grid has tens
+    of thousands of cells)."""
+    points = []
+    for text in cells:
+        pos = text.rfind(".")
+        if pos < 0:
+            pos = max(text.rfind("e"), text.rfind("E"))
+        points.append(len(text) - pos - 1 if pos >= 0 else -1)
+    return points
 
 
 def _align(cells: list[str], align: str, width: int, *, formatted: bool = False) -> list[str]:
     if align == "decimal":
-        points = [(_formatted_point if formatted else _after_point)(c) for c in cells]
+        points = _formatted_points(cells) if formatted else [_after_point(c) for c in cells]
         most = max(points)
         cells = [c + (most - p) * " " for c, p in zip(cells, points)]
     elif align:

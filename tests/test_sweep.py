@@ -132,6 +132,11 @@ def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
     scaled = prepare(type1, ["tuning.mistuning=1e-3", f"sources.velocity step.value={steps}"],
                      ["peak nav_error over 0..2 h"])
     assert cost.sweep_seconds(scaled) < execution.LOCAL_CLUSTER_MIN_SECONDS
+    # one point of a 1000-h peak (some 20 s) is one piece: a cluster could only add its start-up
+    long = prepare(type1, ["tuning.mistuning=1e-3"], ["peak nav_error over 0..1000 h"])
+    assert cost.sweep_seconds(long) > execution.LOCAL_CLUSTER_MIN_SECONDS
+    assert plan_for(long, scheduler="").mode == "serial"
+    assert plan_for(long, scheduler="", workers=2) == execution.Plan("local", 2)    # unless asked
 
 
 def test_scheduler_from_the_environment(monkeypatch):

@@ -93,7 +93,8 @@ class Plan:
         return f" on {self.workers} local workers" if self.mode == "local" else ""
 
 
-def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | None = None) -> Plan:
+def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | None = None,
+         pieces: int | None = None) -> Plan:
     """Choose where a job of ``seconds`` estimated one-core seconds runs.
 
     Parameters
@@ -107,6 +108,9 @@ def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | N
         Worker processes of the local cluster: 1 runs in this process, N >= 2
         starts N; default the machine's cores for jobs above
         :data:`LOCAL_CLUSTER_MIN_SECONDS`, else serial.
+    pieces : int, optional
+        How many independent pieces the job has; by default no more workers than pieces are
+        started, and a job of one piece runs in this process (a cluster could only add its start-up).
 
     Raises
     ------
@@ -121,6 +125,8 @@ def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | N
     'cluster'
     >>> plan(workers=3, scheduler="").workers
     3
+    >>> plan(seconds=1e4, scheduler="", pieces=1).mode
+    'serial'
     """
     if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
         raise InputError(f"expected a number of workers >= 1, found {workers!r}", field="workers")
@@ -130,7 +136,7 @@ def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | N
         return Plan("cluster", 0, address)
     if workers is not None:
         return Plan("serial") if int(workers) == 1 else Plan("local", int(workers))
-    cores = machine_cores()
+    cores = machine_cores() if pieces is None else min(machine_cores(), int(pieces))
     if cores < 2 or not seconds >= LOCAL_CLUSTER_MIN_SECONDS:
         return Plan("serial")
     return Plan("local", cores)

@@ -266,8 +266,10 @@ def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step
 
 
 def plan_for(job: SweepJob, *, workers: int | None = None, scheduler: str | None = None) -> Plan:
-    """Where ``job`` runs by default: from its work estimate (:func:`errbudget.analysis.cost.sweep_seconds`)."""
+    """Where ``job`` runs by default: from its work estimate (:func:`errbudget.analysis.cost.sweep_seconds`)
+    and its pieces (:func:`chunk_bounds`: a one-point sweep, however long, runs in this process)."""
     from .cost import sweep_seconds
     from .execution import plan
 
-    return plan(seconds=sweep_seconds(job), scheduler=scheduler, workers=workers)
+    return plan(seconds=sweep_seconds(job), scheduler=scheduler, workers=workers,
+                pieces=len(chunk_bounds(job.size)))

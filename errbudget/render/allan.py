@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import pathlib
 from collections.abc import Mapping, Sequence
@@ -14,7 +13,7 @@ from ..errors import InputError
 from ..instruments.allan import FLICKER_ADEV_FACTOR
 from .budget import to_json
 from .output import write_bytes
-from .plot import plot_format
+from .plot import fixed_layout, plot_format, render_figure
 
 _SOURCE_KEYS = ("name", "acts_on", "axis", "kind", "value", "correlation_time")
 
@@ -119,16 +118,14 @@ def allan_plot(analysis, path) -> None:
         For an unknown image suffix or an unwritable path.
     """
     fmt = plot_format(path)
-    import matplotlib  # heavy: only on this path
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # heavy: only on this path
 
     to_dh = units.factor("rad/s", "deg/h")
     tau = np.asarray(analysis.tau)
     t = analysis.terms
     fine = np.geomspace(tau.min(), tau.max(), 200)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig = Figure(figsize=(7, 4.5))
+    ax = fig.add_subplot(1, 1, 1)
     ax.loglog(tau, analysis.adev * to_dh, "o", ms=4, label="data")
     ax.loglog(fine, np.sqrt(t.allan_variance(fine)) * to_dh, "-", label="fit")
     parts = [("angle random walk N", t.angle_random_walk**2 / fine),
@@ -144,7 +141,5 @@ def allan_plot(analysis, path) -> None:
     ax.grid(True, which="both", lw=0.3)
     ax.legend(fontsize=8)
     ax.set_title(pathlib.Path(analysis.source).name)
-    buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, bbox_inches="tight")
-    plt.close(fig)
-    write_bytes(path, buf.getvalue())
+    fixed_layout(fig, 1, bottom=0.6, top=0.4, left=0.9, right=0.25)
+    write_bytes(path, render_figure(fig, fmt))

@@ -76,8 +76,6 @@ def _value_type(value):
 
 def _column_type(values):
     """The most generic of the cells' types, starting from bool (as tabulate does)."""
-    if values and all(type(v) is float for v in values):   # the common column, without a look at each cell
-        return float
     rank = max([1] + [_RANK.get(_value_type(v), 5) for v in values])
     return {1: bool, 2: int, 3: float, 5: str}[rank]
 
@@ -140,9 +138,16 @@ def _align(cells: list[str], align: str, width: int, *, formatted: bool = False)
     return [c.ljust(width) for c in cells] if align else cells
 
 
-def _plain(columns: Sequence[Column]) -> bool:
+def _all_floats(values: list) -> bool:
+    return bool(values) and all(type(v) is float for v in values)
+
+
+def _plain(columns: Sequence[Column], floats: Sequence[bool] | None = None) -> bool:
+    """Whether every header and text cell is plain ASCII (``floats[i]``: column i is all floats, no text)."""
+    floats = floats or [False] * len(columns)
     return all(_PLAIN.match(str(h)) for h, _ in columns) and all(
-        v is None or not isinstance(v, str) or _PLAIN.match(v) for _, values in columns for v in values)
+        v is None or not isinstance(v, str) or _PLAIN.match(v)
+        for (_, values), only_floats in zip(columns, floats) if not only_floats for v in values)
 
 
 def markdown_table(columns: Sequence[Column], *, floatfmt: str | Sequence[str] = "g",
@@ -176,20 +181,21 @@ def markdown_table(columns: Sequence[Column], *, floatfmt: str | Sequence[str] =
     """
     columns = [(str(h), list(v)) for h, v in columns]
     floatfmts = [floatfmt] * len(columns) if isinstance(floatfmt, str) else list(floatfmt)
-    if not _plain(columns) or len(floatfmts) != len(columns):
+    floats = [_all_floats(v) for _, v in columns]     # the common column, looked at once
+    if not _plain(columns, floats) or len(floatfmts) != len(columns):
         from tabulate import tabulate  # wide characters, control codes: tabulate's own measure
 
         rows = list(zip(*[v for _, v in columns]))
         return tabulate(rows, headers=[h for h, _ in columns], tablefmt="pipe", floatfmt=floatfmt,
                         colalign=colalign, missingval=missingval, showindex=False)
-    kinds = [_column_type(v) for _, v in columns]
+    kinds = [float if f else _column_type(v) for (_, v), f in zip(columns, floats)]
     aligns = ["decimal" if k in (int, float) else "left" for k in kinds]
     for i, a in enumerate(colalign or ()):
         if i < len(aligns) and a != "global":
             aligns[i] = a
     cells, headers, widths = [], [], []
-    for (header, values), kind, fmt, align in zip(columns, kinds, floatfmts, aligns):
-        if kind is float and all(type(v) is float for v in values):   # the common case: format each
+    for (header, values), kind, fmt, align, only_floats in zip(columns, kinds, floatfmts, aligns, floats):
+        if only_floats:   # the common case: format each
             col = _align([format(v, fmt) for v in values], align, len(header) + 2, formatted=True)
         else:
             col = _align([_format(v, kind, fmt, missingval) for v in values], align, len(header) + 2)

@@ -65,9 +65,9 @@ _SQRT_CALL = re.compile(r"(?:sqrt|√)\s*\(")
 _SQRT_SYMBOL = re.compile(r"√\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
 #: The datasheet root ``rt-hr``, ``rtHz``, ``rt h``: ``rt`` not inside a word, then a unit name.
 _RT_SYMBOL = re.compile(r"(?<![A-Za-z_0-9µμ])rt[-\s]?\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
-#: A gram or a gram fraction as a whole unit word (``g``, ``mg``, ``ug``, ``µg``, ``μg``, ``microg``, ``millig``).
 #: ``<number> <unit>``: a plain decimal number, white space, then the unit expression (see :func:`parse`).
 _NUMBER_UNIT = re.compile(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s+(\S.*?)\s*")
+#: A gram or a gram fraction as a whole unit word (``g``, ``mg``, ``ug``, ``µg``, ``μg``, ``microg``, ``millig``).
 _GRAM_WORD = re.compile(r"(?<![A-Za-z_0-9µμ])(micro|milli|µ|μ|u|m)?g(?![A-Za-z_0-9µμ])")
 
 

@@ -242,3 +242,43 @@ def test_unstable_loop_is_an_input_error():
     model = replace(make("type1", [STEP], **BASE), tuning=Tuning(mistuning=2.0))
     with pytest.raises(ModelError, match=r"^tuning: the Schuler loop is unstable: pole at \+"):
         build_plant(model)
+
+
+def test_plant_cache_keys_and_threads():
+    """The cached plant is the one built afresh from the model's own sections; a change of a source's value
+    shares it, a change of any plant section does not; threads building plants at once get them right."""
+    import dataclasses
+    import threading
+
+    from errbudget.model.modelfile import resolve
+    from errbudget.plant import lti, singleaxis
+
+    base = resolve("type1-paper")
+    varied = [dataclasses.replace(base, tuning=dataclasses.replace(base.tuning, mistuning=1e-4 * (k % 80 + 1)))
+              for k in range(400)]
+
+    def fresh(model):
+        channels = [ch for ch in singleaxis.CHANNELS[model.mechanisation] if ch != "gyro_g_drift"]  # (no g-drift source)
+        return lti.stack([singleaxis.channel_plant(model, ch) for ch in channels])
+
+    errors: list = []
+
+    def work(models):
+        try:
+            for m in models:
+                got, want = singleaxis.build_plant(m), fresh(m)
+                assert all(np.array_equal(getattr(got, k), getattr(want, k)) for k in "abcd"), m.tuning
+        except Exception as exc:   # handed to the main thread
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work, args=(varied[i::4],)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == [] and len(singleaxis._PLANTS) <= singleaxis.PLANT_CACHE_SIZE
+    louder = dataclasses.replace(base, sources=tuple(dataclasses.replace(s, value=3 * s.value) for s in base.sources))
+    assert singleaxis.build_plant(louder) is singleaxis.build_plant(base)
+    heavier = dataclasses.replace(base, pendulum=dataclasses.replace(base.pendulum, unbalance=2 * base.pendulum.unbalance))
+    assert singleaxis.build_plant(heavier) is not singleaxis.build_plant(base)
+    assert not singleaxis.build_plant(base).a.flags.writeable

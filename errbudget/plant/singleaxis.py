@@ -43,6 +43,7 @@ companion matrix.
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 
 import numpy as np
@@ -170,6 +171,7 @@ def channel_plant(model: Model, channel: str) -> LinearPlant:
 #: checks of every grid point ask for the same plant again and again.
 PLANT_CACHE_SIZE = 64
 _PLANTS: OrderedDict = OrderedDict()
+_PLANTS_LOCK = threading.Lock()   # (a Dask worker may run several pieces in threads)
 
 
 def build_plant(model: Model, channels: tuple[str, ...] | None = None) -> LinearPlant:
@@ -196,17 +198,19 @@ def build_plant(model: Model, channels: tuple[str, ...] | None = None) -> Linear
 
         velocity = manoeuvre_velocity(model)
     key = (mech, model.earth, model.pendulum, model.tuning, model.gyro, model.platform, tuple(channels), velocity)
-    plant = _PLANTS.get(key)
-    if plant is not None:
-        _PLANTS.move_to_end(key)
-        return plant
+    with _PLANTS_LOCK:
+        plant = _PLANTS.get(key)
+        if plant is not None:
+            _PLANTS.move_to_end(key)
+            return plant
     _check_loop(model)
     plant = stack([channel_plant(model, ch) for ch in channels])
     for array in (plant.a, plant.b, plant.c, plant.d):
         array.setflags(write=False)
-    _PLANTS[key] = plant
-    if len(_PLANTS) > PLANT_CACHE_SIZE:
-        _PLANTS.popitem(last=False)
+    with _PLANTS_LOCK:
+        _PLANTS[key] = plant
+        if len(_PLANTS) > PLANT_CACHE_SIZE:
+            _PLANTS.popitem(last=False)
     return plant
 
 

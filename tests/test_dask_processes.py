@@ -127,11 +127,18 @@ def test_sweep_and_montecarlo_on_a_cluster_are_the_local_bytes(scheduler, tmp_pa
 
 
 def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):
-    r = _errbudget(*SWEEP, "--scheduler", "tcp://127.0.0.1:9", "-o", tmp_path / "x.csv",
-                   env=_env(DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="1s"))
+    """In this process, so that it also shows that a failed connection leaves no thread behind."""
+    import threading
+
+    import dask
+
+    before = set(threading.enumerate())
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):   # (30 s by default)
+        r = run(*SWEEP, "--scheduler", "tcp://127.0.0.1:9", "-o", tmp_path / "x.csv")
     assert r.returncode == 2 and r.stdout == ""
     assert r.stderr.startswith("errbudget: scheduler: cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'")
     assert len(r.stderr.splitlines()) == 1 and list(tmp_path.iterdir()) == []
+    assert set(threading.enumerate()) == before
 
 
 def _tagged(tag: str) -> list[int]:

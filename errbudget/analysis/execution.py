@@ -227,6 +227,7 @@ def _start(plan: Plan):
         try:
             # how long to wait is Dask's own setting (distributed.comm.timeouts.connect, 30 s;
             # DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=5s in the environment)
+            _reach(plan.address)
             return Client(plan.address, set_as_default=False), None
         except (OSError, TimeoutError, ValueError) as exc:
             reason = " ".join(str(exc).split()) or type(exc).__name__
@@ -246,6 +247,30 @@ def _start(plan: Plan):
     except BaseException:
         _close(None, cluster, kill=True)
         raise
+
+
+def _reach(address: str) -> None:
+    """Connect to the scheduler once and hang up, on an event loop of this call's own.
+
+    A :class:`distributed.Client` that cannot connect raises but leaves its event-loop thread
+    running in this process; this probe fails the same way (Dask's connect timeout and security
+    settings) and leaves nothing behind.
+
+    Raises
+    ------
+    OSError, TimeoutError, ValueError
+        As :func:`distributed.comm.connect` does for an unreachable or malformed address.
+    """
+    import asyncio
+
+    from distributed.comm import connect
+    from distributed.security import Security
+
+    async def probe():
+        comm = await connect(address, **Security().get_connection_args("client"))
+        await comm.close()
+
+    asyncio.run(probe())
 
 
 def _local_cluster(workers: int, cls, log_level):

@@ -1,5 +1,5 @@
 """``errbudget report`` regenerates the committed reports/: numbers of every CSV to a relative 1e-6
-(times of peaks to 1e-3: the location of a flat maximum is ill-conditioned).
+(times of peaks to 1e-3 or 1e-7 s: the location of a flat maximum is ill-conditioned).
 
 If this fails after a change to the engine or to a model file, regenerate and commit:
 ``errbudget report --out-dir reports/``.
@@ -14,7 +14,7 @@ import shutil
 
 import pytest
 
-from errbudget.render.publish import COMPARE_RTOL, TIME_RTOL
+from errbudget.render.publish import COMPARE_RTOL, TIME_ATOL, TIME_RTOL
 
 from clihelpers import run
 
@@ -48,7 +48,9 @@ def _same(a: str, b: str, header: str) -> bool:
     if math.isnan(x) or math.isnan(y):
         return math.isnan(x) and math.isnan(y)
     is_time = header.startswith("t_peak") or header.endswith("_time [s]")
-    return math.isclose(x, y, rel_tol=TIME_RTOL if is_time else COMPARE_RTOL, abs_tol=ABS_TOL)
+    if is_time:
+        return math.isclose(x, y, rel_tol=TIME_RTOL, abs_tol=TIME_ATOL)
+    return math.isclose(x, y, rel_tol=COMPARE_RTOL, abs_tol=ABS_TOL)
 
 
 def test_layout(regenerated):

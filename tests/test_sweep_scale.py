@@ -22,6 +22,9 @@ from errbudget.render.tables import render_sweep
 VARIES = ["tuning.mistuning=1e-3,1e-2", "sources.velocity step.value=20 m/s,400 m/s",
           "sources.gyro unbalance.value=0 deg/h,0.01 deg/h,0.1 deg/h"]
 AT = ["nav_error @ 1 h", "nav_error @ 4 h"]
+#: A scaled value against its own propagation: both round (about 1e-12 relative over an hour of a
+#: three-axis plant, moving with the numpy/LAPACK build); a wrong scaling is off by a factor.
+SCALE_RTOL = 1e-10
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +37,7 @@ def test_magnitudes_are_scalings_of_one_propagation(type1):
     assert len(result.points) == 12
     for point, values in zip(result.points, result.values):
         own = run_budget(point_model(type1, result.varies, point), [3600.0, 14400.0]).total_rms[:, 0]
-        assert [v.value for v in values] == pytest.approx(own, rel=1e-12, abs=0)
+        assert [v.value for v in values] == pytest.approx(own, rel=SCALE_RTOL, abs=0)
 
 
 @pytest.mark.parametrize("name, varies, outputs", [
@@ -52,7 +55,7 @@ def test_every_kind_of_magnitude_scales(name, varies, outputs):
     for point, values in zip(result.points, result.values):
         budget = run_budget(point_model(model, result.varies, point), [3600.0])
         own = [budget.total_rms[0, budget.output_index(o)] for o in outputs]
-        assert [v.value for v in values] == pytest.approx(own, rel=1e-12, abs=0)
+        assert [v.value for v in values] == pytest.approx(own, rel=SCALE_RTOL, abs=0)
 
 
 def test_scaled_peak_equals_the_peak_of_the_point_model(make_model):
@@ -63,7 +66,7 @@ def test_scaled_peak_equals_the_peak_of_the_point_model(make_model):
     result = run_sweep(model, varies, ["peak nav_error over 0..20 min"], workers=1)
     for point, (value,) in zip(result.points, result.values):
         own = peak(point_model(model, result.varies, point), "nav_error", 0.0, 1200.0)
-        assert value.value == pytest.approx(own.value, rel=1e-12, abs=0)
+        assert value.value == pytest.approx(own.value, rel=SCALE_RTOL, abs=0)
         assert value.time == pytest.approx(own.time, abs=1e-3)
 
 
@@ -213,7 +216,7 @@ def test_horizontal_metrics_are_not_scaled_but_evaluated_on_each_point():
         own = point_model(model, result.varies, point)
         gate = evaluate(own, req)
         assert [c.predicted for c in gate.checks] == pytest.approx([values[0].value, values[1].value], rel=1e-9)
-        assert values[2].value == pytest.approx(float(run_budget(own, [3600.0]).total_rms[0, 0]), rel=1e-12)
+        assert values[2].value == pytest.approx(float(run_budget(own, [3600.0]).total_rms[0, 0]), rel=SCALE_RTOL)
 
 
 @pytest.mark.parametrize("varies", [
@@ -231,5 +234,5 @@ def test_g_sensitive_drift_sees_the_velocity_step_at_every_point(make_model, var
     result = run_sweep(model, varies, ["nav_error @ 30 min", "peak nav_error over 0..2 h"], plan=Plan())
     for point, values in zip(result.points, result.values):
         own = point_model(model, result.varies, point)
-        assert values[0].value == pytest.approx(float(run_budget(own, [1800.0]).total_rms[0, 0]), rel=1e-12)
+        assert values[0].value == pytest.approx(float(run_budget(own, [1800.0]).total_rms[0, 0]), rel=SCALE_RTOL)
         assert values[1].value == pytest.approx(peak(own, "nav_error", 0.0, 7200.0).value, rel=1e-9)

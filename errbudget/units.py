@@ -102,7 +102,12 @@ def _definitions(pint) -> str:
         raise RuntimeError("unsupported pint definitions file; cannot make angle a dimension")
     text = text.replace("radian = [] = rad", "radian = [angle] = rad")
     text = text.replace("@import constants_en.txt", (here / "constants_en.txt").read_text(encoding="utf-8"))
-    return text + "\n" + "\n".join(_EXTRA_DEFINITIONS) + "\n"
+    return text + "\n" + "\n".join(d for d in _EXTRA_DEFINITIONS if not _defines(text, d.split("=")[0].strip())) + "\n"
+
+
+def _defines(text: str, name: str) -> bool:
+    """Whether pint's definitions ``text`` already name ``name`` (a unit or an alias: pint 0.25 has ``g0``)."""
+    return re.search(rf"(?m)(?:^|=)[ \t]*{re.escape(name)}[ \t]*(?:=|#|$)", text) is not None
 
 
 def build_registry(cache_dir: pathlib.Path | str | None = None):

@@ -53,6 +53,19 @@ acts_on = "{acts_on}"
 ''', source=f"<{mechanisation}-{kind}>")
 
 
+@settings(max_examples=examples(60))
+@given(runs=st.integers(1, 10**7), level=st.floats(0.5, 1 - 1e-9),
+       variance=st.floats(1e-30, 1e30, allow_subnormal=False))
+def test_chi2_band_is_scipy_stats_chi2(runs, level, variance):
+    """The band's quantiles (scipy.special's inverse incomplete gammas) against scipy.stats.chi2.ppf."""
+    low, high = mc.chi2_band(variance, runs, level)
+    tail = 0.5 * (1 - level)
+    assert low == pytest.approx(variance * chi2.ppf(tail, runs) / runs, rel=1e-11)
+    # the upper quantile through isf (chi2.ppf(1 - tail) loses the digits of tail when forming 1 - tail)
+    assert high == pytest.approx(variance * chi2.isf(tail, runs) / runs, rel=1e-11)
+    assert low < variance < high
+
+
 @pytest.mark.parametrize("mechanisation", ["type1", "type2"])
 @pytest.mark.parametrize("kind", ["white", "random_walk", "gauss_markov"])
 def test_1000_runs_agree_with_covariance_inside_chi2_band(mechanisation, kind):

@@ -295,12 +295,18 @@ def chi2_band(variance, runs: int, level: float) -> tuple[np.ndarray, np.ndarray
     >>> lo, hi = chi2_band(1.0, 1000, 0.95)
     >>> round(float(lo), 3), round(float(hi), 3)
     (0.914, 1.09)
+
+    The quantiles are those of :data:`scipy.stats.chi2` written with the
+    inverse regularised incomplete gamma functions of :mod:`scipy.special`
+    (χ²_q(N) = 2 P⁻¹(N/2, q), the upper one through Q⁻¹ without forming
+    1 − tail), so that the command does not import :mod:`scipy.stats`
+    (about 1 s of start-up).
     """
-    from scipy.stats import chi2
+    from scipy.special import gammainccinv, gammaincinv
 
     tail = 0.5 * (1.0 - level)
     v = np.asarray(variance, dtype=float)
-    return v * chi2.ppf(tail, runs) / runs, v * chi2.ppf(1.0 - tail, runs) / runs
+    return v * (2.0 * gammaincinv(0.5 * runs, tail)) / runs, v * (2.0 * gammainccinv(0.5 * runs, tail)) / runs
 
 
 @dataclass(frozen=True)

@@ -65,8 +65,6 @@ _SQRT_CALL = re.compile(r"(?:sqrt|√)\s*\(")
 _SQRT_SYMBOL = re.compile(r"√\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
 #: The datasheet root ``rt-hr``, ``rtHz``, ``rt h``: ``rt`` not inside a word, then a unit name.
 _RT_SYMBOL = re.compile(r"(?<![A-Za-z_0-9µμ])rt[-\s]?\s*([A-Za-z_µμ][A-Za-z_0-9µμ]*)")
-#: ``<number> <unit>``: a plain decimal number, white space, then the unit expression (see :func:`parse`).
-_NUMBER_UNIT = re.compile(r"\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s+(\S.*?)\s*")
 #: A gram or a gram fraction as a whole unit word (``g``, ``mg``, ``ug``, ``µg``, ``μg``, ``microg``, ``millig``).
 _GRAM_WORD = re.compile(r"(?<![A-Za-z_0-9µμ])(micro|milli|µ|μ|u|m)?g(?![A-Za-z_0-9µμ])")
 
@@ -300,10 +298,11 @@ def _parse_scaled(value: str, expected: tuple[str, ...]) -> tuple[float, str] | 
     so the float is the one pint gives, as the tests check); ``None`` for anything
     else, which :func:`_parse_text` then reads (and words its errors).
     """
-    m = _NUMBER_UNIT.fullmatch(value)
-    if m is None:
+    m = NUMBER_UNIT.match(value)
+    # white space between the number and a unit ("1.5e" or "2e3m" are left to pint's own reading)
+    if m is None or not m.group("unit") or not value[m.end("number")].isspace():
         return None
-    unit_text = m.group(2)
+    unit_text = m.group("unit")
     key = ("scale", unit_text, expected)   # the SI value of 1 unit_text, a multiplicative unit
     hit = _PARSED.get(key)
     if hit is None:
@@ -315,7 +314,7 @@ def _parse_scaled(value: str, expected: tuple[str, ...]) -> tuple[float, str] | 
         if not getattr(quantity(gravity_spelling(one) or one), "_is_multiplicative", False):
             return None
         _PARSED.put(key, *hit)
-    si = float(m.group(1)) * hit[0]
+    si = float(m.group("number")) * hit[0]
     return (si, hit[1]) if math.isfinite(si) else None
 
 

@@ -255,7 +255,7 @@ def test_plant_cache_keys_and_threads():
 
     base = resolve("type1-paper")
     varied = [dataclasses.replace(base, tuning=dataclasses.replace(base.tuning, mistuning=1e-4 * (k % 80 + 1)))
-              for k in range(400)]
+              for k in range(200)]     # 80 plants: more than the cache holds, most asked for two or three times
 
     def fresh(model):
         channels = [ch for ch in singleaxis.CHANNELS[model.mechanisation] if ch != "gyro_g_drift"]  # (no g-drift source)

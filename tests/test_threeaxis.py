@@ -11,7 +11,9 @@ import pytest
 
 from errbudget.stochastic.discretize import discretize
 from errbudget.errors import ModelError
-from errbudget.model.parameters import Earth, Model, Pendulum, Tuning
+from errbudget.model.modelfile import resolve
+from errbudget.model.parameters import SOURCE_KINDS, Earth, Model, Pendulum, Source, Tuning
+from errbudget.plant.channels import SINGLE_AXIS_CHANNELS, THREE_AXIS_AXES
 from errbudget.plant.threeaxis import Motion, build_plant, geometry, parse_motion, polar_axes
 
 MECHS = ("type1-3axis", "type2-3axis")
@@ -628,3 +630,29 @@ def test_model_at_follows_the_track():
     with pytest.raises(ModelError) as err:
         model_at(model(motion=Motion(speed=1000.0)), 86400.0)
     assert err.value.field == "motion"
+
+
+@settings(max_examples=examples(150))
+@given(name=st.sampled_from(["type1-paper", "type2-paper", "type1-3axis", "type2-3axis"]),
+       acts_on=st.sampled_from(sorted({*SINGLE_AXIS_CHANNELS["type1"], *THREE_AXIS_AXES, "float_torque_inertial"})),
+       axis=st.sampled_from([None, "x", "y", "z", "xy", "w"]),
+       kind=st.sampled_from([*SOURCE_KINDS, "brown"]), force_axis=st.sampled_from([None, "x", "z"]))
+def test_check_source_refuses_exactly_what_augment_cannot_build(name, acts_on, axis, kind, force_axis):
+    """A model's check (and each sweep point's) asks check_source, not augment: whatever it lets through,
+    augment builds; whatever it refuses, augment refuses with the same message."""
+    from errbudget.plant.mechanisation import build_plant
+    from errbudget.stochastic.sources import augment, check_source
+
+    model = resolve(name)
+    plant = build_plant(model)
+    source = Source("s", acts_on, kind, 1e-6, correlation_time=600.0 if kind == "gauss_markov" else None,
+                    axis=axis, force_axis=force_axis)
+    try:
+        check_source(plant, source)
+    except ModelError as refused:
+        with pytest.raises(ModelError) as also:
+            augment(plant, source)
+        assert also.value.message == refused.message
+    else:
+        system = augment(plant, source)
+        assert system.f.shape[0] == system.h.shape[1] and np.all(np.isfinite(system.f))

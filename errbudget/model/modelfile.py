@@ -315,7 +315,7 @@ def check_model(model: Model) -> None:
         For an unstable loop or a source that cannot act on its channel.
     """
     from ..plant.mechanisation import build_plant
-    from ..stochastic.sources import augment
+    from ..stochastic.sources import check_source
 
     if not model.sources:
         raise ModelError("expected at least one source (a budget of no sources is empty)", field="sources")
@@ -330,7 +330,7 @@ def check_model(model: Model) -> None:
         fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
     for s in model.sources:
         try:
-            augment(plant, s)
+            check_source(plant, s)
         except ModelError as exc:
             raise ModelError(exc.message, field=f"sources.{s.name}.kind") from None
 

@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..plant.lti import LinearPlant
-from ..model.parameters import Source
+from ..model.parameters import SOURCE_KINDS, Source
 
 
 @dataclass(frozen=True)
@@ -118,15 +118,43 @@ def reachable_states(a: np.ndarray, b_column: np.ndarray) -> np.ndarray:
     return np.flatnonzero(reached) if n else np.zeros(0, dtype=int)
 
 
+def check_source(plant: LinearPlant, source: Source) -> None:
+    """Refuse what :func:`augment` cannot build, without building it (a model's check, each sweep point).
+
+    Raises
+    ------
+    ModelError
+        For an unknown channel or kind, a white source on a channel with
+        direct feedthrough (its output variance would be infinite), or a
+        constant on both equatorial gyros at once.
+    """
+    kind = source.kind
+    if source.acts_on == "float_torque_inertial" and source.axis == "xy":
+        equatorial_rate(plant)
+        if kind not in PAIR_KINDS:
+            raise ModelError(f"source {source.name!r}: axis 'xy' (both equatorial gyros) takes kind "
+                             f"{', '.join(repr(k) for k in PAIR_KINDS)}, found {kind!r}; for constants give one "
+                             "float_torque_inertial source per axis", field="sources.kind")
+        columns = [plant.channel("float_torque_x"), plant.channel("float_torque_y")]
+    else:
+        columns = [plant.channel(source.channel)]
+    if kind == "white" and np.any(plant.d[:, columns] != 0):
+        raise ModelError(f"source {source.name!r}: white noise on {source.channel} reaches the output directly "
+                         "and would have infinite variance; expected kind gauss_markov, random_walk or "
+                         "random_constant", field="sources.kind")
+    if kind not in SOURCE_KINDS:
+        raise ModelError(f"source {source.name!r}: unknown kind {kind!r}", field="sources.kind")
+
+
 def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     """The plant driven by ``source`` (see the module table for each kind).
 
     Raises
     ------
     ModelError
-        For a white source on a channel with direct feedthrough (its output
-        variance would be infinite), or an unknown kind.
+        What :func:`check_source` refuses.
     """
+    check_source(plant, source)
     if source.acts_on == "float_torque_inertial" and source.axis == "xy":
         return _equatorial_pair(plant, source)
     j = plant.channel(source.channel)
@@ -139,15 +167,9 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     n = len(keep)
     kind, value = source.kind, source.value
     if kind == "white":
-        if np.any(d != 0):
-            raise ModelError(f"source {source.name!r}: white noise on {source.channel} reaches the output directly "
-                             "and would have infinite variance; expected kind gauss_markov, random_walk or "
-                             "random_constant", field="sources.kind")
         w = np.outer(b, b) * value**2
         return SourceSystem(f=a, w=w, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names, deterministic=False,
                             p0_factor=np.zeros((n, 0)))
-    if kind not in ("deterministic", "random_constant", "random_walk", "gauss_markov"):
-        raise ModelError(f"source {source.name!r}: unknown kind {kind!r}", field="sources.kind")
     f = np.zeros((n + 1, n + 1))
     f[:n, :n] = a
     f[:n, n] = b
@@ -192,10 +214,6 @@ def equatorial_rate(plant: LinearPlant) -> float:
 def _equatorial_pair(plant: LinearPlant, source: Source) -> SourceSystem:
     """Both equatorial gyros of type 1 with the same independent drift: the shaping filter in Π (module table)."""
     kind, value = source.kind, source.value
-    if kind not in PAIR_KINDS:
-        raise ModelError(f"source {source.name!r}: axis 'xy' (both equatorial gyros) takes kind "
-                         f"{', '.join(repr(k) for k in PAIR_KINDS)}, found {kind!r}; for constants give one "
-                         "float_torque_inertial source per axis", field="sources.kind")
     w_rate = equatorial_rate(plant)
     cols = [plant.channel("float_torque_x"), plant.channel("float_torque_y")]
     reached = np.zeros(plant.a.shape[0], dtype=bool)
@@ -209,8 +227,6 @@ def _equatorial_pair(plant: LinearPlant, source: Source) -> SourceSystem:
     names = tuple(plant.states[i] for i in keep)
     n = len(keep)
     if kind == "white":
-        if np.any(d != 0):  # pragma: no cover - the drift channels have no feedthrough
-            raise ModelError(f"source {source.name!r}: white drift reaches the output directly", field="sources.kind")
         return SourceSystem(f=a, w=b @ b.T * value**2, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names,
                             deterministic=False, p0_factor=np.zeros((n, 0)))
     rot = -w_rate * np.array([[0.0, -1.0], [1.0, 0.0]])        # z' = -w J z: fixed in inertial space

@@ -5,6 +5,7 @@ not taken from errbudget.units, so that a wrong alias cannot agree with itself.
 """
 
 import math
+import shutil
 
 import pytest
 
@@ -115,7 +116,10 @@ def test_rt_is_not_taken_inside_words():
 
 def test_definitions_cache_key_follows_the_definitions(tmp_path, monkeypatch):
     pint = units._import_pint()
-    units.build_registry(tmp_path)
+    own = units._default_cache_dir()           # this process's folder (conftest), built by its registry
+    for folder in own.glob("pint-*") if own is not None else ():
+        shutil.copytree(folder, tmp_path / folder.name)
+    units.build_registry(tmp_path)             # reads the copy, or fills the folder where there was none
     before = {p.name for p in tmp_path.iterdir() if p.is_dir()}
     monkeypatch.setattr(units, "_EXTRA_DEFINITIONS", units._EXTRA_DEFINITIONS + ["quux = 2 * meter"])
     ureg = units.build_registry(tmp_path)

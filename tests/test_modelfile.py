@@ -135,3 +135,21 @@ def test_requirement_output_must_exist_in_the_mechanisation():
     with pytest.raises(InputError, match=r"^r.toml: requirements\[0\].output: expected an output of a type1 model "
                                          r"\(nav_error\), found 'north'$"):
         loads(text, source="r.toml")
+
+
+def test_a_file_changed_on_disk_is_read_again(tmp_path):
+    """Parsed models are kept by their text: the same text is the same model, a changed file a new one,
+    and a bad file fails on every load (errors are not kept)."""
+    path = tmp_path / "m.toml"
+    text = model_text(tuning={"mistuning": 1e-3}, sources=[
+        {"name": "drift", "acts_on": "float_torque", "kind": "random_constant", "value": "0.01 deg/h"}])
+    path.write_text(text)
+    first = load(path)
+    assert load(path) is first and first.tuning.mistuning == 1e-3
+    path.write_text(text.replace("mistuning = 0.001", "mistuning = 0.002"))
+    assert "0.002" in path.read_text() and load(path).tuning.mistuning == 2e-3
+    path.write_text(text.replace("mistuning = 0.001", "mistuning = 2"))
+    for _ in range(2):
+        with pytest.raises(InputError, match="tuning.mistuning"):
+            load(path)
+    assert first.tuning.mistuning == 1e-3       # the model handed out earlier is untouched

@@ -44,16 +44,6 @@ def test_aliases(text, expected, si):
     assert value == pytest.approx(si, rel=1e-12, abs=0)
 
 
-def test_registry_redefines_no_unit_of_pint(caplog):
-    """Our extra units (g0, meru, dph) are added only where pint lacks them: pint 0.25 names g0
-    itself, and a second definition of it is logged as a redefinition (pint's own warning)."""
-    with caplog.at_level("DEBUG"):
-        registry = units.build_registry(None)
-    assert not [r for r in caplog.records if "Redefining" in r.getMessage()]
-    assert registry("1 g0").to("m/s**2").magnitude == 9.80665
-    assert registry("1 dph").to("deg/h").magnitude == pytest.approx(1.0, rel=1e-15)
-
-
 def test_hertz_is_not_a_drift_rate():
     with pytest.raises(UnitError, match=r"field: expected 'rad/s', found '1 Hz'"):
         units.parse("1 Hz", "rad/s", field="field")

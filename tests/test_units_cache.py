@@ -1,6 +1,8 @@
 """The pint registry's disk cache: same registry as without it, and no way for the cache to break a run."""
 
+import logging
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -22,30 +24,60 @@ def _parsed(ureg):
     return out
 
 
-def test_cached_registry_equals_uncached(tmp_path):
-    plain = units.build_registry(None)
-    first = units.build_registry(tmp_path)   # fills the cache
-    second = units.build_registry(tmp_path)  # reads it
-    (folder,) = [p for p in tmp_path.iterdir() if p.is_dir()]
-    assert (folder / "manifest.txt").is_file() and not [p for p in folder.iterdir() if p.name.startswith(".tmp")]
-    assert _parsed(first) == _parsed(second) == _parsed(plain)
+@pytest.fixture(scope="module")
+def plain():
+    """The registry built without a cache (pint parses every definition), and what pint logged meanwhile."""
+    records: list[logging.LogRecord] = []
+    handler = logging.Handler(logging.DEBUG)
+    handler.emit = records.append
+    root = logging.getLogger()
+    root.addHandler(handler)
+    try:
+        registry = units.build_registry(None)
+    finally:
+        root.removeHandler(handler)
+    return registry, records
+
+
+@pytest.fixture(scope="module")
+def filled(tmp_path_factory):
+    """A cache folder filled by one build, and the registry that build returned."""
+    folder = tmp_path_factory.mktemp("filled")
+    return folder, units.build_registry(folder)
+
+
+def test_cached_registry_equals_uncached(plain, filled):
+    folder, first = filled                   # filled the cache
+    second = units.build_registry(folder)    # reads it
+    (built,) = [p for p in folder.iterdir() if p.is_dir()]
+    assert (built / "manifest.txt").is_file() and not [p for p in built.iterdir() if p.name.startswith(".tmp")]
+    assert _parsed(first) == _parsed(second) == _parsed(plain[0])
     # angle is a dimension in the cached registry too: hertz is no drift rate
     assert second.Quantity("1 Hz").dimensionality != second.Quantity("1 rad/s").dimensionality
 
 
-def test_unwritable_cache_folder_falls_back(tmp_path):
+def test_registry_redefines_no_unit_of_pint(plain):
+    """Our extra units (g0, meru, dph) are added only where pint lacks them: pint 0.25 names g0
+    itself, and a second definition of it is logged as a redefinition (pint's own warning)."""
+    registry, records = plain
+    assert not [r for r in records if "Redefining" in r.getMessage()]
+    assert registry("1 g0").to("m/s**2").magnitude == 9.80665
+    assert registry("1 dph").to("deg/h").magnitude == pytest.approx(1.0, rel=1e-15)
+
+
+def test_unwritable_cache_folder_falls_back(tmp_path, plain):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     ureg = units.build_registry(blocker / "cache")  # mkdir fails: NotADirectoryError
-    assert _parsed(ureg) == _parsed(units.build_registry(None))
+    assert _parsed(ureg) == _parsed(plain[0])
 
 
-def test_corrupt_cache_falls_back(tmp_path):
-    units.build_registry(tmp_path)
+def test_corrupt_cache_falls_back(tmp_path, plain, filled):
+    shutil.copytree(filled[0], tmp_path, dirs_exist_ok=True)
     (folder,) = [p for p in tmp_path.iterdir() if p.is_dir()]
     for p in folder.glob("*.pickle"):
         p.write_bytes(p.read_bytes()[:100])  # a truncated pickle
-    assert _parsed(units.build_registry(tmp_path)) == _parsed(units.build_registry(None))
+    assert _parsed(units.build_registry(tmp_path)) == _parsed(plain[0])
 
 
 def test_concurrent_first_runs(tmp_path):

@@ -11,6 +11,7 @@ one-line message names the file, the key and what was expected.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import math
 import pathlib
@@ -390,9 +391,20 @@ def loads(text: str, *, source: str = "<string>", sha256: str | None = None) -> 
     ``sha256`` is kept on the model (:attr:`Model.sha256`); by default the
     SHA-256 of ``text`` encoded as UTF-8.
     """
+    digest = sha256 if sha256 is not None else sha256_hex(text.encode("utf-8"))
+    return _parsed(text, source, digest)
+
+
+#: Models parsed from the same text, source and digest are parsed and checked once; the last
+#: :data:`PARSED_MODELS` are kept (a Model is frozen, so sharing one is safe).
+PARSED_MODELS = 32
+
+
+@functools.lru_cache(maxsize=PARSED_MODELS)
+def _parsed(text: str, source: str, digest: str) -> Model:
+    """:func:`loads` itself, cached (an error is raised again each time: exceptions are not cached)."""
     import tomllib
 
-    digest = sha256 if sha256 is not None else sha256_hex(text.encode("utf-8"))
     text = text.removeprefix("\ufeff")
     if "\x00" in text:
         raise ModelError("not a text file (it contains NUL characters); expected a TOML model file", source=source)

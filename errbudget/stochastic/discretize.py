@@ -46,7 +46,8 @@ from .expm import expm
 SHORT_STEP_NORM = 0.5
 
 
-def _short_step(a: np.ndarray, w: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+def _short_step(a: np.ndarray, w: np.ndarray | None, h: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """E = e^{Ah} - I and Q over a short step h; Q is None for a noise-free system (``w`` None)."""
     n = a.shape[0]
     # [[A, I], [0, 0]] h  ->  [[e^{Ah}, S], [0, I]],  S = int_0^h e^{As} ds,  E = A S
     aug = np.zeros((2 * n, 2 * n))
@@ -54,6 +55,8 @@ def _short_step(a: np.ndarray, w: np.ndarray, h: float) -> tuple[np.ndarray, np.
     aug[:n, n:] = np.eye(n) * h
     s = expm(aug)[:n, n:]
     e = a @ s
+    if w is None:
+        return e, None
     # Van Loan: expm([[-A, W], [0, A^T]] h) = [[., F12], [0, F22]],  Q = F22^T F12
     vl = np.zeros((2 * n, 2 * n))
     vl[:n, :n] = -a * h
@@ -109,14 +112,18 @@ def discretize(a, w, dt: float) -> tuple[np.ndarray, np.ndarray]:
     norm = float(np.abs(a).sum(axis=0).max()) if n else 0.0
     k = max(0, math.ceil(math.log2(norm * dt / SHORT_STEP_NORM))) if norm > 0 else 0
     h = dt / 2.0**k
-    e, q = _short_step(a, w, h)
+    noisy = bool(np.any(w))          # a noise-free system (a response) has Q = 0: no Van Loan, no Q doubling
+    e, q = _short_step(a, w if noisy else None, h)
     eye = np.eye(n)
     for _ in range(k):
-        phi = eye + e
-        q = q + phi @ q @ phi.T          # Q_2h = Q_h + Phi_h Q_h Phi_h^T
-        q = 0.5 * (q + q.T)
+        if noisy:
+            phi = eye + e
+            q = q + phi @ q @ phi.T      # Q_2h = Q_h + Phi_h Q_h Phi_h^T
+            q = 0.5 * (q + q.T)
         e = e @ (2.0 * eye + e)          # E_2h = e^{2Ah} - I = E_h (2I + E_h)
     phi = eye + e
+    if not noisy:
+        q = np.zeros((n, n))
     if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(q))):
         raise NumericalError(f"discretisation over {dt} s overflowed (largest |A| column sum {norm:.3g} 1/s)")
     return phi, q

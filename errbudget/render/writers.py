@@ -123,6 +123,16 @@ def _formatted_points(cells: list[str]) -> list[int]:
     return points
 
 
+def _decimal_floats(cells: list[str], width: int) -> list[str]:
+    """``_align(cells, "decimal", width, formatted=True)`` of ``format(x, fmt)`` texts, fused into one loop
+    and one padding (a 24-h grid at 1-min outputs has three tables of 1441 such columns)."""
+    points = _formatted_points(cells)
+    most = max(points)
+    padded = [c + (most - p) * " " for c, p in zip(cells, points)]
+    width = max(width, max(map(len, padded)))
+    return [c.rjust(width) for c in padded]
+
+
 def _align(cells: list[str], align: str, width: int, *, formatted: bool = False) -> list[str]:
     if align == "decimal":
         points = _formatted_points(cells) if formatted else [_after_point(c) for c in cells]
@@ -195,11 +205,13 @@ def markdown_table(columns: Sequence[Column], *, floatfmt: str | Sequence[str] =
             aligns[i] = a
     cells, headers, widths = [], [], []
     for (header, values), kind, fmt, align, only_floats in zip(columns, kinds, floatfmts, aligns, floats):
-        if only_floats:   # the common case: format each
+        if only_floats and align == "decimal":   # the common case, in one pass per column
+            col = _decimal_floats([format(v, fmt) for v in values], len(header) + 2)
+        elif only_floats:
             col = _align([format(v, fmt) for v in values], align, len(header) + 2, formatted=True)
         else:
             col = _align([_format(v, kind, fmt, missingval) for v in values], align, len(header) + 2)
-        width = max([len(header) + 2] + [len(c) for c in col])
+        width = len(col[0]) if col and align in ("decimal", "right") else max([len(header) + 2] + [len(c) for c in col])
         header = header.ljust(width) if align == "left" else (
             f"{header:^{width}s}" if align == "center" else header.rjust(width) if align else header)
         cells.append(col)

@@ -123,6 +123,32 @@ def _formatted_points(cells: list[str]) -> list[int]:
     return points
 
 
+#: From this many float columns on, a table's decimal-aligned float columns are laid out row by row.
+BLOCK_COLUMNS = 16
+
+
+def _decimal_float_block(columns: Sequence[Column], fmts: Sequence[str]) -> list[tuple[str, ...]]:
+    """The cells of many decimal-aligned float columns at once (the times of a long budget grid): each
+    row formatted in one comprehension, the decimal points and widths found with numpy, so that a
+    column costs no calls of its own. The cells of each column, as :func:`_decimal_floats` lays them out."""
+    import numpy as np
+
+    rows = list(zip(*[values for _, values in columns]))
+    if len(set(fmts)) == 1:
+        fmt = fmts[0]
+        texts = [[format(v, fmt) for v in row] for row in rows]
+    else:
+        texts = [[format(v, f) for v, f in zip(row, fmts)] for row in rows]
+    points = np.array([_formatted_points(row) for row in texts])            # (R, C)
+    lengths = np.array([[len(t) for t in row] for row in texts])
+    most = points.max(axis=0)
+    padded = lengths + (most - points)
+    width = np.maximum(padded.max(axis=0), [len(h) + 2 for h, _ in columns])
+    lead, trail = (width - padded).tolist(), (most - points).tolist()
+    laid = [[" " * a + t + " " * b for t, a, b in zip(trow, arow, brow)] for trow, arow, brow in zip(texts, lead, trail)]
+    return list(zip(*laid))
+
+
 def _decimal_floats(cells: list[str], width: int) -> list[str]:
     """``_align(cells, "decimal", width, formatted=True)`` of ``format(x, fmt)`` texts, fused into one loop
     and one padding (a 24-h grid at 1-min outputs has three tables of 1441 such columns)."""
@@ -146,6 +172,12 @@ def _align(cells: list[str], align: str, width: int, *, formatted: bool = False)
     if align == "center":
         return [f"{c:^{width}s}" for c in cells]
     return [c.ljust(width) for c in cells] if align else cells
+
+
+def _near_overflow(columns: Sequence[Column], floats: Sequence[bool]) -> bool:
+    """Whether a float column holds a finite value within a rounding of the largest double: printed
+    with few digits it reads back as inf (``1.798e+308``), which tabulate then treats as text."""
+    return any(1e308 <= abs(v) < math.inf for (_, values), f in zip(columns, floats) if f for v in values)
 
 
 def _all_floats(values: list) -> bool:
@@ -192,7 +224,7 @@ def markdown_table(columns: Sequence[Column], *, floatfmt: str | Sequence[str] =
     columns = [(str(h), list(v)) for h, v in columns]
     floatfmts = [floatfmt] * len(columns) if isinstance(floatfmt, str) else list(floatfmt)
     floats = [_all_floats(v) for _, v in columns]     # the common column, looked at once
-    if not _plain(columns, floats) or len(floatfmts) != len(columns):
+    if not _plain(columns, floats) or len(floatfmts) != len(columns) or _near_overflow(columns, floats):
         from tabulate import tabulate  # wide characters, control codes: tabulate's own measure
 
         rows = list(zip(*[v for _, v in columns]))
@@ -203,9 +235,15 @@ def markdown_table(columns: Sequence[Column], *, floatfmt: str | Sequence[str] =
     for i, a in enumerate(colalign or ()):
         if i < len(aligns) and a != "global":
             aligns[i] = a
+    block = [i for i, (f, a) in enumerate(zip(floats, aligns)) if f and a == "decimal"]
+    batched = dict(zip(block, _decimal_float_block([columns[i] for i in block], [floatfmts[i] for i in block]))) \
+        if len(block) >= BLOCK_COLUMNS and columns[block[0]][1] else {}
     cells, headers, widths = [], [], []
-    for (header, values), kind, fmt, align, only_floats in zip(columns, kinds, floatfmts, aligns, floats):
-        if only_floats and align == "decimal":   # the common case, in one pass per column
+    for i, ((header, values), kind, fmt, align, only_floats) in enumerate(zip(columns, kinds, floatfmts, aligns,
+                                                                               floats)):
+        if i in batched:                           # many float columns: laid out together
+            col = batched[i]
+        elif only_floats and align == "decimal":   # the common case, in one pass per column
             col = _decimal_floats([format(v, fmt) for v in values], len(header) + 2)
         elif only_floats:
             col = _align([format(v, fmt) for v in values], align, len(header) + 2, formatted=True)

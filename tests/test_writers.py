@@ -5,7 +5,7 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from errbudget.render.writers import BLOCK_COLUMNS, csv_text, markdown_table
+from errbudget.render.writers import csv_text, markdown_table
 
 ascii_text = st.text(alphabet=st.characters(min_codepoint=0x20, max_codepoint=0x7E), max_size=12)
 numeric_text = st.sampled_from(["12", "1e5", "0.5", "-3.25", "1,000", "1,000.5", "nan", "inf", "unlimited", "none",
@@ -48,10 +48,10 @@ def test_markdown_is_tabulates_pipe_table(columns, fmt, per_column, align, missi
 
 
 @settings(max_examples=25, deadline=None)
-@given(n_rows=st.integers(1, 5), n_float=st.integers(BLOCK_COLUMNS, BLOCK_COLUMNS + 40), fmt=st.sampled_from(FORMATS),
+@given(n_rows=st.integers(1, 5), n_float=st.integers(10, 60), fmt=st.sampled_from(FORMATS),
        per_column=st.booleans(), lead_text=st.booleans(), data=st.data())
 def test_wide_float_tables_are_tabulates_pipe_table(n_rows, n_float, fmt, per_column, lead_text, data):
-    """A long time grid: many float columns, laid out row by row (the batched path), against tabulate."""
+    """A long time grid: many float columns (laid out together, row by row), against tabulate."""
     from tabulate import tabulate
 
     columns = [("source", data.draw(st.lists(ascii_text, min_size=n_rows, max_size=n_rows)))] if lead_text else []

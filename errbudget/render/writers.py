@@ -123,14 +123,10 @@ def _formatted_points(cells: list[str]) -> list[int]:
     return points
 
 
-#: From this many float columns on, a table's decimal-aligned float columns are laid out row by row.
-BLOCK_COLUMNS = 16
-
-
 def _decimal_float_block(columns: Sequence[Column], fmts: Sequence[str]) -> list[tuple[str, ...]]:
-    """The cells of many decimal-aligned float columns at once (the times of a long budget grid): each
-    row formatted in one comprehension, the decimal points and widths found with numpy, so that a
-    column costs no calls of its own. The cells of each column, as :func:`_decimal_floats` lays them out."""
+    """The cells of a table's float columns aligned on the decimal point, each column's tuple, all laid out
+    at once: each row formatted in one comprehension, the decimal points and widths found with numpy, so
+    that a column costs no calls of its own (the times of a long grid are thousands of columns)."""
     import numpy as np
 
     rows = list(zip(*[values for _, values in columns]))
@@ -147,16 +143,6 @@ def _decimal_float_block(columns: Sequence[Column], fmts: Sequence[str]) -> list
     lead, trail = (width - padded).tolist(), (most - points).tolist()
     laid = [[" " * a + t + " " * b for t, a, b in zip(trow, arow, brow)] for trow, arow, brow in zip(texts, lead, trail)]
     return list(zip(*laid))
-
-
-def _decimal_floats(cells: list[str], width: int) -> list[str]:
-    """``_align(cells, "decimal", width, formatted=True)`` of ``format(x, fmt)`` texts, fused into one loop
-    and one padding (a 24-h grid at 1-min outputs has three tables of 1441 such columns)."""
-    points = _formatted_points(cells)
-    most = max(points)
-    padded = [c + (most - p) * " " for c, p in zip(cells, points)]
-    width = max(width, max(map(len, padded)))
-    return [c.rjust(width) for c in padded]
 
 
 def _align(cells: list[str], align: str, width: int, *, formatted: bool = False) -> list[str]:
@@ -237,14 +223,12 @@ def markdown_table(columns: Sequence[Column], *, floatfmt: str | Sequence[str] =
             aligns[i] = a
     block = [i for i, (f, a) in enumerate(zip(floats, aligns)) if f and a == "decimal"]
     batched = dict(zip(block, _decimal_float_block([columns[i] for i in block], [floatfmts[i] for i in block]))) \
-        if len(block) >= BLOCK_COLUMNS and columns[block[0]][1] else {}
+        if block else {}
     cells, headers, widths = [], [], []
     for i, ((header, values), kind, fmt, align, only_floats) in enumerate(zip(columns, kinds, floatfmts, aligns,
                                                                                floats)):
-        if i in batched:                           # many float columns: laid out together
-            col = batched[i]
-        elif only_floats and align == "decimal":   # the common case, in one pass per column
-            col = _decimal_floats([format(v, fmt) for v in values], len(header) + 2)
+        if i in batched:                           # the common case: float columns, laid out together
+            col = list(batched[i])
         elif only_floats:
             col = _align([format(v, fmt) for v in values], align, len(header) + 2, formatted=True)
         else:

@@ -288,19 +288,14 @@ def chi2_band(variance, runs: int, level: float) -> tuple[np.ndarray, np.ndarray
     """Two-sided band of the sample mean square of N zero-mean Gaussians of variance σ².
 
     :math:`N s^2/\\sigma^2 \\sim \\chi^2(N)`, so with probability ``level`` the
-    sample mean square lies in :math:`\\sigma^2[\\chi^2_{(1-c)/2}(N), \\chi^2_{(1+c)/2}(N)]/N`.
+    sample mean square lies in :math:`\\sigma^2[\\chi^2_{(1-c)/2}(N), \\chi^2_{(1+c)/2}(N)]/N`;
+    χ²_q(N) = 2 P⁻¹(N/2, q) by :mod:`scipy.special` (not scipy.stats: a second of import).
 
     Examples
     --------
     >>> lo, hi = chi2_band(1.0, 1000, 0.95)
     >>> round(float(lo), 3), round(float(hi), 3)
     (0.914, 1.09)
-
-    The quantiles are those of :data:`scipy.stats.chi2` written with the
-    inverse regularised incomplete gamma functions of :mod:`scipy.special`
-    (χ²_q(N) = 2 P⁻¹(N/2, q), the upper one through Q⁻¹ without forming
-    1 − tail), so that the command does not import :mod:`scipy.stats`
-    (about 1 s of start-up).
     """
     from scipy.special import gammainccinv, gammaincinv
 

@@ -97,3 +97,16 @@ def test_the_check_catches_a_stale_parameter():
         """
 
     assert documented(inspect.getdoc(f)) == {"a", "b", "c"}
+
+
+#: The layout's rule (issue 10): one concept per module, and none longer than this.
+MAX_MODULE_LINES = 500
+
+
+def test_no_module_is_longer_than_500_lines():
+    import pathlib
+
+    root = pathlib.Path(errbudget.__file__).parent
+    long = {str(p.relative_to(root)): n for p in root.rglob("*.py")
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES}
+    assert long == {}, f"split these modules: {long}"

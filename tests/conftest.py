@@ -87,6 +87,10 @@ def pytest_configure(config):
         hypothesis_profiles.load()   # before the test modules are imported (their @settings)
 
 
+# a script the Dask tests run in a process of their own: not a test module, and importing it (for
+# --doctest-modules) would load distributed in every worker
+collect_ignore = ["dask_cluster.py"]
+
 # fixtures computed once per module (or class); session-scoped ones are per worker anyway
 _SHARED_SCOPES = ("module", "class", "package")
 

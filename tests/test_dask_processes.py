@@ -1,8 +1,9 @@
 """Sweeps and Monte Carlo on real Dask processes: a scheduler and two workers on localhost, and interrupts.
 
-These start real processes (that is the point: a cluster, signals, orphans): a scheduler and two
-worker processes, whose client is this process (clihelpers.run, in-process, as are the oracles), and
-the commands that start a local cluster of their own or are signalled, as subprocesses. Marked ``dask_processes``: ``-m "not dask_processes"`` deselects them; they
+These start real processes (that is the point: a cluster, signals, orphans): a scheduler with two
+workers in a process of its own (tests/dask_cluster.py), whose client is this process (clihelpers.run,
+in-process, as are the oracles), and the commands that start a local cluster of their own (its workers
+are processes) or are signalled, as subprocesses. Marked ``dask_processes``: ``-m "not dask_processes"`` deselects them; they
 run by default. Oracle: the bytes of the same command run in one process (``--workers 1``).
 """
 
@@ -40,57 +41,31 @@ def _errbudget(*args, env=None, **kwargs) -> subprocess.CompletedProcess:
                           env=env or _env(), timeout=120, **kwargs)
 
 
-def _wait_for(path: Path, text: str, proc, timeout: float = 60.0) -> str:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        content = path.read_text() if path.exists() else ""
-        if text in content:
-            return content
-        if proc.poll() is not None:
-            raise AssertionError(f"{proc.args} exited {proc.returncode}: {content}")
-        time.sleep(0.1)
-    raise AssertionError(f"no {text!r} in {path} after {timeout} s: {path.read_text() if path.exists() else ''}")
-
-
 @pytest.fixture(scope="module")
 def scheduler(tmp_path_factory):
-    """A real ``dask scheduler`` and two ``dask worker`` processes on localhost; yields the address."""
+    """A real Dask scheduler and two workers, in one process of their own on localhost
+    (tests/dask_cluster.py); yields the address."""
     folder = tmp_path_factory.mktemp("dask")
-    logs, procs = [], []
-
-    def start(name, *args):
-        log = folder / f"{name}.log"
-        fh = open(log, "w")
-        procs.append(subprocess.Popen([sys.executable, "-m", *args], stdout=fh, stderr=subprocess.STDOUT,
-                                      env=_env(), cwd=folder, start_new_session=True))
-        logs.append(fh)
-        return log, procs[-1]
-
-    try:
-        file = folder / "scheduler.json"
-        log, proc = start("scheduler", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
-                          "--no-dashboard", "--scheduler-file", str(file))
-        _wait_for(log, "Scheduler at:", proc)
-        address = json.loads(file.read_text())["address"]
-        workers = [start(f"worker{k}", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                         "--no-nanny", "--no-dashboard", "--host", "127.0.0.1") for k in range(2)]
-        for log, proc in workers:
-            _wait_for(log, "Registered to:", proc)
-        yield address
-    finally:
-        # workers first, each gone before the scheduler is stopped (a worker whose scheduler has gone
-        # waits on its reconnect timeouts before it exits); the cluster is only the fixture, so a process
-        # that does not stop within seconds is killed
-        for p in procs[::-1]:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGTERM)
+    with open(folder / "cluster.log", "w") as log:
+        proc = subprocess.Popen([sys.executable, str(Path(__file__).with_name("dask_cluster.py")), str(folder)],
+                                stdout=log, stderr=subprocess.STDOUT, env=_env(), cwd=folder,
+                                start_new_session=True)
+        try:
+            end = time.monotonic() + 60
+            while not (folder / "address").exists():
+                if proc.poll() is not None or time.monotonic() > end:
+                    raise AssertionError(f"no Dask cluster (exit {proc.poll()}): {(folder / 'cluster.log').read_text()}")
+                time.sleep(0.05)
+            yield (folder / "address").read_text()
+        finally:
+            # the cluster is only the fixture: a process that does not stop within seconds is killed
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGTERM)
             try:
-                p.wait(timeout=5)
+                proc.wait(timeout=5)
             except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
-        for fh in logs:
-            fh.close()
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
 
 
 def _start(*args, env=None) -> subprocess.Popen:

@@ -7,7 +7,8 @@ from hypothesis import strategies as st
 
 from errbudget.render.writers import csv_text, markdown_table
 
-ascii_text = st.text(alphabet=st.characters(min_codepoint=0x20, max_codepoint=0x7E), max_size=12)
+# printable ASCII, listed (st.characters would build hypothesis' Unicode table, ~0.4 s, in each worker)
+ascii_text = st.text(alphabet=st.sampled_from([chr(c) for c in range(0x20, 0x7F)]), max_size=12)
 numeric_text = st.sampled_from(["12", "1e5", "0.5", "-3.25", "1,000", "1,000.5", "nan", "inf", "unlimited", "none",
                                 "", " 7 ", "True", "-", "2.31e+05"])
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)

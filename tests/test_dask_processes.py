@@ -137,7 +137,8 @@ def _gone(tag: str, timeout: float = 15.0) -> list[int]:
     return left
 
 
-VALUES = ",".join(f"{1e-4 * (1 + k):g}" for k in range(20))
+POINTS = 40    # about 0.1 s each: the sweep is still running when it is interrupted or killed
+VALUES = ",".join(f"{1e-4 * (1 + k):g}" for k in range(POINTS))
 PEAK = "peak nav_error over 0..20 min"
 
 
@@ -161,7 +162,7 @@ def test_ctrl_c_is_one_line_exit_130_no_orphans_and_resumable(tmp_path):
     out = tmp_path / "grid.csv"
     proc = _start_long_sweep(out, tag)
     first = proc.stderr.readline()                      # the first progress line: workers are computing
-    assert first.startswith("errbudget: sweeping 20 grid points"), first
+    assert first.startswith(f"errbudget: sweeping {POINTS} grid points on 2 local workers"), first
     assert len(_tagged(tag)) >= 3                       # the command, two workers (and the resource tracker)
     os.killpg(proc.pid, signal.SIGINT)                  # what Ctrl-C at a terminal does: the whole group
     stdout, rest = proc.communicate(timeout=60)
@@ -181,7 +182,7 @@ def test_ctrl_c_is_one_line_exit_130_no_orphans_and_resumable(tmp_path):
 
     job = prepare(resolve("type1-paper"), [f"tuning.mistuning={VALUES}"], [PEAK])
     done = CsvStream(out, job, resume=True).resumed
-    assert 1 <= done < 20 and f"{done} of 20 grid points" in lines[-1]
+    assert 1 <= done < POINTS and f"{done} of {POINTS} grid points" in lines[-1]
     head = ",".join(VALUES.split(",")[:done])
     first_rows = run("sweep", "--vary", f"tuning.mistuning={head}", "--metric", PEAK, "--workers", "1", "--format", "csv")
     assert part.read_text() == first_rows.stdout
@@ -195,6 +196,8 @@ def test_killed_parent_leaves_no_process_behind(tmp_path):
     while len(_tagged(tag)) < 3 and time.monotonic() < end:   # the command and its two workers
         time.sleep(0.1)
     time.sleep(0.5)
+    assert proc.poll() is None                          # still sweeping
     os.kill(proc.pid, signal.SIGKILL)                   # only the parent: nothing can clean up
     proc.communicate(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
     assert _gone(tag) == []

@@ -325,7 +325,9 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
 
     Candidates are the grid's local maxima within :data:`CANDIDATE_BAND` of the largest (at most
     :data:`MAX_CANDIDATES`); each is refined by a bounded scalar search between its neighbours, and
-    the earliest of equal maxima (within :data:`TIE`) is returned.
+    the earliest of equal maxima (within :data:`TIE`) is returned. A candidate at an end of the grid
+    whose function rises steadily to that end (:func:`_rises_to_end`, five evaluations) is its own
+    maximum: the search would only creep up on the bound (some forty evaluations).
 
     Parameters
     ----------
@@ -340,8 +342,6 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
     -------
     MetricValue
     """
-    from scipy.optimize import minimize_scalar
-
     top = float(values.max())
     i_top = int(np.argmax(values))
     best = MetricValue(top, float(grid[i_top]))
@@ -355,8 +355,14 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
         cand = np.sort(cand[np.argsort(values[cand])[::-1][:MAX_CANDIDATES]])
     refined = []
     for i in cand:
-        lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, grid.size - 1)])
+        a, b = max(i - 1, 0), min(i + 1, grid.size - 1)
+        lo, hi = float(grid[a]), float(grid[b])
         local = local_at(lo)
+        if i in (0, grid.size - 1) and _rises_to_end(local, lo, hi, values[a], values[b], at_start=i == 0):
+            refined.append(MetricValue(float(values[i]), float(grid[i])))
+            continue
+        from scipy.optimize import minimize_scalar   # (its import is a second of CPU: only when it searches)
+
         res = minimize_scalar(lambda t: -local(t), bounds=(lo, hi), method="bounded",
                               options={"xatol": max(1e-12, 1e-9 * (hi - lo))})
         value, time = float(values[i]), float(grid[i])
@@ -370,6 +376,21 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
         if r.value >= best_value * (1 - TIE):
             return MetricValue(best_value, r.time)
     return best  # pragma: no cover
+
+
+def _rises_to_end(local, lo: float, hi: float, f_lo: float, f_hi: float, *, at_start: bool) -> bool:
+    """True if the function rises steadily to the grid's end in ``[lo, hi]``: towards ``hi`` for the last
+    point, towards ``lo`` for the first (``at_start``).
+
+    Steadily: the samples ``f_lo``, the function at the quarters of the interval and ``f_hi`` rise that
+    way, and so does the function over the last thousandth of the interval before the end (its slope
+    there, from two evaluations of ``local``): five evaluations.
+    """
+    end, inside = (lo, lo + 1e-3 * (hi - lo)) if at_start else (hi, hi - 1e-3 * (hi - lo))
+    quarters = [local(lo + k * (hi - lo) / 4) for k in (1, 2, 3)]
+    seq = np.array([f_lo, *quarters, f_hi])
+    steady = np.all(np.diff(seq) <= 0) if at_start else np.all(np.diff(seq) >= 0)
+    return bool(steady and local(inside) <= local(end))
 
 
 def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValue:

@@ -293,3 +293,37 @@ def test_unstable_or_marginal_loop_still_renders(tau, sz):
     assert doc["gyrocompass"]["stable"] is False
     assert doc["gyrocompass"]["settling_time_s"] is None and doc["kalman"]["speedup_vs_classical"] is None
     assert "n/a" in render_alignment(res, "md")
+
+
+# ---------------------------------------------------------------- SD propagation
+@settings(max_examples=examples(40))
+@given(n=st.integers(2, 6), seed=st.integers(0, 2**32 - 1), steps=st.integers(1, 90),
+       dt=st.floats(0.5, 1e3), from_zero=st.booleans(), uneven=st.booleans())
+def test_sd_propagation_is_the_covariance_recursion(n, seed, steps, dt, from_zero, uneven):
+    """propagate_sd (a uniform grid: sums of squared responses; any other: a QR step each) against
+    P <- Phi P Phi' + Qd written here, Phi and Qd by Van Loan's block exponential (scipy). Steps of
+    half a second and more: propagate_sd rounds each step to 1 ns."""
+    from scipy.linalg import expm
+
+    from errbudget.alignment.classical import propagate_sd
+
+    rng = np.random.default_rng(seed)
+    m = rng.standard_normal((n, n)) / dt
+    a = m - (max(np.linalg.eigvals(m).real) + 0.1 / dt) * np.eye(n)     # stable, time constants ~ dt
+    g = rng.standard_normal((n, n)); w = g @ g.T / dt
+    c = rng.standard_normal((n, n)); p0 = c @ c.T
+    times = dt * np.arange(0 if from_zero else 1, steps + 1, dtype=float)
+    if uneven:
+        times = np.sort(times + rng.uniform(0, 0.4 * dt, times.size))
+    sel = list(range(min(3, n)))
+    p, last, want = p0.copy(), 0.0, []
+    for t in times:
+        h = t - last
+        if h > 0:
+            e = expm(np.block([[-a, w], [np.zeros((n, n)), a.T]]) * h)
+            phi = e[n:, n:].T
+            p = phi @ p @ phi.T + phi @ e[:n, n:]
+        last = t
+        want.append(np.sqrt(np.diag(p)[sel]))
+    got = propagate_sd(a, w, p0, times, out_idx=sel)
+    np.testing.assert_allclose(got, np.array(want), rtol=1e-8, atol=0)

@@ -4,7 +4,7 @@
   (:func:`errbudget.analysis.budget.response_rows`) equal each source alone
   (:func:`errbudget.analysis.budget.source_contribution`);
 * on a uniform grid the covariance is a running sum of squared responses
-  (``propagation._propagate_uniform``), equal to the per-step QR compression (:func:`factor_step`)
+  (``propagation.propagate_uniform``), equal to the per-step QR compression (:func:`factor_step`)
   used for other grids.
 """
 

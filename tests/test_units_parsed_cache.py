@@ -3,6 +3,7 @@ break a run."""
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -133,6 +134,12 @@ def test_unwritable_folder_falls_back(tmp_path, monkeypatch):
 
 
 def test_warm_run_does_not_import_pint(tmp_path):
+    # the built registry of this process's cache is copied in (what a first run builds, a second of CPU; not
+    # the parsed values), so that the cold run below only parses; without one it builds its own
+    units.registry()
+    for folder in Path(os.environ[units.CACHE_ENV]).glob("pint-*"):
+        if (folder / units_cache._MANIFEST).is_file():
+            shutil.copytree(folder, tmp_path / folder.name)
     env = {**os.environ, "PYTHONPATH": str(ROOT), units.CACHE_ENV: str(tmp_path)}
     probe = [sys.executable, "-c", "import sys; from errbudget.cli import cli\n"
              "try:\n    cli(['budget'])\nexcept SystemExit:\n    pass\n"

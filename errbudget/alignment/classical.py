@@ -340,14 +340,24 @@ def propagate_sd(a, w, p0, times, out_idx=_OUT_IDX) -> np.ndarray:
     """SD of the states ``out_idx`` at ``times`` (uniform or not), by exact discretisation.
 
     The covariance is carried as a factor, P = S Sᵀ (:func:`errbudget.stochastic.propagation.factor_step`),
-    so an SD is a root of a sum of squares and cannot go negative by rounding.
+    so an SD is a root of a sum of squares and cannot go negative by rounding. Steps are rounded to 1 ns;
+    a uniform grid (steps equal to 1 ns, at least :data:`~errbudget.stochastic.propagation.MIN_UNIFORM_RUN` of them) is propagated as
+    the engine propagates one, as sums of squared responses without a QR per step
+    (:func:`errbudget.stochastic.propagation.propagate_uniform`). An unstable loop is propagated too
+    (its SD is reported, not refused), up to an overflow.
     """
-    from ..stochastic.propagation import discrete_step, factor_step, psd_factor
+    from ..stochastic.propagation import MIN_UNIFORM_RUN, discrete_step, factor_step, propagate_uniform, psd_factor
 
     what = "classical loop covariance"
     s = psd_factor(p0, what=f"{what}: initial covariance")   # an unstable loop is reported, not refused
-    t_prev = 0.0
+    times = np.asarray(times, dtype=float)
     sel = list(out_idx)
+    dts = np.round(np.diff(times, prepend=0.0), 9)
+    if times.size >= MIN_UNIFORM_RUN and dts[1] > 0 and np.all(dts[1:] == dts[1]) and dts[0] in (0.0, dts[1]):
+        z = np.hstack([np.zeros((a.shape[0], 1)), s])          # [mean 0, S0]
+        pr = propagate_uniform(a, w, np.eye(a.shape[0])[sel], z, times, dts, what)
+        return np.sqrt(np.einsum("tii->ti", pr.cov))
+    t_prev = 0.0
     out = np.empty((len(times), len(out_idx)))
     for i, t in enumerate(times):
         dt = round(float(t) - t_prev, 9)

@@ -35,7 +35,7 @@ all: the factor of :math:`P_k` is :math:`[\\Phi^k S_0, \\Phi^{k-1}L, \\dots, L]`
 the output covariance is a running sum of squared responses,
 :math:`H P_k H^T = (H\\Phi^k S_0)(\\cdot)^T + \\sum_{i<k} (H\\Phi^i L)(\\cdot)^T`, with
 the responses :math:`\\Phi^i [\\bar x_0, S_0, L]` advancing by one product per
-step (``_propagate_uniform``). Noise-free sources of one plant are columns of
+step (``propagate_uniform``). Noise-free sources of one plant are columns of
 one response matrix (:func:`propagate_responses`,
 :func:`errbudget.analysis.budget.response_rows`). BLAS is limited to one thread
 once around a whole budget (:class:`single_thread`).
@@ -302,7 +302,7 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
             dt = float(dts[k])
             if k in runs:                            # a long run of equal steps: sums of squared responses
                 m = runs[k]
-                pr = _propagate_uniform(f, w, h, z, t[k:k + m], dts[k:k + m], what)
+                pr = propagate_uniform(f, w, h, z, t[k:k + m], dts[k:k + m], what)
                 means[k:k + m] = pr.mean
                 covs[k:k + m] = pr.cov
                 z = np.hstack([pr.final_mean.reshape(n, 1), pr.final_factor])
@@ -355,7 +355,7 @@ def _uniform_runs(dts: np.ndarray, n: int) -> dict[int, int]:
     return runs
 
 
-def _propagate_uniform(f, w, h, z, t, dts, what: str) -> Propagation:
+def propagate_uniform(f, w, h, z, t, dts, what: str) -> Propagation:
     """:func:`propagate` on a uniform grid: the output covariance as a sum of squared responses, no QR per step.
 
     With one step Φ, L (L Lᵀ = Q) for every interval, the factor of P_k is
@@ -366,6 +366,23 @@ def _propagate_uniform(f, w, h, z, t, dts, what: str) -> Propagation:
     the responses ``H Φ^i [x0, S0, L]`` advancing by one product per step. Each
     term is a square, so the sum is positive semi-definite by construction; the
     final state factor is the QR compression of all the columns at once.
+
+    Parameters
+    ----------
+    f, w, h : numpy.ndarray
+        As :func:`propagate` (1/s, intensity, output rows); the stability of ``f`` is not checked here.
+    z : numpy.ndarray, shape (n, 1 + r0)
+        ``[x0, S0]``: the mean and a factor of the covariance at ``t[0]``.
+    t : numpy.ndarray
+        Output times, s.
+    dts : numpy.ndarray
+        Step before each time, s: one positive value, or 0 for a first time that is the start.
+    what : str
+        Label for error messages.
+
+    Returns
+    -------
+    Propagation
     """
     step = discrete_step(f, w, float(dts[dts > 0][0]), what=what)
     phi, lq = step.phi, step.qd_factor

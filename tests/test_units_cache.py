@@ -81,14 +81,20 @@ def test_corrupt_cache_falls_back(tmp_path, plain, filled):
 
 
 def test_concurrent_first_runs(tmp_path):
+    # two first runs at once on an empty cache (each builds the registry, about a second, and writes it):
+    # the race of two writers, one per core, as when two CI jobs or sweeps start together
     code = "from errbudget import units; print(units.parse('0.01 deg/h', 'rad/s')[0])"
     env = {**os.environ, "ERRBUDGET_CACHE_DIR": str(tmp_path), "PYTHONPATH": str(ROOT)}
     procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True) for _ in range(4)]
+                              text=True) for _ in range(2)]
     results = [p.communicate(timeout=120) for p in procs]
-    assert [p.returncode for p in procs] == [0] * 4, [err for _, err in results]
+    assert [p.returncode for p in procs] == [0] * 2, [err for _, err in results]
     assert {out.strip() for out, _ in results} == {repr(units.parse("0.01 deg/h", "rad/s")[0])}
     assert all(err == "" for _, err in results)
+    # one complete registry is left, and no writer's temporary folder
+    (built,) = [p for p in tmp_path.iterdir() if p.is_dir() and p.name.startswith("pint-")]
+    assert (built / "manifest.txt").is_file()
+    assert not [p for p in tmp_path.rglob("*") if p.name.startswith(".tmp")]
 
 
 def test_empty_environment_variable_disables_the_cache(monkeypatch):

@@ -108,9 +108,27 @@ def test_sweep_csv():
     assert all(float(x["nav_error_at_1_h [rad]"]) > 0 for x in rows)
 
 
+def test_sweep_two_windows_of_one_output_are_two_columns():
+    # each window named by its window, each the value of that metric swept alone (they once shared a name,
+    # and the first column was silently overwritten by the second)
+    both = run("sweep", "type1-paper", "--vary", "tuning.mistuning=1e-3,1e-2", "--metric", "peak nav_error over 0..6 h",
+               "--metric", "peak nav_error over 0..17 min", "--format", "csv")
+    assert both.returncode == 0, both.stderr
+    rows = list(csv.DictReader(io.StringIO(both.stdout)))
+    for window, name in (("0..6 h", "peak_nav_error_over_0_s_to_6_h"), ("0..17 min", "peak_nav_error_over_0_s_to_17_min")):
+        alone = run("sweep", "type1-paper", "--vary", "tuning.mistuning=1e-3,1e-2", "--metric",
+                    f"peak nav_error over {window}", "--format", "csv")
+        assert [r[f"{name} [rad]"] for r in rows] == [r["peak_nav_error [rad]"] for r in csv.DictReader(io.StringIO(alone.stdout))]
+        assert [r[f"{name}_time [s]"] for r in rows] == [r["peak_nav_error_time [s]"]
+                                                         for r in csv.DictReader(io.StringIO(alone.stdout))]
+    assert float(rows[0]["peak_nav_error_over_0_s_to_6_h [rad]"]) > float(rows[0]["peak_nav_error_over_0_s_to_17_min [rad]"])
+
+
 @pytest.mark.parametrize("args, message", [
     (("--vary", "tuning.lag=8", "--metric", "nav_error @ 1 h"), "tuning.lag: expected 's'"),
     (("--vary", "tuning.lag=8 s", "--metric", "nav_error at 1 h"), "metric: expected 'OUTPUT @ TIME'"),
+    (("--vary", "tuning.lag=8 s", "--metric", "nav_error @ 1 h", "--metric", "nav_error @ 60 min"),
+     "metric: expected each metric once, found 'nav_error @ 1 h' and 'nav_error @ 60 min'"),
 ])
 def test_sweep_bad_input(tmp_path, args, message, invoke):
     out = tmp_path / "s.csv"

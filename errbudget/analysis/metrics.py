@@ -75,6 +75,8 @@ class Metric:
     filtered : bool
         ``"filtered …"``: the actual error of the filter with the model's ``[[fixes]]``
         (:func:`errbudget.filtering.params.evaluate_filtered`) instead of the free-inertial budget.
+    label : str
+        The column name, when the default one would be shared with another metric (:func:`distinct_names`).
     """
 
     output: str
@@ -84,6 +86,7 @@ class Metric:
     text: str = ""
     statistic: str = "rms"
     filtered: bool = False
+    label: str = ""
 
     @property
     def unit(self) -> str:
@@ -95,12 +98,49 @@ class Metric:
         """A snake_case column name: ``peak_nav_error``, ``nav_error_at_1_h``, ``horizontal_cep50_at_1_h``."""
         from ..render.budget import time_label
 
+        if self.label:
+            return self.label
         prefix = "filtered_" if self.filtered else ""
         head = self.output if self.statistic == "rms" else f"{self.output}_{self.statistic.lower()}"
         if self.kind == "peak":
             return f"{prefix}peak_{head}"
         label = time_label(self.start).replace(" ", "_")
         return f"{prefix}{head}_at_{label}".replace(".", "p")
+
+
+def distinct_names(metrics) -> tuple:
+    """The metrics, each with a column name of its own: peak metrics of one output over different windows
+    are named with their window (``peak_north_over_0_s_to_26_h``, ``peak_north_over_0_s_to_17_min``).
+
+    Raises
+    ------
+    InputError
+        If two metrics still share a name: the same metric twice (``north @ 1 h``, ``north @ 60 min``).
+
+    Examples
+    --------
+    >>> [m.name for m in distinct_names([parse_metric("peak north over 0..26 h"),
+    ...                                  parse_metric("peak north over 0..17 min"), parse_metric("north @ 1 h")])]
+    ['peak_north_over_0_s_to_26_h', 'peak_north_over_0_s_to_17_min', 'north_at_1_h']
+    """
+    from collections import Counter
+    from dataclasses import replace
+
+    from ..render.budget import time_label
+
+    def window(t: float) -> str:
+        return time_label(t).replace(" ", "_").replace(".", "p")
+
+    counts = Counter(m.name for m in metrics)
+    out = tuple(replace(m, label=f"{m.name}_over_{window(m.start)}_to_{window(m.stop)}")
+                if m.kind == "peak" and counts[m.name] > 1 else m for m in metrics)
+    seen: dict[str, str] = {}
+    for m in out:
+        if m.name in seen:
+            raise InputError(f"expected each metric once, found {seen[m.name]!r} and {m.text!r} (both "
+                             f"{m.name!r})", field="metric")
+        seen[m.name] = m.text
+    return out
 
 
 @dataclass(frozen=True)

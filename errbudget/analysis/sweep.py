@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from ..errors import InputError
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import POSITION_OUTPUTS
-from .metrics import Metric, MetricValue, parse_metric
+from .metrics import Metric, MetricValue, distinct_names, parse_metric
 from ..model.keys import ParamKey, display, parse_value, resolve_key, with_values
 from ..model.parameters import Model
 from .execution import Plan
@@ -179,7 +179,7 @@ def prepare(model: Model, varies, metrics, *, step: float | None = None) -> Swee
     from .metrics import DEFAULT_STEP, _output_index
 
     varies = tuple(parse_vary(model, v) if isinstance(v, str) else v for v in varies)
-    metrics = tuple(parse_metric(m) if isinstance(m, str) else m for m in metrics)
+    metrics = distinct_names(tuple(parse_metric(m) if isinstance(m, str) else m for m in metrics))
     if not varies:
         raise InputError("expected at least one --vary KEY=V1,V2,...", field="vary")
     if not metrics:

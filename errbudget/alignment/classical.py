@@ -341,8 +341,9 @@ def propagate_sd(a, w, p0, times, out_idx=_OUT_IDX) -> np.ndarray:
 
     The covariance is carried as a factor, P = S Sᵀ (:func:`errbudget.stochastic.propagation.factor_step`),
     so an SD is a root of a sum of squares and cannot go negative by rounding. Steps are rounded to 1 ns;
-    a uniform grid (steps equal to 1 ns, at least :data:`~errbudget.stochastic.propagation.MIN_UNIFORM_RUN` of them) is propagated as
-    the engine propagates one, as sums of squared responses without a QR per step
+    a uniform grid (equal steps after that rounding, at least
+    :data:`~errbudget.stochastic.propagation.MIN_UNIFORM_RUN` times) is propagated as the engine
+    propagates one, as sums of squared responses without a QR per step
     (:func:`errbudget.stochastic.propagation.propagate_uniform`). An unstable loop is propagated too
     (its SD is reported, not refused), up to an overflow.
     """

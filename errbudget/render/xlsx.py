@@ -130,6 +130,7 @@ def xlsx_bytes(sheets: Mapping[str, Sequence[Column]], provenance: Mapping | Non
     """
     from openpyxl import Workbook
     from openpyxl.styles import Font
+    from openpyxl.utils import get_column_letter
 
     import datetime
 
@@ -145,12 +146,16 @@ def xlsx_bytes(sheets: Mapping[str, Sequence[Column]], provenance: Mapping | Non
         ws.append([str(h) for h, _ in columns])
         for c in ws[1]:
             c.font = bold
+        letters = [get_column_letter(j + 1) for j in range(len(columns))]
         fix = {}
-        for row in zip(*[v for _, v in columns]):
-            ws.append([cell(v) for v in row])
-            for c in ws[ws.max_row]:
-                if type(c.value) is float and float("%.16g" % c.value) != c.value:
-                    fix[c.coordinate] = repr(c.value)
+        for r, row in enumerate(zip(*[v for _, v in columns]), start=2):   # (row 1: the header)
+            values = [cell(v) for v in row]
+            ws.append(values)
+            # the coordinates by count: openpyxl's ws.max_row scans every cell, which made a sheet of R
+            # rows cost R^2 (a 1-min budget over a day, minutes)
+            for letter, x in zip(letters, values):
+                if type(x) is float and float("%.16g" % x) != x:
+                    fix[f"{letter}{r}"] = repr(x)
         ws.freeze_panes = "A2"
         exact.append(fix)
     when = datetime.datetime(*FIXED_DATE)

@@ -35,7 +35,8 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -123,9 +124,6 @@ def distinct_names(metrics) -> tuple:
     ...                                  parse_metric("peak north over 0..17 min"), parse_metric("north @ 1 h")])]
     ['peak_north_over_0_s_to_26_h', 'peak_north_over_0_s_to_17_min', 'north_at_1_h']
     """
-    from collections import Counter
-    from dataclasses import replace
-
     from ..render.budget import time_label
 
     def window(t: float) -> str:
@@ -177,8 +175,6 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
     """
     head = (text or "").lstrip()
     if head[:9].lower() == "filtered ":
-        from dataclasses import replace
-
         return replace(parse_metric(head[9:], field=field), filtered=True, text=" ".join(text.split()))
     m = _PEAK.match(text or "")
     if m:

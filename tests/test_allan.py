@@ -43,7 +43,7 @@ def analytic_avar(tau, n, b, k, r=0.0):
 # (a) the analytic curve
 
 
-@settings(derandomize=True, max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(n_exp=st.floats(-7, -3), k_exp=st.floats(-9, -5), b_share=st.floats(0.3, 30.0),
        weighted=st.booleans())
 def test_fit_recovers_analytic_curve(n_exp, k_exp, b_share, weighted):

@@ -15,6 +15,8 @@ from scipy.special import erf
 from errbudget.analysis.horizontal import cep, cep50, cep95, drms2, probability_within
 from errbudget.errors import InputError
 
+from hypothesis_profiles import examples
+
 
 def rotation(theta):
     return np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
@@ -81,7 +83,7 @@ def p_by_strips(lam1, lam2, r):
     return 2 * quad(f, 0, a, epsabs=0, epsrel=1e-12, limit=200)[0]
 
 
-@settings(derandomize=True, max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(sd1=st.floats(1e-3, 1e3), ratio=st.floats(0.05, 1.0), theta=st.floats(0, math.pi),
        p=st.sampled_from([0.1, 0.5, 0.9, 0.95, 0.99]))
 def test_cep_against_strip_integral(sd1, ratio, theta, p):
@@ -94,7 +96,7 @@ def test_cep_against_strip_integral(sd1, ratio, theta, p):
 # ---------------------------------------------------------------------------------------------
 # Monte Carlo
 
-@settings(derandomize=True, max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 @given(c=covariances)
 def test_cep_by_monte_carlo(c):
     # the count inside CEP_p of n draws is Binomial(n, p): a 5-sigma band
@@ -110,7 +112,7 @@ def test_cep_by_monte_carlo(c):
 # ---------------------------------------------------------------------------------------------
 # invariances and vectorisation
 
-@settings(derandomize=True, max_examples=30, deadline=None)
+@settings(max_examples=examples(30), deadline=None)
 @given(c=covariances, theta=st.floats(0, 2 * math.pi), scale=st.floats(1e-3, 1e3))
 def test_rotation_and_scale(c, theta, scale):
     r = rotation(theta)

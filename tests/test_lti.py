@@ -9,6 +9,8 @@ from hypothesis import strategies as st
 
 from errbudget.plant.lti import _controllable_canonical, from_transfer_function
 
+from hypothesis_profiles import examples
+
 # zero, or a magnitude from 1e-3 to 10 (subnormal coefficients are no transfer function of a real loop)
 coefficient = st.one_of(st.just(0.0), st.builds(lambda m, sign: m * sign, st.floats(min_value=1e-3, max_value=10.0),
                                                  st.sampled_from([-1.0, 1.0])))
@@ -33,7 +35,7 @@ def proper_tf(draw):
     return [0.0] * zeros + num, [0.0] * draw(st.integers(min_value=0, max_value=1)) + den
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(tf=proper_tf(), seed=st.integers(min_value=0, max_value=2**32 - 1))
 def test_realisation_has_the_transfer_function_of_tf2ss(tf, seed):
     from scipy.signal import BadCoefficients, tf2ss
@@ -58,7 +60,7 @@ def test_realisation_has_the_transfer_function_of_tf2ss(tf, seed):
         assert ours == pytest.approx(exact, rel=1e-7, abs=1e-9 * (1 + abs(exact)))
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=examples(50), deadline=None)
 @given(tf=proper_tf())
 def test_unbalanced_form_is_tf2ss_exactly(tf):
     """Before balancing, the matrices are those of scipy.signal.tf2ss (monic den, trimmed num)."""

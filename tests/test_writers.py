@@ -1,5 +1,6 @@
 """The Markdown and CSV writers against their oracles: tabulate's pipe format and pandas' to_csv."""
 
+import functools
 import math
 
 from hypothesis import given, settings
@@ -7,8 +8,11 @@ from hypothesis import strategies as st
 
 from errbudget.render.writers import csv_text, markdown_table
 
-# printable ASCII, listed (st.characters would build hypothesis' Unicode table, ~0.4 s, in each worker)
-ascii_text = st.text(alphabet=st.sampled_from([chr(c) for c in range(0x20, 0x7F)]), max_size=12)
+from hypothesis_profiles import examples
+
+# printable ASCII, as mapped code points: st.characters, and a listed alphabet (which st.text turns into
+# st.characters), build hypothesis' Unicode table, a second of CPU in each worker
+ascii_text = st.text(alphabet=st.integers(0x20, 0x7E).map(chr), max_size=12)
 numeric_text = st.sampled_from(["12", "1e5", "0.5", "-3.25", "1,000", "1,000.5", "nan", "inf", "unlimited", "none",
                                 "", " 7 ", "True", "-", "2.31e+05"])
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
@@ -18,29 +22,44 @@ column_kind = st.sampled_from(["float", "int", "text", "numeric_text", "mixed"])
 FORMATS = [".4g", ".5g", ".6g", ".4f", "", "g", ".3e", ".2E", "G"]
 
 
+# Strategies are built once, here, not inside the composite strategies: hypothesis validates each new
+# strategy it draws from, which cost more than the drawing when every draw built new ones. Headers are
+# stripped with map, not kept by a filter: hypothesis rewrites a filter on text into character classes,
+# which builds its Unicode table (a second of CPU in each worker).
+header_text = ascii_text.map(str.strip)
+format_choice = st.sampled_from(FORMATS)
+_cells = {(kind, mixed): {"float": st.one_of(number, st.none()) if mixed else number,
+                          "int": st.integers(-10**6, 10**6), "text": ascii_text, "numeric_text": numeric_text,
+                          "mixed": cell if mixed else st.one_of(finite, ascii_text)}[kind]
+          for kind in ("float", "int", "text", "numeric_text", "mixed") for mixed in (False, True)}
+
+
+@functools.cache
+def _column(strategy, n_rows):
+    """A column of exactly ``n_rows`` cells of ``strategy`` (one list strategy per pair, built once)."""
+    return st.lists(strategy, min_size=n_rows, max_size=n_rows)
+
+
 @st.composite
 def table(draw, *, mixed_cells):
     n_rows = draw(st.integers(min_value=1, max_value=6))
     n_cols = draw(st.integers(min_value=1, max_value=5))
     columns = []
     for k in range(n_cols):
-        kind = draw(column_kind)
-        strategy = {"float": st.one_of(number, st.none()) if mixed_cells else number,
-                    "int": st.integers(-10**6, 10**6), "text": ascii_text,
-                    "numeric_text": numeric_text, "mixed": cell if mixed_cells else st.one_of(finite, ascii_text)}[kind]
-        header = draw(ascii_text.filter(lambda h: h.strip() == h)) or f"c{k}"
-        columns.append((f"{header}{k}", draw(st.lists(strategy, min_size=n_rows, max_size=n_rows))))
+        strategy = _cells[draw(column_kind), mixed_cells]
+        header = draw(header_text) or f"c{k}"
+        columns.append((f"{header}{k}", draw(_column(strategy, n_rows))))
     return columns
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(columns=table(mixed_cells=True), fmt=st.sampled_from(FORMATS),
        per_column=st.booleans(), align=st.lists(st.sampled_from(["left", "right", "center", "decimal"]), max_size=5),
        missing=st.sampled_from(["", "-"]), data=st.data())
 def test_markdown_is_tabulates_pipe_table(columns, fmt, per_column, align, missing, data):
     from tabulate import tabulate
 
-    floatfmt = tuple(data.draw(st.sampled_from(FORMATS)) for _ in columns) if per_column else fmt
+    floatfmt = tuple(data.draw(format_choice) for _ in columns) if per_column else fmt
     colalign = tuple(align) or None
     rows = list(zip(*[v for _, v in columns]))
     expected = tabulate(rows, headers=[h for h, _ in columns], tablefmt="pipe", floatfmt=floatfmt, colalign=colalign,
@@ -48,16 +67,16 @@ def test_markdown_is_tabulates_pipe_table(columns, fmt, per_column, align, missi
     assert markdown_table(columns, floatfmt=floatfmt, colalign=colalign, missingval=missing) == expected
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 @given(n_rows=st.integers(1, 5), n_float=st.integers(10, 60), fmt=st.sampled_from(FORMATS),
        per_column=st.booleans(), lead_text=st.booleans(), data=st.data())
 def test_wide_float_tables_are_tabulates_pipe_table(n_rows, n_float, fmt, per_column, lead_text, data):
     """A long time grid: many float columns (laid out together, row by row), against tabulate."""
     from tabulate import tabulate
 
-    columns = [("source", data.draw(st.lists(ascii_text, min_size=n_rows, max_size=n_rows)))] if lead_text else []
-    columns += [(f"{k} s [m]", data.draw(st.lists(number, min_size=n_rows, max_size=n_rows))) for k in range(n_float)]
-    floatfmt = tuple(data.draw(st.sampled_from(FORMATS)) for _ in columns) if per_column else fmt
+    columns = [("source", data.draw(_column(ascii_text, n_rows)))] if lead_text else []
+    columns += [(f"{k} s [m]", data.draw(_column(number, n_rows))) for k in range(n_float)]
+    floatfmt = tuple(data.draw(format_choice) for _ in columns) if per_column else fmt
     rows = list(zip(*[v for _, v in columns]))
     expected = tabulate(rows, headers=[h for h, _ in columns], tablefmt="pipe", floatfmt=floatfmt, showindex=False)
     assert markdown_table(columns, floatfmt=floatfmt) == expected
@@ -71,28 +90,43 @@ def test_markdown_wide_characters_go_to_tabulate():
         list(zip(*[v for _, v in columns])), headers=["source", "rms [arcsec]"], tablefmt="pipe", floatfmt=".4g")
 
 
+def test_a_float_that_rounds_past_the_largest_double_in_a_mixed_column_goes_to_tabulate():
+    """1.7975e308 printed with 4 digits reads back as inf, so tabulate takes that column for text; a column of
+    floats and None is not all floats, and was once laid out as numbers (found by the property above)."""
+    from tabulate import tabulate
+
+    columns = [("c00", [0.0, 1.7975000000000001e+308, None])]
+    expected = tabulate(list(zip(*[v for _, v in columns])), headers=["c00"], tablefmt="pipe", floatfmt=".4g",
+                        showindex=False)
+    assert markdown_table(columns, floatfmt=".4g") == expected
+    assert expected.splitlines()[2] == "|          0 |"
+
+
 def _pandas_csv(columns):
     import pandas as pd
 
     return pd.DataFrame({h: v for h, v in columns}).to_csv(index=False, lineterminator="\n")
 
 
-@st.composite
-def csv_table(draw):
-    n_rows = draw(st.integers(min_value=1, max_value=6))
-    kinds = {"float": number, "float_or_none": st.one_of(number, st.none()), "int": st.integers(-10**9, 10**9),
+CSV_KINDS = {"float": number, "float_or_none": st.one_of(number, st.none()), "int": st.integers(-10**9, 10**9),
              "int_and_float": st.one_of(st.integers(-100, 100), finite), "bool": st.booleans(),
              "text": st.one_of(ascii_text, st.sampled_from(['a,b', 'say "x"', "line\nbreak"])),
              "text_or_none": st.one_of(ascii_text, st.none(), st.just(float("nan"))),
              "text_and_float": st.one_of(ascii_text, finite)}
+csv_kind = st.sampled_from(sorted(CSV_KINDS))
+
+
+@st.composite
+def csv_table(draw):
+    n_rows = draw(st.integers(min_value=1, max_value=6))
     columns = []
     for k in range(draw(st.integers(min_value=1, max_value=5))):
-        kind = draw(st.sampled_from(sorted(kinds)))
-        columns.append((f"col {k} [{kind}]", draw(st.lists(kinds[kind], min_size=n_rows, max_size=n_rows))))
+        kind = draw(csv_kind)
+        columns.append((f"col {k} [{kind}]", draw(_column(CSV_KINDS[kind], n_rows))))
     return columns
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 @given(columns=csv_table())
 def test_csv_is_pandas_to_csv(columns):
     assert csv_text(columns) == _pandas_csv(columns)

@@ -160,10 +160,10 @@ def _align(cells: list[str], align: str, width: int, *, formatted: bool = False)
     return [c.ljust(width) for c in cells] if align else cells
 
 
-def _near_overflow(columns: Sequence[Column], floats: Sequence[bool]) -> bool:
-    """Whether a float column holds a finite value within a rounding of the largest double: printed
-    with few digits it reads back as inf (``1.798e+308``), which tabulate then treats as text."""
-    return any(1e308 <= abs(v) < math.inf for (_, values), f in zip(columns, floats) if f for v in values)
+def _near_overflow(columns: Sequence[Column]) -> bool:
+    """Whether a column holds a finite float within a rounding of the largest double: printed with few
+    digits it reads back as inf (``1.798e+308``), which tabulate then treats as text."""
+    return any(type(v) is float and 1e308 <= abs(v) < math.inf for _, values in columns for v in values)
 
 
 def _all_floats(values: list) -> bool:
@@ -210,7 +210,7 @@ def markdown_table(columns: Sequence[Column], *, floatfmt: str | Sequence[str] =
     columns = [(str(h), list(v)) for h, v in columns]
     floatfmts = [floatfmt] * len(columns) if isinstance(floatfmt, str) else list(floatfmt)
     floats = [_all_floats(v) for _, v in columns]     # the common column, looked at once
-    if not _plain(columns, floats) or len(floatfmts) != len(columns) or _near_overflow(columns, floats):
+    if not _plain(columns, floats) or len(floatfmts) != len(columns) or _near_overflow(columns):
         from tabulate import tabulate  # wide characters, control codes: tabulate's own measure
 
         rows = list(zip(*[v for _, v in columns]))

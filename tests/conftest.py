@@ -18,6 +18,7 @@ pyproject.toml, ``-n 0`` for one process, e.g. under ``--pdb``). It is kept safe
 
 import atexit
 import os
+import pathlib
 import shutil
 import tempfile
 
@@ -49,7 +50,6 @@ def _seed_unit_registry() -> None:
     written) is what any process would build from the same definitions, about a second of CPU per
     worker; the parsed-value files are not copied, so the tests' own strings stay out of the user's cache
     and the user's out of the tests. Without a user cache, each process builds its own as before."""
-    import pathlib
 
     from errbudget.units_cache import _MANIFEST, _default_cache_dir
 
@@ -85,6 +85,34 @@ def pytest_configure(config):
         import hypothesis_profiles
 
         hypothesis_profiles.load()   # before the test modules are imported (their @settings)
+
+
+def pytest_collection(session):
+    """On a fresh checkout, share the rewriting of the test modules between the xdist workers.
+
+    pytest rewrites the asserts of every test module it imports (about 5 s of CPU for this suite) and
+    keeps the result in ``__pycache__``; on a fresh clone (CI) every worker would rewrite every module,
+    each in the same order, at the same time. Worker k of N first imports the modules starting k/N of the
+    way down the list (a rotation), so each rewrites its own share and then reads the others' from the
+    cache. Collection itself is unchanged: it finds the modules imported. Only for a run of the whole
+    suite (no paths given: pyproject's testpaths); a module that fails to import is left to the
+    collection, which reports it as usual."""
+    if not _WORKER or session.config.args_source is not pytest.Config.ArgsSource.TESTPATHS:
+        return None
+    import importlib
+
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    index = int(_WORKER.removeprefix("gw")) if _WORKER.removeprefix("gw").isdigit() else 0
+    if count < 2 or index == 0:
+        return None
+    names = sorted(p.stem for p in pathlib.Path(__file__).parent.glob("test_*.py"))
+    start = len(names) * index // count
+    for name in names[start:] + names[:start]:
+        try:
+            importlib.import_module(name)
+        except Exception:
+            pass
+    return None
 
 
 # a script the Dask tests run in a process of their own: not a test module, and importing it (for

@@ -115,6 +115,33 @@ def pytest_collection(session):
     return None
 
 
+def pytest_collection_finish(session):
+    """Move everything alive after collection (the modules of numpy, scipy, pint, hypothesis ..., the
+    collected tests) out of the garbage collector's sight (:func:`gc.freeze`), and again after each test
+    module (:func:`pytest_runtest_logfinish`: what its tests imported, matplotlib, pandas, filterpy ...):
+    a full collection then walks only what the running tests allocate, not the millions of long-lived
+    objects of the libraries (about 1.5 s of CPU per worker went to a dozen such walks). Garbage is
+    collected first, so none is frozen; frozen objects are still freed when their last reference goes."""
+    _freeze()
+
+
+_last_module = [None]
+
+
+def pytest_runtest_logfinish(nodeid, location):
+    module = nodeid.split("::", 1)[0]
+    if module != _last_module[0]:
+        _last_module[0] = module
+        _freeze()
+
+
+def _freeze() -> None:
+    import gc
+
+    gc.collect()
+    gc.freeze()
+
+
 # a script the Dask tests run in a process of their own: not a test module, and importing it (for
 # --doctest-modules) would load distributed in every worker
 collect_ignore = ["dask_cluster.py"]

@@ -10,9 +10,10 @@ from errbudget.render.writers import csv_text, markdown_table
 
 from hypothesis_profiles import examples
 
-# printable ASCII, as mapped code points: st.characters, and a listed alphabet (which st.text turns into
-# st.characters), build hypothesis' Unicode table, a second of CPU in each worker
-ascii_text = st.text(alphabet=st.integers(0x20, 0x7E).map(chr), max_size=12)
+# printable ASCII, from bytes: st.characters, and a listed alphabet (which st.text turns into st.characters),
+# build hypothesis' Unicode table (a second of CPU in each worker), and a character per draw costs a
+# millisecond per table; a byte string is one draw
+ascii_text = st.binary(max_size=12).map(lambda b: "".join(chr(0x20 + x % 95) for x in b))
 numeric_text = st.sampled_from(["12", "1e5", "0.5", "-3.25", "1,000", "1,000.5", "nan", "inf", "unlimited", "none",
                                 "", " 7 ", "True", "-", "2.31e+05"])
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)

@@ -79,15 +79,26 @@ def test_alone_and_allocated_put_back_meet_the_requirement_with_equality(model, 
     assert a.predicted == pytest.approx(_actual(model, model, req, omit), rel=1e-12)
 
 
-def test_fix_sd_and_interval_parameters(model):
+def test_fix_sd_and_interval_parameters(model, tmp_path):
+    """``allocate --param fixes.interval --param fixes.sd``: the largest fix noise and interval, each checked by
+    filter runs of its own. Through the command line (its CSV rows, in the order asked, at full precision),
+    which calls :func:`allocate` with ``params``; an allocation of two filter parameters costs seconds, so it
+    is computed once."""
+    r = run("allocate", _file(tmp_path), "--require", REQ, "--fix", FIX, "--param", "fixes.interval",
+            "--param", "fixes.sd", "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    header = lines[0].split(",")
+    rows = [dict(zip(header, line.split(","))) for line in lines[1:] if line.startswith("param,")]
+    assert [row["name"] for row in rows] == ["fixes.interval", "fixes.sd"]
+    assert [row["unit"] for row in rows] == ["s", "m"]
+    interval, sd = (float(row["alone_max"]) for row in rows)
+    assert all(row["limited_by"] == "requirement" for row in rows)
     req = parse_requirement(REQ)
     limit = req.limit_rad(model.earth.radius)
-    a = allocate(model, req, predict=filter_prediction(model), params=["fixes.sd", "fixes.interval"])
-    sd, interval = a.params
-    assert sd.limited_by == "requirement" and interval.limited_by == "requirement"
     fix = parse_fix(FIX)
     trial = _with_fixes(model, FIX)
-    trial = replace(trial, extra={**trial.extra, "fixes": (replace(fix, sd=sd.max),)})
+    trial = replace(trial, extra={**trial.extra, "fixes": (replace(fix, sd=sd),)})
     assert _actual(trial, model, req) == pytest.approx(limit, rel=1e-6, abs=0)
     # the interval: the sawtooth's peak over (0, 2 h], on a grid of its own, reaches the limit and no more
     def peak(dt):
@@ -95,8 +106,8 @@ def test_fix_sd_and_interval_parameters(model):
         times = np.union1d(np.linspace(1.0, req.time, 2001), dt * np.arange(1, int(req.time // dt) + 1))
         r = run_filter(model, times[times <= req.time], fixes=[f], design=model)
         return float(np.max(r.total_rms[:, r.output_index("nav_error")]))
-    assert peak(interval.max) == pytest.approx(limit, rel=2e-3)
-    assert peak(interval.max) <= limit * (1 + 1e-6) < peak(1.05 * interval.max)
+    assert peak(interval) == pytest.approx(limit, rel=2e-3)
+    assert peak(interval) <= limit * (1 + 1e-6) < peak(1.05 * interval)
 
 
 def _file(tmp_path, extra=""):
@@ -132,15 +143,6 @@ def test_cli_design_omit_and_design_file(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "design model" in r.stdout and "running the filter again" in r.stdout
     assert "The fix noise," in r.stdout
-
-
-def test_cli_fix_parameters(tmp_path):
-    r = run("allocate", _file(tmp_path), "--require", REQ, "--fix", FIX, "--param", "fixes.interval",
-            "--param", "fixes.sd", "--format", "csv")
-    assert r.returncode == 0, r.stderr
-    rows = [line.split(",") for line in r.stdout.splitlines() if line.startswith("param,")]
-    assert [row[1] for row in rows] == ["fixes.interval", "fixes.sd"]
-    assert all(row[-1] == "requirement" for row in rows)
 
 
 @pytest.mark.parametrize("args, message", [

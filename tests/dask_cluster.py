@@ -4,13 +4,18 @@
 workers have registered, and runs until it is signalled. One interpreter instead of three (a ``dask
 scheduler`` and two ``dask worker`` commands, each importing distributed and errbudget): the tests'
 client still reaches it only over TCP, and its workers compute in another process than the client's.
+It runs with the settings errbudget gives its own local clusters (no profiler, a slow event-loop tick:
+``LOCAL_CLUSTER_CONFIG``), so that idling between the tests' requests costs little CPU.
 """
 
 import asyncio
 import pathlib
 import sys
 
+import dask
 from distributed import Scheduler, Worker
+
+from errbudget.analysis.execution import LOCAL_CLUSTER_CONFIG
 
 
 async def serve(folder: pathlib.Path) -> None:
@@ -28,4 +33,5 @@ async def serve(folder: pathlib.Path) -> None:
 
 
 if __name__ == "__main__":
-    asyncio.run(serve(pathlib.Path(sys.argv[1])))
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        asyncio.run(serve(pathlib.Path(sys.argv[1])))

@@ -116,6 +116,30 @@ def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):
     assert set(threading.enumerate()) == before
 
 
+def test_local_cluster_is_made_with_its_quiet_settings(monkeypatch):
+    """In this process, with stand-ins for LocalCluster and Client: both are made while
+    LOCAL_CLUSTER_CONFIG is in effect (the nannies hand it to the worker processes), and the settings
+    are Dask's again afterwards."""
+    import dask
+    import distributed
+
+    from errbudget.analysis import execution
+
+    seen = []
+
+    class Recording:
+        def __init__(self, *args, **kwargs):
+            seen.append({key: dask.config.get(key) for key in execution.LOCAL_CLUSTER_CONFIG})
+
+    before = {key: dask.config.get(key) for key in execution.LOCAL_CLUSTER_CONFIG}
+    monkeypatch.setattr(distributed, "LocalCluster", Recording)
+    monkeypatch.setattr(distributed, "Client", Recording)
+    client, cluster = execution._start(execution.Plan("local", 2))
+    assert isinstance(client, Recording) and isinstance(cluster, Recording)
+    assert seen == [execution.LOCAL_CLUSTER_CONFIG] * 2
+    assert {key: dask.config.get(key) for key in execution.LOCAL_CLUSTER_CONFIG} == before != seen[0]
+
+
 def _tagged(tag: str) -> list[int]:
     """Processes whose environment carries ``tag`` (the command and everything it started)."""
     found = []

@@ -56,6 +56,17 @@ LOCAL_CLUSTER_MIN_SECONDS = 10.0
 IN_FLIGHT_PER_WORKER = 4
 #: Seconds to wait for a local cluster to close.
 CLOSE_TIMEOUT = 10.0
+#: Dask settings of the embedded local cluster (its scheduler, nannies and worker processes, and this
+#: process's client of it), which has no dashboard: so nothing reads the workers' statistical profiler (a
+#: stack sample every 10 ms in every worker) or the system monitor (every 0.5 s), and the event-loop
+#: health tick, every 20 ms in every process, only times the loop for log lines that are silenced. An idle
+#: cluster of two workers on the 2-core development machine burned 1.9 CPU-s per 10 s with Dask's defaults,
+#: 0.5 CPU-s with these. An existing cluster (``--scheduler``) keeps its own settings.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
 
 
 def machine_cores() -> int:
@@ -220,6 +231,7 @@ def _start(plan: Plan):
     import logging
     import warnings
 
+    import dask
     from distributed import Client, LocalCluster
 
     if plan.mode == "cluster":
@@ -234,19 +246,22 @@ def _start(plan: Plan):
             raise InputError(f"cannot reach the Dask scheduler at {plan.address!r} ({reason}); expected the "
                              f"address 'dask scheduler' printed, e.g. tcp://127.0.0.1:8786", field="scheduler") from None
     _quiet_logs(logging.CRITICAL)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")      # a cluster of our own: its start-up notes are not the user's
-            cluster = _local_cluster(plan.workers, LocalCluster, logging.CRITICAL)
-    except (OSError, TimeoutError, RuntimeError) as exc:
-        reason = " ".join(str(exc).split()) or type(exc).__name__
-        raise ClusterError(f"could not start a local Dask cluster of {plan.workers} workers ({reason}); "
-                           "retry, or run in this process with --workers 1") from None
-    try:
-        return Client(cluster, set_as_default=False), cluster
-    except BaseException:
-        _close(None, cluster, kill=True)
-        raise
+    # the settings are read when the scheduler, the nannies (which hand them to their worker processes)
+    # and the client are made
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")      # a cluster of our own: its start-up notes are not the user's
+                cluster = _local_cluster(plan.workers, LocalCluster, logging.CRITICAL)
+        except (OSError, TimeoutError, RuntimeError) as exc:
+            reason = " ".join(str(exc).split()) or type(exc).__name__
+            raise ClusterError(f"could not start a local Dask cluster of {plan.workers} workers ({reason}); "
+                               "retry, or run in this process with --workers 1") from None
+        try:
+            return Client(cluster, set_as_default=False), cluster
+        except BaseException:
+            _close(None, cluster, kill=True)
+            raise
 
 
 def _reach(address: str) -> None:

@@ -17,6 +17,8 @@ pyproject.toml, ``-n 0`` for one process, e.g. under ``--pdb``). It is kept safe
 """
 
 import atexit
+import gc
+import importlib
 import os
 import pathlib
 import shutil
@@ -99,8 +101,6 @@ def pytest_collection(session):
     collection, which reports it as usual."""
     if not _WORKER or session.config.args_source is not pytest.Config.ArgsSource.TESTPATHS:
         return None
-    import importlib
-
     count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
     index = int(_WORKER.removeprefix("gw")) if _WORKER.removeprefix("gw").isdigit() else 0
     if count < 2 or index == 0:
@@ -121,7 +121,8 @@ def pytest_collection_finish(session):
     module (:func:`pytest_runtest_logfinish`: what its tests imported, matplotlib, pandas, filterpy ...):
     a full collection then walks only what the running tests allocate, not the millions of long-lived
     objects of the libraries (about 1.5 s of CPU per worker went to a dozen such walks). Garbage is
-    collected first, so none is frozen; frozen objects are still freed when their last reference goes."""
+    collected first, so none is frozen; a frozen object is still freed when its last reference goes (only
+    a cycle of frozen objects that becomes garbage waits for the end of the worker, one run)."""
     _freeze()
 
 
@@ -129,6 +130,7 @@ _last_module = [None]
 
 
 def pytest_runtest_logfinish(nodeid, location):
+    """Freeze again when the tests move on to another module (see :func:`pytest_collection_finish`)."""
     module = nodeid.split("::", 1)[0]
     if module != _last_module[0]:
         _last_module[0] = module
@@ -136,8 +138,6 @@ def pytest_runtest_logfinish(nodeid, location):
 
 
 def _freeze() -> None:
-    import gc
-
     gc.collect()
     gc.freeze()
 

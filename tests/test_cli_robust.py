@@ -7,6 +7,7 @@ independent references in ``tests/test_propagation_robust.py``.
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -113,3 +114,21 @@ def test_bench_budget_runs(monkeypatch, capsys):
     assert "naive loop" in out and "skipped" not in out
     for label in ("errbudget CLI, md", "errbudget subprocess", "filterpy peer", "ratio md", "ratio library"):
         assert label in out, label
+
+
+def test_undamped_three_axis_model_moving_north_east_runs_a_day_every_minute(tmp_path):
+    """A new user's model (type 2 on a ferry, 12 kn on course 45 deg, lag 0): every minute to 26 h, and a
+    Monte Carlo beside it, exit 0; the frozen-track growth L' tan L / 2 once ended it with exit 3."""
+    text = (REPO / "models" / "type2-3axis.toml").read_text(encoding="utf-8")
+    for key, value in (("speed", '"12 knot"'), ("course", '"45 deg"'), ("latitude", '"41.4 deg"'),
+                       ("mistuning", "2e-4")):
+        text, n = re.subn(rf"(?m)^{key}\s*=.*$", f"{key} = {value}", text, count=1)
+        assert n == 1, key
+    path = tmp_path / "ferry.toml"
+    path.write_text(text, encoding="utf-8")
+    r = _cli(["budget", str(path), "--every", "1min", "--until", "26h", "--format", "csv",
+              "-o", str(tmp_path / "b.csv")])
+    assert r.exit_code == 0, r.output
+    assert len((tmp_path / "b.csv").read_text().splitlines()) > 1560
+    r = _cli(["montecarlo", str(path), "--runs", "200", "--at", "1h,26h", "--format", "json"])
+    assert r.exit_code == 0, r.output

@@ -52,7 +52,7 @@ from errbudget.analysis.budget import initial_condition_system, run_budget
 from errbudget.stochastic.propagation import PSD_ROUNDING_FACTOR, propagate, psd_factor, psd_tolerance
 from errbudget.errors import NumericalError
 from errbudget.plant.mechanisation import build_plant
-from errbudget.model.modelfile import load_default
+from errbudget.model.modelfile import load_default, loads
 from errbudget.stochastic.sources import augment
 
 from modelhelpers import make
@@ -427,3 +427,44 @@ def test_overflow_is_a_numerical_error():
     f = np.array([[1.0]])
     with np.errstate(over="ignore", invalid="ignore"), pytest.raises(NumericalError, match="overflow"):
         propagate(f, np.zeros((1, 1)), np.eye(1), [1.0], None, [1e3, 2e3])
+
+
+def test_growth_allowance_admits_that_rate_and_no_more():
+    f = np.array([[0.0, 1.0], [1e-4, 0.0]])     # poles +-1e-2 rad/s
+    w = np.diag([0.0, 1.0])
+    pr = propagate(f, w, np.eye(2), np.zeros(2), np.zeros((2, 2)), [10.0], growth_allowance=1e-2)
+    p = np.zeros((2, 2))                          # the independent recursion: Euler on P' = F P + P F' + W
+    for _ in range(100000):
+        p = p + 1e-4 * (f @ p + p @ f.T + w)
+    np.testing.assert_allclose(pr.cov[0], p, rtol=1e-3)
+    with pytest.raises(NumericalError, match=r"unstable \(pole at \+0\.01"):
+        propagate(f, w, np.eye(2), np.zeros(2), np.zeros((2, 2)), [10.0], growth_allowance=0.99e-2)
+
+
+def test_a_north_velocity_on_a_frozen_track_is_not_an_instability():
+    """Type 2, three axes, 12 kn on course 45 deg at 41.4 N, undamped (lag 0): the frozen-track plant has the
+    growth L' tan L / 2 of docs/three-axis.md (the closed form, from speed, course, latitude and radius here),
+    an artefact of freezing tan L; with random sources the budget ran into 'the loop is unstable', exit 3.
+    It runs, and a budget heading south (the east state's +|L' tan L|) too."""
+    speed, lat, radius = 12 * 1852 / 3600, math.radians(41.4), 6378137.0
+    for course in (45.0, 200.0):
+        text = "\n".join([
+            'name = "ferry"', 'mechanisation = "type2-3axis"',
+            "[earth]", f'radius = "{radius} m"', 'gravity = "9.8 m/s^2"', 'latitude = "41.4 deg"',
+            "[tuning]", "mistuning = 2e-4", 'lag = "0 s"',
+            "[gyro]", 'coupling = "iii"',
+            "[motion]", f'speed = "{speed} m/s"', f'course = "{course} deg"',
+            "[[sources]]", 'name = "bias"', 'acts_on = "float_torque"', 'axis = "x"', 'kind = "random_constant"',
+            'value = "0.005 deg/h"',
+            "[[sources]]", 'name = "drift"', 'acts_on = "float_torque"', 'axis = "y"', 'kind = "white"',
+            'value = "0.001 deg/sqrt(h)"', ""])
+        model = loads(text, source="ferry.toml")
+        ldot_tan = speed * math.cos(math.radians(course)) / radius * math.tan(lat)
+        plant = build_plant(model)
+        assert plant.growth_allowance == pytest.approx(abs(ldot_tan), rel=1e-9)
+        growth = max(np.linalg.eigvals(plant.a).real)
+        assert growth > 0 and growth <= abs(ldot_tan) * (1 + 1e-9)
+        if course == 45.0:
+            assert growth == pytest.approx(ldot_tan / 2, rel=1e-6)      # the 24-hour pair's
+        result = run_budget(model, [3600.0, 93600.0])
+        assert np.all(np.isfinite(result.total_rms)) and np.all(result.total_rms > 0)

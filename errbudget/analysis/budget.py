@@ -223,7 +223,8 @@ def response_rows(plant, sources, times) -> list[Contribution]:
             raise ValueError(f"response_rows: source {src.name!r} of kind {src.kind!r} has process noise; expected "
                              f"one of {NOISE_FREE_KINDS}")
         if src.kind == "random_constant":
-            check_stable_for_noise(augment(plant, src).f, what=f"source {src.name!r}")
+            check_stable_for_noise(augment(plant, src).f, what=f"source {src.name!r}",
+                                   allowance=plant.growth_allowance)
     channels = sorted({plant.channel(src.channel) for src in sources})
     reached = np.zeros(plant.a.shape[0], dtype=bool)
     for j in channels:
@@ -254,7 +255,8 @@ def response_rows(plant, sources, times) -> list[Contribution]:
 def _row(system: SourceSystem, name, acts_on, kind, axis, times) -> Contribution:
     what = f"source {name!r}"
     prop = propagate(system.f, system.w, system.h, system.x0, None, times, what=what,
-                     p0_factor=system.initial_factor(what=f"{what}: initial covariance"))
+                     p0_factor=system.initial_factor(what=f"{what}: initial covariance"),
+                     growth_allowance=system.growth_allowance)
     # E[y yᵀ] = mean meanᵀ + covariance (the covariance with its cross terms, (H S)(H S)ᵀ from the factor,
     # symmetric as computed)
     mean_square = prop.mean[:, :, None] * prop.mean[:, None, :] + prop.cov

@@ -255,7 +255,8 @@ def states_at(systems, t_lo: float) -> list:
         what = f"source {name!r}"
         x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
         if t_lo > 0:
-            pr = propagate(sys.f, sys.w, sys.h, x, None, [t_lo], what=what, p0_factor=s)
+            pr = propagate(sys.f, sys.w, sys.h, x, None, [t_lo], what=what, p0_factor=s,
+                           growth_allowance=sys.growth_allowance)
             x, s = pr.final_mean, pr.final_factor
         out.append((sys, x, s, what))
     return out
@@ -283,14 +284,16 @@ class _Local:
             name, idx, radii = self.horizontal
             moment = np.zeros((2, 2))
             for sys, x, s, what in self.states:
-                pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s)
+                pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s,
+                                     growth_allowance=sys.growth_allowance)
                 mean = pr.mean[0, idx]
                 moment += np.outer(mean, mean) + pr.cov[0][np.ix_(idx, idx)]    # E[y y'] = m m' + P
             moment = 0.5 * (moment + moment.T) * np.outer(radii, radii)
             return float(statistic(name, moment))
         total = 0.0
         for sys, x, s, what in self.states:
-            pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s)
+            pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s,
+                                 growth_allowance=sys.growth_allowance)
             total += float(pr.rms[0, self.index]) ** 2   # total^2 = sum of contributions^2
         return math.sqrt(total)
 

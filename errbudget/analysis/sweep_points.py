@@ -256,7 +256,8 @@ class _UnitLocal:
         if hit is None:
             hit = np.empty((1, len(self.states)))
             for j, (sys, x, s, what) in enumerate(self.states):
-                pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s)
+                pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s,
+                                     growth_allowance=sys.growth_allowance)
                 hit[0, j] = float(pr.rms[0, self.index])
             if len(self._memo) < 4096:
                 self._memo[dt] = hit

@@ -157,7 +157,7 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     truth_sys = build_system(plant, model.sources, initial_sd=initial_sd)
     design_sys = build_system(design_plant, modelled, as_design=True, initial_sd=initial_sd)
     if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
-        check_stable_for_noise(truth_sys.f, what="truth model")
+        check_stable_for_noise(truth_sys.f, what="truth model", allowance=plant.growth_allowance)
     timeline = build_timeline(times, fixes)
     t_map = state_map(truth_sys, design_sys, same_plant=_same_plant(plant, design_plant))
     total = 1 + propagations(truth_sys, fixes)

@@ -42,6 +42,11 @@ class LinearPlant:
         State names, length n.
     input_units : tuple of str
         SI unit of each input channel, e.g. ``"rad/s"`` for a drift rate.
+    growth_allowance : float
+        Growth rate, 1/s, that the model has as an artefact and not as an instability: a
+        right-half-plane pole with a real part up to this is not refused for random sources
+        (:func:`errbudget.stochastic.propagation.check_stable_for_noise`). The three-axis plant
+        frozen along a track with a north velocity: ``|L' tan L|`` (docs/three-axis.md); 0 otherwise.
     """
 
     a: np.ndarray
@@ -52,6 +57,7 @@ class LinearPlant:
     outputs: tuple[str, ...]
     states: tuple[str, ...]
     input_units: tuple[str, ...] = field(default=())
+    growth_allowance: float = 0.0
 
     def __post_init__(self):
         n = self.a.shape[0]

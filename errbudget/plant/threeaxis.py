@@ -385,5 +385,8 @@ def build_plant(model: Model) -> LinearPlant:
         col = iu[f"initial_tilt_{axis}"]
         b[:, col] = a @ x0
         dmat[:, col] = cmat @ x0
+    # frozen along the track, tan L is a constant while the latitude moves: the east state's -L' tan L term
+    # and the 24-hour pair's L' tan L / 2 growth are artefacts of that (docs/three-axis.md), not instabilities
     return LinearPlant(a=a, b=b, c=cmat, d=dmat, inputs=tuple(inputs), outputs=OUTPUTS,
-                       states=tuple(states), input_units=tuple(input_units))
+                       states=tuple(states), input_units=tuple(input_units),
+                       growth_allowance=abs(geo.lat_rate * tl))

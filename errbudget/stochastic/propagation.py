@@ -218,16 +218,19 @@ def factor_step(phi: np.ndarray, s: np.ndarray, lq: np.ndarray, *, keep: int = 0
     return out
 
 
-def check_stable_for_noise(f, *, what: str) -> None:
-    """Raise :class:`NumericalError` if ``f`` has a right-half-plane pole (for a system with a random source)."""
+def check_stable_for_noise(f, *, what: str, allowance: float = 0.0) -> None:
+    """Raise :class:`NumericalError` if ``f`` has a right-half-plane pole (for a system with a random source).
+
+    ``allowance`` (1/s): a growth rate the model has as an artefact (a plant's
+    :attr:`~errbudget.plant.lti.LinearPlant.growth_allowance`), not refused."""
     f = np.ascontiguousarray(f, dtype=float)
     if f.size == 0:
         return
-    key = (f.shape, f.tobytes())
+    key = (f.shape, f.tobytes(), allowance)
     if key in _STABLE:
         return
     ev = np.linalg.eigvals(f)
-    limit = max(UNSTABLE_POLE_TOL * float(np.max(np.abs(ev))), 1e-12)
+    limit = max(UNSTABLE_POLE_TOL * float(np.max(np.abs(ev))), 1e-12) + allowance * (1.0 + 1e-6)
     bad = ev[ev.real > limit]
     if bad.size:
         worst = bad[np.argmax(bad.real)]
@@ -240,7 +243,8 @@ def check_stable_for_noise(f, *, what: str) -> None:
     _STABLE[key] = True
 
 
-def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=None) -> Propagation:
+def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=None,
+              growth_allowance: float = 0.0) -> Propagation:
     """Propagate mean and covariance of ``ẋ = F x + G w, y = H x`` from t = 0.
 
     The covariance is carried as a factor (see the module docstring), so a
@@ -263,6 +267,9 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
     p0_factor : array_like, shape (n, r), optional
         A factor S0 of the initial covariance, P0 = S0 S0ᵀ (e.g. σ e_u for a
         random constant); default :func:`psd_factor` of ``p0``.
+    growth_allowance : float
+        A growth rate of ``f``, 1/s, that is an artefact of the model and not refused
+        (:func:`check_stable_for_noise`).
 
     Returns
     -------
@@ -288,7 +295,7 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
         s = psd_factor(np.zeros((n, n)) if p0 is None else p0, what=f"{what}: initial covariance")
     noisy = bool(np.any(w))
     if noisy or s.shape[1]:
-        check_stable_for_noise(f, what=what)
+        check_stable_for_noise(f, what=what, allowance=growth_allowance)
     z = np.hstack([x.reshape(n, 1), s])          # Z = [mean, S]: one product per step
     p = h.shape[0]
     dts = np.diff(t, prepend=0.0)

@@ -41,6 +41,7 @@ One gyro alone is not such a process: its drift seen in Π has the covariance
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,6 +76,8 @@ class SourceSystem:
         :func:`errbudget.stochastic.propagation.propagate` carries: σ e_u for a random
         constant or a Gauss–Markov input, none for white noise or a random walk.
         None: factorise ``p0`` (:func:`errbudget.stochastic.propagation.psd_factor`).
+    growth_allowance : float
+        The plant's :attr:`~errbudget.plant.lti.LinearPlant.growth_allowance`, 1/s.
     """
 
     f: np.ndarray
@@ -85,6 +88,7 @@ class SourceSystem:
     states: tuple[str, ...]
     deterministic: bool
     p0_factor: np.ndarray | None = None
+    growth_allowance: float = 0.0
 
     def initial_factor(self, *, what: str = "initial covariance") -> np.ndarray:
         """S0 with S0 S0ᵀ = ``p0``, shape (n, r): ``p0_factor``, or a factor of ``p0``."""
@@ -154,6 +158,13 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     ModelError
         What :func:`check_source` refuses.
     """
+    system = _augment(plant, source)
+    if plant.growth_allowance:
+        system = dataclasses.replace(system, growth_allowance=plant.growth_allowance)
+    return system
+
+
+def _augment(plant: LinearPlant, source: Source) -> SourceSystem:
     check_source(plant, source)
     if source.acts_on == "float_torque_inertial" and source.axis == "xy":
         return _equatorial_pair(plant, source)

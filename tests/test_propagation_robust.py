@@ -468,3 +468,28 @@ def test_a_north_velocity_on_a_frozen_track_is_not_an_instability():
             assert growth == pytest.approx(ldot_tan / 2, rel=1e-6)      # the 24-hour pair's
         result = run_budget(model, [3600.0, 93600.0])
         assert np.all(np.isfinite(result.total_rms)) and np.all(result.total_rms > 0)
+
+
+@settings(max_examples=examples(30), deadline=None)
+@given(mechanisation=st.sampled_from(["type1-3axis", "type2-3axis"]), speed=st.floats(0.0, 300.0),
+       course=st.floats(0.0, 360.0), latitude=st.floats(-70.0, 70.0).filter(lambda x: abs(x) > 1.0),
+       mistuning=st.sampled_from([0.0, 1e-4, -1e-3, 1e-3]), lag=st.sampled_from(["0 s", "0.01 s", "0.1 s"]))
+def test_moving_three_axis_models_with_random_sources_run(mechanisation, speed, course, latitude, mistuning, lag):
+    """Over vehicles, headings, latitudes and tunings: the frozen-track plant grows by no more than
+    |L' tan L| (from speed, course, latitude and the sphere's radius, here), and a budget of a random constant
+    runs. Before the allowance about a third of such models ended in 'the loop is unstable' (exit 3)."""
+    text = "\n".join([
+        'name = "v"', f'mechanisation = "{mechanisation}"', "[earth]", f'latitude = "{latitude!r} deg"',
+        "[tuning]", f"mistuning = {mistuning!r}", f'lag = "{lag}"',
+        "[motion]", f'speed = "{speed!r} m/s"', f'course = "{course!r} deg"',
+        "[[sources]]", 'name = "bias"', 'acts_on = "float_torque"', 'axis = "z"', 'kind = "random_constant"',
+        'value = "0.01 deg/h"', ""])
+    model = loads(text, source="v.toml")
+    radius = model.earth.radius
+    ldot_tan = speed * math.cos(math.radians(course)) / radius * math.tan(math.radians(latitude))
+    plant = build_plant(model)
+    assert plant.growth_allowance == pytest.approx(abs(ldot_tan), rel=1e-9, abs=1e-300)
+    ev = np.linalg.eigvals(plant.a)
+    assert max(ev.real) <= max(1e-9 * max(abs(ev)), 1e-12) + abs(ldot_tan) * (1 + 1e-6)
+    result = run_budget(model, [3600.0, 86400.0])
+    assert np.all(np.isfinite(result.total_rms)) and np.all(result.total_rms >= 0)

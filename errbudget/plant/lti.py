@@ -25,6 +25,36 @@ import numpy as np
 from ..errors import ModelError
 
 
+#: A pole is unstable when its real part exceeds this times the largest pole magnitude (and 1e-12 rad/s).
+UNSTABLE_POLE_TOL = 1e-9
+
+
+def unstable_pole(a, *, allowance: float = 0.0, tol: float = UNSTABLE_POLE_TOL) -> complex | None:
+    """The right-half-plane pole of ``a`` with the largest real part, or None.
+
+    A pole is unstable when its real part exceeds ``tol`` times the largest pole magnitude (and
+    1e-12 rad/s), plus ``allowance`` (1/s: a growth rate the model has as an artefact,
+    :attr:`LinearPlant.growth_allowance`). Poles on the imaginary axis (an undamped Schuler loop, the
+    Earth's rate) are not unstable, whatever their rounding.
+
+    Examples
+    --------
+    >>> unstable_pole([[0.0, 1.0], [-1.0, 0.0]]) is None
+    True
+    >>> unstable_pole([[0.0, 1.0], [1e-4, 0.0]])
+    (0.01+0j)
+    >>> unstable_pole([[0.0, 1.0], [1e-4, 0.0]], allowance=0.01) is None
+    True
+    """
+    a = np.asarray(a, dtype=float)
+    if a.size == 0:
+        return None
+    ev = np.linalg.eigvals(a)
+    limit = max(tol * float(np.max(np.abs(ev))), 1e-12) + allowance * (1.0 + 1e-6)
+    bad = ev[ev.real > limit]
+    return complex(bad[np.argmax(bad.real)]) if bad.size else None
+
+
 @dataclass(frozen=True)
 class LinearPlant:
     """A continuous-time linear error model with labelled axes.
@@ -84,20 +114,14 @@ class LinearPlant:
         ev = np.linalg.eigvals(self.a)
         return ev[np.argsort(ev.real)]
 
-    def check_stable(self, *, tol: float = 1e-9, what: str = "the loop") -> None:
+    def check_stable(self, *, tol: float = UNSTABLE_POLE_TOL, what: str = "the loop") -> None:
         """Raise :class:`ModelError` if any pole lies in the open right half-plane.
 
-        Marginal poles (integrators, the undamped Schuler pair) are allowed: a pole
-        is unstable when its real part exceeds ``tol`` times the largest pole
-        magnitude (and at least 1e-12 rad/s).
+        Marginal poles (integrators, the undamped Schuler pair) are allowed, and so is the
+        plant's :attr:`growth_allowance` (:func:`unstable_pole`).
         """
-        ev = self.poles()
-        if ev.size == 0:
-            return
-        limit = max(tol * float(np.max(np.abs(ev))), 1e-12)
-        bad = ev[ev.real > limit]
-        if bad.size:
-            worst = bad[np.argmax(bad.real)]
+        worst = unstable_pole(self.a, allowance=self.growth_allowance, tol=tol)
+        if worst is not None:
             raise ModelError(
                 f"{what} is unstable: pole at {worst.real:+.6g}{worst.imag:+.6g}j rad/s; "
                 "expected every pole in the closed left half-plane"

@@ -78,14 +78,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, NumericalError
+from ..plant.lti import UNSTABLE_POLE_TOL, unstable_pole  # noqa: F401  (re-exported)
 from .discretize import Discretizer, discretize
 from .psd import PSD_ROUNDING_FACTOR, check_psd, psd_factor, psd_tolerance  # noqa: F401  (re-exported)
 from .threads import _single_thread, single_thread  # noqa: F401  (re-exported)
 
 #: Cached discretisations (system, dt) kept at most.
 CACHE_SIZE = 512
-#: A pole is unstable when its real part exceeds this times the largest pole magnitude (and 1e-12 rad/s).
-UNSTABLE_POLE_TOL = 1e-9
 
 _EPS = float(np.finfo(float).eps)
 
@@ -229,11 +228,8 @@ def check_stable_for_noise(f, *, what: str, allowance: float = 0.0) -> None:
     key = (f.shape, f.tobytes(), allowance)
     if key in _STABLE:
         return
-    ev = np.linalg.eigvals(f)
-    limit = max(UNSTABLE_POLE_TOL * float(np.max(np.abs(ev))), 1e-12) + allowance * (1.0 + 1e-6)
-    bad = ev[ev.real > limit]
-    if bad.size:
-        worst = bad[np.argmax(bad.real)]
+    worst = unstable_pole(f, allowance=allowance)
+    if worst is not None:
         raise NumericalError(f"{what}: the loop is unstable (pole at {worst.real:+.6g}{worst.imag:+.6g}j rad/s) "
                              "and driven by a random source, whose variance then grows without bound; make the "
                              "loop stable (check [tuning] mistuning, [pendulum], [gyro], [platform]) or remove "

@@ -9,8 +9,6 @@ import inspect
 import pkgutil
 import re
 
-import pytest
-
 import errbudget
 
 MODULES = sorted(m.name for m in pkgutil.walk_packages(errbudget.__path__, "errbudget.")
@@ -49,15 +47,27 @@ def _functions():
 FUNCTIONS = list(_functions())
 
 
-@pytest.mark.parametrize("qualname, func", FUNCTIONS, ids=[q for q, _ in FUNCTIONS])
-def test_documented_parameters_exist(qualname, func):
+def _problems(qualname: str, func) -> list[str]:
+    """What is wrong with the docstring of ``func`` (empty if nothing)."""
     public = not qualname.rsplit(".", 1)[1].startswith("_")
-    assert func.__doc__ or not public, f"{qualname} is public and has no docstring"
+    if not func.__doc__:
+        return [f"{qualname} is public and has no docstring"] if public else []
     params = set(inspect.signature(func).parameters)
     names = documented(inspect.getdoc(func))
-    assert not names - params, f"{qualname} documents parameters it does not have: {sorted(names - params)}"
-    if names and public:
-        assert params <= names, f"{qualname} does not document {sorted(params - names)}"
+    found = []
+    if names - params:
+        found.append(f"{qualname} documents parameters it does not have: {sorted(names - params)}")
+    if names and public and not params <= names:
+        found.append(f"{qualname} does not document {sorted(params - names)}")
+    return found
+
+
+def test_documented_parameters_exist():
+    """Every function at once (one test item, not one per function: an item costs pytest and its
+    parallel workers milliseconds of bookkeeping, the check microseconds); the message lists every
+    offending function."""
+    problems = [line for qualname, func in FUNCTIONS for line in _problems(qualname, func)]
+    assert problems == [], "\n".join(problems)
 
 
 def test_every_module_is_seen():
@@ -97,6 +107,23 @@ def test_the_check_catches_a_stale_parameter():
         """
 
     assert documented(inspect.getdoc(f)) == {"a", "b", "c"}
+    assert _problems("m.f", f) == ["m.f documents parameters it does not have: ['c']"]
+
+    def g(a, b):
+        """Do.
+
+        Parameters
+        ----------
+        a : float
+            A number.
+        """
+
+    def h(a):
+        pass
+
+    assert _problems("m.g", g) == ["m.g does not document ['b']"]
+    assert _problems("m.h", h) == ["m.h is public and has no docstring"]
+    assert _problems("m._g", g) == _problems("m._h", h) == []
 
 
 #: The layout's rule (issue 10): one concept per module, and none longer than this.

@@ -108,7 +108,7 @@ def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):
     import dask
 
     before = set(threading.enumerate())
-    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):   # (30 s by default)
+    with dask.config.set({"distributed.comm.timeouts.connect": "0.2s"}):   # (30 s by default)
         r = run(*SWEEP, "--scheduler", "tcp://127.0.0.1:9", "-o", tmp_path / "x.csv")
     assert r.returncode == 2 and r.stdout == ""
     assert r.stderr.startswith("errbudget: scheduler: cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'")

@@ -433,10 +433,15 @@ def test_growth_allowance_admits_that_rate_and_no_more():
     f = np.array([[0.0, 1.0], [1e-4, 0.0]])     # poles +-1e-2 rad/s
     w = np.diag([0.0, 1.0])
     pr = propagate(f, w, np.eye(2), np.zeros(2), np.zeros((2, 2)), [10.0], growth_allowance=1e-2)
-    p = np.zeros((2, 2))                          # the independent recursion: Euler on P' = F P + P F' + W
-    for _ in range(100000):
-        p = p + 1e-4 * (f @ p + p @ f.T + w)
-    np.testing.assert_allclose(pr.cov[0], p, rtol=1e-3)
+    def rhs(p):                                   # the independent recursion: classical Runge-Kutta on
+        return f @ p + p @ f.T + w                # P' = F P + P F' + W, 1000 steps of 0.01 s (error ~1e-15)
+    p, h = np.zeros((2, 2)), 0.01
+    for _ in range(1000):
+        k1 = rhs(p)
+        k2 = rhs(p + h / 2 * k1)
+        k3 = rhs(p + h / 2 * k2)
+        p = p + h / 6 * (k1 + 2 * k2 + 2 * k3 + rhs(p + h * k3))
+    np.testing.assert_allclose(pr.cov[0], p, rtol=1e-10)
     with pytest.raises(NumericalError, match=r"unstable \(pole at \+0\.01"):
         propagate(f, w, np.eye(2), np.zeros(2), np.zeros((2, 2)), [10.0], growth_allowance=0.99e-2)
 

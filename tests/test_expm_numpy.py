@@ -9,7 +9,7 @@ square-root covariance step's numpy QR against LAPACK dgeqrf (equal S Sᵀ).
 import numpy as np
 import pytest
 import scipy.linalg as sl
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -29,7 +29,12 @@ def _agrees(a, tol=1e-13, factor=4.0):
     """expm(a) within ``tol`` (relative, Frobenius norm) of scipy's, or else no further from the exact
     e^A (mpmath, 40 digits) than ``tol`` or ``factor`` times scipy's own distance from it: where e^A is
     ill-conditioned (stiff, ill-scaled) neither is within 1e-13 of it, and where scipy's is the one
-    off (e.g. 5e-13 for a 5 x 5 matrix of ones and zeros, on which ours is 2e-16 off) ours passes."""
+    off (e.g. 5e-13 for a 5 x 5 matrix of ones and zeros, on which ours is 2e-16 off) ours passes.
+
+    Or within ||A||_1 u of it (u the unit roundoff): the relative condition number of e^A is at least
+    ||A||, so that is the least error a backward-stable method may make, and on some ill-scaled stiff
+    matrices both are there (e.g. ||A||_1 = 1.6e8, e^A of norm 4e6: ours 6.4e-10 off, scipy's 2.2e-12,
+    where ||A||_1 u is 1.8e-8; a randomised run of 800 such matrices)."""
     ours, ref = expm(a), sl.expm(a)
     if _rel(ours, ref) < tol:
         return True
@@ -37,7 +42,8 @@ def _agrees(a, tol=1e-13, factor=4.0):
 
     with mpmath.workdps(40):
         exact = np.array(mpmath.expm(mpmath.matrix(a.tolist())).tolist(), dtype=float)
-    return _rel(ours, exact) <= max(tol, factor * _rel(ref, exact))
+    floor = float(np.abs(a).sum(axis=0).max()) * 2.0**-53
+    return _rel(ours, exact) <= max(tol, factor * _rel(ref, exact), floor)
 
 
 finite = st.floats(-1.0, 1.0, allow_nan=False)
@@ -71,11 +77,14 @@ def test_expm_matches_scipy_on_stiff_matrices(log_rates, seed, log_h):
 
 
 @given(st.lists(st.floats(-6, 3), min_size=2, max_size=8), st.integers(0, 2**32 - 1), st.floats(-3, 1))
+@example([0.0, -1.192092896e-07, -4.921104314966698, 0.0078125, 0.0, 1.6018937026077795, 0.0078125, 0.0], 59, 0.0)
 def test_expm_matches_scipy_on_ill_scaled_stiff_matrices(log_rates, seed, log_h):
     """Rows and columns scaled over 12 decades: entries up to 1e9 around an e^A of order 1 (the rounding
     of the LU solve then depends on its pivoting; scipy's factors the transpose). Here the numpy expm
     is allowed 1e-11 from the exact e^A (or 200x scipy's distance): measured up to 1.7e-12 where
-    scipy's is 2e-14. The plants errbudget builds are balanced and agree with scipy's to 2e-16."""
+    scipy's is 2e-14. The plants errbudget builds are balanced and agree with scipy's to 2e-16. The
+    example (found by a randomised run) was 1.4e-10 off, scipy's 4.7e-13, before expm balanced the
+    matrices it squares: now 1.5e-13."""
     a = _stiff(log_rates, seed, log_h, 3.0)
     if np.all(np.isfinite(sl.expm(a))):
         assert _agrees(a, 1e-11, 200.0)
@@ -119,11 +128,15 @@ def test_expm_matches_scipy_on_the_shipped_models_blocks(name, monkeypatch):
               elements=st.floats(-1.0, 1.0, allow_nan=False).map(lambda x: x if abs(x) > 1e-30 else 0.0)),
        arrays(float, st.integers(1, 7), elements=st.floats(-8, 8)),
        arrays(bool, st.integers(1, 7)))
+@example(np.array([[0.0, 0.0], [1.0, 1.91196337e-26]]), np.array([0.0]), np.array([False]))
 def test_matrix_balance_is_scipys(a, log_spread, zero):
+    """(The example, found by a randomised run: a scale of 2^85 makes scipy cast it to an integer
+    permutation index, which numpy warns about; scipy's scale is still right.)"""
     n = a.shape[0]
     spread = np.resize(10.0 ** log_spread, (n, n))
     a = a * spread * np.where(np.resize(zero, (n, n)), 0.0, 1.0)
-    ref_b, (ref_scale, _) = sl.matrix_balance(a, permute=False, separate=True)
+    with np.errstate(invalid="ignore"):
+        ref_b, (ref_scale, _) = sl.matrix_balance(a, permute=False, separate=True)
     b, scale = lti.matrix_balance(a)
     assert np.array_equal(scale, ref_scale)
     assert np.array_equal(b, ref_b)

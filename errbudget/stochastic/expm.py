@@ -8,7 +8,8 @@ scaled by 2^-s to within theta_13, the [13/13] approximant is formed and
 squared s times; with the choice of m and s of Al-Mohy and Higham (2009), "A
 new scaling and squaring algorithm for the matrix exponential", SIAM J.
 Matrix Anal. Appl. 31(3), 970-989, which avoids over-scaling. Backward error is at the unit roundoff in exact
-arithmetic. It replaces :func:`scipy.linalg.expm` on the budget path, so that
+arithmetic. A matrix that needs squaring is balanced first (:func:`errbudget.plant.lti.matrix_balance`,
+exact powers of 2) when that lowers its norm. It replaces :func:`scipy.linalg.expm` on the budget path, so that
 ``errbudget budget`` need not import scipy (0.4 s of start-up).
 
 >>> import numpy as np
@@ -22,6 +23,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ..plant.lti import matrix_balance
 
 _UNIT_ROUNDOFF = 2.0 ** -53
 
@@ -145,7 +148,24 @@ def expm(a) -> np.ndarray:
     for m in (7, 9):
         if eta3 <= _THETA[m] and _ell(absa, norm1, m) == 0:
             return _rational(*_pade_uv(a, m))
-    eta5 = min(eta3, max(d8, _norm1(a4 @ a6) ** 0.1))
+    # Above theta_9 the matrix is scaled and squared, where rows and columns of very different size cost
+    # digits (1e-10 off e^A where scipy's is 5e-13 off, for entries from 1e-3 to 1e5): balanced first
+    # (Parlett-Reinsch, powers of 2, so exact) when that lowers the norm. The budget's short steps
+    # (||A h||_1 <= 1/2, discretize.py) are exponentiated above and never come here.
+    b, scale = matrix_balance(a)
+    if _norm1(b) < norm1:
+        return _squared(b) * (scale[:, None] / scale[None, :])   # e^A = D e^B D^-1, B = D^-1 A D
+    return _squared(a)
+
+
+def _squared(a: np.ndarray) -> np.ndarray:
+    """e^A by the [13/13] Padé approximant of A / 2^s, squared s times (s of Al-Mohy and Higham 2009)."""
+    absa = np.abs(a)
+    norm1 = float(np.max(np.sum(absa, axis=0)))
+    a4 = np.linalg.matrix_power(a, 4)
+    a6 = a4 @ (a @ a)
+    d8 = _norm1(a4 @ a4) ** 0.125
+    eta5 = min(max(_norm1(a6) ** (1 / 6), d8), max(d8, _norm1(a4 @ a6) ** 0.1))
     s = max(0, math.ceil(math.log2(eta5 / _THETA[13]))) if eta5 > 0 else 0
     s += _ell(absa * 2.0 ** -s, norm1 * 2.0 ** -s, 13)
     r = _rational(*_pade_uv(a * 2.0 ** -s, 13))

@@ -12,8 +12,9 @@ pyproject.toml, ``-n 0`` for one process, e.g. under ``--pdb``). It is kept safe
 * a test that uses a fixture computed once per module (``scope="module"`` or ``"class"``: the
   report build of test_publish.py, the tables of test_tables.py, the figures of test_plot.py ...) is
   put in one xdist group per module (:func:`pytest_collection_modifyitems`), so ``--dist loadgroup``
-  sends those tests to one worker and the fixture is computed once, not once per worker; every
-  other test is scheduled freely.
+  sends those tests to one worker and the fixture is computed once, not once per worker (a module
+  may put all its tests in that group, as test_dask_processes.py does so that one worker imports
+  distributed); every other test is scheduled freely.
 """
 
 import atexit

@@ -20,7 +20,10 @@ import pytest
 
 from clihelpers import run
 
-pytestmark = pytest.mark.dask_processes
+# one xdist group, the name conftest.py gives the tests of the module-scoped cluster: the tests that are
+# Dask clients in this process (the cluster's, the unreachable scheduler, the quiet settings) run on one
+# worker, which imports distributed (a second of CPU) once
+pytestmark = [pytest.mark.dask_processes, pytest.mark.xdist_group("tests/test_dask_processes.py")]
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ["sweep", "--vary", "tuning.mistuning=1e-3,1e-2", "--vary", "tuning.lag=0 s,1 s",

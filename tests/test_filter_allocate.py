@@ -106,8 +106,9 @@ def test_fix_sd_and_interval_parameters(model, tmp_path):
         times = np.union1d(np.linspace(1.0, req.time, 2001), dt * np.arange(1, int(req.time // dt) + 1))
         r = run_filter(model, times[times <= req.time], fixes=[f], design=model)
         return float(np.max(r.total_rms[:, r.output_index("nav_error")]))
-    assert peak(interval) == pytest.approx(limit, rel=2e-3)
-    assert peak(interval) <= limit * (1 + 1e-6) < peak(1.05 * interval)
+    at_interval = peak(interval)
+    assert at_interval == pytest.approx(limit, rel=2e-3)
+    assert at_interval <= limit * (1 + 1e-6) < peak(1.05 * interval)
 
 
 def _file(tmp_path, extra=""):

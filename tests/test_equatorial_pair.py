@@ -162,3 +162,28 @@ def test_pair_constants_are_refused(kind):
 def test_pair_is_type1_only():
     with pytest.raises(InputError, match="float_torque_inertial exists for type1-3axis only"):
         make("type2-3axis", sources=[_gm("p", "xy", "2 h")])
+
+
+@pytest.mark.parametrize("acts_on", ["float_torque", "float_torque_inertial"])
+@pytest.mark.parametrize("kind", ["deterministic", "random_constant", "white", "random_walk", "gauss_markov"])
+def test_a_refused_one_gyro_kind_names_a_place_that_takes_it(acts_on, kind):
+    """The refusal of a kind on one equatorial gyro points where that kind is accepted, and following it
+    works: the other one-gyro channel, or (a random walk, which neither takes) the pair of both gyros.
+    It once sent a random walk from float_torque to float_torque_inertial and back (found on a new-user pass)."""
+    values = {"deterministic": "0.01 deg/h", "random_constant": "0.01 deg/h", "white": "0.001 deg/sqrt(h)",
+              "random_walk": "0.001 deg/h/sqrt(h)", "gauss_markov": "0.01 deg/h"}
+    tau = "10 min" if kind == "gauss_markov" else None
+    try:
+        _model([_gm("g", "y", tau, acts_on=acts_on, kind=kind, value=values[kind])])
+        return                                          # taken where it is
+    except InputError as refused:
+        message = str(refused)
+    assert "sources.g.kind: a type-1 equatorial gyro is fixed in inertial space" in message
+    if "axis = 'xy'" in message:
+        assert kind == "random_walk" and "use acts_on = 'float_torque_inertial', axis = 'xy'" in message
+        model = _model([_gm("g", "xy", tau, kind=kind, value=values[kind])])
+    else:
+        other = "float_torque_inertial" if acts_on == "float_torque" else "float_torque"
+        assert f"use acts_on = {other!r}" in message
+        model = _model([_gm("g", "y", tau, acts_on=other, kind=kind, value=values[kind])])
+    assert np.all(np.isfinite(run_budget(model, [3600.0]).total_rms))

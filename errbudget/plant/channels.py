@@ -45,6 +45,10 @@ THREE_AXIS_AXES = {"float_torque": ("x", "y", "z"), "pendulum_torque": ("x", "y"
                    "float_torque_inertial": ("x", "y", "xy"), "initial_tilt": ("x", "y", "z"),
                    "gimbal_torque": ("x", "y", "z"), "gyro_g_drift": ("x", "y", "z")}
 
+#: Kinds the type-1 equatorial pair (``float_torque_inertial`` on ``axis = "xy"``: the same drift on both
+#: equatorial gyros) takes; its constants are per-gyro ``float_torque_inertial`` x and y sources.
+EQUATORIAL_PAIR_KINDS = ("white", "random_walk", "gauss_markov")
+
 
 def acts_on_axes(mechanisation: str) -> dict[str, tuple[str, ...]]:
     """For each ``acts_on`` of ``mechanisation`` the axes it takes (empty tuple: no axis).

@@ -151,10 +151,15 @@ def check_sources(model: Model, geo: Geometry | None = None) -> None:
         allowed = TYPE1_EQUATORIAL_KINDS[src.acts_on]
         if src.kind not in allowed:
             other = "float_torque_inertial" if src.acts_on == "float_torque" else "float_torque"
+            if src.kind in TYPE1_EQUATORIAL_KINDS[other]:
+                hint = f"use acts_on = {other!r}"
+            else:   # (a random walk: neither one-gyro channel; the pair of both gyros is exact)
+                hint = (f"a {src.kind} drift of one gyro seen from the Earth turns once a day; for the same drift "
+                        "on both equatorial gyros use acts_on = 'float_torque_inertial', axis = 'xy'")
             raise ModelError(
                 f"a type-1 equatorial gyro is fixed in inertial space: {src.acts_on} on axis {src.axis} takes "
                 f"kind {' or '.join(repr(k) for k in allowed)}, found {src.kind!r}; "
-                f"use acts_on = {other!r} (see docs/three-axis.md)", field=f"{where}.kind")
+                f"{hint} (see docs/three-axis.md)", field=f"{where}.kind")
         if src.kind == "gauss_markov" and geo.inertial_lon_rate * (src.correlation_time or 0.0) > TYPE1_MAX_GM_PHASE:
             raise ModelError(
                 f"a gauss_markov drift on a type-1 equatorial gyro needs (Omega + l') tau <= {TYPE1_MAX_GM_PHASE} "

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ModelError
+from ..plant.channels import EQUATORIAL_PAIR_KINDS
 from ..plant.lti import LinearPlant
 from ..model.parameters import SOURCE_KINDS, Source
 
@@ -208,9 +209,8 @@ def _augment(plant: LinearPlant, source: Source) -> SourceSystem:
                         deterministic=(kind == "deterministic"), p0_factor=s0)
 
 
-#: Kinds the equatorial pair (``float_torque_inertial`` on ``axis = "xy"``) takes; its constants are the
-#: per-gyro ``float_torque_inertial`` x and y sources.
-PAIR_KINDS = ("white", "random_walk", "gauss_markov")
+#: Kinds the equatorial pair (``float_torque_inertial`` on ``axis = "xy"``) takes (the channel registry's).
+PAIR_KINDS = EQUATORIAL_PAIR_KINDS
 
 
 def equatorial_rate(plant: LinearPlant) -> float:

@@ -93,6 +93,21 @@ def test_cep_against_strip_integral(sd1, ratio, theta, p):
     assert probability_within(c, r) == pytest.approx(p, rel=1e-11, abs=0)
 
 
+@settings(max_examples=examples(15), deadline=None)
+@given(rows=st.lists(st.tuples(st.floats(1e-3, 1e3), st.floats(0.05, 1.0), st.floats(0, math.pi)),
+                     min_size=1, max_size=30),
+       zero_at=st.integers(0, 40), p=st.sampled_from([0.1, 0.5, 0.9, 0.95, 0.99]))
+def test_cep_of_a_time_series_against_strip_integrals(rows, zero_at, p):
+    """A (T, 2, 2) series at once, as a budget gives it (solved together, in groups of the same graded
+    rule: its shapes span several), with a zero covariance somewhere: each radius holds p by the strips."""
+    c = [covariance(*row) for row in rows]
+    c.insert(min(zero_at, len(c)), np.zeros((2, 2)))
+    r = cep(np.array(c), p)
+    assert r.shape == (len(c),) and r[min(zero_at, len(rows))] == 0.0
+    for (sd1, ratio, _), ri in zip(rows, np.delete(r, min(zero_at, len(rows)))):
+        assert p_by_strips(sd1**2, (ratio * sd1) ** 2, ri) == pytest.approx(p, rel=1e-9, abs=0)
+
+
 # ---------------------------------------------------------------------------------------------
 # Monte Carlo
 
@@ -173,3 +188,22 @@ def documented_parameters(doc):
 @pytest.mark.parametrize("func", [cep, drms2, probability_within])
 def test_docstrings_document_exactly_the_parameters(func):
     assert documented_parameters(inspect.getdoc(func)) == set(inspect.signature(func).parameters)
+
+
+@settings(max_examples=examples(6), deadline=None)
+@given(log_s2=st.floats(-16, 3), log_kappa=st.floats(-32, 0), exact_zero=st.booleans())
+def test_probability_quadrature_against_mpmath(log_s2, log_kappa, exact_zero):
+    """The graded rule, with its levels below √κ/8 merged into one interval (a round ellipse needs 50 nodes,
+    not 610), against mpmath's tanh-sinh quadrature at 20 digits on the same integral, split at the scales
+    where the integrand changes: thin ellipses (κ to 1e-32, and 0) and small radii included."""
+    import mpmath
+
+    from errbudget.analysis.horizontal import _p_normalised
+
+    s2, kappa = 10.0 ** log_s2, 0.0 if exact_zero else 10.0 ** log_kappa
+    with mpmath.workdps(20):
+        def g(psi):
+            return -mpmath.expm1(-s2 / (2 * (mpmath.sin(psi) ** 2 + kappa * mpmath.cos(psi) ** 2)))
+        cuts = sorted({0.0, math.sqrt(kappa), math.sqrt(s2), *(math.pi / 2 * 2.0 ** -k for k in range(0, 64, 4))})
+        exact = float(2 / mpmath.pi * mpmath.quad(g, [c for c in cuts if c <= math.pi / 2] + [mpmath.pi / 2]))
+    assert _p_normalised(s2, kappa) == pytest.approx(exact, rel=1e-13, abs=0)

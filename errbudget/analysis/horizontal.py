@@ -19,8 +19,9 @@ scale ψ ~ √((r² + λ2)/λ1), arbitrarily small for a thin ellipse or a small
 is therefore integrated by 10-point Gauss–Legendre on the geometrically graded
 intervals [2^{−k−1}, 2^{−k}]·π/2, k = 0 … 59, plus [0, 2^{−60}·π/2] (relative
 error below 1e-14 for every shape and p ≥ 1e-10). The radius for a probability p is then found by
-:func:`scipy.optimize.brentq` between the rank-one radius √λ1·√(χ²₁⁻¹(p)) and
-the circular one √(−2 λ1 ln(1 − p)), which bracket it.
+Newton's method kept inside the bracket of the rank-one radius √λ1·√(χ²₁⁻¹(p)) and the
+circular one √(−2 λ1 ln(1 − p)), for all the times of a budget at once; the graded levels below
+√κ/8 (κ = λ2/λ1) are one interval, where the integrand is smooth (:func:`_levels`).
 
 Applied to a budget (:func:`horizontal_covariance`): the 2×2 covariance of the
 north/east position error in m² is the sum over the independent sources of each
@@ -133,6 +134,35 @@ _PSI, _WEIGHTS = _graded_rule()
 _SIN2 = np.sin(_PSI) ** 2        # ψ = π/2 − φ: cos²φ = sin²ψ, to full relative precision near φ = π/2
 _COS2 = np.cos(_PSI) ** 2
 _WEIGHTS = _WEIGHTS * (2.0 / math.pi)    # P = (2/π) ∫₀^{π/2} … dψ
+_LEVELS = 60
+
+
+def _levels(kappa) -> np.ndarray:
+    """The levels k0 of :func:`_rule` for κ = λ2/λ1 (array or number): 2^-k0 π/2 ≤ √κ/8, at most 60.
+
+    The integrand is analytic but where ρ(ψ) = 0, at ψ ≈ ±i√κ (κ + (1 − κ) sin²ψ = 0), and bounded
+    by 2 in between: on an interval of length √κ/8 at the origin, 10-point Gauss–Legendre is exact to
+    about 8^-20 of the interval's share (its Bernstein ellipse of parameter 8 stays within 0.4 √κ),
+    so the levels below it (all 60 of them for a round error ellipse: 610 nodes, then 50) add nothing.
+    A thin ellipse (κ → 0) keeps them all.
+    """
+    kappa = np.asarray(kappa, dtype=float)
+    with np.errstate(divide="ignore"):
+        k0 = np.ceil(np.log2(4.0 * math.pi / np.sqrt(np.maximum(kappa, 0.0))))
+    return np.clip(np.nan_to_num(k0, posinf=_LEVELS), 0, _LEVELS).astype(int)
+
+
+def _rule(k0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(sin²ψ, cos²ψ, weights) of the graded rule with its levels k < k0 and one 10-point interval
+    for all of [0, 2^-k0 π/2] (:func:`_levels`); ``k0 = 60`` is the full rule."""
+    rule = _RULES.get(int(k0))
+    if rule is None:
+        psi, w = _graded_rule(levels=int(k0))
+        rule = _RULES[int(k0)] = (np.sin(psi) ** 2, np.cos(psi) ** 2, w * (2.0 / math.pi))
+    return rule
+
+
+_RULES: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
 def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -175,9 +205,57 @@ def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
 def _p_normalised(s2: float, kappa: float) -> float:
     """P(|e| ≤ r) for λ1 = 1, λ2 = κ and s2 = r²/λ1 (graded Gauss–Legendre, see the module docstring)."""
     # P = (2/π) ∫₀^{π/2} (1 − exp(−s² / (2 (sin²ψ + κ cos²ψ)))) dψ
+    sin2, cos2, weights = _rule(_levels(kappa))
     with np.errstate(divide="ignore"):
-        x = s2 / (2.0 * (_SIN2 + kappa * _COS2))
-    return float(np.dot(_WEIGHTS, -np.expm1(-x)))
+        x = s2 / (2.0 * (sin2 + kappa * cos2))
+    return float(np.dot(weights, -np.expm1(-x)))
+
+
+#: Covariances solved together by :func:`_cep_normalised` (a block of (rows, nodes) temporaries, a few MB).
+_CEP_BLOCK = 2048
+
+
+def _cep_normalised(kappa: np.ndarray, p: float, s_lo: float, s_hi: float) -> np.ndarray:
+    """The s = r/√λ1 with P(s², κ) = p for each κ = λ2/λ1 of ``kappa``, bracketed by [s_lo, s_hi].
+
+    All at once, a block of covariances with the same rule (:func:`_levels`) at a time: Newton's method
+    kept inside the bracket (bisection where a step would leave it), to a step of 1e-14 + 1e-13 s (a
+    scalar brentq had 1e-12 here, one covariance at a time: 12 s on the 21 600 times of a 30-hour peak's
+    grid, 1.6 s now). P increases with s, and dP/ds = (2/π) ∫ exp(−s²/(2ρ)) s/ρ dψ on the same nodes. An end
+    of the bracket that already holds p (rank one, circular) is the answer.
+    """
+    out = np.empty(kappa.shape)
+    levels = _levels(kappa)
+    for k0 in np.unique(levels):
+        sin2, cos2, weights = _rule(k0)
+        rows = np.flatnonzero(levels == k0)
+        for start in range(0, rows.size, _CEP_BLOCK):
+            block = rows[start:start + _CEP_BLOCK]
+            rho = sin2 + kappa[block, None] * cos2                   # (rows, nodes), > 0 at every node
+            with np.errstate(over="ignore"):
+                f_lo = -np.expm1(-(s_lo * s_lo) / (2.0 * rho)) @ weights - p
+                f_hi = -np.expm1(-(s_hi * s_hi) / (2.0 * rho)) @ weights - p
+            s = np.where(f_lo >= 0, s_lo, np.where(f_hi <= 0, s_hi, 0.5 * (s_lo + s_hi)))
+            lo, hi = np.full(s.shape, s_lo), np.full(s.shape, s_hi)
+            todo = np.flatnonzero((f_lo < 0) & (f_hi > 0))
+            for _ in range(200):
+                if not todo.size:
+                    break
+                si, r = s[todo], rho[todo]
+                with np.errstate(over="ignore"):
+                    x = (si * si)[:, None] / (2.0 * r)
+                f = -np.expm1(-x) @ weights - p
+                df = (np.exp(-x) * (si[:, None] / r)) @ weights
+                lo[todo] = np.where(f < 0, si, lo[todo])
+                hi[todo] = np.where(f > 0, si, hi[todo])
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    new = si - f / df
+                inside = (new > lo[todo]) & (new < hi[todo])
+                new = np.where(f == 0, si, np.where(inside, new, 0.5 * (lo[todo] + hi[todo])))
+                s[todo] = new
+                todo = todo[np.abs(new - si) > 1e-14 + 1e-13 * np.abs(si)]
+            out[block] = s
+    return out
 
 
 def _check_p(p) -> float:
@@ -221,8 +299,7 @@ def cep(cov2, p: float = 0.5) -> float | np.ndarray:
     """Radius of the circle that holds a zero-mean 2-D Gaussian error with probability p.
 
     Exact (not the 0.59 (σ1 + σ2) approximation): the root of P(r) = p, with P(r)
-    the integral in the module docstring, by :func:`scipy.optimize.brentq` to a
-    relative 1e-12. Closed forms it reproduces: for λ1 = λ2 = σ²,
+    the integral in the module docstring, to a relative 1e-12 (:func:`_cep_normalised`). Closed forms it reproduces: for λ1 = λ2 = σ²,
     r = σ √(−2 ln(1 − p)) (1.1774 σ for p = 0.5); for rank one (λ2 = 0, perfectly
     correlated north and east), r = √λ1 √(χ²₁⁻¹(p)) = 0.67449 √(σ_N² + σ_E²) for
     p = 0.5; for a zero covariance, r = 0.
@@ -254,27 +331,13 @@ def cep(cov2, p: float = 0.5) -> float | np.ndarray:
     """
     p = _check_p(p)
     lam1, lam2, single = _eigenvalues(cov2)
-    from scipy.optimize import brentq
     from scipy.special import erfinv
 
     s_lo = math.sqrt(2.0) * float(erfinv(p))        # rank one: P = erf(s/√2), s = r/√λ1
     s_hi = math.sqrt(-2.0 * math.log1p(-p))         # circular: P = 1 − exp(−s²/2)
     out = np.zeros(lam1.shape)
-    for i, (l1, l2) in enumerate(zip(lam1, lam2)):
-        if l1 == 0:
-            continue                                # zero covariance: the error is 0
-        kappa = l2 / l1
-
-        def excess(s, kappa=kappa):
-            return _p_normalised(s * s, kappa) - p
-
-        if excess(s_lo) >= 0:
-            s = s_lo
-        elif excess(s_hi) <= 0:
-            s = s_hi
-        else:
-            s = brentq(excess, s_lo, s_hi, xtol=1e-14, rtol=1e-12)
-        out[i] = s * math.sqrt(l1)
+    some = lam1 > 0                                 # zero covariance: the error is 0
+    out[some] = _cep_normalised(lam2[some] / lam1[some], p, s_lo, s_hi) * np.sqrt(lam1[some])
     return float(out[0]) if single else out
 
 

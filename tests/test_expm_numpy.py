@@ -26,7 +26,8 @@ def _rel(x, ref):
 
 
 def _agrees(a, tol=1e-13, factor=4.0):
-    """expm(a) within ``tol`` (relative, Frobenius norm) of scipy's, or else no further from the exact
+    """expm(a) within ``tol`` (relative, Frobenius norm) of scipy's (of A, or of its balanced similar
+    matrix, scaled back: expm balances what it squares), or else no further from the exact
     e^A (mpmath, 40 digits) than ``tol`` or ``factor`` times scipy's own distance from it: where e^A is
     ill-conditioned (stiff, ill-scaled) neither is within 1e-13 of it, and where scipy's is the one
     off (e.g. 5e-13 for a 5 x 5 matrix of ones and zeros, on which ours is 2e-16 off) ours passes.
@@ -38,6 +39,10 @@ def _agrees(a, tol=1e-13, factor=4.0):
     ours, ref = expm(a), sl.expm(a)
     if _rel(ours, ref) < tol:
         return True
+    with np.errstate(invalid="ignore"):   # (see test_matrix_balance_is_scipys)
+        b, (scale, _) = sl.matrix_balance(a, permute=False, separate=True)
+    if _rel(ours, sl.expm(b) * (scale[:, None] / scale[None, :])) < tol:
+        return True                       # scipy's e^A = D e^B D^-1 of the balanced B (exact powers of 2)
     import mpmath
 
     with mpmath.workdps(40):

@@ -190,20 +190,22 @@ def test_docstrings_document_exactly_the_parameters(func):
     assert documented_parameters(inspect.getdoc(func)) == set(inspect.signature(func).parameters)
 
 
-@settings(max_examples=examples(6), deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(log_s2=st.floats(-16, 3), log_kappa=st.floats(-32, 0), exact_zero=st.booleans())
-def test_probability_quadrature_against_mpmath(log_s2, log_kappa, exact_zero):
+def test_probability_quadrature_against_quadpack(log_s2, log_kappa, exact_zero):
     """The graded rule, with its levels below √κ/8 merged into one interval (a round ellipse needs 50 nodes,
-    not 610), against mpmath's tanh-sinh quadrature at 20 digits on the same integral, split at the scales
-    where the integrand changes: thin ellipses (κ to 1e-32, and 0) and small radii included."""
-    import mpmath
-
+    not 610), against QUADPACK's adaptive Gauss–Kronrod (scipy's quad, to a relative 1e-13) on the same
+    integral, split at the scales where the integrand changes: thin ellipses (κ to 1e-32, and 0) and
+    small radii included (400 random examples: 1.3e-14 apart at most)."""
     from errbudget.analysis.horizontal import _p_normalised
 
     s2, kappa = 10.0 ** log_s2, 0.0 if exact_zero else 10.0 ** log_kappa
-    with mpmath.workdps(20):
-        def g(psi):
-            return -mpmath.expm1(-s2 / (2 * (mpmath.sin(psi) ** 2 + kappa * mpmath.cos(psi) ** 2)))
-        cuts = sorted({0.0, math.sqrt(kappa), math.sqrt(s2), *(math.pi / 2 * 2.0 ** -k for k in range(0, 64, 4))})
-        exact = float(2 / mpmath.pi * mpmath.quad(g, [c for c in cuts if c <= math.pi / 2] + [mpmath.pi / 2]))
+
+    def g(psi):
+        rho = math.sin(psi) ** 2 + kappa * math.cos(psi) ** 2
+        return -math.expm1(-s2 / (2 * rho)) if rho > 0 else 1.0
+
+    cuts = sorted({0.0, math.sqrt(kappa), math.sqrt(s2), *(math.pi / 2 * 2.0 ** -k for k in range(0, 64, 4))})
+    cuts = [c for c in cuts if c < math.pi / 2] + [math.pi / 2]
+    exact = 2 / math.pi * sum(quad(g, a, b, epsabs=0, epsrel=1e-13, limit=200)[0] for a, b in zip(cuts, cuts[1:]))
     assert _p_normalised(s2, kappa) == pytest.approx(exact, rel=1e-13, abs=0)

@@ -130,10 +130,7 @@ def _graded_rule(levels: int = 60, order: int = 10) -> tuple[np.ndarray, np.ndar
     return nodes.ravel(), weights.ravel()
 
 
-_PSI, _WEIGHTS = _graded_rule()
-_SIN2 = np.sin(_PSI) ** 2        # ψ = π/2 − φ: cos²φ = sin²ψ, to full relative precision near φ = π/2
-_COS2 = np.cos(_PSI) ** 2
-_WEIGHTS = _WEIGHTS * (2.0 / math.pi)    # P = (2/π) ∫₀^{π/2} … dψ
+#: Levels of the full graded rule (:func:`_graded_rule`).
 _LEVELS = 60
 
 
@@ -143,7 +140,7 @@ def _levels(kappa) -> np.ndarray:
     The integrand is analytic but where ρ(ψ) = 0, at ψ ≈ ±i√κ (κ + (1 − κ) sin²ψ = 0), and bounded
     by 2 in between: on an interval of length √κ/8 at the origin, 10-point Gauss–Legendre is exact to
     about 8^-20 of the interval's share (its Bernstein ellipse of parameter 8 stays within 0.4 √κ),
-    so the levels below it (all 60 of them for a round error ellipse: 610 nodes, then 50) add nothing.
+    so the levels below it (for a round error ellipse, 50 nodes instead of the full rule's 610) add nothing.
     A thin ellipse (κ → 0) keeps them all.
     """
     kappa = np.asarray(kappa, dtype=float)
@@ -158,6 +155,7 @@ def _rule(k0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rule = _RULES.get(int(k0))
     if rule is None:
         psi, w = _graded_rule(levels=int(k0))
+        # ψ = π/2 − φ: cos²φ = sin²ψ, to full relative precision near φ = π/2; P = (2/π) ∫₀^{π/2} … dψ
         rule = _RULES[int(k0)] = (np.sin(psi) ** 2, np.cos(psi) ** 2, w * (2.0 / math.pi))
     return rule
 
@@ -299,10 +297,10 @@ def cep(cov2, p: float = 0.5) -> float | np.ndarray:
     """Radius of the circle that holds a zero-mean 2-D Gaussian error with probability p.
 
     Exact (not the 0.59 (σ1 + σ2) approximation): the root of P(r) = p, with P(r)
-    the integral in the module docstring, to a relative 1e-12 (:func:`_cep_normalised`). Closed forms it reproduces: for λ1 = λ2 = σ²,
-    r = σ √(−2 ln(1 − p)) (1.1774 σ for p = 0.5); for rank one (λ2 = 0, perfectly
-    correlated north and east), r = √λ1 √(χ²₁⁻¹(p)) = 0.67449 √(σ_N² + σ_E²) for
-    p = 0.5; for a zero covariance, r = 0.
+    the integral in the module docstring, to a relative 1e-12 (:func:`_cep_normalised`).
+    Closed forms it reproduces: for λ1 = λ2 = σ², r = σ √(−2 ln(1 − p)) (1.1774 σ
+    for p = 0.5); for rank one (λ2 = 0, perfectly correlated north and east),
+    r = √λ1 √(χ²₁⁻¹(p)) = 0.67449 √(σ_N² + σ_E²) for p = 0.5; for a zero covariance, r = 0.
 
     Parameters
     ----------

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import InputError, NumericalError
 from ..units import check_time
-from ..stochastic.propagation import (check_stable_for_noise, check_times, propagate, propagate_responses,
+from ..stochastic.propagation import (check_stable_for_noise, check_times, propagate_responses,
                                       psd_factor, single_thread)
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
@@ -254,9 +254,8 @@ def response_rows(plant, sources, times) -> list[Contribution]:
 
 def _row(system: SourceSystem, name, acts_on, kind, axis, times) -> Contribution:
     what = f"source {name!r}"
-    prop = propagate(system.f, system.w, system.h, system.x0, None, times, what=what,
-                     p0_factor=system.initial_factor(what=f"{what}: initial covariance"),
-                     growth_allowance=system.growth_allowance)
+    prop = system.propagate_from(system.x0, system.initial_factor(what=f"{what}: initial covariance"), times,
+                                 what=what)
     # E[y yᵀ] = mean meanᵀ + covariance (the covariance with its cross terms, (H S)(H S)ᵀ from the factor,
     # symmetric as computed)
     mean_square = prop.mean[:, :, None] * prop.mean[:, None, :] + prop.cov

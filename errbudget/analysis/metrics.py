@@ -248,15 +248,12 @@ def states_at(systems, t_lo: float) -> list:
     t_lo : float
         Time, s (>= 0).
     """
-    from ..stochastic.propagation import propagate
-
     out = []
     for name, sys in systems:
         what = f"source {name!r}"
         x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
         if t_lo > 0:
-            pr = propagate(sys.f, sys.w, sys.h, x, None, [t_lo], what=what, p0_factor=s,
-                           growth_allowance=sys.growth_allowance)
+            pr = sys.propagate_from(x, s, [t_lo], what=what)
             x, s = pr.final_mean, pr.final_factor
         out.append((sys, x, s, what))
     return out
@@ -268,9 +265,6 @@ class _Local:
     statistic of the summed north/east mean-square matrix, m)."""
 
     def __init__(self, systems, t_lo: float, index: int, horizontal=None):
-        from ..stochastic.propagation import propagate
-
-        self._propagate = propagate
         self.t_lo = t_lo
         self.index = index
         self.horizontal = horizontal
@@ -284,16 +278,14 @@ class _Local:
             name, idx, radii = self.horizontal
             moment = np.zeros((2, 2))
             for sys, x, s, what in self.states:
-                pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s,
-                                     growth_allowance=sys.growth_allowance)
+                pr = sys.propagate_from(x, s, [dt], what=what)
                 mean = pr.mean[0, idx]
                 moment += np.outer(mean, mean) + pr.cov[0][np.ix_(idx, idx)]    # E[y y'] = m m' + P
             moment = 0.5 * (moment + moment.T) * np.outer(radii, radii)
             return float(statistic(name, moment))
         total = 0.0
         for sys, x, s, what in self.states:
-            pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s,
-                                 growth_allowance=sys.growth_allowance)
+            pr = sys.propagate_from(x, s, [dt], what=what)
             total += float(pr.rms[0, self.index]) ** 2   # total^2 = sum of contributions^2
         return math.sqrt(total)
 

@@ -241,9 +241,6 @@ class _UnitLocal:
     (memoised), combined with the magnitudes of a grid point."""
 
     def __init__(self, systems, t_lo: float, index: int):
-        from ..stochastic.propagation import propagate
-
-        self._propagate = propagate
         self.t_lo = t_lo
         self.index = index
         self.states = states_at(systems, t_lo)
@@ -256,8 +253,7 @@ class _UnitLocal:
         if hit is None:
             hit = np.empty((1, len(self.states)))
             for j, (sys, x, s, what) in enumerate(self.states):
-                pr = self._propagate(sys.f, sys.w, sys.h, x, None, [dt], what=what, p0_factor=s,
-                                     growth_allowance=sys.growth_allowance)
+                pr = sys.propagate_from(x, s, [dt], what=what)
                 hit[0, j] = float(pr.rms[0, self.index])
             if len(self._memo) < 4096:
                 self._memo[dt] = hit

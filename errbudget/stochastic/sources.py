@@ -99,6 +99,15 @@ class SourceSystem:
 
         return psd_factor(self.p0, what=what)
 
+    def propagate_from(self, x, factor, times, *, what: str):
+        """Mean and covariance of this system from the state (``x``, covariance factor ``factor``) at
+        t = 0 to ``times`` (s), with its :attr:`growth_allowance`
+        (:func:`errbudget.stochastic.propagation.propagate`)."""
+        from .propagation import propagate
+
+        return propagate(self.f, self.w, self.h, x, None, times, what=what, p0_factor=factor,
+                         growth_allowance=self.growth_allowance)
+
     @property
     def noise_free(self) -> bool:
         """True when no white noise drives the system (a response, no process noise)."""

@@ -107,23 +107,31 @@ def _runs(seed, n_runs, steps):
     return fm, [simulate(fm, steps, np.random.default_rng(s)) for s in np.random.SeedSequence(seed).spawn(n_runs)]
 
 
-def test_nees_and_nis_inside_their_95_percent_bands():
-    # Averages over N runs: N * mean NEES ~ chi2(N n), N * mean NIS ~ chi2(2 N) at every epoch.
-    # A consistent filter is inside a 95 % band on 95 % of epochs *on average*; this seed gives
-    # NEES 1.00 and NIS 0.963 (seeds 0-7 gave NEES 0.89-1.00, NIS 0.94-0.98; see docs/alignment.md).
-    from scipy.stats import chi2   # here, not at the top: collecting the suite need not import scipy.stats
+def test_nees_and_nis_inside_their_chi_square_bands():
+    """NEES and NIS over N simulated runs, each check at a level that any seed passes with probability
+    0.999 or more (the seed is not chosen; docs/alignment.md):
 
-    n_runs, steps = 40, 300
+    * at an epoch, N * mean NEES ~ chi2(N n): ten epochs spread over the run, each inside its 99.99 %
+      band (99.9 % for all ten together). Not "95 % of epochs inside the 95 % band": the estimation
+      errors of one run are correlated over the whole run (constant biases), so that fraction is a coin
+      toss per seed (0.62 to 1.0 over 25 seeds of 20 runs);
+    * the innovations of a consistent filter are white: N * mean NIS ~ chi2(2 N), independently at every
+      epoch, so the epochs inside the 95 % band are Binomial(steps, 0.95), checked against its 0.1 % quantile;
+    * the grand-mean NIS over all runs and epochs against the 99.9 % band of chi2(2 N steps), and the
+      final-epoch NEES against its 99.9 % band.
+    """
+    from scipy.stats import binom, chi2   # here, not at the top: collecting the suite need not import scipy.stats
+
+    n_runs, steps = 20, 300
     fm, runs = _runs(4, n_runs, steps)
     n = len(fm.states)
     nees = np.mean([r.nees()[1:] for r in runs], axis=0)
     nis = np.mean([r.nis() for r in runs], axis=0)
-    lo, hi = chi2.ppf([0.025, 0.975], n_runs * n) / n_runs
-    lo2, hi2 = chi2.ppf([0.025, 0.975], n_runs * 2) / n_runs
-    assert np.mean((nees > lo) & (nees < hi)) >= 0.95
-    assert np.mean((nis > lo2) & (nis < hi2)) >= 0.95
-    # seed-robust: the grand mean NIS over all runs and epochs, 99.9 % band of chi2(2 N steps),
-    # and the final-epoch NEES, 99.9 % band of chi2(N n)
+    epochs = np.arange(steps // 10, steps + 1, steps // 10) - 1
+    lo, hi = chi2.ppf([5e-5, 1 - 5e-5], n_runs * n) / n_runs
+    assert np.all((nees[epochs] > lo) & (nees[epochs] < hi)), nees[epochs] / n
+    lo2, hi2 = chi2.ppf([0.025, 0.975], 2 * n_runs) / n_runs
+    assert np.sum((nis > lo2) & (nis < hi2)) >= binom.ppf(0.001, steps, 0.95)
     lo3, hi3 = chi2.ppf([0.0005, 0.9995], 2 * n_runs * steps) / (n_runs * steps)
     assert lo3 < nis.mean() < hi3
     lo4, hi4 = chi2.ppf([0.0005, 0.9995], n_runs * n) / n_runs

@@ -4,14 +4,15 @@ Everything else about the command line runs in-process (clihelpers.run, click's 
 check that the script itself starts, maps exit codes through ``sys.exit`` and keeps stdout and stderr
 apart. Never through PATH: ``sys.executable -m errbudget`` with this checkout first on PYTHONPATH.
 
-One success on stdout (budget), one input error through ``sys.exit`` (gate), progress on stderr beside
-data on stdout (montecarlo, filter: filterpy imported in a fresh process) and matplotlib's backend in a
-fresh process (plot). Each fresh process costs
-seconds of start-up, so the other commands run in-process only (test_cli*.py, test_alignment_cli.py,
-test_publish.py for ``report``). The processes are started together when the module begins (on two
-cores they overlap) and each test waits for its own. Other real-process checks live where the process
-is the point: test_cli_glue.py (a full device, a closed stdout), test_plot.py (a fresh interpreter's
-imports), test_cli_robust.py (the benchmark script).
+One success on stdout (budget), one input error through ``sys.exit`` (gate), and progress on stderr
+beside data on stdout with a plot beside them (filter: filterpy and matplotlib's Agg canvas imported in a
+fresh process, where an import that leans on another module's having run first would fail). Each fresh
+process costs a second or two of CPU, so the other commands run in-process only (test_cli*.py,
+test_montecarlo.py for montecarlo's progress, test_alignment_cli.py, test_publish.py for ``report``).
+The processes are started together when the module begins (on two cores they overlap) and each test waits
+for its own. Other real-process checks live where the process is the point: test_cli_glue.py (a full
+device, a closed stdout), test_plot.py (a fresh interpreter's imports), test_cli_robust.py (the benchmark
+script).
 """
 
 from __future__ import annotations
@@ -38,10 +39,8 @@ def commands(tmp: pathlib.Path) -> dict[str, list[str]]:
     return {
         "budget": ["budget"],
         "gate": ["gate", str(tmp / "nan.toml")],
-        "plot": ["plot", "type1-paper", "-o", str(tmp / "b.svg"), "--until", "2h"],
-        "montecarlo": ["montecarlo", "type2-paper", "--runs", "100", "--seed", "1", "--at", "1h",
-                       "--format", "json", "--progress"],
-        "filter": ["--verbose", "filter", "--fix", "nav_error 100 m every 30 min", "--at", "1h", "--format", "json"],
+        "filter": ["--verbose", "filter", "--fix", "nav_error 100 m every 30 min", "--at", "1h", "--format", "json",
+                   "--plot", str(tmp / "sawtooth.svg")],
     }
 
 
@@ -95,23 +94,10 @@ def test_gate_bad_model_exit_2_one_line(script):
     assert r.stderr.strip() == f"errbudget: {script.tmp / 'nan.toml'}: earth.ellipticity: expected a finite value, found nan"
 
 
-def test_plot(script):
-    r = script("plot")
-    assert r.returncode == 0, r.stderr
-    assert r.stdout == "" and r.stderr == ""
-    assert (script.tmp / "b.svg").read_text().lstrip().startswith("<?xml")
-
-
-def test_montecarlo_progress_on_stderr(script):
-    r = script("montecarlo")
-    assert r.returncode == 0, r.stderr
-    assert json.loads(r.stdout)["runs"] == 100
-    assert "errbudget: simulating 100 runs: 100%" in r.stderr
-
-
 def test_filter_json_on_stdout_progress_on_stderr(script):
     r = script("filter")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert doc["phases"] == ["before", "after", "before", "after"] and doc["outputs"] == ["nav_error"]
     assert "errbudget: filtering: 100%" in r.stderr
+    assert (script.tmp / "sawtooth.svg").read_text().lstrip().startswith("<?xml")

@@ -102,11 +102,3 @@ def test_empty_environment_variable_disables_the_cache(monkeypatch):
     assert units._default_cache_dir() is None
     monkeypatch.setenv(units.CACHE_ENV, "/some/where")
     assert units._default_cache_dir() == Path("/some/where")
-
-
-def test_dask_is_hidden_from_pint_only():
-    # pint is imported with dask hidden (its eager import costs a third of pint's); afterwards dask imports as usual
-    pytest.importorskip("dask")
-    code = ("import sys, importlib.util; import errbudget.units as u; u.registry(); "
-            "assert 'dask' not in sys.modules; assert importlib.util.find_spec('dask') is not None; import dask")
-    subprocess.run([sys.executable, "-c", code], check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})

@@ -141,12 +141,16 @@ def test_warm_run_does_not_import_pint(tmp_path):
         if (folder / units_cache._MANIFEST).is_file():
             shutil.copytree(folder, tmp_path / folder.name)
     env = {**os.environ, "PYTHONPATH": str(ROOT), units.CACHE_ENV: str(tmp_path)}
-    probe = [sys.executable, "-c", "import sys; from errbudget.cli import cli\n"
+    # the cold run imports pint, with dask hidden from pint only (its eager import of dask.base is a third of
+    # pint's): dask is not imported, and importable afterwards (find_spec sees no hidden module)
+    probe = [sys.executable, "-c", "import importlib.util, sys; from errbudget.cli import cli\n"
              "try:\n    cli(['budget'])\nexcept SystemExit:\n    pass\n"
              "print('PINT' if 'pint' in sys.modules else 'NOPINT', 'SCIPY' if 'scipy' in sys.modules else 'NOSCIPY',"
+             " 'DASK' if 'dask' in sys.modules else 'NODASK', importlib.util.find_spec('dask') is not None,"
              " file=sys.stderr)"]
     cold = subprocess.run(probe, capture_output=True, text=True, env=env, cwd=tmp_path, check=True)
     warm = subprocess.run(probe, capture_output=True, text=True, env=env, cwd=tmp_path, check=True)
     assert cold.stdout == warm.stdout
-    assert cold.stderr.split()[-2] == "PINT"   # (pint itself may import scipy)
-    assert warm.stderr.split()[-2:] == ["NOPINT", "NOSCIPY"]
+    cold_flags, warm_flags = cold.stderr.split()[-4:], warm.stderr.split()[-4:]
+    assert cold_flags[0] == "PINT" and cold_flags[2:] == ["NODASK", "True"]   # (pint itself may import scipy)
+    assert warm_flags == ["NOPINT", "NOSCIPY", "NODASK", "True"]

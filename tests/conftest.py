@@ -6,8 +6,10 @@ pyproject.toml, ``-n 0`` for one process, e.g. under ``--pdb``). It is kept safe
 
 * BLAS runs single-threaded in every worker (see below), so two workers fit two cores;
 * every process (the controller and each worker) has a unit cache folder of its own, so no two
-  workers write the same cache file, and hypothesis has a storage folder per worker (its example
-  database, used only by the ``long`` profile, stays shared: see hypothesis_profiles.py);
+  workers write the same cache file (a worker writes the shipped models' strings to it first, for the
+  command-line subprocesses its tests start: :func:`_warm_unit_cache`), and hypothesis has a storage
+  folder per worker (its example database, used only by the ``long`` profile, stays shared: see
+  hypothesis_profiles.py);
 * tests write only under ``tmp_path`` (unique per worker), never into the checkout;
 * a test that uses a fixture computed once per module (``scope="module"`` or ``"class"``: the
   report build of test_publish.py, the tables of test_tables.py, the figures of test_plot.py ...) is
@@ -88,6 +90,34 @@ def pytest_configure(config):
         import hypothesis_profiles
 
         hypothesis_profiles.load()   # before the test modules are imported (their @settings)
+        if _TEST_CACHE_ROOT in os.environ:
+            _warm_unit_cache()
+
+
+def _warm_unit_cache() -> None:
+    """Fill this process's unit cache with what the shipped models and their budgets need, and write it.
+
+    The command-line subprocesses the tests start inherit the cache folder (``ERRBUDGET_CACHE_DIR``), and a
+    process finds every string it parses there or imports pint and loads the registry (half a second of
+    CPU). The values parsed in this process are written only when it exits, so without this every such
+    subprocess would start as a user's very first run does; now those on the shipped models start as a
+    user's second run (the cold start itself is tested on folders of its own: test_units_parsed_cache.py,
+    test_units_cache.py). The default budget and the gate of every shipped model, run here once: about
+    0.4 s of CPU in a worker, where five of the suite's CLI subprocesses then skip pint (0.45 s each)."""
+    import contextlib
+    import io
+
+    from errbudget import units
+    from errbudget.cli import main
+
+    models = sorted(str(p) for p in (pathlib.Path(__file__).parents[1] / "models").glob("*.toml"))
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        for args in (["budget"], ["gate", *models]):
+            try:
+                main(args)
+            except SystemExit:
+                pass
+    units._PARSED.save()
 
 
 def pytest_collection(session):

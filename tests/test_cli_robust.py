@@ -7,6 +7,7 @@ independent references in ``tests/test_propagation_robust.py``.
 
 from __future__ import annotations
 
+import json
 import re
 import sys
 from pathlib import Path
@@ -116,9 +117,8 @@ def test_bench_budget_runs(monkeypatch, capsys):
         assert label in out, label
 
 
-def test_undamped_three_axis_model_moving_north_east_runs_a_day_every_minute(tmp_path):
-    """A new user's model (type 2 on a ferry, 12 kn on course 45 deg, lag 0): every minute to 26 h, and a
-    Monte Carlo beside it, exit 0; the frozen-track growth L' tan L / 2 once ended it with exit 3."""
+def _ferry(tmp_path) -> Path:
+    """A new user's model: type 2 on a ferry, 12 kn on course 45 deg at 41.4 N, lag 0 (and an [alignment])."""
     text = (REPO / "models" / "type2-3axis.toml").read_text(encoding="utf-8")
     for key, value in (("speed", '"12 knot"'), ("course", '"45 deg"'), ("latitude", '"41.4 deg"'),
                        ("mistuning", "2e-4")):
@@ -126,9 +126,30 @@ def test_undamped_three_axis_model_moving_north_east_runs_a_day_every_minute(tmp
         assert n == 1, key
     path = tmp_path / "ferry.toml"
     path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_undamped_three_axis_model_moving_north_east_runs_a_day_every_minute(tmp_path):
+    """The ferry: every minute to 26 h, and a Monte Carlo beside it, exit 0; the frozen-track growth
+    L' tan L / 2 once ended it with exit 3."""
+    path = _ferry(tmp_path)
     r = _cli(["budget", str(path), "--every", "1min", "--until", "26h", "--format", "csv",
               "-o", str(tmp_path / "b.csv")])
     assert r.exit_code == 0, r.output
     assert len((tmp_path / "b.csv").read_text().splitlines()) > 1560
     r = _cli(["montecarlo", str(path), "--runs", "200", "--at", "1h,26h", "--format", "json"])
     assert r.exit_code == 0, r.output
+
+
+def test_aligned_budget_and_montecarlo_of_the_moving_ferry_exit_0(tmp_path):
+    """``--aligned`` on the ferry: the initial misalignment's system carries the plant's growth allowance
+    as every source's does (it once did not, and both commands ended with exit 3 at their first time)."""
+    path = _ferry(tmp_path)
+    r = _cli(["budget", str(path), "--aligned", "--every", "2h", "--until", "26h", "--format", "json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    initial = [s for s in doc["sources"] if s["name"].startswith("initial misalignment")]
+    assert len(initial) == 1 and np.all(np.isfinite(initial[0]["rms_rad"]["north"]))
+    assert min(initial[0]["rms_rad"]["north"]) > 0
+    r = _cli(["montecarlo", str(path), "--aligned", "--runs", "300", "--at", "1h,26h", "--format", "json"])
+    assert r.exit_code in (0, 1), r.output     # 1 would be a chi-square verdict, never a numerical failure

@@ -315,7 +315,7 @@ def initial_condition_system(plant, states: tuple[str, ...], cov, *, sources=(),
         s0[where] = factor
     return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + m), p0=0.5 * (p0 + p0.T),
                         states=plant.states + tuple(f"{s.name}:u" for s in sources), deterministic=False,
-                        p0_factor=s0)
+                        p0_factor=s0, growth_allowance=plant.growth_allowance)
 
 
 @dataclass(frozen=True)

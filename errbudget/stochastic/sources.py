@@ -41,7 +41,6 @@ One gyro alone is not such a process: its drift seen in Π has the covariance
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,7 +77,9 @@ class SourceSystem:
         constant or a Gauss–Markov input, none for white noise or a random walk.
         None: factorise ``p0`` (:func:`errbudget.stochastic.propagation.psd_factor`).
     growth_allowance : float
-        The plant's :attr:`~errbudget.plant.lti.LinearPlant.growth_allowance`, 1/s.
+        The plant's :attr:`~errbudget.plant.lti.LinearPlant.growth_allowance`, 1/s: every system
+        built from a plant states it (no default), since propagating without it refuses the slow
+        growth of a moving three-axis system's frozen coefficients.
     """
 
     f: np.ndarray
@@ -88,8 +89,8 @@ class SourceSystem:
     p0: np.ndarray
     states: tuple[str, ...]
     deterministic: bool
+    growth_allowance: float
     p0_factor: np.ndarray | None = None
-    growth_allowance: float = 0.0
 
     def initial_factor(self, *, what: str = "initial covariance") -> np.ndarray:
         """S0 with S0 S0ᵀ = ``p0``, shape (n, r): ``p0_factor``, or a factor of ``p0``."""
@@ -168,13 +169,6 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     ModelError
         What :func:`check_source` refuses.
     """
-    system = _augment(plant, source)
-    if plant.growth_allowance:
-        system = dataclasses.replace(system, growth_allowance=plant.growth_allowance)
-    return system
-
-
-def _augment(plant: LinearPlant, source: Source) -> SourceSystem:
     check_source(plant, source)
     if source.acts_on == "float_torque_inertial" and source.axis == "xy":
         return _equatorial_pair(plant, source)
@@ -190,7 +184,7 @@ def _augment(plant: LinearPlant, source: Source) -> SourceSystem:
     if kind == "white":
         w = np.outer(b, b) * value**2
         return SourceSystem(f=a, w=w, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names, deterministic=False,
-                            p0_factor=np.zeros((n, 0)))
+                            growth_allowance=plant.growth_allowance, p0_factor=np.zeros((n, 0)))
     f = np.zeros((n + 1, n + 1))
     f[:n, :n] = a
     f[:n, n] = b
@@ -215,7 +209,8 @@ def _augment(plant: LinearPlant, source: Source) -> SourceSystem:
         p0[n, n] = value**2
         s0 = value * unit
     return SourceSystem(f=f, w=w, h=h, x0=x0, p0=p0, states=names + (f"{source.name}:u",),
-                        deterministic=(kind == "deterministic"), p0_factor=s0)
+                        deterministic=(kind == "deterministic"), growth_allowance=plant.growth_allowance,
+                        p0_factor=s0)
 
 
 #: Kinds the equatorial pair (``float_torque_inertial`` on ``axis = "xy"``) takes (the channel registry's).
@@ -248,7 +243,7 @@ def _equatorial_pair(plant: LinearPlant, source: Source) -> SourceSystem:
     n = len(keep)
     if kind == "white":
         return SourceSystem(f=a, w=b @ b.T * value**2, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names,
-                            deterministic=False, p0_factor=np.zeros((n, 0)))
+                            deterministic=False, growth_allowance=plant.growth_allowance, p0_factor=np.zeros((n, 0)))
     rot = -w_rate * np.array([[0.0, -1.0], [1.0, 0.0]])        # z' = -w J z: fixed in inertial space
     f = np.zeros((n + 2, n + 2))
     f[:n, :n] = a
@@ -269,4 +264,4 @@ def _equatorial_pair(plant: LinearPlant, source: Source) -> SourceSystem:
     h = np.hstack([c, d])
     return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + 2), p0=p0,
                         states=names + (f"{source.name}:u_x", f"{source.name}:u_y"), deterministic=False,
-                        p0_factor=s0)
+                        growth_allowance=plant.growth_allowance, p0_factor=s0)

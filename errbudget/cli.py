@@ -331,7 +331,7 @@ PROGRESS_THRESHOLD = 2_000_000
 @click.option("--aligned", is_flag=True, default=False,
               help="Also start from the alignment covariance, as 'budget --aligned' (three-axis models).")
 @click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_STEPS",
-              help="Refuse more work than this, runs x times x states (default 1e9, about ten minutes).")
+              help="Refuse more work than this, runs x times x states (default 3e10, about ten minutes).")
 @click.option("--workers", type=click.IntRange(min=1), default=None, metavar="N",
               help="Worker processes of the embedded local Dask cluster; 1 runs in this process (default: all "
                    "cores for long runs, in this process for short ones).")
@@ -357,7 +357,7 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
 
     Exits 1 when a sample RMS is outside its band (the covariance analysis and
     the simulation disagree). Refuses (exit 2) work above runs x times x states
-    = 1e9 state-steps, about ten minutes, unless --max-work raises the limit.
+    = 3e10 state-steps, about ten minutes, unless --max-work raises the limit.
     Long runs spread their seed blocks over an embedded local Dask cluster (or
     --scheduler's); the output is the same bytes wherever they ran.
 

@@ -312,7 +312,7 @@ def test_montecarlo_refuses_hours_of_work():
     r = invoke("montecarlo", "--runs", "1000000000")
     assert r.exit_code == 2 and r.stdout == ""
     assert r.stderr == ("errbudget: --runs: 1000000000 runs x 5 times x 25 states = 1.25e+11 state-steps, above "
-                        "the limit of 1e+09 (about ten minutes on one core, see docs/montecarlo.md); reduce --runs "
+                        "the limit of 3e+10 (about ten minutes on one core, see docs/montecarlo.md); reduce --runs "
                         "or raise the limit with --max-work\n")
 
 

@@ -115,7 +115,8 @@ def test_default_plan():
 
 def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
     """A two-point 24-h peak sweep takes about 2 s in one process (its search grid is uniform); a cluster
-    costs about 3 s to start, so it runs here. Sixty-four plant points of a 1-h peak (some 30 s) go to one."""
+    costs about 3 s to start, so it runs here. Sixty-four plant points of a 1-h peak (10-13 s in one process on
+    the busy 2-core development machine, estimated at 12 s) go to one."""
     from errbudget.analysis import cost, execution
     from errbudget.analysis.sweep import plan_for, prepare
 

@@ -5,7 +5,8 @@ otherwise run silently for hours. The work is counted in *state-steps*: one stat
 one source's error model advanced over one output time, in one run.
 
 * Monte Carlo: ``runs × output times × states`` (states summed over the sources,
-  shaping states included). About 1–2 × 10⁶ state-steps per second on one core, so
+  shaping states included). About 5–7.5 × 10⁷ state-steps per second on one core on
+  day-long grids (2–5 × 10⁷ on grids of a few times, where fixed costs weigh more), so
   :data:`MAX_MONTECARLO_WORK` is about ten minutes.
 * Sweep: ``plant points × (time points of every metric) × states``, where a
   ``peak`` metric evaluates the budget on its search grid (every 5 s over its
@@ -35,8 +36,9 @@ import math
 
 from ..errors import InputError
 
-#: Largest Monte Carlo work (runs × times × states) run without ``--max-work``: about ten minutes.
-MAX_MONTECARLO_WORK = 1e9
+#: Largest Monte Carlo work (runs × times × states) run without ``--max-work``: about ten minutes
+#: (at :data:`MONTECARLO_RATE`).
+MAX_MONTECARLO_WORK = 3e10
 #: Largest sweep work (grid points × metric time points × states) run without ``--max-work``: about ten minutes.
 MAX_SWEEP_WORK = 1e7
 #: One-core sweep rate, state-times per second.
@@ -45,15 +47,19 @@ SWEEP_RATE = 2e4
 PLANT_SECONDS = 0.02
 #: One-core seconds of combining the unit responses at one grid point (measured: 0.1-0.15 ms).
 POINT_SECONDS = 1e-4
-#: One-core Monte Carlo rate, state-steps per second.
-MONTECARLO_RATE = 1.5e6
+#: One-core Monte Carlo rate, state-steps per second (measured on the 2-core development machine, busy:
+#: 10 000 runs every minute to 24 h, 7.4-7.5e7 for type1-paper and type1-3axis; 2.2-5.2e7 for 5 000 to
+#: 50 000 runs at 2 to 144 times).
+MONTECARLO_RATE = 5e7
 #: State-times (per state) charged to the limit for refining one peak at one scaled grid point.
 PEAK_REFINE_TIMES = 100
 #: One-core rate on a peak metric's uniform search grid, state-times per second (measured 1.3-1.9e6 on the
 #: four shipped kinds of model for windows of 24-1000 h; 0.2-1e6 for 1-4 h, where the refinement dominates).
 PEAK_GRID_RATE = 1e6
-#: One-core seconds of finding and refining one peak at one plant point beside its grid (measured 0.25-0.5 s).
-PEAK_SECONDS = 0.5
+#: One-core seconds of finding and refining one peak at one plant point beside its grid (measured 0.1-0.25 s
+#: on the 2-core development machine, busy, over the shipped kinds of model and windows of 20 min to 24 h:
+#: the estimates of such sweeps are then 1.2-2 times their measured one-core time).
+PEAK_SECONDS = 0.15
 #: One-core seconds of refining one peak at one scaled grid point (measured about 2 ms: the sources' states
 #: at the window are shared by every scaling).
 SCALED_PEAK_SECONDS = 0.005

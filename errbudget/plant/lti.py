@@ -47,11 +47,25 @@ def unstable_pole(a, *, allowance: float = 0.0, tol: float = UNSTABLE_POLE_TOL) 
     True
     """
     a = np.asarray(a, dtype=float)
-    if a.size == 0:
+    return unstable_root(np.linalg.eigvals(a) if a.size else np.zeros(0), allowance=allowance, tol=tol)
+
+
+def unstable_root(roots, *, allowance: float = 0.0, tol: float = UNSTABLE_POLE_TOL) -> complex | None:
+    """The root (pole, rad/s) with the largest real part among ``roots`` that :func:`unstable_pole` calls
+    unstable, or None; for poles given as the roots of a characteristic polynomial.
+
+    Examples
+    --------
+    >>> unstable_root(np.roots([1.0, 0.0, 1e-6])) is None      # s^2 + w^2: on the imaginary axis
+    True
+    >>> unstable_root(np.roots([1.0, -2e-3, 1e-6]))            # a growing oscillation  # doctest: +ELLIPSIS
+    (0.001...
+    """
+    roots = np.asarray(roots, dtype=complex)
+    if roots.size == 0:
         return None
-    ev = np.linalg.eigvals(a)
-    limit = max(tol * float(np.max(np.abs(ev))), 1e-12) + allowance * (1.0 + 1e-6)
-    bad = ev[ev.real > limit]
+    limit = max(tol * float(np.max(np.abs(roots))), 1e-12) + allowance * (1.0 + 1e-6)
+    bad = roots[roots.real > limit]
     return complex(bad[np.argmax(bad.real)]) if bad.size else None
 
 

@@ -50,7 +50,7 @@ import numpy as np
 
 from ..errors import ModelError
 from .channels import ACTS_ON_UNITS, SINGLE_AXIS_CHANNELS
-from .lti import LinearPlant, from_transfer_function, series, stack, trim_leading_zeros
+from .lti import LinearPlant, from_transfer_function, series, stack, trim_leading_zeros, unstable_root
 from ..model.parameters import Model
 
 #: Channels each single-axis mechanisation has (from the one registry).
@@ -216,11 +216,8 @@ def build_plant(model: Model, channels: tuple[str, ...] | None = None) -> Linear
 
 def _check_loop(model: Model) -> None:
     dn = loop_polynomials(model)["dn"]
-    roots = np.roots(trim_leading_zeros(dn))
-    scale = max(1e-12, 1e-9 * float(np.max(np.abs(roots)))) if roots.size else 1e-12
-    bad = roots[roots.real > scale]
-    if bad.size:
-        worst = bad[np.argmax(bad.real)]
+    worst = unstable_root(np.roots(trim_leading_zeros(dn)))
+    if worst is not None:
         raise ModelError(f"the Schuler loop is unstable: pole at {worst.real:+.6g}{worst.imag:+.6g}j rad/s; "
                          "expected every pole in the closed left half-plane (check [tuning], [pendulum], [gyro])",
                          field="tuning")

@@ -78,7 +78,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, NumericalError
-from ..plant.lti import UNSTABLE_POLE_TOL, unstable_pole  # noqa: F401  (re-exported)
+from ..plant.lti import unstable_pole
 from .discretize import Discretizer, discretize
 from .psd import PSD_ROUNDING_FACTOR, check_psd, psd_factor, psd_tolerance  # noqa: F401  (re-exported)
 from .threads import _single_thread, single_thread  # noqa: F401  (re-exported)

@@ -76,7 +76,7 @@ from ..errors import ModelError
 # The kinematics live in their own module; re-exported here, where callers have always found them.
 from .kinematics import (  # noqa: F401
     MOTION_KEYS, Geometry, Motion, _motion, geometry, model_at, parse_motion, polar_axes, wgs84_corrections)
-from .channels import THREE_AXIS_AXES
+from .channels import EQUATORIAL_PAIR_KINDS, THREE_AXIS_AXES
 from .lti import LinearPlant
 from ..model.parameters import Model
 
@@ -153,9 +153,11 @@ def check_sources(model: Model, geo: Geometry | None = None) -> None:
             other = "float_torque_inertial" if src.acts_on == "float_torque" else "float_torque"
             if src.kind in TYPE1_EQUATORIAL_KINDS[other]:
                 hint = f"use acts_on = {other!r}"
-            else:   # (a random walk: neither one-gyro channel; the pair of both gyros is exact)
+            elif src.kind in EQUATORIAL_PAIR_KINDS:   # (a random walk: neither one-gyro channel; the pair is exact)
                 hint = (f"a {src.kind} drift of one gyro seen from the Earth turns once a day; for the same drift "
                         "on both equatorial gyros use acts_on = 'float_torque_inertial', axis = 'xy'")
+            else:
+                hint = "no type-1 equatorial channel takes it"
             raise ModelError(
                 f"a type-1 equatorial gyro is fixed in inertial space: {src.acts_on} on axis {src.axis} takes "
                 f"kind {' or '.join(repr(k) for k in allowed)}, found {src.kind!r}; "

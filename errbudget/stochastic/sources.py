@@ -146,9 +146,9 @@ def check_source(plant: LinearPlant, source: Source) -> None:
     kind = source.kind
     if source.acts_on == "float_torque_inertial" and source.axis == "xy":
         equatorial_rate(plant)
-        if kind not in PAIR_KINDS:
+        if kind not in EQUATORIAL_PAIR_KINDS:
             raise ModelError(f"source {source.name!r}: axis 'xy' (both equatorial gyros) takes kind "
-                             f"{', '.join(repr(k) for k in PAIR_KINDS)}, found {kind!r}; for constants give one "
+                             f"{', '.join(repr(k) for k in EQUATORIAL_PAIR_KINDS)}, found {kind!r}; for constants give one "
                              "float_torque_inertial source per axis", field="sources.kind")
         columns = [plant.channel("float_torque_x"), plant.channel("float_torque_y")]
     else:
@@ -211,10 +211,6 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     return SourceSystem(f=f, w=w, h=h, x0=x0, p0=p0, states=names + (f"{source.name}:u",),
                         deterministic=(kind == "deterministic"), growth_allowance=plant.growth_allowance,
                         p0_factor=s0)
-
-
-#: Kinds the equatorial pair (``float_torque_inertial`` on ``axis = "xy"``) takes (the channel registry's).
-PAIR_KINDS = EQUATORIAL_PAIR_KINDS
 
 
 def equatorial_rate(plant: LinearPlant) -> float:

@@ -111,8 +111,8 @@ def test_nees_and_nis_inside_their_chi_square_bands():
     """NEES and NIS over N simulated runs, each check at a level that any seed passes with probability
     0.999 or more (the seed is not chosen; docs/alignment.md):
 
-    * at an epoch, N * mean NEES ~ chi2(N n): ten epochs spread over the run, each inside its 99.99 %
-      band (99.9 % for all ten together). Not "95 % of epochs inside the 95 % band": the estimation
+    * at an epoch, N * mean NEES ~ chi2(N n): ten epochs spread over the run before its end, each inside
+      its 99.99 % band (99.9 % for all ten together). Not "95 % of epochs inside the 95 % band": the estimation
       errors of one run are correlated over the whole run (constant biases), so that fraction is a coin
       toss per seed (0.62 to 1.0 over 25 seeds of 20 runs);
     * the innovations of a consistent filter are white: N * mean NIS ~ chi2(2 N), independently at every
@@ -127,7 +127,7 @@ def test_nees_and_nis_inside_their_chi_square_bands():
     n = len(fm.states)
     nees = np.mean([r.nees()[1:] for r in runs], axis=0)
     nis = np.mean([r.nis() for r in runs], axis=0)
-    epochs = np.arange(steps // 10, steps + 1, steps // 10) - 1
+    epochs = np.arange(1, 11) * (steps // 11) - 1      # (the last epoch has its own, narrower check below)
     lo, hi = chi2.ppf([5e-5, 1 - 5e-5], n_runs * n) / n_runs
     assert np.all((nees[epochs] > lo) & (nees[epochs] < hi)), nees[epochs] / n
     lo2, hi2 = chi2.ppf([0.025, 0.975], 2 * n_runs) / n_runs

@@ -81,18 +81,34 @@ def test_expm_matches_scipy_on_stiff_matrices(log_rates, seed, log_h):
         assert _agrees(a, 1e-12, 10.0)
 
 
+#: log10 rates of the ill-scaled stiff matrix a randomised run found (seed 59, h = 1 s)
+ILL_SCALED_EXAMPLE = [0.0, -1.192092896e-07, -4.921104314966698, 0.0078125, 0.0, 1.6018937026077795, 0.0078125, 0.0]
+
+
 @given(st.lists(st.floats(-6, 3), min_size=2, max_size=8), st.integers(0, 2**32 - 1), st.floats(-3, 1))
-@example([0.0, -1.192092896e-07, -4.921104314966698, 0.0078125, 0.0, 1.6018937026077795, 0.0078125, 0.0], 59, 0.0)
+@example(ILL_SCALED_EXAMPLE, 59, 0.0)
 def test_expm_matches_scipy_on_ill_scaled_stiff_matrices(log_rates, seed, log_h):
     """Rows and columns scaled over 12 decades: entries up to 1e9 around an e^A of order 1 (the rounding
     of the LU solve then depends on its pivoting; scipy's factors the transpose). Here the numpy expm
-    is allowed 1e-11 from the exact e^A (or 200x scipy's distance): measured up to 1.7e-12 where
-    scipy's is 2e-14. The plants errbudget builds are balanced and agree with scipy's to 2e-16. The
-    example (found by a randomised run) was 1.4e-10 off, scipy's 4.7e-13, before expm balanced the
-    matrices it squares: now 1.5e-13."""
+    is allowed 1e-11 from the exact e^A, or 200x scipy's distance, or ||A||_1 u (see :func:`_agrees`;
+    with entries up to 1e9 that floor reaches 1e-7, so it admits the rare ill-conditioned matrix, and
+    the example below has a test of its own at 1e-12). The plants errbudget builds are balanced and
+    agree with scipy's to 2e-16."""
     a = _stiff(log_rates, seed, log_h, 3.0)
     if np.all(np.isfinite(sl.expm(a))):
         assert _agrees(a, 1e-11, 200.0)
+
+
+def test_balancing_keeps_an_ill_scaled_stiff_matrix_accurate():
+    """Found by a randomised run: ours was 1.4e-10 off the exact e^A (scipy's 4.7e-13) before expm
+    balanced the matrices it squares, and is 1.5e-13 off now; ||A||_1 u is 4.6e-11 here, so the floor of
+    :func:`_agrees` alone would not have caught it again."""
+    import mpmath
+
+    a = _stiff(ILL_SCALED_EXAMPLE, 59, 0.0, 3.0)
+    with mpmath.workdps(40):
+        exact = np.array(mpmath.expm(mpmath.matrix(a.tolist())).tolist(), dtype=float)
+    assert _rel(expm(a), exact) < 1e-12
 
 
 def test_expm_special_cases():

@@ -48,6 +48,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis_profiles import examples
 
+from errbudget.alignment import budget_initial_condition
 from errbudget.analysis.budget import initial_condition_system, run_budget
 from errbudget.stochastic.propagation import PSD_ROUNDING_FACTOR, propagate, psd_factor, psd_tolerance
 from errbudget.errors import NumericalError
@@ -482,11 +483,14 @@ def test_a_north_velocity_on_a_frozen_track_is_not_an_instability():
 def test_moving_three_axis_models_with_random_sources_run(mechanisation, speed, course, latitude, mistuning, lag):
     """Over vehicles, headings, latitudes and tunings: the frozen-track plant grows by no more than
     |L' tan L| (from speed, course, latitude and the sphere's radius, here), and a budget of a random constant
-    runs. Before the allowance about a third of such models ended in 'the loop is unstable' (exit 3)."""
+    runs, from rest and from the alignment's covariance (``--aligned``). Before the allowance about a third
+    of such models ended in 'the loop is unstable' (exit 3); the aligned budget did so later still, until its
+    initial-condition system carried the allowance too."""
     text = "\n".join([
         'name = "v"', f'mechanisation = "{mechanisation}"', "[earth]", f'latitude = "{latitude!r} deg"',
         "[tuning]", f"mistuning = {mistuning!r}", f'lag = "{lag}"',
         "[motion]", f'speed = "{speed!r} m/s"', f'course = "{course!r} deg"',
+        "[alignment]", 'duration = "60 s"',       # (a short alignment: its covariance is all --aligned needs)
         "[[sources]]", 'name = "bias"', 'acts_on = "float_torque"', 'axis = "z"', 'kind = "random_constant"',
         'value = "0.01 deg/h"', ""])
     model = loads(text, source="v.toml")
@@ -498,3 +502,6 @@ def test_moving_three_axis_models_with_random_sources_run(mechanisation, speed, 
     assert max(ev.real) <= max(1e-9 * max(abs(ev)), 1e-12) + abs(ldot_tan) * (1 + 1e-6)
     result = run_budget(model, [3600.0, 86400.0])
     assert np.all(np.isfinite(result.total_rms)) and np.all(result.total_rms >= 0)
+    aligned_model, initial = budget_initial_condition(model)
+    aligned = run_budget(aligned_model, [3600.0, 86400.0], initial_condition=initial)
+    assert np.all(np.isfinite(aligned.total_rms)) and np.all(aligned.total_rms > 0)

@@ -200,13 +200,19 @@ def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
     return lam1, lam2, single
 
 
+def _within(x: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """P on the quadrature nodes: (2/π) ∫ (1 − exp(−x)) dψ as ``weights`` sums it, x = s²/(2ρ) at each node
+    (the last axis)."""
+    return -np.expm1(-x) @ weights
+
+
 def _p_normalised(s2: float, kappa: float) -> float:
     """P(|e| ≤ r) for λ1 = 1, λ2 = κ and s2 = r²/λ1 (graded Gauss–Legendre, see the module docstring)."""
     # P = (2/π) ∫₀^{π/2} (1 − exp(−s² / (2 (sin²ψ + κ cos²ψ)))) dψ
     sin2, cos2, weights = _rule(_levels(kappa))
     with np.errstate(divide="ignore"):
         x = s2 / (2.0 * (sin2 + kappa * cos2))
-    return float(np.dot(weights, -np.expm1(-x)))
+    return float(_within(x, weights))
 
 
 #: Covariances solved together by :func:`_cep_normalised` (a block of (rows, nodes) temporaries, a few MB).
@@ -231,8 +237,8 @@ def _cep_normalised(kappa: np.ndarray, p: float, s_lo: float, s_hi: float) -> np
             block = rows[start:start + _CEP_BLOCK]
             rho = sin2 + kappa[block, None] * cos2                   # (rows, nodes), > 0 at every node
             with np.errstate(over="ignore"):
-                f_lo = -np.expm1(-(s_lo * s_lo) / (2.0 * rho)) @ weights - p
-                f_hi = -np.expm1(-(s_hi * s_hi) / (2.0 * rho)) @ weights - p
+                f_lo = _within((s_lo * s_lo) / (2.0 * rho), weights) - p
+                f_hi = _within((s_hi * s_hi) / (2.0 * rho), weights) - p
             s = np.where(f_lo >= 0, s_lo, np.where(f_hi <= 0, s_hi, 0.5 * (s_lo + s_hi)))
             lo, hi = np.full(s.shape, s_lo), np.full(s.shape, s_hi)
             todo = np.flatnonzero((f_lo < 0) & (f_hi > 0))
@@ -242,7 +248,7 @@ def _cep_normalised(kappa: np.ndarray, p: float, s_lo: float, s_hi: float) -> np
                 si, r = s[todo], rho[todo]
                 with np.errstate(over="ignore"):
                     x = (si * si)[:, None] / (2.0 * r)
-                f = -np.expm1(-x) @ weights - p
+                f = _within(x, weights) - p
                 df = (np.exp(-x) * (si[:, None] / r)) @ weights
                 lo[todo] = np.where(f < 0, si, lo[todo])
                 hi[todo] = np.where(f > 0, si, hi[todo])

@@ -96,7 +96,7 @@ time = "1 h"
     path.write_text(text.replace('statistic = "CEP50"', 'statistic = "CEP75"'))
     r = run("gate", str(path))
     assert r.returncode == 2 and r.stdout == ""
-    assert "requirements[4].statistic: expected a horizontal statistic CEP50, CEP95, 2DRMS, found 'CEP75'" in r.stderr
+    assert "requirements[4].statistic: expected a horizontal statistic CEP50, CEP95, 2DRMS (CEP is CEP50, R95 CEP95), found 'CEP75'" in r.stderr
     bad = (ROOT / "models" / "type1-paper.toml").read_text() + text[text.index("[[requirements]]\noutput = \"horizontal\""):]
     path.write_text(bad)
     r = run("validate", str(path))

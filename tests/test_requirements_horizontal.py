@@ -62,6 +62,16 @@ def test_parse_forms():
     assert r.si_unit == "rad/s" and r.limit_at_time == pytest.approx(4 * math.radians(1 / 60))
 
 
+@pytest.mark.parametrize("alias, name", [("CEP", "CEP50"), ("cep", "CEP50"), ("R50", "CEP50"), ("r95", "CEP95")])
+def test_other_names_of_the_statistics(alias, name):
+    """A CEP without a level is the 50 % radius by definition; R95 is the 95 % radius."""
+    r = parse_requirement(f"horizontal {alias} <= 1 nmi @ 1 h")
+    assert r.statistic == name and r.text == f"horizontal {alias} <= 1 nmi @ 1 h"   # the text as written
+    assert r == replace(parse_requirement(f"horizontal {name} <= 1 nmi @ 1 h"), text=r.text)
+    (t,) = parse_requirements_section([{"output": "horizontal", "statistic": alias, "limit": "1 nmi", "time": "1 h"}])
+    assert t.statistic == name
+
+
 def test_parse_section_with_statistic():
     (r,) = parse_requirements_section([{"output": "horizontal", "statistic": "cep50", "limit": "1 nmi/h",
                                         "time": "8 h"}])
@@ -70,7 +80,8 @@ def test_parse_section_with_statistic():
 
 @pytest.mark.parametrize("text, message", [
     ("horizontal <= 1 nmi @ 1 h", "expected a statistic after 'horizontal' (CEP50, CEP95, 2DRMS"),
-    ("horizontal CEP90 <= 1 nmi @ 1 h", "expected a horizontal statistic CEP50, CEP95, 2DRMS, found 'CEP90'"),
+    ("horizontal CEP90 <= 1 nmi @ 1 h", "expected a horizontal statistic CEP50, CEP95, 2DRMS (CEP is CEP50, R95 CEP95), "
+                                       "found 'CEP90'"),
     ("nav_error CEP50 <= 1 nmi @ 1 h", "a statistic such as 'CEP50' applies to 'horizontal' only"),
     ("horizontal CEP50 <= 1 nmi @ 1 h, 3 sigma", "'k sigma' applies to RMS requirements"),
     ("horizontal CEP50 <= 1 arcmin @ 1 h", "(a horizontal statistic is a length, or a length per time)"),

@@ -19,7 +19,8 @@ that output's radius (:func:`errbudget.analysis.horizontal.position_radii`).
 ``TIME`` is a time (``"1 h"``); the optional ``k sigma`` multiplies the
 predicted RMS (default 1).
 
-``horizontal`` with a statistic ``CEP50``, ``CEP95`` or ``2DRMS`` (any case)
+``horizontal`` with a statistic ``CEP50``, ``CEP95`` or ``2DRMS`` (any case;
+``CEP`` and ``R50`` are CEP50, ``R95`` is CEP95: :data:`HORIZONTAL_ALIASES`)
 is the joint north/east position error of a three-axis model, computed exactly
 from its 2×2 covariance (:mod:`errbudget.analysis.horizontal`); its limit is a
 length (or a length per time), and it takes no ``k sigma`` (a CEP is already a
@@ -63,6 +64,9 @@ MIN_LENGTH_LIMIT, MAX_LENGTH_LIMIT = 1e-3, 2e7
 HORIZONTAL = "horizontal"
 #: Statistics of a horizontal requirement, canonical spelling (matched in any case).
 HORIZONTAL_STATISTICS = ("CEP50", "CEP95", "2DRMS")
+#: Other names in use for them (matched in any case): a CEP without a level is the 50 % radius by
+#: its definition (circular error probable), R95 the 95 % radius.
+HORIZONTAL_ALIASES = {"CEP": "CEP50", "R50": "CEP50", "R95": "CEP95"}
 #: The statistic of a single-output requirement: k times the total RMS.
 RMS = "rms"
 
@@ -168,11 +172,13 @@ def _statistic(output: str, statistic, quote: str, field: str) -> str:
         if statistic is None:
             raise RequirementError(f"expected a statistic after 'horizontal' ({', '.join(HORIZONTAL_STATISTICS)}, "
                                    f"e.g. 'horizontal CEP50 <= 1 nmi @ 1 h'){quote}", field=field)
-        for name in HORIZONTAL_STATISTICS:
-            if isinstance(statistic, str) and statistic.strip().upper() == name:
-                return name
-        raise RequirementError(f"expected a horizontal statistic {', '.join(HORIZONTAL_STATISTICS)}, found "
-                               f"{statistic!r}{quote}", field=field)
+        name = statistic.strip().upper() if isinstance(statistic, str) else None
+        if name in HORIZONTAL_STATISTICS:
+            return name
+        if name in HORIZONTAL_ALIASES:
+            return HORIZONTAL_ALIASES[name]
+        raise RequirementError(f"expected a horizontal statistic {', '.join(HORIZONTAL_STATISTICS)} (CEP is CEP50, "
+                               f"R95 CEP95), found {statistic!r}{quote}", field=field)
     if statistic is None or (isinstance(statistic, str) and statistic.strip().lower() == RMS):
         return RMS
     raise RequirementError(f"a statistic such as {statistic!r} applies to 'horizontal' only (the joint north/east "

@@ -17,7 +17,7 @@ import traceback
 import click
 
 from . import units
-from .cli_ci import emit_document, note, output_options, progress_bar, set_verbosity, step
+from .cli_ci import emit_document, note, output_options, progress_bar, set_verbosity, step, suffix_sets_format
 from .errors import ErrbudgetError, InputError
 from .model.times import parse_time_list
 from .render.output import protect, reset_protected, restore_protected, write_text
@@ -285,7 +285,9 @@ def main(argv=None) -> int:
               show_default=True, help="Which alignment to report (the JSON always has the Kalman SD and the "
                                       "classical poles).")
 @click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
-@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@click.option("-o", "--output", metavar="FILE", default=None,
+              help="Write to FILE instead of stdout ('-' = stdout); without --format, its suffix sets the format.")
+@suffix_sets_format(("md", "csv", "json"))
 def align(model, duration, method, fmt, output):
     """Initial alignment: the report's gyrocompass loop, Kalman fine alignment, gtsam coarse alignment.
 
@@ -421,9 +423,11 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
 @click.option("--name", "name_prefix", default="gyro", show_default=True, help="Start of each source name.")
 @click.option("--format", "fmt", type=click.Choice(["toml", "md", "json"]), default="md", show_default=True,
               help="Output format: toml (just the [[sources]]), md or json (SI).")
-@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@click.option("-o", "--output", metavar="FILE", default=None,
+              help="Write to FILE instead of stdout ('-' = stdout); without --format, its suffix sets the format.")
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="Also draw the data, the fit and each term, log-log (.png or .svg).")
+@suffix_sets_format(("toml", "md", "json"))
 def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
     """Gyro noise terms (IEEE Std 952) from an Allan deviation or raw rate samples,
     and ready-to-paste [[sources]] for a model file.

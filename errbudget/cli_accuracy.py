@@ -9,7 +9,7 @@ from __future__ import annotations
 import click
 
 from .cli import MODEL_ARG, emit, load_model, parse_times
-from .cli_ci import emit_document, note, output_options, progress_bar, step
+from .cli_ci import emit_document, note, output_options, progress_bar, step, suffix_sets_format
 from .model.requirements import parse_requirement
 
 
@@ -23,9 +23,10 @@ TABLE_FORMATS = click.Choice(["csv", "md", "xlsx"])
               help="Output format (default: md on stdout; both csv and md with --out-dir); xlsx: one sheet per "
                    "table, to -o FILE.")
 @click.option("-o", "--output", metavar="FILE", default=None,
-              help="Write to FILE instead of stdout (needed for xlsx).")
+              help="Write to FILE instead of stdout (needed for xlsx); without --format, its suffix sets the format.")
 @click.option("--table", "table_ids", multiple=True, metavar="ID",
               help="Only this table: 1.1, 1.2, 4.21, example-2, 4.22; repeatable (CSV on stdout needs exactly one).")
+@suffix_sets_format(("csv", "md", "xlsx"))
 def tables(out_dir, fmt, table_ids, output):
     """The report's numeric tables (1.1, 1.2, 4.21, Example 2, 4.22) regenerated
     from the engine, each computed value beside the printed one and their ratio.

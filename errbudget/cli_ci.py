@@ -10,12 +10,16 @@ from __future__ import annotations
 
 import contextvars
 import functools
+import pathlib
 import time
 
 import click
+from click.core import ParameterSource
 
 #: Output formats of a command that writes a table (``xlsx`` needs ``-o FILE``).
 TABLE_FORMATS = ("md", "csv", "json", "xlsx")
+#: The format a file name's suffix names (``-o day.csv`` without ``--format`` writes CSV).
+SUFFIX_FORMATS = {".md": "md", ".csv": "csv", ".json": "json", ".xlsx": "xlsx", ".toml": "toml"}
 
 #: ``--quiet`` / ``--verbose`` of the running command: -1, 0 or 1.
 _VERBOSITY: contextvars.ContextVar[int] = contextvars.ContextVar("errbudget_verbosity", default=0)
@@ -95,11 +99,53 @@ def progress_bar(label: str, *, show: bool = True, delay: float | None = None):
     return DelayedProgress(label, delay=delay)
 
 
-def output_options(formats=TABLE_FORMATS, default: str = "md"):
-    """``--format`` and ``-o/--output`` of a command; ``--format xlsx`` without ``-o FILE`` is a usage error (exit 2),
-    refused before any work is done."""
+def format_for_output(fmt: str | None, output: str | None, formats) -> str | None:
+    """The format a command writes: ``--format`` when given, else the one ``-o FILE``'s suffix names
+    (:data:`SUFFIX_FORMATS`), else the default ``fmt``.
+
+    Usage errors (exit 2), raised before any work is done, so that a file named ``.csv`` holds CSV:
+    a suffix naming another of the command's ``formats`` than ``--format`` (``--format md -o
+    day.csv``), and, without ``--format``, a suffix naming a format the command does not write
+    (``gate -o gate.csv``). Other suffixes (``.txt``, none) take ``--format`` or the default.
+    """
+    named = SUFFIX_FORMATS.get(pathlib.PurePath(output).suffix.lower()) if output not in (None, "-") else None
+    if named is None:
+        return fmt
+    ctx = click.get_current_context(silent=True)
+    given = ctx is not None and ctx.get_parameter_source("fmt") not in (None, ParameterSource.DEFAULT)
+    if named in formats:
+        if given and fmt != named:
+            raise click.UsageError(f"--format {fmt} but -o {output} names a .{named} file: give --format {named}, "
+                                   f"or a FILE that does not end in .{named}")
+        return named
+    if given:
+        return fmt
+    raise click.UsageError(f"-o {output} names a .{named} file, which this command does not write: "
+                           f"expected a FILE ending in {', '.join('.' + f for f in formats)} (or --format)")
+
+
+def suffix_sets_format(formats):
+    """Decorate a command with ``fmt`` and ``output`` parameters: ``fmt`` becomes
+    :func:`format_for_output` of both (``formats``: those the command writes)."""
 
     def decorate(command):
+        @functools.wraps(command)
+        def wrapped(*args, **kwargs):
+            kwargs["fmt"] = format_for_output(kwargs.get("fmt"), kwargs.get("output"), formats)
+            return command(*args, **kwargs)
+
+        return wrapped
+
+    return decorate
+
+
+def output_options(formats=TABLE_FORMATS, default: str = "md"):
+    """``--format`` and ``-o/--output`` of a command: the format follows ``-o FILE``'s suffix when
+    ``--format`` is not given (:func:`format_for_output`); ``--format xlsx`` without ``-o FILE`` is a
+    usage error (exit 2). Both are refused before any work is done."""
+
+    def decorate(command):
+        @suffix_sets_format(formats)
         @functools.wraps(command)
         def wrapped(*args, **kwargs):
             if kwargs.get("fmt") == "xlsx" and kwargs.get("output") in (None, "-"):
@@ -107,7 +153,9 @@ def output_options(formats=TABLE_FORMATS, default: str = "md"):
             return command(*args, **kwargs)
 
         wrapped = click.option("-o", "--output", metavar="FILE", default=None,
-                               help="Write to FILE instead of stdout ('-' = stdout; xlsx needs a FILE).")(wrapped)
+                               help="Write to FILE instead of stdout ('-' = stdout; xlsx needs a FILE); "
+                                    "without --format, FILE's suffix (.md, .csv, .json, .xlsx) sets the "
+                                    "format.")(wrapped)
         return click.option("--format", "fmt", type=click.Choice(list(formats)), default=default,
                             show_default=default is not None, help="Output format.")(wrapped)
 

@@ -12,6 +12,7 @@ import os
 import click
 
 from .cli import emit, error_line, load_model
+from .cli_ci import suffix_sets_format
 from .errors import ErrbudgetError, InputError, RequirementError
 from .render.output import protect
 
@@ -25,12 +26,14 @@ from .render.output import protect
               help="Also write JUnit XML to FILE: one test suite per model, one test case per requirement.")
 @click.option("--format", "fmt", type=click.Choice(["md", "json"]), default="md", show_default=True,
               help="Output format: md (verdict and tables) or json (every requirement in SI and in its own unit).")
-@click.option("-o", "--output", metavar="FILE", default=None, help="Write to FILE instead of stdout ('-' = stdout).")
+@click.option("-o", "--output", metavar="FILE", default=None,
+              help="Write to FILE instead of stdout ('-' = stdout); without --format, its suffix sets the format.")
 @click.option("--baseline", metavar="OLD.json", default=None,
               help="Also fail (exit 1) when a predicted value or a total grew by more than --tolerance against "
                    "OLD.json, a previous 'gate --format json' output.")
 @click.option("--tolerance", metavar="TOL", default=None,
               help="Relative growth allowed against --baseline, e.g. 5% or 0.05 (default 5%).")
+@suffix_sets_format(("md", "json"))
 def gate(models, require, junit, fmt, output, baseline, tolerance):
     """Accuracy gate for CI: exit 0 when every requirement of every MODEL holds,
     1 when any fails (or, with --baseline, a value grew by more than the

@@ -261,7 +261,8 @@ def test_output_onto_the_model_file_is_refused(tmp_path, via):
         out.symlink_to(model)
     elif via == "hardlink":
         os.link(model, out)
-    r = invoke("budget", str(model), "-o", str(out))
+    # (--format given: without it, a .toml FILE is refused earlier, as a format budget does not write)
+    r = invoke("budget", str(model), "--format", "md", "-o", str(out))
     assert r.exit_code == 2
     assert r.stderr == (f"errbudget: output: cannot write {str(out)!r}: it is an input of this command "
                         "(the model file); choose another output file\n")

@@ -1,0 +1,70 @@
+"""``-o FILE`` without ``--format``: the suffix sets the format (``-o day.csv`` writes CSV, not
+Markdown); a suffix that contradicts ``--format``, or names a format the command does not write,
+is refused before any work (exit 2, nothing written).
+
+Oracle: the bytes of the same command with the format given explicitly (``--format F -o FILE``).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from clihelpers import run
+
+# each command with cheap arguments, and the formats whose suffix it follows
+COMMANDS = {
+    "budget": (["budget", "--at", "1h"], ("md", "csv", "json")),
+    "montecarlo": (["montecarlo", "--runs", "40", "--at", "1h"], ("md", "csv", "json")),
+    "sweep": (["sweep", "--vary", "tuning.mistuning=1e-3,1e-2", "--metric", "nav_error @ 1 h"], ("md", "csv", "json")),
+    "allocate": (["allocate", "--require", "nav_error <= 1 nmi @ 1 h"], ("md", "csv", "json")),
+    "align": (["align", "--duration", "2min", "--method", "classical"], ("csv",)),   # 0.2 s a run
+    "gate": (["gate", "--require", "nav_error <= 1 nmi @ 1 h"], ("md", "json")),
+    "tables": (["tables", "--table", "1.1"], ("md", "csv")),
+}
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_suffix_sets_the_format(name, tmp_path):
+    args, formats = COMMANDS[name]
+    for fmt in formats:
+        inferred, explicit = tmp_path / f"a.{fmt}", tmp_path / f"b.{fmt}"
+        r = run(*args, "-o", inferred)
+        assert r.returncode == 0, (fmt, r.stderr)
+        e = run(*args, "--format", fmt, "-o", explicit)
+        assert e.returncode == 0, (fmt, e.stderr)
+        assert inferred.read_bytes() == explicit.read_bytes(), fmt
+    if "md" in formats:   # another suffix (or none) keeps the default, Markdown
+        r = run(*args, "-o", tmp_path / "notes.txt")
+        assert r.returncode == 0 and (tmp_path / "notes.txt").read_text() == (tmp_path / "a.md").read_text()
+
+
+def test_xlsx_and_toml_suffixes(tmp_path):
+    # a white-noise Allan deviation, 0.002 deg/sqrt(h): sigma(tau) = N / sqrt(tau)
+    allan_adev_csv = tmp_path / "adev.csv"
+    allan_adev_csv.write_text("tau [s],adev [deg/h]\n" + "".join(f"{t},{0.002 * 60 / t ** 0.5!r}\n"
+                                                                 for t in (1, 2, 4, 8, 16, 32, 64, 128)))
+    r = run("budget", "--at", "1h", "-o", tmp_path / "b.xlsx")
+    assert r.returncode == 0 and (tmp_path / "b.xlsx").read_bytes()[:2] == b"PK"   # a zip: the workbook
+    r = run("allan", allan_adev_csv, "-o", tmp_path / "s.toml")
+    e = run("allan", allan_adev_csv, "--format", "toml")
+    assert r.returncode == 0 and (tmp_path / "s.toml").read_text() == e.stdout and "[[sources]]" in e.stdout
+    r = run("allan", allan_adev_csv, "-o", tmp_path / "s.json")
+    assert r.returncode == 0 and "terms" in json.loads((tmp_path / "s.json").read_text())
+
+
+@pytest.mark.parametrize("args, message", [
+    (["budget", "--format", "md", "-o", "day.csv"], "--format md but -o day.csv names a .csv file: give --format csv"),
+    (["budget", "--format", "csv", "-o", "day.JSON"], "--format csv but -o day.JSON names a .json file"),
+    (["sweep", "--vary", "tuning.mistuning=1e-3", "--metric", "nav_error @ 1 h", "--format", "json", "-o", "g.csv"],
+     "--format json but -o g.csv names a .csv file"),
+    (["gate", "-o", "gate.csv"], "-o gate.csv names a .csv file, which this command does not write: expected a FILE "
+                                 "ending in .md, .json (or --format)"),
+    (["align", "-o", "a.xlsx"], "-o a.xlsx names a .xlsx file, which this command does not write"),
+    (["budget", "-o", "b.toml"], "-o b.toml names a .toml file, which this command does not write"),
+])
+def test_contradicting_suffix_is_refused_before_any_work(args, message, tmp_path):
+    r = run(*args, cwd=tmp_path)
+    assert r.returncode == 2 and r.stdout == "" and message in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -244,7 +244,8 @@ def _stream_sweep(job, output, plan, resume, delay) -> None:
 @click.option("--until", default="24h", show_default=True, metavar="TIME", help="End of the time axis, with unit.")
 @click.option("--log", is_flag=True, default=False, help="Log-log axes (slope 1: constant drift; 1/2: white drift).")
 @click.option("-r", "--require", "require", default=None, metavar="REQUIREMENT",
-              help="Draw this requirement, e.g. 'nav_error <= 1 nmi @ 1 h'.")
+              help="Draw this requirement, e.g. 'nav_error <= 1 nmi @ 1 h'; a horizontal one (CEP50, CEP95, "
+                   "2DRMS) adds a panel of its statistic.")
 def plot(model, output, until, log, require):
     """Each source's contribution and the total against time (like the report's Fig. 4.31).
 

@@ -9,6 +9,7 @@ once in test_script_smoke.py; ``errbudget report`` runs as a subprocess in test_
 import csv
 import io
 import json
+import re
 
 import pytest
 
@@ -146,7 +147,18 @@ def test_plot_svg(tmp_path):
     assert out.read_text().lstrip().startswith("<?xml")
 
 
+def test_plot_horizontal_requirement(tmp_path):
+    out = tmp_path / "h.svg"
+    r = run("plot", "type2-3axis", "-o", str(out), "--until", "6h", "--require", "horizontal CEP95 <= 3 nmi @ 4 h")
+    assert r.returncode == 0 and r.stdout == "" and r.stderr == "", r.stderr
+    plain = tmp_path / "p.svg"
+    assert run("plot", "type2-3axis", "-o", str(plain), "--until", "6h").returncode == 0
+    height = [float(re.search(r'<svg[^>]* height="([\d.]+)pt"', f.read_text())[1]) for f in (out, plain)]
+    assert height[0] - height[1] == pytest.approx(2.8 * 72 + 0.2 * 72, abs=0.01)   # a panel, a legend row
+
+
 @pytest.mark.parametrize("args, message", [
+    (("-o", "x.png", "--require", "horizontal CEP50 <= 1 nmi @ 1 h"), "needs a three-axis model"),
     (("-o", "x.pdf"), "expected a file ending in .png or .svg"),
     (("-o", "x.png", "--until", "2 kg"), "--until"),
     (("-o", "x.png", "--require", "nav_error <= 1 kg @ 1 h"), "--require"),

@@ -69,3 +69,53 @@ def test_matplotlib_not_imported_by_budget():
     code = "import errbudget.analysis.budget, errbudget.render.plot, sys; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def _drawn(monkeypatch, model, requirement, until=8 * 3600.0, points=40):
+    """The figure plot_model draws (not rendered), and the budget it drew."""
+    from errbudget.render import plot
+
+    figures = []
+    monkeypatch.setattr(plot, "render_figure", lambda fig, fmt: figures.append(fig) or b"")
+    plot_model(model, "x.png", until=until, requirement=requirement, points=points)
+    return figures[0], run_budget(model, plot_times(until, points))
+
+
+def test_horizontal_requirement_has_a_panel_of_its_statistic(monkeypatch, tmp_path):
+    """2DRMS against its closed form 2 sqrt(trace C) and CEP95 against QUADPACK's P(r) = 0.95, C the total
+    north/east covariance of the budget (rad^2 times R_M, R_N of the WGS84 model); the limit line at the
+    limit at TIME (a rate times its time)."""
+    from scipy.integrate import quad
+
+    from errbudget.analysis.horizontal import position_radii
+
+    monkeypatch.chdir(tmp_path)
+    model = resolve("type1-3axis-wgs84")
+    req = parse_requirement("horizontal 2DRMS <= 0.5 nmi/h @ 6 h")
+    fig, budget = _drawn(monkeypatch, model, req)
+    assert len(fig.axes) == 4 and fig.axes[-1].get_ylabel() == "horizontal 2DRMS [m]"
+    idx = [budget.output_index("north"), budget.output_index("east")]
+    r = np.asarray(position_radii(model))
+    cov = budget.total_mean_square[:, idx][:, :, idx] * np.outer(r, r)
+    lines = {line.get_label(): line for line in fig.axes[-1].get_lines()}
+    drawn = lines["total horizontal 2DRMS"].get_ydata()
+    np.testing.assert_allclose(drawn, 2 * np.sqrt(cov[:, 0, 0] + cov[:, 1, 1]), rtol=1e-12)
+    limit = lines[f"requirement {req.text}"].get_ydata()
+    assert np.allclose(limit, 0.5 * 1852.0 * 6)     # 0.5 nmi/h at 6 h
+    assert f"requirement {req.text}" in [t.get_text() for t in fig.legends[0].get_texts()]
+
+    fig, _ = _drawn(monkeypatch, model, parse_requirement("horizontal CEP95 <= 3 nmi @ 4 h"))
+    drawn = {line.get_label(): line for line in fig.axes[-1].get_lines()}["total horizontal CEP95"].get_ydata()
+    for k in (3, 17, 39):
+        lam = np.linalg.eigvalsh(cov[k])
+        rho = lambda phi: lam[0] * np.cos(phi) ** 2 + lam[1] * np.sin(phi) ** 2   # noqa: E731
+        p, _ = quad(lambda phi: 1 - np.exp(-drawn[k] ** 2 / (2 * rho(phi))), 0, np.pi, epsabs=1e-13, epsrel=1e-12)
+        assert p / np.pi == pytest.approx(0.95, abs=1e-9), k
+
+
+def test_requirement_on_a_later_panel_is_in_the_legend(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    req = parse_requirement("east <= 2 nmi @ 4 h")
+    fig, _ = _drawn(monkeypatch, resolve("type1-3axis"), req)
+    assert len(fig.axes) == 3          # three outputs (the metre axes are theirs), no horizontal panel
+    assert f"requirement {req.text}" in [t.get_text() for t in fig.legends[0].get_texts()]

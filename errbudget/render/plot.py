@@ -3,7 +3,8 @@
 Each source's contribution and the total (root-sum-square) against time, one
 panel per output, with a legend below, the angle in arc seconds on the left axis
 and, for position outputs, the position error ε·r in metres on the right; optionally the requirement
-(a horizontal line at limit / k and a marker at its time) and log–log axes
+(a horizontal line at limit / k and a marker at its time; a horizontal CEP50, CEP95
+or 2DRMS requirement adds a panel of that statistic of the total, in metres) and log–log axes
 (on which a constant float torque grows with slope 1 and a random one with
 slope 1/2, the two curves of Fig. 4.31).
 
@@ -53,18 +54,24 @@ def plot_times(until: float, points: int = DEFAULT_POINTS) -> np.ndarray:
     return np.linspace(until / points, until, points)
 
 
-def budget_figure(result, *, log: bool = False, requirement=None, title: str | None = None):
-    """A :class:`matplotlib.figure.Figure` of ``result`` (a :class:`~errbudget.analysis.budget.BudgetResult`)."""
+def budget_figure(result, *, log: bool = False, requirement=None, title: str | None = None, horizontal=None):
+    """A :class:`matplotlib.figure.Figure` of ``result`` (a :class:`~errbudget.analysis.budget.BudgetResult`).
+
+    ``horizontal``, for a horizontal ``requirement``: its statistic (CEP50, CEP95 or 2DRMS of the
+    total north/east covariance), m, at ``result.times``; drawn in a panel of its own below the
+    outputs, with the requirement.
+    """
     from matplotlib.figure import Figure
 
     arcsec = units.factor("rad", "arcsec")
     hours = result.times / units.factor("h", "s")
     n_out = len(result.outputs)
-    n_entries = len(result.contributions) + 1 + (requirement is not None)
+    n_panels = n_out + (horizontal is not None)
+    n_entries = len(result.contributions) + 1 + (requirement is not None) + (horizontal is not None)
     legend_rows = (n_entries + 1) // 2
-    height = 1.2 + 2.8 * n_out + 0.2 * legend_rows
+    height = 1.2 + 2.8 * n_panels + 0.2 * legend_rows
     fig = Figure(figsize=(8.0, height), dpi=100)
-    axes = [fig.add_subplot(n_out, 1, i + 1) for i in range(n_out)]
+    axes = [fig.add_subplot(n_panels, 1, i + 1) for i in range(n_panels)]
     for o, (ax, output) in enumerate(zip(axes, result.outputs)):
         for c in result.contributions:
             y = c.rms[:, o] * arcsec
@@ -90,11 +97,35 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
             right = ax.secondary_yaxis("right", functions=(lambda x, s=scale: x * s, lambda m, s=scale: m / s))
             right.set_ylabel("position error [m]")
         ax.grid(True, which="both", alpha=0.3)
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    if horizontal is not None:
+        _horizontal_panel(axes[-1], hours, np.asarray(horizontal, dtype=float), requirement, log)
+    legend = {}   # each label once, from whichever panel drew it (a requirement on the second output, say)
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(label, handle)
+    fig.legend(list(legend.values()), list(legend), loc="lower center", ncol=2, fontsize=8, frameon=False)
     fig.suptitle(title or f"Error budget: {result.model} ({result.mechanisation})")
-    fixed_layout(fig, n_out, bottom=0.55 + 0.2 * legend_rows)
+    fixed_layout(fig, n_panels, bottom=0.55 + 0.2 * legend_rows)
     return fig
+
+
+def _horizontal_panel(ax, hours: np.ndarray, values: np.ndarray, requirement, log: bool) -> None:
+    """The horizontal statistic of the total (m) against time, and the requirement's limit at its time."""
+    label = f"requirement {requirement.text}"
+    ax.plot(hours, _positive(values) if log else values, color="black", linewidth=2.0,
+            label=f"total horizontal {requirement.statistic}")
+    ax.axhline(requirement.limit_at_time, color="red", linestyle="--", linewidth=1.2, label=label)
+    ax.plot([requirement.time / units.factor("h", "s")], [requirement.limit_at_time], marker="v", color="red",
+            markersize=8, linestyle="none")
+    if log:
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    else:
+        ax.set_xlim(0.0, float(hours[-1]))
+        ax.set_ylim(bottom=0.0)
+    ax.set_xlabel("time [h]")
+    ax.set_ylabel(f"horizontal {requirement.statistic} [m]")
+    ax.grid(True, which="both", alpha=0.3)
 
 
 def fixed_layout(fig, panels: int, *, bottom: float = 0.55, top: float = 0.55, left: float = 0.95,
@@ -132,12 +163,13 @@ def render_figure(fig, fmt: str) -> bytes:
     return buf.getvalue()
 
 
-def plot_budget(result, path, *, log: bool = False, requirement=None, title: str | None = None) -> None:
-    """Draw ``result`` to ``path`` (.png or .svg), written atomically."""
+def plot_budget(result, path, *, log: bool = False, requirement=None, title: str | None = None,
+                horizontal=None) -> None:
+    """Draw ``result`` to ``path`` (.png or .svg), written atomically (``horizontal``: see :func:`budget_figure`)."""
     from .output import write_bytes
 
     fmt = plot_format(path)
-    fig = budget_figure(result, log=log, requirement=requirement, title=title)
+    fig = budget_figure(result, log=log, requirement=requirement, title=title, horizontal=horizontal)
     write_bytes(path, render_figure(fig, fmt))
 
 
@@ -162,4 +194,9 @@ def plot_model(model, path, *, until: float = 86400.0, log: bool = False, requir
     if requirement is not None:
         requirement.check_outputs(outputs(model.mechanisation))
     result = run_budget(model, plot_times(until, points))
-    plot_budget(result, path, log=log, requirement=requirement)
+    horizontal = None
+    if requirement is not None and requirement.horizontal:
+        from ..analysis.horizontal import horizontal_covariance, statistic
+
+        horizontal = statistic(requirement.statistic, horizontal_covariance(result, model))
+    plot_budget(result, path, log=log, requirement=requirement, horizontal=horizontal)

@@ -158,15 +158,17 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
                    "computing only the points it lacks.")
 @click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_TIMES",
               help="Refuse more work than this, plant points x metric times x states (default 1e7, about ten "
-                   "minutes on one core).")
+                   "minutes on one core); it raises the limit of a peak's search grid (5e7) in proportion.")
 @output_options()
 def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, output):
     """A metric over a grid of parameter values (the report's tables are such sweeps).
 
-    A peak metric evaluates the budget every 5 s over its window; work above
-    plant points x metric times x states = 1e7 (about ten minutes) is refused
-    (exit 2) unless --max-work raises the limit. Points that differ only in
-    source magnitudes (sources.NAME.value) are scalings of one propagation.
+    A peak metric evaluates the budget every 5 s over its window, each of those
+    times counting 1/50 of an @ time (they propagate fifty times faster); work
+    above plant points x metric times x states = 1e7 (about ten minutes), or a
+    peak's grid above 5e7 times x states (about 1 GB), is refused (exit 2)
+    unless --max-work raises the limit. Points that differ only in source
+    magnitudes (sources.NAME.value) are scalings of one propagation.
 
     Large grids run on an embedded local Dask cluster, or with --scheduler on
     an existing one; the output is the same bytes either way. With
@@ -183,7 +185,7 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
       errbudget sweep --vary tuning.mistuning=1e-4,1e-3,1e-2 --vary "tuning.lag=0 s,1 s,2 s" \\
           --metric "nav_error @ 1 h" --scheduler tcp://127.0.0.1:8786 --format csv -o grid.csv [--resume]
     """
-    from .analysis.cost import MAX_SWEEP_WORK, check_work, sweep_work
+    from .analysis.cost import MAX_PEAK_GRID, MAX_SWEEP_WORK, check_peak_grids, check_work, sweep_work
     from .analysis.sweep import plan_for, prepare
     from .render.tables import render_sweep, sweep_json
     from .render.writers import columns_of
@@ -195,6 +197,7 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
     work, how, option = sweep_work(m, varies, metrics)
     check_work(work, how, limit=max_work or MAX_SWEEP_WORK, option=option, unit="state-times",
                doc="docs/component-accuracy.md")
+    check_peak_grids(m, metrics, limit=MAX_PEAK_GRID * (max_work or MAX_SWEEP_WORK) / MAX_SWEEP_WORK)
     job = prepare(m, varies, metrics)
     plan = plan_for(job, workers=workers, scheduler=scheduler)
     # at once when the work leaves this process (the line says where), else once it has taken PROGRESS_DELAY

@@ -22,6 +22,7 @@ import pytest
 from click.testing import CliRunner
 
 from errbudget.cli import cli
+from errbudget.errors import InputError
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
@@ -324,12 +325,44 @@ def test_montecarlo_max_work_is_the_limit():
     assert r.exit_code == 0, r.stderr
 
 
-def test_sweep_refuses_a_peak_over_1000_hours():
-    r = invoke("sweep", "--vary", "tuning.mistuning=1e-3", "--metric", "peak nav_error over 0..1000 h")
+def test_sweep_refuses_a_peak_grid_above_its_memory_limit():
+    r = invoke("sweep", "type1-3axis", "--vary", "tuning.mistuning=1e-3", "--metric", "peak north over 0..2000 h")
     assert r.exit_code == 2 and r.stdout == ""
-    assert r.stderr.startswith("errbudget: --metric: 1 grid points x 720010 metric times x 25 states = 1.8e+07 "
-                               "state-times, above the limit of 1e+07 (about ten minutes on one core, see "
-                               "docs/component-accuracy.md)")
+    assert r.stderr == ("errbudget: --metric: the search grid of 'peak north over 0..2000 h' is 1440010 times x "
+                        "65 states = 9.36e+07 state-times, above the limit of 5e+07 (about 1 GB of memory, see "
+                        "docs/component-accuracy.md); shorten its window or raise the limit with --max-work\n")
+    # --max-work raises it in proportion (the check alone: the sweep would take a minute)
+    from errbudget.analysis.cost import check_peak_grids
+    from errbudget.model.modelfile import resolve
+
+    check_peak_grids(resolve("type1-3axis"), ["peak north over 0..2000 h"], limit=9.37e7)
+    with pytest.raises(InputError, match="above the limit of 9.36e"):
+        check_peak_grids(resolve("type1-3axis"), ["peak north over 0..2000 h"], limit=9.36e7)
+
+
+def test_sweep_work_counts_a_peak_grid_time_as_a_fiftieth():
+    """A 12-point sweep of a 30-h peak on a three-axis model was refused as 'about ten minutes' (it takes
+    some 16 s); a peak's grid time counts 1/50 of a general one, the ratio of their measured rates."""
+    from errbudget.analysis.cost import MAX_SWEEP_WORK, state_count, sweep_work
+    from errbudget.analysis.metrics import peak_grid
+    from errbudget.model.modelfile import resolve
+
+    model = resolve("type1-3axis")
+    metrics = ["horizontal CEP50 @ 24 h", "peak horizontal CEP95 over 0..30 h"]
+    varies = ["tuning.mistuning=0,1e-4,1e-3,1e-2", "tuning.lag=0 s,0.1 s,1 s"]
+    work, how, option = sweep_work(model, varies, metrics)
+    grid, states = len(peak_grid(0.0, 30 * 3600.0)), state_count(model)
+    assert grid == 30 * 720 + 10 and work == pytest.approx(12 * (1 + grid / 50) * states, rel=1e-15)
+    assert work < MAX_SWEEP_WORK and option == "--metric"   # 433 metric times against 12 points
+    assert how == f"12 grid points x (1 + {grid} peak-grid times / 50) metric times x {states} states"
+
+
+def test_sweep_refuses_many_peaks_naming_vary():
+    values = ",".join(f"{v:g}" for v in np.geomspace(1e-4, 1e-2, 1000))
+    r = invoke("sweep", "--vary", f"tuning.mistuning={values}", "--metric", "peak nav_error over 0..30 h")
+    assert r.exit_code == 2 and r.stdout == ""
+    assert r.stderr.startswith("errbudget: --vary: 1000 grid points x (0 + 21610 peak-grid times / 50) metric times "
+                               "x 25 states = 1.08e+07 state-times, above the limit of 1e+07")
 
 
 def test_sweep_refuses_a_large_grid_naming_vary():

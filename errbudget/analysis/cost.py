@@ -8,20 +8,21 @@ one source's error model advanced over one output time, in one run.
   shaping states included). About 5–7.5 × 10⁷ state-steps per second on one core on
   day-long grids (2–5 × 10⁷ on grids of a few times, where fixed costs weigh more), so
   :data:`MAX_MONTECARLO_WORK` is about ten minutes.
-* Sweep: ``plant points × (time points of every metric) × states``, where a
-  ``peak`` metric evaluates the budget on its search grid (every 5 s over its
-  window, :func:`errbudget.analysis.metrics.peak_grid`) and an ``@`` metric at one time.
-  About 2 × 10⁴ state-times per second on one core (each is a covariance
-  propagation), so :data:`MAX_SWEEP_WORK` is also about ten minutes. A plant
+* Sweep: ``plant points × metric times × states``, where an ``@`` metric is one
+  time and a ``peak`` metric its search grid (every 5 s over its window,
+  :func:`errbudget.analysis.metrics.peak_grid`). A general time is a covariance
+  propagation, about 2 × 10⁴ state-times a second on one core; a search grid is
+  uniform and propagates as sums of squared responses, fifty times faster (about
+  10⁶), so each of its times counts :data:`PEAK_GRID_WEIGHT` = 1/50 of a time.
+  :data:`MAX_SWEEP_WORK` is then about ten minutes whatever the metrics. A plant
   point is a grid point up to source magnitudes: points that differ only in
   ``sources.<name>.value`` are scalings of one propagation and add only their
   peak refinements (:data:`PEAK_REFINE_TIMES` per state and peak metric).
+  One peak's search grid is held in memory: above :data:`MAX_PEAK_GRID` times ×
+  states (about 1 GB in one process, ``0..1000 h`` of a 55-state model) it is
+  refused on its own, whatever the time.
 
-The refusal limit counts every metric time alike, at the rate of a general output
-time; that is conservative for a ``peak`` metric, whose uniform 5-s search grid
-propagates as sums of squared responses at about 10⁶ state-times a second, and it
-also bounds the memory of a long window (about 0.5 GB for ``0..1000 h``). Where a
-job runs is decided on a closer estimate of its one-core seconds,
+Where a job runs is decided on a closer estimate of its one-core seconds,
 :func:`sweep_seconds` and :func:`montecarlo_seconds`, measured term by term
 (:mod:`errbudget.analysis.execution`: an embedded local Dask cluster only above
 about 10 s, since starting one costs about 3 s).
@@ -56,6 +57,11 @@ PEAK_REFINE_TIMES = 100
 #: One-core rate on a peak metric's uniform search grid, state-times per second (measured 1.3-1.9e6 on the
 #: four shipped kinds of model for windows of 24-1000 h; 0.2-1e6 for 1-4 h, where the refinement dominates).
 PEAK_GRID_RATE = 1e6
+#: What one time of a peak's search grid counts in the sweep work, in general metric times.
+PEAK_GRID_WEIGHT = SWEEP_RATE / PEAK_GRID_RATE
+#: Largest search grid of one peak metric, times × states, run without ``--max-work`` (which raises it in
+#: proportion): its responses are held in memory, measured 9-28 bytes a state-time (1 GB at most).
+MAX_PEAK_GRID = 5e7
 #: One-core seconds of finding and refining one peak at one plant point beside its grid (measured 0.1-0.25 s
 #: on the 2-core development machine, busy, over the shipped kinds of model and windows of 20 min to 24 h:
 #: the estimates of such sweeps are then 1.2-2 times their measured one-core time).
@@ -89,9 +95,10 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     """The sweep work in state-times, how it was counted, and the option that dominates it.
 
     Each *plant point* (the values of the swept keys other than source magnitudes) is
-    propagated once on every metric time; grid points that differ from it only in source
-    magnitudes are scalings (:mod:`errbudget.analysis.sweep_points`) and cost a peak
-    refinement each, counted as :data:`PEAK_REFINE_TIMES` state-times per state and peak metric.
+    propagated once on every metric time, a peak's search-grid time counting
+    :data:`PEAK_GRID_WEIGHT`; grid points that differ from it only in source magnitudes are
+    scalings (:mod:`errbudget.analysis.sweep_points`) and cost a peak refinement each, counted as
+    :data:`PEAK_REFINE_TIMES` state-times per state and peak metric.
     """
     from .metrics import parse_metric, peak_grid
     from .sweep import parse_vary
@@ -101,19 +108,42 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     metrics = tuple(parse_metric(m) if isinstance(m, str) else m for m in metrics)
     points = math.prod(len(v.values) for v in varies)
     plants = math.prod(len(v.values) for v in varies if not is_magnitude(v, model))
-    times = sum(len(peak_grid(m.start, m.stop)) if m.kind == "peak" else 1 for m in metrics)
+    at_times = sum(m.kind != "peak" for m in metrics)
+    grid_times = sum(len(peak_grid(m.start, m.stop)) for m in metrics if m.kind == "peak")
+    times = at_times + PEAK_GRID_WEIGHT * grid_times
     peaks = sum(m.kind == "peak" for m in metrics)
     states = state_count(model)
     option = "--metric" if times > points else "--vary"
     work = float(plants) * times * states
+    counted = (f"{at_times} metric times" if not grid_times else
+               f"({at_times} + {grid_times} peak-grid times / {1 / PEAK_GRID_WEIGHT:g}) metric times")
     if plants == points:
-        how = f"{points} grid points x {times} metric times x {states} states"
+        how = f"{points} grid points x {counted} x {states} states"
     else:
-        how = f"{plants} plant points (of {points} grid points) x {times} metric times x {states} states"
+        how = f"{plants} plant points (of {points} grid points) x {counted} x {states} states"
     if peaks and points > plants:
         work += float(points - plants) * peaks * PEAK_REFINE_TIMES * states
         how += f" + {points - plants} scaled points x {peaks} peaks x {PEAK_REFINE_TIMES} refinement times x {states} states"
     return work, how, option
+
+
+def check_peak_grids(model, metrics, *, limit: float = MAX_PEAK_GRID) -> None:
+    """Refuse a peak metric whose search grid, times × states, is above ``limit`` (memory).
+
+    Raises
+    ------
+    InputError
+        Exit status 2, naming ``--metric``, the grid and the limit.
+    """
+    from .metrics import parse_metric, peak_grid
+
+    states = state_count(model)
+    for m in (parse_metric(x) if isinstance(x, str) else x for x in metrics):
+        if m.kind == "peak" and (n := len(peak_grid(m.start, m.stop))) * states > limit:
+            raise InputError(f"the search grid of {m.text!r} is {n} times x {states} states = {n * states:.3g} "
+                             f"state-times, above the limit of {limit:.3g} (about 1 GB of memory, see "
+                             f"docs/component-accuracy.md); shorten its window or raise the limit with --max-work",
+                             field="--metric")
 
 
 def sweep_seconds(job) -> float:

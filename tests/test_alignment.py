@@ -225,6 +225,7 @@ def test_type1_models_use_the_polar_drive_and_polar_frame_gyros():
     res = classical_loop(m, times=[0.0, 60.0])
     assert res.drive == "polar"
     assert res.effective_coupling == pytest.approx(m.extra["alignment"].gyrocompass_coupling * math.sin(m.earth.latitude))
+    # (the latitude is north: |sin L| = sin L)
     src = alignment_sources(m)
     vecs = {b.channel: np.array(b.vector) for b in src.biases if b.is_drift}
     L = m.earth.latitude
@@ -327,3 +328,38 @@ def test_sd_propagation_is_the_covariance_recursion(n, seed, steps, dt, from_zer
         want.append(np.sqrt(np.diag(p)[sel]))
     got = propagate_sd(a, w, p0, times, out_idx=sel)
     np.testing.assert_allclose(got, np.array(want), rtol=1e-8, atol=0)
+
+
+@settings(max_examples=examples(40))
+@given(lat=st.floats(1.0, 85.0), coupling=st.floats(1.0, 100.0), tau=st.sampled_from([0.0, 300.0, 1500.0, 5000.0]),
+       v=st.floats(-20.0, 20.0), drive=st.sampled_from(["z", "polar"]), couplings=st.sampled_from(["exact", "report"]),
+       damp_x=st.booleans())
+def test_southern_loop_is_the_mirror_of_the_northern(lat, coupling, tau, v, drive, couplings, damp_x):
+    """Reflected north-south (latitude -L, north velocity -v) the loop has the same poles, for both drives:
+    Omega_V, tan L and L' change sign, Omega_H does not, and the polar drive's correction follows the
+    hemisphere (S_z = S_p |sin L|). With the report's northern sign the southern polar loop was unstable."""
+    kw = dict(rotation_rate=EARTH["rotation_rate"], gravity=EARTH["gravity"], radius=EARTH["radius"], tau=tau,
+              coupling=coupling, drive=drive, couplings=couplings, damp_x=damp_x)
+    north, _ = loop_matrices(latitude=math.radians(lat), north_velocity=v, **kw)
+    south, _ = loop_matrices(latitude=-math.radians(lat), north_velocity=-v, **kw)
+    pn, ps = (np.sort_complex(np.linalg.eigvals(a)) for a in (north, south))
+    np.testing.assert_allclose(ps, pn, rtol=0, atol=1e-9 * np.max(np.abs(pn)))
+    if drive == "polar" and couplings == "report":   # and the report's determinant with S_z = S_p |sin L|
+        cubic = report_polynomial(**{**EARTH, "latitude": -math.radians(lat)},
+                                  coupling=coupling * abs(math.sin(math.radians(lat))), tau=tau)
+        if v == 0.0:
+            expected = np.polymul(cubic, [1.0, (tau if damp_x else 0.0) * WS2, WS2])
+            scale = math.sqrt(WS2) ** np.arange(6)
+            np.testing.assert_allclose(np.real(np.poly(south)) / scale, expected / scale, rtol=1e-7, atol=1e-9)
+
+
+def test_type1_model_in_the_southern_hemisphere_gyrocompasses():
+    from dataclasses import replace
+
+    from errbudget.model.modelfile import resolve
+
+    m = resolve("type1-3axis")
+    south = replace(m, earth=replace(m.earth, latitude=-m.earth.latitude))
+    res = classical_loop(south, times=[0.0, 60.0])
+    assert res.stable and res.effective_coupling == pytest.approx(classical_loop(m, times=[0.0]).effective_coupling)
+    assert res.effective_coupling > 0

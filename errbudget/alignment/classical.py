@@ -86,10 +86,13 @@ def loop_matrices(*, latitude: float, rotation_rate: float, gravity: float, radi
     drive : {"z", "polar"}
         ``"z"``: type 2, the z-axis integrating drive is commanded with
         :math:`-\\varphi_x \\tan L + S_z \\varphi_y` (5.51). ``"polar"``: the type-1
-        analogue, the polar-axis drive turns at :math:`\\Omega - S_p \\varphi_y`
-        (``coupling`` is S_p; the sign makes S_p > 0 north-seeking). Its down
-        component gives :math:`\\dot c_z = -\\Omega_H c_y - c_x \\dot L - S_p \\sin L\\,(e_y - \\dot L) + \\varepsilon_z`:
-        the type-2 loop with :math:`S_z = S_p \\sin L` and no x-gyro term.
+        analogue, the polar-axis drive turns at :math:`\\Omega - \\operatorname{sgn}(L) S_p \\varphi_y`
+        (``coupling`` is S_p; the sign makes S_p > 0 north-seeking in either
+        hemisphere). Its down component gives
+        :math:`\\dot c_z = -\\Omega_H c_y - c_x \\dot L - S_p |\\sin L|\\,(e_y - \\dot L) + \\varepsilon_z`:
+        the type-2 loop with :math:`S_z = S_p |\\sin L|` and no x-gyro term. (With the
+        report's northern sign south of the equator, S_z = S_p sin L < 0 and the loop
+        is unstable for every S_p > 0.)
 
     Returns
     -------
@@ -137,8 +140,8 @@ def loop_matrices(*, latitude: float, rotation_rate: float, gravity: float, radi
         M[4, cz] = 1; P[4, cy] = wh; P[4, cx] = X * ld; add(4, ex, -X * tl); Q[4, ex_] += -(1 - X) * tl
         add(4, ey, coupling); Q[4, ld_] = -coupling; Q[4, ez_] = -1
     else:
-        # type 1: cdot_z + Omega_H c_y + X c_x L' + S_p sinL (e_y - L') - eps_z = 0   (polar-axis drive)
-        sp = coupling * math.sin(latitude)
+        # type 1: cdot_z + Omega_H c_y + X c_x L' + S_p |sinL| (e_y - L') - eps_z = 0   (polar-axis drive)
+        sp = coupling * abs(math.sin(latitude))
         M[4, cz] = 1; P[4, cy] = wh; P[4, cx] = X * ld
         add(4, ey, sp); Q[4, ld_] = -sp; Q[4, ez_] = -1
     a = -np.linalg.solve(M, P)
@@ -164,9 +167,10 @@ def drive_of(model) -> str:
 
 
 def effective_coupling(model, cfg: AlignmentConfig) -> float:
-    """S_z of the report's determinant: S_z itself (type 2) or S_p sin L (type 1)."""
+    """S_z of the report's determinant: S_z itself (type 2) or S_p |sin L| (type 1, north-seeking in
+    either hemisphere: :func:`loop_matrices`)."""
     if drive_of(model) == "polar":
-        return cfg.gyrocompass_coupling * math.sin(model.earth.latitude)
+        return cfg.gyrocompass_coupling * abs(math.sin(model.earth.latitude))
     return cfg.gyrocompass_coupling
 
 
@@ -208,7 +212,7 @@ class ClassicalResult:
     drive : str
         ``"z"`` (type 2, eq. 5.51) or ``"polar"`` (type-1 analogue).
     effective_coupling : float
-        S_z of the report's determinant (S_p sin L for the polar drive), dimensionless.
+        S_z of the report's determinant (S_p |sin L| for the polar drive), dimensionless.
     polynomial : numpy.ndarray
         Characteristic polynomial of the loop (degree 5), highest power first.
     report_polynomial : numpy.ndarray

@@ -35,7 +35,7 @@ def render_alignment(result, fmt: str) -> str:
     out = [f"# Alignment ({result.method})", "",
            f"duration {cfg.duration:g} s, pick-off every {cfg.measurement_interval:g} s, "
            + (f"S_z = {cfg.gyrocompass_coupling:g} (z drive, type 2)" if c.drive == "z" else
-            f"S_p = {cfg.gyrocompass_coupling:g} (polar-axis drive, type 1; S_z = S_p sin L = {c.effective_coupling:.4g})")
+            f"S_p = {cfg.gyrocompass_coupling:g} (polar-axis drive, type 1; S_z = S_p |sin L| = {c.effective_coupling:.4g})")
            + f", tau = {cfg.damping_time_constant:g} s, couplings {c.couplings}", "",
            "## Classical gyrocompass loop (report 5.5)", "", f"- {c.stability}",
            "", "| pole [1/s] | time constant [s] |", "|---|---|"]

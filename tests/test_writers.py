@@ -3,6 +3,8 @@
 import functools
 import math
 
+import numpy as np
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -123,7 +125,10 @@ def csv_table(draw):
     columns = []
     for k in range(draw(st.integers(min_value=1, max_value=5))):
         kind = draw(csv_kind)
-        columns.append((f"col {k} [{kind}]", draw(_column(CSV_KINDS[kind], n_rows))))
+        values = draw(_column(CSV_KINDS[kind], n_rows))
+        if kind in ("float", "int", "bool") and draw(st.booleans()):   # a numpy column (the writer's fast path)
+            values = np.array(values, dtype={"float": float, "int": np.int64, "bool": bool}[kind])
+        columns.append((f"col {k} [{kind}]", values))
     return columns
 
 

@@ -21,6 +21,8 @@ import numbers
 import re
 from typing import Sequence
 
+import numpy as np
+
 Column = tuple[str, Sequence]
 
 # tabulate's reading of a number with thousands separators ("1,000.5"), kept so that the layout is the same
@@ -258,8 +260,24 @@ def _missing(value) -> bool:
     return value is None or (isinstance(value, float) and math.isnan(value))
 
 
-def _csv_column(values: list) -> list[str]:
-    """The cells of one column as ``DataFrame.to_csv`` wrote its dtype: bool, int, float (repr) or object."""
+def _csv_column(values) -> list[str]:
+    """The cells of one column as ``DataFrame.to_csv`` wrote its dtype: bool, int, float (repr) or object.
+
+    A numpy array of numbers, or a list of floats (a budget's columns), takes a fast path with the
+    same cells: ``repr`` of each Python float, NaN empty (a day every second is 1.5 million rows).
+    """
+    if isinstance(values, np.ndarray) and values.ndim == 1 and values.dtype.kind in "fiub":
+        cells = list(map(repr if values.dtype.kind == "f" else str, values.tolist()))
+        if values.dtype.kind == "f":
+            for i in np.flatnonzero(np.isnan(values)).tolist():
+                cells[i] = ""
+        return cells
+    values = list(values)
+    types = set(map(type, values))
+    if types <= {float}:
+        return ["" if v != v else repr(v) for v in values]
+    if types <= {str}:
+        return values
     present = [v for v in values if not _missing(v)]
     if present and len(present) == len(values) and all(type(v) is bool for v in values):
         return [str(v) for v in values]
@@ -283,7 +301,7 @@ def csv_text(columns: Sequence[Column]) -> str:
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n", quoting=csv.QUOTE_MINIMAL)
     writer.writerow([h for h, _ in columns])
-    writer.writerows(zip(*[_csv_column(list(v)) for _, v in columns]))
+    writer.writerows(zip(*[_csv_column(v) for _, v in columns]))
     return out.getvalue()
 
 

@@ -81,24 +81,19 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
         ax.plot(hours, _positive(total) if log else total, color="black", linewidth=2.0, label="total (rss)")
         if requirement is not None and requirement.output == output:
             limit = requirement.limit_rad(position_radius(result, output)) / requirement.sigma * arcsec
-            label = f"requirement {requirement.text}" + (" (limit / k)" if requirement.sigma != 1 else "")
-            ax.axhline(limit, color="red", linestyle="--", linewidth=1.2, label=label)
-            ax.plot([requirement.time / units.factor("h", "s")], [limit], marker="v", color="red", markersize=8, linestyle="none")
-        if log:
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-        else:
-            ax.set_xlim(0.0, float(hours[-1]))
-            ax.set_ylim(bottom=0.0)
-        ax.set_xlabel("time [h]")
-        ax.set_ylabel(f"{output} RMS [arcsec]")
+            _requirement_line(ax, requirement, limit, " (limit / k)" if requirement.sigma != 1 else "")
+        _time_axes(ax, hours, log, f"{output} RMS [arcsec]")
         if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
             scale = position_radius(result, output) / arcsec
             right = ax.secondary_yaxis("right", functions=(lambda x, s=scale: x * s, lambda m, s=scale: m / s))
             right.set_ylabel("position error [m]")
-        ax.grid(True, which="both", alpha=0.3)
-    if horizontal is not None:
-        _horizontal_panel(axes[-1], hours, np.asarray(horizontal, dtype=float), requirement, log)
+    if horizontal is not None:   # the horizontal statistic of the total (m), and the requirement's limit
+        ax = axes[-1]
+        values = np.asarray(horizontal, dtype=float)
+        ax.plot(hours, _positive(values) if log else values, color="black", linewidth=2.0,
+                label=f"total horizontal {requirement.statistic}")
+        _requirement_line(ax, requirement, requirement.limit_at_time)
+        _time_axes(ax, hours, log, f"horizontal {requirement.statistic} [m]")
     legend = {}   # each label once, from whichever panel drew it (a requirement on the second output, say)
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
@@ -109,14 +104,15 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
     return fig
 
 
-def _horizontal_panel(ax, hours: np.ndarray, values: np.ndarray, requirement, log: bool) -> None:
-    """The horizontal statistic of the total (m) against time, and the requirement's limit at its time."""
-    label = f"requirement {requirement.text}"
-    ax.plot(hours, _positive(values) if log else values, color="black", linewidth=2.0,
-            label=f"total horizontal {requirement.statistic}")
-    ax.axhline(requirement.limit_at_time, color="red", linestyle="--", linewidth=1.2, label=label)
-    ax.plot([requirement.time / units.factor("h", "s")], [requirement.limit_at_time], marker="v", color="red",
-            markersize=8, linestyle="none")
+def _requirement_line(ax, requirement, limit: float, note: str = "") -> None:
+    """The requirement's limit as a dashed red line, and a marker at its time."""
+    ax.axhline(limit, color="red", linestyle="--", linewidth=1.2, label=f"requirement {requirement.text}{note}")
+    ax.plot([requirement.time / units.factor("h", "s")], [limit], marker="v", color="red", markersize=8,
+            linestyle="none")
+
+
+def _time_axes(ax, hours: np.ndarray, log: bool, ylabel: str) -> None:
+    """Scales (log-log or linear from 0), labels and grid of one panel against time in hours."""
     if log:
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -124,7 +120,7 @@ def _horizontal_panel(ax, hours: np.ndarray, values: np.ndarray, requirement, lo
         ax.set_xlim(0.0, float(hours[-1]))
         ax.set_ylim(bottom=0.0)
     ax.set_xlabel("time [h]")
-    ax.set_ylabel(f"horizontal {requirement.statistic} [m]")
+    ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)
 
 

@@ -269,3 +269,40 @@ def test_a_design_with_another_earth_radius_reads_the_fix_in_its_own_metres():
     np.testing.assert_allclose(result.total_rms[ib, 0], np.sqrt([x.item() for x in before]), rtol=1e-6)
     np.testing.assert_allclose(result.total_rms[ia, 0], np.sqrt([x.item() for x in after]), rtol=1e-6)
     np.testing.assert_allclose(result.believed_rms[ib, 0], np.sqrt([x.item() for x in bel_b]), rtol=1e-6)
+
+
+def _wgs84_radii(latitude):
+    """R_M and R_N of the WGS84 ellipsoid at ``latitude`` (rad), from its defining constants."""
+    a, f = 6378137.0, 1 / 298.257223563
+    e2 = f * (2 - f)
+    w = 1 - e2 * math.sin(latitude) ** 2
+    return a * (1 - e2) / w**1.5, a / math.sqrt(w)
+
+
+def test_metres_on_a_wgs84_earth_are_the_budgets():
+    """North metres are R_M radians and east R_N (as in the budget), for the fixes' noise, the tables and the
+    initial velocity: a fix of 100 m is the fix of 100/R_M rad north, 100/R_N rad east; before the first
+    fix the filter's error in metres is the budget's."""
+    from errbudget.filtering.system import initial_velocity_sd
+    from errbudget.render.filter import filter_columns
+
+    model = resolve("type1-3axis-wgs84")
+    r_m, r_n = _wgs84_radii(model.earth.latitude)
+    assert r_m != pytest.approx(model.earth.radius, rel=1e-4) and r_n != pytest.approx(r_m, rel=1e-4)
+    times = [1800.0, 3600.0, 5400.0]
+    metres = run_filter(model, times, fixes=[parse_fix("north 100 m every 1 h"), parse_fix("east 70 m every 1 h")])
+    angles = run_filter(model, times, fixes=[parse_fix(f"north {100 / r_m!r} rad every 1 h"),
+                                             parse_fix(f"east {70 / r_n!r} rad every 1 h")])
+    np.testing.assert_allclose(metres.total_rms, angles.total_rms, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(metres.believed_rms, angles.believed_rms, rtol=1e-12, atol=0)
+    cols = dict(filter_columns(metres))
+    budget = run_budget(model, [1800.0])
+    for k, output in enumerate(budget.outputs):
+        rows = [i for i, (o, s, t) in enumerate(zip(cols["output"], cols["source"], cols["time [s]"]))
+                if o == output and s == "total (actual)" and t == 1800.0]
+        radius = {"north": r_m, "east": r_n}.get(output)
+        if radius is None:
+            assert math.isnan(cols["position [m]"][rows[0]])
+        else:
+            assert cols["position [m]"][rows[0]] == pytest.approx(budget.total_rms[0, k] * radius, rel=1e-12)
+    assert initial_velocity_sd(model, 2.0) == pytest.approx({"s_x": 2.0 / r_n, "s_y": 2.0 / r_m}, rel=1e-13)

@@ -40,6 +40,7 @@ import numpy as np
 from ..errors import NumericalError
 from ..stochastic.propagation import discrete_step
 from .design import DesignRun, Update
+from .fixes import measurement_radius
 from .system import FilterSystem
 from .timeline import Timeline
 
@@ -134,7 +135,7 @@ class _Loop:
         if a is None:
             nt = self.nt
             a = np.eye(self.n)
-            h_t = self.h_truth[u.output] * self.scales[u.fix]           # the truth's output as the filter reads it
+            h_t = self.h_truth[u.output] * self.scales[u.fix][u.output]  # the truth's output as the filter reads it
             a[nt:, :nt] = np.outer(u.gain, h_t - u.h @ self.t)
             a[nt:, nt:] -= np.outer(u.gain, u.h)
             self._a[id(u)] = a
@@ -197,13 +198,15 @@ def _var(ez: np.ndarray) -> np.ndarray:
     return np.einsum("tpr,tpr->tp", ez, ez)
 
 
-def reading_scales(fixes, truth_radius: float, design_radius: float) -> list[float]:
-    """Per fix series, the factor by which the filter reads the truth's output: r_t / r_d for a length fix.
+def reading_scales(fixes, truth_radii, design_radii) -> list[dict[str, float]]:
+    """Per fix series and output, the factor by which the filter reads the truth's output: r_t / r_d for a
+    length fix (``radii``: each model's metres per radian of its position outputs, m).
 
     A position fix measures ε·r_t metres; the filter turns metres into its angle with its own
     radius r_d. An angle fix (heading, or a position fix stated as an angle) is read as it is.
     """
-    return [truth_radius / design_radius if f.sd_is_length else 1.0 for f in fixes]
+    return [{o: measurement_radius(truth_radii, o) / measurement_radius(design_radii, o) if f.sd_is_length else 1.0
+             for o in f.outputs} for f in fixes]
 
 
 def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, timeline: Timeline,
@@ -223,8 +226,8 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         The design filter's gains (:func:`errbudget.filtering.design.run_design`).
     timeline : Timeline
     fixes : sequence of Fix
-    scales : sequence of float, optional
-        :func:`reading_scales` (default 1: truth and design share the Earth radius).
+    scales : sequence of dict, optional
+        :func:`reading_scales` (default 1: truth and design share their radii).
     progress : callable, optional
         ``progress(done, total)`` after each propagation (:func:`propagations` of them).
 
@@ -232,7 +235,8 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
     -------
     ClosedLoop
     """
-    loop = _Loop(truth, design, t, run, list(scales) if scales is not None else [1.0] * len(fixes))
+    loop = _Loop(truth, design, t, run, list(scales) if scales is not None
+                 else [dict.fromkeys(f.outputs, 1.0) for f in fixes])
     rows: list[Row | None] = [None] * len(truth.sources)
     free = [j for j in range(len(truth.sources)) if not np.any(truth.w[j])]
     count = propagations(truth, fixes)

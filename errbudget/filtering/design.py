@@ -73,7 +73,7 @@ class DesignRun:
     final_cov: np.ndarray
 
 
-def run_design(design: FilterSystem, timeline: Timeline, fixes, radius: float) -> DesignRun:
+def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> DesignRun:
     """The design filter's covariance and gains over ``timeline`` (filterpy's ``KalmanFilter``).
 
     Parameters
@@ -82,8 +82,9 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radius: float) -
         The filter's model (:func:`errbudget.filtering.system.build_system` with ``as_design=True``).
     timeline : Timeline
     fixes : sequence of Fix
-    radius : float
-        Earth radius of the design model, m (a length SD is ``sd / r`` rad).
+    radii : mapping of str to float
+        The design model's metres per radian of each position output, m
+        (:func:`errbudget.plant.kinematics.position_radii`; a length SD is ``sd / r`` rad).
 
     Raises
     ------
@@ -118,7 +119,7 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radius: float) -
                 fix = fixes[k]
                 for o in fix.outputs:
                     h = h_all[o]
-                    r = fix.sd_rad(o, radius) ** 2
+                    r = fix.sd_rad(o, radii) ** 2
                     s = float(h @ kf.P @ h) + r
                     if not (np.isfinite(s) and s > 0):
                         raise NumericalError(f"design filter: innovation variance {s!r} rad^2 of {fix.text!r} at "

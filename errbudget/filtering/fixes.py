@@ -59,19 +59,21 @@ _TEXT = re.compile(r"^\s*(?P<outputs>[A-Za-z_][A-Za-z_0-9]*(?:\s*,\s*[A-Za-z_][A
                    r"(?P<sd>.+?)\s+every\s+(?P<interval>.+?)(?:\s+from\s+(?P<start>.+?))?\s*$")
 
 
-def measurement_radius(radius: float, output: str) -> float:
-    """Metres per radian of ``output``: the radius r for a position output (ε·r), 1 for an angle (azimuth).
+def measurement_radius(radii, output: str) -> float:
+    """Metres per radian of ``output``: its radius r for a position output (ε·r), 1 for an angle (azimuth).
 
     The one place an angular position error becomes a length for a fix.
 
     Parameters
     ----------
-    radius : float
-        The model's Earth radius r, m (``model.earth.radius``).
+    radii : mapping of str to float
+        The model's metres per radian of each position output, m
+        (:func:`errbudget.plant.kinematics.position_radii`: ``earth.radius`` on the sphere; R_M for
+        ``north`` and R_N for ``east`` on the WGS84 ellipsoid, as in the budget).
     output : str
         Output name.
     """
-    return float(radius) if output in POSITION_OUTPUTS else 1.0
+    return float(radii[output]) if output in POSITION_OUTPUTS else 1.0
 
 
 @dataclass(frozen=True)
@@ -112,9 +114,10 @@ class Fix:
         """A short name for budget rows and plots: ``"fix noise (north,east)"``."""
         return f"fix noise ({','.join(self.outputs)})"
 
-    def sd_rad(self, output: str, radius: float) -> float:
-        """The noise SD of ``output`` in the output's own unit, rad: ``sd / r`` for a length on a position output."""
-        return self.sd / measurement_radius(radius, output) if self.sd_is_length else self.sd
+    def sd_rad(self, output: str, radii) -> float:
+        """The noise SD of ``output`` in the output's own unit, rad: ``sd / r`` for a length on a position output
+        (``radii``: :func:`measurement_radius`)."""
+        return self.sd / measurement_radius(radii, output) if self.sd_is_length else self.sd
 
     def times(self, until: float) -> np.ndarray:
         """The fix times ``start, start + interval, …`` up to and including ``until``, s.

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..analysis.montecarlo import MonteCarloResult, MonteCarloRow, chi2_band, _within
 from ..errors import InputError
+from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
 from ..stochastic.propagation import discrete_step, psd_factor
 from .closedloop import reading_scales
@@ -75,14 +76,14 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
     if work > MAX_WORK:
         raise InputError(f"expected at most {MAX_WORK:.3g} run-event-states, found {work:.3g}; fewer runs or times",
                          field="runs")
-    gains = run_design(des, timeline, fixes, design_model.earth.radius)   # filterpy's KalmanFilter
+    gains = run_design(des, timeline, fixes, position_radii(design_model))   # filterpy's KalmanFilter
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     x = psd_factor(truth.p0, what="truth initial covariance")
     x = x @ rng.standard_normal((x.shape[1], runs))
     xh = np.zeros((des.n, runs))
     w = truth.w_total
     h_truth = {o: truth.output_rows([o])[0] for o in truth.outputs}
-    scales = reading_scales(fixes, model.earth.radius, design_model.earth.radius)
+    scales = reading_scales(fixes, position_radii(model), position_radii(design_model))
     square = []
     last = 0.0
     for event, updates in zip(timeline.events, gains.updates):
@@ -97,7 +98,7 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
         if event.fixes:
             square.append(np.mean((truth.h @ x - des.h @ xh) ** 2, axis=1))
         for u in updates:
-            z = scales[u.fix] * (h_truth[u.output] @ x) + np.sqrt(u.r) * rng.standard_normal(runs)
+            z = scales[u.fix][u.output] * (h_truth[u.output] @ x) + np.sqrt(u.r) * rng.standard_normal(runs)
             xh = xh + np.outer(u.gain, z - u.h @ xh)                 # x_hat += K (z - h x_hat)
         square.append(np.mean((truth.h @ x - des.h @ xh) ** 2, axis=1))
     sample = np.sqrt(np.array(square))

@@ -15,6 +15,7 @@ import numpy as np
 from ..analysis.budget import Contribution
 from ..errors import InputError
 from ..model.parameters import Model
+from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
 from ..stochastic.propagation import check_stable_for_noise, single_thread
 from .closedloop import ClosedLoop, closed_loop, propagations, reading_scales
@@ -37,7 +38,7 @@ class FilterResult:
         Per record: ``""``, ``"before"`` or ``"after"`` (the fixes at that time).
     outputs : tuple of str
     radius : float
-        Earth radius r, m (an angular error ε is a position error ε·r).
+        Earth radius r, m.
     contributions : tuple of Contribution
         One row per truth source, then one per fix series (``kind = "fix_noise"``): the
         RMS of each output's actual estimation error from it alone, rad.
@@ -50,6 +51,9 @@ class FilterResult:
         Truth sources the design filter does not model.
     design_model : str or None
         The design model's path when it came from its own file.
+    radii : dict of str to float, optional
+        Metres per radian of each position output (an angular error ε is a position error ε·r),
+        :func:`errbudget.plant.kinematics.position_radii`, as in the budget; None means ``radius``.
     """
 
     model: str
@@ -65,6 +69,7 @@ class FilterResult:
     omitted: tuple[str, ...] = ()
     design_model: str | None = None
     loop: ClosedLoop | None = field(default=None, repr=False, compare=False)
+    radii: dict[str, float] | None = None
 
     @property
     def total_rms(self) -> np.ndarray:
@@ -162,11 +167,11 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     t_map = state_map(truth_sys, design_sys, same_plant=_same_plant(plant, design_plant))
     total = 1 + propagations(truth_sys, fixes)
     with single_thread(len(timeline.events)):
-        run = run_design(design_sys, timeline, fixes, design.earth.radius)
+        run = run_design(design_sys, timeline, fixes, position_radii(design))
         if progress is not None:
             progress(1, total)
         loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes,
-                           scales=reading_scales(fixes, model.earth.radius, design.earth.radius),
+                           scales=reading_scales(fixes, position_radii(model), position_radii(design)),
                            progress=None if progress is None else (lambda done, _: progress(1 + done, total)))
     rows = []
     for src, row in zip(truth_sys.sources, loop.rows):
@@ -178,6 +183,7 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
                                  rms=np.sqrt(row.var)))
     return FilterResult(model=model.name, mechanisation=model.mechanisation, times=timeline.times,
                         phases=timeline.phases, outputs=plant.outputs, radius=model.earth.radius,
+                        radii=position_radii(model),
                         contributions=tuple(rows), actual_rms=np.sqrt(loop.total_var),
                         believed_rms=np.sqrt(run.believed_var), fixes=fixes, omitted=tuple(omit),
                         design_model=None if design_model is None else design_model.path, loop=loop)

@@ -190,7 +190,10 @@ def initial_velocity_sd(model, speed_sd: float) -> dict[str, float]:
                          field="--initial-velocity-sd")
     if not (np.isfinite(speed_sd) and speed_sd >= 0):
         raise InputError(f"expected a speed >= 0, found {speed_sd!r} m/s", field="--initial-velocity-sd")
-    return {state: float(speed_sd) / model.earth.radius for state in RATE_STATES}
+    from ..plant.kinematics import position_radii
+
+    radii = position_radii(model)   # a rate about north is an east velocity over R_N, about east a north one over R_M
+    return dict(zip(RATE_STATES, (float(speed_sd) / radii["east"], float(speed_sd) / radii["north"])))
 
 
 def state_map(truth: FilterSystem, design: FilterSystem, *, same_plant: bool) -> np.ndarray:

@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import units
 from ..plant.mechanisation import POSITION_OUTPUTS
-from .budget import time_label, to_json
+from .budget import position_radius, time_label, to_json
 from .plot import fixed_layout, plot_format, render_figure
 from .writers import csv_text, markdown_table
 
@@ -56,7 +56,7 @@ def filter_columns(result) -> list[tuple[str, list]]:
                                               "rms [rad]", "rms [arcsec]", "position [m]")}
     t = [float(x) for x in result.times]
     for o, output in enumerate(result.outputs):
-        to_m = result.radius if output in POSITION_OUTPUTS else float("nan")
+        to_m = position_radius(result, output)
         for name, kind, rms in _series(result, o):
             cols["output"] += [output] * len(t)
             cols["source"] += [name] * len(t)
@@ -87,7 +87,7 @@ def filter_markdown(result) -> str:
     for o, output in enumerate(result.outputs):
         series = _series(result, o)
         values = np.vstack([s[2] for s in series])
-        shown = [("arcsec", units.factor("rad", "arcsec")), ("m", result.radius), ("rad", 1.0)]
+        shown = [("arcsec", units.factor("rad", "arcsec")), ("m", position_radius(result, output)), ("rad", 1.0)]
         if output not in POSITION_OUTPUTS:
             shown = [s for s in shown if s[0] != "m"]
         for unit, scale in shown:
@@ -129,7 +129,7 @@ def filter_figure(result):
     for o, output in enumerate(result.outputs):
         ax = fig.add_subplot(n_out, 1, o + 1)
         position = output in POSITION_OUTPUTS
-        scale = result.radius if position else units.factor("rad", "arcsec")
+        scale = position_radius(result, output) if position else units.factor("rad", "arcsec")
         unit = "m" if position else "arcsec"
         for c in result.contributions:
             ax.plot(hours, c.rms[:, o] * scale, linewidth=1.0, alpha=0.8, label=c.name)

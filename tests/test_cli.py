@@ -27,6 +27,30 @@ def test_budget_default_markdown():
     assert "| gyro random drift |" in r.stdout and "[arcsec]" in r.stdout and "[m]" in r.stdout
 
 
+@pytest.mark.parametrize("command", [["budget"], ["filter", "--fix", "nav_error 100 m every 1 h"]])
+def test_long_grids_are_a_row_per_time_in_markdown(command):
+    """Up to 12 times (records) a Markdown table is sources x times; past 12, times x sources (a day every
+    minute is 1440 rows, not 1440 columns). The cells are the JSON's values either way."""
+    arcsec = 180 / 3.141592653589793 * 3600
+    # (a filter's fix time is two records: before and after; 100 min is 10 times and 11 records)
+    for until, by_row in (("120min" if command == ["budget"] else "100min", False), ("130min", True)):
+        md = run(*command, "--every", "10min", "--until", until)
+        doc = json.loads(run(*command, "--every", "10min", "--until", until, "--format", "json").stdout)
+        assert md.returncode == 0, md.stderr
+        table = md.stdout.split("## nav_error [arcsec]")[1].split("##")[0].strip().splitlines()
+        header = [c.strip() for c in table[0].strip("|").split("|")]
+        total = "total (rss)" if command == ["budget"] else "total (actual)"
+        totals = doc["total_rms_rad"]["nav_error"]
+        if by_row:
+            assert header[0] == "time" and header[-1].startswith(("believed", total)) and len(table) == 2 + len(totals)
+            column = header.index(f"{total} [arcsec]")
+            cells = [row.strip("|").split("|")[column].strip() for row in table[2:]]
+        else:
+            assert header[0] == "source" and len(header) == 1 + len(totals)
+            cells = [c.strip() for c in next(r for r in table if r.startswith(f"| {total}")).strip("|").split("|")[1:]]
+        assert cells == [f"{v * arcsec:.4g}" for v in totals]
+
+
 def test_budget_json_shape():
     r = run("budget", "--at", "600s", "--at", "1 h", "--format", "json")
     assert r.returncode == 0, r.stderr

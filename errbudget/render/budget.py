@@ -20,6 +20,9 @@ from .writers import Column, columns_of, csv_text, markdown_table
 
 #: Display units of angles in tables.
 ANGLE_UNITS = (("rad", "rad"), ("arcsec", "arcsec"))
+#: Most output times a Markdown budget shows as columns (sources × times); more, and each table is
+#: times × sources, a row per time (a day every minute: 1440 rows, not 1440 columns).
+MD_TIME_COLUMNS = 12
 
 
 def time_label(seconds: float) -> str:
@@ -115,7 +118,8 @@ def budget_json(result) -> dict:
 
 
 def budget_markdown(result) -> str:
-    """Readable Markdown: per output, sources × times in arcsec, in metres and in rad."""
+    """Readable Markdown: per output, sources × times in arcsec, in metres and in rad (times × sources,
+    a row per time, for more than :data:`MD_TIME_COLUMNS` times)."""
     parts = [f"# Error budget: {result.model} ({result.mechanisation})", ""]
     labels = [time_label(t) for t in result.times]
     names = [c.name for c in result.contributions] + ["total (rss)"]
@@ -127,9 +131,17 @@ def budget_markdown(result) -> str:
             shown = [s for s in shown if s[0] != "m"]
         for unit, scale in shown:
             scaled = values * scale
-            columns = [("source", names)] + [(f"{lab} [{unit}]", scaled[:, k].tolist()) for k, lab in enumerate(labels)]
-            parts += [f"## {output} [{unit}]", "", markdown_table(columns, floatfmt=".4g"), ""]
+            parts += [f"## {output} [{unit}]", "", markdown_table(series_columns(names, labels, scaled, unit),
+                                                                  floatfmt=".4g"), ""]
     return "\n".join(parts)
+
+
+def series_columns(names: list[str], labels: list[str], values: np.ndarray, unit: str) -> list[Column]:
+    """A Markdown table's columns of ``values`` (shape (len(names), len(labels)), in ``unit``): a column per
+    time label and a row per name (sources × times), or, past :data:`MD_TIME_COLUMNS` times, a row per time."""
+    if len(labels) > MD_TIME_COLUMNS:
+        return [("time", labels)] + [(f"{name} [{unit}]", values[i].tolist()) for i, name in enumerate(names)]
+    return [("source", names)] + [(f"{lab} [{unit}]", values[:, k].tolist()) for k, lab in enumerate(labels)]
 
 
 def to_csv(table) -> str:

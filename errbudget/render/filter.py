@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import units
 from ..plant.mechanisation import POSITION_OUTPUTS
-from .budget import position_radius, time_label, to_json
+from .budget import position_radius, series_columns, time_label, to_json
 from .plot import fixed_layout, plot_format, render_figure
 from .writers import csv_text, markdown_table
 
@@ -71,7 +71,8 @@ def filter_columns(result) -> list[tuple[str, list]]:
 
 
 def filter_markdown(result) -> str:
-    """Per output: sources × records in arcsec, m (position outputs) and rad."""
+    """Per output: sources × records in arcsec, m (position outputs) and rad (records × sources past
+    :data:`errbudget.render.budget.MD_TIME_COLUMNS` records)."""
     if result.optimal:
         design = "optimal (design = truth)"
     elif result.design_model:
@@ -91,9 +92,7 @@ def filter_markdown(result) -> str:
         if output not in POSITION_OUTPUTS:
             shown = [s for s in shown if s[0] != "m"]
         for unit, scale in shown:
-            scaled = values * scale
-            columns = [("source", [s[0] for s in series])] + [
-                (f"{lab} [{unit}]", scaled[:, k].tolist()) for k, lab in enumerate(labels)]
+            columns = series_columns([s[0] for s in series], labels, values * scale, unit)
             parts += [f"## {output} [{unit}]", "", markdown_table(columns, floatfmt=".4g"), ""]
     return "\n".join(parts)
 

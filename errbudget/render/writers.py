@@ -29,6 +29,10 @@ Column = tuple[str, Sequence]
 _THOUSANDS = re.compile(r"^(([+-]?[0-9]{1,3})(?:,([0-9]{3}))*)?(?(1)\.[0-9]*|\.[0-9]+)?$")
 _PLAIN = re.compile(r"^[\x20-\x7e]*$")  # printable ASCII: one character, one column
 _RANK = {type(None): 0, bool: 1, int: 2, float: 3, str: 5}
+#: A character that no number int() or float() reads, nor tabulate's thousands form, can hold (an ASCII
+#: text: other tables go to tabulate itself): digits, signs, point, comma, underscore, spaces, and the
+#: letters of e, inf, infinity and nan are all that can.
+_NOT_A_NUMBER = re.compile(r"[^\s0-9eEiInNfFtTyYaA+\-._,]")
 #: A plain decimal number as ``format`` writes one (the fast path of :func:`_after_point`).
 _DECIMAL = re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$")
 
@@ -68,6 +72,8 @@ def _value_type(value):
         return type(None)
     if type(value) is bool or (isinstance(value, str) and value in ("True", "False")):
         return bool
+    if isinstance(value, str) and _NOT_A_NUMBER.search(value):   # "10 min": no parsing needed to tell
+        return str
     thousands = isinstance(value, str) and bool(_THOUSANDS.match(value))
     if _is_int(value) or (thousands and "." not in value):
         return int
@@ -131,20 +137,20 @@ def _decimal_float_block(columns: Sequence[Column], fmts: Sequence[str]) -> list
     that a column costs no calls of its own (the times of a long grid are thousands of columns)."""
     import numpy as np
 
-    rows = list(zip(*[values for _, values in columns]))
-    if len(set(fmts)) == 1:
+    n_cols = len(columns)
+    if len(set(fmts)) == 1:   # every cell in one flat list, row by row (a long grid has tens of thousands)
         fmt = fmts[0]
-        texts = [[format(v, fmt) for v in row] for row in rows]
+        texts = [format(v, fmt) for row in zip(*[values for _, values in columns]) for v in row]
     else:
-        texts = [[format(v, f) for v, f in zip(row, fmts)] for row in rows]
-    points = np.array([_formatted_points(row) for row in texts])            # (R, C)
-    lengths = np.array([[len(t) for t in row] for row in texts])
+        texts = [format(v, f) for row in zip(*[values for _, values in columns]) for v, f in zip(row, fmts)]
+    points = np.array(_formatted_points(texts)).reshape(-1, n_cols)            # (R, C)
+    lengths = np.fromiter(map(len, texts), dtype=int, count=len(texts)).reshape(-1, n_cols)
     most = points.max(axis=0)
     padded = lengths + (most - points)
     width = np.maximum(padded.max(axis=0), [len(h) + 2 for h, _ in columns])
-    lead, trail = (width - padded).tolist(), (most - points).tolist()
-    laid = [[" " * a + t + " " * b for t, a, b in zip(trow, arow, brow)] for trow, arow, brow in zip(texts, lead, trail)]
-    return list(zip(*laid))
+    lead, trail = (width - padded).ravel().tolist(), (most - points).ravel().tolist()
+    laid = [" " * a + t + " " * b for t, a, b in zip(texts, lead, trail)]
+    return [tuple(laid[c::n_cols]) for c in range(n_cols)]
 
 
 def _align(cells: list[str], align: str, width: int, *, formatted: bool = False) -> list[str]:

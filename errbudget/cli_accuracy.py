@@ -185,7 +185,7 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
       errbudget sweep --vary tuning.mistuning=1e-4,1e-3,1e-2 --vary "tuning.lag=0 s,1 s,2 s" \\
           --metric "nav_error @ 1 h" --scheduler tcp://127.0.0.1:8786 --format csv -o grid.csv [--resume]
     """
-    from .analysis.cost import MAX_PEAK_GRID, MAX_SWEEP_WORK, check_peak_grids, check_work, sweep_work
+    from .analysis.cost import check_sweep
     from .analysis.sweep import plan_for, prepare
     from .render.tables import render_sweep, sweep_json
     from .render.writers import columns_of
@@ -194,10 +194,7 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
     if resume and not stream:
         raise click.UsageError("--resume continues a CSV file: give --format csv -o FILE")
     m = load_model(model)
-    work, how, option = sweep_work(m, varies, metrics)
-    check_work(work, how, limit=max_work or MAX_SWEEP_WORK, option=option, unit="state-times",
-               doc="docs/component-accuracy.md")
-    check_peak_grids(m, metrics, limit=MAX_PEAK_GRID * (max_work or MAX_SWEEP_WORK) / MAX_SWEEP_WORK)
+    check_sweep(m, varies, metrics, max_work=max_work)
     job = prepare(m, varies, metrics)
     plan = plan_for(job, workers=workers, scheduler=scheduler)
     # at once when the work leaves this process (the line says where), else once it has taken PROGRESS_DELAY

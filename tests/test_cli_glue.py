@@ -332,12 +332,13 @@ def test_sweep_refuses_a_peak_grid_above_its_memory_limit():
                         "65 states = 9.36e+07 state-times, above the limit of 5e+07 (about 1 GB of memory, see "
                         "docs/component-accuracy.md); shorten its window or raise the limit with --max-work\n")
     # --max-work raises it in proportion (the check alone: the sweep would take a minute)
-    from errbudget.analysis.cost import check_peak_grids
+    from errbudget.analysis.cost import check_sweep
     from errbudget.model.modelfile import resolve
 
-    check_peak_grids(resolve("type1-3axis"), ["peak north over 0..2000 h"], limit=9.37e7)
-    with pytest.raises(InputError, match="above the limit of 9.36e"):
-        check_peak_grids(resolve("type1-3axis"), ["peak north over 0..2000 h"], limit=9.36e7)
+    args = (resolve("type1-3axis"), ["tuning.mistuning=1e-3"], ["peak north over 0..2000 h"])
+    check_sweep(*args, max_work=1e7 * 9.37e7 / 5e7)
+    with pytest.raises(InputError, match="above the limit of 9.3e"):
+        check_sweep(*args, max_work=1e7 * 9.3e7 / 5e7)
 
 
 def test_sweep_work_counts_a_peak_grid_time_as_a_fiftieth():

@@ -127,21 +127,26 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     return work, how, option
 
 
-def check_peak_grids(model, metrics, *, limit: float = MAX_PEAK_GRID) -> None:
-    """Refuse a peak metric whose search grid, times × states, is above ``limit`` (memory).
+def check_sweep(model, varies, metrics, *, max_work: float | None = None) -> None:
+    """Refuse a sweep above its limits: :func:`sweep_work` above ``max_work`` (default
+    :data:`MAX_SWEEP_WORK`, about ten minutes), or a peak metric whose search grid, times × states, is
+    above :data:`MAX_PEAK_GRID` (memory; ``max_work`` raises it in proportion).
 
     Raises
     ------
     InputError
-        Exit status 2, naming ``--metric``, the grid and the limit.
+        Exit status 2, naming the option that dominates, the estimate and the limit.
     """
     from .metrics import parse_metric, peak_grid
 
-    states = state_count(model)
+    limit = max_work or MAX_SWEEP_WORK
+    work, how, option = sweep_work(model, varies, metrics)
+    check_work(work, how, limit=limit, option=option, unit="state-times", doc="docs/component-accuracy.md")
+    states, grid_limit = state_count(model), MAX_PEAK_GRID * limit / MAX_SWEEP_WORK
     for m in (parse_metric(x) if isinstance(x, str) else x for x in metrics):
-        if m.kind == "peak" and (n := len(peak_grid(m.start, m.stop))) * states > limit:
+        if m.kind == "peak" and (n := len(peak_grid(m.start, m.stop))) * states > grid_limit:
             raise InputError(f"the search grid of {m.text!r} is {n} times x {states} states = {n * states:.3g} "
-                             f"state-times, above the limit of {limit:.3g} (about 1 GB of memory, see "
+                             f"state-times, above the limit of {grid_limit:.3g} (about 1 GB of memory, see "
                              f"docs/component-accuracy.md); shorten its window or raise the limit with --max-work",
                              field="--metric")
 

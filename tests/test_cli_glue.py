@@ -358,6 +358,19 @@ def test_sweep_work_counts_a_peak_grid_time_as_a_fiftieth():
     assert how == f"12 grid points x (1 + {grid} peak-grid times / 50) metric times x {states} states"
 
 
+def test_sweep_over_the_motion_of_a_three_axis_model():
+    r = invoke("sweep", "type2-3axis", "--vary", "motion.speed=0 knot,10 knot", "--vary", "motion.course=90 deg",
+               "--metric", "north @ 2 h", "--format", "csv")
+    assert r.exit_code == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("motion_speed [m/s],motion_course [deg],north_at_2_h [rad]") and len(lines) == 3
+    values = [[float(x) for x in line.split(",")[:2]] for line in lines[1:]]
+    assert values == [[0.0, 90.0], [pytest.approx(10 * 1852 / 3600, rel=1e-14), 90.0]]   # knots in m/s, deg
+    r = invoke("sweep", "type1-paper", "--vary", "motion.speed=1 m/s", "--metric", "nav_error @ 1 h")
+    assert r.exit_code == 2 and r.stdout == "" and len(r.stderr.splitlines()) == 1
+    assert r.stderr.startswith("errbudget: motion.speed: a single-axis model (type1) has no [motion]")
+
+
 def test_sweep_refuses_many_peaks_naming_vary():
     values = ",".join(f"{v:g}" for v in np.geomspace(1e-4, 1e-2, 1000))
     r = invoke("sweep", "--vary", f"tuning.mistuning={values}", "--metric", "peak nav_error over 0..30 h")

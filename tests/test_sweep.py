@@ -176,3 +176,52 @@ def test_position_uses_each_points_earth_radius():
     rows = res.rows()
     for row, r in zip(rows, (6.4e6, 1.28e7)):
         assert row["nav_error_at_1_h_position [m]"] == pytest.approx(row["nav_error_at_1_h [rad]"] * r, rel=1e-15, abs=0)
+
+
+# ----------------------------------------------------------------------------- the vehicle's motion
+
+MOTION_SOURCES = ({"name": "bias y", "acts_on": "float_torque", "axis": "y", "kind": "random_constant",
+                   "value": "0.01 deg/h"},
+                  {"name": "drift z", "acts_on": "float_torque", "axis": "z", "kind": "white",
+                   "value": "0.002 deg/sqrt(h)"})
+
+
+def test_sweep_over_speed_and_course_is_the_model_file_with_that_motion():
+    """Oracle: each grid point's budget from a model file that states its [motion] (the file's own
+    parser, knots and degrees), against the sweep's rows (keys.with_value on the loaded model)."""
+    from errbudget.analysis.budget import run_budget
+    from modelhelpers import make
+
+    base = dict(earth={"latitude": "-40 deg"}, motion={"speed": "3 m/s", "course": "10 deg"})
+    model = make("type2-3axis", MOTION_SOURCES, **base)
+    result = run_sweep(model, ["motion.speed=0 knot,12 knot", "motion.course=45 deg,200 deg"],
+                       ["north @ 3 h", "east @ 7 h"])
+    deg = math.pi / 180
+    knots12 = 12 * 1852 / 3600
+    expected = [(0.0, 45.0), (0.0, 200.0), (knots12, 45.0), (knots12, 200.0)]
+    assert all(s == pytest.approx(es, rel=1e-15) and c / deg == pytest.approx(ec, rel=1e-15)
+               for (s, c), (es, ec) in zip(result.points, expected))
+    for (speed, course), values in zip(result.points, result.values):
+        oracle = make("type2-3axis", MOTION_SOURCES, earth=base["earth"],
+                      motion={"speed": f"{speed!r} m/s", "course": f"{course / deg!r} deg"})
+        b = run_budget(oracle, [3 * 3600.0, 7 * 3600.0])
+        expected = (b.total_rms[0, b.output_index("north")], b.total_rms[1, b.output_index("east")])
+        assert [v.value for v in values] == pytest.approx(expected, rel=1e-12)
+
+
+def test_motion_keys_are_three_axis_checked_and_not_allocated():
+    from errbudget.analysis.allocate import allocate_param
+    from errbudget.model.keys import parameter_keys
+    from errbudget.model.requirements import parse_requirement
+
+    three = resolve("type1-3axis")
+    assert {"motion.speed", "motion.course", "motion.height"} <= set(parameter_keys(three))
+    assert not any(k.startswith("motion.") for k in parameter_keys(resolve("type1-paper")))
+    with pytest.raises(InputError, match="a single-axis model .type1. has no \\[motion\\]"):
+        parse_vary(resolve("type1-paper"), "motion.speed=1 m/s")
+    with pytest.raises(InputError, match=r"expected 0 \.\. 1.*m/s .* \(given as '5000 knot'\)"):
+        parse_vary(three, "motion.speed=5000 knot")
+    with pytest.raises(InputError, match=r"expected \|height\| <= 100000 m"):
+        parse_vary(three, "motion.height=0 m,200 km")
+    with pytest.raises(InputError, match="not a component accuracy"):
+        allocate_param(three, parse_requirement("north <= 1 nmi @ 1 h"), "motion.speed")

@@ -42,7 +42,8 @@ import numpy as np
 
 from errbudget.errors import ModelError
 from errbudget.model.parameters import Model
-from errbudget.plant.threeaxis import MECHANISATIONS, OUTPUTS, _motion
+from errbudget.plant.kinematics import motion_of
+from errbudget.plant.threeaxis import MECHANISATIONS, OUTPUTS
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,7 @@ class _Trajectory:
     """Constant speed, course and height over the sphere (a rhumb line), Lambda(0) = 0."""
 
     def __init__(self, model: Model):
-        motion = _motion(model)
+        motion = motion_of(model)
         self.r = model.earth.radius + motion.height
         self.big0 = model.earth.rotation_rate
         self.lat0 = model.earth.latitude

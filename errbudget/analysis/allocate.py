@@ -385,6 +385,9 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     answer = own(model, req, pk) if own is not None else None
     if answer is not None:
         return answer
+    if pk.section == "motion":   # an operating condition, and its effect need not grow with it (course!)
+        raise InputError(f"{pk.key} is the vehicle's motion, not a component accuracy, and the error need not "
+                         f"grow with it; sweep it instead (errbudget sweep --vary '{pk.key}=...')", field=pk.key)
     if pk.section == "fixes" and predict in (None, budget_prediction):
         raise InputError("a fix parameter needs the filtered error: add --filter (or --fix)", field=pk.key)
     predict = budget_prediction if predict is None else predict

@@ -16,6 +16,9 @@ Keys
 ``sources.<name>.value`` / ``sources.<name>.correlation_time``
     A source's magnitude, displayed in the unit the model file used for it
     (:attr:`~errbudget.model.parameters.Source.unit`), or its correlation time (s).
+``motion.speed`` / ``motion.course`` / ``motion.height``
+    The vehicle's ``[motion]`` of a three-axis model (m/s, deg, m; at rest when the file has none):
+    a sweep over speed or course rebuilds the plant at each point.
 ``fixes.interval`` / ``fixes.sd`` (or ``fixes[i].…``)
     A ``[[fixes]]`` entry's interval (s) or noise SD (its unit as written); handled by
     :mod:`errbudget.filtering.params`.
@@ -36,7 +39,7 @@ from .earth import WGS84_DERIVED
 from .parameters import Model
 
 #: Display units that differ from the schema's SI unit.
-_DISPLAY = {"earth.latitude": ("deg", units.factor("deg", "rad"))}
+_DISPLAY = {"earth.latitude": ("deg", units.factor("deg", "rad")), "motion.course": ("deg", units.factor("deg", "rad"))}
 #: Pendulum keys the model file accepts but the model does not store.
 _DERIVED = {"pendulum.mass", "pendulum.displacement", "pendulum.radius_of_gyration"}
 
@@ -91,10 +94,21 @@ def _earth_derived(model: Model, section: str, name: str) -> bool:
     return section == "earth" and name in WGS84_DERIVED and model.earth.model == "wgs84"
 
 
+def _has_motion(model: Model) -> bool:
+    """Whether the model's mechanisation takes a ``[motion]`` (three-axis models)."""
+    from ..plant.mechanisation import THREE_AXIS
+
+    return model.mechanisation in THREE_AXIS
+
+
 def parameter_keys(model: Model) -> tuple[str, ...]:
     """Every key :func:`resolve_key` accepts for ``model``."""
     keys = [f"{sec}.{k}" for sec, table in _schema().items() for k, spec in table.items()
             if spec.units and f"{sec}.{k}" not in _DERIVED and not _earth_derived(model, sec, k)]
+    if _has_motion(model):
+        from ..plant.kinematics import MOTION_KEYS
+
+        keys += [f"motion.{k}" for k in MOTION_KEYS]
     for s in model.sources:
         keys.append(f"sources.{s.name}.value")
         if s.kind == "gauss_markov":
@@ -145,6 +159,17 @@ def resolve_key(model: Model, key: str) -> ParamKey:
                 return ParamKey(text, "sources", name, fld, ("s",), "s", 1.0)
         raise InputError("expected sources.<name>.value or sources.<name>.correlation_time", field=text)
     section, _, name = text.partition(".")
+    if section == "motion":
+        from ..plant.kinematics import MOTION_KEYS
+
+        if not _has_motion(model):
+            raise InputError(f"a single-axis model ({model.mechanisation}) has no [motion]; motion.speed, "
+                             "motion.course and motion.height are three-axis parameters", field=text)
+        if name not in MOTION_KEYS:
+            raise InputError(f"unknown parameter; expected one of {', '.join(parameter_keys(model))}", field=text)
+        si = MOTION_KEYS[name][0]
+        unit, scale = _DISPLAY.get(text, (si, 1.0))
+        return ParamKey(text, section, name, name, (si,), unit, scale)
     schema = _schema()
     if section not in schema or name not in schema[section]:
         raise InputError(f"unknown parameter; expected one of {', '.join(parameter_keys(model))}", field=text)
@@ -170,6 +195,10 @@ def get_value(model: Model, pk: ParamKey) -> float:
         return fix_value(model, pk)
     if pk.section == "sources":
         value = getattr(model.source(pk.name), pk.field)
+    elif pk.section == "motion":
+        from ..plant.kinematics import motion_of
+
+        value = getattr(motion_of(model), pk.field)
     else:
         value = getattr(getattr(model, pk.section), pk.field)
     return float("nan") if value is None else float(value)
@@ -188,7 +217,8 @@ def parse_value(model: Model, pk: ParamKey, text) -> float:
     InputError
         If the unit does not fit the parameter or the value is out of its range.
     """
-    from .modelfile import SCHEMA, SOURCE_KEYS, check_value, source_value
+    from ..errors import ModelError
+    from .modelfile import SCHEMA, SOURCE_KEYS, check_ranges, check_value, source_value
 
     raw = text.strip() if isinstance(text, str) else text
     if pk.section == "fixes":
@@ -201,6 +231,11 @@ def parse_value(model: Model, pk: ParamKey, text) -> float:
     value, _ = units.parse(raw, pk.si_units, field=pk.key)
     if pk.section == "sources":
         check_value(SOURCE_KEYS[pk.field], value, pk.key, found=raw)
+    elif pk.section == "motion":
+        try:
+            check_ranges(_set_motion(model, pk, value))   # the model file's checks of [motion]
+        except ModelError as exc:
+            raise ModelError(f"{exc.message} (given as {raw!r})", field=exc.field) from None
     else:
         check_value(SCHEMA[pk.section][pk.name], value, pk.key, found=raw)
     return value
@@ -257,10 +292,23 @@ def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
             check_source_value(model, source.acts_on, source.kind, value, field=pk.key)
         new = replace(source, **{pk.field: value})
         return model.with_sources(new if s.name == pk.name else s for s in model.sources)
+    if pk.section == "motion":
+        out = _set_motion(model, pk, value)
+        if check:
+            from .modelfile import check_ranges
+
+            check_ranges(out)
+        return out
     if check:
         check_value(_schema()[pk.section][pk.name], value, pk.key)
     section = replace(getattr(model, pk.section), **{pk.field: value})
     return replace(model, **{pk.section: section})
+
+
+def _set_motion(model: Model, pk: ParamKey, value: float) -> Model:
+    from ..plant.kinematics import motion_of
+
+    return replace(model, extra={**model.extra, "motion": replace(motion_of(model), **{pk.field: value})})
 
 
 def _check(model: Model, keys) -> None:

@@ -90,7 +90,8 @@ def parse_motion(table: dict, *, field_prefix: str = "motion") -> Motion:
     return Motion(**out)
 
 
-def _motion(model: Model) -> Motion:
+def motion_of(model: Model) -> Motion:
+    """The model's ``[motion]`` (at rest when it has none)."""
     motion = model.extra.get("motion")
     if isinstance(motion, dict):
         return parse_motion(motion)
@@ -170,7 +171,7 @@ def geometry(model: Model, motion: Motion | None = None) -> Geometry:
         the longitude error are undefined.
     """
     earth = model.earth
-    motion = motion or _motion(model)
+    motion = motion or motion_of(model)
     lat = earth.latitude
     if abs(math.cos(lat)) < 1e-6:
         raise ModelError(f"expected |latitude| < 90 deg, found {lat * units.factor('rad', 'deg')!r} deg", field="earth.latitude")
@@ -317,7 +318,7 @@ def model_at(model: Model, t: float) -> Model:
     ModelError
         If the track reaches a pole before ``t``.
     """
-    motion = _motion(model)
+    motion = motion_of(model)
     earth = model.earth
     v_n = motion.speed * math.cos(motion.course)
     e2 = 2.0 * earth.ellipticity - earth.ellipticity**2

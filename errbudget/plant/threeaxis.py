@@ -75,7 +75,7 @@ import numpy as np
 from ..errors import ModelError
 # The kinematics live in their own module; re-exported here, where callers have always found them.
 from .kinematics import (  # noqa: F401
-    MOTION_KEYS, Geometry, Motion, _motion, geometry, model_at, parse_motion, polar_axes, wgs84_corrections)
+    MOTION_KEYS, Geometry, Motion, geometry, model_at, parse_motion, polar_axes, wgs84_corrections)
 from .channels import EQUATORIAL_PAIR_KINDS, THREE_AXIS_AXES
 from .lti import LinearPlant
 from ..model.parameters import Model

@@ -75,3 +75,32 @@ def test_single_axis_aligned_adds_an_initial_tilt_row():
     r = run_budget(aligned, [1e-3, 3600.0])
     assert r.contribution("initial misalignment").rms[0, 0] == pytest.approx(row.value, rel=1e-6, abs=0)
     assert len(r.contributions) == len(model.sources) + 1
+
+
+@pytest.mark.parametrize("mechanisation, latitude, axis, force_axis",
+                         [("type2-3axis", "-35 deg", "y", "z"), ("type2-3axis", "50 deg", "y", "x"),
+                          ("type1-3axis", "59.35 deg", "y", "z")])
+def test_g_sensitive_drift_is_joint_like_the_drift_it_gives_at_rest(mechanisation, latitude, axis, force_axis):
+    """An aligned budget with a g-sensitive drift k (gyro ``axis``, force axis j) equals the one with the
+    constant drift k f_j it gives at rest (f the specific force, here -g_eff on the down axis and the
+    centripetal term on north): the same cancellation between the alignment residual and the drift, so
+    the sign and size of the g-drift's joint row are those of its drift."""
+    from errbudget.model.parameters import Source
+    from errbudget.plant.gsensitive import specific_force
+    from modelhelpers import make
+
+    k = 0.05 * np.pi / 180 / 3600 / 9.80665            # 0.05 deg/h/g0
+    base = make(mechanisation, [{"name": "bias z", "acts_on": "float_torque", "axis": "z", "kind": "random_constant",
+                                 "value": "0.003 deg/h"}], earth={"latitude": latitude})
+    f = specific_force(base)["xyz".index(force_axis)]
+    # (the specific force itself is checked against its closed form in test_alignment_kalman.py)
+    channel = "float_torque_inertial" if mechanisation == "type1-3axis" else "float_torque"
+    g_model = base.with_sources([*base.sources, Source("g", "gyro_g_drift", "random_constant", k, axis=axis,
+                                                       force_axis=force_axis)])
+    drift = base.with_sources([*base.sources, Source("g", channel, "random_constant", k * f, axis=axis)])
+    rows = []
+    for m in (g_model, drift):
+        _, ic = budget_initial_condition(m)
+        assert ic.correlated and "g" in ic.correlated
+        rows.append(run_budget(m, TIMES, initial_condition=ic).total_rms)
+    np.testing.assert_allclose(rows[0], rows[1], rtol=1e-9, atol=1e-18)

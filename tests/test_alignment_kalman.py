@@ -165,3 +165,39 @@ def test_alignment_leaves_the_system_at_the_pendulum_equilibrium():
     np.testing.assert_allclose(q[3:, 3:], fm.p0[3:, 3:], rtol=0, atol=0)          # biases at their prior
     np.testing.assert_allclose(q[:3, 3:], -p[:3, 3:], rtol=0, atol=0)             # threeaxis sign convention
     assert np.linalg.eigvalsh(q)[0] > -1e-12 * np.max(np.diag(q))
+
+
+@pytest.mark.parametrize("mechanisation, latitude_deg, axis, force_axis",
+                         [("type2-3axis", -35.0, "y", "z"), ("type2-3axis", 50.0, "x", "x"),
+                          ("type1-3axis", 59.35, "y", "z")])
+def test_g_sensitive_drift_is_the_constant_drift_at_the_specific_force_at_rest(mechanisation, latitude_deg, axis,
+                                                                                 force_axis):
+    """At rest a g-sensitive drift k f_j is a constant drift of its gyro: the alignment equals the one with a
+    float_torque random constant of k |f_j| on that gyro, f the specific force at rest computed here: the
+    centripetal acceleration Omega^2 r (sin L cos L, 0, cos^2 L) minus gravitation (0, 0, g), NED, resolved in
+    the polar frame for type 1 (x_P = (-sin L, 0, -cos L), y_P east, z_P = (cos L, 0, -sin L))."""
+    from dataclasses import replace
+
+    from errbudget.model.parameters import Source
+    from modelhelpers import make
+
+    k = 0.05 * DEG_H / 9.80665          # 0.05 deg/h/g0, rad/s per m/s^2
+    bias_axis = "z" if mechanisation == "type1-3axis" else "x"    # (type 1: the polar gyro)
+    base = make(mechanisation, [{"name": "bias", "acts_on": "float_torque", "axis": bias_axis,
+                                 "kind": "random_constant", "value": "0.01 deg/h"}],
+                earth={"latitude": f"{latitude_deg} deg"})
+    lat = math.radians(latitude_deg)
+    w2r = base.earth.rotation_rate**2 * base.earth.radius
+    f = np.array([w2r * math.sin(lat) * math.cos(lat), 0.0, w2r * math.cos(lat) ** 2 - base.earth.gravity])
+    if mechanisation == "type1-3axis":
+        frame = np.array([[-math.sin(lat), 0, -math.cos(lat)], [0, 1, 0], [math.cos(lat), 0, -math.sin(lat)]])
+        f = frame @ f
+    drift = k * abs(f["xyz".index(force_axis)])
+    (bias,) = base.sources
+    g_model = replace(base, sources=(bias, Source("g drift", "gyro_g_drift", "random_constant", k, axis=axis,
+                                                  force_axis=force_axis)))
+    channel = "float_torque_inertial" if mechanisation == "type1-3axis" and axis != "z" else "float_torque"
+    oracle = replace(base, sources=(bias, Source("g drift", channel, "random_constant", drift, axis=axis)))
+    a, b = kalman_alignment(g_model), kalman_alignment(oracle)
+    assert drift > 0 and a.std_rad.shape == b.std_rad.shape
+    np.testing.assert_allclose(a.std_rad, b.std_rad, rtol=1e-9, atol=0)

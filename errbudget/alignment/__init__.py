@@ -290,17 +290,26 @@ def budget_initial_condition(model):
     # The biases the alignment was limited by are correlated with its residual misalignment
     # (tilt error = tilt bias, azimuth error ~ east drift/(Omega cos L)): those that are model
     # sources of kind random_constant or gauss_markov are propagated jointly with it.
+    from ..plant.gsensitive import specific_force
+
     mgh = model.pendulum.unbalance * model.earth.gravity
-    kinds = {s.name: s.kind for s in model.sources}
+    by_name = {s.name: s for s in model.sources}
     keep, correlated, scales = [0, 1, 2], [], []
     for i in range(3, len(names)):
-        if kinds.get(names[i]) in ("random_constant", "gauss_markov"):
+        src = by_name.get(names[i])
+        if src is not None and src.kind in ("random_constant", "gauss_markov"):
             keep.append(i)
             correlated.append(names[i])
             # drift rows are already in the plant's drift convention; a tilt bias becomes the torque
             # M = m g h * bias (the sign that leaves an aligned pendulum at rest in its equilibrium tilt:
-            # tests/test_aligned_budget.py checks that the joint row cancels where physics says it must)
-            scales.append(mgh if channels[i].startswith("tilt_bias") else 1.0)
+            # tests/test_aligned_budget.py checks that the joint row cancels where physics says it must);
+            # a g-sensitive drift's row is its drift k f_j, and its channel takes k: divided by f_j
+            if channels[i].startswith("tilt_bias"):
+                scales.append(mgh)
+            elif src.acts_on == "gyro_g_drift":
+                scales.append(1.0 / float(specific_force(model)["xyz".index(src.force_axis or "z")]))
+            else:
+                scales.append(1.0)
     cov = p[np.ix_(keep, keep)]
     return model, InitialCondition(name="initial misalignment", states=targets, cov=cov,
                                    correlated=tuple(correlated), scales=tuple(scales))

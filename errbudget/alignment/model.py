@@ -20,6 +20,7 @@ import numpy as np
 from .. import units
 from ..errors import InputError, ModelError
 from ..model.schema import Key
+from ..plant.gsensitive import specific_force
 from ..plant.kinematics import polar_axes
 from ..units import MAX_TIME
 
@@ -274,6 +275,10 @@ def alignment_sources(model) -> AlignmentSources:
     in geographic axes; otherwise x, y, z are north, east, down.
     ``float_torque_inertial`` (type-1 equatorial gyros fixed in inertial space)
     is taken in its start-of-window direction: the Earth turns 3.75 deg in 15 min.
+    A three-axis ``gyro_g_drift`` (coefficient k on its gyro, force axis j) is the
+    constant drift k f_j it gives at the model's specific force f
+    (:func:`errbudget.plant.gsensitive.specific_force`: about g on the vertical), as
+    in the budget; a single-axis one acts only through velocity steps and is ignored.
 
     Raises
     ------
@@ -286,8 +291,13 @@ def alignment_sources(model) -> AlignmentSources:
     drift_psd = np.zeros((3, 3))
     tilt_psd = [0.0, 0.0]
     ignored: list[str] = []
+    force = None
     for s in model.sources:
-        if s.acts_on in ("float_torque", "float_torque_inertial"):
+        if s.acts_on == "gyro_g_drift" and s.axis in ("x", "y", "z"):   # k f_j: a constant drift of its gyro
+            if force is None:
+                force = specific_force(model)
+            axes, prefix, scale = (s.axis,), "drift", abs(float(force["xyz".index(s.force_axis or "z")]))
+        elif s.acts_on in ("float_torque", "float_torque_inertial"):
             axes, prefix, scale = (s.axis,) if s.axis else ("x", "y", "z"), "drift", 1.0
             if s.axis == "xy":   # both equatorial gyros of type 1, each with its own independent drift
                 axes = ("x", "y")

@@ -243,25 +243,34 @@ def _stream_sweep(job, output, plan, resume, delay) -> None:
 @click.option("-o", "--output", required=True, metavar="FILE.png|svg", help="Output file; the suffix sets the format.")
 @click.option("--until", default="24h", show_default=True, metavar="TIME", help="End of the time axis, with unit.")
 @click.option("--log", is_flag=True, default=False, help="Log-log axes (slope 1: constant drift; 1/2: white drift).")
-@click.option("-r", "--require", "require", default=None, metavar="REQUIREMENT",
-              help="Draw this requirement, e.g. 'nav_error <= 1 nmi @ 1 h'; a horizontal one (CEP50, CEP95, "
-                   "2DRMS) adds a panel of its statistic.")
-def plot(model, output, until, log, require):
-    """Each source's contribution and the total against time (like the report's Fig. 4.31).
+@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
+              help="Draw this requirement, e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable; a horizontal one "
+                   "(CEP50, CEP95, 2DRMS) adds a panel of its statistic. Default: the model file's "
+                   "[[requirements]].")
+@click.option("--no-requirements", is_flag=True, default=False,
+              help="Draw no requirement (not even the model file's).")
+def plot(model, output, until, log, require, no_requirements):
+    """Each source's contribution and the total against time (like the report's Fig. 4.31),
+    with the model file's requirements (or those given by --require).
 
     \b
     Example:
       errbudget plot models/type1-paper.toml -o budget.png --until 24h --log --require "nav_error <= 1 nmi @ 1 h"
     """
+    from .analysis.gate import model_requirements
     from .render.plot import plot_format, plot_model
 
     plot_format(output)
     until_s = parse_times([until], option="--until")
     if not until_s or not until_s[0] > 0:
         raise click.BadParameter(f"expected a positive time, found {until!r}", param_hint="--until")
-    req = parse_requirement(require, field="--require") if require else None
+    if no_requirements and require:
+        raise click.UsageError("--no-requirements and --require contradict each other: give one")
+    reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
-    plot_model(m, output, until=until_s[0], log=log, requirement=req)
+    if not reqs and not no_requirements:
+        reqs = model_requirements(m)
+    plot_model(m, output, until=until_s[0], log=log, requirements=reqs)
 
 
 @click.command()

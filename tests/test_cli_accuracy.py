@@ -152,13 +152,39 @@ def test_plot_horizontal_requirement(tmp_path):
     r = run("plot", "type2-3axis", "-o", str(out), "--until", "6h", "--require", "horizontal CEP95 <= 3 nmi @ 4 h")
     assert r.returncode == 0 and r.stdout == "" and r.stderr == "", r.stderr
     plain = tmp_path / "p.svg"
-    assert run("plot", "type2-3axis", "-o", str(plain), "--until", "6h").returncode == 0
+    assert run("plot", "type2-3axis", "-o", str(plain), "--until", "6h", "--no-requirements").returncode == 0
     height = [float(re.search(r'<svg[^>]* height="([\d.]+)pt"', f.read_text())[1]) for f in (out, plain)]
     assert height[0] - height[1] == pytest.approx(2.8 * 72 + 0.2 * 72, abs=0.01)   # a panel, a legend row
 
 
+def _plotted(monkeypatch, invoke, *args):
+    """The requirement lines of the figure ``errbudget plot ARGS`` draws (not rendered): label -> limit."""
+    from errbudget.render import plot
+
+    figures = []
+    monkeypatch.setattr(plot, "render_figure", lambda fig, fmt: figures.append(fig) or b"")
+    r = invoke("plot", *args, "-o", "x.png", "--until", "2h")
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    return {line.get_label(): line.get_ydata()[0] for ax in figures[0].axes for line in ax.get_lines()
+            if line.get_label().startswith("requirement ")}
+
+
+def test_plot_draws_the_model_files_requirements(tmp_path, monkeypatch, invoke):
+    """By default the model file's [[requirements]] (type2-paper: 1 nmi @ 1 h, 4 nmi @ 4 h and 3 arcmin at
+    3 sigma, at their limits in arcsec by hand); --require replaces them; --no-requirements draws none."""
+    monkeypatch.chdir(tmp_path)
+    arcsec_per_nmi = 1852.0 / 6.4e6 * 180 * 3600 / 3.141592653589793
+    drawn = _plotted(monkeypatch, invoke, "type2-paper")
+    assert sorted(drawn.values()) == pytest.approx(sorted([arcsec_per_nmi, 4 * arcsec_per_nmi, 60.0]))
+    assert any("(limit / k)" in label for label in drawn)
+    drawn = _plotted(monkeypatch, invoke, "type2-paper", "-r", "nav_error <= 2 nmi @ 1 h")
+    assert list(drawn.values()) == pytest.approx([2 * arcsec_per_nmi])
+    assert _plotted(monkeypatch, invoke, "type2-paper", "--no-requirements") == {}
+
+
 @pytest.mark.parametrize("args, message", [
     (("-o", "x.png", "--require", "horizontal CEP50 <= 1 nmi @ 1 h"), "needs a three-axis model"),
+    (("-o", "x.png", "--require", "nav_error <= 1 nmi @ 1 h", "--no-requirements"), "contradict"),
     (("-o", "x.pdf"), "expected a file ending in .png or .svg"),
     (("-o", "x.png", "--until", "2 kg"), "--until"),
     (("-o", "x.png", "--require", "nav_error <= 1 kg @ 1 h"), "--require"),

@@ -21,8 +21,8 @@ def test_png_and_svg_deterministic(tmp_path, result):
     req = parse_requirement("nav_error <= 1 nmi @ 1 h")
     for suffix in (".png", ".svg"):
         a, b = tmp_path / f"a{suffix}", tmp_path / f"b{suffix}"
-        plot_budget(result, a, requirement=req)
-        plot_budget(result, b, requirement=req)
+        plot_budget(result, a, requirements=(req,))
+        plot_budget(result, b, requirements=(req,))
         assert a.stat().st_size > 1000
         assert a.read_bytes() == b.read_bytes()
     assert tmp_path.joinpath("a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -31,7 +31,7 @@ def test_png_and_svg_deterministic(tmp_path, result):
 
 
 def test_figure_content(result):
-    fig = budget_figure(result, log=True, requirement=parse_requirement("nav_error <= 2 nmi @ 2 h, 3 sigma"))
+    fig = budget_figure(result, log=True, requirements=(parse_requirement("nav_error <= 2 nmi @ 2 h, 3 sigma"),))
     ax = fig.axes[0]
     labels = [line.get_label() for line in ax.get_lines()]
     assert [t.get_text() for t in fig.legends[0].get_texts()][-2] == "total (rss)"
@@ -58,7 +58,8 @@ def test_bad_suffix(tmp_path, path):
 def test_bad_requirement_output_leaves_no_file(tmp_path):
     out = tmp_path / "x.png"
     with pytest.raises(InputError, match="unknown output"):
-        plot_model(resolve("type1-paper"), out, until=3600.0, requirement=parse_requirement("north <= 1 m @ 1 h"))
+        plot_model(resolve("type1-paper"), out, until=3600.0,
+                   requirements=(parse_requirement("north <= 1 m @ 1 h"),))
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
@@ -71,13 +72,13 @@ def test_matplotlib_not_imported_by_budget():
     assert out.stdout.strip() == "False"
 
 
-def _drawn(monkeypatch, model, requirement, until=8 * 3600.0, points=40):
+def _drawn(monkeypatch, model, *requirements, until=8 * 3600.0, points=40):
     """The figure plot_model draws (not rendered), and the budget it drew."""
     from errbudget.render import plot
 
     figures = []
     monkeypatch.setattr(plot, "render_figure", lambda fig, fmt: figures.append(fig) or b"")
-    plot_model(model, "x.png", until=until, requirement=requirement, points=points)
+    plot_model(model, "x.png", until=until, requirements=requirements, points=points)
     return figures[0], run_budget(model, plot_times(until, points))
 
 
@@ -119,3 +120,29 @@ def test_requirement_on_a_later_panel_is_in_the_legend(monkeypatch, tmp_path):
     fig, _ = _drawn(monkeypatch, resolve("type1-3axis"), req)
     assert len(fig.axes) == 3          # three outputs (the metre axes are theirs), no horizontal panel
     assert f"requirement {req.text}" in [t.get_text() for t in fig.legends[0].get_texts()]
+
+
+def test_several_requirements_each_on_its_panel(monkeypatch, tmp_path):
+    """Each requirement on its output's panel at its limit in arcsec (nmi over the sphere's radius, by
+    hand), a panel per horizontal statistic (two CEP95 share one), all in the legend."""
+    monkeypatch.chdir(tmp_path)
+    model = resolve("type1-3axis")
+    texts = ["north <= 1 nmi @ 1 h", "east <= 6 arcmin @ 2 h, 3 sigma", "horizontal CEP95 <= 3 nmi @ 4 h",
+             "horizontal 2DRMS <= 4 nmi @ 6 h", "horizontal CEP95 <= 2 nmi @ 2 h"]
+    reqs = [parse_requirement(t) for t in texts]
+    fig, budget = _drawn(monkeypatch, model, *reqs)
+    assert len(fig.axes) == 3 + 2
+    assert [ax.get_ylabel() for ax in fig.axes[3:]] == ["horizontal CEP95 [m]", "horizontal 2DRMS [m]"]
+
+    def limits(ax):
+        return {line.get_label()[len("requirement "):]: line.get_ydata()[0] for line in ax.get_lines()
+                if line.get_label().startswith("requirement ")}
+
+    arcsec = 180 * 3600 / np.pi
+    north, east = (fig.axes[budget.output_index(o)] for o in ("north", "east"))
+    assert limits(north) == pytest.approx({texts[0]: 1852.0 / model.earth.radius * arcsec})
+    assert limits(east) == pytest.approx({f"{texts[1]} (limit / k)": 6 * 60 / 3})
+    assert limits(fig.axes[3]) == pytest.approx({texts[2]: 3 * 1852.0, texts[4]: 2 * 1852.0})
+    assert limits(fig.axes[4]) == pytest.approx({texts[3]: 4 * 1852.0})
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert all(any(label.startswith(f"requirement {t}") for label in legend) for t in texts)

@@ -2,9 +2,9 @@
 
 Each source's contribution and the total (root-sum-square) against time, one
 panel per output, with a legend below, the angle in arc seconds on the left axis
-and, for position outputs, the position error ε·r in metres on the right; optionally the requirement
-(a horizontal line at limit / k and a marker at its time; a horizontal CEP50, CEP95
-or 2DRMS requirement adds a panel of that statistic of the total, in metres) and log–log axes
+and, for position outputs, the position error ε·r in metres on the right; optionally requirements
+(each a horizontal line at limit / k and a marker at its time; each horizontal statistic,
+CEP50, CEP95 or 2DRMS, among them adds a panel of that statistic of the total, in metres) and log–log axes
 (on which a constant float torque grows with slope 1 and a random one with
 slope 1/2, the two curves of Fig. 4.31).
 
@@ -54,20 +54,22 @@ def plot_times(until: float, points: int = DEFAULT_POINTS) -> np.ndarray:
     return np.linspace(until / points, until, points)
 
 
-def budget_figure(result, *, log: bool = False, requirement=None, title: str | None = None, horizontal=None):
+def budget_figure(result, *, log: bool = False, requirements=(), title: str | None = None, horizontal=None):
     """A :class:`matplotlib.figure.Figure` of ``result`` (a :class:`~errbudget.analysis.budget.BudgetResult`).
 
-    ``horizontal``, for a horizontal ``requirement``: its statistic (CEP50, CEP95 or 2DRMS of the
-    total north/east covariance), m, at ``result.times``; drawn in a panel of its own below the
-    outputs, with the requirement.
+    ``requirements``: :class:`~errbudget.model.requirements.Requirement` objects, each drawn on the
+    panel of its output. ``horizontal``: for the horizontal ones, a mapping from statistic (CEP50,
+    CEP95 or 2DRMS) to its value for the total north/east covariance, m, at ``result.times``; each
+    statistic is drawn in a panel of its own below the outputs, with its requirements.
     """
     from matplotlib.figure import Figure
 
+    horizontal = dict(horizontal or {})
     arcsec = units.factor("rad", "arcsec")
     hours = result.times / units.factor("h", "s")
     n_out = len(result.outputs)
-    n_panels = n_out + (horizontal is not None)
-    n_entries = len(result.contributions) + 1 + (requirement is not None) + (horizontal is not None)
+    n_panels = n_out + len(horizontal)
+    n_entries = len(result.contributions) + 1 + len(requirements) + len(horizontal)
     legend_rows = (n_entries + 1) // 2
     height = 1.2 + 2.8 * n_panels + 0.2 * legend_rows
     fig = Figure(figsize=(8.0, height), dpi=100)
@@ -79,21 +81,23 @@ def budget_figure(result, *, log: bool = False, requirement=None, title: str | N
             ax.plot(hours, _positive(y) if log else y, linewidth=1.2, label=label)
         total = result.total_rms[:, o] * arcsec
         ax.plot(hours, _positive(total) if log else total, color="black", linewidth=2.0, label="total (rss)")
-        if requirement is not None and requirement.output == output:
-            limit = requirement.limit_rad(position_radius(result, output)) / requirement.sigma * arcsec
-            _requirement_line(ax, requirement, limit, " (limit / k)" if requirement.sigma != 1 else "")
+        for req in requirements:
+            if not req.horizontal and req.output == output:
+                limit = req.limit_rad(position_radius(result, output)) / req.sigma * arcsec
+                _requirement_line(ax, req, limit, " (limit / k)" if req.sigma != 1 else "")
         _time_axes(ax, hours, log, f"{output} RMS [arcsec]")
         if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
             scale = position_radius(result, output) / arcsec
             right = ax.secondary_yaxis("right", functions=(lambda x, s=scale: x * s, lambda m, s=scale: m / s))
             right.set_ylabel("position error [m]")
-    if horizontal is not None:   # the horizontal statistic of the total (m), and the requirement's limit
-        ax = axes[-1]
-        values = np.asarray(horizontal, dtype=float)
+    for ax, (stat, values) in zip(axes[n_out:], horizontal.items()):   # a horizontal statistic (m), its limits
+        values = np.asarray(values, dtype=float)
         ax.plot(hours, _positive(values) if log else values, color="black", linewidth=2.0,
-                label=f"total horizontal {requirement.statistic}")
-        _requirement_line(ax, requirement, requirement.limit_at_time)
-        _time_axes(ax, hours, log, f"horizontal {requirement.statistic} [m]")
+                label=f"total horizontal {stat}")
+        for req in requirements:
+            if req.horizontal and req.statistic == stat:
+                _requirement_line(ax, req, req.limit_at_time)
+        _time_axes(ax, hours, log, f"horizontal {stat} [m]")
     legend = {}   # each label once, from whichever panel drew it (a requirement on the second output, say)
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
@@ -159,19 +163,21 @@ def render_figure(fig, fmt: str) -> bytes:
     return buf.getvalue()
 
 
-def plot_budget(result, path, *, log: bool = False, requirement=None, title: str | None = None,
+def plot_budget(result, path, *, log: bool = False, requirements=(), title: str | None = None,
                 horizontal=None) -> None:
-    """Draw ``result`` to ``path`` (.png or .svg), written atomically (``horizontal``: see :func:`budget_figure`)."""
+    """Draw ``result`` to ``path`` (.png or .svg), written atomically (``requirements``, ``horizontal``:
+    see :func:`budget_figure`)."""
     from .output import write_bytes
 
     fmt = plot_format(path)
-    fig = budget_figure(result, log=log, requirement=requirement, title=title, horizontal=horizontal)
+    fig = budget_figure(result, log=log, requirements=requirements, title=title, horizontal=horizontal)
     write_bytes(path, render_figure(fig, fmt))
 
 
-def plot_model(model, path, *, until: float = 86400.0, log: bool = False, requirement=None,
+def plot_model(model, path, *, until: float = 86400.0, log: bool = False, requirements=(),
                points: int = DEFAULT_POINTS) -> None:
-    """Run the budget of ``model`` on ``points`` times up to ``until`` s and draw it to ``path``.
+    """Run the budget of ``model`` on ``points`` times up to ``until`` s and draw it to ``path``,
+    with ``requirements`` (:class:`~errbudget.model.requirements.Requirement`; none by default).
 
     Raises
     ------
@@ -187,12 +193,14 @@ def plot_model(model, path, *, until: float = 86400.0, log: bool = False, requir
     from ..plant.mechanisation import outputs
 
     plot_format(path)  # fail before computing
-    if requirement is not None:
-        requirement.check_outputs(outputs(model.mechanisation))
+    for req in requirements:
+        req.check_outputs(outputs(model.mechanisation))
     result = run_budget(model, plot_times(until, points))
-    horizontal = None
-    if requirement is not None and requirement.horizontal:
+    horizontal = {}
+    stats = dict.fromkeys(req.statistic for req in requirements if req.horizontal)   # in order, once each
+    if stats:
         from ..analysis.horizontal import horizontal_covariance, statistic
 
-        horizontal = statistic(requirement.statistic, horizontal_covariance(result, model))
-    plot_budget(result, path, log=log, requirement=requirement, horizontal=horizontal)
+        cov = horizontal_covariance(result, model)
+        horizontal = {stat: statistic(stat, cov) for stat in stats}
+    plot_budget(result, path, log=log, requirements=requirements, horizontal=horizontal)

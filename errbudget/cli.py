@@ -288,7 +288,10 @@ def main(argv=None) -> int:
 @click.option("-o", "--output", metavar="FILE", default=None,
               help="Write to FILE instead of stdout ('-' = stdout); without --format, its suffix sets the format.")
 @suffix_sets_format(("md", "csv", "json"))
-def align(model, duration, method, fmt, output):
+@click.option("--plot", "plot_path", metavar="FILE", default=None,
+              help="Also draw the azimuth and tilt SD against time, Kalman filter beside the classical loop, "
+                   "to FILE (.png or .svg).")
+def align(model, duration, method, fmt, output, plot_path):
     """Initial alignment: the report's gyrocompass loop, Kalman fine alignment, gtsam coarse alignment.
 
     MODEL is a model file or the name of a shipped model (default: type1-paper);
@@ -297,9 +300,15 @@ def align(model, duration, method, fmt, output):
     \b
     Example:
       errbudget align models/type2-paper.toml --duration 15min --method all --format json -o align.json
+      errbudget align type2-3axis --duration 30min --plot alignment.png
     """
     from .alignment import alignment_json, run_alignment
     from .render.alignment import render_alignment
+
+    if plot_path:
+        from .render.plot import plot_format
+
+        plot_format(plot_path)   # a bad suffix fails before any work
 
     seconds = None
     if duration is not None:
@@ -308,6 +317,10 @@ def align(model, duration, method, fmt, output):
     m = load_model(model)
     result = run_alignment(m, method=method, duration=seconds)
     emit_document(fmt, output, m, render=lambda f: render_alignment(result, f), json_doc=lambda: alignment_json(result))
+    if plot_path:
+        from .render.alignment_plot import plot_alignment
+
+        plot_alignment(result, plot_path)
 
 
 #: Monte Carlo work (runs × output times) above which a progress bar is shown on stderr.

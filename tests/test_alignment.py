@@ -176,7 +176,7 @@ def test_json_shape_and_budget_covariance():
 
 
 def test_plot_writes_png(tmp_path):
-    from errbudget.alignment import plot_alignment
+    from errbudget.render.alignment_plot import plot_alignment
 
     res = run_alignment(three_axis_model(duration=60.0), method="kalman")
     out = tmp_path / "align.png"

@@ -35,6 +35,7 @@ def test_align_markdown_to_file_atomically(tmp_path):
     (("align", "--duration", "1 Hz"), 2, "--duration"),
     (("align", "--method", "magic"), 2, "magic"),
     (("align", "--duration", "0.1 s"), 2, "duration"),
+    (("align", "--duration", "1min", "--plot", "x.pdf"), 2, "expected a file ending in .png or .svg"),
 ])
 def test_align_usage_errors_exit_2(args, code, text, tmp_path):
     out = tmp_path / "x.json"
@@ -59,3 +60,24 @@ def test_coarse_json_to_stdout_dash():
     doc = json.loads(p.stdout)
     assert "coarse" in doc and "simulation" not in doc
     assert doc["coarse"]["std_rad"]["azimuth"] > doc["coarse"]["std_rad"]["tilt_x"]
+
+
+def test_align_plot_draws_the_kalman_and_classical_sd(tmp_path, monkeypatch):
+    """--plot draws the azimuth SD of the JSON document (the same run), in arcsec, for any --method; an SVG
+    twice is the same bytes."""
+    from errbudget.render import plot
+
+    svgs = [tmp_path / "a.svg", tmp_path / "b.svg"]
+    for svg in svgs:
+        p = run("align", "type2-3axis", "--duration", "2min", "--format", "json", "--plot", str(svg))
+        assert p.returncode == 0, p.stderr
+    assert svgs[0].read_bytes() == svgs[1].read_bytes() and b"<svg" in svgs[0].read_bytes()
+    doc = json.loads(p.stdout)
+    figures = []
+    monkeypatch.setattr(plot, "render_figure", lambda fig, fmt: figures.append(fig) or b"")
+    assert run("align", "type2-3axis", "--duration", "2min", "--method", "coarse", "--plot",
+               str(tmp_path / "b.png")).returncode == 0
+    lines = {line.get_label(): line for line in figures[0].axes[0].get_lines()}
+    drawn = lines["Kalman azimuth"].get_ydata()
+    assert drawn == pytest.approx([v * 180 * 3600 / 3.141592653589793 for v in doc["std_rad"]["azimuth"][1:]])
+    assert "classical azimuth" in lines

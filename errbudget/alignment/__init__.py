@@ -24,7 +24,7 @@ from .. import units
 from .model import AlignmentConfig, config_of, parse_alignment
 
 __all__ = ["AlignmentConfig", "AlignmentResult", "parse_alignment", "run_alignment", "alignment_json",
-           "initial_misalignment_covariance", "initial_state_covariance", "budget_initial_condition", "plot_alignment", "METHODS"]
+           "initial_misalignment_covariance", "initial_state_covariance", "budget_initial_condition", "METHODS"]
 
 METHODS = ("kalman", "classical", "coarse", "all")
 STATE_NAMES = ("tilt_x", "tilt_y", "azimuth")
@@ -314,6 +314,3 @@ def budget_initial_condition(model):
     return model, InitialCondition(name="initial misalignment", states=targets, cov=cov,
                                    correlated=tuple(correlated), scales=tuple(scales))
 
-
-# The plot is rendering and lives in render/; re-exported here, where callers have always found it.
-from ..render.alignment_plot import plot_alignment  # noqa: E402

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import io
-import pathlib
-
 import numpy as np
 
 from .. import units
@@ -12,7 +9,7 @@ from .output import write_bytes
 
 
 def plot_alignment(result, path) -> None:
-    """Azimuth and tilt SD against time, classical loop and Kalman filter (PNG/SVG/PDF by suffix).
+    """Azimuth and tilt SD against time, classical loop and Kalman filter (PNG or SVG by suffix).
 
     Logarithmic time axis: the Kalman filter over ``duration``, the classical
     loop over ten of its slowest time constants (or ``duration`` if it is not
@@ -24,14 +21,21 @@ def plot_alignment(result, path) -> None:
     result : errbudget.alignment.AlignmentResult
         From :func:`errbudget.alignment.run_alignment`.
     path : str or os.PathLike
-        The image file; its suffix sets the format. Written atomically.
+        The image file, .png or .svg (deterministic bytes, as :func:`errbudget.render.plot.render_figure`).
+        Written atomically.
+
+    Raises
+    ------
+    InputError
+        For another suffix, before anything is drawn.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     from ..alignment import STATE_NAMES
-    from .plot import fixed_layout
+    from .plot import fixed_layout, plot_format, render_figure
 
+    fmt = plot_format(path)
     arcsec = units.factor("rad", "arcsec")
     k, c = result.kalman, result.classical
     ct, cs = (c.long_times_s, c.long_std_rad) if len(c.long_times_s) else (c.times_s, c.std_rad)
@@ -52,6 +56,4 @@ def plot_alignment(result, path) -> None:
     axes[0].set_title(f"Alignment: {coupling} = {result.config.gyrocompass_coupling:g}, "
                       f"tau = {result.config.damping_time_constant:g} s ({c.stability.split(':')[0]})")
     fixed_layout(fig, 2, bottom=0.6, top=0.4, left=0.9, right=0.25, gap=0.15)
-    buf = io.BytesIO()
-    fig.savefig(buf, format=pathlib.Path(path).suffix.lstrip(".").lower() or "png")
-    write_bytes(path, buf.getvalue())   # atomic, like every other output
+    write_bytes(path, render_figure(fig, fmt))   # atomic, like every other output

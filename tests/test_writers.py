@@ -4,6 +4,7 @@ import functools
 import math
 
 import numpy as np
+import pytest
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -142,3 +143,21 @@ def test_csv_full_precision():
     x = math.pi / 648000
     assert csv_text([("x [rad]", [x])]) == f"x [rad]\n{x!r}\n"
     assert float(csv_text([("x", [x])]).splitlines()[1]) == x
+
+
+@settings(max_examples=examples(150), deadline=None)
+@given(st.floats(min_value=1e-9, max_value=9e6), st.sampled_from([1.0, 60.0, 3600.0]),
+       st.sampled_from([0.0, 1e-10, -1e-10, 3e-9, 1e-6, -1e-3]))
+def test_time_label_reads_back_as_its_time(t, unit, shift):
+    """A table's time label, read back as a time (the model file's parser, pint), is the time within the
+    1e-9 the label allows, and times further apart than 2e-9 have different labels. Times on and near
+    whole thousandths of a minute and of an hour (``unit``, ``shift``) are drawn as often as any."""
+    from errbudget.model.times import parse_time_list
+    from errbudget.render.budget import time_label
+
+    if unit > 1 and round(t / unit, 3) > 0:
+        t = round(t / unit, 3) * unit * (1 + shift)
+    for time in (t, t * (1 + 3e-9)):
+        label = time_label(time)
+        assert parse_time_list([label], field="t")[0] == pytest.approx(time, rel=1e-9, abs=0), label
+    assert time_label(t) != time_label(t * (1 + 3e-9))

@@ -10,20 +10,18 @@ messages go to stderr.
 from __future__ import annotations
 
 import importlib
-import os
 import sys
 import traceback
 
 import click
 
-from . import units
-from .cli_ci import emit_document, note, output_options, progress_bar, set_verbosity, step, suffix_sets_format
-from .errors import ErrbudgetError, InputError
-from .model.times import parse_time_list
-from .render.output import protect, reset_protected, restore_protected, write_text
+from .cli_ci import (MODEL_ARG, emit, emit_document, error_line, grid_options, load_model, note,
+                     output_options, output_times, parse_times, progress_bar, set_verbosity, step,
+                     suffix_sets_format)
+from .errors import ErrbudgetError
+from .render.output import reset_protected, restore_protected
 
 FORMATS = click.Choice(["md", "csv", "json"])
-MODEL_ARG = click.argument("model", required=False, metavar="[MODEL]")
 
 
 def _version() -> str:
@@ -42,70 +40,6 @@ def _print_version(ctx, value) -> None:
     if value and not ctx.resilient_parsing:
         click.echo(f"errbudget, version {_version()}")
         ctx.exit()
-
-
-def parse_times(values, *, option: str = "--at") -> list[float] | None:
-    """``--at`` values → sorted unique seconds, or None if none given (:func:`errbudget.model.times.parse_time_list`)."""
-    try:
-        return parse_time_list(values, field=option)
-    except InputError as exc:
-        raise click.BadParameter(exc.message, param_hint=option) from None
-
-
-def grid_options(command):
-    """``--every STEP --until END``: a uniform output grid instead of many ``--at`` values."""
-    command = click.option("--until", "until", default=None, metavar="TIME",
-                           help="Last output time of the --every grid, with unit, e.g. 24h.")(command)
-    return click.option("--every", "every", default=None, metavar="TIME",
-                        help="Output every TIME up to --until (inclusive), e.g. --every 1min --until 24h; "
-                             "instead of --at.")(command)
-
-
-def output_times(at, every, until) -> list[float] | None:
-    """The output times of ``--at`` or of ``--every/--until`` (None: neither given, use the default).
-
-    ``--at`` together with ``--every``/``--until`` is a usage error (exit 2), and so
-    is one of ``--every``/``--until`` without the other.
-    """
-    if every is None and until is None:
-        return parse_times(at)
-    if at:
-        raise click.UsageError("--at and --every/--until exclude each other; give output times one way")
-    if every is None or until is None:
-        raise click.UsageError("--every and --until go together, e.g. --every 1min --until 24h")
-    from .analysis.budget import uniform_grid
-
-    seconds = {}
-    for option, value in (("--every", every), ("--until", until)):
-        try:
-            seconds[option] = units.parse_time(value, field=option)
-        except InputError as exc:
-            raise click.BadParameter(exc.message, param_hint=option) from None
-    try:
-        return uniform_grid(seconds["--every"], seconds["--until"]).tolist()
-    except InputError as exc:
-        raise click.BadParameter(exc.message, param_hint=f"--{exc.field}" if exc.field else "--every") from None
-
-
-def load_model(model: str | None):
-    """The model named on the command line (a path, a shipped name, or the default).
-
-    A model file is registered as an input of the command, so that ``-o`` (or
-    ``--junit``) naming it is refused instead of overwriting it.
-    """
-
-    from .model.modelfile import resolve
-
-    if model is not None and os.path.exists(model):
-        protect(model)
-    m = resolve(model)
-    step(f"loaded model {m.name!r} from {m.path} (sha256 {m.sha256[:12]})")
-    return m
-
-
-def error_line(exc: BaseException) -> str:
-    """The one-line message of an errbudget error (as printed after ``errbudget: ``)."""
-    return exc.one_line() if hasattr(exc, "one_line") else " ".join(str(exc).split())
 
 
 class ErrbudgetGroup(click.Group):
@@ -158,12 +92,6 @@ class ErrbudgetGroup(click.Group):
             raise click.exceptions.Exit(3) from None
         finally:
             restore_protected(token)
-
-
-def emit(text: str, output: str | None) -> None:
-    """Write command output to ``-o FILE`` (atomically) or stdout."""
-
-    write_text(output, text)
 
 
 @click.group(cls=ErrbudgetGroup, context_settings={"help_option_names": ["-h", "--help"]})

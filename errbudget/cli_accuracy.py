@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import click
 
-from .cli import MODEL_ARG, emit, load_model, parse_times
-from .cli_ci import emit_document, note, output_options, progress_bar, step, suffix_sets_format
+from .cli_ci import (MODEL_ARG, emit, emit_document, load_model, note, output_options, parse_times, progress_bar,
+                     step, suffix_sets_format)
 from .model.requirements import parse_requirement
 
 

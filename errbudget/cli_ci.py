@@ -1,7 +1,10 @@
-"""Command-line support for CI and spreadsheets: ``errbudget diff``, ``--format xlsx``, ``--quiet``/``--verbose``.
+"""What every command shares: the MODEL argument, output times (``--at``, ``--every/--until``),
+loading the model, ``--quiet``/``--verbose``, and the one output path (``--format``, ``-o``,
+``--format xlsx``); and ``errbudget diff``, for CI and spreadsheets.
 
-Part of the command line (:mod:`errbudget.cli` imports it and registers
-``diff``). :func:`emit_document` is the one way a command writes its result:
+Part of the command line: :mod:`errbudget.cli` (the command group and its core commands) and
+the lazily imported command modules (``cli_accuracy``, ``cli_filter``, ``cli_gate``) take their
+shared pieces from here, and ``diff`` is registered from here. :func:`emit_document` is the one way a command writes its result:
 Markdown or CSV text, JSON with its provenance (:mod:`errbudget.provenance`), or
 an xlsx workbook (:mod:`errbudget.render.xlsx`, only to ``-o FILE``).
 """
@@ -10,11 +13,17 @@ from __future__ import annotations
 
 import contextvars
 import functools
+import os
 import pathlib
 import time
 
 import click
 from click.core import ParameterSource
+
+from . import units
+from .errors import InputError
+from .model.times import parse_time_list
+from .render.output import protect, write_text
 
 #: Output formats of a command that writes a table (``xlsx`` needs ``-o FILE``).
 TABLE_FORMATS = ("md", "csv", "json", "xlsx")
@@ -24,6 +33,81 @@ SUFFIX_FORMATS = {".md": "md", ".csv": "csv", ".json": "json", ".xlsx": "xlsx", 
 #: ``--quiet`` / ``--verbose`` of the running command: -1, 0 or 1.
 _VERBOSITY: contextvars.ContextVar[int] = contextvars.ContextVar("errbudget_verbosity", default=0)
 _START: contextvars.ContextVar[float] = contextvars.ContextVar("errbudget_start", default=0.0)
+
+
+
+#: The optional MODEL argument of most commands (a path, a shipped model's name, or the default).
+MODEL_ARG = click.argument("model", required=False, metavar="[MODEL]")
+
+
+def parse_times(values, *, option: str = "--at") -> list[float] | None:
+    """``--at`` values → sorted unique seconds, or None if none given (:func:`errbudget.model.times.parse_time_list`)."""
+    try:
+        return parse_time_list(values, field=option)
+    except InputError as exc:
+        raise click.BadParameter(exc.message, param_hint=option) from None
+
+
+def grid_options(command):
+    """``--every STEP --until END``: a uniform output grid instead of many ``--at`` values."""
+    command = click.option("--until", "until", default=None, metavar="TIME",
+                           help="Last output time of the --every grid, with unit, e.g. 24h.")(command)
+    return click.option("--every", "every", default=None, metavar="TIME",
+                        help="Output every TIME up to --until (inclusive), e.g. --every 1min --until 24h; "
+                             "instead of --at.")(command)
+
+
+def output_times(at, every, until) -> list[float] | None:
+    """The output times of ``--at`` or of ``--every/--until`` (None: neither given, use the default).
+
+    ``--at`` together with ``--every``/``--until`` is a usage error (exit 2), and so
+    is one of ``--every``/``--until`` without the other.
+    """
+    if every is None and until is None:
+        return parse_times(at)
+    if at:
+        raise click.UsageError("--at and --every/--until exclude each other; give output times one way")
+    if every is None or until is None:
+        raise click.UsageError("--every and --until go together, e.g. --every 1min --until 24h")
+    from .analysis.budget import uniform_grid
+
+    seconds = {}
+    for option, value in (("--every", every), ("--until", until)):
+        try:
+            seconds[option] = units.parse_time(value, field=option)
+        except InputError as exc:
+            raise click.BadParameter(exc.message, param_hint=option) from None
+    try:
+        return uniform_grid(seconds["--every"], seconds["--until"]).tolist()
+    except InputError as exc:
+        raise click.BadParameter(exc.message, param_hint=f"--{exc.field}" if exc.field else "--every") from None
+
+
+def load_model(model: str | None):
+    """The model named on the command line (a path, a shipped name, or the default).
+
+    A model file is registered as an input of the command, so that ``-o`` (or
+    ``--junit``) naming it is refused instead of overwriting it.
+    """
+
+    from .model.modelfile import resolve
+
+    if model is not None and os.path.exists(model):
+        protect(model)
+    m = resolve(model)
+    step(f"loaded model {m.name!r} from {m.path} (sha256 {m.sha256[:12]})")
+    return m
+
+
+def error_line(exc: BaseException) -> str:
+    """The one-line message of an errbudget error (as printed after ``errbudget: ``)."""
+    return exc.one_line() if hasattr(exc, "one_line") else " ".join(str(exc).split())
+
+
+def emit(text: str, output: str | None) -> None:
+    """Write command output to ``-o FILE`` (atomically) or stdout."""
+
+    write_text(output, text)
 
 
 def set_verbosity(quiet: bool, verbose: bool) -> None:

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import click
 
-from .cli import MODEL_ARG, grid_options, load_model, output_times
-from .cli_ci import emit_document, output_options, progress_bar
+from .cli_ci import (MODEL_ARG, emit_document, grid_options, load_model, output_options, output_times,
+                     progress_bar)
 
 
 @click.command("filter")

@@ -11,8 +11,7 @@ import os
 
 import click
 
-from .cli import emit, error_line, load_model
-from .cli_ci import suffix_sets_format
+from .cli_ci import emit, error_line, load_model, suffix_sets_format
 from .errors import ErrbudgetError, InputError, RequirementError
 from .render.output import protect
 

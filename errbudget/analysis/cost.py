@@ -100,8 +100,8 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     scalings (:mod:`errbudget.analysis.sweep_points`) and cost a peak refinement each, counted as
     :data:`PEAK_REFINE_TIMES` state-times per state and peak metric.
     """
+    from ..model.keys import parse_vary
     from .metrics import parse_metric, peak_grid
-    from .sweep import parse_vary
     from .sweep_points import is_magnitude
 
     varies = tuple(parse_vary(model, v) if isinstance(v, str) else v for v in varies)

@@ -23,23 +23,10 @@ from ..errors import InputError
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import POSITION_OUTPUTS
 from .metrics import Metric, MetricValue, distinct_names, parse_metric
-from ..model.keys import ParamKey, display, parse_value, resolve_key, with_values
+from ..model.keys import Vary, display, parse_vary, with_values  # noqa: F401 (parse_vary: the sweep's API)
 from ..model.parameters import Model
 from .execution import Plan
 from .sweep_points import SweepJob, evaluate_chunk, is_magnitude
-
-
-@dataclass(frozen=True)
-class Vary:
-    """One swept parameter: its key and its values (SI)."""
-
-    key: ParamKey
-    values: tuple[float, ...]
-
-    @property
-    def column(self) -> str:
-        """Column header, ``snake_case [unit]``."""
-        return f"{self.key.snake} [{self.key.unit or '1'}]"
 
 
 @dataclass(frozen=True)
@@ -104,30 +91,6 @@ class SweepResult:
         import pandas as pd
 
         return pd.DataFrame(self.rows())
-
-
-def parse_vary(model: Model, text: str) -> Vary:
-    """``"KEY=V1,V2,..."`` → :class:`Vary` (values with units unless the parameter is dimensionless).
-
-    Raises
-    ------
-    InputError
-        Without ``=``, with no values, an unknown key or a value of the wrong unit.
-
-    Examples
-    --------
-    >>> from errbudget.model.modelfile import load_default
-    >>> parse_vary(load_default(), "tuning.lag=0.8 s,8 s").values
-    (0.8, 8.0)
-    """
-    key, eq, values = str(text).partition("=")
-    if not eq or not key.strip():
-        raise InputError(f"expected KEY=V1,V2,... (e.g. 'tuning.mistuning=1e-3,1e-2'), found {text!r}", field="vary")
-    pk = resolve_key(model, key)
-    parts = [p.strip() for p in values.split(",") if p.strip()]
-    if not parts:
-        raise InputError(f"expected at least one value after '=', found {text!r}", field=pk.key)
-    return Vary(pk, tuple(parse_value(model, pk, p) for p in parts))
 
 
 def grid(varies) -> list[tuple[float, ...]]:

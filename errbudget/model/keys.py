@@ -3,7 +3,7 @@
 Sweeps (``--vary``) and allocation (``--param``) change one number of a model
 at a time. This module names those numbers, reads them in SI and in a display
 unit, parses a value with units for them, and returns a validated copy of a
-model with one of them changed.
+model with one of them changed; a swept parameter is a :class:`Vary` (``KEY=V1,V2,...``, :func:`parse_vary`).
 
 Keys
 ----
@@ -332,3 +332,40 @@ def shown(value_si: float, unit_scale: float) -> float:
     """``value_si / unit_scale`` rounded to 15 significant digits (undoes the round trip of a unit conversion)."""
     x = value_si / unit_scale
     return float(f"{x:.15g}") if math.isfinite(x) else x
+
+
+@dataclass(frozen=True)
+class Vary:
+    """One swept parameter: its key and its values (SI)."""
+
+    key: ParamKey
+    values: tuple[float, ...]
+
+    @property
+    def column(self) -> str:
+        """Column header, ``snake_case [unit]``."""
+        return f"{self.key.snake} [{self.key.unit or '1'}]"
+
+
+def parse_vary(model: Model, text: str) -> Vary:
+    """``"KEY=V1,V2,..."`` → :class:`Vary` (values with units unless the parameter is dimensionless).
+
+    Raises
+    ------
+    InputError
+        Without ``=``, with no values, an unknown key or a value of the wrong unit.
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> parse_vary(load_default(), "tuning.lag=0.8 s,8 s").values
+    (0.8, 8.0)
+    """
+    key, eq, values = str(text).partition("=")
+    if not eq or not key.strip():
+        raise InputError(f"expected KEY=V1,V2,... (e.g. 'tuning.mistuning=1e-3,1e-2'), found {text!r}", field="vary")
+    pk = resolve_key(model, key)
+    parts = [p.strip() for p in values.split(",") if p.strip()]
+    if not parts:
+        raise InputError(f"expected at least one value after '=', found {text!r}", field=pk.key)
+    return Vary(pk, tuple(parse_value(model, pk, p) for p in parts))

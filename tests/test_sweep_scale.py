@@ -172,13 +172,13 @@ def test_cli_resume_needs_a_csv_file(extra):
 
 def test_montecarlo_block_pieces_equal_the_serial_sums(type1, monkeypatch):
     # the Dask path's pieces and block-order sums, run here (serial ordered_map): the same bits
-    from errbudget.analysis import montecarlo_blocks
+    from errbudget.analysis import montecarlo_sampling
     from errbudget.analysis.execution import ordered_map
     from errbudget.analysis.montecarlo import simulate
 
-    monkeypatch.setattr(montecarlo_blocks, "ordered_map", lambda fn, shared, pieces, plan: ordered_map(
+    monkeypatch.setattr(montecarlo_sampling, "ordered_map", lambda fn, shared, pieces, plan: ordered_map(
         fn, shared, pieces, plan=Plan()))
-    monkeypatch.setattr(montecarlo_blocks, "TARGET_PIECES", 3)
+    monkeypatch.setattr(montecarlo_sampling, "TARGET_PIECES", 3)
     serial = simulate(type1, [600.0, 1800.0], runs=3 * 1024 + 100, seed=3)
     pieces = simulate(type1, [600.0, 1800.0], runs=3 * 1024 + 100, seed=3, plan=Plan("local", 2))
     for a, b in zip((*serial.rows, serial.total), (*pieces.rows, pieces.total)):

@@ -37,249 +37,27 @@ deterministic sources added in quadrature — the budget's own convention for it
 ``total (rss)`` row. A deterministic source is not random: its sample is its
 response, computed once, and equals the prediction exactly.
 
-Reproducibility
----------------
-Runs are grouped in fixed blocks of :data:`BLOCK_RUNS`; blocks are the pieces
-that run in parallel (on Dask, :mod:`errbudget.analysis.execution`). Block *b* of the source
-called *name* draws from ``SeedSequence(seed, spawn_key=(key(name), b))`` (the
-node (key, b) of the tree that ``SeedSequence(seed).spawn`` grows, with
-``key`` = :func:`source_key`), the sums of squares are
-formed per block and added in block order, and blocks are computed as stacked
-arrays of one shape. So the result is bit-for-bit the same whatever the batch
-size (memory), whatever order the sources are listed in, and wherever the blocks
-ran (this process, a local cluster, a remote one; any number of workers).
-
-Memory is bounded by the batch: about ``8 * batch_size * (3 Σn + 2 Σr)``
-bytes for the states and noise, plus ``(T, sources, p)`` accumulators; no
-per-run history is kept.
+Reproducibility and memory: :mod:`errbudget.analysis.montecarlo_sampling` (seed blocks,
+the same bits wherever they ran).
 """
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 
 from .budget import DEFAULT_TIMES, InitialCondition, initial_condition_system, run_budget
-from ..stochastic.propagation import check_times, psd_factor
-from ..stochastic.discretize import Discretizer
+from .montecarlo_sampling import (BLOCK_RUNS, DEFAULT_BATCH_RUNS, ProgressCallback, _check_count,  # noqa: F401
+                                  noise_factor, sample_mean_squares, source_key)
+from ..stochastic.propagation import check_times
 from ..errors import InputError
 from ..plant.mechanisation import build_plant
 from ..model.parameters import Model
-from ..stochastic.sources import SourceSystem, augment
+from ..stochastic.sources import augment
 
-#: Runs per seed block (fixed: changing it changes the random streams).
-BLOCK_RUNS = 1024
-#: Default batch: runs held in memory at once (a whole number of blocks).
-DEFAULT_BATCH_RUNS = 16 * BLOCK_RUNS
 #: Default family-wise confidence of the χ² band.
 DEFAULT_CONFIDENCE = 0.99
-
-ProgressCallback = Callable[[int, int], None]
-
-
-# ----------------------------------------------------------------------------- factors
-
-
-def noise_factor(cov, *, what: str = "covariance") -> np.ndarray:
-    """A square root L (n, r) of a symmetric PSD matrix, L Lᵀ = cov, r = numerical rank.
-
-    The package's one "PSD up to rounding" factorisation,
-    :func:`errbudget.stochastic.propagation.psd_factor`: scaled to unit diagonal for
-    accuracy (the states of one error model differ by twenty orders of
-    magnitude), eigen-factorised, eigenvalues below ``n·eps`` of the largest
-    dropped, and definiteness judged on the matrix's own scale (a negative part
-    of norm up to τ = 1024·n·eps·‖cov‖₂ is rounding and dropped).
-
-    Parameters
-    ----------
-    cov : array_like, shape (n, n)
-        Symmetric positive semi-definite.
-    what : str
-        Label for error messages.
-
-    Returns
-    -------
-    numpy.ndarray, shape (n, r)
-        ``r`` is 0 for a zero matrix.
-
-    Raises
-    ------
-    NumericalError
-        If ``cov`` is not finite, not symmetric or not PSD within rounding.
-
-    Examples
-    --------
-    >>> l = noise_factor([[4.0, 2.0], [2.0, 1.0]])   # rank one
-    >>> l.shape, bool(np.allclose(l @ l.T, [[4, 2], [2, 1]]))
-    ((2, 1), True)
-    """
-    return psd_factor(cov, what=what)
-
-
-def source_key(name: str) -> int:
-    """The stable integer that keys a source's random streams: 64 bits of SHA-256 of its name."""
-    return int.from_bytes(hashlib.sha256(name.encode("utf-8")).digest()[:8], "little")
-
-
-def block_generator(seed: int, key: int, block: int) -> np.random.Generator:
-    """The generator of one source (``key``) and one block of runs."""
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(key, block))))
-
-
-# ----------------------------------------------------------------------------- simulation
-
-
-class _Simulated:
-    """One random source prepared for simulation: Φ and L per step length, L0, H."""
-
-    def __init__(self, system: SourceSystem, name: str):
-        if np.any(system.x0 != 0):
-            raise InputError(f"source {name!r}: a random source with a non-zero initial mean cannot be "
-                             "validated by the zero-mean χ² test", field="sources")
-        self.name = name
-        self.n = system.f.shape[0]
-        self.h = np.asarray(system.h, dtype=float)
-        self.l0 = system.initial_factor(what=f"source {name!r}: initial covariance")
-        self._disc = Discretizer(system.f, system.w)
-        self._steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
-
-    def step(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        hit = self._steps.get(dt)
-        if hit is None:
-            phi, qd = self._disc(dt)
-            hit = self._steps[dt] = (phi, noise_factor(qd, what=f"source {self.name!r}: process noise over {dt:g} s"))
-        return hit
-
-
-def _batches(runs: int, batch_runs: int) -> list[tuple[int, int, int]]:
-    """(first block, number of blocks, runs per block): full blocks in chunks, the partial block alone."""
-    full, rest = divmod(runs, BLOCK_RUNS)
-    per = max(1, batch_runs // BLOCK_RUNS)
-    out = [(b, min(per, full - b), BLOCK_RUNS) for b in range(0, full, per)]
-    if rest:
-        out.append((full, 1, rest))
-    return out
-
-
-def sample_mean_squares(systems: Sequence[SourceSystem], names: Sequence[str], times, *, runs: int, seed: int,
-                        batch_size: int = DEFAULT_BATCH_RUNS, progress: ProgressCallback | None = None,
-                        plan=None) -> tuple[np.ndarray, np.ndarray]:
-    """Simulate random sources and return the sample mean squares of their outputs.
-
-    Parameters
-    ----------
-    systems : sequence of SourceSystem
-        Random (zero-mean) sources, all with the same outputs.
-    names : sequence of str
-        Their names; each keys its random streams (:func:`source_key`).
-    times : array_like, shape (T,)
-        Output times, s.
-    runs : int
-        Number of realisations N.
-    seed : int
-        Root seed (>= 0).
-    batch_size : int
-        Runs simulated at once (rounded down to whole blocks, at least one);
-        only memory and speed depend on it, not the result.
-    progress : callable, optional
-        Called as ``progress(done, total)`` in run-steps (runs × times).
-    plan : errbudget.analysis.execution.Plan, optional
-        Where the seed blocks run (default here); summed in block order: the same bits anywhere.
-
-    Returns
-    -------
-    per_source : numpy.ndarray, shape (T, S, p)
-        :math:`\\frac1N\\sum_i y_{s,i}(t)^2`, rad².
-    summed : numpy.ndarray, shape (T, p)
-        The same for the run-by-run sum of all sources' outputs.
-    """
-    t = check_times(times)
-    _check_count(runs, "runs")
-    _check_count(seed, "seed", minimum=0)
-    _check_count(batch_size, "batch_size")
-    if len(systems) != len(names):
-        raise InputError(f"expected one name per system, found {len(names)} names for {len(systems)} systems",
-                         field="names")
-    if not systems:
-        raise InputError("expected at least one random source", field="systems")
-    steps = np.diff(np.concatenate([[0.0], t]))
-    sims = [_Simulated(s, n) for s, n in zip(systems, names)]     # input errors here, before any worker
-    if plan is not None and plan.parallel:
-        from .montecarlo_blocks import distributed_squares
-
-        acc = distributed_squares(systems, names, steps, seed, runs, plan, progress)
-    else:
-        acc = _serial_squares(sims, names, steps, seed, runs, batch_size, progress)
-    return acc[:, :-1, :] / runs, acc[:, -1, :] / runs
-
-
-def _serial_squares(sims, names, steps, seed, runs, batch_size, progress):
-    """Sums of squares (T, S + 1, p), block by block in block order, in this process (BLAS threads allowed:
-    the (n, n) x (n, 1024) products split over outputs, not over sums, so the bits are a worker's)."""
-    acc = np.zeros((steps.size, len(sims) + 1, sims[0].h.shape[0]))
-    total_work, done = runs * steps.size, 0
-
-    def add(k, squares):
-        for b in range(squares.shape[0]):
-            acc[k] += squares[b]
-
-    for first, count, size in _batches(runs, batch_size):
-        _simulate_batch(add, sims, [source_key(n) for n in names], steps, seed, first, count, size,
-                        progress=None if progress is None else
-                        (lambda k, base=done, c=count * size: progress(base + k * c, total_work)))
-        done += count * size * steps.size
-        if progress is not None:
-            progress(done, total_work)
-    return acc
-
-
-def _simulate_batch(sink, sims, keys, steps, seed, first, count, size, *, progress=None) -> None:
-    """Simulate blocks first … first + count - 1; ``sink(k, squares)`` gets each time's block sums of squares
-    (count, S + 1, p), the last of the S + 1 being the run-by-run sum of the sources."""
-    p = sims[0].h.shape[0]
-    squares = np.empty((count, len(sims) + 1, p))
-    states, gens = [], []
-    for sim, key in zip(sims, keys):
-        g = [block_generator(seed, key, first + b) for b in range(count)]
-        x = np.zeros((count, sim.n, size))
-        if sim.l0.shape[1]:
-            z = np.empty((count, sim.l0.shape[1], size))
-            for b in range(count):
-                g[b].standard_normal(out=z[b])
-            x += sim.l0 @ z                           # x0 = L0 z0
-        states.append(x)
-        gens.append(g)
-    report_every = max(1, steps.size // 100)
-    total = np.empty((count, p, size))
-    for k, dt in enumerate(steps):
-        total.fill(0.0)
-        for s, sim in enumerate(sims):
-            x = states[s]
-            if dt > 0:
-                phi, lq = sim.step(float(dt))
-                x = phi @ x                           # x_{k+1} = Phi x_k ...
-                if lq.shape[1]:
-                    z = np.empty((count, lq.shape[1], size))
-                    for b in range(count):
-                        gens[s][b].standard_normal(out=z[b])
-                    x += lq @ z                       # ... + L z_k,  L L' = Qd
-                states[s] = x
-            y = sim.h @ x                             # y = H x, (count, p, size)
-            total += y
-            squares[:, s, :] = np.sum(y * y, axis=-1)
-        squares[:, -1, :] = np.sum(total * total, axis=-1)
-        sink(k, squares)
-        if progress is not None and (k + 1) % report_every == 0 and k + 1 < steps.size:
-            progress(k + 1)
-
-
-def _check_count(value, name: str, *, minimum: int = 1) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise InputError(f"expected an integer >= {minimum}, found {value!r}", field=name)
-
 
 # ----------------------------------------------------------------------------- statistics
 

@@ -19,6 +19,9 @@ from .earth import EARTH_MODELS, WGS84_OMEGA, wgs84_values
 SOURCE_KINDS = ("deterministic", "random_constant", "white", "random_walk", "gauss_markov")
 #: Mechanisations.
 MECHANISATIONS = ("type1", "type2", "type1-3axis", "type2-3axis")
+#: The single-axis (report sections 3-4) and three-axis (section 5) mechanisations.
+SINGLE_AXIS = ("type1", "type2")
+THREE_AXIS = ("type1-3axis", "type2-3axis")
 
 
 @dataclass(frozen=True)

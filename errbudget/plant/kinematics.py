@@ -17,8 +17,7 @@ import numpy as np
 from .. import units
 from ..errors import InputError, ModelError
 from ..model.earth import meridian_radius, normal_gravity, prime_vertical_radius
-from ..model.parameters import Model
-from .mechanisation import SINGLE_AXIS
+from ..model.parameters import SINGLE_AXIS, Model
 
 
 #: Keys of the ``[motion]`` section: key -> (SI unit, meaning).

@@ -13,14 +13,14 @@ mechanisation      model                                       outputs
 from __future__ import annotations
 
 from ..errors import ModelError
-from ..model.parameters import MECHANISATIONS, Model
-# the channel registry, re-exported where callers have always found it
+# the mechanisation kinds (model/) and the channel registry, re-exported where callers have always found them
+from ..model.parameters import MECHANISATIONS, SINGLE_AXIS, THREE_AXIS, Model  # noqa: F401
 from .channels import ACTS_ON_UNITS, acts_on_axes  # noqa: F401
 
-SINGLE_AXIS = ("type1", "type2")
 #: Outputs whose error times the Earth radius is a position error (ε·r, m); ``azimuth`` is not one.
 POSITION_OUTPUTS = ("nav_error", "north", "east")
-THREE_AXIS = ("type1-3axis", "type2-3axis")
+
+
 def check_mechanisation(name: str) -> str:
     """Return ``name`` if it is a known mechanisation, else raise :class:`ModelError`."""
     if name not in MECHANISATIONS:

@@ -139,7 +139,7 @@ def main() -> None:
     parser.add_argument("--model", action="append", default=None, help="shipped model (default: all four)")
     args = parser.parse_args()
 
-    from errbudget.filtering.fixes import parse_fix
+    from errbudget.model.fixes import parse_fix
     from errbudget.filtering.run import run_filter
     from errbudget.model.modelfile import resolve
 

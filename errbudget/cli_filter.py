@@ -78,7 +78,7 @@ def _initial(m, velocity_sd):
 
 
 def _fixes_and_design(m, fix_texts, design_path, omit):
-    from .filtering.fixes import model_fixes, parse_fix
+    from .model.fixes import model_fixes, parse_fix
 
     if design_path is not None and omit:
         raise click.UsageError("--design and --design-omit exclude each other; give the design model one way")

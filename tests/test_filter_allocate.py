@@ -13,7 +13,7 @@ import pytest
 from clihelpers import run
 from errbudget.analysis.allocate import allocate
 from errbudget.filtering.allocation import filter_prediction
-from errbudget.filtering.fixes import parse_fix
+from errbudget.model.fixes import parse_fix
 from errbudget.filtering.run import run_filter
 from errbudget.model.requirements import parse_requirement
 from filter_oracle import FIX, SOURCES

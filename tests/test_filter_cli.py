@@ -168,7 +168,7 @@ def test_montecarlo_filter_verdict_names_the_record_of_a_fix():
 
     import numpy as np
 
-    from errbudget.filtering.fixes import parse_fix
+    from errbudget.model.fixes import parse_fix
     from errbudget.filtering.montecarlo import simulate_filter
     from errbudget.model.modelfile import resolve
     from errbudget.render.checks import montecarlo_verdict
@@ -184,7 +184,7 @@ def test_montecarlo_filter_against_the_belief_of_a_suboptimal_filter_fails():
     """The band has power: the suboptimal filter's *believed* RMS is not what the runs show."""
     import numpy as np
 
-    from errbudget.filtering.fixes import parse_fix
+    from errbudget.model.fixes import parse_fix
     from errbudget.filtering.montecarlo import simulate_filter
     from errbudget.filtering.run import run_filter
     from errbudget.model.modelfile import resolve

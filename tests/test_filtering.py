@@ -11,7 +11,7 @@ from hypothesis import given, settings, strategies as st
 
 from errbudget import units
 from errbudget.analysis.budget import run_budget
-from errbudget.filtering.fixes import parse_fix
+from errbudget.model.fixes import parse_fix
 from errbudget.filtering.run import run_filter
 from errbudget.model.modelfile import resolve
 from errbudget.plant.mechanisation import build_plant

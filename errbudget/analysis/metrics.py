@@ -75,7 +75,7 @@ class Metric:
         ``"rms"``, or ``"CEP50"``, ``"CEP95"``, ``"2DRMS"`` for ``horizontal``.
     filtered : bool
         ``"filtered …"``: the actual error of the filter with the model's ``[[fixes]]``
-        (:func:`errbudget.filtering.params.evaluate_filtered`) instead of the free-inertial budget.
+        (:func:`errbudget.filtering.metrics.evaluate_filtered`) instead of the free-inertial budget.
     label : str
         The column name, when the default one would be shared with another metric (:func:`distinct_names`).
     """
@@ -430,7 +430,7 @@ def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValu
 
     o = _output_index(model, metric.output)
     if metric.filtered:
-        from ..filtering.params import evaluate_filtered
+        from ..filtering.metrics import evaluate_filtered
 
         return evaluate_filtered(model, metric, step=step)
     if metric.kind == "peak":

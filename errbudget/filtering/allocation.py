@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 from ..analysis.allocation import ParamAllocation, Prediction
 from ..errors import InputError, RequirementError
 from ..model.parameters import Model
-from .fixes import model_fixes
+from ..model.fixes import model_fixes
 from .run import run_filter
 
 

@@ -40,7 +40,7 @@ import numpy as np
 from ..errors import NumericalError
 from ..stochastic.propagation import discrete_step
 from .design import DesignRun, Update
-from .fixes import measurement_radius
+from ..model.fixes import measurement_radius
 from .system import FilterSystem
 from .timeline import Timeline
 

@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import InputError
-from .fixes import Fix
+from ..model.fixes import Fix
 from .run import run_filter
 
 #: Output times per fix interval on which the peak is looked for.

@@ -24,7 +24,7 @@ from ..plant.mechanisation import build_plant
 from ..stochastic.propagation import discrete_step, psd_factor
 from .closedloop import reading_scales
 from .design import run_design
-from .fixes import model_fixes
+from ..model.fixes import model_fixes
 from .run import run_filter
 from .system import build_system
 from .timeline import build_timeline

@@ -20,7 +20,7 @@ from ..plant.mechanisation import build_plant
 from ..stochastic.propagation import check_stable_for_noise, single_thread
 from .closedloop import ClosedLoop, closed_loop, propagations, reading_scales
 from .design import run_design
-from .fixes import Fix, model_fixes
+from ..model.fixes import Fix, model_fixes
 from .system import build_system, state_map
 from .timeline import build_timeline
 
@@ -135,7 +135,7 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     Examples
     --------
     >>> from errbudget.model.modelfile import load_default
-    >>> from errbudget.filtering.fixes import parse_fix
+    >>> from errbudget.model.fixes import parse_fix
     >>> r = run_filter(load_default(), [3600.0], fixes=[parse_fix("nav_error 100 m every 30 min")])
     >>> r.phases
     ('before', 'after', 'before', 'after')

@@ -65,7 +65,7 @@ def build_timeline(times, fixes) -> Timeline:
     times : array_like
         Requested output times, s, strictly increasing, >= 0.
     fixes : sequence of Fix
-        Fix series (:class:`errbudget.filtering.fixes.Fix`).
+        Fix series (:class:`errbudget.model.fixes.Fix`).
     """
     t = check_times(times)
     until = float(t[-1])

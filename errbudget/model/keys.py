@@ -20,8 +20,9 @@ Keys
     The vehicle's ``[motion]`` of a three-axis model (m/s, deg, m; at rest when the file has none):
     a sweep over speed or course rebuilds the plant at each point.
 ``fixes.interval`` / ``fixes.sd`` (or ``fixes[i].…``)
-    A ``[[fixes]]`` entry's interval (s) or noise SD (its unit as written); handled by
-    :mod:`errbudget.filtering.params`.
+    A ``[[fixes]]`` entry's interval (s) or noise SD (its unit as written), the model's only entry
+    or entry *i* (:mod:`errbudget.model.fixes`). A fix whose start was one interval keeps starting
+    one interval after t = 0 when the interval changes.
 
 A changed float-torque magnitude given as a torque (N m) is divided by the
 gyro's angular momentum H, as the model file does; changing ``gyro.angular_momentum``
@@ -31,11 +32,14 @@ afterwards does not convert sources already loaded.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, replace
 
 from .. import units
 from ..errors import InputError
 from .earth import WGS84_DERIVED
+from .fixes import FIX_KEYS, SD_ANGLE, SD_LENGTH, model_fixes
+from .schema import check_value
 from .parameters import Model
 
 #: Display units that differ from the schema's SI unit.
@@ -114,8 +118,6 @@ def parameter_keys(model: Model) -> tuple[str, ...]:
         if s.kind == "gauss_markov":
             keys.append(f"sources.{s.name}.correlation_time")
     if model.extra.get("fixes"):
-        from ..filtering.params import fix_keys
-
         keys += fix_keys(model)
     return tuple(keys)
 
@@ -136,8 +138,6 @@ def resolve_key(model: Model, key: str) -> ParamKey:
     """
     text = " ".join(str(key).split())
     if text.startswith("fixes"):
-        from ..filtering.params import fix_key
-
         return fix_key(model, text)
     if text.startswith("sources."):
         for fld in ("value", "correlation_time"):
@@ -190,8 +190,6 @@ def resolve_key(model: Model, key: str) -> ParamKey:
 def get_value(model: Model, pk: ParamKey) -> float:
     """The parameter's current value, SI (``nan`` for an unset optional field such as ``gyro.float_spring``)."""
     if pk.section == "fixes":
-        from ..filtering.params import fix_value
-
         return fix_value(model, pk)
     if pk.section == "sources":
         value = getattr(model.source(pk.name), pk.field)
@@ -222,8 +220,6 @@ def parse_value(model: Model, pk: ParamKey, text) -> float:
 
     raw = text.strip() if isinstance(text, str) else text
     if pk.section == "fixes":
-        from ..filtering.params import parse_fix_value
-
         return parse_fix_value(model, pk, raw)
     if pk.section == "sources" and pk.field == "value":
         source = model.source(pk.name)
@@ -281,8 +277,6 @@ def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
     from .modelfile import SOURCE_KEYS, check_source_value, check_value
 
     if pk.section == "fixes":
-        from ..filtering.params import with_fix_value
-
         return with_fix_value(model, pk, value, check=check)
     if pk.section == "sources":
         source = model.source(pk.name)
@@ -369,3 +363,77 @@ def parse_vary(model: Model, text: str) -> Vary:
     if not parts:
         raise InputError(f"expected at least one value after '=', found {text!r}", field=pk.key)
     return Vary(pk, tuple(parse_value(model, pk, p) for p in parts))
+
+
+# ----------------------------------------------------------------------------- [[fixes]] keys
+
+_KEY = re.compile(r"^fixes(?:\[(?P<index>\d+)\])?\.(?P<field>interval|sd)$")
+
+
+def fix_key(model, text: str):
+    """The :class:`errbudget.model.keys.ParamKey` of ``fixes[.i].interval|sd`` (``name`` = the index).
+
+    Raises
+    ------
+    InputError
+        If the model has no such fix, or several fixes and no index.
+    """
+    m = _KEY.match(text)
+    fixes = model_fixes(model)
+    if m is None:
+        raise InputError("expected fixes.interval, fixes.sd, fixes[i].interval or fixes[i].sd", field=text)
+    if not fixes:
+        raise InputError(f"model {model.name!r} has no [[fixes]]", field=text)
+    if m["index"] is None and len(fixes) > 1:
+        raise InputError(f"the model has {len(fixes)} [[fixes]]; name one, e.g. fixes[0].{m['field']}", field=text)
+    i = int(m["index"] or 0)
+    if i >= len(fixes):
+        raise InputError(f"expected an index below {len(fixes)}, found {i}", field=text)
+    fix = fixes[i]
+    if m["field"] == "interval":
+        return ParamKey(text, "fixes", str(i), "interval", ("s",), "s", 1.0)
+    return ParamKey(text, "fixes", str(i), "sd", ("m",) if fix.sd_is_length else ("rad",), fix.sd_unit,
+                    fix.sd_scale)
+
+
+def fix_keys(model) -> tuple[str, ...]:
+    """The fix keys of ``model`` (for the list of parameters)."""
+    fixes = model_fixes(model)
+    if len(fixes) == 1:
+        return ("fixes.interval", "fixes.sd")
+    return tuple(f"fixes[{i}].{f}" for i in range(len(fixes)) for f in ("interval", "sd"))
+
+
+def fix_value(model, pk) -> float:
+    """The parameter's current SI value."""
+    return float(getattr(model_fixes(model)[int(pk.name)], pk.field))
+
+
+def _check_fix(pk, value: float, found=None) -> None:
+    if pk.field == "interval":
+        check_value(FIX_KEYS["interval"], value, pk.key, found=found)
+    else:
+        check_value(SD_LENGTH if pk.si_units == ("m",) else SD_ANGLE, value, pk.key, found=found)
+
+
+def parse_fix_value(model, pk, text) -> float:
+    """A value for ``pk`` (``"45 min"``, ``"30 m"``) → SI, checked against the fix's ranges."""
+    raw = text.strip() if isinstance(text, str) else text
+    value = units.parse(raw, pk.si_units, field=pk.key)[0]
+    _check_fix(pk, value, found=raw)
+    return value
+
+
+def with_fix_value(model, pk, value: float, *, check: bool = True):
+    """A copy of ``model`` with the fix parameter set to ``value`` (SI)."""
+    if check:
+        _check_fix(pk, value)
+    fixes = list(model_fixes(model))
+    i = int(pk.name)
+    fix = fixes[i]
+    if pk.field == "interval":
+        start = value if fix.start == fix.interval else fix.start
+        fixes[i] = replace(fix, interval=value, start=start)
+    else:
+        fixes[i] = replace(fix, sd=value)
+    return replace(model, extra={**model.extra, "fixes": tuple(fixes)})

@@ -41,7 +41,7 @@ SECTION_PARSERS: dict[str, str] = {
     "alignment": "errbudget.alignment:parse_alignment",
     "requirements": "errbudget.model.requirements:parse_requirements_section",
     "motion": "errbudget.plant.threeaxis:parse_motion",
-    "fixes": "errbudget.filtering.fixes:parse_fixes_section",
+    "fixes": "errbudget.model.fixes:parse_fixes_section",
 }
 
 TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)

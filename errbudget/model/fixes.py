@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import units
 from ..errors import InputError, ModelError
-from ..model.schema import Key, check_value
+from .schema import Key, check_value
 from ..plant.mechanisation import POSITION_OUTPUTS
 
 #: Outputs a fix may measure (their model must have them).

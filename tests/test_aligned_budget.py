@@ -104,3 +104,25 @@ def test_g_sensitive_drift_is_joint_like_the_drift_it_gives_at_rest(mechanisatio
         assert ic.correlated and "g" in ic.correlated
         rows.append(run_budget(m, TIMES, initial_condition=ic).total_rms)
     np.testing.assert_allclose(rows[0], rows[1], rtol=1e-9, atol=1e-18)
+
+
+def test_g_sensitive_drift_on_a_force_axis_without_force_at_rest_is_independent():
+    """A g-drift on the east force axis (f_y = 0 at rest: the specific force lies in the meridian plane)
+    gives no drift during the alignment: the residual is that of the model without it, and the g-drift is
+    not among the correlated sources (it exited 3, a division by f_y = 0)."""
+    from errbudget.model.parameters import Source
+    from modelhelpers import make
+
+    base = make("type2-3axis", [{"name": "bias z", "acts_on": "float_torque", "axis": "z", "kind": "random_constant",
+                                 "value": "0.003 deg/h"}])
+    k = 0.05 * np.pi / 180 / 3600 / 9.80665
+    g_model = base.with_sources([*base.sources, Source("g", "gyro_g_drift", "random_constant", k, axis="y",
+                                                       force_axis="y")])
+    (_, ic_g), (_, ic) = budget_initial_condition(g_model), budget_initial_condition(base)
+    assert "g" not in ic_g.correlated and ic_g.correlated == ic.correlated
+    np.testing.assert_array_equal(ic_g.cov, ic.cov)
+    joint = "initial misalignment (joint with 1 correlated bias)"
+    r = run_budget(g_model, TIMES, initial_condition=ic_g)
+    assert r.contribution(joint).rms == pytest.approx(
+        run_budget(base, TIMES, initial_condition=ic).contribution(joint).rms, rel=1e-12)
+    assert r.contribution("g").rms == pytest.approx(run_budget(g_model, TIMES).contribution("g").rms, rel=1e-12)

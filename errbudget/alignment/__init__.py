@@ -295,8 +295,11 @@ def budget_initial_condition(model):
     mgh = model.pendulum.unbalance * model.earth.gravity
     by_name = {s.name: s for s in model.sources}
     keep, correlated, scales = [0, 1, 2], [], []
+    force = specific_force(model)
     for i in range(3, len(names)):
         src = by_name.get(names[i])
+        if src is not None and src.acts_on == "gyro_g_drift" and force["xyz".index(src.force_axis or "z")] == 0.0:
+            continue   # its drift k f_j is zero at rest: it limits no alignment and is independent of it
         if src is not None and src.kind in ("random_constant", "gauss_markov"):
             keep.append(i)
             correlated.append(names[i])
@@ -307,7 +310,7 @@ def budget_initial_condition(model):
             if channels[i].startswith("tilt_bias"):
                 scales.append(mgh)
             elif src.acts_on == "gyro_g_drift":
-                scales.append(1.0 / float(specific_force(model)["xyz".index(src.force_axis or "z")]))
+                scales.append(1.0 / float(force["xyz".index(src.force_axis or "z")]))
             else:
                 scales.append(1.0)
     cov = p[np.ix_(keep, keep)]

@@ -15,7 +15,7 @@ import traceback
 
 import click
 
-from .cli_ci import (MODEL_ARG, emit, emit_document, error_line, grid_options, load_model, note,
+from .cli_ci import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, load_model, note,
                      output_options, output_times, parse_times, progress_bar, set_verbosity, step,
                      suffix_sets_format)
 from .errors import ErrbudgetError
@@ -233,10 +233,7 @@ def align(model, duration, method, fmt, output, plot_path):
     from .alignment import alignment_json, run_alignment
     from .render.alignment import render_alignment
 
-    if plot_path:
-        from .render.plot import plot_format
-
-        plot_format(plot_path)   # a bad suffix fails before any work
+    check_plot(plot_path, output)
 
     seconds = None
     if duration is not None:
@@ -244,11 +241,11 @@ def align(model, duration, method, fmt, output, plot_path):
         seconds = times[0] if times else None
     m = load_model(model)
     result = run_alignment(m, method=method, duration=seconds)
-    emit_document(fmt, output, m, render=lambda f: render_alignment(result, f), json_doc=lambda: alignment_json(result))
     if plot_path:
         from .render.alignment_plot import plot_alignment
 
         plot_alignment(result, plot_path)
+    emit_document(fmt, output, m, render=lambda f: render_alignment(result, f), json_doc=lambda: alignment_json(result))
 
 
 #: Monte Carlo work (runs × output times) above which a progress bar is shown on stderr.
@@ -385,6 +382,7 @@ def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
     from .instruments.records import analyse_record
     from .render.allan import allan_json, allan_markdown, allan_plot, render_toml
 
+    check_plot(plot_path, output)
     result = analyse_record(record, sample_rate=sample_rate, acts_on=acts_on, name_prefix=name_prefix)
     text = {"toml": lambda: render_toml(result.sources), "md": lambda: allan_markdown(result),
             "json": lambda: allan_json(result)}[fmt]()

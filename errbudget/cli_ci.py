@@ -104,6 +104,31 @@ def error_line(exc: BaseException) -> str:
     return exc.one_line() if hasattr(exc, "one_line") else " ".join(str(exc).split())
 
 
+def check_plot(plot_path: str | None, output: str | None) -> None:
+    """``--plot FILE`` beside ``-o FILE``, checked before any work, so that neither is written alone:
+    a .png or .svg suffix, an existing folder for each, and two different files.
+
+    Raises
+    ------
+    click.UsageError
+        When ``-o`` and ``--plot`` name the same file.
+    InputError
+        For a bad suffix or a missing folder (exit 2).
+    """
+    if plot_path is None:
+        return
+    from .render.plot import plot_format
+
+    plot_format(plot_path, field="--plot")
+    files = {"--plot": plot_path, **({"output": output} if output not in (None, "-") else {})}
+    if len({os.path.realpath(f) for f in files.values()}) < len(files):
+        raise click.UsageError(f"-o and --plot name the same file {plot_path!r}: give two files")
+    for field, path in files.items():
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise InputError(f"cannot write {path!r} (no folder {folder!r})", field=field)
+
+
 def emit(text: str, output: str | None) -> None:
     """Write command output to ``-o FILE`` (atomically) or stdout."""
 
@@ -188,8 +213,8 @@ def format_for_output(fmt: str | None, output: str | None, formats) -> str | Non
     (:data:`SUFFIX_FORMATS`), else the default ``fmt``.
 
     Usage errors (exit 2), raised before any work is done, so that a file named ``.csv`` holds CSV:
-    a suffix naming another of the command's ``formats`` than ``--format`` (``--format md -o
-    day.csv``), and, without ``--format``, a suffix naming a format the command does not write
+    a suffix naming another format than ``--format`` (``--format md -o day.csv``, ``--format json
+    -o b.toml``), and, without ``--format``, a suffix naming a format the command does not write
     (``gate -o gate.csv``). Other suffixes (``.txt``, none) take ``--format`` or the default.
     """
     named = SUFFIX_FORMATS.get(pathlib.PurePath(output).suffix.lower()) if output not in (None, "-") else None
@@ -197,10 +222,11 @@ def format_for_output(fmt: str | None, output: str | None, formats) -> str | Non
         return fmt
     ctx = click.get_current_context(silent=True)
     given = ctx is not None and ctx.get_parameter_source("fmt") not in (None, ParameterSource.DEFAULT)
+    if given and fmt != named:
+        fix = f"give --format {named}, or" if named in formats else "give"
+        raise click.UsageError(f"--format {fmt} but -o {output} names a .{named} file: {fix} a FILE that does not "
+                               f"end in .{named}")
     if named in formats:
-        if given and fmt != named:
-            raise click.UsageError(f"--format {fmt} but -o {output} names a .{named} file: give --format {named}, "
-                                   f"or a FILE that does not end in .{named}")
         return named
     if given:
         return fmt

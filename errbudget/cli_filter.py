@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import click
 
-from .cli_ci import (MODEL_ARG, emit_document, grid_options, load_model, output_options, output_times,
+from .cli_ci import (MODEL_ARG, check_plot, emit_document, grid_options, load_model, output_options, output_times,
                      progress_bar)
 
 
@@ -52,10 +52,7 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     from .filtering.run import run_filter
     from .render.filter import filter_json, filter_sheets, plot_filter, render_filter
 
-    if plot_path is not None:
-        from .render.plot import plot_format
-
-        plot_format(plot_path)                     # a bad suffix fails before any computing
+    check_plot(plot_path, output)                  # before any computing
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)

@@ -63,8 +63,43 @@ def test_xlsx_and_toml_suffixes(tmp_path):
                                  "ending in .md, .json (or --format)"),
     (["align", "-o", "a.xlsx"], "-o a.xlsx names a .xlsx file, which this command does not write"),
     (["budget", "-o", "b.toml"], "-o b.toml names a .toml file, which this command does not write"),
+    # --format given, and a suffix naming a format the command does not write: refused too (wrote JSON to b.toml)
+    (["budget", "--at", "1h", "--format", "json", "-o", "b.toml"],
+     "--format json but -o b.toml names a .toml file: give a FILE that does not end in .toml"),
+    (["tables", "--table", "1.1", "--format", "md", "-o", "t.json"], "--format md but -o t.json names a .json file"),
+    (["align", "--format", "csv", "-o", "a.xlsx"], "--format csv but -o a.xlsx names a .xlsx file"),
+    (["gate", "--format", "md", "-o", "g.csv"], "--format md but -o g.csv names a .csv file"),
 ])
 def test_contradicting_suffix_is_refused_before_any_work(args, message, tmp_path):
     r = run(*args, cwd=tmp_path)
     assert r.returncode == 2 and r.stdout == "" and message in r.stderr, r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+# each command that takes --plot beside -o, with cheap arguments (allan: a white-noise Allan deviation)
+PLOTTING = {
+    "align": ["align", "--duration", "2min"],
+    "filter": ["filter", "--fix", "nav_error 100 m every 30 min", "--at", "1h"],
+    "allan": ["allan", "adev.csv"],
+}
+
+
+@pytest.mark.parametrize("name", PLOTTING)
+def test_plot_beside_output_fails_before_either_is_written(name, tmp_path):
+    """--plot into a missing folder, --plot naming the -o file, or -o into a missing folder: exit 2 before any
+    work, neither file written, the option named (align wrote its document, then failed on the plot)."""
+    (tmp_path / "adev.csv").write_text("tau [s],adev [deg/h]\n" + "".join(f"{t},{0.12 / t ** 0.5!r}\n"
+                                                                        for t in (1, 2, 4, 8, 16, 32, 64, 128)))
+    before = sorted(tmp_path.iterdir())
+    args = PLOTTING[name]
+    cases = [(["-o", "out.md", "--plot", "missing/p.png"], "errbudget: --plot: cannot write 'missing/p.png' (no folder"),
+             (["-o", "same.svg", "--plot", "same.svg"], "-o and --plot name the same file 'same.svg'"),
+             (["-o", "missing/out.md", "--plot", "p.png"], "errbudget: output: cannot write 'missing/out.md' (no folder"),
+             (["-o", "out.md", "--plot", "p.pdf"], "errbudget: --plot: expected a file ending in .png or .svg")]
+    for extra, message in cases:
+        r = run(*args, *extra, cwd=tmp_path)
+        assert r.returncode == 2 and r.stdout == "" and message in r.stderr, (extra, r.stderr)
+        assert sorted(tmp_path.iterdir()) == before, extra
+    r = run(*args, "-o", "out.md", "--plot", "p.png", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "out.md").stat().st_size > 0 and (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"

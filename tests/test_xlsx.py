@@ -204,7 +204,7 @@ def test_same_result_same_bytes(tmp_path):
 
 
 def test_xlsx_refuses_to_overwrite_the_model(tmp_path):
-    model = tmp_path / "m.toml"
+    model = tmp_path / "m.ins"   # a suffix naming no format (a .toml FILE is refused by the suffix rule first)
     model.write_text((ROOT / "models" / "type1-paper.toml").read_text())
     r = run("budget", model, "--format", "xlsx", "-o", model)
     assert r.returncode == 2 and "input of this command" in r.stderr

@@ -33,17 +33,17 @@ _METADATA = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
 DEFAULT_POINTS = 480
 
 
-def plot_format(path) -> str:
+def plot_format(path, *, field: str = "output") -> str:
     """``"png"`` or ``"svg"`` from the file suffix.
 
     Raises
     ------
     InputError
-        For any other suffix.
+        For any other suffix (naming ``field``, the option that gave the path).
     """
     suffix = pathlib.Path(str(path)).suffix.lower()
     if suffix not in FORMATS:
-        raise InputError(f"expected a file ending in .png or .svg, found {str(path)!r}", field="output")
+        raise InputError(f"expected a file ending in .png or .svg, found {str(path)!r}", field=field)
     return FORMATS[suffix]
 
 

@@ -254,15 +254,14 @@ def test_output_through_a_symlink(tmp_path):
 
 @pytest.mark.parametrize("via", ["same", "symlink", "hardlink"])
 def test_output_onto_the_model_file_is_refused(tmp_path, via):
-    model = tmp_path / "m.toml"
+    model = tmp_path / "m.ins"   # a suffix that names no format: the suffix rule would refuse a .toml first
     model.write_text((ROOT / "models" / "type1-paper.toml").read_text())
     before = model.read_bytes()
-    out = {"same": model, "symlink": tmp_path / "s.toml", "hardlink": tmp_path / "h.toml"}[via]
+    out = {"same": model, "symlink": tmp_path / "s.ins", "hardlink": tmp_path / "h.ins"}[via]
     if via == "symlink":
         out.symlink_to(model)
     elif via == "hardlink":
         os.link(model, out)
-    # (--format given: without it, a .toml FILE is refused earlier, as a format budget does not write)
     r = invoke("budget", str(model), "--format", "md", "-o", str(out))
     assert r.exit_code == 2
     assert r.stderr == (f"errbudget: output: cannot write {str(out)!r}: it is an input of this command "
@@ -491,3 +490,31 @@ def test_report_refuses_the_current_folder(tmp_path, monkeypatch):
     r = invoke("report", "--out-dir", ".")
     assert r.exit_code == 2
     assert r.stderr.startswith("errbudget: out-dir: expected a folder of its own for the report, found '.'")
+
+
+def test_sweep_work_counts_a_filtered_metric_by_its_filter_times(tmp_path):
+    """A filtered peak runs the filter on its own grid (16 points a fix interval, at least every 5 s) and through
+    every fix, at each grid point: it was counted as a fast peak grid (1/50), and 400 points of a day with fixes
+    every minute (about 24 minutes) passed. Counted by hand: grid times + 3 per fix, each 1/15 of a time."""
+    from errbudget.analysis.cost import MAX_SWEEP_WORK, check_sweep, state_count, sweep_work
+    from errbudget.model.modelfile import resolve
+
+    path = tmp_path / "fixed.toml"
+    path.write_text((ROOT / "models" / "type2-3axis.toml").read_text()
+                    + '\n[[fixes]]\noutputs = ["north", "east"]\nsd = "50 m"\ninterval = "1 min"\n')
+    model = resolve(str(path))
+    states = state_count(model)
+    grid = 24 * 720 + 10               # every 5 s (1 min / 16 is shorter) over 0..24 h, 9 early points and 24 h
+    varies = ["tuning.mistuning=0,1e-3", "sources.gyro bias z (down).value=0.01 deg/h,0.02 deg/h"]
+    work, how, option = sweep_work(model, varies, ["filtered peak north over 0..24 h", "north @ 1 h"])
+    filt = grid + 3 * 1440                               # fixes at 1, 2, ... 1440 min
+    assert work == pytest.approx(2 * 1 * states + 4 * filt / 15 * states, rel=1e-12)
+    assert how == (f"2 plant points (of 4 grid points) x 1 metric times x {states} states + 4 grid points x "
+                   f"(0 + {filt} filter times / 15) metric times x {states} states") and option == "--metric"
+    # the fix interval swept: the mean over its values (1 min: 1440 fixes to 24 h; 10 min: 144)
+    work, _, _ = sweep_work(model, ["fixes.interval=1 min,10 min"], ["filtered north @ 24 h"])
+    assert work == pytest.approx(2 * (1 + 3 * (1440 + 144) / 2) / 15 * states, rel=1e-12)
+    with pytest.raises(InputError, match="400 grid points x"):
+        check_sweep(model, [f"tuning.mistuning={','.join(str(i * 1e-6) for i in range(400))}"],
+                    ["filtered peak north over 0..24 h"])
+    assert work < MAX_SWEEP_WORK

@@ -13,7 +13,9 @@ one source's error model advanced over one output time, in one run.
   :func:`errbudget.analysis.metrics.peak_grid`). A general time is a covariance
   propagation, about 2 × 10⁴ state-times a second on one core; a search grid is
   uniform and propagates as sums of squared responses, fifty times faster (about
-  10⁶), so each of its times counts :data:`PEAK_GRID_WEIGHT` = 1/50 of a time.
+  10⁶), so each of its times counts :data:`PEAK_GRID_WEIGHT` = 1/50 of a time. A metric
+  that is no scaling (horizontal, ``filtered …``) is counted at every grid point; a filtered
+  one in filter times (:func:`filtered_times`), each :data:`FILTER_WEIGHT` = 1/15 of a time.
   :data:`MAX_SWEEP_WORK` is then about ten minutes whatever the metrics. A plant
   point is a grid point up to source magnitudes: points that differ only in
   ``sources.<name>.value`` are scalings of one propagation and add only their
@@ -66,6 +68,16 @@ MAX_PEAK_GRID = 5e7
 #: on the 2-core development machine, busy, over the shipped kinds of model and windows of 20 min to 24 h:
 #: the estimates of such sweeps are then 1.2-2 times their measured one-core time).
 PEAK_SECONDS = 0.15
+#: One-core rate of a fix-aided filter run (``filtered …`` metrics), state-times per second, a fix counting
+#: :data:`FIX_TIME_WEIGHT` times (measured 2.9e5 on a 61-state type2-3axis model with fixes every 1 min to
+#: 1 h, windows of 1-24 h: the estimates are then 0.7-1.1 times the measured time, above a fixed 5 ms).
+FILTER_RATE = 3e5
+#: Filter times one fix costs (its measurement update and the records before and after it).
+FIX_TIME_WEIGHT = 3
+#: What one filter time counts in the sweep work, in general metric times.
+FILTER_WEIGHT = SWEEP_RATE / FILTER_RATE
+#: One-core seconds of one filtered metric at one grid point beside its times (the design run's set-up).
+FILTER_SECONDS = 0.005
 #: One-core seconds of refining one peak at one scaled grid point (measured about 2 ms: the sources' states
 #: at the window are shared by every scaling).
 SCALED_PEAK_SECONDS = 0.005
@@ -91,6 +103,34 @@ def montecarlo_work(model, times, runs: int, *, initial_condition=None) -> tuple
     return float(runs) * n_times * states, f"{runs} runs x {n_times} times x {states} states"
 
 
+def filtered_times(model, metric, step: float | None = None) -> float:
+    """What one ``filtered …`` metric costs in filter times: the times its filter is run on (a peak's
+    grid of :data:`errbudget.filtering.interval.PEAK_POINTS` per fix interval, else one) plus
+    :data:`FIX_TIME_WEIGHT` for each fix up to its end (a fix is a measurement update and two records)."""
+    from ..filtering.interval import PEAK_POINTS
+    from ..model.fixes import model_fixes
+    from .metrics import DEFAULT_STEP, peak_grid
+
+    fixes = model_fixes(model)
+    if not fixes:
+        return 1.0      # refused when evaluated (a filtered metric needs [[fixes]])
+    grid = 1
+    if metric.kind == "peak":
+        step = DEFAULT_STEP if step is None else step
+        grid = len(peak_grid(metric.start, metric.stop, max(step, min(f.interval for f in fixes) / PEAK_POINTS)))
+    count = sum(math.floor((metric.stop - f.start) / f.interval) + 1 for f in fixes if f.start <= metric.stop)
+    return grid + FIX_TIME_WEIGHT * count
+
+
+def _filtered_mean(model, varies, metric) -> float:
+    """:func:`filtered_times` of ``metric``: the mean over the values of the swept fix intervals, if any."""
+    from ..model.keys import with_values
+
+    counts = [filtered_times(with_values(model, [(v.key, x)], check=False), metric)
+              for v in varies if v.key.section == "fixes" and v.key.field == "interval" for x in v.values]
+    return sum(counts) / len(counts) if counts else filtered_times(model, metric)
+
+
 def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     """The sweep work in state-times, how it was counted, and the option that dominates it.
 
@@ -98,29 +138,44 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     propagated once on every metric time, a peak's search-grid time counting
     :data:`PEAK_GRID_WEIGHT`; grid points that differ from it only in source magnitudes are
     scalings (:mod:`errbudget.analysis.sweep_points`) and cost a peak refinement each, counted as
-    :data:`PEAK_REFINE_TIMES` state-times per state and peak metric.
+    :data:`PEAK_REFINE_TIMES` state-times per state and peak metric. A metric that is no scaling
+    (horizontal, filtered) is evaluated at every grid point; a filtered one's times
+    (:func:`filtered_times`) count :data:`FILTER_WEIGHT` each.
     """
     from ..model.keys import parse_vary
     from .metrics import parse_metric, peak_grid
-    from .sweep_points import is_magnitude
+    from .sweep_points import is_magnitude, scales
 
     varies = tuple(parse_vary(model, v) if isinstance(v, str) else v for v in varies)
     metrics = tuple(parse_metric(m) if isinstance(m, str) else m for m in metrics)
     points = math.prod(len(v.values) for v in varies)
     plants = math.prod(len(v.values) for v in varies if not is_magnitude(v, model))
-    at_times = sum(m.kind != "peak" for m in metrics)
-    grid_times = sum(len(peak_grid(m.start, m.stop)) for m in metrics if m.kind == "peak")
-    times = at_times + PEAK_GRID_WEIGHT * grid_times
-    peaks = sum(m.kind == "peak" for m in metrics)
     states = state_count(model)
-    option = "--metric" if times > points else "--vary"
-    work = float(plants) * times * states
-    counted = (f"{at_times} metric times" if not grid_times else
-               f"({at_times} + {grid_times} peak-grid times / {1 / PEAK_GRID_WEIGHT:g}) metric times")
+
+    def counted(group) -> tuple[float, str]:
+        at = sum(m.kind != "peak" and not m.filtered for m in group)
+        grid = sum(len(peak_grid(m.start, m.stop)) for m in group if m.kind == "peak" and not m.filtered)
+        filt = sum(_filtered_mean(model, varies, m) for m in group if m.filtered)
+        terms = [f"{at}"] + ([f"{grid} peak-grid times / {1 / PEAK_GRID_WEIGHT:g}"] if grid else []) + (
+            [f"{filt:.6g} filter times / {1 / FILTER_WEIGHT:g}"] if filt else [])
+        text = f"{at} metric times" if len(terms) == 1 else f"({' + '.join(terms)}) metric times"
+        return at + PEAK_GRID_WEIGHT * grid + FILTER_WEIGHT * filt, text
+
+    groups = [(plants, "plant points", [m for m in metrics if scales(m)]),
+              (points, "grid points", [m for m in metrics if not scales(m)])]
     if plants == points:
-        how = f"{points} grid points x {counted} x {states} states"
-    else:
-        how = f"{plants} plant points (of {points} grid points) x {counted} x {states} states"
+        groups = [(points, "grid points", list(metrics))]
+    work, parts, times = 0.0, [], 0.0
+    for n, name, group in groups:
+        if group:
+            t, text = counted(group)
+            times += t
+            work += float(n) * t * states
+            of = f" (of {points} grid points)" if name == "plant points" else ""
+            parts.append(f"{n} {name}{of} x {text} x {states} states")
+    how = " + ".join(parts)
+    option = "--metric" if times > points else "--vary"
+    peaks = sum(m.kind == "peak" and scales(m) for m in metrics)
     if peaks and points > plants:
         work += float(points - plants) * peaks * PEAK_REFINE_TIMES * states
         how += f" + {points - plants} scaled points x {peaks} peaks x {PEAK_REFINE_TIMES} refinement times x {states} states"
@@ -157,19 +212,29 @@ def sweep_seconds(job) -> float:
     With P plant points, N grid points and S states: each plant point costs
     :data:`PLANT_SECONDS`, its ``@`` times at :data:`SWEEP_RATE` and its peak search grids at
     :data:`PEAK_GRID_RATE` (state-times), and :data:`PEAK_SECONDS` per peak metric; each scaled
-    point :data:`SCALED_PEAK_SECONDS` per peak metric; each grid point :data:`POINT_SECONDS`.
+    point :data:`SCALED_PEAK_SECONDS` per peak metric; each grid point :data:`POINT_SECONDS`. A
+    metric that is no scaling (horizontal, filtered) costs as much at every grid point, a filtered
+    one its :func:`filtered_times` at :data:`FILTER_RATE` and :data:`FILTER_SECONDS`.
     """
     from .metrics import peak_grid
-    from .sweep_points import is_magnitude
+    from .sweep_points import is_magnitude, scales
 
     plants = math.prod(len(v.values) for v in job.varies if not is_magnitude(v, job.model))
     states = state_count(job.model)
-    peaks = [m for m in job.metrics if m.kind == "peak"]
-    at_times = len(job.metrics) - len(peaks)
-    grid_times = sum(len(peak_grid(m.start, m.stop, job.step)) for m in peaks)
-    per_plant = (PLANT_SECONDS + at_times * states / SWEEP_RATE + grid_times * states / PEAK_GRID_RATE
-                 + len(peaks) * PEAK_SECONDS)
-    return plants * per_plant + (job.size - plants) * len(peaks) * SCALED_PEAK_SECONDS + job.size * POINT_SECONDS
+
+    def seconds(m) -> float:
+        if m.filtered:
+            return FILTER_SECONDS + _filtered_mean(job.model, job.varies, m) * states / FILTER_RATE
+        if m.kind == "peak":
+            return len(peak_grid(m.start, m.stop, job.step)) * states / PEAK_GRID_RATE + PEAK_SECONDS
+        return states / SWEEP_RATE
+
+    scaling = [m for m in job.metrics if scales(m)]
+    own = [m for m in job.metrics if not scales(m)]
+    peaks = sum(m.kind == "peak" for m in scaling)
+    per_plant = PLANT_SECONDS + sum(seconds(m) for m in scaling) if scaling else 0.0
+    per_point = POINT_SECONDS + (PLANT_SECONDS + sum(seconds(m) for m in own) if own else 0.0)
+    return plants * per_plant + (job.size - plants) * peaks * SCALED_PEAK_SECONDS + job.size * per_point
 
 
 def montecarlo_seconds(work: float) -> float:

@@ -225,3 +225,17 @@ def test_motion_keys_are_three_axis_checked_and_not_allocated():
         parse_vary(three, "motion.height=0 m,200 km")
     with pytest.raises(InputError, match="not a component accuracy"):
         allocate_param(three, parse_requirement("north <= 1 nmi @ 1 h"), "motion.speed")
+
+
+def test_swept_latitude_gives_each_point_its_own_wgs84_radii():
+    """north/east metres at each swept latitude use that latitude's R_M and R_N (closed forms, WGS84 a and f):
+    they used the model's own latitude at every point."""
+    model = resolve("type1-3axis-wgs84")
+    res = run_sweep(model, ["earth.latitude=0 deg,45 deg,80 deg"], ["north @ 1 h", "east @ 1 h"], workers=1)
+    a, f = 6378137.0, 1 / 298.257223563
+    e2 = f * (2 - f)
+    for row in res.rows():
+        s2 = math.sin(math.radians(row["earth_latitude [deg]"])) ** 2
+        r_m, r_n = a * (1 - e2) / (1 - e2 * s2) ** 1.5, a / math.sqrt(1 - e2 * s2)
+        assert row["north_at_1_h_position [m]"] == pytest.approx(row["north_at_1_h [rad]"] * r_m, rel=1e-12)
+        assert row["east_at_1_h_position [m]"] == pytest.approx(row["east_at_1_h [rad]"] * r_n, rel=1e-12)

@@ -47,6 +47,8 @@ class SweepResult:
     radii : dict or None
         Metres per radian of each position output (:func:`errbudget.plant.kinematics.position_radii`:
         R_M north and R_N east on the WGS84 ellipsoid); None: ``radius`` for each.
+    point_radii : tuple of dict or None
+        The same at each point, when an ``earth.*`` key is swept (radius, latitude, ellipticity).
     """
 
     model: str
@@ -56,20 +58,19 @@ class SweepResult:
     values: tuple[tuple[MetricValue, ...], ...]
     radius: float
     radii: dict | None = None
+    point_radii: tuple | None = None
 
-    def _radius(self, point, output: str) -> float:
-        """Metres per radian of ``output`` at a grid point (``earth.radius`` may be one of the varied keys), m."""
-        for v, x in zip(self.varies, point):
-            if v.key.key == "earth.radius":
-                return float(x)
-        return float((self.radii or {}).get(output, self.radius))
+    def _radius(self, k: int, output: str) -> float:
+        """Metres per radian of ``output`` at grid point ``k`` of this result, m."""
+        radii = self.point_radii[k] if self.point_radii is not None else self.radii
+        return float((radii or {}).get(output, self.radius))
 
     def rows(self) -> list[dict]:
         """Rows with ``snake_case [unit]`` headers; parameters in their display units."""
         from .. import units
 
         out = []
-        for point, vals in zip(self.points, self.values):
+        for k, (point, vals) in enumerate(zip(self.points, self.values)):
             row = {v.column: display(v.key, x) for v, x in zip(self.varies, point)}
             for m, mv in zip(self.metrics, vals):
                 if m.unit == "m":       # a horizontal statistic (CEP50, CEP95, 2DRMS) is a length already
@@ -80,7 +81,7 @@ class SweepResult:
                 row[f"{m.name} [rad]"] = mv.value
                 row[f"{m.name} [arcsec]"] = units.convert(mv.value, "rad", "arcsec")
                 if m.output in POSITION_OUTPUTS:
-                    row[f"{m.name}_position [m]"] = mv.value * self._radius(point, m.output)
+                    row[f"{m.name}_position [m]"] = mv.value * self._radius(k, m.output)
                 if m.kind == "peak":
                     row[f"{m.name}_time [s]"] = mv.time
             out.append(row)
@@ -179,8 +180,13 @@ def sweep_chunks(job: SweepJob, *, plan: Plan | None = None, start: int = 0):
 def result_of(job: SweepJob, first: int, values) -> SweepResult:
     """The points ``first … first + len(values) - 1`` of ``job`` as a :class:`SweepResult`."""
     points = tuple(job.point(i) for i in range(first, first + len(values)))
+    point_radii = None
+    if any(v.key.section == "earth" for v in job.varies):   # the radii of each point's own Earth and latitude
+        point_radii = tuple(position_radii(with_values(job.model, [(v.key, x) for v, x in zip(job.varies, p)],
+                                                       check=False)) for p in points)
     return SweepResult(model=job.model.name, varies=job.varies, metrics=job.metrics, points=points,
-                       values=tuple(values), radius=job.model.earth.radius, radii=position_radii(job.model))
+                       values=tuple(values), radius=job.model.earth.radius, radii=position_radii(job.model),
+                       point_radii=point_radii)
 
 
 def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step: float | None = None,

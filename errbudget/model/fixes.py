@@ -15,8 +15,8 @@ and on the command line ``--fix "north,east 50 m every 1 h"``,
 
 A position output is an angle ε (rad) of the error model; the fix measures the
 position error ε·r, m, with r from :func:`measurement_radius` — the one place
-that turns an angular error into a length (a later change to the meridian and
-prime-vertical radii R_M, R_N of WGS84 is made there). Internally a fix is
+that turns an angular error into a length (the output's radius: ``earth.radius``
+on the sphere, R_M for north and R_N for east on the WGS84 ellipsoid). Internally a fix is
 stated in the output's own unit: the measured angle ε with the SD ``sd / r``
 (:meth:`Fix.sd_rad`).
 """

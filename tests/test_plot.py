@@ -146,3 +146,16 @@ def test_several_requirements_each_on_its_panel(monkeypatch, tmp_path):
     assert limits(fig.axes[4]) == pytest.approx({texts[3]: 4 * 1852.0})
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert all(any(label.startswith(f"requirement {t}") for label in legend) for t in texts)
+
+
+def test_requirements_differ_in_style_and_a_later_one_says_so(monkeypatch, tmp_path):
+    """Two requirements on one panel have different line styles; one whose time is after the plot's end has
+    no marker (it was clipped, or stretched a log axis) and says so in its label."""
+    monkeypatch.chdir(tmp_path)
+    early, late = parse_requirement("nav_error <= 1 nmi @ 1 h"), parse_requirement("nav_error <= 4 nmi @ 4 h")
+    fig, _ = _drawn(monkeypatch, resolve("type1-paper"), early, late, until=2 * 3600.0, points=20)
+    lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
+    first, second = lines[f"requirement {early.text}"], lines[f"requirement {late.text} (its time is after the plot's 2 h)"]
+    assert first.get_linestyle() != second.get_linestyle()
+    markers = [line for line in fig.axes[0].get_lines() if line.get_marker() == "v"]
+    assert [m.get_xdata()[0] for m in markers] == [1.0]

@@ -81,10 +81,11 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
             ax.plot(hours, _positive(y) if log else y, linewidth=1.2, label=label)
         total = result.total_rms[:, o] * arcsec
         ax.plot(hours, _positive(total) if log else total, color="black", linewidth=2.0, label="total (rss)")
-        for req in requirements:
+        for i, req in enumerate(requirements):
             if not req.horizontal and req.output == output:
                 limit = req.limit_rad(position_radius(result, output)) / req.sigma * arcsec
-                _requirement_line(ax, req, limit, " (limit / k)" if req.sigma != 1 else "")
+                _requirement_line(ax, req, limit, " (limit / k)" if req.sigma != 1 else "", index=i,
+                                  until=float(result.times[-1]))
         _time_axes(ax, hours, log, f"{output} RMS [arcsec]")
         if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
             scale = position_radius(result, output) / arcsec
@@ -94,9 +95,9 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
         values = np.asarray(values, dtype=float)
         ax.plot(hours, _positive(values) if log else values, color="black", linewidth=2.0,
                 label=f"total horizontal {stat}")
-        for req in requirements:
+        for i, req in enumerate(requirements):
             if req.horizontal and req.statistic == stat:
-                _requirement_line(ax, req, req.limit_at_time)
+                _requirement_line(ax, req, req.limit_at_time, index=i, until=float(result.times[-1]))
         _time_axes(ax, hours, log, f"horizontal {stat} [m]")
     legend = {}   # each label once, from whichever panel drew it (a requirement on the second output, say)
     for ax in axes:
@@ -108,11 +109,21 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
     return fig
 
 
-def _requirement_line(ax, requirement, limit: float, note: str = "") -> None:
-    """The requirement's limit as a dashed red line, and a marker at its time."""
-    ax.axhline(limit, color="red", linestyle="--", linewidth=1.2, label=f"requirement {requirement.text}{note}")
-    ax.plot([requirement.time / units.factor("h", "s")], [limit], marker="v", color="red", markersize=8,
-            linestyle="none")
+#: Line styles of the requirements, in order (one figure may draw several, the legend tells them apart).
+REQUIREMENT_STYLES = ("--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)))
+
+
+def _requirement_line(ax, requirement, limit: float, note: str = "", *, index: int = 0,
+                      until: float = float("inf")) -> None:
+    """The requirement's limit as a red line (style ``index`` of :data:`REQUIREMENT_STYLES`), and a
+    marker at its time, unless that is after ``until`` (s, the end of the time axis: the label says so)."""
+    if requirement.time > until * (1 + 1e-12):
+        note += f" (its time is after the plot's {until / units.factor('h', 's'):g} h)"
+    ax.axhline(limit, color="red", linestyle=REQUIREMENT_STYLES[index % len(REQUIREMENT_STYLES)], linewidth=1.2,
+               label=f"requirement {requirement.text}{note}")
+    if requirement.time <= until * (1 + 1e-12):
+        ax.plot([requirement.time / units.factor("h", "s")], [limit], marker="v", color="red", markersize=8,
+                linestyle="none")
 
 
 def _time_axes(ax, hours: np.ndarray, log: bool, ylabel: str) -> None:

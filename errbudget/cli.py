@@ -10,6 +10,7 @@ messages go to stderr.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 import traceback
 
@@ -19,7 +20,7 @@ from .cli_ci import (MODEL_ARG, check_plot, emit, emit_document, error_line, gri
                      output_options, output_times, parse_times, progress_bar, set_verbosity, step,
                      suffix_sets_format)
 from .errors import ErrbudgetError
-from .render.output import reset_protected, restore_protected
+from .render.output import protect, reset_protected, restore_protected
 
 FORMATS = click.Choice(["md", "csv", "json"])
 
@@ -233,13 +234,12 @@ def align(model, duration, method, fmt, output, plot_path):
     from .alignment import alignment_json, run_alignment
     from .render.alignment import render_alignment
 
-    check_plot(plot_path, output)
-
     seconds = None
     if duration is not None:
         times = parse_times([duration], option="--duration")
         seconds = times[0] if times else None
     m = load_model(model)
+    check_plot(plot_path, output)        # after the model is known as an input, before any work
     result = run_alignment(m, method=method, duration=seconds)
     if plot_path:
         from .render.alignment_plot import plot_alignment
@@ -382,6 +382,8 @@ def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
     from .instruments.records import analyse_record
     from .render.allan import allan_json, allan_markdown, allan_plot, render_toml
 
+    if os.path.exists(record):
+        protect(record)                  # -o or --plot onto the record is refused
     check_plot(plot_path, output)
     result = analyse_record(record, sample_rate=sample_rate, acts_on=acts_on, name_prefix=name_prefix)
     text = {"toml": lambda: render_toml(result.sources), "md": lambda: allan_markdown(result),

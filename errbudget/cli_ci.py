@@ -105,18 +105,20 @@ def error_line(exc: BaseException) -> str:
 
 
 def check_plot(plot_path: str | None, output: str | None) -> None:
-    """``--plot FILE`` beside ``-o FILE``, checked before any work, so that neither is written alone:
-    a .png or .svg suffix, an existing folder for each, and two different files.
+    """``--plot FILE`` beside ``-o FILE``, checked before any work (after the model is loaded, so that
+    its file is known as an input), so that neither is written alone: a .png or .svg suffix, two
+    different files, each one that can be written (:func:`errbudget.render.output.check_writable`).
 
     Raises
     ------
     click.UsageError
         When ``-o`` and ``--plot`` name the same file.
     InputError
-        For a bad suffix or a missing folder (exit 2).
+        For a bad suffix or a file that cannot be written (exit 2).
     """
     if plot_path is None:
         return
+    from .render.output import check_writable
     from .render.plot import plot_format
 
     plot_format(plot_path, field="--plot")
@@ -124,9 +126,7 @@ def check_plot(plot_path: str | None, output: str | None) -> None:
     if len({os.path.realpath(f) for f in files.values()}) < len(files):
         raise click.UsageError(f"-o and --plot name the same file {plot_path!r}: give two files")
     for field, path in files.items():
-        folder = os.path.dirname(os.path.abspath(path))
-        if not os.path.isdir(folder):
-            raise InputError(f"cannot write {path!r} (no folder {folder!r})", field=field)
+        check_writable(path, field=field)
 
 
 def emit(text: str, output: str | None) -> None:

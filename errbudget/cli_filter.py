@@ -52,9 +52,9 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     from .filtering.run import run_filter
     from .render.filter import filter_json, filter_sheets, plot_filter, render_filter
 
-    check_plot(plot_path, output)                  # before any computing
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
+    check_plot(plot_path, output)                  # after the model is known as an input, before any work
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
     with progress_bar("filtering") as bar:
         result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd),

@@ -265,7 +265,7 @@ def test_output_onto_the_model_file_is_refused(tmp_path, via):
     r = invoke("budget", str(model), "--format", "md", "-o", str(out))
     assert r.exit_code == 2
     assert r.stderr == (f"errbudget: output: cannot write {str(out)!r}: it is an input of this command "
-                        "(the model file); choose another output file\n")
+                        "(a model or record file); choose another output file\n")
     assert model.read_bytes() == before
 
 

@@ -8,6 +8,7 @@ Oracle: the bytes of the same command with the format given explicitly (``--form
 from __future__ import annotations
 
 import json
+import pathlib
 
 import pytest
 
@@ -76,30 +77,39 @@ def test_contradicting_suffix_is_refused_before_any_work(args, message, tmp_path
     assert list(tmp_path.iterdir()) == []
 
 
-# each command that takes --plot beside -o, with cheap arguments (allan: a white-noise Allan deviation)
+# each command that takes --plot beside -o, with cheap arguments, and its input file under a suffix that names
+# no format (allan: a white-noise Allan deviation; align and filter: a copy of the default model)
 PLOTTING = {
-    "align": ["align", "--duration", "2min"],
-    "filter": ["filter", "--fix", "nav_error 100 m every 30 min", "--at", "1h"],
-    "allan": ["allan", "adev.csv"],
+    "align": (["align", "m.ins", "--duration", "2min"], "m.ins"),
+    "filter": (["filter", "m.ins", "--fix", "nav_error 100 m every 30 min", "--at", "1h"], "m.ins"),
+    "allan": (["allan", "adev.rec"], "adev.rec"),
 }
 
 
 @pytest.mark.parametrize("name", PLOTTING)
 def test_plot_beside_output_fails_before_either_is_written(name, tmp_path):
-    """--plot into a missing folder, --plot naming the -o file, or -o into a missing folder: exit 2 before any
-    work, neither file written, the option named (align wrote its document, then failed on the plot)."""
-    (tmp_path / "adev.csv").write_text("tau [s],adev [deg/h]\n" + "".join(f"{t},{0.12 / t ** 0.5!r}\n"
+    """--plot into a missing folder, --plot naming the -o file, -o into a missing folder, onto a folder or onto
+    the command's input: exit 2 before any work, neither file written, the option named (align wrote its
+    document, then failed on the plot; filter and allan wrote the plot, then failed on the document)."""
+    from errbudget.model.modelfile import resolve
+
+    (tmp_path / "adev.rec").write_text("tau [s],adev [deg/h]\n" + "".join(f"{t},{0.12 / t ** 0.5!r}\n"
                                                                         for t in (1, 2, 4, 8, 16, 32, 64, 128)))
-    before = sorted(tmp_path.iterdir())
-    args = PLOTTING[name]
+    (tmp_path / "m.ins").write_text(pathlib.Path(resolve(None).path).read_text())
+    (tmp_path / "folder").mkdir()
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    args, source = PLOTTING[name]
     cases = [(["-o", "out.md", "--plot", "missing/p.png"], "errbudget: --plot: cannot write 'missing/p.png' (no folder"),
              (["-o", "same.svg", "--plot", "same.svg"], "-o and --plot name the same file 'same.svg'"),
              (["-o", "missing/out.md", "--plot", "p.png"], "errbudget: output: cannot write 'missing/out.md' (no folder"),
+             (["-o", "folder", "--plot", "p.png"], "errbudget: output: cannot write 'folder': expected a file name"),
+             (["-o", source, "--plot", "p.png"], f"errbudget: output: cannot write '{source}': it is an input"),
              (["-o", "out.md", "--plot", "p.pdf"], "errbudget: --plot: expected a file ending in .png or .svg")]
     for extra, message in cases:
         r = run(*args, *extra, cwd=tmp_path)
         assert r.returncode == 2 and r.stdout == "" and message in r.stderr, (extra, r.stderr)
-        assert sorted(tmp_path.iterdir()) == before, extra
+        assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before, extra
+        assert list((tmp_path / "folder").iterdir()) == []
     r = run(*args, "-o", "out.md", "--plot", "p.png", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "out.md").stat().st_size > 0 and (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"

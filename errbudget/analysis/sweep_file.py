@@ -72,7 +72,7 @@ class CsvStream:
         self.path = str(path)
         self.target = pathlib.Path(os.path.realpath(path))
         if _is_input(str(self.target)):
-            raise InputError(f"cannot write {self.path!r}: it is an input of this command (the model file); "
+            raise InputError(f"cannot write {self.path!r}: it is an input of this command (a model or record file); "
                              "choose another output file", field="output")
         self.part = self.target.with_name(self.target.name + PART_SUFFIX)
         self.job = job

@@ -115,6 +115,38 @@ def _is_input(real: str) -> bool:
     return False
 
 
+def check_writable(path: str | os.PathLike, *, field: str = "output"):
+    """Refuse, before anything is computed or written, a ``path`` that :func:`write_bytes` could not
+    write: an empty name, a folder, an input of the command (the model file), a missing folder, or
+    one that cannot be looked up (name too long, no permission). Returns its ``os.stat`` (None for a
+    new file) and its real path.
+
+    Raises
+    ------
+    InputError
+        Exit status 2, naming ``field`` (``output`` for ``-o``, ``--plot`` …).
+    """
+    from ..errors import InputError
+
+    if not str(path):
+        raise InputError("cannot write '': expected a file name", field=field)
+    try:
+        st = os.stat(path)   # follows symbolic links, including /proc's (/dev/stdout -> a pipe)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:   # ENAMETOOLONG, ELOOP, EACCES …
+        raise InputError(f"cannot write {str(path)!r} ({_reason(exc)})", field=field) from None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise InputError(f"cannot write {str(path)!r}: expected a file name", field=field)
+    real = pathlib.Path(os.path.realpath(path))   # the final target of every symbolic link
+    if _is_input(str(real)):
+        raise InputError(f"cannot write {str(path)!r}: it is an input of this command (a model or record file); "
+                         "choose another output file", field=field)
+    if st is None and not real.parent.is_dir():
+        raise InputError(f"cannot write {str(path)!r} (no folder {str(real.parent)!r})", field=field)
+    return st, real
+
+
 def write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path``: atomically (temporary file + rename) for a regular file,
     through a symbolic link to its target, directly to a device or FIFO.
@@ -122,28 +154,15 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> None:
     Raises
     ------
     InputError
-        If the file cannot be written (missing folder, no permission, name too
-        long, full device …) or is an input of the command: exit status 2.
+        If the file cannot be written (:func:`check_writable`; no permission, full device …)
+        or is an input of the command: exit status 2.
     """
     from ..errors import InputError
 
     def fail(reason: str) -> InputError:
         return InputError(f"cannot write {str(path)!r} ({reason})", field="output")
 
-    if not str(path):
-        raise InputError("cannot write '': expected a file name", field="output")
-    try:
-        st = os.stat(path)   # follows symbolic links, including /proc's (/dev/stdout -> a pipe)
-    except FileNotFoundError:
-        st = None
-    except OSError as exc:   # ENAMETOOLONG, ELOOP, EACCES …
-        raise fail(_reason(exc)) from None
-    if st is not None and stat.S_ISDIR(st.st_mode):
-        raise InputError(f"cannot write {str(path)!r}: expected a file name", field="output")
-    real = pathlib.Path(os.path.realpath(path))   # the final target of every symbolic link
-    if _is_input(str(real)):
-        raise InputError(f"cannot write {str(path)!r}: it is an input of this command (the model file); "
-                         "choose another output file", field="output")
+    st, real = check_writable(path)
     if st is not None and not stat.S_ISREG(st.st_mode):   # device, FIFO, socket: write in place
         try:
             with open(path, "wb") as fh:

@@ -113,8 +113,9 @@ def test_g_sensitive_drift_on_a_force_axis_without_force_at_rest_is_independent(
     from errbudget.model.parameters import Source
     from modelhelpers import make
 
+    # course 90 deg: the east specific force is -3e-18 (cos 90 deg), zero up to rounding
     base = make("type2-3axis", [{"name": "bias z", "acts_on": "float_torque", "axis": "z", "kind": "random_constant",
-                                 "value": "0.003 deg/h"}])
+                                 "value": "0.003 deg/h"}], motion={"speed": "250 m/s", "course": "90 deg"})
     k = 0.05 * np.pi / 180 / 3600 / 9.80665
     g_model = base.with_sources([*base.sources, Source("g", "gyro_g_drift", "random_constant", k, axis="y",
                                                        force_axis="y")])

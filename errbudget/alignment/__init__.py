@@ -296,9 +296,11 @@ def budget_initial_condition(model):
     by_name = {s.name: s for s in model.sources}
     keep, correlated, scales = [0, 1, 2], [], []
     force = specific_force(model)
+    across = 1e-12 * float(np.linalg.norm(force))   # a component this small is zero up to rounding (cos 90 deg)
     for i in range(3, len(names)):
         src = by_name.get(names[i])
-        if src is not None and src.acts_on == "gyro_g_drift" and force["xyz".index(src.force_axis or "z")] == 0.0:
+        if (src is not None and src.acts_on == "gyro_g_drift"
+                and abs(float(force["xyz".index(src.force_axis or "z")])) <= across):
             continue   # its drift k f_j is zero at rest: it limits no alignment and is independent of it
         if src is not None and src.kind in ("random_constant", "gauss_markov"):
             keep.append(i)

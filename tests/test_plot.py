@@ -159,3 +159,10 @@ def test_requirements_differ_in_style_and_a_later_one_says_so(monkeypatch, tmp_p
     assert first.get_linestyle() != second.get_linestyle()
     markers = [line for line in fig.axes[0].get_lines() if line.get_marker() == "v"]
     assert [m.get_xdata()[0] for m in markers] == [1.0]
+    # styles are counted per panel: two north requirements differ though an east one comes between them
+    reqs = [parse_requirement(t) for t in ("north <= 1 nmi @ 1 h", "east <= 2 nmi @ 1 h", "east <= 3 nmi @ 1 h",
+                                           "east <= 4 nmi @ 1 h", "azimuth <= 1 deg @ 1 h", "north <= 3 nmi @ 1 h")]
+    fig, _ = _drawn(monkeypatch, resolve("type1-3axis"), *reqs, until=2 * 3600.0, points=20)
+    for ax in fig.axes:
+        styles = [line.get_linestyle() for line in ax.get_lines() if line.get_label().startswith("requirement ")]
+        assert len(set(styles)) == len(styles), styles

@@ -81,11 +81,11 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
             ax.plot(hours, _positive(y) if log else y, linewidth=1.2, label=label)
         total = result.total_rms[:, o] * arcsec
         ax.plot(hours, _positive(total) if log else total, color="black", linewidth=2.0, label="total (rss)")
-        for i, req in enumerate(requirements):
-            if not req.horizontal and req.output == output:
-                limit = req.limit_rad(position_radius(result, output)) / req.sigma * arcsec
-                _requirement_line(ax, req, limit, " (limit / k)" if req.sigma != 1 else "", index=i,
-                                  until=float(result.times[-1]))
+        here = [req for req in requirements if not req.horizontal and req.output == output]
+        for i, req in enumerate(here):          # a line style each on this panel
+            limit = req.limit_rad(position_radius(result, output)) / req.sigma * arcsec
+            _requirement_line(ax, req, limit, " (limit / k)" if req.sigma != 1 else "", index=i,
+                              until=float(result.times[-1]))
         _time_axes(ax, hours, log, f"{output} RMS [arcsec]")
         if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
             scale = position_radius(result, output) / arcsec
@@ -95,9 +95,9 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
         values = np.asarray(values, dtype=float)
         ax.plot(hours, _positive(values) if log else values, color="black", linewidth=2.0,
                 label=f"total horizontal {stat}")
-        for i, req in enumerate(requirements):
-            if req.horizontal and req.statistic == stat:
-                _requirement_line(ax, req, req.limit_at_time, index=i, until=float(result.times[-1]))
+        here = [req for req in requirements if req.horizontal and req.statistic == stat]
+        for i, req in enumerate(here):
+            _requirement_line(ax, req, req.limit_at_time, index=i, until=float(result.times[-1]))
         _time_axes(ax, hours, log, f"horizontal {stat} [m]")
     legend = {}   # each label once, from whichever panel drew it (a requirement on the second output, say)
     for ax in axes:

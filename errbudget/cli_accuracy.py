@@ -157,7 +157,7 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
               help="Continue an interrupted CSV sweep from FILE.part (same model, --vary and --metric), "
                    "computing only the points it lacks.")
 @click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_TIMES",
-              help="Refuse more work than this, plant points x metric times x states (default 1e7, about ten "
+              help="Refuse more work than this, points x metric times x states (default 1e7, about ten "
                    "minutes on one core); it raises the limit of a peak's search grid (5e7) in proportion.")
 @output_options()
 def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, output):
@@ -165,10 +165,12 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
 
     A peak metric evaluates the budget every 5 s over its window, each of those
     times counting 1/50 of an @ time (they propagate fifty times faster); work
-    above plant points x metric times x states = 1e7 (about ten minutes), or a
+    above points x metric times x states = 1e7 (about ten minutes), or a
     peak's grid above 5e7 times x states (about 1 GB), is refused (exit 2)
     unless --max-work raises the limit. Points that differ only in source
-    magnitudes (sources.NAME.value) are scalings of one propagation.
+    magnitudes (sources.NAME.value) are scalings of one propagation, except for
+    horizontal and filtered metrics (evaluated at every point; a filtered one's
+    times, its grid and three per fix, count 1/15). See docs/sweep.md.
 
     Large grids run on an embedded local Dask cluster, or with --scheduler on
     an existing one; the output is the same bytes either way. With

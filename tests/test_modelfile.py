@@ -153,3 +153,13 @@ def test_a_file_changed_on_disk_is_read_again(tmp_path):
         with pytest.raises(InputError, match="tuning.mistuning"):
             load(path)
     assert first.tuning.mistuning == 1e-3       # the model handed out earlier is untouched
+
+
+def test_three_axis_source_without_axis_says_the_key_is_missing():
+    """It said "expected axis 'x' | 'y' | 'z', found None" (a new user's white drift written once for all gyros)."""
+    with pytest.raises(InputError) as info:
+        make("type2-3axis", [{**DRIFT, "kind": "white", "value": "0.002 deg/sqrt(h)"}])
+    assert str(info.value) == ("test.toml: sources.d.axis: missing key; a float_torque source of a type2-3axis "
+                               "system needs axis = 'x' | 'y' | 'z' (one source per axis)")
+    with pytest.raises(InputError, match=r"sources.d.axis: expected axis 'x' \| 'y', found 'z'$"):
+        make("type2-3axis", [{**DRIFT, "acts_on": "pendulum_torque", "value": "1 dyn*cm", "axis": "z"}])

@@ -201,6 +201,10 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
                          f"found {acts_on!r}", field=f"{where}.acts_on")
     axis = raw.get("axis")
     if axes[acts_on]:
+        if axis is None:   # a three-axis source acts on one gyro or torquer axis: which one is not a default
+            raise ModelError(f"missing key; a {acts_on} source of a {model.mechanisation} system needs axis = "
+                             f"{' | '.join(repr(a) for a in axes[acts_on])} (one source per axis)",
+                             field=f"{where}.axis")
         if axis not in axes[acts_on]:
             raise ModelError(f"expected axis {' | '.join(repr(a) for a in axes[acts_on])}, found {axis!r}",
                              field=f"{where}.axis")

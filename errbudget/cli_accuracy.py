@@ -10,6 +10,7 @@ import click
 
 from .cli_ci import (MODEL_ARG, emit, emit_document, load_model, note, output_options, parse_times, progress_bar,
                      step, suffix_sets_format)
+from .errors import RequirementError
 from .model.requirements import parse_requirement
 
 
@@ -121,13 +122,19 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
 
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
+    where = "--require"
     if not reqs:
-        reqs = model_requirements(m)
+        reqs, where = model_requirements(m), f"{m.path}: requirements"
         if not reqs:
             raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a "
                                    f"[[requirements]] array in the model file ({m.name!r} has none)")
     predict = None
     if filter_ or fix_texts or design_path is not None or omit:
+        for i, req in enumerate(reqs):
+            if req.horizontal:
+                raise RequirementError("expected an output requirement (OUTPUT <= VALUE @ TIME) with the filtered "
+                                       f"error; a horizontal statistic is not allocated on it, found {req.text!r}",
+                                       field=where if where == "--require" else f"{where}[{i}]")
         from .cli_filter import filtered_model
         from .filtering.allocation import filter_prediction
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import pathlib
 from dataclasses import replace
 
 import numpy as np
@@ -18,6 +19,8 @@ from errbudget.filtering.run import run_filter
 from errbudget.model.requirements import parse_requirement
 from filter_oracle import FIX, SOURCES
 from modelhelpers import make, model_text
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 REQ = "nav_error <= 0.3 nmi @ 2 h"     # 2 h is a fix time: checked just before the fix
 
@@ -161,11 +164,20 @@ def test_cli_filter_without_fixes_is_a_usage_error(tmp_path):
     assert r.returncode == 2 and r.stdout == "" and "no fixes" in r.stderr
 
 
-def test_cli_horizontal_with_the_filter_exit_2():
+def test_cli_horizontal_with_the_filter_exit_2(tmp_path):
     r = run("allocate", "type1-3axis", "--require", "horizontal CEP50 <= 1 nmi @ 1 h", "--fix",
             "north,east 50 m every 1 h")
     assert r.returncode == 2 and r.stdout == ""
     assert "horizontal statistic is not allocated" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert r.stderr.startswith("errbudget: --require: ")
+    # one of the model file's [[requirements]]: the message names the file and the entry (it said --require)
+    path = ROOT / "models" / "type1-3axis.toml"
+    text = path.read_text() + '\n[[requirements]]\noutput = "horizontal"\nstatistic = "CEP50"\nlimit = "1 nmi"\ntime = "1 h"\n'
+    (tmp_path / "h.toml").write_text(text)
+    r = run("allocate", tmp_path / "h.toml", "--fix", "north,east 50 m every 1 h", "-o", tmp_path / "a.csv")
+    n = text.count("[[requirements]]") - 1
+    assert r.returncode == 2 and r.stderr.startswith(f"errbudget: {tmp_path / 'h.toml'}: requirements[{n}]: "), r.stderr
+    assert not (tmp_path / "a.csv").exists()
 
 
 def test_cli_fix_parameter_without_the_filter_exit_2(tmp_path):

@@ -10,7 +10,6 @@ import click
 
 from .cli_ci import (MODEL_ARG, emit, emit_document, load_model, note, output_options, parse_times, progress_bar,
                      step, suffix_sets_format)
-from .errors import RequirementError
 from .model.requirements import parse_requirement
 
 
@@ -130,13 +129,11 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
                                    f"[[requirements]] array in the model file ({m.name!r} has none)")
     predict = None
     if filter_ or fix_texts or design_path is not None or omit:
-        for i, req in enumerate(reqs):
-            if req.horizontal:
-                raise RequirementError("expected an output requirement (OUTPUT <= VALUE @ TIME) with the filtered "
-                                       f"error; a horizontal statistic is not allocated on it, found {req.text!r}",
-                                       field=where if where == "--require" else f"{where}[{i}]")
         from .cli_filter import filtered_model
-        from .filtering.allocation import filter_prediction
+        from .filtering.allocation import filter_prediction, refuse_horizontal
+
+        for i, req in enumerate(reqs):   # before any work, naming where the requirement was written
+            refuse_horizontal(req, field=where if where == "--require" else f"{where}[{i}]")
 
         m, design = filtered_model(m, fix_texts, design_path, omit)
         predict = filter_prediction(m, design=design, omit=omit)

@@ -32,6 +32,19 @@ from ..model.fixes import model_fixes
 from .run import run_filter
 
 
+def refuse_horizontal(req, *, field: str = "--require") -> None:
+    """Refuse a horizontal requirement (CEP50, CEP95, 2DRMS): the filtered error is allocated per output.
+
+    Raises
+    ------
+    RequirementError
+        Naming ``field`` (``--require``, or the model file's ``requirements[i]``).
+    """
+    if req.horizontal:
+        raise RequirementError("expected an output requirement (OUTPUT <= VALUE @ TIME) with the filtered "
+                               f"error; a horizontal statistic is not allocated on it, found {req.text!r}", field=field)
+
+
 @dataclass(frozen=True)
 class FilterPrediction:
     """``predict(model, requirement)`` on the filtered error (see the module docstring).
@@ -52,10 +65,7 @@ class FilterPrediction:
 
     def __call__(self, model: Model, req) -> Prediction:
         """The actual RMS of ``req.output`` at ``req.time`` (just before a fix there) with ``model``'s fixes."""
-        if req.horizontal:
-            raise RequirementError("expected an output requirement (OUTPUT <= VALUE @ TIME) with the filtered "
-                                   f"error; a horizontal statistic is not allocated on it, found {req.text!r}",
-                                   field="--require")
+        refuse_horizontal(req)
         fixes = model_fixes(model)
         result = run_filter(model, [req.time], fixes=fixes, design=self.design, omit=self.omit)
         k = [j for j, t in enumerate(result.times) if t == req.time][0]     # the first: before a fix there

@@ -119,6 +119,12 @@ def statistic(name: str, cov2) -> float | np.ndarray:
     return funcs[name](cov2)
 
 
+def horizontal_values(model, budget, name: str) -> np.ndarray:
+    """The horizontal statistic ``name`` (CEP50, CEP95, 2DRMS) of ``budget``'s total north/east
+    covariance (:func:`horizontal_covariance`) at each of its times, m."""
+    return np.atleast_1d(statistic(name, horizontal_covariance(budget, model)))
+
+
 def _graded_rule(levels: int = 60, order: int = 10) -> tuple[np.ndarray, np.ndarray]:
     """Gauss–Legendre nodes and weights on [0, π/2], graded geometrically towards 0."""
     x, w = np.polynomial.legendre.leggauss(order)

@@ -290,13 +290,6 @@ class _Local:
         return math.sqrt(total)
 
 
-def _horizontal_values(model, budget, statistic: str) -> np.ndarray:
-    """The horizontal statistic of a budget at each of its times, m."""
-    from .horizontal import horizontal_covariance, statistic as horizontal_statistic
-
-    return np.atleast_1d(horizontal_statistic(statistic, horizontal_covariance(budget, model)))
-
-
 def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
          statistic: str = "rms") -> MetricValue:
     """Maximum over ``[start, stop]`` of the total RMS of ``output``, rad, and when it occurs, s.
@@ -329,10 +322,10 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
     horizontal = None
     if output == "horizontal":
         from ..plant.mechanisation import outputs
-        from .horizontal import position_radii
+        from .horizontal import horizontal_values, position_radii
 
         budget = run_budget(model, grid)
-        values = _horizontal_values(model, budget, statistic)
+        values = horizontal_values(model, budget, statistic)
         names = outputs(model.mechanisation)
         horizontal = (statistic, [names.index("north"), names.index("east")], np.asarray(position_radii(model)))
     else:
@@ -436,8 +429,10 @@ def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValu
     if metric.kind == "peak":
         return peak(model, metric.output, metric.start, metric.stop, step=step, statistic=metric.statistic)
     if metric.output == "horizontal":
+        from .horizontal import horizontal_values
+
         budget = run_budget(model, [metric.start])
-        return MetricValue(float(_horizontal_values(model, budget, metric.statistic)[0]), metric.start)
+        return MetricValue(float(horizontal_values(model, budget, metric.statistic)[0]), metric.start)
     value = run_budget(model, [metric.start]).total_rms[0, o]
     return MetricValue(float(value), metric.start)
 

@@ -29,7 +29,6 @@ def plot_alignment(result, path) -> None:
     InputError
         For another suffix, before anything is drawn.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     from ..alignment import STATE_NAMES
@@ -40,7 +39,6 @@ def plot_alignment(result, path) -> None:
     k, c = result.kalman, result.classical
     ct, cs = (c.long_times_s, c.long_std_rad) if len(c.long_times_s) else (c.times_s, c.std_rad)
     fig = Figure(figsize=(7, 7))
-    FigureCanvasAgg(fig)
     axes = fig.subplots(2, 1, sharex=True)
     for ax, idx, label in ((axes[0], [2], "azimuth"), (axes[1], [0, 1], "tilt")):
         for i in idx:

@@ -67,6 +67,7 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
     horizontal = dict(horizontal or {})
     arcsec = units.factor("rad", "arcsec")
     hours = result.times / units.factor("h", "s")
+    until = float(result.times[-1])
     n_out = len(result.outputs)
     n_panels = n_out + len(horizontal)
     n_entries = len(result.contributions) + 1 + len(requirements) + len(horizontal)
@@ -85,7 +86,7 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
         for i, req in enumerate(here):          # a line style each on this panel
             limit = req.limit_rad(position_radius(result, output)) / req.sigma * arcsec
             _requirement_line(ax, req, limit, " (limit / k)" if req.sigma != 1 else "", index=i,
-                              until=float(result.times[-1]))
+                              until=until)
         _time_axes(ax, hours, log, f"{output} RMS [arcsec]")
         if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
             scale = position_radius(result, output) / arcsec
@@ -97,7 +98,7 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
                 label=f"total horizontal {stat}")
         here = [req for req in requirements if req.horizontal and req.statistic == stat]
         for i, req in enumerate(here):
-            _requirement_line(ax, req, req.limit_at_time, index=i, until=float(result.times[-1]))
+            _requirement_line(ax, req, req.limit_at_time, index=i, until=until)
         _time_axes(ax, hours, log, f"horizontal {stat} [m]")
     legend = {}   # each label once, from whichever panel drew it (a requirement on the second output, say)
     for ax in axes:
@@ -117,11 +118,12 @@ def _requirement_line(ax, requirement, limit: float, note: str = "", *, index: i
                       until: float = float("inf")) -> None:
     """The requirement's limit as a red line (style ``index`` of :data:`REQUIREMENT_STYLES`), and a
     marker at its time, unless that is after ``until`` (s, the end of the time axis: the label says so)."""
-    if requirement.time > until * (1 + 1e-12):
+    after = requirement.time > until * (1 + 1e-12)
+    if after:
         note += f" (its time is after the plot's {until / units.factor('h', 's'):g} h)"
     ax.axhline(limit, color="red", linestyle=REQUIREMENT_STYLES[index % len(REQUIREMENT_STYLES)], linewidth=1.2,
                label=f"requirement {requirement.text}{note}")
-    if requirement.time <= until * (1 + 1e-12):
+    if not after:
         ax.plot([requirement.time / units.factor("h", "s")], [limit], marker="v", color="red", markersize=8,
                 linestyle="none")
 
@@ -207,11 +209,8 @@ def plot_model(model, path, *, until: float = 86400.0, log: bool = False, requir
     for req in requirements:
         req.check_outputs(outputs(model.mechanisation))
     result = run_budget(model, plot_times(until, points))
-    horizontal = {}
-    stats = dict.fromkeys(req.statistic for req in requirements if req.horizontal)   # in order, once each
-    if stats:
-        from ..analysis.horizontal import horizontal_covariance, statistic
+    from ..analysis.horizontal import horizontal_values
 
-        cov = horizontal_covariance(result, model)
-        horizontal = {stat: statistic(stat, cov) for stat in stats}
+    stats = dict.fromkeys(req.statistic for req in requirements if req.horizontal)   # in order, once each
+    horizontal = {stat: horizontal_values(model, result, stat) for stat in stats}
     plot_budget(result, path, log=log, requirements=requirements, horizontal=horizontal)

@@ -121,9 +121,8 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
 
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
-    where = "--require"
     if not reqs:
-        reqs, where = model_requirements(m), f"{m.path}: requirements"
+        reqs = model_requirements(m)
         if not reqs:
             raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a "
                                    f"[[requirements]] array in the model file ({m.name!r} has none)")
@@ -133,7 +132,7 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
         from .filtering.allocation import filter_prediction, refuse_horizontal
 
         for i, req in enumerate(reqs):   # before any work, naming where the requirement was written
-            refuse_horizontal(req, field=where if where == "--require" else f"{where}[{i}]")
+            refuse_horizontal(req, field="--require" if require else f"{m.path}: requirements[{i}]")
 
         m, design = filtered_model(m, fix_texts, design_path, omit)
         predict = filter_prediction(m, design=design, omit=omit)

@@ -23,7 +23,7 @@ from click.core import ParameterSource
 from . import units
 from .errors import InputError
 from .model.times import parse_time_list
-from .render.output import protect, write_text
+from .render.output import check_writable, protect, write_text
 
 #: Output formats of a command that writes a table (``xlsx`` needs ``-o FILE``).
 TABLE_FORMATS = ("md", "csv", "json", "xlsx")
@@ -118,7 +118,6 @@ def check_plot(plot_path: str | None, output: str | None) -> None:
     """
     if plot_path is None:
         return
-    from .render.output import check_writable
     from .render.plot import plot_format
 
     plot_format(plot_path, field="--plot")
@@ -228,8 +227,6 @@ def format_for_output(fmt: str | None, output: str | None, formats) -> str | Non
                                f"end in .{named}")
     if named in formats:
         return named
-    if given:
-        return fmt
     raise click.UsageError(f"-o {output} names a .{named} file, which this command does not write: "
                            f"expected a FILE ending in {', '.join('.' + f for f in formats)} (or --format)")
 
@@ -292,7 +289,7 @@ def emit_document(fmt: str, output, model, *, render=None, json_doc=None, sheets
     sheets : callable, optional
         ``sheets() -> {name: columns}`` for ``xlsx`` (called only then).
     """
-    from .render.output import write_bytes, write_text
+    from .render.output import write_bytes
 
     step(f"rendering {fmt}")
     if fmt == "xlsx":
@@ -336,7 +333,6 @@ def diff(old, new, tolerance, fmt, output):
     """
     from .analysis.diff import diff_budgets, load_document, parse_tolerance
     from .render.diff import diff_json, diff_sheets, diff_verdict, render_diff
-    from .render.output import protect
 
     tol = parse_tolerance(tolerance, field="--tolerance")
     for path in (old, new):

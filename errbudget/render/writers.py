@@ -135,8 +135,6 @@ def _decimal_float_block(columns: Sequence[Column], fmts: Sequence[str]) -> list
     """The cells of a table's float columns aligned on the decimal point, each column's tuple, all laid out
     at once: each row formatted in one comprehension, the decimal points and widths found with numpy, so
     that a column costs no calls of its own (the times of a long grid are thousands of columns)."""
-    import numpy as np
-
     n_cols = len(columns)
     if len(set(fmts)) == 1:   # every cell in one flat list, row by row (a long grid has tens of thousands)
         fmt = fmts[0]

@@ -49,7 +49,7 @@ import numpy as np
 
 from .budget import DEFAULT_TIMES, InitialCondition, initial_condition_system, run_budget
 from .montecarlo_sampling import (BLOCK_RUNS, DEFAULT_BATCH_RUNS, ProgressCallback, _check_count,  # noqa: F401
-                                  noise_factor, sample_mean_squares, source_key)
+                                  noise_factor, sample_mean_squares)
 from ..stochastic.propagation import check_times
 from ..errors import InputError
 from ..plant.mechanisation import build_plant

@@ -256,14 +256,12 @@ TARGET_PIECES = 64
 
 def distributed_squares(systems, names, steps, seed, runs, plan, progress):
     """As :func:`_serial_squares`, with pieces of whole seed blocks on Dask; the same sums, bit for bit."""
-    full, rest = divmod(runs, BLOCK_RUNS)
+    full = runs // BLOCK_RUNS
     p = np.asarray(systems[0].h).shape[0]
     # a piece returns (T, blocks, S + 1, p) block sums: keep that under about 64 MB
     cap = max(1, int(8e6 // max(1, steps.size * (len(systems) + 1) * p)))
     per = max(1, min(cap, math.ceil(full / TARGET_PIECES))) if full else 1
-    pieces = [(b, min(per, full - b), BLOCK_RUNS) for b in range(0, full, per)]
-    if rest:
-        pieces.append((full, 1, rest))
+    pieces = _batches(runs, per * BLOCK_RUNS)          # whole seed blocks, `per` a piece; the partial one alone
     token = hashlib.sha256(pickle.dumps((tuple(systems), tuple(names)))).hexdigest()
     job = _MonteCarloJob(tuple(systems), tuple(names), steps, int(seed), token)
     acc = np.zeros((steps.size, len(systems) + 1, p))

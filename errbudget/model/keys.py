@@ -36,11 +36,11 @@ import re
 from dataclasses import dataclass, replace
 
 from .. import units
-from ..errors import InputError
+from ..errors import InputError, ModelError
 from .earth import WGS84_DERIVED
 from .fixes import FIX_KEYS, SD_ANGLE, SD_LENGTH, model_fixes
 from .schema import check_value
-from .parameters import Model
+from .parameters import THREE_AXIS, Model
 
 #: Display units that differ from the schema's SI unit.
 _DISPLAY = {"earth.latitude": ("deg", units.factor("deg", "rad")), "motion.course": ("deg", units.factor("deg", "rad"))}
@@ -100,8 +100,6 @@ def _earth_derived(model: Model, section: str, name: str) -> bool:
 
 def _has_motion(model: Model) -> bool:
     """Whether the model's mechanisation takes a ``[motion]`` (three-axis models)."""
-    from ..plant.mechanisation import THREE_AXIS
-
     return model.mechanisation in THREE_AXIS
 
 
@@ -215,7 +213,6 @@ def parse_value(model: Model, pk: ParamKey, text) -> float:
     InputError
         If the unit does not fit the parameter or the value is out of its range.
     """
-    from ..errors import ModelError
     from .modelfile import SCHEMA, SOURCE_KEYS, check_ranges, check_value, source_value
 
     raw = text.strip() if isinstance(text, str) else text
@@ -274,7 +271,7 @@ def with_values(model: Model, changes, *, check: bool = True) -> Model:
 def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
     if not math.isfinite(value):
         raise InputError(f"expected a finite value, found {value!r}", field=pk.key)
-    from .modelfile import SOURCE_KEYS, check_source_value, check_value
+    from .modelfile import SOURCE_KEYS, check_ranges, check_source_value, check_value
 
     if pk.section == "fixes":
         return with_fix_value(model, pk, value, check=check)
@@ -289,8 +286,6 @@ def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
     if pk.section == "motion":
         out = _set_motion(model, pk, value)
         if check:
-            from .modelfile import check_ranges
-
             check_ranges(out)
         return out
     if check:
@@ -306,7 +301,6 @@ def _set_motion(model: Model, pk: ParamKey, value: float) -> Model:
 
 
 def _check(model: Model, keys) -> None:
-    from ..errors import ModelError
     from .modelfile import check_model, check_tunable
 
     field = ", ".join(pk.key for pk in keys)

@@ -103,23 +103,19 @@ def montecarlo_work(model, times, runs: int, *, initial_condition=None) -> tuple
     return float(runs) * n_times * states, f"{runs} runs x {n_times} times x {states} states"
 
 
-def filtered_times(model, metric, step: float | None = None) -> float:
-    """What one ``filtered …`` metric costs in filter times: the times its filter is run on (a peak's
-    grid of :data:`errbudget.filtering.interval.PEAK_POINTS` per fix interval, else one) plus
-    :data:`FIX_TIME_WEIGHT` for each fix up to its end (a fix is a measurement update and two records)."""
-    from ..filtering.interval import PEAK_POINTS
+def filtered_times(model, metric) -> float:
+    """What one ``filtered …`` metric costs in filter times: the times its filter is run on
+    (:func:`errbudget.filtering.metrics.filtered_grid`) plus :data:`FIX_TIME_WEIGHT` for each fix up
+    to its end (a fix is a measurement update and two records)."""
+    from ..filtering.metrics import filtered_grid
     from ..model.fixes import model_fixes
-    from .metrics import DEFAULT_STEP, peak_grid
+    from .metrics import DEFAULT_STEP
 
     fixes = model_fixes(model)
     if not fixes:
         return 1.0      # refused when evaluated (a filtered metric needs [[fixes]])
-    grid = 1
-    if metric.kind == "peak":
-        step = DEFAULT_STEP if step is None else step
-        grid = len(peak_grid(metric.start, metric.stop, max(step, min(f.interval for f in fixes) / PEAK_POINTS)))
-    count = sum(math.floor((metric.stop - f.start) / f.interval) + 1 for f in fixes if f.start <= metric.stop)
-    return grid + FIX_TIME_WEIGHT * count
+    grid = len(filtered_grid(metric, fixes, step=DEFAULT_STEP))
+    return grid + FIX_TIME_WEIGHT * sum(f.count(metric.stop) for f in fixes)
 
 
 def _filtered_mean(model, varies, metric) -> float:

@@ -14,6 +14,18 @@ import numpy as np
 from ..errors import InputError
 from ..model.fixes import model_fixes
 
+def filtered_grid(metric, fixes, *, step: float) -> np.ndarray:
+    """The output times a filtered metric runs the filter on, s: for a peak, its search grid with
+    :data:`errbudget.filtering.interval.PEAK_POINTS` points a fix interval but no closer than ``step``
+    (the sawtooth is smooth between fixes; each fix's edge is in the records); else its one time."""
+    from ..analysis.metrics import peak_grid
+    from .interval import PEAK_POINTS
+
+    if metric.kind != "peak":
+        return np.array([metric.start])
+    return peak_grid(metric.start, metric.stop, max(step, min(f.interval for f in fixes) / PEAK_POINTS))
+
+
 def evaluate_filtered(model, metric, *, step: float):
     """The value of a filtered metric: actual RMS of ``metric.output`` with the model's fixes, rad.
 
@@ -26,20 +38,13 @@ def evaluate_filtered(model, metric, *, step: float):
     InputError
         If the model has no ``[[fixes]]``.
     """
-    from ..analysis.metrics import MetricValue, peak_grid
+    from ..analysis.metrics import MetricValue
     from .run import run_filter
 
     if not model_fixes(model):
         raise InputError(f"a filtered metric needs [[fixes]] in the model, found none in {model.name!r}",
                          field="metric")
-    if metric.kind == "peak":   # the sawtooth is smooth between fixes: PEAK_POINTS per interval (and each fix's edge)
-        from .interval import PEAK_POINTS
-
-        shortest = min(f.interval for f in model_fixes(model))
-        times = peak_grid(metric.start, metric.stop, max(step, shortest / PEAK_POINTS))
-    else:
-        times = np.array([metric.start])
-    result = run_filter(model, times, fixes=model_fixes(model))
+    result = run_filter(model, filtered_grid(metric, model_fixes(model), step=step), fixes=model_fixes(model))
     o = result.output_index(metric.output)
     keep = (result.times >= metric.start) & (result.times <= metric.stop)
     values = np.where(keep, result.total_rms[:, o], -np.inf)

@@ -119,6 +119,12 @@ class Fix:
         (``radii``: :func:`measurement_radius`)."""
         return self.sd / measurement_radius(radii, output) if self.sd_is_length else self.sd
 
+    def count(self, until: float) -> int:
+        """How many fixes there are up to and including ``until`` (a fix at ``until`` within rounding counts)."""
+        if until < self.start:
+            return 0
+        return int(np.floor((until - self.start) / self.interval * (1.0 + 4.0 * np.finfo(float).eps))) + 1
+
     def times(self, until: float) -> np.ndarray:
         """The fix times ``start, start + interval, …`` up to and including ``until``, s.
 
@@ -127,9 +133,7 @@ class Fix:
         InputError
             If there would be more than :data:`MAX_FIXES`.
         """
-        if until < self.start:
-            return np.zeros(0)
-        count = int(np.floor((until - self.start) / self.interval * (1.0 + 4.0 * np.finfo(float).eps))) + 1
+        count = self.count(until)
         if count > MAX_FIXES:
             raise InputError(f"expected at most {MAX_FIXES} fixes, found {count} of {self.text!r} up to {until:g} s; "
                              "take a longer interval", field="fixes.interval")

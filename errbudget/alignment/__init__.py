@@ -290,18 +290,14 @@ def budget_initial_condition(model):
     # The biases the alignment was limited by are correlated with its residual misalignment
     # (tilt error = tilt bias, azimuth error ~ east drift/(Omega cos L)): those that are model
     # sources of kind random_constant or gauss_markov are propagated jointly with it.
-    from ..plant.gsensitive import specific_force
+    from ..plant.gsensitive import ACTS_ON as G_DRIFT, force_component, specific_force
 
     mgh = model.pendulum.unbalance * model.earth.gravity
     by_name = {s.name: s for s in model.sources}
     keep, correlated, scales = [0, 1, 2], [], []
     force = specific_force(model)
-    across = 1e-12 * float(np.linalg.norm(force))   # a component this small is zero up to rounding (cos 90 deg)
-    for i in range(3, len(names)):
+    for i in range(3, len(names)):   # (a g-drift without force at rest is no alignment state: not here)
         src = by_name.get(names[i])
-        if (src is not None and src.acts_on == "gyro_g_drift"
-                and abs(float(force["xyz".index(src.force_axis or "z")])) <= across):
-            continue   # its drift k f_j is zero at rest: it limits no alignment and is independent of it
         if src is not None and src.kind in ("random_constant", "gauss_markov"):
             keep.append(i)
             correlated.append(names[i])
@@ -311,8 +307,8 @@ def budget_initial_condition(model):
             # a g-sensitive drift's row is its drift k f_j, and its channel takes k: divided by f_j
             if channels[i].startswith("tilt_bias"):
                 scales.append(mgh)
-            elif src.acts_on == "gyro_g_drift":
-                scales.append(1.0 / float(force["xyz".index(src.force_axis or "z")]))
+            elif src.acts_on == G_DRIFT:
+                scales.append(1.0 / force_component(force, src))
             else:
                 scales.append(1.0)
     cov = p[np.ix_(keep, keep)]

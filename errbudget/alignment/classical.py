@@ -141,7 +141,7 @@ def loop_matrices(*, latitude: float, rotation_rate: float, gravity: float, radi
         add(4, ey, coupling); Q[4, ld_] = -coupling; Q[4, ez_] = -1
     else:
         # type 1: cdot_z + Omega_H c_y + X c_x L' + S_p |sinL| (e_y - L') - eps_z = 0   (polar-axis drive)
-        sp = coupling * abs(math.sin(latitude))
+        sp = polar_coupling(coupling, latitude)
         M[4, cz] = 1; P[4, cy] = wh; P[4, cx] = X * ld
         add(4, ey, sp); Q[4, ld_] = -sp; Q[4, ez_] = -1
     a = -np.linalg.solve(M, P)
@@ -166,11 +166,17 @@ def drive_of(model) -> str:
     return "polar" if str(model.mechanisation).startswith("type1") else "z"
 
 
+def polar_coupling(s_p: float, latitude: float) -> float:
+    """The z coupling S_p |sin L| of type 1's polar-axis drive, dimensionless (latitude in rad): the
+    report's S_p sin L north of the equator, and north-seeking south of it too (docs/alignment.md)."""
+    return s_p * abs(math.sin(latitude))
+
+
 def effective_coupling(model, cfg: AlignmentConfig) -> float:
     """S_z of the report's determinant: S_z itself (type 2) or S_p |sin L| (type 1, north-seeking in
     either hemisphere: :func:`loop_matrices`)."""
     if drive_of(model) == "polar":
-        return cfg.gyrocompass_coupling * abs(math.sin(model.earth.latitude))
+        return polar_coupling(cfg.gyrocompass_coupling, model.earth.latitude)
     return cfg.gyrocompass_coupling
 
 

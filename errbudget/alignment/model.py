@@ -20,7 +20,7 @@ import numpy as np
 from .. import units
 from ..errors import InputError, ModelError
 from ..model.schema import Key
-from ..plant.gsensitive import specific_force
+from ..plant.gsensitive import ACTS_ON as G_DRIFT, force_component, specific_force, without_force
 from ..plant.kinematics import polar_axes
 from ..units import MAX_TIME
 
@@ -278,7 +278,8 @@ def alignment_sources(model) -> AlignmentSources:
     A three-axis ``gyro_g_drift`` (coefficient k on its gyro, force axis j) is the
     constant drift k f_j it gives at the model's specific force f
     (:func:`errbudget.plant.gsensitive.specific_force`: about g on the vertical), as
-    in the budget; a single-axis one acts only through velocity steps and is ignored.
+    in the budget (on an axis without force at rest it drifts nothing and is ignored); a
+    single-axis one acts only through velocity steps and is ignored.
 
     Raises
     ------
@@ -293,10 +294,13 @@ def alignment_sources(model) -> AlignmentSources:
     ignored: list[str] = []
     force = None
     for s in model.sources:
-        if s.acts_on == "gyro_g_drift" and s.axis in ("x", "y", "z"):   # k f_j: a constant drift of its gyro
+        if s.acts_on == G_DRIFT and s.axis in ("x", "y", "z"):   # k f_j: a constant drift of its gyro
             if force is None:
                 force = specific_force(model)
-            axes, prefix, scale = (s.axis,), "drift", abs(float(force["xyz".index(s.force_axis or "z")]))
+            if without_force(force, s):      # no force on its axis at rest: it drifts nothing, limits nothing
+                ignored.append(s.name)
+                continue
+            axes, prefix, scale = (s.axis,), "drift", abs(force_component(force, s))
         elif s.acts_on in ("float_torque", "float_torque_inertial"):
             axes, prefix, scale = (s.axis,) if s.axis else ("x", "y", "z"), "drift", 1.0
             if s.axis == "xy":   # both equatorial gyros of type 1, each with its own independent drift

@@ -54,6 +54,18 @@ def channel_name(axis: str | None, force_axis: str | None) -> str:
     return f"{ACTS_ON}_{axis}_{force_axis}" if axis else ACTS_ON
 
 
+def force_component(force, source) -> float:
+    """The specific-force component a three-axis g-sensitive drift multiplies: ``f_j``, m/s², j its
+    ``force_axis`` (default :data:`DEFAULT_FORCE_AXIS`), from ``force`` (:func:`specific_force`)."""
+    return float(force["xyz".index(source.force_axis or DEFAULT_FORCE_AXIS)])
+
+
+def without_force(force, source) -> bool:
+    """Whether the drift's force component is zero up to rounding (1e-12 of |f|: cos 90 deg is 6e-17):
+    a g-sensitive drift on it drifts nothing at rest."""
+    return abs(force_component(force, source)) <= 1e-12 * float(np.linalg.norm(force))
+
+
 def manoeuvre_velocity(model: Model) -> float:
     """The single-axis velocity-step profile: the sum of the deterministic ``velocity_step`` values, m/s."""
     return float(sum(s.value for s in model.sources if s.acts_on == "velocity_step" and s.kind == "deterministic"))

@@ -17,13 +17,10 @@ import traceback
 import click
 
 from .cli_ci import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, load_model, note,
-                     output_options, output_times, parse_times, progress_bar, set_verbosity, step,
+                     output_help, output_options, output_times, parse_times, progress_bar, set_verbosity, step,
                      suffix_sets_format)
 from .errors import ErrbudgetError
 from .render.output import protect, reset_protected, restore_protected
-
-FORMATS = click.Choice(["md", "csv", "json"])
-
 
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version
@@ -213,10 +210,7 @@ def main(argv=None) -> int:
 @click.option("--method", type=click.Choice(["kalman", "classical", "coarse", "all"]), default="all",
               show_default=True, help="Which alignment to report (the JSON always has the Kalman SD and the "
                                       "classical poles).")
-@click.option("--format", "fmt", type=FORMATS, default="md", show_default=True, help="Output format.")
-@click.option("-o", "--output", metavar="FILE", default=None,
-              help="Write to FILE instead of stdout ('-' = stdout); without --format, its suffix sets the format.")
-@suffix_sets_format(("md", "csv", "json"))
+@output_options(("md", "csv", "json"))
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="Also draw the azimuth and tilt SD against time, Kalman filter beside the classical loop, "
                    "to FILE (.png or .svg).")
@@ -361,8 +355,7 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
 @click.option("--name", "name_prefix", default="gyro", show_default=True, help="Start of each source name.")
 @click.option("--format", "fmt", type=click.Choice(["toml", "md", "json"]), default="md", show_default=True,
               help="Output format: toml (just the [[sources]]), md or json (SI).")
-@click.option("-o", "--output", metavar="FILE", default=None,
-              help="Write to FILE instead of stdout ('-' = stdout); without --format, its suffix sets the format.")
+@click.option("-o", "--output", metavar="FILE", default=None, help=output_help(("toml", "md", "json")))
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="Also draw the data, the fit and each term, log-log (.png or .svg).")
 @suffix_sets_format(("toml", "md", "json"))

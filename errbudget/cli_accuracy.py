@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import click
 
-from .cli_ci import (MODEL_ARG, emit, emit_document, load_model, note, output_options, parse_times, progress_bar,
-                     step, suffix_sets_format)
+from .cli_ci import (MODEL_ARG, emit, emit_document, load_model, note, output_help, output_options, parse_times,
+                     progress_bar, step, suffix_sets_format)
 from .model.requirements import parse_requirement
 
 
@@ -22,8 +22,7 @@ TABLE_FORMATS = click.Choice(["csv", "md", "xlsx"])
 @click.option("--format", "fmt", type=TABLE_FORMATS, default=None,
               help="Output format (default: md on stdout; both csv and md with --out-dir); xlsx: one sheet per "
                    "table, to -o FILE.")
-@click.option("-o", "--output", metavar="FILE", default=None,
-              help="Write to FILE instead of stdout (needed for xlsx); without --format, its suffix sets the format.")
+@click.option("-o", "--output", metavar="FILE", default=None, help=output_help(("csv", "md", "xlsx")))
 @click.option("--table", "table_ids", multiple=True, metavar="ID",
               help="Only this table: 1.1, 1.2, 4.21, example-2, 4.22; repeatable (CSV on stdout needs exactly one).")
 @suffix_sets_format(("csv", "md", "xlsx"))

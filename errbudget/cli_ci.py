@@ -246,6 +246,13 @@ def suffix_sets_format(formats):
     return decorate
 
 
+def output_help(formats) -> str:
+    """The help of a command's ``-o/--output`` for the ``formats`` it writes."""
+    xlsx = "; xlsx needs a FILE" if "xlsx" in formats else ""
+    return (f"Write to FILE instead of stdout ('-' = stdout{xlsx}); without --format, FILE's suffix "
+            f"({', '.join('.' + f for f in formats)}) sets the format.")
+
+
 def output_options(formats=TABLE_FORMATS, default: str = "md"):
     """``--format`` and ``-o/--output`` of a command: the format follows ``-o FILE``'s suffix when
     ``--format`` is not given (:func:`format_for_output`); ``--format xlsx`` without ``-o FILE`` is a
@@ -259,10 +266,7 @@ def output_options(formats=TABLE_FORMATS, default: str = "md"):
                 raise click.UsageError("--format xlsx writes a workbook: give the file with -o FILE.xlsx")
             return command(*args, **kwargs)
 
-        wrapped = click.option("-o", "--output", metavar="FILE", default=None,
-                               help="Write to FILE instead of stdout ('-' = stdout; xlsx needs a FILE); "
-                                    "without --format, FILE's suffix (.md, .csv, .json, .xlsx) sets the "
-                                    "format.")(wrapped)
+        wrapped = click.option("-o", "--output", metavar="FILE", default=None, help=output_help(formats))(wrapped)
         return click.option("--format", "fmt", type=click.Choice(list(formats)), default=default,
                             show_default=default is not None, help="Output format.")(wrapped)
 

@@ -11,7 +11,7 @@ import os
 
 import click
 
-from .cli_ci import emit, error_line, load_model, suffix_sets_format
+from .cli_ci import emit, error_line, load_model, output_help, suffix_sets_format
 from .errors import ErrbudgetError, InputError, RequirementError
 from .render.output import protect
 
@@ -25,8 +25,7 @@ from .render.output import protect
               help="Also write JUnit XML to FILE: one test suite per model, one test case per requirement.")
 @click.option("--format", "fmt", type=click.Choice(["md", "json"]), default="md", show_default=True,
               help="Output format: md (verdict and tables) or json (every requirement in SI and in its own unit).")
-@click.option("-o", "--output", metavar="FILE", default=None,
-              help="Write to FILE instead of stdout ('-' = stdout); without --format, its suffix sets the format.")
+@click.option("-o", "--output", metavar="FILE", default=None, help=output_help(("md", "json")))
 @click.option("--baseline", metavar="OLD.json", default=None,
               help="Also fail (exit 1) when a predicted value or a total grew by more than --tolerance against "
                    "OLD.json, a previous 'gate --format json' output.")

@@ -125,7 +125,7 @@ def cli_in_process(args) -> float:
 
 
 def library_call(name, times) -> tuple[float, object]:
-    from errbudget.analysis.budget import run_budget
+    from errbudget.engine.budget import run_budget
     from errbudget.model.modelfile import resolve
 
     t0 = time.perf_counter()

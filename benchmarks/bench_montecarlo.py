@@ -5,7 +5,7 @@ a generator, the initial state ``x = L0 z0``, then ``x = Φ x + L z`` and
 ``y = H x`` through the day, accumulating the sums of squares — with the same
 exact Φ and the same noise factors L as errbudget (computed once, outside the
 timing), so only the simulation loop is compared. errbudget runs
-:func:`errbudget.analysis.montecarlo.sample_mean_squares`: the same recursion on
+:func:`errbudget.engine.montecarlo.sample_mean_squares`: the same recursion on
 ``(blocks, n, 1024)`` state arrays, one matrix product per source and step.
 Both run in this process; the script prints runs per second of each and the
 ratio (target >= 50x), then the peak memory of a 10^5-run simulation
@@ -34,7 +34,7 @@ def prepared(model, times):
     """(name, Φ, L, L0, H) of each random source on a uniform grid."""
     from errbudget.stochastic.discretize import discretize
     from errbudget.plant.mechanisation import build_plant
-    from errbudget.analysis.montecarlo import noise_factor
+    from errbudget.engine.montecarlo import noise_factor
     from errbudget.stochastic.sources import augment
 
     plant = build_plant(model)
@@ -80,7 +80,7 @@ def main() -> None:
 
     from errbudget.plant.mechanisation import build_plant
     from errbudget.model.modelfile import resolve
-    from errbudget.analysis.montecarlo import BLOCK_RUNS, DEFAULT_BATCH_RUNS, sample_mean_squares, simulate
+    from errbudget.engine.montecarlo import BLOCK_RUNS, DEFAULT_BATCH_RUNS, sample_mean_squares, simulate
     from errbudget.stochastic.sources import augment
 
     model = resolve(args.model)
@@ -117,7 +117,7 @@ def main() -> None:
           f"{result.total.band_high[-1, 0] / result.total.predicted_rms[-1, 0]:.4f})")
 
     if args.cluster:
-        from errbudget.analysis.execution import Plan
+        from errbudget.engine.execution import Plan
 
         for workers in (1, 2):
             t0 = time.perf_counter()

@@ -4,8 +4,8 @@ The grid is two plant parameters (``tuning.mistuning``, ``tuning.lag``) times tw
 source magnitudes (``sources.velocity step.value``, ``sources.gyro unbalance.value``),
 10 values each, on the type-1 model; the metrics are the total navigation error at
 1 h and at 4 h. The peer is the obvious loop: for every grid point, the model at
-that point (:func:`errbudget.analysis.sweep.point_model`) and its
-:func:`errbudget.analysis.budget.run_budget`. The loop is timed on an evenly spaced
+that point (:func:`errbudget.design.sweep.point_model`) and its
+:func:`errbudget.engine.budget.run_budget`. The loop is timed on an evenly spaced
 sample of the grid (``--loop-points``; its rate does not depend on which points)
 and its values are checked against the sweep's (relative difference printed).
 
@@ -37,9 +37,9 @@ def main() -> None:
                              "metric, where the work is propagation, not scaling")
     args = parser.parse_args()
 
-    from errbudget.analysis.budget import run_budget
-    from errbudget.analysis.execution import Plan
-    from errbudget.analysis.sweep import point_model, prepare, run_sweep
+    from errbudget.engine.budget import run_budget
+    from errbudget.engine.execution import Plan
+    from errbudget.design.sweep import point_model, prepare, run_sweep
     from errbudget.model.modelfile import resolve
 
     n = args.per_axis

@@ -27,7 +27,7 @@ Where to look
 :mod:`errbudget.plant.singleaxis` the Schuler loops of both types ·
 :mod:`errbudget.stochastic.sources` shaping filters · :mod:`errbudget.stochastic.discretize` exact
 discretisation · :mod:`errbudget.stochastic.propagation` propagation ·
-:mod:`errbudget.analysis.budget` the budget · :mod:`errbudget.model.modelfile` model files ·
+:mod:`errbudget.engine.budget` the budget · :mod:`errbudget.model.modelfile` model files ·
 :mod:`errbudget.cli` the command line.
 """
 

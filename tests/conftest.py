@@ -207,6 +207,6 @@ def _no_timed_progress(monkeypatch):
     """In-process runs draw no progress bar on their own: the bar appears once a run has taken
     ``PROGRESS_DELAY`` seconds, which on a loaded machine any command may, so a test's stderr would
     depend on the machine's load. Tests of the bar set the delay themselves."""
-    import errbudget.cli_ci as cli_ci
+    import errbudget.cli.common as cli_ci
 
     monkeypatch.setattr(cli_ci, "PROGRESS_DELAY", float("inf"))

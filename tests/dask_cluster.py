@@ -15,7 +15,7 @@ import sys
 import dask
 from distributed import Scheduler, Worker
 
-from errbudget.analysis.execution import LOCAL_CLUSTER_CONFIG
+from errbudget.engine.execution import LOCAL_CLUSTER_CONFIG
 
 
 async def serve(folder: pathlib.Path) -> None:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from errbudget.alignment import budget_initial_condition
-from errbudget.analysis.budget import InitialCondition, initial_condition_system, run_budget
+from errbudget.engine.budget import InitialCondition, initial_condition_system, run_budget
 from errbudget.plant.mechanisation import build_plant
 from errbudget.model.modelfile import resolve
 

@@ -14,8 +14,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis_profiles import examples
 
-from errbudget.analysis.allocate import allocate, allocate_param, parse_weights
-from errbudget.analysis.budget import run_budget
+from errbudget.design.allocate import allocate, allocate_param, parse_weights
+from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError, RequirementError
 from errbudget.model.modelfile import resolve
 from errbudget.render.tables import render_allocation
@@ -176,7 +176,7 @@ def test_unknown_output_and_param(type1):
 
 
 def test_param_discontinuity_and_validity(type1):
-    import errbudget.analysis.allocate as alloc_mod
+    import errbudget.design.allocate as alloc_mod
     from errbudget.errors import ModelError
 
     req = parse_requirement(REQ)

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis_profiles import examples
 
-from errbudget.analysis.budget import DEFAULT_TIMES, run_budget
+from errbudget.engine.budget import DEFAULT_TIMES, run_budget
 from errbudget.model.modelfile import load, load_default, shipped_models
 
 from modelhelpers import make

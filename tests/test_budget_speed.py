@@ -1,8 +1,8 @@
 """The fast paths of the budget agree with the one-source-at-a-time square-root propagation (issue 10).
 
 * noise-free sources of one plant propagated together as columns of one response matrix
-  (:func:`errbudget.analysis.budget.response_rows`) equal each source alone
-  (:func:`errbudget.analysis.budget.source_contribution`);
+  (:func:`errbudget.engine.budget.response_rows`) equal each source alone
+  (:func:`errbudget.engine.budget.source_contribution`);
 * on a uniform grid the covariance is a running sum of squared responses
   (``propagation.propagate_uniform``), equal to the per-step QR compression (:func:`factor_step`)
   used for other grids.
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from errbudget.analysis.budget import response_rows, source_contribution
+from errbudget.engine.budget import response_rows, source_contribution
 from errbudget.model.modelfile import resolve
 from errbudget.plant.mechanisation import build_plant
 from errbudget.stochastic import propagation

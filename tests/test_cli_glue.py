@@ -156,7 +156,7 @@ def test_gate_bad_model_file_writes_junit(tmp_path):
 
 
 def _patched_budget(monkeypatch, fill):
-    import errbudget.analysis.budget as budget
+    import errbudget.engine.budget as budget
 
     real = budget.run_budget
 
@@ -181,7 +181,7 @@ def test_gate_fails_closed(tmp_path, monkeypatch, fill, words):
 
 def test_gate_zero_is_fine_when_the_model_can_give_zero(make_model):
     """A model with a zero-magnitude source may predict exactly 0: not an error."""
-    from errbudget.analysis.gate import evaluate
+    from errbudget.ci.gate import evaluate
     from errbudget.model.requirements import parse_requirement
 
     m = make_model(sources=[{"name": "gyro", "acts_on": "float_torque", "kind": "random_constant",
@@ -191,7 +191,7 @@ def test_gate_zero_is_fine_when_the_model_can_give_zero(make_model):
 
 
 def test_gate_internal_error_writes_junit(tmp_path, monkeypatch):
-    from errbudget.analysis import gate
+    from errbudget.ci import gate
 
     def boom(model, reqs):
         raise RuntimeError("bug")
@@ -331,7 +331,7 @@ def test_sweep_refuses_a_peak_grid_above_its_memory_limit():
                         "65 states = 9.36e+07 state-times, above the limit of 5e+07 (about 1 GB of memory, see "
                         "docs/component-accuracy.md); shorten its window or raise the limit with --max-work\n")
     # --max-work raises it in proportion (the check alone: the sweep would take a minute)
-    from errbudget.analysis.cost import check_sweep
+    from errbudget.design.cost import check_sweep
     from errbudget.model.modelfile import resolve
 
     args = (resolve("type1-3axis"), ["tuning.mistuning=1e-3"], ["peak north over 0..2000 h"])
@@ -343,8 +343,8 @@ def test_sweep_refuses_a_peak_grid_above_its_memory_limit():
 def test_sweep_work_counts_a_peak_grid_time_as_a_fiftieth():
     """A 12-point sweep of a 30-h peak on a three-axis model was refused as 'about ten minutes' (it takes
     some 16 s); a peak's grid time counts 1/50 of a general one, the ratio of their measured rates."""
-    from errbudget.analysis.cost import MAX_SWEEP_WORK, state_count, sweep_work
-    from errbudget.analysis.metrics import peak_grid
+    from errbudget.design.cost import MAX_SWEEP_WORK, state_count, sweep_work
+    from errbudget.design.metrics import peak_grid
     from errbudget.model.modelfile import resolve
 
     model = resolve("type1-3axis")
@@ -391,10 +391,10 @@ def test_sweep_refuses_a_large_grid_naming_vary():
 @pytest.fixture
 def small_publish(tmp_path, monkeypatch):
     """publish() with one model, no tables and no plots (fast)."""
-    import errbudget.render.publish as pub
-    import errbudget.analysis.paper_tables
+    import errbudget.report as pub
+    import errbudget.design.paper_tables
 
-    monkeypatch.setattr(errbudget.analysis.paper_tables, "report_tables", lambda ids=None: ())
+    monkeypatch.setattr(errbudget.design.paper_tables, "report_tables", lambda ids=None: ())
     models = tmp_path / "models"
     models.mkdir()
     (models / "type2-paper.toml").write_text((ROOT / "models" / "type2-paper.toml").read_text())
@@ -427,7 +427,7 @@ def test_report_crash_half_way_leaves_the_old_report(tmp_path, monkeypatch, smal
 
 def test_report_crash_in_the_swap_restores_the_old_report(tmp_path, monkeypatch, small_publish):
     """Where the folders cannot be exchanged in one call: a failed second rename puts the old one back."""
-    import errbudget.render.publish as pub
+    import errbudget.report as pub
 
     out = tmp_path / "out"
     small_publish(out)
@@ -450,7 +450,7 @@ def test_report_crash_in_the_swap_restores_the_old_report(tmp_path, monkeypatch,
 
 @pytest.mark.parametrize("exchange", [True, False], ids=["exchange", "two-renames"])
 def test_report_replaces_the_whole_folder(tmp_path, monkeypatch, small_publish, exchange):
-    import errbudget.render.publish as pub
+    import errbudget.report as pub
 
     if not exchange:
         monkeypatch.setattr(pub, "_exchange", lambda a, b: False)
@@ -471,7 +471,7 @@ def test_report_replaces_the_whole_folder(tmp_path, monkeypatch, small_publish, 
 
 
 def test_report_swap_exchanges_in_one_call_on_linux(tmp_path):
-    import errbudget.render.publish as pub
+    import errbudget.report as pub
 
     if not sys.platform.startswith("linux"):
         pytest.skip("renameat2 is Linux-only")
@@ -496,7 +496,7 @@ def test_sweep_work_counts_a_filtered_metric_by_its_filter_times(tmp_path):
     """A filtered peak runs the filter on its own grid (16 points a fix interval, at least every 5 s) and through
     every fix, at each grid point: it was counted as a fast peak grid (1/50), and 400 points of a day with fixes
     every minute (about 24 minutes) passed. Counted by hand: grid times + 3 per fix, each 1/15 of a time."""
-    from errbudget.analysis.cost import MAX_SWEEP_WORK, check_sweep, state_count, sweep_work
+    from errbudget.design.cost import MAX_SWEEP_WORK, check_sweep, state_count, sweep_work
     from errbudget.model.modelfile import resolve
 
     path = tmp_path / "fixed.toml"

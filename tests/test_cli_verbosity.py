@@ -4,8 +4,8 @@ import re
 
 import pytest
 
-import errbudget.cli_ci as cli_ci
-from errbudget.cli_ci import DelayedProgress
+import errbudget.cli.common as cli_ci
+from errbudget.cli.common import DelayedProgress
 
 from clihelpers import run
 
@@ -68,11 +68,11 @@ def test_report_progress(monkeypatch, tmp_path):
     import pathlib
     import shutil
 
-    import errbudget.analysis.paper_tables
+    import errbudget.design.paper_tables
     import errbudget.render.plot
 
     monkeypatch.setattr(cli_ci, "PROGRESS_DELAY", 0.0)
-    monkeypatch.setattr(errbudget.analysis.paper_tables, "report_tables", lambda ids=None: ())
+    monkeypatch.setattr(errbudget.design.paper_tables, "report_tables", lambda ids=None: ())
     monkeypatch.setattr(errbudget.render.plot, "plot_model", lambda m, path, **kw: pathlib.Path(path).write_bytes(b""))
     models = tmp_path / "models"
     models.mkdir()

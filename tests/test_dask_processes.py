@@ -126,7 +126,7 @@ def test_local_cluster_is_made_with_its_quiet_settings(monkeypatch):
     import dask
     import distributed
 
-    from errbudget.analysis import execution
+    from errbudget.engine import execution
 
     seen = []
 
@@ -203,8 +203,8 @@ def test_ctrl_c_is_one_line_exit_130_no_orphans_and_resumable(tmp_path):
     assert part.exists() and not out.exists()
     # the part file is resumable: this sweep's header, then the first rows of the grid, each the bytes of
     # the same points computed here (--resume itself is tested in test_sweep_scale.py)
-    from errbudget.analysis.sweep import prepare
-    from errbudget.analysis.sweep_file import CsvStream
+    from errbudget.design.sweep import prepare
+    from errbudget.design.sweep_file import CsvStream
     from errbudget.model.modelfile import resolve
 
     job = prepare(resolve("type1-paper"), [f"tuning.mistuning={VALUES}"], [PEAK])

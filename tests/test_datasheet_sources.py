@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from modelhelpers import model_text
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError
 from errbudget.instruments.allan import NoiseTerms
 from errbudget.instruments.datasheet import sources_from_terms

@@ -8,7 +8,7 @@ import pathlib
 
 import pytest
 
-from errbudget.analysis.diff import diff_budgets, parse_tolerance
+from errbudget.ci.diff import diff_budgets, parse_tolerance
 from errbudget.errors import InputError
 
 from clihelpers import run

@@ -77,8 +77,8 @@ def test_every_module_is_seen():
 
 
 def test_the_check_finds_parameters():
-    from errbudget.analysis.allocate import allocate
-    from errbudget.analysis.gate import predict
+    from errbudget.design.allocate import allocate
+    from errbudget.ci.gate import predict
     from errbudget.filtering.run import run_filter
     from errbudget.model.requirements import make_requirement
     from errbudget.render.xlsx import xlsx_bytes

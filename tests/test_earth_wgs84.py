@@ -46,7 +46,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import expm
 
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError
 from errbudget.model.earth import (WGS84_GAMMA_E, WGS84_GAMMA_P, meridian_radius, normal_gravity,
                                    prime_vertical_radius)

@@ -23,7 +23,7 @@ import pytest
 from scipy.linalg import expm
 
 from modelhelpers import make
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError
 from errbudget.plant.mechanisation import build_plant
 

@@ -126,7 +126,7 @@ def test_expm_special_cases():
 @pytest.mark.parametrize("name", ROOT_MODELS)
 def test_expm_matches_scipy_on_the_shipped_models_blocks(name, monkeypatch):
     """Every matrix the budgets of the shipped models exponentiate (augmented and Van Loan blocks)."""
-    from errbudget.analysis.budget import run_budget
+    from errbudget.engine.budget import run_budget
     from errbudget.model.modelfile import resolve
     from errbudget.stochastic import propagation
 

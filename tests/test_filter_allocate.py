@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from clihelpers import run
-from errbudget.analysis.allocate import allocate
-from errbudget.filtering.allocation import filter_prediction
+from errbudget.design.allocate import allocate
+from errbudget.design.filtered_allocation import filter_prediction
 from errbudget.model.fixes import parse_fix
 from errbudget.filtering.run import run_filter
 from errbudget.model.requirements import parse_requirement

@@ -171,7 +171,7 @@ def test_montecarlo_filter_verdict_names_the_record_of_a_fix():
     from errbudget.model.fixes import parse_fix
     from errbudget.filtering.montecarlo import simulate_filter
     from errbudget.model.modelfile import resolve
-    from errbudget.render.checks import montecarlo_verdict
+    from errbudget.render.montecarlo import montecarlo_verdict
 
     mc = simulate_filter(resolve("type1-paper"), [3600.0], runs=20, seed=1, fixes=[parse_fix(FIX)])
     within = np.ones_like(mc.total.within)
@@ -276,7 +276,7 @@ def test_fix_at_time_zero_and_an_output_at_zero():
 
 
 def test_filter_progress_on_stderr(monkeypatch, tmp_path):
-    from errbudget import cli_ci
+    from errbudget.cli import common as cli_ci
 
     monkeypatch.setattr(cli_ci, "PROGRESS_DELAY", 0.0)
     plain = run("filter", _model(tmp_path), "--fix", FIX, "--at", "1h", "--format", "csv")

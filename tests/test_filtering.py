@@ -10,7 +10,7 @@ import scipy.stats
 from hypothesis import given, settings, strategies as st
 
 from errbudget import units
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.model.fixes import parse_fix
 from errbudget.filtering.run import run_filter
 from errbudget.model.modelfile import resolve

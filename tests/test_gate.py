@@ -1,4 +1,4 @@
-"""The accuracy gate (errbudget.analysis.gate, ``errbudget gate``): requirements against the budget."""
+"""The accuracy gate (errbudget.ci.gate, ``errbudget gate``): requirements against the budget."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from errbudget.analysis import gate
-from errbudget.analysis.budget import run_budget
+from errbudget.ci import gate
+from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError, NumericalError, RequirementError
 from errbudget.model.modelfile import loads, resolve, shipped_models
 from errbudget.model.requirements import parse_requirement

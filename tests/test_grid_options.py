@@ -2,7 +2,7 @@
 
 A 1-minute grid over 100 days is 144 000 times, beyond the command-line length
 limit as ``--at`` values; the grid is built by the library
-(:func:`errbudget.analysis.budget.uniform_grid`) and equals the same times given
+(:func:`errbudget.engine.budget.uniform_grid`) and equals the same times given
 one by one.
 """
 
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from errbudget.analysis.budget import MAX_GRID_POINTS, run_budget, uniform_grid
+from errbudget.engine.budget import MAX_GRID_POINTS, run_budget, uniform_grid
 from errbudget.cli import cli
 from errbudget.errors import InputError
 from errbudget.model.modelfile import load_default
@@ -101,14 +101,14 @@ def test_help_shows_the_grid_options():
                                   "10 minutes", "7 hours", "1. h", "86400s", "0s", "1e7 s"])
 def test_at_fast_path_equals_pint(text):
     from errbudget import units
-    from errbudget.cli_ci import parse_times
+    from errbudget.cli.common import parse_times
 
     assert parse_times([text]) == [units.parse_time(text)]
 
 
 def test_at_fast_path_on_a_grid_and_its_errors():
     from errbudget import units
-    from errbudget.cli_ci import parse_times
+    from errbudget.cli.common import parse_times
 
     rng = np.random.default_rng(3)
     texts = [f"{v:.6g} {u}" for v, u in zip(rng.uniform(0, 100, 300), rng.choice(["s", "min", "h", "ms"], 300))]

@@ -18,7 +18,7 @@ import pytest
 
 from clihelpers import run
 from modelhelpers import make, model_text
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError
 
 DEG = math.pi / 180.0

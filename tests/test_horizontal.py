@@ -1,4 +1,4 @@
-"""analysis.horizontal: CEP and 2DRMS of a zero-mean 2-D Gaussian error."""
+"""engine.horizontal: CEP and 2DRMS of a zero-mean 2-D Gaussian error."""
 
 import inspect
 import math
@@ -12,7 +12,7 @@ from scipy import stats
 from scipy.integrate import quad
 from scipy.special import erf
 
-from errbudget.analysis.horizontal import cep, cep50, cep95, drms2, probability_within
+from errbudget.engine.horizontal import cep, cep50, cep95, drms2, probability_within
 from errbudget.errors import InputError
 
 from hypothesis_profiles import examples
@@ -197,7 +197,7 @@ def test_probability_quadrature_against_quadpack(log_s2, log_kappa, exact_zero):
     not 610), against QUADPACK's adaptive Gauss–Kronrod (scipy's quad, to a relative 1e-13) on the same
     integral, split at the scales where the integrand changes: thin ellipses (κ to 1e-32, and 0) and
     small radii included (400 random examples: 1.3e-14 apart at most)."""
-    from errbudget.analysis.horizontal import _p_normalised
+    from errbudget.engine.horizontal import _p_normalised
 
     s2, kappa = 10.0 ** log_s2, 0.0 if exact_zero else 10.0 ** log_kappa
 

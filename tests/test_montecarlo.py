@@ -1,4 +1,4 @@
-"""Monte Carlo validation (errbudget.analysis.montecarlo): the simulation agrees with the covariance.
+"""Monte Carlo validation (errbudget.engine.montecarlo): the simulation agrees with the covariance.
 
 Every stochastic assertion is seeded and made against a chi-square band, so it
 cannot flake: N s^2 / sigma^2 ~ chi2(N) for the sample mean square s^2 of N
@@ -18,8 +18,8 @@ from hypothesis import strategies as st
 from hypothesis_profiles import examples
 from scipy.stats import chi2
 
-from errbudget.analysis import montecarlo as mc
-from errbudget.analysis.budget import DEFAULT_TIMES, run_budget
+from errbudget.engine import montecarlo as mc
+from errbudget.engine.budget import DEFAULT_TIMES, run_budget
 from errbudget.stochastic.discretize import discretize
 from errbudget.errors import InputError, NumericalError
 from errbudget.plant.mechanisation import build_plant

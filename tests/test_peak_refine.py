@@ -1,4 +1,4 @@
-"""The peak search between grid points (errbudget.analysis.metrics.refine_peak) on functions whose maximum
+"""The peak search between grid points (errbudget.design.metrics.refine_peak) on functions whose maximum
 is known: a sinusoid on a ramp (positive, as an RMS is), sampled on grids of any length and phase, against
 the maximum of its closed form (its ends and stationary points)."""
 
@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from errbudget.analysis.metrics import CANDIDATE_BAND, TIE, refine_peak
+from errbudget.design.metrics import CANDIDATE_BAND, TIE, refine_peak
 
 from hypothesis_profiles import examples
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from modelhelpers import make
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError
 
 TIMES = np.array([0.0, 600.0, 3600.0, 4 * 3600.0])

@@ -5,7 +5,7 @@ import sys
 import numpy as np
 import pytest
 
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError
 from errbudget.model.modelfile import resolve
 from errbudget.render.plot import budget_figure, plot_budget, plot_format, plot_model, plot_times
@@ -67,7 +67,7 @@ def test_matplotlib_not_imported_by_budget():
     # the library imports matplotlib only when plotting
     import subprocess
 
-    code = "import errbudget.analysis.budget, errbudget.render.plot, sys; print('matplotlib' in sys.modules)"
+    code = "import errbudget.engine.budget, errbudget.render.plot, sys; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 
@@ -88,7 +88,7 @@ def test_horizontal_requirement_has_a_panel_of_its_statistic(monkeypatch, tmp_pa
     limit at TIME (a rate times its time)."""
     from scipy.integrate import quad
 
-    from errbudget.analysis.horizontal import position_radii
+    from errbudget.engine.horizontal import position_radii
 
     monkeypatch.chdir(tmp_path)
     model = resolve("type1-3axis-wgs84")

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError
 from errbudget.model.modelfile import load, load_default, loads, shipped_models
 from errbudget.provenance import model_of_document, provenance, resolved_model, resolved_toml, version

@@ -14,7 +14,7 @@ import shutil
 
 import pytest
 
-from errbudget.render.publish import COMPARE_RTOL, TIME_ATOL, TIME_RTOL
+from errbudget.report import COMPARE_RTOL, TIME_ATOL, TIME_RTOL
 
 from clihelpers import run
 
@@ -83,11 +83,11 @@ def test_committed_reports_match(regenerated):
 
 
 def test_stale_files_removed(tmp_path, monkeypatch):
-    import errbudget.render.publish as pub
+    import errbudget.report as pub
 
-    import errbudget.analysis.paper_tables
+    import errbudget.design.paper_tables
 
-    monkeypatch.setattr(errbudget.analysis.paper_tables, "report_tables", lambda ids=None: ())
+    monkeypatch.setattr(errbudget.design.paper_tables, "report_tables", lambda ids=None: ())
     models = tmp_path / "models"
     models.mkdir()
     shutil.copy(ROOT / "models" / "type2-paper.toml", models)
@@ -103,8 +103,8 @@ def test_stale_files_removed(tmp_path, monkeypatch):
 
 def test_deterministic_text(regenerated, tmp_path):
     # the tables alone, again: byte-identical CSV
-    from errbudget.render.publish import write_tables
-    from errbudget.analysis.paper_tables import report_tables
+    from errbudget.report import write_tables
+    from errbudget.design.paper_tables import report_tables
 
     paths = write_tables(tmp_path, report_tables(["1.1", "1.2"]), ("csv", "md"))
     for p in paths:

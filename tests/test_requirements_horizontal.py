@@ -12,10 +12,11 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from errbudget.analysis import gate, horizontal
-from errbudget.analysis.allocate import allocate
-from errbudget.analysis.budget import BudgetResult, Contribution, run_budget
-from errbudget.analysis.metrics import evaluate as evaluate_metric, parse_metric
+from errbudget.ci import gate
+from errbudget.engine import horizontal
+from errbudget.design.allocate import allocate
+from errbudget.engine.budget import BudgetResult, Contribution, run_budget
+from errbudget.design.metrics import evaluate as evaluate_metric, parse_metric
 from errbudget.errors import InputError, RequirementError
 from errbudget.model.modelfile import resolve
 from errbudget.model.requirements import parse_requirement, parse_requirements_section

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.plant.singleaxis import loop_polynomials, schuler_poles
 
 from modelhelpers import make

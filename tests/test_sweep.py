@@ -9,11 +9,11 @@ import math
 import pytest
 
 from errbudget.errors import InputError
-from errbudget.analysis.metrics import evaluate, parse_metric, peak
+from errbudget.design.metrics import evaluate, parse_metric, peak
 from errbudget.model.modelfile import resolve
 from errbudget.render.tables import render_sweep
-from errbudget.analysis.execution import plan
-from errbudget.analysis.sweep import grid, parse_vary, run_sweep
+from errbudget.engine.execution import plan
+from errbudget.design.sweep import grid, parse_vary, run_sweep
 
 
 @pytest.fixture(scope="module")
@@ -117,8 +117,9 @@ def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
     """A two-point 24-h peak sweep takes about 2 s in one process (its search grid is uniform); a cluster
     costs about 3 s to start, so it runs here. Sixty-four plant points of a 1-h peak (10-13 s in one process on
     the busy 2-core development machine, estimated at 12 s) go to one."""
-    from errbudget.analysis import cost, execution
-    from errbudget.analysis.sweep import plan_for, prepare
+    from errbudget.design import cost
+    from errbudget.engine import execution
+    from errbudget.design.sweep import plan_for, prepare
 
     monkeypatch.setattr(execution, "machine_cores", lambda: 2)
     day = prepare(type1, ["tuning.mistuning=1e-3,2e-3"], ["peak nav_error over 0..24 h"])
@@ -170,7 +171,7 @@ def test_render(step_model):
 def test_position_uses_each_points_earth_radius():
     # the position of a point is eps * r with that point's own r (earth.radius may be swept)
     from errbudget.model.modelfile import resolve
-    from errbudget.analysis.sweep import run_sweep
+    from errbudget.design.sweep import run_sweep
 
     res = run_sweep(resolve("type1-paper"), ["earth.radius=6.4e6 m,1.28e7 m"], ["nav_error @ 1 h"], workers=1)
     rows = res.rows()
@@ -189,7 +190,7 @@ MOTION_SOURCES = ({"name": "bias y", "acts_on": "float_torque", "axis": "y", "ki
 def test_sweep_over_speed_and_course_is_the_model_file_with_that_motion():
     """Oracle: each grid point's budget from a model file that states its [motion] (the file's own
     parser, knots and degrees), against the sweep's rows (keys.with_value on the loaded model)."""
-    from errbudget.analysis.budget import run_budget
+    from errbudget.engine.budget import run_budget
     from modelhelpers import make
 
     base = dict(earth={"latitude": "-40 deg"}, motion={"speed": "3 m/s", "course": "10 deg"})
@@ -210,7 +211,7 @@ def test_sweep_over_speed_and_course_is_the_model_file_with_that_motion():
 
 
 def test_motion_keys_are_three_axis_checked_and_not_allocated():
-    from errbudget.analysis.allocate import allocate_param
+    from errbudget.design.allocate import allocate_param
     from errbudget.model.keys import parameter_keys
     from errbudget.model.requirements import parse_requirement
 

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from clihelpers import run
-from errbudget.analysis import sweep_points
-from errbudget.analysis.budget import run_budget
-from errbudget.analysis.execution import Plan
-from errbudget.analysis.metrics import peak
-from errbudget.analysis.sweep import chunk_bounds, point_model, prepare, run_sweep
-from errbudget.analysis.sweep_file import PART_SUFFIX, CsvStream
+from errbudget.design import sweep_points
+from errbudget.engine.budget import run_budget
+from errbudget.engine.execution import Plan
+from errbudget.design.metrics import peak
+from errbudget.design.sweep import chunk_bounds, point_model, prepare, run_sweep
+from errbudget.design.sweep_file import PART_SUFFIX, CsvStream
 from errbudget.errors import InputError
 from errbudget.model.modelfile import resolve
 from errbudget.render.tables import render_sweep
@@ -119,7 +119,7 @@ def test_stream_equals_the_whole_grid_csv_and_resumes(type1, tmp_path, monkeypat
         evaluated.extend(range(*bounds))
         return original(job, bounds)
 
-    monkeypatch.setattr("errbudget.analysis.sweep.evaluate_chunk", counting)
+    monkeypatch.setattr("errbudget.design.sweep.evaluate_chunk", counting)
     stream = CsvStream(tmp_path / "again.csv", job, resume=True)
     assert stream.resumed == 5
     stream.run()
@@ -172,9 +172,9 @@ def test_cli_resume_needs_a_csv_file(extra):
 
 def test_montecarlo_block_pieces_equal_the_serial_sums(type1, monkeypatch):
     # the Dask path's pieces and block-order sums, run here (serial ordered_map): the same bits
-    from errbudget.analysis import montecarlo_sampling
-    from errbudget.analysis.execution import ordered_map
-    from errbudget.analysis.montecarlo import simulate
+    from errbudget.engine import montecarlo_sampling
+    from errbudget.engine.execution import ordered_map
+    from errbudget.engine.montecarlo import simulate
 
     monkeypatch.setattr(montecarlo_sampling, "ordered_map", lambda fn, shared, pieces, plan: ordered_map(
         fn, shared, pieces, plan=Plan()))
@@ -193,7 +193,7 @@ def test_budget_does_not_import_dask():
 
     code = ("import sys; from errbudget.cli import main\n"
             "try:\n    main(['budget', '--at', '1h'])\nexcept SystemExit:\n    pass\n"
-            "from errbudget.analysis import sweep, montecarlo\n"
+            "from errbudget.design import sweep\nfrom errbudget.engine import montecarlo\n"
             "print(sorted(m for m in ('dask', 'distributed') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                        cwd=Path(__file__).resolve().parents[1])
@@ -204,7 +204,7 @@ def test_budget_does_not_import_dask():
 def test_horizontal_metrics_are_not_scaled_but_evaluated_on_each_point():
     """A CEP of the summed 2x2 covariance is not a root-sum-square of per-source RMS values: each grid point
     (also one that differs only in a magnitude) gives what the gate predicts for that point's own model."""
-    from errbudget.analysis.gate import evaluate
+    from errbudget.ci.gate import evaluate
     from errbudget.model.requirements import parse_requirement
 
     model = resolve("type1-3axis")

@@ -13,9 +13,9 @@ import re
 
 import pytest
 
-from errbudget.analysis import paper_tables as tables
+from errbudget.design import paper_tables as tables
 from errbudget.render.tables import table_csv, table_markdown
-from errbudget.analysis.paper_tables import ARCSEC, KNOWN_ERRATA, R_EARTH, printed_precision, report_tables
+from errbudget.design.paper_tables import ARCSEC, KNOWN_ERRATA, R_EARTH, printed_precision, report_tables
 
 HEADER = re.compile(r"^[a-z][a-z0-9_]*( \[[^\]]+\])?$")
 

@@ -138,7 +138,7 @@ def test_montecarlo_workbook_equals_the_json(tmp_path):
 
 
 def test_tables_workbook_equals_the_csv(tmp_path, monkeypatch):
-    from errbudget.analysis import paper_tables
+    from errbudget.design import paper_tables
     from errbudget.render.tables import table_csv
 
     computed = paper_tables.report_tables(("1.1", "1.2"))

@@ -284,7 +284,7 @@ def budget_initial_condition(model):
     if not all(s in plant_states for s in targets):
         raise ModelError(f"--aligned needs misalignment states c_x, c_y, c_z in the {model.mechanisation!r} plant",
                          field="mechanisation")
-    from ..analysis.budget import InitialCondition
+    from ..engine.budget import InitialCondition
 
     names, channels, p = initial_state_covariance(model)
     # The biases the alignment was limited by are correlated with its residual misalignment

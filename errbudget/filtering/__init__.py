@@ -12,7 +12,7 @@ module             concept
 ``closedloop``     the truth model through the fixed gains: actual covariance, per-source rows
 ``run``            :func:`run_filter`, the one call the command line makes
 ``interval``       the peak of the sawtooth and the longest fix interval inside a limit
-``metrics``        ``filtered …`` sweep and allocation metrics (what :mod:`errbudget.analysis.metrics` calls)
+``metrics``        ``filtered …`` sweep and allocation metrics (what :mod:`errbudget.design.metrics` calls)
 ``allocation``     the filtered error as ``allocate``'s prediction (design fixed as given)
 ``montecarlo``     simulated truth and fixes through filterpy's gains, against the prediction
 =================  ======================================================================

@@ -25,7 +25,7 @@ The map is linear and the sources independent, so each truth source alone
 (its initial covariance and its process noise), and each fix series' noise
 alone, gives one row of the filter's budget, and the rows' variances add up to
 the variance of everything together; :func:`closed_loop` computes both. As in
-:func:`errbudget.analysis.budget.run_budget`, a deterministic source's mean
+:func:`errbudget.engine.budget.run_budget`, a deterministic source's mean
 square adds to the total like a variance. Covariances are carried as factors
 (QR-compressed response columns, as :func:`errbudget.stochastic.propagation.factor_step`): a sum of squares,
 never negative.

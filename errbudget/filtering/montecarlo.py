@@ -7,7 +7,7 @@ Each run draws the truth's random constants and initial states, its process nois
 filter and applied to every run at once (``x̂ = Φ_d x̂``; ``x̂ += K (z − h_d x̂)``). The sample mean square
 of the actual estimation error of each output at each record is compared with the closed-loop
 prediction of :func:`errbudget.filtering.run.run_filter` inside its χ² band
-(:func:`errbudget.analysis.montecarlo.chi2_band`, Bonferroni over every record and output).
+(:func:`errbudget.engine.montecarlo.chi2_band`, Bonferroni over every record and output).
 
 A deterministic source is drawn as a random constant of σ = |value|: the budget adds its square like a
 variance (docs/kalman.md), which is what a random sign gives.
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.montecarlo import MonteCarloResult, MonteCarloRow, chi2_band, _within
+from ..engine.montecarlo import MonteCarloResult, MonteCarloRow, chi2_band, _within
 from ..errors import InputError
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant

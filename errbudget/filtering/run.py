@@ -1,6 +1,6 @@
 """``run_filter``: a model, its fixes and a design → the filter's error budget.
 
-The result has the shape of :class:`errbudget.analysis.budget.BudgetResult`
+The result has the shape of :class:`errbudget.engine.budget.BudgetResult`
 (model, mechanisation, times, outputs, radius, contributions, total_rms), so
 :mod:`errbudget.render.budget` prints it as it prints a budget, plus what the
 filter believes and the phase of each record (before/after a fix).
@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..analysis.budget import Contribution
+from ..engine.budget import Contribution
 from ..errors import InputError
 from ..model.parameters import Model
 from ..plant.kinematics import position_radii

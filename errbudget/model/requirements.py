@@ -15,14 +15,14 @@ model file's ``[[requirements]]``: this module is the one parser. Forms::
 ``VALUE`` is an angle (``"30 arcsec"``), a length (``"1 nmi"``, ``"160 m"``), or
 either per time (``"1 nmi/h"``, ``"1 arcmin/h"``: the rate form, the value at
 ``TIME`` divided by ``TIME``). A length on a single output is the angle times
-that output's radius (:func:`errbudget.analysis.horizontal.position_radii`).
+that output's radius (:func:`errbudget.engine.horizontal.position_radii`).
 ``TIME`` is a time (``"1 h"``); the optional ``k sigma`` multiplies the
 predicted RMS (default 1).
 
 ``horizontal`` with a statistic ``CEP50``, ``CEP95`` or ``2DRMS`` (any case;
 ``CEP`` and ``R50`` are CEP50, ``R95`` is CEP95: :data:`HORIZONTAL_ALIASES`)
 is the joint north/east position error of a three-axis model, computed exactly
-from its 2×2 covariance (:mod:`errbudget.analysis.horizontal`); its limit is a
+from its 2×2 covariance (:mod:`errbudget.engine.horizontal`); its limit is a
 length (or a length per time), and it takes no ``k sigma`` (a CEP is already a
 probability).
 

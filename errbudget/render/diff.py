@@ -1,4 +1,4 @@
-"""Rendering of ``errbudget diff`` (:mod:`errbudget.analysis.diff`) as Markdown, CSV, JSON and workbook sheets."""
+"""Rendering of ``errbudget diff`` (:mod:`errbudget.ci.diff`) as Markdown, CSV, JSON and workbook sheets."""
 
 from __future__ import annotations
 

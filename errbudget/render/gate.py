@@ -1,7 +1,7 @@
 """Gate results → text: the verdict, the Markdown tables, the JSON document.
 
-One or several models (:class:`~errbudget.analysis.gate.GateResult` each),
-optionally against a baseline (:class:`~errbudget.analysis.baseline.BaselineComparison`).
+One or several models (:class:`~errbudget.ci.gate.GateResult` each),
+optionally against a baseline (:class:`~errbudget.ci.baseline.BaselineComparison`).
 Every value is shown in the unit the user wrote the requirement in (``nmi``
 stays ``nmi``) beside SI. ASCII only, so that no console encoding can turn a
 verdict into an encoding error. The JSON goes through

@@ -1,10 +1,10 @@
 """Gate results for CI systems: JUnit XML and the job's step summary.
 
-:func:`write_junit` turns a :class:`~errbudget.analysis.gate.GateResult` into
+:func:`write_junit` turns a :class:`~errbudget.ci.gate.GateResult` into
 one test case per requirement, :func:`write_junit_error` records a gate that
 could not run, and :func:`append_step_summary` appends Markdown to a file such
 as ``$GITHUB_STEP_SUMMARY``. The Markdown itself is made in
-:mod:`errbudget.render.checks`.
+:mod:`errbudget.render.montecarlo`.
 """
 
 from __future__ import annotations
@@ -54,10 +54,10 @@ def write_junit(results, path, *, comparison=None, skipped=()) -> None:
 
     Parameters
     ----------
-    results : GateResult or sequence of errbudget.analysis.gate.GateResult
+    results : GateResult or sequence of errbudget.ci.gate.GateResult
     path : str or os.PathLike
         The XML file to write.
-    comparison : errbudget.analysis.baseline.BaselineComparison, optional
+    comparison : errbudget.ci.baseline.BaselineComparison, optional
     skipped : sequence of str
         Names of models without requirements.
     """

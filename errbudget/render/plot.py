@@ -55,7 +55,7 @@ def plot_times(until: float, points: int = DEFAULT_POINTS) -> np.ndarray:
 
 
 def budget_figure(result, *, log: bool = False, requirements=(), title: str | None = None, horizontal=None):
-    """A :class:`matplotlib.figure.Figure` of ``result`` (a :class:`~errbudget.analysis.budget.BudgetResult`).
+    """A :class:`matplotlib.figure.Figure` of ``result`` (a :class:`~errbudget.engine.budget.BudgetResult`).
 
     ``requirements``: :class:`~errbudget.model.requirements.Requirement` objects, each drawn on the
     panel of its output. ``horizontal``: for the horizontal ones, a mapping from statistic (CEP50,
@@ -202,14 +202,14 @@ def plot_model(model, path, *, until: float = 86400.0, log: bool = False, requir
     >>> from errbudget.model.modelfile import load_default
     >>> plot_model(load_default(), "budget.png", until=4 * 3600.0)  # doctest: +SKIP
     """
-    from ..analysis.budget import run_budget
+    from ..engine.budget import run_budget
     from ..plant.mechanisation import outputs
 
     plot_format(path)  # fail before computing
     for req in requirements:
         req.check_outputs(outputs(model.mechanisation))
     result = run_budget(model, plot_times(until, points))
-    from ..analysis.horizontal import horizontal_values
+    from ..engine.horizontal import horizontal_values
 
     stats = dict.fromkeys(req.statistic for req in requirements if req.horizontal)   # in order, once each
     horizontal = {stat: horizontal_values(model, result, stat) for stat in stats}

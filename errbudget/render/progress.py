@@ -9,7 +9,7 @@ import sys
 
 
 class Progress:
-    """A ``callback(done, total)`` for long library calls (:func:`errbudget.analysis.montecarlo.simulate`).
+    """A ``callback(done, total)`` for long library calls (:func:`errbudget.engine.montecarlo.simulate`).
 
     Parameters
     ----------

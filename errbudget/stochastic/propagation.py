@@ -37,7 +37,7 @@ the output covariance is a running sum of squared responses,
 the responses :math:`\\Phi^i [\\bar x_0, S_0, L]` advancing by one product per
 step (``propagate_uniform``). Noise-free sources of one plant are columns of
 one response matrix (:func:`propagate_responses`,
-:func:`errbudget.analysis.budget.response_rows`). BLAS is limited to one thread
+:func:`errbudget.engine.budget.response_rows`). BLAS is limited to one thread
 once around a whole budget (:class:`single_thread`).
 
 "PSD up to rounding" and its tolerance
@@ -81,7 +81,7 @@ from ..errors import InputError, NumericalError
 from ..plant.lti import unstable_pole
 from .discretize import Discretizer, discretize
 from .psd import PSD_ROUNDING_FACTOR, check_psd, psd_factor, psd_tolerance  # noqa: F401  (re-exported)
-from .threads import _single_thread, single_thread  # noqa: F401  (re-exported)
+from .blas_threads import _single_thread, single_thread  # noqa: F401  (re-exported)
 
 #: Cached discretisations (system, dt) kept at most.
 CACHE_SIZE = 512

@@ -10,7 +10,7 @@ one source's error model advanced over one output time, in one run.
   :data:`MAX_MONTECARLO_WORK` is about ten minutes.
 * Sweep: ``plant points × metric times × states``, where an ``@`` metric is one
   time and a ``peak`` metric its search grid (every 5 s over its window,
-  :func:`errbudget.analysis.metrics.peak_grid`). A general time is a covariance
+  :func:`errbudget.design.metrics.peak_grid`). A general time is a covariance
   propagation, about 2 × 10⁴ state-times a second on one core; a search grid is
   uniform and propagates as sums of squared responses, fifty times faster (about
   10⁶), so each of its times counts :data:`PEAK_GRID_WEIGHT` = 1/50 of a time. A metric
@@ -26,7 +26,7 @@ one source's error model advanced over one output time, in one run.
 
 Where a job runs is decided on a closer estimate of its one-core seconds,
 :func:`sweep_seconds` and :func:`montecarlo_seconds`, measured term by term
-(:mod:`errbudget.analysis.execution`: an embedded local Dask cluster only above
+(:mod:`errbudget.engine.execution`: an embedded local Dask cluster only above
 about 10 s, since starting one costs about 3 s).
 
 Above its limit a command exits 2 with a message naming the option, the estimate
@@ -105,9 +105,9 @@ def montecarlo_work(model, times, runs: int, *, initial_condition=None) -> tuple
 
 def filtered_times(model, metric) -> float:
     """What one ``filtered …`` metric costs in filter times: the times its filter is run on
-    (:func:`errbudget.filtering.metrics.filtered_grid`) plus :data:`FIX_TIME_WEIGHT` for each fix up
+    (:func:`errbudget.design.metrics.filtered_grid`) plus :data:`FIX_TIME_WEIGHT` for each fix up
     to its end (a fix is a measurement update and two records)."""
-    from ..filtering.metrics import filtered_grid
+    from .metrics import filtered_grid
     from ..model.fixes import model_fixes
     from .metrics import DEFAULT_STEP
 
@@ -133,7 +133,7 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     Each *plant point* (the values of the swept keys other than source magnitudes) is
     propagated once on every metric time, a peak's search-grid time counting
     :data:`PEAK_GRID_WEIGHT`; grid points that differ from it only in source magnitudes are
-    scalings (:mod:`errbudget.analysis.sweep_points`) and cost a peak refinement each, counted as
+    scalings (:mod:`errbudget.design.sweep_points`) and cost a peak refinement each, counted as
     :data:`PEAK_REFINE_TIMES` state-times per state and peak metric. A metric that is no scaling
     (horizontal, filtered) is evaluated at every grid point; a filtered one's times
     (:func:`filtered_times`) count :data:`FILTER_WEIGHT` each.
@@ -203,7 +203,7 @@ def check_sweep(model, varies, metrics, *, max_work: float | None = None) -> Non
 
 
 def sweep_seconds(job) -> float:
-    """Estimated one-core seconds of a prepared sweep (:func:`errbudget.analysis.sweep.prepare`).
+    """Estimated one-core seconds of a prepared sweep (:func:`errbudget.design.sweep.prepare`).
 
     With P plant points, N grid points and S states: each plant point costs
     :data:`PLANT_SECONDS`, its ``@`` times at :data:`SWEEP_RATE` and its peak search grids at

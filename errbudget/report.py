@@ -3,12 +3,12 @@
 Layout of the output folder::
 
     README.md                  index: every table and budget, links, plots
-    tables/table_<id>.csv|.md  the report's tables (:mod:`errbudget.analysis.paper_tables`)
+    tables/table_<id>.csv|.md  the report's tables (:mod:`errbudget.design.paper_tables`)
     tables/tables.xlsx         every table in one workbook, a sheet each (:mod:`errbudget.render.xlsx`)
     budgets/<model>.csv|.md|.xlsx  the budget of every model file, at the default times (xlsx:
                                a sheet per output and the model's provenance)
     allocations/<model>.csv|.md  the component-accuracy table of every model file for each
-                               of its ``[[requirements]]`` (:mod:`errbudget.analysis.allocate`)
+                               of its ``[[requirements]]`` (:mod:`errbudget.design.allocate`)
     plots/<model>.png          each budget against time up to 24 h (:mod:`errbudget.render.plot`)
 
 The folder is always one complete run's output: the run is written into a
@@ -65,12 +65,12 @@ def model_files(models_dir=None) -> list[pathlib.Path]:
         if local.is_dir():
             models_dir = local
         else:
-            from ..model.modelfile import shipped_models
+            from .model.modelfile import shipped_models
 
             return list(shipped_models().values())
     folder = pathlib.Path(models_dir)
     if not folder.is_dir():
-        from ..errors import InputError
+        from .errors import InputError
 
         raise InputError(f"expected a folder of model files, found {str(folder)!r}", field="models")
     return sorted(folder.glob("*.toml"))
@@ -78,8 +78,8 @@ def model_files(models_dir=None) -> list[pathlib.Path]:
 
 def write_tables(out_dir, tables, formats=("csv", "md")) -> list[pathlib.Path]:
     """Write each report table as ``<out_dir>/table_<id>.<fmt>``; returns the paths written."""
-    from .output import make_dir, write_text
-    from .tables import table_csv, table_markdown
+    from .render.output import make_dir, write_text
+    from .render.tables import table_csv, table_markdown
 
     out = pathlib.Path(out_dir)
     make_dir(out)
@@ -115,9 +115,9 @@ def publish(out_dir, *, models_dir=None, plots: bool = True, progress=None) -> P
     InputError
         If a model file is invalid.
     """
-    from ..errors import InputError
-    from ..model.modelfile import load
-    from .output import make_dir
+    from .errors import InputError
+    from .model.modelfile import load
+    from .render.output import make_dir
 
     final = _target_dir(out_dir)
     models = [load(p) for p in model_files(models_dir)]   # fail on a bad model before writing anything
@@ -141,7 +141,7 @@ def publish(out_dir, *, models_dir=None, plots: bool = True, progress=None) -> P
 
 def _target_dir(out_dir) -> pathlib.Path:
     """The real output folder (through a symbolic link); refuses a file, the current folder or one above it."""
-    from ..errors import InputError
+    from .errors import InputError
 
     final = pathlib.Path(os.path.realpath(out_dir))
     if final.exists() and not final.is_dir():
@@ -232,13 +232,13 @@ def swap_in(new: pathlib.Path, final: pathlib.Path) -> None:
 
 def _generate(out: pathlib.Path, models, *, plots: bool, progress) -> list[str]:
     """Write every published file into ``out``; returns their relative paths."""
-    from ..analysis.budget import DEFAULT_TIMES, run_budget
-    from ..provenance import provenance
-    from .output import write_bytes, write_text
-    from .tables import table_csv, table_markdown
-    from .budget import budget_columns, render_budget
-    from .xlsx import frame_columns, split_by, xlsx_bytes
-    from ..analysis.paper_tables import report_tables
+    from .engine.budget import DEFAULT_TIMES, run_budget
+    from .provenance import provenance
+    from .render.output import write_bytes, write_text
+    from .render.tables import table_csv, table_markdown
+    from .render.budget import budget_columns, render_budget
+    from .render.xlsx import frame_columns, split_by, xlsx_bytes
+    from .design.paper_tables import report_tables
 
     written: list[str] = []
 
@@ -267,14 +267,14 @@ def _generate(out: pathlib.Path, models, *, plots: bool, progress) -> list[str]:
         put(f"budgets/{stem}.md", render_budget(result, "md"))
         put_bytes(f"budgets/{stem}.xlsx", xlsx_bytes(split_by(budget_columns(result), "output"), provenance(m)))
         if plots:
-            from .plot import plot_model
+            from .render.plot import plot_model
 
             plot_model(m, out / f"plots/{stem}.png", until=PLOT_UNTIL)
             written.append(f"plots/{stem}.png")
         requirements = tuple(m.extra.get("requirements", ()))
         if requirements and m.sources:
-            from ..analysis.allocate import allocate
-            from .tables import allocations_csv, allocations_markdown
+            from .design.allocate import allocate
+            from .render.tables import allocations_csv, allocations_markdown
 
             allocations = [allocate(m, req) for req in requirements]
             put(f"allocations/{stem}.csv", allocations_csv(allocations))
@@ -298,8 +298,8 @@ def _stem(model) -> str:
 def _index(tables, budgets, *, plots: bool) -> str:
     import pandas as pd
 
-    from .. import units
-    from .budget import time_label
+    from . import units
+    from .render.budget import time_label
 
     arcsec = units.convert(1.0, "rad", "arcsec")
     lines = ["# errbudget reports", "",

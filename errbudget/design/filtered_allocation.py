@@ -1,6 +1,6 @@
 """The filtered error as an allocation target: the prediction function ``allocate`` uses with fixes.
 
-:func:`errbudget.analysis.allocate.allocate` takes a prediction function; :class:`FilterPrediction`
+:func:`errbudget.design.allocate.allocate` takes a prediction function; :class:`FilterPrediction`
 is the one that checks a requirement against the *actual* (closed-loop) estimation-error RMS of the
 onboard filter at the requirement time, instead of the free-inertial budget.
 
@@ -25,11 +25,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from ..analysis.allocation import ParamAllocation, Prediction
+from .allocation import ParamAllocation, Prediction
 from ..errors import InputError, RequirementError
 from ..model.parameters import Model
 from ..model.fixes import model_fixes
-from .run import run_filter
+from ..filtering.run import run_filter
 
 
 def refuse_horizontal(req, *, field: str = "--require") -> None:
@@ -84,8 +84,8 @@ class FilterPrediction:
         requirement time); None for every other key (the allocator's own search)."""
         if pk.section != "fixes" or pk.field != "interval":
             return None
-        from ..analysis.horizontal import output_radius
-        from .interval import longest_interval, peak_error
+        from ..engine.horizontal import output_radius
+        from ..filtering.interval import longest_interval, peak_error
 
         fixes = list(model_fixes(model))
         fix = fixes.pop(int(pk.name))

@@ -1,10 +1,10 @@
-"""The seeded simulation behind the Monte Carlo check (:mod:`errbudget.analysis.montecarlo`):
+"""The seeded simulation behind the Monte Carlo check (:mod:`errbudget.engine.montecarlo`):
 sums of squares of N runs of each random source, in this process or on Dask.
 
 Reproducibility
 ---------------
 Runs are grouped in fixed blocks of :data:`BLOCK_RUNS`; blocks are the pieces
-that run in parallel (on Dask, :mod:`errbudget.analysis.execution`). Block *b* of the source
+that run in parallel (on Dask, :mod:`errbudget.engine.execution`). Block *b* of the source
 called *name* draws from ``SeedSequence(seed, spawn_key=(key(name), b))`` (the
 node (key, b) of the tree that ``SeedSequence(seed).spawn`` grows, with
 ``key`` = :func:`source_key`), the sums of squares are
@@ -17,7 +17,7 @@ Memory is bounded by the batch: about ``8 * batch_size * (3 Σn + 2 Σr)``
 bytes for the states and noise, plus ``(T, sources, p)`` accumulators; no
 per-run history is kept.
 
-On Dask (:mod:`errbudget.analysis.execution`) a piece is a run of whole seed blocks; it returns
+On Dask (:mod:`errbudget.engine.execution`) a piece is a run of whole seed blocks; it returns
 every block's sums of squares at every time, and the caller adds them block by block in block
 order, as the serial simulation does, so the result is the same bits whatever the pieces, the
 workers or the scheduler. Pieces are a function of the number of runs only
@@ -154,7 +154,7 @@ def sample_mean_squares(systems: Sequence[SourceSystem], names: Sequence[str], t
         only memory and speed depend on it, not the result.
     progress : callable, optional
         Called as ``progress(done, total)`` in run-steps (runs × times).
-    plan : errbudget.analysis.execution.Plan, optional
+    plan : errbudget.engine.execution.Plan, optional
         Where the seed blocks run (default here); summed in block order: the same bits anywhere.
 
     Returns

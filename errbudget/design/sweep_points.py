@@ -15,7 +15,7 @@ So :class:`PlantResponse` propagates each plant point once, at unit magnitudes,
 on every time any metric needs (an ``@`` time, a peak search grid), and every
 grid point that shares the plant point is a weighted root-sum-square of those
 rows. A peak is then refined per point exactly as
-:func:`errbudget.analysis.metrics.peak` does, with the unit-magnitude states at
+:func:`errbudget.design.metrics.peak` does, with the unit-magnitude states at
 the bracket's left end propagated once per plant and each refinement step
 costing one short propagation per source.
 
@@ -106,7 +106,7 @@ def scales(metric) -> bool:
 
     A horizontal statistic (CEP of the summed 2x2 covariance) and a filtered
     metric (the closed loop with the onboard filter's gains) are not: they are
-    evaluated on each grid point's own model (:func:`errbudget.analysis.metrics.evaluate`).
+    evaluated on each grid point's own model (:func:`errbudget.design.metrics.evaluate`).
     """
     return not getattr(metric, "filtered", False) and metric.output != "horizontal"
 
@@ -170,7 +170,7 @@ class PlantResponse:
     """
 
     def __init__(self, model: Model, metrics, step: float):
-        from .budget import run_budget
+        from ..engine.budget import run_budget
 
         self.names = tuple(s.name for s in model.sources)
         self.magnitudes = tuple((s.name, s.value) for s in model.sources)
@@ -203,7 +203,7 @@ class PlantResponse:
         return self._peak(k, grid, values, weights)
 
     def _peak(self, k, grid, values, weights) -> MetricValue:
-        """As :func:`errbudget.analysis.metrics.peak`, on unit responses scaled by ``weights``."""
+        """As :func:`errbudget.design.metrics.peak`, on unit responses scaled by ``weights``."""
         if not self.names:
             return MetricValue(float(values.max()), float(grid[int(np.argmax(values))]))
 

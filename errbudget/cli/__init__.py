@@ -16,11 +16,11 @@ import traceback
 
 import click
 
-from .cli_ci import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, load_model, note,
+from .common import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, load_model, note,
                      output_help, output_options, output_times, parse_times, progress_bar, set_verbosity, step,
                      suffix_sets_format)
-from .errors import ErrbudgetError
-from .render.output import protect, reset_protected, restore_protected
+from ..errors import ErrbudgetError
+from ..render.output import protect, reset_protected, restore_protected
 
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version
@@ -28,7 +28,7 @@ def _version() -> str:
     try:
         return version("errbudget")
     except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        from . import __version__
+        from .. import __version__
 
         return __version__
 
@@ -49,14 +49,14 @@ class ErrbudgetGroup(click.Group):
     #: Commands defined in other modules, ``name -> "module:attribute"``: imported only when
     #: invoked or listed (``--help``), so that ``errbudget budget`` does not pay for them.
     lazy_commands = {
-        "tables": "errbudget.cli_accuracy:tables",
-        "allocate": "errbudget.cli_accuracy:allocate",
-        "sweep": "errbudget.cli_accuracy:sweep",
-        "plot": "errbudget.cli_accuracy:plot",
-        "report": "errbudget.cli_accuracy:report",
-        "diff": "errbudget.cli_ci:diff",
-        "gate": "errbudget.cli_gate:gate",
-        "filter": "errbudget.cli_filter:filter_command",
+        "tables": "errbudget.cli.design:tables",
+        "allocate": "errbudget.cli.design:allocate",
+        "sweep": "errbudget.cli.design:sweep",
+        "plot": "errbudget.cli.design:plot",
+        "report": "errbudget.cli.design:report",
+        "diff": "errbudget.cli.common:diff",
+        "gate": "errbudget.cli.ci:gate",
+        "filter": "errbudget.cli.filter:filter_command",
     }
 
     def list_commands(self, ctx):
@@ -133,14 +133,14 @@ def budget(model, at, fmt, output, aligned, every, until):
       errbudget budget --every 1min --until 24h --format csv -o day.csv
       errbudget budget --format xlsx -o budget.xlsx
     """
-    from .analysis.budget import DEFAULT_TIMES, run_budget
-    from .render.budget import budget_columns, budget_json, render_budget
+    from ..engine.budget import DEFAULT_TIMES, run_budget
+    from ..render.budget import budget_columns, budget_json, render_budget
 
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = source_model = load_model(model)
     initial = None
     if aligned:
-        from .alignment import budget_initial_condition
+        from ..alignment import budget_initial_condition
 
         m, initial = budget_initial_condition(m)
     result = run_budget(m, times, initial_condition=initial)
@@ -151,7 +151,7 @@ def budget(model, at, fmt, output, aligned, every, until):
 
 def _split(columns):
     """Long-format columns as one workbook sheet per output."""
-    from .render.xlsx import split_by
+    from ..render.xlsx import split_by
 
     return split_by(columns, "output")
 
@@ -165,7 +165,7 @@ def validate(model):
     Example:
       errbudget validate models/type1-paper.toml
     """
-    from .model.modelfile import notes
+    from ..model.modelfile import notes
 
     m = load_model(model)
     click.echo(f"{model}: valid {m.mechanisation} model {m.name!r} with {len(m.sources)} sources", err=True)
@@ -225,8 +225,8 @@ def align(model, duration, method, fmt, output, plot_path):
       errbudget align models/type2-paper.toml --duration 15min --method all --format json -o align.json
       errbudget align type2-3axis --duration 30min --plot alignment.png
     """
-    from .alignment import alignment_json, run_alignment
-    from .render.alignment import render_alignment
+    from ..alignment import alignment_json, run_alignment
+    from ..render.alignment import render_alignment
 
     seconds = None
     if duration is not None:
@@ -236,7 +236,7 @@ def align(model, duration, method, fmt, output, plot_path):
     check_plot(plot_path, output)        # after the model is known as an input, before any work
     result = run_alignment(m, method=method, duration=seconds)
     if plot_path:
-        from .render.alignment_plot import plot_alignment
+        from ..render.alignment_plot import plot_alignment
 
         plot_alignment(result, plot_path)
     emit_document(fmt, output, m, render=lambda f: render_alignment(result, f), json_doc=lambda: alignment_json(result))
@@ -302,15 +302,15 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
       errbudget montecarlo --filter --fix "nav_error 100 m every 30 min" --design-omit "gyro unbalance" --at 2h
       errbudget montecarlo --runs 100000 --scheduler tcp://127.0.0.1:8786
     """
-    from .analysis.budget import DEFAULT_TIMES
-    from .render.checks import montecarlo_json, montecarlo_rows, montecarlo_verdict, render_montecarlo
-    from .render.writers import columns_of
-    from .analysis.montecarlo import DEFAULT_BATCH_RUNS, simulate
+    from ..engine.budget import DEFAULT_TIMES
+    from ..render.montecarlo import montecarlo_json, montecarlo_rows, montecarlo_verdict, render_montecarlo
+    from ..render.writers import columns_of
+    from ..engine.montecarlo import DEFAULT_BATCH_RUNS, simulate
 
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = source_model = load_model(model)
     if filter_ or fix_texts or design_path or omit or velocity_sd:
-        from .cli_filter import filter_montecarlo
+        from .filter import filter_montecarlo
 
         result = filter_montecarlo(m, times, filter_=filter_, aligned=aligned, fix_texts=fix_texts,
                                    design_path=design_path, omit=omit, runs=runs, seed=seed, confidence=confidence,
@@ -324,11 +324,11 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
         return
     initial = None
     if aligned:
-        from .alignment import budget_initial_condition
+        from ..alignment import budget_initial_condition
 
         m, initial = budget_initial_condition(m)
-    from .analysis.cost import MAX_MONTECARLO_WORK, check_work, montecarlo_seconds, montecarlo_work
-    from .analysis.execution import plan
+    from ..design.cost import MAX_MONTECARLO_WORK, check_work, montecarlo_seconds, montecarlo_work
+    from ..engine.execution import plan
 
     work, how = montecarlo_work(m, times, runs, initial_condition=initial)
     check_work(work, how, limit=max_work or MAX_MONTECARLO_WORK, option="--runs", unit="state-steps",
@@ -372,8 +372,8 @@ def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
       errbudget allan gyro-adev.csv --format toml >> models/my-ins.toml
       errbudget allan gyro-rate.csv --sample-rate 100 --plot adev.png
     """
-    from .instruments.records import analyse_record
-    from .render.allan import allan_json, allan_markdown, allan_plot, render_toml
+    from ..instruments.records import analyse_record
+    from ..render.allan import allan_json, allan_markdown, allan_plot, render_toml
 
     if os.path.exists(record):
         protect(record)                  # -o or --plot onto the record is refused

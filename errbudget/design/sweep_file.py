@@ -23,7 +23,7 @@ import pathlib
 
 from ..errors import InputError
 from ..render.writers import columns_of, csv_text
-from .execution import Plan
+from ..engine.execution import Plan
 from .metrics import MetricValue
 from .sweep import result_of, sweep_chunks
 from .sweep_points import SweepJob
@@ -52,7 +52,7 @@ class CsvStream:
     path : str or os.PathLike
         The output file (a regular file or a new name).
     job : SweepJob
-        From :func:`errbudget.analysis.sweep.prepare`.
+        From :func:`errbudget.design.sweep.prepare`.
     resume : bool
         Continue from ``path + ".part"`` (or a complete ``path``) instead of starting afresh.
 

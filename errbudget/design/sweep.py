@@ -1,16 +1,16 @@
 """Parameter sweeps: a metric on the grid of parameter values (the report's tables are such sweeps).
 
 ``--vary tuning.mistuning=1e-2,1e-3 --vary "sources.velocity step.value=20 m/s,400 m/s"
---metric "peak nav_error over 0..2 h"`` evaluates the metric (:mod:`errbudget.analysis.metrics`)
+--metric "peak nav_error over 0..2 h"`` evaluates the metric (:mod:`errbudget.design.metrics`)
 at every point of the Cartesian product of the values (row order: last key fastest).
 
 Points that differ only in source magnitudes (``sources.<name>.value``) are
 scalings of one propagation, and every plant point is propagated once
-(:mod:`errbudget.analysis.sweep_points`). The grid is cut into chunks of
+(:mod:`errbudget.design.sweep_points`). The grid is cut into chunks of
 contiguous points (:func:`chunk_bounds`) that run in this process, on an embedded
 Dask ``LocalCluster`` or on an existing Dask cluster
-(:mod:`errbudget.analysis.execution`) and come back in grid order, the same
-bytes wherever they ran; :mod:`errbudget.analysis.sweep_file` streams them to a
+(:mod:`errbudget.engine.execution`) and come back in grid order, the same
+bytes wherever they ran; :mod:`errbudget.design.sweep_file` streams them to a
 CSV file and resumes an interrupted one.
 """
 
@@ -25,7 +25,7 @@ from ..plant.mechanisation import POSITION_OUTPUTS
 from .metrics import Metric, MetricValue, distinct_names, parse_metric
 from ..model.keys import Vary, display, parse_vary, with_values  # noqa: F401 (parse_vary: the sweep's API)
 from ..model.parameters import Model
-from .execution import Plan
+from ..engine.execution import Plan
 from .sweep_points import SweepJob, evaluate_chunk, is_magnitude
 
 
@@ -169,9 +169,9 @@ def sweep_chunks(job: SweepJob, *, plan: Plan | None = None, start: int = 0):
     """Yield ``((a, b), values)`` for the chunks of grid indices ``[start, size)``, in grid order.
 
     ``values[i]`` holds the metric values of grid point ``a + i``. The chunks
-    run where ``plan`` says (:func:`errbudget.analysis.execution.plan`; default serial).
+    run where ``plan`` says (:func:`errbudget.engine.execution.plan`; default serial).
     """
-    from .execution import ordered_map
+    from ..engine.execution import ordered_map
 
     bounds = chunk_bounds(job.size, start)
     yield from zip(bounds, ordered_map(evaluate_chunk, job, bounds, plan=plan or Plan()))
@@ -199,13 +199,13 @@ def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step
     varies : sequence of Vary or str
         Swept parameters (strings are parsed with :func:`parse_vary`).
     metrics : sequence of Metric or str
-        Metrics (strings are parsed with :func:`errbudget.analysis.metrics.parse_metric`).
+        Metrics (strings are parsed with :func:`errbudget.design.metrics.parse_metric`).
     workers : int, optional
         Worker processes of a local Dask cluster; 1 runs in this process. Default:
-        the machine's cores when the work estimate (:func:`errbudget.analysis.cost.sweep_work`)
-        is above :data:`errbudget.analysis.execution.LOCAL_CLUSTER_MIN_SECONDS`, else 1.
+        the machine's cores when the work estimate (:func:`errbudget.design.cost.sweep_work`)
+        is above :data:`errbudget.engine.execution.LOCAL_CLUSTER_MIN_SECONDS`, else 1.
     step : float, optional
-        Grid step of peak searches, s (default :data:`errbudget.analysis.metrics.DEFAULT_STEP`).
+        Grid step of peak searches, s (default :data:`errbudget.design.metrics.DEFAULT_STEP`).
     scheduler : str, optional
         Address of an existing Dask scheduler (default: ``DASK_SCHEDULER_ADDRESS`` if set).
     plan : Plan, optional
@@ -235,10 +235,10 @@ def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step
 
 
 def plan_for(job: SweepJob, *, workers: int | None = None, scheduler: str | None = None) -> Plan:
-    """Where ``job`` runs by default: from its work estimate (:func:`errbudget.analysis.cost.sweep_seconds`)
+    """Where ``job`` runs by default: from its work estimate (:func:`errbudget.design.cost.sweep_seconds`)
     and its pieces (:func:`chunk_bounds`: a one-point sweep, however long, runs in this process)."""
     from .cost import sweep_seconds
-    from .execution import plan
+    from ..engine.execution import plan
 
     return plan(seconds=sweep_seconds(job), scheduler=scheduler, workers=workers,
                 pieces=len(chunk_bounds(job.size)))

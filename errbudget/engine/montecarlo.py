@@ -19,7 +19,7 @@ What is compared
 ----------------
 For each random source the sample mean square of each output,
 :math:`s^2 = \\frac1N\\sum_i y_i^2`, is compared with the predicted variance
-:math:`\\sigma^2` of :func:`errbudget.analysis.budget.run_budget`. A random source's
+:math:`\\sigma^2` of :func:`errbudget.engine.budget.run_budget`. A random source's
 output is a zero-mean Gaussian, so
 
 .. math::  N s^2 / \\sigma^2 \\sim \\chi^2(N)
@@ -37,7 +37,7 @@ deterministic sources added in quadrature — the budget's own convention for it
 ``total (rss)`` row. A deterministic source is not random: its sample is its
 response, computed once, and equals the prediction exactly.
 
-Reproducibility and memory: :mod:`errbudget.analysis.montecarlo_sampling` (seed blocks,
+Reproducibility and memory: :mod:`errbudget.engine.montecarlo_sampling` (seed blocks,
 the same bits wherever they ran).
 """
 
@@ -199,12 +199,12 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
     progress : callable, optional
         ``progress(done, total)`` in run-steps; the library never prints.
     initial_condition : InitialCondition or tuple, optional
-        As in :func:`errbudget.analysis.budget.run_budget` (an :class:`~errbudget.analysis.budget.InitialCondition`
+        As in :func:`errbudget.engine.budget.run_budget` (an :class:`~errbudget.engine.budget.InitialCondition`
         or ``(name, states, cov)``): a random initial state (e.g. the alignment
         covariance), simulated and checked as its own row, jointly with the
         sources it names as correlated (which leave their own rows).
-    plan : errbudget.analysis.execution.Plan, optional
-        Where the seed blocks run (:func:`errbudget.analysis.execution.plan`); the same bits anywhere.
+    plan : errbudget.engine.execution.Plan, optional
+        Where the seed blocks run (:func:`errbudget.engine.execution.plan`); the same bits anywhere.
 
     Returns
     -------

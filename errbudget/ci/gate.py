@@ -2,12 +2,12 @@
 
 A requirement ``OUTPUT <= LIMIT @ TIME[, k sigma]``
 (:mod:`errbudget.model.requirements`) holds when the predicted value — k times the
-total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.analysis.budget.run_budget`,
+total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.engine.budget.run_budget`,
 times the output's radius for a length limit, divided by ``TIME`` for a rate —
 does not exceed ``LIMIT``. A ``horizontal CEP50|CEP95|2DRMS`` requirement is the
 statistic of the joint north/east position error, exact from the 2×2 covariance
 summed over the sources with their cross terms
-(:func:`errbudget.analysis.horizontal.horizontal_covariance`). The gate
+(:func:`errbudget.engine.horizontal.horizontal_covariance`). The gate
 evaluates every requirement on one budget run, with the margin (limit −
 predicted) and the source that contributes the largest share of the variance
 (of the horizontal mean square, σ_N² + σ_E², for a horizontal statistic), so
@@ -197,7 +197,7 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     >>> result.passed, result.checks[0].largest_source, result.checks[0].unit
     (True, 'gyro unbalance', 'm')
     """
-    from .budget import run_budget
+    from ..engine.budget import run_budget
     from ..plant.mechanisation import outputs
 
     reqs = tuple(requirements)
@@ -249,7 +249,7 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     shares : list of float
         Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
     """
-    from .horizontal import horizontal_covariance, output_radius, source_covariances, statistic
+    from ..engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 
     r, k = requirement, index
     per_time = r.time if r.rate else 1.0

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import click
 
-from .cli_ci import (MODEL_ARG, emit, emit_document, load_model, note, output_help, output_options, parse_times,
+from .common import (MODEL_ARG, emit, emit_document, load_model, note, output_help, output_options, parse_times,
                      progress_bar, step, suffix_sets_format)
-from .model.requirements import parse_requirement
+from ..model.requirements import parse_requirement
 
 
 TABLE_FORMATS = click.Choice(["csv", "md", "xlsx"])
@@ -37,7 +37,7 @@ def tables(out_dir, fmt, table_ids, output):
       errbudget tables --out-dir reports/tables
       errbudget tables --format xlsx -o tables.xlsx
     """
-    from .analysis.paper_tables import TABLES, report_tables
+    from ..design.paper_tables import TABLES, report_tables
 
     for i in table_ids:
         if i not in TABLES:
@@ -51,18 +51,18 @@ def tables(out_dir, fmt, table_ids, output):
                                "--table ID, or use --out-dir DIR")
     result = report_tables(table_ids)
     if fmt == "xlsx":
-        from .render.xlsx import frame_columns
+        from ..render.xlsx import frame_columns
 
         emit_document("xlsx", output, None, sheets=lambda: {t.slug: frame_columns(t.frame(with_meta=True))
                                                              for t in result})
         return
     if out_dir is not None:
-        from .render.publish import write_tables
+        from ..report import write_tables
 
         paths = write_tables(out_dir, result, (fmt,) if fmt else ("csv", "md"))
         note(f"wrote {len(paths)} files to {out_dir}")
         return
-    from .render.tables import table_csv, tables_markdown
+    from ..render.tables import table_csv, tables_markdown
 
     emit(table_csv(result[0]) if fmt == "csv" else tables_markdown(result), output)
 
@@ -113,10 +113,10 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
       errbudget allocate --require "nav_error <= 0.5 nmi @ 4 h" --fix "nav_error 100 m every 1 h" \\
           --param fixes.interval --param fixes.sd
     """
-    from .analysis.allocate import allocate_all, parse_weights
-    from .analysis.gate import model_requirements
-    from .render.tables import allocation_json, allocation_rows, render_allocation
-    from .render.writers import columns_of
+    from ..design.allocate import allocate_all, parse_weights
+    from ..ci.gate import model_requirements
+    from ..render.tables import allocation_json, allocation_rows, render_allocation
+    from ..render.writers import columns_of
 
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
@@ -127,8 +127,8 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
                                    f"[[requirements]] array in the model file ({m.name!r} has none)")
     predict = None
     if filter_ or fix_texts or design_path is not None or omit:
-        from .cli_filter import filtered_model
-        from .filtering.allocation import filter_prediction, refuse_horizontal
+        from .filter import filtered_model
+        from ..design.filtered_allocation import filter_prediction, refuse_horizontal
 
         for i, req in enumerate(reqs):   # before any work, naming where the requirement was written
             refuse_horizontal(req, field="--require" if require else f"{m.path}: requirements[{i}]")
@@ -189,10 +189,10 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
       errbudget sweep --vary tuning.mistuning=1e-4,1e-3,1e-2 --vary "tuning.lag=0 s,1 s,2 s" \\
           --metric "nav_error @ 1 h" --scheduler tcp://127.0.0.1:8786 --format csv -o grid.csv [--resume]
     """
-    from .analysis.cost import check_sweep
-    from .analysis.sweep import plan_for, prepare
-    from .render.tables import render_sweep, sweep_json
-    from .render.writers import columns_of
+    from ..design.cost import check_sweep
+    from ..design.sweep import plan_for, prepare
+    from ..render.tables import render_sweep, sweep_json
+    from ..render.writers import columns_of
 
     stream = fmt == "csv" and output not in (None, "-") and _regular_or_new(output)
     if resume and not stream:
@@ -206,7 +206,7 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
     if stream:
         _stream_sweep(job, output, plan, resume, delay)
         return
-    from .analysis.sweep import run_sweep
+    from ..design.sweep import run_sweep
 
     with progress_bar(f"sweeping {job.size} grid points{plan.where()}", delay=delay) as bar:
         result = run_sweep(m, job.varies, job.metrics, plan=plan, progress=bar)
@@ -227,7 +227,7 @@ def _regular_or_new(path: str) -> bool:
 
 
 def _stream_sweep(job, output, plan, resume, delay) -> None:
-    from .analysis.sweep_file import CsvStream
+    from ..design.sweep_file import CsvStream
 
     stream = CsvStream(output, job, resume=resume)
     if stream.resumed:
@@ -261,8 +261,8 @@ def plot(model, output, until, log, require, no_requirements):
     Example:
       errbudget plot models/type1-paper.toml -o budget.png --until 24h --log --require "nav_error <= 1 nmi @ 1 h"
     """
-    from .analysis.gate import model_requirements
-    from .render.plot import plot_format, plot_model
+    from ..ci.gate import model_requirements
+    from ..render.plot import plot_format, plot_model
 
     plot_format(output)
     until_s = parse_times([until], option="--until")
@@ -289,7 +289,7 @@ def report(out_dir, models_dir):
     Example:
       errbudget report --out-dir reports/
     """
-    from .render.publish import publish
+    from ..report import publish
 
     with progress_bar("writing the report") as bar:
         result = publish(out_dir, models_dir=models_dir, progress=bar)

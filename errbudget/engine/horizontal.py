@@ -26,7 +26,7 @@ circular one √(−2 λ1 ln(1 − p)), for all the times of a budget at once; t
 Applied to a budget (:func:`horizontal_covariance`): the 2×2 covariance of the
 north/east position error in m² is the sum over the independent sources of each
 source's north/east mean-square matrix (cross terms included,
-:attr:`errbudget.analysis.budget.BudgetResult.total_mean_square`), scaled by the
+:attr:`errbudget.engine.budget.BudgetResult.total_mean_square`), scaled by the
 radii of :func:`position_radii`.
 """
 

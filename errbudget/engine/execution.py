@@ -111,7 +111,7 @@ def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | N
     Parameters
     ----------
     seconds : float
-        Estimated serial run time (from the work estimates of :mod:`errbudget.analysis.cost`), s.
+        Estimated serial run time (from the work estimates of :mod:`errbudget.design.cost`), s.
     scheduler : str, optional
         Address of an existing Dask scheduler; default the ``DASK_SCHEDULER_ADDRESS``
         environment variable. When set, the job runs there.
@@ -158,7 +158,7 @@ def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | N
 
 def single_threaded():
     """A context with BLAS limited to one thread (the same arithmetic in every process)."""
-    from ..stochastic.threads import single_thread
+    from ..stochastic.blas_threads import single_thread
 
     return single_thread()
 

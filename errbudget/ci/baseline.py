@@ -166,7 +166,7 @@ def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = 
 
     Parameters
     ----------
-    results : sequence of errbudget.analysis.gate.GateResult
+    results : sequence of errbudget.ci.gate.GateResult
         This run, one per model.
     baseline : dict
         A previous gate JSON document (:func:`load_baseline`).

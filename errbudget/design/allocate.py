@@ -42,7 +42,7 @@ A rate limit (``1 nmi/h @ 8 h``) is the limit at its time (``Requirement.limit_a
 The prediction is a function ``predict(model, requirement) -> Prediction`` (:class:`Prediction`), by
 default :func:`budget_prediction`, the free-inertial budget. A prediction may carry a *floor* f that
 no source magnitude changes (the fix noise of a filtered error,
-:class:`errbudget.filtering.allocation.FilterPrediction`): the sources then share the variance
+:class:`errbudget.design.filtered_allocation.FilterPrediction`): the sources then share the variance
 :math:`(L/k)^2 - f^2` instead of :math:`(L/k)^2`; the verification runs count it.
 """
 
@@ -107,11 +107,11 @@ def parse_weights(text: str | None, names) -> dict[str, float]:
 def budget_prediction(model: Model, req: Requirement) -> Prediction:
     """The free-inertial budget's prediction: k times the total at the requirement time, each contribution
     (rad), and (horizontal) each source's north/east mean-square matrix (m², else None)."""
-    from .budget import run_budget
+    from ..engine.budget import run_budget
 
     result = run_budget(model, [req.time])
     if req.horizontal:
-        from .horizontal import horizontal_covariance, source_covariances, statistic
+        from ..engine.horizontal import horizontal_covariance, source_covariances, statistic
 
         radius = model.earth.radius           # horizontal figures as angles: m / radius
         matrices = source_covariances(result, model)[:, 0]
@@ -130,14 +130,14 @@ def _alone(req: Requirement, c: float, floor: float) -> float:
 
 def _limit(model: Model, req: Requirement) -> float:
     """The limit at the requirement time as an angle, rad (a length over its output's radius)."""
-    from .horizontal import output_radius
+    from ..engine.horizontal import output_radius
 
     return req.limit_rad(output_radius(model, req.output))
 
 
 def _radius(model: Model, req: Requirement) -> float:
     """The radius that turns the allocation's angles back into metres: the output's (the Earth's for horizontal)."""
-    from .horizontal import output_radius
+    from ..engine.horizontal import output_radius
 
     return output_radius(model, req.output)
 
@@ -146,7 +146,7 @@ def _kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, 
     """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square)."""
     if not req.horizontal or not shares:
         return 1.0
-    from .horizontal import statistic
+    from ..engine.horizontal import statistic
 
     radius = model.earth.radius
     total = sum(shares[n] * matrices[n] / (contributions[n] * radius) ** 2 for n in shares)

@@ -1,7 +1,7 @@
 """The ``gate`` command: the accuracy gate for CI, on one or several models, optionally against a baseline.
 
 Part of the command line (:mod:`errbudget.cli` registers it): parse, make the
-library calls (:mod:`errbudget.analysis.gate`, :mod:`errbudget.analysis.baseline`),
+library calls (:mod:`errbudget.ci.gate`, :mod:`errbudget.ci.baseline`),
 render (:mod:`errbudget.render.gate`, :mod:`errbudget.render.junit`). No physics here.
 """
 
@@ -11,9 +11,9 @@ import os
 
 import click
 
-from .cli_ci import emit, error_line, load_model, output_help, suffix_sets_format
-from .errors import ErrbudgetError, InputError, RequirementError
-from .render.output import protect
+from .common import emit, error_line, load_model, output_help, suffix_sets_format
+from ..errors import ErrbudgetError, InputError, RequirementError
+from ..render.output import protect
 
 
 @click.command()
@@ -57,11 +57,11 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
       errbudget gate models/*.toml --format json -o baseline.json
       errbudget gate models/*.toml --baseline baseline.json --tolerance 5%
     """
-    from .analysis import gate as gating
-    from .analysis.baseline import DEFAULT_TOLERANCE, compare, load_baseline, parse_tolerance
-    from .model.requirements import parse_requirement
-    from .render.gate import render_gate, render_gate_json, step_summary
-    from .render.junit import append_step_summary, write_junit
+    from ..ci import gate as gating
+    from ..ci.baseline import DEFAULT_TOLERANCE, compare, load_baseline, parse_tolerance
+    from ..model.requirements import parse_requirement
+    from ..render.gate import render_gate, render_gate_json, step_summary
+    from ..render.junit import append_step_summary, write_junit
 
     summary = os.environ.get("GITHUB_STEP_SUMMARY")
     if tolerance is not None and baseline is None:
@@ -121,7 +121,7 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
 
 def _report_gate_error(model: str, message: str, code: int, junit, summary) -> None:
     """The JUnit error case and summary line of a gate ending in exit 2 or 3; a failure to write them is a warning."""
-    from .render.junit import write_gate_error
+    from ..render.junit import write_gate_error
 
     for problem in write_gate_error(model, message, code, junit=junit, summary=summary):
         click.echo(f"errbudget: {problem}", err=True)

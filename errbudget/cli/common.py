@@ -20,10 +20,10 @@ import time
 import click
 from click.core import ParameterSource
 
-from . import units
-from .errors import InputError
-from .model.times import parse_time_list
-from .render.output import check_writable, protect, write_text
+from .. import units
+from ..errors import InputError
+from ..model.times import parse_time_list
+from ..render.output import check_writable, protect, write_text
 
 #: Output formats of a command that writes a table (``xlsx`` needs ``-o FILE``).
 TABLE_FORMATS = ("md", "csv", "json", "xlsx")
@@ -69,7 +69,7 @@ def output_times(at, every, until) -> list[float] | None:
         raise click.UsageError("--at and --every/--until exclude each other; give output times one way")
     if every is None or until is None:
         raise click.UsageError("--every and --until go together, e.g. --every 1min --until 24h")
-    from .analysis.budget import uniform_grid
+    from ..engine.budget import uniform_grid
 
     seconds = {}
     for option, value in (("--every", every), ("--until", until)):
@@ -90,7 +90,7 @@ def load_model(model: str | None):
     ``--junit``) naming it is refused instead of overwriting it.
     """
 
-    from .model.modelfile import resolve
+    from ..model.modelfile import resolve
 
     if model is not None and os.path.exists(model):
         protect(model)
@@ -118,7 +118,7 @@ def check_plot(plot_path: str | None, output: str | None) -> None:
     """
     if plot_path is None:
         return
-    from .render.plot import plot_format
+    from ..render.plot import plot_format
 
     plot_format(plot_path, field="--plot")
     files = {"--plot": plot_path, **({"output": output} if output not in (None, "-") else {})}
@@ -171,7 +171,7 @@ class DelayedProgress:
     """
 
     def __init__(self, label: str, *, delay: float):
-        from .render.progress import Progress
+        from ..render.progress import Progress
 
         self.bar = Progress(label)
         self.delay = delay
@@ -293,19 +293,19 @@ def emit_document(fmt: str, output, model, *, render=None, json_doc=None, sheets
     sheets : callable, optional
         ``sheets() -> {name: columns}`` for ``xlsx`` (called only then).
     """
-    from .render.output import write_bytes
+    from ..render.output import write_bytes
 
     step(f"rendering {fmt}")
     if fmt == "xlsx":
-        from .provenance import provenance
-        from .render.xlsx import xlsx_bytes
+        from ..provenance import provenance
+        from ..render.xlsx import xlsx_bytes
 
         if output in (None, "-"):
             raise click.UsageError("--format xlsx writes a workbook: give the file with -o FILE.xlsx")
         write_bytes(output, xlsx_bytes(sheets(), provenance(model)))
     elif fmt == "json":
-        from .provenance import with_provenance
-        from .render.budget import to_json
+        from ..provenance import with_provenance
+        from ..render.budget import to_json
 
         write_text(output, to_json(with_provenance(json_doc(), model)))
     else:
@@ -335,8 +335,8 @@ def diff(old, new, tolerance, fmt, output):
       errbudget budget my-change.toml --format json -o new.json
       errbudget diff old.json new.json --tolerance 5% --format md
     """
-    from .analysis.diff import diff_budgets, load_document, parse_tolerance
-    from .render.diff import diff_json, diff_sheets, diff_verdict, render_diff
+    from ..ci.diff import diff_budgets, load_document, parse_tolerance
+    from ..render.diff import diff_json, diff_sheets, diff_verdict, render_diff
 
     tol = parse_tolerance(tolerance, field="--tolerance")
     for path in (old, new):

@@ -1,14 +1,14 @@
 """Scalar figures of merit of a budget: ``nav_error @ 1 h`` and ``peak nav_error over 0..2 h``.
 
 A metric reduces a model to one number, the total RMS (root-sum-square over
-the sources, as in :attr:`errbudget.analysis.budget.BudgetResult.total_rms`) of one
+the sources, as in :attr:`errbudget.engine.budget.BudgetResult.total_rms`) of one
 output, rad, either at one time or at its maximum over a window. Sweeps and the
 report's tables are built from them.
 
 For a three-axis model, ``horizontal CEP50 @ 1 h``, ``horizontal CEP95 @ 4 h``,
 ``horizontal 2DRMS @ 4 h`` and ``peak horizontal CEP50 over 0..8 h`` are the
 statistic of the joint north/east position error, m, exact from the 2×2
-covariance summed over the sources (:mod:`errbudget.analysis.horizontal`), the
+covariance summed over the sources (:mod:`errbudget.engine.horizontal`), the
 same value as the requirement ``horizontal CEP50 <= … @ …``
 (:mod:`errbudget.model.requirements`). :attr:`Metric.unit` says which.
 
@@ -42,6 +42,9 @@ import numpy as np
 
 from .. import units
 from ..errors import InputError
+from ..filtering.interval import PEAK_POINTS
+from ..filtering.run import run_filter
+from ..model.fixes import model_fixes
 
 #: Default grid step of peak searches, s.
 DEFAULT_STEP = 5.0
@@ -75,7 +78,7 @@ class Metric:
         ``"rms"``, or ``"CEP50"``, ``"CEP95"``, ``"2DRMS"`` for ``horizontal``.
     filtered : bool
         ``"filtered …"``: the actual error of the filter with the model's ``[[fixes]]``
-        (:func:`errbudget.filtering.metrics.evaluate_filtered`) instead of the free-inertial budget.
+        (:func:`errbudget.design.metrics.evaluate_filtered`) instead of the free-inertial budget.
     label : str
         The column name, when the default one would be shared with another metric (:func:`distinct_names`).
     """
@@ -273,7 +276,7 @@ class _Local:
     def __call__(self, t: float) -> float:
         dt = max(0.0, float(t) - self.t_lo)
         if self.horizontal is not None:
-            from .horizontal import statistic
+            from ..engine.horizontal import statistic
 
             name, idx, radii = self.horizontal
             moment = np.zeros((2, 2))
@@ -300,7 +303,7 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
     Parameters
     ----------
     model : Model
-        Any model :func:`errbudget.analysis.budget.run_budget` accepts.
+        Any model :func:`errbudget.engine.budget.run_budget` accepts.
     output : str
         Output name.
     start, stop : float
@@ -315,14 +318,14 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
     MetricValue
         rad (a horizontal statistic: m) and s.
     """
-    from .budget import run_budget
+    from ..engine.budget import run_budget
 
     o = _output_index(model, output)
     grid = peak_grid(start, stop, step)
     horizontal = None
     if output == "horizontal":
         from ..plant.mechanisation import outputs
-        from .horizontal import horizontal_values, position_radii
+        from ..engine.horizontal import horizontal_values, position_radii
 
         budget = run_budget(model, grid)
         values = horizontal_values(model, budget, statistic)
@@ -419,17 +422,17 @@ def _rises_to_end(local, lo: float, hi: float, f_lo: float, f_hi: float, *, at_s
 
 def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValue:
     """The value of ``metric`` for ``model`` (total RMS, rad; a horizontal statistic, m)."""
-    from .budget import run_budget
+    from ..engine.budget import run_budget
 
     o = _output_index(model, metric.output)
     if metric.filtered:
-        from ..filtering.metrics import evaluate_filtered
+        from .metrics import evaluate_filtered
 
         return evaluate_filtered(model, metric, step=step)
     if metric.kind == "peak":
         return peak(model, metric.output, metric.start, metric.stop, step=step, statistic=metric.statistic)
     if metric.output == "horizontal":
-        from .horizontal import horizontal_values
+        from ..engine.horizontal import horizontal_values
 
         budget = run_budget(model, [metric.start])
         return MetricValue(float(horizontal_values(model, budget, metric.statistic)[0]), metric.start)
@@ -441,7 +444,7 @@ def window_mean(model, output: str, start: float, stop: float, *, points: int = 
     """Time average of the total RMS of ``output`` over ``[start, stop]``, rad (Simpson's rule on the engine grid)."""
     from scipy.integrate import simpson
 
-    from .budget import run_budget
+    from ..engine.budget import run_budget
 
     if output == "horizontal":
         raise InputError("expected a single output for a window mean, found 'horizontal'", field="metric")
@@ -449,3 +452,41 @@ def window_mean(model, output: str, start: float, stop: float, *, points: int = 
     t = np.linspace(start, stop, points)
     y = run_budget(model, t).total_rms[:, o]
     return float(simpson(y, x=t) / (stop - start))
+
+
+# -- filtered metrics: the filter as a sweep and allocation target -------------------------------------
+# evaluate() calls evaluate_filtered for a metric written "filtered OUTPUT @ TIME" or
+# "filtered peak OUTPUT over T0..T1": the actual RMS of the optimal filter with the model's [[fixes]]
+# (at a fix time, the larger value, just before the fix; a peak on a grid of
+# errbudget.filtering.interval.PEAK_POINTS points per fix interval, no refinement).
+
+def filtered_grid(metric, fixes, *, step: float) -> np.ndarray:
+    """The output times a filtered metric runs the filter on, s: for a peak, its search grid with
+    :data:`errbudget.filtering.interval.PEAK_POINTS` points a fix interval but no closer than ``step``
+    (the sawtooth is smooth between fixes; each fix's edge is in the records); else its one time."""
+    if metric.kind != "peak":
+        return np.array([metric.start])
+    return peak_grid(metric.start, metric.stop, max(step, min(f.interval for f in fixes) / PEAK_POINTS))
+
+
+def evaluate_filtered(model, metric, *, step: float):
+    """The value of a filtered metric: actual RMS of ``metric.output`` with the model's fixes, rad.
+
+    Returns
+    -------
+    errbudget.design.metrics.MetricValue
+
+    Raises
+    ------
+    InputError
+        If the model has no ``[[fixes]]``.
+    """
+    if not model_fixes(model):
+        raise InputError(f"a filtered metric needs [[fixes]] in the model, found none in {model.name!r}",
+                         field="metric")
+    result = run_filter(model, filtered_grid(metric, model_fixes(model), step=step), fixes=model_fixes(model))
+    o = result.output_index(metric.output)
+    keep = (result.times >= metric.start) & (result.times <= metric.stop)
+    values = np.where(keep, result.total_rms[:, o], -np.inf)
+    k = int(np.argmax(values))
+    return MetricValue(float(values[k]), float(result.times[k]))

@@ -1,6 +1,6 @@
 """The results of an allocation: component-accuracy rows, parameter limits, the table.
 
-Frozen dataclasses filled by :mod:`errbudget.analysis.allocate` and read by the
+Frozen dataclasses filled by :mod:`errbudget.design.allocate` and read by the
 renderers; SI unless an attribute says display.
 """
 
@@ -16,8 +16,8 @@ from ..model.requirements import Requirement
 class Prediction:
     """What an allocation's prediction function returns for one model and requirement.
 
-    The default is the free-inertial budget (:mod:`errbudget.analysis.allocate`); the filtered
-    error (:class:`errbudget.filtering.allocation.FilterPrediction`) is the other.
+    The default is the free-inertial budget (:mod:`errbudget.design.allocate`); the filtered
+    error (:class:`errbudget.design.filtered_allocation.FilterPrediction`) is the other.
 
     Attributes
     ----------

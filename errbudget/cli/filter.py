@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import click
 
-from .cli_ci import (MODEL_ARG, check_plot, emit_document, grid_options, load_model, output_options, output_times,
+from .common import (MODEL_ARG, check_plot, emit_document, grid_options, load_model, output_options, output_times,
                      progress_bar)
 
 
@@ -48,9 +48,9 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
       errbudget filter type1-3axis --fix "north,east 50 m every 1 h" --design-omit "gyro bias z (polar)"
       errbudget filter --fix "nav_error 100 m every 30 min" --format json -o filter.json --plot sawtooth.png
     """
-    from .analysis.budget import DEFAULT_TIMES
-    from .filtering.run import run_filter
-    from .render.filter import filter_json, filter_sheets, plot_filter, render_filter
+    from ..engine.budget import DEFAULT_TIMES
+    from ..filtering.run import run_filter
+    from ..render.filter import filter_json, filter_sheets, plot_filter, render_filter
 
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
@@ -68,14 +68,14 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
 def _initial(m, velocity_sd):
     if velocity_sd is None:
         return None
-    from . import units
-    from .filtering.system import initial_velocity_sd
+    from .. import units
+    from ..filtering.system import initial_velocity_sd
 
     return initial_velocity_sd(m, units.parse(velocity_sd, "m/s", field="--initial-velocity-sd")[0])
 
 
 def _fixes_and_design(m, fix_texts, design_path, omit):
-    from .model.fixes import model_fixes, parse_fix
+    from ..model.fixes import model_fixes, parse_fix
 
     if design_path is not None and omit:
         raise click.UsageError("--design and --design-omit exclude each other; give the design model one way")
@@ -103,7 +103,7 @@ def filter_montecarlo(m, times, *, filter_, aligned, fix_texts, design_path, omi
         raise click.UsageError("--fix, --design, --design-omit and --initial-velocity-sd belong to --filter")
     if aligned:
         raise click.UsageError("--aligned and --filter exclude each other")
-    from .filtering.montecarlo import simulate_filter
+    from ..filtering.montecarlo import simulate_filter
 
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
     return simulate_filter(m, times, runs=runs, seed=seed, fixes=fixes, design=design, omit=omit,

@@ -30,11 +30,31 @@ compares the numbers of every CSV to :data:`COMPARE_RTOL` (times of peaks to
 
 from __future__ import annotations
 
+import ctypes.util
+import errno
 import os
 import pathlib
 import shutil
+import sys
 import tempfile
 from dataclasses import dataclass
+from fnmatch import fnmatchcase
+
+from . import units
+from .design.allocate import allocate
+from .design import paper_tables
+from .engine.budget import DEFAULT_TIMES, run_budget
+from .engine.horizontal import horizontal_values
+from .errors import InputError
+from .model.modelfile import load, shipped_models
+from .model.times import time_label
+from .plant.mechanisation import outputs
+from .provenance import provenance
+from .render.budget import budget_columns, render_budget
+from .render.output import make_dir, write_bytes, write_text
+from .render.plot import DEFAULT_POINTS, plot_budget, plot_format, plot_times
+from .render.tables import allocations_csv, allocations_markdown, table_csv, table_markdown
+from .render.xlsx import frame_columns, split_by, xlsx_bytes
 
 #: Relative tolerance to which a regenerated CSV must match the committed one.
 COMPARE_RTOL = 1e-6
@@ -65,12 +85,10 @@ def model_files(models_dir=None) -> list[pathlib.Path]:
         if local.is_dir():
             models_dir = local
         else:
-            from .model.modelfile import shipped_models
 
             return list(shipped_models().values())
     folder = pathlib.Path(models_dir)
     if not folder.is_dir():
-        from .errors import InputError
 
         raise InputError(f"expected a folder of model files, found {str(folder)!r}", field="models")
     return sorted(folder.glob("*.toml"))
@@ -78,8 +96,6 @@ def model_files(models_dir=None) -> list[pathlib.Path]:
 
 def write_tables(out_dir, tables, formats=("csv", "md")) -> list[pathlib.Path]:
     """Write each report table as ``<out_dir>/table_<id>.<fmt>``; returns the paths written."""
-    from .render.output import make_dir, write_text
-    from .render.tables import table_csv, table_markdown
 
     out = pathlib.Path(out_dir)
     make_dir(out)
@@ -115,9 +131,6 @@ def publish(out_dir, *, models_dir=None, plots: bool = True, progress=None) -> P
     InputError
         If a model file is invalid.
     """
-    from .errors import InputError
-    from .model.modelfile import load
-    from .render.output import make_dir
 
     final = _target_dir(out_dir)
     models = [load(p) for p in model_files(models_dir)]   # fail on a bad model before writing anything
@@ -141,7 +154,6 @@ def publish(out_dir, *, models_dir=None, plots: bool = True, progress=None) -> P
 
 def _target_dir(out_dir) -> pathlib.Path:
     """The real output folder (through a symbolic link); refuses a file, the current folder or one above it."""
-    from .errors import InputError
 
     final = pathlib.Path(os.path.realpath(out_dir))
     if final.exists() and not final.is_dir():
@@ -154,7 +166,6 @@ def _target_dir(out_dir) -> pathlib.Path:
 
 
 def _owned(rel: str) -> bool:
-    from fnmatch import fnmatchcase
 
     return rel == "README.md" or any(fnmatchcase(rel, pattern) for pattern in OWNED)
 
@@ -177,11 +188,6 @@ def _carry_over(old: pathlib.Path, new: pathlib.Path) -> None:
 
 def _exchange(a: pathlib.Path, b: pathlib.Path) -> bool:
     """Swap two paths in one system call (Linux ``renameat2(RENAME_EXCHANGE)``); False where unsupported."""
-    import ctypes
-    import ctypes.util
-    import errno
-    import sys
-
     if not sys.platform.startswith("linux"):
         return False
     try:
@@ -232,13 +238,6 @@ def swap_in(new: pathlib.Path, final: pathlib.Path) -> None:
 
 def _generate(out: pathlib.Path, models, *, plots: bool, progress) -> list[str]:
     """Write every published file into ``out``; returns their relative paths."""
-    from .engine.budget import DEFAULT_TIMES, run_budget
-    from .provenance import provenance
-    from .render.output import write_bytes, write_text
-    from .render.tables import table_csv, table_markdown
-    from .render.budget import budget_columns, render_budget
-    from .render.xlsx import frame_columns, split_by, xlsx_bytes
-    from .design.paper_tables import report_tables
 
     written: list[str] = []
 
@@ -250,7 +249,7 @@ def _generate(out: pathlib.Path, models, *, plots: bool, progress) -> list[str]:
         write_bytes(out / rel, data)
         written.append(rel)
 
-    tables = report_tables()
+    tables = paper_tables.report_tables()
     for t in tables:
         put(f"tables/{t.slug}.csv", table_csv(t))
         put(f"tables/{t.slug}.md", table_markdown(t, level=1))
@@ -267,15 +266,10 @@ def _generate(out: pathlib.Path, models, *, plots: bool, progress) -> list[str]:
         put(f"budgets/{stem}.md", render_budget(result, "md"))
         put_bytes(f"budgets/{stem}.xlsx", xlsx_bytes(split_by(budget_columns(result), "output"), provenance(m)))
         if plots:
-            from .render.plot import plot_model
-
             plot_model(m, out / f"plots/{stem}.png", until=PLOT_UNTIL)
             written.append(f"plots/{stem}.png")
         requirements = tuple(m.extra.get("requirements", ()))
         if requirements and m.sources:
-            from .design.allocate import allocate
-            from .render.tables import allocations_csv, allocations_markdown
-
             allocations = [allocate(m, req) for req in requirements]
             put(f"allocations/{stem}.csv", allocations_csv(allocations))
             put(f"allocations/{stem}.md", allocations_markdown(allocations))
@@ -298,8 +292,6 @@ def _stem(model) -> str:
 def _index(tables, budgets, *, plots: bool) -> str:
     import pandas as pd
 
-    from . import units
-    from .render.budget import time_label
 
     arcsec = units.convert(1.0, "rad", "arcsec")
     lines = ["# errbudget reports", "",
@@ -344,3 +336,28 @@ def _index(tables, budgets, *, plots: bool) -> str:
         for m, stem, _, _ in budgets:
             lines += [f"### {m.name}", "", f"![{m.name}](plots/{stem}.png)", ""]
     return "\n".join(lines)
+
+
+def plot_model(model, path, *, until: float = 86400.0, log: bool = False, requirements=(),
+               points: int = DEFAULT_POINTS) -> None:
+    """Run the budget of ``model`` on ``points`` times up to ``until`` s and draw it to ``path``,
+    with ``requirements`` (:class:`~errbudget.model.requirements.Requirement`; none by default).
+
+    Raises
+    ------
+    InputError
+        For an unknown file suffix, a bad end time, or a requirement on an output the model lacks.
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> plot_model(load_default(), "budget.png", until=4 * 3600.0)  # doctest: +SKIP
+    """
+    plot_format(path)  # fail before computing
+    for req in requirements:
+        req.check_outputs(outputs(model.mechanisation))
+    result = run_budget(model, plot_times(until, points))
+
+    stats = dict.fromkeys(req.statistic for req in requirements if req.horizontal)   # in order, once each
+    horizontal = {stat: horizontal_values(model, result, stat) for stat in stats}
+    plot_budget(result, path, log=log, requirements=requirements, horizontal=horizontal)

@@ -12,7 +12,8 @@ import pytest
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from alignment_fixtures import DEG_H, three_axis_model  # noqa: E402
 
-from errbudget.alignment import alignment_json, initial_misalignment_covariance, run_alignment
+from errbudget.alignment import initial_misalignment_covariance, run_alignment
+from errbudget.render.alignment import alignment_json
 from errbudget.alignment.classical import classical_loop, loop_matrices, report_polynomial
 from errbudget.alignment.model import AlignmentConfig, parse_alignment
 from errbudget.errors import ModelError

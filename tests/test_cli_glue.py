@@ -410,7 +410,7 @@ def test_report_crash_half_way_leaves_the_old_report(tmp_path, monkeypatch, smal
     small_publish(out)
     (out / "notes.txt").write_text("mine")
     before = _snapshot(out)
-    import errbudget.render.tables as render
+    import errbudget.report as render     # the report's own binding of the writer
 
     real = render.allocations_markdown
 

@@ -69,11 +69,11 @@ def test_report_progress(monkeypatch, tmp_path):
     import shutil
 
     import errbudget.design.paper_tables
-    import errbudget.render.plot
+    import errbudget.report
 
     monkeypatch.setattr(cli_ci, "PROGRESS_DELAY", 0.0)
     monkeypatch.setattr(errbudget.design.paper_tables, "report_tables", lambda ids=None: ())
-    monkeypatch.setattr(errbudget.render.plot, "plot_model", lambda m, path, **kw: pathlib.Path(path).write_bytes(b""))
+    monkeypatch.setattr(errbudget.report, "plot_model", lambda m, path, **kw: pathlib.Path(path).write_bytes(b""))
     models = tmp_path / "models"
     models.mkdir()
     shutil.copy(pathlib.Path(__file__).resolve().parent.parent / "models" / "type2-paper.toml", models)

@@ -204,7 +204,7 @@ def test_ctrl_c_is_one_line_exit_130_no_orphans_and_resumable(tmp_path):
     # the part file is resumable: this sweep's header, then the first rows of the grid, each the bytes of
     # the same points computed here (--resume itself is tested in test_sweep_scale.py)
     from errbudget.design.sweep import prepare
-    from errbudget.design.sweep_file import CsvStream
+    from errbudget.render.sweep_file import CsvStream
     from errbudget.model.modelfile import resolve
 
     job = prepare(resolve("type1-paper"), [f"tuning.mistuning={VALUES}"], [PEAK])

@@ -8,7 +8,8 @@ import pytest
 from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError
 from errbudget.model.modelfile import resolve
-from errbudget.render.plot import budget_figure, plot_budget, plot_format, plot_model, plot_times
+from errbudget.render.plot import budget_figure, plot_budget, plot_format, plot_times
+from errbudget.report import plot_model
 from errbudget.model.requirements import parse_requirement
 
 

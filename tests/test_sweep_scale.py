@@ -13,8 +13,8 @@ from errbudget.design import sweep_points
 from errbudget.engine.budget import run_budget
 from errbudget.engine.execution import Plan
 from errbudget.design.metrics import peak
-from errbudget.design.sweep import chunk_bounds, point_model, prepare, run_sweep
-from errbudget.design.sweep_file import PART_SUFFIX, CsvStream
+from errbudget.design.sweep import chunk_bounds, point_model, prepare, run_sweep, sweep_chunks
+from errbudget.render.sweep_file import PART_SUFFIX, CsvStream
 from errbudget.errors import InputError
 from errbudget.model.modelfile import resolve
 from errbudget.render.tables import render_sweep
@@ -106,7 +106,7 @@ def test_stream_equals_the_whole_grid_csv_and_resumes(type1, tmp_path, monkeypat
     job = prepare(type1, VARIES, AT)
     expected = render_sweep(run_sweep(type1, VARIES, AT, workers=1), "csv")
     out = tmp_path / "grid.csv"
-    CsvStream(out, job).run()
+    (stream := CsvStream(out, job)).run(sweep_chunks(job, start=stream.done))
     assert out.read_text() == expected and not (tmp_path / ("grid.csv" + PART_SUFFIX)).exists()
     # interrupted after 5 rows and half of the 6th (a torn line): resume computes only the 7 missing points
     lines = expected.splitlines(keepends=True)
@@ -122,7 +122,7 @@ def test_stream_equals_the_whole_grid_csv_and_resumes(type1, tmp_path, monkeypat
     monkeypatch.setattr("errbudget.design.sweep.evaluate_chunk", counting)
     stream = CsvStream(tmp_path / "again.csv", job, resume=True)
     assert stream.resumed == 5
-    stream.run()
+    stream.run(sweep_chunks(job, start=stream.done))
     assert evaluated == list(range(5, 12))
     assert (tmp_path / "again.csv").read_text() == expected and not part.exists()
 

@@ -153,7 +153,7 @@ def test_time_label_reads_back_as_its_time(t, unit, shift):
     1e-9 the label allows, and times further apart than 2e-9 have different labels. Times on and near
     whole thousandths of a minute and of an hour (``unit``, ``shift``) are drawn as often as any."""
     from errbudget.model.times import parse_time_list
-    from errbudget.render.budget import time_label
+    from errbudget.model.times import time_label
 
     if unit > 1 and round(t / unit, 3) > 0:
         t = round(t / unit, 3) * unit * (1 + shift)

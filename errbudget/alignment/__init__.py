@@ -8,8 +8,8 @@
 * :mod:`.coarse` — nonlinear coarse alignment with gtsam from the gravity and
   Earth-rate directions, for any azimuth; hands its covariance to the fine filter.
 
-:func:`run_alignment` runs them for a model; :func:`alignment_json` gives the
-JSON shape of ``errbudget align --format json``;
+:func:`run_alignment` runs them for a model (:func:`errbudget.render.alignment.alignment_json` gives the
+JSON shape of ``errbudget align --format json``);
 :func:`initial_misalignment_covariance` is what ``budget --aligned`` starts from.
 """
 
@@ -23,7 +23,7 @@ import numpy as np
 from .. import units
 from .model import AlignmentConfig, config_of, parse_alignment
 
-__all__ = ["AlignmentConfig", "AlignmentResult", "parse_alignment", "run_alignment", "alignment_json",
+__all__ = ["AlignmentConfig", "AlignmentResult", "parse_alignment", "run_alignment",
            "initial_misalignment_covariance", "initial_state_covariance", "budget_initial_condition", "METHODS"]
 
 METHODS = ("kalman", "classical", "coarse", "all")
@@ -118,61 +118,6 @@ def run_alignment(model, *, method: str = "all", duration: float | None = None,
     speed = cla.settling_time_s / t_k if (math.isfinite(t_k) and t_k > 0 and math.isfinite(cla.settling_time_s)) \
         else math.nan
     return AlignmentResult(method, cfg, kal, cla, coarse, t_k, speed, sim)
-
-
-def _num(x: float):
-    return None if not math.isfinite(x) else float(x)
-
-
-def alignment_json(result: AlignmentResult) -> dict:
-    """The JSON document of ``errbudget align --format json``.
-
-    Keys: ``times_s``, ``std_rad`` {tilt_x, tilt_y, azimuth} (Kalman SD at each
-    time), ``gyrocompass`` {poles_per_s [[re, im] …], stable, …}, and more.
-    """
-    k, c = result.kalman, result.classical
-    doc = {
-        "times_s": [float(t) for t in k.times_s],
-        "std_rad": {name: [float(v) for v in k.std_rad[:, i]] for i, name in enumerate(STATE_NAMES)},
-        "gyrocompass": {
-            "poles_per_s": [[float(p.real), float(p.imag)] for p in c.poles],
-            "stable": bool(c.stable),
-            "stability": c.stability,
-            "couplings": c.couplings,
-            "drive": c.drive,
-            "effective_coupling": float(c.effective_coupling),
-            "report_poles_per_s": [[float(p.real), float(p.imag)] for p in c.report_poles],
-            "steady_sd_rad": {n: _num(v) for n, v in zip(STATE_NAMES, c.steady_sd_rad)},
-            "settling_time_s": _num(c.settling_time_s),
-            "azimuth_per_north_velocity_rad_per_m_s": _num(c.azimuth_per_north_velocity),
-            "std_rad": {n: [float(v) for v in c.std_rad[:, i]] for i, n in enumerate(STATE_NAMES)},
-            "times_s": [float(t) for t in c.times_s],
-            "sources": [{"name": r.name, "channel": r.channel,
-                         "steady_rad": dict(zip(STATE_NAMES, map(float, r.steady_rad))),
-                         "sd_at_duration_rad": dict(zip(STATE_NAMES, map(_num, r.sd_at_duration_rad)))}
-                        for r in c.responses],
-        },
-        "kalman": {
-            "final_covariance_rad2": k.final_covariance.tolist(),
-            "bias_limit_sd_rad": dict(zip(STATE_NAMES, map(float, k.limit_sd_rad))),
-            "states": list(k.states),
-            "time_to_classical_limit_s": _num(result.kalman_time_to_classical_limit_s),
-            "speedup_vs_classical": _num(result.speedup),
-        },
-    }
-    if result.simulation is not None:
-        s = result.simulation
-        doc["simulation"] = {
-            "times_s": [float(t) for t in s.times_s],
-            "truth_rad": {n: [float(v) for v in s.truth[:, i]] for i, n in enumerate(STATE_NAMES)},
-            "estimate_rad": {n: [float(v) for v in s.estimate[:, i]] for i, n in enumerate(STATE_NAMES)},
-            "final_error_over_sd": {n: float((s.truth[-1, i] - s.estimate[-1, i]) / math.sqrt(s.covariance[-1, i, i]))
-                                    for i, n in enumerate(STATE_NAMES)},
-        }
-    if result.coarse is not None:
-        doc["coarse"] = {"covariance_rad2": result.coarse.covariance.tolist(),
-                         "std_rad": dict(zip(STATE_NAMES, map(float, np.sqrt(np.diag(result.coarse.covariance)))))}
-    return doc
 
 
 def initial_misalignment_covariance(model) -> tuple[tuple[str, ...], np.ndarray]:

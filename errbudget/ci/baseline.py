@@ -219,7 +219,7 @@ def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = 
 
 def _total_changes(result, old: dict, path: str) -> list[Change]:
     """The total RMS of every output at every requirement time, against the baseline's ``totals``."""
-    from ..render.budget import time_label
+    from ..model.times import time_label
 
     tot = old.get("totals")
     if not isinstance(tot, dict) or not isinstance(tot.get("total_rms_rad"), dict):

@@ -225,8 +225,8 @@ def align(model, duration, method, fmt, output, plot_path):
       errbudget align models/type2-paper.toml --duration 15min --method all --format json -o align.json
       errbudget align type2-3axis --duration 30min --plot alignment.png
     """
-    from ..alignment import alignment_json, run_alignment
-    from ..render.alignment import render_alignment
+    from ..alignment import run_alignment
+    from ..render.alignment import alignment_json, render_alignment
 
     seconds = None
     if duration is not None:

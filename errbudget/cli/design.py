@@ -227,7 +227,8 @@ def _regular_or_new(path: str) -> bool:
 
 
 def _stream_sweep(job, output, plan, resume, delay) -> None:
-    from ..design.sweep_file import CsvStream
+    from ..design.sweep import sweep_chunks
+    from ..render.sweep_file import CsvStream
 
     stream = CsvStream(output, job, resume=resume)
     if stream.resumed:
@@ -235,7 +236,7 @@ def _stream_sweep(job, output, plan, resume, delay) -> None:
                    err=True)
     try:
         with progress_bar(f"sweeping {stream.total} grid points{plan.where()}", delay=delay) as bar:
-            stream.run(plan=plan, progress=bar)
+            stream.run(sweep_chunks(job, plan=plan, start=stream.done), progress=bar)
     except KeyboardInterrupt:
         click.echo(f"errbudget: interrupted; {stream.done} of {stream.total} grid points are in {stream.part}: "
                    "rerun with --resume to finish", err=True)
@@ -262,7 +263,8 @@ def plot(model, output, until, log, require, no_requirements):
       errbudget plot models/type1-paper.toml -o budget.png --until 24h --log --require "nav_error <= 1 nmi @ 1 h"
     """
     from ..ci.gate import model_requirements
-    from ..render.plot import plot_format, plot_model
+    from ..render.plot import plot_format
+    from ..report import plot_model
 
     plot_format(output)
     until_s = parse_times([until], option="--until")

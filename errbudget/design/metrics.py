@@ -100,7 +100,7 @@ class Metric:
     @property
     def name(self) -> str:
         """A snake_case column name: ``peak_nav_error``, ``nav_error_at_1_h``, ``horizontal_cep50_at_1_h``."""
-        from ..render.budget import time_label
+        from ..model.times import time_label
 
         if self.label:
             return self.label
@@ -127,7 +127,7 @@ def distinct_names(metrics) -> tuple:
     ...                                  parse_metric("peak north over 0..17 min"), parse_metric("north @ 1 h")])]
     ['peak_north_over_0_s_to_26_h', 'peak_north_over_0_s_to_17_min', 'north_at_1_h']
     """
-    from ..render.budget import time_label
+    from ..model.times import time_label
 
     def window(t: float) -> str:
         return time_label(t).replace(" ", "_").replace(".", "p")

@@ -10,7 +10,7 @@ scalings of one propagation, and every plant point is propagated once
 contiguous points (:func:`chunk_bounds`) that run in this process, on an embedded
 Dask ``LocalCluster`` or on an existing Dask cluster
 (:mod:`errbudget.engine.execution`) and come back in grid order, the same
-bytes wherever they ran; :mod:`errbudget.design.sweep_file` streams them to a
+bytes wherever they ran; :mod:`errbudget.render.sweep_file` streams them to a
 CSV file and resumes an interrupted one.
 """
 

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 
 from .. import units
@@ -68,3 +69,22 @@ def parse_time_list(values, *, field: str = "--at") -> list[float] | None:
     if not out:
         raise InputError(f"expected at least one time with a unit (e.g. '1 h'), found {values[0]!r}", field=field)
     return sorted(set(out))
+
+
+def time_label(seconds: float) -> str:
+    """A short human label for a time: ``600 s`` -> ``10 min``, ``3600`` -> ``1 h``.
+
+    A time within a relative 1e-9 of a whole thousandth of an hour (or of a minute) is labelled
+    in hours (minutes); any other in seconds, with every digit it needs, so that times further
+    apart than that never share a label.
+
+    >>> [time_label(t) for t in (600.0, 3600.0, 5400.0, 86399.999, 3600.0 * 1000.001, 0.25)]
+    ['10 min', '1 h', '1.5 h', '86399.999 s', '1000.001 h', '0.25 s']
+    """
+    s = float(seconds)
+    hour, minute = units.factor("h", "s"), units.factor("min", "s")
+    for name, size in (("h", hour), ("min", minute)):
+        if s >= size and math.isclose(s / size, round(s / size, 3)):
+            return f"{round(s / size, 3):.12g} {name}"
+    text = f"{s:.12g}"
+    return f"{text if float(text) == s else repr(s)} s"

@@ -5,6 +5,9 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
+
+from ..alignment import STATE_NAMES, AlignmentResult
 from ..units import convert
 
 ARCSEC = convert(1.0, "rad", "arcsec")   # display unit, from the one units module
@@ -16,9 +19,7 @@ def _f(x: float, unit: float = ARCSEC) -> str:
 
 
 def render_alignment(result, fmt: str) -> str:
-    """``fmt`` is ``md``, ``csv`` or ``json``; see :func:`errbudget.alignment.alignment_json`."""
-    from ..alignment import alignment_json
-
+    """``fmt`` is ``md``, ``csv`` or ``json``; see :func:`alignment_json`."""
     if fmt == "json":
         return json.dumps(alignment_json(result), indent=1, allow_nan=False) + "\n"
     k, c = result.kalman, result.classical
@@ -75,3 +76,58 @@ def render_alignment(result, fmt: str) -> str:
         out += ["", "## Coarse alignment (gtsam)", "",
                 "predicted SD [arcsec]: " + ", ".join(f"{nm} {_f(v)}" for nm, v in zip(NAMES, sd))]
     return "\n".join(out) + "\n"
+
+
+def _num(x: float):
+    return None if not math.isfinite(x) else float(x)
+
+
+def alignment_json(result: AlignmentResult) -> dict:
+    """The JSON document of ``errbudget align --format json``.
+
+    Keys: ``times_s``, ``std_rad`` {tilt_x, tilt_y, azimuth} (Kalman SD at each
+    time), ``gyrocompass`` {poles_per_s [[re, im] …], stable, …}, and more.
+    """
+    k, c = result.kalman, result.classical
+    doc = {
+        "times_s": [float(t) for t in k.times_s],
+        "std_rad": {name: [float(v) for v in k.std_rad[:, i]] for i, name in enumerate(STATE_NAMES)},
+        "gyrocompass": {
+            "poles_per_s": [[float(p.real), float(p.imag)] for p in c.poles],
+            "stable": bool(c.stable),
+            "stability": c.stability,
+            "couplings": c.couplings,
+            "drive": c.drive,
+            "effective_coupling": float(c.effective_coupling),
+            "report_poles_per_s": [[float(p.real), float(p.imag)] for p in c.report_poles],
+            "steady_sd_rad": {n: _num(v) for n, v in zip(STATE_NAMES, c.steady_sd_rad)},
+            "settling_time_s": _num(c.settling_time_s),
+            "azimuth_per_north_velocity_rad_per_m_s": _num(c.azimuth_per_north_velocity),
+            "std_rad": {n: [float(v) for v in c.std_rad[:, i]] for i, n in enumerate(STATE_NAMES)},
+            "times_s": [float(t) for t in c.times_s],
+            "sources": [{"name": r.name, "channel": r.channel,
+                         "steady_rad": dict(zip(STATE_NAMES, map(float, r.steady_rad))),
+                         "sd_at_duration_rad": dict(zip(STATE_NAMES, map(_num, r.sd_at_duration_rad)))}
+                        for r in c.responses],
+        },
+        "kalman": {
+            "final_covariance_rad2": k.final_covariance.tolist(),
+            "bias_limit_sd_rad": dict(zip(STATE_NAMES, map(float, k.limit_sd_rad))),
+            "states": list(k.states),
+            "time_to_classical_limit_s": _num(result.kalman_time_to_classical_limit_s),
+            "speedup_vs_classical": _num(result.speedup),
+        },
+    }
+    if result.simulation is not None:
+        s = result.simulation
+        doc["simulation"] = {
+            "times_s": [float(t) for t in s.times_s],
+            "truth_rad": {n: [float(v) for v in s.truth[:, i]] for i, n in enumerate(STATE_NAMES)},
+            "estimate_rad": {n: [float(v) for v in s.estimate[:, i]] for i, n in enumerate(STATE_NAMES)},
+            "final_error_over_sd": {n: float((s.truth[-1, i] - s.estimate[-1, i]) / math.sqrt(s.covariance[-1, i, i]))
+                                    for i, n in enumerate(STATE_NAMES)},
+        }
+    if result.coarse is not None:
+        doc["coarse"] = {"covariance_rad2": result.coarse.covariance.tolist(),
+                         "std_rad": dict(zip(STATE_NAMES, map(float, np.sqrt(np.diag(result.coarse.covariance)))))}
+    return doc

@@ -10,11 +10,12 @@ display unit is one :func:`errbudget.units.factor` times a column.
 from __future__ import annotations
 
 import json
-import math
+
 
 import numpy as np
 
 from .. import units
+from ..model.times import time_label
 from ..plant.mechanisation import POSITION_OUTPUTS
 from .writers import Column, columns_of, csv_text, markdown_table
 
@@ -23,25 +24,6 @@ ANGLE_UNITS = (("rad", "rad"), ("arcsec", "arcsec"))
 #: Most output times a Markdown budget shows as columns (sources × times); more, and each table is
 #: times × sources, a row per time (a day every minute: 1440 rows, not 1440 columns).
 MD_TIME_COLUMNS = 12
-
-
-def time_label(seconds: float) -> str:
-    """A short human label for a time: ``600 s`` -> ``10 min``, ``3600`` -> ``1 h``.
-
-    A time within a relative 1e-9 of a whole thousandth of an hour (or of a minute) is labelled
-    in hours (minutes); any other in seconds, with every digit it needs, so that times further
-    apart than that never share a label.
-
-    >>> [time_label(t) for t in (600.0, 3600.0, 5400.0, 86399.999, 3600.0 * 1000.001, 0.25)]
-    ['10 min', '1 h', '1.5 h', '86399.999 s', '1000.001 h', '0.25 s']
-    """
-    s = float(seconds)
-    hour, minute = units.factor("h", "s"), units.factor("min", "s")
-    for name, size in (("h", hour), ("min", minute)):
-        if s >= size and math.isclose(s / size, round(s / size, 3)):
-            return f"{round(s / size, 3):.12g} {name}"
-    text = f"{s:.12g}"
-    return f"{text if float(text) == s else repr(s)} s"
 
 
 def position_radius(result, output: str) -> float:

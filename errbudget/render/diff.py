@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 
 from .. import units
-from .budget import time_label, to_json
+from ..model.times import time_label
+from .budget import to_json
 from .writers import Column, csv_text, markdown_table
 
 

@@ -13,7 +13,8 @@ import numpy as np
 
 from .. import units
 from ..plant.mechanisation import POSITION_OUTPUTS
-from .budget import position_radius, series_columns, time_label, to_json
+from ..model.times import time_label
+from .budget import position_radius, series_columns, to_json
 from .plot import fixed_layout, plot_format, render_figure
 from .writers import csv_text, markdown_table
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import math
 
-from .budget import time_label, to_json
+from ..model.times import time_label
+from .budget import to_json
 from .writers import markdown_table
 
 

@@ -14,7 +14,8 @@ import math
 import numpy as np
 
 from .. import units
-from .budget import time_label, to_csv, to_json
+from ..model.times import time_label
+from .budget import to_csv, to_json
 from .writers import columns_of, markdown_table
 
 _ARCSEC = units.factor("rad", "arcsec")

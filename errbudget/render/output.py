@@ -103,7 +103,8 @@ def _mode(target: pathlib.Path) -> int:
         return 0o666 & ~umask
 
 
-def _is_input(real: str) -> bool:
+def is_input(real: str) -> bool:
+    """Whether the resolved path ``real`` is an input of this command (a model or record file, or a hard link to one)."""
     for p in _PROTECTED.get():
         if p == real:
             return True
@@ -139,7 +140,7 @@ def check_writable(path: str | os.PathLike, *, field: str = "output"):
     if st is not None and stat.S_ISDIR(st.st_mode):
         raise InputError(f"cannot write {str(path)!r}: expected a file name", field=field)
     real = pathlib.Path(os.path.realpath(path))   # the final target of every symbolic link
-    if _is_input(str(real)):
+    if is_input(str(real)):
         raise InputError(f"cannot write {str(path)!r}: it is an input of this command (a model or record file); "
                          "choose another output file", field=field)
     if st is None and not real.parent.is_dir():

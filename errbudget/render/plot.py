@@ -185,32 +185,3 @@ def plot_budget(result, path, *, log: bool = False, requirements=(), title: str 
     fmt = plot_format(path)
     fig = budget_figure(result, log=log, requirements=requirements, title=title, horizontal=horizontal)
     write_bytes(path, render_figure(fig, fmt))
-
-
-def plot_model(model, path, *, until: float = 86400.0, log: bool = False, requirements=(),
-               points: int = DEFAULT_POINTS) -> None:
-    """Run the budget of ``model`` on ``points`` times up to ``until`` s and draw it to ``path``,
-    with ``requirements`` (:class:`~errbudget.model.requirements.Requirement`; none by default).
-
-    Raises
-    ------
-    InputError
-        For an unknown file suffix, a bad end time, or a requirement on an output the model lacks.
-
-    Examples
-    --------
-    >>> from errbudget.model.modelfile import load_default
-    >>> plot_model(load_default(), "budget.png", until=4 * 3600.0)  # doctest: +SKIP
-    """
-    from ..engine.budget import run_budget
-    from ..plant.mechanisation import outputs
-
-    plot_format(path)  # fail before computing
-    for req in requirements:
-        req.check_outputs(outputs(model.mechanisation))
-    result = run_budget(model, plot_times(until, points))
-    from ..engine.horizontal import horizontal_values
-
-    stats = dict.fromkeys(req.statistic for req in requirements if req.horizontal)   # in order, once each
-    horizontal = {stat: horizontal_values(model, result, stat) for stat in stats}
-    plot_budget(result, path, log=log, requirements=requirements, horizontal=horizontal)

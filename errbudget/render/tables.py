@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 
 from .. import units
-from .budget import time_label, to_csv, to_json
+from ..model.times import time_label
+from .budget import to_csv, to_json
 from .writers import columns_of, markdown_table
 
 #: Float format of Markdown tables.

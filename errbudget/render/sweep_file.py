@@ -21,12 +21,13 @@ import io
 import os
 import pathlib
 
+from ..design.metrics import MetricValue
+from ..design.sweep import result_of
+from ..design.sweep_points import SweepJob
 from ..errors import InputError
-from ..render.writers import columns_of, csv_text
-from ..engine.execution import Plan
-from .metrics import MetricValue
-from .sweep import result_of, sweep_chunks
-from .sweep_points import SweepJob
+from ..model.keys import display
+from .output import is_input, write_bytes
+from .writers import columns_of, csv_text
 
 #: Suffix of the file an unfinished sweep streams into.
 PART_SUFFIX = ".part"
@@ -67,11 +68,9 @@ class CsvStream:
     """
 
     def __init__(self, path, job: SweepJob, *, resume: bool = False):
-        from ..render.output import _is_input
-
         self.path = str(path)
         self.target = pathlib.Path(os.path.realpath(path))
-        if _is_input(str(self.target)):
+        if is_input(str(self.target)):
             raise InputError(f"cannot write {self.path!r}: it is an input of this command (a model or record file); "
                              "choose another output file", field="output")
         self.part = self.target.with_name(self.target.name + PART_SUFFIX)
@@ -100,8 +99,6 @@ class CsvStream:
         if len(rows) > self.total:
             raise InputError(f"{str(source)!r} has {len(rows)} rows, more than this sweep's {self.total} grid "
                              "points; remove it or run without --resume", field="resume")
-        from ..model.keys import display
-
         width = len(self.header.rstrip("\n").split(","))
         for i, row in enumerate(rows):
             point = [display(v.key, x) for v, x in zip(self.job.varies, self.job.point(i))]
@@ -124,20 +121,20 @@ class CsvStream:
             raise InputError(f"cannot write {str(self.part)!r} ({exc.strerror or exc})", field="output") from None
         return len(rows)
 
-    def run(self, *, plan: Plan | None = None, progress=None) -> None:
-        """Compute the missing points and stream them; rename the part file to the output when complete.
+    def run(self, chunks, *, progress=None) -> None:
+        """Stream the missing points as ``chunks`` yields them; rename the part file to the output when complete.
 
-        ``progress(done, total)`` is called after every chunk. An interrupt (or an
-        exception after the first row) leaves the part file with every row finished
-        before it; a failure before any row (an unreachable scheduler) leaves no file.
+        ``chunks`` is :func:`errbudget.design.sweep.sweep_chunks` of the job from point :attr:`done`
+        on: pairs ``((first, stop), values)`` in grid order (the computing stays with the caller;
+        this only writes). ``progress(done, total)`` is called after every chunk. An interrupt (or an
+        exception after the first row) leaves the part file with every row finished before it; a
+        failure before any row (an unreachable scheduler) leaves no file.
         """
-        from ..render.output import write_bytes
-
         if not self.resumed:
             write_bytes(self.part, self.header.encode("utf-8"))
         try:
             with self._file() as fh:
-                for (a, b), values in sweep_chunks(self.job, plan=plan, start=self.done):
+                for (a, b), values in chunks:
                     self._write(fh, csv_rows(self.job, a, values))
                     self.done = b
                     if progress is not None:

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from errbudget.alignment import budget_initial_condition
-from errbudget.engine.budget import InitialCondition, initial_condition_system, run_budget
+from errbudget.engine.budget import InitialCondition, run_budget
+from errbudget.stochastic.sources import initial_condition_system
 from errbudget.plant.mechanisation import build_plant
 from errbudget.model.modelfile import resolve
 
@@ -127,3 +128,65 @@ def test_g_sensitive_drift_on_a_force_axis_without_force_at_rest_is_independent(
     assert r.contribution(joint).rms == pytest.approx(
         run_budget(base, TIMES, initial_condition=ic).contribution(joint).rms, rel=1e-12)
     assert r.contribution("g").rms == pytest.approx(run_budget(g_model, TIMES).contribution("g").rms, rel=1e-12)
+
+
+def test_aligned_gauss_markov_drift_against_an_independent_recursion():
+    """The joint row of ``budget --aligned`` with a Gauss–Markov drift correlated with the alignment residual,
+    against the covariance recursion written here from the plant's matrices alone.
+
+    Oracle: the augmented state z = [x, u] with u' = -u/τ + w, E[w w'] = 2σ²/τ δ (the first-order
+    Gauss–Markov process of SD σ, written here, not taken from the code), x' = A x + b u, P(0) the joint
+    alignment covariance (misalignment states and u) from budget_initial_condition; discretised with
+    scipy's expm by Van Loan's method on a 10 s step (Φ, Q exact for that step) and iterated
+    P_{k+1} = Φ P_k Φᵀ + Q. The RMS of the outputs is sqrt(diag(C P Cᵀ)). Halving or doubling the drive
+    PSD (the 2 in 2σ²/τ) moves the 4-h north error by more than 1 % on this model, far beyond 1e-6.
+    """
+    from scipy.linalg import expm
+
+    m = resolve("type2-3axis")
+    gm = m.sources[0].__class__(name="gm drift z", acts_on="float_torque", kind="gauss_markov",
+                                value=0.02 * np.pi / 180 / 3600, correlation_time=3 * 3600.0, axis="z")
+    east = next(s for s in m.sources if s.name == "gyro bias y (east)")
+    model = m.with_sources([east, gm])
+    _, ic = budget_initial_condition(model)
+    assert "gm drift z" in ic.correlated
+    times = np.arange(1, 1441) * 10.0                     # 10 s to 4 h
+    row = run_budget(model, times[[59, 359, 1439]], initial_condition=ic).contributions[0]
+    assert "joint" in row.name
+
+    plant = build_plant(model)
+    n = plant.a.shape[0]
+    order = list(ic.correlated)
+    srcs = [next(s for s in model.sources if s.name == name) for name in order]
+    k = len(srcs)
+    a = np.zeros((n + k, n + k))
+    a[:n, :n] = plant.a
+    q = np.zeros((n + k, n + k))
+    c = np.zeros((plant.c.shape[0], n + k))
+    c[:, :n] = plant.c
+    for j, s in enumerate(srcs):
+        col = plant.channel(s.channel)
+        a[:n, n + j] = plant.b[:, col]
+        c[:, n + j] = plant.d[:, col]
+        if s.kind == "gauss_markov":
+            a[n + j, n + j] = -1.0 / s.correlation_time
+            q[n + j, n + j] = 2.0 * s.value**2 / s.correlation_time
+    where = [plant.states.index(x) for x in ic.states] + list(range(n, n + k))
+    scale = np.concatenate([np.ones(len(ic.states)), ic.scales])
+    p = np.zeros((n + k, n + k))
+    p[np.ix_(where, where)] = np.asarray(ic.cov) * np.outer(scale, scale)
+    dt = 10.0
+    big = np.zeros((2 * (n + k), 2 * (n + k)))            # Van Loan: [[-A, Q], [0, A']] dt
+    big[:n + k, :n + k] = -a * dt
+    big[:n + k, n + k:] = q * dt
+    big[n + k:, n + k:] = a.T * dt
+    e = expm(big)
+    phi = e[n + k:, n + k:].T
+    qd = phi @ e[:n + k, n + k:]
+    rms = []
+    for step in range(1, 1441):
+        p = phi @ p @ phi.T + qd
+        p = 0.5 * (p + p.T)
+        if step in (60, 360, 1440):
+            rms.append(np.sqrt(np.diag(c @ p @ c.T)))
+    assert np.allclose(row.rms, np.array(rms), rtol=1e-6, atol=1e-15)

@@ -49,7 +49,8 @@ from hypothesis import strategies as st
 from hypothesis_profiles import examples
 
 from errbudget.alignment import budget_initial_condition
-from errbudget.engine.budget import initial_condition_system, run_budget
+from errbudget.engine.budget import run_budget
+from errbudget.stochastic.sources import initial_condition_system
 from errbudget.stochastic.propagation import PSD_ROUNDING_FACTOR, propagate, psd_factor, psd_tolerance
 from errbudget.errors import NumericalError
 from errbudget.plant.mechanisation import build_plant

@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ModelError, NumericalError
+from ..stochastic.sources import gauss_markov
 from .model import CHANNELS, AlignmentConfig, alignment_sources, config_of
 
 #: Loop state names.
@@ -315,8 +316,7 @@ def augmented_system(model, cfg: AlignmentConfig | None = None, *, couplings: st
     for k, bias in enumerate(src.biases):
         A[:5, 5 + k] = _input_column(b, bias)
         if math.isfinite(bias.correlation_time):
-            A[5 + k, 5 + k] = -1.0 / bias.correlation_time
-            W[5 + k, 5 + k] = 2 * bias.sd**2 / bias.correlation_time
+            A[5 + k, 5 + k], W[5 + k, 5 + k] = gauss_markov(bias.sd, bias.correlation_time)
         W[5 + k, 5 + k] += bias.walk_root_psd**2
     if only is None or only == "drift noise":
         W[:5, :5] += b[:, :3] @ src.drift_psd @ b[:, :3].T

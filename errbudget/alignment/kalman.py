@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..stochastic.sources import gauss_markov
 from .model import AlignmentConfig, alignment_sources, config_of
 
 MISALIGNMENTS = ("tilt_x", "tilt_y", "azimuth")
@@ -113,8 +114,7 @@ def filter_model(model, cfg: AlignmentConfig | None = None, *, p0_misalignment=N
             # pendulum's own equilibrium c = b (eq. 1.18), where the classical loop settles
             h["xyz".index(bias.channel[-1]), i] = -1.0
         if math.isfinite(bias.correlation_time):
-            a[i, i] = -1.0 / bias.correlation_time
-            w[i, i] = 2 * bias.sd**2 / bias.correlation_time
+            a[i, i], w[i, i] = gauss_markov(bias.sd, bias.correlation_time)
         w[i, i] += bias.walk_root_psd**2
     dt = cfg.measurement_interval
     r = np.diag([cfg.pickoff_noise_sd**2 + src.tilt_root_psd[k] ** 2 / dt for k in range(2)])

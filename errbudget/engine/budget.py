@@ -21,11 +21,11 @@ import numpy as np
 from ..errors import InputError, NumericalError
 from ..units import check_time
 from ..stochastic.propagation import (check_stable_for_noise, check_times, propagate_responses,
-                                      psd_factor, single_thread)
+                                      single_thread)
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
 from ..model.parameters import Model, Source
-from ..stochastic.sources import SourceSystem, augment, reachable_states
+from ..stochastic.sources import SourceSystem, augment, initial_condition_system, reachable_states
 
 #: Most output times :func:`uniform_grid` makes (a 1-minute grid over 100 days is 144 000).
 MAX_GRID_POINTS = 1_000_000
@@ -261,61 +261,6 @@ def _row(system: SourceSystem, name, acts_on, kind, axis, times) -> Contribution
     mean_square = prop.mean[:, :, None] * prop.mean[:, None, :] + prop.cov
     return Contribution(name=name, acts_on=acts_on, kind=kind, axis=axis, rms=prop.rms,
                         response=prop.mean.copy() if system.deterministic else None, mean_square=mean_square)
-
-
-def initial_condition_system(plant, states: tuple[str, ...], cov, *, sources=(), scales=()) -> SourceSystem:
-    """The plant released from a random initial state, jointly with correlated constant sources.
-
-    Parameters
-    ----------
-    plant : LinearPlant
-    states : tuple of str
-        Plant states the initial covariance applies to (e.g. ``c_x, c_y, c_z``).
-    cov : array_like, shape (k + m, k + m)
-        Covariance of the ``k`` states and then of the ``m`` correlated sources'
-        values (each in its ``scales``-multiplied unit, see below).
-    sources : sequence of Source
-        ``random_constant`` or ``gauss_markov`` sources correlated with the initial
-        state (the biases an alignment could not separate from the misalignment).
-        Each gets its shaping state here, with the joint covariance as its prior.
-    scales : sequence of float
-        Multiplies the ``cov`` rows/columns of each source to give the source's
-        channel unit (e.g. ``-m g h`` turns a tilt bias into a pendulum torque).
-    """
-    n = plant.a.shape[0]
-    idx = [plant.states.index(s) for s in states]
-    k, m = len(idx), len(sources)
-    f = np.zeros((n + m, n + m))
-    f[:n, :n] = plant.a
-    w = np.zeros((n + m, n + m))
-    h = np.zeros((plant.c.shape[0], n + m))
-    h[:, :n] = plant.c
-    for j, src in enumerate(sources):
-        col = plant.channel(src.channel)
-        f[:n, n + j] = plant.b[:, col]            # u_j drives its channel
-        h[:, n + j] = plant.d[:, col]
-        if src.kind == "gauss_markov":
-            f[n + j, n + j] = -1.0 / src.correlation_time
-            w[n + j, n + j] = 2.0 * src.value**2 / src.correlation_time
-        elif src.kind != "random_constant":
-            raise ValueError(f"initial_condition_system: source {src.name!r} of kind {src.kind!r} cannot be "
-                             "correlated with an initial state; expected random_constant or gauss_markov")
-    cov = np.asarray(cov, dtype=float)
-    if cov.shape != (k + m, k + m):
-        raise ValueError(f"initial_condition_system: expected cov of shape {(k + m, k + m)} but found {cov.shape}")
-    scale = np.concatenate([np.ones(k), np.asarray(scales, dtype=float) if m else np.zeros(0)])
-    where = idx + list(range(n, n + m))
-    p0 = np.zeros((n + m, n + m))
-    p0[np.ix_(where, where)] = cov * np.outer(scale, scale)
-    # the initial covariance as response columns: P0 = S0 S0' (NumericalError if it is indefinite beyond rounding)
-    s0 = np.zeros((n + m, 0))
-    if cov.size:
-        factor = psd_factor(cov, what="initial condition covariance") * scale[:, None]
-        s0 = np.zeros((n + m, factor.shape[1]))
-        s0[where] = factor
-    return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + m), p0=0.5 * (p0 + p0.T),
-                        states=plant.states + tuple(f"{s.name}:u" for s in sources), deterministic=False,
-                        p0_factor=s0, growth_allowance=plant.growth_allowance)
 
 
 @dataclass(frozen=True)

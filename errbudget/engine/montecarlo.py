@@ -47,7 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .budget import DEFAULT_TIMES, InitialCondition, initial_condition_system, run_budget
+from ..stochastic.sources import initial_condition_system
+from .budget import DEFAULT_TIMES, InitialCondition, run_budget
 from .montecarlo_sampling import (BLOCK_RUNS, DEFAULT_BATCH_RUNS, ProgressCallback, _check_count,  # noqa: F401
                                   noise_factor, sample_mean_squares)
 from ..stochastic.propagation import check_times

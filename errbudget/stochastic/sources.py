@@ -49,6 +49,7 @@ from ..errors import ModelError
 from ..plant.channels import EQUATORIAL_PAIR_KINDS
 from ..plant.lti import LinearPlant
 from ..model.parameters import SOURCE_KINDS, Source
+from .psd import psd_factor
 
 
 @dataclass(frozen=True)
@@ -203,14 +204,43 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     elif kind == "random_walk":
         w[n, n] = value**2
     else:  # gauss_markov: stationary from t = 0
-        tau = source.correlation_time
-        f[n, n] = -1.0 / tau
-        w[n, n] = 2.0 * value**2 / tau
+        f[n, n], w[n, n] = gauss_markov(value, source.correlation_time)
         p0[n, n] = value**2
         s0 = value * unit
     return SourceSystem(f=f, w=w, h=h, x0=x0, p0=p0, states=names + (f"{source.name}:u",),
                         deterministic=(kind == "deterministic"), growth_allowance=plant.growth_allowance,
                         p0_factor=s0)
+
+
+def gauss_markov(sd: float, correlation_time: float) -> tuple[float, float]:
+    """The first-order Gauss–Markov shaping filter of a stationary process of SD ``sd`` and correlation time τ.
+
+    .. math:: \\dot u = -u/\\tau + w, \\qquad E[w(t) w(s)] = \\frac{2\\sigma^2}{\\tau}\\,\\delta(t - s)
+
+    so that the stationary variance is σ² (the Lyapunov equation ``2 f σ² + w = 0``) and the
+    autocorrelation σ² exp(-|Δt|/τ). Every Gauss–Markov state of the project (budget sources, the
+    joint initial-condition system, the alignment filters) is shaped here.
+
+    Parameters
+    ----------
+    sd : float
+        Stationary SD σ, in the unit of the process.
+    correlation_time : float
+        τ, s (finite, > 0).
+
+    Returns
+    -------
+    f : float
+        The state's own coefficient -1/τ, 1/s.
+    w_psd : float
+        The driving white noise's PSD 2σ²/τ, (unit)²/s.
+
+    Examples
+    --------
+    >>> gauss_markov(2.0, 100.0)
+    (-0.01, 0.08)
+    """
+    return -1.0 / correlation_time, 2.0 * sd**2 / correlation_time
 
 
 def equatorial_rate(plant: LinearPlant) -> float:
@@ -251,9 +281,9 @@ def _equatorial_pair(plant: LinearPlant, source: Source) -> SourceSystem:
     if kind == "random_walk":
         w[n:, n:] = value**2 * np.eye(2)
     else:  # gauss_markov, stationary from t = 0
-        tau = source.correlation_time
-        f[n:, n:] -= np.eye(2) / tau
-        w[n:, n:] = 2.0 * value**2 / tau * np.eye(2)
+        decay, w_psd = gauss_markov(value, source.correlation_time)
+        f[n:, n:] += decay * np.eye(2)
+        w[n:, n:] = w_psd * np.eye(2)
         p0[n:, n:] = value**2 * np.eye(2)
         s0 = np.zeros((n + 2, 2))
         s0[n:, :] = value * np.eye(2)
@@ -261,3 +291,57 @@ def _equatorial_pair(plant: LinearPlant, source: Source) -> SourceSystem:
     return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + 2), p0=p0,
                         states=names + (f"{source.name}:u_x", f"{source.name}:u_y"), deterministic=False,
                         growth_allowance=plant.growth_allowance, p0_factor=s0)
+
+
+def initial_condition_system(plant, states: tuple[str, ...], cov, *, sources=(), scales=()) -> SourceSystem:
+    """The plant released from a random initial state, jointly with correlated constant sources.
+
+    Parameters
+    ----------
+    plant : LinearPlant
+    states : tuple of str
+        Plant states the initial covariance applies to (e.g. ``c_x, c_y, c_z``).
+    cov : array_like, shape (k + m, k + m)
+        Covariance of the ``k`` states and then of the ``m`` correlated sources'
+        values (each in its ``scales``-multiplied unit, see below).
+    sources : sequence of Source
+        ``random_constant`` or ``gauss_markov`` sources correlated with the initial
+        state (the biases an alignment could not separate from the misalignment).
+        Each gets its shaping state here, with the joint covariance as its prior.
+    scales : sequence of float
+        Multiplies the ``cov`` rows/columns of each source to give the source's
+        channel unit (e.g. ``-m g h`` turns a tilt bias into a pendulum torque).
+    """
+    n = plant.a.shape[0]
+    idx = [plant.states.index(s) for s in states]
+    k, m = len(idx), len(sources)
+    f = np.zeros((n + m, n + m))
+    f[:n, :n] = plant.a
+    w = np.zeros((n + m, n + m))
+    h = np.zeros((plant.c.shape[0], n + m))
+    h[:, :n] = plant.c
+    for j, src in enumerate(sources):
+        col = plant.channel(src.channel)
+        f[:n, n + j] = plant.b[:, col]            # u_j drives its channel
+        h[:, n + j] = plant.d[:, col]
+        if src.kind == "gauss_markov":
+            f[n + j, n + j], w[n + j, n + j] = gauss_markov(src.value, src.correlation_time)
+        elif src.kind != "random_constant":
+            raise ValueError(f"initial_condition_system: source {src.name!r} of kind {src.kind!r} cannot be "
+                             "correlated with an initial state; expected random_constant or gauss_markov")
+    cov = np.asarray(cov, dtype=float)
+    if cov.shape != (k + m, k + m):
+        raise ValueError(f"initial_condition_system: expected cov of shape {(k + m, k + m)} but found {cov.shape}")
+    scale = np.concatenate([np.ones(k), np.asarray(scales, dtype=float) if m else np.zeros(0)])
+    where = idx + list(range(n, n + m))
+    p0 = np.zeros((n + m, n + m))
+    p0[np.ix_(where, where)] = cov * np.outer(scale, scale)
+    # the initial covariance as response columns: P0 = S0 S0' (NumericalError if it is indefinite beyond rounding)
+    s0 = np.zeros((n + m, 0))
+    if cov.size:
+        factor = psd_factor(cov, what="initial condition covariance") * scale[:, None]
+        s0 = np.zeros((n + m, factor.shape[1]))
+        s0[where] = factor
+    return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + m), p0=0.5 * (p0 + p0.T),
+                        states=plant.states + tuple(f"{s.name}:u" for s in sources), deterministic=False,
+                        p0_factor=s0, growth_allowance=plant.growth_allowance)

@@ -24,7 +24,13 @@ import json
 import math
 from dataclasses import fields
 
+from . import __version__
+from .alignment.model import ALIGNMENT_KEYS
+from .errors import InputError
 from .model.earth import WGS84_DERIVED
+from .model.modelfile import loads, source_units
+from .model.schema import SCHEMA
+from .plant.kinematics import MOTION_KEYS
 
 #: Sections of :class:`~errbudget.model.parameters.Model` written as ``[section]`` tables, in file order.
 SECTIONS = ("earth", "pendulum", "tuning", "gyro", "platform")
@@ -38,7 +44,6 @@ def version() -> str:
     try:
         return _version("errbudget")
     except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        from . import __version__
 
         return __version__
 
@@ -68,8 +73,6 @@ def resolved_model(model) -> dict:
         ``alignment``, ``motion`` and ``requirements`` when the model has them;
         ``units``: ``"section.key"`` -> SI unit of every number above.
     """
-    from .model.modelfile import source_units
-    from .model.schema import SCHEMA
 
     out: dict = {"name": model.name, "mechanisation": model.mechanisation, "description": model.description}
     unit_of: dict[str, str] = {}
@@ -118,7 +121,6 @@ def _extra_sections(model) -> dict[str, tuple[dict, dict]]:
     out = {}
     alignment = model.extra.get("alignment")
     if alignment is not None:
-        from .alignment.model import ALIGNMENT_KEYS
 
         table, unit_of = {}, {}
         for key, spec in ALIGNMENT_KEYS.items():
@@ -130,7 +132,6 @@ def _extra_sections(model) -> dict[str, tuple[dict, dict]]:
         out["alignment"] = (table, unit_of)
     motion = model.extra.get("motion")
     if motion is not None:
-        from .plant.kinematics import MOTION_KEYS
 
         out["motion"] = ({k: float(getattr(motion, k)) for k in MOTION_KEYS},
                          {k: MOTION_KEYS[k][0] for k in MOTION_KEYS})
@@ -178,7 +179,6 @@ def _toml_string(text: str) -> str:
 def _quantity(value: float, unit: str) -> str:
     """``value`` (SI) as a model file writes it: a bare number when dimensionless, else ``"repr unit"``."""
     if not math.isfinite(value):
-        from .errors import InputError
 
         raise InputError(f"expected a finite value, found {value!r}", field="resolved_model")
     return repr(float(value)) if not unit else _toml_string(f"{float(value)!r} {unit}")
@@ -209,7 +209,6 @@ def resolved_toml(resolved: dict) -> str:
     >>> [s.value for s in again.sources] == [s.value for s in m.sources]
     True
     """
-    from .errors import InputError
 
     try:
         return _resolved_toml(resolved)
@@ -259,8 +258,6 @@ def model_of_document(document: dict, *, source: str = "<json>"):
     InputError
         If ``document`` has no ``provenance.resolved_model``.
     """
-    from .errors import InputError
-    from .model.modelfile import loads
 
     resolved = (document.get("provenance") or {}).get("resolved_model") if isinstance(document, dict) else None
     if not isinstance(resolved, dict):

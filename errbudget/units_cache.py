@@ -16,6 +16,8 @@ import shutil
 import sys
 import tempfile
 
+from . import __version__
+
 #: Environment variable naming the folder of the parsed-definitions cache; empty disables the cache.
 CACHE_ENV = "ERRBUDGET_CACHE_DIR"
 
@@ -204,7 +206,6 @@ def _parsed_header() -> dict | None:
     for name in ("__init__.py", "default_en.txt", "constants_en.txt"):
         st = (here / name).stat()
         files.append([name, st.st_size, st.st_mtime_ns])
-    from . import __version__
 
     return {"format": _PARSED_FORMAT, "errbudget": __version__, "pint": versions[0], "pint_path": str(here),
             "pint_files": files, "units_source": hashlib.sha256((pathlib.Path(__file__).parent / "units.py").read_bytes() + pathlib.Path(__file__).read_bytes()).hexdigest(),

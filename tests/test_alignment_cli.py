@@ -65,7 +65,7 @@ def test_coarse_json_to_stdout_dash():
 def test_align_plot_draws_the_kalman_and_classical_sd(tmp_path, monkeypatch):
     """--plot draws the azimuth SD of the JSON document (the same run), in arcsec, for any --method; an SVG
     twice is the same bytes."""
-    from errbudget.render import plot
+    from errbudget.render import alignment_plot
 
     svgs = [tmp_path / "a.svg", tmp_path / "b.svg"]
     for svg in svgs:
@@ -74,7 +74,7 @@ def test_align_plot_draws_the_kalman_and_classical_sd(tmp_path, monkeypatch):
     assert svgs[0].read_bytes() == svgs[1].read_bytes() and b"<svg" in svgs[0].read_bytes()
     doc = json.loads(p.stdout)
     figures = []
-    monkeypatch.setattr(plot, "render_figure", lambda fig, fmt: figures.append(fig) or b"")
+    monkeypatch.setattr(alignment_plot, "render_figure", lambda fig, fmt: figures.append(fig) or b"")
     assert run("align", "type2-3axis", "--duration", "2min", "--method", "coarse", "--plot",
                str(tmp_path / "b.png")).returncode == 0
     lines = {line.get_label(): line for line in figures[0].axes[0].get_lines()}

@@ -156,6 +156,7 @@ def test_gate_bad_model_file_writes_junit(tmp_path):
 
 
 def _patched_budget(monkeypatch, fill):
+    import errbudget.ci.gate as gate          # the gate's own binding of the budget
     import errbudget.engine.budget as budget
 
     real = budget.run_budget
@@ -165,7 +166,7 @@ def _patched_budget(monkeypatch, fill):
         rows = tuple(dataclasses.replace(c, rms=np.full_like(c.rms, fill)) for c in result.contributions)
         return dataclasses.replace(result, contributions=rows)
 
-    monkeypatch.setattr(budget, "run_budget", fake)
+    monkeypatch.setattr(gate, "run_budget", fake)
 
 
 @pytest.mark.parametrize("fill, words", [(np.nan, "is nan, not a finite number"),

@@ -21,7 +21,16 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import units
-from .model import AlignmentConfig, config_of, parse_alignment
+from ..engine.budget import InitialCondition
+from ..errors import ModelError
+from ..model.parameters import Source
+from ..plant.gsensitive import ACTS_ON as G_DRIFT
+from ..plant.gsensitive import force_component, specific_force
+from ..plant.mechanisation import SINGLE_AXIS, build_plant
+from .classical import classical_loop
+from .coarse import CoarseMeasurements, coarse_alignment, earth_rate_direction, measurement_sds
+from .kalman import covariance_history, filter_model, kalman_alignment, simulate
+from .model import AlignmentConfig, alignment_sources, config_of, parse_alignment
 
 __all__ = ["AlignmentConfig", "AlignmentResult", "parse_alignment", "run_alignment",
            "initial_misalignment_covariance", "initial_state_covariance", "budget_initial_condition", "METHODS"]
@@ -83,10 +92,6 @@ def run_alignment(model, *, method: str = "all", duration: float | None = None,
     ModelError
         For an unknown method or a bad duration.
     """
-    from ..errors import ModelError
-    from .classical import classical_loop
-    from .coarse import CoarseMeasurements, coarse_alignment, earth_rate_direction, measurement_sds
-    from .kalman import kalman_alignment
 
     if method not in METHODS:
         raise ModelError(f"expected method one of {', '.join(METHODS)}, found {method!r}", field="method")
@@ -106,7 +111,6 @@ def run_alignment(model, *, method: str = "all", duration: float | None = None,
         coarse = coarse_alignment(meas, latitude=model.earth.latitude)
     sim = None
     if seed is not None and method in ("kalman", "all"):
-        from .kalman import filter_model, simulate
 
         rng = np.random.default_rng(np.random.SeedSequence(seed))
         sim = simulate(filter_model(model, cfg), cfg.steps, rng)
@@ -130,7 +134,6 @@ def initial_misalignment_covariance(model) -> tuple[tuple[str, ...], np.ndarray]
     p : numpy.ndarray, shape (3, 3)
         rad^2.
     """
-    from .kalman import kalman_alignment
 
     res = kalman_alignment(model, config_of(model))
     return STATE_NAMES, res.final_covariance.copy()
@@ -162,7 +165,6 @@ def initial_state_covariance(model) -> tuple[tuple[str, ...], tuple[str, ...], n
     p : numpy.ndarray
         rad^2, rad^2/s, (rad/s)^2 as the states' units.
     """
-    from .kalman import covariance_history, filter_model
 
     cfg = config_of(model)
     fm = filter_model(model, cfg)
@@ -172,7 +174,6 @@ def initial_state_covariance(model) -> tuple[tuple[str, ...], tuple[str, ...], n
     p[3:, 3:] = fm.p0[3:, 3:]
     sign = np.ones(len(fm.states))
     sign[3:] = -1.0
-    from .model import alignment_sources
 
     channels = ("", "", "") + tuple(b.channel for b in alignment_sources(model).biases)
     return fm.states, channels, p * np.outer(sign, sign)
@@ -189,8 +190,6 @@ def _single_axis_initial_condition(model):
     """
     from dataclasses import replace as _replace
 
-    from ..errors import ModelError
-    from ..model.parameters import Source
 
     if "initial misalignment" in {s.name for s in model.sources}:
         raise ModelError("a source is already called 'initial misalignment'; rename it to use --aligned",
@@ -217,10 +216,7 @@ def budget_initial_condition(model):
     ModelError
         If the model's plant has no misalignment states (a single-axis model).
     """
-    from ..errors import ModelError
-    from ..plant.mechanisation import build_plant
 
-    from ..plant.mechanisation import SINGLE_AXIS
 
     if model.mechanisation in SINGLE_AXIS:
         return _single_axis_initial_condition(model), None
@@ -229,13 +225,11 @@ def budget_initial_condition(model):
     if not all(s in plant_states for s in targets):
         raise ModelError(f"--aligned needs misalignment states c_x, c_y, c_z in the {model.mechanisation!r} plant",
                          field="mechanisation")
-    from ..engine.budget import InitialCondition
 
     names, channels, p = initial_state_covariance(model)
     # The biases the alignment was limited by are correlated with its residual misalignment
     # (tilt error = tilt bias, azimuth error ~ east drift/(Omega cos L)): those that are model
     # sources of kind random_constant or gauss_markov are propagated jointly with it.
-    from ..plant.gsensitive import ACTS_ON as G_DRIFT, force_component, specific_force
 
     mgh = model.pendulum.unbalance * model.earth.gravity
     by_name = {s.name: s for s in model.sources}

@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ModelError, NumericalError
+from ..stochastic.propagation import MIN_UNIFORM_RUN, discrete_step, factor_step, propagate_uniform, psd_factor
 from ..stochastic.sources import gauss_markov
 from .model import CHANNELS, AlignmentConfig, alignment_sources, config_of
 
@@ -357,7 +358,6 @@ def propagate_sd(a, w, p0, times, out_idx=_OUT_IDX) -> np.ndarray:
     (:func:`errbudget.stochastic.propagation.propagate_uniform`). An unstable loop is propagated too
     (its SD is reported, not refused), up to an overflow.
     """
-    from ..stochastic.propagation import MIN_UNIFORM_RUN, discrete_step, factor_step, propagate_uniform, psd_factor
 
     what = "classical loop covariance"
     s = psd_factor(p0, what=f"{what}: initial covariance")   # an unstable loop is reported, not refused

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import NumericalError
 from ..plant.kinematics import polar_axes
+from .kalman import kalman_alignment
 from .model import AlignmentConfig, alignment_sources, config_of
 
 DOWN = np.array([0.0, 0.0, 1.0])
@@ -248,7 +249,6 @@ def coarse_then_fine(model, rotation, rng: np.random.Generator, cfg: AlignmentCo
     -------
     (CoarseResult, KalmanResult)
     """
-    from .kalman import kalman_alignment
 
     cfg = cfg or config_of(model)
     meas = simulate_measurements(model, rotation, rng, cfg)

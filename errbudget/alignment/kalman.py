@@ -38,6 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..stochastic.discretize import discretize
+from ..stochastic.propagation import psd_factor
 from ..stochastic.sources import gauss_markov
 from .model import AlignmentConfig, alignment_sources, config_of
 
@@ -95,7 +97,6 @@ def filter_model(model, cfg: AlignmentConfig | None = None, *, p0_misalignment=N
         Initial covariance of (tilt_x, tilt_y, azimuth), rad^2 (e.g. from the
         coarse alignment); default diagonal from the initial SDs.
     """
-    from ..stochastic.discretize import discretize
 
     cfg = cfg or config_of(model)
     src = alignment_sources(model)
@@ -146,7 +147,6 @@ def make_filter(fm: AlignmentFilterModel):
 
 def _check_psd(p: np.ndarray, t: float) -> None:
     """PSD up to rounding, judged on the matrix's own scale (:func:`errbudget.stochastic.propagation.psd_factor`)."""
-    from ..stochastic.propagation import psd_factor
 
     psd_factor(p, what=f"alignment covariance at t = {t:g} s")
 

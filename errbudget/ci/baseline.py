@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from ..errors import InputError
+from ..model.times import time_label
 
 #: Default tolerance of ``--tolerance``: 5 %.
 DEFAULT_TOLERANCE = 0.05
@@ -219,7 +220,6 @@ def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = 
 
 def _total_changes(result, old: dict, path: str) -> list[Change]:
     """The total RMS of every output at every requirement time, against the baseline's ``totals``."""
-    from ..model.times import time_label
 
     tot = old.get("totals")
     if not isinstance(tot, dict) or not isinstance(tot.get("total_rms_rad"), dict):

@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import InputError
+from ..model.files import read_text
 
 #: Default tolerance of ``errbudget diff``: a total may grow by 5 %.
 DEFAULT_TOLERANCE = 0.05
@@ -140,7 +141,6 @@ def load_document(path) -> dict:
     InputError
         If the file cannot be read, is not JSON, or not a budget (naming the missing key).
     """
-    from ..model.files import read_text
 
     text = read_text(path, what="budget JSON file", max_size=1 << 28)
     try:

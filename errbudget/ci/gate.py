@@ -41,6 +41,8 @@ from typing import Sequence
 
 import numpy as np
 
+from ..engine.budget import run_budget
+from ..engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 from ..errors import NumericalError, RequirementError
 from ..model.parameters import Model
 
@@ -51,6 +53,7 @@ from ..model.requirements import (  # noqa: F401
     parse_requirement,
     parse_requirements_section,
 )
+from ..plant.mechanisation import outputs
 
 
 @dataclass(frozen=True)
@@ -197,8 +200,6 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     >>> result.passed, result.checks[0].largest_source, result.checks[0].unit
     (True, 'gyro unbalance', 'm')
     """
-    from ..engine.budget import run_budget
-    from ..plant.mechanisation import outputs
 
     reqs = tuple(requirements)
     if not reqs:
@@ -249,7 +250,6 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     shares : list of float
         Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
     """
-    from ..engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 
     r, k = requirement, index
     per_time = r.time if r.rate else 1.0

@@ -38,6 +38,12 @@ from __future__ import annotations
 import math
 
 from ..errors import InputError
+from ..model.fixes import model_fixes
+from ..model.keys import parse_vary, with_values
+from ..plant.mechanisation import build_plant
+from ..stochastic.sources import augment
+from .metrics import DEFAULT_STEP, filtered_grid, parse_metric, peak_grid
+from .sweep_points import is_magnitude, scales
 
 #: Largest Monte Carlo work (runs × times × states) run without ``--max-work``: about ten minutes
 #: (at :data:`MONTECARLO_RATE`).
@@ -85,8 +91,6 @@ SCALED_PEAK_SECONDS = 0.005
 
 def state_count(model, *, initial_condition=None) -> int:
     """States of all sources' error models (plant plus shaping states, summed over the sources)."""
-    from ..plant.mechanisation import build_plant
-    from ..stochastic.sources import augment
 
     plant = build_plant(model)
     joined = set(getattr(initial_condition, "correlated", ()) or ())
@@ -107,9 +111,6 @@ def filtered_times(model, metric) -> float:
     """What one ``filtered …`` metric costs in filter times: the times its filter is run on
     (:func:`errbudget.design.metrics.filtered_grid`) plus :data:`FIX_TIME_WEIGHT` for each fix up
     to its end (a fix is a measurement update and two records)."""
-    from .metrics import filtered_grid
-    from ..model.fixes import model_fixes
-    from .metrics import DEFAULT_STEP
 
     fixes = model_fixes(model)
     if not fixes:
@@ -120,7 +121,6 @@ def filtered_times(model, metric) -> float:
 
 def _filtered_mean(model, varies, metric) -> float:
     """:func:`filtered_times` of ``metric``: the mean over the values of the swept fix intervals, if any."""
-    from ..model.keys import with_values
 
     counts = [filtered_times(with_values(model, [(v.key, x)], check=False), metric)
               for v in varies if v.key.section == "fixes" and v.key.field == "interval" for x in v.values]
@@ -138,9 +138,6 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     (horizontal, filtered) is evaluated at every grid point; a filtered one's times
     (:func:`filtered_times`) count :data:`FILTER_WEIGHT` each.
     """
-    from ..model.keys import parse_vary
-    from .metrics import parse_metric, peak_grid
-    from .sweep_points import is_magnitude, scales
 
     varies = tuple(parse_vary(model, v) if isinstance(v, str) else v for v in varies)
     metrics = tuple(parse_metric(m) if isinstance(m, str) else m for m in metrics)
@@ -188,7 +185,6 @@ def check_sweep(model, varies, metrics, *, max_work: float | None = None) -> Non
     InputError
         Exit status 2, naming the option that dominates, the estimate and the limit.
     """
-    from .metrics import parse_metric, peak_grid
 
     limit = max_work or MAX_SWEEP_WORK
     work, how, option = sweep_work(model, varies, metrics)
@@ -212,8 +208,6 @@ def sweep_seconds(job) -> float:
     metric that is no scaling (horizontal, filtered) costs as much at every grid point, a filtered
     one its :func:`filtered_times` at :data:`FILTER_RATE` and :data:`FILTER_SECONDS`.
     """
-    from .metrics import peak_grid
-    from .sweep_points import is_magnitude, scales
 
     plants = math.prod(len(v.values) for v in job.varies if not is_magnitude(v, job.model))
     states = state_count(job.model)

@@ -25,11 +25,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from .allocation import ParamAllocation, Prediction
+from ..engine.horizontal import output_radius
 from ..errors import InputError, RequirementError
-from ..model.parameters import Model
-from ..model.fixes import model_fixes
+from ..filtering.interval import longest_interval, peak_error
 from ..filtering.run import run_filter
+from ..model.fixes import model_fixes
+from ..model.parameters import Model
+from .allocation import ParamAllocation, Prediction
 
 
 def refuse_horizontal(req, *, field: str = "--require") -> None:
@@ -84,8 +86,6 @@ class FilterPrediction:
         requirement time); None for every other key (the allocator's own search)."""
         if pk.section != "fixes" or pk.field != "interval":
             return None
-        from ..engine.horizontal import output_radius
-        from ..filtering.interval import longest_interval, peak_error
 
         fixes = list(model_fixes(model))
         fix = fixes.pop(int(pk.name))

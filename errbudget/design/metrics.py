@@ -41,10 +41,16 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import units
+from ..engine.budget import run_budget
+from ..engine.horizontal import horizontal_values, position_radii, statistic
 from ..errors import InputError
 from ..filtering.interval import PEAK_POINTS
 from ..filtering.run import run_filter
 from ..model.fixes import model_fixes
+from ..model.requirements import _statistic as requirement_statistic
+from ..model.times import time_label
+from ..plant.mechanisation import build_plant, outputs
+from ..stochastic.sources import augment
 
 #: Default grid step of peak searches, s.
 DEFAULT_STEP = 5.0
@@ -100,7 +106,6 @@ class Metric:
     @property
     def name(self) -> str:
         """A snake_case column name: ``peak_nav_error``, ``nav_error_at_1_h``, ``horizontal_cep50_at_1_h``."""
-        from ..model.times import time_label
 
         if self.label:
             return self.label
@@ -127,7 +132,6 @@ def distinct_names(metrics) -> tuple:
     ...                                  parse_metric("peak north over 0..17 min"), parse_metric("north @ 1 h")])]
     ['peak_north_over_0_s_to_26_h', 'peak_north_over_0_s_to_17_min', 'north_at_1_h']
     """
-    from ..model.times import time_label
 
     def window(t: float) -> str:
         return time_label(t).replace(" ", "_").replace(".", "p")
@@ -208,7 +212,6 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
 
 def _statistic(output: str, statistic, text: str, field: str) -> str:
     """The canonical statistic of a metric (the requirements' rules, :mod:`errbudget.model.requirements`)."""
-    from ..model.requirements import _statistic as requirement_statistic
 
     try:
         return requirement_statistic(output, statistic, f" in {text!r}", field)
@@ -217,7 +220,6 @@ def _statistic(output: str, statistic, text: str, field: str) -> str:
 
 
 def _output_index(model, output: str) -> int:
-    from ..plant.mechanisation import outputs
 
     names = outputs(model.mechanisation)
     if output == "horizontal":
@@ -276,7 +278,6 @@ class _Local:
     def __call__(self, t: float) -> float:
         dt = max(0.0, float(t) - self.t_lo)
         if self.horizontal is not None:
-            from ..engine.horizontal import statistic
 
             name, idx, radii = self.horizontal
             moment = np.zeros((2, 2))
@@ -318,14 +319,11 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
     MetricValue
         rad (a horizontal statistic: m) and s.
     """
-    from ..engine.budget import run_budget
 
     o = _output_index(model, output)
     grid = peak_grid(start, stop, step)
     horizontal = None
     if output == "horizontal":
-        from ..plant.mechanisation import outputs
-        from ..engine.horizontal import horizontal_values, position_radii
 
         budget = run_budget(model, grid)
         values = horizontal_values(model, budget, statistic)
@@ -333,8 +331,6 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
         horizontal = (statistic, [names.index("north"), names.index("east")], np.asarray(position_radii(model)))
     else:
         values = run_budget(model, grid).total_rms[:, o]
-    from ..plant.mechanisation import build_plant
-    from ..stochastic.sources import augment
 
     systems: list = []
 
@@ -388,7 +384,7 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
         if i in (0, grid.size - 1) and _rises_to_end(local, lo, hi, values[a], values[b], at_start=i == 0):
             refined.append(MetricValue(float(values[i]), float(grid[i])))
             continue
-        from scipy.optimize import minimize_scalar   # (its import is a second of CPU: only when it searches)
+        from scipy.optimize import minimize_scalar  # (its import is a second of CPU: only when it searches)
 
         res = minimize_scalar(lambda t: -local(t), bounds=(lo, hi), method="bounded",
                               options={"xatol": max(1e-12, 1e-9 * (hi - lo))})
@@ -422,7 +418,6 @@ def _rises_to_end(local, lo: float, hi: float, f_lo: float, f_hi: float, *, at_s
 
 def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValue:
     """The value of ``metric`` for ``model`` (total RMS, rad; a horizontal statistic, m)."""
-    from ..engine.budget import run_budget
 
     o = _output_index(model, metric.output)
     if metric.filtered:
@@ -432,7 +427,6 @@ def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValu
     if metric.kind == "peak":
         return peak(model, metric.output, metric.start, metric.stop, step=step, statistic=metric.statistic)
     if metric.output == "horizontal":
-        from ..engine.horizontal import horizontal_values
 
         budget = run_budget(model, [metric.start])
         return MetricValue(float(horizontal_values(model, budget, metric.statistic)[0]), metric.start)
@@ -444,7 +438,6 @@ def window_mean(model, output: str, start: float, stop: float, *, points: int = 
     """Time average of the total RMS of ``output`` over ``[start, stop]``, rad (Simpson's rule on the engine grid)."""
     from scipy.integrate import simpson
 
-    from ..engine.budget import run_budget
 
     if output == "horizontal":
         raise InputError("expected a single output for a window mean, found 'horizontal'", field="metric")

@@ -42,7 +42,11 @@ import math
 from dataclasses import dataclass, field, replace
 from decimal import Decimal
 
-from ..model.parameters import Model, Source
+from ..errors import InputError
+from ..model.modelfile import load, shipped_models
+from ..model.parameters import Earth, Model, Pendulum, Source
+from ..plant.singleaxis import schuler_poles
+from .metrics import peak, window_mean
 
 #: The report's radius of the Earth, m (1.12, 1.14, 4.21).
 R_EARTH = 6.4e6
@@ -212,7 +216,6 @@ class _Rows:
 
 def base_model() -> Model:
     """The shipped type-1 paper model, the starting point of the engine tables."""
-    from ..model.modelfile import load, shipped_models
 
     return load(shipped_models()["type1-paper"])
 
@@ -275,7 +278,6 @@ def table_1_2() -> ReportTable:
     Model algebra: with J_P = m K² the tuning condition J_P = m r h (1.16) gives
     h = K²/r, independent of the mass and of g.
     """
-    from ..model.parameters import Earth, Pendulum
 
     r = R_EARTH
     mass = 1.0  # kg; h does not depend on it
@@ -312,7 +314,6 @@ def table_4_21(base: Model | None = None) -> ReportTable:
     Engine: the model's velocity-step response with A = (m r h − J_P)(1 − δ),
     J_P kept, its maximum over the mission window 0..2 h; g = 10 m/s², r = 6.4e6 m.
     """
-    from .metrics import peak
 
     base = base_model() if base is None else base
     g = G_SECTION4
@@ -361,7 +362,6 @@ def table_example_2(base: Model | None = None, *, v0: float = 20.0) -> ReportTab
     peak velocity-step error over 0..2 h divided by v0/√(Rg); g = 10 m/s² (for
     which ω_s = 1/800 s⁻¹ exactly, as the example takes it).
     """
-    from .metrics import peak
 
     base = base_model() if base is None else base
     g = G_SECTION4
@@ -399,7 +399,6 @@ def table_example_2(base: Model | None = None, *, v0: float = 20.0) -> ReportTab
 
 
 def _oscillation_period(model: Model) -> float:
-    from ..plant.singleaxis import schuler_poles
 
     poles = schuler_poles(model)
     imag = sorted(p.imag for p in poles if p.imag > 1e-12)
@@ -415,7 +414,6 @@ def table_4_22(base: Model | None = None) -> ReportTable:
     ε20 = M0/mgh (4.25) is its time average; the table uses it. The allowed M0
     for a limit on the peak is half as large and is shown beside it.
     """
-    from .metrics import peak, window_mean
 
     base = base_model() if base is None else base
     g = G_SECTION4
@@ -476,7 +474,6 @@ def report_tables(ids=None) -> tuple[ReportTable, ...]:
     InputError
         For an unknown table id.
     """
-    from ..errors import InputError
 
     ids = list(TABLES) if not ids else list(ids)
     out = []

@@ -19,13 +19,15 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
+from .. import units
+from ..engine.execution import Plan, ordered_map, plan
 from ..errors import InputError
-from ..plant.kinematics import position_radii
-from ..plant.mechanisation import POSITION_OUTPUTS
-from .metrics import Metric, MetricValue, distinct_names, parse_metric
 from ..model.keys import Vary, display, parse_vary, with_values  # noqa: F401 (parse_vary: the sweep's API)
 from ..model.parameters import Model
-from ..engine.execution import Plan
+from ..plant.kinematics import position_radii
+from ..plant.mechanisation import POSITION_OUTPUTS
+from .cost import sweep_seconds
+from .metrics import DEFAULT_STEP, Metric, MetricValue, _output_index, distinct_names, parse_metric
 from .sweep_points import SweepJob, evaluate_chunk, is_magnitude
 
 
@@ -67,7 +69,6 @@ class SweepResult:
 
     def rows(self) -> list[dict]:
         """Rows with ``snake_case [unit]`` headers; parameters in their display units."""
-        from .. import units
 
         out = []
         for k, (point, vals) in enumerate(zip(self.points, self.values)):
@@ -140,7 +141,6 @@ def prepare(model: Model, varies, metrics, *, step: float | None = None) -> Swee
     import hashlib
     import pickle
 
-    from .metrics import DEFAULT_STEP, _output_index
 
     varies = tuple(parse_vary(model, v) if isinstance(v, str) else v for v in varies)
     metrics = distinct_names(tuple(parse_metric(m) if isinstance(m, str) else m for m in metrics))
@@ -171,7 +171,6 @@ def sweep_chunks(job: SweepJob, *, plan: Plan | None = None, start: int = 0):
     ``values[i]`` holds the metric values of grid point ``a + i``. The chunks
     run where ``plan`` says (:func:`errbudget.engine.execution.plan`; default serial).
     """
-    from ..engine.execution import ordered_map
 
     bounds = chunk_bounds(job.size, start)
     yield from zip(bounds, ordered_map(evaluate_chunk, job, bounds, plan=plan or Plan()))
@@ -237,8 +236,6 @@ def run_sweep(model: Model, varies, metrics, *, workers: int | None = None, step
 def plan_for(job: SweepJob, *, workers: int | None = None, scheduler: str | None = None) -> Plan:
     """Where ``job`` runs by default: from its work estimate (:func:`errbudget.design.cost.sweep_seconds`)
     and its pieces (:func:`chunk_bounds`: a one-point sweep, however long, runs in this process)."""
-    from .cost import sweep_seconds
-    from ..engine.execution import plan
 
     return plan(seconds=sweep_seconds(job), scheduler=scheduler, workers=workers,
                 pieces=len(chunk_bounds(job.size)))

@@ -34,9 +34,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .metrics import Metric, MetricValue, _output_index, peak_grid, refine_peak, states_at
+from ..engine.budget import run_budget
 from ..model.keys import with_values
 from ..model.parameters import Model
+from ..plant.mechanisation import build_plant
+from ..stochastic.sources import augment
+from .metrics import Metric, MetricValue, _output_index, evaluate, peak_grid, refine_peak, states_at
 
 #: Plant responses kept per process.
 CACHE_PLANTS = 64
@@ -113,7 +116,6 @@ def scales(metric) -> bool:
 
 def evaluate_chunk(job: SweepJob, bounds: tuple[int, int]) -> tuple[tuple[MetricValue, ...], ...]:
     """The metric values of grid points ``bounds[0] … bounds[1] - 1`` of ``job``."""
-    from .metrics import evaluate
 
     plant_at = [i for i, v in enumerate(job.varies) if not is_magnitude(v, job.model)]
     scaled = [k for k, m in enumerate(job.metrics) if scales(m)]
@@ -170,7 +172,6 @@ class PlantResponse:
     """
 
     def __init__(self, model: Model, metrics, step: float):
-        from ..engine.budget import run_budget
 
         self.names = tuple(s.name for s in model.sources)
         self.magnitudes = tuple((s.name, s.value) for s in model.sources)
@@ -215,8 +216,6 @@ class PlantResponse:
 
     def _local(self, k: int, lo: float) -> "_UnitLocal":
         if self._systems is None:
-            from ..plant.mechanisation import build_plant
-            from ..stochastic.sources import augment
 
             plant = build_plant(self.unit_model)
             self._systems = [(s.name, augment(plant, s)) for s in self.unit_model.sources]

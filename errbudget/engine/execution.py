@@ -46,6 +46,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence
 
 from ..errors import ErrbudgetError, InputError
+from ..stochastic.blas_threads import single_thread
 
 #: The environment variable naming an existing Dask scheduler (Dask's own name for it).
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
@@ -158,7 +159,6 @@ def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | N
 
 def single_threaded():
     """A context with BLAS limited to one thread (the same arithmetic in every process)."""
-    from ..stochastic.blas_threads import single_thread
 
     return single_thread()
 

@@ -37,7 +37,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
-
+from ..plant.kinematics import position_radii as radii_of
 
 #: Horizontal statistics by their requirement spelling (:mod:`errbudget.model.requirements`).
 STATISTICS = ("CEP50", "CEP95", "2DRMS")
@@ -60,7 +60,6 @@ def position_radii(model) -> tuple[float, float]:
     tuple of float
         (r_north, r_east), m.
     """
-    from ..plant.kinematics import position_radii as radii_of
 
     radii = radii_of(model)
     r = float(model.earth.radius)

@@ -25,7 +25,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..model.parameters import Source
+from ..plant.kinematics import position_radii
 from ..plant.lti import LinearPlant
+from ..plant.mechanisation import THREE_AXIS
 from ..stochastic.sources import augment
 
 
@@ -183,14 +185,12 @@ def initial_velocity_sd(model, speed_sd: float) -> dict[str, float]:
     InputError
         For a single-axis model (its realisation has no velocity state) or a negative speed.
     """
-    from ..plant.mechanisation import THREE_AXIS
 
     if model.mechanisation not in THREE_AXIS:
         raise InputError(f"an initial velocity error needs a three-axis model, found {model.mechanisation!r}",
                          field="--initial-velocity-sd")
     if not (np.isfinite(speed_sd) and speed_sd >= 0):
         raise InputError(f"expected a speed >= 0, found {speed_sd!r} m/s", field="--initial-velocity-sd")
-    from ..plant.kinematics import position_radii
 
     radii = position_radii(model)   # a rate about north is an east velocity over R_N, about east a north one over R_M
     return dict(zip(RATE_STATES, (float(speed_sd) / radii["east"], float(speed_sd) / radii["north"])))

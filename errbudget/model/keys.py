@@ -37,9 +37,20 @@ from dataclasses import dataclass, replace
 
 from .. import units
 from ..errors import InputError, ModelError
+from ..plant.kinematics import MOTION_KEYS, motion_of
 from .earth import WGS84_DERIVED
 from .fixes import FIX_KEYS, SD_ANGLE, SD_LENGTH, model_fixes
-from .schema import check_value
+from .modelfile import (
+    SCHEMA,
+    SOURCE_KEYS,
+    check_model,
+    check_ranges,
+    check_source_value,
+    check_tunable,
+    check_value,
+    source_units,
+    source_value,
+)
 from .parameters import THREE_AXIS, Model
 
 #: Display units that differ from the schema's SI unit.
@@ -88,7 +99,6 @@ class ParamKey:
 
 
 def _schema():
-    from .modelfile import SCHEMA
 
     return SCHEMA
 
@@ -108,7 +118,6 @@ def parameter_keys(model: Model) -> tuple[str, ...]:
     keys = [f"{sec}.{k}" for sec, table in _schema().items() for k, spec in table.items()
             if spec.units and f"{sec}.{k}" not in _DERIVED and not _earth_derived(model, sec, k)]
     if _has_motion(model):
-        from ..plant.kinematics import MOTION_KEYS
 
         keys += [f"motion.{k}" for k in MOTION_KEYS]
     for s in model.sources:
@@ -147,7 +156,6 @@ def resolve_key(model: Model, key: str) -> ParamKey:
                     raise InputError(f"no source {name!r} in model {model.name!r}; expected one of "
                                      f"{', '.join(repr(s.name) for s in model.sources)}", field=text) from None
                 if fld == "value":
-                    from .modelfile import source_units
 
                     return ParamKey(text, "sources", name, fld, source_units(source.acts_on, source.kind),
                                     source.unit, source.unit_scale)
@@ -158,7 +166,6 @@ def resolve_key(model: Model, key: str) -> ParamKey:
         raise InputError("expected sources.<name>.value or sources.<name>.correlation_time", field=text)
     section, _, name = text.partition(".")
     if section == "motion":
-        from ..plant.kinematics import MOTION_KEYS
 
         if not _has_motion(model):
             raise InputError(f"a single-axis model ({model.mechanisation}) has no [motion]; motion.speed, "
@@ -192,7 +199,6 @@ def get_value(model: Model, pk: ParamKey) -> float:
     if pk.section == "sources":
         value = getattr(model.source(pk.name), pk.field)
     elif pk.section == "motion":
-        from ..plant.kinematics import motion_of
 
         value = getattr(motion_of(model), pk.field)
     else:
@@ -213,7 +219,6 @@ def parse_value(model: Model, pk: ParamKey, text) -> float:
     InputError
         If the unit does not fit the parameter or the value is out of its range.
     """
-    from .modelfile import SCHEMA, SOURCE_KEYS, check_ranges, check_value, source_value
 
     raw = text.strip() if isinstance(text, str) else text
     if pk.section == "fixes":
@@ -271,7 +276,6 @@ def with_values(model: Model, changes, *, check: bool = True) -> Model:
 def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
     if not math.isfinite(value):
         raise InputError(f"expected a finite value, found {value!r}", field=pk.key)
-    from .modelfile import SOURCE_KEYS, check_ranges, check_source_value, check_value
 
     if pk.section == "fixes":
         return with_fix_value(model, pk, value, check=check)
@@ -295,13 +299,11 @@ def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
 
 
 def _set_motion(model: Model, pk: ParamKey, value: float) -> Model:
-    from ..plant.kinematics import motion_of
 
     return replace(model, extra={**model.extra, "motion": replace(motion_of(model), **{pk.field: value})})
 
 
 def _check(model: Model, keys) -> None:
-    from .modelfile import check_model, check_tunable
 
     field = ", ".join(pk.key for pk in keys)
     check_tunable(model, field=field)

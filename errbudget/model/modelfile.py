@@ -20,12 +20,23 @@ from typing import Any
 
 from .. import units
 from ..errors import InputError, ModelError
-from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, check_mechanisation
+from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, build_plant, check_mechanisation
+from ..stochastic.sources import check_source
 from .earth import check_earth_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
 from .parameters import Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
-from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
-                     SOURCE_REFERENCE_TIME, Key, check_value, defaults)
+from .schema import (
+    MAX_HEIGHT,
+    MAX_LATITUDE,
+    MAX_SPEED_FRACTION,
+    SCHEMA,
+    SOURCE_KEYS,
+    SOURCE_LIMITS,
+    SOURCE_REFERENCE_TIME,
+    Key,
+    check_value,
+    defaults,
+)
 
 __all__ = ["DEFAULT_MODEL", "MAX_FILE_SIZE", "MAX_HEIGHT", "MAX_LATITUDE", "MAX_SPEED_FRACTION", "SCHEMA",
            "SOURCE_KEYS", "SOURCE_LIMITS", "SOURCE_REFERENCE_TIME", "SECTION_PARSERS", "Key", "check_model",
@@ -319,8 +330,6 @@ def check_model(model: Model) -> None:
     ModelError
         For an unstable loop or a source that cannot act on its channel.
     """
-    from ..plant.mechanisation import build_plant
-    from ..stochastic.sources import check_source
 
     if not model.sources:
         raise ModelError("expected at least one source (a budget of no sources is empty)", field="sources")

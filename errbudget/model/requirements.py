@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 from .. import units
 from ..errors import RequirementError
+from ..plant.mechanisation import POSITION_OUTPUTS
 
 _PATTERN = re.compile(
     r"^\s*(?P<output>[A-Za-z_][A-Za-z_0-9]*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*<=\s*(?P<value>[^@]+?)\s*@\s*"
@@ -152,7 +153,6 @@ class Requirement:
 
     def check_outputs(self, outputs) -> None:
         """Raise :class:`RequirementError` if the model has no such output, or a length limits an angle-only output."""
-        from ..plant.mechanisation import POSITION_OUTPUTS
 
         outputs = tuple(outputs)
         if self.horizontal and not self.known_output(outputs):

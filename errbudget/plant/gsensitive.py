@@ -37,6 +37,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..model.parameters import Model
+from .kinematics import geometry, polar_axes
 from .lti import LinearPlant
 
 #: The ``acts_on`` of a g-sensitive drift.
@@ -80,7 +81,6 @@ def specific_force(model: Model) -> np.ndarray:
     on the sphere, ``a`` is the centripetal acceleration); for ``type1-3axis``
     resolved in the polar frame Π, ``f_Π = Πᵀ f_G``.
     """
-    from .kinematics import geometry, polar_axes
 
     geo = geometry(model)
     f_g = np.array([geo.accel[0], geo.accel[1], -geo.g_eff])

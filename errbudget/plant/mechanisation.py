@@ -16,6 +16,7 @@ from ..errors import ModelError
 # the mechanisation kinds (model/) and the channel registry, re-exported where callers have always found them
 from ..model.parameters import MECHANISATIONS, SINGLE_AXIS, THREE_AXIS, Model  # noqa: F401
 from .channels import ACTS_ON_UNITS, acts_on_axes  # noqa: F401
+from . import gsensitive, singleaxis, threeaxis
 
 #: Outputs whose error times the Earth radius is a position error (ε·r, m); ``azimuth`` is not one.
 POSITION_OUTPUTS = ("nav_error", "north", "east")
@@ -65,16 +66,7 @@ def build_plant(model: Model):
     """
     check_mechanisation(model.mechanisation)
     check_coupling(model)
-    if model.mechanisation in SINGLE_AXIS:
-        from .singleaxis import build_plant as build
-    else:
-        try:
-            from .threeaxis import build_plant as build
-        except ImportError:  # pragma: no cover
-            raise ModelError(f"mechanisation {model.mechanisation!r} is not available in this build",
-                             field="mechanisation") from None
-    from . import gsensitive
-
+    build = singleaxis.build_plant if model.mechanisation in SINGLE_AXIS else threeaxis.build_plant
     if not gsensitive.uses_g_drift(model):
         return build(model)
     gsensitive.check_sources(model)

@@ -49,9 +49,10 @@ from collections import OrderedDict
 import numpy as np
 
 from ..errors import ModelError
-from .channels import ACTS_ON_UNITS, SINGLE_AXIS_CHANNELS
-from .lti import LinearPlant, from_transfer_function, series, stack, trim_leading_zeros, unstable_root
 from ..model.parameters import Model
+from .channels import ACTS_ON_UNITS, SINGLE_AXIS_CHANNELS
+from .gsensitive import manoeuvre_velocity
+from .lti import LinearPlant, from_transfer_function, series, stack, trim_leading_zeros, unstable_root
 
 #: Channels each single-axis mechanisation has (from the one registry).
 CHANNELS = SINGLE_AXIS_CHANNELS
@@ -139,7 +140,6 @@ def channel_plant(model: Model, channel: str) -> LinearPlant:
         return _tf(np.convolve(poly["inertia"], [1.0, 0.0, 0.0]), dn, channel, f"{tag}_pend")
     if channel == "gyro_g_drift":
         # drift k a(t) = k v delta(t): the float-torque path G_ft without its integrator 1/p, times v
-        from .gsensitive import manoeuvre_velocity
 
         v = manoeuvre_velocity(model)
         pendulum = _tf(v * poly["gyro_num"], dn, channel, f"{tag}_pend")
@@ -194,7 +194,6 @@ def build_plant(model: Model, channels: tuple[str, ...] | None = None) -> Linear
         channels = tuple(ch for ch in CHANNELS[mech] if ch != "gyro_g_drift" or used)
     velocity = None
     if "gyro_g_drift" in channels:
-        from .gsensitive import manoeuvre_velocity
 
         velocity = manoeuvre_velocity(model)
     key = (mech, model.earth, model.pendulum, model.tuning, model.gyro, model.platform, tuple(channels), velocity)

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from .. import units
+from ..alignment import STATE_NAMES
 from .output import write_bytes
+from .plot import fixed_layout, plot_format, render_figure
 
 
 def plot_alignment(result, path) -> None:
@@ -31,8 +33,6 @@ def plot_alignment(result, path) -> None:
     """
     from matplotlib.figure import Figure
 
-    from ..alignment import STATE_NAMES
-    from .plot import fixed_layout, plot_format, render_figure
 
     fmt = plot_format(path)
     arcsec = units.factor("rad", "arcsec")

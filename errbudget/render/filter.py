@@ -12,9 +12,10 @@ from __future__ import annotations
 import numpy as np
 
 from .. import units
-from ..plant.mechanisation import POSITION_OUTPUTS
 from ..model.times import time_label
+from ..plant.mechanisation import POSITION_OUTPUTS
 from .budget import position_radius, series_columns, to_json
+from .output import write_bytes
 from .plot import fixed_layout, plot_format, render_figure
 from .writers import csv_text, markdown_table
 
@@ -151,7 +152,6 @@ def filter_figure(result):
 
 def plot_filter(result, path) -> None:
     """Draw the sawtooth of ``result`` to ``path`` (.png or .svg), written atomically."""
-    from .output import write_bytes
 
     fmt = plot_format(path)
     write_bytes(path, render_figure(filter_figure(result), fmt))

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 from ..model.times import time_label
+from ..provenance import provenance
 from .budget import to_json
 from .writers import markdown_table
 
@@ -236,7 +237,6 @@ def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
     name) adds each model's ``provenance``; the document's own ``provenance``
     is that of the model when there is one, else the version alone.
     """
-    from ..provenance import provenance
 
     models_used = models_used or {}
     if not isinstance(results, (list, tuple)):

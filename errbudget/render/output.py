@@ -28,6 +28,8 @@ import stat
 import sys
 import tempfile
 
+from ..errors import InputError
+
 #: Real paths of the files the running command reads (see :func:`protect`).
 _PROTECTED: contextvars.ContextVar[tuple[str, ...]] = contextvars.ContextVar("errbudget_protected", default=())
 
@@ -77,7 +79,6 @@ def write_text(path: str | os.PathLike | None, text: str) -> None:
         If it cannot be written; for stdout: closed, on a full device, or a
         pipe whose reader has gone (a gate's verdict must not be lost silently).
     """
-    from ..errors import InputError
 
     if path is None or str(path) == "-":
         stream = sys.stdout
@@ -127,7 +128,6 @@ def check_writable(path: str | os.PathLike, *, field: str = "output"):
     InputError
         Exit status 2, naming ``field`` (``output`` for ``-o``, ``--plot`` …).
     """
-    from ..errors import InputError
 
     if not str(path):
         raise InputError("cannot write '': expected a file name", field=field)
@@ -158,7 +158,6 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> None:
         If the file cannot be written (:func:`check_writable`; no permission, full device …)
         or is an input of the command: exit status 2.
     """
-    from ..errors import InputError
 
     def fail(reason: str) -> InputError:
         return InputError(f"cannot write {str(path)!r} ({reason})", field="output")
@@ -199,7 +198,6 @@ def make_dir(path: str | os.PathLike) -> pathlib.Path:
     InputError
         If it cannot be created (a file of that name exists, no permission …).
     """
-    from ..errors import InputError
 
     p = pathlib.Path(path)
     try:

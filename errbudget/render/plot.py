@@ -24,6 +24,7 @@ from .. import units
 from ..errors import InputError
 from ..plant.mechanisation import POSITION_OUTPUTS
 from .budget import position_radius
+from .output import write_bytes
 
 #: Output formats by file suffix.
 FORMATS = {".png": "png", ".svg": "svg"}
@@ -166,7 +167,6 @@ def _positive(y: np.ndarray) -> np.ndarray:
 def render_figure(fig, fmt: str) -> bytes:
     """The figure as PNG or SVG bytes, deterministic."""
     import matplotlib
-
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)
@@ -180,7 +180,6 @@ def plot_budget(result, path, *, log: bool = False, requirements=(), title: str 
                 horizontal=None) -> None:
     """Draw ``result`` to ``path`` (.png or .svg), written atomically (``requirements``, ``horizontal``:
     see :func:`budget_figure`)."""
-    from .output import write_bytes
 
     fmt = plot_format(path)
     fig = budget_figure(result, log=log, requirements=requirements, title=title, horizontal=horizontal)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 from .. import units
+from ..model.keys import display, shown
 from ..model.times import time_label
 from .budget import to_csv, to_json
 from .writers import columns_of, markdown_table
@@ -59,7 +60,6 @@ def tables_markdown(tables) -> str:
 # --------------------------------------------------------------------------- allocation
 
 def _shown(x: float, scale: float) -> float | None:
-    from ..model.keys import shown
 
     return shown(x, scale) if math.isfinite(x) else None
 
@@ -222,7 +222,6 @@ def render_allocation(a, fmt: str) -> str:
 
 def sweep_json(result) -> dict:
     """The sweep: its parameters and metrics, then one record per grid point."""
-    from ..model.keys import display
 
     return {
         "model": result.model,

@@ -46,9 +46,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ModelError
+from ..model.parameters import SOURCE_KINDS, Source
 from ..plant.channels import EQUATORIAL_PAIR_KINDS
 from ..plant.lti import LinearPlant
-from ..model.parameters import SOURCE_KINDS, Source
+from .propagation import propagate
 from .psd import psd_factor
 
 
@@ -97,7 +98,6 @@ class SourceSystem:
         """S0 with S0 S0ᵀ = ``p0``, shape (n, r): ``p0_factor``, or a factor of ``p0``."""
         if self.p0_factor is not None:
             return self.p0_factor
-        from .propagation import psd_factor
 
         return psd_factor(self.p0, what=what)
 
@@ -105,7 +105,6 @@ class SourceSystem:
         """Mean and covariance of this system from the state (``x``, covariance factor ``factor``) at
         t = 0 to ``times`` (s), with its :attr:`growth_allowance`
         (:func:`errbudget.stochastic.propagation.propagate`)."""
-        from .propagation import propagate
 
         return propagate(self.f, self.w, self.h, x, None, times, what=what, p0_factor=factor,
                          growth_allowance=self.growth_allowance)

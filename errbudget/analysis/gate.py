@@ -5,9 +5,10 @@ A requirement ``OUTPUT <= LIMIT @ TIME[, k sigma]``
 total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.analysis.budget.run_budget`,
 times the output's radius for a length limit, divided by ``TIME`` for a rate —
 does not exceed ``LIMIT``. A ``horizontal CEP50|CEP95|2DRMS`` requirement is the
-statistic of the joint north/east position error, exact from the 2×2 covariance
-summed over the sources with their cross terms
-(:func:`errbudget.analysis.horizontal.horizontal_covariance`). The gate
+statistic of the joint north/east position error, exact for the offset Gaussian
+N(m, C): the deterministic sources' responses add into the known offset m, the
+random ones' 2×2 covariances with their cross terms into C
+(:func:`errbudget.analysis.horizontal.horizontal_error`). The gate
 evaluates every requirement on one budget run, with the margin (limit −
 predicted) and the source that contributes the largest share of the variance
 (of the horizontal mean square, σ_N² + σ_E², for a horizontal statistic), so
@@ -249,16 +250,18 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     shares : list of float
         Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
     """
-    from .horizontal import horizontal_covariance, output_radius, source_covariances, statistic
+    from .horizontal import horizontal_error, output_radius, source_covariances, statistic
 
     r, k = requirement, index
     per_time = r.time if r.rate else 1.0
     if r.horizontal:
-        cov = horizontal_covariance(budget, model)[k]          # Σ_i diag(r) M_i diag(r), m²
+        # the deterministic rows are a known offset m, the others a covariance C: N(m, C), m and m²
+        mean, cov = (a[k] for a in horizontal_error(budget, model))
         traces = [float(np.trace(c[k])) for c in source_covariances(budget, model)]
-        trace = float(np.trace(cov))
-        shares = [t / trace if trace > 0 else 0.0 for t in traces]
-        return float(statistic(r.statistic, cov)) / per_time, math.sqrt(max(trace, 0.0)), shares
+        square = float(np.trace(cov) + mean @ mean)           # E|e|² = trace C + |m|²
+        total = sum(traces)
+        shares = [t / total if total > 0 else 0.0 for t in traces]
+        return float(statistic(r.statistic, cov, mean)) / per_time, math.sqrt(max(square, 0.0)), shares
     o = budget.output_index(r.output)
     rms = float(budget.total_rms[k, o])
     scale = output_radius(model, r.output) if r.limit_is_length else 1.0

@@ -1,4 +1,4 @@
-"""Horizontal statistics of a zero-mean 2-D Gaussian error: CEP and 2DRMS.
+"""Horizontal statistics of a 2-D Gaussian error, zero-mean or with a known offset: CEP, 2DRMS, the ellipse.
 
 For a horizontal error e ~ N(0, C) with a 2×2 covariance C (north/east, m², or two
 tilt angles, rad²), with eigenvalues λ1 ≥ λ2 ≥ 0, the probability of falling
@@ -28,11 +28,30 @@ north/east position error in m² is the sum over the independent sources of each
 source's north/east mean-square matrix (cross terms included,
 :attr:`errbudget.analysis.budget.BudgetResult.total_mean_square`), scaled by the
 radii of :func:`position_radii`.
+
+Known offsets (:func:`horizontal_error`): a deterministic source's response is a
+known error vector, not a random one, so the horizontal error of a budget is
+e ~ N(m, C) with m the sum of the deterministic sources' north/east responses and C
+the sum of every source's covariance (a deterministic row's own mean-square less
+its mean's square). For m ≠ 0 the probability inside a circle is, in the principal
+axes of C (σ1 ≥ σ2, offset (m1, m2)) and with x = r sin θ on the major axis,
+
+    P(r) = ∫_{−π/2}^{π/2} φ((r sin θ − m1)/σ1)/σ1 · [Φ((r cos θ − |m2|)/σ2) − Φ((−r cos θ − |m2|)/σ2)] r cos θ dθ,
+
+the minor-axis strip at x integrated in closed form (Φ, the normal distribution
+function; an indicator of |m2| ≤ r cos θ for σ2 = 0). It is integrated by 10-point
+Gauss–Legendre on intervals graded geometrically towards the integrand's
+features (the ends of the ±10 σ1 range, the centre θ = asin(m1/r) and the strip
+edges θ = ±acos(|m2|/r)), :func:`_offset_probability`; the radius is the root
+of P(r) = p by the Illinois method. Limits it reproduces: m = 0, the zero-mean
+integral above; C = 0, the CEP is |m|; a circular C, the Rice distribution.
+2DRMS with an offset is 2 √(trace C + |m|²).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -105,24 +124,132 @@ def source_covariances(budget, model) -> np.ndarray:
     return np.asarray(rows).reshape(len(rows), budget.times.size, 2, 2)
 
 
-def statistic(name: str, cov2) -> float | np.ndarray:
+def statistic(name: str, cov2, mean=None) -> float | np.ndarray:
     """The horizontal statistic ``name`` (``"CEP50"``, ``"CEP95"``, ``"2DRMS"``) of ``cov2``, m (or rad).
+
+    ``mean`` (shape (2,) or (T, 2), the known offset, same unit as the error) makes the error
+    N(mean, cov2); None is zero-mean.
 
     Raises
     ------
     InputError
-        For an unknown statistic or a bad covariance.
+        For an unknown statistic, a bad covariance or a bad mean.
     """
     funcs = {"CEP50": cep50, "CEP95": cep95, "2DRMS": drms2}
     if name not in funcs:
         raise InputError(f"expected one of {', '.join(STATISTICS)}, found {name!r}", field="statistic")
-    return funcs[name](cov2)
+    return funcs[name](cov2, mean)
+
+
+def horizontal_error(budget, model) -> tuple[np.ndarray, np.ndarray]:
+    """The known offset and the covariance of a budget's north/east position error, m and m².
+
+    The deterministic rows (those with a signed ``response``) are known error vectors: their
+    responses add into the offset m. Every row's covariance (mean square less its mean's square:
+    zero for a deterministic input, all of it for a random source) adds into C.
+
+    Returns
+    -------
+    mean : numpy.ndarray, shape (T, 2)
+        Σ over deterministic rows of diag(r) y_NE, m.
+    cov : numpy.ndarray, shape (T, 2, 2)
+        Σ over rows of diag(r) (M_NE − y_NE y_NEᵀ) diag(r), m² (symmetric, rounding-sized negatives kept).
+
+    Raises
+    ------
+    InputError
+        If the budget has no north and east outputs.
+    """
+    if "north" not in budget.outputs or "east" not in budget.outputs:
+        raise InputError(f"expected a budget with north and east outputs, found {', '.join(budget.outputs)}",
+                         field="output")
+    idx = [budget.output_index("north"), budget.output_index("east")]
+    r = np.asarray(position_radii(model))
+    mean = np.zeros((budget.times.size, 2))
+    cov = np.zeros((budget.times.size, 2, 2))
+    for c in budget.contributions:
+        if c.mean_square is None:
+            raise ValueError(f"budget row {c.name!r} carries no output mean-square matrix")
+        ms = c.mean_square[:, idx][:, :, idx]
+        if c.response is not None:
+            y = c.response[:, idx]
+            mean += y
+            ms = ms - y[:, :, None] * y[:, None, :]     # the covariance about the known response
+        cov += ms
+    cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
+    return mean * r, cov * np.outer(r, r)
 
 
 def horizontal_values(model, budget, name: str) -> np.ndarray:
-    """The horizontal statistic ``name`` (CEP50, CEP95, 2DRMS) of ``budget``'s total north/east
-    covariance (:func:`horizontal_covariance`) at each of its times, m."""
-    return np.atleast_1d(statistic(name, horizontal_covariance(budget, model)))
+    """The horizontal statistic ``name`` (CEP50, CEP95, 2DRMS) of ``budget``'s north/east error at each of
+    its times, m: the deterministic rows a known offset, the others a covariance (:func:`horizontal_error`)."""
+    mean, cov = horizontal_error(budget, model)
+    return np.atleast_1d(statistic(name, cov, mean))
+
+
+@dataclass(frozen=True)
+class HorizontalStatistics:
+    """The horizontal error per time: offset, 1-σ error ellipse of the random part, CEP50/CEP95, 2DRMS.
+
+    Attributes
+    ----------
+    times : numpy.ndarray, shape (T,)
+        s.
+    mean_north, mean_east : numpy.ndarray, shape (T,)
+        The known offset (sum of the deterministic sources' responses), m.
+    semi_major, semi_minor : numpy.ndarray, shape (T,)
+        1-σ semi-axes of the covariance's ellipse, √λ1 ≥ √λ2, m.
+    orientation : numpy.ndarray, shape (T,)
+        Direction of the major axis, rad from north towards east, in [0, π).
+    cep50, cep95, drms2 : numpy.ndarray, shape (T,)
+        Of the offset Gaussian, m.
+    phases : tuple of str
+        Per time ``""``, ``"before"`` or ``"after"`` a fix (filter results), else empty strings.
+    """
+
+    times: np.ndarray
+    mean_north: np.ndarray
+    mean_east: np.ndarray
+    semi_major: np.ndarray
+    semi_minor: np.ndarray
+    orientation: np.ndarray
+    cep50: np.ndarray
+    cep95: np.ndarray
+    drms2: np.ndarray
+    phases: tuple[str, ...] = ()
+
+
+def error_ellipse(cov2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(semi_major, semi_minor, orientation) of (T, 2, 2) north/east covariances: √λ1, √λ2 (m) and the major
+    axis' direction from north towards east, rad in [0, π) (0 for a circle).
+
+    Raises
+    ------
+    InputError
+        For a bad covariance (see :func:`probability_within`).
+    """
+    lam1, lam2, _ = _eigenvalues(cov2)
+    c = np.asarray(cov2, dtype=float).reshape(-1, 2, 2)
+    # tan 2θ = 2 C_NE / (C_NN − C_EE): the eigenvector of λ1 is (cos θ, sin θ) in (north, east)
+    theta = np.mod(0.5 * np.arctan2(2.0 * c[:, 0, 1], c[:, 0, 0] - c[:, 1, 1]), math.pi)
+    return np.sqrt(lam1), np.sqrt(lam2), theta
+
+
+def horizontal_statistics(result, model) -> HorizontalStatistics:
+    """:class:`HorizontalStatistics` of a budget (or of a filter result with per-row ``mean_square``).
+
+    Raises
+    ------
+    InputError
+        If the result has no north and east outputs.
+    """
+    mean, cov = horizontal_error(result, model)
+    major, minor, theta = error_ellipse(cov)
+    phases = tuple(getattr(result, "phases", ("",) * result.times.size))
+    return HorizontalStatistics(times=np.asarray(result.times, dtype=float), mean_north=mean[:, 0],
+                                mean_east=mean[:, 1], semi_major=major, semi_minor=minor, orientation=theta,
+                                cep50=np.atleast_1d(cep50(cov, mean)), cep95=np.atleast_1d(cep95(cov, mean)),
+                                drms2=np.atleast_1d(drms2(cov, mean)), phases=phases)
 
 
 def _graded_rule(levels: int = 60, order: int = 10) -> tuple[np.ndarray, np.ndarray]:
@@ -274,8 +401,132 @@ def _check_p(p) -> float:
     return float(p)
 
 
-def probability_within(cov2, radius) -> float | np.ndarray:
-    """P(|e| ≤ radius) for e ~ N(0, cov2), exactly (see the module docstring).
+def _mean(mean, n: int) -> np.ndarray | None:
+    """The offsets as an (n, 2) array, or None when there is none (None, or exactly zero everywhere)."""
+    if mean is None:
+        return None
+    try:
+        m = np.asarray(mean, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"expected a (2,) or (T, 2) array of numbers, found {mean!r}", field="mean") from None
+    if m.shape not in ((2,), (n, 2)) and not (n == 1 and m.shape == (1, 2)):
+        raise InputError(f"expected a mean of shape (2,) or ({n}, 2), found {m.shape}", field="mean")
+    if not np.all(np.isfinite(m)):
+        raise InputError("expected a finite mean, found NaN or inf", field="mean")
+    m = np.broadcast_to(m.reshape(-1, 2), (n, 2))
+    return None if not np.any(m) else m
+
+
+def _principal(cov2, mean):
+    """λ1, λ2, the offsets along the principal axes (m1, |m2|) and whether it was one covariance."""
+    lam1, lam2, single = _eigenvalues(cov2)
+    c = np.asarray(cov2, dtype=float).reshape(-1, 2, 2)
+    theta = 0.5 * np.arctan2(c[:, 0, 1] + c[:, 1, 0], c[:, 0, 0] - c[:, 1, 1])   # the major axis
+    u, v = np.cos(theta), np.sin(theta)
+    m1 = mean[:, 0] * u + mean[:, 1] * v            # m · (cos θ, sin θ)
+    m2 = -mean[:, 0] * v + mean[:, 1] * u           # m · (−sin θ, cos θ)
+    return lam1, lam2, m1, np.abs(m2), single
+
+
+#: The offset rule's range on the major axis, ±Z σ1 around its offset (the tail beyond is below 1e-23).
+_Z = 10.0
+#: Geometric levels of the offset rule towards each end of each interval (down to 2^-21 of it; against 40
+#: levels the probability agrees to 1e-15 on 300 random ellipses, axis ratios to 1e-6, offsets to 30 σ).
+_OFFSET_LEVELS = 20
+
+
+def _two_sided_rule(levels: int = _OFFSET_LEVELS, order: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss–Legendre nodes and weights on [0, 1], graded geometrically towards both ends."""
+    x, w = np.polynomial.legendre.leggauss(order)
+    edges = 0.5 * 2.0 ** -np.arange(levels + 1.0)                   # 1/2, 1/4, …, 2^-41
+    edges = np.append(edges, 0.0)[::-1]
+    lo, hi = edges[:-1, None], edges[1:, None]
+    nodes = (0.5 * (hi + lo) + 0.5 * (hi - lo) * x).ravel()
+    weights = (0.5 * (hi - lo) * w).ravel()
+    return np.concatenate([nodes, 1.0 - nodes[::-1]]), np.concatenate([weights, weights[::-1]])
+
+
+_OFFSET_RULE = _two_sided_rule()
+#: Covariances integrated together by :func:`_offset_probability` (a block of (rows, nodes) temporaries).
+_OFFSET_BLOCK = 256
+
+
+def _offset_probability(lam1, lam2, m1, m2, r) -> np.ndarray:
+    """P(|e| ≤ r) for e ~ N((m1, m2), diag(λ1, λ2)), λ1 ≥ λ2 ≥ 0, m2 ≥ 0, all arrays (N,) (module docstring).
+
+    λ1 = 0 (no covariance) is the indicator of |m| ≤ r; r = 0 is 0.
+    """
+    from scipy.special import ndtr
+
+    lam1, lam2, m1, m2, r = (np.asarray(a, dtype=float) for a in (lam1, lam2, m1, m2, r))
+    out = np.where(np.hypot(m1, m2) <= r, 1.0, 0.0)
+    todo = np.flatnonzero((lam1 > 0) & (r > 0))
+    u, w = _OFFSET_RULE
+    for start in range(0, todo.size, _OFFSET_BLOCK):
+        i = todo[start:start + _OFFSET_BLOCK]
+        s1, s2, a, b, ri = np.sqrt(lam1[i]), np.sqrt(lam2[i]), m1[i], m2[i], r[i]
+        lo = np.arcsin(np.clip((a - _Z * s1) / ri, -1.0, 1.0))
+        hi = np.arcsin(np.clip((a + _Z * s1) / ri, -1.0, 1.0))
+        edge = np.arccos(np.clip(b / ri, 0.0, 1.0))            # the strip's edge: r cos θ = |m2|
+        centre = np.arcsin(np.clip(a / ri, -1.0, 1.0))
+        points = np.sort(np.stack([lo, -edge, centre, edge, hi], axis=1), axis=1)
+        points = np.clip(points, lo[:, None], hi[:, None])
+        total = np.zeros(i.size)
+        for k in range(4):
+            left, right = points[:, k, None], points[:, k + 1, None]
+            theta = left + (right - left) * u                    # (rows, nodes)
+            h = ri[:, None] * np.cos(theta)                      # half-width of the disk's strip at x
+            x = ri[:, None] * np.sin(theta)
+            z1 = (x - a[:, None]) / s1[:, None]
+            dens = np.exp(-0.5 * z1 * z1) / (math.sqrt(2.0 * math.pi) * s1[:, None])
+            with np.errstate(divide="ignore", invalid="ignore"):    # σ2 = 0: ±inf, the indicator
+                strip = ndtr((h - b[:, None]) / s2[:, None]) - ndtr(-(h + b[:, None]) / s2[:, None])
+            strip[np.isnan(strip)] = 1.0                              # σ2 = 0 at h = |m2| exactly
+            total += ((dens * strip * h) @ w) * (right[:, 0] - left[:, 0])   # dx = r cos θ dθ = h dθ
+        out[i] = np.clip(total, 0.0, 1.0)
+    return out
+
+
+def _offset_cep(lam1, lam2, m1, m2, p: float) -> np.ndarray:
+    """The r with P(r) = p (:func:`_offset_probability`) for each row: Illinois on [0, |m| + √λ1 √(−2 ln(1 − p))].
+
+    The upper end holds at least p: a covariance C ≤ λ1 I puts at least as much mass in the circle of radius
+    s about the mean as N(0, λ1 I) does, 1 − exp(−s²/(2 λ1)) (Anderson's inequality), and that circle lies
+    inside the one of radius |m| + s about the origin.
+    """
+    n = lam1.size
+    lo, hi = np.zeros(n), np.hypot(m1, m2) + np.sqrt(lam1) * math.sqrt(-2.0 * math.log1p(-p))
+    out = hi.copy()
+    some = lam1 > 0
+    f_lo = np.full(n, -p)
+    f_hi = np.zeros(n)
+    if np.any(some):
+        f_hi[some] = _offset_probability(lam1[some], lam2[some], m1[some], m2[some], hi[some]) - p
+    todo = np.flatnonzero(some & (f_hi > 0))
+    side = np.zeros(n, dtype=int)
+    for _ in range(200):
+        if not todo.size:
+            break
+        a, b, fa, fb = lo[todo], hi[todo], f_lo[todo], f_hi[todo]
+        x = np.clip(b - fb * (b - a) / (fb - fa), a, b)          # regula falsi
+        width = b - a
+        x = np.where((x <= a) | (x >= b), 0.5 * (a + b), x)
+        fx = _offset_probability(lam1[todo], lam2[todo], m1[todo], m2[todo], x) - p
+        up = fx > 0                                              # root in [a, x]
+        hi[todo] = np.where(up, x, b)
+        lo[todo] = np.where(up, a, x)
+        # Illinois: halve the stale end's value when the same end is kept twice
+        f_hi[todo] = np.where(up, fx, np.where(side[todo] == -1, 0.5 * fb, fb))
+        f_lo[todo] = np.where(up, np.where(side[todo] == 1, 0.5 * fa, fa), fx)
+        side[todo] = np.where(up, 1, -1)
+        out[todo] = x
+        done = (np.abs(fx) <= 1e-15) | (hi[todo] - lo[todo] <= 1e-13 * hi[todo]) | (width <= 1e-13 * b)
+        todo = todo[~done]
+    return out
+
+
+def probability_within(cov2, radius, mean=None) -> float | np.ndarray:
+    """P(|e| ≤ radius) for e ~ N(mean, cov2), exactly (see the module docstring).
 
     Parameters
     ----------
@@ -283,6 +534,8 @@ def probability_within(cov2, radius) -> float | np.ndarray:
         Symmetric positive semi-definite covariance(s), m² (or rad²).
     radius : float or array_like, shape (T,)
         Circle radius, m (or rad), ≥ 0.
+    mean : array_like, shape (2,) or (T, 2), optional
+        The known offset of the error, m (or rad); None (or zero) is the zero-mean error.
 
     Returns
     -------
@@ -293,26 +546,33 @@ def probability_within(cov2, radius) -> float | np.ndarray:
     ------
     InputError
         For a covariance of the wrong shape, not finite, not symmetric or not
-        positive semi-definite (beyond rounding), or a negative radius.
+        positive semi-definite (beyond rounding), a negative radius, or a bad mean.
     """
     lam1, lam2, single = _eigenvalues(cov2)
     r = np.broadcast_to(np.asarray(radius, dtype=float), lam1.shape)
     if not np.all(np.isfinite(r)) or np.any(r < 0):
         raise InputError(f"expected finite radii >= 0, found {radius!r}", field="radius")
+    m = _mean(mean, lam1.size)
+    if m is not None:
+        lam1, lam2, m1, m2, single = _principal(cov2, m)
+        out = _offset_probability(lam1, lam2, m1, m2, r)
+        return float(out[0]) if single else out
     out = np.empty(lam1.shape)
     for i, (l1, l2, ri) in enumerate(zip(lam1, lam2, r)):
         out[i] = (1.0 if ri > 0 else 0.0) if l1 == 0 else _p_normalised(ri * ri / l1, l2 / l1)
     return float(out[0]) if single else out
 
 
-def cep(cov2, p: float = 0.5) -> float | np.ndarray:
-    """Radius of the circle that holds a zero-mean 2-D Gaussian error with probability p.
+def cep(cov2, p: float = 0.5, mean=None) -> float | np.ndarray:
+    """Radius of the circle that holds a 2-D Gaussian error with probability p.
 
     Exact (not the 0.59 (σ1 + σ2) approximation): the root of P(r) = p, with P(r)
-    the integral in the module docstring, to a relative 1e-12 (:func:`_cep_normalised`).
+    the integral in the module docstring, to a relative 1e-12 (:func:`_cep_normalised`;
+    with an offset :func:`_offset_cep`, to a relative 1e-13 of its bracket).
     Closed forms it reproduces: for λ1 = λ2 = σ², r = σ √(−2 ln(1 − p)) (1.1774 σ
     for p = 0.5); for rank one (λ2 = 0, perfectly correlated north and east),
-    r = √λ1 √(χ²₁⁻¹(p)) = 0.67449 √(σ_N² + σ_E²) for p = 0.5; for a zero covariance, r = 0.
+    r = √λ1 √(χ²₁⁻¹(p)) = 0.67449 √(σ_N² + σ_E²) for p = 0.5; for a zero covariance, r = |mean|;
+    for λ1 = λ2 = σ² and an offset, the Rice distribution's quantile (|e|/σ ~ Rice(|m|/σ)).
 
     Parameters
     ----------
@@ -321,6 +581,8 @@ def cep(cov2, p: float = 0.5) -> float | np.ndarray:
         m² (or rad²); a leading time axis gives one radius per time.
     p : float
         Probability, 0 < p < 1.
+    mean : array_like, shape (2,) or (T, 2), optional
+        The known offset of the error, m (or rad); None (or zero) is the zero-mean error.
 
     Returns
     -------
@@ -330,7 +592,7 @@ def cep(cov2, p: float = 0.5) -> float | np.ndarray:
     Raises
     ------
     InputError
-        For a bad covariance (see :func:`probability_within`) or p outside (0, 1).
+        For a bad covariance or mean (see :func:`probability_within`) or p outside (0, 1).
 
     Examples
     --------
@@ -338,9 +600,16 @@ def cep(cov2, p: float = 0.5) -> float | np.ndarray:
     2.35482
     >>> round(cep([[1.0, 1.0], [1.0, 1.0]]), 6)   # 0.67449 √2
     0.953873
+    >>> round(cep([[0.0, 0.0], [0.0, 0.0]], mean=[3.0, 4.0]), 6)   # a known offset: |m|
+    5.0
     """
     p = _check_p(p)
     lam1, lam2, single = _eigenvalues(cov2)
+    m = _mean(mean, lam1.size)
+    if m is not None:
+        lam1, lam2, m1, m2, single = _principal(cov2, m)
+        out = _offset_cep(lam1, lam2, m1, m2, p)
+        return float(out[0]) if single else out
     from scipy.special import erfinv
 
     s_lo = math.sqrt(2.0) * float(erfinv(p))        # rank one: P = erf(s/√2), s = r/√λ1
@@ -351,34 +620,38 @@ def cep(cov2, p: float = 0.5) -> float | np.ndarray:
     return float(out[0]) if single else out
 
 
-def cep50(cov2) -> float | np.ndarray:
+def cep50(cov2, mean=None) -> float | np.ndarray:
     """CEP for p = 0.5 (the circular error probable), m (or rad); see :func:`cep`."""
-    return cep(cov2, 0.5)
+    return cep(cov2, 0.5, mean)
 
 
-def cep95(cov2) -> float | np.ndarray:
+def cep95(cov2, mean=None) -> float | np.ndarray:
     """Radius holding 95 % of the error, m (or rad); see :func:`cep`."""
-    return cep(cov2, 0.95)
+    return cep(cov2, 0.95, mean)
 
 
-def drms2(cov2) -> float | np.ndarray:
-    """Twice the distance RMS, 2 √(trace C) = 2 √(σ_N² + σ_E²), m (or rad).
+def drms2(cov2, mean=None) -> float | np.ndarray:
+    """Twice the distance RMS, 2 √(trace C + |m|²) = 2 √(E|e|²), m (or rad).
 
     Parameters
     ----------
     cov2 : array_like, shape (2, 2) or (T, 2, 2)
         Symmetric positive semi-definite covariance(s), m² (or rad²).
+    mean : array_like, shape (2,) or (T, 2), optional
+        The known offset of the error, m (or rad); None is zero-mean.
 
     Returns
     -------
     float or numpy.ndarray, shape (T,)
-        2DRMS; its probability depends on the ellipse (0.954 to 0.982).
+        2DRMS; for a zero-mean error its probability depends on the ellipse (0.954 to 0.982).
 
     Raises
     ------
     InputError
-        For a bad covariance (see :func:`probability_within`).
+        For a bad covariance or mean (see :func:`probability_within`).
     """
     lam1, lam2, single = _eigenvalues(cov2)
-    out = 2.0 * np.sqrt(lam1 + lam2)            # trace = λ1 + λ2
+    m = _mean(mean, lam1.size)
+    offset2 = 0.0 if m is None else np.sum(m * m, axis=1)
+    out = 2.0 * np.sqrt(lam1 + lam2 + offset2)            # trace = λ1 + λ2
     return float(out[0]) if single else out

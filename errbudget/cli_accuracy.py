@@ -11,6 +11,7 @@ import click
 from .cli_ci import (MODEL_ARG, emit, emit_document, load_model, note, output_help, output_options, parse_times,
                      progress_bar, step, suffix_sets_format)
 from .model.requirements import parse_requirement
+from .cli_filter import filter_options, filtered
 
 
 TABLE_FORMATS = click.Choice(["csv", "md", "xlsx"])
@@ -78,16 +79,7 @@ def tables(out_dir, fmt, table_ids, output):
               help="Also find the largest value of a model parameter that meets the requirement, e.g. "
                    "tuning.mistuning, tuning.lag, pendulum.unbalance, 'sources.velocity step.value'; repeatable. "
                    "With the filter also fixes.interval and fixes.sd.")
-@click.option("--filter", "filter_", is_flag=True, default=False,
-              help="Check the requirement against the actual estimation error of the fix-aided filter (the "
-                   "model's [[fixes]], or --fix) instead of the free-inertial budget; see docs/kalman.md.")
-@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
-              help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; repeatable.")
-@click.option("--design", "design_path", metavar="MODEL2", default=None,
-              help="The onboard filter's own model file (implies --filter); it stays as given while the "
-                   "allocation scales the truth's sources.")
-@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
-              help="A truth source the onboard filter does not model (implies --filter; repeatable).")
+@filter_options
 @output_options()
 def allocate(model, require, weights, params, filter_, fix_texts, design_path, omit, fmt, output):
     """Component accuracy for a system accuracy: per source the largest magnitude
@@ -126,7 +118,7 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
             raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a "
                                    f"[[requirements]] array in the model file ({m.name!r} has none)")
     predict = None
-    if filter_ or fix_texts or design_path is not None or omit:
+    if filtered(filter_, fix_texts, design_path, omit):
         from .cli_filter import filtered_model
         from .filtering.allocation import filter_prediction, refuse_horizontal
 

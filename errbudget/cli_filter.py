@@ -65,6 +65,45 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
                   sheets=lambda: filter_sheets(result))
 
 
+def filter_options(command):
+    """``--filter``, ``--fix``, ``--design``, ``--design-omit`` of a command that can judge the filtered error
+    (``allocate``, ``gate``): each of the last three implies ``--filter``."""
+    command = click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
+                           help="A truth source the onboard filter does not model (implies --filter; "
+                                "repeatable).")(command)
+    command = click.option("--design", "design_path", metavar="MODEL2", default=None,
+                           help="The onboard filter's own model file (implies --filter); its gains stay as "
+                                "given.")(command)
+    command = click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
+                           help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; "
+                                "repeatable.")(command)
+    return click.option("--filter", "filter_", is_flag=True, default=False,
+                        help="Judge the actual estimation error of the fix-aided filter (the model's [[fixes]], "
+                             "or --fix) instead of the free-inertial budget; see docs/kalman.md.")(command)
+
+
+def filtered(filter_, fix_texts, design_path, omit) -> bool:
+    """Whether any of the :func:`filter_options` asks for the filtered error."""
+    return bool(filter_ or fix_texts or design_path is not None or omit)
+
+
+def gate_source(filter_, fix_texts, design_path, omit, aligned):
+    """``gate``'s :class:`errbudget.analysis.gate.ErrorSource` from its options (the fixes parsed, the design
+    loaded once for every model)."""
+    from .analysis.gate import ErrorSource
+    from .model.fixes import parse_fix
+
+    if not filtered(filter_, fix_texts, design_path, omit):
+        return ErrorSource("aligned" if aligned else "budget")
+    if aligned:
+        raise click.UsageError("--aligned and --filter (or --fix, --design, --design-omit) exclude each other")
+    if design_path is not None and omit:
+        raise click.UsageError("--design and --design-omit exclude each other; give the design model one way")
+    fixes = tuple(parse_fix(text) for text in fix_texts) or None
+    design = load_model(design_path) if design_path is not None else None
+    return ErrorSource("filter", fixes=fixes, design=design, omit=tuple(omit))
+
+
 def _initial(m, velocity_sd):
     if velocity_sd is None:
         return None

@@ -12,6 +12,7 @@ import os
 import click
 
 from .cli_ci import emit, error_line, load_model, output_help, suffix_sets_format
+from .cli_filter import filter_options, gate_source
 from .errors import ErrbudgetError, InputError, RequirementError
 from .render.output import protect
 
@@ -31,14 +32,26 @@ from .render.output import protect
                    "OLD.json, a previous 'gate --format json' output.")
 @click.option("--tolerance", metavar="TOL", default=None,
               help="Relative growth allowed against --baseline, e.g. 5% or 0.05 (default 5%).")
+@filter_options
+@click.option("--aligned", is_flag=True, default=False,
+              help="Judge the budget started from the alignment covariance, as 'budget --aligned' (the model's "
+                   "[alignment] section).")
 @suffix_sets_format(("md", "json"))
-def gate(models, require, junit, fmt, output, baseline, tolerance):
+def gate(models, require, junit, fmt, output, baseline, tolerance, filter_, fix_texts, design_path, omit, aligned):
     """Accuracy gate for CI: exit 0 when every requirement of every MODEL holds,
     1 when any fails (or, with --baseline, a value grew by more than the
     tolerance), 2 for bad input (bad requirement, unknown output, unit that does
     not fit, a baseline that is not comparable), 3 for a numerical failure —
     including a predicted value that is not finite, or exactly 0 where the
-    model cannot give 0 (the gate fails closed).
+    model cannot give 0 (the gate fails closed), or one outside the small-angle
+    range of the linear model (it cannot be trusted).
+
+    By default the free-inertial budget is judged. With --filter (or --fix,
+    --design, --design-omit) the actual estimation error of the onboard filter
+    aided by each model's [[fixes]] (or --fix) is, just before a fix at a fix
+    time; with --aligned the budget started from the alignment covariance.
+    Horizontal statistics of a deterministic source's known error vector are
+    those of the offset Gaussian.
 
     MODEL is a model file or a shipped model's name (default: type1-paper);
     several make one run with one summary table. With several models, one
@@ -56,6 +69,8 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
       errbudget gate type1-3axis --require "horizontal CEP50 <= 1 nmi/h @ 8 h"
       errbudget gate models/*.toml --format json -o baseline.json
       errbudget gate models/*.toml --baseline baseline.json --tolerance 5%
+      errbudget gate ship.toml --fix "north,east 50 m every 1 h" --require "horizontal CEP95 <= 300 m @ 24 h"
+      errbudget gate ship.toml --aligned --require "azimuth <= 5 arcmin @ 4 h"
     """
     from .analysis import gate as gating
     from .analysis.baseline import DEFAULT_TOLERANCE, compare, load_baseline, parse_tolerance
@@ -72,6 +87,7 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
     try:
         tol = parse_tolerance(tolerance) if tolerance is not None else DEFAULT_TOLERANCE
         extra = tuple(parse_requirement(t, field="--require") for t in require)
+        source = gate_source(filter_, fix_texts, design_path, omit, aligned)
         seen, used = {}, {}
         for arg in names:
             name = arg or "type1-paper"
@@ -87,7 +103,7 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
                 continue
             if not reqs:
                 gating.collect_requirements(m, ())          # the "no requirements" error
-            results.append(gating.evaluate(m, reqs))
+            results.append(gating.evaluate(m, reqs, source=source))
             used[m.name] = m
         if not results:
             name = ", ".join(skipped)
@@ -100,8 +116,9 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
             comparison = compare(results, load_baseline(baseline), tol, path=baseline)
     except Exception as exc:
         # CI must show the error, not "no results": JUnit <error> and a summary line, then exit 2/3
-        code = exc.exit_code if isinstance(exc, ErrbudgetError) else 3
-        line = error_line(exc) if isinstance(exc, ErrbudgetError) else f"internal error: {type(exc).__name__}: {exc}"
+        known = isinstance(exc, (ErrbudgetError, click.ClickException))      # a usage error is exit 2 as well
+        code = exc.exit_code if known else 3
+        line = error_line(exc) if known else f"internal error: {type(exc).__name__}: {exc}"
         _report_gate_error(name, " ".join(line.split()), code, junit, summary)
         raise
     if junit:  # first, so that an unwritable path is an input error before any verdict is printed

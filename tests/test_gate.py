@@ -183,7 +183,7 @@ def test_gate_failures_that_are_not_requirement_failures(monkeypatch, capsys, er
     """A numerical failure, an internal error or Ctrl-C must not look like a failed gate (exit 1)."""
     from errbudget import cli
 
-    def boom(model, reqs):
+    def boom(model, reqs, **options):
         raise error
 
     monkeypatch.setattr(gate, "evaluate", boom)

@@ -42,7 +42,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import NumericalError, RequirementError
+from ..errors import InputError, NumericalError, RequirementError
 from ..model.parameters import Model
 
 # the [[requirements]] table and --require strings share one parser, in errbudget.model.requirements
@@ -123,6 +123,9 @@ class GateResult:
         baseline comparison checks beside the requirements).
     model_path : str or None
         The model file, when loaded from one.
+    basis : str
+        Which error was gated (:attr:`ErrorSource.basis`): the free-inertial budget, the filtered
+        or the aligned error.
     """
 
     model: str
@@ -133,6 +136,7 @@ class GateResult:
     outputs: tuple[str, ...] = ()
     total_rms: object = None
     model_path: str | None = None
+    basis: str = "free-inertial budget"
 
     @property
     def passed(self) -> bool:
@@ -143,6 +147,129 @@ class GateResult:
     def failures(self) -> tuple[RequirementCheck, ...]:
         """The requirements that fail."""
         return tuple(c for c in self.checks if not c.passed)
+
+
+#: The errors a gate can judge (:class:`ErrorSource`).
+ERROR_KINDS = ("budget", "filter", "aligned")
+
+
+@dataclass(frozen=True)
+class ErrorSource:
+    """Which of the tool's predicted errors a requirement is judged on.
+
+    Attributes
+    ----------
+    kind : {"budget", "filter", "aligned"}
+        ``budget``: the free-inertial budget (:func:`errbudget.analysis.budget.run_budget`);
+        ``filter``: the actual estimation error of the onboard filter aided by fixes
+        (:func:`errbudget.filtering.run.run_filter`), just before a fix at a fix time (the top of
+        the sawtooth, as ``allocate --filter``); ``aligned``: the budget started from the alignment
+        covariance (:func:`errbudget.alignment.budget_initial_condition`, as ``budget --aligned``).
+    fixes : tuple of Fix or None
+        The filter's fixes; None takes each model's ``[[fixes]]``.
+    design : Model or None
+        The onboard filter's own model (None: the truth model).
+    omit : tuple of str
+        Sources the onboard filter does not model.
+    """
+
+    kind: str = "budget"
+    fixes: tuple | None = None
+    design: Model | None = None
+    omit: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        if self.kind not in ERROR_KINDS:
+            raise InputError(f"expected an error source in {', '.join(ERROR_KINDS)}, found {self.kind!r}",
+                             field="source")
+        if self.kind != "filter" and (self.fixes is not None or self.design is not None or self.omit):
+            raise InputError(f"fixes, a design and omitted sources belong to the filtered error, found them "
+                             f"with {self.kind!r}", field="source")
+
+    def model_fixes(self, model: Model) -> tuple:
+        """The fixes of ``model``'s filter: :attr:`fixes`, else its ``[[fixes]]``.
+
+        Raises
+        ------
+        InputError
+            When there are none.
+        """
+        from ..model.fixes import model_fixes
+
+        fixes = tuple(self.fixes) if self.fixes is not None else tuple(model_fixes(model))
+        if not fixes:
+            raise InputError(f"the filtered error needs fixes: model {model.name!r} has no [[fixes]]; give "
+                             "--fix, e.g. --fix 'north,east 50 m every 1 h'", field="fixes")
+        return fixes
+
+    def basis(self, model: Model) -> str:
+        """A sentence on what was gated, for the verdict and the JSON."""
+        if self.kind == "aligned":
+            return "aligned budget (from the alignment covariance)"
+        if self.kind == "budget":
+            return "free-inertial budget"
+        fixes = "; ".join(f.text or f.label for f in self.model_fixes(model))
+        if self.design is None:
+            design = "design = truth" + (f" without {', '.join(self.omit)}" if self.omit else "")
+        else:
+            design = f"design model {self.design.path or self.design.name}" + \
+                (f" without {', '.join(self.omit)}" if self.omit else "")
+        return f"actual error of the onboard filter ({design}; fixes: {fixes})"
+
+
+def predicted_errors(model: Model, times: Sequence[float], source: ErrorSource | None = None):
+    """The per-source errors of ``model`` at exactly ``times`` from which every requirement's value is computed.
+
+    The one interface behind the gate for every error it judges: whichever ``source``, the result has the
+    shape of :class:`errbudget.analysis.budget.BudgetResult` at ``times`` (rows with their RMS, output
+    mean-square matrices and, for deterministic sources, signed responses), so that :func:`predict`
+    computes a requirement's statistic the same way on each.
+
+    Parameters
+    ----------
+    model : Model
+    times : sequence of float
+        s, sorted, unique, ≥ 0.
+    source : ErrorSource, optional
+        Default: the free-inertial budget.
+
+    Returns
+    -------
+    errbudget.analysis.budget.BudgetResult
+        For the filter, its rows (truth sources, then each fix series' noise) just before a fix at a fix
+        time; for ``aligned``, the budget with its ``initial misalignment`` row.
+
+    Raises
+    ------
+    InputError
+        For a filter without fixes or with a bad design (see :func:`errbudget.filtering.run.run_filter`).
+    NumericalError
+        For an unstable loop or a covariance that is not finite.
+    """
+    from .budget import BudgetResult, Contribution, run_budget
+
+    source = source or ErrorSource()
+    times = [float(t) for t in times]
+    if source.kind == "budget":
+        return run_budget(model, times)
+    if source.kind == "aligned":
+        from ..alignment import budget_initial_condition
+
+        aligned, initial = budget_initial_condition(model)
+        return run_budget(aligned, times, initial_condition=initial)
+    from ..filtering.run import run_filter
+
+    result = run_filter(model, times, fixes=source.model_fixes(model), design=source.design, omit=source.omit)
+    first = {}
+    for j, t in enumerate(result.times):       # the first record at a time: before a fix there
+        first.setdefault(float(t), j)
+    k = np.array([first[t] for t in times], dtype=int)
+    rows = tuple(Contribution(name=c.name, acts_on=c.acts_on, kind=c.kind, axis=c.axis, rms=c.rms[k],
+                              response=None if c.response is None else c.response[k],
+                              mean_square=None if c.mean_square is None else c.mean_square[k])
+                 for c in result.contributions)
+    return BudgetResult(model=result.model, mechanisation=result.mechanisation, times=np.asarray(times),
+                        outputs=result.outputs, radius=result.radius, contributions=rows, radii=result.radii)
 
 
 def model_requirements(model: Model) -> tuple[Requirement, ...]:
@@ -165,8 +292,8 @@ def collect_requirements(model: Model, texts: Sequence[str] = ()) -> tuple[Requi
     return reqs
 
 
-def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
-    """Evaluate ``requirements`` against the budget of ``model``.
+def evaluate(model: Model, requirements: Sequence[Requirement], *, source: ErrorSource | None = None) -> GateResult:
+    """Evaluate ``requirements`` against the predicted error of ``model`` (:func:`predicted_errors`).
 
     Parameters
     ----------
@@ -174,6 +301,8 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
         A validated model.
     requirements : sequence of Requirement
         At least one.
+    source : ErrorSource, optional
+        Which error: the free-inertial budget (default), the filtered or the aligned one.
 
     Returns
     -------
@@ -198,7 +327,6 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     >>> result.passed, result.checks[0].largest_source, result.checks[0].unit
     (True, 'gyro unbalance', 'm')
     """
-    from .budget import run_budget
     from ..plant.mechanisation import outputs
 
     reqs = tuple(requirements)
@@ -212,7 +340,8 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     for r in reqs:
         r.check_outputs(names)
     times = sorted({r.time for r in reqs})
-    budget = run_budget(model, times)
+    source = source or ErrorSource()
+    budget = predicted_errors(model, times, source)
     checks = []
     for r in reqs:
         k = times.index(r.time)
@@ -224,7 +353,8 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
                                        largest_source=top_name, largest_share=top_share))
     return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
                       checks=tuple(checks), times=tuple(times), outputs=tuple(budget.outputs),
-                      total_rms=budget.total_rms, model_path=getattr(model, "path", None))
+                      total_rms=budget.total_rms, model_path=getattr(model, "path", None),
+                      basis=source.basis(model))
 
 
 def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple[float, float, list[float]]:

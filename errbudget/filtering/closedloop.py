@@ -57,11 +57,22 @@ class Row:
         Variance of each output's estimation error at each record, rad² (without the mean).
     mean : numpy.ndarray or None, shape (R, p)
         Signed mean error of a deterministic source, rad; None otherwise.
+    cov : numpy.ndarray or None, shape (R, p, p)
+        Covariance of the outputs' estimation errors with their cross terms (north/east for a
+        horizontal statistic), rad², without the mean; its diagonal is ``var``.
     """
 
     name: str
     var: np.ndarray
     mean: np.ndarray | None = None
+    cov: np.ndarray | None = None
+
+    @property
+    def mean_square_matrix(self) -> np.ndarray:
+        """E[y yᵀ] = mean meanᵀ + covariance, shape (R, p, p), rad²."""
+        if self.mean is None:
+            return self.cov.copy()
+        return self.cov + self.mean[:, :, None] * self.mean[:, None, :]
 
     @property
     def mean_square(self) -> np.ndarray:
@@ -198,6 +209,15 @@ def _var(ez: np.ndarray) -> np.ndarray:
     return np.einsum("tpr,tpr->tp", ez, ez)
 
 
+def _cov(ez: np.ndarray) -> np.ndarray:
+    """(E Z)(E Z)ᵀ per record, shape (R, p, p): the outputs' covariance with its cross terms."""
+    return np.einsum("tpr,tqr->tpq", ez, ez)
+
+
+def _row(name: str, ez: np.ndarray, mean=None) -> Row:
+    return Row(name=name, var=_var(ez), mean=mean, cov=_cov(ez))
+
+
 def reading_scales(fixes, truth_radii, design_radii) -> list[dict[str, float]]:
     """Per fix series and output, the factor by which the filter reads the truth's output: r_t / r_d for a
     length fix (``radii``: each model's metres per radian of its position outputs, m).
@@ -258,19 +278,19 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         for j, (a, b, det) in zip(free, slices):
             part = ez[:, :, a:b]
             if det:
-                rows[j] = Row(name=truth.sources[j].name, var=_var(part[:, :, 1:]), mean=part[:, :, 0].copy())
+                rows[j] = _row(truth.sources[j].name, part[:, :, 1:], mean=part[:, :, 0].copy())
             else:
-                rows[j] = Row(name=truth.sources[j].name, var=_var(part))
+                rows[j] = _row(truth.sources[j].name, part)
         tick()
     for j, src in enumerate(truth.sources):
         if rows[j] is None:
             ez = _propagate(loop, timeline, loop.initial(truth.factor[j]), 0, truth.w[j], (), f"source {src.name!r}")
-            rows[j] = Row(name=src.name, var=_var(ez))
+            rows[j] = _row(src.name, ez)
             tick()
     out = list(rows)
     for k, fix in enumerate(fixes):
         ez = _propagate(loop, timeline, np.zeros((loop.n, 0)), 0, None, (k,), fix.label)
-        out.append(Row(name=fix.label, var=_var(ez)))
+        out.append(_row(fix.label, ez))
         tick()
     # everything together: a deterministic mean is one more column, so its square adds like a variance
     cols = np.hstack([m.reshape(-1, 1) for m, s in zip(truth.mean, truth.sources) if s.kind == "deterministic"]

@@ -177,10 +177,11 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     for src, row in zip(truth_sys.sources, loop.rows):
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
                                  rms=np.sqrt(row.mean_square),
-                                 response=row.mean.copy() if row.mean is not None else None))
+                                 response=row.mean.copy() if row.mean is not None else None,
+                                 mean_square=row.mean_square_matrix))
     for fix, row in zip(fixes, loop.rows[len(truth_sys.sources):]):
         rows.append(Contribution(name=fix.label, acts_on="fix", kind="fix_noise", axis=None,
-                                 rms=np.sqrt(row.var)))
+                                 rms=np.sqrt(row.var), mean_square=row.mean_square_matrix))
     return FilterResult(model=model.name, mechanisation=model.mechanisation, times=timeline.times,
                         phases=timeline.phases, outputs=plant.outputs, radius=model.earth.radius,
                         radii=position_radii(model),

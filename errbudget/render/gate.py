@@ -50,14 +50,24 @@ def check_summary(check, radius: float | None = None) -> str:
             f"({100 * check.largest_share:.0f}% {share})")
 
 
+#: The basis of a gate on the free-inertial budget (:attr:`errbudget.analysis.gate.GateResult.basis`): not repeated.
+BUDGET_BASIS = "free-inertial budget"
+
+
+def _on(result) -> str:
+    """`` (on the error judged)`` for a filtered or aligned gate, empty for the free-inertial budget."""
+    basis = getattr(result, "basis", BUDGET_BASIS)
+    return "" if basis == BUDGET_BASIS else f" (on the {basis})"
+
+
 def gate_verdict(result) -> str:
-    """One line for one model: PASS or FAIL, how many requirements hold."""
+    """One line for one model: PASS or FAIL, how many requirements hold, and on which error when not the budget."""
     n, bad = len(result.checks), result.failures
     if not bad:
-        return f"PASS: all {n} requirement{'s' if n != 1 else ''} hold for {result.model}"
+        return f"PASS: all {n} requirement{'s' if n != 1 else ''} hold for {result.model}{_on(result)}"
     worst = min(bad, key=lambda c: c.margin_fraction)
-    return (f"FAIL: {len(bad)} of {n} requirement{'s' if n != 1 else ''} fail for {result.model}; worst: "
-            f"{check_summary(worst)}")
+    return (f"FAIL: {len(bad)} of {n} requirement{'s' if n != 1 else ''} fail for {result.model}{_on(result)}; "
+            f"worst: {check_summary(worst)}")
 
 
 def overall_verdict(results, comparison=None, skipped=()) -> str:
@@ -251,6 +261,7 @@ def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
             "model": result.model,
             "mechanisation": result.mechanisation,
             "model_path": result.model_path,
+            "basis": getattr(result, "basis", BUDGET_BASIS),
             "holds": result.passed,
             "requirements": len(result.checks),
             "failures": len(result.failures),

@@ -13,7 +13,7 @@ import os
 import xml.etree.ElementTree as ET
 
 from ..errors import ErrbudgetError, InputError
-from .gate import check_summary, error_summary
+from .gate import BUDGET_BASIS, check_summary, error_summary
 from .output import write_bytes
 
 
@@ -23,6 +23,12 @@ def _suite(model: str, build_cases, *, tests: int, failures: int, errors: int, s
                        errors=str(errors), skipped=str(skipped), time="0")
     build_cases(suite, f"errbudget.gate.{model}")
     return suite
+
+
+def _basis(result) -> str:
+    """`` [the error judged]`` when it is not the free-inertial budget (the filtered or aligned error)."""
+    basis = getattr(result, "basis", BUDGET_BASIS)
+    return "" if basis == BUDGET_BASIS else f" [{basis}]"
 
 
 def _write_suites(path, suites) -> None:
@@ -71,7 +77,7 @@ def write_junit(results, path, *, comparison=None, skipped=()) -> None:
         def cases(suite, classname, result=result, worse=worse):
             for c in result.checks:
                 case = ET.SubElement(suite, "testcase", classname=classname, name=c.requirement.text, time="0")
-                text = check_summary(c)
+                text = check_summary(c) + _basis(result)
                 if not c.passed:
                     ET.SubElement(case, "failure", message=text, type="RequirementNotMet").text = text
                 else:

@@ -16,9 +16,9 @@ import traceback
 
 import click
 
-from .cli_ci import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, load_model, note,
-                     output_help, output_options, output_times, parse_times, progress_bar, set_verbosity, step,
-                     suffix_sets_format)
+from .cli_ci import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, linear_validity_note,
+                     load_model, note, output_help, output_options, output_times, parse_times, progress_bar,
+                     set_verbosity, step, suffix_sets_format)
 from .errors import ErrbudgetError
 from .render.output import protect, reset_protected, restore_protected
 
@@ -145,6 +145,7 @@ def budget(model, at, fmt, output, aligned, every, until):
         m, initial = budget_initial_condition(m)
     result = run_budget(m, times, initial_condition=initial)
     step(f"budget of {len(result.contributions)} sources at {len(times)} times")
+    linear_validity_note(result)
     emit_document(fmt, output, source_model, render=lambda f: render_budget(result, f),
                   json_doc=lambda: budget_json(result), sheets=lambda: _split(budget_columns(result)))
 
@@ -171,6 +172,10 @@ def validate(model):
     click.echo(f"{model}: valid {m.mechanisation} model {m.name!r} with {len(m.sources)} sources", err=True)
     for text in notes(m):
         note(f"{model}: note: {text}")
+    from .engine.validity import source_excursions
+
+    for text in source_excursions(m):
+        click.echo(f"errbudget: {model}: warning: {text}", err=True)
 
 
 def main(argv=None) -> int:

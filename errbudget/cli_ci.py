@@ -153,6 +153,16 @@ def note(message: str) -> None:
         click.echo(f"errbudget: {message}", err=True)
 
 
+def linear_validity_note(result) -> None:
+    """The one-line note on stderr naming every row and output of ``result`` (a budget or filter result) outside
+    the small-angle range, with the source and the time (:func:`errbudget.engine.validity.excursions`)."""
+    from .engine.validity import excursion_note, excursions
+
+    text = excursion_note(excursions(result))
+    if text:
+        click.echo(f"errbudget: warning: {text}", err=True)
+
+
 def step(message: str) -> None:
     """A step with the time since the command started, on stderr with ``--verbose`` only."""
     if _VERBOSITY.get() > 0:

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import click
 
-from .cli_ci import (MODEL_ARG, check_plot, emit_document, grid_options, load_model, output_options, output_times,
-                     progress_bar)
+from .cli_ci import (MODEL_ARG, check_plot, emit_document, grid_options, linear_validity_note, load_model,
+                     output_options, output_times, progress_bar)
 
 
 @click.command("filter")
@@ -59,6 +59,7 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     with progress_bar("filtering") as bar:
         result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd),
                             progress=bar)
+    linear_validity_note(result)
     if plot_path is not None:
         plot_filter(result, plot_path)
     emit_document(fmt, output, m, render=lambda f: render_filter(result, f), json_doc=lambda: filter_json(result),

@@ -193,7 +193,7 @@ def test_gate_zero_is_fine_when_the_model_can_give_zero(make_model):
 def test_gate_internal_error_writes_junit(tmp_path, monkeypatch):
     from errbudget.analysis import gate
 
-    def boom(model, reqs):
+    def boom(model, reqs, **options):
         raise RuntimeError("bug")
 
     monkeypatch.setattr(gate, "evaluate", boom)

@@ -197,7 +197,7 @@ def test_probability_quadrature_against_quadpack(log_s2, log_kappa, exact_zero):
     not 610), against QUADPACK's adaptive Gauss–Kronrod (scipy's quad, to a relative 1e-13) on the same
     integral, split at the scales where the integrand changes: thin ellipses (κ to 1e-32, and 0) and
     small radii included (400 random examples: 1.3e-14 apart at most)."""
-    from errbudget.analysis.horizontal import _p_normalised
+    from errbudget.engine.circle_probability import p_normalised
 
     s2, kappa = 10.0 ** log_s2, 0.0 if exact_zero else 10.0 ** log_kappa
 
@@ -208,4 +208,4 @@ def test_probability_quadrature_against_quadpack(log_s2, log_kappa, exact_zero):
     cuts = sorted({0.0, math.sqrt(kappa), math.sqrt(s2), *(math.pi / 2 * 2.0 ** -k for k in range(0, 64, 4))})
     cuts = [c for c in cuts if c < math.pi / 2] + [math.pi / 2]
     exact = 2 / math.pi * sum(quad(g, a, b, epsabs=0, epsrel=1e-13, limit=200)[0] for a, b in zip(cuts, cuts[1:]))
-    assert _p_normalised(s2, kappa) == pytest.approx(exact, rel=1e-13, abs=0)
+    assert p_normalised(s2, kappa) == pytest.approx(exact, rel=1e-13, abs=0)

@@ -318,7 +318,8 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     NumericalError
         The gate fails closed (:func:`check_prediction`): a predicted value
         that is not finite, or exactly zero at t > 0 from a model whose sources
-        are all nonzero, is never a pass.
+        are all nonzero, is never a pass; nor is one outside the small-angle
+        range (:func:`check_linear`).
 
     Examples
     --------
@@ -342,6 +343,7 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     times = sorted({r.time for r in reqs})
     source = source or ErrorSource()
     budget = predicted_errors(model, times, source)
+    check_linear(budget, model)
     checks = []
     for r in reqs:
         k = times.index(r.time)
@@ -397,6 +399,22 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     scale = output_radius(model, r.output) if r.limit_is_length else 1.0
     shares = [(float(c.rms[k, o]) / rms) ** 2 if rms > 0 else 0.0 for c in budget.contributions]
     return r.sigma * rms * scale / per_time, rms, shares
+
+
+def check_linear(budget, model: Model) -> None:
+    """Refuse predictions outside the small-angle range of the linear model (:mod:`errbudget.engine.validity`).
+
+    Raises
+    ------
+    NumericalError
+        Naming every row (source, or the total), output and time outside it: such a prediction cannot be
+        trusted, so the gate neither passes nor fails it (exit 3).
+    """
+    from ..engine.validity import excursion_note, excursions
+
+    found = excursions(budget)
+    if found:
+        raise NumericalError(f"gate: model {model.name!r}: " + excursion_note(found) + " (a gate never passes on it)")
 
 
 def check_prediction(model: Model, requirement: Requirement, predicted: float) -> None:

@@ -21,7 +21,7 @@ intervals [2^{−k−1}, 2^{−k}]·π/2, k = 0 … 59, plus [0, 2^{−60}·π/2
 error below 1e-14 for every shape and p ≥ 1e-10). The radius for a probability p is then found by
 Newton's method kept inside the bracket of the rank-one radius √λ1·√(χ²₁⁻¹(p)) and the
 circular one √(−2 λ1 ln(1 − p)), for all the times of a budget at once; the graded levels below
-√κ/8 (κ = λ2/λ1) are one interval, where the integrand is smooth (:func:`_levels`).
+√κ/8 (κ = λ2/λ1) are one interval, where the integrand is smooth (:func:`errbudget.engine.circle_probability.levels`).
 
 Applied to a budget (:func:`horizontal_covariance`): the 2×2 covariance of the
 north/east position error in m² is the sum over the independent sources of each
@@ -42,7 +42,7 @@ the minor-axis strip at x integrated in closed form (Φ, the normal distribution
 function; an indicator of |m2| ≤ r cos θ for σ2 = 0). It is integrated by 10-point
 Gauss–Legendre on intervals graded geometrically towards the integrand's
 features (the ends of the ±10 σ1 range, the centre θ = asin(m1/r) and the strip
-edges θ = ±acos(|m2|/r)), :func:`_offset_probability`; the radius is the root
+edges θ = ±acos(|m2|/r)), :mod:`errbudget.engine.circle_probability`; the radius is the root
 of P(r) = p by the Illinois method. Limits it reproduces: m = 0, the zero-mean
 integral above; C = 0, the CEP is |m|; a circular C, the Rice distribution.
 2DRMS with an offset is 2 √(trace C + |m|²).
@@ -55,6 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..engine.circle_probability import circle_radius, p_normalised, probability_in_circle, zero_mean_radius
 from ..errors import InputError
 
 
@@ -252,50 +253,6 @@ def horizontal_statistics(result, model) -> HorizontalStatistics:
                                 drms2=np.atleast_1d(drms2(cov, mean)), phases=phases)
 
 
-def _graded_rule(levels: int = 60, order: int = 10) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss–Legendre nodes and weights on [0, π/2], graded geometrically towards 0."""
-    x, w = np.polynomial.legendre.leggauss(order)
-    edges = 0.5 * math.pi * 2.0 ** -np.arange(levels + 1.0)
-    edges = np.append(edges, 0.0)[::-1]           # 0, 2^-60 π/2, …, π/4, π/2
-    lo, hi = edges[:-1, None], edges[1:, None]
-    nodes = 0.5 * (hi + lo) + 0.5 * (hi - lo) * x
-    weights = 0.5 * (hi - lo) * w
-    return nodes.ravel(), weights.ravel()
-
-
-#: Levels of the full graded rule (:func:`_graded_rule`).
-_LEVELS = 60
-
-
-def _levels(kappa) -> np.ndarray:
-    """The levels k0 of :func:`_rule` for κ = λ2/λ1 (array or number): 2^-k0 π/2 ≤ √κ/8, at most 60.
-
-    The integrand is analytic but where ρ(ψ) = 0, at ψ ≈ ±i√κ (κ + (1 − κ) sin²ψ = 0), and bounded
-    by 2 in between: on an interval of length √κ/8 at the origin, 10-point Gauss–Legendre is exact to
-    about 8^-20 of the interval's share (its Bernstein ellipse of parameter 8 stays within 0.4 √κ),
-    so the levels below it (for a round error ellipse, 50 nodes instead of the full rule's 610) add nothing.
-    A thin ellipse (κ → 0) keeps them all.
-    """
-    kappa = np.asarray(kappa, dtype=float)
-    with np.errstate(divide="ignore"):
-        k0 = np.ceil(np.log2(4.0 * math.pi / np.sqrt(np.maximum(kappa, 0.0))))
-    return np.clip(np.nan_to_num(k0, posinf=_LEVELS), 0, _LEVELS).astype(int)
-
-
-def _rule(k0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(sin²ψ, cos²ψ, weights) of the graded rule with its levels k < k0 and one 10-point interval
-    for all of [0, 2^-k0 π/2] (:func:`_levels`); ``k0 = 60`` is the full rule."""
-    rule = _RULES.get(int(k0))
-    if rule is None:
-        psi, w = _graded_rule(levels=int(k0))
-        # ψ = π/2 − φ: cos²φ = sin²ψ, to full relative precision near φ = π/2; P = (2/π) ∫₀^{π/2} … dψ
-        rule = _RULES[int(k0)] = (np.sin(psi) ** 2, np.cos(psi) ** 2, w * (2.0 / math.pi))
-    return rule
-
-
-_RULES: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-
-
 def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
     """λ1 ≥ λ2 ≥ 0 of one (2, 2) or of (T, 2, 2) covariances, and whether it was one."""
     try:
@@ -333,68 +290,6 @@ def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
     return lam1, lam2, single
 
 
-def _within(x: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """P on the quadrature nodes: (2/π) ∫ (1 − exp(−x)) dψ as ``weights`` sums it, x = s²/(2ρ) at each node
-    (the last axis)."""
-    return -np.expm1(-x) @ weights
-
-
-def _p_normalised(s2: float, kappa: float) -> float:
-    """P(|e| ≤ r) for λ1 = 1, λ2 = κ and s2 = r²/λ1 (graded Gauss–Legendre, see the module docstring)."""
-    # P = (2/π) ∫₀^{π/2} (1 − exp(−s² / (2 (sin²ψ + κ cos²ψ)))) dψ
-    sin2, cos2, weights = _rule(_levels(kappa))
-    with np.errstate(divide="ignore"):
-        x = s2 / (2.0 * (sin2 + kappa * cos2))
-    return float(_within(x, weights))
-
-
-#: Covariances solved together by :func:`_cep_normalised` (a block of (rows, nodes) temporaries, a few MB).
-_CEP_BLOCK = 2048
-
-
-def _cep_normalised(kappa: np.ndarray, p: float, s_lo: float, s_hi: float) -> np.ndarray:
-    """The s = r/√λ1 with P(s², κ) = p for each κ = λ2/λ1 of ``kappa``, bracketed by [s_lo, s_hi].
-
-    All at once, a block of covariances with the same rule (:func:`_levels`) at a time: Newton's method
-    kept inside the bracket (bisection where a step would leave it), to a step of 1e-14 + 1e-13 s (a
-    scalar brentq had 1e-12 here, one covariance at a time: 12 s on the 21 600 times of a 30-hour peak's
-    grid, 1.6 s now). P increases with s, and dP/ds = (2/π) ∫ exp(−s²/(2ρ)) s/ρ dψ on the same nodes. An end
-    of the bracket that already holds p (rank one, circular) is the answer.
-    """
-    out = np.empty(kappa.shape)
-    levels = _levels(kappa)
-    for k0 in np.unique(levels):
-        sin2, cos2, weights = _rule(k0)
-        rows = np.flatnonzero(levels == k0)
-        for start in range(0, rows.size, _CEP_BLOCK):
-            block = rows[start:start + _CEP_BLOCK]
-            rho = sin2 + kappa[block, None] * cos2                   # (rows, nodes), > 0 at every node
-            with np.errstate(over="ignore"):
-                f_lo = _within((s_lo * s_lo) / (2.0 * rho), weights) - p
-                f_hi = _within((s_hi * s_hi) / (2.0 * rho), weights) - p
-            s = np.where(f_lo >= 0, s_lo, np.where(f_hi <= 0, s_hi, 0.5 * (s_lo + s_hi)))
-            lo, hi = np.full(s.shape, s_lo), np.full(s.shape, s_hi)
-            todo = np.flatnonzero((f_lo < 0) & (f_hi > 0))
-            for _ in range(200):
-                if not todo.size:
-                    break
-                si, r = s[todo], rho[todo]
-                with np.errstate(over="ignore"):
-                    x = (si * si)[:, None] / (2.0 * r)
-                f = _within(x, weights) - p
-                df = (np.exp(-x) * (si[:, None] / r)) @ weights
-                lo[todo] = np.where(f < 0, si, lo[todo])
-                hi[todo] = np.where(f > 0, si, hi[todo])
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    new = si - f / df
-                inside = (new > lo[todo]) & (new < hi[todo])
-                new = np.where(f == 0, si, np.where(inside, new, 0.5 * (lo[todo] + hi[todo])))
-                s[todo] = new
-                todo = todo[np.abs(new - si) > 1e-14 + 1e-13 * np.abs(si)]
-            out[block] = s
-    return out
-
-
 def _check_p(p) -> float:
     if isinstance(p, bool) or not isinstance(p, (int, float, np.floating)) or not 0.0 < float(p) < 1.0:
         raise InputError(f"expected a probability strictly between 0 and 1, found {p!r}", field="p")
@@ -428,103 +323,6 @@ def _principal(cov2, mean):
     return lam1, lam2, m1, np.abs(m2), single
 
 
-#: The offset rule's range on the major axis, ±Z σ1 around its offset (the tail beyond is below 1e-23).
-_Z = 10.0
-#: Geometric levels of the offset rule towards each end of each interval (down to 2^-21 of it; against 40
-#: levels the probability agrees to 1e-15 on 300 random ellipses, axis ratios to 1e-6, offsets to 30 σ).
-_OFFSET_LEVELS = 20
-
-
-def _two_sided_rule(levels: int = _OFFSET_LEVELS, order: int = 10) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss–Legendre nodes and weights on [0, 1], graded geometrically towards both ends."""
-    x, w = np.polynomial.legendre.leggauss(order)
-    edges = 0.5 * 2.0 ** -np.arange(levels + 1.0)                   # 1/2, 1/4, …, 2^-41
-    edges = np.append(edges, 0.0)[::-1]
-    lo, hi = edges[:-1, None], edges[1:, None]
-    nodes = (0.5 * (hi + lo) + 0.5 * (hi - lo) * x).ravel()
-    weights = (0.5 * (hi - lo) * w).ravel()
-    return np.concatenate([nodes, 1.0 - nodes[::-1]]), np.concatenate([weights, weights[::-1]])
-
-
-_OFFSET_RULE = _two_sided_rule()
-#: Covariances integrated together by :func:`_offset_probability` (a block of (rows, nodes) temporaries).
-_OFFSET_BLOCK = 256
-
-
-def _offset_probability(lam1, lam2, m1, m2, r) -> np.ndarray:
-    """P(|e| ≤ r) for e ~ N((m1, m2), diag(λ1, λ2)), λ1 ≥ λ2 ≥ 0, m2 ≥ 0, all arrays (N,) (module docstring).
-
-    λ1 = 0 (no covariance) is the indicator of |m| ≤ r; r = 0 is 0.
-    """
-    from scipy.special import ndtr
-
-    lam1, lam2, m1, m2, r = (np.asarray(a, dtype=float) for a in (lam1, lam2, m1, m2, r))
-    out = np.where(np.hypot(m1, m2) <= r, 1.0, 0.0)
-    todo = np.flatnonzero((lam1 > 0) & (r > 0))
-    u, w = _OFFSET_RULE
-    for start in range(0, todo.size, _OFFSET_BLOCK):
-        i = todo[start:start + _OFFSET_BLOCK]
-        s1, s2, a, b, ri = np.sqrt(lam1[i]), np.sqrt(lam2[i]), m1[i], m2[i], r[i]
-        lo = np.arcsin(np.clip((a - _Z * s1) / ri, -1.0, 1.0))
-        hi = np.arcsin(np.clip((a + _Z * s1) / ri, -1.0, 1.0))
-        edge = np.arccos(np.clip(b / ri, 0.0, 1.0))            # the strip's edge: r cos θ = |m2|
-        centre = np.arcsin(np.clip(a / ri, -1.0, 1.0))
-        points = np.sort(np.stack([lo, -edge, centre, edge, hi], axis=1), axis=1)
-        points = np.clip(points, lo[:, None], hi[:, None])
-        total = np.zeros(i.size)
-        for k in range(4):
-            left, right = points[:, k, None], points[:, k + 1, None]
-            theta = left + (right - left) * u                    # (rows, nodes)
-            h = ri[:, None] * np.cos(theta)                      # half-width of the disk's strip at x
-            x = ri[:, None] * np.sin(theta)
-            z1 = (x - a[:, None]) / s1[:, None]
-            dens = np.exp(-0.5 * z1 * z1) / (math.sqrt(2.0 * math.pi) * s1[:, None])
-            with np.errstate(divide="ignore", invalid="ignore"):    # σ2 = 0: ±inf, the indicator
-                strip = ndtr((h - b[:, None]) / s2[:, None]) - ndtr(-(h + b[:, None]) / s2[:, None])
-            strip[np.isnan(strip)] = 1.0                              # σ2 = 0 at h = |m2| exactly
-            total += ((dens * strip * h) @ w) * (right[:, 0] - left[:, 0])   # dx = r cos θ dθ = h dθ
-        out[i] = np.clip(total, 0.0, 1.0)
-    return out
-
-
-def _offset_cep(lam1, lam2, m1, m2, p: float) -> np.ndarray:
-    """The r with P(r) = p (:func:`_offset_probability`) for each row: Illinois on [0, |m| + √λ1 √(−2 ln(1 − p))].
-
-    The upper end holds at least p: a covariance C ≤ λ1 I puts at least as much mass in the circle of radius
-    s about the mean as N(0, λ1 I) does, 1 − exp(−s²/(2 λ1)) (Anderson's inequality), and that circle lies
-    inside the one of radius |m| + s about the origin.
-    """
-    n = lam1.size
-    lo, hi = np.zeros(n), np.hypot(m1, m2) + np.sqrt(lam1) * math.sqrt(-2.0 * math.log1p(-p))
-    out = hi.copy()
-    some = lam1 > 0
-    f_lo = np.full(n, -p)
-    f_hi = np.zeros(n)
-    if np.any(some):
-        f_hi[some] = _offset_probability(lam1[some], lam2[some], m1[some], m2[some], hi[some]) - p
-    todo = np.flatnonzero(some & (f_hi > 0))
-    side = np.zeros(n, dtype=int)
-    for _ in range(200):
-        if not todo.size:
-            break
-        a, b, fa, fb = lo[todo], hi[todo], f_lo[todo], f_hi[todo]
-        x = np.clip(b - fb * (b - a) / (fb - fa), a, b)          # regula falsi
-        width = b - a
-        x = np.where((x <= a) | (x >= b), 0.5 * (a + b), x)
-        fx = _offset_probability(lam1[todo], lam2[todo], m1[todo], m2[todo], x) - p
-        up = fx > 0                                              # root in [a, x]
-        hi[todo] = np.where(up, x, b)
-        lo[todo] = np.where(up, a, x)
-        # Illinois: halve the stale end's value when the same end is kept twice
-        f_hi[todo] = np.where(up, fx, np.where(side[todo] == -1, 0.5 * fb, fb))
-        f_lo[todo] = np.where(up, np.where(side[todo] == 1, 0.5 * fa, fa), fx)
-        side[todo] = np.where(up, 1, -1)
-        out[todo] = x
-        done = (np.abs(fx) <= 1e-15) | (hi[todo] - lo[todo] <= 1e-13 * hi[todo]) | (width <= 1e-13 * b)
-        todo = todo[~done]
-    return out
-
-
 def probability_within(cov2, radius, mean=None) -> float | np.ndarray:
     """P(|e| ≤ radius) for e ~ N(mean, cov2), exactly (see the module docstring).
 
@@ -555,11 +353,11 @@ def probability_within(cov2, radius, mean=None) -> float | np.ndarray:
     m = _mean(mean, lam1.size)
     if m is not None:
         lam1, lam2, m1, m2, single = _principal(cov2, m)
-        out = _offset_probability(lam1, lam2, m1, m2, r)
+        out = probability_in_circle(lam1, lam2, m1, m2, r)
         return float(out[0]) if single else out
     out = np.empty(lam1.shape)
     for i, (l1, l2, ri) in enumerate(zip(lam1, lam2, r)):
-        out[i] = (1.0 if ri > 0 else 0.0) if l1 == 0 else _p_normalised(ri * ri / l1, l2 / l1)
+        out[i] = (1.0 if ri > 0 else 0.0) if l1 == 0 else p_normalised(ri * ri / l1, l2 / l1)
     return float(out[0]) if single else out
 
 
@@ -567,8 +365,8 @@ def cep(cov2, p: float = 0.5, mean=None) -> float | np.ndarray:
     """Radius of the circle that holds a 2-D Gaussian error with probability p.
 
     Exact (not the 0.59 (σ1 + σ2) approximation): the root of P(r) = p, with P(r)
-    the integral in the module docstring, to a relative 1e-12 (:func:`_cep_normalised`;
-    with an offset :func:`_offset_cep`, to a relative 1e-13 of its bracket).
+    the integral in the module docstring, to a relative 1e-12 (:func:`errbudget.engine.circle_probability.zero_mean_radius`;
+    with an offset :func:`errbudget.engine.circle_probability.circle_radius`, to a relative 1e-13 of its bracket).
     Closed forms it reproduces: for λ1 = λ2 = σ², r = σ √(−2 ln(1 − p)) (1.1774 σ
     for p = 0.5); for rank one (λ2 = 0, perfectly correlated north and east),
     r = √λ1 √(χ²₁⁻¹(p)) = 0.67449 √(σ_N² + σ_E²) for p = 0.5; for a zero covariance, r = |mean|;
@@ -608,7 +406,7 @@ def cep(cov2, p: float = 0.5, mean=None) -> float | np.ndarray:
     m = _mean(mean, lam1.size)
     if m is not None:
         lam1, lam2, m1, m2, single = _principal(cov2, m)
-        out = _offset_cep(lam1, lam2, m1, m2, p)
+        out = circle_radius(lam1, lam2, m1, m2, p)
         return float(out[0]) if single else out
     from scipy.special import erfinv
 
@@ -616,7 +414,7 @@ def cep(cov2, p: float = 0.5, mean=None) -> float | np.ndarray:
     s_hi = math.sqrt(-2.0 * math.log1p(-p))         # circular: P = 1 − exp(−s²/2)
     out = np.zeros(lam1.shape)
     some = lam1 > 0                                 # zero covariance: the error is 0
-    out[some] = _cep_normalised(lam2[some] / lam1[some], p, s_lo, s_hi) * np.sqrt(lam1[some])
+    out[some] = zero_mean_radius(lam2[some] / lam1[some], p, s_lo, s_hi) * np.sqrt(lam1[some])
     return float(out[0]) if single else out
 
 

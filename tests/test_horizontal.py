@@ -1,4 +1,4 @@
-"""analysis.horizontal: CEP and 2DRMS of a zero-mean 2-D Gaussian error."""
+"""engine.horizontal: CEP and 2DRMS of a zero-mean 2-D Gaussian error."""
 
 import inspect
 import math
@@ -12,7 +12,7 @@ from scipy import stats
 from scipy.integrate import quad
 from scipy.special import erf
 
-from errbudget.analysis.horizontal import cep, cep50, cep95, drms2, probability_within
+from errbudget.engine.horizontal import cep, cep50, cep95, drms2, probability_within
 from errbudget.errors import InputError
 
 from hypothesis_profiles import examples

@@ -12,7 +12,7 @@ import pytest
 from scipy import stats
 from scipy.integrate import dblquad
 
-from errbudget.analysis.horizontal import cep, cep50, cep95, drms2, error_ellipse, probability_within
+from errbudget.engine.horizontal import cep, cep50, cep95, drms2, error_ellipse, probability_within
 from errbudget.errors import InputError
 
 

@@ -1,1 +1,2 @@
-"""The engine: budget, horizontal statistics, Monte Carlo, and the linear model's validity range."""
+"""The engine: the error budget, its horizontal statistics, the Monte Carlo check, where work runs, and the
+linear model's validity range."""

@@ -1,4 +1,4 @@
-"""The quadratures behind :mod:`errbudget.analysis.horizontal`: the probability of a 2-D Gaussian inside a
+"""The quadratures behind :mod:`errbudget.engine.horizontal`: the probability of a 2-D Gaussian inside a
 circle about the origin, zero-mean (:func:`p_normalised`, :func:`zero_mean_radius`; the integral is in that
 module's docstring) and with a known offset (:func:`probability_in_circle`, :func:`circle_radius`), and the
 radius for a probability.
@@ -16,7 +16,7 @@ the intervals between the integrand's features, each graded geometrically toward
 ends of the range where the density is above 1e-23 (±10 σ1 about m1, within the circle), its centre
 θ = asin(m1/r), and the chord's edges θ = ±acos(m2/r) where the minor-axis probability steps for a thin
 ellipse. :func:`circle_radius` solves P(r) = p by the Illinois method. The rotation to principal axes and
-the input checks are :mod:`errbudget.analysis.horizontal`'s.
+the input checks are :mod:`errbudget.engine.horizontal`'s.
 """
 
 from __future__ import annotations

@@ -77,7 +77,7 @@ def excursions(result, *, bound: float = SMALL_ANGLE) -> tuple[Excursion, ...]:
     -------
     tuple of Excursion
         In row order (the total last), outputs in their order. Values that are not finite are left to the
-        caller's own check (the gate's :func:`errbudget.analysis.gate.check_prediction`).
+        caller's own check (the gate's :func:`errbudget.ci.gate.check_prediction`).
     """
     times = np.asarray(result.times, dtype=float)
     rows = [(c.name, np.asarray(c.rms)) for c in result.contributions] + [("total", np.asarray(result.total_rms))]

@@ -2,13 +2,13 @@
 
 A requirement ``OUTPUT <= LIMIT @ TIME[, k sigma]``
 (:mod:`errbudget.model.requirements`) holds when the predicted value — k times the
-total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.analysis.budget.run_budget`,
+total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.engine.budget.run_budget`,
 times the output's radius for a length limit, divided by ``TIME`` for a rate —
 does not exceed ``LIMIT``. A ``horizontal CEP50|CEP95|2DRMS`` requirement is the
 statistic of the joint north/east position error, exact for the offset Gaussian
 N(m, C): the deterministic sources' responses add into the known offset m, the
 random ones' 2×2 covariances with their cross terms into C
-(:func:`errbudget.analysis.horizontal.horizontal_error`). The gate
+(:func:`errbudget.engine.horizontal.horizontal_error`). The gate
 evaluates every requirement on one budget run, with the margin (limit −
 predicted) and the source that contributes the largest share of the variance
 (of the horizontal mean square, σ_N² + σ_E², for a horizontal statistic), so
@@ -160,7 +160,7 @@ class ErrorSource:
     Attributes
     ----------
     kind : {"budget", "filter", "aligned"}
-        ``budget``: the free-inertial budget (:func:`errbudget.analysis.budget.run_budget`);
+        ``budget``: the free-inertial budget (:func:`errbudget.engine.budget.run_budget`);
         ``filter``: the actual estimation error of the onboard filter aided by fixes
         (:func:`errbudget.filtering.run.run_filter`), just before a fix at a fix time (the top of
         the sawtooth, as ``allocate --filter``); ``aligned``: the budget started from the alignment
@@ -221,7 +221,7 @@ def predicted_errors(model: Model, times: Sequence[float], source: ErrorSource |
     """The per-source errors of ``model`` at exactly ``times`` from which every requirement's value is computed.
 
     The one interface behind the gate for every error it judges: whichever ``source``, the result has the
-    shape of :class:`errbudget.analysis.budget.BudgetResult` at ``times`` (rows with their RMS, output
+    shape of :class:`errbudget.engine.budget.BudgetResult` at ``times`` (rows with their RMS, output
     mean-square matrices and, for deterministic sources, signed responses), so that :func:`predict`
     computes a requirement's statistic the same way on each.
 
@@ -235,7 +235,7 @@ def predicted_errors(model: Model, times: Sequence[float], source: ErrorSource |
 
     Returns
     -------
-    errbudget.analysis.budget.BudgetResult
+    errbudget.engine.budget.BudgetResult
         For the filter, its rows (truth sources, then each fix series' noise) just before a fix at a fix
         time; for ``aligned``, the budget with its ``initial misalignment`` row.
 
@@ -246,7 +246,7 @@ def predicted_errors(model: Model, times: Sequence[float], source: ErrorSource |
     NumericalError
         For an unstable loop or a covariance that is not finite.
     """
-    from .budget import BudgetResult, Contribution, run_budget
+    from ..engine.budget import BudgetResult, Contribution, run_budget
 
     source = source or ErrorSource()
     times = [float(t) for t in times]
@@ -382,7 +382,7 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     shares : list of float
         Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
     """
-    from .horizontal import horizontal_error, output_radius, source_covariances, statistic
+    from ..engine.horizontal import horizontal_error, output_radius, source_covariances, statistic
 
     r, k = requirement, index
     per_time = r.time if r.rate else 1.0

@@ -26,7 +26,7 @@ circular one √(−2 λ1 ln(1 − p)), for all the times of a budget at once; t
 Applied to a budget (:func:`horizontal_covariance`): the 2×2 covariance of the
 north/east position error in m² is the sum over the independent sources of each
 source's north/east mean-square matrix (cross terms included,
-:attr:`errbudget.analysis.budget.BudgetResult.total_mean_square`), scaled by the
+:attr:`errbudget.engine.budget.BudgetResult.total_mean_square`), scaled by the
 radii of :func:`position_radii`.
 
 Known offsets (:func:`horizontal_error`): a deterministic source's response is a
@@ -55,7 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..engine.circle_probability import circle_radius, p_normalised, probability_in_circle, zero_mean_radius
+from .circle_probability import circle_radius, p_normalised, probability_in_circle, zero_mean_radius
 from ..errors import InputError
 
 
@@ -365,8 +365,8 @@ def cep(cov2, p: float = 0.5, mean=None) -> float | np.ndarray:
     """Radius of the circle that holds a 2-D Gaussian error with probability p.
 
     Exact (not the 0.59 (σ1 + σ2) approximation): the root of P(r) = p, with P(r)
-    the integral in the module docstring, to a relative 1e-12 (:func:`errbudget.engine.circle_probability.zero_mean_radius`;
-    with an offset :func:`errbudget.engine.circle_probability.circle_radius`, to a relative 1e-13 of its bracket).
+    the integral in the module docstring, to a relative 1e-12 (:func:`.circle_probability.zero_mean_radius`;
+    with an offset :func:`.circle_probability.circle_radius`, to a relative 1e-13 of its bracket).
     Closed forms it reproduces: for λ1 = λ2 = σ², r = σ √(−2 ln(1 − p)) (1.1774 σ
     for p = 0.5); for rank one (λ2 = 0, perfectly correlated north and east),
     r = √λ1 √(χ²₁⁻¹(p)) = 0.67449 √(σ_N² + σ_E²) for p = 0.5; for a zero covariance, r = |mean|;

@@ -211,3 +211,82 @@ def test_cep_of_a_known_offset(tmp_path):
     r = run("gate", path, "--require", f"horizontal 2DRMS <= {2.01 * offset} m @ 8 h", "--format", "json")
     assert r.returncode == 0 and json.loads(r.stdout)["requirements"][0]["predicted_si"] == pytest.approx(
         2 * offset, rel=1e-9)
+
+
+# ----------------------------------------------------------------------------- --horizontal
+
+
+def test_budget_horizontal_csv_of_a_known_offset(tmp_path):
+    path = tmp_path / "det.toml"
+    path.write_text(DETERMINISTIC)
+    rows = budget_rows_of(path, "1h,8h")
+    r = run("budget", path, "--at", "1h,8h", "--horizontal", "--format", "csv")
+    assert r.returncode == 0
+    table = list(csv.DictReader(io.StringIO(r.stdout)))
+    assert [float(x["time [s]"]) for x in table] == [3600.0, 28800.0]
+    for x in table:
+        t = float(x["time [s]"])
+        north, east = rows[("north", t)], rows[("east", t)]
+        # signed offsets with the budget's magnitudes; no covariance: CEP50 = CEP95 = |m|, 2DRMS = 2 |m|
+        assert abs(float(x["mean_north [m]"])) == pytest.approx(north, rel=1e-12)
+        assert abs(float(x["mean_east [m]"])) == pytest.approx(east, rel=1e-12)
+        assert float(x["semi_major_1sigma [m]"]) == 0.0 and float(x["semi_minor_1sigma [m]"]) == 0.0
+        for stat in ("cep50 [m]", "cep95 [m]"):
+            assert float(x[stat]) == pytest.approx(math.hypot(north, east), rel=1e-9)
+        assert float(x["drms2 [m]"]) == pytest.approx(2 * math.hypot(north, east), rel=1e-12)
+
+
+def budget_rows_of(path, at, *extra):
+    out = {}
+    for x in csv.DictReader(io.StringIO(run("budget", path, "--at", at, "--format", "csv", *extra).stdout)):
+        if x["source"] == "total" and x["output"] in ("north", "east"):
+            out[(x["output"], float(x["time [s]"]))] = float(x["position [m]"])
+    return out
+
+
+def test_budget_horizontal_of_random_sources_by_monte_carlo(ship):
+    import numpy as np
+
+    rows = budget_rows_of(ship, "2h")
+    doc = json.loads(run("budget", ship, "--at", "2h", "--horizontal", "--format", "json").stdout)
+    h = doc["horizontal"]
+    a, b = h["ellipse_1sigma"]["semi_major_m"][0], h["ellipse_1sigma"]["semi_minor_m"][0]
+    th = h["ellipse_1sigma"]["orientation_rad"][0]
+    # the ellipse holds the budget's per-axis variances: σ_N² = a² cos² + b² sin², σ_E² = a² sin² + b² cos²
+    assert math.hypot(a * math.cos(th), b * math.sin(th)) == pytest.approx(rows[("north", 7200.0)], rel=1e-9)
+    assert math.hypot(a * math.sin(th), b * math.cos(th)) == pytest.approx(rows[("east", 7200.0)], rel=1e-9)
+    # CEP50 / CEP95 against a seeded Monte Carlo of that ellipse (99.9 % binomial band)
+    rng = np.random.default_rng(np.random.SeedSequence(7))
+    n = 400_000
+    z = rng.standard_normal((n, 2)) * [a, b]
+    e = z @ np.array([[math.cos(th), math.sin(th)], [-math.sin(th), math.cos(th)]])
+    dist = np.hypot(e[:, 0], e[:, 1])
+    for key, p in (("cep50_m", 0.5), ("cep95_m", 0.95)):
+        inside = np.count_nonzero(dist <= h[key][0]) / n
+        assert abs(inside - p) <= 3.2905 * math.sqrt(p * (1 - p) / n)
+
+
+def test_filter_horizontal_json_and_xlsx(ship, tmp_path):
+    import openpyxl
+
+    r = run("filter", ship, "--at", "2h", "--horizontal", "--format", "json")
+    assert r.returncode == 0
+    doc = json.loads(r.stdout)
+    h = doc["horizontal"]
+    assert h["phases"] == doc["phases"] and h["times_s"] == doc["times_s"]
+    for k, _ in enumerate(doc["times_s"]):
+        north = doc["total_rms_rad"]["north"][k] * 6.4e6
+        east = doc["total_rms_rad"]["east"][k] * 6.4e6
+        assert h["drms2_m"][k] == pytest.approx(2 * math.hypot(north, east), rel=1e-9)
+    out = tmp_path / "f.xlsx"
+    assert run("filter", ship, "--at", "2h", "--horizontal", "-o", out).returncode == 0
+    sheet = openpyxl.load_workbook(out)["horizontal"]
+    header = [c.value for c in sheet[1]]
+    assert header[:3] == ["time [s]", "time [h]", "phase"] and "cep95 [m]" in header
+    assert sheet.cell(2, header.index("cep95 [m]") + 1).value == pytest.approx(h["cep95_m"][0], rel=1e-12)
+
+
+def test_horizontal_needs_a_three_axis_model():
+    r = run("budget", "type1-paper", "--horizontal")
+    assert r.returncode == 2 and r.stdout == ""
+    assert "--horizontal: expected a three-axis model (north and east outputs), found 'type1-paper'" in r.stderr

@@ -16,9 +16,9 @@ import traceback
 
 import click
 
-from .common import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, linear_validity_note,
-                     load_model, note, output_help, output_options, output_times, parse_times, progress_bar,
-                     set_verbosity, step, suffix_sets_format)
+from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit, emit_document, error_line, grid_options, linear_validity_note,
+                     horizontal_views, load_model, note, output_help, output_options, output_times, parse_times,
+                     progress_bar, set_verbosity, step, suffix_sets_format)
 from ..errors import ErrbudgetError
 from ..render.output import protect, reset_protected, restore_protected
 
@@ -121,8 +121,9 @@ def cli(quiet, verbose):
 @click.option("--aligned", is_flag=True, default=False,
               help="Start from the alignment covariance (needs an [alignment] section); "
                    "lists the initial misalignment as its own source.")
+@HORIZONTAL_OPTION
 @grid_options
-def budget(model, at, fmt, output, aligned, every, until):
+def budget(model, at, fmt, output, aligned, horizontal, every, until):
     """Each error source's contribution to the navigation error, and the total.
 
     MODEL is a model file or the name of a shipped model (default: type1-paper).
@@ -132,12 +133,15 @@ def budget(model, at, fmt, output, aligned, every, until):
       errbudget budget models/type1-paper.toml --at 1h --at 4h --format csv -o budget.csv
       errbudget budget --every 1min --until 24h --format csv -o day.csv
       errbudget budget --format xlsx -o budget.xlsx
+      errbudget budget type1-3axis --horizontal --every 10min --until 24h --format csv -o cep.csv
     """
     from ..engine.budget import DEFAULT_TIMES, run_budget
     from ..render.budget import budget_columns, budget_json, render_budget
 
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = source_model = load_model(model)
+    if horizontal:
+        check_horizontal(m)
     initial = None
     if aligned:
         from ..alignment import budget_initial_condition
@@ -146,8 +150,10 @@ def budget(model, at, fmt, output, aligned, every, until):
     result = run_budget(m, times, initial_condition=initial)
     step(f"budget of {len(result.contributions)} sources at {len(times)} times")
     linear_validity_note(result)
-    emit_document(fmt, output, source_model, render=lambda f: render_budget(result, f),
-                  json_doc=lambda: budget_json(result), sheets=lambda: _split(budget_columns(result)))
+    views = (lambda f: render_budget(result, f), lambda: budget_json(result), lambda: _split(budget_columns(result)))
+    if horizontal:
+        views = horizontal_views(m, result, *views)
+    emit_document(fmt, output, source_model, render=views[0], json_doc=views[1], sheets=views[2])
 
 
 def _split(columns):

@@ -153,6 +153,41 @@ def note(message: str) -> None:
         click.echo(f"errbudget: {message}", err=True)
 
 
+#: ``--horizontal`` of ``budget`` and ``filter``.
+HORIZONTAL_OPTION = click.option(
+    "--horizontal", is_flag=True, default=False,
+    help="Three-axis models: also the horizontal error per time (known offset of the deterministic sources, "
+         "1-sigma error ellipse, orientation, CEP50, CEP95, 2DRMS of the offset Gaussian): a table after the "
+         "budget (md), a 'horizontal' object (json), a sheet (xlsx); with csv the table alone.")
+
+
+def check_horizontal(model) -> None:
+    """``--horizontal`` needs north and east outputs: refused (exit 2) before any work otherwise."""
+    from ..plant.mechanisation import outputs
+
+    names = outputs(model.mechanisation)
+    if "north" not in names or "east" not in names:
+        raise InputError(f"expected a three-axis model (north and east outputs), found {model.name!r} with "
+                         f"{', '.join(names)}", field="--horizontal")
+
+
+def horizontal_views(model, result, render, json_doc, sheets):
+    """``--horizontal``: the ``render``, ``json_doc`` and ``sheets`` of :func:`emit_document` with the horizontal
+    table of ``result`` (:func:`errbudget.engine.horizontal.horizontal_statistics`) added; CSV is the table alone
+    (a CSV has one header row)."""
+    from ..engine.horizontal import horizontal_statistics
+    from ..render.horizontal import horizontal_columns, horizontal_csv, horizontal_json, horizontal_markdown
+
+    stats = horizontal_statistics(result, model)
+
+    def text(fmt):
+        return horizontal_csv(stats) if fmt == "csv" else render(fmt).rstrip("\n") + "\n\n" + \
+            horizontal_markdown(stats)
+
+    return (text, lambda: {**json_doc(), "horizontal": horizontal_json(stats)},
+            lambda: {**sheets(), "horizontal": horizontal_columns(stats)})
+
+
 def linear_validity_note(result) -> None:
     """The one-line note on stderr naming every row and output of ``result`` (a budget or filter result) outside
     the small-angle range, with the source and the time (:func:`errbudget.engine.validity.excursions`)."""

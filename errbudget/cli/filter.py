@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import click
 
-from .common import (MODEL_ARG, check_plot, emit_document, grid_options, linear_validity_note, load_model,
-                     output_options, output_times, progress_bar)
+from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit_document, grid_options,
+                     horizontal_views, linear_validity_note, load_model, output_options, output_times, progress_bar)
 
 
 @click.command("filter")
@@ -32,8 +32,10 @@ from .common import (MODEL_ARG, check_plot, emit_document, grid_options, linear_
 @click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
               help="Three-axis models: SD of an initial velocity error on each horizontal axis, e.g. '1 m/s' "
                    "(known to the truth and the filter; see docs/kalman.md on the azimuth).")
+@HORIZONTAL_OPTION
 @grid_options
-def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_path, velocity_sd, every, until):
+def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_path, velocity_sd, horizontal, every,
+                   until):
     """The estimation error of a Kalman filter aided by position or heading fixes:
     each error source's share through the closed loop, the actual total, and what
     the filter believes.
@@ -47,6 +49,7 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
       errbudget filter --fix "nav_error 100 m every 30 min" --every 10min --until 24h
       errbudget filter type1-3axis --fix "north,east 50 m every 1 h" --design-omit "gyro bias z (polar)"
       errbudget filter --fix "nav_error 100 m every 30 min" --format json -o filter.json --plot sawtooth.png
+      errbudget filter type1-3axis --fix "north,east 50 m every 1 h" --horizontal --format csv
     """
     from ..engine.budget import DEFAULT_TIMES
     from ..filtering.run import run_filter
@@ -55,6 +58,8 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
     check_plot(plot_path, output)                  # after the model is known as an input, before any work
+    if horizontal:
+        check_horizontal(m)
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
     with progress_bar("filtering") as bar:
         result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd),
@@ -62,8 +67,10 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     linear_validity_note(result)
     if plot_path is not None:
         plot_filter(result, plot_path)
-    emit_document(fmt, output, m, render=lambda f: render_filter(result, f), json_doc=lambda: filter_json(result),
-                  sheets=lambda: filter_sheets(result))
+    views = (lambda f: render_filter(result, f), lambda: filter_json(result), lambda: filter_sheets(result))
+    if horizontal:
+        views = horizontal_views(m, result, *views)
+    emit_document(fmt, output, m, render=views[0], json_doc=views[1], sheets=views[2])
 
 
 def filter_options(command):

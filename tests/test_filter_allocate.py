@@ -168,7 +168,7 @@ def test_cli_horizontal_with_the_filter_exit_2(tmp_path):
     r = run("allocate", "type1-3axis", "--require", "horizontal CEP50 <= 1 nmi @ 1 h", "--fix",
             "north,east 50 m every 1 h")
     assert r.returncode == 2 and r.stdout == ""
-    assert "horizontal statistic is not allocated" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert "horizontal CEP50 is not allocated" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert r.stderr.startswith("errbudget: --require: ")
     # one of the model file's [[requirements]]: the message names the file and the entry (it said --require)
     path = ROOT / "models" / "type1-3axis.toml"

@@ -290,3 +290,43 @@ def test_horizontal_needs_a_three_axis_model():
     r = run("budget", "type1-paper", "--horizontal")
     assert r.returncode == 2 and r.stdout == ""
     assert "--horizontal: expected a three-axis model (north and east outputs), found 'type1-paper'" in r.stderr
+
+
+# ----------------------------------------------------------------------------- allocate --filter, horizontal
+
+
+def with_values(text, values):
+    """SHIP's text with each named source's value replaced (in its own unit)."""
+    blocks = text.split("[[sources]]")
+    out = [blocks[0]]
+    for block in blocks[1:]:
+        name = block.split('name = "')[1].split('"')[0]
+        if name in values:
+            unit = block.split('value = "')[1].split('"')[0].split(" ", 1)[1]
+            old = block.split('value = "')[1].split('"')[0]
+            block = block.replace(f'value = "{old}"', f'value = "{values[name]!r} {unit}"')
+        out.append(block)
+    return "[[sources]]".join(out)
+
+
+def test_allocate_filter_2drms_met_by_the_filter_command(ship, tmp_path):
+    r = run("allocate", ship, "--require", "horizontal 2DRMS <= 500 m @ 8 h", "--filter", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    for column in ("allocated", "alone_max"):
+        values = {s["name"]: s[column] for s in doc["sources"]}
+        if column == "alone_max":        # one source at its largest magnitude, the others at zero
+            name = "gyro drift x"
+            values = {n: (v if n == name else 0.0) for n, v in values.items()}
+        path = tmp_path / f"{column}.toml"
+        path.write_text(with_values(SHIP, values))
+        # the onboard filter stays as designed for the model as given (--design): only the truth changes
+        f = json.loads(run("filter", path, "--design", ship, "--at", "8h", "--horizontal", "--format", "json").stdout)
+        k = f["times_s"].index(28800.0)                          # before the fix at 8 h
+        assert f["horizontal"]["drms2_m"][k] == pytest.approx(500.0, rel=1e-6)
+
+
+def test_allocate_filter_refuses_a_cep():
+    r = run("allocate", "type1-3axis", "--require", "horizontal CEP50 <= 1 nmi @ 1 h", "--fix",
+            "north,east 50 m every 1 h")
+    assert r.returncode == 2 and "horizontal CEP50 is not allocated" in r.stderr and "gate --filter" in r.stderr

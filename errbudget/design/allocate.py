@@ -143,8 +143,9 @@ def _radius(model: Model, req: Requirement) -> float:
 
 
 def _kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, shares: dict) -> float:
-    """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square)."""
-    if not req.horizontal or not shares:
+    """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square, and for a
+    prediction without matrices: its contributions add in quadrature, as the filtered 2DRMS's do)."""
+    if not req.horizontal or not shares or not matrices:
         return 1.0
     from ..engine.horizontal import statistic
 

@@ -29,20 +29,27 @@ from .allocation import ParamAllocation, Prediction
 from ..errors import InputError, RequirementError
 from ..model.parameters import Model
 from ..model.fixes import model_fixes
+from ..engine.horizontal import position_radii
 from ..filtering.run import run_filter
 
 
 def refuse_horizontal(req, *, field: str = "--require") -> None:
-    """Refuse a horizontal requirement (CEP50, CEP95, 2DRMS): the filtered error is allocated per output.
+    """Refuse a horizontal CEP requirement (CEP50, CEP95) on the filtered error; 2DRMS is allocated.
+
+    2DRMS² = 4 (trace C_sources + trace C_fixes) adds the sources and the fix noise in quadrature, so
+    with c_i = 2 √(trace M_i) and the floor 2 √(trace F) the allocation's root-sum-square is exact. A CEP
+    is not a root-sum-square of its parts: the fix noise's floor under it has no such form.
 
     Raises
     ------
     RequirementError
         Naming ``field`` (``--require``, or the model file's ``requirements[i]``).
     """
-    if req.horizontal:
-        raise RequirementError("expected an output requirement (OUTPUT <= VALUE @ TIME) with the filtered "
-                               f"error; a horizontal statistic is not allocated on it, found {req.text!r}", field=field)
+    if req.horizontal and req.statistic != "2DRMS":
+        raise RequirementError("expected an output requirement (OUTPUT <= VALUE @ TIME) or horizontal 2DRMS with "
+                               f"the filtered error; a horizontal {req.statistic} is not allocated on it (the fix "
+                               "noise does not add to a CEP in quadrature; gate it with 'gate --filter'), found "
+                               f"{req.text!r}", field=field)
 
 
 @dataclass(frozen=True)
@@ -69,21 +76,31 @@ class FilterPrediction:
         fixes = model_fixes(model)
         result = run_filter(model, [req.time], fixes=fixes, design=self.design, omit=self.omit)
         k = [j for j, t in enumerate(result.times) if t == req.time][0]     # the first: before a fix there
-        o = result.output_index(req.output)
-        by_name = {c.name: float(c.rms[k, o]) for c in result.contributions}
+        if req.horizontal:       # 2DRMS: 2 √(trace of each row's north/east mean square), over the Earth radius
+            radius = model.earth.radius
+            traces = dict(zip((c.name for c in result.contributions), source_traces(result, model, k)))
+            by_name = {n: 2.0 * math.sqrt(max(t, 0.0)) / radius for n, t in traces.items()}
+            total = 2.0 * math.sqrt(max(sum(traces.values()), 0.0)) / radius
+        else:
+            o = result.output_index(req.output)
+            by_name = {c.name: float(c.rms[k, o]) for c in result.contributions}
+            total = req.sigma * float(result.total_rms[k, o])
         contributions = [by_name[s.name] for s in model.sources]
         names = {s.name for s in model.sources}
         floor = math.sqrt(sum(v**2 for n, v in by_name.items() if n not in names))
         fixes_text = "; ".join(f.text or f.label for f in fixes)
         basis = (f"the actual estimation error of the onboard filter ({self.label}; fixes: {fixes_text}), "
                  "its design fixed as given while the truth's magnitudes change")
-        return Prediction(req.sigma * float(result.total_rms[k, o]), contributions, floor=floor, basis=basis)
+        return Prediction(total, contributions, floor=floor, basis=basis)
 
     def allocate_param(self, model: Model, req, pk) -> ParamAllocation | None:
         """A fix interval's allocation (the longest interval whose sawtooth stays inside the limit up to the
         requirement time); None for every other key (the allocator's own search)."""
         if pk.section != "fixes" or pk.field != "interval":
             return None
+        if req.horizontal:
+            raise RequirementError(f"expected an output requirement for {pk.key}: the fix interval is allocated "
+                                   f"against one output's sawtooth, found {req.text!r}", field="--param")
         from ..engine.horizontal import output_radius
         from ..filtering.interval import longest_interval, peak_error
 
@@ -103,6 +120,14 @@ class FilterPrediction:
                                    req.sigma * peak)
         peak = peak_error(model, replace(fix, interval=best, start=best), **common)
         return ParamAllocation(pk.key, pk.unit, pk.unit_scale, fix.interval, best, "requirement", req.sigma * peak)
+
+
+def source_traces(result, model: Model, k: int) -> list[float]:
+    """Per row of a filter result, the trace of its north/east mean-square matrix at record ``k``, m²."""
+    idx = [result.output_index("north"), result.output_index("east")]
+    r_n, r_e = position_radii(model)
+    return [float(c.mean_square[k, idx[0], idx[0]] * r_n**2 + c.mean_square[k, idx[1], idx[1]] * r_e**2)
+            for c in result.contributions]
 
 
 def filter_prediction(model: Model, *, design: Model | None = None, omit=()) -> FilterPrediction:

@@ -330,3 +330,22 @@ def test_allocate_filter_refuses_a_cep():
     r = run("allocate", "type1-3axis", "--require", "horizontal CEP50 <= 1 nmi @ 1 h", "--fix",
             "north,east 50 m every 1 h")
     assert r.returncode == 2 and "horizontal CEP50 is not allocated" in r.stderr and "gate --filter" in r.stderr
+
+
+def test_peak_horizontal_metric_of_a_known_offset(tmp_path):
+    # the sweep metric's refinement (design/metrics.py) uses the offset too: its peak of CEP50 equals the
+    # largest |m| on an independent dense 1-s grid of the budget's north/east magnitudes
+    import numpy as np
+
+    from errbudget.design.metrics import peak
+    from errbudget.engine.budget import run_budget
+    from errbudget.model.modelfile import resolve
+
+    path = tmp_path / "det.toml"
+    path.write_text(DETERMINISTIC)
+    m = resolve(str(path))
+    got = peak(m, "horizontal", 0.0, 3 * 3600.0, statistic="CEP50")
+    t = np.arange(0.0, 3 * 3600.0 + 1, 1.0)
+    b = run_budget(m, t)
+    dense = np.hypot(b.total_rms[:, b.output_index("north")], b.total_rms[:, b.output_index("east")]) * 6.4e6
+    assert got.value == pytest.approx(dense.max(), rel=1e-9) and got.value >= dense.max() * (1 - 1e-12)

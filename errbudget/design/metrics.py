@@ -279,13 +279,17 @@ class _Local:
             from ..engine.horizontal import statistic
 
             name, idx, radii = self.horizontal
-            moment = np.zeros((2, 2))
+            moment, offset = np.zeros((2, 2)), np.zeros(2)
             for sys, x, s, what in self.states:
                 pr = sys.propagate_from(x, s, [dt], what=what)
                 mean = pr.mean[0, idx]
-                moment += np.outer(mean, mean) + pr.cov[0][np.ix_(idx, idx)]    # E[y y'] = m m' + P
+                moment += pr.cov[0][np.ix_(idx, idx)]
+                if sys.deterministic:        # a known error vector: the offset of N(m, C), as horizontal_error
+                    offset += mean
+                else:
+                    moment += np.outer(mean, mean)                  # E[y y'] = m m' + P
             moment = 0.5 * (moment + moment.T) * np.outer(radii, radii)
-            return float(statistic(name, moment))
+            return float(statistic(name, moment, offset * radii))
         total = 0.0
         for sys, x, s, what in self.states:
             pr = sys.propagate_from(x, s, [dt], what=what)

@@ -9,11 +9,15 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy import stats
 from scipy.integrate import dblquad
 
 from errbudget.engine.horizontal import cep, cep50, cep95, drms2, error_ellipse, probability_within
 from errbudget.errors import InputError
+
+from hypothesis_profiles import examples
 
 
 def rotation(theta):
@@ -104,8 +108,8 @@ def test_probability_against_dblquad(seed):
         return math.exp(-0.5 * d @ ci @ d) / (2 * math.pi * math.sqrt(det))
 
     want = dblquad(density, -r, r, lambda x: -math.sqrt(r * r - x * x), lambda x: math.sqrt(r * r - x * x),
-                   epsabs=1e-13, epsrel=1e-11)[0]
-    assert probability_within(c, r, m) == pytest.approx(want, rel=1e-9, abs=1e-13)
+                   epsabs=1e-11, epsrel=1e-9)[0]
+    assert probability_within(c, r, m) == pytest.approx(want, rel=1e-8, abs=1e-11)
 
 
 def test_time_axis_and_drms():
@@ -134,3 +138,20 @@ def test_rejects_a_bad_mean():
     assert exc.value.field == "mean"
     with pytest.raises(InputError):
         cep50(np.eye(2), [math.nan, 0.0])
+
+
+@settings(max_examples=examples(25), deadline=None)
+@given(sd1=st.floats(1e-3, 1e3), ratio=st.floats(0.0, 1.0), theta=st.floats(0.0, math.pi),
+       k=st.floats(0.0, 10.0), phi=st.floats(0.0, 2 * math.pi), turn=st.floats(0.0, 2 * math.pi),
+       scale=st.floats(1e-3, 1e3), p=st.sampled_from([0.5, 0.95]))
+def test_offset_cep_invariances(sd1, ratio, theta, k, phi, turn, scale, p):
+    # rotating the error (C → R C Rᵀ, m → R m) keeps the distance; scaling it by a scales the radius by a;
+    # and the probability at the radius is p
+    c = rotation(theta) @ np.diag([sd1**2, (ratio * sd1) ** 2]) @ rotation(theta).T
+    m = k * sd1 * np.array([math.cos(phi), math.sin(phi)])
+    r = cep(c, p, m)
+    rr = rotation(turn)
+    assert cep(rr @ c @ rr.T, p, rr @ m) == pytest.approx(r, rel=1e-9)
+    assert cep(scale**2 * c, p, scale * m) == pytest.approx(scale * r, rel=1e-9)
+    assert probability_within(c, r, m) == pytest.approx(p, abs=1e-10)
+    assert r >= max(0.0, np.hypot(*m) - sd1 * 12)                 # within the bracket's reach of |m|

@@ -5,9 +5,10 @@ A requirement ``OUTPUT <= LIMIT @ TIME[, k sigma]``
 total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.engine.budget.run_budget`,
 times the output's radius for a length limit, divided by ``TIME`` for a rate —
 does not exceed ``LIMIT``. A ``horizontal CEP50|CEP95|2DRMS`` requirement is the
-statistic of the joint north/east position error, exact from the 2×2 covariance
-summed over the sources with their cross terms
-(:func:`errbudget.engine.horizontal.horizontal_covariance`). The gate
+statistic of the joint north/east position error, exact for the offset Gaussian
+N(m, C): the deterministic sources' responses add into the known offset m, the
+random ones' 2×2 covariances with their cross terms into C
+(:func:`errbudget.engine.horizontal.horizontal_error`). The gate
 evaluates every requirement on one budget run, with the margin (limit −
 predicted) and the source that contributes the largest share of the variance
 (of the horizontal mean square, σ_N² + σ_E², for a horizontal statistic), so
@@ -41,9 +42,13 @@ from typing import Sequence
 
 import numpy as np
 
-from ..engine.budget import run_budget
-from ..engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
-from ..errors import NumericalError, RequirementError
+from ..alignment import budget_initial_condition
+from ..engine.budget import BudgetResult, Contribution, run_budget
+from ..engine.horizontal import horizontal_error, output_radius, source_covariances, statistic
+from ..engine.validity import excursion_note, excursions
+from ..errors import InputError, NumericalError, RequirementError
+from ..filtering.run import run_filter
+from ..model.fixes import model_fixes
 from ..model.parameters import Model
 
 # the [[requirements]] table and --require strings share one parser, in errbudget.model.requirements
@@ -125,6 +130,9 @@ class GateResult:
         baseline comparison checks beside the requirements).
     model_path : str or None
         The model file, when loaded from one.
+    basis : str
+        Which error was gated (:attr:`ErrorSource.basis`): the free-inertial budget, the filtered
+        or the aligned error.
     """
 
     model: str
@@ -135,6 +143,7 @@ class GateResult:
     outputs: tuple[str, ...] = ()
     total_rms: object = None
     model_path: str | None = None
+    basis: str = "free-inertial budget"
 
     @property
     def passed(self) -> bool:
@@ -145,6 +154,125 @@ class GateResult:
     def failures(self) -> tuple[RequirementCheck, ...]:
         """The requirements that fail."""
         return tuple(c for c in self.checks if not c.passed)
+
+
+#: The errors a gate can judge (:class:`ErrorSource`).
+ERROR_KINDS = ("budget", "filter", "aligned")
+
+
+@dataclass(frozen=True)
+class ErrorSource:
+    """Which of the tool's predicted errors a requirement is judged on.
+
+    Attributes
+    ----------
+    kind : {"budget", "filter", "aligned"}
+        ``budget``: the free-inertial budget (:func:`errbudget.engine.budget.run_budget`);
+        ``filter``: the actual estimation error of the onboard filter aided by fixes
+        (:func:`errbudget.filtering.run.run_filter`), just before a fix at a fix time (the top of
+        the sawtooth, as ``allocate --filter``); ``aligned``: the budget started from the alignment
+        covariance (:func:`errbudget.alignment.budget_initial_condition`, as ``budget --aligned``).
+    fixes : tuple of Fix or None
+        The filter's fixes; None takes each model's ``[[fixes]]``.
+    design : Model or None
+        The onboard filter's own model (None: the truth model).
+    omit : tuple of str
+        Sources the onboard filter does not model.
+    """
+
+    kind: str = "budget"
+    fixes: tuple | None = None
+    design: Model | None = None
+    omit: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        if self.kind not in ERROR_KINDS:
+            raise InputError(f"expected an error source in {', '.join(ERROR_KINDS)}, found {self.kind!r}",
+                             field="source")
+        if self.kind != "filter" and (self.fixes is not None or self.design is not None or self.omit):
+            raise InputError(f"fixes, a design and omitted sources belong to the filtered error, found them "
+                             f"with {self.kind!r}", field="source")
+
+    def model_fixes(self, model: Model) -> tuple:
+        """The fixes of ``model``'s filter: :attr:`fixes`, else its ``[[fixes]]``.
+
+        Raises
+        ------
+        InputError
+            When there are none.
+        """
+
+        fixes = tuple(self.fixes) if self.fixes is not None else tuple(model_fixes(model))
+        if not fixes:
+            raise InputError(f"the filtered error needs fixes: model {model.name!r} has no [[fixes]]; give "
+                             "--fix, e.g. --fix 'north,east 50 m every 1 h'", field="fixes")
+        return fixes
+
+    def basis(self, model: Model) -> str:
+        """A sentence on what was gated, for the verdict and the JSON."""
+        if self.kind == "aligned":
+            return "aligned budget (from the alignment covariance)"
+        if self.kind == "budget":
+            return "free-inertial budget"
+        fixes = "; ".join(f.text or f.label for f in self.model_fixes(model))
+        if self.design is None:
+            design = "design = truth" + (f" without {', '.join(self.omit)}" if self.omit else "")
+        else:
+            design = f"design model {self.design.path or self.design.name}" + \
+                (f" without {', '.join(self.omit)}" if self.omit else "")
+        return f"actual error of the onboard filter ({design}; fixes: {fixes})"
+
+
+def predicted_errors(model: Model, times: Sequence[float], source: ErrorSource | None = None):
+    """The per-source errors of ``model`` at exactly ``times`` from which every requirement's value is computed.
+
+    The one interface behind the gate for every error it judges: whichever ``source``, the result has the
+    shape of :class:`errbudget.engine.budget.BudgetResult` at ``times`` (rows with their RMS, output
+    mean-square matrices and, for deterministic sources, signed responses), so that :func:`predict`
+    computes a requirement's statistic the same way on each.
+
+    Parameters
+    ----------
+    model : Model
+    times : sequence of float
+        s, sorted, unique, ≥ 0.
+    source : ErrorSource, optional
+        Default: the free-inertial budget.
+
+    Returns
+    -------
+    errbudget.engine.budget.BudgetResult
+        For the filter, its rows (truth sources, then each fix series' noise) just before a fix at a fix
+        time; for ``aligned``, the budget with its ``initial misalignment`` row.
+
+    Raises
+    ------
+    InputError
+        For a filter without fixes or with a bad design (see :func:`errbudget.filtering.run.run_filter`).
+    NumericalError
+        For an unstable loop or a covariance that is not finite.
+    """
+
+    source = source or ErrorSource()
+    times = [float(t) for t in times]
+    if source.kind == "budget":
+        return run_budget(model, times)
+    if source.kind == "aligned":
+
+        aligned, initial = budget_initial_condition(model)
+        return run_budget(aligned, times, initial_condition=initial)
+
+    result = run_filter(model, times, fixes=source.model_fixes(model), design=source.design, omit=source.omit)
+    first = {}
+    for j, t in enumerate(result.times):       # the first record at a time: before a fix there
+        first.setdefault(float(t), j)
+    k = np.array([first[t] for t in times], dtype=int)
+    rows = tuple(Contribution(name=c.name, acts_on=c.acts_on, kind=c.kind, axis=c.axis, rms=c.rms[k],
+                              response=None if c.response is None else c.response[k],
+                              mean_square=None if c.mean_square is None else c.mean_square[k])
+                 for c in result.contributions)
+    return BudgetResult(model=result.model, mechanisation=result.mechanisation, times=np.asarray(times),
+                        outputs=result.outputs, radius=result.radius, contributions=rows, radii=result.radii)
 
 
 def model_requirements(model: Model) -> tuple[Requirement, ...]:
@@ -167,8 +295,8 @@ def collect_requirements(model: Model, texts: Sequence[str] = ()) -> tuple[Requi
     return reqs
 
 
-def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
-    """Evaluate ``requirements`` against the budget of ``model``.
+def evaluate(model: Model, requirements: Sequence[Requirement], *, source: ErrorSource | None = None) -> GateResult:
+    """Evaluate ``requirements`` against the predicted error of ``model`` (:func:`predicted_errors`).
 
     Parameters
     ----------
@@ -176,6 +304,8 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
         A validated model.
     requirements : sequence of Requirement
         At least one.
+    source : ErrorSource, optional
+        Which error: the free-inertial budget (default), the filtered or the aligned one.
 
     Returns
     -------
@@ -191,7 +321,8 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     NumericalError
         The gate fails closed (:func:`check_prediction`): a predicted value
         that is not finite, or exactly zero at t > 0 from a model whose sources
-        are all nonzero, is never a pass.
+        are all nonzero, is never a pass; nor is one outside the small-angle
+        range (:func:`check_linear`).
 
     Examples
     --------
@@ -212,7 +343,9 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     for r in reqs:
         r.check_outputs(names)
     times = sorted({r.time for r in reqs})
-    budget = run_budget(model, times)
+    source = source or ErrorSource()
+    budget = predicted_errors(model, times, source)
+    check_linear(budget, model)
     checks = []
     for r in reqs:
         k = times.index(r.time)
@@ -224,7 +357,8 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
                                        largest_source=top_name, largest_share=top_share))
     return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
                       checks=tuple(checks), times=tuple(times), outputs=tuple(budget.outputs),
-                      total_rms=budget.total_rms, model_path=getattr(model, "path", None))
+                      total_rms=budget.total_rms, model_path=getattr(model, "path", None),
+                      basis=source.basis(model))
 
 
 def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple[float, float, list[float]]:
@@ -254,16 +388,33 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     r, k = requirement, index
     per_time = r.time if r.rate else 1.0
     if r.horizontal:
-        cov = horizontal_covariance(budget, model)[k]          # Σ_i diag(r) M_i diag(r), m²
+        # the deterministic rows are a known offset m, the others a covariance C: N(m, C), m and m²
+        mean, cov = (a[k] for a in horizontal_error(budget, model))
         traces = [float(np.trace(c[k])) for c in source_covariances(budget, model)]
-        trace = float(np.trace(cov))
-        shares = [t / trace if trace > 0 else 0.0 for t in traces]
-        return float(statistic(r.statistic, cov)) / per_time, math.sqrt(max(trace, 0.0)), shares
+        square = float(np.trace(cov) + mean @ mean)           # E|e|² = trace C + |m|²
+        total = sum(traces)
+        shares = [t / total if total > 0 else 0.0 for t in traces]
+        return float(statistic(r.statistic, cov, mean)) / per_time, math.sqrt(max(square, 0.0)), shares
     o = budget.output_index(r.output)
     rms = float(budget.total_rms[k, o])
     scale = output_radius(model, r.output) if r.limit_is_length else 1.0
     shares = [(float(c.rms[k, o]) / rms) ** 2 if rms > 0 else 0.0 for c in budget.contributions]
     return r.sigma * rms * scale / per_time, rms, shares
+
+
+def check_linear(budget, model: Model) -> None:
+    """Refuse predictions outside the small-angle range of the linear model (:mod:`errbudget.engine.validity`).
+
+    Raises
+    ------
+    NumericalError
+        Naming every row (source, or the total), output and time outside it: such a prediction cannot be
+        trusted, so the gate neither passes nor fails it (exit 3).
+    """
+
+    found = excursions(budget)
+    if found:
+        raise NumericalError(f"gate: model {model.name!r}: " + excursion_note(found) + " (a gate never passes on it)")
 
 
 def check_prediction(model: Model, requirement: Requirement, predicted: float) -> None:

@@ -1,4 +1,4 @@
-"""Horizontal statistics of a zero-mean 2-D Gaussian error: CEP and 2DRMS.
+"""Horizontal statistics of a 2-D Gaussian error, zero-mean or with a known offset: CEP, 2DRMS, the ellipse.
 
 For a horizontal error e ~ N(0, C) with a 2×2 covariance C (north/east, m², or two
 tilt angles, rad²), with eigenvalues λ1 ≥ λ2 ≥ 0, the probability of falling
@@ -21,21 +21,41 @@ intervals [2^{−k−1}, 2^{−k}]·π/2, k = 0 … 59, plus [0, 2^{−60}·π/2
 error below 1e-14 for every shape and p ≥ 1e-10). The radius for a probability p is then found by
 Newton's method kept inside the bracket of the rank-one radius √λ1·√(χ²₁⁻¹(p)) and the
 circular one √(−2 λ1 ln(1 − p)), for all the times of a budget at once; the graded levels below
-√κ/8 (κ = λ2/λ1) are one interval, where the integrand is smooth (:func:`_levels`).
+√κ/8 (κ = λ2/λ1) are one interval, where the integrand is smooth (:func:`errbudget.engine.circle_probability.levels`).
 
 Applied to a budget (:func:`horizontal_covariance`): the 2×2 covariance of the
 north/east position error in m² is the sum over the independent sources of each
 source's north/east mean-square matrix (cross terms included,
 :attr:`errbudget.engine.budget.BudgetResult.total_mean_square`), scaled by the
 radii of :func:`position_radii`.
+
+Known offsets (:func:`horizontal_error`): a deterministic source's response is a
+known error vector, not a random one, so the horizontal error of a budget is
+e ~ N(m, C) with m the sum of the deterministic sources' north/east responses and C
+the sum of every source's covariance (a deterministic row's own mean-square less
+its mean's square). For m ≠ 0 the probability inside a circle is, in the principal
+axes of C (σ1 ≥ σ2, offset (m1, m2)) and with x = r sin θ on the major axis,
+
+    P(r) = ∫_{−π/2}^{π/2} φ((r sin θ − m1)/σ1)/σ1 · [Φ((r cos θ − |m2|)/σ2) − Φ((−r cos θ − |m2|)/σ2)] r cos θ dθ,
+
+the minor-axis strip at x integrated in closed form (Φ, the normal distribution
+function; an indicator of |m2| ≤ r cos θ for σ2 = 0). It is integrated by 10-point
+Gauss–Legendre on intervals graded geometrically towards the integrand's
+features (the ends of the ±10 σ1 range, the centre θ = asin(m1/r) and the strip
+edges θ = ±acos(|m2|/r)), :mod:`errbudget.engine.circle_probability`; the radius is the root
+of P(r) = p by the Illinois method. Limits it reproduces: m = 0, the zero-mean
+integral above; C = 0, the CEP is |m|; a circular C, the Rice distribution.
+2DRMS with an offset is 2 √(trace C + |m|²).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
+from .circle_probability import circle_radius, p_normalised, probability_in_circle, zero_mean_radius
 from ..errors import InputError
 from ..plant.kinematics import position_radii as radii_of
 
@@ -104,68 +124,132 @@ def source_covariances(budget, model) -> np.ndarray:
     return np.asarray(rows).reshape(len(rows), budget.times.size, 2, 2)
 
 
-def statistic(name: str, cov2) -> float | np.ndarray:
+def statistic(name: str, cov2, mean=None) -> float | np.ndarray:
     """The horizontal statistic ``name`` (``"CEP50"``, ``"CEP95"``, ``"2DRMS"``) of ``cov2``, m (or rad).
+
+    ``mean`` (shape (2,) or (T, 2), the known offset, same unit as the error) makes the error
+    N(mean, cov2); None is zero-mean.
 
     Raises
     ------
     InputError
-        For an unknown statistic or a bad covariance.
+        For an unknown statistic, a bad covariance or a bad mean.
     """
     funcs = {"CEP50": cep50, "CEP95": cep95, "2DRMS": drms2}
     if name not in funcs:
         raise InputError(f"expected one of {', '.join(STATISTICS)}, found {name!r}", field="statistic")
-    return funcs[name](cov2)
+    return funcs[name](cov2, mean)
+
+
+def horizontal_error(budget, model) -> tuple[np.ndarray, np.ndarray]:
+    """The known offset and the covariance of a budget's north/east position error, m and m².
+
+    The deterministic rows (those with a signed ``response``) are known error vectors: their
+    responses add into the offset m. Every row's covariance (mean square less its mean's square:
+    zero for a deterministic input, all of it for a random source) adds into C.
+
+    Returns
+    -------
+    mean : numpy.ndarray, shape (T, 2)
+        Σ over deterministic rows of diag(r) y_NE, m.
+    cov : numpy.ndarray, shape (T, 2, 2)
+        Σ over rows of diag(r) (M_NE − y_NE y_NEᵀ) diag(r), m² (symmetric, rounding-sized negatives kept).
+
+    Raises
+    ------
+    InputError
+        If the budget has no north and east outputs.
+    """
+    if "north" not in budget.outputs or "east" not in budget.outputs:
+        raise InputError(f"expected a budget with north and east outputs, found {', '.join(budget.outputs)}",
+                         field="output")
+    idx = [budget.output_index("north"), budget.output_index("east")]
+    r = np.asarray(position_radii(model))
+    mean = np.zeros((budget.times.size, 2))
+    cov = np.zeros((budget.times.size, 2, 2))
+    for c in budget.contributions:
+        if c.mean_square is None:
+            raise ValueError(f"budget row {c.name!r} carries no output mean-square matrix")
+        ms = c.mean_square[:, idx][:, :, idx]
+        if c.response is not None:
+            y = c.response[:, idx]
+            mean += y
+            ms = ms - y[:, :, None] * y[:, None, :]     # the covariance about the known response
+        cov += ms
+    cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
+    return mean * r, cov * np.outer(r, r)
 
 
 def horizontal_values(model, budget, name: str) -> np.ndarray:
-    """The horizontal statistic ``name`` (CEP50, CEP95, 2DRMS) of ``budget``'s total north/east
-    covariance (:func:`horizontal_covariance`) at each of its times, m."""
-    return np.atleast_1d(statistic(name, horizontal_covariance(budget, model)))
+    """The horizontal statistic ``name`` (CEP50, CEP95, 2DRMS) of ``budget``'s north/east error at each of
+    its times, m: the deterministic rows a known offset, the others a covariance (:func:`horizontal_error`)."""
+    mean, cov = horizontal_error(budget, model)
+    return np.atleast_1d(statistic(name, cov, mean))
 
 
-def _graded_rule(levels: int = 60, order: int = 10) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss–Legendre nodes and weights on [0, π/2], graded geometrically towards 0."""
-    x, w = np.polynomial.legendre.leggauss(order)
-    edges = 0.5 * math.pi * 2.0 ** -np.arange(levels + 1.0)
-    edges = np.append(edges, 0.0)[::-1]           # 0, 2^-60 π/2, …, π/4, π/2
-    lo, hi = edges[:-1, None], edges[1:, None]
-    nodes = 0.5 * (hi + lo) + 0.5 * (hi - lo) * x
-    weights = 0.5 * (hi - lo) * w
-    return nodes.ravel(), weights.ravel()
+@dataclass(frozen=True)
+class HorizontalStatistics:
+    """The horizontal error per time: offset, 1-σ error ellipse of the random part, CEP50/CEP95, 2DRMS.
 
-
-#: Levels of the full graded rule (:func:`_graded_rule`).
-_LEVELS = 60
-
-
-def _levels(kappa) -> np.ndarray:
-    """The levels k0 of :func:`_rule` for κ = λ2/λ1 (array or number): 2^-k0 π/2 ≤ √κ/8, at most 60.
-
-    The integrand is analytic but where ρ(ψ) = 0, at ψ ≈ ±i√κ (κ + (1 − κ) sin²ψ = 0), and bounded
-    by 2 in between: on an interval of length √κ/8 at the origin, 10-point Gauss–Legendre is exact to
-    about 8^-20 of the interval's share (its Bernstein ellipse of parameter 8 stays within 0.4 √κ),
-    so the levels below it (for a round error ellipse, 50 nodes instead of the full rule's 610) add nothing.
-    A thin ellipse (κ → 0) keeps them all.
+    Attributes
+    ----------
+    times : numpy.ndarray, shape (T,)
+        s.
+    mean_north, mean_east : numpy.ndarray, shape (T,)
+        The known offset (sum of the deterministic sources' responses), m.
+    semi_major, semi_minor : numpy.ndarray, shape (T,)
+        1-σ semi-axes of the covariance's ellipse, √λ1 ≥ √λ2, m.
+    orientation : numpy.ndarray, shape (T,)
+        Direction of the major axis, rad from north towards east, in [0, π).
+    cep50, cep95, drms2 : numpy.ndarray, shape (T,)
+        Of the offset Gaussian, m.
+    phases : tuple of str
+        Per time ``""``, ``"before"`` or ``"after"`` a fix (filter results), else empty strings.
     """
-    kappa = np.asarray(kappa, dtype=float)
-    with np.errstate(divide="ignore"):
-        k0 = np.ceil(np.log2(4.0 * math.pi / np.sqrt(np.maximum(kappa, 0.0))))
-    return np.clip(np.nan_to_num(k0, posinf=_LEVELS), 0, _LEVELS).astype(int)
+
+    times: np.ndarray
+    mean_north: np.ndarray
+    mean_east: np.ndarray
+    semi_major: np.ndarray
+    semi_minor: np.ndarray
+    orientation: np.ndarray
+    cep50: np.ndarray
+    cep95: np.ndarray
+    drms2: np.ndarray
+    phases: tuple[str, ...] = ()
 
 
-def _rule(k0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(sin²ψ, cos²ψ, weights) of the graded rule with its levels k < k0 and one 10-point interval
-    for all of [0, 2^-k0 π/2] (:func:`_levels`); ``k0 = 60`` is the full rule."""
-    rule = _RULES.get(int(k0))
-    if rule is None:
-        psi, w = _graded_rule(levels=int(k0))
-        # ψ = π/2 − φ: cos²φ = sin²ψ, to full relative precision near φ = π/2; P = (2/π) ∫₀^{π/2} … dψ
-        rule = _RULES[int(k0)] = (np.sin(psi) ** 2, np.cos(psi) ** 2, w * (2.0 / math.pi))
-    return rule
+def error_ellipse(cov2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(semi_major, semi_minor, orientation) of (T, 2, 2) north/east covariances: √λ1, √λ2 (m) and the major
+    axis' direction from north towards east, rad in [0, π) (0 for a circle).
+
+    Raises
+    ------
+    InputError
+        For a bad covariance (see :func:`probability_within`).
+    """
+    lam1, lam2, _ = _eigenvalues(cov2)
+    c = np.asarray(cov2, dtype=float).reshape(-1, 2, 2)
+    # tan 2θ = 2 C_NE / (C_NN − C_EE): the eigenvector of λ1 is (cos θ, sin θ) in (north, east)
+    theta = np.mod(0.5 * np.arctan2(2.0 * c[:, 0, 1], c[:, 0, 0] - c[:, 1, 1]), math.pi)
+    return np.sqrt(lam1), np.sqrt(lam2), theta
 
 
-_RULES: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+def horizontal_statistics(result, model) -> HorizontalStatistics:
+    """:class:`HorizontalStatistics` of a budget (or of a filter result with per-row ``mean_square``).
+
+    Raises
+    ------
+    InputError
+        If the result has no north and east outputs.
+    """
+    mean, cov = horizontal_error(result, model)
+    major, minor, theta = error_ellipse(cov)
+    phases = tuple(getattr(result, "phases", ("",) * result.times.size))
+    return HorizontalStatistics(times=np.asarray(result.times, dtype=float), mean_north=mean[:, 0],
+                                mean_east=mean[:, 1], semi_major=major, semi_minor=minor, orientation=theta,
+                                cep50=np.atleast_1d(cep50(cov, mean)), cep95=np.atleast_1d(cep95(cov, mean)),
+                                drms2=np.atleast_1d(drms2(cov, mean)), phases=phases)
 
 
 def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -205,76 +289,41 @@ def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
     return lam1, lam2, single
 
 
-def _within(x: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """P on the quadrature nodes: (2/π) ∫ (1 − exp(−x)) dψ as ``weights`` sums it, x = s²/(2ρ) at each node
-    (the last axis)."""
-    return -np.expm1(-x) @ weights
-
-
-def _p_normalised(s2: float, kappa: float) -> float:
-    """P(|e| ≤ r) for λ1 = 1, λ2 = κ and s2 = r²/λ1 (graded Gauss–Legendre, see the module docstring)."""
-    # P = (2/π) ∫₀^{π/2} (1 − exp(−s² / (2 (sin²ψ + κ cos²ψ)))) dψ
-    sin2, cos2, weights = _rule(_levels(kappa))
-    with np.errstate(divide="ignore"):
-        x = s2 / (2.0 * (sin2 + kappa * cos2))
-    return float(_within(x, weights))
-
-
-#: Covariances solved together by :func:`_cep_normalised` (a block of (rows, nodes) temporaries, a few MB).
-_CEP_BLOCK = 2048
-
-
-def _cep_normalised(kappa: np.ndarray, p: float, s_lo: float, s_hi: float) -> np.ndarray:
-    """The s = r/√λ1 with P(s², κ) = p for each κ = λ2/λ1 of ``kappa``, bracketed by [s_lo, s_hi].
-
-    All at once, a block of covariances with the same rule (:func:`_levels`) at a time: Newton's method
-    kept inside the bracket (bisection where a step would leave it), to a step of 1e-14 + 1e-13 s (a
-    scalar brentq had 1e-12 here, one covariance at a time: 12 s on the 21 600 times of a 30-hour peak's
-    grid, 1.6 s now). P increases with s, and dP/ds = (2/π) ∫ exp(−s²/(2ρ)) s/ρ dψ on the same nodes. An end
-    of the bracket that already holds p (rank one, circular) is the answer.
-    """
-    out = np.empty(kappa.shape)
-    levels = _levels(kappa)
-    for k0 in np.unique(levels):
-        sin2, cos2, weights = _rule(k0)
-        rows = np.flatnonzero(levels == k0)
-        for start in range(0, rows.size, _CEP_BLOCK):
-            block = rows[start:start + _CEP_BLOCK]
-            rho = sin2 + kappa[block, None] * cos2                   # (rows, nodes), > 0 at every node
-            with np.errstate(over="ignore"):
-                f_lo = _within((s_lo * s_lo) / (2.0 * rho), weights) - p
-                f_hi = _within((s_hi * s_hi) / (2.0 * rho), weights) - p
-            s = np.where(f_lo >= 0, s_lo, np.where(f_hi <= 0, s_hi, 0.5 * (s_lo + s_hi)))
-            lo, hi = np.full(s.shape, s_lo), np.full(s.shape, s_hi)
-            todo = np.flatnonzero((f_lo < 0) & (f_hi > 0))
-            for _ in range(200):
-                if not todo.size:
-                    break
-                si, r = s[todo], rho[todo]
-                with np.errstate(over="ignore"):
-                    x = (si * si)[:, None] / (2.0 * r)
-                f = _within(x, weights) - p
-                df = (np.exp(-x) * (si[:, None] / r)) @ weights
-                lo[todo] = np.where(f < 0, si, lo[todo])
-                hi[todo] = np.where(f > 0, si, hi[todo])
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    new = si - f / df
-                inside = (new > lo[todo]) & (new < hi[todo])
-                new = np.where(f == 0, si, np.where(inside, new, 0.5 * (lo[todo] + hi[todo])))
-                s[todo] = new
-                todo = todo[np.abs(new - si) > 1e-14 + 1e-13 * np.abs(si)]
-            out[block] = s
-    return out
-
-
 def _check_p(p) -> float:
     if isinstance(p, bool) or not isinstance(p, (int, float, np.floating)) or not 0.0 < float(p) < 1.0:
         raise InputError(f"expected a probability strictly between 0 and 1, found {p!r}", field="p")
     return float(p)
 
 
-def probability_within(cov2, radius) -> float | np.ndarray:
-    """P(|e| ≤ radius) for e ~ N(0, cov2), exactly (see the module docstring).
+def _mean(mean, n: int) -> np.ndarray | None:
+    """The offsets as an (n, 2) array, or None when there is none (None, or exactly zero everywhere)."""
+    if mean is None:
+        return None
+    try:
+        m = np.asarray(mean, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"expected a (2,) or (T, 2) array of numbers, found {mean!r}", field="mean") from None
+    if m.shape not in ((2,), (n, 2)) and not (n == 1 and m.shape == (1, 2)):
+        raise InputError(f"expected a mean of shape (2,) or ({n}, 2), found {m.shape}", field="mean")
+    if not np.all(np.isfinite(m)):
+        raise InputError("expected a finite mean, found NaN or inf", field="mean")
+    m = np.broadcast_to(m.reshape(-1, 2), (n, 2))
+    return None if not np.any(m) else m
+
+
+def _principal(cov2, mean):
+    """λ1, λ2, the offsets along the principal axes (m1, |m2|) and whether it was one covariance."""
+    lam1, lam2, single = _eigenvalues(cov2)
+    c = np.asarray(cov2, dtype=float).reshape(-1, 2, 2)
+    theta = 0.5 * np.arctan2(c[:, 0, 1] + c[:, 1, 0], c[:, 0, 0] - c[:, 1, 1])   # the major axis
+    u, v = np.cos(theta), np.sin(theta)
+    m1 = mean[:, 0] * u + mean[:, 1] * v            # m · (cos θ, sin θ)
+    m2 = -mean[:, 0] * v + mean[:, 1] * u           # m · (−sin θ, cos θ)
+    return lam1, lam2, m1, np.abs(m2), single
+
+
+def probability_within(cov2, radius, mean=None) -> float | np.ndarray:
+    """P(|e| ≤ radius) for e ~ N(mean, cov2), exactly (see the module docstring).
 
     Parameters
     ----------
@@ -282,6 +331,8 @@ def probability_within(cov2, radius) -> float | np.ndarray:
         Symmetric positive semi-definite covariance(s), m² (or rad²).
     radius : float or array_like, shape (T,)
         Circle radius, m (or rad), ≥ 0.
+    mean : array_like, shape (2,) or (T, 2), optional
+        The known offset of the error, m (or rad); None (or zero) is the zero-mean error.
 
     Returns
     -------
@@ -292,26 +343,33 @@ def probability_within(cov2, radius) -> float | np.ndarray:
     ------
     InputError
         For a covariance of the wrong shape, not finite, not symmetric or not
-        positive semi-definite (beyond rounding), or a negative radius.
+        positive semi-definite (beyond rounding), a negative radius, or a bad mean.
     """
     lam1, lam2, single = _eigenvalues(cov2)
     r = np.broadcast_to(np.asarray(radius, dtype=float), lam1.shape)
     if not np.all(np.isfinite(r)) or np.any(r < 0):
         raise InputError(f"expected finite radii >= 0, found {radius!r}", field="radius")
+    m = _mean(mean, lam1.size)
+    if m is not None:
+        lam1, lam2, m1, m2, single = _principal(cov2, m)
+        out = probability_in_circle(lam1, lam2, m1, m2, r)
+        return float(out[0]) if single else out
     out = np.empty(lam1.shape)
     for i, (l1, l2, ri) in enumerate(zip(lam1, lam2, r)):
-        out[i] = (1.0 if ri > 0 else 0.0) if l1 == 0 else _p_normalised(ri * ri / l1, l2 / l1)
+        out[i] = (1.0 if ri > 0 else 0.0) if l1 == 0 else p_normalised(ri * ri / l1, l2 / l1)
     return float(out[0]) if single else out
 
 
-def cep(cov2, p: float = 0.5) -> float | np.ndarray:
-    """Radius of the circle that holds a zero-mean 2-D Gaussian error with probability p.
+def cep(cov2, p: float = 0.5, mean=None) -> float | np.ndarray:
+    """Radius of the circle that holds a 2-D Gaussian error with probability p.
 
     Exact (not the 0.59 (σ1 + σ2) approximation): the root of P(r) = p, with P(r)
-    the integral in the module docstring, to a relative 1e-12 (:func:`_cep_normalised`).
+    the integral in the module docstring, to a relative 1e-12 (:func:`.circle_probability.zero_mean_radius`;
+    with an offset :func:`.circle_probability.circle_radius`, to a relative 1e-13 of its bracket).
     Closed forms it reproduces: for λ1 = λ2 = σ², r = σ √(−2 ln(1 − p)) (1.1774 σ
     for p = 0.5); for rank one (λ2 = 0, perfectly correlated north and east),
-    r = √λ1 √(χ²₁⁻¹(p)) = 0.67449 √(σ_N² + σ_E²) for p = 0.5; for a zero covariance, r = 0.
+    r = √λ1 √(χ²₁⁻¹(p)) = 0.67449 √(σ_N² + σ_E²) for p = 0.5; for a zero covariance, r = |mean|;
+    for λ1 = λ2 = σ² and an offset, the Rice distribution's quantile (|e|/σ ~ Rice(|m|/σ)).
 
     Parameters
     ----------
@@ -320,6 +378,8 @@ def cep(cov2, p: float = 0.5) -> float | np.ndarray:
         m² (or rad²); a leading time axis gives one radius per time.
     p : float
         Probability, 0 < p < 1.
+    mean : array_like, shape (2,) or (T, 2), optional
+        The known offset of the error, m (or rad); None (or zero) is the zero-mean error.
 
     Returns
     -------
@@ -329,7 +389,7 @@ def cep(cov2, p: float = 0.5) -> float | np.ndarray:
     Raises
     ------
     InputError
-        For a bad covariance (see :func:`probability_within`) or p outside (0, 1).
+        For a bad covariance or mean (see :func:`probability_within`) or p outside (0, 1).
 
     Examples
     --------
@@ -337,47 +397,58 @@ def cep(cov2, p: float = 0.5) -> float | np.ndarray:
     2.35482
     >>> round(cep([[1.0, 1.0], [1.0, 1.0]]), 6)   # 0.67449 √2
     0.953873
+    >>> round(cep([[0.0, 0.0], [0.0, 0.0]], mean=[3.0, 4.0]), 6)   # a known offset: |m|
+    5.0
     """
     p = _check_p(p)
     lam1, lam2, single = _eigenvalues(cov2)
+    m = _mean(mean, lam1.size)
+    if m is not None:
+        lam1, lam2, m1, m2, single = _principal(cov2, m)
+        out = circle_radius(lam1, lam2, m1, m2, p)
+        return float(out[0]) if single else out
     from scipy.special import erfinv
 
     s_lo = math.sqrt(2.0) * float(erfinv(p))        # rank one: P = erf(s/√2), s = r/√λ1
     s_hi = math.sqrt(-2.0 * math.log1p(-p))         # circular: P = 1 − exp(−s²/2)
     out = np.zeros(lam1.shape)
     some = lam1 > 0                                 # zero covariance: the error is 0
-    out[some] = _cep_normalised(lam2[some] / lam1[some], p, s_lo, s_hi) * np.sqrt(lam1[some])
+    out[some] = zero_mean_radius(lam2[some] / lam1[some], p, s_lo, s_hi) * np.sqrt(lam1[some])
     return float(out[0]) if single else out
 
 
-def cep50(cov2) -> float | np.ndarray:
+def cep50(cov2, mean=None) -> float | np.ndarray:
     """CEP for p = 0.5 (the circular error probable), m (or rad); see :func:`cep`."""
-    return cep(cov2, 0.5)
+    return cep(cov2, 0.5, mean)
 
 
-def cep95(cov2) -> float | np.ndarray:
+def cep95(cov2, mean=None) -> float | np.ndarray:
     """Radius holding 95 % of the error, m (or rad); see :func:`cep`."""
-    return cep(cov2, 0.95)
+    return cep(cov2, 0.95, mean)
 
 
-def drms2(cov2) -> float | np.ndarray:
-    """Twice the distance RMS, 2 √(trace C) = 2 √(σ_N² + σ_E²), m (or rad).
+def drms2(cov2, mean=None) -> float | np.ndarray:
+    """Twice the distance RMS, 2 √(trace C + |m|²) = 2 √(E|e|²), m (or rad).
 
     Parameters
     ----------
     cov2 : array_like, shape (2, 2) or (T, 2, 2)
         Symmetric positive semi-definite covariance(s), m² (or rad²).
+    mean : array_like, shape (2,) or (T, 2), optional
+        The known offset of the error, m (or rad); None is zero-mean.
 
     Returns
     -------
     float or numpy.ndarray, shape (T,)
-        2DRMS; its probability depends on the ellipse (0.954 to 0.982).
+        2DRMS; for a zero-mean error its probability depends on the ellipse (0.954 to 0.982).
 
     Raises
     ------
     InputError
-        For a bad covariance (see :func:`probability_within`).
+        For a bad covariance or mean (see :func:`probability_within`).
     """
     lam1, lam2, single = _eigenvalues(cov2)
-    out = 2.0 * np.sqrt(lam1 + lam2)            # trace = λ1 + λ2
+    m = _mean(mean, lam1.size)
+    offset2 = 0.0 if m is None else np.sum(m * m, axis=1)
+    out = 2.0 * np.sqrt(lam1 + lam2 + offset2)            # trace = λ1 + λ2
     return float(out[0]) if single else out

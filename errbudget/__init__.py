@@ -32,3 +32,21 @@ discretisation · :mod:`errbudget.stochastic.propagation` propagation ·
 """
 
 __version__ = "0.1.0"
+
+
+def version() -> str:
+    """The installed errbudget version: the package metadata, else :data:`__version__` (a source tree).
+
+    The one version lookup (``--version``, every JSON provenance block). ``importlib.metadata`` is
+    imported here, when asked, not at start-up (it costs some 10 ms).
+
+    >>> version() == __version__
+    True
+    """
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as metadata_version
+
+    try:
+        return metadata_version("errbudget")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree without metadata
+        return __version__

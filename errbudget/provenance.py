@@ -24,7 +24,7 @@ import json
 import math
 from dataclasses import fields
 
-from . import __version__
+from . import version
 from .alignment.model import ALIGNMENT_KEYS
 from .errors import InputError
 from .model.earth import WGS84_DERIVED
@@ -34,18 +34,6 @@ from .plant.kinematics import MOTION_KEYS
 
 #: Sections of :class:`~errbudget.model.parameters.Model` written as ``[section]`` tables, in file order.
 SECTIONS = ("earth", "pendulum", "tuning", "gyro", "platform")
-
-
-def version() -> str:
-    """The installed errbudget version (package metadata, else ``errbudget.__version__``)."""
-    from importlib.metadata import PackageNotFoundError
-    from importlib.metadata import version as _version
-
-    try:
-        return _version("errbudget")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-
-        return __version__
 
 
 def _si_unit(key) -> str:

@@ -46,9 +46,9 @@ from .errors import UnitError
 from .units_cache import (  # noqa: F401  (re-exported: the cache policy lives in units_cache)
     CACHE_ENV,
     PARSED_CACHE_SIZE,
-    _cached_registry,
-    _default_cache_dir,
-    _ParsedCache,
+    cached_registry,
+    default_cache_dir,
+    ParsedCache,
 )
 
 _EXTRA_DEFINITIONS = [
@@ -133,7 +133,7 @@ def build_registry(cache_dir: pathlib.Path | str | None = None):
     text = _definitions(pint)
     if cache_dir is not None:
         try:
-            return _cached_registry(pint, text, pathlib.Path(cache_dir))
+            return cached_registry(pint, text, pathlib.Path(cache_dir))
         except Exception:  # the cache is an optimisation only
             pass
     ureg = pint.UnitRegistry(None, cache_folder=None)
@@ -153,10 +153,10 @@ def registry():
         ``$ERRBUDGET_CACHE_DIR``; set it empty for no cache), see
         :func:`build_registry`.
     """
-    return build_registry(_default_cache_dir())
+    return build_registry(default_cache_dir())
 
 
-_PARSED = _ParsedCache()
+_PARSED = ParsedCache()
 
 
 def _rewrite_sqrt(text: str) -> str:

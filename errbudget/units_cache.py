@@ -23,7 +23,7 @@ CACHE_ENV = "ERRBUDGET_CACHE_DIR"
 
 
 
-def _default_cache_dir() -> pathlib.Path | None:
+def default_cache_dir() -> pathlib.Path | None:
     """``$ERRBUDGET_CACHE_DIR`` if set (empty: no cache), else the user cache folder of errbudget."""
     if CACHE_ENV in os.environ:
         return pathlib.Path(os.environ[CACHE_ENV]) if os.environ[CACHE_ENV] else None
@@ -39,7 +39,7 @@ _MANIFEST = "manifest.txt"
 _DEFINITIONS_FILE = "errbudget_units.txt"
 
 
-def _cached_registry(pint, text: str, cache_dir: pathlib.Path):
+def cached_registry(pint, text: str, cache_dir: pathlib.Path):
     """The registry through pint's disk cache in a folder named by pint's version and our definitions."""
     import hashlib  # with pint: only when the registry is built
 
@@ -72,7 +72,7 @@ PARSED_CACHE_SIZE = 512
 _PARSED_FORMAT = 1
 
 
-class _ParsedCache:
+class ParsedCache:
     """A disk cache of finished conversions, so that a repeat run need not import pint (0.2 s).
 
     Maps ``("parse", text, expected)`` to what :func:`parse` returns for that
@@ -124,7 +124,7 @@ class _ParsedCache:
     def _load(self) -> None:
         self.entries = {}
         try:
-            folder = _default_cache_dir()
+            folder = default_cache_dir()
             if folder is None:
                 return
             self.header = _parsed_header()

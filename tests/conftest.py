@@ -56,12 +56,12 @@ def _seed_unit_registry() -> None:
     worker; the parsed-value files are not copied, so the tests' own strings stay out of the user's cache
     and the user's out of the tests. Without a user cache, each process builds its own as before."""
 
-    from errbudget.units_cache import _MANIFEST, _default_cache_dir
+    from errbudget.units_cache import _MANIFEST, default_cache_dir
 
     target = pathlib.Path(os.environ["ERRBUDGET_CACHE_DIR"])
     saved = os.environ.pop("ERRBUDGET_CACHE_DIR")
     try:
-        user = _default_cache_dir()
+        user = default_cache_dir()
     finally:
         os.environ["ERRBUDGET_CACHE_DIR"] = saved
     try:

@@ -116,7 +116,7 @@ def test_rt_is_not_taken_inside_words():
 
 def test_definitions_cache_key_follows_the_definitions(tmp_path, monkeypatch):
     pint = units._import_pint()
-    own = units._default_cache_dir()           # this process's folder (conftest), built by its registry
+    own = units.default_cache_dir()           # this process's folder (conftest), built by its registry
     for folder in own.glob("pint-*") if own is not None else ():
         shutil.copytree(folder, tmp_path / folder.name)
     units.build_registry(tmp_path)             # reads the copy, or fills the folder where there was none

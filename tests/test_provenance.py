@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError
 from errbudget.model.modelfile import load, load_default, loads, shipped_models
-from errbudget.provenance import model_of_document, provenance, resolved_model, resolved_toml, version
+from errbudget import version
+from errbudget.provenance import model_of_document, provenance, resolved_model, resolved_toml
 
 from clihelpers import run
 from hypothesis_profiles import examples

@@ -99,6 +99,6 @@ def test_concurrent_first_runs(tmp_path):
 
 def test_empty_environment_variable_disables_the_cache(monkeypatch):
     monkeypatch.setenv(units.CACHE_ENV, "")
-    assert units._default_cache_dir() is None
+    assert units.default_cache_dir() is None
     monkeypatch.setenv(units.CACHE_ENV, "/some/where")
-    assert units._default_cache_dir() == Path("/some/where")
+    assert units.default_cache_dir() == Path("/some/where")

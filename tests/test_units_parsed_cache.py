@@ -25,7 +25,7 @@ CASES = [("0.01 deg/h", "rad/s"), (" 0.001 deg/sqrt(h)", ("rad/s**0.5",)), ("1 d
 def fresh(tmp_path, monkeypatch):
     """A process-like state: parsed cache empty, its folder tmp_path."""
     monkeypatch.setenv(units.CACHE_ENV, str(tmp_path))
-    monkeypatch.setattr(units, "_PARSED", units._ParsedCache())
+    monkeypatch.setattr(units, "_PARSED", units.ParsedCache())
     units.factor.cache_clear()
     yield tmp_path
     units.factor.cache_clear()
@@ -40,7 +40,7 @@ def test_cached_results_are_exactly_pints(fresh, monkeypatch):
     assert first == [_reference(t, e) for t, e in CASES]
     units._PARSED.save()
     (path,) = fresh.glob("parsed-*.json")
-    monkeypatch.setattr(units, "_PARSED", units._ParsedCache())
+    monkeypatch.setattr(units, "_PARSED", units.ParsedCache())
     monkeypatch.setattr(units, "_parse_text", lambda *a: pytest.fail("parsed again"))
     again = [units.parse(t, e) for t, e in CASES]
     assert again == first and all(type(v) is float and type(u) is str for v, u in again)
@@ -109,7 +109,7 @@ def test_corrupt_or_foreign_files_are_ignored(fresh, monkeypatch):
                 json.dumps({"header": good["header"], "entries": [["parse", "5 arcsec", ["rad"], "1", "rad"]]}),
                 json.dumps({"header": good["header"], "entries": [[1, 2]]})):
         path.write_text(bad)
-        monkeypatch.setattr(units, "_PARSED", units._ParsedCache())
+        monkeypatch.setattr(units, "_PARSED", units.ParsedCache())
         assert units.parse("5 arcsec", "rad") == _reference("5 arcsec", "rad")
 
 
@@ -128,7 +128,7 @@ def test_unwritable_folder_falls_back(tmp_path, monkeypatch):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     monkeypatch.setenv(units.CACHE_ENV, str(blocker / "cache"))
-    monkeypatch.setattr(units, "_PARSED", units._ParsedCache())
+    monkeypatch.setattr(units, "_PARSED", units.ParsedCache())
     assert units.parse("1 nmi", "m") == (1852.0, "m")
     units._PARSED.save()  # no exception
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from dataclasses import replace as _replace
 
 import numpy as np
 
@@ -188,8 +189,6 @@ def _single_axis_initial_condition(model):
     of the residual tilt with a random pendulum-torque bias (the three-axis
     models propagate that jointly).
     """
-    from dataclasses import replace as _replace
-
 
     if "initial misalignment" in {s.name for s in model.sources}:
         raise ModelError("a source is already called 'initial misalignment'; rename it to use --aligned",
@@ -216,7 +215,6 @@ def budget_initial_condition(model):
     ModelError
         If the model's plant has no misalignment states (a single-axis model).
     """
-
 
     if model.mechanisation in SINGLE_AXIS:
         return _single_axis_initial_condition(model), None

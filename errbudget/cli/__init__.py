@@ -19,24 +19,15 @@ import click
 from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit, emit_document, error_line, grid_options, linear_validity_note,
                      horizontal_views, load_model, note, output_help, output_options, output_times, parse_times,
                      progress_bar, set_verbosity, step, suffix_sets_format)
+from .. import version
 from ..errors import ErrbudgetError
 from ..render.output import protect, reset_protected, restore_protected
-
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("errbudget")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        from .. import __version__
-
-        return __version__
 
 
 def _print_version(ctx, value) -> None:
     """``--version``: read from the package metadata only when asked (importlib.metadata costs start-up)."""
     if value and not ctx.resilient_parsing:
-        click.echo(f"errbudget, version {_version()}")
+        click.echo(f"errbudget, version {version()}")
         ctx.exit()
 
 

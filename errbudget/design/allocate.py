@@ -376,7 +376,6 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     """
     from scipy.optimize import brentq
 
-
     _check(model, requirement)
     req = requirement
     pk = resolve_key(model, key)

@@ -219,8 +219,8 @@ def _statistic(output: str, statistic, text: str, field: str) -> str:
         raise InputError(exc.message.replace("'OUTPUT <= VALUE @ TIME'", "'OUTPUT @ TIME'"), field=field) from None
 
 
-def _output_index(model, output: str) -> int:
-
+def output_index(model, output: str) -> int:
+    """Column of ``output`` in the budget of ``model`` (-1 for ``horizontal``); InputError for an output it lacks."""
     names = outputs(model.mechanisation)
     if output == "horizontal":
         if "north" not in names or "east" not in names:
@@ -324,7 +324,7 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
         rad (a horizontal statistic: m) and s.
     """
 
-    o = _output_index(model, output)
+    o = output_index(model, output)
     grid = peak_grid(start, stop, step)
     horizontal = None
     if output == "horizontal":
@@ -422,16 +422,12 @@ def _rises_to_end(local, lo: float, hi: float, f_lo: float, f_hi: float, *, at_s
 
 def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValue:
     """The value of ``metric`` for ``model`` (total RMS, rad; a horizontal statistic, m)."""
-
-    o = _output_index(model, metric.output)
+    o = output_index(model, metric.output)
     if metric.filtered:
-        from .metrics import evaluate_filtered
-
         return evaluate_filtered(model, metric, step=step)
     if metric.kind == "peak":
         return peak(model, metric.output, metric.start, metric.stop, step=step, statistic=metric.statistic)
     if metric.output == "horizontal":
-
         budget = run_budget(model, [metric.start])
         return MetricValue(float(horizontal_values(model, budget, metric.statistic)[0]), metric.start)
     value = run_budget(model, [metric.start]).total_rms[0, o]
@@ -442,10 +438,9 @@ def window_mean(model, output: str, start: float, stop: float, *, points: int = 
     """Time average of the total RMS of ``output`` over ``[start, stop]``, rad (Simpson's rule on the engine grid)."""
     from scipy.integrate import simpson
 
-
     if output == "horizontal":
         raise InputError("expected a single output for a window mean, found 'horizontal'", field="metric")
-    o = _output_index(model, output)
+    o = output_index(model, output)
     t = np.linspace(start, stop, points)
     y = run_budget(model, t).total_rms[:, o]
     return float(simpson(y, x=t) / (stop - start))

@@ -16,7 +16,9 @@ CSV file and resumes an interrupted one.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+import pickle
 from dataclasses import dataclass
 
 from .. import units
@@ -27,7 +29,7 @@ from ..model.parameters import Model
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import POSITION_OUTPUTS
 from .cost import sweep_seconds
-from .metrics import DEFAULT_STEP, Metric, MetricValue, _output_index, distinct_names, parse_metric
+from .metrics import DEFAULT_STEP, Metric, MetricValue, output_index, distinct_names, parse_metric
 from .sweep_points import SweepJob, evaluate_chunk, is_magnitude
 
 
@@ -138,9 +140,6 @@ def prepare(model: Model, varies, metrics, *, step: float | None = None) -> Swee
     InputError
         For a bad key, value or metric, or a grid point where the model is invalid.
     """
-    import hashlib
-    import pickle
-
 
     varies = tuple(parse_vary(model, v) if isinstance(v, str) else v for v in varies)
     metrics = distinct_names(tuple(parse_metric(m) if isinstance(m, str) else m for m in metrics))
@@ -152,7 +151,7 @@ def prepare(model: Model, varies, metrics, *, step: float | None = None) -> Swee
     if len(set(keys)) != len(keys):
         raise InputError(f"each parameter may be varied once, found {keys}", field="vary")
     for m in metrics:
-        _output_index(model, m.output)
+        output_index(model, m.output)
     step = DEFAULT_STEP if step is None else float(step)
     plant = [v for v in varies if not is_magnitude(v, model)]
     magnitudes = [v for v in varies if is_magnitude(v, model)]

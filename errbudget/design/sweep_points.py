@@ -39,7 +39,7 @@ from ..model.keys import with_values
 from ..model.parameters import Model
 from ..plant.mechanisation import build_plant
 from ..stochastic.sources import augment
-from .metrics import Metric, MetricValue, _output_index, evaluate, peak_grid, refine_peak, states_at
+from .metrics import Metric, MetricValue, output_index, evaluate, peak_grid, refine_peak, states_at
 
 #: Plant responses kept per process.
 CACHE_PLANTS = 64
@@ -182,7 +182,7 @@ class PlantResponse:
         self.unit_model = model.with_sources(s if s.name in coupled else replace(s, value=1.0)
                                              for s in model.sources)
         self.metrics = tuple(metrics)
-        self._outputs = [_output_index(model, m.output) for m in self.metrics]
+        self._outputs = [output_index(model, m.output) for m in self.metrics]
         grids = [peak_grid(m.start, m.stop, step) if m.kind == "peak" else np.array([m.start]) for m in self.metrics]
         times = np.unique(np.concatenate(grids))
         budget = run_budget(self.unit_model, times)

@@ -38,10 +38,15 @@ be needed.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import logging
+import multiprocessing
 import os
 import signal
 import threading
+import uuid
+import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence
 
@@ -213,7 +218,6 @@ def _sigint_ignored(*, defer: bool = False):
 
 
 def _quiet_logs(level) -> None:
-    import logging
 
     for name in ("distributed", "distributed.client", "distributed.scheduler", "distributed.worker",
                  "distributed.nanny", "distributed.core", "distributed.comm"):
@@ -228,8 +232,6 @@ class ClusterError(ErrbudgetError):
 
 def _start(plan: Plan):
     """(client, cluster or None) for ``plan``."""
-    import logging
-    import warnings
 
     import dask
     from distributed import Client, LocalCluster
@@ -276,7 +278,6 @@ def _reach(address: str) -> None:
     OSError, TimeoutError, ValueError
         As :func:`distributed.comm.connect` does for an unreachable or malformed address.
     """
-    import asyncio
 
     from distributed.comm import connect
     from distributed.security import Security
@@ -292,7 +293,6 @@ def _local_cluster(workers: int, cls, log_level):
     """A LocalCluster of ``workers`` processes, built in a helper thread while this (main) thread ignores
     SIGINT only until every worker process has been forked (a disposition the fork copies): the workers
     never react to a Ctrl-C, and one after the forks interrupts the command even while the workers start."""
-    import multiprocessing
 
     box: dict = {}
 
@@ -328,7 +328,6 @@ def _local_cluster(workers: int, cls, log_level):
 def _close(client, cluster, *, kill: bool) -> None:
     """Close the client and the local cluster; ``kill``: without waiting for running pieces. Never raises
     (a failure to shut down must not hide the result or the interrupt)."""
-    import logging
 
     with _sigint_ignored():
         _quiet_logs(logging.CRITICAL)
@@ -345,7 +344,6 @@ def _close(client, cluster, *, kill: bool) -> None:
 
 
 def _dask_map(fn, shared, pieces, plan: Plan) -> Iterator[Any]:
-    import uuid
 
     from distributed import as_completed
 

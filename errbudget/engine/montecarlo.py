@@ -49,7 +49,7 @@ import numpy as np
 
 from ..stochastic.sources import initial_condition_system
 from .budget import DEFAULT_TIMES, InitialCondition, run_budget
-from .montecarlo_sampling import (BLOCK_RUNS, DEFAULT_BATCH_RUNS, ProgressCallback, _check_count,  # noqa: F401
+from .montecarlo_sampling import (BLOCK_RUNS, DEFAULT_BATCH_RUNS, ProgressCallback, check_count,  # noqa: F401
                                   noise_factor, sample_mean_squares)
 from ..stochastic.propagation import check_times
 from ..errors import InputError
@@ -173,7 +173,8 @@ class MonteCarloResult:
 ROUNDING_SLACK = 1e-6
 
 
-def _within(sample_rms, low_rms, high_rms, predicted_rms) -> np.ndarray:
+def within_band(sample_rms, low_rms, high_rms, predicted_rms) -> np.ndarray:
+    """Whether each sample RMS lies in its chi-square band, widened by :data:`ROUNDING_SLACK` of the largest prediction."""
     slack = ROUNDING_SLACK * np.max(predicted_rms, axis=0, initial=0.0)
     return (sample_rms >= low_rms - slack) & (sample_rms <= high_rms + slack)
 
@@ -226,7 +227,7 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
     True
     """
     t = check_times(times)
-    _check_count(runs, "runs", minimum=2)
+    check_count(runs, "runs", minimum=2)
     if not 0.0 < float(confidence) < 1.0:
         raise InputError(f"expected a confidence in (0, 1), found {confidence!r}", field="confidence")
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
@@ -264,7 +265,7 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
         low, high = low + pred_fixed, high + pred_fixed
         sample, pred, low, high = (np.sqrt(v) for v in (sample_ms, pred_random + pred_fixed, low, high))
         return MonteCarloRow(name=name, kind=kind, sample_rms=sample, predicted_rms=pred, band_low=low,
-                             band_high=high, within=_within(sample, low, high, pred))
+                             band_high=high, within=within_band(sample, low, high, pred))
 
     rows, index = [], {n: i for i, n in enumerate(random_names)}
     for n in order:

@@ -165,9 +165,9 @@ def sample_mean_squares(systems: Sequence[SourceSystem], names: Sequence[str], t
         The same for the run-by-run sum of all sources' outputs.
     """
     t = check_times(times)
-    _check_count(runs, "runs")
-    _check_count(seed, "seed", minimum=0)
-    _check_count(batch_size, "batch_size")
+    check_count(runs, "runs")
+    check_count(seed, "seed", minimum=0)
+    check_count(batch_size, "batch_size")
     if len(systems) != len(names):
         raise InputError(f"expected one name per system, found {len(names)} names for {len(systems)} systems",
                          field="names")
@@ -242,7 +242,8 @@ def _simulate_batch(sink, sims, keys, steps, seed, first, count, size, *, progre
             progress(k + 1)
 
 
-def _check_count(value, name: str, *, minimum: int = 1) -> None:
+def check_count(value, name: str, *, minimum: int = 1) -> None:
+    """Raise :class:`InputError` naming ``name`` unless ``value`` is an integer (not a bool) >= ``minimum``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise InputError(f"expected an integer >= {minimum}, found {value!r}", field=name)
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..engine.montecarlo import MonteCarloResult, MonteCarloRow, chi2_band, _within
+from ..engine.montecarlo import MonteCarloResult, MonteCarloRow, chi2_band, within_band
 from ..errors import InputError
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
@@ -108,7 +108,7 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
     low, high = chi2_band(pred**2, runs, level)
     low, high = np.sqrt(low), np.sqrt(high)
     total = MonteCarloRow(name="filter error (actual)", kind="rss", sample_rms=sample, predicted_rms=pred,
-                          band_low=low, band_high=high, within=_within(sample, low, high, pred))
+                          band_low=low, band_high=high, within=within_band(sample, low, high, pred))
     return MonteCarloResult(model=model.name, mechanisation=model.mechanisation, times=predicted.times,
                             outputs=predicted.outputs, radius=model.earth.radius, runs=runs, seed=seed,
                             confidence=float(confidence), comparisons=comparisons, rows=(), total=total)

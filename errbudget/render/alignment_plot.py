@@ -33,7 +33,6 @@ def plot_alignment(result, path) -> None:
     """
     from matplotlib.figure import Figure
 
-
     fmt = plot_format(path)
     arcsec = units.factor("rad", "arcsec")
     k, c = result.kalman, result.classical

@@ -16,6 +16,7 @@ zip entries carry a fixed date, so the same result gives the same file.
 
 from __future__ import annotations
 
+import datetime
 import io
 import math
 import numbers
@@ -131,8 +132,6 @@ def xlsx_bytes(sheets: Mapping[str, Sequence[Column]], provenance: Mapping | Non
     from openpyxl import Workbook
     from openpyxl.styles import Font
     from openpyxl.utils import get_column_letter
-
-    import datetime
 
     wb = Workbook()
     wb.remove(wb.active)

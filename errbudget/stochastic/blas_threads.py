@@ -40,7 +40,6 @@ class single_thread:
         return False
 
 
-_single_thread = single_thread
 _CONTROLLER: list = []
 
 

@@ -81,7 +81,7 @@ from ..errors import InputError, NumericalError
 from ..plant.lti import unstable_pole
 from .discretize import Discretizer, discretize
 from .psd import PSD_ROUNDING_FACTOR, check_psd, psd_factor, psd_tolerance  # noqa: F401  (re-exported)
-from .blas_threads import _single_thread, single_thread  # noqa: F401  (re-exported)
+from .blas_threads import single_thread  # noqa: F401  (re-exported)
 
 #: Cached discretisations (system, dt) kept at most.
 CACHE_SIZE = 512
@@ -300,7 +300,7 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
     steps: dict[float, DiscreteStep] = {}
     runs = _uniform_runs(dts, n) if noisy else {}
     k = 0
-    with _single_thread(t.size):
+    with single_thread(t.size):
         while k < t.size:
             dt = float(dts[k])
             if k in runs:                            # a long run of equal steps: sums of squared responses
@@ -394,7 +394,7 @@ def propagate_uniform(f, w, h, z, t, dts, what: str) -> Propagation:
     r = lq.shape[1]
     states = np.zeros((t.size, n, c + r))
     y = None
-    with _single_thread(t.size):
+    with single_thread(t.size):
         for k, moving in enumerate(live.tolist()):
             if not moving:                       # t = 0: [x0, S0], no noise yet
                 states[k, :, :c] = z
@@ -470,7 +470,7 @@ def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarra
     dts = np.diff(t, prepend=0.0)
     phis = {dt: discrete_step(f, zero, dt, what=what).phi for dt in sorted(set(dts[dts > 0].tolist()))}
     states = np.empty((t.size, n, z.shape[1]))
-    with _single_thread(t.size):
+    with single_thread(t.size):
         for k, dt in enumerate(dts.tolist()):
             if dt > 0:
                 z = phis[dt] @ z                  # x_{k+1} = Phi x_k

@@ -17,8 +17,8 @@ import traceback
 import click
 
 from .cli_ci import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, load_model, note,
-                     output_help, output_options, output_times, parse_times, progress_bar, set_verbosity, step,
-                     suffix_sets_format)
+                     note_model, output_help, output_options, output_times, parse_times, progress_bar, set_verbosity, step,
+                     suffix_sets_format, verbosity_options)
 from .errors import ErrbudgetError
 from .render.output import protect, reset_protected, restore_protected
 
@@ -68,7 +68,7 @@ class ErrbudgetGroup(click.Group):
             module, attribute = self.lazy_commands[name].split(":")
             command = getattr(importlib.import_module(module), attribute)
             self.add_command(command, name)
-        return command
+        return verbosity_options(command) if command is not None else None
 
     def invoke(self, ctx):
 
@@ -143,6 +143,8 @@ def budget(model, at, fmt, output, aligned, every, until):
         from .alignment import budget_initial_condition
 
         m, initial = budget_initial_condition(m)
+    else:
+        note_model(m)
     result = run_budget(m, times, initial_condition=initial)
     step(f"budget of {len(result.contributions)} sources at {len(times)} times")
     emit_document(fmt, output, source_model, render=lambda f: render_budget(result, f),

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import click
 
-from .cli_ci import (MODEL_ARG, emit, emit_document, load_model, note, output_help, output_options, parse_times,
+from .cli_ci import (MODEL_ARG, emit, emit_document, load_model, note, note_model, output_help, output_options, parse_times,
                      progress_bar, step, suffix_sets_format)
 from .model.requirements import parse_requirement
 
@@ -120,6 +120,7 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
 
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
+    note_model(m)
     if not reqs:
         reqs = model_requirements(m)
         if not reqs:
@@ -272,6 +273,7 @@ def plot(model, output, until, log, require, no_requirements):
         raise click.UsageError("--no-requirements and --require contradict each other: give one")
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
+    note_model(m)
     if not reqs and not no_requirements:
         reqs = model_requirements(m)
     plot_model(m, output, until=until_s[0], log=log, requirements=reqs)

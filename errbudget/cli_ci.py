@@ -99,6 +99,16 @@ def load_model(model: str | None):
     return m
 
 
+def note_model(m) -> None:
+    """The note on a single-axis model's unused ``earth.latitude``
+    (:func:`errbudget.model.modelfile.unused_latitude`), one line on stderr; quiet with ``-q``."""
+    from .model.modelfile import unused_latitude
+
+    text = unused_latitude(m)
+    if text:
+        note(f"{m.name}: note: {text}")
+
+
 def error_line(exc: BaseException) -> str:
     """The one-line message of an errbudget error (as printed after ``errbudget: ``)."""
     return exc.one_line() if hasattr(exc, "one_line") else " ".join(str(exc).split())
@@ -140,6 +150,29 @@ def set_verbosity(quiet: bool, verbose: bool) -> None:
         raise click.UsageError("--quiet and --verbose exclude each other")
     _VERBOSITY.set(-1 if quiet else 1 if verbose else 0)
     _START.set(time.perf_counter())
+
+
+def _verbosity_after_command(ctx, param, value) -> None:
+    """``-q``/``-v`` given after the command (``errbudget budget -q``): the same as before it."""
+    if not value or ctx.resilient_parsing:
+        return
+    wanted = -1 if param.name == "quiet" else 1
+    if _VERBOSITY.get() == -wanted:
+        raise click.UsageError("--quiet and --verbose exclude each other")
+    _VERBOSITY.set(wanted)
+
+
+def verbosity_options(command: click.Command) -> click.Command:
+    """Give ``command`` the group's ``-q/--quiet`` and ``-v/--verbose`` too, so that they may follow the
+    command name (``errbudget budget --verbose``) as well as precede it. Idempotent."""
+    names = {opt for p in command.params for opt in getattr(p, "opts", ())}
+    for short, long, name, text in (("-q", "--quiet", "quiet", "No progress bars and no notes on stderr."),
+                                    ("-v", "--verbose", "verbose", "Steps and their timing on stderr.")):
+        if short not in names and long not in names:
+            command.params.append(click.Option([short, long, name], is_flag=True, default=False,
+                                               expose_value=False, show_default=False, callback=_verbosity_after_command,
+                                               help=f"{text} May also precede the command."))
+    return command
 
 
 def quiet() -> bool:

@@ -11,7 +11,7 @@ import os
 
 import click
 
-from .cli_ci import emit, error_line, load_model, output_help, suffix_sets_format
+from .cli_ci import emit, error_line, load_model, note_model, output_help, suffix_sets_format
 from .errors import ErrbudgetError, InputError, RequirementError
 from .render.output import protect
 
@@ -76,6 +76,7 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
         for arg in names:
             name = arg or "type1-paper"
             m = load_model(arg)
+            note_model(m)
             name = m.name
             if m.name in seen:
                 raise InputError(f"model {m.name!r} is given twice ({seen[m.name]} and {arg}); each model once",

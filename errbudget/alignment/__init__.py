@@ -120,6 +120,35 @@ def run_alignment(model, *, method: str = "all", duration: float | None = None,
     return AlignmentResult(method, cfg, kal, cla, coarse, t_k, speed, sim)
 
 
+def missing_values(result: AlignmentResult) -> dict[str, str]:
+    """Why a figure of ``result`` has no value: ``{"settling": …, "kalman_time": …, "speedup": …}``,
+    each key only where that figure is nan, its value one clause saying why.
+
+    The settling time is the last time the classical azimuth SD is above 1.1 times its bias-limited
+    steady SD; with no bias source that limit is 0, which a white drift's or the initial azimuth's SD
+    never comes within 10 % of. The Kalman time is its first time within 1.1 times that limit, and the
+    speed-up the ratio of the two.
+    """
+    c = result.classical
+    if not c.stable:
+        settle = "none: the classical loop is unstable, it has no steady state"
+    elif not math.isfinite(c.steady_sd_rad[2]) or c.steady_sd_rad[2] == 0:
+        settle = "none: no bias source sets an azimuth limit (its bias-limited SD is 0)"
+    elif not math.isfinite(c.settling_time_s):
+        settle = (f"none: the azimuth SD is not within 10 % of its limit by "
+                  f"{float(c.long_times_s[-1]) if len(c.long_times_s) else result.config.duration:g} s")
+    else:
+        settle = ""
+    kal = ""
+    if not math.isfinite(result.kalman_time_to_classical_limit_s):
+        kal = settle or (f"none: the Kalman azimuth SD stays above 1.1 times the classical limit up to "
+                         f"{result.config.duration:g} s")
+    out = {"settling": settle, "kalman_time": kal}
+    if not math.isfinite(result.speedup):
+        out["speedup"] = settle or kal or "none: the Kalman filter reaches the limit at once (time 0)"
+    return {k: v for k, v in out.items() if v}
+
+
 def _num(x: float):
     return None if not math.isfinite(x) else float(x)
 

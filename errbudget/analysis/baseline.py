@@ -37,10 +37,15 @@ _TOLERANCE = re.compile(r"^\s*(?P<number>[+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)
 def parse_tolerance(text, *, field: str = "--tolerance") -> float:
     """``"5%"`` → 0.05, ``"0.05"`` → 0.05: a relative growth allowed, >= 0.
 
+    The one tolerance policy of ``gate --baseline`` and ``diff``. A bare number above 1
+    (``"5"``) is refused: it would allow a growth of 500 %, and is almost surely meant as
+    a percentage. ``"1"`` (100 %) and any percentage (``"150%"``) stay allowed.
+
     Raises
     ------
     InputError
-        If the text is not a non-negative number, optionally followed by ``%``.
+        If the text is not a non-negative number, optionally followed by ``%``, or is a
+        bare number above 1.
 
     Examples
     --------
@@ -54,6 +59,10 @@ def parse_tolerance(text, *, field: str = "--tolerance") -> float:
         if not m:
             raise InputError(f"expected a relative tolerance such as '5%' or '0.05', found {text!r}", field=field)
         value = float(m["number"]) / (100.0 if m["percent"] else 1.0)
+        if not m["percent"] and value > 1:
+            raise InputError(f"a bare {m['number']} would allow a growth of {value * 100:g} %, which is almost surely "
+                             f"not meant: give a percentage or a fraction, e.g. '{m['number']}%' or "
+                             f"'{value / 100:g}', found {text!r}", field=field)
     if not (math.isfinite(value) and value >= 0):
         raise InputError(f"expected a tolerance >= 0, found {text!r}", field=field)
     return value

@@ -15,35 +15,12 @@ import math
 from dataclasses import dataclass
 
 from ..errors import InputError
+from .baseline import parse_tolerance  # noqa: F401 - one tolerance policy for diff and gate --baseline
 
 #: Default tolerance of ``errbudget diff``: a total may grow by 5 %.
 DEFAULT_TOLERANCE = 0.05
 #: Name of the total's rows (as in the budget CSV).
 TOTAL = "total"
-
-
-def parse_tolerance(text, *, field: str = "tolerance") -> float:
-    """``"5%"`` → 0.05, ``"0.05"`` → 0.05; a fraction >= 0.
-
-    Raises
-    ------
-    InputError
-        For anything but a finite number >= 0, optionally followed by ``%``.
-
-    Examples
-    --------
-    >>> parse_tolerance("5%"), parse_tolerance("0.1"), parse_tolerance("0 %")
-    (0.05, 0.1, 0.0)
-    """
-    raw = str(text).strip()
-    percent = raw.endswith("%")
-    try:
-        value = float(raw.removesuffix("%").strip())
-    except ValueError:
-        value = float("nan")
-    if not (math.isfinite(value) and value >= 0):
-        raise InputError(f"expected a fraction >= 0 or a percentage, e.g. 5% or 0.05, found {text!r}", field=field)
-    return value / 100.0 if percent else value
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURC
 __all__ = ["DEFAULT_MODEL", "MAX_FILE_SIZE", "MAX_HEIGHT", "MAX_LATITUDE", "MAX_SPEED_FRACTION", "SCHEMA",
            "SOURCE_KEYS", "SOURCE_LIMITS", "SOURCE_REFERENCE_TIME", "SECTION_PARSERS", "Key", "check_model",
            "check_ranges", "check_source_value", "check_tunable", "check_value", "defaults", "from_dict", "load", "load_default",
-           "loads", "notes", "read_text", "resolve", "shipped_models", "source_limit", "source_units",
+           "loads", "notes", "unused_latitude", "read_text", "resolve", "shipped_models", "source_limit", "source_units",
            "source_value"]
 
 
@@ -282,6 +282,7 @@ def _from_dict(raw: dict, source: str) -> Model:
         gyro=gyro,
         platform=Platform(**sections["platform"]),
         path=source,
+        stated=frozenset(f"{sec}.{key}" for sec in SCHEMA for key in (raw.get(sec) or {})),
     )
     if not abs(model.tuning.mistuning) < 1:
         raise ModelError(f"expected |mistuning| < 1 (a departure from Schuler tuning, A = K(1 - delta)), "
@@ -388,6 +389,18 @@ def notes(model: Model) -> tuple[str, ...]:
     return ()
 
 
+def unused_latitude(model: Model) -> str | None:
+    """The note of ``budget``, ``gate`` and ``allocate`` on a single-axis model whose file states
+    ``earth.latitude`` but has no ``[alignment]`` section: nothing it runs uses that latitude (the
+    report's single-axis loops are one horizontal channel on a non-rotating Earth; latitude and Earth
+    rate enter only the three-axis plant and the alignment). None otherwise (see :func:`notes`)."""
+    if (model.mechanisation in ("type1", "type2") and model.earth.model != "wgs84"
+            and "earth.latitude" in model.stated and "alignment" not in model.extra):
+        return ("single-axis model: earth.latitude is not used (the single-axis loops have no Earth rate "
+                "and no latitude; a three-axis mechanisation or an [alignment] section uses it)")
+    return None
+
+
 def loads(text: str, *, source: str = "<string>", sha256: str | None = None) -> Model:
     """Parse a model from TOML text (``source`` names it in error messages).
 
@@ -445,10 +458,20 @@ def load_default() -> Model:
 
 
 def resolve(name_or_path: str | None) -> Model:
-    """Load a model given a path, the name of a shipped model, or None (the default)."""
+    """Load a model given a path, the name of a shipped model, or None (the default).
+
+    Raises
+    ------
+    InputError
+        For a name that is neither a file nor a shipped model (the message lists the shipped names), or
+        a file that is not a valid model.
+    """
     if name_or_path is None:
         return load_default()
     p = pathlib.Path(name_or_path)
     if not p.exists() and name_or_path in shipped_models():
         return load(shipped_models()[name_or_path])
+    if not p.exists() and not p.is_symlink():
+        raise InputError(f"cannot read the model file (No such file or directory) and it is not a shipped "
+                         f"model: expected a file or one of {', '.join(sorted(shipped_models()))}", source=name_or_path)
     return load(p)

@@ -159,6 +159,7 @@ class Model:
     ``extra`` holds sections owned by other modules (``alignment``,
     ``requirements``, ``course`` …) as already-parsed objects. ``sha256`` is the
     SHA-256 (hex) of the model file's bytes as read ("" for a model built in code).
+    ``stated`` holds the ``"section.key"`` names the model file gives (the others are defaults).
     """
 
     name: str
@@ -173,6 +174,7 @@ class Model:
     path: str = "<model>"
     extra: dict[str, Any] = field(default_factory=dict)
     sha256: str = ""
+    stated: frozenset[str] = frozenset()
 
     @property
     def kmr(self) -> float:

@@ -17,7 +17,7 @@ def _f(x: float, unit: float = ARCSEC) -> str:
 
 def render_alignment(result, fmt: str) -> str:
     """``fmt`` is ``md``, ``csv`` or ``json``; see :func:`errbudget.alignment.alignment_json`."""
-    from ..alignment import alignment_json
+    from ..alignment import alignment_json, missing_values
 
     if fmt == "json":
         return json.dumps(alignment_json(result), indent=1, allow_nan=False) + "\n"
@@ -32,6 +32,13 @@ def render_alignment(result, fmt: str) -> str:
     if fmt != "md":
         raise ValueError(f"render_alignment: expected fmt md, csv or json, found {fmt!r}")
     cfg = result.config
+    why = missing_values(result)
+    settling = why.get("settling") or f"{_f(c.settling_time_s, 1.0)} s"
+    reached = "none" if "kalman_time" in why else f"{_f(result.kalman_time_to_classical_limit_s, 1.0)} s"
+    if "speedup" in why:
+        speedup = f"no speed-up over the classical loop: {why['speedup'].removeprefix('none: ')}"
+    else:
+        speedup = f"speed-up over the classical loop: {_f(result.speedup, 1.0)}x"
     out = [f"# Alignment ({result.method})", "",
            f"duration {cfg.duration:g} s, pick-off every {cfg.measurement_interval:g} s, "
            + (f"S_z = {cfg.gyrocompass_coupling:g} (z drive, type 2)" if c.drive == "z" else
@@ -50,7 +57,7 @@ def render_alignment(result, fmt: str) -> str:
             out.append(f"| {r.name} | " + " | ".join(_f(v) for v in r.steady_rad + r.sd_at_duration_rad) + " |")
         out.append("| **bias-limited SD** | " + " | ".join(_f(v) for v in c.steady_sd_rad) + " | | | |")
         out += ["", f"- azimuth error per m/s northward: {_f(c.azimuth_per_north_velocity)} arcsec/(m/s)",
-                f"- settling (azimuth SD within 10 % of its limit): {_f(c.settling_time_s, 1.0)} s"]
+                f"- settling (azimuth SD within 10 % of its limit): {settling}"]
     out += ["", "## Kalman fine alignment", "", "| time [s] | tilt_x SD [arcsec] | tilt_y SD [arcsec] | "
             "azimuth SD [arcsec] |", "|---|---|---|---|"]
     n = len(k.times_s)
@@ -59,8 +66,7 @@ def render_alignment(result, fmt: str) -> str:
     out += ["", "| | tilt_x | tilt_y | azimuth |", "|---|---|---|---|",
             "| bias limit [arcsec] | " + " | ".join(_f(v) for v in k.limit_sd_rad) + " |",
             "| classical steady [arcsec] | " + " | ".join(_f(v) for v in c.steady_sd_rad) + " |", "",
-            f"- Kalman reaches the classical azimuth limit (+10 %) at {_f(result.kalman_time_to_classical_limit_s, 1.0)} s; "
-            f"speed-up over the classical loop: {_f(result.speedup, 1.0)}x"]
+            f"- Kalman reaches the classical azimuth limit (+10 %) at {reached}; {speedup}"]
     if result.simulation is not None:
         s = result.simulation
         err = s.truth[-1, :3] - s.estimate[-1, :3]

@@ -1,0 +1,128 @@
+"""Issue 28, "what a navigation engineer trips on": messages, options and tables, each on a model written
+here (not a shipped one), checked through the command line."""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+
+import pytest
+
+from clihelpers import run
+from modelhelpers import model_text
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SHIPPED = sorted(p.stem for p in (ROOT / "models").glob("*.toml"))
+
+#: A 52 deg type-1 platform with one random-constant drift and a white drift (a new user's model).
+PLATFORM52 = model_text(
+    "type1", name="platform52",
+    sources=[{"name": "drift", "acts_on": "float_torque", "kind": "random_constant", "value": "0.01 deg/h"},
+             {"name": "noise", "acts_on": "float_torque", "kind": "white", "value": "0.002 deg/sqrt(h)"}],
+    earth={"latitude": "52 deg"})
+
+#: The same platform with an [alignment] section and only a white drift: no bias sets a limit.
+NOBIAS = model_text(
+    "type1", name="nobias",
+    sources=[{"name": "noise", "acts_on": "float_torque", "kind": "white", "value": "0.001 deg/sqrt(h)"}],
+    earth={"latitude": "52 deg"},
+    alignment={"duration": "10 min", "measurement_interval": "2 s", "initial_tilt_sd": "1 deg",
+               "initial_azimuth_sd": "5 deg", "gyrocompass_coupling": 30, "damping_time_constant": "1500 s"})
+
+
+@pytest.fixture
+def platform(tmp_path):
+    path = tmp_path / "platform52.toml"
+    path.write_text(PLATFORM52)
+    return path
+
+
+def budget_json(tmp_path, model, name, *extra):
+    out = tmp_path / name
+    r = run("-q", "budget", model, "--at", "1h,2h", "--format", "json", "-o", out, *extra)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+# ----------------------------------------------------------------------------- --tolerance 5
+
+
+def test_diff_bare_tolerance_above_one_is_refused(tmp_path, platform):
+    old = budget_json(tmp_path, platform, "old.json")
+    r = run("diff", old, old, "--tolerance", "5")
+    assert r.returncode == 2 and r.stdout == ""
+    assert "--tolerance" in r.stderr and "'5%'" in r.stderr and "'0.05'" in r.stderr
+    # 1 (100 %) and a percentage above 100 stay allowed
+    assert run("diff", old, old, "--tolerance", "1").returncode == 0
+    assert run("diff", old, old, "--tolerance", "150%").returncode == 0
+
+
+def test_gate_bare_tolerance_above_one_is_refused(tmp_path, platform):
+    baseline = tmp_path / "b.json"
+    req = ("--require", "nav_error <= 10 nmi @ 2 h")
+    assert run("-q", "gate", platform, *req, "--format", "json", "-o", baseline).returncode == 0
+    r = run("gate", platform, *req, "--baseline", baseline, "--tolerance", "5")
+    assert r.returncode == 2 and "'5%'" in r.stderr and "'0.05'" in r.stderr
+    assert run("-q", "gate", platform, *req, "--baseline", baseline, "--tolerance", "0.05").returncode == 0
+
+
+# ----------------------------------------------------------------------------- global flags after the command
+
+
+def test_quiet_and_verbose_after_the_command(platform):
+    loud = run("budget", platform, "--at", "1h")
+    assert loud.returncode == 0 and "earth.latitude" in loud.stderr        # the note, see below
+    quiet = run("budget", platform, "--at", "1h", "-q")
+    assert quiet.returncode == 0 and quiet.stderr == "" and quiet.stdout == loud.stdout
+    verbose = run("budget", "--verbose", platform, "--at", "1h")
+    assert verbose.returncode == 0 and "loaded model 'platform52'" in verbose.stderr
+    assert verbose.stdout == loud.stdout
+    both = run("budget", platform, "-q", "--verbose")
+    assert both.returncode == 2 and "exclude each other" in both.stderr
+    # before the command as ever
+    assert run("-q", "budget", platform, "--at", "1h").stderr == ""
+
+
+# ----------------------------------------------------------------------------- unknown model
+
+
+def test_unknown_model_lists_the_shipped_names():
+    r = run("budget", "nosuchmodel")
+    assert r.returncode == 2 and "nosuchmodel" in r.stderr
+    assert len(SHIPPED) == 5 and all(name in r.stderr for name in SHIPPED)
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+# ----------------------------------------------------------------------------- latitude of a single-axis model
+
+
+@pytest.mark.parametrize("command", [("budget", "--at", "1h"),
+                                     ("gate", "--require", "nav_error <= 10 nmi @ 1 h"),
+                                     ("allocate", "--require", "nav_error <= 1 nmi @ 1 h")])
+def test_single_axis_latitude_note(platform, command):
+    r = run(command[0], platform, *command[1:])
+    assert r.returncode == 0, r.stderr
+    notes = [line for line in r.stderr.splitlines() if "earth.latitude" in line]
+    assert len(notes) == 1 and "single-axis" in notes[0] and notes[0].startswith("errbudget: ")
+    assert "earth.latitude" not in run("-q", command[0], platform, *command[1:]).stderr
+
+
+def test_three_axis_has_no_latitude_note():
+    r = run("budget", "type1-3axis", "--at", "1h")
+    assert r.returncode == 0 and "latitude" not in r.stderr
+
+
+# ----------------------------------------------------------------------------- align's n/a
+
+
+def test_align_says_why_there_is_no_settling_time(tmp_path):
+    path = tmp_path / "nobias.toml"
+    path.write_text(NOBIAS)
+    r = run("align", path, "--method", "classical")
+    assert r.returncode == 0, r.stderr
+    assert "n/a s" not in r.stdout and "n/ax" not in r.stdout
+    settle = next(line for line in r.stdout.splitlines() if line.startswith("- settling"))
+    assert "none: no bias source" in settle
+    speed = next(line for line in r.stdout.splitlines() if "speed-up" in line)
+    assert "at none; no speed-up over the classical loop: no bias source sets an azimuth limit" in speed

@@ -3,8 +3,6 @@ here (not a shipped one), checked through the command line."""
 
 from __future__ import annotations
 
-import json
-import math
 import pathlib
 
 import pytest

@@ -163,13 +163,21 @@ def _split(columns):
 def validate(model):
     """Check a model file and say what is wrong (exit 2) or that it is valid (exit 0).
 
+    Every independent mistake of the file is reported at once, each on its own line.
+
     \b
     Example:
       errbudget validate models/type1-paper.toml
     """
+    from .errors import InputError, error_lines
     from .model.modelfile import notes
 
-    m = load_model(model)
+    try:
+        m = load_model(model)
+    except InputError as exc:           # every independent mistake of the file, one line each
+        for line in error_lines(exc):
+            click.echo(f"errbudget: {line}", err=True)
+        raise click.exceptions.Exit(exc.exit_code) from None
     click.echo(f"{model}: valid {m.mechanisation} model {m.name!r} with {len(m.sources)} sources", err=True)
     for text in notes(m):
         note(f"{model}: note: {text}")

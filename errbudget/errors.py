@@ -67,6 +67,40 @@ class RequirementError(InputError):
     """A requirement string that cannot be parsed or does not fit the model."""
 
 
+class ModelErrors(ModelError):
+    """Several independent mistakes of one model file, each an :class:`InputError` of its own.
+
+    Its message, field and :meth:`one_line` are the first error's, followed by how many more
+    there are; :meth:`lines` gives every error's own line (``errbudget validate`` prints them all).
+    """
+
+    def __init__(self, errors, *, source: str | None = None):
+        self.errors = tuple(e.with_source(source) if source else e for e in errors)
+        first = self.errors[0]
+        super().__init__(first.message, source=first.source, field=first.field)
+
+    def one_line(self) -> str:
+        """The first error's line and how many more there are."""
+        more = len(getattr(self, "errors", ())) - 1
+        line = super().one_line()
+        return f"{line} (and {more} more: errbudget validate lists them)" if more > 0 else line
+
+    def lines(self) -> tuple[str, ...]:
+        """Every error's own line."""
+        return tuple(e.one_line() for e in self.errors)
+
+    def with_source(self, source: str) -> "ModelErrors":
+        """A copy with every error attributed to ``source``."""
+        return ModelErrors(self.errors, source=source)
+
+
+def error_lines(exc: BaseException) -> tuple[str, ...]:
+    """The lines of an error: one per independent mistake (:class:`ModelErrors`), else its one line."""
+    if isinstance(exc, ModelErrors):
+        return exc.lines()
+    return (exc.one_line() if isinstance(exc, InputError) else " ".join(str(exc).split()),)
+
+
 class NumericalError(ErrbudgetError):
     """A numerical failure: the result would be wrong, so none is given."""
 

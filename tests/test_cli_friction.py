@@ -124,3 +124,62 @@ def test_align_says_why_there_is_no_settling_time(tmp_path):
     assert "none: no bias source" in settle
     speed = next(line for line in r.stdout.splitlines() if "speed-up" in line)
     assert "at none; no speed-up over the classical loop: no bias source sets an azimuth limit" in speed
+
+
+# ----------------------------------------------------------------------------- validate: every error at once
+
+#: Six independent mistakes: an unknown top-level key, a pendulum mass in seconds, a mistuning of 2, a
+#: source with an unknown kind, one with a drift in hertz, and a requirement on an unknown output.
+BROKEN = """name = "broken"
+mechanisation = "type1"
+colour = "blue"
+[pendulum]
+mass = "3 s"
+[tuning]
+mistuning = 2
+[[sources]]
+name = "a"
+acts_on = "float_torque"
+kind = "wobbly"
+value = "0.01 deg/h"
+[[sources]]
+name = "b"
+acts_on = "float_torque"
+kind = "random_constant"
+value = "1 Hz"
+[[sources]]
+name = "c"
+acts_on = "float_torque"
+kind = "random_constant"
+value = "0.01 deg/h"
+[[requirements]]
+output = "altitude"
+limit = "1 nmi"
+time = "1 h"
+"""
+
+
+def test_validate_reports_every_independent_error(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text(BROKEN)
+    r = run("validate", path)
+    assert r.returncode == 2 and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    fields = ["colour", "pendulum.mass", "tuning.mistuning", "sources.a.kind", "sources.b.value", "requirements"]
+    assert len(lines) == len(fields), r.stderr
+    for line, field in zip(lines, fields):
+        assert line.startswith(f"errbudget: {path}: {field}"), (line, field)
+    # each line is the message that file would give with only that mistake
+    for line, field in zip(lines, fields):
+        assert line.count("errbudget:") == 1
+    # another command names the first and says that validate lists them all
+    b = run("budget", path)
+    assert b.returncode == 2 and len(b.stderr.strip().splitlines()) == 1
+    assert b.stderr.startswith(f"errbudget: {path}: colour") and "5 more" in b.stderr and "validate" in b.stderr
+
+
+def test_validate_one_error_is_one_line(tmp_path):
+    path = tmp_path / "one.toml"
+    path.write_text(PLATFORM52.replace('"0.01 deg/h"', '"0.01 deg"'))
+    r = run("validate", path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "more" not in r.stderr

@@ -11,6 +11,7 @@ one-line message names the file, the key and what was expected.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib
 import math
@@ -19,7 +20,7 @@ from dataclasses import replace
 from typing import Any
 
 from .. import units
-from ..errors import InputError, ModelError
+from ..errors import InputError, ModelError, ModelErrors
 from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, check_mechanisation
 from .earth import check_earth_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
@@ -256,47 +257,124 @@ def from_dict(raw: dict, *, source: str = "<model>") -> Model:
         raise exc.with_source(source) from None
 
 
+class _Collect:
+    """The independent mistakes of one model file, gathered so that all are reported at once.
+
+    ``with errors.check():`` keeps going after an :class:`InputError` (it is recorded);
+    :meth:`raise_any` raises them together (:class:`~errbudget.errors.ModelErrors`, or the
+    one error itself)."""
+
+    def __init__(self):
+        self.errors: list[InputError] = []
+
+    @contextlib.contextmanager
+    def check(self):
+        try:
+            yield
+        except ModelErrors as exc:
+            self.errors.extend(exc.errors)
+        except InputError as exc:
+            self.errors.append(exc)
+
+    def raise_any(self) -> None:
+        if len(self.errors) == 1:
+            raise self.errors[0]
+        if self.errors:
+            raise ModelErrors(self.errors)
+
+
+def _sections(raw: dict, errors: _Collect) -> tuple[dict[str, dict[str, Any]], set[str]]:
+    """Every ``[section]`` of :data:`SCHEMA`, key by key: a bad key is recorded and left out; also the
+    names of the sections with a bad key (checks that combine their keys are then skipped)."""
+    out: dict[str, dict[str, Any]] = {}
+    failed: set[str] = set()
+    for name in SCHEMA:
+        table = raw.get(name, {})
+        out[name] = {}
+        before = len(errors.errors)
+        if not isinstance(table, dict):
+            errors.errors.append(ModelError("expected a table", field=name))
+        else:
+            for key, value in table.items():
+                with errors.check():
+                    _check_keys({key: value}, SCHEMA[name], name)
+                    out[name][key] = _value(SCHEMA[name][key], value, f"{name}.{key}")
+        if len(errors.errors) > before:
+            failed.add(name)
+    return out, failed
+
+
 def _from_dict(raw: dict, source: str) -> Model:
-    _check_keys(raw, TOP_LEVEL + tuple(SECTION_PARSERS), "")
+    """:func:`from_dict` without the file name; every independent mistake is reported
+    (:class:`~errbudget.errors.ModelErrors`): unknown keys, each key of each section, each
+    source, each optional section. The checks of the whole model (:func:`check_model`) run
+    only on a model without such mistakes."""
+    errors = _Collect()
+    for key in raw:
+        with errors.check():
+            _check_keys({key: raw[key]}, TOP_LEVEL + tuple(SECTION_PARSERS), "")
     for required in ("name", "mechanisation", "sources"):
         if required not in raw:
             raise ModelError("missing key; every model file needs name, mechanisation and [[sources]]",
                              field=required)
     name = raw["name"]
     if not isinstance(name, str) or not name:
-        raise ModelError(f"expected a non-empty string, found {name!r}", field="name")
+        errors.errors.append(ModelError(f"expected a non-empty string, found {name!r}", field="name"))
+        name = "<unnamed>"
     mech = raw["mechanisation"]
     if not isinstance(mech, str):
         raise ModelError(f"expected a string, found {mech!r}", field="mechanisation")
-    check_mechanisation(mech)
-    sections = {s: _section(raw, s) for s in SCHEMA}
-    check_earth_section(sections["earth"])           # model = "wgs84" derives radius, gravity, ellipticity
-    gyro = Gyro(**sections["gyro"])
-    model = Model(
-        name=name,
-        mechanisation=mech,
-        description=str(raw.get("description", "")),
-        earth=Earth(**sections["earth"]),
-        pendulum=_pendulum(sections["pendulum"]),
-        tuning=Tuning(**sections["tuning"]),
-        gyro=gyro,
-        platform=Platform(**sections["platform"]),
-        path=source,
-        stated=frozenset(f"{sec}.{key}" for sec in SCHEMA for key in (raw.get(sec) or {})),
-    )
+    try:
+        check_mechanisation(mech)
+    except InputError as exc:           # without a mechanisation nothing else can be checked
+        errors.errors.append(exc)
+        errors.raise_any()
+    sections, failed = _sections(raw, errors)
+    if "earth" not in failed:
+        with errors.check():
+            check_earth_section(sections["earth"])       # model = "wgs84" derives radius, gravity, ellipticity
+    pendulum = Pendulum()
+    if "pendulum" not in failed:
+        with errors.check():
+            pendulum = _pendulum(sections["pendulum"])
+    model = Model(name=name, mechanisation=mech, description=str(raw.get("description", "")), path=source,
+                  stated=frozenset(f"{sec}.{key}" for sec in SCHEMA
+                                   for key in (raw.get(sec) if isinstance(raw.get(sec), dict) else {})))
+    for sec, cls in (("earth", Earth), ("tuning", Tuning), ("gyro", Gyro), ("platform", Platform)):
+        with errors.check():
+            model = replace(model, **{sec: cls(**sections[sec])})
+    model = replace(model, pendulum=pendulum)
     if not abs(model.tuning.mistuning) < 1:
-        raise ModelError(f"expected |mistuning| < 1 (a departure from Schuler tuning, A = K(1 - delta)), "
-                         f"found {model.tuning.mistuning!r}", field="tuning.mistuning")
-    check_tunable(model)
+        errors.errors.append(ModelError(f"expected |mistuning| < 1 (a departure from Schuler tuning, A = K(1 - "
+                                        f"delta)), found {model.tuning.mistuning!r}", field="tuning.mistuning"))
+    if not failed & {"earth", "pendulum"}:
+        with errors.check():
+            check_tunable(model)
     raw_sources = raw["sources"]
+    sources = []
     if not isinstance(raw_sources, list):
-        raise ModelError("expected an array of tables [[sources]]", field="sources")
-    if not raw_sources:
-        raise ModelError("expected at least one [[sources]] entry (a budget of no sources is empty)", field="sources")
-    seen: set[str] = set()
-    model = replace(model, sources=tuple(_source(s, i, model, seen) for i, s in enumerate(raw_sources)))
-    extra = {k: _extra_section(k, raw[k]) for k in SECTION_PARSERS if k in raw}
+        errors.errors.append(ModelError("expected an array of tables [[sources]]", field="sources"))
+    elif not raw_sources:
+        errors.errors.append(ModelError("expected at least one [[sources]] entry (a budget of no sources is "
+                                        "empty)", field="sources"))
+    else:
+        seen: set[str] = set()
+        for i, s in enumerate(raw_sources):
+            with errors.check():
+                sources.append(_source(s, i, model, seen))
+    model = replace(model, sources=tuple(sources))
+    extra = {}
+    for k in SECTION_PARSERS:
+        if k in raw:
+            with errors.check():
+                extra[k] = _extra_section(k, raw[k])
     model = replace(model, extra=extra)
+    if errors.errors:       # the outputs named by requirements and fixes, if a plant can be built at all
+        from ..plant.mechanisation import build_plant
+
+        with contextlib.suppress(InputError):
+            _check_outputs(model, build_plant(model), errors)
+    errors.raise_any()
     check_model(model)
     return model
 
@@ -327,18 +405,26 @@ def check_model(model: Model) -> None:
         raise ModelError("expected at least one source (a budget of no sources is empty)", field="sources")
     check_ranges(model)
     plant = build_plant(model)
-    for i, req in enumerate(model.extra.get("requirements", ())):
-        if not req.known_output(plant.outputs):
-            raise ModelError(f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}"
-                             f"{', horizontal' if 'north' in plant.outputs else ''}), found {req.output!r}",
-                             field=f"requirements[{i}].output")
-    for i, fix in enumerate(model.extra.get("fixes", ())):
-        fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
+    _check_outputs(model, plant, _Collect()).raise_any()
     for s in model.sources:
         try:
             check_source(plant, s)
         except ModelError as exc:
             raise ModelError(exc.message, field=f"sources.{s.name}.kind") from None
+
+
+def _check_outputs(model: Model, plant, errors: _Collect) -> _Collect:
+    """Record each requirement and fix that names an output the plant does not have."""
+    for i, req in enumerate(model.extra.get("requirements", ())):
+        if not req.known_output(plant.outputs):
+            errors.errors.append(ModelError(
+                f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}"
+                f"{', horizontal' if 'north' in plant.outputs else ''}), found {req.output!r}",
+                field=f"requirements[{i}].output"))
+    for i, fix in enumerate(model.extra.get("fixes", ())):
+        with errors.check():
+            fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
+    return errors
 
 
 def check_ranges(model: Model) -> None:

@@ -155,7 +155,7 @@ def _split(columns):
     """Long-format columns as one workbook sheet per output."""
     from .render.xlsx import split_by
 
-    return split_by(columns, "output")
+    return split_by(columns, "output", drop_empty=True)
 
 
 @cli.command()

@@ -66,7 +66,9 @@ def resolved_model(model) -> dict:
         :data:`SECTIONS` (key -> SI number, or string for a choice); ``sources``
         (name, acts_on, kind, axis, value SI, correlation_time s, unit of value);
         ``alignment``, ``motion`` and ``requirements`` when the model has them;
-        ``units``: ``"section.key"`` -> SI unit of every number above.
+        ``units``: ``"section.key"`` -> SI unit of every number above; ``file_units``:
+        ``"section.key"`` or ``"sources.NAME.value"`` -> {``unit`` as the model file writes it,
+        ``si_per_unit``} for the values given with a unit (``errbudget diff`` shows them so).
     """
     from .model.modelfile import source_units
     from .model.schema import SCHEMA
@@ -110,6 +112,11 @@ def resolved_model(model) -> dict:
     if requirements:
         out["requirements"] = [_requirement(r) for r in requirements]
     out["units"] = unit_of
+    file_units = {k: {"unit": u, "si_per_unit": float(scale)} for k, (u, scale) in model.file_units.items()}
+    file_units.update({f"sources.{s.name}.value": {"unit": s.unit, "si_per_unit": float(s.unit_scale)}
+                       for s in model.sources if s.unit})
+    if file_units:
+        out["file_units"] = file_units
     return out
 
 

@@ -3,6 +3,8 @@ here (not a shipped one), checked through the command line."""
 
 from __future__ import annotations
 
+import json
+import math
 import pathlib
 
 import pytest
@@ -183,3 +185,55 @@ def test_validate_one_error_is_one_line(tmp_path):
     path.write_text(PLATFORM52.replace('"0.01 deg/h"', '"0.01 deg"'))
     r = run("validate", path)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "more" not in r.stderr
+
+
+# ----------------------------------------------------------------------------- tables
+
+#: A marine three-axis INS at 45 deg on the WGS84 Earth, with datasheet numbers.
+MARINE = model_text(
+    "type2-3axis", name="marine",
+    sources=[{"name": f"gyro {a} bias", "acts_on": "float_torque", "axis": a, "kind": "random_constant",
+              "value": "0.003 deg/h"} for a in ("x", "y", "z")],
+    earth={"model": "wgs84", "latitude": "45 deg"})
+
+
+def test_three_axis_json_has_per_axis_radii_only(tmp_path):
+    path = tmp_path / "marine.toml"
+    path.write_text(MARINE)
+    doc = json.loads(budget_json(tmp_path, path, "m.json").read_text())
+    assert "radius_m" not in doc
+    # R_M and R_N of WGS84 at 45 deg, written out: a (1 - e^2) / w^3 and a / w, w = sqrt(1 - e^2 sin^2 L)
+    a, f = 6378137.0, 1 / 298.257223563
+    e2 = f * (2 - f)
+    w = math.sqrt(1 - e2 * 0.5)
+    assert doc["radii_m"]["north"] == pytest.approx(a * (1 - e2) / w**3, rel=1e-12)
+    assert doc["radii_m"]["east"] == pytest.approx(a / w, rel=1e-12)
+
+
+def test_xlsx_azimuth_sheet_has_no_position_column(tmp_path):
+    import openpyxl
+
+    path = tmp_path / "marine.toml"
+    path.write_text(MARINE)
+    out = tmp_path / "m.xlsx"
+    assert run("-q", "budget", path, "--at", "1h", "-o", out).returncode == 0
+    wb = openpyxl.load_workbook(out)
+    headers = {name: [c.value for c in wb[name][1]] for name in ("north", "east", "azimuth")}
+    assert "position [m]" in headers["north"] and "position [m]" in headers["east"]
+    assert "position [m]" not in headers["azimuth"] and "rms [arcsec]" in headers["azimuth"]
+
+
+def test_diff_lists_changed_parameters_in_the_model_files_unit(tmp_path, platform):
+    old = budget_json(tmp_path, platform, "old.json")
+    changed = tmp_path / "changed.toml"
+    changed.write_text(PLATFORM52.replace('"0.01 deg/h"', '"0.011 deg/h"').replace('"52 deg"', '"53 deg"'))
+    new = budget_json(tmp_path, changed, "new.json")
+    r = run("diff", old, new, "--tolerance", "50%")
+    assert r.returncode == 0, r.stderr
+    assert "0.01 deg/h" in r.stdout and "0.011 deg/h" in r.stdout       # as the file writes it
+    assert "52 deg" in r.stdout and "53 deg" in r.stdout
+    doc = json.loads(run("diff", old, new, "--tolerance", "50%", "--format", "json").stdout)
+    p = next(p for p in doc["parameters"] if p["key"] == "sources.drift.value")
+    assert p["file_unit"] == "deg/h" and p["old_in_file_unit"] == pytest.approx(0.01, rel=1e-12)
+    assert p["new_in_file_unit"] == pytest.approx(0.011, rel=1e-12)
+    assert p["old"] == pytest.approx(0.01 * math.pi / 180 / 3600, rel=1e-12) and p["unit"] == "rad/s"

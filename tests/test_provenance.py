@@ -66,8 +66,10 @@ def test_round_trip_through_the_cli_reproduces_the_numbers(path, tmp_path):
 
 
 def _without_texts(doc):
-    """The resolved model without the requirements' texts (written back as SI numbers, not as the user wrote them)."""
+    """The resolved model without the requirements' texts and the file's units (written back as SI numbers, not
+    as the user wrote them)."""
     resolved = json.loads(json.dumps(doc["provenance"]["resolved_model"]))
+    resolved.pop("file_units", None)
     for r in resolved.get("requirements", ()):
         r.pop("text", None)
     return resolved
@@ -170,8 +172,9 @@ def test_gate_json_has_each_models_provenance_and_it_reproduces_the_verdict(tmp_
         again.write_text(resolved_toml(prov["resolved_model"]), encoding="utf-8")
         one = json.loads(run("gate", str(again), "--format", "json").stdout)
         def numbers(resolved):   # a requirement's text comes back in SI words ("1852.0 m" for "1 nmi")
-            return {**resolved, "requirements": [{k: v for k, v in r.items() if k != "text"}
-                                                 for r in resolved.get("requirements", [])]}
+            return {**{k: v for k, v in resolved.items() if k != "file_units"},   # written back in SI units
+                    "requirements": [{k: v for k, v in r.items() if k != "text"}
+                                     for r in resolved.get("requirements", [])]}
         assert numbers(one["provenance"]["resolved_model"]) == numbers(prov["resolved_model"])
         mine = [r for r in doc["requirements"] if r["model"] == entry["model"]]
         assert [r["predicted_si"] for r in one["requirements"]] == [r["predicted_si"] for r in mine]

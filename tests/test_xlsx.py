@@ -79,9 +79,9 @@ def test_budget_workbook_equals_the_json(tmp_path):
             assert row["rms [arcsec]"] == pytest.approx(expected * ARCSEC, rel=1e-15, abs=0)
             assert row["time [h]"] == pytest.approx(row["time [s]"] / 3600, rel=1e-15)
             if o == "azimuth":
-                assert row["position [m]"] is None                       # no position: an empty cell, not "nan"
+                assert "position [m]" not in row                         # no position: no column
             else:
-                assert row["position [m]"] == pytest.approx(expected * doc["radius_m"], rel=1e-15, abs=0)
+                assert row["position [m]"] == pytest.approx(expected * doc["radii_m"][o], rel=1e-15, abs=0)
             for h in ("time [s]", "rms [rad]", "rms [arcsec]"):
                 assert isinstance(row[h], (int, float)) and not isinstance(row[h], bool)   # a number, not text
     _check_provenance(wb, doc)

@@ -54,12 +54,19 @@ class DiffRow:
 
 @dataclass(frozen=True)
 class ParamChange:
-    """A model parameter that differs between the two provenances (SI; None where one model lacks it)."""
+    """A model parameter that differs between the two provenances (SI; None where one model lacks it).
+
+    ``file_unit`` is the unit the (new, else old) model file writes it in ("" when it gives none, or
+    for a default), ``old_in_file_unit`` and ``new_in_file_unit`` the values in it (None where absent).
+    """
 
     key: str
     old: object
     new: object
     unit: str
+    file_unit: str = ""
+    old_in_file_unit: float | None = None
+    new_in_file_unit: float | None = None
 
 
 @dataclass(frozen=True)
@@ -170,7 +177,7 @@ def _flatten(resolved: dict) -> dict[str, tuple[object, str]]:
     units = resolved.get("units", {})
     out: dict[str, tuple[object, str]] = {}
     for key, value in resolved.items():
-        if key in ("units", "sources", "requirements"):
+        if key in ("units", "file_units", "sources", "requirements"):
             continue
         if isinstance(value, dict):
             out.update({f"{key}.{k}": (v, units.get(f"{key}.{k}", "")) for k, v in value.items()})
@@ -187,12 +194,30 @@ def _flatten(resolved: dict) -> dict[str, tuple[object, str]]:
     return out
 
 
+def _in_file_unit(value, unit: str, written: dict | None):
+    """``value`` (SI) in the file unit ``unit``, by the document's own ``si_per_unit`` when it writes
+    that unit (None when it does not, or for a non-number)."""
+    if not written or written.get("unit") != unit or isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    return float(value) / written["si_per_unit"]
+
+
 def changed_parameters(old: dict | None, new: dict | None) -> tuple[ParamChange, ...]:
-    """The parameters of two resolved models (:func:`errbudget.provenance.resolved_model`) that differ."""
+    """The parameters of two resolved models (:func:`errbudget.provenance.resolved_model`) that differ,
+    each also in the unit its model file writes it in (``file_units``, the new file's first)."""
     a, b = _flatten(old or {}), _flatten(new or {})
+    fa, fb = (old or {}).get("file_units", {}), (new or {}).get("file_units", {})
     keys = list(a) + [k for k in b if k not in a]
-    return tuple(ParamChange(k, a.get(k, (None, ""))[0], b.get(k, (None, ""))[0], (a.get(k) or b.get(k))[1])
-                 for k in keys if a.get(k, (None,))[0] != b.get(k, (None,))[0])
+    out = []
+    for k in keys:
+        if a.get(k, (None,))[0] == b.get(k, (None,))[0]:
+            continue
+        before, after = a.get(k, (None, ""))[0], b.get(k, (None, ""))[0]
+        unit = (fb.get(k) or fa.get(k) or {}).get("unit", "")
+        out.append(ParamChange(k, before, after, (a.get(k) or b.get(k))[1], unit,
+                               _in_file_unit(before, unit, fa.get(k) or fb.get(k)),
+                               _in_file_unit(after, unit, fb.get(k) or fa.get(k))))
+    return tuple(out)
 
 
 def _series(doc: dict) -> dict[tuple[str, str], list[float]]:

@@ -67,6 +67,15 @@ def _value(key: Key, raw, field: str) -> float | str:
     return value
 
 
+def file_unit(raw, expected, *, field: str) -> tuple[str, float] | None:
+    """The unit of a quantity as written (``"52 deg"`` -> ``("deg", 0.01745…)``, its SI value), or None
+    for a bare number or a value without a unit."""
+    m = units.NUMBER_UNIT.match(raw) if isinstance(raw, str) else None
+    if not m or not m["unit"]:
+        return None
+    return m["unit"], units.parse(f"1 {m['unit']}", expected, field=field)[0]
+
+
 def _section(raw: dict, name: str) -> dict[str, Any]:
     table = raw.get(name, {})
     if not isinstance(table, dict):
@@ -283,9 +292,11 @@ class _Collect:
             raise ModelErrors(self.errors)
 
 
-def _sections(raw: dict, errors: _Collect) -> tuple[dict[str, dict[str, Any]], set[str]]:
+def _sections(raw: dict, errors: _Collect,
+              written: dict[str, tuple[str, float]]) -> tuple[dict[str, dict[str, Any]], set[str]]:
     """Every ``[section]`` of :data:`SCHEMA`, key by key: a bad key is recorded and left out; also the
-    names of the sections with a bad key (checks that combine their keys are then skipped)."""
+    names of the sections with a bad key (checks that combine their keys are then skipped). The unit
+    of each good key given with one goes to ``written`` (:func:`file_unit`)."""
     out: dict[str, dict[str, Any]] = {}
     failed: set[str] = set()
     for name in SCHEMA:
@@ -299,6 +310,10 @@ def _sections(raw: dict, errors: _Collect) -> tuple[dict[str, dict[str, Any]], s
                 with errors.check():
                     _check_keys({key: value}, SCHEMA[name], name)
                     out[name][key] = _value(SCHEMA[name][key], value, f"{name}.{key}")
+                    if SCHEMA[name][key].units:
+                        unit = file_unit(value, SCHEMA[name][key].units, field=f"{name}.{key}")
+                        if unit:
+                            written[f"{name}.{key}"] = unit
         if len(errors.errors) > before:
             failed.add(name)
     return out, failed
@@ -329,7 +344,8 @@ def _from_dict(raw: dict, source: str) -> Model:
     except InputError as exc:           # without a mechanisation nothing else can be checked
         errors.errors.append(exc)
         errors.raise_any()
-    sections, failed = _sections(raw, errors)
+    written: dict[str, tuple[str, float]] = {}
+    sections, failed = _sections(raw, errors, written)
     if "earth" not in failed:
         with errors.check():
             check_earth_section(sections["earth"])       # model = "wgs84" derives radius, gravity, ellipticity
@@ -339,7 +355,8 @@ def _from_dict(raw: dict, source: str) -> Model:
             pendulum = _pendulum(sections["pendulum"])
     model = Model(name=name, mechanisation=mech, description=str(raw.get("description", "")), path=source,
                   stated=frozenset(f"{sec}.{key}" for sec in SCHEMA
-                                   for key in (raw.get(sec) if isinstance(raw.get(sec), dict) else {})))
+                                   for key in (raw.get(sec) if isinstance(raw.get(sec), dict) else {})),
+                  file_units=written)
     for sec, cls in (("earth", Earth), ("tuning", Tuning), ("gyro", Gyro), ("platform", Platform)):
         with errors.check():
             model = replace(model, **{sec: cls(**sections[sec])})

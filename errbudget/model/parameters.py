@@ -159,7 +159,8 @@ class Model:
     ``extra`` holds sections owned by other modules (``alignment``,
     ``requirements``, ``course`` …) as already-parsed objects. ``sha256`` is the
     SHA-256 (hex) of the model file's bytes as read ("" for a model built in code).
-    ``stated`` holds the ``"section.key"`` names the model file gives (the others are defaults).
+    ``stated`` holds the ``"section.key"`` names the model file gives (the others are defaults);
+    ``file_units`` maps those given with a unit to (the unit as written, the SI value of one of it).
     """
 
     name: str
@@ -175,6 +176,7 @@ class Model:
     extra: dict[str, Any] = field(default_factory=dict)
     sha256: str = ""
     stated: frozenset[str] = frozenset()
+    file_units: dict[str, tuple[str, float]] = field(default_factory=dict)
 
     @property
     def kmr(self) -> float:

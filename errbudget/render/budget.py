@@ -110,7 +110,6 @@ def budget_json(result) -> dict:
         "mechanisation": result.mechanisation,
         "times_s": [float(t) for t in result.times],
         "outputs": list(result.outputs),
-        "radius_m": result.radius,
         "sources": [
             {"name": c.name, "acts_on": c.acts_on, "kind": c.kind, **({"axis": c.axis} if c.axis else {}),
              "rms_rad": {o: [float(v) for v in c.rms[:, i]] for i, o in enumerate(result.outputs)},

@@ -33,9 +33,21 @@ def diff_columns(d) -> list[Column]:
 
 
 def param_columns(d) -> list[Column]:
-    """The changed model parameters: key, SI unit, old and new value."""
+    """The changed model parameters: key, SI unit, old and new value, and both in the model file's unit."""
     return [("parameter", [p.key for p in d.params]), ("unit", [p.unit for p in d.params]),
-            ("old", [p.old for p in d.params]), ("new", [p.new for p in d.params])]
+            ("old", [p.old for p in d.params]), ("new", [p.new for p in d.params]),
+            ("file_unit", [p.file_unit for p in d.params]),
+            ("old_in_file_unit", [_num(p.old_in_file_unit) for p in d.params]),
+            ("new_in_file_unit", [_num(p.new_in_file_unit) for p in d.params])]
+
+
+def _as_written(p) -> str:
+    """``0.01 deg/h -> 0.011 deg/h``: a change in the model file's unit ("" when it has none)."""
+    if not p.file_unit:
+        return ""
+    def one(v):
+        return "(none)" if v is None else f"{v:.9g} {p.file_unit}"
+    return f"{one(p.old_in_file_unit)} -> {one(p.new_in_file_unit)}"
 
 
 def diff_verdict(d) -> str:
@@ -58,7 +70,9 @@ def diff_json(d) -> dict:
                   "new_rms_rad": r.new, "change_rad": r.change,
                   "ratio": r.ratio if r.ratio is None or math.isfinite(r.ratio) else None,
                   "exceeds": d.exceeds(r)} for r in d.rows],
-        "parameters": [{"key": p.key, "unit": p.unit, "old": p.old, "new": p.new} for p in d.params],
+        "parameters": [{"key": p.key, "unit": p.unit, "old": p.old, "new": p.new,
+                        **({"file_unit": p.file_unit, "old_in_file_unit": p.old_in_file_unit,
+                            "new_in_file_unit": p.new_in_file_unit} if p.file_unit else {})} for p in d.params],
         "model_files": [{"model_path": path, "model_sha256": sha} for path, sha in d.files],
         "notes": list(d.notes),
     }
@@ -75,7 +89,9 @@ def diff_markdown(d) -> str:
         lines += [f"Models: {d.model_old} {shown[0]} -> {d.model_new} {shown[1]}"
                   + (" (the same file contents)." if d.files[0][1] == d.files[1][1] else "."), ""]
     if d.params:
-        lines += ["## Changed model parameters (SI)", "", markdown_table(param_columns(d), floatfmt=".9g"), ""]
+        table = param_columns(d)[:4] + [("in the model file", [_as_written(p) for p in d.params])]
+        lines += ["## Changed model parameters (SI, and as the model file writes them)", "",
+                  markdown_table(table, floatfmt=".9g"), ""]
     elif not d.notes:
         lines += ["The two models are the same (provenance).", ""]
     for output in dict.fromkeys(r.output for r in d.rows):

@@ -66,15 +66,26 @@ def cell(value):
     return str(value)
 
 
-def split_by(columns: Sequence[Column], key: str = "output") -> dict[str, list[Column]]:
-    """Long-format columns as one table per value of column ``key`` (that column dropped), in order of appearance."""
+def _empty(value) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
+def split_by(columns: Sequence[Column], key: str = "output", *, drop_empty: bool = False) -> dict[str, list[Column]]:
+    """Long-format columns as one table per value of column ``key`` (that column dropped), in order of appearance.
+
+    With ``drop_empty``, a column with no value in a table (every cell None or NaN, such as the
+    ``position [m]`` of an ``azimuth`` output) is left out of that table.
+    """
     columns = [(h, list(v)) for h, v in columns]
     index = [h for h, _ in columns].index(key)
     groups: dict[str, list[int]] = {}
     for i, value in enumerate(columns[index][1]):
         groups.setdefault(str(value), []).append(i)
-    return {g: [(h, [v[i] for i in rows]) for j, (h, v) in enumerate(columns) if j != index]
-            for g, rows in groups.items()}
+    tables = {g: [(h, [v[i] for i in rows]) for j, (h, v) in enumerate(columns) if j != index]
+              for g, rows in groups.items()}
+    if drop_empty:
+        tables = {g: [(h, v) for h, v in table if not all(_empty(x) for x in v)] for g, table in tables.items()}
+    return tables
 
 
 def frame_columns(frame) -> list[Column]:

@@ -291,14 +291,29 @@ def output_options(formats=TABLE_FORMATS, default: str = "md"):
     ``--format`` is not given (:func:`format_for_output`); ``--format xlsx`` without ``-o FILE`` is a
     usage error (exit 2). Both are refused before any work is done."""
 
+    csv = "csv" in formats
+
     def decorate(command):
         @suffix_sets_format(formats)
         @functools.wraps(command)
         def wrapped(*args, **kwargs):
             if kwargs.get("fmt") == "xlsx" and kwargs.get("output") in (None, "-"):
                 raise click.UsageError("--format xlsx writes a workbook: give the file with -o FILE.xlsx")
-            return command(*args, **kwargs)
+            if not csv:
+                return command(*args, **kwargs)
+            from .render.writers import reset_csv_dialect, set_csv_dialect
 
+            token = set_csv_dialect(kwargs.pop("csv_dialect"))
+            try:
+                return command(*args, **kwargs)
+            finally:
+                reset_csv_dialect(token)
+
+        if csv:
+            wrapped = click.option("--csv-dialect", "csv_dialect", type=click.Choice(["excel", "excel-de"]),
+                                   default="excel", show_default=True,
+                                   help="CSV for a spreadsheet's locale: excel (comma, decimal point) or "
+                                        "excel-de (semicolon, decimal comma).")(wrapped)
         wrapped = click.option("-o", "--output", metavar="FILE", default=None, help=output_help(formats))(wrapped)
         return click.option("--format", "fmt", type=click.Choice(list(formats)), default=default,
                             show_default=default is not None, help="Output format.")(wrapped)

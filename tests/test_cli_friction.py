@@ -237,3 +237,73 @@ def test_diff_lists_changed_parameters_in_the_model_files_unit(tmp_path, platfor
     assert p["file_unit"] == "deg/h" and p["old_in_file_unit"] == pytest.approx(0.01, rel=1e-12)
     assert p["new_in_file_unit"] == pytest.approx(0.011, rel=1e-12)
     assert p["old"] == pytest.approx(0.01 * math.pi / 180 / 3600, rel=1e-12) and p["unit"] == "rad/s"
+
+
+# ----------------------------------------------------------------------------- --csv-dialect excel-de
+
+
+def test_csv_dialect_excel_de(tmp_path, platform):
+    import csv
+    import io
+
+    plain = run("-q", "budget", platform, "--at", "1h,2h", "--format", "csv")
+    de = run("-q", "budget", platform, "--at", "1h,2h", "--format", "csv", "--csv-dialect", "excel-de")
+    assert plain.returncode == de.returncode == 0, de.stderr
+    rows = list(csv.reader(io.StringIO(plain.stdout)))
+    rows_de = list(csv.reader(io.StringIO(de.stdout), delimiter=";"))
+    assert rows_de[0] == rows[0]                                  # the same headers ("time [s]" keeps its dot-free text)
+    assert len(rows_de) == len(rows) and all(len(r) == len(rows[0]) for r in rows_de)
+    for row, row_de in zip(rows[1:], rows_de[1:]):
+        for cell, cell_de in zip(row, row_de):
+            try:
+                number = float(cell)
+            except ValueError:
+                assert cell_de == cell                            # text stays as it is
+            else:
+                assert "." not in cell_de and float(cell_de.replace(",", ".")) == number   # the same double
+    assert any("," in cell for row in rows_de[1:] for cell in row)
+    # a file too, and the default is unchanged
+    out = tmp_path / "b.csv"
+    assert run("-q", "budget", platform, "--at", "1h,2h", "-o", out, "--csv-dialect", "excel-de").returncode == 0
+    assert out.read_text() == de.stdout
+    assert run("-q", "budget", platform, "--at", "1h,2h", "--format", "csv").stdout == plain.stdout
+    bad = run("budget", platform, "--csv-dialect", "excel-fr")
+    assert bad.returncode == 2 and "excel-de" in bad.stderr
+
+
+# ----------------------------------------------------------------------------- growth laws the docs state
+
+
+def test_random_drift_grows_like_sqrt_three_halves_q_sqrt_t():
+    """A white float torque of quality figure Q on a perfectly tuned type-1 loop. The nav error is
+    eps(t) = int_0^t (1 - cos w (t - s)) q(s) ds (the Schuler loop's step response 1 - cos w t), so
+    E eps^2 = Q^2 (3t/2 - 2 sin(w t)/w + sin(2 w t)/(4 w)): like Q^2 w^4 t^5 / 20 at first and
+    (3/2) Q^2 t after many Schuler periods -- not the report's Q sqrt(t) (docs/errata.md)."""
+    from errbudget.analysis.budget import run_budget
+    from modelhelpers import make
+
+    m = make("type1", [{"name": "q", "acts_on": "float_torque", "kind": "white", "value": "0.001 deg/sqrt(h)"}],
+             tuning={"mistuning": 0.0})
+    q = 0.001 * math.pi / 180 / 60                        # rad/sqrt(s)
+    w = math.sqrt(m.earth.gravity / m.earth.radius)
+    times = [600.0, 3600.0, 24 * 3600.0, 48 * 3600.0]
+    rms = run_budget(m, times).contributions[0].rms[:, 0]
+    for t, got in zip(times, rms):
+        assert got == pytest.approx(q * math.sqrt(1.5 * t - 2 * math.sin(w * t) / w + math.sin(2 * w * t) / (4 * w)),
+                                    rel=1e-6)
+    assert rms[0] == pytest.approx(q * w**2 * 600.0**2.5 / math.sqrt(20), rel=0.05)     # t^(5/2) at first
+    assert rms[3] / (q * math.sqrt(times[3])) == pytest.approx(math.sqrt(1.5), rel=1e-3)  # not Q sqrt(t)
+
+
+def test_readme_every_until_row_count(platform):
+    r = run("-q", "budget", platform, "--every", "1min", "--until", "24h", "--format", "csv")
+    rows = [line for line in r.stdout.splitlines()[1:] if line.split(",")[1] == "total"]
+    assert len(rows) == 1440                                # 1 min, 2 min, ..., 24 h: no row at 0
+    readme = (ROOT / "README.md").read_text()
+    assert "is 1440 rows" in readme and "1441" not in readme
+
+
+def test_docs_count_the_shipped_models():
+    text = (ROOT / "docs" / "ci-gate.md").read_text()
+    assert "all four shipped models" not in text
+    assert "all five shipped models" in text and len(SHIPPED) == 5

@@ -14,6 +14,7 @@ or None.
 
 from __future__ import annotations
 
+import contextvars
 import csv
 import io
 import math
@@ -292,8 +293,45 @@ def _csv_column(values) -> list[str]:
     return ["" if _missing(v) else str(v) for v in values]
 
 
+#: CSV dialects of ``--csv-dialect``: name -> (field separator, decimal mark). ``excel`` is the
+#: default (comma, point); ``excel-de`` is what a spreadsheet in a German (or French, …) locale
+#: reads as numbers: semicolon-separated, decimal comma.
+CSV_DIALECTS = {"excel": (",", "."), "excel-de": (";", ",")}
+
+_CSV_DIALECT: contextvars.ContextVar[str] = contextvars.ContextVar("errbudget_csv_dialect", default="excel")
+
+
+def set_csv_dialect(name: str) -> contextvars.Token:
+    """Make :func:`csv_text` write the dialect ``name`` (a key of :data:`CSV_DIALECTS`) from now on;
+    returns the token that :func:`reset_csv_dialect` takes to undo it.
+
+    Raises
+    ------
+    ValueError
+        For an unknown dialect.
+    """
+    if name not in CSV_DIALECTS:
+        raise ValueError(f"set_csv_dialect: expected one of {', '.join(CSV_DIALECTS)}, found {name!r}")
+    return _CSV_DIALECT.set(name)
+
+
+def reset_csv_dialect(token: contextvars.Token) -> None:
+    """Undo :func:`set_csv_dialect`."""
+    _CSV_DIALECT.reset(token)
+
+
+def _is_float_column(values) -> bool:
+    if isinstance(values, np.ndarray):
+        return values.dtype.kind == "f"
+    present = [v for v in values if not _missing(v)]
+    return bool(present) and all(isinstance(v, numbers.Real) and not isinstance(v, (bool, numbers.Integral))
+                                 for v in present)
+
+
 def csv_text(columns: Sequence[Column]) -> str:
-    """CSV as ``DataFrame.to_csv(index=False, lineterminator="\\n")`` wrote it.
+    """CSV as ``DataFrame.to_csv(index=False, lineterminator="\\n")`` wrote it, in the dialect of
+    :func:`set_csv_dialect` (default ``excel``; ``excel-de``: ``;`` between fields and a decimal comma in
+    every number, the same digits otherwise).
 
     Examples
     --------
@@ -302,10 +340,17 @@ def csv_text(columns: Sequence[Column]) -> str:
     600.0,0.3333333333333333
     3600.0,
     """
+    separator, decimal = CSV_DIALECTS[_CSV_DIALECT.get()]
+    cells = []
+    for _, values in columns:
+        column = _csv_column(values)
+        if decimal != "." and _is_float_column(values):
+            column = [c.replace(".", decimal) for c in column]
+        cells.append(column)
     out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n", quoting=csv.QUOTE_MINIMAL)
+    writer = csv.writer(out, delimiter=separator, lineterminator="\n", quoting=csv.QUOTE_MINIMAL)
     writer.writerow([h for h, _ in columns])
-    writer.writerows(zip(*[_csv_column(v) for _, v in columns]))
+    writer.writerows(zip(*cells))
     return out.getvalue()
 
 

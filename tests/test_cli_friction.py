@@ -279,7 +279,7 @@ def test_random_drift_grows_like_sqrt_three_halves_q_sqrt_t():
     eps(t) = int_0^t (1 - cos w (t - s)) q(s) ds (the Schuler loop's step response 1 - cos w t), so
     E eps^2 = Q^2 (3t/2 - 2 sin(w t)/w + sin(2 w t)/(4 w)): like Q^2 w^4 t^5 / 20 at first and
     (3/2) Q^2 t after many Schuler periods -- not the report's Q sqrt(t) (docs/errata.md)."""
-    from errbudget.analysis.budget import run_budget
+    from errbudget.engine.budget import run_budget
     from modelhelpers import make
 
     m = make("type1", [{"name": "q", "acts_on": "float_torque", "kind": "white", "value": "0.001 deg/sqrt(h)"}],

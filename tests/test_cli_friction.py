@@ -307,3 +307,61 @@ def test_docs_count_the_shipped_models():
     text = (ROOT / "docs" / "ci-gate.md").read_text()
     assert "all four shipped models" not in text
     assert "all five shipped models" in text and len(SHIPPED) == 5
+
+
+# ----------------------------------------------------------------------------- the docs' claims on the filters
+
+AZIMUTH_PRIOR = {"name": "initial azimuth", "acts_on": "initial_tilt", "axis": "z", "kind": "random_constant",
+                 "value": "10 arcmin"}
+
+
+def _azimuth_after_fixes(tmp_path, mechanisation, acts_on):
+    path = tmp_path / f"{mechanisation}.toml"
+    path.write_text(model_text(mechanisation, name="east-gyro", earth={"latitude": "45 deg"}, sources=[
+        {"name": "gyro east", "acts_on": acts_on, "axis": "y", "kind": "random_constant", "value": "0.01 deg/h"},
+        AZIMUTH_PRIOR]))
+    r = run("-q", "filter", path, "--fix", "north,east 100 m every 1 h", "--at", "4h,24h",
+            "--initial-velocity-sd", "10 m/s", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    after = {t: v for t, p, v in zip(doc["times_s"], doc["phases"], doc["total_rms_rad"]["azimuth"]) if p == "after"}
+    return after[4 * 3600.0], after[24 * 3600.0]
+
+
+def test_earth_rotation_separates_azimuth_from_east_drift_only_in_type1(tmp_path):
+    # the gyrocompass limit sigma_eps / (Omega cos L) with the 10' prior: sigma_c sigma_psi / sqrt(sum of squares)
+    sigma_c = 0.01 * math.pi / 180 / 3600 / (7.292115e-5 * math.cos(math.pi / 4))
+    sigma_psi = 10 / 60 * math.pi / 180
+    limit = sigma_c * sigma_psi / math.hypot(sigma_c, sigma_psi)
+    four, day = _azimuth_after_fixes(tmp_path, "type2-3axis", "float_torque")     # Earth-fixed gyros
+    assert four == pytest.approx(limit, rel=0.05) and day == pytest.approx(four, rel=0.15) and day > 0.8 * limit
+    four, day = _azimuth_after_fixes(tmp_path, "type1-3axis", "float_torque_inertial")   # inertially fixed
+    assert four < 0.2 * limit and day < 0.02 * limit
+
+
+def test_tilt_bias_limit_needs_a_north_gyro_bias(tmp_path):
+    alignment = {"duration": "2 h", "measurement_interval": "4 s", "initial_tilt_sd": "1 deg",
+                 "initial_azimuth_sd": "5 deg", "gyrocompass_coupling": 30, "damping_time_constant": "1500 s"}
+    friction = [{"name": f"friction {a}", "acts_on": "pendulum_torque", "axis": a, "kind": "random_constant",
+                 "value": "50 dyn*cm"} for a in "xy"]
+
+    def gyro(a):
+        return {"name": f"gyro {a}", "acts_on": "float_torque", "axis": a, "kind": "random_constant",
+                "value": "0.01 deg/h"}
+
+    def tilts(axes):
+        path = tmp_path / f"al{''.join(axes)}.toml"
+        path.write_text(model_text("type2-3axis", name="al", earth={"latitude": "45 deg"}, alignment=alignment,
+                                   sources=friction + [gyro(a) for a in axes]))
+        r = run("-q", "align", path, "--method", "kalman", "--format", "json")
+        assert r.returncode == 0, r.stderr
+        doc = json.loads(r.stdout)
+        return doc["std_rad"]["tilt_x"][-1], doc["std_rad"]["tilt_y"][-1], doc["kalman"]["bias_limit_sd_rad"]
+
+    # sigma(b) = sigma(M) / (m g h), written out: 50 dyn cm = 5e-6 N m, m h = 0.2 kg m (the defaults), g = 9.8
+    m_g_h = 0.2 * 9.8
+    x, y, limit = tilts("xyz")
+    assert limit["tilt_y"] == pytest.approx(5e-6 / m_g_h, rel=0.02)
+    assert x == pytest.approx(limit["tilt_x"], rel=0.02) and y == pytest.approx(limit["tilt_y"], rel=0.02)
+    x, y, limit = tilts("yz")                   # no north gyro bias: the y tilt falls below its "limit"
+    assert x == pytest.approx(limit["tilt_x"], rel=0.02) and y < 0.5 * limit["tilt_y"]

@@ -365,3 +365,25 @@ def test_tilt_bias_limit_needs_a_north_gyro_bias(tmp_path):
     assert x == pytest.approx(limit["tilt_x"], rel=0.02) and y == pytest.approx(limit["tilt_y"], rel=0.02)
     x, y, limit = tilts("yz")                   # no north gyro bias: the y tilt falls below its "limit"
     assert x == pytest.approx(limit["tilt_x"], rel=0.02) and y < 0.5 * limit["tilt_y"]
+
+
+# ----------------------------------------------------------------------------- plots
+
+
+def test_filter_plot_is_drawn_on_its_own_dense_grid(tmp_path, platform):
+    fix = ("--fix", "nav_error 100 m every 1 h")
+    a, b = tmp_path / "a.svg", tmp_path / "b.svg"
+    ra = run("-q", "filter", platform, *fix, "--at", "1h,2h,4h", "--plot", a)
+    rb = run("-q", "filter", platform, *fix, "--every", "5min", "--until", "4h", "--plot", b)
+    assert ra.returncode == rb.returncode == 0, ra.stderr + rb.stderr
+    assert a.read_bytes() == b.read_bytes()            # the requested times do not shape the curve
+    assert ra.stdout != rb.stdout                      # while the tables are those asked for
+
+
+def test_filter_plot_grid_resolves_the_schuler_ripple():
+    from errbudget.filtering.run import plot_times
+
+    grid = plot_times([3600.0, 7200.0, 4 * 3600.0])
+    assert grid[-1] == 4 * 3600.0 and grid[0] > 0 and all(b > a for a, b in zip(grid, grid[1:]))
+    period = 2 * math.pi * math.sqrt(6.4e6 / 9.8)       # the Schuler period, 84.6 min
+    assert max(b - a for a, b in zip(grid, grid[1:])) <= period / 40

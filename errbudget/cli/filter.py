@@ -28,7 +28,8 @@ from .common import (MODEL_ARG, check_plot, emit_document, grid_options, load_mo
                    "Default 10 min, 30 min, 1 h, 2 h, 4 h; every fix up to the last time is shown before and after.")
 @output_options()
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
-              help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg).")
+              help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg), on a "
+                   "dense grid of its own up to the last output time.")
 @click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
               help="Three-axis models: SD of an initial velocity error on each horizontal axis, e.g. '1 m/s' "
                    "(known to the truth and the filter; see docs/kalman.md on the azimuth).")
@@ -49,18 +50,21 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
       errbudget filter --fix "nav_error 100 m every 30 min" --format json -o filter.json --plot sawtooth.png
     """
     from ..engine.budget import DEFAULT_TIMES
-    from ..filtering.run import run_filter
+    from ..filtering.run import plot_times, run_filter
     from ..render.filter import filter_json, filter_sheets, plot_filter, render_filter
 
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
     check_plot(plot_path, output)                  # after the model is known as an input, before any work
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
+    initial = _initial(m, velocity_sd)
     with progress_bar("filtering") as bar:
-        result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd),
-                            progress=bar)
-    if plot_path is not None:
-        plot_filter(result, plot_path)
+        result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=initial, progress=bar)
+    if plot_path is not None:                      # drawn on a dense grid of its own, not the tables' times
+        with progress_bar("filtering for the plot") as bar:
+            plotted = run_filter(m, plot_times(times), fixes=fixes, design=design, omit=omit, initial_sd=initial,
+                                 progress=bar)
+        plot_filter(plotted, plot_path)
     emit_document(fmt, output, m, render=lambda f: render_filter(result, f), json_doc=lambda: filter_json(result),
                   sheets=lambda: filter_sheets(result))
 

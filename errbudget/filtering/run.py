@@ -93,6 +93,34 @@ class FilterResult:
         raise KeyError(name)
 
 
+#: The plot grid's step: at most this (a 40th of the 84.6-min Schuler period, so the ripple between
+#: fixes is drawn), with at least :data:`PLOT_MIN_POINTS` and at most :data:`PLOT_MAX_POINTS` times.
+PLOT_MAX_STEP = 120.0
+PLOT_MIN_POINTS = 400
+PLOT_MAX_POINTS = 4000
+
+
+def plot_times(times) -> list[float]:
+    """The times ``filter --plot`` draws the sawtooth on: its own uniform grid up to the last of ``times``,
+    whatever times the tables were asked for (three times would join the fixes by straight ramps).
+
+    The step is ``end / n`` with ``n`` the smallest count for which it is at most :data:`PLOT_MAX_STEP` s,
+    kept within [:data:`PLOT_MIN_POINTS`, :data:`PLOT_MAX_POINTS`]; every fix up to the end is drawn
+    before and after it (:func:`run_filter` adds them).
+
+    Examples
+    --------
+    >>> grid = plot_times([3600.0, 14400.0])
+    >>> len(grid), grid[0], grid[-1]
+    (400, 36.0, 14400.0)
+    """
+    end = float(np.max(np.asarray(times, dtype=float)))
+    if not end > 0:
+        raise InputError(f"expected a last output time > 0 to plot up to, found {end!r} s", field="--plot")
+    n = min(max(int(np.ceil(end / PLOT_MAX_STEP)), PLOT_MIN_POINTS), PLOT_MAX_POINTS)
+    return [end * k / n for k in range(1, n + 1)]
+
+
 def _same_plant(a, b) -> bool:
     return all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("a", "b", "c", "d")) and a.states == b.states
 

@@ -7,6 +7,7 @@ import json
 import math
 import pathlib
 
+import numpy as np
 import pytest
 
 from clihelpers import run
@@ -387,3 +388,59 @@ def test_filter_plot_grid_resolves_the_schuler_ripple():
     assert grid[-1] == 4 * 3600.0 and grid[0] > 0 and all(b > a for a, b in zip(grid, grid[1:]))
     period = 2 * math.pi * math.sqrt(6.4e6 / 9.8)       # the Schuler period, 84.6 min
     assert max(b - a for a, b in zip(grid, grid[1:])) <= period / 40
+
+
+def _figure(monkeypatch, tmp_path, model_text_, *texts, until=24 * 3600.0):
+    """The figure ``errbudget plot`` draws for a model written here (not rendered), through the CLI."""
+    from errbudget.render import plot
+
+    figures = []
+    monkeypatch.setattr(plot, "render_figure", lambda fig, fmt: figures.append(fig) or b"")
+    path = tmp_path / "m.toml"
+    path.write_text(model_text_)
+    args = [a for t in texts for a in ("--require", t)]
+    r = run("-q", "plot", path, "-o", tmp_path / "p.png", "--until", f"{until / 3600:g}h", *args)
+    assert r.returncode == 0, r.stderr
+    return figures[0]
+
+
+def _requirement_lines(ax):
+    return {line.get_label(): line for line in ax.get_lines() if line.get_label().startswith("requirement")}
+
+
+def test_plot_draws_a_rate_requirement_as_a_slope_through_the_origin(monkeypatch, tmp_path):
+    fig = _figure(monkeypatch, tmp_path, MARINE, "north <= 1 nmi/h @ 8 h", "north <= 3 nmi @ 4 h", until=48 * 3600.0)
+    north = fig.axes[0]
+    lines = _requirement_lines(north)
+    rate, level = lines["requirement north <= 1 nmi/h @ 8 h"], lines["requirement north <= 3 nmi @ 4 h"]
+    # 1 nmi/h is 1852 m per hour of the north radius R_M (WGS84 at 45 deg), in arcsec: a line y = k t to 8 h
+    a, f = 6378137.0, 1 / 298.257223563
+    e2 = f * (2 - f)
+    r_m = a * (1 - e2) / (1 - e2 * 0.5) ** 1.5
+    per_hour = 1852.0 / r_m * 180 * 3600 / math.pi
+    x, y = np.asarray(rate.get_xdata(), float), np.asarray(rate.get_ydata(), float)
+    assert x[0] == 0 and y[0] == 0 and x[-1] == pytest.approx(8.0) and y[-1] == pytest.approx(8 * per_hour, rel=1e-9)
+    np.testing.assert_allclose(y, per_hour * x, rtol=1e-12)
+    assert np.ptp(np.asarray(level.get_ydata(), float)) == 0          # a level limit stays a level line
+    markers = [m for m in north.get_lines() if m.get_marker() == "v"]
+    assert sorted(float(m.get_xdata()[0]) for m in markers) == [4.0, 8.0]
+
+
+def test_plot_marker_at_the_end_is_not_clipped(monkeypatch, tmp_path):
+    fig = _figure(monkeypatch, tmp_path, MARINE, "azimuth <= 30 arcmin @ 24 h")
+    azimuth = fig.axes[2]
+    (marker,) = [m for m in azimuth.get_lines() if m.get_marker() == "v"]
+    assert float(marker.get_xdata()[0]) == pytest.approx(24.0) and marker.get_clip_on() is False
+
+
+def test_plot_totals_differ_in_style_and_the_cep_panel_shows_the_requirements_unit(monkeypatch, tmp_path):
+    fig = _figure(monkeypatch, tmp_path, MARINE, "horizontal CEP50 <= 2 nmi @ 12 h")
+    total = next(line for line in fig.axes[0].get_lines() if line.get_label() == "total (rss)")
+    cep_ax = fig.axes[3]
+    cep = next(line for line in cep_ax.get_lines() if line.get_label() == "total horizontal CEP50")
+    assert (cep.get_linestyle(), cep.get_color()) != (total.get_linestyle(), total.get_color())
+    assert cep_ax.get_ylabel() == "horizontal CEP50 [m]"
+    (right,) = [c for c in cep_ax.child_axes if c.get_ylabel()]
+    assert right.get_ylabel() == "horizontal CEP50 [nmi]"
+    # the secondary axis is metres / 1852
+    assert right._functions[0](1852.0) == pytest.approx(1.0)

@@ -101,8 +101,10 @@ def test_horizontal_requirement_has_a_panel_of_its_statistic(monkeypatch, tmp_pa
     lines = {line.get_label(): line for line in fig.axes[-1].get_lines()}
     drawn = lines["total horizontal 2DRMS"].get_ydata()
     np.testing.assert_allclose(drawn, 2 * np.sqrt(cov[:, 0, 0] + cov[:, 1, 1]), rtol=1e-12)
-    limit = lines[f"requirement {req.text}"].get_ydata()
-    assert np.allclose(limit, 0.5 * 1852.0 * 6)     # 0.5 nmi/h at 6 h
+    rate = lines[f"requirement {req.text}"]
+    hours, limit = np.asarray(rate.get_xdata()), np.asarray(rate.get_ydata())
+    assert hours[-1] == pytest.approx(6.0) and limit[-1] == pytest.approx(0.5 * 1852.0 * 6)   # 0.5 nmi/h at 6 h
+    np.testing.assert_allclose(limit, 0.5 * 1852.0 * hours, rtol=1e-12)                    # through the origin
     assert f"requirement {req.text}" in [t.get_text() for t in fig.legends[0].get_texts()]
 
     fig, _ = _drawn(monkeypatch, model, parse_requirement("horizontal CEP95 <= 3 nmi @ 4 h"))

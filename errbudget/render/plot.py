@@ -3,8 +3,9 @@
 Each source's contribution and the total (root-sum-square) against time, one
 panel per output, with a legend below, the angle in arc seconds on the left axis
 and, for position outputs, the position error ε·r in metres on the right; optionally requirements
-(each a horizontal line at limit / k and a marker at its time; each horizontal statistic,
-CEP50, CEP95 or 2DRMS, among them adds a panel of that statistic of the total, in metres) and log–log axes
+(each a horizontal line at limit / k, a rate a line through the origin to its time, and a marker at its
+time; each horizontal statistic, CEP50, CEP95 or 2DRMS, among them adds a panel of that statistic of the
+total, in metres and in the requirement's own unit) and log–log axes
 (on which a constant float torque grows with slope 1 and a random one with
 slope 1/2, the two curves of Fig. 4.31).
 
@@ -86,7 +87,7 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
         for i, req in enumerate(here):          # a line style each on this panel
             limit = req.limit_rad(position_radius(result, output)) / req.sigma * arcsec
             _requirement_line(ax, req, limit, " (limit / k)" if req.sigma != 1 else "", index=i,
-                              until=until)
+                              until=until, log=log)
         _time_axes(ax, hours, log, f"{output} RMS [arcsec]")
         if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
             scale = position_radius(result, output) / arcsec
@@ -94,12 +95,17 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
             right.set_ylabel("position error [m]")
     for ax, (stat, values) in zip(axes[n_out:], horizontal.items()):   # a horizontal statistic (m), its limits
         values = np.asarray(values, dtype=float)
-        ax.plot(hours, _positive(values) if log else values, color="black", linewidth=2.0,
-                label=f"total horizontal {stat}")
+        ax.plot(hours, _positive(values) if log else values, color=HORIZONTAL_COLOR, linestyle=HORIZONTAL_STYLE,
+                linewidth=2.0, label=f"total horizontal {stat}")
         here = [req for req in requirements if req.horizontal and req.statistic == stat]
         for i, req in enumerate(here):
-            _requirement_line(ax, req, req.limit_at_time, index=i, until=until)
+            _requirement_line(ax, req, req.limit_at_time, index=i, until=until, log=log)
         _time_axes(ax, hours, log, f"horizontal {stat} [m]")
+        length = next((u for u in (_length_unit(req) for req in here) if u not in ("", "m")), None)
+        if length:   # the requirement's own length unit (nmi) on the right
+            per_m = units.factor("m", length)
+            right = ax.secondary_yaxis("right", functions=(lambda x, k=per_m: x * k, lambda y, k=per_m: y / k))
+            right.set_ylabel(f"horizontal {stat} [{length}]")
     legend = {}   # each label once, from whichever panel drew it (a requirement on the second output, say)
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
@@ -112,20 +118,43 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
 
 #: Line styles of the requirements, in order (one figure may draw several, the legend tells them apart).
 REQUIREMENT_STYLES = ("--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)))
+#: Colour and line style of a horizontal statistic's total (the outputs' totals are solid black).
+HORIZONTAL_COLOR = "dimgray"
+HORIZONTAL_STYLE = (0, (6, 1.5))
+
+
+def _length_unit(requirement) -> str:
+    """The length unit a requirement was written in (``"nmi"`` for ``"1 nmi/h"``), "" if not known."""
+    unit = (requirement.unit or "") if requirement.limit_is_length else ""
+    return unit.split("/")[0].strip() if requirement.rate else unit
 
 
 def _requirement_line(ax, requirement, limit: float, note: str = "", *, index: int = 0,
-                      until: float = float("inf")) -> None:
-    """The requirement's limit as a red line (style ``index`` of :data:`REQUIREMENT_STYLES`), and a
-    marker at its time, unless that is after ``until`` (s, the end of the time axis: the label says so)."""
+                      until: float = float("inf"), log: bool = False) -> None:
+    """One requirement on its panel, in red (style ``index`` of :data:`REQUIREMENT_STYLES`): what it
+    means, and a marker at its time (not clipped at the axis' end) unless that is after ``until`` (s,
+    the end of the time axis: the label says so).
+
+    ``limit`` is the limit at the requirement's time. A level limit is a horizontal line; a rate
+    (``1 nmi/h @ 8 h``: the value at 8 h at most 8 nmi) is the line ``limit · t / time`` from the
+    origin to its time (from the first plotted time on log axes), where it is checked.
+    """
     after = requirement.time > until * (1 + 1e-12)
     if after:
         note += f" (its time is after the plot's {until / units.factor('h', 's'):g} h)"
-    ax.axhline(limit, color="red", linestyle=REQUIREMENT_STYLES[index % len(REQUIREMENT_STYLES)], linewidth=1.2,
-               label=f"requirement {requirement.text}{note}")
+    style = REQUIREMENT_STYLES[index % len(REQUIREMENT_STYLES)]
+    label = f"requirement {requirement.text}{note}"
+    hour = units.factor("h", "s")
+    at = requirement.time / hour
+    if requirement.rate:
+        end = min(at, until / hour)
+        start = end / 1000.0 if log else 0.0
+        x = np.linspace(start, end, 50)
+        ax.plot(x, limit * x / at, color="red", linestyle=style, linewidth=1.2, label=label)
+    else:
+        ax.axhline(limit, color="red", linestyle=style, linewidth=1.2, label=label)
     if not after:
-        ax.plot([requirement.time / units.factor("h", "s")], [limit], marker="v", color="red", markersize=8,
-                linestyle="none")
+        ax.plot([at], [limit], marker="v", color="red", markersize=8, linestyle="none", clip_on=False, zorder=5)
 
 
 def _time_axes(ax, hours: np.ndarray, log: bool, ylabel: str) -> None:

@@ -43,7 +43,7 @@ from fnmatch import fnmatchcase
 from . import units
 from .design.allocate import allocate
 from .design import paper_tables
-from .engine.budget import DEFAULT_TIMES, run_budget
+from .engine.budget import default_times, run_budget
 from .engine.horizontal import horizontal_values
 from .errors import InputError
 from .model.modelfile import load, shipped_models
@@ -65,8 +65,14 @@ TIME_RTOL = 1e-3
 #: Example 2, after the fast pole 1/(gamma T)) is located only to the rounding of its value: about 1e-8 s,
 #: which is tens of per cent of such a time, and moves with the numpy/LAPACK build.
 TIME_ATOL = 1e-7
-#: Plot horizon of the published budgets, s.
+#: Plot horizon of the published budgets and of ``errbudget plot``, s, for a model without ``[output]`` times.
 PLOT_UNTIL = 86400.0
+
+
+def plot_until(model) -> float:
+    """The end of a model's plot, s: the last of its ``[output]`` times (its mission), else :data:`PLOT_UNTIL`."""
+    own = model.extra.get("output")
+    return float(own.last) if own is not None else PLOT_UNTIL
 
 
 @dataclass(frozen=True)
@@ -261,12 +267,12 @@ def _generate(out: pathlib.Path, models, *, plots: bool, progress) -> list[str]:
     budgets = []
     for m in models:
         stem = _stem(m)
-        result = run_budget(m, DEFAULT_TIMES)
+        result = run_budget(m, default_times(m))
         put(f"budgets/{stem}.csv", render_budget(result, "csv"))
         put(f"budgets/{stem}.md", render_budget(result, "md"))
         put_bytes(f"budgets/{stem}.xlsx", xlsx_bytes(split_by(budget_columns(result), "output"), provenance(m)))
         if plots:
-            plot_model(m, out / f"plots/{stem}.png", until=PLOT_UNTIL)
+            plot_model(m, out / f"plots/{stem}.png", until=plot_until(m))
             written.append(f"plots/{stem}.png")
         requirements = tuple(m.extra.get("requirements", ()))
         if requirements and m.sources:

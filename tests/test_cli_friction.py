@@ -444,3 +444,67 @@ def test_plot_totals_differ_in_style_and_the_cep_panel_shows_the_requirements_un
     assert right.get_ylabel() == "horizontal CEP50 [nmi]"
     # the secondary axis is metres / 1852
     assert right._functions[0](1852.0) == pytest.approx(1.0)
+
+
+# ----------------------------------------------------------------------------- a model's own output times
+
+MISSION = PLATFORM52 + '[output]\nevery = "2 h"\nuntil = "48 h"\n'
+
+
+def _times_of_csv(text):
+    import csv
+    import io
+
+    return sorted({float(row["time [s]"]) for row in csv.DictReader(io.StringIO(text))})
+
+
+def test_model_output_times_are_every_commands_default(monkeypatch, tmp_path):
+    path = tmp_path / "mission.toml"
+    path.write_text(MISSION)
+    mission = [7200.0 * k for k in range(1, 25)]               # 2 h, 4 h, ..., 48 h
+    budget = run("-q", "budget", path, "--format", "csv")
+    assert budget.returncode == 0, budget.stderr
+    assert _times_of_csv(budget.stdout) == mission
+    assert _times_of_csv(run("-q", "budget", path, "--at", "1h", "--format", "csv").stdout) == [3600.0]
+    filtered = run("-q", "filter", path, "--fix", "nav_error 100 m every 12 h", "--format", "csv")
+    assert filtered.returncode == 0, filtered.stderr
+    assert set(mission) <= set(_times_of_csv(filtered.stdout))
+    # plot: its time axis ends at the mission's last time
+    from errbudget.render import plot
+
+    figures = []
+    monkeypatch.setattr(plot, "render_figure", lambda fig, fmt: figures.append(fig) or b"")
+    assert run("-q", "plot", path, "-o", tmp_path / "p.png").returncode == 0
+    assert figures[0].axes[0].get_xlim()[1] == pytest.approx(48.0)
+
+
+def test_model_output_times_as_a_list(tmp_path):
+    path = tmp_path / "list.toml"
+    path.write_text(PLATFORM52 + '[output]\ntimes = ["30 min", "8 h", "2 h"]\n')
+    r = run("-q", "budget", path, "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    assert _times_of_csv(r.stdout) == [1800.0, 7200.0, 28800.0]
+
+
+def test_report_uses_the_models_mission(tmp_path):
+    models = tmp_path / "models"
+    models.mkdir()
+    (models / "mission.toml").write_text(MISSION)
+    r = run("-q", "report", "--out-dir", tmp_path / "out", "--models", models)
+    assert r.returncode == 0, r.stderr
+    assert _times_of_csv((tmp_path / "out" / "budgets" / "mission.csv").read_text()) == [7200.0 * k
+                                                                                         for k in range(1, 25)]
+
+
+@pytest.mark.parametrize("section, message", [
+    ('times = ["1 h"]\nevery = "1 h"\nuntil = "2 h"\n', "output.times"),
+    ('every = "1 h"\n', "output.until"),
+    ('every = "1 h"\nuntil = "30 min"\n', "output.until"),
+    ('times = "1 parsec"\n', "output.times"),
+    ('colour = "red"\n', "output.colour"),
+])
+def test_bad_output_sections(tmp_path, section, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(PLATFORM52 + "[output]\n" + section)
+    r = run("validate", path)
+    assert r.returncode == 2 and f"{path}: {message}" in r.stderr, r.stderr

@@ -116,7 +116,7 @@ def cli(quiet, verbose):
 @MODEL_ARG
 @click.option("--at", "at", multiple=True, metavar="TIME",
               help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default 10 min, 30 min, 1 h, 2 h, 4 h.")
+                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h.")
 @output_options()
 @click.option("--aligned", is_flag=True, default=False,
               help="Start from the alignment covariance (needs an [alignment] section); "
@@ -133,11 +133,12 @@ def budget(model, at, fmt, output, aligned, every, until):
       errbudget budget --every 1min --until 24h --format csv -o day.csv
       errbudget budget --format xlsx -o budget.xlsx
     """
-    from ..engine.budget import DEFAULT_TIMES, run_budget
+    from ..engine.budget import default_times, run_budget
     from ..render.budget import budget_columns, budget_json, render_budget
 
-    times = output_times(at, every, until) or list(DEFAULT_TIMES)
+    times = output_times(at, every, until)
     m = source_model = load_model(model)
+    times = times or default_times(m)
     initial = None
     if aligned:
         from ..alignment import budget_initial_condition
@@ -264,7 +265,7 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Root seed; the same seed gives byte-identical output.")
 @click.option("--at", "at", multiple=True, metavar="TIME",
               help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default 10 min, 30 min, 1 h, 2 h, 4 h.")
+                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h.")
 @click.option("--confidence", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=0.99,
               show_default=True, help="Family-wise confidence of the chi-square bands (Bonferroni over every "
                                       "source, output and time).")
@@ -312,13 +313,14 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
       errbudget montecarlo --filter --fix "nav_error 100 m every 30 min" --design-omit "gyro unbalance" --at 2h
       errbudget montecarlo --runs 100000 --scheduler tcp://127.0.0.1:8786
     """
-    from ..engine.budget import DEFAULT_TIMES
+    from ..engine.budget import default_times
     from ..render.montecarlo import montecarlo_json, montecarlo_rows, montecarlo_verdict, render_montecarlo
     from ..render.writers import columns_of
     from ..engine.montecarlo import DEFAULT_BATCH_RUNS, simulate
 
-    times = output_times(at, every, until) or list(DEFAULT_TIMES)
+    times = output_times(at, every, until)
     m = source_model = load_model(model)
+    times = times or default_times(m)
     if filter_ or fix_texts or design_path or omit or velocity_sd:
         from .filter import filter_montecarlo
 

@@ -247,7 +247,8 @@ def _stream_sweep(job, output, plan, resume, delay) -> None:
 @click.command()
 @MODEL_ARG
 @click.option("-o", "--output", required=True, metavar="FILE.png|svg", help="Output file; the suffix sets the format.")
-@click.option("--until", default="24h", show_default=True, metavar="TIME", help="End of the time axis, with unit.")
+@click.option("--until", default=None, metavar="TIME",
+              help="End of the time axis, with unit (default: the model file's last [output] time, else 24h).")
 @click.option("--log", is_flag=True, default=False, help="Log-log axes (slope 1: constant drift; 1/2: white drift).")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
               help="Draw this requirement, e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable; a horizontal one "
@@ -265,11 +266,11 @@ def plot(model, output, until, log, require, no_requirements):
     """
     from ..ci.gate import model_requirements
     from ..render.plot import plot_format
-    from ..report import plot_model
+    from ..report import plot_model, plot_until
 
     plot_format(output)
-    until_s = parse_times([until], option="--until")
-    if not until_s or not until_s[0] > 0:
+    until_s = parse_times([until], option="--until") if until is not None else None
+    if until is not None and (not until_s or not until_s[0] > 0):
         raise click.BadParameter(f"expected a positive time, found {until!r}", param_hint="--until")
     if no_requirements and require:
         raise click.UsageError("--no-requirements and --require contradict each other: give one")
@@ -278,7 +279,7 @@ def plot(model, output, until, log, require, no_requirements):
     note_model(m)
     if not reqs and not no_requirements:
         reqs = model_requirements(m)
-    plot_model(m, output, until=until_s[0], log=log, requirements=reqs)
+    plot_model(m, output, until=until_s[0] if until_s else plot_until(m), log=log, requirements=reqs)
 
 
 @click.command()

@@ -25,7 +25,7 @@ from .common import (MODEL_ARG, check_plot, emit_document, grid_options, load_mo
               help="A truth source the onboard filter does not model (repeatable).")
 @click.option("--at", "at", multiple=True, metavar="TIME",
               help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default 10 min, 30 min, 1 h, 2 h, 4 h; every fix up to the last time is shown before and after.")
+                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h; every fix up to the last time is shown before and after.")
 @output_options()
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg), on a "
@@ -49,12 +49,13 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
       errbudget filter type1-3axis --fix "north,east 50 m every 1 h" --design-omit "gyro bias z (polar)"
       errbudget filter --fix "nav_error 100 m every 30 min" --format json -o filter.json --plot sawtooth.png
     """
-    from ..engine.budget import DEFAULT_TIMES
+    from ..engine.budget import default_times
     from ..filtering.run import plot_times, run_filter
     from ..render.filter import filter_json, filter_sheets, plot_filter, render_filter
 
-    times = output_times(at, every, until) or list(DEFAULT_TIMES)
+    times = output_times(at, every, until)
     m = load_model(model)
+    times = times or default_times(m)
     check_plot(plot_path, output)                  # after the model is known as an input, before any work
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
     initial = _initial(m, velocity_sd)

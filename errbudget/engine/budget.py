@@ -13,22 +13,18 @@ read forwards: given the component accuracies, what is the navigation error?
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError, NumericalError
-from ..units import check_time
+from ..errors import NumericalError
 from ..stochastic.propagation import (check_stable_for_noise, check_times, propagate_responses,
                                       psd_factor, single_thread)
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
 from ..model.parameters import Model, Source
+from ..model.times import MAX_GRID_POINTS, uniform_grid  # noqa: F401 - the output grid lives with the output times
 from ..stochastic.sources import SourceSystem, augment, reachable_states
-
-#: Most output times :func:`uniform_grid` makes (a 1-minute grid over 100 days is 144 000).
-MAX_GRID_POINTS = 1_000_000
 
 #: Source kinds without process noise: a response vector each, propagated together (:func:`response_rows`).
 NOISE_FREE_KINDS = ("deterministic", "random_constant")
@@ -37,56 +33,11 @@ NOISE_FREE_KINDS = ("deterministic", "random_constant")
 DEFAULT_TIMES = (600.0, 1800.0, 3600.0, 7200.0, 14400.0)
 
 
-def uniform_grid(every: float, until: float) -> np.ndarray:
-    """The output times ``every, 2·every, …`` up to and including ``until``, s.
-
-    ``until`` is the last time: when it is not a whole number of steps (to
-    rounding) it is appended after the last multiple of ``every`` below it.
-    Each time is ``k·every`` (exact for whole seconds), so ``uniform_grid(60,
-    86400)`` equals the 1440 times ``60 s, 120 s, …, 86400 s`` given one by one.
-
-    Parameters
-    ----------
-    every : float
-        Step, s, in ``(0, MAX_TIME]``.
-    until : float
-        Last time, s, in ``[every, MAX_TIME]``.
-
-    Returns
-    -------
-    numpy.ndarray, shape (T,)
-        Strictly increasing times, s.
-
-    Raises
-    ------
-    InputError
-        If a time is out of range, ``until < every``, or the grid would have more
-        than :data:`MAX_GRID_POINTS` times.
-
-    Examples
-    --------
-    >>> uniform_grid(60.0, 300.0).tolist()
-    [60.0, 120.0, 180.0, 240.0, 300.0]
-    >>> uniform_grid(600.0, 1000.0).tolist()
-    [600.0, 1000.0]
-    """
-    check_time(float(every), field="every", allow_zero=False)
-    check_time(float(until), field="until", allow_zero=False)
-    every, until = float(every), float(until)
-    if until < every:
-        raise InputError(f"expected the last time (until) >= the step (every, {every:g} s), found {until:g} s",
-                         field="until")
-    ratio = until / every
-    count = math.floor(ratio * (1.0 + 4.0 * np.finfo(float).eps))     # whole steps, to rounding
-    if count + 1 > MAX_GRID_POINTS:
-        raise InputError(f"expected at most {MAX_GRID_POINTS} output times, found {count} steps of {every:g} s "
-                         f"up to {until:g} s; take a longer step", field="every")
-    grid = every * np.arange(1, count + 1, dtype=float)
-    if grid[-1] > until:                                    # a whole number of steps, to rounding
-        grid[-1] = until
-    elif until - grid[-1] > 4.0 * np.finfo(float).eps * until:
-        grid = np.append(grid, until)
-    return grid
+def default_times(model: Model) -> list[float]:
+    """The output times of a command given none (``--at``, ``--every/--until``): the model file's
+    ``[output]`` times (:class:`errbudget.model.times.OutputTimes`), else :data:`DEFAULT_TIMES`, s."""
+    own = model.extra.get("output")
+    return own.seconds() if own is not None else list(DEFAULT_TIMES)
 
 
 @dataclass(frozen=True)

@@ -44,6 +44,7 @@ SECTION_PARSERS: dict[str, str] = {
     "requirements": "errbudget.model.requirements:parse_requirements_section",
     "motion": "errbudget.plant.threeaxis:parse_motion",
     "fixes": "errbudget.model.fixes:parse_fixes_section",
+    "output": "errbudget.model.times:parse_output_section",
 }
 
 TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)

@@ -121,7 +121,7 @@ def resolved_model(model) -> dict:
 
 
 def _extra_sections(model) -> dict[str, tuple[dict, dict]]:
-    """``[alignment]`` and ``[motion]`` as (key -> SI value, key -> SI unit), when the model has them."""
+    """``[alignment]``, ``[output]`` and ``[motion]`` as (key -> SI value, key -> SI unit), when the model has them."""
     out = {}
     alignment = model.extra.get("alignment")
     if alignment is not None:
@@ -135,6 +135,11 @@ def _extra_sections(model) -> dict[str, tuple[dict, dict]]:
             else:
                 table[key] = value
         out["alignment"] = (table, unit_of)
+    output = model.extra.get("output")
+    if output is not None:      # the model's own output times, s
+        table = ({"times": [float(t) for t in output.times]} if output.times is not None
+                 else {"every": float(output.every), "until": float(output.until)})
+        out["output"] = (table, dict.fromkeys(table, "s"))
     motion = model.extra.get("motion")
     if motion is not None:
         from .plant.kinematics import MOTION_KEYS
@@ -194,6 +199,8 @@ def _quantity(value: float, unit: str) -> str:
 def _value(value, unit: str | None) -> str:
     if isinstance(value, str):
         return _toml_string(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_quantity(v, unit or "") for v in value) + "]"
     return _quantity(value, unit or "")
 
 
@@ -229,7 +236,7 @@ def _resolved_toml(resolved: dict) -> str:
     unit_of = resolved.get("units", {})
     lines = [f"name = {_toml_string(resolved['name'])}", f"mechanisation = {_toml_string(resolved['mechanisation'])}",
              f"description = {_toml_string(resolved.get('description', ''))}"]
-    for sec in (*SECTIONS, "motion", "alignment"):
+    for sec in (*SECTIONS, "motion", "alignment", "output"):
         if sec not in resolved:
             continue
         lines += ["", f"[{sec}]"]

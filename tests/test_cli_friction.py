@@ -508,3 +508,16 @@ def test_bad_output_sections(tmp_path, section, message):
     path.write_text(PLATFORM52 + "[output]\n" + section)
     r = run("validate", path)
     assert r.returncode == 2 and f"{path}: {message}" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("section", ['every = "2 h"\nuntil = "48 h"\n', 'times = ["30 min", "8 h"]\n'])
+def test_output_times_survive_the_provenance_round_trip(tmp_path, section):
+    from errbudget.provenance import resolved_toml
+
+    path = tmp_path / "mission.toml"
+    path.write_text(PLATFORM52 + "[output]\n" + section)
+    first = json.loads(run("-q", "budget", path, "--format", "json").stdout)
+    again = tmp_path / "again.toml"
+    again.write_text(resolved_toml(first["provenance"]["resolved_model"]))
+    second = json.loads(run("-q", "budget", again, "--format", "json").stdout)
+    assert second["times_s"] == first["times_s"] and second["total_rms_rad"] == first["total_rms_rad"]

@@ -521,3 +521,33 @@ def test_output_times_survive_the_provenance_round_trip(tmp_path, section):
     again.write_text(resolved_toml(first["provenance"]["resolved_model"]))
     second = json.loads(run("-q", "budget", again, "--format", "json").stdout)
     assert second["times_s"] == first["times_s"] and second["total_rms_rad"] == first["total_rms_rad"]
+
+
+def test_csv_dialect_choices_are_the_writers_dialects():
+    from errbudget.cli import cli
+    from errbudget.render.writers import CSV_DIALECTS
+
+    option = next(p for p in cli.get_command(None, "budget").params if p.name == "csv_dialect")
+    assert list(option.type.choices) == list(CSV_DIALECTS)
+
+
+def test_csv_dialect_on_tables_of_records_and_a_resumed_sweep(tmp_path, platform):
+    import csv
+    import io
+
+    alloc = run("-q", "allocate", platform, "--require", "nav_error <= 1 nmi @ 1 h", "--format", "csv",
+                "--csv-dialect", "excel-de")
+    assert alloc.returncode == 0, alloc.stderr
+    rows = list(csv.DictReader(io.StringIO(alloc.stdout), delimiter=";"))
+    assert rows and all("." not in r["alone_max"] for r in rows)
+    plain = list(csv.DictReader(io.StringIO(run("-q", "allocate", platform, "--require", "nav_error <= 1 nmi @ 1 h",
+                                                "--format", "csv").stdout)))
+    assert [float(r["alone_max"].replace(",", ".")) for r in rows] == [float(r["alone_max"]) for r in plain]
+    # a sweep written in excel-de resumes in excel-de (its rows are read back in that dialect)
+    out = tmp_path / "grid.csv"
+    args = ("-q", "sweep", platform, "--vary", "tuning.mistuning=1e-4,1e-3,1e-2", "--metric", "nav_error @ 1 h",
+            "-o", out, "--csv-dialect", "excel-de")
+    assert run(*args).returncode == 0
+    first = out.read_text()
+    assert run(*args, "--resume").returncode == 0 and out.read_text() == first
+    assert ";" in first.splitlines()[0]

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..alignment import STATE_NAMES, AlignmentResult, missing_values
 from ..units import convert
+from .writers import csv_text
 
 ARCSEC = convert(1.0, "rad", "arcsec")   # display unit, from the one units module
 NAMES = ("tilt_x", "tilt_y", "azimuth")
@@ -24,12 +25,10 @@ def render_alignment(result, fmt: str) -> str:
         return json.dumps(alignment_json(result), indent=1, allow_nan=False) + "\n"
     k, c = result.kalman, result.classical
     if fmt == "csv":
-        lines = ["time [s],kalman_tilt_x_sd [rad],kalman_tilt_y_sd [rad],kalman_azimuth_sd [rad],"
-                 "classical_tilt_x_sd [rad],classical_tilt_y_sd [rad],classical_azimuth_sd [rad]"]
-        for i, t in enumerate(k.times_s):
-            cl = [repr(float(v)) for v in c.std_rad[i]]
-            lines.append(",".join([repr(float(t))] + [repr(float(v)) for v in k.std_rad[i]] + cl))
-        return "\n".join(lines) + "\n"
+        columns = [("time [s]", [float(t) for t in k.times_s])]
+        for label, std in (("kalman", k.std_rad), ("classical", c.std_rad)):
+            columns += [(f"{label}_{name}_sd [rad]", [float(v) for v in std[:, j]]) for j, name in enumerate(NAMES)]
+        return csv_text(columns)
     if fmt != "md":
         raise ValueError(f"render_alignment: expected fmt md, csv or json, found {fmt!r}")
     cfg = result.config

@@ -17,7 +17,7 @@ import numpy as np
 from .. import units
 from ..model.times import time_label
 from ..plant.mechanisation import POSITION_OUTPUTS
-from .writers import Column, columns_of, csv_text, markdown_table
+from .writers import Column, columns_of, csv_dialect, csv_text, markdown_table
 
 #: Display units of angles in tables.
 ANGLE_UNITS = (("rad", "rad"), ("arcsec", "arcsec"))
@@ -136,7 +136,8 @@ def series_columns(names: list[str], labels: list[str], values: np.ndarray, unit
 def to_csv(table) -> str:
     """CSV with one header row and full float precision, of columns, records or a DataFrame."""
     if hasattr(table, "to_csv"):
-        return table.to_csv(index=False, lineterminator="\n")
+        separator, decimal = csv_dialect()
+        return table.to_csv(index=False, lineterminator="\n", sep=separator, decimal=decimal)
     if table and isinstance(table[0], dict):
         table = columns_of(table)
     return csv_text(table)

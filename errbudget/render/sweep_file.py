@@ -27,7 +27,7 @@ from ..design.sweep_points import SweepJob
 from ..errors import InputError
 from ..model.keys import display
 from .output import is_input, write_bytes
-from .writers import columns_of, csv_text
+from .writers import columns_of, csv_dialect, csv_text
 
 #: Suffix of the file an unfinished sweep streams into.
 PART_SUFFIX = ".part"
@@ -95,15 +95,16 @@ class CsvStream:
             raise InputError(f"{str(source)!r} does not hold this sweep: expected the header "
                              f"{self.header.strip()!r}, found {found!r}; remove it or run without --resume",
                              field="resume")
-        rows = list(csv.reader(io.StringIO(complete[len(self.header):])))
+        separator, decimal = csv_dialect()               # the dialect it is written in (--csv-dialect)
+        rows = list(csv.reader(io.StringIO(complete[len(self.header):]), delimiter=separator))
         if len(rows) > self.total:
             raise InputError(f"{str(source)!r} has {len(rows)} rows, more than this sweep's {self.total} grid "
                              "points; remove it or run without --resume", field="resume")
-        width = len(self.header.rstrip("\n").split(","))
+        width = len(self.header.rstrip("\n").split(separator))
         for i, row in enumerate(rows):
             point = [display(v.key, x) for v, x in zip(self.job.varies, self.job.point(i))]
             try:
-                same = len(row) == width and all(float(c) == x for c, x in zip(row, point))
+                same = len(row) == width and all(float(c.replace(decimal, ".")) == x for c, x in zip(row, point))
             except ValueError:
                 same = False
             if not same:

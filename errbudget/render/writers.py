@@ -315,6 +315,11 @@ def set_csv_dialect(name: str) -> contextvars.Token:
     return _CSV_DIALECT.set(name)
 
 
+def csv_dialect() -> tuple[str, str]:
+    """The field separator and decimal mark :func:`csv_text` writes now (:func:`set_csv_dialect`)."""
+    return CSV_DIALECTS[_CSV_DIALECT.get()]
+
+
 def reset_csv_dialect(token: contextvars.Token) -> None:
     """Undo :func:`set_csv_dialect`."""
     _CSV_DIALECT.reset(token)
@@ -340,7 +345,7 @@ def csv_text(columns: Sequence[Column]) -> str:
     600.0,0.3333333333333333
     3600.0,
     """
-    separator, decimal = CSV_DIALECTS[_CSV_DIALECT.get()]
+    separator, decimal = csv_dialect()
     cells = []
     for _, values in columns:
         column = _csv_column(values)

@@ -1,4 +1,5 @@
-"""Fuzzing the shipped model files: every mutation is accepted (exit 0) or refused with one line (exit 2).
+"""Fuzzing the shipped model files: every mutation is accepted (exit 0) or refused with one line (exit 2;
+validate: a line per independent mistake).
 
 Mutations are drawn deterministically (``numpy.random.default_rng`` from a
 ``SeedSequence``): deleted keys, wrong types and units, NaN, inf, huge and tiny
@@ -122,13 +123,19 @@ def run_main(args) -> tuple[int, str, str]:
     return code, out.getvalue().decode("utf-8", "replace"), err.getvalue().decode("utf-8", "replace")
 
 
-def check(code: int, err: str, label: str) -> None:
+def check(code: int, err: str, label: str, *, every_mistake: bool = False) -> None:
+    """Exit 0, or exit 2 with one ``errbudget: `` line (``every_mistake``, validate: one such line per
+    independent mistake of the file, at least one)."""
     assert code in (0, 2), f"{label}: exit {code}\n{err}"
     assert "Traceback" not in err, f"{label}: traceback\n{err}"
     if code == 2:
         lines = err.strip().splitlines()
-        assert len(lines) == 1, f"{label}: expected one line on stderr, found {len(lines)}\n{err}"
-        assert lines[0].startswith("errbudget: "), f"{label}: {lines[0]}"
+        if every_mistake:
+            assert lines, f"{label}: exit 2 without a message"
+        else:
+            assert len(lines) == 1, f"{label}: expected one line on stderr, found {len(lines)}\n{err}"
+        for line in lines:
+            assert line.startswith("errbudget: "), f"{label}: {line}"
 
 
 def test_fuzz_shipped_models(tmp_path):
@@ -138,7 +145,7 @@ def test_fuzz_shipped_models(tmp_path):
         path = tmp_path / f"{name}-{k}.toml"
         path.write_bytes(data)
         code, _, err = run_main(["validate", str(path)])
-        check(code, err, f"validate {label}")
+        check(code, err, f"validate {label}", every_mistake=True)
         if code == 2:
             assert str(path) in err, f"{label}: the message does not name the file\n{err}"
         refused += code == 2

@@ -27,7 +27,8 @@ from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sh
 from .parameters import Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
 from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
                      SOURCE_REFERENCE_TIME, Key, check_value, defaults)
-from .source_values import ALTERNATIVE_UNITS, check_source_value, source_limit, source_units, source_value
+from .source_values import (ALTERNATIVE_UNITS, check_source_value, file_unit, source_limit, source_units,
+                            source_value)
 
 __all__ = ["DEFAULT_MODEL", "MAX_FILE_SIZE", "MAX_HEIGHT", "MAX_LATITUDE", "MAX_SPEED_FRACTION", "SCHEMA",
            "ALTERNATIVE_UNITS", "SOURCE_KEYS", "SOURCE_LIMITS", "SOURCE_REFERENCE_TIME", "SECTION_PARSERS", "Key", "check_model",
@@ -67,23 +68,6 @@ def _value(key: Key, raw, field: str) -> float | str:
     value, _ = units.parse(raw, key.units, field=field)
     check_value(key, value, field, found=raw)
     return value
-
-
-def file_unit(raw, expected, *, field: str) -> tuple[str, float] | None:
-    """The unit of a quantity as written (``"52 deg"`` -> ``("deg", 0.01745…)``, its SI value), or None
-    for a bare number or a value without a unit."""
-    m = units.NUMBER_UNIT.match(raw) if isinstance(raw, str) else None
-    if not m or not m["unit"]:
-        return None
-    return m["unit"], units.parse(f"1 {m['unit']}", expected, field=field)[0]
-
-
-def _section(raw: dict, name: str) -> dict[str, Any]:
-    table = raw.get(name, {})
-    if not isinstance(table, dict):
-        raise ModelError("expected a table", field=name)
-    _check_keys(table, SCHEMA[name], name)
-    return {k: _value(SCHEMA[name][k], v, f"{name}.{k}") for k, v in table.items()}
 
 
 def _pendulum(values: dict[str, Any]) -> Pendulum:
@@ -248,18 +232,20 @@ def _from_dict(raw: dict, source: str) -> Model:
     for key in raw:
         with errors.check():
             _check_keys({key: raw[key]}, TOP_LEVEL + tuple(SECTION_PARSERS), "")
-    for required in ("name", "mechanisation", "sources"):
-        if required not in raw:
-            raise ModelError("missing key; every model file needs name, mechanisation and [[sources]]",
-                             field=required)
+    missing = [k for k in ("name", "mechanisation", "sources") if k not in raw]
+    for required in missing:
+        errors.errors.append(ModelError("missing key; every model file needs name, mechanisation and [[sources]]",
+                                        field=required))
+    if missing:                         # nothing more can be checked
+        errors.raise_any()
     name = raw["name"]
     if not isinstance(name, str) or not name:
         errors.errors.append(ModelError(f"expected a non-empty string, found {name!r}", field="name"))
         name = "<unnamed>"
     mech = raw["mechanisation"]
-    if not isinstance(mech, str):
-        raise ModelError(f"expected a string, found {mech!r}", field="mechanisation")
     try:
+        if not isinstance(mech, str):
+            raise ModelError(f"expected a string, found {mech!r}", field="mechanisation")
         check_mechanisation(mech)
     except InputError as exc:           # without a mechanisation nothing else can be checked
         errors.errors.append(exc)

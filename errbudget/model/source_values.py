@@ -15,6 +15,15 @@ from .parameters import Model
 from .schema import MAX_SPEED_FRACTION, SOURCE_LIMITS, SOURCE_REFERENCE_TIME
 
 
+def file_unit(raw, expected, *, field: str) -> tuple[str, float] | None:
+    """The unit of a quantity as written (``"52 deg"`` -> ``("deg", 0.01745…)``, its SI value), or None
+    for a bare number or a value without a unit."""
+    m = units.NUMBER_UNIT.match(raw) if isinstance(raw, str) else None
+    if not m or not m["unit"]:
+        return None
+    return m["unit"], units.parse(f"1 {m['unit']}", expected, field=field)[0]
+
+
 #: Units a channel's ``value`` may have besides its own (converted in :func:`source_value`).
 ALTERNATIVE_UNITS = {"float_torque": ["N*m"], "float_torque_inertial": ["N*m"], "pendulum_torque": ["m/s**2"]}
 
@@ -50,11 +59,7 @@ def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> t
     """
     value, matched = units.parse(raw.strip() if isinstance(raw, str) else raw, source_units(acts_on, kind),
                                  field=field)
-    unit_text = ""
-    if isinstance(raw, str):
-        m = units.NUMBER_UNIT.match(raw)
-        unit_text = m["unit"] if m else ""
-    scale = units.parse(f"1 {unit_text}", matched, field=field)[0] if unit_text else 1.0
+    unit_text, scale = file_unit(raw, matched, field=field) or ("", 1.0)
     if acts_on in ("float_torque", "float_torque_inertial") and "N*m" in matched:
         value /= model.gyro.angular_momentum          # drift rate = m / H
         scale /= model.gyro.angular_momentum

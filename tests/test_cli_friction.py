@@ -551,3 +551,11 @@ def test_csv_dialect_on_tables_of_records_and_a_resumed_sweep(tmp_path, platform
     first = out.read_text()
     assert run(*args, "--resume").returncode == 0 and out.read_text() == first
     assert ";" in first.splitlines()[0]
+
+
+def test_montecarlo_uses_the_models_output_times(tmp_path):
+    path = tmp_path / "list.toml"
+    path.write_text(PLATFORM52 + '[output]\ntimes = "1 h, 3 h"\n')
+    r = run("-q", "montecarlo", path, "--runs", "20", "--format", "json")
+    assert r.returncode in (0, 1), r.stderr
+    assert json.loads(r.stdout)["times_s"] == [3600.0, 10800.0]

@@ -21,7 +21,8 @@ from typing import Any
 
 from .. import units
 from ..errors import InputError, ModelError, ModelErrors
-from ..plant.mechanisation import acts_on_axes, check_mechanisation
+from ..plant.mechanisation import acts_on_axes, build_plant, check_mechanisation
+from ..stochastic.sources import check_source
 from .earth import check_earth_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
 from .parameters import Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
@@ -293,8 +294,6 @@ def _from_dict(raw: dict, source: str) -> Model:
                 extra[k] = _extra_section(k, raw[k])
     model = replace(model, extra=extra)
     if errors.errors:       # the outputs named by requirements and fixes, if a plant can be built at all
-        from ..plant.mechanisation import build_plant
-
         with contextlib.suppress(InputError):
             _check_outputs(model, build_plant(model), errors)
     errors.raise_any()
@@ -321,8 +320,6 @@ def check_model(model: Model) -> None:
     ModelError
         For an unstable loop or a source that cannot act on its channel.
     """
-    from ..plant.mechanisation import build_plant
-    from ..stochastic.sources import check_source
 
     if not model.sources:
         raise ModelError("expected at least one source (a budget of no sources is empty)", field="sources")

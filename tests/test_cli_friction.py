@@ -28,7 +28,7 @@ NOBIAS = model_text(
     "type1", name="nobias",
     sources=[{"name": "noise", "acts_on": "float_torque", "kind": "white", "value": "0.001 deg/sqrt(h)"}],
     earth={"latitude": "52 deg"},
-    alignment={"duration": "10 min", "measurement_interval": "2 s", "initial_tilt_sd": "1 deg",
+    alignment={"duration": "10 min", "measurement_interval": "10 s", "initial_tilt_sd": "1 deg",
                "initial_azimuth_sd": "5 deg", "gyrocompass_coupling": 30, "damping_time_constant": "1500 s"})
 
 

@@ -69,7 +69,7 @@ def output_times(at, every, until) -> list[float] | None:
         raise click.UsageError("--at and --every/--until exclude each other; give output times one way")
     if every is None or until is None:
         raise click.UsageError("--every and --until go together, e.g. --every 1min --until 24h")
-    from ..engine.budget import uniform_grid
+    from ..model.times import uniform_grid
 
     seconds = {}
     for option, value in (("--every", every), ("--until", until)):
@@ -97,6 +97,16 @@ def load_model(model: str | None):
     m = resolve(model)
     step(f"loaded model {m.name!r} from {m.path} (sha256 {m.sha256[:12]})")
     return m
+
+
+def note_model(m) -> None:
+    """The note on a single-axis model's unused ``earth.latitude``
+    (:func:`errbudget.model.modelfile.unused_latitude`), one line on stderr; quiet with ``-q``."""
+    from ..model.modelfile import unused_latitude
+
+    text = unused_latitude(m)
+    if text:
+        note(f"{m.name}: note: {text}")
 
 
 def error_line(exc: BaseException) -> str:
@@ -140,6 +150,29 @@ def set_verbosity(quiet: bool, verbose: bool) -> None:
         raise click.UsageError("--quiet and --verbose exclude each other")
     _VERBOSITY.set(-1 if quiet else 1 if verbose else 0)
     _START.set(time.perf_counter())
+
+
+def _verbosity_after_command(ctx, param, value) -> None:
+    """``-q``/``-v`` given after the command (``errbudget budget -q``): the same as before it."""
+    if not value or ctx.resilient_parsing:
+        return
+    wanted = -1 if param.name == "quiet" else 1
+    if _VERBOSITY.get() == -wanted:
+        raise click.UsageError("--quiet and --verbose exclude each other")
+    _VERBOSITY.set(wanted)
+
+
+def verbosity_options(command: click.Command) -> click.Command:
+    """Give ``command`` the group's ``-q/--quiet`` and ``-v/--verbose`` too, so that they may follow the
+    command name (``errbudget budget --verbose``) as well as precede it. Idempotent."""
+    names = {opt for p in command.params for opt in getattr(p, "opts", ())}
+    for short, long, name, text in (("-q", "--quiet", "quiet", "No progress bars and no notes on stderr."),
+                                    ("-v", "--verbose", "verbose", "Steps and their timing on stderr.")):
+        if short not in names and long not in names:
+            command.params.append(click.Option([short, long, name], is_flag=True, default=False,
+                                               expose_value=False, show_default=False, callback=_verbosity_after_command,
+                                               help=f"{text} May also precede the command."))
+    return command
 
 
 def quiet() -> bool:
@@ -303,14 +336,29 @@ def output_options(formats=TABLE_FORMATS, default: str = "md"):
     ``--format`` is not given (:func:`format_for_output`); ``--format xlsx`` without ``-o FILE`` is a
     usage error (exit 2). Both are refused before any work is done."""
 
+    csv = "csv" in formats
+
     def decorate(command):
         @suffix_sets_format(formats)
         @functools.wraps(command)
         def wrapped(*args, **kwargs):
             if kwargs.get("fmt") == "xlsx" and kwargs.get("output") in (None, "-"):
                 raise click.UsageError("--format xlsx writes a workbook: give the file with -o FILE.xlsx")
-            return command(*args, **kwargs)
+            if not csv:
+                return command(*args, **kwargs)
+            from ..render.writers import reset_csv_dialect, set_csv_dialect
 
+            token = set_csv_dialect(kwargs.pop("csv_dialect"))
+            try:
+                return command(*args, **kwargs)
+            finally:
+                reset_csv_dialect(token)
+
+        if csv:
+            wrapped = click.option("--csv-dialect", "csv_dialect", type=click.Choice(["excel", "excel-de"]),
+                                   default="excel", show_default=True,
+                                   help="CSV for a spreadsheet's locale: excel (comma, decimal point) or "
+                                        "excel-de (semicolon, decimal comma).")(wrapped)
         wrapped = click.option("-o", "--output", metavar="FILE", default=None, help=output_help(formats))(wrapped)
         return click.option("--format", "fmt", type=click.Choice(list(formats)), default=default,
                             show_default=default is not None, help="Output format.")(wrapped)

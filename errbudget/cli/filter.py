@@ -25,10 +25,11 @@ from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot,
               help="A truth source the onboard filter does not model (repeatable).")
 @click.option("--at", "at", multiple=True, metavar="TIME",
               help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default 10 min, 30 min, 1 h, 2 h, 4 h; every fix up to the last time is shown before and after.")
+                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h; every fix up to the last time is shown before and after.")
 @output_options()
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
-              help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg).")
+              help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg), on a "
+                   "dense grid of its own up to the last output time.")
 @click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
               help="Three-axis models: SD of an initial velocity error on each horizontal axis, e.g. '1 m/s' "
                    "(known to the truth and the filter; see docs/kalman.md on the azimuth).")
@@ -51,22 +52,26 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
       errbudget filter --fix "nav_error 100 m every 30 min" --format json -o filter.json --plot sawtooth.png
       errbudget filter type1-3axis --fix "north,east 50 m every 1 h" --horizontal --format csv
     """
-    from ..engine.budget import DEFAULT_TIMES
-    from ..filtering.run import run_filter
+    from ..engine.budget import default_times
+    from ..filtering.run import plot_times, run_filter
     from ..render.filter import filter_json, filter_sheets, plot_filter, render_filter
 
-    times = output_times(at, every, until) or list(DEFAULT_TIMES)
+    times = output_times(at, every, until)
     m = load_model(model)
+    times = times or default_times(m)
     check_plot(plot_path, output)                  # after the model is known as an input, before any work
     if horizontal:
         check_horizontal(m)
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
+    initial = _initial(m, velocity_sd)
     with progress_bar("filtering") as bar:
-        result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd),
-                            progress=bar)
+        result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=initial, progress=bar)
     linear_validity_note(result)
-    if plot_path is not None:
-        plot_filter(result, plot_path)
+    if plot_path is not None:                      # drawn on a dense grid of its own, not the tables' times
+        with progress_bar("filtering for the plot") as bar:
+            plotted = run_filter(m, plot_times(times), fixes=fixes, design=design, omit=omit, initial_sd=initial,
+                                 progress=bar)
+        plot_filter(plotted, plot_path)
     views = (lambda f: render_filter(result, f), lambda: filter_json(result), lambda: filter_sheets(result))
     if horizontal:
         views = horizontal_views(m, result, *views)

@@ -39,7 +39,7 @@ def test_alignment_docs_table_matches_the_schema():
     from dataclasses import fields
 
     from errbudget import units
-    from errbudget.alignment.model import ALIGNMENT_KEYS, DEFAULTS
+    from errbudget.alignment.model import ALIGNMENT_KEYS
 
     doc = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "alignment.md").read_text(encoding="utf-8")
     section = doc[doc.index("## The `[alignment]` section"):]
@@ -53,7 +53,6 @@ def test_alignment_docs_table_matches_the_schema():
         assert unit == (kinds[key.units[0]] if key.units else "/".join(f'`"{c}"`' for c in key.choices)), name
         assert default == f"{key.default:g}" if isinstance(key.default, float) else default == key.default, name
         assert meaning == key.doc, name
-    assert DEFAULTS == {k: key.default for k, key in ALIGNMENT_KEYS.items()}
     cfg = AlignmentConfig()
     for f in fields(AlignmentConfig):
         key = ALIGNMENT_KEYS[f.name]

@@ -62,9 +62,12 @@ def test_grid_independence(extra):
 
 
 def test_total_is_root_sum_square():
-    r = run_budget(load_default())
-    rss = np.sqrt(sum(c.rms**2 for c in r.contributions))
-    assert np.array_equal(r.total_rms, rss)
+    # independent sources: the total variance is the sum of the variances of each source run alone, in
+    # its own budget of a one-source model (separate runs, not the rows of this one)
+    model = load_default()
+    r = run_budget(model)
+    alone = [run_budget(model.with_sources([s])).total_rms for s in model.sources]
+    assert np.allclose(r.total_rms**2, sum(a**2 for a in alone), rtol=1e-12, atol=0)
     assert list(r.times) == list(DEFAULT_TIMES)
 
 

@@ -119,7 +119,7 @@ def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
     the busy 2-core development machine, estimated at 12 s) go to one."""
     from errbudget.design import cost
     from errbudget.engine import execution
-    from errbudget.design.sweep import plan_for, prepare
+    from errbudget.design.sweep import chunk_bounds, plan_for, prepare
 
     monkeypatch.setattr(execution, "machine_cores", lambda: 2)
     day = prepare(type1, ["tuning.mistuning=1e-3,2e-3"], ["peak nav_error over 0..24 h"])
@@ -138,7 +138,12 @@ def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
     long = prepare(type1, ["tuning.mistuning=1e-3"], ["peak nav_error over 0..1000 h"])
     assert cost.sweep_seconds(long) > execution.LOCAL_CLUSTER_MIN_SECONDS
     assert plan_for(long, scheduler="").mode == "serial"
-    assert plan_for(long, scheduler="", workers=2) == execution.Plan("local", 2)    # unless asked
+    # asked for workers, it still starts no more than the job has pieces (a second worker of a one-piece
+    # job would only idle): one piece runs here, two pieces on two workers
+    assert plan_for(long, scheduler="", workers=2) == execution.Plan("serial")
+    two = prepare(type1, ["tuning.mistuning=1e-3,2e-3"], ["peak nav_error over 0..1000 h"])
+    assert len(chunk_bounds(two.size)) >= 2
+    assert plan_for(two, scheduler="", workers=8) == execution.Plan("local", len(chunk_bounds(two.size)))
 
 
 def test_scheduler_from_the_environment(monkeypatch):

@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from errbudget.engine.budget import run_budget
 from errbudget.stochastic.discretize import discretize
 from errbudget.errors import ModelError
 from errbudget.model.modelfile import resolve
@@ -409,7 +410,12 @@ def test_type1_refuses_what_the_time_invariant_plant_cannot_represent(acts_on, a
     ("float_torque_inertial", "y", "random_constant", None),
 ])
 def test_type1_accepts_exact_sources(acts_on, axis, kind, tau):
-    build_plant(model("type1-3axis", sources=(_src(acts_on, axis, kind, tau),)))
+    m = model("type1-3axis", sources=(_src(acts_on, axis, kind, tau),))
+    plant = build_plant(m)
+    assert m.sources[0].channel in plant.inputs
+    # and the source runs: a drift moves the position error within an hour (finite, nonzero)
+    rms = run_budget(m, [3600.0]).total_rms
+    assert np.all(np.isfinite(rms)) and rms.max() > 0
 
 
 def test_type2_has_no_inertial_channel():

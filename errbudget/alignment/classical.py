@@ -48,7 +48,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ModelError, NumericalError
-from ..stochastic.propagation import MIN_UNIFORM_RUN, discrete_step, factor_step, propagate_uniform, psd_factor
+from ..stochastic.propagation import MIN_UNIFORM_RUN, discrete_step, factor_step, propagate_uniform
+from ..stochastic.psd import psd_factor
 from ..stochastic.sources import gauss_markov
 from .model import CHANNELS, AlignmentConfig, alignment_sources, config_of
 

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..stochastic.discretize import discretize
-from ..stochastic.propagation import psd_factor
+from ..stochastic.psd import psd_factor
 from ..stochastic.sources import gauss_markov
 from .model import AlignmentConfig, alignment_sources, config_of
 
@@ -146,7 +146,7 @@ def make_filter(fm: AlignmentFilterModel):
 
 
 def _check_psd(p: np.ndarray, t: float) -> None:
-    """PSD up to rounding, judged on the matrix's own scale (:func:`errbudget.stochastic.propagation.psd_factor`)."""
+    """PSD up to rounding, judged on the matrix's own scale (:func:`errbudget.stochastic.psd.psd_factor`)."""
 
     psd_factor(p, what=f"alignment covariance at t = {t:g} s")
 
@@ -208,11 +208,6 @@ class SimulatedRun:
         return np.einsum("ki,kij,kj->k", y, np.linalg.inv(self.innovation_covariances), y)
 
 
-def _sqrt_psd(m: np.ndarray) -> np.ndarray:
-    ev, vec = np.linalg.eigh(0.5 * (m + m.T))
-    return vec * np.sqrt(np.clip(ev, 0.0, None))
-
-
 def simulate(fm: AlignmentFilterModel, steps: int, rng: np.random.Generator, *, x0=None) -> SimulatedRun:
     """Simulate the truth and the pendulum samples, and run the filter on them.
 
@@ -227,15 +222,17 @@ def simulate(fm: AlignmentFilterModel, steps: int, rng: np.random.Generator, *, 
         True initial state; default drawn from ``N(0, p0)``.
     """
     n = len(fm.states)
-    sq_p0, sq_q, sq_r = _sqrt_psd(fm.p0), _sqrt_psd(fm.qd), _sqrt_psd(fm.r)
-    x = sq_p0 @ rng.standard_normal(n) if x0 is None else np.asarray(x0, dtype=float).copy()
+    # the one PSD factor (numerical rank r: r normals a draw)
+    sq_p0, sq_q, sq_r = (psd_factor(m, what=f"alignment {name}") for name, m in
+                         (("initial covariance", fm.p0), ("process noise", fm.qd), ("pick-off noise", fm.r)))
+    x = sq_p0 @ rng.standard_normal(sq_p0.shape[1]) if x0 is None else np.asarray(x0, dtype=float).copy()
     kf = make_filter(fm)
     truth = np.empty((steps + 1, n)); est = np.empty((steps + 1, n)); cov = np.empty((steps + 1, n, n))
     innov = np.empty((steps, 2)); s_cov = np.empty((steps, 2, 2))
     truth[0], est[0], cov[0] = x, kf.x[:, 0], kf.P
     for k in range(1, steps + 1):
-        x = fm.phi @ x + sq_q @ rng.standard_normal(n)          # x_k = Phi x_k-1 + w
-        z = fm.h @ x + sq_r @ rng.standard_normal(2)             # z = H x + v
+        x = fm.phi @ x + sq_q @ rng.standard_normal(sq_q.shape[1])   # x_k = Phi x_k-1 + w
+        z = fm.h @ x + sq_r @ rng.standard_normal(sq_r.shape[1])    # z = H x + v
         kf.predict()
         kf.update(z.reshape(2, 1))
         kf.P = 0.5 * (kf.P + kf.P.T)

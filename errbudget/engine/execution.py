@@ -60,6 +60,9 @@ SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 LOCAL_CLUSTER_MIN_SECONDS = 10.0
 #: Pieces in flight per worker (the rest wait in this process, so memory stays bounded).
 IN_FLIGHT_PER_WORKER = 4
+#: Most worker processes of a local cluster per core of the machine (``--workers`` above it is refused:
+#: more processes than that only share the cores and take their memory).
+MAX_WORKERS_PER_CORE = 4
 #: Seconds to wait for a local cluster to close.
 CLOSE_TIMEOUT = 10.0
 #: Dask settings of the embedded local cluster (its scheduler, nannies and worker processes, and this
@@ -123,7 +126,8 @@ def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | N
         environment variable. When set, the job runs there.
     workers : int, optional
         Worker processes of the local cluster: 1 runs in this process, N >= 2
-        starts N; default the machine's cores for jobs above
+        starts N (no more than the job has pieces, and at most :data:`MAX_WORKERS_PER_CORE`
+        per core); default the machine's cores for jobs above
         :data:`LOCAL_CLUSTER_MIN_SECONDS`, else serial.
     pieces : int, optional
         How many independent pieces the job has; by default no more workers than pieces are
@@ -132,7 +136,7 @@ def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | N
     Raises
     ------
     InputError
-        For ``workers`` < 1.
+        For ``workers`` < 1, or more than :data:`MAX_WORKERS_PER_CORE` per core.
 
     Examples
     --------
@@ -144,15 +148,22 @@ def plan(*, seconds: float = 0.0, scheduler: str | None = None, workers: int | N
     3
     >>> plan(seconds=1e4, scheduler="", pieces=1).mode
     'serial'
+    >>> plan(workers=3, scheduler="", pieces=2).workers      # no more workers than pieces
+    2
     """
     if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
         raise InputError(f"expected a number of workers >= 1, found {workers!r}", field="workers")
+    most = MAX_WORKERS_PER_CORE * machine_cores()
+    if workers is not None and int(workers) > most:
+        raise InputError(f"expected at most {most} workers on this machine ({machine_cores()} cores, "
+                         f"{MAX_WORKERS_PER_CORE} a core), found {int(workers)}", field="workers")
     address = scheduler if scheduler is not None else os.environ.get(SCHEDULER_ENV)
     address = (address or "").strip()
     if address:
         return Plan("cluster", 0, address)
     if workers is not None:
-        return Plan("serial") if int(workers) == 1 else Plan("local", int(workers))
+        n = int(workers) if pieces is None else min(int(workers), max(1, int(pieces)))
+        return Plan("serial") if n == 1 else Plan("local", n)
     cores = machine_cores() if pieces is None else min(machine_cores(), int(pieces))
     if cores < 2 or not seconds >= LOCAL_CLUSTER_MIN_SECONDS:
         return Plan("serial")
@@ -243,8 +254,8 @@ def _start(plan: Plan):
             # DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=5s in the environment)
             _reach(plan.address)
             return Client(plan.address, set_as_default=False), None
-        except (OSError, TimeoutError, ValueError) as exc:
-            reason = " ".join(str(exc).split()) or type(exc).__name__
+        except Exception as exc:   # unreachable, malformed, or a protocol this installation lacks (tls, ucx)
+            reason = " ".join(str(exc).split())[:200] or type(exc).__name__
             raise InputError(f"cannot reach the Dask scheduler at {plan.address!r} ({reason}); expected the "
                              f"address 'dask scheduler' printed, e.g. tcp://127.0.0.1:8786", field="scheduler") from None
     _quiet_logs(logging.CRITICAL)
@@ -373,7 +384,7 @@ def _dask_map(fn, shared, pieces, plan: Plan) -> Iterator[Any]:
         wanted = 0
         for fut in queue:
             i = futures.pop(fut)
-            done[i] = fut.result()
+            done[i] = _result(fut, plan)
             fut.release()
             if submitted < len(pieces):
                 submit()
@@ -387,6 +398,30 @@ def _dask_map(fn, shared, pieces, plan: Plan) -> Iterator[Any]:
                 fut.cancel()
         # interrupted or failed: do not wait for the pieces still running
         _close(client, cluster, kill=not finished)
+
+
+class ClusterLost(ErrbudgetError):
+    """The Dask cluster went away mid-job (every worker, or the scheduler): exit status 3, one line."""
+
+    exit_code = 3
+
+
+def _result(fut, plan: Plan):
+    """``fut.result()``; a piece cancelled because the cluster went away is :class:`ClusterLost`
+    (a piece's own error keeps its class and message)."""
+    from distributed.client import FutureCancelledError
+
+    try:
+        return fut.result()
+    except (FutureCancelledError, asyncio.CancelledError) as exc:
+        where = f"the Dask scheduler at {plan.address}" if plan.mode == "cluster" else "the local Dask cluster"
+        raise ClusterLost(f"{where} lost the job's pieces before they finished (its workers or the scheduler "
+                          f"went away: {type(exc).__name__}); rerun (a sweep to -o FILE with --resume)") from None
+    except OSError as exc:
+        if type(exc).__module__.startswith("distributed"):
+            raise ClusterLost(f"the connection to the Dask cluster was lost ({type(exc).__name__}); rerun "
+                              "(a sweep to -o FILE with --resume)") from None
+        raise
 
 
 def _kill_workers(cluster) -> None:

@@ -36,7 +36,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..stochastic.discretize import Discretizer
-from ..stochastic.propagation import check_times, psd_factor
+from ..stochastic.propagation import check_times
+from ..stochastic.psd import psd_factor
 from ..stochastic.sources import SourceSystem
 from .execution import ordered_map
 

@@ -21,7 +21,8 @@ from ..engine.montecarlo import MonteCarloResult, MonteCarloRow, chi2_band, with
 from ..errors import InputError
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
-from ..stochastic.propagation import discrete_step, psd_factor
+from ..stochastic.propagation import discrete_step
+from ..stochastic.psd import psd_factor
 from .closedloop import reading_scales
 from .design import run_design
 from ..model.fixes import model_fixes

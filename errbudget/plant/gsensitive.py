@@ -126,7 +126,8 @@ def add_three_axis_channels(model: Model, plant: LinearPlant) -> LinearPlant:
     gyro's drift channel (``float_torque_<i>``, or ``float_torque_inertial_<i>``
     for type 1's equatorial gyros): a unit coefficient drifts gyro ``i`` at
     ``f_j`` rad/s. Only the channels the sources use are added, so a model
-    without g-sensitive drifts keeps its plant unchanged.
+    without g-sensitive drifts keeps its plant unchanged, and every other property of
+    ``plant`` (its growth allowance, :meth:`LinearPlant.with_inputs`) is kept.
     """
     wanted = sorted({(s.axis, s.force_axis or DEFAULT_FORCE_AXIS) for s in model.sources if s.acts_on == ACTS_ON})
     if not wanted:
@@ -141,11 +142,7 @@ def add_three_axis_channels(model: Model, plant: LinearPlant) -> LinearPlant:
         b_cols.append(scale * plant.b[:, j])
         d_cols.append(scale * plant.d[:, j])
         names.append(channel_name(axis, force))
-    units = plant.input_units or ("",) * len(plant.inputs)
-    return LinearPlant(a=plant.a, b=np.column_stack([plant.b, *b_cols]), c=plant.c,
-                       d=np.column_stack([plant.d, *d_cols]), inputs=plant.inputs + tuple(names),
-                       outputs=plant.outputs, states=plant.states,
-                       input_units=tuple(units) + ("rad*s/m",) * len(names))
+    return plant.with_inputs(b_cols, d_cols, names, ("rad*s/m",) * len(names))
 
 
 def uses_g_drift(model: Model) -> bool:

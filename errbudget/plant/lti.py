@@ -18,7 +18,7 @@ block-diagonal, non-minimal realisation whose every block is well conditioned).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -122,6 +122,41 @@ class LinearPlant:
             return self.inputs.index(name)
         except ValueError:
             raise ModelError(f"unknown input channel {name!r}; expected one of {', '.join(self.inputs)}") from None
+
+    def with_inputs(self, b_columns, d_columns, names, units) -> "LinearPlant":
+        """This plant with input channels appended, every other property kept.
+
+        The one way a channel is added to a built plant (e.g. the g-sensitive drifts of
+        :mod:`errbudget.plant.gsensitive`): :func:`dataclasses.replace`, so that a property of the
+        plant (its :attr:`growth_allowance`, or any added later) cannot be lost on the way.
+
+        Parameters
+        ----------
+        b_columns, d_columns : sequence of array_like
+            Per new channel its column of ``b`` (n,) and of ``d`` (p,).
+        names, units : sequence of str
+            Per new channel its name and SI unit.
+
+        Examples
+        --------
+        >>> g = LinearPlant(a=np.zeros((1, 1)), b=np.ones((1, 1)), c=np.ones((1, 1)), d=np.zeros((1, 1)),
+        ...                 inputs=("u",), outputs=("y",), states=("x",), growth_allowance=1e-6)
+        >>> h = g.with_inputs([2 * g.b[:, 0]], [g.d[:, 0]], ["u2"], ["rad/s"])
+        >>> h.inputs, h.b.tolist(), h.growth_allowance
+        (('u', 'u2'), [[1.0, 2.0]], 1e-06)
+        """
+        names, units = tuple(names), tuple(units)
+        if not (len(b_columns) == len(d_columns) == len(names) == len(units)):
+            raise ValueError(f"LinearPlant.with_inputs: expected as many b and d columns and units as names "
+                             f"({len(names)}), found {len(b_columns)}, {len(d_columns)}, {len(units)}")
+        if not names:
+            return self
+        n, p = self.a.shape[0], self.c.shape[0]
+        b_new = np.column_stack([np.asarray(x, dtype=float).reshape(n) for x in b_columns]).reshape(n, len(names))
+        d_new = np.column_stack([np.asarray(x, dtype=float).reshape(p) for x in d_columns]).reshape(p, len(names))
+        old_units = self.input_units or ("",) * len(self.inputs)
+        return replace(self, b=np.hstack([self.b, b_new]), d=np.hstack([self.d, d_new]),
+                       inputs=self.inputs + names, input_units=tuple(old_units) + units)
 
     def poles(self) -> np.ndarray:
         """Eigenvalues of ``a`` (rad/s), sorted by real part."""
@@ -246,7 +281,8 @@ def stack(plants: list[LinearPlant]) -> LinearPlant:
     """Put plants with the same outputs and distinct inputs side by side.
 
     The states are concatenated (block-diagonal ``a``), the inputs concatenated
-    and the outputs summed: ``y = sum_k (C_k x_k + D_k u_k)``.
+    and the outputs summed: ``y = sum_k (C_k x_k + D_k u_k)``. The poles are those of the
+    parts, so the growth allowance is the largest of theirs.
     """
     outputs = plants[0].outputs
     for p in plants:
@@ -260,7 +296,8 @@ def stack(plants: list[LinearPlant]) -> LinearPlant:
                        inputs=tuple(i for p in plants for i in p.inputs),
                        outputs=outputs,
                        states=tuple(s for p in plants for s in p.states),
-                       input_units=tuple(u for p in plants for u in (p.input_units or ("",) * len(p.inputs))))
+                       input_units=tuple(u for p in plants for u in (p.input_units or ("",) * len(p.inputs))),
+                       growth_allowance=max((p.growth_allowance for p in plants), default=0.0))
 
 
 def series(first: LinearPlant, second: LinearPlant) -> LinearPlant:
@@ -270,6 +307,8 @@ def series(first: LinearPlant, second: LinearPlant) -> LinearPlant:
         A = \\begin{pmatrix} A_1 & 0 \\\\ B_2 C_1 & A_2 \\end{pmatrix},\\;
         B = \\begin{pmatrix} B_1 \\\\ B_2 D_1 \\end{pmatrix},\\;
         C = (D_2 C_1 \\;\\; C_2),\\; D = D_2 D_1
+
+    The poles are those of the two, so the growth allowance is the larger of theirs.
     """
     n1, n2 = first.a.shape[0], second.a.shape[0]
     a = np.zeros((n1 + n2, n1 + n2))
@@ -280,7 +319,8 @@ def series(first: LinearPlant, second: LinearPlant) -> LinearPlant:
     c = np.hstack([second.d @ first.c, second.c])
     d = second.d @ first.d
     return LinearPlant(a=a, b=b, c=c, d=d, inputs=first.inputs, outputs=second.outputs,
-                       states=first.states + second.states, input_units=first.input_units)
+                       states=first.states + second.states, input_units=first.input_units,
+                       growth_allowance=max(first.growth_allowance, second.growth_allowance))
 
 
 def block_diag(*arrays) -> np.ndarray:

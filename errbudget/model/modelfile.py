@@ -312,7 +312,8 @@ def check_tunable(model: Model, *, field: str = "pendulum.moment_of_inertia") ->
 
 
 def check_model(model: Model) -> None:
-    """Check that the model runs: stable loops, every source realisable.
+    """Check that the model runs: stable loops, every source realisable, no random source driving a
+    loop that grows (:func:`errbudget.stochastic.sources.check_noise_stability`, the budget's own test).
 
     Raises
     ------
@@ -320,7 +321,7 @@ def check_model(model: Model) -> None:
         For an unstable loop or a source that cannot act on its channel.
     """
     from ..plant.mechanisation import build_plant
-    from ..stochastic.sources import check_source
+    from ..stochastic.sources import check_noise_stability, check_source
 
     if not model.sources:
         raise ModelError("expected at least one source (a budget of no sources is empty)", field="sources")
@@ -338,6 +339,7 @@ def check_model(model: Model) -> None:
             check_source(plant, s)
         except ModelError as exc:
             raise ModelError(exc.message, field=f"sources.{s.name}.kind") from None
+    check_noise_stability(plant, model.sources)
 
 
 def check_ranges(model: Model) -> None:

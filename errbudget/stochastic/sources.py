@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..plant.channels import EQUATORIAL_PAIR_KINDS
-from ..plant.lti import LinearPlant
+from ..plant.lti import LinearPlant, unstable_pole
 from ..model.parameters import SOURCE_KINDS, Source
 
 
@@ -159,6 +159,31 @@ def check_source(plant: LinearPlant, source: Source) -> None:
                          "random_constant", field="sources.kind")
     if kind not in SOURCE_KINDS:
         raise ModelError(f"source {source.name!r}: unknown kind {kind!r}", field="sources.kind")
+
+
+def check_noise_stability(plant: LinearPlant, sources) -> None:
+    """Refuse a random source that drives an unstable part of the plant (its variance grows without bound).
+
+    The same test the propagation makes (:func:`errbudget.stochastic.propagation.check_stable_for_noise`:
+    the poles of the source's own augmented system, :func:`augment`, beyond the plant's
+    :attr:`~errbudget.plant.lti.LinearPlant.growth_allowance`), made when the model is checked, so
+    that ``validate`` refuses what the budget would refuse, and the message names the source whose
+    own system is unstable. Deterministic sources are responses: a growing one is not refused.
+
+    Raises
+    ------
+    ModelError
+        ``field="sources.NAME"``.
+    """
+    for src in sources:
+        if src.kind == "deterministic":
+            continue
+        worst = unstable_pole(augment(plant, src).f, allowance=plant.growth_allowance)
+        if worst is not None:
+            raise ModelError(f"the loop this {src.kind} source drives is unstable (pole at {worst.real:+.6g}"
+                             f"{worst.imag:+.6g}j rad/s), so its variance grows without bound; make the loop "
+                             "stable (check [tuning] mistuning, [pendulum], [gyro], [platform]) or remove the source",
+                             field=f"sources.{src.name}")
 
 
 def augment(plant: LinearPlant, source: Source) -> SourceSystem:

@@ -6,7 +6,7 @@ renderers; SI unless an attribute says display.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..model.keys import shown as _shown
 from ..model.requirements import Requirement
@@ -132,6 +132,10 @@ class Allocation:
         its prediction now and with the allocation; ``requirement`` and the
         fields above are then those of the binding one (the smallest margin with
         the allocation). Empty for a single requirement.
+    driven : dict
+        Sources whose row is bilinear (a single-axis g-sensitive drift, ``k V``) -> the velocity steps it
+        multiplies (:func:`errbudget.plant.gsensitive.row_drivers`): its ``alone_max`` holds with those
+        steps as the model has them, its ``allocated`` with the allocated ones. Empty otherwise.
     """
 
     model: str
@@ -145,6 +149,7 @@ class Allocation:
     checks: tuple["RequirementCheck", ...] = ()
     floor: float = 0.0
     basis: str = ""
+    driven: dict = field(default_factory=dict)
 
     @property
     def met(self) -> bool:

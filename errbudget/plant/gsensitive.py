@@ -145,6 +145,32 @@ def add_three_axis_channels(model: Model, plant: LinearPlant) -> LinearPlant:
     return plant.with_inputs(b_cols, d_cols, names, ("rad*s/m",) * len(names))
 
 
+def row_drivers(model: Model) -> dict[str, tuple[str, ...]]:
+    """The sources whose budget row is bilinear: ``{g-drift name: names of the sources it multiplies}``.
+
+    A single-axis g-sensitive drift's row is ``k V`` times a fixed path, ``V`` the
+    sum of the deterministic ``velocity_step`` values (:func:`manoeuvre_velocity`):
+    it grows with the velocity steps as well as with its own coefficient. A
+    three-axis one multiplies the ``[motion]``'s specific force, which no source
+    changes, so it has no drivers. Whoever scales a source's magnitude (an
+    allocation, a sweep of ``sources.NAME.value``) must scale these rows with the
+    drivers too.
+
+    Examples
+    --------
+    >>> from errbudget.model.parameters import Model, Source
+    >>> m = Model(name="m", mechanisation="type2", sources=(
+    ...     Source(name="step", acts_on="velocity_step", kind="deterministic", value=400.0),
+    ...     Source(name="g", acts_on="gyro_g_drift", kind="random_constant", value=1e-8)))
+    >>> row_drivers(m)
+    {'g': ('step',)}
+    """
+    if model.mechanisation not in ("type1", "type2") or not uses_g_drift(model):
+        return {}
+    steps = tuple(s.name for s in model.sources if s.acts_on == "velocity_step" and s.kind == "deterministic")
+    return {s.name: steps for s in model.sources if s.acts_on == ACTS_ON}
+
+
 def uses_g_drift(model: Model) -> bool:
     """Whether any source of ``model`` is a g-sensitive drift."""
     return any(s.acts_on == ACTS_ON for s in model.sources)

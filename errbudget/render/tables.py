@@ -82,6 +82,7 @@ def allocation_json(a) -> dict:
         "met": a.met,
         "predicted_allocated_rad": a.predicted_allocated,
         **({"basis": a.basis, "floor_rad": a.floor} if a.basis else {}),
+        **({"driven_by": {n: list(steps) for n, steps in a.driven.items()}} if a.driven else {}),
         "sources": [
             {"name": s.name, "unit": s.unit, "value": s.shown(s.value),
              "alone_max": _shown(s.alone_max, s.unit_scale), "allocated": _shown(s.allocated, s.unit_scale),
@@ -163,6 +164,10 @@ def allocation_markdown(a) -> str:
                      "weights of the variance budget) that meets that requirement with equality. So every "
                      "requirement holds, with margin where another requirement binds a source harder. Both were "
                      "checked by running the budget again.")
+    for name, steps in a.driven.items():   # a single-axis g-drift's row is k V: "every other source at zero" is 0
+        lines[-1:-1] = [f"The row of {name!r} is its coefficient times the velocity step it rides on "
+                        f"({', '.join(repr(n) for n in steps) or 'none'}): its `alone max` holds with the steps as the "
+                        "model has them, its `allocated` with the allocated steps."]
     if a.basis:    # the verification runs were runs of the filter
         lines[-2] = lines[-2].replace("running the budget again", "running the filter again")
     if a.checks:  # several requirements: the binding one above, every one here

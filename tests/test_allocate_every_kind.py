@@ -1,0 +1,144 @@
+"""``allocate`` on every source kind and channel, single and three axis, lags 0 to 100 ms: exit 0, and the
+allocation meets the requirement when an independent ``budget`` run (its own CliRunner call on a model
+file with the allocated magnitudes written in) checks it.
+
+The single-axis g-sensitive drift's row is k V, V the velocity step it rides on (bilinear): its
+``alone max`` holds with the step as the model has it, and the joint allocation holds with the allocated
+step. Before, the allocation took the g-drift row as linear in k alone and the tool's own check ended in
+exit 3; and a white drift beside a differentiator lag of 1-3 ms failed the check by 7e-6 (the
+discretisation's stiffness, docs/numerics).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from clihelpers import run
+
+LAGS = ("0 s", "1 ms", "10 ms", "100 ms")
+LAGS_3AXIS = ("0 s", "10 ms", "100 ms")
+RTOL = 1e-6
+
+SINGLE = {
+    "type1": [
+        ("velocity step", "velocity_step", "deterministic", "400 m/s", None),
+        ("g drift", "gyro_g_drift", "random_constant", "0.01 deg/h/g0", None),
+        ("gyro white", "float_torque", "white", "0.001 deg/sqrt(h)", None),
+        ("gyro walk", "float_torque", "random_walk", "0.0001 deg/h/sqrt(h)", None),
+        ("gyro bias", "float_torque", "random_constant", "0.01 deg/h", None),
+        ("pendulum gm", "pendulum_torque", "gauss_markov", "10 dyn*cm", "600 s"),
+        ("gimbal", "gimbal_torque", "random_constant", "10 dyn*cm", None),
+        ("resolver", "resolver", "random_constant", "1 arcsec", None),
+        ("tilt", "initial_tilt", "random_constant", "10 arcsec", None),
+    ],
+    "type2": [
+        ("velocity step", "velocity_step", "deterministic", "400 m/s", None),
+        ("g drift", "gyro_g_drift", "random_constant", "0.01 deg/h/g0", None),
+        ("g drift known", "gyro_g_drift", "deterministic", "0.005 deg/h/g0", None),
+        ("gyro white", "float_torque", "white", "0.001 deg/sqrt(h)", None),
+        ("gyro walk", "float_torque", "random_walk", "0.0001 deg/h/sqrt(h)", None),
+        ("gyro bias", "float_torque", "deterministic", "0.01 deg/h", None),
+        ("pendulum gm", "pendulum_torque", "gauss_markov", "10 dyn*cm", "600 s"),
+        ("tilt", "initial_tilt", "random_constant", "10 arcsec", None),
+    ],
+}
+THREE = [
+    ("g drift x", "gyro_g_drift", "random_constant", "0.01 deg/h/g0", "x"),
+    ("gyro white y", "float_torque", "white", "0.001 deg/sqrt(h)", "y"),
+    ("gyro walk z", "float_torque", "random_walk", "0.0001 deg/h/sqrt(h)", "z"),
+    ("gyro bias x", "float_torque", "random_constant", "0.01 deg/h", "x"),
+    ("gyro gm z", "float_torque", "gauss_markov", "0.005 deg/h", "z"),
+    ("pendulum x", "pendulum_torque", "deterministic", "50 dyn*cm", "x"),
+    ("tilt y", "initial_tilt", "random_constant", "10 arcsec", "y"),
+]
+
+
+def _model(mechanisation: str, lag: str, sources, values=None) -> str:
+    values = values or {}
+    lines = ['name = "alloc"', f'mechanisation = "{mechanisation}"',
+             "[earth]", 'radius = "6.4e6 m"', 'gravity = "9.8 m/s^2"', 'latitude = "45 deg"',
+             "[pendulum]", 'unbalance = "0.2 kg*m"', 'moment_of_inertia = "1e-2 kg*m^2"',
+             "[tuning]", "mistuning = 1e-3", f'lag = "{lag}"', "[gyro]", 'coupling = "iii"']
+    if mechanisation.endswith("3axis"):
+        lines += ["[motion]", 'speed = "10 m/s"', 'course = "30 deg"']
+    for name, acts_on, kind, value, extra in sources:
+        lines += ["[[sources]]", f'name = "{name}"', f'acts_on = "{acts_on}"', f'kind = "{kind}"',
+                  f'value = "{values.get(name, value)}"']
+        if kind == "gauss_markov":
+            lines.append(f'correlation_time = "{extra if not mechanisation.endswith("3axis") else "600 s"}"')
+        if mechanisation.endswith("3axis"):
+            lines.append(f'axis = "{extra}"')
+    return "\n".join(lines) + "\n"
+
+
+def _budget(path, output: str, time: str):
+    """k = 1: the total and every row at ``time`` from an independent ``budget`` run, rad."""
+    r = run("budget", path, "--at", time, "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    rows = {s["name"]: s["rms_rad"][output][0] for s in doc["sources"]}
+    return doc["total_rms_rad"][output][0], rows
+
+
+CASES = [("type1", "0 s", SINGLE["type1"])] + [("type2", lag, SINGLE["type2"]) for lag in LAGS] + \
+        [("type2-3axis", lag, THREE) for lag in LAGS_3AXIS] + [("type1-3axis", "0 s", [s for s in THREE if s[0] != "g drift x"]
+                                                           + [("g drift z", "gyro_g_drift", "random_constant",
+                                                               "0.01 deg/h/g0", "z")])]
+
+
+@pytest.mark.parametrize("mechanisation, lag, sources", CASES,
+                         ids=[f"{m}-{lag.replace(' ', '')}" for m, lag, _ in CASES])
+def test_allocation_meets_the_requirement_in_an_independent_budget(tmp_path, mechanisation, lag, sources):
+    if mechanisation == "type1-3axis":   # inertially fixed equatorial gyros take constants on their own channel
+        sources = [s for s in sources if not (s[1] == "float_torque" and s[4] in ("x", "y") and s[2] != "white")]
+    output = "north" if mechanisation.endswith("3axis") else "nav_error"
+    require, time = f"{output} <= 0.5 nmi @ 1 h", "1h"
+    path = tmp_path / "m.toml"
+    path.write_text(_model(mechanisation, lag, sources))
+    r = run("allocate", path, "--require", require, "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    limit = doc["limit_rad"]
+    rows = {s["name"]: s for s in doc["sources"]}
+    # the joint allocation, written into a model file, meets the limit with equality
+    joint = {n: f"{s['allocated']!r} {s['unit']}" for n, s in rows.items() if s["allocated"] is not None}
+    joint_path = tmp_path / "joint.toml"
+    joint_path.write_text(_model(mechanisation, lag, sources, joint))
+    total, _ = _budget(joint_path, output, time)
+    assert total == pytest.approx(limit, rel=RTOL)
+    # each alone max: its own row meets the limit with equality, the others as the model has them
+    for name, s in rows.items():
+        if s["alone_max"] is None:
+            continue
+        one = tmp_path / "one.toml"
+        one.write_text(_model(mechanisation, lag, sources, {name: f"{s['alone_max']!r} {s['unit']}"}))
+        _, got = _budget(one, output, time)
+        assert got[name] == pytest.approx(limit, rel=RTOL), name
+
+
+def test_g_drift_allocation_by_hand():
+    """Type 2, single axis, a step v and a g-drift k alone: rows c_v = s_v v and c_k = s_k k v (bilinear).
+    Equal shares of (L/k)^2: v = L / (sqrt 2 s_v), then k = L / (sqrt 2 s_k v) -- the g-drift's allocation
+    at the allocated step, written out here from two budget rows at unit magnitudes."""
+    import math
+    import tempfile
+    from pathlib import Path
+
+    src = [("velocity step", "velocity_step", "deterministic", "1 m/s", None),
+           ("g drift", "gyro_g_drift", "random_constant", "1 deg/h/g0", None)]
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "m.toml"
+        path.write_text(_model("type2", "0 s", src))
+        _, rows = _budget(path, "nav_error", "1h")
+        s_v, s_kv = rows["velocity step"], rows["g drift"]          # per m/s; per (deg/h/g0 * m/s)
+        limit = 1852.0 / 6.4e6
+        v = limit / math.sqrt(2) / s_v
+        k = limit / math.sqrt(2) / (s_kv * v)
+        r = run("allocate", path, "--require", "nav_error <= 1 nmi @ 1 h", "--format", "json")
+        assert r.returncode == 0, r.stderr
+        got = {s["name"]: s for s in json.loads(r.stdout)["sources"]}
+        assert got["velocity step"]["allocated"] == pytest.approx(v, rel=1e-9)
+        assert got["g drift"]["allocated"] == pytest.approx(k, rel=1e-9)
+        assert got["g drift"]["alone_max"] == pytest.approx(limit / s_kv, rel=1e-9)   # at the model's 1 m/s

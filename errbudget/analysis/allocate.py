@@ -55,6 +55,7 @@ from ..errors import InputError, NumericalError, RequirementError
 from ..model.parameters import Model
 from ..model.requirements import Requirement
 from ..plant.gsensitive import row_drivers
+from errbudget.design.shares import allocated as allocated_shares, driven, split_checks, with_values
 # The result types, re-exported here where callers have always found them.
 from .allocation import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
 
@@ -143,47 +144,6 @@ def _radius(model: Model, req: Requirement) -> float:
     return output_radius(model, req.output)
 
 
-def _kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, shares: dict) -> float:
-    """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square)."""
-    if not req.horizontal or not shares:
-        return 1.0
-    from .horizontal import statistic
-
-    radius = model.earth.radius
-    total = sum(shares[n] * matrices[n] / (contributions[n] * radius) ** 2 for n in shares)
-    return float(statistic(req.statistic, total))
-
-
-def _with_values(model: Model, values: dict[str, float]) -> Model:
-    """``model`` with the magnitudes ``values`` (name -> |v|), each keeping its source's sign (a deterministic
-    velocity step of -400 m/s allocated 100 m/s is -100 m/s: the sum a g-sensitive drift multiplies keeps its
-    meaning)."""
-    return model.with_sources(replace(s, value=math.copysign(values[s.name], s.value)) if s.name in values else s
-                              for s in model.sources)
-
-
-def _driven(model: Model, drivers: tuple[str, ...], values: dict[str, float]) -> float:
-    """|V| of a bilinear row's drivers (the signed sum of their values) with ``values`` put in; a driver not
-    in ``values`` keeps its own value (:func:`errbudget.plant.gsensitive.row_drivers`)."""
-    return abs(sum(math.copysign(values[s.name], s.value) if s.name in values else s.value
-                   for s in model.sources if s.name in drivers))
-
-
-def _split_checks(model: Model, values: dict[str, float], drivers: dict[str, tuple[str, ...]]):
-    """The verification runs of ``alone`` magnitudes: ``[(values put in, names whose rows are checked)]``.
-
-    Each source alone is judged with the others as the model has them. One run checks every row that
-    depends on its own magnitude only; a bilinear row (a single-axis g-drift, which multiplies the velocity
-    steps) is checked in a second run where its drivers keep the model's values.
-    """
-    coupled = {n for n in values if n in drivers}
-    plain = {n: v for n, v in values.items() if n not in coupled}
-    runs = [(plain, set(plain))] if plain else []
-    if coupled:
-        runs.append(({n: values[n] for n in coupled}, coupled))
-    return runs
-
-
 def _verify(what: str, got: float, want: float) -> None:
     if not math.isclose(got, want, rel_tol=VERIFY_RTOL, abs_tol=0.0):
         raise NumericalError(f"{what}: the budget with the allocated magnitudes gives {got:.9g} rad against the "
@@ -253,7 +213,7 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     probe = dict(zip(names, contributions))
     matrices = dict(zip(names, mats)) if mats is not None else {}
     if zero:
-        zp = predict(_with_values(model, zero), req)
+        zp = predict(with_values(model, zero), req)
         probe_c, probe_m = zp.contributions, zp.matrices
         probe.update({s.name: c for s, c in zip(model.sources, probe_c) if s.name in zero})
         if probe_m is not None:
@@ -261,18 +221,18 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     sens = {s.name: probe[s.name] / (abs(s.value) if s.value != 0 else s.unit_scale) for s in model.sources}
 
     alone = {n: (budget / s if s > 0 else math.inf) for n, s in sens.items()}       # |v|max = L / (k s)
-    allocated, active, w_total = _allocated(model, req, sens, weights, budget, matrices, probe)
+    allocated, active, w_total = allocated_shares(model, req, sens, weights, budget, matrices, probe)
 
     # verification: each alone_max alone gives the limit; the allocation together gives the limit
     finite_alone = {n: v for n, v in alone.items() if math.isfinite(v)}
-    for values, checked in _split_checks(model, finite_alone, row_drivers(model)):
-        check = predict(_with_values(model, values), req)
+    for values, checked in split_checks(model, finite_alone, row_drivers(model)):
+        check = predict(with_values(model, values), req)
         for s, c in zip(model.sources, check.contributions):
             if s.name in checked:
                 _verify(f"source {s.name!r} alone", _alone(req, c, check.floor), limit)
     finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
     if active and w_total > 0:
-        predicted_allocated = predict(_with_values(model, finite), req).total
+        predicted_allocated = predict(with_values(model, finite), req).total
         _verify("the joint allocation", predicted_allocated, limit)
     else:
         predicted_allocated = 0.0
@@ -290,41 +250,6 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     return Allocation(model=model.name, requirement=req, limit=limit, predicted=predicted,
                       predicted_allocated=predicted_allocated, sources=rows, params=param_rows,
                       radius=_radius(model, req), floor=floor, basis=now.basis, driven=row_drivers(model))
-
-
-def _allocated(model: Model, req: Requirement, sens: dict, weights: dict, budget: float, matrices: dict,
-               probe: dict):
-    """The joint allocation ``(allocated, active, w_total)``: v_i = (L/k) sqrt(w_i / sum w) / (s_i kappa).
-
-    A bilinear row (a single-axis g-drift, :func:`errbudget.plant.gsensitive.row_drivers`) has the
-    sensitivity ``s_i`` at the model's velocity steps; at the allocated ones it is ``s_i |V_alloc| / |V|``,
-    so its magnitude is solved after theirs (they do not depend on it). A driver that is not allocated
-    (its row is zero: any magnitude) keeps the model's value. If the allocated steps cancel (V_alloc = 0)
-    the drift has no effect there and leaves the shares: the active set is solved again until it holds.
-    """
-    drivers = row_drivers(model)
-    current = {n: _driven(model, d, {}) for n, d in drivers.items()}
-    active = [n for n in sens if sens[n] > 0]
-    for _ in range(len(sens) + 1):
-        w_total = sum(weights.get(n, 1.0) for n in active)
-        shares = {n: weights.get(n, 1.0) / w_total for n in active} if w_total > 0 else {}
-        kappa = _kappa(req, model, matrices, probe, shares) if w_total > 0 else 1.0
-        allocated, effective = {}, dict(sens)
-        for n in sorted(sens, key=lambda n: n in drivers):      # the drivers before the rows they drive
-            if n in drivers and sens[n] > 0:
-                steps = {m: v for m, v in allocated.items() if m in drivers[n] and math.isfinite(v)}
-                effective[n] = sens[n] * _driven(model, drivers[n], steps) / current[n]
-            if n not in active or effective[n] == 0:
-                allocated[n] = math.inf
-            elif w_total == 0:
-                allocated[n] = 0.0
-            else:                                               # v_i = (L/k) sqrt(w_i / sum w) / (s_i kappa)
-                allocated[n] = budget * math.sqrt(weights.get(n, 1.0) / w_total) / effective[n] / kappa
-        now_active = [n for n in sens if effective[n] > 0]
-        if now_active == active:
-            break
-        active = now_active
-    return allocated, active, w_total
 
 
 def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None = None,
@@ -383,7 +308,7 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
     if drivers:
         # a bilinear row (k V) of requirement j met k_j V_j; with the smallest steps V it may take k_j V_j / V
         def steps(values, n):
-            return _driven(model, drivers[n], {m: v for m, v in values.items() if m in drivers[n] and math.isfinite(v)})
+            return driven(model, drivers[n], {m: v for m, v in values.items() if m in drivers[n] and math.isfinite(v)})
         for n in drivers:
             v_final = steps(allocated, n)
             per_req = []
@@ -396,14 +321,14 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
     finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
     for a in singles:
         req = a.requirement
-        for values, checked in _split_checks(model, finite_alone, drivers):
-            check = predict(_with_values(model, values), req)
+        for values, checked in split_checks(model, finite_alone, drivers):
+            check = predict(with_values(model, values), req)
             for s, c in zip(model.sources, check.contributions):
                 got = _alone(req, c, check.floor)
                 if s.name in checked and got > a.limit * (1 + VERIFY_RTOL):
                     raise NumericalError(f"source {s.name!r} alone at {finite_alone[s.name]:.9g}: the budget gives "
                                          f"{got:.9g} rad against the limit {a.limit:.9g} rad of {req.text!r}")
-        joint = predict(_with_values(model, finite), req).total if finite else _alone(req, 0.0, a.floor)
+        joint = predict(with_values(model, finite), req).total if finite else _alone(req, 0.0, a.floor)
         if joint > a.limit * (1 + VERIFY_RTOL):
             raise NumericalError(f"the joint allocation gives {joint:.9g} rad against the limit {a.limit:.9g} rad "
                                  f"of {req.text!r} (relative tolerance {VERIFY_RTOL:g})")

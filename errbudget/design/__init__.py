@@ -1,0 +1,1 @@
+"""Design: metrics, allocation, sweeps and their cost (the renovation moves these modules here)."""

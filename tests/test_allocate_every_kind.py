@@ -18,7 +18,7 @@ import pytest
 from clihelpers import run
 
 LAGS = ("0 s", "1 ms", "10 ms", "100 ms")
-LAGS_3AXIS = ("0 s", "10 ms", "100 ms")
+LAGS_3AXIS = LAGS
 RTOL = 1e-6
 
 SINGLE = {

@@ -116,19 +116,21 @@ class _Loop:
             self._m[dt] = m
         return m
 
-    def noise(self, w: np.ndarray, dt: float) -> np.ndarray:
-        """[L; -T L], L Lᵀ the truth process noise of intensity ``w`` over ``dt``."""
-        key = (id(w), dt)
+    def noise(self, sources: tuple[int, ...], dt: float) -> np.ndarray:
+        """[L; -T L] over ``dt``, L the truth process noise of ``sources`` (indices) side by side:
+        L = [c_j L_j(W_unit_j)] (:meth:`FilterSystem.unit_noise`), so that a source's row is exactly
+        homogeneous in its magnitude and the total's noise columns are those of the rows."""
+        key = (sources, dt)
         hit = self._noise.get(key)
         if hit is None:
-            if not np.any(w):
-                hit = np.zeros((self.n, 0))
-            else:
-                lq = discrete_step(self.truth.f, w, dt, what="truth model").qd_factor
-                hit = np.vstack([lq, -self.t @ lq])
-            self._noise[key] = (hit, w)       # w kept alive: its id stays unique
-            return hit
-        return hit[0]
+            cols = []
+            for j in sources:
+                w_unit, scale = self.truth.unit_noise(j)
+                if np.any(w_unit) and scale != 0.0:
+                    cols.append(discrete_step(self.truth.f, w_unit, dt, what="truth model", noise_scale=scale).qd_factor)
+            lq = np.hstack(cols) if cols else np.zeros((self.truth.n, 0))
+            hit = self._noise[key] = np.vstack([lq, -self.t @ lq])
+        return hit
 
     def update(self, u: Update) -> np.ndarray:
         a = self._a.get(id(u))
@@ -146,7 +148,7 @@ class _Loop:
         return np.vstack([columns, -self.t @ columns])
 
 
-def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, w: np.ndarray | None,
+def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy: tuple[int, ...],
                fix_noise, what: str) -> np.ndarray:
     """The output-error columns E Z at every record, shape (R, p, columns).
 
@@ -163,7 +165,7 @@ def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, w: np
     for event, updates in zip(timeline.events, loop.run.updates):
         if event.time > last:
             dt = event.time - last
-            lq = loop.noise(w, dt) if w is not None else None
+            lq = loop.noise(noisy, dt) if noisy else None
             z = loop.transition(dt) @ z                     # X+ = M X
             if lq is not None and lq.shape[1]:
                 z = np.hstack([z, lq])                      # + the step's noise, [L; -T L]
@@ -254,7 +256,7 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
             blocks.append(cols)
             slices.append((start, start + cols.shape[1], det))
             start += cols.shape[1]
-        ez = _propagate(loop, timeline, loop.initial(np.hstack(blocks)), start, None, (), "noise-free sources")
+        ez = _propagate(loop, timeline, loop.initial(np.hstack(blocks)), start, (), (), "noise-free sources")
         for j, (a, b, det) in zip(free, slices):
             part = ez[:, :, a:b]
             if det:
@@ -264,19 +266,19 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         tick()
     for j, src in enumerate(truth.sources):
         if rows[j] is None:
-            ez = _propagate(loop, timeline, loop.initial(truth.factor[j]), 0, truth.w[j], (), f"source {src.name!r}")
+            ez = _propagate(loop, timeline, loop.initial(truth.factor[j]), 0, (j,), (), f"source {src.name!r}")
             rows[j] = Row(name=src.name, var=_var(ez))
             tick()
     out = list(rows)
     for k, fix in enumerate(fixes):
-        ez = _propagate(loop, timeline, np.zeros((loop.n, 0)), 0, None, (k,), fix.label)
+        ez = _propagate(loop, timeline, np.zeros((loop.n, 0)), 0, (), (k,), fix.label)
         out.append(Row(name=fix.label, var=_var(ez)))
         tick()
     # everything together: a deterministic mean is one more column, so its square adds like a variance
     cols = np.hstack([m.reshape(-1, 1) for m, s in zip(truth.mean, truth.sources) if s.kind == "deterministic"]
                      + list(truth.factor) + [np.zeros((truth.n, 0))])
-    total = _var(_propagate(loop, timeline, loop.initial(cols), 0, truth.w_total, range(len(fixes)),
-                            "filter total"))
+    noisy = tuple(j for j in range(len(truth.sources)) if np.any(truth.w[j]))
+    total = _var(_propagate(loop, timeline, loop.initial(cols), 0, noisy, range(len(fixes)), "filter total"))
     tick()
     return ClosedLoop(rows=tuple(out), total_var=total)
 

@@ -51,6 +51,10 @@ class FilterSystem:
         Per source, a factor S_j of its initial covariance (P_0 = Σ S_j S_jᵀ).
     mean : tuple of numpy.ndarray, shape (n,) each
         Per source, its initial mean (non-zero for a deterministic source of a truth model).
+    noise : tuple of (numpy.ndarray, float)
+        Per source, ``(W_unit, c)`` with W_j = c² W_unit (:class:`~errbudget.stochastic.sources.SourceSystem`):
+        what the closed loop discretises, so that each row is homogeneous in its source's magnitude
+        and the total's noise is the rows' noise columns together. Empty: ``(W_j, 1)``.
     """
 
     f: np.ndarray
@@ -61,6 +65,11 @@ class FilterSystem:
     w: tuple[np.ndarray, ...]
     factor: tuple[np.ndarray, ...]
     mean: tuple[np.ndarray, ...]
+    noise: tuple = ()
+
+    def unit_noise(self, j: int) -> tuple[np.ndarray, float]:
+        """``(W_unit, c)`` of source ``j``: W_j = c² W_unit."""
+        return self.noise[j] if self.noise else (self.w[j], 1.0)
 
     @property
     def n(self) -> int:
@@ -137,7 +146,7 @@ def build_system(plant: LinearPlant, sources, *, as_design: bool = False, initia
     keep = [plant.states.index(name) for name in plant_names]
     f[:len(keep), :len(keep)] = plant.a[np.ix_(keep, keep)]
     h[:, :len(keep)] = plant.c[:, keep]
-    ws, factors, means = [], [], []
+    ws, factors, means, noise = [], [], [], []
     for part, idx in zip(parts, where):
         f[np.ix_(idx, idx)] = part.f                 # the plant block again (identical) and the shaping column
         h[:, idx] = part.h
@@ -149,6 +158,12 @@ def build_system(plant: LinearPlant, sources, *, as_design: bool = False, initia
         mean = np.zeros(n)
         mean[idx] = part.x0
         ws.append(w)
+        if part.w_unit is not None:
+            w_unit = np.zeros((n, n))
+            w_unit[np.ix_(idx, idx)] = part.w_unit
+            noise.append((w_unit, part.noise_scale))
+        else:
+            noise.append((w, 1.0))
         factors.append(factor)
         means.append(mean)
     if initial_sd:
@@ -162,10 +177,11 @@ def build_system(plant: LinearPlant, sources, *, as_design: bool = False, initia
             factor[plant_names.index(state), k] = sd
         sources += (Source(name=INITIAL_STATE, acts_on="initial_condition", kind="initial_condition", value=0.0),)
         ws.append(np.zeros((n, n)))
+        noise.append((ws[-1], 1.0))
         factors.append(factor)
         means.append(np.zeros(n))
     return FilterSystem(f=f, h=h, states=tuple(names), outputs=plant.outputs, sources=sources, w=tuple(ws),
-                        factor=tuple(factors), mean=tuple(means))
+                        factor=tuple(factors), mean=tuple(means), noise=tuple(noise))
 
 
 #: Plant states of the pendulum's angular-rate error about north and east (three-axis models), rad/s.

@@ -165,13 +165,21 @@ _CACHE: "OrderedDict[tuple, DiscreteStep]" = OrderedDict()
 _STABLE: dict[tuple, bool] = {}
 
 
-def discrete_step(f, w, dt: float, *, what: str = "propagation") -> DiscreteStep:
+def discrete_step(f, w, dt: float, *, what: str = "propagation", noise_scale: float = 1.0) -> DiscreteStep:
     """:func:`errbudget.stochastic.discretize.discretize` of ``(f, w)`` over ``dt`` s, cached by (system, dt).
 
     Identical systems (the same source in every point of a sweep, every output
     step of a uniform grid) are discretised and factorised once; the cache keeps
     the :data:`CACHE_SIZE` most recent.
+
+    ``noise_scale`` c: the noise intensity is c² w, with ``w`` the intensity of a unit
+    source; the step of ``w`` is computed (and cached) and its noise scaled, Q = c² Q(w),
+    L = c L(w). So a source's rows are exactly homogeneous in its magnitude (what
+    an allocation relies on), whatever the discretisation's rounding in a stiff loop.
     """
+    if noise_scale != 1.0:
+        base = discrete_step(f, w, dt, what=what)
+        return DiscreteStep(phi=base.phi, qd=base.qd * noise_scale**2, qd_factor=base.qd_factor * noise_scale)
     f = np.ascontiguousarray(f, dtype=float)
     w = np.ascontiguousarray(w, dtype=float)
     key = (f.shape, f.tobytes(), w.tobytes(), float(dt))
@@ -240,7 +248,7 @@ def check_stable_for_noise(f, *, what: str, allowance: float = 0.0) -> None:
 
 
 def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=None,
-              growth_allowance: float = 0.0) -> Propagation:
+              growth_allowance: float = 0.0, noise_scale: float = 1.0) -> Propagation:
     """Propagate mean and covariance of ``ẋ = F x + G w, y = H x`` from t = 0.
 
     The covariance is carried as a factor (see the module docstring), so a
@@ -266,6 +274,8 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
     growth_allowance : float
         A growth rate of ``f``, 1/s, that is an artefact of the model and not refused
         (:func:`check_stable_for_noise`).
+    noise_scale : float
+        c: the process noise is c² ``w`` (``w`` that of a unit source, :func:`discrete_step`).
 
     Returns
     -------
@@ -289,7 +299,9 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
             raise NumericalError(f"{what}: initial covariance factor is not finite")
     else:
         s = psd_factor(np.zeros((n, n)) if p0 is None else p0, what=f"{what}: initial covariance")
-    noisy = bool(np.any(w))
+    noisy = bool(np.any(w)) and noise_scale != 0.0
+    if not noisy:
+        w = np.zeros_like(w)
     if noisy or s.shape[1]:
         check_stable_for_noise(f, what=what, allowance=growth_allowance)
     z = np.hstack([x.reshape(n, 1), s])          # Z = [mean, S]: one product per step
@@ -305,7 +317,7 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
             dt = float(dts[k])
             if k in runs:                            # a long run of equal steps: sums of squared responses
                 m = runs[k]
-                pr = propagate_uniform(f, w, h, z, t[k:k + m], dts[k:k + m], what)
+                pr = propagate_uniform(f, w, h, z, t[k:k + m], dts[k:k + m], what, noise_scale=noise_scale)
                 means[k:k + m] = pr.mean
                 covs[k:k + m] = pr.cov
                 z = np.hstack([pr.final_mean.reshape(n, 1), pr.final_factor])
@@ -314,7 +326,7 @@ def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=No
             if dt > 0:
                 step = steps.get(dt)
                 if step is None:
-                    step = steps[dt] = discrete_step(f, w, dt, what=what)
+                    step = steps[dt] = discrete_step(f, w, dt, what=what, noise_scale=noise_scale)
                 if noisy:
                     z = factor_step(step.phi, z, step.qd_factor, keep=1)
                 else:
@@ -358,7 +370,7 @@ def _uniform_runs(dts: np.ndarray, n: int) -> dict[int, int]:
     return runs
 
 
-def propagate_uniform(f, w, h, z, t, dts, what: str) -> Propagation:
+def propagate_uniform(f, w, h, z, t, dts, what: str, *, noise_scale: float = 1.0) -> Propagation:
     """:func:`propagate` on a uniform grid: the output covariance as a sum of squared responses, no QR per step.
 
     With one step Φ, L (L Lᵀ = Q) for every interval, the factor of P_k is
@@ -382,12 +394,14 @@ def propagate_uniform(f, w, h, z, t, dts, what: str) -> Propagation:
         Step before each time, s: one positive value, or 0 for a first time that is the start.
     what : str
         Label for error messages.
+    noise_scale : float
+        As :func:`propagate`.
 
     Returns
     -------
     Propagation
     """
-    step = discrete_step(f, w, float(dts[dts > 0][0]), what=what)
+    step = discrete_step(f, w, float(dts[dts > 0][0]), what=what, noise_scale=noise_scale)
     phi, lq = step.phi, step.qd_factor
     n, c = z.shape[0], z.shape[1]
     live = dts > 0

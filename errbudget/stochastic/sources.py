@@ -76,6 +76,11 @@ class SourceSystem:
         :func:`errbudget.stochastic.propagation.propagate` carries: σ e_u for a random
         constant or a Gauss–Markov input, none for white noise or a random walk.
         None: factorise ``p0`` (:func:`errbudget.stochastic.propagation.psd_factor`).
+    w_unit, noise_scale : numpy.ndarray or None, float
+        ``w`` = ``noise_scale``² ``w_unit``: the intensity of the source at unit magnitude and the
+        magnitude. The propagation discretises ``w_unit`` and scales its noise, so that a row is
+        exactly homogeneous in the magnitude (:func:`errbudget.stochastic.propagation.discrete_step`).
+        None: ``w`` itself, scale 1.
     growth_allowance : float
         The plant's :attr:`~errbudget.plant.lti.LinearPlant.growth_allowance`, 1/s: every system
         built from a plant states it (no default), since propagating without it refuses the slow
@@ -91,6 +96,8 @@ class SourceSystem:
     deterministic: bool
     growth_allowance: float
     p0_factor: np.ndarray | None = None
+    w_unit: np.ndarray | None = None
+    noise_scale: float = 1.0
 
     def initial_factor(self, *, what: str = "initial covariance") -> np.ndarray:
         """S0 with S0 S0ᵀ = ``p0``, shape (n, r): ``p0_factor``, or a factor of ``p0``."""
@@ -106,8 +113,9 @@ class SourceSystem:
         (:func:`errbudget.stochastic.propagation.propagate`)."""
         from .propagation import propagate
 
-        return propagate(self.f, self.w, self.h, x, None, times, what=what, p0_factor=factor,
-                         growth_allowance=self.growth_allowance)
+        w, scale = (self.w, 1.0) if self.w_unit is None else (self.w_unit, self.noise_scale)
+        return propagate(self.f, w, self.h, x, None, times, what=what, p0_factor=factor,
+                         growth_allowance=self.growth_allowance, noise_scale=scale)
 
     @property
     def noise_free(self) -> bool:
@@ -207,9 +215,10 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     n = len(keep)
     kind, value = source.kind, source.value
     if kind == "white":
-        w = np.outer(b, b) * value**2
-        return SourceSystem(f=a, w=w, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names, deterministic=False,
-                            growth_allowance=plant.growth_allowance, p0_factor=np.zeros((n, 0)))
+        w_unit = np.outer(b, b)
+        return SourceSystem(f=a, w=w_unit * value**2, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names,
+                            deterministic=False, growth_allowance=plant.growth_allowance, p0_factor=np.zeros((n, 0)),
+                            w_unit=w_unit, noise_scale=value)
     f = np.zeros((n + 1, n + 1))
     f[:n, :n] = a
     f[:n, n] = b
@@ -217,6 +226,7 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     x0 = np.zeros(n + 1)
     p0 = np.zeros((n + 1, n + 1))
     w = np.zeros((n + 1, n + 1))
+    w_unit = np.zeros((n + 1, n + 1))
     s0 = np.zeros((n + 1, 0))
     unit = np.zeros((n + 1, 1))
     unit[n, 0] = 1.0
@@ -226,16 +236,18 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
         p0[n, n] = value**2
         s0 = value * unit                    # a response: x(t) = Phi(t) sigma e_u, P = x x'
     elif kind == "random_walk":
+        w_unit[n, n] = 1.0
         w[n, n] = value**2
     else:  # gauss_markov: stationary from t = 0
         tau = source.correlation_time
         f[n, n] = -1.0 / tau
+        w_unit[n, n] = 2.0 / tau
         w[n, n] = 2.0 * value**2 / tau
         p0[n, n] = value**2
         s0 = value * unit
     return SourceSystem(f=f, w=w, h=h, x0=x0, p0=p0, states=names + (f"{source.name}:u",),
                         deterministic=(kind == "deterministic"), growth_allowance=plant.growth_allowance,
-                        p0_factor=s0)
+                        p0_factor=s0, w_unit=w_unit, noise_scale=value)
 
 
 def equatorial_rate(plant: LinearPlant) -> float:
@@ -264,25 +276,26 @@ def _equatorial_pair(plant: LinearPlant, source: Source) -> SourceSystem:
     n = len(keep)
     if kind == "white":
         return SourceSystem(f=a, w=b @ b.T * value**2, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names,
-                            deterministic=False, growth_allowance=plant.growth_allowance, p0_factor=np.zeros((n, 0)))
+                            deterministic=False, growth_allowance=plant.growth_allowance, p0_factor=np.zeros((n, 0)),
+                            w_unit=b @ b.T, noise_scale=value)
     rot = -w_rate * np.array([[0.0, -1.0], [1.0, 0.0]])        # z' = -w J z: fixed in inertial space
     f = np.zeros((n + 2, n + 2))
     f[:n, :n] = a
     f[:n, n:] = b
     f[n:, n:] = rot
-    w = np.zeros((n + 2, n + 2))
+    w_unit = np.zeros((n + 2, n + 2))
     s0 = np.zeros((n + 2, 0))
     p0 = np.zeros((n + 2, n + 2))
     if kind == "random_walk":
-        w[n:, n:] = value**2 * np.eye(2)
+        w_unit[n:, n:] = np.eye(2)
     else:  # gauss_markov, stationary from t = 0
         tau = source.correlation_time
         f[n:, n:] -= np.eye(2) / tau
-        w[n:, n:] = 2.0 * value**2 / tau * np.eye(2)
+        w_unit[n:, n:] = 2.0 / tau * np.eye(2)
         p0[n:, n:] = value**2 * np.eye(2)
         s0 = np.zeros((n + 2, 2))
         s0[n:, :] = value * np.eye(2)
     h = np.hstack([c, d])
-    return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + 2), p0=p0,
+    return SourceSystem(f=f, w=w_unit * value**2, h=h, x0=np.zeros(n + 2), p0=p0,
                         states=names + (f"{source.name}:u_x", f"{source.name}:u_y"), deterministic=False,
-                        growth_allowance=plant.growth_allowance, p0_factor=s0)
+                        growth_allowance=plant.growth_allowance, p0_factor=s0, w_unit=w_unit, noise_scale=value)

@@ -4,7 +4,8 @@ homogeneous in its source's magnitude, for lags from 0 to 100 ms.
 With a lag T > 0 and the pendulum's own inertia J_P the loop has a pole at 1/(gamma T), gamma = J_P/(J_P +
 K(1 - delta)) ~ 8e-9, i.e. 1.3e11 rad/s at T = 1 ms, beside Schuler (1.2e-3 rad/s). The discretisation of a
 white drift over a step then carries rounding of about 1e-5 of the slow part (the cancellation between the
-white drift entering the position error directly and the fast loop's tracking of it; docs/kalman.md, "The filter.s error budget").
+white drift entering the position error directly and the fast loop's tracking of it; docs/kalman.md,
+'The filter's error budget').
 Before, the filter discretised each source's noise and the total's noise separately, so the rows' RSS
 missed the total by up to 5.5e-5, and a white row at two magnitudes was not in proportion (allocate's own
 check failed by 7e-6). Now a source's noise is discretised at unit magnitude and scaled (exactly

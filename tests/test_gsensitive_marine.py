@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 from clihelpers import run
-from errbudget.analysis.budget import response_rows, run_budget
+from errbudget.engine.budget import response_rows, run_budget
 from errbudget.errors import ModelError, NumericalError
 from errbudget.model.modelfile import loads
 from errbudget.model.parameters import Source

@@ -26,7 +26,7 @@ from hypothesis import strategies as st
 from hypothesis_profiles import examples
 
 from clihelpers import run
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.filtering.run import run_filter
 from errbudget.model.fixes import parse_fix
 from modelhelpers import make, model_text

@@ -1,1 +1,1 @@
-"""Design: metrics, allocation, sweeps and their cost (the renovation moves these modules here)."""
+"""Design studies over the engine: metrics, allocation, sweeps and their cost, the report's tables."""

@@ -1,6 +1,6 @@
 """The joint allocation's arithmetic: source magnitudes put into a model, and each source's share.
 
-Used by :mod:`errbudget.analysis.allocate`: :func:`allocated` solves v_i = (L/k) sqrt(w_i / sum w) /
+Used by :mod:`errbudget.design.allocate`: :func:`allocated` solves v_i = (L/k) sqrt(w_i / sum w) /
 (s_i kappa) for every source, the bilinear rows of a single-axis g-sensitive drift (k V,
 :func:`errbudget.plant.gsensitive.row_drivers`) after the velocity steps they ride on;
 :func:`with_values` puts magnitudes into a model with their sources' signs; :func:`split_checks`
@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from errbudget.analysis.horizontal import statistic
+from errbudget.engine.horizontal import statistic
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
 from errbudget.plant.gsensitive import row_drivers

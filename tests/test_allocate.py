@@ -115,8 +115,8 @@ def test_param_lag_and_unbounded(type1):
     assert lag.value == 0.0 and lag.limited_by == "requirement" and lag.max > 0
     got, _ = _total(replace(type1, tuning=replace(type1.tuning, lag=lag.max)), req)
     assert got == pytest.approx(req.limit_rad(6.4e6), rel=1e-6, abs=0)
-    unb = allocate_param(type1, req, "pendulum.unbalance")   # more unbalance only lowers the error here
-    assert unb.limited_by == "unbounded" and math.isinf(unb.max)
+    unb = allocate_param(type1, req, "pendulum.unbalance")   # more unbalance only lowers the error here,
+    assert unb.limited_by == "validity" and unb.max == 1e3    # up to the end of its range (model-file.md)
 
 
 def test_param_infeasible(type1):

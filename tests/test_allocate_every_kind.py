@@ -142,3 +142,20 @@ def test_g_drift_allocation_by_hand():
         assert got["velocity step"]["allocated"] == pytest.approx(v, rel=1e-9)
         assert got["g drift"]["allocated"] == pytest.approx(k, rel=1e-9)
         assert got["g drift"]["alone_max"] == pytest.approx(limit / s_kv, rel=1e-9)   # at the model's 1 m/s
+
+
+def test_param_lag_on_a_three_axis_model_stays_in_its_range(tmp_path):
+    """``--param tuning.lag`` from a lag of 0 searched from 1e-9 s, where the lag pole 1/(gamma T) is at 1e17
+    rad/s and no discretisation is exact: the process noise came out indefinite, exit 3. The search stays in
+    the key's range (0 or 1 ms .. 100 s); an independent budget at the reported maximum meets the limit."""
+    sources = [s for s in THREE if s[2] != "gauss_markov"]
+    path = tmp_path / "m.toml"
+    path.write_text(_model("type2-3axis", "0 s", sources))
+    r = run("allocate", path, "--require", "north <= 1 nmi @ 1 h", "--param", "tuning.lag", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    (param,) = json.loads(r.stdout)["params"]
+    assert 1e-3 <= param["max"] <= 100.0 and param["limited_by"] in ("requirement", "validity")
+    at_max = tmp_path / "lag.toml"
+    at_max.write_text(_model("type2-3axis", f"{param['max']!r} s", sources))
+    total, _ = _budget(at_max, "north", "1h")
+    assert total <= 1852.0 / 6.4e6 * (1 + RTOL)

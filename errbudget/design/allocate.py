@@ -66,7 +66,7 @@ MAX_GROWTH = 1e12
 #: Growth per step from the current value; from a default start (current value 0) it is 10.
 GROWTH = 2.0
 #: Starting values for a parameter whose current value is 0 (SI).
-DEFAULT_START = {"tuning.mistuning": 1e-9, "tuning.lag": 1e-9, "gyro.float_damping": 1e-9,
+DEFAULT_START = {"tuning.mistuning": 1e-9, "tuning.lag": 1e-3, "gyro.float_damping": 1e-9,
                  "earth.ellipticity": 1e-9, "earth.rotation_rate": 1e-12, "earth.latitude": 1e-6}
 
 
@@ -364,7 +364,7 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     """
     from scipy.optimize import brentq
 
-    from ..model.keys import get_value, resolve_key, with_value
+    from ..model.keys import get_value, resolve_key, with_value_in_range
 
     _check(model, requirement)
     req = requirement
@@ -385,7 +385,7 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     def excess(v: float) -> float | None:
         """k * total(v) - L, or None if the model is not valid at v (e.g. an unstable loop)."""
         try:
-            m = with_value(model, pk, v, check=False)   # the budget below rejects an unstable loop
+            m = with_value_in_range(model, pk, v)   # the key's range; the budget below rejects an unstable loop
             if not m.kmr > 0:
                 return None
             return predict(m, req).total - _limit(m, req)   # a length limit follows r

@@ -257,6 +257,19 @@ def with_value(model: Model, pk: ParamKey, value: float, *, check: bool = True) 
     return with_values(model, [(pk, value)], check=check)
 
 
+def with_value_in_range(model: Model, pk: ParamKey, value: float) -> Model:
+    """:func:`with_value` checking the value against its key's own range and sign only, not the whole model
+    (a root search that lets the budget judge the loop's stability, but must not leave the key's range:
+    a lag of 1e-9 s puts a pole at 1e17 rad/s, where no discretisation is exact).
+
+    Raises
+    ------
+    InputError
+        If the value is outside the key's range.
+    """
+    return _set(model, pk, float(value), check=True)
+
+
 def with_values(model: Model, changes, *, check: bool = True) -> Model:
     """A copy of ``model`` with every ``(ParamKey, SI value)`` of ``changes`` applied, validated once at the end."""
     out = model

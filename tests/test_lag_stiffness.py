@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 
+import mpmath as mp
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -29,6 +30,9 @@ from clihelpers import run
 from errbudget.engine.budget import run_budget
 from errbudget.filtering.run import run_filter
 from errbudget.model.fixes import parse_fix
+from errbudget.plant.mechanisation import build_plant
+from errbudget.stochastic.discretize import discretize
+from errbudget.stochastic.sources import augment
 from modelhelpers import make, model_text
 
 SOURCES = [
@@ -98,3 +102,35 @@ def test_a_noise_row_is_homogeneous_in_its_magnitude(lag, name):
                       for s in SOURCES]
     scaled = run_budget(_model(lag, sources=scaled_sources), [1800.0, 3600.0, 7200.0]).contribution(name).rms
     np.testing.assert_allclose(scaled, scale * base, rtol=1e-12)
+
+
+def _eigen_reference(a, w, h, dt):
+    """H Q_d H^T by an eigen-decomposition at 50 digits (mpmath): with A = V diag(l) V^-1 and
+    W~ = V^-1 W V^-H, Q_d = V [W~_ij (e^{(l_i + conj l_j) dt} - 1)/(l_i + conj l_j)] V^H."""
+    with mp.workdps(50):
+        lam, v = mp.eig(mp.matrix(a.tolist()))
+        vi = mp.inverse(v)
+        wt = vi * mp.matrix(w.tolist()) * vi.transpose_conj()
+        n = a.shape[0]
+        qt = mp.matrix(n, n)
+        for i in range(n):
+            for j in range(n):
+                s = lam[i] + mp.conj(lam[j])
+                qt[i, j] = wt[i, j] * (mp.expm1(s * dt) / s if abs(s) > mp.mpf(10) ** -40 else dt)
+        r = mp.matrix(h.tolist()) * (v * qt * v.transpose_conj()) * mp.matrix(h.tolist()).T
+        return np.array([float(mp.re(r[i, i])) for i in range(r.rows)])
+
+
+@pytest.mark.parametrize("lag, bound", [(1e-3, 1e-4), (1e-2, 2e-7), (0.1, 1e-8)])
+def test_white_drift_discretisation_against_a_50_digit_eigen_reference(lag, bound):
+    """The known limit, measured: over 1 h a white drift on gyro x gives the output variance to 3.3e-5 at a
+    1 ms lag (the lag pole at 1.3e11 rad/s), 4e-8 at 10 ms and 3e-9 at 100 ms (1.3e9 rad/s); at lag 0 to
+    rounding. The filter's rows add up and scale exactly whatever this rounding (tests above); its size is
+    what docs/kalman.md states, and what a better discretisation of the stiff loop would lower."""
+    model = _model(lag)
+    plant = build_plant(model)
+    system = augment(plant, model.source("white x"))
+    _, q = discretize(system.f, system.w, 3600.0)
+    ref = _eigen_reference(system.f, system.w, system.h, 3600.0)
+    got = np.diag(system.h @ q @ system.h.T)
+    np.testing.assert_allclose(got, ref, rtol=bound)

@@ -29,8 +29,17 @@ What this module does
    :math:`E_{2h} = E_h (2I + E_h)` — both exact identities.
 4. Return :math:`\\Phi = I + E`, and :math:`Q_d` symmetrised.
 
-Every step keeps relative precision in the slow modes, whatever the ratio of
-fast to slow poles.
+The transition keeps relative precision in the slow modes, whatever the ratio of
+fast to slow poles. The noise does so too, except where white noise enters a slow
+state directly and a fast loop cancels it (a white gyro drift beside the
+differentiator-lag pole 1/(γT) of a three-axis model: the position error is the
+difference of the drift and the fast loop's tracking of it). There the doubling
+rounds at about 1e-16 of the fast state's variance, i.e. 3e-5 of a slow output's
+variance over 1 h at T = 1 ms (1.3e11 rad/s), 4e-8 at 10 ms, 3e-9 at 100 ms
+(``tests/test_lag_stiffness.py``, against a 50-digit eigen-decomposition). The
+budget and the filter discretise each source's noise at unit magnitude and add
+the sources' noise columns (:func:`errbudget.stochastic.propagation.discrete_step`),
+so rows stay exactly homogeneous and additive whatever this rounding.
 """
 
 from __future__ import annotations

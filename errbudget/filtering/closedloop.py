@@ -123,12 +123,15 @@ class _Loop:
         key = (sources, dt)
         hit = self._noise.get(key)
         if hit is None:
-            cols = []
+            nt = self.truth.n
+            lq = np.zeros((nt, 0))
             for j in sources:
                 w_unit, scale = self.truth.unit_noise(j)
                 if np.any(w_unit) and scale != 0.0:
-                    cols.append(discrete_step(self.truth.f, w_unit, dt, what="truth model", noise_scale=scale).qd_factor)
-            lq = np.hstack(cols) if cols else np.zeros((self.truth.n, 0))
+                    step = discrete_step(self.truth.f, w_unit, dt, what="truth model", noise_scale=scale)
+                    lq = np.hstack([lq, step.qd_factor])
+                    if lq.shape[1] > 2 * nt:     # [L_1 .. L_j]' = Q R => L Lᵀ = Rᵀ R: n columns, memory bounded
+                        lq = np.linalg.qr(lq.T, mode="r").T
             hit = self._noise[key] = np.vstack([lq, -self.t @ lq])
         return hit
 

@@ -36,7 +36,14 @@ differentiator-lag pole 1/(γT) of a three-axis model: the position error is the
 difference of the drift and the fast loop's tracking of it). There the doubling
 rounds at about 1e-16 of the fast state's variance, i.e. 3e-5 of a slow output's
 variance over 1 h at T = 1 ms (1.3e11 rad/s), 4e-8 at 10 ms, 3e-9 at 100 ms
-(``tests/test_lag_stiffness.py``, against a 50-digit eigen-decomposition). The
+(``tests/test_lag_stiffness.py``, against a 50-digit eigen-decomposition). The loss
+is in the representation, not the doubling: the short step's Q and E rounded to
+double already carry it (doubling them in 80-bit arithmetic changes nothing), since
+in the states (s, lag, lat) the slow part is a difference of entries 1e16 apart. The
+remedy is coordinates that separate the lag's fast mode, built analytically by the
+plant (σ = s - lag, μ = (J_P s + A lag)/(J_P + A), position states less their fast
+part); a transform of the assembled matrix computes the small coefficients as
+differences and gains only a factor 5-10. The
 budget and the filter discretise each source's noise at unit magnitude and add
 the sources' noise columns (:func:`errbudget.stochastic.propagation.discrete_step`),
 so rows stay exactly homogeneous and additive whatever this rounding.

@@ -51,11 +51,16 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+from ..engine.budget import run_budget
+from ..engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 from ..errors import InputError, NumericalError, RequirementError
+from ..model.keys import get_value, resolve_key, with_value_in_range
 from ..model.parameters import Model
 from ..model.requirements import Requirement
 from ..plant.gsensitive import row_drivers
+from ..plant.mechanisation import outputs
 from errbudget.design.shares import allocated as allocated_shares, driven, split_checks, with_values
+
 # The result types, re-exported here where callers have always found them.
 from .allocation import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
 
@@ -109,11 +114,9 @@ def parse_weights(text: str | None, names) -> dict[str, float]:
 def budget_prediction(model: Model, req: Requirement) -> Prediction:
     """The free-inertial budget's prediction: k times the total at the requirement time, each contribution
     (rad), and (horizontal) each source's north/east mean-square matrix (m², else None)."""
-    from ..engine.budget import run_budget
 
     result = run_budget(model, [req.time])
     if req.horizontal:
-        from ..engine.horizontal import horizontal_covariance, source_covariances, statistic
 
         radius = model.earth.radius           # horizontal figures as angles: m / radius
         matrices = source_covariances(result, model)[:, 0]
@@ -132,14 +135,12 @@ def _alone(req: Requirement, c: float, floor: float) -> float:
 
 def _limit(model: Model, req: Requirement) -> float:
     """The limit at the requirement time as an angle, rad (a length over its output's radius)."""
-    from ..engine.horizontal import output_radius
 
     return req.limit_rad(output_radius(model, req.output))
 
 
 def _radius(model: Model, req: Requirement) -> float:
     """The radius that turns the allocation's angles back into metres: the output's (the Earth's for horizontal)."""
-    from ..engine.horizontal import output_radius
 
     return output_radius(model, req.output)
 
@@ -151,7 +152,6 @@ def _verify(what: str, got: float, want: float) -> None:
 
 
 def _check(model: Model, req: Requirement) -> None:
-    from ..plant.mechanisation import outputs
 
     req.check_outputs(outputs(model.mechanisation))
     if not model.sources:
@@ -364,7 +364,6 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     """
     from scipy.optimize import brentq
 
-    from ..model.keys import get_value, resolve_key, with_value_in_range
 
     _check(model, requirement)
     req = requirement

@@ -55,6 +55,15 @@ THREE = [
 ]
 
 
+TYPE1_ONLY = [
+    ("g drift z", "gyro_g_drift", "random_constant", "0.01 deg/h/g0", "z"),
+    ("g drift equatorial", "gyro_g_drift", "deterministic", "0.01 deg/h/g0", "y"),
+    ("inertial bias x", "float_torque_inertial", "random_constant", "0.01 deg/h", "x"),
+    ("equatorial pair", "float_torque_inertial", "white", "0.001 deg/sqrt(h)", "xy"),
+    ("gimbal z", "gimbal_torque", "random_constant", "100 dyn*cm", "z"),
+]
+
+
 def _model(mechanisation: str, lag: str, sources, values=None) -> str:
     values = values or {}
     lines = ['name = "alloc"', f'mechanisation = "{mechanisation}"',
@@ -83,9 +92,8 @@ def _budget(path, output: str, time: str):
 
 
 CASES = [("type1", "0 s", SINGLE["type1"])] + [("type2", lag, SINGLE["type2"]) for lag in LAGS] + \
-        [("type2-3axis", lag, THREE) for lag in LAGS_3AXIS] + [("type1-3axis", "0 s", [s for s in THREE if s[0] != "g drift x"]
-                                                           + [("g drift z", "gyro_g_drift", "random_constant",
-                                                               "0.01 deg/h/g0", "z")])]
+        [("type2-3axis", lag, THREE) for lag in LAGS_3AXIS] + \
+        [("type1-3axis", lag, [s for s in THREE if s[0] != "g drift x"] + TYPE1_ONLY) for lag in ("0 s", "1 ms")]
 
 
 @pytest.mark.parametrize("mechanisation, lag, sources", CASES,
@@ -94,7 +102,8 @@ def test_allocation_meets_the_requirement_in_an_independent_budget(tmp_path, mec
     if mechanisation == "type1-3axis":   # inertially fixed equatorial gyros take constants on their own channel
         sources = [s for s in sources if not (s[1] == "float_torque" and s[4] in ("x", "y") and s[2] != "white")]
     output = "north" if mechanisation.endswith("3axis") else "nav_error"
-    require, time = f"{output} <= 0.5 nmi @ 1 h", "1h"
+    # (type 1's gimbal torque alone may reach 1e7 dyn cm, the model file's linear range, at 0.5 nmi)
+    require, time = f"{output} <= {0.1 if mechanisation == 'type1-3axis' else 0.5} nmi @ 1 h", "1h"
     path = tmp_path / "m.toml"
     path.write_text(_model(mechanisation, lag, sources))
     r = run("allocate", path, "--require", require, "--format", "json")

@@ -54,10 +54,12 @@ from dataclasses import replace
 from ..engine.budget import run_budget
 from ..engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 from ..errors import InputError, NumericalError, RequirementError
-from ..model.keys import get_value, resolve_key, with_value
+from ..model.keys import get_value, resolve_key, with_value_in_range
 from ..model.parameters import Model
 from ..model.requirements import Requirement
+from ..plant.gsensitive import row_drivers
 from ..plant.mechanisation import outputs
+from errbudget.design.shares import allocated as allocated_shares, driven, split_checks, with_values
 
 # The result types, re-exported here where callers have always found them.
 from .allocation import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
@@ -69,7 +71,7 @@ MAX_GROWTH = 1e12
 #: Growth per step from the current value; from a default start (current value 0) it is 10.
 GROWTH = 2.0
 #: Starting values for a parameter whose current value is 0 (SI).
-DEFAULT_START = {"tuning.mistuning": 1e-9, "tuning.lag": 1e-9, "gyro.float_damping": 1e-9,
+DEFAULT_START = {"tuning.mistuning": 1e-9, "tuning.lag": 1e-3, "gyro.float_damping": 1e-9,
                  "earth.ellipticity": 1e-9, "earth.rotation_rate": 1e-12, "earth.latitude": 1e-6}
 
 
@@ -143,21 +145,6 @@ def _radius(model: Model, req: Requirement) -> float:
     return output_radius(model, req.output)
 
 
-def _kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, shares: dict) -> float:
-    """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square, and for a
-    prediction without matrices: its contributions add in quadrature, as the filtered 2DRMS's do)."""
-    if not req.horizontal or not shares or not matrices:
-        return 1.0
-
-    radius = model.earth.radius
-    total = sum(shares[n] * matrices[n] / (contributions[n] * radius) ** 2 for n in shares)
-    return float(statistic(req.statistic, total))
-
-
-def _with_values(model: Model, values: dict[str, float]) -> Model:
-    return model.with_sources(replace(s, value=values[s.name]) if s.name in values else s for s in model.sources)
-
-
 def _verify(what: str, got: float, want: float) -> None:
     if not math.isclose(got, want, rel_tol=VERIFY_RTOL, abs_tol=0.0):
         raise NumericalError(f"{what}: the budget with the allocated magnitudes gives {got:.9g} rad against the "
@@ -226,7 +213,7 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     probe = dict(zip(names, contributions))
     matrices = dict(zip(names, mats)) if mats is not None else {}
     if zero:
-        zp = predict(_with_values(model, zero), req)
+        zp = predict(with_values(model, zero), req)
         probe_c, probe_m = zp.contributions, zp.matrices
         probe.update({s.name: c for s, c in zip(model.sources, probe_c) if s.name in zero})
         if probe_m is not None:
@@ -234,29 +221,18 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     sens = {s.name: probe[s.name] / (abs(s.value) if s.value != 0 else s.unit_scale) for s in model.sources}
 
     alone = {n: (budget / s if s > 0 else math.inf) for n, s in sens.items()}       # |v|max = L / (k s)
-    active = [n for n in sens if sens[n] > 0]
-    w_total = sum(weights.get(n, 1.0) for n in active)
-    kappa = _kappa(req, model, matrices, probe, {n: weights.get(n, 1.0) / w_total for n in active}) \
-        if w_total > 0 else 1.0
-    allocated = {}
-    for n in sens:
-        if sens[n] == 0:
-            allocated[n] = math.inf
-        elif w_total == 0:
-            allocated[n] = 0.0
-        else:                                                   # v_i = (L/k) sqrt(w_i / sum w) / (s_i kappa)
-            allocated[n] = budget * math.sqrt(weights.get(n, 1.0) / w_total) / sens[n] / kappa
+    allocated, active, w_total = allocated_shares(model, req, sens, weights, budget, matrices, probe)
 
     # verification: each alone_max alone gives the limit; the allocation together gives the limit
     finite_alone = {n: v for n, v in alone.items() if math.isfinite(v)}
-    if finite_alone:
-        check = predict(_with_values(model, finite_alone), req)
+    for values, checked in split_checks(model, finite_alone, row_drivers(model)):
+        check = predict(with_values(model, values), req)
         for s, c in zip(model.sources, check.contributions):
-            if s.name in finite_alone:
+            if s.name in checked:
                 _verify(f"source {s.name!r} alone", _alone(req, c, check.floor), limit)
     finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
     if active and w_total > 0:
-        predicted_allocated = predict(_with_values(model, finite), req).total
+        predicted_allocated = predict(with_values(model, finite), req).total
         _verify("the joint allocation", predicted_allocated, limit)
     else:
         predicted_allocated = 0.0
@@ -273,7 +249,7 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     param_rows = tuple(param_rows)
     return Allocation(model=model.name, requirement=req, limit=limit, predicted=predicted,
                       predicted_allocated=predicted_allocated, sources=rows, params=param_rows,
-                      radius=_radius(model, req), floor=floor, basis=now.basis)
+                      radius=_radius(model, req), floor=floor, basis=now.basis, driven=row_drivers(model))
 
 
 def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None = None,
@@ -328,19 +304,31 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
         return singles[0]
     alone = {s.name: min(a.sources[i].alone_max for a in singles) for i, s in enumerate(singles[0].sources)}
     allocated = {s.name: min(a.sources[i].allocated for a in singles) for i, s in enumerate(singles[0].sources)}
+    drivers = row_drivers(model)
+    if drivers:
+        # a bilinear row (k V) of requirement j met k_j V_j; with the smallest steps V it may take k_j V_j / V
+        def steps(values, n):
+            return driven(model, drivers[n], {m: v for m, v in values.items() if m in drivers[n] and math.isfinite(v)})
+        for n in drivers:
+            v_final = steps(allocated, n)
+            per_req = []
+            for a in singles:
+                own = {r.name: r.allocated for r in a.sources}
+                per_req.append(math.inf if v_final == 0 else own[n] * steps(own, n) / v_final)
+            allocated[n] = min(per_req)
     checks = []
     finite_alone = {n: v for n, v in alone.items() if math.isfinite(v)}
     finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
     for a in singles:
         req = a.requirement
-        if finite_alone:
-            check = predict(_with_values(model, finite_alone), req)
+        for values, checked in split_checks(model, finite_alone, drivers):
+            check = predict(with_values(model, values), req)
             for s, c in zip(model.sources, check.contributions):
                 got = _alone(req, c, check.floor)
-                if s.name in finite_alone and got > a.limit * (1 + VERIFY_RTOL):
+                if s.name in checked and got > a.limit * (1 + VERIFY_RTOL):
                     raise NumericalError(f"source {s.name!r} alone at {finite_alone[s.name]:.9g}: the budget gives "
                                          f"{got:.9g} rad against the limit {a.limit:.9g} rad of {req.text!r}")
-        joint = predict(_with_values(model, finite), req).total if finite else _alone(req, 0.0, a.floor)
+        joint = predict(with_values(model, finite), req).total if finite else _alone(req, 0.0, a.floor)
         if joint > a.limit * (1 + VERIFY_RTOL):
             raise NumericalError(f"the joint allocation gives {joint:.9g} rad against the limit {a.limit:.9g} rad "
                                  f"of {req.text!r} (relative tolerance {VERIFY_RTOL:g})")
@@ -395,7 +383,7 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     def excess(v: float) -> float | None:
         """k * total(v) - L, or None if the model is not valid at v (e.g. an unstable loop)."""
         try:
-            m = with_value(model, pk, v, check=False)   # the budget below rejects an unstable loop
+            m = with_value_in_range(model, pk, v)   # the key's range; the budget below rejects an unstable loop
             if not m.kmr > 0:
                 return None
             return predict(m, req).total - _limit(m, req)   # a length limit follows r

@@ -22,7 +22,7 @@ from typing import Any
 from .. import units
 from ..errors import InputError, ModelError, ModelErrors
 from ..plant.mechanisation import acts_on_axes, build_plant, check_mechanisation
-from ..stochastic.sources import check_source
+from ..stochastic.sources import check_noise_stability, check_source
 from .earth import check_earth_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
 from .parameters import Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
@@ -313,7 +313,8 @@ def check_tunable(model: Model, *, field: str = "pendulum.moment_of_inertia") ->
 
 
 def check_model(model: Model) -> None:
-    """Check that the model runs: stable loops, every source realisable.
+    """Check that the model runs: stable loops, every source realisable, no random source driving a
+    loop that grows (:func:`errbudget.stochastic.sources.check_noise_stability`, the budget's own test).
 
     Raises
     ------
@@ -331,6 +332,7 @@ def check_model(model: Model) -> None:
             check_source(plant, s)
         except ModelError as exc:
             raise ModelError(exc.message, field=f"sources.{s.name}.kind") from None
+    check_noise_stability(plant, model.sources)
 
 
 def _check_outputs(model: Model, plant, errors: _Collect) -> _Collect:

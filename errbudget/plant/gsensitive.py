@@ -126,7 +126,8 @@ def add_three_axis_channels(model: Model, plant: LinearPlant) -> LinearPlant:
     gyro's drift channel (``float_torque_<i>``, or ``float_torque_inertial_<i>``
     for type 1's equatorial gyros): a unit coefficient drifts gyro ``i`` at
     ``f_j`` rad/s. Only the channels the sources use are added, so a model
-    without g-sensitive drifts keeps its plant unchanged.
+    without g-sensitive drifts keeps its plant unchanged, and every other property of
+    ``plant`` (its growth allowance, :meth:`LinearPlant.with_inputs`) is kept.
     """
     wanted = sorted({(s.axis, s.force_axis or DEFAULT_FORCE_AXIS) for s in model.sources if s.acts_on == ACTS_ON})
     if not wanted:
@@ -141,11 +142,33 @@ def add_three_axis_channels(model: Model, plant: LinearPlant) -> LinearPlant:
         b_cols.append(scale * plant.b[:, j])
         d_cols.append(scale * plant.d[:, j])
         names.append(channel_name(axis, force))
-    units = plant.input_units or ("",) * len(plant.inputs)
-    return LinearPlant(a=plant.a, b=np.column_stack([plant.b, *b_cols]), c=plant.c,
-                       d=np.column_stack([plant.d, *d_cols]), inputs=plant.inputs + tuple(names),
-                       outputs=plant.outputs, states=plant.states,
-                       input_units=tuple(units) + ("rad*s/m",) * len(names))
+    return plant.with_inputs(b_cols, d_cols, names, ("rad*s/m",) * len(names))
+
+
+def row_drivers(model: Model) -> dict[str, tuple[str, ...]]:
+    """The sources whose budget row is bilinear: ``{g-drift name: names of the sources it multiplies}``.
+
+    A single-axis g-sensitive drift's row is ``k V`` times a fixed path, ``V`` the
+    sum of the deterministic ``velocity_step`` values (:func:`manoeuvre_velocity`):
+    it grows with the velocity steps as well as with its own coefficient. A
+    three-axis one multiplies the ``[motion]``'s specific force, which no source
+    changes, so it has no drivers. Whoever scales a source's magnitude (an
+    allocation, a sweep of ``sources.NAME.value``) must scale these rows with the
+    drivers too.
+
+    Examples
+    --------
+    >>> from errbudget.model.parameters import Model, Source
+    >>> m = Model(name="m", mechanisation="type2", sources=(
+    ...     Source(name="step", acts_on="velocity_step", kind="deterministic", value=400.0),
+    ...     Source(name="g", acts_on="gyro_g_drift", kind="random_constant", value=1e-8)))
+    >>> row_drivers(m)
+    {'g': ('step',)}
+    """
+    if model.mechanisation not in ("type1", "type2") or not uses_g_drift(model):
+        return {}
+    steps = tuple(s.name for s in model.sources if s.acts_on == "velocity_step" and s.kind == "deterministic")
+    return {s.name: steps for s in model.sources if s.acts_on == ACTS_ON}
 
 
 def uses_g_drift(model: Model) -> bool:

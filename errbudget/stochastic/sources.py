@@ -48,7 +48,7 @@ import numpy as np
 from ..errors import ModelError
 from ..model.parameters import SOURCE_KINDS, Source
 from ..plant.channels import EQUATORIAL_PAIR_KINDS
-from ..plant.lti import LinearPlant
+from ..plant.lti import LinearPlant, unstable_pole
 from .propagation import propagate
 from .psd import psd_factor
 
@@ -78,6 +78,11 @@ class SourceSystem:
         :func:`errbudget.stochastic.propagation.propagate` carries: σ e_u for a random
         constant or a Gauss–Markov input, none for white noise or a random walk.
         None: factorise ``p0`` (:func:`errbudget.stochastic.propagation.psd_factor`).
+    w_unit, noise_scale : numpy.ndarray or None, float
+        ``w`` = ``noise_scale``² ``w_unit``: the intensity of the source at unit magnitude and the
+        magnitude. The propagation discretises ``w_unit`` and scales its noise, so that a row is
+        exactly homogeneous in the magnitude (:func:`errbudget.stochastic.propagation.discrete_step`).
+        None: ``w`` itself, scale 1.
     growth_allowance : float
         The plant's :attr:`~errbudget.plant.lti.LinearPlant.growth_allowance`, 1/s: every system
         built from a plant states it (no default), since propagating without it refuses the slow
@@ -93,6 +98,8 @@ class SourceSystem:
     deterministic: bool
     growth_allowance: float
     p0_factor: np.ndarray | None = None
+    w_unit: np.ndarray | None = None
+    noise_scale: float = 1.0
 
     def initial_factor(self, *, what: str = "initial covariance") -> np.ndarray:
         """S0 with S0 S0ᵀ = ``p0``, shape (n, r): ``p0_factor``, or a factor of ``p0``."""
@@ -106,8 +113,9 @@ class SourceSystem:
         t = 0 to ``times`` (s), with its :attr:`growth_allowance`
         (:func:`errbudget.stochastic.propagation.propagate`)."""
 
-        return propagate(self.f, self.w, self.h, x, None, times, what=what, p0_factor=factor,
-                         growth_allowance=self.growth_allowance)
+        w, scale = (self.w, 1.0) if self.w_unit is None else (self.w_unit, self.noise_scale)
+        return propagate(self.f, w, self.h, x, None, times, what=what, p0_factor=factor,
+                         growth_allowance=self.growth_allowance, noise_scale=scale)
 
     @property
     def noise_free(self) -> bool:
@@ -161,6 +169,31 @@ def check_source(plant: LinearPlant, source: Source) -> None:
         raise ModelError(f"source {source.name!r}: unknown kind {kind!r}", field="sources.kind")
 
 
+def check_noise_stability(plant: LinearPlant, sources) -> None:
+    """Refuse a random source that drives an unstable part of the plant (its variance grows without bound).
+
+    The same test the propagation makes (:func:`errbudget.stochastic.propagation.check_stable_for_noise`:
+    the poles of the source's own augmented system, :func:`augment`, beyond the plant's
+    :attr:`~errbudget.plant.lti.LinearPlant.growth_allowance`), made when the model is checked, so
+    that ``validate`` refuses what the budget would refuse, and the message names the source whose
+    own system is unstable. Deterministic sources are responses: a growing one is not refused.
+
+    Raises
+    ------
+    ModelError
+        ``field="sources.NAME"``.
+    """
+    for src in sources:
+        if src.kind == "deterministic":
+            continue
+        worst = unstable_pole(augment(plant, src).f, allowance=plant.growth_allowance)
+        if worst is not None:
+            raise ModelError(f"the loop this {src.kind} source drives is unstable (pole at {worst.real:+.6g}"
+                             f"{worst.imag:+.6g}j rad/s), so its variance grows without bound; make the loop "
+                             "stable (check [tuning] mistuning, [pendulum], [gyro], [platform]) or remove the source",
+                             field=f"sources.{src.name}")
+
+
 def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     """The plant driven by ``source`` (see the module table for each kind).
 
@@ -182,9 +215,10 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     n = len(keep)
     kind, value = source.kind, source.value
     if kind == "white":
-        w = np.outer(b, b) * value**2
-        return SourceSystem(f=a, w=w, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names, deterministic=False,
-                            growth_allowance=plant.growth_allowance, p0_factor=np.zeros((n, 0)))
+        w_unit = np.outer(b, b)
+        return SourceSystem(f=a, w=w_unit * value**2, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names,
+                            deterministic=False, growth_allowance=plant.growth_allowance, p0_factor=np.zeros((n, 0)),
+                            w_unit=w_unit, noise_scale=value)
     f = np.zeros((n + 1, n + 1))
     f[:n, :n] = a
     f[:n, n] = b
@@ -192,6 +226,7 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     x0 = np.zeros(n + 1)
     p0 = np.zeros((n + 1, n + 1))
     w = np.zeros((n + 1, n + 1))
+    w_unit = np.zeros((n + 1, n + 1))
     s0 = np.zeros((n + 1, 0))
     unit = np.zeros((n + 1, 1))
     unit[n, 0] = 1.0
@@ -201,14 +236,16 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
         p0[n, n] = value**2
         s0 = value * unit                    # a response: x(t) = Phi(t) sigma e_u, P = x x'
     elif kind == "random_walk":
+        w_unit[n, n] = 1.0
         w[n, n] = value**2
     else:  # gauss_markov: stationary from t = 0
         f[n, n], w[n, n] = gauss_markov(value, source.correlation_time)
+        w_unit[n, n] = gauss_markov(1.0, source.correlation_time)[1]
         p0[n, n] = value**2
         s0 = value * unit
     return SourceSystem(f=f, w=w, h=h, x0=x0, p0=p0, states=names + (f"{source.name}:u",),
                         deterministic=(kind == "deterministic"), growth_allowance=plant.growth_allowance,
-                        p0_factor=s0)
+                        p0_factor=s0, w_unit=w_unit, noise_scale=value)
 
 
 def gauss_markov(sd: float, correlation_time: float) -> tuple[float, float]:
@@ -268,28 +305,29 @@ def _equatorial_pair(plant: LinearPlant, source: Source) -> SourceSystem:
     n = len(keep)
     if kind == "white":
         return SourceSystem(f=a, w=b @ b.T * value**2, h=c, x0=np.zeros(n), p0=np.zeros((n, n)), states=names,
-                            deterministic=False, growth_allowance=plant.growth_allowance, p0_factor=np.zeros((n, 0)))
+                            deterministic=False, growth_allowance=plant.growth_allowance, p0_factor=np.zeros((n, 0)),
+                            w_unit=b @ b.T, noise_scale=value)
     rot = -w_rate * np.array([[0.0, -1.0], [1.0, 0.0]])        # z' = -w J z: fixed in inertial space
     f = np.zeros((n + 2, n + 2))
     f[:n, :n] = a
     f[:n, n:] = b
     f[n:, n:] = rot
-    w = np.zeros((n + 2, n + 2))
+    w_unit = np.zeros((n + 2, n + 2))
     s0 = np.zeros((n + 2, 0))
     p0 = np.zeros((n + 2, n + 2))
     if kind == "random_walk":
-        w[n:, n:] = value**2 * np.eye(2)
+        w_unit[n:, n:] = np.eye(2)
     else:  # gauss_markov, stationary from t = 0
-        decay, w_psd = gauss_markov(value, source.correlation_time)
+        decay, w_psd = gauss_markov(1.0, source.correlation_time)
         f[n:, n:] += decay * np.eye(2)
-        w[n:, n:] = w_psd * np.eye(2)
+        w_unit[n:, n:] = w_psd * np.eye(2)
         p0[n:, n:] = value**2 * np.eye(2)
         s0 = np.zeros((n + 2, 2))
         s0[n:, :] = value * np.eye(2)
     h = np.hstack([c, d])
-    return SourceSystem(f=f, w=w, h=h, x0=np.zeros(n + 2), p0=p0,
+    return SourceSystem(f=f, w=w_unit * value**2, h=h, x0=np.zeros(n + 2), p0=p0,
                         states=names + (f"{source.name}:u_x", f"{source.name}:u_y"), deterministic=False,
-                        growth_allowance=plant.growth_allowance, p0_factor=s0)
+                        growth_allowance=plant.growth_allowance, p0_factor=s0, w_unit=w_unit, noise_scale=value)
 
 
 def initial_condition_system(plant, states: tuple[str, ...], cov, *, sources=(), scales=()) -> SourceSystem:

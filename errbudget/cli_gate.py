@@ -8,12 +8,13 @@ render (:mod:`errbudget.render.gate`, :mod:`errbudget.render.junit`). No physics
 from __future__ import annotations
 
 import os
+import time
 
 import click
 
 from .cli_ci import emit, error_line, load_model, output_help, suffix_sets_format
 from .errors import ErrbudgetError, InputError, RequirementError
-from .render.output import protect
+from .render.output import protect, refuse_same_file
 
 
 @click.command()
@@ -63,6 +64,7 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
     from .render.gate import render_gate, render_gate_json, step_summary
     from .render.junit import append_step_summary, write_junit
 
+    started = time.perf_counter()
     summary = os.environ.get("GITHUB_STEP_SUMMARY")
     if tolerance is not None and baseline is None:
         raise click.UsageError("--tolerance goes with --baseline OLD.json")
@@ -70,6 +72,7 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
     name = names[0] or "type1-paper"
     results, skipped, comparison = [], [], None
     try:
+        refuse_same_file({"-o": output, "--junit": junit, "GITHUB_STEP_SUMMARY": summary})
         tol = parse_tolerance(tolerance) if tolerance is not None else DEFAULT_TOLERANCE
         extra = tuple(parse_requirement(t, field="--require") for t in require)
         seen, used = {}, {}
@@ -102,13 +105,13 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
         # CI must show the error, not "no results": JUnit <error> and a summary line, then exit 2/3
         code = exc.exit_code if isinstance(exc, ErrbudgetError) else 3
         line = error_line(exc) if isinstance(exc, ErrbudgetError) else f"internal error: {type(exc).__name__}: {exc}"
-        _report_gate_error(name, " ".join(line.split()), code, junit, summary)
+        _report_gate_error(name, " ".join(line.split()), code, junit, summary, time.perf_counter() - started)
         raise
     if junit:  # first, so that an unwritable path is an input error before any verdict is printed
         try:
             write_junit(results, junit, comparison=comparison, skipped=skipped)
         except ErrbudgetError as exc:
-            _report_gate_error(name, error_line(exc), exc.exit_code, None, summary)
+            _report_gate_error(name, error_line(exc), exc.exit_code, None, summary, time.perf_counter() - started)
             raise
     text = (render_gate_json(results, comparison, skipped, used) if fmt == "json"
             else render_gate(results, comparison, skipped))
@@ -119,9 +122,9 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
         raise click.exceptions.Exit(1)
 
 
-def _report_gate_error(model: str, message: str, code: int, junit, summary) -> None:
+def _report_gate_error(model: str, message: str, code: int, junit, summary, seconds: float = 0.0) -> None:
     """The JUnit error case and summary line of a gate ending in exit 2 or 3; a failure to write them is a warning."""
     from .render.junit import write_gate_error
 
-    for problem in write_gate_error(model, message, code, junit=junit, summary=summary):
+    for problem in write_gate_error(model, message, code, junit=junit, summary=summary, seconds=seconds):
         click.echo(f"errbudget: {problem}", err=True)

@@ -442,7 +442,7 @@ def test_report_crash_in_the_swap_restores_the_old_report(tmp_path, monkeypatch,
         real_rename(src, dst)
 
     monkeypatch.setattr(os, "rename", rename)
-    with pytest.raises(OSError):
+    with pytest.raises(InputError, match="No space left on device"):   # one line, exit 2: no traceback
         small_publish(out)
     assert _snapshot(out) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["models", "out"]

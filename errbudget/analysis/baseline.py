@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+import stat
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -128,6 +130,10 @@ class BaselineComparison:
         return tuple(c for c in self.changes if c.model == model)
 
 
+#: Largest baseline read, bytes (a gate document of a hundred models is some hundred kB).
+MAX_BASELINE_SIZE = 64 << 20
+
+
 def load_baseline(path) -> dict:
     """Read a previous ``errbudget gate --format json`` output.
 
@@ -137,11 +143,21 @@ def load_baseline(path) -> dict:
         If the file cannot be read, is not JSON, or is not a gate document.
     """
     try:
-        with open(path, encoding="utf-8") as fh:
-            doc = json.load(fh)
+        st = os.stat(path)
     except OSError as exc:
         raise InputError(f"cannot read the baseline {str(path)!r} ({exc.strerror})", field="--baseline") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    if not stat.S_ISREG(st.st_mode):   # /dev/zero, a FIFO: reading would never end (or never start)
+        raise InputError(f"cannot read the baseline {str(path)!r}: expected a regular file (a previous "
+                         "'errbudget gate --format json' output)", field="--baseline")
+    if st.st_size > MAX_BASELINE_SIZE:
+        raise InputError(f"cannot read the baseline {str(path)!r}: expected at most {MAX_BASELINE_SIZE} bytes, "
+                         f"found {st.st_size}", field="--baseline")
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = json.loads(fh.read(MAX_BASELINE_SIZE + 1))
+    except OSError as exc:
+        raise InputError(f"cannot read the baseline {str(path)!r} ({exc.strerror})", field="--baseline") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise InputError(f"the baseline {str(path)!r} is not JSON ({exc}); expected the output of "
                          "'errbudget gate --format json'", field="--baseline") from None
     if not (isinstance(doc, dict) and isinstance(doc.get("models"), list) and isinstance(doc.get("requirements"), list)

@@ -36,6 +36,7 @@ Requirements come from ``--require`` options and from the model file::
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -122,6 +123,8 @@ class GateResult:
         baseline comparison checks beside the requirements).
     model_path : str or None
         The model file, when loaded from one.
+    seconds : float
+        Wall-clock time the evaluation took, s (the budget and every check; the JUnit ``time``).
     """
 
     model: str
@@ -132,6 +135,7 @@ class GateResult:
     outputs: tuple[str, ...] = ()
     total_rms: object = None
     model_path: str | None = None
+    seconds: float = 0.0
 
     @property
     def passed(self) -> bool:
@@ -200,6 +204,7 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     from .budget import run_budget
     from ..plant.mechanisation import outputs
 
+    started = time.perf_counter()
     reqs = tuple(requirements)
     if not reqs:
         raise RequirementError("expected at least one requirement", field="requirements")
@@ -223,7 +228,8 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
                                        largest_source=top_name, largest_share=top_share))
     return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
                       checks=tuple(checks), times=tuple(times), outputs=tuple(budget.outputs),
-                      total_rms=budget.total_rms, model_path=getattr(model, "path", None))
+                      total_rms=budget.total_rms, model_path=getattr(model, "path", None),
+                      seconds=time.perf_counter() - started)
 
 
 def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple[float, float, list[float]]:

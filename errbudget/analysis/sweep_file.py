@@ -12,14 +12,22 @@ dropped, and only the points after the last complete row are computed.
 
 The bytes are those of :func:`errbudget.render.tables.render_sweep` with
 ``"csv"`` for the whole grid, whether the file was written in one run or resumed.
+
+One run at a time streams into a part file: a run takes an exclusive lock on
+``FILE.part.lock`` (holding its process id) before it reads or writes
+``FILE.part`` and removes it when it ends, so a second run on the same file,
+``--resume`` included, is refused with an :class:`~errbudget.errors.InputError`
+naming the first run's process id (exit 2) instead of interleaving its rows.
 """
 
 from __future__ import annotations
 
 import csv
+import fcntl
 import io
 import os
 import pathlib
+import time
 
 from ..errors import InputError
 from ..render.writers import columns_of, csv_text
@@ -30,6 +38,70 @@ from .sweep_points import SweepJob
 
 #: Suffix of the file an unfinished sweep streams into.
 PART_SUFFIX = ".part"
+#: Suffix (after :data:`PART_SUFFIX`) of the lock file of the run streaming into a part file.
+LOCK_SUFFIX = ".lock"
+
+
+class PartLock:
+    """An exclusive lock on ``part`` for this process: ``flock`` on ``part + ".lock"``, which holds the pid.
+
+    The lock file is removed on :meth:`release`; a run that finds it unlocked (left by a run that was
+    killed) takes it over. After locking, the file is checked to still be the one at that name (a run
+    releasing it may have removed it in between), else locking starts again.
+
+    Raises
+    ------
+    InputError
+        When another process holds the lock (exit status 2), naming its pid.
+    """
+
+    def __init__(self, part: pathlib.Path):
+        self.part = part
+        self.path = part.with_name(part.name + LOCK_SUFFIX)
+        while True:
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            except OSError as exc:
+                raise InputError(f"cannot write {str(self.path)!r} ({exc.strerror or exc})", field="output") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                holder = self._holder(fd)
+                os.close(fd)
+                raise InputError(f"cannot write {str(part)!r}: another errbudget run ({holder}) is streaming into "
+                                 "it; wait for it to finish or stop it, then run again (with --resume to "
+                                 "continue its rows)", field="output") from None
+            try:
+                same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
+            except OSError:
+                same = False
+            if same:
+                break
+            os.close(fd)                    # removed by the run that held it: lock the new one
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self.fd: int | None = fd
+
+    @staticmethod
+    def _holder(fd: int) -> str:
+        """``pid N`` of the run holding the lock (read from the file; it writes it right after locking)."""
+        for _ in range(50):
+            text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+            if text.isdigit():
+                return f"pid {text}"
+            time.sleep(0.01)
+        return "pid unknown"
+
+    def release(self) -> None:
+        """Remove the lock file and unlock (idempotent)."""
+        if self.fd is None:
+            return
+        try:
+            os.unlink(self.path)
+        except OSError:
+            pass
+        os.close(self.fd)
+        self.fd = None
 
 
 def csv_rows(job: SweepJob, first: int, values) -> str:
@@ -78,7 +150,12 @@ class CsvStream:
         self.job = job
         self.total = job.size
         self.header = csv_header(job)
-        self.resumed = self._existing() if resume else 0
+        self.lock = PartLock(self.part)             # before the part file is read or written
+        try:
+            self.resumed = self._existing() if resume else 0
+        except BaseException:
+            self.lock.release()
+            raise
         self.done = self.resumed
 
     def _existing(self) -> int:
@@ -133,6 +210,12 @@ class CsvStream:
         """
         from ..render.output import write_bytes
 
+        try:
+            self._stream(plan, progress, write_bytes)
+        finally:
+            self.lock.release()
+
+    def _stream(self, plan, progress, write_bytes) -> None:
         if not self.resumed:
             write_bytes(self.part, self.header.encode("utf-8"))
         try:

@@ -17,29 +17,52 @@ from .gate import check_summary, error_summary
 from .output import write_bytes
 
 
-def _suite(model: str, build_cases, *, tests: int, failures: int, errors: int, skipped: int = 0) -> ET.Element:
-    """One ``<testsuite>`` for ``model``; ``build_cases(suite, classname)`` adds the cases."""
+def seconds_text(seconds: float) -> str:
+    """A duration as JUnit's ``time`` attribute: seconds with three decimals, no exponent (the
+    ``SUREFIRE_TIME`` pattern of Jenkins xunit's ``junit-10.xsd`` allows none).
+
+    Examples
+    --------
+    >>> seconds_text(0.0123456), seconds_text(2e-7), seconds_text(float("nan"))
+    ('0.012', '0.000', '0.000')
+    """
+    return f"{seconds:.3f}" if seconds == seconds and 0 <= seconds < float("inf") else "0.000"
+
+
+def _suite(model: str, build_cases, *, tests: int, failures: int, errors: int, skipped: int = 0,
+           seconds: float = 0.0) -> ET.Element:
+    """One ``<testsuite>`` for ``model``; ``build_cases(suite, classname)`` adds the cases.
+
+    ``seconds`` is the model's evaluation time: the suite's ``time``, shared equally by its cases (one
+    budget answers every requirement of a model, so a case has no time of its own).
+    """
     suite = ET.Element("testsuite", name=f"errbudget gate: {model}", tests=str(tests), failures=str(failures),
-                       errors=str(errors), skipped=str(skipped), time="0")
+                       errors=str(errors), skipped=str(skipped), time=seconds_text(seconds))
     build_cases(suite, f"errbudget.gate.{model}")
+    for case in suite.iter("testcase"):
+        case.set("time", seconds_text(seconds / max(tests, 1)))
     return suite
 
 
 def _write_suites(path, suites) -> None:
-    """One ``<testsuites>`` holding ``suites``, written atomically."""
-    totals = {k: sum(int(s.get(k)) for s in suites) for k in ("tests", "failures", "errors", "skipped")}
+    """One ``<testsuites>`` holding ``suites``, written atomically.
+
+    The root carries only what ``junit-10.xsd`` allows it (name, time, tests, failures, errors): the
+    skipped count is on each ``<testsuite>``, where the schema has it.
+    """
+    totals = {k: sum(int(s.get(k)) for s in suites) for k in ("tests", "failures", "errors")}
     root = ET.Element("testsuites", name="errbudget gate", tests=str(totals["tests"]),
-                      failures=str(totals["failures"]), errors=str(totals["errors"]), time="0")
-    if totals["skipped"]:
-        root.set("skipped", str(totals["skipped"]))
+                      failures=str(totals["failures"]), errors=str(totals["errors"]),
+                      time=seconds_text(sum(float(s.get("time")) for s in suites)))
     root.extend(suites)
     ET.indent(root)
     write_bytes(path, ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n")
 
 
-def _write(path, model: str, build_cases, *, tests: int, failures: int, errors: int) -> None:
+def _write(path, model: str, build_cases, *, tests: int, failures: int, errors: int, seconds: float = 0.0) -> None:
     """One ``<testsuites>`` with one suite for ``model``."""
-    _write_suites(path, [_suite(model, build_cases, tests=tests, failures=failures, errors=errors)])
+    _write_suites(path, [_suite(model, build_cases, tests=tests, failures=failures, errors=errors,
+                                seconds=seconds)])
 
 
 def write_junit(results, path, *, comparison=None, skipped=()) -> None:
@@ -70,7 +93,7 @@ def write_junit(results, path, *, comparison=None, skipped=()) -> None:
 
         def cases(suite, classname, result=result, worse=worse):
             for c in result.checks:
-                case = ET.SubElement(suite, "testcase", classname=classname, name=c.requirement.text, time="0")
+                case = ET.SubElement(suite, "testcase", classname=classname, name=c.requirement.text)
                 text = check_summary(c)
                 if not c.passed:
                     ET.SubElement(case, "failure", message=text, type="RequirementNotMet").text = text
@@ -78,7 +101,7 @@ def write_junit(results, path, *, comparison=None, skipped=()) -> None:
                     ET.SubElement(case, "system-out").text = text
             if comparison is not None:
                 name = f"baseline (tolerance {100 * comparison.tolerance:g}%)"
-                case = ET.SubElement(suite, "testcase", classname=classname, name=name, time="0")
+                case = ET.SubElement(suite, "testcase", classname=classname, name=name)
                 lines = [f"{c.name}: {c.baseline:.6g} -> {c.new:.6g} {c.unit} "
                          f"({'+inf' if c.change == float('inf') else f'{100 * c.change:+.1f}'}%)" for c in worse]
                 if worse:
@@ -91,17 +114,18 @@ def write_junit(results, path, *, comparison=None, skipped=()) -> None:
 
         extra = 1 if comparison is not None else 0
         suites.append(_suite(result.model, cases, tests=len(result.checks) + extra,
-                             failures=len(result.failures) + (1 if worse else 0), errors=0))
+                             failures=len(result.failures) + (1 if worse else 0), errors=0,
+                             seconds=result.seconds))
     for name in skipped:
         def skip(suite, classname, name=name):
-            case = ET.SubElement(suite, "testcase", classname=classname, name=f"errbudget gate: {name}", time="0")
+            case = ET.SubElement(suite, "testcase", classname=classname, name=f"errbudget gate: {name}")
             ET.SubElement(case, "skipped", message="no [[requirements]] in the model file and no --require")
 
         suites.append(_suite(name, skip, tests=1, failures=0, errors=0, skipped=1))
     _write_suites(path, suites)
 
 
-def write_junit_error(model: str, message: str, path, *, exit_code: int = 2) -> None:
+def write_junit_error(model: str, message: str, path, *, exit_code: int = 2, seconds: float = 0.0) -> None:
     """JUnit XML for a gate that could not evaluate its requirements (exit 2 or 3).
 
     One test case, ``errbudget gate: MODEL``, with an ``<error>`` element
@@ -118,14 +142,16 @@ def write_junit_error(model: str, message: str, path, *, exit_code: int = 2) -> 
         The XML file to write.
     exit_code : int
         2 (an input error) or 3 (a numerical error).
+    seconds : float
+        How long the gate ran before it failed, s (the case's ``time``).
     """
     kind = "InputError" if exit_code == 2 else "NumericalError"
 
     def cases(suite, classname):
-        case = ET.SubElement(suite, "testcase", classname=classname, name=f"errbudget gate: {model}", time="0")
+        case = ET.SubElement(suite, "testcase", classname=classname, name=f"errbudget gate: {model}")
         ET.SubElement(case, "error", message=message, type=kind).text = f"{message} (exit {exit_code})"
 
-    _write(path, model, cases, tests=1, failures=0, errors=1)
+    _write(path, model, cases, tests=1, failures=0, errors=1, seconds=seconds)
 
 
 def append_step_summary(text: str, path: str | os.PathLike) -> None:
@@ -143,7 +169,8 @@ def append_step_summary(text: str, path: str | os.PathLike) -> None:
         raise InputError(f"cannot append to {str(path)!r} ({exc.strerror})", field="GITHUB_STEP_SUMMARY") from None
 
 
-def write_gate_error(model: str, message: str, code: int, *, junit=None, summary=None) -> list[str]:
+def write_gate_error(model: str, message: str, code: int, *, junit=None, summary=None,
+                     seconds: float = 0.0) -> list[str]:
     """Record a gate that ends in exit 2 or 3: the JUnit ``<error>`` case and the summary's ERROR line.
 
     Parameters
@@ -156,6 +183,8 @@ def write_gate_error(model: str, message: str, code: int, *, junit=None, summary
         Its exit status (2 or 3).
     junit, summary : str or os.PathLike, optional
         The JUnit file and the step-summary file; each skipped when None.
+    seconds : float
+        How long the gate ran before it failed, s.
 
     Returns
     -------
@@ -164,7 +193,7 @@ def write_gate_error(model: str, message: str, code: int, *, junit=None, summary
         decides the exit status, so these are only warnings).
     """
     problems = []
-    for write, target in ((lambda: write_junit_error(model, message, junit, exit_code=code), junit),
+    for write, target in ((lambda: write_junit_error(model, message, junit, exit_code=code, seconds=seconds), junit),
                           (lambda: append_step_summary(error_summary(model, message, code), summary), summary)):
         if target:
             try:

@@ -7,9 +7,14 @@ partial (or truncated) output file behind. Three cases are not a plain rename:
 * a **symbolic link** is written *through*: the temporary file goes next to the
   link's final target and replaces that, so the link stays a link;
 * a **special file** — a character or block device (``/dev/null``, a
-  terminal), a FIFO — is opened and written directly: renaming over it would
-  replace the device node with a regular file (which root is allowed to do);
-  ``/dev/stdout`` is a link to whatever stdout is and is handled by these two rules;
+  terminal), a FIFO that a process reads — is opened and written directly:
+  renaming over it would replace the device node with a regular file (which
+  root is allowed to do); ``/dev/stdout`` is a link to whatever stdout is and is
+  handled by these two rules. A FIFO that no process opens for reading within
+  :data:`FIFO_WAIT` seconds is refused (writing would wait for ever), and so is a
+  socket;
+* a name ending in ``/`` names a folder and is refused (it is not written as a
+  file of that name);
 * a file the command **reads** (the model file, registered with :func:`protect`)
   is refused, so ``-o model.toml`` cannot overwrite its own input.
 
@@ -22,14 +27,20 @@ file, never a traceback.
 from __future__ import annotations
 
 import contextvars
+import errno
+import fcntl
 import os
 import pathlib
 import stat
 import sys
 import tempfile
+import time
 
 #: Real paths of the files the running command reads (see :func:`protect`).
 _PROTECTED: contextvars.ContextVar[tuple[str, ...]] = contextvars.ContextVar("errbudget_protected", default=())
+
+#: Seconds a FIFO output is given to have a reader before it is refused.
+FIFO_WAIT = 1.0
 
 #: Characters of the target's name kept in the temporary file's name (a long name must not
 #: make the temporary name too long for the file system when the target's own name fits).
@@ -130,6 +141,9 @@ def check_writable(path: str | os.PathLike, *, field: str = "output"):
 
     if not str(path):
         raise InputError("cannot write '': expected a file name", field=field)
+    if str(path).endswith(os.sep) or (os.altsep and str(path).endswith(os.altsep)):
+        raise InputError(f"cannot write {str(path)!r}: expected a file name, found a folder name (it ends in "
+                         f"{str(path)[-1]!r})", field=field)
     try:
         st = os.stat(path)   # follows symbolic links, including /proc's (/dev/stdout -> a pipe)
     except FileNotFoundError:
@@ -138,6 +152,9 @@ def check_writable(path: str | os.PathLike, *, field: str = "output"):
         raise InputError(f"cannot write {str(path)!r} ({_reason(exc)})", field=field) from None
     if st is not None and stat.S_ISDIR(st.st_mode):
         raise InputError(f"cannot write {str(path)!r}: expected a file name", field=field)
+    if st is not None and stat.S_ISSOCK(st.st_mode):
+        raise InputError(f"cannot write {str(path)!r}: expected a regular file or a device, found a socket",
+                         field=field)
     real = pathlib.Path(os.path.realpath(path))   # the final target of every symbolic link
     if _is_input(str(real)):
         raise InputError(f"cannot write {str(path)!r}: it is an input of this command (a model or record file); "
@@ -163,7 +180,21 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> None:
         return InputError(f"cannot write {str(path)!r} ({reason})", field="output")
 
     st, real = check_writable(path)
-    if st is not None and not stat.S_ISREG(st.st_mode):   # device, FIFO, socket: write in place
+    if st is not None and stat.S_ISFIFO(st.st_mode):      # a FIFO: in place, and only with a reader
+        try:
+            fd = _open_fifo(path)
+        except OSError as exc:
+            raise fail(_reason(exc)) from None
+        if fd is None:
+            raise InputError(f"cannot write {str(path)!r}: it is a FIFO that no process reads (waited "
+                             f"{FIFO_WAIT:g} s; writing would wait for ever)", field="output")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+        except OSError as exc:
+            raise fail(_reason(exc)) from None
+        return
+    if st is not None and not stat.S_ISREG(st.st_mode):   # a device: write in place
         try:
             with open(path, "wb") as fh:
                 fh.write(data)
@@ -188,6 +219,56 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> None:
         if isinstance(exc, OSError):
             raise fail(_reason(exc)) from None
         raise
+
+
+def _open_fifo(path) -> int | None:
+    """A blocking write descriptor of FIFO ``path`` once a process reads it, or None after :data:`FIFO_WAIT` s.
+
+    Opening a FIFO for writing without ``O_NONBLOCK`` waits until a reader opens it; with it, the
+    open fails at once (ENXIO) while there is none, so it is tried again until the deadline.
+    """
+    deadline = time.monotonic() + FIFO_WAIT
+    while True:
+        try:
+            fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
+        except OSError as exc:
+            if exc.errno != errno.ENXIO:
+                raise
+            if time.monotonic() >= deadline:
+                return None
+            time.sleep(0.02)
+            continue
+        fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) & ~os.O_NONBLOCK)
+        return fd
+
+
+def refuse_same_file(files: dict) -> None:
+    """Refuse two outputs of one command on one file: ``files`` maps each option to its path (None and
+    ``-``, stdout, are left out), e.g. ``{"-o": "g.xml", "--junit": "g.xml"}``.
+
+    Raises
+    ------
+    InputError
+        Naming both options and the file (exit status 2): the second write would replace the first.
+    """
+    from ..errors import InputError
+
+    seen: dict[str, str] = {}
+    for option, path in files.items():
+        if path is None or str(path) == "-":
+            continue
+        real = os.path.realpath(path)
+        for other, other_real in seen.items():
+            same = other_real == real
+            if not same:
+                try:
+                    same = os.path.samefile(other_real, real)
+                except OSError:
+                    pass
+            if same:
+                raise InputError(f"{other} and {option} name the same file {str(path)!r}: give two files "
+                                 "(the second write would replace the first)", field=option)
+        seen[option] = real
 
 
 def make_dir(path: str | os.PathLike) -> pathlib.Path:

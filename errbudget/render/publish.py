@@ -133,8 +133,12 @@ def publish(out_dir, *, models_dir=None, plots: bool = True, progress=None) -> P
             make_dir(out / sub)
         written = _generate(out, models, plots=plots, progress=progress or (lambda done, total: None))
         swap_in(out, final)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(out, ignore_errors=True)
+        if isinstance(exc, OSError):   # a folder or file that cannot be read, written or renamed: exit 2
+            where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+            raise InputError(f"cannot write the report into {str(out_dir)!r} ({exc.strerror or exc}{where})",
+                             field="out-dir") from None
         raise
     return Published(final, tuple(written))
 

@@ -14,9 +14,9 @@ The Allan-variance model (IEEE Std 952-1997, Annex C) is
 
     σ²(τ) = N²/τ + (2 ln 2/π) B² + K² τ/3 [+ R² τ²/2]
 
-with N the angle random walk (white rate noise of one-sided PSD N²), B the bias
-instability (flicker rate noise of one-sided PSD B²/(2π f)), K the rate random walk
-(rate noise of PSD K²/(2π f)²) and R the rate ramp.
+with N the angle random walk (white rate noise of two-sided PSD N²), B the bias
+instability (flicker rate noise of two-sided PSD B²/(2π f)), K the rate random walk
+(rate noise of two-sided PSD K²/(2π f)²) and R the rate ramp.
 
 References
 ----------
@@ -51,6 +51,13 @@ GM_PEAK_ADEV_RATIO = 0.6173642831444415
 GM_SIGMA_PER_B = FLICKER_ADEV_FACTOR / GM_PEAK_ADEV_RATIO
 
 _TAU_KEYWORDS = ("octave", "decade", "all")
+
+#: Bootstrap records behind each SD (their spread estimates an SD to about 1/√(2·64) ≈ 9 %).
+BOOTSTRAP_REPLICAS = 64
+#: Seed of the bootstrap's default generator.
+BOOTSTRAP_SEED = 952
+#: Samples simulated at once (memory: 8 bytes each, a few times over).
+_BOOTSTRAP_BLOCK = 1 << 22
 
 
 @dataclass(frozen=True)
@@ -319,7 +326,10 @@ def _root(c: float, c_sd: float, factor: float) -> tuple[float, float]:
     return 0.0, math.sqrt(factor * c_sd) if math.isfinite(c_sd) else math.nan
 
 
-def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None) -> NoiseTerms:
+def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None,
+                    bias_instability: bool | None = None, samples: int | None = None,
+                    sample_rate: float | None = None, replicas: int = BOOTSTRAP_REPLICAS,
+                    rng: np.random.Generator | None = None) -> NoiseTerms:
     """Fit the IEEE Std 952 noise terms to an Allan-deviation curve.
 
     The Allan variance is linear in the coefficients c = (N², (2 ln2/π) B², K²/3,
@@ -346,16 +356,36 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
         is significant: R²/2 above three times its SD and at least half of the
         fitted variance at the largest τ (a rate random walk seen through the few
         clusters at the longest τ mimics a weaker ramp too often).
+    bias_instability : bool, optional
+        Fit the bias instability B (True), never (False), or — the default — only
+        when its coefficient (2 ln2/π) B² is above three times its (linearised)
+        SD: a B fitted where there is none is never negative, and N and K come out
+        low to make room for it. An undetected B is 0, its SD the flicker level
+        whose coefficient is one SD of the three-term fit's.
+    samples : int, optional
+        The record behind the curve: its sample count n (with ``sample_rate``).
+    sample_rate : float, optional
+        Its sample rate f_s, Hz. With both, the SDs are those of a parametric bootstrap (:func:`bootstrap_sds`):
+        ``replicas`` records of n samples of the fitted noise are drawn, their
+        overlapping Allan variances computed at the same τ and fitted the same way.
+        That accounts for the correlation of the overlapping estimates at
+        neighbouring τ, which the linearised covariance ignores (its SDs are too
+        small: over many records of known noise the normalised errors of N and K
+        spread 1.3–1.5 instead of 1).
+    replicas : int
+        Bootstrap records (default :data:`BOOTSTRAP_REPLICAS`).
+    rng : numpy.random.Generator, optional
+        For the bootstrap; default one seeded with :data:`BOOTSTRAP_SEED`, so that
+        the same curve gives the same SDs.
 
     Returns
     -------
     NoiseTerms
         N (rad/√s), B (rad/s), K (rad/s/√s), R (rad/s² or None), each with its
-        SD from the linearised fit covariance (delta method on the square roots;
-        for a term fitted to zero, the value whose square is one SD of its
-        coefficient), and the τ of the curve's flat minimum. The overlapping estimates at
-        neighbouring τ are correlated; the SDs ignore that, and M counts
-        non-overlapping clusters, so they are conservative for white noise.
+        SD, and the τ of the curve's flat minimum. The SD is the bootstrap's when
+        the record is given, else the linearised fit covariance's (delta method on
+        the square roots; for a term fitted to zero, the value whose square is one
+        SD of its coefficient), which treats the points as independent.
 
     Raises
     ------
@@ -377,25 +407,56 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
     (1.0, 1.0)
     """
     t, a, m = _check_curve(tau, adev, n_clusters)
+    if (samples is None) != (sample_rate is None):
+        raise InputError("expected both samples and sample_rate (the record behind the curve), or neither",
+                         field="samples")
     var = a**2
     rel_sd = np.sqrt(2.0 / (m - 1.0)) if m is not None else np.ones_like(t)
     absolute = m is not None
-    columns = [1.0 / t, np.ones_like(t), t]
-    coef3, cov3 = _wnnls(np.column_stack(columns), var, rel_sd, absolute)
-    coef, cov, with_ramp = coef3, cov3, False
+    full = np.column_stack([1.0 / t, np.ones_like(t), t, t**2])
+
+    def fit(use):
+        """The coefficients of the terms ``use`` (indices into N², B², K², R² columns), 0 for the others."""
+        c, v = _wnnls(full[:, list(use)], var, rel_sd, absolute)
+        coef, cov = np.zeros(4), np.zeros((4, 4))
+        coef[list(use)], cov[np.ix_(use, use)] = c, v
+        return coef, cov
+
+    with_ramp = False
     if rate_ramp is not False:
         if t.size < 4:
             if rate_ramp:
                 raise InputError(f"expected at least 4 points to fit a rate ramp, found {t.size}", field="tau")
         else:
-            coef4, cov4 = _wnnls(np.column_stack([*columns, t**2]), var, rel_sd, absolute)
-            share = coef4[3] * t[-1] ** 2 / max(float(np.column_stack([*columns, t**2])[-1] @ coef4), 1e-300)
+            coef4, cov4 = fit((0, 1, 2, 3))
+            share = coef4[3] * t[-1] ** 2 / max(float(full[-1] @ coef4), 1e-300)
             # the longest-τ points rest on very few clusters (χ² with 1–2 degrees of freedom, heavy upper
             # tail), so a rate random walk easily mimics a ramp there: demand 3 SD and a dominant share
             significant = coef4[3] > 3.0 * math.sqrt(max(cov4[3, 3], 0.0)) and share >= 0.5
-            if rate_ramp or (rate_ramp is None and significant):
-                coef, cov, with_ramp = coef4, cov4, True
-    sds = np.sqrt(np.maximum(np.diag(cov), 0.0))
+            with_ramp = bool(rate_ramp or (rate_ramp is None and significant))
+    use = (0, 1, 2, 3) if with_ramp else (0, 1, 2)
+    coef, cov = fit(use)
+
+    def spread(coef, use):
+        """The SDs: the bootstrap's with the record, else the linearised covariance's."""
+        if samples is None:
+            return np.sqrt(np.maximum(np.diag(fit(use)[1]), 0.0))
+        return bootstrap_sds(t, coef, use, rel_sd, absolute, samples=samples, sample_rate=sample_rate,
+                             replicas=replicas, rng=rng)
+
+    b_sd_linear = math.sqrt(max(cov[1, 1], 0.0))
+    # a flicker term fitted where there is none is never negative (NNLS), so N and K pay for it: they come
+    # out low by about half their SD over many records. Keep B only when it is there: 3 SD and above (the
+    # linearised SD first, which is too small, then the bootstrap's)
+    with_b = bias_instability is True or (bias_instability is None and coef[1] > 3.0 * b_sd_linear)
+    sds = spread(coef, use) if with_b else None
+    if with_b and bias_instability is None and samples is not None:
+        with_b = coef[1] > 3.0 * sds[1]
+    if not with_b:
+        use = tuple(i for i in use if i != 1)
+        coef, cov = fit(use)
+        sds = spread(coef, use)
+        sds[1] = b_sd_linear   # B not detected: its SD is the flicker level the curve cannot tell from none
     n_arw, n_sd = _root(coef[0], sds[0], 1.0)
     b, b_sd = _root(coef[1], sds[1], 1.0 / FLICKER_ADEV_FACTOR**2)
     k, k_sd = _root(coef[2], sds[2], 3.0)
@@ -406,6 +467,116 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
                        rate_ramp_sd=r_sd, tau_flat=tau_flat, adev_flat=math.nan,
                        tau_range=(float(t[0]), float(t[-1])))
     return replace(terms, adev_flat=float(np.sqrt(terms.allan_variance(tau_flat))))
+
+
+def simulate_rates(rng: np.random.Generator, count: int, samples: int, sample_rate: float, *,
+                   angle_random_walk: float, bias_instability: float = 0.0, rate_random_walk: float = 0.0,
+                   rate_ramp: float = 0.0) -> np.ndarray:
+    """``count`` gyro rate records of ``samples`` samples at ``sample_rate`` Hz with the IEEE Std 952 terms.
+
+    * white rate noise: per-sample SD N √f_s (Allan variance N²/τ);
+    * flicker rate noise of two-sided PSD B²/(2π f) (one-sided S(f) = B²/(π f)), shaped
+      in the frequency domain (E|X_k|² = n f_s S(f_k)/2 on the record's DFT grid, no DC
+      term; its flat Allan variance is (2 ln 2/π) B², a little less at τ near the
+      record length);
+    * rate random walk: Ω_k = Σ_{j≤k} K √Δt w_j (Allan variance K²τ/3);
+    * rate ramp: R t (Allan variance R²τ²/2).
+
+    Returns
+    -------
+    numpy.ndarray, shape (count, samples)
+        Rates, rad/s.
+    """
+    n, fs = int(samples), float(sample_rate)
+    out = angle_random_walk * math.sqrt(fs) * rng.standard_normal((count, n))
+    if rate_random_walk > 0:
+        out += np.cumsum(rate_random_walk * math.sqrt(1.0 / fs) * rng.standard_normal((count, n)), axis=1)
+    if bias_instability > 0:
+        f = np.arange(n // 2 + 1) * fs / n
+        psd = np.zeros_like(f)
+        psd[1:] = bias_instability**2 / (math.pi * f[1:])     # one-sided
+        amp = np.sqrt(n * fs * psd / 2.0)            # E|X_k|² = n f_s S(f_k)/2 (numpy's irfft scaling)
+        spec = amp * (rng.standard_normal((count, f.size)) + 1j * rng.standard_normal((count, f.size))) / math.sqrt(2)
+        if n % 2 == 0:
+            spec[:, -1] = amp[-1] * rng.standard_normal(count)
+        out += np.fft.irfft(spec, n, axis=1)
+    if rate_ramp:
+        out += rate_ramp * np.arange(n) / fs
+    return out
+
+
+def overlapping_avar(rates: np.ndarray, sample_rate: float, m: np.ndarray) -> np.ndarray:
+    """Overlapping Allan variance of each row of ``rates`` at averaging factors ``m`` (NIST SP 1065 eq. 11).
+
+    With the angle x_k = Δt Σ_{j<k} Ω_j: σ²(mΔt) = Σ_k (x_{k+2m} − 2x_{k+m} + x_k)² / (2 (mΔt)² (n − 2m + 1)).
+
+    Returns
+    -------
+    numpy.ndarray, shape (rows, len(m))
+        (rad/s)².
+    """
+    dt = 1.0 / float(sample_rate)
+    rates = np.atleast_2d(rates)
+    x = np.concatenate([np.zeros((rates.shape[0], 1)), np.cumsum(rates, axis=1) * dt], axis=1)
+    n = rates.shape[1]
+    out = np.empty((rates.shape[0], len(m)))
+    for i, mi in enumerate(np.asarray(m, dtype=np.int64)):
+        d = x[:, 2 * mi:] + x[:, :-2 * mi]
+        d -= 2.0 * x[:, mi:-mi]
+        out[:, i] = np.einsum("ij,ij->i", d, d) / (2.0 * (mi * dt) ** 2 * (n - 2 * mi + 1))
+    return out
+
+
+def bootstrap_sds(tau, coef, use, rel_sd, absolute: bool, *, samples: int, sample_rate: float,
+                  replicas: int = BOOTSTRAP_REPLICAS, rng: np.random.Generator | None = None) -> np.ndarray:
+    """SDs of the fitted coefficients (N², (2 ln2/π)B², K²/3, R²/2) by a parametric bootstrap.
+
+    ``coef`` holds the four coefficients (0 for a term not fitted), ``use`` the indices of the
+    fitted ones; the SD of a term not fitted is 0.
+
+    ``replicas`` records of the fitted noise (:func:`simulate_rates`), of the
+    record's length and rate, give overlapping Allan variances at the same τ
+    (:func:`overlapping_avar`), fitted as the record was (same weights, same
+    terms); the SD of each coefficient over the replicas is returned. The
+    replicas carry the correlation of overlapping estimates at neighbouring τ
+    and the skewness of the few-cluster points, which a linearised covariance
+    of independent points misses.
+
+    Raises
+    ------
+    InputError
+        For a sample count below 5 or a τ that is not a whole number of samples.
+    """
+    n, fs = int(samples), float(sample_rate)
+    if n < 5 or not (math.isfinite(fs) and fs > 0):
+        raise InputError(f"expected at least 5 samples and a positive sample rate, found {samples!r} at "
+                         f"{sample_rate!r} Hz", field="samples")
+    if replicas < 2:
+        raise InputError(f"expected at least 2 bootstrap replicas, found {replicas!r}", field="replicas")
+    t = np.asarray(tau, dtype=float)
+    m = np.rint(t * fs).astype(np.int64)
+    if np.any(m < 1) or np.any(2 * m > n - 1) or np.any(np.abs(m - t * fs) > 1e-6 * np.maximum(m, 1)):
+        raise InputError(f"expected τ = m/f_s with 1 <= m <= (n-1)/2 for {n} samples at {fs:g} Hz", field="tau")
+    rng = rng if rng is not None else np.random.default_rng(np.random.SeedSequence(BOOTSTRAP_SEED))
+    c = np.asarray(coef, dtype=float)
+    truth = dict(angle_random_walk=math.sqrt(max(c[0], 0.0)),
+                 bias_instability=math.sqrt(max(c[1], 0.0)) / FLICKER_ADEV_FACTOR,
+                 rate_random_walk=math.sqrt(3.0 * max(c[2], 0.0)),
+                 rate_ramp=math.sqrt(2.0 * max(c[3], 0.0)))
+    use = list(use)
+    design = np.column_stack([1.0 / t, np.ones_like(t), t, t**2])[:, use]
+    block = max(1, _BOOTSTRAP_BLOCK // n)
+    fits = []
+    for start in range(0, replicas, block):
+        count = min(block, replicas - start)
+        avar = overlapping_avar(simulate_rates(rng, count, n, fs, **truth), fs, m)
+        for row in avar:
+            full = np.zeros(4)
+            full[use] = _wnnls(design, np.maximum(row, 1e-300), rel_sd, absolute)[0]
+            fits.append(full)
+    # the RMS about the fitted values, not the SD about the replicas' mean: the fit is biased low at the
+    # few-cluster end (a χ² of 1–2 degrees of freedom is skewed), and an honest SD covers that error too
+    return np.sqrt(np.mean((np.array(fits) - c) ** 2, axis=0))
 
 
 def _flat_minimum(coef: np.ndarray, lo: float, hi: float) -> float:

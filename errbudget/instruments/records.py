@@ -4,8 +4,16 @@ A record is a CSV file with one header row whose column names carry their unit
 in brackets, ``name [unit]`` (the form errbudget writes), in one of two shapes:
 
 * an Allan deviation: ``tau [s]`` and ``adev [UNIT]`` with UNIT any angular rate
-  (``deg/h``, ``rad/s``, ``dph`` …), optionally ``clusters`` (the number of
-  clusters behind each point, which weights the fit);
+  (``deg/h``, ``rad/s``, ``dph`` …), optionally the counts behind each point, which
+  weight the fit and give the record for the bootstrap SDs: ``clusters``, the
+  number of **non-overlapping** clusters M = ⌊n/m⌋ of m samples in the record of n
+  (what errbudget writes), or ``differences``, the number of **overlapping**
+  cluster-pair differences n − 2m + 1 averaged (the fourth array of
+  ``allantools.oadev``, often written ``ns``). From ``differences`` the record is
+  recovered exactly (n − 2m + 1 is a straight line in τ = m Δt: its slope gives Δt,
+  its intercept n), and M follows, so a table of the raw samples' Allan deviation
+  with either column gives the same fit as the samples themselves. From
+  ``clusters`` the record is taken as n = max(M τ)/τ₀ samples of τ₀, the smallest τ;
 * raw rate samples: ``rate [UNIT]``, evenly spaced, with the sample rate given
   by the caller or by a ``time [s]`` column.
 
@@ -210,12 +218,12 @@ def analyse_record(path, *, sample_rate: float | None = None, acts_on: str = "fl
         tau = _numbers(tau_text, name, "tau") * (units.parse(f"1 {tau_unit or 's'}", "s", field="tau")[0])
         adev_unit, adev_text = cols["adev"]
         adev = _numbers(adev_text, name, "adev") * _rate_factor(adev_unit, name, "adev")
-        clusters = _numbers(cols["clusters"][1], name, "clusters") if "clusters" in cols else None
         if sample_rate is not None:
             raise InputError("--sample-rate applies to raw rate samples, not to an Allan-deviation table",
                              source=name, field="sample_rate")
+        clusters, record = _table_record(cols, tau, name)
         try:
-            terms = fit_noise_terms(tau, adev, n_clusters=clusters)
+            terms = fit_noise_terms(tau, adev, n_clusters=clusters, **record)
         except InputError as exc:
             raise exc.with_source(name) from None
         rate_hz = None
@@ -225,7 +233,8 @@ def analyse_record(path, *, sample_rate: float | None = None, acts_on: str = "fl
         rate_hz = _sample_rate(cols, sample_rate, name)
         try:
             dev = allan_deviation(rate, rate_hz)
-            terms = fit_noise_terms(dev.tau, dev.adev, n_clusters=dev.n_clusters)
+            terms = fit_noise_terms(dev.tau, dev.adev, n_clusters=dev.n_clusters, samples=rate.size,
+                                    sample_rate=rate_hz)
         except InputError as exc:
             raise exc.with_source(name) from None
         tau, adev, clusters = dev.tau, dev.adev, dev.n_clusters
@@ -235,6 +244,39 @@ def analyse_record(path, *, sample_rate: float | None = None, acts_on: str = "fl
     sources = sources_from_terms(terms, acts_on=acts_on, name_prefix=name_prefix)
     return AllanAnalysis(source=name, tau=tau, adev=adev, n_clusters=clusters, sample_rate=rate_hz,
                          terms=terms, sources=sources)
+
+
+def _table_record(cols, tau: np.ndarray, name: str) -> tuple[np.ndarray | None, dict]:
+    """The non-overlapping cluster counts of a table and its record (``samples``, ``sample_rate``) when
+    they can be had (see the module docstring); ``(None, {})`` without a count column."""
+    if "clusters" in cols and "differences" in cols:
+        raise InputError("give 'clusters' (non-overlapping) or 'differences' (overlapping), not both", source=name,
+                         field="clusters")
+    if "differences" in cols:
+        diffs = _numbers(cols["differences"][1], name, "differences")
+        if tau.size < 2 or np.any(diffs < 1) or np.any(diffs != np.round(diffs)):
+            raise InputError("expected whole counts >= 1 of overlapping differences, n - 2m + 1, at 2 or more tau",
+                             source=name, field="differences")
+        slope, intercept = np.polyfit(tau, diffs, 1)          # n − 2m + 1 = (n + 1) − (2/Δt) τ
+        dt = -2.0 / slope if slope < 0 else math.nan
+        n = int(round(intercept - 1.0))
+        m = tau / dt if math.isfinite(dt) else np.full_like(tau, math.nan)
+        if not (math.isfinite(dt) and n >= 5 and np.all(np.abs(m - np.round(m)) < 1e-6 * np.maximum(m, 1))
+                and np.all(np.round(m) >= 1) and np.all(n - 2 * np.round(m) + 1 == diffs)):
+            raise InputError("expected the overlapping difference counts n - 2m + 1 of one record of n samples "
+                             "(tau = m/f_s), as allantools.oadev gives them; found counts that no record has",
+                             source=name, field="differences")
+        m = np.round(m)
+        return np.floor(n / m), {"samples": n, "sample_rate": 1.0 / dt}
+    if "clusters" not in cols:
+        return None, {}
+    clusters = _numbers(cols["clusters"][1], name, "clusters")
+    m = tau / tau[0]
+    n = int(round(float(np.max(clusters * m)))) if clusters.size else 0
+    whole = np.all(np.abs(m - np.round(m)) < 1e-6 * m) and np.all(2 * np.round(m) <= n - 1)
+    if not whole or n < 5 or not np.all(clusters >= 2):
+        return clusters, {}                                   # no record to simulate: linearised SDs
+    return clusters, {"samples": n, "sample_rate": 1.0 / float(tau[0])}
 
 
 def _sample_rate(cols, given: float | None, name: str) -> float:

@@ -353,13 +353,16 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
 @click.option("--acts-on", type=click.Choice(["float_torque", "float_torque_inertial"]), default="float_torque",
               show_default=True, help="Channel of the ready-to-paste sources.")
 @click.option("--name", "name_prefix", default="gyro", show_default=True, help="Start of each source name.")
+@click.option("--axis", type=click.Choice(["x", "y", "z", "xy"]), default=None,
+              help="Gyro axis of a three-axis model, written into every source (xy: both equatorial gyros; "
+                   "the default with --acts-on float_torque_inertial).")
 @click.option("--format", "fmt", type=click.Choice(["toml", "md", "json"]), default="md", show_default=True,
               help="Output format: toml (just the [[sources]]), md or json (SI).")
 @click.option("-o", "--output", metavar="FILE", default=None, help=output_help(("toml", "md", "json")))
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="Also draw the data, the fit and each term, log-log (.png or .svg).")
 @suffix_sets_format(("toml", "md", "json"))
-def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
+def allan(record, sample_rate, acts_on, name_prefix, axis, fmt, output, plot_path):
     """Gyro noise terms (IEEE Std 952) from an Allan deviation or raw rate samples,
     and ready-to-paste [[sources]] for a model file.
 
@@ -371,6 +374,7 @@ def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
     Example:
       errbudget allan gyro-adev.csv --format toml >> models/my-ins.toml
       errbudget allan gyro-rate.csv --sample-rate 100 --plot adev.png
+      errbudget allan gyro-z.csv --axis z --name "gyro z" --format toml >> models/my-3axis.toml
     """
     from .instruments.records import analyse_record
     from .render.allan import allan_json, allan_markdown, allan_plot, render_toml
@@ -378,7 +382,7 @@ def allan(record, sample_rate, acts_on, name_prefix, fmt, output, plot_path):
     if os.path.exists(record):
         protect(record)                  # -o or --plot onto the record is refused
     check_plot(plot_path, output)
-    result = analyse_record(record, sample_rate=sample_rate, acts_on=acts_on, name_prefix=name_prefix)
+    result = analyse_record(record, sample_rate=sample_rate, acts_on=acts_on, name_prefix=name_prefix, axis=axis)
     text = {"toml": lambda: render_toml(result.sources), "md": lambda: allan_markdown(result),
             "json": lambda: allan_json(result)}[fmt]()
     if plot_path:

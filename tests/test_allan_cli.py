@@ -119,3 +119,26 @@ def test_bad_records_exit_2_with_one_line(tmp_path, content, args, field):
 def test_missing_file_exits_2(tmp_path):
     res = invoke("allan", str(tmp_path / "nope.csv"))
     assert res.exit_code == 2 and "nope.csv" in res.stderr
+
+
+@pytest.mark.parametrize("name, axis", [("type1-3axis", "z"), ("type2-3axis", "x"), ("type2-3axis", "y")])
+def test_toml_with_axis_is_ready_to_paste_into_a_three_axis_model(tmp_path, name, axis):
+    """Without --axis the three-axis loader refuses the entries ('axis: missing key'); with it they load.
+    (Type 1's equatorial gyros x, y are fixed in inertial space: a random walk there is refused by the
+    model's own rule, so they are tried on type 2.)"""
+    csv = str(analytic_csv(tmp_path / "a.csv"))
+    base = shipped_models()[name].read_text()
+    bare = invoke("allan", csv, "--format", "toml", "--name", "imu")
+    with pytest.raises(Exception, match="axis"):
+        loads(base + "\n" + bare.stdout, source="pasted.toml")
+    res = invoke("allan", csv, "--format", "toml", "--name", f"imu {axis}", "--axis", axis)
+    assert res.exit_code == 0, res.stderr
+    assert {s["axis"] for s in tomllib.loads(res.stdout)["sources"]} == {axis}
+    model = loads(base + "\n" + res.stdout, source="pasted.toml")
+    white = next(s for s in model.sources if s.name == f"imu {axis} angle random walk")
+    assert white.value == pytest.approx(N, rel=0.05) and white.axis == axis
+
+
+def test_axis_is_refused_when_not_an_axis(tmp_path):
+    res = invoke("allan", str(analytic_csv(tmp_path / "a.csv")), "--axis", "w")
+    assert res.exit_code == 2

@@ -159,3 +159,37 @@ def test_differences_that_no_record_has_are_refused(tmp_path):
     table.write_text("tau [s],adev [rad/s],differences\n1,1e-4,1000\n2,7e-5,999\n4,5e-5,990\n")
     with pytest.raises(InputError, match="counts that no record has"):
         analyse_record(table)
+
+
+def test_adev_interval_is_the_chi_square_interval():
+    """σ² edf/χ²_{1−p/2}(edf) ≤ σ² ≤ σ² edf/χ²_{p/2}(edf), edf = M − 1 (NIST SP 1065 eq. 45), from scipy."""
+    from scipy.stats import chi2
+
+    from errbudget.instruments.allan import adev_interval
+
+    adev, m = np.array([1e-4, 5e-5, 2e-5]), np.array([1000, 30, 2])
+    lo, hi = adev_interval(adev, m)
+    edf = m - 1.0
+    p = math.erf(1 / math.sqrt(2))
+    assert lo == pytest.approx(adev * np.sqrt(edf / chi2.ppf(0.5 + p / 2, edf)), rel=1e-12)
+    assert hi == pytest.approx(adev * np.sqrt(edf / chi2.ppf(0.5 - p / 2, edf)), rel=1e-12)
+    assert np.all(lo < adev) and np.all(hi > adev) and (hi - lo)[2] > (hi - lo)[0]
+
+
+def test_plot_draws_the_intervals(tmp_path, monkeypatch):
+    """The plot of a record with cluster counts draws one error bar per point."""
+    import matplotlib.axes
+
+    from errbudget.instruments.records import analyse_record
+    from errbudget.render.allan import allan_plot
+
+    calls = []
+    original = matplotlib.axes.Axes.errorbar
+    monkeypatch.setattr(matplotlib.axes.Axes, "errorbar",
+                        lambda self, x, y, **kw: calls.append((len(x), kw["yerr"])) or original(self, x, y, **kw))
+    table = tmp_path / "t.csv"
+    tau = 2.0 ** np.arange(8)
+    table.write_text("tau [s],adev [rad/s],clusters\n" + "".join(
+        f"{float(t)!r},{1e-4 / math.sqrt(t)!r},{int(512 // t)}\n" for t in tau))
+    allan_plot(analyse_record(table), tmp_path / "a.svg")
+    assert calls and calls[0][0] == 8 and np.all(np.asarray(calls[0][1]) > 0)

@@ -250,6 +250,40 @@ def allan_deviation(rate, sample_rate: float, *, taus=None) -> AllanDeviation:
                           n_clusters=n // m_used, n_differences=np.asarray(ns).astype(np.int64), sample_rate=fs)
 
 
+#: Confidence of the Allan-deviation intervals: one sigma of a normal distribution, erf(1/√2).
+ONE_SIGMA_CONFIDENCE = math.erf(1.0 / math.sqrt(2.0))
+
+
+def adev_interval(adev, n_clusters, *, confidence: float = ONE_SIGMA_CONFIDENCE) -> tuple[np.ndarray, np.ndarray]:
+    """The χ² confidence interval of each Allan deviation (NIST SP 1065 eq. 45, :func:`allantools.confidence_interval`).
+
+    σ̂² edf/χ²(edf) is the interval of σ² at the given confidence, with the
+    equivalent degrees of freedom edf = M − 1 of the M non-overlapping clusters:
+    the count the fit's weights use, conservative for the overlapping estimate
+    (which averages more differences, correlated).
+
+    Parameters
+    ----------
+    adev : array_like
+        Allan deviations, rad/s.
+    n_clusters : array_like of int
+        Non-overlapping clusters M behind each (≥ 2).
+    confidence : float
+        Two-sided confidence, default one sigma (0.6827).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        Lower and upper ends, rad/s.
+    """
+    import allantools  # lazy: heavy import, needed only here
+
+    a = np.asarray(adev, dtype=float)
+    edf = np.maximum(np.asarray(n_clusters, dtype=float) - 1.0, 1.0)
+    ends = [allantools.confidence_interval(float(x), float(e), ci=confidence) for x, e in zip(a, edf)]
+    return np.array([lo for lo, _ in ends]), np.array([hi for _, hi in ends])
+
+
 def _vector(value, field: str) -> np.ndarray:
     try:
         v = np.asarray(value, dtype=float)

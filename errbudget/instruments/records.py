@@ -174,7 +174,7 @@ def _rate_factor(unit: str, name: str, field: str) -> float:
 
 
 def analyse_record(path, *, sample_rate: float | None = None, acts_on: str = "float_torque",
-                   name_prefix: str = "gyro") -> AllanAnalysis:
+                   name_prefix: str = "gyro", axis: str | None = None) -> AllanAnalysis:
     """Read a gyro record (Allan-deviation table or raw rate samples) and fit its noise terms.
 
     Parameters
@@ -187,6 +187,9 @@ def analyse_record(path, *, sample_rate: float | None = None, acts_on: str = "fl
         The rate channel the sources act on (``float_torque`` or ``float_torque_inertial``).
     name_prefix : str
         Start of each source name.
+    axis : {"x", "y", "z", "xy"}, optional
+        The gyro axis of a three-axis model, written as each source's ``axis`` key
+        (:func:`errbudget.instruments.datasheet.sources_from_terms`).
 
     Returns
     -------
@@ -241,7 +244,7 @@ def analyse_record(path, *, sample_rate: float | None = None, acts_on: str = "fl
     else:
         raise InputError(f"expected columns 'tau [s]' and 'adev [UNIT]', or 'rate [UNIT]'; found "
                          f"{', '.join(cols)}", source=name)
-    sources = sources_from_terms(terms, acts_on=acts_on, name_prefix=name_prefix)
+    sources = sources_from_terms(terms, acts_on=acts_on, name_prefix=name_prefix, axis=axis)
     return AllanAnalysis(source=name, tau=tau, adev=adev, n_clusters=clusters, sample_rate=rate_hz,
                          terms=terms, sources=sources)
 

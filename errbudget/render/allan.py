@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import units
 from ..errors import InputError
-from ..instruments.allan import FLICKER_ADEV_FACTOR
+from ..instruments.allan import FLICKER_ADEV_FACTOR, adev_interval
 from .budget import to_json
 from .output import write_bytes
 from .plot import fixed_layout, plot_format, render_figure
@@ -126,7 +126,14 @@ def allan_plot(analysis, path) -> None:
     fine = np.geomspace(tau.min(), tau.max(), 200)
     fig = Figure(figsize=(7, 4.5))
     ax = fig.add_subplot(1, 1, 1)
-    ax.loglog(tau, analysis.adev * to_dh, "o", ms=4, label="data")
+    if analysis.n_clusters is not None:   # 68 % χ² intervals (edf = clusters − 1): the data's own spread
+        lo, hi = adev_interval(analysis.adev, analysis.n_clusters)
+        ax.errorbar(tau, analysis.adev * to_dh, yerr=[(analysis.adev - lo) * to_dh, (hi - analysis.adev) * to_dh],
+                    fmt="o", ms=4, capsize=2, lw=0.8, label="data, 68 % interval")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    else:
+        ax.loglog(tau, analysis.adev * to_dh, "o", ms=4, label="data (no cluster counts: no interval)")
     ax.loglog(fine, np.sqrt(t.allan_variance(fine)) * to_dh, "-", label="fit")
     parts = [("angle random walk N", t.angle_random_walk**2 / fine),
              ("bias instability B", np.full_like(fine, (FLICKER_ADEV_FACTOR * t.bias_instability) ** 2)),

@@ -270,3 +270,36 @@ def test_filter_workbook_equals_the_json(tmp_path):
             assert row["rms [rad]"] == series[row["source"]][o][k]
             assert row["rms [arcsec]"] == pytest.approx(row["rms [rad]"] * ARCSEC, rel=1e-15, abs=0)
     _check_provenance(wb, doc)
+
+
+def test_xlsx_of_a_long_grid_costs_about_what_markdown_costs(tmp_path):
+    """Constant-memory writing: a budget every 10 s over 6 h (2161 rows) as xlsx within 3x the time of the
+    same budget as Markdown (benchmarks/bench_xlsx.py measures the 1 s, 24 h grid). Best of two runs each,
+    so that a busy machine's pause does not decide it."""
+    import time
+
+    def best(fmt):
+        times = []
+        for k in range(2):
+            start = time.perf_counter()
+            r = run("budget", "--every", "10s", "--until", "6h", "--format", fmt, "-o", tmp_path / f"b{k}.{fmt}")
+            times.append(time.perf_counter() - start)
+            assert r.returncode == 0, r.stderr
+        return min(times)
+
+    md, xlsx = best("md"), best("xlsx")
+    assert xlsx <= 3 * md, (xlsx, md)
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    # read back without openpyxl (which takes seconds over 150 000 cells): the sheet's XML itself
+    ns = {"s": "http://schemas.openxmlformats.org/spreadsheetml/2006/main"}
+    with zipfile.ZipFile(tmp_path / "b0.xlsx") as z:
+        sheet = ET.fromstring(z.read("xl/worksheets/sheet1.xml"))
+    rows = sheet.findall("s:sheetData/s:row", ns)
+    letter = next(c.get("r")[:-1] for c in rows[0] if "".join(c.itertext()) == "time [s]")
+    cells = [c for r in rows[1:] for c in r.findall("s:c", ns) if c.get("r") == f"{letter}{r.get('r')}"]
+    assert len(cells) == len(rows) - 1
+    assert {c.get("t") for c in cells} == {"n"}
+    times = sorted({float(c.find("s:v", ns).text) for c in cells})
+    assert times == [10.0 * k for k in range(1, 2161)]            # every 10 s to 6 h, stored as numbers

@@ -7,9 +7,10 @@ columns as the CSV, the unit in each header), and a ``provenance`` sheet
 resolved parameter with its SI unit). openpyxl is imported inside
 :func:`xlsx_bytes`, so commands that do not write a workbook do not pay for it.
 
-Every number is written with all 17 significant digits (``repr``): openpyxl
-writes ``%.16g``, which can change the last bit, so those cells' text is put
-right after openpyxl has written the file (:func:`_exact_numbers`). The bytes are
+Every number is written with all 17 significant digits (``repr``; openpyxl
+writes ``%.16g``, which can change the last bit): openpyxl makes the frame of
+the workbook and the data rows are streamed into it (:func:`_rezip`), so that a
+sheet of a million cells costs about what its CSV costs. The bytes are
 deterministic: the workbook's creation and modification times are fixed and the
 zip entries carry a fixed date, so the same result gives the same file.
 """
@@ -22,6 +23,7 @@ import numbers
 import re
 import zipfile
 from typing import Mapping, Sequence
+from xml.sax.saxutils import escape
 
 from .writers import Column
 
@@ -115,6 +117,12 @@ def provenance_rows(provenance: Mapping | None) -> list[Column]:
 def xlsx_bytes(sheets: Mapping[str, Sequence[Column]], provenance: Mapping | None) -> bytes:
     """A workbook with one sheet per entry of ``sheets`` and a ``provenance`` sheet.
 
+    openpyxl (write-only mode) makes the workbook's frame — the sheets with their
+    bold header row, frozen below it, the styles, the properties — and the data rows
+    are streamed into each sheet's XML here, row by row, while the zip is written:
+    no cell objects (openpyxl's cost: a day every second, 196 s and 3 GB), numbers
+    written as ``repr`` (all 17 digits; openpyxl writes ``%.16g``), text inline.
+
     Parameters
     ----------
     sheets : mapping of str to list of Column
@@ -129,68 +137,121 @@ def xlsx_bytes(sheets: Mapping[str, Sequence[Column]], provenance: Mapping | Non
         The ``.xlsx`` file.
     """
     from openpyxl import Workbook
+    from openpyxl.cell import WriteOnlyCell
     from openpyxl.styles import Font
-    from openpyxl.utils import get_column_letter
 
     import datetime
 
-    wb = Workbook()
-    wb.remove(wb.active)
+    wb = Workbook(write_only=True)
     taken: set[str] = {PROVENANCE_SHEET}
     bold = Font(bold=True)
     named = [(sheet_name(name, taken), columns) for name, columns in sheets.items()]
-    exact: list[dict[str, str]] = []     # per sheet: coordinate -> repr of a float that %.16g would round
-    for name, columns in [*named, (PROVENANCE_SHEET, provenance_rows(provenance))]:
+    data: dict[str, list[Column]] = {}
+    for i, (name, columns) in enumerate([*named, (PROVENANCE_SHEET, provenance_rows(provenance))]):
         ws = wb.create_sheet(name)
-        columns = [(h, list(v)) for h, v in columns]
-        ws.append([str(h) for h, _ in columns])
-        for c in ws[1]:
-            c.font = bold
-        letters = [get_column_letter(j + 1) for j in range(len(columns))]
-        fix = {}
-        for r, row in enumerate(zip(*[v for _, v in columns]), start=2):   # (row 1: the header)
-            values = [cell(v) for v in row]
-            ws.append(values)
-            # the coordinates by count: openpyxl's ws.max_row scans every cell, which made a sheet of R
-            # rows cost R^2 (a 1-min budget over a day, minutes)
-            for letter, x in zip(letters, values):
-                if type(x) is float and float("%.16g" % x) != x:
-                    fix[f"{letter}{r}"] = repr(x)
         ws.freeze_panes = "A2"
-        exact.append(fix)
+        columns = list(columns)
+        header = []
+        for h, _ in columns:
+            c = WriteOnlyCell(ws, value=str(h))
+            c.font = bold
+            header.append(c)
+        ws.append(header)
+        data[f"xl/worksheets/sheet{i + 1}.xml"] = columns
     when = datetime.datetime(*FIXED_DATE)
     wb.properties.created = when
     wb.properties.creator = "errbudget"
     buf = io.BytesIO()
     wb.save(buf)
-    return _rezip(buf.getvalue(), {f"xl/worksheets/sheet{i + 1}.xml": fix for i, fix in enumerate(exact) if fix})
+    return _rezip(buf.getvalue(), data)
 
 
 _MODIFIED = re.compile(rb"(<dcterms:modified[^>]*>)[^<]*(</dcterms:modified>)")
 _FIXED_W3CDTF = b"%04d-%02d-%02dT%02d:%02d:%02dZ" % FIXED_DATE
-_NUMBER_CELL = re.compile(rb'(<c r="([A-Z]+[0-9]+)"[^>]*><v>)([^<]*)(</v>)')
+#: Characters XML 1.0 cannot hold (openpyxl refuses them too): dropped from text cells.
+_ILLEGAL_XML = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f]")
+#: zlib level of the zip entries.
+_DEFLATE_LEVEL = 1
+#: Rows per chunk written into a sheet's zip entry.
+_ROWS_PER_CHUNK = 2048
 
 
-def _exact_numbers(xml: bytes, fix: dict[str, str]) -> bytes:
-    """Sheet XML with the text of the cells in ``fix`` (coordinate -> ``repr``) replaced."""
-    def sub(m):
-        text = fix.get(m.group(2).decode())
-        return m.group(0) if text is None else m.group(1) + text.encode() + m.group(4)
+def _letters(n: int) -> list[str]:
+    """Column letters A, B, …, Z, AA, … of the first ``n`` columns."""
+    out = []
+    for j in range(1, n + 1):
+        text = ""
+        while j:
+            j, r = divmod(j - 1, 26)
+            text = chr(65 + r) + text
+        out.append(text)
+    return out
 
-    return _NUMBER_CELL.sub(sub, xml)
+
+def _cell_xml(ref: str, value) -> str:
+    """One ``<c>`` element: a number (``repr``, every digit), a boolean, inline text; '' for an empty cell."""
+    x = cell(value)
+    if x is None or x == "":
+        return ""
+    if type(x) is bool:
+        return f'<c r="{ref}" t="b"><v>{int(x)}</v></c>'
+    if type(x) is int:
+        return f'<c r="{ref}" t="n"><v>{x}</v></c>'
+    if type(x) is float:
+        return f'<c r="{ref}" t="n"><v>{x!r}</v></c>'
+    text = escape(_ILLEGAL_XML.sub("", x))
+    space = ' xml:space="preserve"' if text != text.strip() else ""
+    return f'<c r="{ref}" t="inlineStr"><is><t{space}>{text}</t></is></c>'
 
 
-def _rezip(data: bytes, fixes: dict[str, dict[str, str]]) -> bytes:
+def _column_cells(letter: str, first: int, values: list) -> list[str]:
+    """The ``<c>`` elements of one column's cells in rows ``first, first + 1, …`` (the common columns, all
+    floats or all text, without a call per cell)."""
+    kinds = set(map(type, values))
+    if kinds == {float}:
+        return [f'<c r="{letter}{r}" t="n"><v>{x!r}</v></c>' if x - x == 0 else ""   # NaN, inf: empty
+                for r, x in enumerate(values, start=first)]
+    if kinds == {str}:
+        texts = {v: _cell_xml("\0", v) for v in set(values)}                       # each text escaped once
+        return [texts[v].replace("\0", f"{letter}{r}", 1) for r, v in enumerate(values, start=first)]
+    return [_cell_xml(f"{letter}{r}", v) for r, v in enumerate(values, start=first)]
+
+
+def _rows_xml(columns: Sequence[Column]):
+    """The data rows (2, 3, …) of a sheet as XML text, in chunks of :data:`_ROWS_PER_CHUNK` rows."""
+    columns = [list(v) for _, v in columns]
+    letters = _letters(len(columns))
+    total = min(map(len, columns)) if columns else 0
+    for a in range(0, total, _ROWS_PER_CHUNK):
+        b = min(a + _ROWS_PER_CHUNK, total)
+        cells = [_column_cells(letter, a + 2, v[a:b]) for letter, v in zip(letters, columns)]
+        yield "".join(f'<row r="{r}">{"".join(row)}</row>' for r, row in enumerate(zip(*cells), start=a + 2))
+
+
+def _rezip(data: bytes, rows: dict[str, Sequence[Column]]) -> bytes:
     """The same zip with every entry dated :data:`FIXED_DATE` (openpyxl stamps the current time) and the
-    numbers of ``fixes`` (sheet file -> coordinate -> text) written exactly."""
+    data rows of ``rows`` (sheet file -> columns) streamed in after each sheet's header row."""
     out = io.BytesIO()
-    with zipfile.ZipFile(io.BytesIO(data)) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+    # deflate level 1: five times faster than the default 6 on sheet XML, for a file about a third larger
+    with zipfile.ZipFile(io.BytesIO(data)) as src, \
+            zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED, compresslevel=_DEFLATE_LEVEL) as dst:
         for info in src.infolist():
             content = src.read(info.filename)
-            if info.filename in fixes:
-                content = _exact_numbers(content, fixes[info.filename])
-            elif info.filename == "docProps/core.xml":   # openpyxl sets "modified" to the time of saving
+            entry = zipfile.ZipInfo(info.filename, date_time=FIXED_DATE)
+            entry.compress_type = zipfile.ZIP_DEFLATED
+            entry._compresslevel = _DEFLATE_LEVEL
+            if info.filename in rows:
+                content = content.replace(b"<sheetData />", b"<sheetData></sheetData>")
+                head, sep, tail = content.partition(b"</sheetData>")
+                if not sep:
+                    raise ValueError(f"no sheetData in {info.filename}")   # an openpyxl that writes otherwise
+                with dst.open(entry, "w", force_zip64=True) as fh:
+                    fh.write(head)
+                    for text in _rows_xml(rows[info.filename]):
+                        fh.write(text.encode("utf-8"))
+                    fh.write(sep + tail)
+                continue
+            if info.filename == "docProps/core.xml":   # openpyxl sets "modified" to the time of saving
                 content = _MODIFIED.sub(rb"\g<1>" + _FIXED_W3CDTF + rb"\g<2>", content)
-            dst.writestr(zipfile.ZipInfo(info.filename, date_time=FIXED_DATE), content,
-                         compress_type=zipfile.ZIP_DEFLATED)
+            dst.writestr(entry, content)
     return out.getvalue()

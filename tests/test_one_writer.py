@@ -17,8 +17,8 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from clihelpers import run
-from errbudget.analysis.sweep import prepare, run_sweep
-from errbudget.analysis.sweep_file import LOCK_SUFFIX, PART_SUFFIX, CsvStream
+from errbudget.design.sweep import prepare, run_sweep, sweep_chunks
+from errbudget.render.sweep_file import LOCK_SUFFIX, PART_SUFFIX, CsvStream
 from errbudget.errors import InputError
 from errbudget.model.modelfile import resolve
 from errbudget.render.output import write_bytes, write_text
@@ -53,7 +53,7 @@ def test_second_run_on_a_streaming_part_file_is_refused_naming_the_first(tmp_pat
 
     def streaming():
         try:
-            stream.run(progress=progress)
+            stream.run(sweep_chunks(job, start=stream.done), progress=progress)
         except BaseException as exc:   # reported by the main thread
             errors.append(exc)
 
@@ -105,8 +105,8 @@ def test_concurrent_console_sweeps_publish_their_own_grid_or_are_refused(tmp_pat
 
 def _documents():
     """Two different documents of each kind, as their writers make them (md, json, xlsx, JUnit)."""
-    from errbudget.analysis.budget import run_budget
-    from errbudget.analysis.gate import evaluate
+    from errbudget.engine.budget import run_budget
+    from errbudget.ci.gate import evaluate
     from errbudget.model.requirements import parse_requirement
     from errbudget.render.budget import budget_columns, render_budget
     from errbudget.render.xlsx import xlsx_bytes
@@ -232,7 +232,7 @@ def test_gate_baseline_from_a_fifo_does_not_wait(tmp_path):
 def test_report_into_a_folder_that_cannot_be_written_is_one_line(tmp_path, monkeypatch):
     """Root may write any folder, so the refusal of the file system is made here: the first file copied
     or written into the report raises EACCES, as in a folder without write permission."""
-    import errbudget.render.publish as pub
+    import errbudget.report as pub
 
     def refuse(out, *a, **k):
         raise PermissionError(13, "Permission denied", str(out))

@@ -19,8 +19,11 @@ import click
 from .common import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, load_model, note,
                      output_help, output_options, output_times, parse_times, progress_bar, set_verbosity, step,
                      suffix_sets_format)
+from .completion import install as _install_completion
 from ..errors import ErrbudgetError
 from ..render.output import protect, reset_protected, restore_protected
+
+_install_completion()   # file names and shipped model names complete; bash keeps its own file completion
 
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version

@@ -13,14 +13,8 @@ import numpy as np
 import pytest
 
 from errbudget.errors import InputError
-from errbudget.instruments.allan import (
-    FLICKER_ADEV_FACTOR,
-    _wnnls,
-    allan_deviation,
-    fit_noise_terms,
-    overlapping_avar,
-    simulate_rates,
-)
+from errbudget.instruments.allan import FLICKER_ADEV_FACTOR, _wnnls, allan_deviation, fit_noise_terms
+from errbudget.instruments.allan_bootstrap import overlapping_avar, simulate_rates
 
 #: The study: records of 4096 s at 1 Hz (12 octave τ from 1 s to 2048 s), N = 1e-4 rad/√s,
 #: K = 6e-6 rad/s/√s (the N–K crossover at 3N²/K² = 833 s, so both terms rest on several octaves).
@@ -165,7 +159,7 @@ def test_adev_interval_is_the_chi_square_interval():
     """σ² edf/χ²_{1−p/2}(edf) ≤ σ² ≤ σ² edf/χ²_{p/2}(edf), edf = M − 1 (NIST SP 1065 eq. 45), from scipy."""
     from scipy.stats import chi2
 
-    from errbudget.instruments.allan import adev_interval
+    from errbudget.instruments.allan_bootstrap import adev_interval
 
     adev, m = np.array([1e-4, 5e-5, 2e-5]), np.array([1000, 30, 2])
     lo, hi = adev_interval(adev, m)

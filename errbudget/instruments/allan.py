@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import InputError
+from .allan_bootstrap import bootstrap_sds
 
 #: √(2 ln 2 / π): the flat Allan deviation of flicker rate noise is this times B.
 FLICKER_ADEV_FACTOR = math.sqrt(2.0 * math.log(2.0) / math.pi)   # 0.66428...
@@ -51,14 +52,6 @@ GM_PEAK_ADEV_RATIO = 0.6173642831444415
 GM_SIGMA_PER_B = FLICKER_ADEV_FACTOR / GM_PEAK_ADEV_RATIO
 
 _TAU_KEYWORDS = ("octave", "decade", "all")
-
-#: Bootstrap records behind each SD (their spread estimates an SD to about 1/√(2·64) ≈ 9 %).
-BOOTSTRAP_REPLICAS = 64
-#: Seed of the bootstrap's default generator.
-BOOTSTRAP_SEED = 952
-#: Samples simulated at once (memory: 8 bytes each, a few times over).
-_BOOTSTRAP_BLOCK = 1 << 22
-
 
 @dataclass(frozen=True)
 class AllanDeviation:
@@ -250,40 +243,6 @@ def allan_deviation(rate, sample_rate: float, *, taus=None) -> AllanDeviation:
                           n_clusters=n // m_used, n_differences=np.asarray(ns).astype(np.int64), sample_rate=fs)
 
 
-#: Confidence of the Allan-deviation intervals: one sigma of a normal distribution, erf(1/√2).
-ONE_SIGMA_CONFIDENCE = math.erf(1.0 / math.sqrt(2.0))
-
-
-def adev_interval(adev, n_clusters, *, confidence: float = ONE_SIGMA_CONFIDENCE) -> tuple[np.ndarray, np.ndarray]:
-    """The χ² confidence interval of each Allan deviation (NIST SP 1065 eq. 45, :func:`allantools.confidence_interval`).
-
-    σ̂² edf/χ²(edf) is the interval of σ² at the given confidence, with the
-    equivalent degrees of freedom edf = M − 1 of the M non-overlapping clusters:
-    the count the fit's weights use, conservative for the overlapping estimate
-    (which averages more differences, correlated).
-
-    Parameters
-    ----------
-    adev : array_like
-        Allan deviations, rad/s.
-    n_clusters : array_like of int
-        Non-overlapping clusters M behind each (≥ 2).
-    confidence : float
-        Two-sided confidence, default one sigma (0.6827).
-
-    Returns
-    -------
-    (numpy.ndarray, numpy.ndarray)
-        Lower and upper ends, rad/s.
-    """
-    import allantools  # lazy: heavy import, needed only here
-
-    a = np.asarray(adev, dtype=float)
-    edf = np.maximum(np.asarray(n_clusters, dtype=float) - 1.0, 1.0)
-    ends = [allantools.confidence_interval(float(x), float(e), ci=confidence) for x, e in zip(a, edf)]
-    return np.array([lo for lo, _ in ends]), np.array([hi for _, hi in ends])
-
-
 def _vector(value, field: str) -> np.ndarray:
     try:
         v = np.asarray(value, dtype=float)
@@ -362,7 +321,7 @@ def _root(c: float, c_sd: float, factor: float) -> tuple[float, float]:
 
 def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None,
                     bias_instability: bool | None = None, samples: int | None = None,
-                    sample_rate: float | None = None, replicas: int = BOOTSTRAP_REPLICAS,
+                    sample_rate: float | None = None, replicas: int | None = None,
                     rng: np.random.Generator | None = None) -> NoiseTerms:
     """Fit the IEEE Std 952 noise terms to an Allan-deviation curve.
 
@@ -406,8 +365,9 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
         neighbouring τ, which the linearised covariance ignores (its SDs are too
         small: over many records of known noise the normalised errors of N and K
         spread 1.3–1.5 instead of 1).
-    replicas : int
-        Bootstrap records (default :data:`BOOTSTRAP_REPLICAS`).
+    replicas : int, optional
+        Bootstrap records (default :func:`~errbudget.instruments.allan_bootstrap.default_replicas`: 64 for a
+        record of up to 2^17 samples, down to 16 for long ones).
     rng : numpy.random.Generator, optional
         For the bootstrap; default one seeded with :data:`BOOTSTRAP_SEED`, so that
         the same curve gives the same SDs.
@@ -475,8 +435,18 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
         """The SDs: the bootstrap's with the record, else the linearised covariance's."""
         if samples is None:
             return np.sqrt(np.maximum(np.diag(fit(use)[1]), 0.0))
-        return bootstrap_sds(t, coef, use, rel_sd, absolute, samples=samples, sample_rate=sample_rate,
-                             replicas=replicas, rng=rng)
+        truth = dict(angle_random_walk=math.sqrt(max(coef[0], 0.0)),
+                     bias_instability=math.sqrt(max(coef[1], 0.0)) / FLICKER_ADEV_FACTOR,
+                     rate_random_walk=math.sqrt(3.0 * max(coef[2], 0.0)), rate_ramp=math.sqrt(2.0 * max(coef[3], 0.0)))
+        design = full[:, list(use)]
+
+        def refit(avar):
+            c = np.zeros(4)
+            c[list(use)] = _wnnls(design, avar, rel_sd, absolute)[0]
+            return c
+
+        return bootstrap_sds(t, coef, truth, refit, samples=samples, sample_rate=sample_rate, replicas=replicas,
+                             rng=rng)
 
     b_sd_linear = math.sqrt(max(cov[1, 1], 0.0))
     # a flicker term fitted where there is none is never negative (NNLS), so N and K pay for it: they come
@@ -501,116 +471,6 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
                        rate_ramp_sd=r_sd, tau_flat=tau_flat, adev_flat=math.nan,
                        tau_range=(float(t[0]), float(t[-1])))
     return replace(terms, adev_flat=float(np.sqrt(terms.allan_variance(tau_flat))))
-
-
-def simulate_rates(rng: np.random.Generator, count: int, samples: int, sample_rate: float, *,
-                   angle_random_walk: float, bias_instability: float = 0.0, rate_random_walk: float = 0.0,
-                   rate_ramp: float = 0.0) -> np.ndarray:
-    """``count`` gyro rate records of ``samples`` samples at ``sample_rate`` Hz with the IEEE Std 952 terms.
-
-    * white rate noise: per-sample SD N √f_s (Allan variance N²/τ);
-    * flicker rate noise of two-sided PSD B²/(2π f) (one-sided S(f) = B²/(π f)), shaped
-      in the frequency domain (E|X_k|² = n f_s S(f_k)/2 on the record's DFT grid, no DC
-      term; its flat Allan variance is (2 ln 2/π) B², a little less at τ near the
-      record length);
-    * rate random walk: Ω_k = Σ_{j≤k} K √Δt w_j (Allan variance K²τ/3);
-    * rate ramp: R t (Allan variance R²τ²/2).
-
-    Returns
-    -------
-    numpy.ndarray, shape (count, samples)
-        Rates, rad/s.
-    """
-    n, fs = int(samples), float(sample_rate)
-    out = angle_random_walk * math.sqrt(fs) * rng.standard_normal((count, n))
-    if rate_random_walk > 0:
-        out += np.cumsum(rate_random_walk * math.sqrt(1.0 / fs) * rng.standard_normal((count, n)), axis=1)
-    if bias_instability > 0:
-        f = np.arange(n // 2 + 1) * fs / n
-        psd = np.zeros_like(f)
-        psd[1:] = bias_instability**2 / (math.pi * f[1:])     # one-sided
-        amp = np.sqrt(n * fs * psd / 2.0)            # E|X_k|² = n f_s S(f_k)/2 (numpy's irfft scaling)
-        spec = amp * (rng.standard_normal((count, f.size)) + 1j * rng.standard_normal((count, f.size))) / math.sqrt(2)
-        if n % 2 == 0:
-            spec[:, -1] = amp[-1] * rng.standard_normal(count)
-        out += np.fft.irfft(spec, n, axis=1)
-    if rate_ramp:
-        out += rate_ramp * np.arange(n) / fs
-    return out
-
-
-def overlapping_avar(rates: np.ndarray, sample_rate: float, m: np.ndarray) -> np.ndarray:
-    """Overlapping Allan variance of each row of ``rates`` at averaging factors ``m`` (NIST SP 1065 eq. 11).
-
-    With the angle x_k = Δt Σ_{j<k} Ω_j: σ²(mΔt) = Σ_k (x_{k+2m} − 2x_{k+m} + x_k)² / (2 (mΔt)² (n − 2m + 1)).
-
-    Returns
-    -------
-    numpy.ndarray, shape (rows, len(m))
-        (rad/s)².
-    """
-    dt = 1.0 / float(sample_rate)
-    rates = np.atleast_2d(rates)
-    x = np.concatenate([np.zeros((rates.shape[0], 1)), np.cumsum(rates, axis=1) * dt], axis=1)
-    n = rates.shape[1]
-    out = np.empty((rates.shape[0], len(m)))
-    for i, mi in enumerate(np.asarray(m, dtype=np.int64)):
-        d = x[:, 2 * mi:] + x[:, :-2 * mi]
-        d -= 2.0 * x[:, mi:-mi]
-        out[:, i] = np.einsum("ij,ij->i", d, d) / (2.0 * (mi * dt) ** 2 * (n - 2 * mi + 1))
-    return out
-
-
-def bootstrap_sds(tau, coef, use, rel_sd, absolute: bool, *, samples: int, sample_rate: float,
-                  replicas: int = BOOTSTRAP_REPLICAS, rng: np.random.Generator | None = None) -> np.ndarray:
-    """SDs of the fitted coefficients (N², (2 ln2/π)B², K²/3, R²/2) by a parametric bootstrap.
-
-    ``coef`` holds the four coefficients (0 for a term not fitted), ``use`` the indices of the
-    fitted ones; the SD of a term not fitted is 0.
-
-    ``replicas`` records of the fitted noise (:func:`simulate_rates`), of the
-    record's length and rate, give overlapping Allan variances at the same τ
-    (:func:`overlapping_avar`), fitted as the record was (same weights, same
-    terms); the SD of each coefficient over the replicas is returned. The
-    replicas carry the correlation of overlapping estimates at neighbouring τ
-    and the skewness of the few-cluster points, which a linearised covariance
-    of independent points misses.
-
-    Raises
-    ------
-    InputError
-        For a sample count below 5 or a τ that is not a whole number of samples.
-    """
-    n, fs = int(samples), float(sample_rate)
-    if n < 5 or not (math.isfinite(fs) and fs > 0):
-        raise InputError(f"expected at least 5 samples and a positive sample rate, found {samples!r} at "
-                         f"{sample_rate!r} Hz", field="samples")
-    if replicas < 2:
-        raise InputError(f"expected at least 2 bootstrap replicas, found {replicas!r}", field="replicas")
-    t = np.asarray(tau, dtype=float)
-    m = np.rint(t * fs).astype(np.int64)
-    if np.any(m < 1) or np.any(2 * m > n - 1) or np.any(np.abs(m - t * fs) > 1e-6 * np.maximum(m, 1)):
-        raise InputError(f"expected τ = m/f_s with 1 <= m <= (n-1)/2 for {n} samples at {fs:g} Hz", field="tau")
-    rng = rng if rng is not None else np.random.default_rng(np.random.SeedSequence(BOOTSTRAP_SEED))
-    c = np.asarray(coef, dtype=float)
-    truth = dict(angle_random_walk=math.sqrt(max(c[0], 0.0)),
-                 bias_instability=math.sqrt(max(c[1], 0.0)) / FLICKER_ADEV_FACTOR,
-                 rate_random_walk=math.sqrt(3.0 * max(c[2], 0.0)),
-                 rate_ramp=math.sqrt(2.0 * max(c[3], 0.0)))
-    use = list(use)
-    design = np.column_stack([1.0 / t, np.ones_like(t), t, t**2])[:, use]
-    block = max(1, _BOOTSTRAP_BLOCK // n)
-    fits = []
-    for start in range(0, replicas, block):
-        count = min(block, replicas - start)
-        avar = overlapping_avar(simulate_rates(rng, count, n, fs, **truth), fs, m)
-        for row in avar:
-            full = np.zeros(4)
-            full[use] = _wnnls(design, np.maximum(row, 1e-300), rel_sd, absolute)[0]
-            fits.append(full)
-    # the RMS about the fitted values, not the SD about the replicas' mean: the fit is biased low at the
-    # few-cluster end (a χ² of 1–2 degrees of freedom is skewed), and an honest SD covers that error too
-    return np.sqrt(np.mean((np.array(fits) - c) ** 2, axis=0))
 
 
 def _flat_minimum(coef: np.ndarray, lo: float, hi: float) -> float:

@@ -10,7 +10,8 @@ import numpy as np
 
 from .. import units
 from ..errors import InputError
-from ..instruments.allan import FLICKER_ADEV_FACTOR, adev_interval
+from ..instruments.allan import FLICKER_ADEV_FACTOR
+from ..instruments.allan_bootstrap import adev_interval
 from .budget import to_json
 from .output import write_bytes
 from .plot import fixed_layout, plot_format, render_figure

@@ -274,16 +274,16 @@ def test_filter_workbook_equals_the_json(tmp_path):
 
 def test_xlsx_of_a_long_grid_costs_about_what_markdown_costs(tmp_path):
     """Constant-memory writing: a budget every 10 s over 6 h (2161 rows) as xlsx within 3x the time of the
-    same budget as Markdown (benchmarks/bench_xlsx.py measures the 1 s, 24 h grid). Best of two runs each,
-    so that a busy machine's pause does not decide it."""
+    same budget as Markdown (benchmarks/bench_xlsx.py measures the 1 s, 24 h grid). The CPU time of this
+    process, best of two runs each, so that other processes on a busy machine do not decide it."""
     import time
 
     def best(fmt):
         times = []
         for k in range(2):
-            start = time.perf_counter()
+            start = time.process_time()
             r = run("budget", "--every", "10s", "--until", "6h", "--format", fmt, "-o", tmp_path / f"b{k}.{fmt}")
-            times.append(time.perf_counter() - start)
+            times.append(time.process_time() - start)
             assert r.returncode == 0, r.stderr
         return min(times)
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import click
 
-from .common import (MODEL_ARG, check_plot, emit_document, grid_options, load_model, output_options, output_times,
-                     progress_bar)
+from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit_document, grid_options,
+                     horizontal_views, linear_validity_note, load_model, output_options, output_times, progress_bar)
 
 
 @click.command("filter")
@@ -32,8 +32,10 @@ from .common import (MODEL_ARG, check_plot, emit_document, grid_options, load_mo
 @click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
               help="Three-axis models: SD of an initial velocity error on each horizontal axis, e.g. '1 m/s' "
                    "(known to the truth and the filter; see docs/kalman.md on the azimuth).")
+@HORIZONTAL_OPTION
 @grid_options
-def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_path, velocity_sd, every, until):
+def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_path, velocity_sd, horizontal, every,
+                   until):
     """The estimation error of a Kalman filter aided by position or heading fixes:
     each error source's share through the closed loop, the actual total, and what
     the filter believes.
@@ -47,6 +49,7 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
       errbudget filter --fix "nav_error 100 m every 30 min" --every 10min --until 24h
       errbudget filter type1-3axis --fix "north,east 50 m every 1 h" --design-omit "gyro bias z (polar)"
       errbudget filter --fix "nav_error 100 m every 30 min" --format json -o filter.json --plot sawtooth.png
+      errbudget filter type1-3axis --fix "north,east 50 m every 1 h" --horizontal --format csv
     """
     from ..engine.budget import DEFAULT_TIMES
     from ..filtering.run import run_filter
@@ -55,14 +58,58 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     times = output_times(at, every, until) or list(DEFAULT_TIMES)
     m = load_model(model)
     check_plot(plot_path, output)                  # after the model is known as an input, before any work
+    if horizontal:
+        check_horizontal(m)
     fixes, design = _fixes_and_design(m, fix_texts, design_path, omit)
     with progress_bar("filtering") as bar:
         result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=_initial(m, velocity_sd),
                             progress=bar)
+    linear_validity_note(result)
     if plot_path is not None:
         plot_filter(result, plot_path)
-    emit_document(fmt, output, m, render=lambda f: render_filter(result, f), json_doc=lambda: filter_json(result),
-                  sheets=lambda: filter_sheets(result))
+    views = (lambda f: render_filter(result, f), lambda: filter_json(result), lambda: filter_sheets(result))
+    if horizontal:
+        views = horizontal_views(m, result, *views)
+    emit_document(fmt, output, m, render=views[0], json_doc=views[1], sheets=views[2])
+
+
+def filter_options(command):
+    """``--filter``, ``--fix``, ``--design``, ``--design-omit`` of a command that can judge the filtered error
+    (``allocate``, ``gate``): each of the last three implies ``--filter``."""
+    command = click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
+                           help="A truth source the onboard filter does not model (implies --filter; "
+                                "repeatable).")(command)
+    command = click.option("--design", "design_path", metavar="MODEL2", default=None,
+                           help="The onboard filter's own model file (implies --filter); its gains stay as "
+                                "given.")(command)
+    command = click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
+                           help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; "
+                                "repeatable.")(command)
+    return click.option("--filter", "filter_", is_flag=True, default=False,
+                        help="Judge the actual estimation error of the fix-aided filter (the model's [[fixes]], "
+                             "or --fix) instead of the free-inertial budget; see docs/kalman.md.")(command)
+
+
+def filtered(filter_, fix_texts, design_path, omit) -> bool:
+    """Whether any of the :func:`filter_options` asks for the filtered error."""
+    return bool(filter_ or fix_texts or design_path is not None or omit)
+
+
+def gate_source(filter_, fix_texts, design_path, omit, aligned):
+    """``gate``'s :class:`errbudget.ci.gate.ErrorSource` from its options (the fixes parsed, the design
+    loaded once for every model)."""
+    from ..ci.gate import ErrorSource
+    from ..model.fixes import parse_fix
+
+    if not filtered(filter_, fix_texts, design_path, omit):
+        return ErrorSource("aligned" if aligned else "budget")
+    if aligned:
+        raise click.UsageError("--aligned and --filter (or --fix, --design, --design-omit) exclude each other")
+    if design_path is not None and omit:
+        raise click.UsageError("--design and --design-omit exclude each other; give the design model one way")
+    fixes = tuple(parse_fix(text) for text in fix_texts) or None
+    design = load_model(design_path) if design_path is not None else None
+    return ErrorSource("filter", fixes=fixes, design=design, omit=tuple(omit))
 
 
 def _initial(m, velocity_sd):

@@ -36,6 +36,8 @@ import sys
 import tempfile
 import time
 
+from ..errors import InputError
+
 #: Real paths of the files the running command reads (see :func:`protect`).
 _PROTECTED: contextvars.ContextVar[tuple[str, ...]] = contextvars.ContextVar("errbudget_protected", default=())
 
@@ -88,7 +90,6 @@ def write_text(path: str | os.PathLike | None, text: str) -> None:
         If it cannot be written; for stdout: closed, on a full device, or a
         pipe whose reader has gone (a gate's verdict must not be lost silently).
     """
-    from ..errors import InputError
 
     if path is None or str(path) == "-":
         stream = sys.stdout
@@ -138,7 +139,6 @@ def check_writable(path: str | os.PathLike, *, field: str = "output"):
     InputError
         Exit status 2, naming ``field`` (``output`` for ``-o``, ``--plot`` …).
     """
-    from ..errors import InputError
 
     if not str(path):
         raise InputError("cannot write '': expected a file name", field=field)
@@ -175,7 +175,6 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> None:
         If the file cannot be written (:func:`check_writable`; no permission, full device …)
         or is an input of the command: exit status 2.
     """
-    from ..errors import InputError
 
     def fail(reason: str) -> InputError:
         return InputError(f"cannot write {str(path)!r} ({reason})", field="output")
@@ -280,7 +279,6 @@ def make_dir(path: str | os.PathLike) -> pathlib.Path:
     InputError
         If it cannot be created (a file of that name exists, no permission …).
     """
-    from ..errors import InputError
 
     p = pathlib.Path(path)
     try:

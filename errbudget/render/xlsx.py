@@ -17,6 +17,7 @@ zip entries carry a fixed date, so the same result gives the same file.
 
 from __future__ import annotations
 
+import datetime
 import io
 import math
 import numbers
@@ -139,8 +140,6 @@ def xlsx_bytes(sheets: Mapping[str, Sequence[Column]], provenance: Mapping | Non
     from openpyxl import Workbook
     from openpyxl.cell import WriteOnlyCell
     from openpyxl.styles import Font
-
-    import datetime
 
     wb = Workbook(write_only=True)
     taken: set[str] = {PROVENANCE_SHEET}

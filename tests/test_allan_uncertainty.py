@@ -187,3 +187,26 @@ def test_plot_draws_the_intervals(tmp_path, monkeypatch):
         f"{float(t)!r},{1e-4 / math.sqrt(t)!r},{int(512 // t)}\n" for t in tau))
     allan_plot(analyse_record(table), tmp_path / "a.svg")
     assert calls and calls[0][0] == 8 and np.all(np.asarray(calls[0][1]) > 0)
+
+
+def test_json_curve_is_a_table_that_gives_the_same_fit(tmp_path):
+    """allan --format json of raw samples carries the non-overlapping counts: written back as a table with
+    its 'clusters' column, it gives the samples' terms and SDs."""
+    import json
+
+    from clihelpers import run
+
+    fs, n = 10.0, 2**13
+    y = _record_with_flicker(np.random.default_rng(8), n, fs)
+    raw = tmp_path / "raw.csv"
+    raw.write_text("rate [rad/s]\n" + "".join(f"{v!r}\n" for v in y.tolist()))
+    first = json.loads(run("allan", raw, "--sample-rate", fs, "--format", "json").stdout)
+    curve = first["curve"]
+    assert curve["clusters"] == [n // round(t * fs) for t in curve["tau_s"]]
+    table = tmp_path / "table.csv"
+    table.write_text("tau [s],adev [rad/s],clusters\n" + "".join(
+        f"{t!r},{a!r},{m}\n" for t, a, m in zip(curve["tau_s"], curve["adev_rad_per_s"], curve["clusters"])))
+    again = json.loads(run("allan", table, "--format", "json").stdout)
+    for key, term in first["terms"].items():
+        assert again["terms"][key]["value"] == pytest.approx(term["value"], rel=1e-9, abs=1e-30)
+        assert again["terms"][key]["sd"] == pytest.approx(term["sd"], rel=1e-6)

@@ -79,7 +79,8 @@ TERMS = (
 
 
 def allan_json(analysis) -> str:
-    """JSON: ``{"terms": {name: {"value", "sd", "unit"}}, "sources": [...], "curve": {...}}``, all SI."""
+    """JSON: ``{"terms": {name: {"value", "sd", "unit"}}, "sources": [...], "curve": {...}}``, all SI; the curve
+    holds ``tau_s``, ``adev_rad_per_s`` and, when known, ``clusters`` (non-overlapping, M = ⌊n/m⌋)."""
     terms = {}
     for key, attr, si_unit, _ in TERMS:
         value = getattr(analysis.terms, attr)
@@ -90,6 +91,8 @@ def allan_json(analysis) -> str:
            "tau_flat_s": float(analysis.terms.tau_flat),
            "sources": [{k: v for k, v in s.items()} for s in analysis.sources],
            "curve": {"tau_s": [float(t) for t in analysis.tau], "adev_rad_per_s": [float(a) for a in analysis.adev]}}
+    if analysis.n_clusters is not None:   # the non-overlapping counts: a table's 'clusters' column
+        doc["curve"]["clusters"] = [int(m) for m in analysis.n_clusters]
     return to_json(doc)
 
 

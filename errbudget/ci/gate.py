@@ -37,6 +37,7 @@ Requirements come from ``--require`` options and from the model file::
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -133,6 +134,8 @@ class GateResult:
     basis : str
         Which error was gated (:attr:`ErrorSource.basis`): the free-inertial budget, the filtered
         or the aligned error.
+    seconds : float
+        Wall-clock time the evaluation took, s (the budget and every check; the JUnit ``time``).
     """
 
     model: str
@@ -144,6 +147,7 @@ class GateResult:
     total_rms: object = None
     model_path: str | None = None
     basis: str = "free-inertial budget"
+    seconds: float = 0.0
 
     @property
     def passed(self) -> bool:
@@ -332,6 +336,7 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     (True, 'gyro unbalance', 'm')
     """
 
+    started = time.perf_counter()
     reqs = tuple(requirements)
     if not reqs:
         raise RequirementError("expected at least one requirement", field="requirements")
@@ -358,7 +363,7 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
                       checks=tuple(checks), times=tuple(times), outputs=tuple(budget.outputs),
                       total_rms=budget.total_rms, model_path=getattr(model, "path", None),
-                      basis=source.basis(model))
+                      basis=source.basis(model), seconds=time.perf_counter() - started)
 
 
 def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple[float, float, list[float]]:

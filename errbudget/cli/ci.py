@@ -8,13 +8,14 @@ render (:mod:`errbudget.render.gate`, :mod:`errbudget.render.junit`). No physics
 from __future__ import annotations
 
 import os
+import time
 
 import click
 
 from .common import emit, error_line, load_model, note_model, output_help, suffix_sets_format
 from .filter import filter_options, gate_source
 from ..errors import ErrbudgetError, InputError, RequirementError
-from ..render.output import protect
+from ..render.output import protect, refuse_same_file
 
 
 @click.command()
@@ -78,6 +79,7 @@ def gate(models, require, junit, fmt, output, baseline, tolerance, filter_, fix_
     from ..render.gate import render_gate, render_gate_json, step_summary
     from ..render.junit import append_step_summary, write_junit
 
+    started = time.perf_counter()
     summary = os.environ.get("GITHUB_STEP_SUMMARY")
     if tolerance is not None and baseline is None:
         raise click.UsageError("--tolerance goes with --baseline OLD.json")
@@ -85,6 +87,7 @@ def gate(models, require, junit, fmt, output, baseline, tolerance, filter_, fix_
     name = names[0] or "type1-paper"
     results, skipped, comparison = [], [], None
     try:
+        refuse_same_file({"-o": output, "--junit": junit, "GITHUB_STEP_SUMMARY": summary})
         tol = parse_tolerance(tolerance) if tolerance is not None else DEFAULT_TOLERANCE
         extra = tuple(parse_requirement(t, field="--require") for t in require)
         source = gate_source(filter_, fix_texts, design_path, omit, aligned)
@@ -120,13 +123,13 @@ def gate(models, require, junit, fmt, output, baseline, tolerance, filter_, fix_
         known = isinstance(exc, (ErrbudgetError, click.ClickException))      # a usage error is exit 2 as well
         code = exc.exit_code if known else 3
         line = error_line(exc) if known else f"internal error: {type(exc).__name__}: {exc}"
-        _report_gate_error(name, " ".join(line.split()), code, junit, summary)
+        _report_gate_error(name, " ".join(line.split()), code, junit, summary, time.perf_counter() - started)
         raise
     if junit:  # first, so that an unwritable path is an input error before any verdict is printed
         try:
             write_junit(results, junit, comparison=comparison, skipped=skipped)
         except ErrbudgetError as exc:
-            _report_gate_error(name, error_line(exc), exc.exit_code, None, summary)
+            _report_gate_error(name, error_line(exc), exc.exit_code, None, summary, time.perf_counter() - started)
             raise
     text = (render_gate_json(results, comparison, skipped, used) if fmt == "json"
             else render_gate(results, comparison, skipped))
@@ -137,9 +140,9 @@ def gate(models, require, junit, fmt, output, baseline, tolerance, filter_, fix_
         raise click.exceptions.Exit(1)
 
 
-def _report_gate_error(model: str, message: str, code: int, junit, summary) -> None:
+def _report_gate_error(model: str, message: str, code: int, junit, summary, seconds: float = 0.0) -> None:
     """The JUnit error case and summary line of a gate ending in exit 2 or 3; a failure to write them is a warning."""
     from ..render.junit import write_gate_error
 
-    for problem in write_gate_error(model, message, code, junit=junit, summary=summary):
+    for problem in write_gate_error(model, message, code, junit=junit, summary=summary, seconds=seconds):
         click.echo(f"errbudget: {problem}", err=True)

@@ -14,9 +14,9 @@ The Allan-variance model (IEEE Std 952-1997, Annex C) is
 
     σ²(τ) = N²/τ + (2 ln 2/π) B² + K² τ/3 [+ R² τ²/2]
 
-with N the angle random walk (white rate noise of one-sided PSD N²), B the bias
-instability (flicker rate noise of one-sided PSD B²/(2π f)), K the rate random walk
-(rate noise of PSD K²/(2π f)²) and R the rate ramp.
+with N the angle random walk (white rate noise of two-sided PSD N²), B the bias
+instability (flicker rate noise of two-sided PSD B²/(2π f)), K the rate random walk
+(rate noise of two-sided PSD K²/(2π f)²) and R the rate ramp.
 
 References
 ----------
@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import InputError
+from .allan_bootstrap import bootstrap_sds
 
 #: √(2 ln 2 / π): the flat Allan deviation of flicker rate noise is this times B.
 FLICKER_ADEV_FACTOR = math.sqrt(2.0 * math.log(2.0) / math.pi)   # 0.66428...
@@ -51,7 +52,6 @@ GM_PEAK_ADEV_RATIO = 0.6173642831444415
 GM_SIGMA_PER_B = FLICKER_ADEV_FACTOR / GM_PEAK_ADEV_RATIO
 
 _TAU_KEYWORDS = ("octave", "decade", "all")
-
 
 @dataclass(frozen=True)
 class AllanDeviation:
@@ -319,7 +319,10 @@ def _root(c: float, c_sd: float, factor: float) -> tuple[float, float]:
     return 0.0, math.sqrt(factor * c_sd) if math.isfinite(c_sd) else math.nan
 
 
-def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None) -> NoiseTerms:
+def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None,
+                    bias_instability: bool | None = None, samples: int | None = None,
+                    sample_rate: float | None = None, replicas: int | None = None,
+                    rng: np.random.Generator | None = None) -> NoiseTerms:
     """Fit the IEEE Std 952 noise terms to an Allan-deviation curve.
 
     The Allan variance is linear in the coefficients c = (N², (2 ln2/π) B², K²/3,
@@ -346,16 +349,37 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
         is significant: R²/2 above three times its SD and at least half of the
         fitted variance at the largest τ (a rate random walk seen through the few
         clusters at the longest τ mimics a weaker ramp too often).
+    bias_instability : bool, optional
+        Fit the bias instability B (True), never (False), or — the default — only
+        when its coefficient (2 ln2/π) B² is above three times its (linearised)
+        SD: a B fitted where there is none is never negative, and N and K come out
+        low to make room for it. An undetected B is 0, its SD the flicker level
+        whose coefficient is one SD of the three-term fit's.
+    samples : int, optional
+        The record behind the curve: its sample count n (with ``sample_rate``).
+    sample_rate : float, optional
+        Its sample rate f_s, Hz. With both, the SDs are those of a parametric bootstrap (:func:`bootstrap_sds`):
+        ``replicas`` records of n samples of the fitted noise are drawn, their
+        overlapping Allan variances computed at the same τ and fitted the same way.
+        That accounts for the correlation of the overlapping estimates at
+        neighbouring τ, which the linearised covariance ignores (its SDs are too
+        small: over many records of known noise the normalised errors of N and K
+        spread 1.3–1.5 instead of 1).
+    replicas : int, optional
+        Bootstrap records (default :func:`~errbudget.instruments.allan_bootstrap.default_replicas`: 64 for a
+        record of up to 2^17 samples, down to 16 for long ones).
+    rng : numpy.random.Generator, optional
+        For the bootstrap; default one seeded with :data:`BOOTSTRAP_SEED`, so that
+        the same curve gives the same SDs.
 
     Returns
     -------
     NoiseTerms
         N (rad/√s), B (rad/s), K (rad/s/√s), R (rad/s² or None), each with its
-        SD from the linearised fit covariance (delta method on the square roots;
-        for a term fitted to zero, the value whose square is one SD of its
-        coefficient), and the τ of the curve's flat minimum. The overlapping estimates at
-        neighbouring τ are correlated; the SDs ignore that, and M counts
-        non-overlapping clusters, so they are conservative for white noise.
+        SD, and the τ of the curve's flat minimum. The SD is the bootstrap's when
+        the record is given, else the linearised fit covariance's (delta method on
+        the square roots; for a term fitted to zero, the value whose square is one
+        SD of its coefficient), which treats the points as independent.
 
     Raises
     ------
@@ -377,25 +401,66 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
     (1.0, 1.0)
     """
     t, a, m = _check_curve(tau, adev, n_clusters)
+    if (samples is None) != (sample_rate is None):
+        raise InputError("expected both samples and sample_rate (the record behind the curve), or neither",
+                         field="samples")
     var = a**2
     rel_sd = np.sqrt(2.0 / (m - 1.0)) if m is not None else np.ones_like(t)
     absolute = m is not None
-    columns = [1.0 / t, np.ones_like(t), t]
-    coef3, cov3 = _wnnls(np.column_stack(columns), var, rel_sd, absolute)
-    coef, cov, with_ramp = coef3, cov3, False
+    full = np.column_stack([1.0 / t, np.ones_like(t), t, t**2])
+
+    def fit(use):
+        """The coefficients of the terms ``use`` (indices into N², B², K², R² columns), 0 for the others."""
+        c, v = _wnnls(full[:, list(use)], var, rel_sd, absolute)
+        coef, cov = np.zeros(4), np.zeros((4, 4))
+        coef[list(use)], cov[np.ix_(use, use)] = c, v
+        return coef, cov
+
+    with_ramp = False
     if rate_ramp is not False:
         if t.size < 4:
             if rate_ramp:
                 raise InputError(f"expected at least 4 points to fit a rate ramp, found {t.size}", field="tau")
         else:
-            coef4, cov4 = _wnnls(np.column_stack([*columns, t**2]), var, rel_sd, absolute)
-            share = coef4[3] * t[-1] ** 2 / max(float(np.column_stack([*columns, t**2])[-1] @ coef4), 1e-300)
+            coef4, cov4 = fit((0, 1, 2, 3))
+            share = coef4[3] * t[-1] ** 2 / max(float(full[-1] @ coef4), 1e-300)
             # the longest-τ points rest on very few clusters (χ² with 1–2 degrees of freedom, heavy upper
             # tail), so a rate random walk easily mimics a ramp there: demand 3 SD and a dominant share
             significant = coef4[3] > 3.0 * math.sqrt(max(cov4[3, 3], 0.0)) and share >= 0.5
-            if rate_ramp or (rate_ramp is None and significant):
-                coef, cov, with_ramp = coef4, cov4, True
-    sds = np.sqrt(np.maximum(np.diag(cov), 0.0))
+            with_ramp = bool(rate_ramp or (rate_ramp is None and significant))
+    use = (0, 1, 2, 3) if with_ramp else (0, 1, 2)
+    coef, cov = fit(use)
+
+    def spread(coef, use):
+        """The SDs: the bootstrap's with the record, else the linearised covariance's."""
+        if samples is None:
+            return np.sqrt(np.maximum(np.diag(fit(use)[1]), 0.0))
+        truth = dict(angle_random_walk=math.sqrt(max(coef[0], 0.0)),
+                     bias_instability=math.sqrt(max(coef[1], 0.0)) / FLICKER_ADEV_FACTOR,
+                     rate_random_walk=math.sqrt(3.0 * max(coef[2], 0.0)), rate_ramp=math.sqrt(2.0 * max(coef[3], 0.0)))
+        design = full[:, list(use)]
+
+        def refit(avar):
+            c = np.zeros(4)
+            c[list(use)] = _wnnls(design, avar, rel_sd, absolute)[0]
+            return c
+
+        return bootstrap_sds(t, coef, truth, refit, samples=samples, sample_rate=sample_rate, replicas=replicas,
+                             rng=rng)
+
+    b_sd_linear = math.sqrt(max(cov[1, 1], 0.0))
+    # a flicker term fitted where there is none is never negative (NNLS), so N and K pay for it: they come
+    # out low by about half their SD over many records. Keep B only when it is there: 3 SD and above (the
+    # linearised SD first, which is too small, then the bootstrap's)
+    with_b = bias_instability is True or (bias_instability is None and coef[1] > 3.0 * b_sd_linear)
+    sds = spread(coef, use) if with_b else None
+    if with_b and bias_instability is None and samples is not None:
+        with_b = coef[1] > 3.0 * sds[1]
+    if not with_b:
+        use = tuple(i for i in use if i != 1)
+        coef, cov = fit(use)
+        sds = spread(coef, use)
+        sds[1] = b_sd_linear   # B not detected: its SD is the flicker level the curve cannot tell from none
     n_arw, n_sd = _root(coef[0], sds[0], 1.0)
     b, b_sd = _root(coef[1], sds[1], 1.0 / FLICKER_ADEV_FACTOR**2)
     k, k_sd = _root(coef[2], sds[2], 3.0)

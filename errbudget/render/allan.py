@@ -11,6 +11,7 @@ import numpy as np
 from .. import units
 from ..errors import InputError
 from ..instruments.allan import FLICKER_ADEV_FACTOR
+from ..instruments.allan_bootstrap import adev_interval
 from .budget import to_json
 from .output import write_bytes
 from .plot import fixed_layout, plot_format, render_figure
@@ -78,7 +79,8 @@ TERMS = (
 
 
 def allan_json(analysis) -> str:
-    """JSON: ``{"terms": {name: {"value", "sd", "unit"}}, "sources": [...], "curve": {...}}``, all SI."""
+    """JSON: ``{"terms": {name: {"value", "sd", "unit"}}, "sources": [...], "curve": {...}}``, all SI; the curve
+    holds ``tau_s``, ``adev_rad_per_s`` and, when known, ``clusters`` (non-overlapping, M = ⌊n/m⌋)."""
     terms = {}
     for key, attr, si_unit, _ in TERMS:
         value = getattr(analysis.terms, attr)
@@ -89,6 +91,8 @@ def allan_json(analysis) -> str:
            "tau_flat_s": float(analysis.terms.tau_flat),
            "sources": [{k: v for k, v in s.items()} for s in analysis.sources],
            "curve": {"tau_s": [float(t) for t in analysis.tau], "adev_rad_per_s": [float(a) for a in analysis.adev]}}
+    if analysis.n_clusters is not None:   # the non-overlapping counts: a table's 'clusters' column
+        doc["curve"]["clusters"] = [int(m) for m in analysis.n_clusters]
     return to_json(doc)
 
 
@@ -126,7 +130,14 @@ def allan_plot(analysis, path) -> None:
     fine = np.geomspace(tau.min(), tau.max(), 200)
     fig = Figure(figsize=(7, 4.5))
     ax = fig.add_subplot(1, 1, 1)
-    ax.loglog(tau, analysis.adev * to_dh, "o", ms=4, label="data")
+    if analysis.n_clusters is not None:   # 68 % χ² intervals (edf = clusters − 1): the data's own spread
+        lo, hi = adev_interval(analysis.adev, analysis.n_clusters)
+        ax.errorbar(tau, analysis.adev * to_dh, yerr=[(analysis.adev - lo) * to_dh, (hi - analysis.adev) * to_dh],
+                    fmt="o", ms=4, capsize=2, lw=0.8, label="data, 68 % interval")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    else:
+        ax.loglog(tau, analysis.adev * to_dh, "o", ms=4, label="data (no cluster counts: no interval)")
     ax.loglog(fine, np.sqrt(t.allan_variance(fine)) * to_dh, "-", label="fit")
     parts = [("angle random walk N", t.angle_random_walk**2 / fine),
              ("bias instability B", np.full_like(fine, (FLICKER_ADEV_FACTOR * t.bias_instability) ** 2)),

@@ -14,6 +14,53 @@ the usual way.
 
 from __future__ import annotations
 
+import reprlib
+
+#: Characters of an input that a message quotes; longer input is cut, with an ellipsis.
+QUOTE_CHARS = 80
+#: Characters of a field name a message shows (a 100 000-character key is cut).
+FIELD_CHARS = 120
+#: Characters of one message line (a safety net: messages quote input through :func:`excerpt`).
+LINE_CHARS = 2000
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = QUOTE_CHARS
+_REPR.maxother = QUOTE_CHARS
+_REPR.maxlong = 40
+_REPR.maxlevel = 2
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 4
+
+
+def excerpt(value, limit: int = QUOTE_CHARS) -> str:
+    """``repr(value)`` for a message, at most about ``limit`` characters (the middle cut out, ``...``).
+
+    Integers too long to print (Python refuses more than 4300 digits) are described by their size.
+
+    Examples
+    --------
+    >>> excerpt("0.01 deg/h")
+    "'0.01 deg/h'"
+    >>> excerpt("x" * 100_000)  # doctest: +ELLIPSIS
+    "'xxx...xxx'...'xxx...xxx' (100000 characters)"
+    >>> excerpt(2 ** 100_000)
+    'an integer of 30103 digits'
+    """
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"an integer of {int((value.bit_length() - 1) * 0.30102999566398120) + 1} digits"
+    if isinstance(value, str):
+        if len(value) <= limit:
+            return repr(value)
+        head = limit * 3 // 4
+        return repr(value[:head]) + "..." + repr(value[-(limit - head):]) + f" ({len(value)} characters)"
+    return _REPR.repr(value)
+
+
+def _cut(text: str, limit: int) -> str:
+    """``text`` cut to ``limit`` characters, its middle replaced by ``...``."""
+    if len(text) <= limit:
+        return text
+    return text[: limit * 3 // 4] + "..." + text[-(limit // 4):]
+
 
 class ErrbudgetError(Exception):
     """Base class of all deliberate errbudget errors."""
@@ -44,8 +91,9 @@ class InputError(ErrbudgetError, ValueError):
 
     def one_line(self) -> str:
         """The message as one line: ``file: field: message``."""
-        parts = [p for p in (self.source, self.field) if p]
-        text = " ".join(str(self.message).split())
+        parts = [_cut(str(self.source), LINE_CHARS // 4)] if self.source else []
+        parts += [_cut(" ".join(str(self.field).split()), FIELD_CHARS)] if self.field else []
+        text = _cut(" ".join(str(self.message).split()), LINE_CHARS)
         return ": ".join([*parts, text])
 
     def with_source(self, source: str) -> "InputError":

@@ -42,7 +42,8 @@ import re
 import sys
 from typing import Iterable
 
-from .errors import UnitError
+from .errors import UnitError, excerpt
+from .numbers import MAX_QUANTITY_CHARS, check_text, read_number, split_quantity  # noqa: F401  (re-exported)
 from .units_cache import (  # noqa: F401  (re-exported: the cache policy lives in units_cache)
     CACHE_ENV,
     PARSED_CACHE_SIZE,
@@ -171,7 +172,7 @@ def _rewrite_sqrt(text: str) -> str:
             depth += {"(": 1, ")": -1}.get(out[i], 0)
             i += 1
         if depth:
-            raise UnitError(f"unbalanced parenthesis in {text!r}")
+            raise UnitError(f"unbalanced parenthesis in {excerpt(text)}")
         out = out[: m.start()] + "(" + out[m.end() : i - 1] + ")**0.5" + out[i:]
     out = _RT_SYMBOL.sub(r"(\1)**0.5", out)
     return _SQRT_SYMBOL.sub(r"(\1)**0.5", out).replace("^", "**")
@@ -210,16 +211,15 @@ def quantity(text: str):
 
 @functools.lru_cache(maxsize=4096)
 def _quantity(text: str):
+    magnitude, unit = split_quantity(text)
     ureg = registry()
     try:
-        q = ureg.Quantity(_rewrite_sqrt(text.strip()))
+        return ureg.Quantity(magnitude, _rewrite_sqrt(unit))
     except UnitError:
         raise
     except Exception as exc:  # pint raises several unrelated types
-        raise UnitError(f"cannot read {text!r} as a quantity ({type(exc).__name__}: {exc})") from None
-    if not hasattr(q, "magnitude"):
-        q = ureg.Quantity(float(q))
-    return q
+        raise UnitError(f"cannot read {excerpt(text)} as a quantity ({type(exc).__name__}: "
+                        f"{str(exc)[:80]})") from None
 
 
 @functools.lru_cache(maxsize=256)
@@ -270,18 +270,17 @@ def parse(value, expected: str | tuple[str, ...], *, field: str | None = None) -
         raise UnitError(f"expected {_describe(expected)}, found {value!r}", field=field)
     if isinstance(value, (int, float)):
         if "" in expected:
-            if not math.isfinite(float(value)):
-                raise UnitError(f"expected a finite value, found {value!r}", field=field)
-            return float(value), ""
-        raise UnitError(f"expected a quantity with a unit ({_describe(expected)}), found the bare number {value!r}",
-                        field=field)
+            return read_number(value, field=field), ""
+        raise UnitError(f"expected a quantity with a unit ({_describe(expected)}), found the bare number "
+                        f"{excerpt(value)}", field=field)
     if not isinstance(value, str):
-        raise UnitError(f"expected a quantity string ({_describe(expected)}), found {value!r}", field=field)
+        raise UnitError(f"expected a quantity string ({_describe(expected)}), found {excerpt(value)}", field=field)
     key = ("parse", value, tuple(expected))
     hit = _PARSED.get(key)
     if hit is not None:
         return hit
-    scaled = _parse_scaled(value, expected)
+    number, unit_text = split_quantity(value, field=field)   # the number as written, or a one-line refusal
+    scaled = _parse_scaled(number, unit_text, expected)
     if scaled is not None:
         return scaled
     si, unit = _parse_text(value, expected, field)
@@ -289,7 +288,7 @@ def parse(value, expected: str | tuple[str, ...], *, field: str | None = None) -
     return si, unit
 
 
-def _parse_scaled(value: str, expected: tuple[str, ...]) -> tuple[float, str] | None:
+def _parse_scaled(number: float, unit_text: str, expected: tuple[str, ...]) -> tuple[float, str] | None:
     """``<number> <unit>`` as the number times the SI value of ``1 <unit>``, the unit parsed once.
 
     A sweep of a thousand values (``"1 m/s,2 m/s,…"``) would otherwise pay pint's
@@ -298,11 +297,8 @@ def _parse_scaled(value: str, expected: tuple[str, ...]) -> tuple[float, str] | 
     so the float is the one pint gives, as the tests check); ``None`` for anything
     else, which :func:`_parse_text` then reads (and words its errors).
     """
-    m = NUMBER_UNIT.match(value)
-    # white space between the number and a unit ("1.5e" or "2e3m" are left to pint's own reading)
-    if m is None or not m.group("unit") or not value[m.end("number")].isspace():
+    if not unit_text:
         return None
-    unit_text = m.group("unit")
     key = ("scale", unit_text, expected)   # the SI value of 1 unit_text, a multiplicative unit
     hit = _PARSED.get(key)
     if hit is None:
@@ -314,7 +310,7 @@ def _parse_scaled(value: str, expected: tuple[str, ...]) -> tuple[float, str] | 
         if not getattr(quantity(gravity_spelling(one) or one), "_is_multiplicative", False):
             return None
         _PARSED.put(key, *hit)
-    si = float(m.group("number")) * hit[0]
+    si = number * hit[0]
     return (si, hit[1]) if math.isfinite(si) else None
 
 
@@ -339,13 +335,13 @@ def _parse_text(value: str, expected: tuple[str, ...], field: str | None) -> tup
                     continue
                 if _is_acceleration_like(unit):   # "20 ug" where an acceleration is expected: micro-g0
                     return _match(qg, (unit,), value, field)
-                raise UnitError(f"expected {_describe(expected)}, found {value!r}: pint's 'g' is the gram; write "
+                raise UnitError(f"expected {_describe(expected)}, found {excerpt(value)}: pint's 'g' is the gram; write "
                                 f"{gravity!r} (g0 is the standard gravity, 9.80665 m/s^2)", field=field)
     if len(expected) == 1 and expected[0] and q.dimensionless:
         hint = "a unit is missing"
     else:
         hint = f"its dimension is {q.dimensionality}"
-    raise UnitError(f"expected {_describe(expected)}, found {value!r} ({hint})", field=field)
+    raise UnitError(f"expected {_describe(expected)}, found {excerpt(value)} ({hint})", field=field)
 
 
 def _match(q, expected: tuple[str, ...], value: str, field: str | None) -> tuple[float, str] | None:
@@ -355,7 +351,7 @@ def _match(q, expected: tuple[str, ...], value: str, field: str | None) -> tuple
         if q.dimensionality == target.dimensionality:
             si = float(q.to(target.units).magnitude)
             if not math.isfinite(si):
-                raise UnitError(f"expected a finite value, found {value!r}", field=field)
+                raise UnitError(f"expected a finite value, found {excerpt(value)}", field=field)
             return si, unit
     return None
 
@@ -399,7 +395,7 @@ def parse_time(value, *, field: str | None = None, allow_zero: bool = True) -> f
 
 def check_time(seconds: float, *, field: str | None = None, found=None, allow_zero: bool = True) -> None:
     """Raise :class:`UnitError` unless ``seconds`` is finite and in ``[0, MAX_TIME]`` (``(0, MAX_TIME]``)."""
-    shown = f"{seconds!r} s" if found is None else repr(found)
+    shown = f"{seconds!r} s" if found is None else excerpt(found)
     low_ok = seconds >= 0 if allow_zero else seconds > 0
     if not (math.isfinite(seconds) and low_ok and seconds <= MAX_TIME):
         low = "0 s" if allow_zero else "more than 0 s"

@@ -73,13 +73,9 @@ def test_a_thousand_values_of_one_unit_parse_the_unit_once(fresh, monkeypatch):
     units._PARSED.save()
     (path,) = fresh.glob("parsed-*.json")
     assert len(json.loads(path.read_text())["entries"]) == 1    # the cache is not filled with the values
-    # a unit that is not multiplicative is never a scale: pint reads (and here refuses) the whole string
-    for text in ("20 degC", "30 degC"):
-        with pytest.raises(units.UnitError) as fast:
-            units.parse(text, "K")
-        with pytest.raises(units.UnitError) as slow:
-            _reference(text, "K")
-        assert str(fast.value) == str(slow.value) and "degree_Celsius" in str(fast.value)
+    # a unit that is not multiplicative is never a scale: pint converts the number in it (an offset)
+    for celsius in (20, 30):
+        assert units.parse(f"{celsius} degC", "K") == (pytest.approx(celsius + 273.15, rel=1e-15), "K")
 
 
 def test_errors_are_not_cached_and_raise_the_same(fresh):
@@ -116,12 +112,12 @@ def test_corrupt_or_foreign_files_are_ignored(fresh, monkeypatch):
 def test_size_is_bounded(fresh, monkeypatch):
     monkeypatch.setattr(units_cache, "PARSED_CACHE_SIZE", 5)
     for k in range(12):   # at most 5 new entries per process, the file keeps the 5 newest
-        units.parse(f"{k}m", "m")   # (no space: "<number> <unit>" would store one scale of "m")
+        units.parse(f"{k} degC", "K")   # (an offset unit: "<number> <unit>" would store one scale of "m")
         if k % 5 == 4 or k == 11:
             units._PARSED.save()
     (path,) = fresh.glob("parsed-*.json")
     rows = json.loads(path.read_text())["entries"]
-    assert [r[1] for r in rows] == [f"{k}m" for k in range(7, 12)]
+    assert [r[1] for r in rows] == [f"{k} degC" for k in range(7, 12)]
 
 
 def test_unwritable_folder_falls_back(tmp_path, monkeypatch):

@@ -16,7 +16,7 @@ import traceback
 
 import click
 
-from .cli_ci import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, load_model, note,
+from .cli_ci import (MODEL_ARG, PositiveNumber, check_plot, emit, emit_document, error_line, grid_options, load_model, note,
                      output_help, output_options, output_times, parse_times, progress_bar, set_verbosity, step,
                      suffix_sets_format)
 from .errors import ErrbudgetError
@@ -264,7 +264,7 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Progress bar on stderr (default: only for long runs).")
 @click.option("--aligned", is_flag=True, default=False,
               help="Also start from the alignment covariance, as 'budget --aligned' (three-axis models).")
-@click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_STEPS",
+@click.option("--max-work", type=PositiveNumber(), default=None, metavar="STATE_STEPS",
               help="Refuse more work than this, runs x times x states (default 3e10, about ten minutes).")
 @click.option("--workers", type=click.IntRange(min=1), default=None, metavar="N",
               help="Worker processes of the embedded local Dask cluster; 1 runs in this process (default: all "

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import click
 
-from .cli_ci import (MODEL_ARG, emit, emit_document, load_model, note, output_help, output_options, parse_times,
+from .cli_ci import (MODEL_ARG, PositiveNumber, emit, emit_document, load_model, note, output_help, output_options, parse_times,
                      progress_bar, step, suffix_sets_format)
 from .model.requirements import parse_requirement
 
@@ -158,7 +158,7 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
 @click.option("--resume", is_flag=True, default=False,
               help="Continue an interrupted CSV sweep from FILE.part (same model, --vary and --metric), "
                    "computing only the points it lacks.")
-@click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_TIMES",
+@click.option("--max-work", type=PositiveNumber(), default=None, metavar="STATE_TIMES",
               help="Refuse more work than this, points x metric times x states (default 1e7, about ten "
                    "minutes on one core); it raises the limit of a peak's search grid (5e7) in proportion.")
 @output_options()

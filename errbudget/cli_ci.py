@@ -20,8 +20,8 @@ import time
 import click
 from click.core import ParameterSource
 
-from . import units
-from .errors import InputError
+from . import numbers, units
+from .errors import InputError, excerpt
 from .model.times import parse_time_list
 from .render.output import check_writable, protect, write_text
 
@@ -97,6 +97,26 @@ def load_model(model: str | None):
     m = resolve(model)
     step(f"loaded model {m.name!r} from {m.path} (sha256 {m.sha256[:12]})")
     return m
+
+
+class PositiveNumber(click.ParamType):
+    """A click type: a finite number above 0 read as written (:func:`errbudget.numbers.read_number`).
+
+    ``3e10`` and ``300000`` are read; ``nan``, ``inf``, ``1e400``, ``0``, ``-1``, ``3,000`` and ``1 000`` are
+    refused with one line naming the option (exit 2), not lifted into "no limit" (a NaN compares false with
+    every limit, so ``click.FloatRange(min=0)`` let it through).
+    """
+
+    name = "number"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        field = max(param.opts, key=len) if param is not None and param.opts else None
+        number = numbers.read_number(value, field=field)
+        if not number > 0:
+            raise InputError(f"expected a number more than 0, found {excerpt(value)}", field=field)
+        return number
 
 
 def error_line(exc: BaseException) -> str:

@@ -21,6 +21,8 @@ from errbudget.errors import UnitError, excerpt
 
 #: Longest text of one quantity or time errbudget reads, characters (``"0.01 deg/h"`` is 10).
 MAX_QUANTITY_CHARS = 200
+#: Longest text of a requirement or a fix (``"north,east 50 m every 1 h from 30 min"`` is 37).
+MAX_TEXT_CHARS = 500
 #: Largest |power| of a unit in a quantity (``h**0.5``, ``m**-2``; pint would raise ``h**9**9**9`` for ever).
 MAX_UNIT_POWER = 99
 #: The only number of a quantity: a decimal number with an optional exponent, at the start.
@@ -51,12 +53,12 @@ def _refuse(reason: str, text: str, field: str | None, hint: str = ""):
 def check_text(text: str, *, field: str | None = None, limit: int = MAX_QUANTITY_CHARS, what: str = "a quantity"):
     """Raise :class:`UnitError` if ``text`` is longer than ``limit`` characters (every parser is bounded by it)."""
     if len(text) > limit:
-        raise UnitError(f"expected {what} of at most {limit} characters, found {len(text)} characters: "
-                        f"{excerpt(text)}", field=field)
+        raise UnitError(f"expected {what} of at most {limit} characters, found {excerpt(text)}", field=field)
 
 
-def _checked_float(number: str, text: str, field: str | None) -> float:
-    """``float(number)`` of a decimal number text, refused outside the float range (overflow or underflow to 0)."""
+def checked_float(number: str, text: str, field: str | None) -> float:
+    """``float(number)`` of a decimal number text (``text``: the whole input, for the message), refused outside the
+    float range: an overflow to infinity, or nonzero digits that underflow to 0 (``0.000…1`` with 400 zeros)."""
     value = float(number)
     if not math.isfinite(value):
         _refuse("expected a number within the float range (|x| below 1.8e308)", text, field)
@@ -151,7 +153,7 @@ def split_quantity(text: str, *, field: str | None = None) -> tuple[float, str]:
                 "a power of a number is not read: write e.g. '1e-3' for 10**-3")
     if unit and not (unit[0].isalpha() or unit[0] in _UNIT_START):
         _refuse("expected a number and then a unit (e.g. '0.01 deg/h')", text, field)
-    value = _checked_float(number, text, field)
+    value = checked_float(number, text, field)
     if unit:
         _check_unit_text(unit, text, field)
     return value, unit

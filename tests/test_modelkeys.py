@@ -79,7 +79,9 @@ def test_swept_pendulum_torque_is_not_divided_by_H():
     ("earth.latitude", "91 deg", r"^earth.latitude: expected -89 deg .. 89 deg, found '91 deg'$"),
     ("tuning.lag", "1e-300 s", r"^tuning.lag: expected 0 or 0.001 s .. 100 s"),
     ("sources.gyro unbalance.value", "1e300 deg/h", r"^sources.gyro unbalance.value: expected \|value\| <= 20.6 deg/h"),
-    ("sources.gyro unbalance.value", "1e300 dyn*cm", r"^sources.gyro unbalance.value: expected \|value\| <= 20.6 deg/h"),
+    # in the unit written: 1e-4 rad/s times H = 0.01 kg m^2/s is 1e-6 N m = 10 dyn cm
+    ("sources.gyro unbalance.value", "1e300 dyn*cm",
+     r"^sources.gyro unbalance.value: expected \|value\| <= 10 dyn\*cm \(20.6 deg/h\)"),
     ("sources.pendulum friction.value", "1e300 dyn*cm", r"^sources.pendulum friction.value: expected \|value\| <= 1e\+07 dyn\*cm"),
     ("sources.velocity step.value", "3e8 m/s", r"^sources.velocity step.value: expected \|value\| <= 1.58e\+03 m/s"),
 ])

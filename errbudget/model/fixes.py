@@ -29,7 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import units
-from ..errors import InputError, ModelError
+from ..errors import InputError, ModelError, excerpt
+from ..numbers import MAX_TEXT_CHARS
 from .schema import Key, check_value
 from ..plant.mechanisation import POSITION_OUTPUTS
 
@@ -217,10 +218,13 @@ def parse_fix(text: str, *, field: str = "--fix") -> Fix:
     InputError
         ``field=field``, for text not of that form or any bad part.
     """
+    if isinstance(text, str):   # bounded, one space between words (the lazy groups stay linear: see parse_requirement)
+        units.check_text(text, field=field, limit=MAX_TEXT_CHARS, what="a fix")
+        text = " ".join(text.split())
     m = _TEXT.match(text) if isinstance(text, str) else None
     if m is None:
         raise InputError(f"expected 'OUTPUTS SD every INTERVAL [from START]', e.g. 'nav_error 100 m every 30 min', "
-                         f"found {text!r}", field=field)
+                         f"found {excerpt(text)}", field=field)
     outputs = [o.strip() for o in m["outputs"].split(",")]
     return make_fix(outputs, m["sd"], m["interval"], m["start"], text=" ".join(text.split()),
                     fields=dict.fromkeys(FIX_KEYS, field))

@@ -36,7 +36,7 @@ import re
 from dataclasses import dataclass, replace
 
 from .. import units
-from ..errors import InputError, ModelError
+from ..errors import InputError, ModelError, excerpt
 from .earth import WGS84_DERIVED
 from .fixes import FIX_KEYS, SD_ANGLE, SD_LENGTH, model_fixes
 from .schema import check_value
@@ -134,6 +134,7 @@ def resolve_key(model: Model, key: str) -> ParamKey:
     >>> resolve_key(load_default(), "tuning.lag").unit
     's'
     """
+    units.check_text(str(key), field="key", what="a parameter key")
     text = " ".join(str(key).split())
     if text.startswith("fixes"):
         return fix_key(model, text)
@@ -144,7 +145,7 @@ def resolve_key(model: Model, key: str) -> ParamKey:
                 try:
                     source = model.source(name)
                 except KeyError:
-                    raise InputError(f"no source {name!r} in model {model.name!r}; expected one of "
+                    raise InputError(f"no source {excerpt(name)} in model {model.name!r}; expected one of "
                                      f"{', '.join(repr(s.name) for s in model.sources)}", field=text) from None
                 if fld == "value":
                     from .modelfile import source_units
@@ -228,7 +229,7 @@ def parse_value(model: Model, pk: ParamKey, text) -> float:
         try:
             check_ranges(_set_motion(model, pk, value))   # the model file's checks of [motion]
         except ModelError as exc:
-            raise ModelError(f"{exc.message} (given as {raw!r})", field=exc.field) from None
+            raise ModelError(f"{exc.message} (given as {excerpt(raw)})", field=exc.field) from None
     else:
         check_value(SCHEMA[pk.section][pk.name], value, pk.key, found=raw)
     return value
@@ -351,7 +352,11 @@ def parse_vary(model: Model, text: str) -> Vary:
     """
     key, eq, values = str(text).partition("=")
     if not eq or not key.strip():
-        raise InputError(f"expected KEY=V1,V2,... (e.g. 'tuning.mistuning=1e-3,1e-2'), found {text!r}", field="vary")
+        raise InputError(f"expected KEY=V1,V2,... (e.g. 'tuning.mistuning=1e-3,1e-2'), found {excerpt(text)}",
+                         field="vary")
+    if "=" in values:   # "tuning.mistuning=1e-3=2": pint would read the value '1e-3=2' as 0.002
+        raise InputError(f"expected one '=' in KEY=V1,V2,... (e.g. 'tuning.mistuning=1e-3,1e-2'), found "
+                         f"{excerpt(text)}", field="vary")
     pk = resolve_key(model, key)
     parts = [p.strip() for p in values.split(",") if p.strip()]
     if not parts:

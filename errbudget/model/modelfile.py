@@ -19,7 +19,7 @@ from dataclasses import replace
 from typing import Any
 
 from .. import units
-from ..errors import InputError, ModelError
+from ..errors import InputError, ModelError, UnitError, excerpt
 from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, check_mechanisation
 from .earth import check_earth_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
@@ -56,9 +56,10 @@ def _check_keys(table: dict, allowed, where: str) -> None:
 def _value(key: Key, raw, field: str) -> float | str:
     if not key.units:
         if not isinstance(raw, str):
-            raise ModelError(f"expected a string, found {raw!r}", field=field)
+            raise ModelError(f"expected a string, found {excerpt(raw)}", field=field)
+        units.check_text(raw, field=field, what="a name")
         if key.choices and raw not in key.choices:
-            raise ModelError(f"expected one of {', '.join(repr(c) for c in key.choices)}, found {raw!r}",
+            raise ModelError(f"expected one of {', '.join(repr(c) for c in key.choices)}, found {excerpt(raw)}",
                              field=field)
         return raw
     value, _ = units.parse(raw, key.units, field=field)
@@ -129,8 +130,11 @@ def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> t
     InputError
         For a wrong unit, a negative sigma or root PSD, or a magnitude out of range.
     """
-    value, matched = units.parse(raw.strip() if isinstance(raw, str) else raw, source_units(acts_on, kind),
-                                 field=field)
+    try:
+        value, matched = units.parse(raw.strip() if isinstance(raw, str) else raw, source_units(acts_on, kind),
+                                     field=field)
+    except UnitError as exc:
+        raise UnitError(exc.message + _per_g_hint(acts_on, kind, raw), field=exc.field) from None
     unit_text = ""
     if isinstance(raw, str):
         m = units.NUMBER_UNIT.match(raw)
@@ -142,8 +146,22 @@ def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> t
     if acts_on == "pendulum_torque" and "m/s**2" in matched:
         value *= model.pendulum.unbalance             # M = b m h: the torque an acceleration b puts on the pendulum
         scale *= model.pendulum.unbalance
-    check_source_value(model, acts_on, kind, value, field=field, found=raw)
+    check_source_value(model, acts_on, kind, value, field=field, found=raw,
+                       written=(unit_text, scale) if unit_text else None)
     return value, unit_text, scale
+
+
+def _per_g_hint(acts_on: str, kind: str, raw) -> str:
+    """A hint for a drift per g (``"0.02 deg/h/g"``, ``"… deg/h/g0"``) on a channel that is not ``gyro_g_drift``."""
+    if acts_on == "gyro_g_drift" or not isinstance(raw, str) or not ACTS_ON_UNITS[acts_on].startswith("rad/s"):
+        return ""
+    spelling = units.gravity_spelling(raw) or raw
+    try:
+        units.parse(spelling, source_units("gyro_g_drift", kind))
+    except UnitError:
+        return ""
+    return (f"; {spelling!r} is a drift per standard gravity: give it as a source with acts_on = 'gyro_g_drift'"
+            " (and write g0 for the standard gravity: pint's 'g' is the gram)")
 
 
 def source_limit(model: Model, acts_on: str, kind: str) -> tuple[float, str, float]:
@@ -161,13 +179,18 @@ def source_limit(model: Model, acts_on: str, kind: str) -> tuple[float, str, flo
     return limit, unit, scale
 
 
-def check_source_value(model: Model, acts_on: str, kind: str, value: float, *, field: str, found=None) -> None:
-    """Raise :class:`ModelError` unless a source magnitude (SI) is finite, >= 0 (but for deterministic) and in range."""
-    shown = value if found is None else found
+def check_source_value(model: Model, acts_on: str, kind: str, value: float, *, field: str, found=None,
+                       written: tuple[str, float] | None = None) -> None:
+    """Raise :class:`ModelError` unless a source magnitude (SI) is finite, >= 0 (but for deterministic) and in range.
+
+    ``written`` is the unit the user wrote and the SI value of one of it (:func:`source_value`): a range
+    error then states the limit in that unit first (``"600 mg"`` → the limit in mg, then in dyn*cm).
+    """
+    shown = excerpt(value if found is None else found)
     if not math.isfinite(value):
-        raise ModelError(f"expected a finite value, found {shown!r}", field=field)
+        raise ModelError(f"expected a finite value, found {shown}", field=field)
     if kind != "deterministic" and value < 0:
-        raise ModelError(f"expected a magnitude >= 0 (sigma or root PSD), found {shown!r}", field=field)
+        raise ModelError(f"expected a magnitude >= 0 (sigma or root PSD), found {shown}", field=field)
     limit, unit, scale = source_limit(model, acts_on, kind)
     if abs(value) > limit:
         if ACTS_ON_UNITS[acts_on] == "m/s":
@@ -175,7 +198,10 @@ def check_source_value(model: Model, acts_on: str, kind: str, value: float, *, f
         else:
             why = "the error model is linear" + (": a float torque m is the drift m/H"
                                                  if acts_on.startswith("float_torque") else "")
-        raise ModelError(f"expected |value| <= {limit / scale:.3g} {unit} ({why}), found {shown!r}", field=field)
+        stated = f"{limit / scale:.3g} {unit}"
+        if written is not None and written[0] != unit and written[1] > 0:
+            stated = f"{limit / written[1]:.3g} {written[0]} ({stated})"
+        raise ModelError(f"expected |value| <= {stated} ({why}), found {shown}", field=field)
 
 
 def _source(raw, index: int, model: Model, seen: set[str]) -> Source:

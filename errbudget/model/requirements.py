@@ -45,7 +45,8 @@ import re
 from dataclasses import dataclass
 
 from .. import units
-from ..errors import RequirementError
+from ..errors import RequirementError, excerpt
+from ..numbers import MAX_TEXT_CHARS
 
 _PATTERN = re.compile(
     r"^\s*(?P<output>[A-Za-z_][A-Za-z_0-9]*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*<=\s*(?P<value>[^@]+?)\s*@\s*"
@@ -216,9 +217,9 @@ def make_requirement(output, limit, time, sigma=1.0, *, statistic=None, text: st
         time 0.
     """
     names = {k: (fields or {}).get(k, field) for k in REQUIREMENT_KEYS}
-    quote = "" if fields else f" in {text!r}"
+    quote = "" if fields else f" in {excerpt(text)}"
     if not isinstance(output, str) or not output.isidentifier():
-        raise RequirementError(f"expected an output name such as 'nav_error', found {output!r}{quote}",
+        raise RequirementError(f"expected an output name such as 'nav_error', found {excerpt(output)}{quote}",
                                field=names["output"])
     stat = _statistic(output, statistic, quote, names["statistic"])
     horizontal = output == HORIZONTAL
@@ -281,10 +282,15 @@ def parse_requirement(text: str, *, field: str = "requirement") -> Requirement:
     >>> (r.output, r.statistic, r.rate, r.si_unit, round(r.limit_at_time, 6), r.limit_as_written)
     ('horizontal', 'CEP50', True, 'm/s', 14816.0, 1.0)
     """
+    if isinstance(text, str):
+        # bounded, and one space between words: the pattern's lazy groups beside \s* would otherwise try every
+        # split of a run of spaces (cubic: 500 characters of trailing spaces took seconds, 1600 minutes)
+        units.check_text(text, field=field, limit=MAX_TEXT_CHARS, what="a requirement")
+        text = " ".join(text.split())
     m = _PATTERN.match(text or "") if isinstance(text, str) else None
     if not m:
         raise RequirementError(f"expected 'OUTPUT <= VALUE @ TIME[, k sigma]' (e.g. 'nav_error <= 1 nmi @ 1 h', "
-                               f"'horizontal CEP50 <= 1 nmi @ 1 h'), found {text!r}", field=field)
+                               f"'horizontal CEP50 <= 1 nmi @ 1 h'), found {excerpt(text)}", field=field)
     return make_requirement(m["output"], m["value"], m["time"], m["sigma"] if m["sigma"] else 1.0,
                             statistic=m["statistic"], text=text, field=field)
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import re
 
-from .. import units
-from ..errors import InputError
+from errbudget import numbers, units
+from errbudget.errors import InputError, excerpt
 
 #: ``<number><unit>``: the common spelling of a grid time, parsed without pint per value.
 _PLAIN_TIME = re.compile(r"([0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z]+)")
@@ -51,20 +51,33 @@ def parse_time_list(values, *, field: str = "--at") -> list[float] | None:
     out = []
     per_unit: dict[str, float] = {}
     for v in values:
-        for part in str(v).split(","):
+        parts = str(v).split(",")
+        for i, part in enumerate(parts):
             text = part.strip()
             if not text:
                 continue
+            units.check_text(text, field=field, what="a time")
             m = _PLAIN_TIME.fullmatch(text)
             if m is None:
+                if i + 1 < len(parts) and _is_plain_number(text) and parts[i + 1][:1].isdigit():
+                    raise InputError(f"expected a time with a unit, found {excerpt(text)} before a comma: times are "
+                                     f"separated by commas; for a decimal write a point ('{text}.{parts[i + 1]}', "
+                                     "not a comma)", field=field)
                 out.append(units.parse_time(text, field=field))
                 continue
             unit = m.group(2)
             if unit not in per_unit:
                 per_unit[unit] = units.parse_time(f"1 {unit}", field=field)
-            seconds = float(m.group(1)) * per_unit[unit]
+            seconds = numbers.checked_float(m.group(1), text, field) * per_unit[unit]
             units.check_time(seconds, field=field, found=text)
             out.append(seconds)
     if not out:
-        raise InputError(f"expected at least one time with a unit (e.g. '1 h'), found {values[0]!r}", field=field)
+        raise InputError(f"expected at least one time with a unit (e.g. '1 h'), found {excerpt(values[0])}",
+                         field=field)
     return sorted(set(out))
+
+
+def _is_plain_number(text: str) -> bool:
+    """Whether ``text`` is a number without a unit (``"1"`` of ``"1,5 h"`` split at its comma)."""
+    m = units.NUMBER_UNIT.match(text)
+    return m is not None and not m["unit"]

@@ -42,11 +42,17 @@ def excerpt(value, limit: int = QUOTE_CHARS) -> str:
     "'0.01 deg/h'"
     >>> excerpt("x" * 100_000)  # doctest: +ELLIPSIS
     "'xxx...xxx'...'xxx...xxx' (100000 characters)"
+    >>> excerpt(2 ** 1024)
+    '179769313486... (309 digits)'
     >>> excerpt(2 ** 100_000)
-    'an integer of 30103 digits'
+    'an integer of about 30103 digits'
     """
     if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
-        return f"an integer of {int((value.bit_length() - 1) * 0.30102999566398120) + 1} digits"
+        digits = int((value.bit_length() - 1) * 0.30102999566398120) + 1
+        if digits > 4000:                            # str() refuses more than 4300 digits
+            return f"an integer of about {digits} digits"
+        text = str(value)
+        return f"{text[:12]}... ({len(text.lstrip('-'))} digits)"
     if isinstance(value, str):
         if len(value) <= limit:
             return repr(value)

@@ -47,7 +47,8 @@ BAD_MODELS = {
     "tiny gimbal inertia": (_set(TYPE1, "gimbal_inertia", '"1e-300 kg*m^2"'), r"platform.gimbal_inertia: expected"),
     "huge gravity": (_set(TYPE1, "gravity", '"1e300 m/s^2"'), r"earth.gravity: expected 0.1"),
     "huge drift torque": (TYPE1.replace('value = "0.01 deg/h"', 'value = "1e300 dyn*cm"'),
-                          r"sources.gyro unbalance.value: expected \|value\| <= 20.6 deg/h"),
+                          # in the unit written: 1e-4 rad/s times H = 1e5 g cm^2/s is 10 dyn cm
+                          r"sources.gyro unbalance.value: expected \|value\| <= 10 dyn\*cm \(20.6 deg/h\)"),
     "huge drift": (TYPE1.replace('value = "0.01 deg/h"', 'value = "1e300 deg/h"'),
                    r"sources.gyro unbalance.value: expected \|value\| <= 20.6 deg/h"),
     "latitude 91": (_set(TYPE1_3AXIS, "latitude", '"91 deg"'), r"earth.latitude: expected -89 deg .. 89 deg"),

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import units
-from ..errors import InputError, ModelError
+from ..errors import InputError, ModelError, excerpt
 from ..model.schema import Key
 from ..plant.gsensitive import ACTS_ON as G_DRIFT, force_component, specific_force, without_force
 from ..plant.kinematics import polar_axes
@@ -51,10 +51,10 @@ def _parse_key(name: str, raw, field: str):
     key = ALIGNMENT_KEYS[name]
     if not key.units:
         if not isinstance(raw, str):
-            raise ModelError(f"expected a string, found {raw!r}", field=field)
+            raise ModelError(f"expected a string, found {excerpt(raw)}", field=field)
         return raw
     if isinstance(raw, bool):
-        raise ModelError(f"expected a quantity, found {raw!r}", field=field)
+        raise ModelError(f"expected a quantity, found {excerpt(raw)}", field=field)
     if key.units == ("",) and isinstance(raw, (int, float)):
         return float(raw)
     try:
@@ -117,15 +117,15 @@ class AlignmentConfig:
                      "pickoff_noise_sd", "coarse_window"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
-                raise ModelError(f"expected a positive value, found {value!r}", field=f"alignment.{name}")
+                raise ModelError(f"expected a positive value, found {excerpt(value)}", field=f"alignment.{name}")
         for name in ("gyrocompass_coupling", "damping_time_constant"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise ModelError(f"expected a value >= 0, found {value!r}", field=f"alignment.{name}")
+                raise ModelError(f"expected a value >= 0, found {excerpt(value)}", field=f"alignment.{name}")
         for name in ("duration", "measurement_interval", "damping_time_constant", "coarse_window"):
             value = getattr(self, name)
             if value > MAX_TIME:
-                raise ModelError(f"expected at most {MAX_TIME:g} s (errbudget.units.MAX_TIME), found {value!r} s",
+                raise ModelError(f"expected at most {MAX_TIME:g} s (errbudget.units.MAX_TIME), found {excerpt(value)} s",
                                  field=f"alignment.{name}")
         for name in ("initial_tilt_sd", "initial_azimuth_sd", "pickoff_noise_sd"):
             value = getattr(self, name)
@@ -181,7 +181,7 @@ def parse_alignment(table: dict, *, field_prefix: str = "alignment") -> Alignmen
     (600.0, 0.0)
     """
     if not isinstance(table, dict):
-        raise ModelError(f"expected a table, found {table!r}", field=field_prefix)
+        raise ModelError(f"expected a table, found {excerpt(table)}", field=field_prefix)
     unknown = [k for k in table if k not in ALIGNMENT_KEYS]
     if unknown:
         raise ModelError(f"unknown key; expected one of {', '.join(ALIGNMENT_KEYS)}",

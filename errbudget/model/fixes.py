@@ -144,7 +144,7 @@ class Fix:
         """Raise :class:`ModelError` if the model lacks an output the fix measures."""
         for o in self.outputs:
             if o not in outputs:
-                raise ModelError(f"expected an output of the model ({', '.join(outputs)}), found {o!r} in "
+                raise ModelError(f"expected an output of the model ({', '.join(outputs)}), found {excerpt(o)} in "
                                  f"{self.text!r}", field=f"{field}.outputs")
 
     def as_json(self) -> dict:
@@ -164,24 +164,24 @@ def make_fix(outputs, sd, interval, start=None, *, text: str | None = None,
     """
     names = {k: (fields or {}).get(k, "fix") for k in FIX_KEYS}
     if isinstance(outputs, str) or not isinstance(outputs, (list, tuple)) or not outputs:
-        raise ModelError(f"expected a non-empty list of output names, found {outputs!r}", field=names["outputs"])
+        raise ModelError(f"expected a non-empty list of output names, found {excerpt(outputs)}", field=names["outputs"])
     outs = []
     for o in outputs:
         if not isinstance(o, str) or o not in FIX_OUTPUTS:
-            raise ModelError(f"expected outputs among {', '.join(FIX_OUTPUTS)}, found {o!r}", field=names["outputs"])
+            raise ModelError(f"expected outputs among {', '.join(FIX_OUTPUTS)}, found {excerpt(o)}", field=names["outputs"])
         if o in outs:
-            raise ModelError(f"expected each output once, found {o!r} twice", field=names["outputs"])
+            raise ModelError(f"expected each output once, found {excerpt(o)} twice", field=names["outputs"])
         outs.append(o)
     if "azimuth" in outs and len(outs) > 1:
         raise ModelError("a heading fix measures the azimuth alone; give position outputs in another fix",
                          field=names["outputs"])
     if not isinstance(sd, str):
-        raise ModelError(f"expected a quantity with a unit such as '50 m' or '1 arcmin', found {sd!r}",
+        raise ModelError(f"expected a quantity with a unit such as '50 m' or '1 arcmin', found {excerpt(sd)}",
                          field=names["sd"])
     value, matched = units.parse(sd, FIX_KEYS["sd"].units, field=names["sd"])
     is_length = matched == "m"
     if is_length and not set(outs) <= set(POSITION_OUTPUTS):
-        raise ModelError(f"the azimuth is no position: expected an angle SD (e.g. '1 arcmin'), found {sd!r}",
+        raise ModelError(f"the azimuth is no position: expected an angle SD (e.g. '1 arcmin'), found {excerpt(sd)}",
                          field=names["sd"])
     check_value(SD_LENGTH if is_length else SD_ANGLE, value, names["sd"], found=sd)
     seconds = {}
@@ -189,7 +189,7 @@ def make_fix(outputs, sd, interval, start=None, *, text: str | None = None,
         if raw is None:
             continue
         if not isinstance(raw, str):
-            raise ModelError(f"expected a time with a unit such as '30 min', found {raw!r}", field=names[key])
+            raise ModelError(f"expected a time with a unit such as '30 min', found {excerpt(raw)}", field=names[key])
         seconds[key] = units.parse_time(raw, field=names[key])
         check_value(FIX_KEYS[key], seconds[key], names[key], found=raw)
     if "interval" not in seconds:

@@ -271,7 +271,7 @@ def with_values(model: Model, changes, *, check: bool = True) -> Model:
 
 def _set(model: Model, pk: ParamKey, value: float, *, check: bool) -> Model:
     if not math.isfinite(value):
-        raise InputError(f"expected a finite value, found {value!r}", field=pk.key)
+        raise InputError(f"expected a finite value, found {excerpt(value)}", field=pk.key)
     from .modelfile import SOURCE_KEYS, check_ranges, check_source_value, check_value
 
     if pk.section == "fixes":
@@ -360,7 +360,7 @@ def parse_vary(model: Model, text: str) -> Vary:
     pk = resolve_key(model, key)
     parts = [p.strip() for p in values.split(",") if p.strip()]
     if not parts:
-        raise InputError(f"expected at least one value after '=', found {text!r}", field=pk.key)
+        raise InputError(f"expected at least one value after '=', found {excerpt(text)}", field=pk.key)
     return Vary(pk, tuple(parse_value(model, pk, p) for p in parts))
 
 

@@ -220,11 +220,11 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
     kind = _value(SOURCE_KEYS["kind"], raw["kind"], f"{where}.kind")
     acts_on = raw["acts_on"]
     if not isinstance(acts_on, str):
-        raise ModelError(f"expected a string naming the channel, found {acts_on!r}", field=f"{where}.acts_on")
+        raise ModelError(f"expected a string naming the channel, found {excerpt(acts_on)}", field=f"{where}.acts_on")
     axes = acts_on_axes(model.mechanisation)
     if acts_on not in axes:
         raise ModelError(f"expected one of {', '.join(repr(a) for a in axes)} for a {model.mechanisation} system, "
-                         f"found {acts_on!r}", field=f"{where}.acts_on")
+                         f"found {excerpt(acts_on)}", field=f"{where}.acts_on")
     axis = raw.get("axis")
     if axes[acts_on]:
         if axis is None:   # a three-axis source acts on one gyro or torquer axis: which one is not a default
@@ -232,18 +232,18 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
                              f"{' | '.join(repr(a) for a in axes[acts_on])} (one source per axis)",
                              field=f"{where}.axis")
         if axis not in axes[acts_on]:
-            raise ModelError(f"expected axis {' | '.join(repr(a) for a in axes[acts_on])}, found {axis!r}",
+            raise ModelError(f"expected axis {' | '.join(repr(a) for a in axes[acts_on])}, found {excerpt(axis)}",
                              field=f"{where}.axis")
     elif axis is not None:
-        raise ModelError(f"a {model.mechanisation} source takes no axis, found {axis!r}", field=f"{where}.axis")
+        raise ModelError(f"a {model.mechanisation} source takes no axis, found {excerpt(axis)}", field=f"{where}.axis")
     if acts_on in ("velocity_step", "initial_tilt") and kind not in ("deterministic", "random_constant"):
-        raise ModelError(f"a {acts_on} is a step: expected kind 'deterministic' or 'random_constant', found {kind!r}",
+        raise ModelError(f"a {acts_on} is a step: expected kind 'deterministic' or 'random_constant', found {excerpt(kind)}",
                          field=f"{where}.kind")
     force_axis = None
     if acts_on == "gyro_g_drift":
         if kind not in ("deterministic", "random_constant"):
             raise ModelError(f"a g-sensitive drift coefficient is a constant of the gyro: expected kind "
-                             f"'deterministic' or 'random_constant', found {kind!r}", field=f"{where}.kind")
+                             f"'deterministic' or 'random_constant', found {excerpt(kind)}", field=f"{where}.kind")
         if axes[acts_on]:
             force_axis = _value(SOURCE_KEYS["force_axis"], raw.get("force_axis", "z"), f"{where}.force_axis")
     if "force_axis" in raw and force_axis is None:
@@ -290,10 +290,10 @@ def _from_dict(raw: dict, source: str) -> Model:
                              field=required)
     name = raw["name"]
     if not isinstance(name, str) or not name:
-        raise ModelError(f"expected a non-empty string, found {name!r}", field="name")
+        raise ModelError(f"expected a non-empty string, found {excerpt(name)}", field="name")
     mech = raw["mechanisation"]
     if not isinstance(mech, str):
-        raise ModelError(f"expected a string, found {mech!r}", field="mechanisation")
+        raise ModelError(f"expected a string, found {excerpt(mech)}", field="mechanisation")
     check_mechanisation(mech)
     sections = {s: _section(raw, s) for s in SCHEMA}
     check_earth_section(sections["earth"])           # model = "wgs84" derives radius, gravity, ellipticity
@@ -392,10 +392,10 @@ def check_ranges(model: Model) -> None:
         speed = getattr(motion, "speed", 0.0)
         if not (math.isfinite(speed) and 0 <= speed <= vmax):
             raise ModelError(f"expected 0 .. {vmax:.4g} m/s ({MAX_SPEED_FRACTION:g} sqrt(r g): the equations "
-                             f"assume v << sqrt(r g)), found {speed!r} m/s", field="motion.speed")
+                             f"assume v << sqrt(r g)), found {excerpt(speed)} m/s", field="motion.speed")
         height = getattr(motion, "height", 0.0)
         if not (math.isfinite(height) and abs(height) <= MAX_HEIGHT):
-            raise ModelError(f"expected |height| <= {MAX_HEIGHT:g} m, found {height!r} m", field="motion.height")
+            raise ModelError(f"expected |height| <= {MAX_HEIGHT:g} m, found {excerpt(height)} m", field="motion.height")
         course = getattr(motion, "course", 0.0)
         if not (math.isfinite(course) and abs(course) <= 4 * math.pi):
             raise ModelError(f"expected |course| <= 720 deg, found {course * units.factor('rad', 'deg')!r} deg",
@@ -444,6 +444,8 @@ def _parsed(text: str, source: str, digest: str) -> Model:
         raise ModelError(f"not valid TOML ({exc})", source=source) from None
     except RecursionError:
         raise ModelError("not a model file: arrays or tables nested too deeply", source=source) from None
+    except ValueError as exc:   # an integer of more than 4300 digits (Python's int-from-text limit)
+        raise ModelError(f"not a model file: a number too long to read ({str(exc)[:80]})", source=source) from None
     return replace(from_dict(raw, source=source), sha256=digest)
 
 

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, fields
 
 from .. import units
-from ..errors import ModelError
+from ..errors import ModelError, excerpt
 from ..plant.mechanisation import ACTS_ON_UNITS
 from .earth import EARTH_MODELS
 from .parameters import SOURCE_KINDS, Earth, Gyro, Pendulum, Platform, Tuning
@@ -72,7 +72,7 @@ class Key:
         """Raise :class:`ModelError` unless ``value`` (SI) is finite and in the key's range."""
         shown = value if found is None else found
         if not math.isfinite(value):
-            raise ModelError(f"expected a finite value, found {shown!r}", field=field)
+            raise ModelError(f"expected a finite value, found {excerpt(shown)}", field=field)
         if self.minimum is None or (self.zero_ok and value == 0):
             return
         if self.exclusive:
@@ -80,7 +80,7 @@ class Key:
         else:
             ok = self.minimum <= value <= self.maximum
         if not ok:
-            raise ModelError(f"expected {self.range_text()}, found {shown!r}", field=field)
+            raise ModelError(f"expected {self.range_text()}, found {excerpt(shown)}", field=field)
 
 
 _DEG = units.factor("deg", "rad")
@@ -186,11 +186,11 @@ def check_value(key: Key, value: float, field: str, *, found=None) -> None:
     """
     shown = value if found is None else found
     if not math.isfinite(value):
-        raise ModelError(f"expected a finite value, found {shown!r}", field=field)
+        raise ModelError(f"expected a finite value, found {excerpt(shown)}", field=field)
     if key.positive and not value > 0:
-        raise ModelError(f"expected a positive value, found {shown!r}", field=field)
+        raise ModelError(f"expected a positive value, found {excerpt(shown)}", field=field)
     if key.nonnegative and value < 0:
-        raise ModelError(f"expected a value >= 0, found {shown!r}", field=field)
+        raise ModelError(f"expected a value >= 0, found {excerpt(shown)}", field=field)
     key.check_range(value, field, found=shown)
 
 

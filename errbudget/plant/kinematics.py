@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import units
-from ..errors import InputError, ModelError
+from ..errors import InputError, ModelError, excerpt
 from ..model.earth import meridian_radius, normal_gravity, prime_vertical_radius
 from ..model.parameters import SINGLE_AXIS, Model
 
@@ -74,7 +74,7 @@ def parse_motion(table: dict, *, field_prefix: str = "motion") -> Motion:
     1.5707...
     """
     if not isinstance(table, dict):
-        raise ModelError(f"expected a table [{field_prefix}], found {table!r}", field=field_prefix)
+        raise ModelError(f"expected a table [{field_prefix}], found {excerpt(table)}", field=field_prefix)
     out = {}
     for key, raw in table.items():
         field = f"{field_prefix}.{key}"

@@ -41,11 +41,12 @@ MODEL_ARG = click.argument("model", required=False, metavar="[MODEL]")
 
 
 def parse_times(values, *, option: str = "--at") -> list[float] | None:
-    """``--at`` values → sorted unique seconds, or None if none given (:func:`errbudget.model.times.parse_time_list`)."""
-    try:
-        return parse_time_list(values, field=option)
-    except InputError as exc:
-        raise click.BadParameter(exc.message, param_hint=option) from None
+    """``--at`` values → sorted unique seconds, or None if none given (:func:`errbudget.model.times.parse_time_list`).
+
+    A bad time is an :class:`~errbudget.errors.InputError` naming the option: one line, exit 2, like a bad
+    ``--require`` or ``--fix`` (not click's usage block, which quoted the whole value).
+    """
+    return parse_time_list(values, field=option)
 
 
 def grid_options(command):
@@ -71,16 +72,12 @@ def output_times(at, every, until) -> list[float] | None:
         raise click.UsageError("--every and --until go together, e.g. --every 1min --until 24h")
     from .analysis.budget import uniform_grid
 
-    seconds = {}
-    for option, value in (("--every", every), ("--until", until)):
-        try:
-            seconds[option] = units.parse_time(value, field=option)
-        except InputError as exc:
-            raise click.BadParameter(exc.message, param_hint=option) from None
+    seconds = {option: units.parse_time(value, field=option) for option, value in (("--every", every),
+                                                                                    ("--until", until))}
     try:
         return uniform_grid(seconds["--every"], seconds["--until"]).tolist()
     except InputError as exc:
-        raise click.BadParameter(exc.message, param_hint=f"--{exc.field}" if exc.field else "--every") from None
+        raise InputError(exc.message, field=f"--{exc.field}" if exc.field else "--every") from None
 
 
 def load_model(model: str | None):

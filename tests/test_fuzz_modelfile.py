@@ -187,3 +187,62 @@ def test_mutations_are_deterministic():
     first = [(n, k, w, d) for n, k, w, d in mutants()][:20]
     again = [(n, k, w, d) for n, k, w, d in mutants()][:20]
     assert first == again
+
+
+#: Huge numbers and long texts (issue: an OverflowError traceback on 2**1024, hangs on 10^5 digits): each replaces
+#: the value of one line of a shipped model.
+HUGE = [str(2 ** 1024), str(-(2 ** 1030)), "1" * 5000, f'"{2 ** 1024} s"', f'"{2 ** 1024}"', '"10**400 m"',
+        '"2**1024 deg/h"', '"' + "1" * 100_001 + ' m"', '"0.' + "0" * 100_000 + '1 s"', '"1e-400 s"', '"0,01 deg/h"',
+        '"1 000 m"', '"1_000 arcmin"', '"001"', '"2..3 h"', '"0..1 h"', '"nan m"', '"Infinity s"', '"2 nm"',
+        '"' + "x" * 100_000 + '"', '"1 h' + " " * 100_000 + 'x"', '"h**9**9**9"', '"1 h**(9)**(9)"']
+#: (model, line start) of the lines replaced: a dimensionless number, a time, a source value, a requirement's
+#: limit and time, a fix's start, a source name.
+HUGE_LINES = [("type1-paper", "damping ="), ("type1-paper", "mistuning ="), ("type1-paper", "lag ="),
+              ("type1-paper", "value ="), ("type1-paper", "name = \"gyro"), ("type1-3axis", "limit ="),
+              ("type1-3axis", "time ="), ("type1-3axis+fix", "start ="), ("type1-3axis", "speed =")]
+#: A shipped model with a fix whose start is replaced.
+_WITH_FIX = MODELS["type1-3axis"] + '\n[[fixes]]\noutputs = ["north"]\nsd = "50 m"\ninterval = "1 h"\nstart = "1 h"\n'
+
+
+def _replaced(name: str, start: str, value: str) -> str:
+    lines = (_WITH_FIX if name == "type1-3axis+fix" else MODELS[name]).splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith(start))
+    lines[i] = f"{start.split('=')[0].strip()} = {value}"
+    return "\n".join(lines) + "\n"
+
+
+def _bounded_one_line(code: int, err: str, label: str) -> None:
+    check(code, err, label)
+    assert len(err) < 2500, f"{label}: a message of {len(err)} characters echoes its input"
+
+
+@pytest.mark.parametrize("name, start", HUGE_LINES, ids=[f"{n}:{s.split()[0]}" for n, s in HUGE_LINES])
+def test_fuzz_huge_numbers_and_long_texts(tmp_path, name, start):
+    import time
+
+    for k, value in enumerate(HUGE):
+        path = tmp_path / f"{k}.toml"
+        path.write_text(_replaced(name, start, value), encoding="utf-8")
+        started = time.perf_counter()
+        code, _, err = run_main(["validate", str(path)])
+        label = f"{name} {start} {value[:30]}"
+        _bounded_one_line(code, err, label)
+        assert time.perf_counter() - started < 2.0, label
+        if code == 2 and ("limit" in start or "time" in start):
+            gcode, _, gerr = run_main(["gate", str(path)])
+            _bounded_one_line(gcode, gerr, f"gate {label}")
+            assert gcode == 2, label
+
+
+def test_fuzz_long_keys_and_section_names(tmp_path):
+    text = MODELS["type1-paper"]
+    cases = {"long key": text.replace("damping = 0.7", "damping = 0.7\n" + "k" * 100_000 + " = 1"),
+             "long section": text + "\n[" + "s" * 100_000 + "]\nx = 1\n",
+             "long quoted key": text.replace("damping = 0.7", 'damping = 0.7\n"' + "q " * 50_000 + '" = 1'),
+             "huge integer key value": text.replace("damping = 0.7", "damping = " + "9" * 4300)}
+    for label, data in cases.items():
+        path = tmp_path / "m.toml"
+        path.write_text(data, encoding="utf-8")
+        code, _, err = run_main(["validate", str(path)])
+        _bounded_one_line(code, err, label)
+        assert code == 2, label

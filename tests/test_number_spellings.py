@@ -156,6 +156,8 @@ def test_require_refused(number, where):
 
 @pytest.mark.parametrize("text", ["nav_error <= 2 nm @ 1 h", "nav_error <= 1 NM @ 1 h", "nav_error <= 1_000 arcmin @ 1 h",
                                   "nav_error <= 1 nmi @ 1 h " + "x" * 300, "nav_error <= 1 nmi @ 1 h" + " " * 400 + "x,",
+                                  # cubic before its words were joined by one space: 9 s for 492 characters
+                                  "nav_error <= " + "1 m " * 10 + "@" + " " * 440 + ",",
                                   "nav_error <= 1 nmi @ 1 h " + " " * 100_000, "nav_error <= 1 nmi @ 0..1 h"])
 def test_require_texts_refused(text):
     started = time.perf_counter()
@@ -179,6 +181,14 @@ def test_fix_refused(number, where):
     started = time.perf_counter()
     _refused(run("filter", "type1-paper", "--at", "1 h", "--fix", f"nav_error {sd} every {interval} from {start}"),
              "--fix", started)
+
+
+@pytest.mark.parametrize("text", ["north" + " " * 490 + "x", "north 1 m every" + " every" * 80 + " x",
+                                  "north " + "x" * 100_000, "north 1 m every 1 h from " + " " * 100_000 + "1 h"])
+def test_fix_texts_refused(text):
+    """A run of spaces made the fix pattern cubic (490 spaces: seconds); now a fix is bounded and its words joined."""
+    started = time.perf_counter()
+    _refused(run("filter", "type1-paper", "--at", "1 h", "--fix", text), "--fix", started)
 
 
 def test_require_and_fix_read_as_written():

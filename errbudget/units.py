@@ -31,6 +31,15 @@ as the standard gravity and its fractions (``"20 ug"`` = 20 ``ug0``). Anywhere
 else a gram where a ``g0`` would fit is refused with a hint: a drift coefficient
 ``"0.01 deg/h/g"`` is refused and the message says to write
 ``"0.01 deg/h/g0"`` (:func:`parse`). ``docs/model-file.md`` lists every spelling.
+
+Numbers
+-------
+The number of a quantity is read by :func:`errbudget.numbers.split_quantity`
+(Python's ``float``: ``"01"`` is 1), never by pint, which deletes commas and
+evaluates the text (``"0,01"`` was 001, ``"1 000 m"`` 0 m, ``"2..3 h"`` 0.6 h);
+only the unit goes to pint. Decimal commas, digit separators, second numbers,
+powers of numbers, NaN, infinity, ``nm`` (write ``nmi``) and texts longer than
+:data:`MAX_QUANTITY_CHARS` are refused with one line.
 """
 
 from __future__ import annotations

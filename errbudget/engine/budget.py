@@ -79,7 +79,7 @@ def uniform_grid(every: float, until: float) -> np.ndarray:
     ratio = until / every
     count = math.floor(ratio * (1.0 + 4.0 * np.finfo(float).eps))     # whole steps, to rounding
     if count + 1 > MAX_GRID_POINTS:
-        raise InputError(f"expected at most {MAX_GRID_POINTS} output times, found {count} steps of {every:g} s "
+        raise InputError(f"expected at most {MAX_GRID_POINTS} output times, found {count:.4g} steps of {every:g} s "
                          f"up to {until:g} s; take a longer step", field="every")
     grid = every * np.arange(1, count + 1, dtype=float)
     if grid[-1] > until:                                    # a whole number of steps, to rounding

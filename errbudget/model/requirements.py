@@ -179,10 +179,10 @@ def _statistic(output: str, statistic, quote: str, field: str) -> str:
         if name in HORIZONTAL_ALIASES:
             return HORIZONTAL_ALIASES[name]
         raise RequirementError(f"expected a horizontal statistic {', '.join(HORIZONTAL_STATISTICS)} (CEP is CEP50, "
-                               f"R95 CEP95), found {statistic!r}{quote}", field=field)
+                               f"R95 CEP95), found {excerpt(statistic)}{quote}", field=field)
     if statistic is None or (isinstance(statistic, str) and statistic.strip().lower() == RMS):
         return RMS
-    raise RequirementError(f"a statistic such as {statistic!r} applies to 'horizontal' only (the joint north/east "
+    raise RequirementError(f"a statistic such as {excerpt(statistic)} applies to 'horizontal' only (the joint north/east "
                            f"error of a three-axis model); {output!r} takes 'OUTPUT <= VALUE @ TIME'{quote}",
                            field=field)
 

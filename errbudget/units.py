@@ -324,7 +324,19 @@ def _parse_scaled(number: float, unit_text: str, expected: tuple[str, ...]) -> t
 
 
 def _parse_text(value: str, expected: tuple[str, ...], field: str | None) -> tuple[float, str]:
-    """:func:`parse` of a string through pint (no disk cache)."""
+    """:func:`parse` of a string through pint (no disk cache).
+
+    pint's arithmetic on a unit's factors can overflow (``"1 sigma sigma … sigma"``, the Stefan–Boltzmann
+    constant to the 28th power): that is a unit errbudget cannot read, refused in one line.
+    """
+    try:
+        return _read_with_pint(value, expected, field)
+    except ArithmeticError:
+        raise UnitError(f"expected {_describe(expected)}, found {excerpt(value)} (the size of its unit overflows)",
+                        field=field) from None
+
+
+def _read_with_pint(value: str, expected: tuple[str, ...], field: str | None) -> tuple[float, str]:
     try:
         q = quantity(value)
     except UnitError as exc:

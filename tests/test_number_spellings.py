@@ -77,6 +77,15 @@ def test_refusals_say_what_to_write(text, hint):
     assert hint in str(exc.value)
 
 
+def test_a_unit_whose_size_overflows_is_refused():
+    """Found by the property test: pint's factor of the Stefan-Boltzmann constant to the 28th power overflowed."""
+    for expected in ("s", ("m", "s")):
+        with pytest.raises(UnitError, match=r"^f: expected .*\(169 characters\)"):
+            units.parse("1" + " sigma" * 28, expected, field="f")
+    with pytest.raises(UnitError, match="the size of its unit overflows"):
+        units.parse_time("1" + " sigma" * 28)
+
+
 @pytest.mark.parametrize("number, canonical", ACCEPTED + [("007.5", "7.5"), (".5", "0.5"), ("5e-324", "5e-324")])
 @pytest.mark.parametrize("unit, si", [("m", "m"), ("deg/h", "rad/s"), ("nmi", "m"), ("", "")])
 def test_accepted_spellings_are_the_canonical_number(number, canonical, unit, si):

@@ -199,7 +199,8 @@ HUGE = [str(2 ** 1024), str(-(2 ** 1030)), "1" * 5000, f'"{2 ** 1024} s"', f'"{2
 #: limit and time, a fix's start, a source name.
 HUGE_LINES = [("type1-paper", "damping ="), ("type1-paper", "mistuning ="), ("type1-paper", "lag ="),
               ("type1-paper", "value ="), ("type1-paper", "name = \"gyro"), ("type1-3axis", "limit ="),
-              ("type1-3axis", "time ="), ("type1-3axis+fix", "start ="), ("type1-3axis", "speed =")]
+              ("type1-3axis", "time ="), ("type1-3axis+fix", "start ="), ("type1-3axis", "speed ="),
+              ("type1-paper", "gyrocompass_coupling ="), ("type1-paper", "duration =")]
 #: A shipped model with a fix whose start is replaced.
 _WITH_FIX = MODELS["type1-3axis"] + '\n[[fixes]]\noutputs = ["north"]\nsd = "50 m"\ninterval = "1 h"\nstart = "1 h"\n'
 

@@ -56,7 +56,7 @@ def _parse_key(name: str, raw, field: str):
     if isinstance(raw, bool):
         raise ModelError(f"expected a quantity, found {excerpt(raw)}", field=field)
     if key.units == ("",) and isinstance(raw, (int, float)):
-        return float(raw)
+        return units.read_number(raw, field=field)   # a 2**1024-sized integer is refused, not an OverflowError
     try:
         return units.parse(raw, key.units[0], field=field)[0]
     except InputError as exc:

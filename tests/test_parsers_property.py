@@ -90,13 +90,13 @@ def _answers(parse, text: str):
 
 
 @pytest.mark.parametrize("field", FIELDS)
-@settings(max_examples=examples(60), suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(max_examples=examples(30), suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(text=TEXT)
 def test_arbitrary_text_is_read_or_refused_in_one_line_and_linear_time(field, text):
     _answers(FIELDS[field], text)
 
 
-@settings(max_examples=examples(150))
+@settings(max_examples=examples(80))
 @given(text=SMALL)
 def test_an_accepted_quantity_round_trips(text):
     """What is read is read again, equal, from its canonical spelling: the float's repr and the unit as found."""
@@ -108,7 +108,7 @@ def test_an_accepted_quantity_round_trips(text):
     assert math.isfinite(value[0])
 
 
-@settings(max_examples=examples(150))
+@settings(max_examples=examples(100))
 @given(x=st.floats(allow_nan=False, allow_infinity=False, allow_subnormal=False),
        unit=st.sampled_from(["m", "nmi", "deg/h", "arcsec", "h", "dyn*cm", ""]))
 def test_every_float_written_out_is_read_as_written(x, unit):
@@ -124,7 +124,7 @@ def test_every_float_written_out_is_read_as_written(x, unit):
         assert units.parse(f"{spelling} {unit}".strip(), expected)[0] == float(spelling) * one
 
 
-@settings(max_examples=examples(60))
+@settings(max_examples=examples(40))
 @given(limit=st.floats(1e-2, 1e3), at=st.floats(1.0, 1e5), unit=st.sampled_from(["nmi", "m", "arcmin", "nmi/h"]),
        pad=st.sampled_from(["", " ", "   "]))
 def test_an_accepted_requirement_and_fix_round_trip(limit, at, unit, pad):

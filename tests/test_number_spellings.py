@@ -13,6 +13,7 @@ import dataclasses
 import json
 import math
 import pathlib
+import re
 import time
 
 import pytest
@@ -264,3 +265,31 @@ def test_no_silent_zero():
             continue
         assert value == float(text)                     # only "001" is read: as 1
     assert math.isclose(units.parse("001", "")[0], 1.0)
+
+
+# ----------------------------------------------------------------------------- hints (issue 28)
+
+
+@pytest.mark.parametrize("line, new, message", [
+    # 1 N m limit / (m h = 0.2 kg m x 9.80665e-3 m/s^2 per mg) = 509.9 mg
+    ('value = "50 dyn*cm"', 'value = "600 mg"', r"pendulum friction.value: expected \|value\| <= 510 mg \(1e\+07 dyn\*cm\)"),
+    # 1e5 m / 1000 = 100 km, 1e8 m = 1e5 km
+    ('radius = "6.4e6 m"', 'radius = "1e300 km"', r"earth.radius: expected 100 km .. 100000 km \(100000 m .. 1e\+08 m\)"),
+    # a drift per g on a float torque: the g-sensitive drift is its own source
+    ('value = "0.01 deg/h"', 'value = "0.02 deg/h/g"',
+     r"gyro unbalance.value: .*'0.02 deg/h/g0' is a drift per standard gravity: give it as a source with acts_on = "
+     r"'gyro_g_drift'"),
+    ('value = "0.01 deg/h"', 'value = "0.02 deg/h/g0"', r"acts_on = 'gyro_g_drift'"),
+])
+def test_range_errors_in_the_unit_written_and_drift_per_g_hints(tmp_path, line, new, message):
+    assert line in TYPE1
+    result = run("validate", _model(tmp_path, TYPE1.replace(line, new), "h"))
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
+    assert re.search(message, result.stderr), result.stderr
+
+
+@pytest.mark.parametrize("text", ["nav_error <= 2 nm @ 1 h", "nav_error <= 1 NM @ 1 h", "nav_error <= 1 nm/h @ 8 h"])
+def test_nm_is_refused_with_the_hint_nmi(text):
+    result = run("gate", "type1-paper", "--require", text)
+    assert result.returncode == 2 and "write 'nmi' for nautical miles" in result.stderr
+    assert "UndefinedUnitError" not in result.stderr

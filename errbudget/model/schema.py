@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, fields
 
 from .. import units
-from ..errors import ModelError, excerpt
+from ..errors import InputError, ModelError, excerpt
 from ..plant.mechanisation import ACTS_ON_UNITS
 from .earth import EARTH_MODELS
 from .parameters import SOURCE_KINDS, Earth, Gyro, Pendulum, Platform, Tuning
@@ -60,13 +60,20 @@ class Key:
     display: tuple[str, float] | None = None
     default: str | float | None = None
 
-    def range_text(self) -> str:
-        """The valid range in words, e.g. ``"1e+05 m .. 1e+08 m"``."""
+    def range_text(self, found=None) -> str:
+        """The valid range in words, e.g. ``"1e+05 m .. 1e+08 m"``; first in the unit of ``found`` when that is a
+        quantity in another unit (``"1e300 km"``: ``"100 km .. 1e+05 km (1e+05 m .. 1e+08 m)"``)."""
         unit, scale = self.display or ((self.units[0] if self.units else ""), 1.0)
+        text = self._range_in(unit, scale)
+        written = _written_unit(found, self.units)
+        if written is not None and written[0] != unit:
+            text = f"{self._range_in(*written)} ({text})"
+        return f"0 or {text}" if self.zero_ok else text
+
+    def _range_in(self, unit: str, scale: float) -> str:
         unit = f" {unit}" if unit else ""
         lo, hi = self.minimum / scale, self.maximum / scale
-        text = f"{lo:g} < value < {hi:g}{unit}" if self.exclusive else f"{lo:g}{unit} .. {hi:g}{unit}"
-        return f"0 or {text}" if self.zero_ok else text
+        return f"{lo:g} < value < {hi:g}{unit}" if self.exclusive else f"{lo:g}{unit} .. {hi:g}{unit}"
 
     def check_range(self, value: float, field: str, found=None) -> None:
         """Raise :class:`ModelError` unless ``value`` (SI) is finite and in the key's range."""
@@ -80,7 +87,18 @@ class Key:
         else:
             ok = self.minimum <= value <= self.maximum
         if not ok:
-            raise ModelError(f"expected {self.range_text()}, found {excerpt(shown)}", field=field)
+            raise ModelError(f"expected {self.range_text(shown)}, found {excerpt(shown)}", field=field)
+
+
+def _written_unit(found, expected: tuple[str, ...]) -> tuple[str, float] | None:
+    """The unit of a quantity text as written and the SI value of one of it (None for a number or a bad text)."""
+    if not isinstance(found, str) or not expected:
+        return None
+    try:
+        unit = units.split_quantity(found)[1]
+        return (unit, units.parse(f"1 {unit}", expected)[0]) if unit else None
+    except InputError:
+        return None
 
 
 _DEG = units.factor("deg", "rad")

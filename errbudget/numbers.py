@@ -41,6 +41,8 @@ _NM_WORD = re.compile(r"(?<![A-Za-z_0-9µμ])(?:nm|NM)(?![A-Za-z_0-9µμ])")
 #: Digits grouped by commas, spaces or underscores (``1,000``, ``1 000``, ``1_000``) at the start.
 _GROUPED = re.compile(r"\s*[-+]?\d{1,3}(?P<sep>[,_ \u00a0\u202f])\d{3}(?:(?P=sep)\d{3})*(?![\d,_])")
 _DECIMAL_COMMA = re.compile(r"\s*[-+]?\d*,\d")
+#: A character that is no part of a unit expression (pint's tokenizer drops ``#…``, ``;``, ``!``, ``@``, quotes).
+_NOT_UNIT_CHAR = re.compile(r"[^\w\s*/^().+\-√°%·]")
 #: Characters a unit may start with: a letter (µ, Å …), a parenthesis, a root, a degree or percent sign.
 _UNIT_START = set("(√°%")
 
@@ -84,6 +86,8 @@ def split_quantity(text: str, *, field: str | None = None) -> tuple[float, str]:
     * a second number, or a number inside the unit other than a power of a unit
       (``"2..3 h"``, ``"1e-3=2"``, ``"1 m 2"``); a power of a number (``"10**400"``,
       ``"h**(9)**9"``) or a unit power beyond :data:`MAX_UNIT_POWER`;
+    * a character that is no part of a unit expression (``"1 h @@"``, ``"1 h #c"``, ``"1 h;"``: pint's
+      tokenizer drops them and read ``1 h``);
     * NaN and infinity in any spelling (``nan``, ``inf``, ``Infinity``, ``1e999``),
       a number that underflows to 0 (``1e-400``);
     * ``nm`` and ``NM``: pint's nanometre, but a navigator's nautical mile;
@@ -145,7 +149,7 @@ def split_quantity(text: str, *, field: str | None = None) -> tuple[float, str]:
                 "'..' is no number: a range such as '0..24 h' is not a time")
     if unit[:1].isdigit() or unit[:1] == ".":
         _refuse("expected one number and then a unit", text, field, "a second number follows the first")
-    if unit[:1] == "_":
+    if unit[:1] == "_" and unit[1:2].isdigit():
         _refuse("expected a number without digit separators", text, field,
                 f"write '{number}{unit.lstrip('_')}'")
     if unit.startswith(("**", "^")):
@@ -161,6 +165,10 @@ def split_quantity(text: str, *, field: str | None = None) -> tuple[float, str]:
 
 def _check_unit_text(unit: str, text: str, field: str | None) -> None:
     """Refuse NaN/inf words, ``nm``, numbers other than unit powers and powers of numbers in a unit text."""
+    bad = _NOT_UNIT_CHAR.search(unit)
+    if bad:
+        _refuse("expected a unit of names, powers, '*', '/' and parentheses", text, field,
+                f"{bad.group()!r} is no part of a unit")
     if _NONFINITE_WORD.search(unit):
         _refuse("expected a finite number and a unit", text, field)
     if _NM_WORD.search(unit):

@@ -71,6 +71,9 @@ def test_refused_spellings_are_one_line(number, unit):
     ("1_000 arcmin", "write '1000 arcmin'"), ("2..3 h", "'..' is no number"), ("10**400 m", "e-notation"),
     ("2 nm", "write 'nmi' for nautical miles"), ("1 NM", "write 'nmi' for nautical miles"),
     ("1 h**9**9**9", "a power of a number"), ("1 h**(9)**(9)", "a power of a number"),
+    # pint's tokenizer dropped these and read 1 h
+    ("1 h @@@@", "'@' is no part of a unit"), ("1 h #c", "'#' is no part of a unit"), ("1 h;", "';' is no part"),
+    ("1 h!", "'!' is no part"), ("1 h'", "is no part of a unit"),
 ])
 def test_refusals_say_what_to_write(text, hint):
     with pytest.raises(UnitError) as exc:

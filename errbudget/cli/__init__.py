@@ -17,7 +17,7 @@ import traceback
 import click
 
 from .. import version
-from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit, emit_document, error_line,
+from .common import (HORIZONTAL_OPTION, MODEL_ARG, PositiveNumber, check_horizontal, check_plot, emit, emit_document, error_line,
                      grid_options, horizontal_views, linear_validity_note, load_model, note, note_model, output_help,
                      output_options, output_times, parse_times, progress_bar, set_verbosity, step, suffix_sets_format,
                      verbosity_options)
@@ -281,7 +281,7 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Progress bar on stderr (default: only for long runs).")
 @click.option("--aligned", is_flag=True, default=False,
               help="Also start from the alignment covariance, as 'budget --aligned' (three-axis models).")
-@click.option("--max-work", type=click.FloatRange(min=0, min_open=True), default=None, metavar="STATE_STEPS",
+@click.option("--max-work", type=PositiveNumber(), default=None, metavar="STATE_STEPS",
               help="Refuse more work than this, runs x times x states (default 3e10, about ten minutes).")
 @click.option("--workers", type=click.IntRange(min=1), default=None, metavar="N",
               help="Worker processes of the embedded local Dask cluster; 1 runs in this process (default: all "

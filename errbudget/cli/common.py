@@ -20,8 +20,8 @@ import time
 import click
 from click.core import ParameterSource
 
-from .. import units
-from ..errors import InputError
+from .. import numbers, units
+from ..errors import InputError, excerpt
 from ..model.times import parse_time_list
 from ..render.output import check_writable, protect, write_text
 
@@ -41,11 +41,12 @@ MODEL_ARG = click.argument("model", required=False, metavar="[MODEL]")
 
 
 def parse_times(values, *, option: str = "--at") -> list[float] | None:
-    """``--at`` values → sorted unique seconds, or None if none given (:func:`errbudget.model.times.parse_time_list`)."""
-    try:
-        return parse_time_list(values, field=option)
-    except InputError as exc:
-        raise click.BadParameter(exc.message, param_hint=option) from None
+    """``--at`` values → sorted unique seconds, or None if none given (:func:`errbudget.model.times.parse_time_list`).
+
+    A bad time is an :class:`~errbudget.errors.InputError` naming the option: one line, exit 2, like a bad
+    ``--require`` or ``--fix`` (not click's usage block, which quoted the whole value).
+    """
+    return parse_time_list(values, field=option)
 
 
 def grid_options(command):
@@ -71,16 +72,12 @@ def output_times(at, every, until) -> list[float] | None:
         raise click.UsageError("--every and --until go together, e.g. --every 1min --until 24h")
     from ..model.times import uniform_grid
 
-    seconds = {}
-    for option, value in (("--every", every), ("--until", until)):
-        try:
-            seconds[option] = units.parse_time(value, field=option)
-        except InputError as exc:
-            raise click.BadParameter(exc.message, param_hint=option) from None
+    seconds = {option: units.parse_time(value, field=option) for option, value in (("--every", every),
+                                                                                    ("--until", until))}
     try:
         return uniform_grid(seconds["--every"], seconds["--until"]).tolist()
     except InputError as exc:
-        raise click.BadParameter(exc.message, param_hint=f"--{exc.field}" if exc.field else "--every") from None
+        raise InputError(exc.message, field=f"--{exc.field}" if exc.field else "--every") from None
 
 
 def load_model(model: str | None):
@@ -97,6 +94,26 @@ def load_model(model: str | None):
     m = resolve(model)
     step(f"loaded model {m.name!r} from {m.path} (sha256 {m.sha256[:12]})")
     return m
+
+
+class PositiveNumber(click.ParamType):
+    """A click type: a finite number above 0 read as written (:func:`errbudget.numbers.read_number`).
+
+    ``3e10`` and ``300000`` are read; ``nan``, ``inf``, ``1e400``, ``0``, ``-1``, ``3,000`` and ``1 000`` are
+    refused with one line naming the option (exit 2), not lifted into "no limit" (a NaN compares false with
+    every limit, so ``click.FloatRange(min=0)`` let it through).
+    """
+
+    name = "number"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
+        field = max(param.opts, key=len) if param is not None and param.opts else None
+        number = numbers.read_number(value, field=field)
+        if not number > 0:
+            raise InputError(f"expected a number more than 0, found {excerpt(value)}", field=field)
+        return number
 
 
 def note_model(m) -> None:

@@ -20,7 +20,7 @@ from dataclasses import replace
 from typing import Any
 
 from .. import units
-from ..errors import InputError, ModelError, ModelErrors
+from ..errors import InputError, ModelError, ModelErrors, excerpt
 from ..plant.mechanisation import acts_on_axes, build_plant, check_mechanisation
 from ..stochastic.sources import check_noise_stability, check_source
 from .earth import check_earth_section
@@ -61,9 +61,10 @@ def _check_keys(table: dict, allowed, where: str) -> None:
 def _value(key: Key, raw, field: str) -> float | str:
     if not key.units:
         if not isinstance(raw, str):
-            raise ModelError(f"expected a string, found {raw!r}", field=field)
+            raise ModelError(f"expected a string, found {excerpt(raw)}", field=field)
+        units.check_text(raw, field=field, what="a name")
         if key.choices and raw not in key.choices:
-            raise ModelError(f"expected one of {', '.join(repr(c) for c in key.choices)}, found {raw!r}",
+            raise ModelError(f"expected one of {', '.join(repr(c) for c in key.choices)}, found {excerpt(raw)}",
                              field=field)
         return raw
     value, _ = units.parse(raw, key.units, field=field)
@@ -109,11 +110,11 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
     kind = _value(SOURCE_KEYS["kind"], raw["kind"], f"{where}.kind")
     acts_on = raw["acts_on"]
     if not isinstance(acts_on, str):
-        raise ModelError(f"expected a string naming the channel, found {acts_on!r}", field=f"{where}.acts_on")
+        raise ModelError(f"expected a string naming the channel, found {excerpt(acts_on)}", field=f"{where}.acts_on")
     axes = acts_on_axes(model.mechanisation)
     if acts_on not in axes:
         raise ModelError(f"expected one of {', '.join(repr(a) for a in axes)} for a {model.mechanisation} system, "
-                         f"found {acts_on!r}", field=f"{where}.acts_on")
+                         f"found {excerpt(acts_on)}", field=f"{where}.acts_on")
     axis = raw.get("axis")
     if axes[acts_on]:
         if axis is None:   # a three-axis source acts on one gyro or torquer axis: which one is not a default
@@ -121,18 +122,18 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
                              f"{' | '.join(repr(a) for a in axes[acts_on])} (one source per axis)",
                              field=f"{where}.axis")
         if axis not in axes[acts_on]:
-            raise ModelError(f"expected axis {' | '.join(repr(a) for a in axes[acts_on])}, found {axis!r}",
+            raise ModelError(f"expected axis {' | '.join(repr(a) for a in axes[acts_on])}, found {excerpt(axis)}",
                              field=f"{where}.axis")
     elif axis is not None:
-        raise ModelError(f"a {model.mechanisation} source takes no axis, found {axis!r}", field=f"{where}.axis")
+        raise ModelError(f"a {model.mechanisation} source takes no axis, found {excerpt(axis)}", field=f"{where}.axis")
     if acts_on in ("velocity_step", "initial_tilt") and kind not in ("deterministic", "random_constant"):
-        raise ModelError(f"a {acts_on} is a step: expected kind 'deterministic' or 'random_constant', found {kind!r}",
+        raise ModelError(f"a {acts_on} is a step: expected kind 'deterministic' or 'random_constant', found {excerpt(kind)}",
                          field=f"{where}.kind")
     force_axis = None
     if acts_on == "gyro_g_drift":
         if kind not in ("deterministic", "random_constant"):
             raise ModelError(f"a g-sensitive drift coefficient is a constant of the gyro: expected kind "
-                             f"'deterministic' or 'random_constant', found {kind!r}", field=f"{where}.kind")
+                             f"'deterministic' or 'random_constant', found {excerpt(kind)}", field=f"{where}.kind")
         if axes[acts_on]:
             force_axis = _value(SOURCE_KEYS["force_axis"], raw.get("force_axis", "z"), f"{where}.force_axis")
     if "force_axis" in raw and force_axis is None:
@@ -375,10 +376,10 @@ def check_ranges(model: Model) -> None:
         speed = getattr(motion, "speed", 0.0)
         if not (math.isfinite(speed) and 0 <= speed <= vmax):
             raise ModelError(f"expected 0 .. {vmax:.4g} m/s ({MAX_SPEED_FRACTION:g} sqrt(r g): the equations "
-                             f"assume v << sqrt(r g)), found {speed!r} m/s", field="motion.speed")
+                             f"assume v << sqrt(r g)), found {excerpt(speed)} m/s", field="motion.speed")
         height = getattr(motion, "height", 0.0)
         if not (math.isfinite(height) and abs(height) <= MAX_HEIGHT):
-            raise ModelError(f"expected |height| <= {MAX_HEIGHT:g} m, found {height!r} m", field="motion.height")
+            raise ModelError(f"expected |height| <= {MAX_HEIGHT:g} m, found {excerpt(height)} m", field="motion.height")
         course = getattr(motion, "course", 0.0)
         if not (math.isfinite(course) and abs(course) <= 4 * math.pi):
             raise ModelError(f"expected |course| <= 720 deg, found {course * units.factor('rad', 'deg')!r} deg",
@@ -439,6 +440,8 @@ def _parsed(text: str, source: str, digest: str) -> Model:
         raise ModelError(f"not valid TOML ({exc})", source=source) from None
     except RecursionError:
         raise ModelError("not a model file: arrays or tables nested too deeply", source=source) from None
+    except ValueError as exc:   # an integer of more than 4300 digits (Python's int-from-text limit)
+        raise ModelError(f"not a model file: a number too long to read ({str(exc)[:80]})", source=source) from None
     return replace(from_dict(raw, source=source), sha256=digest)
 
 

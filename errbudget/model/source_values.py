@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 from .. import units
-from ..errors import ModelError
+from ..errors import ModelError, UnitError, excerpt
 from ..plant.mechanisation import ACTS_ON_UNITS
 from .parameters import Model
 from .schema import MAX_SPEED_FRACTION, SOURCE_LIMITS, SOURCE_REFERENCE_TIME
@@ -57,8 +57,11 @@ def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> t
     InputError
         For a wrong unit, a negative sigma or root PSD, or a magnitude out of range.
     """
-    value, matched = units.parse(raw.strip() if isinstance(raw, str) else raw, source_units(acts_on, kind),
-                                 field=field)
+    try:
+        value, matched = units.parse(raw.strip() if isinstance(raw, str) else raw, source_units(acts_on, kind),
+                                     field=field)
+    except UnitError as exc:
+        raise UnitError(exc.message + _per_g_hint(acts_on, kind, raw), field=exc.field) from None
     unit_text, scale = file_unit(raw, matched, field=field) or ("", 1.0)
     if acts_on in ("float_torque", "float_torque_inertial") and "N*m" in matched:
         value /= model.gyro.angular_momentum          # drift rate = m / H
@@ -66,8 +69,22 @@ def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> t
     if acts_on == "pendulum_torque" and "m/s**2" in matched:
         value *= model.pendulum.unbalance             # M = b m h: the torque an acceleration b puts on the pendulum
         scale *= model.pendulum.unbalance
-    check_source_value(model, acts_on, kind, value, field=field, found=raw)
+    check_source_value(model, acts_on, kind, value, field=field, found=raw,
+                       written=(unit_text, scale) if unit_text else None)
     return value, unit_text, scale
+
+
+def _per_g_hint(acts_on: str, kind: str, raw) -> str:
+    """A hint for a drift per g (``"0.02 deg/h/g"``, ``"… deg/h/g0"``) on a channel that is not ``gyro_g_drift``."""
+    if acts_on == "gyro_g_drift" or not isinstance(raw, str) or not ACTS_ON_UNITS[acts_on].startswith("rad/s"):
+        return ""
+    spelling = units.gravity_spelling(raw) or raw
+    try:
+        units.parse(spelling, source_units("gyro_g_drift", kind))
+    except UnitError:
+        return ""
+    return (f"; {spelling!r} is a drift per standard gravity: give it as a source with acts_on = 'gyro_g_drift'"
+            " (and write g0 for the standard gravity: pint's 'g' is the gram)")
 
 
 def source_limit(model: Model, acts_on: str, kind: str) -> tuple[float, str, float]:
@@ -85,13 +102,18 @@ def source_limit(model: Model, acts_on: str, kind: str) -> tuple[float, str, flo
     return limit, unit, scale
 
 
-def check_source_value(model: Model, acts_on: str, kind: str, value: float, *, field: str, found=None) -> None:
-    """Raise :class:`ModelError` unless a source magnitude (SI) is finite, >= 0 (but for deterministic) and in range."""
-    shown = value if found is None else found
+def check_source_value(model: Model, acts_on: str, kind: str, value: float, *, field: str, found=None,
+                       written: tuple[str, float] | None = None) -> None:
+    """Raise :class:`ModelError` unless a source magnitude (SI) is finite, >= 0 (but for deterministic) and in range.
+
+    ``written`` is the unit the user wrote and the SI value of one of it (:func:`source_value`): a range
+    error then states the limit in that unit first (``"600 mg"`` → the limit in mg, then in dyn*cm).
+    """
+    shown = excerpt(value if found is None else found)
     if not math.isfinite(value):
-        raise ModelError(f"expected a finite value, found {shown!r}", field=field)
+        raise ModelError(f"expected a finite value, found {shown}", field=field)
     if kind != "deterministic" and value < 0:
-        raise ModelError(f"expected a magnitude >= 0 (sigma or root PSD), found {shown!r}", field=field)
+        raise ModelError(f"expected a magnitude >= 0 (sigma or root PSD), found {shown}", field=field)
     limit, unit, scale = source_limit(model, acts_on, kind)
     if abs(value) > limit:
         if ACTS_ON_UNITS[acts_on] == "m/s":
@@ -99,4 +121,7 @@ def check_source_value(model: Model, acts_on: str, kind: str, value: float, *, f
         else:
             why = "the error model is linear" + (": a float torque m is the drift m/H"
                                                  if acts_on.startswith("float_torque") else "")
-        raise ModelError(f"expected |value| <= {limit / scale:.3g} {unit} ({why}), found {shown!r}", field=field)
+        stated = f"{limit / scale:.3g} {unit}"
+        if written is not None and written[0] != unit and written[1] > 0:
+            stated = f"{limit / written[1]:.3g} {written[0]} ({stated})"
+        raise ModelError(f"expected |value| <= {stated} ({why}), found {shown}", field=field)

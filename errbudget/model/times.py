@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import units
-from ..errors import InputError, ModelError
+from .. import numbers, units
+from ..errors import InputError, ModelError, excerpt
 from ..units import check_time
 
 #: ``<number><unit>``: the common spelling of a grid time, parsed without pint per value.
@@ -57,23 +57,36 @@ def parse_time_list(values, *, field: str = "--at") -> list[float] | None:
     out = []
     per_unit: dict[str, float] = {}
     for v in values:
-        for part in str(v).split(","):
+        parts = str(v).split(",")
+        for i, part in enumerate(parts):
             text = part.strip()
             if not text:
                 continue
+            units.check_text(text, field=field, what="a time")
             m = _PLAIN_TIME.fullmatch(text)
             if m is None:
+                if i + 1 < len(parts) and _is_plain_number(text) and parts[i + 1][:1].isdigit():
+                    raise InputError(f"expected a time with a unit, found {excerpt(text)} before a comma: times are "
+                                     f"separated by commas; for a decimal write a point ('{text}.{parts[i + 1]}', "
+                                     "not a comma)", field=field)
                 out.append(units.parse_time(text, field=field))
                 continue
             unit = m.group(2)
             if unit not in per_unit:
                 per_unit[unit] = units.parse_time(f"1 {unit}", field=field)
-            seconds = float(m.group(1)) * per_unit[unit]
+            seconds = numbers.checked_float(m.group(1), text, field) * per_unit[unit]
             units.check_time(seconds, field=field, found=text)
             out.append(seconds)
     if not out:
-        raise InputError(f"expected at least one time with a unit (e.g. '1 h'), found {values[0]!r}", field=field)
+        raise InputError(f"expected at least one time with a unit (e.g. '1 h'), found {excerpt(values[0])}",
+                         field=field)
     return sorted(set(out))
+
+
+def _is_plain_number(text: str) -> bool:
+    """Whether ``text`` is a number without a unit (``"1"`` of ``"1,5 h"`` split at its comma)."""
+    m = units.NUMBER_UNIT.match(text)
+    return m is not None and not m["unit"]
 
 
 def time_label(seconds: float) -> str:
@@ -140,7 +153,7 @@ def uniform_grid(every: float, until: float) -> np.ndarray:
     ratio = until / every
     count = math.floor(ratio * (1.0 + 4.0 * np.finfo(float).eps))     # whole steps, to rounding
     if count + 1 > MAX_GRID_POINTS:
-        raise InputError(f"expected at most {MAX_GRID_POINTS} output times, found {count} steps of {every:g} s "
+        raise InputError(f"expected at most {MAX_GRID_POINTS} output times, found {count:.4g} steps of {every:g} s "
                          f"up to {until:g} s; take a longer step", field="every")
     grid = every * np.arange(1, count + 1, dtype=float)
     if grid[-1] > until:                                    # a whole number of steps, to rounding

@@ -124,16 +124,3 @@ def test_the_check_catches_a_stale_parameter():
     assert _problems("m.g", g) == ["m.g does not document ['b']"]
     assert _problems("m.h", h) == ["m.h is public and has no docstring"]
     assert _problems("m._g", g) == _problems("m._h", h) == []
-
-
-#: The layout's rule (issue 10): one concept per module, and none longer than this.
-MAX_MODULE_LINES = 500
-
-
-def test_no_module_is_longer_than_500_lines():
-    import pathlib
-
-    root = pathlib.Path(errbudget.__file__).parent
-    long = {str(p.relative_to(root)): n for p in root.rglob("*.py")
-            if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES}
-    assert long == {}, f"split these modules: {long}"

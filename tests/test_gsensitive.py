@@ -95,7 +95,9 @@ def test_random_constant_rms_is_sigma_times_the_force():
     np.testing.assert_allclose(_rms(model, "g"), _rms(model, "plain"), rtol=1e-9, atol=1e-20)
 
 
-@pytest.mark.parametrize("speed, course", [(250.0, 90.0 * DEG), (200.0, 30.0 * DEG)])
+# along parallels: with a north component the latitude follows the track (a voyage), the specific force
+# changes with it and a g-drift is no longer one constant drift (tests/test_voyage.py)
+@pytest.mark.parametrize("speed, course", [(250.0, 90.0 * DEG), (200.0, 270.0 * DEG)])
 def test_type2_motion_uses_the_manoeuvre_acceleration(speed, course):
     f = _specific_force_g(speed, course)
     motion = {"speed": f"{speed} m/s", "course": f"{course / DEG} deg"}

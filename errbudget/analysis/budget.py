@@ -25,7 +25,9 @@ from ..stochastic.propagation import (check_stable_for_noise, check_times, propa
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
 from ..model.parameters import Model, Source
-from ..stochastic.sources import SourceSystem, augment, reachable_states
+from ..stochastic.sources import SourceSystem, augment, reachable_states, source_columns
+from errbudget.engine.voyage import propagate_responses_voyage, propagate_system_voyage
+from errbudget.plant.voyage import DEFAULT_LATITUDE_STEP, legs_of, voyage_pieces, voyage_tilt_states as voyage_tilt
 
 #: Most output times :func:`uniform_grid` makes (a 1-minute grid over 100 days is 144 000).
 MAX_GRID_POINTS = 1_000_000
@@ -377,6 +379,11 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> 
     -------
     BudgetResult
 
+    Notes
+    -----
+    A three-axis model with ``[[legs]]``, or a ``[motion]`` whose latitude changes, is a
+    voyage: :func:`voyage_budget` propagates it along the track.
+
     Examples
     --------
     >>> from errbudget.model.modelfile import load_default
@@ -385,6 +392,8 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> 
     ('nav_error',)
     """
     t = check_times(times)
+    if legs_of(model) is not None:
+        return voyage_budget(model, t, initial_condition=initial_condition)
     plant = build_plant(model)
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
     joined = set(ic.correlated) if ic else set()
@@ -396,6 +405,75 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> 
             system = initial_condition_system(plant, ic.states, ic.cov,
                                               sources=[model.source(n) for n in ic.correlated], scales=ic.scales)
             rows.append(_row(system, ic.row_name(), "initial_condition", "initial_condition", None, t))
+    return BudgetResult(model=model.name, mechanisation=model.mechanisation, times=t,
+                        outputs=plant.outputs, radius=model.earth.radius, contributions=tuple(rows),
+                        radii=position_radii(model))
+
+
+def voyage_budget(model: Model, times, *, initial_condition=None,
+                  latitude_step: float = DEFAULT_LATITUDE_STEP) -> BudgetResult:
+    """The budget of a three-axis model along its voyage (:mod:`errbudget.plant.voyage`).
+
+    Each leg's coefficients are taken along the track, piecewise constant on segments of at
+    most ``latitude_step`` rad of latitude, with the jump of each change of velocity between
+    legs (:mod:`errbudget.engine.voyage`). Rows as :func:`run_budget`; the metres of the
+    position outputs are those at the start latitude (:func:`position_radii`).
+
+    Parameters
+    ----------
+    model : Model
+        A three-axis model with ``[[legs]]`` or a north ``[motion]``.
+    times : array_like
+        Output times, s, up to the end of the voyage.
+    initial_condition : InitialCondition or tuple, optional
+        As :func:`run_budget`.
+    latitude_step : float
+        Largest latitude change of a segment, rad.
+
+    Returns
+    -------
+    BudgetResult
+    """
+    t = check_times(times)
+    pieces = voyage_pieces(model, float(t[-1]), latitude_step=latitude_step)
+    plant = pieces[0].plant
+    tilt_x0 = voyage_tilt(model, plant)
+    ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
+    joined = set(ic.correlated) if ic else set()
+    own = [s for s in model.sources if s.name not in joined]
+    rows = []
+    with single_thread(t.size):
+        free = [s for s in own if s.kind in NOISE_FREE_KINDS]
+        for src in free:
+            if src.kind == "random_constant":
+                for piece in pieces:
+                    check_stable_for_noise(augment(piece.plant, src).f, what=f"source {src.name!r}",
+                                           allowance=piece.plant.growth_allowance)
+        y = propagate_responses_voyage(pieces, [plant.channel(s.channel) for s in free], [s.value for s in free],
+                                       t, tilt_x0=tilt_x0) if free else None
+        responses = {s.name: y[:, :, k] for k, s in enumerate(free)}
+        for src in own:
+            if src.name in responses:
+                response = responses[src.name]
+                rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
+                                         rms=np.abs(response),
+                                         response=response.copy() if src.kind == "deterministic" else None,
+                                         mean_square=response[:, :, None] * response[:, None, :]))
+                continue
+            prop = propagate_system_voyage(pieces, lambda p, k, src=src: augment(p, src, keep=k),
+                                           source_columns(plant, src), t, what=f"source {src.name!r}")
+            rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
+                                     rms=prop.rms, response=None,
+                                     mean_square=prop.mean[:, :, None] * prop.mean[:, None, :] + prop.cov))
+        if ic is not None:
+            correlated = [model.source(n) for n in ic.correlated]
+            prop = propagate_system_voyage(
+                pieces, lambda p, k: initial_condition_system(p, ic.states, ic.cov, sources=correlated,
+                                                              scales=ic.scales),
+                [], t, what=f"source {ic.row_name()!r}")
+            rows.append(Contribution(name=ic.row_name(), acts_on="initial_condition", kind="initial_condition",
+                                     axis=None, rms=prop.rms,
+                                     mean_square=prop.mean[:, :, None] * prop.mean[:, None, :] + prop.cov))
     return BudgetResult(model=model.name, mechanisation=model.mechanisation, times=t,
                         outputs=plant.outputs, radius=model.earth.radius, contributions=tuple(rows),
                         radii=position_radii(model))

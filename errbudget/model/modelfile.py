@@ -23,7 +23,7 @@ from ..errors import InputError, ModelError
 from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, check_mechanisation
 from .earth import check_earth_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
-from .parameters import Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
+from .parameters import THREE_AXIS, Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
 from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
                      SOURCE_REFERENCE_TIME, Key, check_value, defaults)
 
@@ -41,6 +41,7 @@ SECTION_PARSERS: dict[str, str] = {
     "alignment": "errbudget.alignment:parse_alignment",
     "requirements": "errbudget.model.requirements:parse_requirements_section",
     "motion": "errbudget.plant.threeaxis:parse_motion",
+    "legs": "errbudget.plant.voyage:parse_legs",
     "fixes": "errbudget.model.fixes:parse_fixes_section",
 }
 
@@ -320,12 +321,14 @@ def check_model(model: Model) -> None:
         For an unstable loop or a source that cannot act on its channel.
     """
     from ..plant.mechanisation import build_plant
+    from ..plant.voyage import check_legs
     from ..stochastic.sources import check_source
 
     if not model.sources:
         raise ModelError("expected at least one source (a budget of no sources is empty)", field="sources")
     check_ranges(model)
     plant = build_plant(model)
+    check_legs(model)
     for i, req in enumerate(model.extra.get("requirements", ())):
         if not req.known_output(plant.outputs):
             raise ModelError(f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}"
@@ -361,19 +364,27 @@ def check_ranges(model: Model) -> None:
         if s.correlation_time is not None:
             check_value(SOURCE_KEYS["correlation_time"], s.correlation_time, f"sources.{s.name}.correlation_time")
     motion = model.extra.get("motion")
-    if motion is not None:
+    legs = model.extra.get("legs")
+    if motion is not None and legs:
+        raise ModelError("give either [motion] (one leg for ever) or [[legs]], not both", field="legs")
+    if legs and model.mechanisation not in THREE_AXIS:
+        raise ModelError(f"a single-axis model ({model.mechanisation}) has no voyage; [[legs]] are for "
+                         "type1-3axis and type2-3axis models", field="legs")
+    moves = [("motion", motion)] if motion is not None else []
+    moves += [(f"legs[{i}]", leg) for i, leg in enumerate(legs or ())]
+    for where, move in moves:
         vmax = MAX_SPEED_FRACTION * math.sqrt(model.earth.radius * model.earth.gravity)
-        speed = getattr(motion, "speed", 0.0)
+        speed = getattr(move, "speed", 0.0)
         if not (math.isfinite(speed) and 0 <= speed <= vmax):
             raise ModelError(f"expected 0 .. {vmax:.4g} m/s ({MAX_SPEED_FRACTION:g} sqrt(r g): the equations "
-                             f"assume v << sqrt(r g)), found {speed!r} m/s", field="motion.speed")
-        height = getattr(motion, "height", 0.0)
+                             f"assume v << sqrt(r g)), found {speed!r} m/s", field=f"{where}.speed")
+        height = getattr(move, "height", 0.0)
         if not (math.isfinite(height) and abs(height) <= MAX_HEIGHT):
-            raise ModelError(f"expected |height| <= {MAX_HEIGHT:g} m, found {height!r} m", field="motion.height")
-        course = getattr(motion, "course", 0.0)
+            raise ModelError(f"expected |height| <= {MAX_HEIGHT:g} m, found {height!r} m", field=f"{where}.height")
+        course = getattr(move, "course", 0.0)
         if not (math.isfinite(course) and abs(course) <= 4 * math.pi):
             raise ModelError(f"expected |course| <= 720 deg, found {course * units.factor('rad', 'deg')!r} deg",
-                             field="motion.course")
+                             field=f"{where}.course")
 
 
 def notes(model: Model) -> tuple[str, ...]:

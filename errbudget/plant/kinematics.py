@@ -319,26 +319,52 @@ def model_at(model: Model, t: float) -> Model:
     """
     motion = motion_of(model)
     earth = model.earth
-    v_n = motion.speed * math.cos(motion.course)
-    e2 = 2.0 * earth.ellipticity - earth.ellipticity**2
-
-    def rate(lat: float) -> float:
-        return v_n / (earth.radius * (1.0 - e2) / (1.0 - e2 * math.sin(lat) ** 2) ** 1.5 + motion.height)
-
-    lat = earth.latitude
-    if e2 == 0.0:
-        lat += rate(lat) * t
-    else:
-        h = t / 64
-        for _ in range(64):
-            k1 = rate(lat)
-            k2 = rate(lat + h * k1 / 2)
-            k3 = rate(lat + h * k2 / 2)
-            k4 = rate(lat + h * k3)
-            lat += h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
+    lat = track_latitude(earth, earth.latitude, motion.speed * math.cos(motion.course), motion.height, t)
     if abs(lat) >= math.pi / 2 - 1e-6:
         raise ModelError(f"the track reaches a pole before t = {t!r} s", field="motion")
     return replace(model, earth=replace(earth, latitude=lat))
+
+
+def track_latitude(earth, latitude: float, v_north: float, height: float, t: float) -> float:
+    """The latitude after ``t`` s on a rhumb line from ``latitude`` at north speed ``v_north``.
+
+    ``L' = v_N/(R_M(L) + h)``: exact on a sphere (``L + v_N t/(r + h)``), RK4 in 64 steps on an
+    ellipsoid (relative error ~1e-13 of the increment over a day at ship speeds).
+
+    Parameters
+    ----------
+    earth : Earth
+        Radius a and ellipticity f.
+    latitude : float
+        Start latitude, rad.
+    v_north : float
+        North speed, m/s.
+    height : float
+        Height, m.
+    t : float
+        Time, s.
+
+    Returns
+    -------
+    float
+        Latitude, rad (not checked against the poles).
+    """
+    e2 = 2.0 * earth.ellipticity - earth.ellipticity**2
+
+    def rate(lat: float) -> float:
+        return v_north / (earth.radius * (1.0 - e2) / (1.0 - e2 * math.sin(lat) ** 2) ** 1.5 + height)
+
+    lat = latitude
+    if e2 == 0.0 or v_north == 0.0:
+        return lat + rate(lat) * t
+    h = t / 64
+    for _ in range(64):
+        k1 = rate(lat)
+        k2 = rate(lat + h * k1 / 2)
+        k3 = rate(lat + h * k2 / 2)
+        k4 = rate(lat + h * k3)
+        lat += h * (k1 + 2 * k2 + 2 * k3 + k4) / 6
+    return lat
 
 
 def polar_axes(latitude: float) -> np.ndarray:

@@ -172,6 +172,37 @@ def check_sources(model: Model, geo: Geometry | None = None) -> None:
                 field=f"{where}.correlation_time")
 
 
+def tilt_states(states, omega) -> np.ndarray:
+    """The states ``x0`` of the ``initial_tilt_x/y/z`` channels: the pendulum at rest in G with ``c(0)`` = a unit tilt.
+
+    ``x0 = (c0, (c0 x omega)_xy, 0, ...)`` (``W - omega = c x omega``, eq. 5.41 with c' = 0; with a lag
+    the lag states sit at the same rate), no position error.
+
+    Parameters
+    ----------
+    states : sequence of str
+        The plant's state names.
+    omega : numpy.ndarray, shape (3,)
+        Inertial rate of G at t = 0, rad/s (:attr:`Geometry.omega`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 3)
+        One column per tilt axis x, y, z (rad, rad/s).
+    """
+    ix = {s: i for i, s in enumerate(states)}
+    out = np.zeros((len(ix), 3))
+    for k in range(3):
+        unit = np.zeros(3)
+        unit[k] = 1.0
+        out[[ix["c_x"], ix["c_y"], ix["c_z"]], k] = unit
+        rate = np.cross(unit, omega)                          # W - omega = c x omega (5.41, c' = 0)
+        out[ix["s_x"], k], out[ix["s_y"], k] = rate[0], rate[1]
+        if "lag_x" in ix:                                     # the lag filters at rest on the same rate
+            out[ix["lag_x"], k], out[ix["lag_y"], k] = rate[0], rate[1]
+    return out
+
+
 def build_plant(model: Model) -> LinearPlant:
     """The linear three-axis error model of ``model``.
 
@@ -380,18 +411,11 @@ def build_plant(model: Model) -> LinearPlant:
     # initial misalignment as a step input: the pendulum starts at rest in G with c(0) = c0 and
     # no position error, x0 = (c0, (c0 x omega)_xy, 0, ...); with x = x~ + x0 u (u = 1 from t = 0,
     # x~(0) = 0):  x~' = A x~ + (A x0) u,  y = C x~ + (C x0) u  reproduces e^{At} x0 exactly.
+    x0s = tilt_states(states, geo.omega)
     for k, axis in enumerate("xyz"):
-        x0 = np.zeros(n)
-        unit = np.zeros(3)
-        unit[k] = 1.0
-        x0[c_idx] = unit
-        rate = np.cross(unit, geo.omega)                      # W - omega = c x omega (5.41, c' = 0)
-        x0[ix["s_x"]], x0[ix["s_y"]] = rate[0], rate[1]
-        if lag > 0:                                           # the lag filters at rest on the same rate
-            x0[ix["lag_x"]], x0[ix["lag_y"]] = rate[0], rate[1]
         col = iu[f"initial_tilt_{axis}"]
-        b[:, col] = a @ x0
-        dmat[:, col] = cmat @ x0
+        b[:, col] = a @ x0s[:, k]
+        dmat[:, col] = cmat @ x0s[:, k]
     # frozen along the track, tan L is a constant while the latitude moves: the east state's -L' tan L term
     # and the 24-hour pair's L' tan L / 2 growth are artefacts of that (docs/three-axis.md), not instabilities
     return LinearPlant(a=a, b=b, c=cmat, d=dmat, inputs=tuple(inputs), outputs=OUTPUTS,

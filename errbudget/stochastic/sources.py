@@ -161,8 +161,12 @@ def check_source(plant: LinearPlant, source: Source) -> None:
         raise ModelError(f"source {source.name!r}: unknown kind {kind!r}", field="sources.kind")
 
 
-def augment(plant: LinearPlant, source: Source) -> SourceSystem:
+def augment(plant: LinearPlant, source: Source, *, keep=None) -> SourceSystem:
     """The plant driven by ``source`` (see the module table for each kind).
+
+    ``keep`` (indices of plant states, increasing): the states to keep instead of those
+    reachable from the source's channel, so that systems of several plants (the segments
+    of a voyage) share one state layout.
 
     Raises
     ------
@@ -171,9 +175,10 @@ def augment(plant: LinearPlant, source: Source) -> SourceSystem:
     """
     check_source(plant, source)
     if source.acts_on == "float_torque_inertial" and source.axis == "xy":
-        return _equatorial_pair(plant, source)
+        return _equatorial_pair(plant, source, keep=keep)
     j = plant.channel(source.channel)
-    keep = reachable_states(plant.a, plant.b[:, j])
+    if keep is None:
+        keep = reachable_states(plant.a, plant.b[:, j])
     a = plant.a[np.ix_(keep, keep)]
     b = plant.b[keep, j]
     c = plant.c[:, keep]
@@ -222,15 +227,23 @@ def equatorial_rate(plant: LinearPlant) -> float:
     return float(plant.a[r1, r2])
 
 
-def _equatorial_pair(plant: LinearPlant, source: Source) -> SourceSystem:
+def source_columns(plant: LinearPlant, source: Source) -> list[int]:
+    """The plant input columns ``source`` drives (two for both equatorial gyros, else its channel)."""
+    if source.acts_on == "float_torque_inertial" and source.axis == "xy":
+        return [plant.channel("float_torque_x"), plant.channel("float_torque_y")]
+    return [plant.channel(source.channel)]
+
+
+def _equatorial_pair(plant: LinearPlant, source: Source, *, keep=None) -> SourceSystem:
     """Both equatorial gyros of type 1 with the same independent drift: the shaping filter in Π (module table)."""
     kind, value = source.kind, source.value
     w_rate = equatorial_rate(plant)
     cols = [plant.channel("float_torque_x"), plant.channel("float_torque_y")]
-    reached = np.zeros(plant.a.shape[0], dtype=bool)
-    for j in cols:
-        reached[reachable_states(plant.a, plant.b[:, j])] = True
-    keep = np.flatnonzero(reached)
+    if keep is None:
+        reached = np.zeros(plant.a.shape[0], dtype=bool)
+        for j in cols:
+            reached[reachable_states(plant.a, plant.b[:, j])] = True
+        keep = np.flatnonzero(reached)
     a = plant.a[np.ix_(keep, keep)]
     b = plant.b[np.ix_(keep, cols)]
     c = plant.c[:, keep]

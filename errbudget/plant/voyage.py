@@ -1,0 +1,392 @@
+"""Voyages: a three-axis model's track as legs, cut into segments of frozen coefficients.
+
+A model file's ``[[legs]]`` (duration, speed, course, optional height) is a
+sequence of rhumb lines from ``[earth] latitude``; a ``[motion]`` with a north
+component is one leg without end. Along a leg the speed and course are
+constant and the latitude changes, ``L' = v_N/(R_M(L) + h)``
+(:func:`errbudget.plant.kinematics.track_latitude`). The error model is then
+time-varying; it is taken piecewise constant in time: each leg is cut into
+segments over which the latitude changes by at most ``latitude_step`` rad,
+and each segment's plant is :func:`errbudget.plant.mechanisation.build_plant`
+of the model frozen at the segment's *midpoint* latitude (a second-order
+rule: halving the step divides the error by about four).
+
+Between two segments the state keeps its meaning (c, s, lat, east are
+continuous) except at a change of velocity between legs: the acceleration of
+the turn acts through the attitude error. An impulsive ΔV (north, east) makes
+the velocity error jump by ΔV × φ = c × ΔV (φ = −c, the indicated frame's
+attitude error), i.e. ``δv_N += −c_z ΔV_E``, ``δv_E += c_z ΔV_N``; in the
+model's rate states (``s_x ≈ δv_E/r_x``, ``s_y ≈ −δv_N/r_y``, through the
+pendulum's apparent inertia) that is :func:`manoeuvre_jump`,
+``s_k += m h ΔV_k c_z / (J_P + K_k (1 − δ))``, the integral of the
+plant's own ``(a_k/r_k) c_z`` term of eq. 5.42 over the manoeuvre. It is a
+linear map ``x⁺ = (I + J) x`` of the state at the leg boundary, so a mean goes
+as ``(I + J) x`` and a covariance as ``(I + J) P (I + J)ᵀ``
+(:mod:`errbudget.engine.voyage` applies it to the response columns and the
+square-root factor).
+
+The initial misalignment channels (``initial_tilt_*``) are steps realised as
+``x = x~ + x0 u`` (:func:`errbudget.plant.threeaxis.tilt_states`); ``x0`` is the
+state at t = 0, so every segment's plant realises the channel with the first
+segment's ``x0`` (``B = A_k x0``, ``D = C x0``: :func:`segment_plant`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from errbudget import units
+from errbudget.errors import InputError, ModelError
+from errbudget.model.parameters import THREE_AXIS, Model
+from errbudget.plant.kinematics import Motion, geometry, motion_of, track_latitude
+from errbudget.plant.lti import LinearPlant
+from errbudget.plant.mechanisation import build_plant
+from errbudget.plant.threeaxis import tilt_states
+
+#: Keys of a ``[[legs]]`` entry: key -> (SI unit, meaning).
+LEG_KEYS = {
+    "duration": ("s", "how long the leg lasts (required but on the last leg, which then has no end)"),
+    "speed": ("m/s", "ground speed v, constant on the leg (default 0: at rest)"),
+    "course": ("rad", "course from north towards east, constant on the leg (a rhumb line)"),
+    "height": ("m", "height above the reference radius or the ellipsoid, constant on the leg"),
+}
+
+#: Largest latitude change of one segment of frozen coefficients, rad (1e-4 rad = 0.34', 640 m of
+#: northing): the midpoint rule's error falls as the step squared; over a day's three-leg voyage the peak
+#: then agrees with the continuous reference to ~4e-7 and changes by ~3e-7 when the step is halved
+#: (tests/test_voyage.py).
+DEFAULT_LATITUDE_STEP = 1e-4
+
+#: Most segments a voyage is cut into (a bound on the work: 1e5 segments is ~10 min of budget).
+MAX_SEGMENTS = 20_000
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg of a voyage: constant speed, course and height for ``duration`` s.
+
+    Attributes
+    ----------
+    duration : float or None
+        s (> 0); None for a last leg without end.
+    speed : float
+        Ground speed, m/s (>= 0).
+    course : float
+        rad from north towards east.
+    height : float
+        m.
+    """
+
+    duration: float | None
+    speed: float = 0.0
+    course: float = 0.0
+    height: float = 0.0
+
+    @property
+    def motion(self) -> Motion:
+        """The leg's speed, course and height as a :class:`~errbudget.plant.kinematics.Motion`."""
+        return Motion(speed=self.speed, course=self.course, height=self.height)
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """(v_N, v_E), m/s."""
+        return self.speed * np.array([math.cos(self.course), math.sin(self.course)])
+
+
+def parse_legs(raw, *, field_prefix: str = "legs") -> tuple[Leg, ...]:
+    """Read a model file's ``[[legs]]`` array.
+
+    Parameters
+    ----------
+    raw : list of dict
+        E.g. ``[{"duration": "6 h", "speed": "15 kn", "course": "45 deg"}, ...]``.
+    field_prefix : str
+        Prefix of the field names in error messages.
+
+    Returns
+    -------
+    tuple of Leg
+
+    Raises
+    ------
+    ModelError
+        Naming ``legs[i].key``: not an array of tables, an unknown key, a wrong unit, a
+        negative speed, a duration <= 0 or missing (but on the last leg).
+
+    Examples
+    --------
+    >>> legs = parse_legs([{"duration": "2 h", "speed": "10 m/s"}, {"course": "90 deg"}])
+    >>> legs[0].duration, legs[1].duration
+    (7200.0, None)
+    """
+    if not isinstance(raw, list) or not raw:
+        raise ModelError(f"expected a non-empty array of tables [[{field_prefix}]], found {raw!r}",
+                         field=field_prefix)
+    out = []
+    for i, entry in enumerate(raw):
+        where = f"{field_prefix}[{i}]"
+        if not isinstance(entry, dict):
+            raise ModelError(f"expected a table [[{field_prefix}]], found {entry!r}", field=where)
+        values = {}
+        for key, text in entry.items():
+            field = f"{where}.{key}"
+            if key not in LEG_KEYS:
+                raise ModelError(f"unknown key; expected one of {', '.join(LEG_KEYS)}", field=field)
+            try:
+                values[key] = units.parse(text, LEG_KEYS[key][0], field=field)[0]
+            except InputError as exc:
+                raise ModelError(exc.message, field=field) from None
+        last = i == len(raw) - 1
+        if "duration" not in values and not last:
+            raise ModelError("missing key 'duration'; expected a duration such as \"6 h\" on every leg but the last",
+                             field=f"{where}.duration")
+        duration = values.pop("duration", None)
+        if duration is not None and not (math.isfinite(duration) and duration > 0):
+            raise ModelError(f"expected a duration > 0 s, found {entry['duration']!r}", field=f"{where}.duration")
+        if not values.get("speed", 0.0) >= 0:
+            raise ModelError(f"expected a speed >= 0, found {entry['speed']!r}", field=f"{where}.speed")
+        out.append(Leg(duration=duration, **values))
+    return tuple(out)
+
+
+def legs_of(model: Model) -> tuple[Leg, ...] | None:
+    """The voyage of ``model``: its ``[[legs]]``; a ``[motion]`` whose latitude changes as one leg; else None.
+
+    None means the coefficients are constant (at rest, or along a parallel): the plant of
+    :func:`errbudget.plant.mechanisation.build_plant` is exact for all time.
+    """
+    if model.mechanisation not in THREE_AXIS:
+        return None
+    legs = model.extra.get("legs")
+    if legs:
+        return tuple(legs)
+    motion = motion_of(model)
+    if motion.speed * math.cos(motion.course) != 0.0:
+        return (Leg(duration=None, speed=motion.speed, course=motion.course, height=motion.height),)
+    return None
+
+
+def leg_ends(model: Model) -> tuple[float, ...]:
+    """The times at which the legs of ``model`` end, s (the last leg's if it has a duration); () without legs."""
+    legs = model.extra.get("legs") or ()
+    ends, t = [], 0.0
+    for leg in legs:
+        if leg.duration is None:
+            break
+        t += leg.duration
+        ends.append(t)
+    return tuple(ends)
+
+
+def check_legs(model: Model) -> None:
+    """Refuse a voyage whose track reaches a pole, or a leg whose plant cannot be built (named ``legs[i]``).
+
+    Each leg's plant is built at the leg's start latitude (what a model file's check can afford; the budget
+    builds one per segment).
+
+    Raises
+    ------
+    ModelError
+    """
+    legs = model.extra.get("legs")
+    if not legs:
+        return
+    base = {k: v for k, v in model.extra.items() if k != "legs"}
+    lat = model.earth.latitude
+    for i, leg in enumerate(legs):
+        at = replace(model, earth=replace(model.earth, latitude=lat), extra=base | {"motion": leg.motion})
+        try:
+            build_plant(at)
+        except ModelError as exc:
+            raise ModelError(f"leg {i} (from latitude {lat * units.factor('rad', 'deg'):.4f} deg): {exc.message}",
+                             field=f"legs[{i}]") from None
+        if leg.duration is None:
+            break
+        lat = track_latitude(model.earth, lat, float(leg.velocity[0]), leg.height, leg.duration)
+        if abs(lat) >= math.pi / 2 - 1e-6:
+            raise ModelError(f"the track reaches a pole on leg {i}; expected |latitude| < 90 deg along the voyage",
+                             field=f"legs[{i}].duration")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A piece of the voyage with frozen coefficients.
+
+    Attributes
+    ----------
+    start, end : float
+        s from the start of the voyage.
+    leg : int
+        Index of the leg it belongs to.
+    model : Model
+        The model frozen at the segment's midpoint latitude, ``[motion]`` = the leg's.
+    latitude_start, latitude_end : float
+        The track's latitude at ``start`` and ``end``, rad.
+    """
+
+    start: float
+    end: float
+    leg: int
+    model: Model
+    latitude_start: float
+    latitude_end: float
+
+
+def segments(model: Model, until: float, *, latitude_step: float = DEFAULT_LATITUDE_STEP) -> tuple[Segment, ...]:
+    """Cut the voyage of ``model`` up to ``until`` s into segments of at most ``latitude_step`` rad.
+
+    A leg without a north component is one segment (its coefficients are constant).
+
+    Raises
+    ------
+    InputError
+        If ``until`` is beyond the end of the last leg (``field="legs"``).
+    ModelError
+        If the track reaches a pole, or it would take more than :data:`MAX_SEGMENTS`.
+    """
+    legs = legs_of(model)
+    if legs is None:
+        raise ValueError(f"segments: model {model.name!r} has no voyage (no [[legs]], no north motion)")
+    if not latitude_step > 0:
+        raise InputError(f"expected a latitude step > 0 rad, found {latitude_step!r}", field="latitude_step")
+    earth = model.earth
+    field = "legs" if model.extra.get("legs") else "motion"
+    out: list[Segment] = []
+    t, lat = 0.0, earth.latitude
+    for i, leg in enumerate(legs):
+        if t >= until:
+            break
+        length = min(leg.duration, until - t) if leg.duration is not None else until - t
+        v_n = float(leg.velocity[0])
+        lat_end = track_latitude(earth, lat, v_n, leg.height, length)
+        pieces = max(1, math.ceil(abs(lat_end - lat) / latitude_step)) if v_n else 1
+        if len(out) + pieces > MAX_SEGMENTS:
+            raise ModelError(f"the voyage needs more than {MAX_SEGMENTS} segments of {latitude_step:g} rad "
+                             "latitude; take a shorter horizon or fewer north miles", field=field)
+        for k in range(pieces):
+            a = t + length * k / pieces
+            b = t + length * (k + 1) / pieces if k + 1 < pieces else t + length
+            la = track_latitude(earth, lat, v_n, leg.height, a - t)
+            lb = track_latitude(earth, lat, v_n, leg.height, b - t)
+            mid = track_latitude(earth, lat, v_n, leg.height, 0.5 * (a + b) - t)
+            if max(abs(la), abs(lb)) >= math.pi / 2 - 1e-6:
+                raise ModelError(f"the track reaches a pole on leg {i} before t = {b:g} s",
+                                 field=f"{field}[{i}]" if field == "legs" else field)
+            frozen = replace(model, earth=replace(earth, latitude=mid),
+                             extra={k2: v for k2, v in model.extra.items() if k2 != "legs"} | {"motion": leg.motion})
+            out.append(Segment(start=a, end=b, leg=i, model=frozen, latitude_start=la, latitude_end=lb))
+        t += length
+        lat = lat_end
+    if until > t * (1.0 + 4.0 * np.finfo(float).eps):
+        raise InputError(f"expected times up to the end of the voyage ({t:g} s = {t / 3600.0:g} h, the sum of the "
+                         f"legs' durations), found {until:g} s; give the last leg no duration to let it run on",
+                         field="legs")
+    return tuple(out)
+
+
+def segment_plant(segment: Segment, tilt_x0: np.ndarray | None = None) -> LinearPlant:
+    """The plant of one segment, its ``initial_tilt_*`` channels realised with the voyage's ``x0`` at t = 0.
+
+    Parameters
+    ----------
+    segment : Segment
+    tilt_x0 : numpy.ndarray, shape (n0, 3), optional
+        :func:`~errbudget.plant.threeaxis.tilt_states` at the start of the voyage (``n0`` the base
+        plant's states; states added after them are zero). Default: the segment's own (exact for the first).
+    """
+    plant = build_plant(segment.model)
+    if tilt_x0 is None:
+        return plant
+    n = plant.a.shape[0]
+    x0 = np.zeros((n, 3))
+    x0[:tilt_x0.shape[0]] = tilt_x0
+    b, d = plant.b.copy(), plant.d.copy()
+    for k, axis in enumerate("xyz"):
+        col = plant.channel(f"initial_tilt_{axis}")
+        b[:, col] = plant.a @ x0[:, k]              # x = x~ + x0 u:  x~' = A_k x~ + (A_k x0) u
+        d[:, col] = plant.c @ x0[:, k]
+    return replace(plant, b=b, d=d)
+
+
+def voyage_tilt_states(model: Model, plant: LinearPlant) -> np.ndarray:
+    """:func:`~errbudget.plant.threeaxis.tilt_states` of ``plant`` at the voyage's start (``model`` at t = 0)."""
+    legs = legs_of(model)
+    first = replace(model, extra={k: v for k, v in model.extra.items() if k != "legs"} | {"motion": legs[0].motion})
+    return tilt_states(plant.states, geometry(first).omega)
+
+
+def manoeuvre_jump(model: Model, plant: LinearPlant, velocity_change) -> np.ndarray:
+    """The increment ``J`` of the state at an impulsive change of velocity: ``x⁺ = (I + J) x``.
+
+    The turn's acceleration acts through the azimuth error (ΔV × φ, the module docstring): with the
+    pendulum's apparent inertia ``J_k = J_P + K_k (1 − δ)``, ``K_k = m h r_k − J_P``,
+
+        s_x += m h ΔV_N c_z / J_x,    s_y += m h ΔV_E c_z / J_y
+
+    (and, with a lag T > 0, the lag states by the same: the fast loop settles on the new rate
+    within ~γT, γ = J_P/(m r h)).
+
+    Parameters
+    ----------
+    model : Model
+        Frozen at the boundary (its latitude gives the radii r_x = R_N + h, r_y = R_M + h).
+    plant : LinearPlant
+        Its state names are used.
+    velocity_change : array_like, shape (2,)
+        (ΔV_N, ΔV_E), m/s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, n)
+    """
+    geo = geometry(model)
+    dv_n, dv_e = (float(v) for v in velocity_change)
+    mh, jp, delta = model.pendulum.unbalance, model.pendulum.moment_of_inertia, model.tuning.mistuning
+    ix = {s: i for i, s in enumerate(plant.states)}
+    n = len(ix)
+    jump = np.zeros((n, n))
+    for k, r, dv in (("x", geo.r_east, dv_n), ("y", geo.r_north, dv_e)):
+        inertia = jp + (mh * r - jp) * (1.0 - delta)
+        jump[ix[f"s_{k}"], ix["c_z"]] = mh * dv / inertia       # delta v = c x Delta V, through the X_k term
+        if f"lag_{k}" in ix:
+            jump[ix[f"lag_{k}"], ix["c_z"]] = mh * dv / inertia
+    return jump
+
+
+@dataclass(frozen=True)
+class VoyagePiece:
+    """One segment with its plant and the jump applied at its end.
+
+    Attributes
+    ----------
+    segment : Segment
+    plant : LinearPlant
+    jump : numpy.ndarray or None, shape (n, n)
+        ``J`` of :func:`manoeuvre_jump` at the segment's end (None: no change of velocity there).
+    """
+
+    segment: Segment
+    plant: LinearPlant
+    jump: np.ndarray | None
+
+
+def voyage_pieces(model: Model, until: float, *, latitude_step: float = DEFAULT_LATITUDE_STEP
+                  ) -> tuple[VoyagePiece, ...]:
+    """Every segment of the voyage up to ``until`` s with its plant and end jump (see :func:`segments`)."""
+    segs = segments(model, until, latitude_step=latitude_step)
+    legs = legs_of(model)
+    x0 = voyage_tilt_states(model, build_plant(segs[0].model))
+    out = []
+    for k, seg in enumerate(segs):
+        plant = segment_plant(seg, x0)
+        jump = None
+        if k + 1 < len(segs) and segs[k + 1].leg != seg.leg:
+            dv = legs[segs[k + 1].leg].velocity - legs[seg.leg].velocity
+            if np.any(dv):
+                at = replace(seg.model, earth=replace(seg.model.earth, latitude=seg.latitude_end))
+                jump = manoeuvre_jump(at, plant, dv)
+        out.append(VoyagePiece(segment=seg, plant=plant, jump=jump))
+    return tuple(out)

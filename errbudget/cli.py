@@ -16,9 +16,9 @@ import traceback
 
 import click
 
-from .cli_ci import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, load_model, note,
-                     output_help, output_options, output_times, parse_times, progress_bar, set_verbosity, step,
-                     suffix_sets_format)
+from .cli_ci import (MODEL_ARG, check_plot, emit, emit_document, error_line, grid_options, leg_end_times, load_model,
+                     note, output_help, output_options, output_times, parse_times, progress_bar, set_verbosity,
+                     split_legs, step, suffix_sets_format)
 from .errors import ErrbudgetError
 from .render.output import protect, reset_protected, restore_protected
 
@@ -115,8 +115,8 @@ def cli(quiet, verbose):
 @cli.command()
 @MODEL_ARG
 @click.option("--at", "at", multiple=True, metavar="TIME",
-              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default 10 min, 30 min, 1 h, 2 h, 4 h.")
+              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate; 'legs': the ends of "
+                   "the model's [[legs]]. Default 10 min, 30 min, 1 h, 2 h, 4 h.")
 @output_options()
 @click.option("--aligned", is_flag=True, default=False,
               help="Start from the alignment covariance (needs an [alignment] section); "
@@ -132,12 +132,16 @@ def budget(model, at, fmt, output, aligned, every, until):
       errbudget budget models/type1-paper.toml --at 1h --at 4h --format csv -o budget.csv
       errbudget budget --every 1min --until 24h --format csv -o day.csv
       errbudget budget --format xlsx -o budget.xlsx
+      errbudget budget voyage.toml --at legs      (at the end of each of its [[legs]])
     """
     from .analysis.budget import DEFAULT_TIMES, run_budget
     from .render.budget import budget_columns, budget_json, render_budget
 
-    times = output_times(at, every, until) or list(DEFAULT_TIMES)
+    at, at_legs = split_legs(at)
     m = source_model = load_model(model)
+    times = output_times(at, every, until) or ([] if at_legs else list(DEFAULT_TIMES))
+    if at_legs:
+        times = sorted(set(times) | set(leg_end_times(m)))
     initial = None
     if aligned:
         from .alignment import budget_initial_condition

@@ -48,6 +48,30 @@ def parse_times(values, *, option: str = "--at") -> list[float] | None:
         raise click.BadParameter(exc.message, param_hint=option) from None
 
 
+def split_legs(at) -> tuple[list[str], bool]:
+    """``--at`` values without the word ``legs`` (the leg ends of a voyage), and whether it was given."""
+    rest, legs = [], False
+    for value in at:
+        items = [item.strip() for item in str(value).split(",")]
+        legs = legs or any(item.lower() == "legs" for item in items)
+        kept = [item for item in items if item.lower() != "legs"]
+        if kept:
+            rest.append(",".join(kept))
+    return rest, legs
+
+
+def leg_end_times(model) -> list[float]:
+    """The leg ends of ``model`` for ``--at legs``, s (a usage error when it has no ``[[legs]]`` with durations)."""
+    from .plant.voyage import leg_ends
+
+    ends = leg_ends(model)
+    if not ends:
+        raise click.BadParameter(f"'legs' asks for the ends of the model's [[legs]]; expected a model with "
+                                 f"[[legs]] and durations, found {'none' if not model.extra.get('legs') else 'no duration'}",
+                                 param_hint="--at")
+    return list(ends)
+
+
 def grid_options(command):
     """``--every STEP --until END``: a uniform output grid instead of many ``--at`` values."""
     command = click.option("--until", "until", default=None, metavar="TIME",

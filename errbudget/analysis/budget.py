@@ -27,7 +27,7 @@ from ..plant.mechanisation import build_plant
 from ..model.parameters import Model, Source
 from ..stochastic.sources import SourceSystem, augment, reachable_states, source_columns
 from errbudget.engine.voyage import propagate_responses_voyage, propagate_system_voyage
-from errbudget.plant.voyage import DEFAULT_LATITUDE_STEP, legs_of, voyage_pieces, voyage_tilt_states as voyage_tilt
+from errbudget.plant.voyage import DEFAULT_LATITUDE_STEP, legs_of, refuse_legs, voyage_pieces, voyage_tilt_states as voyage_tilt
 
 #: Most output times :func:`uniform_grid` makes (a 1-minute grid over 100 days is 144 000).
 MAX_GRID_POINTS = 1_000_000
@@ -359,7 +359,7 @@ class InitialCondition:
         return self.name if not n else f"{self.name} (joint with {n} correlated bias{'es' if n > 1 else ''})"
 
 
-def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> BudgetResult:
+def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None, frozen: bool = False) -> BudgetResult:
     """Compute the error budget of ``model``.
 
     Parameters
@@ -374,6 +374,9 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> 
         jointly with it in that row instead of in rows of their own, so that the
         total counts their correlation (an aligned system's tilt error cancels
         the pendulum torque bias it was aligned against).
+    frozen : bool
+        Take the plant of the start point for all time (what the filter and the Monte Carlo
+        simulate) instead of following a ``[motion]``'s track; refused with ``[[legs]]``.
 
     Returns
     -------
@@ -392,7 +395,9 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None) -> 
     ('nav_error',)
     """
     t = check_times(times)
-    if legs_of(model) is not None:
+    if frozen:
+        refuse_legs(model, "a frozen budget")
+    elif legs_of(model) is not None:
         return voyage_budget(model, t, initial_condition=initial_condition)
     plant = build_plant(model)
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None

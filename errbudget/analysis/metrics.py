@@ -42,6 +42,7 @@ import numpy as np
 
 from .. import units
 from ..errors import InputError
+from errbudget.plant.voyage import legs_of
 
 #: Default grid step of peak searches, s.
 DEFAULT_STEP = 5.0
@@ -227,6 +228,16 @@ def _output_index(model, output: str) -> int:
     return names.index(output)
 
 
+#: Grid step of a window's maximum on a voyage, s: its plant changes along the track, so there is no one
+#: time-invariant system to refine on between grid points; the maximum is that of this grid.
+VOYAGE_PEAK_STEP = 1.0
+
+
+def search_step(model, step: float) -> float:
+    """The peak-search grid step for ``model``: ``step``, or :data:`VOYAGE_PEAK_STEP` on a voyage (finer)."""
+    return min(step, VOYAGE_PEAK_STEP) if legs_of(model) is not None else step
+
+
 def peak_grid(start: float, stop: float, step: float = DEFAULT_STEP) -> np.ndarray:
     """The search grid: ``start``, geometric points inside the first step, then every ``step`` s to ``stop``."""
     if not step > 0:
@@ -318,7 +329,8 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
     from .budget import run_budget
 
     o = _output_index(model, output)
-    grid = peak_grid(start, stop, step)
+    voyage = legs_of(model) is not None
+    grid = peak_grid(start, stop, search_step(model, step))
     horizontal = None
     if output == "horizontal":
         from ..plant.mechanisation import outputs
@@ -330,6 +342,9 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
         horizontal = (statistic, [names.index("north"), names.index("east")], np.asarray(position_radii(model)))
     else:
         values = run_budget(model, grid).total_rms[:, o]
+    if voyage:          # no one plant to refine on between grid points: the maximum of the 1-s grid
+        i = int(np.argmax(values))
+        return MetricValue(float(values[i]), float(grid[i]))
     from ..plant.mechanisation import build_plant
     from ..stochastic.sources import augment
 

@@ -53,6 +53,7 @@ from .montecarlo_sampling import (BLOCK_RUNS, DEFAULT_BATCH_RUNS, ProgressCallba
 from ..stochastic.propagation import check_times
 from ..errors import InputError
 from ..plant.mechanisation import build_plant
+from errbudget.plant.voyage import refuse_legs
 from ..model.parameters import Model
 from ..stochastic.sources import augment
 
@@ -229,7 +230,10 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
     if not 0.0 < float(confidence) < 1.0:
         raise InputError(f"expected a confidence in (0, 1), found {confidence!r}", field="confidence")
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
-    budget = run_budget(model, t) if ic is None else run_budget(model, t, initial_condition=ic)
+    refuse_legs(model, "montecarlo")
+    # the simulation runs the start point's plant: so does its prediction (a [motion] frozen, as before)
+    budget = run_budget(model, t, frozen=True) if ic is None else run_budget(model, t, initial_condition=ic,
+                                                                             frozen=True)
     plant = build_plant(model)
     # sources correlated with the initial state are simulated jointly with it, as run_budget propagates them
     joined = set(ic.correlated) if ic is not None else set()

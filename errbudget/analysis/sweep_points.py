@@ -34,7 +34,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .metrics import Metric, MetricValue, _output_index, peak_grid, refine_peak, states_at
+from .metrics import Metric, MetricValue, _output_index, peak_grid, refine_peak, search_step, states_at
+from errbudget.plant.voyage import legs_of
 from ..model.keys import with_values
 from ..model.parameters import Model
 
@@ -182,7 +183,9 @@ class PlantResponse:
                                              for s in model.sources)
         self.metrics = tuple(metrics)
         self._outputs = [_output_index(model, m.output) for m in self.metrics]
-        grids = [peak_grid(m.start, m.stop, step) if m.kind == "peak" else np.array([m.start]) for m in self.metrics]
+        self._voyage = legs_of(model) is not None
+        grids = [peak_grid(m.start, m.stop, search_step(model, step)) if m.kind == "peak" else np.array([m.start])
+                 for m in self.metrics]
         times = np.unique(np.concatenate(grids))
         budget = run_budget(self.unit_model, times)
         self._rows = []   # per metric: (G, S) unit contributions on its grid
@@ -204,7 +207,7 @@ class PlantResponse:
 
     def _peak(self, k, grid, values, weights) -> MetricValue:
         """As :func:`errbudget.analysis.metrics.peak`, on unit responses scaled by ``weights``."""
-        if not self.names:
+        if not self.names or self._voyage:   # a voyage: the 1-s grid's maximum (no one plant to refine on)
             return MetricValue(float(values.max()), float(grid[int(np.argmax(values))]))
 
         def local_at(lo: float):

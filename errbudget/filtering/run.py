@@ -17,6 +17,7 @@ from ..errors import InputError
 from ..model.parameters import Model
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
+from errbudget.plant.voyage import refuse_legs
 from ..stochastic.propagation import check_stable_for_noise, single_thread
 from .closedloop import ClosedLoop, closed_loop, propagations, reading_scales
 from .design import run_design
@@ -140,6 +141,7 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     >>> r.phases
     ('before', 'after', 'before', 'after')
     """
+    refuse_legs(model, "the aided filter")
     fixes = tuple(model_fixes(model) if fixes is None else fixes)
     design_model = design
     design = model if design is None else design

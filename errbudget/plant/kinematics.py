@@ -90,10 +90,13 @@ def parse_motion(table: dict, *, field_prefix: str = "motion") -> Motion:
 
 
 def motion_of(model: Model) -> Motion:
-    """The model's ``[motion]`` (at rest when it has none)."""
+    """The model's ``[motion]``; with ``[[legs]]`` the first leg's (the voyage's start); at rest without either."""
     motion = model.extra.get("motion")
     if isinstance(motion, dict):
         return parse_motion(motion)
+    legs = model.extra.get("legs")
+    if motion is None and legs:
+        return Motion(speed=legs[0].speed, course=legs[0].course, height=legs[0].height)
     return model.section("motion", Motion, Motion())
 
 
@@ -325,11 +328,11 @@ def model_at(model: Model, t: float) -> Model:
     return replace(model, earth=replace(earth, latitude=lat))
 
 
-def track_latitude(earth, latitude: float, v_north: float, height: float, t: float) -> float:
+def track_latitude(earth, latitude: float, v_north: float, height: float, t: float, *, steps: int = 64) -> float:
     """The latitude after ``t`` s on a rhumb line from ``latitude`` at north speed ``v_north``.
 
-    ``L' = v_N/(R_M(L) + h)``: exact on a sphere (``L + v_N t/(r + h)``), RK4 in 64 steps on an
-    ellipsoid (relative error ~1e-13 of the increment over a day at ship speeds).
+    ``L' = v_N/(R_M(L) + h)``: exact on a sphere (``L + v_N t/(r + h)``), RK4 in ``steps`` steps on an
+    ellipsoid (64: relative error ~1e-13 of the increment over a day at ship speeds).
 
     Parameters
     ----------
@@ -343,6 +346,8 @@ def track_latitude(earth, latitude: float, v_north: float, height: float, t: flo
         Height, m.
     t : float
         Time, s.
+    steps : int
+        RK4 steps on an ellipsoid.
 
     Returns
     -------
@@ -357,8 +362,8 @@ def track_latitude(earth, latitude: float, v_north: float, height: float, t: flo
     lat = latitude
     if e2 == 0.0 or v_north == 0.0:
         return lat + rate(lat) * t
-    h = t / 64
-    for _ in range(64):
+    h = t / steps
+    for _ in range(steps):
         k1 = rate(lat)
         k2 = rate(lat + h * k1 / 2)
         k3 = rate(lat + h * k2 / 2)

@@ -155,18 +155,52 @@ def parse_legs(raw, *, field_prefix: str = "legs") -> tuple[Leg, ...]:
 def legs_of(model: Model) -> tuple[Leg, ...] | None:
     """The voyage of ``model``: its ``[[legs]]``; a ``[motion]`` whose latitude changes as one leg; else None.
 
-    None means the coefficients are constant (at rest, or along a parallel): the plant of
-    :func:`errbudget.plant.mechanisation.build_plant` is exact for all time.
+    None means the coefficients are constant (at rest, or along a parallel, for ever: a ``[motion]`` or
+    one ``[[legs]]`` entry without a duration): the plant of
+    :func:`errbudget.plant.mechanisation.build_plant` is exact for all time, and the budget is that of
+    the time-invariant model, bit for bit.
     """
     if model.mechanisation not in THREE_AXIS:
         return None
     legs = model.extra.get("legs")
-    if legs:
+    if legs and (len(legs) > 1 or legs[0].duration is not None or moves_north(legs[0])):
         return tuple(legs)
-    motion = motion_of(model)
-    if motion.speed * math.cos(motion.course) != 0.0:
+    motion = motion_of(model)                 # [motion], or the one leg without end
+    if moves_north(motion):
         return (Leg(duration=None, speed=motion.speed, course=motion.course, height=motion.height),)
     return None
+
+
+def moves_north(motion) -> bool:
+    """Whether a motion (or leg) changes the latitude: ``|v_N| > 1e-12 v`` (course 90 deg, cos = 6e-17, does not)."""
+    return abs(motion.speed * math.cos(motion.course)) > 1e-12 * motion.speed
+
+
+def _legs(model: Model) -> tuple[Leg, ...]:
+    """:func:`legs_of`, or the model's one leg for ever (its ``[motion]``, or at rest) when it has none."""
+    legs = legs_of(model)
+    if legs is not None:
+        return legs
+    if model.extra.get("legs"):
+        return tuple(model.extra["legs"])
+    motion = motion_of(model)
+    return (Leg(duration=None, speed=motion.speed, course=motion.course, height=motion.height),)
+
+
+def refuse_legs(model: Model, command: str) -> None:
+    """Refuse ``[[legs]]`` in a ``command`` that simulates one time-invariant plant (the filter, the Monte Carlo).
+
+    A ``[motion]`` is taken there as before: the plant frozen at the start point.
+
+    Raises
+    ------
+    ModelError
+        ``field="legs"``, naming the commands that take a voyage.
+    """
+    if model.extra.get("legs") and legs_of(model) is not None:
+        raise ModelError(f"{command} simulates one time-invariant plant and does not follow a voyage; expected a "
+                         "model without [[legs]] (a [motion] is taken frozen at the start point); budget, plot, "
+                         "gate, sweep, allocate and report take [[legs]]", field="legs")
 
 
 def leg_ends(model: Model) -> tuple[float, ...]:
@@ -247,9 +281,7 @@ def segments(model: Model, until: float, *, latitude_step: float = DEFAULT_LATIT
     ModelError
         If the track reaches a pole, or it would take more than :data:`MAX_SEGMENTS`.
     """
-    legs = legs_of(model)
-    if legs is None:
-        raise ValueError(f"segments: model {model.name!r} has no voyage (no [[legs]], no north motion)")
+    legs = _legs(model)
     if not latitude_step > 0:
         raise InputError(f"expected a latitude step > 0 rad, found {latitude_step!r}", field="latitude_step")
     earth = model.earth
@@ -260,18 +292,19 @@ def segments(model: Model, until: float, *, latitude_step: float = DEFAULT_LATIT
         if t >= until:
             break
         length = min(leg.duration, until - t) if leg.duration is not None else until - t
-        v_n = float(leg.velocity[0])
+        v_n = float(leg.velocity[0]) if moves_north(leg) else 0.0
         lat_end = track_latitude(earth, lat, v_n, leg.height, length)
         pieces = max(1, math.ceil(abs(lat_end - lat) / latitude_step)) if v_n else 1
         if len(out) + pieces > MAX_SEGMENTS:
             raise ModelError(f"the voyage needs more than {MAX_SEGMENTS} segments of {latitude_step:g} rad "
                              "latitude; take a shorter horizon or fewer north miles", field=field)
+        lb = lat
         for k in range(pieces):
             a = t + length * k / pieces
             b = t + length * (k + 1) / pieces if k + 1 < pieces else t + length
-            la = track_latitude(earth, lat, v_n, leg.height, a - t)
-            lb = track_latitude(earth, lat, v_n, leg.height, b - t)
-            mid = track_latitude(earth, lat, v_n, leg.height, 0.5 * (a + b) - t)
+            la = lb                                     # piece by piece (RK4 in 4 steps of < 1e-4 rad each)
+            lb = track_latitude(earth, la, v_n, leg.height, b - a, steps=4)
+            mid = track_latitude(earth, la, v_n, leg.height, 0.5 * (b - a), steps=2)
             if max(abs(la), abs(lb)) >= math.pi / 2 - 1e-6:
                 raise ModelError(f"the track reaches a pole on leg {i} before t = {b:g} s",
                                  field=f"{field}[{i}]" if field == "legs" else field)
@@ -279,7 +312,7 @@ def segments(model: Model, until: float, *, latitude_step: float = DEFAULT_LATIT
                              extra={k2: v for k2, v in model.extra.items() if k2 != "legs"} | {"motion": leg.motion})
             out.append(Segment(start=a, end=b, leg=i, model=frozen, latitude_start=la, latitude_end=lb))
         t += length
-        lat = lat_end
+        lat = lb
     if until > t * (1.0 + 4.0 * np.finfo(float).eps):
         raise InputError(f"expected times up to the end of the voyage ({t:g} s = {t / 3600.0:g} h, the sum of the "
                          f"legs' durations), found {until:g} s; give the last leg no duration to let it run on",
@@ -313,7 +346,7 @@ def segment_plant(segment: Segment, tilt_x0: np.ndarray | None = None) -> Linear
 
 def voyage_tilt_states(model: Model, plant: LinearPlant) -> np.ndarray:
     """:func:`~errbudget.plant.threeaxis.tilt_states` of ``plant`` at the voyage's start (``model`` at t = 0)."""
-    legs = legs_of(model)
+    legs = _legs(model)
     first = replace(model, extra={k: v for k, v in model.extra.items() if k != "legs"} | {"motion": legs[0].motion})
     return tilt_states(plant.states, geometry(first).omega)
 
@@ -377,7 +410,7 @@ def voyage_pieces(model: Model, until: float, *, latitude_step: float = DEFAULT_
                   ) -> tuple[VoyagePiece, ...]:
     """Every segment of the voyage up to ``until`` s with its plant and end jump (see :func:`segments`)."""
     segs = segments(model, until, latitude_step=latitude_step)
-    legs = legs_of(model)
+    legs = _legs(model)
     x0 = voyage_tilt_states(model, build_plant(segs[0].model))
     out = []
     for k, seg in enumerate(segs):

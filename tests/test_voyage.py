@@ -1,0 +1,185 @@
+"""Voyages (``[[legs]]``): the segmented budget against an independent time-varying reference.
+
+The reference (tests/voyage_reference.py) is the phi-angle NED error model written from the
+textbook, with the latitude integrated along the track together with the errors by DOP853 at
+rtol 1e-12 and the jump dv += ΔV x phi at each change of velocity — no errbudget code. The
+voyage: 48 deg N, 6 h at 8 m/s on 030, 12 h at 6 m/s due north, 6 h at 8 m/s on 200, i.e.
+0.09 rad of latitude over the day.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import voyage_reference as ref
+from errbudget.analysis.budget import run_budget, voyage_budget
+from errbudget.model.modelfile import loads
+from errbudget.plant.mechanisation import build_plant
+from errbudget.plant.voyage import DEFAULT_LATITUDE_STEP, legs_of, segments
+
+DEG = math.pi / 180.0
+DRIFT = 0.01 * DEG / 3600.0
+TILT_Z = DEG / 60.0                                  # 1 arcmin
+LEGS = [(6.0, 8.0, 30.0), (12.0, 6.0, 0.0), (6.0, 8.0, 200.0)]    # h, m/s, deg
+DAY = np.arange(600.0, 86400.0 + 1.0, 600.0)
+
+
+def legs_toml(legs, *, open_end=False) -> str:
+    out = ""
+    for i, (hours, speed, course) in enumerate(legs):
+        out += "[[legs]]\n"
+        if not (open_end and i == len(legs) - 1):
+            out += f'duration = "{hours} h"\n'
+        out += f'speed = "{speed} m/s"\ncourse = "{course} deg"\n'
+    return out
+
+
+def source_toml(name, acts_on, axis, value, kind="deterministic") -> str:
+    return (f'[[sources]]\nname = "{name}"\nacts_on = "{acts_on}"\naxis = "{axis}"\nkind = "{kind}"\n'
+            f'value = "{value}"\n')
+
+
+def voyage_model(mech, earth, legs=LEGS, sources=None, extra="") -> str:
+    wgs = 'model = "wgs84"\n' if earth == "wgs84" else ""
+    if sources is None:
+        if mech == "type2-3axis":
+            sources = [("gx", "float_torque", "x", "0.01 deg/h"), ("gz", "float_torque", "z", "0.01 deg/h"),
+                       ("tilt", "initial_tilt", "z", "1 arcmin")]
+        else:
+            sources = [("polar", "float_torque", "z", "0.01 deg/h"),
+                       ("equatorial", "float_torque_inertial", "x", "0.01 deg/h"),
+                       ("tilt", "initial_tilt", "z", "1 arcmin")]
+    text = f'name = "voyage"\nmechanisation = "{mech}"\n[earth]\n{wgs}latitude = "48 deg"\n{extra}'
+    text += legs_toml(legs) if legs else ""
+    return text + "".join(source_toml(*s) for s in sources)
+
+
+def reference_for(mech, model, times, legs=LEGS, *, jumps=True):
+    earth = ref.Earth(model.earth.model, radius=model.earth.radius, gravity=model.earth.gravity)
+    track = [(h * 3600.0, v * math.cos(c * DEG), v * math.sin(c * DEG)) for h, v, c in legs]
+    if mech == "type2-3axis":
+        return ref.simulate(earth, 48 * DEG, track, times, drifts=[("x", DRIFT), ("z", DRIFT)], tilt=(0, 0, TILT_Z),
+                            jumps=jumps)
+    return ref.simulate(earth, 48 * DEG, track, times, drifts=[("polar", DRIFT)], tilt=(0, 0, TILT_Z),
+                        inertial_x=DRIFT, jumps=jumps)
+
+
+def signed_total(result) -> np.ndarray:
+    return sum(c.response for c in result.contributions)
+
+
+@pytest.mark.parametrize("earth", ["sphere", "wgs84"])
+@pytest.mark.parametrize("mech", ["type2-3axis", "type1-3axis"])
+def test_three_legs_over_a_day_agree_with_the_time_varying_reference(mech, earth):
+    model = loads(voyage_model(mech, earth))
+    ours = signed_total(run_budget(model, DAY))
+    theirs = reference_for(mech, model, DAY)
+    peak = np.abs(theirs).max(axis=0)
+    error = np.abs(ours - theirs).max(axis=0) / peak           # north, east, azimuth
+    assert np.all(error < 1e-6), error                         # observed 1.6e-7 .. 3.5e-7
+    if mech == "type2-3axis" and earth == "sphere":
+        # the jump bites: without dv += ΔV x phi the reference is 1e-3 .. 2e-3 of the peak away
+        without = reference_for(mech, model, DAY, jumps=False)
+        assert np.all(np.abs(ours - without).max(axis=0) / peak > 1e-4)
+
+
+def test_halving_the_step_changes_the_peak_by_less_than_1e_6():
+    model = loads(voyage_model("type2-3axis", "wgs84", sources=[("gx", "float_torque", "x", "0.01 deg/h"),
+                                                                ("tilt", "initial_tilt", "z", "1 arcmin")]))
+    times = np.arange(1800.0, 86400.0 + 1.0, 1800.0)
+    peaks = []
+    for step in (2 * DEFAULT_LATITUDE_STEP, DEFAULT_LATITUDE_STEP, DEFAULT_LATITUDE_STEP / 2):
+        peaks.append(voyage_budget(model, times, latitude_step=step).total_rms.max(axis=0))
+    change = [np.abs(b - a).max() / np.abs(b).max() for a, b in zip(peaks, peaks[1:])]
+    assert change[-1] < 1e-6, change                           # the default step against its half
+    # the midpoint rule is second order: halving the step divides the change by about four
+    assert 3.0 < change[0] / change[1] < 5.0, change
+
+
+@pytest.mark.parametrize("earth", ["sphere", "wgs84"])
+def test_white_gyro_noise_along_two_legs_against_the_reference_lyapunov_equation(earth):
+    legs = [(2.0, 8.0, 30.0), (2.0, 8.0, 200.0)]
+    model = loads(voyage_model("type2-3axis", earth, legs=legs,
+                               sources=[("noise", "float_torque", "z", "0.01 deg/sqrt(h)", "white")]))
+    times = np.arange(900.0, 4 * 3600.0 + 1.0, 900.0)
+    ours = run_budget(model, times).total_rms ** 2
+    e = ref.Earth(earth, radius=model.earth.radius, gravity=model.earth.gravity)
+    track = [(h * 3600.0, v * math.cos(c * DEG), v * math.sin(c * DEG)) for h, v, c in legs]
+    theirs = ref.covariance(e, 48 * DEG, track, times, kind="z", root_psd=0.01 * DEG / 60.0)
+    error = np.abs(ours - theirs).max(axis=0) / theirs.max(axis=0)
+    assert np.all(error < 1e-6), error
+
+
+def test_a_voyage_s_random_constant_is_its_deterministic_response():
+    """A random constant's rms is |response to sigma| through the jumps too (the factor goes as (I + J) S)."""
+    det = loads(voyage_model("type2-3axis", "sphere", legs=LEGS[:2],
+                             sources=[("t", "initial_tilt", "z", "1 arcmin")]))
+    rnd = loads(voyage_model("type2-3axis", "sphere", legs=LEGS[:2],
+                             sources=[("t", "initial_tilt", "z", "1 arcmin", "random_constant")]))
+    times = np.arange(3600.0, 18 * 3600.0 + 1.0, 3600.0)
+    np.testing.assert_allclose(run_budget(rnd, times).total_rms, np.abs(signed_total(run_budget(det, times))),
+                               rtol=1e-12, atol=1e-18)
+
+
+def test_one_leg_along_a_parallel_equals_motion_exactly():
+    sources = [("g", "float_torque", "x", "0.01 deg/h"), ("n", "float_torque", "z", "0.01 deg/sqrt(h)", "white"),
+               ("t", "initial_tilt", "z", "1 arcmin", "random_constant")]
+    leg = loads(voyage_model("type2-3axis", "wgs84", legs=[(1.0, 7.7, 90.0)], sources=sources).replace(
+        'duration = "1.0 h"\n', ""))
+    motion = loads(voyage_model("type2-3axis", "wgs84", legs=None, sources=sources,
+                                extra='[motion]\nspeed = "7.7 m/s"\ncourse = "90 deg"\n'))
+    assert legs_of(leg) is None and legs_of(motion) is None          # constant coefficients: the LTI model
+    a, b = run_budget(leg, DAY), run_budget(motion, DAY)
+    for x, y in zip(a.contributions, b.contributions):
+        assert np.array_equal(x.rms, y.rms) and np.array_equal(x.mean_square, y.mean_square)
+    # the segmented path on the same track (one segment, no jump) is the same numbers
+    forced = voyage_budget(leg, DAY)
+    np.testing.assert_allclose(forced.total_rms, a.total_rms, rtol=1e-10)
+
+
+def test_a_boundary_without_a_change_of_velocity_is_seamless():
+    """Two legs of the same velocity are one: the boundary's state hand-over (mean, response columns and
+    square-root factor, no jump) changes nothing."""
+    sources = [("g", "float_torque", "y", "0.01 deg/h"), ("n", "float_torque", "x", "0.01 deg/sqrt(h)", "white"),
+               ("t", "initial_tilt", "z", "1 arcmin")]
+    two = loads(voyage_model("type2-3axis", "sphere", legs=[(5.0, 7.7, 90.0), (7.0, 7.7, 90.0)], sources=sources))
+    one = loads(voyage_model("type2-3axis", "sphere", legs=[(12.0, 7.7, 90.0)], sources=sources))
+    assert len(segments(two, 12 * 3600.0)) == 2
+    times = np.arange(600.0, 12 * 3600.0 + 1.0, 600.0)
+    np.testing.assert_allclose(run_budget(two, times).total_rms, run_budget(one, times).total_rms, rtol=1e-10)
+
+
+def test_motion_with_a_north_component_follows_the_track_and_loses_the_frozen_growth():
+    """[motion] is one leg whose latitude follows the track: it agrees with the reference where the frozen
+    plant (L'tan L/2 growth of the 24-hour pair) is off by per cent."""
+    text = voyage_model("type2-3axis", "sphere", legs=None, sources=[("gx", "float_torque", "x", "0.01 deg/h")],
+                        extra='[motion]\nspeed = "20 m/s"\ncourse = "0 deg"\n')
+    model = loads(text)
+    times = np.arange(1800.0, 12 * 3600.0 + 1.0, 1800.0)
+    ours = signed_total(run_budget(model, times))
+    e = ref.Earth("sphere", radius=model.earth.radius, gravity=model.earth.gravity)
+    theirs = ref.simulate(e, 48 * DEG, [(12 * 3600.0, 20.0, 0.0)], times, drifts=[("x", DRIFT)])
+    peak = np.abs(theirs).max(axis=0)
+    assert np.all(np.abs(ours - theirs).max(axis=0) / peak < 1e-6)
+    frozen = build_plant(model)      # the start point's time-invariant plant, as before
+    from errbudget.analysis.budget import response_rows
+    old = response_rows(frozen, model.sources, times)[0].response
+    assert np.abs(old - theirs).max() / peak.max() > 1e-2
+
+
+def test_segments_follow_the_track():
+    model = loads(voyage_model("type2-3axis", "sphere"))
+    segs = segments(model, 86400.0)
+    assert segs[0].start == 0.0 and segs[-1].end == pytest.approx(86400.0, abs=1e-9)
+    assert all(a.end == b.start for a, b in zip(segs, segs[1:]))
+    assert max(abs(s.latitude_end - s.latitude_start) for s in segs) <= DEFAULT_LATITUDE_STEP * (1 + 1e-12)
+    # closed form on the sphere: L = L0 + v_N t / r, the coefficients at each midpoint
+    r = model.earth.radius
+    lat_end = 48 * DEG + (8 * math.cos(30 * DEG) * 6 + 6 * 12 + 8 * math.cos(200 * DEG) * 6) * 3600 / r
+    assert segs[-1].latitude_end == pytest.approx(lat_end, abs=1e-14)
+    s = segs[5]
+    mid = 48 * DEG + 8 * math.cos(30 * DEG) * 0.5 * (s.start + s.end) / r
+    assert s.model.earth.latitude == pytest.approx(mid, abs=1e-14)

@@ -65,7 +65,7 @@ def resolved_model(model) -> dict:
         ``name``, ``mechanisation``, ``description``; one dict per section of
         :data:`SECTIONS` (key -> SI number, or string for a choice); ``sources``
         (name, acts_on, kind, axis, value SI, correlation_time s, unit of value);
-        ``alignment``, ``motion`` and ``requirements`` when the model has them;
+        ``alignment``, ``motion``, ``legs`` (a list, SI numbers) and ``requirements`` when the model has them;
         ``units``: ``"section.key"`` -> SI unit of every number above.
     """
     from .model.modelfile import source_units
@@ -106,6 +106,11 @@ def resolved_model(model) -> dict:
     for name, (table, units_) in _extra_sections(model).items():
         out[name] = table
         unit_of.update({f"{name}.{k}": u for k, u in units_.items()})
+    legs = model.extra.get("legs") or ()
+    if legs:     # each leg: key -> SI number (s, m/s, rad, m); the last may have no duration
+        out["legs"] = [{k: float(v) for k, v in (("duration", leg.duration), ("speed", leg.speed),
+                                                  ("course", leg.course), ("height", leg.height)) if v is not None}
+                       for leg in legs]
     requirements = model.extra.get("requirements") or ()
     if requirements:
         out["requirements"] = [_requirement(r) for r in requirements]
@@ -241,6 +246,9 @@ def _resolved_toml(resolved: dict) -> str:
         lines.append(f"value = {_toml_string(value)}")
         if s.get("correlation_time") is not None:
             lines.append(f"correlation_time = {_quantity(s['correlation_time'], 's')}")
+    leg_units = {"duration": "s", "speed": "m/s", "course": "rad", "height": "m"}
+    for leg in resolved.get("legs", ()):
+        lines += ["", "[[legs]]"] + [f"{k} = {_quantity(v, leg_units[k])}" for k, v in leg.items()]
     for r in resolved.get("requirements", ()):
         lines += ["", "[[requirements]]", f"output = {_toml_string(r['output'])}"]
         if r.get("statistic", "rms") not in ("rms", "RMS"):

@@ -1,0 +1,175 @@
+"""The commands on a three-leg voyage over 24 h (a model written here, not a shipped one).
+
+A type-2 marine INS at 48 deg N on WGS84: 6 h at 15 kn on 045, 12 h at 12 kn due north, 6 h at
+15 kn on 200; a deterministic 0.01 deg/h bias on the north gyro and a 1' initial azimuth error
+(the values checked against the independent reference, tests/voyage_reference.py), white noise on
+the vertical gyro.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+
+import voyage_reference as ref
+from errbudget.analysis.budget import run_budget
+from errbudget.model.modelfile import loads
+from errbudget.model.earth import meridian_radius
+
+from clihelpers import run
+
+DEG = math.pi / 180.0
+KN = 1852.0 / 3600.0
+LEGS = [(6.0, 15.0, 45.0), (12.0, 12.0, 0.0), (6.0, 15.0, 200.0)]     # h, kn, deg
+ENDS = [21600.0, 64800.0, 86400.0]
+
+SHIP = """\
+name = "ship"
+mechanisation = "type2-3axis"
+[earth]
+model = "wgs84"
+latitude = "48 deg"
+""" + "".join(f'[[legs]]\nduration = "{h} h"\nspeed = "{v} kn"\ncourse = "{c} deg"\n' for h, v, c in LEGS) + """\
+[[sources]]
+name = "gyro bias x"
+acts_on = "float_torque"
+axis = "x"
+kind = "deterministic"
+value = "0.01 deg/h"
+[[sources]]
+name = "azimuth"
+acts_on = "initial_tilt"
+axis = "z"
+kind = "deterministic"
+value = "1 arcmin"
+[[sources]]
+name = "gyro noise z"
+acts_on = "float_torque"
+axis = "z"
+kind = "white"
+value = "0.002 deg/sqrt(h)"
+"""
+
+
+@pytest.fixture
+def ship(tmp_path):
+    path = tmp_path / "ship.toml"
+    path.write_text(SHIP)
+    return path
+
+
+def reference_at(times) -> np.ndarray:
+    """north, east, azimuth (rad) of the two deterministic sources, by the independent reference."""
+    earth = ref.Earth("wgs84")
+    track = [(h * 3600.0, v * KN * math.cos(c * DEG), v * KN * math.sin(c * DEG)) for h, v, c in LEGS]
+    return ref.simulate(earth, 48 * DEG, track, times, drifts=[("x", 0.01 * DEG / 3600.0)], tilt=(0, 0, DEG / 60))
+
+
+def test_validate_and_budget_at_the_leg_ends(ship):
+    assert run("validate", ship).returncode == 0
+    r = run("budget", ship, "--at", "legs", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["times_s"] == ENDS
+    rows = {row["name"]: row for row in doc["sources"]}
+    got = np.array([[rows[n]["response_rad"][o] for o in ("north", "east", "azimuth")]
+                    for n in ("gyro bias x", "azimuth")]).sum(axis=0).T     # (T, 3)
+    theirs = reference_at(np.array(ENDS))
+    scale = np.abs(theirs).max(axis=0)
+    assert np.all(np.abs(got - theirs).max(axis=0) / scale < 1e-6)
+    # the voyage is in the provenance: the recorded model loads back with the same legs
+    back = loads(doc["provenance"]["resolved_toml"]) if "resolved_toml" in doc["provenance"] else None
+    if back is not None:
+        assert back.extra["legs"] == loads(SHIP).extra["legs"]
+
+
+def test_at_legs_joins_other_times_and_needs_legs(ship, tmp_path):
+    r = run("budget", ship, "--at", "legs,1h", "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    times = sorted({float(row["time [s]"]) for row in csv.DictReader(io.StringIO(r.stdout))})
+    assert times == [3600.0] + ENDS
+    plain = tmp_path / "plain.toml"
+    plain.write_text(SHIP.split("[[legs]]")[0] + SHIP[SHIP.index("[[sources]]"):])
+    r = run("budget", plain, "--at", "legs")
+    assert r.returncode == 2 and "--at" in r.stderr and "[[legs]]" in r.stderr
+
+
+def test_times_beyond_the_voyage_are_refused(ship):
+    r = run("budget", ship, "--at", "25h")
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines()[-1] == (
+        "errbudget: legs: expected times up to the end of the voyage (86400 s = 24 h, the sum of the legs' "
+        "durations), found 90000 s; give the last leg no duration to let it run on")
+
+
+def test_gate_passes_and_fails_on_the_voyage(ship):
+    model = loads(SHIP)
+    total = run_budget(model, [64800.0]).total_rms[0, 0] * meridian_radius(48 * DEG, model.earth.radius,
+                                                                            model.earth.ellipticity)
+    r = run("gate", ship, "--require", "north <= 10 nmi @ 18 h", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["requirements"][0]["predicted_si"] == pytest.approx(total, rel=1e-12)
+    assert run("gate", ship, "--require", f"north <= {0.9 * total:.6g} m @ 18 h").returncode == 1
+
+
+def test_plot_and_sweep_of_a_source_on_the_voyage(ship, tmp_path):
+    png = tmp_path / "ship.png"
+    r = run("plot", ship, "-o", png, "--until", "24h")
+    assert r.returncode == 0, r.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = run("sweep", ship, "--vary", "sources.gyro bias x.value=0.01 deg/h,0.03 deg/h",
+            "--metric", "north @ 24 h", "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(io.StringIO(r.stdout)))
+    base = loads(SHIP)
+    for row, scale in zip(rows, (1.0, 3.0)):
+        m = base.with_sources([s if s.name != "gyro bias x" else type(s)(**{**s.__dict__, "value": scale * s.value})
+                               for s in base.sources])
+        assert float(row["north_at_24_h [rad]"]) == pytest.approx(run_budget(m, [86400.0]).total_rms[0, 0],
+                                                                  rel=1e-9)
+
+
+def test_motion_keys_do_not_sweep_a_voyage(ship):
+    r = run("sweep", ship, "--vary", "motion.speed=1 m/s,2 m/s", "--metric", "north @ 1 h")
+    assert r.returncode == 2
+    assert "legs: give either [motion] (one leg for ever) or [[legs]], not both" in r.stderr
+
+
+@pytest.mark.parametrize("args", [("filter", "--fix", "north,east 100 m every 1 h"), ("montecarlo", "-n", "10")])
+def test_filter_and_montecarlo_refuse_legs(ship, args):
+    r = run(args[0], ship, *args[1:])
+    assert r.returncode == 2
+    assert "legs: " in r.stderr and "does not follow a voyage" in r.stderr
+
+
+@pytest.mark.parametrize("edit, field, expected", [
+    ("", "legs[1].duration", "missing key 'duration'; expected a duration"),
+    ('duration = "12.0 kn"\n', "legs[1].duration", "expected 's'"),
+    ('durasion = "12.0 h"\n', "legs[1].durasion", "unknown key; expected one of duration, speed, course, height"),
+    ('duration = "0 h"\n', "legs[1].duration", "expected a duration > 0 s"),
+])
+def test_bad_legs_are_one_line_errors(tmp_path, edit, field, expected):
+    text = SHIP.replace('duration = "12.0 h"\n', edit, 1)
+    (tmp_path / "bad.toml").write_text(text)
+    r = run("validate", "bad.toml", cwd=tmp_path)
+    assert r.returncode == 2
+    line = r.stderr.strip()
+    assert "\n" not in line and line.startswith(f"errbudget: bad.toml: {field}: ") and expected in line
+
+
+def test_legs_with_motion_or_on_a_single_axis_model_are_refused(tmp_path):
+    both = tmp_path / "both.toml"
+    both.write_text(SHIP + '[motion]\nspeed = "1 m/s"\n')
+    r = run("validate", both)
+    assert r.returncode == 2 and "both.toml: legs: give either [motion]" in r.stderr
+    single = tmp_path / "single.toml"
+    single.write_text('name = "s"\nmechanisation = "type1"\n[[legs]]\nspeed = "1 m/s"\n[[sources]]\nname = "b"\n'
+                      'acts_on = "float_torque"\nkind = "deterministic"\nvalue = "0.01 deg/h"\n')
+    r = run("validate", single)
+    assert r.returncode == 2 and "single.toml: legs: a single-axis model (type1) has no voyage" in r.stderr

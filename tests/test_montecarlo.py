@@ -114,7 +114,7 @@ def scaled(model, factor: float):
 def test_wrong_prediction_is_detected(monkeypatch):
     """The check can fail: predictions from a model with a 20 % smaller white source."""
     model = small_model("type1", "white")
-    monkeypatch.setattr(mc, "run_budget", lambda m, t: run_budget(scaled(m, 0.8), t))
+    monkeypatch.setattr(mc, "run_budget", lambda m, t, **kw: run_budget(scaled(m, 0.8), t, **kw))
     result = mc.simulate(model, DEFAULT_TIMES, runs=1000, seed=1)
     assert not result.consistent
     assert {f[0] for f in result.failures()} == {"white source", "total"}
@@ -251,7 +251,7 @@ def test_cli_inconsistent_exits_1(monkeypatch, capsys):
 
     model = small_model("type1", "white")
     monkeypatch.setattr(cli, "load_model", lambda name: model)
-    monkeypatch.setattr(mc, "run_budget", lambda m, t: run_budget(scaled(m, 0.8), t))
+    monkeypatch.setattr(mc, "run_budget", lambda m, t, **kw: run_budget(scaled(m, 0.8), t, **kw))
     with pytest.raises(SystemExit) as exc:
         cli.main(["montecarlo", "--runs", "1000", "--format", "csv"])
     assert exc.value.code == 1

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import voyage_reference as ref
-from errbudget.analysis.budget import run_budget, voyage_budget
+from errbudget.engine.budget import run_budget, voyage_budget
 from errbudget.model.modelfile import loads
 from errbudget.plant.mechanisation import build_plant
 from errbudget.plant.voyage import DEFAULT_LATITUDE_STEP, legs_of, segments
@@ -165,7 +165,7 @@ def test_motion_with_a_north_component_follows_the_track_and_loses_the_frozen_gr
     peak = np.abs(theirs).max(axis=0)
     assert np.all(np.abs(ours - theirs).max(axis=0) / peak < 1e-6)
     frozen = build_plant(model)      # the start point's time-invariant plant, as before
-    from errbudget.analysis.budget import response_rows
+    from errbudget.engine.budget import response_rows
     old = response_rows(frozen, model.sources, times)[0].response
     assert np.abs(old - theirs).max() / peak.max() > 1e-2
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import voyage_reference as ref
-from errbudget.analysis.budget import run_budget
+from errbudget.engine.budget import run_budget
 from errbudget.model.modelfile import loads
 from errbudget.model.earth import meridian_radius
 

@@ -1,1 +1,1 @@
-"""The engine: budgets, horizontal statistics, Monte Carlo and voyages, built on the stochastic layer."""
+"""The engine: the error budget, its horizontal statistics, the Monte Carlo check, voyages, and where work runs."""

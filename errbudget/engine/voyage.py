@@ -23,11 +23,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from errbudget.plant.voyage import VoyagePiece
+from errbudget.plant.voyage import VoyagePiece, legs_of
 from errbudget.stochastic.propagation import check_stable_for_noise, propagate, propagate_responses
 from errbudget.stochastic.sources import SourceSystem, reachable_states
 
 _EPS = float(np.finfo(float).eps)
+
+#: Grid step of a window's maximum on a voyage, s: its plant changes along the track, so there is no one
+#: time-invariant system to refine on between grid points; the maximum is that of this grid.
+VOYAGE_PEAK_STEP = 1.0
+
+
+def search_step(model, step: float) -> float:
+    """The peak-search grid step for ``model``: ``step``, or :data:`VOYAGE_PEAK_STEP` on a voyage (finer)."""
+    return min(step, VOYAGE_PEAK_STEP) if legs_of(model) is not None else step
 
 
 @dataclass(frozen=True)
@@ -99,7 +108,7 @@ def propagate_responses_voyage(pieces: tuple[VoyagePiece, ...], columns: list[in
 
     Each source is one column of ``z = [x~; u]``, propagated segment by segment through
     ``ż = [[A_k, B_k], [0, 0]] z`` and the jumps (the noise-free half of the budget, like
-    :func:`errbudget.analysis.budget.response_rows`). ``tilt_x0`` (n, 3): the initial-tilt states
+    :func:`errbudget.engine.budget.response_rows`). ``tilt_x0`` (n, 3): the initial-tilt states
     (:func:`errbudget.plant.voyage.voyage_tilt_states`) for the jump of a tilt channel.
     """
     plant0 = pieces[0].plant

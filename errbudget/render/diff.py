@@ -1,11 +1,12 @@
-"""Rendering of ``errbudget diff`` (:mod:`errbudget.analysis.diff`) as Markdown, CSV, JSON and workbook sheets."""
+"""Rendering of ``errbudget diff`` (:mod:`errbudget.ci.diff`) as Markdown, CSV, JSON and workbook sheets."""
 
 from __future__ import annotations
 
 import math
 
 from .. import units
-from .budget import time_label, to_json
+from ..model.times import time_label
+from .budget import to_json
 from .writers import Column, csv_text, markdown_table
 
 

@@ -107,18 +107,17 @@ def test_times_beyond_the_voyage_are_refused(ship):
         "durations), found 90000 s; give the last leg no duration to let it run on")
 
 
-def test_gate_passes_and_fails_on_the_voyage(ship):
+def test_gate_plot_and_sweep_of_a_source_on_the_voyage(ship, tmp_path):
     model = loads(SHIP)
-    total = run_budget(model, [64800.0]).total_rms[0, 0] * meridian_radius(48 * DEG, model.earth.radius,
-                                                                            model.earth.ellipticity)
-    r = run("gate", ship, "--require", "north <= 10 nmi @ 18 h", "--format", "json")
-    assert r.returncode == 0, r.stderr
+    budget = run_budget(model, [64800.0, 86400.0])
+    r_m = meridian_radius(48 * DEG, model.earth.radius, model.earth.ellipticity)
+    total = budget.total_rms[0, 0] * r_m
+    r = run("gate", ship, "--require", "north <= 10 nmi @ 18 h", "--require", f"north <= {0.9 * total:.6g} m @ 18 h",
+            "--format", "json")
+    assert r.returncode == 1, r.stderr                  # the second requirement fails
     doc = json.loads(r.stdout)
+    assert [q["holds"] for q in doc["requirements"]] == [True, False]
     assert doc["requirements"][0]["predicted_si"] == pytest.approx(total, rel=1e-12)
-    assert run("gate", ship, "--require", f"north <= {0.9 * total:.6g} m @ 18 h").returncode == 1
-
-
-def test_plot_and_sweep_of_a_source_on_the_voyage(ship, tmp_path):
     png = tmp_path / "ship.png"
     r = run("plot", ship, "-o", png, "--until", "24h")
     assert r.returncode == 0, r.stderr
@@ -126,13 +125,11 @@ def test_plot_and_sweep_of_a_source_on_the_voyage(ship, tmp_path):
     r = run("sweep", ship, "--vary", "sources.gyro bias x.value=0.01 deg/h,0.03 deg/h",
             "--metric", "north @ 24 h", "--format", "csv")
     assert r.returncode == 0, r.stderr
-    rows = list(csv.DictReader(io.StringIO(r.stdout)))
-    base = loads(SHIP)
-    for row, scale in zip(rows, (1.0, 3.0)):
-        m = base.with_sources([s if s.name != "gyro bias x" else type(s)(**{**s.__dict__, "value": scale * s.value})
-                               for s in base.sources])
-        assert float(row["north_at_24_h [rad]"]) == pytest.approx(run_budget(m, [86400.0]).total_rms[0, 0],
-                                                                  rel=1e-9)
+    rows = [float(row["north_at_24_h [rad]"]) for row in csv.DictReader(io.StringIO(r.stdout))]
+    # the budget's rows at 24 h: the bias's grows threefold, the others stay (total^2 = sum of rows^2)
+    at = {c.name: c.rms[1, 0] for c in budget.contributions}
+    assert rows[0] == pytest.approx(budget.total_rms[1, 0], rel=1e-9)
+    assert rows[1] == pytest.approx(math.sqrt(budget.total_rms[1, 0] ** 2 + 8 * at["gyro bias x"] ** 2), rel=1e-9)
 
 
 def test_motion_keys_do_not_sweep_a_voyage(ship):

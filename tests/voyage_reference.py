@@ -187,7 +187,7 @@ def simulate(earth: Earth, lat0: float, legs, times, *, drifts=(), tilt=(0.0, 0.
         inside = (times > t0 + 1e-9) if i else (times >= 0.0)
         pts = np.unique(np.concatenate([times[inside & (times <= t1 + 1e-9)], [t1]]))
         sol = solve_ivp(_rhs(earth, (v_n, v_e), drifts, earth.height), (t0, t1), y, method="DOP853",
-                        t_eval=pts, rtol=1e-12, atol=1e-22)
+                        t_eval=pts, rtol=1e-11, atol=1e-22)
         assert sol.success
         for k, t in enumerate(pts):
             j = np.flatnonzero(np.abs(times - t) < 1e-9)

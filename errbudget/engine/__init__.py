@@ -1,1 +1,2 @@
-"""The engine: the error budget, its horizontal statistics, the Monte Carlo check, voyages, and where work runs."""
+"""The engine: the error budget, its horizontal statistics, the Monte Carlo check, voyages, where work runs,
+and the linear model's validity range."""

@@ -20,6 +20,7 @@ import voyage_reference as ref
 from errbudget.engine.budget import run_budget
 from errbudget.model.modelfile import loads
 from errbudget.model.earth import meridian_radius
+from errbudget.provenance import model_of_document
 
 from clihelpers import run
 
@@ -83,9 +84,7 @@ def test_validate_and_budget_at_the_leg_ends(ship):
     scale = np.abs(theirs).max(axis=0)
     assert np.all(np.abs(got - theirs).max(axis=0) / scale < 1e-6)
     # the voyage is in the provenance: the recorded model loads back with the same legs
-    back = loads(doc["provenance"]["resolved_toml"]) if "resolved_toml" in doc["provenance"] else None
-    if back is not None:
-        assert back.extra["legs"] == loads(SHIP).extra["legs"]
+    assert model_of_document(doc).extra["legs"] == loads(SHIP).extra["legs"]
 
 
 def test_at_legs_joins_other_times_and_needs_legs(ship, tmp_path):

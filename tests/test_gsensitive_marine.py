@@ -132,7 +132,11 @@ def ned_specific_force(course: float) -> np.ndarray:
 @pytest.mark.parametrize("course", COURSES)
 @pytest.mark.parametrize("force_axis", ["x", "y", "z"])
 def test_g_drift_row_is_the_plain_drift_k_f(course, force_axis):
-    """The g-drift row equals the row of a constant drift k f_j on the same gyro (f_j by hand, above)."""
+    """The g-drift row equals the row of a constant drift k f_j on the same gyro (f_j by hand, above).
+
+    On the frozen plant (the start point's coefficients for the whole run), where f is constant: a course
+    with a north component is a voyage whose latitude, and so f, changes along the track (0.4 % of the
+    x row at 4 h on course 45), which the frozen oracle does not hold for."""
     f = ned_specific_force(course)["xyz".index(force_axis)]
     extra = f"""
 [[sources]]
@@ -151,7 +155,7 @@ value = "{float(abs(K_SI * f))!r} rad/s"
 """
     model = loads(marine_text(course, extra=extra), source="marine.toml")
     times = np.array([600.0, 3600.0, 4 * 3600.0, 12 * 3600.0, 24 * 3600.0])
-    result = run_budget(model, times)
+    result = run_budget(model, times, frozen=True)
     g, plain = result.contribution("g drift z").rms, result.contribution("plain").rms
     if abs(f) < 1e-9:      # f_E on course 0 or 180, f_N on course 90 (where v_E = 0 or v_N = 0) is zero
         assert np.all(g <= 1e-12 * result.total_rms.max())
@@ -206,9 +210,10 @@ def test_every_command_runs_on_the_marine_model(marine, command):
 
 
 def test_budget_json_g_drift_row_equals_the_plain_drift_row(tmp_path):
-    """Through the CLI on course 45: the g-drift x row of ``budget --format json`` equals the row of a plain
-    constant drift k f_D on gyro x, f_D by hand (the module docstring)."""
-    f_d = ned_specific_force(45.0)[2]
+    """Through the CLI on course 90 (due east: the latitude, and so f, stays constant along the track): the
+    g-drift x row of ``budget --format json`` equals the row of a plain constant drift k f_D on gyro x, f_D
+    by hand (the module docstring)."""
+    f_d = ned_specific_force(90.0)[2]
     extra = f"""
 [[sources]]
 name = "plain"
@@ -218,7 +223,7 @@ kind = "random_constant"
 value = "{float(abs(K_SI * f_d))!r} rad/s"
 """
     path = tmp_path / "m.toml"
-    path.write_text(marine_text(45.0, extra=extra))
+    path.write_text(marine_text(90.0, extra=extra))
     r = run("budget", path, "--at", "1h,4h,24h", "--format", "json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)

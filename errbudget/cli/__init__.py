@@ -17,10 +17,10 @@ import traceback
 import click
 
 from .. import version
-from .common import (HORIZONTAL_OPTION, MODEL_ARG, PositiveNumber, check_horizontal, check_plot, emit, emit_document, error_line,
-                     grid_options, horizontal_views, linear_validity_note, load_model, note, note_model, output_help,
-                     output_options, output_times, parse_times, progress_bar, set_verbosity, step, suffix_sets_format,
-                     verbosity_options)
+from .common import (HORIZONTAL_OPTION, MODEL_ARG, PositiveNumber, check_horizontal, check_plot, emit, emit_document,
+                     error_line, grid_options, horizontal_views, leg_end_times, linear_validity_note, load_model, note,
+                     note_model, output_help, output_options, output_times, parse_times, progress_bar, set_verbosity,
+                     split_legs, step, suffix_sets_format, verbosity_options)
 from .completion import install as _install_completion
 from ..errors import ErrbudgetError
 from ..render.output import protect, reset_protected, restore_protected
@@ -110,8 +110,8 @@ def cli(quiet, verbose):
 @cli.command()
 @MODEL_ARG
 @click.option("--at", "at", multiple=True, metavar="TIME",
-              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h.")
+              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate; 'legs': the ends of "
+                   "the model's [[legs]]. Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h.")
 @output_options()
 @click.option("--aligned", is_flag=True, default=False,
               help="Start from the alignment covariance (needs an [alignment] section); "
@@ -129,13 +129,17 @@ def budget(model, at, fmt, output, aligned, horizontal, every, until):
       errbudget budget --every 1min --until 24h --format csv -o day.csv
       errbudget budget --format xlsx -o budget.xlsx
       errbudget budget type1-3axis --horizontal --every 10min --until 24h --format csv -o cep.csv
+      errbudget budget voyage.toml --at legs      (at the end of each of its [[legs]])
     """
     from ..engine.budget import default_times, run_budget
     from ..render.budget import budget_columns, budget_json, render_budget
 
+    at, at_legs = split_legs(at)
     times = output_times(at, every, until)
     m = source_model = load_model(model)
-    times = times or default_times(m)
+    times = times or ([] if at_legs else default_times(m))
+    if at_legs:
+        times = sorted(set(times) | set(leg_end_times(m)))
     if horizontal:
         check_horizontal(m)
     initial = None

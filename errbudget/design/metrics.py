@@ -51,6 +51,8 @@ from ..model.requirements import _statistic as requirement_statistic
 from ..model.times import time_label
 from ..plant.mechanisation import build_plant, outputs
 from ..stochastic.sources import augment
+from errbudget.engine.voyage import search_step
+from errbudget.plant.voyage import legs_of
 
 #: Default grid step of peak searches, s.
 DEFAULT_STEP = 5.0
@@ -325,7 +327,8 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
     """
 
     o = output_index(model, output)
-    grid = peak_grid(start, stop, step)
+    voyage = legs_of(model) is not None
+    grid = peak_grid(start, stop, search_step(model, step))
     horizontal = None
     if output == "horizontal":
 
@@ -335,6 +338,9 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
         horizontal = (statistic, [names.index("north"), names.index("east")], np.asarray(position_radii(model)))
     else:
         values = run_budget(model, grid).total_rms[:, o]
+    if voyage:          # no one plant to refine on between grid points: the maximum of the 1-s grid
+        i = int(np.argmax(values))
+        return MetricValue(float(values[i]), float(grid[i]))
 
     systems: list = []
 

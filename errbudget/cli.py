@@ -57,6 +57,7 @@ class ErrbudgetGroup(click.Group):
         "diff": "errbudget.cli_ci:diff",
         "gate": "errbudget.cli_gate:gate",
         "filter": "errbudget.cli_filter:filter_command",
+        "optimize": "errbudget.cli_design:optimize",
     }
 
     def list_commands(self, ctx):

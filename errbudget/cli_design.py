@@ -1,0 +1,103 @@
+"""The design-decision commands: ``optimize`` and ``sensitivity``.
+
+Part of the command line (:mod:`errbudget.cli` registers them lazily): parse, make one
+library call, render. No physics here.
+"""
+
+from __future__ import annotations
+
+import click
+
+from errbudget.cli_ci import MODEL_ARG, check_plot, emit_document, load_model, note, output_options, step
+from errbudget.model.requirements import parse_requirement
+
+
+def _requirements(model, require):
+    from errbudget.analysis.gate import model_requirements
+
+    reqs = tuple(parse_requirement(r, field="--require") for r in require)
+    if not reqs:
+        reqs = model_requirements(model)
+    if not reqs:
+        raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a [[requirements]] "
+                               f"array in the model file ({model.name!r} has none)")
+    return reqs
+
+
+def _factors(text: str) -> tuple[float, ...]:
+    out = []
+    for part in text.split(","):
+        try:
+            value = float(part)
+        except ValueError:
+            raise click.BadParameter(f"expected numbers > 0 separated by commas, found {part.strip()!r}",
+                                     param_hint="--pareto-factors") from None
+        if not value > 0 or value == float("inf"):
+            raise click.BadParameter(f"expected numbers > 0, found {part.strip()!r}", param_hint="--pareto-factors")
+        out.append(value)
+    return tuple(sorted(set(out)))
+
+
+@click.command()
+@MODEL_ARG
+@click.option("--catalog", "catalog_path", required=True, metavar="PARTS.toml",
+              help="The parts catalog: per part (a source, or sources that are one part) its grades, each a "
+                   "magnitude and a cost (and optionally mass, power); see docs/design.md.")
+@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]' or 'horizontal 2DRMS <= VALUE @ TIME'; repeatable: the "
+                   "choice meets every one. Default: the model file's [[requirements]].")
+@click.option("--pareto", is_flag=True, default=False,
+              help="Also the Pareto front: the cheapest cost with every limit scaled by 0.5 ... 2 (13 factors).")
+@click.option("--pareto-factors", default=None, metavar="F1,F2,...",
+              help="The limit factors of the Pareto front (implies --pareto), e.g. 0.5,0.7,1,1.4,2.")
+@click.option("--plot", "plot_path", metavar="FILE", default=None,
+              help="With --pareto: draw the cost against the limit factor to FILE (.png or .svg).")
+@click.option("--write-model", "write_model", metavar="FILE.toml", default=None,
+              help="Write the model with the chosen magnitudes (and the requirements used) to FILE.toml, "
+                   "for 'errbudget gate'.")
+@output_options()
+def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, write_model, fmt, output):
+    """The cheapest choice of one grade per part that meets every requirement.
+
+    The squared error at each requirement time is linear in the sources'
+    variances, so the choice is an exact multiple-choice integer program
+    (solved with HiGHS); sources not in the catalog keep their magnitude.
+    Per part the margin: by what factor its magnitude could grow, the others
+    fixed, before a requirement fails. Exits 1 when even the best grades fail
+    a requirement (naming it and the best that can be had).
+
+    MODEL is a model file or the name of a shipped model (default: type1-paper).
+
+    \b
+    Examples:
+      errbudget optimize models/type1-3axis.toml --catalog models/catalogs/type1-3axis-parts.toml
+      errbudget optimize type1-3axis --catalog parts.toml --write-model chosen.toml && errbudget gate chosen.toml
+      errbudget optimize type1-3axis --catalog parts.toml --pareto --plot front.png --format csv -o front.csv
+    """
+    from errbudget.design.optimize import DEFAULT_PARETO, design_toml, optimize as run_optimize
+    from errbudget.model.catalog import load_catalog
+    from errbudget.render.design import infeasible_line, optimize_json, optimize_sheets, plot_pareto, render_optimize
+    from errbudget.render.output import check_writable, protect, write_text
+
+    factors = _factors(pareto_factors) if pareto_factors is not None else (DEFAULT_PARETO if pareto else ())
+    if plot_path and not factors:
+        raise click.UsageError("--plot draws the Pareto front: add --pareto")
+    m = load_model(model)
+    protect(catalog_path)
+    check_plot(plot_path, output)
+    if write_model is not None:
+        check_writable(write_model, field="--write-model")
+    reqs = _requirements(m, require)
+    catalog = load_catalog(catalog_path, m)
+    step(f"catalog of {len(catalog.parts)} parts, {sum(len(p.grades) for p in catalog.parts)} grades")
+    result = run_optimize(m, catalog, reqs, pareto=factors)
+    if not result.design.feasible:
+        click.echo(f"errbudget: {infeasible_line(result.design)}", err=True)
+        raise click.exceptions.Exit(1)
+    if plot_path:
+        plot_pareto(result, plot_path)
+    if write_model is not None:
+        write_text(write_model, design_toml(m, catalog, result.design, reqs))
+        note(f"wrote the chosen design to {write_model}")
+    emit_document(fmt, output, m, render=lambda f: render_optimize(result, f), json_doc=lambda: optimize_json(result),
+                  sheets=lambda: optimize_sheets(result))

@@ -1,0 +1,1 @@
+"""Design decisions: the cheapest choice of parts that meets the spec, and the sensitivities of the error."""

@@ -1,0 +1,422 @@
+"""The cheapest choice of one grade per part that meets every requirement (``errbudget optimize``).
+
+The sources are independent and each one's variance is its magnitude squared
+times its response to a unit magnitude, so the squared value of a requirement at
+its time is linear in the squared magnitudes:
+
+.. math::  \\frac{k_j^2\\,\\sigma_j^2}{L_j^2} = f_j + \\sum_p a_{jp}\\, m_p^2 \\le 1, \\qquad
+           a_{jp} = \\frac{k_j^2}{L_j^2} \\sum_{i \\in p} \\frac{\\sigma_{ij}^2}{\\mathrm{ref}_i^2},
+
+with :math:`f_j` the share of the sources outside the catalog (at their model
+magnitude), :math:`\\sigma_{ij}` source i's RMS contribution at requirement j's
+time from one budget run with source i at a reference magnitude :math:`\\mathrm{ref}_i`
+(:func:`errbudget.analysis.budget.run_budget`), :math:`L_j` the limit as an
+angle and :math:`k_j` its sigma factor. A ``horizontal 2DRMS`` requirement is
+:math:`2\\sqrt{\\operatorname{tr} C}` with the north/east covariance C linear in
+the variances, so it is the same form with :math:`k^2\\sigma^2` replaced by
+:math:`4 \\operatorname{tr} C_i`; a CEP is not linear in the variances and is refused.
+
+With binary :math:`x_{pg}` (part p takes grade g, :math:`\\sum_g x_{pg} = 1`) the
+choice is the exact multiple-choice integer program
+
+.. math::  \\min \\sum_{pg} c_{pg} x_{pg} \\quad\\text{s.t.}\\quad
+           \\sum_{pg} a_{jp}\\, m_{pg}^2\\, x_{pg} \\le 1 - f_j \\;\\; \\forall j,
+
+solved by :func:`scipy.optimize.milp` (HiGHS, relative gap 0). HiGHS accepts a
+constraint violated within its feasibility tolerance; the solution is checked
+against the exact inequalities and, should one fail, that combination is cut off
+and the program solved again, so the answer is exactly feasible and (the
+tolerance only enlarges the feasible set) optimal.
+
+The *margin* of a part is the largest factor its chosen magnitude could grow by,
+every other part fixed, before a requirement fails: :math:`\\min_j
+\\sqrt{(1 - f_j - \\sum_{q\\ne p} a_{jq} m_q^2)/(a_{jp} m_p^2)}`.
+
+The Pareto front scales every limit by a factor s (constraints :math:`\\le s^2`)
+and solves again for each s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from errbudget.analysis.budget import run_budget
+from errbudget.analysis.horizontal import output_radius, source_covariances
+from errbudget.errors import InputError, NumericalError, RequirementError
+from errbudget.model.catalog import Catalog
+from errbudget.model.parameters import Model
+from errbudget.model.requirements import Requirement
+from errbudget.plant.mechanisation import outputs
+
+#: Relative slack by which the exact check of a solution may exceed a limit (rounding of the sums).
+CHECK_RTOL = 1e-12
+#: Re-solves with a cut before giving up (each cuts off one combination HiGHS accepted within tolerance).
+MAX_CUTS = 100
+#: Default limit factors of the Pareto front: 0.5 to 2, 13 points, geometric.
+DEFAULT_PARETO = tuple(float(f"{x:.4g}") for x in np.geomspace(0.5, 2.0, 13))
+
+
+@dataclass(frozen=True)
+class LinearBudget:
+    """The requirements as linear functions of the parts' squared magnitudes.
+
+    Attributes
+    ----------
+    requirements : tuple of Requirement
+    coefficients : numpy.ndarray, shape (R, P)
+        :math:`a_{jp}`, per SI magnitude squared.
+    fixed : numpy.ndarray, shape (R,)
+        :math:`f_j`, the share of the sources outside the catalog.
+    """
+
+    requirements: tuple[Requirement, ...]
+    coefficients: np.ndarray
+    fixed: np.ndarray
+
+    def ratios(self, magnitudes) -> np.ndarray:
+        """``(value / limit)**2`` of every requirement for the parts' magnitudes (SI), shape (R,)."""
+        m = np.asarray(magnitudes, dtype=float)
+        return self.fixed + self.coefficients @ (m * m)
+
+    def values(self, magnitudes) -> np.ndarray:
+        """The predicted value of every requirement, in its SI unit (as ``gate`` reports it)."""
+        limits = np.array([r.limit for r in self.requirements])
+        return limits * np.sqrt(np.maximum(self.ratios(magnitudes), 0.0))
+
+
+@dataclass(frozen=True)
+class PartChoice:
+    """The grade chosen for one part, with its margin.
+
+    Attributes
+    ----------
+    part : str
+    sources : tuple of str
+    grade : str
+        The chosen grade's name.
+    index : int
+        Its index in the part's grades.
+    value : float
+        Its magnitude, SI; ``text`` as written in the catalog.
+    text : str
+    cost : float
+    extra : tuple of (str, float)
+    margin : float
+        Largest factor on ``value`` that meets every requirement, the others fixed (inf: no requirement sees it).
+    max_value : float
+        ``margin * value``, SI (for a magnitude 0, the largest magnitude itself).
+    binding : str
+        The requirement that limits it (empty when unlimited).
+    unit, unit_scale : str, float
+        The display unit of the part's first source in the model file, and its SI value.
+    """
+
+    part: str
+    sources: tuple[str, ...]
+    grade: str
+    index: int
+    value: float
+    text: str
+    cost: float
+    extra: tuple[tuple[str, float], ...]
+    margin: float
+    max_value: float
+    binding: str
+    unit: str
+    unit_scale: float
+
+
+@dataclass(frozen=True)
+class RequirementValue:
+    """One requirement with the chosen design and with every part at its best grade.
+
+    ``predicted``, ``best`` and ``limit`` are in the requirement's SI unit (:attr:`Requirement.si_unit`).
+    """
+
+    requirement: Requirement
+    predicted: float
+    best: float
+    limit: float
+
+    @property
+    def passed(self) -> bool:
+        return self.predicted <= self.limit * (1 + CHECK_RTOL)
+
+
+@dataclass(frozen=True)
+class Design:
+    """The optimum (or, when ``feasible`` is False, the all-best-grades design that still fails).
+
+    Attributes
+    ----------
+    model : str
+    feasible : bool
+    cost : float
+        Total cost of the choice (nan when infeasible).
+    totals : tuple of (str, float)
+        Sums of the optional columns (mass, power).
+    parts : tuple of PartChoice
+        The choice (infeasible: the best grades, margins nan).
+    checks : tuple of RequirementValue
+    factor : float
+        The factor every limit was scaled by (1 for the requirements as given).
+    """
+
+    model: str
+    feasible: bool
+    cost: float
+    totals: tuple[tuple[str, float], ...]
+    parts: tuple[PartChoice, ...]
+    checks: tuple[RequirementValue, ...]
+    factor: float = 1.0
+
+    @property
+    def failing(self) -> tuple[RequirementValue, ...]:
+        """The requirements that cannot be met (those the best grades fail)."""
+        return tuple(c for c in self.checks if c.best > c.limit * (1 + CHECK_RTOL))
+
+
+@dataclass(frozen=True)
+class OptimizeResult:
+    """``optimize``'s answer: the design, and the Pareto front when asked for."""
+
+    design: Design
+    pareto: tuple[Design, ...] = ()
+    columns: tuple[str, ...] = ()
+    catalog_path: str = ""
+
+
+def check_linear(requirement: Requirement) -> None:
+    """Refuse a requirement that is not linear in the source variances (a CEP).
+
+    Raises
+    ------
+    RequirementError
+    """
+    if requirement.horizontal and requirement.statistic != "2DRMS":
+        raise RequirementError(f"optimize: {requirement.text!r}: a {requirement.statistic} is not linear in the source "
+                               "variances; give it as 'horizontal 2DRMS' (2 sqrt(trace C), linear) or as north and "
+                               "east requirements", field="requirement")
+
+
+def _reference(model: Model, catalog: Catalog) -> dict[str, float]:
+    """A nonzero magnitude per catalog source to take its unit response at (SI)."""
+    ref = {}
+    for part in catalog.parts:
+        nonzero = [abs(g.value) for g in part.grades if g.value != 0]
+        for name in part.sources:
+            s = model.source(name)
+            ref[name] = abs(s.value) if s.value != 0 else (nonzero[0] if nonzero else s.unit_scale)
+    return ref
+
+
+def linear_budget(model: Model, catalog: Catalog, requirements) -> LinearBudget:
+    """The requirements as linear functions of the parts' squared magnitudes, from one budget run.
+
+    Raises
+    ------
+    RequirementError
+        For a requirement on an output the model lacks, or a CEP.
+    """
+    reqs = tuple(requirements)
+    if not reqs:
+        raise InputError("expected at least one requirement", field="requirements")
+    names = outputs(model.mechanisation)
+    for r in reqs:
+        r.check_outputs(names)
+        check_linear(r)
+    ref = _reference(model, catalog)
+    probe = model.with_sources(replace(s, value=ref[s.name]) if s.name in ref else s for s in model.sources)
+    times = sorted({r.time for r in reqs})
+    budget = run_budget(probe, times)
+    rows = [c.name for c in budget.contributions]
+    horizontal = any(r.horizontal for r in reqs)
+    traces = (np.trace(source_covariances(budget, probe), axis1=2, axis2=3) if horizontal else None)  # (S, T), m²
+    part_of = {s: p for p, part in enumerate(catalog.parts) for s in part.sources}
+    a = np.zeros((len(reqs), len(catalog.parts)))
+    f = np.zeros(len(reqs))
+    for j, r in enumerate(reqs):
+        t = times.index(r.time)
+        if r.horizontal:                      # (2DRMS / L)^2 = 4 tr C / L^2, L in m
+            var = 4.0 * traces[:, t] / r.limit_at_time ** 2
+        else:                                 # (k sigma / L)^2, L as an angle
+            o = budget.output_index(r.output)
+            lim = r.limit_rad(output_radius(model, r.output))
+            var = np.array([(r.sigma * c.rms[t, o] / lim) ** 2 for c in budget.contributions])
+        for i, name in enumerate(rows):
+            if name in part_of:
+                a[j, part_of[name]] += var[i] / ref[name] ** 2
+            else:
+                f[j] += var[i]
+    return LinearBudget(requirements=reqs, coefficients=a, fixed=f)
+
+
+def _solve(lin: LinearBudget, catalog: Catalog, scale: float) -> list[int] | None:
+    """The cheapest grade indices meeting ``ratios <= scale**2``, or None if none does."""
+    from scipy.optimize import Bounds, LinearConstraint, milp
+
+    parts = catalog.parts
+    sizes = [len(p.grades) for p in parts]
+    offset = np.concatenate([[0], np.cumsum(sizes)])
+    n = int(offset[-1])
+    cost = np.array([g.cost for p in parts for g in p.grades])
+    eq = np.zeros((len(parts), n))
+    for p in range(len(parts)):
+        eq[p, offset[p]:offset[p + 1]] = 1.0
+    squares = np.array([g.value ** 2 for p in parts for g in p.grades])
+    column_part = np.repeat(np.arange(len(parts)), sizes)
+    ub = lin.coefficients[:, column_part] * squares        # a_jp m_pg^2
+    rhs = scale ** 2 - lin.fixed
+    if np.any(rhs < 0):
+        return None
+    # rows scaled to a right-hand side of 1 where possible, so that HiGHS's absolute tolerance is relative
+    norm = np.where(rhs > 0, rhs, 1.0)
+    constraints = [LinearConstraint(eq, 1.0, 1.0), LinearConstraint(ub / norm[:, None], -np.inf, rhs / norm)]
+    cuts = []
+    for _ in range(MAX_CUTS):
+        res = milp(cost, constraints=constraints + cuts, integrality=np.ones(n), bounds=Bounds(0.0, 1.0),
+                   options={"mip_rel_gap": 0.0})
+        if res.status == 2 or res.x is None:     # infeasible
+            return None
+        if res.status != 0:
+            raise NumericalError(f"optimize: HiGHS stopped without an optimum ({res.message})")
+        choice = [int(np.argmax(res.x[offset[p]:offset[p + 1]])) for p in range(len(parts))]
+        m = np.array([parts[p].grades[g].value for p, g in enumerate(choice)])
+        if np.all(lin.ratios(m) <= scale ** 2 * (1 + CHECK_RTOL)):
+            return choice
+        cut = np.zeros(n)                         # this combination is feasible only within HiGHS's tolerance
+        cut[[offset[p] + g for p, g in enumerate(choice)]] = 1.0
+        cuts.append(LinearConstraint(cut[None, :], -np.inf, len(parts) - 1))
+    raise NumericalError(f"optimize: {MAX_CUTS} solutions in a row met the requirements only within the solver's "
+                         "tolerance")
+
+
+def _best(catalog: Catalog) -> list[int]:
+    """Per part the index of its smallest magnitude (the best grade; the cheapest of equals)."""
+    return [min(range(len(p.grades)), key=lambda g: (abs(p.grades[g].value), p.grades[g].cost))
+            for p in catalog.parts]
+
+
+def _design(model: Model, catalog: Catalog, lin: LinearBudget, choice: list[int], scale: float,
+            feasible: bool) -> Design:
+    parts = catalog.parts
+    m = np.array([parts[p].grades[g].value for p, g in enumerate(choice)])
+    best = np.array([parts[p].grades[g].value for p, g in enumerate(_best(catalog))])
+    ratios = lin.ratios(m)
+    rows = []
+    for p, (part, g) in enumerate(zip(parts, choice)):
+        grade = part.grades[g]
+        own = lin.coefficients[:, p] * m[p] ** 2
+        room = scale ** 2 - (ratios - own)                         # what this part may take of each requirement
+        margin, max_value, binding = math.inf, math.inf, ""
+        if feasible:
+            for j in range(len(lin.requirements)):
+                a = lin.coefficients[j, p]
+                if a <= 0:
+                    continue
+                top = math.sqrt(max(room[j], 0.0) / a)             # a m^2 <= room
+                if top < max_value:
+                    max_value, binding = top, lin.requirements[j].text
+            margin = max_value / abs(m[p]) if m[p] != 0 else math.inf
+        else:
+            margin = max_value = math.nan
+        src = model.source(part.sources[0])
+        rows.append(PartChoice(part=part.name, sources=part.sources, grade=grade.name, index=g, value=grade.value,
+                               text=grade.text, cost=grade.cost, extra=grade.extra, margin=margin,
+                               max_value=max_value, binding=binding, unit=src.unit, unit_scale=src.unit_scale))
+    values, best_values = lin.values(m), lin.values(best)
+    checks = tuple(RequirementValue(r, float(v), float(b), r.limit * scale)
+                   for r, v, b in zip(lin.requirements, values, best_values))
+    totals = tuple((c, math.fsum(dict(parts[p].grades[g].extra)[c] for p, g in enumerate(choice))) for c in catalog.columns)
+    cost = sum(parts[p].grades[g].cost for p, g in enumerate(choice)) if feasible else math.nan
+    return Design(model=model.name, feasible=feasible, cost=float(cost), totals=totals, parts=tuple(rows),
+                  checks=checks, factor=scale)
+
+
+def solve(model: Model, catalog: Catalog, lin: LinearBudget, *, scale: float = 1.0) -> Design:
+    """The cheapest design for every limit scaled by ``scale``; infeasible: the best grades and what they give."""
+    best = _best(catalog)
+    mb = np.array([catalog.parts[p].grades[g].value for p, g in enumerate(best)])
+    if np.any(lin.ratios(mb) > scale ** 2 * (1 + CHECK_RTOL)):
+        return _design(model, catalog, lin, best, scale, feasible=False)
+    choice = _solve(lin, catalog, scale)
+    if choice is None:     # the best grades meet it, so HiGHS must find a choice: never silently infeasible
+        raise NumericalError("optimize: HiGHS found no choice although the best grades meet every requirement")
+    return _design(model, catalog, lin, choice, scale, feasible=True)
+
+
+def optimize(model: Model, catalog: Catalog, requirements, *, pareto=()) -> OptimizeResult:
+    """The cheapest choice of one grade per part of ``catalog`` that meets every one of ``requirements``.
+
+    Parameters
+    ----------
+    model : Model
+        Sources outside the catalog keep their magnitude.
+    catalog : Catalog
+        From :func:`errbudget.model.catalog.load_catalog`.
+    requirements : sequence of Requirement
+        Single outputs (any k sigma, rate or not) and ``horizontal 2DRMS``.
+    pareto : sequence of float
+        Factors on every limit to solve for as well (the Pareto front of cost against the limit).
+
+    Returns
+    -------
+    OptimizeResult
+        ``design.feasible`` False when even the best grades fail a requirement (``design.failing``).
+
+    Raises
+    ------
+    RequirementError
+        For a CEP requirement or an output the model lacks.
+    NumericalError
+        If HiGHS fails.
+
+    Examples
+    --------
+    >>> from errbudget.model.catalog import parse_catalog
+    >>> from errbudget.model.modelfile import load_default
+    >>> from errbudget.model.requirements import parse_requirement
+    >>> m = load_default()
+    >>> c = parse_catalog({"parts": [{"name": "gyro unbalance", "grades": [
+    ...     {"name": "cheap", "value": "0.05 deg/h", "cost": 1}, {"name": "good", "value": "0.005 deg/h", "cost": 5}]}]}, m)
+    >>> r = optimize(m, c, [parse_requirement("nav_error <= 1 nmi @ 1 h")])
+    >>> r.design.parts[0].grade, r.design.cost
+    ('good', 5.0)
+    """
+    for f in pareto:
+        if not (math.isfinite(f) and f > 0):
+            raise InputError(f"expected limit factors > 0, found {f!r}", field="pareto")
+    lin = linear_budget(model, catalog, requirements)
+    design = solve(model, catalog, lin)
+    front = tuple(solve(model, catalog, lin, scale=float(f)) for f in pareto)
+    return OptimizeResult(design=design, pareto=front, columns=catalog.columns, catalog_path=catalog.path)
+
+
+def design_model(model: Model, catalog: Catalog, design: Design, requirements=None) -> Model:
+    """``model`` with the design's magnitudes (and, if given, ``requirements`` as its [[requirements]])."""
+    values = {s: c.value for part, c in zip(catalog.parts, design.parts) for s in part.sources}
+    out = model.with_sources(replace(s, value=values[s.name]) if s.name in values else s for s in model.sources)
+    if requirements is not None:
+        out = replace(out, extra={**out.extra, "requirements": tuple(requirements)})
+    return out
+
+
+def design_toml(model: Model, catalog: Catalog, design: Design, requirements=None) -> str:
+    """A model file (TOML) of the design: :func:`design_model` written by
+    :func:`errbudget.provenance.resolved_toml` (SI numbers, which load back bit for bit).
+
+    Raises
+    ------
+    InputError
+        For a model with ``[[fixes]]`` (not written back by the resolved model; the budget ignores them).
+    """
+    from errbudget.provenance import resolved_model, resolved_toml
+
+    if model.extra.get("fixes"):
+        raise InputError("--write-model writes the budget's sections; this model's [[fixes]] would be lost: "
+                         "remove them or copy the magnitudes by hand", field="write-model")
+    head = f"# {model.name} with the grades chosen by errbudget optimize (cost {design.cost:g})\n"
+    return head + resolved_toml(resolved_model(design_model(model, catalog, design, requirements)))

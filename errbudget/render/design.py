@@ -1,0 +1,139 @@
+"""Rendering of ``optimize`` and ``sensitivity`` results: Markdown, CSV, JSON, xlsx sheets, plots.
+
+Tables are lists of ``(header, values)`` columns (:mod:`errbudget.render.writers`): CSV
+headers are ``snake_case [unit]``, numbers at full precision, an empty cell for an
+unlimited margin. ``optimize``'s CSV is the choice, one row per part (with
+``--pareto`` the Pareto front, one row per limit factor); JSON and Markdown hold
+everything; xlsx has one sheet per table.
+"""
+
+from __future__ import annotations
+
+import math
+
+from errbudget.model.keys import shown
+from errbudget.render.writers import columns_of, csv_text, markdown_table
+
+#: Float format of the Markdown tables.
+MD_FLOAT = ".4g"
+
+
+def _finite(x: float) -> float:
+    return x if math.isfinite(x) else float("nan")
+
+
+def _unit(u: str) -> str:
+    return u or "1"
+
+
+# --------------------------------------------------------------------------- optimize
+
+def choice_rows(design, columns=()) -> list[dict]:
+    """One row per part: the grade, its magnitude, cost (and mass, power), margin and binding requirement."""
+    rows = []
+    for p in design.parts:
+        row = {"part": p.part, "sources": "; ".join(p.sources), "grade": p.grade, "magnitude": p.text,
+               "unit": p.unit, "value": shown(p.value, p.unit_scale), "cost": p.cost}
+        row.update({c: dict(p.extra).get(c, float("nan")) for c in columns})
+        row.update({"margin [factor]": _finite(p.margin), "max_value": _finite(p.max_value / p.unit_scale),
+                    "binding": p.binding})
+        rows.append(row)
+    return rows
+
+
+def requirement_rows(design) -> list[dict]:
+    """One row per requirement: predicted with the choice, the limit and the best grades' value (SI)."""
+    return [{"requirement": c.requirement.text, "unit": c.requirement.si_unit, "predicted": c.predicted,
+             "limit": c.limit, "best_grades": c.best, "margin": c.limit - c.predicted,
+             "met": "yes" if c.passed else "no"} for c in design.checks]
+
+
+def pareto_rows(result) -> list[dict]:
+    """One row per limit factor: the cost of the cheapest choice (empty when none meets it) and the grades."""
+    rows = []
+    for d in result.pareto:
+        row = {"limit_factor": d.factor, "feasible": "yes" if d.feasible else "no", "cost": d.cost}
+        row.update({c: (v if d.feasible else float("nan")) for c, v in d.totals})
+        row.update({f"grade: {p.part}": (p.grade if d.feasible else "") for p in d.parts})
+        rows.append(row)
+    return rows
+
+
+def optimize_json(result) -> dict:
+    """SI values; ``null`` for an unlimited margin."""
+    def num(x):
+        return x if math.isfinite(x) else None
+
+    def design(d):
+        return {"feasible": d.feasible, "limit_factor": d.factor, "cost": num(d.cost), "totals": dict(d.totals),
+                "parts": [{"part": p.part, "sources": list(p.sources), "grade": p.grade, "index": p.index,
+                           "magnitude": p.text, "value_si": p.value, "unit": p.unit, "unit_scale": p.unit_scale,
+                           "cost": p.cost, **dict(p.extra), "margin": num(p.margin), "max_value_si": num(p.max_value),
+                           "binding": p.binding} for p in d.parts],
+                "requirements": [{"requirement": c.requirement.text, "unit": c.requirement.si_unit,
+                                  "predicted": c.predicted, "limit": c.limit, "best_grades": c.best,
+                                  "met": c.passed} for c in d.checks]}
+
+    return {"model": result.design.model, "catalog": result.catalog_path, "design": design(result.design),
+            "pareto": [design(d) for d in result.pareto]}
+
+
+def optimize_sheets(result) -> dict:
+    """xlsx sheets: ``choice``, ``requirements`` and (with a front) ``pareto``."""
+    sheets = {"choice": columns_of(choice_rows(result.design, result.columns)),
+              "requirements": columns_of(requirement_rows(result.design))}
+    if result.pareto:
+        sheets["pareto"] = columns_of(pareto_rows(result))
+    return sheets
+
+
+def render_optimize(result, fmt: str) -> str:
+    """``md`` (everything) or ``csv`` (the choice; the Pareto front when there is one)."""
+    if fmt == "csv":
+        rows = pareto_rows(result) if result.pareto else choice_rows(result.design, result.columns)
+        return csv_text(columns_of(rows))
+    d = result.design
+    totals = "".join(f", {c} {v:g}" for c, v in d.totals)
+    parts = [f"# Cheapest design of {d.model} from {result.catalog_path}", "",
+             f"Total cost {d.cost:g}{totals}; every requirement met. Margin: the factor by which a part's "
+             "magnitude could grow, the others fixed, before the binding requirement fails.", "",
+             markdown_table(columns_of(choice_rows(d, result.columns)), floatfmt=MD_FLOAT), "",
+             "## Requirements", "",
+             markdown_table(columns_of(requirement_rows(d)), floatfmt=MD_FLOAT), ""]
+    if result.pareto:
+        parts += ["## Pareto front: cost against every limit times a factor", "",
+                  markdown_table(columns_of(pareto_rows(result)), floatfmt=MD_FLOAT), ""]
+    return "\n".join(parts)
+
+
+def infeasible_line(design) -> str:
+    """One line: the requirements no choice meets, each with the best that can be had (SI)."""
+    fails = "; ".join(f"{c.requirement.text!r} needs <= {c.limit:.6g} {c.requirement.si_unit}, the best grades give "
+                      f"{c.best:.6g} {c.requirement.si_unit}" for c in design.failing)
+    return f"optimize: no choice meets the requirements: {fails}"
+
+
+def pareto_figure(result):
+    """Cost of the cheapest choice against the limit factor (a step plot; gaps where none meets it)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.0))
+    ax = fig.add_subplot(1, 1, 1)
+    x = [d.factor for d in result.pareto]
+    y = [d.cost if d.feasible else float("nan") for d in result.pareto]
+    ax.plot(x, y, "o-", drawstyle="steps-post")
+    ax.set_xscale("log")
+    ax.set_xlabel("limit factor (every requirement's limit times this)")
+    ax.set_ylabel("cost of the cheapest choice")
+    ax.set_title(f"Pareto front, {result.design.model}")
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def plot_pareto(result, path) -> None:
+    """:func:`pareto_figure` to ``path`` (.png or .svg), atomically."""
+    from errbudget.render.output import write_bytes
+    from errbudget.render.plot import plot_format, render_figure
+
+    write_bytes(path, render_figure(pareto_figure(result), plot_format(path, field="--plot")))

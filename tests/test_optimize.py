@@ -1,0 +1,240 @@
+"""optimize: the cheapest grade per part that meets every requirement.
+
+Oracle: an exhaustive search written here, every combination of grades put into the model and
+checked by the gate (errbudget.analysis.gate.evaluate: its own budget run per combination), on
+random catalogs (hypothesis) and on the shipped catalog; the written model checked by `errbudget
+gate`; margins checked by putting the grown magnitude back into the model (the binding requirement
+then holds with equality).
+"""
+
+import itertools
+import json
+from dataclasses import replace
+
+import pytest
+from clihelpers import run
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis_profiles import examples
+
+from errbudget.analysis.gate import evaluate, model_requirements
+from errbudget.design.optimize import linear_budget, optimize
+from errbudget.errors import InputError, RequirementError
+from errbudget.model.catalog import load_catalog, parse_catalog
+from errbudget.model.modelfile import load, resolve
+from errbudget.model.requirements import parse_requirement
+
+CATALOG = "models/catalogs/type1-3axis-parts.toml"
+
+
+@pytest.fixture(scope="module")
+def type1():
+    return resolve("type1-paper")
+
+
+@pytest.fixture(scope="module")
+def three():
+    return resolve("models/type1-3axis.toml")
+
+
+def _with(model, catalog, choice):
+    values = {s: part.grades[g].value for part, g in zip(catalog.parts, choice) for s in part.sources}
+    return model.with_sources(replace(s, value=values[s.name]) if s.name in values else s for s in model.sources)
+
+
+def _exhaustive(model, catalog, reqs):
+    """Cheapest cost over every combination that the gate passes (None: none passes), by brute force."""
+    best = None
+    for choice in itertools.product(*(range(len(p.grades)) for p in catalog.parts)):
+        cost = sum(p.grades[g].cost for p, g in zip(catalog.parts, choice))
+        if best is not None and cost >= best:
+            continue
+        if evaluate(_with(model, catalog, choice), reqs).passed:
+            best = cost
+    return best
+
+
+def _raw_catalog(model, draws):
+    parts = []
+    for names, grades in draws:
+        parts.append({"name": names[0], "sources": list(names),
+                      "grades": [{"name": f"g{j}", "value": f"{model.source(names[0]).value * f!r} "
+                                  f"{_si_unit(model, names[0])}", "cost": c} for j, (f, c) in enumerate(grades)]})
+    return {"parts": parts}
+
+
+def _si_unit(model, name):
+    from errbudget.model.modelfile import source_units
+
+    s = model.source(name)
+    return source_units(s.acts_on, s.kind)[0]
+
+
+@st.composite
+def catalogs(draw, names):
+    n = draw(st.integers(2, 4))
+    chosen = draw(st.permutations(names))[:n]
+    draws = []
+    for name in chosen:
+        k = draw(st.integers(2, 4))
+        grades = [(draw(st.floats(0.05, 1.8)), draw(st.integers(0, 100))) for _ in range(k)]
+        draws.append(((name,), grades))
+    return draws
+
+
+@settings(max_examples=examples(25), suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data(), factor=st.floats(0.2, 3.0))
+def test_equals_exhaustive_search_on_random_catalogs(type1, data, factor):
+    # the model's three requirements, limits scaled (some catalogs become infeasible); magnitudes up to 1.8 times
+    # the model's (a 400 m/s velocity step may not exceed 0.1 sqrt(r g), about 790 m/s)
+    reqs = [replace(r, limit=r.limit * factor) for r in model_requirements(type1)]
+    draws = data.draw(catalogs([s.name for s in type1.sources]))
+    catalog = parse_catalog(_raw_catalog(type1, draws), type1)
+    got = optimize(type1, catalog, reqs).design
+    want = _exhaustive(type1, catalog, reqs)
+    if want is None:
+        assert not got.feasible and got.failing
+        return
+    assert got.feasible
+    assert got.cost == want
+    assert evaluate(_with(type1, catalog, [p.index for p in got.parts]), reqs).passed
+
+
+def test_shipped_catalog_equals_exhaustive_and_gate_passes(three, tmp_path):
+    reqs = model_requirements(three)
+    catalog = load_catalog(CATALOG, three)
+    assert 3 <= len(catalog.parts) <= 6 and all(3 <= len(p.grades) <= 5 for p in catalog.parts)
+    design = optimize(three, catalog, reqs).design
+    assert design.cost == _exhaustive(three, catalog, reqs)
+    out = tmp_path / "chosen.toml"
+    r = run("optimize", "models/type1-3axis.toml", "--catalog", CATALOG, "--write-model", out, "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["design"]["cost"] == design.cost
+    gate = run("gate", out)
+    assert gate.returncode == 0, gate.stdout + gate.stderr
+    written = load(out)
+    for part, choice in zip(catalog.parts, design.parts):
+        for s in part.sources:
+            assert written.source(s).value == choice.value
+    # the predicted values optimize reports are the gate's
+    result = evaluate(written, reqs)
+    for c, g in zip(design.checks, result.checks):
+        assert c.predicted == pytest.approx(g.predicted, rel=1e-9)
+
+
+def test_margin_grown_part_meets_binding_requirement_with_equality(three):
+    reqs = model_requirements(three)
+    catalog = load_catalog(CATALOG, three)
+    design = optimize(three, catalog, reqs).design
+    base = _with(three, catalog, [p.index for p in design.parts])
+    for p, part in zip(design.parts, catalog.parts):
+        assert p.margin >= 1.0
+        grown = base.with_sources(replace(s, value=s.value * p.margin) if s.name in part.sources else s
+                                  for s in base.sources)
+        checks = {c.requirement.text: c for c in evaluate(grown, reqs).checks}
+        assert checks[p.binding].predicted == pytest.approx(checks[p.binding].limit, rel=1e-9), p.part
+        assert all(c.predicted <= c.limit * (1 + 1e-9) for c in checks.values())
+
+
+def test_infeasible_refused_with_requirement_and_best(three):
+    catalog = load_catalog(CATALOG, three)
+    best = [min(range(len(p.grades)), key=lambda g: p.grades[g].value) for p in catalog.parts]
+    oracle = evaluate(_with(three, catalog, best), [parse_requirement("north <= 0.05 nmi @ 1 h")]).checks[0]
+    r = run("optimize", "models/type1-3axis.toml", "--catalog", CATALOG, "-r", "north <= 0.05 nmi @ 1 h")
+    assert r.returncode == 1 and r.stdout == ""
+    assert r.stderr.startswith("errbudget: optimize: no choice meets the requirements: 'north <= 0.05 nmi @ 1 h' "
+                               "needs <= 92.6 m, the best grades give ")
+    assert f"give {oracle.predicted:.6g} m" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_2drms_linear_and_cep_refused(three):
+    catalog = load_catalog(CATALOG, three)
+    req = parse_requirement("horizontal 2DRMS <= 2 nmi @ 2 h")
+    lin = linear_budget(three, catalog, [req])
+    for choice in [(0, 1, 2, 3), (3, 0, 1, 0), (2, 2, 0, 1)]:
+        m = [p.grades[g].value for p, g in zip(catalog.parts, choice)]
+        gate = evaluate(_with(three, catalog, choice), [req]).checks[0]
+        assert lin.values(m)[0] == pytest.approx(gate.predicted, rel=1e-9)
+    design = optimize(three, catalog, [req]).design
+    assert design.feasible and evaluate(_with(three, catalog, [p.index for p in design.parts]), [req]).passed
+    with pytest.raises(RequirementError, match="CEP50 is not linear"):
+        optimize(three, catalog, [parse_requirement("horizontal CEP50 <= 1 nmi @ 1 h")])
+
+
+def test_sources_outside_catalog_keep_their_magnitude(type1):
+    # only the gyro unbalance is chosen; the velocity step (outside) is doubled in the model: a dearer grade
+    catalog = parse_catalog({"parts": [{"name": "gyro unbalance", "grades": [
+        {"name": "a", "value": "0.01 deg/h", "cost": 1}, {"name": "b", "value": "0.001 deg/h", "cost": 2}]}]}, type1)
+    req = [parse_requirement("nav_error <= 1 nmi @ 1 h")]
+    assert optimize(type1, catalog, req).design.parts[0].grade == "a"
+    worse = type1.with_sources(replace(s, value=s.value * 3) if s.name == "velocity step" else s
+                               for s in type1.sources)
+    want = _exhaustive(worse, catalog, req)
+    assert optimize(worse, catalog, req).design.cost == want
+
+
+def test_pareto_cost_falls_as_the_limit_loosens_and_each_point_is_exhaustive(three, tmp_path):
+    catalog = load_catalog(CATALOG, three)
+    reqs = model_requirements(three)
+    result = optimize(three, catalog, reqs, pareto=(0.5, 1.0, 4.0))
+    costs = [d.cost for d in result.pareto]
+    assert costs == sorted(costs, reverse=True)
+    for d in result.pareto[1:]:       # (1.0: as in the test above; 0.5 is slow by brute force)
+        assert d.cost == _exhaustive(three, catalog, [replace(r, limit=r.limit * d.factor) for r in reqs])
+    png = tmp_path / "front.png"
+    r = run("optimize", "type1-3axis", "--catalog", CATALOG, "--pareto-factors", "0.5,1,4", "--plot", png,
+            "--format", "csv")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("limit_factor,feasible,cost,mass,grade: equatorial gyros")
+    assert [float(x.split(",")[2]) for x in lines[1:]] == costs
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_outputs_md_csv_xlsx(tmp_path):
+    md = run("optimize", "type1-3axis", "--catalog", CATALOG)
+    assert md.returncode == 0 and "| part " in md.stdout and "## Requirements" in md.stdout
+    csv = run("optimize", "type1-3axis", "--catalog", CATALOG, "--format", "csv")
+    assert csv.stdout.splitlines()[0].startswith("part,sources,grade,magnitude,unit,value,cost,mass,margin [factor]")
+    x = tmp_path / "o.xlsx"
+    assert run("optimize", "type1-3axis", "--catalog", CATALOG, "-o", x).returncode == 0
+    import openpyxl
+
+    assert {"choice", "requirements"} <= set(openpyxl.load_workbook(x).sheetnames)
+
+
+@pytest.mark.parametrize("raw, field, message", [
+    ({"parts": [{"name": "nope", "grades": [{"value": "1 deg/h", "cost": 1}]}]}, "parts[0].sources", "no source 'nope'"),
+    ({"parts": [{"name": "gyro unbalance", "grades": [{"value": "1 m", "cost": 1}]}]},
+     "parts[0].grades[0].value", "expected"),
+    ({"parts": [{"name": "gyro unbalance", "grades": [{"value": "1 deg/h", "cost": -1}]}]},
+     "parts[0].grades[0].cost", "expected a finite number >= 0, found -1"),
+    ({"parts": [{"name": "gyro unbalance", "grades": [{"value": "1 deg/h"}]}]},
+     "parts[0].grades[0].cost", "missing key 'cost'"),
+    ({"parts": [{"name": "gyro unbalance", "grades": [{"value": "1 deg/h", "cost": 1, "colour": 2}]}]},
+     "parts[0].grades[0].colour", "unknown key"),
+    ({"parts": [{"name": "a", "sources": ["gyro unbalance"], "grades": [{"value": "1 deg/h", "cost": 1}]},
+                {"name": "b", "sources": ["gyro unbalance"], "grades": [{"value": "1 deg/h", "cost": 1}]}]},
+     "parts[1].sources", "already in part 'a'"),
+    ({"parts": [{"name": "gyro unbalance", "grades": [{"value": "1 deg/h", "cost": 1, "mass": 2},
+                                                        {"value": "2 deg/h", "cost": 1}]}]},
+     "parts[0].grades[1]", "expected the columns cost, mass"),
+])
+def test_catalog_errors_name_file_and_field(type1, raw, field, message):
+    with pytest.raises(InputError) as info:
+        parse_catalog(raw, type1, source="parts.toml")
+    assert info.value.source == "parts.toml" and info.value.field == field
+    assert message in info.value.message
+
+
+def test_cli_catalog_error_is_one_line_exit_2(tmp_path):
+    bad = tmp_path / "parts.toml"
+    bad.write_text('[[parts]]\nname = "gyro unbalance"\ngrades = [{ value = "1 m", cost = 1 }]\n')
+    r = run("optimize", "--catalog", bad)
+    assert r.returncode == 2
+    assert r.stderr.startswith(f"errbudget: {bad}: parts[0].grades[0].value: ")
+    assert len(r.stderr.strip().splitlines()) == 1
+    cep = run("optimize", "type1-3axis", "--catalog", CATALOG, "-r", "horizontal CEP95 <= 2 nmi @ 4 h")
+    assert cep.returncode == 2 and "CEP95 is not linear" in cep.stderr

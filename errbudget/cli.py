@@ -58,6 +58,7 @@ class ErrbudgetGroup(click.Group):
         "gate": "errbudget.cli_gate:gate",
         "filter": "errbudget.cli_filter:filter_command",
         "optimize": "errbudget.cli_design:optimize",
+        "sensitivity": "errbudget.cli_design:sensitivity",
     }
 
     def list_commands(self, ctx):

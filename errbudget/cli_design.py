@@ -101,3 +101,51 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, wr
         note(f"wrote the chosen design to {write_model}")
     emit_document(fmt, output, m, render=lambda f: render_optimize(result, f), json_doc=lambda: optimize_json(result),
                   sheets=lambda: optimize_sheets(result))
+
+
+@click.command()
+@MODEL_ARG
+@click.option("--at", "at", multiple=True, metavar="TIME",
+              help="Output time with unit, e.g. '1 h'; every output's total RMS there is a target; repeatable.")
+@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
+              help="A requirement whose value is a target, e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable. Without "
+                   "--at and --require: the model file's [[requirements]].")
+@click.option("--param", "params", multiple=True, metavar="KEY",
+              help="A plant parameter to differentiate (default: mistuning, lag, unbalance, inertias, damping, "
+                   "bandwidth, latitude, speed, course and correlation times, as the model has them); repeatable.")
+@click.option("--plot", "plot_path", metavar="FILE", default=None,
+              help="Also draw a tornado plot of the elasticities, one panel per target (.png or .svg).")
+@output_options()
+def sensitivity(model, at, require, params, plot_path, fmt, output):
+    """Which source or parameter moves the error most: d ln(error) / d ln(parameter).
+
+    Source magnitudes exactly (each one's share of the variance); plant
+    parameters by central differences of budget runs at two steps that must
+    agree (Richardson), or the derivative itself where the parameter is 0.
+
+    MODEL is a model file or the name of a shipped model (default: type1-paper).
+
+    \b
+    Examples:
+      errbudget sensitivity models/type1-paper.toml --at 1h --at 4h
+      errbudget sensitivity type2-3axis --require "north <= 1 nmi @ 1 h" --plot tornado.png
+      errbudget sensitivity --at 1h --param tuning.mistuning --param tuning.lag --format csv
+    """
+    from errbudget.cli_ci import parse_times, progress_bar
+    from errbudget.design.sensitivity import sensitivities
+    from errbudget.render.design import plot_tornado, render_sensitivity, sensitivity_json, sensitivity_rows
+    from errbudget.render.writers import columns_of
+
+    times = parse_times(at) or []
+    m = load_model(model)
+    check_plot(plot_path, output)
+    reqs = tuple(parse_requirement(r, field="--require") for r in require)
+    if not times and not reqs:
+        reqs = _requirements(m, ())
+    with progress_bar("differentiating") as bar:
+        result = sensitivities(m, times=times, requirements=reqs, params=params or None, progress=bar)
+    if plot_path:
+        plot_tornado(result, plot_path)
+    emit_document(fmt, output, m, render=lambda f: render_sensitivity(result, f),
+                  json_doc=lambda: sensitivity_json(result),
+                  sheets=lambda: {"sensitivity": columns_of(sensitivity_rows(result))})

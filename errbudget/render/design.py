@@ -137,3 +137,110 @@ def plot_pareto(result, path) -> None:
     from errbudget.render.plot import plot_format, render_figure
 
     write_bytes(path, render_figure(pareto_figure(result), plot_format(path, field="--plot")))
+
+
+# --------------------------------------------------------------------------- sensitivity
+
+def _target_unit(t) -> str:
+    return t.unit
+
+
+def sensitivity_rows(result) -> list[dict]:
+    """Long format: one row per (source or parameter, target), display units for the parameter."""
+    rows = []
+    for s in result.rows:
+        for j, t in enumerate(result.targets):
+            rows.append({"name": s.name, "kind": s.kind, "value": shown(s.value, s.unit_scale), "unit": s.unit,
+                         "target": t.label, "target_value": float(result.totals[j]), "target_unit": t.unit,
+                         "elasticity": float(s.elasticity[j]), "derivative_per_unit": float(s.derivative[j]),
+                         "method": s.method, "step_si": s.step, "converged": "yes" if s.converged else "no"})
+    return rows
+
+
+def _wide(result) -> list[dict]:
+    rows = []
+    for s in result.rows:
+        row = {"name": s.name, "value": shown(s.value, s.unit_scale), "unit": s.unit}
+        for j, t in enumerate(result.targets):
+            row[f"E: {t.label}"] = float(s.elasticity[j]) if s.value != 0 else float("nan")
+        row["method"] = s.method + ("" if s.converged else " (not converged)")
+        rows.append(row)
+    return rows
+
+
+def _zero_rows(result) -> list[dict]:
+    rows = []
+    for s in result.rows:
+        if s.value != 0:
+            continue
+        row = {"name": s.name, "unit": s.unit}
+        for j, t in enumerate(result.targets):
+            row[f"dT/dp: {t.label} [{t.unit}/{s.unit or '1'}]"] = float(s.derivative[j])
+        row["method"] = s.method + ("" if s.converged else " (not converged)")
+        rows.append(row)
+    return rows
+
+
+def sensitivity_json(result) -> dict:
+    """SI values; elasticities ``null`` where the parameter is 0 (then ``derivative_per_unit`` applies)."""
+    def num(x):
+        return float(x) if math.isfinite(x) else None
+
+    return {"model": result.model,
+            "targets": [{"label": t.label, "unit": t.unit, "time_s": t.time, "output": t.output,
+                         "value": float(v)} for t, v in zip(result.targets, result.totals)],
+            "rows": [{"name": s.name, "kind": s.kind, "value_si": s.value, "unit": s.unit, "unit_scale": s.unit_scale,
+                      "elasticity": [num(e) for e in s.elasticity],
+                      "derivative_per_unit": [num(d) for d in s.derivative], "method": s.method,
+                      "step_si": s.step, "converged": s.converged} for s in result.rows]}
+
+
+def render_sensitivity(result, fmt: str) -> str:
+    """``md`` (elasticities per target, and derivatives of the parameters that are 0) or ``csv`` (long format)."""
+    if fmt == "csv":
+        return csv_text(columns_of(sensitivity_rows(result)))
+    parts = [f"# Sensitivities of {result.model}", "",
+             "E = d ln(target) / d ln(parameter): the percent change of the error per percent of the parameter. "
+             "Sources: exact (their share of the variance); parameters: Richardson-checked differences of budget "
+             "runs.", "",
+             "Targets: " + "; ".join(f"{t.label} = {v:.6g} {t.unit}" for t, v in zip(result.targets, result.totals)),
+             "", markdown_table(columns_of(_wide(result)), floatfmt=MD_FLOAT), ""]
+    zero = _zero_rows(result)
+    if zero:
+        parts += ["## Parameters at 0: the derivative per display unit", "",
+                  markdown_table(columns_of(zero), floatfmt=MD_FLOAT), ""]
+    return "\n".join(parts)
+
+
+#: Bars per tornado panel (the largest |E|).
+TORNADO_BARS = 12
+
+
+def tornado_figure(result):
+    """One panel per target: the largest elasticities as horizontal bars, largest on top."""
+    from matplotlib.figure import Figure
+
+    n = len(result.targets)
+    fig = Figure(figsize=(7.5, 0.6 + 3.2 * n))
+    for j, t in enumerate(result.targets):
+        ax = fig.add_subplot(n, 1, j + 1)
+        rows = [(s.name.removeprefix("sources.").removesuffix(".value"), float(s.elasticity[j]))
+                for s in result.rows if s.value != 0 and math.isfinite(float(s.elasticity[j]))]
+        rows = sorted(rows, key=lambda r: abs(r[1]), reverse=True)[:TORNADO_BARS][::-1]
+        names, values = [r[0] for r in rows], [r[1] for r in rows]
+        ax.barh(range(len(rows)), values, color=["tab:red" if v > 0 else "tab:blue" for v in values])
+        ax.set_yticks(range(len(rows)), names, fontsize=8)
+        ax.axvline(0.0, color="black", linewidth=0.8)
+        ax.set_title(t.label, fontsize=9)
+        ax.set_xlabel("elasticity d ln(error) / d ln(parameter)", fontsize=8)
+        ax.grid(True, axis="x", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def plot_tornado(result, path) -> None:
+    """:func:`tornado_figure` to ``path`` (.png or .svg), atomically."""
+    from errbudget.render.output import write_bytes
+    from errbudget.render.plot import plot_format, render_figure
+
+    write_bytes(path, render_figure(tornado_figure(result), plot_format(path, field="--plot")))

@@ -1,0 +1,316 @@
+"""Sensitivities: which source or plant parameter moves the error most (``errbudget sensitivity``).
+
+For a *target* T (the total RMS of an output at a time, rad, or the value of a
+requirement as the gate computes it, :func:`errbudget.analysis.gate.predict`) and a
+parameter p the elasticity is
+
+.. math::  E = \\frac{\\partial \\ln T}{\\partial \\ln p} = \\frac{p}{T}\\,\\frac{\\partial T}{\\partial p},
+
+the percentage change of the error per percent of the parameter; where p = 0 the
+derivative :math:`\\partial T / \\partial p` itself is given (per display unit of p).
+
+**Source magnitudes** enter exactly: the sources are independent and source i's
+variance is proportional to :math:`m_i^2`, so :math:`T^2 = \\sum_i c_i^2` gives
+:math:`E_i = c_i^2 / T^2`, its share of the variance (of the horizontal mean square
+:math:`\\operatorname{tr} C`, for 2DRMS). A CEP is a nonlinear function of the summed
+north/east covariance :math:`C = \\sum_i C_i`; its elasticity is the central difference
+of :math:`\\ln \\mathrm{CEP}(C + ((1\\pm h)^2 - 1) C_i)` in :math:`\\ln(1 \\pm h)`, on the
+covariances of one budget run (no new propagation).
+
+**Plant parameters** (``tuning.mistuning``, ``tuning.lag``, inertias, damping,
+``earth.latitude``, ``motion.speed`` …, :mod:`errbudget.model.keys`) enter the
+loops nonlinearly: central differences of budget runs,
+:math:`D(h) = (T(p + h) - T(p - h)) / 2h` with :math:`h = 10^{-3} |p|` (or
+:math:`10^{-3}` display units at p = 0), at h and h/2. The two must agree to
+:data:`AGREE_RTOL` (relative to the larger, over every target); then the
+Richardson extrapolation :math:`(4 D(h/2) - D(h))/3` (error :math:`O(h^4)`) is
+reported, else the step is divided by 8 and tried again, up to :data:`STEP_TRIES`
+times (``converged`` False after that). Where h/2 is outside a range with a gap
+(``tuning.lag`` is 0 or at least 1 ms) the steps are 2h and h. Where p - h leaves the model's valid range
+(a negative lag, an unstable loop) the forward differences
+:math:`(T(p + h) - T(p))/h` with :math:`2 D(h/2) - D(h)` are used instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from errbudget.analysis.budget import run_budget
+from errbudget.analysis.gate import predict
+from errbudget.analysis.horizontal import horizontal_covariance, source_covariances, statistic
+from errbudget.errors import InputError
+from errbudget.model.keys import get_value, parameter_keys, resolve_key, with_value
+from errbudget.model.parameters import Model
+from errbudget.model.requirements import Requirement
+from errbudget.plant.mechanisation import outputs
+
+#: The plant parameters differentiated by default (those the model has).
+DEFAULT_PARAMS = ("tuning.mistuning", "tuning.lag", "pendulum.unbalance", "pendulum.moment_of_inertia",
+                  "gyro.float_inertia", "gyro.float_damping", "platform.gimbal_inertia", "platform.damping",
+                  "platform.bandwidth", "earth.latitude", "motion.speed", "motion.course")
+#: Relative step of the first central difference (of |p|; of one display unit at p = 0).
+STEP = 1e-3
+#: Agreement of D(h) and D(h/2), relative to the largest |D| over the targets, for convergence.
+AGREE_RTOL = 1e-3
+#: Steps tried (each 8 times smaller) before a derivative is reported as not converged.
+STEP_TRIES = 3
+#: Relative rounding of a budget run's values, over which a difference quotient is noise.
+NOISE_RTOL = 1e-10
+#: Relative step of the CEP elasticity of a source (a central difference of the statistic alone).
+CEP_STEP = 1e-4
+
+
+@dataclass(frozen=True)
+class Target:
+    """What is differentiated: ``requirement``'s value (its SI unit), or the total RMS of ``output`` at ``time`` (rad)."""
+
+    label: str
+    unit: str
+    time: float
+    output: str
+    requirement: Requirement | None = None
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """One source magnitude or plant parameter against every target.
+
+    Attributes
+    ----------
+    name : str
+        The key (``tuning.mistuning``, ``sources.gyro unbalance.value``).
+    kind : str
+        ``"source"`` or ``"parameter"``.
+    value : float
+        Its value, SI; ``unit`` and ``unit_scale`` its display unit and the SI value of one.
+    elasticity : numpy.ndarray, shape (targets,)
+        ∂ln T / ∂ln p (nan where p = 0).
+    derivative : numpy.ndarray, shape (targets,)
+        ∂T / ∂p per display unit of p, in each target's unit.
+    method : str
+        ``"exact"``, ``"central"`` or ``"forward"``.
+    step : float
+        The last step used, SI (0 for exact).
+    converged : bool
+        Whether two step sizes agreed (always True for exact).
+    """
+
+    name: str
+    kind: str
+    value: float
+    unit: str
+    unit_scale: float
+    elasticity: np.ndarray
+    derivative: np.ndarray
+    method: str
+    step: float
+    converged: bool
+
+
+@dataclass(frozen=True)
+class SensitivityResult:
+    model: str
+    targets: tuple[Target, ...]
+    rows: tuple[Sensitivity, ...]
+    totals: np.ndarray
+
+
+def targets_of(model: Model, *, times=(), requirements=()) -> tuple[Target, ...]:
+    """The targets: every output at each of ``times`` (s), then each of ``requirements``.
+
+    Raises
+    ------
+    InputError
+        With neither times nor requirements.
+    """
+    names = outputs(model.mechanisation)
+    out = [Target(f"{o} @ {t:g} s", "rad", float(t), o) for t in times for o in names]
+    for r in requirements:
+        r.check_outputs(names)
+        out.append(Target(r.text, r.si_unit, r.time, r.output, r))
+    if not out:
+        raise InputError("expected output times or requirements", field="at")
+    return tuple(out)
+
+
+def _budget(model: Model, targets):
+    times = sorted({t.time for t in targets})
+    return run_budget(model, times), times
+
+
+def target_values(model: Model, targets) -> np.ndarray:
+    """Every target's value for ``model`` from one budget run."""
+    budget, times = _budget(model, targets)
+    return _values(budget, times, model, targets)
+
+
+def _values(budget, times, model, targets) -> np.ndarray:
+    out = []
+    for t in targets:
+        k = times.index(t.time)
+        if t.requirement is not None:
+            out.append(predict(budget, model, t.requirement, k)[0])
+        else:
+            out.append(float(budget.total_rms[k, budget.output_index(t.output)]))
+    return np.array(out)
+
+
+def source_sensitivities(model: Model, targets) -> tuple[tuple[Sensitivity, ...], np.ndarray]:
+    """The exact elasticities of every source magnitude, and the targets' values."""
+    budget, times = _budget(model, targets)
+    totals = _values(budget, times, model, targets)
+    n = len(model.sources)
+    e = np.zeros((n, len(targets)))
+    horizontal = any(t.requirement is not None and t.requirement.horizontal for t in targets)
+    mats = source_covariances(budget, model) if horizontal else None        # (S, T, 2, 2), m²
+    total_cov = horizontal_covariance(budget, model) if horizontal else None
+    for j, t in enumerate(targets):
+        k = times.index(t.time)
+        r = t.requirement
+        if r is not None and r.horizontal:
+            if r.statistic == "2DRMS":                    # 2 sqrt(tr C): E_i = tr C_i / tr C
+                tr = np.trace(mats[:, k], axis1=1, axis2=2)
+                e[:, j] = tr / tr.sum() if tr.sum() > 0 else 0.0
+            else:                                         # central difference of ln CEP(C + ((1 ± h)^2 - 1) C_i)
+                h = CEP_STEP
+                for i in range(n):
+                    up = statistic(r.statistic, total_cov[k] + ((1 + h) ** 2 - 1) * mats[i, k])
+                    down = statistic(r.statistic, total_cov[k] + ((1 - h) ** 2 - 1) * mats[i, k])
+                    e[i, j] = (math.log(up) - math.log(down)) / (math.log1p(h) - math.log1p(-h)) \
+                        if up > 0 and down > 0 else 0.0
+        else:                                             # T^2 = sum c_i^2: E_i = c_i^2 / T^2
+            o = budget.output_index(t.output)
+            var = np.array([c.rms[k, o] ** 2 for c in budget.contributions])
+            e[:, j] = var / var.sum() if var.sum() > 0 else 0.0
+    rows = []
+    for i, s in enumerate(model.sources):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            deriv = np.where(s.value != 0, e[i] * totals / (s.value if s.value else 1.0), 0.0) * s.unit_scale
+        rows.append(Sensitivity(name=f"sources.{s.name}.value", kind="source", value=s.value, unit=s.unit,
+                                unit_scale=s.unit_scale, elasticity=e[i] if s.value != 0 else np.full(len(targets), np.nan),
+                                derivative=deriv, method="exact", step=0.0, converged=True))
+    return tuple(rows), totals
+
+
+def default_params(model: Model) -> tuple[str, ...]:
+    """:data:`DEFAULT_PARAMS` the model has (set), and its sources' correlation times."""
+    keys = parameter_keys(model)
+    out = []
+    for k in DEFAULT_PARAMS:
+        if k in keys and math.isfinite(get_value(model, resolve_key(model, k))):
+            out.append(k)
+    out += [k for k in keys if k.endswith(".correlation_time")]
+    return tuple(out)
+
+
+def _at(model: Model, pk, value: float, targets):
+    """The targets at parameter value ``value`` (SI), or None if the model is not valid there."""
+    try:
+        return target_values(with_value(model, pk, value), targets)
+    except InputError:
+        return None
+
+
+def _diff(model, pk, v, step, targets, base):
+    """The difference quotient with ``step`` and its kind (central; forward or backward at a range's edge)."""
+    up, down = _at(model, pk, v + step, targets), _at(model, pk, v - step, targets)
+    if up is not None and down is not None:
+        return (up - down) / (2 * step), "central"
+    if up is not None:
+        return (up - base) / step, "forward"
+    if down is not None:
+        return (base - down) / step, "backward"
+    raise InputError(f"the model is not valid at {pk.key} = {v:g} ± {step:g} (SI)", field=pk.key)
+
+
+def _pair(model, pk, v, h, targets, base):
+    """D(h), D(h/2) and the smaller step."""
+    return _diff(model, pk, v, h, targets, base), _diff(model, pk, v, h / 2, targets, base), h / 2
+
+
+def param_sensitivity(model: Model, key: str, targets, totals=None) -> Sensitivity:
+    """The elasticity (or derivative at 0) of every target in parameter ``key`` by Richardson-checked differences.
+
+    Raises
+    ------
+    InputError
+        For an unknown key, a fix parameter (the budget does not depend on it), or a model not valid on
+        either side of the value.
+    """
+    pk = resolve_key(model, key)
+    if pk.section == "fixes":
+        raise InputError("the free-inertial budget does not depend on the fixes; fixes.interval and fixes.sd "
+                         "act on the filtered error (errbudget filter)", field=pk.key)
+    if pk.section == "sources" and pk.field == "value":
+        raise InputError("source magnitudes are differentiated exactly (they are always listed); give a plant "
+                         "parameter", field=pk.key)
+    v = get_value(model, pk)
+    if not math.isfinite(v):
+        raise InputError(f"{pk.key} is not set in model {model.name!r} (its value is computed)", field=pk.key)
+    base = target_values(model, targets) if totals is None else np.asarray(totals)
+    h = STEP * (abs(v) if v != 0 else pk.unit_scale)
+    method, converged, d, used = "central", False, None, h
+    for attempt in range(STEP_TRIES):
+        try:
+            try:
+                (d1, m1), (d2, m2), used = _pair(model, pk, v, h, targets, base)
+            except InputError:  # a range with a gap (tuning.lag: 0 or >= 1 ms): the steps 2h and h instead
+                (d1, m1), (d2, m2), used = _pair(model, pk, v, 2 * h, targets, base)
+        except InputError:
+            if attempt == 0:
+                raise
+            break               # a smaller step leaves the valid range: keep the last estimate (not converged)
+        method = m2 if m1 == m2 else "forward"
+        d = (4 * d2 - d1) / 3 if m1 == m2 == "central" else (2 * d2 - d1 if m1 == m2 else d2)
+        scale = float(np.max(np.abs(np.concatenate([d1, d2]))))
+        noise = NOISE_RTOL * float(np.max(np.abs(base))) / used     # rounding of the budget runs over the step
+        if m1 == m2 and float(np.max(np.abs(d1 - d2))) <= AGREE_RTOL * scale + noise:
+            converged = True
+            break
+        h /= 8
+    with np.errstate(divide="ignore", invalid="ignore"):
+        elasticity = d * v / base if v != 0 else np.full(len(base), np.nan)
+    return Sensitivity(name=pk.key, kind="parameter", value=v, unit=pk.unit, unit_scale=pk.unit_scale,
+                       elasticity=np.asarray(elasticity, dtype=float), derivative=d * pk.unit_scale, method=method,
+                       step=used, converged=converged)
+
+
+def sensitivities(model: Model, *, times=(), requirements=(), params=None, progress=None) -> SensitivityResult:
+    """Every source's exact elasticity and every plant parameter's (``params``, default :func:`default_params`).
+
+    Parameters
+    ----------
+    model : Model
+    times : sequence of float
+        Output times, s: every output's total RMS at each is a target.
+    requirements : sequence of Requirement
+        Each requirement's value is a target.
+    params : sequence of str, optional
+        Parameter keys (:mod:`errbudget.model.keys`).
+    progress : callable, optional
+        ``progress(done, total)`` after each parameter.
+
+    Returns
+    -------
+    SensitivityResult
+        Rows: the sources, then the parameters.
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> r = sensitivities(load_default(), times=[3600.0], params=["tuning.mistuning"])
+    >>> round(float(sum(s.elasticity[0] for s in r.rows if s.kind == "source")), 12)
+    1.0
+    """
+    targets = targets_of(model, times=times, requirements=requirements)
+    rows, totals = source_sensitivities(model, targets)
+    keys = default_params(model) if params is None else tuple(params)
+    out = list(rows)
+    for i, key in enumerate(keys):
+        out.append(param_sensitivity(model, key, targets, totals))
+        if progress is not None:
+            progress(i + 1, len(keys))
+    return SensitivityResult(model=model.name, targets=targets, rows=tuple(out), totals=totals)

@@ -9,6 +9,7 @@ then holds with equality).
 
 import itertools
 import json
+import pathlib
 from dataclasses import replace
 
 import pytest
@@ -24,7 +25,9 @@ from errbudget.model.catalog import load_catalog, parse_catalog
 from errbudget.model.modelfile import load, resolve
 from errbudget.model.requirements import parse_requirement
 
-CATALOG = "models/catalogs/type1-3axis-parts.toml"
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+CATALOG = str(ROOT / "models" / "catalogs" / "type1-3axis-parts.toml")
+THREE = str(ROOT / "models" / "type1-3axis.toml")
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +37,7 @@ def type1():
 
 @pytest.fixture(scope="module")
 def three():
-    return resolve("models/type1-3axis.toml")
+    return resolve(THREE)
 
 
 def _with(model, catalog, choice):
@@ -107,7 +110,7 @@ def test_shipped_catalog_equals_exhaustive_and_gate_passes(three, tmp_path):
     design = optimize(three, catalog, reqs).design
     assert design.cost == _exhaustive(three, catalog, reqs)
     out = tmp_path / "chosen.toml"
-    r = run("optimize", "models/type1-3axis.toml", "--catalog", CATALOG, "--write-model", out, "--format", "json")
+    r = run("optimize", THREE, "--catalog", CATALOG, "--write-model", out, "--format", "json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert doc["design"]["cost"] == design.cost
@@ -141,7 +144,7 @@ def test_infeasible_refused_with_requirement_and_best(three):
     catalog = load_catalog(CATALOG, three)
     best = [min(range(len(p.grades)), key=lambda g: p.grades[g].value) for p in catalog.parts]
     oracle = evaluate(_with(three, catalog, best), [parse_requirement("north <= 0.05 nmi @ 1 h")]).checks[0]
-    r = run("optimize", "models/type1-3axis.toml", "--catalog", CATALOG, "-r", "north <= 0.05 nmi @ 1 h")
+    r = run("optimize", THREE, "--catalog", CATALOG, "-r", "north <= 0.05 nmi @ 1 h")
     assert r.returncode == 1 and r.stdout == ""
     assert r.stderr.startswith("errbudget: optimize: no choice meets the requirements: 'north <= 0.05 nmi @ 1 h' "
                                "needs <= 92.6 m, the best grades give ")

@@ -22,10 +22,6 @@ def _finite(x: float) -> float:
     return x if math.isfinite(x) else float("nan")
 
 
-def _unit(u: str) -> str:
-    return u or "1"
-
-
 # --------------------------------------------------------------------------- optimize
 
 def choice_rows(design, columns=()) -> list[dict]:
@@ -116,6 +112,7 @@ def infeasible_line(design) -> str:
 def pareto_figure(result):
     """Cost of the cheapest choice against the limit factor (a step plot; gaps where none meets it)."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
 
     fig = Figure(figsize=(6.4, 4.0))
     ax = fig.add_subplot(1, 1, 1)
@@ -123,6 +120,9 @@ def pareto_figure(result):
     y = [d.cost if d.feasible else float("nan") for d in result.pareto]
     ax.plot(x, y, "o-", drawstyle="steps-post")
     ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticks(x, [f"{f:g}" for f in x], fontsize=7, rotation=45)
     ax.set_xlabel("limit factor (every requirement's limit times this)")
     ax.set_ylabel("cost of the cheapest choice")
     ax.set_title(f"Pareto front, {result.design.model}")
@@ -140,10 +140,6 @@ def plot_pareto(result, path) -> None:
 
 
 # --------------------------------------------------------------------------- sensitivity
-
-def _target_unit(t) -> str:
-    return t.unit
-
 
 def sensitivity_rows(result) -> list[dict]:
     """Long format: one row per (source or parameter, target), display units for the parameter."""
@@ -175,7 +171,8 @@ def _zero_rows(result) -> list[dict]:
             continue
         row = {"name": s.name, "unit": s.unit}
         for j, t in enumerate(result.targets):
-            row[f"dT/dp: {t.label} [{t.unit}/{s.unit or '1'}]"] = float(s.derivative[j])
+            row[f"dT/dp: {t.label} [{t.unit}/{s.unit}]" if s.unit else f"dT/dp: {t.label} [{t.unit}]"] = \
+                float(s.derivative[j])
         row["method"] = s.method + ("" if s.converged else " (not converged)")
         rows.append(row)
     return rows

@@ -1,7 +1,7 @@
 """optimize: the cheapest grade per part that meets every requirement.
 
 Oracle: an exhaustive search written here, every combination of grades put into the model and
-checked by the gate (errbudget.analysis.gate.evaluate: its own budget run per combination), on
+checked by the gate (errbudget.ci.gate.evaluate: its own budget run per combination), on
 random catalogs (hypothesis) and on the shipped catalog; the written model checked by `errbudget
 gate`; margins checked by putting the grown magnitude back into the model (the binding requirement
 then holds with equality).
@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis_profiles import examples
 
-from errbudget.analysis.gate import evaluate, model_requirements
+from errbudget.ci.gate import evaluate, model_requirements
 from errbudget.design.optimize import linear_budget, optimize
 from errbudget.errors import InputError, RequirementError
 from errbudget.model.catalog import load_catalog, parse_catalog

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from clihelpers import run
 
-from errbudget.analysis.budget import run_budget
-from errbudget.analysis.gate import evaluate
+from errbudget.engine.budget import run_budget
+from errbudget.ci.gate import evaluate
 from errbudget.design.sensitivity import param_sensitivity, sensitivities, targets_of
 from errbudget.errors import InputError
 from errbudget.model.keys import resolve_key, with_value

@@ -10,7 +10,7 @@ its time is linear in the squared magnitudes:
 with :math:`f_j` the share of the sources outside the catalog (at their model
 magnitude), :math:`\\sigma_{ij}` source i's RMS contribution at requirement j's
 time from one budget run with source i at a reference magnitude :math:`\\mathrm{ref}_i`
-(:func:`errbudget.analysis.budget.run_budget`), :math:`L_j` the limit as an
+(:func:`errbudget.engine.budget.run_budget`), :math:`L_j` the limit as an
 angle and :math:`k_j` its sigma factor. A ``horizontal 2DRMS`` requirement is
 :math:`2\\sqrt{\\operatorname{tr} C}` with the north/east covariance C linear in
 the variances, so it is the same form with :math:`k^2\\sigma^2` replaced by
@@ -43,8 +43,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from errbudget.analysis.budget import run_budget
-from errbudget.analysis.horizontal import output_radius, source_covariances
+from errbudget.engine.budget import run_budget
+from errbudget.engine.horizontal import output_radius, source_covariances
 from errbudget.errors import InputError, NumericalError, RequirementError
 from errbudget.model.catalog import Catalog
 from errbudget.model.parameters import Model

@@ -1,7 +1,7 @@
 """Sensitivities: which source or plant parameter moves the error most (``errbudget sensitivity``).
 
 For a *target* T (the total RMS of an output at a time, rad, or the value of a
-requirement as the gate computes it, :func:`errbudget.analysis.gate.predict`) and a
+requirement as the gate computes it, :func:`errbudget.engine.predict.predict`) and a
 parameter p the elasticity is
 
 .. math::  E = \\frac{\\partial \\ln T}{\\partial \\ln p} = \\frac{p}{T}\\,\\frac{\\partial T}{\\partial p},
@@ -38,9 +38,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from errbudget.analysis.budget import run_budget
-from errbudget.analysis.gate import predict
-from errbudget.analysis.horizontal import horizontal_covariance, source_covariances, statistic
+from errbudget.engine.budget import run_budget
+from errbudget.engine.predict import predict
+from errbudget.engine.horizontal import horizontal_covariance, source_covariances, statistic
 from errbudget.errors import InputError
 from errbudget.model.keys import get_value, parameter_keys, resolve_key, with_value
 from errbudget.model.parameters import Model

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import click
 
-from errbudget.cli_ci import MODEL_ARG, check_plot, emit_document, load_model, note, output_options, step
+from errbudget.cli.common import MODEL_ARG, check_plot, emit_document, load_model, note, output_options, step
 from errbudget.model.requirements import parse_requirement
 
 
 def _requirements(model, require):
-    from errbudget.analysis.gate import model_requirements
+    from errbudget.ci.gate import model_requirements
 
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     if not reqs:
@@ -131,7 +131,7 @@ def sensitivity(model, at, require, params, plot_path, fmt, output):
       errbudget sensitivity type2-3axis --require "north <= 1 nmi @ 1 h" --plot tornado.png
       errbudget sensitivity --at 1h --param tuning.mistuning --param tuning.lag --format csv
     """
-    from errbudget.cli_ci import parse_times, progress_bar
+    from errbudget.cli.common import parse_times, progress_bar
     from errbudget.design.sensitivity import sensitivities
     from errbudget.render.design import plot_tornado, render_sensitivity, sensitivity_json, sensitivity_rows
     from errbudget.render.writers import columns_of

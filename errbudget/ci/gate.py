@@ -2,12 +2,12 @@
 
 A requirement ``OUTPUT <= LIMIT @ TIME[, k sigma]``
 (:mod:`errbudget.model.requirements`) holds when the predicted value — k times the
-total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.analysis.budget.run_budget`,
+total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.engine.budget.run_budget`,
 times the output's radius for a length limit, divided by ``TIME`` for a rate —
 does not exceed ``LIMIT``. A ``horizontal CEP50|CEP95|2DRMS`` requirement is the
 statistic of the joint north/east position error, exact from the 2×2 covariance
 summed over the sources with their cross terms
-(:func:`errbudget.analysis.horizontal.horizontal_covariance`). The gate
+(:func:`errbudget.engine.horizontal.horizontal_covariance`). The gate
 evaluates every requirement on one budget run, with the margin (limit −
 predicted) and the source that contributes the largest share of the variance
 (of the horizontal mean square, σ_N² + σ_E², for a horizontal statistic), so
@@ -39,10 +39,11 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-import numpy as np
 
 from ..errors import NumericalError, RequirementError
 from ..model.parameters import Model
+# the value of a requirement on a budget lives with the engine (design studies use it too); re-exported here
+from ..engine.predict import predict  # noqa: F401
 
 # the [[requirements]] table and --require strings share one parser, in errbudget.model.requirements
 from ..model.requirements import (  # noqa: F401
@@ -197,7 +198,7 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     >>> result.passed, result.checks[0].largest_source, result.checks[0].unit
     (True, 'gyro unbalance', 'm')
     """
-    from .budget import run_budget
+    from ..engine.budget import run_budget
     from ..plant.mechanisation import outputs
 
     reqs = tuple(requirements)
@@ -224,46 +225,6 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
                       checks=tuple(checks), times=tuple(times), outputs=tuple(budget.outputs),
                       total_rms=budget.total_rms, model_path=getattr(model, "path", None))
-
-
-def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple[float, float, list[float]]:
-    """The value of ``requirement`` on ``budget`` at time ``budget.times[index]``.
-
-    Parameters
-    ----------
-    budget : BudgetResult
-        A budget of ``model`` whose times include the requirement's.
-    model : Model
-    requirement : Requirement
-    index : int
-        Index of the requirement's time in ``budget.times``.
-
-    Returns
-    -------
-    predicted : float
-        In ``requirement.si_unit``: k · total RMS (× the output's radius for a
-        length; ÷ t for a rate), or the horizontal statistic of the summed 2×2
-        covariance (÷ t for a rate).
-    total_rms : float
-        Total RMS of the output, rad (horizontal: distance RMS, m).
-    shares : list of float
-        Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
-    """
-    from .horizontal import horizontal_covariance, output_radius, source_covariances, statistic
-
-    r, k = requirement, index
-    per_time = r.time if r.rate else 1.0
-    if r.horizontal:
-        cov = horizontal_covariance(budget, model)[k]          # Σ_i diag(r) M_i diag(r), m²
-        traces = [float(np.trace(c[k])) for c in source_covariances(budget, model)]
-        trace = float(np.trace(cov))
-        shares = [t / trace if trace > 0 else 0.0 for t in traces]
-        return float(statistic(r.statistic, cov)) / per_time, math.sqrt(max(trace, 0.0)), shares
-    o = budget.output_index(r.output)
-    rms = float(budget.total_rms[k, o])
-    scale = output_radius(model, r.output) if r.limit_is_length else 1.0
-    shares = [(float(c.rms[k, o]) / rms) ** 2 if rms > 0 else 0.0 for c in budget.contributions]
-    return r.sigma * rms * scale / per_time, rms, shares
 
 
 def check_prediction(model: Model, requirement: Requirement, predicted: float) -> None:

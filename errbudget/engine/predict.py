@@ -1,0 +1,54 @@
+"""The value of a requirement on a budget: what ``gate`` compares with the limit.
+
+One home for that policy, below the gate (:mod:`errbudget.ci.gate`) and the design studies
+(:mod:`errbudget.design.sensitivity`) that both use it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from errbudget.model.parameters import Model
+from errbudget.model.requirements import Requirement
+
+
+def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple[float, float, list[float]]:
+    """The value of ``requirement`` on ``budget`` at time ``budget.times[index]``.
+
+    Parameters
+    ----------
+    budget : BudgetResult
+        A budget of ``model`` whose times include the requirement's.
+    model : Model
+    requirement : Requirement
+    index : int
+        Index of the requirement's time in ``budget.times``.
+
+    Returns
+    -------
+    predicted : float
+        In ``requirement.si_unit``: k · total RMS (× the output's radius for a
+        length; ÷ t for a rate), or the horizontal statistic of the summed 2×2
+        covariance (÷ t for a rate).
+    total_rms : float
+        Total RMS of the output, rad (horizontal: distance RMS, m).
+    shares : list of float
+        Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
+    """
+    from errbudget.engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
+
+    r, k = requirement, index
+    per_time = r.time if r.rate else 1.0
+    if r.horizontal:
+        cov = horizontal_covariance(budget, model)[k]          # Σ_i diag(r) M_i diag(r), m²
+        traces = [float(np.trace(c[k])) for c in source_covariances(budget, model)]
+        trace = float(np.trace(cov))
+        shares = [t / trace if trace > 0 else 0.0 for t in traces]
+        return float(statistic(r.statistic, cov)) / per_time, math.sqrt(max(trace, 0.0)), shares
+    o = budget.output_index(r.output)
+    rms = float(budget.total_rms[k, o])
+    scale = output_radius(model, r.output) if r.limit_is_length else 1.0
+    shares = [(float(c.rms[k, o]) / rms) ** 2 if rms > 0 else 0.0 for c in budget.contributions]
+    return r.sigma * rms * scale / per_time, rms, shares

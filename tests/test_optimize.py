@@ -12,6 +12,7 @@ import json
 import pathlib
 from dataclasses import replace
 
+import numpy as np
 import pytest
 from clihelpers import run
 from hypothesis import HealthCheck, given, settings
@@ -241,3 +242,95 @@ def test_cli_catalog_error_is_one_line_exit_2(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1
     cep = run("optimize", "type1-3axis", "--catalog", CATALOG, "-r", "horizontal CEP95 <= 2 nmi @ 4 h")
     assert cep.returncode == 2 and "CEP95 is not linear" in cep.stderr
+
+
+# ----------------------------------------------------------------------------- continuous mode (cost curves)
+
+def _unit_variances(model, names, reqs):
+    """Per requirement: k² σ_i² / L² per SI magnitude² of each named source, and the rest, from one budget run."""
+    from errbudget.engine.budget import run_budget
+
+    times = sorted({r.time for r in reqs})
+    b = run_budget(model, times)
+    coef, rest = np.zeros((len(reqs), len(names))), np.zeros(len(reqs))
+    for j, r in enumerate(reqs):
+        k, o = times.index(r.time), b.output_index(r.output)
+        lim = r.limit_at_time / model.earth.radius if r.limit_is_length else r.limit_at_time
+        for c in b.contributions:
+            v = (r.sigma * c.rms[k, o] / lim) ** 2
+            if c.name in names:
+                coef[j, names.index(c.name)] = v / model.source(c.name).value ** 2
+            else:
+                rest[j] += v
+    return coef, rest
+
+
+CURVES = {"parts": [
+    {"name": "gyro unbalance", "cost_curve": {"a": 10, "b": 1, "unit": "0.01 deg/h", "min": "1e-4 deg/h",
+                                               "max": "1 deg/h"}},
+    {"name": "resolver error", "cost_curve": {"a": 3, "b": 1, "unit": "5 arcsec", "min": "0.01 arcsec",
+                                               "max": "100 arcsec"}},
+    {"name": "gyro random drift", "cost_curve": {"a": 2, "b": 1, "unit": "0.001 deg/sqrt(h)",
+                                                  "min": "1e-5 deg/sqrt(h)", "max": "0.1 deg/sqrt(h)"}}]}
+
+
+def test_cost_curves_equal_the_lagrange_closed_form(type1):
+    # min sum_p a_p u_p / m_p  s.t.  sum_p A_p m_p^2 = c  (one requirement, no bound active):
+    # (b/2) a_p u_p y_p^(-3/2) = lambda A_p with y = m^2  ->  y_p = mu (a_p u_p / A_p)^(2/3), mu = c / sum A_p w_p
+    req = [parse_requirement("nav_error <= 1 nmi @ 1 h")]
+    catalog = parse_catalog(CURVES, type1)
+    names = [p.name for p in catalog.parts]
+    coef, rest = _unit_variances(type1, names, req)
+    au = np.array([p.curve.a * p.curve.unit for p in catalog.parts])
+    w = (au / coef[0]) ** (2 / 3)
+    m = np.sqrt((1 - rest[0]) / (coef[0] @ w) * w)
+    design = optimize(type1, catalog, req).design
+    assert [p.value for p in design.parts] == pytest.approx(m, rel=1e-8)
+    assert design.cost == pytest.approx(float(np.sum(au / m)), rel=1e-9)
+    assert evaluate(_with_values(type1, catalog, design), req).passed
+    assert all(p.margin == pytest.approx(1.0, abs=1e-8) for p in design.parts)   # all on the limit
+
+
+def _with_values(model, catalog, design):
+    values = {s: c.value for part, c in zip(catalog.parts, design.parts) for s in part.sources}
+    return model.with_sources(replace(s, value=values[s.name]) if s.name in values else s for s in model.sources)
+
+
+def test_cost_curves_no_random_feasible_point_is_cheaper(type1):
+    raw = {"parts": [dict(p, cost_curve={**p["cost_curve"], "b": b}) for p, b in zip(CURVES["parts"], (1, 2, 0.5))]}
+    catalog = parse_catalog(raw, type1)
+    reqs = list(model_requirements(type1))
+    design = optimize(type1, catalog, reqs).design
+    assert evaluate(_with_values(type1, catalog, design), reqs).passed
+    names = [p.name for p in catalog.parts]
+    coef, rest = _unit_variances(type1, names, reqs)
+    rng = np.random.default_rng(7)
+    curves = [p.curve for p in catalog.parts]
+    lo, hi = np.log([c.min for c in curves]), np.log([c.max for c in curves])
+    best = np.array([p.value for p in design.parts])
+    # random points in the log box and around the optimum
+    z = np.vstack([rng.uniform(lo, hi, (4000, 3)), np.log(best) + rng.normal(0, 0.05, (4000, 3))])
+    m = np.exp(np.clip(z, lo, hi))
+    feasible = np.all(rest + (m ** 2) @ coef.T <= 1.0, axis=1)
+    cost = sum(c.a * (m[:, i] / c.unit) ** -c.b for i, c in enumerate(curves))
+    assert feasible.sum() > 100
+    assert cost[feasible].min() >= design.cost * (1 - 1e-7)
+
+
+def test_mixed_curves_and_grades_equal_the_best_over_fixed_grades(type1, tmp_path):
+    grades = [{"name": "400", "value": "400 m/s", "cost": 0}, {"name": "100", "value": "100 m/s", "cost": 4}]
+    raw = {"parts": CURVES["parts"][:2] + [{"name": "velocity step", "grades": grades}]}
+    req = [parse_requirement("nav_error <= 0.6 nmi @ 1 h")]
+    mixed = optimize(type1, parse_catalog(raw, type1), req).design
+    single = [optimize(type1, parse_catalog({"parts": CURVES["parts"][:2] + [{"name": "velocity step",
+                                                                              "grades": [g]}]}, type1), req).design
+              for g in grades]
+    assert mixed.cost == pytest.approx(min(d.cost for d in single), rel=1e-9)
+    path = tmp_path / "curves.toml"
+    path.write_text('[[parts]]\nname = "gyro unbalance"\ncost_curve = { a = 10, b = 1, unit = "0.01 deg/h", '
+                    'min = "1e-4 deg/h", max = "1 deg/h" }\n')
+    out = tmp_path / "m.toml"
+    r = run("optimize", "--catalog", path, "--write-model", out)
+    assert r.returncode == 0, r.stderr
+    assert "continuous" in r.stdout
+    assert run("gate", out).returncode == 0

@@ -34,10 +34,20 @@ every other part fixed, before a requirement fails: :math:`\\min_j
 
 The Pareto front scales every limit by a factor s (constraints :math:`\\le s^2`)
 and solves again for each s.
+
+**Continuous mode.** A part with a cost curve (:class:`errbudget.model.catalog.CostCurve`)
+takes any magnitude from its ``min`` to its ``max`` at the cost :math:`a (m/u)^{-b}`. In
+:math:`z = \\ln m` the problem is convex: :math:`\\ln \\sum_p a_p e^{-b_p (z_p - \\ln u_p)}` and each
+:math:`\\ln \\sum_p a_{jp} e^{2 z_p} \\le \\ln(1 - f_j - \\ldots)` are log-sum-exps of affine
+functions, so SLSQP (:func:`scipy.optimize.minimize`) from the best magnitudes finds the
+minimum; it is solved once for every combination of the other parts' grades (at most
+:data:`MAX_COMBINATIONS`) and the cheapest kept. A magnitude that ends on a limit is moved
+inside it by :data:`CURVE_SLACK` of that limit's variance, so that the gate's own run passes.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, replace
 
@@ -55,6 +65,10 @@ from errbudget.plant.mechanisation import outputs
 CHECK_RTOL = 1e-12
 #: Re-solves with a cut before giving up (each cuts off one combination HiGHS accepted within tolerance).
 MAX_CUTS = 100
+#: Relative share of a limit's variance left unused by a magnitude on a cost curve (a gate run's rounding).
+CURVE_SLACK = 1e-9
+#: Combinations of grades solved one by one when a catalog also has cost curves.
+MAX_COMBINATIONS = 4096
 #: Default limit factors of the Pareto front: 0.5 to 2, 13 points, geometric.
 DEFAULT_PARETO = tuple(float(f"{x:.4g}") for x in np.geomspace(0.5, 2.0, 13))
 
@@ -206,7 +220,7 @@ def _reference(model: Model, catalog: Catalog) -> dict[str, float]:
     """A nonzero magnitude per catalog source to take its unit response at (SI)."""
     ref = {}
     for part in catalog.parts:
-        nonzero = [abs(g.value) for g in part.grades if g.value != 0]
+        nonzero = [abs(g.value) for g in part.grades if g.value != 0] + ([part.curve.unit] if part.curve else [])
         for name in part.sources:
             s = model.source(name)
             ref[name] = abs(s.value) if s.value != 0 else (nonzero[0] if nonzero else s.unit_scale)
@@ -294,21 +308,48 @@ def _solve(lin: LinearBudget, catalog: Catalog, scale: float) -> list[int] | Non
                          "tolerance")
 
 
-def _best(catalog: Catalog) -> list[int]:
-    """Per part the index of its smallest magnitude (the best grade; the cheapest of equals)."""
-    return [min(range(len(p.grades)), key=lambda g: (abs(p.grades[g].value), p.grades[g].cost))
-            for p in catalog.parts]
+@dataclass(frozen=True)
+class _Pick:
+    """What one part takes: a grade (its index) or, on a cost curve, a magnitude (index -1)."""
+
+    name: str
+    index: int
+    value: float
+    text: str
+    cost: float
+    extra: tuple = ()
 
 
-def _design(model: Model, catalog: Catalog, lin: LinearBudget, choice: list[int], scale: float,
+def _grade_picks(catalog: Catalog, indices) -> list[_Pick]:
+    return [_Pick(g.name, i, g.value, g.text, g.cost, g.extra)
+            for g, i in ((p.grades[i], i) for p, i in zip(catalog.parts, indices))]
+
+
+def _curve_pick(model: Model, part, m: float) -> _Pick:
+    src = model.source(part.sources[0])
+    return _Pick("continuous", -1, m, f"{m / src.unit_scale:.6g} {src.unit}".strip(), part.curve.cost(m))
+
+
+def _best(model: Model, catalog: Catalog) -> list[_Pick]:
+    """Per part its smallest magnitude (the best grade, the cheapest of equals; a curve's min)."""
+    out = []
+    for p in catalog.parts:
+        if p.curve is not None:
+            out.append(_curve_pick(model, p, p.curve.min))
+        else:
+            i = min(range(len(p.grades)), key=lambda g: (abs(p.grades[g].value), p.grades[g].cost))
+            out.append(_grade_picks(Catalog(parts=(p,)), [i])[0])
+    return out
+
+
+def _design(model: Model, catalog: Catalog, lin: LinearBudget, picks: list[_Pick], scale: float,
             feasible: bool) -> Design:
     parts = catalog.parts
-    m = np.array([parts[p].grades[g].value for p, g in enumerate(choice)])
-    best = np.array([parts[p].grades[g].value for p, g in enumerate(_best(catalog))])
+    m = np.array([k.value for k in picks])
+    best = np.array([k.value for k in _best(model, catalog)])
     ratios = lin.ratios(m)
     rows = []
-    for p, (part, g) in enumerate(zip(parts, choice)):
-        grade = part.grades[g]
+    for p, (part, pick) in enumerate(zip(parts, picks)):
         own = lin.coefficients[:, p] * m[p] ** 2
         room = scale ** 2 - (ratios - own)                         # what this part may take of each requirement
         margin, max_value, binding = math.inf, math.inf, ""
@@ -324,28 +365,107 @@ def _design(model: Model, catalog: Catalog, lin: LinearBudget, choice: list[int]
         else:
             margin = max_value = math.nan
         src = model.source(part.sources[0])
-        rows.append(PartChoice(part=part.name, sources=part.sources, grade=grade.name, index=g, value=grade.value,
-                               text=grade.text, cost=grade.cost, extra=grade.extra, margin=margin,
+        rows.append(PartChoice(part=part.name, sources=part.sources, grade=pick.name, index=pick.index,
+                               value=pick.value, text=pick.text, cost=pick.cost, extra=pick.extra, margin=margin,
                                max_value=max_value, binding=binding, unit=src.unit, unit_scale=src.unit_scale))
     values, best_values = lin.values(m), lin.values(best)
     checks = tuple(RequirementValue(r, float(v), float(b), r.limit * scale)
                    for r, v, b in zip(lin.requirements, values, best_values))
-    totals = tuple((c, math.fsum(dict(parts[p].grades[g].extra)[c] for p, g in enumerate(choice))) for c in catalog.columns)
-    cost = sum(parts[p].grades[g].cost for p, g in enumerate(choice)) if feasible else math.nan
+    totals = tuple((c, math.fsum(dict(k.extra)[c] for k in picks)) for c in catalog.columns)
+    cost = math.fsum(k.cost for k in picks) if feasible else math.nan
     return Design(model=model.name, feasible=feasible, cost=float(cost), totals=totals, parts=tuple(rows),
                   checks=checks, factor=scale)
 
 
+def _solve_curves(model: Model, catalog: Catalog, lin: LinearBudget, scale: float) -> list[_Pick] | None:
+    """The cheapest magnitudes on the parts' cost curves, for every combination of the other parts' grades.
+
+    For one combination the problem is convex in z = ln m: the cost Σ a (m/u)^-b = Σ a e^{-b (z - ln u)} is
+    convex and each requirement Σ_p a_jp e^{2 z_p} <= s² - rest_j a convex set; SLSQP from the best
+    magnitudes (feasible whenever any point is) finds its minimum, checked against the exact inequalities.
+    """
+    from scipy.optimize import minimize
+
+    parts = catalog.parts
+    cont = [p for p, part in enumerate(parts) if part.curve is not None]
+    disc = [p for p, part in enumerate(parts) if part.curve is None]
+    combos = math.prod(len(parts[p].grades) for p in disc)
+    if combos > MAX_COMBINATIONS:
+        raise InputError(f"a catalog with cost curves is solved for every combination of the other parts' grades: "
+                         f"expected at most {MAX_COMBINATIONS}, found {combos}", field="catalog")
+    curves = [parts[p].curve for p in cont]
+    lo = np.log([c.min for c in curves])
+    hi = np.log([c.max for c in curves])
+    a = np.array([c.a for c in curves])
+    b = np.array([c.b for c in curves])
+    lnu = np.log([c.unit for c in curves])
+    coef = lin.coefficients[:, cont]                              # (R, C)
+    best, best_cost = None, math.inf
+    for combo in itertools.product(*(range(len(parts[p].grades)) for p in disc)):
+        md = np.array([parts[p].grades[g].value for p, g in zip(disc, combo)])
+        rest = lin.fixed + (lin.coefficients[:, disc] @ (md * md) if disc else 0.0)
+        room = scale ** 2 - rest
+        if np.any(coef @ np.exp(2 * lo) > room * (1 + CHECK_RTOL)):
+            continue                                              # even the best magnitudes fail
+        rows = np.flatnonzero(np.any(coef > 0, axis=1))
+        # in log form, both convex and well scaled: ln cost = lse(ln a - b (z - ln u)), and per requirement
+        # lse_p(ln a_jp + 2 z_p) <= ln room_j (log-sum-exp of affine functions)
+        lnc = np.log(a) + b * lnu
+        with np.errstate(divide="ignore"):
+            lncoef = np.log(coef[rows])                           # -inf where a part does not enter
+
+        def objective(z):
+            e = lnc - b * z
+            top = e.max()
+            w = np.exp(e - top)
+            return float(top + math.log(w.sum())), -b * w / w.sum()
+
+        def margin(z):
+            e = lncoef + 2 * z
+            top = e.max(axis=1, keepdims=True)
+            return np.log(room[rows]) - (top[:, 0] + np.log(np.exp(e - top).sum(axis=1)))
+
+        def margin_jac(z):
+            e = lncoef + 2 * z
+            w = np.exp(e - e.max(axis=1, keepdims=True))
+            return -2 * w / w.sum(axis=1, keepdims=True)
+
+        cons = [{"type": "ineq", "fun": margin, "jac": margin_jac}] if rows.size else []
+        res = minimize(objective, lo.copy(), jac=True, method="SLSQP", bounds=list(zip(lo, hi)), constraints=cons,
+                       options={"ftol": 1e-15, "maxiter": 1000})
+        z = np.clip(res.x, lo, hi)
+        used = coef @ np.exp(2 * z)
+        over = float(np.max(np.where(room > 0, used / np.where(room > 0, room, 1.0), 0.0))) if rows.size else 0.0
+        if over > 1.0 - CURVE_SLACK:     # on (or within SLSQP's tolerance past) a limit: just inside, so that a
+            z = np.maximum(z - 0.5 * math.log(over / (1.0 - CURVE_SLACK)), lo)   # gate run's rounding passes
+        total = float(np.sum(a * np.exp(-b * (z - lnu)))) + sum(parts[p].grades[g].cost for p, g in zip(disc, combo))
+        if total < best_cost:
+            best_cost, best = total, (combo, np.exp(z))
+    if best is None:
+        return None
+    combo, mc = best
+    picks: list[_Pick | None] = [None] * len(parts)
+    for p, g in zip(disc, combo):
+        picks[p] = _grade_picks(Catalog(parts=(parts[p],)), [g])[0]
+    for p, m in zip(cont, mc):
+        picks[p] = _curve_pick(model, parts[p], float(m))
+    return picks
+
+
 def solve(model: Model, catalog: Catalog, lin: LinearBudget, *, scale: float = 1.0) -> Design:
     """The cheapest design for every limit scaled by ``scale``; infeasible: the best grades and what they give."""
-    best = _best(catalog)
-    mb = np.array([catalog.parts[p].grades[g].value for p, g in enumerate(best)])
+    best = _best(model, catalog)
+    mb = np.array([k.value for k in best])
     if np.any(lin.ratios(mb) > scale ** 2 * (1 + CHECK_RTOL)):
         return _design(model, catalog, lin, best, scale, feasible=False)
-    choice = _solve(lin, catalog, scale)
-    if choice is None:     # the best grades meet it, so HiGHS must find a choice: never silently infeasible
-        raise NumericalError("optimize: HiGHS found no choice although the best grades meet every requirement")
-    return _design(model, catalog, lin, choice, scale, feasible=True)
+    if catalog.continuous:
+        picks = _solve_curves(model, catalog, lin, scale)
+    else:
+        choice = _solve(lin, catalog, scale)
+        picks = None if choice is None else _grade_picks(catalog, choice)
+    if picks is None:     # the best grades meet it, so a choice exists: never silently infeasible
+        raise NumericalError("optimize: the solver found no choice although the best grades meet every requirement")
+    return _design(model, catalog, lin, picks, scale, feasible=True)
 
 
 def optimize(model: Model, catalog: Catalog, requirements, *, pareto=()) -> OptimizeResult:

@@ -20,6 +20,16 @@ torque is divided by H exactly as in a model file); ``cost`` is a number >= 0;
 ``mass`` and ``power`` are optional numbers >= 0 (in the catalog's own units,
 summed over the chosen grades and reported, not optimised). Every grade of a part
 must give the same columns. A source may belong to one part only.
+
+Instead of grades a part may give a **cost curve** (the continuous mode), any magnitude
+from ``min`` to ``max`` at the cost :math:`a (m/u)^{-b}` (a, b > 0; u the ``unit``)::
+
+    [[parts]]
+    name = "gyro unbalance"
+    cost_curve = { a = 12, b = 1, unit = "0.01 deg/h", min = "0.001 deg/h", max = "0.1 deg/h" }
+
+(``unit`` is a magnitude: ``"0.01 deg/h"`` means the cost is a at 0.01 deg/h.) Mass
+and power columns need grades on every part.
 """
 
 from __future__ import annotations
@@ -33,7 +43,9 @@ from .modelfile import source_value
 from .parameters import Model
 
 #: Keys of a ``[[parts]]`` table.
-PART_KEYS = ("name", "sources", "grades")
+PART_KEYS = ("name", "sources", "grades", "cost_curve")
+#: Keys of a cost curve.
+CURVE_KEYS = ("a", "b", "unit", "min", "max")
 #: Keys of one grade.
 GRADE_KEYS = ("name", "value", "cost", "mass", "power")
 #: The optional numeric columns of a grade besides its cost.
@@ -66,12 +78,29 @@ class Grade:
 
 
 @dataclass(frozen=True)
+class CostCurve:
+    """The cost ``a * (m / unit) ** -b`` of any magnitude m from ``min`` to ``max`` (SI)."""
+
+    a: float
+    b: float
+    unit: float
+    min: float
+    max: float
+    text: str = ""
+
+    def cost(self, m: float) -> float:
+        """The cost of magnitude ``m`` (SI)."""
+        return self.a * (m / self.unit) ** -self.b
+
+
+@dataclass(frozen=True)
 class Part:
-    """One part: the sources that take one grade together, and its grades."""
+    """One part: the sources that take one grade together, and its grades (or its cost curve)."""
 
     name: str
     sources: tuple[str, ...]
     grades: tuple[Grade, ...]
+    curve: CostCurve | None = None
 
 
 @dataclass(frozen=True)
@@ -90,6 +119,11 @@ class Catalog:
     parts: tuple[Part, ...]
     path: str = "<catalog>"
     columns: tuple[str, ...] = ()
+
+    @property
+    def continuous(self) -> bool:
+        """Whether some part has a cost curve."""
+        return any(p.curve is not None for p in self.parts)
 
 
 def _number(raw, field: str, source: str) -> float:
@@ -157,6 +191,13 @@ def parse_catalog(raw: dict, model: Model, *, source: str = "<catalog>") -> Cata
                 raise InputError(f"source {s!r} is already in part {seen[s]!r}; a source belongs to one part",
                                  source=source, field=f"{where}.sources")
             seen[s] = name
+        if "cost_curve" in p:
+            if "grades" in p:
+                raise InputError("expected grades or a cost_curve, found both", source=source,
+                                 field=f"{where}.cost_curve")
+            parts.append(Part(name=name, sources=tuple(srcs), grades=(),
+                              curve=_curve(p["cost_curve"], model, srcs, f"{where}.cost_curve", source)))
+            continue
         grades_raw = p.get("grades")
         if not isinstance(grades_raw, list) or not grades_raw or not all(isinstance(g, dict) for g in grades_raw):
             raise InputError("expected at least one grade, e.g. grades = [{ value = \"0.01 deg/h\", cost = 1 }]",
@@ -176,17 +217,7 @@ def parse_catalog(raw: dict, model: Model, *, source: str = "<catalog>") -> Cata
             if not isinstance(gname, str) or not gname.strip():
                 raise InputError(f"expected a string, found {gname!r}", source=source, field=f"{gw}.name")
             text = g["value"]
-            values = set()
-            for s in srcs:
-                src = model.source(s)
-                try:
-                    values.add(source_value(model, src.acts_on, src.kind, text, field=f"{gw}.value")[0])
-                except InputError as exc:
-                    raise InputError(f"{exc.message} (for source {s!r})", source=source, field=f"{gw}.value") \
-                        from None
-            if len(values) != 1:
-                raise InputError(f"{text!r} means different magnitudes for the sources of part {name!r}; give "
-                                 "the part sources of one kind and channel", source=source, field=f"{gw}.value")
+            value = _magnitude(model, srcs, text, f"{gw}.value", source)
             extra = tuple((c, _number(g[c], f"{gw}.{c}", source)) for c in EXTRA_COLUMNS if c in g)
             here = tuple(c for c, _ in extra)
             if columns is None:
@@ -194,10 +225,54 @@ def parse_catalog(raw: dict, model: Model, *, source: str = "<catalog>") -> Cata
             elif here != columns:
                 raise InputError(f"expected the columns {', '.join(('cost',) + columns)} of the first grade, found "
                                  f"{', '.join(('cost',) + here)}", source=source, field=gw)
-            grades.append(Grade(name=" ".join(gname.split()), value=values.pop(),
+            grades.append(Grade(name=" ".join(gname.split()), value=value,
                                 text=str(text), cost=_number(g["cost"], f"{gw}.cost", source), extra=extra))
         parts.append(Part(name=name, sources=tuple(srcs), grades=tuple(grades)))
+    if columns and any(p.curve is not None for p in parts):
+        raise InputError(f"the columns {', '.join(columns)} need grades on every part; a cost curve has none",
+                         source=source, field="parts")
     return Catalog(parts=tuple(parts), path=source, columns=columns or ())
+
+
+def _magnitude(model: Model, sources, text, field: str, source: str) -> float:
+    """``text`` as the magnitude (SI) of every one of ``sources`` (the same for all of them)."""
+    values = set()
+    for s in sources:
+        src = model.source(s)
+        try:
+            values.add(source_value(model, src.acts_on, src.kind, text, field=field)[0])
+        except InputError as exc:
+            raise InputError(f"{exc.message} (for source {s!r})", source=source, field=field) from None
+    if len(values) != 1:
+        raise InputError(f"{text!r} means different magnitudes for the sources {', '.join(map(repr, sources))}; "
+                         "give a part sources of one kind and channel", source=source, field=field)
+    return values.pop()
+
+
+def _curve(raw, model: Model, sources, where: str, source: str) -> CostCurve:
+    if not isinstance(raw, dict):
+        raise InputError("expected a table { a = ..., b = ..., unit = ..., min = ..., max = ... }", source=source,
+                         field=where)
+    for key in raw:
+        if key not in CURVE_KEYS:
+            raise InputError(f"unknown key; expected {', '.join(CURVE_KEYS)}", source=source, field=f"{where}.{key}")
+    for key in CURVE_KEYS:
+        if key not in raw:
+            raise InputError(f"missing key {key!r}; expected {', '.join(CURVE_KEYS)}", source=source,
+                             field=f"{where}.{key}")
+    a, b = (_number(raw[k], f"{where}.{k}", source) for k in ("a", "b"))
+    for k, v in (("a", a), ("b", b)):
+        if not v > 0:
+            raise InputError(f"expected a number > 0, found {raw[k]!r}", source=source, field=f"{where}.{k}")
+    unit, lo, hi = (_magnitude(model, sources, raw[k], f"{where}.{k}", source) for k in ("unit", "min", "max"))
+    for k, v in (("unit", unit), ("min", lo)):
+        if not v > 0:
+            raise InputError(f"expected a magnitude > 0, found {raw[k]!r}", source=source, field=f"{where}.{k}")
+    if not hi >= lo:
+        raise InputError(f"expected max >= min ({raw['min']!r}), found {raw['max']!r}", source=source,
+                         field=f"{where}.max")
+    return CostCurve(a=a, b=b, unit=unit, min=lo, max=hi,
+                     text=f"{a:g} * (m / {raw['unit']})^-{b:g}, {raw['min']} .. {raw['max']}")
 
 
 def load_catalog(path, model: Model) -> Catalog:

@@ -74,15 +74,22 @@ def _si_unit(model, name):
     return source_units(s.acts_on, s.kind)[0]
 
 
+#: Sources of type1-paper that can be one part (both torques in N m: one bearing grade for both, say).
+GROUP = ("pendulum friction", "gimbal torque")
+
+
 @st.composite
 def catalogs(draw, names):
+    """2-4 parts of 2-4 grades; a part is one source, or (sometimes) the two torques together."""
     n = draw(st.integers(2, 4))
-    chosen = draw(st.permutations(names))[:n]
+    group = draw(st.booleans())
+    units = [GROUP] + [(s,) for s in names if s not in GROUP] if group else [(s,) for s in names]
+    chosen = draw(st.permutations(units))[:n]
     draws = []
-    for name in chosen:
+    for part in chosen:
         k = draw(st.integers(2, 4))
         grades = [(draw(st.floats(0.05, 1.8)), draw(st.integers(0, 100))) for _ in range(k)]
-        draws.append(((name,), grades))
+        draws.append((part, grades))
     return draws
 
 
@@ -225,6 +232,17 @@ def test_outputs_md_csv_xlsx(tmp_path):
     ({"parts": [{"name": "gyro unbalance", "grades": [{"value": "1 deg/h", "cost": 1, "mass": 2},
                                                         {"value": "2 deg/h", "cost": 1}]}]},
      "parts[0].grades[1]", "expected the columns cost, mass"),
+    ({"parts": [{"name": "gyro unbalance", "cost_curve": {"a": 1, "b": 0, "unit": "1 deg/h", "min": "1 deg/h",
+                                                          "max": "2 deg/h"}}]},
+     "parts[0].cost_curve.b", "expected a number > 0, found 0"),
+    ({"parts": [{"name": "gyro unbalance", "cost_curve": {"a": 1, "b": 1, "unit": "1 deg/h", "min": "2 deg/h",
+                                                          "max": "1 deg/h"}}]},
+     "parts[0].cost_curve.max", "expected max >= min ('2 deg/h'), found '1 deg/h'"),
+    ({"parts": [{"name": "gyro unbalance", "cost_curve": {"a": 1, "b": 1, "unit": "1 deg/h", "min": "1 deg/h"}}]},
+     "parts[0].cost_curve.max", "missing key 'max'"),
+    ({"parts": [{"name": "gyro unbalance", "grades": [{"value": "1 deg/h", "cost": 1}],
+                 "cost_curve": {"a": 1, "b": 1, "unit": "1 deg/h", "min": "1 deg/h", "max": "2 deg/h"}}]},
+     "parts[0].cost_curve", "expected grades or a cost_curve, found both"),
 ])
 def test_catalog_errors_name_file_and_field(type1, raw, field, message):
     with pytest.raises(InputError) as info:

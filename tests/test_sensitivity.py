@@ -164,3 +164,44 @@ def test_cli_csv_json_and_tornado(tmp_path):
     assert md.returncode == 0 and "| tuning.mistuning " in md.stdout and "tuning.lag" in md.stdout
     bad = run("sensitivity", "--at", "1h", "--param", "fixes.interval")
     assert bad.returncode == 2
+
+
+def test_filtered_error_sensitivities_agree_with_differences_of_filter_runs(type1):
+    from errbudget.cli.filter import filtered_model
+    from errbudget.design.filtered_allocation import filter_prediction
+    from errbudget.filtering.run import run_filter
+    from errbudget.model.fixes import model_fixes
+
+    truth, _ = filtered_model(type1, ["nav_error 100 m every 1 h"], None, ())
+    design = truth                                   # the onboard filter as designed, fixed from here on
+    req = parse_requirement("nav_error <= 0.5 nmi @ 4.5 h")
+    result = sensitivities(truth, requirements=[req], params=["tuning.mistuning", "fixes.sd", "fixes.interval"],
+                           predict=filter_prediction(truth, design=design))
+    (fix,) = model_fixes(truth)
+
+    def value(model, fixes):
+        r = run_filter(model, [req.time], fixes=fixes, design=design)
+        k = list(r.times).index(req.time)          # (the result also holds the times around each fix)
+        return float(r.total_rms[k, r.output_index("nav_error")])
+
+    rows = {s.name: s for s in result.rows}
+    for s in truth.sources:
+        e = rows[f"sources.{s.name}.value"].elasticity[0]
+        if abs(e) > 1e-3:
+            want = _elasticity(lambda f: value(_scaled_source(truth, s.name, f), [fix]), 1.0)
+            assert e == pytest.approx(want, rel=RTOL), s.name
+    want = _elasticity(lambda x: value(replace(truth, tuning=replace(truth.tuning, mistuning=x)), [fix]),
+                       truth.tuning.mistuning)
+    assert rows["tuning.mistuning"].elasticity[0] == pytest.approx(want, rel=RTOL)
+    want = _elasticity(lambda sd: value(truth, [replace(fix, sd=sd)]), fix.sd)
+    assert rows["fixes.sd"].elasticity[0] == pytest.approx(want, rel=RTOL)
+    want = _elasticity(lambda dt: value(truth, [replace(fix, interval=dt, start=dt)]), fix.interval)
+    assert abs(want) > 1e-3 and rows["fixes.interval"].converged
+    assert rows["fixes.interval"].elasticity[0] == pytest.approx(want, rel=RTOL)
+    # the CLI: the same through --fix
+    r = run("sensitivity", "--require", req.text, "--fix", "nav_error 100 m every 1 h", "--param", "fixes.sd",
+            "--format", "json")
+    doc = json.loads(r.stdout)
+    got = {row["name"]: row["elasticity"][0] for row in doc["rows"]}
+    assert got["fixes.sd"] == pytest.approx(rows["fixes.sd"].elasticity[0], rel=1e-12)
+    assert run("sensitivity", "--at", "1h", "--fix", "nav_error 100 m every 1 h").returncode == 2

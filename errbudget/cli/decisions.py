@@ -115,8 +115,17 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, wr
                    "bandwidth, latitude, speed, course and correlation times, as the model has them); repeatable.")
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="Also draw a tornado plot of the elasticities, one panel per target (.png or .svg).")
+@click.option("--filter", "filter_", is_flag=True, default=False,
+              help="Differentiate the requirements' values on the actual estimation error of the fix-aided filter "
+                   "(the model's [[fixes]], or --fix), its design fixed; adds fixes.interval and fixes.sd.")
+@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
+              help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; repeatable.")
+@click.option("--design", "design_path", metavar="MODEL2", default=None,
+              help="The onboard filter's own model file (implies --filter).")
+@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
+              help="A truth source the onboard filter does not model (implies --filter; repeatable).")
 @output_options()
-def sensitivity(model, at, require, params, plot_path, fmt, output):
+def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, design_path, omit, fmt, output):
     """Which source or parameter moves the error most: d ln(error) / d ln(parameter).
 
     Source magnitudes exactly (each one's share of the variance); plant
@@ -130,6 +139,7 @@ def sensitivity(model, at, require, params, plot_path, fmt, output):
       errbudget sensitivity models/type1-paper.toml --at 1h --at 4h
       errbudget sensitivity type2-3axis --require "north <= 1 nmi @ 1 h" --plot tornado.png
       errbudget sensitivity --at 1h --param tuning.mistuning --param tuning.lag --format csv
+      errbudget sensitivity --require "nav_error <= 0.5 nmi @ 4 h" --fix "nav_error 100 m every 1 h"
     """
     from errbudget.cli.common import parse_times, progress_bar
     from errbudget.design.sensitivity import sensitivities
@@ -142,8 +152,20 @@ def sensitivity(model, at, require, params, plot_path, fmt, output):
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     if not times and not reqs:
         reqs = _requirements(m, ())
+    predict = None
+    if filter_ or fix_texts or design_path is not None or omit:
+        from errbudget.cli.filter import filtered_model
+        from errbudget.design.filtered_allocation import filter_prediction, refuse_horizontal
+
+        if times:
+            raise click.UsageError("--filter differentiates requirements: give --require instead of --at")
+        for req in reqs:
+            refuse_horizontal(req, field="--require" if require else "requirements")
+        m, design = filtered_model(m, fix_texts, design_path, omit)
+        predict = filter_prediction(m, design=design, omit=omit)
     with progress_bar("differentiating") as bar:
-        result = sensitivities(m, times=times, requirements=reqs, params=params or None, progress=bar)
+        result = sensitivities(m, times=times, requirements=reqs, params=params or None, progress=bar,
+                               predict=predict)
     if plot_path:
         plot_tornado(result, plot_path)
     emit_document(fmt, output, m, render=lambda f: render_sensitivity(result, f),

@@ -40,7 +40,7 @@ import numpy as np
 
 from errbudget.engine.budget import run_budget
 from errbudget.engine.predict import predict
-from errbudget.engine.horizontal import horizontal_covariance, source_covariances, statistic
+from errbudget.engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 from errbudget.errors import InputError
 from errbudget.model.keys import get_value, parameter_keys, resolve_key, with_value
 from errbudget.model.parameters import Model
@@ -141,10 +141,31 @@ def _budget(model: Model, targets):
     return run_budget(model, times), times
 
 
-def target_values(model: Model, targets) -> np.ndarray:
-    """Every target's value for ``model`` from one budget run."""
+def target_values(model: Model, targets, predict=None) -> np.ndarray:
+    """Every target's value for ``model``: from one budget run, or (``predict``, e.g. the filtered error of
+    :func:`errbudget.design.filtered_allocation.filter_prediction`) one prediction per requirement."""
+    if predict is not None:
+        return np.array([_predicted(model, t.requirement, predict(model, t.requirement)) for t in targets])
     budget, times = _budget(model, targets)
     return _values(budget, times, model, targets)
+
+
+def _predicted(model: Model, req: Requirement, prediction) -> float:
+    """A prediction's k times total (rad at the time) in the requirement's SI unit."""
+    return req.from_angle(prediction.total, output_radius(model, req.output))
+
+
+def _filtered_sources(model: Model, targets, predict) -> tuple[np.ndarray, np.ndarray]:
+    """Source elasticities on a prediction with a floor: E_i = c_i² / (Σ c² + floor²), and the values."""
+    e = np.zeros((len(model.sources), len(targets)))
+    values = []
+    for j, t in enumerate(targets):
+        pr = predict(model, t.requirement)
+        c = np.asarray(pr.contributions, dtype=float)
+        var = float(c @ c) + pr.floor ** 2
+        e[:, j] = c * c / var if var > 0 else 0.0
+        values.append(_predicted(model, t.requirement, pr))
+    return e, np.array(values)
 
 
 def _values(budget, times, model, targets) -> np.ndarray:
@@ -158,8 +179,12 @@ def _values(budget, times, model, targets) -> np.ndarray:
     return np.array(out)
 
 
-def source_sensitivities(model: Model, targets) -> tuple[tuple[Sensitivity, ...], np.ndarray]:
-    """The exact elasticities of every source magnitude, and the targets' values."""
+def source_sensitivities(model: Model, targets, predict=None) -> tuple[tuple[Sensitivity, ...], np.ndarray]:
+    """The exact elasticities of every source magnitude, and the targets' values (``predict``: as
+    :func:`target_values`; the filtered error is linear in each truth source with the design fixed)."""
+    if predict is not None:
+        e, totals = _filtered_sources(model, targets, predict)
+        return _source_rows(model, targets, e, totals), totals
     budget, times = _budget(model, targets)
     totals = _values(budget, times, model, targets)
     n = len(model.sources)
@@ -185,6 +210,10 @@ def source_sensitivities(model: Model, targets) -> tuple[tuple[Sensitivity, ...]
             o = budget.output_index(t.output)
             var = np.array([c.rms[k, o] ** 2 for c in budget.contributions])
             e[:, j] = var / var.sum() if var.sum() > 0 else 0.0
+    return _source_rows(model, targets, e, totals), totals
+
+
+def _source_rows(model: Model, targets, e: np.ndarray, totals: np.ndarray) -> tuple[Sensitivity, ...]:
     rows = []
     for i, s in enumerate(model.sources):
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -192,31 +221,33 @@ def source_sensitivities(model: Model, targets) -> tuple[tuple[Sensitivity, ...]
         rows.append(Sensitivity(name=f"sources.{s.name}.value", kind="source", value=s.value, unit=s.unit,
                                 unit_scale=s.unit_scale, elasticity=e[i] if s.value != 0 else np.full(len(targets), np.nan),
                                 derivative=deriv, method="exact", step=0.0, converged=True))
-    return tuple(rows), totals
+    return tuple(rows)
 
 
-def default_params(model: Model) -> tuple[str, ...]:
-    """:data:`DEFAULT_PARAMS` the model has (set), and its sources' correlation times."""
+def default_params(model: Model, *, fixes: bool = False) -> tuple[str, ...]:
+    """:data:`DEFAULT_PARAMS` the model has (set), its sources' correlation times and (``fixes``) its fix keys."""
     keys = parameter_keys(model)
     out = []
     for k in DEFAULT_PARAMS:
         if k in keys and math.isfinite(get_value(model, resolve_key(model, k))):
             out.append(k)
     out += [k for k in keys if k.endswith(".correlation_time")]
+    if fixes:
+        out += [k for k in keys if k.startswith("fixes")]
     return tuple(out)
 
 
-def _at(model: Model, pk, value: float, targets):
+def _at(model: Model, pk, value: float, targets, predict=None):
     """The targets at parameter value ``value`` (SI), or None if the model is not valid there."""
     try:
-        return target_values(with_value(model, pk, value), targets)
+        return target_values(with_value(model, pk, value), targets, predict)
     except InputError:
         return None
 
 
-def _diff(model, pk, v, step, targets, base):
+def _diff(model, pk, v, step, targets, base, predict=None):
     """The difference quotient with ``step`` and its kind (central; forward or backward at a range's edge)."""
-    up, down = _at(model, pk, v + step, targets), _at(model, pk, v - step, targets)
+    up, down = _at(model, pk, v + step, targets, predict), _at(model, pk, v - step, targets, predict)
     if up is not None and down is not None:
         return (up - down) / (2 * step), "central"
     if up is not None:
@@ -226,22 +257,24 @@ def _diff(model, pk, v, step, targets, base):
     raise InputError(f"the model is not valid at {pk.key} = {v:g} ± {step:g} (SI)", field=pk.key)
 
 
-def _pair(model, pk, v, h, targets, base):
+def _pair(model, pk, v, h, targets, base, predict=None):
     """D(h), D(h/2) and the smaller step."""
-    return _diff(model, pk, v, h, targets, base), _diff(model, pk, v, h / 2, targets, base), h / 2
+    return (_diff(model, pk, v, h, targets, base, predict), _diff(model, pk, v, h / 2, targets, base, predict),
+            h / 2)
 
 
-def param_sensitivity(model: Model, key: str, targets, totals=None) -> Sensitivity:
-    """The elasticity (or derivative at 0) of every target in parameter ``key`` by Richardson-checked differences.
+def param_sensitivity(model: Model, key: str, targets, totals=None, *, predict=None) -> Sensitivity:
+    """The elasticity (or derivative at 0) of every target in parameter ``key`` by Richardson-checked differences
+    (``predict``: as :func:`target_values`).
 
     Raises
     ------
     InputError
-        For an unknown key, a fix parameter (the budget does not depend on it), or a model not valid on
-        either side of the value.
+        For an unknown key, a fix parameter without ``predict`` (the budget does not depend on it), or a
+        model not valid on either side of the value.
     """
     pk = resolve_key(model, key)
-    if pk.section == "fixes":
+    if pk.section == "fixes" and predict is None:
         raise InputError("the free-inertial budget does not depend on the fixes; fixes.interval and fixes.sd "
                          "act on the filtered error (errbudget filter)", field=pk.key)
     if pk.section == "sources" and pk.field == "value":
@@ -250,15 +283,15 @@ def param_sensitivity(model: Model, key: str, targets, totals=None) -> Sensitivi
     v = get_value(model, pk)
     if not math.isfinite(v):
         raise InputError(f"{pk.key} is not set in model {model.name!r} (its value is computed)", field=pk.key)
-    base = target_values(model, targets) if totals is None else np.asarray(totals)
+    base = target_values(model, targets, predict) if totals is None else np.asarray(totals)
     h = STEP * (abs(v) if v != 0 else pk.unit_scale)
     method, converged, d, used = "central", False, None, h
     for attempt in range(STEP_TRIES):
         try:
             try:
-                (d1, m1), (d2, m2), used = _pair(model, pk, v, h, targets, base)
+                (d1, m1), (d2, m2), used = _pair(model, pk, v, h, targets, base, predict)
             except InputError:  # a range with a gap (tuning.lag: 0 or >= 1 ms): the steps 2h and h instead
-                (d1, m1), (d2, m2), used = _pair(model, pk, v, 2 * h, targets, base)
+                (d1, m1), (d2, m2), used = _pair(model, pk, v, 2 * h, targets, base, predict)
         except InputError:
             if attempt == 0:
                 raise
@@ -278,7 +311,8 @@ def param_sensitivity(model: Model, key: str, targets, totals=None) -> Sensitivi
                        step=used, converged=converged)
 
 
-def sensitivities(model: Model, *, times=(), requirements=(), params=None, progress=None) -> SensitivityResult:
+def sensitivities(model: Model, *, times=(), requirements=(), params=None, progress=None,
+                  predict=None) -> SensitivityResult:
     """Every source's exact elasticity and every plant parameter's (``params``, default :func:`default_params`).
 
     Parameters
@@ -292,6 +326,10 @@ def sensitivities(model: Model, *, times=(), requirements=(), params=None, progr
         Parameter keys (:mod:`errbudget.model.keys`).
     progress : callable, optional
         ``progress(done, total)`` after each parameter.
+    predict : callable, optional
+        ``predict(model, requirement) -> Prediction``: the targets are then the requirements' values on
+        it (e.g. the filtered error, :func:`errbudget.design.filtered_allocation.filter_prediction`, its
+        design fixed), and the fix keys are differentiated too; ``times`` must be empty.
 
     Returns
     -------
@@ -305,12 +343,15 @@ def sensitivities(model: Model, *, times=(), requirements=(), params=None, progr
     >>> round(float(sum(s.elasticity[0] for s in r.rows if s.kind == "source")), 12)
     1.0
     """
+    if predict is not None and len(times):
+        raise InputError("the filtered error is evaluated at requirements: give them instead of output times",
+                         field="at")
     targets = targets_of(model, times=times, requirements=requirements)
-    rows, totals = source_sensitivities(model, targets)
-    keys = default_params(model) if params is None else tuple(params)
+    rows, totals = source_sensitivities(model, targets, predict)
+    keys = default_params(model, fixes=predict is not None) if params is None else tuple(params)
     out = list(rows)
     for i, key in enumerate(keys):
-        out.append(param_sensitivity(model, key, targets, totals))
+        out.append(param_sensitivity(model, key, targets, totals, predict=predict))
         if progress is not None:
             progress(i + 1, len(keys))
     return SensitivityResult(model=model.name, targets=targets, rows=tuple(out), totals=totals)

@@ -198,8 +198,7 @@ def render_sensitivity(result, fmt: str) -> str:
         return csv_text(columns_of(sensitivity_rows(result)))
     parts = [f"# Sensitivities of {result.model}", "",
              "E = d ln(target) / d ln(parameter): the percent change of the error per percent of the parameter. "
-             "Sources: exact (their share of the variance); parameters: Richardson-checked differences of budget "
-             "runs.", "",
+             "Sources: exact (their share of the variance); parameters: Richardson-checked differences of runs.", "",
              "Targets: " + "; ".join(f"{t.label} = {v:.6g} {t.unit}" for t, v in zip(result.targets, result.totals)),
              "", markdown_table(columns_of(_wide(result)), floatfmt=MD_FLOAT), ""]
     zero = _zero_rows(result)

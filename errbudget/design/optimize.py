@@ -57,12 +57,13 @@ from errbudget.engine.budget import run_budget
 from errbudget.engine.horizontal import output_radius, source_covariances
 from errbudget.errors import InputError, NumericalError, RequirementError
 from errbudget.model.catalog import Catalog
+# the result types, re-exported here where callers look for them
+from errbudget.design.optimization import (CHECK_RTOL, Design, LinearBudget, OptimizeResult,  # noqa: F401
+                                           PartChoice, RequirementValue)
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
 from errbudget.plant.mechanisation import outputs
 
-#: Relative slack by which the exact check of a solution may exceed a limit (rounding of the sums).
-CHECK_RTOL = 1e-12
 #: Re-solves with a cut before giving up (each cuts off one combination HiGHS accepted within tolerance).
 MAX_CUTS = 100
 #: Relative share of a limit's variance left unused by a magnitude on a cost curve (a gate run's rounding).
@@ -71,136 +72,6 @@ CURVE_SLACK = 1e-9
 MAX_COMBINATIONS = 4096
 #: Default limit factors of the Pareto front: 0.5 to 2, 13 points, geometric.
 DEFAULT_PARETO = tuple(float(f"{x:.4g}") for x in np.geomspace(0.5, 2.0, 13))
-
-
-@dataclass(frozen=True)
-class LinearBudget:
-    """The requirements as linear functions of the parts' squared magnitudes.
-
-    Attributes
-    ----------
-    requirements : tuple of Requirement
-    coefficients : numpy.ndarray, shape (R, P)
-        :math:`a_{jp}`, per SI magnitude squared.
-    fixed : numpy.ndarray, shape (R,)
-        :math:`f_j`, the share of the sources outside the catalog.
-    """
-
-    requirements: tuple[Requirement, ...]
-    coefficients: np.ndarray
-    fixed: np.ndarray
-
-    def ratios(self, magnitudes) -> np.ndarray:
-        """``(value / limit)**2`` of every requirement for the parts' magnitudes (SI), shape (R,)."""
-        m = np.asarray(magnitudes, dtype=float)
-        return self.fixed + self.coefficients @ (m * m)
-
-    def values(self, magnitudes) -> np.ndarray:
-        """The predicted value of every requirement, in its SI unit (as ``gate`` reports it)."""
-        limits = np.array([r.limit for r in self.requirements])
-        return limits * np.sqrt(np.maximum(self.ratios(magnitudes), 0.0))
-
-
-@dataclass(frozen=True)
-class PartChoice:
-    """The grade chosen for one part, with its margin.
-
-    Attributes
-    ----------
-    part : str
-    sources : tuple of str
-    grade : str
-        The chosen grade's name.
-    index : int
-        Its index in the part's grades.
-    value : float
-        Its magnitude, SI; ``text`` as written in the catalog.
-    text : str
-    cost : float
-    extra : tuple of (str, float)
-    margin : float
-        Largest factor on ``value`` that meets every requirement, the others fixed (inf: no requirement sees it).
-    max_value : float
-        ``margin * value``, SI (for a magnitude 0, the largest magnitude itself).
-    binding : str
-        The requirement that limits it (empty when unlimited).
-    unit, unit_scale : str, float
-        The display unit of the part's first source in the model file, and its SI value.
-    """
-
-    part: str
-    sources: tuple[str, ...]
-    grade: str
-    index: int
-    value: float
-    text: str
-    cost: float
-    extra: tuple[tuple[str, float], ...]
-    margin: float
-    max_value: float
-    binding: str
-    unit: str
-    unit_scale: float
-
-
-@dataclass(frozen=True)
-class RequirementValue:
-    """One requirement with the chosen design and with every part at its best grade.
-
-    ``predicted``, ``best`` and ``limit`` are in the requirement's SI unit (:attr:`Requirement.si_unit`).
-    """
-
-    requirement: Requirement
-    predicted: float
-    best: float
-    limit: float
-
-    @property
-    def passed(self) -> bool:
-        return self.predicted <= self.limit * (1 + CHECK_RTOL)
-
-
-@dataclass(frozen=True)
-class Design:
-    """The optimum (or, when ``feasible`` is False, the all-best-grades design that still fails).
-
-    Attributes
-    ----------
-    model : str
-    feasible : bool
-    cost : float
-        Total cost of the choice (nan when infeasible).
-    totals : tuple of (str, float)
-        Sums of the optional columns (mass, power).
-    parts : tuple of PartChoice
-        The choice (infeasible: the best grades, margins nan).
-    checks : tuple of RequirementValue
-    factor : float
-        The factor every limit was scaled by (1 for the requirements as given).
-    """
-
-    model: str
-    feasible: bool
-    cost: float
-    totals: tuple[tuple[str, float], ...]
-    parts: tuple[PartChoice, ...]
-    checks: tuple[RequirementValue, ...]
-    factor: float = 1.0
-
-    @property
-    def failing(self) -> tuple[RequirementValue, ...]:
-        """The requirements that cannot be met (those the best grades fail)."""
-        return tuple(c for c in self.checks if c.best > c.limit * (1 + CHECK_RTOL))
-
-
-@dataclass(frozen=True)
-class OptimizeResult:
-    """``optimize``'s answer: the design, and the Pareto front when asked for."""
-
-    design: Design
-    pareto: tuple[Design, ...] = ()
-    columns: tuple[str, ...] = ()
-    catalog_path: str = ""
 
 
 def check_linear(requirement: Requirement) -> None:

@@ -9,6 +9,9 @@ Layout of the output folder::
                                a sheet per output and the model's provenance)
     allocations/<model>.csv|.md  the component-accuracy table of every model file for each
                                of its ``[[requirements]]`` (:mod:`errbudget.design.allocate`)
+    designs/<model>.csv|.md    the cheapest grades that meet the model's ``[[requirements]]``, for a model
+                               with a parts catalog ``catalogs/<model>-parts.toml`` beside it
+                               (:mod:`errbudget.design.optimize`)
     plots/<model>.png          each budget against time up to 24 h (:mod:`errbudget.render.plot`)
 
 The folder is always one complete run's output: the run is written into a
@@ -43,14 +46,17 @@ from fnmatch import fnmatchcase
 from . import units
 from .design.allocate import allocate
 from .design import paper_tables
+from .design.optimize import optimize
 from .engine.budget import DEFAULT_TIMES, run_budget
 from .engine.horizontal import horizontal_values
 from .errors import InputError
+from .model.catalog import load_catalog
 from .model.modelfile import load, shipped_models
 from .model.times import time_label
 from .plant.mechanisation import outputs
 from .provenance import provenance
 from .render.budget import budget_columns, render_budget
+from .render.design import infeasible_line, render_optimize
 from .render.output import make_dir, write_bytes, write_text
 from .render.plot import DEFAULT_POINTS, plot_budget, plot_format, plot_times
 from .render.tables import allocations_csv, allocations_markdown, table_csv, table_markdown
@@ -258,7 +264,7 @@ def _generate(out: pathlib.Path, models, *, plots: bool, progress) -> list[str]:
         put_bytes("tables/tables.xlsx", xlsx_bytes(sheets, None))
     progress(1, len(models) + 1)
 
-    budgets = []
+    budgets, designs = [], []
     for m in models:
         stem = _stem(m)
         result = run_budget(m, DEFAULT_TIMES)
@@ -273,23 +279,41 @@ def _generate(out: pathlib.Path, models, *, plots: bool, progress) -> list[str]:
             allocations = [allocate(m, req) for req in requirements]
             put(f"allocations/{stem}.csv", allocations_csv(allocations))
             put(f"allocations/{stem}.md", allocations_markdown(allocations))
+        catalog = _catalog_path(m, stem)
+        if requirements and catalog is not None:
+            opt = optimize(m, load_catalog(catalog, m), requirements)
+            make_dir(out / "designs")                    # only when some model has a catalog
+            if opt.design.feasible:
+                put(f"designs/{stem}.csv", render_optimize(opt, "csv"))
+                put(f"designs/{stem}.md", render_optimize(opt, "md"))
+            else:
+                put(f"designs/{stem}.md", f"# {m.name}\n\n{infeasible_line(opt.design)}\n")
+            designs.append((m, stem, catalog.name, opt.design))
         budgets.append((m, stem, result, len(requirements) if m.sources else 0))
         progress(len(budgets) + 1, len(models) + 1)
 
-    put("README.md", _index(tables, budgets, plots=plots))
+    put("README.md", _index(tables, budgets, plots=plots, designs=designs))
     return written
+
+
+def _catalog_path(model, stem: str) -> pathlib.Path | None:
+    """The parts catalog ``catalogs/<stem>-parts.toml`` beside the model file, if there is one."""
+    if not model.path or model.path == "<model>":
+        return None
+    path = pathlib.Path(model.path).parent / "catalogs" / f"{stem}-parts.toml"
+    return path if path.is_file() else None
 
 
 #: Generated files (relative glob patterns) that :func:`publish` owns in its output folder.
 OWNED = ("tables/table_*.csv", "tables/table_*.md", "tables/tables.xlsx", "budgets/*.csv", "budgets/*.md",
-         "budgets/*.xlsx", "allocations/*.csv", "allocations/*.md", "plots/*.png")
+         "budgets/*.xlsx", "allocations/*.csv", "allocations/*.md", "designs/*.csv", "designs/*.md", "plots/*.png")
 
 
 def _stem(model) -> str:
     return pathlib.Path(model.path).stem if model.path and model.path != "<model>" else model.name
 
 
-def _index(tables, budgets, *, plots: bool) -> str:
+def _index(tables, budgets, *, plots: bool, designs=()) -> str:
     import pandas as pd
 
 
@@ -330,6 +354,17 @@ def _index(tables, budgets, *, plots: bool) -> str:
                   "(`errbudget allocate`).", ""]
         lines += [f"- [{m.name}](allocations/{stem}.md) ([csv](allocations/{stem}.csv)): {n} requirement"
                   f"{'s' if n != 1 else ''}" for m, stem, n in with_reqs]
+        lines.append("")
+    if designs:
+        lines += ["## Cheapest designs from the parts catalogs", "",
+                  "For a model file with a parts catalog `catalogs/<model>-parts.toml`: the cheapest grade per "
+                  "part that meets every `[[requirements]]` entry, with each part's margin (`errbudget optimize`, "
+                  "docs/design.md).", ""]
+        for m, stem, name, d in designs:
+            what = (f"cost {d.cost:g}" + "".join(f", {c} {v:g}" for c, v in d.totals) if d.feasible
+                    else "no choice meets the requirements")
+            links = f"[{m.name}](designs/{stem}.md)" + (f" ([csv](designs/{stem}.csv))" if d.feasible else "")
+            lines.append(f"- {links} from catalogs/{name}: {what}")
         lines.append("")
     if plots:
         lines += ["## Plots (each source's RMS contribution and the total, to 24 h)", ""]

@@ -7,6 +7,7 @@ gate`; margins checked by putting the grown magnitude back into the model (the b
 then holds with equality).
 """
 
+import csv
 import itertools
 import json
 import pathlib
@@ -352,3 +353,25 @@ def test_mixed_curves_and_grades_equal_the_best_over_fixed_grades(type1, tmp_pat
     assert r.returncode == 0, r.stderr
     assert "continuous" in r.stdout
     assert run("gate", out).returncode == 0
+
+
+def test_report_includes_the_design_of_a_model_with_a_catalog(tmp_path, monkeypatch):
+    import shutil
+
+    import errbudget.design.paper_tables
+    import errbudget.report as pub
+
+    monkeypatch.setattr(errbudget.design.paper_tables, "report_tables", lambda ids=None: ())
+    models = tmp_path / "models"
+    (models / "catalogs").mkdir(parents=True)
+    shutil.copy(THREE, models)
+    shutil.copy(ROOT / "models" / "type2-paper.toml", models)          # no catalog: no design
+    shutil.copy(CATALOG, models / "catalogs")
+    result = pub.publish(tmp_path / "out", models_dir=models, plots=False)
+    assert {f for f in result.files if f.startswith("designs/")} == {"designs/type1-3axis.csv",
+                                                                      "designs/type1-3axis.md"}
+    text = (tmp_path / "out" / "designs" / "type1-3axis.csv").read_text()
+    rows = list(csv.DictReader(text.splitlines()))
+    want = optimize(resolve(THREE), load_catalog(CATALOG, resolve(THREE)), model_requirements(resolve(THREE)))
+    assert sum(float(r["cost"]) for r in rows) == pytest.approx(want.design.cost)
+    assert "[type1-3axis](designs/type1-3axis.md)" in (tmp_path / "out" / "README.md").read_text()

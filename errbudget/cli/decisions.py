@@ -42,7 +42,8 @@ def _factors(text: str) -> tuple[float, ...]:
 @MODEL_ARG
 @click.option("--catalog", "catalog_path", required=True, metavar="PARTS.toml",
               help="The parts catalog: per part (a source, or sources that are one part) its grades, each a "
-                   "magnitude and a cost (and optionally mass, power); see docs/design.md.")
+                   "magnitude and a cost (and optionally mass, power), or a cost curve a (m/u)^-b from min to max; "
+                   "see docs/design.md.")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
               help="'OUTPUT <= VALUE @ TIME[, k sigma]' or 'horizontal 2DRMS <= VALUE @ TIME'; repeatable: the "
                    "choice meets every one. Default: the model file's [[requirements]].")

@@ -99,7 +99,8 @@ def catalogs(draw, names):
 def test_equals_exhaustive_search_on_random_catalogs(type1, data, factor):
     # the model's three requirements, limits scaled (some catalogs become infeasible); magnitudes up to 1.8 times
     # the model's (a 400 m/s velocity step may not exceed 0.1 sqrt(r g), about 790 m/s)
-    reqs = [replace(r, limit=r.limit * factor) for r in model_requirements(type1)]
+    reqs = [replace(r, limit=r.limit * factor)
+            for r in (*model_requirements(type1), parse_requirement("nav_error <= 0.5 nmi/h @ 2 h"))]
     draws = data.draw(catalogs([s.name for s in type1.sources]))
     catalog = parse_catalog(_raw_catalog(type1, draws), type1)
     got = optimize(type1, catalog, reqs).design

@@ -200,9 +200,10 @@ def test_pareto_cost_falls_as_the_limit_loosens_and_each_point_is_exhaustive(thr
     r = run("optimize", "type1-3axis", "--catalog", CATALOG, "--pareto-factors", "0.5,1,4", "--plot", png,
             "--format", "csv")
     assert r.returncode == 0, r.stderr
-    lines = r.stdout.splitlines()
-    assert lines[0].startswith("limit_factor,feasible,cost,mass,grade: equatorial gyros")
-    assert [float(x.split(",")[2]) for x in lines[1:]] == costs
+    rows = list(csv.DictReader(r.stdout.splitlines()))
+    assert list(rows[0])[:3] == ["limit_factor", "limit: north <= 1 nmi @ 1 h [nmi]", "limit: north <= 3 nmi @ 4 h [nmi]"]
+    assert [float(row["limit: north <= 1 nmi @ 1 h [nmi]"]) for row in rows] == pytest.approx([0.5, 1.0, 4.0])
+    assert [float(row["cost"]) for row in rows] == costs
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 

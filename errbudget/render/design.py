@@ -45,10 +45,14 @@ def requirement_rows(design) -> list[dict]:
 
 
 def pareto_rows(result) -> list[dict]:
-    """One row per limit factor: the cost of the cheapest choice (empty when none meets it) and the grades."""
+    """One row per limit factor: each requirement's limit so scaled (in its own unit), the cost of the cheapest
+    choice (empty when none meets it) and the grades."""
     rows = []
     for d in result.pareto:
-        row = {"limit_factor": d.factor, "feasible": "yes" if d.feasible else "no", "cost": d.cost}
+        row = {"limit_factor": d.factor}
+        row.update({f"limit: {c.requirement.text} [{c.requirement.unit or c.requirement.si_unit}]":
+                    c.requirement.to_user(c.limit) for c in d.checks})
+        row.update({"feasible": "yes" if d.feasible else "no", "cost": d.cost})
         row.update({c: (v if d.feasible else float("nan")) for c, v in d.totals})
         row.update({f"grade: {p.part}": (p.grade if d.feasible else "") for p in d.parts})
         rows.append(row)

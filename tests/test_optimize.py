@@ -10,6 +10,7 @@ then holds with equality).
 import csv
 import itertools
 import json
+import math
 import pathlib
 from dataclasses import replace
 
@@ -162,16 +163,48 @@ def test_infeasible_refused_with_requirement_and_best(three):
     assert len(r.stderr.strip().splitlines()) == 1
 
 
-def test_2drms_linear_and_cep_refused(three):
+def test_2drms_is_linear(three):
     catalog = load_catalog(CATALOG, three)
     req = parse_requirement("horizontal 2DRMS <= 2 nmi @ 2 h")
     lin = linear_budget(three, catalog, [req])
+    assert not lin.cep
     for choice in [(0, 1, 2, 3), (3, 0, 1, 0), (2, 2, 0, 1)]:
         m = [p.grades[g].value for p, g in zip(catalog.parts, choice)]
         gate = evaluate(_with(three, catalog, choice), [req]).checks[0]
         assert lin.values(m)[0] == pytest.approx(gate.predicted, rel=1e-9)
     design = optimize(three, catalog, [req]).design
-    assert design.feasible and evaluate(_with(three, catalog, [p.index for p in design.parts]), [req]).passed
+    assert design.feasible and design.cost == _exhaustive(three, catalog, [req])
+
+
+@pytest.mark.parametrize("text", ["horizontal CEP50 <= 1 nmi @ 1 h", "horizontal CEP95 <= 2 nmi @ 4 h"])
+def test_cep_by_monotone_cuts_equals_exhaustive(three, text):
+    catalog = load_catalog(CATALOG, three)
+    reqs = [parse_requirement(text), parse_requirement("azimuth <= 10 arcmin @ 4 h")]
+    design = optimize(three, catalog, reqs).design
+    assert design.cost == _exhaustive(three, catalog, reqs)
+    base = _with(three, catalog, [p.index for p in design.parts])
+    for c, g in zip(design.checks, evaluate(base, reqs).checks):
+        assert c.predicted == pytest.approx(g.predicted, rel=1e-9)
+    for p, part in zip(design.parts, catalog.parts):      # the margin meets its binding requirement with equality
+        if p.binding != text:
+            continue
+        grown = base.with_sources(replace(s, value=s.value * p.margin) if s.name in part.sources else s
+                                  for s in base.sources)
+        check = evaluate(grown, [reqs[0]]).checks[0]
+        assert check.predicted == pytest.approx(check.limit, rel=1e-9), p.part
+
+
+def test_cep_bound_constants():
+    from errbudget.design.optimize import CHI2_1
+
+    # P(|z| <= x) = erf(x / sqrt 2) for a unit normal z: x^2 = chi2_1^-1(p)
+    assert math.erf(math.sqrt(CHI2_1["CEP50"] / 2)) == pytest.approx(0.5, rel=1e-14)
+    assert math.erf(math.sqrt(CHI2_1["CEP95"] / 2)) == pytest.approx(0.95, rel=1e-14)
+
+
+def test_cep_refused_with_cost_curves(three):
+    catalog = parse_catalog({"parts": [{"name": "gyro bias z (polar)", "cost_curve": {
+        "a": 1, "b": 1, "unit": "0.01 deg/h", "min": "0.001 deg/h", "max": "0.1 deg/h"}}]}, three)
     with pytest.raises(RequirementError, match="CEP50 is not linear"):
         optimize(three, catalog, [parse_requirement("horizontal CEP50 <= 1 nmi @ 1 h")])
 
@@ -261,8 +294,9 @@ def test_cli_catalog_error_is_one_line_exit_2(tmp_path):
     assert r.returncode == 2
     assert r.stderr.startswith(f"errbudget: {bad}: parts[0].grades[0].value: ")
     assert len(r.stderr.strip().splitlines()) == 1
-    cep = run("optimize", "type1-3axis", "--catalog", CATALOG, "-r", "horizontal CEP95 <= 2 nmi @ 4 h")
-    assert cep.returncode == 2 and "CEP95 is not linear" in cep.stderr
+    cep = run("optimize", "type1-3axis", "--catalog", CATALOG, "-r", "horizontal CEP95 <= 2 nmi @ 4 h",
+              "--format", "json")
+    assert cep.returncode == 0 and json.loads(cep.stdout)["design"]["cost"] == 55.0
 
 
 # ----------------------------------------------------------------------------- continuous mode (cost curves)

@@ -45,8 +45,8 @@ def _factors(text: str) -> tuple[float, ...]:
                    "magnitude and a cost (and optionally mass, power), or a cost curve a (m/u)^-b from min to max; "
                    "see docs/design.md.")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
-              help="'OUTPUT <= VALUE @ TIME[, k sigma]' or 'horizontal 2DRMS <= VALUE @ TIME'; repeatable: the "
-                   "choice meets every one. Default: the model file's [[requirements]].")
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]' or 'horizontal CEP50|CEP95|2DRMS <= VALUE @ TIME'; "
+                   "repeatable: the choice meets every one. Default: the model file's [[requirements]].")
 @click.option("--pareto", is_flag=True, default=False,
               help="Also the Pareto front: the cheapest cost with every limit scaled by 0.5 ... 2 (13 factors).")
 @click.option("--pareto-factors", default=None, metavar="F1,F2,...",

@@ -18,6 +18,38 @@ CHECK_RTOL = 1e-12
 
 
 @dataclass(frozen=True)
+class CepRow:
+    """A CEP requirement, exactly: the statistic of the north/east covariance, linear in the variances.
+
+    Attributes
+    ----------
+    index : int
+        Its row in :attr:`LinearBudget.requirements`.
+    statistic : str
+        ``"CEP50"`` or ``"CEP95"``.
+    fixed : numpy.ndarray, shape (2, 2)
+        The covariance of the sources outside the catalog, m².
+    parts : numpy.ndarray, shape (P, 2, 2)
+        Each part's covariance per SI magnitude squared, m².
+    limit : float
+        The limit at the requirement's time, m.
+    """
+
+    index: int
+    statistic: str
+    fixed: np.ndarray
+    parts: np.ndarray
+    limit: float
+
+    def ratio(self, m: np.ndarray) -> float:
+        """``(CEP / limit)**2`` for the parts' magnitudes ``m`` (SI)."""
+        from errbudget.engine.horizontal import statistic
+
+        cov = self.fixed + np.tensordot(m * m, self.parts, axes=1)
+        return (float(statistic(self.statistic, cov)) / self.limit) ** 2
+
+
+@dataclass(frozen=True)
 class LinearBudget:
     """The requirements as linear functions of the parts' squared magnitudes.
 
@@ -25,19 +57,30 @@ class LinearBudget:
     ----------
     requirements : tuple of Requirement
     coefficients : numpy.ndarray, shape (R, P)
-        :math:`a_{jp}`, per SI magnitude squared.
+        :math:`a_{jp}`, per SI magnitude squared (for a CEP row a linear lower bound, see ``cep``).
     fixed : numpy.ndarray, shape (R,)
         :math:`f_j`, the share of the sources outside the catalog.
+    cep : tuple of CepRow
+        The CEP requirements, evaluated exactly by :meth:`ratios`; their linear rows are only a
+        necessary condition (:func:`errbudget.design.optimize.linear_budget`).
     """
 
     requirements: tuple[Requirement, ...]
     coefficients: np.ndarray
     fixed: np.ndarray
+    cep: tuple[CepRow, ...] = ()
+
+    def is_linear(self, j: int) -> bool:
+        """Whether requirement ``j`` is exactly its linear row (not a CEP)."""
+        return all(c.index != j for c in self.cep)
 
     def ratios(self, magnitudes) -> np.ndarray:
         """``(value / limit)**2`` of every requirement for the parts' magnitudes (SI), shape (R,)."""
         m = np.asarray(magnitudes, dtype=float)
-        return self.fixed + self.coefficients @ (m * m)
+        out = self.fixed + self.coefficients @ (m * m)
+        for c in self.cep:
+            out[c.index] = c.ratio(m)
+        return out
 
     def values(self, magnitudes) -> np.ndarray:
         """The predicted value of every requirement, in its SI unit (as ``gate`` reports it)."""

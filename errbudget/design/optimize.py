@@ -14,7 +14,10 @@ time from one budget run with source i at a reference magnitude :math:`\\mathrm{
 angle and :math:`k_j` its sigma factor. A ``horizontal 2DRMS`` requirement is
 :math:`2\\sqrt{\\operatorname{tr} C}` with the north/east covariance C linear in
 the variances, so it is the same form with :math:`k^2\\sigma^2` replaced by
-:math:`4 \\operatorname{tr} C_i`; a CEP is not linear in the variances and is refused.
+:math:`4 \\operatorname{tr} C_i`. A CEP is not linear in the variances; its row is the
+necessary condition :math:`\\mathrm{CEP}_p^2 \\ge \\tfrac12 \\chi^2_{1}{}^{-1}(p)\\,\\operatorname{tr} C`
+(the radius is at least the major axis's rank-one radius, and :math:`\\lambda_1 \\ge \\operatorname{tr} C/2`),
+and the CEP itself is checked exactly on each solution (:class:`errbudget.design.optimization.CepRow`).
 
 With binary :math:`x_{pg}` (part p takes grade g, :math:`\\sum_g x_{pg} = 1`) the
 choice is the exact multiple-choice integer program
@@ -22,15 +25,20 @@ choice is the exact multiple-choice integer program
 .. math::  \\min \\sum_{pg} c_{pg} x_{pg} \\quad\\text{s.t.}\\quad
            \\sum_{pg} a_{jp}\\, m_{pg}^2\\, x_{pg} \\le 1 - f_j \\;\\; \\forall j,
 
-solved by :func:`scipy.optimize.milp` (HiGHS, relative gap 0). HiGHS accepts a
-constraint violated within its feasibility tolerance; the solution is checked
-against the exact inequalities and, should one fail, that combination is cut off
-and the program solved again, so the answer is exactly feasible and (the
-tolerance only enlarges the feasible set) optimal.
+solved by :func:`scipy.optimize.milp` (HiGHS, relative gap 0). The solution is
+checked against the exact requirements (HiGHS accepts a constraint violated within
+its feasibility tolerance; a CEP row is only necessary). Should one fail, every
+requirement grows with each magnitude (a CEP too: Anderson's inequality, the
+probability of a centred circle falls as the covariance grows), so every combination
+no better than it in any part fails as well and is cut off,
+:math:`\\sum_p \\sum_{g:\\,|m_{pg}| < |m_{p,\\mathrm{chosen}}|} x_{pg} \\ge 1`, and the program solved
+again. The relaxation and the tolerance only enlarge the feasible set, so the first
+exactly feasible answer is optimal.
 
 The *margin* of a part is the largest factor its chosen magnitude could grow by,
 every other part fixed, before a requirement fails: :math:`\\min_j
-\\sqrt{(1 - f_j - \\sum_{q\\ne p} a_{jq} m_q^2)/(a_{jp} m_p^2)}`.
+\\sqrt{(1 - f_j - \\sum_{q\\ne p} a_{jq} m_q^2)/(a_{jp} m_p^2)}` (for a CEP the root of the exact
+statistic, :func:`scipy.optimize.brentq`, below the bound its row gives).
 
 The Pareto front scales every limit by a factor s (constraints :math:`\\le s^2`)
 and solves again for each s.
@@ -58,14 +66,16 @@ from errbudget.engine.horizontal import output_radius, source_covariances
 from errbudget.errors import InputError, NumericalError, RequirementError
 from errbudget.model.catalog import Catalog
 # the result types, re-exported here where callers look for them
-from errbudget.design.optimization import (CHECK_RTOL, Design, LinearBudget, OptimizeResult,  # noqa: F401
-                                           PartChoice, RequirementValue)
+from errbudget.design.optimization import (CHECK_RTOL, CepRow, Design, LinearBudget,  # noqa: F401
+                                           OptimizeResult, PartChoice, RequirementValue)
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
 from errbudget.plant.mechanisation import outputs
 
-#: Re-solves with a cut before giving up (each cuts off one combination HiGHS accepted within tolerance).
-MAX_CUTS = 100
+#: Re-solves with a cut before giving up (each cuts off a combination that fails exactly, and all no better).
+MAX_CUTS = 2000
+#: χ²₁⁻¹(p), the squared half-width of a unit normal's central interval of probability p (scipy.stats.chi2.ppf(p, 1)).
+CHI2_1 = {"CEP50": 0.454936423119572, "CEP95": 3.841458820694124}
 #: Relative share of a limit's variance left unused by a magnitude on a cost curve (a gate run's rounding).
 CURVE_SLACK = 1e-9
 #: Combinations of grades solved one by one when a catalog also has cost curves.
@@ -75,7 +85,7 @@ DEFAULT_PARETO = tuple(float(f"{x:.4g}") for x in np.geomspace(0.5, 2.0, 13))
 
 
 def check_linear(requirement: Requirement) -> None:
-    """Refuse a requirement that is not linear in the source variances (a CEP).
+    """Refuse a requirement that is not linear in the source variances (a CEP) for cost curves.
 
     Raises
     ------
@@ -83,8 +93,15 @@ def check_linear(requirement: Requirement) -> None:
     """
     if requirement.horizontal and requirement.statistic != "2DRMS":
         raise RequirementError(f"optimize: {requirement.text!r}: a {requirement.statistic} is not linear in the source "
-                               "variances; give it as 'horizontal 2DRMS' (2 sqrt(trace C), linear) or as north and "
-                               "east requirements", field="requirement")
+                               "variances, which cost curves need; give it as 'horizontal 2DRMS' (2 sqrt(trace C), "
+                               "linear) or as north and east requirements, or give the parts grades",
+                               field="requirement")
+
+
+def _cep_bound(statistic: str) -> float:
+    """q with CEP_p >= sqrt(q tr C) for every 2x2 covariance C: the radius is at least the rank-one radius of
+    the major axis, sqrt(χ²₁⁻¹(p) λ1), and λ1 >= tr C / 2, so q = χ²₁⁻¹(p) / 2."""
+    return CHI2_1[statistic] / 2.0
 
 
 def _reference(model: Model, catalog: Catalog) -> dict[str, float]:
@@ -112,20 +129,32 @@ def linear_budget(model: Model, catalog: Catalog, requirements) -> LinearBudget:
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
-        check_linear(r)
+        if catalog.continuous:
+            check_linear(r)
     ref = _reference(model, catalog)
     probe = model.with_sources(replace(s, value=ref[s.name]) if s.name in ref else s for s in model.sources)
     times = sorted({r.time for r in reqs})
     budget = run_budget(probe, times)
     rows = [c.name for c in budget.contributions]
     horizontal = any(r.horizontal for r in reqs)
-    traces = (np.trace(source_covariances(budget, probe), axis1=2, axis2=3) if horizontal else None)  # (S, T), m²
+    covs = source_covariances(budget, probe) if horizontal else None      # (S, T, 2, 2), m²
+    traces = np.trace(covs, axis1=2, axis2=3) if horizontal else None     # (S, T), m²
     part_of = {s: p for p, part in enumerate(catalog.parts) for s in part.sources}
     a = np.zeros((len(reqs), len(catalog.parts)))
     f = np.zeros(len(reqs))
+    cep = []
     for j, r in enumerate(reqs):
         t = times.index(r.time)
-        if r.horizontal:                      # (2DRMS / L)^2 = 4 tr C / L^2, L in m
+        if r.horizontal and r.statistic != "2DRMS":     # exact in CepRow; here (CEP/L)^2 >= q tr C / L^2
+            var = _cep_bound(r.statistic) * traces[:, t] / r.limit_at_time ** 2
+            fixed_cov, part_cov = np.zeros((2, 2)), np.zeros((len(catalog.parts), 2, 2))
+            for i, name in enumerate(rows):
+                if name in part_of:
+                    part_cov[part_of[name]] += covs[i, t] / ref[name] ** 2
+                else:
+                    fixed_cov += covs[i, t]
+            cep.append(CepRow(j, r.statistic, fixed_cov, part_cov, r.limit_at_time))
+        elif r.horizontal:                    # (2DRMS / L)^2 = 4 tr C / L^2, L in m
             var = 4.0 * traces[:, t] / r.limit_at_time ** 2
         else:                                 # (k sigma / L)^2, L as an angle
             o = budget.output_index(r.output)
@@ -136,7 +165,7 @@ def linear_budget(model: Model, catalog: Catalog, requirements) -> LinearBudget:
                 a[j, part_of[name]] += var[i] / ref[name] ** 2
             else:
                 f[j] += var[i]
-    return LinearBudget(requirements=reqs, coefficients=a, fixed=f)
+    return LinearBudget(requirements=reqs, coefficients=a, fixed=f, cep=tuple(cep))
 
 
 def _solve(lin: LinearBudget, catalog: Catalog, scale: float) -> list[int] | None:
@@ -172,11 +201,18 @@ def _solve(lin: LinearBudget, catalog: Catalog, scale: float) -> list[int] | Non
         m = np.array([parts[p].grades[g].value for p, g in enumerate(choice)])
         if np.all(lin.ratios(m) <= scale ** 2 * (1 + CHECK_RTOL)):
             return choice
-        cut = np.zeros(n)                         # this combination is feasible only within HiGHS's tolerance
-        cut[[offset[p] + g for p, g in enumerate(choice)]] = 1.0
-        cuts.append(LinearConstraint(cut[None, :], -np.inf, len(parts) - 1))
-    raise NumericalError(f"optimize: {MAX_CUTS} solutions in a row met the requirements only within the solver's "
-                         "tolerance")
+        # this combination fails (a CEP, or a linear row within HiGHS's tolerance); every requirement grows with
+        # each magnitude (a CEP too: Anderson's inequality), so so does every combination no better in any part:
+        # cut them all off, sum over the strictly better grades >= 1
+        mags = np.abs(np.array([g.value for p in parts for g in p.grades]))
+        cut = np.zeros(n)
+        for p, g in enumerate(choice):
+            here = slice(offset[p], offset[p + 1])
+            cut[here] = mags[here] < abs(parts[p].grades[g].value)
+        if not cut.any():
+            return None
+        cuts.append(LinearConstraint(cut[None, :], 1.0, np.inf))
+    raise NumericalError(f"optimize: no exactly feasible choice after {MAX_CUTS} cuts")
 
 
 @dataclass(frozen=True)
@@ -230,6 +266,8 @@ def _design(model: Model, catalog: Catalog, lin: LinearBudget, picks: list[_Pick
                 if a <= 0:
                     continue
                 top = math.sqrt(max(room[j], 0.0) / a)             # a m^2 <= room
+                if not lin.is_linear(j):       # a CEP: its linear row is a lower bound, so the root is below top
+                    top = _cep_margin(lin, j, m, p, scale, top)
                 if top < max_value:
                     max_value, binding = top, lin.requirements[j].text
             margin = max_value / abs(m[p]) if m[p] != 0 else math.inf
@@ -246,6 +284,23 @@ def _design(model: Model, catalog: Catalog, lin: LinearBudget, picks: list[_Pick
     cost = math.fsum(k.cost for k in picks) if feasible else math.nan
     return Design(model=model.name, feasible=feasible, cost=float(cost), totals=totals, parts=tuple(rows),
                   checks=checks, factor=scale)
+
+
+def _cep_margin(lin: LinearBudget, j: int, m: np.ndarray, p: int, scale: float, top: float) -> float:
+    """The largest magnitude of part p (SI) meeting CEP requirement j exactly, the others fixed, below ``top``."""
+    from scipy.optimize import brentq
+
+    def excess(x: float) -> float:
+        trial = m.copy()
+        trial[p] = x
+        return lin.ratios(trial)[j] - scale ** 2
+
+    lo = abs(float(m[p]))
+    if excess(top) <= 0:
+        return top
+    if excess(lo) > 0:
+        return lo
+    return brentq(excess, lo, top, xtol=1e-14 * top, rtol=1e-13)
 
 
 def _solve_curves(model: Model, catalog: Catalog, lin: LinearBudget, scale: float) -> list[_Pick] | None:

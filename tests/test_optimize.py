@@ -81,10 +81,10 @@ GROUP = ("pendulum friction", "gimbal torque")
 
 
 @st.composite
-def catalogs(draw, names):
+def catalogs(draw, names, groups=True):
     """2-4 parts of 2-4 grades; a part is one source, or (sometimes) the two torques together."""
     n = draw(st.integers(2, 4))
-    group = draw(st.booleans())
+    group = groups and draw(st.booleans())
     units = [GROUP] + [(s,) for s in names if s not in GROUP] if group else [(s,) for s in names]
     chosen = draw(st.permutations(units))[:n]
     draws = []
@@ -112,6 +112,21 @@ def test_equals_exhaustive_search_on_random_catalogs(type1, data, factor):
     assert got.feasible
     assert got.cost == want
     assert evaluate(_with(type1, catalog, [p.index for p in got.parts]), reqs).passed
+
+
+@settings(max_examples=examples(8), suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data(), factor=st.floats(0.3, 3.0))
+def test_cep_equals_exhaustive_search_on_random_catalogs(three, data, factor):
+    reqs = [parse_requirement(f"horizontal CEP50 <= {factor!r} nmi @ 1 h"),
+            parse_requirement(f"horizontal CEP95 <= {3 * factor!r} nmi @ 4 h")]
+    draws = data.draw(catalogs([s.name for s in three.sources], groups=False))
+    catalog = parse_catalog(_raw_catalog(three, draws), three)
+    got = optimize(three, catalog, reqs).design
+    want = _exhaustive(three, catalog, reqs)
+    assert got.feasible == (want is not None)
+    if want is not None:
+        assert got.cost == want
+        assert evaluate(_with(three, catalog, [p.index for p in got.parts]), reqs).passed
 
 
 def test_shipped_catalog_equals_exhaustive_and_gate_passes(three, tmp_path):

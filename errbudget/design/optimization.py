@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from errbudget.engine.horizontal import statistic
 from errbudget.model.requirements import Requirement
 
 #: Relative slack by which the exact check of a solution may exceed a limit (rounding of the sums).
@@ -43,8 +44,6 @@ class CepRow:
 
     def ratio(self, m: np.ndarray) -> float:
         """``(CEP / limit)**2`` for the parts' magnitudes ``m`` (SI)."""
-        from errbudget.engine.horizontal import statistic
-
         cov = self.fixed + np.tensordot(m * m, self.parts, axes=1)
         return (float(statistic(self.statistic, cov)) / self.limit) ** 2
 

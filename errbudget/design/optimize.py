@@ -71,6 +71,7 @@ from errbudget.design.optimization import (CHECK_RTOL, CepRow, Design, LinearBud
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
 from errbudget.plant.mechanisation import outputs
+from errbudget.provenance import resolved_model, resolved_toml
 
 #: Re-solves with a cut before giving up (each cuts off a combination that fails exactly, and all no better).
 MAX_CUTS = 2000
@@ -459,8 +460,6 @@ def design_toml(model: Model, catalog: Catalog, design: Design, requirements=Non
     InputError
         For a model with ``[[fixes]]`` (not written back by the resolved model; the budget ignores them).
     """
-    from errbudget.provenance import resolved_model, resolved_toml
-
     if model.extra.get("fixes"):
         raise InputError("--write-model writes the budget's sections; this model's [[fixes]] would be lost: "
                          "remove them or copy the magnitudes by hand", field="write-model")

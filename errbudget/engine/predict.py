@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from errbudget.engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
 
@@ -37,8 +38,6 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     shares : list of float
         Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
     """
-    from errbudget.engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
-
     r, k = requirement, index
     per_time = r.time if r.rate else 1.0
     if r.horizontal:

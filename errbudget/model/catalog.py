@@ -35,6 +35,7 @@ and power columns need grades on every part.
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import dataclass
 
 from ..errors import InputError
@@ -283,8 +284,6 @@ def load_catalog(path, model: Model) -> Catalog:
     InputError
         If the file cannot be read, is not TOML, or is not a valid catalog.
     """
-    import tomllib
-
     text = read_text(path, what="catalog file")
     try:
         raw = tomllib.loads(text.removeprefix("\ufeff"))

@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 
 from errbudget.model.keys import shown
+from errbudget.render.output import write_bytes
+from errbudget.render.plot import plot_format, render_figure
 from errbudget.render.writers import columns_of, csv_text, markdown_table
 
 #: Float format of the Markdown tables.
@@ -137,9 +139,6 @@ def pareto_figure(result):
 
 def plot_pareto(result, path) -> None:
     """:func:`pareto_figure` to ``path`` (.png or .svg), atomically."""
-    from errbudget.render.output import write_bytes
-    from errbudget.render.plot import plot_format, render_figure
-
     write_bytes(path, render_figure(pareto_figure(result), plot_format(path, field="--plot")))
 
 
@@ -240,7 +239,4 @@ def tornado_figure(result):
 
 def plot_tornado(result, path) -> None:
     """:func:`tornado_figure` to ``path`` (.png or .svg), atomically."""
-    from errbudget.render.output import write_bytes
-    from errbudget.render.plot import plot_format, render_figure
-
     write_bytes(path, render_figure(tornado_figure(result), plot_format(path, field="--plot")))

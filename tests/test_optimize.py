@@ -426,3 +426,41 @@ def test_report_includes_the_design_of_a_model_with_a_catalog(tmp_path, monkeypa
     want = optimize(resolve(THREE), load_catalog(CATALOG, resolve(THREE)), model_requirements(resolve(THREE)))
     assert sum(float(r["cost"]) for r in rows) == pytest.approx(want.design.cost)
     assert "[type1-3axis](designs/type1-3axis.md)" in (tmp_path / "out" / "README.md").read_text()
+
+
+def _exhaustive_by(model, catalog, reqs, minimize, caps):
+    """(least total of ``minimize``, then least cost) over the combinations within ``caps`` that the gate passes."""
+    def total(choice, name):
+        return math.fsum(g.cost if name == "cost" else dict(g.extra)[name]
+                         for g in (p.grades[i] for p, i in zip(catalog.parts, choice)))
+
+    best = None
+    for choice in itertools.product(*(range(len(p.grades)) for p in catalog.parts)):
+        key = (total(choice, minimize), total(choice, "cost"))
+        if best is not None and key >= best:
+            continue
+        if all(total(choice, c) <= cap for c, cap in caps.items()) and \
+                evaluate(_with(model, catalog, choice), reqs).passed:
+            best = key
+    return best
+
+
+@pytest.mark.parametrize("minimize, caps", [("mass", {}), ("cost", {"mass": 1.75}), ("mass", {"cost": 30})])
+def test_minimize_a_column_with_caps_equals_exhaustive(three, minimize, caps):
+    catalog = load_catalog(CATALOG, three)
+    reqs = model_requirements(three)
+    design = optimize(three, catalog, reqs, minimize=minimize, caps=caps).design
+    want = _exhaustive_by(three, catalog, reqs, minimize, caps)
+    assert (dict(design.totals).get(minimize, design.cost), design.cost) == pytest.approx(want)
+
+
+def test_caps_that_no_choice_meets_are_refused_with_the_least_total(three):
+    catalog = load_catalog(CATALOG, three)
+    least = _exhaustive_by(three, catalog, model_requirements(three), "mass", {})[0]
+    r = run("optimize", THREE, "--catalog", CATALOG, "--max-total", "mass=1.5")
+    assert r.returncode == 1 and r.stdout == ""
+    assert r.stderr == (f"errbudget: optimize: no choice meets the requirements within mass <= 1.5 (the least mass "
+                        f"that meets them is {least:g})\n")
+    bad = run("optimize", THREE, "--catalog", CATALOG, "--max-total", "mass")
+    assert bad.returncode == 2 and "COLUMN=VALUE" in bad.stderr
+    assert run("optimize", THREE, "--catalog", CATALOG, "--minimize", "weight").returncode == 2

@@ -38,6 +38,21 @@ def _factors(text: str) -> tuple[float, ...]:
     return tuple(sorted(set(out)))
 
 
+def _caps(texts) -> dict[str, float]:
+    out = {}
+    for text in texts:
+        name, eq, value = text.partition("=")
+        try:
+            cap = float(value)
+        except ValueError:
+            cap = float("nan")
+        if not eq or not name.strip() or not cap >= 0 or cap == float("inf"):
+            raise click.BadParameter(f"expected COLUMN=VALUE with a number >= 0 (e.g. mass=2.5), found {text!r}",
+                                     param_hint="--max-total")
+        out[name.strip()] = cap
+    return out
+
+
 @click.command()
 @MODEL_ARG
 @click.option("--catalog", "catalog_path", required=True, metavar="PARTS.toml",
@@ -53,11 +68,17 @@ def _factors(text: str) -> tuple[float, ...]:
               help="The limit factors of the Pareto front (implies --pareto), e.g. 0.5,0.7,1,1.4,2.")
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="With --pareto: draw the cost against the limit factor to FILE (.png or .svg).")
+@click.option("--minimize", default="cost", show_default=True, metavar="COLUMN",
+              help="The catalog column whose total is minimised: cost, or mass or power where the catalog gives "
+                   "them.")
+@click.option("--max-total", "max_totals", multiple=True, metavar="COLUMN=VALUE",
+              help="A cap on a column's total over the choice, e.g. mass=2.5 or cost=50; repeatable.")
 @click.option("--write-model", "write_model", metavar="FILE.toml", default=None,
               help="Write the model with the chosen magnitudes (and the requirements used) to FILE.toml, "
                    "for 'errbudget gate'.")
 @output_options()
-def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, write_model, fmt, output):
+def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, minimize, max_totals, write_model, fmt,
+             output):
     """The cheapest choice of one grade per part that meets every requirement.
 
     The squared error at each requirement time is linear in the sources'
@@ -74,6 +95,7 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, wr
       errbudget optimize models/type1-3axis.toml --catalog models/catalogs/type1-3axis-parts.toml
       errbudget optimize type1-3axis --catalog parts.toml --write-model chosen.toml && errbudget gate chosen.toml
       errbudget optimize type1-3axis --catalog parts.toml --pareto --plot front.png --format csv -o front.csv
+      errbudget optimize type1-3axis --catalog parts.toml --minimize mass --max-total cost=40
     """
     from errbudget.design.optimize import DEFAULT_PARETO, design_toml, optimize as run_optimize
     from errbudget.model.catalog import load_catalog
@@ -81,6 +103,7 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, wr
     from errbudget.render.output import check_writable, protect, write_text
 
     factors = _factors(pareto_factors) if pareto_factors is not None else (DEFAULT_PARETO if pareto else ())
+    caps = _caps(max_totals)
     if plot_path and not factors:
         raise click.UsageError("--plot draws the Pareto front: add --pareto")
     m = load_model(model)
@@ -91,7 +114,7 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, wr
     reqs = _requirements(m, require)
     catalog = load_catalog(catalog_path, m)
     step(f"catalog of {len(catalog.parts)} parts, {sum(len(p.grades) for p in catalog.parts)} grades")
-    result = run_optimize(m, catalog, reqs, pareto=factors)
+    result = run_optimize(m, catalog, reqs, pareto=factors, minimize=minimize, caps=caps)
     if not result.design.feasible:
         click.echo(f"errbudget: {infeasible_line(result.design)}", err=True)
         raise click.exceptions.Exit(1)

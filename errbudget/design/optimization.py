@@ -163,6 +163,9 @@ class Design:
     checks : tuple of RequirementValue
     factor : float
         The factor every limit was scaled by (1 for the requirements as given).
+    caps_note : str
+        When infeasible only because of the caps on column totals: those caps, and the least total of each
+        that meets the requirements.
     """
 
     model: str
@@ -172,6 +175,7 @@ class Design:
     parts: tuple[PartChoice, ...]
     checks: tuple[RequirementValue, ...]
     factor: float = 1.0
+    caps_note: str = ""
 
     @property
     def failing(self) -> tuple[RequirementValue, ...]:
@@ -187,3 +191,5 @@ class OptimizeResult:
     pareto: tuple[Design, ...] = ()
     columns: tuple[str, ...] = ()
     catalog_path: str = ""
+    minimize: str = "cost"
+    caps: tuple[tuple[str, float], ...] = ()

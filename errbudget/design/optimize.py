@@ -169,15 +169,22 @@ def linear_budget(model: Model, catalog: Catalog, requirements) -> LinearBudget:
     return LinearBudget(requirements=reqs, coefficients=a, fixed=f, cep=tuple(cep))
 
 
-def _solve(lin: LinearBudget, catalog: Catalog, scale: float) -> list[int] | None:
-    """The cheapest grade indices meeting ``ratios <= scale**2``, or None if none does."""
+def _column(catalog: Catalog, name: str) -> np.ndarray:
+    """Every grade's value of column ``name`` (``cost``, ``mass``, ``power``), in the program's variable order."""
+    return np.array([g.cost if name == "cost" else dict(g.extra)[name] for p in catalog.parts for g in p.grades])
+
+
+def _solve(lin: LinearBudget, catalog: Catalog, scale: float, *, minimize: str = "cost",
+           caps=None) -> list[int] | None:
+    """The grade indices of least total ``minimize`` meeting ``ratios <= scale**2`` and each column's total
+    at most its cap (``caps``: column -> cap), or None if none does."""
     from scipy.optimize import Bounds, LinearConstraint, milp
 
     parts = catalog.parts
     sizes = [len(p.grades) for p in parts]
     offset = np.concatenate([[0], np.cumsum(sizes)])
     n = int(offset[-1])
-    cost = np.array([g.cost for p in parts for g in p.grades])
+    cost = _column(catalog, minimize)
     eq = np.zeros((len(parts), n))
     for p in range(len(parts)):
         eq[p, offset[p]:offset[p + 1]] = 1.0
@@ -190,6 +197,8 @@ def _solve(lin: LinearBudget, catalog: Catalog, scale: float) -> list[int] | Non
     # rows scaled to a right-hand side of 1 where possible, so that HiGHS's absolute tolerance is relative
     norm = np.where(rhs > 0, rhs, 1.0)
     constraints = [LinearConstraint(eq, 1.0, 1.0), LinearConstraint(ub / norm[:, None], -np.inf, rhs / norm)]
+    for name, cap in (caps or {}).items():               # sum_pg column_pg x_pg <= cap
+        constraints.append(LinearConstraint(_column(catalog, name)[None, :], -np.inf, cap))
     cuts = []
     for _ in range(MAX_CUTS):
         res = milp(cost, constraints=constraints + cuts, integrality=np.ones(n), bounds=Bounds(0.0, 1.0),
@@ -200,6 +209,13 @@ def _solve(lin: LinearBudget, catalog: Catalog, scale: float) -> list[int] | Non
             raise NumericalError(f"optimize: HiGHS stopped without an optimum ({res.message})")
         choice = [int(np.argmax(res.x[offset[p]:offset[p + 1]])) for p in range(len(parts))]
         m = np.array([parts[p].grades[g].value for p, g in enumerate(choice)])
+        within = all(math.fsum(_column(catalog, k)[offset[p] + g] for p, g in enumerate(choice))
+                     <= cap * (1 + CHECK_RTOL) + 1e-12 for k, cap in (caps or {}).items())
+        if not within:                            # a cap met only within HiGHS's tolerance: this one only
+            cut = np.zeros(n)
+            cut[[offset[p] + g for p, g in enumerate(choice)]] = 1.0
+            cuts.append(LinearConstraint(cut[None, :], -np.inf, len(parts) - 1))
+            continue
         if np.all(lin.ratios(m) <= scale ** 2 * (1 + CHECK_RTOL)):
             return choice
         # this combination fails (a CEP, or a linear row within HiGHS's tolerance); every requirement grows with
@@ -379,8 +395,11 @@ def _solve_curves(model: Model, catalog: Catalog, lin: LinearBudget, scale: floa
     return picks
 
 
-def solve(model: Model, catalog: Catalog, lin: LinearBudget, *, scale: float = 1.0) -> Design:
-    """The cheapest design for every limit scaled by ``scale``; infeasible: the best grades and what they give."""
+def solve(model: Model, catalog: Catalog, lin: LinearBudget, *, scale: float = 1.0, minimize: str = "cost",
+          caps=None) -> Design:
+    """The design of least total ``minimize`` (default the cost; the cheapest of those with the least other
+    total) for every limit scaled by ``scale``, each column of ``caps`` within its cap; infeasible: the best
+    grades and what they give (``caps_note``: what the caps leave out)."""
     best = _best(model, catalog)
     mb = np.array([k.value for k in best])
     if np.any(lin.ratios(mb) > scale ** 2 * (1 + CHECK_RTOL)):
@@ -388,14 +407,33 @@ def solve(model: Model, catalog: Catalog, lin: LinearBudget, *, scale: float = 1
     if catalog.continuous:
         picks = _solve_curves(model, catalog, lin, scale)
     else:
-        choice = _solve(lin, catalog, scale)
+        choice = _solve(lin, catalog, scale, minimize=minimize, caps=caps)
+        if choice is None and caps:               # the requirements can be met, not within the caps
+            least = []
+            for name, cap in caps.items():
+                alone = _solve(lin, catalog, scale, minimize=name)
+                total = math.fsum(_column(catalog, name)[i] for i in _flat(catalog, alone))
+                least.append(f"{name} <= {cap:g} (the least {name} that meets them is {total:g})")
+            return replace(_design(model, catalog, lin, best, scale, feasible=False),
+                           caps_note="within " + ", ".join(least))
+        if choice is not None and minimize != "cost":     # then the cheapest of those with that least total
+            least = math.fsum(_column(catalog, minimize)[i] for i in _flat(catalog, choice))
+            cheapest = _solve(lin, catalog, scale, caps={**(caps or {}), minimize: least * (1 + 1e-12)})
+            choice = cheapest if cheapest is not None else choice
         picks = None if choice is None else _grade_picks(catalog, choice)
     if picks is None:     # the best grades meet it, so a choice exists: never silently infeasible
         raise NumericalError("optimize: the solver found no choice although the best grades meet every requirement")
     return _design(model, catalog, lin, picks, scale, feasible=True)
 
 
-def optimize(model: Model, catalog: Catalog, requirements, *, pareto=()) -> OptimizeResult:
+def _flat(catalog: Catalog, choice) -> list[int]:
+    """The program's variable index of each part's chosen grade."""
+    offset = np.concatenate([[0], np.cumsum([len(p.grades) for p in catalog.parts])])
+    return [int(offset[p]) + g for p, g in enumerate(choice)]
+
+
+def optimize(model: Model, catalog: Catalog, requirements, *, pareto=(), minimize: str = "cost",
+             caps=None) -> OptimizeResult:
     """The cheapest choice of one grade per part of ``catalog`` that meets every one of ``requirements``.
 
     Parameters
@@ -408,6 +446,10 @@ def optimize(model: Model, catalog: Catalog, requirements, *, pareto=()) -> Opti
         Single outputs (any k sigma, rate or not) and ``horizontal 2DRMS``.
     pareto : sequence of float
         Factors on every limit to solve for as well (the Pareto front of cost against the limit).
+    minimize : str
+        The column whose total is minimised: ``cost`` (default), or one the catalog gives (``mass``, ``power``).
+    caps : dict, optional
+        Column -> the largest total allowed (``{"mass": 2.0}``, ``{"cost": 50}``).
 
     Returns
     -------
@@ -436,10 +478,19 @@ def optimize(model: Model, catalog: Catalog, requirements, *, pareto=()) -> Opti
     for f in pareto:
         if not (math.isfinite(f) and f > 0):
             raise InputError(f"expected limit factors > 0, found {f!r}", field="pareto")
+    known = ("cost",) + catalog.columns
+    for name in (minimize, *(caps or {})):
+        if name not in known:
+            raise InputError(f"expected a column of the catalog ({', '.join(known)}), found {name!r}",
+                             field="minimize" if name == minimize else "max-total")
+    if catalog.continuous and (minimize != "cost" or caps):
+        raise InputError("cost curves are minimised for their cost, without caps; give the parts grades",
+                         field="minimize")
     lin = linear_budget(model, catalog, requirements)
-    design = solve(model, catalog, lin)
-    front = tuple(solve(model, catalog, lin, scale=float(f)) for f in pareto)
-    return OptimizeResult(design=design, pareto=front, columns=catalog.columns, catalog_path=catalog.path)
+    design = solve(model, catalog, lin, minimize=minimize, caps=caps)
+    front = tuple(solve(model, catalog, lin, scale=float(f), minimize=minimize, caps=caps) for f in pareto)
+    return OptimizeResult(design=design, pareto=front, columns=catalog.columns, catalog_path=catalog.path,
+                          minimize=minimize, caps=tuple((caps or {}).items()))
 
 
 def design_model(model: Model, catalog: Catalog, design: Design, requirements=None) -> Model:

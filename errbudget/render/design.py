@@ -76,7 +76,8 @@ def optimize_json(result) -> dict:
                                   "predicted": c.predicted, "limit": c.limit, "best_grades": c.best,
                                   "met": c.passed} for c in d.checks]}
 
-    return {"model": result.design.model, "catalog": result.catalog_path, "design": design(result.design),
+    return {"model": result.design.model, "catalog": result.catalog_path, "minimize": result.minimize,
+            "caps": dict(result.caps), "design": design(result.design),
             "pareto": [design(d) for d in result.pareto]}
 
 
@@ -96,8 +97,10 @@ def render_optimize(result, fmt: str) -> str:
         return csv_text(columns_of(rows))
     d = result.design
     totals = "".join(f", {c} {v:g}" for c, v in d.totals)
-    parts = [f"# Cheapest design of {d.model} from {result.catalog_path}", "",
-             f"Total cost {d.cost:g}{totals}; every requirement met. Margin: the factor by which a part's "
+    goal = "Cheapest" if result.minimize == "cost" else f"Least-{result.minimize}"
+    caps = "".join(f"; {c} <= {v:g}" for c, v in result.caps)
+    parts = [f"# {goal} design of {d.model} from {result.catalog_path}", "",
+             f"Total cost {d.cost:g}{totals}; every requirement met{caps}. Margin: the factor by which a part's "
              "magnitude could grow, the others fixed, before the binding requirement fails.", "",
              markdown_table(columns_of(choice_rows(d, result.columns)), floatfmt=MD_FLOAT), "",
              "## Requirements", "",
@@ -109,7 +112,9 @@ def render_optimize(result, fmt: str) -> str:
 
 
 def infeasible_line(design) -> str:
-    """One line: the requirements no choice meets, each with the best that can be had (SI)."""
+    """One line: the requirements no choice meets, each with the best that can be had (SI), or the caps."""
+    if not design.failing and design.caps_note:
+        return f"optimize: no choice meets the requirements {design.caps_note}"
     fails = "; ".join(f"{c.requirement.text!r} needs <= {c.limit:.6g} {c.requirement.si_unit}, the best grades give "
                       f"{c.best:.6g} {c.requirement.si_unit}" for c in design.failing)
     return f"optimize: no choice meets the requirements: {fails}"

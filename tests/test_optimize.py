@@ -171,7 +171,7 @@ def test_infeasible_refused_with_requirement_and_best(three):
     best = [min(range(len(p.grades)), key=lambda g: p.grades[g].value) for p in catalog.parts]
     oracle = evaluate(_with(three, catalog, best), [parse_requirement("north <= 0.05 nmi @ 1 h")]).checks[0]
     r = run("optimize", THREE, "--catalog", CATALOG, "-r", "north <= 0.05 nmi @ 1 h")
-    assert r.returncode == 1 and r.stdout == ""
+    assert r.returncode == 1 and r.stdout.startswith("# No design of type1-3axis from ")   # the best grades
     assert r.stderr.startswith("errbudget: optimize: no choice meets the requirements: 'north <= 0.05 nmi @ 1 h' "
                                "needs <= 92.6 m, the best grades give ")
     assert f"give {oracle.predicted:.6g} m" in r.stderr
@@ -454,11 +454,12 @@ def test_minimize_a_column_with_caps_equals_exhaustive(three, minimize, caps):
     assert (dict(design.totals).get(minimize, design.cost), design.cost) == pytest.approx(want)
 
 
-def test_caps_that_no_choice_meets_are_refused_with_the_least_total(three):
+def test_caps_that_no_choice_meets_are_refused_with_the_least_total(three, tmp_path):
     catalog = load_catalog(CATALOG, three)
     least = _exhaustive_by(three, catalog, model_requirements(three), "mass", {})[0]
-    r = run("optimize", THREE, "--catalog", CATALOG, "--max-total", "mass=1.5")
-    assert r.returncode == 1 and r.stdout == ""
+    out = tmp_path / "never-written.toml"
+    r = run("optimize", THREE, "--catalog", CATALOG, "--max-total", "mass=1.5", "--write-model", out)
+    assert r.returncode == 1 and "# No design" in r.stdout and not out.exists()
     assert r.stderr == (f"errbudget: optimize: no choice meets the requirements within mass <= 1.5 (the least mass "
                         f"that meets them is {least:g})\n")
     bad = run("optimize", THREE, "--catalog", CATALOG, "--max-total", "mass")

@@ -86,7 +86,8 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
     (solved with HiGHS); sources not in the catalog keep their magnitude.
     Per part the margin: by what factor its magnitude could grow, the others
     fixed, before a requirement fails. Exits 1 when even the best grades fail
-    a requirement (naming it and the best that can be had).
+    a requirement (naming it and the best that can be had, and writing the
+    best grades' table and the Pareto front, but no --write-model).
 
     MODEL is a model file or the name of a shipped model (default: type1-paper).
 
@@ -115,16 +116,16 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
     catalog = load_catalog(catalog_path, m)
     step(f"catalog of {len(catalog.parts)} parts, {sum(len(p.grades) for p in catalog.parts)} grades")
     result = run_optimize(m, catalog, reqs, pareto=factors, minimize=minimize, caps=caps)
-    if not result.design.feasible:
-        click.echo(f"errbudget: {infeasible_line(result.design)}", err=True)
-        raise click.exceptions.Exit(1)
     if plot_path:
         plot_pareto(result, plot_path)
-    if write_model is not None:
+    if write_model is not None and result.design.feasible:
         write_text(write_model, design_toml(m, catalog, result.design, reqs))
         note(f"wrote the chosen design to {write_model}")
     emit_document(fmt, output, m, render=lambda f: render_optimize(result, f), json_doc=lambda: optimize_json(result),
                   sheets=lambda: optimize_sheets(result))
+    if not result.design.feasible:      # the best grades (and the front) are written; no model is
+        click.echo(f"errbudget: {infeasible_line(result.design)}", err=True)
+        raise click.exceptions.Exit(1)
 
 
 @click.command()

@@ -99,10 +99,14 @@ def render_optimize(result, fmt: str) -> str:
     totals = "".join(f", {c} {v:g}" for c, v in d.totals)
     goal = "Cheapest" if result.minimize == "cost" else f"Least-{result.minimize}"
     caps = "".join(f"; {c} <= {v:g}" for c, v in result.caps)
-    parts = [f"# {goal} design of {d.model} from {result.catalog_path}", "",
-             f"Total cost {d.cost:g}{totals}; every requirement met{caps}. Margin: the factor by which a part's "
-             "magnitude could grow, the others fixed, before the binding requirement fails.", "",
-             markdown_table(columns_of(choice_rows(d, result.columns)), floatfmt=MD_FLOAT), "",
+    if d.feasible:
+        head = [f"# {goal} design of {d.model} from {result.catalog_path}", "",
+                f"Total cost {d.cost:g}{totals}; every requirement met{caps}. Margin: the factor by which a part's "
+                "magnitude could grow, the others fixed, before the binding requirement fails."]
+    else:
+        head = [f"# No design of {d.model} from {result.catalog_path} meets every requirement", "",
+                infeasible_line(d).removeprefix("optimize: ") + ". Below: every part at its best grade."]
+    parts = [*head, "", markdown_table(columns_of(choice_rows(d, result.columns)), floatfmt=MD_FLOAT), "",
              "## Requirements", "",
              markdown_table(columns_of(requirement_rows(d)), floatfmt=MD_FLOAT), ""]
     if result.pareto:

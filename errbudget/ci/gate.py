@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 
+from ..engine.budget import run_budget
 from ..errors import NumericalError, RequirementError
 from ..model.parameters import Model
 # the value of a requirement on a budget lives with the engine (design studies use it too); re-exported here
@@ -52,6 +53,7 @@ from ..model.requirements import (  # noqa: F401
     parse_requirement,
     parse_requirements_section,
 )
+from ..plant.mechanisation import outputs
 
 
 @dataclass(frozen=True)
@@ -198,8 +200,6 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     >>> result.passed, result.checks[0].largest_source, result.checks[0].unit
     (True, 'gyro unbalance', 'm')
     """
-    from ..engine.budget import run_budget
-    from ..plant.mechanisation import outputs
 
     reqs = tuple(requirements)
     if not reqs:

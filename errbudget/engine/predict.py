@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from errbudget.engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
+from errbudget.engine.horizontal import horizontal_error, output_radius, source_covariances, statistic
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
 
@@ -38,14 +38,17 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     shares : list of float
         Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
     """
+
     r, k = requirement, index
     per_time = r.time if r.rate else 1.0
     if r.horizontal:
-        cov = horizontal_covariance(budget, model)[k]          # Σ_i diag(r) M_i diag(r), m²
+        # the deterministic rows are a known offset m, the others a covariance C: N(m, C), m and m²
+        mean, cov = (a[k] for a in horizontal_error(budget, model))
         traces = [float(np.trace(c[k])) for c in source_covariances(budget, model)]
-        trace = float(np.trace(cov))
-        shares = [t / trace if trace > 0 else 0.0 for t in traces]
-        return float(statistic(r.statistic, cov)) / per_time, math.sqrt(max(trace, 0.0)), shares
+        square = float(np.trace(cov) + mean @ mean)           # E|e|² = trace C + |m|²
+        total = sum(traces)
+        shares = [t / total if total > 0 else 0.0 for t in traces]
+        return float(statistic(r.statistic, cov, mean)) / per_time, math.sqrt(max(square, 0.0)), shares
     o = budget.output_index(r.output)
     rms = float(budget.total_rms[k, o])
     scale = output_radius(model, r.output) if r.limit_is_length else 1.0

@@ -465,3 +465,49 @@ def test_caps_that_no_choice_meets_are_refused_with_the_least_total(three, tmp_p
     bad = run("optimize", THREE, "--catalog", CATALOG, "--max-total", "mass")
     assert bad.returncode == 2 and "COLUMN=VALUE" in bad.stderr
     assert run("optimize", THREE, "--catalog", CATALOG, "--minimize", "weight").returncode == 2
+
+
+# two deterministic biases (known offsets of the horizontal error, adding as vectors)
+OFFSETS = '''
+[[sources]]
+name = "torquer offset x"
+acts_on = "float_torque_inertial"
+axis = "x"
+kind = "deterministic"
+value = "0.005 deg/h"
+
+[[sources]]
+name = "torquer offset z"
+acts_on = "float_torque"
+axis = "z"
+kind = "deterministic"
+value = "-0.004 deg/h"
+'''
+
+
+@pytest.fixture(scope="module")
+def with_offsets():
+    from errbudget.model.modelfile import loads
+
+    return loads(pathlib.Path(THREE).read_text() + OFFSETS, source="offsets.toml")
+
+
+def test_2drms_with_a_known_offset_equals_exhaustive(with_offsets):
+    catalog = load_catalog(CATALOG, with_offsets)
+    reqs = [parse_requirement("horizontal 2DRMS <= 3 nmi @ 2 h")]
+    design = optimize(with_offsets, catalog, reqs).design
+    assert design.cost == _exhaustive(with_offsets, catalog, reqs)
+    got = evaluate(_with(with_offsets, catalog, [p.index for p in design.parts]), reqs).checks[0]
+    assert design.checks[0].predicted == pytest.approx(got.predicted, rel=1e-9)
+
+
+def test_offsets_the_catalog_moves_or_under_a_cep_are_refused(with_offsets):
+    catalog = parse_catalog({"parts": [{"name": "torquer offset x", "grades": [
+        {"value": "0.005 deg/h", "cost": 1}, {"value": "0.001 deg/h", "cost": 2}]}]}, with_offsets)
+    with pytest.raises(RequirementError, match="'torquer offset x' adds a known offset"):
+        optimize(with_offsets, catalog, [parse_requirement("horizontal 2DRMS <= 3 nmi @ 2 h")])
+    with pytest.raises(RequirementError, match="CEP50 with a known offset"):
+        optimize(with_offsets, load_catalog(CATALOG, with_offsets), [parse_requirement("horizontal CEP50 <= 2 nmi @ 2 h")])
+    # per output the deterministic sources add in quadrature like every row: allowed
+    design = optimize(with_offsets, catalog, [parse_requirement("north <= 3 nmi @ 2 h")]).design
+    assert design.cost == _exhaustive(with_offsets, catalog, [parse_requirement("north <= 3 nmi @ 2 h")])

@@ -205,3 +205,25 @@ def test_filtered_error_sensitivities_agree_with_differences_of_filter_runs(type
     got = {row["name"]: row["elasticity"][0] for row in doc["rows"]}
     assert got["fixes.sd"] == pytest.approx(rows["fixes.sd"].elasticity[0], rel=1e-12)
     assert run("sensitivity", "--at", "1h", "--fix", "nav_error 100 m every 1 h").returncode == 2
+
+
+@pytest.mark.parametrize("statistic", ["2DRMS", "CEP50", "CEP95"])
+def test_horizontal_elasticities_with_known_offsets_agree_with_gate_differences(statistic):
+    from test_optimize import OFFSETS, THREE
+    import pathlib
+
+    from errbudget.model.modelfile import loads
+
+    m = loads(pathlib.Path(THREE).read_text() + OFFSETS, source="offsets.toml")
+    req = parse_requirement(f"horizontal {statistic} <= 2 nmi @ 2 h")
+    result = sensitivities(m, requirements=[req], params=())
+    checked = 0
+    for s in result.rows:
+        if abs(s.elasticity[0]) < 1e-3:
+            continue
+        name = s.name.removeprefix("sources.").removesuffix(".value")
+        want = _elasticity(lambda f: evaluate(_scaled_source(m, name, f), [req]).checks[0].predicted, 1.0)
+        assert s.elasticity[0] == pytest.approx(want, rel=RTOL), name
+        checked += 1
+    assert checked >= 3
+    assert any(abs(s.elasticity[0]) > 1e-3 for s in result.rows if "torquer" in s.name)

@@ -62,7 +62,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from errbudget.engine.budget import run_budget
-from errbudget.engine.horizontal import output_radius, source_covariances
+from errbudget.engine.horizontal import output_radius
+from errbudget.engine.predict import horizontal_rows
 from errbudget.errors import InputError, NumericalError, RequirementError
 from errbudget.model.catalog import Catalog
 # the result types, re-exported here where callers look for them
@@ -138,7 +139,9 @@ def linear_budget(model: Model, catalog: Catalog, requirements) -> LinearBudget:
     budget = run_budget(probe, times)
     rows = [c.name for c in budget.contributions]
     horizontal = any(r.horizontal for r in reqs)
-    covs = source_covariances(budget, probe) if horizontal else None      # (S, T, 2, 2), m²
+    # the horizontal error is N(m, C): the deterministic rows' responses add into the offset m, the others'
+    # covariances into C
+    offsets, covs = horizontal_rows(budget, probe) if horizontal else (None, None)   # (S, T, 2) m, (S, T, 2, 2) m²
     traces = np.trace(covs, axis1=2, axis2=3) if horizontal else None     # (S, T), m²
     part_of = {s: p for p, part in enumerate(catalog.parts) for s in part.sources}
     a = np.zeros((len(reqs), len(catalog.parts)))
@@ -146,6 +149,7 @@ def linear_budget(model: Model, catalog: Catalog, requirements) -> LinearBudget:
     cep = []
     for j, r in enumerate(reqs):
         t = times.index(r.time)
+        offset = _offset(r, rows, offsets[:, t], traces[:, t], part_of) if r.horizontal else np.zeros(2)
         if r.horizontal and r.statistic != "2DRMS":     # exact in CepRow; here (CEP/L)^2 >= q tr C / L^2
             var = _cep_bound(r.statistic) * traces[:, t] / r.limit_at_time ** 2
             fixed_cov, part_cov = np.zeros((2, 2)), np.zeros((len(catalog.parts), 2, 2))
@@ -155,8 +159,9 @@ def linear_budget(model: Model, catalog: Catalog, requirements) -> LinearBudget:
                 else:
                     fixed_cov += covs[i, t]
             cep.append(CepRow(j, r.statistic, fixed_cov, part_cov, r.limit_at_time))
-        elif r.horizontal:                    # (2DRMS / L)^2 = 4 tr C / L^2, L in m
+        elif r.horizontal:                    # (2DRMS / L)^2 = 4 (tr C + |m|^2) / L^2, L in m; m outside the catalog
             var = 4.0 * traces[:, t] / r.limit_at_time ** 2
+            f[j] += 4.0 * float(offset @ offset) / r.limit_at_time ** 2
         else:                                 # (k sigma / L)^2, L as an angle
             o = budget.output_index(r.output)
             lim = r.limit_rad(output_radius(model, r.output))
@@ -167,6 +172,31 @@ def linear_budget(model: Model, catalog: Catalog, requirements) -> LinearBudget:
             else:
                 f[j] += var[i]
     return LinearBudget(requirements=reqs, coefficients=a, fixed=f, cep=tuple(cep))
+
+
+def _offset(r: Requirement, rows, offsets: np.ndarray, traces: np.ndarray, part_of: dict) -> np.ndarray:
+    """The known horizontal offset of requirement ``r`` (m), which no catalog part may move.
+
+    Raises
+    ------
+    RequirementError
+        For a catalog source with a horizontal offset (a deterministic source: its response adds as a
+        vector, so the statistic is not linear in its magnitude squared), or a CEP with an offset (its
+        growth with the variances is not guaranteed then).
+    """
+    size = math.sqrt(float(traces.sum() + (offsets.sum(axis=0) ** 2).sum()))
+    moving = [n for i, n in enumerate(rows) if n in part_of and np.hypot(*offsets[i]) > 1e-12 * size]
+    if moving:
+        raise RequirementError(f"optimize: {r.text!r}: the deterministic source{'s' if len(moving) > 1 else ''} "
+                               f"{', '.join(map(repr, moving))} add{'' if len(moving) > 1 else 's'} a known offset "
+                               "to the horizontal error, not a variance; leave it out of the catalog or give the "
+                               "requirement per output (north, east)", field="requirement")
+    offset = offsets.sum(axis=0)
+    if r.statistic != "2DRMS" and np.hypot(*offset) > 1e-12 * size:
+        raise RequirementError(f"optimize: {r.text!r}: a {r.statistic} with a known offset (the model's "
+                               "deterministic sources) need not grow with every variance; give it as 2DRMS or per "
+                               "output", field="requirement")
+    return offset
 
 
 def _column(catalog: Catalog, name: str) -> np.ndarray:

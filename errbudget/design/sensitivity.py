@@ -11,11 +11,13 @@ derivative :math:`\\partial T / \\partial p` itself is given (per display unit o
 
 **Source magnitudes** enter exactly: the sources are independent and source i's
 variance is proportional to :math:`m_i^2`, so :math:`T^2 = \\sum_i c_i^2` gives
-:math:`E_i = c_i^2 / T^2`, its share of the variance (of the horizontal mean square
-:math:`\\operatorname{tr} C`, for 2DRMS). A CEP is a nonlinear function of the summed
-north/east covariance :math:`C = \\sum_i C_i`; its elasticity is the central difference
-of :math:`\\ln \\mathrm{CEP}(C + ((1\\pm h)^2 - 1) C_i)` in :math:`\\ln(1 \\pm h)`, on the
-covariances of one budget run (no new propagation).
+:math:`E_i = c_i^2 / T^2`, its share of the variance. A horizontal error is N(m, C), the
+deterministic sources' responses :math:`y_i` adding into the known offset m and the others'
+covariances :math:`C_i` into C; for 2DRMS, :math:`2\\sqrt{\\operatorname{tr} C + |m|^2}`,
+:math:`E_i = (\\operatorname{tr} C_i + y_i \\cdot m)/(\\operatorname{tr} C + |m|^2)`. A CEP is a
+nonlinear function of (m, C); its elasticity is the central difference of
+:math:`\\ln \\mathrm{CEP}(C + ((1\\pm h)^2 - 1) C_i,\\; m \\pm h y_i)` in :math:`\\ln(1 \\pm h)`, on
+the rows of one budget run (no new propagation).
 
 **Plant parameters** (``tuning.mistuning``, ``tuning.lag``, inertias, damping,
 ``earth.latitude``, ``motion.speed`` …, :mod:`errbudget.model.keys`) enter the
@@ -39,8 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from errbudget.engine.budget import run_budget
-from errbudget.engine.predict import predict
-from errbudget.engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
+from errbudget.engine.predict import horizontal_rows, predict
+from errbudget.engine.horizontal import output_radius, statistic
 from errbudget.errors import InputError
 from errbudget.model.keys import get_value, parameter_keys, resolve_key, with_value
 from errbudget.model.parameters import Model
@@ -190,20 +192,22 @@ def source_sensitivities(model: Model, targets, predict=None) -> tuple[tuple[Sen
     n = len(model.sources)
     e = np.zeros((n, len(targets)))
     horizontal = any(t.requirement is not None and t.requirement.horizontal for t in targets)
-    mats = source_covariances(budget, model) if horizontal else None        # (S, T, 2, 2), m²
-    total_cov = horizontal_covariance(budget, model) if horizontal else None
+    # each row's known offset y_i (deterministic) and covariance C_i (random): the error is N(Σ y_i, Σ C_i)
+    offsets, covs = horizontal_rows(budget, model) if horizontal else (None, None)
     for j, t in enumerate(targets):
         k = times.index(t.time)
         r = t.requirement
         if r is not None and r.horizontal:
-            if r.statistic == "2DRMS":                    # 2 sqrt(tr C): E_i = tr C_i / tr C
-                tr = np.trace(mats[:, k], axis1=1, axis2=2)
-                e[:, j] = tr / tr.sum() if tr.sum() > 0 else 0.0
-            else:                                         # central difference of ln CEP(C + ((1 ± h)^2 - 1) C_i)
+            mean, cov = offsets[:, k].sum(axis=0), covs[:, k].sum(axis=0)
+            if r.statistic == "2DRMS":                    # 2 sqrt(tr C + |m|²): E_i = (tr C_i + y_i·m) / (tr C + |m|²)
+                square = float(np.trace(cov) + mean @ mean)
+                part = np.trace(covs[:, k], axis1=1, axis2=2) + offsets[:, k] @ mean
+                e[:, j] = part / square if square > 0 else 0.0
+            else:                                         # central difference of ln CEP(C ± ..., m ± h y_i)
                 h = CEP_STEP
                 for i in range(n):
-                    up = statistic(r.statistic, total_cov[k] + ((1 + h) ** 2 - 1) * mats[i, k])
-                    down = statistic(r.statistic, total_cov[k] + ((1 - h) ** 2 - 1) * mats[i, k])
+                    up = statistic(r.statistic, cov + ((1 + h) ** 2 - 1) * covs[i, k], mean + h * offsets[i, k])
+                    down = statistic(r.statistic, cov + ((1 - h) ** 2 - 1) * covs[i, k], mean - h * offsets[i, k])
                     e[i, j] = (math.log(up) - math.log(down)) / (math.log1p(h) - math.log1p(-h)) \
                         if up > 0 and down > 0 else 0.0
         else:                                             # T^2 = sum c_i^2: E_i = c_i^2 / T^2

@@ -54,3 +54,24 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     scale = output_radius(model, r.output) if r.limit_is_length else 1.0
     shares = [(float(c.rms[k, o]) / rms) ** 2 if rms > 0 else 0.0 for c in budget.contributions]
     return r.sigma * rms * scale / per_time, rms, shares
+
+
+def horizontal_rows(budget, model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """Each row's share of :func:`errbudget.engine.horizontal.horizontal_error`: its known offset and its covariance.
+
+    Returns
+    -------
+    offsets : numpy.ndarray, shape (rows, T, 2)
+        A deterministic row's north/east response, m (zero for a random row); their sum is the offset.
+    covs : numpy.ndarray, shape (rows, T, 2, 2)
+        Each row's covariance about its offset, m² (zero for a deterministic row); their sum is C.
+    """
+    squares = source_covariances(budget, model)                  # mean squares, m²
+    idx = [budget.output_index("north"), budget.output_index("east")]
+    radii = np.array([output_radius(model, "north"), output_radius(model, "east")])
+    offsets = np.zeros(squares.shape[:3])
+    for i, c in enumerate(budget.contributions):
+        if c.response is not None:
+            offsets[i] = c.response[:, idx] * radii
+    covs = squares - offsets[..., :, None] * offsets[..., None, :]
+    return offsets, covs

@@ -193,3 +193,27 @@ class OptimizeResult:
     catalog_path: str = ""
     minimize: str = "cost"
     caps: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class Pick:
+    """What one part takes: a grade (its index) or, on a cost curve, a magnitude (index -1)."""
+
+    name: str
+    index: int
+    value: float
+    text: str
+    cost: float
+    extra: tuple = ()
+
+
+def grade_picks(catalog, indices) -> list[Pick]:
+    """The grades of ``indices`` (one per part of ``catalog``) as picks."""
+    return [Pick(g.name, i, g.value, g.text, g.cost, g.extra)
+            for g, i in ((p.grades[i], i) for p, i in zip(catalog.parts, indices))]
+
+
+def curve_pick(model, part, m: float) -> Pick:
+    """Magnitude ``m`` (SI) on ``part``'s cost curve as a pick."""
+    src = model.source(part.sources[0])
+    return Pick("continuous", -1, m, f"{m / src.unit_scale:.6g} {src.unit}".strip(), part.curve.cost(m))

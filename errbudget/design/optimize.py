@@ -49,15 +49,14 @@ takes any magnitude from its ``min`` to its ``max`` at the cost :math:`a (m/u)^{
 :math:`\\ln \\sum_p a_{jp} e^{2 z_p} \\le \\ln(1 - f_j - \\ldots)` are log-sum-exps of affine
 functions, so SLSQP (:func:`scipy.optimize.minimize`) from the best magnitudes finds the
 minimum; it is solved once for every combination of the other parts' grades (at most
-:data:`MAX_COMBINATIONS`) and the cheapest kept. A magnitude that ends on a limit is moved
-inside it by :data:`CURVE_SLACK` of that limit's variance, so that the gate's own run passes.
+:data:`errbudget.design.curves.MAX_COMBINATIONS`) and the cheapest kept. A magnitude that ends on a limit is moved
+inside it by :data:`errbudget.design.curves.CURVE_SLACK` of that limit's variance, so that the gate's own run passes.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -67,8 +66,10 @@ from errbudget.engine.predict import horizontal_rows
 from errbudget.errors import InputError, NumericalError, RequirementError
 from errbudget.model.catalog import Catalog
 # the result types, re-exported here where callers look for them
+from errbudget.design.curves import CURVE_SLACK, MAX_COMBINATIONS, solve_curves  # noqa: F401
 from errbudget.design.optimization import (CHECK_RTOL, CepRow, Design, LinearBudget,  # noqa: F401
-                                           OptimizeResult, PartChoice, RequirementValue)
+                                           OptimizeResult, PartChoice, Pick, RequirementValue, curve_pick,
+                                           grade_picks)
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
 from errbudget.plant.mechanisation import outputs
@@ -78,10 +79,6 @@ from errbudget.provenance import resolved_model, resolved_toml
 MAX_CUTS = 2000
 #: χ²₁⁻¹(p), the squared half-width of a unit normal's central interval of probability p (scipy.stats.chi2.ppf(p, 1)).
 CHI2_1 = {"CEP50": 0.454936423119572, "CEP95": 3.841458820694124}
-#: Relative share of a limit's variance left unused by a magnitude on a cost curve (a gate run's rounding).
-CURVE_SLACK = 1e-9
-#: Combinations of grades solved one by one when a catalog also has cost curves.
-MAX_COMBINATIONS = 4096
 #: Default limit factors of the Pareto front: 0.5 to 2, 13 points, geometric.
 DEFAULT_PARETO = tuple(float(f"{x:.4g}") for x in np.geomspace(0.5, 2.0, 13))
 
@@ -262,41 +259,19 @@ def _solve(lin: LinearBudget, catalog: Catalog, scale: float, *, minimize: str =
     raise NumericalError(f"optimize: no exactly feasible choice after {MAX_CUTS} cuts")
 
 
-@dataclass(frozen=True)
-class _Pick:
-    """What one part takes: a grade (its index) or, on a cost curve, a magnitude (index -1)."""
-
-    name: str
-    index: int
-    value: float
-    text: str
-    cost: float
-    extra: tuple = ()
-
-
-def _grade_picks(catalog: Catalog, indices) -> list[_Pick]:
-    return [_Pick(g.name, i, g.value, g.text, g.cost, g.extra)
-            for g, i in ((p.grades[i], i) for p, i in zip(catalog.parts, indices))]
-
-
-def _curve_pick(model: Model, part, m: float) -> _Pick:
-    src = model.source(part.sources[0])
-    return _Pick("continuous", -1, m, f"{m / src.unit_scale:.6g} {src.unit}".strip(), part.curve.cost(m))
-
-
-def _best(model: Model, catalog: Catalog) -> list[_Pick]:
+def _best(model: Model, catalog: Catalog) -> list[Pick]:
     """Per part its smallest magnitude (the best grade, the cheapest of equals; a curve's min)."""
     out = []
     for p in catalog.parts:
         if p.curve is not None:
-            out.append(_curve_pick(model, p, p.curve.min))
+            out.append(curve_pick(model, p, p.curve.min))
         else:
             i = min(range(len(p.grades)), key=lambda g: (abs(p.grades[g].value), p.grades[g].cost))
-            out.append(_grade_picks(Catalog(parts=(p,)), [i])[0])
+            out.append(grade_picks(Catalog(parts=(p,)), [i])[0])
     return out
 
 
-def _design(model: Model, catalog: Catalog, lin: LinearBudget, picks: list[_Pick], scale: float,
+def _design(model: Model, catalog: Catalog, lin: LinearBudget, picks: list[Pick], scale: float,
             feasible: bool) -> Design:
     parts = catalog.parts
     m = np.array([k.value for k in picks])
@@ -350,81 +325,6 @@ def _cep_margin(lin: LinearBudget, j: int, m: np.ndarray, p: int, scale: float, 
     return brentq(excess, lo, top, xtol=1e-14 * top, rtol=1e-13)
 
 
-def _solve_curves(model: Model, catalog: Catalog, lin: LinearBudget, scale: float) -> list[_Pick] | None:
-    """The cheapest magnitudes on the parts' cost curves, for every combination of the other parts' grades.
-
-    For one combination the problem is convex in z = ln m: the cost Σ a (m/u)^-b = Σ a e^{-b (z - ln u)} is
-    convex and each requirement Σ_p a_jp e^{2 z_p} <= s² - rest_j a convex set; SLSQP from the best
-    magnitudes (feasible whenever any point is) finds its minimum, checked against the exact inequalities.
-    """
-    from scipy.optimize import minimize
-
-    parts = catalog.parts
-    cont = [p for p, part in enumerate(parts) if part.curve is not None]
-    disc = [p for p, part in enumerate(parts) if part.curve is None]
-    combos = math.prod(len(parts[p].grades) for p in disc)
-    if combos > MAX_COMBINATIONS:
-        raise InputError(f"a catalog with cost curves is solved for every combination of the other parts' grades: "
-                         f"expected at most {MAX_COMBINATIONS}, found {combos}", field="catalog")
-    curves = [parts[p].curve for p in cont]
-    lo = np.log([c.min for c in curves])
-    hi = np.log([c.max for c in curves])
-    a = np.array([c.a for c in curves])
-    b = np.array([c.b for c in curves])
-    lnu = np.log([c.unit for c in curves])
-    coef = lin.coefficients[:, cont]                              # (R, C)
-    best, best_cost = None, math.inf
-    for combo in itertools.product(*(range(len(parts[p].grades)) for p in disc)):
-        md = np.array([parts[p].grades[g].value for p, g in zip(disc, combo)])
-        rest = lin.fixed + (lin.coefficients[:, disc] @ (md * md) if disc else 0.0)
-        room = scale ** 2 - rest
-        if np.any(coef @ np.exp(2 * lo) > room * (1 + CHECK_RTOL)):
-            continue                                              # even the best magnitudes fail
-        rows = np.flatnonzero(np.any(coef > 0, axis=1))
-        # in log form, both convex and well scaled: ln cost = lse(ln a - b (z - ln u)), and per requirement
-        # lse_p(ln a_jp + 2 z_p) <= ln room_j (log-sum-exp of affine functions)
-        lnc = np.log(a) + b * lnu
-        with np.errstate(divide="ignore"):
-            lncoef = np.log(coef[rows])                           # -inf where a part does not enter
-
-        def objective(z):
-            e = lnc - b * z
-            top = e.max()
-            w = np.exp(e - top)
-            return float(top + math.log(w.sum())), -b * w / w.sum()
-
-        def margin(z):
-            e = lncoef + 2 * z
-            top = e.max(axis=1, keepdims=True)
-            return np.log(room[rows]) - (top[:, 0] + np.log(np.exp(e - top).sum(axis=1)))
-
-        def margin_jac(z):
-            e = lncoef + 2 * z
-            w = np.exp(e - e.max(axis=1, keepdims=True))
-            return -2 * w / w.sum(axis=1, keepdims=True)
-
-        cons = [{"type": "ineq", "fun": margin, "jac": margin_jac}] if rows.size else []
-        res = minimize(objective, lo.copy(), jac=True, method="SLSQP", bounds=list(zip(lo, hi)), constraints=cons,
-                       options={"ftol": 1e-15, "maxiter": 1000})
-        z = np.clip(res.x, lo, hi)
-        used = coef @ np.exp(2 * z)
-        over = float(np.max(np.where(room > 0, used / np.where(room > 0, room, 1.0), 0.0))) if rows.size else 0.0
-        if over > 1.0 - CURVE_SLACK:     # on (or within SLSQP's tolerance past) a limit: just inside, so that a
-            z = np.maximum(z - 0.5 * math.log(over / (1.0 - CURVE_SLACK)), lo)   # gate run's rounding passes
-        total = float(np.sum(a * np.exp(-b * (z - lnu)))) + sum(parts[p].grades[g].cost for p, g in zip(disc, combo))
-        if total < best_cost:
-            best_cost, best = total, (combo, np.exp(z))
-    if best is None:
-        return None
-    combo, mc = best
-    picks: list[_Pick | None] = [None] * len(parts)
-    for p, g in zip(disc, combo):
-        picks[p] = _grade_picks(Catalog(parts=(parts[p],)), [g])[0]
-    for p, m in zip(cont, mc):
-        picks[p] = _curve_pick(model, parts[p], float(m))
-    return picks
-
-
 def solve(model: Model, catalog: Catalog, lin: LinearBudget, *, scale: float = 1.0, minimize: str = "cost",
           caps=None) -> Design:
     """The design of least total ``minimize`` (default the cost; the cheapest of those with the least other
@@ -435,7 +335,7 @@ def solve(model: Model, catalog: Catalog, lin: LinearBudget, *, scale: float = 1
     if np.any(lin.ratios(mb) > scale ** 2 * (1 + CHECK_RTOL)):
         return _design(model, catalog, lin, best, scale, feasible=False)
     if catalog.continuous:
-        picks = _solve_curves(model, catalog, lin, scale)
+        picks = solve_curves(model, catalog, lin, scale)
     else:
         choice = _solve(lin, catalog, scale, minimize=minimize, caps=caps)
         if choice is None and caps:               # the requirements can be met, not within the caps
@@ -450,7 +350,7 @@ def solve(model: Model, catalog: Catalog, lin: LinearBudget, *, scale: float = 1
             least = math.fsum(_column(catalog, minimize)[i] for i in _flat(catalog, choice))
             cheapest = _solve(lin, catalog, scale, caps={**(caps or {}), minimize: least * (1 + 1e-12)})
             choice = cheapest if cheapest is not None else choice
-        picks = None if choice is None else _grade_picks(catalog, choice)
+        picks = None if choice is None else grade_picks(catalog, choice)
     if picks is None:     # the best grades meet it, so a choice exists: never silently infeasible
         raise NumericalError("optimize: the solver found no choice although the best grades meet every requirement")
     return _design(model, catalog, lin, picks, scale, feasible=True)

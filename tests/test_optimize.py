@@ -511,3 +511,22 @@ def test_offsets_the_catalog_moves_or_under_a_cep_are_refused(with_offsets):
     # per output the deterministic sources add in quadrature like every row: allowed
     design = optimize(with_offsets, catalog, [parse_requirement("north <= 3 nmi @ 2 h")]).design
     assert design.cost == _exhaustive(with_offsets, catalog, [parse_requirement("north <= 3 nmi @ 2 h")])
+
+
+def test_console_script_in_a_fresh_process(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+           "OPENBLAS_NUM_THREADS": "1"}
+    p = subprocess.run([sys.executable, "-m", "errbudget", "optimize", THREE, "--catalog", CATALOG, "--format", "csv",
+                        "--write-model", str(tmp_path / "m.toml")], capture_output=True, text=True, env=env, cwd=ROOT,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert p.stderr == f"errbudget: wrote the chosen design to {tmp_path / 'm.toml'}\n"
+    assert p.stdout.splitlines()[0].startswith("part,sources,grade,")
+    q = subprocess.run([sys.executable, "-m", "errbudget", "sensitivity", "--at", "1h", "--param", "tuning.lag",
+                        "--format", "json"], capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert q.returncode == 0 and q.stderr == "", q.stderr
+    assert json.loads(q.stdout)["rows"][-1]["name"] == "tuning.lag"

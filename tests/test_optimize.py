@@ -70,7 +70,7 @@ def _raw_catalog(model, draws):
 
 
 def _si_unit(model, name):
-    from errbudget.model.modelfile import source_units
+    from errbudget.model.source_values import source_units
 
     s = model.source(name)
     return source_units(s.acts_on, s.kind)[0]

@@ -16,10 +16,11 @@ import traceback
 
 import click
 
-from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit, emit_document, error_line, grid_options, linear_validity_note,
-                     horizontal_views, load_model, note, output_help, output_options, output_times, parse_times,
-                     progress_bar, set_verbosity, step, suffix_sets_format)
 from .. import version
+from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit, emit_document, error_line,
+                     grid_options, horizontal_views, linear_validity_note, load_model, note, note_model, output_help,
+                     output_options, output_times, parse_times, progress_bar, set_verbosity, step, suffix_sets_format,
+                     verbosity_options)
 from ..errors import ErrbudgetError
 from ..render.output import protect, reset_protected, restore_protected
 
@@ -61,7 +62,7 @@ class ErrbudgetGroup(click.Group):
             module, attribute = self.lazy_commands[name].split(":")
             command = getattr(importlib.import_module(module), attribute)
             self.add_command(command, name)
-        return command
+        return verbosity_options(command) if command is not None else None
 
     def invoke(self, ctx):
 
@@ -109,7 +110,7 @@ def cli(quiet, verbose):
 @MODEL_ARG
 @click.option("--at", "at", multiple=True, metavar="TIME",
               help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default 10 min, 30 min, 1 h, 2 h, 4 h.")
+                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h.")
 @output_options()
 @click.option("--aligned", is_flag=True, default=False,
               help="Start from the alignment covariance (needs an [alignment] section); "
@@ -128,11 +129,12 @@ def budget(model, at, fmt, output, aligned, horizontal, every, until):
       errbudget budget --format xlsx -o budget.xlsx
       errbudget budget type1-3axis --horizontal --every 10min --until 24h --format csv -o cep.csv
     """
-    from ..engine.budget import DEFAULT_TIMES, run_budget
+    from ..engine.budget import default_times, run_budget
     from ..render.budget import budget_columns, budget_json, render_budget
 
-    times = output_times(at, every, until) or list(DEFAULT_TIMES)
+    times = output_times(at, every, until)
     m = source_model = load_model(model)
+    times = times or default_times(m)
     if horizontal:
         check_horizontal(m)
     initial = None
@@ -140,6 +142,8 @@ def budget(model, at, fmt, output, aligned, horizontal, every, until):
         from ..alignment import budget_initial_condition
 
         m, initial = budget_initial_condition(m)
+    else:
+        note_model(m)
     result = run_budget(m, times, initial_condition=initial)
     step(f"budget of {len(result.contributions)} sources at {len(times)} times")
     linear_validity_note(result)
@@ -153,7 +157,7 @@ def _split(columns):
     """Long-format columns as one workbook sheet per output."""
     from ..render.xlsx import split_by
 
-    return split_by(columns, "output")
+    return split_by(columns, "output", drop_empty=True)
 
 
 @cli.command()
@@ -161,13 +165,21 @@ def _split(columns):
 def validate(model):
     """Check a model file and say what is wrong (exit 2) or that it is valid (exit 0).
 
+    Every independent mistake of the file is reported at once, each on its own line.
+
     \b
     Example:
       errbudget validate models/type1-paper.toml
     """
+    from ..errors import InputError, error_lines
     from ..model.modelfile import notes
 
-    m = load_model(model)
+    try:
+        m = load_model(model)
+    except InputError as exc:           # every independent mistake of the file, one line each
+        for line in error_lines(exc):
+            click.echo(f"errbudget: {line}", err=True)
+        raise click.exceptions.Exit(exc.exit_code) from None
     click.echo(f"{model}: valid {m.mechanisation} model {m.name!r} with {len(m.sources)} sources", err=True)
     for text in notes(m):
         note(f"{model}: note: {text}")
@@ -258,7 +270,7 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Root seed; the same seed gives byte-identical output.")
 @click.option("--at", "at", multiple=True, metavar="TIME",
               help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default 10 min, 30 min, 1 h, 2 h, 4 h.")
+                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h.")
 @click.option("--confidence", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=0.99,
               show_default=True, help="Family-wise confidence of the chi-square bands (Bonferroni over every "
                                       "source, output and time).")
@@ -306,13 +318,14 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
       errbudget montecarlo --filter --fix "nav_error 100 m every 30 min" --design-omit "gyro unbalance" --at 2h
       errbudget montecarlo --runs 100000 --scheduler tcp://127.0.0.1:8786
     """
-    from ..engine.budget import DEFAULT_TIMES
+    from ..engine.budget import default_times
     from ..render.montecarlo import montecarlo_json, montecarlo_rows, montecarlo_verdict, render_montecarlo
     from ..render.writers import columns_of
     from ..engine.montecarlo import DEFAULT_BATCH_RUNS, simulate
 
-    times = output_times(at, every, until) or list(DEFAULT_TIMES)
+    times = output_times(at, every, until)
     m = source_model = load_model(model)
+    times = times or default_times(m)
     if filter_ or fix_texts or design_path or omit or velocity_sd:
         from .filter import filter_montecarlo
 

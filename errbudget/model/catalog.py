@@ -15,7 +15,7 @@ one gyro model: one grade for all three)::
 
 (``[[parts.grades]]`` tables are the same TOML.) ``value`` is a magnitude in any
 unit the model file takes for those sources, read by the model file's own
-:func:`errbudget.model.modelfile.source_value` (so ``"1e-5 N*m"`` on a float
+:func:`errbudget.model.source_values.source_value` (so ``"1e-5 N*m"`` on a float
 torque is divided by H exactly as in a model file); ``cost`` is a number >= 0;
 ``mass`` and ``power`` are optional numbers >= 0 (in the catalog's own units,
 summed over the chosen grades and reported, not optimised). Every grade of a part
@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 from ..errors import InputError
 from .files import read_text
-from .modelfile import source_value
+from .source_values import source_value
 from .parameters import Model
 
 #: Keys of a ``[[parts]]`` table.

@@ -7,8 +7,9 @@ import math
 
 import numpy as np
 
-from ..alignment import STATE_NAMES, AlignmentResult
+from ..alignment import STATE_NAMES, AlignmentResult, missing_values
 from ..units import convert
+from .writers import csv_text
 
 ARCSEC = convert(1.0, "rad", "arcsec")   # display unit, from the one units module
 NAMES = ("tilt_x", "tilt_y", "azimuth")
@@ -24,15 +25,20 @@ def render_alignment(result, fmt: str) -> str:
         return json.dumps(alignment_json(result), indent=1, allow_nan=False) + "\n"
     k, c = result.kalman, result.classical
     if fmt == "csv":
-        lines = ["time [s],kalman_tilt_x_sd [rad],kalman_tilt_y_sd [rad],kalman_azimuth_sd [rad],"
-                 "classical_tilt_x_sd [rad],classical_tilt_y_sd [rad],classical_azimuth_sd [rad]"]
-        for i, t in enumerate(k.times_s):
-            cl = [repr(float(v)) for v in c.std_rad[i]]
-            lines.append(",".join([repr(float(t))] + [repr(float(v)) for v in k.std_rad[i]] + cl))
-        return "\n".join(lines) + "\n"
+        columns = [("time [s]", [float(t) for t in k.times_s])]
+        for label, std in (("kalman", k.std_rad), ("classical", c.std_rad)):
+            columns += [(f"{label}_{name}_sd [rad]", [float(v) for v in std[:, j]]) for j, name in enumerate(NAMES)]
+        return csv_text(columns)
     if fmt != "md":
         raise ValueError(f"render_alignment: expected fmt md, csv or json, found {fmt!r}")
     cfg = result.config
+    why = missing_values(result)
+    settling = why.get("settling") or f"{_f(c.settling_time_s, 1.0)} s"
+    reached = "none" if "kalman_time" in why else f"{_f(result.kalman_time_to_classical_limit_s, 1.0)} s"
+    if "speedup" in why:
+        speedup = f"no speed-up over the classical loop: {why['speedup'].removeprefix('none: ')}"
+    else:
+        speedup = f"speed-up over the classical loop: {_f(result.speedup, 1.0)}x"
     out = [f"# Alignment ({result.method})", "",
            f"duration {cfg.duration:g} s, pick-off every {cfg.measurement_interval:g} s, "
            + (f"S_z = {cfg.gyrocompass_coupling:g} (z drive, type 2)" if c.drive == "z" else
@@ -51,7 +57,7 @@ def render_alignment(result, fmt: str) -> str:
             out.append(f"| {r.name} | " + " | ".join(_f(v) for v in r.steady_rad + r.sd_at_duration_rad) + " |")
         out.append("| **bias-limited SD** | " + " | ".join(_f(v) for v in c.steady_sd_rad) + " | | | |")
         out += ["", f"- azimuth error per m/s northward: {_f(c.azimuth_per_north_velocity)} arcsec/(m/s)",
-                f"- settling (azimuth SD within 10 % of its limit): {_f(c.settling_time_s, 1.0)} s"]
+                f"- settling (azimuth SD within 10 % of its limit): {settling}"]
     out += ["", "## Kalman fine alignment", "", "| time [s] | tilt_x SD [arcsec] | tilt_y SD [arcsec] | "
             "azimuth SD [arcsec] |", "|---|---|---|---|"]
     n = len(k.times_s)
@@ -60,8 +66,7 @@ def render_alignment(result, fmt: str) -> str:
     out += ["", "| | tilt_x | tilt_y | azimuth |", "|---|---|---|---|",
             "| bias limit [arcsec] | " + " | ".join(_f(v) for v in k.limit_sd_rad) + " |",
             "| classical steady [arcsec] | " + " | ".join(_f(v) for v in c.steady_sd_rad) + " |", "",
-            f"- Kalman reaches the classical azimuth limit (+10 %) at {_f(result.kalman_time_to_classical_limit_s, 1.0)} s; "
-            f"speed-up over the classical loop: {_f(result.speedup, 1.0)}x"]
+            f"- Kalman reaches the classical azimuth limit (+10 %) at {reached}; {speedup}"]
     if result.simulation is not None:
         s = result.simulation
         err = s.truth[-1, :3] - s.estimate[-1, :3]

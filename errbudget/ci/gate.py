@@ -45,12 +45,13 @@ import numpy as np
 
 from ..alignment import budget_initial_condition
 from ..engine.budget import BudgetResult, Contribution, run_budget
-from ..engine.horizontal import horizontal_error, output_radius, source_covariances, statistic
 from ..engine.validity import excursion_note, excursions
 from ..errors import InputError, NumericalError, RequirementError
 from ..filtering.run import run_filter
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
+# the value of a requirement on a budget lives with the engine (design studies use it too); re-exported here
+from ..engine.predict import predict  # noqa: F401
 
 # the [[requirements]] table and --require strings share one parser, in errbudget.model.requirements
 from ..model.requirements import (  # noqa: F401
@@ -364,47 +365,6 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
                       checks=tuple(checks), times=tuple(times), outputs=tuple(budget.outputs),
                       total_rms=budget.total_rms, model_path=getattr(model, "path", None),
                       basis=source.basis(model), seconds=time.perf_counter() - started)
-
-
-def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple[float, float, list[float]]:
-    """The value of ``requirement`` on ``budget`` at time ``budget.times[index]``.
-
-    Parameters
-    ----------
-    budget : BudgetResult
-        A budget of ``model`` whose times include the requirement's.
-    model : Model
-    requirement : Requirement
-    index : int
-        Index of the requirement's time in ``budget.times``.
-
-    Returns
-    -------
-    predicted : float
-        In ``requirement.si_unit``: k · total RMS (× the output's radius for a
-        length; ÷ t for a rate), or the horizontal statistic of the summed 2×2
-        covariance (÷ t for a rate).
-    total_rms : float
-        Total RMS of the output, rad (horizontal: distance RMS, m).
-    shares : list of float
-        Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
-    """
-
-    r, k = requirement, index
-    per_time = r.time if r.rate else 1.0
-    if r.horizontal:
-        # the deterministic rows are a known offset m, the others a covariance C: N(m, C), m and m²
-        mean, cov = (a[k] for a in horizontal_error(budget, model))
-        traces = [float(np.trace(c[k])) for c in source_covariances(budget, model)]
-        square = float(np.trace(cov) + mean @ mean)           # E|e|² = trace C + |m|²
-        total = sum(traces)
-        shares = [t / total if total > 0 else 0.0 for t in traces]
-        return float(statistic(r.statistic, cov, mean)) / per_time, math.sqrt(max(square, 0.0)), shares
-    o = budget.output_index(r.output)
-    rms = float(budget.total_rms[k, o])
-    scale = output_radius(model, r.output) if r.limit_is_length else 1.0
-    shares = [(float(c.rms[k, o]) / rms) ** 2 if rms > 0 else 0.0 for c in budget.contributions]
-    return r.sigma * rms * scale / per_time, rms, shares
 
 
 def check_linear(budget, model: Model) -> None:

@@ -52,6 +52,8 @@ class ErrbudgetGroup(click.Group):
         "diff": "errbudget.cli.common:diff",
         "gate": "errbudget.cli.ci:gate",
         "filter": "errbudget.cli.filter:filter_command",
+        "optimize": "errbudget.cli.decisions:optimize",
+        "sensitivity": "errbudget.cli.decisions:sensitivity",
     }
 
     def list_commands(self, ctx):

@@ -1,0 +1,198 @@
+"""The design-decision commands: ``optimize`` and ``sensitivity``.
+
+Part of the command line (:mod:`errbudget.cli` registers them lazily): parse, make one
+library call, render. No physics here.
+"""
+
+from __future__ import annotations
+
+import click
+
+from errbudget.cli.common import MODEL_ARG, check_plot, emit_document, load_model, note, output_options, step
+from errbudget.model.requirements import parse_requirement
+
+
+def _requirements(model, require):
+    from errbudget.ci.gate import model_requirements
+
+    reqs = tuple(parse_requirement(r, field="--require") for r in require)
+    if not reqs:
+        reqs = model_requirements(model)
+    if not reqs:
+        raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a [[requirements]] "
+                               f"array in the model file ({model.name!r} has none)")
+    return reqs
+
+
+def _factors(text: str) -> tuple[float, ...]:
+    out = []
+    for part in text.split(","):
+        try:
+            value = float(part)
+        except ValueError:
+            raise click.BadParameter(f"expected numbers > 0 separated by commas, found {part.strip()!r}",
+                                     param_hint="--pareto-factors") from None
+        if not value > 0 or value == float("inf"):
+            raise click.BadParameter(f"expected numbers > 0, found {part.strip()!r}", param_hint="--pareto-factors")
+        out.append(value)
+    return tuple(sorted(set(out)))
+
+
+def _caps(texts) -> dict[str, float]:
+    out = {}
+    for text in texts:
+        name, eq, value = text.partition("=")
+        try:
+            cap = float(value)
+        except ValueError:
+            cap = float("nan")
+        if not eq or not name.strip() or not cap >= 0 or cap == float("inf"):
+            raise click.BadParameter(f"expected COLUMN=VALUE with a number >= 0 (e.g. mass=2.5), found {text!r}",
+                                     param_hint="--max-total")
+        out[name.strip()] = cap
+    return out
+
+
+@click.command()
+@MODEL_ARG
+@click.option("--catalog", "catalog_path", required=True, metavar="PARTS.toml",
+              help="The parts catalog: per part (a source, or sources that are one part) its grades, each a "
+                   "magnitude and a cost (and optionally mass, power), or a cost curve a (m/u)^-b from min to max; "
+                   "see docs/design.md.")
+@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]' or 'horizontal CEP50|CEP95|2DRMS <= VALUE @ TIME'; "
+                   "repeatable: the choice meets every one. Default: the model file's [[requirements]].")
+@click.option("--pareto", is_flag=True, default=False,
+              help="Also the Pareto front: the cheapest cost with every limit scaled by 0.5 ... 2 (13 factors).")
+@click.option("--pareto-factors", default=None, metavar="F1,F2,...",
+              help="The limit factors of the Pareto front (implies --pareto), e.g. 0.5,0.7,1,1.4,2.")
+@click.option("--plot", "plot_path", metavar="FILE", default=None,
+              help="With --pareto: draw the cost against the limit factor to FILE (.png or .svg).")
+@click.option("--minimize", default="cost", show_default=True, metavar="COLUMN",
+              help="The catalog column whose total is minimised: cost, or mass or power where the catalog gives "
+                   "them.")
+@click.option("--max-total", "max_totals", multiple=True, metavar="COLUMN=VALUE",
+              help="A cap on a column's total over the choice, e.g. mass=2.5 or cost=50; repeatable.")
+@click.option("--write-model", "write_model", metavar="FILE.toml", default=None,
+              help="Write the model with the chosen magnitudes (and the requirements used) to FILE.toml, "
+                   "for 'errbudget gate'.")
+@output_options()
+def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, minimize, max_totals, write_model, fmt,
+             output):
+    """The cheapest choice of one grade per part that meets every requirement.
+
+    The squared error at each requirement time is linear in the sources'
+    variances, so the choice is an exact multiple-choice integer program
+    (solved with HiGHS); sources not in the catalog keep their magnitude.
+    Per part the margin: by what factor its magnitude could grow, the others
+    fixed, before a requirement fails. Exits 1 when even the best grades fail
+    a requirement (naming it and the best that can be had, and writing the
+    best grades' table and the Pareto front, but no --write-model).
+
+    MODEL is a model file or the name of a shipped model (default: type1-paper).
+
+    \b
+    Examples:
+      errbudget optimize models/type1-3axis.toml --catalog models/catalogs/type1-3axis-parts.toml
+      errbudget optimize type1-3axis --catalog parts.toml --write-model chosen.toml && errbudget gate chosen.toml
+      errbudget optimize type1-3axis --catalog parts.toml --pareto --plot front.png --format csv -o front.csv
+      errbudget optimize type1-3axis --catalog parts.toml --minimize mass --max-total cost=40
+    """
+    from errbudget.design.optimize import DEFAULT_PARETO, design_toml, optimize as run_optimize
+    from errbudget.model.catalog import load_catalog
+    from errbudget.render.design import infeasible_line, optimize_json, optimize_sheets, plot_pareto, render_optimize
+    from errbudget.render.output import check_writable, protect, write_text
+
+    factors = _factors(pareto_factors) if pareto_factors is not None else (DEFAULT_PARETO if pareto else ())
+    caps = _caps(max_totals)
+    if plot_path and not factors:
+        raise click.UsageError("--plot draws the Pareto front: add --pareto")
+    m = load_model(model)
+    protect(catalog_path)
+    check_plot(plot_path, output)
+    if write_model is not None:
+        check_writable(write_model, field="--write-model")
+    reqs = _requirements(m, require)
+    catalog = load_catalog(catalog_path, m)
+    step(f"catalog of {len(catalog.parts)} parts, {sum(len(p.grades) for p in catalog.parts)} grades")
+    result = run_optimize(m, catalog, reqs, pareto=factors, minimize=minimize, caps=caps)
+    if plot_path:
+        plot_pareto(result, plot_path)
+    if write_model is not None and result.design.feasible:
+        write_text(write_model, design_toml(m, catalog, result.design, reqs))
+        note(f"wrote the chosen design to {write_model}")
+    emit_document(fmt, output, m, render=lambda f: render_optimize(result, f), json_doc=lambda: optimize_json(result),
+                  sheets=lambda: optimize_sheets(result))
+    if not result.design.feasible:      # the best grades (and the front) are written; no model is
+        click.echo(f"errbudget: {infeasible_line(result.design)}", err=True)
+        raise click.exceptions.Exit(1)
+
+
+@click.command()
+@MODEL_ARG
+@click.option("--at", "at", multiple=True, metavar="TIME",
+              help="Output time with unit, e.g. '1 h'; every output's total RMS there is a target; repeatable.")
+@click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
+              help="A requirement whose value is a target, e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable. Without "
+                   "--at and --require: the model file's [[requirements]].")
+@click.option("--param", "params", multiple=True, metavar="KEY",
+              help="A plant parameter to differentiate (default: mistuning, lag, unbalance, inertias, damping, "
+                   "bandwidth, latitude, speed, course and correlation times, as the model has them); repeatable.")
+@click.option("--plot", "plot_path", metavar="FILE", default=None,
+              help="Also draw a tornado plot of the elasticities, one panel per target (.png or .svg).")
+@click.option("--filter", "filter_", is_flag=True, default=False,
+              help="Differentiate the requirements' values on the actual estimation error of the fix-aided filter "
+                   "(the model's [[fixes]], or --fix), its design fixed; adds fixes.interval and fixes.sd.")
+@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
+              help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; repeatable.")
+@click.option("--design", "design_path", metavar="MODEL2", default=None,
+              help="The onboard filter's own model file (implies --filter).")
+@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
+              help="A truth source the onboard filter does not model (implies --filter; repeatable).")
+@output_options()
+def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, design_path, omit, fmt, output):
+    """Which source or parameter moves the error most: d ln(error) / d ln(parameter).
+
+    Source magnitudes exactly (each one's share of the variance); plant
+    parameters by central differences of budget runs at two steps that must
+    agree (Richardson), or the derivative itself where the parameter is 0.
+
+    MODEL is a model file or the name of a shipped model (default: type1-paper).
+
+    \b
+    Examples:
+      errbudget sensitivity models/type1-paper.toml --at 1h --at 4h
+      errbudget sensitivity type2-3axis --require "north <= 1 nmi @ 1 h" --plot tornado.png
+      errbudget sensitivity --at 1h --param tuning.mistuning --param tuning.lag --format csv
+      errbudget sensitivity --require "nav_error <= 0.5 nmi @ 4 h" --fix "nav_error 100 m every 1 h"
+    """
+    from errbudget.cli.common import parse_times, progress_bar
+    from errbudget.design.sensitivity import sensitivities
+    from errbudget.render.design import plot_tornado, render_sensitivity, sensitivity_json, sensitivity_rows
+    from errbudget.render.writers import columns_of
+
+    times = parse_times(at) or []
+    m = load_model(model)
+    check_plot(plot_path, output)
+    reqs = tuple(parse_requirement(r, field="--require") for r in require)
+    if not times and not reqs:
+        reqs = _requirements(m, ())
+    predict = None
+    if filter_ or fix_texts or design_path is not None or omit:
+        from errbudget.cli.filter import filtered_model
+        from errbudget.design.filtered_allocation import filter_prediction, refuse_horizontal
+
+        if times:
+            raise click.UsageError("--filter differentiates requirements: give --require instead of --at")
+        for req in reqs:
+            refuse_horizontal(req, field="--require" if require else "requirements")
+        m, design = filtered_model(m, fix_texts, design_path, omit)
+        predict = filter_prediction(m, design=design, omit=omit)
+    with progress_bar("differentiating") as bar:
+        result = sensitivities(m, times=times, requirements=reqs, params=params or None, progress=bar,
+                               predict=predict)
+    if plot_path:
+        plot_tornado(result, plot_path)
+    emit_document(fmt, output, m, render=lambda f: render_sensitivity(result, f),
+                  json_doc=lambda: sensitivity_json(result),
+                  sheets=lambda: {"sensitivity": columns_of(sensitivity_rows(result))})

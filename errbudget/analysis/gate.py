@@ -73,6 +73,10 @@ class RequirementCheck:
         The source with the largest contribution at that time.
     largest_share : float
         Its share of the total variance (horizontal: of σ_N² + σ_E²), 0…1.
+    time : float or None
+        When the predicted value occurs, s: the requirement's time, or for a
+        window ``over T0..T1`` where in it the largest value is (``total_rms``,
+        ``largest_source`` and ``largest_share`` are then those at that time).
     """
 
     requirement: Requirement
@@ -81,6 +85,7 @@ class RequirementCheck:
     limit: float
     largest_source: str
     largest_share: float
+    time: float | None = None
 
     @property
     def unit(self) -> str:
@@ -214,19 +219,82 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     budget = run_budget(model, times)
     checks = []
     for r in reqs:
-        k = times.index(r.time)
-        predicted, rms, shares = predict(budget, model, r, k)
+        if r.window:   # the largest value over the window, and where it is; the shares there
+            found = window_peak(model, r)
+            at = run_budget(model, [found.time])
+            _, rms, shares = predict(at, model, r, 0, time=found.time)
+            predicted, when, names = found.value, found.time, [c.name for c in at.contributions]
+        else:
+            predicted, rms, shares = predict(budget, model, r, times.index(r.time))
+            when, names = r.time, [c.name for c in budget.contributions]
         check_prediction(model, r, predicted)
-        top_share, top_name = max(zip(shares, (c.name for c in budget.contributions)), key=lambda s: s[0]) \
-            if shares else (0.0, "")
+        top_share, top_name = max(zip(shares, names), key=lambda s: s[0]) if shares else (0.0, "")
         checks.append(RequirementCheck(requirement=r, total_rms=rms, predicted=predicted, limit=r.limit,
-                                       largest_source=top_name, largest_share=top_share))
+                                       largest_source=top_name, largest_share=top_share, time=when))
     return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
                       checks=tuple(checks), times=tuple(times), outputs=tuple(budget.outputs),
                       total_rms=budget.total_rms, model_path=getattr(model, "path", None))
 
 
-def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple[float, float, list[float]]:
+def window_peak(model: Model, requirement: Requirement, *, sources: bool = False):
+    """The largest value of ``requirement``'s predicted value over its window, and when it occurs.
+
+    The value is the one :func:`predict` gives at each time t of ``[T0, T1]``
+    (k · total RMS × the output's radius for a length, or the horizontal
+    statistic; ÷ t for a rate), maximised by
+    :func:`errbudget.analysis.metrics.window_peaks` (a grid of
+    :data:`~errbudget.analysis.metrics.DEFAULT_STEP` s, then a search around every local maximum). A
+    ``@ TIME`` requirement's window is that one time.
+
+    Parameters
+    ----------
+    model : Model
+    requirement : Requirement
+    sources : bool
+        Also each source's own largest value over the window (its contribution alone, in the same unit and
+        with the same k, radius and ÷ t), each at its own time.
+
+    Returns
+    -------
+    MetricValue or (MetricValue, tuple of MetricValue)
+        The value in ``requirement.si_unit`` and its time, s; with ``sources``, also the per-source ones.
+    """
+    from .horizontal import output_radius
+    from .metrics import MetricValue, window_peaks
+
+    r = requirement
+    t0, t1 = r.span
+    found = window_peaks(model, r.output, t0, t1, statistic=r.statistic, per_time=r.rate, sources=sources) \
+        if t1 > t0 else _at_peaks(model, r, sources)
+    scale = r.sigma * (output_radius(model, r.output) if r.limit_is_length and not r.horizontal else 1.0)
+
+    def scaled(v):
+        return MetricValue(v.value * scale, v.time)
+
+    total = scaled(found.total)
+    return (total, tuple(scaled(v) for v in found.sources)) if sources else total
+
+
+def _at_peaks(model: Model, r: Requirement, sources: bool):
+    """:func:`errbudget.analysis.metrics.window_peaks`'s answer for a window of one time (``@ TIME``)."""
+    from .budget import run_budget
+    from .horizontal import horizontal_values, source_covariances, statistic
+    from .metrics import MetricValue, WindowPeaks
+
+    budget = run_budget(model, [r.time])
+    per = r.time if r.rate else 1.0
+    if r.horizontal:
+        total = float(horizontal_values(model, budget, r.statistic)[0])
+        own = [float(statistic(r.statistic, m[0])) for m in source_covariances(budget, model)] if sources else []
+    else:
+        o = budget.output_index(r.output)
+        total = float(budget.total_rms[0, o])
+        own = [float(c.rms[0, o]) for c in budget.contributions] if sources else []
+    return WindowPeaks(MetricValue(total / per, r.time), tuple(MetricValue(v / per, r.time) for v in own))
+
+
+def predict(budget, model: Model, requirement: Requirement, index: int, *,
+            time: float | None = None) -> tuple[float, float, list[float]]:
     """The value of ``requirement`` on ``budget`` at time ``budget.times[index]``.
 
     Parameters
@@ -237,6 +305,8 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     requirement : Requirement
     index : int
         Index of the requirement's time in ``budget.times``.
+    time : float, optional
+        The time a rate is divided by, s (default: the requirement's time; for a window, the time of ``index``).
 
     Returns
     -------
@@ -252,7 +322,7 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     from .horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 
     r, k = requirement, index
-    per_time = r.time if r.rate else 1.0
+    per_time = (r.time if time is None else time) if r.rate else 1.0
     if r.horizontal:
         cov = horizontal_covariance(budget, model)[k]          # Σ_i diag(r) M_i diag(r), m²
         traces = [float(np.trace(c[k])) for c in source_covariances(budget, model)]

@@ -52,7 +52,7 @@ MAX_CANDIDATES = 12
 #: Refined maxima within this relative distance count as equal; the earliest is reported.
 TIE = 1e-9
 
-_PEAK = re.compile(r"^\s*peak\s+(?P<output>[A-Za-z_]\w*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s+over\s+"
+_PEAK = re.compile(r"^\s*(?:peak\s+)?(?P<output>[A-Za-z_]\w*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s+over\s+"
                    r"(?P<a>.+?)\s*\.\.\s*(?P<b>.+?)\s*$", re.I)
 _AT = re.compile(r"^\s*(?P<output>[A-Za-z_]\w*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*@\s*(?P<t>.+?)\s*$")
 
@@ -150,9 +150,11 @@ class MetricValue:
 
 
 def parse_metric(text: str, *, field: str = "metric") -> Metric:
-    """Parse ``"OUTPUT @ TIME"`` or ``"peak OUTPUT over T0..T1"``.
+    """Parse ``"OUTPUT @ TIME"`` or ``"peak OUTPUT over T0..T1"`` (``peak`` may be left out:
+    ``"OUTPUT over T0..T1"``, as a window requirement is written).
 
-    A bare number as ``T0`` takes the unit of ``T1`` (``0..2 h``).
+    The window is read by :func:`errbudget.model.requirements.parse_window`, the requirements' own:
+    a bare number as ``T0`` takes the unit of ``T1`` (``0..2 h``).
 
     ``OUTPUT`` may be ``horizontal`` followed by ``CEP50``, ``CEP95`` or ``2DRMS``.
 
@@ -178,18 +180,10 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
         return replace(parse_metric(head[9:], field=field), filtered=True, text=" ".join(text.split()))
     m = _PEAK.match(text or "")
     if m:
-        b = m["b"]
-        a = m["a"]
-        try:
-            float(a)
-            unit = units.NUMBER_UNIT.match(b)
-            a = f"{a} {unit['unit']}" if unit else a
-        except ValueError:
-            pass
-        t0 = units.parse_time(a, field=field)   # [0, MAX_TIME]: a window of 1e12 s is refused before any grid
-        t1 = units.parse_time(b, field=field)
-        if not 0 <= t0 < t1:
-            raise InputError(f"expected a window 0 <= T0 < T1, found {text!r}", field=field)
+        from ..model.requirements import parse_window
+
+        # [0, MAX_TIME] per end (a window of 1e12 s is refused before any grid), T0 < T1
+        t0, t1 = parse_window(f"{m['a']}..{m['b']}", field=field)
         return Metric(m["output"], "peak", t0, t1, " ".join(text.split()),
                       _statistic(m["output"], m["statistic"], text, field))
     m = _AT.match(text or "")
@@ -262,15 +256,20 @@ def states_at(systems, t_lo: float) -> list:
 class _Local:
     """Every source's exact state at ``t_lo`` (mean and covariance factor), to evaluate the total RMS at
     ``t_lo + dt`` cheaply (or, with ``horizontal = (statistic, [i_north, i_east], radii)``, the horizontal
-    statistic of the summed north/east mean-square matrix, m)."""
+    statistic of the summed north/east mean-square matrix, m); with ``per_time``, that value divided by t."""
 
-    def __init__(self, systems, t_lo: float, index: int, horizontal=None):
+    def __init__(self, systems, t_lo: float, index: int, horizontal=None, per_time: bool = False):
         self.t_lo = t_lo
         self.index = index
         self.horizontal = horizontal
+        self.per_time = per_time
         self.states = states_at(systems, t_lo)
 
     def __call__(self, t: float) -> float:
+        value = self._value(t)
+        return value / max(float(t), self.t_lo) if self.per_time else value
+
+    def _value(self, t: float) -> float:
         dt = max(0.0, float(t) - self.t_lo)
         if self.horizontal is not None:
             from .horizontal import statistic
@@ -290,8 +289,25 @@ class _Local:
         return math.sqrt(total)
 
 
+@dataclass(frozen=True)
+class WindowPeaks:
+    """The maximum over a window of the total and, separately, of each source's own contribution.
+
+    Attributes
+    ----------
+    total : MetricValue
+        The total's largest value and when it occurs (rad; a horizontal statistic: m; ÷ t with ``per_time``).
+    sources : tuple of MetricValue
+        Per source of the model, in its order, the largest value of that source alone and when it occurs
+        (empty unless asked for); each at its own time.
+    """
+
+    total: MetricValue
+    sources: tuple[MetricValue, ...] = ()
+
+
 def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
-         statistic: str = "rms") -> MetricValue:
+         statistic: str = "rms", per_time: bool = False) -> MetricValue:
     """Maximum over ``[start, stop]`` of the total RMS of ``output``, rad, and when it occurs, s.
 
     With ``output="horizontal"`` and ``statistic`` ``"CEP50"``, ``"CEP95"`` or
@@ -309,39 +325,73 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
         Grid step of the first pass, s.
     statistic : str
         ``"rms"``; or ``"CEP50"``, ``"CEP95"``, ``"2DRMS"`` with ``output="horizontal"``.
+    per_time : bool
+        The maximum of the value at t divided by t (a rate: rad/s or m/s); needs ``start > 0``.
 
     Returns
     -------
     MetricValue
-        rad (a horizontal statistic: m) and s.
+        rad (a horizontal statistic: m; per s with ``per_time``) and s.
+    """
+    return window_peaks(model, output, start, stop, step=step, statistic=statistic, per_time=per_time).total
+
+
+def window_peaks(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
+                 statistic: str = "rms", per_time: bool = False, sources: bool = False) -> WindowPeaks:
+    """The maximum over ``[start, stop]`` of the total and (``sources``) of every source alone.
+
+    One budget on the grid of :func:`peak_grid` gives the total and every
+    source's contribution there; each maximum is then refined by
+    :func:`refine_peak` (a source's own from its own exact states). Arguments as
+    :func:`peak`.
+
+    Raises
+    ------
+    InputError
+        For an unknown output, a bad step, or ``per_time`` with ``start <= 0``.
     """
     from .budget import run_budget
 
     o = _output_index(model, output)
+    if per_time and not start > 0:
+        raise InputError(f"a value per time is undefined at t = 0: expected a window starting after 0, found "
+                         f"{start!r} s", field="metric")
     grid = peak_grid(start, stop, step)
+    budget = run_budget(model, grid)
     horizontal = None
     if output == "horizontal":
         from ..plant.mechanisation import outputs
-        from .horizontal import horizontal_values, position_radii
+        from .horizontal import horizontal_values, position_radii, source_covariances
+        from .horizontal import statistic as horizontal_statistic
 
-        budget = run_budget(model, grid)
         values = horizontal_values(model, budget, statistic)
+        per_source = ([np.atleast_1d(horizontal_statistic(statistic, m)) for m in source_covariances(budget, model)]
+                      if sources else [])
         names = outputs(model.mechanisation)
         horizontal = (statistic, [names.index("north"), names.index("east")], np.asarray(position_radii(model)))
     else:
-        values = run_budget(model, grid).total_rms[:, o]
+        values = budget.total_rms[:, o]
+        per_source = [c.rms[:, o] for c in budget.contributions] if sources else []
+    if per_time:
+        values = values / grid
+        per_source = [v / grid for v in per_source]
     from ..plant.mechanisation import build_plant
     from ..stochastic.sources import augment
 
     systems: list = []
 
-    def local_at(lo: float) -> "_Local":
-        if not systems:   # built only when a candidate needs refining
-            plant = build_plant(model)
-            systems.extend((source.name, augment(plant, source)) for source in model.sources)
-        return _Local(systems, lo, o, horizontal)
+    def local_for(which):
+        def local_at(lo: float) -> "_Local":
+            if not systems:   # built only when a candidate needs refining
+                plant = build_plant(model)
+                systems.extend((source.name, augment(plant, source)) for source in model.sources)
+            chosen = systems if which is None else [systems[which]]
+            return _Local(chosen, lo, o, horizontal, per_time)
+        return local_at
 
-    return refine_peak(grid, values, local_at)
+    total = refine_peak(grid, np.asarray(values, dtype=float), local_for(None))
+    own = tuple(refine_peak(grid, np.asarray(v, dtype=float), local_for(i)) for i, v in enumerate(per_source))
+    return WindowPeaks(total, own)
 
 
 def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:

@@ -1,12 +1,14 @@
-"""Accuracy requirements: ``OUTPUT [STATISTIC] <= VALUE @ TIME[, k sigma]``.
+"""Accuracy requirements: ``OUTPUT [STATISTIC] <= VALUE (@ TIME | over T0..T1)[, k sigma]``.
 
 Shared by ``errbudget allocate``, ``errbudget gate``, ``errbudget plot`` and the
 model file's ``[[requirements]]``: this module is the one parser. Forms::
 
     nav_error <= 1 nmi @ 1 h                 # k times the total RMS of one output
+    nav_error <= 2 nmi over 0..24 h          # its largest value over the window
     north <= 160 m @ 4 h, 3 sigma
     azimuth <= 10 arcmin @ 4 h
     nav_error <= 1 nmi/h @ 8 h               # rate form: the value at t divided by t
+    nav_error <= 1 nmi/h over 1..24 h        # rate form: the largest of value(t) / t over the window
     horizontal CEP50 <= 1 nmi @ 1 h          # three-axis models: the joint north/east error
     horizontal CEP95 <= 2.5 nmi @ 4 h
     horizontal 2DRMS <= 3 nmi @ 4 h
@@ -18,6 +20,13 @@ either per time (``"1 nmi/h"``, ``"1 arcmin/h"``: the rate form, the value at
 that output's radius (:func:`errbudget.analysis.horizontal.position_radii`).
 ``TIME`` is a time (``"1 h"``); the optional ``k sigma`` multiplies the
 predicted RMS (default 1).
+
+``over T0..T1`` (:func:`parse_window`: ``"0..24 h"``, ``"30 min..2 h"``; a bare
+number as ``T0`` takes the unit of ``T1``) asks for the largest value over the
+closed window ``[T0, T1]``, found by :func:`errbudget.analysis.metrics.peak`
+(a dense grid, then a search around each local maximum). For a rate the value
+at each time t is divided by t, so a rate window starts after 0 (``1..24 h``):
+error / elapsed time is undefined at t = 0.
 
 ``horizontal`` with a statistic ``CEP50``, ``CEP95`` or ``2DRMS`` (any case;
 ``CEP`` and ``R50`` are CEP50, ``R95`` is CEP95: :data:`HORIZONTAL_ALIASES`)
@@ -31,7 +40,7 @@ reported in it beside SI (:meth:`Requirement.to_user`).
 
 The same requirement as a ``[[requirements]]`` table of a model file
 (:func:`parse_requirements_section`; keys ``output``, ``statistic``, ``limit``,
-``time``, ``sigma``) goes through the same checks (:func:`make_requirement`).
+``time`` or ``over``, ``sigma``) goes through the same checks (:func:`make_requirement`).
 Valid ranges: ``k`` from :data:`MIN_SIGMA` to :data:`MAX_SIGMA`; an angle limit
 (at ``TIME``, for a rate) from :data:`MIN_ANGLE_LIMIT` to :data:`MAX_ANGLE_LIMIT`;
 a length limit from :data:`MIN_LENGTH_LIMIT` to :data:`MAX_LENGTH_LIMIT`; a time
@@ -48,8 +57,8 @@ from .. import units
 from ..errors import RequirementError
 
 _PATTERN = re.compile(
-    r"^\s*(?P<output>[A-Za-z_][A-Za-z_0-9]*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*<=\s*(?P<value>[^@]+?)\s*@\s*"
-    r"(?P<time>[^,]+?)\s*(?:,\s*(?P<sigma>\S+?)\s*sigma\s*)?$"
+    r"^\s*(?P<output>[A-Za-z_][A-Za-z_0-9]*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*<=\s*(?P<value>[^@]+?)\s*"
+    r"(?:@\s*(?P<time>[^,]+?)|\s(?i:over)\s+(?P<over>[^,]+?))\s*(?:,\s*(?P<sigma>\S+?)\s*sigma\s*)?$"
 )
 _SIGMA = re.compile(r"^[+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$")
 
@@ -71,7 +80,7 @@ HORIZONTAL_ALIASES = {"CEP": "CEP50", "R50": "CEP50", "R95": "CEP95"}
 RMS = "rms"
 
 #: Keys of one ``[[requirements]]`` entry.
-REQUIREMENT_KEYS = ("output", "statistic", "limit", "time", "sigma")
+REQUIREMENT_KEYS = ("output", "statistic", "limit", "time", "over", "sigma")
 
 
 @dataclass(frozen=True)
@@ -87,7 +96,7 @@ class Requirement:
     limit_is_length : bool
         Whether the limit is a position (m, or m/s for a rate) rather than an angle.
     time : float
-        When it applies, s.
+        When it applies, s: the time of ``@ TIME``, the end ``T1`` of a window ``over T0..T1``.
     sigma : float
         Multiplier k of the predicted RMS (1 for a horizontal statistic).
     text : str
@@ -100,6 +109,8 @@ class Requirement:
         The limit's unit as the user wrote it (``"nmi"``, ``"nmi/h"``, ``"arcmin"``).
     limit_as_written : float
         The limit's number as the user wrote it, in :attr:`unit` (None if unknown).
+    start : float or None
+        The start ``T0`` of a window ``over T0..T1``, s; None for ``@ TIME``.
     """
 
     output: str
@@ -112,6 +123,17 @@ class Requirement:
     rate: bool = False
     unit: str = ""
     limit_as_written: float | None = None
+    start: float | None = None
+
+    @property
+    def window(self) -> bool:
+        """Whether this is a window requirement ``over T0..T1`` (the largest value over it)."""
+        return self.start is not None
+
+    @property
+    def span(self) -> tuple[float, float]:
+        """``(T0, T1)``, s: the window, or ``(TIME, TIME)`` for ``@ TIME``."""
+        return (self.start, self.time) if self.window else (self.time, self.time)
 
     @property
     def horizontal(self) -> bool:
@@ -186,7 +208,46 @@ def _statistic(output: str, statistic, quote: str, field: str) -> str:
                            field=field)
 
 
-def make_requirement(output, limit, time, sigma=1.0, *, statistic=None, text: str | None = None,
+def parse_window(text, *, field: str = "requirement") -> tuple[float, float]:
+    """``"T0..T1"`` → ``(T0, T1)``, s, with ``0 <= T0 < T1``.
+
+    Each end is a time with a unit (:func:`errbudget.units.parse_time`); a bare
+    number as ``T0`` takes the unit of ``T1`` (``"0..24 h"``, ``"1.5..3 h"``).
+
+    Raises
+    ------
+    RequirementError
+        If the text is not two times joined by ``..``, an end is not a time, or
+        ``T0 >= T1``.
+
+    Examples
+    --------
+    >>> parse_window("0..24 h")
+    (0.0, 86400.0)
+    >>> parse_window("30 min..2 h")
+    (1800.0, 7200.0)
+    """
+    parts = text.split("..") if isinstance(text, str) else []
+    if len(parts) != 2 or not all(p.strip() for p in parts):
+        raise RequirementError(f"expected a window 'T0..T1' (e.g. '0..24 h', '30 min..2 h'), found {text!r}",
+                               field=field)
+    a, b = (p.strip() for p in parts)
+    number = units.NUMBER_UNIT.match(a)
+    if number and not number["unit"]:                    # "0..24 h": T0 in T1's unit
+        unit = units.NUMBER_UNIT.match(b)
+        a = f"{a} {unit['unit']}" if unit and unit["unit"] else a
+    try:
+        t0 = units.parse_time(a, field=field)
+        t1 = units.parse_time(b, field=field)
+    except Exception as exc:  # UnitError -> RequirementError with the same message
+        raise RequirementError(f"{getattr(exc, 'message', str(exc))} in the window {text!r}",
+                               field=getattr(exc, "field", None) or field) from None
+    if not t0 < t1:
+        raise RequirementError(f"expected a window T0..T1 with T0 < T1, found {text!r}", field=field)
+    return t0, t1
+
+
+def make_requirement(output, limit, time, sigma=1.0, *, statistic=None, over=None, text: str | None = None,
                      field: str = "requirement", fields: dict[str, str] | None = None) -> Requirement:
     """A checked :class:`Requirement` from its parts (quantity strings for ``limit`` and ``time``).
 
@@ -195,12 +256,14 @@ def make_requirement(output, limit, time, sigma=1.0, *, statistic=None, text: st
     output : str
         An output name such as ``"nav_error"``, or ``"horizontal"``.
     limit, time : str
-        Quantities, e.g. ``"1 nmi"``, ``"1 nmi/h"``, ``"1 h"``.
+        Quantities, e.g. ``"1 nmi"``, ``"1 nmi/h"``, ``"1 h"``; ``time`` is None with ``over``.
     sigma : float or str
         The multiplier k (a number; a string must be a plain decimal number).
     statistic : str, optional
         ``"CEP50"``, ``"CEP95"`` or ``"2DRMS"`` (any case) for ``horizontal``;
         none (or ``"rms"``) for a single output.
+    over : str, optional
+        A window ``"T0..T1"`` (:func:`parse_window`) instead of ``time``: the largest value over it.
     text : str, optional
         The requirement as written (default: built from the parts).
     field : str
@@ -212,8 +275,8 @@ def make_requirement(output, limit, time, sigma=1.0, *, statistic=None, text: st
     ------
     RequirementError
         For a bad output name or statistic, a unit that does not fit, a value
-        outside its range, ``k sigma`` on a horizontal statistic, or a rate at
-        time 0.
+        outside its range, ``k sigma`` on a horizontal statistic, a rate at
+        time 0 (or over a window from 0), or both or neither of ``time`` and ``over``.
     """
     names = {k: (fields or {}).get(k, field) for k in REQUIREMENT_KEYS}
     quote = "" if fields else f" in {text!r}"
@@ -223,9 +286,19 @@ def make_requirement(output, limit, time, sigma=1.0, *, statistic=None, text: st
     stat = _statistic(output, statistic, quote, names["statistic"])
     horizontal = output == HORIZONTAL
     expected = ("m", "m/s") if horizontal else ("rad", "m", "rad/s", "m/s")
+    if (time is None) == (over is None):
+        raise RequirementError(f"expected either a time ('@ 1 h') or a window ('over 0..24 h'){quote}",
+                               field=names["over" if time is None else "time"])
+    start = None
+    if over is not None:
+        try:
+            start, seconds = parse_window(over, field=names["over"])
+        except RequirementError as exc:
+            raise RequirementError(exc.message + quote, field=exc.field) from None
     try:
         value, unit = units.parse(limit, expected, field=names["limit"])
-        seconds = units.parse_time(time, field=names["time"])
+        if over is None:
+            seconds = units.parse_time(time, field=names["time"])
     except Exception as exc:  # UnitError -> RequirementError with the same message
         message = getattr(exc, "message", str(exc))
         if horizontal and "expected" in message:
@@ -247,25 +320,30 @@ def make_requirement(output, limit, time, sigma=1.0, *, statistic=None, text: st
     if rate and seconds <= 0:
         raise RequirementError(f"a rate limit ({limit!r}) is the value at TIME divided by TIME: expected a time "
                                f"more than 0 s, found {time!r}{quote}", field=names["time"])
+    if rate and start is not None and start <= 0:
+        raise RequirementError(f"a rate limit ({limit!r}) is the value at t divided by t, undefined at t = 0: "
+                               f"expected a window that starts after 0 (e.g. 'over 1..24 h'), found {over!r}{quote}",
+                               field=names["over"])
+    when = f"over {over}" if over is not None else f"@ {time}"
     lo, hi, u = ((MIN_LENGTH_LIMIT, MAX_LENGTH_LIMIT, "m") if unit.startswith("m")
                  else (MIN_ANGLE_LIMIT, MAX_ANGLE_LIMIT, "rad"))
     at_time = value * seconds if rate else value
     if not lo <= at_time <= hi:
-        at = f" (at {time}: {at_time:g} {u})" if rate else ""
+        at = f" (at {time if over is None else over.split('..')[1].strip()}: {at_time:g} {u})" if rate else ""
         raise RequirementError(f"expected a limit from {lo:g} {u} to {hi:g} {u}{' at TIME' if rate else ''}, "
                                f"found {limit!r}{at}{quote}", field=names["limit"])
     written = units.NUMBER_UNIT.match(limit) if isinstance(limit, str) else None
     if text is None:
         head = output if stat == RMS else f"{output} {stat}"
-        text = f"{head} <= {limit} @ {time}" + (f", {sigma:g} sigma" if sigma != 1.0 else "")
+        text = f"{head} <= {limit} {when}" + (f", {sigma:g} sigma" if sigma != 1.0 else "")
     return Requirement(output=output, limit=value, limit_is_length=unit.startswith("m"), time=seconds,
                        sigma=float(sigma), text=" ".join(text.split()), statistic=stat, rate=rate,
                        unit=" ".join(written["unit"].split()) if written else "",
-                       limit_as_written=float(written["number"]) if written else None)
+                       limit_as_written=float(written["number"]) if written else None, start=start)
 
 
 def parse_requirement(text: str, *, field: str = "requirement") -> Requirement:
-    """Parse ``"OUTPUT [STATISTIC] <= VALUE @ TIME[, k sigma]"``.
+    """Parse ``"OUTPUT [STATISTIC] <= VALUE @ TIME[, k sigma]"`` or ``"… <= VALUE over T0..T1[, k sigma]"``.
 
     Raises
     ------
@@ -280,13 +358,17 @@ def parse_requirement(text: str, *, field: str = "requirement") -> Requirement:
     >>> r = parse_requirement("horizontal cep50 <= 1 nmi/h @ 8 h")
     >>> (r.output, r.statistic, r.rate, r.si_unit, round(r.limit_at_time, 6), r.limit_as_written)
     ('horizontal', 'CEP50', True, 'm/s', 14816.0, 1.0)
+    >>> r = parse_requirement("nav_error <= 2 nmi over 0..24 h")
+    >>> (r.window, r.start, r.time, r.span)
+    (True, 0.0, 86400.0, (0.0, 86400.0))
     """
     m = _PATTERN.match(text or "") if isinstance(text, str) else None
     if not m:
-        raise RequirementError(f"expected 'OUTPUT <= VALUE @ TIME[, k sigma]' (e.g. 'nav_error <= 1 nmi @ 1 h', "
+        raise RequirementError(f"expected 'OUTPUT <= VALUE @ TIME[, k sigma]' or 'OUTPUT <= VALUE over T0..T1' "
+                               f"(e.g. 'nav_error <= 1 nmi @ 1 h', 'nav_error <= 2 nmi over 0..24 h', "
                                f"'horizontal CEP50 <= 1 nmi @ 1 h'), found {text!r}", field=field)
     return make_requirement(m["output"], m["value"], m["time"], m["sigma"] if m["sigma"] else 1.0,
-                            statistic=m["statistic"], text=text, field=field)
+                            statistic=m["statistic"], over=m["over"], text=text, field=field)
 
 
 def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tuple[Requirement, ...]:
@@ -307,6 +389,9 @@ def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tu
     ...                                     "time": "4 h"}])
     >>> r.text
     'horizontal CEP95 <= 2 nmi @ 4 h'
+    >>> (r,) = parse_requirements_section([{"output": "nav_error", "limit": "2 nmi", "over": "0..24 h"}])
+    >>> r.text, r.span
+    ('nav_error <= 2 nmi over 0..24 h', (0.0, 86400.0))
     """
     if not isinstance(raw, list) or not all(isinstance(e, dict) for e in raw):
         raise RequirementError("expected an array of tables [[requirements]]", field=field_prefix)
@@ -317,10 +402,17 @@ def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tu
             if key not in REQUIREMENT_KEYS:
                 raise RequirementError(f"unknown key; expected one of {', '.join(REQUIREMENT_KEYS)}",
                                        field=f"{where}.{key}")
-        for key in ("output", "limit", "time"):
+        for key in ("output", "limit"):
             if key not in entry:
-                raise RequirementError(f"missing key {key!r}; expected output, limit, time and optionally "
+                raise RequirementError(f"missing key {key!r}; expected output, limit, time (or over) and optionally "
                                        "statistic (horizontal) and sigma", field=f"{where}.{key}")
+        if ("time" in entry) == ("over" in entry):
+            raise RequirementError("expected either time = '1 h' or over = '0..24 h' (the largest value over the "
+                                   f"window), found {'both' if 'time' in entry else 'neither'}",
+                                   field=f"{where}.{'over' if 'time' in entry else 'time'}")
+        over = entry.get("over")
+        if over is not None and not isinstance(over, str):
+            raise RequirementError(f"expected a window such as '0..24 h', found {over!r}", field=f"{where}.over")
         sigma = entry.get("sigma", 1.0)
         if isinstance(sigma, str):  # a table gives a number, not a string
             raise RequirementError(f"expected a number, found {sigma!r}", field=f"{where}.sigma")
@@ -329,11 +421,11 @@ def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tu
             raise RequirementError(f"expected a string such as 'CEP50', found {statistic!r}",
                                    field=f"{where}.statistic")
         text = None
-        if all(isinstance(entry[k], str) for k in ("output", "limit", "time")):
+        if all(isinstance(entry[k], str) for k in ("output", "limit", "over" if over is not None else "time")):
             head = entry["output"] if statistic is None else f"{entry['output']} {statistic.strip().upper()}"
-            text = f"{head} <= {entry['limit']} @ {entry['time']}"
+            text = f"{head} <= {entry['limit']} " + (f"over {over}" if over is not None else f"@ {entry['time']}")
             if "sigma" in entry and isinstance(sigma, (int, float)) and not isinstance(sigma, bool):
                 text += f", {sigma:g} sigma"
-        out.append(make_requirement(entry["output"], entry["limit"], entry["time"], sigma, statistic=statistic,
-                                    text=text, fields={k: f"{where}.{k}" for k in REQUIREMENT_KEYS}))
+        out.append(make_requirement(entry["output"], entry["limit"], entry.get("time"), sigma, statistic=statistic,
+                                    over=over, text=text, fields={k: f"{where}.{k}" for k in REQUIREMENT_KEYS}))
     return tuple(out)

@@ -34,6 +34,15 @@ def _display(value_si: float, requirement) -> str:
     return f"{_number(requirement.to_user(value_si))} {requirement.unit} ({_number(value_si)} {si})"
 
 
+def _when(check) -> str:
+    """Where the predicted value occurs: ``5.2 h`` (a window's largest value; its time for ``@ TIME``)."""
+    t = float(check.time if check.time is not None else check.requirement.time)
+    for name, size in (("h", 3600.0), ("min", 60.0)):
+        if t >= size:
+            return f"{t / size:.5g} {name}"
+    return f"{t:.5g} s"
+
+
 def _percent(change: float) -> str:
     return "+inf%" if change == math.inf else f"{100 * change:+.1f}%"
 
@@ -44,7 +53,8 @@ def check_summary(check, radius: float | None = None) -> str:
     sigma = f"{r.sigma:g} sigma = " if r.sigma != 1 else ""
     relation = "<=" if check.passed else ">"
     share = "of the horizontal mean square" if r.horizontal else "of the variance"
-    return (f"{r.text}: predicted {sigma}{_display(check.predicted, r)} {relation} limit "
+    at = f" at {_when(check)}" if r.window else ""
+    return (f"{r.text}: predicted {sigma}{_display(check.predicted, r)}{at} {relation} limit "
             f"{_display(check.limit, r)}, margin {_display(check.margin, r)} "
             f"({100 * check.margin_fraction:+.1f}%); largest source {check.largest_source} "
             f"({100 * check.largest_share:.0f}% {share})")
@@ -94,6 +104,7 @@ def baseline_verdict(comparison) -> str:
 
 def _requirement_rows(results, comparison) -> list[dict]:
     several = len(results) > 1
+    windows = any(c.requirement.window for r in results for c in r.checks)
     old = {(c.model, c.name): c for c in comparison.changes} if comparison is not None else {}
     rows = []
     for result in results:
@@ -101,8 +112,10 @@ def _requirement_rows(results, comparison) -> list[dict]:
             r = c.requirement
             sigma = f"{r.sigma:g} sigma: " if r.sigma != 1 else ""
             row = {"model": result.model} if several else {}
-            row.update({"requirement": f"`{r.text}`", "predicted": sigma + _display(c.predicted, r),
-                        "limit": _display(c.limit, r),
+            row.update({"requirement": f"`{r.text}`", "predicted": sigma + _display(c.predicted, r)})
+            if windows:   # where in the window the largest value is
+                row["at"] = _when(c)
+            row.update({"limit": _display(c.limit, r),
                         "margin": f"{_display(c.margin, r)} ({100 * c.margin_fraction:+.1f}%)"})
             if comparison is not None:
                 ch = old[(result.model, r.text)]
@@ -116,7 +129,8 @@ def _requirement_rows(results, comparison) -> list[dict]:
 
 def _table(rows: list[dict]) -> str:
     columns = [(k, [r[k] for r in rows]) for k in rows[0]]
-    aligns = ["right" if k in ("predicted", "limit", "margin", "baseline", "change") else "left" for k, _ in columns]
+    aligns = ["right" if k in ("predicted", "at", "limit", "margin", "baseline", "change") else "left"
+              for k, _ in columns]
     return markdown_table(columns, colalign=aligns)
 
 
@@ -188,7 +202,11 @@ def _finite_or_none(value: float):
 
 
 def check_json(check, model: str, change=None, tolerance: float | None = None) -> dict:
-    """One requirement: text, output, statistic, limit/predicted/margin in SI and in the user's unit, verdict."""
+    """One requirement: text, output, statistic, limit/predicted/margin in SI and in the user's unit, verdict.
+
+    ``time_s`` is the requirement's time (a window's end), ``window_start_s`` a window's start (null for
+    ``@ TIME``), ``time_of_max_s`` when the predicted value occurs (for a window, where its largest value is).
+    """
     r = check.requirement
     unit = r.unit or r.si_unit
     limit_user = r.limit_as_written if r.limit_as_written is not None else r.to_user(check.limit)
@@ -198,6 +216,8 @@ def check_json(check, model: str, change=None, tolerance: float | None = None) -
         "output": r.output,
         "statistic": r.statistic,
         "time_s": r.time,
+        "window_start_s": r.start,
+        "time_of_max_s": check.time if check.time is not None else r.time,
         "sigma": r.sigma,
         "rate": r.rate,
         "limit_si": check.limit,

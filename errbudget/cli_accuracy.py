@@ -128,10 +128,11 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
     predict = None
     if filter_ or fix_texts or design_path is not None or omit:
         from .cli_filter import filtered_model
-        from .filtering.allocation import filter_prediction, refuse_horizontal
+        from .filtering.allocation import filter_prediction, refuse_horizontal, refuse_window
 
         for i, req in enumerate(reqs):   # before any work, naming where the requirement was written
             refuse_horizontal(req, field="--require" if require else f"{m.path}: requirements[{i}]")
+            refuse_window(req, field="--require" if require else f"{m.path}: requirements[{i}]")
 
         m, design = filtered_model(m, fix_texts, design_path, omit)
         predict = filter_prediction(m, design=design, omit=omit)

@@ -140,6 +140,8 @@ def _extra_sections(model) -> dict[str, tuple[dict, dict]]:
 def _requirement(r) -> dict:
     entry = {"output": r.output, "statistic": r.statistic, "limit": float(r.limit), "limit_unit": r.si_unit,
              "time": float(r.time), "time_unit": "s", "sigma": float(r.sigma)}
+    if r.window:   # over start..time
+        entry["start"] = float(r.start)
     if r.text:
         entry["text"] = r.text
     return entry
@@ -245,9 +247,9 @@ def _resolved_toml(resolved: dict) -> str:
         lines += ["", "[[requirements]]", f"output = {_toml_string(r['output'])}"]
         if r.get("statistic", "rms") not in ("rms", "RMS"):
             lines.append(f"statistic = {_toml_string(r['statistic'])}")
-        lines += [
-                  f"limit = {_quantity(r['limit'], r['limit_unit'])}", f"time = {_quantity(r['time'], r['time_unit'])}",
-                  f"sigma = {float(r['sigma'])!r}"]
+        window = f"{float(r.get('start', 0.0))!r} s..{float(r['time'])!r} s"
+        when = (f"over = {_toml_string(window)}" if "start" in r else f"time = {_quantity(r['time'], r['time_unit'])}")
+        lines += [f"limit = {_quantity(r['limit'], r['limit_unit'])}", when, f"sigma = {float(r['sigma'])!r}"]
     return "\n".join(lines) + "\n"
 
 

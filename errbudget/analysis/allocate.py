@@ -39,6 +39,17 @@ root-sum-square). Its figures are reported as angles: metres divided by the
 Earth radius (``Allocation.radius``), so that a table's metres are the statistic's.
 A rate limit (``1 nmi/h @ 8 h``) is the limit at its time (``Requirement.limit_at_time``).
 
+A **window** requirement ``OUTPUT <= L over T0..T1`` holds when the largest value over the window
+holds (:func:`errbudget.analysis.metrics.window_peaks`). Each source alone scales its own curve
+:math:`c_i(t) = s_i(t)|v_i|`, so its ``alone max`` is exact with :math:`s_i = \\max_t s_i(t)` (the
+source's own window peak, at its own time). The joint total's peak is not a root-sum-square of the
+sources' peaks (they fall at different times); the shares are taken of the peaks, and one common
+factor α (every curve is homogeneous of degree one in it) puts the total's window peak on the limit:
+:math:`v_i = \\alpha\\,(L/k)\\sqrt{w_i/\\sum w}/s_i`, :math:`\\alpha = L / \\max_t k\\,\\mathrm{total}(t)`
+of the unscaled allocation (α ≥ 1, since the sum of the peaks bounds the total's). A rate
+(``1 nmi/h over 1..24 h``) compares value(t) / t with the limit: its figures are value(t) · T1 / t
+against the limit at T1.
+
 The prediction is a function ``predict(model, requirement) -> Prediction`` (:class:`Prediction`), by
 default :func:`budget_prediction`, the free-inertial budget. A prediction may carry a *floor* f that
 no source magnitude changes (the fix noise of a filtered error,
@@ -106,9 +117,16 @@ def parse_weights(text: str | None, names) -> dict[str, float]:
 
 def budget_prediction(model: Model, req: Requirement) -> Prediction:
     """The free-inertial budget's prediction: k times the total at the requirement time, each contribution
-    (rad), and (horizontal) each source's north/east mean-square matrix (m², else None)."""
+    (rad), and (horizontal) each source's north/east mean-square matrix (m², else None).
+
+    For a window requirement ``over T0..T1``: k times the total's largest value over the window and each
+    source's own largest contribution (:func:`errbudget.analysis.metrics.window_peaks`), with their times
+    (a rate's values times T1 / t: compared with the limit at T1); no matrices.
+    """
     from .budget import run_budget
 
+    if req.window:
+        return _window_prediction(model, req)
     result = run_budget(model, [req.time])
     if req.horizontal:
         from .horizontal import horizontal_covariance, source_covariances, statistic
@@ -121,6 +139,17 @@ def budget_prediction(model: Model, req: Requirement) -> Prediction:
     o = result.output_index(req.output)
     contributions = [float(c.rms[0, o]) for c in result.contributions]
     return Prediction(req.sigma * float(result.total_rms[0, o]), contributions)
+
+
+def _window_prediction(model: Model, req: Requirement) -> Prediction:
+    """:func:`budget_prediction` for a window requirement (rad, as an angle of the output's radius)."""
+    from .metrics import window_peaks
+
+    found = window_peaks(model, req.output, req.start, req.time, statistic=req.statistic, per_time=req.rate,
+                         sources=True)
+    scale = (req.time if req.rate else 1.0) / (model.earth.radius if req.horizontal else 1.0)
+    return Prediction(req.sigma * found.total.value * scale, [v.value * scale for v in found.sources],
+                      time=found.total.time, times=tuple(v.time for v in found.sources))
 
 
 def _alone(req: Requirement, c: float, floor: float) -> float:
@@ -144,7 +173,7 @@ def _radius(model: Model, req: Requirement) -> float:
 
 def _kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, shares: dict) -> float:
     """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square)."""
-    if not req.horizontal or not shares:
+    if not req.horizontal or not shares or not matrices:   # (a window: the common factor of allocate instead)
         return 1.0
     from .horizontal import statistic
 
@@ -232,6 +261,9 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
         if probe_m is not None:
             matrices.update({s.name: m for s, m in zip(model.sources, probe_m) if s.name in zero})
     sens = {s.name: probe[s.name] / (abs(s.value) if s.value != 0 else s.unit_scale) for s in model.sources}
+    peak_times = dict(zip(names, now.times))            # a window: where each source's own peak is
+    if zero and now.times:
+        peak_times.update({s.name: t for s, t in zip(model.sources, zp.times) if s.name in zero})
 
     alone = {n: (budget / s if s > 0 else math.inf) for n, s in sens.items()}       # |v|max = L / (k s)
     active = [n for n in sens if sens[n] > 0]
@@ -255,8 +287,19 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
             if s.name in finite_alone:
                 _verify(f"source {s.name!r} alone", _alone(req, c, check.floor), limit)
     finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
+    if req.window and active and w_total > 0 and finite:
+        # each share was of the source's own peak, which need not fall where the total's does: the sum of
+        # the peaks bounds the total's peak, so one common factor (every contribution and the total are
+        # homogeneous of degree one in it) brings the total's window peak onto the limit
+        trial = predict(_with_values(model, finite), req).total
+        if trial > 0:
+            alpha = limit / trial
+            allocated = {n: v * alpha if math.isfinite(v) else v for n, v in allocated.items()}
+            finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
+    allocated_time = None
     if active and w_total > 0:
-        predicted_allocated = predict(_with_values(model, finite), req).total
+        joint = predict(_with_values(model, finite), req)
+        predicted_allocated, allocated_time = joint.total, joint.time
         _verify("the joint allocation", predicted_allocated, limit)
     else:
         predicted_allocated = 0.0
@@ -264,7 +307,8 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     rows = tuple(SourceAllocation(
         name=s.name, kind=s.kind, acts_on=s.acts_on, unit=s.unit, unit_scale=s.unit_scale, value=s.value,
         sensitivity=sens[s.name], contribution=contributions[i], alone_max=alone[s.name],
-        weight=weights.get(s.name, 1.0), allocated=allocated[s.name]) for i, s in enumerate(model.sources))
+        weight=weights.get(s.name, 1.0), allocated=allocated[s.name], peak_time=peak_times.get(s.name))
+        for i, s in enumerate(model.sources))
     param_rows = []
     for key in params:   # the costly part: a root search per parameter
         param_rows.append(allocate_param(model, req, key, predict=predict))
@@ -273,7 +317,8 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     param_rows = tuple(param_rows)
     return Allocation(model=model.name, requirement=req, limit=limit, predicted=predicted,
                       predicted_allocated=predicted_allocated, sources=rows, params=param_rows,
-                      radius=_radius(model, req), floor=floor, basis=now.basis)
+                      radius=_radius(model, req), floor=floor, basis=now.basis,
+                      time=now.time if req.window else None, allocated_time=allocated_time if req.window else None)
 
 
 def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None = None,
@@ -340,12 +385,14 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
                 if s.name in finite_alone and got > a.limit * (1 + VERIFY_RTOL):
                     raise NumericalError(f"source {s.name!r} alone at {finite_alone[s.name]:.9g}: the budget gives "
                                          f"{got:.9g} rad against the limit {a.limit:.9g} rad of {req.text!r}")
-        joint = predict(_with_values(model, finite), req).total if finite else _alone(req, 0.0, a.floor)
+        joint_prediction = predict(_with_values(model, finite), req) if finite else None
+        joint = joint_prediction.total if finite else _alone(req, 0.0, a.floor)
         if joint > a.limit * (1 + VERIFY_RTOL):
             raise NumericalError(f"the joint allocation gives {joint:.9g} rad against the limit {a.limit:.9g} rad "
                                  f"of {req.text!r} (relative tolerance {VERIFY_RTOL:g})")
         checks.append(RequirementCheck(requirement=req, limit=a.limit, predicted=a.predicted,
-                                       predicted_allocated=joint))
+                                       predicted_allocated=joint, time=a.time,
+                                       allocated_time=joint_prediction.time if req.window and finite else None))
     b = max(range(len(checks)), key=lambda j: checks[j].predicted_allocated / checks[j].limit)
     rows = tuple(replace(s, alone_max=alone[s.name], allocated=allocated[s.name]) for s in singles[b].sources)
     param_rows = []
@@ -354,7 +401,7 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
         infeasible = [p for p in options if math.isnan(p.max)]
         param_rows.append(infeasible[0] if infeasible else min(options, key=lambda p: p.max))
     return replace(singles[b], predicted_allocated=checks[b].predicted_allocated, sources=rows,
-                   params=tuple(param_rows), checks=tuple(checks))
+                   params=tuple(param_rows), checks=tuple(checks), allocated_time=checks[b].allocated_time)
 
 
 def allocate_param(model: Model, requirement: Requirement, key: str, *, start: float | None = None,

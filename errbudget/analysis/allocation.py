@@ -32,6 +32,14 @@ class Prediction:
         ``k * sqrt(sum c_i**2 + floor**2)``; 0 for the budget.
     basis : str
         One sentence naming the error the requirement is checked against (empty: the budget's total).
+    time : float or None
+        When ``total`` occurs, s: the requirement's time, or for a window where its largest value is.
+    times : tuple of float
+        For a window, when each source's own largest value (its contribution) occurs, s; else empty.
+
+    For a window requirement ``over T0..T1`` every value is the largest over the window (the total's
+    and each source's own, each at its own time); a rate's values are the value at t times T1 / t, so
+    that they compare with the limit at T1 (``Requirement.limit_at_time``).
     """
 
     total: float
@@ -39,6 +47,8 @@ class Prediction:
     matrices: list | None = None
     floor: float = 0.0
     basis: str = ""
+    time: float | None = None
+    times: tuple = ()
 
 @dataclass(frozen=True)
 class SourceAllocation:
@@ -61,6 +71,9 @@ class SourceAllocation:
         Share weight of the joint allocation.
     allocated : float
         Magnitude in the joint allocation, SI (``inf`` if unlimited).
+    peak_time : float or None
+        A window requirement: when this source's own contribution is largest in the window, s (where its
+        ``alone_max`` binds); None for ``@ TIME``.
     """
 
     name: str
@@ -74,6 +87,7 @@ class SourceAllocation:
     alone_max: float
     weight: float
     allocated: float
+    peak_time: float | None = None
 
     def shown(self, si: float) -> float:
         """``si`` in the display unit (15 significant digits)."""
@@ -132,6 +146,9 @@ class Allocation:
         its prediction now and with the allocation; ``requirement`` and the
         fields above are then those of the binding one (the smallest margin with
         the allocation). Empty for a single requirement.
+    time, allocated_time : float or None
+        A window requirement: where in the window the total is largest with the model as it is, and with the
+        joint allocation, s (None for ``@ TIME``).
     """
 
     model: str
@@ -145,6 +162,8 @@ class Allocation:
     checks: tuple["RequirementCheck", ...] = ()
     floor: float = 0.0
     basis: str = ""
+    time: float | None = None
+    allocated_time: float | None = None
 
     @property
     def met(self) -> bool:
@@ -166,9 +185,13 @@ class RequirementCheck:
     predicted, predicted_allocated : float
         k times the total RMS now and with the joint allocation, rad
         (``predicted_allocated <= limit``; equality for the binding requirement).
+    time, allocated_time : float or None
+        A window requirement: where in the window those occur, s (None for ``@ TIME``).
     """
 
     requirement: Requirement
     limit: float
     predicted: float
     predicted_allocated: float
+    time: float | None = None
+    allocated_time: float | None = None

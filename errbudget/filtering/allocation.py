@@ -45,6 +45,20 @@ def refuse_horizontal(req, *, field: str = "--require") -> None:
                                f"error; a horizontal statistic is not allocated on it, found {req.text!r}", field=field)
 
 
+def refuse_window(req, *, field: str = "--require") -> None:
+    """Refuse a window requirement (``over T0..T1``): the filtered error is allocated at one time.
+
+    Raises
+    ------
+    RequirementError
+        Naming ``field`` (``--require``, or the model file's ``requirements[i]``).
+    """
+    if req.window:
+        raise RequirementError("expected a requirement at one time (OUTPUT <= VALUE @ TIME) with the filtered "
+                               f"error; a window is allocated on the free-inertial budget only, found {req.text!r}",
+                               field=field)
+
+
 @dataclass(frozen=True)
 class FilterPrediction:
     """``predict(model, requirement)`` on the filtered error (see the module docstring).
@@ -66,6 +80,7 @@ class FilterPrediction:
     def __call__(self, model: Model, req) -> Prediction:
         """The actual RMS of ``req.output`` at ``req.time`` (just before a fix there) with ``model``'s fixes."""
         refuse_horizontal(req)
+        refuse_window(req)
         fixes = model_fixes(model)
         result = run_filter(model, [req.time], fixes=fixes, design=self.design, omit=self.omit)
         k = [j for j, t in enumerate(result.times) if t == req.time][0]     # the first: before a fix there

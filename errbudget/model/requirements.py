@@ -136,6 +136,14 @@ class Requirement:
         return (self.start, self.time) if self.window else (self.time, self.time)
 
     @property
+    def position(self) -> bool:
+        """Whether the output is a position (``nav_error``, ``north``, ``east``, ``horizontal``), whose angle times
+        a radius is metres; a heading (``azimuth``) or tilt is not, and is never shown in metres."""
+        from ..plant.mechanisation import POSITION_OUTPUTS
+
+        return self.horizontal or self.output in POSITION_OUTPUTS
+
+    @property
     def horizontal(self) -> bool:
         """Whether this is a horizontal (joint north/east) statistic."""
         return self.output == HORIZONTAL
@@ -406,10 +414,12 @@ def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tu
             if key not in entry:
                 raise RequirementError(f"missing key {key!r}; expected output, limit, time (or over) and optionally "
                                        "statistic (horizontal) and sigma", field=f"{where}.{key}")
-        if ("time" in entry) == ("over" in entry):
-            raise RequirementError("expected either time = '1 h' or over = '0..24 h' (the largest value over the "
-                                   f"window), found {'both' if 'time' in entry else 'neither'}",
-                                   field=f"{where}.{'over' if 'time' in entry else 'time'}")
+        if "time" not in entry and "over" not in entry:
+            raise RequirementError("missing key 'time'; expected time = '1 h' or over = '0..24 h' (the largest "
+                                   "value over a window)", field=f"{where}.time")
+        if "time" in entry and "over" in entry:
+            raise RequirementError("expected either time = '1 h' or over = '0..24 h', found both",
+                                   field=f"{where}.over")
         over = entry.get("over")
         if over is not None and not isinstance(over, str):
             raise RequirementError(f"expected a window such as '0..24 h', found {over!r}", field=f"{where}.over")

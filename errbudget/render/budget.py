@@ -44,6 +44,16 @@ def time_label(seconds: float) -> str:
     return f"{text if float(text) == s else repr(s)} s"
 
 
+def instant_label(seconds: float) -> str:
+    """A computed instant (where a window's largest value is) to five significant digits, in h, min or s:
+    ``19.186 h``, ``1.0054 h``, ``12.5 s`` (:func:`time_label` is for times as given, with every digit)."""
+    t = float(seconds)
+    for name, size in (("h", units.factor("h", "s")), ("min", units.factor("min", "s"))):
+        if t >= size:
+            return f"{t / size:.5g} {name}"
+    return f"{t:.5g} s"
+
+
 def position_radius(result, output: str) -> float:
     """Metres per radian of ``output`` (NaN for a non-position output such as ``azimuth``).
 

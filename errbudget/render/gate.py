@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from .budget import time_label, to_json
+from .budget import instant_label, time_label, to_json
 from .writers import markdown_table
 
 
@@ -36,11 +36,7 @@ def _display(value_si: float, requirement) -> str:
 
 def _when(check) -> str:
     """Where the predicted value occurs: ``5.2 h`` (a window's largest value; its time for ``@ TIME``)."""
-    t = float(check.time if check.time is not None else check.requirement.time)
-    for name, size in (("h", 3600.0), ("min", 60.0)):
-        if t >= size:
-            return f"{t / size:.5g} {name}"
-    return f"{t:.5g} s"
+    return instant_label(check.time if check.time is not None else check.requirement.time)
 
 
 def _percent(change: float) -> str:

@@ -3,7 +3,8 @@
 Each source's contribution and the total (root-sum-square) against time, one
 panel per output, with a legend below, the angle in arc seconds on the left axis
 and, for position outputs, the position error ε·r in metres on the right; optionally requirements
-(each a horizontal line at limit / k and a marker at its time; each horizontal statistic,
+(each a horizontal line at limit / k and a marker at its time, a window requirement a line over its window;
+each horizontal statistic,
 CEP50, CEP95 or 2DRMS, among them adds a panel of that statistic of the total, in metres) and log–log axes
 (on which a constant float torque grows with slope 1 and a random one with
 slope 1/2, the two curves of Fig. 4.31).
@@ -86,7 +87,7 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
         for i, req in enumerate(here):          # a line style each on this panel
             limit = req.limit_rad(position_radius(result, output)) / req.sigma * arcsec
             _requirement_line(ax, req, limit, " (limit / k)" if req.sigma != 1 else "", index=i,
-                              until=until)
+                              until=until, first=float(result.times[0]))
         _time_axes(ax, hours, log, f"{output} RMS [arcsec]")
         if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
             scale = position_radius(result, output) / arcsec
@@ -98,7 +99,7 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
                 label=f"total horizontal {stat}")
         here = [req for req in requirements if req.horizontal and req.statistic == stat]
         for i, req in enumerate(here):
-            _requirement_line(ax, req, req.limit_at_time, index=i, until=until)
+            _requirement_line(ax, req, req.limit_at_time, index=i, until=until, first=float(result.times[0]))
         _time_axes(ax, hours, log, f"horizontal {stat} [m]")
     legend = {}   # each label once, from whichever panel drew it (a requirement on the second output, say)
     for ax in axes:
@@ -115,13 +116,29 @@ REQUIREMENT_STYLES = ("--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)))
 
 
 def _requirement_line(ax, requirement, limit: float, note: str = "", *, index: int = 0,
-                      until: float = float("inf")) -> None:
+                      until: float = float("inf"), first: float = 0.0) -> None:
     """The requirement's limit as a red line (style ``index`` of :data:`REQUIREMENT_STYLES`), and a
-    marker at its time, unless that is after ``until`` (s, the end of the time axis: the label says so)."""
+    marker at its time, unless that is after ``until`` (s, the end of the time axis: the label says so).
+
+    A window requirement ``over T0..T1`` is drawn over its window only (from ``first``, the plot's first
+    time, if it starts before it): a level line, or for a rate the line limit × t / T1 (``limit`` is the
+    value at T1), since a rate bounds value(t) / t at every t of the window."""
+    style = REQUIREMENT_STYLES[index % len(REQUIREMENT_STYLES)]
+    if requirement.window:
+        t0, t1 = max(requirement.start, first), min(requirement.time, until)
+        if t0 >= t1:
+            note += f" (its window is outside the plot's {until / units.factor('h', 's'):g} h)"
+            ax.plot([], [], color="red", linestyle=style, linewidth=1.2, label=f"requirement {requirement.text}{note}")
+            return
+        t = np.linspace(t0, t1, 200)
+        y = limit * t / requirement.time if requirement.rate else np.full_like(t, limit)
+        ax.plot(t / units.factor("h", "s"), y, color="red", linestyle=style, linewidth=1.2,
+                label=f"requirement {requirement.text}{note}")
+        return
     after = requirement.time > until * (1 + 1e-12)
     if after:
         note += f" (its time is after the plot's {until / units.factor('h', 's'):g} h)"
-    ax.axhline(limit, color="red", linestyle=REQUIREMENT_STYLES[index % len(REQUIREMENT_STYLES)], linewidth=1.2,
+    ax.axhline(limit, color="red", linestyle=style, linewidth=1.2,
                label=f"requirement {requirement.text}{note}")
     if not after:
         ax.plot([requirement.time / units.factor("h", "s")], [limit], marker="v", color="red", markersize=8,

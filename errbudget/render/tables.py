@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from .. import units
-from .budget import time_label, to_csv, to_json
+from .budget import instant_label, time_label, to_csv, to_json
 from .writers import columns_of, markdown_table
 
 #: Float format of Markdown tables.
@@ -71,6 +71,9 @@ def allocation_json(a) -> dict:
         "model": a.model,
         "output": req.output,
         "time_s": req.time,
+        "window_start_s": req.start,
+        "time_of_max_s": a.time,
+        "allocated_time_of_max_s": a.allocated_time,
         "sigma": req.sigma,
         "statistic": req.statistic,
         "unit": req.unit,       # the requirement's own unit (nmi stays nmi), for limit and predicted
@@ -86,6 +89,7 @@ def allocation_json(a) -> dict:
             {"name": s.name, "unit": s.unit, "value": s.shown(s.value),
              "alone_max": _shown(s.alone_max, s.unit_scale), "allocated": _shown(s.allocated, s.unit_scale),
              "kind": s.kind, "acts_on": s.acts_on, "weight": s.weight, "contribution_rad": s.contribution,
+             "own_peak_time_s": s.peak_time,
              "sensitivity_rad_per_unit": s.sensitivity * s.unit_scale}
             for s in a.sources
         ],
@@ -95,7 +99,8 @@ def allocation_json(a) -> dict:
             for p in a.params
         ],
         "requirements": [{"requirement": c.requirement.text, "limit_rad": c.limit, "predicted_rad": c.predicted,
-                          "predicted_allocated_rad": c.predicted_allocated} for c in a.checks],
+                          "predicted_allocated_rad": c.predicted_allocated, "time_of_max_s": c.time,
+                          "allocated_time_of_max_s": c.allocated_time} for c in a.checks],
     }
 
 
@@ -141,14 +146,18 @@ def allocation_markdown(a) -> str:
     """The component-accuracy table as Markdown."""
     req = a.requirement
     arcsec = _arcsec()
+    metres = f" = {a.limit * a.radius:.4g} m" if req.position else ""   # a heading in metres means nothing
+    when = (f"at {time_label(req.time)}" if not req.window else
+            f"over {time_label(req.start)} to {time_label(req.time)}, on the largest value in the window"
+            + (f" of value(t) x {time_label(req.time)} / t" if req.rate else ""))
     lines = [f"# Component accuracy: {a.model}", "",
-             f"Requirement `{req.text}`: limit {a.limit:.6g} rad = {a.limit * arcsec:.4g} arcsec = "
-             f"{a.limit * a.radius:.4g} m at {time_label(req.time)}"
+             f"Requirement `{req.text}`: limit {a.limit:.6g} rad = {a.limit * arcsec:.4g} arcsec{metres} {when}"
              + (f", on {req.sigma:g} sigma" if req.sigma != 1 else "")
              + (f" (as written: {req.to_user(req.from_angle(a.limit, a.radius)):.6g} {req.unit}; the model predicts "
                 f"{req.to_user(req.from_angle(a.predicted, a.radius)):.6g} {req.unit})"
                 if req.unit not in ("", "rad", "m") else "") + ".",
-             f"The model as it is predicts {a.predicted:.6g} rad ({a.predicted * arcsec:.4g} arcsec): "
+             f"The model as it is predicts {a.predicted:.6g} rad ({a.predicted * arcsec:.4g} arcsec)"
+             + (f", largest at {instant_label(a.time)}" if a.time is not None else "") + ": "
              f"{'met' if a.met else 'NOT met'} (ratio {a.predicted / a.limit:.4f}).", "",
              *([f"Checked against {a.basis}. The fix noise, {a.floor * arcsec:.4g} arcsec RMS, is a floor no source "
                 "magnitude changes: the sources share the rest of the variance budget, and `alone max` keeps it.", ""]
@@ -178,10 +187,17 @@ def allocation_markdown(a) -> str:
 
     table = columns_of([{"source": s.name, "kind": s.kind, "unit": s.unit or "-", "value": s.shown(s.value),
                            "alone max": show(s.shown(s.alone_max)), "allocated": show(s.shown(s.allocated)),
-                           "weight": s.weight, "now [arcsec]": s.contribution * arcsec} for s in a.sources])
+                           "weight": s.weight, "now [arcsec]": s.contribution * arcsec,
+                           **({"own peak at": instant_label(s.peak_time) if s.peak_time is not None else "-"}
+                              if req.window else {})} for s in a.sources])
+    if req.window:
+        lines += ["A window requirement holds over the whole window: `alone max` is set by the source's own "
+                  "largest contribution in the window (at `own peak at`), `allocated` by the total's largest "
+                  "value, wherever in the window each falls.", ""]
     lines += [markdown_table(table, floatfmt=MD_FLOAT), "",
               f"With the allocated magnitudes: {a.predicted_allocated:.9g} rad against {a.limit:.9g} rad "
-              f"(ratio {a.predicted_allocated / a.limit if a.limit else float('nan'):.9f}).", ""]
+              f"(ratio {a.predicted_allocated / a.limit if a.limit else float('nan'):.9f})"
+              + (f", largest at {instant_label(a.allocated_time)}" if a.allocated_time is not None else "") + ".", ""]
     if a.params:
         ptable = columns_of([{"parameter": p.name, "unit": p.unit or "-", "value": p.value / p.unit_scale,
                                 "max": show(p.max / p.unit_scale, ".6g"), "limited by": p.limited_by}

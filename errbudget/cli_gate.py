@@ -20,7 +20,9 @@ from .render.output import protect
 @click.argument("models", nargs=-1, metavar="[MODEL]...")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
               help="'OUTPUT <= VALUE @ TIME[, k sigma]' or 'horizontal CEP50|CEP95|2DRMS <= VALUE @ TIME', e.g. "
-                   "'nav_error <= 1 nmi @ 1 h'; repeatable. Added to every model's [[requirements]].")
+                   "'nav_error <= 1 nmi @ 1 h'; 'over T0..T1' instead of '@ TIME' is the largest value over "
+                   "that window ('nav_error <= 2 nmi over 0..24 h'); repeatable. Added to every model's "
+                   "[[requirements]].")
 @click.option("--junit", metavar="FILE", default=None,
               help="Also write JUnit XML to FILE: one test suite per model, one test case per requirement.")
 @click.option("--format", "fmt", type=click.Choice(["md", "json"]), default="md", show_default=True,
@@ -46,14 +48,17 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
     listed; none at all is exit 2. Prints a verdict line and a Markdown table
     (predicted value in the requirement's own unit and in SI, margin, largest
     contributing source) or, with --format json, a document for scripts;
-    appends the table to $GITHUB_STEP_SUMMARY when that is set. On exit 2 or 3
-    the JUnit file gets an <error> test case and the summary an ERROR line.
+    appends the table to $GITHUB_STEP_SUMMARY when that is set. A model that
+    cannot be evaluated (bad input, numerical failure) gets an <error> test case
+    in the JUnit file and an ERROR line in the summary, beside every other
+    model's result; the exit status is the worst of them.
 
     \b
     Examples:
       errbudget gate models/type1-paper.toml --require "nav_error <= 1 nmi @ 1 h" --junit gate.xml
       errbudget gate models/*.toml --junit gate.xml
       errbudget gate type1-3axis --require "horizontal CEP50 <= 1 nmi/h @ 8 h"
+      errbudget gate models/ship.toml --require "nav_error <= 2 nmi over 0..24 h"
       errbudget gate models/*.toml --format json -o baseline.json
       errbudget gate models/*.toml --baseline baseline.json --tolerance 5%
     """
@@ -67,14 +72,17 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
     if tolerance is not None and baseline is None:
         raise click.UsageError("--tolerance goes with --baseline OLD.json")
     names = list(models) or [None]
-    name = names[0] or "type1-paper"
-    results, skipped, comparison = [], [], None
-    try:
+    try:   # the run's own input, for every model
         tol = parse_tolerance(tolerance) if tolerance is not None else DEFAULT_TOLERANCE
         extra = tuple(parse_requirement(t, field="--require") for t in require)
-        seen, used = {}, {}
-        for arg in names:
-            name = arg or "type1-paper"
+    except Exception as exc:
+        _fail(exc, ", ".join(n or "type1-paper" for n in names), junit, summary)
+        raise
+    results, skipped, errors, raised, comparison = [], [], [], [], None
+    seen, used = {}, {}
+    for arg in names:   # every model it can: one that errors is recorded, and the others still run
+        name = arg or "type1-paper"
+        try:
             m = load_model(arg)
             name = m.name
             if m.name in seen:
@@ -89,34 +97,59 @@ def gate(models, require, junit, fmt, output, baseline, tolerance):
                 gating.collect_requirements(m, ())          # the "no requirements" error
             results.append(gating.evaluate(m, reqs))
             used[m.name] = m
-        if not results:
-            name = ", ".join(skipped)
+        except Exception as exc:
+            errors.append(gating.GateError(name, _line(exc), _code(exc)))
+            raised.append(exc)
+    try:
+        if not results and not errors:
             raise RequirementError(f"none of the {len(skipped)} models states requirements: give --require "
                                    "'OUTPUT <= VALUE @ TIME' or a [[requirements]] array in a model file",
                                    field="requirements")
-        if baseline is not None:
-            name = ", ".join(r.model for r in results)
+        if baseline is not None and results:
             protect(baseline)
-            comparison = compare(results, load_baseline(baseline), tol, path=baseline)
+            comparison = compare(results, load_baseline(baseline), tol, path=baseline,
+                                 missing=[e.model for e in errors])
     except Exception as exc:
-        # CI must show the error, not "no results": JUnit <error> and a summary line, then exit 2/3
-        code = exc.exit_code if isinstance(exc, ErrbudgetError) else 3
-        line = error_line(exc) if isinstance(exc, ErrbudgetError) else f"internal error: {type(exc).__name__}: {exc}"
-        _report_gate_error(name, " ".join(line.split()), code, junit, summary)
+        _fail(exc, ", ".join([r.model for r in results] or skipped), junit, summary)
         raise
     if junit:  # first, so that an unwritable path is an input error before any verdict is printed
         try:
-            write_junit(results, junit, comparison=comparison, skipped=skipped)
+            write_junit(results, junit, comparison=comparison, skipped=skipped, errors=errors)
         except ErrbudgetError as exc:
-            _report_gate_error(name, error_line(exc), exc.exit_code, None, summary)
+            _report_gate_error(", ".join([r.model for r in results] + [e.model for e in errors]), error_line(exc),
+                               exc.exit_code, None, summary)
             raise
-    text = (render_gate_json(results, comparison, skipped, used) if fmt == "json"
-            else render_gate(results, comparison, skipped))
-    emit(text, output)
+    if results:
+        text = (render_gate_json(results, comparison, skipped, used, errors=errors) if fmt == "json"
+                else render_gate(results, comparison, skipped, errors=errors))
+        emit(text, output)
     if summary:
-        append_step_summary(step_summary(results, comparison, skipped), summary)
+        append_step_summary(step_summary(results, comparison, skipped, errors=errors), summary)
+    if errors:   # the worst exit status of them (3 over 2), after every other model's result is written
+        worst = max(range(len(errors)), key=lambda i: (errors[i].exit_code, -i))
+        for i, e in enumerate(errors):
+            if i != worst:
+                click.echo(f"errbudget: {e.model}: {e.message} (exit {e.exit_code})", err=True)
+        raise raised[worst]
     if not all(r.passed for r in results) or (comparison is not None and not comparison.passed):
         raise click.exceptions.Exit(1)
+
+
+def _code(exc: BaseException) -> int:
+    """The exit status of an error: an errbudget error's own (2 or 3), 3 for anything else (an internal error)."""
+    return exc.exit_code if isinstance(exc, ErrbudgetError) else 3
+
+
+def _line(exc: BaseException) -> str:
+    """The one-line message of an error (an internal error says so)."""
+    line = error_line(exc) if isinstance(exc, ErrbudgetError) else f"internal error: {type(exc).__name__}: {exc}"
+    return " ".join(line.split())
+
+
+def _fail(exc: BaseException, model: str, junit, summary) -> None:
+    """A gate that cannot run at all (bad --require or --tolerance, a bad baseline, no requirements anywhere):
+    CI must show the error, not "no results": the JUnit <error> case and the summary line, then exit 2/3."""
+    _report_gate_error(model, _line(exc), _code(exc), junit, summary)
 
 
 def _report_gate_error(model: str, message: str, code: int, junit, summary) -> None:

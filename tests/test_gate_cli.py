@@ -131,7 +131,10 @@ def test_several_models_one_fails_and_a_skipped_one(tmp_path):
     junit = tmp_path / "gate.xml"
     r = run("gate", PAPER, THREE, str(bare), "--require", "nav_error <= 1000 m @ 1 h", "--junit", str(junit))
     assert r.returncode == 2                                   # --require applies to every model: north-only 3-axis
-    assert "unknown output 'nav_error'" in r.stderr and r.stdout == ""
+    assert "unknown output 'nav_error'" in r.stderr            # ... which errors, and the other two still report
+    assert r.stdout.startswith("FAIL: 2 of 5 requirements of 2 models fail (1 more could not be evaluated)")
+    assert [s.get("name") for s in ET.parse(junit).getroot().findall("testsuite")] == [
+        "errbudget gate: type1-paper", "errbudget gate: bare", "errbudget gate: type1-3axis"]
     r = run("gate", PAPER, str(bare), THREE, "--junit", str(junit), "--format", "json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)

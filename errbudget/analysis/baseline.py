@@ -161,7 +161,8 @@ def _number(value, where: str) -> float:
     return float(value)
 
 
-def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = "baseline") -> BaselineComparison:
+def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = "baseline",
+            missing: Sequence[str] = ()) -> BaselineComparison:
     """Compare gate results with a baseline document.
 
     Parameters
@@ -174,6 +175,9 @@ def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = 
         Relative growth allowed (:func:`parse_tolerance`).
     path : str
         The baseline's name, for messages.
+    missing : sequence of str
+        Models of this run that could not be evaluated (a gate error): their entries in the baseline
+        are left out of the comparison, so that the other models are still compared.
 
     Returns
     -------
@@ -185,7 +189,7 @@ def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = 
         When the baseline is not comparable: other models, other requirements
         of a model, or totals at other times or of other outputs.
     """
-    old_models = {m["model"]: m for m in baseline["models"] if not m.get("skipped")}
+    old_models = {m["model"]: m for m in baseline["models"] if not m.get("skipped") and m["model"] not in missing}
     new_models = [r.model for r in results]
     if set(old_models) != set(new_models):
         raise InputError(f"the baseline {path!r} is not comparable: models only in the baseline: "

@@ -149,6 +149,33 @@ class GateResult:
         return tuple(c for c in self.checks if not c.passed)
 
 
+@dataclass(frozen=True)
+class GateError:
+    """A model of a gate run that could not be evaluated (bad input or a numerical failure).
+
+    A gate over several models evaluates every model it can; each one that cannot is recorded like
+    this beside the others' :class:`GateResult`, and the run's exit status is the worst of them.
+
+    Attributes
+    ----------
+    model : str
+        The model's name (its argument, when it could not be loaded).
+    message : str
+        The one-line error message.
+    exit_code : int
+        2 (bad input) or 3 (numerical failure or internal error).
+    """
+
+    model: str
+    message: str
+    exit_code: int
+
+    @property
+    def kind(self) -> str:
+        """``"InputError"`` (exit 2) or ``"NumericalError"`` (exit 3): the JUnit error type."""
+        return "InputError" if self.exit_code == 2 else "NumericalError"
+
+
 def model_requirements(model: Model) -> tuple[Requirement, ...]:
     """The requirements in the model file's ``[[requirements]]`` array (empty if none)."""
     return tuple(model.extra.get("requirements", ()))

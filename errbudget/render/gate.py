@@ -66,23 +66,36 @@ def gate_verdict(result) -> str:
             f"{check_summary(worst)}")
 
 
-def overall_verdict(results, comparison=None, skipped=()) -> str:
-    """One line for the whole run: the requirements' verdict (one model: :func:`gate_verdict`), then the baseline's."""
-    if len(results) == 1 and not skipped:
+def error_line(error) -> str:
+    """One line for a model that could not be evaluated (:class:`~errbudget.analysis.gate.GateError`)."""
+    what = "bad input" if error.exit_code == 2 else "numerical failure or internal error"
+    return f"ERROR (exit {error.exit_code}, {what}): {error.model}: {error.message}"
+
+
+def overall_verdict(results, comparison=None, skipped=(), errors=()) -> str:
+    """One line for the whole run: the requirements' verdict (one model: :func:`gate_verdict`), then the baseline's,
+    then one :func:`error_line` per model that could not be evaluated."""
+    line = _requirements_verdict(results, skipped, errors)
+    if comparison is not None:
+        line += "\n" + baseline_verdict(comparison)
+    return "\n".join([line] + [error_line(e) for e in errors])
+
+
+def _requirements_verdict(results, skipped, errors) -> str:
+    if len(results) == 1 and not skipped and not errors:
         line = gate_verdict(results[0])
     else:
         checks = [c for r in results for c in r.checks]
         bad = [(r.model, c) for r in results for c in r.failures]
         models = f"{len(results)} model{'s' if len(results) != 1 else ''}"
         skip = f" ({len(skipped)} skipped: no requirements)" if skipped else ""
+        skip += f" ({len(errors)} more could not be evaluated)" if errors else ""
         if not bad:
             line = f"PASS: all {len(checks)} requirements of {models} hold{skip}"
         else:
             model, worst = min(bad, key=lambda mc: mc[1].margin_fraction)
             line = (f"FAIL: {len(bad)} of {len(checks)} requirements of {models} fail{skip}; worst: {model}: "
                     f"{check_summary(worst)}")
-    if comparison is not None:
-        line += "\n" + baseline_verdict(comparison)
     return line
 
 
@@ -149,14 +162,16 @@ def totals_markdown(results, comparison) -> str:
     return markdown_table(columns, colalign=aligns) + "\n"
 
 
-def gate_markdown(results, comparison=None, skipped=()) -> str:
+def gate_markdown(results, comparison=None, skipped=(), errors=()) -> str:
     """The summary table of every requirement (a ``model`` column with several models), then the skipped
-    models and, against a baseline, the totals."""
+    models, the models that could not be evaluated and, against a baseline, the totals."""
     if not isinstance(results, (list, tuple)):
         results = [results]
     parts = [_table(_requirement_rows(results, comparison)) + "\n"] if any(r.checks for r in results) else []
     if skipped:
         parts.append("Skipped (no [[requirements]] and no --require): " + ", ".join(skipped) + "\n")
+    if errors:
+        parts.append("Not evaluated:\n\n" + "".join(f"- {error_line(e)}\n" for e in errors))
     if comparison is not None:
         totals = totals_markdown(results, comparison)
         if totals:
@@ -165,23 +180,27 @@ def gate_markdown(results, comparison=None, skipped=()) -> str:
     return "\n".join(parts)
 
 
-def render_gate(results, comparison=None, skipped=()) -> str:
+def render_gate(results, comparison=None, skipped=(), errors=()) -> str:
     """Verdict line(s), blank line, Markdown tables."""
     if not isinstance(results, (list, tuple)):
         results = [results]
-    return f"{overall_verdict(results, comparison, skipped)}\n\n{gate_markdown(results, comparison, skipped)}"
+    return (f"{overall_verdict(results, comparison, skipped, errors)}\n\n"
+            f"{gate_markdown(results, comparison, skipped, errors)}")
 
 
-def step_summary(results, comparison=None, skipped=()) -> str:
-    """The Markdown appended to ``$GITHUB_STEP_SUMMARY``: a heading, the verdict, the tables."""
+def step_summary(results, comparison=None, skipped=(), errors=()) -> str:
+    """The Markdown appended to ``$GITHUB_STEP_SUMMARY``: a heading, the verdict, the tables; a run whose only
+    model could not be evaluated gets :func:`error_summary`."""
     if not isinstance(results, (list, tuple)):
         results = [results]
-    if len(results) == 1 and not skipped:
+    if not results and not skipped and len(errors) == 1:
+        return error_summary(errors[0].model, errors[0].message, errors[0].exit_code)
+    if len(results) == 1 and not skipped and not errors:
         head = f"{results[0].model} ({results[0].mechanisation})"
     else:
-        head = f"{len(results)} models"
-    return (f"### errbudget gate: {head}\n\n{overall_verdict(results, comparison, skipped)}\n\n"
-            f"{gate_markdown(results, comparison, skipped)}\n")
+        head = f"{len(results) + len(errors)} models"
+    return (f"### errbudget gate: {head}\n\n{overall_verdict(results, comparison, skipped, errors)}\n\n"
+            f"{gate_markdown(results, comparison, skipped, errors)}\n")
 
 
 def error_summary(model: str, message: str, exit_code: int) -> str:
@@ -236,7 +255,7 @@ def check_json(check, model: str, change=None, tolerance: float | None = None) -
     return entry
 
 
-def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
+def gate_json(results, comparison=None, skipped=(), models_used=None, errors=()) -> dict:
     """The gate as a JSON document.
 
     ``{"holds", "requirements": [...], "models": [...]}``: ``holds`` is the
@@ -245,7 +264,9 @@ def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
     every model (:func:`check_json`, with its ``model``); ``models`` has one
     entry per model with its own ``holds``, its file and the total RMS of
     every output at the requirement times (``totals``, what ``--baseline``
-    compares), and skipped models with ``"skipped": true``. With a baseline, a
+    compares), skipped models with ``"skipped": true``, and models that could not
+    be evaluated with ``"holds": false`` and an ``error`` object (``message``,
+    ``exit_code``; such a run's ``holds`` is false). With a baseline, a
     ``baseline`` object gives the file, the tolerance and the regressions.
     ``models_used`` (the :class:`~errbudget.model.parameters.Model` objects by
     name) adds each model's ``provenance``; the document's own ``provenance``
@@ -280,8 +301,10 @@ def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
         if comparison is not None:
             entry["baseline_holds"] = not any(c.regressed(tol) for c in comparison.for_model(result.model))
         models.append(entry)
+    models += [{"model": e.model, "holds": False, "error": {"message": e.message, "exit_code": e.exit_code}}
+               for e in errors]
     models += [{"model": name, "skipped": True, "reason": "no requirements"} for name in skipped]
-    holds = all(r.passed for r in results) and (comparison is None or comparison.passed)
+    holds = all(r.passed for r in results) and (comparison is None or comparison.passed) and not errors
     doc = {"holds": holds, "requirements": requirements, "models": models}
     if comparison is not None:
         doc["baseline"] = {
@@ -290,16 +313,16 @@ def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
                              "baseline": c.baseline, "new": c.new, "change": _finite_or_none(c.change)}
                             for c in comparison.regressions],
         }
-    only = list(models_used.values()) if len(results) == 1 and not skipped else []
+    only = list(models_used.values()) if len(results) == 1 and not skipped and not errors else []
     doc["provenance"] = provenance(only[0] if len(only) == 1 else None)
     return doc
 
 
-def render_gate_json(results, comparison=None, skipped=(), models_used=None) -> str:
+def render_gate_json(results, comparison=None, skipped=(), models_used=None, errors=()) -> str:
     """:func:`gate_json` as text (:func:`errbudget.render.budget.to_json`)."""
-    return to_json(gate_json(results, comparison, skipped, models_used))
+    return to_json(gate_json(results, comparison, skipped, models_used, errors))
 
 
-__all__ = ["check_summary", "gate_verdict", "overall_verdict", "baseline_verdict", "gate_markdown", "render_gate",
+__all__ = ["check_summary", "error_line", "gate_verdict", "overall_verdict", "baseline_verdict", "gate_markdown", "render_gate",
            "step_summary", "error_summary", "check_json", "gate_json", "render_gate_json", "totals_markdown",
            "time_label"]

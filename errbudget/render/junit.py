@@ -42,7 +42,7 @@ def _write(path, model: str, build_cases, *, tests: int, failures: int, errors: 
     _write_suites(path, [_suite(model, build_cases, tests=tests, failures=failures, errors=errors)])
 
 
-def write_junit(results, path, *, comparison=None, skipped=()) -> None:
+def write_junit(results, path, *, comparison=None, skipped=(), errors=()) -> None:
     """Write gate results as JUnit XML to ``path`` (atomically): one test suite per model, one case per requirement.
 
     A failing requirement has a ``<failure>`` element whose message gives the
@@ -50,7 +50,9 @@ def write_junit(results, path, *, comparison=None, skipped=()) -> None:
     same in ``<system-out>``. Against a baseline each model gets one more case,
     ``baseline (tolerance T)``, failing when one of its values grew by more
     than the tolerance. A skipped model (no requirements) is a suite with one
-    ``<skipped>`` case.
+    ``<skipped>`` case; a model that could not be evaluated is a suite with one
+    ``<error>`` case (as :func:`write_junit_error` writes for a run of one), beside
+    every other model's suite.
 
     Parameters
     ----------
@@ -60,6 +62,8 @@ def write_junit(results, path, *, comparison=None, skipped=()) -> None:
     comparison : errbudget.analysis.baseline.BaselineComparison, optional
     skipped : sequence of str
         Names of models without requirements.
+    errors : sequence of errbudget.analysis.gate.GateError
+        Models that could not be evaluated.
     """
     if not isinstance(results, (list, tuple)):
         results = [results]
@@ -92,6 +96,9 @@ def write_junit(results, path, *, comparison=None, skipped=()) -> None:
         extra = 1 if comparison is not None else 0
         suites.append(_suite(result.model, cases, tests=len(result.checks) + extra,
                              failures=len(result.failures) + (1 if worse else 0), errors=0))
+    for error in errors:
+        suites.append(_suite(error.model, _error_case(error.model, error.message, error.exit_code), tests=1,
+                             failures=0, errors=1))
     for name in skipped:
         def skip(suite, classname, name=name):
             case = ET.SubElement(suite, "testcase", classname=classname, name=f"errbudget gate: {name}", time="0")
@@ -119,13 +126,19 @@ def write_junit_error(model: str, message: str, path, *, exit_code: int = 2) -> 
     exit_code : int
         2 (an input error) or 3 (a numerical error).
     """
+    _write(path, model, _error_case(model, message, exit_code), tests=1, failures=0, errors=1)
+
+
+def _error_case(model: str, message: str, exit_code: int):
+    """The case builder of a gate (or one model of it) that could not evaluate: ``errbudget gate: MODEL`` with an
+    ``<error>`` element of the one-line message."""
     kind = "InputError" if exit_code == 2 else "NumericalError"
 
     def cases(suite, classname):
         case = ET.SubElement(suite, "testcase", classname=classname, name=f"errbudget gate: {model}", time="0")
         ET.SubElement(case, "error", message=message, type=kind).text = f"{message} (exit {exit_code})"
 
-    _write(path, model, cases, tests=1, failures=0, errors=1)
+    return cases
 
 
 def append_step_summary(text: str, path: str | os.PathLike) -> None:

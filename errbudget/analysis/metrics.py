@@ -336,6 +336,33 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
     return window_peaks(model, output, start, stop, step=step, statistic=statistic, per_time=per_time).total
 
 
+#: A source's north/east matrix with λ2 <= RANK_ONE λ1 is rank one (a response vector m, M = m m'), to rounding.
+RANK_ONE = 1e-13
+
+
+def _source_statistic(name: str, cov) -> np.ndarray:
+    """The horizontal statistic ``name`` of one source's north/east matrices ``cov`` (T, 2, 2), m.
+
+    A random constant or deterministic source has M = m mᵀ: rank one, a line. Every statistic is rotation
+    invariant and homogeneous (g(a² M) = a g(M)), so then g(M) = √λ1 · g(diag(1, 0)) exactly, λ1 = trace M
+    (for CEP_p, the normal quantile Φ⁻¹((1 + p)/2) times √λ1); the numerical rule of
+    :func:`errbudget.analysis.horizontal.statistic` is used for the others (a white or Markov source), as for
+    the total. Treating λ2 <= :data:`RANK_ONE` λ1 as 0 changes the value by about that fraction.
+    """
+    from .horizontal import statistic
+
+    cov = np.asarray(cov, dtype=float)
+    a, b, d = cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 1]
+    trace = a + d
+    det = a * d - b * b                                   # λ1 λ2; λ1 >= trace / 2
+    line = det <= RANK_ONE * (trace / 2) ** 2              # then λ2 = det / λ1 <= RANK_ONE λ1 (λ1 >= trace / 2)
+    out = np.empty(cov.shape[0])
+    out[line] = np.sqrt(np.maximum(trace[line], 0.0)) * float(statistic(name, np.diag([1.0, 0.0])))
+    if np.any(~line):
+        out[~line] = np.atleast_1d(statistic(name, cov[~line]))
+    return out
+
+
 def window_peaks(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
                  statistic: str = "rms", per_time: bool = False, sources: bool = False) -> WindowPeaks:
     """The maximum over ``[start, stop]`` of the total and (``sources``) of every source alone.
@@ -362,11 +389,9 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
     if output == "horizontal":
         from ..plant.mechanisation import outputs
         from .horizontal import horizontal_values, position_radii, source_covariances
-        from .horizontal import statistic as horizontal_statistic
 
         values = horizontal_values(model, budget, statistic)
-        per_source = ([np.atleast_1d(horizontal_statistic(statistic, m)) for m in source_covariances(budget, model)]
-                      if sources else [])
+        per_source = [_source_statistic(statistic, m) for m in source_covariances(budget, model)] if sources else []
         names = outputs(model.mechanisation)
         horizontal = (statistic, [names.index("north"), names.index("east")], np.asarray(position_radii(model)))
     else:

@@ -12,8 +12,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from errbudget.analysis import gate as gating
-from errbudget.analysis.metrics import peak
+from errbudget.ci import gate as gating
+from errbudget.design.metrics import peak
 from errbudget.errors import NumericalError
 from errbudget.model.modelfile import loads
 from errbudget.model.requirements import parse_requirement
@@ -201,7 +201,7 @@ def test_plot_draws_window_requirements(files, tmp_path):
 
 
 def test_plot_window_lines(files):
-    from errbudget.analysis.budget import run_budget
+    from errbudget.engine.budget import run_budget
     from errbudget.render.plot import budget_figure, plot_times
 
     survey = loads(SURVEY, source="survey.toml")
@@ -232,7 +232,7 @@ def test_sweep_window_metric_is_the_window_maximum(files):
 
 
 def test_report_allocation_of_a_heading_window(files, tmp_path):
-    from errbudget.render.publish import publish
+    from errbudget.report import publish
 
     models = tmp_path / "models"
     models.mkdir()

@@ -12,9 +12,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from errbudget.analysis.allocate import allocate, allocate_all
-from errbudget.analysis.gate import evaluate, window_peak
-from errbudget.analysis.metrics import parse_metric
+from errbudget.design.allocate import allocate, allocate_all
+from errbudget.ci.gate import evaluate, window_peak
+from errbudget.design.metrics import parse_metric
 from errbudget.errors import RequirementError
 from errbudget.model.modelfile import loads, resolve, shipped_models
 from errbudget.model.requirements import parse_requirement, parse_requirements_section, parse_window
@@ -251,7 +251,7 @@ def test_allocate_all_with_a_window_and_an_instant(ship):
 
 
 def test_filtered_allocation_refuses_a_window(ship):
-    from errbudget.filtering.allocation import refuse_window
+    from errbudget.design.filtered_allocation import refuse_window
 
     with pytest.raises(RequirementError, match="a window is allocated on the free-inertial budget only"):
         refuse_window(parse_requirement("nav_error <= 1 nmi over 0..6 h"))

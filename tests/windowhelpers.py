@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from errbudget.analysis.budget import run_budget
-from errbudget.analysis.horizontal import horizontal_values, output_radius
+from errbudget.engine.budget import run_budget
+from errbudget.engine.horizontal import horizontal_values, output_radius
 
 #: A ship's type-1 INS (single axis): a pendulum bias whose Schuler response passes near zero at 24 h,
 #: a gyro drift that grows, a small manoeuvre.
@@ -136,7 +136,7 @@ def requirement_values(model, requirement, times):
 
 def source_values(model, requirement, times):
     """Per source its own contribution in the requirement's unit at ``times`` (one budget run), shape (sources, T)."""
-    from errbudget.analysis.horizontal import source_covariances, statistic
+    from errbudget.engine.horizontal import source_covariances, statistic
 
     times = np.asarray(times, dtype=float)
     budget = run_budget(model, times)

@@ -1,7 +1,7 @@
 """Gate results → text: the verdict, the Markdown tables, the JSON document.
 
-One or several models (:class:`~errbudget.analysis.gate.GateResult` each),
-optionally against a baseline (:class:`~errbudget.analysis.baseline.BaselineComparison`).
+One or several models (:class:`~errbudget.ci.gate.GateResult` each),
+optionally against a baseline (:class:`~errbudget.ci.baseline.BaselineComparison`).
 Every value is shown in the unit the user wrote the requirement in (``nmi``
 stays ``nmi``) beside SI. ASCII only, so that no console encoding can turn a
 verdict into an encoding error. The JSON goes through
@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import math
 
-from .budget import instant_label, time_label, to_json
+from ..model.times import time_label
+from .budget import instant_label, to_json
 from .writers import markdown_table
 
 
@@ -67,7 +68,7 @@ def gate_verdict(result) -> str:
 
 
 def error_line(error) -> str:
-    """One line for a model that could not be evaluated (:class:`~errbudget.analysis.gate.GateError`)."""
+    """One line for a model that could not be evaluated (:class:`~errbudget.ci.gate.GateError`)."""
     what = "bad input" if error.exit_code == 2 else "numerical failure or internal error"
     return f"ERROR (exit {error.exit_code}, {what}): {error.model}: {error.message}"
 

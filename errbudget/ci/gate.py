@@ -2,12 +2,12 @@
 
 A requirement ``OUTPUT <= LIMIT @ TIME[, k sigma]``
 (:mod:`errbudget.model.requirements`) holds when the predicted value — k times the
-total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.analysis.budget.run_budget`,
+total RMS of ``OUTPUT`` at ``TIME`` from :func:`errbudget.engine.budget.run_budget`,
 times the output's radius for a length limit, divided by ``TIME`` for a rate —
 does not exceed ``LIMIT``. A ``horizontal CEP50|CEP95|2DRMS`` requirement is the
 statistic of the joint north/east position error, exact from the 2×2 covariance
 summed over the sources with their cross terms
-(:func:`errbudget.analysis.horizontal.horizontal_covariance`). The gate
+(:func:`errbudget.engine.horizontal.horizontal_covariance`). The gate
 evaluates every requirement on one budget run, with the margin (limit −
 predicted) and the source that contributes the largest share of the variance
 (of the horizontal mean square, σ_N² + σ_E², for a horizontal statistic), so
@@ -229,7 +229,7 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     >>> result.passed, result.checks[0].largest_source, result.checks[0].unit
     (True, 'gyro unbalance', 'm')
     """
-    from .budget import run_budget
+    from ..engine.budget import run_budget
     from ..plant.mechanisation import outputs
 
     reqs = tuple(requirements)
@@ -269,8 +269,8 @@ def window_peak(model: Model, requirement: Requirement, *, sources: bool = False
     The value is the one :func:`predict` gives at each time t of ``[T0, T1]``
     (k · total RMS × the output's radius for a length, or the horizontal
     statistic; ÷ t for a rate), maximised by
-    :func:`errbudget.analysis.metrics.window_peaks` (a grid of
-    :data:`~errbudget.analysis.metrics.DEFAULT_STEP` s, then a search around every local maximum). A
+    :func:`errbudget.design.metrics.window_peaks` (a grid of
+    :data:`~errbudget.design.metrics.DEFAULT_STEP` s, then a search around every local maximum). A
     ``@ TIME`` requirement's window is that one time.
 
     Parameters
@@ -286,8 +286,8 @@ def window_peak(model: Model, requirement: Requirement, *, sources: bool = False
     MetricValue or (MetricValue, tuple of MetricValue)
         The value in ``requirement.si_unit`` and its time, s; with ``sources``, also the per-source ones.
     """
-    from .horizontal import output_radius
-    from .metrics import MetricValue, window_peaks
+    from ..design.metrics import MetricValue, window_peaks
+    from ..engine.horizontal import output_radius
 
     r = requirement
     t0, t1 = r.span
@@ -303,10 +303,10 @@ def window_peak(model: Model, requirement: Requirement, *, sources: bool = False
 
 
 def _at_peaks(model: Model, r: Requirement, sources: bool):
-    """:func:`errbudget.analysis.metrics.window_peaks`'s answer for a window of one time (``@ TIME``)."""
-    from .budget import run_budget
-    from .horizontal import horizontal_values, source_covariances, statistic
-    from .metrics import MetricValue, WindowPeaks
+    """:func:`errbudget.design.metrics.window_peaks`'s answer for a window of one time (``@ TIME``)."""
+    from ..design.metrics import MetricValue, WindowPeaks
+    from ..engine.budget import run_budget
+    from ..engine.horizontal import horizontal_values, source_covariances, statistic
 
     budget = run_budget(model, [r.time])
     per = r.time if r.rate else 1.0
@@ -346,7 +346,7 @@ def predict(budget, model: Model, requirement: Requirement, index: int, *,
     shares : list of float
         Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
     """
-    from .horizontal import horizontal_covariance, output_radius, source_covariances, statistic
+    from ..engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 
     r, k = requirement, index
     per_time = (r.time if time is None else time) if r.rate else 1.0

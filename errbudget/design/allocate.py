@@ -39,21 +39,14 @@ root-sum-square). Its figures are reported as angles: metres divided by the
 Earth radius (``Allocation.radius``), so that a table's metres are the statistic's.
 A rate limit (``1 nmi/h @ 8 h``) is the limit at its time (``Requirement.limit_at_time``).
 
-A **window** requirement ``OUTPUT <= L over T0..T1`` holds when the largest value over the window
-holds (:func:`errbudget.analysis.metrics.window_peaks`). Each source alone scales its own curve
-:math:`c_i(t) = s_i(t)|v_i|`, so its ``alone max`` is exact with :math:`s_i = \\max_t s_i(t)` (the
-source's own window peak, at its own time). The joint total's peak is not a root-sum-square of the
-sources' peaks (they fall at different times); the shares are taken of the peaks, and one common
-factor α (every curve is homogeneous of degree one in it) puts the total's window peak on the limit:
-:math:`v_i = \\alpha\\,(L/k)\\sqrt{w_i/\\sum w}/s_i`, :math:`\\alpha = L / \\max_t k\\,\\mathrm{total}(t)`
-of the unscaled allocation (α ≥ 1, since the sum of the peaks bounds the total's). A rate
-(``1 nmi/h over 1..24 h``) compares value(t) / t with the limit: its figures are value(t) · T1 / t
-against the limit at T1.
+A **window** requirement ``OUTPUT <= L over T0..T1`` holds over the whole window: each source's
+``alone max`` from its own window peak, the joint allocation from the total's, put on the limit by one
+common factor (:mod:`errbudget.design.prediction`).
 
 The prediction is a function ``predict(model, requirement) -> Prediction`` (:class:`Prediction`), by
 default :func:`budget_prediction`, the free-inertial budget. A prediction may carry a *floor* f that
 no source magnitude changes (the fix noise of a filtered error,
-:class:`errbudget.filtering.allocation.FilterPrediction`): the sources then share the variance
+:class:`errbudget.design.filtered_allocation.FilterPrediction`): the sources then share the variance
 :math:`(L/k)^2 - f^2` instead of :math:`(L/k)^2`; the verification runs count it.
 """
 
@@ -67,6 +60,7 @@ from ..model.parameters import Model
 from ..model.requirements import Requirement
 # The result types, re-exported here where callers have always found them.
 from .allocation import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
+from .prediction import budget_prediction
 
 #: Relative tolerance of the verification runs.
 VERIFY_RTOL = 1e-6
@@ -115,43 +109,6 @@ def parse_weights(text: str | None, names) -> dict[str, float]:
     return weights
 
 
-def budget_prediction(model: Model, req: Requirement) -> Prediction:
-    """The free-inertial budget's prediction: k times the total at the requirement time, each contribution
-    (rad), and (horizontal) each source's north/east mean-square matrix (m², else None).
-
-    For a window requirement ``over T0..T1``: k times the total's largest value over the window and each
-    source's own largest contribution (:func:`errbudget.analysis.metrics.window_peaks`), with their times
-    (a rate's values times T1 / t: compared with the limit at T1); no matrices.
-    """
-    from .budget import run_budget
-
-    if req.window:
-        return _window_prediction(model, req)
-    result = run_budget(model, [req.time])
-    if req.horizontal:
-        from .horizontal import horizontal_covariance, source_covariances, statistic
-
-        radius = model.earth.radius           # horizontal figures as angles: m / radius
-        matrices = source_covariances(result, model)[:, 0]
-        contributions = [float(statistic(req.statistic, m)) / radius for m in matrices]
-        total = float(statistic(req.statistic, horizontal_covariance(result, model)[0])) / radius
-        return Prediction(total, contributions, matrices)
-    o = result.output_index(req.output)
-    contributions = [float(c.rms[0, o]) for c in result.contributions]
-    return Prediction(req.sigma * float(result.total_rms[0, o]), contributions)
-
-
-def _window_prediction(model: Model, req: Requirement) -> Prediction:
-    """:func:`budget_prediction` for a window requirement (rad, as an angle of the output's radius)."""
-    from .metrics import window_peaks
-
-    found = window_peaks(model, req.output, req.start, req.time, statistic=req.statistic, per_time=req.rate,
-                         sources=True)
-    scale = (req.time if req.rate else 1.0) / (model.earth.radius if req.horizontal else 1.0)
-    return Prediction(req.sigma * found.total.value * scale, [v.value * scale for v in found.sources],
-                      time=found.total.time, times=tuple(v.time for v in found.sources))
-
-
 def _alone(req: Requirement, c: float, floor: float) -> float:
     """k times the total with one source's contribution ``c`` and the floor, rad."""
     return req.sigma * math.hypot(c, floor)
@@ -159,14 +116,14 @@ def _alone(req: Requirement, c: float, floor: float) -> float:
 
 def _limit(model: Model, req: Requirement) -> float:
     """The limit at the requirement time as an angle, rad (a length over its output's radius)."""
-    from .horizontal import output_radius
+    from ..engine.horizontal import output_radius
 
     return req.limit_rad(output_radius(model, req.output))
 
 
 def _radius(model: Model, req: Requirement) -> float:
     """The radius that turns the allocation's angles back into metres: the output's (the Earth's for horizontal)."""
-    from .horizontal import output_radius
+    from ..engine.horizontal import output_radius
 
     return output_radius(model, req.output)
 
@@ -175,7 +132,7 @@ def _kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, 
     """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square)."""
     if not req.horizontal or not shares or not matrices:   # (a window: the common factor of allocate instead)
         return 1.0
-    from .horizontal import statistic
+    from ..engine.horizontal import statistic
 
     radius = model.earth.radius
     total = sum(shares[n] * matrices[n] / (contributions[n] * radius) ** 2 for n in shares)

@@ -1,0 +1,57 @@
+"""The free-inertial budget as the prediction an allocation is checked against (:func:`budget_prediction`).
+
+:func:`errbudget.design.allocate.allocate` takes a prediction function ``predict(model, requirement) ->
+Prediction``; this is its default (the filtered error, :mod:`errbudget.design.filtered_allocation`, is the
+other). At one time it is the budget there; over a window it is the window's largest values.
+
+A **window** requirement ``OUTPUT <= L over T0..T1`` holds when the largest value over the window
+does (:func:`errbudget.engine.peaks.window_peaks`). Each source alone scales its own curve
+:math:`c_i(t) = s_i(t)|v_i|`, so its ``alone max`` is exact with :math:`s_i = \\max_t s_i(t)` (the
+source's own window peak, at its own time). The joint total's peak is not a root-sum-square of the
+sources' peaks (they fall at different times); the shares are taken of the peaks, and one common
+factor α (every curve is homogeneous of degree one in it) puts the total's window peak on the limit:
+:math:`v_i = \\alpha\\,(L/k)\\sqrt{w_i/\\sum w}/s_i`, :math:`\\alpha = L / \\max_t k\\,\\mathrm{total}(t)`
+of the unscaled allocation (α ≥ 1, since the sum of the peaks bounds the total's). A rate
+(``1 nmi/h over 1..24 h``) compares value(t) / t with the limit: its figures are value(t) · T1 / t
+against the limit at T1.
+"""
+
+from __future__ import annotations
+
+from errbudget.design.allocation import Prediction
+from errbudget.engine.budget import run_budget
+from errbudget.engine.horizontal import horizontal_covariance, source_covariances, statistic
+from errbudget.engine.peaks import window_peaks
+from errbudget.model.parameters import Model
+from errbudget.model.requirements import Requirement
+
+
+def budget_prediction(model: Model, req: Requirement) -> Prediction:
+    """The free-inertial budget's prediction: k times the total at the requirement time, each contribution
+    (rad), and (horizontal) each source's north/east mean-square matrix (m², else None).
+
+    For a window requirement ``over T0..T1``: k times the total's largest value over the window and each
+    source's own largest contribution (:func:`errbudget.engine.peaks.window_peaks`), with their times
+    (a rate's values times T1 / t: compared with the limit at T1); no matrices.
+    """
+    if req.window:
+        return _window_prediction(model, req)
+    result = run_budget(model, [req.time])
+    if req.horizontal:
+        radius = model.earth.radius           # horizontal figures as angles: m / radius
+        matrices = source_covariances(result, model)[:, 0]
+        contributions = [float(statistic(req.statistic, m)) / radius for m in matrices]
+        total = float(statistic(req.statistic, horizontal_covariance(result, model)[0])) / radius
+        return Prediction(total, contributions, matrices)
+    o = result.output_index(req.output)
+    contributions = [float(c.rms[0, o]) for c in result.contributions]
+    return Prediction(req.sigma * float(result.total_rms[0, o]), contributions)
+
+
+def _window_prediction(model: Model, req: Requirement) -> Prediction:
+    """:func:`budget_prediction` for a window requirement (rad, as an angle of the output's radius)."""
+    found = window_peaks(model, req.output, req.start, req.time, statistic=req.statistic, per_time=req.rate,
+                         sources=True)
+    scale = (req.time if req.rate else 1.0) / (model.earth.radius if req.horizontal else 1.0)
+    return Prediction(req.sigma * found.total.value * scale, [v.value * scale for v in found.sources],
+                      time=found.total.time, times=tuple(v.time for v in found.sources))

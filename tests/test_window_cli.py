@@ -153,6 +153,30 @@ def test_a_numerical_failure_is_the_worst_and_the_others_stay(files, tmp_path, m
     assert suites[f"errbudget gate: {files['broken']}"].find("testcase/error").get("type") == "InputError"
 
 
+def test_baseline_still_compares_the_models_that_run(files, tmp_path):
+    baseline = tmp_path / "baseline.json"
+    assert run("gate", files["ship"], files["tight"], "--format", "json", "-o", baseline).returncode == 1
+    files["tight"].write_text(files["broken"].read_text().replace('name = "broken"', 'name = "tight"'))
+    junit = tmp_path / "gate.xml"
+    r = run("gate", files["ship"], files["tight"], "--baseline", baseline, "--junit", junit)
+    assert r.returncode == 2 and "not comparable" not in r.stderr
+    assert "BASELINE OK: no value grew by more than 5%" in r.stdout
+    suites = {s.get("name"): s for s in ET.parse(junit).getroot().findall("testsuite")}
+    assert suites["errbudget gate: ship52"].get("tests") == "2"          # its requirement and the baseline case
+    assert suites[f"errbudget gate: {files['tight']}"].get("errors") == "1"
+
+
+def test_a_window_requirement_survives_the_provenance_round_trip(files):
+    from errbudget.model.modelfile import loads as load_text
+    from errbudget.provenance import model_of_document
+
+    doc = json.loads(run("gate", files["ship"], "--format", "json").stdout)
+    again = model_of_document(doc)
+    assert again.extra["requirements"][0].span == (0.0, 12 * HOUR)
+    assert load_text(SHIP + WINDOW, source="x.toml").extra["requirements"][0].limit == \
+        again.extra["requirements"][0].limit
+
+
 def test_several_models_in_a_real_process(files, tmp_path):
     junit = tmp_path / "gate.xml"
     r = subprocess.run([sys.executable, "-m", "errbudget", "gate", str(files["broken"]), str(files["ship"]),

@@ -176,8 +176,9 @@ def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = 
     path : str
         The baseline's name, for messages.
     missing : sequence of str
-        Models of this run that could not be evaluated (a gate error): their entries in the baseline
-        are left out of the comparison, so that the other models are still compared.
+        Models of this run that could not be evaluated (a gate error, named by their argument when they
+        could not be loaded): when there are any, the baseline's models that this run has no result for
+        are left out, so that the other models are still compared (the run fails on its errors anyway).
 
     Returns
     -------
@@ -189,8 +190,9 @@ def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = 
         When the baseline is not comparable: other models, other requirements
         of a model, or totals at other times or of other outputs.
     """
-    old_models = {m["model"]: m for m in baseline["models"] if not m.get("skipped") and m["model"] not in missing}
     new_models = [r.model for r in results]
+    old_models = {m["model"]: m for m in baseline["models"] if not m.get("skipped")
+                  and (not missing or m["model"] in new_models)}
     if set(old_models) != set(new_models):
         raise InputError(f"the baseline {path!r} is not comparable: models only in the baseline: "
                          f"{_listing(sorted(set(old_models) - set(new_models)))}; only in this run: "

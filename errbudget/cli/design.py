@@ -70,7 +70,8 @@ def tables(out_dir, fmt, table_ids, output):
 @click.command()
 @MODEL_ARG
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
-              help="'OUTPUT <= VALUE @ TIME[, k sigma]', e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable: the "
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]', e.g. 'nav_error <= 1 nmi @ 1 h', or 'OUTPUT <= VALUE over "
+                   "T0..T1' (the whole window holds, e.g. 'nav_error <= 2 nmi over 0..24 h'); repeatable: the "
                    "allocation meets every one. Default: the model file's [[requirements]].")
 @click.option("--weights", default=None, metavar="NAME=W,...",
               help="Shares of the joint allocation (of the variance budget); unlisted sources weigh 1.")
@@ -108,6 +109,7 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
     \b
     Examples:
       errbudget allocate models/type1-paper.toml --require "nav_error <= 1 nmi @ 1 h"
+      errbudget allocate models/type1-paper.toml --require "nav_error <= 2 nmi over 0..24 h"
       errbudget allocate --require "nav_error <= 2 arcmin @ 2 h, 1 sigma" \\
           --weights "gyro unbalance=3,velocity step=1" --param tuning.mistuning --format json -o alloc.json
       errbudget allocate --require "nav_error <= 0.5 nmi @ 4 h" --fix "nav_error 100 m every 1 h" \\
@@ -250,7 +252,8 @@ def _stream_sweep(job, output, plan, resume, delay) -> None:
 @click.option("--until", default="24h", show_default=True, metavar="TIME", help="End of the time axis, with unit.")
 @click.option("--log", is_flag=True, default=False, help="Log-log axes (slope 1: constant drift; 1/2: white drift).")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
-              help="Draw this requirement, e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable; a horizontal one "
+              help="Draw this requirement, e.g. 'nav_error <= 1 nmi @ 1 h' (a window, 'over 0..24 h', as a line over "
+                   "it); repeatable; a horizontal one "
                    "(CEP50, CEP95, 2DRMS) adds a panel of its statistic. Default: the model file's "
                    "[[requirements]].")
 @click.option("--no-requirements", is_flag=True, default=False,

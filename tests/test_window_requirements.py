@@ -256,3 +256,13 @@ def test_filtered_allocation_refuses_a_window(ship):
     with pytest.raises(RequirementError, match="a window is allocated on the free-inertial budget only"):
         refuse_window(parse_requirement("nav_error <= 1 nmi over 0..6 h"))
     assert math.isfinite(ship.sources[0].value)
+
+
+def test_a_window_too_long_to_search_is_refused_before_any_work(survey):
+    from errbudget.errors import InputError
+
+    r = parse_requirement("north <= 1 nmi over 0..2700 h")
+    for run_it in (lambda: evaluate(survey, [r]), lambda: allocate(survey, r)):
+        with pytest.raises(InputError, match=r"the search grid of 'north <= 1 nmi over 0..2700 h' is 1944010 "
+                                             r"times x \d+ states"):
+            run_it()

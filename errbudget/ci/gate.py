@@ -41,6 +41,10 @@ from typing import Sequence
 
 import numpy as np
 
+from ..design.cost import check_peak_grid
+from ..design.metrics import MetricValue, WindowPeaks, window_peaks
+from ..engine.budget import run_budget
+from ..engine.horizontal import horizontal_values, output_radius, source_covariances, statistic
 from ..errors import NumericalError, RequirementError
 from ..model.parameters import Model
 
@@ -242,6 +246,8 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
+        if r.window:   # before any work: a window's search grid is held in memory
+            check_peak_grid(model, r.start, r.time, text=r.text, field="requirements")
     times = sorted({r.time for r in reqs})
     budget = run_budget(model, times)
     checks = []
@@ -286,9 +292,6 @@ def window_peak(model: Model, requirement: Requirement, *, sources: bool = False
     MetricValue or (MetricValue, tuple of MetricValue)
         The value in ``requirement.si_unit`` and its time, s; with ``sources``, also the per-source ones.
     """
-    from ..design.metrics import MetricValue, window_peaks
-    from ..engine.horizontal import output_radius
-
     r = requirement
     t0, t1 = r.span
     found = window_peaks(model, r.output, t0, t1, statistic=r.statistic, per_time=r.rate, sources=sources) \
@@ -304,10 +307,6 @@ def window_peak(model: Model, requirement: Requirement, *, sources: bool = False
 
 def _at_peaks(model: Model, r: Requirement, sources: bool):
     """:func:`errbudget.design.metrics.window_peaks`'s answer for a window of one time (``@ TIME``)."""
-    from ..design.metrics import MetricValue, WindowPeaks
-    from ..engine.budget import run_budget
-    from ..engine.horizontal import horizontal_values, source_covariances, statistic
-
     budget = run_budget(model, [r.time])
     per = r.time if r.rate else 1.0
     if r.horizontal:

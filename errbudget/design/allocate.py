@@ -60,6 +60,7 @@ from ..model.parameters import Model
 from ..model.requirements import Requirement
 # The result types, re-exported here where callers have always found them.
 from .allocation import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
+from .cost import check_peak_grid
 from .prediction import budget_prediction
 
 #: Relative tolerance of the verification runs.
@@ -153,6 +154,8 @@ def _check(model: Model, req: Requirement) -> None:
     from ..plant.mechanisation import outputs
 
     req.check_outputs(outputs(model.mechanisation))
+    if req.window:   # before any work: a window's search grid is held in memory
+        check_peak_grid(model, req.start, req.time, text=req.text, field="requirements")
     if not model.sources:
         raise InputError("the model has no sources to allocate", field="sources")
 

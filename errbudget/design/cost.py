@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 
+from ..engine.peaks import peak_grid
 from ..errors import InputError
 
 #: Largest Monte Carlo work (runs × times × states) run without ``--max-work``: about ten minutes
@@ -188,18 +189,33 @@ def check_sweep(model, varies, metrics, *, max_work: float | None = None) -> Non
     InputError
         Exit status 2, naming the option that dominates, the estimate and the limit.
     """
-    from .metrics import parse_metric, peak_grid
+    from .metrics import parse_metric
 
     limit = max_work or MAX_SWEEP_WORK
     work, how, option = sweep_work(model, varies, metrics)
     check_work(work, how, limit=limit, option=option, unit="state-times", doc="docs/component-accuracy.md")
-    states, grid_limit = state_count(model), MAX_PEAK_GRID * limit / MAX_SWEEP_WORK
     for m in (parse_metric(x) if isinstance(x, str) else x for x in metrics):
-        if m.kind == "peak" and (n := len(peak_grid(m.start, m.stop))) * states > grid_limit:
-            raise InputError(f"the search grid of {m.text!r} is {n} times x {states} states = {n * states:.3g} "
-                             f"state-times, above the limit of {grid_limit:.3g} (about 1 GB of memory, see "
-                             f"docs/component-accuracy.md); shorten its window or raise the limit with --max-work",
-                             field="--metric")
+        if m.kind == "peak":
+            check_peak_grid(model, m.start, m.stop, text=m.text, field="--metric",
+                            limit=MAX_PEAK_GRID * limit / MAX_SWEEP_WORK, remedy=" or raise the limit with --max-work")
+
+
+def check_peak_grid(model, start: float, stop: float, *, text: str, field: str, limit: float = MAX_PEAK_GRID,
+                    remedy: str = "") -> None:
+    """Refuse a window whose peak search grid (:func:`errbudget.engine.peaks.peak_grid`), times × states, is
+    above ``limit`` (default :data:`MAX_PEAK_GRID`, about 1 GB of memory): a sweep's peak metric or a window
+    requirement (``over 0..2000 h``), before any work.
+
+    Raises
+    ------
+    InputError
+        Naming ``text`` and ``field``, the grid's size and the limit.
+    """
+    states = state_count(model)
+    if (n := len(peak_grid(start, stop))) * states > limit:
+        raise InputError(f"the search grid of {text!r} is {n} times x {states} states = {n * states:.3g} "
+                         f"state-times, above the limit of {limit:.3g} (about 1 GB of memory, see "
+                         f"docs/component-accuracy.md); shorten its window{remedy}", field=field)
 
 
 def sweep_seconds(job) -> float:

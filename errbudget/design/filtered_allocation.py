@@ -99,6 +99,7 @@ class FilterPrediction:
         requirement time); None for every other key (the allocator's own search)."""
         if pk.section != "fixes" or pk.field != "interval":
             return None
+        refuse_window(req)
         from ..engine.horizontal import output_radius
         from ..filtering.interval import longest_interval, peak_error
 

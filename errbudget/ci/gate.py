@@ -44,7 +44,7 @@ import numpy as np
 from ..design.cost import check_peak_grid
 from ..design.metrics import MetricValue, WindowPeaks, window_peaks
 from ..engine.budget import run_budget
-from ..engine.horizontal import horizontal_values, output_radius, source_covariances, statistic
+from ..engine.horizontal import horizontal_covariance, horizontal_values, output_radius, source_covariances, statistic
 from ..errors import NumericalError, RequirementError
 from ..model.parameters import Model
 
@@ -55,6 +55,7 @@ from ..model.requirements import (  # noqa: F401
     parse_requirement,
     parse_requirements_section,
 )
+from ..plant.mechanisation import outputs
 
 
 @dataclass(frozen=True)
@@ -233,8 +234,6 @@ def evaluate(model: Model, requirements: Sequence[Requirement]) -> GateResult:
     >>> result.passed, result.checks[0].largest_source, result.checks[0].unit
     (True, 'gyro unbalance', 'm')
     """
-    from ..engine.budget import run_budget
-    from ..plant.mechanisation import outputs
 
     reqs = tuple(requirements)
     if not reqs:
@@ -345,7 +344,6 @@ def predict(budget, model: Model, requirement: Requirement, index: int, *,
     shares : list of float
         Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
     """
-    from ..engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 
     r, k = requirement, index
     per_time = (r.time if time is None else time) if r.rate else 1.0

@@ -55,9 +55,13 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+from ..engine.horizontal import output_radius, statistic
 from ..errors import InputError, NumericalError, RequirementError
+from ..model.keys import get_value, resolve_key, with_value
 from ..model.parameters import Model
 from ..model.requirements import Requirement
+from ..plant.mechanisation import outputs
+
 # The result types, re-exported here where callers have always found them.
 from .allocation import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
 from .cost import check_peak_grid
@@ -117,14 +121,12 @@ def _alone(req: Requirement, c: float, floor: float) -> float:
 
 def _limit(model: Model, req: Requirement) -> float:
     """The limit at the requirement time as an angle, rad (a length over its output's radius)."""
-    from ..engine.horizontal import output_radius
 
     return req.limit_rad(output_radius(model, req.output))
 
 
 def _radius(model: Model, req: Requirement) -> float:
     """The radius that turns the allocation's angles back into metres: the output's (the Earth's for horizontal)."""
-    from ..engine.horizontal import output_radius
 
     return output_radius(model, req.output)
 
@@ -133,7 +135,6 @@ def _kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, 
     """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square)."""
     if not req.horizontal or not shares or not matrices:   # (a window: the common factor of allocate instead)
         return 1.0
-    from ..engine.horizontal import statistic
 
     radius = model.earth.radius
     total = sum(shares[n] * matrices[n] / (contributions[n] * radius) ** 2 for n in shares)
@@ -151,7 +152,6 @@ def _verify(what: str, got: float, want: float) -> None:
 
 
 def _check(model: Model, req: Requirement) -> None:
-    from ..plant.mechanisation import outputs
 
     req.check_outputs(outputs(model.mechanisation))
     if req.window:   # before any work: a window's search grid is held in memory
@@ -383,7 +383,6 @@ def allocate_param(model: Model, requirement: Requirement, key: str, *, start: f
     """
     from scipy.optimize import brentq
 
-    from ..model.keys import get_value, resolve_key, with_value
 
     _check(model, requirement)
     req = requirement

@@ -28,6 +28,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import units
+from ..engine.budget import run_budget
+from ..engine.horizontal import horizontal_values
 from ..engine.peaks import (  # noqa: F401  (the peak search's names, re-exported here)
     CANDIDATE_BAND,
     DEFAULT_STEP,
@@ -45,6 +47,9 @@ from ..errors import InputError
 from ..filtering.interval import PEAK_POINTS
 from ..filtering.run import run_filter
 from ..model.fixes import model_fixes
+from ..model.requirements import _statistic as requirement_statistic
+from ..model.requirements import parse_window
+from ..model.times import time_label
 
 _PEAK = re.compile(r"^\s*(?:peak\s+)?(?P<output>[A-Za-z_]\w*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s+over\s+"
                    r"(?P<a>.+?)\s*\.\.\s*(?P<b>.+?)\s*$", re.I)
@@ -91,7 +96,6 @@ class Metric:
     @property
     def name(self) -> str:
         """A snake_case column name: ``peak_nav_error``, ``nav_error_at_1_h``, ``horizontal_cep50_at_1_h``."""
-        from ..model.times import time_label
 
         if self.label:
             return self.label
@@ -118,7 +122,6 @@ def distinct_names(metrics) -> tuple:
     ...                                  parse_metric("peak north over 0..17 min"), parse_metric("north @ 1 h")])]
     ['peak_north_over_0_s_to_26_h', 'peak_north_over_0_s_to_17_min', 'north_at_1_h']
     """
-    from ..model.times import time_label
 
     def window(t: float) -> str:
         return time_label(t).replace(" ", "_").replace(".", "p")
@@ -166,8 +169,6 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
         return replace(parse_metric(head[9:], field=field), filtered=True, text=" ".join(text.split()))
     m = _PEAK.match(text or "")
     if m:
-        from ..model.requirements import parse_window
-
         # [0, MAX_TIME] per end (a window of 1e12 s is refused before any grid), T0 < T1
         t0, t1 = parse_window(f"{m['a']}..{m['b']}", field=field)
         return Metric(m["output"], "peak", t0, t1, " ".join(text.split()),
@@ -185,7 +186,6 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
 
 def _statistic(output: str, statistic, text: str, field: str) -> str:
     """The canonical statistic of a metric (the requirements' rules, :mod:`errbudget.model.requirements`)."""
-    from ..model.requirements import _statistic as requirement_statistic
 
     try:
         return requirement_statistic(output, statistic, f" in {text!r}", field)
@@ -230,7 +230,6 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
 
 def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValue:
     """The value of ``metric`` for ``model`` (total RMS, rad; a horizontal statistic, m)."""
-    from ..engine.budget import run_budget
 
     o = _output_index(model, metric.output)
     if metric.filtered:
@@ -240,7 +239,6 @@ def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValu
     if metric.kind == "peak":
         return peak(model, metric.output, metric.start, metric.stop, step=step, statistic=metric.statistic)
     if metric.output == "horizontal":
-        from ..engine.horizontal import horizontal_values
 
         budget = run_budget(model, [metric.start])
         return MetricValue(float(horizontal_values(model, budget, metric.statistic)[0]), metric.start)
@@ -252,7 +250,6 @@ def window_mean(model, output: str, start: float, stop: float, *, points: int = 
     """Time average of the total RMS of ``output`` over ``[start, stop]``, rad (Simpson's rule on the engine grid)."""
     from scipy.integrate import simpson
 
-    from ..engine.budget import run_budget
 
     if output == "horizontal":
         raise InputError("expected a single output for a window mean, found 'horizontal'", field="metric")

@@ -135,10 +135,10 @@ def test_several_models_each_result_beside_an_error(files, tmp_path):
 def test_a_numerical_failure_is_the_worst_and_the_others_stay(files, tmp_path, monkeypatch):
     real = gating.evaluate
 
-    def evaluate(model, reqs):
+    def evaluate(model, reqs, **options):
         if model.name == "ship52":
             raise NumericalError("the loop is unstable (for the test)")
-        return real(model, reqs)
+        return real(model, reqs, **options)
 
     monkeypatch.setattr(gating, "evaluate", evaluate)
     junit = tmp_path / "gate.xml"

@@ -13,7 +13,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from errbudget.design.allocate import allocate, allocate_all
-from errbudget.ci.gate import evaluate, window_peak
+from errbudget.ci.gate import evaluate
+from errbudget.design.prediction import window_peak
 from errbudget.design.metrics import parse_metric
 from errbudget.errors import RequirementError
 from errbudget.model.modelfile import loads, resolve, shipped_models

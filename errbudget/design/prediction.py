@@ -3,6 +3,7 @@
 :func:`errbudget.design.allocate.allocate` takes a prediction function ``predict(model, requirement) ->
 Prediction``; this is its default (the filtered error, :mod:`errbudget.design.filtered_allocation`, is the
 other). At one time it is the budget there; over a window it is the window's largest values.
+:func:`window_peak` is the gate's value of a window requirement, in its own SI unit.
 
 A **window** requirement ``OUTPUT <= L over T0..T1`` holds when the largest value over the window
 does (:func:`errbudget.engine.peaks.window_peaks`). Each source alone scales its own curve
@@ -20,8 +21,9 @@ from __future__ import annotations
 
 from errbudget.design.allocation import Prediction
 from errbudget.engine.budget import run_budget
-from errbudget.engine.horizontal import horizontal_covariance, source_covariances, statistic
-from errbudget.engine.peaks import window_peaks
+from errbudget.engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
+from errbudget.engine.peaks import MetricValue, window_peaks
+from errbudget.errors import RequirementError
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
 
@@ -55,3 +57,31 @@ def _window_prediction(model: Model, req: Requirement) -> Prediction:
     scale = (req.time if req.rate else 1.0) / (model.earth.radius if req.horizontal else 1.0)
     return Prediction(req.sigma * found.total.value * scale, [v.value * scale for v in found.sources],
                       time=found.total.time, times=tuple(v.time for v in found.sources))
+
+
+def window_peak(model: Model, requirement: Requirement) -> MetricValue:
+    """The largest value of a window requirement's predicted value over its window, and when it occurs.
+
+    The value is the one :func:`errbudget.ci.gate.predict` gives at each time t of ``[T0, T1]``
+    (k · total RMS × the output's radius for a length, or the horizontal
+    statistic; ÷ t for a rate), maximised by
+    :func:`errbudget.engine.peaks.window_peaks` (a grid of
+    :data:`~errbudget.engine.peaks.DEFAULT_STEP` s, then a search around every local maximum).
+
+    Returns
+    -------
+    MetricValue
+        The value in ``requirement.si_unit`` and its time, s.
+
+    Raises
+    ------
+    RequirementError
+        For a requirement at one time (``@ TIME``).
+    """
+    r = requirement
+    if not r.window:
+        raise RequirementError(f"expected a window requirement ('over T0..T1'), found {r.text!r}",
+                               field="requirements")
+    found = window_peaks(model, r.output, r.start, r.time, statistic=r.statistic, per_time=r.rate).total
+    scale = r.sigma * (output_radius(model, r.output) if r.limit_is_length and not r.horizontal else 1.0)
+    return MetricValue(found.value * scale, found.time)

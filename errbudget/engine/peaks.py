@@ -107,7 +107,8 @@ def states_at(systems, t_lo: float) -> list:
 class _Local:
     """Every source's exact state at ``t_lo`` (mean and covariance factor), to evaluate the total RMS at
     ``t_lo + dt`` cheaply (or, with ``horizontal = (statistic, [i_north, i_east], radii)``, the horizontal
-    statistic of the summed north/east mean-square matrix, m); with ``per_time``, that value divided by t."""
+    statistic of the north/east error, m: the deterministic sources a known offset, the others a covariance,
+    as :func:`errbudget.engine.horizontal.horizontal_error`); with ``per_time``, that value divided by t."""
 
     def __init__(self, systems, t_lo: float, index: int, horizontal=None, per_time: bool = False):
         self.t_lo = t_lo
@@ -124,13 +125,17 @@ class _Local:
         dt = max(0.0, float(t) - self.t_lo)
         if self.horizontal is not None:
             name, idx, radii = self.horizontal
-            moment = np.zeros((2, 2))
+            moment, offset = np.zeros((2, 2)), np.zeros(2)
             for sys, x, s, what in self.states:
                 pr = sys.propagate_from(x, s, [dt], what=what)
                 mean = pr.mean[0, idx]
-                moment += np.outer(mean, mean) + pr.cov[0][np.ix_(idx, idx)]    # E[y y'] = m m' + P
+                moment += pr.cov[0][np.ix_(idx, idx)]
+                if sys.deterministic:        # a known error vector: the offset of N(m, C), as horizontal_error
+                    offset += mean
+                else:
+                    moment += np.outer(mean, mean)                  # E[y y'] = m m' + P
             moment = 0.5 * (moment + moment.T) * np.outer(radii, radii)
-            return float(statistic(name, moment))
+            return float(statistic(name, moment, offset * radii))
         total = 0.0
         for sys, x, s, what in self.states:
             pr = sys.propagate_from(x, s, [dt], what=what)
@@ -159,15 +164,19 @@ class WindowPeaks:
 RANK_ONE = 1e-13
 
 
-def _source_statistic(name: str, cov) -> np.ndarray:
-    """The horizontal statistic ``name`` of one source's north/east matrices ``cov`` (T, 2, 2), m.
+def _source_statistic(name: str, cov, offset=None) -> np.ndarray:
+    """The horizontal statistic ``name`` of one source's north/east error, m: ``cov`` (T, 2, 2) its mean-square
+    matrices, ``offset`` (T, 2) its known error vector if it is deterministic (the statistic of that point,
+    as for the total: :func:`errbudget.engine.horizontal.horizontal_error`).
 
-    A random constant or deterministic source has M = m mᵀ: rank one, a line. Every statistic is rotation
+    A random constant has M = m mᵀ: rank one, a line. Every statistic is rotation
     invariant and homogeneous (g(a² M) = a g(M)), so then g(M) = √λ1 · g(diag(1, 0)) exactly, λ1 = trace M
     (for CEP_p, the normal quantile Φ⁻¹((1 + p)/2) times √λ1); the numerical rule of
     :func:`errbudget.engine.horizontal.statistic` is used for the others (a white or Markov source), as for
     the total. Treating λ2 <= :data:`RANK_ONE` λ1 as 0 changes the value by about that fraction.
     """
+    if offset is not None:
+        return np.atleast_1d(statistic(name, np.zeros_like(cov), offset))
     cov = np.asarray(cov, dtype=float)
     a, b, d = cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 1]
     trace = a + d
@@ -203,9 +212,11 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
     horizontal = None
     if output == "horizontal":
         values = horizontal_values(model, budget, statistic)
-        per_source = [_source_statistic(statistic, m) for m in source_covariances(budget, model)] if sources else []
         names = outputs(model.mechanisation)
-        horizontal = (statistic, [names.index("north"), names.index("east")], np.asarray(position_radii(model)))
+        idx, radii = [names.index("north"), names.index("east")], np.asarray(position_radii(model))
+        per_source = [_source_statistic(statistic, m, None if c.response is None else c.response[:, idx] * radii)
+                      for m, c in zip(source_covariances(budget, model), budget.contributions)] if sources else []
+        horizontal = (statistic, idx, radii)
     else:
         values = budget.total_rms[:, o]
         per_source = [c.rms[:, o] for c in budget.contributions] if sources else []

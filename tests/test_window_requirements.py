@@ -130,14 +130,27 @@ def test_window_maximum_against_a_dense_evaluation(name, logs, choice, t0, span,
     assert requirement_values(model, r, [found.time])[0] == pytest.approx(found.value, rel=1e-9, abs=0)
 
 
+#: The survey model with a deterministic initial tilt: a known offset in the horizontal statistic.
+TILTED = SURVEY + '''
+[[sources]]
+name = "initial tilt x"
+acts_on = "initial_tilt"
+axis = "x"
+kind = "deterministic"
+value = "40 arcsec"
+'''
+
+
 @pytest.mark.parametrize("name, text", [
     ("survey", "horizontal CEP50 <= 1 nmi/h over 600 s..1.5 h"),
+    ("tilted", "horizontal CEP50 <= 1 nmi over 1..6 min"),
+    ("tilted", "horizontal CEP95 <= 1 nmi/h over 2..6 min"),
     ("survey", "horizontal CEP95 <= 1 nmi over 0.5..2 h"),
     ("type2-3axis", "horizontal 2DRMS <= 1 nmi/h over 0.2..1.2 h"),
     ("type1-3axis-wgs84", "horizontal CEP50 <= 1 nmi over 1..2 h"),
 ])
 def test_horizontal_window_maximum_against_a_dense_evaluation(name, text, survey):
-    model = survey if name == "survey" else resolve(name)
+    model = {"survey": survey, "tilted": loads(TILTED, source="tilted.toml")}.get(name) or resolve(name)
     r = parse_requirement(text)
     found = window_peak(model, r)
     every_second, refined = dense_maximum(model, r)
@@ -224,6 +237,7 @@ def test_allocation_against_a_rate_window_holds_at_every_second(ship):
 
 def test_horizontal_and_heading_allocation_hold_at_every_second(survey):
     _check_allocation(survey, "horizontal CEP50 <= 1 nmi over 0..2 h")
+    _check_allocation(loads(TILTED, source="tilted.toml"), "horizontal CEP50 <= 1 nmi over 1..6 min")
     _check_allocation(survey, "azimuth <= 2 arcmin over 0.5..2.5 h")
 
 

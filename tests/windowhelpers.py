@@ -142,7 +142,13 @@ def source_values(model, requirement, times):
     budget = run_budget(model, times)
     r = requirement
     if r.horizontal:
-        rows = np.array([_statistic(r.statistic, m, statistic) for m in source_covariances(budget, model)])
+        # a deterministic source alone is a known error vector: its statistic is that of a point, its
+        # distance for a CEP and twice it for 2DRMS
+        idx = [budget.output_index("north"), budget.output_index("east")]
+        radii = np.array([output_radius(model, "north"), output_radius(model, "east")])
+        rows = np.array([_statistic(r.statistic, m, statistic) if c.response is None else
+                         np.hypot(*(c.response[:, idx] * radii).T) * (2.0 if r.statistic == "2DRMS" else 1.0)
+                         for m, c in zip(source_covariances(budget, model), budget.contributions)])
     else:
         o = budget.output_index(r.output)
         rows = np.array([c.rms[:, o] for c in budget.contributions])
@@ -170,14 +176,14 @@ def one_second_grid(t0: float, t1: float) -> np.ndarray:
     return np.unique(np.concatenate([[t0], np.arange(np.ceil(t0), t1, 1.0), [t1]]))
 
 
-def dense_maximum(model, requirement, *, fine: float = 1e-3, band: float = 1e-6, candidates: int = 4):
+def dense_maximum(model, requirement, *, fine: float = 5e-3, band: float = 1e-6, candidates: int = 4):
     """The independent dense evaluation of a window requirement: its value on every second of the window
     (:func:`one_second_grid`), and that maximum refined by evaluating again every ``fine`` s within one
     second either side of each 1-s local maximum within ``band`` of the largest (a peak between two
-    seconds, e.g. a Schuler hump, is then known to (omega * fine / 2)^2 / 2 ~ 2e-13 of its value). A window
+    seconds, e.g. a Schuler hump, is then known to (omega * fine / 2)^2 / 2 ~ 5e-12 of its value). A window
     from t = 0 is also searched in its first second, where the loops' fast poles put transients microseconds
-    after a step at t = 0: on 8 times a decade from 1e-9 s to 1 s, then twice on 1001 uniform times between
-    the neighbours of the largest (a bracket of 1e-6 of the peak's own time).
+    after a step at t = 0: on 8 times a decade from 1e-9 s to 1 s, then four times on 201 uniform times
+    between the neighbours of the largest (a bracket of 1e-8 of the peak's own time).
 
     Returns
     -------
@@ -195,12 +201,12 @@ def dense_maximum(model, requirement, *, fine: float = 1e-3, band: float = 1e-6,
     best = coarse
     if t0 == 0:
         times = np.logspace(-9, 0, 73)
-        for _ in range(3):
+        for _ in range(5):
             values = requirement_values(model, requirement, times)
             k = int(np.argmax(values))
             best = max(best, float(values[k]))
             lo, hi = times[max(k - 1, 0)], times[min(k + 1, times.size - 1)]
-            times = np.linspace(lo, hi, 1001)
+            times = np.linspace(lo, hi, 201)
     for i in local:
         lo, hi = max(t0, grid[i] - 1.0), min(t1, grid[i] + 1.0)
         around = np.linspace(lo, hi, int(round((hi - lo) / fine)) + 1)

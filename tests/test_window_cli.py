@@ -274,3 +274,12 @@ def test_docs_name_the_sections():
     for heading in ("## Writing a mission specification", "### Windows", "### Rates", "### Filtered and aligned gates",
                     "### Known offsets"):
         assert heading in doc
+
+
+def test_gate_filter_refuses_a_window(files, tmp_path):
+    junit = tmp_path / "gate.xml"
+    r = run("gate", files["ship"], "--fix", "nav_error 100 m every 1 h", "--junit", junit)
+    assert r.returncode == 2 and "a window requirement is judged on the free-inertial budget" in r.stderr
+    assert ET.parse(junit).getroot().find("testsuite/testcase/error") is not None
+    ok = run("gate", files["ship"], "--fix", "nav_error 100 m every 1 h", "--require", "nav_error <= 1 nmi @ 2 h")
+    assert ok.returncode == 2                      # the model file's window still stands beside it

@@ -24,7 +24,7 @@ import json
 import math
 from dataclasses import fields
 
-from . import __version__
+from . import version
 from .alignment.model import ALIGNMENT_KEYS
 from .errors import InputError
 from .model.earth import WGS84_DERIVED
@@ -34,18 +34,6 @@ from .plant.kinematics import MOTION_KEYS
 
 #: Sections of :class:`~errbudget.model.parameters.Model` written as ``[section]`` tables, in file order.
 SECTIONS = ("earth", "pendulum", "tuning", "gyro", "platform")
-
-
-def version() -> str:
-    """The installed errbudget version (package metadata, else ``errbudget.__version__``)."""
-    from importlib.metadata import PackageNotFoundError
-    from importlib.metadata import version as _version
-
-    try:
-        return _version("errbudget")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-
-        return __version__
 
 
 def _si_unit(key) -> str:
@@ -71,7 +59,9 @@ def resolved_model(model) -> dict:
         :data:`SECTIONS` (key -> SI number, or string for a choice); ``sources``
         (name, acts_on, kind, axis, value SI, correlation_time s, unit of value);
         ``alignment``, ``motion`` and ``requirements`` when the model has them;
-        ``units``: ``"section.key"`` -> SI unit of every number above.
+        ``units``: ``"section.key"`` -> SI unit of every number above; ``file_units``:
+        ``"section.key"`` or ``"sources.NAME.value"`` -> {``unit`` as the model file writes it,
+        ``si_per_unit``} for the values given with a unit (``errbudget diff`` shows them so).
     """
 
     out: dict = {"name": model.name, "mechanisation": model.mechanisation, "description": model.description}
@@ -113,11 +103,16 @@ def resolved_model(model) -> dict:
     if requirements:
         out["requirements"] = [_requirement(r) for r in requirements]
     out["units"] = unit_of
+    file_units = {k: {"unit": u, "si_per_unit": float(scale)} for k, (u, scale) in model.file_units.items()}
+    file_units.update({f"sources.{s.name}.value": {"unit": s.unit, "si_per_unit": float(s.unit_scale)}
+                       for s in model.sources if s.unit})
+    if file_units:
+        out["file_units"] = file_units
     return out
 
 
 def _extra_sections(model) -> dict[str, tuple[dict, dict]]:
-    """``[alignment]`` and ``[motion]`` as (key -> SI value, key -> SI unit), when the model has them."""
+    """``[alignment]``, ``[output]`` and ``[motion]`` as (key -> SI value, key -> SI unit), when the model has them."""
     out = {}
     alignment = model.extra.get("alignment")
     if alignment is not None:
@@ -130,6 +125,11 @@ def _extra_sections(model) -> dict[str, tuple[dict, dict]]:
             else:
                 table[key] = value
         out["alignment"] = (table, unit_of)
+    output = model.extra.get("output")
+    if output is not None:      # the model's own output times, s
+        table = ({"times": [float(t) for t in output.times]} if output.times is not None
+                 else {"every": float(output.every), "until": float(output.until)})
+        out["output"] = (table, dict.fromkeys(table, "s"))
     motion = model.extra.get("motion")
     if motion is not None:
 
@@ -189,6 +189,8 @@ def _quantity(value: float, unit: str) -> str:
 def _value(value, unit: str | None) -> str:
     if isinstance(value, str):
         return _toml_string(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_quantity(v, unit or "") for v in value) + "]"
     return _quantity(value, unit or "")
 
 
@@ -223,7 +225,7 @@ def _resolved_toml(resolved: dict) -> str:
     unit_of = resolved.get("units", {})
     lines = [f"name = {_toml_string(resolved['name'])}", f"mechanisation = {_toml_string(resolved['mechanisation'])}",
              f"description = {_toml_string(resolved.get('description', ''))}"]
-    for sec in (*SECTIONS, "motion", "alignment"):
+    for sec in (*SECTIONS, "motion", "alignment", "output"):
         if sec not in resolved:
             continue
         lines += ["", f"[{sec}]"]

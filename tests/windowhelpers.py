@@ -17,7 +17,6 @@ description = "A test ship's type-1 INS (written for the window-requirement test
 [earth]
 radius = "6.4e6 m"
 gravity = "9.8 m/s^2"
-latitude = "52 deg"
 
 [pendulum]
 unbalance = "0.2 kg*m"

@@ -193,9 +193,6 @@ def _statistic(output: str, statistic, text: str, field: str) -> str:
         raise InputError(exc.message.replace("'OUTPUT <= VALUE @ TIME'", "'OUTPUT @ TIME'"), field=field) from None
 
 
-def _output_index(model, output: str) -> int:
-    """The index of ``output`` in the model's outputs (-1 for ``horizontal``): :func:`errbudget.engine.peaks.output_index`."""
-    return output_index(model, output)
 
 
 def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
@@ -230,16 +227,12 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
 
 def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValue:
     """The value of ``metric`` for ``model`` (total RMS, rad; a horizontal statistic, m)."""
-
-    o = _output_index(model, metric.output)
+    o = output_index(model, metric.output)
     if metric.filtered:
-        from .metrics import evaluate_filtered
-
         return evaluate_filtered(model, metric, step=step)
     if metric.kind == "peak":
         return peak(model, metric.output, metric.start, metric.stop, step=step, statistic=metric.statistic)
     if metric.output == "horizontal":
-
         budget = run_budget(model, [metric.start])
         return MetricValue(float(horizontal_values(model, budget, metric.statistic)[0]), metric.start)
     value = run_budget(model, [metric.start]).total_rms[0, o]
@@ -250,10 +243,9 @@ def window_mean(model, output: str, start: float, stop: float, *, points: int = 
     """Time average of the total RMS of ``output`` over ``[start, stop]``, rad (Simpson's rule on the engine grid)."""
     from scipy.integrate import simpson
 
-
     if output == "horizontal":
         raise InputError("expected a single output for a window mean, found 'horizontal'", field="metric")
-    o = _output_index(model, output)
+    o = output_index(model, output)
     t = np.linspace(start, stop, points)
     y = run_budget(model, t).total_rms[:, o]
     return float(simpson(y, x=t) / (stop - start))

@@ -11,6 +11,7 @@ one-line message names the file, the key and what was expected.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib
 import math
@@ -19,29 +20,21 @@ from dataclasses import replace
 from typing import Any
 
 from .. import units
-from ..errors import InputError, ModelError
-from ..plant.mechanisation import ACTS_ON_UNITS, acts_on_axes, build_plant, check_mechanisation
+from ..errors import InputError, ModelError, ModelErrors
+from ..plant.mechanisation import acts_on_axes, build_plant, check_mechanisation
 from ..stochastic.sources import check_source
 from .earth import check_earth_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
 from .parameters import Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
-from .schema import (
-    MAX_HEIGHT,
-    MAX_LATITUDE,
-    MAX_SPEED_FRACTION,
-    SCHEMA,
-    SOURCE_KEYS,
-    SOURCE_LIMITS,
-    SOURCE_REFERENCE_TIME,
-    Key,
-    check_value,
-    defaults,
-)
+from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
+                     SOURCE_REFERENCE_TIME, Key, check_value, defaults)
+from .source_values import (ALTERNATIVE_UNITS, check_source_value, file_unit, source_limit, source_units,
+                            source_value)
 
 __all__ = ["DEFAULT_MODEL", "MAX_FILE_SIZE", "MAX_HEIGHT", "MAX_LATITUDE", "MAX_SPEED_FRACTION", "SCHEMA",
-           "SOURCE_KEYS", "SOURCE_LIMITS", "SOURCE_REFERENCE_TIME", "SECTION_PARSERS", "Key", "check_model",
+           "ALTERNATIVE_UNITS", "SOURCE_KEYS", "SOURCE_LIMITS", "SOURCE_REFERENCE_TIME", "SECTION_PARSERS", "Key", "check_model",
            "check_ranges", "check_source_value", "check_tunable", "check_value", "defaults", "from_dict", "load", "load_default",
-           "loads", "notes", "read_text", "resolve", "shipped_models", "source_limit", "source_units",
+           "loads", "notes", "unused_latitude", "read_text", "resolve", "shipped_models", "source_limit", "source_units",
            "source_value"]
 
 
@@ -53,6 +46,7 @@ SECTION_PARSERS: dict[str, str] = {
     "requirements": "errbudget.model.requirements:parse_requirements_section",
     "motion": "errbudget.plant.threeaxis:parse_motion",
     "fixes": "errbudget.model.fixes:parse_fixes_section",
+    "output": "errbudget.model.times:parse_output_section",
 }
 
 TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)
@@ -77,14 +71,6 @@ def _value(key: Key, raw, field: str) -> float | str:
     return value
 
 
-def _section(raw: dict, name: str) -> dict[str, Any]:
-    table = raw.get(name, {})
-    if not isinstance(table, dict):
-        raise ModelError("expected a table", field=name)
-    _check_keys(table, SCHEMA[name], name)
-    return {k: _value(SCHEMA[name][k], v, f"{name}.{k}") for k, v in table.items()}
-
-
 def _pendulum(values: dict[str, Any]) -> Pendulum:
     out = {}
     if "unbalance" in values:
@@ -105,88 +91,6 @@ def _pendulum(values: dict[str, Any]) -> Pendulum:
     elif "moment_of_inertia" in values:
         out["moment_of_inertia"] = values["moment_of_inertia"]
     return Pendulum(**out)
-
-
-#: Units a channel's ``value`` may have besides its own (converted in :func:`source_value`).
-ALTERNATIVE_UNITS = {"float_torque": ["N*m"], "float_torque_inertial": ["N*m"], "pendulum_torque": ["m/s**2"]}
-
-
-def source_units(acts_on: str, kind: str) -> tuple[str, ...]:
-    """SI units a source's ``value`` may have, given its channel and kind.
-
-    A float torque may be a drift rate (rad/s) or a torque (N m, divided by H);
-    a pendulum torque a torque (N m) or an accelerometer-equivalent bias (m/s²,
-    multiplied by the pendulum's unbalance m h). White sources are root PSDs
-    (channel unit · s^0.5), random walks channel unit / s^0.5.
-    """
-    base = [ACTS_ON_UNITS[acts_on]] + ALTERNATIVE_UNITS.get(acts_on, [])
-    if kind == "white":
-        return tuple(f"({u})*s**0.5" for u in base)
-    if kind == "random_walk":
-        return tuple(f"({u})/s**0.5" for u in base)
-    return tuple(base)
-
-
-def source_value(model: Model, acts_on: str, kind: str, raw, *, field: str) -> tuple[float, str, float]:
-    """A source's ``value`` as written (``"50 dyn*cm"``) → SI, its unit as written, and the SI value of one unit.
-
-    The one path by which a source magnitude is read, from a model file or a
-    sweep: a float torque in N m is divided by the gyro's H (the drift m/H), a
-    pendulum torque given as an acceleration b (m/s², ``"20 ug"``) is multiplied
-    by the pendulum's unbalance m h (M = b m h), and the magnitude is checked by :func:`check_source_value`.
-
-    Raises
-    ------
-    InputError
-        For a wrong unit, a negative sigma or root PSD, or a magnitude out of range.
-    """
-    value, matched = units.parse(raw.strip() if isinstance(raw, str) else raw, source_units(acts_on, kind),
-                                 field=field)
-    unit_text = ""
-    if isinstance(raw, str):
-        m = units.NUMBER_UNIT.match(raw)
-        unit_text = m["unit"] if m else ""
-    scale = units.parse(f"1 {unit_text}", matched, field=field)[0] if unit_text else 1.0
-    if acts_on in ("float_torque", "float_torque_inertial") and "N*m" in matched:
-        value /= model.gyro.angular_momentum          # drift rate = m / H
-        scale /= model.gyro.angular_momentum
-    if acts_on == "pendulum_torque" and "m/s**2" in matched:
-        value *= model.pendulum.unbalance             # M = b m h: the torque an acceleration b puts on the pendulum
-        scale *= model.pendulum.unbalance
-    check_source_value(model, acts_on, kind, value, field=field, found=raw)
-    return value, unit_text, scale
-
-
-def source_limit(model: Model, acts_on: str, kind: str) -> tuple[float, str, float]:
-    """Largest |value| of a source, SI, with a display unit and its SI scale (see :data:`SOURCE_LIMITS`)."""
-    channel = ACTS_ON_UNITS[acts_on]
-    if channel == "m/s":
-        limit, unit, scale = MAX_SPEED_FRACTION * math.sqrt(model.earth.radius * model.earth.gravity), "m/s", 1.0
-    else:
-        limit, unit, scale = SOURCE_LIMITS[channel]
-    root = math.sqrt(SOURCE_REFERENCE_TIME)
-    if kind == "white":
-        return limit * root, f"{unit}*sqrt(h)", scale * 60.0
-    if kind == "random_walk":
-        return limit / root, f"{unit}/sqrt(h)", scale / 60.0
-    return limit, unit, scale
-
-
-def check_source_value(model: Model, acts_on: str, kind: str, value: float, *, field: str, found=None) -> None:
-    """Raise :class:`ModelError` unless a source magnitude (SI) is finite, >= 0 (but for deterministic) and in range."""
-    shown = value if found is None else found
-    if not math.isfinite(value):
-        raise ModelError(f"expected a finite value, found {shown!r}", field=field)
-    if kind != "deterministic" and value < 0:
-        raise ModelError(f"expected a magnitude >= 0 (sigma or root PSD), found {shown!r}", field=field)
-    limit, unit, scale = source_limit(model, acts_on, kind)
-    if abs(value) > limit:
-        if ACTS_ON_UNITS[acts_on] == "m/s":
-            why = f"{MAX_SPEED_FRACTION:g} sqrt(r g): the equations assume v << sqrt(r g)"
-        else:
-            why = "the error model is linear" + (": a float torque m is the drift m/H"
-                                                 if acts_on.startswith("float_torque") else "")
-        raise ModelError(f"expected |value| <= {limit / scale:.3g} {unit} ({why}), found {shown!r}", field=field)
 
 
 def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
@@ -267,46 +171,132 @@ def from_dict(raw: dict, *, source: str = "<model>") -> Model:
         raise exc.with_source(source) from None
 
 
+class _Collect:
+    """The independent mistakes of one model file, gathered so that all are reported at once.
+
+    ``with errors.check():`` keeps going after an :class:`InputError` (it is recorded);
+    :meth:`raise_any` raises them together (:class:`~errbudget.errors.ModelErrors`, or the
+    one error itself)."""
+
+    def __init__(self):
+        self.errors: list[InputError] = []
+
+    @contextlib.contextmanager
+    def check(self):
+        try:
+            yield
+        except ModelErrors as exc:
+            self.errors.extend(exc.errors)
+        except InputError as exc:
+            self.errors.append(exc)
+
+    def raise_any(self) -> None:
+        if len(self.errors) == 1:
+            raise self.errors[0]
+        if self.errors:
+            raise ModelErrors(self.errors)
+
+
+def _sections(raw: dict, errors: _Collect,
+              written: dict[str, tuple[str, float]]) -> tuple[dict[str, dict[str, Any]], set[str]]:
+    """Every ``[section]`` of :data:`SCHEMA`, key by key: a bad key is recorded and left out; also the
+    names of the sections with a bad key (checks that combine their keys are then skipped). The unit
+    of each good key given with one goes to ``written`` (:func:`file_unit`)."""
+    out: dict[str, dict[str, Any]] = {}
+    failed: set[str] = set()
+    for name in SCHEMA:
+        table = raw.get(name, {})
+        out[name] = {}
+        before = len(errors.errors)
+        if not isinstance(table, dict):
+            errors.errors.append(ModelError("expected a table", field=name))
+        else:
+            for key, value in table.items():
+                with errors.check():
+                    _check_keys({key: value}, SCHEMA[name], name)
+                    out[name][key] = _value(SCHEMA[name][key], value, f"{name}.{key}")
+                    if SCHEMA[name][key].units:
+                        unit = file_unit(value, SCHEMA[name][key].units, field=f"{name}.{key}")
+                        if unit:
+                            written[f"{name}.{key}"] = unit
+        if len(errors.errors) > before:
+            failed.add(name)
+    return out, failed
+
+
 def _from_dict(raw: dict, source: str) -> Model:
-    _check_keys(raw, TOP_LEVEL + tuple(SECTION_PARSERS), "")
-    for required in ("name", "mechanisation", "sources"):
-        if required not in raw:
-            raise ModelError("missing key; every model file needs name, mechanisation and [[sources]]",
-                             field=required)
+    """:func:`from_dict` without the file name; every independent mistake is reported
+    (:class:`~errbudget.errors.ModelErrors`): unknown keys, each key of each section, each
+    source, each optional section. The checks of the whole model (:func:`check_model`) run
+    only on a model without such mistakes."""
+    errors = _Collect()
+    for key in raw:
+        with errors.check():
+            _check_keys({key: raw[key]}, TOP_LEVEL + tuple(SECTION_PARSERS), "")
+    missing = [k for k in ("name", "mechanisation", "sources") if k not in raw]
+    for required in missing:
+        errors.errors.append(ModelError("missing key; every model file needs name, mechanisation and [[sources]]",
+                                        field=required))
+    if missing:                         # nothing more can be checked
+        errors.raise_any()
     name = raw["name"]
     if not isinstance(name, str) or not name:
-        raise ModelError(f"expected a non-empty string, found {name!r}", field="name")
+        errors.errors.append(ModelError(f"expected a non-empty string, found {name!r}", field="name"))
+        name = "<unnamed>"
     mech = raw["mechanisation"]
-    if not isinstance(mech, str):
-        raise ModelError(f"expected a string, found {mech!r}", field="mechanisation")
-    check_mechanisation(mech)
-    sections = {s: _section(raw, s) for s in SCHEMA}
-    check_earth_section(sections["earth"])           # model = "wgs84" derives radius, gravity, ellipticity
-    gyro = Gyro(**sections["gyro"])
-    model = Model(
-        name=name,
-        mechanisation=mech,
-        description=str(raw.get("description", "")),
-        earth=Earth(**sections["earth"]),
-        pendulum=_pendulum(sections["pendulum"]),
-        tuning=Tuning(**sections["tuning"]),
-        gyro=gyro,
-        platform=Platform(**sections["platform"]),
-        path=source,
-    )
+    try:
+        if not isinstance(mech, str):
+            raise ModelError(f"expected a string, found {mech!r}", field="mechanisation")
+        check_mechanisation(mech)
+    except InputError as exc:           # without a mechanisation nothing else can be checked
+        errors.errors.append(exc)
+        errors.raise_any()
+    written: dict[str, tuple[str, float]] = {}
+    sections, failed = _sections(raw, errors, written)
+    if "earth" not in failed:
+        with errors.check():
+            check_earth_section(sections["earth"])       # model = "wgs84" derives radius, gravity, ellipticity
+    pendulum = Pendulum()
+    if "pendulum" not in failed:
+        with errors.check():
+            pendulum = _pendulum(sections["pendulum"])
+    model = Model(name=name, mechanisation=mech, description=str(raw.get("description", "")), path=source,
+                  stated=frozenset(f"{sec}.{key}" for sec in SCHEMA
+                                   for key in (raw.get(sec) if isinstance(raw.get(sec), dict) else {})),
+                  file_units=written)
+    for sec, cls in (("earth", Earth), ("tuning", Tuning), ("gyro", Gyro), ("platform", Platform)):
+        with errors.check():
+            model = replace(model, **{sec: cls(**sections[sec])})
+    model = replace(model, pendulum=pendulum)
     if not abs(model.tuning.mistuning) < 1:
-        raise ModelError(f"expected |mistuning| < 1 (a departure from Schuler tuning, A = K(1 - delta)), "
-                         f"found {model.tuning.mistuning!r}", field="tuning.mistuning")
-    check_tunable(model)
+        errors.errors.append(ModelError(f"expected |mistuning| < 1 (a departure from Schuler tuning, A = K(1 - "
+                                        f"delta)), found {model.tuning.mistuning!r}", field="tuning.mistuning"))
+    if not failed & {"earth", "pendulum"}:
+        with errors.check():
+            check_tunable(model)
     raw_sources = raw["sources"]
+    sources = []
     if not isinstance(raw_sources, list):
-        raise ModelError("expected an array of tables [[sources]]", field="sources")
-    if not raw_sources:
-        raise ModelError("expected at least one [[sources]] entry (a budget of no sources is empty)", field="sources")
-    seen: set[str] = set()
-    model = replace(model, sources=tuple(_source(s, i, model, seen) for i, s in enumerate(raw_sources)))
-    extra = {k: _extra_section(k, raw[k]) for k in SECTION_PARSERS if k in raw}
+        errors.errors.append(ModelError("expected an array of tables [[sources]]", field="sources"))
+    elif not raw_sources:
+        errors.errors.append(ModelError("expected at least one [[sources]] entry (a budget of no sources is "
+                                        "empty)", field="sources"))
+    else:
+        seen: set[str] = set()
+        for i, s in enumerate(raw_sources):
+            with errors.check():
+                sources.append(_source(s, i, model, seen))
+    model = replace(model, sources=tuple(sources))
+    extra = {}
+    for k in SECTION_PARSERS:
+        if k in raw:
+            with errors.check():
+                extra[k] = _extra_section(k, raw[k])
     model = replace(model, extra=extra)
+    if errors.errors:       # the outputs named by requirements and fixes, if a plant can be built at all
+        with contextlib.suppress(InputError):
+            _check_outputs(model, build_plant(model), errors)
+    errors.raise_any()
     check_model(model)
     return model
 
@@ -335,18 +325,26 @@ def check_model(model: Model) -> None:
         raise ModelError("expected at least one source (a budget of no sources is empty)", field="sources")
     check_ranges(model)
     plant = build_plant(model)
-    for i, req in enumerate(model.extra.get("requirements", ())):
-        if not req.known_output(plant.outputs):
-            raise ModelError(f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}"
-                             f"{', horizontal' if 'north' in plant.outputs else ''}), found {req.output!r}",
-                             field=f"requirements[{i}].output")
-    for i, fix in enumerate(model.extra.get("fixes", ())):
-        fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
+    _check_outputs(model, plant, _Collect()).raise_any()
     for s in model.sources:
         try:
             check_source(plant, s)
         except ModelError as exc:
             raise ModelError(exc.message, field=f"sources.{s.name}.kind") from None
+
+
+def _check_outputs(model: Model, plant, errors: _Collect) -> _Collect:
+    """Record each requirement and fix that names an output the plant does not have."""
+    for i, req in enumerate(model.extra.get("requirements", ())):
+        if not req.known_output(plant.outputs):
+            errors.errors.append(ModelError(
+                f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}"
+                f"{', horizontal' if 'north' in plant.outputs else ''}), found {req.output!r}",
+                field=f"requirements[{i}].output"))
+    for i, fix in enumerate(model.extra.get("fixes", ())):
+        with errors.check():
+            fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
+    return errors
 
 
 def check_ranges(model: Model) -> None:
@@ -395,6 +393,18 @@ def notes(model: Model) -> tuple[str, ...]:
         return (("single-axis model: the budget does not use earth.latitude, earth.rotation_rate or "
                  "earth.ellipticity (only 'errbudget align' uses latitude and rotation rate)"),)
     return ()
+
+
+def unused_latitude(model: Model) -> str | None:
+    """The note of ``budget``, ``gate`` and ``allocate`` on a single-axis model whose file states
+    ``earth.latitude`` but has no ``[alignment]`` section: nothing it runs uses that latitude (the
+    report's single-axis loops are one horizontal channel on a non-rotating Earth; latitude and Earth
+    rate enter only the three-axis plant and the alignment). None otherwise (see :func:`notes`)."""
+    if (model.mechanisation in ("type1", "type2") and model.earth.model != "wgs84"
+            and "earth.latitude" in model.stated and "alignment" not in model.extra):
+        return ("single-axis model: earth.latitude is not used (the single-axis loops have no Earth rate "
+                "and no latitude; a three-axis mechanisation or an [alignment] section uses it)")
+    return None
 
 
 def loads(text: str, *, source: str = "<string>", sha256: str | None = None) -> Model:
@@ -454,10 +464,20 @@ def load_default() -> Model:
 
 
 def resolve(name_or_path: str | None) -> Model:
-    """Load a model given a path, the name of a shipped model, or None (the default)."""
+    """Load a model given a path, the name of a shipped model, or None (the default).
+
+    Raises
+    ------
+    InputError
+        For a name that is neither a file nor a shipped model (the message lists the shipped names), or
+        a file that is not a valid model.
+    """
     if name_or_path is None:
         return load_default()
     p = pathlib.Path(name_or_path)
     if not p.exists() and name_or_path in shipped_models():
         return load(shipped_models()[name_or_path])
+    if not p.exists() and not p.is_symlink():
+        raise InputError(f"cannot read the model file (No such file or directory) and it is not a shipped "
+                         f"model: expected a file or one of {', '.join(sorted(shipped_models()))}", source=name_or_path)
     return load(p)

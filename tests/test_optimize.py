@@ -355,7 +355,9 @@ def test_cost_curves_equal_the_lagrange_closed_form(type1):
     w = (au / coef[0]) ** (2 / 3)
     m = np.sqrt((1 - rest[0]) / (coef[0] @ w) * w)
     design = optimize(type1, catalog, req).design
-    assert [p.value for p in design.parts] == pytest.approx(m, rel=1e-8)
+    # 1e-7: the unit variances here come from a budget run at the model's magnitudes, optimize's from unit
+    # magnitudes; the stiff white-noise discretisation agrees between the two to some 4e-8 in variance
+    assert [p.value for p in design.parts] == pytest.approx(m, rel=1e-7)
     assert design.cost == pytest.approx(float(np.sum(au / m)), rel=1e-9)
     assert evaluate(_with_values(type1, catalog, design), req).passed
     assert all(p.margin == pytest.approx(1.0, abs=1e-8) for p in design.parts)   # all on the limit

@@ -187,7 +187,8 @@ def _number(value, where: str) -> float:
     return float(value)
 
 
-def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = "baseline") -> BaselineComparison:
+def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = "baseline",
+            missing: Sequence[str] = ()) -> BaselineComparison:
     """Compare gate results with a baseline document.
 
     Parameters
@@ -200,6 +201,10 @@ def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = 
         Relative growth allowed (:func:`parse_tolerance`).
     path : str
         The baseline's name, for messages.
+    missing : sequence of str
+        Models of this run that could not be evaluated (a gate error, named by their argument when they
+        could not be loaded): when there are any, the baseline's models that this run has no result for
+        are left out, so that the other models are still compared (the run fails on its errors anyway).
 
     Returns
     -------
@@ -211,8 +216,9 @@ def compare(results: Sequence, baseline: dict, tolerance: float, *, path: str = 
         When the baseline is not comparable: other models, other requirements
         of a model, or totals at other times or of other outputs.
     """
-    old_models = {m["model"]: m for m in baseline["models"] if not m.get("skipped")}
     new_models = [r.model for r in results]
+    old_models = {m["model"]: m for m in baseline["models"] if not m.get("skipped")
+                  and (not missing or m["model"] in new_models)}
     if set(old_models) != set(new_models):
         raise InputError(f"the baseline {path!r} is not comparable: models only in the baseline: "
                          f"{_listing(sorted(set(old_models) - set(new_models)))}; only in this run: "

@@ -44,6 +44,8 @@ from typing import Sequence
 import numpy as np
 
 from ..alignment import budget_initial_condition
+from ..design.cost import check_peak_grid
+from ..design.prediction import window_peak
 from ..engine.budget import BudgetResult, Contribution, run_budget
 from ..engine.validity import excursion_note, excursions
 from ..errors import InputError, NumericalError, RequirementError
@@ -83,6 +85,10 @@ class RequirementCheck:
         The source with the largest contribution at that time.
     largest_share : float
         Its share of the total variance (horizontal: of σ_N² + σ_E²), 0…1.
+    time : float or None
+        When the predicted value occurs, s: the requirement's time, or for a
+        window ``over T0..T1`` where in it the largest value is (``total_rms``,
+        ``largest_source`` and ``largest_share`` are then those at that time).
     """
 
     requirement: Requirement
@@ -91,6 +97,7 @@ class RequirementCheck:
     limit: float
     largest_source: str
     largest_share: float
+    time: float | None = None
 
     @property
     def unit(self) -> str:
@@ -159,6 +166,33 @@ class GateResult:
     def failures(self) -> tuple[RequirementCheck, ...]:
         """The requirements that fail."""
         return tuple(c for c in self.checks if not c.passed)
+
+
+@dataclass(frozen=True)
+class GateError:
+    """A model of a gate run that could not be evaluated (bad input or a numerical failure).
+
+    A gate over several models evaluates every model it can; each one that cannot is recorded like
+    this beside the others' :class:`GateResult`, and the run's exit status is the worst of them.
+
+    Attributes
+    ----------
+    model : str
+        The model's name (its argument, when it could not be loaded).
+    message : str
+        The one-line error message.
+    exit_code : int
+        2 (bad input) or 3 (numerical failure or internal error).
+    """
+
+    model: str
+    message: str
+    exit_code: int
+
+    @property
+    def kind(self) -> str:
+        """``"InputError"`` (exit 2) or ``"NumericalError"`` (exit 3): the JUnit error type."""
+        return "InputError" if self.exit_code == 2 else "NumericalError"
 
 
 #: The errors a gate can judge (:class:`ErrorSource`).
@@ -348,19 +382,31 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
+        if r.window and (source is not None and source.kind != "budget"):
+            raise RequirementError(f"a window requirement is judged on the free-inertial budget; with the "
+                                   f"{source.kind} error give it at one time ('@ TIME'), found {r.text!r}",
+                                   field="requirements")
+        if r.window:   # before any work: a window's search grid is held in memory
+            check_peak_grid(model, r.start, r.time, text=r.text, field="requirements")
     times = sorted({r.time for r in reqs})
     source = source or ErrorSource()
     budget = predicted_errors(model, times, source)
     check_linear(budget, model)
     checks = []
     for r in reqs:
-        k = times.index(r.time)
-        predicted, rms, shares = predict(budget, model, r, k)
+        if r.window:   # the largest value over the window, and where it is; the shares there
+            found = window_peak(model, r)
+            at = run_budget(model, [found.time])
+            check_linear(at, model)
+            _, rms, shares = predict(at, model, r, 0, time=found.time)
+            predicted, when, names = found.value, found.time, [c.name for c in at.contributions]
+        else:
+            predicted, rms, shares = predict(budget, model, r, times.index(r.time))
+            when, names = r.time, [c.name for c in budget.contributions]
         check_prediction(model, r, predicted)
-        top_share, top_name = max(zip(shares, (c.name for c in budget.contributions)), key=lambda s: s[0]) \
-            if shares else (0.0, "")
+        top_share, top_name = max(zip(shares, names), key=lambda s: s[0]) if shares else (0.0, "")
         checks.append(RequirementCheck(requirement=r, total_rms=rms, predicted=predicted, limit=r.limit,
-                                       largest_source=top_name, largest_share=top_share))
+                                       largest_source=top_name, largest_share=top_share, time=when))
     return GateResult(model=model.name, mechanisation=model.mechanisation, radius=budget.radius,
                       checks=tuple(checks), times=tuple(times), outputs=tuple(budget.outputs),
                       total_rms=budget.total_rms, model_path=getattr(model, "path", None),

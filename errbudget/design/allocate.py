@@ -39,6 +39,10 @@ root-sum-square). Its figures are reported as angles: metres divided by the
 Earth radius (``Allocation.radius``), so that a table's metres are the statistic's.
 A rate limit (``1 nmi/h @ 8 h``) is the limit at its time (``Requirement.limit_at_time``).
 
+A **window** requirement ``OUTPUT <= L over T0..T1`` holds over the whole window: each source's
+``alone max`` from its own window peak, the joint allocation from the total's, put on the limit by one
+common factor (:mod:`errbudget.design.prediction`).
+
 The prediction is a function ``predict(model, requirement) -> Prediction`` (:class:`Prediction`), by
 default :func:`budget_prediction`, the free-inertial budget. A prediction may carry a *floor* f that
 no source magnitude changes (the fix noise of a filtered error,
@@ -51,8 +55,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from ..engine.budget import run_budget
-from ..engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
+from ..engine.horizontal import output_radius
 from ..errors import InputError, NumericalError, RequirementError
 from ..model.keys import get_value, resolve_key, with_value_in_range
 from ..model.parameters import Model
@@ -63,6 +66,8 @@ from errbudget.design.shares import allocated as allocated_shares, driven, split
 
 # The result types, re-exported here where callers have always found them.
 from .allocation import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
+from .cost import check_peak_grid
+from .prediction import budget_prediction
 
 #: Relative tolerance of the verification runs.
 VERIFY_RTOL = 1e-6
@@ -111,23 +116,6 @@ def parse_weights(text: str | None, names) -> dict[str, float]:
     return weights
 
 
-def budget_prediction(model: Model, req: Requirement) -> Prediction:
-    """The free-inertial budget's prediction: k times the total at the requirement time, each contribution
-    (rad), and (horizontal) each source's north/east mean-square matrix (m², else None)."""
-
-    result = run_budget(model, [req.time])
-    if req.horizontal:
-
-        radius = model.earth.radius           # horizontal figures as angles: m / radius
-        matrices = source_covariances(result, model)[:, 0]
-        contributions = [float(statistic(req.statistic, m)) / radius for m in matrices]
-        total = float(statistic(req.statistic, horizontal_covariance(result, model)[0])) / radius
-        return Prediction(total, contributions, matrices)
-    o = result.output_index(req.output)
-    contributions = [float(c.rms[0, o]) for c in result.contributions]
-    return Prediction(req.sigma * float(result.total_rms[0, o]), contributions)
-
-
 def _alone(req: Requirement, c: float, floor: float) -> float:
     """k times the total with one source's contribution ``c`` and the floor, rad."""
     return req.sigma * math.hypot(c, floor)
@@ -154,6 +142,8 @@ def _verify(what: str, got: float, want: float) -> None:
 def _check(model: Model, req: Requirement) -> None:
 
     req.check_outputs(outputs(model.mechanisation))
+    if req.window:   # before any work: a window's search grid is held in memory
+        check_peak_grid(model, req.start, req.time, text=req.text, field="requirements")
     if not model.sources:
         raise InputError("the model has no sources to allocate", field="sources")
 
@@ -219,6 +209,9 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
         if probe_m is not None:
             matrices.update({s.name: m for s, m in zip(model.sources, probe_m) if s.name in zero})
     sens = {s.name: probe[s.name] / (abs(s.value) if s.value != 0 else s.unit_scale) for s in model.sources}
+    peak_times = dict(zip(names, now.times))            # a window: where each source's own peak is
+    if zero and now.times:
+        peak_times.update({s.name: t for s, t in zip(model.sources, zp.times) if s.name in zero})
 
     alone = {n: (budget / s if s > 0 else math.inf) for n, s in sens.items()}       # |v|max = L / (k s)
     allocated, active, w_total = allocated_shares(model, req, sens, weights, budget, matrices, probe)
@@ -231,8 +224,19 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
             if s.name in checked:
                 _verify(f"source {s.name!r} alone", _alone(req, c, check.floor), limit)
     finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
+    if req.window and active and w_total > 0 and finite:
+        # each share was of the source's own peak, which need not fall where the total's does: the sum of
+        # the peaks bounds the total's peak, so one common factor (every contribution and the total are
+        # homogeneous of degree one in it) brings the total's window peak onto the limit
+        trial = predict(with_values(model, finite), req).total
+        if trial > 0:
+            alpha = limit / trial
+            allocated = {n: v * alpha if math.isfinite(v) else v for n, v in allocated.items()}
+            finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
+    allocated_time = None
     if active and w_total > 0:
-        predicted_allocated = predict(with_values(model, finite), req).total
+        joint = predict(with_values(model, finite), req)
+        predicted_allocated, allocated_time = joint.total, joint.time
         _verify("the joint allocation", predicted_allocated, limit)
     else:
         predicted_allocated = 0.0
@@ -240,7 +244,8 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     rows = tuple(SourceAllocation(
         name=s.name, kind=s.kind, acts_on=s.acts_on, unit=s.unit, unit_scale=s.unit_scale, value=s.value,
         sensitivity=sens[s.name], contribution=contributions[i], alone_max=alone[s.name],
-        weight=weights.get(s.name, 1.0), allocated=allocated[s.name]) for i, s in enumerate(model.sources))
+        weight=weights.get(s.name, 1.0), allocated=allocated[s.name], peak_time=peak_times.get(s.name))
+        for i, s in enumerate(model.sources))
     param_rows = []
     for key in params:   # the costly part: a root search per parameter
         param_rows.append(allocate_param(model, req, key, predict=predict))
@@ -249,7 +254,8 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     param_rows = tuple(param_rows)
     return Allocation(model=model.name, requirement=req, limit=limit, predicted=predicted,
                       predicted_allocated=predicted_allocated, sources=rows, params=param_rows,
-                      radius=_radius(model, req), floor=floor, basis=now.basis, driven=row_drivers(model))
+                      radius=_radius(model, req), floor=floor, basis=now.basis, driven=row_drivers(model),
+                      time=now.time if req.window else None, allocated_time=allocated_time if req.window else None)
 
 
 def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None = None,
@@ -328,12 +334,14 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
                 if s.name in checked and got > a.limit * (1 + VERIFY_RTOL):
                     raise NumericalError(f"source {s.name!r} alone at {finite_alone[s.name]:.9g}: the budget gives "
                                          f"{got:.9g} rad against the limit {a.limit:.9g} rad of {req.text!r}")
-        joint = predict(with_values(model, finite), req).total if finite else _alone(req, 0.0, a.floor)
+        joint_prediction = predict(with_values(model, finite), req) if finite else None
+        joint = joint_prediction.total if finite else _alone(req, 0.0, a.floor)
         if joint > a.limit * (1 + VERIFY_RTOL):
             raise NumericalError(f"the joint allocation gives {joint:.9g} rad against the limit {a.limit:.9g} rad "
                                  f"of {req.text!r} (relative tolerance {VERIFY_RTOL:g})")
         checks.append(RequirementCheck(requirement=req, limit=a.limit, predicted=a.predicted,
-                                       predicted_allocated=joint))
+                                       predicted_allocated=joint, time=a.time,
+                                       allocated_time=joint_prediction.time if req.window and finite else None))
     b = max(range(len(checks)), key=lambda j: checks[j].predicted_allocated / checks[j].limit)
     rows = tuple(replace(s, alone_max=alone[s.name], allocated=allocated[s.name]) for s in singles[b].sources)
     param_rows = []
@@ -342,7 +350,7 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
         infeasible = [p for p in options if math.isnan(p.max)]
         param_rows.append(infeasible[0] if infeasible else min(options, key=lambda p: p.max))
     return replace(singles[b], predicted_allocated=checks[b].predicted_allocated, sources=rows,
-                   params=tuple(param_rows), checks=tuple(checks))
+                   params=tuple(param_rows), checks=tuple(checks), allocated_time=checks[b].allocated_time)
 
 
 def allocate_param(model: Model, requirement: Requirement, key: str, *, start: float | None = None,

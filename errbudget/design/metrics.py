@@ -14,26 +14,13 @@ same value as the requirement ``horizontal CEP50 <= … @ …``
 
 Peaks
 -----
-The maximum over ``[t0, t1]`` is found in two steps, both with the engine:
-
-1. the budget on a grid of ``step`` seconds (5 s by default) over the window,
-   plus a few geometrically spaced points just after ``t0`` (fast transients,
-   such as the 1/(γT) pole of Example 2 in report 4.21, peak within
-   microseconds);
-2. :func:`scipy.optimize.minimize_scalar` (bounded) between the grid neighbours
-   of each local grid maximum within 0.1 % of the largest, each evaluation
-   propagating every source exactly from its state at the left neighbour
-   (mean and covariance factor, :func:`errbudget.stochastic.propagation.propagate`), so
-   that a refinement costs one short discretisation per source and no
-   covariance is ever judged for definiteness.
-
-The result is never below the grid maximum; of maxima equal to 1e-9 (every
-half period of an undamped oscillation) the earliest time is reported.
+The maximum over ``[t0, t1]`` is found by :mod:`errbudget.engine.peaks` (a dense grid, then a bounded
+search around every local maximum), the one search of the sweep metrics and of the window requirements
+(``nav_error <= 2 nmi over 0..24 h``); its names are re-exported here, where callers have found them.
 """
 
 from __future__ import annotations
 
-import math
 import re
 from collections import Counter
 from dataclasses import dataclass, replace
@@ -42,28 +29,29 @@ import numpy as np
 
 from .. import units
 from ..engine.budget import run_budget
-from ..engine.horizontal import horizontal_values, position_radii, statistic
+from ..engine.horizontal import horizontal_values
+from ..engine.peaks import (  # noqa: F401  (the peak search's names, re-exported here)
+    CANDIDATE_BAND,
+    DEFAULT_STEP,
+    MAX_CANDIDATES,
+    TIE,
+    MetricValue,
+    WindowPeaks,
+    output_index,
+    peak_grid,
+    refine_peak,
+    states_at,
+    window_peaks,
+)
 from ..errors import InputError
 from ..filtering.interval import PEAK_POINTS
 from ..filtering.run import run_filter
 from ..model.fixes import model_fixes
 from ..model.requirements import _statistic as requirement_statistic
+from ..model.requirements import parse_window
 from ..model.times import time_label
-from ..plant.mechanisation import build_plant, outputs
-from ..stochastic.sources import augment
-from errbudget.engine.voyage import search_step
-from errbudget.plant.voyage import legs_of
 
-#: Default grid step of peak searches, s.
-DEFAULT_STEP = 5.0
-#: Local grid maxima within this relative distance of the largest are refined.
-CANDIDATE_BAND = 1e-3
-#: At most this many (the largest) local maxima are refined.
-MAX_CANDIDATES = 12
-#: Refined maxima within this relative distance count as equal; the earliest is reported.
-TIE = 1e-9
-
-_PEAK = re.compile(r"^\s*peak\s+(?P<output>[A-Za-z_]\w*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s+over\s+"
+_PEAK = re.compile(r"^\s*(?:peak\s+)?(?P<output>[A-Za-z_]\w*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s+over\s+"
                    r"(?P<a>.+?)\s*\.\.\s*(?P<b>.+?)\s*$", re.I)
 _AT = re.compile(r"^\s*(?P<output>[A-Za-z_]\w*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*@\s*(?P<t>.+?)\s*$")
 
@@ -150,18 +138,12 @@ def distinct_names(metrics) -> tuple:
     return out
 
 
-@dataclass(frozen=True)
-class MetricValue:
-    """A metric evaluated: ``value`` rad at ``time`` s (the time of the peak for a peak metric)."""
-
-    value: float
-    time: float
-
-
 def parse_metric(text: str, *, field: str = "metric") -> Metric:
-    """Parse ``"OUTPUT @ TIME"`` or ``"peak OUTPUT over T0..T1"``.
+    """Parse ``"OUTPUT @ TIME"`` or ``"peak OUTPUT over T0..T1"`` (``peak`` may be left out:
+    ``"OUTPUT over T0..T1"``, as a window requirement is written).
 
-    A bare number as ``T0`` takes the unit of ``T1`` (``0..2 h``).
+    The window is read by :func:`errbudget.model.requirements.parse_window`, the requirements' own:
+    a bare number as ``T0`` takes the unit of ``T1`` (``0..2 h``).
 
     ``OUTPUT`` may be ``horizontal`` followed by ``CEP50``, ``CEP95`` or ``2DRMS``.
 
@@ -187,18 +169,8 @@ def parse_metric(text: str, *, field: str = "metric") -> Metric:
         return replace(parse_metric(head[9:], field=field), filtered=True, text=" ".join(text.split()))
     m = _PEAK.match(text or "")
     if m:
-        b = m["b"]
-        a = m["a"]
-        try:
-            float(a)
-            unit = units.NUMBER_UNIT.match(b)
-            a = f"{a} {unit['unit']}" if unit else a
-        except ValueError:
-            pass
-        t0 = units.parse_time(a, field=field)   # [0, MAX_TIME]: a window of 1e12 s is refused before any grid
-        t1 = units.parse_time(b, field=field)
-        if not 0 <= t0 < t1:
-            raise InputError(f"expected a window 0 <= T0 < T1, found {text!r}", field=field)
+        # [0, MAX_TIME] per end (a window of 1e12 s is refused before any grid), T0 < T1
+        t0, t1 = parse_window(f"{m['a']}..{m['b']}", field=field)
         return Metric(m["output"], "peak", t0, t1, " ".join(text.split()),
                       _statistic(m["output"], m["statistic"], text, field))
     m = _AT.match(text or "")
@@ -221,87 +193,10 @@ def _statistic(output: str, statistic, text: str, field: str) -> str:
         raise InputError(exc.message.replace("'OUTPUT <= VALUE @ TIME'", "'OUTPUT @ TIME'"), field=field) from None
 
 
-def output_index(model, output: str) -> int:
-    """Column of ``output`` in the budget of ``model`` (-1 for ``horizontal``); InputError for an output it lacks."""
-    names = outputs(model.mechanisation)
-    if output == "horizontal":
-        if "north" not in names or "east" not in names:
-            raise InputError(f"a horizontal statistic needs a three-axis model (north and east outputs); this "
-                             f"model has {', '.join(names)}", field="metric")
-        return -1
-    if output not in names:
-        raise InputError(f"unknown output {output!r}; expected one of {', '.join(names)}", field="metric")
-    return names.index(output)
-
-
-def peak_grid(start: float, stop: float, step: float = DEFAULT_STEP) -> np.ndarray:
-    """The search grid: ``start``, geometric points inside the first step, then every ``step`` s to ``stop``."""
-    if not step > 0:
-        raise InputError(f"expected a positive step, found {step!r} s", field="step")
-    uniform = np.arange(start, stop, step)
-    first = min(step, stop - start)
-    early = start + first * np.logspace(-9, -1, 9)
-    grid = np.unique(np.concatenate([uniform, early, [stop]]))
-    return grid
-
-
-def states_at(systems, t_lo: float) -> list:
-    """Each source system's exact state at ``t_lo``: ``[(system, mean, covariance factor, label)]``.
-
-    Parameters
-    ----------
-    systems : sequence of (str, SourceSystem)
-        Source names and their augmented systems.
-    t_lo : float
-        Time, s (>= 0).
-    """
-    out = []
-    for name, sys in systems:
-        what = f"source {name!r}"
-        x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
-        if t_lo > 0:
-            pr = sys.propagate_from(x, s, [t_lo], what=what)
-            x, s = pr.final_mean, pr.final_factor
-        out.append((sys, x, s, what))
-    return out
-
-
-class _Local:
-    """Every source's exact state at ``t_lo`` (mean and covariance factor), to evaluate the total RMS at
-    ``t_lo + dt`` cheaply (or, with ``horizontal = (statistic, [i_north, i_east], radii)``, the horizontal
-    statistic of the summed north/east mean-square matrix, m)."""
-
-    def __init__(self, systems, t_lo: float, index: int, horizontal=None):
-        self.t_lo = t_lo
-        self.index = index
-        self.horizontal = horizontal
-        self.states = states_at(systems, t_lo)
-
-    def __call__(self, t: float) -> float:
-        dt = max(0.0, float(t) - self.t_lo)
-        if self.horizontal is not None:
-
-            name, idx, radii = self.horizontal
-            moment, offset = np.zeros((2, 2)), np.zeros(2)
-            for sys, x, s, what in self.states:
-                pr = sys.propagate_from(x, s, [dt], what=what)
-                mean = pr.mean[0, idx]
-                moment += pr.cov[0][np.ix_(idx, idx)]
-                if sys.deterministic:        # a known error vector: the offset of N(m, C), as horizontal_error
-                    offset += mean
-                else:
-                    moment += np.outer(mean, mean)                  # E[y y'] = m m' + P
-            moment = 0.5 * (moment + moment.T) * np.outer(radii, radii)
-            return float(statistic(name, moment, offset * radii))
-        total = 0.0
-        for sys, x, s, what in self.states:
-            pr = sys.propagate_from(x, s, [dt], what=what)
-            total += float(pr.rms[0, self.index]) ** 2   # total^2 = sum of contributions^2
-        return math.sqrt(total)
 
 
 def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
-         statistic: str = "rms") -> MetricValue:
+         statistic: str = "rms", per_time: bool = False) -> MetricValue:
     """Maximum over ``[start, stop]`` of the total RMS of ``output``, rad, and when it occurs, s.
 
     With ``output="horizontal"`` and ``statistic`` ``"CEP50"``, ``"CEP95"`` or
@@ -319,111 +214,15 @@ def peak(model, output: str, start: float, stop: float, *, step: float = DEFAULT
         Grid step of the first pass, s.
     statistic : str
         ``"rms"``; or ``"CEP50"``, ``"CEP95"``, ``"2DRMS"`` with ``output="horizontal"``.
+    per_time : bool
+        The maximum of the value at t divided by t (a rate: rad/s or m/s); needs ``start > 0``.
 
     Returns
     -------
     MetricValue
-        rad (a horizontal statistic: m) and s.
+        rad (a horizontal statistic: m; per s with ``per_time``) and s.
     """
-
-    o = output_index(model, output)
-    voyage = legs_of(model) is not None
-    grid = peak_grid(start, stop, search_step(model, step))
-    horizontal = None
-    if output == "horizontal":
-
-        budget = run_budget(model, grid)
-        values = horizontal_values(model, budget, statistic)
-        names = outputs(model.mechanisation)
-        horizontal = (statistic, [names.index("north"), names.index("east")], np.asarray(position_radii(model)))
-    else:
-        values = run_budget(model, grid).total_rms[:, o]
-    if voyage:          # no one plant to refine on between grid points: the maximum of the 1-s grid
-        i = int(np.argmax(values))
-        return MetricValue(float(values[i]), float(grid[i]))
-
-    systems: list = []
-
-    def local_at(lo: float) -> "_Local":
-        if not systems:   # built only when a candidate needs refining
-            plant = build_plant(model)
-            systems.extend((source.name, augment(plant, source)) for source in model.sources)
-        return _Local(systems, lo, o, horizontal)
-
-    return refine_peak(grid, values, local_at)
-
-
-def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
-    """The maximum of a function known on ``grid`` (``values``), refined between grid points, and when it occurs.
-
-    Candidates are the grid's local maxima within :data:`CANDIDATE_BAND` of the largest (at most
-    :data:`MAX_CANDIDATES`); each is refined by a bounded scalar search between its neighbours, and
-    the earliest of equal maxima (within :data:`TIE`) is returned. A candidate at an end of the grid
-    whose function rises steadily to that end (:func:`_rises_to_end`, five evaluations) is its own
-    maximum: the search would only creep up on the bound (some forty evaluations).
-
-    Parameters
-    ----------
-    grid : numpy.ndarray
-        Times, s, increasing.
-    values : numpy.ndarray
-        The function on ``grid``.
-    local_at : callable
-        ``local_at(lo)`` gives the function ``f(t)`` for ``t`` from ``lo`` to two grid steps on.
-
-    Returns
-    -------
-    MetricValue
-    """
-    top = float(values.max())
-    i_top = int(np.argmax(values))
-    best = MetricValue(top, float(grid[i_top]))
-    if grid.size < 2 or top == 0.0:
-        return best
-    # candidates: local maxima of the grid within CANDIDATE_BAND of the largest, earliest first
-    left = np.r_[-np.inf, values[:-1]]
-    right = np.r_[values[1:], -np.inf]
-    cand = np.flatnonzero((values >= left) & (values >= right) & (values >= (1 - CANDIDATE_BAND) * top))
-    if cand.size > MAX_CANDIDATES:
-        cand = np.sort(cand[np.argsort(values[cand])[::-1][:MAX_CANDIDATES]])
-    refined = []
-    for i in cand:
-        a, b = max(i - 1, 0), min(i + 1, grid.size - 1)
-        lo, hi = float(grid[a]), float(grid[b])
-        local = local_at(lo)
-        if i in (0, grid.size - 1) and _rises_to_end(local, lo, hi, values[a], values[b], at_start=i == 0):
-            refined.append(MetricValue(float(values[i]), float(grid[i])))
-            continue
-        from scipy.optimize import minimize_scalar  # (its import is a second of CPU: only when it searches)
-
-        res = minimize_scalar(lambda t: -local(t), bounds=(lo, hi), method="bounded",
-                              options={"xatol": max(1e-12, 1e-9 * (hi - lo))})
-        value, time = float(values[i]), float(grid[i])
-        if res.success and -res.fun > value:
-            value, time = float(-res.fun), float(res.x)
-        refined.append(MetricValue(value, time))
-    best_value = max(r.value for r in refined)
-    if best_value < top:  # pragma: no cover - refinement never lowers a value
-        return best
-    for r in refined:  # the earliest of equal maxima (e.g. every half Schuler period of |sin|)
-        if r.value >= best_value * (1 - TIE):
-            return MetricValue(best_value, r.time)
-    return best  # pragma: no cover
-
-
-def _rises_to_end(local, lo: float, hi: float, f_lo: float, f_hi: float, *, at_start: bool) -> bool:
-    """True if the function rises steadily to the grid's end in ``[lo, hi]``: towards ``hi`` for the last
-    point, towards ``lo`` for the first (``at_start``).
-
-    Steadily: the samples ``f_lo``, the function at the quarters of the interval and ``f_hi`` rise that
-    way, and so does the function over the last thousandth of the interval before the end (its slope
-    there, from two evaluations of ``local``): five evaluations.
-    """
-    end, inside = (lo, lo + 1e-3 * (hi - lo)) if at_start else (hi, hi - 1e-3 * (hi - lo))
-    quarters = [local(lo + k * (hi - lo) / 4) for k in (1, 2, 3)]
-    seq = np.array([f_lo, *quarters, f_hi])
-    steady = np.all(np.diff(seq) <= 0) if at_start else np.all(np.diff(seq) >= 0)
-    return bool(steady and local(inside) <= local(end))
+    return window_peaks(model, output, start, stop, step=step, statistic=statistic, per_time=per_time).total
 
 
 def evaluate(model, metric: Metric, *, step: float = DEFAULT_STEP) -> MetricValue:

@@ -15,7 +15,8 @@ from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
 
 
-def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple[float, float, list[float]]:
+def predict(budget, model: Model, requirement: Requirement, index: int, *,
+            time: float | None = None) -> tuple[float, float, list[float]]:
     """The value of ``requirement`` on ``budget`` at time ``budget.times[index]``.
 
     Parameters
@@ -26,6 +27,8 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     requirement : Requirement
     index : int
         Index of the requirement's time in ``budget.times``.
+    time : float, optional
+        The time a rate is divided by, s (default: the requirement's time; for a window, the time of ``index``).
 
     Returns
     -------
@@ -38,9 +41,8 @@ def predict(budget, model: Model, requirement: Requirement, index: int) -> tuple
     shares : list of float
         Per budget row, its share of the total variance (horizontal: of σ_N² + σ_E²).
     """
-
     r, k = requirement, index
-    per_time = r.time if r.rate else 1.0
+    per_time = (r.time if time is None else time) if r.rate else 1.0
     if r.horizontal:
         # the deterministic rows are a known offset m, the others a covariance C: N(m, C), m and m²
         mean, cov = (a[k] for a in horizontal_error(budget, model))

@@ -180,8 +180,11 @@ def propagate_system_voyage(pieces: tuple[VoyagePiece, ...], build, columns: lis
             continue
         if np.any(system.w) or s.shape[1]:
             check_stable_for_noise(system.f, what=what, allowance=system.growth_allowance)
-        prop = propagate(system.f, system.w, system.h, x, None, local, what=what, p0_factor=s,
-                         growth_allowance=system.growth_allowance)
+        # the noise of a unit magnitude, scaled (as SourceSystem.propagate_from): a row is then exactly
+        # proportional to its magnitude, on a voyage as on a frozen track
+        w, scale = (system.w, 1.0) if system.w_unit is None else (system.w_unit, system.noise_scale)
+        prop = propagate(system.f, w, system.h, x, None, local, what=what, p0_factor=s,
+                         growth_allowance=system.growth_allowance, noise_scale=scale)
         means[idx] = prop.mean[:idx.size]
         covs[idx] = prop.cov[:idx.size]
         x, s = prop.final_mean, prop.final_factor

@@ -14,7 +14,7 @@ import math
 
 from ..model.times import time_label
 from ..provenance import provenance
-from .budget import to_json
+from .budget import instant_label, to_json
 from .writers import markdown_table
 
 
@@ -36,6 +36,11 @@ def _display(value_si: float, requirement) -> str:
     return f"{_number(requirement.to_user(value_si))} {requirement.unit} ({_number(value_si)} {si})"
 
 
+def _when(check) -> str:
+    """Where the predicted value occurs: ``5.2 h`` (a window's largest value; its time for ``@ TIME``)."""
+    return instant_label(check.time if check.time is not None else check.requirement.time)
+
+
 def _percent(change: float) -> str:
     return "+inf%" if change == math.inf else f"{100 * change:+.1f}%"
 
@@ -46,7 +51,8 @@ def check_summary(check, radius: float | None = None) -> str:
     sigma = f"{r.sigma:g} sigma = " if r.sigma != 1 else ""
     relation = "<=" if check.passed else ">"
     share = "of the horizontal mean square" if r.horizontal else "of the variance"
-    return (f"{r.text}: predicted {sigma}{_display(check.predicted, r)} {relation} limit "
+    at = f" at {_when(check)}" if r.window else ""
+    return (f"{r.text}: predicted {sigma}{_display(check.predicted, r)}{at} {relation} limit "
             f"{_display(check.limit, r)}, margin {_display(check.margin, r)} "
             f"({100 * check.margin_fraction:+.1f}%); largest source {check.largest_source} "
             f"({100 * check.largest_share:.0f}% {share})")
@@ -72,23 +78,36 @@ def gate_verdict(result) -> str:
             f"worst: {check_summary(worst)}")
 
 
-def overall_verdict(results, comparison=None, skipped=()) -> str:
-    """One line for the whole run: the requirements' verdict (one model: :func:`gate_verdict`), then the baseline's."""
-    if len(results) == 1 and not skipped:
+def error_line(error) -> str:
+    """One line for a model that could not be evaluated (:class:`~errbudget.ci.gate.GateError`)."""
+    what = "bad input" if error.exit_code == 2 else "numerical failure or internal error"
+    return f"ERROR (exit {error.exit_code}, {what}): {error.model}: {error.message}"
+
+
+def overall_verdict(results, comparison=None, skipped=(), errors=()) -> str:
+    """One line for the whole run: the requirements' verdict (one model: :func:`gate_verdict`), then the baseline's,
+    then one :func:`error_line` per model that could not be evaluated."""
+    line = _requirements_verdict(results, skipped, errors)
+    if comparison is not None:
+        line += "\n" + baseline_verdict(comparison)
+    return "\n".join([line] + [error_line(e) for e in errors])
+
+
+def _requirements_verdict(results, skipped, errors) -> str:
+    if len(results) == 1 and not skipped and not errors:
         line = gate_verdict(results[0])
     else:
         checks = [c for r in results for c in r.checks]
         bad = [(r.model, c) for r in results for c in r.failures]
         models = f"{len(results)} model{'s' if len(results) != 1 else ''}"
         skip = f" ({len(skipped)} skipped: no requirements)" if skipped else ""
+        skip += f" ({len(errors)} more could not be evaluated)" if errors else ""
         if not bad:
             line = f"PASS: all {len(checks)} requirements of {models} hold{skip}"
         else:
             model, worst = min(bad, key=lambda mc: mc[1].margin_fraction)
             line = (f"FAIL: {len(bad)} of {len(checks)} requirements of {models} fail{skip}; worst: {model}: "
                     f"{check_summary(worst)}")
-    if comparison is not None:
-        line += "\n" + baseline_verdict(comparison)
     return line
 
 
@@ -106,6 +125,7 @@ def baseline_verdict(comparison) -> str:
 
 def _requirement_rows(results, comparison) -> list[dict]:
     several = len(results) > 1
+    windows = any(c.requirement.window for r in results for c in r.checks)
     old = {(c.model, c.name): c for c in comparison.changes} if comparison is not None else {}
     rows = []
     for result in results:
@@ -113,8 +133,10 @@ def _requirement_rows(results, comparison) -> list[dict]:
             r = c.requirement
             sigma = f"{r.sigma:g} sigma: " if r.sigma != 1 else ""
             row = {"model": result.model} if several else {}
-            row.update({"requirement": f"`{r.text}`", "predicted": sigma + _display(c.predicted, r),
-                        "limit": _display(c.limit, r),
+            row.update({"requirement": f"`{r.text}`", "predicted": sigma + _display(c.predicted, r)})
+            if windows:   # where in the window the largest value is
+                row["at"] = _when(c)
+            row.update({"limit": _display(c.limit, r),
                         "margin": f"{_display(c.margin, r)} ({100 * c.margin_fraction:+.1f}%)"})
             if comparison is not None:
                 ch = old[(result.model, r.text)]
@@ -128,7 +150,8 @@ def _requirement_rows(results, comparison) -> list[dict]:
 
 def _table(rows: list[dict]) -> str:
     columns = [(k, [r[k] for r in rows]) for k in rows[0]]
-    aligns = ["right" if k in ("predicted", "limit", "margin", "baseline", "change") else "left" for k, _ in columns]
+    aligns = ["right" if k in ("predicted", "at", "limit", "margin", "baseline", "change") else "left"
+              for k, _ in columns]
     return markdown_table(columns, colalign=aligns)
 
 
@@ -151,14 +174,16 @@ def totals_markdown(results, comparison) -> str:
     return markdown_table(columns, colalign=aligns) + "\n"
 
 
-def gate_markdown(results, comparison=None, skipped=()) -> str:
+def gate_markdown(results, comparison=None, skipped=(), errors=()) -> str:
     """The summary table of every requirement (a ``model`` column with several models), then the skipped
-    models and, against a baseline, the totals."""
+    models, the models that could not be evaluated and, against a baseline, the totals."""
     if not isinstance(results, (list, tuple)):
         results = [results]
     parts = [_table(_requirement_rows(results, comparison)) + "\n"] if any(r.checks for r in results) else []
     if skipped:
         parts.append("Skipped (no [[requirements]] and no --require): " + ", ".join(skipped) + "\n")
+    if errors:
+        parts.append("Not evaluated:\n\n" + "".join(f"- {error_line(e)}\n" for e in errors))
     if comparison is not None:
         totals = totals_markdown(results, comparison)
         if totals:
@@ -167,23 +192,27 @@ def gate_markdown(results, comparison=None, skipped=()) -> str:
     return "\n".join(parts)
 
 
-def render_gate(results, comparison=None, skipped=()) -> str:
+def render_gate(results, comparison=None, skipped=(), errors=()) -> str:
     """Verdict line(s), blank line, Markdown tables."""
     if not isinstance(results, (list, tuple)):
         results = [results]
-    return f"{overall_verdict(results, comparison, skipped)}\n\n{gate_markdown(results, comparison, skipped)}"
+    return (f"{overall_verdict(results, comparison, skipped, errors)}\n\n"
+            f"{gate_markdown(results, comparison, skipped, errors)}")
 
 
-def step_summary(results, comparison=None, skipped=()) -> str:
-    """The Markdown appended to ``$GITHUB_STEP_SUMMARY``: a heading, the verdict, the tables."""
+def step_summary(results, comparison=None, skipped=(), errors=()) -> str:
+    """The Markdown appended to ``$GITHUB_STEP_SUMMARY``: a heading, the verdict, the tables; a run whose only
+    model could not be evaluated gets :func:`error_summary`."""
     if not isinstance(results, (list, tuple)):
         results = [results]
-    if len(results) == 1 and not skipped:
+    if not results and not skipped and len(errors) == 1:
+        return error_summary(errors[0].model, errors[0].message, errors[0].exit_code)
+    if len(results) == 1 and not skipped and not errors:
         head = f"{results[0].model} ({results[0].mechanisation})"
     else:
-        head = f"{len(results)} models"
-    return (f"### errbudget gate: {head}\n\n{overall_verdict(results, comparison, skipped)}\n\n"
-            f"{gate_markdown(results, comparison, skipped)}\n")
+        head = f"{len(results) + len(errors)} models"
+    return (f"### errbudget gate: {head}\n\n{overall_verdict(results, comparison, skipped, errors)}\n\n"
+            f"{gate_markdown(results, comparison, skipped, errors)}\n")
 
 
 def error_summary(model: str, message: str, exit_code: int) -> str:
@@ -200,7 +229,11 @@ def _finite_or_none(value: float):
 
 
 def check_json(check, model: str, change=None, tolerance: float | None = None) -> dict:
-    """One requirement: text, output, statistic, limit/predicted/margin in SI and in the user's unit, verdict."""
+    """One requirement: text, output, statistic, limit/predicted/margin in SI and in the user's unit, verdict.
+
+    ``time_s`` is the requirement's time (a window's end), ``window_start_s`` a window's start (null for
+    ``@ TIME``), ``time_of_max_s`` when the predicted value occurs (for a window, where its largest value is).
+    """
     r = check.requirement
     unit = r.unit or r.si_unit
     limit_user = r.limit_as_written if r.limit_as_written is not None else r.to_user(check.limit)
@@ -210,6 +243,8 @@ def check_json(check, model: str, change=None, tolerance: float | None = None) -
         "output": r.output,
         "statistic": r.statistic,
         "time_s": r.time,
+        "window_start_s": r.start,
+        "time_of_max_s": check.time if check.time is not None else r.time,
         "sigma": r.sigma,
         "rate": r.rate,
         "limit_si": check.limit,
@@ -232,7 +267,7 @@ def check_json(check, model: str, change=None, tolerance: float | None = None) -
     return entry
 
 
-def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
+def gate_json(results, comparison=None, skipped=(), models_used=None, errors=()) -> dict:
     """The gate as a JSON document.
 
     ``{"holds", "requirements": [...], "models": [...]}``: ``holds`` is the
@@ -241,7 +276,9 @@ def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
     every model (:func:`check_json`, with its ``model``); ``models`` has one
     entry per model with its own ``holds``, its file and the total RMS of
     every output at the requirement times (``totals``, what ``--baseline``
-    compares), and skipped models with ``"skipped": true``. With a baseline, a
+    compares), skipped models with ``"skipped": true``, and models that could not
+    be evaluated with ``"holds": false`` and an ``error`` object (``message``,
+    ``exit_code``; such a run's ``holds`` is false). With a baseline, a
     ``baseline`` object gives the file, the tolerance and the regressions.
     ``models_used`` (the :class:`~errbudget.model.parameters.Model` objects by
     name) adds each model's ``provenance``; the document's own ``provenance``
@@ -276,8 +313,10 @@ def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
         if comparison is not None:
             entry["baseline_holds"] = not any(c.regressed(tol) for c in comparison.for_model(result.model))
         models.append(entry)
+    models += [{"model": e.model, "holds": False, "error": {"message": e.message, "exit_code": e.exit_code}}
+               for e in errors]
     models += [{"model": name, "skipped": True, "reason": "no requirements"} for name in skipped]
-    holds = all(r.passed for r in results) and (comparison is None or comparison.passed)
+    holds = all(r.passed for r in results) and (comparison is None or comparison.passed) and not errors
     doc = {"holds": holds, "requirements": requirements, "models": models}
     if comparison is not None:
         doc["baseline"] = {
@@ -286,16 +325,16 @@ def gate_json(results, comparison=None, skipped=(), models_used=None) -> dict:
                              "baseline": c.baseline, "new": c.new, "change": _finite_or_none(c.change)}
                             for c in comparison.regressions],
         }
-    only = list(models_used.values()) if len(results) == 1 and not skipped else []
+    only = list(models_used.values()) if len(results) == 1 and not skipped and not errors else []
     doc["provenance"] = provenance(only[0] if len(only) == 1 else None)
     return doc
 
 
-def render_gate_json(results, comparison=None, skipped=(), models_used=None) -> str:
+def render_gate_json(results, comparison=None, skipped=(), models_used=None, errors=()) -> str:
     """:func:`gate_json` as text (:func:`errbudget.render.budget.to_json`)."""
-    return to_json(gate_json(results, comparison, skipped, models_used))
+    return to_json(gate_json(results, comparison, skipped, models_used, errors))
 
 
-__all__ = ["check_summary", "gate_verdict", "overall_verdict", "baseline_verdict", "gate_markdown", "render_gate",
+__all__ = ["check_summary", "error_line", "gate_verdict", "overall_verdict", "baseline_verdict", "gate_markdown", "render_gate",
            "step_summary", "error_summary", "check_json", "gate_json", "render_gate_json", "totals_markdown",
            "time_label"]

@@ -4,8 +4,8 @@ Each source's contribution and the total (root-sum-square) against time, one
 panel per output, with a legend below, the angle in arc seconds on the left axis
 and, for position outputs, the position error ε·r in metres on the right; optionally requirements
 (each a horizontal line at limit / k, a rate a line through the origin to its time, and a marker at its
-time; each horizontal statistic, CEP50, CEP95 or 2DRMS, among them adds a panel of that statistic of the
-total, in metres and in the requirement's own unit) and log–log axes
+time; a window requirement a line over its window; each horizontal statistic, CEP50, CEP95 or 2DRMS, among
+them adds a panel of that statistic of the total, in metres and in the requirement's own unit) and log–log axes
 (on which a constant float torque grows with slope 1 and a random one with
 slope 1/2, the two curves of Fig. 4.31).
 
@@ -88,7 +88,7 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
         for i, req in enumerate(here):          # a line style each on this panel
             limit = req.limit_rad(position_radius(result, output)) / req.sigma * arcsec
             _requirement_line(ax, req, limit, " (limit / k)" if req.sigma != 1 else "", index=i,
-                              until=until, log=log)
+                              until=until, log=log, first=float(result.times[0]))
         _time_axes(ax, hours, log, f"{output} RMS [arcsec]")
         if output in POSITION_OUTPUTS:  # an angle of the Earth's radius is a position: epsilon r
             scale = position_radius(result, output) / arcsec
@@ -100,7 +100,8 @@ def budget_figure(result, *, log: bool = False, requirements=(), title: str | No
                 linewidth=2.0, label=f"total horizontal {stat}")
         here = [req for req in requirements if req.horizontal and req.statistic == stat]
         for i, req in enumerate(here):
-            _requirement_line(ax, req, req.limit_at_time, index=i, until=until, log=log)
+            _requirement_line(ax, req, req.limit_at_time, index=i, until=until, log=log,
+                              first=float(result.times[0]))
         _time_axes(ax, hours, log, f"horizontal {stat} [m]")
         length = next((u for u in (_length_unit(req) for req in here) if u not in ("", "m")), None)
         if length:   # the requirement's own length unit (nmi) on the right
@@ -131,7 +132,7 @@ def _length_unit(requirement) -> str:
 
 
 def _requirement_line(ax, requirement, limit: float, note: str = "", *, index: int = 0,
-                      until: float = float("inf"), log: bool = False) -> None:
+                      until: float = float("inf"), log: bool = False, first: float = 0.0) -> None:
     """One requirement on its panel, in red (style ``index`` of :data:`REQUIREMENT_STYLES`): what it
     means, and a marker at its time (not clipped at the axis' end) unless that is after ``until`` (s,
     the end of the time axis: the label says so).
@@ -139,11 +140,26 @@ def _requirement_line(ax, requirement, limit: float, note: str = "", *, index: i
     ``limit`` is the limit at the requirement's time. A level limit is a horizontal line; a rate
     (``1 nmi/h @ 8 h``: the value at 8 h at most 8 nmi) is the line ``limit · t / time`` from the
     origin to its time (from the first plotted time on log axes), where it is checked.
+
+    A window requirement ``over T0..T1`` is drawn over its window only (from ``first``, the plot's first
+    time, if it starts before it): a level line, or for a rate the line limit × t / T1 (``limit`` is the
+    value at T1), since a rate bounds value(t) / t at every t of the window; no marker.
     """
+    style = REQUIREMENT_STYLES[index % len(REQUIREMENT_STYLES)]
+    if requirement.window:
+        t0, t1 = max(requirement.start, first), min(requirement.time, until)
+        if t0 >= t1:
+            note += f" (its window is outside the plot's {until / units.factor('h', 's'):g} h)"
+            ax.plot([], [], color="red", linestyle=style, linewidth=1.2, label=f"requirement {requirement.text}{note}")
+            return
+        t = np.linspace(t0, t1, 200)
+        y = limit * t / requirement.time if requirement.rate else np.full_like(t, limit)
+        ax.plot(t / units.factor("h", "s"), y, color="red", linestyle=style, linewidth=1.2,
+                label=f"requirement {requirement.text}{note}")
+        return
     after = requirement.time > until * (1 + 1e-12)
     if after:
         note += f" (its time is after the plot's {until / units.factor('h', 's'):g} h)"
-    style = REQUIREMENT_STYLES[index % len(REQUIREMENT_STYLES)]
     label = f"requirement {requirement.text}{note}"
     hour = units.factor("h", "s")
     at = requirement.time / hour

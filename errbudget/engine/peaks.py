@@ -1,0 +1,320 @@
+"""The largest value of a budget over a window of time, found exactly: ``peak nav_error over 0..2 h``,
+``nav_error <= 2 nmi over 0..24 h``.
+
+One home for the search, used by the sweep metrics (:mod:`errbudget.design.metrics`), the window
+requirements of the gate (:func:`errbudget.ci.gate.window_peak`) and of the allocation
+(:mod:`errbudget.design.allocate`). It works in two steps, both with the engine:
+
+1. the budget on a grid of ``step`` seconds (5 s by default) over the window,
+   plus a few geometrically spaced points just after ``t0`` (fast transients,
+   such as the 1/(γT) pole of Example 2 in report 4.21, peak within
+   microseconds);
+2. :func:`scipy.optimize.minimize_scalar` (bounded) between the grid neighbours
+   of each local grid maximum within 0.1 % of the largest, each evaluation
+   propagating every source exactly from its state at the left neighbour
+   (mean and covariance factor, :func:`errbudget.stochastic.propagation.propagate`), so
+   that a refinement costs one short discretisation per source and no
+   covariance is ever judged for definiteness.
+
+The result is never below the grid maximum; of maxima equal to 1e-9 (every
+half period of an undamped oscillation) the earliest time is reported. The
+value may be the total RMS of one output (rad), a horizontal statistic of the
+summed north/east matrix (m), either divided by t (a rate), and, for each source
+alone, its own contribution (:func:`window_peaks` with ``sources=True``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from errbudget.engine.budget import run_budget
+from errbudget.engine.horizontal import horizontal_values, position_radii, source_covariances, statistic
+from errbudget.engine.voyage import search_step
+from errbudget.errors import InputError
+from errbudget.plant.mechanisation import build_plant, outputs
+from errbudget.plant.voyage import legs_of
+from errbudget.stochastic.sources import augment
+
+#: Default grid step of peak searches, s.
+DEFAULT_STEP = 5.0
+#: Local grid maxima within this relative distance of the largest are refined.
+CANDIDATE_BAND = 1e-3
+#: At most this many (the largest) local maxima are refined.
+MAX_CANDIDATES = 12
+#: Refined maxima within this relative distance count as equal; the earliest is reported.
+TIE = 1e-9
+
+@dataclass(frozen=True)
+class MetricValue:
+    """A metric evaluated: ``value`` rad at ``time`` s (the time of the peak for a peak metric)."""
+
+    value: float
+    time: float
+
+
+def output_index(model, output: str) -> int:
+    """The index of ``output`` in the outputs of ``model`` (-1 for ``horizontal``, which needs north and east).
+
+    Raises
+    ------
+    InputError
+        For an output the model does not have.
+    """
+    names = outputs(model.mechanisation)
+    if output == "horizontal":
+        if "north" not in names or "east" not in names:
+            raise InputError(f"a horizontal statistic needs a three-axis model (north and east outputs); this "
+                             f"model has {', '.join(names)}", field="metric")
+        return -1
+    if output not in names:
+        raise InputError(f"unknown output {output!r}; expected one of {', '.join(names)}", field="metric")
+    return names.index(output)
+
+
+def peak_grid(start: float, stop: float, step: float = DEFAULT_STEP) -> np.ndarray:
+    """The search grid: ``start``, geometric points inside the first step, then every ``step`` s to ``stop``."""
+    if not step > 0:
+        raise InputError(f"expected a positive step, found {step!r} s", field="step")
+    uniform = np.arange(start, stop, step)
+    first = min(step, stop - start)
+    early = start + first * np.logspace(-9, -1, 9)
+    grid = np.unique(np.concatenate([uniform, early, [stop]]))
+    return grid
+
+
+def states_at(systems, t_lo: float) -> list:
+    """Each source system's exact state at ``t_lo``: ``[(system, mean, covariance factor, label)]``.
+
+    Parameters
+    ----------
+    systems : sequence of (str, SourceSystem)
+        Source names and their augmented systems.
+    t_lo : float
+        Time, s (>= 0).
+    """
+    out = []
+    for name, sys in systems:
+        what = f"source {name!r}"
+        x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
+        if t_lo > 0:
+            pr = sys.propagate_from(x, s, [t_lo], what=what)
+            x, s = pr.final_mean, pr.final_factor
+        out.append((sys, x, s, what))
+    return out
+
+
+class _Local:
+    """Every source's exact state at ``t_lo`` (mean and covariance factor), to evaluate the total RMS at
+    ``t_lo + dt`` cheaply (or, with ``horizontal = (statistic, [i_north, i_east], radii)``, the horizontal
+    statistic of the north/east error, m: the deterministic sources a known offset, the others a covariance,
+    as :func:`errbudget.engine.horizontal.horizontal_error`); with ``per_time``, that value divided by t."""
+
+    def __init__(self, systems, t_lo: float, index: int, horizontal=None, per_time: bool = False):
+        self.t_lo = t_lo
+        self.index = index
+        self.horizontal = horizontal
+        self.per_time = per_time
+        self.states = states_at(systems, t_lo)
+
+    def __call__(self, t: float) -> float:
+        value = self._value(t)
+        return value / max(float(t), self.t_lo) if self.per_time else value
+
+    def _value(self, t: float) -> float:
+        dt = max(0.0, float(t) - self.t_lo)
+        if self.horizontal is not None:
+            name, idx, radii = self.horizontal
+            moment, offset = np.zeros((2, 2)), np.zeros(2)
+            for sys, x, s, what in self.states:
+                pr = sys.propagate_from(x, s, [dt], what=what)
+                mean = pr.mean[0, idx]
+                moment += pr.cov[0][np.ix_(idx, idx)]
+                if sys.deterministic:        # a known error vector: the offset of N(m, C), as horizontal_error
+                    offset += mean
+                else:
+                    moment += np.outer(mean, mean)                  # E[y y'] = m m' + P
+            moment = 0.5 * (moment + moment.T) * np.outer(radii, radii)
+            return float(statistic(name, moment, offset * radii))
+        total = 0.0
+        for sys, x, s, what in self.states:
+            pr = sys.propagate_from(x, s, [dt], what=what)
+            total += float(pr.rms[0, self.index]) ** 2   # total^2 = sum of contributions^2
+        return math.sqrt(total)
+
+
+@dataclass(frozen=True)
+class WindowPeaks:
+    """The maximum over a window of the total and, separately, of each source's own contribution.
+
+    Attributes
+    ----------
+    total : MetricValue
+        The total's largest value and when it occurs (rad; a horizontal statistic: m; ÷ t with ``per_time``).
+    sources : tuple of MetricValue
+        Per source of the model, in its order, the largest value of that source alone and when it occurs
+        (empty unless asked for); each at its own time.
+    """
+
+    total: MetricValue
+    sources: tuple[MetricValue, ...] = ()
+
+
+#: A source's north/east matrix with λ2 <= RANK_ONE λ1 is rank one (a response vector m, M = m m'), to rounding.
+RANK_ONE = 1e-13
+
+
+def _source_statistic(name: str, cov, offset=None) -> np.ndarray:
+    """The horizontal statistic ``name`` of one source's north/east error, m: ``cov`` (T, 2, 2) its mean-square
+    matrices, ``offset`` (T, 2) its known error vector if it is deterministic (the statistic of that point,
+    as for the total: :func:`errbudget.engine.horizontal.horizontal_error`).
+
+    A random constant has M = m mᵀ: rank one, a line. Every statistic is rotation
+    invariant and homogeneous (g(a² M) = a g(M)), so then g(M) = √λ1 · g(diag(1, 0)) exactly, λ1 = trace M
+    (for CEP_p, the normal quantile Φ⁻¹((1 + p)/2) times √λ1); the numerical rule of
+    :func:`errbudget.engine.horizontal.statistic` is used for the others (a white or Markov source), as for
+    the total. Treating λ2 <= :data:`RANK_ONE` λ1 as 0 changes the value by about that fraction.
+    """
+    if offset is not None:
+        return np.atleast_1d(statistic(name, np.zeros_like(cov), offset))
+    cov = np.asarray(cov, dtype=float)
+    a, b, d = cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 1]
+    trace = a + d
+    det = a * d - b * b                                   # λ1 λ2; λ1 >= trace / 2
+    line = det <= RANK_ONE * (trace / 2) ** 2              # then λ2 = det / λ1 <= RANK_ONE λ1 (λ1 >= trace / 2)
+    out = np.empty(cov.shape[0])
+    out[line] = np.sqrt(np.maximum(trace[line], 0.0)) * float(statistic(name, np.diag([1.0, 0.0])))
+    if np.any(~line):
+        out[~line] = np.atleast_1d(statistic(name, cov[~line]))
+    return out
+
+
+def window_peaks(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
+                 statistic: str = "rms", per_time: bool = False, sources: bool = False) -> WindowPeaks:
+    """The maximum over ``[start, stop]`` of the total and (``sources``) of every source alone.
+
+    One budget on the grid of :func:`peak_grid` gives the total and every
+    source's contribution there; each maximum is then refined by
+    :func:`refine_peak` (a source's own from its own exact states). Arguments as
+    :func:`peak`.
+
+    Raises
+    ------
+    InputError
+        For an unknown output, a bad step, or ``per_time`` with ``start <= 0``.
+    """
+    o = output_index(model, output)
+    if per_time and not start > 0:
+        raise InputError(f"a value per time is undefined at t = 0: expected a window starting after 0, found "
+                         f"{start!r} s", field="metric")
+    grid = peak_grid(start, stop, search_step(model, step))
+    budget = run_budget(model, grid)
+    horizontal = None
+    if output == "horizontal":
+        values = horizontal_values(model, budget, statistic)
+        names = outputs(model.mechanisation)
+        idx, radii = [names.index("north"), names.index("east")], np.asarray(position_radii(model))
+        per_source = [_source_statistic(statistic, m, None if c.response is None else c.response[:, idx] * radii)
+                      for m, c in zip(source_covariances(budget, model), budget.contributions)] if sources else []
+        horizontal = (statistic, idx, radii)
+    else:
+        values = budget.total_rms[:, o]
+        per_source = [c.rms[:, o] for c in budget.contributions] if sources else []
+    if per_time:
+        values = values / grid
+        per_source = [v / grid for v in per_source]
+    if legs_of(model) is not None:   # a voyage: no one plant to refine on between grid points (its 1-s grid)
+        def grid_max(v) -> MetricValue:
+            i = int(np.argmax(v))
+            return MetricValue(float(v[i]), float(grid[i]))
+        return WindowPeaks(grid_max(np.asarray(values, dtype=float)),
+                           tuple(grid_max(np.asarray(v, dtype=float)) for v in per_source))
+    systems: list = []
+
+    def local_for(which):
+        def local_at(lo: float) -> "_Local":
+            if not systems:   # built only when a candidate needs refining
+                plant = build_plant(model)
+                systems.extend((source.name, augment(plant, source)) for source in model.sources)
+            chosen = systems if which is None else [systems[which]]
+            return _Local(chosen, lo, o, horizontal, per_time)
+        return local_at
+
+    total = refine_peak(grid, np.asarray(values, dtype=float), local_for(None))
+    own = tuple(refine_peak(grid, np.asarray(v, dtype=float), local_for(i)) for i, v in enumerate(per_source))
+    return WindowPeaks(total, own)
+
+
+def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
+    """The maximum of a function known on ``grid`` (``values``), refined between grid points, and when it occurs.
+
+    Candidates are the grid's local maxima within :data:`CANDIDATE_BAND` of the largest (at most
+    :data:`MAX_CANDIDATES`); each is refined by a bounded scalar search between its neighbours, and
+    the earliest of equal maxima (within :data:`TIE`) is returned. A candidate at an end of the grid
+    whose function rises steadily to that end (:func:`_rises_to_end`, five evaluations) is its own
+    maximum: the search would only creep up on the bound (some forty evaluations).
+
+    Parameters
+    ----------
+    grid : numpy.ndarray
+        Times, s, increasing.
+    values : numpy.ndarray
+        The function on ``grid``.
+    local_at : callable
+        ``local_at(lo)`` gives the function ``f(t)`` for ``t`` from ``lo`` to two grid steps on.
+
+    Returns
+    -------
+    MetricValue
+    """
+    top = float(values.max())
+    i_top = int(np.argmax(values))
+    best = MetricValue(top, float(grid[i_top]))
+    if grid.size < 2 or top == 0.0:
+        return best
+    # candidates: local maxima of the grid within CANDIDATE_BAND of the largest, earliest first
+    left = np.r_[-np.inf, values[:-1]]
+    right = np.r_[values[1:], -np.inf]
+    cand = np.flatnonzero((values >= left) & (values >= right) & (values >= (1 - CANDIDATE_BAND) * top))
+    if cand.size > MAX_CANDIDATES:
+        cand = np.sort(cand[np.argsort(values[cand])[::-1][:MAX_CANDIDATES]])
+    refined = []
+    for i in cand:
+        a, b = max(i - 1, 0), min(i + 1, grid.size - 1)
+        lo, hi = float(grid[a]), float(grid[b])
+        local = local_at(lo)
+        if i in (0, grid.size - 1) and _rises_to_end(local, lo, hi, values[a], values[b], at_start=i == 0):
+            refined.append(MetricValue(float(values[i]), float(grid[i])))
+            continue
+        from scipy.optimize import minimize_scalar   # (its import is a second of CPU: only when it searches)
+
+        res = minimize_scalar(lambda t: -local(t), bounds=(lo, hi), method="bounded",
+                              options={"xatol": max(1e-12, 1e-9 * (hi - lo))})
+        value, time = float(values[i]), float(grid[i])
+        if res.success and -res.fun > value:
+            value, time = float(-res.fun), float(res.x)
+        refined.append(MetricValue(value, time))
+    best_value = max(r.value for r in refined)
+    if best_value < top:  # pragma: no cover - refinement never lowers a value
+        return best
+    for r in refined:  # the earliest of equal maxima (e.g. every half Schuler period of |sin|)
+        if r.value >= best_value * (1 - TIE):
+            return MetricValue(best_value, r.time)
+    return best  # pragma: no cover
+
+
+def _rises_to_end(local, lo: float, hi: float, f_lo: float, f_hi: float, *, at_start: bool) -> bool:
+    """True if the function rises steadily to the grid's end in ``[lo, hi]``: towards ``hi`` for the last
+    point, towards ``lo`` for the first (``at_start``).
+
+    Steadily: the samples ``f_lo``, the function at the quarters of the interval and ``f_hi`` rise that
+    way, and so does the function over the last thousandth of the interval before the end (its slope
+    there, from two evaluations of ``local``): five evaluations.
+    """
+    end, inside = (lo, lo + 1e-3 * (hi - lo)) if at_start else (hi, hi - 1e-3 * (hi - lo))
+    quarters = [local(lo + k * (hi - lo) / 4) for k in (1, 2, 3)]
+    seq = np.array([f_lo, *quarters, f_hi])
+    steady = np.all(np.diff(seq) <= 0) if at_start else np.all(np.diff(seq) >= 0)
+    return bool(steady and local(inside) <= local(end))

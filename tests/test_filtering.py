@@ -306,3 +306,35 @@ def test_metres_on_a_wgs84_earth_are_the_budgets():
         else:
             assert cols["position [m]"][rows[0]] == pytest.approx(budget.total_rms[0, k] * radius, rel=1e-12)
     assert initial_velocity_sd(model, 2.0) == pytest.approx({"s_x": 2.0 / r_n, "s_y": 2.0 / r_m}, rel=1e-13)
+
+
+def test_filter_memory_is_linear_in_the_sources_and_bounded():
+    """Memory of the filter's budget: per source and output time, its output rows (about 320 bytes with
+    three outputs, docs/kalman.md), the working covariance columns QR-compressed to the state dimension
+    (a day of 1000 sources took 3.6 GiB when every source's columns were kept). Measured with tracemalloc
+    after a warm-up run (discretisation caches, imports): peak(400 sources) within 4.5 x peak(100) and
+    under 1 KiB a source and a time."""
+    import tracemalloc
+    from dataclasses import replace
+
+    from errbudget.filtering.run import run_filter
+    from errbudget.model.fixes import parse_fix
+
+    m = resolve("type2-3axis")
+    base = next(s for s in m.sources if s.kind == "white")
+    times = np.arange(1, 13) * 900.0
+    fixes = [parse_fix("north,east 100 m every 1 h")]
+
+    def peak(n: int) -> int:
+        model = m.with_sources([replace(base, name=f"w{i}", value=base.value * (1 + i / n)) for i in range(n)])
+        tracemalloc.start()
+        try:
+            run_filter(model, times, fixes=fixes)
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    peak(10)                                   # warm-up: caches and lazy imports are not the sources' memory
+    small, large = peak(100), peak(400)
+    assert large < 4.5 * small
+    assert large / (400 * times.size) < 1024

@@ -92,6 +92,14 @@ def output_radius(model, output: str) -> float:
     return {"north": r_north, "east": r_east}.get(output, float(model.earth.radius))
 
 
+def north_east(budget) -> list[int]:
+    """The output columns ``[north, east]`` of ``budget``; :class:`InputError` if it has not both."""
+    if "north" not in budget.outputs or "east" not in budget.outputs:
+        raise InputError(f"expected a budget with north and east outputs, found {', '.join(budget.outputs)}",
+                         field="output")
+    return [budget.output_index("north"), budget.output_index("east")]
+
+
 def horizontal_covariance(budget, model) -> np.ndarray:
     """The north/east position-error covariance of a budget, shape (T, 2, 2), m².
 
@@ -104,10 +112,7 @@ def horizontal_covariance(budget, model) -> np.ndarray:
     InputError
         If the budget has no north and east outputs.
     """
-    if "north" not in budget.outputs or "east" not in budget.outputs:
-        raise InputError(f"expected a budget with north and east outputs, found {', '.join(budget.outputs)}",
-                         field="output")
-    idx = [budget.output_index("north"), budget.output_index("east")]
+    idx = north_east(budget)
     m = budget.total_mean_square[:, idx][:, :, idx]
     r = np.asarray(position_radii(model))
     return m * np.outer(r, r)
@@ -115,10 +120,7 @@ def horizontal_covariance(budget, model) -> np.ndarray:
 
 def source_covariances(budget, model) -> np.ndarray:
     """Each row's north/east mean-square matrix in m², shape (rows, T, 2, 2) (their sum: :func:`horizontal_covariance`)."""
-    if "north" not in budget.outputs or "east" not in budget.outputs:
-        raise InputError(f"expected a budget with north and east outputs, found {', '.join(budget.outputs)}",
-                         field="output")
-    idx = [budget.output_index("north"), budget.output_index("east")]
+    idx = north_east(budget)
     r = np.asarray(position_radii(model))
     rows = [c.mean_square[:, idx][:, :, idx] * np.outer(r, r) for c in budget.contributions]
     return np.asarray(rows).reshape(len(rows), budget.times.size, 2, 2)
@@ -160,10 +162,7 @@ def horizontal_error(budget, model) -> tuple[np.ndarray, np.ndarray]:
     InputError
         If the budget has no north and east outputs.
     """
-    if "north" not in budget.outputs or "east" not in budget.outputs:
-        raise InputError(f"expected a budget with north and east outputs, found {', '.join(budget.outputs)}",
-                         field="output")
-    idx = [budget.output_index("north"), budget.output_index("east")]
+    idx = north_east(budget)
     r = np.asarray(position_radii(model))
     mean = np.zeros((budget.times.size, 2))
     cov = np.zeros((budget.times.size, 2, 2))

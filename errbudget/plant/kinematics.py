@@ -47,6 +47,22 @@ class Motion:
     height: float = 0.0
 
 
+def parse_unit_table(table: dict, keys: dict, where: str) -> dict[str, float]:
+    """The SI values of a model-file table whose keys are ``keys`` (``name -> (SI unit, meaning)``), such as
+    ``[motion]`` and each ``[[legs]]`` entry; :class:`ModelError` naming ``where.KEY`` for an unknown key
+    or a value of the wrong unit."""
+    out = {}
+    for key, raw in table.items():
+        field = f"{where}.{key}"
+        if key not in keys:
+            raise ModelError(f"unknown key; expected one of {', '.join(keys)}", field=field)
+        try:
+            out[key] = units.parse(raw, keys[key][0], field=field)[0]
+        except InputError as exc:
+            raise ModelError(exc.message, field=field) from None
+    return out
+
+
 def parse_motion(table: dict, *, field_prefix: str = "motion") -> Motion:
     """Read a ``[motion]`` model-file section.
 
@@ -75,15 +91,7 @@ def parse_motion(table: dict, *, field_prefix: str = "motion") -> Motion:
     """
     if not isinstance(table, dict):
         raise ModelError(f"expected a table [{field_prefix}], found {excerpt(table)}", field=field_prefix)
-    out = {}
-    for key, raw in table.items():
-        field = f"{field_prefix}.{key}"
-        if key not in MOTION_KEYS:
-            raise ModelError(f"unknown key; expected one of {', '.join(MOTION_KEYS)}", field=field)
-        try:
-            out[key] = units.parse(raw, MOTION_KEYS[key][0], field=field)[0]
-        except InputError as exc:
-            raise ModelError(exc.message, field=field) from None
+    out = parse_unit_table(table, MOTION_KEYS, field_prefix)
     if out.get("speed", 0.0) < 0:
         raise ModelError(f"expected a speed >= 0, found {table['speed']!r}", field=f"{field_prefix}.speed")
     return Motion(**out)

@@ -41,7 +41,7 @@ import numpy as np
 from errbudget import units
 from errbudget.errors import InputError, ModelError
 from errbudget.model.parameters import THREE_AXIS, Model
-from errbudget.plant.kinematics import Motion, geometry, motion_of, track_latitude
+from errbudget.plant.kinematics import Motion, geometry, motion_of, parse_unit_table, track_latitude
 from errbudget.plant.lti import LinearPlant
 from errbudget.plant.mechanisation import build_plant
 from errbudget.plant.threeaxis import tilt_states
@@ -130,15 +130,7 @@ def parse_legs(raw, *, field_prefix: str = "legs") -> tuple[Leg, ...]:
         where = f"{field_prefix}[{i}]"
         if not isinstance(entry, dict):
             raise ModelError(f"expected a table [[{field_prefix}]], found {entry!r}", field=where)
-        values = {}
-        for key, text in entry.items():
-            field = f"{where}.{key}"
-            if key not in LEG_KEYS:
-                raise ModelError(f"unknown key; expected one of {', '.join(LEG_KEYS)}", field=field)
-            try:
-                values[key] = units.parse(text, LEG_KEYS[key][0], field=field)[0]
-            except InputError as exc:
-                raise ModelError(exc.message, field=field) from None
+        values = parse_unit_table(entry, LEG_KEYS, where)
         last = i == len(raw) - 1
         if "duration" not in values and not last:
             raise ModelError("missing key 'duration'; expected a duration such as \"6 h\" on every leg but the last",

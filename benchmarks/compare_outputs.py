@@ -11,12 +11,14 @@ each run's stdout and exit code, and every file it wrote, into a folder::
 ``compare`` lists every file that differs or exists on one side only and exits 1 if any does.
 Which tree runs is the one first on ``sys.path``: run it from the checkout with
 ``PYTHONPATH=$PWD``. Provenance blocks carry the package version and the model file's path and hash,
-written with the checkout's root as ``<root>``; nothing carries a date.
+written with the checkout's root as ``<root>``; nothing carries a date (JUnit's wall-clock ``time``
+attributes are written as ``<t>``).
 """
 from __future__ import annotations
 
 import os
 import pathlib
+import re
 import shutil
 import sys
 import tempfile
@@ -102,6 +104,8 @@ def snapshot(out: pathlib.Path) -> None:
                     members = {n: z.read(n) for n in z.namelist()}
             else:
                 members = {"": path.read_bytes()}
+            if path.suffix == ".xml":  # JUnit carries the run's wall-clock times: the one thing not its output
+                members = {"": re.sub(rb'time="[0-9.]+"', b'time="<t>"', members[""])}
             for member, data in members.items():
                 target = dest / member if member else dest
                 target.parent.mkdir(parents=True, exist_ok=True)

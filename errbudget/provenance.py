@@ -25,7 +25,7 @@ import math
 from dataclasses import fields
 
 from . import version
-from .alignment.model import ALIGNMENT_KEYS
+from .model.alignment import ALIGNMENT_KEYS
 from .errors import InputError
 from .model.earth import WGS84_DERIVED
 from .model.modelfile import loads, source_units

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from errbudget.alignment.model import AlignmentConfig
+from errbudget.model.alignment import AlignmentConfig
 from errbudget.model.parameters import Model, Source
 
 DEG_H = math.radians(1.0) / 3600.0          # 1 deg/h in rad/s

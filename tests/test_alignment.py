@@ -15,7 +15,7 @@ from alignment_fixtures import DEG_H, three_axis_model  # noqa: E402
 from errbudget.alignment import initial_misalignment_covariance, run_alignment
 from errbudget.render.alignment import alignment_json
 from errbudget.alignment.classical import classical_loop, loop_matrices, report_polynomial
-from errbudget.alignment.model import AlignmentConfig, parse_alignment
+from errbudget.model.alignment import AlignmentConfig, parse_alignment
 from errbudget.errors import ModelError
 
 EARTH = dict(latitude=math.radians(59.35), rotation_rate=7.292115e-5, gravity=9.8, radius=6.4e6)
@@ -39,7 +39,7 @@ def test_alignment_docs_table_matches_the_schema():
     from dataclasses import fields
 
     from errbudget import units
-    from errbudget.alignment.model import ALIGNMENT_KEYS
+    from errbudget.model.alignment import ALIGNMENT_KEYS
 
     doc = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "alignment.md").read_text(encoding="utf-8")
     section = doc[doc.index("## The `[alignment]` section"):]
@@ -218,7 +218,7 @@ def test_polar_drive_has_no_x_gyro_erratum():
 def test_type1_models_use_the_polar_drive_and_polar_frame_gyros():
     from dataclasses import replace
 
-    from errbudget.alignment.model import alignment_sources
+    from errbudget.model.alignment import alignment_sources
     from errbudget.model.modelfile import resolve
 
     m = resolve("type1-3axis")

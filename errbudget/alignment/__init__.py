@@ -31,7 +31,7 @@ from ..plant.mechanisation import SINGLE_AXIS, build_plant
 from .classical import classical_loop
 from .coarse import CoarseMeasurements, coarse_alignment, earth_rate_direction, measurement_sds
 from .kalman import covariance_history, filter_model, kalman_alignment, simulate
-from .model import AlignmentConfig, alignment_sources, config_of, parse_alignment
+from ..model.alignment import AlignmentConfig, alignment_sources, config_of, parse_alignment
 
 __all__ = ["AlignmentConfig", "AlignmentResult", "parse_alignment", "run_alignment",
            "initial_misalignment_covariance", "initial_state_covariance", "budget_initial_condition", "METHODS"]

@@ -51,7 +51,7 @@ from ..errors import ModelError, NumericalError
 from ..stochastic.propagation import MIN_UNIFORM_RUN, discrete_step, factor_step, propagate_uniform
 from ..stochastic.psd import psd_factor
 from ..stochastic.sources import gauss_markov
-from .model import CHANNELS, AlignmentConfig, alignment_sources, config_of
+from ..model.alignment import CHANNELS, AlignmentConfig, alignment_sources, config_of
 
 #: Loop state names.
 LOOP_STATES = ("c_x", "s_x", "c_y", "s_y", "c_z")

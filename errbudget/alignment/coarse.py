@@ -37,7 +37,7 @@ import numpy as np
 from ..errors import NumericalError
 from ..plant.kinematics import polar_axes
 from .kalman import kalman_alignment
-from .model import AlignmentConfig, alignment_sources, config_of
+from ..model.alignment import AlignmentConfig, alignment_sources, config_of
 
 DOWN = np.array([0.0, 0.0, 1.0])
 

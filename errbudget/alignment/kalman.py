@@ -41,7 +41,7 @@ import numpy as np
 from ..stochastic.discretize import discretize
 from ..stochastic.psd import psd_factor
 from ..stochastic.sources import gauss_markov
-from .model import AlignmentConfig, alignment_sources, config_of
+from ..model.alignment import AlignmentConfig, alignment_sources, config_of
 
 MISALIGNMENTS = ("tilt_x", "tilt_y", "azimuth")
 

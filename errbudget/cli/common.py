@@ -94,7 +94,7 @@ def output_times(at, every, until) -> list[float] | None:
         raise click.UsageError("--at and --every/--until exclude each other; give output times one way")
     if every is None or until is None:
         raise click.UsageError("--every and --until go together, e.g. --every 1min --until 24h")
-    from ..model.times import uniform_grid
+    from ..model.output import uniform_grid
 
     seconds = {option: units.parse_time(value, field=option) for option, value in (("--every", every),
                                                                                     ("--until", until))}

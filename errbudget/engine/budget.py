@@ -23,7 +23,7 @@ from ..stochastic.propagation import (check_stable_for_noise, check_times, propa
 from ..plant.kinematics import position_radii
 from ..plant.mechanisation import build_plant
 from ..model.parameters import Model, Source
-from ..model.times import MAX_GRID_POINTS, uniform_grid  # noqa: F401 - the output grid lives with the output times
+from ..model.output import MAX_GRID_POINTS, uniform_grid  # noqa: F401 - the output grid lives with the output times
 from ..stochastic.sources import SourceSystem, augment, initial_condition_system, reachable_states, source_columns
 from errbudget.engine.voyage import propagate_responses_voyage, propagate_system_voyage
 from errbudget.plant.voyage import (DEFAULT_LATITUDE_STEP, legs_of, refuse_legs, voyage_pieces,
@@ -38,7 +38,7 @@ DEFAULT_TIMES = (600.0, 1800.0, 3600.0, 7200.0, 14400.0)
 
 def default_times(model: Model) -> list[float]:
     """The output times of a command given none (``--at``, ``--every/--until``): the model file's
-    ``[output]`` times (:class:`errbudget.model.times.OutputTimes`), else :data:`DEFAULT_TIMES`, s."""
+    ``[output]`` times (:class:`errbudget.model.output.OutputTimes`), else :data:`DEFAULT_TIMES`, s."""
     own = model.extra.get("output")
     return own.seconds() if own is not None else list(DEFAULT_TIMES)
 

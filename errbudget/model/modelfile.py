@@ -13,18 +13,22 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import importlib
 import math
 import pathlib
 from dataclasses import replace
-from typing import Any
+from typing import Any, Callable
 
 from .. import units
 from ..errors import InputError, ModelError, ModelErrors, excerpt
 from ..plant.mechanisation import acts_on_axes, build_plant, check_mechanisation
-from ..plant.voyage import check_legs
+from ..plant.threeaxis import parse_motion
+from ..plant.voyage import check_legs, parse_legs
 from ..stochastic.sources import check_noise_stability, check_source
+from .alignment import parse_alignment
 from .earth import check_earth_section
+from .fixes import parse_fixes_section
+from .output import parse_output_section
+from .requirements import parse_requirements_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
 from .parameters import THREE_AXIS, Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
 from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
@@ -39,16 +43,15 @@ __all__ = ["DEFAULT_MODEL", "MAX_FILE_SIZE", "MAX_HEIGHT", "MAX_LATITUDE", "MAX_
            "source_value"]
 
 
-#: Optional sections owned by other modules: name -> "module:function". The
-#: function takes the raw TOML value and ``field_prefix`` and returns an object
-#: stored in ``Model.extra[name]``.
-SECTION_PARSERS: dict[str, str] = {
-    "alignment": "errbudget.alignment:parse_alignment",
-    "requirements": "errbudget.model.requirements:parse_requirements_section",
-    "motion": "errbudget.plant.threeaxis:parse_motion",
-    "legs": "errbudget.plant.voyage:parse_legs",
-    "fixes": "errbudget.model.fixes:parse_fixes_section",
-    "output": "errbudget.model.times:parse_output_section",
+#: Optional sections read by their own modules: name -> parser, which takes the raw TOML value and
+#: ``field_prefix`` and returns the object stored in ``Model.extra[name]``.
+SECTION_PARSERS: dict[str, Callable[..., Any]] = {
+    "alignment": parse_alignment,
+    "requirements": parse_requirements_section,
+    "motion": parse_motion,
+    "legs": parse_legs,
+    "fixes": parse_fixes_section,
+    "output": parse_output_section,
 }
 
 TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)
@@ -155,9 +158,7 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
 
 
 def _extra_section(name: str, raw) -> Any:
-    module, func = SECTION_PARSERS[name].split(":")
-    parser = getattr(importlib.import_module(module), func)
-    return parser(raw, field_prefix=name)
+    return SECTION_PARSERS[name](raw, field_prefix=name)
 
 
 def from_dict(raw: dict, *, source: str = "<model>") -> Model:

@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import units
 from ..errors import InputError, ModelError, excerpt
-from ..model.schema import Key
+from .schema import Key
 from ..plant.gsensitive import ACTS_ON as G_DRIFT, force_component, specific_force, without_force
 from ..plant.kinematics import polar_axes
 from ..units import MAX_TIME

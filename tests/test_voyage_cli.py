@@ -169,3 +169,16 @@ def test_legs_with_motion_or_on_a_single_axis_model_are_refused(tmp_path):
                       'acts_on = "float_torque"\nkind = "deterministic"\nvalue = "0.01 deg/h"\n')
     r = run("validate", single)
     assert r.returncode == 2 and "single.toml: legs: a single-axis model (type1) has no voyage" in r.stderr
+
+
+def test_sensitivity_of_a_voyage_differentiates_no_motion_key(ship):
+    # a voyage of [[legs]] has no one speed or course: sensitivity leaves motion.* out (it differentiated
+    # motion.speed and ended in 'the model is not valid at motion.speed') and runs the rest
+    from errbudget.design.sensitivity import default_params
+    from errbudget.model.modelfile import load
+
+    params = default_params(load(ship))
+    assert "tuning.mistuning" in params and not any(p.startswith("motion.") for p in params)
+    r = run("-q", "sensitivity", ship, "--at", "6h")
+    assert r.returncode == 0, r.stderr
+    assert "motion." not in r.stdout and "tuning.mistuning" in r.stdout

@@ -48,6 +48,7 @@ from errbudget.model.keys import get_value, parameter_keys, resolve_key, with_va
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
 from errbudget.plant.mechanisation import outputs
+from errbudget.plant.voyage import legs_of
 
 #: The plant parameters differentiated by default (those the model has).
 DEFAULT_PARAMS = ("tuning.mistuning", "tuning.lag", "pendulum.unbalance", "pendulum.moment_of_inertia",
@@ -229,10 +230,14 @@ def _source_rows(model: Model, targets, e: np.ndarray, totals: np.ndarray) -> tu
 
 
 def default_params(model: Model, *, fixes: bool = False) -> tuple[str, ...]:
-    """:data:`DEFAULT_PARAMS` the model has (set), its sources' correlation times and (``fixes``) its fix keys."""
+    """:data:`DEFAULT_PARAMS` the model has (set; a voyage of ``[[legs]]`` has no ``motion.*``), its sources'
+    correlation times and (``fixes``) its fix keys."""
     keys = parameter_keys(model)
+    voyage = legs_of(model) is not None and "motion" not in model.extra   # [[legs]]: no one speed or course
     out = []
     for k in DEFAULT_PARAMS:
+        if voyage and k.startswith("motion."):
+            continue
         if k in keys and math.isfinite(get_value(model, resolve_key(model, k))):
             out.append(k)
     out += [k for k in keys if k.endswith(".correlation_time")]

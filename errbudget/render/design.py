@@ -183,8 +183,8 @@ def _zero_rows(result) -> list[dict]:
             continue
         row = {"name": s.name, "unit": s.unit}
         for j, t in enumerate(result.targets):
-            row[f"dT/dp: {t.label} [{t.unit}/{s.unit}]" if s.unit else f"dT/dp: {t.label} [{t.unit}]"] = \
-                float(s.derivative[j])
+            # one header for every row (parameters of different units share the table): per the row's unit
+            row[f"dT/dp: {t.label} [{t.unit} per unit]"] = float(s.derivative[j])
         row["method"] = s.method + ("" if s.converged else " (not converged)")
         rows.append(row)
     return rows

@@ -179,3 +179,21 @@ def test_growth_from_zero_exceeds_and_sources_may_differ():
     y = next(r for r in d.rows if r.source == "y")
     assert y.old is None and y.new == 1e-9 and y.change is None
     assert d.notes and "no provenance" in d.notes[0]
+
+
+@pytest.mark.parametrize("where", ["total", "source"])
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -1.0])
+def test_a_budget_with_a_nan_or_negative_rms_is_refused_not_passed(budgets, tmp_path, where, bad):
+    # a NaN compares false with every tolerance: diff used to exit 0 ("no total grew") on a NaN total
+    d, old, _ = budgets
+    doc = json.loads((d / "old.json").read_text())
+    if where == "total":
+        doc["total_rms_rad"]["nav_error"][1] = bad
+    else:
+        doc["sources"][0]["rms_rad"]["nav_error"][0] = bad
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(doc))
+    r = run("diff", str(d / "old.json"), str(path))
+    assert r.returncode == 2 and r.stdout == ""
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert "expected a finite RMS >= 0" in r.stderr and "bad.json" in r.stderr

@@ -285,3 +285,13 @@ def test_filter_progress_on_stderr(monkeypatch, tmp_path):
     assert plain.stderr.splitlines() == [f"errbudget: filtering: {p}%" for p in (20, 40, 60, 80, 100)]
     quiet = run("--quiet", "filter", _model(tmp_path), "--fix", FIX, "--at", "1h", "--format", "csv")
     assert quiet.stderr == "" and quiet.stdout == plain.stdout
+
+
+@pytest.mark.parametrize("speed", ["1e300 m/s", "5000 m/s", "-1 m/s"])
+def test_initial_velocity_sd_outside_the_linear_model_is_one_line(speed):
+    # 1e300 m/s printed numpy warnings and a source line before exit 3; the error model is linear in small
+    # velocities (0.2 sqrt(r g), as a [motion] speed): exit 2, one line naming the option
+    r = run("filter", "type1-3axis", "--initial-velocity-sd", speed, "--fix", "north 100 m every 1 h", "--at", "2h")
+    assert r.returncode == 2 and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("errbudget: --initial-velocity-sd: expected a speed")

@@ -156,6 +156,10 @@ def check_document(doc, name: str) -> None:
                 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)):
             raise InputError(f"not an errbudget budget ({where}: expected {n} numbers, one per time): {expected}",
                              source=name)
+        bad = next((k for k, v in enumerate(values) if not (math.isfinite(v) and v >= 0)), None)
+        if bad is not None:   # a NaN compares false with every tolerance: the diff would pass it (fail open)
+            raise InputError(f"{where}[{bad}]: expected a finite RMS >= 0, found {values[bad]!r}; a budget never "
+                             "writes one: regenerate the file with 'errbudget budget --format json'", source=name)
 
 
 def _comparable(old: dict, new: dict, old_name: str, new_name: str) -> None:

@@ -19,11 +19,13 @@ is a random constant of σ = |value|.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, excerpt
+from ..model.schema import MAX_SPEED_FRACTION
 from ..model.parameters import Source
 from ..plant.kinematics import position_radii
 from ..plant.lti import LinearPlant
@@ -199,14 +201,18 @@ def initial_velocity_sd(model, speed_sd: float) -> dict[str, float]:
     Raises
     ------
     InputError
-        For a single-axis model (its realisation has no velocity state) or a negative speed.
+        For a single-axis model (its realisation has no velocity state), a negative speed, or one beyond
+        the linear model's speeds (:data:`errbudget.model.schema.MAX_SPEED_FRACTION` of sqrt(r g), as a
+        ``[motion]`` speed).
     """
-
     if model.mechanisation not in THREE_AXIS:
         raise InputError(f"an initial velocity error needs a three-axis model, found {model.mechanisation!r}",
                          field="--initial-velocity-sd")
-    if not (np.isfinite(speed_sd) and speed_sd >= 0):
-        raise InputError(f"expected a speed >= 0, found {speed_sd!r} m/s", field="--initial-velocity-sd")
+    vmax = MAX_SPEED_FRACTION * math.sqrt(model.earth.radius * model.earth.gravity)
+    if not (np.isfinite(speed_sd) and 0 <= speed_sd <= vmax):
+        raise InputError(f"expected a speed SD from 0 to {vmax:.4g} m/s ({MAX_SPEED_FRACTION:g} sqrt(r g): the "
+                         f"error model is linear in small velocities), found {excerpt(speed_sd)} m/s",
+                         field="--initial-velocity-sd")
 
     radii = position_radii(model)   # a rate about north is an east velocity over R_N, about east a north one over R_M
     return dict(zip(RATE_STATES, (float(speed_sd) / radii["east"], float(speed_sd) / radii["north"])))

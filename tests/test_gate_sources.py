@@ -349,3 +349,43 @@ def test_peak_horizontal_metric_of_a_known_offset(tmp_path):
     b = run_budget(m, t)
     dense = np.hypot(b.total_rms[:, b.output_index("north")], b.total_rms[:, b.output_index("east")]) * 6.4e6
     assert got.value == pytest.approx(dense.max(), rel=1e-9) and got.value >= dense.max() * (1 - 1e-12)
+
+
+@pytest.mark.parametrize("output, window", [("north", (1800.0, 7200.0)), ("horizontal CEP50", (600.0, 5400.0))])
+def test_gate_aligned_window_against_a_dense_aligned_budget(ship, output, window):
+    """A window requirement on the aligned error: the gate's maximum against an independent dense evaluation,
+    the aligned budget (budget_initial_condition, run_budget with its initial state) every second over the
+    window, then every millisecond within a second of the largest second: at least the 1-s maximum and
+    within 1e-9 of the refined one; and where it is."""
+    import numpy as np
+
+    from errbudget.alignment import budget_initial_condition
+    from errbudget.engine.budget import run_budget
+    from errbudget.engine.horizontal import horizontal_values
+    from errbudget.model.modelfile import load
+
+    aligned, ic = budget_initial_condition(load(ship))
+
+    def values(times):
+        b = run_budget(aligned, times, initial_condition=ic)
+        if output == "north":
+            return b.total_rms[:, b.output_index("north")] * b.radii["north"]
+        return horizontal_values(aligned, b, "CEP50")
+
+    t0, t1 = window
+    grid = np.arange(t0, t1 + 0.5, 1.0)
+    dense = values(grid)
+    k = int(np.argmax(dense))
+    fine = np.arange(max(t0, grid[k] - 1.0), min(t1, grid[k] + 1.0) + 1e-9, 1e-3)
+    refined = float(np.max(values(fine)))
+    r = run("gate", ship, "--aligned", "--require", f"{output} <= 1000 km over {t0:g}..{t1:g} s", "--format", "json")
+    assert r.returncode in (0, 1), r.stderr
+    got = json.loads(r.stdout)["requirements"][0]
+    assert got["predicted_si"] >= float(dense[k]) * (1 - 1e-12)
+    assert got["predicted_si"] == pytest.approx(refined, rel=1e-9)
+    assert abs(got["time_of_max_s"] - grid[k]) <= 1.0
+
+
+def test_gate_filter_window_is_refused_in_one_line(ship):
+    r = run("gate", ship, "--fix", "north,east 50 m every 1 h", "--require", "north <= 1 km over 0..2 h")
+    assert r.returncode == 2 and "judged on the free-inertial or the aligned budget" in r.stderr

@@ -279,7 +279,7 @@ def test_docs_name_the_sections():
 def test_gate_filter_refuses_a_window(files, tmp_path):
     junit = tmp_path / "gate.xml"
     r = run("gate", files["ship"], "--fix", "nav_error 100 m every 1 h", "--junit", junit)
-    assert r.returncode == 2 and "a window requirement is judged on the free-inertial budget" in r.stderr
+    assert r.returncode == 2 and "a window requirement is judged on the free-inertial or the aligned budget" in r.stderr
     assert ET.parse(junit).getroot().find("testsuite/testcase/error") is not None
     ok = run("gate", files["ship"], "--fix", "nav_error 100 m every 1 h", "--require", "nav_error <= 1 nmi @ 2 h")
     assert ok.returncode == 2                      # the model file's window still stands beside it

@@ -382,9 +382,9 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
-        if r.window and (source is not None and source.kind != "budget"):
-            raise RequirementError(f"a window requirement is judged on the free-inertial budget; with the "
-                                   f"{source.kind} error give it at one time ('@ TIME'), found {r.text!r}",
+        if r.window and (source is not None and source.kind == "filter"):
+            raise RequirementError(f"a window requirement is judged on the free-inertial or the aligned budget; "
+                                   f"with the filtered error give it at one time ('@ TIME'), found {r.text!r}",
                                    field="requirements")
         if r.window:   # before any work: a window's search grid is held in memory
             check_peak_grid(model, r.start, r.time, text=r.text, field="requirements")
@@ -393,10 +393,13 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     budget = predicted_errors(model, times, source)
     check_linear(budget, model)
     checks = []
+    windowed, initial = model, None       # the model a window is searched on (aligned: with its initial state)
+    if source.kind == "aligned" and any(r.window for r in reqs):
+        windowed, initial = budget_initial_condition(model)
     for r in reqs:
         if r.window:   # the largest value over the window, and where it is; the shares there
-            found = window_peak(model, r)
-            at = run_budget(model, [found.time])
+            found = window_peak(windowed, r, initial_condition=initial)
+            at = run_budget(windowed, [found.time], initial_condition=initial)
             check_linear(at, model)
             _, rms, shares = predict(at, model, r, 0, time=found.time)
             predicted, when, names = found.value, found.time, [c.name for c in at.contributions]

@@ -30,13 +30,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from errbudget.engine.budget import run_budget
+from errbudget.engine.budget import InitialCondition, run_budget
 from errbudget.engine.horizontal import horizontal_values, position_radii, source_covariances, statistic
 from errbudget.engine.voyage import search_step
 from errbudget.errors import InputError
 from errbudget.plant.mechanisation import build_plant, outputs
 from errbudget.plant.voyage import legs_of
-from errbudget.stochastic.sources import augment
+from errbudget.stochastic.sources import augment, initial_condition_system
 
 #: Default grid step of peak searches, s.
 DEFAULT_STEP = 5.0
@@ -192,13 +192,17 @@ def _source_statistic(name: str, cov, offset=None) -> np.ndarray:
 
 
 def window_peaks(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
-                 statistic: str = "rms", per_time: bool = False, sources: bool = False) -> WindowPeaks:
+                 statistic: str = "rms", per_time: bool = False, sources: bool = False,
+                 initial_condition=None) -> WindowPeaks:
     """The maximum over ``[start, stop]`` of the total and (``sources``) of every source alone.
 
     One budget on the grid of :func:`peak_grid` gives the total and every
     source's contribution there; each maximum is then refined by
     :func:`refine_peak` (a source's own from its own exact states). Arguments as
-    :func:`peak`.
+    :func:`peak`; ``initial_condition`` (an :class:`~errbudget.engine.budget.InitialCondition`, as
+    :func:`~errbudget.engine.budget.run_budget` takes it: the aligned budget) adds the joint row of the
+    initial state and its correlated sources, which it takes out of the source rows, to the grid and to the
+    refinement alike.
 
     Raises
     ------
@@ -210,7 +214,8 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
         raise InputError(f"a value per time is undefined at t = 0: expected a window starting after 0, found "
                          f"{start!r} s", field="metric")
     grid = peak_grid(start, stop, search_step(model, step))
-    budget = run_budget(model, grid)
+    ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
+    budget = run_budget(model, grid, initial_condition=ic)
     horizontal = None
     if output == "horizontal":
         values = horizontal_values(model, budget, statistic)
@@ -235,9 +240,15 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
 
     def local_for(which):
         def local_at(lo: float) -> "_Local":
-            if not systems:   # built only when a candidate needs refining
+            if not systems:   # built only when a candidate needs refining, in the budget's row order
                 plant = build_plant(model)
-                systems.extend((source.name, augment(plant, source)) for source in model.sources)
+                joined = set(ic.correlated) if ic is not None else set()
+                systems.extend((source.name, augment(plant, source)) for source in model.sources
+                               if source.name not in joined)
+                if ic is not None:
+                    systems.append((ic.row_name(), initial_condition_system(
+                        plant, ic.states, ic.cov, sources=[model.source(n) for n in ic.correlated],
+                        scales=ic.scales)))
             chosen = systems if which is None else [systems[which]]
             return _Local(chosen, lo, o, horizontal, per_time)
         return local_at

@@ -47,7 +47,7 @@ from ..errors import InputError
 from ..filtering.interval import PEAK_POINTS
 from ..filtering.run import run_filter
 from ..model.fixes import model_fixes
-from ..model.requirements import _statistic as requirement_statistic
+from ..model.requirements import statistic_of as requirement_statistic
 from ..model.requirements import parse_window
 from ..model.times import time_label
 

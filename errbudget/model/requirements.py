@@ -141,8 +141,6 @@ class Requirement:
     def position(self) -> bool:
         """Whether the output is a position (``nav_error``, ``north``, ``east``, ``horizontal``), whose angle times
         a radius is metres; a heading (``azimuth``) or tilt is not, and is never shown in metres."""
-        from ..plant.mechanisation import POSITION_OUTPUTS
-
         return self.horizontal or self.output in POSITION_OUTPUTS
 
     @property
@@ -197,8 +195,9 @@ class Requirement:
                                    f"found a length in {self.text!r}", field="requirement")
 
 
-def _statistic(output: str, statistic, quote: str, field: str) -> str:
-    """The canonical statistic for ``output``; :class:`RequirementError` for one that does not fit."""
+def statistic_of(output: str, statistic, quote: str, field: str) -> str:
+    """The canonical statistic for ``output`` (``"rms"``, or CEP50/CEP95/2DRMS of ``horizontal``; aliases
+    resolved); :class:`RequirementError` naming ``field`` for one that does not fit."""
     if output == HORIZONTAL:
         if statistic is None:
             raise RequirementError(f"expected a statistic after 'horizontal' ({', '.join(HORIZONTAL_STATISTICS)}, "
@@ -292,7 +291,7 @@ def make_requirement(output, limit, time, sigma=1.0, *, statistic=None, over=Non
     if not isinstance(output, str) or not output.isidentifier():
         raise RequirementError(f"expected an output name such as 'nav_error', found {excerpt(output)}{quote}",
                                field=names["output"])
-    stat = _statistic(output, statistic, quote, names["statistic"])
+    stat = statistic_of(output, statistic, quote, names["statistic"])
     horizontal = output == HORIZONTAL
     expected = ("m", "m/s") if horizontal else ("rad", "m", "rad/s", "m/s")
     if (time is None) == (over is None):

@@ -251,8 +251,6 @@ def refuse_same_file(files: dict) -> None:
     InputError
         Naming both options and the file (exit status 2): the second write would replace the first.
     """
-    from ..errors import InputError
-
     seen: dict[str, str] = {}
     for option, path in files.items():
         if path is None or str(path) == "-":

@@ -145,3 +145,15 @@ def test_azimuth_is_not_a_position():
     assert "## azimuth [m]" not in md.stdout and "## north [m]" in md.stdout
     a = run("allocate", "type2-3axis", "--require", "azimuth <= 1 nmi @ 1 h")
     assert a.returncode == 2 and "azimuth is not a position" in a.stderr
+
+
+def test_help_imports_no_numpy():
+    # 'errbudget --help' lists every command, so it imports the lazy command modules: none of them may pull
+    # in numpy (the merged [output] grid and requirements' import of the plant took --help from 70 to 190 ms)
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom errbudget.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print('numpy' in sys.modules, file=sys.stderr)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stderr.strip().splitlines()[-1] == "False", r.stderr

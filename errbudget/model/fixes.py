@@ -32,7 +32,7 @@ from .. import units
 from ..errors import InputError, ModelError, excerpt
 from ..numbers import MAX_TEXT_CHARS
 from .schema import Key, check_value
-from ..plant.mechanisation import POSITION_OUTPUTS
+from .parameters import POSITION_OUTPUTS
 
 #: Outputs a fix may measure (their model must have them).
 FIX_OUTPUTS = ("nav_error", "north", "east", "azimuth")

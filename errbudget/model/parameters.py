@@ -15,6 +15,11 @@ from .. import units
 from ..errors import ModelError
 from .earth import EARTH_MODELS, WGS84_OMEGA, wgs84_values
 
+
+#: Outputs whose error times the Earth radius is a position error (ε·r, m); ``azimuth`` is not one (the
+#: model's vocabulary, which the model file, the plant and the writers share).
+POSITION_OUTPUTS = ("nav_error", "north", "east")
+
 #: Statistical kinds a source may have.
 SOURCE_KINDS = ("deterministic", "random_constant", "white", "random_walk", "gauss_markov")
 #: Mechanisations.

@@ -56,7 +56,7 @@ from dataclasses import dataclass
 from .. import units
 from ..errors import RequirementError, excerpt
 from ..numbers import MAX_TEXT_CHARS
-from ..plant.mechanisation import POSITION_OUTPUTS
+from .parameters import POSITION_OUTPUTS
 
 _PATTERN = re.compile(
     r"^\s*(?P<output>[A-Za-z_][A-Za-z_0-9]*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*<=\s*(?P<value>[^@]+?)\s*"

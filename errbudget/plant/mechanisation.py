@@ -14,12 +14,10 @@ from __future__ import annotations
 
 from ..errors import ModelError
 # the mechanisation kinds (model/) and the channel registry, re-exported where callers have always found them
-from ..model.parameters import MECHANISATIONS, SINGLE_AXIS, THREE_AXIS, Model  # noqa: F401
+from ..model.parameters import MECHANISATIONS, POSITION_OUTPUTS, SINGLE_AXIS, THREE_AXIS, Model  # noqa: F401
 from .channels import ACTS_ON_UNITS, acts_on_axes  # noqa: F401
 from . import gsensitive, singleaxis, threeaxis
 
-#: Outputs whose error times the Earth radius is a position error (ε·r, m); ``azimuth`` is not one.
-POSITION_OUTPUTS = ("nav_error", "north", "east")
 
 
 def check_mechanisation(name: str) -> str:

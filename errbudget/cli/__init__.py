@@ -49,7 +49,7 @@ class ErrbudgetGroup(click.Group):
         "sweep": "errbudget.cli.design:sweep",
         "plot": "errbudget.cli.design:plot",
         "report": "errbudget.cli.design:report",
-        "diff": "errbudget.cli.common:diff",
+        "diff": "errbudget.cli.ci:diff",
         "gate": "errbudget.cli.ci:gate",
         "filter": "errbudget.cli.filter:filter_command",
         "optimize": "errbudget.cli.decisions:optimize",

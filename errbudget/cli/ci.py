@@ -1,8 +1,9 @@
-"""The ``gate`` command: the accuracy gate for CI, on one or several models, optionally against a baseline.
+"""The CI commands: ``gate`` (the accuracy gate, on one or several models, optionally against a baseline) and
+``diff`` (two budgets side by side).
 
 Part of the command line (:mod:`errbudget.cli` registers it): parse, make the
-library calls (:mod:`errbudget.ci.gate`, :mod:`errbudget.ci.baseline`),
-render (:mod:`errbudget.render.gate`, :mod:`errbudget.render.junit`). No physics here.
+library calls (:mod:`errbudget.ci.gate`, :mod:`errbudget.ci.baseline`, :mod:`errbudget.ci.diff`),
+render (:mod:`errbudget.render.gate`, :mod:`errbudget.render.junit`, :mod:`errbudget.render.diff`). No physics here.
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ import time
 
 import click
 
-from .common import emit, error_line, load_model, note_model, output_help, suffix_sets_format
+from .common import (emit, emit_document, error_line, load_model, note, note_model, output_help, output_options,
+                     step, suffix_sets_format)
 from .filter import filter_options, gate_source
 from ..errors import ErrbudgetError, InputError, RequirementError
 from ..render.output import protect, refuse_same_file
@@ -183,3 +185,41 @@ def _report_gate_error(model: str, message: str, code: int, junit, summary, seco
 
     for problem in write_gate_error(model, message, code, junit=junit, summary=summary, seconds=seconds):
         click.echo(f"errbudget: {problem}", err=True)
+
+
+@click.command()
+@click.argument("old", metavar="OLD.json")
+@click.argument("new", metavar="NEW.json")
+@click.option("--tolerance", default="5%", show_default=True, metavar="PERCENT",
+              help="Allowed growth of a total RMS, e.g. 5% or 0.05.")
+@output_options()
+def diff(old, new, tolerance, fmt, output):
+    """Compare two budgets (``budget --format json``): per output, source and time
+    the old and new RMS, the change and the ratio, and the model parameters that
+    changed (from the provenance).
+
+    Exit 0 when no total grows by more than the tolerance, 1 when one does (the
+    row is named on stderr and marked in the table), 2 when the files are not
+    errbudget budgets or not comparable (different outputs or times: the message
+    says which).
+
+    \b
+    Example:
+      errbudget budget models/type1-paper.toml --format json -o old.json
+      errbudget budget my-change.toml --format json -o new.json
+      errbudget diff old.json new.json --tolerance 5% --format md
+    """
+    from ..ci.diff import diff_budgets, load_document, parse_tolerance
+    from ..render.diff import diff_json, diff_sheets, diff_verdict, render_diff
+
+    tol = parse_tolerance(tolerance, field="--tolerance")
+    for path in (old, new):
+        protect(path)
+    result = diff_budgets(load_document(old), load_document(new), tolerance=tol, old_name=old, new_name=new)
+    step(f"compared {len(result.rows)} rows, {len(result.params)} changed parameters")
+    emit_document(fmt, output, None, render=lambda f: render_diff(result, f), json_doc=lambda: diff_json(result),
+                  sheets=lambda: diff_sheets(result))
+    if not result.passed:
+        click.echo(f"errbudget: diff: {diff_verdict(result)}", err=True)
+        raise click.exceptions.Exit(1)
+    note(f"diff: {diff_verdict(result)}")

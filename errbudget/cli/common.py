@@ -1,10 +1,10 @@
 """What every command shares: the MODEL argument, output times (``--at``, ``--every/--until``),
 loading the model, ``--quiet``/``--verbose``, and the one output path (``--format``, ``-o``,
-``--format xlsx``); and ``errbudget diff``, for CI and spreadsheets.
+``--format xlsx``).
 
 Part of the command line: :mod:`errbudget.cli` (the command group and its core commands) and
-the lazily imported command modules (``cli_accuracy``, ``cli_filter``, ``cli_gate``) take their
-shared pieces from here, and ``diff`` is registered from here. :func:`emit_document` is the one way a command writes its result:
+the lazily imported command modules (``design``, ``ci``, ``filter``, ``decisions``) take their
+shared pieces from here. :func:`emit_document` is the one way a command writes its result:
 Markdown or CSV text, JSON with its provenance (:mod:`errbudget.provenance`), or
 an xlsx workbook (:mod:`errbudget.render.xlsx`, only to ``-o FILE``).
 """
@@ -445,41 +445,3 @@ def emit_document(fmt: str, output, model, *, render=None, json_doc=None, sheets
     else:
         write_text(output, render(fmt))
     step(f"wrote {fmt} to {output or 'stdout'}")
-
-
-@click.command()
-@click.argument("old", metavar="OLD.json")
-@click.argument("new", metavar="NEW.json")
-@click.option("--tolerance", default="5%", show_default=True, metavar="PERCENT",
-              help="Allowed growth of a total RMS, e.g. 5% or 0.05.")
-@output_options()
-def diff(old, new, tolerance, fmt, output):
-    """Compare two budgets (``budget --format json``): per output, source and time
-    the old and new RMS, the change and the ratio, and the model parameters that
-    changed (from the provenance).
-
-    Exit 0 when no total grows by more than the tolerance, 1 when one does (the
-    row is named on stderr and marked in the table), 2 when the files are not
-    errbudget budgets or not comparable (different outputs or times: the message
-    says which).
-
-    \b
-    Example:
-      errbudget budget models/type1-paper.toml --format json -o old.json
-      errbudget budget my-change.toml --format json -o new.json
-      errbudget diff old.json new.json --tolerance 5% --format md
-    """
-    from ..ci.diff import diff_budgets, load_document, parse_tolerance
-    from ..render.diff import diff_json, diff_sheets, diff_verdict, render_diff
-
-    tol = parse_tolerance(tolerance, field="--tolerance")
-    for path in (old, new):
-        protect(path)
-    result = diff_budgets(load_document(old), load_document(new), tolerance=tol, old_name=old, new_name=new)
-    step(f"compared {len(result.rows)} rows, {len(result.params)} changed parameters")
-    emit_document(fmt, output, None, render=lambda f: render_diff(result, f), json_doc=lambda: diff_json(result),
-                  sheets=lambda: diff_sheets(result))
-    if not result.passed:
-        click.echo(f"errbudget: diff: {diff_verdict(result)}", err=True)
-        raise click.exceptions.Exit(1)
-    note(f"diff: {diff_verdict(result)}")

@@ -351,7 +351,8 @@ def test_peak_horizontal_metric_of_a_known_offset(tmp_path):
     assert got.value == pytest.approx(dense.max(), rel=1e-9) and got.value >= dense.max() * (1 - 1e-12)
 
 
-@pytest.mark.parametrize("output, window", [("north", (1800.0, 7200.0)), ("horizontal CEP50", (600.0, 5400.0))])
+@pytest.mark.parametrize("output, window", [("north", (1800.0, 7200.0)), ("horizontal CEP50", (600.0, 5400.0)),
+                                            ("east", (4000.0, 5200.0))])   # east: a Schuler hump inside, at 81 min
 def test_gate_aligned_window_against_a_dense_aligned_budget(ship, output, window):
     """A window requirement on the aligned error: the gate's maximum against an independent dense evaluation,
     the aligned budget (budget_initial_condition, run_budget with its initial state) every second over the
@@ -368,8 +369,8 @@ def test_gate_aligned_window_against_a_dense_aligned_budget(ship, output, window
 
     def values(times):
         b = run_budget(aligned, times, initial_condition=ic)
-        if output == "north":
-            return b.total_rms[:, b.output_index("north")] * b.radii["north"]
+        if output in ("north", "east"):
+            return b.total_rms[:, b.output_index(output)] * b.radii[output]
         return horizontal_values(aligned, b, "CEP50")
 
     t0, t1 = window
@@ -384,6 +385,8 @@ def test_gate_aligned_window_against_a_dense_aligned_budget(ship, output, window
     assert got["predicted_si"] >= float(dense[k]) * (1 - 1e-12)
     assert got["predicted_si"] == pytest.approx(refined, rel=1e-9)
     assert abs(got["time_of_max_s"] - grid[k]) <= 1.0
+    if output == "east":    # inside the window: found by the refinement, on the joint initial-condition row too
+        assert t0 + 60 < got["time_of_max_s"] < t1 - 60
 
 
 def test_gate_filter_window_is_refused_in_one_line(ship):

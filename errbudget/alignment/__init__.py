@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from dataclasses import replace as _replace
 
 import numpy as np
 
@@ -226,7 +225,7 @@ def _single_axis_initial_condition(model):
     sd = float(math.sqrt(p[1, 1]))
     row = Source(name="initial misalignment", acts_on="initial_tilt", kind="random_constant", value=sd,
                  unit="arcsec", unit_scale=units.factor("arcsec", "rad"))
-    return _replace(model, sources=model.sources + (row,))
+    return replace(model, sources=model.sources + (row,))
 
 
 def budget_initial_condition(model):

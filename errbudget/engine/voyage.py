@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from errbudget.plant.voyage import VoyagePiece, legs_of
-from errbudget.stochastic.propagation import check_stable_for_noise, propagate, propagate_responses
+from errbudget.stochastic.propagation import propagate_responses
 from errbudget.stochastic.sources import SourceSystem, reachable_states
 
 _EPS = float(np.finfo(float).eps)
@@ -178,13 +178,9 @@ def propagate_system_voyage(pieces: tuple[VoyagePiece, ...], build, columns: lis
         idx, local = _local_times(times, seg.start, seg.end, i == 0, last)
         if not local.size:
             continue
-        if np.any(system.w) or s.shape[1]:
-            check_stable_for_noise(system.f, what=what, allowance=system.growth_allowance)
-        # the noise of a unit magnitude, scaled (as SourceSystem.propagate_from): a row is then exactly
-        # proportional to its magnitude, on a voyage as on a frozen track
-        w, scale = (system.w, 1.0) if system.w_unit is None else (system.w_unit, system.noise_scale)
-        prop = propagate(system.f, w, system.h, x, None, local, what=what, p0_factor=s,
-                         growth_allowance=system.growth_allowance, noise_scale=scale)
+        # SourceSystem.propagate_from: the unit noise scaled (a row exactly proportional to its magnitude, on a
+        # voyage as on a frozen track), and the propagation's own stability check
+        prop = system.propagate_from(x, s, local, what=what)
         means[idx] = prop.mean[:idx.size]
         covs[idx] = prop.cov[:idx.size]
         x, s = prop.final_mean, prop.final_factor

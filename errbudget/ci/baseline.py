@@ -167,7 +167,7 @@ def load_baseline(path) -> dict:
             doc = json.loads(fh.read(MAX_BASELINE_SIZE + 1))
     except OSError as exc:
         raise InputError(f"cannot read the baseline {str(path)!r} ({exc.strerror})", field="--baseline") from None
-    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
+    except (ValueError, RecursionError) as exc:   # not JSON, not UTF-8, or an integer of > 4300 digits
         raise InputError(f"the baseline {str(path)!r} is not JSON ({exc}); expected the output of "
                          "'errbudget gate --format json'", field="--baseline") from None
     if not (isinstance(doc, dict) and isinstance(doc.get("models"), list) and isinstance(doc.get("requirements"), list)

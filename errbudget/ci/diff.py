@@ -129,7 +129,7 @@ def load_document(path) -> dict:
     text = read_text(path, what="budget JSON file", max_size=1 << 28)
     try:
         doc = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as exc:
+    except (ValueError, RecursionError) as exc:   # not JSON, or an integer of > 4300 digits
         raise InputError(f"not JSON ({exc}); expected the output of 'errbudget budget --format json'",
                          source=str(path)) from None
     check_document(doc, str(path))

@@ -10,6 +10,7 @@ import click
 
 from errbudget.cli.common import MODEL_ARG, check_plot, emit_document, load_model, note, output_options, step
 from errbudget.model.requirements import parse_requirement
+from errbudget.numbers import read_number
 
 
 def _requirements(model, require):
@@ -27,12 +28,8 @@ def _requirements(model, require):
 def _factors(text: str) -> tuple[float, ...]:
     out = []
     for part in text.split(","):
-        try:
-            value = float(part)
-        except ValueError:
-            raise click.BadParameter(f"expected numbers > 0 separated by commas, found {part.strip()!r}",
-                                     param_hint="--pareto-factors") from None
-        if not value > 0 or value == float("inf"):
+        value = read_number(part.strip(), field="--pareto-factors")      # as written, or one line (numbers.py)
+        if not value > 0:
             raise click.BadParameter(f"expected numbers > 0, found {part.strip()!r}", param_hint="--pareto-factors")
         out.append(value)
     return tuple(sorted(set(out)))
@@ -42,11 +39,11 @@ def _caps(texts) -> dict[str, float]:
     out = {}
     for text in texts:
         name, eq, value = text.partition("=")
-        try:
-            cap = float(value)
-        except ValueError:
-            cap = float("nan")
-        if not eq or not name.strip() or not cap >= 0 or cap == float("inf"):
+        if not eq or not name.strip():
+            raise click.BadParameter(f"expected COLUMN=VALUE with a number >= 0 (e.g. mass=2.5), found {text!r}",
+                                     param_hint="--max-total")
+        cap = read_number(value.strip(), field="--max-total")               # as written, or one line (numbers.py)
+        if not cap >= 0:
             raise click.BadParameter(f"expected COLUMN=VALUE with a number >= 0 (e.g. mass=2.5), found {text!r}",
                                      param_hint="--max-total")
         out[name.strip()] = cap

@@ -120,7 +120,7 @@ def linear_budget(model: Model, catalog: Catalog, requirements) -> LinearBudget:
     Raises
     ------
     RequirementError
-        For a requirement on an output the model lacks, or a CEP.
+        For a requirement on an output the model lacks, a window (``over T0..T1``), or a CEP.
     """
     reqs = tuple(requirements)
     if not reqs:
@@ -128,6 +128,9 @@ def linear_budget(model: Model, catalog: Catalog, requirements) -> LinearBudget:
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
+        if r.window:   # the window's largest value is no linear function of the squared magnitudes
+            raise RequirementError(f"expected requirements at one time ('@ TIME') for optimize, found the window "
+                                   f"{r.text!r}; give it at the times that matter", field="requirements")
         if catalog.continuous:
             check_linear(r)
     ref = _reference(model, catalog)

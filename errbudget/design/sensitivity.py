@@ -43,7 +43,7 @@ import numpy as np
 from errbudget.engine.budget import run_budget
 from errbudget.engine.predict import horizontal_rows, predict
 from errbudget.engine.horizontal import output_radius, statistic
-from errbudget.errors import InputError
+from errbudget.errors import InputError, RequirementError
 from errbudget.model.keys import get_value, parameter_keys, resolve_key, with_value
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
@@ -128,11 +128,17 @@ def targets_of(model: Model, *, times=(), requirements=()) -> tuple[Target, ...]
     ------
     InputError
         With neither times nor requirements.
+    RequirementError
+        For a window requirement (``over T0..T1``).
     """
     names = outputs(model.mechanisation)
     out = [Target(f"{o} @ {t:g} s", "rad", float(t), o) for t in times for o in names]
     for r in requirements:
         r.check_outputs(names)
+        if r.window:   # a window's value is its largest over T0..T1, not a value at T1: not differentiated here
+            raise RequirementError(f"expected a requirement at one time ('@ TIME') for sensitivity, found the "
+                                   f"window {r.text!r}: give --at or --require at the time of interest",
+                                   field="requirements")
         out.append(Target(r.text, r.si_unit, r.time, r.output, r))
     if not out:
         raise InputError("expected output times or requirements", field="at")

@@ -287,6 +287,6 @@ def load_catalog(path, model: Model) -> Catalog:
     text = read_text(path, what="catalog file")
     try:
         raw = tomllib.loads(text.removeprefix("\ufeff"))
-    except tomllib.TOMLDecodeError as exc:
+    except (ValueError, RecursionError) as exc:   # TOMLDecodeError, or an integer of > 4300 digits
         raise InputError(f"not valid TOML ({exc})", source=str(path)) from None
     return parse_catalog(raw, model, source=str(path))

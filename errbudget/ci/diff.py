@@ -16,10 +16,8 @@ from dataclasses import dataclass
 
 from ..errors import InputError
 from ..model.files import read_text
-from .baseline import parse_tolerance  # noqa: F401 - one tolerance policy for diff and gate --baseline
+from .baseline import DEFAULT_TOLERANCE, parse_tolerance  # noqa: F401 - one tolerance policy for diff and gate --baseline
 
-#: Default tolerance of ``errbudget diff``: a total may grow by 5 %.
-DEFAULT_TOLERANCE = 0.05
 #: Name of the total's rows (as in the budget CSV).
 TOTAL = "total"
 

@@ -445,3 +445,18 @@ def emit_document(fmt: str, output, model, *, render=None, json_doc=None, sheets
     else:
         write_text(output, render(fmt))
     step(f"wrote {fmt} to {output or 'stdout'}")
+
+
+def requirements_of(model, require):
+    """The requirements a command judges: ``--require`` texts (parsed), else the model file's
+    ``[[requirements]]``; a usage error when there are none."""
+    from ..ci.gate import model_requirements
+    from ..model.requirements import parse_requirement
+
+    reqs = tuple(parse_requirement(r, field="--require") for r in require)
+    if not reqs:
+        reqs = model_requirements(model)
+    if not reqs:
+        raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a [[requirements]] "
+                               f"array in the model file ({model.name!r} has none)")
+    return reqs

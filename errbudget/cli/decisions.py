@@ -8,21 +8,10 @@ from __future__ import annotations
 
 import click
 
-from errbudget.cli.common import MODEL_ARG, check_plot, emit_document, load_model, note, output_options, step
+from errbudget.cli.common import (MODEL_ARG, check_plot, emit_document, load_model, note, output_options,
+                                  requirements_of, step)
 from errbudget.model.requirements import parse_requirement
 from errbudget.numbers import read_number
-
-
-def _requirements(model, require):
-    from errbudget.ci.gate import model_requirements
-
-    reqs = tuple(parse_requirement(r, field="--require") for r in require)
-    if not reqs:
-        reqs = model_requirements(model)
-    if not reqs:
-        raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a [[requirements]] "
-                               f"array in the model file ({model.name!r} has none)")
-    return reqs
 
 
 def _factors(text: str) -> tuple[float, ...]:
@@ -109,7 +98,7 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
     check_plot(plot_path, output)
     if write_model is not None:
         check_writable(write_model, field="--write-model")
-    reqs = _requirements(m, require)
+    reqs = requirements_of(m, require)
     catalog = load_catalog(catalog_path, m)
     step(f"catalog of {len(catalog.parts)} parts, {sum(len(p.grades) for p in catalog.parts)} grades")
     result = run_optimize(m, catalog, reqs, pareto=factors, minimize=minimize, caps=caps)
@@ -173,7 +162,7 @@ def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, desig
     check_plot(plot_path, output)
     reqs = tuple(parse_requirement(r, field="--require") for r in require)
     if not times and not reqs:
-        reqs = _requirements(m, ())
+        reqs = requirements_of(m, ())
     predict = None
     if filter_ or fix_texts or design_path is not None or omit:
         from errbudget.cli.filter import filtered_model

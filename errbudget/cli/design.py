@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import click
 
-from .common import (MODEL_ARG, PositiveNumber, emit, emit_document, load_model, note, note_model, output_help, output_options, parse_times,
-                     progress_bar, step, suffix_sets_format)
+from .common import (MODEL_ARG, PositiveNumber, emit, emit_document, load_model, note, note_model, output_help,
+                     output_options, parse_times, progress_bar, requirements_of, step, suffix_sets_format)
 from ..model.requirements import parse_requirement
 from .filter import filter_options, filtered
 
@@ -108,18 +108,12 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
           --param fixes.interval --param fixes.sd
     """
     from ..design.allocate import allocate_all, parse_weights
-    from ..ci.gate import model_requirements
     from ..render.tables import allocation_json, allocation_rows, render_allocation
     from ..render.writers import columns_of
 
-    reqs = tuple(parse_requirement(r, field="--require") for r in require)
     m = load_model(model)
     note_model(m)
-    if not reqs:
-        reqs = model_requirements(m)
-        if not reqs:
-            raise click.UsageError(f"no requirement: give --require 'OUTPUT <= VALUE @ TIME' or a "
-                                   f"[[requirements]] array in the model file ({m.name!r} has none)")
+    reqs = requirements_of(m, require)
     predict = None
     if filtered(filter_, fix_texts, design_path, omit):
         from .filter import filtered_model

@@ -43,7 +43,6 @@ ALIGNMENT_KEYS: dict[str, Key] = {
                      default="exact"),
 }
 #: Default values of the ``[alignment]`` keys, as a model file would write them (from :data:`ALIGNMENT_KEYS`).
-DEFAULTS: dict[str, object] = {k: key.default for k, key in ALIGNMENT_KEYS.items()}
 
 
 def _parse_key(name: str, raw, field: str):

@@ -34,13 +34,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from errbudget.engine.voyage import search_step
-from errbudget.plant.voyage import legs_of
 from ..engine.budget import run_budget
 from ..model.keys import with_values
 from ..model.parameters import Model
-from ..plant.mechanisation import build_plant
-from ..stochastic.sources import augment
+from ..engine.peaks import row_systems, voyage_knots
 from .metrics import Metric, MetricValue, output_index, evaluate, peak_grid, refine_peak, states_at
 
 #: Plant responses kept per process.
@@ -185,8 +182,7 @@ class PlantResponse:
                                              for s in model.sources)
         self.metrics = tuple(metrics)
         self._outputs = [output_index(model, m.output) for m in self.metrics]
-        self._voyage = legs_of(model) is not None
-        grids = [peak_grid(m.start, m.stop, search_step(model, step)) if m.kind == "peak" else np.array([m.start])
+        grids = [peak_grid(m.start, m.stop, step, knots=voyage_knots(model)) if m.kind == "peak" else np.array([m.start])
                  for m in self.metrics]
         times = np.unique(np.concatenate(grids))
         budget = run_budget(self.unit_model, times)
@@ -209,7 +205,7 @@ class PlantResponse:
 
     def _peak(self, k, grid, values, weights) -> MetricValue:
         """As :func:`errbudget.design.metrics.peak`, on unit responses scaled by ``weights``."""
-        if not self.names or self._voyage:   # a voyage: the 1-s grid's maximum (no one plant to refine on)
+        if not self.names:
             return MetricValue(float(values.max()), float(grid[int(np.argmax(values))]))
 
         def local_at(lo: float):
@@ -221,8 +217,7 @@ class PlantResponse:
     def _local(self, k: int, lo: float) -> "_UnitLocal":
         if self._systems is None:
 
-            plant = build_plant(self.unit_model)
-            self._systems = [(s.name, augment(plant, s)) for s in self.unit_model.sources]
+            self._systems = row_systems(self.unit_model, max(float(g[-1]) for g in self._grids))
         key = (self._outputs[k], lo)
         hit = self._locals.get(key)
         if hit is None:

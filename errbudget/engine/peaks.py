@@ -32,10 +32,11 @@ import numpy as np
 
 from errbudget.engine.budget import InitialCondition, run_budget
 from errbudget.engine.horizontal import horizontal_values, position_radii, source_covariances, statistic
-from errbudget.engine.voyage import search_step
+from errbudget.engine.voyage import VoyageSystem, source_voyage_system, voyage_system
 from errbudget.errors import InputError
 from errbudget.plant.mechanisation import build_plant, outputs
-from errbudget.plant.voyage import legs_of
+from errbudget.plant.voyage import leg_ends, legs_of, voyage_pieces, voyage_tilt_states
+from errbudget.stochastic.propagation import Propagation
 from errbudget.stochastic.sources import augment, initial_condition_system
 
 #: Default grid step of peak searches, s.
@@ -74,15 +75,89 @@ def output_index(model, output: str) -> int:
     return names.index(output)
 
 
-def peak_grid(start: float, stop: float, step: float = DEFAULT_STEP) -> np.ndarray:
-    """The search grid: ``start``, geometric points inside the first step, then every ``step`` s to ``stop``."""
+def peak_grid(start: float, stop: float, step: float = DEFAULT_STEP, *, knots=()) -> np.ndarray:
+    """The search grid: ``start``, geometric points inside the first step, then every ``step`` s to ``stop``
+    (and the ``knots`` inside the window: a voyage's leg ends, where its curves have a corner)."""
     if not step > 0:
         raise InputError(f"expected a positive step, found {step!r} s", field="step")
     uniform = np.arange(start, stop, step)
     first = min(step, stop - start)
     early = start + first * np.logspace(-9, -1, 9)
-    grid = np.unique(np.concatenate([uniform, early, [stop]]))
+    inside = [k for k in knots if start < k < stop]
+    grid = np.unique(np.concatenate([uniform, early, [stop], inside]))
     return grid
+
+
+def voyage_knots(model) -> tuple[float, ...]:
+    """The leg ends of ``model`` if it is a voyage (the corners of its curves, for :func:`peak_grid`), else ()."""
+    return leg_ends(model) if legs_of(model) is not None else ()
+
+
+class VoyageRow:
+    """One budget row of a voyage (a :class:`~errbudget.engine.voyage.VoyageSystem`) for a search: its
+    exact state at the increasing times a search asks for, carried forward from the last one (from t = 0
+    again only for an earlier time), so that the states at every candidate cost about one pass over the
+    voyage."""
+
+    def __init__(self, system: VoyageSystem, what: str):
+        self.system, self.what = system, what
+        first = system.first
+        self.deterministic = first.deterministic
+        self._cursor = (0.0, first.x0, first.initial_factor(what=f"{what}: initial covariance"))
+        self._start = self._cursor
+
+    def state_at(self, t: float):
+        """(mean, covariance factor) of the state at ``t`` s (after the jumps at ``t``)."""
+        t0, x, s = self._cursor if t >= self._cursor[0] else self._start
+        if t > t0:
+            _, _, x, s = self.system.propagate_from(x, s, t0, [t], what=self.what)
+        self._cursor = (float(t), x, s)
+        return x, s
+
+    def from_time(self, t_lo: float) -> "_VoyageFrom":
+        """The row as a system whose time 0 is ``t_lo`` (what :class:`_Local` propagates)."""
+        return _VoyageFrom(self.system, float(t_lo), self.deterministic)
+
+
+class _VoyageFrom:
+    """A voyage row from ``t_lo`` on: ``propagate_from(x, s, dts)`` as :meth:`SourceSystem.propagate_from`,
+    at the times ``t_lo + dts`` of the voyage (across its segments and jumps)."""
+
+    def __init__(self, system: VoyageSystem, t_lo: float, deterministic: bool):
+        self.system, self.t_lo, self.deterministic = system, t_lo, deterministic
+
+    def propagate_from(self, x, s, dts, *, what: str) -> Propagation:
+        times = self.t_lo + np.asarray(dts, dtype=float)
+        mean, cov, x1, s1 = self.system.propagate_from(x, s, self.t_lo, times, what=what)
+        return Propagation(times=times, mean=mean, cov=cov, final_state_cov=s1 @ s1.T, final_mean=x1,
+                           final_factor=s1)
+
+
+def row_systems(model, until: float, initial_condition=None) -> list:
+    """``[(name, system)]`` of every budget row of ``model`` in the budget's order (the sources but those the
+    initial condition absorbs, then its joint row): :func:`~errbudget.stochastic.sources.augment` of the
+    plant, or on a voyage up to ``until`` s a :class:`VoyageRow` of the segments' systems (the voyage
+    budget's, :mod:`errbudget.engine.voyage`)."""
+    ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
+    joined = set(ic.correlated) if ic is not None else set()
+    own = [source for source in model.sources if source.name not in joined]
+    correlated = [model.source(n) for n in ic.correlated] if ic is not None else []
+    if legs_of(model) is None:
+        plant = build_plant(model)
+        out = [(source.name, augment(plant, source)) for source in own]
+        if ic is not None:
+            out.append((ic.row_name(), initial_condition_system(plant, ic.states, ic.cov, sources=correlated,
+                                                                scales=ic.scales)))
+        return out
+    pieces = voyage_pieces(model, until)
+    tilt_x0 = voyage_tilt_states(model, pieces[0].plant)
+    out = [(source.name, VoyageRow(source_voyage_system(pieces, source, tilt_x0), f"source {source.name!r}"))
+           for source in own]
+    if ic is not None:
+        system = voyage_system(pieces, lambda p, k: initial_condition_system(p, ic.states, ic.cov, sources=correlated,
+                                                                              scales=ic.scales), [])
+        out.append((ic.row_name(), VoyageRow(system, f"source {ic.row_name()!r}")))
+    return out
 
 
 def states_at(systems, t_lo: float) -> list:
@@ -90,14 +165,19 @@ def states_at(systems, t_lo: float) -> list:
 
     Parameters
     ----------
-    systems : sequence of (str, SourceSystem)
-        Source names and their augmented systems.
+    systems : sequence of (str, SourceSystem or VoyageRow)
+        Source names and their augmented systems (:func:`row_systems`); a voyage row is returned as the
+        row from ``t_lo`` on (its ``propagate_from`` takes times after ``t_lo``).
     t_lo : float
         Time, s (>= 0).
     """
     out = []
     for name, sys in systems:
         what = f"source {name!r}"
+        if isinstance(sys, VoyageRow):
+            x, s = sys.state_at(t_lo)
+            out.append((sys.from_time(t_lo), x, s, what))
+            continue
         x, s = sys.x0, sys.initial_factor(what=f"{what}: initial covariance")
         if t_lo > 0:
             pr = sys.propagate_from(x, s, [t_lo], what=what)
@@ -213,7 +293,7 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
     if per_time and not start > 0:
         raise InputError(f"a value per time is undefined at t = 0: expected a window starting after 0, found "
                          f"{start!r} s", field="metric")
-    grid = peak_grid(start, stop, search_step(model, step))
+    grid = peak_grid(start, stop, step, knots=voyage_knots(model))
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
     budget = run_budget(model, grid, initial_condition=ic)
     horizontal = None
@@ -230,25 +310,12 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
     if per_time:
         values = values / grid
         per_source = [v / grid for v in per_source]
-    if legs_of(model) is not None:   # a voyage: no one plant to refine on between grid points (its 1-s grid)
-        def grid_max(v) -> MetricValue:
-            i = int(np.argmax(v))
-            return MetricValue(float(v[i]), float(grid[i]))
-        return WindowPeaks(grid_max(np.asarray(values, dtype=float)),
-                           tuple(grid_max(np.asarray(v, dtype=float)) for v in per_source))
     systems: list = []
 
     def local_for(which):
         def local_at(lo: float) -> "_Local":
             if not systems:   # built only when a candidate needs refining, in the budget's row order
-                plant = build_plant(model)
-                joined = set(ic.correlated) if ic is not None else set()
-                systems.extend((source.name, augment(plant, source)) for source in model.sources
-                               if source.name not in joined)
-                if ic is not None:
-                    systems.append((ic.row_name(), initial_condition_system(
-                        plant, ic.states, ic.cov, sources=[model.source(n) for n in ic.correlated],
-                        scales=ic.scales)))
+                systems.extend(row_systems(model, stop, ic))
             chosen = systems if which is None else [systems[which]]
             return _Local(chosen, lo, o, horizontal, per_time)
         return local_at

@@ -23,21 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from errbudget.plant.voyage import VoyagePiece, legs_of
+from errbudget.plant.voyage import VoyagePiece
 from errbudget.stochastic.propagation import propagate_responses
-from errbudget.stochastic.sources import SourceSystem, reachable_states
+from errbudget.stochastic.sources import SourceSystem, augment, reachable_states, source_columns
 
 _EPS = float(np.finfo(float).eps)
-
-#: Grid step of a window's maximum on a voyage, s: its plant changes along the track, so there is no one
-#: time-invariant system to refine on between grid points; the maximum is that of this grid.
-VOYAGE_PEAK_STEP = 1.0
-
-
-def search_step(model, step: float) -> float:
-    """The peak-search grid step for ``model``: ``step``, or :data:`VOYAGE_PEAK_STEP` on a voyage (finer)."""
-    return min(step, VOYAGE_PEAK_STEP) if legs_of(model) is not None else step
-
 
 @dataclass(frozen=True)
 class VoyagePropagation:
@@ -141,20 +131,146 @@ def propagate_responses_voyage(pieces: tuple[VoyagePiece, ...], columns: list[in
     return out
 
 
-def propagate_system_voyage(pieces: tuple[VoyagePiece, ...], build, columns: list[int], times: np.ndarray, *,
-                            what: str) -> VoyagePropagation:
-    """Mean and covariance of one source's system along the voyage.
+@dataclass(frozen=True)
+class VoyageSystem:
+    """One budget row's system on every segment of a voyage, in one state layout, and the jumps between.
+
+    What the voyage budget propagates (:func:`propagate_system_voyage`), the Monte Carlo samples
+    (:mod:`errbudget.engine.montecarlo_sampling`) and a window's maximum refines between grid points
+    (:mod:`errbudget.engine.peaks`): segment ``k`` holds from ``ends[k - 1]`` (0 for the first) to
+    ``ends[k]``, with ``systems[k]``; at ``ends[k]`` the state goes through ``x⁺ = (I + J_k) x``
+    (``jumps[k]``, None: no change of velocity there). The last segment runs on past its end.
+
+    Attributes
+    ----------
+    ends : tuple of float
+        s.
+    systems : tuple of SourceSystem
+    jumps : tuple of (numpy.ndarray or None)
+        ``J_k`` of the system's state, shape (n, n).
+    """
+
+    ends: tuple[float, ...]
+    systems: tuple[SourceSystem, ...]
+    jumps: tuple[np.ndarray | None, ...]
+
+    @property
+    def first(self) -> SourceSystem:
+        """The system of the first segment (its ``x0``, ``p0``, ``h``, ``deterministic`` are the row's)."""
+        return self.systems[0]
+
+    def segment_at(self, t: float) -> int:
+        """The segment a state at ``t`` s (after the jumps at ``t``) moves on: the first ending after ``t``."""
+        for k, end in enumerate(self.ends[:-1]):
+            if end > t + 4.0 * _EPS * max(end, 1.0):
+                return k
+        return len(self.ends) - 1
+
+    def moves(self, t_from: float, times: np.ndarray) -> list[tuple[int, np.ndarray, np.ndarray, bool]]:
+        """How the state goes from ``t_from`` to ``times`` (>= ``t_from``, increasing): per segment crossed,
+        ``(k, indices into times, times from the start on it, whether its jump follows)``.
+
+        The times on a segment end with its end when the state is carried beyond it; a time at a segment's
+        end (to 4 eps) is that segment's (the outputs before its jump: the jump moves no output) and the
+        state left there is after the jump, so that a propagation from it starts on the next segment.
+        """
+        out = []
+        k, start, i, n = self.segment_at(t_from), float(t_from), 0, times.size
+        while True:
+            last = k == len(self.ends) - 1
+            end = self.ends[k]
+            tol = 4.0 * _EPS * max(end, 1.0)
+            j = n if last else int(np.searchsorted(times, end + tol, side="right"))
+            idx = np.arange(i, j)
+            local = np.maximum(times[idx] - start, 0.0)
+            more = j < n
+            at_end = not last and idx.size > 0 and end - times[j - 1] <= tol
+            if more and not at_end:
+                local = np.append(local, end - start)
+            out.append((k, idx, local, (more or at_end) and self.jumps[k] is not None))
+            if not more:
+                return out
+            i, start, k = j, end, k + 1
+
+    def propagate_from(self, x, s, t_from: float, times, *, what: str):
+        """Mean, covariance of the outputs at ``times`` from the state (``x``, factor ``s``) at ``t_from``
+        (after its jumps), and the state at the last time (after the jumps there): ``(mean (T, p), cov
+        (T, p, p), x, s)``. Each segment with :meth:`SourceSystem.propagate_from` (the package's one
+        propagation, its stability check), the jumps as ``x⁺ = (I + J) x``, ``S⁺ = (I + J) S``."""
+        times = np.asarray(times, dtype=float)
+        p = self.first.h.shape[0]
+        means = np.empty((times.size, p))
+        covs = np.empty((times.size, p, p))
+        for k, idx, local, jump in self.moves(t_from, times):
+            if local.size:
+                prop = self.systems[k].propagate_from(x, s, local, what=what)
+                means[idx] = prop.mean[:idx.size]
+                covs[idx] = prop.cov[:idx.size]
+                x, s = prop.final_mean, prop.final_factor
+            if jump:
+                step = np.eye(x.size) + self.jumps[k]
+                x, s = step @ x, step @ s                                  # mean (I+J) x, P -> (I+J) P (I+J)'
+        return means, covs, x, s
+
+
+def voyage_system(pieces: tuple[VoyagePiece, ...], build, columns: list[int], *, input_jump=None) -> VoyageSystem:
+    """One row's :class:`VoyageSystem`: ``build(plant, keep)`` on every segment's plant.
 
     Parameters
     ----------
     pieces : tuple of VoyagePiece
     build : callable
-        ``build(plant, keep) -> SourceSystem``: the source's system on a segment's plant, keeping the
-        plant states ``keep`` (e.g. ``lambda p, k: augment(p, source, keep=k)``). Its states must be the
-        kept plant states first; the rest (shaping, input states) are left alone by the jumps.
+        ``build(plant, keep) -> SourceSystem``: the row's system on a segment's plant, keeping the plant
+        states ``keep`` first (e.g. ``lambda p, k: augment(p, source, keep=k)``); the rest (shaping,
+        input states) are left alone by the jumps, but for ``input_jump``.
     columns : list of int
-        Plant input columns the source drives (what :func:`voyage_keep` starts from); empty: keep
-        every plant state (a random initial state).
+        Plant input columns the row drives (what :func:`voyage_keep` starts from); empty: keep every
+        plant state (a random initial state).
+    input_jump : tuple (int, numpy.ndarray), optional
+        ``(index of the input state in the system, x0 over the plant states)`` of a channel realised as
+        ``x = x~ + x0 u`` (the initial tilt, :func:`lift_jump`).
+    """
+    keep = voyage_keep(pieces, columns) if columns else np.arange(pieces[0].plant.a.shape[0])
+    systems, jumps = [], []
+    for piece in pieces:
+        system = build(piece.plant, keep)
+        systems.append(system)
+        if piece.jump is None:
+            jumps.append(None)
+            continue
+        pairs = () if input_jump is None else ((input_jump[0], piece.jump @ input_jump[1]),)
+        jumps.append(lift_jump(piece.jump, keep, system.f.shape[0], pairs))
+    return VoyageSystem(ends=tuple(p.segment.end for p in pieces), systems=tuple(systems), jumps=tuple(jumps))
+
+
+def source_voyage_system(pieces: tuple[VoyagePiece, ...], source, tilt_x0: np.ndarray | None) -> VoyageSystem:
+    """:func:`voyage_system` of one model source (:func:`~errbudget.stochastic.sources.augment` on each
+    segment), the jump of an initial-tilt channel's input state included (``tilt_x0``:
+    :func:`errbudget.plant.voyage.voyage_tilt_states`)."""
+    plant0 = pieces[0].plant
+    columns = source_columns(plant0, source)
+    keep = voyage_keep(pieces, columns)
+    input_jump = None
+    channel = source.channel
+    if channel.startswith("initial_tilt_") and tilt_x0 is not None and source.kind != "white":
+        axis = "xyz".index(channel[-1])
+        x0 = np.zeros(plant0.a.shape[0])
+        x0[:tilt_x0.shape[0]] = tilt_x0[:, axis]
+        input_jump = (keep.size, x0)                    # augment: the kept states, then the input u
+    return voyage_system(pieces, lambda p, k: augment(p, source, keep=k), columns, input_jump=input_jump)
+
+
+def propagate_system_voyage(pieces: tuple[VoyagePiece, ...], build, columns: list[int], times: np.ndarray, *,
+                            what: str) -> VoyagePropagation:
+    """Mean and covariance of one source's system along the voyage (:func:`voyage_system` from t = 0).
+
+    Parameters
+    ----------
+    pieces : tuple of VoyagePiece
+    build : callable
+        As :func:`voyage_system`.
+    columns : list of int
+        As :func:`voyage_system`.
     times : numpy.ndarray
         Output times, s.
     what : str
@@ -164,27 +280,8 @@ def propagate_system_voyage(pieces: tuple[VoyagePiece, ...], build, columns: lis
     -------
     VoyagePropagation
     """
-    keep = voyage_keep(pieces, columns) if columns else np.arange(pieces[0].plant.a.shape[0])
-    p = pieces[0].plant.c.shape[0]
-    means = np.empty((times.size, p))
-    covs = np.empty((times.size, p, p))
-    x = s = None
-    for i, piece in enumerate(pieces):
-        seg = piece.segment
-        system: SourceSystem = build(piece.plant, keep)
-        if x is None:
-            x, s = system.x0, system.initial_factor(what=f"{what}: initial covariance")
-        last = i == len(pieces) - 1
-        idx, local = _local_times(times, seg.start, seg.end, i == 0, last)
-        if not local.size:
-            continue
-        # SourceSystem.propagate_from: the unit noise scaled (a row exactly proportional to its magnitude, on a
-        # voyage as on a frozen track), and the propagation's own stability check
-        prop = system.propagate_from(x, s, local, what=what)
-        means[idx] = prop.mean[:idx.size]
-        covs[idx] = prop.cov[:idx.size]
-        x, s = prop.final_mean, prop.final_factor
-        if piece.jump is not None and not last:
-            step = np.eye(x.size) + lift_jump(piece.jump, keep, x.size)
-            x, s = step @ x, step @ s                                  # mean (I+J) x, P -> (I+J) P (I+J)'
+    system = voyage_system(pieces, build, columns)
+    first = system.first
+    means, covs, _, _ = system.propagate_from(first.x0, first.initial_factor(what=f"{what}: initial covariance"),
+                                              0.0, times, what=what)
     return VoyagePropagation(times=times, mean=means, cov=covs)

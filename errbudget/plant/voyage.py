@@ -264,7 +264,12 @@ class Segment:
 def segments(model: Model, until: float, *, latitude_step: float = DEFAULT_LATITUDE_STEP) -> tuple[Segment, ...]:
     """Cut the voyage of ``model`` up to ``until`` s into segments of at most ``latitude_step`` rad.
 
-    A leg without a north component is one segment (its coefficients are constant).
+    The cut does not depend on ``until`` (a budget to 7 h and one to 9 h have the same segments up to
+    7 h, and so the same values there, bit for bit): a leg with a duration is cut into equal times over
+    its whole length, a last leg without one into equal times of ``latitude_step (a (1 - e²) + h)/|v_N|``
+    (the latitude rate is at most ``|v_N|/(R_M + h)``, R_M >= a (1 - e²)); the segment ``until`` falls in
+    ends there, keeping its frozen coefficients (those of its whole length's midpoint). A leg without a
+    north component is one segment (its coefficients are constant).
 
     Raises
     ------
@@ -278,30 +283,42 @@ def segments(model: Model, until: float, *, latitude_step: float = DEFAULT_LATIT
         raise InputError(f"expected a latitude step > 0 rad, found {latitude_step!r}", field="latitude_step")
     earth = model.earth
     field = "legs" if model.extra.get("legs") else "motion"
+    base = {k2: v for k2, v in model.extra.items() if k2 != "legs"}
+    e2 = 2.0 * earth.ellipticity - earth.ellipticity**2
     out: list[Segment] = []
     t, lat = 0.0, earth.latitude
     for i, leg in enumerate(legs):
         if t >= until:
             break
-        length = min(leg.duration, until - t) if leg.duration is not None else until - t
         v_n = float(leg.velocity[0]) if moves_north(leg) else 0.0
-        lat_end = track_latitude(earth, lat, v_n, leg.height, length)
-        pieces = max(1, math.ceil(abs(lat_end - lat) / latitude_step)) if v_n else 1
-        if len(out) + pieces > MAX_SEGMENTS:
+        if leg.duration is not None:
+            length = leg.duration
+            lat_end = track_latitude(earth, lat, v_n, leg.height, length)
+            pieces = max(1, math.ceil(abs(lat_end - lat) / latitude_step)) if v_n else 1
+            step = length / pieces
+        else:
+            length = until - t
+            step = latitude_step * (earth.radius * (1.0 - e2) + leg.height) / abs(v_n) if v_n else length
+            pieces = max(1, math.ceil(length / step * (1.0 - 4.0 * np.finfo(float).eps)))
+        reach = min(length, until - t)                  # the part of the leg up to `until`
+        count = min(pieces, max(1, math.ceil(reach / step * (1.0 - 4.0 * np.finfo(float).eps))))
+        if len(out) + count > MAX_SEGMENTS:
             raise ModelError(f"the voyage needs more than {MAX_SEGMENTS} segments of {latitude_step:g} rad "
                              "latitude; take a shorter horizon or fewer north miles", field=field)
         lb = lat
-        for k in range(pieces):
-            a = t + length * k / pieces
-            b = t + length * (k + 1) / pieces if k + 1 < pieces else t + length
+        for k in range(count):
+            a = t + step * k
+            b = t + length if k + 1 == pieces and leg.duration is not None else t + step * (k + 1)
             la = lb                                     # piece by piece (RK4 in 4 steps of < 1e-4 rad each)
-            lb = track_latitude(earth, la, v_n, leg.height, b - a, steps=4)
             mid = track_latitude(earth, la, v_n, leg.height, 0.5 * (b - a), steps=2)
-            if max(abs(la), abs(lb)) >= math.pi / 2 - 1e-6:
+            cut = k + 1 == count and b > until          # the segment `until` falls in ends there
+            if cut:
+                b = until
+            lb = track_latitude(earth, la, v_n, leg.height, b - a, steps=4)
+            if max(abs(la), abs(lb), abs(mid)) >= math.pi / 2 - 1e-6:
                 raise ModelError(f"the track reaches a pole on leg {i} before t = {b:g} s",
                                  field=f"{field}[{i}]" if field == "legs" else field)
-            frozen = replace(model, earth=replace(earth, latitude=mid),
-                             extra={k2: v for k2, v in model.extra.items() if k2 != "legs"} | {"motion": leg.motion})
+            frozen = replace(model, earth=replace(earth, latitude=mid), extra=base | {"motion": leg.motion})
             out.append(Segment(start=a, end=b, leg=i, model=frozen, latitude_start=la, latitude_end=lb))
         t += length
         lat = lb

@@ -25,7 +25,8 @@ from ..plant.mechanisation import build_plant
 from ..model.parameters import Model, Source
 from ..model.output import MAX_GRID_POINTS, uniform_grid  # noqa: F401 - the output grid lives with the output times
 from ..stochastic.sources import SourceSystem, augment, initial_condition_system, reachable_states, source_columns
-from errbudget.engine.voyage import propagate_responses_voyage, propagate_system_voyage
+from errbudget.engine.voyage import (propagate_responses_voyage, propagate_system_voyage, source_voyage_system,
+                                     voyage_system)
 from errbudget.plant.voyage import (DEFAULT_LATITUDE_STEP, legs_of, refuse_legs, voyage_pieces,
                                     voyage_tilt_states as voyage_tilt)
 
@@ -379,3 +380,31 @@ def voyage_budget(model: Model, times, *, initial_condition=None,
     return BudgetResult(model=model.name, mechanisation=model.mechanisation, times=t,
                         outputs=plant.outputs, radius=model.earth.radius, contributions=tuple(rows),
                         radii=position_radii(model))
+
+
+def row_systems(model: Model, until: float, initial_condition=None) -> list:
+    """``[(row name, system)]`` of every budget row of ``model``, in the budget's order (the sources but those
+    the initial condition absorbs, then its joint row): each source's
+    :func:`~errbudget.stochastic.sources.augment` of the plant, or on a voyage
+    (:func:`~errbudget.plant.voyage.legs_of`) each row's :class:`~errbudget.engine.voyage.VoyageSystem` over
+    the voyage budget's segments up to ``until`` s. What a window's refinement
+    (:mod:`errbudget.engine.peaks`) and the Monte Carlo (:mod:`errbudget.engine.montecarlo`) propagate."""
+    ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
+    joined = set(ic.correlated) if ic is not None else set()
+    own = [s for s in model.sources if s.name not in joined]
+    correlated = [model.source(n) for n in ic.correlated] if ic is not None else []
+    if legs_of(model) is None:
+        plant = build_plant(model)
+        out = [(s.name, augment(plant, s)) for s in own]
+        if ic is not None:
+            out.append((ic.row_name(), initial_condition_system(plant, ic.states, ic.cov, sources=correlated,
+                                                                scales=ic.scales)))
+        return out
+    pieces = voyage_pieces(model, until)
+    tilt_x0 = voyage_tilt(model, pieces[0].plant)
+    out = [(s.name, source_voyage_system(pieces, s, tilt_x0)) for s in own]
+    if ic is not None:
+        out.append((ic.row_name(), voyage_system(
+            pieces, lambda p, k: initial_condition_system(p, ic.states, ic.cov, sources=correlated, scales=ic.scales),
+            [])))
+    return out

@@ -47,16 +47,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..stochastic.sources import initial_condition_system
-from .budget import DEFAULT_TIMES, InitialCondition, run_budget
+from .budget import DEFAULT_TIMES, InitialCondition, row_systems, run_budget
 from .montecarlo_sampling import (BLOCK_RUNS, DEFAULT_BATCH_RUNS, ProgressCallback, check_count,  # noqa: F401
                                   noise_factor, sample_mean_squares)
 from ..stochastic.propagation import check_times
 from ..errors import InputError
-from ..plant.mechanisation import build_plant
-from errbudget.plant.voyage import refuse_legs
 from ..model.parameters import Model
-from ..stochastic.sources import augment
 
 #: Default family-wise confidence of the χ² band.
 DEFAULT_CONFIDENCE = 0.99
@@ -232,24 +228,17 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
     if not 0.0 < float(confidence) < 1.0:
         raise InputError(f"expected a confidence in (0, 1), found {confidence!r}", field="confidence")
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
-    refuse_legs(model, "montecarlo")
-    # the simulation runs the start point's plant: so does its prediction (a [motion] frozen, as before)
-    budget = run_budget(model, t, frozen=True) if ic is None else run_budget(model, t, initial_condition=ic,
-                                                                             frozen=True)
-    plant = build_plant(model)
+    if ic is not None and ic.row_name() in {s.name for s in model.sources}:
+        raise InputError(f"initial condition {ic.row_name()!r} has the name of a source; expected a new name",
+                         field="initial_condition")
+    # the prediction is the budget (on a voyage: along the track), and the simulation runs the same plant
+    budget = run_budget(model, t) if ic is None else run_budget(model, t, initial_condition=ic)
     # sources correlated with the initial state are simulated jointly with it, as run_budget propagates them
     joined = set(ic.correlated) if ic is not None else set()
-    systems = {s.name: augment(plant, s) for s in model.sources if s.name not in joined}
     kinds = {s.name: s.kind for s in model.sources if s.name not in joined}
+    systems = dict(row_systems(model, float(t[-1]), ic))
     if ic is not None:
-        name = ic.row_name()
-        if name in systems:
-            raise InputError(f"initial condition {name!r} has the name of a source; expected a new name",
-                             field="initial_condition")
-        systems[name] = initial_condition_system(plant, ic.states, ic.cov,
-                                                 sources=[model.source(n) for n in ic.correlated],
-                                                 scales=ic.scales)
-        kinds[name] = "initial_condition"
+        kinds[ic.row_name()] = "initial_condition"
     order = list(systems)
     random_names = [n for n in order if not systems[n].deterministic]
     if random_names:
@@ -281,3 +270,4 @@ def simulate(model: Model, times=DEFAULT_TIMES, *, runs: int, seed: int,
     return MonteCarloResult(model=model.name, mechanisation=model.mechanisation, times=t,
                             outputs=budget.outputs, radius=budget.radius, runs=int(runs), seed=int(seed),
                             confidence=float(confidence), comparisons=comparisons, rows=tuple(rows), total=total)
+

@@ -40,6 +40,7 @@ from ..stochastic.propagation import check_times
 from ..stochastic.psd import psd_factor
 from ..stochastic.sources import SourceSystem
 from .execution import ordered_map
+from .voyage import VoyageSystem
 
 #: Runs per seed block (fixed: changing it changes the random streams).
 BLOCK_RUNS = 1024
@@ -102,25 +103,72 @@ def block_generator(seed: int, key: int, block: int) -> np.random.Generator:
 
 
 class _Simulated:
-    """One random source prepared for simulation: Φ and L per step length, L0, H."""
+    """One random source prepared for simulation: its schedule of steps between the output times, Φ and L
+    per segment and step length, L0, H.
 
-    def __init__(self, system: SourceSystem, name: str):
-        if np.any(system.x0 != 0):
+    A :class:`~errbudget.stochastic.sources.SourceSystem` steps once from one output time to the next. A
+    :class:`~errbudget.engine.voyage.VoyageSystem` (a voyage) steps through every segment in between with
+    that segment's system and goes through the jump ``x⁺ = (I + J) x`` at each change of velocity
+    (:meth:`~errbudget.engine.voyage.VoyageSystem.moves`: the voyage budget's cut of the times), so that
+    the simulated paths are those of the piecewise plant the voyage budget propagates.
+    """
+
+    def __init__(self, system, name: str, times: np.ndarray):
+        voyage = isinstance(system, VoyageSystem)
+        systems = system.systems if voyage else (system,)
+        self.jumps = system.jumps if voyage else (None,)
+        first = systems[0]
+        if np.any(first.x0 != 0):
             raise InputError(f"source {name!r}: a random source with a non-zero initial mean cannot be "
                              "validated by the zero-mean χ² test", field="sources")
         self.name = name
-        self.n = system.f.shape[0]
-        self.h = np.asarray(system.h, dtype=float)
-        self.l0 = system.initial_factor(what=f"source {name!r}: initial covariance")
-        self._disc = Discretizer(system.f, system.w)
-        self._steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self.n = first.f.shape[0]
+        self.h = tuple(np.asarray(s.h, dtype=float) for s in systems)
+        self.l0 = first.initial_factor(what=f"source {name!r}: initial covariance")
+        self._systems = systems
+        self._disc: dict[int, Discretizer] = {}
+        self._steps: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
+        self.schedule = _voyage_schedule(system, times) if voyage else _plain_schedule(times)
 
-    def step(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        hit = self._steps.get(dt)
+    def step(self, segment: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        hit = self._steps.get((segment, dt))
         if hit is None:
-            phi, qd = self._disc(dt)
-            hit = self._steps[dt] = (phi, noise_factor(qd, what=f"source {self.name!r}: process noise over {dt:g} s"))
+            disc = self._disc.get(segment)
+            if disc is None:
+                system = self._systems[segment]
+                disc = self._disc[segment] = Discretizer(system.f, system.w)
+            phi, qd = disc(dt)
+            hit = self._steps[(segment, dt)] = (phi, noise_factor(
+                qd, what=f"source {self.name!r}: process noise over {dt:g} s"))
         return hit
+
+
+def _plain_schedule(times: np.ndarray) -> list:
+    """Per output time, ``(moves, segment of the output)``: one step from the previous time (none for dt = 0)."""
+    steps = np.diff(np.concatenate([[0.0], times]))
+    return [(((0, float(dt)),) if dt > 0 else (), 0) for dt in steps]
+
+
+#: A move of a voyage's schedule that is the jump at a segment's end, not a step.
+JUMP = None
+
+
+def _voyage_schedule(system, times: np.ndarray) -> list:
+    """Per output time, ``(moves, segment of the output)``: the steps ``(segment, dt)`` and jumps
+    ``(segment, JUMP)`` since the previous output time, as the voyage budget cuts them."""
+    out, pending = [], []
+    for k, idx, local, jump in system.moves(0.0, times):
+        prev = 0.0
+        for j, tau in enumerate(local.tolist()):
+            if tau > prev:
+                pending.append((k, tau - prev))
+            prev = tau
+            if j < idx.size:
+                out.append((tuple(pending), k))
+                pending = []
+        if jump:
+            pending.append((k, JUMP))
+    return out
 
 
 def _batches(runs: int, batch_runs: int) -> list[tuple[int, int, int]]:
@@ -174,39 +222,39 @@ def sample_mean_squares(systems: Sequence[SourceSystem], names: Sequence[str], t
                          field="names")
     if not systems:
         raise InputError("expected at least one random source", field="systems")
-    steps = np.diff(np.concatenate([[0.0], t]))
-    sims = [_Simulated(s, n) for s, n in zip(systems, names)]     # input errors here, before any worker
+    sims = [_Simulated(s, n, t) for s, n in zip(systems, names)]     # input errors here, before any worker
     if plan is not None and plan.parallel:
-        acc = distributed_squares(systems, names, steps, seed, runs, plan, progress)
+        acc = distributed_squares(systems, names, t, seed, runs, plan, progress)
     else:
-        acc = _serial_squares(sims, names, steps, seed, runs, batch_size, progress)
+        acc = _serial_squares(sims, names, t.size, seed, runs, batch_size, progress)
     return acc[:, :-1, :] / runs, acc[:, -1, :] / runs
 
 
-def _serial_squares(sims, names, steps, seed, runs, batch_size, progress):
+def _serial_squares(sims, names, count_times, seed, runs, batch_size, progress):
     """Sums of squares (T, S + 1, p), block by block in block order, in this process (BLAS threads allowed:
     the (n, n) x (n, 1024) products split over outputs, not over sums, so the bits are a worker's)."""
-    acc = np.zeros((steps.size, len(sims) + 1, sims[0].h.shape[0]))
-    total_work, done = runs * steps.size, 0
+    acc = np.zeros((count_times, len(sims) + 1, sims[0].h[0].shape[0]))
+    total_work, done = runs * count_times, 0
 
     def add(k, squares):
         for b in range(squares.shape[0]):
             acc[k] += squares[b]
 
     for first, count, size in _batches(runs, batch_size):
-        _simulate_batch(add, sims, [source_key(n) for n in names], steps, seed, first, count, size,
+        _simulate_batch(add, sims, [source_key(n) for n in names], count_times, seed, first, count, size,
                         progress=None if progress is None else
                         (lambda k, base=done, c=count * size: progress(base + k * c, total_work)))
-        done += count * size * steps.size
+        done += count * size * count_times
         if progress is not None:
             progress(done, total_work)
     return acc
 
 
-def _simulate_batch(sink, sims, keys, steps, seed, first, count, size, *, progress=None) -> None:
-    """Simulate blocks first … first + count - 1; ``sink(k, squares)`` gets each time's block sums of squares
-    (count, S + 1, p), the last of the S + 1 being the run-by-run sum of the sources."""
-    p = sims[0].h.shape[0]
+def _simulate_batch(sink, sims, keys, count_times, seed, first, count, size, *, progress=None) -> None:
+    """Simulate blocks first … first + count - 1; ``sink(k, squares)`` gets each of the ``count_times`` output
+    times' block sums of squares (count, S + 1, p), the last of the S + 1 being the run-by-run sum of the
+    sources."""
+    p = sims[0].h[0].shape[0]
     squares = np.empty((count, len(sims) + 1, p))
     states, gens = [], []
     for sim, key in zip(sims, keys):
@@ -219,27 +267,31 @@ def _simulate_batch(sink, sims, keys, steps, seed, first, count, size, *, progre
             x += sim.l0 @ z                           # x0 = L0 z0
         states.append(x)
         gens.append(g)
-    report_every = max(1, steps.size // 100)
+    report_every = max(1, count_times // 100)
     total = np.empty((count, p, size))
-    for k, dt in enumerate(steps):
+    for k in range(count_times):
         total.fill(0.0)
         for s, sim in enumerate(sims):
             x = states[s]
-            if dt > 0:
-                phi, lq = sim.step(float(dt))
+            moves, segment = sim.schedule[k]
+            for at, dt in moves:
+                if dt is JUMP:
+                    x = x + sim.jumps[at] @ x         # x+ = (I + J) x at a change of velocity
+                    continue
+                phi, lq = sim.step(at, dt)
                 x = phi @ x                           # x_{k+1} = Phi x_k ...
                 if lq.shape[1]:
                     z = np.empty((count, lq.shape[1], size))
                     for b in range(count):
                         gens[s][b].standard_normal(out=z[b])
                     x += lq @ z                       # ... + L z_k,  L L' = Qd
-                states[s] = x
-            y = sim.h @ x                             # y = H x, (count, p, size)
+            states[s] = x
+            y = sim.h[segment] @ x                    # y = H x, (count, p, size)
             total += y
             squares[:, s, :] = np.sum(y * y, axis=-1)
         squares[:, -1, :] = np.sum(total * total, axis=-1)
         sink(k, squares)
-        if progress is not None and (k + 1) % report_every == 0 and k + 1 < steps.size:
+        if progress is not None and (k + 1) % report_every == 0 and k + 1 < count_times:
             progress(k + 1)
 
 
@@ -256,10 +308,11 @@ def check_count(value, name: str, *, minimum: int = 1) -> None:
 TARGET_PIECES = 64
 
 
-def distributed_squares(systems, names, steps, seed, runs, plan, progress):
+def distributed_squares(systems, names, times, seed, runs, plan, progress):
     """As :func:`_serial_squares`, with pieces of whole seed blocks on Dask; the same sums, bit for bit."""
+    steps = np.asarray(times, dtype=float)
     full = runs // BLOCK_RUNS
-    p = np.asarray(systems[0].h).shape[0]
+    p = np.asarray((systems[0].first if isinstance(systems[0], VoyageSystem) else systems[0]).h).shape[0]
     # a piece returns (T, blocks, S + 1, p) block sums: keep that under about 64 MB
     cap = max(1, int(8e6 // max(1, steps.size * (len(systems) + 1) * p)))
     per = max(1, min(cap, math.ceil(full / TARGET_PIECES))) if full else 1
@@ -284,7 +337,7 @@ class _MonteCarloJob:
 
     systems: tuple
     names: tuple
-    steps: np.ndarray
+    times: np.ndarray
     seed: int
     token: str
 
@@ -297,12 +350,12 @@ def _piece_squares(job: _MonteCarloJob, piece) -> np.ndarray:
     sims = _PREPARED.get(job.token)
     if sims is None:
         _PREPARED.clear()
-        sims = _PREPARED[job.token] = [_Simulated(s, n) for s, n in zip(job.systems, job.names)]
+        sims = _PREPARED[job.token] = [_Simulated(s, n, job.times) for s, n in zip(job.systems, job.names)]
     first, count, size = piece
-    out = np.empty((job.steps.size, count, len(sims) + 1, sims[0].h.shape[0]))
+    out = np.empty((job.times.size, count, len(sims) + 1, sims[0].h[0].shape[0]))
 
     def keep(k, squares):
         out[k] = squares
 
-    _simulate_batch(keep, sims, [source_key(n) for n in job.names], job.steps, job.seed, first, count, size)
+    _simulate_batch(keep, sims, [source_key(n) for n in job.names], job.times.size, job.seed, first, count, size)
     return out

@@ -30,14 +30,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from errbudget.engine.budget import InitialCondition, run_budget
+from errbudget.engine.budget import InitialCondition, run_budget, row_systems as budget_rows
 from errbudget.engine.horizontal import horizontal_values, position_radii, source_covariances, statistic
-from errbudget.engine.voyage import VoyageSystem, source_voyage_system, voyage_system
+from errbudget.engine.voyage import VoyageSystem
 from errbudget.errors import InputError
-from errbudget.plant.mechanisation import build_plant, outputs
-from errbudget.plant.voyage import leg_ends, legs_of, voyage_pieces, voyage_tilt_states
+from errbudget.plant.mechanisation import outputs
+from errbudget.plant.voyage import leg_ends, legs_of
 from errbudget.stochastic.propagation import Propagation
-from errbudget.stochastic.sources import augment, initial_condition_system
 
 #: Default grid step of peak searches, s.
 DEFAULT_STEP = 5.0
@@ -134,30 +133,9 @@ class _VoyageFrom:
 
 
 def row_systems(model, until: float, initial_condition=None) -> list:
-    """``[(name, system)]`` of every budget row of ``model`` in the budget's order (the sources but those the
-    initial condition absorbs, then its joint row): :func:`~errbudget.stochastic.sources.augment` of the
-    plant, or on a voyage up to ``until`` s a :class:`VoyageRow` of the segments' systems (the voyage
-    budget's, :mod:`errbudget.engine.voyage`)."""
-    ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
-    joined = set(ic.correlated) if ic is not None else set()
-    own = [source for source in model.sources if source.name not in joined]
-    correlated = [model.source(n) for n in ic.correlated] if ic is not None else []
-    if legs_of(model) is None:
-        plant = build_plant(model)
-        out = [(source.name, augment(plant, source)) for source in own]
-        if ic is not None:
-            out.append((ic.row_name(), initial_condition_system(plant, ic.states, ic.cov, sources=correlated,
-                                                                scales=ic.scales)))
-        return out
-    pieces = voyage_pieces(model, until)
-    tilt_x0 = voyage_tilt_states(model, pieces[0].plant)
-    out = [(source.name, VoyageRow(source_voyage_system(pieces, source, tilt_x0), f"source {source.name!r}"))
-           for source in own]
-    if ic is not None:
-        system = voyage_system(pieces, lambda p, k: initial_condition_system(p, ic.states, ic.cov, sources=correlated,
-                                                                              scales=ic.scales), [])
-        out.append((ic.row_name(), VoyageRow(system, f"source {ic.row_name()!r}")))
-    return out
+    """:func:`errbudget.engine.budget.row_systems` for a search: a voyage's rows as :class:`VoyageRow`."""
+    return [(name, VoyageRow(sys, f"source {name!r}") if isinstance(sys, VoyageSystem) else sys)
+            for name, sys in budget_rows(model, until, initial_condition)]
 
 
 def states_at(systems, t_lo: float) -> list:

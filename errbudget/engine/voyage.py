@@ -159,6 +159,11 @@ class VoyageSystem:
         """The system of the first segment (its ``x0``, ``p0``, ``h``, ``deterministic`` are the row's)."""
         return self.systems[0]
 
+    @property
+    def deterministic(self) -> bool:
+        """True when the row is a known signal (mean only), as its systems."""
+        return self.first.deterministic
+
     def segment_at(self, t: float) -> int:
         """The segment a state at ``t`` s (after the jumps at ``t``) moves on: the first ending after ``t``."""
         for k, end in enumerate(self.ends[:-1]):

@@ -146,3 +146,131 @@ def augmented(truth, design, h_t_meas, h_d_meas, r_var, dt, count):
     believed_b = [hd @ x @ hd.T for x in pb]
     believed_a = [hd @ x @ hd.T for x in pa]
     return before, after, believed_b, believed_a, gains
+
+
+# ----------------------------------------------------------------------------- voyages
+
+def van_loan(f, w, dt):
+    """Φ = e^{F dt} and Q_d = ∫_0^dt e^{Fs} W e^{Fᵀs} ds by Van Loan's block exponential (1978):
+    expm([[-F, W], [0, Fᵀ]] dt) = [[·, Φ⁻¹ Q_d], [0, Φᵀ]]."""
+    n = len(f)
+    big = np.zeros((2 * n, 2 * n))
+    big[:n, :n] = -f
+    big[:n, n:] = w
+    big[n:, n:] = f.T
+    e = scipy.linalg.expm(big * dt)
+    phi = e[n:, n:].T
+    qd = phi @ e[:n, n:]
+    return phi, 0.5 * (qd + qd.T)
+
+
+def voyage_system(plant, sources, tilt_x0):
+    """(F, W, H, P0, J-input columns) on the *whole* plant (no pruning) plus one shaping state per non-white
+    source (deterministic → random constant of |value|), for one segment's plant.
+
+    ``tilt_x0`` (n_plant, 3): the initial-tilt states at t = 0; an ``initial_tilt`` source's shaping state u
+    realises x = x~ + x0 u, so a jump x+ = (I + J) x of the plant states moves x~ by J x~ + J x0 u: the
+    returned dict maps the shaping state's index to x0 (the column J x0 of the jump)."""
+    n0 = plant.a.shape[0]
+    shaped = [s for s in sources if s.kind != "white"]
+    n = n0 + len(shaped)
+    f = np.zeros((n, n))
+    f[:n0, :n0] = plant.a
+    w = np.zeros((n, n))
+    h = np.zeros((plant.c.shape[0], n))
+    h[:, :n0] = plant.c
+    p0 = np.zeros((n, n))
+    tilt = {}
+    k = n0
+    for s in sources:
+        j = plant.inputs.index(s.channel)
+        b = plant.b[:, j]
+        if s.kind == "white":
+            w[:n0, :n0] += np.outer(b, b) * s.value**2
+            continue
+        f[:n0, k] = b
+        h[:, k] = plant.d[:, j]
+        if s.kind in ("random_constant", "deterministic"):
+            p0[k, k] = s.value**2
+        elif s.kind == "gauss_markov":
+            f[k, k] = -1.0 / s.correlation_time
+            w[k, k] = 2.0 * s.value**2 / s.correlation_time
+            p0[k, k] = s.value**2
+        if s.channel.startswith("initial_tilt_"):
+            tilt[k] = tilt_x0[:, "xyz".index(s.channel[-1])]
+        k += 1
+    return f, w, h, p0, tilt
+
+
+def voyage_jump(jump, n, tilt):
+    """I + J of the whole state: J on the plant states, and J x0 on an initial tilt's shaping state."""
+    n0 = jump.shape[0]
+    out = np.eye(n)
+    out[:n0, :n0] += jump
+    for k, x0 in tilt.items():
+        out[:n0, k] += jump @ x0
+    return out
+
+
+def voyage_filter(pieces, truth_sources, design_sources, tilt_x0, fix_times, rows, r_var, until):
+    """The actual and believed output-error covariances of a filter on a voyage, before and after each fix.
+
+    Per segment of ``pieces`` (each with its plant and jump), the truth and the design model as
+    :func:`voyage_system`; the design's Riccati recursion in Joseph form with the gains K; the actual error
+    of [x, x̂] (truth state, design estimate) in the covariance form
+
+        P = M P Mᵀ + blockdiag(Q_t, 0)                      between events, M = blockdiag(Φ_t, Φ_d)
+        P = A P Aᵀ + g r gᵀ, A = [[I, 0], [K h_t, I − K h_d]], g = [0; K]     at a scalar fix
+        P = Jb P Jbᵀ, Jb = blockdiag(I + J_t, I + J_d)       at a segment's end with a change of velocity
+
+    and the error y − ŷ = [H_t, −H_d] [x; x̂]. ``rows``: the output indices each fix measures (one scalar
+    update each, noise variance ``r_var`` rad²). Returns {(time, phase): (actual (p, p), believed (p, p))}
+    for phase "before"/"after" at each fix time and "" at ``until`` (unless a fix is taken then).
+    """
+    truth = [voyage_system(p.plant, truth_sources, tilt_x0) for p in pieces]
+    design = [voyage_system(p.plant, design_sources, tilt_x0) for p in pieces]
+    nt, nd = len(truth[0][0]), len(design[0][0])
+    pd = design[0][3].copy()
+    pa = scipy.linalg.block_diag(truth[0][3], np.zeros((nd, nd)))
+    ends = [p.segment.end for p in pieces[:-1]]
+    events = sorted(set(ends) | set(fix_times) | {until})
+    out = {}
+    seg, last = 0, 0.0
+    for t in events:
+        ft, wt, ht, _, tilt_t = truth[seg]
+        fd, wd, hd, _, tilt_d = design[seg]
+        dt = t - last
+        if dt > 0:
+            phit, qdt = van_loan(ft, wt, dt)
+            phid, qdd = van_loan(fd, wd, dt)
+            pd = phid @ pd @ phid.T + qdd                            # P- = Phi P Phi' + Qd
+            m = scipy.linalg.block_diag(phit, phid)
+            pa = m @ pa @ m.T + scipy.linalg.block_diag(qdt, np.zeros((nd, nd)))
+            last = t
+        e = np.hstack([ht, -hd])
+        if t in fix_times:
+            out[(t, "before")] = (e @ pa @ e.T, hd @ pd @ hd.T)
+            for i in rows:
+                hdi, hti = hd[i], ht[i]
+                s = hdi @ pd @ hdi + r_var
+                k = pd @ hdi / s                                     # K = P- h' / (h P- h' + r)
+                ikh = np.eye(nd) - np.outer(k, hdi)
+                pd = ikh @ pd @ ikh.T + r_var * np.outer(k, k)       # Joseph form
+                a = np.eye(nt + nd)
+                a[nt:, :nt] = np.outer(k, hti)
+                a[nt:, nt:] -= np.outer(k, hdi)
+                g = np.zeros(nt + nd)
+                g[nt:] = k
+                pa = a @ pa @ a.T + r_var * np.outer(g, g)
+            out[(t, "after")] = (e @ pa @ e.T, hd @ pd @ hd.T)
+        if t == until and t not in fix_times:
+            out[(t, "")] = (e @ pa @ e.T, hd @ pd @ hd.T)
+        if seg < len(ends) and t == ends[seg]:
+            if pieces[seg].jump is not None:
+                jt = voyage_jump(pieces[seg].jump, nt, tilt_t)
+                jd = voyage_jump(pieces[seg].jump, nd, tilt_d)
+                pd = jd @ pd @ jd.T
+                jb = scipy.linalg.block_diag(jt, jd)
+                pa = jb @ pa @ jb.T
+            seg += 1
+    return out

@@ -501,7 +501,7 @@ def test_moving_three_axis_models_with_random_sources_run(mechanisation, speed, 
     assert plant.growth_allowance == pytest.approx(abs(ldot_tan), rel=1e-9, abs=1e-300)
     ev = np.linalg.eigvals(plant.a)
     assert max(ev.real) <= max(1e-9 * max(abs(ev)), 1e-12) + abs(ldot_tan) * (1 + 1e-6)
-    # the start point's plant for the day (frozen=True, what the filter and the Monte Carlo simulate): the
+    # the start point's plant for the day (frozen=True, the frozen-coefficient model): the
     # budget follows the track instead (a voyage, tests/test_voyage.py), which at 300 m/s may reach a pole
     result = run_budget(model, [3600.0, 86400.0], frozen=True)
     assert np.all(np.isfinite(result.total_rms)) and np.all(result.total_rms >= 0)

@@ -137,13 +137,6 @@ def test_motion_keys_do_not_sweep_a_voyage(ship):
     assert "legs: give either [motion] (one leg for ever) or [[legs]], not both" in r.stderr
 
 
-@pytest.mark.parametrize("args", [("filter", "--fix", "north,east 100 m every 1 h"), ("montecarlo", "-n", "10")])
-def test_filter_and_montecarlo_refuse_legs(ship, args):
-    r = run(args[0], ship, *args[1:])
-    assert r.returncode == 2
-    assert "legs: " in r.stderr and "does not follow a voyage" in r.stderr
-
-
 @pytest.mark.parametrize("edit, field, expected", [
     ("", "legs[1].duration", "missing key 'duration'; expected a duration"),
     ('duration = "12.0 kn"\n', "legs[1].duration", "expected 's'"),

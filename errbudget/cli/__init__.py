@@ -18,9 +18,9 @@ import click
 
 from .. import version
 from .common import (HORIZONTAL_OPTION, MODEL_ARG, PositiveNumber, check_horizontal, check_plot, emit, emit_document,
-                     error_line, grid_options, horizontal_views, leg_end_times, linear_validity_note, load_model, note,
+                     error_line, grid_options, horizontal_views, linear_validity_note, load_model, note,
                      note_model, output_help, output_options, output_times, parse_times, progress_bar, set_verbosity,
-                     split_legs, step, suffix_sets_format, verbosity_options)
+                     split_legs, step, suffix_sets_format, verbosity_options, with_leg_ends)
 from .completion import install as _install_completion
 from ..errors import ErrbudgetError
 from ..render.output import protect, reset_protected, restore_protected
@@ -133,15 +133,13 @@ def budget(model, at, fmt, output, aligned, horizontal, every, until):
       errbudget budget type1-3axis --horizontal --every 10min --until 24h --format csv -o cep.csv
       errbudget budget voyage.toml --at legs      (at the end of each of its [[legs]])
     """
-    from ..engine.budget import default_times, run_budget
+    from ..engine.budget import run_budget
     from ..render.budget import budget_columns, budget_json, render_budget
 
     at, at_legs = split_legs(at)
     times = output_times(at, every, until)
     m = source_model = load_model(model)
-    times = times or ([] if at_legs else default_times(m))
-    if at_legs:
-        times = sorted(set(times) | set(leg_end_times(m)))
+    times = with_leg_ends(m, times, at_legs)
     if horizontal:
         check_horizontal(m)
     initial = None
@@ -276,8 +274,8 @@ PROGRESS_THRESHOLD = 2_000_000
 @click.option("--seed", type=click.IntRange(min=0), default=1, show_default=True,
               help="Root seed; the same seed gives byte-identical output.")
 @click.option("--at", "at", multiple=True, metavar="TIME",
-              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h.")
+              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate; 'legs': the ends of "
+                   "the model's [[legs]]. Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h.")
 @click.option("--confidence", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=0.99,
               show_default=True, help="Family-wise confidence of the chi-square bands (Bonferroni over every "
                                       "source, output and time).")
@@ -325,14 +323,14 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
       errbudget montecarlo --filter --fix "nav_error 100 m every 30 min" --design-omit "gyro unbalance" --at 2h
       errbudget montecarlo --runs 100000 --scheduler tcp://127.0.0.1:8786
     """
-    from ..engine.budget import default_times
     from ..render.montecarlo import montecarlo_json, montecarlo_rows, montecarlo_verdict, render_montecarlo
     from ..render.writers import columns_of
     from ..engine.montecarlo import DEFAULT_BATCH_RUNS, simulate
 
+    at, at_legs = split_legs(at)
     times = output_times(at, every, until)
     m = source_model = load_model(model)
-    times = times or default_times(m)
+    times = with_leg_ends(m, times, at_legs)
     if filter_ or fix_texts or design_path or omit or velocity_sd:
         from .filter import filter_montecarlo
 

@@ -73,6 +73,16 @@ def leg_end_times(model) -> list[float]:
     return list(ends)
 
 
+def with_leg_ends(model, times, at_legs: bool) -> list[float]:
+    """A command's output times on ``model``: ``times`` (from ``--at``, ``--every``/``--until``), or the model's
+    default times when none and no ``legs`` (:func:`errbudget.engine.budget.default_times`), joined by the
+    leg ends when ``--at`` said ``legs`` (:func:`split_legs`, :func:`leg_end_times`)."""
+    from ..engine.budget import default_times
+
+    times = times or ([] if at_legs else default_times(model))
+    return sorted(set(times) | set(leg_end_times(model))) if at_legs else times
+
+
 def grid_options(command):
     """``--every STEP --until END``: a uniform output grid instead of many ``--at`` values."""
     command = click.option("--until", "until", default=None, metavar="TIME",

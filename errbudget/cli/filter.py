@@ -10,7 +10,8 @@ from __future__ import annotations
 import click
 
 from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit_document, grid_options,
-                     horizontal_views, linear_validity_note, load_model, output_options, output_times, progress_bar)
+                     horizontal_views, linear_validity_note, load_model, output_options, output_times, progress_bar,
+                     split_legs, with_leg_ends)
 
 
 @click.command("filter")
@@ -24,8 +25,9 @@ from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot,
 @click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
               help="A truth source the onboard filter does not model (repeatable).")
 @click.option("--at", "at", multiple=True, metavar="TIME",
-              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h; every fix up to the last time is shown before and after.")
+              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate; 'legs': the ends of "
+                   "the model's [[legs]]. Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, "
+                   "4 h; every fix up to the last time is shown before and after.")
 @output_options()
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg), on a "
@@ -52,13 +54,13 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
       errbudget filter --fix "nav_error 100 m every 30 min" --format json -o filter.json --plot sawtooth.png
       errbudget filter type1-3axis --fix "north,east 50 m every 1 h" --horizontal --format csv
     """
-    from ..engine.budget import default_times
     from ..filtering.run import plot_times, run_filter
     from ..render.filter import filter_json, filter_sheets, plot_filter, render_filter
 
+    at, at_legs = split_legs(at)
     times = output_times(at, every, until)
     m = load_model(model)
-    times = times or default_times(m)
+    times = with_leg_ends(m, times, at_legs)
     check_plot(plot_path, output)                  # after the model is known as an input, before any work
     if horizontal:
         check_horizontal(m)

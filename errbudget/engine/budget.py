@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import NumericalError
+from ..errors import ModelError, NumericalError
 from ..stochastic.propagation import (check_stable_for_noise, check_times, propagate_responses,
                                       single_thread)
 from ..plant.kinematics import position_radii
@@ -27,7 +27,7 @@ from ..model.output import MAX_GRID_POINTS, uniform_grid  # noqa: F401 - the out
 from ..stochastic.sources import SourceSystem, augment, initial_condition_system, reachable_states, source_columns
 from errbudget.engine.voyage import (propagate_responses_voyage, propagate_system_voyage, source_voyage_system,
                                      voyage_system)
-from errbudget.plant.voyage import (DEFAULT_LATITUDE_STEP, legs_of, refuse_legs, voyage_pieces,
+from errbudget.plant.voyage import (DEFAULT_LATITUDE_STEP, legs_of, voyage_pieces,
                                     voyage_tilt_states as voyage_tilt)
 
 #: Source kinds without process noise: a response vector each, propagated together (:func:`response_rows`).
@@ -273,8 +273,8 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None, fro
         total counts their correlation (an aligned system's tilt error cancels
         the pendulum torque bias it was aligned against).
     frozen : bool
-        Take the plant of the start point for all time (what the filter and the Monte Carlo
-        simulate) instead of following a ``[motion]``'s track; refused with ``[[legs]]``.
+        Take the plant of the start point for all time instead of following a ``[motion]``'s track
+        (the frozen-coefficient model, docs/three-axis.md); refused with ``[[legs]]``.
 
     Returns
     -------
@@ -293,9 +293,10 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None, fro
     ('nav_error',)
     """
     t = check_times(times)
-    if frozen:
-        refuse_legs(model, "a frozen budget")
-    elif legs_of(model) is not None:
+    if frozen and model.extra.get("legs") and legs_of(model) is not None:
+        raise ModelError("a frozen budget takes the plant of the start point for all time; expected a model "
+                         "without [[legs]] (a [motion] is taken frozen at the start point)", field="legs")
+    if not frozen and legs_of(model) is not None:
         return voyage_budget(model, t, initial_condition=initial_condition)
     plant = build_plant(model)
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None

@@ -96,62 +96,108 @@ class ClosedLoop:
     total_var: np.ndarray
 
 
+@dataclass(frozen=True)
+class _OneStage:
+    """A time-invariant run's one stage (the shape of :class:`errbudget.filtering.stages.Stage`)."""
+
+    truth: FilterSystem
+    design: FilterSystem
+    truth_jump: None = None
+    design_jump: None = None
+
+
 #: The factor is QR-compressed back to ``n`` columns once it is wider than this many times ``n``
 #: (the noise of each step adds columns; compressing at every step would cost a QR per step).
 COMPRESS_WIDTH = 4
 
 
 class _Loop:
-    """The closed-loop matrices of one truth/design pair."""
+    """The closed-loop matrices of one truth/design pair, per stage (:mod:`errbudget.filtering.stages`:
+    one for a time-invariant run)."""
 
-    def __init__(self, truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, scales):
-        self.truth, self.design, self.t, self.run, self.scales = truth, design, t, run, scales
+    def __init__(self, stages, t: np.ndarray, run: DesignRun, scales):
+        self.stages, self.t, self.run, self.scales = tuple(stages), t, run, scales
+        truth, design = self.stages[0].truth, self.stages[0].design
+        self.truth = truth
         nt, nd = truth.n, design.n
         self.nt, self.n = nt, nt + nd
-        self.e = np.hstack([truth.h - design.h @ t, -design.h])        # y - y_hat = E X
-        self.h_truth = {o: truth.output_rows([o])[0] for o in truth.outputs}
-        self._m: dict[float, np.ndarray] = {}
+        self._e: dict[int, np.ndarray] = {}
+        self._h: dict[int, dict] = {}
+        self._m: dict[tuple[int, float], np.ndarray] = {}
         self._a: dict[int, np.ndarray] = {}
         self._noise: dict[tuple, tuple] = {}
+        self._jump: dict[int, np.ndarray | None] = {}
 
-    def transition(self, dt: float) -> np.ndarray:
-        m = self._m.get(dt)
+    def e(self, k: int) -> np.ndarray:
+        """y - y_hat = E X on stage ``k``."""
+        hit = self._e.get(k)
+        if hit is None:
+            truth, design = self.stages[k].truth, self.stages[k].design
+            hit = self._e[k] = np.hstack([truth.h - design.h @ self.t, -design.h])
+        return hit
+
+    def transition(self, k: int, dt: float) -> np.ndarray:
+        m = self._m.get((k, dt))
         if m is None:
-            pt = discrete_step(self.truth.f, self.truth.w_total, dt, what="truth model").phi
-            pd = discrete_step(self.design.f, self.design.w_total, dt, what="design filter").phi
+            truth, design = self.stages[k].truth, self.stages[k].design
+            pt = discrete_step(truth.f, truth.w_total, dt, what="truth model").phi
+            pd = discrete_step(design.f, design.w_total, dt, what="design filter").phi
             m = np.zeros((self.n, self.n))
             nt = self.nt
             m[:nt, :nt] = pt
             m[nt:, :nt] = pd @ self.t - self.t @ pt
             m[nt:, nt:] = pd
-            self._m[dt] = m
+            self._m[(k, dt)] = m
         return m
 
-    def noise(self, sources: tuple[int, ...], dt: float) -> np.ndarray:
-        """[L; -T L] over ``dt``, L the truth process noise of ``sources`` (indices) side by side:
+    def jump(self, k: int) -> np.ndarray | None:
+        """The closed-loop map at the end of stage ``k`` (None: none): the truth's ``x⁺ = (I + J_t) x`` and
+        the filter's own ``x̂⁺ = (I + J_d) x̂``, so ``ẽ⁺ = (I + J_d) ẽ + (J_d T − T J_t) x``."""
+        if k not in self._jump:
+            stage = self.stages[k]
+            if stage.truth_jump is None and stage.design_jump is None:
+                self._jump[k] = None
+            else:
+                nt = self.nt
+                jt = stage.truth_jump if stage.truth_jump is not None else np.zeros((nt, nt))
+                jd = stage.design_jump if stage.design_jump is not None else np.zeros((self.n - nt,) * 2)
+                m = np.eye(self.n)
+                m[:nt, :nt] += jt
+                m[nt:, :nt] = jd @ self.t - self.t @ jt
+                m[nt:, nt:] += jd
+                self._jump[k] = m
+        return self._jump[k]
+
+    def noise(self, k: int, sources: tuple[int, ...], dt: float) -> np.ndarray:
+        """[L; -T L] over ``dt`` on stage ``k``, L the truth process noise of ``sources`` (indices) side by side:
         L = [c_j L_j(W_unit_j)] (:meth:`FilterSystem.unit_noise`), so that a source's row is exactly
         homogeneous in its magnitude and the total's noise columns are those of the rows."""
-        key = (sources, dt)
+        key = (k, sources, dt)
         hit = self._noise.get(key)
         if hit is None:
-            nt = self.truth.n
+            truth = self.stages[k].truth
+            nt = truth.n
             lq = np.zeros((nt, 0))
             for j in sources:
-                w_unit, scale = self.truth.unit_noise(j)
+                w_unit, scale = truth.unit_noise(j)
                 if np.any(w_unit) and scale != 0.0:
-                    step = discrete_step(self.truth.f, w_unit, dt, what="truth model", noise_scale=scale)
+                    step = discrete_step(truth.f, w_unit, dt, what="truth model", noise_scale=scale)
                     lq = np.hstack([lq, step.qd_factor])
                     if lq.shape[1] > 2 * nt:     # [L_1 .. L_j]' = Q R => L Lᵀ = Rᵀ R: n columns, memory bounded
                         lq = np.linalg.qr(lq.T, mode="r").T
             hit = self._noise[key] = np.vstack([lq, -self.t @ lq])
         return hit
 
-    def update(self, u: Update) -> np.ndarray:
+    def update(self, k: int, u: Update) -> np.ndarray:
         a = self._a.get(id(u))
         if a is None:
             nt = self.nt
+            h_truth = self._h.get(k)
+            if h_truth is None:
+                truth = self.stages[k].truth
+                h_truth = self._h[k] = {o: truth.output_rows([o])[0] for o in truth.outputs}
             a = np.eye(self.n)
-            h_t = self.h_truth[u.output] * self.scales[u.fix][u.output]  # the truth's output as the filter reads it
+            h_t = h_truth[u.output] * self.scales[u.fix][u.output]  # the truth's output as the filter reads it
             a[nt:, :nt] = np.outer(u.gain, h_t - u.h @ self.t)
             a[nt:, nt:] -= np.outer(u.gain, u.h)
             self._a[id(u)] = a
@@ -177,28 +223,32 @@ def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy
     last = 0.0
     limit = keep + COMPRESS_WIDTH * loop.n
     for event, updates in zip(timeline.events, loop.run.updates):
+        k = event.stage
         if event.time > last:
             dt = event.time - last
-            lq = loop.noise(noisy, dt) if noisy else None
-            z = loop.transition(dt) @ z                     # X+ = M X
+            lq = loop.noise(k, noisy, dt) if noisy else None
+            z = loop.transition(k, dt) @ z                  # X+ = M X
             if lq is not None and lq.shape[1]:
                 z = np.hstack([z, lq])                      # + the step's noise, [L; -T L]
             last = event.time
         if event.fixes:
-            records.append(loop.e @ z)
+            records.append(loop.e(k) @ z)
         for u in updates:
-            z = loop.update(u) @ z                          # X+ = A X
+            z = loop.update(k, u) @ z                       # X+ = A X
             if u.fix in fix_noise:
                 col = np.zeros((loop.n, 1))
                 col[loop.nt:, 0] = u.gain * np.sqrt(u.r)    # + [0; K] v
                 z = np.hstack([z, col])
         if z.shape[1] > limit:
             z = _compress(z, keep)
-        records.append(loop.e @ z)
+        if event.records:
+            records.append(loop.e(k) @ z)
+        if event.boundary and loop.jump(k) is not None:
+            z = loop.jump(k) @ z                            # X+ = (I + J) X at a change of velocity
     if not np.all(np.isfinite(z)):
         raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
     width = max(r.shape[1] for r in records) if records else 0
-    out = np.zeros((len(records), loop.e.shape[0], width))
+    out = np.zeros((len(records), loop.e(0).shape[0], width))
     for k, r in enumerate(records):                 # the factor's width changes as noise enters
         out[k, :, :r.shape[1]] = r
     return out
@@ -235,7 +285,7 @@ def reading_scales(fixes, truth_radii, design_radii) -> list[dict[str, float]]:
 
 
 def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, timeline: Timeline,
-                fixes, *, scales=None, progress=None) -> ClosedLoop:
+                fixes, *, scales=None, progress=None, stages=None) -> ClosedLoop:
     """Each truth source and each fix series alone through the closed loop, and everything together.
 
     Noise-free sources (random constants, deterministic signals, initial states) are response
@@ -255,13 +305,17 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         :func:`reading_scales` (default 1: truth and design share their radii).
     progress : callable, optional
         ``progress(done, total)`` after each propagation (:func:`propagations` of them).
+    stages : sequence of Stage, optional
+        On a voyage, the truth's and the design's systems on each stage and the jumps between
+        (:func:`errbudget.filtering.stages.filter_stages`; ``truth`` and ``design`` are then the first
+        stage's); the timeline's events name their stage.
 
     Returns
     -------
     ClosedLoop
     """
-    loop = _Loop(truth, design, t, run, list(scales) if scales is not None
-                 else [dict.fromkeys(f.outputs, 1.0) for f in fixes])
+    loop = _Loop(stages if stages is not None else [_OneStage(truth, design)], t, run,
+                 list(scales) if scales is not None else [dict.fromkeys(f.outputs, 1.0) for f in fixes])
     rows: list[Row | None] = [None] * len(truth.sources)
     free = [j for j in range(len(truth.sources)) if not np.any(truth.w[j])]
     count = propagations(truth, fixes)

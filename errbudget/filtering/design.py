@@ -73,13 +73,16 @@ class DesignRun:
     final_cov: np.ndarray
 
 
-def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> DesignRun:
+def run_design(design, timeline: Timeline, fixes, radii) -> DesignRun:
     """The design filter's covariance and gains over ``timeline`` (filterpy's ``KalmanFilter``).
 
     Parameters
     ----------
-    design : FilterSystem
-        The filter's model (:func:`errbudget.filtering.system.build_system` with ``as_design=True``).
+    design : FilterSystem or sequence of Stage
+        The filter's model (:func:`errbudget.filtering.system.build_system` with ``as_design=True``); on a
+        voyage its system on each stage (:func:`errbudget.filtering.stages.filter_stages`), the covariance
+        going through the stage's jump at its end, ``P⁺ = (I + J) P (I + J)ᵀ`` (the filter knows its own
+        manoeuvre).
     timeline : Timeline
     fixes : sequence of Fix
     radii : mapping of str to float
@@ -93,22 +96,29 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> Design
     """
     from filterpy.kalman import KalmanFilter
 
+    systems = [design] if isinstance(design, FilterSystem) else [stage.design for stage in design]
+    jumps = [None] if isinstance(design, FilterSystem) else [stage.design_jump for stage in design]
+    design = systems[0]
     n = design.n
     kf = KalmanFilter(dim_x=n, dim_z=1)
     kf.x = np.zeros((n, 1))
     kf.P = design.p0.copy()
-    w = design.w_total
-    h_all = {o: design.output_rows([o])[0] for o in design.outputs}
+    w = [None] * len(systems)
+    h_all = [None] * len(systems)
     believed, updates = [], []
     last = 0.0
 
     def record():
         p = kf.P
-        believed.append(np.array([h @ p @ h for h in (h_all[o] for o in design.outputs)]))
+        believed.append(np.array([h @ p @ h for h in (h_all[at][o] for o in design.outputs)]))
 
     for event in timeline.events:
+        at = event.stage
+        if h_all[at] is None:
+            w[at] = systems[at].w_total
+            h_all[at] = {o: systems[at].output_rows([o])[0] for o in design.outputs}
         if event.time > last:
-            step = discrete_step(design.f, w, event.time - last, what="design filter")
+            step = discrete_step(systems[at].f, w[at], event.time - last, what="design filter")
             kf.predict(F=step.phi, Q=step.qd)             # P = Phi P Phi' + Qd
             kf.P = 0.5 * (kf.P + kf.P.T)
             last = event.time
@@ -118,7 +128,7 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> Design
             for k in event.fixes:
                 fix = fixes[k]
                 for o in fix.outputs:
-                    h = h_all[o]
+                    h = h_all[at][o]
                     r = fix.sd_rad(o, radii) ** 2
                     s = float(h @ kf.P @ h) + r
                     if not (np.isfinite(s) and s > 0):
@@ -127,8 +137,13 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> Design
                     kf.update(np.zeros(1), R=np.array([[r]]), H=h.reshape(1, n))   # Joseph form
                     kf.P = 0.5 * (kf.P + kf.P.T)
                     done.append(Update(fix=k, output=o, h=h, r=r, gain=kf.K[:, 0].copy()))
-        record()
+        if event.records:
+            record()
         updates.append(tuple(done))
+        if event.boundary and jumps[at] is not None:
+            step = np.eye(n) + jumps[at]
+            kf.P = step @ kf.P @ step.T                   # P+ = (I + J) P (I + J)'
+            kf.P = 0.5 * (kf.P + kf.P.T)
         if not np.all(np.isfinite(kf.P)):
             raise NumericalError(f"design filter: the covariance is not finite at {event.time:g} s")
     return DesignRun(updates=tuple(updates), believed_var=np.clip(np.array(believed), 0.0, None),

@@ -11,6 +11,10 @@ prediction of :func:`errbudget.filtering.run.run_filter` inside its χ² band
 
 A deterministic source is drawn as a random constant of σ = |value|: the budget adds its square like a
 variance (docs/kalman.md), which is what a random sign gives.
+
+On a voyage the runs step through the stages of :func:`errbudget.filtering.stages.filter_stages` (the
+plants along the track), the truth and the estimate going through the jump of each change of velocity
+(``x⁺ = (I + J_t) x``, ``x̂⁺ = (I + J_d) x̂``), as the prediction does.
 """
 
 from __future__ import annotations
@@ -27,7 +31,9 @@ from .closedloop import reading_scales
 from .design import run_design
 from ..model.fixes import model_fixes
 from .run import run_filter
-from .system import build_system
+from ..plant.voyage import legs_of
+from .stages import Stage, filter_stages
+from .system import build_system, design_source
 from .timeline import build_timeline
 
 #: Most runs x events x states one call simulates (about a minute).
@@ -66,31 +72,39 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
     fixes = tuple(model_fixes(model) if fixes is None else fixes)
     predicted = run_filter(model, times, fixes=fixes, design=design, omit=omit, initial_sd=initial_sd)
     design_model = model if design is None else design
-    plant = build_plant(model)
-    truth = build_system(plant, model.sources, as_design=True,    # deterministic: random constant of |value|
-                         initial_sd=initial_sd)
     modelled = [s for s in design_model.sources if s.name not in set(omit)]
-    des = build_system(plant if design is None else build_plant(design_model), modelled, as_design=True,
-                       initial_sd=initial_sd)
-    timeline = build_timeline(times, fixes)
+    # deterministic truth sources: random constants of |value|
+    truth_sources = [design_source(s) for s in model.sources]
+    if legs_of(model) is not None or legs_of(design_model) is not None:
+        stages = filter_stages(model, truth_sources, design_model, modelled, float(np.max(times)),
+                               initial_sd=initial_sd)
+        timeline = build_timeline(times, fixes, [st.end for st in stages[:-1]])
+    else:
+        plant = build_plant(model)
+        stages = (Stage(end=np.inf, truth=build_system(plant, truth_sources, initial_sd=initial_sd),
+                        design=build_system(plant if design is None else build_plant(design_model), modelled,
+                                            as_design=True, initial_sd=initial_sd)),)
+        timeline = build_timeline(times, fixes)
+    truth, des = stages[0].truth, stages[0].design
     work = float(runs) * len(timeline.events) * (truth.n + des.n)
     if work > MAX_WORK:
         raise InputError(f"expected at most {MAX_WORK:.3g} run-event-states, found {work:.3g}; fewer runs or times",
                          field="runs")
-    gains = run_design(des, timeline, fixes, position_radii(design_model))   # filterpy's KalmanFilter
+    gains = run_design(stages if len(stages) > 1 else des, timeline, fixes,
+                       position_radii(design_model))   # filterpy's KalmanFilter
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     x = psd_factor(truth.p0, what="truth initial covariance")
     x = x @ rng.standard_normal((x.shape[1], runs))
     xh = np.zeros((des.n, runs))
-    w = truth.w_total
-    h_truth = {o: truth.output_rows([o])[0] for o in truth.outputs}
     scales = reading_scales(fixes, position_radii(model), position_radii(design_model))
     square = []
     last = 0.0
     for event, updates in zip(timeline.events, gains.updates):
+        stage = stages[event.stage]
+        truth, des = stage.truth, stage.design
         if event.time > last:
             dt = event.time - last
-            step = discrete_step(truth.f, w, dt, what="truth model")
+            step = discrete_step(truth.f, truth.w_total, dt, what="truth model")
             x = step.phi @ x
             if step.qd_factor.shape[1]:
                 x = x + step.qd_factor @ rng.standard_normal((step.qd_factor.shape[1], runs))
@@ -99,9 +113,16 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
         if event.fixes:
             square.append(np.mean((truth.h @ x - des.h @ xh) ** 2, axis=1))
         for u in updates:
-            z = scales[u.fix][u.output] * (h_truth[u.output] @ x) + np.sqrt(u.r) * rng.standard_normal(runs)
+            h_truth = truth.output_rows([u.output])[0]
+            z = scales[u.fix][u.output] * (h_truth @ x) + np.sqrt(u.r) * rng.standard_normal(runs)
             xh = xh + np.outer(u.gain, z - u.h @ xh)                 # x_hat += K (z - h x_hat)
-        square.append(np.mean((truth.h @ x - des.h @ xh) ** 2, axis=1))
+        if event.records:
+            square.append(np.mean((truth.h @ x - des.h @ xh) ** 2, axis=1))
+        if event.boundary:                                           # a change of velocity: x+ = (I + J) x
+            if stage.truth_jump is not None:
+                x = x + stage.truth_jump @ x
+            if stage.design_jump is not None:
+                xh = xh + stage.design_jump @ xh
     sample = np.sqrt(np.array(square))
     pred = predicted.total_rms
     comparisons = int(np.count_nonzero(pred > 0))

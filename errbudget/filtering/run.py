@@ -16,13 +16,14 @@ from ..engine.budget import Contribution
 from ..errors import InputError
 from ..model.parameters import Model
 from ..plant.kinematics import position_radii
-from ..plant.mechanisation import build_plant
-from errbudget.plant.voyage import refuse_legs
-from ..stochastic.propagation import check_stable_for_noise, single_thread
+from ..plant.mechanisation import build_plant, outputs as plant_outputs
+from ..plant.voyage import DEFAULT_LATITUDE_STEP, legs_of
+from ..stochastic.propagation import check_stable_for_noise, check_times, single_thread
 from .closedloop import ClosedLoop, closed_loop, propagations, reading_scales
 from .design import run_design
 from ..model.fixes import Fix, model_fixes
 from .system import build_system, state_map
+from .stages import filter_stages
 from .timeline import build_timeline
 
 
@@ -126,8 +127,16 @@ def _same_plant(a, b) -> bool:
     return all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("a", "b", "c", "d")) and a.states == b.states
 
 
+def _same_system(a, b) -> bool:
+    """Whether two filter systems' plant blocks are equal (their state maps then match the plant states)."""
+    common = [i for i, name in enumerate(a.states) if not name.endswith(":u")]
+    other = [i for i, name in enumerate(b.states) if not name.endswith(":u")]
+    return ([a.states[i] for i in common] == [b.states[i] for i in other]
+            and np.array_equal(a.f[np.ix_(common, common)], b.f[np.ix_(other, other)]))
+
+
 def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=(),
-               initial_sd=None, progress=None) -> FilterResult:
+               initial_sd=None, progress=None, latitude_step: float = DEFAULT_LATITUDE_STEP) -> FilterResult:
     """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
 
     Parameters
@@ -148,10 +157,19 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
         (:func:`errbudget.filtering.system.build_system`); one more row, ``"initial state"``.
     progress : callable, optional
         ``progress(done, total)`` after the design filter's run and after each closed-loop propagation.
+    latitude_step : float
+        On a voyage, the largest latitude change of a segment, rad (as the voyage budget's).
 
     Returns
     -------
     FilterResult
+
+    Notes
+    -----
+    On a voyage (:func:`errbudget.plant.voyage.legs_of`: ``[[legs]]``, or a ``[motion]`` whose latitude
+    changes) the truth's and the design's plants follow the track, piecewise constant on the voyage
+    budget's segments, with the jump of each change of velocity between legs in the truth and in the
+    onboard filter (:mod:`errbudget.filtering.stages`); the design model is its own voyage (or none).
 
     Raises
     ------
@@ -169,7 +187,6 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     >>> r.phases
     ('before', 'after', 'before', 'after')
     """
-    refuse_legs(model, "the aided filter")
     fixes = tuple(model_fixes(model) if fixes is None else fixes)
     design_model = design
     design = model if design is None else design
@@ -181,28 +198,42 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
         if name not in names:
             raise InputError(f"expected a source of the design model ({', '.join(names)}), found {name!r}",
                              field="--design-omit")
-    plant = build_plant(model)
+    outputs = plant_outputs(model.mechanisation)
     for i, fix in enumerate(fixes):
-        fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
+        fix.check_outputs(outputs, field=f"fixes[{i}]")
     modelled = [s for s in design.sources if s.name not in set(omit)]
     if not modelled:
         raise InputError("expected the design filter to model at least one source, found all omitted",
                          field="--design-omit")
-    design_plant = plant if design_model is None else build_plant(design)
-    truth_sys = build_system(plant, model.sources, initial_sd=initial_sd)
-    design_sys = build_system(design_plant, modelled, as_design=True, initial_sd=initial_sd)
-    if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
-        check_stable_for_noise(truth_sys.f, what="truth model", allowance=plant.growth_allowance)
-    timeline = build_timeline(times, fixes)
-    t_map = state_map(truth_sys, design_sys, same_plant=_same_plant(plant, design_plant))
+    t = check_times(times)
+    voyage = legs_of(model) is not None or legs_of(design) is not None
+    if voyage:
+        stages = filter_stages(model, model.sources, design, modelled, float(t[-1]), initial_sd=initial_sd,
+                               latitude_step=latitude_step)
+        truth_sys, design_sys = stages[0].truth, stages[0].design
+        same = design_model is None or (legs_of(model) is not None and legs_of(design) is not None
+                                        and _same_system(truth_sys, design_sys))
+        timeline = build_timeline(t, fixes, [s.end for s in stages[:-1]])
+    else:
+        plant = build_plant(model)
+        design_plant = plant if design_model is None else build_plant(design)
+        truth_sys = build_system(plant, model.sources, initial_sd=initial_sd)
+        design_sys = build_system(design_plant, modelled, as_design=True, initial_sd=initial_sd)
+        if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
+            check_stable_for_noise(truth_sys.f, what="truth model", allowance=plant.growth_allowance)
+        same = _same_plant(plant, design_plant)
+        stages = None
+        timeline = build_timeline(t, fixes)
+    t_map = state_map(truth_sys, design_sys, same_plant=same)
     total = 1 + propagations(truth_sys, fixes)
     with single_thread(len(timeline.events)):
-        run = run_design(design_sys, timeline, fixes, position_radii(design))
+        run = run_design(design_sys if stages is None else stages, timeline, fixes, position_radii(design))
         if progress is not None:
             progress(1, total)
         loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes,
                            scales=reading_scales(fixes, position_radii(model), position_radii(design)),
-                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)))
+                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)),
+                           stages=stages)
     rows = []
     for src, row in zip(truth_sys.sources, loop.rows):
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
@@ -213,7 +244,7 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
         rows.append(Contribution(name=fix.label, acts_on="fix", kind="fix_noise", axis=None,
                                  rms=np.sqrt(row.var), mean_square=row.mean_square_matrix))
     return FilterResult(model=model.name, mechanisation=model.mechanisation, times=timeline.times,
-                        phases=timeline.phases, outputs=plant.outputs, radius=model.earth.radius,
+                        phases=timeline.phases, outputs=truth_sys.outputs, radius=model.earth.radius,
                         radii=position_radii(model),
                         contributions=tuple(rows), actual_rms=np.sqrt(loop.total_var),
                         believed_rms=np.sqrt(run.believed_var), fixes=fixes, omitted=tuple(omit),

@@ -106,7 +106,7 @@ def design_source(source: Source) -> Source:
 INITIAL_STATE = "initial state"
 
 
-def build_system(plant: LinearPlant, sources, *, as_design: bool = False, initial_sd=None) -> FilterSystem:
+def build_system(plant: LinearPlant, sources, *, as_design: bool = False, initial_sd=None, keep=None) -> FilterSystem:
     """The joint state of ``plant`` driven by ``sources`` (see the module docstring).
 
     Parameters
@@ -121,6 +121,9 @@ def build_system(plant: LinearPlant, sources, *, as_design: bool = False, initia
         velocity error v), independent of each other; one more component, the last, named
         :data:`INITIAL_STATE` (kind ``"initial_condition"``). The states must be reachable
         from the sources' channels.
+    keep : numpy.ndarray, optional
+        Indices of the plant states to keep (increasing) instead of those the sources reach, so that the
+        systems of several plants (the segments of a voyage) share one state layout.
 
     Raises
     ------
@@ -131,7 +134,7 @@ def build_system(plant: LinearPlant, sources, *, as_design: bool = False, initia
     sources = tuple(design_source(s) if as_design else s for s in sources)
     if not sources:
         raise InputError("expected at least one source for the filter's state", field="sources")
-    parts = [augment(plant, s) for s in sources]
+    parts = [augment(plant, s, keep=keep) for s in sources]
     plant_names = [name for name in plant.states if any(name in p.states for p in parts)]
     names = list(plant_names)
     where = []                                       # per source: the joint index of each of its states

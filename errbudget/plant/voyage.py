@@ -179,22 +179,6 @@ def _legs(model: Model) -> tuple[Leg, ...]:
     return (Leg(duration=None, speed=motion.speed, course=motion.course, height=motion.height),)
 
 
-def refuse_legs(model: Model, command: str) -> None:
-    """Refuse ``[[legs]]`` in a ``command`` that simulates one time-invariant plant (the filter, the Monte Carlo).
-
-    A ``[motion]`` is taken there as before: the plant frozen at the start point.
-
-    Raises
-    ------
-    ModelError
-        ``field="legs"``, naming the commands that take a voyage.
-    """
-    if model.extra.get("legs") and legs_of(model) is not None:
-        raise ModelError(f"{command} simulates one time-invariant plant and does not follow a voyage; expected a "
-                         "model without [[legs]] (a [motion] is taken frozen at the start point); budget, plot, "
-                         "gate, sweep, allocate and report take [[legs]]", field="legs")
-
-
 def leg_ends(model: Model) -> tuple[float, ...]:
     """The times at which the legs of ``model`` end, s (the last leg's if it has a duration); () without legs."""
     legs = model.extra.get("legs") or ()

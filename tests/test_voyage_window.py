@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from errbudget.design.prediction import window_peak
+from errbudget.engine.budget import run_budget
 from errbudget.engine.horizontal import output_radius
 from errbudget.engine.peaks import window_peaks
 from errbudget.model.modelfile import loads
@@ -111,3 +113,21 @@ def test_each_source_alone_is_refined_on_the_voyage(coaster):
         every_second, refined = dense_maximum(alone, r)
         assert own.value * radius >= every_second * (1 - 1e-12)
         assert own.value * radius == pytest.approx(refined, rel=1e-9, abs=0)
+
+
+@pytest.mark.parametrize("until", [5400.0, 5400.5, 7000.0, END])
+def test_the_segments_do_not_depend_on_the_horizon(coaster, until):
+    # the cut of the voyage is the same whatever the last time asked for: a value at 4000 s does not move when
+    # the horizon does (it moved by 4e-9 of itself when each run cut its own segments up to its horizon)
+    from errbudget.plant.voyage import segments
+
+    short = segments(coaster, until)
+    full = segments(coaster, END)
+    for a, b in zip(short[:-1], full):
+        assert (a.start, a.end, a.model.earth.latitude) == (b.start, b.end, b.model.earth.latitude)
+    last = short[-1]
+    twin = next(b for b in full if b.start == last.start)
+    assert last.end == until and last.model.earth.latitude == twin.model.earth.latitude
+    times = [1000.0, 4000.0, min(5000.0, until)]
+    np.testing.assert_allclose(run_budget(coaster, times + [until] if until > 5000.0 else times).total_rms[:3],
+                               run_budget(coaster, times + [END]).total_rms[:3], rtol=1e-13, atol=0)

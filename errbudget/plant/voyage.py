@@ -249,7 +249,7 @@ def segments(model: Model, until: float, *, latitude_step: float = DEFAULT_LATIT
     """Cut the voyage of ``model`` up to ``until`` s into segments of at most ``latitude_step`` rad.
 
     The cut does not depend on ``until`` (a budget to 7 h and one to 9 h have the same segments up to
-    7 h, and so the same values there, bit for bit): a leg with a duration is cut into equal times over
+    7 h, and so the same values there): a leg with a duration is cut into equal times over
     its whole length, a last leg without one into equal times of ``latitude_step (a (1 - e²) + h)/|v_N|``
     (the latitude rate is at most ``|v_N|/(R_M + h)``, R_M >= a (1 - e²)); the segment ``until`` falls in
     ends there, keeping its frozen coefficients (those of its whole length's midpoint). A leg without a

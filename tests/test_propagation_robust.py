@@ -51,7 +51,8 @@ from hypothesis_profiles import examples
 from errbudget.alignment import budget_initial_condition
 from errbudget.engine.budget import run_budget
 from errbudget.stochastic.sources import initial_condition_system
-from errbudget.stochastic.propagation import PSD_ROUNDING_FACTOR, propagate, psd_factor, psd_tolerance
+from errbudget.stochastic.propagation import (PSD_ROUNDING_FACTOR, compress_factor, factor_step, propagate,
+                                              psd_factor, psd_tolerance)
 from errbudget.errors import NumericalError
 from errbudget.plant.mechanisation import build_plant
 from errbudget.model.modelfile import load_default, loads
@@ -508,3 +509,21 @@ def test_moving_three_axis_models_with_random_sources_run(mechanisation, speed, 
     aligned_model, initial = budget_initial_condition(model)
     aligned = run_budget(aligned_model, [3600.0, 86400.0], initial_condition=initial, frozen=True)
     assert np.all(np.isfinite(aligned.total_rms)) and np.all(aligned.total_rms > 0)
+
+
+def test_compress_factor_keeps_the_covariance_and_the_plain_columns():
+    """The one QR compression (also the closed loop's): S S' is unchanged, the kept columns untouched."""
+    rng = np.random.default_rng(3)            # any seed: the identities below hold for every matrix
+    s = rng.standard_normal((4, 11)) * np.array([[1e-9], [1.0], [1e6], [1e-3]])
+    out = compress_factor(s, keep=2)
+    assert out.shape == (4, 6)
+    np.testing.assert_array_equal(out[:, :2], s[:, :2])
+    p = s[:, 2:] @ s[:, 2:].T                 # P = S S', formed directly
+    q = out[:, 2:] @ out[:, 2:].T
+    np.testing.assert_allclose(q, p, rtol=1e-12, atol=1e-14 * np.abs(p).max())
+    np.testing.assert_allclose(np.diag(q), np.diag(p), rtol=1e-12)   # state by state, scale kept
+    narrow = s[:, :5]
+    assert compress_factor(narrow, keep=1) is narrow                 # n columns or fewer: as it is
+    # a deferred step only appends: [Phi S, L]
+    phi, lq = rng.standard_normal((4, 4)), rng.standard_normal((4, 3))
+    np.testing.assert_array_equal(factor_step(phi, s, lq, keep=2, defer=True), np.hstack([phi @ s, lq]))

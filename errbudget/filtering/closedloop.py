@@ -27,8 +27,8 @@ alone, gives one row of the filter's budget, and the rows' variances add up to
 the variance of everything together; :func:`closed_loop` computes both. As in
 :func:`errbudget.engine.budget.run_budget`, a deterministic source's mean
 square adds to the total like a variance. Covariances are carried as factors
-(QR-compressed response columns, as :func:`errbudget.stochastic.propagation.factor_step`): a sum of squares,
-never negative.
+(response columns, stepped and QR-compressed by :func:`errbudget.stochastic.propagation.factor_step` and
+:func:`~errbudget.stochastic.propagation.compress_factor`): a sum of squares, never negative.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NumericalError
-from ..stochastic.propagation import discrete_step
+from ..stochastic.propagation import compress_factor, discrete_step, factor_step
 from .design import DesignRun, Update
 from ..model.fixes import measurement_radius
 from .system import FilterSystem
@@ -141,8 +141,8 @@ class _Loop:
                 if np.any(w_unit) and scale != 0.0:
                     step = discrete_step(self.truth.f, w_unit, dt, what="truth model", noise_scale=scale)
                     lq = np.hstack([lq, step.qd_factor])
-                    if lq.shape[1] > 2 * nt:     # [L_1 .. L_j]' = Q R => L Lᵀ = Rᵀ R: n columns, memory bounded
-                        lq = np.linalg.qr(lq.T, mode="r").T
+                    if lq.shape[1] > 2 * nt:     # L Lᵀ kept in n columns: memory bounded
+                        lq = compress_factor(lq)
             hit = self._noise[key] = np.vstack([lq, -self.t @ lq])
         return hit
 
@@ -157,6 +157,12 @@ class _Loop:
             self._a[id(u)] = a
         return a
 
+    def fix_noise(self, u: Update) -> np.ndarray:
+        """[0; K sqrt(r)]: the column of a fix's reading noise v (E v² = r) in the closed loop."""
+        col = np.zeros((self.n, 1))
+        col[self.nt:, 0] = u.gain * np.sqrt(u.r)
+        return col
+
     def initial(self, columns: np.ndarray) -> np.ndarray:
         """Truth columns -> closed-loop columns (the estimate starts at 0: ẽ0 = -T x0)."""
         return np.vstack([columns, -self.t @ columns])
@@ -167,8 +173,9 @@ def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy
     """The output-error columns E Z at every record, shape (R, p, columns).
 
     The first ``keep`` columns are propagated as plain vectors (means, responses); the rest
-    are a covariance factor: each step's noise factor is appended as columns, and the factor is
-    QR-compressed (as :func:`~errbudget.stochastic.propagation.factor_step` does) when it grows wider than
+    are a covariance factor: each step's noise factor is appended as columns
+    (:func:`~errbudget.stochastic.propagation.factor_step` with ``defer``), and the factor is
+    QR-compressed (:func:`~errbudget.stochastic.propagation.compress_factor`) when it grows wider than
     :data:`COMPRESS_WIDTH` ``n``. Only products of squares: the variances stay sums of squares.
     """
     z = z0
@@ -176,24 +183,20 @@ def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy
     records = []
     last = 0.0
     limit = keep + COMPRESS_WIDTH * loop.n
+    quiet = np.zeros((loop.n, 0))
     for event, updates in zip(timeline.events, loop.run.updates):
         if event.time > last:
             dt = event.time - last
-            lq = loop.noise(noisy, dt) if noisy else None
-            z = loop.transition(dt) @ z                     # X+ = M X
-            if lq is not None and lq.shape[1]:
-                z = np.hstack([z, lq])                      # + the step's noise, [L; -T L]
+            lq = loop.noise(noisy, dt) if noisy else quiet
+            z = factor_step(loop.transition(dt), z, lq, keep=keep, defer=True)   # X+ = M X + [L; -T L]
             last = event.time
         if event.fixes:
             records.append(loop.e @ z)
         for u in updates:
-            z = loop.update(u) @ z                          # X+ = A X
-            if u.fix in fix_noise:
-                col = np.zeros((loop.n, 1))
-                col[loop.nt:, 0] = u.gain * np.sqrt(u.r)    # + [0; K] v
-                z = np.hstack([z, col])
+            v = loop.fix_noise(u) if u.fix in fix_noise else quiet
+            z = factor_step(loop.update(u), z, v, keep=keep, defer=True)          # X+ = A X + [0; K] v
         if z.shape[1] > limit:
-            z = _compress(z, keep)
+            z = compress_factor(z, keep=keep)
         records.append(loop.e @ z)
     if not np.all(np.isfinite(z)):
         raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
@@ -202,12 +205,6 @@ def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy
     for k, r in enumerate(records):                 # the factor's width changes as noise enters
         out[k, :, :r.shape[1]] = r
     return out
-
-
-def _compress(z: np.ndarray, keep: int) -> np.ndarray:
-    """The factor columns after ``keep`` compressed to ``n`` by Householder QR: [S]ᵀ = Q R ⇒ S Sᵀ = Rᵀ R."""
-    r = np.linalg.qr(z[:, keep:].T, mode="r").T
-    return np.hstack([z[:, :keep], r])
 
 
 def _var(ez: np.ndarray) -> np.ndarray:

@@ -197,32 +197,39 @@ def discrete_step(f, w, dt: float, *, what: str = "propagation", noise_scale: fl
     return hit
 
 
-def factor_step(phi: np.ndarray, s: np.ndarray, lq: np.ndarray, *, keep: int = 0) -> np.ndarray:
+def compress_factor(s: np.ndarray, *, keep: int = 0) -> np.ndarray:
+    """A covariance factor's columns after the first ``keep`` compressed to at most n by Householder QR.
+
+    ``S = s[:, keep:]`` with P = S Sᵀ: Sᵀ = Q R ⇒ P = Rᵀ R, so Rᵀ (n columns) is the new factor (the
+    row signs of R, i.e. the column signs of S, are arbitrary and do not matter, as only S Sᵀ is ever
+    used). A factor of n columns or fewer is returned as it is; the first ``keep`` columns (a mean,
+    responses) are never touched.
+    """
+    n = s.shape[0]
+    if s.shape[1] - keep <= n:
+        return s
+    r = np.linalg.qr(s[:, keep:].T, mode="r").T
+    if not keep:
+        return r
+    out = np.empty((n, keep + r.shape[1]))
+    out[:, :keep] = s[:, :keep]
+    out[:, keep:] = r
+    return out
+
+
+def factor_step(phi: np.ndarray, s: np.ndarray, lq: np.ndarray, *, keep: int = 0, defer: bool = False) -> np.ndarray:
     """One square-root covariance step: S⁺ with S⁺S⁺ᵀ = Φ S Sᵀ Φᵀ + L Lᵀ, at most n (+ keep) columns.
 
-    The first ``keep`` columns of ``s`` (e.g. the mean) are propagated as plain
-    vectors, Φ s_j, and not compressed.
+    S⁺ = [Φ S, L], compressed by :func:`compress_factor`. The first ``keep`` columns of ``s``
+    (e.g. the mean) are propagated as plain vectors, Φ s_j, and not compressed. With ``defer``
+    the columns are only appended, and the caller compresses when the factor has grown (one QR
+    every few steps instead of one per step).
     """
     ps = phi @ s
     if not lq.shape[1]:
         return ps
-    n = ps.shape[0]
-    r = ps.shape[1] - keep
-    # [Phi S, L]' = Q R  =>  P = R' R: R' is the new factor (the row signs of R, i.e. the column signs
-    # of S, are arbitrary and do not matter, as only S S' is ever used)
-    mt = np.empty((r + lq.shape[1], n))
-    mt[:r] = ps[:, keep:].T
-    mt[r:] = lq.T
-    if mt.shape[0] > n:
-        m = np.linalg.qr(mt, mode="r").T
-    else:
-        m = mt.T
-    if not keep:
-        return m
-    out = np.empty((n, keep + m.shape[1]))
-    out[:, :keep] = ps[:, :keep]
-    out[:, keep:] = m
-    return out
+    stacked = np.hstack([ps, lq])                # [Phi S, L]
+    return stacked if defer else compress_factor(stacked, keep=keep)
 
 
 def check_stable_for_noise(f, *, what: str, allowance: float = 0.0) -> None:
@@ -429,10 +436,7 @@ def propagate_uniform(f, w, h, z, t, dts, what: str, *, noise_scale: float = 1.0
         _check_finite(means, covs, np.full((n, 1), np.nan), t, what)
     # final factor: [Phi^K S0, Phi^{K-1} L, ..., L] compressed by one QR
     allcols = np.hstack([zf[:, 1:], states[live][:, :, c:].transpose(1, 0, 2).reshape(n, -1)])
-    if allcols.shape[1] > n:
-        sf = np.linalg.qr(allcols.T, mode="r")[:n].T    # [..]' = Q R  =>  P = R' R
-    else:
-        sf = allcols
+    sf = compress_factor(allcols)
     return Propagation(times=t, mean=means.copy(), cov=covs, final_state_cov=sf @ sf.T, final_mean=zf[:, 0].copy(),
                        final_factor=sf)
 
@@ -496,4 +500,4 @@ def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarra
 
 
 __all__ = ["Propagation", "DiscreteStep", "Discretizer", "check_times", "check_psd", "psd_factor", "psd_tolerance",
-           "discrete_step", "factor_step", "propagate", "propagate_responses", "single_thread", "PSD_ROUNDING_FACTOR"]
+           "discrete_step", "compress_factor", "factor_step", "propagate", "propagate_responses", "single_thread", "PSD_ROUNDING_FACTOR"]

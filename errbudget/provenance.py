@@ -139,7 +139,7 @@ def _extra_sections(model) -> dict[str, tuple[dict, dict]]:
     if motion is not None:
 
         out["motion"] = ({k: float(getattr(motion, k)) for k in MOTION_KEYS},
-                         {k: MOTION_KEYS[k][0] for k in MOTION_KEYS})
+                         {k: MOTION_KEYS[k].units[0] for k in MOTION_KEYS})
     return out
 
 

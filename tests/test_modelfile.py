@@ -7,8 +7,15 @@ import re
 import pytest
 
 from errbudget.errors import InputError
+from errbudget.model.alignment import ALIGNMENT_KEYS
+from errbudget.model.fixes import FIX_KEYS
+from errbudget.model.keytable import Key
 from errbudget.model.modelfile import SCHEMA, SOURCE_KEYS, load, loads
+from errbudget.model.output import OUTPUT_KEYS
 from errbudget.model.parameters import Earth, Gyro, Pendulum, Platform, Tuning
+from errbudget.model.requirements import REQUIREMENT_KEYS
+from errbudget.plant.kinematics import MOTION_KEYS
+from errbudget.plant.voyage import LEG_KEYS
 
 from modelhelpers import make, model_text
 
@@ -163,3 +170,27 @@ def test_three_axis_source_without_axis_says_the_key_is_missing():
                                "system needs axis = 'x' | 'y' | 'z' (one source per axis)")
     with pytest.raises(InputError, match=r"sources.d.axis: expected axis 'x' \| 'y', found 'z'$"):
         make("type2-3axis", [{**DRIFT, "acts_on": "pendulum_torque", "value": "1 dyn*cm", "axis": "z"}])
+
+
+def test_every_section_states_its_keys_in_one_form():
+    """Every model-file section's key table is ``name -> Key`` (errbudget.model.keytable), with a meaning."""
+    tables = {**{f"[{s}]": t for s, t in SCHEMA.items()}, "[[sources]]": SOURCE_KEYS, "[[fixes]]": FIX_KEYS,
+              "[alignment]": ALIGNMENT_KEYS, "[output]": OUTPUT_KEYS, "[[requirements]]": REQUIREMENT_KEYS,
+              "[motion]": MOTION_KEYS, "[[legs]]": LEG_KEYS}
+    for section, table in tables.items():
+        assert isinstance(table, dict) and table, section
+        for name, key in table.items():
+            assert isinstance(key, Key) and key.doc, f"{section} {name}"
+
+
+def test_an_unknown_key_is_named_with_the_section_s_keys_in_every_section():
+    base = model_text("type1-3axis", sources=[{"name": "d", "acts_on": "float_torque", "axis": "x", "kind": "random_constant",
+                                               "value": "0.01 deg/h"}])
+    cases = [("[motion]\nspeed = \"1 m/s\"\nsped = \"1 m/s\"\n", "motion.sped", "speed, course, height"),
+             ("[[legs]]\nduration = \"1 h\"\nlag = 1\n", "legs[0].lag", "duration, speed, course, height"),
+             ("[[requirements]]\noutput = \"north\"\nlimit = \"1 nmi\"\ntime = \"1 h\"\nsigmas = 1\n",
+              "requirements[0].sigmas", "output, statistic, limit, time, over, sigma")]
+    for text, field, expected in cases:
+        with pytest.raises(InputError) as info:
+            loads(base + text)
+        assert field in str(info.value) and f"unknown key; expected one of {expected}" in str(info.value), text

@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import units
 from ..errors import InputError, ModelError, excerpt
-from .schema import Key
+from .keytable import Key, check_keys
 from ..plant.gsensitive import ACTS_ON as G_DRIFT, force_component, specific_force, without_force
 from ..plant.kinematics import polar_axes
 from ..units import MAX_TIME
@@ -181,10 +181,7 @@ def parse_alignment(table: dict, *, field_prefix: str = "alignment") -> Alignmen
     """
     if not isinstance(table, dict):
         raise ModelError(f"expected a table, found {excerpt(table)}", field=field_prefix)
-    unknown = [k for k in table if k not in ALIGNMENT_KEYS]
-    if unknown:
-        raise ModelError(f"unknown key; expected one of {', '.join(ALIGNMENT_KEYS)}",
-                         field=f"{field_prefix}.{unknown[0]}")
+    check_keys(table, ALIGNMENT_KEYS, field_prefix)
     values = {key: _parse_key(key, raw, f"{field_prefix}.{key}") for key, raw in table.items()}
     try:
         return AlignmentConfig(**values)

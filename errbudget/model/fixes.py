@@ -31,7 +31,8 @@ import numpy as np
 from .. import units
 from ..errors import InputError, ModelError, excerpt
 from ..numbers import MAX_TEXT_CHARS
-from .schema import Key, check_value
+from .keytable import Key, check_keys
+from .schema import check_value
 from .parameters import POSITION_OUTPUTS
 
 #: Outputs a fix may measure (their model must have them).
@@ -245,9 +246,7 @@ def parse_fixes_section(raw, *, field_prefix: str = "fixes") -> tuple[Fix, ...]:
         where = f"{field_prefix}[{i}]"
         if not isinstance(entry, dict):
             raise ModelError("expected a table [[fixes]]", field=where)
-        for key in entry:
-            if key not in FIX_KEYS:
-                raise ModelError(f"unknown key; expected one of {', '.join(FIX_KEYS)}", field=f"{where}.{key}")
+        check_keys(entry, FIX_KEYS, where)
         for key in ("outputs", "sd", "interval"):
             if key not in entry:
                 raise ModelError(f"missing key {key!r}; a fix needs outputs, sd and interval",

@@ -173,7 +173,7 @@ def resolve_key(model: Model, key: str) -> ParamKey:
                              "motion.course and motion.height are three-axis parameters", field=text)
         if name not in MOTION_KEYS:
             raise InputError(f"unknown parameter; expected one of {', '.join(parameter_keys(model))}", field=text)
-        si = MOTION_KEYS[name][0]
+        si = MOTION_KEYS[name].units[0]
         unit, scale = _DISPLAY.get(text, (si, 1.0))
         return ParamKey(text, section, name, name, (si,), unit, scale)
     schema = _schema()

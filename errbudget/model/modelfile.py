@@ -30,9 +30,10 @@ from .fixes import parse_fixes_section
 from .output import parse_output_section
 from .requirements import parse_requirements_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
+from .keytable import Key, check_keys
 from .parameters import THREE_AXIS, Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
 from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
-                     SOURCE_REFERENCE_TIME, Key, check_value, defaults)
+                     SOURCE_REFERENCE_TIME, check_value, defaults)
 from .source_values import (ALTERNATIVE_UNITS, check_source_value, file_unit, source_limit, source_units,
                             source_value)
 
@@ -55,13 +56,6 @@ SECTION_PARSERS: dict[str, Callable[..., Any]] = {
 }
 
 TOP_LEVEL = ("name", "mechanisation", "description", "sources", *SCHEMA)
-
-def _check_keys(table: dict, allowed, where: str) -> None:
-    for key in table:
-        if key not in allowed:
-            raise ModelError(f"unknown key; expected one of {', '.join(allowed)}", field=f"{where}.{key}"
-                             if where else key)
-
 
 def _value(key: Key, raw, field: str) -> float | str:
     if not key.units:
@@ -103,7 +97,7 @@ def _source(raw, index: int, model: Model, seen: set[str]) -> Source:
     where = f"sources[{index}]"
     if not isinstance(raw, dict):
         raise ModelError("expected a table [[sources]]", field=where)
-    _check_keys(raw, SOURCE_KEYS, where)
+    check_keys(raw, SOURCE_KEYS, where)
     for required in ("name", "acts_on", "kind", "value"):
         if required not in raw:
             raise ModelError(f"missing key {required!r}; expected name, acts_on, kind and value", field=f"{where}.{required}")
@@ -217,7 +211,7 @@ def _sections(raw: dict, errors: _Collect,
         else:
             for key, value in table.items():
                 with errors.check():
-                    _check_keys({key: value}, SCHEMA[name], name)
+                    check_keys({key: value}, SCHEMA[name], name)
                     out[name][key] = _value(SCHEMA[name][key], value, f"{name}.{key}")
                     if SCHEMA[name][key].units:
                         unit = file_unit(value, SCHEMA[name][key].units, field=f"{name}.{key}")
@@ -236,7 +230,7 @@ def _from_dict(raw: dict, source: str) -> Model:
     errors = _Collect()
     for key in raw:
         with errors.check():
-            _check_keys({key: raw[key]}, TOP_LEVEL + tuple(SECTION_PARSERS), "")
+            check_keys({key: raw[key]}, TOP_LEVEL + tuple(SECTION_PARSERS), "")
     missing = [k for k in ("name", "mechanisation", "sources") if k not in raw]
     for required in missing:
         errors.errors.append(ModelError("missing key; every model file needs name, mechanisation and [[sources]]",

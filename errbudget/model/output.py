@@ -14,6 +14,7 @@ import numpy as np
 from .. import units
 from ..errors import InputError, ModelError
 from ..units import check_time
+from .keytable import Key
 from .times import parse_time_list
 
 
@@ -72,8 +73,12 @@ def uniform_grid(every: float, until: float) -> np.ndarray:
     return grid
 
 
-#: Keys of a model file's ``[output]`` section.
-OUTPUT_KEYS = ("times", "every", "until")
+#: Keys of a model file's ``[output]`` section (``times``, or ``every`` with ``until``).
+OUTPUT_KEYS: dict[str, Key] = {
+    "times": Key(("s",), "the output times, a list (or one comma-separated string) of times with units"),
+    "every": Key(("s",), "step of a uniform grid of output times (with until)"),
+    "until": Key(("s",), "last time of the uniform grid, inclusive (with every)"),
+}
 
 
 @dataclass(frozen=True)

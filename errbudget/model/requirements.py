@@ -56,6 +56,7 @@ from dataclasses import dataclass
 from .. import units
 from ..errors import RequirementError, excerpt
 from ..numbers import MAX_TEXT_CHARS
+from .keytable import Key, check_keys
 from .parameters import POSITION_OUTPUTS
 
 _PATTERN = re.compile(
@@ -81,8 +82,15 @@ HORIZONTAL_ALIASES = {"CEP": "CEP50", "R50": "CEP50", "R95": "CEP95"}
 #: The statistic of a single-output requirement: k times the total RMS.
 RMS = "rms"
 
-#: Keys of one ``[[requirements]]`` entry.
-REQUIREMENT_KEYS = ("output", "statistic", "limit", "time", "over", "sigma")
+#: Keys of one ``[[requirements]]`` entry (the limit's unit is the output's: :func:`parse_requirement`).
+REQUIREMENT_KEYS: dict[str, Key] = {
+    "output": Key((), "output the requirement is on (nav_error, north, east, azimuth, or horizontal)"),
+    "statistic": Key((), "only with output = horizontal, required there: CEP50, CEP95 or 2DRMS (any case)"),
+    "limit": Key(("*",), "the largest value: an angle, a length, or either per time (the output's unit)"),
+    "time": Key(("s",), "when it applies"),
+    "over": Key(("s",), "instead of time: a window T0..T1, the largest value over it"),
+    "sigma": Key(("",), "optional number k, the predicted value is k x RMS (default 1); not with horizontal"),
+}
 
 
 @dataclass(frozen=True)
@@ -411,10 +419,7 @@ def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tu
     out = []
     for i, entry in enumerate(raw):
         where = f"{field_prefix}[{i}]"
-        for key in entry:
-            if key not in REQUIREMENT_KEYS:
-                raise RequirementError(f"unknown key; expected one of {', '.join(REQUIREMENT_KEYS)}",
-                                       field=f"{where}.{key}")
+        check_keys(entry, REQUIREMENT_KEYS, where, error=RequirementError)
         for key in ("output", "limit"):
             if key not in entry:
                 raise RequirementError(f"missing key {key!r}; expected output, limit, time (or over) and optionally "

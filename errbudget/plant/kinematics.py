@@ -17,14 +17,15 @@ import numpy as np
 from .. import units
 from ..errors import InputError, ModelError, excerpt
 from ..model.earth import meridian_radius, normal_gravity, prime_vertical_radius
+from ..model.keytable import Key, check_keys
 from ..model.parameters import SINGLE_AXIS, Model
 
 
 #: Keys of the ``[motion]`` section: key -> (SI unit, meaning).
-MOTION_KEYS = {
-    "speed": ("m/s", "ground speed v, constant"),
-    "course": ("rad", "course from north towards east, constant"),
-    "height": ("m", "height above the reference radius, constant"),
+MOTION_KEYS: dict[str, Key] = {
+    "speed": Key(("m/s",), "ground speed v, constant (>= 0)"),
+    "course": Key(("rad",), "course from north towards east, constant"),
+    "height": Key(("m",), "height above the reference radius, constant"),
 }
 
 
@@ -48,16 +49,15 @@ class Motion:
 
 
 def parse_unit_table(table: dict, keys: dict, where: str) -> dict[str, float]:
-    """The SI values of a model-file table whose keys are ``keys`` (``name -> (SI unit, meaning)``), such as
+    """The SI values of a model-file table whose keys are ``keys`` (``name -> Key``, its first unit the SI one), such as
     ``[motion]`` and each ``[[legs]]`` entry; :class:`ModelError` naming ``where.KEY`` for an unknown key
     or a value of the wrong unit."""
     out = {}
     for key, raw in table.items():
         field = f"{where}.{key}"
-        if key not in keys:
-            raise ModelError(f"unknown key; expected one of {', '.join(keys)}", field=field)
+        check_keys({key: raw}, keys, where)
         try:
-            out[key] = units.parse(raw, keys[key][0], field=field)[0]
+            out[key] = units.parse(raw, keys[key].units[0], field=field)[0]
         except InputError as exc:
             raise ModelError(exc.message, field=field) from None
     return out

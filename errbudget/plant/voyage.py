@@ -40,18 +40,19 @@ import numpy as np
 
 from errbudget import units
 from errbudget.errors import InputError, ModelError
+from errbudget.model.keytable import Key
 from errbudget.model.parameters import THREE_AXIS, Model
 from errbudget.plant.kinematics import Motion, geometry, motion_of, parse_unit_table, track_latitude
 from errbudget.plant.lti import LinearPlant
 from errbudget.plant.mechanisation import build_plant
 from errbudget.plant.threeaxis import tilt_states
 
-#: Keys of a ``[[legs]]`` entry: key -> (SI unit, meaning).
-LEG_KEYS = {
-    "duration": ("s", "how long the leg lasts (required but on the last leg, which then has no end)"),
-    "speed": ("m/s", "ground speed v, constant on the leg (default 0: at rest)"),
-    "course": ("rad", "course from north towards east, constant on the leg (a rhumb line)"),
-    "height": ("m", "height above the reference radius or the ellipsoid, constant on the leg"),
+#: Keys of a ``[[legs]]`` entry.
+LEG_KEYS: dict[str, Key] = {
+    "duration": Key(("s",), "how long the leg lasts (required but on the last leg, which then has no end)"),
+    "speed": Key(("m/s",), "ground speed v, constant on the leg (default 0: at rest)"),
+    "course": Key(("rad",), "course from north towards east, constant on the leg (a rhumb line)"),
+    "height": Key(("m",), "height above the reference radius or the ellipsoid, constant on the leg"),
 }
 
 #: Largest latitude change of one segment of frozen coefficients, rad (1e-4 rad = 0.34', 640 m of

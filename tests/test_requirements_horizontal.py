@@ -19,6 +19,7 @@ from errbudget.engine.budget import BudgetResult, Contribution, run_budget
 from errbudget.design.metrics import evaluate as evaluate_metric, parse_metric
 from errbudget.errors import InputError, RequirementError
 from errbudget.model.modelfile import resolve
+from errbudget.model.parameters import known_output, output_choices, outputs
 from errbudget.model.requirements import parse_requirement, parse_requirements_section
 from errbudget.plant.mechanisation import build_plant
 from errbudget.stochastic.discretize import discretize
@@ -343,3 +344,13 @@ def test_allocate_rms_unchanged_by_kappa():
     m = resolve("type1-paper")
     a = allocate(m, parse_requirement("nav_error <= 1 nmi @ 1 h"))
     assert a.predicted_allocated == pytest.approx(a.limit, rel=1e-9)
+
+
+def test_output_names_are_decided_in_one_place():
+    """The names every command accepts: the report's outputs (single axis: the navigation error; three
+    axes: north, east, azimuth), and horizontal where north and east both exist."""
+    assert output_choices(outputs("type1")) == ("nav_error",)
+    assert output_choices(outputs("type2-3axis")) == ("north", "east", "azimuth", "horizontal")
+    assert not known_output(outputs("type1"), "horizontal") and known_output(outputs("type1-3axis"), "horizontal")
+    assert not known_output(("north", "azimuth"), "horizontal")
+    assert not known_output(outputs("type1"), "north")

@@ -237,10 +237,10 @@ HORIZONTAL_OPTION = click.option(
 
 def check_horizontal(model) -> None:
     """``--horizontal`` needs north and east outputs: refused (exit 2) before any work otherwise."""
-    from ..plant.mechanisation import outputs
+    from ..model.parameters import has_horizontal, outputs
 
     names = outputs(model.mechanisation)
-    if "north" not in names or "east" not in names:
+    if not has_horizontal(names):
         raise InputError(f"expected a three-axis model (north and east outputs), found {model.name!r} with "
                          f"{', '.join(names)}", field="--horizontal")
 

@@ -34,6 +34,7 @@ from errbudget.engine.budget import InitialCondition, run_budget
 from errbudget.engine.horizontal import horizontal_values, position_radii, source_covariances, statistic
 from errbudget.engine.voyage import search_step
 from errbudget.errors import InputError
+from errbudget.model.parameters import HORIZONTAL, has_horizontal, known_output
 from errbudget.plant.mechanisation import build_plant, outputs
 from errbudget.plant.voyage import legs_of
 from errbudget.stochastic.sources import augment, initial_condition_system
@@ -64,12 +65,12 @@ def output_index(model, output: str) -> int:
         For an output the model does not have.
     """
     names = outputs(model.mechanisation)
-    if output == "horizontal":
-        if "north" not in names or "east" not in names:
+    if output == HORIZONTAL:
+        if not has_horizontal(names):
             raise InputError(f"a horizontal statistic needs a three-axis model (north and east outputs); this "
                              f"model has {', '.join(names)}", field="metric")
         return -1
-    if output not in names:
+    if not known_output(names, output):
         raise InputError(f"unknown output {output!r}; expected one of {', '.join(names)}", field="metric")
     return names.index(output)
 
@@ -217,7 +218,7 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
     budget = run_budget(model, grid, initial_condition=ic)
     horizontal = None
-    if output == "horizontal":
+    if output == HORIZONTAL:
         values = horizontal_values(model, budget, statistic)
         names = outputs(model.mechanisation)
         idx, radii = [names.index("north"), names.index("east")], np.asarray(position_radii(model))

@@ -33,7 +33,7 @@ from ..errors import InputError, ModelError, excerpt
 from ..numbers import MAX_TEXT_CHARS
 from .keytable import Key, check_keys
 from .schema import check_value
-from .parameters import POSITION_OUTPUTS
+from .parameters import POSITION_OUTPUTS, known_output
 
 #: Outputs a fix may measure (their model must have them).
 FIX_OUTPUTS = ("nav_error", "north", "east", "azimuth")
@@ -144,7 +144,7 @@ class Fix:
     def check_outputs(self, outputs, *, field: str = "fixes") -> None:
         """Raise :class:`ModelError` if the model lacks an output the fix measures."""
         for o in self.outputs:
-            if o not in outputs:
+            if not known_output(outputs, o):
                 raise ModelError(f"expected an output of the model ({', '.join(outputs)}), found {excerpt(o)} in "
                                  f"{self.text!r}", field=f"{field}.outputs")
 

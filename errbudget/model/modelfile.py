@@ -31,7 +31,7 @@ from .output import parse_output_section
 from .requirements import parse_requirements_section
 from .files import DEFAULT_MODEL, MAX_FILE_SIZE, read_text, read_text_hashed, sha256_hex, shipped_models
 from .keytable import Key, check_keys
-from .parameters import THREE_AXIS, Earth, Gyro, Model, Pendulum, Platform, Source, Tuning
+from .parameters import THREE_AXIS, Earth, Gyro, Model, Pendulum, Platform, Source, Tuning, output_choices
 from .schema import (MAX_HEIGHT, MAX_LATITUDE, MAX_SPEED_FRACTION, SCHEMA, SOURCE_KEYS, SOURCE_LIMITS,
                      SOURCE_REFERENCE_TIME, check_value, defaults)
 from .source_values import (ALTERNATIVE_UNITS, check_source_value, file_unit, source_limit, source_units,
@@ -338,8 +338,8 @@ def _check_outputs(model: Model, plant, errors: _Collect) -> _Collect:
     for i, req in enumerate(model.extra.get("requirements", ())):
         if not req.known_output(plant.outputs):
             errors.errors.append(ModelError(
-                f"expected an output of a {model.mechanisation} model ({', '.join(plant.outputs)}"
-                f"{', horizontal' if 'north' in plant.outputs else ''}), found {req.output!r}",
+                f"expected an output of a {model.mechanisation} model ({', '.join(output_choices(plant.outputs))}), "
+                f"found {req.output!r}",
                 field=f"requirements[{i}].output"))
     for i, fix in enumerate(model.extra.get("fixes", ())):
         with errors.check():

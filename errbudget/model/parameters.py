@@ -27,6 +27,30 @@ MECHANISATIONS = ("type1", "type2", "type1-3axis", "type2-3axis")
 #: The single-axis (report sections 3-4) and three-axis (section 5) mechanisations.
 SINGLE_AXIS = ("type1", "type2")
 THREE_AXIS = ("type1-3axis", "type2-3axis")
+#: The joint north/east output of a three-axis model (a horizontal statistic: CEP50, CEP95, 2DRMS).
+HORIZONTAL = "horizontal"
+
+
+def outputs(mechanisation: str) -> tuple[str, ...]:
+    """Output names of the mechanisation's error model."""
+    return ("nav_error",) if mechanisation in SINGLE_AXIS else ("north", "east", "azimuth")
+
+
+# -- output names: which a model has, the one place that decides (requirements, fixes, metrics, --horizontal)
+
+def has_horizontal(names) -> bool:
+    """Whether a model with the outputs ``names`` has the horizontal output (it needs north and east)."""
+    return "north" in names and "east" in names
+
+
+def known_output(names, name: str) -> bool:
+    """Whether ``name`` is an output of a model with the outputs ``names`` (:data:`HORIZONTAL` included)."""
+    return has_horizontal(names) if name == HORIZONTAL else name in names
+
+
+def output_choices(names) -> tuple[str, ...]:
+    """Every name :func:`known_output` accepts for a model with the outputs ``names``."""
+    return (*names, HORIZONTAL) if has_horizontal(names) else tuple(names)
 
 
 @dataclass(frozen=True)

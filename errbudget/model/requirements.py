@@ -57,7 +57,7 @@ from .. import units
 from ..errors import RequirementError, excerpt
 from ..numbers import MAX_TEXT_CHARS
 from .keytable import Key, check_keys
-from .parameters import POSITION_OUTPUTS
+from .parameters import HORIZONTAL, POSITION_OUTPUTS, has_horizontal, known_output
 
 _PATTERN = re.compile(
     r"^\s*(?P<output>[A-Za-z_][A-Za-z_0-9]*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*<=\s*(?P<value>[^@]+?)\s*"
@@ -72,8 +72,6 @@ MIN_ANGLE_LIMIT, MAX_ANGLE_LIMIT = 1e-9, math.pi
 #: Range of a length limit, m: 1 mm to 2e7 m (half the Earth's circumference).
 MIN_LENGTH_LIMIT, MAX_LENGTH_LIMIT = 1e-3, 2e7
 
-#: The joint north/east output of a three-axis model (needs a statistic).
-HORIZONTAL = "horizontal"
 #: Statistics of a horizontal requirement, canonical spelling (matched in any case).
 HORIZONTAL_STATISTICS = ("CEP50", "CEP95", "2DRMS")
 #: Other names in use for them (matched in any case): a CEP without a level is the 50 % radius by
@@ -184,15 +182,13 @@ class Requirement:
 
     def known_output(self, outputs) -> bool:
         """Whether a model with ``outputs`` has this requirement's output (``horizontal``: north and east)."""
-        if self.horizontal:
-            return "north" in outputs and "east" in outputs
-        return self.output in outputs
+        return known_output(outputs, self.output)
 
     def check_outputs(self, outputs) -> None:
         """Raise :class:`RequirementError` if the model has no such output, or a length limits an angle-only output."""
 
         outputs = tuple(outputs)
-        if self.horizontal and not self.known_output(outputs):
+        if self.horizontal and not has_horizontal(outputs):
             raise RequirementError(f"{self.text!r} needs a three-axis model (north and east outputs); this model "
                                    f"has {', '.join(outputs)}", field="requirement")
         if not self.known_output(outputs):

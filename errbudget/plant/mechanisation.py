@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from ..errors import ModelError
 # the mechanisation kinds (model/) and the channel registry, re-exported where callers have always found them
-from ..model.parameters import MECHANISATIONS, POSITION_OUTPUTS, SINGLE_AXIS, THREE_AXIS, Model  # noqa: F401
+from ..model.parameters import MECHANISATIONS, POSITION_OUTPUTS, SINGLE_AXIS, THREE_AXIS, Model, outputs  # noqa: F401
 from .channels import ACTS_ON_UNITS, acts_on_axes  # noqa: F401
 from . import gsensitive, singleaxis, threeaxis
 
@@ -26,11 +26,6 @@ def check_mechanisation(name: str) -> str:
         raise ModelError(f"expected one of {', '.join(repr(m) for m in MECHANISATIONS)}, found {name!r}",
                          field="mechanisation")
     return name
-
-
-def outputs(mechanisation: str) -> tuple[str, ...]:
-    """Output names of the mechanisation's error model."""
-    return ("nav_error",) if mechanisation in SINGLE_AXIS else ("north", "east", "azimuth")
 
 
 def check_coupling(model: Model) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 
+import click
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -116,3 +117,28 @@ def test_at_fast_path_on_a_grid_and_its_errors():
     for bad, message in [("1e8 s", "expected a time"), ("5 m", "expected"), ("5 parsecs", "")]:
         res = _run(["budget", "--at", bad])
         assert res.exit_code == 2 and message in res.output
+
+
+def _option_help(command: str) -> dict[str, str]:
+    """Each option of ``command`` (by its first long name) and its help, as click declares it."""
+    ctx = click.Context(cli)
+    cmd = cli.get_command(ctx, command)
+    return {next(o for o in p.opts if o.startswith("--")): p.help for p in cmd.params
+            if isinstance(p, click.Option)}
+
+
+def test_each_option_family_is_declared_once():
+    """--at/--every/--until, --workers/--scheduler, --filter/--fix/--design/--design-omit: one declaration
+    (cli/common.py), so the same words in every command that takes them."""
+    families = {"--every": ["budget", "montecarlo", "filter"], "--until": ["budget", "montecarlo", "filter"],
+                "--at": ["montecarlo", "filter"],
+                "--workers": ["sweep", "montecarlo"], "--scheduler": ["sweep", "montecarlo"],
+                "--filter": ["allocate", "gate", "sensitivity", "montecarlo"],
+                "--fix": ["filter", "allocate", "gate", "sensitivity", "montecarlo"],
+                "--design": ["filter", "allocate", "gate", "sensitivity", "montecarlo"],
+                "--design-omit": ["filter", "allocate", "gate", "sensitivity", "montecarlo"]}
+    helps = {c: _option_help(c) for c in {c for cs in families.values() for c in cs}}
+    for option, commands in families.items():
+        texts = {helps[c][option] for c in commands}
+        assert len(texts) == 1, (option, texts)
+    assert "'legs'" in _option_help("budget")["--at"] and "'legs'" not in helps["filter"]["--at"]

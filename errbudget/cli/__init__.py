@@ -17,10 +17,10 @@ import traceback
 import click
 
 from .. import version
-from .common import (HORIZONTAL_OPTION, MODEL_ARG, PositiveNumber, check_horizontal, check_plot, emit, emit_document,
-                     error_line, grid_options, horizontal_views, leg_end_times, linear_validity_note, load_model, note,
-                     note_model, output_help, output_options, output_times, parse_times, progress_bar, set_verbosity,
-                     split_legs, step, suffix_sets_format, verbosity_options)
+from .common import (HORIZONTAL_OPTION, MODEL_ARG, PositiveNumber, check_horizontal, check_plot, dask_options, emit,
+                     emit_document, error_line, filter_options, horizontal_views, leg_end_times, linear_validity_note,
+                     load_model, note, note_model, output_help, output_options, output_times, parse_times, progress_bar,
+                     set_verbosity, split_legs, step, suffix_sets_format, time_grid_options, verbosity_options)
 from .completion import install as _install_completion
 from ..errors import ErrbudgetError
 from ..render.output import protect, reset_protected, restore_protected
@@ -111,15 +111,12 @@ def cli(quiet, verbose):
 
 @cli.command()
 @MODEL_ARG
-@click.option("--at", "at", multiple=True, metavar="TIME",
-              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate; 'legs': the ends of "
-                   "the model's [[legs]]. Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h.")
+@time_grid_options(legs=True)
 @output_options()
 @click.option("--aligned", is_flag=True, default=False,
               help="Start from the alignment covariance (needs an [alignment] section); "
                    "lists the initial misalignment as its own source.")
 @HORIZONTAL_OPTION
-@grid_options
 def budget(model, at, fmt, output, aligned, horizontal, every, until):
     """Each error source's contribution to the navigation error, and the total.
 
@@ -275,9 +272,7 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Number of realisations N.")
 @click.option("--seed", type=click.IntRange(min=0), default=1, show_default=True,
               help="Root seed; the same seed gives byte-identical output.")
-@click.option("--at", "at", multiple=True, metavar="TIME",
-              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h.")
+@time_grid_options()
 @click.option("--confidence", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=0.99,
               show_default=True, help="Family-wise confidence of the chi-square bands (Bonferroni over every "
                                       "source, output and time).")
@@ -289,24 +284,11 @@ PROGRESS_THRESHOLD = 2_000_000
               help="Also start from the alignment covariance, as 'budget --aligned' (three-axis models).")
 @click.option("--max-work", type=PositiveNumber(), default=None, metavar="STATE_STEPS",
               help="Refuse more work than this, runs x times x states (default 3e10, about ten minutes).")
-@click.option("--workers", type=click.IntRange(min=1), default=None, metavar="N",
-              help="Worker processes of the embedded local Dask cluster; 1 runs in this process (default: all "
-                   "cores for long runs, in this process for short ones).")
-@click.option("--scheduler", default=None, metavar="ADDRESS", envvar="DASK_SCHEDULER_ADDRESS",
-              help="Run the seed blocks on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: "
-                   "$DASK_SCHEDULER_ADDRESS); the output is the same bytes.")
+@dask_options
 @output_options()
-@click.option("--filter", "filter_", is_flag=True, default=False,
-              help="Simulate the aided filter instead (docs/kalman.md): truth runs and fixes, filterpy's gains, "
-                   "the actual estimation error against the closed-loop covariance.")
-@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
-              help="With --filter: a fix, as in 'errbudget filter' (default: the model's [[fixes]]).")
-@click.option("--design", "design_path", metavar="MODEL2", default=None, help="With --filter: the design model.")
-@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
-              help="With --filter: a source the onboard filter does not model (repeatable).")
+@filter_options
 @click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
               help="With --filter, three-axis models: SD of an initial velocity error, e.g. '1 m/s'.")
-@grid_options
 def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned, max_work, workers, scheduler, fmt,
                output, filter_, fix_texts, design_path, omit, velocity_sd, every, until):
     """Monte Carlo check of the budget: sample RMS of N simulated runs of every
@@ -316,7 +298,10 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
     the simulation disagree). Refuses (exit 2) work above runs x times x states
     = 3e10 state-steps, about ten minutes, unless --max-work raises the limit.
     Long runs spread their seed blocks over an embedded local Dask cluster (or
-    --scheduler's); the output is the same bytes wherever they ran.
+    --scheduler's); the output is the same bytes wherever they ran. With --filter
+    (or --fix, --design, --design-omit, --initial-velocity-sd) the aided filter is
+    simulated instead (docs/kalman.md): truth runs and fixes, filterpy's gains,
+    the actual estimation error against the closed-loop covariance.
 
     \b
     Example:

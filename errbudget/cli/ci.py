@@ -13,9 +13,9 @@ import time
 
 import click
 
-from .common import (emit, emit_document, error_line, load_model, note, note_model, output_help, output_options,
-                     step, suffix_sets_format)
-from .filter import filter_options, gate_source
+from .common import (emit, emit_document, error_line, filter_options, load_model, note, note_model, output_help,
+                     output_options, step, suffix_sets_format)
+from .filter import gate_source
 from ..errors import ErrbudgetError, InputError, RequirementError
 from ..render.output import protect, refuse_same_file
 

@@ -1,5 +1,6 @@
-"""What every command shares: the MODEL argument, output times (``--at``, ``--every/--until``),
-loading the model, ``--quiet``/``--verbose``, and the one output path (``--format``, ``-o``,
+"""What every command shares: the MODEL argument, the option families (output times ``--at``,
+``--every/--until``; Dask ``--workers/--scheduler``; the filter's ``--filter``, ``--fix``, ``--design``,
+``--design-omit``; ``--format``/``-o``), loading the model, ``--quiet``/``--verbose``, and the one output path (``--format``, ``-o``,
 ``--format xlsx``).
 
 Part of the command line: :mod:`errbudget.cli` (the command group and its core commands) and
@@ -73,13 +74,71 @@ def leg_end_times(model) -> list[float]:
     return list(ends)
 
 
-def grid_options(command):
-    """``--every STEP --until END``: a uniform output grid instead of many ``--at`` values."""
-    command = click.option("--until", "until", default=None, metavar="TIME",
-                           help="Last output time of the --every grid, with unit, e.g. 24h.")(command)
-    return click.option("--every", "every", default=None, metavar="TIME",
-                        help="Output every TIME up to --until (inclusive), e.g. --every 1min --until 24h; "
-                             "instead of --at.")(command)
+#: What ``--at`` means when a command is given no output times.
+DEFAULT_TIMES_HELP = "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h."
+
+
+def time_grid_options(*, legs: bool = False, grid: bool = True, default: str = DEFAULT_TIMES_HELP):
+    """The output times of a command: ``--at TIME`` (repeatable), and with ``grid`` the uniform grid
+    ``--every STEP --until END`` instead (:func:`output_times` reads them).
+
+    ``legs``: ``--at legs`` also names the ends of the model's ``[[legs]]`` (:func:`split_legs`);
+    ``default``: what the command takes without ``--at``.
+    """
+    extra = "; 'legs': the ends of the model's [[legs]]" if legs else ""
+
+    def decorate(command):
+        if grid:
+            command = click.option("--until", "until", default=None, metavar="TIME",
+                                   help="Last output time of the --every grid, with unit, e.g. 24h.")(command)
+            command = click.option("--every", "every", default=None, metavar="TIME",
+                                   help="Output every TIME up to --until (inclusive), e.g. --every 1min --until 24h; "
+                                        "instead of --at.")(command)
+        return click.option("--at", "at", multiple=True, metavar="TIME",
+                            help=f"Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate{extra}. "
+                                 f"{default}")(command)
+
+    return decorate
+
+
+def dask_options(command):
+    """``--workers N`` (alias ``--jobs``) and ``--scheduler ADDRESS``: where a command's independent tasks
+    run (:func:`errbudget.engine.execution.plan`)."""
+    command = click.option("--scheduler", default=None, metavar="ADDRESS", envvar="DASK_SCHEDULER_ADDRESS",
+                           help="Run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: "
+                                "$DASK_SCHEDULER_ADDRESS); the output is the same bytes.")(command)
+    return click.option("--workers", "--jobs", "workers", type=click.IntRange(min=1), default=None, metavar="N",
+                        help="Worker processes of the embedded local Dask cluster; 1 runs in this process "
+                             "(default: all cores for long work, in this process for short work).")(command)
+
+
+def fix_options(command):
+    """``--fix``, ``--design``, ``--design-omit``: the fixes and the onboard filter's design model."""
+    command = click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
+                           help="A truth source the onboard filter does not model (repeatable).")(command)
+    command = click.option("--design", "design_path", metavar="MODEL2", default=None,
+                           help="The onboard filter's own model file (its sources and parameters give the "
+                                "gains).")(command)
+    return click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
+                        help="'OUTPUTS SD every INTERVAL [from START]', e.g. 'nav_error 100 m every 30 min', "
+                             "'north,east 50 m every 1 h', 'azimuth 1 arcmin every 1 h'; repeatable. "
+                             "Default: the model file's [[fixes]].")(command)
+
+
+def filter_options(command):
+    """``--filter`` and the :func:`fix_options` of a command that can judge the filtered error instead of the
+    free-inertial budget (``allocate``, ``gate``, ``sensitivity``, ``montecarlo``): each of ``--fix``,
+    ``--design``, ``--design-omit`` implies ``--filter`` (:func:`filtered`)."""
+    command = fix_options(command)
+    return click.option("--filter", "filter_", is_flag=True, default=False,
+                        help="Judge the actual estimation error of the fix-aided filter (the model's [[fixes]], "
+                             "or --fix) instead of the free-inertial budget; --fix, --design and --design-omit "
+                             "imply it; see docs/kalman.md.")(command)
+
+
+def filtered(filter_, fix_texts, design_path, omit) -> bool:
+    """Whether any of the :func:`filter_options` asks for the filtered error."""
+    return bool(filter_ or fix_texts or design_path is not None or omit)
 
 
 def output_times(at, every, until) -> list[float] | None:

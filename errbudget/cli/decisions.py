@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import click
 
-from errbudget.cli.common import (MODEL_ARG, check_plot, emit_document, load_model, note, output_options,
-                                  requirements_of, step)
+from errbudget.cli.common import (MODEL_ARG, check_plot, emit_document, filter_options, filtered, load_model, note,
+                                  output_options, requirements_of, step, time_grid_options)
 from errbudget.model.requirements import parse_requirement
 from errbudget.numbers import read_number
 
@@ -116,8 +116,7 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
 
 @click.command()
 @MODEL_ARG
-@click.option("--at", "at", multiple=True, metavar="TIME",
-              help="Output time with unit, e.g. '1 h'; every output's total RMS there is a target; repeatable.")
+@time_grid_options(grid=False, default="Every output's total RMS there is a target.")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
               help="A requirement whose value is a target, e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable. Without "
                    "--at and --require: the model file's [[requirements]].")
@@ -126,15 +125,7 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
                    "bandwidth, latitude, speed, course and correlation times, as the model has them); repeatable.")
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="Also draw a tornado plot of the elasticities, one panel per target (.png or .svg).")
-@click.option("--filter", "filter_", is_flag=True, default=False,
-              help="Differentiate the requirements' values on the actual estimation error of the fix-aided filter "
-                   "(the model's [[fixes]], or --fix), its design fixed; adds fixes.interval and fixes.sd.")
-@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
-              help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; repeatable.")
-@click.option("--design", "design_path", metavar="MODEL2", default=None,
-              help="The onboard filter's own model file (implies --filter).")
-@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
-              help="A truth source the onboard filter does not model (implies --filter; repeatable).")
+@filter_options
 @output_options()
 def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, design_path, omit, fmt, output):
     """Which source or parameter moves the error most: d ln(error) / d ln(parameter).
@@ -142,6 +133,9 @@ def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, desig
     Source magnitudes exactly (each one's share of the variance); plant
     parameters by central differences of budget runs at two steps that must
     agree (Richardson), or the derivative itself where the parameter is 0.
+    With --filter (or --fix, --design, --design-omit) the requirements' values
+    are those of the fix-aided filter, its design fixed, and fixes.interval
+    and fixes.sd are parameters too.
 
     MODEL is a model file or the name of a shipped model (default: type1-paper).
 
@@ -164,7 +158,7 @@ def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, desig
     if not times and not reqs:
         reqs = requirements_of(m, ())
     predict = None
-    if filter_ or fix_texts or design_path is not None or omit:
+    if filtered(filter_, fix_texts, design_path, omit):
         from errbudget.cli.filter import filtered_model
         from errbudget.design.filtered_allocation import filter_prediction, refuse_horizontal
 

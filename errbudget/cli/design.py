@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import click
 
-from .common import (MODEL_ARG, PositiveNumber, emit, emit_document, load_model, note, note_model, output_help,
+from .common import (MODEL_ARG, PositiveNumber, dask_options, emit, emit_document, load_model, note, note_model, output_help,
                      output_options, parse_times, progress_bar, requirements_of, step, suffix_sets_format)
 from ..model.requirements import parse_requirement
-from .filter import filter_options, filtered
+from .common import filter_options, filtered
 
 
 TABLE_FORMATS = click.Choice(["csv", "md", "xlsx"])
@@ -139,12 +139,7 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
                    "'tuning.lag=0.8 s,8 s', 'sources.velocity step.value=20 m/s,400 m/s'; repeat for a grid.")
 @click.option("--metric", "metrics", multiple=True, required=True, metavar="METRIC",
               help="'peak OUTPUT over T0..T1' or 'OUTPUT @ TIME' (total RMS); repeatable.")
-@click.option("--workers", "--jobs", "workers", type=click.IntRange(min=1), default=None, metavar="N",
-              help="Worker processes of the embedded local Dask cluster; 1 runs in this process (default: all "
-                   "cores for large grids, in this process for small ones).")
-@click.option("--scheduler", default=None, metavar="ADDRESS", envvar="DASK_SCHEDULER_ADDRESS",
-              help="Run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: $DASK_SCHEDULER_ADDRESS); "
-                   "the output is the same bytes.")
+@dask_options
 @click.option("--resume", is_flag=True, default=False,
               help="Continue an interrupted CSV sweep from FILE.part (same model, --vary and --metric), "
                    "computing only the points it lacks.")

@@ -9,23 +9,15 @@ from __future__ import annotations
 
 import click
 
-from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit_document, grid_options,
-                     horizontal_views, linear_validity_note, load_model, output_options, output_times, progress_bar)
+from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit_document, filtered, fix_options,
+                     horizontal_views, linear_validity_note, load_model, output_options, output_times, progress_bar,
+                     time_grid_options)
 
 
 @click.command("filter")
 @MODEL_ARG
-@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
-              help="'OUTPUTS SD every INTERVAL [from START]', e.g. 'nav_error 100 m every 30 min', "
-                   "'north,east 50 m every 1 h', 'azimuth 1 arcmin every 1 h'; repeatable. "
-                   "Default: the model file's [[fixes]].")
-@click.option("--design", "design_path", metavar="MODEL2", default=None,
-              help="The onboard filter's own model file (its sources and parameters give the gains).")
-@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
-              help="A truth source the onboard filter does not model (repeatable).")
-@click.option("--at", "at", multiple=True, metavar="TIME",
-              help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
-                   "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h; every fix up to the last time is shown before and after.")
+@fix_options
+@time_grid_options()
 @output_options()
 @click.option("--plot", "plot_path", metavar="FILE", default=None,
               help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg), on a "
@@ -34,7 +26,6 @@ from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot,
               help="Three-axis models: SD of an initial velocity error on each horizontal axis, e.g. '1 m/s' "
                    "(known to the truth and the filter; see docs/kalman.md on the azimuth).")
 @HORIZONTAL_OPTION
-@grid_options
 def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_path, velocity_sd, horizontal, every,
                    until):
     """The estimation error of a Kalman filter aided by position or heading fixes:
@@ -44,6 +35,7 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     MODEL is a model file or the name of a shipped model (default: type1-paper).
     With --design or --design-omit the filter is suboptimal: its gains come from
     the design model, its actual error from the truth model with those gains.
+    Every fix up to the last output time is shown before and after.
 
     \b
     Examples:
@@ -76,28 +68,6 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     if horizontal:
         views = horizontal_views(m, result, *views)
     emit_document(fmt, output, m, render=views[0], json_doc=views[1], sheets=views[2])
-
-
-def filter_options(command):
-    """``--filter``, ``--fix``, ``--design``, ``--design-omit`` of a command that can judge the filtered error
-    (``allocate``, ``gate``): each of the last three implies ``--filter``."""
-    command = click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
-                           help="A truth source the onboard filter does not model (implies --filter; "
-                                "repeatable).")(command)
-    command = click.option("--design", "design_path", metavar="MODEL2", default=None,
-                           help="The onboard filter's own model file (implies --filter); its gains stay as "
-                                "given.")(command)
-    command = click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
-                           help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; "
-                                "repeatable.")(command)
-    return click.option("--filter", "filter_", is_flag=True, default=False,
-                        help="Judge the actual estimation error of the fix-aided filter (the model's [[fixes]], "
-                             "or --fix) instead of the free-inertial budget; see docs/kalman.md.")(command)
-
-
-def filtered(filter_, fix_texts, design_path, omit) -> bool:
-    """Whether any of the :func:`filter_options` asks for the filtered error."""
-    return bool(filter_ or fix_texts or design_path is not None or omit)
 
 
 def gate_source(filter_, fix_texts, design_path, omit, aligned):

@@ -131,7 +131,7 @@ def test_each_option_family_is_declared_once():
     """--at/--every/--until, --workers/--scheduler, --filter/--fix/--design/--design-omit: one declaration
     (cli/common.py), so the same words in every command that takes them."""
     families = {"--every": ["budget", "montecarlo", "filter"], "--until": ["budget", "montecarlo", "filter"],
-                "--at": ["montecarlo", "filter"],
+                "--at": ["budget", "montecarlo", "filter"],
                 "--workers": ["sweep", "montecarlo"], "--scheduler": ["sweep", "montecarlo"],
                 "--filter": ["allocate", "gate", "sensitivity", "montecarlo"],
                 "--fix": ["filter", "allocate", "gate", "sensitivity", "montecarlo"],
@@ -141,4 +141,4 @@ def test_each_option_family_is_declared_once():
     for option, commands in families.items():
         texts = {helps[c][option] for c in commands}
         assert len(texts) == 1, (option, texts)
-    assert "'legs'" in _option_help("budget")["--at"] and "'legs'" not in helps["filter"]["--at"]
+    assert "'legs'" in helps["filter"]["--at"]          # every command with --at takes a voyage's leg ends

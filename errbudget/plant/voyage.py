@@ -61,6 +61,12 @@ LEG_KEYS: dict[str, Key] = {
 #: (tests/test_voyage.py).
 DEFAULT_LATITUDE_STEP = 1e-4
 
+#: Longest segment of a last leg without end, s: its cut is in equal times (not in equal parts of a known
+#: length), so that a value does not depend on the horizon; the cap keeps the frozen coefficients of the
+#: segment a horizon falls in near the track (a slow north drift would otherwise put them at the midpoint of
+#: a segment far longer than the horizon, latitude_step / 2 away at any speed however small).
+OPEN_LEG_SEGMENT = 3600.0
+
 #: Most segments a voyage is cut into (a bound on the work: 1e5 segments is ~10 min of budget).
 MAX_SEGMENTS = 20_000
 
@@ -252,7 +258,8 @@ def segments(model: Model, until: float, *, latitude_step: float = DEFAULT_LATIT
     The cut does not depend on ``until`` (a budget to 7 h and one to 9 h have the same segments up to
     7 h, and so the same values there): a leg with a duration is cut into equal times over
     its whole length, a last leg without one into equal times of ``latitude_step (a (1 - e²) + h)/|v_N|``
-    (the latitude rate is at most ``|v_N|/(R_M + h)``, R_M >= a (1 - e²)); the segment ``until`` falls in
+    (the latitude rate is at most ``|v_N|/(R_M + h)``, R_M >= a (1 - e²)), at most :data:`OPEN_LEG_SEGMENT`;
+    the segment ``until`` falls in
     ends there, keeping its frozen coefficients (those of its whole length's midpoint). A leg without a
     north component is one segment (its coefficients are constant).
 
@@ -283,7 +290,8 @@ def segments(model: Model, until: float, *, latitude_step: float = DEFAULT_LATIT
             step = length / pieces
         else:
             length = until - t
-            step = latitude_step * (earth.radius * (1.0 - e2) + leg.height) / abs(v_n) if v_n else length
+            step = min(latitude_step * (earth.radius * (1.0 - e2) + leg.height) / abs(v_n),
+                       OPEN_LEG_SEGMENT) if v_n else length
             pieces = max(1, math.ceil(length / step * (1.0 - 4.0 * np.finfo(float).eps)))
         reach = min(length, until - t)                  # the part of the leg up to `until`
         count = min(pieces, max(1, math.ceil(reach / step * (1.0 - 4.0 * np.finfo(float).eps))))

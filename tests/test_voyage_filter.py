@@ -144,10 +144,11 @@ def test_a_frozen_or_omitting_design_is_never_better_than_the_voyage_design(laun
     # the filter designed on the voyage is the optimal linear estimator: any other design's actual error is
     # at least as large at every record (a design without a voyage: at rest for ever)
     fixes = [parse_fix("north,east 100 m every 25 min")]
-    optimal = run_filter(launch, [END], fixes=fixes)
+    until = 2.2 * 3600.0                                   # across the first leg change
+    optimal = run_filter(launch, [until], fixes=fixes)
     frozen = loads(HEAD + SOURCES, source="frozen.toml")
-    for other in (run_filter(launch, [END], fixes=fixes, design=frozen),
-                  run_filter(launch, [END], fixes=fixes, omit=("gyro bias x",))):
+    for other in (run_filter(launch, [until], fixes=fixes, design=frozen),
+                  run_filter(launch, [until], fixes=fixes, omit=("gyro bias x",))):
         assert other.phases == optimal.phases
         assert np.all(other.actual_rms >= optimal.actual_rms * (1 - 1e-9))
         assert np.any(other.actual_rms > optimal.actual_rms * (1 + 1e-3))

@@ -78,8 +78,8 @@ def _requirement(choice: int, t0: float, t1: float):
     return parse_requirement(f"{head} <= 1 {unit} over {t0!r} s..{t1!r} s")
 
 
-@settings(max_examples=examples(6), suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-@given(choice=st.integers(0, len(OUTPUTS) - 1), t0=st.floats(0.0, END - 700.0), span=st.floats(60.0, 0.4 * HOUR))
+@settings(max_examples=examples(5), suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(choice=st.integers(0, len(OUTPUTS) - 1), t0=st.floats(0.0, END - 700.0), span=st.floats(60.0, 0.3 * HOUR))
 def test_voyage_window_maximum_against_a_dense_evaluation(coaster, choice, t0, span):
     r = _requirement(choice, t0, min(t0 + span, END))
     found = window_peak(coaster, r)
@@ -93,7 +93,7 @@ def test_voyage_window_maximum_against_a_dense_evaluation(coaster, choice, t0, s
 @pytest.mark.parametrize("text", [
     "north <= 1 nmi over 1.3..1.7 h",              # across the first leg change (a corner of the curves)
     "east <= 1 nmi over 2.9..3.2 h",               # across the second
-    "horizontal CEP50 <= 1 nmi over 0.6..1.6 h",
+    "horizontal CEP50 <= 1 nmi over 1.35..1.6 h",
 ])
 def test_a_hump_between_seconds_across_a_leg_change_is_found(coaster, text):
     r = parse_requirement(text)

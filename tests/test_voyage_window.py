@@ -90,17 +90,21 @@ def test_voyage_window_maximum_against_a_dense_evaluation(coaster, choice, t0, s
     assert requirement_values(coaster, r, [found.time])[0] == pytest.approx(found.value, rel=1e-9, abs=0)
 
 
-@pytest.mark.parametrize("text", [
-    "north <= 1 nmi over 1.3..1.7 h",              # across the first leg change (a corner of the curves)
-    "east <= 1 nmi over 2.9..3.2 h",               # across the second
-    "horizontal CEP50 <= 1 nmi over 1.35..1.6 h",
+@pytest.mark.parametrize("text, inside", [
+    ("north <= 1 nmi over 1.3..1.7 h", False),      # across the first leg change (a corner of the curves)
+    ("east <= 1 nmi over 2.9..3.2 h", False),       # across the second
+    ("horizontal CEP50 <= 1 nmi over 1.35..1.6 h", False),
+    ("east <= 1 nmi over 2..2.5 h", True),          # a hump at 7716.3 s on the north leg (segments of 79 s)
+    ("azimuth <= 1 arcmin over 1.9..2.3 h", True),  # a hump at 7383.9 s, 1.4 s before a segment end
 ])
-def test_a_hump_between_seconds_across_a_leg_change_is_found(coaster, text):
+def test_a_hump_between_seconds_across_a_leg_change_is_found(coaster, text, inside):
     r = parse_requirement(text)
     found = window_peak(coaster, r)
     every_second, refined = dense_maximum(coaster, r)
     assert found.value >= every_second * (1 - 1e-12)
     assert found.value == pytest.approx(refined, rel=1e-9, abs=0)
+    if inside:                           # the maximum is between two seconds: the 1-s grid misses it
+        assert r.start < found.time < r.time and found.value > every_second * (1 + 1e-10)
 
 
 def test_each_source_alone_is_refined_on_the_voyage(coaster):

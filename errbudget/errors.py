@@ -159,3 +159,26 @@ class NumericalError(ErrbudgetError):
     """A numerical failure: the result would be wrong, so none is given."""
 
     exit_code = 3
+
+
+class LinearRangeError(NumericalError):
+    """Predictions outside the small-angle range of the linear model, refused (exit 3), with the findings.
+
+    The library gives the findings, not their text: the command line writes them
+    (:func:`errbudget.render.validity.linear_range_text`); ``str()`` of the error is a short summary.
+
+    Parameters
+    ----------
+    what : str
+        Who refuses, e.g. ``"gate: model 'ship'"``.
+    excursions : tuple
+        The findings (:class:`errbudget.engine.validity.Excursion`: row, output, times, value, bound).
+    consequence : str
+        What the refusal means, e.g. ``"a gate never passes on it"``.
+    """
+
+    def __init__(self, what: str, excursions, *, consequence: str = ""):
+        self.what, self.excursions, self.consequence = what, tuple(excursions), consequence
+        self.message = (f"{what}: {len(self.excursions)} predicted values outside the small-angle range of the "
+                        f"linear model" + (f" ({consequence})" if consequence else ""))
+        super().__init__(self.message)

@@ -16,7 +16,10 @@ import numpy as np
 import pytest
 
 from clihelpers import run
-from errbudget.engine.validity import SMALL_ANGLE, excursions
+from errbudget.engine.validity import SMALL_ANGLE, excursions, source_excursions
+from errbudget.errors import LinearRangeError
+from errbudget.model.modelfile import load
+from errbudget.render.validity import source_excursion_text
 
 HEAD = """
 name = "gates-linear"
@@ -149,3 +152,16 @@ def test_excursions_library():
     found = excursions(R)
     assert [(e.source, e.output, e.time, e.value, e.peak_time) for e in found] == [
         ("a", "north", 2.0, 0.2, 2.0), ("a", "east", 2.0, 0.3, 2.0), ("total", "north", 2.0, 0.2, 2.0)]
+    assert all(e.bound == SMALL_ANGLE for e in found)
+
+
+def test_the_engine_gives_findings_and_render_the_words(tmp_path):
+    """The engine's findings are numbers and names (no text); the words are render's, the gate's exit 3
+    carries the findings."""
+    m = load(model(tmp_path, HEAD.format(delta=0.001) + STEP.format(speed="1000 m/s")))
+    (s,) = source_excursions(m)
+    assert (s.source, s.acts_on) == ("manoeuvre", "velocity_step")
+    assert s.angle == pytest.approx(1000 / math.sqrt(9.8 * 6.4e6), rel=1e-12)   # v / sqrt(g R)
+    assert source_excursion_text(s).startswith("source 'manoeuvre' swings the platform by v/sqrt(g R) = ")
+    err = LinearRangeError("gate: model 'x'", (), consequence="a gate never passes on it")
+    assert err.exit_code == 3 and err.excursions == () and "'x'" in str(err)

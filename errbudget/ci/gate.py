@@ -47,8 +47,8 @@ from ..alignment import budget_initial_condition
 from ..design.cost import check_peak_grid
 from ..design.prediction import window_peak
 from ..engine.budget import BudgetResult, Contribution, run_budget
-from ..engine.validity import excursion_note, excursions
-from ..errors import InputError, NumericalError, RequirementError
+from ..engine.validity import excursions
+from ..errors import InputError, LinearRangeError, NumericalError, RequirementError
 from ..filtering.run import run_filter
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
@@ -421,14 +421,14 @@ def check_linear(budget, model: Model) -> None:
 
     Raises
     ------
-    NumericalError
-        Naming every row (source, or the total), output and time outside it: such a prediction cannot be
+    LinearRangeError
+        With every row (source, or the total), output and time outside it: such a prediction cannot be
         trusted, so the gate neither passes nor fails it (exit 3).
     """
 
     found = excursions(budget)
     if found:
-        raise NumericalError(f"gate: model {model.name!r}: " + excursion_note(found) + " (a gate never passes on it)")
+        raise LinearRangeError(f"gate: model {model.name!r}", found, consequence="a gate never passes on it")
 
 
 def check_prediction(model: Model, requirement: Requirement, predicted: float) -> None:

@@ -188,9 +188,10 @@ def validate(model):
     for text in notes(m):
         note(f"{model}: note: {text}")
     from ..engine.validity import source_excursions
+    from ..render.validity import source_excursion_text
 
-    for text in source_excursions(m):
-        click.echo(f"errbudget: {model}: warning: {text}", err=True)
+    for found in source_excursions(m):
+        click.echo(f"errbudget: {model}: warning: {source_excursion_text(found)}", err=True)
 
 
 def main(argv=None) -> int:

@@ -22,9 +22,10 @@ import click
 from click.core import ParameterSource
 
 from .. import numbers, units
-from ..errors import InputError, excerpt
+from ..errors import InputError, LinearRangeError, excerpt
 from ..model.times import parse_time_list
 from ..render.output import check_writable, protect, write_text
+from ..render.validity import excursion_note, linear_range_text
 
 #: Output formats of a command that writes a table (``xlsx`` needs ``-o FILE``).
 TABLE_FORMATS = ("md", "csv", "json", "xlsx")
@@ -210,7 +211,10 @@ def note_model(m) -> None:
 
 
 def error_line(exc: BaseException) -> str:
-    """The one-line message of an errbudget error (as printed after ``errbudget: ``)."""
+    """The one-line message of an errbudget error (as printed after ``errbudget: ``); the findings of a
+    :class:`~errbudget.errors.LinearRangeError` in words (:func:`errbudget.render.validity.linear_range_text`)."""
+    if isinstance(exc, LinearRangeError):
+        return " ".join(linear_range_text(exc).split())
     return exc.one_line() if hasattr(exc, "one_line") else " ".join(str(exc).split())
 
 
@@ -324,7 +328,7 @@ def horizontal_views(model, result, render, json_doc, sheets):
 def linear_validity_note(result) -> None:
     """The one-line note on stderr naming every row and output of ``result`` (a budget or filter result) outside
     the small-angle range, with the source and the time (:func:`errbudget.engine.validity.excursions`)."""
-    from ..engine.validity import excursion_note, excursions
+    from ..engine.validity import excursions
 
     text = excursion_note(excursions(result))
     if text:

@@ -5,7 +5,8 @@ errors dropped). At |ε| = :data:`SMALL_ANGLE` = 0.1 rad (5.7°) the relative er
 ε²/6 = 0.17 % and of cos ε ≈ 1 is ε²/2 = 0.5 %, and it grows with ε²: beyond it a prediction is
 outside the model's range and is reported as such, never as a result.
 
-Two checks:
+Two checks, each giving structured findings (row or source, output, times, value, bound); their text is
+written by :mod:`errbudget.render.validity`:
 
 * :func:`excursions` — in a result (a budget, an aligned budget, a filter result), every row (source, fix
   noise and the total) whose RMS of an output (every output is an angle: ``nav_error``, ``north``,
@@ -44,6 +45,8 @@ class Excursion:
         The largest RMS (or |response|) over the output times, rad.
     peak_time : float
         Where that largest value is, s.
+    bound : float
+        The range's bound, rad.
     """
 
     source: str
@@ -51,15 +54,30 @@ class Excursion:
     time: float
     value: float
     peak_time: float
-
-    def text(self) -> str:
-        """One line: the source, the output, the value and the times."""
-        return (f"{self.source!r}: {self.output} reaches {self.value:.3g} rad ({math.degrees(self.value):.3g} deg) "
-                f"at {_hours(self.peak_time)}, first above {SMALL_ANGLE:g} rad at {_hours(self.time)}")
+    bound: float = SMALL_ANGLE
 
 
-def _hours(seconds: float) -> str:
-    return f"{seconds / 3600:g} h" if seconds >= 3600 else f"{seconds:g} s"
+@dataclass(frozen=True)
+class SourceExcursion:
+    """A source whose own steady effect is outside the small-angle range (:func:`source_excursions`).
+
+    Attributes
+    ----------
+    source : str
+        The source's name.
+    acts_on : str
+        Its channel, which says what the effect is (``pendulum_torque``: the pendulum's tilt b/g, or M/(m h g);
+        ``initial_tilt``, ``resolver``: the angle itself; ``velocity_step``: the Schuler swing v/sqrt(g R)).
+    angle : float
+        The effect, rad (>= 0).
+    bound : float
+        The range's bound, rad.
+    """
+
+    source: str
+    acts_on: str
+    angle: float
+    bound: float = SMALL_ANGLE
 
 
 def excursions(result, *, bound: float = SMALL_ANGLE) -> tuple[Excursion, ...]:
@@ -90,21 +108,12 @@ def excursions(result, *, bound: float = SMALL_ANGLE) -> tuple[Excursion, ...]:
             if over.size:
                 k = int(np.argmax(np.where(finite, np.abs(column), -1.0)))
                 out.append(Excursion(source=name, output=output, time=float(times[over[0]]),
-                                     value=float(abs(column[k])), peak_time=float(times[k])))
+                                     value=float(abs(column[k])), peak_time=float(times[k]), bound=bound))
     return tuple(out)
 
 
-def excursion_note(found: tuple[Excursion, ...], *, what: str = "") -> str:
-    """The one-line note on stderr naming every excursion (empty when there is none)."""
-    if not found:
-        return ""
-    head = f"{what}: " if what else ""
-    return (f"{head}outside the small-angle range (|angle| <= {SMALL_ANGLE:g} rad) of the linear model, not to be "
-            "trusted: " + "; ".join(e.text() for e in found))
-
-
-def source_excursions(model, *, bound: float = SMALL_ANGLE) -> tuple[str, ...]:
-    """Sentences on the sources whose own steady effect is outside the small-angle range (module docstring).
+def source_excursions(model, *, bound: float = SMALL_ANGLE) -> tuple[SourceExcursion, ...]:
+    """The sources whose own steady effect is outside the small-angle range (module docstring).
 
     Parameters
     ----------
@@ -114,8 +123,8 @@ def source_excursions(model, *, bound: float = SMALL_ANGLE) -> tuple[str, ...]:
 
     Returns
     -------
-    tuple of str
-        One per such source, naming it, the effect and its size.
+    tuple of SourceExcursion
+        One per such source, in model order.
     """
     mgh = model.pendulum.unbalance * model.earth.gravity
     schuler = math.sqrt(model.earth.gravity * model.earth.radius)       # √(g R), m/s per rad of swing
@@ -125,15 +134,13 @@ def source_excursions(model, *, bound: float = SMALL_ANGLE) -> tuple[str, ...]:
             continue                                                     # white, random walk: no steady value
         value = abs(float(s.value))
         if s.acts_on == "pendulum_torque":
-            angle, what = value / mgh, "tilts the pendulum by b/g (M/(m h g))"
+            angle = value / mgh                  # the pendulum's tilt b/g (M/(m h g))
         elif s.acts_on in ("initial_tilt", "resolver"):
-            angle, what = value, "is an angle"
+            angle = value                        # an angle itself
         elif s.acts_on == "velocity_step":
-            angle, what = value / schuler, "swings the platform by v/sqrt(g R)"
+            angle = value / schuler              # the platform's Schuler swing v/sqrt(g R)
         else:
             continue
         if not angle <= bound:
-            out.append(f"source {s.name!r} {what} = {angle:.3g} rad ({math.degrees(angle):.3g} deg), outside the "
-                       f"small-angle range (|angle| <= {bound:g} rad) of the linear model: its predictions "
-                       "cannot be trusted")
+            out.append(SourceExcursion(source=s.name, acts_on=s.acts_on, angle=angle, bound=bound))
     return tuple(out)

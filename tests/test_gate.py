@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pathlib
+from dataclasses import replace
 import re
 import xml.etree.ElementTree as ET
 
@@ -192,3 +193,23 @@ def test_gate_failures_that_are_not_requirement_failures(monkeypatch, capsys, er
     assert exc.value.code == code
     out, err = capsys.readouterr()
     assert out == "" and err
+
+
+def test_gate_models_records_each_model_and_the_worst_status():
+    """The multi-model loop is library: every model it can is evaluated, one that cannot is recorded with
+    its exit status, a model without requirements is skipped among several, the worst status wins."""
+    def load(arg):
+        if arg == "broken":
+            raise NumericalError("broken: overflow")
+        return resolve(arg)
+
+    req = parse_requirement("nav_error <= 1 nmi @ 1 h")
+    outcome = gate.gate_models(["type1-paper", "no-such-model", "broken", "type2-paper"], load, extra=(req,))
+    assert [r.model for r in outcome.results] == ["type1-paper", "type2-paper"]
+    assert [(e.model, e.exit_code) for e in outcome.errors] == [("no-such-model", 2), ("broken", 3)]
+    assert outcome.worst == 1 and isinstance(outcome.raised[1], NumericalError)
+    outcome.check_any()
+    only = gate.gate_models(["type1-paper", "type2-paper"], lambda a: replace(resolve(a), extra={}))   # no requirements
+    assert only.skipped == ("type1-paper", "type2-paper") and only.worst is None
+    with pytest.raises(RequirementError, match="none of the 2 models states requirements"):
+        only.check_any()

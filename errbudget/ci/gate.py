@@ -48,7 +48,7 @@ from ..design.cost import check_peak_grid
 from ..design.prediction import window_peak
 from ..engine.budget import BudgetResult, Contribution, run_budget
 from ..engine.validity import excursions
-from ..errors import InputError, LinearRangeError, NumericalError, RequirementError
+from ..errors import ErrbudgetError, InputError, LinearRangeError, NumericalError, RequirementError
 from ..filtering.run import run_filter
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
@@ -312,6 +312,105 @@ def predicted_errors(model: Model, times: Sequence[float], source: ErrorSource |
                  for c in result.contributions)
     return BudgetResult(model=result.model, mechanisation=result.mechanisation, times=np.asarray(times),
                         outputs=result.outputs, radius=result.radius, contributions=rows, radii=result.radii)
+
+
+def describe_error(exc: BaseException) -> tuple[str, int]:
+    """The one-line message and exit status a gate records for a model that raised ``exc``: an errbudget
+    error's own (2 or 3); anything else is an internal error (3)."""
+    if isinstance(exc, ErrbudgetError):
+        line = exc.one_line() if hasattr(exc, "one_line") else str(exc)
+        return " ".join(line.split()), exc.exit_code
+    return " ".join(f"internal error: {type(exc).__name__}: {exc}".split()), 3
+
+
+@dataclass(frozen=True)
+class GateRun:
+    """The outcome of a gate over several models: who passed, who failed, who could not be evaluated.
+
+    Attributes
+    ----------
+    results : tuple of GateResult
+        One per model evaluated, in argument order.
+    skipped : tuple of str
+        Models without requirements (only with several models), by name.
+    errors : tuple of GateError
+        One per model that could not be evaluated, in argument order.
+    raised : tuple of BaseException
+        The exception behind each of ``errors``.
+    models : dict of str to Model
+        The evaluated models by name.
+    """
+
+    results: tuple[GateResult, ...]
+    skipped: tuple[str, ...]
+    errors: tuple[GateError, ...]
+    raised: tuple[BaseException, ...]
+    models: dict
+
+    @property
+    def worst(self) -> int | None:
+        """Index of the error whose exit status is the run's (the highest, 3 over 2; the first of equals),
+        or None when every model was evaluated."""
+        if not self.errors:
+            return None
+        return max(range(len(self.errors)), key=lambda i: (self.errors[i].exit_code, -i))
+
+    def check_any(self) -> None:
+        """Raise :class:`RequirementError` when no model was evaluated because none states requirements."""
+        if not self.results and not self.errors:
+            raise RequirementError(f"none of the {len(self.skipped)} models states requirements: give --require "
+                                   "'OUTPUT <= VALUE @ TIME' or a [[requirements]] array in a model file",
+                                   field="requirements")
+
+
+def gate_models(names: Sequence[str | None], load, *, extra: Sequence[Requirement] = (),
+                source: ErrorSource | None = None, describe=describe_error) -> GateRun:
+    """Evaluate every model of ``names``: one that cannot be evaluated is recorded, and the others still run.
+
+    Parameters
+    ----------
+    names : sequence of str or None
+        Model arguments (a path or a shipped name; None for the default, ``type1-paper``).
+    load : callable
+        ``load(name) -> Model``.
+    extra : sequence of Requirement
+        Added to every model's ``[[requirements]]``.
+    source : ErrorSource, optional
+        What is judged (default: the free-inertial budget).
+    describe : callable
+        ``describe(exception) -> (one-line message, exit status)`` of a model that raised
+        (default :func:`describe_error`).
+
+    Returns
+    -------
+    GateRun
+        With several models, one without requirements is skipped; with one, that is its error. A model
+        given twice (by name) is an error of its own.
+    """
+    results, skipped, errors, raised, used, seen = [], [], [], [], {}, {}
+    for arg in names:
+        name = arg or "type1-paper"
+        try:
+            m = load(arg)
+            name = m.name
+            if m.name in seen:
+                raise InputError(f"model {m.name!r} is given twice ({seen[m.name]} and {arg}); each model once",
+                                 field="MODEL")
+            seen[m.name] = arg
+            reqs = model_requirements(m) + tuple(extra)
+            if not reqs and len(names) > 1:
+                skipped.append(m.name)
+                continue
+            if not reqs:
+                collect_requirements(m, ())          # the "no requirements" error
+            results.append(evaluate(m, reqs, source=source))
+            used[m.name] = m
+        except Exception as exc:
+            line, code = describe(exc)
+            errors.append(GateError(name, line, code))
+            raised.append(exc)
+    return GateRun(results=tuple(results), skipped=tuple(skipped), errors=tuple(errors), raised=tuple(raised),
+                   models=used)
 
 
 def model_requirements(model: Model) -> tuple[Requirement, ...]:

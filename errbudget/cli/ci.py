@@ -16,7 +16,7 @@ import click
 from .common import (emit, emit_document, error_line, filter_options, load_model, note, note_model, output_help,
                      output_options, step, suffix_sets_format)
 from .filter import gate_source
-from ..errors import ErrbudgetError, InputError, RequirementError
+from ..errors import ErrbudgetError
 from ..render.output import protect, refuse_same_file
 
 
@@ -99,34 +99,10 @@ def gate(models, require, junit, fmt, output, baseline, tolerance, filter_, fix_
     except Exception as exc:
         _fail(exc, ", ".join(n or "type1-paper" for n in names), junit, summary, time.perf_counter() - started)
         raise
-    results, skipped, errors, raised, comparison = [], [], [], [], None
-    seen, used = {}, {}
-    for arg in names:   # every model it can: one that errors is recorded, and the others still run
-        name = arg or "type1-paper"
-        try:
-            m = load_model(arg)
-            note_model(m)
-            name = m.name
-            if m.name in seen:
-                raise InputError(f"model {m.name!r} is given twice ({seen[m.name]} and {arg}); each model once",
-                                 field="MODEL")
-            seen[m.name] = arg
-            reqs = gating.model_requirements(m) + extra
-            if not reqs and len(names) > 1:
-                skipped.append(m.name)
-                continue
-            if not reqs:
-                gating.collect_requirements(m, ())          # the "no requirements" error
-            results.append(gating.evaluate(m, reqs, source=source))
-            used[m.name] = m
-        except Exception as exc:
-            errors.append(gating.GateError(name, _line(exc), _code(exc)))
-            raised.append(exc)
+    run = gating.gate_models(names, _load, extra=extra, source=source, describe=lambda e: (_line(e), _code(e)))
+    results, skipped, errors, used, comparison = list(run.results), list(run.skipped), list(run.errors), run.models, None
     try:
-        if not results and not errors:
-            raise RequirementError(f"none of the {len(skipped)} models states requirements: give --require "
-                                   "'OUTPUT <= VALUE @ TIME' or a [[requirements]] array in a model file",
-                                   field="requirements")
+        run.check_any()
         if baseline is not None and results:
             protect(baseline)
             comparison = compare(results, load_baseline(baseline), tol, path=baseline,
@@ -148,13 +124,19 @@ def gate(models, require, junit, fmt, output, baseline, tolerance, filter_, fix_
     if summary:
         append_step_summary(step_summary(results, comparison, skipped, errors=errors), summary)
     if errors:   # the worst exit status of them (3 over 2), after every other model's result is written
-        worst = max(range(len(errors)), key=lambda i: (errors[i].exit_code, -i))
         for i, e in enumerate(errors):
-            if i != worst:
+            if i != run.worst:
                 click.echo(f"errbudget: {e.model}: {e.message} (exit {e.exit_code})", err=True)
-        raise raised[worst]
+        raise run.raised[run.worst]
     if not all(r.passed for r in results) or (comparison is not None and not comparison.passed):
         raise click.exceptions.Exit(1)
+
+
+def _load(arg):
+    """A gate's model, registered as an input and noted on stderr like every command's."""
+    m = load_model(arg)
+    note_model(m)
+    return m
 
 
 def _known(exc: BaseException) -> bool:

@@ -219,7 +219,7 @@ def test_output_onto_dev_null_is_written(tmp_path):
 def test_gate_baseline_from_a_device_is_one_line(special):
     r = run("gate", "--baseline", special)
     assert r.returncode == 2 and r.stderr.count("\n") == 1
-    assert f"cannot read the baseline {special!r}: expected a regular file" in r.stderr
+    assert f"{special}: --baseline: expected a regular file, found a device" in r.stderr   # as a model file
 
 
 def test_gate_baseline_from_a_fifo_does_not_wait(tmp_path):

@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
-import stat
 from dataclasses import dataclass
 from typing import Sequence
 
 from ..errors import InputError
+from ..model.files import read_text
 from ..model.times import time_label
 
 #: Default tolerance of ``--tolerance``: 5 %.
@@ -152,22 +151,13 @@ def load_baseline(path) -> dict:
     InputError
         If the file cannot be read, is not JSON, or is not a gate document.
     """
+    try:   # a regular file of at most MAX_BASELINE_SIZE bytes of UTF-8, read as a model file is
+        text = read_text(path, what="baseline", max_size=MAX_BASELINE_SIZE)
+    except InputError as exc:
+        raise InputError(exc.message, source=exc.source, field="--baseline") from None
     try:
-        st = os.stat(path)
-    except OSError as exc:
-        raise InputError(f"cannot read the baseline {str(path)!r} ({exc.strerror})", field="--baseline") from None
-    if not stat.S_ISREG(st.st_mode):   # /dev/zero, a FIFO: reading would never end (or never start)
-        raise InputError(f"cannot read the baseline {str(path)!r}: expected a regular file (a previous "
-                         "'errbudget gate --format json' output)", field="--baseline")
-    if st.st_size > MAX_BASELINE_SIZE:
-        raise InputError(f"cannot read the baseline {str(path)!r}: expected at most {MAX_BASELINE_SIZE} bytes, "
-                         f"found {st.st_size}", field="--baseline")
-    try:
-        with open(path, encoding="utf-8") as fh:
-            doc = json.loads(fh.read(MAX_BASELINE_SIZE + 1))
-    except OSError as exc:
-        raise InputError(f"cannot read the baseline {str(path)!r} ({exc.strerror})", field="--baseline") from None
-    except (ValueError, RecursionError) as exc:   # not JSON, not UTF-8, or an integer of > 4300 digits
+        doc = json.loads(text)
+    except (ValueError, RecursionError) as exc:   # not JSON, or an integer of > 4300 digits
         raise InputError(f"the baseline {str(path)!r} is not JSON ({exc}); expected the output of "
                          "'errbudget gate --format json'", field="--baseline") from None
     if not (isinstance(doc, dict) and isinstance(doc.get("models"), list) and isinstance(doc.get("requirements"), list)

@@ -228,6 +228,11 @@ def error_ellipse(cov2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         For a bad covariance (see :func:`probability_within`).
     """
     lam1, lam2, _ = _eigenvalues(cov2)
+    return _ellipse(lam1, lam2, cov2)
+
+
+def _ellipse(lam1, lam2, cov2):
+    """:func:`error_ellipse` from the eigenvalues of ``cov2``."""
     c = np.asarray(cov2, dtype=float).reshape(-1, 2, 2)
     # tan 2θ = 2 C_NE / (C_NN − C_EE): the eigenvector of λ1 is (cos θ, sin θ) in (north, east)
     theta = np.mod(0.5 * np.arctan2(2.0 * c[:, 0, 1], c[:, 0, 0] - c[:, 1, 1]), math.pi)
@@ -243,12 +248,13 @@ def horizontal_statistics(result, model) -> HorizontalStatistics:
         If the result has no north and east outputs.
     """
     mean, cov = horizontal_error(result, model)
-    major, minor, theta = error_ellipse(cov)
+    parts = _decompose(cov, mean)                   # the eigenvalues once, for the ellipse and every statistic
+    major, minor, theta = _ellipse(parts[0], parts[1], cov)
     phases = tuple(getattr(result, "phases", ("",) * result.times.size))
     return HorizontalStatistics(times=np.asarray(result.times, dtype=float), mean_north=mean[:, 0],
                                 mean_east=mean[:, 1], semi_major=major, semi_minor=minor, orientation=theta,
-                                cep50=np.atleast_1d(cep50(cov, mean)), cep95=np.atleast_1d(cep95(cov, mean)),
-                                drms2=np.atleast_1d(drms2(cov, mean)), phases=phases)
+                                cep50=np.atleast_1d(_cep(parts, 0.5)), cep95=np.atleast_1d(_cep(parts, 0.95)),
+                                drms2=np.atleast_1d(_drms2(parts)), phases=phases)
 
 
 def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -310,15 +316,20 @@ def _mean(mean, n: int) -> np.ndarray | None:
     return None if not np.any(m) else m
 
 
-def _principal(cov2, mean):
-    """λ1, λ2, the offsets along the principal axes (m1, |m2|) and whether it was one covariance."""
-    lam1, lam2, single = _eigenvalues(cov2)
+def _decompose(cov2, mean, eigen=None):
+    """The one eigendecomposition behind every statistic: (λ1, λ2, whether it was one covariance, the offsets
+    as an (n, 2) array or None, and the offsets along the principal axes (m1, |m2|) or None); ``eigen``:
+    :func:`_eigenvalues` of ``cov2`` when the caller has it."""
+    lam1, lam2, single = _eigenvalues(cov2) if eigen is None else eigen
+    m = _mean(mean, lam1.size)
+    if m is None:
+        return lam1, lam2, single, None, None
     c = np.asarray(cov2, dtype=float).reshape(-1, 2, 2)
     theta = 0.5 * np.arctan2(c[:, 0, 1] + c[:, 1, 0], c[:, 0, 0] - c[:, 1, 1])   # the major axis
     u, v = np.cos(theta), np.sin(theta)
-    m1 = mean[:, 0] * u + mean[:, 1] * v            # m · (cos θ, sin θ)
-    m2 = -mean[:, 0] * v + mean[:, 1] * u           # m · (−sin θ, cos θ)
-    return lam1, lam2, m1, np.abs(m2), single
+    m1 = m[:, 0] * u + m[:, 1] * v                  # m · (cos θ, sin θ)
+    m2 = -m[:, 0] * v + m[:, 1] * u                 # m · (−sin θ, cos θ)
+    return lam1, lam2, single, m, (m1, np.abs(m2))
 
 
 def probability_within(cov2, radius, mean=None) -> float | np.ndarray:
@@ -348,10 +359,9 @@ def probability_within(cov2, radius, mean=None) -> float | np.ndarray:
     r = np.broadcast_to(np.asarray(radius, dtype=float), lam1.shape)
     if not np.all(np.isfinite(r)) or np.any(r < 0):
         raise InputError(f"expected finite radii >= 0, found {radius!r}", field="radius")
-    m = _mean(mean, lam1.size)
-    if m is not None:
-        lam1, lam2, m1, m2, single = _principal(cov2, m)
-        out = probability_in_circle(lam1, lam2, m1, m2, r)
+    _, _, _, _, offsets = _decompose(cov2, mean, (lam1, lam2, single))
+    if offsets is not None:
+        out = probability_in_circle(lam1, lam2, *offsets, r)
         return float(out[0]) if single else out
     out = np.empty(lam1.shape)
     for i, (l1, l2, ri) in enumerate(zip(lam1, lam2, r)):
@@ -399,12 +409,14 @@ def cep(cov2, p: float = 0.5, mean=None) -> float | np.ndarray:
     >>> round(cep([[0.0, 0.0], [0.0, 0.0]], mean=[3.0, 4.0]), 6)   # a known offset: |m|
     5.0
     """
-    p = _check_p(p)
-    lam1, lam2, single = _eigenvalues(cov2)
-    m = _mean(mean, lam1.size)
-    if m is not None:
-        lam1, lam2, m1, m2, single = _principal(cov2, m)
-        out = circle_radius(lam1, lam2, m1, m2, p)
+    return _cep(_decompose(cov2, mean), _check_p(p))
+
+
+def _cep(parts, p: float) -> float | np.ndarray:
+    """:func:`cep` from the :func:`_decompose` of the covariance and the offset."""
+    lam1, lam2, single, _, offsets = parts
+    if offsets is not None:
+        out = circle_radius(lam1, lam2, *offsets, p)
         return float(out[0]) if single else out
     from scipy.special import erfinv
 
@@ -446,8 +458,12 @@ def drms2(cov2, mean=None) -> float | np.ndarray:
     InputError
         For a bad covariance or mean (see :func:`probability_within`).
     """
-    lam1, lam2, single = _eigenvalues(cov2)
-    m = _mean(mean, lam1.size)
+    return _drms2(_decompose(cov2, mean))
+
+
+def _drms2(parts) -> float | np.ndarray:
+    """:func:`drms2` from the :func:`_decompose` of the covariance and the offset."""
+    lam1, lam2, single, m, _ = parts
     offset2 = 0.0 if m is None else np.sum(m * m, axis=1)
     out = 2.0 * np.sqrt(lam1 + lam2 + offset2)            # trace = λ1 + λ2
     return float(out[0]) if single else out

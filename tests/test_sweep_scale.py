@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from clihelpers import run
-from errbudget.design import sweep_points
+from errbudget.design import sweep_evaluation
 from errbudget.engine.budget import run_budget
 from errbudget.engine.execution import Plan
 from errbudget.design.metrics import peak
@@ -72,26 +72,26 @@ def test_scaled_peak_equals_the_peak_of_the_point_model(make_model):
 
 def test_one_propagation_per_plant_point(type1, monkeypatch):
     built = []
-    original = sweep_points.PlantResponse.__init__
+    original = sweep_evaluation.PlantResponse.__init__
 
     def counting(self, model, *args, **kwargs):
         built.append(model.tuning.mistuning)
         original(self, model, *args, **kwargs)
 
-    monkeypatch.setattr(sweep_points.PlantResponse, "__init__", counting)
-    sweep_points._CACHE.clear()
+    monkeypatch.setattr(sweep_evaluation.PlantResponse, "__init__", counting)
+    sweep_evaluation._CACHE.clear()
     run_sweep(type1, VARIES, AT, workers=1)
     assert built == [1e-3, 1e-2]          # 12 grid points, 2 plant points
 
 
 def test_values_do_not_depend_on_chunks_or_caches(type1):
     job = prepare(type1, VARIES, AT)
-    sweep_points._CACHE.clear()
-    whole = sweep_points.evaluate_chunk(job, (0, job.size))
+    sweep_evaluation._CACHE.clear()
+    whole = sweep_evaluation.evaluate_chunk(job, (0, job.size))
     pieces = []
     for a in range(job.size):           # one point at a time, each with an empty cache
-        sweep_points._CACHE.clear()
-        pieces.extend(sweep_points.evaluate_chunk(job, (a, a + 1)))
+        sweep_evaluation._CACHE.clear()
+        pieces.extend(sweep_evaluation.evaluate_chunk(job, (a, a + 1)))
     assert whole == tuple(pieces)
 
 
@@ -113,7 +113,7 @@ def test_stream_equals_the_whole_grid_csv_and_resumes(type1, tmp_path, monkeypat
     part = tmp_path / ("again.csv" + PART_SUFFIX)
     part.write_text("".join(lines[:6]) + lines[6][:9])
     evaluated = []
-    original = sweep_points.evaluate_chunk
+    original = sweep_evaluation.evaluate_chunk
 
     def counting(job, bounds):
         evaluated.extend(range(*bounds))

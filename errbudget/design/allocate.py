@@ -65,7 +65,7 @@ from ..plant.mechanisation import outputs
 from errbudget.design.shares import allocated as allocated_shares, driven, split_checks, with_values
 
 # The result types, re-exported here where callers have always found them.
-from .allocation import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
+from .allocation_results import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
 from .cost import check_peak_grid
 from .prediction import budget_prediction
 

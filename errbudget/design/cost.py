@@ -43,7 +43,7 @@ from ..model.keys import parse_vary, with_values
 from ..plant.mechanisation import build_plant
 from ..stochastic.sources import augment
 from .metrics import DEFAULT_STEP, filtered_grid, parse_metric, peak_grid
-from .sweep_points import is_magnitude, scales
+from .sweep_evaluation import is_magnitude, scales
 
 #: Largest Monte Carlo work (runs × times × states) run without ``--max-work``: about ten minutes
 #: (at :data:`MONTECARLO_RATE`).
@@ -133,7 +133,7 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     Each *plant point* (the values of the swept keys other than source magnitudes) is
     propagated once on every metric time, a peak's search-grid time counting
     :data:`PEAK_GRID_WEIGHT`; grid points that differ from it only in source magnitudes are
-    scalings (:mod:`errbudget.design.sweep_points`) and cost a peak refinement each, counted as
+    scalings (:mod:`errbudget.design.sweep_evaluation`) and cost a peak refinement each, counted as
     :data:`PEAK_REFINE_TIMES` state-times per state and peak metric. A metric that is no scaling
     (horizontal, filtered) is evaluated at every grid point; a filtered one's times
     (:func:`filtered_times`) count :data:`FILTER_WEIGHT` each.

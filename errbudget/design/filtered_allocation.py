@@ -31,7 +31,7 @@ from ..filtering.interval import longest_interval, peak_error
 from ..filtering.run import run_filter
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
-from .allocation import ParamAllocation, Prediction
+from .allocation_results import ParamAllocation, Prediction
 
 
 def refuse_horizontal(req, *, field: str = "--require") -> None:

@@ -19,7 +19,7 @@ against the limit at T1.
 
 from __future__ import annotations
 
-from errbudget.design.allocation import Prediction
+from errbudget.design.allocation_results import Prediction
 from errbudget.engine.budget import run_budget
 from errbudget.engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
 from errbudget.engine.peaks import MetricValue, window_peaks

@@ -6,7 +6,7 @@ at every point of the Cartesian product of the values (row order: last key faste
 
 Points that differ only in source magnitudes (``sources.<name>.value``) are
 scalings of one propagation, and every plant point is propagated once
-(:mod:`errbudget.design.sweep_points`). The grid is cut into chunks of
+(:mod:`errbudget.design.sweep_evaluation`). The grid is cut into chunks of
 contiguous points (:func:`chunk_bounds`) that run in this process, on an embedded
 Dask ``LocalCluster`` or on an existing Dask cluster
 (:mod:`errbudget.engine.execution`) and come back in grid order, the same
@@ -30,7 +30,7 @@ from ..plant.kinematics import position_radii
 from ..plant.mechanisation import POSITION_OUTPUTS
 from .cost import sweep_seconds
 from .metrics import DEFAULT_STEP, Metric, MetricValue, output_index, distinct_names, parse_metric
-from .sweep_points import SweepJob, evaluate_chunk, is_magnitude
+from .sweep_evaluation import SweepJob, evaluate_chunk, is_magnitude
 
 
 @dataclass(frozen=True)

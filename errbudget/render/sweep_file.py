@@ -31,7 +31,7 @@ import time
 
 from ..design.metrics import MetricValue
 from ..design.sweep import result_of
-from ..design.sweep_points import SweepJob
+from ..design.sweep_evaluation import SweepJob
 from ..errors import InputError
 from ..model.keys import display
 from .output import is_input, write_bytes

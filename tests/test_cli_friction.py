@@ -272,6 +272,31 @@ def test_csv_dialect_excel_de(tmp_path, platform):
     assert bad.returncode == 2 and "excel-de" in bad.stderr
 
 
+def test_tables_csv_dialect_excel_de_reads_back_with_pandas(tmp_path):
+    """tables takes --csv-dialect from the shared output options: read back with pandas in the German
+    dialect (sep=';', decimal=','), every number is the double of the default CSV, in stdout, -o and --out-dir."""
+    import io
+
+    import pandas as pd
+
+    plain = run("tables", "--table", "4.21", "--format", "csv")
+    de = run("tables", "--table", "4.21", "--format", "csv", "--csv-dialect", "excel-de")
+    assert plain.returncode == de.returncode == 0, de.stderr
+    want = pd.read_csv(io.StringIO(plain.stdout))
+    got = pd.read_csv(io.StringIO(de.stdout), sep=";", decimal=",")
+    assert list(got.columns) == list(want.columns) and len(got) == len(want) > 0
+    numeric = want.select_dtypes("number").columns
+    assert len(numeric) > 3 and all(got[c].dtype.kind == "f" for c in numeric if want[c].dtype.kind == "f")
+    pd.testing.assert_frame_equal(got, want, check_exact=True)
+    assert "," in de.stdout.splitlines()[1] and "." not in de.stdout.splitlines()[1].split(";")[0]
+    out = tmp_path / "t.csv"
+    assert run("tables", "--table", "4.21", "-o", out, "--csv-dialect", "excel-de").returncode == 0
+    assert out.read_text() == de.stdout
+    assert run("tables", "--table", "4.21", "--out-dir", tmp_path / "d", "--format", "csv",
+               "--csv-dialect", "excel-de").returncode == 0
+    assert (tmp_path / "d" / "table_4_21.csv").read_text() == de.stdout
+
+
 # ----------------------------------------------------------------------------- growth laws the docs state
 
 

@@ -372,10 +372,11 @@ def output_help(formats) -> str:
             f"({', '.join('.' + f for f in formats)}) sets the format.")
 
 
-def output_options(formats=TABLE_FORMATS, default: str = "md"):
-    """``--format`` and ``-o/--output`` of a command: the format follows ``-o FILE``'s suffix when
-    ``--format`` is not given (:func:`format_for_output`); ``--format xlsx`` without ``-o FILE`` is a
-    usage error (exit 2). Both are refused before any work is done."""
+def output_options(formats=TABLE_FORMATS, default: str | None = "md", *, format_help: str = "Output format."):
+    """``--format`` and ``-o/--output`` of a command (and ``--csv-dialect`` when it writes CSV): the format
+    follows ``-o FILE``'s suffix when ``--format`` is not given (:func:`format_for_output`); ``--format xlsx``
+    without ``-o FILE`` is a usage error (exit 2). Both are refused before any work is done. ``format_help``:
+    the help of ``--format`` (a command whose default is None says what it does then)."""
 
     csv = "csv" in formats
 
@@ -402,7 +403,7 @@ def output_options(formats=TABLE_FORMATS, default: str = "md"):
                                         "excel-de (semicolon, decimal comma).")(wrapped)
         wrapped = click.option("-o", "--output", metavar="FILE", default=None, help=output_help(formats))(wrapped)
         return click.option("--format", "fmt", type=click.Choice(list(formats)), default=default,
-                            show_default=default is not None, help="Output format.")(wrapped)
+                            show_default=default is not None, help=format_help)(wrapped)
 
     return decorate
 

@@ -8,25 +8,21 @@ from __future__ import annotations
 
 import click
 
-from .common import (MODEL_ARG, PositiveNumber, emit, emit_document, load_model, note, note_model, output_help,
-                     output_options, parse_times, progress_bar, requirements_of, step, suffix_sets_format)
+from .common import (MODEL_ARG, PositiveNumber, emit, emit_document, load_model, note, note_model,
+                     output_options, parse_times, progress_bar, requirements_of, step)
 from ..model.requirements import parse_requirement
 from .filter import filter_options, filtered
 
-
-TABLE_FORMATS = click.Choice(["csv", "md", "xlsx"])
 
 
 @click.command()
 @click.option("--out-dir", metavar="DIR", default=None,
               help="Write table_<id>.csv and .md (or only --format) into DIR instead of printing.")
-@click.option("--format", "fmt", type=TABLE_FORMATS, default=None,
-              help="Output format (default: md on stdout; both csv and md with --out-dir); xlsx: one sheet per "
-                   "table, to -o FILE.")
-@click.option("-o", "--output", metavar="FILE", default=None, help=output_help(("csv", "md", "xlsx")))
+@output_options(("csv", "md", "xlsx"), default=None,
+                format_help="Output format (default: md on stdout; both csv and md with --out-dir); xlsx: one "
+                            "sheet per table, to -o FILE.")
 @click.option("--table", "table_ids", multiple=True, metavar="ID",
               help="Only this table: 1.1, 1.2, 4.21, example-2, 4.22; repeatable (CSV on stdout needs exactly one).")
-@suffix_sets_format(("csv", "md", "xlsx"))
 def tables(out_dir, fmt, table_ids, output):
     """The report's numeric tables (1.1, 1.2, 4.21, Example 2, 4.22) regenerated
     from the engine, each computed value beside the printed one and their ratio.
@@ -36,6 +32,7 @@ def tables(out_dir, fmt, table_ids, output):
       errbudget tables --table 4.21
       errbudget tables --table 4.22 --format csv > table_4_22.csv
       errbudget tables --out-dir reports/tables
+      errbudget tables --table 4.21 --format csv --csv-dialect excel-de > table_4_21.csv
       errbudget tables --format xlsx -o tables.xlsx
     """
     from ..design.paper_tables import TABLES, report_tables

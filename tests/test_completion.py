@@ -67,6 +67,10 @@ def test_model_completes_shipped_names_and_files(complete):
     (("diff", "o"), ["other.json"]),
     (("diff", "other.json", "m"), ["mymodel.toml"]),
     (("gate", "--junit", "r"), ["runs"]),
+    (("optimize", "--catalog", "m"), ["mymodel.toml"]),
+    (("report", "--out-dir", "r"), ["runs"]),               # a folder: folders only
+    (("report", "--models", "d"), []),                       # data.csv is no folder
+    (("filter", "--design", "type2"), sorted(n for n in shipped_models() if n.startswith("type2"))),
 ])
 def test_file_parameters_complete_files(complete, words, expected):
     assert complete(*words) == expected
@@ -75,3 +79,48 @@ def test_file_parameters_complete_files(complete, words, expected):
 def test_options_and_commands_still_complete(complete):
     assert complete("budget", "--ev") == ["--every"]
     assert "diff" in complete("di")
+
+
+def test_zsh_gets_the_names_and_a_file_item():
+    """click's zsh script lists files itself for a ``file`` item: the names come first, then that item."""
+    r = run(env={"_ERRBUDGET_COMPLETE": "zsh_complete", "COMP_WORDS": "errbudget budget type2", "COMP_CWORD": "2"})
+    lines = r.stdout.splitlines()
+    triples = [tuple(lines[i:i + 3]) for i in range(0, len(lines), 3)]
+    names = sorted(n for n in shipped_models() if n.startswith("type2"))
+    assert [v for t, v, _ in triples if t == "plain"] == names and ("file", "type2", "_") in triples
+
+
+def test_every_file_parameter_completes_files():
+    """Walk every command: a parameter whose metavar names a file, a folder or a model answers with a file
+    (or dir) item through click's public Parameter.shell_complete; a time or a requirement with none."""
+    import click
+
+    from errbudget.cli import cli
+
+    ctx = click.Context(cli)
+    seen = set()
+    for name in cli.list_commands(ctx):
+        command = cli.get_command(ctx, name)
+        for param in command.params:
+            metavar = param.metavar or ""
+            kinds = {item.type for item in param.shell_complete(click.Context(command, parent=ctx), "x")}
+            if "DIR" in metavar:
+                assert kinds == {"dir"}, (name, param.name)
+            elif "MODEL" in metavar or "FILE" in metavar or metavar.endswith((".json", ".toml")):
+                assert "file" in kinds, (name, param.name)
+                seen.add(param.name)
+            elif metavar in ("TIME", "REQUIREMENT"):
+                assert kinds == set(), (name, param.name)
+    assert {"model", "models", "output", "plot_path", "record", "old", "new", "catalog_path", "design_path"} <= seen
+
+
+def test_completion_uses_no_private_click_name():
+    import ast
+    import pathlib
+
+    import errbudget.cli.completion as completion
+
+    tree = ast.parse(pathlib.Path(completion.__file__).read_text())
+    imported = [(node.module, a.name) for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
+                and (node.module or "").startswith("click") for a in node.names]
+    assert imported and not [n for _, n in imported if n.startswith("_")], imported

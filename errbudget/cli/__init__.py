@@ -21,7 +21,7 @@ from .common import (HORIZONTAL_OPTION, MODEL_ARG, PositiveNumber, check_horizon
                      error_line, grid_options, horizontal_views, leg_end_times, linear_validity_note, load_model, note,
                      note_model, output_help, output_options, output_times, parse_times, progress_bar, set_verbosity,
                      split_legs, step, suffix_sets_format, verbosity_options)
-from .completion import install as _install_completion
+from .completion import complete_file, complete_model, install as _install_completion
 from ..errors import ErrbudgetError
 from ..render.output import protect, reset_protected, restore_protected
 
@@ -234,7 +234,7 @@ def main(argv=None) -> int:
               show_default=True, help="Which alignment to report (the JSON always has the Kalman SD and the "
                                       "classical poles).")
 @output_options(("md", "csv", "json"))
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="Also draw the azimuth and tilt SD against time, Kalman filter beside the classical loop, "
                    "to FILE (.png or .svg).")
 def align(model, duration, method, fmt, output, plot_path):
@@ -301,7 +301,8 @@ PROGRESS_THRESHOLD = 2_000_000
                    "the actual estimation error against the closed-loop covariance.")
 @click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
               help="With --filter: a fix, as in 'errbudget filter' (default: the model's [[fixes]]).")
-@click.option("--design", "design_path", metavar="MODEL2", default=None, help="With --filter: the design model.")
+@click.option("--design", "design_path", metavar="MODEL2", shell_complete=complete_model, default=None,
+              help="With --filter: the design model.")
 @click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
               help="With --filter: a source the onboard filter does not model (repeatable).")
 @click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
@@ -371,7 +372,7 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
 
 
 @cli.command()
-@click.argument("record", metavar="FILE")
+@click.argument("record", metavar="FILE", shell_complete=complete_file)
 @click.option("--sample-rate", type=float, default=None, metavar="HZ",
               help="Sample rate of raw 'rate [UNIT]' samples (or give a 'time [s]' column).")
 @click.option("--acts-on", type=click.Choice(["float_torque", "float_torque_inertial"]), default="float_torque",
@@ -382,8 +383,9 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
                    "the default with --acts-on float_torque_inertial).")
 @click.option("--format", "fmt", type=click.Choice(["toml", "md", "json"]), default="md", show_default=True,
               help="Output format: toml (just the [[sources]]), md or json (SI).")
-@click.option("-o", "--output", metavar="FILE", default=None, help=output_help(("toml", "md", "json")))
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("-o", "--output", metavar="FILE", shell_complete=complete_file, default=None,
+              help=output_help(("toml", "md", "json")))
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="Also draw the data, the fit and each term, log-log (.png or .svg).")
 @suffix_sets_format(("toml", "md", "json"))
 def allan(record, sample_rate, acts_on, name_prefix, axis, fmt, output, plot_path):

@@ -13,6 +13,7 @@ import time
 
 import click
 
+from .completion import complete_file, complete_model
 from .common import (emit, emit_document, error_line, load_model, note, note_model, output_help, output_options,
                      step, suffix_sets_format)
 from .filter import filter_options, gate_source
@@ -21,18 +22,19 @@ from ..render.output import protect, refuse_same_file
 
 
 @click.command()
-@click.argument("models", nargs=-1, metavar="[MODEL]...")
+@click.argument("models", nargs=-1, metavar="[MODEL]...", shell_complete=complete_model)
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
               help="'OUTPUT <= VALUE @ TIME[, k sigma]' or 'horizontal CEP50|CEP95|2DRMS <= VALUE @ TIME', e.g. "
                    "'nav_error <= 1 nmi @ 1 h'; 'over T0..T1' instead of '@ TIME' is the largest value over "
                    "that window ('nav_error <= 2 nmi over 0..24 h'); repeatable. Added to every model's "
                    "[[requirements]].")
-@click.option("--junit", metavar="FILE", default=None,
+@click.option("--junit", metavar="FILE", shell_complete=complete_file, default=None,
               help="Also write JUnit XML to FILE: one test suite per model, one test case per requirement.")
 @click.option("--format", "fmt", type=click.Choice(["md", "json"]), default="md", show_default=True,
               help="Output format: md (verdict and tables) or json (every requirement in SI and in its own unit).")
-@click.option("-o", "--output", metavar="FILE", default=None, help=output_help(("md", "json")))
-@click.option("--baseline", metavar="OLD.json", default=None,
+@click.option("-o", "--output", metavar="FILE", shell_complete=complete_file, default=None,
+              help=output_help(("md", "json")))
+@click.option("--baseline", metavar="OLD.json", shell_complete=complete_file, default=None,
               help="Also fail (exit 1) when a predicted value or a total grew by more than --tolerance against "
                    "OLD.json, a previous 'gate --format json' output.")
 @click.option("--tolerance", metavar="TOL", default=None,
@@ -188,8 +190,8 @@ def _report_gate_error(model: str, message: str, code: int, junit, summary, seco
 
 
 @click.command()
-@click.argument("old", metavar="OLD.json")
-@click.argument("new", metavar="NEW.json")
+@click.argument("old", metavar="OLD.json", shell_complete=complete_file)
+@click.argument("new", metavar="NEW.json", shell_complete=complete_file)
 @click.option("--tolerance", default="5%", show_default=True, metavar="PERCENT",
               help="Allowed growth of a total RMS, e.g. 5% or 0.05.")
 @output_options()

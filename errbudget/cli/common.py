@@ -21,6 +21,7 @@ import click
 from click.core import ParameterSource
 
 from .. import numbers, units
+from .completion import complete_file, complete_model
 from ..errors import InputError, excerpt
 from ..model.times import parse_time_list
 from ..render.output import check_writable, protect, write_text
@@ -37,7 +38,7 @@ _START: contextvars.ContextVar[float] = contextvars.ContextVar("errbudget_start"
 
 
 #: The optional MODEL argument of most commands (a path, a shipped model's name, or the default).
-MODEL_ARG = click.argument("model", required=False, metavar="[MODEL]")
+MODEL_ARG = click.argument("model", required=False, metavar="[MODEL]", shell_complete=complete_model)
 
 
 def parse_times(values, *, option: str = "--at") -> list[float] | None:
@@ -401,7 +402,8 @@ def output_options(formats=TABLE_FORMATS, default: str | None = "md", *, format_
                                    default="excel", show_default=True,
                                    help="CSV for a spreadsheet's locale: excel (comma, decimal point) or "
                                         "excel-de (semicolon, decimal comma).")(wrapped)
-        wrapped = click.option("-o", "--output", metavar="FILE", default=None, help=output_help(formats))(wrapped)
+        wrapped = click.option("-o", "--output", metavar="FILE", shell_complete=complete_file, default=None,
+                               help=output_help(formats))(wrapped)
         return click.option("--format", "fmt", type=click.Choice(list(formats)), default=default,
                             show_default=default is not None, help=format_help)(wrapped)
 

@@ -1,68 +1,51 @@
-"""Shell completion: click's, with file names and the shipped model names where a command takes them.
+"""Shell completion on click's public API: file names and the shipped model names where a command takes them.
 
-click completes commands, options and choices; a plain text parameter gets
-nothing, and its bash script registers ``complete -F`` without ``-o default``,
-so that even bash's own file-name completion is lost. Here:
+click completes commands, options and choices by itself; a plain text
+parameter gets nothing, and its bash script registers ``complete -F`` without
+``-o default``, so that even bash's own file-name completion is lost. Here:
 
-* every parameter that names a file (a metavar with ``FILE``, ``DIR`` or
-  ``.json``, or a model argument) completes file names, and a model argument
-  (``MODEL``, gate's ``[MODEL]...``) the shipped model names too;
-* the bash script registers ``complete -o nosort -o default -F``, and answers a
-  file item with ``compgen -f`` beside the names (click's drops the names there).
+* each parameter that names a file or folder is declared with
+  ``shell_complete=`` one of :func:`complete_file`, :func:`complete_dir` or —
+  a model argument (``MODEL``, gate's ``[MODEL]...``, ``--design MODEL2``) —
+  :func:`complete_model`, which offers the shipped model names beside the files
+  (click calls them through :meth:`click.Parameter.shell_complete`);
+* :class:`Bash` (a :class:`click.shell_completion.BashComplete` with its own
+  ``source_template``) registers ``complete -o nosort -o default -F`` and answers
+  a ``file`` item with ``compgen -f`` *beside* the plain items (click's script
+  empties the list there, dropping the model names); zsh and fish keep click's
+  scripts, which list files for a ``file`` item themselves.
 
-:func:`install` registers the three shells' classes with click (``bash``, ``zsh``,
-``fish``); the command group calls it at import, which costs no import beyond click.
+:func:`install` registers :class:`Bash` for ``_ERRBUDGET_COMPLETE=bash_source``
+(:func:`click.shell_completion.add_completion_class`); the command group calls it at
+import, which costs no import beyond click.
 """
 
 from __future__ import annotations
 
-import click
-from click.shell_completion import (BashComplete, CompletionItem, FishComplete, ZshComplete, _resolve_context,
-                                    _resolve_incomplete, add_completion_class)
+from click.shell_completion import BashComplete, CompletionItem, add_completion_class
 
 from ..model.files import shipped_models
 
-#: Parameters that take a model file or a shipped model's name.
-MODEL_PARAMS = ("model", "models")
-#: Metavar fragments of parameters that take a file or folder name.
-PATH_METAVARS = ("FILE", "DIR", ".json")
+
+def complete_file(ctx, param, incomplete: str) -> list[CompletionItem]:
+    """Completion of a file parameter: one ``file`` item, the shell lists the matching files."""
+    return [CompletionItem(incomplete, type="file")]
 
 
-def _takes_path(param) -> bool:
-    if not isinstance(param, click.Parameter) or not isinstance(param.type, click.types.StringParamType):
-        return False
-    if param.name in MODEL_PARAMS:
-        return True
-    metavar = param.metavar or ""
-    return any(m in metavar for m in PATH_METAVARS)
+def complete_dir(ctx, param, incomplete: str) -> list[CompletionItem]:
+    """Completion of a folder parameter: one ``dir`` item, the shell lists the matching folders."""
+    return [CompletionItem(incomplete, type="dir")]
 
 
-def path_completions(param, incomplete: str) -> list[CompletionItem] | None:
-    """The completions of a file (or model) parameter: matching shipped model names, then a ``file``
-    item (the shell lists the files); None for any other parameter (click's own completion)."""
-    if not _takes_path(param):
-        return None
-    items = []
-    if param.name in MODEL_PARAMS:
-        items = [CompletionItem(name, help="shipped model") for name in sorted(shipped_models())
-                 if name.startswith(incomplete)]
-    return items + [CompletionItem(incomplete, type="file")]
+def complete_model(ctx, param, incomplete: str) -> list[CompletionItem]:
+    """Completion of a model argument: the shipped model names that start with ``incomplete``, then
+    the files (a model file)."""
+    names = [CompletionItem(name, help="shipped model") for name in sorted(shipped_models())
+             if name.startswith(incomplete)]
+    return names + complete_file(ctx, param, incomplete)
 
 
-class _Paths:
-    """The completion of a file parameter by :func:`path_completions`, else click's."""
-
-    def get_completions(self, args, incomplete):
-        try:
-            ctx = _resolve_context(self.cli, self.ctx_args, self.prog_name, args)
-            obj, rest = _resolve_incomplete(ctx, args, incomplete)
-        except Exception:      # click's own completion decides (and stays silent) on what it cannot parse
-            return super().get_completions(args, incomplete)
-        items = path_completions(obj, rest)
-        return items if items is not None else super().get_completions(args, incomplete)
-
-
-class Bash(_Paths, BashComplete):
+class Bash(BashComplete):
     """Bash: ``-o default`` registered, file items answered by ``compgen -f`` beside the names."""
 
     source_template = """\
@@ -97,15 +80,6 @@ class Bash(_Paths, BashComplete):
 """
 
 
-class Zsh(_Paths, ZshComplete):
-    """Zsh: click's script (it lists files for a file item itself)."""
-
-
-class Fish(_Paths, FishComplete):
-    """Fish: click's script (it lists files for a file item itself)."""
-
-
 def install() -> None:
-    """Register the completion classes with click, for ``_ERRBUDGET_COMPLETE=bash_source`` and the others."""
-    for cls in (Bash, Zsh, Fish):
-        add_completion_class(cls, cls.name)
+    """Register :class:`Bash` with click, for ``_ERRBUDGET_COMPLETE=bash_source`` (zsh and fish: click's)."""
+    add_completion_class(Bash, Bash.name)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import click
 
+from .completion import complete_file, complete_model
 from errbudget.cli.common import (MODEL_ARG, check_plot, emit_document, load_model, note, output_options,
                                   requirements_of, step)
 from errbudget.model.requirements import parse_requirement
@@ -41,7 +42,7 @@ def _caps(texts) -> dict[str, float]:
 
 @click.command()
 @MODEL_ARG
-@click.option("--catalog", "catalog_path", required=True, metavar="PARTS.toml",
+@click.option("--catalog", "catalog_path", required=True, metavar="PARTS.toml", shell_complete=complete_file,
               help="The parts catalog: per part (a source, or sources that are one part) its grades, each a "
                    "magnitude and a cost (and optionally mass, power), or a cost curve a (m/u)^-b from min to max; "
                    "see docs/design.md.")
@@ -52,14 +53,14 @@ def _caps(texts) -> dict[str, float]:
               help="Also the Pareto front: the cheapest cost with every limit scaled by 0.5 ... 2 (13 factors).")
 @click.option("--pareto-factors", default=None, metavar="F1,F2,...",
               help="The limit factors of the Pareto front (implies --pareto), e.g. 0.5,0.7,1,1.4,2.")
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="With --pareto: draw the cost against the limit factor to FILE (.png or .svg).")
 @click.option("--minimize", default="cost", show_default=True, metavar="COLUMN",
               help="The catalog column whose total is minimised: cost, or mass or power where the catalog gives "
                    "them.")
 @click.option("--max-total", "max_totals", multiple=True, metavar="COLUMN=VALUE",
               help="A cap on a column's total over the choice, e.g. mass=2.5 or cost=50; repeatable.")
-@click.option("--write-model", "write_model", metavar="FILE.toml", default=None,
+@click.option("--write-model", "write_model", metavar="FILE.toml", shell_complete=complete_file, default=None,
               help="Write the model with the chosen magnitudes (and the requirements used) to FILE.toml, "
                    "for 'errbudget gate'.")
 @output_options()
@@ -124,14 +125,14 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
 @click.option("--param", "params", multiple=True, metavar="KEY",
               help="A plant parameter to differentiate (default: mistuning, lag, unbalance, inertias, damping, "
                    "bandwidth, latitude, speed, course and correlation times, as the model has them); repeatable.")
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="Also draw a tornado plot of the elasticities, one panel per target (.png or .svg).")
 @click.option("--filter", "filter_", is_flag=True, default=False,
               help="Differentiate the requirements' values on the actual estimation error of the fix-aided filter "
                    "(the model's [[fixes]], or --fix), its design fixed; adds fixes.interval and fixes.sd.")
 @click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
               help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; repeatable.")
-@click.option("--design", "design_path", metavar="MODEL2", default=None,
+@click.option("--design", "design_path", metavar="MODEL2", shell_complete=complete_model, default=None,
               help="The onboard filter's own model file (implies --filter).")
 @click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
               help="A truth source the onboard filter does not model (implies --filter; repeatable).")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import click
 
+from .completion import complete_dir, complete_file
 from .common import (MODEL_ARG, PositiveNumber, emit, emit_document, load_model, note, note_model,
                      output_options, parse_times, progress_bar, requirements_of, step)
 from ..model.requirements import parse_requirement
@@ -16,7 +17,7 @@ from .filter import filter_options, filtered
 
 
 @click.command()
-@click.option("--out-dir", metavar="DIR", default=None,
+@click.option("--out-dir", metavar="DIR", shell_complete=complete_dir, default=None,
               help="Write table_<id>.csv and .md (or only --format) into DIR instead of printing.")
 @output_options(("csv", "md", "xlsx"), default=None,
                 format_help="Output format (default: md on stdout; both csv and md with --out-dir); xlsx: one "
@@ -232,7 +233,8 @@ def _stream_sweep(job, output, plan, resume, delay) -> None:
 
 @click.command()
 @MODEL_ARG
-@click.option("-o", "--output", required=True, metavar="FILE.png|svg", help="Output file; the suffix sets the format.")
+@click.option("-o", "--output", required=True, metavar="FILE.png|svg", shell_complete=complete_file,
+              help="Output file; the suffix sets the format.")
 @click.option("--until", default=None, metavar="TIME",
               help="End of the time axis, with unit (default: the model file's last [output] time, else 24h).")
 @click.option("--log", is_flag=True, default=False, help="Log-log axes (slope 1: constant drift; 1/2: white drift).")
@@ -270,8 +272,9 @@ def plot(model, output, until, log, require, no_requirements):
 
 
 @click.command()
-@click.option("--out-dir", metavar="DIR", default="reports", show_default=True, help="Output folder.")
-@click.option("--models", "models_dir", metavar="DIR", default=None,
+@click.option("--out-dir", metavar="DIR", shell_complete=complete_dir, default="reports", show_default=True,
+              help="Output folder.")
+@click.option("--models", "models_dir", metavar="DIR", shell_complete=complete_dir, default=None,
               help="Folder of model files (default: ./models, else the shipped models).")
 def report(out_dir, models_dir):
     """Regenerate everything published: the report's tables, the budget of every

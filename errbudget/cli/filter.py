@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import click
 
+from .completion import complete_file, complete_model
 from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit_document, grid_options,
                      horizontal_views, linear_validity_note, load_model, output_options, output_times, progress_bar)
 
@@ -19,7 +20,7 @@ from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot,
               help="'OUTPUTS SD every INTERVAL [from START]', e.g. 'nav_error 100 m every 30 min', "
                    "'north,east 50 m every 1 h', 'azimuth 1 arcmin every 1 h'; repeatable. "
                    "Default: the model file's [[fixes]].")
-@click.option("--design", "design_path", metavar="MODEL2", default=None,
+@click.option("--design", "design_path", metavar="MODEL2", shell_complete=complete_model, default=None,
               help="The onboard filter's own model file (its sources and parameters give the gains).")
 @click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
               help="A truth source the onboard filter does not model (repeatable).")
@@ -27,7 +28,7 @@ from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot,
               help="Output time with unit, e.g. 600s or '1 h'; repeat or comma-separate. "
                    "Default: the model file's [output] times, else 10 min, 30 min, 1 h, 2 h, 4 h; every fix up to the last time is shown before and after.")
 @output_options()
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg), on a "
                    "dense grid of its own up to the last output time.")
 @click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
@@ -84,7 +85,7 @@ def filter_options(command):
     command = click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
                            help="A truth source the onboard filter does not model (implies --filter; "
                                 "repeatable).")(command)
-    command = click.option("--design", "design_path", metavar="MODEL2", default=None,
+    command = click.option("--design", "design_path", metavar="MODEL2", shell_complete=complete_model, default=None,
                            help="The onboard filter's own model file (implies --filter); its gains stay as "
                                 "given.")(command)
     command = click.option("--fix", "fix_texts", multiple=True, metavar="FIX",

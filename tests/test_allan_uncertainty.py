@@ -8,6 +8,8 @@ library's own overlapping Allan variance; the closed forms N²/τ, (2 ln2/π) B�
 from __future__ import annotations
 
 import math
+import pathlib
+import runpy
 
 import numpy as np
 import pytest
@@ -16,41 +18,70 @@ from errbudget.errors import InputError
 from errbudget.instruments.allan import FLICKER_ADEV_FACTOR, _wnnls, allan_deviation, fit_noise_terms
 from errbudget.instruments.allan_bootstrap import overlapping_avar, simulate_rates
 
-#: The study: records of 4096 s at 1 Hz (12 octave τ from 1 s to 2048 s), N = 1e-4 rad/√s,
-#: K = 6e-6 rad/s/√s (the N–K crossover at 3N²/K² = 833 s, so both terms rest on several octaves).
+#: Records for the other tests here: 4096 s at 1 Hz, N = 1e-4 rad/√s, K = 6e-6 rad/s/√s.
 FS, SAMPLES, ARW, RRW = 1.0, 4096, 1e-4, 6e-6
-RECORDS, REPLICAS = 50, 24
-#: Seed of the records, and why a seed at all. The pooled RMS of the normalised errors of N and K over
-#: 50 records is itself a random number with a heavy tail: the errors are skewed (the longest τ rest on
-#: 4–8 clusters) and now and then a random walk with a long flat stretch looks like flicker at 9–10 SD,
-#: the fit then takes it for bias instability and K comes out at 0.4 of its value (the SDs do not
-#: include that model-selection error). Seeds 1, 2, 3 give 1.10, 1.07, 1.06; the first seed tried,
-#: 20261225, gives 1.30 through two such records (without them, 1.04). So no band of ±0.15 holds for
-#: every seed; seed 1 is the first of 1, 2, 3. The linearised SDs of independent points give 1.5–1.9
-#: on the same records: the test asserts that too, so it bites on the old behaviour.
+
+#: The z-score study (benchmarks/allan_zscore_study.py: its records, fits and statistic).
+STUDY = runpy.run_path(str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "allan_zscore_study.py"))
+#: Why a band derived from the record count, and which. The statistic is m = mean of the k = 2n squared
+#: z-scores of N and K over n records. With honest SDs each z is (θ̂ − θ)/ŝ with ŝ estimated from R = 64
+#: bootstrap replicas, so z is about Student's t with R degrees of freedom: E z² = R/(R − 2) = 1.032
+#: (the centre). The k terms are independent between records (N and K of one record correlate by -0.2,
+#: which adds 2ρ² = 0.08 to the variance of their squares); the variance of z² is 2 for normal z,
+#: measured 2.84, 3.05 and 2.95 over 8000, 4000 and 17500 z-scores of the study (the errors of the
+#: few-cluster points are skewed and heavy-tailed): Z2_VARIANCE = 3.2 with the correlation, rounded up. So m/centre is close to
+#: χ²_d/d with d = 2k/Z2_VARIANCE (the χ² of that variance, Satterthwaite), and its two-sided 99.9 %
+#: quantiles give the band of the RMS √m. Its sampling SD is about √(v/k)/2: 0.09 for the suite's 100
+#: z-scores (measured 0.095 over 40 seeds), so no ±0.15 band holds for every seed there (the old test held
+#: only for its chosen seed: 20261225 gave 1.30). The suite's band is [0.73, 1.32]; the ±0.15 band of the
+#: issue is the 99.9 % band of 350 records (700 z-scores: [0.896, 1.140]; ±0.15 holds with 99.9 % even at
+#: the measured centre 1.082 ± 0.013), run by the script over many seeds (seeds 1..25: all 25 inside, RMS
+#: 0.992 .. 1.126; docs/allan.md).
+Z2_VARIANCE = 3.2
+CONFIDENCE = 0.999
+SUITE_RECORDS = 50
+#: The bootstrap replicas behind each SD of the study's records (the default for 2048 samples).
+REPLICAS = 64
+#: Seed of the suite's study. Any seed holds the band with 99.9 %: over seeds 1..40 the RMS of 50 records
+#: ranged 0.856 .. 1.210; 20261225, the seed the old test failed on, gives 1.31 (its first 50 records are a
+#: draw of one in several hundred, inside the band near its top; 300 records of it give 1.09).
 SEED = 1
+
+
+def rms_band(k: int) -> tuple[float, float]:
+    """The two-sided CONFIDENCE band of the RMS of k z-scores of honest SDs (the argument above)."""
+    from scipy.special import gammaincinv
+
+    d = 2.0 * k / Z2_VARIANCE
+    centre = REPLICAS / (REPLICAS - 2.0)
+    # the q-quantile of χ²_d is 2 P⁻¹(d/2, q), P the regularised lower incomplete gamma function
+    return tuple(math.sqrt(centre * 2.0 * gammaincinv(d / 2.0, q) / d)
+                 for q in ((1 - CONFIDENCE) / 2, (1 + CONFIDENCE) / 2))
+
+
+def test_the_study_band_is_the_issue_band():
+    """350 records: the 99.9 % band lies inside ±0.15; the suite's 50 records: a wider one, by the same argument."""
+    from errbudget.instruments.allan_bootstrap import default_replicas
+
+    assert default_replicas(STUDY["SAMPLES"]) == REPLICAS
+    low, high = rms_band(2 * STUDY["STUDY_RECORDS"])
+    assert 1 - STUDY["BAND"] < low and high < 1 + STUDY["BAND"]
+    assert rms_band(2 * SUITE_RECORDS) == pytest.approx((0.7281, 1.3227), abs=1e-4)
+
+
+def test_normalised_errors_of_n_and_k_spread_like_one():
+    """The RMS of the z-scores lies in the band of its record count (SDs by the bootstrap, B detected against
+    its null distribution); with the linearised SDs of independent points it falls above that band."""
+    low, high = rms_band(2 * SUITE_RECORDS)
+    rms = STUDY["rms"](STUDY["zscores"](SEED, SUITE_RECORDS))
+    assert low <= rms <= high, rms
+    assert STUDY["rms"](STUDY["zscores"](SEED, SUITE_RECORDS, independent=True)) > high
 
 
 def _records(rng, count):
     white = ARW * math.sqrt(FS) * rng.standard_normal((count, SAMPLES))
     walk = np.cumsum(RRW * math.sqrt(1.0 / FS) * rng.standard_normal((count, SAMPLES)), axis=1)
     return white + walk
-
-
-def test_normalised_errors_of_n_and_k_spread_like_one():
-    rng = np.random.default_rng(np.random.SeedSequence(SEED))
-    z, z_independent = [], []
-    for y in _records(rng, RECORDS):
-        a = allan_deviation(y, FS)
-        t = fit_noise_terms(a.tau, a.adev, n_clusters=a.n_clusters, rate_ramp=False, samples=SAMPLES,
-                            sample_rate=FS, replicas=REPLICAS)
-        z += [(t.angle_random_walk - ARW) / t.angle_random_walk_sd, (t.rate_random_walk - RRW) / t.rate_random_walk_sd]
-        old = fit_noise_terms(a.tau, a.adev, n_clusters=a.n_clusters, rate_ramp=False)   # points as independent
-        z_independent += [(old.angle_random_walk - ARW) / old.angle_random_walk_sd,
-                          (old.rate_random_walk - RRW) / old.rate_random_walk_sd]
-    rms = float(np.sqrt(np.mean(np.square(z))))              # about the truth: bias counts as error
-    assert 0.85 <= rms <= 1.15, rms
-    assert float(np.sqrt(np.mean(np.square(z_independent)))) > 1.3
 
 
 def test_bootstrap_sds_are_seeded_and_scale_with_the_noise():
@@ -210,3 +241,20 @@ def test_json_curve_is_a_table_that_gives_the_same_fit(tmp_path):
     for key, term in first["terms"].items():
         assert again["terms"][key]["value"] == pytest.approx(term["value"], rel=1e-9, abs=1e-30)
         assert again["terms"][key]["sd"] == pytest.approx(term["sd"], rel=1e-6)
+
+
+def test_batched_nnls_is_scipys():
+    """nnls_rows (every subset of the few terms, all rows at once) against scipy.optimize.nnls, row by row,
+    on seeded random systems of 3 and 4 columns with some right-hand sides that force zeros."""
+    from scipy.optimize import nnls
+
+    from errbudget.instruments.allan import nnls_rows
+
+    rng = np.random.default_rng(4)
+    for p in (2, 3, 4):
+        a = rng.standard_normal((200, 9, p))
+        b = rng.standard_normal((200, 9))
+        x = nnls_rows(a, b)
+        assert np.all(x >= 0) and np.any(x == 0)
+        for row, (ai, bi) in enumerate(zip(a, b)):
+            assert x[row] == pytest.approx(nnls(ai, bi)[0], rel=1e-9, abs=1e-12)

@@ -28,13 +28,14 @@ References
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..errors import InputError
-from .allan_bootstrap import bootstrap_sds
+from .allan_bootstrap import bootstrap_fits, default_rng
 
 #: √(2 ln 2 / π): the flat Allan deviation of flicker rate noise is this times B.
 FLICKER_ADEV_FACTOR = math.sqrt(2.0 * math.log(2.0) / math.pi)   # 0.66428...
@@ -50,6 +51,12 @@ GM_PEAK_ADEV_RATIO = 0.6173642831444415
 #: σ_GM / B for a Gauss–Markov process whose Allan-deviation peak equals the flat
 #: Allan deviation FLICKER_ADEV_FACTOR·B of a bias instability B (≈ 1.0760).
 GM_SIGMA_PER_B = FLICKER_ADEV_FACTOR / GM_PEAK_ADEV_RATIO
+
+#: A bias instability found in a record is kept when its coefficient is this many times the RMS of the
+#: coefficients that records of the same noise without it give (the null distribution, by the bootstrap).
+#: Over 600 records of white noise and random walk alone (2048 samples; benchmarks/allan_zscore_study.py),
+#: 3 kept a false one in 2.7 % of them (K then about half its value, several of its SDs low), 5 in 0.7 %.
+BIAS_DETECTION_RMS = 5.0
 
 _TAU_KEYWORDS = ("octave", "decade", "all")
 
@@ -279,28 +286,72 @@ def _check_curve(tau, adev, n_clusters):
     return t, a, m
 
 
-def _wnnls(design, var, rel_sd, absolute):
+def nnls_rows(a, b) -> np.ndarray:
+    """Non-negative least squares for each row: min ‖A_r x − b_r‖ subject to x ≥ 0.
+
+    Exact for the few terms of the fit (p ≤ 4): the solution is the least-squares
+    solution on its set of positive terms, and of the subsets whose least-squares
+    solution is non-negative it has the smallest residual (every such solution is a
+    feasible point), so every subset of the p columns is tried, for all rows at once
+    (one batched QR per subset). Agrees with :func:`scipy.optimize.nnls` to rounding.
+
+    Parameters
+    ----------
+    a : array_like, shape (r, k, p)
+        The systems' matrices, full column rank.
+    b : array_like, shape (r, k)
+        Their right-hand sides.
+
+    Returns
+    -------
+    numpy.ndarray, shape (r, p)
+        The solutions, each ≥ 0.
+
+    Examples
+    --------
+    >>> nnls_rows(np.eye(2)[None], np.array([[1.0, -1.0]]))
+    array([[1., 0.]])
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    rows, _, p = a.shape
+    best = np.zeros((rows, p))
+    best_residual = np.einsum("ij,ij->i", b, b)          # x = 0
+    for size in range(1, p + 1):
+        for cols in itertools.combinations(range(p), size):
+            sub = a[:, :, cols]
+            q, r = np.linalg.qr(sub)                      # A_S = Q R
+            x = np.linalg.solve(r, np.einsum("rks,rk->rs", q, b)[..., None])[..., 0]   # R x = Qᵀ b
+            residual = b - np.einsum("rks,rs->rk", sub, x)
+            residual = np.einsum("ij,ij->i", residual, residual)
+            take = np.nonzero(np.all(x >= 0.0, axis=1) & (residual < best_residual))[0]
+            best[take] = 0.0
+            best[np.ix_(take, cols)] = x[take]
+            best_residual[take] = residual[take]
+    return best
+
+
+def _wnnls(design, var, rel_sd, absolute, *, covariance: bool = True):
     """Weighted NNLS in the variance coefficients, reweighted with the fitted curve.
 
-    Returns the coefficients and their covariance (the unconstrained linearised
-    one, (Aᵀ W A)⁻¹, scaled by the reduced χ² when the weights are only relative).
+    ``var`` of shape (k,) gives the coefficients and their covariance (the
+    unconstrained linearised one, (Aᵀ W A)⁻¹, scaled by the reduced χ² when the
+    weights are only relative); of shape (r, k), or with ``covariance=False``, only
+    the coefficients (one row per curve: the bootstrap's refits, all at once).
     """
-    from scipy.optimize import nnls
-
-    scale = var.copy()                 # first pass: the SD of σ̂² is rel_sd · σ̂² (observed)
+    rows = np.atleast_2d(np.asarray(var, dtype=float))
+    scale = rows.copy()                # first pass: the SD of σ̂² is rel_sd · σ̂² (observed)
     for _ in range(3):
         sd = rel_sd * scale
-        aw = design / sd[:, None]      # row i divided by SD(σ̂²_i)
-        bw = var / sd
-        norms = np.linalg.norm(aw, axis=0)
-        y, _ = nnls(aw / norms, bw)
-        coef = y / norms
+        aw = design[None, :, :] / sd[:, :, None]       # row i divided by SD(σ̂²_i)
+        norms = np.linalg.norm(aw, axis=1)             # (r, p): columns scaled to unit length
+        coef = nnls_rows(aw / norms[:, None, :], rows / sd) / norms
         # a term below 1e-10 of the data at every τ is rounding, not a finding
-        coef[np.max(design * coef / var[:, None], axis=0) < 1e-10] = 0.0
-        model = design @ coef
+        coef[np.max(design[None, :, :] * coef[:, None, :] / rows[:, :, None], axis=1) < 1e-10] = 0.0
         # later passes: the SD from the fitted curve, which does not favour low points
-        scale = np.maximum(model, 1e-300)
-    sd = rel_sd * scale
+        scale = np.maximum(coef @ design.T, 1e-300)
+    if not covariance or np.ndim(var) == 2:
+        return coef if np.ndim(var) == 2 else coef[0]
+    coef, var, sd = coef[0], rows[0], rel_sd * scale[0]
     aw = design / sd[:, None]
     norms = np.linalg.norm(aw, axis=0)
     cov = np.linalg.pinv((aw / norms).T @ (aw / norms)) / np.outer(norms, norms)   # (Aᵀ W A)⁻¹
@@ -327,7 +378,7 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
 
     The Allan variance is linear in the coefficients c = (N², (2 ln2/π) B², K²/3,
     R²/2) on the columns (1/τ, 1, τ, τ²); they are found by
-    :func:`scipy.optimize.nnls` (non-negative) on the weighted system. The
+    :func:`nnls_rows` (non-negative least squares) on the weighted system. The
     relative uncertainty of an Allan deviation from M clusters is
     ≈ 1/√(2(M − 1)) (IEEE Std 952 Annex C; El-Sheimy et al. 2008), so that of the
     Allan variance is ≈ √(2/(M − 1)); each point is weighted by the inverse of that
@@ -351,14 +402,17 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
         clusters at the longest τ mimics a weaker ramp too often).
     bias_instability : bool, optional
         Fit the bias instability B (True), never (False), or — the default — only
-        when its coefficient (2 ln2/π) B² is above three times its (linearised)
-        SD: a B fitted where there is none is never negative, and N and K come out
-        low to make room for it. An undetected B is 0, its SD the flicker level
-        whose coefficient is one SD of the three-term fit's.
+        when detected: a B fitted where there is none is never negative, and N and
+        K come out low to make room for it. Detected means its coefficient
+        (2 ln2/π) B² above three times its (linearised) SD and, with the record
+        (``samples``), above :data:`BIAS_DETECTION_RMS` times the RMS of the B
+        coefficients of bootstrap records of the fit without B (its null
+        distribution). An undetected B is 0, its SD the flicker level whose
+        coefficient is one SD of the three-term fit's.
     samples : int, optional
         The record behind the curve: its sample count n (with ``sample_rate``).
     sample_rate : float, optional
-        Its sample rate f_s, Hz. With both, the SDs are those of a parametric bootstrap (:func:`bootstrap_sds`):
+        Its sample rate f_s, Hz. With both, the SDs are those of a parametric bootstrap (:func:`bootstrap_fits`):
         ``replicas`` records of n samples of the fitted noise are drawn, their
         overlapping Allan variances computed at the same τ and fitted the same way.
         That accounts for the correlation of the overlapping estimates at
@@ -431,31 +485,43 @@ def fit_noise_terms(tau, adev, *, n_clusters=None, rate_ramp: bool | None = None
     use = (0, 1, 2, 3) if with_ramp else (0, 1, 2)
     coef, cov = fit(use)
 
-    def spread(coef, use):
-        """The SDs: the bootstrap's with the record, else the linearised covariance's."""
-        if samples is None:
-            return np.sqrt(np.maximum(np.diag(fit(use)[1]), 0.0))
-        truth = dict(angle_random_walk=math.sqrt(max(coef[0], 0.0)),
-                     bias_instability=math.sqrt(max(coef[1], 0.0)) / FLICKER_ADEV_FACTOR,
-                     rate_random_walk=math.sqrt(3.0 * max(coef[2], 0.0)), rate_ramp=math.sqrt(2.0 * max(coef[3], 0.0)))
+    rng = rng if rng is not None else default_rng()     # one stream for the bootstraps of this fit
+
+    def replica_fits(truth, use):
+        """Coefficients fitted (terms ``use``) to bootstrap records of the noise of coefficients ``truth``."""
+        noise = dict(angle_random_walk=math.sqrt(max(truth[0], 0.0)),
+                     bias_instability=math.sqrt(max(truth[1], 0.0)) / FLICKER_ADEV_FACTOR,
+                     rate_random_walk=math.sqrt(3.0 * max(truth[2], 0.0)),
+                     rate_ramp=math.sqrt(2.0 * max(truth[3], 0.0)))
         design = full[:, list(use)]
 
         def refit(avar):
-            c = np.zeros(4)
-            c[list(use)] = _wnnls(design, avar, rel_sd, absolute)[0]
+            c = np.zeros((avar.shape[0], 4))
+            c[:, list(use)] = _wnnls(design, avar, rel_sd, absolute, covariance=False)
             return c
 
-        return bootstrap_sds(t, coef, truth, refit, samples=samples, sample_rate=sample_rate, replicas=replicas,
-                             rng=rng)
+        return bootstrap_fits(t, noise, refit, samples=samples, sample_rate=sample_rate, replicas=replicas, rng=rng)
+
+    def spread(coef, use):
+        """The SDs: the bootstrap's with the record (RMS of the refits about ``coef``), else the linearised
+        covariance's."""
+        if samples is None:
+            return np.sqrt(np.maximum(np.diag(fit(use)[1]), 0.0))
+        return np.sqrt(np.mean((replica_fits(coef, use) - coef) ** 2, axis=0))
 
     b_sd_linear = math.sqrt(max(cov[1, 1], 0.0))
     # a flicker term fitted where there is none is never negative (NNLS), so N and K pay for it: they come
-    # out low by about half their SD over many records. Keep B only when it is there: 3 SD and above (the
-    # linearised SD first, which is too small, then the bootstrap's)
+    # out low by about half their SD over many records, and now and then a random walk with a long flat
+    # stretch is taken for flicker and K comes out at half its value. Keep B only when it is there. Without
+    # the record: 3 linearised SD. With it, against the null distribution itself: records of the fit
+    # without B (N, K, R as fitted), fitted with B, give the B coefficient that no flicker gives; B is kept
+    # when the record's is BIAS_DETECTION_RMS times their RMS (the linearised 3 SD first, as a cheap screen:
+    # the null RMS is close to the linearised SD)
     with_b = bias_instability is True or (bias_instability is None and coef[1] > 3.0 * b_sd_linear)
-    sds = spread(coef, use) if with_b else None
     if with_b and bias_instability is None and samples is not None:
-        with_b = coef[1] > 3.0 * sds[1]
+        b_null = replica_fits(fit(tuple(i for i in use if i != 1))[0], use)[:, 1]
+        with_b = coef[1] > BIAS_DETECTION_RMS * math.sqrt(float(np.mean(b_null**2)))
+    sds = spread(coef, use) if with_b else None
     if not with_b:
         use = tuple(i for i in use if i != 1)
         coef, cov = fit(use)

@@ -2,9 +2,11 @@
 
 :func:`simulate_rates` draws gyro records with given noise terms,
 :func:`overlapping_avar` takes their overlapping Allan variances (many records at
-once), :func:`bootstrap_sds` refits them (:func:`errbudget.instruments.allan.fit_noise_terms`
-uses it when the record behind a curve is known), :func:`adev_interval` gives the χ²
-interval of an Allan deviation (the plot's error bars). SI throughout: rad/s, s.
+once), :func:`bootstrap_fits` refits them (:func:`errbudget.instruments.allan.fit_noise_terms`
+uses it when the record behind a curve is known: for the SDs, the RMS of the refits
+of its fitted noise about its fit, and for the null distribution of the bias
+instability), :func:`adev_interval` gives the χ² interval of an Allan deviation (the
+plot's error bars). SI throughout: rad/s, s.
 """
 
 from __future__ import annotations
@@ -132,31 +134,27 @@ def overlapping_avar(rates: np.ndarray, sample_rate: float, m: np.ndarray) -> np
     return out
 
 
-def bootstrap_sds(tau, coef, truth: dict, refit, *, samples: int, sample_rate: float,
-                  replicas: int | None = None, rng: np.random.Generator | None = None) -> np.ndarray:
-    """SDs of fitted coefficients by a parametric bootstrap.
+def bootstrap_fits(tau, truth: dict, refit, *, samples: int, sample_rate: float, replicas: int | None = None,
+                   rng: np.random.Generator | None = None) -> np.ndarray:
+    """Fitted coefficients of records of known noise: the parametric bootstrap's replicas.
 
-    ``replicas`` records of the fitted noise ``truth`` (the keywords of
+    ``replicas`` records of the noise ``truth`` (the keywords of
     :func:`simulate_rates`), of the record's length and rate, give overlapping
     Allan variances at the same τ (:func:`overlapping_avar`); ``refit(avar)``
-    fits each as the record was fitted (same weights, same terms) and returns its
-    coefficients. The SD of each is the RMS of the refits about ``coef``, the
-    record's own fit (not about the refits' mean: the fit is biased low at the
-    few-cluster end, a χ² of 1–2 degrees of freedom being skewed, and an honest
-    SD covers that error too). The replicas carry the correlation of overlapping
-    estimates at neighbouring τ and the skewness of the few-cluster points, which a
-    linearised covariance of independent points misses.
+    fits them as the record was fitted (same weights, same terms). The replicas
+    carry the correlation of overlapping estimates at neighbouring τ and the
+    skewness of the few-cluster points, which a linearised covariance of
+    independent points misses.
 
     Parameters
     ----------
     tau : array_like
         Averaging times, s: whole numbers of samples, m/f_s with 1 <= m <= (n - 1)/2.
-    coef : array_like
-        The record's fitted coefficients.
     truth : dict
-        The fitted noise, as keywords of :func:`simulate_rates`.
+        The noise, as keywords of :func:`simulate_rates`.
     refit : callable
-        ``refit(avar) -> coefficients`` for one Allan-variance curve at ``tau``.
+        ``refit(avar) -> coefficients``: Allan-variance curves at ``tau``, shape (r, len(tau)), to their
+        fitted coefficients, shape (r, p).
     samples : int
         The record's sample count n.
     sample_rate : float
@@ -168,8 +166,8 @@ def bootstrap_sds(tau, coef, truth: dict, refit, *, samples: int, sample_rate: f
 
     Returns
     -------
-    numpy.ndarray
-        One SD per coefficient.
+    numpy.ndarray, shape (replicas, p)
+        The replicas' coefficients.
 
     Raises
     ------
@@ -187,11 +185,15 @@ def bootstrap_sds(tau, coef, truth: dict, refit, *, samples: int, sample_rate: f
     m = np.rint(t * fs).astype(np.int64)
     if np.any(m < 1) or np.any(2 * m > n - 1) or np.any(np.abs(m - t * fs) > 1e-6 * np.maximum(m, 1)):
         raise InputError(f"expected τ = m/f_s with 1 <= m <= (n-1)/2 for {n} samples at {fs:g} Hz", field="tau")
-    rng = rng if rng is not None else np.random.default_rng(np.random.SeedSequence(BOOTSTRAP_SEED))
+    rng = rng if rng is not None else default_rng()
     block = max(1, _BOOTSTRAP_BLOCK // n)
     fits = []
     for start in range(0, replicas, block):
         count = min(block, replicas - start)
-        for row in overlapping_avar(simulate_rates(rng, count, n, fs, **truth), fs, m):
-            fits.append(refit(np.maximum(row, 1e-300)))
-    return np.sqrt(np.mean((np.array(fits) - np.asarray(coef, dtype=float)) ** 2, axis=0))
+        fits.append(refit(np.maximum(overlapping_avar(simulate_rates(rng, count, n, fs, **truth), fs, m), 1e-300)))
+    return np.concatenate(fits)
+
+
+def default_rng() -> np.random.Generator:
+    """The bootstrap's default generator, seeded with :data:`BOOTSTRAP_SEED` (the same curve, the same SDs)."""
+    return np.random.default_rng(np.random.SeedSequence(BOOTSTRAP_SEED))

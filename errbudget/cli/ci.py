@@ -14,9 +14,9 @@ import time
 import click
 
 from .completion import complete_file, complete_model
-from .common import (emit, emit_document, error_line, load_model, note, note_model, output_help, output_options,
-                     step, suffix_sets_format)
-from .filter import filter_options, gate_source
+from .common import (emit, emit_document, error_line, filter_options, load_model, note, note_model, output_help,
+                     output_options, step, suffix_sets_format)
+from .filter import gate_source
 from ..errors import ErrbudgetError, InputError, RequirementError
 from ..render.output import protect, refuse_same_file
 
@@ -32,8 +32,8 @@ from ..render.output import protect, refuse_same_file
               help="Also write JUnit XML to FILE: one test suite per model, one test case per requirement.")
 @click.option("--format", "fmt", type=click.Choice(["md", "json"]), default="md", show_default=True,
               help="Output format: md (verdict and tables) or json (every requirement in SI and in its own unit).")
-@click.option("-o", "--output", metavar="FILE", shell_complete=complete_file, default=None,
-              help=output_help(("md", "json")))
+@click.option("-o", "--output", metavar="FILE", shell_complete=complete_file,
+              default=None, help=output_help(("md", "json")))
 @click.option("--baseline", metavar="OLD.json", shell_complete=complete_file, default=None,
               help="Also fail (exit 1) when a predicted value or a total grew by more than --tolerance against "
                    "OLD.json, a previous 'gate --format json' output.")

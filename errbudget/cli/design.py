@@ -9,10 +9,10 @@ from __future__ import annotations
 import click
 
 from .completion import complete_dir, complete_file
-from .common import (MODEL_ARG, PositiveNumber, emit, emit_document, load_model, note, note_model,
+from .common import (MODEL_ARG, PositiveNumber, dask_options, emit, emit_document, load_model, note, note_model,
                      output_options, parse_times, progress_bar, requirements_of, step)
 from ..model.requirements import parse_requirement
-from .filter import filter_options, filtered
+from .common import filter_options, filtered
 
 
 
@@ -137,12 +137,7 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
                    "'tuning.lag=0.8 s,8 s', 'sources.velocity step.value=20 m/s,400 m/s'; repeat for a grid.")
 @click.option("--metric", "metrics", multiple=True, required=True, metavar="METRIC",
               help="'peak OUTPUT over T0..T1' or 'OUTPUT @ TIME' (total RMS); repeatable.")
-@click.option("--workers", "--jobs", "workers", type=click.IntRange(min=1), default=None, metavar="N",
-              help="Worker processes of the embedded local Dask cluster; 1 runs in this process (default: all "
-                   "cores for large grids, in this process for small ones).")
-@click.option("--scheduler", default=None, metavar="ADDRESS", envvar="DASK_SCHEDULER_ADDRESS",
-              help="Run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: $DASK_SCHEDULER_ADDRESS); "
-                   "the output is the same bytes.")
+@dask_options
 @click.option("--resume", is_flag=True, default=False,
               help="Continue an interrupted CSV sweep from FILE.part (same model, --vary and --metric), "
                    "computing only the points it lacks.")
@@ -272,8 +267,8 @@ def plot(model, output, until, log, require, no_requirements):
 
 
 @click.command()
-@click.option("--out-dir", metavar="DIR", shell_complete=complete_dir, default="reports", show_default=True,
-              help="Output folder.")
+@click.option("--out-dir", metavar="DIR", shell_complete=complete_dir,
+              default="reports", show_default=True, help="Output folder.")
 @click.option("--models", "models_dir", metavar="DIR", shell_complete=complete_dir, default=None,
               help="Folder of model files (default: ./models, else the shipped models).")
 def report(out_dir, models_dir):

@@ -56,6 +56,8 @@ GM_SIGMA_PER_B = FLICKER_ADEV_FACTOR / GM_PEAK_ADEV_RATIO
 #: coefficients that records of the same noise without it give (the null distribution, by the bootstrap).
 #: Over 600 records of white noise and random walk alone (2048 samples; benchmarks/allan_zscore_study.py),
 #: 3 kept a false one in 2.7 % of them (K then about half its value, several of its SDs low), 5 in 0.7 %.
+#: The price: a weak flicker is missed more often (2^14 samples at 10 Hz, N = 1e-4 rad/√s, flicker of
+#: Kasdin scale 2e-5 rad/s: found in 7 of 20 records at 3, none at 5; at 4e-5, 20 and 18 of 20).
 BIAS_DETECTION_RMS = 5.0
 
 _TAU_KEYWORDS = ("octave", "decade", "all")

@@ -82,6 +82,20 @@ def test_committed_reports_match(regenerated):
         sorted(p.name for p in (regenerated / "plots").glob("*.png"))
 
 
+def test_committed_plots_are_the_regenerated_bytes(regenerated):
+    """The PNGs carry no date or version: the same tree and matplotlib draw the same bytes (the figures of
+    docs/ likewise, tests/test_docs_figures.py, whose script names the matplotlib they were drawn with)."""
+    import runpy
+
+    import matplotlib
+
+    drawn_with = runpy.run_path(str(ROOT / "benchmarks" / "docs_figures.py"))["MATPLOTLIB"]
+    if matplotlib.__version__ != drawn_with:
+        pytest.skip(f"plots drawn with matplotlib {drawn_with}, found {matplotlib.__version__}")
+    for png in sorted((regenerated / "plots").glob("*.png")):
+        assert png.read_bytes() == (COMMITTED / "plots" / png.name).read_bytes(), f"plots/{png.name}; {HINT}"
+
+
 def test_stale_files_removed(tmp_path, monkeypatch):
     import errbudget.report as pub
 

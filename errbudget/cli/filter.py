@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import click
 
+from .completion import complete_file
 from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit_document, filtered, fix_options,
                      horizontal_views, linear_validity_note, load_model, output_options, output_times, progress_bar,
                      split_legs, time_grid_options, with_leg_ends)
@@ -19,7 +20,7 @@ from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot,
 @fix_options
 @time_grid_options(legs=True)
 @output_options()
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg), on a "
                    "dense grid of its own up to the last output time.")
 @click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,

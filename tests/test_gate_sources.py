@@ -389,6 +389,7 @@ def test_gate_aligned_window_against_a_dense_aligned_budget(ship, output, window
         assert t0 + 60 < got["time_of_max_s"] < t1 - 60
 
 
-def test_gate_filter_window_is_refused_in_one_line(ship):
+def test_gate_filter_window_is_judged_on_the_sawtooth(ship):
+    # no longer refused (tests/test_filter_window.py checks the value against an independent recursion)
     r = run("gate", ship, "--fix", "north,east 50 m every 1 h", "--require", "north <= 1 km over 0..2 h")
-    assert r.returncode == 2 and "judged on the free-inertial or the aligned budget" in r.stderr
+    assert r.returncode in (0, 1) and r.stderr == "", r.stderr

@@ -50,6 +50,7 @@ from ..engine.budget import BudgetResult, Contribution, run_budget
 from ..engine.validity import excursion_note, excursions
 from ..errors import InputError, NumericalError, RequirementError
 from ..filtering.run import run_filter
+from ..filtering.window import filter_window_peak
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
 # the value of a requirement on a budget lives with the engine (design studies use it too); re-exported here
@@ -382,10 +383,6 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
-        if r.window and (source is not None and source.kind == "filter"):
-            raise RequirementError(f"a window requirement is judged on the free-inertial or the aligned budget; "
-                                   f"with the filtered error give it at one time ('@ TIME'), found {r.text!r}",
-                                   field="requirements")
         if r.window:   # before any work: a window's search grid is held in memory
             check_peak_grid(model, r.start, r.time, text=r.text, field="requirements")
     times = sorted({r.time for r in reqs})
@@ -397,7 +394,14 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     if source.kind == "aligned" and any(r.window for r in reqs):
         windowed, initial = budget_initial_condition(model)
     for r in reqs:
-        if r.window:   # the largest value over the window, and where it is; the shares there
+        if r.window and source.kind == "filter":   # the sawtooth's largest value, and the shares there
+            found = filter_window_peak(model, r, fixes=source.model_fixes(model), design=source.design,
+                                       omit=source.omit)
+            at = predicted_errors(model, [found.time], source)
+            check_linear(at, model)
+            _, rms, shares = predict(at, model, r, 0, time=found.time)
+            predicted, when, names = found.value, found.time, [c.name for c in at.contributions]
+        elif r.window:   # the largest value over the window, and where it is; the shares there
             found = window_peak(windowed, r, initial_condition=initial)
             at = run_budget(windowed, [found.time], initial_condition=initial)
             check_linear(at, model)

@@ -101,8 +101,9 @@ class ClosedLoop:
 COMPRESS_WIDTH = 4
 
 
-class _Loop:
-    """The closed-loop matrices of one truth/design pair."""
+class Loop:
+    """The closed-loop matrices of one truth/design pair: the transition M(dt) and the noise [L; -T L]
+    between events, the update A at a fix, and the output-error rows E (``y - ŷ = E X``)."""
 
     def __init__(self, truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, scales):
         self.truth, self.design, self.t, self.run, self.scales = truth, design, t, run, scales
@@ -162,21 +163,22 @@ class _Loop:
         return np.vstack([columns, -self.t @ columns])
 
 
-def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy: tuple[int, ...],
-               fix_noise, what: str) -> np.ndarray:
-    """The output-error columns E Z at every record, shape (R, p, columns).
+def walk(loop: Loop, events, updates, z: np.ndarray, *, keep: int = 0, noisy: tuple[int, ...] = (),
+         fix_noise=()):
+    """The closed-loop columns Z through ``events``: yields ``(event, before, after)`` at each event.
 
-    The first ``keep`` columns are propagated as plain vectors (means, responses); the rest
-    are a covariance factor: each step's noise factor is appended as columns, and the factor is
+    ``before`` is Z propagated to the event (None at an event without fixes: it is ``after``), ``after``
+    Z once its updates are applied; ``updates`` holds each event's :class:`~errbudget.filtering.design.Update`
+    tuple. Between events X⁺ = M X plus the step's noise [L; -T L] of the sources ``noisy`` (columns
+    appended); at a fix X⁺ = A X plus [0; K] √r for the fix series in ``fix_noise``. The first ``keep``
+    columns are propagated as plain vectors (means, responses); the rest are a covariance factor,
     QR-compressed (as :func:`~errbudget.stochastic.propagation.factor_step` does) when it grows wider than
     :data:`COMPRESS_WIDTH` ``n``. Only products of squares: the variances stay sums of squares.
     """
-    z = z0
     fix_noise = set(fix_noise)
-    records = []
     last = 0.0
     limit = keep + COMPRESS_WIDTH * loop.n
-    for event, updates in zip(timeline.events, loop.run.updates):
+    for event, ups in zip(events, updates):
         if event.time > last:
             dt = event.time - last
             lq = loop.noise(noisy, dt) if noisy else None
@@ -184,9 +186,8 @@ def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy
             if lq is not None and lq.shape[1]:
                 z = np.hstack([z, lq])                      # + the step's noise, [L; -T L]
             last = event.time
-        if event.fixes:
-            records.append(loop.e @ z)
-        for u in updates:
+        before = z if event.fixes else None
+        for u in ups:
             z = loop.update(u) @ z                          # X+ = A X
             if u.fix in fix_noise:
                 col = np.zeros((loop.n, 1))
@@ -194,7 +195,20 @@ def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy
                 z = np.hstack([z, col])
         if z.shape[1] > limit:
             z = _compress(z, keep)
+        yield event, before, z
+
+
+def _propagate(loop: Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy: tuple[int, ...],
+               fix_noise, what: str) -> np.ndarray:
+    """The output-error columns E Z at every record (:func:`walk`), shape (R, p, columns)."""
+    records = []
+    z, last = z0, 0.0
+    for event, before, z in walk(loop, timeline.events, loop.run.updates, z0, keep=keep, noisy=noisy,
+                                 fix_noise=fix_noise):
+        if before is not None:
+            records.append(loop.e @ before)
         records.append(loop.e @ z)
+        last = event.time
     if not np.all(np.isfinite(z)):
         raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
     width = max(r.shape[1] for r in records) if records else 0
@@ -260,7 +274,7 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
     -------
     ClosedLoop
     """
-    loop = _Loop(truth, design, t, run, list(scales) if scales is not None
+    loop = Loop(truth, design, t, run, list(scales) if scales is not None
                  else [dict.fromkeys(f.outputs, 1.0) for f in fixes])
     rows: list[Row | None] = [None] * len(truth.sources)
     free = [j for j in range(len(truth.sources)) if not np.any(truth.w[j])]

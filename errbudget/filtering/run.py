@@ -126,6 +126,72 @@ def _same_plant(a, b) -> bool:
     return all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("a", "b", "c", "d")) and a.states == b.states
 
 
+@dataclass(frozen=True)
+class FilterSetup:
+    """What every propagation of one truth model through one onboard design needs (:func:`filter_setup`).
+
+    Attributes
+    ----------
+    fixes : tuple of Fix
+    plant : LinearPlant
+        The truth's plant.
+    truth, design : FilterSystem
+        The truth's system and the design filter's (``as_design``).
+    t_map : numpy.ndarray
+        :func:`errbudget.filtering.system.state_map`.
+    scales : list of dict
+        :func:`errbudget.filtering.closedloop.reading_scales`.
+    design_radii : dict of str to float
+        The design model's metres per radian of its position outputs, m.
+    """
+
+    fixes: tuple
+    plant: object
+    truth: object
+    design: object
+    t_map: np.ndarray
+    scales: list
+    design_radii: dict
+
+
+def filter_setup(model: Model, *, fixes=None, design: Model | None = None, omit=(), initial_sd=None) -> FilterSetup:
+    """The truth and design systems of :func:`run_filter` (arguments as there), checked.
+
+    Raises
+    ------
+    InputError, NumericalError
+        As :func:`run_filter`.
+    """
+    refuse_legs(model, "the aided filter")
+    fixes = tuple(model_fixes(model) if fixes is None else fixes)
+    design_model = design
+    design = model if design is None else design
+    if design.mechanisation != model.mechanisation:
+        raise InputError(f"expected a design model of the truth's mechanisation {model.mechanisation!r}, found "
+                         f"{design.mechanisation!r}", field="--design")
+    names = [s.name for s in design.sources]
+    for name in omit:
+        if name not in names:
+            raise InputError(f"expected a source of the design model ({', '.join(names)}), found {name!r}",
+                             field="--design-omit")
+    plant = build_plant(model)
+    for i, fix in enumerate(fixes):
+        fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
+    modelled = [s for s in design.sources if s.name not in set(omit)]
+    if not modelled:
+        raise InputError("expected the design filter to model at least one source, found all omitted",
+                         field="--design-omit")
+    design_plant = plant if design_model is None else build_plant(design)
+    truth_sys = build_system(plant, model.sources, initial_sd=initial_sd)
+    design_sys = build_system(design_plant, modelled, as_design=True, initial_sd=initial_sd)
+    if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
+        check_stable_for_noise(truth_sys.f, what="truth model", allowance=plant.growth_allowance)
+    t_map = state_map(truth_sys, design_sys, same_plant=_same_plant(plant, design_plant))
+    return FilterSetup(fixes=fixes, plant=plant, truth=truth_sys, design=design_sys, t_map=t_map,
+                       scales=reading_scales(fixes, position_radii(model), position_radii(design)),
+                       design_radii=position_radii(design))
+
+
 def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=(),
                initial_sd=None, progress=None) -> FilterResult:
     """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
@@ -169,39 +235,15 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     >>> r.phases
     ('before', 'after', 'before', 'after')
     """
-    refuse_legs(model, "the aided filter")
-    fixes = tuple(model_fixes(model) if fixes is None else fixes)
-    design_model = design
-    design = model if design is None else design
-    if design.mechanisation != model.mechanisation:
-        raise InputError(f"expected a design model of the truth's mechanisation {model.mechanisation!r}, found "
-                         f"{design.mechanisation!r}", field="--design")
-    names = [s.name for s in design.sources]
-    for name in omit:
-        if name not in names:
-            raise InputError(f"expected a source of the design model ({', '.join(names)}), found {name!r}",
-                             field="--design-omit")
-    plant = build_plant(model)
-    for i, fix in enumerate(fixes):
-        fix.check_outputs(plant.outputs, field=f"fixes[{i}]")
-    modelled = [s for s in design.sources if s.name not in set(omit)]
-    if not modelled:
-        raise InputError("expected the design filter to model at least one source, found all omitted",
-                         field="--design-omit")
-    design_plant = plant if design_model is None else build_plant(design)
-    truth_sys = build_system(plant, model.sources, initial_sd=initial_sd)
-    design_sys = build_system(design_plant, modelled, as_design=True, initial_sd=initial_sd)
-    if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
-        check_stable_for_noise(truth_sys.f, what="truth model", allowance=plant.growth_allowance)
+    setup = filter_setup(model, fixes=fixes, design=design, omit=omit, initial_sd=initial_sd)
+    fixes, plant, truth_sys, design_sys = setup.fixes, setup.plant, setup.truth, setup.design
     timeline = build_timeline(times, fixes)
-    t_map = state_map(truth_sys, design_sys, same_plant=_same_plant(plant, design_plant))
     total = 1 + propagations(truth_sys, fixes)
     with single_thread(len(timeline.events)):
-        run = run_design(design_sys, timeline, fixes, position_radii(design))
+        run = run_design(design_sys, timeline, fixes, setup.design_radii)
         if progress is not None:
             progress(1, total)
-        loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes,
-                           scales=reading_scales(fixes, position_radii(model), position_radii(design)),
+        loop = closed_loop(truth_sys, design_sys, setup.t_map, run, timeline, fixes, scales=setup.scales,
                            progress=None if progress is None else (lambda done, _: progress(1 + done, total)))
     rows = []
     for src, row in zip(truth_sys.sources, loop.rows):
@@ -217,4 +259,4 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
                         radii=position_radii(model),
                         contributions=tuple(rows), actual_rms=np.sqrt(loop.total_var),
                         believed_rms=np.sqrt(run.believed_var), fixes=fixes, omitted=tuple(omit),
-                        design_model=None if design_model is None else design_model.path, loop=loop)
+                        design_model=None if design is None else design.path, loop=loop)

@@ -202,19 +202,22 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     names = [s.name for s in model.sources]
     probe = dict(zip(names, contributions))
     matrices = dict(zip(names, mats)) if mats is not None else {}
+    offsets = dict(zip(names, now.offsets)) if now.offsets is not None else {}
     if zero:
         zp = predict(with_values(model, zero), req)
         probe_c, probe_m = zp.contributions, zp.matrices
         probe.update({s.name: c for s, c in zip(model.sources, probe_c) if s.name in zero})
         if probe_m is not None:
             matrices.update({s.name: m for s, m in zip(model.sources, probe_m) if s.name in zero})
+        if zp.offsets is not None:
+            offsets.update({s.name: o for s, o in zip(model.sources, zp.offsets) if s.name in zero})
     sens = {s.name: probe[s.name] / (abs(s.value) if s.value != 0 else s.unit_scale) for s in model.sources}
     peak_times = dict(zip(names, now.times))            # a window: where each source's own peak is
     if zero and now.times:
         peak_times.update({s.name: t for s, t in zip(model.sources, zp.times) if s.name in zero})
 
     alone = {n: (budget / s if s > 0 else math.inf) for n, s in sens.items()}       # |v|max = L / (k s)
-    allocated, active, w_total = allocated_shares(model, req, sens, weights, budget, matrices, probe)
+    allocated, active, w_total = allocated_shares(model, req, sens, weights, budget, matrices, probe, offsets)
 
     # verification: each alone_max alone gives the limit; the allocation together gives the limit
     finite_alone = {n: v for n, v in alone.items() if math.isfinite(v)}

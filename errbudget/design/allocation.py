@@ -26,7 +26,10 @@ class Prediction:
     contributions : list of float
         Each source's contribution, in ``model.sources`` order, rad; proportional to the source's magnitude.
     matrices : list or None
-        Horizontal requirements: each source's north/east mean-square matrix, m² (else None).
+        Horizontal requirements: each source's north/east covariance about its known offset, m² (else None).
+    offsets : list or None
+        Horizontal requirements: each deterministic source's known north/east error vector, m (None for a
+        random source; the list None when no source has one).
     floor : float
         RMS of what no source magnitude changes (the noise of fixes), rad: the total is
         ``k * sqrt(sum c_i**2 + floor**2)``; 0 for the budget.
@@ -49,6 +52,7 @@ class Prediction:
     basis: str = ""
     time: float | None = None
     times: tuple = ()
+    offsets: list | None = None
 
 @dataclass(frozen=True)
 class SourceAllocation:

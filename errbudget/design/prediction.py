@@ -21,8 +21,9 @@ from __future__ import annotations
 
 from errbudget.design.allocation import Prediction
 from errbudget.engine.budget import run_budget
-from errbudget.engine.horizontal import horizontal_covariance, output_radius, source_covariances, statistic
-from errbudget.engine.peaks import MetricValue, window_peaks
+from errbudget.engine.horizontal import horizontal_error, output_radius, statistic
+from errbudget.engine.peaks import MetricValue, source_statistic, window_peaks
+from errbudget.engine.predict import horizontal_rows
 from errbudget.errors import RequirementError
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
@@ -30,7 +31,13 @@ from errbudget.model.requirements import Requirement
 
 def budget_prediction(model: Model, req: Requirement) -> Prediction:
     """The free-inertial budget's prediction: k times the total at the requirement time, each contribution
-    (rad), and (horizontal) each source's north/east mean-square matrix (m², else None).
+    (rad), and (horizontal) each source's north/east covariance about its known offset (m², else None)
+    and that offset (m; None for a random source).
+
+    A horizontal statistic is the gate's (:func:`errbudget.engine.predict.predict`): of the offset Gaussian
+    N(m, C), m the deterministic sources' summed response, C the random ones' covariance; a source alone
+    is its own N(m_i, C_i) (a deterministic source: the statistic of its known error vector, |m_i| for a
+    CEP). So a model that allocate says meets a requirement is one the gate passes.
 
     For a window requirement ``over T0..T1``: k times the total's largest value over the window and each
     source's own largest contribution (:func:`errbudget.engine.peaks.window_peaks`), with their times
@@ -40,11 +47,17 @@ def budget_prediction(model: Model, req: Requirement) -> Prediction:
         return _window_prediction(model, req)
     result = run_budget(model, [req.time])
     if req.horizontal:
+        # the gate's statistic of the gate's distribution: N(m, C), m the deterministic rows' known offset
+        # (engine.predict), each source alone its own (a deterministic one: its known error vector)
         radius = model.earth.radius           # horizontal figures as angles: m / radius
-        matrices = source_covariances(result, model)[:, 0]
-        contributions = [float(statistic(req.statistic, m)) / radius for m in matrices]
-        total = float(statistic(req.statistic, horizontal_covariance(result, model)[0])) / radius
-        return Prediction(total, contributions, matrices)
+        offsets, covs = horizontal_rows(result, model)
+        mean, cov = horizontal_error(result, model)
+        total = float(statistic(req.statistic, cov[0], mean[0])) / radius
+        known = [c.response is not None for c in result.contributions]
+        contributions = [float(source_statistic(req.statistic, covs[i][:1], offsets[i][:1] if known[i] else None)[0])
+                         / radius for i in range(len(known))]
+        return Prediction(total, contributions, [c[0] for c in covs],
+                          offsets=[o[0] if k else None for o, k in zip(offsets, known)])
     o = result.output_index(req.output)
     contributions = [float(c.rms[0, o]) for c in result.contributions]
     return Prediction(req.sigma * float(result.total_rms[0, o]), contributions)

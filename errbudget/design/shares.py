@@ -11,6 +11,8 @@ model has them.
 from __future__ import annotations
 
 import math
+
+import numpy as np
 from dataclasses import replace
 
 from errbudget.engine.horizontal import statistic
@@ -19,14 +21,21 @@ from errbudget.model.requirements import Requirement
 from errbudget.plant.gsensitive import row_drivers
 
 
-def kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, shares: dict) -> float:
-    """κ = g(Σ_i share_i M_i / c_i²) for a horizontal statistic g (1 for a root-sum-square, and for a
-    prediction without matrices: its contributions add in quadrature, as the filtered 2DRMS's do)."""
+def kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, shares: dict,
+          offsets: dict | None = None) -> float:
+    """κ for a horizontal statistic g of the offset Gaussian N(m, C), homogeneous as g(a m, a² C) = a g(m, C):
+    κ = g(Σ_i √share_i m_i / (c_i r), Σ_i share_i C_i / (c_i r)²), with C_i source i's covariance about its
+    known offset m_i (``offsets``: deterministic sources) and c_i its contribution, rad; then
+    v_i = (L/k) √share_i / (s_i κ) puts the total on the limit. 1 for a root-sum-square, and for a prediction
+    without matrices (its contributions add in quadrature, as the filtered 2DRMS's do)."""
     if not req.horizontal or not shares or not matrices:
         return 1.0
     radius = model.earth.radius
     total = sum(shares[n] * matrices[n] / (contributions[n] * radius) ** 2 for n in shares)
-    return float(statistic(req.statistic, total))
+    offsets = offsets or {}
+    known = [n for n in shares if offsets.get(n) is not None]
+    mean = sum((math.sqrt(shares[n]) * np.asarray(offsets[n]) / (contributions[n] * radius) for n in known), np.zeros(2))
+    return float(statistic(req.statistic, total, mean if known else None))
 
 
 def with_values(model: Model, values: dict[str, float]) -> Model:
@@ -60,7 +69,7 @@ def split_checks(model: Model, values: dict[str, float], drivers: dict[str, tupl
 
 
 def allocated(model: Model, req: Requirement, sens: dict, weights: dict, budget: float, matrices: dict,
-               probe: dict):
+               probe: dict, offsets: dict | None = None):
     """The joint allocation ``(allocated, active, w_total)``: v_i = (L/k) sqrt(w_i / sum w) / (s_i kappa).
 
     A bilinear row (a single-axis g-drift, :func:`errbudget.plant.gsensitive.row_drivers`) has the
@@ -75,7 +84,7 @@ def allocated(model: Model, req: Requirement, sens: dict, weights: dict, budget:
     for _ in range(len(sens) + 1):
         w_total = sum(weights.get(n, 1.0) for n in active)
         shares = {n: weights.get(n, 1.0) / w_total for n in active} if w_total > 0 else {}
-        k = kappa(req, model, matrices, probe, shares) if w_total > 0 else 1.0
+        k = kappa(req, model, matrices, probe, shares, offsets) if w_total > 0 else 1.0
         allocated, effective = {}, dict(sens)
         for n in sorted(sens, key=lambda n: n in drivers):      # the drivers before the rows they drive
             if n in drivers and sens[n] > 0:

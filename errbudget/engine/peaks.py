@@ -166,7 +166,7 @@ class WindowPeaks:
 RANK_ONE = 1e-13
 
 
-def _source_statistic(name: str, cov, offset=None) -> np.ndarray:
+def source_statistic(name: str, cov, offset=None) -> np.ndarray:
     """The horizontal statistic ``name`` of one source's north/east error, m: ``cov`` (T, 2, 2) its mean-square
     matrices, ``offset`` (T, 2) its known error vector if it is deterministic (the statistic of that point,
     as for the total: :func:`errbudget.engine.horizontal.horizontal_error`).
@@ -221,7 +221,7 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
         values = horizontal_values(model, budget, statistic)
         names = outputs(model.mechanisation)
         idx, radii = [names.index("north"), names.index("east")], np.asarray(position_radii(model))
-        per_source = [_source_statistic(statistic, m, None if c.response is None else c.response[:, idx] * radii)
+        per_source = [source_statistic(statistic, m, None if c.response is None else c.response[:, idx] * radii)
                       for m, c in zip(source_covariances(budget, model), budget.contributions)] if sources else []
         horizontal = (statistic, idx, radii)
     else:

@@ -172,7 +172,7 @@ def test_appending_the_g_drift_channels_keeps_every_property_of_the_plant(course
     without = build_plant(loads(marine_text(course, g_drift=False), source="m.toml"))
     for fld in dataclasses.fields(without):
         a, b = getattr(with_g, fld.name), getattr(without, fld.name)
-        if fld.name in ("b", "d"):
+        if fld.name in ("b", "d", "angle_d"):          # columns appended (the angle states read them too)
             np.testing.assert_array_equal(a[:, :b.shape[1]], b)
         elif fld.name in ("inputs", "input_units"):
             assert a[:len(b)] == b

@@ -276,10 +276,10 @@ def test_docs_name_the_sections():
         assert heading in doc
 
 
-def test_gate_filter_refuses_a_window(files, tmp_path):
+def test_gate_filter_judges_the_model_files_window(files, tmp_path):
+    # no longer refused: the window of the model file's [[requirements]] is judged on the sawtooth
+    # (tests/test_filter_window.py checks its value against an independent recursion)
     junit = tmp_path / "gate.xml"
     r = run("gate", files["ship"], "--fix", "nav_error 100 m every 1 h", "--junit", junit)
-    assert r.returncode == 2 and "a window requirement is judged on the free-inertial or the aligned budget" in r.stderr
-    assert ET.parse(junit).getroot().find("testsuite/testcase/error") is not None
-    ok = run("gate", files["ship"], "--fix", "nav_error 100 m every 1 h", "--require", "nav_error <= 1 nmi @ 2 h")
-    assert ok.returncode == 2                      # the model file's window still stands beside it
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert "over" in r.stdout and ET.parse(junit).getroot().find("testsuite/testcase/error") is None

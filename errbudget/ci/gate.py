@@ -47,7 +47,8 @@ from ..alignment import budget_initial_condition
 from ..design.cost import check_peak_grid
 from ..design.prediction import window_peak
 from ..engine.budget import BudgetResult, Contribution, run_budget
-from ..engine.validity import excursion_note, excursions
+from ..engine.peaks import peak_grid
+from ..engine.validity import excursion_note, excursions, state_excursions
 from ..errors import InputError, NumericalError, RequirementError
 from ..filtering.run import run_filter
 from ..filtering.window import filter_window_peak
@@ -388,11 +389,14 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     times = sorted({r.time for r in reqs})
     source = source or ErrorSource()
     budget = predicted_errors(model, times, source)
-    check_linear(budget, model)
-    checks = []
     windowed, initial = model, None       # the model a window is searched on (aligned: with its initial state)
-    if source.kind == "aligned" and any(r.window for r in reqs):
+    if source.kind == "aligned":
         windowed, initial = budget_initial_condition(model)
+    # the plant's angle states (the truth's, for the filter) at every requirement time and over every window
+    state_times = sorted(set(times).union(*(peak_grid(r.start, r.time).tolist() for r in reqs if r.window)))
+    check_linear(budget, model, states=state_excursions(windowed, state_times, initial_condition=initial,
+                                                        distinct=source.kind != "filter"))
+    checks = []
     for r in reqs:
         if r.window and source.kind == "filter":   # the sawtooth's largest value, and the shares there
             found = filter_window_peak(model, r, fixes=source.model_fixes(model), design=source.design,
@@ -420,17 +424,18 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
                       basis=source.basis(model), seconds=time.perf_counter() - started)
 
 
-def check_linear(budget, model: Model) -> None:
-    """Refuse predictions outside the small-angle range of the linear model (:mod:`errbudget.engine.validity`).
+def check_linear(budget, model: Model, *, states=()) -> None:
+    """Refuse predictions outside the small-angle range of the linear model (:mod:`errbudget.engine.validity`):
+    an output of ``budget``, or an angle state among ``states`` (:func:`~errbudget.engine.validity.state_excursions`).
 
     Raises
     ------
     NumericalError
-        Naming every row (source, or the total), output and time outside it: such a prediction cannot be
-        trusted, so the gate neither passes nor fails it (exit 3).
+        Naming every row (source, or the total), output or state and time outside it: such a prediction
+        cannot be trusted, so the gate neither passes nor fails it (exit 3).
     """
 
-    found = excursions(budget)
+    found = excursions(budget) + tuple(states)
     if found:
         raise NumericalError(f"gate: model {model.name!r}: " + excursion_note(found) + " (a gate never passes on it)")
 

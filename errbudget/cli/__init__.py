@@ -153,7 +153,7 @@ def budget(model, at, fmt, output, aligned, horizontal, every, until):
         note_model(m)
     result = run_budget(m, times, initial_condition=initial)
     step(f"budget of {len(result.contributions)} sources at {len(times)} times")
-    linear_validity_note(result)
+    linear_validity_note(result, m, initial_condition=initial)
     views = (lambda f: render_budget(result, f), lambda: budget_json(result), lambda: _split(budget_columns(result)))
     if horizontal:
         views = horizontal_views(m, result, *views)

@@ -262,12 +262,15 @@ def horizontal_views(model, result, render, json_doc, sheets):
             lambda: {**sheets(), "horizontal": horizontal_columns(stats)})
 
 
-def linear_validity_note(result) -> None:
-    """The one-line note on stderr naming every row and output of ``result`` (a budget or filter result) outside
-    the small-angle range, with the source and the time (:func:`errbudget.engine.validity.excursions`)."""
-    from ..engine.validity import excursion_note, excursions
+def linear_validity_note(result, model=None, *, initial_condition=None, filtered: bool = False) -> None:
+    """The one-line note on stderr naming every row and output of ``result`` (a budget or filter result), and
+    every angle state of ``model``'s plant (the truth's, ``filtered``), outside the small-angle range, with
+    the source and the time (:func:`errbudget.engine.validity.excursions`, ``state_excursions``)."""
+    from ..engine.validity import excursion_note, excursions, state_excursions
 
-    text = excursion_note(excursions(result))
+    states = () if model is None else state_excursions(model, sorted(set(result.times.tolist())),
+                                                       initial_condition=initial_condition, distinct=not filtered)
+    text = excursion_note(excursions(result) + states)
     if text:
         click.echo(f"errbudget: warning: {text}", err=True)
 

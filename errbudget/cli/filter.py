@@ -66,7 +66,7 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     initial = _initial(m, velocity_sd)
     with progress_bar("filtering") as bar:
         result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=initial, progress=bar)
-    linear_validity_note(result)
+    linear_validity_note(result, m, filtered=True)
     if plot_path is not None:                      # drawn on a dense grid of its own, not the tables' times
         with progress_bar("filtering for the plot") as bar:
             plotted = run_filter(m, plot_times(times), fixes=fixes, design=design, omit=omit, initial_sd=initial,

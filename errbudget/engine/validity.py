@@ -10,9 +10,14 @@ Two checks:
 * :func:`excursions` — in a result (a budget, an aligned budget, a filter result), every row (source, fix
   noise and the total) whose RMS of an output (every output is an angle: ``nav_error``, ``north``,
   ``east``, ``azimuth``, rad; for a deterministic source its |response|) exceeds the bound, with the first
-  output time where it does and the largest value over the output times. Only the outputs are checked:
-  the plant's other states (velocities, torques) are not angles, and its angle states are what the outputs
-  are made of.
+  output time where it does and the largest value over the output times.
+* :func:`state_excursions` — the same for the plant's angle states (those the plant marks as angles,
+  :attr:`errbudget.plant.lti.LinearPlant.angles`: a three-axis plant's tilts ``c_x``, ``c_y``, its heading
+  ``c_z`` and type 1's gimbal angles), each row's RMS from the free-inertial propagation of the truth. A
+  tilt can leave the range while every output is still small: an initial tilt φ0 is φ0 at once, the
+  position error it causes grows as φ0 (1 − cos ω_s t). For the filtered error these are the truth's
+  states (the onboard filter estimates, it does not reset the platform). The single-axis plants mark no
+  angle state (their states realise transfer functions); voyages are not checked on their states.
 * :func:`source_excursions` — a source whose own steady effect is outside the range before any propagation:
   a pendulum bias b tilts the pendulum by b/g (a torque M by M/(m h g)), an initial tilt or a resolver error
   is its own angle, and a velocity step v swings the platform by v/√(g R) (the Schuler amplitude).
@@ -21,9 +26,15 @@ Two checks:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+
+from errbudget.engine.budget import (NOISE_FREE_KINDS, BudgetResult, Contribution, InitialCondition, response_rows,
+                                     source_contribution)
+from errbudget.plant.mechanisation import build_plant
+from errbudget.plant.voyage import legs_of
+from errbudget.stochastic.sources import initial_condition_system
 
 #: The bound of the small-angle range, rad (see the module docstring).
 SMALL_ANGLE = 0.1
@@ -38,12 +49,15 @@ class Excursion:
     source : str
         The row: a source, a fix series' noise, or ``"total"``.
     output : str
+        The output, or the angle state (``kind = "state"``).
     time : float
         The first output time at which |value| > :data:`SMALL_ANGLE`, s.
     value : float
         The largest RMS (or |response|) over the output times, rad.
     peak_time : float
         Where that largest value is, s.
+    kind : {"output", "state"}
+        Whether ``output`` names an output or one of the plant's angle states.
     """
 
     source: str
@@ -51,10 +65,12 @@ class Excursion:
     time: float
     value: float
     peak_time: float
+    kind: str = "output"
 
     def text(self) -> str:
-        """One line: the source, the output, the value and the times."""
-        return (f"{self.source!r}: {self.output} reaches {self.value:.3g} rad ({math.degrees(self.value):.3g} deg) "
+        """One line: the source, the output (or ``state NAME``), the value and the times."""
+        what = self.output if self.kind == "output" else f"state {self.output}"
+        return (f"{self.source!r}: {what} reaches {self.value:.3g} rad ({math.degrees(self.value):.3g} deg) "
                 f"at {_hours(self.peak_time)}, first above {SMALL_ANGLE:g} rad at {_hours(self.time)}")
 
 
@@ -92,6 +108,51 @@ def excursions(result, *, bound: float = SMALL_ANGLE) -> tuple[Excursion, ...]:
                 out.append(Excursion(source=name, output=output, time=float(times[over[0]]),
                                      value=float(abs(column[k])), peak_time=float(times[k])))
     return tuple(out)
+
+
+def angle_state_budget(model, times, *, initial_condition=None, distinct: bool = False) -> BudgetResult | None:
+    """The free-inertial budget of the plant's angle states (:attr:`~errbudget.plant.lti.LinearPlant.angles`)
+    as its outputs, at ``times`` (rad), rows as :func:`errbudget.engine.budget.run_budget`'s; None for a plant
+    that marks none, or a voyage. ``distinct``: without the angle states that are an output (``c_z`` is the
+    azimuth), for a check beside the outputs of the same budget."""
+    if legs_of(model) is not None:
+        return None
+    plant = build_plant(model)
+    probe = plant.angle_plant()
+    if probe is None:
+        return None
+    if distinct:
+        rows = np.hstack([plant.c, plant.d])
+        keep = [i for i, row in enumerate(np.hstack([probe.c, probe.d]))
+                if not any(np.array_equal(row, out) for out in rows)]
+        if not keep:
+            return None
+        probe = replace(probe, c=probe.c[keep], d=probe.d[keep], outputs=tuple(probe.outputs[i] for i in keep))
+    t = np.asarray(times, dtype=float)
+    ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
+    joined = set(ic.correlated) if ic else set()
+    own = [s for s in model.sources if s.name not in joined]
+    free = iter(response_rows(probe, [s for s in own if s.kind in NOISE_FREE_KINDS], t))
+    rows = [next(free) if s.kind in NOISE_FREE_KINDS else source_contribution(probe, s, t) for s in own]
+    if ic is not None:
+        system = initial_condition_system(probe, ic.states, ic.cov, sources=[model.source(n) for n in ic.correlated],
+                                          scales=ic.scales)
+        prop = system.propagate_from(system.x0, system.initial_factor(), t, what=ic.row_name())
+        rows.append(Contribution(name=ic.row_name(), acts_on="initial_condition", kind="initial_condition",
+                                 axis=None, rms=prop.rms))
+    return BudgetResult(model=model.name, mechanisation=model.mechanisation, times=t, outputs=probe.outputs,
+                        radius=model.earth.radius, contributions=tuple(rows))
+
+
+def state_excursions(model, times, *, initial_condition=None, distinct: bool = False,
+                     bound: float = SMALL_ANGLE) -> tuple[Excursion, ...]:
+    """Every (row, angle state) of ``model``'s free-inertial propagation at ``times`` outside ``|ε| <= bound``
+    (:func:`angle_state_budget`, ``distinct`` as there; rows as :func:`excursions`, ``kind = "state"``); empty
+    when the plant marks no angle state."""
+    states = angle_state_budget(model, times, initial_condition=initial_condition, distinct=distinct)
+    if states is None or not states.contributions:
+        return ()
+    return tuple(replace(e, kind="state") for e in excursions(states, bound=bound))
 
 
 def excursion_note(found: tuple[Excursion, ...], *, what: str = "") -> str:

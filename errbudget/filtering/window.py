@@ -164,8 +164,12 @@ def filter_window_peaks(model: Model, output: str, start: float, stop: float, *,
         An output of the model, or ``"horizontal"`` (three-axis).
     start, stop : float
         The window, s (0 <= start < stop).
-    fixes, design, omit
-        As :func:`errbudget.filtering.run.run_filter` (default fixes: the model's ``[[fixes]]``).
+    fixes : sequence of Fix, optional
+        Default: the model's ``[[fixes]]`` (:func:`errbudget.filtering.run.run_filter`).
+    design : Model, optional
+        The onboard filter's own model; default the truth model.
+    omit : sequence of str
+        Sources of the design model the onboard filter does not model.
     statistic : str
         ``"rms"`` for an output; ``CEP50``, ``CEP95`` or ``2DRMS`` for ``horizontal``.
     per_time : bool

@@ -134,15 +134,18 @@ def add_three_axis_channels(model: Model, plant: LinearPlant) -> LinearPlant:
         return plant
     f = specific_force(model)
     type1 = model.mechanisation == "type1-3axis"
-    b_cols, d_cols, names = [], [], []
+    b_cols, d_cols, a_cols, names = [], [], [], []
     for axis, force in wanted:
         drift = f"float_torque_inertial_{axis}" if type1 and axis in ("x", "y") else f"float_torque_{axis}"
         j = plant.channel(drift)
         scale = f["xyz".index(force)]
         b_cols.append(scale * plant.b[:, j])
         d_cols.append(scale * plant.d[:, j])
+        if plant.angles:
+            a_cols.append(scale * plant.angle_d[:, j])
         names.append(channel_name(axis, force))
-    return plant.with_inputs(b_cols, d_cols, names, ("rad*s/m",) * len(names))
+    return plant.with_inputs(b_cols, d_cols, names, ("rad*s/m",) * len(names),
+                             angle_columns=a_cols if plant.angles else None)
 
 
 def row_drivers(model: Model) -> dict[str, tuple[str, ...]]:

@@ -91,6 +91,12 @@ class LinearPlant:
         right-half-plane pole with a real part up to this is not refused for random sources
         (:func:`errbudget.stochastic.propagation.check_stable_for_noise`). The three-axis plant
         frozen along a track with a north velocity: ``|L' tan L|`` (docs/three-axis.md); 0 otherwise.
+    angles : tuple of str
+        The plant's angle states besides its outputs (tilts, azimuth, gimbal angles; rad), each a row of
+        ``angle_c`` (k, n) and ``angle_d`` (k, m): angle = ``angle_c`` x + ``angle_d`` u (a step input such
+        as an initial tilt sets it through ``angle_d``, as ``d`` does for the outputs). What the linear
+        validity check (:mod:`errbudget.engine.validity`) bounds beside the outputs; empty for the
+        single-axis plants, whose states are a realisation of transfer functions, not physical angles.
     """
 
     a: np.ndarray
@@ -102,6 +108,9 @@ class LinearPlant:
     states: tuple[str, ...]
     input_units: tuple[str, ...] = field(default=())
     growth_allowance: float = 0.0
+    angles: tuple[str, ...] = ()
+    angle_c: np.ndarray | None = field(default=None, repr=False)
+    angle_d: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self):
         n = self.a.shape[0]
@@ -115,6 +124,19 @@ class LinearPlant:
             raise ValueError(f"LinearPlant.states: expected {n} names but found {len(self.states)}")
         if self.input_units and len(self.input_units) != m:
             raise ValueError(f"LinearPlant.input_units: expected {m} units but found {len(self.input_units)}")
+        if self.angles:
+            k = len(self.angles)
+            for name, shape in (("angle_c", (k, n)), ("angle_d", (k, m))):
+                found = None if getattr(self, name) is None else getattr(self, name).shape
+                if found != shape:
+                    raise ValueError(f"LinearPlant.{name}: expected shape {shape} but found {found}")
+
+    def angle_plant(self) -> "LinearPlant | None":
+        """This plant with its angle states (:attr:`angles`) as its outputs, or None when it marks none."""
+        if not self.angles:
+            return None
+        return replace(self, c=self.angle_c, d=self.angle_d, outputs=self.angles, angles=(), angle_c=None,
+                       angle_d=None)
 
     def channel(self, name: str) -> int:
         """Index of input channel ``name``."""
@@ -123,7 +145,7 @@ class LinearPlant:
         except ValueError:
             raise ModelError(f"unknown input channel {name!r}; expected one of {', '.join(self.inputs)}") from None
 
-    def with_inputs(self, b_columns, d_columns, names, units) -> "LinearPlant":
+    def with_inputs(self, b_columns, d_columns, names, units, angle_columns=None) -> "LinearPlant":
         """This plant with input channels appended, every other property kept.
 
         The one way a channel is added to a built plant (e.g. the g-sensitive drifts of
@@ -136,6 +158,8 @@ class LinearPlant:
             Per new channel its column of ``b`` (n,) and of ``d`` (p,).
         names, units : sequence of str
             Per new channel its name and SI unit.
+        angle_columns : sequence of array_like, optional
+            Per new channel its column of ``angle_d`` (k,) (default zero), when the plant marks angle states.
 
         Examples
         --------
@@ -155,8 +179,14 @@ class LinearPlant:
         b_new = np.column_stack([np.asarray(x, dtype=float).reshape(n) for x in b_columns]).reshape(n, len(names))
         d_new = np.column_stack([np.asarray(x, dtype=float).reshape(p) for x in d_columns]).reshape(p, len(names))
         old_units = self.input_units or ("",) * len(self.inputs)
+        angles = {}
+        if self.angles:
+            k = len(self.angles)
+            cols = angle_columns if angle_columns is not None else [np.zeros(k)] * len(names)
+            angles["angle_d"] = np.hstack([self.angle_d, np.column_stack(
+                [np.asarray(x, dtype=float).reshape(k) for x in cols]).reshape(k, len(names))])
         return replace(self, b=np.hstack([self.b, b_new]), d=np.hstack([self.d, d_new]),
-                       inputs=self.inputs + names, input_units=tuple(old_units) + units)
+                       inputs=self.inputs + names, input_units=tuple(old_units) + units, **angles)
 
     def poles(self) -> np.ndarray:
         """Eigenvalues of ``a`` (rad/s), sorted by real part."""

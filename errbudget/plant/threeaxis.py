@@ -412,12 +412,19 @@ def build_plant(model: Model) -> LinearPlant:
     # no position error, x0 = (c0, (c0 x omega)_xy, 0, ...); with x = x~ + x0 u (u = 1 from t = 0,
     # x~(0) = 0):  x~' = A x~ + (A x0) u,  y = C x~ + (C x0) u  reproduces e^{At} x0 exactly.
     x0s = tilt_states(states, geo.omega)
+    # the angle states (tilts c_x, c_y, the heading c_z, type 1's gimbal angles), read as the outputs are
+    angles = ["c_x", "c_y", "c_z"] + ([f"gimbal_angle_{k}" for k in "xyz"] if type1 else [])
+    angle_c = np.zeros((len(angles), n))
+    angle_c[range(len(angles)), [ix[name] for name in angles]] = 1.0
+    angle_d = np.zeros((len(angles), m))
     for k, axis in enumerate("xyz"):
         col = iu[f"initial_tilt_{axis}"]
         b[:, col] = a @ x0s[:, k]
         dmat[:, col] = cmat @ x0s[:, k]
+        angle_d[:, col] = angle_c @ x0s[:, k]
     # frozen along the track, tan L is a constant while the latitude moves: the east state's -L' tan L term
     # and the 24-hour pair's L' tan L / 2 growth are artefacts of that (docs/three-axis.md), not instabilities
     return LinearPlant(a=a, b=b, c=cmat, d=dmat, inputs=tuple(inputs), outputs=OUTPUTS,
                        states=tuple(states), input_units=tuple(input_units),
-                       growth_allowance=abs(geo.lat_rate * tl))
+                       growth_allowance=abs(geo.lat_rate * tl), angles=tuple(angles), angle_c=angle_c,
+                       angle_d=angle_d)

@@ -25,18 +25,21 @@ from errbudget.model.requirements import parse_requirement
 from errbudget.plant.mechanisation import build_plant
 from filter_oracle import SOURCES, discretise, oracle_system
 from hypothesis_profiles import examples
-from modelhelpers import make
+from errbudget.model.modelfile import loads
+from modelhelpers import make, model_text
 
 MODEL = make(sources=SOURCES)
 
 
-def _sawtooth(model, interval: int, sd_m: float, t0: int, t1: int, omit=()):
+def _sawtooth(model, interval: int, sd_m: float, t0: int, t1: int, omit=(), design=None, refine: bool = True):
     """The oracle: nav_error RMS (rad) of the actual error on every second of [t0, t1], the value before
     the fix at a fix time (fixes every ``interval`` s from ``interval``), refined every 1 ms within a second
-    of the largest 1-s local maxima. Returns (1-s maximum, refined maximum, its time)."""
+    of the largest 1-s local maxima (``refine``); the onboard filter's gains from ``design`` (default: the truth, on the
+    same plant) less ``omit``. Returns (1-s maximum, refined maximum, its time)."""
     plant = build_plant(model)
+    design = model if design is None else design
     ft, wt, ht, p0t = oracle_system(plant, model.sources)
-    fd, wd, hd, p0d = oracle_system(plant, [s for s in model.sources if s.name not in omit])
+    fd, wd, hd, p0d = oracle_system(build_plant(design), [s for s in design.sources if s.name not in omit])
     r = model.earth.radius
     nt, nd = len(ft), len(fd)
     e = np.hstack([ht[[0]], -hd[[0]]])                             # y - y_hat, rad per state
@@ -79,7 +82,7 @@ def _sawtooth(model, interval: int, sd_m: float, t0: int, t1: int, omit=()):
     coarse = float(values.max())
     m_ms, q_ms, _, _ = steps(1e-3)
     best, when = coarse, times[int(np.argmax(values))]
-    order = np.argsort(values)[::-1][:6]
+    order = np.argsort(values)[::-1][:6] if refine else []
     for i in order:
         for lo in (int(times[i]) - 1, int(times[i])):             # a second either side, from the state after lo
             if lo < t0 or lo + 1 > t1:
@@ -226,3 +229,40 @@ over = "0..3 h"
     r = run("gate", path, "--filter")
     assert r.returncode == 0, r.stderr
     assert "over 0..3 h" in r.stdout
+
+
+# ----------------------------------------------------------------------------- allocate --filter over a window
+
+def _aided(path, values=None):
+    """The single-axis model of the filter tests with fixes every 40 min, its sources at ``values`` (display
+    units, full precision), written to ``path``."""
+    sources = [dict(s) for s in SOURCES]
+    for s in sources:
+        if values is not None:
+            s["value"] = f"{values[s['name']]!r} {s['value'].split(' ', 1)[1]}"
+    path.write_text(model_text("type1", sources) + '[[fixes]]\noutputs = ["nav_error"]\nsd = "100 m"\n'
+                    'interval = "40 min"\n')
+    return path
+
+
+def test_allocate_filter_over_a_window_makes_the_whole_window_hold(tmp_path):
+    start = _aided(tmp_path / "start.toml")
+    r = run("allocate", start, "--filter", "--require", "nav_error <= 600 m over 0..2 h", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    rows = {s["name"]: s for s in json.loads(r.stdout)["sources"]}
+    design = loads(start.read_text(), source="start.toml")           # the onboard filter: designed as it was
+    radius = design.earth.radius
+    joint = _aided(tmp_path / "joint.toml", {n: s["allocated"] for n, s in rows.items()})
+    coarse, refined, _ = _sawtooth(loads(joint.read_text(), source="joint.toml"), 2400, 100.0, 0, 7200,
+                                   design=design)
+    assert coarse * radius <= 600.0 * (1 + 1e-9)                       # every second of the window holds
+    assert refined * radius == pytest.approx(600.0, rel=1e-9)          # and the joint allocation is on the limit
+    for name in rows:                                                 # each alone (the others 0) holds too
+        alone = _aided(tmp_path / "alone.toml", {n: (s["alone_max"] if n == name else 0.0) for n, s in rows.items()})
+        coarse, _, _ = _sawtooth(loads(alone.read_text(), source="alone.toml"), 2400, 100.0, 0, 7200, design=design,
+                                 refine=False)
+        assert coarse * radius <= 600.0 * (1 + 1e-9), name
+    # the gate on the allocated truth with the filter as designed: on the boundary
+    g = run("gate", joint, "--design", start, "--require", "nav_error <= 600 m over 0..2 h", "--format", "json")
+    assert g.returncode in (0, 1), g.stderr
+    assert json.loads(g.stdout)["requirements"][0]["predicted_si"] == pytest.approx(600.0, rel=1e-9)

@@ -210,10 +210,10 @@ def test_allocate_window_and_no_metres_for_a_heading(files):
     assert all(s["own_peak_time_s"] is not None for s in doc["sources"])
 
 
-def test_allocate_filter_refuses_a_window(files):
-    r = run("allocate", files["ship"], "--fix", "nav_error 100 m every 1 h")
-    assert r.returncode == 2 and "requirements[0]" in r.stderr and "a window is allocated on the free-inertial" \
-        in r.stderr
+def test_allocate_filter_refuses_a_fix_interval_over_a_window(files):
+    # a window is allocated on the filtered error (tests/test_filter_window.py); a fix interval is not
+    r = run("allocate", files["ship"], "--fix", "nav_error 100 m every 1 h", "--param", "fixes.interval")
+    assert r.returncode == 2 and "requirements[0]" in r.stderr and "for fixes.interval" in r.stderr
 
 
 def test_plot_draws_window_requirements(files, tmp_path):

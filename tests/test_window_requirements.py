@@ -265,10 +265,10 @@ def test_allocate_all_with_a_window_and_an_instant(ship):
         reqs[0].limit * (1 + 1e-9)
 
 
-def test_filtered_allocation_refuses_a_window(ship):
+def test_filtered_allocation_refuses_a_fix_interval_over_a_window(ship):
     from errbudget.design.filtered_allocation import refuse_window
 
-    with pytest.raises(RequirementError, match="a window is allocated on the free-inertial budget only"):
+    with pytest.raises(RequirementError, match="for fixes.interval: the fix interval is allocated against"):
         refuse_window(parse_requirement("nav_error <= 1 nmi over 0..6 h"))
     assert math.isfinite(ship.sources[0].value)
 

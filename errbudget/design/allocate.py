@@ -121,6 +121,33 @@ def _alone(req: Requirement, c: float, floor: float) -> float:
     return req.sigma * math.hypot(c, floor)
 
 
+#: The window's common factor with a floor is solved to this relative distance of the total from the limit.
+FACTOR_RTOL = 1e-12
+
+
+def _window_factor(model: Model, req: Requirement, predict, values: dict, limit: float, trial: float) -> float:
+    """The common factor α with which ``values`` put the total's window peak on ``limit``, when a floor (the
+    fix noise) does not scale: the total's square, k² max_t (α² S(t) + F(t)), is a maximum of functions
+    affine in α², so convex and increasing in α²; the secant on it from α = 1 (``trial``) and the
+    homogeneous guess α = limit / trial converges (exactly once on the last affine piece).
+
+    Raises
+    ------
+    NumericalError
+        If it does not converge in 30 steps.
+    """
+    x0, y0 = 1.0, trial ** 2                           # (alpha^2, total^2)
+    x1 = (limit / trial) ** 2
+    for _ in range(30):
+        total = predict(with_values(model, {n: v * math.sqrt(x1) for n, v in values.items()}), req).total
+        y1 = total ** 2
+        if abs(total / limit - 1.0) <= FACTOR_RTOL or y1 == y0:
+            return math.sqrt(x1)
+        x0, x1, y0 = x1, max(x1 + (limit ** 2 - y1) * (x1 - x0) / (y1 - y0), 0.25 * x1), y1
+    raise NumericalError(f"the joint allocation of {req.text!r}: the common factor that puts the window's peak on "
+                         "the limit did not converge")
+
+
 def _limit(model: Model, req: Requirement) -> float:
     """The limit at the requirement time as an angle, rad (a length over its output's radius)."""
 
@@ -233,7 +260,7 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
         # homogeneous of degree one in it) brings the total's window peak onto the limit
         trial = predict(with_values(model, finite), req).total
         if trial > 0:
-            alpha = limit / trial
+            alpha = limit / trial if floor == 0 else _window_factor(model, req, predict, finite, limit, trial)
             allocated = {n: v * alpha if math.isfinite(v) else v for n, v in allocated.items()}
             finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
     allocated_time = None

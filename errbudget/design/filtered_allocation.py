@@ -14,7 +14,9 @@ prediction's *floor*, which the sources' variance budget leaves out. The fixes t
 interval and SD) belong to the aiding sensor: the filter knows them, so ``fixes.interval`` and
 ``fixes.sd`` change truth and design together.
 
-At a fix time the requirement is checked just before the fix (the top of the sawtooth). A fix
+At a fix time the requirement is checked just before the fix (the top of the sawtooth); a window
+requirement ``over T0..T1`` against the sawtooth's largest values over the window
+(:meth:`FilterPrediction.window`). A fix
 interval is allocated against the peak of the sawtooth over ``(0, t]`` for the requirement time t
 (:func:`errbudget.filtering.interval.longest_interval`): at t alone, a longer interval could win
 by putting a fix just before t.
@@ -29,6 +31,7 @@ from ..engine.horizontal import output_radius, position_radii
 from ..errors import InputError, RequirementError
 from ..filtering.interval import longest_interval, peak_error
 from ..filtering.run import run_filter
+from ..filtering.window import filter_window_peaks
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
 from .allocation import ParamAllocation, Prediction
@@ -53,17 +56,18 @@ def refuse_horizontal(req, *, field: str = "--require") -> None:
                                f"{req.text!r}", field=field)
 
 
-def refuse_window(req, *, field: str = "--require") -> None:
-    """Refuse a window requirement (``over T0..T1``): the filtered error is allocated at one time.
+def refuse_window(req, *, field: str = "--param") -> None:
+    """Refuse a window requirement (``over T0..T1``) for a fix interval's allocation, which is made against
+    the sawtooth's peak up to one time.
 
     Raises
     ------
     RequirementError
-        Naming ``field`` (``--require``, or the model file's ``requirements[i]``).
+        Naming ``field``.
     """
     if req.window:
-        raise RequirementError("expected a requirement at one time (OUTPUT <= VALUE @ TIME) with the filtered "
-                               f"error; a window is allocated on the free-inertial budget only, found {req.text!r}",
+        raise RequirementError("expected a requirement at one time (OUTPUT <= VALUE @ TIME) for fixes.interval: the "
+                               f"fix interval is allocated against the sawtooth up to that time, found {req.text!r}",
                                field=field)
 
 
@@ -86,10 +90,12 @@ class FilterPrediction:
     label: str = ""
 
     def __call__(self, model: Model, req) -> Prediction:
-        """The actual RMS of ``req.output`` at ``req.time`` (just before a fix there) with ``model``'s fixes."""
+        """The actual RMS of ``req.output`` at ``req.time`` (just before a fix there) with ``model``'s fixes;
+        over a window ``over T0..T1`` the largest values (:meth:`window`)."""
         refuse_horizontal(req)
-        refuse_window(req)
         fixes = model_fixes(model)
+        if req.window:
+            return self.window(model, req, fixes)
         result = run_filter(model, [req.time], fixes=fixes, design=self.design, omit=self.omit)
         k = [j for j, t in enumerate(result.times) if t == req.time][0]     # the first: before a fix there
         if req.horizontal:       # 2DRMS: 2 √(trace of each row's north/east mean square), over the Earth radius
@@ -104,10 +110,28 @@ class FilterPrediction:
         contributions = [by_name[s.name] for s in model.sources]
         names = {s.name for s in model.sources}
         floor = math.sqrt(sum(v**2 for n, v in by_name.items() if n not in names))
+        return Prediction(total, contributions, floor=floor, basis=self.basis(fixes))
+
+    def window(self, model: Model, req, fixes) -> Prediction:
+        """The prediction of a window requirement: the largest values over ``[T0, T1]`` of the filtered error
+        (:func:`errbudget.filtering.window.filter_window_peaks`), rad: k times the total's, each source's own
+        (its row alone, at its own time) and the fix noise's own as the floor. A source's ``alone max`` is
+        then set against the floor's peak wherever that falls (conservative: the two need not peak
+        together); the joint allocation against the total's exact window peak. A rate's values are
+        value(t) · T1 / t, compared with the limit at T1."""
+        found = filter_window_peaks(model, req.output, req.start, req.time, fixes=fixes, design=self.design,
+                                    omit=self.omit, statistic=req.statistic, per_time=req.rate, sources=True)
+        scale = (req.time if req.rate else 1.0) / (model.earth.radius if req.horizontal else 1.0)
+        k = 1.0 if req.horizontal else req.sigma
+        return Prediction(k * found.total.value * scale, [v.value * scale for v in found.sources],
+                          floor=found.floor.value * scale, basis=self.basis(fixes), time=found.total.time,
+                          times=tuple(v.time for v in found.sources))
+
+    def basis(self, fixes) -> str:
+        """The sentence naming the error the requirement is checked against."""
         fixes_text = "; ".join(f.text or f.label for f in fixes)
-        basis = (f"the actual estimation error of the onboard filter ({self.label}; fixes: {fixes_text}), "
-                 "its design fixed as given while the truth's magnitudes change")
-        return Prediction(total, contributions, floor=floor, basis=basis)
+        return (f"the actual estimation error of the onboard filter ({self.label}; fixes: {fixes_text}), "
+                "its design fixed as given while the truth's magnitudes change")
 
     def allocate_param(self, model: Model, req, pk) -> ParamAllocation | None:
         """A fix interval's allocation (the longest interval whose sawtooth stays inside the limit up to the

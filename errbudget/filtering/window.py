@@ -25,6 +25,7 @@ either divided by t (a rate); with ``sources``, each truth source alone too (for
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -58,6 +59,11 @@ def _total_part(truth, count: int) -> _Part:
     return _Part(columns, len(offset), noisy, tuple(range(count)))
 
 
+def _noise_part(truth, count: int) -> _Part:
+    """Every fix series' noise together, no source: what no source magnitude changes (the floor)."""
+    return _Part(np.zeros((truth.n, 0)), 0, (), tuple(range(count)))
+
+
 def _source_part(truth, j: int) -> _Part:
     """Truth source ``j`` alone: its mean (if deterministic) and initial factor, its own noise, no fix noise."""
     det = truth.sources[j].kind == "deterministic"
@@ -78,7 +84,7 @@ class _Value:
     def many(self, ez: list, keep: int, times: np.ndarray) -> np.ndarray:
         """The values of the records ``ez`` (each the selected rows' columns) at ``times``."""
         if self.horizontal is None:
-            values = np.array([math.sqrt(float(np.sum(z * z))) for z in ez])   # mean² + variance
+            values = np.sqrt([float(z.ravel() @ z.ravel()) for z in ez])       # mean² + variance
         else:
             name, _, radii = self.horizontal
             offsets = np.array([z[:, :keep].sum(axis=1) * radii for z in ez])
@@ -120,10 +126,13 @@ class _Search:
                     break
             ez.append(rows @ z)
             at.append(event.time)
-        if not all(np.all(np.isfinite(z)) for z in ez):
+        if not np.all(np.isfinite(z)):          # not finite once, not finite from then on
             raise NumericalError(f"{what}: the closed-loop covariance is not finite in the window")
         times = np.array(at)
-        return times, value.many(ez, part.keep, np.maximum(times, 1e-300))
+        values = value.many(ez, part.keep, np.maximum(times, 1e-300))
+        if not np.all(np.isfinite(values)):     # a covariance that is not finite gives a value that is not
+            raise NumericalError(f"{what}: the closed-loop covariance is not finite in the window")
+        return times, values
 
     def local_at(self, part: _Part, value: _Value, what: str):
         """``local_at(lo)`` for :func:`refine_peak`: the value of ``part`` at t >= lo before the next fix,
@@ -151,9 +160,23 @@ class _Search:
         return at
 
 
+@dataclass(frozen=True)
+class FilterWindowPeaks(WindowPeaks):
+    """:class:`~errbudget.engine.peaks.WindowPeaks` of the filtered error, with the fix noise's own.
+
+    Attributes
+    ----------
+    floor : MetricValue or None
+        The largest value of every fix series' noise together (no source) over the window and when it
+        occurs (with ``sources``; else None).
+    """
+
+    floor: MetricValue | None = None
+
+
 def filter_window_peaks(model: Model, output: str, start: float, stop: float, *, fixes=None,
                         design: Model | None = None, omit=(), statistic: str = "rms", per_time: bool = False,
-                        sources: bool = False, step: float = DEFAULT_STEP) -> WindowPeaks:
+                        sources: bool = False, step: float = DEFAULT_STEP) -> FilterWindowPeaks:
     """The largest actual error of the onboard filter over ``[start, stop]``, and (``sources``) of each source's.
 
     Parameters
@@ -175,13 +198,14 @@ def filter_window_peaks(model: Model, output: str, start: float, stop: float, *,
     per_time : bool
         The value divided by t (a rate); needs ``start > 0``.
     sources : bool
-        Also each truth source alone (its own row of the filter's budget), in ``model.sources`` order.
+        Also each truth source alone (its own row of the filter's budget), in ``model.sources`` order, and
+        the fix noise alone (the floor).
     step : float
         Grid step, s.
 
     Returns
     -------
-    errbudget.engine.peaks.WindowPeaks
+    FilterWindowPeaks
         The total's largest value (rad for an output's RMS, m for a horizontal statistic, ÷ t with
         ``per_time``) and when it occurs; at a fix time the value is the one before the update unless
         the right limit after it is larger.
@@ -209,13 +233,16 @@ def filter_window_peaks(model: Model, output: str, start: float, stop: float, *,
     parts = [("filter total", _total_part(setup.truth, len(setup.fixes)))]
     if sources:
         parts += [(f"source {s.name!r}", _source_part(setup.truth, j)) for j, s in enumerate(setup.truth.sources)]
+        parts += [("fix noise", _noise_part(setup.truth, len(setup.fixes)))]
     found = []
     with single_thread(grid.size):
         search = _Search(setup, stop)
         for what, part in parts:
             times, values = search.records(part, value, grid, start, stop, what)
             found.append(refine_peak(times, values, search.local_at(part, value, what)))
-    return WindowPeaks(found[0], tuple(found[1:]))
+    if not sources:
+        return FilterWindowPeaks(found[0])
+    return FilterWindowPeaks(found[0], tuple(found[1:-1]), floor=found[-1])
 
 
 def filter_window_peak(model: Model, requirement: Requirement, *, fixes=None, design: Model | None = None,

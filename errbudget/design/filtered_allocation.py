@@ -34,7 +34,7 @@ from ..filtering.run import run_filter
 from ..filtering.window import filter_window_peaks
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
-from .allocation import ParamAllocation, Prediction
+from .allocation_results import ParamAllocation, Prediction
 
 
 def refuse_horizontal(req, *, field: str = "--require") -> None:

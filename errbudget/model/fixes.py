@@ -31,8 +31,9 @@ import numpy as np
 from .. import units
 from ..errors import InputError, ModelError, excerpt
 from ..numbers import MAX_TEXT_CHARS
-from .schema import Key, check_value
-from .parameters import POSITION_OUTPUTS
+from .keytable import Key, check_keys
+from .schema import check_value
+from .parameters import POSITION_OUTPUTS, known_output
 
 #: Outputs a fix may measure (their model must have them).
 FIX_OUTPUTS = ("nav_error", "north", "east", "azimuth")
@@ -143,7 +144,7 @@ class Fix:
     def check_outputs(self, outputs, *, field: str = "fixes") -> None:
         """Raise :class:`ModelError` if the model lacks an output the fix measures."""
         for o in self.outputs:
-            if o not in outputs:
+            if not known_output(outputs, o):
                 raise ModelError(f"expected an output of the model ({', '.join(outputs)}), found {excerpt(o)} in "
                                  f"{self.text!r}", field=f"{field}.outputs")
 
@@ -245,9 +246,7 @@ def parse_fixes_section(raw, *, field_prefix: str = "fixes") -> tuple[Fix, ...]:
         where = f"{field_prefix}[{i}]"
         if not isinstance(entry, dict):
             raise ModelError("expected a table [[fixes]]", field=where)
-        for key in entry:
-            if key not in FIX_KEYS:
-                raise ModelError(f"unknown key; expected one of {', '.join(FIX_KEYS)}", field=f"{where}.{key}")
+        check_keys(entry, FIX_KEYS, where)
         for key in ("outputs", "sd", "interval"):
             if key not in entry:
                 raise ModelError(f"missing key {key!r}; a fix needs outputs, sd and interval",

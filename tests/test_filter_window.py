@@ -19,6 +19,8 @@ import scipy.linalg
 from hypothesis import given, settings, strategies as st
 
 from clihelpers import run
+from errbudget.ci.gate import ErrorSource, predicted_errors
+from errbudget.engine.horizontal import horizontal_values
 from errbudget.filtering.window import filter_window_peak, filter_window_peaks
 from errbudget.model.fixes import parse_fix
 from errbudget.model.requirements import parse_requirement
@@ -196,7 +198,7 @@ def _instants(path, requirement_at, times):
 def test_gate_filter_window_pass_and_fail_with_json_and_junit(ship, tmp_path):
     junit = tmp_path / "gate.xml"
     r = run("gate", ship, "--filter", "--require", "north <= 1 km over 0..3 h",
-            "--require", "horizontal CEP50 <= 10 km over 1..3 h", "--format", "json", "--junit", junit)
+            "--require", "horizontal CEP50 <= 10 km over 7300..10800 s", "--format", "json", "--junit", junit)
     assert r.returncode == 1, r.stderr
     doc = json.loads(r.stdout)
     north, cep = doc["requirements"]
@@ -207,11 +209,28 @@ def test_gate_filter_window_pass_and_fail_with_json_and_junit(ship, tmp_path):
     assert north["predicted_si"] >= at.max() * (1 - 1e-12)
     assert north["time_of_max_s"] in (3600.0, 7200.0, 10800.0) and north["predicted_si"] == pytest.approx(at.max(),
                                                                                                          rel=1e-9)
-    # horizontal CEP50 (a deterministic bias: the offset Gaussian) on every second of the window's last hour
-    seconds = np.arange(7200.0, 10801.0, 300.0)
-    at = _instants(ship, lambda t: f"horizontal CEP50 <= 10 km @ {t:g} s", seconds)
-    assert cep["predicted_si"] >= at.max() * (1 - 1e-12)
-    assert 3600.0 <= cep["time_of_max_s"] <= 10800.0
+    # horizontal CEP50 (a deterministic bias: the offset Gaussian N(m, C)): the gate's instant statistic (a
+    # numerical integral per time) every 10 s over the window, every second within a minute of the largest,
+    # and finer within a second of that
+    model = loads(ship.read_text(), source="ship.toml")
+    source = ErrorSource(kind="filter")
+
+    def cep50(times):
+        return horizontal_values(model, predicted_errors(model, times, source), "CEP50")
+
+    t0, t1 = 7300.0, 10800.0
+    coarse = np.arange(t0, t1 + 0.5, 10.0)
+    t10 = coarse[int(np.argmax(cep50(coarse)))]
+    seconds = np.arange(max(t0, t10 - 60.0), min(t1, t10 + 60.0) + 0.5, 1.0)
+    dense = cep50(seconds)
+    k = int(np.argmax(dense))
+    fine = np.linspace(max(t0, seconds[k] - 1.0), min(t1, seconds[k] + 1.0), 201)
+    j = int(np.argmax(cep50(fine)))
+    fine = np.linspace(fine[max(j - 1, 0)], fine[min(j + 1, 200)], 201)   # 20 ms around it, every 0.1 ms
+    assert cep["predicted_si"] >= dense[k] * (1 - 1e-12)
+    assert cep["predicted_si"] == pytest.approx(max(dense[k], cep50(fine).max()), rel=1e-9)
+    assert t0 + 60 < cep["time_of_max_s"] < t1 - 30         # a hump inside the window, before the fix at t1
+    assert abs(cep["time_of_max_s"] - seconds[k]) <= 1.0
     cases = ET.parse(junit).getroot().findall(".//testcase")
     assert len(cases) == 2
     assert cases[0].find("failure") is not None and cases[1].find("failure") is None

@@ -167,7 +167,7 @@ class WindowPeaks:
 RANK_ONE = 1e-13
 
 
-def _source_statistic(name: str, cov, offset=None) -> np.ndarray:
+def source_statistic(name: str, cov, offset=None) -> np.ndarray:
     """The horizontal statistic ``name`` of one source's north/east error, m: ``cov`` (T, 2, 2) its mean-square
     matrices, ``offset`` (T, 2) its known error vector if it is deterministic (the statistic of that point,
     as for the total: :func:`errbudget.engine.horizontal.horizontal_error`).
@@ -222,7 +222,7 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
         values = horizontal_values(model, budget, statistic)
         names = outputs(model.mechanisation)
         idx, radii = [names.index("north"), names.index("east")], np.asarray(position_radii(model))
-        per_source = [_source_statistic(statistic, m, None if c.response is None else c.response[:, idx] * radii)
+        per_source = [source_statistic(statistic, m, None if c.response is None else c.response[:, idx] * radii)
                       for m, c in zip(source_covariances(budget, model), budget.contributions)] if sources else []
         horizontal = (statistic, idx, radii)
     else:
@@ -271,7 +271,8 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
     Parameters
     ----------
     grid : numpy.ndarray
-        Times, s, increasing.
+        Times, s, non-decreasing (a time repeated holds two values there: the filter's before and after a fix;
+        ``local_at`` of such a time starts from the later).
     values : numpy.ndarray
         The function on ``grid``.
     local_at : callable
@@ -296,6 +297,9 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
     for i in cand:
         a, b = max(i - 1, 0), min(i + 1, grid.size - 1)
         lo, hi = float(grid[a]), float(grid[b])
+        if not hi > lo:   # a record repeated at one time (the filter's before and after a fix): nothing between
+            refined.append(MetricValue(float(values[i]), float(grid[i])))
+            continue
         local = local_at(lo)
         if i in (0, grid.size - 1) and _rises_to_end(local, lo, hi, values[a], values[b], at_start=i == 0):
             refined.append(MetricValue(float(values[i]), float(grid[i])))

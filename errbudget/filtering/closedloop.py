@@ -33,6 +33,7 @@ square adds to the total like a variance. Covariances are carried as factors
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +42,7 @@ from ..errors import NumericalError
 from ..stochastic.propagation import compress_factor, discrete_step, factor_step
 from .design import DesignRun, Update
 from ..model.fixes import measurement_radius
+from .stages import Stage
 from .system import FilterSystem
 from .timeline import Timeline
 
@@ -96,24 +98,15 @@ class ClosedLoop:
     total_var: np.ndarray
 
 
-@dataclass(frozen=True)
-class _OneStage:
-    """A time-invariant run's one stage (the shape of :class:`errbudget.filtering.stages.Stage`)."""
-
-    truth: FilterSystem
-    design: FilterSystem
-    truth_jump: None = None
-    design_jump: None = None
-
-
 #: The factor is QR-compressed back to ``n`` columns once it is wider than this many times ``n``
 #: (the noise of each step adds columns; compressing at every step would cost a QR per step).
 COMPRESS_WIDTH = 4
 
 
-class _Loop:
-    """The closed-loop matrices of one truth/design pair, per stage (:mod:`errbudget.filtering.stages`:
-    one for a time-invariant run)."""
+class Loop:
+    """The closed-loop matrices of one truth/design pair, per stage (:mod:`errbudget.filtering.stages`: one
+    for a time-invariant run): the transition M(dt) and the noise [L; -T L] between events, the update A at
+    a fix, the jump at a stage's end, and the output-error rows E (``y - ŷ = E X``)."""
 
     def __init__(self, stages, t: np.ndarray, run: DesignRun, scales):
         self.stages, self.t, self.run, self.scales = tuple(stages), t, run, scales
@@ -168,6 +161,13 @@ class _Loop:
                 self._jump[k] = m
         return self._jump[k]
 
+    def settle(self, event, z: np.ndarray) -> np.ndarray:
+        """Z after ``event`` once its stage's jump is applied, if the stage ends there (X⁺ = (I + J) X at a
+        change of velocity); else Z itself."""
+        if event.boundary and self.jump(event.stage) is not None:
+            return self.jump(event.stage) @ z
+        return z
+
     def noise(self, k: int, sources: tuple[int, ...], dt: float) -> np.ndarray:
         """[L; -T L] over ``dt`` on stage ``k``, L the truth process noise of ``sources`` (indices) side by side:
         L = [c_j L_j(W_unit_j)] (:meth:`FilterSystem.unit_noise`), so that a source's row is exactly
@@ -214,40 +214,52 @@ class _Loop:
         return np.vstack([columns, -self.t @ columns])
 
 
-def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy: tuple[int, ...],
-               fix_noise, what: str) -> np.ndarray:
-    """The output-error columns E Z at every record, shape (R, p, columns).
+def walk(loop: Loop, events, updates, z: np.ndarray, *, keep: int = 0, noisy: tuple[int, ...] = (),
+         fix_noise=()):
+    """The closed-loop columns Z through ``events``: yields ``(event, before, after)`` at each event.
 
-    The first ``keep`` columns are propagated as plain vectors (means, responses); the rest
-    are a covariance factor: each step's noise factor is appended as columns
-    (:func:`~errbudget.stochastic.propagation.factor_step` with ``defer``), and the factor is
-    QR-compressed (:func:`~errbudget.stochastic.propagation.compress_factor`) when it grows wider than
-    :data:`COMPRESS_WIDTH` ``n``. Only products of squares: the variances stay sums of squares.
+    ``before`` is Z propagated to the event (None at an event without fixes: it is ``after``), ``after``
+    Z once its updates are applied; ``updates`` holds each event's :class:`~errbudget.filtering.design.Update`
+    tuple. Between events X⁺ = M X plus the step's noise [L; -T L] of the sources ``noisy``; at a fix
+    X⁺ = A X plus [0; K] √r for the fix series in ``fix_noise``. The first ``keep`` columns are propagated
+    as plain vectors (means, responses); the rest are a covariance factor: each step's noise factor is
+    appended as columns (:func:`~errbudget.stochastic.propagation.factor_step` with ``defer``), and the
+    factor is QR-compressed (:func:`~errbudget.stochastic.propagation.compress_factor`) when it grows wider
+    than :data:`COMPRESS_WIDTH` ``n``. Only products of squares: the variances stay sums of squares.
     """
-    z = z0
     fix_noise = set(fix_noise)
-    records = []
     last = 0.0
     limit = keep + COMPRESS_WIDTH * loop.n
     quiet = np.zeros((loop.n, 0))
-    for event, updates in zip(timeline.events, loop.run.updates):
+    for event, ups in zip(events, updates):
         k = event.stage
         if event.time > last:
             dt = event.time - last
             lq = loop.noise(k, noisy, dt) if noisy else quiet
             z = factor_step(loop.transition(k, dt), z, lq, keep=keep, defer=True)   # X+ = M X + [L; -T L]
             last = event.time
-        if event.fixes:
-            records.append(loop.e(k) @ z)
-        for u in updates:
+        before = z if event.fixes else None
+        for u in ups:
             v = loop.fix_noise(u) if u.fix in fix_noise else quiet
             z = factor_step(loop.update(k, u), z, v, keep=keep, defer=True)       # X+ = A X + [0; K] v
         if z.shape[1] > limit:
             z = compress_factor(z, keep=keep)
+        yield event, before, z
+        z = loop.settle(event, z)
+
+
+def _propagate(loop: Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy: tuple[int, ...],
+               fix_noise, what: str) -> np.ndarray:
+    """The output-error columns E Z at every record (:func:`walk`), shape (R, p, columns)."""
+    records = []
+    z, last = z0, 0.0
+    for event, before, z in walk(loop, timeline.events, loop.run.updates, z0, keep=keep, noisy=noisy,
+                                 fix_noise=fix_noise):
+        if before is not None:
+            records.append(loop.e(event.stage) @ before)
         if event.records:
-            records.append(loop.e(k) @ z)
-        if event.boundary and loop.jump(k) is not None:
-            z = loop.jump(k) @ z                            # X+ = (I + J) X at a change of velocity
+            records.append(loop.e(event.stage) @ z)
+        last = event.time
     if not np.all(np.isfinite(z)):
         raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
     width = max(r.shape[1] for r in records) if records else 0
@@ -311,8 +323,8 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
     -------
     ClosedLoop
     """
-    loop = _Loop(stages if stages is not None else [_OneStage(truth, design)], t, run,
-                 list(scales) if scales is not None else [dict.fromkeys(f.outputs, 1.0) for f in fixes])
+    loop = Loop(stages if stages is not None else [Stage(end=math.inf, truth=truth, design=design)], t, run,
+                list(scales) if scales is not None else [dict.fromkeys(f.outputs, 1.0) for f in fixes])
     rows: list[Row | None] = [None] * len(truth.sources)
     free = [j for j in range(len(truth.sources)) if not np.any(truth.w[j])]
     count = propagations(truth, fixes)

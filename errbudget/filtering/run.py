@@ -8,6 +8,7 @@ filter believes and the phase of each record (before/after a fix).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,7 +24,7 @@ from .closedloop import ClosedLoop, closed_loop, propagations, reading_scales
 from .design import run_design
 from ..model.fixes import Fix, model_fixes
 from .system import build_system, state_map
-from .stages import filter_stages
+from .stages import Stage, filter_stages
 from .timeline import build_timeline
 
 
@@ -135,6 +136,88 @@ def _same_system(a, b) -> bool:
             and np.array_equal(a.f[np.ix_(common, common)], b.f[np.ix_(other, other)]))
 
 
+@dataclass(frozen=True)
+class FilterSetup:
+    """What every propagation of one truth model through one onboard design needs (:func:`filter_setup`).
+
+    Attributes
+    ----------
+    fixes : tuple of Fix
+    stages : tuple of Stage
+        The truth's and the design's systems on each stage and the jumps between
+        (:mod:`errbudget.filtering.stages`): one stage without a voyage.
+    truth, design : FilterSystem
+        The truth's system and the design filter's (``as_design``) on the first stage.
+    t_map : numpy.ndarray
+        :func:`errbudget.filtering.system.state_map`.
+    scales : list of dict
+        :func:`errbudget.filtering.closedloop.reading_scales`.
+    design_radii : dict of str to float
+        The design model's metres per radian of its position outputs, m.
+    """
+
+    fixes: tuple
+    stages: tuple
+    truth: object
+    design: object
+    t_map: np.ndarray
+    scales: list
+    design_radii: dict
+
+    @property
+    def boundaries(self) -> list[float]:
+        """The ends of the stages but the last, s (:func:`errbudget.filtering.timeline.build_timeline`)."""
+        return [s.end for s in self.stages[:-1]]
+
+
+def filter_setup(model: Model, until: float, *, fixes=None, design: Model | None = None, omit=(), initial_sd=None,
+                 latitude_step: float = DEFAULT_LATITUDE_STEP) -> FilterSetup:
+    """The truth and design systems of :func:`run_filter` to ``until`` s (other arguments as there), checked.
+
+    Raises
+    ------
+    InputError, NumericalError
+        As :func:`run_filter`.
+    """
+    fixes = tuple(model_fixes(model) if fixes is None else fixes)
+    design_model = design
+    design = model if design is None else design
+    if design.mechanisation != model.mechanisation:
+        raise InputError(f"expected a design model of the truth's mechanisation {model.mechanisation!r}, found "
+                         f"{design.mechanisation!r}", field="--design")
+    names = [s.name for s in design.sources]
+    for name in omit:
+        if name not in names:
+            raise InputError(f"expected a source of the design model ({', '.join(names)}), found {name!r}",
+                             field="--design-omit")
+    outputs = plant_outputs(model.mechanisation)
+    for i, fix in enumerate(fixes):
+        fix.check_outputs(outputs, field=f"fixes[{i}]")
+    modelled = [s for s in design.sources if s.name not in set(omit)]
+    if not modelled:
+        raise InputError("expected the design filter to model at least one source, found all omitted",
+                         field="--design-omit")
+    if legs_of(model) is not None or legs_of(design) is not None:
+        stages = filter_stages(model, model.sources, design, modelled, float(until), initial_sd=initial_sd,
+                               latitude_step=latitude_step)
+        truth_sys, design_sys = stages[0].truth, stages[0].design
+        same = design_model is None or (legs_of(model) is not None and legs_of(design) is not None
+                                        and _same_system(truth_sys, design_sys))
+    else:
+        plant = build_plant(model)
+        design_plant = plant if design_model is None else build_plant(design)
+        truth_sys = build_system(plant, model.sources, initial_sd=initial_sd)
+        design_sys = build_system(design_plant, modelled, as_design=True, initial_sd=initial_sd)
+        if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
+            check_stable_for_noise(truth_sys.f, what="truth model", allowance=plant.growth_allowance)
+        same = _same_plant(plant, design_plant)
+        stages = (Stage(end=math.inf, truth=truth_sys, design=design_sys),)
+    t_map = state_map(truth_sys, design_sys, same_plant=same)
+    return FilterSetup(fixes=fixes, stages=tuple(stages), truth=truth_sys, design=design_sys, t_map=t_map,
+                       scales=reading_scales(fixes, position_radii(model), position_radii(design)),
+                       design_radii=position_radii(design))
+
+
 def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=(),
                initial_sd=None, progress=None, latitude_step: float = DEFAULT_LATITUDE_STEP) -> FilterResult:
     """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
@@ -187,53 +270,18 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     >>> r.phases
     ('before', 'after', 'before', 'after')
     """
-    fixes = tuple(model_fixes(model) if fixes is None else fixes)
-    design_model = design
-    design = model if design is None else design
-    if design.mechanisation != model.mechanisation:
-        raise InputError(f"expected a design model of the truth's mechanisation {model.mechanisation!r}, found "
-                         f"{design.mechanisation!r}", field="--design")
-    names = [s.name for s in design.sources]
-    for name in omit:
-        if name not in names:
-            raise InputError(f"expected a source of the design model ({', '.join(names)}), found {name!r}",
-                             field="--design-omit")
-    outputs = plant_outputs(model.mechanisation)
-    for i, fix in enumerate(fixes):
-        fix.check_outputs(outputs, field=f"fixes[{i}]")
-    modelled = [s for s in design.sources if s.name not in set(omit)]
-    if not modelled:
-        raise InputError("expected the design filter to model at least one source, found all omitted",
-                         field="--design-omit")
     t = check_times(times)
-    voyage = legs_of(model) is not None or legs_of(design) is not None
-    if voyage:
-        stages = filter_stages(model, model.sources, design, modelled, float(t[-1]), initial_sd=initial_sd,
-                               latitude_step=latitude_step)
-        truth_sys, design_sys = stages[0].truth, stages[0].design
-        same = design_model is None or (legs_of(model) is not None and legs_of(design) is not None
-                                        and _same_system(truth_sys, design_sys))
-        timeline = build_timeline(t, fixes, [s.end for s in stages[:-1]])
-    else:
-        plant = build_plant(model)
-        design_plant = plant if design_model is None else build_plant(design)
-        truth_sys = build_system(plant, model.sources, initial_sd=initial_sd)
-        design_sys = build_system(design_plant, modelled, as_design=True, initial_sd=initial_sd)
-        if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
-            check_stable_for_noise(truth_sys.f, what="truth model", allowance=plant.growth_allowance)
-        same = _same_plant(plant, design_plant)
-        stages = None
-        timeline = build_timeline(t, fixes)
-    t_map = state_map(truth_sys, design_sys, same_plant=same)
+    setup = filter_setup(model, float(t[-1]), fixes=fixes, design=design, omit=omit, initial_sd=initial_sd,
+                         latitude_step=latitude_step)
+    fixes, truth_sys = setup.fixes, setup.truth
+    timeline = build_timeline(t, fixes, setup.boundaries)
     total = 1 + propagations(truth_sys, fixes)
     with single_thread(len(timeline.events)):
-        run = run_design(design_sys if stages is None else stages, timeline, fixes, position_radii(design))
+        run = run_design(setup.stages, timeline, fixes, setup.design_radii)
         if progress is not None:
             progress(1, total)
-        loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes,
-                           scales=reading_scales(fixes, position_radii(model), position_radii(design)),
-                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)),
-                           stages=stages)
+        loop = closed_loop(truth_sys, setup.design, setup.t_map, run, timeline, fixes, scales=setup.scales,
+                           stages=setup.stages, progress=None if progress is None else (lambda done, _: progress(1 + done, total)))
     rows = []
     for src, row in zip(truth_sys.sources, loop.rows):
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
@@ -248,4 +296,4 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
                         radii=position_radii(model),
                         contributions=tuple(rows), actual_rms=np.sqrt(loop.total_var),
                         believed_rms=np.sqrt(run.believed_var), fixes=fixes, omitted=tuple(omit),
-                        design_model=None if design_model is None else design_model.path, loop=loop)
+                        design_model=None if design is None else design.path, loop=loop)

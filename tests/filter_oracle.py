@@ -274,3 +274,71 @@ def voyage_filter(pieces, truth_sources, design_sources, tilt_x0, fix_times, row
                 pa = jb @ pa @ jb.T
             seg += 1
     return out
+
+
+_VL_CACHE: dict = {}
+
+
+def _van_loan_cached(f, w, dt):
+    key = (f.tobytes(), w.tobytes(), float(dt))
+    if key not in _VL_CACHE:
+        _VL_CACHE[key] = van_loan(f, w, dt)
+    return _VL_CACHE[key]
+
+
+def voyage_filter_records(pieces, truth_sources, design_sources, tilt_x0, fix_times, rows, r_var, queries):
+    """The actual output-error covariance of a filter on a voyage at each of ``queries`` (s, increasing),
+    as :func:`voyage_filter`'s recursion: a list of (time, (p, p) covariance) with, at a query time that is
+    a fix time or a segment end, the value before the fix's update (and the jump) and the one after both.
+    The query times cut the segments' steps (each step exact: Van Loan, cached per step length)."""
+    truth = [voyage_system(p.plant, truth_sources, tilt_x0) for p in pieces]
+    design = [voyage_system(p.plant, design_sources, tilt_x0) for p in pieces]
+    nt, nd = len(truth[0][0]), len(design[0][0])
+    pd = design[0][3].copy()
+    pa = scipy.linalg.block_diag(truth[0][3], np.zeros((nd, nd)))
+    until = float(queries[-1])
+    ends = [p.segment.end for p in pieces[:-1] if p.segment.end < until]
+    fixes = {float(t) for t in fix_times if t <= until}
+    asked = {float(t) for t in queries}
+    out = []
+    seg, last = 0, 0.0
+    for t in sorted(set(ends) | fixes | asked):
+        ft, wt, ht, _, tilt_t = truth[seg]
+        fd, wd, hd, _, tilt_d = design[seg]
+        dt = t - last
+        if dt > 0:
+            phit, qdt = _van_loan_cached(ft, wt, dt)
+            phid, qdd = _van_loan_cached(fd, wd, dt)
+            pd = phid @ pd @ phid.T + qdd                            # P- = Phi P Phi' + Qd
+            m = scipy.linalg.block_diag(phit, phid)
+            pa = m @ pa @ m.T + scipy.linalg.block_diag(qdt, np.zeros((nd, nd)))
+            last = t
+        e = np.hstack([ht, -hd])
+        if t in asked:
+            out.append((t, e @ pa @ e.T))
+        if t in fixes:
+            for i in rows:
+                hdi, hti = hd[i], ht[i]
+                s = hdi @ pd @ hdi + r_var
+                k = pd @ hdi / s                                     # K = P- h' / (h P- h' + r)
+                ikh = np.eye(nd) - np.outer(k, hdi)
+                pd = ikh @ pd @ ikh.T + r_var * np.outer(k, k)       # Joseph form
+                a = np.eye(nt + nd)
+                a[nt:, :nt] = np.outer(k, hti)
+                a[nt:, nt:] -= np.outer(k, hdi)
+                g = np.zeros(nt + nd)
+                g[nt:] = k
+                pa = a @ pa @ a.T + r_var * np.outer(g, g)
+        if seg < len(ends) and t == ends[seg]:
+            if pieces[seg].jump is not None:
+                jt = voyage_jump(pieces[seg].jump, nt, tilt_t)
+                jd = voyage_jump(pieces[seg].jump, nd, tilt_d)
+                pd = jd @ pd @ jd.T
+                jb = scipy.linalg.block_diag(jt, jd)
+                pa = jb @ pa @ jb.T
+            seg += 1
+        if t in asked and (t in fixes or t in ends) and t < until:
+            ft, wt, ht, _, _ = truth[seg]
+            fd, wd, hd, _, _ = design[seg]
+            out.append((t, np.hstack([ht, -hd]) @ pa @ np.hstack([ht, -hd]).T))   # the right limit
+    return out

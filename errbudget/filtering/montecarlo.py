@@ -23,17 +23,12 @@ import numpy as np
 
 from ..engine.montecarlo import MonteCarloResult, MonteCarloRow, chi2_band, within_band
 from ..errors import InputError
-from ..plant.kinematics import position_radii
-from ..plant.mechanisation import build_plant
 from ..stochastic.propagation import discrete_step
 from ..stochastic.psd import psd_factor
-from .closedloop import reading_scales
 from .design import run_design
 from ..model.fixes import model_fixes
-from .run import run_filter
-from ..plant.voyage import legs_of
-from .stages import Stage, filter_stages
-from .system import build_system, design_source
+from .run import filter_setup, run_filter
+from .system import design_source
 from .timeline import build_timeline
 
 #: Most runs x events x states one call simulates (about a minute).
@@ -71,32 +66,22 @@ def simulate_filter(model, times, *, runs: int, seed: int, fixes=None, design=No
         raise InputError(f"expected at least 2 runs, found {runs}", field="runs")
     fixes = tuple(model_fixes(model) if fixes is None else fixes)
     predicted = run_filter(model, times, fixes=fixes, design=design, omit=omit, initial_sd=initial_sd)
-    design_model = model if design is None else design
-    modelled = [s for s in design_model.sources if s.name not in set(omit)]
     # deterministic truth sources: random constants of |value|
-    truth_sources = [design_source(s) for s in model.sources]
-    if legs_of(model) is not None or legs_of(design_model) is not None:
-        stages = filter_stages(model, truth_sources, design_model, modelled, float(np.max(times)),
-                               initial_sd=initial_sd)
-        timeline = build_timeline(times, fixes, [st.end for st in stages[:-1]])
-    else:
-        plant = build_plant(model)
-        stages = (Stage(end=np.inf, truth=build_system(plant, truth_sources, initial_sd=initial_sd),
-                        design=build_system(plant if design is None else build_plant(design_model), modelled,
-                                            as_design=True, initial_sd=initial_sd)),)
-        timeline = build_timeline(times, fixes)
+    setup = filter_setup(model, float(np.max(times)), fixes=fixes, design=design, omit=omit, initial_sd=initial_sd,
+                         truth_sources=[design_source(s) for s in model.sources])
+    stages = setup.stages
+    timeline = build_timeline(times, fixes, setup.boundaries)
     truth, des = stages[0].truth, stages[0].design
     work = float(runs) * len(timeline.events) * (truth.n + des.n)
     if work > MAX_WORK:
         raise InputError(f"expected at most {MAX_WORK:.3g} run-event-states, found {work:.3g}; fewer runs or times",
                          field="runs")
-    gains = run_design(stages if len(stages) > 1 else des, timeline, fixes,
-                       position_radii(design_model))   # filterpy's KalmanFilter
+    gains = run_design(stages, timeline, fixes, setup.design_radii)   # filterpy's KalmanFilter
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     x = psd_factor(truth.p0, what="truth initial covariance")
     x = x @ rng.standard_normal((x.shape[1], runs))
     xh = np.zeros((des.n, runs))
-    scales = reading_scales(fixes, position_radii(model), position_radii(design_model))
+    scales = setup.scales
     square = []
     last = 0.0
     for event, updates in zip(timeline.events, gains.updates):

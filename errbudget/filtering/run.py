@@ -171,8 +171,11 @@ class FilterSetup:
 
 
 def filter_setup(model: Model, until: float, *, fixes=None, design: Model | None = None, omit=(), initial_sd=None,
-                 latitude_step: float = DEFAULT_LATITUDE_STEP) -> FilterSetup:
+                 latitude_step: float = DEFAULT_LATITUDE_STEP, truth_sources=None) -> FilterSetup:
     """The truth and design systems of :func:`run_filter` to ``until`` s (other arguments as there), checked.
+
+    ``truth_sources`` (default ``model.sources``) drive the truth's system: the Monte Carlo's draw a
+    deterministic source as a random constant (:func:`errbudget.filtering.system.design_source`).
 
     Raises
     ------
@@ -197,8 +200,9 @@ def filter_setup(model: Model, until: float, *, fixes=None, design: Model | None
     if not modelled:
         raise InputError("expected the design filter to model at least one source, found all omitted",
                          field="--design-omit")
+    truth_sources = model.sources if truth_sources is None else tuple(truth_sources)
     if legs_of(model) is not None or legs_of(design) is not None:
-        stages = filter_stages(model, model.sources, design, modelled, float(until), initial_sd=initial_sd,
+        stages = filter_stages(model, truth_sources, design, modelled, float(until), initial_sd=initial_sd,
                                latitude_step=latitude_step)
         truth_sys, design_sys = stages[0].truth, stages[0].design
         same = design_model is None or (legs_of(model) is not None and legs_of(design) is not None
@@ -206,7 +210,7 @@ def filter_setup(model: Model, until: float, *, fixes=None, design: Model | None
     else:
         plant = build_plant(model)
         design_plant = plant if design_model is None else build_plant(design)
-        truth_sys = build_system(plant, model.sources, initial_sd=initial_sd)
+        truth_sys = build_system(plant, truth_sources, initial_sd=initial_sd)
         design_sys = build_system(design_plant, modelled, as_design=True, initial_sd=initial_sd)
         if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
             check_stable_for_noise(truth_sys.f, what="truth model", allowance=plant.growth_allowance)

@@ -72,13 +72,13 @@ def test_scaled_peak_equals_the_peak_of_the_point_model(make_model):
 
 def test_one_propagation_per_plant_point(type1, monkeypatch):
     built = []
-    original = sweep_points.PlantResponse.__init__
+    original = sweep_points.response_of
 
-    def counting(self, model, *args, **kwargs):
+    def counting(model, *args, **kwargs):
         built.append(model.tuning.mistuning)
-        original(self, model, *args, **kwargs)
+        return original(model, *args, **kwargs)
 
-    monkeypatch.setattr(sweep_points.PlantResponse, "__init__", counting)
+    monkeypatch.setattr(sweep_points, "response_of", counting)
     sweep_points._CACHE.clear()
     run_sweep(type1, VARIES, AT, workers=1)
     assert built == [1e-3, 1e-2]          # 12 grid points, 2 plant points

@@ -40,6 +40,8 @@ from ..engine.budget import run_budget
 from ..model.keys import with_values
 from ..model.parameters import Model
 from ..plant.mechanisation import build_plant
+from ..errors import NumericalError
+from ..stochastic.gridded import StatesAt, grid_rms
 from ..stochastic.sources import augment
 from .metrics import Metric, MetricValue, output_index, evaluate, peak_grid, refine_peak, states_at
 
@@ -155,14 +157,31 @@ def plant_response(job: SweepJob, plant_values: tuple[float, ...]) -> "PlantResp
         return hit
     plant_varies = [v for v in job.varies if not is_magnitude(v, job.model)]
     model = with_values(job.model, [(v.key, x) for v, x in zip(plant_varies, plant_values)], check=False)
-    hit = _CACHE[key] = PlantResponse(model, [m for m in job.metrics if scales(m)], job.step)
+    hit = _CACHE[key] = response_of(model, [m for m in job.metrics if scales(m)], job.step)
     while len(_CACHE) > CACHE_PLANTS:
         _CACHE.popitem(last=False)
     return hit
 
 
+def response_of(model: Model, metrics, step: float) -> "PlantResponse":
+    """The unit-magnitude response of ``model`` for ``metrics``: :class:`FastPlantResponse` where it applies
+    (not a voyage), else, or if it meets a numerical failure (which the reference then reports in its own
+    words), the reference :class:`PlantResponse`."""
+    if legs_of(model) is None and model.sources:
+        try:
+            return FastPlantResponse(model, metrics, step)
+        except NumericalError:
+            pass
+    return PlantResponse(model, metrics, step)
+
+
 class PlantResponse:
     """Every source's contribution at unit magnitude, on the times the metrics need, for one plant point.
+
+    The reference evaluation (one :func:`~errbudget.engine.budget.run_budget` on the grid, one exact
+    propagation per source and refinement step): :class:`FastPlantResponse` gives the same values to
+    rounding in a tenth of the time, and is checked against it (``tests/test_sweep_fast.py``,
+    ``benchmarks/bench_sweep.py``).
 
     Parameters
     ----------
@@ -264,3 +283,58 @@ class _UnitLocal:
 
     def __call__(self, t: float, weights) -> float:
         return float(_rss(self.rows(t), weights)[0])
+
+
+class FastPlantResponse(PlantResponse):
+    """:class:`PlantResponse` evaluated with :mod:`errbudget.stochastic.gridded`: the dense grid by runs of
+    equal steps (a few batched products per run instead of one per time), every distinct step of every
+    source discretised in one batched pass, and each refinement step one batched discretisation for all
+    sources. Same values to rounding (1e-9 relative at the peak is what the tests demand; 1e-12 is typical).
+    """
+
+    def __init__(self, model: Model, metrics, step: float):
+        self.names = tuple(s.name for s in model.sources)
+        self.magnitudes = tuple((s.name, s.value) for s in model.sources)
+        coupled = {s.name for s in model.sources if not is_magnitude_of(s, model)}
+        self.unit_values = tuple((abs(s.value) or 1.0) if s.name in coupled else 1.0 for s in model.sources)
+        self.unit_model = model.with_sources(s if s.name in coupled else replace(s, value=1.0)
+                                             for s in model.sources)
+        self.metrics = tuple(metrics)
+        self._outputs = [output_index(model, m.output) for m in self.metrics]
+        self._voyage = False
+        grids = [peak_grid(m.start, m.stop, search_step(model, step)) if m.kind == "peak" else np.array([m.start])
+                 for m in self.metrics]
+        times = np.unique(np.concatenate(grids))
+        plant = build_plant(self.unit_model)
+        self._systems = [(s.name, augment(plant, s)) for s in self.unit_model.sources]
+        rms = grid_rms(self._systems, times)                       # (T, p, S)
+        self._rows = [rms[np.searchsorted(times, grid), o, :] for grid, o in zip(grids, self._outputs)]
+        self._grids = grids
+        self._locals = {}
+
+    def _local(self, k: int, lo: float) -> "_FastLocal":
+        key = (self._outputs[k], lo)
+        hit = self._locals.get(key)
+        if hit is None:
+            hit = self._locals[key] = _FastLocal(self._systems, lo, self._outputs[k])
+        return hit
+
+
+class _FastLocal(_UnitLocal):
+    """:class:`_UnitLocal` with every source's state at ``t_lo`` and its step to ``t`` batched
+    (:class:`errbudget.stochastic.gridded.StatesAt`)."""
+
+    def __init__(self, systems, t_lo: float, index: int):
+        self.t_lo = t_lo
+        self.index = index
+        self._states = StatesAt(systems, t_lo)
+        self._memo = {}
+
+    def rows(self, t: float) -> np.ndarray:
+        dt = max(0.0, float(t) - self.t_lo)
+        hit = self._memo.get(dt)
+        if hit is None:
+            hit = self._states.rms(dt)[self.index][None, :]
+            if len(self._memo) < 4096:
+                self._memo[dt] = hit
+        return hit

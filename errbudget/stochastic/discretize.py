@@ -56,7 +56,7 @@ import math
 import numpy as np
 
 from ..errors import NumericalError
-from .expm import expm
+from .expm import expm, expm_many
 
 #: Largest ||A h||_1 of the short step.
 SHORT_STEP_NORM = 0.5
@@ -142,6 +142,95 @@ def discretize(a, w, dt: float) -> tuple[np.ndarray, np.ndarray]:
         q = np.zeros((n, n))
     if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(q))):
         raise NumericalError(f"discretisation over {dt} s overflowed (largest |A| column sum {norm:.3g} 1/s)")
+    return phi, q
+
+
+def discretize_many(a, w, dt) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`discretize` of a stack of systems, each over its own step, in one batched pass.
+
+    The same algorithm item by item (the short step ``h = dt / 2^k`` with
+    ``||A||_1 h <= 1/2``, its increment and Van Loan noise by :func:`~errbudget.stochastic.expm.expm_many`,
+    then ``k`` doublings), with the products of every item done together, so that a
+    stack of small systems (the sources of one plant at one step, or one system at
+    several steps) costs about the Python of one. Systems of different sizes are
+    stacked padded with zero rows and columns (a decoupled state with no noise:
+    its block of Φ is the identity and of Q_d zero, the rest unchanged).
+
+    Parameters
+    ----------
+    a : array_like, shape (B, n, n)
+        State matrices, 1/s.
+    w : array_like, shape (B, n, n)
+        Noise intensities (zeros for a noise-free system: no Van Loan, Q_d = 0).
+    dt : array_like, shape (B,)
+        Steps, s (>= 0).
+
+    Returns
+    -------
+    phi, qd : numpy.ndarray, shape (B, n, n)
+        Equal to :func:`discretize` of each item to rounding.
+
+    Raises
+    ------
+    NumericalError
+        If a result is not finite.
+    """
+    a = np.asarray(a, dtype=float)
+    w = np.asarray(w, dtype=float)
+    dt = np.asarray(dt, dtype=float).reshape(-1)
+    count, n = a.shape[0], a.shape[1]
+    if np.any(dt < 0):
+        raise ValueError(f"discretize_many: expected dt >= 0, found {dt.min()}")
+    eye = np.eye(n)
+    phi = np.broadcast_to(eye, a.shape).copy()
+    q = np.zeros_like(a)
+    if count == 0 or n == 0:
+        return phi, q
+    norm = np.abs(a).sum(axis=1).max(axis=1)
+    moving = (dt > 0) & (norm >= 0)
+    with np.errstate(divide="ignore"):
+        k = np.where((norm > 0) & (dt > 0), np.ceil(np.log2(np.where(norm * dt > 0, norm * dt, 1.0)
+                                                             / SHORT_STEP_NORM)), 0.0)
+    k = np.maximum(k, 0).astype(int)
+    h = dt / 2.0 ** k
+    noisy = np.any(w != 0, axis=(1, 2)) & moving
+    # [[A, I], [0, 0]] h  ->  [[e^{Ah}, S], [0, I]],  E = A S
+    aug = np.zeros((count, 2 * n, 2 * n))
+    aug[:, :n, :n] = a * h[:, None, None]
+    aug[:, :n, n:] = eye * h[:, None, None]
+    idx = np.flatnonzero(moving)
+    e = np.zeros_like(a)
+    e[idx] = a[idx] @ expm_many(aug[idx])[:, :n, n:]
+    nz = np.flatnonzero(noisy)
+    if nz.size:
+        # Van Loan: expm([[-A, W], [0, A^T]] h) = [[., F12], [0, F22]],  Q = F22^T F12
+        vl = np.zeros((nz.size, 2 * n, 2 * n))
+        hn = h[nz][:, None, None]
+        vl[:, :n, :n] = -a[nz] * hn
+        vl[:, :n, n:] = w[nz] * hn
+        vl[:, n:, n:] = np.swapaxes(a[nz], 1, 2) * hn
+        f = expm_many(vl)
+        qn = np.swapaxes(f[:, n:, n:], 1, 2) @ f[:, :n, n:]
+        q[nz] = 0.5 * (qn + np.swapaxes(qn, 1, 2))
+    # doublings, the items with the most first: at pass j the items still doubling are a prefix (views)
+    order = np.argsort(-k, kind="stable")
+    ks, noisy_s = k[order], noisy[order]
+    e, q = e[order], q[order]
+    for it in range(int(ks[0]) if ks.size else 0):
+        live = int(np.count_nonzero(ks > it))
+        el, ql = e[:live], q[:live]
+        if noisy_s[:live].any():
+            ph = eye + el
+            qq = ql + ph @ ql @ ph.transpose(0, 2, 1)            # Q_2h = Q_h + Phi_h Q_h Phi_h^T
+            ql[...] = 0.5 * (qq + qq.transpose(0, 2, 1))
+        el[...] = el @ (2.0 * eye + el)                           # E_2h = E_h (2I + E_h)
+    back = np.empty_like(order)
+    back[order] = np.arange(order.size)
+    e, q = e[back], q[back]
+    phi = eye + e
+    if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(q))):
+        raise NumericalError(f"discretisation over {float(dt.max())} s overflowed (largest |A| column sum "
+                             f"{float(norm.max()):.3g} 1/s)")
     return phi, q
 
 

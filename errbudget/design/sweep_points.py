@@ -192,6 +192,9 @@ class PlantResponse:
         Peak search grid step, s.
     """
 
+    #: Whether the peak refinement skips candidates that cannot be the maximum (:func:`refine_peak`'s prune).
+    _prune = False
+
     def __init__(self, model: Model, metrics, step: float):
 
         self.names = tuple(s.name for s in model.sources)
@@ -235,7 +238,7 @@ class PlantResponse:
             local = self._local(k, lo)
             return lambda t: local(t, weights)
 
-        return refine_peak(grid, values, local_at)
+        return refine_peak(grid, values, local_at, prune=self._prune)
 
     def _local(self, k: int, lo: float) -> "_UnitLocal":
         if self._systems is None:
@@ -292,6 +295,8 @@ class FastPlantResponse(PlantResponse):
     sources. Same values to rounding (1e-9 relative at the peak is what the tests demand; 1e-12 is typical).
     """
 
+    _prune = True
+
     def __init__(self, model: Model, metrics, step: float):
         self.names = tuple(s.name for s in model.sources)
         self.magnitudes = tuple((s.name, s.value) for s in model.sources)
@@ -307,8 +312,9 @@ class FastPlantResponse(PlantResponse):
         times = np.unique(np.concatenate(grids))
         plant = build_plant(self.unit_model)
         self._systems = [(s.name, augment(plant, s)) for s in self.unit_model.sources]
-        rms = grid_rms(self._systems, times)                       # (T, p, S)
-        self._rows = [rms[np.searchsorted(times, grid), o, :] for grid, o in zip(grids, self._outputs)]
+        wanted = sorted(set(self._outputs))
+        rms = grid_rms(self._systems, times, outputs=wanted)       # (T, outputs, S)
+        self._rows = [rms[np.searchsorted(times, grid), wanted.index(o), :] for grid, o in zip(grids, self._outputs)]
         self._grids = grids
         self._locals = {}
 
@@ -317,6 +323,14 @@ class FastPlantResponse(PlantResponse):
         hit = self._locals.get(key)
         if hit is None:
             hit = self._locals[key] = _FastLocal(self._systems, lo, self._outputs[k])
+            grid = self._grids[k]
+            if grid.size >= 2 and lo in (float(grid[0]), float(grid[-2])):
+                # a candidate at an end of the grid: the five times refine_peak's end test evaluates
+                # (errbudget.engine.peaks._rises_to_end), in one batched step
+                at_start = lo == float(grid[0])
+                hi = float(grid[1]) if at_start else float(grid[-1])
+                ends = [lo, lo + 1e-3 * (hi - lo)] if at_start else [hi - 1e-3 * (hi - lo), hi]
+                hit.prefetch([lo + q * (hi - lo) / 4 for q in (1, 2, 3)] + ends)
         return hit
 
 
@@ -326,9 +340,15 @@ class _FastLocal(_UnitLocal):
 
     def __init__(self, systems, t_lo: float, index: int):
         self.t_lo = t_lo
-        self.index = index
-        self._states = StatesAt(systems, t_lo)
+        self.index = 0
+        self._states = StatesAt(systems, t_lo, outputs=[index])
         self._memo = {}
+
+    def prefetch(self, times) -> None:
+        """Evaluate at several times in one batched step (memoised for :meth:`rows`)."""
+        dts = [max(0.0, float(t) - self.t_lo) for t in times]
+        for dt, row in zip(dts, self._states.rms(np.array(dts))):
+            self._memo[dt] = row[self.index][None, :]
 
     def rows(self, t: float) -> np.ndarray:
         dt = max(0.0, float(t) - self.t_lo)

@@ -258,7 +258,42 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
     return WindowPeaks(total, own)
 
 
-def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
+#: With ``prune``, a candidate whose bound (its grid value plus PRUNE_RISE_FACTOR times its parabola's rise
+#: above it, plus PRUNE_MARGIN of the largest) is below a refined maximum is not refined.
+PRUNE_RISE_FACTOR = 4.0
+PRUNE_MARGIN = 1e-6
+
+
+def _bounds(grid: np.ndarray, values: np.ndarray, cand: np.ndarray, top: float) -> np.ndarray:
+    """Per candidate, a bound of its refined maximum: the grid value plus :data:`PRUNE_RISE_FACTOR` times the
+    rise of the parabola through it and its neighbours (at an end of the grid, or where the three points are
+    not concave: the largest neighbour difference), plus :data:`PRUNE_MARGIN` of ``top``.
+
+    Between 5-s grid points of a function that varies over the Schuler period (84 min), the
+    parabola's vertex is within (ω h)³ ≈ 3e-7 of the maximum's rise above the grid value; the factor and the
+    margin are the safety beyond that.
+    """
+    out = np.empty(cand.size)
+    for k, i in enumerate(cand.tolist()):
+        f = float(values[i])
+        rise = math.inf
+        if 0 < i < grid.size - 1:
+            t0, t1, t2 = float(grid[i - 1]), float(grid[i]), float(grid[i + 1])
+            f0, f2 = float(values[i - 1]), float(values[i + 1])
+            # divided differences: p(t) = f + d1 (t - t1) + c (t - t1)^2 through the three points
+            s0, s2 = (f - f0) / (t1 - t0), (f2 - f) / (t2 - t1)
+            c = (s2 - s0) / (t2 - t0)
+            if c < 0:
+                d1 = s0 + c * (t1 - t0)
+                rise = -d1 * d1 / (4 * c)                  # vertex value - f
+        else:
+            j = 1 if i == 0 else grid.size - 2
+            rise = abs(float(values[j]) - f)
+        out[k] = f + PRUNE_RISE_FACTOR * rise + PRUNE_MARGIN * top
+    return out
+
+
+def refine_peak(grid: np.ndarray, values: np.ndarray, local_at, *, prune: bool = False) -> MetricValue:
     """The maximum of a function known on ``grid`` (``values``), refined between grid points, and when it occurs.
 
     Candidates are the grid's local maxima within :data:`CANDIDATE_BAND` of the largest (at most
@@ -275,6 +310,10 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
         The function on ``grid``.
     local_at : callable
         ``local_at(lo)`` gives the function ``f(t)`` for ``t`` from ``lo`` to two grid steps on.
+    prune : bool
+        Refine the candidates in the order of a bound of their maximum (:func:`_bounds`), and skip one
+        whose bound is below a maximum already refined (by more than :data:`TIE`): it could be neither the
+        maximum nor tie with it, so the result is the same, with fewer searches (the sweep's fast path).
 
     Returns
     -------
@@ -291,13 +330,21 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
     cand = np.flatnonzero((values >= left) & (values >= right) & (values >= (1 - CANDIDATE_BAND) * top))
     if cand.size > MAX_CANDIDATES:
         cand = np.sort(cand[np.argsort(values[cand])[::-1][:MAX_CANDIDATES]])
-    refined = []
-    for i in cand:
+    refined = {}
+    order = cand.tolist()
+    if prune and cand.size > 1:
+        bounds = _bounds(grid, values, cand, top)
+        order = [int(cand[j]) for j in np.argsort(-bounds, kind="stable")]
+        bound_of = dict(zip(cand.tolist(), bounds.tolist()))
+    for i in order:
+        if prune and cand.size > 1 and refined and \
+                bound_of[i] < max(r.value for r in refined.values()) * (1 - TIE):
+            continue
         a, b = max(i - 1, 0), min(i + 1, grid.size - 1)
         lo, hi = float(grid[a]), float(grid[b])
         local = local_at(lo)
         if i in (0, grid.size - 1) and _rises_to_end(local, lo, hi, values[a], values[b], at_start=i == 0):
-            refined.append(MetricValue(float(values[i]), float(grid[i])))
+            refined[i] = MetricValue(float(values[i]), float(grid[i]))
             continue
         from scipy.optimize import minimize_scalar   # (its import is a second of CPU: only when it searches)
 
@@ -306,7 +353,8 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
         value, time = float(values[i]), float(grid[i])
         if res.success and -res.fun > value:
             value, time = float(-res.fun), float(res.x)
-        refined.append(MetricValue(value, time))
+        refined[i] = MetricValue(value, time)
+    refined = [refined[i] for i in sorted(refined)]     # in time order, for the earliest of equal maxima
     best_value = max(r.value for r in refined)
     if best_value < top:  # pragma: no cover - refinement never lowers a value
         return best

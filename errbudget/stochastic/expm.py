@@ -175,15 +175,14 @@ def _squared(a: np.ndarray) -> np.ndarray:
 
 
 def expm_many(a) -> np.ndarray:
-    """e^A of each matrix of a stack, shape (B, m, m): :func:`expm`'s algorithm, batched.
+    """e^A of each matrix of a stack, shape (B, m, m), for the short steps of a discretisation.
 
-    Each matrix gets the Padé degree :func:`expm` would choose for it (the same
-    d_k bounds and extra squarings l_m); the matrices of one degree are
-    evaluated together (one batched product per term, one batched solve), so a
-    stack of small matrices costs about as much Python as one. A matrix that
-    needs scaling and squaring (above θ₉) is handed to :func:`expm` alone:
-    the short steps of :func:`errbudget.stochastic.discretize.discretize_many`
-    never need it.
+    One [m/m] Padé approximant for the whole stack, with m the smallest degree in {3, 5, 7, 9} whose
+    θ_m (Higham 2005, Table 2.3) covers the largest ‖A‖₁ of the stack (a higher degree than a matrix
+    needs is as accurate: its backward error bound holds for any ‖A‖₁ <= θ_m), evaluated with
+    one batched product per term and one batched solve, so a stack costs about the Python of one
+    matrix. A matrix above θ₉ is handed to :func:`expm` alone (scaling and squaring; the short steps
+    of :func:`errbudget.stochastic.discretize.discretize_many` have ‖A h‖₁ <= 1/2 and rarely need it).
 
     Parameters
     ----------
@@ -208,54 +207,25 @@ def expm_many(a) -> np.ndarray:
         return out
     if not np.all(np.isfinite(a)):
         raise ValueError("expm_many: the matrices have non-finite entries")
-    absa = np.abs(a)
-    norm1 = absa.sum(axis=1).max(axis=1)
-    a2 = a @ a
-    a4 = a2 @ a2
-    a6 = a4 @ a2
-    a8 = a4 @ a4
-
-    def norms(x):
-        return np.abs(x).sum(axis=1).max(axis=1)
-
-    d6 = norms(a6) ** (1 / 6)
-    eta1 = np.maximum(norms(a4) ** 0.25, d6)
-    eta3 = np.maximum(d6, norms(a8) ** 0.125)
-    # ||abs(A)^k||_1 for the l_m of degree m (k = 2m + 1), by row-vector products as _abs_power_norm
-    w = np.ones((count, 1, n))
-    power_norms = {}
-    for k in range(1, 20):
-        w = w @ absa
-        if k in (7, 11, 15, 19):
-            power_norms[k] = w.max(axis=(1, 2))
-    degree = np.zeros(count, dtype=int)       # 0: needs squaring
-    safe = norm1 > 0
-    for m, eta in ((3, eta1), (5, eta1), (7, eta3), (9, eta3)):
-        c = math.factorial(m) ** 2 / (math.factorial(2 * m) * math.factorial(2 * m + 1))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            alpha = np.where(safe, c * power_norms[2 * m + 1] / np.where(safe, norm1, 1.0), 0.0)
-        ell_zero = ~(alpha > 0) | (np.ceil(np.log2(np.where(alpha > 0, alpha, 1.0) / _UNIT_ROUNDOFF) / (2 * m))
-                                   <= 0)
-        take = (degree == 0) & (eta <= _THETA[m]) & ell_zero
-        degree[take] = m
-    diagonal = ~np.any((a - a * np.eye(n)) != 0, axis=(1, 2))
-    for i in np.flatnonzero(diagonal):
-        out[i] = np.diag(np.exp(np.diagonal(a[i])))
-    for i in np.flatnonzero((degree == 0) & ~diagonal):
+    norm1 = np.abs(a).sum(axis=1).max(axis=1)
+    large = norm1 > _THETA[9]
+    for i in np.flatnonzero(large):
         out[i] = expm(a[i])
+    idx = np.flatnonzero(~large)
+    if not idx.size:
+        return out
+    top = float(norm1[idx].max())
+    m = next(d for d in (3, 5, 7, 9) if top <= _THETA[d])
+    b = _B[m]
+    x = a[idx]
+    x2 = x @ x
     ident = np.eye(n)
-    for m in (3, 5, 7, 9):
-        idx = np.flatnonzero((degree == m) & ~diagonal)
-        if not idx.size:
-            continue
-        b = _B[m]
-        x, x2 = a[idx], a2[idx]
-        powers = [np.broadcast_to(ident, x.shape), x2]
-        for _ in range(2, (m + 1) // 2):
-            powers.append(powers[-1] @ x2)
-        u = x @ sum(b[2 * k + 1] * powers[k] for k in range(len(powers)))
-        v = sum(b[2 * k] * powers[k] for k in range(len(powers)))
-        # r_m = I + 2 (V - U)^-1 U, as _rational (the transposed solve, LU pivoting on columns)
-        r = np.swapaxes(np.linalg.solve(np.swapaxes(v - u, 1, 2), np.swapaxes(u, 1, 2)), 1, 2)
-        out[idx] = 2.0 * r + ident
+    powers = [np.broadcast_to(ident, x.shape), x2]
+    for _ in range(2, (m + 1) // 2):
+        powers.append(powers[-1] @ x2)
+    u = x @ sum(b[2 * k + 1] * powers[k] for k in range(len(powers)))
+    v = sum(b[2 * k] * powers[k] for k in range(len(powers)))
+    # r_m = I + 2 (V - U)^-1 U, as _rational (the transposed solve, LU pivoting on columns)
+    r = np.linalg.solve((v - u).transpose(0, 2, 1), u.transpose(0, 2, 1)).transpose(0, 2, 1)
+    out[idx] = 2.0 * r + ident
     return out

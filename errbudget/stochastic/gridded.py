@@ -80,7 +80,7 @@ class _Group:
     """Systems of one state size, stacked: ``f`` (S, n, n), unit noise ``w`` and its scale, ``h`` (S, p, n),
     ``z0 = [x0, S0]`` (S, n, C; response columns padded with zeros) and the rest of P0 (S, n, n)."""
 
-    def __init__(self, members, systems):
+    def __init__(self, members, systems, outputs=None):
         self.members = members
         chosen = [systems[i][1] for i in members]
         n = max(c.f.shape[0] for c in chosen)
@@ -88,7 +88,8 @@ class _Group:
         # padded to n states: a padded state has no dynamics, noise or initial value, so it adds exactly 0
         self.f = np.zeros((count, n, n))
         self.w = np.zeros((count, n, n))
-        self.h = np.zeros((count, chosen[0].h.shape[0], n))
+        rows = list(range(chosen[0].h.shape[0])) if outputs is None else list(outputs)
+        self.h = np.zeros((count, len(rows), n))
         self.p0 = np.zeros((count, n, n))
         starts = [_start(c) for c in chosen]
         self.z0 = np.zeros((count, n, max(z.shape[1] for z, _ in starts)))
@@ -98,11 +99,12 @@ class _Group:
             w, scale = _unit_noise(c)
             self.f[k, :m, :m] = c.f
             self.w[k, :m, :m] = w
-            self.h[k, :, :m] = c.h
+            self.h[k, :, :m] = np.asarray(c.h, dtype=float)[rows]
             self.p0[k, :m, :m] = p0
             self.z0[k, :m, :z.shape[1]] = z
             scales.append(scale**2)
         self.scale2 = np.array(scales)[:, None, None]
+        self.sizes = [c.f.shape[0] for c in chosen]
 
     def steps(self, dts) -> tuple[np.ndarray, np.ndarray]:
         """Φ and Q_d of every member over every step of ``dts``: arrays (D, S, n, n)."""
@@ -113,16 +115,27 @@ class _Group:
         phi, qd = discretize_many(a, w, np.repeat(dts, count))
         return phi.reshape(dts.size, count, n, n), qd.reshape(dts.size, count, n, n) * self.scale2
 
+    def part(self, members) -> "_Group":
+        """The members ``members`` (indices into this stack) alone, cut to their own largest size."""
+        sub = object.__new__(_Group)
+        idx = [self.members.index(i) for i in members]
+        n = max(self.sizes[k] for k in idx)
+        sub.members, sub.sizes = list(members), [self.sizes[k] for k in idx]
+        sub.f, sub.w, sub.p0 = (x[idx][:, :n, :n] for x in (self.f, self.w, self.p0))
+        sub.h, sub.z0 = self.h[idx][:, :, :n], self.z0[idx][:, :n]
+        sub.scale2 = self.scale2[idx]
+        return sub
 
-def _groups(systems, *, pad: bool) -> list[_Group]:
+
+def _groups(systems, *, pad: bool, outputs=None) -> list[_Group]:
     """The systems stacked by state size, or (``pad``) as one stack padded to the largest: one batched pass
     for all, where the Python of a step, not its arithmetic, is what costs (a single evaluation)."""
     if pad:
-        return [_Group(list(range(len(systems))), systems)] if systems else []
+        return [_Group(list(range(len(systems))), systems, outputs)] if systems else []
     by_size: dict[int, list[int]] = {}
     for i, (_, sys) in enumerate(systems):
         by_size.setdefault(sys.f.shape[0], []).append(i)
-    return [_Group(members, systems) for members in by_size.values()]
+    return [_Group(members, systems, outputs) for members in by_size.values()]
 
 
 def _sym(m: np.ndarray) -> np.ndarray:
@@ -219,7 +232,7 @@ def _run(h, z, p, phi, qd, count: int, mean_out, var_out) -> None:
     var_out[...] = var.transpose(1, 0, 2, 3).reshape(giants * b, count_s, outs)[1:total]
 
 
-def grid_rms(systems, times, *, what: str = "source") -> np.ndarray:
+def grid_rms(systems, times, *, outputs=None, what: str = "source") -> np.ndarray:
     """Each system's output RMS, sqrt(mean² + variance), on ``times``: shape (T, p, S), rad.
 
     Parameters
@@ -228,6 +241,8 @@ def grid_rms(systems, times, *, what: str = "source") -> np.ndarray:
         Names (for messages) and systems, all with the same outputs.
     times : array_like
         Output times, s, strictly increasing, >= 0.
+    outputs : sequence of int, optional
+        The output rows wanted (default all): p is their number.
     what : str
         Label for error messages.
 
@@ -246,11 +261,16 @@ def grid_rms(systems, times, *, what: str = "source") -> np.ndarray:
     distinct = np.unique(dts[dts > 0])
     where = {float(d): i for i, d in enumerate(distinct.tolist())}
     runs = _runs(dts)
-    p = systems[0][1].h.shape[0] if systems else 0
+    p = (systems[0][1].h.shape[0] if outputs is None else len(outputs)) if systems else 0
     out = np.empty((t.size, p, len(systems)))
     with single_thread(t.size):
+        whole = _Group(list(range(len(systems))), systems, outputs)
+        all_phi, all_q = whole.steps(distinct) if distinct.size else (None, None)   # one batched pass
         for group in _groups(systems, pad=False):
-            phis, qds = group.steps(distinct) if distinct.size else (None, None)
+            group = whole.part(group.members)
+            n = group.f.shape[1]
+            if distinct.size:
+                phis, qds = all_phi[:, group.members, :n, :n], all_q[:, group.members, :n, :n]
             h, z, cov = group.h, group.z0, group.p0
             count = len(group.members)
             mean = np.empty((t.size, count, p))
@@ -290,12 +310,14 @@ class StatesAt:
     systems : sequence of (str, SourceSystem)
     t_lo : float
         s, >= 0.
+    outputs : sequence of int, optional
+        The output rows wanted (default all).
     """
 
-    def __init__(self, systems, t_lo: float):
+    def __init__(self, systems, t_lo: float, *, outputs=None):
         self.count = len(systems)
         self.t_lo = float(t_lo)
-        self.groups = _groups(list(systems), pad=True)
+        self.groups = _groups(list(systems), pad=True, outputs=outputs)
         self.states = []
         for g in self.groups:
             z, cov = g.z0, g.p0
@@ -304,23 +326,21 @@ class StatesAt:
                 z, cov = phi[0] @ z, _sym(phi[0] @ cov @ phi[0].swapaxes(1, 2) + qd[0])
             self.states.append((z, cov))
 
-    def rms(self, dt: float) -> np.ndarray:
-        """Each system's output RMS at ``t_lo + dt``: shape (p, S), rad."""
-        dt = max(0.0, float(dt))
+    def rms(self, dt) -> np.ndarray:
+        """Each system's output RMS at ``t_lo + dt`` (``dt`` >= 0 s, a number or an array of D):
+        shape (p, S), or (D, p, S) for an array, rad."""
+        many = np.ndim(dt) > 0
+        dts = np.maximum(0.0, np.asarray(dt, dtype=float).reshape(-1))
         p = self.groups[0].h.shape[1] if self.groups else 0
-        out = np.empty((p, self.count))
+        out = np.empty((dts.size, p, self.count))
         for g, (z, cov) in zip(self.groups, self.states):
-            h = g.h
-            if dt > 0:
-                phi, qd = g.steps([dt])
-                hp = h @ phi[0]
-                hz = hp @ z
-                var = np.einsum("spn,spn->sp", hp @ cov, hp) + np.einsum("spn,spn->sp", h @ qd[0], h)
-            else:
-                hz = h @ z
-                var = np.einsum("spn,spn->sp", h @ cov, h)
-            var = var + np.einsum("spc,spc->sp", hz[:, :, 1:], hz[:, :, 1:])
-            out[:, g.members] = np.sqrt(hz[:, :, 0] ** 2 + np.clip(var, 0.0, None)).T
+            phi, qd = g.steps(dts)                                  # (D, S, n, n); dt = 0: I and 0
+            hp = g.h[None] @ phi
+            hz = hp @ z[None]
+            var = (np.einsum("dspn,dspn->dsp", hp @ cov[None], hp) + np.einsum("dspn,dspn->dsp", g.h[None] @ qd,
+                                                                               g.h[None])
+                   + np.einsum("dspc,dspc->dsp", hz[..., 1:], hz[..., 1:]))
+            out[:, :, g.members] = np.sqrt(hz[..., 0] ** 2 + np.clip(var, 0.0, None)).transpose(0, 2, 1)
         if not np.all(np.isfinite(out)):
-            raise NumericalError(f"propagation overflowed at t = {self.t_lo + dt:g} s; expected a stable loop")
-        return out
+            raise NumericalError(f"propagation overflowed after t = {self.t_lo:g} s; expected a stable loop")
+        return out if many else out[0]

@@ -1,0 +1,123 @@
+"""The sweep's fast path (errbudget.stochastic.gridded, FastPlantResponse) against the reference path.
+
+Oracles: the reference evaluation of a plant point kept in the library (PlantResponse: one run_budget on
+the grid, one exact propagation per refinement step, the unpruned peak search); scipy.linalg.expm for the
+batched Padé; discretize() item by item and the double integrator's closed form for the batched
+discretisation; run_budget for the gridded RMS on a grid of irregular points and runs of equal steps.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from errbudget.design import sweep_points
+from errbudget.design.sweep import prepare
+from errbudget.engine.budget import run_budget
+from errbudget.model.keys import with_values
+from errbudget.model.modelfile import resolve
+from errbudget.plant.mechanisation import build_plant
+from errbudget.stochastic.discretize import discretize, discretize_many
+from errbudget.stochastic.expm import expm_many
+from errbudget.stochastic.gridded import StatesAt, grid_rms
+from errbudget.stochastic.sources import augment
+
+#: The fast path against the reference, at the peak: both exact, they differ by rounding (1e-13 is typical).
+PEAK_RTOL = 1e-9
+
+
+def test_expm_many_equals_scipy():
+    from scipy.linalg import expm
+
+    rng = np.random.default_rng(7)
+    a = rng.normal(size=(20, 6, 6)) * rng.uniform(0.01, 0.35, size=(20, 1, 1))
+    a[3] *= 20.0                                     # above theta_9: handed to the scalar expm
+    got = expm_many(a)
+    for x, y in zip(a, got):
+        assert np.allclose(y, expm(x), rtol=1e-13, atol=1e-15)
+
+
+def test_discretize_many_equals_discretize_item_by_item():
+    rng = np.random.default_rng(3)
+    a, w, dts = [], [], []
+    for k in range(12):
+        m = rng.normal(size=(5, 5)) * 10.0 ** rng.uniform(-3, 2)
+        m -= (np.max(np.real(np.linalg.eigvals(m))) + 0.1) * np.eye(5)       # stable
+        g = rng.normal(size=(5, 1))
+        a.append(m)
+        w.append(g @ g.T if k % 3 else np.zeros((5, 5)))
+        dts.append(10.0 ** rng.uniform(-6, 3))
+    phi, qd = discretize_many(np.array(a), np.array(w), np.array(dts))
+    for i in range(12):
+        p1, q1 = discretize(a[i], w[i], dts[i])
+        assert np.allclose(phi[i], p1, rtol=1e-12, atol=1e-14 * np.abs(p1).max())
+        assert np.allclose(qd[i], q1, rtol=1e-12, atol=1e-14 * max(np.abs(q1).max(), 1e-300))
+
+
+def test_discretize_many_double_integrator_closed_form():
+    # x'' = w, PSD q:  Q_d = q [[dt^3/3, dt^2/2], [dt^2/2, dt]],  Phi = [[1, dt], [0, 1]]
+    dts = np.array([0.5, 3.0, 40.0])
+    a = np.broadcast_to(np.array([[0.0, 1.0], [0.0, 0.0]]), (3, 2, 2))
+    w = np.broadcast_to(np.array([[0.0, 0.0], [0.0, 2.0]]), (3, 2, 2))
+    phi, qd = discretize_many(a, w, dts)
+    for dt, p, q in zip(dts, phi, qd):
+        assert np.allclose(p, [[1.0, dt], [0.0, 1.0]], rtol=1e-14)
+        assert np.allclose(q, 2.0 * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]), rtol=1e-13)
+
+
+@pytest.mark.parametrize("name", ["type1-paper", "type2-3axis"])
+def test_grid_rms_equals_the_budget_on_irregular_points_and_runs(name):
+    model = resolve(name)
+    plant = build_plant(model)
+    systems = [(s.name, augment(plant, s)) for s in model.sources]
+    times = np.concatenate([[0.0, 1e-6, 0.3], np.arange(5.0, 2000.0, 5.0), [2001.5, 2003.0],
+                            np.arange(2010.0, 2500.0, 10.0)])
+    got = grid_rms(systems, times)
+    ref = np.stack([c.rms for c in run_budget(model, times).contributions], axis=2)
+    scale = ref.max(axis=0, keepdims=True)
+    assert np.all(np.abs(got - ref) <= 1e-10 * scale)
+    at = StatesAt(systems, 1000.0).rms(np.array([0.0, 2.5]))
+    ref2 = np.stack([c.rms for c in run_budget(model, [1000.0, 1002.5]).contributions], axis=2)
+    assert np.all(np.abs(at - ref2) <= 1e-10 * scale)
+
+
+def _peak(cls, model, point, varies, metrics):
+    job = prepare(model, varies, metrics)
+    mdl = with_values(job.model, [(v.key, x) for v, x in zip(job.varies, job.point(point))], check=False)
+    r = cls(mdl, list(job.metrics), job.step)
+    weights = [abs(dict(r.magnitudes)[n]) / u for n, u in zip(r.names, r.unit_values)]
+    return [r.value(k, weights) for k in range(len(job.metrics))]
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mistuning=st.floats(1e-5, 3e-2), lag=st.floats(0.0, 3.0), hours=st.floats(0.3, 3.0))
+def test_fast_peak_equals_the_reference_over_plant_parameters(mistuning, lag, hours):
+    model = resolve("type1-paper")
+    varies = [f"tuning.mistuning={mistuning!r}", f"tuning.lag={lag!r} s"]
+    metrics = [f"peak nav_error over 0..{hours!r} h", "nav_error @ 1 h"]
+    fast = _peak(sweep_points.FastPlantResponse, model, 0, varies, metrics)
+    ref = _peak(sweep_points.PlantResponse, model, 0, varies, metrics)
+    for f, r in zip(fast, ref):
+        assert f.value == pytest.approx(r.value, rel=PEAK_RTOL, abs=0)
+        assert f.time == pytest.approx(r.time, abs=1e-3)
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mistuning=st.floats(1e-5, 1e-2), hours=st.floats(0.5, 4.0))
+def test_fast_peak_equals_the_reference_on_a_three_axis_model(mistuning, hours):
+    model = resolve("type1-3axis")
+    varies = [f"tuning.mistuning={mistuning!r}"]
+    metrics = [f"peak north over 0..{hours!r} h", f"peak azimuth over 0..{hours!r} h"]
+    fast = _peak(sweep_points.FastPlantResponse, model, 0, varies, metrics)
+    ref = _peak(sweep_points.PlantResponse, model, 0, varies, metrics)
+    for f, r in zip(fast, ref):
+        assert f.value == pytest.approx(r.value, rel=PEAK_RTOL, abs=0)
+        assert f.time == pytest.approx(r.time, abs=1e-3)
+
+
+def test_sweep_uses_the_fast_path():
+    from errbudget.design.metrics import parse_metric
+
+    model = resolve("type1-paper")
+    chosen = sweep_points.response_of(model, [parse_metric("nav_error @ 1 h")], 5.0)
+    assert type(chosen) is sweep_points.FastPlantResponse

@@ -19,7 +19,7 @@ from errbudget.model.modelfile import resolve
 from errbudget.plant.mechanisation import build_plant
 from errbudget.stochastic.discretize import discretize, discretize_many
 from errbudget.stochastic.expm import expm_many
-from errbudget.stochastic.gridded import StatesAt, grid_rms
+from errbudget.stochastic.gridded import GridPass, StatesAt, grid_rms
 from errbudget.stochastic.sources import augment
 
 #: The fast path against the reference, at the peak: both exact, they differ by rounding (1e-13 is typical).
@@ -121,3 +121,15 @@ def test_sweep_uses_the_fast_path():
     model = resolve("type1-paper")
     chosen = sweep_points.response_of(model, [parse_metric("nav_error @ 1 h")], 5.0)
     assert type(chosen) is sweep_points.FastPlantResponse
+
+
+def test_grid_pass_states_equal_a_direct_discretisation():
+    model = resolve("type1-paper")
+    plant = build_plant(model)
+    systems = [(s.name, augment(plant, s)) for s in model.sources]
+    times = np.concatenate([[0.0, 0.5], np.arange(5.0, 3000.0, 5.0)])
+    grid = GridPass(systems, times)
+    for index in (1, 40, times.size - 2):
+        reused = grid.states_at(index).rms(np.array([0.0, 1.7]))
+        direct = StatesAt(systems, float(times[index])).rms(np.array([0.0, 1.7]))
+        assert np.allclose(reused, direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max())

@@ -41,7 +41,7 @@ from ..model.keys import with_values
 from ..model.parameters import Model
 from ..plant.mechanisation import build_plant
 from ..errors import NumericalError
-from ..stochastic.gridded import StatesAt, grid_rms
+from ..stochastic.gridded import GridPass, StatesAt
 from ..stochastic.sources import augment
 from .metrics import Metric, MetricValue, output_index, evaluate, peak_grid, refine_peak, states_at
 
@@ -313,8 +313,10 @@ class FastPlantResponse(PlantResponse):
         plant = build_plant(self.unit_model)
         self._systems = [(s.name, augment(plant, s)) for s in self.unit_model.sources]
         wanted = sorted(set(self._outputs))
-        rms = grid_rms(self._systems, times, outputs=wanted)       # (T, outputs, S)
-        self._rows = [rms[np.searchsorted(times, grid), wanted.index(o), :] for grid, o in zip(grids, self._outputs)]
+        self._pass = GridPass(self._systems, times, outputs=wanted)   # rms (T, outputs, S)
+        self._times = times
+        self._rows = [self._pass.rms[np.searchsorted(times, grid), wanted.index(o), :]
+                      for grid, o in zip(grids, self._outputs)]
         self._grids = grids
         self._locals = {}
 
@@ -322,7 +324,9 @@ class FastPlantResponse(PlantResponse):
         key = (self._outputs[k], lo)
         hit = self._locals.get(key)
         if hit is None:
-            hit = self._locals[key] = _FastLocal(self._systems, lo, self._outputs[k])
+            at = int(np.searchsorted(self._times, lo))
+            start = self._pass.states(at) if at < self._times.size and self._times[at] == lo else None
+            hit = self._locals[key] = _FastLocal(self._systems, lo, self._outputs[k], start)
             grid = self._grids[k]
             if grid.size >= 2 and lo in (float(grid[0]), float(grid[-2])):
                 # a candidate at an end of the grid: the five times refine_peak's end test evaluates
@@ -338,10 +342,10 @@ class _FastLocal(_UnitLocal):
     """:class:`_UnitLocal` with every source's state at ``t_lo`` and its step to ``t`` batched
     (:class:`errbudget.stochastic.gridded.StatesAt`)."""
 
-    def __init__(self, systems, t_lo: float, index: int):
+    def __init__(self, systems, t_lo: float, index: int, start=None):
         self.t_lo = t_lo
         self.index = 0
-        self._states = StatesAt(systems, t_lo, outputs=[index])
+        self._states = StatesAt(systems, t_lo, outputs=[index], start=start)
         self._memo = {}
 
     def prefetch(self, times) -> None:

@@ -41,6 +41,7 @@ from .blas_threads import single_thread
 from .discretize import discretize_many
 from .propagation import MIN_UNIFORM_RUN, check_stable_for_noise, check_times
 
+
 def _unit_noise(system) -> tuple[np.ndarray, float]:
     """The intensity a system's noise is discretised at, and its scale (Q = scale² Q(w))."""
     if system.w_unit is None:
@@ -255,22 +256,36 @@ def grid_rms(systems, times, *, outputs=None, what: str = "source") -> np.ndarra
     NumericalError
         If a random system is unstable, or the propagation overflows.
     """
-    t = check_times(times)
-    _check_stable(systems, what)
-    dts = np.diff(t, prepend=0.0)
-    distinct = np.unique(dts[dts > 0])
-    where = {float(d): i for i, d in enumerate(distinct.tolist())}
-    runs = _runs(dts)
-    p = (systems[0][1].h.shape[0] if outputs is None else len(outputs)) if systems else 0
-    out = np.empty((t.size, p, len(systems)))
-    with single_thread(t.size):
-        whole = _Group(list(range(len(systems))), systems, outputs)
-        all_phi, all_q = whole.steps(distinct) if distinct.size else (None, None)   # one batched pass
-        for group in _groups(systems, pad=False):
-            group = whole.part(group.members)
-            n = group.f.shape[1]
-            if distinct.size:
-                phis, qds = all_phi[:, group.members, :n, :n], all_q[:, group.members, :n, :n]
+    return GridPass(systems, times, outputs=outputs, what=what).rms
+
+
+#: Irregular grid points whose states a :class:`GridPass` keeps (beyond, :meth:`GridPass.states` refuses).
+KEEP_POINTS = 4096
+
+
+class GridPass:
+    """:func:`grid_rms`, keeping what is needed to give every system's state at any grid time cheaply.
+
+    Attributes
+    ----------
+    rms : numpy.ndarray, shape (T, p, S)
+        As :func:`grid_rms`.
+    """
+
+    def __init__(self, systems, times, *, outputs=None, what: str = "source"):
+        t = check_times(times)
+        _check_stable(systems, what)
+        self.systems, self.outputs, self.times = list(systems), outputs, t
+        dts = np.diff(t, prepend=0.0)
+        distinct = np.unique(dts[dts > 0])
+        where = {float(d): i for i, d in enumerate(distinct.tolist())}
+        runs = _runs(dts)
+        group = self.group = _groups(self.systems, pad=True, outputs=outputs)[0]
+        p = group.h.shape[1]
+        self._points: dict[int, tuple] = {}
+        self._runs: list[tuple] = []
+        with single_thread(t.size):
+            phis, qds = group.steps(distinct) if distinct.size else (None, None)   # one batched pass
             h, z, cov = group.h, group.z0, group.p0
             count = len(group.members)
             mean = np.empty((t.size, count, p))
@@ -281,6 +296,7 @@ def grid_rms(systems, times, *, outputs=None, what: str = "source") -> np.ndarra
                 if k in runs:
                     m = runs[k]
                     phi, qd = phis[where[dt]], qds[where[dt]]
+                    self._runs.append((k, m, z, cov, phi, qd))
                     _run(h, z, cov, phi, qd, m, mean[k:k + m], var[k:k + m])
                     if k + m < t.size:
                         big_phi, big_q = _power(phi, qd, m)
@@ -291,15 +307,31 @@ def grid_rms(systems, times, *, outputs=None, what: str = "source") -> np.ndarra
                     phi, qd = phis[where[dt]], qds[where[dt]]
                     z = phi @ z                                              # [x, S] -> Phi [x, S]
                     cov = _sym(phi @ cov @ phi.swapaxes(1, 2) + qd)          # P = Phi P Phi' + Q
+                if len(self._points) < KEEP_POINTS:
+                    self._points[k] = (z, cov)
                 hz = h @ z
                 mean[k] = hz[:, :, 0]
                 var[k] = np.einsum("spc,spc->sp", hz[:, :, 1:], hz[:, :, 1:]) + np.einsum("spn,spn->sp", h @ cov, h)
                 k += 1
-            out[:, :, group.members] = np.sqrt(mean**2 + np.clip(var, 0.0, None)).transpose(0, 2, 1)
-    if not np.all(np.isfinite(out)):
-        raise NumericalError(f"{what}: propagation overflowed; expected a stable loop (check [tuning], "
-                             "[pendulum], [gyro], [platform])")
-    return out
+            self.rms = np.sqrt(mean**2 + np.clip(var, 0.0, None)).transpose(0, 2, 1)
+        if not np.all(np.isfinite(self.rms)):
+            raise NumericalError(f"{what}: propagation overflowed; expected a stable loop (check [tuning], "
+                                 "[pendulum], [gyro], [platform])")
+
+    def states(self, index: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """Every system's ``[x, S]`` and noise covariance at grid time ``index`` (padded stacks), or None
+        if not kept: in a run, the run's first state carried ``j`` steps by binary powering."""
+        if index in self._points:
+            return self._points[index]
+        for k, m, z, cov, phi, qd in self._runs:
+            if k <= index < k + m:
+                big_phi, big_q = _power(phi, qd, index - k + 1)
+                return big_phi @ z, _sym(big_phi @ cov @ big_phi.swapaxes(1, 2) + big_q)
+        return None
+
+    def states_at(self, index: int, *, outputs=None) -> "StatesAt":
+        """:class:`StatesAt` at grid time ``index``, from this pass's states (no discretisation over t)."""
+        return StatesAt(self.systems, float(self.times[index]), outputs=outputs, start=self.states(index))
 
 
 class StatesAt:
@@ -314,17 +346,19 @@ class StatesAt:
         The output rows wanted (default all).
     """
 
-    def __init__(self, systems, t_lo: float, *, outputs=None):
+    def __init__(self, systems, t_lo: float, *, outputs=None, start=None):
         self.count = len(systems)
         self.t_lo = float(t_lo)
         self.groups = _groups(list(systems), pad=True, outputs=outputs)
-        self.states = []
-        for g in self.groups:
+        g = self.groups[0] if self.groups else None
+        if start is not None:                         # the state at t_lo, from a GridPass of these systems
+            z, cov = start
+        elif g is not None:
             z, cov = g.z0, g.p0
             if self.t_lo > 0:
                 phi, qd = g.steps([self.t_lo])
                 z, cov = phi[0] @ z, _sym(phi[0] @ cov @ phi[0].swapaxes(1, 2) + qd[0])
-            self.states.append((z, cov))
+        self.states = [(z, cov)] if g is not None else []
 
     def rms(self, dt) -> np.ndarray:
         """Each system's output RMS at ``t_lo + dt`` (``dt`` >= 0 s, a number or an array of D):

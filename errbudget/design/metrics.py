@@ -281,7 +281,8 @@ def evaluate_filtered(model, metric, *, step: float):
     if not model_fixes(model):
         raise InputError(f"a filtered metric needs [[fixes]] in the model, found none in {model.name!r}",
                          field="metric")
-    result = run_filter(model, filtered_grid(metric, model_fixes(model), step=step), fixes=model_fixes(model))
+    result = run_filter(model, filtered_grid(metric, model_fixes(model), step=step), fixes=model_fixes(model),
+                        total_only=True)
     o = result.output_index(metric.output)
     keep = (result.times >= metric.start) & (result.times <= metric.stop)
     values = np.where(keep, result.total_rms[:, o], -np.inf)

@@ -235,7 +235,7 @@ def reading_scales(fixes, truth_radii, design_radii) -> list[dict[str, float]]:
 
 
 def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, timeline: Timeline,
-                fixes, *, scales=None, progress=None) -> ClosedLoop:
+                fixes, *, scales=None, progress=None, total_only: bool = False) -> ClosedLoop:
     """Each truth source and each fix series alone through the closed loop, and everything together.
 
     Noise-free sources (random constants, deterministic signals, initial states) are response
@@ -255,6 +255,9 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         :func:`reading_scales` (default 1: truth and design share their radii).
     progress : callable, optional
         ``progress(done, total)`` after each propagation (:func:`propagations` of them).
+    total_only : bool
+        Only everything together (``rows`` empty): a filtered metric reads nothing else. The total is the
+        same propagation either way, so the same numbers.
 
     Returns
     -------
@@ -271,7 +274,7 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         done[0] += 1
         if progress is not None:
             progress(done[0], count)
-    if free:
+    if free and not total_only:
         blocks, slices, start = [], [], 0
         for j in free:
             det = truth.sources[j].kind == "deterministic"
@@ -288,12 +291,12 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
                 rows[j] = _row(truth.sources[j].name, part)
         tick()
     for j, src in enumerate(truth.sources):
-        if rows[j] is None:
+        if rows[j] is None and not total_only:
             ez = _propagate(loop, timeline, loop.initial(truth.factor[j]), 0, (j,), (), f"source {src.name!r}")
             rows[j] = _row(src.name, ez)
             tick()
-    out = list(rows)
-    for k, fix in enumerate(fixes):
+    out = list(rows) if not total_only else []
+    for k, fix in enumerate(fixes if not total_only else ()):
         ez = _propagate(loop, timeline, np.zeros((loop.n, 0)), 0, (), (k,), fix.label)
         out.append(_row(fix.label, ez))
         tick()

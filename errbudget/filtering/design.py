@@ -74,7 +74,7 @@ class DesignRun:
 
 
 def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> DesignRun:
-    """The design filter's covariance and gains over ``timeline`` (filterpy's ``KalmanFilter``).
+    """The design filter's covariance and gains over ``timeline`` (the recursion of filterpy's ``KalmanFilter``).
 
     Parameters
     ----------
@@ -91,26 +91,28 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> Design
     NumericalError
         If the covariance stops being finite or an innovation variance is not positive.
     """
-    from filterpy.kalman import KalmanFilter
-
     n = design.n
-    kf = KalmanFilter(dim_x=n, dim_z=1)
-    kf.x = np.zeros((n, 1))
-    kf.P = design.p0.copy()
+    p_cov = design.p0.copy()
+    eye = np.eye(n)
     w = design.w_total
     h_all = {o: design.output_rows([o])[0] for o in design.outputs}
     believed, updates = [], []
     last = 0.0
 
     def record():
-        p = kf.P
-        believed.append(np.array([h @ p @ h for h in (h_all[o] for o in design.outputs)]))
+        believed.append(np.array([h @ p_cov @ h for h in (h_all[o] for o in design.outputs)]))
 
+    # filterpy's KalmanFilter.predict and .update (Joseph form), operation for operation, so the same
+    # numbers (tests/test_sweep_fast.py compares with filterpy itself) without its per-call bookkeeping
+    steps: dict[float, object] = {}                      # the run's own steps (the shared cache hashes f each time)
     for event in timeline.events:
         if event.time > last:
-            step = discrete_step(design.f, w, event.time - last, what="design filter")
-            kf.predict(F=step.phi, Q=step.qd)             # P = Phi P Phi' + Qd
-            kf.P = 0.5 * (kf.P + kf.P.T)
+            dt = event.time - last
+            step = steps.get(dt)
+            if step is None:
+                step = steps[dt] = discrete_step(design.f, w, dt, what="design filter")
+            p_cov = 1.0 * np.dot(np.dot(step.phi, p_cov), step.phi.T) + step.qd      # P = Phi P Phi' + Qd
+            p_cov = 0.5 * (p_cov + p_cov.T)
             last = event.time
         done = []
         if event.fixes:
@@ -120,16 +122,20 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> Design
                 for o in fix.outputs:
                     h = h_all[o]
                     r = fix.sd_rad(o, radii) ** 2
-                    s = float(h @ kf.P @ h) + r
+                    s = float(h @ p_cov @ h) + r
                     if not (np.isfinite(s) and s > 0):
                         raise NumericalError(f"design filter: innovation variance {s!r} rad^2 of {fix.text!r} at "
                                              f"{event.time:g} s is not positive")
-                    kf.update(np.zeros(1), R=np.array([[r]]), H=h.reshape(1, n))   # Joseph form
-                    kf.P = 0.5 * (kf.P + kf.P.T)
-                    done.append(Update(fix=k, output=o, h=h, r=r, gain=kf.K[:, 0].copy()))
+                    hh, rr = h.reshape(1, n), np.array([[r]])
+                    pht = np.dot(p_cov, hh.T)
+                    gain = np.dot(pht, np.linalg.inv(np.dot(hh, pht) + rr))      # K = P h' (h P h' + r)^-1
+                    i_kh = eye - np.dot(gain, hh)
+                    p_cov = np.dot(np.dot(i_kh, p_cov), i_kh.T) + np.dot(np.dot(gain, rr), gain.T)   # Joseph
+                    p_cov = 0.5 * (p_cov + p_cov.T)
+                    done.append(Update(fix=k, output=o, h=h, r=r, gain=gain[:, 0].copy()))
         record()
         updates.append(tuple(done))
-        if not np.all(np.isfinite(kf.P)):
+        if not np.all(np.isfinite(p_cov)):
             raise NumericalError(f"design filter: the covariance is not finite at {event.time:g} s")
     return DesignRun(updates=tuple(updates), believed_var=np.clip(np.array(believed), 0.0, None),
-                     final_cov=kf.P.copy())
+                     final_cov=p_cov.copy())

@@ -127,7 +127,7 @@ def _same_plant(a, b) -> bool:
 
 
 def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=(),
-               initial_sd=None, progress=None) -> FilterResult:
+               initial_sd=None, progress=None, total_only: bool = False) -> FilterResult:
     """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
 
     Parameters
@@ -148,6 +148,9 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
         (:func:`errbudget.filtering.system.build_system`); one more row, ``"initial state"``.
     progress : callable, optional
         ``progress(done, total)`` after the design filter's run and after each closed-loop propagation.
+    total_only : bool
+        Only the actual total (``actual_rms``; no per-source or per-fix rows, ``contributions`` empty):
+        what a filtered metric reads, the same numbers in a fraction of the time.
 
     Returns
     -------
@@ -202,7 +205,8 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
             progress(1, total)
         loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes,
                            scales=reading_scales(fixes, position_radii(model), position_radii(design)),
-                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)))
+                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)),
+                           total_only=total_only)
     rows = []
     for src, row in zip(truth_sys.sources, loop.rows):
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,

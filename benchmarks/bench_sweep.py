@@ -41,7 +41,7 @@ OUTPUT = {"type1-paper": "nav_error", "type2-paper": "nav_error"}
 FIXES = '\n[[fixes]]\noutputs = ["nav_error"]\nsd = "100 m"\ninterval = "30 min"\n'
 
 
-def old_run_design(design, timeline, fixes, radii):
+def old_run_design(design, timeline, fixes, radii, batched=False):
     """The design filter as the library ran it before (filterpy's KalmanFilter, the shared step cache)."""
     from filterpy.kalman import KalmanFilter
 
@@ -142,19 +142,20 @@ def main() -> None:
 
     print(f"tuning.mistuning sweep, {args.points} points geometric 1e-5 .. 3e-2, peak over 0..{args.hours:g} h; "
           f"CPU time of this process, one core")
-    print(f"{'model':<14} {'metric':<30} {'before ms/pt':>12} {'after ms/pt':>12} {'ratio':>7} {'max rel diff':>13}")
+    print(f"{'model':<14} {'metric':<30} {'before ms/pt':>12} {'after ms/pt':>12} {'ratio':>7} {'max rel diff':>13}"
+          f" {'after, all points':>18}")
     for name in args.models.split(","):
         model = resolve(name)
         metric = f"peak {OUTPUT.get(name, 'north')} over 0..{args.hours:g} h"
         run(sweep_points.FastPlantResponse, model, metric, subset[:2])       # warm-up
-        fast_all, after = run(sweep_points.FastPlantResponse, model, metric, np.arange(args.points))
+        fast_all, after_all = run(sweep_points.FastPlantResponse, model, metric, np.arange(args.points))
+        fast, after = run(sweep_points.FastPlantResponse, model, metric, subset)
         ref, before = run(sweep_points.PlantResponse, model, metric, subset)
-        fast = [fast_all[i] for i in subset]
         worst = max(abs(f.value / r.value - 1.0) for f, r in zip(fast, ref))
         print(f"{name:<14} {metric:<30} {before * 1e3:12.1f} {after * 1e3:12.1f} {before / after:6.1f}x "
-              f"{worst:13.1e}")
-    print(f"(before: timed on {subset.size} of the points, evenly spaced; after: all {args.points}; values "
-          f"compared on those {subset.size})")
+              f"{worst:13.1e} {after_all * 1e3:15.1f} ms")
+    print(f"(before and after: timed on the same {subset.size} points, evenly spaced, values compared there; "
+          f"the last column: the fast path on all {args.points} points)")
     if args.filtered_points:
         filtered(args)
 
@@ -187,14 +188,15 @@ def filtered(args) -> None:
         return out, (time.process_time() - t0) / len(indices)
 
     timed(evaluate_filtered, subset[:1])
-    after_all, after = timed(evaluate_filtered, range(count))
+    after_all, after_every = timed(evaluate_filtered, range(count))
+    _, after = timed(evaluate_filtered, subset)
     ref, before = timed(old_evaluate_filtered, subset)
     worst = max(abs(after_all[i].value / r.value - 1.0) for i, r in zip(subset, ref))
     print(f"\nfixes.interval sweep, {count} points geometric 5 min .. 2 h, {metric.text}, type1-paper + "
           f"[[fixes]] nav_error 100 m")
     print(f"{'type1-paper':<14} {'filtered peak nav_error':<30} {before * 1e3:12.1f} {after * 1e3:12.1f} "
-          f"{before / after:6.1f}x {worst:13.1e}")
-    print(f"(before: timed on {subset.size} of the points; after: all {count})")
+          f"{before / after:6.1f}x {worst:13.1e} {after_every * 1e3:15.1f} ms")
+    print(f"(before and after: the same {subset.size} points; the last column: all {count})")
 
 
 if __name__ == "__main__":

@@ -133,3 +133,59 @@ def test_grid_pass_states_equal_a_direct_discretisation():
         reused = grid.states_at(index).rms(np.array([0.0, 1.7]))
         direct = StatesAt(systems, float(times[index])).rms(np.array([0.0, 1.7]))
         assert np.allclose(reused, direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max())
+
+
+FIX_TEXT = {"type1-paper": "nav_error 100 m every 7 min", "type1-3axis": "north,east 50 m every 13 min"}
+
+
+@pytest.mark.parametrize("name", ["type1-paper", "type1-3axis"])
+def test_filtered_total_only_equals_the_full_run(name):
+    from errbudget.design.metrics import filtered_grid, parse_metric
+    from errbudget.filtering.run import run_filter
+    from errbudget.model.fixes import parse_fix
+
+    model = resolve(name)
+    fixes = [parse_fix(FIX_TEXT[name])]
+    grid = filtered_grid(parse_metric("filtered peak nav_error over 0..3 h" if name == "type1-paper" else
+                                      "filtered peak north over 0..3 h"), fixes, step=5.0)
+    full = run_filter(model, grid, fixes=fixes)
+    fast = run_filter(model, grid, fixes=fixes, total_only=True)
+    assert np.array_equal(fast.times, full.times)
+    assert np.all(np.abs(fast.actual_rms - full.actual_rms) <= 1e-9 * full.actual_rms.max(axis=0))
+    assert np.allclose(fast.believed_rms, full.believed_rms, rtol=1e-9, atol=0)
+
+
+def test_design_filter_is_filterpys_recursion():
+    from filterpy.kalman import KalmanFilter
+
+    from errbudget.filtering.design import run_design
+    from errbudget.filtering.system import build_system
+    from errbudget.filtering.timeline import build_timeline
+    from errbudget.model.fixes import parse_fix
+    from errbudget.plant.kinematics import position_radii
+    from errbudget.stochastic.propagation import discrete_step
+
+    model = resolve("type1-paper")
+    fixes = [parse_fix("nav_error 100 m every 10 min")]
+    design = build_system(build_plant(model), model.sources, as_design=True)
+    timeline = build_timeline(np.arange(60.0, 7200.0, 60.0), fixes)
+    run = run_design(design, timeline, fixes, position_radii(model))
+    kf = KalmanFilter(dim_x=design.n, dim_z=1)       # the oracle: filterpy itself, event by event
+    kf.x, kf.P, last, gains = np.zeros((design.n, 1)), design.p0.copy(), 0.0, []
+    h = design.output_rows(["nav_error"])[0]
+    for event in timeline.events:
+        if event.time > last:
+            step = discrete_step(design.f, design.w_total, event.time - last)
+            kf.predict(F=step.phi, Q=step.qd)
+            kf.P = 0.5 * (kf.P + kf.P.T)
+            last = event.time
+        for k in event.fixes:
+            r = fixes[k].sd_rad("nav_error", position_radii(model)) ** 2
+            kf.update(np.zeros(1), R=np.array([[r]]), H=h.reshape(1, -1))
+            kf.P = 0.5 * (kf.P + kf.P.T)
+            gains.append(kf.K[:, 0].copy())
+    ours = [u.gain for ups in run.updates for u in ups]
+    assert len(ours) == len(gains) == 11
+    for a, b in zip(ours, gains):
+        assert np.allclose(a, b, rtol=1e-13, atol=0)
+    assert np.allclose(run.final_cov, kf.P, rtol=1e-13, atol=1e-30)

@@ -38,11 +38,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NumericalError
-from ..stochastic.propagation import discrete_step
+from ..stochastic.discretize import discretize_many
+from ..stochastic.propagation import discrete_step, psd_factor
 from .design import DesignRun, Update
 from ..model.fixes import measurement_radius
 from .system import FilterSystem
-from .timeline import Timeline
+from .timeline import Timeline, quiet_runs
 
 
 @dataclass(frozen=True)
@@ -117,8 +118,10 @@ class _Loop:
     def transition(self, dt: float) -> np.ndarray:
         m = self._m.get(dt)
         if m is None:
-            pt = discrete_step(self.truth.f, self.truth.w_total, dt, what="truth model").phi
-            pd = discrete_step(self.design.f, self.design.w_total, dt, what="design filter").phi
+            # Φ does not depend on the noise (discretize's increment and its doublings never read Q): the
+            # noise-free step gives the same Φ without Van Loan's exponential or a factor of Q
+            pt = discrete_step(self.truth.f, np.zeros_like(self.truth.w_total), dt, what="truth model").phi
+            pd = discrete_step(self.design.f, np.zeros_like(self.design.w_total), dt, what="design filter").phi
             m = np.zeros((self.n, self.n))
             nt = self.nt
             m[:nt, :nt] = pt
@@ -126,6 +129,43 @@ class _Loop:
             m[nt:, nt:] = pd
             self._m[dt] = m
         return m
+
+    def prime(self, dts, sources: tuple[int, ...]) -> None:
+        """Fill the caches of :meth:`transition` and :meth:`noise` (for ``sources``) for every step of ``dts``
+        in one batched discretisation per matrix (:func:`errbudget.stochastic.discretize.discretize_many`:
+        equal to :meth:`transition`'s and :meth:`noise`'s own to rounding)."""
+        todo = np.array(sorted({float(d) for d in dts if d > 0 and float(d) not in self._m}))
+        if not todo.size:
+            return
+        nt = self.nt
+
+        def batch(f, w):
+            f = np.asarray(f, dtype=float)
+            stack = np.broadcast_to(f, (todo.size,) + f.shape)
+            return discretize_many(stack, np.broadcast_to(np.asarray(w, dtype=float), stack.shape), todo)
+
+        pts, _ = batch(self.truth.f, np.zeros_like(self.truth.f))
+        pds, _ = batch(self.design.f, np.zeros_like(self.design.f))
+        for dt, pt, pd in zip(todo.tolist(), pts, pds):
+            m = np.zeros((self.n, self.n))
+            m[:nt, :nt] = pt
+            m[nt:, :nt] = pd @ self.t - self.t @ pt
+            m[nt:, nt:] = pd
+            self._m[dt] = m
+        factors = []
+        for j in sources:
+            w_unit, scale = self.truth.unit_noise(j)
+            if np.any(w_unit) and scale != 0.0:
+                _, qs = batch(self.truth.f, w_unit)
+                factors.append([psd_factor(q, what=f"truth model: process noise over {dt:g} s") * scale
+                                for dt, q in zip(todo.tolist(), qs)])
+        for i, dt in enumerate(todo.tolist()):
+            lq = np.zeros((nt, 0))
+            for per_dt in factors:
+                lq = np.hstack([lq, per_dt[i]])
+                if lq.shape[1] > 2 * nt:         # as noise(): n columns, memory bounded
+                    lq = np.linalg.qr(lq.T, mode="r").T
+            self._noise[(sources, dt)] = np.vstack([lq, -self.t @ lq])
 
     def noise(self, sources: tuple[int, ...], dt: float) -> np.ndarray:
         """[L; -T L] over ``dt``, L the truth process noise of ``sources`` (indices) side by side:
@@ -204,6 +244,94 @@ def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy
     return out
 
 
+class _Batch:
+    """What a run of ``count`` equal steps ``dt`` does to the closed loop, for :func:`_propagate_var`:
+    ``e M^j`` (j = 1 … count), the noise's output variance after j steps, M^count, and a factor of the
+    noise over the run."""
+
+    def __init__(self, loop: _Loop, noisy, dt: float, count: int):
+        m = loop.transition(dt)
+        lq = loop.noise(noisy, dt) if noisy else np.zeros((loop.n, 0))
+        n, p = loop.n, loop.e.shape[0]
+        self.em = np.empty((count, p, n))
+        noise_var = np.zeros((count, p))
+        power = np.eye(n)
+        cols = []
+        acc = np.zeros(p)
+        for j in range(count):
+            if lq.shape[1]:
+                cols.append(power @ lq)                       # M^j L: the noise of step count - j
+                acc = acc + np.einsum("pc,pc->p", loop.e @ cols[-1], loop.e @ cols[-1])
+            power = m @ power
+            self.em[j] = loop.e @ power                        # e M^{j+1}
+            noise_var[j] = acc                                 # sum_{i<=j} ||e M^i L||^2
+        self.noise_var = noise_var
+        self.power = power                                     # M^count
+        if cols:
+            f = np.hstack(cols)
+            self.factor = np.linalg.qr(f.T, mode="r").T if f.shape[1] > n else f   # [..]' = Q R => R' R
+        else:
+            self.factor = np.zeros((n, 0))
+
+
+def _propagate_var(loop: _Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple[int, ...], fix_noise,
+                   what: str) -> np.ndarray:
+    """The output-error variances at every record, shape (R, p): :func:`_var` of :func:`_propagate`, with each
+    run of equal steps between fixes (:func:`quiet_runs`) taken in one batch (:class:`_Batch`: the records
+    ``||e M^j Z||² + Σ_{i<j} ||e M^i L||²`` by one product, the state after it by ``M^count`` and the run's
+    noise factor). The same sums of squares, grouped otherwise: equal to rounding."""
+    z = z0
+    fix_noise = set(fix_noise)
+    records = []
+    last = 0.0
+    limit = COMPRESS_WIDTH * loop.n
+    runs = quiet_runs(timeline)
+    batches: dict[tuple, _Batch] = {}
+    events = timeline.events
+    times = np.array([e.time for e in events])
+    loop.prime(np.diff(times, prepend=0.0), tuple(noisy))
+    k = 0
+    while k < len(events):
+        if k in runs:
+            count = runs[k]
+            dt = events[k].time - last
+            batch = batches.get((dt, count))
+            if batch is None:
+                batch = batches[(dt, count)] = _Batch(loop, noisy, dt, count)
+            y = batch.em.reshape(-1, loop.n) @ z                       # e M^j Z, j = 1 … count
+            records.extend(np.einsum("jpc,jpc->jp", y.reshape(count, -1, z.shape[1]),
+                                     y.reshape(count, -1, z.shape[1])) + batch.noise_var)
+            z = np.hstack([batch.power @ z, batch.factor])
+            if z.shape[1] > limit:
+                z = _compress(z, 0)
+            last = events[k + count - 1].time
+            k += count
+            continue
+        event, updates = events[k], loop.run.updates[k]
+        if event.time > last:
+            dt = event.time - last
+            lq = loop.noise(noisy, dt) if noisy else None
+            z = loop.transition(dt) @ z                     # X+ = M X
+            if lq is not None and lq.shape[1]:
+                z = np.hstack([z, lq])                      # + the step's noise, [L; -T L]
+            last = event.time
+        if event.fixes:
+            records.append(_var((loop.e @ z)[None])[0])
+        for u in updates:
+            z = loop.update(u) @ z                          # X+ = A X
+            if u.fix in fix_noise:
+                col = np.zeros((loop.n, 1))
+                col[loop.nt:, 0] = u.gain * np.sqrt(u.r)    # + [0; K] v
+                z = np.hstack([z, col])
+        if z.shape[1] > limit:
+            z = _compress(z, 0)
+        records.append(_var((loop.e @ z)[None])[0])
+        k += 1
+    if not np.all(np.isfinite(z)):
+        raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
+    return np.array(records).reshape(len(records), loop.e.shape[0])
+
+
 def _compress(z: np.ndarray, keep: int) -> np.ndarray:
     """The factor columns after ``keep`` compressed to ``n`` by Householder QR: [S]ᵀ = Q R ⇒ S Sᵀ = Rᵀ R."""
     r = np.linalg.qr(z[:, keep:].T, mode="r").T
@@ -256,8 +384,8 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
     progress : callable, optional
         ``progress(done, total)`` after each propagation (:func:`propagations` of them).
     total_only : bool
-        Only everything together (``rows`` empty): a filtered metric reads nothing else. The total is the
-        same propagation either way, so the same numbers.
+        Only everything together (``rows`` empty), what a filtered metric reads, with the runs of equal
+        steps between fixes taken in one batch each (:func:`_propagate_var`): equal to rounding.
 
     Returns
     -------
@@ -304,7 +432,10 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
     cols = np.hstack([m.reshape(-1, 1) for m, s in zip(truth.mean, truth.sources) if s.kind == "deterministic"]
                      + list(truth.factor) + [np.zeros((truth.n, 0))])
     noisy = tuple(j for j in range(len(truth.sources)) if np.any(truth.w[j]))
-    total = _var(_propagate(loop, timeline, loop.initial(cols), 0, noisy, range(len(fixes)), "filter total"))
+    if total_only:    # runs between fixes in one batch (the same sums of squares grouped otherwise: to rounding)
+        total = _propagate_var(loop, timeline, loop.initial(cols), noisy, range(len(fixes)), "filter total")
+    else:
+        total = _var(_propagate(loop, timeline, loop.initial(cols), 0, noisy, range(len(fixes)), "filter total"))
     tick()
     return ClosedLoop(rows=tuple(out), total_var=total)
 

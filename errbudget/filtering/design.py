@@ -24,9 +24,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NumericalError
-from ..stochastic.propagation import discrete_step
+from ..stochastic.discretize import discretize, discretize_many
 from .system import FilterSystem
-from .timeline import Timeline
+from .timeline import Timeline, quiet_runs
+
+
+@dataclass(frozen=True)
+class _Step:
+    """Φ and Q_d over one step (the filter needs no factor of Q_d: :func:`discretize` alone, the same numbers
+    as :func:`errbudget.stochastic.propagation.discrete_step`'s)."""
+
+    phi: np.ndarray
+    qd: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -73,7 +82,7 @@ class DesignRun:
     final_cov: np.ndarray
 
 
-def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> DesignRun:
+def run_design(design: FilterSystem, timeline: Timeline, fixes, radii, *, batched: bool = False) -> DesignRun:
     """The design filter's covariance and gains over ``timeline`` (the recursion of filterpy's ``KalmanFilter``).
 
     Parameters
@@ -85,6 +94,11 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> Design
     radii : mapping of str to float
         The design model's metres per radian of each position output, m
         (:func:`errbudget.plant.kinematics.position_radii`; a length SD is ``sd / r`` rad).
+    batched : bool
+        Take each run of equal steps between fixes (:func:`errbudget.filtering.timeline.quiet_runs`) in one
+        batch: the believed variances after j steps as ``diag(H Φ^j P Φ^jᵀ Hᵀ) + diag(H Q_j Hᵀ)`` by one
+        product, P after the run by ``Φ^count`` and ``Q_count``. The same recursion grouped otherwise:
+        equal to rounding (a filtered metric's path).
 
     Raises
     ------
@@ -105,12 +119,54 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii) -> Design
     # filterpy's KalmanFilter.predict and .update (Joseph form), operation for operation, so the same
     # numbers (tests/test_sweep_fast.py compares with filterpy itself) without its per-call bookkeeping
     steps: dict[float, object] = {}                      # the run's own steps (the shared cache hashes f each time)
-    for event in timeline.events:
+    runs = quiet_runs(timeline) if batched else {}
+    if batched:                                          # every step of the run in one batched discretisation
+        times = np.array([e.time for e in timeline.events])
+        todo = np.unique(np.diff(times, prepend=0.0))
+        todo = todo[todo > 0]
+        if todo.size:
+            stack = np.broadcast_to(design.f, (todo.size,) + design.f.shape)
+            phis, qds = discretize_many(stack, np.broadcast_to(w, stack.shape), todo)
+            steps.update({dt: _Step(phi, qd) for dt, phi, qd in zip(todo.tolist(), phis, qds)})
+    batches: dict[tuple, tuple] = {}
+    h_rows = np.array([h_all[o] for o in design.outputs])
+    events = timeline.events
+    at = -1
+    while at + 1 < len(events):
+        at += 1
+        event = events[at]
+        if at in runs:
+            count = runs[at]
+            dt = event.time - last
+            hit = batches.get((dt, count))
+            if hit is None:
+                step = steps.get(dt)
+                if step is None:
+                    step = steps[dt] = _Step(*discretize(design.f, w, dt))
+                g, hqh, power, q = np.empty((count, h_rows.shape[0], n)), np.empty((count, h_rows.shape[0])), \
+                    np.eye(n), np.zeros((n, n))
+                for j in range(count):
+                    power = step.phi @ power                                   # Phi^{j+1}
+                    q = step.phi @ q @ step.phi.T + step.qd                    # Q_{j+1} = Phi Q_j Phi' + Qd
+                    q = 0.5 * (q + q.T)
+                    g[j] = h_rows @ power
+                    hqh[j] = np.einsum("pn,pn->p", h_rows @ q, h_rows)
+                hit = batches[(dt, count)] = (g, hqh, power, q)
+            g, hqh, power, q = hit
+            believed.extend(np.einsum("jpn,jpn->jp", g @ p_cov, g) + hqh)       # diag(H P_j H')
+            p_cov = power @ p_cov @ power.T + q
+            p_cov = 0.5 * (p_cov + p_cov.T)
+            updates.extend([()] * count)
+            last = events[at + count - 1].time
+            at += count - 1
+            if not np.all(np.isfinite(p_cov)):
+                raise NumericalError(f"design filter: the covariance is not finite at {last:g} s")
+            continue
         if event.time > last:
             dt = event.time - last
             step = steps.get(dt)
             if step is None:
-                step = steps[dt] = discrete_step(design.f, w, dt, what="design filter")
+                step = steps[dt] = _Step(*discretize(design.f, w, dt))
             p_cov = 1.0 * np.dot(np.dot(step.phi, p_cov), step.phi.T) + step.qd      # P = Phi P Phi' + Qd
             p_cov = 0.5 * (p_cov + p_cov.T)
             last = event.time

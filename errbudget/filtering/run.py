@@ -149,8 +149,9 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     progress : callable, optional
         ``progress(done, total)`` after the design filter's run and after each closed-loop propagation.
     total_only : bool
-        Only the actual total (``actual_rms``; no per-source or per-fix rows, ``contributions`` empty):
-        what a filtered metric reads, the same numbers in a fraction of the time.
+        Only the actual total (``actual_rms``; no per-source or per-fix rows, ``contributions`` empty),
+        what a filtered metric reads, with the steps between fixes batched (``run_design(batched=True)``,
+        ``closed_loop(total_only=True)``): the same numbers to rounding in a fraction of the time.
 
     Returns
     -------
@@ -200,7 +201,7 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     t_map = state_map(truth_sys, design_sys, same_plant=_same_plant(plant, design_plant))
     total = 1 + propagations(truth_sys, fixes)
     with single_thread(len(timeline.events)):
-        run = run_design(design_sys, timeline, fixes, position_radii(design))
+        run = run_design(design_sys, timeline, fixes, position_radii(design), batched=total_only)
         if progress is not None:
             progress(1, total)
         loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes,

@@ -85,3 +85,31 @@ def build_timeline(times, fixes) -> Timeline:
             rec_t.append(tk)
             rec_p.append("")
     return Timeline(events=tuple(events), times=np.asarray(rec_t, dtype=float), phases=tuple(rec_p))
+
+
+#: Shortest run of equal steps without fixes that is taken in one batch (:func:`quiet_runs`).
+MIN_BATCH = 4
+
+
+def quiet_runs(timeline: Timeline) -> dict[int, int]:
+    """``{first event: length}`` of the runs of at least :data:`MIN_BATCH` events with equal positive steps
+    and no fixes (the grid points between two fixes of a filtered metric's grid), for the batched
+    recursions of a filtered metric (``run_design(batched=True)``, ``closed_loop(total_only=True)``):
+    the maximal stretches of fix-free events whose steps from the event before are one positive value."""
+    events = timeline.events
+    if len(events) < MIN_BATCH:
+        return {}
+    times = np.fromiter((e.time for e in events), dtype=float, count=len(events))
+    quiet = np.fromiter((not e.fixes for e in events), dtype=bool, count=len(events))
+    dts = np.diff(times, prepend=0.0)
+    # a stretch starts where an event is quiet and its step differs from the one before (or that one is a fix)
+    same = np.r_[False, (dts[1:] == dts[:-1]) & quiet[:-1]] & quiet
+    starts = np.flatnonzero(quiet & ~same & (dts > 0))
+    runs: dict[int, int] = {}
+    for k in starts.tolist():
+        j = k + 1
+        while j < len(events) and same[j]:
+            j += 1
+        if j - k >= MIN_BATCH:
+            runs[k] = j - k
+    return runs

@@ -114,19 +114,18 @@ def test_default_plan():
 
 
 def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
-    """A two-point 24-h peak sweep takes about 2 s in one process (its search grid is uniform); a cluster
-    costs about 3 s to start, so it runs here. Sixty-four plant points of a 1-h peak (10-13 s in one process on
-    the busy 2-core development machine, estimated at 12 s) go to one."""
+    """A two-point 24-h peak sweep takes some 30 ms in one process on the fast path; a cluster costs about
+    3 s to start, so it runs here. 576 plant points of a 24-h peak (estimated at 15 s) go to one."""
     from errbudget.design import cost
     from errbudget.engine import execution
     from errbudget.design.sweep import chunk_bounds, plan_for, prepare
 
     monkeypatch.setattr(execution, "machine_cores", lambda: 2)
     day = prepare(type1, ["tuning.mistuning=1e-3,2e-3"], ["peak nav_error over 0..24 h"])
-    assert 1.0 < cost.sweep_seconds(day) < 4.0 and plan_for(day, scheduler="").mode == "serial"
-    values = ",".join(f"{1e-4 * (k + 1):g}" for k in range(8))
-    lags = ",".join(f"{k} s" for k in range(8))
-    grid = prepare(type1, [f"tuning.mistuning={values}", f"tuning.lag={lags}"], ["peak nav_error over 0..1 h"])
+    assert 0.02 < cost.sweep_seconds(day) < 0.2 and plan_for(day, scheduler="").mode == "serial"
+    values = ",".join(f"{1e-4 * (k + 1):g}" for k in range(24))
+    lags = ",".join(f"{k / 10:g} s" for k in range(24))
+    grid = prepare(type1, [f"tuning.mistuning={values}", f"tuning.lag={lags}"], ["peak nav_error over 0..24 h"])
     assert cost.sweep_seconds(grid) > execution.LOCAL_CLUSTER_MIN_SECONDS
     assert plan_for(grid, scheduler="") == execution.Plan("local", 2)
     # magnitudes only: the scalings of one plant point stay cheap however many there are
@@ -134,9 +133,12 @@ def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
     scaled = prepare(type1, ["tuning.mistuning=1e-3", f"sources.velocity step.value={steps}"],
                      ["peak nav_error over 0..2 h"])
     assert cost.sweep_seconds(scaled) < execution.LOCAL_CLUSTER_MIN_SECONDS
-    # one point of a 1000-h peak (some 20 s) is one piece: a cluster could only add its start-up
+    # one point, however long (its estimate made 1000 s here), is one piece: a cluster could only add its
+    # start-up
+    from errbudget.design import sweep as sweep_module
+
+    monkeypatch.setattr(sweep_module, "sweep_seconds", lambda job: 1e3)
     long = prepare(type1, ["tuning.mistuning=1e-3"], ["peak nav_error over 0..1000 h"])
-    assert cost.sweep_seconds(long) > execution.LOCAL_CLUSTER_MIN_SECONDS
     assert plan_for(long, scheduler="").mode == "serial"
     # asked for workers, it still starts no more than the job has pieces (a second worker of a one-piece
     # job would only idle): one piece runs here, two pieces on two workers
@@ -144,6 +146,32 @@ def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
     two = prepare(type1, ["tuning.mistuning=1e-3,2e-3"], ["peak nav_error over 0..1000 h"])
     assert len(chunk_bounds(two.size)) >= 2
     assert plan_for(two, scheduler="", workers=8) == execution.Plan("local", len(chunk_bounds(two.size)))
+
+
+def test_measured_plan_runs_a_cheap_study_here(type1, monkeypatch):
+    """The estimate says a cluster; one point timed (a clock that says 1 ms) says 0.6 s in all: it runs here,
+    with the one line that says why. A clock that says 1 s a point keeps the cluster."""
+    from errbudget.design import sweep as sweep_module
+    from errbudget.engine import execution
+
+    monkeypatch.setattr(execution, "machine_cores", lambda: 2)
+    values = ",".join(f"{1e-4 * (k + 1):g}" for k in range(24))
+    lags = ",".join(f"{k / 10:g} s" for k in range(24))
+    grid = sweep_module.prepare(type1, [f"tuning.mistuning={values}", f"tuning.lag={lags}"],
+                                ["peak nav_error over 0..24 h"])
+    assert sweep_module.plan_for(grid, scheduler="").mode == "local"
+
+    def clock(step):
+        ticks = iter([0.0, step])
+        return lambda: next(ticks)
+
+    chosen, reason = sweep_module.measured_plan(grid, scheduler="", clock=clock(1e-3))
+    assert chosen.mode == "serial"
+    assert reason.startswith("one grid point took 1 ms here: about 0.") and "so in this process" in reason
+    chosen, reason = sweep_module.measured_plan(grid, scheduler="", clock=clock(1.0))
+    assert chosen == execution.Plan("local", 2) and "on a local cluster of 2 workers" in reason
+    # asked for workers, or a scheduler named: no measurement, no line
+    assert sweep_module.measured_plan(grid, scheduler="", workers=2) == (execution.Plan("local", 2), None)
 
 
 def test_scheduler_from_the_environment(monkeypatch):

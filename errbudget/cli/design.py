@@ -180,7 +180,7 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
           --metric "nav_error @ 1 h" --scheduler tcp://127.0.0.1:8786 --format csv -o grid.csv [--resume]
     """
     from ..design.cost import check_sweep
-    from ..design.sweep import plan_for, prepare
+    from ..design.sweep import measured_plan, prepare
     from ..render.tables import render_sweep, sweep_json
     from ..render.writers import columns_of
 
@@ -190,7 +190,9 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
     m = load_model(model)
     check_sweep(m, varies, metrics, max_work=max_work)
     job = prepare(m, varies, metrics)
-    plan = plan_for(job, workers=workers, scheduler=scheduler)
+    plan, reason = measured_plan(job, workers=workers, scheduler=scheduler)
+    if reason:
+        note(reason)
     # at once when the work leaves this process (the line says where), else once it has taken PROGRESS_DELAY
     delay = 0.0 if plan.parallel else None
     if stream:

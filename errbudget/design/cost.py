@@ -87,6 +87,15 @@ FILTER_SECONDS = 0.005
 #: One-core seconds of refining one peak at one scaled grid point (measured about 2 ms: the sources' states
 #: at the window are shared by every scaling).
 SCALED_PEAK_SECONDS = 0.005
+#: The time estimate of the sweep's fast path (:class:`errbudget.design.sweep_points.FastPlantResponse`), which
+#: :func:`sweep_seconds` uses (the work limits above stay as they were): one-core seconds of building and
+#: discretising a plant point, of finding and refining one peak beside its grid, and the rate on a peak's
+#: search grid, state-times per second. Measured on the 2-core development machine, busy, one plant point of
+#: the four shipped kinds of model: 6-10 ms for a 1-h peak, 9-18 ms for 24 h, 63-124 ms for 240 h
+#: (4-11 × 10⁷ state-times a second on the grid); the estimates are 1-2.5 times that.
+FAST_PLANT_SECONDS = 0.005
+FAST_PEAK_SECONDS = 0.01
+FAST_PEAK_GRID_RATE = 4e7
 
 
 def state_count(model, *, initial_condition=None) -> int:
@@ -217,8 +226,8 @@ def sweep_seconds(job) -> float:
     """Estimated one-core seconds of a prepared sweep (:func:`errbudget.design.sweep.prepare`).
 
     With P plant points, N grid points and S states: each plant point costs
-    :data:`PLANT_SECONDS`, its ``@`` times at :data:`SWEEP_RATE` and its peak search grids at
-    :data:`PEAK_GRID_RATE` (state-times), and :data:`PEAK_SECONDS` per peak metric; each scaled
+    :data:`FAST_PLANT_SECONDS`, its ``@`` times at :data:`SWEEP_RATE` and its peak search grids at
+    :data:`FAST_PEAK_GRID_RATE` (state-times), and :data:`FAST_PEAK_SECONDS` per peak metric; each scaled
     point :data:`SCALED_PEAK_SECONDS` per peak metric; each grid point :data:`POINT_SECONDS`. A
     metric that is no scaling (horizontal, filtered) costs as much at every grid point, a filtered
     one its :func:`filtered_times` at :data:`FILTER_RATE` and :data:`FILTER_SECONDS`.
@@ -231,13 +240,13 @@ def sweep_seconds(job) -> float:
         if m.filtered:
             return FILTER_SECONDS + _filtered_mean(job.model, job.varies, m) * states / FILTER_RATE
         if m.kind == "peak":
-            return len(peak_grid(m.start, m.stop, job.step)) * states / PEAK_GRID_RATE + PEAK_SECONDS
+            return len(peak_grid(m.start, m.stop, job.step)) * states / FAST_PEAK_GRID_RATE + FAST_PEAK_SECONDS
         return states / SWEEP_RATE
 
     scaling = [m for m in job.metrics if scales(m)]
     own = [m for m in job.metrics if not scales(m)]
     peaks = sum(m.kind == "peak" for m in scaling)
-    per_plant = PLANT_SECONDS + sum(seconds(m) for m in scaling) if scaling else 0.0
+    per_plant = FAST_PLANT_SECONDS + sum(seconds(m) for m in scaling) if scaling else 0.0
     per_point = POINT_SECONDS + (PLANT_SECONDS + sum(seconds(m) for m in own) if own else 0.0)
     return plants * per_plant + (job.size - plants) * peaks * SCALED_PEAK_SECONDS + job.size * per_point
 

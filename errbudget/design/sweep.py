@@ -19,10 +19,11 @@ from __future__ import annotations
 import hashlib
 import itertools
 import pickle
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, replace
 
 from .. import units
-from ..engine.execution import Plan, ordered_map, plan
+from ..engine.execution import LOCAL_CLUSTER_MIN_SECONDS, Plan, ordered_map, plan
 from ..errors import InputError
 from ..model.keys import Vary, display, parse_vary, with_values  # noqa: F401 (parse_vary: the sweep's API)
 from ..model.parameters import Model
@@ -238,3 +239,32 @@ def plan_for(job: SweepJob, *, workers: int | None = None, scheduler: str | None
 
     return plan(seconds=sweep_seconds(job), scheduler=scheduler, workers=workers,
                 pieces=len(chunk_bounds(job.size)))
+
+
+def measured_plan(job: SweepJob, *, workers: int | None = None, scheduler: str | None = None,
+                  clock=time.process_time) -> tuple[Plan, str | None]:
+    """:func:`plan_for`, and with ``workers`` left to choose (no scheduler named): when the estimate would
+    start a local cluster, the first grid point is timed in this process (its plant response is cached, so
+    the serial run reuses it) and the estimate scaled by measured over estimated; below
+    :data:`errbudget.engine.execution.LOCAL_CLUSTER_MIN_SECONDS` (what a cluster's start-up and shut-down
+    cost before it pays) the sweep runs here, so that a small study is never slower on Dask.
+
+    Returns
+    -------
+    Plan, str or None
+        Where it runs, and a one-line reason when the measurement decided (for stderr).
+    """
+    chosen = plan_for(job, workers=workers, scheduler=scheduler)
+    if workers is not None or chosen.mode != "local":
+        return chosen, None
+    estimate = sweep_seconds(job)
+    first = prepare(job.model, [replace(v, values=v.values[:1]) for v in job.varies], job.metrics, step=job.step)
+    t0 = clock()
+    evaluate_chunk(job, (0, 1))
+    one = max(clock() - t0, 1e-6)
+    seconds = estimate * one / max(sweep_seconds(first), 1e-9)
+    decided = plan(seconds=seconds, scheduler=scheduler, workers=None, pieces=len(chunk_bounds(job.size)))
+    where = "in this process" if decided.mode == "serial" else f"on a local cluster of {decided.workers} workers"
+    return decided, (f"one grid point took {one * 1e3:.0f} ms here: about {seconds:.1f} s for {job.size} in one "
+                     f"process ({'below' if decided.mode == 'serial' else 'above'} the "
+                     f"{LOCAL_CLUSTER_MIN_SECONDS:g} s a local cluster needs to pay off), so {where}")

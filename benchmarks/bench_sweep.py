@@ -129,6 +129,7 @@ def main() -> None:
     subset = np.unique(np.linspace(0, args.points - 1, min(args.before_points, args.points)).astype(int))
 
     def run(cls, model, metric, indices):
+        sweep_points._CACHE.clear()
         job = prepare(model, ["tuning.mistuning=" + ",".join(repr(float(v)) for v in values[indices])], [metric])
         out = []
         t0 = time.process_time()
@@ -149,13 +150,18 @@ def main() -> None:
         metric = f"peak {OUTPUT.get(name, 'north')} over 0..{args.hours:g} h"
         run(sweep_points.FastPlantResponse, model, metric, subset[:2])       # warm-up
         fast_all, after_all = run(sweep_points.FastPlantResponse, model, metric, np.arange(args.points))
-        fast, after = run(sweep_points.FastPlantResponse, model, metric, subset)
-        ref, before = run(sweep_points.PlantResponse, model, metric, subset)
+        # before and after point by point, alternately, so that both see the same load of a shared machine
+        fast, ref, before, after = [], [], 0.0, 0.0
+        for i in subset:
+            r, b = run(sweep_points.PlantResponse, model, metric, np.array([i]))
+            f, a = run(sweep_points.FastPlantResponse, model, metric, np.array([i]))
+            ref, fast = ref + r, fast + f
+            before, after = before + b / subset.size, after + a / subset.size
         worst = max(abs(f.value / r.value - 1.0) for f, r in zip(fast, ref))
         print(f"{name:<14} {metric:<30} {before * 1e3:12.1f} {after * 1e3:12.1f} {before / after:6.1f}x "
               f"{worst:13.1e} {after_all * 1e3:15.1f} ms")
-    print(f"(before and after: timed on the same {subset.size} points, evenly spaced, values compared there; "
-          f"the last column: the fast path on all {args.points} points)")
+    print(f"(before and after: the same {subset.size} points, evenly spaced, timed alternately point by point, "
+          f"values compared there; the last column: the fast path on all {args.points} points)")
     if args.filtered_points:
         filtered(args)
 
@@ -189,14 +195,20 @@ def filtered(args) -> None:
 
     timed(evaluate_filtered, subset[:1])
     after_all, after_every = timed(evaluate_filtered, range(count))
-    _, after = timed(evaluate_filtered, subset)
-    ref, before = timed(old_evaluate_filtered, subset)
+    # before and after point by point, alternately, so that both see the same load of a shared machine
+    before = after = 0.0
+    ref = []
+    for i in subset:
+        r, b = timed(old_evaluate_filtered, [i])
+        _, a = timed(evaluate_filtered, [i])
+        ref += r
+        before, after = before + b / subset.size, after + a / subset.size
     worst = max(abs(after_all[i].value / r.value - 1.0) for i, r in zip(subset, ref))
     print(f"\nfixes.interval sweep, {count} points geometric 5 min .. 2 h, {metric.text}, type1-paper + "
           f"[[fixes]] nav_error 100 m")
     print(f"{'type1-paper':<14} {'filtered peak nav_error':<30} {before * 1e3:12.1f} {after * 1e3:12.1f} "
           f"{before / after:6.1f}x {worst:13.1e} {after_every * 1e3:15.1f} ms")
-    print(f"(before and after: the same {subset.size} points; the last column: all {count})")
+    print(f"(before and after: the same {subset.size} points, timed alternately; the last column: all {count})")
 
 
 if __name__ == "__main__":

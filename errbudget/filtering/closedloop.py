@@ -39,11 +39,12 @@ import numpy as np
 
 from ..errors import NumericalError
 from ..stochastic.discretize import discretize_many
-from ..stochastic.propagation import discrete_step, psd_factor
+from ..stochastic.propagation import discrete_step
+from ..stochastic.psd import psd_factors
 from .design import DesignRun, Update
 from ..model.fixes import measurement_radius
 from .system import FilterSystem
-from .timeline import Timeline, quiet_runs
+from .timeline import Timeline
 
 
 @dataclass(frozen=True)
@@ -139,26 +140,36 @@ class _Loop:
             return
         nt = self.nt
 
-        def batch(f, w):
-            f = np.asarray(f, dtype=float)
-            stack = np.broadcast_to(f, (todo.size,) + f.shape)
-            return discretize_many(stack, np.broadcast_to(np.asarray(w, dtype=float), stack.shape), todo)
-
-        pts, _ = batch(self.truth.f, np.zeros_like(self.truth.f))
-        pds, _ = batch(self.design.f, np.zeros_like(self.design.f))
+        # every matrix at every step in one batched pass, padded to the largest (a padded state has no
+        # dynamics or noise: its blocks are I and 0, the rest unchanged)
+        matrices = [(self.truth.f, None), (self.design.f, None)]
+        scales = []
+        for j in sources:
+            w_unit, scale = self.truth.unit_noise(j)
+            if np.any(w_unit) and scale != 0.0:
+                matrices.append((self.truth.f, w_unit))
+                scales.append(scale)
+        size = max(np.asarray(f).shape[0] for f, _ in matrices)
+        a = np.zeros((len(matrices), todo.size, size, size))
+        w = np.zeros_like(a)
+        for i, (f, wu) in enumerate(matrices):
+            m = np.asarray(f).shape[0]
+            a[i, :, :m, :m] = f
+            if wu is not None:
+                w[i, :, :m, :m] = wu
+        phis, qds = discretize_many(a.reshape(-1, size, size), w.reshape(-1, size, size), np.tile(todo, len(matrices)))
+        phis = phis.reshape(len(matrices), todo.size, size, size)
+        qds = qds.reshape(len(matrices), todo.size, size, size)
+        nd = self.design.n
+        pts, pds = phis[0, :, :nt, :nt], phis[1, :, :nd, :nd]
         for dt, pt, pd in zip(todo.tolist(), pts, pds):
             m = np.zeros((self.n, self.n))
             m[:nt, :nt] = pt
             m[nt:, :nt] = pd @ self.t - self.t @ pt
             m[nt:, nt:] = pd
             self._m[dt] = m
-        factors = []
-        for j in sources:
-            w_unit, scale = self.truth.unit_noise(j)
-            if np.any(w_unit) and scale != 0.0:
-                _, qs = batch(self.truth.f, w_unit)
-                factors.append([psd_factor(q, what=f"truth model: process noise over {dt:g} s") * scale
-                                for dt, q in zip(todo.tolist(), qs)])
+        factors = [[f * scale for f in psd_factors(qds[2 + i][:, :nt, :nt], what="truth model: process noise")]
+                   for i, scale in enumerate(scales)]
         for i, dt in enumerate(todo.tolist()):
             lq = np.zeros((nt, 0))
             for per_dt in factors:
@@ -285,11 +296,10 @@ def _propagate_var(loop: _Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple
     records = []
     last = 0.0
     limit = COMPRESS_WIDTH * loop.n
-    runs = quiet_runs(timeline)
+    runs = timeline.quiet
     batches: dict[tuple, _Batch] = {}
     events = timeline.events
-    times = np.array([e.time for e in events])
-    loop.prime(np.diff(times, prepend=0.0), tuple(noisy))
+    loop.prime(np.unique(np.diff(timeline.event_times, prepend=0.0)), tuple(noisy))
     k = 0
     while k < len(events):
         if k in runs:

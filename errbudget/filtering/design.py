@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import NumericalError
 from ..stochastic.discretize import discretize, discretize_many
 from .system import FilterSystem
-from .timeline import Timeline, quiet_runs
+from .timeline import Timeline
 
 
 @dataclass(frozen=True)
@@ -119,10 +119,9 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii, *, batche
     # filterpy's KalmanFilter.predict and .update (Joseph form), operation for operation, so the same
     # numbers (tests/test_sweep_fast.py compares with filterpy itself) without its per-call bookkeeping
     steps: dict[float, object] = {}                      # the run's own steps (the shared cache hashes f each time)
-    runs = quiet_runs(timeline) if batched else {}
+    runs = timeline.quiet if batched else {}
     if batched:                                          # every step of the run in one batched discretisation
-        times = np.array([e.time for e in timeline.events])
-        todo = np.unique(np.diff(times, prepend=0.0))
+        todo = np.unique(np.diff(timeline.event_times, prepend=0.0))
         todo = todo[todo > 0]
         if todo.size:
             stack = np.broadcast_to(design.f, (todo.size,) + design.f.shape)

@@ -9,6 +9,7 @@ two records only.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +57,16 @@ class Timeline:
     times: np.ndarray
     phases: tuple[str, ...]
 
+    @functools.cached_property
+    def event_times(self) -> np.ndarray:
+        """The time of each event, s (computed once)."""
+        return np.fromiter((e.time for e in self.events), dtype=float, count=len(self.events))
+
+    @functools.cached_property
+    def quiet(self) -> dict[int, int]:
+        """:func:`quiet_runs` of this time line (computed once)."""
+        return quiet_runs(self)
+
 
 def build_timeline(times, fixes) -> Timeline:
     """The events of a run up to the last output time.
@@ -74,17 +85,19 @@ def build_timeline(times, fixes) -> Timeline:
         for tf in fix.times(until).tolist():
             at.setdefault(float(tf), []).append(k)
     outputs = set(t.tolist())
-    events, rec_t, rec_p = [], [], []
-    for tk in sorted(outputs | set(at)):
-        which = tuple(at.get(tk, ()))
-        events.append(Event(time=tk, fixes=which, output=tk in outputs))
-        if which:
-            rec_t += [tk, tk]
+    keys = sorted(outputs | set(at))
+    none: tuple[int, ...] = ()
+    events = tuple(Event(tk, tuple(at[tk]) if tk in at else none, tk in outputs) for tk in keys)
+    rec_t: list[float] = []
+    rec_p: list[str] = []
+    for e in events:
+        if e.fixes:
+            rec_t += [e.time, e.time]
             rec_p += ["before", "after"]
         else:
-            rec_t.append(tk)
+            rec_t.append(e.time)
             rec_p.append("")
-    return Timeline(events=tuple(events), times=np.asarray(rec_t, dtype=float), phases=tuple(rec_p))
+    return Timeline(events=events, times=np.asarray(rec_t, dtype=float), phases=tuple(rec_p))
 
 
 #: Shortest run of equal steps without fixes that is taken in one batch (:func:`quiet_runs`).
@@ -99,7 +112,7 @@ def quiet_runs(timeline: Timeline) -> dict[int, int]:
     events = timeline.events
     if len(events) < MIN_BATCH:
         return {}
-    times = np.fromiter((e.time for e in events), dtype=float, count=len(events))
+    times = timeline.event_times
     quiet = np.fromiter((not e.fixes for e in events), dtype=bool, count=len(events))
     dts = np.diff(times, prepend=0.0)
     # a stretch starts where an event is quiet and its step differs from the one before (or that one is a fix)

@@ -115,6 +115,50 @@ def psd_factor(m, *, what: str = "covariance") -> np.ndarray:
     return factor
 
 
+def psd_factors(stack, *, what: str = "covariance") -> list[np.ndarray]:
+    """:func:`psd_factor` of each matrix of a stack (B, n, n), with one batched eigen-decomposition for the
+    matrices of the common case (finite, symmetric to the tolerance, every variance positive, no negative
+    eigenvalue beyond it: the same steps as :func:`psd_factor`, the same factor); any other matrix is
+    handed to :func:`psd_factor` itself, which judges it and raises as it does.
+
+    Raises
+    ------
+    NumericalError
+        As :func:`psd_factor`, for the first matrix it refuses.
+    """
+    q = np.asarray(stack, dtype=float)
+    count, n = q.shape[0], q.shape[1]
+    out: list = [None] * count
+    if count == 0 or n == 0:
+        return [np.zeros((n, 0)) for _ in range(count)]
+    finite = np.all(np.isfinite(q), axis=(1, 2))
+    safe = np.where(finite[:, None, None], q, 0.0)
+    tau = PSD_ROUNDING_FACTOR * n * _EPS * np.linalg.norm(safe, 2, axis=(1, 2))
+    sym = 0.5 * (safe + safe.transpose(0, 2, 1))
+    diag = np.diagonal(sym, axis1=1, axis2=2)
+    easy = finite & np.any(safe != 0, axis=(1, 2)) & (np.max(np.abs(safe - safe.transpose(0, 2, 1)), axis=(1, 2))
+                                                     <= tau) & np.all(diag > 0, axis=1)
+    idx = np.flatnonzero(easy)
+    if idx.size:
+        d = np.sqrt(diag[idx])
+        c = sym[idx] / (d[:, :, None] * d[:, None, :])          # unit diagonal, for accuracy only
+        c = 0.5 * (c + c.transpose(0, 2, 1))
+        lam, vec = np.linalg.eigh(c)
+        dv = d[:, :, None] * vec                                # columns D v_i
+        for k, i in enumerate(idx.tolist()):
+            neg = lam[k] < 0
+            if np.any(neg):
+                part = (dv[k][:, neg] * lam[k][neg]) @ dv[k][:, neg].T
+                if float(np.linalg.norm(part, 2)) > tau[i]:
+                    continue                                    # psd_factor decides below
+            keep = lam[k] > n * _EPS * float(lam[k][-1])
+            out[i] = dv[k][:, keep] * np.sqrt(lam[k][keep])
+    for i in range(count):
+        if out[i] is None:
+            out[i] = psd_factor(q[i], what=what)
+    return out
+
+
 def _unscaled_factor(q: np.ndarray, tau: float, what: str) -> np.ndarray:
     """:func:`psd_factor` on M's own scale: ``V √Λ`` over the eigenvalues above ``n·ε·λ_max``."""
     lam, vec = np.linalg.eigh(q)

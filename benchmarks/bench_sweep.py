@@ -4,10 +4,10 @@ A sweep of ``tuning.mistuning`` (geometric, 1e-5 .. 3e-2, ``--points`` values) w
 ``peak OUTPUT over 0..24 h``, on type1-paper (``nav_error``) and on a three-axis model
 (``north``). Per point, one plant response at unit magnitudes and its peak: the
 "before" is the reference evaluation that the sweep used until now and that the
-library keeps for the tests (:class:`errbudget.design.sweep_points.PlantResponse`:
+library keeps for the tests (:class:`errbudget.design.sweep_evaluation.PlantResponse`:
 one ``run_budget`` on the 5-s grid, one exact propagation per source and
 refinement step, every candidate refined); the "after" is
-:class:`~errbudget.design.sweep_points.FastPlantResponse`. Both run in this
+:class:`~errbudget.design.sweep_evaluation.FastPlantResponse`. Both run in this
 process, on the same points, with single-threaded BLAS; CPU seconds of this
 process (``time.process_time``: the machine is shared, wall time is not ours).
 The reference is timed on an evenly spaced subset (``--before-points``, said in
@@ -119,7 +119,7 @@ def main() -> None:
 
     import scipy.optimize  # noqa: F401  (imported once, before any timing)
 
-    from errbudget.design import sweep_points
+    from errbudget.design import sweep_evaluation
     from errbudget.design.sweep import prepare
     from errbudget.model.keys import with_values
     from errbudget.model.modelfile import resolve
@@ -129,7 +129,7 @@ def main() -> None:
     subset = np.unique(np.linspace(0, args.points - 1, min(args.before_points, args.points)).astype(int))
 
     def run(cls, model, metric, indices):
-        sweep_points._CACHE.clear()
+        sweep_evaluation._CACHE.clear()
         job = prepare(model, ["tuning.mistuning=" + ",".join(repr(float(v)) for v in values[indices])], [metric])
         out = []
         t0 = time.process_time()
@@ -148,13 +148,13 @@ def main() -> None:
     for name in args.models.split(","):
         model = resolve(name)
         metric = f"peak {OUTPUT.get(name, 'north')} over 0..{args.hours:g} h"
-        run(sweep_points.FastPlantResponse, model, metric, subset[:2])       # warm-up
-        fast_all, after_all = run(sweep_points.FastPlantResponse, model, metric, np.arange(args.points))
+        run(sweep_evaluation.FastPlantResponse, model, metric, subset[:2])       # warm-up
+        fast_all, after_all = run(sweep_evaluation.FastPlantResponse, model, metric, np.arange(args.points))
         # before and after point by point, alternately, so that both see the same load of a shared machine
         fast, ref, before, after = [], [], 0.0, 0.0
         for i in subset:
-            r, b = run(sweep_points.PlantResponse, model, metric, np.array([i]))
-            f, a = run(sweep_points.FastPlantResponse, model, metric, np.array([i]))
+            r, b = run(sweep_evaluation.PlantResponse, model, metric, np.array([i]))
+            f, a = run(sweep_evaluation.FastPlantResponse, model, metric, np.array([i]))
             ref, fast = ref + r, fast + f
             before, after = before + b / subset.size, after + a / subset.size
         worst = max(abs(f.value / r.value - 1.0) for f, r in zip(fast, ref))

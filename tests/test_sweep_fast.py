@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from errbudget.design import sweep_points
+from errbudget.design import sweep_evaluation
 from errbudget.design.sweep import prepare
 from errbudget.engine.budget import run_budget
 from errbudget.model.keys import with_values
@@ -95,8 +95,8 @@ def test_fast_peak_equals_the_reference_over_plant_parameters(mistuning, lag, ho
     model = resolve("type1-paper")
     varies = [f"tuning.mistuning={mistuning!r}", f"tuning.lag={lag!r} s"]
     metrics = [f"peak nav_error over 0..{hours!r} h", "nav_error @ 1 h"]
-    fast = _peak(sweep_points.FastPlantResponse, model, 0, varies, metrics)
-    ref = _peak(sweep_points.PlantResponse, model, 0, varies, metrics)
+    fast = _peak(sweep_evaluation.FastPlantResponse, model, 0, varies, metrics)
+    ref = _peak(sweep_evaluation.PlantResponse, model, 0, varies, metrics)
     for f, r in zip(fast, ref):
         assert f.value == pytest.approx(r.value, rel=PEAK_RTOL, abs=0)
         assert f.time == pytest.approx(r.time, abs=1e-3)
@@ -108,8 +108,8 @@ def test_fast_peak_equals_the_reference_on_a_three_axis_model(mistuning, hours):
     model = resolve("type1-3axis")
     varies = [f"tuning.mistuning={mistuning!r}"]
     metrics = [f"peak north over 0..{hours!r} h", f"peak azimuth over 0..{hours!r} h"]
-    fast = _peak(sweep_points.FastPlantResponse, model, 0, varies, metrics)
-    ref = _peak(sweep_points.PlantResponse, model, 0, varies, metrics)
+    fast = _peak(sweep_evaluation.FastPlantResponse, model, 0, varies, metrics)
+    ref = _peak(sweep_evaluation.PlantResponse, model, 0, varies, metrics)
     for f, r in zip(fast, ref):
         assert f.value == pytest.approx(r.value, rel=PEAK_RTOL, abs=0)
         assert f.time == pytest.approx(r.time, abs=1e-3)
@@ -119,8 +119,8 @@ def test_sweep_uses_the_fast_path():
     from errbudget.design.metrics import parse_metric
 
     model = resolve("type1-paper")
-    chosen = sweep_points.response_of(model, [parse_metric("nav_error @ 1 h")], 5.0)
-    assert type(chosen) is sweep_points.FastPlantResponse
+    chosen = sweep_evaluation.response_of(model, [parse_metric("nav_error @ 1 h")], 5.0)
+    assert type(chosen) is sweep_evaluation.FastPlantResponse
 
 
 def test_grid_pass_states_equal_a_direct_discretisation():

@@ -43,7 +43,7 @@ from ..model.keys import parse_vary, with_values
 from ..plant.mechanisation import build_plant
 from ..stochastic.sources import augment
 from .metrics import DEFAULT_STEP, filtered_grid, parse_metric, peak_grid
-from .sweep_points import is_magnitude, scales
+from .sweep_evaluation import is_magnitude, scales
 
 #: Largest Monte Carlo work (runs × times × states) run without ``--max-work``: about ten minutes
 #: (at :data:`MONTECARLO_RATE`).
@@ -87,7 +87,7 @@ FILTER_SECONDS = 0.005
 #: One-core seconds of refining one peak at one scaled grid point (measured about 2 ms: the sources' states
 #: at the window are shared by every scaling).
 SCALED_PEAK_SECONDS = 0.005
-#: The time estimate of the sweep's fast path (:class:`errbudget.design.sweep_points.FastPlantResponse`), which
+#: The time estimate of the sweep's fast path (:class:`errbudget.design.sweep_evaluation.FastPlantResponse`), which
 #: :func:`sweep_seconds` uses (the work limits above stay as they were): one-core seconds of building and
 #: discretising a plant point, of finding and refining one peak beside its grid, and the rate on a peak's
 #: search grid, state-times per second. Measured on the 2-core development machine, busy, one plant point of
@@ -142,7 +142,7 @@ def sweep_work(model, varies, metrics) -> tuple[float, str, str]:
     Each *plant point* (the values of the swept keys other than source magnitudes) is
     propagated once on every metric time, a peak's search-grid time counting
     :data:`PEAK_GRID_WEIGHT`; grid points that differ from it only in source magnitudes are
-    scalings (:mod:`errbudget.design.sweep_points`) and cost a peak refinement each, counted as
+    scalings (:mod:`errbudget.design.sweep_evaluation`) and cost a peak refinement each, counted as
     :data:`PEAK_REFINE_TIMES` state-times per state and peak metric. A metric that is no scaling
     (horizontal, filtered) is evaluated at every grid point; a filtered one's times
     (:func:`filtered_times`) count :data:`FILTER_WEIGHT` each.

@@ -56,7 +56,8 @@ from dataclasses import dataclass
 from .. import units
 from ..errors import RequirementError, excerpt
 from ..numbers import MAX_TEXT_CHARS
-from .parameters import POSITION_OUTPUTS
+from .keytable import Key, check_keys
+from .parameters import HORIZONTAL, POSITION_OUTPUTS, has_horizontal, known_output
 
 _PATTERN = re.compile(
     r"^\s*(?P<output>[A-Za-z_][A-Za-z_0-9]*)(?:\s+(?P<statistic>[A-Za-z0-9_]+))?\s*<=\s*(?P<value>[^@]+?)\s*"
@@ -71,8 +72,6 @@ MIN_ANGLE_LIMIT, MAX_ANGLE_LIMIT = 1e-9, math.pi
 #: Range of a length limit, m: 1 mm to 2e7 m (half the Earth's circumference).
 MIN_LENGTH_LIMIT, MAX_LENGTH_LIMIT = 1e-3, 2e7
 
-#: The joint north/east output of a three-axis model (needs a statistic).
-HORIZONTAL = "horizontal"
 #: Statistics of a horizontal requirement, canonical spelling (matched in any case).
 HORIZONTAL_STATISTICS = ("CEP50", "CEP95", "2DRMS")
 #: Other names in use for them (matched in any case): a CEP without a level is the 50 % radius by
@@ -81,8 +80,15 @@ HORIZONTAL_ALIASES = {"CEP": "CEP50", "R50": "CEP50", "R95": "CEP95"}
 #: The statistic of a single-output requirement: k times the total RMS.
 RMS = "rms"
 
-#: Keys of one ``[[requirements]]`` entry.
-REQUIREMENT_KEYS = ("output", "statistic", "limit", "time", "over", "sigma")
+#: Keys of one ``[[requirements]]`` entry (the limit's unit is the output's: :func:`parse_requirement`).
+REQUIREMENT_KEYS: dict[str, Key] = {
+    "output": Key((), "output the requirement is on (nav_error, north, east, azimuth, or horizontal)"),
+    "statistic": Key((), "only with output = horizontal, required there: CEP50, CEP95 or 2DRMS (any case)"),
+    "limit": Key(("*",), "the largest value: an angle, a length, or either per time (the output's unit)"),
+    "time": Key(("s",), "when it applies"),
+    "over": Key(("s",), "instead of time: a window T0..T1, the largest value over it"),
+    "sigma": Key(("",), "optional number k, the predicted value is k x RMS (default 1); not with horizontal"),
+}
 
 
 @dataclass(frozen=True)
@@ -176,15 +182,13 @@ class Requirement:
 
     def known_output(self, outputs) -> bool:
         """Whether a model with ``outputs`` has this requirement's output (``horizontal``: north and east)."""
-        if self.horizontal:
-            return "north" in outputs and "east" in outputs
-        return self.output in outputs
+        return known_output(outputs, self.output)
 
     def check_outputs(self, outputs) -> None:
         """Raise :class:`RequirementError` if the model has no such output, or a length limits an angle-only output."""
 
         outputs = tuple(outputs)
-        if self.horizontal and not self.known_output(outputs):
+        if self.horizontal and not has_horizontal(outputs):
             raise RequirementError(f"{self.text!r} needs a three-axis model (north and east outputs); this model "
                                    f"has {', '.join(outputs)}", field="requirement")
         if not self.known_output(outputs):
@@ -411,10 +415,7 @@ def parse_requirements_section(raw, *, field_prefix: str = "requirements") -> tu
     out = []
     for i, entry in enumerate(raw):
         where = f"{field_prefix}[{i}]"
-        for key in entry:
-            if key not in REQUIREMENT_KEYS:
-                raise RequirementError(f"unknown key; expected one of {', '.join(REQUIREMENT_KEYS)}",
-                                       field=f"{where}.{key}")
+        check_keys(entry, REQUIREMENT_KEYS, where, error=RequirementError)
         for key in ("output", "limit"):
             if key not in entry:
                 raise RequirementError(f"missing key {key!r}; expected output, limit, time (or over) and optionally "

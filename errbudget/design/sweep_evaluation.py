@@ -309,14 +309,27 @@ class FastPlantResponse(PlantResponse):
         self._voyage = False
         grids = [peak_grid(m.start, m.stop, search_step(model, step)) if m.kind == "peak" else np.array([m.start])
                  for m in self.metrics]
-        times = np.unique(np.concatenate(grids))
         plant = build_plant(self.unit_model)
         self._systems = [(s.name, augment(plant, s)) for s in self.unit_model.sources]
         wanted = sorted(set(self._outputs))
-        self._pass = GridPass(self._systems, times, outputs=wanted)   # rms (T, outputs, S)
-        self._times = times
-        self._rows = [self._pass.rms[np.searchsorted(times, grid), wanted.index(o), :]
-                      for grid, o in zip(grids, self._outputs)]
+        # each metric from its own grid, so that its value does not depend on which other metrics are asked
+        # (to the last digit): a peak's grid pass of its own (shared by the peaks of one window), and every
+        # @ time propagated from 0 in one step, all in one batched discretisation
+        self._passes: dict[tuple, GridPass] = {}
+        self._pass_of = []
+        at_times = sorted({float(m.start) for m in self.metrics if m.kind != "peak"})
+        at_rms = StatesAt(self._systems, 0.0, outputs=wanted).rms(np.array(at_times)) if at_times else None
+        self._rows = []
+        for m, grid, o in zip(self.metrics, grids, self._outputs):
+            if m.kind != "peak":
+                self._rows.append(at_rms[at_times.index(float(m.start)), wanted.index(o), :][None, :])
+                self._pass_of.append(None)
+                continue
+            key = (float(grid[0]), float(grid[-1]), grid.size)
+            if key not in self._passes:
+                self._passes[key] = GridPass(self._systems, grid, outputs=wanted)   # rms (G, outputs, S)
+            self._rows.append(self._passes[key].rms[:, wanted.index(o), :])
+            self._pass_of.append(self._passes[key])
         self._grids = grids
         self._locals = {}
 
@@ -324,8 +337,9 @@ class FastPlantResponse(PlantResponse):
         key = (self._outputs[k], lo)
         hit = self._locals.get(key)
         if hit is None:
-            at = int(np.searchsorted(self._times, lo))
-            start = self._pass.states(at) if at < self._times.size and self._times[at] == lo else None
+            grid_pass, grid = self._pass_of[k], self._grids[k]
+            at = int(np.searchsorted(grid, lo))
+            start = grid_pass.states(at) if at < grid.size and grid[at] == lo else None
             hit = self._locals[key] = _FastLocal(self._systems, lo, self._outputs[k], start)
             grid = self._grids[k]
             if grid.size >= 2 and lo in (float(grid[0]), float(grid[-2])):

@@ -150,7 +150,7 @@ def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
 
 def test_measured_plan_runs_a_cheap_study_here(type1, monkeypatch):
     """The estimate says a cluster; one point timed (a clock that says 1 ms) says 0.6 s in all: it runs here,
-    with the one line that says why. A clock that says 1 s a point keeps the cluster."""
+    with the one line that says why. A clock that says 1 s a point (some 580 s) keeps the cluster."""
     from errbudget.design import sweep as sweep_module
     from errbudget.engine import execution
 

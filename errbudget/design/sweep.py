@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass, replace
 
 from .. import units
-from ..engine.execution import LOCAL_CLUSTER_MIN_SECONDS, Plan, ordered_map, plan
+from ..engine.execution import Plan, ordered_map, plan
 from ..errors import InputError
 from ..model.keys import Vary, display, parse_vary, with_values  # noqa: F401 (parse_vary: the sweep's API)
 from ..model.parameters import Model
@@ -241,13 +241,20 @@ def plan_for(job: SweepJob, *, workers: int | None = None, scheduler: str | None
                 pieces=len(chunk_bounds(job.size)))
 
 
+#: One-core seconds, measured, above which the embedded local cluster pays off for a sweep. Its start-up and
+#: shut-down cost 3.5 s and a task 14 ms on the 2-core development machine (at load 6,
+#: ``benchmarks/bench_dask_overhead.py``), two workers gave 1.39x one (docs/sweep.md), and a 576-point sweep
+#: of 8.1 s one-core work took 14 s in one process against 35 s on two local workers at load 6: well above
+#: the breakeven of an idle machine (about 12 s), so that a small study is never slower on Dask.
+CLUSTER_PAYS_SECONDS = 30.0
+
+
 def measured_plan(job: SweepJob, *, workers: int | None = None, scheduler: str | None = None,
                   clock=time.process_time) -> tuple[Plan, str | None]:
     """:func:`plan_for`, and with ``workers`` left to choose (no scheduler named): when the estimate would
-    start a local cluster, the first grid point is timed in this process (its plant response is cached, so
-    the serial run reuses it) and the estimate scaled by measured over estimated; below
-    :data:`errbudget.engine.execution.LOCAL_CLUSTER_MIN_SECONDS` (what a cluster's start-up and shut-down
-    cost before it pays) the sweep runs here, so that a small study is never slower on Dask.
+    start a local cluster, the first two grid points are timed in this process (their plant responses are
+    cached, so the serial run reuses them; the second, warm, is the one counted) and the estimate scaled by
+    measured over estimated; below :data:`CLUSTER_PAYS_SECONDS` the sweep runs here.
 
     Returns
     -------
@@ -259,12 +266,15 @@ def measured_plan(job: SweepJob, *, workers: int | None = None, scheduler: str |
         return chosen, None
     estimate = sweep_seconds(job)
     first = prepare(job.model, [replace(v, values=v.values[:1]) for v in job.varies], job.metrics, step=job.step)
+    k = min(1, job.size - 1)
+    if k:
+        evaluate_chunk(job, (0, 1))                  # warm-up (and cached for the run)
     t0 = clock()
-    evaluate_chunk(job, (0, 1))
+    evaluate_chunk(job, (k, k + 1))
     one = max(clock() - t0, 1e-6)
     seconds = estimate * one / max(sweep_seconds(first), 1e-9)
-    decided = plan(seconds=seconds, scheduler=scheduler, workers=None, pieces=len(chunk_bounds(job.size)))
+    decided = chosen if seconds > CLUSTER_PAYS_SECONDS else Plan("serial")
     where = "in this process" if decided.mode == "serial" else f"on a local cluster of {decided.workers} workers"
     return decided, (f"one grid point took {one * 1e3:.0f} ms here: about {seconds:.1f} s for {job.size} in one "
                      f"process ({'below' if decided.mode == 'serial' else 'above'} the "
-                     f"{LOCAL_CLUSTER_MIN_SECONDS:g} s a local cluster needs to pay off), so {where}")
+                     f"{CLUSTER_PAYS_SECONDS:g} s a local cluster needs to pay off), so {where}")

@@ -47,9 +47,11 @@ from ..alignment import budget_initial_condition
 from ..design.cost import check_peak_grid
 from ..design.prediction import window_peak
 from ..engine.budget import BudgetResult, Contribution, run_budget
-from ..engine.validity import excursions
+from ..engine.peaks import peak_grid
+from ..engine.validity import excursions, state_excursions
 from ..errors import ErrbudgetError, InputError, LinearRangeError, NumericalError, RequirementError
 from ..filtering.run import run_filter
+from ..filtering.window import filter_window_peak
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
 # the value of a requirement on a budget lives with the engine (design studies use it too); re-exported here
@@ -481,22 +483,28 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
-        if r.window and (source is not None and source.kind == "filter"):
-            raise RequirementError(f"a window requirement is judged on the free-inertial or the aligned budget; "
-                                   f"with the filtered error give it at one time ('@ TIME'), found {r.text!r}",
-                                   field="requirements")
         if r.window:   # before any work: a window's search grid is held in memory
             check_peak_grid(model, r.start, r.time, text=r.text, field="requirements")
     times = sorted({r.time for r in reqs})
     source = source or ErrorSource()
     budget = predicted_errors(model, times, source)
-    check_linear(budget, model)
-    checks = []
     windowed, initial = model, None       # the model a window is searched on (aligned: with its initial state)
-    if source.kind == "aligned" and any(r.window for r in reqs):
+    if source.kind == "aligned":
         windowed, initial = budget_initial_condition(model)
+    # the plant's angle states (the truth's, for the filter) at every requirement time and over every window
+    state_times = sorted(set(times).union(*(peak_grid(r.start, r.time).tolist() for r in reqs if r.window)))
+    check_linear(budget, model, states=state_excursions(windowed, state_times, initial_condition=initial,
+                                                        distinct=source.kind != "filter"))
+    checks = []
     for r in reqs:
-        if r.window:   # the largest value over the window, and where it is; the shares there
+        if r.window and source.kind == "filter":   # the sawtooth's largest value, and the shares there
+            found = filter_window_peak(model, r, fixes=source.model_fixes(model), design=source.design,
+                                       omit=source.omit)
+            at = predicted_errors(model, [found.time], source)
+            check_linear(at, model)
+            _, rms, shares = predict(at, model, r, 0, time=found.time)
+            predicted, when, names = found.value, found.time, [c.name for c in at.contributions]
+        elif r.window:   # the largest value over the window, and where it is; the shares there
             found = window_peak(windowed, r, initial_condition=initial)
             at = run_budget(windowed, [found.time], initial_condition=initial)
             check_linear(at, model)
@@ -515,17 +523,18 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
                       basis=source.basis(model), seconds=time.perf_counter() - started)
 
 
-def check_linear(budget, model: Model) -> None:
-    """Refuse predictions outside the small-angle range of the linear model (:mod:`errbudget.engine.validity`).
+def check_linear(budget, model: Model, *, states=()) -> None:
+    """Refuse predictions outside the small-angle range of the linear model (:mod:`errbudget.engine.validity`):
+    an output of ``budget``, or an angle state among ``states`` (:func:`~errbudget.engine.validity.state_excursions`).
 
     Raises
     ------
     LinearRangeError
-        With every row (source, or the total), output and time outside it: such a prediction cannot be
-        trusted, so the gate neither passes nor fails it (exit 3).
+        With every row (source, or the total), output or angle state and time outside it: such a prediction
+        cannot be trusted, so the gate neither passes nor fails it (exit 3).
     """
 
-    found = excursions(budget)
+    found = excursions(budget) + tuple(states)
     if found:
         raise LinearRangeError(f"gate: model {model.name!r}", found, consequence="a gate never passes on it")
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import click
 
+from .completion import complete_file
 from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot, emit_document, filtered, fix_options,
                      horizontal_views, linear_validity_note, load_model, output_options, output_times, progress_bar,
                      time_grid_options)
@@ -19,7 +20,7 @@ from .common import (HORIZONTAL_OPTION, MODEL_ARG, check_horizontal, check_plot,
 @fix_options
 @time_grid_options()
 @output_options()
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="Also draw the sawtooth (actual and believed RMS against time) to FILE (.png or .svg), on a "
                    "dense grid of its own up to the last output time.")
 @click.option("--initial-velocity-sd", "velocity_sd", metavar="SPEED", default=None,
@@ -58,7 +59,7 @@ def filter_command(model, fix_texts, design_path, omit, at, fmt, output, plot_pa
     initial = _initial(m, velocity_sd)
     with progress_bar("filtering") as bar:
         result = run_filter(m, times, fixes=fixes, design=design, omit=omit, initial_sd=initial, progress=bar)
-    linear_validity_note(result)
+    linear_validity_note(result, m, filtered=True)
     if plot_path is not None:                      # drawn on a dense grid of its own, not the tables' times
         with progress_bar("filtering for the plot") as bar:
             plotted = run_filter(m, plot_times(times), fixes=fixes, design=design, omit=omit, initial_sd=initial,

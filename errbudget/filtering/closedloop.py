@@ -103,8 +103,9 @@ class ClosedLoop:
 COMPRESS_WIDTH = 4
 
 
-class _Loop:
-    """The closed-loop matrices of one truth/design pair."""
+class Loop:
+    """The closed-loop matrices of one truth/design pair: the transition M(dt) and the noise [L; -T L]
+    between events, the update A at a fix, and the output-error rows E (``y - ŷ = E X``)."""
 
     def __init__(self, truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, scales):
         self.truth, self.design, self.t, self.run, self.scales = truth, design, t, run, scales
@@ -219,36 +220,49 @@ class _Loop:
         return np.vstack([columns, -self.t @ columns])
 
 
-def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy: tuple[int, ...],
-               fix_noise, what: str) -> np.ndarray:
-    """The output-error columns E Z at every record, shape (R, p, columns).
+def walk(loop: Loop, events, updates, z: np.ndarray, *, keep: int = 0, noisy: tuple[int, ...] = (),
+         fix_noise=()):
+    """The closed-loop columns Z through ``events``: yields ``(event, before, after)`` at each event.
 
-    The first ``keep`` columns are propagated as plain vectors (means, responses); the rest
-    are a covariance factor: each step's noise factor is appended as columns
-    (:func:`~errbudget.stochastic.propagation.factor_step` with ``defer``), and the factor is
-    QR-compressed (:func:`~errbudget.stochastic.propagation.compress_factor`) when it grows wider than
-    :data:`COMPRESS_WIDTH` ``n``. Only products of squares: the variances stay sums of squares.
+    ``before`` is Z propagated to the event (None at an event without fixes: it is ``after``), ``after``
+    Z once its updates are applied; ``updates`` holds each event's :class:`~errbudget.filtering.design.Update`
+    tuple. Between events X⁺ = M X plus the step's noise [L; -T L] of the sources ``noisy``; at a fix
+    X⁺ = A X plus [0; K] √r for the fix series in ``fix_noise``. The first ``keep`` columns are propagated
+    as plain vectors (means, responses); the rest are a covariance factor: each step's noise factor is
+    appended as columns (:func:`~errbudget.stochastic.propagation.factor_step` with ``defer``), and the
+    factor is QR-compressed (:func:`~errbudget.stochastic.propagation.compress_factor`) when it grows wider
+    than :data:`COMPRESS_WIDTH` ``n``. Only products of squares: the variances stay sums of squares.
     """
-    z = z0
     fix_noise = set(fix_noise)
-    records = []
     last = 0.0
     limit = keep + COMPRESS_WIDTH * loop.n
     quiet = np.zeros((loop.n, 0))
-    for event, updates in zip(timeline.events, loop.run.updates):
+    for event, ups in zip(events, updates):
         if event.time > last:
             dt = event.time - last
             lq = loop.noise(noisy, dt) if noisy else quiet
             z = factor_step(loop.transition(dt), z, lq, keep=keep, defer=True)   # X+ = M X + [L; -T L]
             last = event.time
-        if event.fixes:
-            records.append(loop.e @ z)
-        for u in updates:
+        before = z if event.fixes else None
+        for u in ups:
             v = loop.fix_noise(u) if u.fix in fix_noise else quiet
             z = factor_step(loop.update(u), z, v, keep=keep, defer=True)          # X+ = A X + [0; K] v
         if z.shape[1] > limit:
             z = compress_factor(z, keep=keep)
+        yield event, before, z
+
+
+def _propagate(loop: Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy: tuple[int, ...],
+               fix_noise, what: str) -> np.ndarray:
+    """The output-error columns E Z at every record (:func:`walk`), shape (R, p, columns)."""
+    records = []
+    z, last = z0, 0.0
+    for event, before, z in walk(loop, timeline.events, loop.run.updates, z0, keep=keep, noisy=noisy,
+                                 fix_noise=fix_noise):
+        if before is not None:
+            records.append(loop.e @ before)
         records.append(loop.e @ z)
+        last = event.time
     if not np.all(np.isfinite(z)):
         raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
     width = max(r.shape[1] for r in records) if records else 0
@@ -263,7 +277,7 @@ class _Batch:
     ``e M^j`` (j = 1 … count), the noise's output variance after j steps, M^count, and a factor of the
     noise over the run."""
 
-    def __init__(self, loop: _Loop, noisy, dt: float, count: int):
+    def __init__(self, loop: Loop, noisy, dt: float, count: int):
         m = loop.transition(dt)
         lq = loop.noise(noisy, dt) if noisy else np.zeros((loop.n, 0))
         n, p = loop.n, loop.e.shape[0]
@@ -288,7 +302,7 @@ class _Batch:
             self.factor = np.zeros((n, 0))
 
 
-def _propagate_var(loop: _Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple[int, ...], fix_noise,
+def _propagate_var(loop: Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple[int, ...], fix_noise,
                    what: str) -> np.ndarray:
     """The output-error variances at every record, shape (R, p): :func:`_var` of :func:`_propagate`, with each
     run of equal steps between fixes (:func:`quiet_runs`) taken in one batch (:class:`_Batch`: the records
@@ -396,7 +410,7 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
     -------
     ClosedLoop
     """
-    loop = _Loop(truth, design, t, run, list(scales) if scales is not None
+    loop = Loop(truth, design, t, run, list(scales) if scales is not None
                  else [dict.fromkeys(f.outputs, 1.0) for f in fixes])
     rows: list[Row | None] = [None] * len(truth.sources)
     free = [j for j in range(len(truth.sources)) if not np.any(truth.w[j])]

@@ -177,3 +177,14 @@ def test_a_design_on_another_voyage_merges_both_segmentations(launch):
     # up to the first leg's end the two tracks are the same: so are the errors (to the segments' midpoints)
     first = straight.times <= 3600.0
     np.testing.assert_allclose(straight.actual_rms[first], optimal.actual_rms[first], rtol=1e-6)
+
+
+def test_the_total_only_run_on_a_voyage_is_the_full_runs_total(launch):
+    # a filtered metric's run (total_only): a voyage's stages go through the one walk, not the batched path
+    fixes = [parse_fix("north,east 100 m every 25 min")]
+    times = np.arange(0.0, END + 1.0, 300.0)
+    full = run_filter(launch, times, fixes=fixes)
+    total = run_filter(launch, times, fixes=fixes, total_only=True)
+    assert total.phases == full.phases and not total.contributions
+    np.testing.assert_array_equal(total.actual_rms, full.actual_rms)
+    np.testing.assert_array_equal(total.believed_rms, full.believed_rms)

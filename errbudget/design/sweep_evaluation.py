@@ -38,6 +38,11 @@ from ..engine.budget import run_budget
 from ..model.keys import with_values
 from ..model.parameters import Model
 from ..engine.peaks import row_systems, voyage_knots
+from ..plant.voyage import legs_of
+from ..plant.mechanisation import build_plant
+from ..errors import NumericalError
+from ..stochastic.gridded import GridPass, StatesAt
+from ..stochastic.sources import augment
 from .metrics import Metric, MetricValue, output_index, evaluate, peak_grid, refine_peak, states_at
 
 #: Plant responses kept per process.
@@ -152,14 +157,31 @@ def plant_response(job: SweepJob, plant_values: tuple[float, ...]) -> "PlantResp
         return hit
     plant_varies = [v for v in job.varies if not is_magnitude(v, job.model)]
     model = with_values(job.model, [(v.key, x) for v, x in zip(plant_varies, plant_values)], check=False)
-    hit = _CACHE[key] = PlantResponse(model, [m for m in job.metrics if scales(m)], job.step)
+    hit = _CACHE[key] = response_of(model, [m for m in job.metrics if scales(m)], job.step)
     while len(_CACHE) > CACHE_PLANTS:
         _CACHE.popitem(last=False)
     return hit
 
 
+def response_of(model: Model, metrics, step: float) -> "PlantResponse":
+    """The unit-magnitude response of ``model`` for ``metrics``: :class:`FastPlantResponse` where it applies
+    (not a voyage), else, or if it meets a numerical failure (which the reference then reports in its own
+    words), the reference :class:`PlantResponse`."""
+    if legs_of(model) is None and model.sources:
+        try:
+            return FastPlantResponse(model, metrics, step)
+        except NumericalError:
+            pass
+    return PlantResponse(model, metrics, step)
+
+
 class PlantResponse:
     """Every source's contribution at unit magnitude, on the times the metrics need, for one plant point.
+
+    The reference evaluation (one :func:`~errbudget.engine.budget.run_budget` on the grid, one exact
+    propagation per source and refinement step): :class:`FastPlantResponse` gives the same values to
+    rounding in a tenth of the time, and is checked against it (``tests/test_sweep_fast.py``,
+    ``benchmarks/bench_sweep.py``).
 
     Parameters
     ----------
@@ -169,6 +191,9 @@ class PlantResponse:
     step : float
         Peak search grid step, s.
     """
+
+    #: Whether the peak refinement skips candidates that cannot be the maximum (:func:`refine_peak`'s prune).
+    _prune = False
 
     def __init__(self, model: Model, metrics, step: float):
 
@@ -212,7 +237,7 @@ class PlantResponse:
             local = self._local(k, lo)
             return lambda t: local(t, weights)
 
-        return refine_peak(grid, values, local_at)
+        return refine_peak(grid, values, local_at, prune=self._prune)
 
     def _local(self, k: int, lo: float) -> "_UnitLocal":
         if self._systems is None:
@@ -259,3 +284,93 @@ class _UnitLocal:
 
     def __call__(self, t: float, weights) -> float:
         return float(_rss(self.rows(t), weights)[0])
+
+
+class FastPlantResponse(PlantResponse):
+    """:class:`PlantResponse` evaluated with :mod:`errbudget.stochastic.gridded`: the dense grid by runs of
+    equal steps (a few batched products per run instead of one per time), every distinct step of every
+    source discretised in one batched pass, and each refinement step one batched discretisation for all
+    sources. Same values to rounding (1e-9 relative at the peak is what the tests demand; 1e-12 is typical).
+    """
+
+    _prune = True
+
+    def __init__(self, model: Model, metrics, step: float):
+        self.names = tuple(s.name for s in model.sources)
+        self.magnitudes = tuple((s.name, s.value) for s in model.sources)
+        coupled = {s.name for s in model.sources if not is_magnitude_of(s, model)}
+        self.unit_values = tuple((abs(s.value) or 1.0) if s.name in coupled else 1.0 for s in model.sources)
+        self.unit_model = model.with_sources(s if s.name in coupled else replace(s, value=1.0)
+                                             for s in model.sources)
+        self.metrics = tuple(metrics)
+        self._outputs = [output_index(model, m.output) for m in self.metrics]
+        self._voyage = False
+        grids = [peak_grid(m.start, m.stop, step) if m.kind == "peak" else np.array([m.start])
+                 for m in self.metrics]
+        plant = build_plant(self.unit_model)
+        self._systems = [(s.name, augment(plant, s)) for s in self.unit_model.sources]
+        wanted = sorted(set(self._outputs))
+        # each metric from its own grid, so that its value does not depend on which other metrics are asked
+        # (to the last digit): a peak's grid pass of its own (shared by the peaks of one window), and every
+        # @ time propagated from 0 in one step, all in one batched discretisation
+        self._passes: dict[tuple, GridPass] = {}
+        self._pass_of = []
+        at_times = sorted({float(m.start) for m in self.metrics if m.kind != "peak"})
+        at_rms = StatesAt(self._systems, 0.0, outputs=wanted).rms(np.array(at_times)) if at_times else None
+        self._rows = []
+        for m, grid, o in zip(self.metrics, grids, self._outputs):
+            if m.kind != "peak":
+                self._rows.append(at_rms[at_times.index(float(m.start)), wanted.index(o), :][None, :])
+                self._pass_of.append(None)
+                continue
+            key = (float(grid[0]), float(grid[-1]), grid.size)
+            if key not in self._passes:
+                self._passes[key] = GridPass(self._systems, grid, outputs=wanted)   # rms (G, outputs, S)
+            self._rows.append(self._passes[key].rms[:, wanted.index(o), :])
+            self._pass_of.append(self._passes[key])
+        self._grids = grids
+        self._locals = {}
+
+    def _local(self, k: int, lo: float) -> "_FastLocal":
+        key = (self._outputs[k], lo)
+        hit = self._locals.get(key)
+        if hit is None:
+            grid_pass, grid = self._pass_of[k], self._grids[k]
+            at = int(np.searchsorted(grid, lo))
+            start = grid_pass.states(at) if at < grid.size and grid[at] == lo else None
+            hit = self._locals[key] = _FastLocal(self._systems, lo, self._outputs[k], start)
+            grid = self._grids[k]
+            if grid.size >= 2 and lo in (float(grid[0]), float(grid[-2])):
+                # a candidate at an end of the grid: the five times refine_peak's end test evaluates
+                # (errbudget.engine.peaks._rises_to_end), in one batched step
+                at_start = lo == float(grid[0])
+                hi = float(grid[1]) if at_start else float(grid[-1])
+                ends = [lo, lo + 1e-3 * (hi - lo)] if at_start else [hi - 1e-3 * (hi - lo), hi]
+                hit.prefetch([lo + q * (hi - lo) / 4 for q in (1, 2, 3)] + ends)
+        return hit
+
+
+class _FastLocal(_UnitLocal):
+    """:class:`_UnitLocal` with every source's state at ``t_lo`` and its step to ``t`` batched
+    (:class:`errbudget.stochastic.gridded.StatesAt`)."""
+
+    def __init__(self, systems, t_lo: float, index: int, start=None):
+        self.t_lo = t_lo
+        self.index = 0
+        self._states = StatesAt(systems, t_lo, outputs=[index], start=start)
+        self._memo = {}
+
+    def prefetch(self, times) -> None:
+        """Evaluate at several times in one batched step (memoised for :meth:`rows`)."""
+        dts = [max(0.0, float(t) - self.t_lo) for t in times]
+        for dt, row in zip(dts, self._states.rms(np.array(dts))):
+            self._memo[dt] = row[self.index][None, :]
+
+    def rows(self, t: float) -> np.ndarray:
+        dt = max(0.0, float(t) - self.t_lo)
+        hit = self._memo.get(dt)
+        if hit is None:
+            hit = self._states.rms(dt)[self.index][None, :]
+            if len(self._memo) < 4096:
+                self._memo[dt] = hit
+        return hit

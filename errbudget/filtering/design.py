@@ -24,9 +24,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NumericalError
-from ..stochastic.propagation import discrete_step
+from ..stochastic.discretize import discretize, discretize_many
 from .system import FilterSystem
 from .timeline import Timeline
+
+
+@dataclass(frozen=True)
+class _Step:
+    """Φ and Q_d over one step (the filter needs no factor of Q_d: :func:`discretize` alone, the same numbers
+    as :func:`errbudget.stochastic.propagation.discrete_step`'s)."""
+
+    phi: np.ndarray
+    qd: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -73,8 +82,8 @@ class DesignRun:
     final_cov: np.ndarray
 
 
-def run_design(design, timeline: Timeline, fixes, radii) -> DesignRun:
-    """The design filter's covariance and gains over ``timeline`` (filterpy's ``KalmanFilter``).
+def run_design(design, timeline: Timeline, fixes, radii, *, batched: bool = False) -> DesignRun:
+    """The design filter's covariance and gains over ``timeline`` (the recursion of filterpy's ``KalmanFilter``).
 
     Parameters
     ----------
@@ -88,39 +97,90 @@ def run_design(design, timeline: Timeline, fixes, radii) -> DesignRun:
     radii : mapping of str to float
         The design model's metres per radian of each position output, m
         (:func:`errbudget.plant.kinematics.position_radii`; a length SD is ``sd / r`` rad).
+    batched : bool
+        Take each run of equal steps between fixes (:func:`errbudget.filtering.timeline.quiet_runs`) in one
+        batch: the believed variances after j steps as ``diag(H Φ^j P Φ^jᵀ Hᵀ) + diag(H Q_j Hᵀ)`` by one
+        product, P after the run by ``Φ^count`` and ``Q_count``. The same recursion grouped otherwise:
+        equal to rounding (a filtered metric's path).
 
     Raises
     ------
     NumericalError
         If the covariance stops being finite or an innovation variance is not positive.
     """
-    from filterpy.kalman import KalmanFilter
-
     systems = [design] if isinstance(design, FilterSystem) else [stage.design for stage in design]
     jumps = [None] if isinstance(design, FilterSystem) else [stage.design_jump for stage in design]
     design = systems[0]
+    batched = batched and len(systems) == 1          # a voyage's stages: event by event
     n = design.n
-    kf = KalmanFilter(dim_x=n, dim_z=1)
-    kf.x = np.zeros((n, 1))
-    kf.P = design.p0.copy()
-    w = [None] * len(systems)
-    h_all = [None] * len(systems)
+    p_cov = design.p0.copy()
+    eye = np.eye(n)
+    w = design.w_total
+    h_stage: list[dict | None] = [None] * len(systems)
+    h_stage[0] = h_all = {o: design.output_rows([o])[0] for o in design.outputs}
     believed, updates = [], []
     last = 0.0
 
     def record():
-        p = kf.P
-        believed.append(np.array([h @ p @ h for h in (h_all[at][o] for o in design.outputs)]))
+        believed.append(np.array([h @ p_cov @ h for h in (h_all[o] for o in design.outputs)]))
 
-    for event in timeline.events:
-        at = event.stage
-        if h_all[at] is None:
-            w[at] = systems[at].w_total
-            h_all[at] = {o: systems[at].output_rows([o])[0] for o in design.outputs}
+    # filterpy's KalmanFilter.predict and .update (Joseph form), operation for operation, so the same
+    # numbers (tests/test_sweep_fast.py compares with filterpy itself) without its per-call bookkeeping
+    steps: dict[tuple, object] = {}                 # the run's own steps (the shared cache hashes f each time)
+    runs = timeline.quiet if batched else {}
+    if batched:                                          # every step of the run in one batched discretisation
+        todo = np.unique(np.diff(timeline.event_times, prepend=0.0))
+        todo = todo[todo > 0]
+        if todo.size:
+            stack = np.broadcast_to(design.f, (todo.size,) + design.f.shape)
+            phis, qds = discretize_many(stack, np.broadcast_to(w, stack.shape), todo)
+            steps.update({(0, dt): _Step(phi, qd) for dt, phi, qd in zip(todo.tolist(), phis, qds)})
+    batches: dict[tuple, tuple] = {}
+    h_rows = np.array([h_all[o] for o in design.outputs])
+    events = timeline.events
+    at = -1
+    while at + 1 < len(events):
+        at += 1
+        event = events[at]
+        st = event.stage
+        system = systems[st]
+        if h_stage[st] is None:
+            h_stage[st] = {o: system.output_rows([o])[0] for o in design.outputs}
+        h_all = h_stage[st]
+        if at in runs:
+            count = runs[at]
+            dt = event.time - last
+            hit = batches.get((dt, count))
+            if hit is None:
+                step = steps.get((0, dt))
+                if step is None:
+                    step = steps[(0, dt)] = _Step(*discretize(design.f, w, dt))
+                g, hqh, power, q = np.empty((count, h_rows.shape[0], n)), np.empty((count, h_rows.shape[0])), \
+                    np.eye(n), np.zeros((n, n))
+                for j in range(count):
+                    power = step.phi @ power                                   # Phi^{j+1}
+                    q = step.phi @ q @ step.phi.T + step.qd                    # Q_{j+1} = Phi Q_j Phi' + Qd
+                    q = 0.5 * (q + q.T)
+                    g[j] = h_rows @ power
+                    hqh[j] = np.einsum("pn,pn->p", h_rows @ q, h_rows)
+                hit = batches[(dt, count)] = (g, hqh, power, q)
+            g, hqh, power, q = hit
+            believed.extend(np.einsum("jpn,jpn->jp", g @ p_cov, g) + hqh)       # diag(H P_j H')
+            p_cov = power @ p_cov @ power.T + q
+            p_cov = 0.5 * (p_cov + p_cov.T)
+            updates.extend([()] * count)
+            last = events[at + count - 1].time
+            at += count - 1
+            if not np.all(np.isfinite(p_cov)):
+                raise NumericalError(f"design filter: the covariance is not finite at {last:g} s")
+            continue
         if event.time > last:
-            step = discrete_step(systems[at].f, w[at], event.time - last, what="design filter")
-            kf.predict(F=step.phi, Q=step.qd)             # P = Phi P Phi' + Qd
-            kf.P = 0.5 * (kf.P + kf.P.T)
+            dt = event.time - last
+            step = steps.get((st, dt))
+            if step is None:
+                step = steps[(st, dt)] = _Step(*discretize(system.f, system.w_total, dt))
+            p_cov = 1.0 * np.dot(np.dot(step.phi, p_cov), step.phi.T) + step.qd      # P = Phi P Phi' + Qd
+            p_cov = 0.5 * (p_cov + p_cov.T)
             last = event.time
         done = []
         if event.fixes:
@@ -128,23 +188,27 @@ def run_design(design, timeline: Timeline, fixes, radii) -> DesignRun:
             for k in event.fixes:
                 fix = fixes[k]
                 for o in fix.outputs:
-                    h = h_all[at][o]
+                    h = h_all[o]
                     r = fix.sd_rad(o, radii) ** 2
-                    s = float(h @ kf.P @ h) + r
+                    s = float(h @ p_cov @ h) + r
                     if not (np.isfinite(s) and s > 0):
                         raise NumericalError(f"design filter: innovation variance {s!r} rad^2 of {fix.text!r} at "
                                              f"{event.time:g} s is not positive")
-                    kf.update(np.zeros(1), R=np.array([[r]]), H=h.reshape(1, n))   # Joseph form
-                    kf.P = 0.5 * (kf.P + kf.P.T)
-                    done.append(Update(fix=k, output=o, h=h, r=r, gain=kf.K[:, 0].copy()))
+                    hh, rr = h.reshape(1, n), np.array([[r]])
+                    pht = np.dot(p_cov, hh.T)
+                    gain = np.dot(pht, np.linalg.inv(np.dot(hh, pht) + rr))      # K = P h' (h P h' + r)^-1
+                    i_kh = eye - np.dot(gain, hh)
+                    p_cov = np.dot(np.dot(i_kh, p_cov), i_kh.T) + np.dot(np.dot(gain, rr), gain.T)   # Joseph
+                    p_cov = 0.5 * (p_cov + p_cov.T)
+                    done.append(Update(fix=k, output=o, h=h, r=r, gain=gain[:, 0].copy()))
         if event.records:
             record()
         updates.append(tuple(done))
-        if event.boundary and jumps[at] is not None:
-            step = np.eye(n) + jumps[at]
-            kf.P = step @ kf.P @ step.T                   # P+ = (I + J) P (I + J)'
-            kf.P = 0.5 * (kf.P + kf.P.T)
-        if not np.all(np.isfinite(kf.P)):
+        if event.boundary and jumps[st] is not None:
+            jump = eye + jumps[st]
+            p_cov = jump @ p_cov @ jump.T                  # P+ = (I + J) P (I + J)'
+            p_cov = 0.5 * (p_cov + p_cov.T)
+        if not np.all(np.isfinite(p_cov)):
             raise NumericalError(f"design filter: the covariance is not finite at {event.time:g} s")
     return DesignRun(updates=tuple(updates), believed_var=np.clip(np.array(believed), 0.0, None),
-                     final_cov=kf.P.copy())
+                     final_cov=p_cov.copy())

@@ -223,7 +223,8 @@ def filter_setup(model: Model, until: float, *, fixes=None, design: Model | None
 
 
 def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=(),
-               initial_sd=None, progress=None, latitude_step: float = DEFAULT_LATITUDE_STEP) -> FilterResult:
+               initial_sd=None, progress=None, latitude_step: float = DEFAULT_LATITUDE_STEP,
+               total_only: bool = False) -> FilterResult:
     """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
 
     Parameters
@@ -246,6 +247,10 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
         ``progress(done, total)`` after the design filter's run and after each closed-loop propagation.
     latitude_step : float
         On a voyage, the largest latitude change of a segment, rad (as the voyage budget's).
+    total_only : bool
+        Only the actual total (``actual_rms``; no per-source or per-fix rows, ``contributions`` empty),
+        what a filtered metric reads, with the steps between fixes batched (``run_design(batched=True)``,
+        ``closed_loop(total_only=True)``): the same numbers to rounding in a fraction of the time.
 
     Returns
     -------
@@ -281,11 +286,12 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     timeline = build_timeline(t, fixes, setup.boundaries)
     total = 1 + propagations(truth_sys, fixes)
     with single_thread(len(timeline.events)):
-        run = run_design(setup.stages, timeline, fixes, setup.design_radii)
+        run = run_design(setup.stages, timeline, fixes, setup.design_radii, batched=total_only)
         if progress is not None:
             progress(1, total)
         loop = closed_loop(truth_sys, setup.design, setup.t_map, run, timeline, fixes, scales=setup.scales,
-                           stages=setup.stages, progress=None if progress is None else (lambda done, _: progress(1 + done, total)))
+                           stages=setup.stages, total_only=total_only,
+                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)))
     rows = []
     for src, row in zip(truth_sys.sources, loop.rows):
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,

@@ -14,6 +14,7 @@ interval that ends at it) and whether a boundary follows it (after its records a
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,6 +73,16 @@ class Timeline:
     times: np.ndarray
     phases: tuple[str, ...]
 
+    @functools.cached_property
+    def event_times(self) -> np.ndarray:
+        """The time of each event, s (computed once)."""
+        return np.fromiter((e.time for e in self.events), dtype=float, count=len(self.events))
+
+    @functools.cached_property
+    def quiet(self) -> dict[int, int]:
+        """:func:`quiet_runs` of this time line (computed once)."""
+        return quiet_runs(self)
+
 
 def build_timeline(times, fixes, boundaries=()) -> Timeline:
     """The events of a run up to the last output time.
@@ -93,27 +104,61 @@ def build_timeline(times, fixes, boundaries=()) -> Timeline:
         for tf in fix.times(until).tolist():
             at.setdefault(float(tf), []).append(k)
     outputs = set(t.tolist())
-    times_all = sorted(outputs | set(at))
+    keys = sorted(outputs | set(at))
     ends = set()
     for b in boundaries:
         tol = 4.0 * np.finfo(float).eps * max(b, 1.0)
         if b >= until - tol:
             break
-        i = int(np.searchsorted(times_all, b))
-        near = [times_all[j] for j in (i - 1, i) if 0 <= j < len(times_all) and abs(times_all[j] - b) <= tol]
+        i = int(np.searchsorted(keys, b))
+        near = [keys[j] for j in (i - 1, i) if 0 <= j < len(keys) and abs(keys[j] - b) <= tol]
         ends.add(near[0] if near else float(b))
-    events, rec_t, rec_p = [], [], []
-    stage = 0
-    for tk in sorted(set(times_all) | ends):
-        which = tuple(at.get(tk, ()))
-        events.append(Event(time=tk, fixes=which, output=tk in outputs, stage=stage, boundary=tk in ends))
-        stage += tk in ends
-        if not events[-1].records:
+    none: tuple[int, ...] = ()
+    if ends:
+        events, stage = [], 0
+        for tk in sorted(set(keys) | ends):
+            events.append(Event(tk, tuple(at[tk]) if tk in at else none, tk in outputs, stage, tk in ends))
+            stage += tk in ends
+        events = tuple(events)
+    else:
+        events = tuple(Event(tk, tuple(at[tk]) if tk in at else none, tk in outputs) for tk in keys)
+    rec_t: list[float] = []
+    rec_p: list[str] = []
+    for e in events:
+        if not e.records:
             continue
-        if which:
-            rec_t += [tk, tk]
+        if e.fixes:
+            rec_t += [e.time, e.time]
             rec_p += ["before", "after"]
         else:
-            rec_t.append(tk)
+            rec_t.append(e.time)
             rec_p.append("")
-    return Timeline(events=tuple(events), times=np.asarray(rec_t, dtype=float), phases=tuple(rec_p))
+    return Timeline(events=events, times=np.asarray(rec_t, dtype=float), phases=tuple(rec_p))
+
+
+#: Shortest run of equal steps without fixes that is taken in one batch (:func:`quiet_runs`).
+MIN_BATCH = 4
+
+
+def quiet_runs(timeline: Timeline) -> dict[int, int]:
+    """``{first event: length}`` of the runs of at least :data:`MIN_BATCH` events with equal positive steps
+    and no fixes (the grid points between two fixes of a filtered metric's grid), for the batched
+    recursions of a filtered metric (``run_design(batched=True)``, ``closed_loop(total_only=True)``):
+    the maximal stretches of fix-free events whose steps from the event before are one positive value."""
+    events = timeline.events
+    if len(events) < MIN_BATCH:
+        return {}
+    times = timeline.event_times
+    quiet = np.fromiter((not e.fixes and not e.boundary for e in events), dtype=bool, count=len(events))
+    dts = np.diff(times, prepend=0.0)
+    # a stretch starts where an event is quiet and its step differs from the one before (or that one is a fix)
+    same = np.r_[False, (dts[1:] == dts[:-1]) & quiet[:-1]] & quiet
+    starts = np.flatnonzero(quiet & ~same & (dts > 0))
+    runs: dict[int, int] = {}
+    for k in starts.tolist():
+        j = k + 1
+        while j < len(events) and same[j]:
+            j += 1
+        if j - k >= MIN_BATCH:
+            runs[k] = j - k
+    return runs

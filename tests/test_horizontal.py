@@ -3,6 +3,7 @@
 import inspect
 import math
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,8 +13,9 @@ from scipy import stats
 from scipy.integrate import quad
 from scipy.special import erf
 
-from errbudget.engine.horizontal import cep, cep50, cep95, drms2, probability_within
+from errbudget.engine.horizontal import cep, cep50, cep95, drms2, horizontal_statistics, probability_within
 from errbudget.errors import InputError
+from errbudget.model.parameters import Model
 
 from hypothesis_profiles import examples
 
@@ -209,3 +211,47 @@ def test_probability_quadrature_against_quadpack(log_s2, log_kappa, exact_zero):
     cuts = [c for c in cuts if c < math.pi / 2] + [math.pi / 2]
     exact = 2 / math.pi * sum(quad(g, a, b, epsabs=0, epsrel=1e-13, limit=200)[0] for a, b in zip(cuts, cuts[1:]))
     assert p_normalised(s2, kappa) == pytest.approx(exact, rel=1e-13, abs=0)
+
+
+# ---------------------------------------------------------------------------------------------
+# horizontal_statistics of a budget: offset from the deterministic rows, ellipse and CEP of the rest
+
+def test_horizontal_statistics_of_a_budget_against_rice_and_eigh():
+    model = Model(name="m", mechanisation="type2-3axis")        # sphere: both radii 6.4e6 m
+    rad = 6.4e6
+    outputs = ("tilt_x", "north", "east")
+    # time 0: a deterministic row (known error y) plus a random row of circular covariance s² I;
+    # time 1: no offset, an elliptical random covariance
+    s, y_n, y_e = 3.0 / rad, 4.0 / rad, -2.0 / rad
+    ell = np.array([[5.0, 1.5], [1.5, 2.0]]) / rad**2
+    det_ms = np.zeros((2, 3, 3))
+    det_ms[0, 1:, 1:] = np.outer([y_n, y_e], [y_n, y_e])     # a known error: mean square = y yᵀ
+    det_resp = np.zeros((2, 3))
+    det_resp[0, 1:] = (y_n, y_e)
+    rnd_ms = np.zeros((2, 3, 3))
+    rnd_ms[0, 1:, 1:] = s**2 * np.eye(2)
+    rnd_ms[1, 1:, 1:] = ell
+    rnd_ms[:, 0, 0] = 1.0                                     # an output the statistics must not read
+    rows = [SimpleNamespace(name="bias", mean_square=det_ms, response=det_resp),
+            SimpleNamespace(name="noise", mean_square=rnd_ms, response=None)]
+    budget = SimpleNamespace(times=np.array([60, 120]), outputs=outputs, contributions=rows,
+                             output_index=outputs.index)
+    st_ = horizontal_statistics(budget, model)
+    assert st_.times.dtype == float and list(st_.times) == [60.0, 120.0]
+    assert st_.phases == ("", "")
+    assert (st_.mean_north[0], st_.mean_east[0]) == pytest.approx((4.0, -2.0), rel=1e-12)
+    assert (st_.mean_north[1], st_.mean_east[1]) == (0.0, 0.0)
+    # time 0: |e| is Rice(ν = |m|, σ = 3 m); 2DRMS = 2 √(2σ² + |m|²)
+    nu, sig = math.hypot(4.0, 2.0), 3.0
+    assert st_.cep50[0] == pytest.approx(stats.rice.ppf(0.5, nu / sig, scale=sig), rel=1e-8)
+    assert st_.cep95[0] == pytest.approx(stats.rice.ppf(0.95, nu / sig, scale=sig), rel=1e-8)
+    assert st_.drms2[0] == pytest.approx(2 * math.sqrt(2 * sig**2 + nu**2), rel=1e-12)
+    assert (st_.semi_major[0], st_.semi_minor[0]) == pytest.approx((3.0, 3.0), rel=1e-12)
+    # time 1: the ellipse from numpy's eigen-decomposition, the major axis' angle from north in [0, π)
+    lam, vec = np.linalg.eigh(ell * rad**2)
+    assert (st_.semi_major[1], st_.semi_minor[1]) == pytest.approx(tuple(np.sqrt(lam[::-1])), rel=1e-12)
+    assert st_.orientation[1] == pytest.approx(math.atan2(vec[1, 1], vec[0, 1]) % math.pi, rel=1e-12)
+    assert st_.drms2[1] == pytest.approx(2 * math.sqrt(7.0), rel=1e-12)
+    # a filter result's phases pass through
+    budget.phases = ("before", "after")
+    assert horizontal_statistics(budget, model).phases == ("before", "after")

@@ -2,20 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import pathlib
 
 import numpy as np
 import pytest
+from scipy.linalg import expm
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from alignment_fixtures import DEG_H, three_axis_model  # noqa: E402
 
-from errbudget.alignment import initial_misalignment_covariance, run_alignment
+from errbudget.alignment import initial_misalignment_covariance, missing_values, run_alignment
 from errbudget.render.alignment import alignment_json
-from errbudget.alignment.classical import classical_loop, loop_matrices, report_polynomial
+from errbudget.alignment.classical import augmented_system, classical_loop, config_of, loop_matrices, report_polynomial
+from errbudget.alignment.coarse import measurement_sds
 from errbudget.model.alignment import AlignmentConfig, parse_alignment
+from errbudget.model.parameters import Source
 from errbudget.errors import ModelError
 
 EARTH = dict(latitude=math.radians(59.35), rotation_rate=7.292115e-5, gravity=9.8, radius=6.4e6)
@@ -363,3 +367,93 @@ def test_type1_model_in_the_southern_hemisphere_gyrocompasses():
     res = classical_loop(south, times=[0.0, 60.0])
     assert res.stable and res.effective_coupling == pytest.approx(classical_loop(m, times=[0.0]).effective_coupling)
     assert res.effective_coupling > 0
+
+
+# ---------------------------------------------------------------- pinned by mutation testing (docs/testing.md)
+
+def test_initial_loop_state_is_the_rate_error_of_a_loop_at_rest():
+    # a loop at rest (cdot = 0, no bias) with misalignment c shows s = e (5.41): s_x = -c_y Omega_V,
+    # s_y = c_z Omega_H + c_x Omega_V; c_x, c_y ~ N(0, tilt_sd²), c_z ~ N(0, az_sd²) independent
+    m = three_axis_model(white=False)
+    cfg = config_of(m)
+    lat, rate = m.earth.latitude, m.earth.rotation_rate
+    wh, wv = rate * math.cos(lat), rate * math.sin(lat)
+    t2, a2 = cfg.initial_tilt_sd**2, cfg.initial_azimuth_sd**2
+    _, _, p0, _, _ = augmented_system(m, cfg, couplings="exact", only="initial")
+    cx, sx, cy, sy, cz = range(5)
+    want = np.zeros((5, 5))
+    want[cx, cx] = want[cy, cy] = t2
+    want[cz, cz] = a2
+    want[sx, sx] = wv**2 * t2
+    want[sx, cy] = want[cy, sx] = -wv * t2
+    want[sy, sy] = wh**2 * a2 + wv**2 * t2
+    want[sy, cz] = want[cz, sy] = wh * a2
+    want[sy, cx] = want[cx, sy] = wv * t2
+    np.testing.assert_allclose(p0[:5, :5], want, rtol=1e-12, atol=1e-12 * np.max(want))
+
+
+def test_white_drift_response_at_the_end_against_van_loan():
+    # the SD at the end of the alignment from the white drift alone: P(T) = ∫₀ᵀ e^{As} W e^{Aᵀs} ds
+    # from zero, by Van Loan's block exponential (scipy's expm, not the code's propagation)
+    m = three_axis_model(duration=600.0)
+    cfg = config_of(m)
+    res = classical_loop(m, cfg)
+    white = [r for r in res.responses if r.name == "white drift noise"]
+    assert len(white) == 1
+    a, w, _, _, _ = augmented_system(m, cfg, only="drift noise")
+    n = a.shape[0]
+    big = np.zeros((2 * n, 2 * n))
+    big[:n, :n], big[:n, n:], big[n:, n:] = -a, w, a.T
+    e = expm(big * cfg.duration)
+    p = e[n:, n:].T @ e[:n, n:]
+    sd = np.sqrt(np.diag(p)[[0, 2, 4]])
+    assert sd[2] > 0
+    np.testing.assert_allclose(white[0].sd_at_duration_rad, sd, rtol=1e-6)
+
+
+def test_settling_time_is_zero_when_the_sd_never_leaves_the_limit():
+    # (almost) no initial misalignment and a well damped loop: the azimuth SD rises from 0 towards its
+    # bias-limited value without passing 1.1 times it, so it is never outside: settled at time 0
+    m = three_axis_model(white=False)
+    cfg = dataclasses.replace(config_of(m), initial_tilt_sd=1e-12, initial_azimuth_sd=1e-12)
+    res = classical_loop(m, cfg)
+    assert res.long_std_rad[0, 2] < 1e-9 * res.steady_sd_rad[2]
+    assert res.settling_time_s == 0.0
+
+
+def test_loop_matrices_refusals_name_the_field_and_the_value():
+    with pytest.raises(ModelError) as exc:
+        loop_matrices(**EARTH, coupling=30.0, tau=1500.0, drive="x")
+    assert exc.value.field == "drive" and "found 'x'" in str(exc.value)
+    with pytest.raises(ModelError) as exc:
+        loop_matrices(**EARTH, coupling=30.0, tau=1500.0, couplings="rough")
+    assert exc.value.field == "alignment.couplings" and "found 'rough'" in str(exc.value)
+
+
+def test_coarse_gravity_sd_of_a_white_pendulum_torque():
+    # a white tilt of root PSD q (rad √s) sampled every dt has variance q²/dt; the window average of
+    # n = window/dt samples, with the pick-off noise σ_p, has variance (σ_p² + q²/dt)/n
+    q_torque = 2e-6                                   # N m √s
+    srcs = (Source("x pendulum noise", "pendulum_torque", "white", q_torque, axis="x"),
+            Source("z gyro drift", "float_torque", "random_constant", 0.01 * DEG_H, axis="z"))
+    base = three_axis_model(white=False)
+    m = type(base)(name="coarse", mechanisation="type2", sources=srcs, extra=base.extra)
+    cfg = config_of(m)
+    q = q_torque / (m.pendulum.unbalance * m.earth.gravity)
+    dt = cfg.measurement_interval
+    n = max(1, int(cfg.coarse_window / dt))
+    g_sd, _ = measurement_sds(m, cfg)
+    assert g_sd == pytest.approx(math.sqrt((cfg.pickoff_noise_sd**2 + q * q / dt) / n), rel=1e-12)
+
+
+def test_run_alignment_keeps_the_method_and_missing_values_keys():
+    res = run_alignment(three_axis_model(duration=60.0), method="classical", seed=None)
+    assert res.method == "classical"
+    # white drift only: no bias sets an azimuth limit, so no settling time, Kalman time or speed-up
+    base = three_axis_model(duration=60.0)
+    white = tuple(s for s in base.sources if s.kind == "white")
+    res = run_alignment(type(base)(name="white", mechanisation="type2", sources=white, extra=base.extra),
+                        method="classical", seed=None)
+    why = missing_values(res)
+    assert set(why) == {"settling", "kalman_time", "speedup"}
+    assert "no bias source" in why["settling"]

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis_profiles import examples
 
-from errbudget.engine.budget import DEFAULT_TIMES, run_budget
+from errbudget.engine.budget import DEFAULT_TIMES, InitialCondition, default_times, run_budget
 from errbudget.model.modelfile import load, load_default, shipped_models
 
 from modelhelpers import make
@@ -122,3 +122,19 @@ def test_schuler_multiples_grid_independent_and_non_negative():
         for a, b in zip(alone.contributions, together.contributions):
             assert np.all(b.rms >= 0)
             np.testing.assert_allclose(b.rms[i], a.rms[0], rtol=1e-9, atol=0)
+
+
+def test_default_times_are_the_model_files_output_times_else_the_default_grid():
+    # pinned by mutation testing (docs/testing.md): the [output] section, in seconds, sorted
+    src = [white("gyro noise", 0.01)]
+    own = make(sources=src, output={"times": ["30 min", "8 h", "2 h"]})
+    assert default_times(own) == [1800.0, 7200.0, 28800.0]
+    assert default_times(make(sources=src)) == [600.0, 1800.0, 3600.0, 7200.0, 14400.0]
+
+
+def test_joint_initial_condition_row_names_count_the_absorbed_biases():
+    cov = np.eye(1)
+    assert InitialCondition("tilt", ("x",), cov).row_name() == "tilt"
+    assert InitialCondition("tilt", ("x",), cov, correlated=("a",)).row_name() == "tilt (joint with 1 correlated bias)"
+    assert (InitialCondition("tilt", ("x",), cov, correlated=("a", "b")).row_name()
+            == "tilt (joint with 2 correlated biases)")

@@ -26,6 +26,7 @@ from modelhelpers import make
 from errbudget.engine.budget import run_budget
 from errbudget.errors import InputError
 from errbudget.plant.mechanisation import build_plant
+from errbudget.stochastic.sources import augment
 
 DEG = math.pi / 180.0
 SIGMA = 0.01 * DEG / 3600.0      # 0.01 deg/h, rad/s
@@ -187,3 +188,18 @@ def test_a_refused_one_gyro_kind_names_a_place_that_takes_it(acts_on, kind):
         assert f"use acts_on = {other!r}" in message
         model = _model([_gm("g", "y", tau, acts_on=other, kind=kind, value=values[kind])])
     assert np.all(np.isfinite(run_budget(model, [3600.0]).total_rms))
+
+
+@pytest.mark.parametrize("kind, value", [("white", "0.003 deg/sqrt(h)"), ("random_walk", "0.003 deg/h/sqrt(h)"),
+                                         ("gauss_markov", "0.03 deg/h")])
+def test_pair_intensity_is_the_same_for_the_budget_and_the_monte_carlo(kind, value):
+    # pinned by mutation testing (docs/testing.md): the budget propagates w_unit scaled by noise_scale²,
+    # the Monte Carlo samples w; SourceSystem's contract is w = noise_scale² w_unit, noise_scale = value
+    model = _model([_gm("pair", "xy", "1 h", kind=kind, value=value)])
+    system = augment(build_plant(model), model.sources[0])
+    value = model.sources[0].value
+    assert system.noise_scale == value
+    assert np.any(system.w_unit)
+    np.testing.assert_allclose(system.w, value**2 * system.w_unit, rtol=1e-15, atol=0)
+    factor = system.initial_factor()
+    np.testing.assert_allclose(system.p0, factor @ factor.T, rtol=1e-15, atol=0)   # stationary, or zero

@@ -338,3 +338,43 @@ def test_filter_memory_is_linear_in_the_sources_and_bounded():
     small, large = peak(100), peak(400)
     assert large < 4.5 * small
     assert large / (400 * times.size) < 1024
+
+
+def test_longest_interval_counts_the_other_fix_series_and_refuses_an_unreachable_limit():
+    # pinned by mutation testing (docs/testing.md). Another fix series every 20 min keeps the error low:
+    # with it, no fix of the searched series is needed before `until` (checked here with peak_error),
+    # though without it the limit is exceeded.
+    from dataclasses import replace
+
+    from errbudget.errors import InputError
+    from errbudget.filtering.interval import longest_interval, peak_error
+
+    model = make(sources=SOURCES[:2])
+    fix = parse_fix("nav_error 100 m every 1 h")
+    other = parse_fix("nav_error 50 m every 20 min")
+    until = 2 * 3600.0
+    at_until = replace(fix, interval=until, start=until)
+    with_other = peak_error(model, at_until, ["nav_error"], until=until, fixes=[other])
+    alone = peak_error(model, at_until, ["nav_error"], until=until)
+    limit = 0.5 * (with_other + alone)
+    assert with_other < limit < alone
+    assert longest_interval(model, fix, limit, outputs=["nav_error"], until=until, lo=600.0, tol=0.05,
+                            fixes=[other]) == until
+    # a limit below what fixes every `lo` s give is refused, naming the limit
+    with pytest.raises(InputError) as exc:
+        longest_interval(model, fix, 1e-3 * with_other, outputs=["nav_error"], until=until, lo=600.0, tol=0.5)
+    assert exc.value.field == "limit"
+
+
+def test_fix_rows_and_a_bad_initial_state_are_named():
+    # pinned by mutation testing (docs/testing.md): a fix series' row is kind "fix_noise" (run_filter's
+    # docstring); an initial SD on a state the sources do not reach is refused naming initial_sd
+    from errbudget.errors import InputError
+
+    model = make(sources=SOURCES[:2])
+    result = run_filter(model, [1800.0, 3600.0], fixes=[parse_fix(FIX)])
+    fix_rows = [c for c in result.contributions if c.acts_on == "fix"]
+    assert len(fix_rows) == 1 and fix_rows[0].kind == "fix_noise"
+    with pytest.raises(InputError) as exc:
+        run_filter(model, [1800.0], fixes=[parse_fix(FIX)], initial_sd={"no such state": 1e-6})
+    assert exc.value.field == "initial_sd"

@@ -255,3 +255,12 @@ def test_horizontal_statistics_of_a_budget_against_rice_and_eigh():
     # a filter result's phases pass through
     budget.phases = ("before", "after")
     assert horizontal_statistics(budget, model).phases == ("before", "after")
+
+
+def test_cep_default_is_the_median_and_a_non_numeric_mean_is_named():
+    # pinned by mutation testing (docs/testing.md): cep's default p is 0.5, |e|²/σ² ~ χ²₂ for a circle
+    c = np.diag([4.0, 4.0])
+    assert cep(c) == pytest.approx(2.0 * math.sqrt(2 * math.log(2)), rel=1e-12)
+    with pytest.raises(InputError) as exc:
+        cep50(np.eye(2), ["north", "east"])
+    assert exc.value.field == "mean"

@@ -183,3 +183,13 @@ def test_segments_follow_the_track():
     s = segs[5]
     mid = 48 * DEG + 8 * math.cos(30 * DEG) * 0.5 * (s.start + s.end) / r
     assert s.model.earth.latitude == pytest.approx(mid, abs=1e-14)
+
+
+def test_a_frozen_budget_of_a_voyage_is_refused_naming_the_legs():
+    # pinned by mutation testing (docs/testing.md): the error names the [[legs]] section
+    from errbudget.errors import ModelError
+
+    model = loads(voyage_model("type2-3axis", "sphere", legs=LEGS[:2]), source="voyage.toml")
+    with pytest.raises(ModelError) as exc:
+        run_budget(model, [3600.0], frozen=True)
+    assert exc.value.field == "legs"

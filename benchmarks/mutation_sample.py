@@ -7,6 +7,7 @@ uniform random sample of each package's mutants gives its score with a binomial 
     python benchmarks/mutation_sample.py run --per-package 80 --seed 7
     python benchmarks/mutation_sample.py report         # the table from the last results, no run
     python benchmarks/mutation_sample.py names          # the sampled mutant names, one a line
+    python benchmarks/mutation_sample.py survivors      # run again only the sample's survivors (new tests)
 
 ``run`` first makes mutmut generate the mutants (``mutmut run`` of one mutant: the generation and, the
 first time, the stats run that records which tests cover each function), then lists every mutant name
@@ -15,6 +16,11 @@ from the sorted names, and runs exactly those with one ``mutmut run NAME ...``. 
 killed / (killed + survived), the mutants listed in :data:`EQUIVALENT` left out; a timeout counts as
 killed (the mutant changed the behaviour), "no tests" (no selected test calls the function) as
 survived. The interval is Clopper-Pearson's exact 95 % interval of a binomial proportion.
+
+The verdicts of the sample are kept in ``mutants/sample-results.json``, updated by each run with the
+verdicts of the mutants it ran. mutmut itself forgets every verdict of a function whose tests' file
+changed (an edited test could be weaker); tests only added cannot turn a kill into a survivor, so
+``survivors`` runs only the survivors again and keeps the other verdicts.
 """
 
 from __future__ import annotations
@@ -42,8 +48,30 @@ PACKAGES = {
     "alignment/": "errbudget.alignment.",
 }
 
-#: Mutants no test can kill: same behaviour, reason given (docs/testing.md lists them).
-EQUIVALENT: dict[str, str] = {}
+#: Sampled mutants that no test can kill (the same behaviour), with the reason; docs/testing.md lists them.
+_TEXT = "the text of a message only (no number, field or value in it changes)"
+EQUIVALENT: dict[str, str] = {
+    "errbudget.plant.kinematics.x_model_at__mutmut_18":
+        "`>=` for `>` against the pole guard pi/2 - 1e-6: differs only at a latitude equal to that margin",
+    "errbudget.alignment.coarse.x_coarse_alignment__mutmut_114":
+        "the message of gtsam's singular-information failure, a branch no valid model reaches (no cover)",
+    "errbudget.alignment.x_missing_values__mutmut_16": _TEXT,
+    "errbudget.engine.horizontal.x_horizontal_error__mutmut_14": _TEXT,
+    "errbudget.engine.horizontal.x__eigenvalues__mutmut_48": _TEXT,
+    "errbudget.filtering.design.x_run_design__mutmut_31": "the label a numerical failure's message names: " + _TEXT,
+    "errbudget.filtering.design.x_run_design__mutmut_34": "the label a numerical failure's message names: " + _TEXT,
+    "errbudget.engine.horizontal.x__principal__mutmut_13":
+        "`dtype=float` dropped on a covariance _eigenvalues has already read as numbers: the same arithmetic",
+    "errbudget.engine.horizontal.x__eigenvalues__mutmut_5":
+        "`dtype=float` dropped: numbers (int or float) give the same results; a non-number is refused either way",
+    "errbudget.engine.horizontal.x__eigenvalues__mutmut_68":
+        "the symmetry tolerance 64 -> 65 ulps of the matrix's scale: a rounding-sized margin no requirement fixes",
+    "errbudget.engine.horizontal.x__mean__mutmut_52": "`reshape(-2, 2)`: numpy infers any negative dimension",
+    "errbudget.stochastic.sources.x_initial_condition_system__mutmut_123":
+        "`p0_factor` dropped: the propagation then factors `p0` itself (psd_factor), the same S S^T to rounding",
+    "errbudget.filtering.system.x_state_map__mutmut_5":
+        "the map T of the closed loop's coordinates [x_t, x^ - T x_t] is exact for any T: only rounding changes",
+}
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts
 SURVIVED = {0, 33, 5}                         # tests pass; no test covers the function
@@ -57,12 +85,27 @@ def mutant_names() -> list[str]:
     return sorted(names)
 
 
+RECORD = MUTANTS / "sample-results.json"
+
+
 def results() -> dict[str, int | None]:
-    """Exit code of every mutant run so far (None: not run)."""
+    """Exit code of every mutant run so far (None: not run): mutmut's, the sample's record over them."""
     out: dict[str, int | None] = {}
     for meta in MUTANTS.rglob("*.py.meta"):
         out.update(json.loads(meta.read_text())["exit_code_by_key"])
+    if RECORD.exists():
+        out.update(json.loads(RECORD.read_text()))
     return out
+
+
+def record(names: list[str]) -> None:
+    """Keep the verdicts of ``names`` as mutmut has them now (after a run of them) in :data:`RECORD`."""
+    kept = json.loads(RECORD.read_text()) if RECORD.exists() else {}
+    now: dict[str, int | None] = {}
+    for meta in MUTANTS.rglob("*.py.meta"):
+        now.update(json.loads(meta.read_text())["exit_code_by_key"])
+    kept.update({n: now[n] for n in names if now.get(n) is not None})
+    RECORD.write_text(json.dumps(kept, indent=0, sort_keys=True))
 
 
 def package_of(name: str) -> str | None:
@@ -129,7 +172,7 @@ def table(sample: dict[str, list[str]], codes: dict[str, int | None]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("action", choices=("run", "report", "names"))
+    parser.add_argument("action", choices=("run", "survivors", "report", "names"))
     parser.add_argument("--seed", type=int, default=24)
     parser.add_argument("--per-package", type=int, default=60)
     parser.add_argument("--max-children", type=int, default=2)
@@ -146,9 +189,20 @@ def main(argv: list[str] | None = None) -> int:
     if args.action == "names":
         print("\n".join(chosen))
         return 0
+    if not RECORD.exists():
+        record(chosen)
     if args.action == "run":
         to_run = [n for n in chosen if n not in EQUIVALENT]
+        RECORD.unlink(missing_ok=True)
+    elif args.action == "survivors":
+        codes = results()
+        to_run = [n for n in chosen if n not in EQUIVALENT and codes.get(n) in SURVIVED]
+    else:
+        to_run = []
+    if to_run:
+        print(f"running {len(to_run)} mutants", file=sys.stderr)
         subprocess.run(mutmut() + ["run", "--max-children", str(args.max_children)] + to_run, cwd=ROOT, check=True)
+        record(to_run)
     print(table(sample, results()))
     return 0
 

@@ -457,3 +457,13 @@ def test_run_alignment_keeps_the_method_and_missing_values_keys():
     why = missing_values(res)
     assert set(why) == {"settling", "kalman_time", "speedup"}
     assert "no bias source" in why["settling"]
+
+
+def test_missing_settling_time_names_the_end_of_the_horizon_searched():
+    # the classical search runs past the alignment's duration (10 slowest time constants): a settling time
+    # not found is "not within 10 % by" the end of that horizon, not by the duration
+    res = run_alignment(three_axis_model(duration=60.0), method="classical", seed=None)
+    c = res.classical
+    assert len(c.long_times_s) and c.long_times_s[-1] > res.config.duration
+    unsettled = dataclasses.replace(res, classical=dataclasses.replace(c, settling_time_s=math.inf))
+    assert missing_values(unsettled)["settling"].endswith(f"by {float(c.long_times_s[-1]):g} s")

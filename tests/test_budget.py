@@ -138,3 +138,13 @@ def test_joint_initial_condition_row_names_count_the_absorbed_biases():
     assert InitialCondition("tilt", ("x",), cov, correlated=("a",)).row_name() == "tilt (joint with 1 correlated bias)"
     assert (InitialCondition("tilt", ("x",), cov, correlated=("a", "b")).row_name()
             == "tilt (joint with 2 correlated biases)")
+
+
+def test_rows_keep_their_sources_channel_and_axis():
+    # pinned by mutation testing (docs/testing.md): every kind's row says what it acts on, on which axis
+    src = [{"name": "gy noise", "acts_on": "float_torque", "axis": "y", "kind": "white", "value": "0.001 deg/sqrt(h)"},
+           {"name": "gx bias", "acts_on": "float_torque", "axis": "x", "kind": "random_constant", "value": "0.01 deg/h"},
+           {"name": "tilt z", "acts_on": "initial_tilt", "axis": "z", "kind": "deterministic", "value": "1 arcmin"}]
+    result = run_budget(make("type2-3axis", src), [600.0, 1200.0])
+    assert [(c.name, c.acts_on, c.axis) for c in result.contributions] == [
+        ("gy noise", "float_torque", "y"), ("gx bias", "float_torque", "x"), ("tilt z", "initial_tilt", "z")]

@@ -13,11 +13,13 @@ from scipy import stats
 from scipy.integrate import quad
 from scipy.special import erf
 
-from errbudget.engine.horizontal import cep, cep50, cep95, drms2, horizontal_statistics, probability_within
+from errbudget.engine.horizontal import (cep, cep50, cep95, drms2, horizontal_statistics, output_radius,
+                                         probability_within)
 from errbudget.errors import InputError
 from errbudget.model.parameters import Model
 
 from hypothesis_profiles import examples
+from modelhelpers import make
 
 
 def rotation(theta):
@@ -264,3 +266,28 @@ def test_cep_default_is_the_median_and_a_non_numeric_mean_is_named():
     with pytest.raises(InputError) as exc:
         cep50(np.eye(2), ["north", "east"])
     assert exc.value.field == "mean"
+
+
+def test_a_bad_covariance_in_a_series_is_named_by_its_index():
+    # pinned by mutation testing (docs/testing.md): the message says which time of a (T, 2, 2) series is bad
+    good = np.eye(2)
+    for bad, what in ((np.array([[1.0, 0.5], [0.0, 1.0]]), "symmetric"), (np.diag([1.0, -1.0]), "semi-definite")):
+        with pytest.raises(InputError, match=what) as exc:
+            cep50(np.array([good, bad, good]))
+        assert "at index 1" in str(exc.value)
+        with pytest.raises(InputError, match=what) as exc:
+            cep50(bad)
+        assert "at index" not in str(exc.value)
+
+
+def test_output_radius_of_each_output_on_the_wgs84_ellipsoid():
+    # pinned by mutation testing (docs/testing.md): north in meridian metres, east in prime-vertical metres,
+    # R_M = a (1 − e²)/(1 − e² sin² L)^1.5, R_N = a/√(1 − e² sin² L), e² = f (2 − f); others the radius
+    src = [{"name": "gz", "acts_on": "float_torque", "axis": "z", "kind": "random_constant", "value": "0.01 deg/h"}]
+    model = make("type2-3axis", src, earth={"model": "wgs84", "latitude": "50 deg"})
+    a, f, lat = model.earth.radius, model.earth.ellipticity, model.earth.latitude
+    e2 = f * (2 - f)
+    w = 1 - e2 * math.sin(lat) ** 2
+    assert output_radius(model, "north") == pytest.approx(a * (1 - e2) / w**1.5, rel=1e-12)
+    assert output_radius(model, "east") == pytest.approx(a / math.sqrt(w), rel=1e-12)
+    assert output_radius(model, "azimuth") == a

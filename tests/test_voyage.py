@@ -193,3 +193,14 @@ def test_a_frozen_budget_of_a_voyage_is_refused_naming_the_legs():
     with pytest.raises(ModelError) as exc:
         run_budget(model, [3600.0], frozen=True)
     assert exc.value.field == "legs"
+
+
+def test_the_segmented_path_takes_the_equatorial_pair():
+    # pinned by mutation testing (docs/testing.md): the pair (axis "xy") drives both equatorial channels; on one
+    # leg along a parallel the voyage's segmented propagation is the time-invariant budget (as above)
+    pair = ("pair", "float_torque_inertial", "xy", "0.01 deg/h", "gauss_markov")
+    text = voyage_model("type1-3axis", "sphere", legs=[(1.0, 7.7, 90.0)], sources=[pair]).replace(
+        'duration = "1.0 h"\n', "").replace('kind = "gauss_markov"\n', 'kind = "gauss_markov"\ncorrelation_time = "2 h"\n')
+    leg = loads(text)
+    times = np.arange(600.0, 4 * 3600.0 + 1.0, 600.0)
+    np.testing.assert_allclose(voyage_budget(leg, times).total_rms, run_budget(leg, times).total_rms, rtol=1e-9)

@@ -8,6 +8,7 @@ uniform random sample of each package's mutants gives its score with a binomial 
     python benchmarks/mutation_sample.py report         # the table from the last results, no run
     python benchmarks/mutation_sample.py names          # the sampled mutant names, one a line
     python benchmarks/mutation_sample.py survivors      # run again only the sample's survivors (new tests)
+    python benchmarks/mutation_sample.py resume         # the survivors and the sampled mutants not run yet
 
 ``run`` first makes mutmut generate the mutants (``mutmut run`` of one mutant: the generation and, the
 first time, the stats run that records which tests cover each function), then lists every mutant name
@@ -57,6 +58,7 @@ EQUIVALENT: dict[str, str] = {
         "the message of gtsam's singular-information failure, a branch no valid model reaches (no cover)",
     "errbudget.alignment.x_missing_values__mutmut_16": _TEXT,
     "errbudget.engine.horizontal.x_horizontal_error__mutmut_14": _TEXT,
+    "errbudget.plant.voyage.x_parse_legs__mutmut_34": _TEXT + " (the field, legs[i].duration, is still named)",
     "errbudget.engine.horizontal.x__eigenvalues__mutmut_48": _TEXT,
     "errbudget.filtering.design.x_run_design__mutmut_31": "the label a numerical failure's message names: " + _TEXT,
     "errbudget.filtering.design.x_run_design__mutmut_34": "the label a numerical failure's message names: " + _TEXT,
@@ -172,7 +174,7 @@ def table(sample: dict[str, list[str]], codes: dict[str, int | None]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("action", choices=("run", "survivors", "report", "names"))
+    parser.add_argument("action", choices=("run", "survivors", "resume", "report", "names"))
     parser.add_argument("--seed", type=int, default=24)
     parser.add_argument("--per-package", type=int, default=60)
     parser.add_argument("--max-children", type=int, default=2)
@@ -194,15 +196,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.action == "run":
         to_run = [n for n in chosen if n not in EQUIVALENT]
         RECORD.unlink(missing_ok=True)
-    elif args.action == "survivors":
+    elif args.action in ("survivors", "resume"):
         codes = results()
-        to_run = [n for n in chosen if n not in EQUIVALENT and codes.get(n) in SURVIVED]
+        again = SURVIVED | ({None} if args.action == "resume" else set())
+        to_run = [n for n in chosen if n not in EQUIVALENT and codes.get(n) in again]
     else:
         to_run = []
     if to_run:
         print(f"running {len(to_run)} mutants", file=sys.stderr)
-        subprocess.run(mutmut() + ["run", "--max-children", str(args.max_children)] + to_run, cwd=ROOT, check=True)
-        record(to_run)
+        try:       # an interrupted run (Ctrl-C) keeps the verdicts it reached
+            subprocess.run(mutmut() + ["run", "--max-children", str(args.max_children)] + to_run, cwd=ROOT)
+        finally:
+            record(to_run)
     print(table(sample, results()))
     return 0
 

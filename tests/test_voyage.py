@@ -204,3 +204,13 @@ def test_the_segmented_path_takes_the_equatorial_pair():
     leg = loads(text)
     times = np.arange(600.0, 4 * 3600.0 + 1.0, 600.0)
     np.testing.assert_allclose(voyage_budget(leg, times).total_rms, run_budget(leg, times).total_rms, rtol=1e-9)
+
+
+def test_voyage_rows_keep_their_sources_channel_and_axis():
+    # pinned by mutation testing (docs/testing.md): noise-free and random rows alike
+    sources = [("g", "float_torque", "x", "0.01 deg/h"), ("n", "float_torque", "z", "0.01 deg/sqrt(h)", "white"),
+               ("t", "initial_tilt", "y", "1 arcmin", "random_constant")]
+    model = loads(voyage_model("type2-3axis", "sphere", legs=LEGS[:2], sources=sources))
+    result = voyage_budget(model, [3600.0, 7200.0])
+    assert [(c.name, c.acts_on, c.axis) for c in result.contributions] == [
+        ("g", "float_torque", "x"), ("n", "float_torque", "z"), ("t", "initial_tilt", "y")]

@@ -71,6 +71,9 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.engine.horizontal.x__mean__mutmut_52": "`reshape(-2, 2)`: numpy infers any negative dimension",
     "errbudget.stochastic.sources.x_initial_condition_system__mutmut_123":
         "`p0_factor` dropped: the propagation then factors `p0` itself (psd_factor), the same S S^T to rounding",
+    "errbudget.engine.budget.x_voyage_budget__mutmut_92":
+        "no input columns given: every plant state is kept, the unreachable ones stay zero (the same numbers)",
+    "errbudget.engine.budget.x_voyage_budget__mutmut_133": "`[]` -> `None` for no input columns: both mean none",
     "errbudget.filtering.system.x_state_map__mutmut_5":
         "the map T of the closed loop's coordinates [x_t, x^ - T x_t] is exact for any T: only rounding changes",
 }

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import voyage_reference as ref
-from errbudget.engine.budget import run_budget, voyage_budget
+from errbudget.engine.budget import InitialCondition, run_budget, voyage_budget
 from errbudget.model.modelfile import loads
 from errbudget.plant.mechanisation import build_plant
 from errbudget.plant.voyage import DEFAULT_LATITUDE_STEP, legs_of, segments
@@ -214,3 +214,21 @@ def test_voyage_rows_keep_their_sources_channel_and_axis():
     result = voyage_budget(model, [3600.0, 7200.0])
     assert [(c.name, c.acts_on, c.axis) for c in result.contributions] == [
         ("g", "float_torque", "x"), ("n", "float_torque", "z"), ("t", "initial_tilt", "y")]
+    # a known response y's mean square is y yᵀ (its diagonal rms²), the north-east term the product of the two
+    g = result.contribution("g")
+    north, east = result.output_index("north"), result.output_index("east")
+    np.testing.assert_allclose(g.mean_square[:, north, east], g.response[:, north] * g.response[:, east], rtol=1e-12)
+    for c in result.contributions:
+        np.testing.assert_allclose(np.diagonal(c.mean_square, axis1=1, axis2=2), c.rms**2, rtol=1e-9)
+
+
+def test_a_voyage_s_initial_condition_row_is_the_time_invariant_one_on_a_parallel():
+    # pinned by mutation testing (docs/testing.md): the initial-condition row of the segmented path has its
+    # kind and, on one leg along a parallel (constant coefficients), the numbers of the time-invariant budget
+    leg = loads(voyage_model("type2-3axis", "sphere", legs=[(1.0, 7.7, 90.0)]).replace('duration = "1.0 h"\n', ""))
+    ic = InitialCondition("ic", ("c_z", "s_x"), np.diag([TILT_Z**2, (1e-6) ** 2]))
+    times = [3600.0, 7200.0, 10800.0]
+    row = voyage_budget(leg, times, initial_condition=ic).contributions[-1]
+    assert (row.name, row.acts_on, row.kind, row.axis) == ("ic", "initial_condition", "initial_condition", None)
+    lti = run_budget(leg, times, initial_condition=ic).contributions[-1]
+    np.testing.assert_allclose(row.rms, lti.rms, rtol=1e-9, atol=1e-18)

@@ -54,6 +54,9 @@ _TEXT = "the text of a message only (no number, field or value in it changes)"
 EQUIVALENT: dict[str, str] = {
     "errbudget.plant.kinematics.x_model_at__mutmut_18":
         "`>=` for `>` against the pole guard pi/2 - 1e-6: differs only at a latitude equal to that margin",
+    "errbudget.plant.voyage.x_segments__mutmut_135":
+        "`>=` for `>` against the pole guard pi/2 - 1e-6 of a segment: the same margin as model_at's",
+    "errbudget.plant.voyage.x_segments__mutmut_72": _TEXT + " (the field is still named)",
     "errbudget.alignment.coarse.x_coarse_alignment__mutmut_114":
         "the message of gtsam's singular-information failure, a branch no valid model reaches (no cover)",
     "errbudget.alignment.x_missing_values__mutmut_16": _TEXT,

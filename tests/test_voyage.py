@@ -232,3 +232,14 @@ def test_a_voyage_s_initial_condition_row_is_the_time_invariant_one_on_a_paralle
     assert (row.name, row.acts_on, row.kind, row.axis) == ("ic", "initial_condition", "initial_condition", None)
     lti = run_budget(leg, times, initial_condition=ic).contributions[-1]
     np.testing.assert_allclose(row.rms, lti.rms, rtol=1e-9, atol=1e-18)
+
+
+def test_a_track_that_reaches_the_pole_is_refused_naming_it():
+    # pinned by mutation testing (docs/testing.md): 100 m/s due north from 88.9 deg reaches the pole after
+    # 1.1 deg × R ≈ 123 km, about 20 min; the segmented budget to 1 h refuses it, naming the [motion]
+    from errbudget.errors import ModelError
+
+    text = voyage_model("type2-3axis", "sphere", legs=None, extra='[motion]\nspeed = "100 m/s"\ncourse = "0 deg"\n')
+    with pytest.raises(ModelError, match="reaches a pole") as exc:
+        voyage_budget(loads(text.replace('latitude = "48 deg"', 'latitude = "88.9 deg"')), [1800.0, 3600.0])
+    assert exc.value.field == "motion"

@@ -467,3 +467,16 @@ def test_missing_settling_time_names_the_end_of_the_horizon_searched():
     assert len(c.long_times_s) and c.long_times_s[-1] > res.config.duration
     unsettled = dataclasses.replace(res, classical=dataclasses.replace(c, settling_time_s=math.inf))
     assert missing_values(unsettled)["settling"].endswith(f"by {float(c.long_times_s[-1]):g} s")
+
+
+def test_speedup_is_the_ratio_even_for_a_limit_reached_within_the_first_second():
+    # the speed-up is settling time / Kalman time for any Kalman time > 0: here an initial azimuth SD a hair
+    # above 1.1 times the classical limit, sampled every 0.5 s, is within it from t = 1 s
+    m = three_axis_model(duration=60.0, white=False)
+    half = dataclasses.replace(config_of(m), measurement_interval=0.5)
+    limit = classical_loop(m, half).steady_sd_rad[2]
+    cfg = dataclasses.replace(half, initial_azimuth_sd=1.1 * limit * (1 + 1e-9))
+    res = run_alignment(dataclasses.replace(m, extra={**m.extra, "alignment": cfg}), method="kalman", seed=None)
+    t_k = res.kalman_time_to_classical_limit_s
+    assert 0 < t_k <= 1.0
+    assert res.speedup == pytest.approx(res.classical.settling_time_s / t_k, rel=1e-12)

@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 
 import voyage_reference as ref
+from modelhelpers import make
 from errbudget.engine.budget import InitialCondition, run_budget, voyage_budget
 from errbudget.model.modelfile import loads
 from errbudget.plant.mechanisation import build_plant
-from errbudget.plant.voyage import DEFAULT_LATITUDE_STEP, legs_of, segments
+from errbudget.plant.voyage import DEFAULT_LATITUDE_STEP, legs_of, manoeuvre_jump, segments
 
 DEG = math.pi / 180.0
 DRIFT = 0.01 * DEG / 3600.0
@@ -243,3 +244,21 @@ def test_a_track_that_reaches_the_pole_is_refused_naming_it():
     with pytest.raises(ModelError, match="reaches a pole") as exc:
         voyage_budget(loads(text.replace('latitude = "48 deg"', 'latitude = "88.9 deg"')), [1800.0, 3600.0])
     assert exc.value.field == "motion"
+
+
+@pytest.mark.parametrize("mistuning", [0.0, 0.05])
+def test_the_jump_at_a_turn_is_the_torque_impulse_through_the_plant(mistuning):
+    # pinned by mutation testing (docs/testing.md). An impulsive ΔV acting through the azimuth error c_z is an
+    # angular impulse m h ΔV c_z on the pendulum (about x for ΔV_N, about y for ΔV_E); the plant turns a
+    # pendulum torque into s' through its own B column (1 / apparent inertia, mistuned or not), so the
+    # jump of s is that impulse times B
+    src = [{"name": "gz", "acts_on": "float_torque", "axis": "z", "kind": "random_constant", "value": "0.01 deg/h"}]
+    model = make("type2-3axis", src, earth={"latitude": "40 deg"}, tuning={"mistuning": mistuning})
+    plant = build_plant(model)
+    ix = {s: i for i, s in enumerate(plant.states)}
+    dv_n, dv_e = 3.0, -2.0
+    jump = manoeuvre_jump(model, plant, (dv_n, dv_e))
+    mh = model.pendulum.unbalance
+    for state, channel, dv in (("s_x", "pendulum_torque_x", dv_n), ("s_y", "pendulum_torque_y", dv_e)):
+        b = plant.b[ix[state], plant.channel(channel)]
+        assert jump[ix[state], ix["c_z"]] == pytest.approx(mh * dv * b, rel=1e-12)

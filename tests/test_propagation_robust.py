@@ -508,3 +508,11 @@ def test_moving_three_axis_models_with_random_sources_run(mechanisation, speed, 
     aligned_model, initial = budget_initial_condition(model)
     aligned = run_budget(aligned_model, [3600.0, 86400.0], initial_condition=initial, frozen=True)
     assert np.all(np.isfinite(aligned.total_rms)) and np.all(aligned.total_rms > 0)
+
+
+def test_overflow_names_the_first_time_that_overflowed():
+    # pinned by mutation testing (docs/testing.md): x = e^t passes the largest double (e^709.78) between
+    # t = 700 s and 800 s, so the error names 800 s, not the grid's end
+    f = np.array([[1.0]])
+    with np.errstate(over="ignore", invalid="ignore"), pytest.raises(NumericalError, match=r"at t = 800 s"):
+        propagate(f, np.zeros((1, 1)), np.eye(1), [1.0], None, [100.0 * k for k in range(1, 11)])

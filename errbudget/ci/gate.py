@@ -47,9 +47,11 @@ from ..alignment import budget_initial_condition
 from ..design.cost import check_peak_grid
 from ..design.prediction import window_peak
 from ..engine.budget import BudgetResult, Contribution, run_budget
-from ..engine.validity import excursion_note, excursions
-from ..errors import InputError, NumericalError, RequirementError
+from ..engine.peaks import peak_grid
+from ..engine.validity import excursions, state_excursions
+from ..errors import ErrbudgetError, InputError, LinearRangeError, NumericalError, RequirementError
 from ..filtering.run import run_filter
+from ..filtering.window import filter_window_peak
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
 # the value of a requirement on a budget lives with the engine (design studies use it too); re-exported here
@@ -314,6 +316,105 @@ def predicted_errors(model: Model, times: Sequence[float], source: ErrorSource |
                         outputs=result.outputs, radius=result.radius, contributions=rows, radii=result.radii)
 
 
+def describe_error(exc: BaseException) -> tuple[str, int]:
+    """The one-line message and exit status a gate records for a model that raised ``exc``: an errbudget
+    error's own (2 or 3); anything else is an internal error (3)."""
+    if isinstance(exc, ErrbudgetError):
+        line = exc.one_line() if hasattr(exc, "one_line") else str(exc)
+        return " ".join(line.split()), exc.exit_code
+    return " ".join(f"internal error: {type(exc).__name__}: {exc}".split()), 3
+
+
+@dataclass(frozen=True)
+class GateRun:
+    """The outcome of a gate over several models: who passed, who failed, who could not be evaluated.
+
+    Attributes
+    ----------
+    results : tuple of GateResult
+        One per model evaluated, in argument order.
+    skipped : tuple of str
+        Models without requirements (only with several models), by name.
+    errors : tuple of GateError
+        One per model that could not be evaluated, in argument order.
+    raised : tuple of BaseException
+        The exception behind each of ``errors``.
+    models : dict of str to Model
+        The evaluated models by name.
+    """
+
+    results: tuple[GateResult, ...]
+    skipped: tuple[str, ...]
+    errors: tuple[GateError, ...]
+    raised: tuple[BaseException, ...]
+    models: dict
+
+    @property
+    def worst(self) -> int | None:
+        """Index of the error whose exit status is the run's (the highest, 3 over 2; the first of equals),
+        or None when every model was evaluated."""
+        if not self.errors:
+            return None
+        return max(range(len(self.errors)), key=lambda i: (self.errors[i].exit_code, -i))
+
+    def check_any(self) -> None:
+        """Raise :class:`RequirementError` when no model was evaluated because none states requirements."""
+        if not self.results and not self.errors:
+            raise RequirementError(f"none of the {len(self.skipped)} models states requirements: give --require "
+                                   "'OUTPUT <= VALUE @ TIME' or a [[requirements]] array in a model file",
+                                   field="requirements")
+
+
+def gate_models(names: Sequence[str | None], load, *, extra: Sequence[Requirement] = (),
+                source: ErrorSource | None = None, describe=describe_error) -> GateRun:
+    """Evaluate every model of ``names``: one that cannot be evaluated is recorded, and the others still run.
+
+    Parameters
+    ----------
+    names : sequence of str or None
+        Model arguments (a path or a shipped name; None for the default, ``type1-paper``).
+    load : callable
+        ``load(name) -> Model``.
+    extra : sequence of Requirement
+        Added to every model's ``[[requirements]]``.
+    source : ErrorSource, optional
+        What is judged (default: the free-inertial budget).
+    describe : callable
+        ``describe(exception) -> (one-line message, exit status)`` of a model that raised
+        (default :func:`describe_error`).
+
+    Returns
+    -------
+    GateRun
+        With several models, one without requirements is skipped; with one, that is its error. A model
+        given twice (by name) is an error of its own.
+    """
+    results, skipped, errors, raised, used, seen = [], [], [], [], {}, {}
+    for arg in names:
+        name = arg or "type1-paper"
+        try:
+            m = load(arg)
+            name = m.name
+            if m.name in seen:
+                raise InputError(f"model {m.name!r} is given twice ({seen[m.name]} and {arg}); each model once",
+                                 field="MODEL")
+            seen[m.name] = arg
+            reqs = model_requirements(m) + tuple(extra)
+            if not reqs and len(names) > 1:
+                skipped.append(m.name)
+                continue
+            if not reqs:
+                collect_requirements(m, ())          # the "no requirements" error
+            results.append(evaluate(m, reqs, source=source))
+            used[m.name] = m
+        except Exception as exc:
+            line, code = describe(exc)
+            errors.append(GateError(name, line, code))
+            raised.append(exc)
+    return GateRun(results=tuple(results), skipped=tuple(skipped), errors=tuple(errors), raised=tuple(raised),
+                   models=used)
+
+
 def model_requirements(model: Model) -> tuple[Requirement, ...]:
     """The requirements in the model file's ``[[requirements]]`` array (empty if none)."""
     return tuple(model.extra.get("requirements", ()))
@@ -382,22 +483,28 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
-        if r.window and (source is not None and source.kind == "filter"):
-            raise RequirementError(f"a window requirement is judged on the free-inertial or the aligned budget; "
-                                   f"with the filtered error give it at one time ('@ TIME'), found {r.text!r}",
-                                   field="requirements")
         if r.window:   # before any work: a window's search grid is held in memory
             check_peak_grid(model, r.start, r.time, text=r.text, field="requirements")
     times = sorted({r.time for r in reqs})
     source = source or ErrorSource()
     budget = predicted_errors(model, times, source)
-    check_linear(budget, model)
-    checks = []
     windowed, initial = model, None       # the model a window is searched on (aligned: with its initial state)
-    if source.kind == "aligned" and any(r.window for r in reqs):
+    if source.kind == "aligned":
         windowed, initial = budget_initial_condition(model)
+    # the plant's angle states (the truth's, for the filter) at every requirement time and over every window
+    state_times = sorted(set(times).union(*(peak_grid(r.start, r.time).tolist() for r in reqs if r.window)))
+    check_linear(budget, model, states=state_excursions(windowed, state_times, initial_condition=initial,
+                                                        distinct=source.kind != "filter"))
+    checks = []
     for r in reqs:
-        if r.window:   # the largest value over the window, and where it is; the shares there
+        if r.window and source.kind == "filter":   # the sawtooth's largest value, and the shares there
+            found = filter_window_peak(model, r, fixes=source.model_fixes(model), design=source.design,
+                                       omit=source.omit)
+            at = predicted_errors(model, [found.time], source)
+            check_linear(at, model)
+            _, rms, shares = predict(at, model, r, 0, time=found.time)
+            predicted, when, names = found.value, found.time, [c.name for c in at.contributions]
+        elif r.window:   # the largest value over the window, and where it is; the shares there
             found = window_peak(windowed, r, initial_condition=initial)
             at = run_budget(windowed, [found.time], initial_condition=initial)
             check_linear(at, model)
@@ -416,19 +523,20 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
                       basis=source.basis(model), seconds=time.perf_counter() - started)
 
 
-def check_linear(budget, model: Model) -> None:
-    """Refuse predictions outside the small-angle range of the linear model (:mod:`errbudget.engine.validity`).
+def check_linear(budget, model: Model, *, states=()) -> None:
+    """Refuse predictions outside the small-angle range of the linear model (:mod:`errbudget.engine.validity`):
+    an output of ``budget``, or an angle state among ``states`` (:func:`~errbudget.engine.validity.state_excursions`).
 
     Raises
     ------
-    NumericalError
-        Naming every row (source, or the total), output and time outside it: such a prediction cannot be
-        trusted, so the gate neither passes nor fails it (exit 3).
+    LinearRangeError
+        With every row (source, or the total), output or angle state and time outside it: such a prediction
+        cannot be trusted, so the gate neither passes nor fails it (exit 3).
     """
 
-    found = excursions(budget)
+    found = excursions(budget) + tuple(states)
     if found:
-        raise NumericalError(f"gate: model {model.name!r}: " + excursion_note(found) + " (a gate never passes on it)")
+        raise LinearRangeError(f"gate: model {model.name!r}", found, consequence="a gate never passes on it")
 
 
 def check_prediction(model: Model, requirement: Requirement, predicted: float) -> None:

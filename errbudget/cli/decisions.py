@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import click
 
-from errbudget.cli.common import (MODEL_ARG, check_plot, emit_document, load_model, note, output_options,
-                                  requirements_of, step)
+from .completion import complete_file
+from errbudget.cli.common import (MODEL_ARG, check_plot, emit_document, filter_options, filtered, load_model, note,
+                                  output_options, requirements_of, step, time_grid_options)
 from errbudget.model.requirements import parse_requirement
 from errbudget.numbers import read_number
 
@@ -41,7 +42,7 @@ def _caps(texts) -> dict[str, float]:
 
 @click.command()
 @MODEL_ARG
-@click.option("--catalog", "catalog_path", required=True, metavar="PARTS.toml",
+@click.option("--catalog", "catalog_path", required=True, metavar="PARTS.toml", shell_complete=complete_file,
               help="The parts catalog: per part (a source, or sources that are one part) its grades, each a "
                    "magnitude and a cost (and optionally mass, power), or a cost curve a (m/u)^-b from min to max; "
                    "see docs/design.md.")
@@ -52,14 +53,14 @@ def _caps(texts) -> dict[str, float]:
               help="Also the Pareto front: the cheapest cost with every limit scaled by 0.5 ... 2 (13 factors).")
 @click.option("--pareto-factors", default=None, metavar="F1,F2,...",
               help="The limit factors of the Pareto front (implies --pareto), e.g. 0.5,0.7,1,1.4,2.")
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="With --pareto: draw the cost against the limit factor to FILE (.png or .svg).")
 @click.option("--minimize", default="cost", show_default=True, metavar="COLUMN",
               help="The catalog column whose total is minimised: cost, or mass or power where the catalog gives "
                    "them.")
 @click.option("--max-total", "max_totals", multiple=True, metavar="COLUMN=VALUE",
               help="A cap on a column's total over the choice, e.g. mass=2.5 or cost=50; repeatable.")
-@click.option("--write-model", "write_model", metavar="FILE.toml", default=None,
+@click.option("--write-model", "write_model", metavar="FILE.toml", shell_complete=complete_file, default=None,
               help="Write the model with the chosen magnitudes (and the requirements used) to FILE.toml, "
                    "for 'errbudget gate'.")
 @output_options()
@@ -116,25 +117,16 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
 
 @click.command()
 @MODEL_ARG
-@click.option("--at", "at", multiple=True, metavar="TIME",
-              help="Output time with unit, e.g. '1 h'; every output's total RMS there is a target; repeatable.")
+@time_grid_options(grid=False, default="Every output's total RMS there is a target.")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
               help="A requirement whose value is a target, e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable. Without "
                    "--at and --require: the model file's [[requirements]].")
 @click.option("--param", "params", multiple=True, metavar="KEY",
               help="A plant parameter to differentiate (default: mistuning, lag, unbalance, inertias, damping, "
                    "bandwidth, latitude, speed, course and correlation times, as the model has them); repeatable.")
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="Also draw a tornado plot of the elasticities, one panel per target (.png or .svg).")
-@click.option("--filter", "filter_", is_flag=True, default=False,
-              help="Differentiate the requirements' values on the actual estimation error of the fix-aided filter "
-                   "(the model's [[fixes]], or --fix), its design fixed; adds fixes.interval and fixes.sd.")
-@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
-              help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; repeatable.")
-@click.option("--design", "design_path", metavar="MODEL2", default=None,
-              help="The onboard filter's own model file (implies --filter).")
-@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
-              help="A truth source the onboard filter does not model (implies --filter; repeatable).")
+@filter_options
 @output_options()
 def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, design_path, omit, fmt, output):
     """Which source or parameter moves the error most: d ln(error) / d ln(parameter).
@@ -142,6 +134,9 @@ def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, desig
     Source magnitudes exactly (each one's share of the variance); plant
     parameters by central differences of budget runs at two steps that must
     agree (Richardson), or the derivative itself where the parameter is 0.
+    With --filter (or --fix, --design, --design-omit) the requirements' values
+    are those of the fix-aided filter, its design fixed, and fixes.interval
+    and fixes.sd are parameters too.
 
     MODEL is a model file or the name of a shipped model (default: type1-paper).
 
@@ -164,7 +159,7 @@ def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, desig
     if not times and not reqs:
         reqs = requirements_of(m, ())
     predict = None
-    if filter_ or fix_texts or design_path is not None or omit:
+    if filtered(filter_, fix_texts, design_path, omit):
         from errbudget.cli.filter import filtered_model
         from errbudget.design.filtered_allocation import filter_prediction, refuse_horizontal
 

@@ -8,25 +8,22 @@ from __future__ import annotations
 
 import click
 
-from .common import (MODEL_ARG, PositiveNumber, emit, emit_document, load_model, note, note_model, output_help,
-                     output_options, parse_times, progress_bar, requirements_of, step, suffix_sets_format)
+from .completion import complete_dir, complete_file
+from .common import (MODEL_ARG, PositiveNumber, dask_options, emit, emit_document, load_model, note, note_model,
+                     output_options, parse_times, progress_bar, requirements_of, step)
 from ..model.requirements import parse_requirement
-from .filter import filter_options, filtered
+from .common import filter_options, filtered
 
-
-TABLE_FORMATS = click.Choice(["csv", "md", "xlsx"])
 
 
 @click.command()
-@click.option("--out-dir", metavar="DIR", default=None,
+@click.option("--out-dir", metavar="DIR", shell_complete=complete_dir, default=None,
               help="Write table_<id>.csv and .md (or only --format) into DIR instead of printing.")
-@click.option("--format", "fmt", type=TABLE_FORMATS, default=None,
-              help="Output format (default: md on stdout; both csv and md with --out-dir); xlsx: one sheet per "
-                   "table, to -o FILE.")
-@click.option("-o", "--output", metavar="FILE", default=None, help=output_help(("csv", "md", "xlsx")))
+@output_options(("csv", "md", "xlsx"), default=None,
+                format_help="Output format (default: md on stdout; both csv and md with --out-dir); xlsx: one "
+                            "sheet per table, to -o FILE.")
 @click.option("--table", "table_ids", multiple=True, metavar="ID",
               help="Only this table: 1.1, 1.2, 4.21, example-2, 4.22; repeatable (CSV on stdout needs exactly one).")
-@suffix_sets_format(("csv", "md", "xlsx"))
 def tables(out_dir, fmt, table_ids, output):
     """The report's numeric tables (1.1, 1.2, 4.21, Example 2, 4.22) regenerated
     from the engine, each computed value beside the printed one and their ratio.
@@ -36,6 +33,7 @@ def tables(out_dir, fmt, table_ids, output):
       errbudget tables --table 4.21
       errbudget tables --table 4.22 --format csv > table_4_22.csv
       errbudget tables --out-dir reports/tables
+      errbudget tables --table 4.21 --format csv --csv-dialect excel-de > table_4_21.csv
       errbudget tables --format xlsx -o tables.xlsx
     """
     from ..design.paper_tables import TABLES, report_tables
@@ -119,9 +117,11 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
         from .filter import filtered_model
         from ..design.filtered_allocation import filter_prediction, refuse_horizontal, refuse_window
 
+        interval = any(k.startswith("fixes") and k.endswith(".interval") for k in params)
         for i, req in enumerate(reqs):   # before any work, naming where the requirement was written
             refuse_horizontal(req, field="--require" if require else f"{m.path}: requirements[{i}]")
-            refuse_window(req, field="--require" if require else f"{m.path}: requirements[{i}]")
+            if interval:
+                refuse_window(req, field="--require" if require else f"{m.path}: requirements[{i}]")
 
         m, design = filtered_model(m, fix_texts, design_path, omit)
         predict = filter_prediction(m, design=design, omit=omit)
@@ -139,12 +139,7 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
                    "'tuning.lag=0.8 s,8 s', 'sources.velocity step.value=20 m/s,400 m/s'; repeat for a grid.")
 @click.option("--metric", "metrics", multiple=True, required=True, metavar="METRIC",
               help="'peak OUTPUT over T0..T1' or 'OUTPUT @ TIME' (total RMS); repeatable.")
-@click.option("--workers", "--jobs", "workers", type=click.IntRange(min=1), default=None, metavar="N",
-              help="Worker processes of the embedded local Dask cluster; 1 runs in this process (default: all "
-                   "cores for large grids, in this process for small ones).")
-@click.option("--scheduler", default=None, metavar="ADDRESS", envvar="DASK_SCHEDULER_ADDRESS",
-              help="Run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: $DASK_SCHEDULER_ADDRESS); "
-                   "the output is the same bytes.")
+@dask_options
 @click.option("--resume", is_flag=True, default=False,
               help="Continue an interrupted CSV sweep from FILE.part (same model, --vary and --metric), "
                    "computing only the points it lacks.")
@@ -235,7 +230,8 @@ def _stream_sweep(job, output, plan, resume, delay) -> None:
 
 @click.command()
 @MODEL_ARG
-@click.option("-o", "--output", required=True, metavar="FILE.png|svg", help="Output file; the suffix sets the format.")
+@click.option("-o", "--output", required=True, metavar="FILE.png|svg", shell_complete=complete_file,
+              help="Output file; the suffix sets the format.")
 @click.option("--until", default=None, metavar="TIME",
               help="End of the time axis, with unit (default: the model file's last [output] time, else 24h).")
 @click.option("--log", is_flag=True, default=False, help="Log-log axes (slope 1: constant drift; 1/2: white drift).")
@@ -273,8 +269,9 @@ def plot(model, output, until, log, require, no_requirements):
 
 
 @click.command()
-@click.option("--out-dir", metavar="DIR", default="reports", show_default=True, help="Output folder.")
-@click.option("--models", "models_dir", metavar="DIR", default=None,
+@click.option("--out-dir", metavar="DIR", shell_complete=complete_dir,
+              default="reports", show_default=True, help="Output folder.")
+@click.option("--models", "models_dir", metavar="DIR", shell_complete=complete_dir, default=None,
               help="Folder of model files (default: ./models, else the shipped models).")
 def report(out_dir, models_dir):
     """Regenerate everything published: the report's tables, the budget of every

@@ -34,6 +34,7 @@ from errbudget.engine.budget import InitialCondition, run_budget
 from errbudget.engine.horizontal import horizontal_values, position_radii, source_covariances, statistic
 from errbudget.engine.voyage import search_step
 from errbudget.errors import InputError
+from errbudget.model.parameters import HORIZONTAL, has_horizontal, known_output
 from errbudget.plant.mechanisation import build_plant, outputs
 from errbudget.plant.voyage import legs_of
 from errbudget.stochastic.sources import augment, initial_condition_system
@@ -64,12 +65,12 @@ def output_index(model, output: str) -> int:
         For an output the model does not have.
     """
     names = outputs(model.mechanisation)
-    if output == "horizontal":
-        if "north" not in names or "east" not in names:
+    if output == HORIZONTAL:
+        if not has_horizontal(names):
             raise InputError(f"a horizontal statistic needs a three-axis model (north and east outputs); this "
                              f"model has {', '.join(names)}", field="metric")
         return -1
-    if output not in names:
+    if not known_output(names, output):
         raise InputError(f"unknown output {output!r}; expected one of {', '.join(names)}", field="metric")
     return names.index(output)
 
@@ -166,7 +167,7 @@ class WindowPeaks:
 RANK_ONE = 1e-13
 
 
-def _source_statistic(name: str, cov, offset=None) -> np.ndarray:
+def source_statistic(name: str, cov, offset=None) -> np.ndarray:
     """The horizontal statistic ``name`` of one source's north/east error, m: ``cov`` (T, 2, 2) its mean-square
     matrices, ``offset`` (T, 2) its known error vector if it is deterministic (the statistic of that point,
     as for the total: :func:`errbudget.engine.horizontal.horizontal_error`).
@@ -217,11 +218,11 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
     budget = run_budget(model, grid, initial_condition=ic)
     horizontal = None
-    if output == "horizontal":
+    if output == HORIZONTAL:
         values = horizontal_values(model, budget, statistic)
         names = outputs(model.mechanisation)
         idx, radii = [names.index("north"), names.index("east")], np.asarray(position_radii(model))
-        per_source = [_source_statistic(statistic, m, None if c.response is None else c.response[:, idx] * radii)
+        per_source = [source_statistic(statistic, m, None if c.response is None else c.response[:, idx] * radii)
                       for m, c in zip(source_covariances(budget, model), budget.contributions)] if sources else []
         horizontal = (statistic, idx, radii)
     else:
@@ -270,7 +271,8 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
     Parameters
     ----------
     grid : numpy.ndarray
-        Times, s, increasing.
+        Times, s, non-decreasing (a time repeated holds two values there: the filter's before and after a fix;
+        ``local_at`` of such a time starts from the later).
     values : numpy.ndarray
         The function on ``grid``.
     local_at : callable
@@ -295,6 +297,9 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at) -> MetricValue:
     for i in cand:
         a, b = max(i - 1, 0), min(i + 1, grid.size - 1)
         lo, hi = float(grid[a]), float(grid[b])
+        if not hi > lo:   # a record repeated at one time (the filter's before and after a fix): nothing between
+            refined.append(MetricValue(float(values[i]), float(grid[i])))
+            continue
         local = local_at(lo)
         if i in (0, grid.size - 1) and _rises_to_end(local, lo, hi, values[a], values[b], at_start=i == 0):
             refined.append(MetricValue(float(values[i]), float(grid[i])))

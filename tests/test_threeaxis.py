@@ -662,3 +662,13 @@ def test_check_source_refuses_exactly_what_augment_cannot_build(name, acts_on, a
     else:
         system = augment(plant, source)
         assert system.f.shape[0] == system.h.shape[1] and np.all(np.isfinite(system.f))
+
+
+def test_motion_given_as_a_table_in_extra_is_parsed():
+    # pinned by mutation testing (docs/testing.md): a Model built in code may carry [motion] as its table
+    from errbudget.model.parameters import Model
+    from errbudget.plant.kinematics import motion_of
+
+    m = Model(name="m", mechanisation="type2-3axis", extra={"motion": {"speed": "10 m/s", "course": "90 deg"}})
+    got = motion_of(m)
+    assert (got.speed, got.course, got.height) == pytest.approx((10.0, math.pi / 2, 0.0), rel=1e-15)

@@ -231,8 +231,15 @@ def test_a_voyage_s_initial_condition_row_is_the_time_invariant_one_on_a_paralle
     times = [3600.0, 7200.0, 10800.0]
     row = voyage_budget(leg, times, initial_condition=ic).contributions[-1]
     assert (row.name, row.acts_on, row.kind, row.axis) == ("ic", "initial_condition", "initial_condition", None)
-    lti = run_budget(leg, times, initial_condition=ic).contributions[-1]
+    lti_result = run_budget(leg, times, initial_condition=ic)
+    lti = lti_result.contributions[-1]
+    assert lti_result.model == "voyage" and (lti.name, lti.acts_on, lti.kind) == ("ic", "initial_condition",
+                                                                                   "initial_condition")
     np.testing.assert_allclose(row.rms, lti.rms, rtol=1e-9, atol=1e-18)
+    # run_budget of a model with [[legs]] is the voyage's budget, its initial condition included
+    legs = loads(voyage_model("type2-3axis", "sphere", legs=LEGS[:2]))
+    np.testing.assert_array_equal(run_budget(legs, times, initial_condition=ic).contributions[-1].rms,
+                                  voyage_budget(legs, times, initial_condition=ic).contributions[-1].rms)
 
 
 def test_a_track_that_reaches_the_pole_is_refused_naming_it():

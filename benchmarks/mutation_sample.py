@@ -77,6 +77,10 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.engine.budget.x_voyage_budget__mutmut_92":
         "no input columns given: every plant state is kept, the unreachable ones stay zero (the same numbers)",
     "errbudget.engine.budget.x_voyage_budget__mutmut_133": "`[]` -> `None` for no input columns: both mean none",
+    "errbudget.stochastic.sources.x_augment__mutmut_163":
+        "a Gauss-Markov source's factor `p0_factor` = None: the propagation factors `p0`, the same S S^T",
+    "errbudget.stochastic.sources.x_augment__mutmut_184":
+        "`p0_factor` dropped: the propagation factors `p0` itself, the same S S^T to rounding",
     "errbudget.filtering.system.x_state_map__mutmut_5":
         "the map T of the closed loop's coordinates [x_t, x^ - T x_t] is exact for any T: only rounding changes",
 }

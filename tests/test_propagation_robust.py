@@ -535,3 +535,12 @@ def test_compress_factor_keeps_the_covariance_and_the_plain_columns():
     # a deferred step only appends: [Phi S, L]
     phi, lq = rng.standard_normal((4, 4)), rng.standard_normal((4, 3))
     np.testing.assert_array_equal(factor_step(phi, s, lq, keep=2, defer=True), np.hstack([phi @ s, lq]))
+
+
+def test_a_time_grid_out_of_order_is_refused_naming_the_times():
+    from errbudget.errors import InputError
+    from errbudget.stochastic.propagation import check_times
+
+    with pytest.raises(InputError, match=r"strictly increasing times, found \[60.0, 30.0\]") as exc:
+        check_times([60.0, 30.0])
+    assert exc.value.field == "times"

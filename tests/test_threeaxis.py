@@ -672,3 +672,15 @@ def test_motion_given_as_a_table_in_extra_is_parsed():
     m = Model(name="m", mechanisation="type2-3axis", extra={"motion": {"speed": "10 m/s", "course": "90 deg"}})
     got = motion_of(m)
     assert (got.speed, got.course, got.height) == pytest.approx((10.0, math.pi / 2, 0.0), rel=1e-15)
+
+
+def test_motion_of_a_voyage_is_its_first_leg_height_included():
+    from errbudget.model.modelfile import loads
+    from errbudget.plant.kinematics import motion_of
+
+    text = ('name = "v"\nmechanisation = "type2-3axis"\n[[legs]]\nduration = "1 h"\nspeed = "8 m/s"\n'
+            'course = "30 deg"\nheight = "1200 m"\n[[legs]]\nspeed = "5 m/s"\ncourse = "0 deg"\n'
+            '[[sources]]\nname = "gz"\nacts_on = "float_torque"\naxis = "z"\nkind = "random_constant"\n'
+            'value = "0.01 deg/h"\n')
+    got = motion_of(loads(text))
+    assert (got.speed, got.course, got.height) == pytest.approx((8.0, math.radians(30.0), 1200.0), rel=1e-15)

@@ -193,7 +193,7 @@ def filter_setup(model: Model, *, fixes=None, design: Model | None = None, omit=
 
 
 def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=(),
-               initial_sd=None, progress=None) -> FilterResult:
+               initial_sd=None, progress=None, total_only: bool = False) -> FilterResult:
     """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
 
     Parameters
@@ -214,6 +214,10 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
         (:func:`errbudget.filtering.system.build_system`); one more row, ``"initial state"``.
     progress : callable, optional
         ``progress(done, total)`` after the design filter's run and after each closed-loop propagation.
+    total_only : bool
+        Only the actual total (``actual_rms``; no per-source or per-fix rows, ``contributions`` empty),
+        what a filtered metric reads, with the steps between fixes batched (``run_design(batched=True)``,
+        ``closed_loop(total_only=True)``): the same numbers to rounding in a fraction of the time.
 
     Returns
     -------
@@ -240,11 +244,12 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     timeline = build_timeline(times, fixes)
     total = 1 + propagations(truth_sys, fixes)
     with single_thread(len(timeline.events)):
-        run = run_design(design_sys, timeline, fixes, setup.design_radii)
+        run = run_design(design_sys, timeline, fixes, setup.design_radii, batched=total_only)
         if progress is not None:
             progress(1, total)
         loop = closed_loop(truth_sys, design_sys, setup.t_map, run, timeline, fixes, scales=setup.scales,
-                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)))
+                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)),
+                           total_only=total_only)
     rows = []
     for src, row in zip(truth_sys.sources, loop.rows):
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,

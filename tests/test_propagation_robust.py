@@ -511,6 +511,14 @@ def test_moving_three_axis_models_with_random_sources_run(mechanisation, speed, 
     assert np.all(np.isfinite(aligned.total_rms)) and np.all(aligned.total_rms > 0)
 
 
+def test_overflow_names_the_first_time_that_overflowed():
+    # pinned by mutation testing (docs/testing.md): x = e^t passes the largest double (e^709.78) between
+    # t = 700 s and 800 s, so the error names 800 s, not the grid's end
+    f = np.array([[1.0]])
+    with np.errstate(over="ignore", invalid="ignore"), pytest.raises(NumericalError, match=r"at t = 800 s"):
+        propagate(f, np.zeros((1, 1)), np.eye(1), [1.0], None, [100.0 * k for k in range(1, 11)])
+
+
 def test_compress_factor_keeps_the_covariance_and_the_plain_columns():
     """The one QR compression (also the closed loop's): S S' is unchanged, the kept columns untouched."""
     rng = np.random.default_rng(3)            # any seed: the identities below hold for every matrix
@@ -527,3 +535,12 @@ def test_compress_factor_keeps_the_covariance_and_the_plain_columns():
     # a deferred step only appends: [Phi S, L]
     phi, lq = rng.standard_normal((4, 4)), rng.standard_normal((4, 3))
     np.testing.assert_array_equal(factor_step(phi, s, lq, keep=2, defer=True), np.hstack([phi @ s, lq]))
+
+
+def test_a_time_grid_out_of_order_is_refused_naming_the_times():
+    from errbudget.errors import InputError
+    from errbudget.stochastic.propagation import check_times
+
+    with pytest.raises(InputError, match=r"strictly increasing times, found \[60.0, 30.0\]") as exc:
+        check_times([60.0, 30.0])
+    assert exc.value.field == "times"

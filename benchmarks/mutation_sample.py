@@ -1,0 +1,226 @@
+"""Mutation score of the physics core from a random sample of mutants (docs/testing.md, "Mutation testing").
+
+A full mutmut run over the packages of ``[tool.mutmut]`` is thousands of mutants, hours on two cores; a
+uniform random sample of each package's mutants gives its score with a binomial confidence interval::
+
+    python benchmarks/mutation_sample.py run            # draw the sample (seed 24), run it, print the table
+    python benchmarks/mutation_sample.py run --per-package 80 --seed 7
+    python benchmarks/mutation_sample.py report         # the table from the last results, no run
+    python benchmarks/mutation_sample.py names          # the sampled mutant names, one a line
+    python benchmarks/mutation_sample.py survivors      # run again only the sample's survivors (new tests)
+    python benchmarks/mutation_sample.py resume         # the survivors and the sampled mutants not run yet
+
+``run`` first makes mutmut generate the mutants (``mutmut run`` of one mutant: the generation and, the
+first time, the stats run that records which tests cover each function), then lists every mutant name
+of the ``mutants/`` folder, draws ``--per-package`` names per package with ``random.Random(seed)``
+from the sorted names, and runs exactly those with one ``mutmut run NAME ...``. The score is
+killed / (killed + survived), the mutants listed in :data:`EQUIVALENT` left out; a timeout counts as
+killed (the mutant changed the behaviour), "no tests" (no selected test calls the function) as
+survived. The interval is Clopper-Pearson's exact 95 % interval of a binomial proportion.
+
+The verdicts of the sample are kept in ``mutants/sample-results.json``, updated by each run with the
+verdicts of the mutants it ran. mutmut itself forgets every verdict of a function whose tests' file
+changed (an edited test could be weaker); tests only added cannot turn a kill into a survivor, so
+``survivors`` runs only the survivors again and keeps the other verdicts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import random
+import shutil
+import subprocess
+import sys
+
+from scipy.stats import beta
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+MUTANTS = ROOT / "mutants"
+
+#: package label -> prefix of its mutant names (the scope of docs/testing.md)
+PACKAGES = {
+    "plant/": "errbudget.plant.",
+    "stochastic/": "errbudget.stochastic.",
+    "engine/budget.py": "errbudget.engine.budget.",
+    "engine/horizontal.py": "errbudget.engine.horizontal.",
+    "filtering/": "errbudget.filtering.",
+    "alignment/": "errbudget.alignment.",
+}
+
+#: Sampled mutants that no test can kill (the same behaviour), with the reason; docs/testing.md lists them.
+_TEXT = "the text of a message only (no number, field or value in it changes)"
+EQUIVALENT: dict[str, str] = {
+    "errbudget.plant.kinematics.x_model_at__mutmut_18":
+        "`>=` for `>` against the pole guard pi/2 - 1e-6: differs only at a latitude equal to that margin",
+    "errbudget.plant.voyage.x_segments__mutmut_135":
+        "`>=` for `>` against the pole guard pi/2 - 1e-6 of a segment: the same margin as model_at's",
+    "errbudget.plant.voyage.x_segments__mutmut_72": _TEXT + " (the field is still named)",
+    "errbudget.alignment.coarse.x_coarse_alignment__mutmut_114":
+        "the message of gtsam's singular-information failure, a branch no valid model reaches (no cover)",
+    "errbudget.alignment.x_missing_values__mutmut_16": _TEXT,
+    "errbudget.engine.horizontal.x_horizontal_error__mutmut_14": _TEXT,
+    "errbudget.plant.voyage.x_parse_legs__mutmut_34": _TEXT + " (the field, legs[i].duration, is still named)",
+    "errbudget.engine.horizontal.x__eigenvalues__mutmut_48": _TEXT,
+    "errbudget.filtering.design.x_run_design__mutmut_31": "the label a numerical failure's message names: " + _TEXT,
+    "errbudget.filtering.design.x_run_design__mutmut_34": "the label a numerical failure's message names: " + _TEXT,
+    "errbudget.engine.horizontal.x__principal__mutmut_13":
+        "`dtype=float` dropped on a covariance _eigenvalues has already read as numbers: the same arithmetic",
+    "errbudget.engine.horizontal.x__eigenvalues__mutmut_5":
+        "`dtype=float` dropped: numbers (int or float) give the same results; a non-number is refused either way",
+    "errbudget.engine.horizontal.x__eigenvalues__mutmut_68":
+        "the symmetry tolerance 64 -> 65 ulps of the matrix's scale: a rounding-sized margin no requirement fixes",
+    "errbudget.engine.horizontal.x__mean__mutmut_52": "`reshape(-2, 2)`: numpy infers any negative dimension",
+    "errbudget.stochastic.sources.x_initial_condition_system__mutmut_123":
+        "`p0_factor` dropped: the propagation then factors `p0` itself (psd_factor), the same S S^T to rounding",
+    "errbudget.engine.budget.x_voyage_budget__mutmut_92":
+        "no input columns given: every plant state is kept, the unreachable ones stay zero (the same numbers)",
+    "errbudget.engine.budget.x_voyage_budget__mutmut_133": "`[]` -> `None` for no input columns: both mean none",
+    "errbudget.stochastic.sources.x_augment__mutmut_163":
+        "a Gauss-Markov source's factor `p0_factor` = None: the propagation factors `p0`, the same S S^T",
+    "errbudget.stochastic.sources.x_augment__mutmut_184":
+        "`p0_factor` dropped: the propagation factors `p0` itself, the same S S^T to rounding",
+    "errbudget.filtering.system.x_state_map__mutmut_5":
+        "the map T of the closed loop's coordinates [x_t, x^ - T x_t] is exact for any T: only rounding changes",
+}
+
+KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts
+SURVIVED = {0, 33, 5}                         # tests pass; no test covers the function
+
+
+def mutant_names() -> list[str]:
+    """Every generated mutant name (the keys of mutmut's ``.meta`` files), sorted."""
+    names = []
+    for meta in MUTANTS.rglob("*.py.meta"):
+        names.extend(json.loads(meta.read_text())["exit_code_by_key"])
+    return sorted(names)
+
+
+RECORD = MUTANTS / "sample-results.json"
+
+
+def results() -> dict[str, int | None]:
+    """Exit code of every mutant run so far (None: not run): mutmut's, the sample's record over them."""
+    out: dict[str, int | None] = {}
+    for meta in MUTANTS.rglob("*.py.meta"):
+        out.update(json.loads(meta.read_text())["exit_code_by_key"])
+    if RECORD.exists():
+        out.update(json.loads(RECORD.read_text()))
+    return out
+
+
+def record(names: list[str]) -> None:
+    """Keep the verdicts of ``names`` as mutmut has them now (after a run of them) in :data:`RECORD`."""
+    kept = json.loads(RECORD.read_text()) if RECORD.exists() else {}
+    now: dict[str, int | None] = {}
+    for meta in MUTANTS.rglob("*.py.meta"):
+        now.update(json.loads(meta.read_text())["exit_code_by_key"])
+    kept.update({n: now[n] for n in names if now.get(n) is not None})
+    RECORD.write_text(json.dumps(kept, indent=0, sort_keys=True))
+
+
+def package_of(name: str) -> str | None:
+    for label, prefix in PACKAGES.items():
+        if name.startswith(prefix):
+            return label
+    return None
+
+
+def draw(names: list[str], seed: int, per_package: int) -> dict[str, list[str]]:
+    """``per_package`` names drawn uniformly without replacement from each package's sorted mutants."""
+    rng = random.Random(seed)
+    sample = {}
+    for label in PACKAGES:
+        population = [n for n in names if package_of(n) == label]
+        sample[label] = sorted(rng.sample(population, min(per_package, len(population))))
+    return sample
+
+
+def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Exact (Clopper-Pearson) interval of a binomial proportion k/n."""
+    a = (1.0 - level) / 2.0
+    lo = 0.0 if k == 0 else float(beta.ppf(a, k, n - k + 1))
+    hi = 1.0 if k == n else float(beta.ppf(1.0 - a, k + 1, n - k))
+    return lo, hi
+
+
+def mutmut() -> list[str]:
+    exe = shutil.which("mutmut")
+    if exe is None:
+        sys.exit("mutmut is not installed: pip install '.[mutation]'")
+    return [exe]
+
+
+def table(sample: dict[str, list[str]], codes: dict[str, int | None]) -> str:
+    rows = ["| scope | mutants | sampled | killed | survived | equivalent | not run | score | 95 % interval |",
+            "|---|--:|--:|--:|--:|--:|--:|--:|--:|"]
+    population = mutant_names()
+    survivors = []
+    for label, names in sample.items():
+        killed = survived = equivalent = not_run = 0
+        for name in names:
+            code = codes.get(name)
+            if name in EQUIVALENT:
+                equivalent += 1
+            elif code in KILLED:
+                killed += 1
+            elif code in SURVIVED:
+                survived += 1
+                survivors.append(name)
+            else:
+                not_run += 1
+        n = killed + survived
+        total = sum(1 for p in population if package_of(p) == label)
+        score = f"{100.0 * killed / n:.0f} %" if n else "-"
+        lo, hi = clopper_pearson(killed, n) if n else (0.0, 1.0)
+        rows.append(f"| `{label}` | {total} | {len(names)} | {killed} | {survived} | {equivalent} | {not_run} "
+                    f"| {score} | {100 * lo:.0f}-{100 * hi:.0f} % |")
+    if survivors:
+        rows.append("")
+        rows.append("survived: " + " ".join(survivors))
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("action", choices=("run", "survivors", "resume", "report", "names"))
+    parser.add_argument("--seed", type=int, default=24)
+    parser.add_argument("--per-package", type=int, default=60)
+    parser.add_argument("--max-children", type=int, default=2)
+    args = parser.parse_args(argv)
+
+    if not any(MUTANTS.rglob("*.py.meta")):
+        # generate the mutants and make the stats run (once); one cheap mutant runs
+        subprocess.run(mutmut() + ["run", "--max-children", "1", "errbudget.plant.channels.x_acts_on_axes__mutmut_1"],
+                       cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    names = mutant_names()
+    sample = draw(names, args.seed, args.per_package)
+    print(f"seed {args.seed}, {args.per_package} mutants drawn per package from {len(names)}", file=sys.stderr)
+    chosen = [n for group in sample.values() for n in group]
+    if args.action == "names":
+        print("\n".join(chosen))
+        return 0
+    if not RECORD.exists():
+        record(chosen)
+    if args.action == "run":
+        to_run = [n for n in chosen if n not in EQUIVALENT]
+        RECORD.unlink(missing_ok=True)
+    elif args.action in ("survivors", "resume"):
+        codes = results()
+        again = SURVIVED | ({None} if args.action == "resume" else set())
+        to_run = [n for n in chosen if n not in EQUIVALENT and codes.get(n) in again]
+    else:
+        to_run = []
+    if to_run:
+        print(f"running {len(to_run)} mutants", file=sys.stderr)
+        try:       # an interrupted run (Ctrl-C) keeps the verdicts it reached
+            subprocess.run(mutmut() + ["run", "--max-children", str(args.max_children)] + to_run, cwd=ROOT)
+        finally:
+            record(to_run)
+    print(table(sample, results()))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,5 +1,5 @@
-"""Inputs read by diff, gate --baseline and optimize --catalog, and requirements optimize and sensitivity
-cannot judge: each refused in one line (exit 2), never a traceback."""
+"""Inputs read by diff, gate --baseline and optimize --catalog: each refused in one line (exit 2), never a
+traceback; a window requirement is judged by optimize at its largest value."""
 
 from __future__ import annotations
 
@@ -31,16 +31,16 @@ def test_a_huge_integer_in_a_json_or_toml_input_is_one_line(tmp_path, command):
     assert "not JSON" in _one_line(r)
 
 
-@pytest.mark.parametrize("command", ["optimize", "sensitivity"])
-def test_a_window_requirement_is_refused_where_it_would_be_judged_at_its_end(tmp_path, command):
-    # optimize's linear program and sensitivity's targets are values at one time: a window judged at T1
-    # (its largest value can be earlier) would be a wrong answer, so it is refused
-    req = "nav_error <= 2 nmi over 0..24 h"
-    if command == "optimize":
-        parts = tmp_path / "parts.toml"
-        parts.write_text('[[parts]]\nname = "gyro unbalance"\ngrades = [{ value = "0.01 deg/h", cost = 1 }]\n')
-        r = run("optimize", "type1-paper", "--catalog", parts, "--require", req)
-    else:
-        r = run("sensitivity", "type1-paper", "--require", req)
-    line = _one_line(r)
-    assert "expected" in line and "one time ('@ TIME')" in line and "over 0..24 h" in line
+def test_a_window_requirement_is_judged_at_its_largest_value_not_at_its_end(tmp_path):
+    # optimize once judged a window at T1 (its largest value can be earlier): now it reports the gate's value
+    import json
+
+    req = "nav_error <= 20 nmi over 0..24 h"
+    parts = tmp_path / "parts.toml"
+    parts.write_text('[[parts]]\nname = "gyro unbalance"\ngrades = [{ value = "0.01 deg/h", cost = 1 }]\n')
+    r = run("optimize", "type1-paper", "--catalog", parts, "--require", req, "--format", "json",
+            "--write-model", tmp_path / "chosen.toml")
+    gate = run("gate", tmp_path / "chosen.toml", "--format", "json")
+    assert r.returncode == 0 and gate.returncode == 0, r.stderr + gate.stderr
+    (mine,), (theirs,) = json.loads(r.stdout)["design"]["requirements"], json.loads(gate.stdout)["requirements"]
+    assert mine["predicted"] == theirs["predicted_si"]

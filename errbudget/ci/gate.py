@@ -41,15 +41,14 @@ import time
 from dataclasses import dataclass
 from typing import Sequence
 
-import numpy as np
 
 from ..alignment import budget_initial_condition
 from ..design.cost import check_peak_grid
 from ..design.prediction import window_peak
-from ..engine.budget import BudgetResult, Contribution, run_budget
+from ..engine.budget import run_budget
 from ..engine.validity import excursion_note, excursions
 from ..errors import InputError, NumericalError, RequirementError
-from ..filtering.run import run_filter
+from ..filtering.run import filtered_budget
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
 # the value of a requirement on a budget lives with the engine (design studies use it too); re-exported here
@@ -301,17 +300,7 @@ def predicted_errors(model: Model, times: Sequence[float], source: ErrorSource |
         aligned, initial = budget_initial_condition(model)
         return run_budget(aligned, times, initial_condition=initial)
 
-    result = run_filter(model, times, fixes=source.model_fixes(model), design=source.design, omit=source.omit)
-    first = {}
-    for j, t in enumerate(result.times):       # the first record at a time: before a fix there
-        first.setdefault(float(t), j)
-    k = np.array([first[t] for t in times], dtype=int)
-    rows = tuple(Contribution(name=c.name, acts_on=c.acts_on, kind=c.kind, axis=c.axis, rms=c.rms[k],
-                              response=None if c.response is None else c.response[k],
-                              mean_square=None if c.mean_square is None else c.mean_square[k])
-                 for c in result.contributions)
-    return BudgetResult(model=result.model, mechanisation=result.mechanisation, times=np.asarray(times),
-                        outputs=result.outputs, radius=result.radius, contributions=rows, radii=result.radii)
+    return filtered_budget(model, times, fixes=source.model_fixes(model), design=source.design, omit=source.omit)
 
 
 def model_requirements(model: Model) -> tuple[Requirement, ...]:

@@ -46,8 +46,9 @@ def _caps(texts) -> dict[str, float]:
                    "magnitude and a cost (and optionally mass, power), or a cost curve a (m/u)^-b from min to max; "
                    "see docs/design.md.")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
-              help="'OUTPUT <= VALUE @ TIME[, k sigma]' or 'horizontal CEP50|CEP95|2DRMS <= VALUE @ TIME'; "
-                   "repeatable: the choice meets every one. Default: the model file's [[requirements]].")
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]', 'OUTPUT <= VALUE over T0..T1' (every time of the window) "
+                   "or 'horizontal CEP50|CEP95|2DRMS <= VALUE @ TIME'; repeatable: the choice meets every one. "
+                   "Default: the model file's [[requirements]].")
 @click.option("--pareto", is_flag=True, default=False,
               help="Also the Pareto front: the cheapest cost with every limit scaled by 0.5 ... 2 (13 factors).")
 @click.option("--pareto-factors", default=None, metavar="F1,F2,...",
@@ -69,7 +70,11 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
 
     The squared error at each requirement time is linear in the sources'
     variances, so the choice is an exact multiple-choice integer program
-    (solved with HiGHS); sources not in the catalog keep their magnitude.
+    (solved with HiGHS); sources not in the catalog keep their magnitude. A
+    window requirement is a constraint at every time of the gate's search
+    grid, and each solution is checked by the window's exact maximum (a row
+    is added there and the program solved again where it fails between grid
+    times).
     Per part the margin: by what factor its magnitude could grow, the others
     fixed, before a requirement fails. Exits 1 when even the best grades fail
     a requirement (naming it and the best that can be had, and writing the

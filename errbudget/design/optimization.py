@@ -20,12 +20,12 @@ CHECK_RTOL = 1e-12
 
 @dataclass(frozen=True)
 class CepRow:
-    """A CEP requirement, exactly: the statistic of the north/east covariance, linear in the variances.
+    """A CEP requirement at one time, exactly: the statistic of the north/east covariance, linear in the variances.
 
     Attributes
     ----------
     index : int
-        Its row in :attr:`LinearBudget.requirements`.
+        Its row in :attr:`LinearBudget.coefficients` (the row's linear form is a necessary condition only).
     statistic : str
         ``"CEP50"`` or ``"CEP95"``.
     fixed : numpy.ndarray, shape (2, 2)
@@ -33,7 +33,7 @@ class CepRow:
     parts : numpy.ndarray, shape (P, 2, 2)
         Each part's covariance per SI magnitude squared, m².
     limit : float
-        The limit at the requirement's time, m.
+        The limit at the row's time, m (a rate: its limit times that time).
     """
 
     index: int
@@ -50,41 +50,92 @@ class CepRow:
 
 @dataclass(frozen=True)
 class LinearBudget:
-    """The requirements as linear functions of the parts' squared magnitudes.
+    """The requirements as linear functions of the parts' squared magnitudes, one row per requirement and time.
+
+    A requirement at one time has one row; a window requirement (``over T0..T1``) one row per time of its
+    search grid and per time added by the cutting planes of :func:`errbudget.design.optimize.solve` (the
+    window's value is the largest of its rows, exact at those times only: the solver checks each design by
+    the window's exact maximum).
 
     Attributes
     ----------
     requirements : tuple of Requirement
-    coefficients : numpy.ndarray, shape (R, P)
-        :math:`a_{jp}`, per SI magnitude squared (for a CEP row a linear lower bound, see ``cep``).
-    fixed : numpy.ndarray, shape (R,)
-        :math:`f_j`, the share of the sources outside the catalog.
+    coefficients : numpy.ndarray, shape (K, P)
+        :math:`a_{kp}`, per SI magnitude squared, of row k (for a CEP a linear lower bound, see ``cep``).
+    fixed : numpy.ndarray, shape (K,)
+        :math:`f_k`, the share of the sources outside the catalog.
     cep : tuple of CepRow
-        The CEP requirements, evaluated exactly by :meth:`ratios`; their linear rows are only a
-        necessary condition (:func:`errbudget.design.optimize.linear_budget`).
+        The CEP rows evaluated exactly by :meth:`ratios`; their linear rows are only a necessary condition
+        (:func:`errbudget.design.optimize.linear_budget`).
+    row_of : numpy.ndarray of int, shape (K,), optional
+        The requirement of each row (default: row j is requirement j).
+    times : numpy.ndarray, shape (K,), optional
+        Each row's time, s.
+    exact : numpy.ndarray of bool, shape (K,), optional
+        Whether the linear row is the requirement's value at its time (False for a CEP's bound; default:
+        every row without a :class:`CepRow`).
     """
 
     requirements: tuple[Requirement, ...]
     coefficients: np.ndarray
     fixed: np.ndarray
     cep: tuple[CepRow, ...] = ()
+    row_of: np.ndarray | None = None
+    times: np.ndarray | None = None
+    exact: np.ndarray | None = None
 
-    def is_linear(self, j: int) -> bool:
-        """Whether requirement ``j`` is exactly its linear row (not a CEP)."""
-        return all(c.index != j for c in self.cep)
+    @property
+    def rows(self) -> np.ndarray:
+        """The requirement index of every row, shape (K,)."""
+        return np.arange(len(self.requirements)) if self.row_of is None else self.row_of
 
-    def ratios(self, magnitudes) -> np.ndarray:
-        """``(value / limit)**2`` of every requirement for the parts' magnitudes (SI), shape (R,)."""
+    def is_linear(self, k: int) -> bool:
+        """Whether row ``k`` is exactly its requirement's value at its time (not a CEP's bound)."""
+        if self.exact is not None:
+            return bool(self.exact[k])
+        return all(c.index != k for c in self.cep)
+
+    def row_ratios(self, magnitudes) -> np.ndarray:
+        """``(value / limit)**2`` of every row for the parts' magnitudes (SI), shape (K,): a CEP row's exact
+        value where it has a :class:`CepRow`."""
         m = np.asarray(magnitudes, dtype=float)
         out = self.fixed + self.coefficients @ (m * m)
         for c in self.cep:
             out[c.index] = c.ratio(m)
         return out
 
+    def ratios(self, magnitudes) -> np.ndarray:
+        """``(value / limit)**2`` of every requirement, the largest of its rows, shape (R,)."""
+        out = np.full(len(self.requirements), -np.inf)
+        np.maximum.at(out, self.rows, self.row_ratios(magnitudes))
+        return out
+
     def values(self, magnitudes) -> np.ndarray:
-        """The predicted value of every requirement, in its SI unit (as ``gate`` reports it)."""
+        """The predicted value of every requirement, in its SI unit (as ``gate`` reports it; a window's
+        the largest over its rows)."""
         limits = np.array([r.limit for r in self.requirements])
         return limits * np.sqrt(np.maximum(self.ratios(magnitudes), 0.0))
+
+    def extended(self, more: "LinearBudget") -> "LinearBudget":
+        """These rows followed by ``more``'s (rows of the same requirements, their row indices shifted)."""
+        k = self.coefficients.shape[0]
+        cep = self.cep + tuple(CepRow(c.index + k, c.statistic, c.fixed, c.parts, c.limit) for c in more.cep)
+        return LinearBudget(self.requirements, np.vstack([self.coefficients, more.coefficients]),
+                            np.concatenate([self.fixed, more.fixed]), cep,
+                            np.concatenate([self.rows, more.rows]), np.concatenate([self.row_times, more.row_times]),
+                            np.concatenate([self.row_exact, more.row_exact]))
+
+    @property
+    def row_times(self) -> np.ndarray:
+        """Each row's time, s (a requirement's time where not given)."""
+        if self.times is not None:
+            return self.times
+        return np.array([self.requirements[j].time for j in self.rows], dtype=float)
+
+    @property
+    def row_exact(self) -> np.ndarray:
+        """:meth:`is_linear` of every row."""
+        return np.array([self.is_linear(k) for k in range(self.coefficients.shape[0])], dtype=bool)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..engine.budget import Contribution
+from ..engine.budget import BudgetResult, Contribution
 from ..errors import InputError
 from ..model.parameters import Model
 from ..plant.kinematics import position_radii
@@ -218,3 +218,25 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
                         contributions=tuple(rows), actual_rms=np.sqrt(loop.total_var),
                         believed_rms=np.sqrt(run.believed_var), fixes=fixes, omitted=tuple(omit),
                         design_model=None if design_model is None else design_model.path, loop=loop)
+
+
+def filtered_budget(model: Model, times, *, fixes=None, design: Model | None = None, omit=()) -> BudgetResult:
+    """The filter's error budget at exactly ``times``, as a :class:`~errbudget.engine.budget.BudgetResult`.
+
+    The rows of :func:`run_filter` (truth sources, then each fix series' noise) at each of ``times``, just
+    before a fix at a fix time (the top of the sawtooth): the record the gate judges a requirement on and
+    ``optimize`` puts into its program (with the design fixed each truth row is linear in its source's
+    magnitude). Arguments as :func:`run_filter`.
+    """
+    times = [float(t) for t in times]
+    result = run_filter(model, times, fixes=fixes, design=design, omit=omit)
+    first = {}
+    for j, t in enumerate(result.times):       # the first record at a time: before a fix there
+        first.setdefault(float(t), j)
+    k = np.array([first[t] for t in times], dtype=int)
+    rows = tuple(Contribution(name=c.name, acts_on=c.acts_on, kind=c.kind, axis=c.axis, rms=c.rms[k],
+                              response=None if c.response is None else c.response[k],
+                              mean_square=None if c.mean_square is None else c.mean_square[k])
+                 for c in result.contributions)
+    return BudgetResult(model=result.model, mechanisation=result.mechanisation, times=np.asarray(times),
+                        outputs=result.outputs, radius=result.radius, contributions=rows, radii=result.radii)

@@ -124,8 +124,9 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
 @click.option("--at", "at", multiple=True, metavar="TIME",
               help="Output time with unit, e.g. '1 h'; every output's total RMS there is a target; repeatable.")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
-              help="A requirement whose value is a target, e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable. Without "
-                   "--at and --require: the model file's [[requirements]].")
+              help="A requirement whose value is a target, e.g. 'nav_error <= 1 nmi @ 1 h', or a window "
+                   "'nav_error <= 2 nmi over 0..24 h' (its largest value, differentiated at the time it occurs); "
+                   "repeatable. Without --at and --require: the model file's [[requirements]].")
 @click.option("--param", "params", multiple=True, metavar="KEY",
               help="A plant parameter to differentiate (default: mistuning, lag, unbalance, inertias, damping, "
                    "bandwidth, latitude, speed, course and correlation times, as the model has them); repeatable.")
@@ -154,6 +155,7 @@ def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, desig
     Examples:
       errbudget sensitivity models/type1-paper.toml --at 1h --at 4h
       errbudget sensitivity type2-3axis --require "north <= 1 nmi @ 1 h" --plot tornado.png
+      errbudget sensitivity type1-paper --require "nav_error <= 5 nmi over 0..8 h"
       errbudget sensitivity --at 1h --param tuning.mistuning --param tuning.lag --format csv
       errbudget sensitivity --require "nav_error <= 0.5 nmi @ 4 h" --fix "nav_error 100 m every 1 h"
     """

@@ -19,6 +19,15 @@ nonlinear function of (m, C); its elasticity is the central difference of
 :math:`\\ln \\mathrm{CEP}(C + ((1\\pm h)^2 - 1) C_i,\\; m \\pm h y_i)` in :math:`\\ln(1 \\pm h)`, on
 the rows of one budget run (no new propagation).
 
+**A window requirement** ``over T0..T1``: the target is its largest value over the window,
+:math:`T = \\max_t v(t, p)` (:func:`errbudget.design.prediction.window_peak`, the gate's). Where that
+maximum is unique, at :math:`t^*` inside the window or at one of its ends, the envelope theorem gives
+:math:`\\partial T / \\partial p = \\partial v / \\partial p\\,(t^*)` (inside, :math:`\\partial v / \\partial t = 0`
+there; at an end the maximum stays at that end for a small change, the one-sided value): the source
+elasticities are those above at :math:`t^*`, and a plant parameter's differences are of the window maxima of
+the two runs. Where two maxima tie (every half Schuler period of an undamped oscillation) T has a kink and
+no derivative; the one at the earliest of them is reported.
+
 **Plant parameters** (``tuning.mistuning``, ``tuning.lag``, inertias, damping,
 ``earth.latitude``, ``motion.speed`` …, :mod:`errbudget.model.keys`) enter the
 loops nonlinearly: central differences of budget runs,
@@ -40,10 +49,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from errbudget.design.cost import check_peak_grid
+from errbudget.design.prediction import window_peak
 from errbudget.engine.budget import run_budget
 from errbudget.engine.predict import horizontal_rows, predict
 from errbudget.engine.horizontal import output_radius, statistic
-from errbudget.errors import InputError, RequirementError
+from errbudget.errors import InputError
 from errbudget.model.keys import get_value, parameter_keys, resolve_key, with_value
 from errbudget.model.parameters import Model
 from errbudget.model.requirements import Requirement
@@ -122,23 +133,22 @@ class SensitivityResult:
 
 
 def targets_of(model: Model, *, times=(), requirements=()) -> tuple[Target, ...]:
-    """The targets: every output at each of ``times`` (s), then each of ``requirements``.
+    """The targets: every output at each of ``times`` (s), then each of ``requirements`` (a window
+    requirement's target is its largest value over the window).
 
     Raises
     ------
     InputError
         With neither times nor requirements.
     RequirementError
-        For a window requirement (``over T0..T1``).
+        For a requirement on an output the model lacks.
     """
     names = outputs(model.mechanisation)
     out = [Target(f"{o} @ {t:g} s", "rad", float(t), o) for t in times for o in names]
     for r in requirements:
         r.check_outputs(names)
-        if r.window:   # a window's value is its largest over T0..T1, not a value at T1: not differentiated here
-            raise RequirementError(f"expected a requirement at one time ('@ TIME') for sensitivity, found the "
-                                   f"window {r.text!r}: give --at or --require at the time of interest",
-                                   field="requirements")
+        if r.window:   # before any work: a window's search grid is held in memory
+            check_peak_grid(model, r.start, r.time, text=r.text, field="requirements")
         out.append(Target(r.text, r.si_unit, r.time, r.output, r))
     if not out:
         raise InputError("expected output times or requirements", field="at")
@@ -146,17 +156,24 @@ def targets_of(model: Model, *, times=(), requirements=()) -> tuple[Target, ...]
 
 
 def _budget(model: Model, targets):
-    times = sorted({t.time for t in targets})
-    return run_budget(model, times), times
+    """One budget run at every target's time (a window's: the time of its largest value), those times, and
+    each window target's largest value (:func:`errbudget.design.prediction.window_peak`; None for the others)."""
+    peaks = [window_peak(model, t.requirement) if t.requirement is not None and t.requirement.window else None
+             for t in targets]
+    times = sorted({t.time if p is None else p.time for t, p in zip(targets, peaks)})
+    return run_budget(model, times), times, peaks
 
 
 def target_values(model: Model, targets, predict=None) -> np.ndarray:
-    """Every target's value for ``model``: from one budget run, or (``predict``, e.g. the filtered error of
-    :func:`errbudget.design.filtered_allocation.filter_prediction`) one prediction per requirement."""
+    """Every target's value for ``model``: from one budget run (a window's: its largest value), or
+    (``predict``, e.g. the filtered error of :func:`errbudget.design.filtered_allocation.filter_prediction`)
+    one prediction per requirement."""
     if predict is not None:
         return np.array([_predicted(model, t.requirement, predict(model, t.requirement)) for t in targets])
-    budget, times = _budget(model, targets)
-    return _values(budget, times, model, targets)
+    if all(t.requirement is not None and t.requirement.window for t in targets):   # no budget run needed
+        return np.array([window_peak(model, t.requirement).value for t in targets])
+    budget, times, peaks = _budget(model, targets)
+    return _values(budget, times, model, targets, peaks)
 
 
 def _predicted(model: Model, req: Requirement, prediction) -> float:
@@ -177,14 +194,15 @@ def _filtered_sources(model: Model, targets, predict) -> tuple[np.ndarray, np.nd
     return e, np.array(values)
 
 
-def _values(budget, times, model, targets) -> np.ndarray:
+def _values(budget, times, model, targets, peaks) -> np.ndarray:
     out = []
-    for t in targets:
-        k = times.index(t.time)
-        if t.requirement is not None:
-            out.append(predict(budget, model, t.requirement, k)[0])
+    for t, peak in zip(targets, peaks):
+        if peak is not None:
+            out.append(peak.value)
+        elif t.requirement is not None:
+            out.append(predict(budget, model, t.requirement, times.index(t.time))[0])
         else:
-            out.append(float(budget.total_rms[k, budget.output_index(t.output)]))
+            out.append(float(budget.total_rms[times.index(t.time), budget.output_index(t.output)]))
     return np.array(out)
 
 
@@ -194,15 +212,15 @@ def source_sensitivities(model: Model, targets, predict=None) -> tuple[tuple[Sen
     if predict is not None:
         e, totals = _filtered_sources(model, targets, predict)
         return _source_rows(model, targets, e, totals), totals
-    budget, times = _budget(model, targets)
-    totals = _values(budget, times, model, targets)
+    budget, times, peaks = _budget(model, targets)
+    totals = _values(budget, times, model, targets, peaks)
     n = len(model.sources)
     e = np.zeros((n, len(targets)))
     horizontal = any(t.requirement is not None and t.requirement.horizontal for t in targets)
     # each row's known offset y_i (deterministic) and covariance C_i (random): the error is N(Σ y_i, Σ C_i)
     offsets, covs = horizontal_rows(budget, model) if horizontal else (None, None)
-    for j, t in enumerate(targets):
-        k = times.index(t.time)
+    for j, (t, peak) in enumerate(zip(targets, peaks)):
+        k = times.index(t.time if peak is None else peak.time)    # a window: at the time of its largest value
         r = t.requirement
         if r is not None and r.horizontal:
             mean, cov = offsets[:, k].sum(axis=0), covs[:, k].sum(axis=0)

@@ -63,9 +63,19 @@ def _caps(texts) -> dict[str, float]:
 @click.option("--write-model", "write_model", metavar="FILE.toml", default=None,
               help="Write the model with the chosen magnitudes (and the requirements used) to FILE.toml, "
                    "for 'errbudget gate'.")
+@click.option("--filter", "filter_", is_flag=True, default=False,
+              help="Judge the requirements on the actual error of the fix-aided onboard filter (the model's "
+                   "[[fixes]], or --fix), its design fixed as the model is given (or --design) while the grades "
+                   "change; requirements at one time.")
+@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
+              help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; repeatable.")
+@click.option("--design", "design_path", metavar="MODEL2", default=None,
+              help="The onboard filter's own model file (implies --filter).")
+@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
+              help="A truth source the onboard filter does not model (implies --filter; repeatable).")
 @output_options()
-def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, minimize, max_totals, write_model, fmt,
-             output):
+def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, minimize, max_totals, write_model,
+             filter_, fix_texts, design_path, omit, fmt, output):
     """The cheapest choice of one grade per part that meets every requirement.
 
     The squared error at each requirement time is linear in the sources'
@@ -88,6 +98,8 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
       errbudget optimize type1-3axis --catalog parts.toml --write-model chosen.toml && errbudget gate chosen.toml
       errbudget optimize type1-3axis --catalog parts.toml --pareto --plot front.png --format csv -o front.csv
       errbudget optimize type1-3axis --catalog parts.toml --minimize mass --max-total cost=40
+      errbudget optimize type1-paper --catalog parts.toml --fix "nav_error 100 m every 1 h" \\
+          --require "nav_error <= 0.3 nmi @ 4 h" --write-model chosen.toml
     """
     from errbudget.design.optimize import DEFAULT_PARETO, design_toml, optimize as run_optimize
     from errbudget.model.catalog import load_catalog
@@ -104,14 +116,27 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
     if write_model is not None:
         check_writable(write_model, field="--write-model")
     reqs = requirements_of(m, require)
+    filtered = fixes = None
+    if filter_ or fix_texts or design_path is not None or omit:
+        from errbudget.cli.filter import filtered_model
+        from errbudget.design.filtered_allocation import filter_prediction
+        from errbudget.model.fixes import model_fixes
+
+        m, filter_design = filtered_model(m, fix_texts, design_path, omit)
+        filtered = filter_prediction(m, design=filter_design, omit=omit)
+        fixes = model_fixes(m)
     catalog = load_catalog(catalog_path, m)
     step(f"catalog of {len(catalog.parts)} parts, {sum(len(p.grades) for p in catalog.parts)} grades")
-    result = run_optimize(m, catalog, reqs, pareto=factors, minimize=minimize, caps=caps)
+    result = run_optimize(m, catalog, reqs, pareto=factors, minimize=minimize, caps=caps, filtered=filtered)
     if plot_path:
         plot_pareto(result, plot_path)
     if write_model is not None and result.design.feasible:
-        write_text(write_model, design_toml(m, catalog, result.design, reqs))
+        write_text(write_model, design_toml(m, catalog, result.design, reqs, fixes=fixes))
         note(f"wrote the chosen design to {write_model}")
+        if filtered is not None:     # its filter is the one designed from the model as given, not the new truth
+            onboard = filtered.design.path or filtered.design.name
+            note(f"gate it with the same onboard filter: errbudget gate --filter --design {onboard}"
+                 + "".join(f" --design-omit '{s}'" for s in omit) + f" {write_model}")
     emit_document(fmt, output, m, render=lambda f: render_optimize(result, f), json_doc=lambda: optimize_json(result),
                   sheets=lambda: optimize_sheets(result))
     if not result.design.feasible:      # the best grades (and the front) are written; no model is

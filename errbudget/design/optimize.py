@@ -88,7 +88,7 @@ from errbudget.engine.voyage import search_step
 from errbudget.errors import InputError, NumericalError, RequirementError
 from errbudget.filtering.run import filtered_budget
 from errbudget.model.catalog import Catalog
-from errbudget.model.fixes import model_fixes
+from errbudget.model.fixes import fixes_toml, model_fixes
 # the result types, re-exported here where callers look for them
 from errbudget.design.curves import CURVE_SLACK, MAX_COMBINATIONS, solve_curves  # noqa: F401
 from errbudget.design.optimization import (CHECK_RTOL, CepRow, Design, LinearBudget,  # noqa: F401
@@ -640,17 +640,20 @@ def design_model(model: Model, catalog: Catalog, design: Design, requirements=No
     return out
 
 
-def design_toml(model: Model, catalog: Catalog, design: Design, requirements=None) -> str:
+def design_toml(model: Model, catalog: Catalog, design: Design, requirements=None, *, fixes=None) -> str:
     """A model file (TOML) of the design: :func:`design_model` written by
-    :func:`errbudget.provenance.resolved_toml` (SI numbers, which load back bit for bit).
+    :func:`errbudget.provenance.resolved_toml` (SI numbers, which load back bit for bit), and ``fixes``
+    (``optimize --filter``: the fixes its filtered error was judged with) as its ``[[fixes]]``.
 
     Raises
     ------
     InputError
-        For a model with ``[[fixes]]`` (not written back by the resolved model; the budget ignores them).
+        For a model with ``[[fixes]]`` without ``fixes`` (not written back by the resolved model; the budget
+        ignores them).
     """
-    if model.extra.get("fixes"):
+    if model.extra.get("fixes") and fixes is None:
         raise InputError("--write-model writes the budget's sections; this model's [[fixes]] would be lost: "
                          "remove them or copy the magnitudes by hand", field="write-model")
     head = f"# {model.name} with the grades chosen by errbudget optimize (cost {design.cost:g})\n"
-    return head + resolved_toml(resolved_model(design_model(model, catalog, design, requirements)))
+    text = head + resolved_toml(resolved_model(design_model(model, catalog, design, requirements)))
+    return text + ("\n" + fixes_toml(fixes) if fixes else "")

@@ -261,6 +261,17 @@ def parse_fixes_section(raw, *, field_prefix: str = "fixes") -> tuple[Fix, ...]:
     return tuple(out)
 
 
+def fixes_toml(fixes) -> str:
+    """``fixes`` as ``[[fixes]]`` tables of a model file, SI numbers written with ``repr`` (they load back bit
+    for bit: :func:`parse_fixes_section` converts ``m``, ``rad`` and ``s`` with a factor of exactly 1)."""
+    out = []
+    for f in fixes:
+        outputs = ", ".join(f'"{o}"' for o in f.outputs)
+        out += ["[[fixes]]", f"outputs = [{outputs}]", f'sd = "{f.sd!r} {"m" if f.sd_is_length else "rad"}"',
+                f'interval = "{f.interval!r} s"', f'start = "{f.start!r} s"', ""]
+    return "\n".join(out)
+
+
 def model_fixes(model) -> tuple[Fix, ...]:
     """The model's ``[[fixes]]`` (empty when it has none)."""
     return tuple(model.extra.get("fixes", ()))

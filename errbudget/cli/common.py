@@ -127,7 +127,7 @@ def fix_options(command):
 
 def filter_options(command):
     """``--filter`` and the :func:`fix_options` of a command that can judge the filtered error instead of the
-    free-inertial budget (``allocate``, ``gate``, ``sensitivity``, ``montecarlo``): each of ``--fix``,
+    free-inertial budget (``allocate``, ``gate``, ``optimize``, ``sensitivity``, ``montecarlo``): each of ``--fix``,
     ``--design``, ``--design-omit`` implies ``--filter`` (:func:`filtered`)."""
     command = fix_options(command)
     return click.option("--filter", "filter_", is_flag=True, default=False,

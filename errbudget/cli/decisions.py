@@ -63,16 +63,7 @@ def _caps(texts) -> dict[str, float]:
 @click.option("--write-model", "write_model", metavar="FILE.toml", default=None,
               help="Write the model with the chosen magnitudes (and the requirements used) to FILE.toml, "
                    "for 'errbudget gate'.")
-@click.option("--filter", "filter_", is_flag=True, default=False,
-              help="Judge the requirements on the actual error of the fix-aided onboard filter (the model's "
-                   "[[fixes]], or --fix), its design fixed as the model is given (or --design) while the grades "
-                   "change; requirements at one time.")
-@click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
-              help="As for 'errbudget filter', e.g. 'nav_error 100 m every 1 h'; implies --filter; repeatable.")
-@click.option("--design", "design_path", metavar="MODEL2", default=None,
-              help="The onboard filter's own model file (implies --filter).")
-@click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
-              help="A truth source the onboard filter does not model (implies --filter; repeatable).")
+@filter_options
 @output_options()
 def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, minimize, max_totals, write_model,
              filter_, fix_texts, design_path, omit, fmt, output):
@@ -84,7 +75,10 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
     window requirement is a constraint at every time of the gate's search
     grid, and each solution is checked by the window's exact maximum (a row
     is added there and the program solved again where it fails between grid
-    times).
+    times). With --filter (or --fix, --design, --design-omit) the
+    requirements (at one time) are judged on the fix-aided filter's actual
+    error, its design fixed as the model is given (or --design) while the
+    grades change; gate the written model with 'gate --filter --design MODEL'.
     Per part the margin: by what factor its magnitude could grow, the others
     fixed, before a requirement fails. Exits 1 when even the best grades fail
     a requirement (naming it and the best that can be had, and writing the
@@ -116,25 +110,25 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
     if write_model is not None:
         check_writable(write_model, field="--write-model")
     reqs = requirements_of(m, require)
-    filtered = fixes = None
-    if filter_ or fix_texts or design_path is not None or omit:
+    aided = fixes = None
+    if filtered(filter_, fix_texts, design_path, omit):
         from errbudget.cli.filter import filtered_model
         from errbudget.design.filtered_allocation import filter_prediction
         from errbudget.model.fixes import model_fixes
 
         m, filter_design = filtered_model(m, fix_texts, design_path, omit)
-        filtered = filter_prediction(m, design=filter_design, omit=omit)
+        aided = filter_prediction(m, design=filter_design, omit=omit)
         fixes = model_fixes(m)
     catalog = load_catalog(catalog_path, m)
     step(f"catalog of {len(catalog.parts)} parts, {sum(len(p.grades) for p in catalog.parts)} grades")
-    result = run_optimize(m, catalog, reqs, pareto=factors, minimize=minimize, caps=caps, filtered=filtered)
+    result = run_optimize(m, catalog, reqs, pareto=factors, minimize=minimize, caps=caps, filtered=aided)
     if plot_path:
         plot_pareto(result, plot_path)
     if write_model is not None and result.design.feasible:
         write_text(write_model, design_toml(m, catalog, result.design, reqs, fixes=fixes))
         note(f"wrote the chosen design to {write_model}")
-        if filtered is not None:     # its filter is the one designed from the model as given, not the new truth
-            onboard = filtered.design.path or filtered.design.name
+        if aided is not None:     # its filter is the one designed from the model as given, not the new truth
+            onboard = aided.design.path or aided.design.name
             note(f"gate it with the same onboard filter: errbudget gate --filter --design {onboard}"
                  + "".join(f" --design-omit '{s}'" for s in omit) + f" {write_model}")
     emit_document(fmt, output, m, render=lambda f: render_optimize(result, f), json_doc=lambda: optimize_json(result),

@@ -247,3 +247,18 @@ def test_cli_infeasible_window_names_the_requirement_and_the_best(tmp_path):
     top = ship.with_sources(replace(s, value=best_of.get(s.name, s.value)) for s in ship.sources)
     _, refined = dense_maximum(top, parse_requirement("nav_error <= 0.01 nmi over 1..3 h"))
     assert best == pytest.approx(refined, rel=1e-5)
+
+
+def test_pareto_front_of_a_window_each_point_exhaustive_and_where_its_maximum_is(ship):
+    draws = [("pendulum bias", [(0.5, 20), (1.0, 8), (2.0, 1)]), ("gyro drift", [(0.3, 30), (1.0, 10), (3.0, 2)])]
+    catalog = _catalog(ship, draws)
+    req = parse_requirement("nav_error <= 250 m over 20..60 min")
+    result = optimize(ship, catalog, [req], pareto=(0.6, 1.0, 1.6))
+    for d in result.pareto:
+        scaled = [replace(req, limit=req.limit * d.factor)]
+        want = _exhaustive(ship, catalog, scaled)
+        assert d.feasible == (want is not None) and (want is None or d.cost == want), d.factor
+        if d.feasible:      # the time of the largest value is the gate's
+            gate = evaluate(_with(ship, catalog, [p.index for p in d.parts]), scaled).checks[0]
+            assert d.checks[0].time == pytest.approx(gate.time, abs=1e-6)
+            assert 20 * 60 < d.checks[0].time < 60 * 60

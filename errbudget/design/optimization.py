@@ -184,13 +184,15 @@ class PartChoice:
 class RequirementValue:
     """One requirement with the chosen design and with every part at its best grade.
 
-    ``predicted``, ``best`` and ``limit`` are in the requirement's SI unit (:attr:`Requirement.si_unit`).
+    ``predicted``, ``best`` and ``limit`` are in the requirement's SI unit (:attr:`Requirement.si_unit`);
+    ``time``: for a window requirement, when in it the chosen design's largest value occurs, s (else None).
     """
 
     requirement: Requirement
     predicted: float
     best: float
     limit: float
+    time: float | None = None
 
     @property
     def passed(self) -> bool:

@@ -211,7 +211,7 @@ def rows_at(model: Model, catalog: Catalog, reqs, items, *, filtered=None) -> Li
     rows = [c.name for c in budget.contributions]
     part_of = {s: p for p, part in enumerate(catalog.parts) for s in part.sources}
     column = np.array([part_of.get(n, -1) for n in rows])                 # each budget row's part (-1: none)
-    per_ref = np.array([1.0 / ref[n] ** 2 if n in part_of else 0.0 for n in rows])
+    ref2 = np.array([ref[n] ** 2 if n in part_of else 1.0 for n in rows])     # the reference magnitudes squared
     horizontal = any(reqs[j].horizontal for j, _, _ in items)
     # the horizontal error is N(m, C): the deterministic rows' responses add into the offset m, the others'
     # covariances into C
@@ -238,7 +238,7 @@ def rows_at(model: Model, catalog: Catalog, reqs, items, *, filtered=None) -> Li
                         fixed_cov, part_cov = np.zeros((2, 2)), np.zeros((P, 2, 2))
                         for i in range(len(rows)):
                             if column[i] >= 0:
-                                part_cov[column[i]] += covs[i, idx[q]] * per_ref[i]
+                                part_cov[column[i]] += covs[i, idx[q]] / ref2[i]
                             else:
                                 fixed_cov += covs[i, idx[q]]
                         cep.append(CepRow(k0 + q, r.statistic, fixed_cov, part_cov, float(lim[q])))
@@ -252,8 +252,9 @@ def rows_at(model: Model, catalog: Catalog, reqs, items, *, filtered=None) -> Li
             var = np.array([(r.sigma * c.rms[idx, o] / lim) ** 2 for c in budget.contributions])   # (S, n)
         a = np.zeros((n, P))
         inside = column >= 0
-        np.add.at(a.T, column[inside], var[inside] * per_ref[inside, None])
-        f += var[~inside].sum(axis=0)
+        np.add.at(a.T, column[inside], var[inside] / ref2[inside, None])     # in row order, as f below
+        for i in np.flatnonzero(~inside):
+            f += var[i]
         a_all.append(a)
         f_all.append(f)
         of_all.append(np.full(n, j))
@@ -417,12 +418,13 @@ class Program:
         self.lin = self.lin.extended(rows_at(self.model, self.catalog, self.lin.requirements, items,
                                              filtered=self.filtered))
 
-    def values(self, m) -> np.ndarray:
-        """Every requirement's value for ``m`` (SI unit): a window's exact maximum, the others' from their row."""
-        out = self.lin.values(m)
+    def values(self, m) -> tuple[np.ndarray, list]:
+        """Every requirement's value for ``m`` (SI unit): a window's exact maximum, the others' from their row;
+        and when a window's maximum occurs, s (None for the others)."""
+        out, when = self.lin.values(m), [None] * len(self.lin.requirements)
         for j, v in self.exact(m).items():
-            out[j] = v.value
-        return out
+            out[j], when[j] = v.value, v.time
+        return out, when
 
 
 def _with_magnitudes(model: Model, catalog: Catalog, m) -> Model:
@@ -457,9 +459,9 @@ def _design(program: Program, picks: list[Pick], scale: float, feasible: bool) -
         rows.append(PartChoice(part=part.name, sources=part.sources, grade=pick.name, index=pick.index,
                                value=pick.value, text=pick.text, cost=pick.cost, extra=pick.extra, margin=margin,
                                max_value=max_value, binding=binding, unit=src.unit, unit_scale=src.unit_scale))
-    values, best_values = program.values(m), program.values(best)
-    checks = tuple(RequirementValue(r, float(v), float(b), r.limit * scale)
-                   for r, v, b in zip(program.lin.requirements, values, best_values))
+    (values, when), (best_values, _) = program.values(m), program.values(best)
+    checks = tuple(RequirementValue(r, float(v), float(b), r.limit * scale, t)
+                   for r, v, b, t in zip(program.lin.requirements, values, best_values, when))
     totals = tuple((c, math.fsum(dict(k.extra)[c] for k in picks)) for c in catalog.columns)
     cost = math.fsum(k.cost for k in picks) if feasible else math.nan
     return Design(model=model.name, feasible=feasible, cost=float(cost), totals=totals, parts=tuple(rows),

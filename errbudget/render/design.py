@@ -43,7 +43,9 @@ def requirement_rows(design) -> list[dict]:
     """One row per requirement: predicted with the choice, the limit and the best grades' value (SI)."""
     return [{"requirement": c.requirement.text, "unit": c.requirement.si_unit, "predicted": c.predicted,
              "limit": c.limit, "best_grades": c.best, "margin": c.limit - c.predicted,
-             "met": "yes" if c.passed else "no"} for c in design.checks]
+             "met": "yes" if c.passed else "no",
+             **({"at [h]": c.time / 3600.0} if any(k.time is not None for k in design.checks) else {})}
+            for c in design.checks]
 
 
 def pareto_rows(result) -> list[dict]:
@@ -74,7 +76,8 @@ def optimize_json(result) -> dict:
                            "binding": p.binding} for p in d.parts],
                 "requirements": [{"requirement": c.requirement.text, "unit": c.requirement.si_unit,
                                   "predicted": c.predicted, "limit": c.limit, "best_grades": c.best,
-                                  "met": c.passed} for c in d.checks]}
+                                  "met": c.passed, **({} if c.time is None else {"time_of_max_s": c.time})}
+                                 for c in d.checks]}
 
     return {"model": result.design.model, "catalog": result.catalog_path, "minimize": result.minimize,
             "caps": dict(result.caps), "design": design(result.design),

@@ -397,6 +397,7 @@ class Program:
         self.model, self.catalog, self.filtered, self.lin = model, catalog, filtered, lin
         self.banned: list[list[int]] = []
         self.windows = [j for j, r in enumerate(lin.requirements) if r.window]
+        self._exact: dict[bytes, dict[int, MetricValue]] = {}    # by magnitudes: the Pareto front asks again
 
     def exact(self, m) -> dict[int, MetricValue]:
         """The exact maximum of every window requirement for the parts' magnitudes ``m`` (SI): the gate's own
@@ -404,8 +405,11 @@ class Program:
         requirement's SI unit, and its time)."""
         if not self.windows:
             return {}
-        trial = _with_magnitudes(self.model, self.catalog, m)
-        return {j: window_peak(trial, self.lin.requirements[j]) for j in self.windows}
+        key = np.asarray(m, dtype=float).tobytes()
+        if key not in self._exact:
+            trial = _with_magnitudes(self.model, self.catalog, m)
+            self._exact[key] = {j: window_peak(trial, self.lin.requirements[j]) for j in self.windows}
+        return self._exact[key]
 
     def failures(self, m, scale: float) -> dict[int, MetricValue]:
         """The window requirements whose exact maximum exceeds the limit (times ``scale``) for ``m``."""

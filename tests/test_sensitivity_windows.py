@@ -112,3 +112,6 @@ def test_cli_window_sensitivity(tmp_path):
     assert got is not None, list(doc)
     for row in want.rows:
         assert got[row.name]["elasticity"][0] == pytest.approx(float(row.elasticity[0]), rel=1e-9)
+    # where the derivatives are taken: the time of the window's largest value, the gate's
+    peak = window_peak(ship, parse_requirement(WINDOWS[0]))
+    assert doc["targets"][0]["time_of_max_s"] == peak.time and doc["targets"][0]["value"] == peak.value

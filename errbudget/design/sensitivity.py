@@ -126,10 +126,26 @@ class Sensitivity:
 
 @dataclass(frozen=True)
 class SensitivityResult:
+    """Every row against every target.
+
+    Attributes
+    ----------
+    model : str
+    targets : tuple of Target
+    rows : tuple of Sensitivity
+        The sources, then the parameters.
+    totals : numpy.ndarray, shape (targets,)
+        Each target's value, in its unit.
+    peak_times : tuple of (float or None)
+        Per target, for a window requirement the time of its largest value, s (where the derivatives are
+        taken); None for the others (empty when not computed).
+    """
+
     model: str
     targets: tuple[Target, ...]
     rows: tuple[Sensitivity, ...]
     totals: np.ndarray
+    peak_times: tuple = ()
 
 
 def targets_of(model: Model, *, times=(), requirements=()) -> tuple[Target, ...]:
@@ -387,4 +403,6 @@ def sensitivities(model: Model, *, times=(), requirements=(), params=None, progr
         out.append(param_sensitivity(model, key, targets, totals, predict=predict))
         if progress is not None:
             progress(i + 1, len(keys))
-    return SensitivityResult(model=model.name, targets=targets, rows=tuple(out), totals=totals)
+    when = tuple(window_peak(model, t.requirement).time if t.requirement is not None and t.requirement.window
+                 else None for t in targets)
+    return SensitivityResult(model=model.name, targets=targets, rows=tuple(out), totals=totals, peak_times=when)

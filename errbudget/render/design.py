@@ -200,11 +200,17 @@ def sensitivity_json(result) -> dict:
 
     return {"model": result.model,
             "targets": [{"label": t.label, "unit": t.unit, "time_s": t.time, "output": t.output,
-                         "value": float(v)} for t, v in zip(result.targets, result.totals)],
+                         "value": float(v), **({} if w is None else {"time_of_max_s": w})}
+                        for t, v, w in zip(result.targets, result.totals, _peak_times(result))],
             "rows": [{"name": s.name, "kind": s.kind, "value_si": s.value, "unit": s.unit, "unit_scale": s.unit_scale,
                       "elasticity": [num(e) for e in s.elasticity],
                       "derivative_per_unit": [num(d) for d in s.derivative], "method": s.method,
                       "step_si": s.step, "converged": s.converged} for s in result.rows]}
+
+
+def _peak_times(result) -> tuple:
+    """Per target the time of a window's largest value, s (None for the others)."""
+    return result.peak_times or (None,) * len(result.targets)
 
 
 def render_sensitivity(result, fmt: str) -> str:
@@ -214,7 +220,8 @@ def render_sensitivity(result, fmt: str) -> str:
     parts = [f"# Sensitivities of {result.model}", "",
              "E = d ln(target) / d ln(parameter): the percent change of the error per percent of the parameter. "
              "Sources: exact (their share of the variance); parameters: Richardson-checked differences of runs.", "",
-             "Targets: " + "; ".join(f"{t.label} = {v:.6g} {t.unit}" for t, v in zip(result.targets, result.totals)),
+             "Targets: " + "; ".join(f"{t.label} = {v:.6g} {t.unit}" + ("" if w is None else f" (at {w / 3600:.4g} h)")
+                                     for t, v, w in zip(result.targets, result.totals, _peak_times(result))),
              "", markdown_table(columns_of(_wide(result)), floatfmt=MD_FLOAT), ""]
     zero = _zero_rows(result)
     if zero:

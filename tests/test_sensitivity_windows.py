@@ -73,7 +73,8 @@ def test_the_window_maxima_are_interior_and_at_an_end():
     assert end.time == 40 * 60
 
 
-@pytest.mark.parametrize("key", ["tuning.mistuning", "platform.damping"])
+# the Earth's radius and gravity move the Schuler period, so the time of the largest value moves too
+@pytest.mark.parametrize("key", ["pendulum.unbalance", "earth.gravity", "earth.radius"])
 def test_plant_parameter_derivative_equals_differences_of_independent_window_maxima(ship, key):
     req = parse_requirement(WINDOWS[0])
     row = sensitivities(ship, requirements=[req], params=[key]).rows[-1]

@@ -21,7 +21,7 @@ from .common import (HORIZONTAL_OPTION, MODEL_ARG, PositiveNumber, check_horizon
                      emit_document, error_line, filter_options, horizontal_views, leg_end_times, linear_validity_note,
                      load_model, note, note_model, output_help, output_options, output_times, parse_times, progress_bar,
                      set_verbosity, split_legs, step, suffix_sets_format, time_grid_options, verbosity_options)
-from .completion import install as _install_completion
+from .completion import complete_file, install as _install_completion
 from ..errors import ErrbudgetError
 from ..render.output import protect, reset_protected, restore_protected
 
@@ -232,7 +232,7 @@ def main(argv=None) -> int:
               show_default=True, help="Which alignment to report (the JSON always has the Kalman SD and the "
                                       "classical poles).")
 @output_options(("md", "csv", "json"))
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="Also draw the azimuth and tilt SD against time, Kalman filter beside the classical loop, "
                    "to FILE (.png or .svg).")
 def align(model, duration, method, fmt, output, plot_path):
@@ -357,7 +357,7 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
 
 
 @cli.command()
-@click.argument("record", metavar="FILE")
+@click.argument("record", metavar="FILE", shell_complete=complete_file)
 @click.option("--sample-rate", type=float, default=None, metavar="HZ",
               help="Sample rate of raw 'rate [UNIT]' samples (or give a 'time [s]' column).")
 @click.option("--acts-on", type=click.Choice(["float_torque", "float_torque_inertial"]), default="float_torque",
@@ -368,8 +368,9 @@ def montecarlo(model, runs, seed, at, confidence, batch_size, progress, aligned,
                    "the default with --acts-on float_torque_inertial).")
 @click.option("--format", "fmt", type=click.Choice(["toml", "md", "json"]), default="md", show_default=True,
               help="Output format: toml (just the [[sources]]), md or json (SI).")
-@click.option("-o", "--output", metavar="FILE", default=None, help=output_help(("toml", "md", "json")))
-@click.option("--plot", "plot_path", metavar="FILE", default=None,
+@click.option("-o", "--output", metavar="FILE", shell_complete=complete_file,
+              default=None, help=output_help(("toml", "md", "json")))
+@click.option("--plot", "plot_path", metavar="FILE", shell_complete=complete_file, default=None,
               help="Also draw the data, the fit and each term, log-log (.png or .svg).")
 @suffix_sets_format(("toml", "md", "json"))
 def allan(record, sample_rate, acts_on, name_prefix, axis, fmt, output, plot_path):

@@ -22,6 +22,7 @@ import click
 from click.core import ParameterSource
 
 from .. import numbers, units
+from .completion import complete_file, complete_model
 from ..errors import InputError, LinearRangeError, excerpt
 from ..model.times import parse_time_list
 from ..render.output import check_writable, protect, write_text
@@ -39,7 +40,7 @@ _START: contextvars.ContextVar[float] = contextvars.ContextVar("errbudget_start"
 
 
 #: The optional MODEL argument of most commands (a path, a shipped model's name, or the default).
-MODEL_ARG = click.argument("model", required=False, metavar="[MODEL]")
+MODEL_ARG = click.argument("model", required=False, metavar="[MODEL]", shell_complete=complete_model)
 
 
 def parse_times(values, *, option: str = "--at") -> list[float] | None:
@@ -117,7 +118,7 @@ def fix_options(command):
     """``--fix``, ``--design``, ``--design-omit``: the fixes and the onboard filter's design model."""
     command = click.option("--design-omit", "omit", multiple=True, metavar="SOURCE",
                            help="A truth source the onboard filter does not model (repeatable).")(command)
-    command = click.option("--design", "design_path", metavar="MODEL2", default=None,
+    command = click.option("--design", "design_path", metavar="MODEL2", shell_complete=complete_model, default=None,
                            help="The onboard filter's own model file (its sources and parameters give the "
                                 "gains).")(command)
     return click.option("--fix", "fix_texts", multiple=True, metavar="FIX",
@@ -435,10 +436,11 @@ def output_help(formats) -> str:
             f"({', '.join('.' + f for f in formats)}) sets the format.")
 
 
-def output_options(formats=TABLE_FORMATS, default: str = "md"):
-    """``--format`` and ``-o/--output`` of a command: the format follows ``-o FILE``'s suffix when
-    ``--format`` is not given (:func:`format_for_output`); ``--format xlsx`` without ``-o FILE`` is a
-    usage error (exit 2). Both are refused before any work is done."""
+def output_options(formats=TABLE_FORMATS, default: str | None = "md", *, format_help: str = "Output format."):
+    """``--format`` and ``-o/--output`` of a command (and ``--csv-dialect`` when it writes CSV): the format
+    follows ``-o FILE``'s suffix when ``--format`` is not given (:func:`format_for_output`); ``--format xlsx``
+    without ``-o FILE`` is a usage error (exit 2). Both are refused before any work is done. ``format_help``:
+    the help of ``--format`` (a command whose default is None says what it does then)."""
 
     csv = "csv" in formats
 
@@ -463,9 +465,10 @@ def output_options(formats=TABLE_FORMATS, default: str = "md"):
                                    default="excel", show_default=True,
                                    help="CSV for a spreadsheet's locale: excel (comma, decimal point) or "
                                         "excel-de (semicolon, decimal comma).")(wrapped)
-        wrapped = click.option("-o", "--output", metavar="FILE", default=None, help=output_help(formats))(wrapped)
+        wrapped = click.option("-o", "--output", metavar="FILE", shell_complete=complete_file, default=None,
+                               help=output_help(formats))(wrapped)
         return click.option("--format", "fmt", type=click.Choice(list(formats)), default=default,
-                            show_default=default is not None, help="Output format.")(wrapped)
+                            show_default=default is not None, help=format_help)(wrapped)
 
     return decorate
 

@@ -117,9 +117,11 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
         from .filter import filtered_model
         from ..design.filtered_allocation import filter_prediction, refuse_horizontal, refuse_window
 
+        interval = any(k.startswith("fixes") and k.endswith(".interval") for k in params)
         for i, req in enumerate(reqs):   # before any work, naming where the requirement was written
             refuse_horizontal(req, field="--require" if require else f"{m.path}: requirements[{i}]")
-            refuse_window(req, field="--require" if require else f"{m.path}: requirements[{i}]")
+            if interval:
+                refuse_window(req, field="--require" if require else f"{m.path}: requirements[{i}]")
 
         m, design = filtered_model(m, fix_texts, design_path, omit)
         predict = filter_prediction(m, design=design, omit=omit)
@@ -173,7 +175,7 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
           --metric "nav_error @ 1 h" --scheduler tcp://127.0.0.1:8786 --format csv -o grid.csv [--resume]
     """
     from ..design.cost import check_sweep
-    from ..design.sweep import plan_for, prepare
+    from ..design.sweep import measured_plan, prepare
     from ..render.tables import render_sweep, sweep_json
     from ..render.writers import columns_of
 
@@ -183,7 +185,9 @@ def sweep(model, varies, metrics, workers, scheduler, resume, max_work, fmt, out
     m = load_model(model)
     check_sweep(m, varies, metrics, max_work=max_work)
     job = prepare(m, varies, metrics)
-    plan = plan_for(job, workers=workers, scheduler=scheduler)
+    plan, reason = measured_plan(job, workers=workers, scheduler=scheduler)
+    if reason:
+        note(reason)
     # at once when the work leaves this process (the line says where), else once it has taken PROGRESS_DELAY
     delay = 0.0 if plan.parallel else None
     if stream:

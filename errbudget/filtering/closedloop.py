@@ -38,7 +38,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import NumericalError
+from ..stochastic.discretize import discretize_many
 from ..stochastic.propagation import compress_factor, discrete_step, factor_step
+from ..stochastic.psd import psd_factors
 from .design import DesignRun, Update
 from ..model.fixes import measurement_radius
 from .system import FilterSystem
@@ -101,8 +103,9 @@ class ClosedLoop:
 COMPRESS_WIDTH = 4
 
 
-class _Loop:
-    """The closed-loop matrices of one truth/design pair."""
+class Loop:
+    """The closed-loop matrices of one truth/design pair: the transition M(dt) and the noise [L; -T L]
+    between events, the update A at a fix, and the output-error rows E (``y - ŷ = E X``)."""
 
     def __init__(self, truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, scales):
         self.truth, self.design, self.t, self.run, self.scales = truth, design, t, run, scales
@@ -117,8 +120,10 @@ class _Loop:
     def transition(self, dt: float) -> np.ndarray:
         m = self._m.get(dt)
         if m is None:
-            pt = discrete_step(self.truth.f, self.truth.w_total, dt, what="truth model").phi
-            pd = discrete_step(self.design.f, self.design.w_total, dt, what="design filter").phi
+            # Φ does not depend on the noise (discretize's increment and its doublings never read Q): the
+            # noise-free step gives the same Φ without Van Loan's exponential or a factor of Q
+            pt = discrete_step(self.truth.f, np.zeros_like(self.truth.w_total), dt, what="truth model").phi
+            pd = discrete_step(self.design.f, np.zeros_like(self.design.w_total), dt, what="design filter").phi
             m = np.zeros((self.n, self.n))
             nt = self.nt
             m[:nt, :nt] = pt
@@ -126,6 +131,53 @@ class _Loop:
             m[nt:, nt:] = pd
             self._m[dt] = m
         return m
+
+    def prime(self, dts, sources: tuple[int, ...]) -> None:
+        """Fill the caches of :meth:`transition` and :meth:`noise` (for ``sources``) for every step of ``dts``
+        in one batched discretisation per matrix (:func:`errbudget.stochastic.discretize.discretize_many`:
+        equal to :meth:`transition`'s and :meth:`noise`'s own to rounding)."""
+        todo = np.array(sorted({float(d) for d in dts if d > 0 and float(d) not in self._m}))
+        if not todo.size:
+            return
+        nt = self.nt
+
+        # every matrix at every step in one batched pass, padded to the largest (a padded state has no
+        # dynamics or noise: its blocks are I and 0, the rest unchanged)
+        matrices = [(self.truth.f, None), (self.design.f, None)]
+        scales = []
+        for j in sources:
+            w_unit, scale = self.truth.unit_noise(j)
+            if np.any(w_unit) and scale != 0.0:
+                matrices.append((self.truth.f, w_unit))
+                scales.append(scale)
+        size = max(np.asarray(f).shape[0] for f, _ in matrices)
+        a = np.zeros((len(matrices), todo.size, size, size))
+        w = np.zeros_like(a)
+        for i, (f, wu) in enumerate(matrices):
+            m = np.asarray(f).shape[0]
+            a[i, :, :m, :m] = f
+            if wu is not None:
+                w[i, :, :m, :m] = wu
+        phis, qds = discretize_many(a.reshape(-1, size, size), w.reshape(-1, size, size), np.tile(todo, len(matrices)))
+        phis = phis.reshape(len(matrices), todo.size, size, size)
+        qds = qds.reshape(len(matrices), todo.size, size, size)
+        nd = self.design.n
+        pts, pds = phis[0, :, :nt, :nt], phis[1, :, :nd, :nd]
+        for dt, pt, pd in zip(todo.tolist(), pts, pds):
+            m = np.zeros((self.n, self.n))
+            m[:nt, :nt] = pt
+            m[nt:, :nt] = pd @ self.t - self.t @ pt
+            m[nt:, nt:] = pd
+            self._m[dt] = m
+        factors = [[f * scale for f in psd_factors(qds[2 + i][:, :nt, :nt], what="truth model: process noise")]
+                   for i, scale in enumerate(scales)]
+        for i, dt in enumerate(todo.tolist()):
+            lq = np.zeros((nt, 0))
+            for per_dt in factors:
+                lq = np.hstack([lq, per_dt[i]])
+                if lq.shape[1] > 2 * nt:         # as noise(): n columns, memory bounded
+                    lq = np.linalg.qr(lq.T, mode="r").T
+            self._noise[(sources, dt)] = np.vstack([lq, -self.t @ lq])
 
     def noise(self, sources: tuple[int, ...], dt: float) -> np.ndarray:
         """[L; -T L] over ``dt``, L the truth process noise of ``sources`` (indices) side by side:
@@ -168,36 +220,49 @@ class _Loop:
         return np.vstack([columns, -self.t @ columns])
 
 
-def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy: tuple[int, ...],
-               fix_noise, what: str) -> np.ndarray:
-    """The output-error columns E Z at every record, shape (R, p, columns).
+def walk(loop: Loop, events, updates, z: np.ndarray, *, keep: int = 0, noisy: tuple[int, ...] = (),
+         fix_noise=()):
+    """The closed-loop columns Z through ``events``: yields ``(event, before, after)`` at each event.
 
-    The first ``keep`` columns are propagated as plain vectors (means, responses); the rest
-    are a covariance factor: each step's noise factor is appended as columns
-    (:func:`~errbudget.stochastic.propagation.factor_step` with ``defer``), and the factor is
-    QR-compressed (:func:`~errbudget.stochastic.propagation.compress_factor`) when it grows wider than
-    :data:`COMPRESS_WIDTH` ``n``. Only products of squares: the variances stay sums of squares.
+    ``before`` is Z propagated to the event (None at an event without fixes: it is ``after``), ``after``
+    Z once its updates are applied; ``updates`` holds each event's :class:`~errbudget.filtering.design.Update`
+    tuple. Between events X⁺ = M X plus the step's noise [L; -T L] of the sources ``noisy``; at a fix
+    X⁺ = A X plus [0; K] √r for the fix series in ``fix_noise``. The first ``keep`` columns are propagated
+    as plain vectors (means, responses); the rest are a covariance factor: each step's noise factor is
+    appended as columns (:func:`~errbudget.stochastic.propagation.factor_step` with ``defer``), and the
+    factor is QR-compressed (:func:`~errbudget.stochastic.propagation.compress_factor`) when it grows wider
+    than :data:`COMPRESS_WIDTH` ``n``. Only products of squares: the variances stay sums of squares.
     """
-    z = z0
     fix_noise = set(fix_noise)
-    records = []
     last = 0.0
     limit = keep + COMPRESS_WIDTH * loop.n
     quiet = np.zeros((loop.n, 0))
-    for event, updates in zip(timeline.events, loop.run.updates):
+    for event, ups in zip(events, updates):
         if event.time > last:
             dt = event.time - last
             lq = loop.noise(noisy, dt) if noisy else quiet
             z = factor_step(loop.transition(dt), z, lq, keep=keep, defer=True)   # X+ = M X + [L; -T L]
             last = event.time
-        if event.fixes:
-            records.append(loop.e @ z)
-        for u in updates:
+        before = z if event.fixes else None
+        for u in ups:
             v = loop.fix_noise(u) if u.fix in fix_noise else quiet
             z = factor_step(loop.update(u), z, v, keep=keep, defer=True)          # X+ = A X + [0; K] v
         if z.shape[1] > limit:
             z = compress_factor(z, keep=keep)
+        yield event, before, z
+
+
+def _propagate(loop: Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy: tuple[int, ...],
+               fix_noise, what: str) -> np.ndarray:
+    """The output-error columns E Z at every record (:func:`walk`), shape (R, p, columns)."""
+    records = []
+    z, last = z0, 0.0
+    for event, before, z in walk(loop, timeline.events, loop.run.updates, z0, keep=keep, noisy=noisy,
+                                 fix_noise=fix_noise):
+        if before is not None:
+            records.append(loop.e @ before)
         records.append(loop.e @ z)
+        last = event.time
     if not np.all(np.isfinite(z)):
         raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
     width = max(r.shape[1] for r in records) if records else 0
@@ -205,6 +270,91 @@ def _propagate(loop: _Loop, timeline: Timeline, z0: np.ndarray, keep: int, noisy
     for k, r in enumerate(records):                 # the factor's width changes as noise enters
         out[k, :, :r.shape[1]] = r
     return out
+
+
+class _Batch:
+    """What a run of ``count`` equal steps ``dt`` does to the closed loop, for :func:`_propagate_var`:
+    ``e M^j`` (j = 1 … count), the noise's output variance after j steps, M^count, and a factor of the
+    noise over the run."""
+
+    def __init__(self, loop: Loop, noisy, dt: float, count: int):
+        m = loop.transition(dt)
+        lq = loop.noise(noisy, dt) if noisy else np.zeros((loop.n, 0))
+        n, p = loop.n, loop.e.shape[0]
+        self.em = np.empty((count, p, n))
+        noise_var = np.zeros((count, p))
+        power = np.eye(n)
+        cols = []
+        acc = np.zeros(p)
+        for j in range(count):
+            if lq.shape[1]:
+                cols.append(power @ lq)                       # M^j L: the noise of step count - j
+                acc = acc + np.einsum("pc,pc->p", loop.e @ cols[-1], loop.e @ cols[-1])
+            power = m @ power
+            self.em[j] = loop.e @ power                        # e M^{j+1}
+            noise_var[j] = acc                                 # sum_{i<=j} ||e M^i L||^2
+        self.noise_var = noise_var
+        self.power = power                                     # M^count
+        if cols:
+            f = np.hstack(cols)
+            self.factor = np.linalg.qr(f.T, mode="r").T if f.shape[1] > n else f   # [..]' = Q R => R' R
+        else:
+            self.factor = np.zeros((n, 0))
+
+
+def _propagate_var(loop: Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple[int, ...], fix_noise,
+                   what: str) -> np.ndarray:
+    """The output-error variances at every record, shape (R, p): :func:`_var` of :func:`_propagate`, with each
+    run of equal steps between fixes (:func:`quiet_runs`) taken in one batch (:class:`_Batch`: the records
+    ``||e M^j Z||² + Σ_{i<j} ||e M^i L||²`` by one product, the state after it by ``M^count`` and the run's
+    noise factor). The same sums of squares, grouped otherwise: equal to rounding."""
+    z = z0
+    fix_noise = set(fix_noise)
+    records = []
+    last = 0.0
+    limit = COMPRESS_WIDTH * loop.n
+    runs = timeline.quiet
+    batches: dict[tuple, _Batch] = {}
+    events = timeline.events
+    loop.prime(np.unique(np.diff(timeline.event_times, prepend=0.0)), tuple(noisy))
+    k = 0
+    while k < len(events):
+        if k in runs:
+            count = runs[k]
+            dt = events[k].time - last
+            batch = batches.get((dt, count))
+            if batch is None:
+                batch = batches[(dt, count)] = _Batch(loop, noisy, dt, count)
+            y = batch.em.reshape(-1, loop.n) @ z                       # e M^j Z, j = 1 … count
+            records.extend(np.einsum("jpc,jpc->jp", y.reshape(count, -1, z.shape[1]),
+                                     y.reshape(count, -1, z.shape[1])) + batch.noise_var)
+            z = np.hstack([batch.power @ z, batch.factor])
+            if z.shape[1] > limit:
+                z = compress_factor(z, keep=0)
+            last = events[k + count - 1].time
+            k += count
+            continue
+        event, updates = events[k], loop.run.updates[k]
+        if event.time > last:
+            dt = event.time - last
+            lq = loop.noise(noisy, dt) if noisy else None
+            z = loop.transition(dt) @ z                     # X+ = M X
+            if lq is not None and lq.shape[1]:
+                z = np.hstack([z, lq])                      # + the step's noise, [L; -T L]
+            last = event.time
+        if event.fixes:
+            records.append(_var((loop.e @ z)[None])[0])
+        for u in updates:
+            z = loop.update(u) @ z                          # X+ = A X
+            if u.fix in fix_noise:
+                z = np.hstack([z, loop.fix_noise(u)])       # + [0; K] v
+        if z.shape[1] > limit:
+            z = compress_factor(z, keep=0)
+        records.append(_var((loop.e @ z)[None])[0])
+        k += 1
+    if not np.all(np.isfinite(z)):
+        raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
+    return np.array(records).reshape(len(records), loop.e.shape[0])
 
 
 def _var(ez: np.ndarray) -> np.ndarray:
@@ -232,7 +382,7 @@ def reading_scales(fixes, truth_radii, design_radii) -> list[dict[str, float]]:
 
 
 def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: DesignRun, timeline: Timeline,
-                fixes, *, scales=None, progress=None) -> ClosedLoop:
+                fixes, *, scales=None, progress=None, total_only: bool = False) -> ClosedLoop:
     """Each truth source and each fix series alone through the closed loop, and everything together.
 
     Noise-free sources (random constants, deterministic signals, initial states) are response
@@ -252,12 +402,15 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         :func:`reading_scales` (default 1: truth and design share their radii).
     progress : callable, optional
         ``progress(done, total)`` after each propagation (:func:`propagations` of them).
+    total_only : bool
+        Only everything together (``rows`` empty), what a filtered metric reads, with the runs of equal
+        steps between fixes taken in one batch each (:func:`_propagate_var`): equal to rounding.
 
     Returns
     -------
     ClosedLoop
     """
-    loop = _Loop(truth, design, t, run, list(scales) if scales is not None
+    loop = Loop(truth, design, t, run, list(scales) if scales is not None
                  else [dict.fromkeys(f.outputs, 1.0) for f in fixes])
     rows: list[Row | None] = [None] * len(truth.sources)
     free = [j for j in range(len(truth.sources)) if not np.any(truth.w[j])]
@@ -268,7 +421,7 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         done[0] += 1
         if progress is not None:
             progress(done[0], count)
-    if free:
+    if free and not total_only:
         blocks, slices, start = [], [], 0
         for j in free:
             det = truth.sources[j].kind == "deterministic"
@@ -285,12 +438,12 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
                 rows[j] = _row(truth.sources[j].name, part)
         tick()
     for j, src in enumerate(truth.sources):
-        if rows[j] is None:
+        if rows[j] is None and not total_only:
             ez = _propagate(loop, timeline, loop.initial(truth.factor[j]), 0, (j,), (), f"source {src.name!r}")
             rows[j] = _row(src.name, ez)
             tick()
-    out = list(rows)
-    for k, fix in enumerate(fixes):
+    out = list(rows) if not total_only else []
+    for k, fix in enumerate(fixes if not total_only else ()):
         ez = _propagate(loop, timeline, np.zeros((loop.n, 0)), 0, (), (k,), fix.label)
         out.append(_row(fix.label, ez))
         tick()
@@ -298,7 +451,10 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
     cols = np.hstack([m.reshape(-1, 1) for m, s in zip(truth.mean, truth.sources) if s.kind == "deterministic"]
                      + list(truth.factor) + [np.zeros((truth.n, 0))])
     noisy = tuple(j for j in range(len(truth.sources)) if np.any(truth.w[j]))
-    total = _var(_propagate(loop, timeline, loop.initial(cols), 0, noisy, range(len(fixes)), "filter total"))
+    if total_only:    # runs between fixes in one batch (the same sums of squares grouped otherwise: to rounding)
+        total = _propagate_var(loop, timeline, loop.initial(cols), noisy, range(len(fixes)), "filter total")
+    else:
+        total = _var(_propagate(loop, timeline, loop.initial(cols), 0, noisy, range(len(fixes)), "filter total"))
     tick()
     return ClosedLoop(rows=tuple(out), total_var=total)
 

@@ -126,48 +126,41 @@ def _same_plant(a, b) -> bool:
     return all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("a", "b", "c", "d")) and a.states == b.states
 
 
-def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=(),
-               initial_sd=None, progress=None) -> FilterResult:
-    """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
+@dataclass(frozen=True)
+class FilterSetup:
+    """What every propagation of one truth model through one onboard design needs (:func:`filter_setup`).
 
-    Parameters
+    Attributes
     ----------
-    model : Model
-        The truth model.
-    times : array_like
-        Output times, s, strictly increasing, >= 0; the records also hold each fix time
-        up to the last one, before and after the update.
-    fixes : sequence of Fix, optional
-        Default: the model's ``[[fixes]]``. None at all gives the free-inertial budget.
-    design : Model, optional
-        The onboard filter's own model (same mechanisation); default the truth model.
-    omit : sequence of str
-        Sources of the design model the onboard filter does not model.
-    initial_sd : dict of str to float, optional
-        SD of plant states at t = 0, known to the truth and the design
-        (:func:`errbudget.filtering.system.build_system`); one more row, ``"initial state"``.
-    progress : callable, optional
-        ``progress(done, total)`` after the design filter's run and after each closed-loop propagation.
+    fixes : tuple of Fix
+    plant : LinearPlant
+        The truth's plant.
+    truth, design : FilterSystem
+        The truth's system and the design filter's (``as_design``).
+    t_map : numpy.ndarray
+        :func:`errbudget.filtering.system.state_map`.
+    scales : list of dict
+        :func:`errbudget.filtering.closedloop.reading_scales`.
+    design_radii : dict of str to float
+        The design model's metres per radian of its position outputs, m.
+    """
 
-    Returns
-    -------
-    FilterResult
+    fixes: tuple
+    plant: object
+    truth: object
+    design: object
+    t_map: np.ndarray
+    scales: list
+    design_radii: dict
+
+
+def filter_setup(model: Model, *, fixes=None, design: Model | None = None, omit=(), initial_sd=None) -> FilterSetup:
+    """The truth and design systems of :func:`run_filter` (arguments as there), checked.
 
     Raises
     ------
-    InputError
-        For an omitted source the model does not have, a design of another mechanisation, a fix
-        of an output the model lacks, or a design that models no source.
-    NumericalError
-        For an unstable truth loop driven by a random source, or a covariance that is not finite.
-
-    Examples
-    --------
-    >>> from errbudget.model.modelfile import load_default
-    >>> from errbudget.model.fixes import parse_fix
-    >>> r = run_filter(load_default(), [3600.0], fixes=[parse_fix("nav_error 100 m every 30 min")])
-    >>> r.phases
-    ('before', 'after', 'before', 'after')
+    InputError, NumericalError
+        As :func:`run_filter`.
     """
     refuse_legs(model, "the aided filter")
     fixes = tuple(model_fixes(model) if fixes is None else fixes)
@@ -193,16 +186,70 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
     design_sys = build_system(design_plant, modelled, as_design=True, initial_sd=initial_sd)
     if any(np.any(w) for w in truth_sys.w) or any(s.shape[1] for s in truth_sys.factor):
         check_stable_for_noise(truth_sys.f, what="truth model", allowance=plant.growth_allowance)
-    timeline = build_timeline(times, fixes)
     t_map = state_map(truth_sys, design_sys, same_plant=_same_plant(plant, design_plant))
+    return FilterSetup(fixes=fixes, plant=plant, truth=truth_sys, design=design_sys, t_map=t_map,
+                       scales=reading_scales(fixes, position_radii(model), position_radii(design)),
+                       design_radii=position_radii(design))
+
+
+def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, omit=(),
+               initial_sd=None, progress=None, total_only: bool = False) -> FilterResult:
+    """The actual and believed estimation error of a filter aided by ``fixes``, and its budget.
+
+    Parameters
+    ----------
+    model : Model
+        The truth model.
+    times : array_like
+        Output times, s, strictly increasing, >= 0; the records also hold each fix time
+        up to the last one, before and after the update.
+    fixes : sequence of Fix, optional
+        Default: the model's ``[[fixes]]``. None at all gives the free-inertial budget.
+    design : Model, optional
+        The onboard filter's own model (same mechanisation); default the truth model.
+    omit : sequence of str
+        Sources of the design model the onboard filter does not model.
+    initial_sd : dict of str to float, optional
+        SD of plant states at t = 0, known to the truth and the design
+        (:func:`errbudget.filtering.system.build_system`); one more row, ``"initial state"``.
+    progress : callable, optional
+        ``progress(done, total)`` after the design filter's run and after each closed-loop propagation.
+    total_only : bool
+        Only the actual total (``actual_rms``; no per-source or per-fix rows, ``contributions`` empty),
+        what a filtered metric reads, with the steps between fixes batched (``run_design(batched=True)``,
+        ``closed_loop(total_only=True)``): the same numbers to rounding in a fraction of the time.
+
+    Returns
+    -------
+    FilterResult
+
+    Raises
+    ------
+    InputError
+        For an omitted source the model does not have, a design of another mechanisation, a fix
+        of an output the model lacks, or a design that models no source.
+    NumericalError
+        For an unstable truth loop driven by a random source, or a covariance that is not finite.
+
+    Examples
+    --------
+    >>> from errbudget.model.modelfile import load_default
+    >>> from errbudget.model.fixes import parse_fix
+    >>> r = run_filter(load_default(), [3600.0], fixes=[parse_fix("nav_error 100 m every 30 min")])
+    >>> r.phases
+    ('before', 'after', 'before', 'after')
+    """
+    setup = filter_setup(model, fixes=fixes, design=design, omit=omit, initial_sd=initial_sd)
+    fixes, plant, truth_sys, design_sys = setup.fixes, setup.plant, setup.truth, setup.design
+    timeline = build_timeline(times, fixes)
     total = 1 + propagations(truth_sys, fixes)
     with single_thread(len(timeline.events)):
-        run = run_design(design_sys, timeline, fixes, position_radii(design))
+        run = run_design(design_sys, timeline, fixes, setup.design_radii, batched=total_only)
         if progress is not None:
             progress(1, total)
-        loop = closed_loop(truth_sys, design_sys, t_map, run, timeline, fixes,
-                           scales=reading_scales(fixes, position_radii(model), position_radii(design)),
-                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)))
+        loop = closed_loop(truth_sys, design_sys, setup.t_map, run, timeline, fixes, scales=setup.scales,
+                           progress=None if progress is None else (lambda done, _: progress(1 + done, total)),
+                           total_only=total_only)
     rows = []
     for src, row in zip(truth_sys.sources, loop.rows):
         rows.append(Contribution(name=src.name, acts_on=src.acts_on, kind=src.kind, axis=src.axis,
@@ -217,7 +264,7 @@ def run_filter(model: Model, times, *, fixes=None, design: Model | None = None, 
                         radii=position_radii(model),
                         contributions=tuple(rows), actual_rms=np.sqrt(loop.total_var),
                         believed_rms=np.sqrt(run.believed_var), fixes=fixes, omitted=tuple(omit),
-                        design_model=None if design_model is None else design_model.path, loop=loop)
+                        design_model=None if design is None else design.path, loop=loop)
 
 
 def filtered_budget(model: Model, times, *, fixes=None, design: Model | None = None, omit=()) -> BudgetResult:

@@ -21,9 +21,10 @@ def _hours(seconds: float) -> str:
 
 
 def excursion_text(e) -> str:
-    """One finding (an :class:`~errbudget.engine.validity.Excursion`) in words: the row, the output, the value
-    and the times."""
-    return (f"{e.source!r}: {e.output} reaches {e.value:.3g} rad ({math.degrees(e.value):.3g} deg) "
+    """One finding (an :class:`~errbudget.engine.validity.Excursion`) in words: the row, the output (or
+    ``state NAME``, an angle state of the plant), the value and the times."""
+    what = f"state {e.output}" if getattr(e, "kind", "output") == "state" else e.output
+    return (f"{e.source!r}: {what} reaches {e.value:.3g} rad ({math.degrees(e.value):.3g} deg) "
             f"at {_hours(e.peak_time)}, first above {e.bound:g} rad at {_hours(e.time)}")
 
 

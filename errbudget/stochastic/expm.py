@@ -172,3 +172,60 @@ def _squared(a: np.ndarray) -> np.ndarray:
     for _ in range(s):
         r = r @ r
     return r
+
+
+def expm_many(a) -> np.ndarray:
+    """e^A of each matrix of a stack, shape (B, m, m), for the short steps of a discretisation.
+
+    One [m/m] Padé approximant for the whole stack, with m the smallest degree in {3, 5, 7, 9} whose
+    θ_m (Higham 2005, Table 2.3) covers the largest ‖A‖₁ of the stack (a higher degree than a matrix
+    needs is as accurate: its backward error bound holds for any ‖A‖₁ <= θ_m), evaluated with
+    one batched product per term and one batched solve, so a stack costs about the Python of one
+    matrix. A matrix above θ₉ is handed to :func:`expm` alone (scaling and squaring; the short steps
+    of :func:`errbudget.stochastic.discretize.discretize_many` have ‖A h‖₁ <= 1/2 and rarely need it).
+
+    Parameters
+    ----------
+    a : array_like, shape (B, m, m)
+
+    Returns
+    -------
+    numpy.ndarray, shape (B, m, m)
+        Equal to :func:`expm` of each matrix to a few units of roundoff.
+
+    Raises
+    ------
+    ValueError
+        If ``a`` is not a stack of square matrices, or not finite.
+    """
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 3 or a.shape[1] != a.shape[2]:
+        raise ValueError(f"expm_many: expected a stack of square matrices (B, m, m), got shape {a.shape}")
+    count, n = a.shape[0], a.shape[1]
+    out = np.empty_like(a)
+    if count == 0 or n == 0:
+        return out
+    if not np.all(np.isfinite(a)):
+        raise ValueError("expm_many: the matrices have non-finite entries")
+    norm1 = np.abs(a).sum(axis=1).max(axis=1)
+    large = norm1 > _THETA[9]
+    for i in np.flatnonzero(large):
+        out[i] = expm(a[i])
+    idx = np.flatnonzero(~large)
+    if not idx.size:
+        return out
+    top = float(norm1[idx].max())
+    m = next(d for d in (3, 5, 7, 9) if top <= _THETA[d])
+    b = _B[m]
+    x = a[idx]
+    x2 = x @ x
+    ident = np.eye(n)
+    powers = [np.broadcast_to(ident, x.shape), x2]
+    for _ in range(2, (m + 1) // 2):
+        powers.append(powers[-1] @ x2)
+    u = x @ sum(b[2 * k + 1] * powers[k] for k in range(len(powers)))
+    v = sum(b[2 * k] * powers[k] for k in range(len(powers)))
+    # r_m = I + 2 (V - U)^-1 U, as _rational (the transposed solve, LU pivoting on columns)
+    r = np.linalg.solve((v - u).transpose(0, 2, 1), u.transpose(0, 2, 1)).transpose(0, 2, 1)
+    out[idx] = 2.0 * r + ident
+    return out

@@ -12,6 +12,8 @@ import itertools
 import json
 from dataclasses import replace
 
+import numpy as np
+
 import pytest
 from clihelpers import run
 from hypothesis import HealthCheck, given, settings
@@ -22,7 +24,6 @@ from windowhelpers import SHIP, SURVEY
 from errbudget.ci.gate import ErrorSource, evaluate
 from errbudget.design.filtered_allocation import filter_prediction
 from errbudget.design.optimize import optimize
-from errbudget.errors import RequirementError
 from errbudget.model.catalog import load_catalog, parse_catalog
 from errbudget.model.fixes import parse_fix
 from errbudget.model.modelfile import load, loads
@@ -128,11 +129,45 @@ def test_horizontal_statistics_with_an_omitted_source_equal_exhaustive(survey):
                     source=ErrorSource("filter", design=survey, omit=omit)).passed
 
 
-def test_a_window_on_the_filtered_error_is_refused(ship):
-    catalog = _catalog(ship, [("gyro drift", [(1.0, 1)])])
-    with pytest.raises(RequirementError, match="one time"):
-        optimize(ship, catalog, [parse_requirement("nav_error <= 1 nmi over 0..3 h")],
-                 filtered=filter_prediction(ship))
+#: Windows on the sawtooth of fixes every hour: the tops before the fixes at 2 h and 3 h inside, a Schuler hump
+#: between fixes, a rate.
+FILTER_WINDOWS = ("nav_error <= {L:.5g} m over 1..3 h", "nav_error <= {L:.5g} m over 70..110 min",
+                  "nav_error <= {R:.5g} m/h over 30 min..3 h")
+
+
+@settings(max_examples=examples(6), deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data(), limit=st.floats(60.0, 400.0), which=st.sampled_from(FILTER_WINDOWS))
+def test_filtered_window_equals_exhaustive_search_on_random_catalogs(ship, data, limit, which):
+    names = [s.name for s in ship.sources]
+    chosen = data.draw(st.permutations(names))[:2]
+    draws = [(n, [(data.draw(st.floats(0.1, 5.0)), data.draw(st.integers(0, 50)))
+                  for _ in range(data.draw(st.integers(2, 3)))]) for n in chosen]
+    catalog = _catalog(ship, draws)
+    reqs = [parse_requirement(which.format(L=limit, R=limit / 1.5))]
+    got = optimize(ship, catalog, reqs, filtered=filter_prediction(ship)).design
+    want = _exhaustive(ship, catalog, reqs)
+    assert got.feasible == (want is not None)
+    if want is None:
+        return
+    assert got.cost == want
+    gate = evaluate(_with(ship, catalog, [p.index for p in got.parts]), reqs,
+                    source=ErrorSource("filter", design=ship)).checks[0]
+    assert gate.passed
+    assert got.checks[0].predicted == pytest.approx(gate.predicted, rel=1e-12)
+    assert got.checks[0].time == pytest.approx(gate.time, abs=1e-6)
+
+
+def test_filtered_window_cutting_planes_on_a_coarse_grid(ship, monkeypatch):
+    # rows only at the fix times (the sawtooth's tops): a Schuler hump between fixes is missed by them and
+    # found by the filter's exact window search; the answer is still the exhaustive one
+    from errbudget.design import optimize as optimize_module
+
+    catalog = _catalog(ship, [("pendulum bias", [(0.3, 20), (1.0, 8), (3.0, 1)]),
+                              ("gyro drift", [(0.3, 30), (1.0, 10), (3.0, 2)])])
+    reqs = [parse_requirement("nav_error <= 200 m over 70..110 min")]
+    monkeypatch.setattr(optimize_module, "window_grid", lambda model, r, **kw: np.array([r.start, 2 * 3600.0]))
+    got = optimize(ship, catalog, reqs, filtered=filter_prediction(ship)).design
+    assert got.cost == _exhaustive(ship, catalog, reqs)
 
 
 PARTS = '''[[parts]]
@@ -164,3 +199,24 @@ def test_cli_filtered_write_model_and_gate_filter_passes(tmp_path):
     gate = run("gate", "--filter", "--design", model, out)       # the written [[fixes]], the fixed design
     assert gate.returncode == 0, gate.stdout + gate.stderr
     assert load(out).extra["fixes"][0].interval == 3600.0
+
+
+def test_cli_filtered_window_write_model_and_gate_filter_passes(tmp_path):
+    model = tmp_path / "ship.toml"
+    model.write_text(SHIP)
+    parts = tmp_path / "parts.toml"
+    parts.write_text(PARTS)
+    out = tmp_path / "chosen.toml"
+    req = "nav_error <= 180 m over 1..3 h"
+    r = run("optimize", model, "--catalog", parts, "--fix", SHIP_FIX, "--require", req, "--write-model", out,
+            "--format", "json")
+    assert r.returncode == 0, r.stderr
+    ship = _aided(loads(SHIP), SHIP_FIX)
+    want = _exhaustive(ship, load_catalog(str(parts), ship), [parse_requirement(req)])
+    doc = json.loads(r.stdout)["design"]
+    assert want is not None and doc["cost"] == want
+    gate = run("gate", "--filter", "--design", model, out, "--format", "json")
+    assert gate.returncode == 0, gate.stdout + gate.stderr
+    check = json.loads(gate.stdout)["requirements"][0]
+    assert check["predicted_si"] == doc["requirements"][0]["predicted"]
+    assert check["time_of_max_s"] == doc["requirements"][0]["time_of_max_s"]

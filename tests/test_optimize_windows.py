@@ -129,7 +129,7 @@ def test_an_interior_peak_is_a_binding_row_between_grid_times(ship, monkeypatch)
         return lin
 
     monkeypatch.setattr(optimize_module, "window_grid",
-                        lambda model, r: np.arange(r.start, r.time + 1.0, 900.0))
+                        lambda model, r, **kw: np.arange(r.start, r.time + 1.0, 900.0))
     monkeypatch.setattr(optimize_module, "rows_at", counting)
     coarse = optimize(ship, catalog, reqs).design
     assert want is not None and fine.cost == want and coarse.cost == want

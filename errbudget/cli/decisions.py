@@ -77,7 +77,7 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
     grid, and each solution is checked by the window's exact maximum (a row
     is added there and the program solved again where it fails between grid
     times). With --filter (or --fix, --design, --design-omit) the
-    requirements (at one time) are judged on the fix-aided filter's actual
+    requirements (windows too) are judged on the fix-aided filter's actual
     error, its design fixed as the model is given (or --design) while the
     grades change; gate the written model with 'gate --filter --design MODEL'.
     Per part the margin: by what factor its magnitude could grow, the others

@@ -51,7 +51,9 @@ rows' root, then a row at the exact maximum of the grown design, until that maxi
 or ``--design``), the rows are the actual estimation error of the filter aided by the model's fixes
 (:func:`errbudget.filtering.run.filtered_budget`, just before a fix at a fix time, as ``gate --filter``
 judges it): with fixed gains each truth source's row is still its magnitude squared times its unit
-response, and the fix noise's rows are fixed (:math:`f_j`).
+response, and the fix noise's rows are fixed (:math:`f_j`). A window's rows are then also at every fix
+time inside it (the top of the sawtooth), and its exact maximum is the gate's
+:func:`errbudget.filtering.window.filter_window_peak`.
 
 The *margin* of a part is the largest factor its chosen magnitude could grow by,
 every other part fixed, before a requirement fails: :math:`\\min_j
@@ -87,6 +89,7 @@ from errbudget.engine.predict import horizontal_rows
 from errbudget.engine.voyage import search_step
 from errbudget.errors import InputError, NumericalError, RequirementError
 from errbudget.filtering.run import filtered_budget
+from errbudget.filtering.window import filter_window_peak
 from errbudget.model.catalog import Catalog
 from errbudget.model.fixes import fixes_toml, model_fixes
 # the result types, re-exported here where callers look for them
@@ -146,8 +149,8 @@ def _probe(model: Model, catalog: Catalog, ref: dict[str, float]) -> Model:
 
 
 def check_requirements(model: Model, catalog: Catalog, reqs, *, filtered=None) -> None:
-    """Refuse what the program cannot take: an output the model lacks, a CEP with cost curves, a window on
-    the filtered error (judged at one time only), or a window's search grid too large to hold.
+    """Refuse what the program cannot take: an output the model lacks, a CEP with cost curves, or a window's
+    search grid too large to hold.
 
     Raises
     ------
@@ -158,19 +161,22 @@ def check_requirements(model: Model, catalog: Catalog, reqs, *, filtered=None) -
     names = outputs(model.mechanisation)
     for r in reqs:
         r.check_outputs(names)
-        if r.window and filtered is not None:
-            raise RequirementError(f"optimize: the filtered error is judged at one time ('@ TIME'), as 'gate "
-                                   f"--filter' judges it; found the window {r.text!r}", field="requirements")
         if r.window:   # before any work: a window's search grid is held in memory
             check_peak_grid(model, r.start, r.time, text=r.text, field="requirements")
         if catalog.continuous:
             check_linear(r)
 
 
-def window_grid(model: Model, requirement: Requirement) -> np.ndarray:
+def window_grid(model: Model, requirement: Requirement, *, filtered=None) -> np.ndarray:
     """The times of a window requirement's rows: the grid its exact maximum is searched on (the gate's,
-    :func:`errbudget.engine.peaks.peak_grid` with :func:`errbudget.engine.voyage.search_step`)."""
-    return peak_grid(requirement.start, requirement.time, search_step(model, DEFAULT_STEP))
+    :func:`errbudget.engine.peaks.peak_grid` with :func:`errbudget.engine.voyage.search_step`); on the
+    filtered error also every fix time inside the window (the top of the sawtooth, its value before the
+    update: :func:`errbudget.filtering.window.filter_window_peaks`)."""
+    r = requirement
+    if filtered is None:
+        return peak_grid(r.start, r.time, search_step(model, DEFAULT_STEP))
+    fix_times = [t for f in model_fixes(model) for t in f.times(r.time) if r.start <= t <= r.time]
+    return np.union1d(peak_grid(r.start, r.time, DEFAULT_STEP), fix_times)
 
 
 def linear_budget(model: Model, catalog: Catalog, requirements, *, filtered=None) -> LinearBudget:
@@ -189,7 +195,7 @@ def linear_budget(model: Model, catalog: Catalog, requirements, *, filtered=None
     """
     reqs = tuple(requirements)
     check_requirements(model, catalog, reqs, filtered=filtered)
-    items = [(j, window_grid(model, r) if r.window else np.array([r.time]), not r.window)
+    items = [(j, window_grid(model, r, filtered=filtered) if r.window else np.array([r.time]), not r.window)
              for j, r in enumerate(reqs)]
     return rows_at(model, catalog, reqs, items, filtered=filtered)
 
@@ -401,15 +407,22 @@ class Program:
 
     def exact(self, m) -> dict[int, MetricValue]:
         """The exact maximum of every window requirement for the parts' magnitudes ``m`` (SI): the gate's own
-        :func:`errbudget.design.prediction.window_peak` on the model with those magnitudes (value in the
-        requirement's SI unit, and its time)."""
+        :func:`errbudget.design.prediction.window_peak` on the model with those magnitudes (on the filtered
+        error :func:`errbudget.filtering.window.filter_window_peak`, the design fixed), value in the
+        requirement's SI unit, and its time."""
         if not self.windows:
             return {}
         key = np.asarray(m, dtype=float).tobytes()
         if key not in self._exact:
             trial = _with_magnitudes(self.model, self.catalog, m)
-            self._exact[key] = {j: window_peak(trial, self.lin.requirements[j]) for j in self.windows}
+            self._exact[key] = {j: self._peak(trial, self.lin.requirements[j]) for j in self.windows}
         return self._exact[key]
+
+    def _peak(self, trial: Model, r: Requirement) -> MetricValue:
+        if self.filtered is None:
+            return window_peak(trial, r)
+        return filter_window_peak(trial, r, fixes=model_fixes(self.model), design=self.filtered.design,
+                                  omit=self.filtered.omit)
 
     def failures(self, m, scale: float) -> dict[int, MetricValue]:
         """The window requirements whose exact maximum exceeds the limit (times ``scale``) for ``m``."""
@@ -592,7 +605,7 @@ def optimize(model: Model, catalog: Catalog, requirements, *, pareto=(), minimiz
     filtered : FilterPrediction, optional
         Judge the requirements on the actual error of the onboard filter aided by the model's ``[[fixes]]``,
         its design fixed (:func:`errbudget.design.filtered_allocation.filter_prediction`: the model as given,
-        or its own design model), instead of the free-inertial budget; requirements at one time.
+        or its own design model), instead of the free-inertial budget.
 
     Returns
     -------

@@ -116,3 +116,26 @@ def test_cli_window_sensitivity(tmp_path):
     # where the derivatives are taken: the time of the window's largest value, the gate's
     peak = window_peak(ship, parse_requirement(WINDOWS[0]))
     assert doc["targets"][0]["time_of_max_s"] == peak.time and doc["targets"][0]["value"] == peak.value
+
+
+@pytest.mark.parametrize("text", ["nav_error <= 200 m over 70..110 min", "nav_error <= 200 m over 1..3 h"])
+def test_filtered_window_source_elasticities_equal_differences_of_window_maxima(text):
+    # on the fix-aided filter's error (design fixed): a Schuler hump between fixes, and a window whose
+    # largest value is the top of the sawtooth before the fix at its start; the oracle is the difference of
+    # the filtered window maxima (the gate's search) of the model with one magnitude moved
+    from errbudget.design.filtered_allocation import filter_prediction
+    from errbudget.filtering.window import filter_window_peak
+    from errbudget.model.fixes import parse_fix
+
+    model = loads(SHIP)
+    model = replace(model, extra={**model.extra, "fixes": (parse_fix("nav_error 20 m every 1 h"),)})
+    req = parse_requirement(text)
+    result = sensitivities(model, requirements=[req], params=[], predict=filter_prediction(model))
+    assert result.peak_times[0] == filter_window_peak(model, req, design=model).time
+    for row in result.rows:
+        name = row.name.split(".", 1)[1].rsplit(".", 1)[0]
+        up, down = (filter_window_peak(_scaled(model, name, f), req, design=model).value for f in (1 + H, 1 - H))
+        want = (math.log(up) - math.log(down)) / (math.log1p(H) - math.log1p(-H))
+        if abs(want) < 1e-3:
+            continue
+        assert row.elasticity[0] == pytest.approx(want, rel=1e-5), name

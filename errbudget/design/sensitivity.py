@@ -45,7 +45,7 @@ times (``converged`` False after that). Where h/2 is outside a range with a gap
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -203,10 +203,12 @@ def _filtered_sources(model: Model, targets, predict) -> tuple[np.ndarray, np.nd
     values = []
     for j, t in enumerate(targets):
         pr = predict(model, t.requirement)
+        values.append(_predicted(model, t.requirement, pr))
+        if t.requirement.window:   # the envelope theorem: the shares at the time of the window's largest value
+            pr = predict(model, replace(t.requirement, start=None, time=pr.time))
         c = np.asarray(pr.contributions, dtype=float)
         var = float(c @ c) + pr.floor ** 2
         e[:, j] = c * c / var if var > 0 else 0.0
-        values.append(_predicted(model, t.requirement, pr))
     return e, np.array(values)
 
 
@@ -403,6 +405,7 @@ def sensitivities(model: Model, *, times=(), requirements=(), params=None, progr
         out.append(param_sensitivity(model, key, targets, totals, predict=predict))
         if progress is not None:
             progress(i + 1, len(keys))
-    when = tuple(window_peak(model, t.requirement).time if t.requirement is not None and t.requirement.window
-                 else None for t in targets)
+    when = tuple(None if t.requirement is None or not t.requirement.window else
+                 window_peak(model, t.requirement).time if predict is None else predict(model, t.requirement).time
+                 for t in targets)
     return SensitivityResult(model=model.name, targets=targets, rows=tuple(out), totals=totals, peak_times=when)

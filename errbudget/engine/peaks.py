@@ -345,7 +345,7 @@ def refine_peak(grid: np.ndarray, values: np.ndarray, local_at, *, prune: bool =
         a, b = max(i - 1, 0), min(i + 1, grid.size - 1)
         lo, hi = float(grid[a]), float(grid[b])
         if not hi > lo:   # a record repeated at one time (the filter's before and after a fix): nothing between
-            refined.append(MetricValue(float(values[i]), float(grid[i])))
+            refined[i] = MetricValue(float(values[i]), float(grid[i]))
             continue
         local = local_at(lo)
         if i in (0, grid.size - 1) and _rises_to_end(local, lo, hi, values[a], values[b], at_start=i == 0):

@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 
 import voyage_reference as ref
-from errbudget.engine.budget import run_budget, voyage_budget
+from modelhelpers import make
+from errbudget.engine.budget import InitialCondition, run_budget, voyage_budget
 from errbudget.model.modelfile import loads
 from errbudget.plant.mechanisation import build_plant
-from errbudget.plant.voyage import DEFAULT_LATITUDE_STEP, legs_of, segments
+from errbudget.plant.voyage import DEFAULT_LATITUDE_STEP, legs_of, manoeuvre_jump, segments
 
 DEG = math.pi / 180.0
 DRIFT = 0.01 * DEG / 3600.0
@@ -183,3 +184,88 @@ def test_segments_follow_the_track():
     s = segs[5]
     mid = 48 * DEG + 8 * math.cos(30 * DEG) * 0.5 * (s.start + s.end) / r
     assert s.model.earth.latitude == pytest.approx(mid, abs=1e-14)
+
+
+def test_a_frozen_budget_of_a_voyage_is_refused_naming_the_legs():
+    # pinned by mutation testing (docs/testing.md): the error names the [[legs]] section
+    from errbudget.errors import ModelError
+
+    model = loads(voyage_model("type2-3axis", "sphere", legs=LEGS[:2]), source="voyage.toml")
+    with pytest.raises(ModelError) as exc:
+        run_budget(model, [3600.0], frozen=True)
+    assert exc.value.field == "legs"
+
+
+def test_the_segmented_path_takes_the_equatorial_pair():
+    # pinned by mutation testing (docs/testing.md): the pair (axis "xy") drives both equatorial channels; on one
+    # leg along a parallel the voyage's segmented propagation is the time-invariant budget (as above)
+    pair = ("pair", "float_torque_inertial", "xy", "0.01 deg/h", "gauss_markov")
+    text = voyage_model("type1-3axis", "sphere", legs=[(1.0, 7.7, 90.0)], sources=[pair]).replace(
+        'duration = "1.0 h"\n', "").replace('kind = "gauss_markov"\n', 'kind = "gauss_markov"\ncorrelation_time = "2 h"\n')
+    leg = loads(text)
+    times = np.arange(600.0, 4 * 3600.0 + 1.0, 600.0)
+    np.testing.assert_allclose(voyage_budget(leg, times).total_rms, run_budget(leg, times).total_rms, rtol=1e-9)
+
+
+def test_voyage_rows_keep_their_sources_channel_and_axis():
+    # pinned by mutation testing (docs/testing.md): noise-free and random rows alike
+    sources = [("g", "float_torque", "x", "0.01 deg/h"), ("n", "float_torque", "z", "0.01 deg/sqrt(h)", "white"),
+               ("t", "initial_tilt", "y", "1 arcmin", "random_constant")]
+    model = loads(voyage_model("type2-3axis", "sphere", legs=LEGS[:2], sources=sources))
+    result = voyage_budget(model, [3600.0, 7200.0])
+    assert [(c.name, c.acts_on, c.axis) for c in result.contributions] == [
+        ("g", "float_torque", "x"), ("n", "float_torque", "z"), ("t", "initial_tilt", "y")]
+    # a known response y's mean square is y yᵀ (its diagonal rms²), the north-east term the product of the two
+    g = result.contribution("g")
+    north, east = result.output_index("north"), result.output_index("east")
+    np.testing.assert_allclose(g.mean_square[:, north, east], g.response[:, north] * g.response[:, east], rtol=1e-12)
+    for c in result.contributions:
+        np.testing.assert_allclose(np.diagonal(c.mean_square, axis1=1, axis2=2), c.rms**2, rtol=1e-9)
+
+
+def test_a_voyage_s_initial_condition_row_is_the_time_invariant_one_on_a_parallel():
+    # pinned by mutation testing (docs/testing.md): the initial-condition row of the segmented path has its
+    # kind and, on one leg along a parallel (constant coefficients), the numbers of the time-invariant budget
+    leg = loads(voyage_model("type2-3axis", "sphere", legs=[(1.0, 7.7, 90.0)]).replace('duration = "1.0 h"\n', ""))
+    ic = InitialCondition("ic", ("c_z", "s_x"), np.diag([TILT_Z**2, (1e-6) ** 2]))
+    times = [3600.0, 7200.0, 10800.0]
+    row = voyage_budget(leg, times, initial_condition=ic).contributions[-1]
+    assert (row.name, row.acts_on, row.kind, row.axis) == ("ic", "initial_condition", "initial_condition", None)
+    lti_result = run_budget(leg, times, initial_condition=ic)
+    lti = lti_result.contributions[-1]
+    assert lti_result.model == "voyage" and (lti.name, lti.acts_on, lti.kind) == ("ic", "initial_condition",
+                                                                                   "initial_condition")
+    np.testing.assert_allclose(row.rms, lti.rms, rtol=1e-9, atol=1e-18)
+    # run_budget of a model with [[legs]] is the voyage's budget, its initial condition included
+    legs = loads(voyage_model("type2-3axis", "sphere", legs=LEGS[:2]))
+    np.testing.assert_array_equal(run_budget(legs, times, initial_condition=ic).contributions[-1].rms,
+                                  voyage_budget(legs, times, initial_condition=ic).contributions[-1].rms)
+
+
+def test_a_track_that_reaches_the_pole_is_refused_naming_it():
+    # pinned by mutation testing (docs/testing.md): 100 m/s due north from 88.9 deg reaches the pole after
+    # 1.1 deg × R ≈ 123 km, about 20 min; the segmented budget to 1 h refuses it, naming the [motion]
+    from errbudget.errors import ModelError
+
+    text = voyage_model("type2-3axis", "sphere", legs=None, extra='[motion]\nspeed = "100 m/s"\ncourse = "0 deg"\n')
+    with pytest.raises(ModelError, match="reaches a pole") as exc:
+        voyage_budget(loads(text.replace('latitude = "48 deg"', 'latitude = "88.9 deg"')), [1800.0, 3600.0])
+    assert exc.value.field == "motion"
+
+
+@pytest.mark.parametrize("mistuning", [0.0, 0.05])
+def test_the_jump_at_a_turn_is_the_torque_impulse_through_the_plant(mistuning):
+    # pinned by mutation testing (docs/testing.md). An impulsive ΔV acting through the azimuth error c_z is an
+    # angular impulse m h ΔV c_z on the pendulum (about x for ΔV_N, about y for ΔV_E); the plant turns a
+    # pendulum torque into s' through its own B column (1 / apparent inertia, mistuned or not), so the
+    # jump of s is that impulse times B
+    src = [{"name": "gz", "acts_on": "float_torque", "axis": "z", "kind": "random_constant", "value": "0.01 deg/h"}]
+    model = make("type2-3axis", src, earth={"latitude": "40 deg"}, tuning={"mistuning": mistuning})
+    plant = build_plant(model)
+    ix = {s: i for i, s in enumerate(plant.states)}
+    dv_n, dv_e = 3.0, -2.0
+    jump = manoeuvre_jump(model, plant, (dv_n, dv_e))
+    mh = model.pendulum.unbalance
+    for state, channel, dv in (("s_x", "pendulum_torque_x", dv_n), ("s_y", "pendulum_torque_y", dv_e)):
+        b = plant.b[ix[state], plant.channel(channel)]
+        assert jump[ix[state], ix["c_z"]] == pytest.approx(mh * dv * b, rel=1e-12)

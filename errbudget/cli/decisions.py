@@ -47,8 +47,9 @@ def _caps(texts) -> dict[str, float]:
                    "magnitude and a cost (and optionally mass, power), or a cost curve a (m/u)^-b from min to max; "
                    "see docs/design.md.")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
-              help="'OUTPUT <= VALUE @ TIME[, k sigma]' or 'horizontal CEP50|CEP95|2DRMS <= VALUE @ TIME'; "
-                   "repeatable: the choice meets every one. Default: the model file's [[requirements]].")
+              help="'OUTPUT <= VALUE @ TIME[, k sigma]', 'OUTPUT <= VALUE over T0..T1' (every time of the window) "
+                   "or 'horizontal CEP50|CEP95|2DRMS <= VALUE @ TIME'; repeatable: the choice meets every one. "
+                   "Default: the model file's [[requirements]].")
 @click.option("--pareto", is_flag=True, default=False,
               help="Also the Pareto front: the cheapest cost with every limit scaled by 0.5 ... 2 (13 factors).")
 @click.option("--pareto-factors", default=None, metavar="F1,F2,...",
@@ -63,14 +64,22 @@ def _caps(texts) -> dict[str, float]:
 @click.option("--write-model", "write_model", metavar="FILE.toml", shell_complete=complete_file, default=None,
               help="Write the model with the chosen magnitudes (and the requirements used) to FILE.toml, "
                    "for 'errbudget gate'.")
+@filter_options
 @output_options()
-def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, minimize, max_totals, write_model, fmt,
-             output):
+def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, minimize, max_totals, write_model,
+             filter_, fix_texts, design_path, omit, fmt, output):
     """The cheapest choice of one grade per part that meets every requirement.
 
     The squared error at each requirement time is linear in the sources'
     variances, so the choice is an exact multiple-choice integer program
-    (solved with HiGHS); sources not in the catalog keep their magnitude.
+    (solved with HiGHS); sources not in the catalog keep their magnitude. A
+    window requirement is a constraint at every time of the gate's search
+    grid, and each solution is checked by the window's exact maximum (a row
+    is added there and the program solved again where it fails between grid
+    times). With --filter (or --fix, --design, --design-omit) the
+    requirements (windows too) are judged on the fix-aided filter's actual
+    error, its design fixed as the model is given (or --design) while the
+    grades change; gate the written model with 'gate --filter --design MODEL'.
     Per part the margin: by what factor its magnitude could grow, the others
     fixed, before a requirement fails. Exits 1 when even the best grades fail
     a requirement (naming it and the best that can be had, and writing the
@@ -84,6 +93,8 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
       errbudget optimize type1-3axis --catalog parts.toml --write-model chosen.toml && errbudget gate chosen.toml
       errbudget optimize type1-3axis --catalog parts.toml --pareto --plot front.png --format csv -o front.csv
       errbudget optimize type1-3axis --catalog parts.toml --minimize mass --max-total cost=40
+      errbudget optimize type1-paper --catalog parts.toml --fix "nav_error 100 m every 1 h" \\
+          --require "nav_error <= 0.3 nmi @ 4 h" --write-model chosen.toml
     """
     from errbudget.design.optimize import DEFAULT_PARETO, design_toml, optimize as run_optimize
     from errbudget.model.catalog import load_catalog
@@ -100,14 +111,27 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
     if write_model is not None:
         check_writable(write_model, field="--write-model")
     reqs = requirements_of(m, require)
+    aided = fixes = None
+    if filtered(filter_, fix_texts, design_path, omit):
+        from errbudget.cli.filter import filtered_model
+        from errbudget.design.filtered_allocation import filter_prediction
+        from errbudget.model.fixes import model_fixes
+
+        m, filter_design = filtered_model(m, fix_texts, design_path, omit)
+        aided = filter_prediction(m, design=filter_design, omit=omit)
+        fixes = model_fixes(m)
     catalog = load_catalog(catalog_path, m)
     step(f"catalog of {len(catalog.parts)} parts, {sum(len(p.grades) for p in catalog.parts)} grades")
-    result = run_optimize(m, catalog, reqs, pareto=factors, minimize=minimize, caps=caps)
+    result = run_optimize(m, catalog, reqs, pareto=factors, minimize=minimize, caps=caps, filtered=aided)
     if plot_path:
         plot_pareto(result, plot_path)
     if write_model is not None and result.design.feasible:
-        write_text(write_model, design_toml(m, catalog, result.design, reqs))
+        write_text(write_model, design_toml(m, catalog, result.design, reqs, fixes=fixes))
         note(f"wrote the chosen design to {write_model}")
+        if aided is not None:     # its filter is the one designed from the model as given, not the new truth
+            onboard = aided.design.path or aided.design.name
+            note(f"gate it with the same onboard filter: errbudget gate --filter --design {onboard}"
+                 + "".join(f" --design-omit '{s}'" for s in omit) + f" {write_model}")
     emit_document(fmt, output, m, render=lambda f: render_optimize(result, f), json_doc=lambda: optimize_json(result),
                   sheets=lambda: optimize_sheets(result))
     if not result.design.feasible:      # the best grades (and the front) are written; no model is
@@ -119,8 +143,9 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
 @MODEL_ARG
 @time_grid_options(grid=False, default="Every output's total RMS there is a target.")
 @click.option("-r", "--require", "require", multiple=True, metavar="REQUIREMENT",
-              help="A requirement whose value is a target, e.g. 'nav_error <= 1 nmi @ 1 h'; repeatable. Without "
-                   "--at and --require: the model file's [[requirements]].")
+              help="A requirement whose value is a target, e.g. 'nav_error <= 1 nmi @ 1 h', or a window "
+                   "'nav_error <= 2 nmi over 0..24 h' (its largest value, differentiated at the time it occurs); "
+                   "repeatable. Without --at and --require: the model file's [[requirements]].")
 @click.option("--param", "params", multiple=True, metavar="KEY",
               help="A plant parameter to differentiate (default: mistuning, lag, unbalance, inertias, damping, "
                    "bandwidth, latitude, speed, course and correlation times, as the model has them); repeatable.")
@@ -144,6 +169,7 @@ def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, desig
     Examples:
       errbudget sensitivity models/type1-paper.toml --at 1h --at 4h
       errbudget sensitivity type2-3axis --require "north <= 1 nmi @ 1 h" --plot tornado.png
+      errbudget sensitivity type1-paper --require "nav_error <= 5 nmi over 0..8 h"
       errbudget sensitivity --at 1h --param tuning.mistuning --param tuning.lag --format csv
       errbudget sensitivity --require "nav_error <= 0.5 nmi @ 4 h" --fix "nav_error 100 m every 1 h"
     """

@@ -43,7 +43,9 @@ def requirement_rows(design) -> list[dict]:
     """One row per requirement: predicted with the choice, the limit and the best grades' value (SI)."""
     return [{"requirement": c.requirement.text, "unit": c.requirement.si_unit, "predicted": c.predicted,
              "limit": c.limit, "best_grades": c.best, "margin": c.limit - c.predicted,
-             "met": "yes" if c.passed else "no"} for c in design.checks]
+             "met": "yes" if c.passed else "no",
+             **({"at [h]": c.time / 3600.0} if any(k.time is not None for k in design.checks) else {})}
+            for c in design.checks]
 
 
 def pareto_rows(result) -> list[dict]:
@@ -74,7 +76,8 @@ def optimize_json(result) -> dict:
                            "binding": p.binding} for p in d.parts],
                 "requirements": [{"requirement": c.requirement.text, "unit": c.requirement.si_unit,
                                   "predicted": c.predicted, "limit": c.limit, "best_grades": c.best,
-                                  "met": c.passed} for c in d.checks]}
+                                  "met": c.passed, **({} if c.time is None else {"time_of_max_s": c.time})}
+                                 for c in d.checks]}
 
     return {"model": result.design.model, "catalog": result.catalog_path, "minimize": result.minimize,
             "caps": dict(result.caps), "design": design(result.design),
@@ -197,11 +200,17 @@ def sensitivity_json(result) -> dict:
 
     return {"model": result.model,
             "targets": [{"label": t.label, "unit": t.unit, "time_s": t.time, "output": t.output,
-                         "value": float(v)} for t, v in zip(result.targets, result.totals)],
+                         "value": float(v), **({} if w is None else {"time_of_max_s": w})}
+                        for t, v, w in zip(result.targets, result.totals, _peak_times(result))],
             "rows": [{"name": s.name, "kind": s.kind, "value_si": s.value, "unit": s.unit, "unit_scale": s.unit_scale,
                       "elasticity": [num(e) for e in s.elasticity],
                       "derivative_per_unit": [num(d) for d in s.derivative], "method": s.method,
                       "step_si": s.step, "converged": s.converged} for s in result.rows]}
+
+
+def _peak_times(result) -> tuple:
+    """Per target the time of a window's largest value, s (None for the others)."""
+    return result.peak_times or (None,) * len(result.targets)
 
 
 def render_sensitivity(result, fmt: str) -> str:
@@ -211,7 +220,8 @@ def render_sensitivity(result, fmt: str) -> str:
     parts = [f"# Sensitivities of {result.model}", "",
              "E = d ln(target) / d ln(parameter): the percent change of the error per percent of the parameter. "
              "Sources: exact (their share of the variance); parameters: Richardson-checked differences of runs.", "",
-             "Targets: " + "; ".join(f"{t.label} = {v:.6g} {t.unit}" for t, v in zip(result.targets, result.totals)),
+             "Targets: " + "; ".join(f"{t.label} = {v:.6g} {t.unit}" + ("" if w is None else f" (at {w / 3600:.4g} h)")
+                                     for t, v, w in zip(result.targets, result.totals, _peak_times(result))),
              "", markdown_table(columns_of(_wide(result)), floatfmt=MD_FLOAT), ""]
     zero = _zero_rows(result)
     if zero:

@@ -84,9 +84,8 @@ from errbudget.design.cost import check_peak_grid
 from errbudget.design.prediction import window_peak
 from errbudget.engine.budget import run_budget
 from errbudget.engine.horizontal import output_radius
-from errbudget.engine.peaks import DEFAULT_STEP, MetricValue, peak_grid
+from errbudget.engine.peaks import DEFAULT_STEP, MetricValue, peak_grid, voyage_knots
 from errbudget.engine.predict import horizontal_rows
-from errbudget.engine.voyage import search_step
 from errbudget.errors import InputError, NumericalError, RequirementError
 from errbudget.filtering.run import filtered_budget
 from errbudget.filtering.window import filter_window_peak
@@ -169,12 +168,12 @@ def check_requirements(model: Model, catalog: Catalog, reqs, *, filtered=None) -
 
 def window_grid(model: Model, requirement: Requirement, *, filtered=None) -> np.ndarray:
     """The times of a window requirement's rows: the grid its exact maximum is searched on (the gate's,
-    :func:`errbudget.engine.peaks.peak_grid` with :func:`errbudget.engine.voyage.search_step`); on the
+    :func:`errbudget.engine.peaks.peak_grid`, a voyage's leg ends among its points); on the
     filtered error also every fix time inside the window (the top of the sawtooth, its value before the
     update: :func:`errbudget.filtering.window.filter_window_peaks`)."""
     r = requirement
     if filtered is None:
-        return peak_grid(r.start, r.time, search_step(model, DEFAULT_STEP))
+        return peak_grid(r.start, r.time, DEFAULT_STEP, knots=voyage_knots(model))
     fix_times = [t for f in model_fixes(model) for t in f.times(r.time) if r.start <= t <= r.time]
     return np.union1d(peak_grid(r.start, r.time, DEFAULT_STEP), fix_times)
 

@@ -316,12 +316,13 @@ def _propagate_var(loop: Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple[
     runs = timeline.quiet
     batches: dict[tuple, _Batch] = {}
     events = timeline.events
-    loop.prime(np.unique(np.diff(timeline.event_times, prepend=0.0)), tuple(noisy))
+    steps = timeline.steps                          # equal steps but for rounding made one
+    loop.prime(np.unique(steps), tuple(noisy))
     k = 0
     while k < len(events):
         if k in runs:
             count = runs[k]
-            dt = events[k].time - last
+            dt = float(steps[k])
             batch = batches.get((dt, count))
             if batch is None:
                 batch = batches[(dt, count)] = _Batch(loop, noisy, dt, count)
@@ -335,8 +336,8 @@ def _propagate_var(loop: Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple[
             k += count
             continue
         event, updates = events[k], loop.run.updates[k]
-        if event.time > last:
-            dt = event.time - last
+        dt = float(steps[k])
+        if dt > 0:
             lq = loop.noise(noisy, dt) if noisy else None
             z = loop.transition(dt) @ z                     # X+ = M X
             if lq is not None and lq.shape[1]:

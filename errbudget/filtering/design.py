@@ -97,8 +97,9 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii, *, batche
     batched : bool
         Take each run of equal steps between fixes (:func:`errbudget.filtering.timeline.quiet_runs`) in one
         batch: the believed variances after j steps as ``diag(H Φ^j P Φ^jᵀ Hᵀ) + diag(H Q_j Hᵀ)`` by one
-        product, P after the run by ``Φ^count`` and ``Q_count``. The same recursion grouped otherwise:
-        equal to rounding (a filtered metric's path).
+        product, P after the run by ``Φ^count`` and ``Q_count``, every step as
+        :attr:`~errbudget.filtering.timeline.Timeline.steps` (equal steps but for rounding made one). The same
+        recursion grouped otherwise: equal to rounding (a filtered metric's path).
 
     Raises
     ------
@@ -121,7 +122,7 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii, *, batche
     steps: dict[float, object] = {}                      # the run's own steps (the shared cache hashes f each time)
     runs = timeline.quiet if batched else {}
     if batched:                                          # every step of the run in one batched discretisation
-        todo = np.unique(np.diff(timeline.event_times, prepend=0.0))
+        todo = np.unique(timeline.steps)
         todo = todo[todo > 0]
         if todo.size:
             stack = np.broadcast_to(design.f, (todo.size,) + design.f.shape)
@@ -136,7 +137,7 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii, *, batche
         event = events[at]
         if at in runs:
             count = runs[at]
-            dt = event.time - last
+            dt = float(timeline.steps[at])
             hit = batches.get((dt, count))
             if hit is None:
                 step = steps.get(dt)
@@ -161,8 +162,8 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii, *, batche
             if not np.all(np.isfinite(p_cov)):
                 raise NumericalError(f"design filter: the covariance is not finite at {last:g} s")
             continue
-        if event.time > last:
-            dt = event.time - last
+        dt = float(timeline.steps[at]) if batched else event.time - last
+        if dt > 0:
             step = steps.get(dt)
             if step is None:
                 step = steps[dt] = _Step(*discretize(design.f, w, dt))

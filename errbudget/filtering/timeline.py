@@ -63,6 +63,11 @@ class Timeline:
         return np.fromiter((e.time for e in self.events), dtype=float, count=len(self.events))
 
     @functools.cached_property
+    def steps(self) -> np.ndarray:
+        """:func:`snapped_steps` of this time line (computed once), s."""
+        return snapped_steps(self.event_times)
+
+    @functools.cached_property
     def quiet(self) -> dict[int, int]:
         """:func:`quiet_runs` of this time line (computed once)."""
         return quiet_runs(self)
@@ -100,6 +105,42 @@ def build_timeline(times, fixes) -> Timeline:
     return Timeline(events=events, times=np.asarray(rec_t, dtype=float), phases=tuple(rec_p))
 
 
+#: Steps closer than this many units in the last place of the last event time are one step
+#: (:func:`snapped_steps`): differences of grid times that are equal but for rounding.
+STEP_ULPS = 8
+
+
+def snapped_steps(times) -> np.ndarray:
+    """Each event's step from the one before (the first from 0), s, with the steps that differ by rounding
+    only made one: sorted, positive steps less than :data:`STEP_ULPS` ulps of the last time apart are one
+    group, and each takes the value its group holds most often (a zero step stays zero).
+
+    A grid ``start + k·step`` and fix times ``k·interval`` give steps that differ in their last bits, and
+    steps of 1e-12 s where a grid time and a fix time differ by rounding; the batched recursions
+    (``run_design(batched=True)``, ``closed_loop(total_only=True)``) discretise each group once and take
+    its runs in one batch. A step moves by at most the tolerance (1.5e-10 s on a day), the run's times
+    by rounding: the values change in the twelfth digit at most.
+
+    Examples
+    --------
+    >>> snapped_steps([0.0, 0.1, 0.2, 0.30000000000000004, 0.4]).tolist()
+    [0.0, 0.1, 0.1, 0.1, 0.1]
+    """
+    t = np.asarray(times, dtype=float)
+    d = np.diff(t, prepend=0.0)
+    if not d.size:
+        return d
+    tol = STEP_ULPS * np.spacing(max(abs(float(t[-1])), 1.0))
+    values, inverse, counts = np.unique(d, return_inverse=True, return_counts=True)
+    group = np.cumsum(np.r_[True, (np.diff(values) > tol) | (values[:-1] <= 0)])   # a new group at each gap, and after 0
+    rep = values.copy()
+    for g in np.unique(group).tolist():
+        members = np.flatnonzero(group == g)
+        if members.size > 1:
+            rep[members] = values[members[np.argmax(counts[members])]]
+    return rep[inverse.reshape(-1)]
+
+
 #: Shortest run of equal steps without fixes that is taken in one batch (:func:`quiet_runs`).
 MIN_BATCH = 4
 
@@ -108,13 +149,13 @@ def quiet_runs(timeline: Timeline) -> dict[int, int]:
     """``{first event: length}`` of the runs of at least :data:`MIN_BATCH` events with equal positive steps
     and no fixes (the grid points between two fixes of a filtered metric's grid), for the batched
     recursions of a filtered metric (``run_design(batched=True)``, ``closed_loop(total_only=True)``):
-    the maximal stretches of fix-free events whose steps from the event before are one positive value."""
+    the maximal stretches of fix-free events whose steps from the event before (:attr:`Timeline.steps`:
+    equal but for rounding) are one positive value."""
     events = timeline.events
     if len(events) < MIN_BATCH:
         return {}
-    times = timeline.event_times
     quiet = np.fromiter((not e.fixes for e in events), dtype=bool, count=len(events))
-    dts = np.diff(times, prepend=0.0)
+    dts = timeline.steps
     # a stretch starts where an event is quiet and its step differs from the one before (or that one is a fix)
     same = np.r_[False, (dts[1:] == dts[:-1]) & quiet[:-1]] & quiet
     starts = np.flatnonzero(quiet & ~same & (dts > 0))

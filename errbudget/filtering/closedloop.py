@@ -140,6 +140,8 @@ class Loop:
         if not todo.size:
             return
         nt = self.nt
+        if self.reuse_design(todo, sources):
+            return
 
         # every matrix at every step in one batched pass, padded to the largest (a padded state has no
         # dynamics or noise: its blocks are I and 0, the rest unchanged)
@@ -178,6 +180,30 @@ class Loop:
                 if lq.shape[1] > 2 * nt:         # as noise(): n columns, memory bounded
                     lq = np.linalg.qr(lq.T, mode="r").T
             self._noise[(sources, dt)] = np.vstack([lq, -self.t @ lq])
+
+    def reuse_design(self, todo: np.ndarray, sources: tuple[int, ...]) -> bool:
+        """:meth:`prime` from the design run's own steps (``run.steps``) when the truth has the design's F
+        and, over ``sources``, its W (the same plant and sources): Φ_t = Φ_d (Φ never reads the noise), and
+        the noise of ``sources`` together one factor of the design's Q_d (:func:`psd_factors`: L Lᵀ the
+        same sum to rounding; the total's noise, not each source's). False (nothing done) otherwise."""
+        steps, truth, design = self.run.steps, self.truth, self.design
+        if not (steps and all(dt in steps for dt in todo.tolist()) and truth.f.shape == design.f.shape
+                and np.array_equal(truth.f, design.f)):
+            return False
+        w = sum((truth.w[j] for j in sources), np.zeros_like(truth.f))
+        if not np.array_equal(w, design.w_total):
+            return False
+        nt = self.nt
+        phis = [steps[dt][0] for dt in todo.tolist()]
+        factors = psd_factors(np.array([steps[dt][1] for dt in todo.tolist()]), what="truth model: process noise")
+        for dt, phi, lq in zip(todo.tolist(), phis, factors):
+            m = np.zeros((self.n, self.n))
+            m[:nt, :nt] = phi
+            m[nt:, :nt] = phi @ self.t - self.t @ phi
+            m[nt:, nt:] = phi
+            self._m[dt] = m
+            self._noise[(sources, dt)] = np.vstack([lq, -self.t @ lq])
+        return True
 
     def noise(self, sources: tuple[int, ...], dt: float) -> np.ndarray:
         """[L; -T L] over ``dt``, L the truth process noise of ``sources`` (indices) side by side:

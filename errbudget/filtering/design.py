@@ -19,7 +19,7 @@ filter *believes* its error covariance to be.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -75,11 +75,15 @@ class DesignRun:
         Per record of the time line, the variance of each output the filter believes, rad².
     final_cov : numpy.ndarray, shape (n, n)
         The design covariance at the last event.
+    steps : dict of float to (numpy.ndarray, numpy.ndarray)
+        Φ and Q_d of the design model at each step it took, by step length, s (the batched run's, which the
+        batched closed loop reuses when the truth has the same F and W; empty otherwise).
     """
 
     updates: tuple[tuple[Update, ...], ...]
     believed_var: np.ndarray
     final_cov: np.ndarray
+    steps: dict = field(default_factory=dict, repr=False, compare=False)
 
 
 def run_design(design: FilterSystem, timeline: Timeline, fixes, radii, *, batched: bool = False) -> DesignRun:
@@ -194,4 +198,5 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii, *, batche
         if not np.all(np.isfinite(p_cov)):
             raise NumericalError(f"design filter: the covariance is not finite at {event.time:g} s")
     return DesignRun(updates=tuple(updates), believed_var=np.clip(np.array(believed), 0.0, None),
-                     final_cov=p_cov.copy())
+                     final_cov=p_cov.copy(),
+                     steps={dt: (s.phi, s.qd) for dt, s in steps.items()} if batched else {})

@@ -341,6 +341,8 @@ def _propagate_var(loop: Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple[
     limit = COMPRESS_WIDTH * loop.n
     runs = timeline.quiet
     batches: dict[tuple, _Batch] = {}
+    reads: dict[tuple, np.ndarray] = {}               # h_t - h_d T per fix series and output
+    nt = loop.nt
     events = timeline.events
     steps = timeline.steps                          # equal steps but for rounding made one
     loop.prime(np.unique(steps), tuple(noisy))
@@ -370,14 +372,21 @@ def _propagate_var(loop: Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple[
                 z = np.hstack([z, lq])                      # + the step's noise, [L; -T L]
             last = event.time
         if event.fixes:
-            records.append(_var((loop.e @ z)[None])[0])
+            ez = loop.e @ z
+            records.append(np.einsum("pc,pc->p", ez, ez))
         for u in updates:
-            z = loop.update(u) @ z                          # X+ = A X
+            # X+ = A X as its rank-one change: e~ += K ((h_t - h_d T) x - h_d e~)
+            row = reads.get((u.fix, u.output))
+            if row is None:
+                row = reads[(u.fix, u.output)] = loop.h_truth[u.output] * loop.scales[u.fix][u.output] - u.h @ loop.t
+            z = z.copy()
+            z[nt:] += np.outer(u.gain, row @ z[:nt] - u.h @ z[nt:])
             if u.fix in fix_noise:
                 z = np.hstack([z, loop.fix_noise(u)])       # + [0; K] v
         if z.shape[1] > limit:
             z = compress_factor(z, keep=0)
-        records.append(_var((loop.e @ z)[None])[0])
+        ez = loop.e @ z
+        records.append(np.einsum("pc,pc->p", ez, ez))
         k += 1
     if not np.all(np.isfinite(z)):
         raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")

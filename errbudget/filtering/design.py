@@ -119,7 +119,10 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii, *, batche
     last = 0.0
 
     def record():
-        believed.append(np.array([h @ p_cov @ h for h in (h_all[o] for o in design.outputs)]))
+        if batched:                                       # every output's h P h' by one product
+            believed.append(np.einsum("pn,pn->p", h_rows @ p_cov, h_rows))
+        else:
+            believed.append(np.array([h @ p_cov @ h for h in (h_all[o] for o in design.outputs)]))
 
     # filterpy's KalmanFilter.predict and .update (Joseph form), operation for operation, so the same
     # numbers (tests/test_sweep_fast.py compares with filterpy itself) without its per-call bookkeeping
@@ -186,6 +189,14 @@ def run_design(design: FilterSystem, timeline: Timeline, fixes, radii, *, batche
                     if not (np.isfinite(s) and s > 0):
                         raise NumericalError(f"design filter: innovation variance {s!r} rad^2 of {fix.text!r} at "
                                              f"{event.time:g} s is not positive")
+                    if batched:                           # the same update with vectors and a scalar
+                        pht1 = p_cov @ h
+                        gain1 = pht1 / (h @ pht1 + r)
+                        i_kh = eye - np.outer(gain1, h)
+                        p_cov = i_kh @ p_cov @ i_kh.T + r * np.outer(gain1, gain1)
+                        p_cov = 0.5 * (p_cov + p_cov.T)
+                        done.append(Update(fix=k, output=o, h=h, r=r, gain=gain1))
+                        continue
                     hh, rr = h.reshape(1, n), np.array([[r]])
                     pht = np.dot(p_cov, hh.T)
                     gain = np.dot(pht, np.linalg.inv(np.dot(hh, pht) + rr))      # K = P h' (h P h' + r)^-1

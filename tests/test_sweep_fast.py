@@ -189,3 +189,79 @@ def test_design_filter_is_filterpys_recursion():
     for a, b in zip(ours, gains):
         assert np.allclose(a, b, rtol=1e-13, atol=0)
     assert np.allclose(run.final_cov, kf.P, rtol=1e-13, atol=1e-30)
+
+
+def _filtered_peak_of_the_full_run(model, metric, fixes, **kw):
+    """The oracle: the peak of the full run's total (every row, the design filter step by step as filterpy,
+    each step of the time line as it is, each fix as the full update matrix) over the metric's records."""
+    from errbudget.design.metrics import filtered_grid
+    from errbudget.filtering.run import run_filter
+
+    full = run_filter(model, filtered_grid(metric, fixes, step=5.0), fixes=fixes, **kw)
+    o = full.output_index(metric.output)
+    inside = (full.times >= metric.start) & (full.times <= metric.stop)
+    values = np.where(inside, full.actual_rms[:, o], -np.inf)
+    k = int(np.argmax(values))
+    return float(values[k]), float(full.times[k])
+
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(minutes=st.floats(3.0, 40.0), hours=st.floats(0.5, 3.0), sd=st.floats(10.0, 300.0))
+def test_filtered_peak_equals_the_full_run_over_fix_intervals(minutes, hours, sd):
+    # fix times k*interval and grid times k*interval/16 differ by rounding: steps of 1e-12 s and ulp-variants
+    # of the grid step, which the batched path takes as one step each (Timeline.steps)
+    from dataclasses import replace
+
+    from errbudget.design.metrics import evaluate_filtered, parse_metric
+    from errbudget.model.fixes import parse_fix
+
+    base = resolve("type1-paper")
+    fixes = (parse_fix(f"nav_error {sd!r} m every {minutes!r} min"),)
+    metric = parse_metric(f"filtered peak nav_error over 0..{hours!r} h")
+    value, time = _filtered_peak_of_the_full_run(base, metric, fixes)
+    got = evaluate_filtered(replace(base, extra={**base.extra, "fixes": fixes}), metric, step=5.0)
+    assert got.value == pytest.approx(value, rel=PEAK_RTOL, abs=0)
+    assert got.time == pytest.approx(time, abs=1e-3)
+
+
+@pytest.mark.parametrize("omit", [(), ("gyro random drift",)])
+def test_filtered_total_only_with_an_omitting_design_equals_the_full_run(omit):
+    # a design that omits a source has another W: the closed loop discretises the truth itself
+    from errbudget.design.metrics import filtered_grid, parse_metric
+    from errbudget.filtering.run import run_filter
+    from errbudget.model.fixes import parse_fix
+
+    model = resolve("type1-paper")
+    fixes = [parse_fix("nav_error 100 m every 11.3 min")]
+    grid = filtered_grid(parse_metric("filtered peak nav_error over 0..2 h"), fixes, step=5.0)
+    full = run_filter(model, grid, fixes=fixes, omit=omit)
+    fast = run_filter(model, grid, fixes=fixes, omit=omit, total_only=True)
+    assert np.array_equal(fast.times, full.times)
+    assert np.allclose(fast.actual_rms, full.actual_rms, rtol=1e-9, atol=0)
+    assert np.allclose(fast.believed_rms, full.believed_rms, rtol=1e-9, atol=0)
+
+
+def test_snapped_steps_join_rounding_variants_only():
+    from errbudget.filtering.timeline import STEP_ULPS, snapped_steps
+
+    from errbudget.design.metrics import filtered_grid, parse_metric
+    from errbudget.filtering.timeline import build_timeline
+    from errbudget.model.fixes import parse_fix
+
+    fixes = [parse_fix("nav_error 100 m every 818.4222660570281 s")]      # a point of a fix-interval sweep
+    step = fixes[0].interval / 16                                    # the metric's grid step (not a binary fraction)
+    grid = filtered_grid(parse_metric("filtered peak nav_error over 0..24 h"), fixes, step=5.0)
+    times = build_timeline(grid, fixes).event_times
+    raw = np.diff(times, prepend=0.0)
+    got = snapped_steps(times)
+    tol = STEP_ULPS * np.spacing(times[-1])
+    assert got[0] == 0.0 and np.all(got[1:] > 0)
+    assert np.all(np.abs(got - raw) <= tol)                         # each step moved by rounding at most
+    assert np.all(np.isin(got, raw))                                 # every value one of the steps
+    near = np.abs(raw - step) <= tol
+    assert np.unique(raw[near]).size > 3 and np.unique(got[near]).size == 1   # the grid step: one value
+    tiny = (raw > 0) & (raw < 1e-9)                                  # a grid time and a fix time apart by rounding
+    assert tiny.sum() > 3 and np.unique(got[tiny]).size == 1
+    early = times < step                                            # the geometric points of the first step
+    assert early.sum() == 10 and np.array_equal(got[early], raw[early])   # far from the rest: kept as they are

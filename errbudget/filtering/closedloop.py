@@ -440,7 +440,9 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         ``progress(done, total)`` after each propagation (:func:`propagations` of them).
     total_only : bool
         Only everything together (``rows`` empty), what a filtered metric reads, with the runs of equal
-        steps between fixes taken in one batch each (:func:`_propagate_var`): equal to rounding.
+        steps between fixes taken in one batch each (:func:`_propagate_var`; the steps as
+        :attr:`~errbudget.filtering.timeline.Timeline.steps`, the design run's discretisation reused when the
+        truth has its F and W: :meth:`Loop.reuse_design`): equal to rounding.
 
     Returns
     -------

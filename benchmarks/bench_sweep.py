@@ -19,7 +19,8 @@ Then a fix-interval sweep (``fixes.interval``, 5 min .. 2 h, ``--filtered-points
 is the old :func:`~errbudget.design.metrics.evaluate_filtered`, kept here (:func:`old_evaluate_filtered`):
 filterpy's ``KalmanFilter`` for the design filter and every closed-loop row (each source, each fix, the
 total) although the metric reads only the total; the "after" is the library's (the same recursion
-written out, each step discretised once per run, the total alone).
+written out, the total alone, steps equal but for rounding taken as one and discretised once per run, the
+closed loop on the design's own steps; docs/sweep.md).
 
 The old script (a 10^4-point magnitude grid, 1 against 2 Dask workers) is
 ``benchmarks/bench_sweep_scale.py``.

@@ -123,6 +123,14 @@ class Loop:
         self._noise: dict[tuple, tuple] = {}
         self._jump: dict[int, np.ndarray | None] = {}
 
+    @property
+    def h_truth(self) -> dict:
+        """The truth's output rows on the first stage (the batched path's one stage)."""
+        hit = self._h.get(0)
+        if hit is None:
+            hit = self._h[0] = {o: self.truth.output_rows([o])[0] for o in self.truth.outputs}
+        return hit
+
     def e(self, k: int) -> np.ndarray:
         """y - y_hat = E X on stage ``k``."""
         hit = self._e.get(k)
@@ -181,6 +189,8 @@ class Loop:
         if not todo.size:
             return
         nt = self.nt
+        if self.reuse_design(todo, sources):
+            return
 
         # every matrix at every step in one batched pass, padded to the largest (a padded state has no
         # dynamics or noise: its blocks are I and 0, the rest unchanged)
@@ -219,6 +229,30 @@ class Loop:
                 if lq.shape[1] > 2 * nt:         # as noise(): n columns, memory bounded
                     lq = np.linalg.qr(lq.T, mode="r").T
             self._noise[(0, sources, dt)] = np.vstack([lq, -self.t @ lq])
+
+    def reuse_design(self, todo: np.ndarray, sources: tuple[int, ...]) -> bool:
+        """:meth:`prime` (the one stage of a time-invariant run) from the design run's own steps (``run.steps``) when the truth has the design's F
+        and, over ``sources``, its W (the same plant and sources): Φ_t = Φ_d (Φ never reads the noise), and
+        the noise of ``sources`` together one factor of the design's Q_d (:func:`psd_factors`: L Lᵀ the
+        same sum to rounding; the total's noise, not each source's). False (nothing done) otherwise."""
+        steps, truth, design = self.run.steps, self.truth, self.design
+        if not (steps and all(dt in steps for dt in todo.tolist()) and truth.f.shape == design.f.shape
+                and np.array_equal(truth.f, design.f)):
+            return False
+        w = sum((truth.w[j] for j in sources), np.zeros_like(truth.f))
+        if not np.array_equal(w, design.w_total):
+            return False
+        nt = self.nt
+        phis = [steps[dt][0] for dt in todo.tolist()]
+        factors = psd_factors(np.array([steps[dt][1] for dt in todo.tolist()]), what="truth model: process noise")
+        for dt, phi, lq in zip(todo.tolist(), phis, factors):
+            m = np.zeros((self.n, self.n))
+            m[:nt, :nt] = phi
+            m[nt:, :nt] = phi @ self.t - self.t @ phi
+            m[nt:, nt:] = phi
+            self._m[(0, dt)] = m
+            self._noise[(0, sources, dt)] = np.vstack([lq, -self.t @ lq])
+        return True
 
     def noise(self, k: int, sources: tuple[int, ...], dt: float) -> np.ndarray:
         """[L; -T L] over ``dt`` on stage ``k``, L the truth process noise of ``sources`` (indices) side by side:
@@ -365,13 +399,16 @@ def _propagate_var(loop: Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple[
     limit = COMPRESS_WIDTH * loop.n
     runs = timeline.quiet
     batches: dict[tuple, _Batch] = {}
+    reads: dict[tuple, np.ndarray] = {}               # h_t - h_d T per fix series and output
+    nt = loop.nt
     events = timeline.events
-    loop.prime(np.unique(np.diff(timeline.event_times, prepend=0.0)), tuple(noisy))
+    steps = timeline.steps                          # equal steps but for rounding made one
+    loop.prime(np.unique(steps), tuple(noisy))
     k = 0
     while k < len(events):
         if k in runs:
             count = runs[k]
-            dt = events[k].time - last
+            dt = float(steps[k])
             batch = batches.get((dt, count))
             if batch is None:
                 batch = batches[(dt, count)] = _Batch(loop, noisy, dt, count)
@@ -385,22 +422,29 @@ def _propagate_var(loop: Loop, timeline: Timeline, z0: np.ndarray, noisy: tuple[
             k += count
             continue
         event, updates = events[k], loop.run.updates[k]
-        if event.time > last:
-            dt = event.time - last
+        dt = float(steps[k])
+        if dt > 0:
             lq = loop.noise(0, noisy, dt) if noisy else None
             z = loop.transition(0, dt) @ z                     # X+ = M X
             if lq is not None and lq.shape[1]:
                 z = np.hstack([z, lq])                      # + the step's noise, [L; -T L]
             last = event.time
         if event.fixes:
-            records.append(_var((loop.e(0) @ z)[None])[0])
+            ez = loop.e(0) @ z
+            records.append(np.einsum("pc,pc->p", ez, ez))
         for u in updates:
-            z = loop.update(0, u) @ z                          # X+ = A X
+            # X+ = A X as its rank-one change: e~ += K ((h_t - h_d T) x - h_d e~)
+            row = reads.get((u.fix, u.output))
+            if row is None:
+                row = reads[(u.fix, u.output)] = loop.h_truth[u.output] * loop.scales[u.fix][u.output] - u.h @ loop.t
+            z = z.copy()
+            z[nt:] += np.outer(u.gain, row @ z[:nt] - u.h @ z[nt:])
             if u.fix in fix_noise:
                 z = np.hstack([z, loop.fix_noise(u)])       # + [0; K] v
         if z.shape[1] > limit:
             z = compress_factor(z, keep=0)
-        records.append(_var((loop.e(0) @ z)[None])[0])
+        ez = loop.e(0) @ z
+        records.append(np.einsum("pc,pc->p", ez, ez))
         k += 1
     if not np.all(np.isfinite(z)):
         raise NumericalError(f"{what}: the closed-loop covariance is not finite at {last:g} s")
@@ -458,8 +502,10 @@ def closed_loop(truth: FilterSystem, design: FilterSystem, t: np.ndarray, run: D
         stage's); the timeline's events name their stage.
     total_only : bool
         Only everything together (``rows`` empty), what a filtered metric reads, with the runs of equal
-        steps between fixes taken in one batch each (:func:`_propagate_var`; on a voyage, of more than one
-        stage, :func:`walk`): equal to rounding.
+        steps between fixes taken in one batch each (:func:`_propagate_var`; the steps as
+        :attr:`~errbudget.filtering.timeline.Timeline.steps`, the design run's discretisation reused when the
+        truth has its F and W: :meth:`Loop.reuse_design`; on a voyage, of more than one stage, :func:`walk`):
+        equal to rounding.
 
     Returns
     -------

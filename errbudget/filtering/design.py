@@ -19,7 +19,7 @@ filter *believes* its error covariance to be.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -75,11 +75,15 @@ class DesignRun:
         Per record of the time line, the variance of each output the filter believes, rad².
     final_cov : numpy.ndarray, shape (n, n)
         The design covariance at the last event.
+    steps : dict of float to (numpy.ndarray, numpy.ndarray)
+        Φ and Q_d of the design model at each step it took, by step length, s (the batched run's, which the
+        batched closed loop reuses when the truth has the same F and W; empty otherwise).
     """
 
     updates: tuple[tuple[Update, ...], ...]
     believed_var: np.ndarray
     final_cov: np.ndarray
+    steps: dict = field(default_factory=dict, repr=False, compare=False)
 
 
 def run_design(design, timeline: Timeline, fixes, radii, *, batched: bool = False) -> DesignRun:
@@ -100,8 +104,9 @@ def run_design(design, timeline: Timeline, fixes, radii, *, batched: bool = Fals
     batched : bool
         Take each run of equal steps between fixes (:func:`errbudget.filtering.timeline.quiet_runs`) in one
         batch: the believed variances after j steps as ``diag(H Φ^j P Φ^jᵀ Hᵀ) + diag(H Q_j Hᵀ)`` by one
-        product, P after the run by ``Φ^count`` and ``Q_count``. The same recursion grouped otherwise:
-        equal to rounding (a filtered metric's path).
+        product, P after the run by ``Φ^count`` and ``Q_count``, every step as
+        :attr:`~errbudget.filtering.timeline.Timeline.steps` (equal steps but for rounding made one). The same
+        recursion grouped otherwise: equal to rounding (a filtered metric's path).
 
     Raises
     ------
@@ -122,14 +127,17 @@ def run_design(design, timeline: Timeline, fixes, radii, *, batched: bool = Fals
     last = 0.0
 
     def record():
-        believed.append(np.array([h @ p_cov @ h for h in (h_all[o] for o in design.outputs)]))
+        if batched:                                       # every output's h P h' by one product
+            believed.append(np.einsum("pn,pn->p", h_rows @ p_cov, h_rows))
+        else:
+            believed.append(np.array([h @ p_cov @ h for h in (h_all[o] for o in design.outputs)]))
 
     # filterpy's KalmanFilter.predict and .update (Joseph form), operation for operation, so the same
     # numbers (tests/test_sweep_fast.py compares with filterpy itself) without its per-call bookkeeping
     steps: dict[tuple, object] = {}                 # the run's own steps (the shared cache hashes f each time)
     runs = timeline.quiet if batched else {}
     if batched:                                          # every step of the run in one batched discretisation
-        todo = np.unique(np.diff(timeline.event_times, prepend=0.0))
+        todo = np.unique(timeline.steps)
         todo = todo[todo > 0]
         if todo.size:
             stack = np.broadcast_to(design.f, (todo.size,) + design.f.shape)
@@ -149,7 +157,7 @@ def run_design(design, timeline: Timeline, fixes, radii, *, batched: bool = Fals
         h_all = h_stage[st]
         if at in runs:
             count = runs[at]
-            dt = event.time - last
+            dt = float(timeline.steps[at])
             hit = batches.get((dt, count))
             if hit is None:
                 step = steps.get((0, dt))
@@ -174,8 +182,8 @@ def run_design(design, timeline: Timeline, fixes, radii, *, batched: bool = Fals
             if not np.all(np.isfinite(p_cov)):
                 raise NumericalError(f"design filter: the covariance is not finite at {last:g} s")
             continue
-        if event.time > last:
-            dt = event.time - last
+        dt = float(timeline.steps[at]) if batched else event.time - last
+        if dt > 0:
             step = steps.get((st, dt))
             if step is None:
                 step = steps[(st, dt)] = _Step(*discretize(system.f, system.w_total, dt))
@@ -194,6 +202,14 @@ def run_design(design, timeline: Timeline, fixes, radii, *, batched: bool = Fals
                     if not (np.isfinite(s) and s > 0):
                         raise NumericalError(f"design filter: innovation variance {s!r} rad^2 of {fix.text!r} at "
                                              f"{event.time:g} s is not positive")
+                    if batched:                           # the same update with vectors and a scalar
+                        pht1 = p_cov @ h
+                        gain1 = pht1 / (h @ pht1 + r)
+                        i_kh = eye - np.outer(gain1, h)
+                        p_cov = i_kh @ p_cov @ i_kh.T + r * np.outer(gain1, gain1)
+                        p_cov = 0.5 * (p_cov + p_cov.T)
+                        done.append(Update(fix=k, output=o, h=h, r=r, gain=gain1))
+                        continue
                     hh, rr = h.reshape(1, n), np.array([[r]])
                     pht = np.dot(p_cov, hh.T)
                     gain = np.dot(pht, np.linalg.inv(np.dot(hh, pht) + rr))      # K = P h' (h P h' + r)^-1
@@ -211,4 +227,5 @@ def run_design(design, timeline: Timeline, fixes, radii, *, batched: bool = Fals
         if not np.all(np.isfinite(p_cov)):
             raise NumericalError(f"design filter: the covariance is not finite at {event.time:g} s")
     return DesignRun(updates=tuple(updates), believed_var=np.clip(np.array(believed), 0.0, None),
-                     final_cov=p_cov.copy())
+                     final_cov=p_cov.copy(),
+                     steps={dt: (s.phi, s.qd) for (_, dt), s in steps.items()} if batched else {})

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import re
 
-from errbudget.errors import UnitError, excerpt
+from .errors import UnitError, excerpt
 
 #: Longest text of one quantity or time errbudget reads, characters (``"0.01 deg/h"`` is 10).
 MAX_QUANTITY_CHARS = 200

@@ -9,10 +9,10 @@ from __future__ import annotations
 import click
 
 from .completion import complete_file
-from errbudget.cli.common import (MODEL_ARG, check_plot, emit_document, filter_options, filtered, load_model, note,
+from .common import (MODEL_ARG, check_plot, emit_document, filter_options, filtered, load_model, note,
                                   output_options, requirements_of, step, time_grid_options)
-from errbudget.model.requirements import parse_requirement
-from errbudget.numbers import read_number
+from ..model.requirements import parse_requirement
+from ..numbers import read_number
 
 
 def _factors(text: str) -> tuple[float, ...]:
@@ -96,10 +96,10 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
       errbudget optimize type1-paper --catalog parts.toml --fix "nav_error 100 m every 1 h" \\
           --require "nav_error <= 0.3 nmi @ 4 h" --write-model chosen.toml
     """
-    from errbudget.design.optimize import DEFAULT_PARETO, design_toml, optimize as run_optimize
-    from errbudget.model.catalog import load_catalog
-    from errbudget.render.design import infeasible_line, optimize_json, optimize_sheets, plot_pareto, render_optimize
-    from errbudget.render.output import check_writable, protect, write_text
+    from ..design.optimize import DEFAULT_PARETO, design_toml, optimize as run_optimize
+    from ..model.catalog import load_catalog
+    from ..render.design import infeasible_line, optimize_json, optimize_sheets, plot_pareto, render_optimize
+    from ..render.output import check_writable, protect, write_text
 
     factors = _factors(pareto_factors) if pareto_factors is not None else (DEFAULT_PARETO if pareto else ())
     caps = _caps(max_totals)
@@ -113,9 +113,9 @@ def optimize(model, catalog_path, require, pareto, pareto_factors, plot_path, mi
     reqs = requirements_of(m, require)
     aided = fixes = None
     if filtered(filter_, fix_texts, design_path, omit):
-        from errbudget.cli.filter import filtered_model
-        from errbudget.design.filtered_allocation import filter_prediction
-        from errbudget.model.fixes import model_fixes
+        from .filter import filtered_model
+        from ..design.filtered_allocation import filter_prediction
+        from ..model.fixes import model_fixes
 
         m, filter_design = filtered_model(m, fix_texts, design_path, omit)
         aided = filter_prediction(m, design=filter_design, omit=omit)
@@ -173,10 +173,10 @@ def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, desig
       errbudget sensitivity --at 1h --param tuning.mistuning --param tuning.lag --format csv
       errbudget sensitivity --require "nav_error <= 0.5 nmi @ 4 h" --fix "nav_error 100 m every 1 h"
     """
-    from errbudget.cli.common import parse_times, progress_bar
-    from errbudget.design.sensitivity import sensitivities
-    from errbudget.render.design import plot_tornado, render_sensitivity, sensitivity_json, sensitivity_rows
-    from errbudget.render.writers import columns_of
+    from .common import parse_times, progress_bar
+    from ..design.sensitivity import sensitivities
+    from ..render.design import plot_tornado, render_sensitivity, sensitivity_json, sensitivity_rows
+    from ..render.writers import columns_of
 
     times = parse_times(at) or []
     m = load_model(model)
@@ -186,8 +186,8 @@ def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, desig
         reqs = requirements_of(m, ())
     predict = None
     if filtered(filter_, fix_texts, design_path, omit):
-        from errbudget.cli.filter import filtered_model
-        from errbudget.design.filtered_allocation import filter_prediction, refuse_horizontal
+        from .filter import filtered_model
+        from ..design.filtered_allocation import filter_prediction, refuse_horizontal
 
         if times:
             raise click.UsageError("--filter differentiates requirements: give --require instead of --at")

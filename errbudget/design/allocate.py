@@ -62,7 +62,7 @@ from ..model.parameters import Model
 from ..model.requirements import Requirement
 from ..plant.gsensitive import row_drivers
 from ..plant.mechanisation import outputs
-from errbudget.design.shares import allocated as allocated_shares, driven, split_checks, with_values
+from .shares import allocated as allocated_shares, driven, split_checks, with_values
 
 # The result types, re-exported here where callers have always found them.
 from .allocation_results import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401

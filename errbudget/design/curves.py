@@ -15,10 +15,10 @@ import math
 
 import numpy as np
 
-from errbudget.design.optimization import CHECK_RTOL, LinearBudget, Pick, curve_pick, grade_picks
-from errbudget.errors import InputError
-from errbudget.model.catalog import Catalog
-from errbudget.model.parameters import Model
+from .optimization import CHECK_RTOL, LinearBudget, Pick, curve_pick, grade_picks
+from ..errors import InputError
+from ..model.catalog import Catalog
+from ..model.parameters import Model
 
 #: Relative share of a limit's variance left unused by a magnitude on a cost curve (a gate run's rounding).
 CURVE_SLACK = 1e-9

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from errbudget.engine.horizontal import statistic
-from errbudget.model.requirements import Requirement
+from ..engine.horizontal import statistic
+from ..model.requirements import Requirement
 
 #: Relative slack by which the exact check of a solution may exceed a limit (rounding of the sums).
 CHECK_RTOL = 1e-12

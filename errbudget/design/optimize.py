@@ -80,26 +80,26 @@ from dataclasses import replace
 
 import numpy as np
 
-from errbudget.design.cost import check_peak_grid
-from errbudget.design.prediction import window_peak
-from errbudget.engine.budget import run_budget
-from errbudget.engine.horizontal import output_radius
-from errbudget.engine.peaks import DEFAULT_STEP, MetricValue, peak_grid, voyage_knots
-from errbudget.engine.predict import horizontal_rows
-from errbudget.errors import InputError, NumericalError, RequirementError
-from errbudget.filtering.run import filtered_budget
-from errbudget.filtering.window import filter_window_peak
-from errbudget.model.catalog import Catalog
-from errbudget.model.fixes import fixes_toml, model_fixes
+from .cost import check_peak_grid
+from .prediction import window_peak
+from ..engine.budget import run_budget
+from ..engine.horizontal import output_radius
+from ..engine.peaks import DEFAULT_STEP, MetricValue, peak_grid, voyage_knots
+from ..engine.predict import horizontal_rows
+from ..errors import InputError, NumericalError, RequirementError
+from ..filtering.run import filtered_budget
+from ..filtering.window import filter_window_peak
+from ..model.catalog import Catalog
+from ..model.fixes import fixes_toml, model_fixes
 # the result types, re-exported here where callers look for them
-from errbudget.design.curves import CURVE_SLACK, MAX_COMBINATIONS, solve_curves  # noqa: F401
-from errbudget.design.optimization import (CHECK_RTOL, CepRow, Design, LinearBudget,  # noqa: F401
+from .curves import CURVE_SLACK, MAX_COMBINATIONS, solve_curves  # noqa: F401
+from .optimization import (CHECK_RTOL, CepRow, Design, LinearBudget,  # noqa: F401
                                            OptimizeResult, PartChoice, Pick, RequirementValue, curve_pick,
                                            grade_picks)
-from errbudget.model.parameters import Model
-from errbudget.model.requirements import Requirement
-from errbudget.plant.mechanisation import outputs
-from errbudget.provenance import resolved_model, resolved_toml
+from ..model.parameters import Model
+from ..model.requirements import Requirement
+from ..plant.mechanisation import outputs
+from ..provenance import resolved_model, resolved_toml
 
 #: Re-solves with a cut before giving up (each cuts off a combination that fails exactly, and all no better).
 MAX_CUTS = 2000

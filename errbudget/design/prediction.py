@@ -19,14 +19,14 @@ against the limit at T1.
 
 from __future__ import annotations
 
-from errbudget.design.allocation_results import Prediction
-from errbudget.engine.budget import run_budget
-from errbudget.engine.horizontal import horizontal_error, output_radius, statistic
-from errbudget.engine.peaks import MetricValue, source_statistic, window_peaks
-from errbudget.engine.predict import horizontal_rows
-from errbudget.errors import RequirementError
-from errbudget.model.parameters import Model
-from errbudget.model.requirements import Requirement
+from .allocation_results import Prediction
+from ..engine.budget import run_budget
+from ..engine.horizontal import horizontal_error, output_radius, statistic
+from ..engine.peaks import MetricValue, source_statistic, window_peaks
+from ..engine.predict import horizontal_rows
+from ..errors import RequirementError
+from ..model.parameters import Model
+from ..model.requirements import Requirement
 
 
 def budget_prediction(model: Model, req: Requirement) -> Prediction:

@@ -49,17 +49,17 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from errbudget.design.cost import check_peak_grid
-from errbudget.design.prediction import window_peak
-from errbudget.engine.budget import run_budget
-from errbudget.engine.predict import horizontal_rows, predict
-from errbudget.engine.horizontal import output_radius, statistic
-from errbudget.errors import InputError
-from errbudget.model.keys import get_value, parameter_keys, resolve_key, with_value
-from errbudget.model.parameters import Model
-from errbudget.model.requirements import Requirement
-from errbudget.plant.mechanisation import outputs
-from errbudget.plant.voyage import legs_of
+from .cost import check_peak_grid
+from .prediction import window_peak
+from ..engine.budget import run_budget
+from ..engine.predict import horizontal_rows, predict
+from ..engine.horizontal import output_radius, statistic
+from ..errors import InputError
+from ..model.keys import get_value, parameter_keys, resolve_key, with_value
+from ..model.parameters import Model
+from ..model.requirements import Requirement
+from ..plant.mechanisation import outputs
+from ..plant.voyage import legs_of
 
 #: The plant parameters differentiated by default (those the model has).
 DEFAULT_PARAMS = ("tuning.mistuning", "tuning.lag", "pendulum.unbalance", "pendulum.moment_of_inertia",

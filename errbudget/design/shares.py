@@ -15,10 +15,10 @@ import math
 import numpy as np
 from dataclasses import replace
 
-from errbudget.engine.horizontal import statistic
-from errbudget.model.parameters import Model
-from errbudget.model.requirements import Requirement
-from errbudget.plant.gsensitive import row_drivers
+from ..engine.horizontal import statistic
+from ..model.parameters import Model
+from ..model.requirements import Requirement
+from ..plant.gsensitive import row_drivers
 
 
 def kappa(req: Requirement, model: Model, matrices: dict, contributions: dict, shares: dict,

@@ -25,9 +25,9 @@ from ..plant.mechanisation import build_plant
 from ..model.parameters import Model, Source
 from ..model.output import MAX_GRID_POINTS, uniform_grid  # noqa: F401 - the output grid lives with the output times
 from ..stochastic.sources import SourceSystem, augment, initial_condition_system, reachable_states, source_columns
-from errbudget.engine.voyage import (propagate_responses_voyage, propagate_system_voyage, source_voyage_system,
+from .voyage import (propagate_responses_voyage, propagate_system_voyage, source_voyage_system,
                                      voyage_system)
-from errbudget.plant.voyage import (DEFAULT_LATITUDE_STEP, legs_of, voyage_pieces,
+from ..plant.voyage import (DEFAULT_LATITUDE_STEP, legs_of, voyage_pieces,
                                     voyage_tilt_states as voyage_tilt)
 
 #: Source kinds without process noise: a response vector each, propagated together (:func:`response_rows`).

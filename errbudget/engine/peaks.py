@@ -30,14 +30,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from errbudget.engine.budget import InitialCondition, run_budget, row_systems as budget_rows
-from errbudget.engine.horizontal import horizontal_values, position_radii, source_covariances, statistic
-from errbudget.engine.voyage import VoyageSystem
-from errbudget.errors import InputError
-from errbudget.model.parameters import HORIZONTAL, has_horizontal, known_output
-from errbudget.plant.mechanisation import outputs
-from errbudget.plant.voyage import leg_ends, legs_of
-from errbudget.stochastic.propagation import Propagation
+from .budget import InitialCondition, run_budget, row_systems as budget_rows
+from .horizontal import horizontal_values, position_radii, source_covariances, statistic
+from .voyage import VoyageSystem
+from ..errors import InputError
+from ..model.parameters import HORIZONTAL, has_horizontal, known_output
+from ..plant.mechanisation import outputs
+from ..plant.voyage import leg_ends, legs_of
+from ..stochastic.propagation import Propagation
 
 #: Default grid step of peak searches, s.
 DEFAULT_STEP = 5.0

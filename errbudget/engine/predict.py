@@ -10,9 +10,9 @@ import math
 
 import numpy as np
 
-from errbudget.engine.horizontal import horizontal_error, output_radius, source_covariances, statistic
-from errbudget.model.parameters import Model
-from errbudget.model.requirements import Requirement
+from .horizontal import horizontal_error, output_radius, source_covariances, statistic
+from ..model.parameters import Model
+from ..model.requirements import Requirement
 
 
 def predict(budget, model: Model, requirement: Requirement, index: int, *,

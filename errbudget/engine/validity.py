@@ -31,11 +31,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from errbudget.engine.budget import (NOISE_FREE_KINDS, BudgetResult, Contribution, InitialCondition, response_rows,
+from .budget import (NOISE_FREE_KINDS, BudgetResult, Contribution, InitialCondition, response_rows,
                                      source_contribution)
-from errbudget.plant.mechanisation import build_plant
-from errbudget.plant.voyage import legs_of
-from errbudget.stochastic.sources import initial_condition_system
+from ..plant.mechanisation import build_plant
+from ..plant.voyage import legs_of
+from ..stochastic.sources import initial_condition_system
 
 #: The bound of the small-angle range, rad (see the module docstring).
 SMALL_ANGLE = 0.1

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from errbudget.plant.voyage import VoyagePiece
-from errbudget.stochastic.propagation import propagate_responses
-from errbudget.stochastic.sources import SourceSystem, augment, reachable_states, source_columns
+from ..plant.voyage import VoyagePiece
+from ..stochastic.propagation import propagate_responses
+from ..stochastic.sources import SourceSystem, augment, reachable_states, source_columns
 
 _EPS = float(np.finfo(float).eps)
 

@@ -38,14 +38,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from errbudget import units
-from errbudget.errors import InputError, ModelError
-from errbudget.model.keytable import Key
-from errbudget.model.parameters import THREE_AXIS, Model
-from errbudget.plant.kinematics import Motion, geometry, motion_of, parse_unit_table, track_latitude
-from errbudget.plant.lti import LinearPlant
-from errbudget.plant.mechanisation import build_plant
-from errbudget.plant.threeaxis import tilt_states
+from .. import units
+from ..errors import InputError, ModelError
+from ..model.keytable import Key
+from ..model.parameters import THREE_AXIS, Model
+from .kinematics import Motion, geometry, motion_of, parse_unit_table, track_latitude
+from .lti import LinearPlant
+from .mechanisation import build_plant
+from .threeaxis import tilt_states
 
 #: Keys of a ``[[legs]]`` entry.
 LEG_KEYS: dict[str, Key] = {

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import math
 
-from errbudget.model.keys import shown
-from errbudget.render.output import write_bytes
-from errbudget.render.plot import plot_format, render_figure
-from errbudget.render.writers import columns_of, csv_text, markdown_table
+from ..model.keys import shown
+from .output import write_bytes
+from .plot import plot_format, render_figure
+from .writers import columns_of, csv_text, markdown_table
 
 #: Float format of the Markdown tables.
 MD_FLOAT = ".4g"

@@ -15,6 +15,7 @@ import contextlib
 import functools
 import math
 import pathlib
+import tomllib
 from dataclasses import replace
 from typing import Any, Callable
 
@@ -434,8 +435,6 @@ PARSED_MODELS = 32
 @functools.lru_cache(maxsize=PARSED_MODELS)
 def _parsed(text: str, source: str, digest: str) -> Model:
     """:func:`loads` itself, cached (an error is raised again each time: exceptions are not cached)."""
-    import tomllib
-
     text = text.removeprefix("\ufeff")
     if "\x00" in text:
         raise ModelError("not a text file (it contains NUL characters); expected a TOML model file", source=source)

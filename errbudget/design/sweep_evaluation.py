@@ -195,18 +195,23 @@ class PlantResponse:
     #: Whether the peak refinement skips candidates that cannot be the maximum (:func:`refine_peak`'s prune).
     _prune = False
 
-    def __init__(self, model: Model, metrics, step: float):
+    def _unit_setup(self, model: Model, metrics) -> None:
+        """The sources at unit magnitude (``unit_model``, ``unit_values``), the metrics and their outputs.
 
+        A value the plant itself depends on (the velocity step a g-sensitive drift multiplies) keeps its
+        value, and a row's weight is its magnitude over this one.
+        """
         self.names = tuple(s.name for s in model.sources)
         self.magnitudes = tuple((s.name, s.value) for s in model.sources)
-        # unit magnitudes, except a value the plant itself depends on (the velocity step a g-sensitive
-        # drift multiplies): it keeps its value, and a row's weight is its magnitude over this one
         coupled = {s.name for s in model.sources if not is_magnitude_of(s, model)}
         self.unit_values = tuple((abs(s.value) or 1.0) if s.name in coupled else 1.0 for s in model.sources)
         self.unit_model = model.with_sources(s if s.name in coupled else replace(s, value=1.0)
                                              for s in model.sources)
         self.metrics = tuple(metrics)
         self._outputs = [output_index(model, m.output) for m in self.metrics]
+
+    def __init__(self, model: Model, metrics, step: float):
+        self._unit_setup(model, metrics)
         grids = [peak_grid(m.start, m.stop, step, knots=voyage_knots(model)) if m.kind == "peak" else np.array([m.start])
                  for m in self.metrics]
         times = np.unique(np.concatenate(grids))
@@ -296,14 +301,7 @@ class FastPlantResponse(PlantResponse):
     _prune = True
 
     def __init__(self, model: Model, metrics, step: float):
-        self.names = tuple(s.name for s in model.sources)
-        self.magnitudes = tuple((s.name, s.value) for s in model.sources)
-        coupled = {s.name for s in model.sources if not is_magnitude_of(s, model)}
-        self.unit_values = tuple((abs(s.value) or 1.0) if s.name in coupled else 1.0 for s in model.sources)
-        self.unit_model = model.with_sources(s if s.name in coupled else replace(s, value=1.0)
-                                             for s in model.sources)
-        self.metrics = tuple(metrics)
-        self._outputs = [output_index(model, m.output) for m in self.metrics]
+        self._unit_setup(model, metrics)
         self._voyage = False
         grids = [peak_grid(m.start, m.stop, step) if m.kind == "peak" else np.array([m.start])
                  for m in self.metrics]

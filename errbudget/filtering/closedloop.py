@@ -147,12 +147,18 @@ class Loop:
             truth, design = self.stages[k].truth, self.stages[k].design
             pt = discrete_step(truth.f, np.zeros_like(truth.w_total), dt, what="truth model").phi
             pd = discrete_step(design.f, np.zeros_like(design.w_total), dt, what="design filter").phi
-            m = np.zeros((self.n, self.n))
-            nt = self.nt
-            m[:nt, :nt] = pt
-            m[nt:, :nt] = pd @ self.t - self.t @ pt
-            m[nt:, nt:] = pd
+            m = self._closed_loop_phi(pt, pd)
             self._m[(k, dt)] = m
+        return m
+
+    def _closed_loop_phi(self, pt: np.ndarray, pd: np.ndarray) -> np.ndarray:
+        """The closed loop's transition over a step from the truth's Φ_t and the design's Φ_d: the state
+        [x; ẽ] maps by [[Φ_t, 0], [Φ_d T − T Φ_t, Φ_d]]."""
+        nt = self.nt
+        m = np.zeros((self.n, self.n))
+        m[:nt, :nt] = pt
+        m[nt:, :nt] = pd @ self.t - self.t @ pt
+        m[nt:, nt:] = pd
         return m
 
     def jump(self, k: int) -> np.ndarray | None:
@@ -215,11 +221,7 @@ class Loop:
         nd = self.design.n
         pts, pds = phis[0, :, :nt, :nt], phis[1, :, :nd, :nd]
         for dt, pt, pd in zip(todo.tolist(), pts, pds):
-            m = np.zeros((self.n, self.n))
-            m[:nt, :nt] = pt
-            m[nt:, :nt] = pd @ self.t - self.t @ pt
-            m[nt:, nt:] = pd
-            self._m[(0, dt)] = m
+            self._m[(0, dt)] = self._closed_loop_phi(pt, pd)
         factors = [[f * scale for f in psd_factors(qds[2 + i][:, :nt, :nt], what="truth model: process noise")]
                    for i, scale in enumerate(scales)]
         for i, dt in enumerate(todo.tolist()):
@@ -242,15 +244,10 @@ class Loop:
         w = sum((truth.w[j] for j in sources), np.zeros_like(truth.f))
         if not np.array_equal(w, design.w_total):
             return False
-        nt = self.nt
         phis = [steps[dt][0] for dt in todo.tolist()]
         factors = psd_factors(np.array([steps[dt][1] for dt in todo.tolist()]), what="truth model: process noise")
         for dt, phi, lq in zip(todo.tolist(), phis, factors):
-            m = np.zeros((self.n, self.n))
-            m[:nt, :nt] = phi
-            m[nt:, :nt] = phi @ self.t - self.t @ phi
-            m[nt:, nt:] = phi
-            self._m[(0, dt)] = m
+            self._m[(0, dt)] = self._closed_loop_phi(phi, phi)
             self._noise[(0, sources, dt)] = np.vstack([lq, -self.t @ lq])
         return True
 

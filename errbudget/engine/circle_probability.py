@@ -186,7 +186,9 @@ def probability_in_circle(lam1, lam2, m1, m2, r) -> np.ndarray:
             with np.errstate(divide="ignore", invalid="ignore"):    # σ2 = 0: ±inf, the indicator
                 strip = ndtr((h - b[:, None]) / s2[:, None]) - ndtr(-(h + b[:, None]) / s2[:, None])
             strip[np.isnan(strip)] = 1.0                              # σ2 = 0 at h = |m2| exactly
-            total += ((dens * strip * h) @ w) * (right[:, 0] - left[:, 0])   # dx = r cos θ dθ = h dθ
+            # dx = r cos θ dθ = h dθ; summed row by row (numpy's pairwise sum of each row: a row's value does
+            # not depend on which rows share its block, as a BLAS product's may)
+            total += np.sum(dens * strip * h * w, axis=1) * (right[:, 0] - left[:, 0])
         out[i] = np.clip(total, 0.0, 1.0)
     return out
 

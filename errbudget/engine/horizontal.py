@@ -179,6 +179,38 @@ def horizontal_error(budget, model) -> tuple[np.ndarray, np.ndarray]:
     return mean * r, cov * np.outer(r, r)
 
 
+#: The probability of each CEP statistic.
+CEP_PROBABILITY = {"CEP50": 0.5, "CEP95": 0.95}
+
+
+def statistic_bounds(name: str, cov2, mean) -> tuple[np.ndarray, np.ndarray] | None:
+    """Cheap bounds lo <= CEP_p <= hi per row of N(mean, cov2), m (or rad), where the CEP itself is costly (an
+    offset Gaussian: :func:`.circle_probability.circle_radius`); None where it is not (2DRMS, no offset).
+
+    * hi = |m| + √λ1 √(−2 ln(1 − p)), the bracket :func:`.circle_probability.circle_radius` starts from
+      (Anderson's inequality, its docstring).
+    * lo = max(√λ1 Φ⁻¹((1 + p)/2), |m| + σ_m Φ⁻¹(p)): the disk lies inside the strip |u₁ᵀe| <= r along the
+      major axis, whose probability is at most that of the centred N(0, λ1), 2Φ(r/√λ1) − 1; and inside the
+      half-plane m̂ᵀe <= r, of probability Φ((r − |m|)/σ_m), σ_m² = m̂ᵀ C m̂. P(r) >= p needs both >= p.
+    """
+    if name not in CEP_PROBABILITY:
+        return None
+    lam1, _, _, m, offsets = _decompose(cov2, mean)
+    if offsets is None:
+        return None
+    p = CEP_PROBABILITY[name]
+    from scipy.special import erfinv    # Φ⁻¹(q) = √2 erfinv(2q − 1)
+
+    c = np.asarray(cov2, dtype=float).reshape(-1, 2, 2)
+    norm = np.hypot(m[:, 0], m[:, 1])
+    hi = norm + np.sqrt(lam1) * math.sqrt(-2.0 * math.log1p(-p))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        var_m = np.where(norm > 0, np.einsum("ti,tij,tj->t", m, c, m) / (norm * norm), 0.0)
+    lo = np.maximum(np.sqrt(lam1) * math.sqrt(2.0) * float(erfinv(p)),
+                    norm + np.sqrt(np.maximum(var_m, 0.0)) * math.sqrt(2.0) * float(erfinv(2.0 * p - 1.0)))
+    return np.maximum(lo, 0.0), hi
+
+
 def horizontal_values(model, budget, name: str) -> np.ndarray:
     """The horizontal statistic ``name`` (CEP50, CEP95, 2DRMS) of ``budget``'s north/east error at each of
     its times, m: the deterministic rows a known offset, the others a covariance (:func:`horizontal_error`)."""

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .budget import InitialCondition, run_budget, row_systems as budget_rows
-from .horizontal import horizontal_values, position_radii, source_covariances, statistic
+from .horizontal import horizontal_error, position_radii, source_covariances, statistic, statistic_bounds
 from .voyage import VoyageSystem
 from ..errors import InputError
 from ..model.parameters import HORIZONTAL, has_horizontal, known_output
@@ -250,6 +250,34 @@ def source_statistic(name: str, cov, offset=None) -> np.ndarray:
     return out
 
 
+def near_top(name: str, cov, mean, divisor=None) -> np.ndarray:
+    """The horizontal statistic ``name`` of N(``mean``, ``cov``) on a search grid (divided by ``divisor``, the
+    grid's times, for a rate), exact wherever it matters to :func:`refine_peak`, cheap elsewhere.
+
+    A CEP of an offset Gaussian is a root search per row (seconds on a day's 5-s grid). With its cheap bounds
+    lo <= CEP <= hi (:func:`errbudget.engine.horizontal.statistic_bounds`), a row whose hi is below
+    (1 − :data:`CANDIDATE_BAND`) max(lo) can be neither the maximum nor a refined candidate; such a row
+    (unless it neighbours a kept one, whose bracket it is) gets its hi, below the candidates' band, and every
+    other row its exact value. :func:`refine_peak` then returns what it returns on the exact values: the same
+    candidates, the same neighbours.
+    """
+    bounds = statistic_bounds(name, cov, mean)
+    if bounds is None:
+        values = np.atleast_1d(statistic(name, cov, mean))
+        return values / divisor if divisor is not None else values
+    lo, hi = bounds
+    if divisor is not None:
+        lo, hi = lo / divisor, hi / divisor
+    keep = hi >= (1 - CANDIDATE_BAND) * float(lo.max()) * (1 - 1e-9)     # (1e-9: the bounds' rounding)
+    kept = keep.copy()
+    keep[1:] |= kept[:-1]
+    keep[:-1] |= kept[1:]                                                # and their neighbours
+    out = hi.copy()
+    exact = np.atleast_1d(statistic(name, cov[keep], mean[keep]))
+    out[keep] = exact / divisor[keep] if divisor is not None else exact
+    return out
+
+
 def window_peaks(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
                  statistic: str = "rms", per_time: bool = False, sources: bool = False,
                  initial_condition=None) -> WindowPeaks:
@@ -277,7 +305,8 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
     budget = run_budget(model, grid, initial_condition=ic)
     horizontal = None
     if output == HORIZONTAL:
-        values = horizontal_values(model, budget, statistic)
+        mean, cov = horizontal_error(budget, model)
+        values = near_top(statistic, cov, mean, grid if per_time else None)
         names = outputs(model.mechanisation)
         idx, radii = [names.index("north"), names.index("east")], np.asarray(position_radii(model))
         per_source = [source_statistic(statistic, m, None if c.response is None else c.response[:, idx] * radii)
@@ -287,7 +316,8 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
         values = budget.total_rms[:, o]
         per_source = [c.rms[:, o] for c in budget.contributions] if sources else []
     if per_time:
-        values = values / grid
+        if output != HORIZONTAL:
+            values = values / grid
         per_source = [v / grid for v in per_source]
     systems: list = []
 

@@ -13,7 +13,7 @@ read forwards: given the component accuracies, what is the navigation error?
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -315,7 +315,7 @@ def run_budget(model: Model, times=DEFAULT_TIMES, *, initial_condition=None, fro
 
 
 def voyage_budget(model: Model, times, *, initial_condition=None,
-                  latitude_step: float = DEFAULT_LATITUDE_STEP) -> BudgetResult:
+                  latitude_step: float = DEFAULT_LATITUDE_STEP, view=None) -> BudgetResult:
     """The budget of a three-axis model along its voyage (:mod:`errbudget.plant.voyage`).
 
     Each leg's coefficients are taken along the track, piecewise constant on segments of at
@@ -333,6 +333,10 @@ def voyage_budget(model: Model, times, *, initial_condition=None,
         As :func:`run_budget`.
     latitude_step : float
         Largest latitude change of a segment, rad.
+    view : callable, optional
+        ``view(plant) -> LinearPlant``: each segment's plant with other outputs (the same states, inputs and
+        jumps), e.g. its angle states (:func:`errbudget.engine.validity.angle_state_budget`). Default: the
+        model's outputs.
 
     Returns
     -------
@@ -340,6 +344,8 @@ def voyage_budget(model: Model, times, *, initial_condition=None,
     """
     t = check_times(times)
     pieces = voyage_pieces(model, float(t[-1]), latitude_step=latitude_step)
+    if view is not None:
+        pieces = tuple(replace(p, plant=view(p.plant)) for p in pieces)
     plant = pieces[0].plant
     tilt_x0 = voyage_tilt(model, plant)
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None

@@ -18,7 +18,9 @@ written by :mod:`errbudget.render.validity`:
   tilt can leave the range while every output is still small: an initial tilt φ0 is φ0 at once, the
   position error it causes grows as φ0 (1 − cos ω_s t). For the filtered error these are the truth's
   states (the onboard filter estimates, it does not reset the platform). The single-axis plants mark no
-  angle state (their states realise transfer functions); voyages are not checked on their states.
+  angle state (their states realise transfer functions). A voyage (``[[legs]]``) is checked along its track:
+  the voyage budget's propagation (segment by segment, the state handed on at each segment end through the
+  ΔV × φ jump of a change of velocity) with each segment's angle states as the outputs.
 * :func:`source_excursions` — a source whose own steady effect is outside the range before any propagation:
   a pendulum bias b tilts the pendulum by b/g (a torque M by M/(m h g)), an initial tilt or a resolver error
   is its own angle, and a velocity step v swings the platform by v/√(g R) (the Schuler amplitude).
@@ -32,7 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .budget import (NOISE_FREE_KINDS, BudgetResult, Contribution, InitialCondition, response_rows,
-                                     source_contribution)
+                                     source_contribution, voyage_budget)
 from ..plant.mechanisation import build_plant
 from ..plant.voyage import legs_of
 from ..stochastic.sources import initial_condition_system
@@ -127,25 +129,41 @@ def excursions(result, *, bound: float = SMALL_ANGLE) -> tuple[Excursion, ...]:
     return tuple(out)
 
 
-def angle_state_budget(model, times, *, initial_condition=None, distinct: bool = False) -> BudgetResult | None:
-    """The free-inertial budget of the plant's angle states (:attr:`~errbudget.plant.lti.LinearPlant.angles`)
-    as its outputs, at ``times`` (rad), rows as :func:`errbudget.engine.budget.run_budget`'s; None for a plant
-    that marks none, or a voyage. ``distinct``: without the angle states that are an output (``c_z`` is the
-    azimuth), for a check beside the outputs of the same budget."""
-    if legs_of(model) is not None:
-        return None
-    plant = build_plant(model)
+def _angle_view(plant, distinct: bool, names=None):
+    """``plant``'s angle states as its outputs (:meth:`~errbudget.plant.lti.LinearPlant.angle_plant`),
+    ``distinct``: without those that are an output, ``names``: those named (one layout on every segment of a
+    voyage); None when none is left."""
     probe = plant.angle_plant()
-    if probe is None:
-        return None
-    if distinct:
+    if probe is None or (not distinct and names is None):
+        return probe
+    if names is None:
         rows = np.hstack([plant.c, plant.d])
         keep = [i for i, row in enumerate(np.hstack([probe.c, probe.d]))
                 if not any(np.array_equal(row, out) for out in rows)]
-        if not keep:
-            return None
-        probe = replace(probe, c=probe.c[keep], d=probe.d[keep], outputs=tuple(probe.outputs[i] for i in keep))
+    else:
+        keep = [probe.outputs.index(name) for name in names]
+    if not keep:
+        return None
+    return replace(probe, c=probe.c[keep], d=probe.d[keep], outputs=tuple(probe.outputs[i] for i in keep))
+
+
+def angle_state_budget(model, times, *, initial_condition=None, distinct: bool = False) -> BudgetResult | None:
+    """The free-inertial budget of the plant's angle states (:attr:`~errbudget.plant.lti.LinearPlant.angles`)
+    as its outputs, at ``times`` (rad), rows as :func:`errbudget.engine.budget.run_budget`'s; None for a plant
+    that marks none. ``distinct``: without the angle states that are an output (``c_z`` is the azimuth), for a
+    check beside the outputs of the same budget. A voyage (:func:`~errbudget.plant.voyage.legs_of`): the voyage
+    budget (:func:`errbudget.engine.budget.voyage_budget`, its segments and jumps) of every segment's plant
+    with its angle states as the outputs."""
     t = np.asarray(times, dtype=float)
+    if legs_of(model) is not None:
+        first = _angle_view(build_plant(model), distinct)
+        if first is None:
+            return None
+        return voyage_budget(model, t, initial_condition=initial_condition,
+                             view=lambda plant: _angle_view(plant, distinct, first.outputs))
+    probe = _angle_view(build_plant(model), distinct)
+    if probe is None:
+        return None
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
     joined = set(ic.correlated) if ic else set()
     own = [s for s in model.sources if s.name not in joined]

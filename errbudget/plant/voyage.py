@@ -339,11 +339,14 @@ def segment_plant(segment: Segment, tilt_x0: np.ndarray | None = None) -> Linear
     x0 = np.zeros((n, 3))
     x0[:tilt_x0.shape[0]] = tilt_x0
     b, d = plant.b.copy(), plant.d.copy()
+    angle_d = plant.angle_d.copy() if plant.angles else None
     for k, axis in enumerate("xyz"):
         col = plant.channel(f"initial_tilt_{axis}")
         b[:, col] = plant.a @ x0[:, k]              # x = x~ + x0 u:  x~' = A_k x~ + (A_k x0) u
         d[:, col] = plant.c @ x0[:, k]
-    return replace(plant, b=b, d=d)
+        if angle_d is not None:
+            angle_d[:, col] = plant.angle_c @ x0[:, k]  # the angle states read as the outputs are
+    return replace(plant, b=b, d=d, angle_d=angle_d)
 
 
 def voyage_tilt_states(model: Model, plant: LinearPlant) -> np.ndarray:

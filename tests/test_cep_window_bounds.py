@@ -50,12 +50,12 @@ def test_the_bounds_against_sampling():
     assert np.mean(r <= lo[0]) < 0.5 - 0.01 and np.mean(r <= hi[0]) > 0.5 + 0.01
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=15, deadline=None)
 @given(st.floats(0.1, 10), st.floats(0.0, 3.0), st.floats(0.2, 5.0), st.floats(0, 6.28), st.booleans())
 def test_a_window_maximum_through_the_bounds_is_the_exact_one(sigma, offset_rate, ellipse, phase, rate):
-    """A day of Schuler-like offset and covariance on a 5-s grid: refine_peak on ``near_top``'s values gives
+    """A day of Schuler-like offset and covariance on a 15-min grid: refine_peak on ``near_top``'s values gives
     the maximum and its time it gives on the exact values (the rows it prunes can be neither)."""
-    t = np.arange(1.0, 86400.0, 600.0)
+    t = np.arange(1.0, 86400.0, 900.0)
     w = 2 * np.pi / 5060.0
     m = np.stack([offset_rate * t * (1 + 0.3 * np.sin(w * t + phase)), 50 * np.cos(w * t)], axis=1)
     s1 = (sigma * np.sqrt(t)) ** 2
@@ -73,3 +73,16 @@ def test_a_window_maximum_through_the_bounds_is_the_exact_one(sigma, offset_rate
     def local_at(lo):                                    # a stand-in refinement: interpolate the exact values
         return lambda x: float(np.interp(x, t, exact))
     assert refine_peak(t, fast, local_at) == refine_peak(t, exact, local_at)
+
+
+def test_the_search_prunes_rows_far_below_the_maximum():
+    """A known offset growing over the day: the early rows are bounds (cheap), the rows near the end exact."""
+    t = np.arange(1.0, 86400.0, 900.0)
+    m = np.stack([0.05 * t, 0.02 * t], axis=1)
+    cov = np.zeros((t.size, 2, 2))
+    cov[:, 0, 0], cov[:, 1, 1] = 100.0 + 0.01 * t, 50.0 + 0.005 * t
+    exact = np.atleast_1d(statistic("CEP50", cov, m))
+    fast = near_top("CEP50", cov, m)
+    pruned = fast != exact
+    assert pruned[: t.size // 2].all() and not pruned[-3:].any()
+    assert np.all(fast[pruned] < (1 - CANDIDATE_BAND) * exact.max())

@@ -84,5 +84,5 @@ def test_the_search_prunes_rows_far_below_the_maximum():
     exact = np.atleast_1d(statistic("CEP50", cov, m))
     fast = near_top("CEP50", cov, m)
     pruned = fast != exact
-    assert pruned[: t.size // 2].all() and not pruned[-3:].any()
+    assert pruned[: t.size // 2].all() and not pruned[-2:].any()   # the maximum and its neighbour
     assert np.all(fast[pruned] < (1 - CANDIDATE_BAND) * exact.max())

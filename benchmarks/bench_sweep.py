@@ -50,6 +50,11 @@ def old_run_design(design, timeline, fixes, radii, batched=False):
     from errbudget.filtering.design import DesignRun, Update
     from errbudget.stochastic.propagation import discrete_step
 
+    from errbudget.filtering.system import FilterSystem
+
+    if not isinstance(design, FilterSystem):     # the stages of run_filter's setup: one on a fixed track
+        (stage,) = design
+        design = stage.design
     n = design.n
     kf = KalmanFilter(dim_x=n, dim_z=1)
     kf.x = np.zeros((n, 1))

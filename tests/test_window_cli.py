@@ -283,3 +283,13 @@ def test_gate_filter_judges_the_model_files_window(files, tmp_path):
     r = run("gate", files["ship"], "--fix", "nav_error 100 m every 1 h", "--junit", junit)
     assert r.returncode == 0 and r.stderr == "", r.stderr
     assert "over" in r.stdout and ET.parse(junit).getroot().find("testsuite/testcase/error") is None
+
+
+def test_an_error_line_names_the_file_once(tmp_path):
+    """A model file that cannot be read: the summary's ERROR line names the file once, not as
+    'broken.toml: broken.toml: …' (the model file's message already starts with it)."""
+    broken = tmp_path / "broken.toml"
+    broken.write_text('name = "broken"\nmechanisation = "type1"\n')
+    r = run("gate", "type1-paper", str(broken))
+    line = [ln for ln in r.stdout.splitlines() if "ERROR (exit 2" in ln][0]
+    assert line.count("broken.toml:") == 1, line

@@ -81,7 +81,8 @@ def gate_verdict(result) -> str:
 def error_line(error) -> str:
     """One line for a model that could not be evaluated (:class:`~errbudget.ci.gate.GateError`)."""
     what = "bad input" if error.exit_code == 2 else "numerical failure or internal error"
-    return f"ERROR (exit {error.exit_code}, {what}): {error.model}: {error.message}"
+    named = error.message.startswith(f"{error.model}:")      # a model file's error names its file already
+    return f"ERROR (exit {error.exit_code}, {what}): " + (error.message if named else f"{error.model}: {error.message}")
 
 
 def overall_verdict(results, comparison=None, skipped=(), errors=()) -> str:

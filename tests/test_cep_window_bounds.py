@@ -5,7 +5,7 @@ window maximum found through them is the one found on the exact values, bit for 
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from errbudget.engine.horizontal import statistic, statistic_bounds
 from errbudget.engine.peaks import CANDIDATE_BAND, near_top, refine_peak
@@ -25,6 +25,7 @@ positive = st.floats(1e-3, 1e3, allow_nan=False)
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(positive, finite, st.floats(0, 1e3), finite, finite), min_size=1, max_size=8),
        st.sampled_from(["CEP50", "CEP95"]))
+@example([(1.0, 0.0, 0.0, 0.0, 1.8239470663085925e-256)], "CEP50")   # |m|² underflows (found by hypothesis)
 def test_the_bounds_hold_against_the_exact_cep(rows, name):
     cov = np.array([_rows(r)[0] for r in rows])
     mean = np.array([_rows(r)[1] for r in rows])

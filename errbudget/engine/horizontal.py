@@ -205,7 +205,8 @@ def statistic_bounds(name: str, cov2, mean) -> tuple[np.ndarray, np.ndarray] | N
     norm = np.hypot(m[:, 0], m[:, 1])
     hi = norm + np.sqrt(lam1) * math.sqrt(-2.0 * math.log1p(-p))
     with np.errstate(divide="ignore", invalid="ignore"):
-        var_m = np.where(norm > 0, np.einsum("ti,tij,tj->t", m, c, m) / (norm * norm), 0.0)
+        unit = np.where(norm[:, None] > 0, m / norm[:, None], 0.0)     # m̂ (|m|² may underflow; m/|m| does not)
+    var_m = np.einsum("ti,tij,tj->t", unit, c, unit)
     lo = np.maximum(np.sqrt(lam1) * math.sqrt(2.0) * float(erfinv(p)),
                     norm + np.sqrt(np.maximum(var_m, 0.0)) * math.sqrt(2.0) * float(erfinv(2.0 * p - 1.0)))
     return np.maximum(lo, 0.0), hi

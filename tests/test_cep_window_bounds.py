@@ -87,3 +87,16 @@ def test_the_search_prunes_rows_far_below_the_maximum():
     pruned = fast != exact
     assert pruned[: t.size // 2].all() and not pruned[-2:].any()   # the maximum and its neighbour
     assert np.all(fast[pruned] < (1 - CANDIDATE_BAND) * exact.max())
+
+
+def test_rows_whose_bounds_are_tight_stay_exact():
+    """A known offset with a small scatter (σ ~ 1e-4 |m|): lo and hi are within 1.2e-4 of each other, so the
+    rows near the maximum must be evaluated, not given their hi (which is above the exact value)."""
+    t = np.arange(1.0, 86400.0, 900.0)
+    m = np.stack([100.0 * t, 20.0 * t], axis=1)
+    cov = np.zeros((t.size, 2, 2))
+    cov[:, 0, 0] = cov[:, 1, 1] = (1e-4 * 100.0 * t) ** 2
+    exact = np.atleast_1d(statistic("CEP50", cov, m))
+    fast = near_top("CEP50", cov, m)
+    inside = exact >= (1 - CANDIDATE_BAND) * exact.max()
+    assert inside.sum() >= 1 and np.all(fast[inside] == exact[inside])

@@ -164,19 +164,17 @@ def test_cli_filter_without_fixes_is_a_usage_error(tmp_path):
     assert r.returncode == 2 and r.stdout == "" and "no fixes" in r.stderr
 
 
-def test_cli_horizontal_with_the_filter_exit_2(tmp_path):
-    r = run("allocate", "type1-3axis", "--require", "horizontal CEP50 <= 1 nmi @ 1 h", "--fix",
-            "north,east 50 m every 1 h")
-    assert r.returncode == 2 and r.stdout == ""
-    assert "horizontal CEP50 is not allocated" in r.stderr and len(r.stderr.strip().splitlines()) == 1
-    assert r.stderr.startswith("errbudget: --require: ")
-    # one of the model file's [[requirements]]: the message names the file and the entry (it said --require)
+def test_cli_window_for_a_fix_interval_names_the_model_file_entry(tmp_path):
+    # one of the model file's [[requirements]] refused before any work: the message names the file and the entry
+    # (a horizontal CEP is allocated on the filtered error now: tests/test_filter_allocate_cep.py)
     path = ROOT / "models" / "type1-3axis.toml"
-    text = path.read_text() + '\n[[requirements]]\noutput = "horizontal"\nstatistic = "CEP50"\nlimit = "1 nmi"\ntime = "1 h"\n'
+    text = path.read_text() + '\n[[requirements]]\noutput = "north"\nlimit = "1 nmi"\nover = "0..1 h"\n'
     (tmp_path / "h.toml").write_text(text)
-    r = run("allocate", tmp_path / "h.toml", "--fix", "north,east 50 m every 1 h", "-o", tmp_path / "a.csv")
+    r = run("allocate", tmp_path / "h.toml", "--fix", "north,east 50 m every 1 h", "--param", "fixes.0.interval",
+            "-o", tmp_path / "a.csv")
     n = text.count("[[requirements]]") - 1
     assert r.returncode == 2 and r.stderr.startswith(f"errbudget: {tmp_path / 'h.toml'}: requirements[{n}]: "), r.stderr
+    assert "for fixes.interval" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "a.csv").exists()
 
 

@@ -115,12 +115,10 @@ def allocate(model, require, weights, params, filter_, fix_texts, design_path, o
     predict = None
     if filtered(filter_, fix_texts, design_path, omit):
         from .filter import filtered_model
-        from ..design.filtered_allocation import filter_prediction, refuse_horizontal, refuse_window
+        from ..design.filtered_allocation import filter_prediction, refuse_window
 
-        interval = any(k.startswith("fixes") and k.endswith(".interval") for k in params)
-        for i, req in enumerate(reqs):   # before any work, naming where the requirement was written
-            refuse_horizontal(req, field="--require" if require else f"{m.path}: requirements[{i}]")
-            if interval:
+        if any(k.startswith("fixes") and k.endswith(".interval") for k in params):
+            for i, req in enumerate(reqs):   # before any work, naming where the requirement was written
                 refuse_window(req, field="--require" if require else f"{m.path}: requirements[{i}]")
 
         m, design = filtered_model(m, fix_texts, design_path, omit)

@@ -67,6 +67,7 @@ from .shares import allocated as allocated_shares, driven, split_checks, with_va
 # The result types, re-exported here where callers have always found them.
 from .allocation_results import Allocation, ParamAllocation, Prediction, RequirementCheck, SourceAllocation  # noqa: F401
 from .cost import check_peak_grid
+from .floored import FlooredTarget, floored
 from .prediction import budget_prediction
 
 #: Relative tolerance of the verification runs.
@@ -117,8 +118,27 @@ def parse_weights(text: str | None, names) -> dict[str, float]:
 
 
 def _alone(req: Requirement, c: float, floor: float) -> float:
-    """k times the total with one source's contribution ``c`` and the floor, rad."""
+    """k times the total with one source's contribution ``c`` and the floor, rad (a root-sum-square: not for a
+    CEP over a floor, :func:`_alone_values`)."""
     return req.sigma * math.hypot(c, floor)
+
+
+def _alone_values(model: Model, req: Requirement, predict, values: dict, floor: float,
+                  target: FlooredTarget | None = None) -> dict[str, float]:
+    """What each source alone at its magnitude in ``values`` gives with the floor, rad (k times the total).
+
+    A root-sum-square with the floor from one run of all of them (:func:`split_checks`); a CEP over a floor
+    (:func:`errbudget.design.floored.floored`) from one run per source with the others at zero (``target``'s,
+    if given: a window's runs of its root searches)."""
+    if floored(req, floor):
+        target = FlooredTarget(model, req, predict) if target is None else target
+        return {n: target.peak({n: v})[0] for n, v in values.items()}
+    got = {}
+    for put, checked in split_checks(model, values, row_drivers(model)):
+        check = predict(with_values(model, put), req)
+        got.update({s.name: _alone(req, c, check.floor) for s, c in zip(model.sources, check.contributions)
+                    if s.name in checked})
+    return got
 
 
 #: The window's common factor with a floor is solved to this relative distance of the total from the limit.
@@ -220,8 +240,10 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
     now = predict(model, req)
     predicted, contributions, mats, floor = now.total, now.contributions, now.matrices, now.floor
     if req.sigma * floor >= limit:
-        raise RequirementError(f"{floor * req.sigma:.6g} rad ({now.basis or 'the floor'}: what no source changes) "
-                               f"already reaches the limit {limit:.6g} rad", field=req.text)
+        radius, unit = _radius(model, req), req.si_unit
+        raise RequirementError(f"{req.from_angle(floor * req.sigma, radius):.6g} {unit} ({now.basis or 'the floor'}: "
+                               f"what no source changes) already reaches the limit "
+                               f"{req.from_angle(limit, radius):.6g} {unit}", field=req.text)
     budget = math.sqrt((limit / req.sigma) ** 2 - floor ** 2)     # the sources' RMS allowed, rad
 
     # sensitivities s_i = c_i / |v_i|; a source of magnitude 0 is run at one display unit
@@ -245,16 +267,24 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
 
     alone = {n: (budget / s if s > 0 else math.inf) for n, s in sens.items()}       # |v|max = L / (k s)
     allocated, active, w_total = allocated_shares(model, req, sens, weights, budget, matrices, probe, offsets)
+    exact = floored(req, floor)
+    if exact:       # a CEP over the floor: each magnitude the root of an increasing function (design.floored)
+        target = FlooredTarget(model, req, predict)
+        alone = {n: (target.solve({n: 1.0}, limit, floor, alone[n], ceiling=limit / s, hint=peak_times.get(n),
+                                  what=f"source {n!r} alone") if s > 0 else math.inf) for n, s in sens.items()}
 
     # verification: each alone_max alone gives the limit; the allocation together gives the limit
     finite_alone = {n: v for n, v in alone.items() if math.isfinite(v)}
-    for values, checked in split_checks(model, finite_alone, row_drivers(model)):
-        check = predict(with_values(model, values), req)
-        for s, c in zip(model.sources, check.contributions):
-            if s.name in checked:
-                _verify(f"source {s.name!r} alone", _alone(req, c, check.floor), limit)
+    for n, got in _alone_values(model, req, predict, finite_alone, floor, target if exact else None).items():
+        _verify(f"source {n!r} alone", got, limit)
     finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
-    if req.window and active and w_total > 0 and finite:
+    if exact and active and w_total > 0 and finite:
+        # the shares' magnitudes times the one common factor that puts the CEP over the floor on the limit
+        alpha = target.solve(finite, limit, floor, 1.0, hint=now.time if req.window else None,
+                             what="the joint allocation")
+        allocated = {n: v * alpha if math.isfinite(v) else v for n, v in allocated.items()}
+        finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
+    elif req.window and active and w_total > 0 and finite:
         # each share was of the source's own peak, which need not fall where the total's does: the sum of
         # the peaks bounds the total's peak, so one common factor (every contribution and the total are
         # homogeneous of degree one in it) brings the total's window peak onto the limit
@@ -264,7 +294,11 @@ def allocate(model: Model, requirement: Requirement, *, weights: dict[str, float
             allocated = {n: v * alpha if math.isfinite(v) else v for n, v in allocated.items()}
             finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
     allocated_time = None
-    if active and w_total > 0:
+    if active and w_total > 0 and exact:     # the root search's own last run (a window's is costly)
+        predicted_allocated, allocated_time = target.peak(finite)
+        allocated_time = allocated_time if req.window else None
+        _verify("the joint allocation", predicted_allocated, limit)
+    elif active and w_total > 0:
         joint = predict(with_values(model, finite), req)
         predicted_allocated, allocated_time = joint.total, joint.time
         _verify("the joint allocation", predicted_allocated, limit)
@@ -357,13 +391,10 @@ def allocate_all(model: Model, requirements, *, weights: dict[str, float] | None
     finite = {n: v for n, v in allocated.items() if math.isfinite(v)}
     for a in singles:
         req = a.requirement
-        for values, checked in split_checks(model, finite_alone, drivers):
-            check = predict(with_values(model, values), req)
-            for s, c in zip(model.sources, check.contributions):
-                got = _alone(req, c, check.floor)
-                if s.name in checked and got > a.limit * (1 + VERIFY_RTOL):
-                    raise NumericalError(f"source {s.name!r} alone at {finite_alone[s.name]:.9g}: the budget gives "
-                                         f"{got:.9g} rad against the limit {a.limit:.9g} rad of {req.text!r}")
+        for name, got in _alone_values(model, req, predict, finite_alone, a.floor).items():
+            if got > a.limit * (1 + VERIFY_RTOL):
+                raise NumericalError(f"source {name!r} alone at {finite_alone[name]:.9g}: the budget gives "
+                                     f"{got:.9g} rad against the limit {a.limit:.9g} rad of {req.text!r}")
         joint_prediction = predict(with_values(model, finite), req) if finite else None
         joint = joint_prediction.total if finite else _alone(req, 0.0, a.floor)
         if joint > a.limit * (1 + VERIFY_RTOL):

@@ -7,6 +7,7 @@ renderers; SI unless an attribute says display.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from ..model.keys import shown as _shown
 from ..model.requirements import Requirement
@@ -39,6 +40,10 @@ class Prediction:
         When ``total`` occurs, s: the requirement's time, or for a window where its largest value is.
     times : tuple of float
         For a window, when each source's own largest value (its contribution) occurs, s; else empty.
+    floor_matrix : numpy.ndarray or None
+        A horizontal CEP at one time over a floor: the floor's north/east covariance (zero-mean), m², shape
+        (2, 2); with ``matrices`` and ``offsets`` the allocation solves the CEP over it exactly
+        (:mod:`errbudget.design.floored`). None otherwise.
 
     For a window requirement ``over T0..T1`` every value is the largest over the window (the total's
     and each source's own, each at its own time); a rate's values are the value at t times T1 / t, so
@@ -53,6 +58,8 @@ class Prediction:
     time: float | None = None
     times: tuple = ()
     offsets: list | None = None
+    floor_matrix: Any = None
+
 
 @dataclass(frozen=True)
 class SourceAllocation:

@@ -27,10 +27,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from ..engine.horizontal import output_radius, position_radii
+import numpy as np
+
+from ..engine.horizontal import CEP_PROBABILITY, horizontal_error, output_radius, position_radii, statistic
+from ..engine.peaks import source_statistic
+from ..engine.predict import horizontal_rows
 from ..errors import InputError, RequirementError
 from ..filtering.interval import longest_interval, peak_error
-from ..filtering.run import run_filter
+from ..filtering.run import filtered_budget, run_filter
 from ..filtering.window import filter_window_peaks
 from ..model.fixes import model_fixes
 from ..model.parameters import Model
@@ -38,22 +42,23 @@ from .allocation_results import ParamAllocation, Prediction
 
 
 def refuse_horizontal(req, *, field: str = "--require") -> None:
-    """Refuse a horizontal CEP requirement (CEP50, CEP95) on the filtered error; 2DRMS is allocated.
+    """Refuse the sensitivities of a horizontal CEP (CEP50, CEP95) on the filtered error; 2DRMS has them.
 
-    2DRMS² = 4 (trace C_sources + trace C_fixes) adds the sources and the fix noise in quadrature, so
-    with c_i = 2 √(trace M_i) and the floor 2 √(trace F) the allocation's root-sum-square is exact. A CEP
-    is not a root-sum-square of its parts: the fix noise's floor under it has no such form.
+    A source's elasticity on the filtered error is its share of the variance, c_i² / (Σ c² + f²), exact
+    for 2DRMS² = 4 (trace C_sources + trace C_fixes), which adds the sources and the fix noise in
+    quadrature; a CEP over the fix noise's floor is no such sum. (The allocation of a CEP on the filtered
+    error solves that floor exactly: :func:`errbudget.design.allocate.allocate`.)
 
     Raises
     ------
     RequirementError
-        Naming ``field`` (``--require``, or the model file's ``requirements[i]``).
+        Naming ``field`` (``--require``, or the model file's ``requirements``).
     """
-    if req.horizontal and req.statistic != "2DRMS":
-        raise RequirementError("expected an output requirement (OUTPUT <= VALUE @ TIME) or horizontal 2DRMS with "
-                               f"the filtered error; a horizontal {req.statistic} is not allocated on it (the fix "
-                               "noise does not add to a CEP in quadrature; gate it with 'gate --filter'), found "
-                               f"{req.text!r}", field=field)
+    if req.horizontal and req.statistic in CEP_PROBABILITY:
+        raise RequirementError("expected an output requirement (OUTPUT <= VALUE @ TIME) or horizontal 2DRMS for the "
+                               f"sensitivities of the filtered error; a horizontal {req.statistic}'s are not the "
+                               "variance shares (the fix noise does not add to a CEP in quadrature; allocate or "
+                               f"gate it with --filter), found {req.text!r}", field=field)
 
 
 def refuse_window(req, *, field: str = "--param") -> None:
@@ -91,11 +96,12 @@ class FilterPrediction:
 
     def __call__(self, model: Model, req) -> Prediction:
         """The actual RMS of ``req.output`` at ``req.time`` (just before a fix there) with ``model``'s fixes;
-        over a window ``over T0..T1`` the largest values (:meth:`window`)."""
-        refuse_horizontal(req)
+        over a window ``over T0..T1`` the largest values (:meth:`window`); a horizontal CEP :meth:`cep`."""
         fixes = model_fixes(model)
         if req.window:
             return self.window(model, req, fixes)
+        if req.horizontal and req.statistic in CEP_PROBABILITY:
+            return self.cep(model, req, fixes)
         result = run_filter(model, [req.time], fixes=fixes, design=self.design, omit=self.omit)
         k = [j for j, t in enumerate(result.times) if t == req.time][0]     # the first: before a fix there
         if req.horizontal:       # 2DRMS: 2 √(trace of each row's north/east mean square), over the Earth radius
@@ -111,6 +117,46 @@ class FilterPrediction:
         names = {s.name for s in model.sources}
         floor = math.sqrt(sum(v**2 for n, v in by_name.items() if n not in names))
         return Prediction(total, contributions, floor=floor, basis=self.basis(fixes))
+
+    def cep(self, model: Model, req, fixes) -> Prediction:
+        """The prediction of a horizontal CEP at one time, rad: the gate's statistic of N(m, C) on the filter's
+        rows just before a fix there (:func:`errbudget.filtering.run.filtered_budget`; m the deterministic
+        sources' summed response, C every row's covariance), each source's own (its row alone), each source's
+        covariance about its known offset (zero for a deterministic one) and that offset (``matrices``, ``offsets``, m² and m) and the fix
+        noise's: its CEP the floor, its covariance ``floor_matrix``. With the design fixed each source's
+        offset is linear in its magnitude and its covariance quadratic: the allocation solves the CEP over
+        the floor from these exactly (:func:`errbudget.design.allocate.allocate`)."""
+        budget = filtered_budget(model, [req.time], fixes=fixes, design=self.design, omit=self.omit)
+        radius = model.earth.radius
+        mean, cov = horizontal_error(budget, model)
+        total = float(statistic(req.statistic, cov[0], mean[0])) / radius
+        offsets, covs = horizontal_rows(budget, model)
+        rows = {c.name: i for i, c in enumerate(budget.contributions)}
+        names = {s.name for s in model.sources}
+        floor_matrix = sum((covs[i, 0] for n, i in rows.items() if n not in names), np.zeros((2, 2)))
+        floor_matrix = 0.5 * (floor_matrix + floor_matrix.T)
+        known = {c.name: c.response is not None for c in budget.contributions}
+        for i, c in enumerate(budget.contributions):     # a deterministic row is its known offset alone (its mean
+            if known[c.name]:                              # square less its mean's square is rounding, whose
+                covs[i] = 0.0                              # square root a CEP would feel), as the window's search
+        contributions = [float(source_statistic(req.statistic, covs[rows[s.name]][:1],
+                                                offsets[rows[s.name]][:1] if known[s.name] else None)[0]) / radius
+                         for s in model.sources]
+        floor = float(statistic(req.statistic, floor_matrix)) / radius
+        source_offsets = [offsets[rows[s.name], 0] if known[s.name] else None for s in model.sources]
+        return Prediction(total, contributions, [covs[rows[s.name], 0] for s in model.sources], floor=floor,
+                          basis=self.basis(fixes), floor_matrix=floor_matrix,
+                          offsets=source_offsets if any(o is not None for o in source_offsets) else None)
+
+    def peak(self, model: Model, req) -> tuple[float, float]:
+        """``self(model, req)``'s total and its time alone, rad and s: over a window the total's search without
+        each source's own and the floor's (what a root search on the total evaluates)."""
+        if not req.window:
+            return self(model, req).total, req.time
+        found = filter_window_peaks(model, req.output, req.start, req.time, fixes=model_fixes(model),
+                                    design=self.design, omit=self.omit, statistic=req.statistic, per_time=req.rate)
+        scale = (req.time if req.rate else 1.0) / (model.earth.radius if req.horizontal else 1.0)
+        return (1.0 if req.horizontal else req.sigma) * found.total.value * scale, found.total.time
 
     def window(self, model: Model, req, fixes) -> Prediction:
         """The prediction of a window requirement: the largest values over ``[T0, T1]`` of the filtered error

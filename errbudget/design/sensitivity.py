@@ -50,6 +50,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .cost import check_peak_grid
+from .filtered_allocation import refuse_horizontal
+from .floored import floored
 from .prediction import window_peak
 from ..engine.budget import run_budget
 from ..engine.predict import horizontal_rows, predict
@@ -203,6 +205,8 @@ def _filtered_sources(model: Model, targets, predict) -> tuple[np.ndarray, np.nd
     values = []
     for j, t in enumerate(targets):
         pr = predict(model, t.requirement)
+        if floored(t.requirement, pr.floor):   # a CEP over the fix noise: no variance shares
+            refuse_horizontal(t.requirement, field="requirements")
         values.append(_predicted(model, t.requirement, pr))
         if t.requirement.window:   # the envelope theorem: the shares at the time of the window's largest value
             pr = predict(model, replace(t.requirement, start=None, time=pr.time))

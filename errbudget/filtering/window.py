@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..engine.horizontal import output_radius, position_radii, statistic as horizontal_statistic
-from ..engine.peaks import DEFAULT_STEP, MetricValue, WindowPeaks, output_index, peak_grid, refine_peak
+from ..engine.peaks import DEFAULT_STEP, MetricValue, WindowPeaks, near_top, output_index, peak_grid, refine_peak
 from ..errors import InputError, NumericalError
 from ..model.parameters import Model
 from ..model.requirements import Requirement
@@ -82,16 +82,20 @@ class _Value:
         return e[[self.index]] if self.horizontal is None else e[self.horizontal[1]]
 
     def many(self, ez: list, keep: int, times: np.ndarray) -> np.ndarray:
-        """The values of the records ``ez`` (each the selected rows' columns) at ``times``."""
+        """The values of the records ``ez`` (each the selected rows' columns) at ``times``; a CEP with a known
+        offset exact wherever :func:`refine_peak` reads it (:func:`errbudget.engine.peaks.near_top`), its upper
+        bound below the candidates' band elsewhere."""
         if self.horizontal is None:
             values = np.sqrt([float(z.ravel() @ z.ravel()) for z in ez])       # mean² + variance
-        else:
-            name, _, radii = self.horizontal
-            offsets = np.array([z[:, :keep].sum(axis=1) * radii for z in ez])
-            covs = np.array([(z[:, keep:] @ z[:, keep:].T) * np.outer(radii, radii) for z in ez])
-            covs = 0.5 * (covs + np.swapaxes(covs, 1, 2))
-            values = np.atleast_1d(horizontal_statistic(name, covs, offsets if keep else None))
-        return values / times if self.per_time else values
+            return values / times if self.per_time else values
+        name, _, radii = self.horizontal
+        offsets = np.array([z[:, :keep].sum(axis=1) * radii for z in ez])
+        covs = np.array([(z[:, keep:] @ z[:, keep:].T) * np.outer(radii, radii) for z in ez])
+        covs = 0.5 * (covs + np.swapaxes(covs, 1, 2))
+        if not keep:
+            values = np.atleast_1d(horizontal_statistic(name, covs, None))
+            return values / times if self.per_time else values
+        return near_top(name, covs, offsets, times if self.per_time else None)
 
 
 class _Search:

@@ -173,9 +173,10 @@ def cli_allocate(tmp_path, req):
 # ----------------------------------------------------------------------------- at one time
 
 
-@pytest.mark.parametrize("statistic, limit", [("CEP50", 150.0), ("CEP95", 300.0)])
-def test_the_joint_allocation_and_each_source_alone_put_the_cep_on_the_limit(tmp_path, statistic, limit):
-    req = f"horizontal {statistic} <= {limit:g} m @ 1.5 h"
+@pytest.mark.parametrize("statistic, text, limit", [("CEP50", "150 m", 150.0), ("CEP95", "300 m", 300.0),
+                                                     ("CEP50", "100 m/h", 150.0)])     # a rate: 100 m/h × 1.5 h
+def test_the_joint_allocation_and_each_source_alone_put_the_cep_on_the_limit(tmp_path, statistic, text, limit):
+    req = f"horizontal {statistic} <= {text} @ 1.5 h"
     _, doc, rows = cli_allocate(tmp_path, req)
     joint, _ = allocated_model(rows, "allocated")
     assert cep_of(joint, 5400.0, statistic, limit) == pytest.approx(limit, rel=1e-9)
@@ -186,6 +187,29 @@ def test_the_joint_allocation_and_each_source_alone_put_the_cep_on_the_limit(tmp
     floor, _ = allocated_model(rows, "alone_max", only="")
     assert doc["floor_rad"] * DESIGN.earth.radius == pytest.approx(cep_of(floor, 5400.0, statistic, limit / 2),
                                                                    rel=1e-9)
+
+
+def test_several_requirements_each_met_as_reported(tmp_path):
+    # the model file's two CEPs at two times: per source the smaller magnitude; the oracle's CEP of the joint
+    # allocation at each time is the reported one, within its limit, and each source alone meets both
+    reqs = ('[[requirements]]\noutput = "horizontal"\nstatistic = "CEP50"\nlimit = "150 m"\ntime = "1.5 h"\n'
+            '[[requirements]]\noutput = "horizontal"\nstatistic = "CEP95"\nlimit = "200 m"\ntime = "75 min"\n')
+    r = run("allocate", write(tmp_path / "two.toml", requirements=reqs), "--filter", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    rows = {s["name"]: s for s in doc["sources"]}
+    radius = DESIGN.earth.radius
+    joint, _ = allocated_model(rows, "allocated")
+    binding = []
+    for check, (statistic, t, limit) in zip(doc["requirements"], [("CEP50", 5400.0, 150.0), ("CEP95", 4500.0, 200.0)]):
+        got = cep_of(joint, t, statistic, limit)
+        assert got == pytest.approx(check["predicted_allocated_rad"] * radius, rel=1e-9)
+        assert got <= limit * (1 + 1e-9)
+        binding.append(got / limit)
+        for name in rows:
+            alone, _ = allocated_model(rows, "alone_max", only=name)
+            assert cep_of(alone, t, statistic, limit) <= limit * (1 + 1e-9), (name, statistic)
+    assert max(binding) > 0.99
 
 
 def test_the_root_sum_square_with_the_floor_would_miss_the_limit(tmp_path):
@@ -243,7 +267,7 @@ def test_any_limit_and_probability_is_met_with_equality(statistic, factor, weigh
 WINDOW = "horizontal CEP95 <= 600 m over 55..62 min"
 
 
-def _gl_probability(mean, cov, radius, nodes=400):
+def _gl_probability(mean, cov, radius, nodes=160):
     """``probability`` on many times at once: the chord integral by Gauss-Legendre in θ, x = r sin θ (a coarse
     screen; the times that come close to p are then checked by the adaptive ``probability``)."""
     z, w = np.polynomial.legendre.leggauss(nodes)

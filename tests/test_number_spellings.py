@@ -259,6 +259,16 @@ def test_decimal_comma_in_at_says_times_are_comma_separated():
     assert result.returncode == 2 and "write a point ('1.5 h'" in result.stderr
 
 
+@pytest.mark.parametrize("at, hint", [("1,5e3 s", "write a point ('1.5e3 s'"), ("0,7.3 h,25 h", "e.g. '0 h'"),
+                                      ("2,30 min", "write a point ('2.30 min'")])
+def test_a_unitless_number_before_a_comma_gets_the_hint_that_fits(at, hint):
+    """'0,7.3 h' is not a decimal comma (7.3 h is a time of its own): the hint is the missing unit, never
+    the nonsense '0.7.3 h' it once was."""
+    result = run("budget", "type1-paper", "--at", at)
+    assert result.returncode == 2 and hint in result.stderr and ".7.3" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and result.stdout == ""
+
+
 def test_no_silent_zero():
     """The misreadings of the issue, each of which gave a budget of 0 or a wrong time without a word."""
     for text, expected in [("0,01 deg/h", "rad/s"), ("1 000 m", "m"), ("001", ""), ("0..1 h", "s"), ("2..3 h", "s")]:

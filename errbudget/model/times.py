@@ -63,10 +63,12 @@ def parse_time_list(values, *, field: str = "--at") -> list[float] | None:
             units.check_text(text, field=field, what="a time")
             m = _PLAIN_TIME.fullmatch(text)
             if m is None:
-                if i + 1 < len(parts) and _is_plain_number(text) and parts[i + 1][:1].isdigit():
+                if i + 1 < len(parts) and _is_plain_number(text):
+                    fraction = _DECIMAL_FRACTION.match(parts[i + 1])
+                    hint = (f"; for a decimal write a point ('{text}.{parts[i + 1]}', not a comma)" if fraction
+                            else f" (each time carries its unit, e.g. '{text} h')")
                     raise InputError(f"expected a time with a unit, found {excerpt(text)} before a comma: times are "
-                                     f"separated by commas; for a decimal write a point ('{text}.{parts[i + 1]}', "
-                                     "not a comma)", field=field)
+                                     f"separated by commas{hint}", field=field)
                 out.append(units.parse_time(text, field=field))
                 continue
             unit = m.group(2)
@@ -79,6 +81,11 @@ def parse_time_list(values, *, field: str = "--at") -> list[float] | None:
         raise InputError(f"expected at least one time with a unit (e.g. '1 h'), found {excerpt(values[0])}",
                          field=field)
     return sorted(set(out))
+
+
+#: What follows a decimal comma: digits, an optional exponent, then a unit or nothing (``5 h`` of ``1,5 h``,
+#: ``5e3 s``; not ``7.3 h``, which is a time of its own).
+_DECIMAL_FRACTION = re.compile(r"\d+(?:[eE][-+]?\d+)?(?![\d.])")
 
 
 def _is_plain_number(text: str) -> bool:

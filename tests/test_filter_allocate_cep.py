@@ -81,11 +81,11 @@ DESIGN = loads(model_text(), source="design.toml")      # the onboard filter as 
 # ----------------------------------------------------------------------------- the oracle
 
 
-def gaussian(model, times):
+def gaussian(model, times, design=DESIGN):
     """(m, C) of the filtered north/east error at ``times`` just before a fix there, m and m²: summed from
     the filter's rows with the design fixed (a deterministic row's response is m's, every other row's mean
     square C's)."""
-    budget = filtered_budget(model, times, design=DESIGN)
+    budget = filtered_budget(model, times, design=design)
     idx = [budget.output_index("north"), budget.output_index("east")]
     r = np.asarray(position_radii(model))
     mean, cov = np.zeros((len(times), 2)), np.zeros((len(times), 2, 2))
@@ -149,8 +149,8 @@ def test_the_oracle_against_the_rice_and_chi_square_distributions():
     assert probability(m, c, 70.0) == pytest.approx(probability(swap @ m, swap @ c @ swap, 70.0), abs=1e-12)
 
 
-def cep_of(model, t: float, statistic: str, guess: float) -> float:
-    mean, cov = gaussian(model, [t])
+def cep_of(model, t: float, statistic: str, guess: float, design=DESIGN) -> float:
+    mean, cov = gaussian(model, [t], design)
     return oracle_cep(mean[0], cov[0], P[statistic], guess)
 
 
@@ -162,8 +162,8 @@ def allocated_model(rows, column, only=None):
     return loads(model_text(values), source="allocated.toml"), values
 
 
-def cli_allocate(tmp_path, req):
-    start = write(tmp_path / "start.toml")
+def cli_allocate(tmp_path, req, values=None):
+    start = write(tmp_path / "start.toml", values)
     r = run("allocate", start, "--filter", "--require", req, "--format", "json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
@@ -187,6 +187,18 @@ def test_the_joint_allocation_and_each_source_alone_put_the_cep_on_the_limit(tmp
     floor, _ = allocated_model(rows, "alone_max", only="")
     assert doc["floor_rad"] * DESIGN.earth.radius == pytest.approx(cep_of(floor, 5400.0, statistic, limit / 2),
                                                                    rel=1e-9)
+
+
+def test_a_source_at_zero_the_onboard_filter_does_not_model(tmp_path):
+    # the random constant at 0: the design models no such bias (suboptimal once the truth has one), and the
+    # allocation reads its rows from a run at one display unit
+    start = {"gyro bias x": 0.0}
+    design = loads(model_text(start), source="start.toml")
+    _, _, rows = cli_allocate(tmp_path, "horizontal CEP95 <= 300 m @ 1.5 h", start)
+    joint, _ = allocated_model(rows, "allocated")
+    assert cep_of(joint, 5400.0, "CEP95", 300.0, design) == pytest.approx(300.0, rel=1e-9)
+    alone, _ = allocated_model(rows, "alone_max", only="gyro bias x")
+    assert cep_of(alone, 5400.0, "CEP95", 300.0, design) == pytest.approx(300.0, rel=1e-9)
 
 
 def test_several_requirements_each_met_as_reported(tmp_path):

@@ -47,7 +47,10 @@ The prediction is a function ``predict(model, requirement) -> Prediction`` (:cla
 default :func:`budget_prediction`, the free-inertial budget. A prediction may carry a *floor* f that
 no source magnitude changes (the fix noise of a filtered error,
 :class:`errbudget.design.filtered_allocation.FilterPrediction`): the sources then share the variance
-:math:`(L/k)^2 - f^2` instead of :math:`(L/k)^2`; the verification runs count it.
+:math:`(L/k)^2 - f^2` instead of :math:`(L/k)^2`; the verification runs count it. A horizontal CEP
+over a floor is no such root-sum-square: each ``alone max`` and the joint allocation's common factor
+are then roots of the CEP of the offset Gaussian with the floor's covariance
+(:mod:`errbudget.design.floored`), each alone verified by a run with the others at zero.
 """
 
 from __future__ import annotations

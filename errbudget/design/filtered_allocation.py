@@ -10,7 +10,8 @@ design stays fixed while the allocation scales the truth's source magnitudes (an
 search moves a truth parameter). With the design fixed the closed loop is linear in each truth
 source, so each row of the filter's error budget is proportional to its source's magnitude — the
 property the allocation's exact inversion needs. The fix-noise rows do not scale: they are the
-prediction's *floor*, which the sources' variance budget leaves out. The fixes themselves (their
+prediction's *floor*, which the sources' variance budget leaves out (a horizontal CEP, which is no
+root-sum-square, gets the floor's covariance with each source's: :meth:`FilterPrediction.cep`). The fixes themselves (their
 interval and SD) belong to the aiding sensor: the filter knows them, so ``fixes.interval`` and
 ``fixes.sd`` change truth and design together.
 
@@ -163,7 +164,8 @@ class FilterPrediction:
         (:func:`errbudget.filtering.window.filter_window_peaks`), rad: k times the total's, each source's own
         (its row alone, at its own time) and the fix noise's own as the floor. A source's ``alone max`` is
         then set against the floor's peak wherever that falls (conservative: the two need not peak
-        together); the joint allocation against the total's exact window peak. A rate's values are
+        together; exact for a horizontal CEP, whose magnitudes are solved on :meth:`peak` instead,
+        :mod:`errbudget.design.floored`); the joint allocation against the total's exact window peak. A rate's values are
         value(t) · T1 / t, compared with the limit at T1."""
         found = filter_window_peaks(model, req.output, req.start, req.time, fixes=fixes, design=self.design,
                                     omit=self.omit, statistic=req.statistic, per_time=req.rate, sources=True)

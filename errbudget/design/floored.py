@@ -118,8 +118,29 @@ def solve_scale(level, limit: float, floor: float, start: float, *, ceiling: flo
     itself without a floor; for a zero-mean error on the same side of the root as ``start``), then at
     ``ceiling`` (a scale expected to reach the limit) while none does, then at doublings; the closest
     values on either side bracket the root for :func:`scipy.optimize.brentq`, solved to a relative
-    :data:`SCALE_RTOL`. Only monotonicity is relied on; every value is evaluated once (``seen``: scale ->
-    level - limit already known, filled in).
+    :data:`SCALE_RTOL`. Only monotonicity is relied on; every value is evaluated once.
+
+    Parameters
+    ----------
+    level : callable
+        ``level(x)``, the value at the scale x, rad; non-decreasing in x >= 0.
+    limit : float
+        The limit, rad.
+    floor : float
+        ``level(0)``, rad (< ``limit``).
+    start : float
+        The first scale tried (> 0).
+    ceiling : float, optional
+        A scale expected to reach the limit (tried only while no scale has).
+    what : str
+        What is solved, for the error message.
+    seen : dict, optional
+        Scale -> ``level - limit`` already known; filled in.
+
+    Returns
+    -------
+    float
+        The scale.
 
     Raises
     ------
@@ -170,6 +191,30 @@ def solve_window(peak, cut_at, limit: float, floor: float, start: float, *, ceil
     ``hint``, the cut at that time: where the peak is expected, saving one search), until the peak is
     within :data:`WINDOW_RTOL` of the limit; after :data:`MAX_CUTS` steps the values seen bracket the root
     for :func:`solve_scale` on ``peak`` itself.
+
+    Parameters
+    ----------
+    peak : callable
+        ``peak(x)`` -> (T(x) rad, its time s).
+    cut_at : callable
+        ``cut_at(t)`` -> g_t, non-decreasing in x, rad.
+    limit : float
+        The limit, rad.
+    floor : float
+        T(0), rad (< ``limit``).
+    start : float
+        The first scale tried (> 0).
+    ceiling : float, optional
+        As :func:`solve_scale`, for each cut.
+    what : str
+        What is solved, for the error message.
+    hint : float, optional
+        The time of the first cut, s.
+
+    Returns
+    -------
+    float
+        The scale.
 
     Raises
     ------

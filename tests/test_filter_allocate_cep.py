@@ -341,3 +341,29 @@ def test_cli_a_fix_interval_with_a_cep_is_refused_exit_2(tmp_path):
     r = run("allocate", path, "--filter", "--require", "horizontal CEP50 <= 150 m @ 1.5 h", "--param",
             "fixes.interval")
     assert r.returncode == 2 and r.stdout == "" and "expected an output requirement for fixes" in r.stderr
+
+
+# ----------------------------------------------------------------------------- sensitivity --filter
+
+
+def test_sensitivity_of_a_cep_over_the_fix_noise_is_the_oracles_difference(tmp_path):
+    # E_i = d ln CEP / d ln v_i: the oracle's central difference of runs with source i at (1 ± h) v_i, the
+    # onboard filter as designed; a window's at the time of its largest value (the top before the fix at 1 h)
+    path = write(tmp_path / "m.toml")
+    reqs = [("horizontal CEP95 <= 300 m @ 1.5 h", "CEP95", 5400.0), (WINDOW, "CEP95", 3600.0)]
+    r = run("sensitivity", path, "--filter", *[a for q, _, _ in reqs for a in ("--require", q)], "--param",
+            "tuning.lag", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    rows = {row["name"]: row for row in json.loads(r.stdout)["rows"]}
+    h = 1e-3
+    base = {name: value for name, _, _, _, value, _ in SOURCES}
+    for j, (_, statistic, t) in enumerate(reqs):
+        total = 0.0
+        for name in base:
+            up = cep_of(loads(model_text({**base, name: base[name] * (1 + h)}), source="u.toml"), t, statistic, 300.0)
+            down = cep_of(loads(model_text({**base, name: base[name] * (1 - h)}), source="d.toml"), t, statistic, 300.0)
+            want = (math.log(up) - math.log(down)) / (math.log1p(h) - math.log1p(-h))
+            got = rows[f"sources.{name}.value"]["elasticity"][j]
+            assert got == pytest.approx(want, abs=1e-6), (name, statistic, t)
+            total += got
+        assert 0.0 < total < 1.0                    # the fix noise takes the rest

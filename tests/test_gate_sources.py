@@ -326,14 +326,6 @@ def test_allocate_filter_2drms_met_by_the_filter_command(ship, tmp_path):
         assert f["horizontal"]["drms2_m"][k] == pytest.approx(500.0, rel=1e-6)
 
 
-def test_sensitivity_filter_refuses_a_cep():
-    # a CEP's elasticities over the fix noise are not variance shares (allocate --filter solves it exactly)
-    r = run("sensitivity", "type1-3axis", "--require", "horizontal CEP50 <= 1 nmi @ 1 h", "--fix",
-            "north,east 50 m every 1 h")
-    assert r.returncode == 2 and r.stdout == "" and len(r.stderr.strip().splitlines()) == 1
-    assert "horizontal CEP50's are not the variance shares" in r.stderr and "gate it with --filter" in r.stderr
-
-
 def test_peak_horizontal_metric_of_a_known_offset(tmp_path):
     # the sweep metric's refinement (design/metrics.py) uses the offset too: its peak of CEP50 equals the
     # largest |m| on an independent dense 1-s grid of the budget's north/east magnitudes

@@ -187,12 +187,10 @@ def sensitivity(model, at, require, params, plot_path, filter_, fix_texts, desig
     predict = None
     if filtered(filter_, fix_texts, design_path, omit):
         from .filter import filtered_model
-        from ..design.filtered_allocation import filter_prediction, refuse_horizontal
+        from ..design.filtered_allocation import filter_prediction
 
         if times:
             raise click.UsageError("--filter differentiates requirements: give --require instead of --at")
-        for req in reqs:
-            refuse_horizontal(req, field="--require" if require else "requirements")
         m, design = filtered_model(m, fix_texts, design_path, omit)
         predict = filter_prediction(m, design=design, omit=omit)
     with progress_bar("differentiating") as bar:

@@ -42,26 +42,6 @@ from ..model.parameters import Model
 from .allocation_results import ParamAllocation, Prediction
 
 
-def refuse_horizontal(req, *, field: str = "--require") -> None:
-    """Refuse the sensitivities of a horizontal CEP (CEP50, CEP95) on the filtered error; 2DRMS has them.
-
-    A source's elasticity on the filtered error is its share of the variance, c_i² / (Σ c² + f²), exact
-    for 2DRMS² = 4 (trace C_sources + trace C_fixes), which adds the sources and the fix noise in
-    quadrature; a CEP over the fix noise's floor is no such sum. (The allocation of a CEP on the filtered
-    error solves that floor exactly: :func:`errbudget.design.allocate.allocate`.)
-
-    Raises
-    ------
-    RequirementError
-        Naming ``field`` (``--require``, or the model file's ``requirements``).
-    """
-    if req.horizontal and req.statistic in CEP_PROBABILITY:
-        raise RequirementError("expected an output requirement (OUTPUT <= VALUE @ TIME) or horizontal 2DRMS for the "
-                               f"sensitivities of the filtered error; a horizontal {req.statistic}'s are not the "
-                               "variance shares (the fix noise does not add to a CEP in quadrature; allocate or "
-                               f"gate it with --filter), found {req.text!r}", field=field)
-
-
 def refuse_window(req, *, field: str = "--param") -> None:
     """Refuse a window requirement (``over T0..T1``) for a fix interval's allocation, which is made against
     the sawtooth's peak up to one time.

@@ -50,7 +50,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .cost import check_peak_grid
-from .filtered_allocation import refuse_horizontal
 from .floored import floored
 from .prediction import window_peak
 from ..engine.budget import run_budget
@@ -200,16 +199,25 @@ def _predicted(model: Model, req: Requirement, prediction) -> float:
 
 
 def _filtered_sources(model: Model, targets, predict) -> tuple[np.ndarray, np.ndarray]:
-    """Source elasticities on a prediction with a floor: E_i = c_i² / (Σ c² + floor²), and the values."""
+    """Source elasticities on a prediction with a floor: E_i = c_i² / (Σ c² + floor²), and the values; for a
+    horizontal CEP over the floor the central differences of the budget's CEP rule on the prediction's
+    covariances, the floor's in the total (:func:`_cep_elasticities`)."""
     e = np.zeros((len(model.sources), len(targets)))
     values = []
     for j, t in enumerate(targets):
         pr = predict(model, t.requirement)
-        if floored(t.requirement, pr.floor):   # a CEP over the fix noise: no variance shares
-            refuse_horizontal(t.requirement, field="requirements")
         values.append(_predicted(model, t.requirement, pr))
         if t.requirement.window:   # the envelope theorem: the shares at the time of the window's largest value
             pr = predict(model, replace(t.requirement, start=None, time=pr.time))
+        if floored(t.requirement, pr.floor):   # a CEP over the fix noise: no shares, the central differences
+            if pr.floor_matrix is None:
+                raise InputError(f"the elasticities of {t.requirement.text!r} need the prediction's north/east "
+                                 "covariances", field="requirements")
+            covs = np.asarray(pr.matrices, dtype=float)
+            offsets = np.array([np.zeros(2) if o is None else o for o in (pr.offsets or [None] * len(covs))])
+            e[:, j] = _cep_elasticities(t.requirement.statistic, covs.sum(axis=0) + pr.floor_matrix,
+                                        offsets.sum(axis=0), covs, offsets)
+            continue
         c = np.asarray(pr.contributions, dtype=float)
         var = float(c @ c) + pr.floor ** 2
         e[:, j] = c * c / var if var > 0 else 0.0
@@ -251,17 +259,25 @@ def source_sensitivities(model: Model, targets, predict=None) -> tuple[tuple[Sen
                 part = np.trace(covs[:, k], axis1=1, axis2=2) + offsets[:, k] @ mean
                 e[:, j] = part / square if square > 0 else 0.0
             else:                                         # central difference of ln CEP(C ± ..., m ± h y_i)
-                h = CEP_STEP
-                for i in range(n):
-                    up = statistic(r.statistic, cov + ((1 + h) ** 2 - 1) * covs[i, k], mean + h * offsets[i, k])
-                    down = statistic(r.statistic, cov + ((1 - h) ** 2 - 1) * covs[i, k], mean - h * offsets[i, k])
-                    e[i, j] = (math.log(up) - math.log(down)) / (math.log1p(h) - math.log1p(-h)) \
-                        if up > 0 and down > 0 else 0.0
+                e[:, j] = _cep_elasticities(r.statistic, cov, mean, covs[:n, k], offsets[:n, k])
         else:                                             # T^2 = sum c_i^2: E_i = c_i^2 / T^2
             o = budget.output_index(t.output)
             var = np.array([c.rms[k, o] ** 2 for c in budget.contributions])
             e[:, j] = var / var.sum() if var.sum() > 0 else 0.0
     return _source_rows(model, targets, e, totals), totals
+
+
+def _cep_elasticities(name: str, cov, mean, covs, offsets) -> np.ndarray:
+    """Each row's elasticity of the CEP of N(``mean``, ``cov``): the central difference of
+    ln CEP(C + ((1 ± h)² − 1) C_i, m ± h y_i) in ln(1 ± h), h = :data:`CEP_STEP` (``covs``, ``offsets``: each
+    row's covariance and known offset, m² and m; a floor in ``cov`` stays)."""
+    h = CEP_STEP
+    out = np.zeros(len(covs))
+    for i in range(len(covs)):
+        up = statistic(name, cov + ((1 + h) ** 2 - 1) * covs[i], mean + h * offsets[i])
+        down = statistic(name, cov + ((1 - h) ** 2 - 1) * covs[i], mean - h * offsets[i])
+        out[i] = (math.log(up) - math.log(down)) / (math.log1p(h) - math.log1p(-h)) if up > 0 and down > 0 else 0.0
+    return out
 
 
 def _source_rows(model: Model, targets, e: np.ndarray, totals: np.ndarray) -> tuple[Sensitivity, ...]:

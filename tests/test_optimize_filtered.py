@@ -220,3 +220,35 @@ def test_cli_filtered_window_write_model_and_gate_filter_passes(tmp_path):
     check = json.loads(gate.stdout)["requirements"][0]
     assert check["predicted_si"] == doc["requirements"][0]["predicted"]
     assert check["time_of_max_s"] == doc["requirements"][0]["time_of_max_s"]
+
+
+def test_cli_write_model_keeps_the_models_own_fixes(tmp_path):
+    """A model with [[fixes]], optimized on its budget (no --filter): the written file is the whole model,
+    its fixes included (it was refused before: "would be lost"), so ``gate --filter`` on it judges the
+    fixes of the file the user wrote. Oracle: the fixes parsed from that file, and the filter gate on the
+    original model with the chosen grades put in by hand."""
+    model = tmp_path / "ship.toml"
+    model.write_text(SHIP + "\n[[fixes]]\noutputs = [\"nav_error\"]\nsd = \"20 m\"\ninterval = \"1 h\"\n")
+    parts = tmp_path / "parts.toml"
+    parts.write_text(PARTS)
+    out = tmp_path / "chosen.toml"
+    r = run("optimize", model, "--catalog", parts, "--require", "nav_error <= 5 km @ 3 h", "--write-model", out,
+            "--format", "json")
+    assert r.returncode == 0, r.stderr
+    def numbers(path):
+        return [(f.outputs, f.sd, f.sd_is_length, f.interval, f.start) for f in load(path).extra["fixes"]]
+    assert numbers(out) == numbers(model) == [(("nav_error",), 20.0, True, 3600.0, 3600.0)]
+    chosen = {p["part"]: p for p in json.loads(r.stdout)["design"]["parts"]}
+    head = out.read_text().split("name =")[0]                     # the choice in the catalog's own words
+    for part, grades in (("pendulum bias", ("100 ug", "20 ug", "5 ug")), ("gyro drift", ("0.03 deg/h", "0.003 deg/h",
+                                                                                     "0.0005 deg/h"))):
+        text = grades[chosen[part]["index"]]
+        assert f"#   {part}: grade {chosen[part]['grade']} = {text} (cost" in head
+    chosen = load(out)
+    by_hand = load(model).with_sources(replace(s, value=c.value) for s, c in zip(load(model).sources, chosen.sources))
+    want = evaluate(by_hand, [parse_requirement("nav_error <= 150 m @ 2.5 h")], source=ErrorSource("filter"))
+    gate = run("gate", "--filter", out, "--require", "nav_error <= 150 m @ 2.5 h", "--format", "json")
+    assert gate.returncode == 1, gate.stderr                    # --require adds to the file's requirement
+    rows = {row["text"]: row for row in json.loads(gate.stdout)["requirements"]}
+    assert rows["nav_error <= 150 m @ 2.5 h"]["predicted_si"] == want.checks[0].predicted
+    assert rows["nav_error <= 150 m @ 2.5 h"]["holds"] is False

@@ -660,18 +660,13 @@ def design_model(model: Model, catalog: Catalog, design: Design, requirements=No
 
 def design_toml(model: Model, catalog: Catalog, design: Design, requirements=None, *, fixes=None) -> str:
     """A model file (TOML) of the design: :func:`design_model` written by
-    :func:`errbudget.provenance.resolved_toml` (SI numbers, which load back bit for bit), and ``fixes``
-    (``optimize --filter``: the fixes its filtered error was judged with) as its ``[[fixes]]``.
-
-    Raises
-    ------
-    InputError
-        For a model with ``[[fixes]]`` without ``fixes`` (not written back by the resolved model; the budget
-        ignores them).
+    :func:`errbudget.provenance.resolved_toml` (SI numbers, which load back bit for bit), and its
+    ``[[fixes]]``: ``fixes`` (``optimize --filter``: the fixes its filtered error was judged with), else the
+    model's own, so that the written file is the whole model (``gate --filter`` on it judges the same fixes).
     """
-    if model.extra.get("fixes") and fixes is None:
-        raise InputError("--write-model writes the budget's sections; this model's [[fixes]] would be lost: "
-                         "remove them or copy the magnitudes by hand", field="write-model")
-    head = f"# {model.name} with the grades chosen by errbudget optimize (cost {design.cost:g})\n"
+    fixes = model_fixes(model) if fixes is None else fixes
+    head = (f"# {model.name} with the grades chosen by errbudget optimize (cost {design.cost:g})\n"
+            "# numbers in SI (they load back bit for bit); the choice as the catalog writes it:\n"
+            + "".join(f"#   {c.part}: grade {c.grade} = {c.text} (cost {c.cost:g})\n" for c in design.parts))
     text = head + resolved_toml(resolved_model(design_model(model, catalog, design, requirements)))
     return text + ("\n" + fixes_toml(fixes) if fixes else "")

@@ -105,7 +105,6 @@ class _Group:
             self.z0[k, :m, :z.shape[1]] = z
             scales.append(scale**2)
         self.scale2 = np.array(scales)[:, None, None]
-        self.sizes = [c.f.shape[0] for c in chosen]
 
     def steps(self, dts) -> tuple[np.ndarray, np.ndarray]:
         """Φ and Q_d of every member over every step of ``dts``: arrays (D, S, n, n)."""
@@ -115,17 +114,6 @@ class _Group:
         w = np.broadcast_to(self.w, (dts.size, count, n, n)).reshape(-1, n, n)
         phi, qd = discretize_many(a, w, np.repeat(dts, count))
         return phi.reshape(dts.size, count, n, n), qd.reshape(dts.size, count, n, n) * self.scale2
-
-    def part(self, members) -> "_Group":
-        """The members ``members`` (indices into this stack) alone, cut to their own largest size."""
-        sub = object.__new__(_Group)
-        idx = [self.members.index(i) for i in members]
-        n = max(self.sizes[k] for k in idx)
-        sub.members, sub.sizes = list(members), [self.sizes[k] for k in idx]
-        sub.f, sub.w, sub.p0 = (x[idx][:, :n, :n] for x in (self.f, self.w, self.p0))
-        sub.h, sub.z0 = self.h[idx][:, :, :n], self.z0[idx][:, :n]
-        sub.scale2 = self.scale2[idx]
-        return sub
 
 
 def _groups(systems, *, pad: bool, outputs=None) -> list[_Group]:

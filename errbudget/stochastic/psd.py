@@ -87,7 +87,7 @@ def psd_factor(m, *, what: str = "covariance") -> np.ndarray:
     if np.any(dead):
         # a state with zero (or rounding-negative) variance must have a rounding-sized row
         # (or a variance that rounding made negative: then M's own eigen-decomposition decides)
-        worst = float(np.max(np.abs(q[dead]))) if np.any(dead) else 0.0
+        worst = float(np.max(np.abs(q[dead])))
         if worst > tau:
             return _unscaled_factor(q, tau, what)
     nz = np.flatnonzero(live)

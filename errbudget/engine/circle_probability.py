@@ -158,12 +158,13 @@ _OFFSET_BLOCK = 256
 def probability_in_circle(lam1, lam2, m1, m2, r) -> np.ndarray:
     """P(|e| ≤ r) for e ~ N((m1, m2), diag(λ1, λ2)), λ1 ≥ λ2 ≥ 0, m2 ≥ 0, all arrays (N,) (the module docstring).
 
-    λ1 = 0 (no covariance) is the indicator of |m| ≤ r; r = 0 is 0.
+    λ1 = 0 (no covariance) is the indicator of |m| ≤ r (the point mass at m, r = |m| = 0 included); for λ1 > 0,
+    r = 0 is 0.
     """
     from scipy.special import ndtr
 
     lam1, lam2, m1, m2, r = (np.asarray(a, dtype=float) for a in (lam1, lam2, m1, m2, r))
-    out = np.where(np.hypot(m1, m2) <= r, 1.0, 0.0)
+    out = np.where((lam1 == 0) & (np.hypot(m1, m2) <= r), 1.0, 0.0)     # λ1 > 0: integrated below, or r = 0
     todo = np.flatnonzero((lam1 > 0) & (r > 0))
     u, w = _OFFSET_RULE
     for start in range(0, todo.size, _OFFSET_BLOCK):

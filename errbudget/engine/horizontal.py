@@ -308,8 +308,8 @@ def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
     asym = np.abs(c[:, 0, 1] - c[:, 1, 0])
     if np.any(asym > tol):
         i = int(np.argmax(asym - tol))
-        raise InputError(f"expected a symmetric covariance, found off-diagonal terms {c[i, 0, 1]!r} and "
-                         f"{c[i, 1, 0]!r}" + (f" at index {i}" if not single else ""), field="cov2")
+        raise InputError(f"expected a symmetric covariance, found off-diagonal terms {float(c[i, 0, 1])!r} and "
+                         f"{float(c[i, 1, 0])!r}" + (f" at index {i}" if not single else ""), field="cov2")
     b = 0.5 * (c[:, 0, 1] + c[:, 1, 0])
     mean = 0.5 * (a + d)
     rad = np.hypot(0.5 * (a - d), b)
@@ -320,8 +320,8 @@ def _eigenvalues(cov2) -> tuple[np.ndarray, np.ndarray, bool]:
     bad = (lam2 < -tol) | (lam1 < -tol)
     if np.any(bad):
         i = int(np.argmax(bad))
-        raise InputError(f"expected a positive semi-definite covariance, found eigenvalues {lam1[i]!r} and "
-                         f"{lam2[i]!r}" + (f" at index {i}" if not single else ""), field="cov2")
+        raise InputError(f"expected a positive semi-definite covariance, found eigenvalues {float(lam1[i])!r} and "
+                         f"{float(lam2[i])!r}" + (f" at index {i}" if not single else ""), field="cov2")
     lam1 = np.maximum(lam1, 0.0)
     lam2 = np.clip(lam2, 0.0, lam1)
     return lam1, lam2, single
@@ -398,7 +398,8 @@ def probability_within(cov2, radius, mean=None) -> float | np.ndarray:
         return float(out[0]) if single else out
     out = np.empty(lam1.shape)
     for i, (l1, l2, ri) in enumerate(zip(lam1, lam2, r)):
-        out[i] = (1.0 if ri > 0 else 0.0) if l1 == 0 else p_normalised(ri * ri / l1, l2 / l1)
+        # no covariance: e ≡ 0 lies in every circle, r = 0 included (|e| <= r, as with an offset)
+        out[i] = 1.0 if l1 == 0 else p_normalised(ri * ri / l1, l2 / l1)
     return float(out[0]) if single else out
 
 

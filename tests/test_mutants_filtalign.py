@@ -1,0 +1,170 @@
+"""Tests written against surviving mutants of filtering/ and alignment/ (docs/testing.md, "Mutation testing").
+
+Each test checks a behaviour against an independent oracle: filterpy's ``KalmanFilter`` on a Van Loan
+discretisation written here, a closed form (the time a growing covariance overflows, the gyrocompass
+loop's response to a constant), or a documented exact property.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+from hypothesis import given, settings, strategies as st
+
+from errbudget.errors import NumericalError
+from errbudget.filtering.closedloop import closed_loop
+from errbudget.filtering.design import run_design
+from errbudget.filtering.run import filter_setup
+from errbudget.filtering.system import FilterSystem
+from errbudget.filtering.timeline import MIN_BATCH, Event, Timeline, build_timeline, quiet_runs
+from errbudget.model.fixes import parse_fix
+from errbudget.model.parameters import Source
+from errbudget.plant.mechanisation import build_plant
+from filter_oracle import SOURCES, oracle_system
+from hypothesis_profiles import examples
+from modelhelpers import make
+
+
+# ----------------------------------------------------------------------------- the filter's closed loop
+
+def _van_loan_doubled(f, w, dt, halvings=12):
+    """Φ, Q_d over ``dt``: Van Loan's block exponential (1978) on dt / 2^k, expm([[-F, W], [0, Fᵀ]] h) =
+    [[·, Φ⁻¹ Q_d], [0, Φᵀ]] (short enough for the loop's 100 rad/s poles), then k doublings
+    Φ₂ = Φ², Q₂ = Q + Φ Q Φᵀ."""
+    n = len(f)
+    big = np.zeros((2 * n, 2 * n))
+    big[:n, :n], big[:n, n:], big[n:, n:] = -f, w, f.T
+    e = scipy.linalg.expm(big * (dt / 2.0**halvings))
+    phi = e[n:, n:].T
+    q = phi @ e[:n, n:]
+    for _ in range(halvings):
+        q = q + phi @ q @ phi.T
+        phi = phi @ phi
+    return phi, 0.5 * (q + q.T)
+
+
+def _filterpy_record_var(f, w, h, p0, times, fix_times, h_meas, r_var):
+    """h P hᵀ at every record of the time line (one per plain output time, before and after a fix), from
+    filterpy's KalmanFilter: predict (P = Φ P Φᵀ + Q_d, Van Loan) to each time, update (Joseph) at a fix."""
+    from filterpy.kalman import KalmanFilter
+
+    kf = KalmanFilter(dim_x=len(f), dim_z=1)
+    kf.P, kf.H, kf.R = p0.copy(), h_meas.copy(), np.array([[r_var]])
+    out, last = [], 0.0
+    for t in times:
+        kf.F, kf.Q = _van_loan_doubled(f, w, t - last)
+        kf.predict()
+        last = t
+        out.append((h @ kf.P @ h.T).item())
+        if t in fix_times:
+            kf.update(np.zeros((1, 1)))
+            out.append((h @ kf.P @ h.T).item())
+    return np.array(out)
+
+
+@pytest.mark.parametrize("total_only", [False, True])
+@pytest.mark.parametrize("noisy", [False, True])
+def test_closed_loop_with_default_scales_is_filterpys_optimal_filter(total_only, noisy):
+    # the truth is the design (optimal filter): the actual error is the filter's own P, h P hᵀ. closed_loop
+    # without `scales` reads the truth's outputs as they are (r_t = r_d). Outputs every 300 s, fixes every
+    # 1800 s: four-event runs between fixes (the batched path when total_only) and single fix events;
+    # a random constant alone (noise-free truth) or with a white drift
+    model = make(sources=SOURCES[:2] if noisy else SOURCES[:1])
+    fix = parse_fix("nav_error 100 m every 30 min")
+    times = 300.0 * np.arange(1, 13)
+    setup = filter_setup(model, float(times[-1]), fixes=[fix])
+    timeline = build_timeline(times, [fix])
+    run = run_design(setup.design, timeline, [fix], setup.design_radii, batched=total_only)
+    loop = closed_loop(setup.truth, setup.design, setup.t_map, run, timeline, [fix], total_only=total_only)
+    f, w, h, p0 = oracle_system(build_plant(model), model.sources)
+    r = model.earth.radius
+    want = _filterpy_record_var(f, w, h, p0, times.tolist(), {1800.0, 3600.0}, h * r, 100.0**2)
+    assert loop.total_var.shape == (len(want), 1)
+    np.testing.assert_allclose(np.sqrt(loop.total_var[:, 0]), np.sqrt(want), rtol=1e-6)
+    if not total_only:                 # and the rows add up to it
+        np.testing.assert_allclose(sum(row.mean_square for row in loop.rows)[:, 0], want, rtol=1e-6)
+
+
+def test_an_overflowing_closed_loop_is_a_numerical_error_that_names_the_propagation_and_time():
+    # a truth that grows like e^{t} (F + I) beside a stable design: x and ẽ = x̂ - x overflow (e^{725} times
+    # the 1e-7 rad of the source) before the run's end at 800 s; the check at the end names it
+    model = make(sources=SOURCES[:1])
+    fix = parse_fix("nav_error 100 m every 100 s")
+    times = 10.0 * np.arange(1, 81)
+    setup = filter_setup(model, float(times[-1]), fixes=[fix])
+    truth = dataclasses.replace(setup.truth, f=setup.truth.f + np.eye(setup.truth.n))
+    timeline = build_timeline(times, [fix])
+    for total_only, what in ((True, "filter total"), (False, "noise-free sources")):
+        run = run_design(setup.design, timeline, [fix], setup.design_radii, batched=total_only)
+        with np.errstate(all="ignore"), pytest.raises(NumericalError) as err:
+            closed_loop(truth, setup.design, setup.t_map, run, timeline, [fix], total_only=total_only)
+        assert str(err.value) == f"{what}: the closed-loop covariance is not finite at 800 s"
+
+
+def test_an_overflowing_design_covariance_names_the_first_time_it_is_detected():
+    # one state u' = λ u, u(0) ~ N(0, 1 rad²): P(t) = e^{2λt} until the first fix (100 s), which overflows
+    # (> 1.797e308) at t* = ln(DBL_MAX) / (2λ) = 70.98 s for λ = 5/s. Event by event the first record time
+    # after t* is named (80 s); the batched run checks at the end of each run of equal steps, here the
+    # nine quiet events 10 … 90 s before the fix: it names 90 s
+    lam = 5.0
+    src = Source("u", "float_torque", "random_constant", 1.0)
+    system = FilterSystem(f=np.array([[lam]]), h=np.array([[1.0]]), states=("u",), outputs=("nav_error",),
+                          sources=(src,), w=(np.zeros((1, 1)),), factor=(np.ones((1, 1)),), mean=(np.zeros(1),))
+    fix = parse_fix("nav_error 1 arcsec every 100 s")
+    times = 10.0 * np.arange(1, 101)
+    timeline = build_timeline(times, [fix])
+    assert timeline.quiet[0] == 9
+    t_star = math.log(np.finfo(float).max) / (2 * lam)
+    first = float(times[np.argmax(times > t_star)])
+    assert (first, t_star) == (80.0, pytest.approx(70.98, abs=0.01))
+    for batched, at in ((False, first), (True, 90.0)):
+        with np.errstate(all="ignore"), pytest.raises(NumericalError) as err:
+            run_design(system, timeline, [fix], {}, batched=batched)
+        assert str(err.value) == f"design filter: the covariance is not finite at {at:g} s"
+
+
+# ----------------------------------------------------------------------------- the batched runs
+
+def _runs_by_scan(fixed, steps):
+    """The maximal stretches of consecutive fix-free events with one positive step, of at least
+    MIN_BATCH events: ``{first: length}`` (a plain scan, the docstring of quiet_runs)."""
+    runs, k = {}, 0
+    while k < len(steps):
+        if fixed[k] or steps[k] <= 0:
+            k += 1
+            continue
+        j = k + 1
+        while j < len(steps) and not fixed[j] and steps[j] == steps[k]:
+            j += 1
+        if j - k >= MIN_BATCH:
+            runs[k] = j - k
+        k = j
+    return runs
+
+
+def _timeline(steps, fixed):
+    t = np.cumsum(np.asarray(steps, dtype=float))
+    events = tuple(Event(float(tk), (0,) if fx else (), not fx) for tk, fx in zip(t, fixed))
+    return Timeline(events=events, times=t, phases=("",) * len(t))
+
+
+def test_a_run_of_exactly_min_batch_quiet_steps_is_one_batch():
+    # 1, 2, 3, 4 s: MIN_BATCH (4) equal steps; then a fix at 5 s, three steps (too few), a fix, five steps
+    steps = [1.0] * 4 + [1.0] + [2.0] * 3 + [1.0] + [3.0] * 5
+    fixed = [False] * 4 + [True] + [False] * 3 + [True] + [False] * 5
+    assert MIN_BATCH == 4
+    assert quiet_runs(_timeline(steps, fixed)) == {0: 4, 9: 5}
+
+
+@settings(max_examples=examples(200), deadline=None)
+@given(st.lists(st.tuples(st.sampled_from([0.5, 1.0, 2.0]), st.integers(0, 4).map(lambda k: k == 0)),
+                max_size=40))
+def test_quiet_runs_are_the_maximal_fix_free_stretches_of_one_step(pairs):
+    # steps of 0.5, 1 or 2 s (exact sums: no rounding to snap), about one event in five a fix
+    steps = [s for s, _ in pairs]
+    fixed = [fx for _, fx in pairs]
+    assert quiet_runs(_timeline(steps, fixed)) == _runs_by_scan(fixed, steps)

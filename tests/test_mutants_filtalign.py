@@ -15,15 +15,19 @@ import pytest
 import scipy.linalg
 from hypothesis import given, settings, strategies as st
 
+from errbudget.alignment.classical import LOOP_INPUTS, classical_loop, loop_matrices
+from errbudget.alignment.kalman import filter_model, simulate
 from errbudget.errors import NumericalError
 from errbudget.filtering.closedloop import closed_loop
 from errbudget.filtering.design import run_design
 from errbudget.filtering.run import filter_setup
 from errbudget.filtering.system import FilterSystem
 from errbudget.filtering.timeline import MIN_BATCH, Event, Timeline, build_timeline, quiet_runs
+from errbudget.model.alignment import AlignmentConfig, alignment_sources
 from errbudget.model.fixes import parse_fix
 from errbudget.model.parameters import Source
 from errbudget.plant.mechanisation import build_plant
+from alignment_fixtures import three_axis_model
 from filter_oracle import SOURCES, oracle_system
 from hypothesis_profiles import examples
 from modelhelpers import make
@@ -168,3 +172,63 @@ def test_quiet_runs_are_the_maximal_fix_free_stretches_of_one_step(pairs):
     steps = [s for s, _ in pairs]
     fixed = [fx for _, fx in pairs]
     assert quiet_runs(_timeline(steps, fixed)) == _runs_by_scan(fixed, steps)
+
+
+# ----------------------------------------------------------------------------- the classical gyrocompass loop
+
+def test_classical_bias_responses_follow_the_config_given_not_the_models():
+    # a random constant bias β ~ N(0, σ²) starts the loop at rest with no misalignment (c = 0, the filtered
+    # rate errors s = e = ε, 5.41) and drives it through its input column: x(T) = e^{A_β T} x_0 with
+    # A_β = [[A, b_β], [0, 0]] (scipy's expm, not the code's propagation); its SD at the end is σ |x(T)|.
+    # The model's own [alignment] has S_z = 30, tau = 1500 s; the config passed overrides it everywhere
+    model = three_axis_model(coupling=30.0, tau=1500.0, duration=600.0)
+    cfg = AlignmentConfig(duration=900.0, gyrocompass_coupling=60.0, damping_time_constant=2000.0,
+                          couplings="exact")
+    res = classical_loop(model, cfg, times=[0.0, cfg.duration])
+    assert res.stable
+    e = model.earth
+    a, b = loop_matrices(latitude=e.latitude, rotation_rate=e.rotation_rate, gravity=e.gravity, radius=e.radius,
+                         coupling=60.0, tau=2000.0, couplings="exact")
+    by_name = {r.name: r for r in res.responses}
+    biases = alignment_sources(model).biases
+    assert len(biases) == 5
+    for bias in biases:
+        col = b[:, :3] @ np.array(bias.vector) if bias.is_drift else b[:, LOOP_INPUTS.index(bias.channel)]
+        aug = np.zeros((6, 6))
+        aug[:5, :5], aug[:5, 5] = a, col
+        x0 = np.zeros(6)
+        x0[5] = 1.0
+        if bias.is_drift:
+            x0[1], x0[3] = bias.vector[0], bias.vector[1]      # s_x = ε_x, s_y = ε_y at rest
+        want = bias.sd * np.abs((scipy.linalg.expm(aug * cfg.duration) @ x0)[[0, 2, 4]])
+        np.testing.assert_allclose(by_name[bias.name].sd_at_duration_rad, want, rtol=1e-6,
+                                   atol=1e-9 * np.max(want))
+
+
+def test_white_noise_has_no_steady_misalignment_and_the_steady_sd_is_the_rss_of_the_responses():
+    # a zero-mean white noise leaves no constant error of its own at rest: its row's steady state is 0, and
+    # the bias-limited SD is the root sum of squares of every row's steady state (each bias at 1 SD)
+    res = classical_loop(three_axis_model(duration=120.0), times=[0.0, 120.0])
+    white = [r for r in res.responses if r.name.startswith("white ")]
+    assert [r.name for r in white] == ["white drift noise"]
+    for r in white:
+        assert r.steady_rad == (0.0, 0.0, 0.0)
+        assert r.sd_at_duration_rad[2] > 0.0
+    rss = np.sqrt(np.sum([np.square(r.steady_rad) for r in res.responses], axis=0))
+    np.testing.assert_allclose(res.steady_sd_rad, rss, rtol=1e-12)
+
+
+# ----------------------------------------------------------------------------- the Kalman fine alignment
+
+@pytest.mark.parametrize("which, label", [("p0", "initial covariance"), ("qd", "process noise"),
+                                          ("r", "pick-off noise")])
+def test_simulated_alignment_refuses_an_indefinite_matrix_and_names_it(which, label):
+    # the last variance made minus the largest: no draw can have that covariance; the error says which of
+    # the simulation's three matrices it is
+    fm = filter_model(three_axis_model(white=True))
+    good = getattr(fm, which)
+    bad = good.copy()
+    bad[-1, -1] -= 2.0 * np.max(np.diag(good))
+    assert np.min(np.linalg.eigvalsh(bad)) < 0
+    with pytest.raises(NumericalError, match=f"^alignment {label}: not positive semi-definite"):
+        simulate(dataclasses.replace(fm, **{which: bad}), 3, np.random.default_rng(1))

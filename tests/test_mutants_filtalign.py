@@ -17,9 +17,11 @@ from hypothesis import given, settings, strategies as st
 
 from errbudget.alignment.classical import LOOP_INPUTS, classical_loop, loop_matrices
 from errbudget.alignment.kalman import filter_model, simulate
-from errbudget.errors import NumericalError
+from errbudget.errors import InputError, NumericalError
+from errbudget.filtering import montecarlo
 from errbudget.filtering.closedloop import closed_loop
 from errbudget.filtering.design import run_design
+from errbudget.filtering.montecarlo import simulate_filter
 from errbudget.filtering.run import filter_setup
 from errbudget.filtering.system import FilterSystem
 from errbudget.filtering.timeline import MIN_BATCH, Event, Timeline, build_timeline, quiet_runs
@@ -232,3 +234,26 @@ def test_simulated_alignment_refuses_an_indefinite_matrix_and_names_it(which, la
     assert np.min(np.linalg.eigvalsh(bad)) < 0
     with pytest.raises(NumericalError, match=f"^alignment {label}: not positive semi-definite"):
         simulate(dataclasses.replace(fm, **{which: bad}), 3, np.random.default_rng(1))
+
+
+# ----------------------------------------------------------------------------- the filter's Monte Carlo
+
+@pytest.mark.parametrize("omit", [(), ("gyro unbalance",)])
+def test_filter_monte_carlo_work_is_runs_times_events_times_both_models_states(monkeypatch, omit):
+    # the guard's measure (the message's 'run-event-states'): runs x events x (truth states + design states);
+    # a limit of exactly that passes, one less is refused with the count found (the limit patched down from
+    # 2e9 so that the refused run would be small)
+    model = make(sources=SOURCES)
+    fix = parse_fix("nav_error 100 m every 30 min")
+    times = [1800.0, 3600.0]
+    runs = 3
+    setup = filter_setup(model, times[-1], fixes=[fix], omit=omit)
+    events = len(build_timeline(times, [fix]).events)
+    assert setup.design.n == setup.truth.n - len(omit)
+    work = runs * events * (setup.truth.n + setup.design.n)
+    monkeypatch.setattr(montecarlo, "MAX_WORK", work - 1)
+    with pytest.raises(InputError, match=f"found {work:.3g};") as err:
+        simulate_filter(model, times, runs=runs, seed=1, fixes=[fix], omit=omit)
+    assert err.value.field == "runs"
+    monkeypatch.setattr(montecarlo, "MAX_WORK", work)
+    assert simulate_filter(model, times, runs=runs, seed=1, fixes=[fix], omit=omit).total is not None

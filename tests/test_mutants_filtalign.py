@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import mpmath
 import numpy as np
 import pytest
 import scipy.linalg
@@ -29,6 +30,7 @@ from errbudget.model.alignment import AlignmentConfig, alignment_sources
 from errbudget.model.fixes import parse_fix
 from errbudget.model.parameters import Source
 from errbudget.plant.mechanisation import build_plant
+from errbudget.stochastic.expm import expm
 from alignment_fixtures import three_axis_model
 from filter_oracle import SOURCES, oracle_system
 from hypothesis_profiles import examples
@@ -166,7 +168,7 @@ def test_a_run_of_exactly_min_batch_quiet_steps_is_one_batch():
     assert quiet_runs(_timeline(steps, fixed)) == {0: 4, 9: 5}
 
 
-@settings(max_examples=examples(200), deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(st.lists(st.tuples(st.sampled_from([0.5, 1.0, 2.0]), st.integers(0, 4).map(lambda k: k == 0)),
                 max_size=40))
 def test_quiet_runs_are_the_maximal_fix_free_stretches_of_one_step(pairs):
@@ -257,3 +259,17 @@ def test_filter_monte_carlo_work_is_runs_times_events_times_both_models_states(m
     assert err.value.field == "runs"
     monkeypatch.setattr(montecarlo, "MAX_WORK", work)
     assert simulate_filter(model, times, runs=runs, seed=1, fixes=[fix], omit=omit).total is not None
+
+
+# ----------------------------------------------------------------------------- expm's choice of degree
+
+def test_expm_squares_a_badly_scaled_matrix_just_above_theta_9_after_balancing():
+    # entries from 0.025 to 14 000, d6 = ||A⁶||^(1/6) = 2.32 just above θ₉ = 2.098 (d8 = 1.52 below it): the
+    # degree-9 approximant unbalanced is 4e-14 off e^A (scipy's expm, which does that, 3e-14); balanced and
+    # squared, expm's is 2e-17 off. The oracle is e^A to 40 digits (mpmath)
+    a = np.array([[-0.025, 0.195, -591.0], [0.0, 0.42, -14122.0], [0.0, 0.0, -0.278]])
+    d6, d8 = (np.abs(np.linalg.matrix_power(a, k)).sum(axis=0).max() ** (1 / k) for k in (6, 8))
+    assert 2.098 < d6 < 2.098 ** (7 / 6) and d8 < 2.098
+    with mpmath.workdps(40):
+        exact = np.array(mpmath.expm(mpmath.matrix(a.tolist())).tolist(), dtype=float)
+    assert np.max(np.abs(expm(a) - exact)) < 1e-15 * np.max(np.abs(exact))

@@ -83,6 +83,19 @@ EQUIVALENT: dict[str, str] = {
         "`p0_factor` dropped: the propagation factors `p0` itself, the same S S^T to rounding",
     "errbudget.filtering.system.x_state_map__mutmut_5":
         "the map T of the closed loop's coordinates [x_t, x^ - T x_t] is exact for any T: only rounding changes",
+    # the second sample's survivors (seed 25), classified
+    "errbudget.plant.lti.xǁLinearPlantǁwith_inputs__mutmut_32":
+        "`dtype=None` for a new D column: it is joined onto the float64 D, so any number type gives the same float64",
+    "errbudget.plant.voyage.x_segment_plant__mutmut_5":
+        "`a.shape[1]` for `a.shape[0]`: LinearPlant requires a square A",
+    "errbudget.engine.budget.x_voyage_budget__mutmut_131":
+        "`response=None` dropped: it is Contribution.response's default",
+    "errbudget.filtering.closedloop.xǁLoopǁprime__mutmut_112":
+        "the case of an unreachable message's text (Q_d of a PSD W is PSD): " + _TEXT,
+    "errbudget.filtering.stages.x_filter_stages__mutmut_87":
+        "the tolerance beside an end of inf: |t - inf| <= tol and NaN <= tol are both False; ends[i] == end decides",
+    "errbudget.filtering.window.xǁ_Searchǁlocal_at__mutmut_11":
+        "a guard margin of 4 -> 5 eps against a stage end, which the timeline already merges within 4 eps",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

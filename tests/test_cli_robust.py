@@ -129,27 +129,31 @@ def _ferry(tmp_path) -> Path:
     return path
 
 
-def test_undamped_three_axis_model_moving_north_east_runs_a_day_every_minute(tmp_path):
-    """The ferry: every minute to 26 h, and a Monte Carlo beside it, exit 0; the frozen-track growth
-    L' tan L / 2 once ended it with exit 3."""
+def test_undamped_three_axis_model_moving_north_east_runs_every_minute_through_two_schuler_periods(tmp_path):
+    """The ferry: every minute to 3 h (through the first two Schuler-period multiples, where issue 9's exit 3
+    happened) and a Monte Carlo beside it, exit 0; the frozen-track growth L' tan L / 2 once ended it with exit 3
+    (with the plant's growth allowance set to 0 both commands still exit 2 at once, at any horizon: the check
+    is on every segment's loop, not on what grows). The day-long voyage itself is checked against an
+    independent reference in test_voyage.py and test_voyage_cli.py."""
     path = _ferry(tmp_path)
-    r = _cli(["budget", str(path), "--every", "1min", "--until", "26h", "--format", "csv",
+    r = _cli(["budget", str(path), "--every", "1min", "--until", "3h", "--format", "csv",
               "-o", str(tmp_path / "b.csv")])
     assert r.exit_code == 0, r.output
-    assert len((tmp_path / "b.csv").read_text().splitlines()) > 1560
-    r = _cli(["montecarlo", str(path), "--runs", "200", "--at", "1h,26h", "--format", "json"])
+    assert len((tmp_path / "b.csv").read_text().splitlines()) > 180
+    r = _cli(["montecarlo", str(path), "--runs", "200", "--at", "1h,3h", "--format", "json"])
     assert r.exit_code == 0, r.output
 
 
 def test_aligned_budget_and_montecarlo_of_the_moving_ferry_exit_0(tmp_path):
     """``--aligned`` on the ferry: the initial misalignment's system carries the plant's growth allowance
-    as every source's does (it once did not, and both commands ended with exit 3 at their first time)."""
+    as every source's does (it once did not, and both commands ended with exit 3 at their first time, so a
+    3-h run fails without it as the 26-h one did)."""
     path = _ferry(tmp_path)
-    r = _cli(["budget", str(path), "--aligned", "--every", "2h", "--until", "26h", "--format", "json"])
+    r = _cli(["budget", str(path), "--aligned", "--every", "30min", "--until", "3h", "--format", "json"])
     assert r.exit_code == 0, r.output
     doc = json.loads(r.stdout)
     initial = [s for s in doc["sources"] if s["name"].startswith("initial misalignment")]
     assert len(initial) == 1 and np.all(np.isfinite(initial[0]["rms_rad"]["north"]))
     assert min(initial[0]["rms_rad"]["north"]) > 0
-    r = _cli(["montecarlo", str(path), "--aligned", "--runs", "300", "--at", "1h,26h", "--format", "json"])
+    r = _cli(["montecarlo", str(path), "--aligned", "--runs", "300", "--at", "1h,3h", "--format", "json"])
     assert r.exit_code in (0, 1), r.output     # 1 would be a chi-square verdict, never a numerical failure

@@ -71,27 +71,26 @@ def reference_at(times) -> np.ndarray:
     return ref.simulate(earth, 48 * DEG, track, times, drifts=[("x", 0.01 * DEG / 3600.0)], tilt=(0, 0, DEG / 60))
 
 
-def test_validate_and_budget_at_the_leg_ends(ship):
+def test_validate_and_budget_at_the_leg_ends_joined_with_another_time(ship):
+    # one budget of the whole voyage: --at legs joins other times (1 h, in the first leg), and every time
+    # agrees with the independent reference
     assert run("validate", ship).returncode == 0
-    r = run("budget", ship, "--at", "legs", "--format", "json")
+    r = run("budget", ship, "--at", "legs,1h", "--format", "json")
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
-    assert doc["times_s"] == ENDS
+    assert doc["times_s"] == [3600.0] + ENDS
     rows = {row["name"]: row for row in doc["sources"]}
     got = np.array([[rows[n]["response_rad"][o] for o in ("north", "east", "azimuth")]
                     for n in ("gyro bias x", "azimuth")]).sum(axis=0).T     # (T, 3)
-    theirs = reference_at(np.array(ENDS))
+    theirs = reference_at(np.array([3600.0] + ENDS))
     scale = np.abs(theirs).max(axis=0)
     assert np.all(np.abs(got - theirs).max(axis=0) / scale < 1e-6)
     # the voyage is in the provenance: the recorded model loads back with the same legs
     assert model_of_document(doc).extra["legs"] == loads(SHIP).extra["legs"]
 
 
-def test_at_legs_joins_other_times_and_needs_legs(ship, tmp_path):
-    r = run("budget", ship, "--at", "legs,1h", "--format", "csv")
-    assert r.returncode == 0, r.stderr
-    times = sorted({float(row["time [s]"]) for row in csv.DictReader(io.StringIO(r.stdout))})
-    assert times == [3600.0] + ENDS
+def test_at_legs_needs_legs(tmp_path):
+    # (that --at legs joins other times: the budget at the leg ends above)
     plain = tmp_path / "plain.toml"
     plain.write_text(SHIP.split("[[legs]]")[0] + SHIP[SHIP.index("[[sources]]"):])
     r = run("budget", plain, "--at", "legs")
@@ -108,24 +107,26 @@ def test_times_beyond_the_voyage_are_refused(ship):
 
 def test_gate_plot_and_sweep_of_a_source_on_the_voyage(ship, tmp_path):
     model = loads(SHIP)
-    budget = run_budget(model, [64800.0, 86400.0])
+    # at 7 h and 8 h, in the second leg: past the first change of velocity (6 h), so a command that took
+    # the voyage for one leg (or for no motion) would part from the budget's voyage
+    budget = run_budget(model, [25200.0, 28800.0])
     r_m = meridian_radius(48 * DEG, model.earth.radius, model.earth.ellipticity)
     total = budget.total_rms[0, 0] * r_m
-    r = run("gate", ship, "--require", "north <= 10 nmi @ 18 h", "--require", f"north <= {0.9 * total:.6g} m @ 18 h",
+    r = run("gate", ship, "--require", "north <= 10 nmi @ 7 h", "--require", f"north <= {0.9 * total:.6g} m @ 7 h",
             "--format", "json")
     assert r.returncode == 1, r.stderr                  # the second requirement fails
     doc = json.loads(r.stdout)
     assert [q["holds"] for q in doc["requirements"]] == [True, False]
     assert doc["requirements"][0]["predicted_si"] == pytest.approx(total, rel=1e-12)
     png = tmp_path / "ship.png"
-    r = run("plot", ship, "-o", png, "--until", "24h")
+    r = run("plot", ship, "-o", png, "--until", "8h")
     assert r.returncode == 0, r.stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     r = run("sweep", ship, "--vary", "sources.gyro bias x.value=0.01 deg/h,0.03 deg/h",
-            "--metric", "north @ 24 h", "--format", "csv")
+            "--metric", "north @ 8 h", "--format", "csv")
     assert r.returncode == 0, r.stderr
-    rows = [float(row["north_at_24_h [rad]"]) for row in csv.DictReader(io.StringIO(r.stdout))]
-    # the budget's rows at 24 h: the bias's grows threefold, the others stay (total^2 = sum of rows^2)
+    rows = [float(row["north_at_8_h [rad]"]) for row in csv.DictReader(io.StringIO(r.stdout))]
+    # the budget's rows at 8 h: the bias's grows threefold, the others stay (total^2 = sum of rows^2)
     at = {c.name: c.rms[1, 0] for c in budget.contributions}
     assert rows[0] == pytest.approx(budget.total_rms[1, 0], rel=1e-9)
     assert rows[1] == pytest.approx(math.sqrt(budget.total_rms[1, 0] ** 2 + 8 * at["gyro bias x"] ** 2), rel=1e-9)
@@ -172,6 +173,7 @@ def test_sensitivity_of_a_voyage_differentiates_no_motion_key(ship):
 
     params = default_params(load(ship))
     assert "tuning.mistuning" in params and not any(p.startswith("motion.") for p in params)
-    r = run("-q", "sensitivity", ship, "--at", "6h")
+    # (at 1 h: the parameter list is the point, and with motion.* in it this is the same exit 2 at any time)
+    r = run("-q", "sensitivity", ship, "--at", "1h")
     assert r.returncode == 0, r.stderr
     assert "motion." not in r.stdout and "tuning.mistuning" in r.stdout

@@ -117,14 +117,21 @@ def test_allocation_meets_the_requirement_in_an_independent_budget(tmp_path, mec
     joint_path.write_text(_model(mechanisation, lag, sources, joint))
     total, _ = _budget(joint_path, output, time)
     assert total == pytest.approx(limit, rel=RTOL)
-    # each alone max: its own row meets the limit with equality, the others as the model has them
-    for name, s in rows.items():
-        if s["alone_max"] is None:
+    # each alone max: its own row meets the limit with equality, the others as the model has them. A budget
+    # row is its own source's alone, but for the single-axis g-drift's k V, which rides on the velocity step's
+    # value: so one budget run with every alone max but the steps' (the steps as the model has them), and one
+    # with the steps' (the rows are those of one run per source to the last bit: checked on every case)
+    alone = {name: f"{s['alone_max']!r} {s['unit']}" for name, s in rows.items() if s["alone_max"] is not None}
+    acts_on = {name: a for name, a, *_ in sources}
+    steps = [name for name in alone if acts_on[name] == "velocity_step"]
+    for group in ([name for name in alone if name not in steps], steps):
+        if not group:
             continue
-        one = tmp_path / "one.toml"
-        one.write_text(_model(mechanisation, lag, sources, {name: f"{s['alone_max']!r} {s['unit']}"}))
+        one = tmp_path / "alone.toml"
+        one.write_text(_model(mechanisation, lag, sources, {name: alone[name] for name in group}))
         _, got = _budget(one, output, time)
-        assert got[name] == pytest.approx(limit, rel=RTOL), name
+        for name in group:
+            assert got[name] == pytest.approx(limit, rel=RTOL), name
 
 
 def test_g_drift_allocation_by_hand():

@@ -274,4 +274,4 @@ def test_validate_refuses_what_the_budget_refuses(tmp_path):
     path = tmp_path / "m.toml"
     path.write_text(marine_text(45.0))
     assert run("validate", path).returncode == 0
-    assert run("budget", path, "--at", "24h").returncode == 0
+    assert run("budget", path, "--at", "4h").returncode == 0

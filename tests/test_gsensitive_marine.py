@@ -187,15 +187,17 @@ def test_appending_the_g_drift_channels_keeps_every_property_of_the_plant(course
                                                     rel=1e-6, abs=1e-20)
 
 
+# over 2 h (the gate: the model's requirement at 4 h): a loop refused as unstable is refused before any
+# propagation, whatever the horizon
 COMMANDS = {
-    "budget": ["budget", "{m}", "--at", "1h,4h"],
-    "budget --aligned": ["budget", "{m}", "--aligned", "--at", "1h,4h"],
+    "budget": ["budget", "{m}", "--at", "1h,2h"],
+    "budget --aligned": ["budget", "{m}", "--aligned", "--at", "1h,2h"],
     "validate": ["validate", "{m}"],
     "gate": ["gate", "{m}"],
     "filter": ["filter", "{m}", "--fix", "north,east 50 m every 1 h", "--at", "2h"],
-    "allocate": ["allocate", "{m}", "--require", "north <= 2 nmi @ 4 h"],
+    "allocate": ["allocate", "{m}", "--require", "north <= 1 nmi @ 2 h"],
     "sweep": ["sweep", "{m}", "--vary", "sources.g drift x.value=0.01 deg/h/g0,0.02 deg/h/g0",
-              "--metric", "north @ 4 h", "--workers", "1"],
+              "--metric", "north @ 2 h", "--workers", "1"],
     "montecarlo": ["montecarlo", "{m}", "--runs", "20", "--at", "1h", "--workers", "1"],
     "plot": ["plot", "{m}", "-o", "{dir}/p.png", "--until", "2h"],
 }

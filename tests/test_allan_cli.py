@@ -68,7 +68,7 @@ def test_toml_is_ready_to_paste_into_a_model_file(tmp_path):
 
 def test_raw_samples_with_sample_rate_or_time_column(tmp_path):
     rng = np.random.default_rng(np.random.SeedSequence(952))
-    fs, n = 10.0, 2**17
+    fs, n = 10.0, 2**15          # 55 min of samples: the estimate is within 0.6 % of N (5 % allowed)
     rate = rng.normal(0.0, N * math.sqrt(fs), n)           # white rate: per-sample SD N sqrt(fs)
     (tmp_path / "r.csv").write_text("rate [rad/s]\n" + "".join(f"{float(r)!r}\n" for r in rate))
     res = invoke("allan", str(tmp_path / "r.csv"), "--sample-rate", "10", "--format", "json")

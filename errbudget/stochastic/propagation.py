@@ -64,6 +64,21 @@ is zero; a real one is an error. (Judging on the correlation matrix instead
 fails near every Schuler-period multiple, where a constant error passes
 through zero and its diagonal is rounding noise.)
 
+The memo of discrete steps
+--------------------------
+:func:`discrete_step` keeps every discretisation it computed, keyed on the
+bytes of ``F`` and of ``W`` (with ``F``'s shape) and on the step ``dt``: an
+equal key is an equal computation, so a hit returns exactly (bit for bit) what
+the computation would. One command asks for the same steps many times: a voyage
+of a few hundred segments of frozen coefficients has about four distinct steps
+per segment and source (a whole segment, the grid step, the odd steps at its
+two ends), and the gate's budget, its angle-state check and each window's
+search and refinement propagate the same segments again. The memo is least
+recently used and bounded in bytes (:data:`CACHE_BYTES`, the key's and the
+arrays' bytes counted), not in entries, so that a long voyage's working set
+fits while the memory stays bounded whatever the sizes; beyond the bound the
+oldest entries go and a step is computed again.
+
 Exit 3 is kept for the genuinely ill-posed: non-finite numbers, overflow, a
 covariance that is indefinite beyond :math:`\\tau`, and a loop with a pole in
 the right half-plane driven by a random source (its variance grows without
@@ -83,8 +98,10 @@ from .discretize import Discretizer, discretize
 from .psd import PSD_ROUNDING_FACTOR, check_psd, psd_factor, psd_tolerance  # noqa: F401  (re-exported)
 from .blas_threads import single_thread  # noqa: F401  (re-exported)
 
-#: Cached discretisations (system, dt) kept at most.
-CACHE_SIZE = 512
+#: Cached stability verdicts (systems) kept at most (:func:`check_stable_for_noise`).
+CACHE_SIZE = 4096
+#: Most bytes (keys and arrays) the memo of discrete steps holds (:class:`StepMemo`, :func:`discrete_step`).
+CACHE_BYTES = 64 * 2**20
 
 _EPS = float(np.finfo(float).eps)
 
@@ -161,7 +178,54 @@ class DiscreteStep:
     qd_factor: np.ndarray
 
 
-_CACHE: "OrderedDict[tuple, DiscreteStep]" = OrderedDict()
+class StepMemo:
+    """A least-recently-used memo of :class:`DiscreteStep` by key, bounded in bytes (module docstring).
+
+    Parameters
+    ----------
+    max_bytes : int
+        Most bytes held: the key's ``bytes`` items and each step's three arrays, summed over the entries.
+    """
+
+    def __init__(self, max_bytes: int = CACHE_BYTES):
+        self.max_bytes = int(max_bytes)
+        self.nbytes = 0
+        self._items: "OrderedDict[tuple, tuple[DiscreteStep, int]]" = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def get(self, key: tuple) -> DiscreteStep | None:
+        """The step stored under ``key`` (then the most recently used), or None."""
+        hit = self._items.get(key)
+        if hit is None:
+            return None
+        self._items.move_to_end(key)
+        return hit[0]
+
+    def put(self, key: tuple, step: DiscreteStep) -> None:
+        """Store ``step`` under ``key``, dropping the least recently used entries beyond :attr:`max_bytes`
+        (a step larger than the bound on its own is not stored)."""
+        size = sum(len(k) for k in key if isinstance(k, bytes)) + step.phi.nbytes + step.qd.nbytes + \
+            step.qd_factor.nbytes
+        if size > self.max_bytes:
+            return
+        old = self._items.pop(key, None)
+        if old is not None:
+            self.nbytes -= old[1]
+        self._items[key] = (step, size)
+        self.nbytes += size
+        while self.nbytes > self.max_bytes:
+            _, (_, dropped) = self._items.popitem(last=False)
+            self.nbytes -= dropped
+
+    def clear(self) -> None:
+        """Forget every entry."""
+        self._items.clear()
+        self.nbytes = 0
+
+
+_CACHE = StepMemo()
 _STABLE: dict[tuple, bool] = {}
 
 
@@ -169,8 +233,9 @@ def discrete_step(f, w, dt: float, *, what: str = "propagation", noise_scale: fl
     """:func:`errbudget.stochastic.discretize.discretize` of ``(f, w)`` over ``dt`` s, cached by (system, dt).
 
     Identical systems (the same source in every point of a sweep, every output
-    step of a uniform grid) are discretised and factorised once; the cache keeps
-    the :data:`CACHE_SIZE` most recent.
+    step of a uniform grid, a voyage's segments in every budget of a command) are
+    discretised and factorised once; the memo keeps the most recent up to
+    :data:`CACHE_BYTES` (module docstring).
 
     ``noise_scale`` c: the noise intensity is c² w, with ``w`` the intensity of a unit
     source; the step of ``w`` is computed (and cached) and its noise scaled, Q = c² Q(w),
@@ -185,16 +250,21 @@ def discrete_step(f, w, dt: float, *, what: str = "propagation", noise_scale: fl
     key = (f.shape, f.tobytes(), w.tobytes(), float(dt))
     hit = _CACHE.get(key)
     if hit is not None:
-        _CACHE.move_to_end(key)
         return hit
+    hit = uncached_step(f, w, dt, what=what)
+    _CACHE.put(key, hit)
+    return hit
+
+
+def uncached_step(f, w, dt: float, *, what: str = "propagation") -> DiscreteStep:
+    """What :func:`discrete_step` computes on a miss (``noise_scale`` 1), never stored: the discretisation
+    and the factor of its noise."""
+    f = np.asarray(f, dtype=float)
+    w = np.asarray(w, dtype=float)
     phi, qd = discretize(f, w, float(dt))
     lq = psd_factor(qd, what=f"{what}: process noise over {float(dt):g} s") if np.any(w) else \
         np.zeros((f.shape[0], 0))
-    hit = DiscreteStep(phi=phi, qd=qd, qd_factor=lq)
-    _CACHE[key] = hit
-    if len(_CACHE) > CACHE_SIZE:
-        _CACHE.popitem(last=False)
-    return hit
+    return DiscreteStep(phi=phi, qd=qd, qd_factor=lq)
 
 
 def compress_factor(s: np.ndarray, *, keep: int = 0) -> np.ndarray:
@@ -500,4 +570,4 @@ def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarra
 
 
 __all__ = ["Propagation", "DiscreteStep", "Discretizer", "check_times", "check_psd", "psd_factor", "psd_tolerance",
-           "discrete_step", "compress_factor", "factor_step", "propagate", "propagate_responses", "single_thread", "PSD_ROUNDING_FACTOR"]
+           "discrete_step", "uncached_step", "StepMemo", "compress_factor", "factor_step", "propagate", "propagate_responses", "single_thread", "PSD_ROUNDING_FACTOR"]

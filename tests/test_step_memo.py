@@ -1,0 +1,164 @@
+"""The memo of discrete steps (errbudget.stochastic.propagation.discrete_step, StepMemo): a hit is bit for bit
+what the uncached computation gives (oracle: errbudget.stochastic.discretize.discretize and
+errbudget.stochastic.psd.psd_factor called directly), and the memo never holds more bytes than its bound.
+A voyage's gate (a few dozen segments, every budget of the command on the same segments) gives the same
+numbers with the memo as with a memo that keeps nothing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from errbudget.ci.gate import evaluate, model_requirements
+from errbudget.model.modelfile import loads
+from errbudget.stochastic import propagation
+from errbudget.stochastic.discretize import discretize
+from errbudget.stochastic.propagation import DiscreteStep, StepMemo, discrete_step
+from errbudget.stochastic.psd import psd_factor
+
+
+def _system(seed: int, n: int = 5):
+    """A stable system with a stiff pole (100 rad/s beside 1e-3 rad/s) and a rank-deficient noise intensity."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(n, n)) * 1e-3 - np.diag([100.0] + [1e-3] * (n - 1))
+    g = rng.normal(size=(n, 2))
+    return a, g @ g.T
+
+
+@pytest.fixture
+def fresh(monkeypatch):
+    memo = StepMemo()
+    monkeypatch.setattr(propagation, "_CACHE", memo)
+    return memo
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_hit_is_the_uncached_computation_bit_for_bit(fresh, seed):
+    a, w = _system(seed)
+    for dt in (0.37, 5.0, 3600.0):
+        phi, qd = discretize(a, w, dt)                      # the oracle: the uncached path, called directly
+        lq = psd_factor(qd, what="oracle")
+        first = discrete_step(a, w, dt)
+        again = discrete_step(a.copy(), w.copy(), dt)      # equal bytes, other arrays: a hit
+        assert again is first
+        for got in (first, again):
+            assert np.array_equal(got.phi, phi) and np.array_equal(got.qd, qd) and np.array_equal(got.qd_factor, lq)
+    assert len(fresh) == 3
+    # a scaled source: c² Q and c L of the unit step, exactly
+    scaled = discrete_step(a, w, 5.0, noise_scale=3.0)
+    phi, qd = discretize(a, w, 5.0)
+    assert np.array_equal(scaled.qd, qd * 9.0) and np.array_equal(scaled.qd_factor, psd_factor(qd) * 3.0)
+    assert len(fresh) == 3                                  # the scaled step is the unit step's entry
+
+
+def test_another_key_is_another_entry(fresh):
+    a, w = _system(3)
+    one = discrete_step(a, w, 5.0)
+    assert discrete_step(a, w, 5.0 + 1e-12) is not one      # the step is part of the key
+    b = a.copy()
+    b[0, 1] = np.nextafter(b[0, 1], 1.0)                    # one ulp of F
+    assert discrete_step(b, w, 5.0) is not one
+    assert discrete_step(a, 2.0 * w, 5.0) is not one
+    assert len(fresh) == 4
+
+
+def _size(key, step: DiscreteStep) -> int:
+    return sum(len(k) for k in key if isinstance(k, bytes)) + step.phi.nbytes + step.qd.nbytes + \
+        step.qd_factor.nbytes
+
+
+def test_the_bound_holds_and_the_oldest_go_first():
+    a, w = _system(4)
+    step = DiscreteStep(phi=a, qd=w, qd_factor=w)
+    keys = [((5, 5), a.tobytes(), w.tobytes(), float(dt)) for dt in range(40)]
+    size = _size(keys[0], step)
+    memo = StepMemo(max_bytes=10 * size + size // 2)        # room for 10 entries
+    for i, key in enumerate(keys):
+        memo.put(key, step)
+        if i == 5:
+            assert memo.get(keys[0]) is step                # used again: now the most recent
+        assert memo.nbytes <= memo.max_bytes
+        assert memo.nbytes == size * len(memo)
+    assert len(memo) == 10
+    assert memo.get(keys[0]) is None and memo.get(keys[29]) is None     # the oldest went
+    assert all(memo.get(k) is step for k in keys[30:])
+    memo.put(keys[-1], step)                                # storing a key again counts it once
+    assert memo.nbytes == size * len(memo)
+    tiny = StepMemo(max_bytes=size - 1)                      # an entry larger than the bound is not kept
+    tiny.put(keys[0], step)
+    assert len(tiny) == 0 and tiny.nbytes == 0
+    memo.clear()
+    assert len(memo) == 0 and memo.nbytes == 0
+
+
+def test_the_module_memo_stays_within_its_bound(fresh, monkeypatch):
+    a, w = _system(5)
+    fresh.max_bytes = 3 * 1024
+    for k in range(20):
+        discrete_step(a, w, 1.0 + k)
+        assert fresh.nbytes <= fresh.max_bytes
+    assert 0 < len(fresh) < 20
+
+
+VOYAGE = """\
+name = "short sub"
+mechanisation = "type1-3axis"
+[earth]
+latitude = "60 deg"
+ellipticity = 0.0033528
+[[legs]]
+duration = "15 min"
+speed = "18 kn"
+course = "300 deg"
+[[legs]]
+duration = "15 min"
+speed = "8 kn"
+course = "170 deg"
+[[sources]]
+name = "gyro drift xy"
+acts_on = "float_torque_inertial"
+axis = "xy"
+kind = "gauss_markov"
+value = "0.004 deg/h"
+correlation_time = "2 h"
+[[sources]]
+name = "gyro bias z"
+acts_on = "float_torque"
+axis = "z"
+kind = "random_constant"
+value = "0.003 deg/h"
+[[sources]]
+name = "gyro rw z"
+acts_on = "float_torque"
+axis = "z"
+kind = "white"
+value = "0.001 deg/sqrt(h)"
+[[requirements]]
+output = "horizontal"
+statistic = "CEP95"
+limit = "3 nmi"
+over = "0..30 min"
+[[requirements]]
+output = "azimuth"
+limit = "15 arcmin"
+over = "0..30 min"
+[[requirements]]
+output = "north"
+limit = "1 nmi"
+time = "20 min"
+"""
+
+
+def test_a_voyage_gate_is_the_same_with_and_without_the_memo(monkeypatch):
+    model = loads(VOYAGE, source="short-sub.toml")
+    requirements = model_requirements(model)
+    monkeypatch.setattr(propagation, "_CACHE", StepMemo(max_bytes=0))        # keeps nothing: every step computed
+    bare = evaluate(model, requirements)
+    memo = StepMemo()
+    monkeypatch.setattr(propagation, "_CACHE", memo)
+    cached = evaluate(model, requirements)
+    assert len(memo) > 0
+    for b, c in zip(bare.checks, cached.checks, strict=True):
+        assert (b.predicted, b.time, b.total_rms, b.largest_source, b.largest_share) == \
+            (c.predicted, c.time, c.total_rms, c.largest_source, c.largest_share)
+    assert np.array_equal(bare.total_rms, cached.total_rms)

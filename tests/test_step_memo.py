@@ -162,3 +162,62 @@ def test_a_voyage_gate_is_the_same_with_and_without_the_memo(monkeypatch):
         assert (b.predicted, b.time, b.total_rms, b.largest_source, b.largest_share) == \
             (c.predicted, c.time, c.total_rms, c.largest_source, c.largest_share)
     assert np.array_equal(bare.total_rms, cached.total_rms)
+
+
+# ----------------------------------------------------------------------------- the three-axis plants kept
+
+
+def test_a_kept_plant_is_the_plant_built_anew(monkeypatch):
+    """(Oracle: the plant built with the memo emptied before each build.)"""
+    from collections import OrderedDict
+    from dataclasses import replace
+
+    from errbudget.plant import threeaxis
+
+    model = loads(VOYAGE, source="short-sub.toml")
+    monkeypatch.setattr(threeaxis, "_PLANTS", OrderedDict())
+    kept = threeaxis.build_plant(model)
+    assert threeaxis.build_plant(model) is kept
+    monkeypatch.setattr(threeaxis, "_PLANTS", OrderedDict())
+    anew = threeaxis.build_plant(model)
+    assert anew is not kept
+    for name in ("a", "b", "c", "d", "angle_c", "angle_d"):
+        assert np.array_equal(getattr(anew, name), getattr(kept, name))
+        assert not getattr(kept, name).flags.writeable
+    assert (anew.states, anew.inputs, anew.outputs, anew.growth_allowance) == \
+        (kept.states, kept.inputs, kept.outputs, kept.growth_allowance)
+    # the bound: the oldest go
+    monkeypatch.setattr(threeaxis, "PLANT_CACHE_SIZE", 3)
+    lats = [0.5, 0.6, 0.7, 0.8, 0.9]
+    for lat in lats:
+        threeaxis.build_plant(replace(model, earth=replace(model.earth, latitude=lat)))
+        assert len(threeaxis._PLANTS) <= 3
+    assert {key[1].latitude for key in threeaxis._PLANTS} == set(lats[-3:])
+
+
+# ----------------------------------------------------------------------------- one window budget, several requirements
+
+
+def test_window_peaks_on_a_given_budget_is_window_peaks():
+    from errbudget.engine.budget import run_budget
+    from errbudget.engine.peaks import window_grid, window_peaks
+
+    model = loads(VOYAGE, source="short-sub.toml")
+    start, stop = 0.0, 1800.0
+    grid_budget = run_budget(model, window_grid(model, start, stop))
+    for output, statistic in (("azimuth", "rms"), ("horizontal", "CEP95")):
+        own = window_peaks(model, output, start, stop, statistic=statistic, sources=True)
+        given = window_peaks(model, output, start, stop, statistic=statistic, sources=True, budget=grid_budget)
+        assert given == own
+    with pytest.raises(ValueError, match="search grid"):
+        window_peaks(model, "azimuth", start, 1200.0, budget=grid_budget)
+
+
+def test_the_gate_shares_a_window_budget_and_gives_each_requirement_alone():
+    model = loads(VOYAGE, source="short-sub.toml")
+    requirements = model_requirements(model)
+    together = evaluate(model, requirements).checks
+    for r, check in zip(requirements, together, strict=True):
+        (alone,) = evaluate(model, [r]).checks
+        assert (alone.predicted, alone.time, alone.total_rms, alone.largest_source, alone.largest_share) == \
+            (check.predicted, check.time, check.total_rms, check.largest_source, check.largest_share)

@@ -46,7 +46,7 @@ from ..alignment import budget_initial_condition
 from ..design.cost import check_peak_grid
 from ..design.prediction import window_peak
 from ..engine.budget import run_budget
-from ..engine.peaks import peak_grid
+from ..engine.peaks import peak_grid, window_grid
 from ..engine.validity import excursions, state_excursions
 from ..errors import ErrbudgetError, InputError, LinearRangeError, NumericalError, RequirementError
 from ..filtering.run import filtered_budget
@@ -485,6 +485,7 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
     check_linear(budget, model, states=state_excursions(windowed, state_times, initial_condition=initial,
                                                         distinct=source.kind != "filter"))
     checks = []
+    grids: dict = {}      # (T0, T1) -> the budget on that window's search grid, shared by its requirements
     for r in reqs:
         if r.window and source.kind == "filter":   # the sawtooth's largest value, and the shares there
             found = filter_window_peak(model, r, fixes=source.model_fixes(model), design=source.design,
@@ -494,7 +495,10 @@ def evaluate(model: Model, requirements: Sequence[Requirement], *, source: Error
             _, rms, shares = predict(at, model, r, 0, time=found.time)
             predicted, when, names = found.value, found.time, [c.name for c in at.contributions]
         elif r.window:   # the largest value over the window, and where it is; the shares there
-            found = window_peak(windowed, r, initial_condition=initial)
+            if (r.start, r.time) not in grids:
+                grids[r.start, r.time] = run_budget(windowed, window_grid(windowed, r.start, r.time),
+                                                    initial_condition=initial)
+            found = window_peak(windowed, r, initial_condition=initial, budget=grids[r.start, r.time])
             at = run_budget(windowed, [found.time], initial_condition=initial)
             check_linear(at, model)
             _, rms, shares = predict(at, model, r, 0, time=found.time)

@@ -72,7 +72,7 @@ def _window_prediction(model: Model, req: Requirement) -> Prediction:
                       time=found.total.time, times=tuple(v.time for v in found.sources))
 
 
-def window_peak(model: Model, requirement: Requirement, *, initial_condition=None) -> MetricValue:
+def window_peak(model: Model, requirement: Requirement, *, initial_condition=None, budget=None) -> MetricValue:
     """The largest value of a window requirement's predicted value over its window, and when it occurs.
 
     The value is the one :func:`errbudget.ci.gate.predict` gives at each time t of ``[T0, T1]``
@@ -82,7 +82,8 @@ def window_peak(model: Model, requirement: Requirement, *, initial_condition=Non
     :data:`~errbudget.engine.peaks.DEFAULT_STEP` s, then a search around every local maximum).
 
     ``initial_condition``: the aligned budget's (``model`` then the aligned model), see
-    :func:`errbudget.engine.peaks.window_peaks`.
+    :func:`errbudget.engine.peaks.window_peaks`; ``budget``: the budget on the window's search grid
+    (:func:`errbudget.engine.peaks.window_grid`) if the caller has it, as there.
 
     Returns
     -------
@@ -99,6 +100,6 @@ def window_peak(model: Model, requirement: Requirement, *, initial_condition=Non
         raise RequirementError(f"expected a window requirement ('over T0..T1'), found {r.text!r}",
                                field="requirements")
     found = window_peaks(model, r.output, r.start, r.time, statistic=r.statistic, per_time=r.rate,
-                         initial_condition=initial_condition).total
+                         initial_condition=initial_condition, budget=budget).total
     scale = r.sigma * (output_radius(model, r.output) if r.limit_is_length and not r.horizontal else 1.0)
     return MetricValue(found.value * scale, found.time)

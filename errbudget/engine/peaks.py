@@ -93,6 +93,12 @@ def voyage_knots(model) -> tuple[float, ...]:
     return leg_ends(model) if legs_of(model) is not None else ()
 
 
+def window_grid(model, start: float, stop: float, step: float = DEFAULT_STEP) -> np.ndarray:
+    """The search grid :func:`window_peaks` takes its budget on: :func:`peak_grid` with ``model``'s
+    :func:`voyage_knots`."""
+    return peak_grid(start, stop, step, knots=voyage_knots(model))
+
+
 class VoyageRow:
     """One budget row of a voyage (a :class:`~errbudget.engine.voyage.VoyageSystem`) for a search: its
     exact state at the increasing times a search asks for, carried forward from the last one (from t = 0
@@ -280,7 +286,7 @@ def near_top(name: str, cov, mean, divisor=None) -> np.ndarray:
 
 def window_peaks(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
                  statistic: str = "rms", per_time: bool = False, sources: bool = False,
-                 initial_condition=None) -> WindowPeaks:
+                 initial_condition=None, budget=None) -> WindowPeaks:
     """The maximum over ``[start, stop]`` of the total and (``sources``) of every source alone.
 
     One budget on the grid of :func:`peak_grid` gives the total and every
@@ -289,20 +295,27 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
     :func:`peak`; ``initial_condition`` (an :class:`~errbudget.engine.budget.InitialCondition`, as
     :func:`~errbudget.engine.budget.run_budget` takes it: the aligned budget) adds the joint row of the
     initial state and its correlated sources, which it takes out of the source rows, to the grid and to the
-    refinement alike.
+    refinement alike. ``budget``: that budget on the grid (:func:`window_grid`), if the caller has it already
+    (several requirements over one window: the same numbers, computed once).
 
     Raises
     ------
     InputError
         For an unknown output, a bad step, or ``per_time`` with ``start <= 0``.
+    ValueError
+        For a ``budget`` on other times than the grid.
     """
     o = output_index(model, output)
     if per_time and not start > 0:
         raise InputError(f"a value per time is undefined at t = 0: expected a window starting after 0, found "
                          f"{start!r} s", field="metric")
-    grid = peak_grid(start, stop, step, knots=voyage_knots(model))
+    grid = window_grid(model, start, stop, step)
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
-    budget = run_budget(model, grid, initial_condition=ic)
+    if budget is None:
+        budget = run_budget(model, grid, initial_condition=ic)
+    elif not np.array_equal(budget.times, grid):
+        raise ValueError(f"window_peaks: expected a budget on the {grid.size} times of the window's search grid, "
+                         f"found one on {np.size(budget.times)} times")
     horizontal = None
     if output == HORIZONTAL:
         mean, cov = horizontal_error(budget, model)

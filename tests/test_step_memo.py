@@ -221,3 +221,36 @@ def test_the_gate_shares_a_window_budget_and_gives_each_requirement_alone():
         (alone,) = evaluate(model, [r]).checks
         assert (alone.predicted, alone.time, alone.total_rms, alone.largest_source, alone.largest_share) == \
             (check.predicted, check.time, check.total_rms, check.largest_source, check.largest_share)
+
+
+# ----------------------------------------------------------------------------- a voyage row's states, any order
+
+
+def test_a_voyage_rows_state_at_an_earlier_time_is_the_state_from_the_start():
+    """VoyageRow keeps the segment ends it passed on its way from t = 0: a time before the cursor starts from
+    the last of them, and gives bit for bit what the propagation from t = 0 gives (oracle: the row's
+    VoyageSystem propagated from t = 0 directly); a later time goes on from the cursor, as before (oracle:
+    the system propagated from the previous state)."""
+    from errbudget.engine.peaks import VoyageRow, row_systems
+
+    model = loads(VOYAGE, source="short-sub.toml")
+    rows = [sys for _, sys in row_systems(model, 1800.0)]
+    assert all(isinstance(r, VoyageRow) for r in rows) and len(rows[0].system.ends) > 5
+    ends = rows[0].system.ends
+    queries = [1500.0, 300.0, 900.0, ends[3], 100.0, 1700.0, ends[2] + 1e-13, 1750.0, ends[2], 450.0,
+               ends[3] + 1e-3, 1799.0, 0.0, 1200.0]
+    for row in rows:
+        system, first = row.system, row.system.first
+        x0, s0 = first.x0, first.initial_factor()
+        cursor = (0.0, x0, s0)
+        for t in queries:
+            x, s = row.state_at(t)
+            if t >= cursor[0]:                      # on from the previous state
+                t0, xa, sa = cursor
+            else:                                   # from t = 0
+                t0, xa, sa = 0.0, x0, s0
+            if t > t0:
+                _, _, xa, sa = system.propagate_from(xa, sa, t0, [t], what="oracle")
+            assert np.array_equal(x, xa) and np.array_equal(s, sa), t
+            cursor = (t, xa, sa)
+        assert row._passed and all(a[0] < b[0] for a, b in zip(row._passed, row._passed[1:]))

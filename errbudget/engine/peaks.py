@@ -39,6 +39,8 @@ from ..plant.mechanisation import outputs
 from ..plant.voyage import leg_ends, legs_of
 from ..stochastic.propagation import Propagation
 
+_EPS = float(np.finfo(float).eps)
+
 #: Default grid step of peak searches, s.
 DEFAULT_STEP = 5.0
 #: Local grid maxima within this relative distance of the largest are refined.
@@ -103,7 +105,12 @@ class VoyageRow:
     """One budget row of a voyage (a :class:`~errbudget.engine.voyage.VoyageSystem`) for a search: its
     exact state at the increasing times a search asks for, carried forward from the last one (from t = 0
     again only for an earlier time), so that the states at every candidate cost about one pass over the
-    voyage."""
+    voyage.
+
+    From t = 0 the state crosses each segment before ``t`` in one step to its end; those states (after the
+    end's jump) are kept, so that an earlier time starts from the last segment end before it instead of
+    from t = 0: the same steps from the same states, the same numbers, without the voyage's first part
+    again (a source's own peak before the total's, in an allocation)."""
 
     def __init__(self, system: VoyageSystem, what: str):
         self.system, self.what = system, what
@@ -111,13 +118,31 @@ class VoyageRow:
         self.deterministic = first.deterministic
         self._cursor = (0.0, first.x0, first.initial_factor(what=f"{what}: initial covariance"))
         self._start = self._cursor
+        self._passed: list = []          # (segment end, x, s) on the way from t = 0, increasing ends
+        self._on_way = True              # whether the cursor is on that way (the start or a kept end)
+
+    def _from_start(self, t: float):
+        """The state on the way from t = 0 a propagation to ``t`` passes last: the latest kept segment end
+        that the state crosses in one step on its way to ``t`` (``t`` beyond it by more than the tolerance
+        of :meth:`VoyageSystem.moves`), else t = 0."""
+        for end, x, s in reversed(self._passed):
+            if t > end + 4.0 * _EPS * max(end, 1.0):
+                return end, x, s
+        return self._start
 
     def state_at(self, t: float):
         """(mean, covariance factor) of the state at ``t`` s (after the jumps at ``t``)."""
-        t0, x, s = self._cursor if t >= self._cursor[0] else self._start
+        ahead = t >= self._cursor[0]
+        t0, x, s = self._cursor if ahead else self._from_start(t)
+        on_way = self._on_way if ahead else True
         if t > t0:
-            _, _, x, s = self.system.propagate_from(x, s, t0, [t], what=self.what)
+            passed = [] if on_way else None
+            _, _, x, s = self.system.propagate_from(x, s, t0, [t], what=self.what, passed=passed)
+            if passed and (not self._passed or passed[0][0] > self._passed[-1][0]):
+                self._passed.extend(passed)
+            on_way = False
         self._cursor = (float(t), x, s)
+        self._on_way = on_way
         return x, s
 
     def from_time(self, t_lo: float) -> "_VoyageFrom":

@@ -197,16 +197,21 @@ class VoyageSystem:
                 return out
             i, start, k = j, end, k + 1
 
-    def propagate_from(self, x, s, t_from: float, times, *, what: str):
+    def propagate_from(self, x, s, t_from: float, times, *, what: str, passed: list | None = None):
         """Mean, covariance of the outputs at ``times`` from the state (``x``, factor ``s``) at ``t_from``
         (after its jumps), and the state at the last time (after the jumps there): ``(mean (T, p), cov
         (T, p, p), x, s)``. Each segment with :meth:`SourceSystem.propagate_from` (the package's one
-        propagation, its stability check), the jumps as ``x⁺ = (I + J) x``, ``S⁺ = (I + J) S``."""
+        propagation, its stability check), the jumps as ``x⁺ = (I + J) x``, ``S⁺ = (I + J) S``.
+
+        ``passed``: a list to which ``(end, x, s)`` is appended for every segment the state crossed in one
+        step, no output time on it, to its end (the state after that end's jump): from there a propagation
+        to a later time does exactly what this one did (:class:`errbudget.engine.peaks.VoyageRow`)."""
         times = np.asarray(times, dtype=float)
         p = self.first.h.shape[0]
         means = np.empty((times.size, p))
         covs = np.empty((times.size, p, p))
-        for k, idx, local, jump in self.moves(t_from, times):
+        moves = self.moves(t_from, times)
+        for m, (k, idx, local, jump) in enumerate(moves):
             if local.size:
                 prop = self.systems[k].propagate_from(x, s, local, what=what)
                 means[idx] = prop.mean[:idx.size]
@@ -215,6 +220,8 @@ class VoyageSystem:
             if jump:
                 step = np.eye(x.size) + self.jumps[k]
                 x, s = step @ x, step @ s                                  # mean (I+J) x, P -> (I+J) P (I+J)'
+            if passed is not None and m + 1 < len(moves) and not idx.size:
+                passed.append((self.ends[k], x, s))
         return means, covs, x, s
 
 

@@ -254,3 +254,47 @@ def test_a_voyage_rows_state_at_an_earlier_time_is_the_state_from_the_start():
             assert np.array_equal(x, xa) and np.array_equal(s, sa), t
             cursor = (t, xa, sa)
         assert row._passed and all(a[0] < b[0] for a, b in zip(row._passed, row._passed[1:]))
+
+
+# ----------------------------------------------------------------------------- the voyage rows kept
+
+
+def test_a_kept_voyage_row_is_the_rows_propagation(monkeypatch):
+    """(Oracle: the row's VoyageSystem propagated from t = 0 directly, never kept.)"""
+    from collections import OrderedDict
+    from dataclasses import replace
+
+    from errbudget.engine import voyage
+    from errbudget.plant.voyage import voyage_pieces
+    from errbudget.stochastic.sources import augment, source_columns
+
+    monkeypatch.setattr(voyage, "_ROWS", OrderedDict())
+    monkeypatch.setattr(voyage, "_ROW_BYTES", [0])
+    model = loads(VOYAGE, source="short-sub.toml")
+    times = np.linspace(0.0, 1800.0, 97)
+    pieces = voyage_pieces(model, 1800.0)
+    results = []
+    for value in (1.0, 1.0, 2.5):                 # the same row twice, then the source at another magnitude
+        src = replace(model.source("gyro drift xy"), value=model.source("gyro drift xy").value * value)
+        columns = source_columns(pieces[0].plant, src)
+
+        def build(plant, keep, src=src):
+            return augment(plant, src, keep=keep)
+
+        kept = voyage.propagate_system_voyage(pieces, build, columns, times, what="kept")
+        system = voyage.voyage_system(pieces, build, columns)
+        mean, cov, _, _ = system.propagate_from(system.first.x0, system.first.initial_factor(), 0.0, times,
+                                                what="oracle")
+        assert np.array_equal(kept.mean, mean) and np.array_equal(kept.cov, cov)
+        assert not kept.mean.flags.writeable and not kept.cov.flags.writeable
+        results.append(kept)
+    assert results[1].mean is results[0].mean                      # a hit
+    assert results[2].mean is not results[0].mean and len(voyage._ROWS) == 2
+    size = sum(len(k) + m.nbytes + c.nbytes for k, (m, c) in voyage._ROWS.items())
+    assert voyage._ROW_BYTES[0] == size
+    # the bound: room for one row only, the older goes
+    monkeypatch.setattr(voyage, "ROW_CACHE_BYTES", size // 2 + 1)
+    src = model.source("gyro rw z")
+    voyage.propagate_system_voyage(pieces, lambda p, k: augment(p, src, keep=k),
+                                   source_columns(pieces[0].plant, src), times, what="kept")
+    assert len(voyage._ROWS) == 1 and voyage._ROW_BYTES[0] <= voyage.ROW_CACHE_BYTES

@@ -15,10 +15,23 @@ the jump ``x⁺ = (I + J) x`` of a change of velocity, so a covariance goes as
 
 The outputs at a segment's end are taken before its jump (the jump moves only
 velocity-error states, not the outputs).
+
+The rows kept
+-------------
+One command propagates the same row along the same voyage more than once (an
+allocation asks for the budget of the model as it is once per requirement, and its
+checks give many a source the magnitude an earlier check gave it). So
+:func:`propagate_system_voyage` keeps its results, keyed on the bytes of everything
+the propagation reads (every segment's ``F``, noise intensity and scale, ``H``,
+growth allowance, the row's initial mean and covariance factor, the jumps, the
+segment ends and the output times): an equal key is an equal computation, and a hit
+returns its numbers bit for bit (the arrays read-only). The memo is least recently
+used and bounded in bytes (:data:`ROW_CACHE_BYTES`, keys and results counted).
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +41,9 @@ from ..stochastic.propagation import propagate_responses
 from ..stochastic.sources import SourceSystem, augment, reachable_states, source_columns
 
 _EPS = float(np.finfo(float).eps)
+
+#: Most bytes (keys and results) the memo of voyage rows holds (:func:`propagate_system_voyage`).
+ROW_CACHE_BYTES = 64 * 2**20
 
 @dataclass(frozen=True)
 class VoyagePropagation:
@@ -294,6 +310,52 @@ def propagate_system_voyage(pieces: tuple[VoyagePiece, ...], build, columns: lis
     """
     system = voyage_system(pieces, build, columns)
     first = system.first
-    means, covs, _, _ = system.propagate_from(first.x0, first.initial_factor(what=f"{what}: initial covariance"),
-                                              0.0, times, what=what)
+    s0 = first.initial_factor(what=f"{what}: initial covariance")
+    times = np.asarray(times, dtype=float)
+    key = row_key(system, first.x0, s0, times)
+    hit = _ROWS.get(key)
+    if hit is not None:
+        _ROWS.move_to_end(key)
+        return VoyagePropagation(times=times, mean=hit[0], cov=hit[1])
+    means, covs, _, _ = system.propagate_from(first.x0, s0, 0.0, times, what=what)
+    for array in (means, covs):
+        array.setflags(write=False)
+    _keep_row(key, means, covs)
     return VoyagePropagation(times=times, mean=means, cov=covs)
+
+
+_ROWS: "OrderedDict[bytes, tuple[np.ndarray, np.ndarray]]" = OrderedDict()
+_ROW_BYTES = [0]
+
+
+def row_key(system: VoyageSystem, x0, s0, times) -> bytes:
+    """The bytes of everything :meth:`VoyageSystem.propagate_from` reads from ``(x0, s0)`` at t = 0 to ``times``
+    (module docstring), each array after its number of dimensions and its shape (so that the bytes say where
+    each array ends): equal keys are equal computations."""
+    parts: list[bytes] = []
+
+    def add(array) -> None:
+        a = np.ascontiguousarray(array, dtype=float)
+        parts.append(np.asarray([a.ndim, *a.shape], dtype=np.int64).tobytes())
+        parts.append(a.tobytes())
+
+    for item in (x0, s0, times, np.asarray(system.ends)):
+        add(item)
+    for sys, jump in zip(system.systems, system.jumps):
+        w, scale = (sys.w, 1.0) if sys.w_unit is None else (sys.w_unit, sys.noise_scale)
+        for item in (sys.f, w, sys.h, [scale, sys.growth_allowance]):
+            add(item)
+        add(np.zeros(0) if jump is None else jump)
+        parts.append(b"J" if jump is not None else b"-")
+    return b"".join(parts)
+
+
+def _keep_row(key: bytes, means: np.ndarray, covs: np.ndarray) -> None:
+    size = len(key) + means.nbytes + covs.nbytes
+    if size > ROW_CACHE_BYTES:
+        return
+    _ROWS[key] = (means, covs)
+    _ROW_BYTES[0] += size
+    while _ROW_BYTES[0] > ROW_CACHE_BYTES:
+        old, (m, c) = _ROWS.popitem(last=False)
+        _ROW_BYTES[0] -= len(old) + m.nbytes + c.nbytes

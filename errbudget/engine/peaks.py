@@ -39,6 +39,8 @@ from ..plant.mechanisation import outputs
 from ..plant.voyage import leg_ends, legs_of
 from ..stochastic.propagation import Propagation
 
+_EPS = float(np.finfo(float).eps)
+
 #: Default grid step of peak searches, s.
 DEFAULT_STEP = 5.0
 #: Local grid maxima within this relative distance of the largest are refined.
@@ -93,11 +95,22 @@ def voyage_knots(model) -> tuple[float, ...]:
     return leg_ends(model) if legs_of(model) is not None else ()
 
 
+def window_grid(model, start: float, stop: float, step: float = DEFAULT_STEP) -> np.ndarray:
+    """The search grid :func:`window_peaks` takes its budget on: :func:`peak_grid` with ``model``'s
+    :func:`voyage_knots`."""
+    return peak_grid(start, stop, step, knots=voyage_knots(model))
+
+
 class VoyageRow:
     """One budget row of a voyage (a :class:`~errbudget.engine.voyage.VoyageSystem`) for a search: its
     exact state at the increasing times a search asks for, carried forward from the last one (from t = 0
     again only for an earlier time), so that the states at every candidate cost about one pass over the
-    voyage."""
+    voyage.
+
+    From t = 0 the state crosses each segment before ``t`` in one step to its end; those states (after the
+    end's jump) are kept, so that an earlier time starts from the last segment end before it instead of
+    from t = 0: the same steps from the same states, the same numbers, without the voyage's first part
+    again (a source's own peak before the total's, in an allocation)."""
 
     def __init__(self, system: VoyageSystem, what: str):
         self.system, self.what = system, what
@@ -105,13 +118,31 @@ class VoyageRow:
         self.deterministic = first.deterministic
         self._cursor = (0.0, first.x0, first.initial_factor(what=f"{what}: initial covariance"))
         self._start = self._cursor
+        self._passed: list = []          # (segment end, x, s) on the way from t = 0, increasing ends
+        self._on_way = True              # whether the cursor is on that way (the start or a kept end)
+
+    def _from_start(self, t: float):
+        """The state on the way from t = 0 a propagation to ``t`` passes last: the latest kept segment end
+        that the state crosses in one step on its way to ``t`` (``t`` beyond it by more than the tolerance
+        of :meth:`VoyageSystem.moves`), else t = 0."""
+        for end, x, s in reversed(self._passed):
+            if t > end + 4.0 * _EPS * max(end, 1.0):
+                return end, x, s
+        return self._start
 
     def state_at(self, t: float):
         """(mean, covariance factor) of the state at ``t`` s (after the jumps at ``t``)."""
-        t0, x, s = self._cursor if t >= self._cursor[0] else self._start
+        ahead = t >= self._cursor[0]
+        t0, x, s = self._cursor if ahead else self._from_start(t)
+        on_way = self._on_way if ahead else True
         if t > t0:
-            _, _, x, s = self.system.propagate_from(x, s, t0, [t], what=self.what)
+            passed = [] if on_way else None
+            _, _, x, s = self.system.propagate_from(x, s, t0, [t], what=self.what, passed=passed)
+            if passed and (not self._passed or passed[0][0] > self._passed[-1][0]):
+                self._passed.extend(passed)
+            on_way = False
         self._cursor = (float(t), x, s)
+        self._on_way = on_way
         return x, s
 
     def from_time(self, t_lo: float) -> "_VoyageFrom":
@@ -280,7 +311,7 @@ def near_top(name: str, cov, mean, divisor=None) -> np.ndarray:
 
 def window_peaks(model, output: str, start: float, stop: float, *, step: float = DEFAULT_STEP,
                  statistic: str = "rms", per_time: bool = False, sources: bool = False,
-                 initial_condition=None) -> WindowPeaks:
+                 initial_condition=None, budget=None) -> WindowPeaks:
     """The maximum over ``[start, stop]`` of the total and (``sources``) of every source alone.
 
     One budget on the grid of :func:`peak_grid` gives the total and every
@@ -289,20 +320,27 @@ def window_peaks(model, output: str, start: float, stop: float, *, step: float =
     :func:`peak`; ``initial_condition`` (an :class:`~errbudget.engine.budget.InitialCondition`, as
     :func:`~errbudget.engine.budget.run_budget` takes it: the aligned budget) adds the joint row of the
     initial state and its correlated sources, which it takes out of the source rows, to the grid and to the
-    refinement alike.
+    refinement alike. ``budget``: that budget on the grid (:func:`window_grid`), if the caller has it already
+    (several requirements over one window: the same numbers, computed once).
 
     Raises
     ------
     InputError
         For an unknown output, a bad step, or ``per_time`` with ``start <= 0``.
+    ValueError
+        For a ``budget`` on other times than the grid.
     """
     o = output_index(model, output)
     if per_time and not start > 0:
         raise InputError(f"a value per time is undefined at t = 0: expected a window starting after 0, found "
                          f"{start!r} s", field="metric")
-    grid = peak_grid(start, stop, step, knots=voyage_knots(model))
+    grid = window_grid(model, start, stop, step)
     ic = InitialCondition.coerce(initial_condition) if initial_condition is not None else None
-    budget = run_budget(model, grid, initial_condition=ic)
+    if budget is None:
+        budget = run_budget(model, grid, initial_condition=ic)
+    elif not np.array_equal(budget.times, grid):
+        raise ValueError(f"window_peaks: expected a budget on the {grid.size} times of the window's search grid, "
+                         f"found one on {np.size(budget.times)} times")
     horizontal = None
     if output == HORIZONTAL:
         mean, cov = horizontal_error(budget, model)

@@ -135,7 +135,7 @@ def main() -> None:
     subset = np.unique(np.linspace(0, args.points - 1, min(args.before_points, args.points)).astype(int))
 
     def run(cls, model, metric, indices):
-        sweep_evaluation._CACHE.clear()
+        sweep_evaluation.RESPONSES.clear()
         job = prepare(model, ["tuning.mistuning=" + ",".join(repr(float(v)) for v in values[indices])], [metric])
         out = []
         t0 = time.process_time()

@@ -9,7 +9,7 @@ angle-state check on the 5-s window grid, the window's grid budget and the budge
 In one process, interleaved, CPU time (``time.process_time``) of ``errbudget.cli.main(["gate", FILE])``
 (stdout captured, every memo emptied before each run, as a fresh command starts):
 
-(a) **memos off**: the memo of discrete steps (:class:`errbudget.stochastic.propagation.StepMemo`) with no
+(a) **memos off**: the memo of discrete steps (:data:`errbudget.stochastic.propagation.STEPS`) with no
     room, the three-axis plants and the voyage rows not kept: every step discretised again, as with the
     old 512-entry memo that a voyage's few thousand distinct steps overran (the other savings, the shared
     window budget and a row's kept segment ends, are code paths and stay on);
@@ -97,14 +97,12 @@ def memos(on: bool) -> None:
     from errbudget.plant import threeaxis
     from errbudget.stochastic import propagation
 
-    propagation._CACHE = propagation.StepMemo(propagation.CACHE_BYTES if on else 0)
-    propagation._STABLE.clear()
-    threeaxis._PLANTS.clear()
-    voyage._ROWS.clear()
-    voyage._ROW_BYTES[0] = 0
-    memos.saved = getattr(memos, "saved", (threeaxis.PLANT_CACHE_SIZE, voyage.ROW_CACHE_BYTES))
-    threeaxis.PLANT_CACHE_SIZE = memos.saved[0] if on else 0
-    voyage.ROW_CACHE_BYTES = memos.saved[1] if on else 0
+    for memo, bound in ((propagation.STEPS, "max_bytes"), (threeaxis.PLANTS, "max_items"), (voyage.ROWS, "max_bytes")):
+        memo.clear()
+        memos.saved = getattr(memos, "saved", {})
+        memos.saved.setdefault(id(memo), getattr(memo, bound))
+        setattr(memo, bound, memos.saved[id(memo)] if on else 0)
+    propagation.STABLE.clear()
 
 
 def gate(path: str) -> tuple[float, str]:

@@ -13,6 +13,7 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from errbudget.memo import Memo
 from errbudget.plant import lti
 from errbudget.stochastic import discretize as disc
 from errbudget.stochastic.expm import expm
@@ -137,7 +138,7 @@ def test_expm_matches_scipy_on_the_shipped_models_blocks(name, monkeypatch):
         return expm(a)
 
     monkeypatch.setattr(disc, "expm", checked)
-    monkeypatch.setattr(propagation, "_CACHE", type(propagation._CACHE)())
+    monkeypatch.setattr(propagation, "STEPS", Memo(max_bytes=propagation.CACHE_BYTES))
     model = resolve(name)
     run_budget(model, [600.0, 3600.0])
     assert seen

@@ -276,7 +276,7 @@ def test_plant_cache_keys_and_threads():
         t.start()
     for t in threads:
         t.join()
-    assert errors == [] and len(singleaxis._PLANTS) <= singleaxis.PLANT_CACHE_SIZE
+    assert errors == [] and len(singleaxis.PLANTS) <= singleaxis.PLANT_CACHE_SIZE
     louder = dataclasses.replace(base, sources=tuple(dataclasses.replace(s, value=3 * s.value) for s in base.sources))
     assert singleaxis.build_plant(louder) is singleaxis.build_plant(base)
     heavier = dataclasses.replace(base, pendulum=dataclasses.replace(base.pendulum, unbalance=2 * base.pendulum.unbalance))

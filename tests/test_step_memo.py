@@ -1,4 +1,5 @@
-"""The memo of discrete steps (errbudget.stochastic.propagation.discrete_step, StepMemo): a hit is bit for bit
+"""The memos (errbudget.memo.Memo) of discrete steps (errbudget.stochastic.propagation.discrete_step), three-axis
+plants and voyage rows: a hit is bit for bit
 what the uncached computation gives (oracle: errbudget.stochastic.discretize.discretize and
 errbudget.stochastic.psd.psd_factor called directly), and the memo never holds more bytes than its bound.
 A voyage's gate (a few dozen segments, every budget of the command on the same segments) gives the same
@@ -6,15 +7,25 @@ numbers with the memo as with a memo that keeps nothing."""
 
 from __future__ import annotations
 
+import threading
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from errbudget.ci.gate import evaluate, model_requirements
+from errbudget.engine import voyage
+from errbudget.engine.budget import run_budget
+from errbudget.engine.peaks import VoyageRow, row_systems, window_grid, window_peaks
+from errbudget.memo import Memo
 from errbudget.model.modelfile import loads
+from errbudget.plant import threeaxis
+from errbudget.plant.voyage import voyage_pieces
 from errbudget.stochastic import propagation
 from errbudget.stochastic.discretize import discretize
-from errbudget.stochastic.propagation import DiscreteStep, StepMemo, discrete_step
+from errbudget.stochastic.propagation import CACHE_BYTES, DiscreteStep, discrete_step
 from errbudget.stochastic.psd import psd_factor
+from errbudget.stochastic.sources import augment, source_columns
 
 
 def _system(seed: int, n: int = 5):
@@ -27,8 +38,8 @@ def _system(seed: int, n: int = 5):
 
 @pytest.fixture
 def fresh(monkeypatch):
-    memo = StepMemo()
-    monkeypatch.setattr(propagation, "_CACHE", memo)
+    memo = Memo(max_bytes=CACHE_BYTES)
+    monkeypatch.setattr(propagation, "STEPS", memo)
     return memo
 
 
@@ -72,9 +83,9 @@ def test_the_bound_holds_and_the_oldest_go_first():
     step = DiscreteStep(phi=a, qd=w, qd_factor=w)
     keys = [((5, 5), a.tobytes(), w.tobytes(), float(dt)) for dt in range(40)]
     size = _size(keys[0], step)
-    memo = StepMemo(max_bytes=10 * size + size // 2)        # room for 10 entries
+    memo = Memo(max_bytes=10 * size + size // 2)            # room for 10 entries
     for i, key in enumerate(keys):
-        memo.put(key, step)
+        memo.put(key, step, nbytes=size)
         if i == 5:
             assert memo.get(keys[0]) is step                # used again: now the most recent
         assert memo.nbytes <= memo.max_bytes
@@ -82,13 +93,45 @@ def test_the_bound_holds_and_the_oldest_go_first():
     assert len(memo) == 10
     assert memo.get(keys[0]) is None and memo.get(keys[29]) is None     # the oldest went
     assert all(memo.get(k) is step for k in keys[30:])
-    memo.put(keys[-1], step)                                # storing a key again counts it once
+    memo.put(keys[-1], step, nbytes=size)                   # storing a key again counts it once
     assert memo.nbytes == size * len(memo)
-    tiny = StepMemo(max_bytes=size - 1)                      # an entry larger than the bound is not kept
-    tiny.put(keys[0], step)
+    tiny = Memo(max_bytes=size - 1)                          # an entry larger than the bound is not kept
+    assert tiny.put(keys[0], step, nbytes=size) is step
     assert len(tiny) == 0 and tiny.nbytes == 0
     memo.clear()
     assert len(memo) == 0 and memo.nbytes == 0
+
+
+def test_a_memo_bounded_in_entries_keeps_the_most_recent():
+    memo = Memo(max_items=3)
+    for k in range(6):
+        assert memo.put(k, str(k)) == str(k)
+        if k == 3:
+            assert memo.get(1) == "1"                       # used again: now the most recent
+    assert memo.keys() == [1, 4, 5] and memo.get(0) is None
+    nothing = Memo(max_items=0)                             # a bound of 0 keeps nothing
+    nothing.put("a", 1)
+    assert len(nothing) == 0 and nothing.get("a") is None
+
+
+def test_a_memo_shared_by_threads_keeps_its_bounds_and_its_count():
+    memo = Memo(max_items=50, max_bytes=400)
+    sizes = {}
+
+    def work(offset):
+        for k in range(2000):
+            memo.put((offset, k % 97), k, nbytes=k % 13)
+            memo.get((offset, (k * 7) % 97))
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(memo) <= 50 and memo.nbytes <= 400
+    for key in memo.keys():
+        sizes[key] = memo.get(key) % 13                   # each value k was stored with nbytes k % 13
+    assert memo.nbytes == sum(sizes.values())
 
 
 def test_the_module_memo_stays_within_its_bound(fresh, monkeypatch):
@@ -152,10 +195,14 @@ time = "20 min"
 def test_a_voyage_gate_is_the_same_with_and_without_the_memo(monkeypatch):
     model = loads(VOYAGE, source="short-sub.toml")
     requirements = model_requirements(model)
-    monkeypatch.setattr(propagation, "_CACHE", StepMemo(max_bytes=0))        # keeps nothing: every step computed
+    monkeypatch.setattr(propagation, "STEPS", Memo(max_bytes=0))        # keeps nothing: every step computed
+    monkeypatch.setattr(threeaxis, "PLANTS", Memo(max_items=0))
+    monkeypatch.setattr(voyage, "ROWS", Memo(max_bytes=0))
     bare = evaluate(model, requirements)
-    memo = StepMemo()
-    monkeypatch.setattr(propagation, "_CACHE", memo)
+    memo = Memo(max_bytes=CACHE_BYTES)
+    monkeypatch.setattr(propagation, "STEPS", memo)
+    monkeypatch.setattr(threeaxis, "PLANTS", Memo(max_items=threeaxis.PLANT_CACHE_SIZE))
+    monkeypatch.setattr(voyage, "ROWS", Memo(max_bytes=voyage.ROW_CACHE_BYTES))
     cached = evaluate(model, requirements)
     assert len(memo) > 0
     for b, c in zip(bare.checks, cached.checks, strict=True):
@@ -169,16 +216,11 @@ def test_a_voyage_gate_is_the_same_with_and_without_the_memo(monkeypatch):
 
 def test_a_kept_plant_is_the_plant_built_anew(monkeypatch):
     """(Oracle: the plant built with the memo emptied before each build.)"""
-    from collections import OrderedDict
-    from dataclasses import replace
-
-    from errbudget.plant import threeaxis
-
     model = loads(VOYAGE, source="short-sub.toml")
-    monkeypatch.setattr(threeaxis, "_PLANTS", OrderedDict())
+    monkeypatch.setattr(threeaxis, "PLANTS", Memo(max_items=threeaxis.PLANT_CACHE_SIZE))
     kept = threeaxis.build_plant(model)
     assert threeaxis.build_plant(model) is kept
-    monkeypatch.setattr(threeaxis, "_PLANTS", OrderedDict())
+    monkeypatch.setattr(threeaxis, "PLANTS", Memo(max_items=threeaxis.PLANT_CACHE_SIZE))
     anew = threeaxis.build_plant(model)
     assert anew is not kept
     for name in ("a", "b", "c", "d", "angle_c", "angle_d"):
@@ -187,21 +229,18 @@ def test_a_kept_plant_is_the_plant_built_anew(monkeypatch):
     assert (anew.states, anew.inputs, anew.outputs, anew.growth_allowance) == \
         (kept.states, kept.inputs, kept.outputs, kept.growth_allowance)
     # the bound: the oldest go
-    monkeypatch.setattr(threeaxis, "PLANT_CACHE_SIZE", 3)
+    monkeypatch.setattr(threeaxis, "PLANTS", Memo(max_items=3))
     lats = [0.5, 0.6, 0.7, 0.8, 0.9]
     for lat in lats:
         threeaxis.build_plant(replace(model, earth=replace(model.earth, latitude=lat)))
-        assert len(threeaxis._PLANTS) <= 3
-    assert {key[1].latitude for key in threeaxis._PLANTS} == set(lats[-3:])
+        assert len(threeaxis.PLANTS) <= 3
+    assert {key[1].latitude for key in threeaxis.PLANTS.keys()} == set(lats[-3:])
 
 
 # ----------------------------------------------------------------------------- one window budget, several requirements
 
 
 def test_window_peaks_on_a_given_budget_is_window_peaks():
-    from errbudget.engine.budget import run_budget
-    from errbudget.engine.peaks import window_grid, window_peaks
-
     model = loads(VOYAGE, source="short-sub.toml")
     start, stop = 0.0, 1800.0
     grid_budget = run_budget(model, window_grid(model, start, stop))
@@ -231,8 +270,6 @@ def test_a_voyage_rows_state_at_an_earlier_time_is_the_state_from_the_start():
     the last of them, and gives bit for bit what the propagation from t = 0 gives (oracle: the row's
     VoyageSystem propagated from t = 0 directly); a later time goes on from the cursor, as before (oracle:
     the system propagated from the previous state)."""
-    from errbudget.engine.peaks import VoyageRow, row_systems
-
     model = loads(VOYAGE, source="short-sub.toml")
     rows = [sys for _, sys in row_systems(model, 1800.0)]
     assert all(isinstance(r, VoyageRow) for r in rows) and len(rows[0].system.ends) > 5
@@ -261,15 +298,7 @@ def test_a_voyage_rows_state_at_an_earlier_time_is_the_state_from_the_start():
 
 def test_a_kept_voyage_row_is_the_rows_propagation(monkeypatch):
     """(Oracle: the row's VoyageSystem propagated from t = 0 directly, never kept.)"""
-    from collections import OrderedDict
-    from dataclasses import replace
-
-    from errbudget.engine import voyage
-    from errbudget.plant.voyage import voyage_pieces
-    from errbudget.stochastic.sources import augment, source_columns
-
-    monkeypatch.setattr(voyage, "_ROWS", OrderedDict())
-    monkeypatch.setattr(voyage, "_ROW_BYTES", [0])
+    monkeypatch.setattr(voyage, "ROWS", Memo(max_bytes=voyage.ROW_CACHE_BYTES))
     model = loads(VOYAGE, source="short-sub.toml")
     times = np.linspace(0.0, 1800.0, 97)
     pieces = voyage_pieces(model, 1800.0)
@@ -289,12 +318,12 @@ def test_a_kept_voyage_row_is_the_rows_propagation(monkeypatch):
         assert not kept.mean.flags.writeable and not kept.cov.flags.writeable
         results.append(kept)
     assert results[1].mean is results[0].mean                      # a hit
-    assert results[2].mean is not results[0].mean and len(voyage._ROWS) == 2
-    size = sum(len(k) + m.nbytes + c.nbytes for k, (m, c) in voyage._ROWS.items())
-    assert voyage._ROW_BYTES[0] == size
+    assert results[2].mean is not results[0].mean and len(voyage.ROWS) == 2
+    size = sum(len(k) + voyage.ROWS.get(k)[0].nbytes + voyage.ROWS.get(k)[1].nbytes for k in voyage.ROWS.keys())
+    assert voyage.ROWS.nbytes == size
     # the bound: room for one row only, the older goes
-    monkeypatch.setattr(voyage, "ROW_CACHE_BYTES", size // 2 + 1)
+    voyage.ROWS.max_bytes = size // 2 + 1
     src = model.source("gyro rw z")
     voyage.propagate_system_voyage(pieces, lambda p, k: augment(p, src, keep=k),
                                    source_columns(pieces[0].plant, src), times, what="kept")
-    assert len(voyage._ROWS) == 1 and voyage._ROW_BYTES[0] <= voyage.ROW_CACHE_BYTES
+    assert len(voyage.ROWS) == 1 and voyage.ROWS.nbytes <= voyage.ROWS.max_bytes

@@ -79,18 +79,18 @@ def test_one_propagation_per_plant_point(type1, monkeypatch):
         return original(model, *args, **kwargs)
 
     monkeypatch.setattr(sweep_evaluation, "response_of", counting)
-    sweep_evaluation._CACHE.clear()
+    sweep_evaluation.RESPONSES.clear()
     run_sweep(type1, VARIES, AT, workers=1)
     assert built == [1e-3, 1e-2]          # 12 grid points, 2 plant points
 
 
 def test_values_do_not_depend_on_chunks_or_caches(type1):
     job = prepare(type1, VARIES, AT)
-    sweep_evaluation._CACHE.clear()
+    sweep_evaluation.RESPONSES.clear()
     whole = sweep_evaluation.evaluate_chunk(job, (0, job.size))
     pieces = []
     for a in range(job.size):           # one point at a time, each with an empty cache
-        sweep_evaluation._CACHE.clear()
+        sweep_evaluation.RESPONSES.clear()
         pieces.extend(sweep_evaluation.evaluate_chunk(job, (a, a + 1)))
     assert whole == tuple(pieces)
 

@@ -29,7 +29,6 @@ does not depend on chunking, caching or on which process computes it.
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -41,6 +40,7 @@ from ..engine.peaks import row_systems, voyage_knots
 from ..plant.voyage import legs_of
 from ..plant.mechanisation import build_plant
 from ..errors import NumericalError
+from ..memo import Memo
 from ..stochastic.gridded import GridPass, StatesAt
 from ..stochastic.sources import augment
 from .metrics import Metric, MetricValue, output_index, evaluate, peak_grid, refine_peak, states_at
@@ -145,22 +145,18 @@ def evaluate_chunk(job: SweepJob, bounds: tuple[int, int]) -> tuple[tuple[Metric
     return tuple(out)
 
 
-_CACHE: OrderedDict = OrderedDict()
+RESPONSES = Memo(max_items=CACHE_PLANTS)
 
 
 def plant_response(job: SweepJob, plant_values: tuple[float, ...]) -> "PlantResponse":
     """The unit-magnitude response of one plant point (cached per process)."""
     key = (job.token, plant_values)
-    hit = _CACHE.get(key)
+    hit = RESPONSES.get(key)
     if hit is not None:
-        _CACHE.move_to_end(key)
         return hit
     plant_varies = [v for v in job.varies if not is_magnitude(v, job.model)]
     model = with_values(job.model, [(v.key, x) for v, x in zip(plant_varies, plant_values)], check=False)
-    hit = _CACHE[key] = response_of(model, [m for m in job.metrics if scales(m)], job.step)
-    while len(_CACHE) > CACHE_PLANTS:
-        _CACHE.popitem(last=False)
-    return hit
+    return RESPONSES.put(key, response_of(model, [m for m in job.metrics if scales(m)], job.step))
 
 
 def response_of(model: Model, metrics, step: float) -> "PlantResponse":

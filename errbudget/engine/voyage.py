@@ -26,16 +26,17 @@ the propagation reads (every segment's ``F``, noise intensity and scale, ``H``,
 growth allowance, the row's initial mean and covariance factor, the jumps, the
 segment ends and the output times): an equal key is an equal computation, and a hit
 returns its numbers bit for bit (the arrays read-only). The memo is least recently
-used and bounded in bytes (:data:`ROW_CACHE_BYTES`, keys and results counted).
+used and bounded in bytes (:data:`ROWS`, an :class:`errbudget.memo.Memo` of at most
+:data:`ROW_CACHE_BYTES`, keys and results counted).
 """
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..memo import Memo
 from ..plant.voyage import VoyagePiece
 from ..stochastic.propagation import propagate_responses
 from ..stochastic.sources import SourceSystem, augment, reachable_states, source_columns
@@ -313,19 +314,18 @@ def propagate_system_voyage(pieces: tuple[VoyagePiece, ...], build, columns: lis
     s0 = first.initial_factor(what=f"{what}: initial covariance")
     times = np.asarray(times, dtype=float)
     key = row_key(system, first.x0, s0, times)
-    hit = _ROWS.get(key)
+    hit = ROWS.get(key)
     if hit is not None:
-        _ROWS.move_to_end(key)
         return VoyagePropagation(times=times, mean=hit[0], cov=hit[1])
     means, covs, _, _ = system.propagate_from(first.x0, s0, 0.0, times, what=what)
     for array in (means, covs):
         array.setflags(write=False)
-    _keep_row(key, means, covs)
+    ROWS.put(key, (means, covs), nbytes=len(key) + means.nbytes + covs.nbytes)
     return VoyagePropagation(times=times, mean=means, cov=covs)
 
 
-_ROWS: "OrderedDict[bytes, tuple[np.ndarray, np.ndarray]]" = OrderedDict()
-_ROW_BYTES = [0]
+#: The memo of voyage rows (:func:`propagate_system_voyage`, module docstring).
+ROWS = Memo(max_bytes=ROW_CACHE_BYTES)
 
 
 def row_key(system: VoyageSystem, x0, s0, times) -> bytes:
@@ -348,14 +348,3 @@ def row_key(system: VoyageSystem, x0, s0, times) -> bytes:
         add(np.zeros(0) if jump is None else jump)
         parts.append(b"J" if jump is not None else b"-")
     return b"".join(parts)
-
-
-def _keep_row(key: bytes, means: np.ndarray, covs: np.ndarray) -> None:
-    size = len(key) + means.nbytes + covs.nbytes
-    if size > ROW_CACHE_BYTES:
-        return
-    _ROWS[key] = (means, covs)
-    _ROW_BYTES[0] += size
-    while _ROW_BYTES[0] > ROW_CACHE_BYTES:
-        old, (m, c) = _ROWS.popitem(last=False)
-        _ROW_BYTES[0] -= len(old) + m.nbytes + c.nbytes

@@ -43,12 +43,11 @@ companion matrix.
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 
 import numpy as np
 
 from ..errors import ModelError
+from ..memo import Memo
 from ..model.parameters import Model
 from .channels import ACTS_ON_UNITS, SINGLE_AXIS_CHANNELS
 from .gsensitive import manoeuvre_velocity
@@ -170,8 +169,7 @@ def channel_plant(model: Model, channel: str) -> LinearPlant:
 #: Plants built lately, by what they depend on (:func:`build_plant`); sweeps of source magnitudes and the
 #: checks of every grid point ask for the same plant again and again.
 PLANT_CACHE_SIZE = 64
-_PLANTS: OrderedDict = OrderedDict()
-_PLANTS_LOCK = threading.Lock()   # (a Dask worker may run several pieces in threads)
+PLANTS = Memo(max_items=PLANT_CACHE_SIZE)
 
 
 def build_plant(model: Model, channels: tuple[str, ...] | None = None) -> LinearPlant:
@@ -197,20 +195,14 @@ def build_plant(model: Model, channels: tuple[str, ...] | None = None) -> Linear
 
         velocity = manoeuvre_velocity(model)
     key = (mech, model.earth, model.pendulum, model.tuning, model.gyro, model.platform, tuple(channels), velocity)
-    with _PLANTS_LOCK:
-        plant = _PLANTS.get(key)
-        if plant is not None:
-            _PLANTS.move_to_end(key)
-            return plant
+    plant = PLANTS.get(key)
+    if plant is not None:
+        return plant
     _check_loop(model)
     plant = stack([channel_plant(model, ch) for ch in channels])
     for array in (plant.a, plant.b, plant.c, plant.d):
         array.setflags(write=False)
-    with _PLANTS_LOCK:
-        _PLANTS[key] = plant
-        if len(_PLANTS) > PLANT_CACHE_SIZE:
-            _PLANTS.popitem(last=False)
-    return plant
+    return PLANTS.put(key, plant)
 
 
 def _check_loop(model: Model) -> None:

@@ -69,12 +69,11 @@ for when that is valid).
 from __future__ import annotations
 
 import math
-import threading
-from collections import OrderedDict
 
 import numpy as np
 
 from ..errors import ModelError
+from ..memo import Memo
 # The kinematics live in their own module; re-exported here, where callers have always found them.
 from .kinematics import (  # noqa: F401
     MOTION_KEYS, Geometry, Motion, geometry, model_at, motion_of, parse_motion, polar_axes, wgs84_corrections)
@@ -272,19 +271,13 @@ def build_plant(model: Model) -> LinearPlant:
     geo = geometry(model)
     check_sources(model, geo)
     key = (model.mechanisation, model.earth, motion_of(model), model.pendulum, model.tuning, model.platform)
-    with _PLANTS_LOCK:
-        plant = _PLANTS.get(key)
-        if plant is not None:
-            _PLANTS.move_to_end(key)
-            return plant
+    plant = PLANTS.get(key)
+    if plant is not None:
+        return plant
     plant = _plant(model, geo)
     for array in (plant.a, plant.b, plant.c, plant.d, plant.angle_c, plant.angle_d):
         array.setflags(write=False)
-    with _PLANTS_LOCK:
-        _PLANTS[key] = plant
-        while len(_PLANTS) > PLANT_CACHE_SIZE:
-            _PLANTS.popitem(last=False)
-    return plant
+    return PLANTS.put(key, plant)
 
 
 #: Plants built lately (:func:`build_plant`), by what they depend on (the mechanisation, ``[earth]``, the
@@ -292,8 +285,7 @@ def build_plant(model: Model) -> LinearPlant:
 #: a voyage's segments (one plant per latitude, hundreds of them) are asked for again by every budget of a
 #: command, and by every magnitude an allocation tries.
 PLANT_CACHE_SIZE = 4096
-_PLANTS: OrderedDict = OrderedDict()
-_PLANTS_LOCK = threading.Lock()   # (a Dask worker may run several pieces in threads)
+PLANTS = Memo(max_items=PLANT_CACHE_SIZE)
 
 
 def _plant(model: Model, geo: Geometry) -> LinearPlant:

@@ -73,7 +73,8 @@ the computation would. One command asks for the same steps many times: a voyage
 of a few hundred segments of frozen coefficients has about four distinct steps
 per segment and source (a whole segment, the grid step, the odd steps at its
 two ends), and the gate's budget, its angle-state check and each window's
-search and refinement propagate the same segments again. The memo is least
+search and refinement propagate the same segments again. The memo (:data:`STEPS`, an
+:class:`errbudget.memo.Memo`) is least
 recently used and bounded in bytes (:data:`CACHE_BYTES`, the key's and the
 arrays' bytes counted), not in entries, so that a long voyage's working set
 fits while the memory stays bounded whatever the sizes; beyond the bound the
@@ -87,12 +88,12 @@ bound).
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import InputError, NumericalError
+from ..memo import Memo
 from ..plant.lti import unstable_pole
 from .discretize import Discretizer, discretize
 from .psd import PSD_ROUNDING_FACTOR, check_psd, psd_factor, psd_tolerance  # noqa: F401  (re-exported)
@@ -100,7 +101,7 @@ from .blas_threads import single_thread  # noqa: F401  (re-exported)
 
 #: Cached stability verdicts (systems) kept at most (:func:`check_stable_for_noise`).
 CACHE_SIZE = 4096
-#: Most bytes (keys and arrays) the memo of discrete steps holds (:class:`StepMemo`, :func:`discrete_step`).
+#: Most bytes (keys and arrays) the memo of discrete steps holds (:data:`STEPS`, :func:`discrete_step`).
 CACHE_BYTES = 64 * 2**20
 
 _EPS = float(np.finfo(float).eps)
@@ -178,55 +179,10 @@ class DiscreteStep:
     qd_factor: np.ndarray
 
 
-class StepMemo:
-    """A least-recently-used memo of :class:`DiscreteStep` by key, bounded in bytes (module docstring).
-
-    Parameters
-    ----------
-    max_bytes : int
-        Most bytes held: the key's ``bytes`` items and each step's three arrays, summed over the entries.
-    """
-
-    def __init__(self, max_bytes: int = CACHE_BYTES):
-        self.max_bytes = int(max_bytes)
-        self.nbytes = 0
-        self._items: "OrderedDict[tuple, tuple[DiscreteStep, int]]" = OrderedDict()
-
-    def __len__(self) -> int:
-        return len(self._items)
-
-    def get(self, key: tuple) -> DiscreteStep | None:
-        """The step stored under ``key`` (then the most recently used), or None."""
-        hit = self._items.get(key)
-        if hit is None:
-            return None
-        self._items.move_to_end(key)
-        return hit[0]
-
-    def put(self, key: tuple, step: DiscreteStep) -> None:
-        """Store ``step`` under ``key``, dropping the least recently used entries beyond :attr:`max_bytes`
-        (a step larger than the bound on its own is not stored)."""
-        size = sum(len(k) for k in key if isinstance(k, bytes)) + step.phi.nbytes + step.qd.nbytes + \
-            step.qd_factor.nbytes
-        if size > self.max_bytes:
-            return
-        old = self._items.pop(key, None)
-        if old is not None:
-            self.nbytes -= old[1]
-        self._items[key] = (step, size)
-        self.nbytes += size
-        while self.nbytes > self.max_bytes:
-            _, (_, dropped) = self._items.popitem(last=False)
-            self.nbytes -= dropped
-
-    def clear(self) -> None:
-        """Forget every entry."""
-        self._items.clear()
-        self.nbytes = 0
-
-
-_CACHE = StepMemo()
-_STABLE: dict[tuple, bool] = {}
+#: The memo of discrete steps (:func:`discrete_step`): keys of F's and W's bytes and the step.
+STEPS = Memo(max_bytes=CACHE_BYTES)
+#: The systems found stable for a random source (:func:`check_stable_for_noise`).
+STABLE = Memo(max_items=CACHE_SIZE)
 
 
 def discrete_step(f, w, dt: float, *, what: str = "propagation", noise_scale: float = 1.0) -> DiscreteStep:
@@ -248,11 +204,11 @@ def discrete_step(f, w, dt: float, *, what: str = "propagation", noise_scale: fl
     f = np.ascontiguousarray(f, dtype=float)
     w = np.ascontiguousarray(w, dtype=float)
     key = (f.shape, f.tobytes(), w.tobytes(), float(dt))
-    hit = _CACHE.get(key)
+    hit = STEPS.get(key)
     if hit is not None:
         return hit
     hit = uncached_step(f, w, dt, what=what)
-    _CACHE.put(key, hit)
+    STEPS.put(key, hit, nbytes=len(key[1]) + len(key[2]) + hit.phi.nbytes + hit.qd.nbytes + hit.qd_factor.nbytes)
     return hit
 
 
@@ -311,7 +267,7 @@ def check_stable_for_noise(f, *, what: str, allowance: float = 0.0) -> None:
     if f.size == 0:
         return
     key = (f.shape, f.tobytes(), allowance)
-    if key in _STABLE:
+    if STABLE.get(key):
         return
     worst = unstable_pole(f, allowance=allowance)
     if worst is not None:
@@ -319,9 +275,7 @@ def check_stable_for_noise(f, *, what: str, allowance: float = 0.0) -> None:
                              "and driven by a random source, whose variance then grows without bound; make the "
                              "loop stable (check [tuning] mistuning, [pendulum], [gyro], [platform]) or remove "
                              "the source")
-    if len(_STABLE) >= CACHE_SIZE:
-        _STABLE.clear()
-    _STABLE[key] = True
+    STABLE.put(key, True)
 
 
 def propagate(f, w, h, x0, p0, times, *, what: str = "propagation", p0_factor=None,
@@ -570,4 +524,4 @@ def propagate_responses(f, h, x0, times, *, what: str = "response") -> np.ndarra
 
 
 __all__ = ["Propagation", "DiscreteStep", "Discretizer", "check_times", "check_psd", "psd_factor", "psd_tolerance",
-           "discrete_step", "uncached_step", "StepMemo", "compress_factor", "factor_step", "propagate", "propagate_responses", "single_thread", "PSD_ROUNDING_FACTOR"]
+           "discrete_step", "uncached_step", "STEPS", "compress_factor", "factor_step", "propagate", "propagate_responses", "single_thread", "PSD_ROUNDING_FACTOR"]

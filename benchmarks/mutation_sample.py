@@ -96,6 +96,17 @@ EQUIVALENT: dict[str, str] = {
         "the tolerance beside an end of inf: |t - inf| <= tol and NaN <= tol are both False; ends[i] == end decides",
     "errbudget.filtering.window.xǁ_Searchǁlocal_at__mutmut_11":
         "a guard margin of 4 -> 5 eps against a stage end, which the timeline already merges within 4 eps",
+    # seed 26, engine and filtering/
+    "errbudget.engine.budget.x_row_systems__mutmut_61":
+        "`[]` -> `None` for the initial condition's input columns: voyage_system only asks `if columns` (both "
+        "falsy: every plant state kept)",
+    "errbudget.engine.budget.x_voyage_budget__mutmut_141":
+        "`[]` -> `None` for the initial condition's input columns: propagate_system_voyage only hands them to "
+        "voyage_system, which only asks `if columns` (both falsy: every plant state kept)",
+    "errbudget.filtering.closedloop.x__propagate_var__mutmut_130": "uppercase einsum labels: the same contraction",
+    "errbudget.filtering.closedloop.xǁLoopǁnoise__mutmut_12":
+        "`and` -> `or`: every caller passes only sources with W_j = c^2 W_unit != 0, so both W_unit and c are "
+        "non-zero and the two conditions agree",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

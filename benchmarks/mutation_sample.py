@@ -96,6 +96,16 @@ EQUIVALENT: dict[str, str] = {
         "the tolerance beside an end of inf: |t - inf| <= tol and NaN <= tol are both False; ends[i] == end decides",
     "errbudget.filtering.window.xǁ_Searchǁlocal_at__mutmut_11":
         "a guard margin of 4 -> 5 eps against a stage end, which the timeline already merges within 4 eps",
+    # the third sample's survivors (seed 26), classified
+    # seed 26, plant/ and stochastic/
+    "errbudget.plant.lti.x_from_transfer_function__mutmut_72":
+        "`scale >= 0` for `> 0`: matrix_balance's scales are powers of 2 from 1, kept above SFMIN1 by its guards",
+    "errbudget.plant.voyage.x_segments__mutmut_100":
+        "an open leg's `pieces` doubled: there it only bounds `count = min(pieces, ceil(reach/step))`, reach = length",
+    "errbudget.stochastic.gridded.x__unit_noise__mutmut_10":
+        "`dtype=float` dropped on w_unit: only np.any reads it and it is copied into a float64 array (the same numbers)",
+    "errbudget.stochastic.propagation.x_factor_step__mutmut_1":
+        "default keep 0 -> 1 (only propagate_sd uses it): one column left uncompressed, the same S Sᵀ to rounding",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -219,7 +219,8 @@ def linear_coarse(meas: CoarseMeasurements, *, latitude: float, prior_sd: float 
 
     Small angles: the instrumented frame sees :math:`b = (I + [c\\times]) n`, so a
     direction measurement is :math:`B^T(b - n) = -B^T [n\\times] c + v` in the
-    tangent basis B of n. Two updates (gravity, Earth rate) from a diffuse prior.
+    tangent basis B of n. Two updates (gravity, Earth rate) from a diffuse prior,
+    ``prior_sd`` (rad, default 100) on each angle.
 
     Returns
     -------
@@ -234,7 +235,8 @@ def linear_coarse(meas: CoarseMeasurements, *, latitude: float, prior_sd: float 
     kf.F = np.eye(3)
     for n, b, sd in ((DOWN, meas.gravity_direction, meas.gravity_sd),
                      (earth_rate_direction(latitude), meas.earth_rate, meas.earth_rate_sd)):
-        b = np.asarray(b, dtype=float) / np.linalg.norm(b)
+        b = np.asarray(b, dtype=float)          # normalised in float64 (as coarse_alignment does): float32
+        b = b / np.linalg.norm(b)               # data give the float64 answer of the same values
         basis = tangent_basis(n)
         nx = np.array([[0, -n[2], n[1]], [n[2], 0, -n[0]], [-n[1], n[0], 0]])
         h = -basis.T @ nx                        # z = B'(b - n) = -B' [n x] c

@@ -6,6 +6,7 @@ uniform random sample of each package's mutants gives its score with a binomial 
     python benchmarks/mutation_sample.py run            # draw the sample (seed 24), run it, print the table
     python benchmarks/mutation_sample.py run --per-package 80 --seed 7
     python benchmarks/mutation_sample.py report         # the table from the last results, no run
+    python benchmarks/mutation_sample.py equivalents    # EQUIVALENT as docs/testing.md lists it
     python benchmarks/mutation_sample.py names          # the sampled mutant names, one a line
     python benchmarks/mutation_sample.py survivors      # run again only the sample's survivors (new tests)
     python benchmarks/mutation_sample.py resume         # the survivors and the sampled mutants not run yet
@@ -161,6 +162,18 @@ def package_of(name: str) -> str | None:
     return None
 
 
+def equivalents_markdown() -> str:
+    """:data:`EQUIVALENT` as the list of docs/testing.md ("Equivalent mutants of the samples"): by package,
+    each name (without ``errbudget.``) and its reason, sorted."""
+    lines = []
+    for label in PACKAGES:
+        names = sorted(n for n in EQUIVALENT if package_of(n) == label)
+        if names:
+            lines.append(f"* `{label}`:")
+            lines += [f"  * `{n.removeprefix('errbudget.')}`: {EQUIVALENT[n]}" for n in names]
+    return "\n".join(lines) + "\n"
+
+
 def draw(names: list[str], seed: int, per_package: int) -> dict[str, list[str]]:
     """``per_package`` names drawn uniformly without replacement from each package's sorted mutants."""
     rng = random.Random(seed)
@@ -218,11 +231,14 @@ def table(sample: dict[str, list[str]], codes: dict[str, int | None]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("action", choices=("run", "survivors", "resume", "report", "names"))
+    parser.add_argument("action", choices=("run", "survivors", "resume", "report", "names", "equivalents"))
     parser.add_argument("--seed", type=int, default=24)
     parser.add_argument("--per-package", type=int, default=60)
     parser.add_argument("--max-children", type=int, default=2)
     args = parser.parse_args(argv)
+    if args.action == "equivalents":
+        print(equivalents_markdown(), end="")
+        return 0
 
     if not any(MUTANTS.rglob("*.py.meta")):
         # generate the mutants and make the stats run (once); one cheap mutant runs

@@ -118,6 +118,12 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.filtering.closedloop.xǁLoopǁnoise__mutmut_12":
         "`and` -> `or`: every caller passes only sources with W_j = c^2 W_unit != 0, so both W_unit and c are "
         "non-zero and the two conditions agree",
+    # seed 27, engine and alignment/
+    "errbudget.engine.budget.x_response_rows__mutmut_28":
+        "`dtype=bool` dropped on `reached`: set to True at reachable_states' indices, read only by np.flatnonzero "
+        "(the same indices from 1.0 as from True)",
+    "errbudget.alignment.classical.x_classical_loop__mutmut_126":
+        "`[-1]` -> `[+1]` on propagate_sd over `end = [0.0, cfg.duration]`: two rows, so row 1 is the last",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

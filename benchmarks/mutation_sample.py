@@ -118,6 +118,13 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.filtering.closedloop.xǁLoopǁnoise__mutmut_12":
         "`and` -> `or`: every caller passes only sources with W_j = c^2 W_unit != 0, so both W_unit and c are "
         "non-zero and the two conditions agree",
+    # seed 27, filtering/
+    "errbudget.filtering.closedloop.x__propagate__mutmut_15":
+        "`keep` dropped: only the noise-free sources' call passes one, with no noise its columns never grow, "
+        "and they (<= 2 per own shaping state, plus the plant states) never exceed the 4 n that compresses",
+    "errbudget.filtering.window.x__source_part__mutmut_27":
+        "a deterministic source's `keep` 1 -> 2: it has no initial factor and no noise, so its part is its "
+        "one mean column and `z[:, :keep]`, `z[:, keep:]` are the same for 1 and 2",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

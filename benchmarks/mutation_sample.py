@@ -118,6 +118,19 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.filtering.closedloop.xǁLoopǁnoise__mutmut_12":
         "`and` -> `or`: every caller passes only sources with W_j = c^2 W_unit != 0, so both W_unit and c are "
         "non-zero and the two conditions agree",
+    # seed 27, plant/ and stochastic/
+    "errbudget.plant.lti.x_matrix_balance__mutmut_74":
+        "`ca = 2` in the scale-up loop: there ca only enters max(f, c, ca) with c >= ca and f >= 2 (the same max), "
+        "and the scale-down loop never runs after it (c < 2 r)",
+    "errbudget.stochastic.expm.x__squared__mutmut_33":
+        "||A^6||^6 for d6: s only ever moves from Al-Mohy-Higham's min(eta3, eta4) towards eta4 alone, also a "
+        "valid bound for m = 13 (at most an extra squaring: the same e^A to rounding)",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_23":
+        "3n - 1 for 3n + 1 in a memory bound: a long run is cut into slightly longer pieces, the same "
+        "covariances to rounding",
+    "errbudget.stochastic.psd.x_psd_factors__mutmut_136":
+        "`lam < 1` for `< 0`: more matrices are handed to psd_factor, which takes the same steps and gives the "
+        "same factor",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

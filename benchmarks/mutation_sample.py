@@ -135,9 +135,6 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.plant.lti.x_matrix_balance__mutmut_74":
         "`ca = 2` in the scale-up loop: there ca only enters max(f, c, ca) with c >= ca and f >= 2 (the same max), "
         "and the scale-down loop never runs after it (c < 2 r)",
-    "errbudget.stochastic.expm.x__squared__mutmut_33":
-        "||A^6||^6 for d6: s only ever moves from Al-Mohy-Higham's min(eta3, eta4) towards eta4 alone, also a "
-        "valid bound for m = 13 (at most an extra squaring: the same e^A to rounding)",
     "errbudget.stochastic.propagation.x__uniform_runs__mutmut_23":
         "3n - 1 for 3n + 1 in a memory bound: a long run is cut into slightly longer pieces, the same "
         "covariances to rounding",

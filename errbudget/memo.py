@@ -8,6 +8,7 @@ cache of the package is a :class:`Memo`:
 what                                                 where                       bound
 ===================================================  ==========================  ======================
 discrete steps (Φ, Q_d and its factor)               ``stochastic.propagation``  64 MiB
+the design filter's steps (Φ, Q_d)                   ``filtering.design``        32 MiB
 a voyage's output rows                               ``engine.voyage``           64 MiB
 built plants (single-axis, three-axis)               ``plant.singleaxis``,       64, 4096 plants
                                                      ``plant.threeaxis``

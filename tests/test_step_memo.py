@@ -15,6 +15,7 @@ import pytest
 
 from errbudget.ci.gate import evaluate, model_requirements
 from errbudget.engine import voyage
+from errbudget.filtering import design
 from errbudget.engine.budget import run_budget
 from errbudget.engine.peaks import VoyageRow, row_systems, window_grid, window_peaks
 from errbudget.memo import Memo
@@ -327,3 +328,21 @@ def test_a_kept_voyage_row_is_the_rows_propagation(monkeypatch):
     voyage.propagate_system_voyage(pieces, lambda p, k: augment(p, src, keep=k),
                                    source_columns(pieces[0].plant, src), times, what="kept")
     assert len(voyage.ROWS) == 1 and voyage.ROWS.nbytes <= voyage.ROWS.max_bytes
+
+
+# ----------------------------------------------------------------------------- the design filter's steps kept
+
+
+def test_a_kept_design_step_is_the_discretisation_bit_for_bit(monkeypatch):
+    """(Oracle: errbudget.stochastic.discretize.discretize called directly.)"""
+    monkeypatch.setattr(design, "STEPS", Memo(max_bytes=design.STEP_CACHE_BYTES))
+    a, w = _system(6)
+    for dt in (0.25, 60.0, 3600.0):
+        phi, qd = discretize(a, w, dt)
+        first = design.design_step(a, w, dt)
+        again = design.design_step(a.copy(), w.copy(), dt)          # equal bytes: the kept step
+        assert again is first
+        assert np.array_equal(first.phi, phi) and np.array_equal(first.qd, qd)
+        assert not first.phi.flags.writeable and not first.qd.flags.writeable
+    assert design.design_step(a, 2.0 * w, 60.0) is not design.design_step(a, w, 60.0)
+    assert len(design.STEPS) == 4

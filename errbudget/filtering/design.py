@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import NumericalError
+from ..memo import Memo
 from ..stochastic.discretize import discretize, discretize_many
 from .system import FilterSystem
 from .timeline import Timeline
@@ -36,6 +37,28 @@ class _Step:
 
     phi: np.ndarray
     qd: np.ndarray
+
+
+#: Most bytes (keys and arrays) the memo of the design filter's steps holds (:func:`design_step`).
+STEP_CACHE_BYTES = 32 * 2**20
+#: The design filter's steps by (F, W, dt): an allocation or a sensitivity runs the same design along the
+#: same voyage once per magnitude it tries (a voyage's few hundred segments, each with its own F).
+STEPS = Memo(max_bytes=STEP_CACHE_BYTES)
+
+
+def design_step(f: np.ndarray, w: np.ndarray, dt: float) -> _Step:
+    """:func:`~errbudget.stochastic.discretize.discretize` of ``(f, w)`` over ``dt`` s, kept in :data:`STEPS`
+    (keyed on the bytes of ``f`` and ``w``: a kept step is the computed one bit for bit; read-only arrays)."""
+    f = np.ascontiguousarray(f, dtype=float)
+    w = np.ascontiguousarray(w, dtype=float)
+    key = (f.shape, f.tobytes(), w.tobytes(), float(dt))
+    hit = STEPS.get(key)
+    if hit is None:
+        phi, qd = discretize(f, w, float(dt))
+        phi.setflags(write=False)
+        qd.setflags(write=False)
+        hit = STEPS.put(key, _Step(phi, qd), nbytes=len(key[1]) + len(key[2]) + phi.nbytes + qd.nbytes)
+    return hit
 
 
 @dataclass(frozen=True)
@@ -162,7 +185,7 @@ def run_design(design, timeline: Timeline, fixes, radii, *, batched: bool = Fals
             if hit is None:
                 step = steps.get((0, dt))
                 if step is None:
-                    step = steps[(0, dt)] = _Step(*discretize(design.f, w, dt))
+                    step = steps[(0, dt)] = design_step(design.f, w, dt)
                 g, hqh, power, q = np.empty((count, h_rows.shape[0], n)), np.empty((count, h_rows.shape[0])), \
                     np.eye(n), np.zeros((n, n))
                 for j in range(count):
@@ -186,7 +209,7 @@ def run_design(design, timeline: Timeline, fixes, radii, *, batched: bool = Fals
         if dt > 0:
             step = steps.get((st, dt))
             if step is None:
-                step = steps[(st, dt)] = _Step(*discretize(system.f, system.w_total, dt))
+                step = steps[(st, dt)] = design_step(system.f, system.w_total, dt)
             p_cov = 1.0 * np.dot(np.dot(step.phi, p_cov), step.phi.T) + step.qd      # P = Phi P Phi' + Qd
             p_cov = 0.5 * (p_cov + p_cov.T)
             last = event.time

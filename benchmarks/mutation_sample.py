@@ -141,6 +141,10 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.psd.x_psd_factors__mutmut_136":
         "`lam < 1` for `< 0`: more matrices are handed to psd_factor, which takes the same steps and gives the "
         "same factor",
+    # seed 28, engine, filtering/ and alignment/
+    "errbudget.filtering.closedloop.x_closed_loop__mutmut_14":
+        "the default single stage's `end` inf -> None: closedloop.py reads only a stage's truth, design and "
+        "jumps, never its end, and the Loop holding it is local (the same rows and total, bit for bit)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

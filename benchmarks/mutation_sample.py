@@ -141,6 +141,12 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.psd.x_psd_factors__mutmut_136":
         "`lam < 1` for `< 0`: more matrices are handed to psd_factor, which takes the same steps and gives the "
         "same factor",
+    # seed 28, plant/ and stochastic/
+    "errbudget.plant.lti.x_matrix_balance__mutmut_113":
+        "`ra /= 2` for `*= 2` in the scale-down loop: ra <= r (a largest entry within the 2-norm, both scaled by "
+        "the same exact powers of 2), so max(r, ra) = r either way, and ra is not read after that loop",
+    "errbudget.plant.singleaxis.x_check_scheme_i__mutmut_22":
+        "`float(\"INF\")` for `float(\"inf\")`: float() reads inf case-insensitively, the same infinity",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

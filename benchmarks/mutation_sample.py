@@ -145,6 +145,12 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.filtering.closedloop.x_closed_loop__mutmut_14":
         "the default single stage's `end` inf -> None: closedloop.py reads only a stage's truth, design and "
         "jumps, never its end, and the Loop holding it is local (the same rows and total, bit for bit)",
+    # seed 28, plant/ and stochastic/
+    "errbudget.plant.lti.x_matrix_balance__mutmut_113":
+        "`ra /= 2` for `*= 2` in the scale-down loop: ra <= r (a largest entry within the 2-norm, both scaled by "
+        "the same exact powers of 2), so max(r, ra) = r either way, and ra is not read after that loop",
+    "errbudget.plant.singleaxis.x_check_scheme_i__mutmut_22":
+        "`float(\"INF\")` for `float(\"inf\")`: float() reads inf case-insensitively, the same infinity",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -2,7 +2,8 @@
 
 Oracles: documented contracts: ``row_drivers``' doctest (``{g-drift name: the velocity steps}``); ``model_at``
 refuses a track that reaches a pole (a sphere's track ``L0 + v t / r``, written here, put exactly on the pole);
-scheme (i)'s float factor with a given spring, whose d.c. value is ``S(0) = (H^2/K) / k`` (the spring's
+LAPACK's xGEBAL (``scipy.linalg.matrix_balance(permute=False)``) on a matrix whose scales pass the
+overflow guard; scheme (i)'s float factor with a given spring, whose d.c. value is ``S(0) = (H^2/K) / k`` (the spring's
 static deflection, written here); the exact one-line message of the type-2 ``float_torque_inertial`` refusal;
 ``stability_verdict``'s closed band ``|Re p| <= 1e-9 |p|max`` of "marginal" (a pole on its edge); the coarse
 gravity SD of a window holding one sample, ``sigma_p^2 + q^2/dt`` (a single sample is not averaged); and
@@ -19,6 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from errbudget.alignment import config_of
 from errbudget.alignment.classical import stability_verdict
@@ -26,6 +28,7 @@ from errbudget.alignment.coarse import measurement_sds, tangent_basis
 from errbudget.errors import ModelError
 from errbudget.model.parameters import Earth, Gyro, Model, Source
 from errbudget.plant.gsensitive import row_drivers
+from errbudget.plant.lti import matrix_balance
 from errbudget.plant.singleaxis import float_factor
 from errbudget.plant.threeaxis import Motion, build_plant, model_at
 
@@ -62,6 +65,23 @@ def test_a_track_that_reaches_the_pole_at_t_is_refused():
     assert exc.value.field == "motion"
     assert model_at(m, 0.5 * t).earth.latitude == pytest.approx(earth.latitude + v * 0.5 * t / earth.radius,
                                                                  rel=1e-12)
+
+
+# ----------------------------------------------------------------------------- plant.lti.matrix_balance
+
+# scipy casts xGEBAL's permutation output (unused with permute=False) to int, which warns on this matrix
+@pytest.mark.filterwarnings("ignore:invalid value encountered in cast:RuntimeWarning")
+def test_balancing_past_the_overflow_guard_matches_lapack():
+    """Entries from 1e-245 to 1e259: column 0's scale reaches the guard scale * f >= 1/SFMIN1 in a later
+    sweep; that column is left as it is and the sweep goes on to the others, as xGEBAL does (scipy): the same
+    powers of 2 (exactly) and the same balanced matrix."""
+    a = np.array([[0.0, 8.654485162110303e+150, 2.5995678371418168e-179],
+                  [1.6105495680763804e-245, 6.513163255756227e-218, 1.0298914835673057e+259],
+                  [0.0, 1.7640482076951476e-180, 0.0]])
+    b, d = matrix_balance(a)
+    want_b, t = scipy.linalg.matrix_balance(a, permute=False)
+    assert d.tolist() == np.diag(t).tolist()
+    assert np.allclose(b, want_b, rtol=1e-14, atol=0.0)
 
 
 # ----------------------------------------------------------------------------- plant.singleaxis.float_factor

@@ -72,9 +72,9 @@ def test_a_track_that_reaches_the_pole_at_t_is_refused():
 # scipy casts xGEBAL's permutation output (unused with permute=False) to int, which warns on this matrix
 @pytest.mark.filterwarnings("ignore:invalid value encountered in cast:RuntimeWarning")
 def test_balancing_past_the_overflow_guard_matches_lapack():
-    """Entries from 1e-245 to 1e259: column 0's scale reaches the guard scale * f >= 1/SFMIN1 in a later
-    sweep; that column is left as it is and the sweep goes on to the others, as xGEBAL does (scipy): the same
-    powers of 2 (exactly) and the same balanced matrix."""
+    """Entries from 1e-245 to 1e259: column 0's step hits the guard scale * f >= 1/SFMIN1 (at scale 6e197)
+    while columns 1 and 2 still move; that column is left as it is and the sweep goes on to the others, as
+    xGEBAL does (scipy): the same powers of 2 (exactly) and the same balanced matrix."""
     a = np.array([[0.0, 8.654485162110303e+150, 2.5995678371418168e-179],
                   [1.6105495680763804e-245, 6.513163255756227e-218, 1.0298914835673057e+259],
                   [0.0, 1.7640482076951476e-180, 0.0]])

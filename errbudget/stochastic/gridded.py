@@ -78,7 +78,7 @@ def _check_stable(systems, what: str) -> None:
 
 
 class _Group:
-    """Systems of one state size, stacked: ``f`` (S, n, n), unit noise ``w`` and its scale, ``h`` (S, p, n),
+    """Systems stacked, padded to the largest state size n: ``f`` (S, n, n), unit noise ``w`` and its scale, ``h`` (S, p, n),
     ``z0 = [x0, S0]`` (S, n, C; response columns padded with zeros) and the rest of P0 (S, n, n)."""
 
     def __init__(self, members, systems, outputs=None):
@@ -116,15 +116,10 @@ class _Group:
         return phi.reshape(dts.size, count, n, n), qd.reshape(dts.size, count, n, n) * self.scale2
 
 
-def _groups(systems, *, pad: bool, outputs=None) -> list[_Group]:
-    """The systems stacked by state size, or (``pad``) as one stack padded to the largest: one batched pass
-    for all, where the Python of a step, not its arithmetic, is what costs (a single evaluation)."""
-    if pad:
-        return [_Group(list(range(len(systems))), systems, outputs)] if systems else []
-    by_size: dict[int, list[int]] = {}
-    for i, (_, sys) in enumerate(systems):
-        by_size.setdefault(sys.f.shape[0], []).append(i)
-    return [_Group(members, systems, outputs) for members in by_size.values()]
+def _groups(systems, *, outputs=None) -> list[_Group]:
+    """The systems as one stack padded to the largest state size: one batched pass for all, where the
+    Python of a step, not its arithmetic, is what costs (a single evaluation)."""
+    return [_Group(list(range(len(systems))), systems, outputs)] if systems else []
 
 
 def _sym(m: np.ndarray) -> np.ndarray:
@@ -268,7 +263,7 @@ class GridPass:
         distinct = np.unique(dts[dts > 0])
         where = {float(d): i for i, d in enumerate(distinct.tolist())}
         runs = _runs(dts)
-        group = self.group = _groups(self.systems, pad=True, outputs=outputs)[0]
+        group = self.group = _groups(self.systems, outputs=outputs)[0]
         p = group.h.shape[1]
         self._points: dict[int, tuple] = {}
         self._runs: list[tuple] = []
@@ -337,7 +332,7 @@ class StatesAt:
     def __init__(self, systems, t_lo: float, *, outputs=None, start=None):
         self.count = len(systems)
         self.t_lo = float(t_lo)
-        self.groups = _groups(list(systems), pad=True, outputs=outputs)
+        self.groups = _groups(list(systems), outputs=outputs)
         g = self.groups[0] if self.groups else None
         if start is not None:                         # the state at t_lo, from a GridPass of these systems
             z, cov = start

@@ -151,6 +151,19 @@ EQUIVALENT: dict[str, str] = {
         "the same exact powers of 2), so max(r, ra) = r either way, and ra is not read after that loop",
     "errbudget.plant.singleaxis.x_check_scheme_i__mutmut_22":
         "`float(\"INF\")` for `float(\"inf\")`: float() reads inf case-insensitively, the same infinity",
+    # seed 29, stochastic/
+    "errbudget.stochastic.gridded.x__runs__mutmut_15":
+        "the first run starts at index 1, not 0 (shorter by one, none if it had MIN_UNIFORM_RUN steps): those "
+        "points take the per-step recursion, the same exact recursion as a run's, and a point states() no longer "
+        "keeps is rebuilt by StatesAt from t = 0 in one exact step; GridPass rms and states_at().rms on 6 grids "
+        "(runs of 31-99 steps, from t = 0 or not, irregular points) agree to 1.6e-15 relative",
+    "errbudget.stochastic.gridded.x__start__mutmut_24":
+        "`np.asarray(p0_factor)` without dtype=float: the result is only copied into _Group's float64 z0, so an "
+        "int, bool, float32 or Fraction-object factor gives the same float64 entries (checked for each); "
+        "SourceSystem documents p0_factor as a numeric ndarray",
+    "errbudget.stochastic.gridded.xǁ_Groupǁ__init____mutmut_6":
+        "`c.f.shape[1]` for `shape[0]`: every SourceSystem's f is square (all five constructors in sources.py "
+        "build it as a[np.ix_(keep, keep)] or np.zeros((n, n)); documented shape (n, n)), so the same n",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

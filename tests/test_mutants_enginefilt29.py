@@ -3,6 +3,9 @@ engine/horizontal.py and filtering/ (docs/testing.md, "Mutation testing"), each 
 
 * the documented contract of a horizontal statistic's ``mean``: shape (2,) or (T, 2), T the number of
   covariances; for one covariance a (2, 2) mean is refused with the exact one-line message and field;
+* a rate's definition, value / t: the window maximum of a filtered horizontal CEP50 with a known (deterministic)
+  offset, per time, is the largest of the gate's own instant CEP50(t) / t (``predicted_errors`` and
+  ``horizontal_values``, a numerical integral per time) on a 100-s grid, to the grid's resolution;
 * the documented window of :func:`filter_window_peaks`, ``0 <= start < stop``: an empty window
   (start == stop) is refused with the exact message and field ``window``.
 """
@@ -12,12 +15,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from errbudget.engine.horizontal import statistic
+from errbudget.ci.gate import ErrorSource, predicted_errors
+from errbudget.engine.horizontal import horizontal_values, statistic
 from errbudget.errors import InputError
 from errbudget.filtering.window import filter_window_peaks
+from errbudget.model.modelfile import loads
 
 from filter_oracle import SOURCES
 from modelhelpers import make
+from test_filter_window import SHIP
 
 
 # ----------------------------------------------------------------------------- engine/horizontal.py
@@ -45,3 +51,16 @@ def test_an_empty_filter_window_is_refused_with_the_exact_message(t):
         filter_window_peaks(MODEL, "nav_error", t, t)
     assert str(err.value) == f"window: expected a window 0 <= T0 < T1, found {t!r}..{t!r} s"
     assert err.value.field == "window"
+
+
+def test_a_filtered_horizontal_cep_rate_with_a_known_offset_is_the_largest_instant_cep_over_t():
+    """SHIP (test_filter_window.py): a deterministic gyro bias (the offset m of N(m, C)) and a random one,
+    fixes every hour; the CEP50 rate over 7300..10800 s against CEP50(t) / t of the gate every 100 s."""
+    model = loads(SHIP, source="ship.toml")
+    t0, t1 = 7300.0, 10800.0
+    rate = filter_window_peaks(model, "horizontal", t0, t1, statistic="CEP50", per_time=True)
+    times = np.arange(t0, t1 + 0.5, 100.0)
+    instant = horizontal_values(model, predicted_errors(model, times, ErrorSource(kind="filter")), "CEP50") / times
+    assert t0 <= rate.total.time <= t1
+    assert rate.total.value >= instant.max() * (1 - 1e-12)
+    assert rate.total.value == pytest.approx(instant.max(), rel=1e-3)      # the grid's resolution

@@ -6,6 +6,9 @@ engine/horizontal.py and filtering/ (docs/testing.md, "Mutation testing"), each 
 * a rate's definition, value / t: the window maximum of a filtered horizontal CEP50 with a known (deterministic)
   offset, per time, is the largest of the gate's own instant CEP50(t) / t (``predicted_errors`` and
   ``horizontal_values``, a numerical integral per time) on a 100-s grid, to the grid's resolution;
+* :class:`Source`'s contract (``value: float``, a magnitude ``scaled`` multiplies): the initial-state
+  component :func:`build_system` returns is a Source of kind ``initial_condition`` whose size is all in its
+  factor (the SDs given), its value the float 0, scaling to 0;
 * the documented window of :func:`filter_window_peaks`, ``0 <= start < stop``: an empty window
   (start == stop) is refused with the exact message and field ``window``.
 """
@@ -19,7 +22,10 @@ from errbudget.ci.gate import ErrorSource, predicted_errors
 from errbudget.engine.horizontal import horizontal_values, statistic
 from errbudget.errors import InputError
 from errbudget.filtering.window import filter_window_peaks
+from errbudget.filtering.system import INITIAL_STATE, build_system
 from errbudget.model.modelfile import loads
+from errbudget.model.parameters import Source
+from errbudget.plant.mechanisation import build_plant
 
 from filter_oracle import SOURCES
 from modelhelpers import make
@@ -64,3 +70,18 @@ def test_a_filtered_horizontal_cep_rate_with_a_known_offset_is_the_largest_insta
     assert t0 <= rate.total.time <= t1
     assert rate.total.value >= instant.max() * (1 - 1e-12)
     assert rate.total.value == pytest.approx(instant.max(), rel=1e-3)      # the grid's resolution
+
+
+# ----------------------------------------------------------------------------- filtering/system.py
+
+def test_the_initial_state_component_is_a_source_of_value_zero_its_size_in_its_factor():
+    model = make(sources=SOURCES)
+    plant = build_plant(model)
+    system = build_system(plant, model.sources, initial_sd={"flo_plat1": 2e-6})
+    src = system.sources[-1]
+    assert isinstance(src, Source) and (src.name, src.acts_on, src.kind) == (INITIAL_STATE, "initial_condition",
+                                                                            "initial_condition")
+    assert isinstance(src.value, float) and src.value == 0.0 and src.scaled(3.0).value == 0.0
+    factor = system.factor[-1]
+    assert factor.shape[1] == 1 and factor[system.states.index("flo_plat1"), 0] == 2e-6
+    assert np.count_nonzero(factor) == 1

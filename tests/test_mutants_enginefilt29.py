@@ -9,11 +9,17 @@ engine/horizontal.py and filtering/ (docs/testing.md, "Mutation testing"), each 
 * :class:`Source`'s contract (``value: float``, a magnitude ``scaled`` multiplies): the initial-state
   component :func:`build_system` returns is a Source of kind ``initial_condition`` whose size is all in its
   factor (the SDs given), its value the float 0, scaling to 0;
+* the contract of a bad covariance: refused with an InputError naming its eigenvalues, and nothing else (no
+  RuntimeWarning: pytest's filterwarnings = error, and a warnings filter of "error" here): [[-1, b], [b, 0]],
+  b = 1e-10, has λ1 = (a + d)/2 + hypot((a − d)/2, b) = −0.5 + 0.5 = 0 exactly in floating point (b² = 1e-20
+  is below half an ulp of 0.25) while det = −b² ≠ 0, and λ2 = a + d − λ1 = −1;
 * the documented window of :func:`filter_window_peaks`, ``0 <= start < stop``: an empty window
   (start == stop) is refused with the exact message and field ``window``.
 """
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 import pytest
@@ -44,6 +50,19 @@ def test_one_covariance_refuses_a_mean_of_shape_2_2_with_the_exact_message(name)
         statistic(name, cov, np.ones((2, 2)))
     assert str(err.value) == "mean: expected a mean of shape (2,) or (1, 2), found (2, 2)"
     assert err.value.field == "mean"
+
+
+def test_a_covariance_whose_larger_eigenvalue_rounds_to_zero_is_refused_without_a_warning():
+    cov = np.array([[-1.0, 1e-10], [1e-10, 0.0]])
+    assert np.hypot(0.5, 1e-10) == 0.5 and -1.0 * 0.0 - 1e-10 * 1e-10 != 0.0     # λ1 = 0, det != 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for c in (cov, np.array([cov, np.eye(2)])):
+            with pytest.raises(InputError) as err:
+                statistic("CEP50", c)
+            assert str(err.value).startswith("cov2: expected a positive semi-definite covariance, found "
+                                             "eigenvalues 0.0 and -1.0")
+            assert err.value.field == "cov2"
 
 
 # ----------------------------------------------------------------------------- filtering/window.py

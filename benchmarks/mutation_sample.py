@@ -151,6 +151,14 @@ EQUIVALENT: dict[str, str] = {
         "the same exact powers of 2), so max(r, ra) = r either way, and ra is not read after that loop",
     "errbudget.plant.singleaxis.x_check_scheme_i__mutmut_22":
         "`float(\"INF\")` for `float(\"inf\")`: float() reads inf case-insensitively, the same infinity",
+    # seed 29, engine and filtering/
+    "errbudget.engine.budget.x_voyage_budget__mutmut_100":
+        "a random row's columns source_columns(...) -> None: voyage_system then keeps every plant state, not "
+        "only those the source reaches; the others start at zero and are driven by no kept state (the closure "
+        "of voyage_keep), so they stay zero and add nothing to the outputs. Type 2: every state is reached "
+        "(the same keep); type 1: the extra block is the gimbal servos (stable for the validated positive "
+        "bandwidth, damping, inertia) and the earth-rate rotation (real part 0), so the stability check's "
+        "verdict is the same; mean squares equal to 3.5e-15 relative (white, random-constant, Gauss-Markov rows)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

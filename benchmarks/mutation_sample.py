@@ -164,6 +164,14 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.gridded.xǁ_Groupǁ__init____mutmut_6":
         "`c.f.shape[1]` for `shape[0]`: every SourceSystem's f is square (all five constructors in sources.py "
         "build it as a[np.ix_(keep, keep)] or np.zeros((n, n)); documented shape (n, n)), so the same n",
+    # seed 29, engine and filtering/
+    "errbudget.engine.budget.x_voyage_budget__mutmut_100":
+        "a random row's columns source_columns(...) -> None: voyage_system then keeps every plant state, not "
+        "only those the source reaches; the others start at zero and are driven by no kept state (the closure "
+        "of voyage_keep), so they stay zero and add nothing to the outputs. Type 2: every state is reached "
+        "(the same keep); type 1: the extra block is the gimbal servos (stable for the validated positive "
+        "bandwidth, damping, inertia) and the earth-rate rotation (real part 0), so the stability check's "
+        "verdict is the same; mean squares equal to 3.5e-15 relative (white, random-constant, Gauss-Markov rows)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

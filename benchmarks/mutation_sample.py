@@ -10,6 +10,8 @@ uniform random sample of each package's mutants gives its score with a binomial 
     python benchmarks/mutation_sample.py names          # the sampled mutant names, one a line
     python benchmarks/mutation_sample.py survivors      # run again only the sample's survivors (new tests)
     python benchmarks/mutation_sample.py resume         # the survivors and the sampled mutants not run yet
+    python benchmarks/mutation_sample.py full --package plant/ --package stochastic/   # every mutant, no sample
+    python benchmarks/mutation_sample.py full --keep-from ../older-clone   # ... its kills of unchanged functions kept
 
 ``run`` first makes mutmut generate the mutants (``mutmut run`` of one mutant: the generation and, the
 first time, the stats run that records which tests cover each function), then lists every mutant name
@@ -18,6 +20,12 @@ from the sorted names, and runs exactly those with one ``mutmut run NAME ...``. 
 killed / (killed + survived), the mutants listed in :data:`EQUIVALENT` left out; a timeout counts as
 killed (the mutant changed the behaviour), "no tests" (no selected test calls the function) as
 survived. The interval is Clopper-Pearson's exact 95 % interval of a binomial proportion.
+
+``full`` runs every mutant of the packages named (all of them by default), not a sample: the table is then
+the score itself (the interval is printed but says nothing more). ``--keep-from DIR`` first takes the kills
+of an earlier run in the clone ``DIR`` (its ``mutants/``), for the functions whose source is the same in
+both trees (mutmut's hash of each function): tests only added cannot turn a kill into a survivor, so only
+that run's survivors, and what it did not run, are run again.
 
 The verdicts of the sample are kept in ``mutants/sample-results.json``, updated by each run with the
 verdicts of the mutants it ran. mutmut itself forgets every verdict of a function whose tests' file
@@ -216,6 +224,38 @@ def package_of(name: str) -> str | None:
     return None
 
 
+def function_hashes(mutants: pathlib.Path) -> dict[str, str]:
+    """mutmut's hash of every mutated function's source under ``mutants``, by ``module.function`` (the
+    prefix of its mutant names)."""
+    out = {}
+    for meta in mutants.rglob("*.py.meta"):
+        parts = meta.relative_to(mutants).with_suffix("").with_suffix("").parts
+        module = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)   # a package's own functions
+        for function, digest in json.loads(meta.read_text())["hash_by_function_name"].items():
+            out[f"{module}.{function}"] = digest
+    return out
+
+
+def keep_kills_from(other: pathlib.Path) -> int:
+    """Record the kills of the clone ``other`` for the functions whose source is the same here; returns how many."""
+    ours, theirs = function_hashes(MUTANTS), function_hashes(other / "mutants")
+    codes: dict[str, int | None] = {}
+    for meta in (other / "mutants").rglob("*.py.meta"):
+        codes.update(json.loads(meta.read_text())["exit_code_by_key"])
+    recorded = other / "mutants" / RECORD.name
+    if recorded.exists():
+        codes.update(json.loads(recorded.read_text()))
+    kept = json.loads(RECORD.read_text()) if RECORD.exists() else {}
+    count = 0
+    for name, code in codes.items():
+        function = name.rsplit("__mutmut_", 1)[0]
+        if code in KILLED and function in ours and ours[function] == theirs.get(function):
+            kept[name] = code
+            count += 1
+    RECORD.write_text(json.dumps(kept, indent=0, sort_keys=True))
+    return count
+
+
 def equivalents_markdown() -> str:
     """:data:`EQUIVALENT` as the list of docs/testing.md ("Equivalent mutants of the samples"): by package,
     each name (without ``errbudget.``) and its reason, sorted."""
@@ -285,7 +325,10 @@ def table(sample: dict[str, list[str]], codes: dict[str, int | None]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("action", choices=("run", "survivors", "resume", "report", "names", "equivalents"))
+    parser.add_argument("action", choices=("run", "survivors", "resume", "report", "names", "equivalents", "full"))
+    parser.add_argument("--package", action="append", choices=tuple(PACKAGES),
+                        help="full: a package to run whole (repeat; all by default)")
+    parser.add_argument("--keep-from", type=pathlib.Path, help="full: an earlier clone whose kills are kept")
     parser.add_argument("--seed", type=int, default=24)
     parser.add_argument("--per-package", type=int, default=60)
     parser.add_argument("--max-children", type=int, default=2)
@@ -299,6 +342,22 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.run(mutmut() + ["run", "--max-children", "1", "errbudget.plant.channels.x_acts_on_axes__mutmut_1"],
                        cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
     names = mutant_names()
+    if args.action == "full":
+        labels = args.package or list(PACKAGES)
+        whole = {label: [n for n in names if package_of(n) == label] for label in labels}
+        if args.keep_from is not None:
+            print(f"kept {keep_kills_from(args.keep_from)} kills of {args.keep_from}", file=sys.stderr)
+        codes = results()
+        to_run = [n for group in whole.values() for n in group
+                  if n not in EQUIVALENT and codes.get(n) not in KILLED]
+        if to_run:
+            print(f"running {len(to_run)} mutants", file=sys.stderr)
+            try:
+                subprocess.run(mutmut() + ["run", "--max-children", str(args.max_children)] + to_run, cwd=ROOT)
+            finally:
+                record(to_run)
+        print(table(whole, results()))
+        return 0
     sample = draw(names, args.seed, args.per_package)
     print(f"seed {args.seed}, {args.per_package} mutants drawn per package from {len(names)}", file=sys.stderr)
     chosen = [n for group in sample.values() for n in group]

@@ -4,6 +4,7 @@ a package of the scope."""
 
 from __future__ import annotations
 
+import json
 import pathlib
 import runpy
 
@@ -24,3 +25,28 @@ def test_every_equivalent_mutant_is_in_the_scope_and_has_a_reason():
     for name, reason in SAMPLE["EQUIVALENT"].items():
         assert SAMPLE["package_of"](name) is not None, name
         assert "__mutmut_" in name and len(reason) > 20, name
+
+
+def _meta(folder: pathlib.Path, module: str, codes: dict, hashes: dict) -> None:
+    path = folder.joinpath(*module.split(".")).with_suffix(".py.meta")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"exit_code_by_key": codes, "hash_by_function_name": hashes}))
+
+
+def test_a_full_run_keeps_an_earlier_clones_kills_only_where_the_function_is_unchanged(tmp_path, monkeypatch):
+    # two clones' mutmut folders written here: the kept verdicts are the earlier clone's kills (exit 1, a
+    # timeout) of functions whose hash is the same in both; a survivor, a changed function's kill and an
+    # unknown function's kill are not kept, and a package's own functions (__init__.py) are named without it
+    here, there = tmp_path / "here" / "mutants", tmp_path / "there" / "mutants"
+    m = "errbudget.plant.voyage"
+    _meta(here, m, {f"{m}.x_a__mutmut_1": None, f"{m}.x_b__mutmut_1": None}, {"x_a": "1", "x_b": "2"})
+    _meta(there, m, {f"{m}.x_a__mutmut_1": 1, f"{m}.x_a__mutmut_2": 0, f"{m}.x_b__mutmut_1": 1,
+                     f"{m}.x_c__mutmut_1": 1}, {"x_a": "1", "x_b": "changed", "x_c": "3"})
+    _meta(here, "errbudget.alignment.__init__", {"errbudget.alignment.x_d__mutmut_1": None}, {"x_d": "4"})
+    _meta(there, "errbudget.alignment.__init__", {"errbudget.alignment.x_d__mutmut_1": -24}, {"x_d": "4"})
+    scope = SAMPLE["keep_kills_from"].__globals__
+    monkeypatch.setitem(scope, "MUTANTS", here)
+    monkeypatch.setitem(scope, "RECORD", here / "sample-results.json")
+    assert SAMPLE["keep_kills_from"](there.parent) == 2
+    assert json.loads((here / "sample-results.json").read_text()) == {
+        f"{m}.x_a__mutmut_1": 1, "errbudget.alignment.x_d__mutmut_1": -24}

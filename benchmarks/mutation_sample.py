@@ -172,6 +172,96 @@ EQUIVALENT: dict[str, str] = {
         "(the same keep); type 1: the extra block is the gimbal servos (stable for the validated positive "
         "bandwidth, damping, inertia) and the earth-rate rotation (real part 0), so the stability check's "
         "verdict is the same; mean squares equal to 3.5e-15 relative (white, random-constant, Gauss-Markov rows)",
+    # full run of stochastic/gridded.py (2026-12-25), classified: GridPass, StatesAt, _start, _unit_noise, grid_rms
+    "errbudget.stochastic.gridded.x__unit_noise__mutmut_3":
+        "`dtype=None` on w (w_unit None): only np.any reads it and it is copied into _Group's float64 w, the same"
+        " numbers; bit-identical rms, states(i) at every i, states_at and StatesAt rms on 42 cases (hand-made "
+        "systems with int arrays, type1-paper and type2-3axis sources; 7 grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.x__unit_noise__mutmut_5":
+        "`dtype=float` dropped on w (w_unit None): as _unit_noise__mutmut_3; bit-identical rms, states(i) at "
+        "every i, states_at and StatesAt rms on 42 cases (hand-made systems with int arrays, type1-paper and "
+        "type2-3axis sources; 7 grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.x__unit_noise__mutmut_8":
+        "`dtype=None` on w_unit: as _unit_noise__mutmut_10; bit-identical rms, states(i) at every i, states_at "
+        "and StatesAt rms on 42 cases (hand-made systems with int arrays, type1-paper and type2-3axis sources; 7 "
+        "grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.x__start__mutmut_7":
+        "`dtype=None` on x0: hstack with the float64 factor, or copied into _Group's float64 z0, gives the same "
+        "float64 entries (int x0 checked); bit-identical rms, states(i) at every i, states_at and StatesAt rms on"
+        " 42 cases (hand-made systems with int arrays, type1-paper and type2-3axis sources; 7 grids; all outputs "
+        "and [0])",
+    "errbudget.stochastic.gridded.x__start__mutmut_9":
+        "`dtype=float` dropped on x0: as _start__mutmut_7; bit-identical rms, states(i) at every i, states_at and"
+        " StatesAt rms on 42 cases (hand-made systems with int arrays, type1-paper and type2-3axis sources; 7 "
+        "grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.x__start__mutmut_11":
+        "`reshape(-2, 1)`: numpy infers any negative dimension (the same (n, 1)); bit-identical rms, states(i) at"
+        " every i, states_at and StatesAt rms on 42 cases (hand-made systems with int arrays, type1-paper and "
+        "type2-3axis sources; 7 grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.x__start__mutmut_22":
+        "`dtype=None` on p0_factor: as _start__mutmut_24; bit-identical rms, states(i) at every i, states_at and "
+        "StatesAt rms on 42 cases (hand-made systems with int arrays, type1-paper and type2-3axis sources; 7 "
+        "grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.x__start__mutmut_26":
+        "`reshape(n, -2)`: numpy infers any negative dimension; bit-identical rms, states(i) at every i, "
+        "states_at and StatesAt rms on 42 cases (hand-made systems with int arrays, type1-paper and type2-3axis "
+        "sources; 7 grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.x__start__mutmut_29":
+        "`dtype=None` on p0: it is only copied into _Group's float64 p0 (int p0 checked); bit-identical rms, "
+        "states(i) at every i, states_at and StatesAt rms on 42 cases (hand-made systems with int arrays, "
+        "type1-paper and type2-3axis sources; 7 grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.x__start__mutmut_31":
+        "`dtype=float` dropped on p0: as _start__mutmut_29; bit-identical rms, states(i) at every i, states_at "
+        "and StatesAt rms on 42 cases (hand-made systems with int arrays, type1-paper and type2-3axis sources; 7 "
+        "grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.xǁGridPassǁ__init____mutmut_19":
+        "(cost only) `dts >= 0`: a grid from t = 0 adds its zero first step to the distinct steps; "
+        "discretize_many gives it I and 0 without arithmetic (not moving), every other item is computed as "
+        "before, and where[0.0] is never read (dt > 0 guards it); bit-identical rms, states(i) at every i, "
+        "states_at and StatesAt rms on 42 cases (hand-made systems with int arrays, type1-paper and type2-3axis "
+        "sources; 7 grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.xǁGridPassǁ__init____mutmut_39":
+        "(cost only) steps() also on no distinct step (the grid [0] alone): discretize_many returns empty stacks,"
+        " never read; bit-identical rms, states(i) at every i, states_at and StatesAt rms on 42 cases (hand-made "
+        "systems with int arrays, type1-paper and type2-3axis sources; 7 grids; all outputs and [0]), the grid "
+        "[0] among them",
+    "errbudget.stochastic.gridded.xǁGridPassǁ__init____mutmut_74":
+        "(cost only) `k - m < t.size` (always true): the state after a run is also powered when the run ends the "
+        "grid; it is never read (the run's own start state was already kept for states()); bit-identical rms, "
+        "states(i) at every i, states_at and StatesAt rms on 42 cases (hand-made systems with int arrays, "
+        "type1-paper and type2-3axis sources; 7 grids; all outputs and [0]), 3 grids ending in a run",
+    "errbudget.stochastic.gridded.xǁGridPassǁ__init____mutmut_75":
+        "(cost only) `k + m <= t.size`: as GridPass.__init__ mutmut_74",
+    "errbudget.stochastic.gridded.xǁGridPassǁ__init____mutmut_122":
+        "uppercase einsum labels: the same contraction",
+    "errbudget.stochastic.gridded.xǁGridPassǁ__init____mutmut_132":
+        "uppercase einsum labels: the same contraction",
+    "errbudget.stochastic.gridded.xǁStatesAtǁ__init____mutmut_18":
+        "(cost only) `t_lo >= 0`: at t_lo = 0 the step is discretize_many's exact I and 0 (no arithmetic), so z "
+        "is unchanged and cov only symmetrised (read only in quadratic forms); bit-identical rms, states(i) at "
+        "every i, states_at and StatesAt rms on 42 cases (hand-made systems with int arrays, type1-paper and "
+        "type2-3axis sources; 7 grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.xǁStatesAtǁrms__mutmut_11":
+        "`reshape(None)` for `reshape(-1)`: the same shape on a number (0-d, size 1) and on the documented 1-D "
+        "array, and steps() flattens again; bit-identical rms, states(i) at every i, states_at and StatesAt rms "
+        "on 42 cases (hand-made systems with int arrays, type1-paper and type2-3axis sources; 7 grids; all "
+        "outputs and [0])",
+    "errbudget.stochastic.gridded.xǁStatesAtǁrms__mutmut_13":
+        "`dtype=None` on dt: np.maximum(0.0, .) gives float64 from int dt, and steps() converts to float; "
+        "bit-identical rms, states(i) at every i, states_at and StatesAt rms on 42 cases (hand-made systems with "
+        "int arrays, type1-paper and type2-3axis sources; 7 grids; all outputs and [0]), int dt among them",
+    "errbudget.stochastic.gridded.xǁStatesAtǁrms__mutmut_15":
+        "`dtype=float` dropped on dt: as StatesAt.rms mutmut_13",
+    "errbudget.stochastic.gridded.xǁStatesAtǁrms__mutmut_17":
+        "`reshape(-2)`: numpy infers any negative dimension; bit-identical rms, states(i) at every i, states_at "
+        "and StatesAt rms on 42 cases (hand-made systems with int arrays, type1-paper and type2-3axis sources; 7 "
+        "grids; all outputs and [0])",
+    "errbudget.stochastic.gridded.xǁStatesAtǁrms__mutmut_44":
+        "uppercase einsum labels: the same contraction",
+    "errbudget.stochastic.gridded.xǁStatesAtǁrms__mutmut_52":
+        "uppercase einsum labels: the same contraction",
+    "errbudget.stochastic.gridded.xǁStatesAtǁrms__mutmut_60":
+        "uppercase einsum labels: the same contraction",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

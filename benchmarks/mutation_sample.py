@@ -180,6 +180,83 @@ EQUIVALENT: dict[str, str] = {
         "(the same keep); type 1: the extra block is the gimbal servos (stable for the validated positive "
         "bandwidth, damping, inertia) and the earth-rate rotation (real part 0), so the stability check's "
         "verdict is the same; mean squares equal to 3.5e-15 relative (white, random-constant, Gauss-Markov rows)",
+    # full run of stochastic/propagation.py (2026-12-25), classified
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_2":
+        "`dts.size <= MIN_UNIFORM_RUN`: a grid of exactly 32 equal steps is propagated step by step (per-step QR) "
+        "instead of as one run (cost only); propagate's means, covariances, final state mean and covariance on 10 "
+        "grids (uniform from dt and from 0, exactly 32 and 33 steps, 0.5 s steps, irregular ends, two runs) for 9 "
+        "systems (the paper models' noisy sources, random 3- and 60-state ones) agree with the original to 2.1e-15 of "
+        "each peak",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_13":
+        "the first run starts at index 1, not 0: that point takes the per-step QR, the same exact recursion (cost "
+        "only); propagate's means, covariances, final state mean and covariance on 10 grids (uniform from dt and from "
+        "0, exactly 32 and 33 steps, 0.5 s steps, irregular ends, two runs) for 9 systems (the paper models' noisy "
+        "sources, random 3- and 60-state ones) agree to 2.2e-15 of each peak",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_25":
+        "4n + 1 for 3n + 1 in the memory bound: a long run is cut into shorter pieces, each within MAX_RUN_NUMBERS "
+        "(cost only); propagate's means, covariances, final state mean and covariance on 10 grids (uniform from dt "
+        "and from 0, exactly 32 and 33 steps, 0.5 s steps, irregular ends, two runs) for 9 systems (the paper models' "
+        "noisy sources, random 3- and 60-state ones) agree to 2.7e-15 of each peak (60 states: pieces of 276, not "
+        "368)",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_26":
+        "3n + 2 for 3n + 1 in the memory bound: slightly shorter pieces (cost only); propagate's means, covariances, "
+        "final state mean and covariance on 10 grids (uniform from dt and from 0, exactly 32 and 33 steps, 0.5 s "
+        "steps, irregular ends, two runs) for 9 systems (the paper models' noisy sources, random 3- and 60-state "
+        "ones) agree to 1.7e-15 of each peak",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_31":
+        "`or` for `and`: the inner test (c = a first, piece >= MIN_UNIFORM_RUN) already refuses a run shorter than "
+        "MIN_UNIFORM_RUN, and a run of zero steps is one long (only dts[0] can be 0: propagate's check_times makes "
+        "the times strictly increasing); the same dict on every grid checked, outputs bit for bit",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_32":
+        "`b + a >= MIN_UNIFORM_RUN` for `b - a`: b - a >= 32 implies b + a >= 32, and the inner length test refuses "
+        "the rest; the same dict on every grid checked, outputs bit for bit",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_33":
+        "`b - a > MIN_UNIFORM_RUN`: a run of exactly 32 steps is propagated step by step (cost only); propagate's "
+        "means, covariances, final state mean and covariance on 10 grids (uniform from dt and from 0, exactly 32 and "
+        "33 steps, 0.5 s steps, irregular ends, two runs) for 9 systems (the paper models' noisy sources, random 3- "
+        "and 60-state ones) agree to 2.1e-15 of each peak",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_34":
+        "`dts[a] >= 0`: a run of zero steps is one long (only dts[0] can be 0), refused by the inner length test; the "
+        "same dict on every grid checked, outputs bit for bit",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_35":
+        "`dts[a] > 1`: runs of steps <= 1 s are propagated step by step (cost only); propagate's means, covariances, "
+        "final state mean and covariance on 10 grids (uniform from dt and from 0, exactly 32 and 33 steps, 0.5 s "
+        "steps, irregular ends, two runs) for 9 systems (the paper models' noisy sources, random 3- and 60-state "
+        "ones) agree to 1.6e-14 of each peak, 2.1e-13 on the 0.5 s grid of type2-paper's gyro drifts up to 150 s, "
+        "where the variance (4e-16 rad^2) is itself a cancellation: both paths are 4e-14 to 1e-10 off the 40-digit "
+        "mpmath reference of test_propagation_robust, their difference within that",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_39":
+        "`range(b, piece)`: every c >= b gives a length <= 0, so no runs at all and the whole grid takes the per-step "
+        "QR (cost only: the fast path is off); propagate's means, covariances, final state mean and covariance on 10 "
+        "grids (uniform from dt and from 0, exactly 32 and 33 steps, 0.5 s steps, irregular ends, two runs) for 9 "
+        "systems (the paper models' noisy sources, random 3- and 60-state ones) agree to 1.6e-14 of each peak, "
+        "2.1e-13 on the 0.5 s grid of type2-paper's gyro drifts (as for _uniform_runs #35: both paths equally far "
+        "from mpmath)",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_40":
+        "`range(a, piece)`: extra overlapping keys that propagate never lands on (it jumps a run's length), the rest "
+        "of a run longer than a piece and runs starting at or after `piece` step by step (cost only, and a loop of up "
+        "to `piece` iterations); propagate's means, covariances, final state mean and covariance on 10 grids (uniform "
+        "from dt and from 0, exactly 32 and 33 steps, 0.5 s steps, irregular ends, two runs) for 9 systems (the paper "
+        "models' noisy sources, random 3- and 60-state ones) agree to 4.8e-15 of each peak",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_41":
+        "`range(a, b)` (step 1): keys at every index, but propagate lands only on a, a + piece, ... (it jumps a run's "
+        "length), whose lengths are the original's; outputs bit for bit on every grid checked",
+    "errbudget.stochastic.propagation.x__uniform_runs__mutmut_42":
+        "`min(b, c + piece) + c` for `- c`: the remainder (< 32 steps) of a run longer than a piece is propagated as "
+        "a short run instead of step by step (cost only); propagate's means, covariances, final state mean and "
+        "covariance on 10 grids (uniform from dt and from 0, exactly 32 and 33 steps, 0.5 s steps, irregular ends, "
+        "two runs) for 9 systems (the paper models' noisy sources, random 3- and 60-state ones) agree to 1.7e-15 of "
+        "each peak",
+    "errbudget.stochastic.propagation.x_propagate_uniform__mutmut_58":
+        "uppercase einsum labels: the same subscripts",
+    "errbudget.stochastic.propagation.x_propagate_uniform__mutmut_68":
+        "uppercase einsum labels: the same subscripts",
+    "errbudget.stochastic.propagation.x_propagate_uniform__mutmut_104":
+        "`np.full((n, 2), nan)` for `(n, 1)`: _check_finite reads that z only through np.all(np.isfinite(z)), False "
+        "for either, so the same first bad time and message",
+    "errbudget.stochastic.propagation.x_propagate_uniform__mutmut_122":
+        "`reshape(n, -2)` for `-1`: numpy (2.4.6 here) takes any negative size as the one unknown dimension, the same "
+        "shape also for zero noise columns and zero live steps (checked)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -62,6 +62,12 @@ def _skew(v):
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def _cross(a, b):
+    """a x b of two 3-vectors: the products np.cross forms (the same numbers to the bit), without its axis
+    handling, which cost 50 us a call -- a third of the reference's time in its right-hand side."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 class Earth:
     """``"wgs84"`` or a sphere of ``radius`` and gravitation ``gravity``."""
 
@@ -97,7 +103,7 @@ def system_matrix(earth: Earth, lat: float, vel) -> np.ndarray:
     wie = OMEGA * np.array([cl, 0.0, -sl])
     wen = np.array([v_e / rn, -v_n / rm, -v_e * tl / rn])
     v = np.array([v_n, v_e, 0.0])
-    f_sf = np.cross(2.0 * wie + wen, v) - np.array([0.0, 0.0, earth.g(lat)])
+    f_sf = _cross(2.0 * wie + wen, v) - np.array([0.0, 0.0, earth.g(lat)])
     dac = np.zeros(3)
     if earth.model == "sphere":
         f_sf = f_sf + OMEGA**2 * earth.radius * cl * np.array([sl, 0.0, cl])
@@ -138,7 +144,7 @@ def initial_state(earth: Earth, lat0: float, vel0, *, tilt=(0.0, 0.0, 0.0), iner
     w_in = OMEGA * np.array([math.cos(lat0), 0.0, -math.sin(lat0)]) + \
         np.array([v_e / rn, -v_n / rm, -v_e * math.tan(lat0) / rn])
     x[0:3] = -c0
-    e = np.cross(c0, w_in)
+    e = _cross(c0, w_in)
     x[4], x[3] = e[0], -e[1]                         # dv_E/R_N, dv_N/R_M (the scaled states)
     # d_ib = -d, d(0) = inertial_x x_Pi(L0); the F block applies -d_I as -d_ib... : phi' -= d_I, so d_I = d_ib
     x[7:10] = -inertial_x * np.array([-math.sin(lat0), 0.0, -math.cos(lat0)])
@@ -197,7 +203,7 @@ def simulate(earth: Earth, lat0: float, legs, times, *, drifts=(), tilt=(0.0, 0.
         if jumps and i + 1 < len(legs):
             dv = np.array([legs[i + 1][1] - v_n, legs[i + 1][2] - v_e, 0.0])
             phi = y[1:4]
-            y[4:6] += np.cross(dv, phi)[0:2] * _scale(earth, y[0])[3:5]     # dv+ = dv + ΔV x phi
+            y[4:6] += _cross(dv, phi)[0:2] * _scale(earth, y[0])[3:5]     # dv+ = dv + ΔV x phi
         t0 = t1
     return out
 

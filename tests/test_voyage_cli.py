@@ -173,7 +173,9 @@ def test_sensitivity_of_a_voyage_differentiates_no_motion_key(ship):
 
     params = default_params(load(ship))
     assert "tuning.mistuning" in params and not any(p.startswith("motion.") for p in params)
-    # (at 1 h: the parameter list is the point, and with motion.* in it this is the same exit 2 at any time)
-    r = run("-q", "sensitivity", ship, "--at", "1h")
+    # (at 10 min, in the first leg's voyage as 1 h was: the parameter list is the point, and with motion.* in it
+    # this is the same exit 2 at any time; the rows listed are the same as at 1 h, at a sixth of the segments
+    # of every differentiated run -- 0.2 s of CPU instead of 1.5 s)
+    r = run("-q", "sensitivity", ship, "--at", "10min")
     assert r.returncode == 0, r.stderr
     assert "motion." not in r.stdout and "tuning.mistuning" in r.stdout

@@ -14,6 +14,8 @@ from __future__ import annotations
 import ast
 import pathlib
 
+import pytest
+
 PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "errbudget"
 
 #: Third-party libraries a function body may import (their import is the cost the boundary avoids).
@@ -75,19 +77,30 @@ def local_import_breaches(path_in_package: str, tree: ast.AST) -> list[str]:
     return bad
 
 
-def test_one_import_style_in_the_package():
-    offenders = {_relative(p): absolute_self_imports(ast.parse(p.read_text())) for p in _modules()}
-    assert {k: v for k, v in offenders.items() if v} == {}
+@pytest.fixture(scope="module")
+def offenders() -> dict[str, dict[str, list[str]]]:
+    """Each rule's findings, by the module's path in the package, from one parse of every module (parsing them
+    all is most of the rules' cost, which each of the three paid before; the trees are dropped as they are
+    read: a million live AST nodes would slow every garbage collection after)."""
+    found: dict[str, dict[str, list[str]]] = {"style": {}, "private": {}, "local": {}}
+    for p in _modules():
+        path, tree = _relative(p), ast.parse(p.read_text())
+        found["style"][path] = absolute_self_imports(tree)
+        found["private"][path] = private_imports(tree)
+        found["local"][path] = local_import_breaches(path, tree)
+    return found
 
 
-def test_no_private_name_is_imported_across_modules():
-    offenders = {_relative(p): private_imports(ast.parse(p.read_text())) for p in _modules()}
-    assert {k: v for k, v in offenders.items() if v} == {}
+def test_one_import_style_in_the_package(offenders):
+    assert {k: v for k, v in offenders["style"].items() if v} == {}
 
 
-def test_function_local_imports_only_at_the_documented_boundaries():
-    offenders = {_relative(p): local_import_breaches(_relative(p), ast.parse(p.read_text())) for p in _modules()}
-    assert {k: v for k, v in offenders.items() if v} == {}
+def test_no_private_name_is_imported_across_modules(offenders):
+    assert {k: v for k, v in offenders["private"].items() if v} == {}
+
+
+def test_function_local_imports_only_at_the_documented_boundaries(offenders):
+    assert {k: v for k, v in offenders["local"].items() if v} == {}
 
 
 def test_the_rules_bite():

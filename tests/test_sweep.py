@@ -113,7 +113,19 @@ def test_default_plan():
     assert plan(scheduler="tcp://127.0.0.1:1").address == "tcp://127.0.0.1:1"
 
 
-def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
+@pytest.fixture(scope="module")
+def plant_grid(type1):
+    """The 576 plant points (24 mistunings x 24 lags) of a 24-h peak that the two plan tests judge, prepared
+    once (a frozen job: planning reads it, a measured plan only times two of its points; about 0.7 s of CPU
+    to prepare, every point's model checked)."""
+    from errbudget.design.sweep import prepare
+
+    values = ",".join(f"{1e-4 * (k + 1):g}" for k in range(24))
+    lags = ",".join(f"{k / 10:g} s" for k in range(24))
+    return prepare(type1, [f"tuning.mistuning={values}", f"tuning.lag={lags}"], ["peak nav_error over 0..24 h"])
+
+
+def test_plan_follows_the_estimated_seconds(type1, plant_grid, monkeypatch):
     """A two-point 24-h peak sweep takes some 30 ms in one process on the fast path; a cluster costs about
     3 s to start, so it runs here. 576 plant points of a 24-h peak (estimated at 15 s) go to one."""
     from errbudget.design import cost
@@ -123,9 +135,7 @@ def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
     monkeypatch.setattr(execution, "machine_cores", lambda: 2)
     day = prepare(type1, ["tuning.mistuning=1e-3,2e-3"], ["peak nav_error over 0..24 h"])
     assert 0.02 < cost.sweep_seconds(day) < 0.2 and plan_for(day, scheduler="").mode == "serial"
-    values = ",".join(f"{1e-4 * (k + 1):g}" for k in range(24))
-    lags = ",".join(f"{k / 10:g} s" for k in range(24))
-    grid = prepare(type1, [f"tuning.mistuning={values}", f"tuning.lag={lags}"], ["peak nav_error over 0..24 h"])
+    grid = plant_grid
     assert cost.sweep_seconds(grid) > execution.LOCAL_CLUSTER_MIN_SECONDS
     assert plan_for(grid, scheduler="") == execution.Plan("local", 2)
     # magnitudes only: the scalings of one plant point stay cheap however many there are
@@ -148,17 +158,14 @@ def test_plan_follows_the_estimated_seconds(type1, monkeypatch):
     assert plan_for(two, scheduler="", workers=8) == execution.Plan("local", len(chunk_bounds(two.size)))
 
 
-def test_measured_plan_runs_a_cheap_study_here(type1, monkeypatch):
+def test_measured_plan_runs_a_cheap_study_here(plant_grid, monkeypatch):
     """The estimate says a cluster; one point timed (a clock that says 1 ms) says 0.6 s in all: it runs here,
     with the one line that says why. A clock that says 1 s a point (some 580 s) keeps the cluster."""
     from errbudget.design import sweep as sweep_module
     from errbudget.engine import execution
 
     monkeypatch.setattr(execution, "machine_cores", lambda: 2)
-    values = ",".join(f"{1e-4 * (k + 1):g}" for k in range(24))
-    lags = ",".join(f"{k / 10:g} s" for k in range(24))
-    grid = sweep_module.prepare(type1, [f"tuning.mistuning={values}", f"tuning.lag={lags}"],
-                                ["peak nav_error over 0..24 h"])
+    grid = plant_grid
     assert sweep_module.plan_for(grid, scheduler="").mode == "local"
 
     def clock(step):

@@ -65,6 +65,12 @@ class SimResult:
     outputs: tuple[str, ...] = OUTPUTS
 
 
+def _cross(a, b) -> np.ndarray:
+    """a x b of two 3-vectors: the products np.cross forms (the same numbers to the bit), without its axis
+    handling (50 us a call, in a right-hand side called thousands of times per simulation)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _r_geo(lat: float, lon: float) -> np.ndarray:
     """R_IG: columns north, east, down at (lat, inertial longitude), in the Earth-polar inertial frame."""
     sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
@@ -247,7 +253,7 @@ def simulate(model: Model, times, *, drift=(0.0, 0.0, 0.0), pendulum_torque=(0.0
         sl, cl, tl = math.sin(lat_m), math.cos(lat_m), math.tan(lat_m)
         om = np.array([lam_md * cl, -lat_md, -lam_md * sl])      # omega_m, eq. 5.12 of the measured angles
         d_b = _r_geo(lat_m, lam_m).T @ d                         # platform drift seen on the pendulum
-        d_b_dot = -np.cross(om, d_b)
+        d_b_dot = -_cross(om, d_b)
         mg = torque_gravity(rgb.matrix(), accel)
         # m h r omega_m' = -J_P d_B' + computed Coriolis/centripetal + gravity + disturbance
         omx_dot = (-jp * d_b_dot[0] - mh * r * om[0] * om[1] * tl + mg[0] + md[0]) / (mh * r)
@@ -259,7 +265,7 @@ def simulate(model: Model, times, *, drift=(0.0, 0.0, 0.0), pendulum_torque=(0.0
     lat_m0, lam_m0 = lat0 + initial_position[0], lam0 + initial_position[1]
     # the pendulum at rest in G: its x, y rates W = R_BG omega = omega + c0 x omega are the measured
     # rates (W = omega_m + d_B, d_B small at t = 0); its z rate is slaved to them by the gimbals
-    rate = np.cross(c0, omega0)
+    rate = _cross(c0, omega0)
     y0 = [lat_m0, lam_m0, traj.lat_rate - rate[1], (omega0[0] + rate[0]) / math.cos(lat0)]
     sol = _integrate(rhs1, y0, times, rtol, atol)
     out = np.zeros((len(times), 3))

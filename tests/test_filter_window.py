@@ -85,16 +85,22 @@ def _sawtooth(model, interval: int, sd_m: float, t0: int, t1: int, omit=(), desi
     m_ms, q_ms, _, _ = steps(1e-3)
     best, when = coarse, times[int(np.argmax(values))]
     order = np.argsort(values)[::-1][:6] if refine else []
+    # the 1-ms recursion P_j = M P_(j-1) M' + Q read through e only: e P_j e' = r_j P_0 r_j' + sum_(i<j) r_i Q r_i'
+    # with r_j = e M^j, the same sums as the matrix recursion (a row per step instead of two matrix products)
+    rows = [e]
+    for _ in range(1000):
+        rows.append(rows[-1] @ m_ms)
+    rows = np.vstack(rows)                                         # r_0 .. r_1000
+    noise = np.concatenate([[0.0], np.cumsum(np.einsum("ji,ik,jk->j", rows[:-1], q_ms, rows[:-1]))])
     for i in order:
         for lo in (int(times[i]) - 1, int(times[i])):             # a second either side, from the state after lo
             if lo < t0 or lo + 1 > t1:
                 continue
-            p = after[lo]
-            for j in range(1, 1001):
-                p = m_ms @ p @ m_ms.T + q_ms
-                v = value(p)
-                if v > best:
-                    best, when = v, lo + j * 1e-3
+            ms = np.einsum("ji,ik,jk->j", rows, after[lo], rows) + noise      # e P_j e', j = 0 .. 1000
+            v = np.sqrt(np.maximum(ms[1:], 0.0))
+            j = int(np.argmax(v))                                  # the first of the largest, as v > best kept
+            if v[j] > best:
+                best, when = float(v[j]), lo + (j + 1) * 1e-3
     return coarse, best, when
 
 

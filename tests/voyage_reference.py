@@ -96,35 +96,47 @@ N = 10
 
 
 def system_matrix(earth: Earth, lat: float, vel) -> np.ndarray:
-    """F(t) of the error state at latitude ``lat`` and NED velocity ``vel`` = (v_N, v_E) (drift terms apart)."""
+    """F(t) of the error state at latitude ``lat`` and NED velocity ``vel`` = (v_N, v_E) (drift terms apart).
+
+    The blocks of the module docstring's equations, entry by entry (v_D = 0 and w_ie,E = 0: the products
+    with those zeros left out; numpy's overhead on 3-vectors, not the arithmetic, was the cost of the
+    right-hand side)."""
     v_n, v_e = vel
     rm, rn = earth.radii(lat)
     sl, cl, tl = math.sin(lat), math.cos(lat), math.tan(lat)
-    wie = OMEGA * np.array([cl, 0.0, -sl])
-    wen = np.array([v_e / rn, -v_n / rm, -v_e * tl / rn])
-    v = np.array([v_n, v_e, 0.0])
-    f_sf = _cross(2.0 * wie + wen, v) - np.array([0.0, 0.0, earth.g(lat)])
-    dac = np.zeros(3)
-    if earth.model == "sphere":
-        f_sf = f_sf + OMEGA**2 * earth.radius * cl * np.array([sl, 0.0, cl])
-        dac = OMEGA**2 * earth.radius * np.array([math.cos(2 * lat), 0.0, -math.sin(2 * lat)])
-    dwin = np.zeros((3, N))                          # d w_in over the state
-    dwin[:, 5] = OMEGA * np.array([-sl, 0.0, -cl]) + np.array([0.0, 0.0, -v_e / (rn * cl**2)])
-    dwin[0, 4], dwin[1, 3], dwin[2, 4] = 1.0 / rn, -1.0 / rm, -tl / rn
-    dw2 = dwin.copy()
-    dw2[:, 5] += OMEGA * np.array([-sl, 0.0, -cl])   # 2 dw_ie + dw_en
+    wie_n, wie_d = OMEGA * cl, -OMEGA * sl                         # w_ie = Omega (cos L, 0, -sin L)
+    wen_n, wen_e, wen_d = v_e / rn, -v_n / rm, -v_e * tl / rn      # w_en
+    win_n, win_e, win_d = wie_n + wen_n, wen_e, wie_d + wen_d      # w_in = w_ie + w_en
+    a_n, a_e, a_d = 2.0 * wie_n + wen_n, wen_e, 2.0 * wie_d + wen_d   # 2 w_ie + w_en
+    # f = (2 w_ie + w_en) x v - g_down   (v = (v_N, v_E, 0))
+    f_n, f_e, f_d = -(a_d * v_e), a_d * v_n, a_n * v_e - a_e * v_n - earth.g(lat)
+    dac_n = 0.0
+    if earth.model == "sphere":                                    # + a_c = Omega^2 r cos L (sin L, 0, cos L)
+        k = OMEGA**2 * earth.radius
+        f_n, f_d = f_n + k * cl * sl, f_d + k * cl * cl
+        dac_n = k * math.cos(2 * lat)                              # d a_c = Omega^2 r (cos 2L, 0, -sin 2L) dL
+    # d w_in over the state: columns dv_N/R_M (3), dv_E/R_N (4), dL (5)
+    dwin_n4, dwin_e3, dwin_d4 = 1.0 / rn, -1.0 / rm, -tl / rn
+    dwin_n5, dwin_d5 = -OMEGA * sl, -OMEGA * cl + -v_e / (rn * cl**2)
+    dw2_d4, dw2_d5 = dwin_d4, dwin_d5 + -OMEGA * cl                # 2 dw_ie + dw_en (its D row)
     f = np.zeros((N, N))
-    f[0:3, 0:3] = -_skew(wie + wen)                  # -w_in x phi
-    f[0:3] += dwin                                   # + dw_in
-    f[3:5, 0:3] = _skew(f_sf)[0:2]                   # f x phi
-    f[3:5, 3:5] = -_skew(2.0 * wie + wen)[0:2, 0:2]  # -(2 w_ie + w_en) x dv
-    f[3:5] += (_skew(v) @ dw2)[0:2]                  # -(2 dw_ie + dw_en) x v = v x (...)
-    f[3:5, 5] -= dac[0:2]                            # - d a_c (sphere)
+    for off in (0, 7):                                             # -w_in x phi; the drift's d' = -w_in x d
+        f[off, off + 1], f[off, off + 2] = win_d, -win_e
+        f[off + 1, off], f[off + 1, off + 2] = -win_d, win_n
+        f[off + 2, off], f[off + 2, off + 1] = win_e, -win_n
+    f[0, 4], f[0, 5], f[1, 3], f[2, 4], f[2, 5] = dwin_n4, dwin_n5, dwin_e3, dwin_d4, dwin_d5   # + dw_in
+    f[3, 1], f[3, 2], f[4, 0], f[4, 2] = -f_d, f_e, f_d, -f_n   # f x phi (rows N, E)
+    f[3, 4], f[4, 3] = a_d, -a_d                                   # -(2 w_ie + w_en) x dv
+    # -(2 dw_ie + dw_en) x v = v x (...): its N, E rows are v_E (.)_D and -v_N (.)_D
+    f[3, 4] += v_e * dw2_d4
+    f[3, 5] += v_e * dw2_d5
+    f[4, 4] += -v_n * dw2_d4
+    f[4, 5] += -v_n * dw2_d5
+    f[3, 5] -= dac_n                                               # - d a_c (sphere; its E component is 0)
     f[5, 3] = 1.0 / rm
     f[6, 4] = 1.0 / (rn * cl)
     f[6, 5] = v_e * sl / (rn * cl**2)
-    f[7:10, 7:10] = -_skew(wie + wen)                # inertially fixed drift: d' = -w_in x d
-    f[0:3, 7:10] -= np.eye(3)                        # ... which is a d_ib (sign set by the initial value)
+    f[0, 7], f[1, 8], f[2, 9] = -1.0, -1.0, -1.0                   # the inertially fixed drift is a d_ib
     return f
 
 

@@ -102,10 +102,15 @@ def test_probability_against_dblquad(seed):
     m = rng.normal(size=2) * 2
     r = 0.5 + 2 * rng.random()
     ci, det = np.linalg.inv(c), np.linalg.det(c)
+    # the density in floats (d' C^-1 d as (d C^-1) d, the products numpy forms): the integrand is called some
+    # 30 000 times per case, where building and multiplying 2-vectors cost five times the arithmetic
+    (c00, c01), (c10, c11) = ci.tolist()
+    m0, m1 = float(m[0]), float(m[1])
+    norm = 2 * math.pi * math.sqrt(det)
 
     def density(y, x):
-        d = np.array([x, y]) - m
-        return math.exp(-0.5 * d @ ci @ d) / (2 * math.pi * math.sqrt(det))
+        d0, d1 = x - m0, y - m1
+        return math.exp(-0.5 * ((d0 * c00 + d1 * c10) * d0 + (d0 * c01 + d1 * c11) * d1)) / norm
 
     want = dblquad(density, -r, r, lambda x: -math.sqrt(r * r - x * x), lambda x: math.sqrt(r * r - x * x),
                    epsabs=1e-11, epsrel=1e-9)[0]

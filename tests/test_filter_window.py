@@ -87,11 +87,12 @@ def _sawtooth(model, interval: int, sd_m: float, t0: int, t1: int, omit=(), desi
     order = np.argsort(values)[::-1][:6] if refine else []
     # the 1-ms recursion P_j = M P_(j-1) M' + Q read through e only: e P_j e' = r_j P_0 r_j' + sum_(i<j) r_i Q r_i'
     # with r_j = e M^j, the same sums as the matrix recursion (a row per step instead of two matrix products)
-    rows = [e]
-    for _ in range(1000):
-        rows.append(rows[-1] @ m_ms)
-    rows = np.vstack(rows)                                         # r_0 .. r_1000
-    noise = np.concatenate([[0.0], np.cumsum(np.einsum("ji,ik,jk->j", rows[:-1], q_ms, rows[:-1]))])
+    if len(order):
+        rows = [e]
+        for _ in range(1000):
+            rows.append(rows[-1] @ m_ms)
+        rows = np.vstack(rows)                                     # r_0 .. r_1000
+        noise = np.concatenate([[0.0], np.cumsum(np.einsum("ji,ik,jk->j", rows[:-1], q_ms, rows[:-1]))])
     for i in order:
         for lo in (int(times[i]) - 1, int(times[i])):             # a second either side, from the state after lo
             if lo < t0 or lo + 1 > t1:

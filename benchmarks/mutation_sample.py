@@ -435,11 +435,12 @@ def equivalents_markdown() -> str:
     return "\n".join(lines) + "\n"
 
 
-def draw(names: list[str], seed: int, per_package: int) -> dict[str, list[str]]:
-    """``per_package`` names drawn uniformly without replacement from each package's sorted mutants."""
+def draw(names: list[str], seed: int, per_package: int, labels=None) -> dict[str, list[str]]:
+    """``per_package`` names drawn uniformly without replacement from each package's sorted mutants (of
+    ``labels``, in the order of :data:`PACKAGES`; all of them by default)."""
     rng = random.Random(seed)
     sample = {}
-    for label in PACKAGES:
+    for label in PACKAGES if labels is None else [p for p in PACKAGES if p in labels]:
         population = [n for n in names if package_of(n) == label]
         sample[label] = sorted(rng.sample(population, min(per_package, len(population))))
     return sample
@@ -494,7 +495,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("action", choices=("run", "survivors", "resume", "report", "names", "equivalents", "full"))
     parser.add_argument("--package", action="append", choices=tuple(PACKAGES),
-                        help="full: a package to run whole (repeat; all by default)")
+                        help="a package to sample, or with full to run whole (repeat; all by default)")
     parser.add_argument("--keep-from", type=pathlib.Path, help="full: an earlier clone whose kills are kept")
     parser.add_argument("--seed", type=int, default=24)
     parser.add_argument("--per-package", type=int, default=60)
@@ -525,7 +526,7 @@ def main(argv: list[str] | None = None) -> int:
                 record(to_run)
         print(table(whole, results()))
         return 0
-    sample = draw(names, args.seed, args.per_package)
+    sample = draw(names, args.seed, args.per_package, args.package)
     print(f"seed {args.seed}, {args.per_package} mutants drawn per package from {len(names)}", file=sys.stderr)
     chosen = [n for group in sample.values() for n in group]
     if args.action == "names":

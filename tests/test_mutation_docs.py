@@ -50,3 +50,14 @@ def test_a_full_run_keeps_an_earlier_clones_kills_only_where_the_function_is_unc
     assert SAMPLE["keep_kills_from"](there.parent) == 2
     assert json.loads((here / "sample-results.json").read_text()) == {
         f"{m}.x_a__mutmut_1": 1, "errbudget.alignment.x_d__mutmut_1": -24}
+
+
+def test_a_sample_of_named_packages_draws_only_from_them_and_as_many_as_asked():
+    names = [f"{prefix}.x_f__mutmut_{i}" for prefix in SAMPLE["PACKAGES"].values() for i in range(1, 200)]
+    whole = SAMPLE["draw"](names, 30, 40)
+    part = SAMPLE["draw"](names, 30, 40, ["stochastic/", "plant/"])
+    assert list(part) == ["plant/", "stochastic/"] and list(whole) == list(SAMPLE["PACKAGES"])
+    for label, drawn in part.items():
+        assert len(drawn) == len(set(drawn)) == 40
+        assert all(SAMPLE["package_of"](n) == label for n in drawn)
+    assert part["plant/"] == whole["plant/"]          # the first package's draw does not depend on the rest

@@ -347,6 +347,20 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.propagation.x_propagate_uniform__mutmut_122":
         "`reshape(n, -2)` for `-1`: numpy (2.4.6 here) takes any negative size as the one unknown dimension, the same "
         "shape also for zero noise columns and zero live steps (checked)",
+    # seed 30, stochastic/
+    "errbudget.stochastic.propagation.x_propagate__mutmut_2":
+        "the default label `what` uppercased: it reaches only the messages of NumericalError/InputError (propagate, "
+        "discrete_step's psd_factor, check_stable_for_noise, _check_finite), never a memo key or a number: " + _TEXT,
+    "errbudget.stochastic.propagation.x_propagate__mutmut_41":
+        "`reshape(n, -2)` for `-1` on p0_factor: numpy (2.4.6 here) takes any negative size as the one unknown "
+        "dimension; the same shape and bytes, or the same ValueError and message, on 11 factors checked "
+        "((n,), (n, 0), (n, r), flat n r, wrong sizes, n = 0, a scalar, a nested list)",
+    "errbudget.stochastic.sources.x_augment__mutmut_91":
+        "`d.reshape(-2, 1)` for `(-1, 1)`: numpy takes any negative size as the one unknown dimension, the same "
+        "(p, 1) column for p = 0, 1, 3, 5 (checked)",
+    "errbudget.stochastic.sources.x_check_source__mutmut_17":
+        "the list of accepted kinds in the message of a refused equatorial pair: " + _TEXT + " (the type, "
+        "ModelError, and the field, sources.kind, stay)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

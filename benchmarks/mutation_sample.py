@@ -180,6 +180,10 @@ EQUIVALENT: dict[str, str] = {
         "(the same keep); type 1: the extra block is the gimbal servos (stable for the validated positive "
         "bandwidth, damping, inertia) and the earth-rate rotation (real part 0), so the stability check's "
         "verdict is the same; mean squares equal to 3.5e-15 relative (white, random-constant, Gauss-Markov rows)",
+    # seed 30, plant/
+    "errbudget.plant.lti.x_series__mutmut_3":
+        "`second.a.shape[1]` for `shape[0]`: LinearPlant.__post_init__ refuses any a not of shape (n, n), "
+        "so the same n2 (as voyage.x_segment_plant__mutmut_5)",
     # full run of stochastic/gridded.py (2026-12-25), classified: GridPass, StatesAt, _start, _unit_noise, grid_rms
     "errbudget.stochastic.gridded.x__unit_noise__mutmut_3":
         "`dtype=None` on w (w_unit None): only np.any reads it and it is copied into _Group's float64 w, the same"

@@ -93,8 +93,6 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.filtering.system.x_state_map__mutmut_5":
         "the map T of the closed loop's coordinates [x_t, x^ - T x_t] is exact for any T: only rounding changes",
     # the second sample's survivors (seed 25), classified
-    "errbudget.plant.lti.xǁLinearPlantǁwith_inputs__mutmut_32":
-        "`dtype=None` for a new D column: it is joined onto the float64 D, so any number type gives the same float64",
     "errbudget.plant.voyage.x_segment_plant__mutmut_5":
         "`a.shape[1]` for `a.shape[0]`: LinearPlant requires a square A",
     "errbudget.engine.budget.x_voyage_budget__mutmut_131":

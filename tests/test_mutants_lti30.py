@@ -120,3 +120,15 @@ def test_exact_fraction_angle_columns_give_a_float_angle_d():
     y = ap.d @ np.array([0.5, 3.0, 1.5])
     assert y.dtype == np.float64
     assert y.tolist() == [3.0 * (1 / 3) + 1.5 * 2.0, 3.0 * (-5 / 7) + 1.5 * 0.125]
+
+
+def test_exact_fraction_d_columns_give_a_float_d():
+    """d_columns are array_like too: Fractions give the float64 D of their values, not an array of Python
+    objects (kills seed-25 lti.LinearPlant.with_inputs #32, listed as equivalent before: the hstack onto the
+    float64 D keeps the objects' dtype, found while killing #58)."""
+    g = LinearPlant(a=-np.eye(2), b=np.ones((2, 1)), c=np.ones((1, 2)), d=np.zeros((1, 1)),
+                    inputs=("u",), outputs=("y",), states=("x0", "x1"))
+    h = g.with_inputs([[1.0, 0.0], [0.0, 1.0]], [[Fraction(1, 3)], [Fraction(-5, 7)]], ["u2", "u3"],
+                      ["rad", "rad"])
+    assert h.d.dtype == np.float64
+    assert h.d.tolist() == [[0.0, 1 / 3, -5 / 7]]

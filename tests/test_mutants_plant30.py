@@ -1,0 +1,75 @@
+"""Tests written for the surviving mutants of plant/ of the seed-30 blind sample.
+
+Oracles: the documented contracts: what is refused, with which exception type and which field
+(``platform`` for an unstable type-1 platform loop given by a library caller; ``legs[i].duration`` for a
+leg without a duration that is not the last; ``legs[i].duration`` for a track that reaches the pole
+margin |L| >= pi/2 - 1e-6 rad, the margin :func:`errbudget.plant.voyage.segments` refuses too, with the
+end latitude computed in the test from the sphere's closed form L0 + v_N t / r); and, for the three-axis
+plant on a non-rotating sphere at the equator, the single-axis transfer function of eq. 3.38,
+lat = (J_P p^2 + m g h) / (D p) d with D = (J_P + K) p^2 + m g h, K = m h r - J_P, whose step response
+is d (t - (1 - kappa) sin(w t) / w), kappa = J_P / (m h r), w = sqrt(g / r), against the plant's own
+step response by scipy's matrix exponential of the augmented system.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from modelhelpers import make
+from errbudget.errors import ModelError
+from errbudget.plant.mechanisation import build_plant
+
+
+# ----------------------------------------------------------------------------- plant.singleaxis._check_loop
+
+@pytest.mark.parametrize("key", ["bandwidth", "damping"])
+@pytest.mark.parametrize("value", [0.0, -1.0])
+def test_unstable_type1_platform_loop_from_a_library_caller_names_platform(key, value):
+    """A model file cannot give bandwidth or damping <= 0 (the schema refuses them), a library caller can
+    (``dataclasses.replace``): build_plant refuses it as build_plant's docstring says, a ModelError naming
+    the section ``platform``. Kills seed-30 singleaxis._check_loop #41 (field "XXplatformXX")."""
+    model = make("type1", sources=[dict(name="ft", acts_on="float_torque", kind="deterministic", value="1e-6 rad/s")])
+    bad = replace(model, platform=replace(model.platform, **{key: value}))
+    with pytest.raises(ModelError) as info:
+        build_plant(bad)
+    assert info.value.field == "platform"
+    assert "platform loop is unstable" in info.value.message
+
+
+# ----------------------------------------------------------------------------- plant.threeaxis._plant
+
+def _step_output(plant, channel: str, value: float, t: float) -> np.ndarray:
+    """y(t) for a constant input ``value`` on ``channel`` from x(0) = 0: expm of [[A, b], [0, 0]] t."""
+    n = plant.a.shape[0]
+    j = plant.inputs.index(channel)
+    aug = np.zeros((n + 1, n + 1))
+    aug[:n, :n] = plant.a
+    aug[:n, n] = plant.b[:, j]
+    x = expm(aug * t)[:n, n] * value
+    return plant.c @ x + plant.d[:, j] * value
+
+
+def test_drift_response_with_a_heavy_pendulum_is_the_single_axis_closed_form():
+    """Type 2 three-axis, Omega = 0, L = 0, sphere of r = 1e5 m, m h = 0.01 kg m, J_P = 500 kg m^2
+    (kappa = J_P/(m h r) = 0.5: the J_P p^2 term of eq. 3.38 is half the response): a constant drift d of
+    the y gyro gives north = d (t - (1 - kappa) sin(w t)/w), of the x gyro east = -d (t - ...), w^2 = g/r.
+    The default J_P/(m h r) = 8e-9 hides the sign of the kappa d term of e_k = s_k - kappa d_k; the mutant's
+    +kappa d gives d (t - (1 + kappa) sin(w t)/w). Kills seed-30 threeaxis._plant #214
+    (``eu[row] -= kappa du`` -> ``eu[row] = kappa du``)."""
+    r, g, mh, jp = 1e5, 9.8, 0.01, 500.0
+    model = make("type2-3axis",
+                 sources=[dict(name="gx", acts_on="float_torque", axis="x", kind="deterministic", value="0.01 deg/h")],
+                 earth={"radius": f"{r} m", "gravity": f"{g} m/s**2", "rotation_rate": "0 rad/s", "latitude": "0 deg"},
+                 pendulum={"unbalance": f"{mh} kg*m", "moment_of_inertia": f"{jp} kg*m**2"})
+    plant = build_plant(model)
+    kappa, w, d = jp / (mh * r), math.sqrt(g / r), 1e-7
+    for axis, output, sign in (("y", "north", 1.0), ("x", "east", -1.0)):
+        for t in (100.0, 250.0, 400.0, 900.0, 3000.0):
+            got = _step_output(plant, f"float_torque_{axis}", d, t)[plant.outputs.index(output)]
+            expected = sign * d * (t - (1.0 - kappa) * math.sin(w * t) / w)
+            assert got == pytest.approx(expected, rel=1e-9, abs=1e-12 * d * t), (axis, t)

@@ -22,7 +22,9 @@ from scipy.linalg import expm
 
 from modelhelpers import make
 from errbudget.errors import ModelError
+from errbudget.model.modelfile import loads
 from errbudget.plant.mechanisation import build_plant
+from errbudget.plant.voyage import check_legs, parse_legs, segments
 
 
 # ----------------------------------------------------------------------------- plant.singleaxis._check_loop
@@ -73,3 +75,65 @@ def test_drift_response_with_a_heavy_pendulum_is_the_single_axis_closed_form():
             got = _step_output(plant, f"float_torque_{axis}", d, t)[plant.outputs.index(output)]
             expected = sign * d * (t - (1.0 - kappa) * math.sin(w * t) / w)
             assert got == pytest.approx(expected, rel=1e-9, abs=1e-12 * d * t), (axis, t)
+
+
+# ----------------------------------------------------------------------------- plant.voyage.parse_legs
+
+def test_missing_duration_on_a_leg_but_the_last_names_that_legs_duration():
+    """parse_legs's contract: a duration is required on every leg but the last; the refusal is a ModelError
+    naming ``legs[i].duration`` (also under another prefix). Kills seed-30 voyage.parse_legs #37
+    (the field dropped)."""
+    with pytest.raises(ModelError) as info:
+        parse_legs([{"speed": "5 m/s"}, {"speed": "6 m/s"}])
+    assert info.value.field == "legs[0].duration"
+    with pytest.raises(ModelError) as info:
+        parse_legs([{"duration": "1 h"}, {"speed": "5 m/s"}, {"course": "90 deg"}], field_prefix="route")
+    assert info.value.field == "route[1].duration"
+    text = ('name = "v"\nmechanisation = "type2-3axis"\n[[legs]]\nspeed = "5 m/s"\n[[legs]]\nspeed = "6 m/s"\n'
+            '[[sources]]\nname = "gx"\nacts_on = "float_torque"\naxis = "x"\nkind = "deterministic"\n'
+            'value = "0.01 deg/h"\n')
+    with pytest.raises(ModelError) as info:
+        loads(text)
+    assert info.value.field == "legs[0].duration"
+
+
+# ----------------------------------------------------------------------------- plant.voyage.check_legs
+
+def _north_leg_model(duration: float):
+    return loads('name = "v"\nmechanisation = "type2-3axis"\n[earth]\nlatitude = "89 deg"\n'
+                 f'[[legs]]\nduration = "{duration!r} s"\nspeed = "10 m/s"\ncourse = "0 deg"\n'
+                 '[[sources]]\nname = "gx"\nacts_on = "float_torque"\naxis = "x"\nkind = "deterministic"\n'
+                 'value = "0.01 deg/h"\n')
+
+
+def test_a_track_ending_exactly_at_the_pole_margin_is_refused_like_the_budget_refuses_it():
+    """One leg due north at 10 m/s from 89 deg on the default sphere (r = 6.4e6 m): its end latitude is
+    L0 + (v/r) t (the closed form on a sphere). The duration t is found in the test, ulp by ulp, so that
+    the end is exactly pi/2 - 1e-6 rad, the pole margin. The budget's segments (one segment: latitude_step
+    1 rad) refuses that track; so must the model file's check, naming ``legs[0].duration`` (the mutant's
+    ``>`` lets the model validate and its budget then fail). One duration below the margin both accept.
+    Kills seed-30 voyage.check_legs #56 (``>=`` -> ``>``)."""
+    margin = math.pi / 2 - 1e-6
+    probe = _north_leg_model(3600.0)
+    lat0, rate = probe.earth.latitude, 10.0 / probe.earth.radius
+    t = (margin - lat0) / rate
+    for _ in range(1000):
+        if lat0 + rate * t == margin:
+            break
+        t = math.nextafter(t, math.inf if lat0 + rate * t < margin else -math.inf)
+    assert lat0 + rate * t == margin
+    below = t
+    while lat0 + rate * below >= margin:
+        below = math.nextafter(below, 0.0)
+
+    model = _north_leg_model(below)          # validates: the end is below the margin
+    assert segments(model, below, latitude_step=1.0)[-1].latitude_end < margin
+    at_margin = replace(model, extra={**model.extra, "legs": (replace(model.extra["legs"][0], duration=t),)})
+    with pytest.raises(ModelError):
+        segments(at_margin, t, latitude_step=1.0)
+    with pytest.raises(ModelError) as info:
+        check_legs(at_margin)
+    assert info.value.field == "legs[0].duration"
+    with pytest.raises(ModelError) as info:
+        _north_leg_model(t)
+    assert info.value.field == "legs[0].duration"

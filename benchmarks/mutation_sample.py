@@ -347,6 +347,12 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.propagation.x_propagate_uniform__mutmut_122":
         "`reshape(n, -2)` for `-1`: numpy (2.4.6 here) takes any negative size as the one unknown dimension, the same "
         "shape also for zero noise columns and zero live steps (checked)",
+    # seed 30, plant/
+    "errbudget.plant.voyage.x_check_legs__mutmut_7":
+        "the per-leg model's extra keeps only `legs` (not the other sections) before its `motion` is set to the "
+        "leg's: that model goes only to build_plant, which reads extra only through motion_of, and motion_of takes "
+        "extra['motion'] first (a Motion in both); the same plants, bit for bit, and the same refusals (checked: "
+        "96 legs of 2 mechanisations x 4 latitudes x 3 voyages, with and without a g-sensitive source, 24 refused)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -363,6 +363,12 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.sources.x_check_source__mutmut_17":
         "the list of accepted kinds in the message of a refused equatorial pair: " + _TEXT + " (the type, "
         "ModelError, and the field, sources.kind, stay)",
+    # seed 30, plant/
+    "errbudget.plant.voyage.x_check_legs__mutmut_7":
+        "the per-leg model's extra keeps only `legs` (not the other sections) before its `motion` is set to the "
+        "leg's: that model goes only to build_plant, which reads extra only through motion_of, and motion_of takes "
+        "extra['motion'] first (a Motion in both); the same plants, bit for bit, and the same refusals (checked: "
+        "96 legs of 2 mechanisations x 4 latitudes x 3 voyages, with and without a g-sensitive source, 24 refused)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -347,6 +347,18 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.propagation.x_propagate_uniform__mutmut_122":
         "`reshape(n, -2)` for `-1`: numpy (2.4.6 here) takes any negative size as the one unknown dimension, the same "
         "shape also for zero noise columns and zero live steps (checked)",
+    # seed 30, stochastic/ (discretize.py, expm.py, psd.py)
+    "errbudget.stochastic.expm.x_expm_many__mutmut_28":
+        "the non-finite refusal's message upper-cased (still naming expm_many, the same ValueError): " + _TEXT,
+    "errbudget.stochastic.psd.x_psd_factors__mutmut_72":
+        "`easy = None` (np.flatnonzero(None) is empty): every matrix is handed to psd_factor, which takes the same "
+        "steps as the batched path (the same eigh, tolerance and kept eigenvalues) and gives the same factor; "
+        "psd_factors and [psd_factor(m) for m in stack] bit-identical (factors, shapes, refusal messages) on 3300 "
+        "stacks, 14625 matrices (random PSD, ranks 1..n, n <= 12, diagonals 1e-12..1e8, rounding asymmetry and "
+        "negatives, Q_d of discretize_many), at least 12936 of them on the batched path",
+    "errbudget.stochastic.psd.x_psd_factors__mutmut_155":
+        "`out[i] = None` on the batched path: that matrix is handed to psd_factor, the same factor; checked as "
+        "psd_factors__mutmut_72 (bit-identical on 14625 matrices)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

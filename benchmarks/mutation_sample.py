@@ -369,6 +369,18 @@ EQUIVALENT: dict[str, str] = {
         "leg's: that model goes only to build_plant, which reads extra only through motion_of, and motion_of takes "
         "extra['motion'] first (a Motion in both); the same plants, bit for bit, and the same refusals (checked: "
         "96 legs of 2 mechanisations x 4 latitudes x 3 voyages, with and without a g-sensitive source, 24 refused)",
+    # seed 30, stochastic/ (discretize.py, expm.py, psd.py)
+    "errbudget.stochastic.expm.x_expm_many__mutmut_28":
+        "the non-finite refusal's message upper-cased (still naming expm_many, the same ValueError): " + _TEXT,
+    "errbudget.stochastic.psd.x_psd_factors__mutmut_72":
+        "`easy = None` (np.flatnonzero(None) is empty): every matrix is handed to psd_factor, which takes the same "
+        "steps as the batched path (the same eigh, tolerance and kept eigenvalues) and gives the same factor; "
+        "psd_factors and [psd_factor(m) for m in stack] bit-identical (factors, shapes, refusal messages) on 3300 "
+        "stacks, 14625 matrices (random PSD, ranks 1..n, n <= 12, diagonals 1e-12..1e8, rounding asymmetry and "
+        "negatives, Q_d of discretize_many), at least 12936 of them on the batched path",
+    "errbudget.stochastic.psd.x_psd_factors__mutmut_155":
+        "`out[i] = None` on the batched path: that matrix is handed to psd_factor, the same factor; checked as "
+        "psd_factors__mutmut_72 (bit-identical on 14625 matrices)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -193,14 +193,16 @@ def tilt_states(states, omega) -> np.ndarray:
     """
     ix = {s: i for i, s in enumerate(states)}
     out = np.zeros((len(ix), 3))
+    w0, w1, w2 = (float(w) for w in np.asarray(omega, dtype=float))
     for k in range(3):
-        unit = np.zeros(3)
-        unit[k] = 1.0
-        out[[ix["c_x"], ix["c_y"], ix["c_z"]], k] = unit
-        rate = np.cross(unit, omega)                          # W - omega = c x omega (5.41, c' = 0)
-        out[ix["s_x"], k], out[ix["s_y"], k] = rate[0], rate[1]
+        u0, u1, u2 = (1.0 if j == k else 0.0 for j in range(3))
+        out[ix["c_x"], k], out[ix["c_y"], k], out[ix["c_z"], k] = u0, u1, u2
+        # W - omega = c x omega (5.41, c' = 0): the cross product's first two entries, written out (the same
+        # products and differences np.cross forms, to the bit, without its 30 us of axis handling a call)
+        rate0, rate1 = u1 * w2 - u2 * w1, u2 * w0 - u0 * w2
+        out[ix["s_x"], k], out[ix["s_y"], k] = rate0, rate1
         if "lag_x" in ix:                                     # the lag filters at rest on the same rate
-            out[ix["lag_x"], k], out[ix["lag_y"], k] = rate[0], rate[1]
+            out[ix["lag_x"], k], out[ix["lag_y"], k] = rate0, rate1
     return out
 
 

@@ -453,7 +453,10 @@ def test_a_north_velocity_on_a_frozen_track_is_not_an_instability():
     """Type 2, three axes, 12 kn on course 45 deg at 41.4 N, undamped (lag 0): the frozen-track plant has the
     growth L' tan L / 2 of docs/three-axis.md (the closed form, from speed, course, latitude and radius here),
     an artefact of freezing tan L; with random sources the budget ran into 'the loop is unstable', exit 3.
-    It runs, and a budget heading south (the east state's +|L' tan L|) too."""
+    It runs, and a budget heading south (the east state's +|L' tan L|) too: over 3 h, the budget being a
+    voyage (one plant per latitude step, 74 and 99 segments here, each checked) whose stability check is made
+    on every segment's loop before any propagation, so that without the allowance both courses are refused
+    at 1 h as at 26 h (the day-long voyage against a reference: test_voyage.py, test_voyage_cli.py)."""
     speed, lat, radius = 12 * 1852 / 3600, math.radians(41.4), 6378137.0
     for course in (45.0, 200.0):
         text = "\n".join([
@@ -474,7 +477,7 @@ def test_a_north_velocity_on_a_frozen_track_is_not_an_instability():
         assert growth > 0 and growth <= abs(ldot_tan) * (1 + 1e-9)
         if course == 45.0:
             assert growth == pytest.approx(ldot_tan / 2, rel=1e-6)      # the 24-hour pair's
-        result = run_budget(model, [3600.0, 93600.0])
+        result = run_budget(model, [3600.0, 10800.0])
         assert np.all(np.isfinite(result.total_rms)) and np.all(result.total_rms > 0)
 
 

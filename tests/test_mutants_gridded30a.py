@@ -2,7 +2,7 @@
 _initial, _runs, _Group, _power, _sym, _groups, _check_stable).
 
 Oracles: the per-step recursion x_{k+1} = Φ x_k, P_{k+1} = Φ P_k Φᵀ + Q_d written here with Van Loan's
-block exponential (scipy.linalg.expm), RMS = sqrt((H x)² + diag(H P Hᵀ)); e^{F t} x0 (scipy) for a
+block exponential (filter_oracle.van_loan, scipy.linalg.expm), RMS = sqrt((H x)² + diag(H P Hᵀ)); e^{F t} x0 (scipy) for a
 noise-free system; and the documented contract of the stability check: grid_rms refuses what
 :func:`errbudget.stochastic.propagation.propagate` refuses (a random system with a right-half-plane pole
 beyond its growth allowance), with the same message, and accepts what it accepts (a deterministic
@@ -15,13 +15,13 @@ import types
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
 
 from errbudget.errors import NumericalError
 from errbudget.stochastic import gridded
 from errbudget.stochastic.gridded import GridPass, StatesAt, grid_rms
 from errbudget.stochastic.propagation import propagate
 from errbudget.stochastic.sources import SourceSystem
+from filter_oracle import van_loan as _van_loan
 
 #: a damped oscillator (poles -0.05 ± 0.2j rad/s) and two outputs
 F = np.array([[0.0, 1.0], [-0.0425, -0.1]])
@@ -31,14 +31,6 @@ P0 = np.array([[2.0, 0.6], [0.6, 0.5]])
 X0 = np.array([1.5, -0.4])
 
 
-def _van_loan(f, w, dt):
-    """Φ = e^{F dt}, Q_d = ∫ e^{F s} W e^{Fᵀ s} ds (Van Loan, 1978)."""
-    n = f.shape[0]
-    m = np.zeros((2 * n, 2 * n))
-    m[:n, :n], m[:n, n:], m[n:, n:] = -f, w, f.T
-    e = expm(m * dt)
-    phi = e[n:, n:].T
-    return phi, phi @ e[:n, n:]
 
 
 def _oracle_rms(system, times):

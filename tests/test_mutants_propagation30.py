@@ -1,7 +1,7 @@
 """Tests written for the surviving mutants of the full mutation run of stochastic/propagation.py (issue 24).
 
 Oracles: the per-step recursion P_{k+1} = Φ P_k Φᵀ + Q_d, x_{k+1} = Φ x_k written here with
-:func:`scipy.linalg.expm` (Φ = e^{FΔt}, Q_d from Van Loan's block exponential of [[-F, W], [0, Fᵀ]] Δt),
+filter_oracle.van_loan on :func:`scipy.linalg.expm` (Φ = e^{FΔt}, Q_d from Van Loan's block exponential of [[-F, W], [0, Fᵀ]] Δt),
 the closed forms of a random walk (variance P0 + q t) and of a first-order Gauss-Markov process
 (σ² + (P0 - σ²) e^{-2t/τ}); and the documented contracts: :func:`propagate_uniform` takes any grid of one
 positive step (a single time included) and returns a :class:`Propagation` whose ``times`` are the grid and
@@ -13,20 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
 
 from errbudget.errors import NumericalError
 from errbudget.stochastic.propagation import propagate, propagate_uniform
+from filter_oracle import van_loan as _van_loan
 
 
-def _van_loan(f: np.ndarray, w: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Φ = e^{F dt} and Q_d = ∫_0^dt e^{Fs} W e^{Fᵀs} ds from one block exponential (Van Loan, 1978)."""
-    n = f.shape[0]
-    m = np.zeros((2 * n, 2 * n))
-    m[:n, :n], m[:n, n:], m[n:, n:] = -f, w, f.T
-    e = expm(m * dt)
-    phi = e[n:, n:].T
-    return phi, phi @ e[:n, n:]
 
 
 def _recursion(f, w, h, x0, p0, dts):

@@ -381,6 +381,29 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.psd.x_psd_factors__mutmut_155":
         "`out[i] = None` on the batched path: that matrix is handed to psd_factor, the same factor; checked as "
         "psd_factors__mutmut_72 (bit-identical on 14625 matrices)",
+    # seed 31, stochastic/
+    "errbudget.stochastic.psd.x_psd_factor__mutmut_16":
+        "`n = q.shape[1]` for `shape[0]`: the line above refuses (InputError) any q that is not 2-D with "
+        "shape[0] == shape[1], so the same n",
+    "errbudget.stochastic.psd.x_psd_tolerance__mutmut_12":
+        "`m.shape[1]` for `shape[0]`: documented for a symmetric matrix (so square, the same n), and its one "
+        "library caller, psd_factor, passes it only a square matrix (it refuses any other shape first); only a "
+        "non-square or 1-D argument, outside that contract, would tell them apart",
+    "errbudget.stochastic.gridded.xǁ_Groupǁ__init____mutmut_45":
+        "`dtype=None` on c.h: the rows are only copied into _Group's float64 h, which casts as asarray(dtype=float) "
+        "does; the same bytes (or the same exception) for float64/32/16, longdouble, int64 (2**60 + 1), uint8, bool, "
+        "Fraction-object, complex and numeric-string h, rows [0, 1, 2], [2, 0], [1] (checked)",
+    "errbudget.stochastic.propagation.x_check_stable_for_noise__mutmut_10":
+        "the memo is never read (`STABLE.get(None)`): the verdict is recomputed by unstable_pole on the same bytes "
+        "and allowance (the same result; an unstable f is never stored anyway), and put() of a held key moves it "
+        "to the end as get() did, so STABLE holds the same keys in the same order; the same verdicts, messages and "
+        "STABLE.keys() on 3000 calls (n = 0..8, poles within 1e-10 of the allowance, a 50-item memo that evicts)",
+    "errbudget.stochastic.sources.x_check_noise_stability__mutmut_20":
+        "the advice in the unstable-source refusal upper-cased: " + _TEXT + " (the type, ModelError, the pole and "
+        "the field, sources.NAME, stay)",
+    "errbudget.stochastic.sources.xǁSourceSystemǁinitial_factor__mutmut_1":
+        "the default label `what` (\"initial covariance\") wrapped in XX: it reaches only psd_factor's messages "
+        "(InputError/NumericalError), never a number: " + _TEXT,
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -14,11 +14,16 @@ docstring names, ``(R_N/R_M) (w_x^2 - Omega^2 cos^2 L) tan L - w_x^2 tan L`` in 
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
+from modelhelpers import make
 from errbudget.model.parameters import Model, Source
-from errbudget.plant.gsensitive import row_drivers
+from errbudget.plant.gsensitive import add_three_axis_channels, row_drivers
+from errbudget.plant.threeaxis import build_plant as build_three_axis
 
 
 # ----------------------------------------------------------------------------- plant.gsensitive.row_drivers
@@ -38,3 +43,40 @@ def test_row_drivers_of_every_single_axis_mechanisation(mechanisation):
     three = Model(name="m", mechanisation=mechanisation + "-3axis", sources=(
         Source(name="g", acts_on="gyro_g_drift", kind="random_constant", value=1e-8, axis="x"),))
     assert row_drivers(three) == {}
+
+
+# ----------------------------------------------------------------------------- plant.gsensitive.add_three_axis_channels
+
+def _force_at_rest_on_sphere(model):
+    """f_G at rest on the sphere: the centripetal acceleration minus gravitation, (x north, y east, z down)."""
+    e = model.earth
+    lat, r, w = e.latitude, e.radius, e.rotation_rate
+    return {"x": r * w**2 * math.sin(lat) * math.cos(lat), "y": 0.0,
+            "z": -(e.gravity - r * w**2 * math.cos(lat) ** 2)}
+
+
+@pytest.mark.parametrize("axis", ["x", "y", "z"])
+@pytest.mark.parametrize("force_axis", ["x", "z"])
+def test_g_drift_channel_carries_f_j_times_the_drift_channels_angle_column(axis, force_axis):
+    """add_three_axis_channels (public) on a plant whose drift channel reaches the angle states directly
+    (a library caller's plant: ``angle_d`` column of ``float_torque_<i>`` non-zero): the g-drift's columns of
+    ``b``, ``d`` and ``angle_d`` are f_j times the drift channel's, f_j the closed form at rest on the sphere.
+    Kills seed-31 gsensitive.add_three_axis_channels #53 (angle columns dropped: zero instead of f_j times)."""
+    model = make("type2-3axis", earth={"latitude": "40 deg"}, pendulum={"moment_of_inertia": "0.05 kg*m^2"},
+                 sources=[dict(name="g", acts_on="gyro_g_drift", kind="random_constant", value="0.01 deg/h/g0",
+                               axis=axis, force_axis=force_axis)])
+    base = build_three_axis(model)
+    j = base.channel(f"float_torque_{axis}")
+    rng = np.random.default_rng(31)
+    angle_d = np.array(base.angle_d, dtype=float)
+    angle_d[:, j] = rng.normal(size=angle_d.shape[0])
+    plant = replace(base, angle_d=angle_d)
+    out = add_three_axis_channels(model, plant)
+    g = out.channel(f"gyro_g_drift_{axis}_{force_axis}")
+    f_j = _force_at_rest_on_sphere(model)[force_axis]
+    assert abs(f_j) > 1e-3
+    np.testing.assert_allclose(out.angle_d[:, g], f_j * angle_d[:, j], rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(out.b[:, g], f_j * base.b[:, j], rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(out.d[:, g], f_j * base.d[:, j], rtol=1e-9, atol=0.0)
+    # the plant's own channels are kept as they were
+    np.testing.assert_array_equal(out.angle_d[:, :plant.angle_d.shape[1]], angle_d)

@@ -23,6 +23,7 @@ import pytest
 from modelhelpers import make
 from errbudget.model.parameters import Model, Source
 from errbudget.plant.gsensitive import add_three_axis_channels, row_drivers
+from errbudget.plant.kinematics import geometry, wgs84_corrections
 from errbudget.plant.threeaxis import build_plant as build_three_axis
 
 
@@ -80,3 +81,57 @@ def test_g_drift_channel_carries_f_j_times_the_drift_channels_angle_column(axis,
     np.testing.assert_allclose(out.d[:, g], f_j * base.d[:, j], rtol=1e-9, atol=0.0)
     # the plant's own channels are kept as they were
     np.testing.assert_array_equal(out.angle_d[:, :plant.angle_d.shape[1]], angle_d)
+
+
+# ----------------------------------------------------------------------------- plant.kinematics.wgs84_corrections
+
+def _complex_step(func, z, h=1e-30):
+    return (func(z + 1j * h)).imag / h
+
+
+@pytest.mark.parametrize("lat_deg", [-60.0, 20.0, 48.0])
+@pytest.mark.parametrize("speed,course", [(0.0, 0.0), (150.0, 30.0), (250.0, 200.0)])
+def test_wgs84_corrections_input_rows_are_the_derivatives_of_the_compensation_terms(lat_deg, speed, course):
+    """``dxu`` (and the non-latitude part of ``dxx``) are the derivatives of the docstring's terms along e:
+    X_y: d/dw_x [(R_N/R_M)(w_x^2 - Omega^2 cos^2 L) tan L - w_x^2 tan L] e_x, e_y and e_z not in it;
+    X_x: -(R_N - R_M)/R_N d[(2 Omega + l') sin L L'] with dL' = -e_y, dl' = e_x / cos L.
+    Kills seed-31 kinematics.wgs84_corrections #46 (3 w_x for 2 w_x) and #47 (e_y for e_x in X_y's input part)."""
+    model = make("type2-3axis", earth={"model": "wgs84", "latitude": f"{lat_deg} deg"},
+                 motion={"speed": f"{speed} m/s", "course": f"{course} deg"},
+                 sources=[dict(name="gx", acts_on="float_torque", axis="x", kind="deterministic", value="0.01 deg/h")])
+    geo = geometry(model)
+    lat = geo.latitude
+    big = geo.inertial_lon_rate
+    omega = big - geo.lon_rate                      # the Earth's rotation rate
+    assert omega == pytest.approx(model.earth.rotation_rate, rel=1e-12)
+    ratio = geo.r_east / geo.r_north
+    k = (geo.r_east - geo.r_north) / geo.r_east
+    wx, tl, sl, cl = geo.omega[0], math.tan(lat), math.sin(lat), math.cos(lat)
+
+    def x_y(w):          # the X_y compensation on the ellipsoid minus the sphere's, as a function of w_x
+        return ratio * (w * w - omega**2 * cl**2) * tl - w * w * tl
+
+    def x_x(lat_rate, lon_rate):
+        return -k * (2.0 * omega + lon_rate) * sl * lat_rate
+
+    d_wx = _complex_step(x_y, wx)
+    d_lat_rate = _complex_step(lambda z: x_x(z, geo.lon_rate), geo.lat_rate)
+    d_lon_rate = _complex_step(lambda z: x_x(geo.lat_rate, z), geo.lon_rate)
+
+    rng = np.random.default_rng(int(abs(lat_deg) * 10 + speed))
+    n, m, lat_index = 7, 5, 5
+    ex = rng.normal(size=(3, n))
+    eu = rng.normal(size=(3, m))
+    dxx, dxu = wgs84_corrections(geo, ex, eu, lat_index)
+    for e, got in ((eu, dxu), (ex, dxx)):
+        want_y = d_wx * e[0]
+        want_x = d_lat_rate * (-e[1]) + d_lon_rate * e[0] / cl
+        cols = [c for c in range(e.shape[1]) if not (got is dxx and c == lat_index)]
+        scale_y = abs(d_wx) * np.abs(e[0]).max()
+        scale_x = (abs(d_lat_rate) + abs(d_lon_rate) / cl) * np.abs(e[:2]).max()
+        assert scale_y > 0.0
+        np.testing.assert_allclose(got[1, cols], want_y[cols], rtol=0.0, atol=1e-12 * scale_y)
+        if scale_x > 0.0:
+            np.testing.assert_allclose(got[0, cols], want_x[cols], rtol=0.0, atol=1e-12 * scale_x)
+        else:
+            assert np.all(got[0, cols] == 0.0)

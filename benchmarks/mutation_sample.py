@@ -381,6 +381,15 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.psd.x_psd_factors__mutmut_155":
         "`out[i] = None` on the batched path: that matrix is handed to psd_factor, the same factor; checked as "
         "psd_factors__mutmut_72 (bit-identical on 14625 matrices)",
+    # seed 31, plant/
+    "errbudget.plant.singleaxis.x__check_loop__mutmut_15":
+        "the unstable Schuler loop's message upper-cased after the pole (the pole's numbers, the ModelError and "
+        "its field, tuning, stay): " + _TEXT,
+    "errbudget.plant.threeaxis.x__plant__mutmut_250":
+        "`a[np.ix_(c_idx, )]` for `a[np.ix_(c_idx, range(n))]`: one index array selects the same three whole "
+        "rows (3, n) that the open mesh with every column does, and `-=` writes them back the same; a, b, c, d, "
+        "angle_c, angle_d bit-identical on 144 plants (type1-3axis and type2-3axis, sphere and wgs84, 4 "
+        "latitudes, 3 motions, lag 0 / 0.5 s, J_P 0 / 0.05, with a g-sensitive source)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -404,6 +404,15 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.sources.xǁSourceSystemǁinitial_factor__mutmut_1":
         "the default label `what` (\"initial covariance\") wrapped in XX: it reaches only psd_factor's messages "
         "(InputError/NumericalError), never a number: " + _TEXT,
+    # seed 31, plant/
+    "errbudget.plant.singleaxis.x__check_loop__mutmut_15":
+        "the unstable Schuler loop's message upper-cased after the pole (the pole's numbers, the ModelError and "
+        "its field, tuning, stay): " + _TEXT,
+    "errbudget.plant.threeaxis.x__plant__mutmut_250":
+        "`a[np.ix_(c_idx, )]` for `a[np.ix_(c_idx, range(n))]`: one index array selects the same three whole "
+        "rows (3, n) that the open mesh with every column does, and `-=` writes them back the same; a, b, c, d, "
+        "angle_c, angle_d bit-identical on 144 plants (type1-3axis and type2-3axis, sphere and wgs84, 4 "
+        "latitudes, 3 motions, lag 0 / 0.5 s, J_P 0 / 0.05, with a g-sensitive source)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -381,6 +381,13 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.psd.x_psd_factors__mutmut_155":
         "`out[i] = None` on the batched path: that matrix is handed to psd_factor, the same factor; checked as "
         "psd_factors__mutmut_72 (bit-identical on 14625 matrices)",
+    # seed 31, filtering/
+    "errbudget.filtering.window.x__total_part__mutmut_19":
+        "`sum(det)` for `sum(det, np.zeros(n))`: every mean is build_system's float64 (n,) array, and 0 + x is "
+        "0.0 + x elementwise, as zeros(n) + x (-0.0 -> +0.0 in both, NaN/inf alike), the same dtype and shape; "
+        "the same columns and bit-identical FilterWindowPeaks on 48 window searches (6 models with 1-3 "
+        "deterministic sources, cancelling, zero and -0 values, a three-axis horizontal CEP50/CEP95/2DRMS; rates, "
+        "per-source rows)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

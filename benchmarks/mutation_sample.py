@@ -413,6 +413,13 @@ EQUIVALENT: dict[str, str] = {
         "rows (3, n) that the open mesh with every column does, and `-=` writes them back the same; a, b, c, d, "
         "angle_c, angle_d bit-identical on 144 plants (type1-3axis and type2-3axis, sphere and wgs84, 4 "
         "latitudes, 3 motions, lag 0 / 0.5 s, J_P 0 / 0.05, with a g-sensitive source)",
+    # seed 31, filtering/
+    "errbudget.filtering.window.x__total_part__mutmut_19":
+        "`sum(det)` for `sum(det, np.zeros(n))`: every mean is build_system's float64 (n,) array, and 0 + x is "
+        "0.0 + x elementwise, as zeros(n) + x (-0.0 -> +0.0 in both, NaN/inf alike), the same dtype and shape; "
+        "the same columns and bit-identical FilterWindowPeaks on 48 window searches (6 models with 1-3 "
+        "deterministic sources, cancelling, zero and -0 values, a three-axis horizontal CEP50/CEP95/2DRMS; rates, "
+        "per-source rows)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

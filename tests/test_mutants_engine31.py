@@ -1,0 +1,55 @@
+"""Tests written for the surviving mutants of engine/budget.py, engine/horizontal.py and filtering/ of the
+seed-31 blind sample.
+
+Oracles: closed forms of a first-order loop x' = a x + c (x(0) = 0): x(t) = (c/a)(e^{a t} - 1), so a
+growing one (a > 0) overflows float64 (1.8e308) at the first output time with a t > ln(1.8e308 a / c), and
+a decaying one settles to c/|a|; the documented contract of a refusal (:class:`InputError`: the exact
+one-line message, "what was expected and what was found", and the field; :func:`response_rows`: a joint
+propagation that overflows is redone source by source "so that the error names the source"); and
+tests/filter_oracle.py, an independent closed-loop recursion (Riccati gains, the augmented [x; x̂]
+covariance driven by the fix's reading noise alone) for :func:`errbudget.filtering.closedloop.walk`, with
+its documented factor growth (one column per noisy update, compressed only beyond COMPRESS_WIDTH n).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from errbudget.engine.budget import response_rows
+from errbudget.errors import NumericalError
+from errbudget.model.parameters import Source
+from errbudget.plant.lti import LinearPlant
+
+
+# ----------------------------------------------------------------------------- engine/budget.py
+
+def _two_loop_plant(a_stable: float, a_growing: float) -> LinearPlant:
+    """Two decoupled first-order loops x_i' = a_i x_i + u_i, both seen by the one output y = x1 + x2."""
+    return LinearPlant(a=np.diag([a_stable, a_growing]), b=np.eye(2), c=np.array([[1.0, 1.0]]),
+                       d=np.zeros((1, 2)), inputs=("u1", "u2"), outputs=("y",), states=("x1", "x2"))
+
+
+def test_an_overflowing_joint_response_is_redone_source_by_source_naming_the_growing_source():
+    """kills seed-31 budget.response_rows #78 (the fallback's source None) and #82 (its times dropped).
+
+    A deterministic source on the growing loop (a = 1e-2 /s, c = 1) beside one on a decaying loop: the
+    joint propagation overflows, and the documented fallback propagates each source alone, so the error is
+    a NumericalError naming the growing source and the first output time past the closed-form overflow,
+    x2(t) = 100 (e^{0.01 t} - 1) > 1.8e308 for t > 100 ln(1.8e306) = 70 543 s: t = 80 000 s on a 10 000 s
+    grid. The decaying source alone is its closed form, (2/1e-3)(1 - e^{-1e-3 t})."""
+    plant = _two_loop_plant(-1e-3, 1e-2)
+    stable = Source(name="stable one", acts_on="u1", kind="deterministic", value=2.0)
+    growing = Source(name="growing one", acts_on="u2", kind="deterministic", value=1.0)
+    t = 10000.0 * np.arange(1, 11)
+    first = t[np.argmax(t > 100.0 * math.log(np.finfo(float).max / 100.0))]
+    assert first == 80000.0
+    with np.errstate(all="ignore"):
+        for sources in ([stable, growing], [growing, stable]):
+            with pytest.raises(NumericalError) as err:
+                response_rows(plant, sources, t)
+            assert str(err.value).startswith(f"source 'growing one': propagation overflowed at t = {first:g} s")
+    (row,) = response_rows(plant, [stable], t)
+    np.testing.assert_allclose(row.response[:, 0], 2.0 / 1e-3 * (1.0 - np.exp(-1e-3 * t)), rtol=1e-12)

@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 from errbudget.engine.budget import response_rows
-from errbudget.errors import NumericalError
+from errbudget.engine.horizontal import cep
+from errbudget.errors import InputError, NumericalError
 from errbudget.model.parameters import Source
 from errbudget.plant.lti import LinearPlant
 
@@ -53,3 +54,16 @@ def test_an_overflowing_joint_response_is_redone_source_by_source_naming_the_gro
             assert str(err.value).startswith(f"source 'growing one': propagation overflowed at t = {first:g} s")
     (row,) = response_rows(plant, [stable], t)
     np.testing.assert_allclose(row.response[:, 0], 2.0 / 1e-3 * (1.0 - np.exp(-1e-3 * t)), rtol=1e-12)
+
+
+# ----------------------------------------------------------------------------- engine/horizontal.py
+
+@pytest.mark.parametrize("p", [1.5, 0.0, 1.0, -0.25])
+def test_a_probability_outside_0_1_is_refused_naming_what_was_found(p):
+    """kills seed-31 horizontal._check_p #10 (the message None: it no longer says what was expected and
+    what was found, InputError's documented message)."""
+    with pytest.raises(InputError) as err:
+        cep(np.eye(2), p)
+    assert err.value.field == "p"
+    assert err.value.message == f"expected a probability strictly between 0 and 1, found {p!r}"
+    assert str(err.value) == f"p: expected a probability strictly between 0 and 1, found {p!r}"

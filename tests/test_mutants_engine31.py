@@ -21,8 +21,18 @@ import pytest
 from errbudget.engine.budget import response_rows
 from errbudget.engine.horizontal import cep
 from errbudget.errors import InputError, NumericalError
+from errbudget.filtering.closedloop import COMPRESS_WIDTH, Loop, walk
+from errbudget.filtering.design import run_design
+from errbudget.filtering.run import filter_setup
+from errbudget.filtering.stages import Stage
+from errbudget.filtering.timeline import build_timeline
+from errbudget.model.fixes import parse_fix
 from errbudget.model.parameters import Source
 from errbudget.plant.lti import LinearPlant
+from errbudget.plant.mechanisation import build_plant
+
+from filter_oracle import SOURCES, augmented, oracle_system
+from modelhelpers import make
 
 
 # ----------------------------------------------------------------------------- engine/budget.py
@@ -67,3 +77,42 @@ def test_a_probability_outside_0_1_is_refused_naming_what_was_found(p):
     assert err.value.field == "p"
     assert err.value.message == f"expected a probability strictly between 0 and 1, found {p!r}"
     assert str(err.value) == f"p: expected a probability strictly between 0 and 1, found {p!r}"
+
+
+# ----------------------------------------------------------------------------- filtering/closedloop.py
+
+def test_walk_appends_one_fix_noise_column_per_update_and_its_factor_is_the_oracles_covariance():
+    """kills seed-31 closedloop.walk #64 (``defer`` dropped at a fix's update: the factor compressed to n
+    columns at every update once wider than n).
+
+    walk's documented factor: each noise factor is appended as columns and the factor is QR-compressed only
+    when it grows wider than COMPRESS_WIDTH n. The fix series' noise alone (no source, Z0 of no column)
+    through 30 fixes every 30 min: after the k-th update Z has exactly k columns (30 < 4 n, n = 12), and
+    E Z Zᵀ Eᵀ, before and after each update, is filter_oracle's augmented covariance of [x; x̂] driven by
+    the reading noise alone (truth without W and P0; the design's own Riccati gains)."""
+    model = make(sources=SOURCES[:1])
+    fix = parse_fix("nav_error 100 m every 30 min")
+    times = 1800.0 * np.arange(1, 31)
+    setup = filter_setup(model, float(times[-1]), fixes=[fix])
+    timeline = build_timeline(times, [fix])
+    run = run_design(setup.design, timeline, [fix], setup.design_radii)
+    loop = Loop([Stage(end=math.inf, truth=setup.truth, design=setup.design)], setup.t_map, run,
+                [dict.fromkeys(fix.outputs, 1.0)])
+    assert times.size < COMPRESS_WIDTH * loop.n and loop.n < times.size
+    e = loop.e(0)
+    widths, before_var, after_var = [], [], []
+    for event, before, z in walk(loop, timeline.events, run.updates, np.zeros((loop.n, 0)), fix_noise=(0,)):
+        assert event.fixes and before is not None
+        widths.append(z.shape[1])
+        before_var.append((e @ before @ before.T @ e.T).item())
+        after_var.append((e @ z @ z.T @ e.T).item())
+    assert widths == list(range(1, times.size + 1))
+
+    f, w, h, p0 = oracle_system(build_plant(model), model.sources)
+    r = model.earth.radius
+    quiet_truth = (f, np.zeros_like(w), h, np.zeros_like(p0))
+    want_before, want_after, *_ = augmented(quiet_truth, (f, w, h, p0), h * r, h * r, np.array([[100.0**2]]),
+                                            1800.0, times.size)
+    np.testing.assert_allclose(np.sqrt(before_var[1:]), np.sqrt([b.item() for b in want_before[1:]]), rtol=1e-6)
+    np.testing.assert_allclose(np.sqrt(after_var), np.sqrt([a.item() for a in want_after]), rtol=1e-6)
+    assert before_var[0] == 0.0 and want_before[0].item() == 0.0

@@ -381,6 +381,22 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.psd.x_psd_factors__mutmut_155":
         "`out[i] = None` on the batched path: that matrix is handed to psd_factor, the same factor; checked as "
         "psd_factors__mutmut_72 (bit-identical on 14625 matrices)",
+    # seed 31, engine/budget.py, engine/horizontal.py and filtering/
+    "errbudget.engine.budget.x_response_rows__mutmut_29":
+        "`plant.a.shape[1]` for `shape[0]`: LinearPlant.__post_init__ refuses an `a` not of shape (n, n) and the "
+        "dataclass is frozen, so the same n (the budget of test_filter_window.SHIP, its deterministic and "
+        "random-constant rows, bit-identical)",
+    "errbudget.engine.horizontal.x__ellipse__mutmut_13":
+        "`reshape(-2, 2, 2)` for `reshape(-1, 2, 2)`: numpy takes any negative entry as the one unknown dimension "
+        "(shape.c _fix_unknown_dimension tests `< 0`), and cov2 is already checked (2, 2) or (T, 2, 2), T >= 0; "
+        "error_ellipse bit-identical on 200 stacks of T = 0..17 (rank one, zero) and single (2, 2)s, and "
+        "horizontal_statistics of the SHIP budget (test_filter_window)",
+    "errbudget.engine.horizontal.x_statistic_bounds__mutmut_21":
+        "`reshape(-2, 2, 2)` for `reshape(-1, 2, 2)`, after _decompose checked cov2: as _ellipse__mutmut_13; "
+        "statistic_bounds bit-identical for CEP50/CEP95/2DRMS on the same 200 stacks with random offsets",
+    "errbudget.filtering.closedloop.x_closed_loop__mutmut_156":
+        "a fix series' row propagated with `noisy=None` for `()`: _propagate hands noisy only to walk, which reads "
+        "it only as `if noisy` (both falsy: no process noise); closed_loop rows and total bit-identical on 2 setups",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -3,7 +3,9 @@
 Oracles: LAPACK's xGEBAL (``scipy.linalg.matrix_balance(permute=False)``) on a matrix whose column 0, already
 scaled by 2^-702, would need a further 2^-293 (below the underflow guard ``scale * f <= SFMIN1 = 2^-970``)
 while column 1 still moves: xGEBAL skips column 0 for that sweep and goes on with column 1 (entries powers
-of 2, so the scales and the balanced matrix compare exactly).
+of 2, so the scales and the balanced matrix compare exactly); and Python's own float conversion, which
+refuses a complex number (``float(1j)`` is a TypeError): ``block_diag``'s matrix is a float64 one, and a block
+of Python complex numbers is refused as ``float()`` refuses it, not turned into its real part.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from errbudget.plant.lti import matrix_balance
+from errbudget.plant.lti import block_diag, matrix_balance
 
 # ----------------------------------------------------------------------------- plant.lti.matrix_balance
 
@@ -31,3 +33,19 @@ def test_a_column_at_the_underflow_guard_is_skipped_and_the_sweep_goes_on_as_lap
     assert d.tolist() == np.diag(t).tolist() == [2.0 ** -966, 2.0 ** 174]
     assert b.tolist() == want_b.tolist()
     assert b.tolist() == [[2.0 ** -459, 0.0], [2.0 ** (944 - 966 - 174), 2.0 ** 9]]
+
+
+# ----------------------------------------------------------------------------- plant.lti.block_diag
+
+@pytest.mark.parametrize("block", [[[1j]], [[1.0, 2.0 + 0.0j]], [[0.5], [3.0 - 1.0j]], 1j])
+def test_a_block_of_python_complex_numbers_is_refused_as_float_refuses_it(block):
+    """block_diag's matrix is float64 (its doctest); a block of Python complex numbers has no float value,
+    so it is refused with the TypeError of ``float(z)``, whether or not its imaginary part is zero, and
+    not cast to its real part under a ComplexWarning (kills seed-31 lti.block_diag #4)."""
+    for z in np.ravel(np.array(block, dtype=complex)).tolist():
+        with pytest.raises(TypeError):
+            float(z)
+    with pytest.raises(TypeError):
+        block_diag(block)
+    with pytest.raises(TypeError):
+        block_diag(np.eye(2), block)

@@ -381,6 +381,14 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.psd.x_psd_factors__mutmut_155":
         "`out[i] = None` on the batched path: that matrix is handed to psd_factor, the same factor; checked as "
         "psd_factors__mutmut_72 (bit-identical on 14625 matrices)",
+    # seed 31, plant/
+    "errbudget.plant.lti.x_matrix_balance__mutmut_132":
+        "`scale[i] >= 1` for `> 1` in the overflow guard: differs only at scale[i] = 1, where the guard's last "
+        "test 1 >= SFMAX1 / f = 2^970 / f needs f >= 2^970, but the scale-up loop stops once f reaches "
+        "SFMAX2 = 2^969 (f is an exact power of 2, at most 2^969); bit-identical results and refusals on 58815 "
+        "random matrices (n <= 4, entries 2^-1074..2^1023 and up to 1.6e308, zeros)",
+    "errbudget.plant.lti.x_matrix_balance__mutmut_44":
+        "the non-finite refusal's message wrapped in XX (still naming matrix_balance, the same ValueError): " + _TEXT,
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -10,11 +10,16 @@ of Python complex numbers is refused as ``float()`` refuses it, not turned into 
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 import scipy.linalg
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
-from errbudget.plant.lti import block_diag, matrix_balance
+from errbudget.plant.lti import block_diag, from_transfer_function, matrix_balance
 
 # ----------------------------------------------------------------------------- plant.lti.matrix_balance
 
@@ -49,3 +54,37 @@ def test_a_block_of_python_complex_numbers_is_refused_as_float_refuses_it(block)
         block_diag(block)
     with pytest.raises(TypeError):
         block_diag(np.eye(2), block)
+
+
+# ----------------------------------------------------------------------------- norms beyond the largest float
+
+@settings(max_examples=200, deadline=None)
+@given(arrays(float, st.tuples(st.integers(1, 4)).map(lambda t: (t[0], t[0])),
+              elements=st.one_of(st.just(0.0), st.floats(-1.7e308, 1.7e308, allow_nan=False, allow_infinity=False),
+                                 st.floats(1e300, 1.7e308), st.floats(-1e-300, 1e-300))))
+@example(np.array([[6e307]]))
+@example(np.array([[1.7e308, 1.7e308], [1.0, 2.0]]))
+def test_a_finite_matrix_whose_norms_overflow_is_balanced_as_lapack_balances_it(a):
+    """Every entry finite, the row and column norms (or their sum) beyond the largest float: xGEBAL only
+    refuses a NaN sum (``DISNAN(C+CA+R+RA)``), so scipy balances these, and so must matrix_balance (it refused
+    them as 'non-finite entries': the bug seed-31 lti.matrix_balance #41 showed; with the finiteness checked on
+    the entries, that mutant's line is gone)."""
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        want_b, (want_scale, _) = scipy.linalg.matrix_balance(a, permute=False, separate=True)
+    b, scale = matrix_balance(a)
+    assert np.array_equal(scale, want_scale)
+    assert np.array_equal(b, want_b)
+
+
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+def test_a_non_finite_entry_is_refused(bad):
+    a = np.array([[1.0, 2.0], [bad, 0.0]])
+    with pytest.raises(ValueError, match=r"^matrix_balance: the matrix has non-finite entries$"):
+        matrix_balance(a)
+
+
+def test_a_transfer_function_with_a_coefficient_near_the_largest_float_is_realised():
+    """1/(p + 6e307): one pole at -6e307 (the companion matrix [[-6e307]], balanced as itself)."""
+    plant = from_transfer_function([1.0], [1.0, 6e307], input_name="u", output_name="y", state_prefix="x")
+    assert plant.a.tolist() == [[-6e307]]

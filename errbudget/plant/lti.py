@@ -397,6 +397,8 @@ def matrix_balance(a) -> tuple[np.ndarray, np.ndarray]:
     ([64.0, 1.0], [[1.0, 64.0], [64.0, 1.0]])
     """
     b = np.array(a, dtype=float)
+    if not np.isfinite(b).all():
+        raise ValueError("matrix_balance: the matrix has non-finite entries")
     n = b.shape[0]
     rows = b.tolist()
     scale = [1.0] * n
@@ -411,8 +413,6 @@ def matrix_balance(a) -> tuple[np.ndarray, np.ndarray]:
             r = math.hypot(*rows[i])
             if c == 0.0 or r == 0.0:
                 continue
-            if not math.isfinite(c + ca + r + ra):
-                raise ValueError("matrix_balance: the matrix has non-finite entries")
             g = r / _RADIX
             f = 1.0
             s = c + r

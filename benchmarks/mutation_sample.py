@@ -381,6 +381,23 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.psd.x_psd_factors__mutmut_155":
         "`out[i] = None` on the batched path: that matrix is handed to psd_factor, the same factor; checked as "
         "psd_factors__mutmut_72 (bit-identical on 14625 matrices)",
+    # seed 31, filtering/
+    "errbudget.filtering.montecarlo.x_simulate_filter__mutmut_132":
+        "`what=\"design filter\"` dropped on the design's discrete_step (default \"propagation\"): only its .phi is "
+        "read, and `what` only enters the message of psd_factor's refusal of that step's Q_d (a NumericalError, "
+        "no field; the memo's key has no `what`): " + _TEXT,
+    "errbudget.filtering.run.x_filter_setup__mutmut_126":
+        "the truth's stability check's label upper-cased (\"TRUTH MODEL\"): it only enters the NumericalError's "
+        "message (no field; the STABLE memo's key is F and the allowance): " + _TEXT,
+    "errbudget.filtering.run.x_filter_setup__mutmut_79":
+        "`design_model is not None` for `is None` in a voyage's same-plant flag: the flag only decides which "
+        "plant states state_map's T matches, and the closed loop in [x_t, x^ - T x_t] is exact for any T (as "
+        "system.x_state_map__mutmut_5). Without a design file the flag is the same (the voyage systems keep "
+        "every plant state with the truth's F, so _same_system is True; checked with 6 omit sets); with one, "
+        "T changes when the plants differ: run_filter's actual RMS agrees to 3.5e-13 relative and the believed "
+        "bit for bit on those 12 cases (a design of another voyage, of none, of a frozen [motion], the voyage "
+        "itself over a still truth; fixes of 10 m, 1 mm, 1 m; bit-identical on the 12 where T is the same), "
+        "rows differ only where a row is ~1e-12 of its own peak: rounding-equivalent, not bit for bit",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -381,6 +381,13 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.psd.x_psd_factors__mutmut_155":
         "`out[i] = None` on the batched path: that matrix is handed to psd_factor, the same factor; checked as "
         "psd_factors__mutmut_72 (bit-identical on 14625 matrices)",
+    # seed 31, alignment/
+    "errbudget.alignment.x_budget_initial_condition__mutmut_16":
+        "the field of an unreachable refusal: a single-axis model takes the other branch, an unknown "
+        "mechanisation is refused by build_plant first (field mechanisation), and every three-axis plant "
+        "(threeaxis.build_plant, its g-drift channels added by with_inputs) has c_x, c_y, c_z among its states",
+    "errbudget.alignment.x_missing_values__mutmut_4":
+        _TEXT + " (as missing_values__mutmut_16: the markdown keeps the clause, only its 'none: ' prefix stays)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

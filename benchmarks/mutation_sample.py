@@ -461,6 +461,13 @@ EQUIVALENT: dict[str, str] = {
         "bit for bit on those 12 cases (a design of another voyage, of none, of a frozen [motion], the voyage "
         "itself over a still truth; fixes of 10 m, 1 mm, 1 m; bit-identical on the 12 where T is the same), "
         "rows differ only where a row is ~1e-12 of its own peak: rounding-equivalent, not bit for bit",
+    # seed 31, alignment/
+    "errbudget.alignment.x_budget_initial_condition__mutmut_16":
+        "the field of an unreachable refusal: a single-axis model takes the other branch, an unknown "
+        "mechanisation is refused by build_plant first (field mechanisation), and every three-axis plant "
+        "(threeaxis.build_plant, its g-drift channels added by with_inputs) has c_x, c_y, c_z among its states",
+    "errbudget.alignment.x_missing_values__mutmut_4":
+        _TEXT + " (as missing_values__mutmut_16: the markdown keeps the clause, only its 'none: ' prefix stays)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

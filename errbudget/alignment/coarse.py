@@ -41,6 +41,12 @@ from ..model.alignment import AlignmentConfig, alignment_sources, config_of
 
 DOWN = np.array([0.0, 0.0, 1.0])
 
+#: The factor-graph error (½ Σ of the squared normalised residuals) above which the four level starts
+#: are taken to have stopped on a false minimum and the TRIAD attitude is tried as a fifth start. At the
+#: maximum-likelihood attitude the error is ½ χ² with one degree of freedom (four residuals, three angles
+#: fitted): 50 is ½ χ²₁ = 100, a chance of about 2e-23 for a correct fit.
+RESTART_ERROR = 50.0
+
 
 def earth_rate_direction(latitude: float) -> np.ndarray:
     """Unit Earth-rate vector in geographic axes (x north, y east, z down): ``(cos L, 0, -sin L)``.
@@ -168,7 +174,9 @@ def coarse_alignment(meas: CoarseMeasurements, *, latitude: float, initial=None)
     Raises
     ------
     NumericalError
-        If the directions are (nearly) parallel (at a pole) or gtsam fails.
+        If the directions are (nearly) parallel (at a pole), gtsam fails, or every start (``initial``, or
+        the four level ones and then the TRIAD attitude, :func:`triad`) ends on a fit that reverses a
+        measured direction (gtsam's direction error cannot tell a direction from its reverse).
     """
     import gtsam
 
@@ -185,18 +193,27 @@ def coarse_alignment(meas: CoarseMeasurements, *, latitude: float, initial=None)
                                        gtsam.Unit3(b_w)))
     starts = ([gtsam.Rot3(np.asarray(initial, dtype=float))] if initial is not None
               else [gtsam.Rot3.Rz(k * math.pi / 2) for k in range(4)])
+    def reversed_fit(result) -> bool:
+        # gtsam's direction error is a tangent projection, zero for the reversed direction too: a fit that
+        # turns either measured direction away from its reference is a false minimum, never the answer
+        rot = result.atRot3(key).matrix()
+        return float(rot @ b_g @ DOWN) <= 0.0 or float(rot @ b_w @ n_w) <= 0.0
+
     best = None
     for start in starts:
-        values = gtsam.Values()
-        values.insert(key, start)
-        params = gtsam.LevenbergMarquardtParams()
-        params.setRelativeErrorTol(1e-12)
-        params.setAbsoluteErrorTol(1e-15)
-        params.setMaxIterations(100)
-        result = gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
+        result = _optimize(graph, key, start)
         err = graph.error(result)
-        if best is None or err < best[0]:
+        if (best is None or err < best[0]) and not reversed_fit(result):
             best = (err, result)
+    if initial is None and (best is None or best[0] > RESTART_ERROR):
+        # every level start on a false minimum (a tilt of more than about 45 deg can do it): start from the
+        # TRIAD attitude, which has both directions on their references' side
+        result = _optimize(graph, key, gtsam.Rot3(triad(b_g, b_w, DOWN, n_w)))
+        err = graph.error(result)
+        if (best is None or err < best[0]) and not reversed_fit(result):
+            best = (err, result)
+    if best is None:
+        raise NumericalError("coarse alignment: every start ended with a measured direction reversed")
     err, result = best
     rot = result.atRot3(key)
     try:
@@ -207,6 +224,38 @@ def coarse_alignment(meas: CoarseMeasurements, *, latitude: float, initial=None)
     cov = r @ sigma @ r.T
     return CoarseResult(r, float(rot.yaw()), -gtsam.Rot3.Logmap(rot), 0.5 * (cov + cov.T),
                         np.asarray(sigma), float(err))
+
+
+def _optimize(graph, key, start):
+    """Levenberg-Marquardt from ``start`` (a gtsam.Rot3) to the graph's attitude (gtsam.Values)."""
+    import gtsam
+
+    values = gtsam.Values()
+    values.insert(key, start)
+    params = gtsam.LevenbergMarquardtParams()
+    params.setRelativeErrorTol(1e-12)
+    params.setAbsoluteErrorTol(1e-15)
+    params.setMaxIterations(100)
+    return gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
+
+
+def triad(b1, b2, n1, n2) -> np.ndarray:
+    """The TRIAD rotation R (3, 3) with R b1 ∥ n1 exactly and R b2 in the plane of n1 and n2 (Black, 1964).
+
+    ``b1``, ``b2`` are two non-parallel directions in the instrumented frame (any lengths), ``n1``, ``n2``
+    the same directions in the geographic frame.
+
+    >>> r = triad([0.0, 0.0, 2.0], [1.0, 0.0, 1.0], [0.0, 0.0, 1.0], [0.0, 1.0, 1.0])
+    >>> np.round(r @ [1.0, 0.0, 0.0], 12).tolist()
+    [0.0, 1.0, 0.0]
+    """
+    def frame(u, v):
+        u = np.asarray(u, dtype=float) / np.linalg.norm(u)
+        w = np.cross(u, np.asarray(v, dtype=float))
+        w /= np.linalg.norm(w)
+        return np.column_stack([u, w, np.cross(u, w)])
+
+    return frame(n1, n2) @ frame(b1, b2).T
 
 
 def tangent_basis(u: np.ndarray) -> np.ndarray:

@@ -381,6 +381,14 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.stochastic.psd.x_psd_factors__mutmut_155":
         "`out[i] = None` on the batched path: that matrix is handed to psd_factor, the same factor; checked as "
         "psd_factors__mutmut_72 (bit-identical on 14625 matrices)",
+    # seed 31, stochastic/
+    "errbudget.stochastic.discretize.x_discretize_many__mutmut_178":
+        "`if (ks.size) or True`: the loop is reached only with count > 0 (count == 0 or n == 0 returned before) "
+        "and ks = k[order] has count entries (k broadcasts norm, shape (count,), with dt, shape (count,) or (1,); "
+        "a dt of another size raises before, in the broadcast or in the assignment into aug: checked with dt of "
+        "sizes 0, 1 and 3 for 1 and 2 items), so ks.size is never 0 and the mutant's branch is the original's",
+    "errbudget.stochastic.expm.x_expm__mutmut_25":
+        "the non-finite refusal's message upper-cased (still naming expm, the same ValueError): " + _TEXT,
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

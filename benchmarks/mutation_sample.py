@@ -468,6 +468,13 @@ EQUIVALENT: dict[str, str] = {
         "(threeaxis.build_plant, its g-drift channels added by with_inputs) has c_x, c_y, c_z among its states",
     "errbudget.alignment.x_missing_values__mutmut_4":
         _TEXT + " (as missing_values__mutmut_16: the markdown keeps the clause, only its 'none: ' prefix stays)",
+    "errbudget.stochastic.discretize.x_discretize_many__mutmut_178":
+        "`if (ks.size) or True`: the loop is reached only with count > 0 (count == 0 or n == 0 returned before) "
+        "and ks = k[order] has count entries (k broadcasts norm, shape (count,), with dt, shape (count,) or (1,); "
+        "a dt of another size raises before, in the broadcast or in the assignment into aug: checked with dt of "
+        "sizes 0, 1 and 3 for 1 and 2 items), so ks.size is never 0 and the mutant's branch is the original's",
+    "errbudget.stochastic.expm.x_expm__mutmut_25":
+        "the non-finite refusal's message upper-cased (still naming expm, the same ValueError): " + _TEXT,
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -49,6 +49,8 @@ def test_expm_near_theta_13_with_sign_cancelling_entries_takes_the_extra_squarin
     the degree-13 evaluation rounds 5-10 times worse (1 in 5 of these matrices above 1e-14, up to 2.8e-14).
     Kills seed-31 expm._squared #74 (`_ell(..., 13)` -> `14`: the l_14 test, with the factor
     14!^2/(28! 29!) and ||abs(A)^29||_1, asks for no squaring on 144 of the 149)."""
+    # the seed is not chosen: on seeds 1-5 as on this one the original's worst is at most 4.3e-15 and the
+    # mutant's 2.2e-14 to 2.8e-14, each side about 2.3x from the bound (200 draws make the worst stable)
     rng = np.random.default_rng(31)
     centre = np.array([[5.5, 3.5], [-0.9, -1.65]])
     worst = 0.0

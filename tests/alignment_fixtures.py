@@ -4,12 +4,24 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from errbudget.model.alignment import AlignmentConfig
 from errbudget.model.parameters import Model, Source
 
 DEG_H = math.radians(1.0) / 3600.0          # 1 deg/h in rad/s
 DEG_RT_H = math.radians(1.0) / 60.0         # 1 deg/sqrt(h) in rad/sqrt(s)
 DYN_CM = 1e-7                               # N m
+
+
+def ypr_rotation(yaw, pitch, roll):
+    """The instrumented-to-geographic rotation Rz(yaw) Ry(pitch) Rx(roll), angles in degrees (written here,
+    the coarse-alignment tests' oracle of a true attitude)."""
+    y, p, r = np.radians([yaw, pitch, roll])
+    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+    ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
+    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    return rz @ ry @ rx
 
 
 def three_axis_model(*, coupling=30.0, tau=1500.0, duration=600.0, couplings="exact", white=True) -> Model:

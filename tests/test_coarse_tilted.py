@@ -16,21 +16,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from errbudget.alignment.coarse import DOWN, CoarseMeasurements, coarse_alignment, earth_rate_direction, triad
+from alignment_fixtures import ypr_rotation
 
 LAT = math.radians(59.35)
 OMEGA = 7.292115e-5
 
 
-def _ypr(yaw, pitch, roll):
-    y, p, r = np.radians([yaw, pitch, roll])
-    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
-    ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
-    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
-    return rz @ ry @ rx
-
 
 def _fits_the_truth(yaw, pitch, roll, lat=LAT):
-    r = _ypr(yaw, pitch, roll)
+    r = ypr_rotation(yaw, pitch, roll)
     n_w = earth_rate_direction(lat)
     res = coarse_alignment(CoarseMeasurements(r.T @ DOWN, r.T @ n_w * OMEGA, 1e-4, 3e-3), latitude=lat)
     assert res.error < 1e-12
@@ -55,7 +49,7 @@ def test_triad_maps_the_first_direction_exactly_and_the_second_into_its_plane(u,
     b1, b2 = np.array(u), np.array(v)
     if np.linalg.norm(np.cross(b1, b2)) < 1e-3 * (np.linalg.norm(b1) * np.linalg.norm(b2) + 1e-300):
         return
-    r = _ypr(yaw, pitch, roll)
+    r = ypr_rotation(yaw, pitch, roll)
     got = triad(b1, b2, r @ b1, r @ b2)
     np.testing.assert_allclose(got @ got.T, np.eye(3), atol=1e-12)
     assert np.linalg.det(got) == pytest.approx(1.0, abs=1e-12)

@@ -39,7 +39,7 @@ from errbudget.errors import ModelError, NumericalError
 from errbudget.model.alignment import config_of
 from errbudget.model.modelfile import resolve
 from errbudget.model.parameters import Source
-from alignment_fixtures import DEG_H, DEG_RT_H, DYN_CM, three_axis_model
+from alignment_fixtures import DEG_H, DEG_RT_H, DYN_CM, three_axis_model, ypr_rotation
 
 
 # ----------------------------------------------------------------------------- the oracle recursion
@@ -221,14 +221,6 @@ _LAT = math.radians(59.35)
 _OMEGA = 7.292115e-5
 
 
-def _ypr(yaw, pitch, roll):
-    """The instrumented-to-geographic rotation Rz(yaw) Ry(pitch) Rx(roll), degrees (written here)."""
-    y, p, r = np.radians([yaw, pitch, roll])
-    rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
-    ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
-    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
-    return rz @ ry @ rx
-
 
 @pytest.mark.parametrize("pitch", [-15.0, 15.0])
 def test_coarse_alignment_fits_noise_free_directions_at_azimuth_180_deg(pitch):
@@ -241,7 +233,7 @@ def test_coarse_alignment_fits_noise_free_directions_at_azimuth_180_deg(pitch):
     """
     n_w = earth_rate_direction(_LAT)
     for roll in (58.0, 59.0, 60.0, 61.0, 62.0):
-        r = _ypr(180.0, pitch, roll)
+        r = ypr_rotation(180.0, pitch, roll)
         meas = CoarseMeasurements(r.T @ DOWN, r.T @ n_w * _OMEGA, 1e-4, 3e-3)
         res = coarse_alignment(meas, latitude=_LAT)
         assert res.error < 1e-12, roll
@@ -264,7 +256,7 @@ def test_simulated_coarse_measurements_have_the_sds_of_the_given_config():
     b = 50 * DYN_CM / (m.pendulum.unbalance * m.earth.gravity)
     g_sd = math.sqrt(cfg.pickoff_noise_sd**2 / n + b**2)
     w_sd = math.sqrt((0.01 * DEG_H) ** 2 + (0.001 * DEG_RT_H) ** 2 / cfg.coarse_window) / m.earth.rotation_rate
-    r = _ypr(30.0, 5.0, -3.0)
+    r = ypr_rotation(30.0, 5.0, -3.0)
     meas = simulate_measurements(m, r, np.random.default_rng(), cfg)
     assert meas.gravity_sd == pytest.approx(g_sd, rel=1e-12)
     assert meas.earth_rate_sd == pytest.approx(w_sd, rel=1e-12)

@@ -475,6 +475,24 @@ EQUIVALENT: dict[str, str] = {
         "sizes 0, 1 and 3 for 1 and 2 items), so ks.size is never 0 and the mutant's branch is the original's",
     "errbudget.stochastic.expm.x_expm__mutmut_25":
         "the non-finite refusal's message upper-cased (still naming expm, the same ValueError): " + _TEXT,
+    # seed 32, filtering/
+    "errbudget.filtering.closedloop.x__propagate_var__mutmut_155":
+        "`compress_factor(z, keep=0)` -> `compress_factor(z)`: its signature is `(s, *, keep: int = 0)`, so the "
+        "same call",
+    "errbudget.filtering.closedloop.xǁLoopǁprime__mutmut_131":
+        "the batched noise factor cached as None: its only reader, Loop.noise, takes a None hit as a miss and "
+        "builds the factor itself (discrete_step per source, the same Q_d of the same W), so only the rounding "
+        "of the factor changes; run_filter(total_only=True) with a design file (the batched discretisation, "
+        "not reuse_design) agrees to 3.9e-15 relative on 18 cases (6 truth/design pairs with white, random-walk "
+        "and Gauss-Markov noise, 3 fix series and grids), 7 of them bit for bit",
+    "errbudget.filtering.interval.x_longest_interval__mutmut_63":
+        "`exact and f_a <= 0` for `< 0`: differs only at f_a == 0 (NaN fails both; a NaN covariance is a "
+        "NumericalError first), where brentq(excess, a, b) returns a itself (scipy's C brentq returns xpre when "
+        "f(xpre) == 0; f(b) > 0, b never took a value with excess <= 0): the same float; longest_interval with "
+        "exact=True and the limit set to a trial's own peak (f_a exactly 0.0) bit-identical on 9 cases",
+    "errbudget.filtering.run.x_filtered_budget__mutmut_23":
+        "`dtype=None` for `dtype=int` on the record indices: empty times are refused by run_filter's check_times "
+        "first (InputError, field times), and a non-empty list of Python ints (enumerate's) is int64 either way",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

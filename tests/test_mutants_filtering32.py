@@ -56,12 +56,12 @@ def _suboptimal_grid(truth, design, h_t_meas, h_d_meas, r_var, step, per, count)
         a = np.eye(nt + nd)
         a[nt:, :nt] = gain @ h_t_meas
         a[nt:, nt:] -= gain @ h_d_meas
-        pa = a @ pa @ a.T + r_var * gain_col(nt, gain) @ gain_col(nt, gain).T
+        pa = a @ pa @ a.T + r_var * _fix_column(nt, gain) @ _fix_column(nt, gain).T
         out.append((e @ pa @ e.T)[0, 0])
     return np.array(out)
 
 
-def gain_col(nt, gain):
+def _fix_column(nt, gain):
     """[0; K]: the fix noise's column in [x; x̂]."""
     return np.vstack([np.zeros((nt, 1)), gain])
 

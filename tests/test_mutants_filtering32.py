@@ -3,7 +3,6 @@
 
 * :mod:`filter_oracle`'s independent covariance analysis of a suboptimal filter: the augmented [x, x̂]
   recursion with the design's own Riccati gains (:func:`filter_oracle.augmented`, scipy's expm and
-  quadrature), and its event-by-event form :func:`filter_oracle.voyage_filter_records` (Van Loan's block
   quadrature), and :func:`_suboptimal_grid`, the same recursion written here on a grid finer than the fixes
   (the records between fixes too), each in metres: the fix measures r_t ε + v, the design reads it as
   r_d ε_d.

@@ -25,6 +25,7 @@ import pytest
 from scipy.linalg import expm
 
 from modelhelpers import make
+from errbudget.plant.kinematics import geometry, wgs84_corrections
 from errbudget.plant.mechanisation import build_plant
 
 
@@ -70,3 +71,56 @@ def test_constant_pendulum_torque_with_a_heavy_pendulum_is_the_closed_form(mecha
             got_pos = plant.c[plant.outputs.index(output)] @ x
             assert got_c == pytest.approx(want_c, rel=1e-9, abs=1e-12 * tilt), (axis, t)
             assert got_pos == pytest.approx(sign * want_c, rel=1e-9, abs=1e-12 * tilt), (axis, t)
+
+
+# ----------------------------------------------------------------------------- plant.kinematics.wgs84_corrections
+
+def _complex_step(func, h=1e-30):
+    return func(1j * h).imag / h
+
+
+@pytest.mark.parametrize("lat_deg", [-60.0, 20.0, 48.0])
+@pytest.mark.parametrize("speed,course", [(0.0, 0.0), (150.0, 30.0), (250.0, 200.0)])
+def test_wgs84_corrections_rows_are_the_derivatives_along_every_state_lat_column_included(lat_deg, speed, course):
+    """The documented contract of the public function: ``e = ex x`` for any ``ex``, and the rows are the
+    linearised compensation terms, so ``dxx[:, j]`` is the derivative along state j of
+    X_x = -(R_N - R_M)/R_N (2 Omega + l') sin L L' with L = L0 + lat, L' = L0' - e_y,
+    l' = l0' + (e_x + (Omega + l') sin L lat)/cos L, and of
+    X_y = (R_N/R_M)(w_x^2 - Omega^2 cos^2 L) tan L - w_x^2 tan L with w_x = w_x0 + e_x, L = L0 + lat,
+    the lat column included: an ``ex`` with a lat column (e depending on lat) adds the e-part there too.
+    The complex step differentiates these functions in the test (not the library's formula). (The plant
+    itself passes an ``ex`` whose x and y rows are zero in the lat column, e_x and e_y being the pendulum
+    rates less kappa d, so in every plant the entry is the explicit lat term alone.) ``ex`` is a normal draw: the identity is linear in ``ex``, so any
+    draw with non-zero entries checks it. Kills seed-32 kinematics.wgs84_corrections #91 (``=`` for ``+=``
+    in ``dxx[0, lat_index]``: the e-part of the lat column of X_x dropped)."""
+    model = make("type2-3axis", earth={"model": "wgs84", "latitude": f"{lat_deg} deg"},
+                 motion={"speed": f"{speed} m/s", "course": f"{course} deg"},
+                 sources=[dict(name="gx", acts_on="float_torque", axis="x", kind="deterministic", value="0.01 deg/h")])
+    geo = geometry(model)
+    lat0 = geo.latitude
+    big = geo.inertial_lon_rate
+    omega = model.earth.rotation_rate
+    ratio = geo.r_east / geo.r_north
+    k = (geo.r_east - geo.r_north) / geo.r_east
+    n, m, lat_index = 7, 5, 5
+    rng = np.random.default_rng(32)
+    ex = rng.normal(size=(3, n))
+    eu = rng.normal(size=(3, m))
+    dxx, _ = wgs84_corrections(geo, ex, eu, lat_index)
+
+    def x_x(x):
+        e, lat = ex @ x, x[lat_index]
+        lat_rate = geo.lat_rate - e[1]
+        lon_rate = geo.lon_rate + (e[0] + big * math.sin(lat0) * lat) / math.cos(lat0)
+        return -k * (2.0 * omega + lon_rate) * np.sin(lat0 + lat) * lat_rate
+
+    def x_y(x):
+        e, lat = ex @ x, x[lat_index]
+        wx, big_l = geo.omega[0] + e[0], lat0 + lat
+        return ratio * (wx * wx - omega**2 * np.cos(big_l) ** 2) * np.tan(big_l) - wx * wx * np.tan(big_l)
+
+    for row, func in ((0, x_x), (1, x_y)):
+        want = np.array([_complex_step(lambda z, j=j: func(z * np.eye(n)[j])) for j in range(n)])
+        scale = np.abs(want).max()
+        assert scale > 0.0 and want[lat_index] != 0.0
+        np.testing.assert_allclose(dxx[row], want, rtol=0.0, atol=1e-12 * scale)

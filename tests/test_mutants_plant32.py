@@ -27,6 +27,7 @@ from scipy.linalg import expm
 from modelhelpers import make
 from errbudget.plant.kinematics import geometry, wgs84_corrections
 from errbudget.plant.mechanisation import build_plant
+from errbudget.plant.singleaxis import channel_plant, loop_polynomials, tuning_polynomials
 
 
 # ----------------------------------------------------------------------------- plant.threeaxis._plant
@@ -124,3 +125,59 @@ def test_wgs84_corrections_rows_are_the_derivatives_along_every_state_lat_column
         scale = np.abs(want).max()
         assert scale > 0.0 and want[lat_index] != 0.0
         np.testing.assert_allclose(dxx[row], want, rtol=0.0, atol=1e-12 * scale)
+
+
+# ----------------------------------------------------------------------------- plant.singleaxis.channel_plant
+
+def test_type1_g_drift_channel_names_its_platform_and_pendulum_states():
+    """The type-1 g-sensitive channel is the platform loop T_p = (2 zeta beta p + beta^2)/(p^2 + 2 zeta
+    beta p + beta^2) in series with the pendulum loop, and names its states as every type-1 channel does
+    (``f"{prefix}{k}"``, prefix the channel's tag and the block, as for float_torque's ``flo_plat0``,
+    ``flo_plat1``, which a caller's ``initial_sd`` names): ``gyr_plat0, gyr_plat1, gyr_pend0, gyr_pend1``.
+    The states named ``gyr_plat*`` are the platform loop's: their block of ``a`` has the roots of
+    p^2 + 2 zeta beta p + beta^2 (computed here from [platform]), the ``gyr_pend*`` block the Schuler pair
+    +-j sqrt(g/r) (T = 0: J_P + K(1 - delta) = m h r (1 - delta) + J_P delta, D = that p^2 + m g h).
+    Kills seed-32 singleaxis.channel_plant #101 (the platform block's prefix None: states ``None0, None1``)."""
+    model = make("type1", tuning={"mistuning": 0.0, "lag": "0 s"},
+                 sources=[dict(name="step", acts_on="velocity_step", kind="deterministic", value="300 m/s"),
+                          dict(name="g", acts_on="gyro_g_drift", kind="random_constant", value="0.05 deg/h/g0")])
+    plant = channel_plant(model, "gyro_g_drift")
+    assert plant.states == ("gyr_plat0", "gyr_plat1", "gyr_pend0", "gyr_pend1")
+    beta, zeta = model.platform.bandwidth, model.platform.damping
+    e = model.earth
+    blocks = {"gyr_plat": np.roots([1.0, 2.0 * zeta * beta, beta**2]),
+              "gyr_pend": np.array([1j, -1j]) * math.sqrt(e.gravity / e.radius)}
+    for prefix, want in blocks.items():
+        idx = [i for i, name in enumerate(plant.states) if name.startswith(prefix)]
+        got = np.linalg.eigvals(plant.a[np.ix_(idx, idx)])
+        np.testing.assert_allclose(np.sort_complex(got), np.sort_complex(want), rtol=1e-9,
+                                   atol=1e-12 * np.abs(want).max())
+
+
+# ----------------------------------------------------------------------------- plant.singleaxis.tuning_polynomials
+
+@pytest.mark.parametrize("mechanisation,coupling", [("type1", None), ("type2", "ii"), ("type2", "iii")])
+@pytest.mark.parametrize("mistuning", [0.0, 0.01])
+def test_without_a_lag_the_synthesised_inertia_is_a_constant_and_dn_has_degree_two(mechanisation, coupling,
+                                                                                   mistuning):
+    """With T = 0 the module docstring's A(p) = K (1 - delta)/(1 + pT) is the constant K (1 - delta):
+    tuning_polynomials returns num = (K (1 - delta),), den = (1,) (coefficients highest power first, so the
+    leading one is the p^0 one, degree 0), and loop_polynomials' characteristic polynomial D(p) D_A(p) =
+    (J_P + K(1 - delta)) p^2 + m g h has degree 2 with that leading coefficient (as test_singleaxis reads
+    ``dn[0]`` as the p^3 coefficient J_P T with a lag). K = m h r - J_P written here from [pendulum], [earth].
+    The plants do not change (from_transfer_function trims leading zeros), the polynomials' degree does.
+    Kills seed-32 singleaxis.tuning_polynomials #5 (den = (T, 1) = (0, 1) also for T = 0: a leading zero,
+    dn = (0, J_P + K(1 - delta), 0, m g h))."""
+    gyro = {"coupling": coupling} if coupling else {}
+    model = make(mechanisation, tuning={"mistuning": mistuning, "lag": "0 s"}, gyro=gyro,
+                 sources=[dict(name="step", acts_on="velocity_step", kind="deterministic", value="300 m/s")])
+    mh, jp = model.pendulum.unbalance, model.pendulum.moment_of_inertia
+    r, g = model.earth.radius, model.earth.gravity
+    k_eff = (mh * r - jp) * (1.0 - mistuning)
+    num, den = tuning_polynomials(model)
+    np.testing.assert_allclose(num, [k_eff], rtol=1e-12, atol=0.0)
+    assert den.tolist() == [1.0]
+    poly = loop_polynomials(model)
+    assert len(poly["dn"]) == 3 and len(poly["gyro_num"]) == 3
+    np.testing.assert_allclose(poly["dn"], [jp + k_eff, 0.0, mh * g], rtol=1e-12, atol=0.0)
+    np.testing.assert_allclose(poly["gyro_num"], [jp, 0.0, mh * g], rtol=1e-12, atol=0.0)

@@ -475,6 +475,12 @@ EQUIVALENT: dict[str, str] = {
         "sizes 0, 1 and 3 for 1 and 2 items), so ks.size is never 0 and the mutant's branch is the original's",
     "errbudget.stochastic.expm.x_expm__mutmut_25":
         "the non-finite refusal's message upper-cased (still naming expm, the same ValueError): " + _TEXT,
+    # seed 32, plant/
+    "errbudget.plant.threeaxis.x__plant__mutmut_414":
+        "`torque_u[pendulum_torque_k] = 1.0` for `+= 1.0`: the entry is exactly 0.0 before (torque_u = m h r xu[row]; "
+        "du's pendulum_torque columns are never written, so eu = -kappa du is 0 there, and xu and wgs84_corrections' "
+        "dxu are linear in eu); a, b, c, d, angle_c, angle_d bit-identical (tobytes) on 400 random plants (both "
+        "mechanisations, sphere and wgs84, lag 0 and > 0, mistuning, J_P 1e-3..200, Omega 0..2e-4, moving and at rest)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -475,6 +475,17 @@ EQUIVALENT: dict[str, str] = {
         "sizes 0, 1 and 3 for 1 and 2 items), so ks.size is never 0 and the mutant's branch is the original's",
     "errbudget.stochastic.expm.x_expm__mutmut_25":
         "the non-finite refusal's message upper-cased (still naming expm, the same ValueError): " + _TEXT,
+    # seed 32, alignment/
+    "errbudget.alignment.classical.x_propagate_sd__mutmut_37":
+        "`np.all(dts[1:] == dts[2])` for `== dts[1]`: reached only with times.size >= MIN_UNIFORM_RUN = 32, so "
+        "dts[1] and dts[2] are both members of dts[1:], and all entries equal one member iff all are equal (float "
+        "== is transitive but for NaN, and a NaN anywhere in dts[1:] makes both False); the whole condition agrees "
+        "on 200000 step arrays with 0, -0, NaN, inf, negative entries, and propagate_sd bit-identical on 11 grids "
+        "(uniform from 0 or dt, 31 points, one step off at index 1, 2 or last, jitter, NaN, inf)",
+    "errbudget.alignment.kalman.x_kalman_alignment__mutmut_29":
+        "`np.diagonal(hist[:, :4, :3])` for `hist[:, :3, :3]`: the diagonal of a (4, 3) block (or of the 3x3 "
+        "one when there is no bias state, n = 3) is the same three entries [i, i], i < 3; kalman_alignment "
+        "bit-identical on 12 runs (6 models, none to 8 bias states, with and without a given p0)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -66,8 +66,6 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.plant.voyage.x_segments__mutmut_135":
         "`>=` for `>` against the pole guard pi/2 - 1e-6 of a segment: the same margin as model_at's",
     "errbudget.plant.voyage.x_segments__mutmut_72": _TEXT + " (the field is still named)",
-    "errbudget.alignment.coarse.x_coarse_alignment__mutmut_114":
-        "the message of gtsam's singular-information failure, a branch no valid model reaches (no cover)",
     "errbudget.alignment.x_missing_values__mutmut_16": _TEXT,
     "errbudget.engine.horizontal.x_horizontal_error__mutmut_14": _TEXT,
     "errbudget.plant.voyage.x_parse_legs__mutmut_34": _TEXT + " (the field, legs[i].duration, is still named)",
@@ -499,6 +497,17 @@ EQUIVALENT: dict[str, str] = {
         "du's pendulum_torque columns are never written, so eu = -kappa du is 0 there, and xu and wgs84_corrections' "
         "dxu are linear in eu); a, b, c, d, angle_c, angle_d bit-identical (tobytes) on 400 random plants (both "
         "mechanisations, sphere and wgs84, lag 0 and > 0, mistuning, J_P 1e-3..200, Omega 0..2e-4, moving and at rest)",
+    # seed 32, alignment/
+    "errbudget.alignment.classical.x_propagate_sd__mutmut_37":
+        "`np.all(dts[1:] == dts[2])` for `== dts[1]`: reached only with times.size >= MIN_UNIFORM_RUN = 32, so "
+        "dts[1] and dts[2] are both members of dts[1:], and all entries equal one member iff all are equal (float "
+        "== is transitive but for NaN, and a NaN anywhere in dts[1:] makes both False); the whole condition agrees "
+        "on 200000 step arrays with 0, -0, NaN, inf, negative entries, and propagate_sd bit-identical on 11 grids "
+        "(uniform from 0 or dt, 31 points, one step off at index 1, 2 or last, jitter, NaN, inf)",
+    "errbudget.alignment.kalman.x_kalman_alignment__mutmut_29":
+        "`np.diagonal(hist[:, :4, :3])` for `hist[:, :3, :3]`: the diagonal of a (4, 3) block (or of the 3x3 "
+        "one when there is no bias state, n = 3) is the same three entries [i, i], i < 3; kalman_alignment "
+        "bit-identical on 12 runs (6 models, none to 8 bias states, with and without a given p0)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -499,6 +499,25 @@ EQUIVALENT: dict[str, str] = {
         "du's pendulum_torque columns are never written, so eu = -kappa du is 0 there, and xu and wgs84_corrections' "
         "dxu are linear in eu); a, b, c, d, angle_c, angle_d bit-identical (tobytes) on 400 random plants (both "
         "mechanisations, sphere and wgs84, lag 0 and > 0, mistuning, J_P 1e-3..200, Omega 0..2e-4, moving and at rest)",
+    # seed 32, stochastic/ (misc)
+    "errbudget.stochastic.discretize.x_discretize__mutmut_12":
+        "`n = a.shape[1]` for `shape[0]`: documented for an a of shape (n, n), where the two are the same n "
+        "(phi, qd bit-identical on 2000 random square a, n = 0..4, noisy or not, dt -1..30 s, refusals alike), and "
+        "every library caller passes a square one (propagation.uncached_step via discrete_step, "
+        "filtering.design.design_step and Discretizer with a SourceSystem's or a filter's F, alignment.kalman's "
+        "a = zeros((n, n))); only a non-square a, outside that contract and refused by no one, tells them apart "
+        "(at dt = 0 the identity of the other size; at dt > 0 the same numpy ValueError of _short_step, which "
+        "takes its own n = a.shape[0], except the degenerate (k, 0) / (0, k) shapes)",
+    "errbudget.stochastic.propagation.x_uncached_step__mutmut_12":
+        "`np.asarray(w)` without dtype=float: discretize casts w to float64 itself, so phi and qd are the same, "
+        "and np.any(w) on the uncast array differs from it on the float64 one only for a W nonzero but rounding "
+        "to 0.0 (a Decimal or Fraction of 1e-400, a longdouble of 1e-4000), whose qd is then zero, and "
+        "psd_factor of a zero matrix is zeros((n, 0)), the other branch's; phi, qd, qd_factor bit-identical "
+        "(and the same exceptions) on 6300 cases (n = 1..3, dt 0..7 s, W as float64/32/16, longdouble, int64, "
+        "int lists, uint8, bool, 2**70 ints, Fraction, Decimal, tiny Decimal/Fraction/longdouble, sNaN, 10**400, "
+        "zeros, -0.0, numeric strings); its one library caller, discrete_step, hands it float64 already; only a "
+        "list of Python complex numbers (a TypeError, against a ComplexWarning) tells them apart, outside the "
+        "real intensity of the contract",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

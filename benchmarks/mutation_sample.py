@@ -499,6 +499,19 @@ EQUIVALENT: dict[str, str] = {
         "du's pendulum_torque columns are never written, so eu = -kappa du is 0 there, and xu and wgs84_corrections' "
         "dxu are linear in eu); a, b, c, d, angle_c, angle_d bit-identical (tobytes) on 400 random plants (both "
         "mechanisations, sphere and wgs84, lag 0 and > 0, mistuning, J_P 1e-3..200, Omega 0..2e-4, moving and at rest)",
+    # seed 32, plant/ (2)
+    "errbudget.plant.voyage.x_segment_plant__mutmut_30":
+        "a segment's D keeps its own plant's (d not replaced by C x0 of the voyage's x0): C reads only lat, east "
+        "and c_z, and x0 = tilt_states differs between segments only in its s (and lag) rows (c0 x omega), its "
+        "lat and east rows being 0 and its c rows the unit tilt, so both are cmat @ x0 of the same c rows; "
+        "segments, and voyage_pieces' a, b, c, d, angle_d and jumps, bit-identical (tobytes) on 291 random "
+        "voyages (1-3 legs, open or not, both mechanisations, sphere and wgs84, lag 0 and 0.5 s, a g-sensitive "
+        "source, 3 latitude steps; 3047 segment plants, x0 off the segment's own by up to 7e-6 rad/s)",
+    "errbudget.plant.voyage.x_segments__mutmut_95":
+        "an open leg's `pieces = max(2, ...)` for `max(1, ...)`: as x_segments__mutmut_100, there pieces only "
+        "bounds count = min(pieces, max(1, N)) with the same N = ceil(reach/step (1 - 4 eps)), reach = length "
+        "(so min(max(2, N), max(1, N)) = max(1, N)), and the `k + 1 == pieces` test is for a leg with a duration; "
+        "the same 291 random voyages' segments and pieces bit-identical",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

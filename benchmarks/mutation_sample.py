@@ -527,6 +527,11 @@ EQUIVALENT: dict[str, str] = {
         "zeros, -0.0, numeric strings); its one library caller, discrete_step, hands it float64 already; only a "
         "list of Python complex numbers (a TypeError, against a ComplexWarning) tells them apart, outside the "
         "real intensity of the contract",
+    # seed 32, stochastic/ (lead)
+    "errbudget.stochastic.sources.x_reachable_states__mutmut_2":
+        "`n = a.shape[1]` for `a.shape[0]`: n is read only as `if n` (an empty index for no states), and every "
+        "caller passes a square a (LinearPlant refuses a non-square a; voyage_keep sums square a's and jumps), "
+        "whose two sizes are equal",
     # seed 32, plant/ (2)
     "errbudget.plant.voyage.x_segment_plant__mutmut_30":
         "a segment's D keeps its own plant's (d not replaced by C x0 of the voyage's x0): C reads only lat, east "

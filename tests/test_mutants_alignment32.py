@@ -14,8 +14,8 @@ Oracles, each independent of the code under test:
   classical module docstring and of ``loop_matrices`` for the type-1 polar-axis drive (c_z = L'/Omega_H, the
   gyrocompass speed error, when only the report's couplings are kept);
 * the documented contracts: ``coarse_alignment``'s refusals (NumericalError, and the messages: a single
-  ``initial`` start that ends on a fit with a measured direction not on its reference's side; gtsam's
-  marginal-covariance failure, named), and the shape of a SimulatedRun (steps + 1 epochs 0, dt, 2 dt ...).
+  ``initial`` start that ends on a fit with a measured direction not on its reference's side; an exact
+  Earth rate is fitted exactly, not refused), and the shape of a SimulatedRun (steps + 1 epochs 0, dt, 2 dt ...).
 """
 
 from __future__ import annotations
@@ -137,18 +137,18 @@ def test_a_start_that_stops_with_the_earth_rate_exactly_perpendicular_to_its_ref
     np.testing.assert_allclose(res.rotation, best, rtol=0, atol=1e-9)
 
 
-def test_coarse_alignment_with_a_noise_free_earth_rate_refuses_naming_the_marginal_covariance():
-    """kills seed-32 coarse.coarse_alignment #150 (the refusal's message None).
-
-    Not the unreachable branch its ``no cover`` says: a valid model with no gyro drift source has an
-    Earth-rate SD of 0 (measurement_sds: the largest drift variance is 0), the factor's information is
-    infinite and gtsam's marginal covariance fails. Documented (Raises): NumericalError if gtsam fails; its
-    message names what failed (the mutant's str() is "None").
+def test_coarse_alignment_with_a_noise_free_earth_rate_fits_it_exactly():
+    """Was the kill of seed-32 coarse.coarse_alignment #150 (the marginal-covariance refusal's message
+    None); that refusal is gone. A valid model with no gyro drift source has an Earth-rate SD of 0
+    (measurement_sds: the largest drift variance is 0): the Earth-rate direction is known exactly, which is
+    not ill-posed. Oracle: the only uncertainty left is a turn about the Earth-rate direction (the hand-over
+    covariance, geographic axes, has rank 1, along n_w); test_coarse_exact_direction.py checks the fit.
     """
     model = Model(name="no drift", mechanisation="type2")
-    with pytest.raises(NumericalError) as err:
-        coarse_then_fine(model, ypr_rotation(30.0, 2.0, 1.0), np.random.default_rng(0))
-    assert str(err.value).startswith("gtsam marginal covariance failed: ")
+    coarse, _ = coarse_then_fine(model, ypr_rotation(30.0, 2.0, 1.0), np.random.default_rng(0))
+    n_w = earth_rate_direction(model.earth.latitude)
+    w, vec = np.linalg.eigh(coarse.covariance)
+    assert abs(abs(vec[:, 2] @ n_w) - 1.0) < 1e-12 and w[2] > 0 and np.all(np.abs(w[:2]) < 1e-12 * w[2])
 
 
 def _grid():

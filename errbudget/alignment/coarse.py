@@ -47,6 +47,11 @@ DOWN = np.array([0.0, 0.0, 1.0])
 #: fitted): 50 is ½ χ²₁ = 100, a chance of about 2e-23 for a correct fit.
 RESTART_ERROR = 50.0
 
+#: Both directions exact (SD 0): the largest angle, rad, by which the TRIAD attitude may leave the second
+#: direction off its reference (the two measured directions' angle against the references'); beyond it
+#: no attitude fits both and :func:`coarse_alignment` raises.
+EXACT_ANGLE_TOLERANCE = 1e-9
+
 
 def earth_rate_direction(latitude: float) -> np.ndarray:
     """Unit Earth-rate vector in geographic axes (x north, y east, z down): ``(cos L, 0, -sin L)``.
@@ -94,9 +99,11 @@ class CoarseResult:
         Covariance of the residual misalignment after resetting the frame by
         ``rotation``, geographic axes, rad^2 (the hand-over to the fine filter).
     tangent_covariance : numpy.ndarray, shape (3, 3)
-        gtsam's marginal covariance of the Rot3 (instrumented axes), rad^2.
+        Marginal covariance of the Rot3 (instrumented axes), rad^2: gtsam's, or
+        :func:`direction_covariance` when a direction is exact or gtsam's is ill-conditioned.
     error : float
-        Final factor-graph error (half the sum of squared whitened residuals).
+        Final factor-graph error (half the sum of squared whitened residuals); with an exact
+        direction, that of the other direction's factor alone.
     """
 
     rotation: np.ndarray
@@ -157,34 +164,57 @@ def simulate_measurements(model, rotation, rng: np.random.Generator, cfg: Alignm
 
 
 def coarse_alignment(meas: CoarseMeasurements, *, latitude: float, initial=None) -> CoarseResult:
-    """Maximum-likelihood attitude from the two directions (gtsam).
+    """Maximum-likelihood attitude from the two directions (gtsam), and its covariance.
+
+    With both SDs > 0 the attitude is gtsam's Levenberg-Marquardt fit of the two direction factors and the
+    covariance gtsam's ``Marginals``. A direction with SD 0 is known exactly: the maximum-likelihood attitude
+    maps it onto its reference and turns about it to bring the other direction as close as possible to its
+    reference, which is :func:`triad` with the exact direction as the primary (no factor graph is solved),
+    and the covariance is :func:`direction_covariance`. That closed form is also the covariance when both
+    SDs are > 0 but the information is too ill-conditioned for gtsam's ``Marginals`` (an Earth-rate SD
+    some 1e4 times the gravity SD, or its reciprocal).
 
     Parameters
     ----------
     meas : CoarseMeasurements
+        The two measured directions (instrumented axes, any lengths) and their SDs per tangent axis, rad
+        (each >= 0).
     latitude : float
         L, rad.
     initial : array_like, shape (3, 3), optional
-        One initial guess of the rotation; default four azimuths 0, 90, 180, 270 deg.
+        One initial guess of the rotation; default four azimuths 0, 90, 180, 270 deg. Not used when a
+        direction is exact.
 
     Returns
     -------
     CoarseResult
+        Its ``error`` is the factor-graph error at the attitude, dimensionless; when a direction is exact,
+        the error of the other direction's factor alone (the exact one's residual is 0 and its whitened
+        residual 0/0), and 0 when both are exact.
 
     Raises
     ------
     NumericalError
-        If the directions are (nearly) parallel (at a pole), gtsam fails, or every start (``initial``, or
-        the four level ones and then the TRIAD attitude, :func:`triad`) ends on a fit that reverses a
-        measured direction (gtsam's direction error cannot tell a direction from its reverse).
+        If a direction or an SD is not finite, a direction has length 0, the directions are (nearly)
+        parallel (at a pole), both directions are exact and their angle differs from their references'
+        (no attitude fits them), or every start (``initial``, or the four level ones and then the TRIAD
+        attitude, :func:`triad`; the TRIAD attitude alone when a direction is exact) ends on a fit that
+        reverses a measured direction (gtsam's direction error cannot tell a direction from its reverse).
     """
     import gtsam
 
     n_w = earth_rate_direction(latitude)
     b_w = np.asarray(meas.earth_rate, dtype=float)
     b_g = np.asarray(meas.gravity_direction, dtype=float)
+    if not (np.all(np.isfinite(b_w)) and np.all(np.isfinite(b_g))
+            and math.isfinite(meas.gravity_sd) and math.isfinite(meas.earth_rate_sd)):
+        raise NumericalError("coarse alignment: a measured direction or SD is not finite")
+    if np.linalg.norm(b_w) == 0.0 or np.linalg.norm(b_g) == 0.0:
+        raise NumericalError("coarse alignment: a measured direction has length 0")
     if np.linalg.norm(np.cross(b_w / np.linalg.norm(b_w), b_g / np.linalg.norm(b_g))) < 1e-3:
         raise NumericalError("gravity and Earth rate are nearly parallel: azimuth is not observable")
+    if meas.gravity_sd == 0.0 or meas.earth_rate_sd == 0.0:
+        return _exact_direction_fit(meas, b_g, b_w, n_w)
     key = 0
     graph = gtsam.NonlinearFactorGraph()
     graph.add(gtsam.AttitudeFactorRot3(key, gtsam.Unit3(DOWN), gtsam.noiseModel.Isotropic.Sigma(2, meas.gravity_sd),
@@ -217,13 +247,85 @@ def coarse_alignment(meas: CoarseMeasurements, *, latitude: float, initial=None)
     err, result = best
     rot = result.atRot3(key)
     try:
-        sigma = gtsam.Marginals(graph, result).marginalCovariance(key)
-    except RuntimeError as exc:  # pragma: no cover - singular information
-        raise NumericalError(f"gtsam marginal covariance failed: {exc}") from None
-    r = rot.matrix()
+        sigma = np.asarray(gtsam.Marginals(graph, result).marginalCovariance(key))
+    except RuntimeError:
+        # gtsam's Cholesky gives up on an information matrix that is well defined but ill-conditioned (SDs
+        # some 1e4 apart): its inverse in closed form
+        sigma = direction_covariance(b_g, b_w, meas.gravity_sd, meas.earth_rate_sd)
+    return _result(rot, rot.matrix(), sigma, float(err))
+
+
+def _exact_direction_fit(meas: CoarseMeasurements, b_g, b_w, n_w) -> CoarseResult:
+    """:func:`coarse_alignment` when a direction's SD is 0: TRIAD with that direction as the primary."""
+    import gtsam
+
+    if meas.gravity_sd == 0.0:        # gravity the primary (also when both are exact)
+        r = triad(b_g, b_w, DOWN, n_w)
+        n_o, b_o, sd_o = n_w, b_w, meas.earth_rate_sd
+    else:
+        r = triad(b_w, b_g, n_w, DOWN)
+        n_o, b_o, sd_o = DOWN, b_g, meas.gravity_sd
+    cos_o = float(r @ b_o @ n_o) / float(np.linalg.norm(b_o))
+    if cos_o <= 0.0:
+        raise NumericalError("coarse alignment: the exact direction's fit reverses the other measured direction")
+    if sd_o == 0.0:
+        # TRIAD puts the second direction in the plane of the references, on its side: off the reference by
+        # the difference of the angle between the measured directions and the angle between the references
+        if math.acos(min(1.0, cos_o)) > EXACT_ANGLE_TOLERANCE:
+            raise NumericalError("coarse alignment: both directions are exact but their angle differs from "
+                                 "their references'")
+        err = 0.0
+    else:
+        factor = gtsam.AttitudeFactorRot3(0, gtsam.Unit3(n_o), gtsam.noiseModel.Isotropic.Sigma(2, sd_o),
+                                          gtsam.Unit3(b_o))
+        values = gtsam.Values()
+        values.insert(0, gtsam.Rot3(r))
+        err = float(factor.error(values))
+    return _result(gtsam.Rot3(r), r, direction_covariance(b_g, b_w, meas.gravity_sd, meas.earth_rate_sd), err)
+
+
+def _result(rot, r: np.ndarray, sigma: np.ndarray, err: float) -> CoarseResult:
+    """The CoarseResult of attitude ``rot`` (a gtsam.Rot3; ``r`` its matrix, or the matrix it was made from)
+    and tangent covariance ``sigma`` (3, 3, instrumented axes)."""
+    import gtsam
+
     cov = r @ sigma @ r.T
-    return CoarseResult(r, float(rot.yaw()), -gtsam.Rot3.Logmap(rot), 0.5 * (cov + cov.T),
-                        np.asarray(sigma), float(err))
+    return CoarseResult(r, float(rot.yaw()), -gtsam.Rot3.Logmap(rot), 0.5 * (cov + cov.T), sigma, err)
+
+
+def direction_covariance(u, v, s1: float, s2: float) -> np.ndarray:
+    """Covariance (3, 3) of the attitude fitted to two measured directions, rad^2, Rot3 tangent (body) axes.
+
+    The information of two direction factors with SDs ``s1``, ``s2`` (rad per tangent axis) about the
+    measured directions ``u``, ``v`` (body axes, any lengths, not parallel) is
+    :math:`F = (I - \hat u\hat u^T)/s_1^2 + (I - \hat v\hat v^T)/s_2^2` (the residual of
+    :math:`R\,\mathrm{Exp}(\delta)\,b` against its reference is :math:`-R[b\times]\delta` projected on
+    the reference's tangent plane, and :math:`[b\times]^T(I - bb^T)[b\times] = I - bb^T`). Its inverse,
+    in the frame :math:`e_1 = \hat u`, :math:`e_2 = (\hat v - c\hat u)/s`, :math:`e_3 = \hat u\times\hat v/s`
+    (:math:`c = \hat u\cdot\hat v`, :math:`s = |\hat u\times\hat v|`), is
+
+    .. math:: P = \frac{s_2^2 + c^2 s_1^2}{s^2} e_1e_1^T + \frac{s_1^2 c}{s}(e_1e_2^T + e_2e_1^T)
+              + s_1^2 e_2e_2^T + \frac{s_1^2 s_2^2}{s_1^2 + s_2^2} e_3e_3^T,
+
+    which holds with ``s1`` or ``s2`` equal to 0 too (an exact direction: the last term 0, and all of P
+    when both are 0). At a noise-free fit it is gtsam's marginal covariance.
+
+    >>> p = direction_covariance([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], 0.0, 2.0)
+    >>> np.round(p, 12).tolist()   # u exact: only a turn about u, SD s2/s
+    [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 4.0]]
+    """
+    u = np.asarray(u, dtype=float)
+    v = np.asarray(v, dtype=float)
+    u = u / np.linalg.norm(u)
+    v = v / np.linalg.norm(v)
+    c = float(u @ v)
+    w = np.cross(u, v)
+    s = float(np.linalg.norm(w))
+    e1, e2, e3 = u, (v - c * u) / s, w / s
+    v1, v2 = float(s1) ** 2, float(s2) ** 2
+    t3 = v1 * v2 / (v1 + v2) if v1 + v2 > 0.0 else 0.0
+    return ((v2 + c * c * v1) / s**2 * np.outer(e1, e1) + v1 * c / s * (np.outer(e1, e2) + np.outer(e2, e1))
+            + v1 * np.outer(e2, e2) + t3 * np.outer(e3, e3))
 
 
 def _optimize(graph, key, start):

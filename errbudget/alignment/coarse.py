@@ -249,8 +249,16 @@ def coarse_alignment(meas: CoarseMeasurements, *, latitude: float, initial=None)
     try:
         sigma = np.asarray(gtsam.Marginals(graph, result).marginalCovariance(key))
     except RuntimeError:
-        # gtsam's Cholesky gives up on an information matrix that is well defined but ill-conditioned (SDs
-        # some 1e4 apart): its inverse in closed form
+        # gtsam's linear solves give up on information that is well defined but ill-conditioned (SDs some
+        # 1e3.5 to 1e4 apart or more, depending on the attitude), and Levenberg-Marquardt may then have stopped
+        # short (at its start): the TRIAD attitude with the more precise direction as the primary (the fit's
+        # limit as the SD ratio goes to 0) is one more start, and the covariance is the closed form
+        if initial is None:
+            start = (triad(b_g, b_w, DOWN, n_w) if meas.gravity_sd <= meas.earth_rate_sd
+                     else triad(b_w, b_g, n_w, DOWN))
+            retry = _optimize(graph, key, gtsam.Rot3(start))
+            if graph.error(retry) < err and not reversed_fit(retry):
+                err, rot = graph.error(retry), retry.atRot3(key)
         sigma = direction_covariance(b_g, b_w, meas.gravity_sd, meas.earth_rate_sd)
     return _result(rot, rot.matrix(), sigma, float(err))
 

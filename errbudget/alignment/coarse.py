@@ -25,6 +25,21 @@ rotated to geographic axes for the hand-over:
 
 (report 5.4: the small-angle matrix from instrumented to geographic axes is
 :math:`I - [c\\times]`).
+
+A direction with SD 0 is known exactly (a model with no gyro drift source has
+:math:`\\sigma_\\omega = 0`: the Earth-rate direction is the gyros' exact one). That is
+not ill-posed, but gtsam cannot whiten a zero sigma, so no factor graph is solved:
+the maximum-likelihood attitude maps the exact direction onto its reference and
+turns about it to bring the other as close as it can, which is :func:`triad` with
+the exact direction as the primary; its ``error`` is the other factor's alone. The
+covariance is then the inverse of the two factors' information in closed form,
+:func:`direction_covariance`, valid with either SD 0 (with the Earth rate exact only a
+turn about it is left, SD :math:`\\sigma_g/|u\\times v|`). The same closed form
+replaces ``gtsam.Marginals`` when gtsam's Cholesky gives up on information that is
+well defined but ill-conditioned (the two SDs some :math:`10^{3.5}`-:math:`10^4` apart
+or more, depending on the attitude); the fit is then also restarted from the TRIAD
+attitude with the more precise direction as the primary. With both SDs > 0 and gtsam
+succeeding nothing of this is used.
 """
 
 from __future__ import annotations
@@ -171,8 +186,9 @@ def coarse_alignment(meas: CoarseMeasurements, *, latitude: float, initial=None)
     maps it onto its reference and turns about it to bring the other direction as close as possible to its
     reference, which is :func:`triad` with the exact direction as the primary (no factor graph is solved),
     and the covariance is :func:`direction_covariance`. That closed form is also the covariance when both
-    SDs are > 0 but the information is too ill-conditioned for gtsam's ``Marginals`` (an Earth-rate SD
-    some 1e4 times the gravity SD, or its reciprocal).
+    SDs are > 0 but the information is too ill-conditioned for gtsam's ``Marginals`` (the SDs some 10^3.5
+    to 10^4 apart or more, depending on the attitude); the fit is then also restarted from the TRIAD
+    attitude with the more precise direction as the primary.
 
     Parameters
     ----------
@@ -306,17 +322,29 @@ def direction_covariance(u, v, s1: float, s2: float) -> np.ndarray:
 
     The information of two direction factors with SDs ``s1``, ``s2`` (rad per tangent axis) about the
     measured directions ``u``, ``v`` (body axes, any lengths, not parallel) is
-    :math:`F = (I - \hat u\hat u^T)/s_1^2 + (I - \hat v\hat v^T)/s_2^2` (the residual of
-    :math:`R\,\mathrm{Exp}(\delta)\,b` against its reference is :math:`-R[b\times]\delta` projected on
-    the reference's tangent plane, and :math:`[b\times]^T(I - bb^T)[b\times] = I - bb^T`). Its inverse,
-    in the frame :math:`e_1 = \hat u`, :math:`e_2 = (\hat v - c\hat u)/s`, :math:`e_3 = \hat u\times\hat v/s`
-    (:math:`c = \hat u\cdot\hat v`, :math:`s = |\hat u\times\hat v|`), is
+    :math:`F = (I - \\hat u\\hat u^T)/s_1^2 + (I - \\hat v\\hat v^T)/s_2^2` (the residual of
+    :math:`R\\,\\mathrm{Exp}(\\delta)\\,b` against its reference is :math:`-R[b\\times]\\delta` projected on
+    the reference's tangent plane, and :math:`[b\\times]^T(I - bb^T)[b\\times] = I - bb^T`). Its inverse,
+    in the frame :math:`e_1 = \\hat u`, :math:`e_2 = (\\hat v - c\\hat u)/s`, :math:`e_3 = \\hat u\\times\\hat v/s`
+    (:math:`c = \\hat u\\cdot\\hat v`, :math:`s = |\\hat u\\times\\hat v|`), is
 
-    .. math:: P = \frac{s_2^2 + c^2 s_1^2}{s^2} e_1e_1^T + \frac{s_1^2 c}{s}(e_1e_2^T + e_2e_1^T)
-              + s_1^2 e_2e_2^T + \frac{s_1^2 s_2^2}{s_1^2 + s_2^2} e_3e_3^T,
+    .. math:: P = \\frac{s_2^2 + c^2 s_1^2}{s^2} e_1e_1^T + \\frac{s_1^2 c}{s}(e_1e_2^T + e_2e_1^T)
+              + s_1^2 e_2e_2^T + \\frac{s_1^2 s_2^2}{s_1^2 + s_2^2} e_3e_3^T,
 
     which holds with ``s1`` or ``s2`` equal to 0 too (an exact direction: the last term 0, and all of P
     when both are 0). At a noise-free fit it is gtsam's marginal covariance.
+
+    Parameters
+    ----------
+    u, v : array_like, shape (3,)
+        The measured gravity and Earth-rate directions, instrumented axes (any lengths, not parallel).
+    s1, s2 : float
+        Their SDs per tangent axis, rad (>= 0).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        P, rad^2, in the tangent of ``R_true = R_hat Exp(delta)`` (instrumented axes).
 
     >>> p = direction_covariance([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], 0.0, 2.0)
     >>> np.round(p, 12).tolist()   # u exact: only a turn about u, SD s2/s

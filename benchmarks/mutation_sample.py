@@ -527,6 +527,12 @@ EQUIVALENT: dict[str, str] = {
         "zeros, -0.0, numeric strings); its one library caller, discrete_step, hands it float64 already; only a "
         "list of Python complex numbers (a TypeError, against a ComplexWarning) tells them apart, outside the "
         "real intensity of the contract",
+    # seed 32, filtering/ (lead)
+    "errbudget.filtering.closedloop.xǁLoopǁtransition__mutmut_1":
+        "the memo read of the closed-loop transition disabled (`m = None`): the same Phi is computed again from "
+        "the same stage matrices and dt by the same deterministic code (discrete_step's noise-free phi, "
+        "_closed_loop_phi); `filter type2-3axis --fix 'north,east 30 m every 30 min' --every 10min --until 6h "
+        "--format csv` byte-identical (1584 rows) with the mutant applied",
     # seed 32, stochastic/ (lead)
     "errbudget.stochastic.sources.x_reachable_states__mutmut_2":
         "`n = a.shape[1]` for `a.shape[0]`: n is read only as `if n` (an empty index for no states), and every "

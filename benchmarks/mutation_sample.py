@@ -63,17 +63,13 @@ _TEXT = "the text of a message only (no number, field or value in it changes)"
 EQUIVALENT: dict[str, str] = {
     "errbudget.plant.kinematics.x_model_at__mutmut_18":
         "`>=` for `>` against the pole guard pi/2 - 1e-6: differs only at a latitude equal to that margin",
-    "errbudget.plant.voyage.x_segments__mutmut_135":
+    "errbudget.plant.voyage.x_segments__mutmut_203":
         "`>=` for `>` against the pole guard pi/2 - 1e-6 of a segment: the same margin as model_at's",
-    "errbudget.plant.voyage.x_segments__mutmut_72": _TEXT + " (the field is still named)",
+    "errbudget.plant.voyage.x_segments__mutmut_130": _TEXT + " (the field is still named)",
     "errbudget.alignment.x_missing_values__mutmut_16": _TEXT,
     "errbudget.engine.horizontal.x_horizontal_error__mutmut_14": _TEXT,
     "errbudget.plant.voyage.x_parse_legs__mutmut_34": _TEXT + " (the field, legs[i].duration, is still named)",
     "errbudget.engine.horizontal.x__eigenvalues__mutmut_48": _TEXT,
-    "errbudget.filtering.design.x_run_design__mutmut_31": "the label a numerical failure's message names: " + _TEXT,
-    "errbudget.filtering.design.x_run_design__mutmut_34": "the label a numerical failure's message names: " + _TEXT,
-    "errbudget.engine.horizontal.x__principal__mutmut_13":
-        "`dtype=float` dropped on a covariance _eigenvalues has already read as numbers: the same arithmetic",
     "errbudget.engine.horizontal.x__eigenvalues__mutmut_5":
         "`dtype=float` dropped: numbers (int or float) give the same results; a non-number is refused either way",
     "errbudget.engine.horizontal.x__eigenvalues__mutmut_68":
@@ -81,9 +77,6 @@ EQUIVALENT: dict[str, str] = {
     "errbudget.engine.horizontal.x__mean__mutmut_52": "`reshape(-2, 2)`: numpy infers any negative dimension",
     "errbudget.stochastic.sources.x_initial_condition_system__mutmut_123":
         "`p0_factor` dropped: the propagation then factors `p0` itself (psd_factor), the same S S^T to rounding",
-    "errbudget.engine.budget.x_voyage_budget__mutmut_92":
-        "no input columns given: every plant state is kept, the unreachable ones stay zero (the same numbers)",
-    "errbudget.engine.budget.x_voyage_budget__mutmut_133": "`[]` -> `None` for no input columns: both mean none",
     "errbudget.stochastic.sources.x_augment__mutmut_163":
         "a Gauss-Markov source's factor `p0_factor` = None: the propagation factors `p0`, the same S S^T",
     "errbudget.stochastic.sources.x_augment__mutmut_184":
@@ -136,7 +129,7 @@ EQUIVALENT: dict[str, str] = {
         "a deterministic source's `keep` 1 -> 2: it has no initial factor and no noise, so its part is its "
         "one mean column and `z[:, :keep]`, `z[:, keep:]` are the same for 1 and 2",
     # seed 27, plant/ and stochastic/
-    "errbudget.plant.lti.x_matrix_balance__mutmut_74":
+    "errbudget.plant.lti.x_matrix_balance__mutmut_71":
         "`ca = 2` in the scale-up loop: there ca only enters max(f, c, ca) with c >= ca and f >= 2 (the same max), "
         "and the scale-down loop never runs after it (c < 2 r)",
     "errbudget.stochastic.propagation.x__uniform_runs__mutmut_23":
@@ -150,7 +143,7 @@ EQUIVALENT: dict[str, str] = {
         "the default single stage's `end` inf -> None: closedloop.py reads only a stage's truth, design and "
         "jumps, never its end, and the Loop holding it is local (the same rows and total, bit for bit)",
     # seed 28, plant/ and stochastic/
-    "errbudget.plant.lti.x_matrix_balance__mutmut_113":
+    "errbudget.plant.lti.x_matrix_balance__mutmut_110":
         "`ra /= 2` for `*= 2` in the scale-down loop: ra <= r (a largest entry within the 2-norm, both scaled by "
         "the same exact powers of 2), so max(r, ra) = r either way, and ra is not read after that loop",
     "errbudget.plant.singleaxis.x_check_scheme_i__mutmut_22":
@@ -435,12 +428,12 @@ EQUIVALENT: dict[str, str] = {
         "a fix series' row propagated with `noisy=None` for `()`: _propagate hands noisy only to walk, which reads "
         "it only as `if noisy` (both falsy: no process noise); closed_loop rows and total bit-identical on 2 setups",
     # seed 31, plant/
-    "errbudget.plant.lti.x_matrix_balance__mutmut_132":
+    "errbudget.plant.lti.x_matrix_balance__mutmut_129":
         "`scale[i] >= 1` for `> 1` in the overflow guard: differs only at scale[i] = 1, where the guard's last "
         "test 1 >= SFMAX1 / f = 2^970 / f needs f >= 2^970, but the scale-up loop stops once f reaches "
         "SFMAX2 = 2^969 (f is an exact power of 2, at most 2^969); bit-identical results and refusals on 58815 "
         "random matrices (n <= 4, entries 2^-1074..2^1023 and up to 1.6e308, zeros)",
-    "errbudget.plant.lti.x_matrix_balance__mutmut_44":
+    "errbudget.plant.lti.x_matrix_balance__mutmut_9":
         "the non-finite refusal's message wrapped in XX (still naming matrix_balance, the same ValueError): " + _TEXT,
     # seed 31, filtering/
     "errbudget.filtering.montecarlo.x_simulate_filter__mutmut_132":

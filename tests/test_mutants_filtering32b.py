@@ -15,10 +15,17 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
+from scipy.optimize import minimize_scalar
 
 from errbudget.filtering.stages import filter_stages
 from errbudget.filtering.timeline import build_timeline
+from errbudget.filtering.window import filter_window_peaks
+from errbudget.model.fixes import parse_fix
 from errbudget.model.modelfile import loads
+from errbudget.plant.mechanisation import build_plant
+from filter_oracle import oracle_system, van_loan
+from modelhelpers import make
 
 EPS = float(np.finfo(float).eps)
 
@@ -115,3 +122,56 @@ def test_each_models_jump_is_at_its_own_segment_end_when_the_ends_are_more_than_
             want = [(early, truth_first, not truth_first), (late, not truth_first, truth_first),
                     (math.inf, False, False)]
         assert got == want, (k, (late - early) / (EPS * early))
+
+
+# ----------------------------------------------------------------------------- window._Search.local_at
+
+def test_a_rate_window_finds_its_interior_maximum_below_one_second():
+    """kills seed-32 window._Search.local_at #81 (the refined value divided by max(t, lo, 1 s) instead of t:
+    below 1 s a rate is the bare RMS there, so the search never lifts the grid's value).
+
+    A white azimuth gyro noise (1 deg/√h: the azimuth a random walk, Var = q t) and an azimuth fix of
+    3 arcsec at 0.3 s: after it Var ≈ ε² + q (t − 0.3) with ε² ≪ q · 0.3, so RMS ÷ t rises from the fix and
+    falls again as the walk takes over, its maximum interior near 2 · 0.3 − 2 ε²/q ≈ 0.595 s, between the
+    grid's early points (0.32-0.38 s) and its end 0.95 s. The oracle: the actual azimuth-error variance
+    after the fix from the augmented [x, x̂] covariance (the design's gain K = P⁻hᵀ/(hP⁻hᵀ + r²) at the fix,
+    Φ and Q_d of each interval by Van Loan), RMS ÷ t scanned on 64 points of the window and maximised by
+    scipy's bounded search around the best; filter_window_peaks(per_time=True) must give that value and
+    time (the mutant keeps the grid's end, 7 % lower)."""
+    src = [{"name": "gyro noise z", "acts_on": "float_torque", "axis": "z", "kind": "white",
+            "value": "1 deg/sqrt(h)"}]
+    model = make("type1-3axis", sources=src, earth={"latitude": "52 deg"})
+    t_fix, sd = 0.3, 3.0
+    start, stop = 0.32, 0.95
+    got = filter_window_peaks(model, "azimuth", start, stop, fixes=[parse_fix(f"azimuth {sd} arcsec every 100 s "
+                                                                              f"from {t_fix} s")], per_time=True)
+    plant = build_plant(model)
+    f, w, h, p0 = oracle_system(plant, model.sources)
+    h = h[[plant.outputs.index("azimuth")]]
+    r_var = math.radians(sd / 3600.0) ** 2
+    n = len(f)
+    phi, qd = van_loan(f, w, t_fix)
+    p_minus = phi @ p0 @ phi.T + qd
+    gain = p_minus @ h.T / (h @ p_minus @ h.T + r_var)
+    a = np.eye(2 * n)
+    a[n:, :n] = gain @ h
+    a[n:, n:] -= gain @ h
+    m = scipy.linalg.block_diag(phi, phi)
+    pa = m @ scipy.linalg.block_diag(p0, np.zeros((n, n))) @ m.T + scipy.linalg.block_diag(qd, np.zeros((n, n)))
+    g = np.vstack([np.zeros((n, 1)), gain])
+    pa = a @ pa @ a.T + r_var * g @ g.T
+    e = np.hstack([h, -h])
+
+    def rate(t):
+        ph, q = van_loan(f, w, t - t_fix)
+        mm = scipy.linalg.block_diag(ph, ph)
+        var = e @ (mm @ pa @ mm.T + scipy.linalg.block_diag(q, np.zeros((n, n)))) @ e.T
+        return math.sqrt(float(var[0, 0])) / t
+
+    scan = np.linspace(start, stop, 64)
+    i = int(np.argmax([rate(t) for t in scan]))
+    assert 0 < i < scan.size - 1 and scan[i] < 1.0          # interior, below 1 s
+    best = minimize_scalar(lambda t: -rate(t), bounds=(scan[i - 1], scan[i + 1]), method="bounded",
+                           options={"xatol": 1e-10})
+    assert got.total.value == pytest.approx(-best.fun, rel=1e-9)
+    assert got.total.time == pytest.approx(best.x, abs=1e-4)

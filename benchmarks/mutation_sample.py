@@ -7,6 +7,7 @@ uniform random sample of each package's mutants gives its score with a binomial 
     python benchmarks/mutation_sample.py run --per-package 80 --seed 7
     python benchmarks/mutation_sample.py report         # the table from the last results, no run
     python benchmarks/mutation_sample.py equivalents    # EQUIVALENT as docs/testing.md lists it
+    python benchmarks/mutation_sample.py stamp          # after classifying: stamp new entries with their function
     python benchmarks/mutation_sample.py names          # the sampled mutant names, one a line
     python benchmarks/mutation_sample.py survivors      # run again only the sample's survivors (new tests)
     python benchmarks/mutation_sample.py resume         # the survivors and the sampled mutants not run yet
@@ -620,6 +621,37 @@ def keep_kills_from(other: pathlib.Path) -> int:
     return count
 
 
+#: mutmut's hash of each equivalent's function when it was classified (``stamp`` writes it): mutmut numbers a
+#: function's mutants in order, so an edit of the function can give an entry's name to another edit
+STAMPS = ROOT / "benchmarks" / "equivalent_stamps.json"
+
+
+def stamps() -> dict[str, str]:
+    """The function hash each entry of :data:`EQUIVALENT` was classified on, by mutant name."""
+    return json.loads(STAMPS.read_text()) if STAMPS.exists() else {}
+
+
+def stale_equivalents(hashes: dict[str, str], stamped: dict[str, str]) -> list[str]:
+    """The entries of :data:`EQUIVALENT` whose function is gone or has changed since it was stamped (or that
+    have no stamp): their names may denote other edits now, so they are not left out of the score."""
+    out = []
+    for name in EQUIVALENT:
+        function = name.rsplit("__mutmut_", 1)[0]
+        if stamped.get(name) is None or hashes.get(function) != stamped[name]:
+            out.append(name)
+    return sorted(out)
+
+
+def stamp(hashes: dict[str, str]) -> list[str]:
+    """Stamp the entries of :data:`EQUIVALENT` that have no stamp with their function's hash now (after they
+    were classified on this tree); drop the stamps of names no longer listed. Returns the names stamped."""
+    stamped = {n: h for n, h in stamps().items() if n in EQUIVALENT}
+    new = [n for n in EQUIVALENT if n not in stamped and n.rsplit("__mutmut_", 1)[0] in hashes]
+    stamped.update({n: hashes[n.rsplit("__mutmut_", 1)[0]] for n in new})
+    STAMPS.write_text(json.dumps(stamped, indent=0, sort_keys=True) + "\n")
+    return sorted(new)
+
+
 def equivalents_markdown() -> str:
     """:data:`EQUIVALENT` as the list of docs/testing.md ("Equivalent mutants of the samples"): by package,
     each name (without ``errbudget.``) and its reason, sorted."""
@@ -658,7 +690,7 @@ def mutmut() -> list[str]:
     return [exe]
 
 
-def table(sample: dict[str, list[str]], codes: dict[str, int | None]) -> str:
+def table(sample: dict[str, list[str]], codes: dict[str, int | None], equivalent_names=None) -> str:
     rows = ["| scope | mutants | sampled | killed | survived | equivalent | not run | score | 95 % interval |",
             "|---|--:|--:|--:|--:|--:|--:|--:|--:|"]
     population = mutant_names()
@@ -667,7 +699,7 @@ def table(sample: dict[str, list[str]], codes: dict[str, int | None]) -> str:
         killed = survived = equivalent = not_run = 0
         for name in names:
             code = codes.get(name)
-            if name in EQUIVALENT:
+            if name in (EQUIVALENT if equivalent_names is None else equivalent_names):
                 equivalent += 1
             elif code in KILLED:
                 killed += 1
@@ -690,7 +722,8 @@ def table(sample: dict[str, list[str]], codes: dict[str, int | None]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("action", choices=("run", "survivors", "resume", "report", "names", "equivalents", "full"))
+    parser.add_argument("action", choices=("run", "survivors", "resume", "report", "names", "equivalents", "full",
+                                           "stamp"))
     parser.add_argument("--package", action="append", choices=tuple(PACKAGES),
                         help="a package to sample, or with full to run whole (repeat; all by default)")
     parser.add_argument("--keep-from", type=pathlib.Path, help="full: an earlier clone whose kills are kept")
@@ -707,6 +740,16 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.run(mutmut() + ["run", "--max-children", "1", "errbudget.plant.channels.x_acts_on_axes__mutmut_1"],
                        cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
     names = mutant_names()
+    hashes = function_hashes(MUTANTS)
+    if args.action == "stamp":
+        for name in stamp(hashes):
+            print(f"stamped {name}")
+        return 0
+    stale = stale_equivalents(hashes, stamps())
+    if stale:
+        print(f"{len(stale)} entries of EQUIVALENT are stale (their function changed since they were stamped, "
+              f"or no stamp): counted as mutants, check each and `stamp` it: " + " ".join(stale), file=sys.stderr)
+    equivalent = set(EQUIVALENT) - set(stale)
     if args.action == "full":
         labels = args.package or list(PACKAGES)
         whole = {label: [n for n in names if package_of(n) == label] for label in labels}
@@ -714,14 +757,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"kept {keep_kills_from(args.keep_from)} kills of {args.keep_from}", file=sys.stderr)
         codes = results()
         to_run = [n for group in whole.values() for n in group
-                  if n not in EQUIVALENT and codes.get(n) not in KILLED]
+                  if n not in equivalent and codes.get(n) not in KILLED]
         if to_run:
             print(f"running {len(to_run)} mutants", file=sys.stderr)
             try:
                 subprocess.run(mutmut() + ["run", "--max-children", str(args.max_children)] + to_run, cwd=ROOT)
             finally:
                 record(to_run)
-        print(table(whole, results()))
+        print(table(whole, results(), equivalent))
         return 0
     sample = draw(names, args.seed, args.per_package, args.package)
     print(f"seed {args.seed}, {args.per_package} mutants drawn per package from {len(names)}", file=sys.stderr)
@@ -732,12 +775,12 @@ def main(argv: list[str] | None = None) -> int:
     if not RECORD.exists():
         record(chosen)
     if args.action == "run":
-        to_run = [n for n in chosen if n not in EQUIVALENT]
+        to_run = [n for n in chosen if n not in equivalent]
         RECORD.unlink(missing_ok=True)
     elif args.action in ("survivors", "resume"):
         codes = results()
         again = SURVIVED | ({None} if args.action == "resume" else set())
-        to_run = [n for n in chosen if n not in EQUIVALENT and codes.get(n) in again]
+        to_run = [n for n in chosen if n not in equivalent and codes.get(n) in again]
     else:
         to_run = []
     if to_run:
@@ -746,7 +789,7 @@ def main(argv: list[str] | None = None) -> int:
             subprocess.run(mutmut() + ["run", "--max-children", str(args.max_children)] + to_run, cwd=ROOT)
         finally:
             record(to_run)
-    print(table(sample, results()))
+    print(table(sample, results(), equivalent))
     return 0
 
 

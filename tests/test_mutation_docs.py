@@ -61,3 +61,31 @@ def test_a_sample_of_named_packages_draws_only_from_them_and_as_many_as_asked():
         assert len(drawn) == len(set(drawn)) == 40
         assert all(SAMPLE["package_of"](n) == label for n in drawn)
     assert part["plant/"] == whole["plant/"]          # the first package's draw does not depend on the rest
+
+
+def test_every_equivalent_mutant_is_stamped_with_its_function_hash():
+    # benchmarks/equivalent_stamps.json holds mutmut's hash of each entry's function when it was classified
+    # (`mutation_sample.py stamp`); an entry without a stamp could never be told stale
+    stamped = json.loads((REPO / "benchmarks" / "equivalent_stamps.json").read_text())
+    assert set(stamped) == set(SAMPLE["EQUIVALENT"])
+    assert all(len(h) == 12 and int(h, 16) >= 0 for h in stamped.values())
+
+
+def test_an_equivalent_whose_function_changed_or_went_is_stale_and_counted_as_a_mutant(tmp_path, monkeypatch):
+    # mutmut numbers a function's mutants in order: once the function is edited an entry's name can denote
+    # another edit, so an entry whose function's hash differs from its stamp (or that has no stamp, or whose
+    # function is gone) is not left out of the score; stamp() stamps only the entries without a stamp
+    scope = SAMPLE["stale_equivalents"].__globals__
+    m = "errbudget.plant.voyage"
+    monkeypatch.setitem(scope, "EQUIVALENT", {f"{m}.x_a__mutmut_1": "r", f"{m}.x_b__mutmut_2": "r",
+                                              f"{m}.x_c__mutmut_3": "r", f"{m}.x_d__mutmut_4": "r"})
+    monkeypatch.setitem(scope, "STAMPS", tmp_path / "stamps.json")
+    hashes = {f"{m}.x_a": "aaaaaaaaaaaa", f"{m}.x_b": "bbbbbbbbbbbb", f"{m}.x_d": "dddddddddddd"}
+    stamped = {f"{m}.x_a__mutmut_1": "aaaaaaaaaaaa", f"{m}.x_b__mutmut_2": "b0b0b0b0b0b0",
+               f"{m}.x_c__mutmut_3": "cccccccccccc"}
+    assert SAMPLE["stale_equivalents"](hashes, stamped) == [f"{m}.x_b__mutmut_2", f"{m}.x_c__mutmut_3",
+                                                            f"{m}.x_d__mutmut_4"]
+    (tmp_path / "stamps.json").write_text(json.dumps(stamped))
+    assert SAMPLE["stamp"](hashes) == [f"{m}.x_d__mutmut_4"]
+    assert json.loads((tmp_path / "stamps.json").read_text()) == {**stamped, f"{m}.x_d__mutmut_4": "dddddddddddd"}
+    assert SAMPLE["stale_equivalents"](hashes, SAMPLE["stamps"]()) == [f"{m}.x_b__mutmut_2", f"{m}.x_c__mutmut_3"]

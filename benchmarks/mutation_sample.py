@@ -545,6 +545,80 @@ EQUIVALENT: dict[str, str] = {
         "bounds count = min(pieces, max(1, N)) with the same N = ceil(reach/step (1 - 4 eps)), reach = length "
         "(so min(max(2, N), max(1, N)) = max(1, N)), and the `k + 1 == pieces` test is for a leg with a duration; "
         "the same 291 random voyages' segments and pieces bit-identical",
+    # full run, alignment/__init__.py and kalman.py
+    "errbudget.alignment.kalman.x_bias_limits__mutmut_29":
+        "a drift's east component cubed for squared: the component is a column of gyro_axes, the identity or "
+        "polar_axes, whose east row is exactly (0, 1, 0) (kinematics.polar_axes): 0**3 == 0**2, 1**3 == 1**2",
+    "errbudget.alignment.kalman.x_filter_model__mutmut_41":
+        "`\"xyz\".rindex(c)` for `.index(c)` of one character of \"xyz\": each occurs once, the same index",
+    "errbudget.alignment.kalman.x_kalman_alignment__mutmut_30":
+        "the SDs from the diagonal of hist[:, :3, :4] for hist[:, :3, :3]: np.diagonal of a 3x4 block has the"
+        " same 3 entries (0,0), (1,1), (2,2)",
+    "errbudget.alignment.kalman.x_make_filter__mutmut_15":
+        "the filter's estimate zeros (n, 2) for (n, 1): filterpy's update reshapes z to a column, y = z - H x"
+        " broadcasts to two equal columns and x keeps two equal columns; only kf.x[:, 0] and kf.y[:, 0] are "
+        "read (covariance_history, simulate) and P, S do not involve x; simulate's truth, estimate, "
+        "covariance, innovations and S bit-identical (tobytes) for type2-3axis and type1-3axis (seed 3) and a"
+        " given x0",
+    "errbudget.alignment.kalman.x_simulate__mutmut_20":
+        "a given x0 as np.asarray(x0) for np.asarray(x0, dtype=float): a real numeric x0 is stored into the "
+        "float64 truth row (the same cast) and phi @ x0 promotes it to float64 as the cast would; a run from "
+        "an integer-list x0 bit-identical (tobytes)",
+    "errbudget.alignment.kalman.x_simulate__mutmut_22":
+        "`np.asarray(x0, )` (dtype dropped): the same call as x_simulate__mutmut_20 (dtype None), the same "
+        "reason",
+    "errbudget.alignment.kalman.x_simulate__mutmut_68":
+        "kf.update(z.reshape(2,)) for z.reshape(2, 1): filterpy's update reshapes z with reshape_z(z, dim_z, "
+        "x.ndim) to the column (2, 1) before use; runs bit-identical (tobytes) as for "
+        "x_make_filter__mutmut_15",
+    "errbudget.alignment.kalman.xǁSimulatedRunǁnees__mutmut_12":
+        "einsum subscripts \"KI,KIJ,KJ->K\" for \"ki,kij,kj->k\": upper-case letters are labels as lower-case "
+        "ones, the same contraction",
+    "errbudget.alignment.kalman.xǁSimulatedRunǁnis__mutmut_11":
+        "einsum subscripts upper-cased, as xǁSimulatedRunǁnees__mutmut_12",
+    "errbudget.alignment.x_initial_misalignment_covariance__mutmut_3":
+        "kalman_alignment(model, None) for (model, config_of(model)): kalman_alignment's `cfg or "
+        "config_of(model)` makes the same config",
+    "errbudget.alignment.x_initial_misalignment_covariance__mutmut_5":
+        "kalman_alignment(model) (cfg dropped): its default None, as "
+        "x_initial_misalignment_covariance__mutmut_3",
+    "errbudget.alignment.x_initial_state_covariance__mutmut_5":
+        "filter_model(model, None) for (model, cfg) with cfg = config_of(model): filter_model's `cfg or "
+        "config_of(model)` makes the same config",
+    "errbudget.alignment.x_initial_state_covariance__mutmut_7":
+        "filter_model(model) (cfg dropped): its default None, as x_initial_state_covariance__mutmut_5",
+    "errbudget.alignment.x_initial_state_covariance__mutmut_33":
+        "p / outer(sign, sign) for p * outer(...): every sign is +-1.0, and x / 1 == x * 1, x / -1 == x * -1 "
+        "exactly in IEEE arithmetic",
+    "errbudget.alignment.x_missing_values__mutmut_25":
+        "settle None for \"\" (a settled loop): it is read only in `settle or ...` and the final `if v` filter,"
+        " where None and \"\" are both false",
+    "errbudget.alignment.x_missing_values__mutmut_27":
+        "kal None for \"\" (a finite Kalman time): read only in `settle or kal or ...` and the `if v` filter, "
+        "where None and \"\" are both false",
+    "errbudget.alignment.x_run_alignment__mutmut_52":
+        "measurement_sds(model, None) for (model, cfg): cfg is config_of(model) with at most its duration "
+        "replaced, and measurement_sds reads only coarse_window, measurement_interval and pickoff_noise_sd",
+    "errbudget.alignment.x_run_alignment__mutmut_54":
+        "measurement_sds(model) (cfg dropped): its default None, as x_run_alignment__mutmut_52",
+    "errbudget.alignment.x_run_alignment__mutmut_67":
+        "the nominal gravity direction (0, 0, 2) for (0, 0, 1): coarse_alignment uses the measured directions"
+        " only through gtsam.Unit3, sign tests (reversed_fit) and triad/direction_covariance, which "
+        "normalise; the coarse result (rotation, covariance, yaw) bit-identical (tobytes) for type2-3axis and"
+        " type1-3axis",
+    "errbudget.alignment.x_run_alignment__mutmut_68":
+        "the nominal Earth rate direction / Omega for * Omega: its length only, as x_run_alignment__mutmut_67"
+        " (normalised wherever used); the coarse results bit-identical on the same two models",
+    "errbudget.alignment.x_run_alignment__mutmut_94":
+        "the simulation's filter_model(model, None) for (model, cfg): cfg differs from config_of(model) at "
+        "most in duration, which filter_model does not read (measurement_interval, pickoff_noise_sd, the "
+        "initial SDs); the steps are passed as cfg.steps",
+    "errbudget.alignment.x_run_alignment__mutmut_96":
+        "filter_model(model) (cfg dropped): its default None, as x_run_alignment__mutmut_94",
+    "errbudget.alignment.x_run_alignment__mutmut_98":
+        "`cla.stable or isfinite(steady_az)` for `and`: classical_loop returns steady_sd_rad = (nan, nan, "
+        "nan) when not stable and sqrt of a sum of squares of finite responses when stable, so the two are "
+        "true together (they could differ only on an overflow to inf of that sum)",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

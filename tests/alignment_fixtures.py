@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from filter_oracle import van_loan
 from errbudget.model.alignment import AlignmentConfig
 from errbudget.model.parameters import Model, Source
 
@@ -34,3 +35,23 @@ def three_axis_model(*, coupling=30.0, tau=1500.0, duration=600.0, couplings="ex
     cfg = AlignmentConfig(duration=duration, gyrocompass_coupling=coupling, damping_time_constant=tau,
                           couplings=couplings)
     return Model(name="three-axis test", mechanisation="type2", sources=tuple(sources), extra={"alignment": cfg})
+
+
+def riccati_history(a, q, h, r, p0, dt, steps):
+    """The fine filter's covariances, written for the tests: Phi and Q_d of (A, Q) over ``dt`` by Van Loan's
+    block exponential (filter_oracle.van_loan, scipy's expm), then P- = Phi P Phi' + Q_d,
+    K = P- H' (H P- H' + R)^-1 and P = (I - K H) P- (symmetrised) from P(0) = ``p0``.
+
+    Returns phi, qd and the history, shape (steps + 1, n, n), index 0 = p0.
+    """
+    phi, qd = van_loan(a, q, dt)
+    n = len(a)
+    p = p0
+    out = [p]
+    for _ in range(steps):
+        pm = phi @ p @ phi.T + qd
+        k = pm @ h.T @ np.linalg.inv(h @ pm @ h.T + r)
+        p = (np.eye(n) - k @ h) @ pm
+        p = 0.5 * (p + p.T)
+        out.append(p)
+    return phi, qd, np.array(out)

@@ -27,7 +27,6 @@ import math
 
 import numpy as np
 import pytest
-import scipy.linalg
 
 from errbudget.alignment import budget_initial_condition
 from errbudget.alignment.classical import augmented_system, classical_loop, propagate_sd
@@ -39,7 +38,7 @@ from errbudget.errors import ModelError, NumericalError
 from errbudget.model.alignment import config_of
 from errbudget.model.modelfile import resolve
 from errbudget.model.parameters import Source
-from alignment_fixtures import DEG_H, DEG_RT_H, DYN_CM, three_axis_model, ypr_rotation
+from alignment_fixtures import DEG_H, DEG_RT_H, DYN_CM, riccati_history, three_axis_model, ypr_rotation
 
 
 # ----------------------------------------------------------------------------- the oracle recursion
@@ -69,22 +68,9 @@ def _fine_filter_oracle(model, cfg, steps, *, drifts, tilts, white_psd=0.0):
         sd.append(s)
     q = np.zeros((n, n))
     q[:3, :3] = white_psd * np.eye(3)
-    dt = cfg.measurement_interval
-    big = np.zeros((2 * n, 2 * n))                # Van Loan: expm([[-A, Q], [0, A']] dt)
-    big[:n, :n], big[:n, n:], big[n:, n:] = -a * dt, q * dt, a.T * dt
-    ex = scipy.linalg.expm(big)
-    phi = ex[n:, n:].T
-    qd = phi @ ex[:n, n:]
     r = cfg.pickoff_noise_sd**2 * np.eye(2)
     p = np.diag([cfg.initial_tilt_sd**2, cfg.initial_tilt_sd**2, cfg.initial_azimuth_sd**2] + [s**2 for s in sd])
-    out = [p]
-    for _ in range(steps):
-        pm = phi @ p @ phi.T + qd
-        k = pm @ h.T @ np.linalg.inv(h @ pm @ h.T + r)
-        p = (np.eye(n) - k @ h) @ pm
-        p = 0.5 * (p + p.T)
-        out.append(p)
-    return np.array(out)
+    return riccati_history(a, q, h, r, p, cfg.measurement_interval, steps)[2]
 
 
 # ----------------------------------------------------------------------------- alignment/kalman.py

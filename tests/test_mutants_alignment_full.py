@@ -30,7 +30,6 @@ import types
 
 import numpy as np
 import pytest
-import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -43,7 +42,7 @@ from errbudget.model.alignment import AlignmentConfig, config_of
 from errbudget.model.modelfile import resolve
 from errbudget.model.parameters import Model, Source
 from errbudget.stochastic.psd import psd_factor
-from alignment_fixtures import DEG_H, DEG_RT_H, DYN_CM, three_axis_model
+from alignment_fixtures import DEG_H, DEG_RT_H, DYN_CM, riccati_history, three_axis_model
 
 ARCSEC = math.pi / 648000.0
 
@@ -92,23 +91,10 @@ def _oracle(model, cfg, steps):
             h[row, i] = -1.0
         a[i, i], q[i, i] = aii, qii
         sd.append(s)
-    dt = cfg.measurement_interval
-    big = np.zeros((2 * n, 2 * n))                              # Van Loan: expm([[-A, Q], [0, A']] dt)
-    big[:n, :n], big[:n, n:], big[n:, n:] = -a * dt, q * dt, a.T * dt
-    ex = scipy.linalg.expm(big)
-    phi = ex[n:, n:].T
-    qd = phi @ ex[:n, n:]
     r = cfg.pickoff_noise_sd**2 * np.eye(2)
-    p = np.diag([cfg.initial_tilt_sd**2, cfg.initial_tilt_sd**2, cfg.initial_azimuth_sd**2] + [s**2 for s in sd])
-    p0 = p
-    hist = [p]
-    for _ in range(steps):
-        pm = phi @ p @ phi.T + qd
-        k = pm @ h.T @ np.linalg.inv(h @ pm @ h.T + r)
-        p = (np.eye(n) - k @ h) @ pm
-        p = 0.5 * (p + p.T)
-        hist.append(p)
-    return a, q, phi, qd, h, r, p0, np.array(hist)
+    p0 = np.diag([cfg.initial_tilt_sd**2, cfg.initial_tilt_sd**2, cfg.initial_azimuth_sd**2] + [s**2 for s in sd])
+    phi, qd, hist = riccati_history(a, q, h, r, p0, cfg.measurement_interval, steps)
+    return a, q, phi, qd, h, r, p0, hist
 
 
 def _close(got, want, atol, what=""):

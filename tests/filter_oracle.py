@@ -342,3 +342,14 @@ def voyage_filter_records(pieces, truth_sources, design_sources, tilt_x0, fix_ti
             fd, wd, hd, _, _ = design[seg]
             out.append((t, np.hstack([ht, -hd]) @ pa @ np.hstack([ht, -hd]).T))   # the right limit
     return out
+
+
+def constant_input_states(plant, channel: str, value: float, t: float) -> np.ndarray:
+    """x(t) of ``plant`` for a constant input ``value`` on ``channel`` from x(0) = 0: the last column of
+    expm([[A, b], [0, 0]] t) (scipy's expm) times ``value``."""
+    n = plant.a.shape[0]
+    j = plant.inputs.index(channel)
+    aug = np.zeros((n + 1, n + 1))
+    aug[:n, :n] = plant.a
+    aug[:n, n] = plant.b[:, j]
+    return scipy.linalg.expm(aug * t)[:n, n] * value

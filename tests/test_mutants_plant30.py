@@ -18,7 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
+from filter_oracle import constant_input_states
 
 from modelhelpers import make
 from errbudget.errors import ModelError
@@ -47,13 +47,8 @@ def test_unstable_type1_platform_loop_from_a_library_caller_names_platform(key, 
 
 def _step_output(plant, channel: str, value: float, t: float) -> np.ndarray:
     """y(t) for a constant input ``value`` on ``channel`` from x(0) = 0: expm of [[A, b], [0, 0]] t."""
-    n = plant.a.shape[0]
-    j = plant.inputs.index(channel)
-    aug = np.zeros((n + 1, n + 1))
-    aug[:n, :n] = plant.a
-    aug[:n, n] = plant.b[:, j]
-    x = expm(aug * t)[:n, n] * value
-    return plant.c @ x + plant.d[:, j] * value
+    x = constant_input_states(plant, channel, value, t)
+    return plant.c @ x + plant.d[:, plant.inputs.index(channel)] * value
 
 
 def test_drift_response_with_a_heavy_pendulum_is_the_single_axis_closed_form():

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
+from filter_oracle import constant_input_states
 
 from modelhelpers import make
 from errbudget.plant.kinematics import geometry, wgs84_corrections
@@ -31,16 +31,6 @@ from errbudget.plant.singleaxis import channel_plant, loop_polynomials, tuning_p
 
 
 # ----------------------------------------------------------------------------- plant.threeaxis._plant
-
-def _step_states(plant, channel: str, value: float, t: float) -> np.ndarray:
-    """x(t) for a constant input ``value`` on ``channel`` from x(0) = 0: expm of [[A, b], [0, 0]] t."""
-    n = plant.a.shape[0]
-    j = plant.inputs.index(channel)
-    aug = np.zeros((n + 1, n + 1))
-    aug[:n, :n] = plant.a
-    aug[:n, n] = plant.b[:, j]
-    return expm(aug * t)[:n, n] * value
-
 
 @pytest.mark.parametrize("mechanisation", ["type1-3axis", "type2-3axis"])
 @pytest.mark.parametrize("jp", [250.0, 800.0])
@@ -66,7 +56,7 @@ def test_constant_pendulum_torque_with_a_heavy_pendulum_is_the_closed_form(mecha
     for axis, output, sign in (("x", "east", -1.0), ("y", "north", 1.0)):
         angle = plant.angles.index(f"c_{axis}")
         for t in (60.0, 200.0, 333.0, 900.0):
-            x = _step_states(plant, f"pendulum_torque_{axis}", m_torque, t)
+            x = constant_input_states(plant, f"pendulum_torque_{axis}", m_torque, t)
             want_c = -tilt * (1.0 - math.cos(w * t))
             got_c = plant.angle_c[angle] @ x
             got_pos = plant.c[plant.outputs.index(output)] @ x

@@ -545,6 +545,89 @@ EQUIVALENT: dict[str, str] = {
         "bounds count = min(pieces, max(1, N)) with the same N = ceil(reach/step (1 - 4 eps)), reach = length "
         "(so min(max(2, N), max(1, N)) = max(1, N)), and the `k + 1 == pieces` test is for a leg with a duration; "
         "the same 291 random voyages' segments and pieces bit-identical",
+    # full run, alignment/classical.py
+    "errbudget.alignment.classical.x_augmented_system__mutmut_66":
+        "`W[:5, :5] = ...` for `+=` on the white drift: W is np.zeros and its loop block is written nowhere "
+        "before that line (the bias loop writes only W[5 + k, 5 + k]), so the sum adds to exact zeros; "
+        "bit-identical (tobytes) with the mutant applied on 3615 outputs: propagate_sd of 40 random systems (1-5 "
+        "states, with and without noise, some unstable) on 224 grids (3-100 points, uniform from 0 and from dt, "
+        "the third or last step off, 0.4 ns jitter, a repeated time, a longer first step; given as float, float32"
+        " and int lists), and classical_loop (two horizons) and augmented_system (four `only`) of 10 models (type"
+        " 1 and 2, exact and report, Gauss-Markov and random-walk biases, white noise, an unstable loop)",
+    "errbudget.alignment.classical.x_classical_loop__mutmut_169":
+        "`[-1]` -> `[+1]` on propagate_sd over `end = [0.0, cfg.duration]` for the white noises: two rows, so row"
+        " 1 is the last (as seed-27 x_classical_loop__mutmut_126 for the biases); bit-identical (tobytes) with "
+        "the mutant applied on 3615 outputs: propagate_sd of 40 random systems (1-5 states, with and without "
+        "noise, some unstable) on 224 grids (3-100 points, uniform from 0 and from dt, the third or last step "
+        "off, 0.4 ns jitter, a repeated time, a longer first step; given as float, float32 and int lists), and "
+        "classical_loop (two horizons) and augmented_system (four `only`) of 10 models (type 1 and 2, exact and "
+        "report, Gauss-Markov and random-walk biases, white noise, an unstable loop)",
+    "errbudget.alignment.classical.x_classical_loop__mutmut_214":
+        "`* v_probe` for `/ v_probe` with v_probe = 1.0: x * 1.0 and x / 1.0 are x exactly; bit-identical "
+        "(tobytes) with the mutant applied on 3615 outputs: propagate_sd of 40 random systems (1-5 states, with "
+        "and without noise, some unstable) on 224 grids (3-100 points, uniform from 0 and from dt, the third or "
+        "last step off, 0.4 ns jitter, a repeated time, a longer first step; given as float, float32 and int "
+        "lists), and classical_loop (two horizons) and augmented_system (four `only`) of 10 models (type 1 and 2,"
+        " exact and report, Gauss-Markov and random-walk biases, white noise, an unstable loop)",
+    "errbudget.alignment.classical.x_classical_loop__mutmut_223":
+        "`or True` on `np.any(np.isfinite(tcs))`: reached only when stable, where every pole has Re p < -1e-9 "
+        "scale (scale >= |p| > 0), so every 1/|Re p| is finite and the test is True already; bit-identical "
+        "(tobytes) with the mutant applied on 3615 outputs: propagate_sd of 40 random systems (1-5 states, with "
+        "and without noise, some unstable) on 224 grids (3-100 points, uniform from 0 and from dt, the third or "
+        "last step off, 0.4 ns jitter, a repeated time, a longer first step; given as float, float32 and int "
+        "lists), and classical_loop (two horizons) and augmented_system (four `only`) of 10 models (type 1 and 2,"
+        " exact and report, Gauss-Markov and random-walk biases, white noise, an unstable loop)",
+    "errbudget.alignment.classical.x_propagate_sd__mutmut_31":
+        "`dts[2] > 0` for `dts[1] > 0`: times.size >= MIN_UNIFORM_RUN = 32, and the conjunction also needs "
+        "np.all(dts[1:] == dts[1]), so dts[2] == dts[1] whenever it can be True (a NaN makes both False); "
+        "bit-identical (tobytes) with the mutant applied on 3615 outputs: propagate_sd of 40 random systems (1-5 "
+        "states, with and without noise, some unstable) on 224 grids (3-100 points, uniform from 0 and from dt, "
+        "the third or last step off, 0.4 ns jitter, a repeated time, a longer first step; given as float, float32"
+        " and int lists), and classical_loop (two horizons) and augmented_system (four `only`) of 10 models (type"
+        " 1 and 2, exact and report, Gauss-Markov and random-walk biases, white noise, an unstable loop)",
+    "errbudget.alignment.classical.x_propagate_sd__mutmut_35":
+        "`np.all(dts[2:] == dts[1])` for `dts[1:]`: dts[1:] is dts[1] followed by dts[2:], and dts[1] == dts[1] "
+        "unless NaN, which the preceding `dts[1] > 0` has already refused; the same 3615 outputs as "
+        "x_augmented_system__mutmut_66 bit-identical with the mutant applied",
+    "errbudget.alignment.classical.x_propagate_sd__mutmut_41":
+        "`dts[0] in (0.0, dts[2])` for `dts[1]`: evaluated only after np.all(dts[1:] == dts[1]) is True, so "
+        "dts[2] == dts[1] (times.size >= 32); bit-identical (tobytes) with the mutant applied on 3615 outputs: "
+        "propagate_sd of 40 random systems (1-5 states, with and without noise, some unstable) on 224 grids "
+        "(3-100 points, uniform from 0 and from dt, the third or last step off, 0.4 ns jitter, a repeated time, a"
+        " longer first step; given as float, float32 and int lists), and classical_loop (two horizons) and "
+        "augmented_system (four `only`) of 10 models (type 1 and 2, exact and report, Gauss-Markov and "
+        "random-walk biases, white noise, an unstable loop)",
+    "errbudget.alignment.classical.x_propagate_sd__mutmut_45":
+        "`a.shape[1]` for `a.shape[0]`: a is square (n x n, as discrete_step requires); bit-identical (tobytes) "
+        "with the mutant applied on 3615 outputs: propagate_sd of 40 random systems (1-5 states, with and without"
+        " noise, some unstable) on 224 grids (3-100 points, uniform from 0 and from dt, the third or last step "
+        "off, 0.4 ns jitter, a repeated time, a longer first step; given as float, float32 and int lists), and "
+        "classical_loop (two horizons) and augmented_system (four `only`) of 10 models (type 1 and 2, exact and "
+        "report, Gauss-Markov and random-walk biases, white noise, an unstable loop)",
+    "errbudget.alignment.classical.x_propagate_sd__mutmut_63":
+        "`np.eye(a.shape[1])` for `a.shape[0]`: a is square; bit-identical (tobytes) with the mutant applied on "
+        "3615 outputs: propagate_sd of 40 random systems (1-5 states, with and without noise, some unstable) on "
+        "224 grids (3-100 points, uniform from 0 and from dt, the third or last step off, 0.4 ns jitter, a "
+        "repeated time, a longer first step; given as float, float32 and int lists), and classical_loop (two "
+        "horizons) and augmented_system (four `only`) of 10 models (type 1 and 2, exact and report, Gauss-Markov "
+        "and random-walk biases, white noise, an unstable loop)",
+    "errbudget.alignment.classical.x_propagate_sd__mutmut_70":
+        "einsum `TII->TI` for `tii->ti`: einsum labels are any letters, upper case included; the same diagonal; "
+        "bit-identical (tobytes) with the mutant applied on 3615 outputs: propagate_sd of 40 random systems (1-5 "
+        "states, with and without noise, some unstable) on 224 grids (3-100 points, uniform from 0 and from dt, "
+        "the third or last step off, 0.4 ns jitter, a repeated time, a longer first step; given as float, float32"
+        " and int lists), and classical_loop (two horizons) and augmented_system (four `only`) of 10 models (type"
+        " 1 and 2, exact and report, Gauss-Markov and random-walk biases, white noise, an unstable loop)",
+    "errbudget.alignment.classical.x_propagate_sd__mutmut_84":
+        "`if dt >= 0` for `> 0`: a step of 0 s (the first time 0, a repeated time) is then discretised: "
+        "discretize gives Phi = I and Q_d = 0 exactly, whose factor has no column, and factor_step returns "
+        "I @ S = S exactly; the same 3615 outputs as x_augmented_system__mutmut_66 (every grid starts at 0, "
+        "some repeat a time) bit-identical with the mutant applied",
+    "errbudget.alignment.classical.x_propagate_sd__mutmut_46":
+        "`np.zeros((n, 2))` for `(n, 1)` in z = [mean, S0]: propagate_uniform reads column 0 as the mean and the "
+        "rest as the factor, so the factor gains a column of exact zeros, which adds 0 to every covariance; the "
+        "same 3615 outputs agree to 2.8e-16 relative (one ulp: einsum's summation order over one more column), "
+        "all but 20 classical_loop outputs bit-identical, and no oracle can tell one ulp",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

@@ -697,11 +697,6 @@ EQUIVALENT: dict[str, str] = {
         "discretize gives Phi = I and Q_d = 0 exactly, whose factor has no column, and factor_step returns "
         "I @ S = S exactly; the same 3615 outputs as x_augmented_system__mutmut_66 (every grid starts at 0, "
         "some repeat a time) bit-identical with the mutant applied",
-    "errbudget.alignment.classical.x_propagate_sd__mutmut_46":
-        "`np.zeros((n, 2))` for `(n, 1)` in z = [mean, S0]: propagate_uniform reads column 0 as the mean and the "
-        "rest as the factor, so the factor gains a column of exact zeros, which adds 0 to every covariance; the "
-        "same 3615 outputs agree to 2.8e-16 relative (one ulp: einsum's summation order over one more column), "
-        "all but 20 classical_loop outputs bit-identical, and no oracle can tell one ulp",
 }
 
 KILLED = {1, 3, 24, -24, 152, 255, 36}        # test failure, pytest internal error, timeouts

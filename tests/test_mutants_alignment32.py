@@ -137,6 +137,28 @@ def test_a_start_that_stops_with_the_earth_rate_exactly_perpendicular_to_its_ref
     np.testing.assert_allclose(res.rotation, best, rtol=0, atol=1e-9)
 
 
+def test_a_start_that_stops_with_gravity_exactly_perpendicular_to_down_is_refused():
+    """The gravity twin of the test above (``R b_g . down < 0`` for ``<= 0`` survived the whole suite: a
+    fit with gravity exactly at 90 deg from down accepted).
+
+    Gravity measured east and the Earth rate measured on its reference n_w: the start R = I has the Earth
+    rate's error 0 and R b_g . down = 0 exactly, a stationary point of gtsam's error (the same argument as
+    above), where Levenberg-Marquardt stops with error 1/(2 sigma_g^2). The one start's fit is not on
+    gravity's side: refused, not returned; the default starts find the maximum-likelihood attitude, which
+    turns the measured gravity onto down's side.
+    """
+    lat = 0.05
+    meas = CoarseMeasurements(np.array([0.0, 1.0, 0.0]), earth_rate_direction(lat) * _OMEGA, 1e-3, 2e-2)
+    assert float(np.eye(3) @ meas.gravity_direction @ DOWN) == 0.0
+    with pytest.raises(NumericalError) as err:
+        coarse_alignment(meas, latitude=lat, initial=np.eye(3))
+    assert str(err.value) == _REVERSED
+    res = coarse_alignment(meas, latitude=lat)
+    best, cost, _ = _ml_fit(meas, lat, res.rotation)
+    assert cost < 10.0 and float(res.rotation @ meas.gravity_direction @ DOWN) > 0.9
+    np.testing.assert_allclose(res.rotation, best, rtol=0, atol=1e-9)
+
+
 def test_coarse_alignment_with_a_noise_free_earth_rate_fits_it_exactly():
     """Was the kill of seed-32 coarse.coarse_alignment #150 (the marginal-covariance refusal's message
     None); that refusal is gone. A valid model with no gyro drift source has an Earth-rate SD of 0
